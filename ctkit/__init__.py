@@ -1,0 +1,58 @@
+"""ctkit: model-based robot-arm control on top of Pinocchio.
+
+Load an arm, pick a controller, simulate it honestly (a sampled controller, a continuous plant),
+and look at the result::
+
+    import numpy as np
+    import ctkit
+    from ctkit.controllers import ComputedTorque
+    from ctkit.gains import pd_gains
+    from ctkit.trajectory import Sinusoid
+
+    arm = ctkit.load_robot("planar2dof")
+    gains = pd_gains(omega_n=10.0, zeta=1.0, dof=arm.nv)
+    result = ctkit.simulate(arm, ComputedTorque(arm, gains.kp, gains.kd),
+                            Sinusoid(0.1, np.pi, phase=[0.0, np.pi / 2]), 10.0, q0=np.zeros(2))
+    print(result.metrics().table())
+"""
+
+from ctkit.exceptions import (
+    CtkitError,
+    CtkitWarning,
+    FrameNotFoundError,
+    InvalidParameterError,
+    JointNotFoundError,
+    RobotLoadError,
+    RobotNotFoundError,
+    ShapeError,
+    SimulationDivergedError,
+    SimulationError,
+    UnstableGainsError,
+)
+from ctkit.model import JointLimits, RobotModel
+from ctkit.result import Metrics, SimulationResult
+from ctkit.robots import list_robots, load_robot
+from ctkit.simulate import simulate
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "CtkitError",
+    "CtkitWarning",
+    "FrameNotFoundError",
+    "InvalidParameterError",
+    "JointLimits",
+    "JointNotFoundError",
+    "Metrics",
+    "RobotLoadError",
+    "RobotModel",
+    "RobotNotFoundError",
+    "ShapeError",
+    "SimulationDivergedError",
+    "SimulationError",
+    "SimulationResult",
+    "UnstableGainsError",
+    "list_robots",
+    "load_robot",
+    "simulate",
+]

@@ -1,0 +1,54 @@
+"""The ``ctkit`` command line: ``ctkit demo`` and ``ctkit robots``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+
+from ctkit.exceptions import CtkitError
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="ctkit", description="Model-based robot-arm control.")
+    commands = parser.add_subparsers(dest="command", required=True)
+    demo = commands.add_parser(
+        "demo", help="computed torque (PD, ζ = 1, ωn = 10) on a robot; metrics, figure, result"
+    )
+    demo.add_argument("--robot", default="planar2dof", help="robot name or URDF path")
+    demo.add_argument("--out", default="ctkit-output", help="output folder [%(default)s]")
+    demo.add_argument("--duration", type=float, default=10.0, help="simulated time [s]")
+    demo.add_argument("--dt", type=float, default=1e-3, help="control period [s]")
+    commands.add_parser("robots", help="list the robot names load_robot accepts")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status."""
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "robots":
+            from ctkit.robots import list_robots, robot_spec
+
+            for name in list_robots():
+                print(f"{name:<12} {robot_spec(name).description}")
+            return 0
+        from ctkit.demo import run_demo
+
+        start = time.perf_counter()
+        output = run_demo(args.robot, args.out, duration=args.duration, dt=args.dt)
+        elapsed = time.perf_counter() - start
+    except CtkitError as exc:
+        print(f"ctkit: error: {exc}", file=sys.stderr)
+        return 2
+    result = output.result
+    print(f"{result.robot}: {result.controller}")
+    print(
+        f"{len(result.t)} samples, dt = {result.dt:g} s, {result.duration:g} s simulated "
+        f"in {elapsed:.2f} s ({result.integrator})"
+    )
+    print(output.metrics.table())
+    print(f"figure: {output.figure}")
+    print(f"result: {output.saved}")
+    return 0

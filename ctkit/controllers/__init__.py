@@ -1,0 +1,7 @@
+"""Controllers: one family per module behind the :class:`Controller` interface."""
+
+from ctkit.controllers.base import Controller, Gain
+from ctkit.controllers.computed_torque import ComputedTorque
+from ctkit.controllers.outer_loop import PIDOuterLoop
+
+__all__ = ["ComputedTorque", "Controller", "Gain", "PIDOuterLoop"]

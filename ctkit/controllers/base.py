@@ -1,0 +1,103 @@
+"""The controller interface, and gains as matrices.
+
+A controller is sampled by :func:`ctkit.simulate` at the control instants ``t_k = k·dt``:
+
+1. ``reset(t0, q0, v0)`` once at the start of a run (integrators and estimates back to zero);
+2. at each sample, ``compute(t, q, v, ref)`` returns the commanded torque τ_cmd from the measured
+   state and the reference sample (it may remember what it needs for step 3, nothing else);
+3. ``advance(dt, tau)`` then moves the internal states (integrators, estimators) over the control
+   period ``[t_k, t_k + dt)``, knowing the torque ``tau`` actually applied (after saturation);
+4. ``signals()`` returns the internal signals to log at the sample, by name.
+
+Controllers compute with numpy on arrays whose last axis is the joint axis, so that states with a
+leading batch axis ``(B, nv)`` can pass through the same arithmetic.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ctkit._validation import FloatArray, as_gain_matrix
+from ctkit.exceptions import InvalidParameterError
+from ctkit.trajectory import JointSample
+
+
+class Controller(ABC):
+    """A sampled-data joint-torque controller.
+
+    Attributes:
+        nv: number of joint velocities (and torques) it commands.
+        signal_names: names of the internal signals :meth:`signals` returns.
+    """
+
+    nv: int
+    signal_names: ClassVar[tuple[str, ...]] = ()
+
+    def reset(self, t0: float, q0: FloatArray, v0: FloatArray) -> None:  # noqa: B027
+        """Start a run at time ``t0`` [s] from ``(q0, v0)``; stateless controllers ignore it."""
+
+    @abstractmethod
+    def compute(self, t: float, q: FloatArray, v: FloatArray, ref: JointSample) -> FloatArray:
+        """The commanded torque τ_cmd ``(nv,)`` [N·m] at the sample.
+
+        Args:
+            t: the sample time [s].
+            q: measured configuration ``(nq,)`` [rad].
+            v: measured velocity ``(nv,)`` [rad/s].
+            ref: the reference at ``t``: ``q (nq,)``, ``v (nv,)``, ``a (nv,)``.
+        """
+
+    def advance(self, dt: float, tau: FloatArray) -> None:  # noqa: B027
+        """Advance the internal states over one control period ``dt`` [s] under applied ``tau``."""
+
+    def signals(self) -> dict[str, FloatArray]:
+        """The internal signals at the current sample (views; the caller copies), by name."""
+        return {}
+
+
+class Gain:
+    """A gain matrix K, applied as ``K x`` to vectors or batches of vectors ``(..., n)``.
+
+    Stored as a vector when K is diagonal, so the common case costs one elementwise product.
+
+    Attributes:
+        matrix: K as an ``(n, n)`` matrix.
+        diagonal: its diagonal ``(n,)`` when K is diagonal, else ``None``.
+    """
+
+    __slots__ = ("diagonal", "matrix")
+
+    def __init__(self, value: ArrayLike, n: int, name: str) -> None:
+        """Build K from a scalar, a per-joint vector or a matrix.
+
+        Raises:
+            ShapeError: the value is not of shape ``()``, ``(n,)`` or ``(n, n)``.
+            InvalidParameterError: K is not symmetric positive semidefinite.
+        """
+        self.matrix = as_gain_matrix(value, n, name)
+        symmetric = 0.5 * (self.matrix + self.matrix.T)
+        if np.linalg.eigvalsh(symmetric).min() < -1e-12 * max(1.0, np.abs(symmetric).max()):
+            raise InvalidParameterError(
+                name, value, "must be positive semidefinite (no negative gains)"
+            )
+        is_diagonal = np.count_nonzero(self.matrix - np.diag(np.diag(self.matrix))) == 0
+        self.diagonal: FloatArray | None = np.diag(self.matrix).copy() if is_diagonal else None
+
+    def __call__(self, x: FloatArray) -> FloatArray:
+        """K x for ``x`` of shape ``(..., n)``."""
+        if self.diagonal is not None:
+            return np.asarray(self.diagonal * x)
+        return np.asarray(x @ self.matrix.T)
+
+    @property
+    def is_zero(self) -> bool:
+        """Whether K = 0."""
+        return not np.any(self.matrix)
+
+    def __repr__(self) -> str:
+        shown = self.diagonal if self.diagonal is not None else self.matrix
+        return np.array2string(shown, precision=4, separator=", ")

@@ -1,0 +1,89 @@
+"""The demo: computed torque with a PD outer loop (ζ = 1, ωn = 10 rad/s) on any robot.
+
+It tracks the lab's reference and writes its metrics, figure and saved result.
+
+On the lab arm the reference is the lab report's q1 = 0.1 sin(πt), q2 = 0.1 cos(πt) from q(0) = 0;
+on another arm it is the same pattern about the arm's home configuration: joint j follows
+θ_home,j + 0.1 sin(πt + φ_j), φ_j alternating 0 and π/2, starting at rest at home.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ctkit.controllers import ComputedTorque
+from ctkit.gains import pd_gains
+from ctkit.model import RobotModel
+from ctkit.result import Metrics, SimulationResult
+from ctkit.robots import load_robot
+from ctkit.simulate import simulate
+from ctkit.trajectory import Sinusoid
+
+
+@dataclass(frozen=True)
+class DemoOutput:
+    """What the demo produced.
+
+    Attributes:
+        result: the simulation result.
+        metrics: its metrics over the whole run.
+        figure: the PNG figure's path.
+        saved: the saved result's path (``.npz``).
+    """
+
+    result: SimulationResult
+    metrics: Metrics
+    figure: Path
+    saved: Path
+
+
+def lab_reference(robot: RobotModel, amplitude: float = 0.1, omega: float = np.pi) -> Sinusoid:
+    """The lab report's reference pattern about ``robot``'s home configuration.
+
+    θ_d,j(t) = θ_home,j + amplitude · sin(omega t + φ_j), with φ_j = 0 for even j and π/2 for odd
+    j (so the lab arm gets q1 = 0.1 sin(πt), q2 = 0.1 cos(πt)).
+
+    Args:
+        robot: the arm.
+        amplitude: the amplitude [rad].
+        omega: the angular frequency [rad/s].
+    """
+    offset = robot.difference(robot.neutral(), robot.home())
+    phase = np.where(np.arange(robot.nv) % 2 == 0, 0.0, np.pi / 2)
+    return Sinusoid(amplitude, omega, phase=phase, offset=offset)
+
+
+def run_demo(
+    robot: str | os.PathLike[str] = "planar2dof",
+    out_dir: str | os.PathLike[str] = "ctkit-output",
+    *,
+    duration: float = 10.0,
+    dt: float = 1e-3,
+    omega_n: float = 10.0,
+    zeta: float = 1.0,
+) -> DemoOutput:
+    """Run computed torque with a PD outer loop on ``robot`` and write its figure and result.
+
+    Args:
+        robot: a robot name or URDF path.
+        out_dir: the output folder (created if needed).
+        duration: simulated time [s].
+        dt: control period [s].
+        omega_n: natural frequency of the error dynamics [rad/s].
+        zeta: damping ratio of the error dynamics.
+    """
+    arm = load_robot(robot)
+    gains = pd_gains(omega_n, zeta, dof=arm.nv)
+    controller = ComputedTorque(arm, gains.kp, gains.kd)
+    result = simulate(arm, controller, lab_reference(arm), duration, dt=dt, q0=arm.home())
+    folder = Path(out_dir)
+    stem = f"demo_{arm.name}"
+    title = f"{arm.name}: computed torque, PD outer loop, ζ = {zeta:g}, ωn = {omega_n:g} rad/s"
+    figure = folder / f"{stem}.png"
+    result.plot(figure, title=title)
+    saved = result.save(folder / f"{stem}.npz")
+    return DemoOutput(result, result.metrics(), figure, saved)

@@ -1,0 +1,158 @@
+"""The exception hierarchy of ctkit.
+
+Every error ctkit raises on purpose derives from :class:`CtkitError`. Subclasses carry the data
+that explains the failure (the offending name, the valid names, the expected and given shapes) and
+also derive from the matching built-in exception (``ValueError``, ``KeyError``, ...) so that generic
+handlers keep working.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from ctkit.result import SimulationResult
+
+
+class CtkitError(Exception):
+    """Base class of every error raised by ctkit."""
+
+
+class RobotLoadError(CtkitError, ValueError):
+    """A robot description could not be loaded.
+
+    Attributes:
+        source: the robot name or URDF path that was asked for.
+        reason: what is wrong with it, as specific as ctkit or Pinocchio could tell.
+    """
+
+    def __init__(self, source: str, reason: str) -> None:
+        self.source = source
+        self.reason = reason
+        super().__init__(f"cannot load robot {source!r}: {reason}")
+
+
+class NameNotFoundError(CtkitError, KeyError):
+    """A name (robot, frame, joint) is not known; the message lists the valid names.
+
+    Attributes:
+        kind: what was looked up ("frame", "joint", "robot", ...).
+        name: the name that was asked for.
+        valid: the names that would have been accepted.
+    """
+
+    def __init__(self, kind: str, name: str, valid: Sequence[str], where: str = "") -> None:
+        self.kind = kind
+        self.name = name
+        self.valid = list(valid)
+        location = f" in {where}" if where else ""
+        shown = ", ".join(repr(v) for v in self.valid[:40])
+        more = f", ... ({len(self.valid)} in all)" if len(self.valid) > 40 else ""
+        self.message = f"unknown {kind} {name!r}{location}; valid names: {shown}{more}"
+        super().__init__(self.message)
+
+    def __str__(self) -> str:  # KeyError would otherwise quote the whole message
+        return self.message
+
+
+class RobotNotFoundError(NameNotFoundError):
+    """A robot name is neither bundled, nor an example-robot-data arm, nor an existing file."""
+
+    def __init__(self, name: str, valid: Sequence[str]) -> None:
+        super().__init__("robot", name, valid)
+        self.message += " (or give the path of a URDF file)"
+
+
+class FrameNotFoundError(NameNotFoundError):
+    """A frame name is not in the robot model."""
+
+    def __init__(self, name: str, valid: Sequence[str], robot: str = "") -> None:
+        super().__init__("frame", name, valid, where=f"robot {robot!r}" if robot else "")
+
+
+class JointNotFoundError(NameNotFoundError):
+    """A joint name is not in the robot model."""
+
+    def __init__(self, name: str, valid: Sequence[str], robot: str = "") -> None:
+        super().__init__("joint", name, valid, where=f"robot {robot!r}" if robot else "")
+
+
+class ShapeError(CtkitError, ValueError):
+    """An array argument has the wrong shape.
+
+    Attributes:
+        argument: the argument's name.
+        expected: the expected shape, as text (for example ``"(7,)"`` or ``"scalar or (7,)"``).
+        given: the shape that was given.
+    """
+
+    def __init__(self, argument: str, expected: str, given: tuple[int, ...] | str) -> None:
+        self.argument = argument
+        self.expected = expected
+        self.given = given
+        super().__init__(f"{argument}: expected shape {expected}, got {given}")
+
+
+class InvalidParameterError(CtkitError, ValueError):
+    """A parameter has a value outside its valid range (a negative gain, a zero period, ...).
+
+    Attributes:
+        parameter: the parameter's name.
+        value: the offending value.
+    """
+
+    def __init__(self, parameter: str, value: Any, requirement: str) -> None:
+        self.parameter = parameter
+        self.value = value
+        self.requirement = requirement
+        super().__init__(f"{parameter} = {value!r}: {requirement}")
+
+
+class UnstableGainsError(InvalidParameterError):
+    """Controller gains violate a stability condition (Routh–Hurwitz or positivity).
+
+    Attributes:
+        condition: the violated condition, as text (for example ``"Kd*Kp > Ki"``).
+        joints: the indices of the joints that violate it.
+    """
+
+    def __init__(self, condition: str, joints: Sequence[int], detail: str) -> None:
+        self.condition = condition
+        self.joints = list(joints)
+        super().__init__(
+            "gains", detail, f"stability condition {condition} violated for joints {self.joints}"
+        )
+
+
+class SimulationError(CtkitError, RuntimeError):
+    """A simulation could not be completed.
+
+    Attributes:
+        result: the partial :class:`~ctkit.result.SimulationResult` up to the last valid sample,
+            or ``None`` when nothing was computed.
+    """
+
+    def __init__(self, message: str, result: SimulationResult | None = None) -> None:
+        self.result = result
+        super().__init__(message)
+
+
+class SimulationDivergedError(SimulationError):
+    """The closed loop diverged: the state became NaN/inf or left the blow-up bound.
+
+    Attributes:
+        time: the control instant [s] at which divergence was detected.
+    """
+
+    def __init__(self, message: str, time: float, result: SimulationResult | None) -> None:
+        self.time = time
+        super().__init__(message, result)
+
+
+class CtkitWarning(UserWarning):
+    """Base class of the warnings ctkit issues."""
+
+
+class MarginalStabilityWarning(CtkitWarning):
+    """Gains sit on a stability boundary (a Routh–Hurwitz condition holds with equality)."""

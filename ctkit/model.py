@@ -1,0 +1,510 @@
+"""`RobotModel`: the rigid-body dynamics of one arm, all from Pinocchio.
+
+This is the only module that calls Pinocchio's algorithms. Every quantity is computed by the same
+code for every robot (never hand-derived per robot):
+
+* ``M(q)`` by the composite rigid-body algorithm (CRBA),
+* ``N(q, v) = C(q, v) v + g(q)`` and inverse dynamics ``τ = M a + N`` by RNEA,
+* forward dynamics ``a = M⁻¹ (τ − N)`` by the articulated-body algorithm (ABA),
+* the Coriolis matrix ``C(q, v)`` such that ``Ṁ − 2C`` is skew-symmetric,
+* frame poses, Jacobians and their time derivatives in the world-aligned frame,
+* the joint-torque regressor ``Y(q, v, a)`` with ``Y φ = τ``.
+
+Configurations live in Pinocchio's configuration space (``nq`` entries) and velocities in its
+tangent space (``nv`` entries); the two differ for continuous joints, so ctkit moves between them
+with :meth:`RobotModel.integrate` and :meth:`RobotModel.difference` and never assumes ``nq == nv``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from ctkit._validation import FloatArray, as_float_array, as_vector, require_positive
+from ctkit.exceptions import (
+    FrameNotFoundError,
+    InvalidParameterError,
+    JointNotFoundError,
+    ShapeError,
+)
+
+if TYPE_CHECKING:
+    from pinocchio import GeometryModel
+
+_F64 = np.dtype(np.float64)
+_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class JointLimits(NamedTuple):
+    """Joint limits read from the robot description.
+
+    Attributes:
+        lower: lower position limits, shape ``(nq,)`` [rad or m].
+        upper: upper position limits, shape ``(nq,)`` [rad or m].
+        velocity: velocity limits, shape ``(nv,)`` [rad/s or m/s].
+        effort: effort limits, shape ``(nv,)`` [N·m or N].
+    """
+
+    lower: FloatArray
+    upper: FloatArray
+    velocity: FloatArray
+    effort: FloatArray
+
+
+@dataclass(frozen=True)
+class ModelSource:
+    """Where a model came from, so that its geometry can be loaded again on demand.
+
+    Attributes:
+        urdf_path: the URDF file, or ``None`` for a model built in memory.
+        package_dirs: folders searched for ``package://`` paths.
+        locked_joints: names of the joints removed from the model, held at ``lock_configuration``.
+        lock_configuration: the configuration of the full model at which they are held.
+    """
+
+    urdf_path: str | None = None
+    package_dirs: tuple[str, ...] = ()
+    locked_joints: tuple[str, ...] = ()
+    lock_configuration: tuple[float, ...] = ()
+
+
+class UncheckedDynamics:
+    """Dynamics without input checks, for inner loops that validated their inputs once.
+
+    Same quantities and conventions as the checked methods of :class:`RobotModel`; arguments must
+    already be float64 numpy arrays of the right shapes (``q`` of ``(nq,)``, others ``(nv,)``).
+    Wrong input here gives whatever Pinocchio gives: use the checked methods at API boundaries.
+    """
+
+    __slots__ = ("_data", "_model")
+
+    def __init__(self, model: pin.Model, data: pin.Data) -> None:
+        self._model = model
+        self._data = data
+
+    def mass_matrix(self, q: FloatArray) -> FloatArray:
+        """M(q) [kg·m²] by CRBA (symmetric)."""
+        return pin.crba(self._model, self._data, q)  # type: ignore[no-any-return]
+
+    def nonlinear_effects(self, q: FloatArray, v: FloatArray) -> FloatArray:
+        """N(q, v) = C(q, v) v + g(q) [N·m] by RNEA."""
+        return pin.nonLinearEffects(self._model, self._data, q, v)  # type: ignore[no-any-return]
+
+    def gravity(self, q: FloatArray) -> FloatArray:
+        """g(q) [N·m]."""
+        return pin.computeGeneralizedGravity(self._model, self._data, q)  # type: ignore[no-any-return]
+
+    def inverse_dynamics(self, q: FloatArray, v: FloatArray, a: FloatArray) -> FloatArray:
+        """τ = M(q) a + N(q, v) [N·m] by RNEA."""
+        return pin.rnea(self._model, self._data, q, v, a)  # type: ignore[no-any-return]
+
+    def forward_dynamics(self, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
+        """The acceleration a = M(q)⁻¹ (τ − N(q, v)) [rad/s²] by ABA."""
+        return pin.aba(self._model, self._data, q, v, tau)  # type: ignore[no-any-return]
+
+    def integrate(self, q: FloatArray, v: FloatArray) -> FloatArray:
+        """The configuration q ⊕ v reached from q along the tangent vector v in unit time."""
+        return pin.integrate(self._model, q, v)  # type: ignore[no-any-return]
+
+    def difference(self, q0: FloatArray, q1: FloatArray) -> FloatArray:
+        """q1 ⊖ q0: the tangent vector that takes q0 to q1 in unit time."""
+        return pin.difference(self._model, q0, q1)  # type: ignore[no-any-return]
+
+
+@dataclass
+class _Frames:
+    """Frame lookup table of one model: name -> Pinocchio frame index."""
+
+    ids: dict[str, int] = field(default_factory=dict)
+
+    @classmethod
+    def of(cls, model: pin.Model) -> _Frames:
+        return cls({frame.name: index for index, frame in enumerate(model.frames)})
+
+
+class RobotModel:
+    """The dynamics and kinematics of one robot arm, computed by Pinocchio.
+
+    Build one with :func:`ctkit.load_robot`. A ``RobotModel`` owns its Pinocchio ``Model`` and
+    ``Data``; the variants for mismatch studies (:meth:`with_payload`, :meth:`scaled`,
+    :meth:`perturbed`) are new objects and leave this one unchanged, so that a controller's model
+    and a plant's model never share state.
+
+    Attributes:
+        name: the robot's name.
+        model: the Pinocchio model (read it, do not modify it: make a variant instead).
+        unchecked: the same dynamics without input checks, for inner loops.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        *,
+        name: str,
+        ee_frame: str | None = None,
+        source: ModelSource | None = None,
+        home: ArrayLike | None = None,
+    ) -> None:
+        """Wrap a Pinocchio model.
+
+        Args:
+            model: the Pinocchio model; it is copied.
+            name: the robot's name, used in messages.
+            ee_frame: the end-effector frame's name; by default the last body frame of the model.
+            source: where the model came from (to load its geometry later).
+            home: a nominal configuration ``(nq,)`` [rad] used by demos; by default the neutral
+                configuration moved inside the position limits.
+
+        Raises:
+            FrameNotFoundError: ``ee_frame`` is not a frame of the model.
+        """
+        self.model: pin.Model = model.copy()
+        self.name = name
+        self.source = source if source is not None else ModelSource()
+        self._data = self.model.createData()
+        self.unchecked = UncheckedDynamics(self.model, self._data)
+        self._frames = _Frames.of(self.model)
+        self.nq: int = self.model.nq
+        self.nv: int = self.model.nv
+        self.is_euclidean: bool = self.nq == self.nv
+        self.joint_names: list[str] = [self.model.names[i] for i in range(1, self.model.njoints)]
+        if ee_frame is None:
+            bodies = [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]
+            ee_frame = bodies[-1] if bodies else self.model.frames[-1].name
+        self._ee_id = self.frame_id(ee_frame)
+        self.ee_frame: str = ee_frame
+        self._home = self._default_home() if home is None else self._check_q(home, "home").copy()
+        self._visual_model: GeometryModel | None = None
+
+    def __repr__(self) -> str:
+        return (
+            f"RobotModel({self.name!r}, nq={self.nq}, nv={self.nv}, ee_frame={self.ee_frame!r}, "
+            f"mass={self.total_mass:.3f} kg)"
+        )
+
+    # ------------------------------------------------------------------ names, limits, states
+    @property
+    def frame_names(self) -> list[str]:
+        """All frame names of the model, in Pinocchio's order."""
+        return list(self._frames.ids)
+
+    def frame_id(self, frame: str | None = None) -> int:
+        """Pinocchio's index of a frame (the end-effector frame for ``None``).
+
+        Raises:
+            FrameNotFoundError: no frame has that name; the error lists the valid names.
+        """
+        if frame is None:
+            return self._ee_id
+        try:
+            return self._frames.ids[frame]
+        except KeyError:
+            raise FrameNotFoundError(frame, self.frame_names, self.name) from None
+
+    def joint_id(self, joint: str) -> int:
+        """Pinocchio's index of a joint.
+
+        Raises:
+            JointNotFoundError: no joint has that name; the error lists the valid names.
+        """
+        if joint in self.joint_names:
+            return int(self.model.getJointId(joint))
+        raise JointNotFoundError(joint, self.joint_names, self.name)
+
+    @property
+    def limits(self) -> JointLimits:
+        """Position, velocity and effort limits from the robot description (copies)."""
+        return JointLimits(
+            lower=np.array(self.model.lowerPositionLimit),
+            upper=np.array(self.model.upperPositionLimit),
+            velocity=np.array(self.model.velocityLimit),
+            effort=np.array(self.model.effortLimit),
+        )
+
+    @property
+    def total_mass(self) -> float:
+        """The summed mass of all bodies [kg]."""
+        return float(sum(inertia.mass for inertia in self.model.inertias))
+
+    @property
+    def gravity_world(self) -> FloatArray:
+        """The gravity vector in the world frame [m/s²]."""
+        return np.array(self.model.gravity.linear)
+
+    def neutral(self) -> FloatArray:
+        """Pinocchio's neutral configuration (all joint angles zero), shape ``(nq,)``."""
+        return np.array(pin.neutral(self.model))
+
+    def home(self) -> FloatArray:
+        """A nominal configuration for demos and references, shape ``(nq,)`` [rad]."""
+        return np.array(self._home)
+
+    def random_configuration(self, seed: int | np.random.Generator | None = None) -> FloatArray:
+        """A configuration drawn uniformly within the position limits (±π where unbounded).
+
+        Args:
+            seed: a seed or generator, for repeatable draws.
+        """
+        rng = np.random.default_rng(seed)
+        if self.is_euclidean:
+            lower = np.maximum(self.model.lowerPositionLimit, -math.pi)
+            upper = np.minimum(self.model.upperPositionLimit, math.pi)
+            return np.asarray(rng.uniform(lower, upper), dtype=np.float64)
+        return self.integrate(self.neutral(), rng.uniform(-math.pi, math.pi, self.nv))
+
+    def integrate(self, q: ArrayLike, v: ArrayLike, dt: float = 1.0) -> FloatArray:
+        """The configuration q ⊕ (v·dt) reached from ``q`` at velocity ``v`` after ``dt`` [s]."""
+        return self.unchecked.integrate(self._check_q(q), self._check_v(v) * dt)
+
+    def difference(self, q0: ArrayLike, q1: ArrayLike) -> FloatArray:
+        """The tangent vector q1 ⊖ q0 (``q1 − q0`` for revolute and prismatic joints)."""
+        return self.unchecked.difference(self._check_q(q0, "q0"), self._check_q(q1, "q1"))
+
+    # ------------------------------------------------------------------ joint-space dynamics
+    def mass_matrix(self, q: ArrayLike) -> FloatArray:
+        """The joint-space inertia matrix M(q) [kg·m²], by CRBA; symmetric positive definite."""
+        return self.unchecked.mass_matrix(self._check_q(q))
+
+    def nonlinear_effects(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
+        """N(q, v) = C(q, v) v + g(q) [N·m]: Coriolis, centrifugal and gravity torques, by RNEA."""
+        return self.unchecked.nonlinear_effects(self._check_q(q), self._check_v(v))
+
+    def gravity(self, q: ArrayLike) -> FloatArray:
+        """The gravity torque g(q) [N·m]."""
+        return self.unchecked.gravity(self._check_q(q))
+
+    def coriolis_matrix(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
+        """The Coriolis matrix C(q, v) [N·m·s] with C v = N − g and Ṁ − 2C skew-symmetric."""
+        return pin.computeCoriolisMatrix(  # type: ignore[no-any-return]
+            self.model, self._data, self._check_q(q), self._check_v(v)
+        )
+
+    def inverse_dynamics(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> FloatArray:
+        """τ = M(q) a + N(q, v) [N·m], by RNEA."""
+        return self.unchecked.inverse_dynamics(
+            self._check_q(q), self._check_v(v), self._check_v(a, "a")
+        )
+
+    def forward_dynamics(self, q: ArrayLike, v: ArrayLike, tau: ArrayLike) -> FloatArray:
+        """The joint acceleration a = M(q)⁻¹ (τ − N(q, v)) [rad/s²], by ABA."""
+        return self.unchecked.forward_dynamics(
+            self._check_q(q), self._check_v(v), self._check_v(tau, "tau")
+        )
+
+    def kinetic_energy(self, q: ArrayLike, v: ArrayLike) -> float:
+        """T = ½ vᵀ M(q) v [J]."""
+        return float(
+            pin.computeKineticEnergy(self.model, self._data, self._check_q(q), self._check_v(v))
+        )
+
+    def potential_energy(self, q: ArrayLike) -> float:
+        """The gravitational potential energy V(q) [J] (zero at the world origin's height)."""
+        return float(pin.computePotentialEnergy(self.model, self._data, self._check_q(q)))
+
+    def torque_regressor(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> FloatArray:
+        """The joint-torque regressor Y(q, v, a), shape ``(nv, 10·(njoints − 1))``.
+
+        ``Y(q, v, a) @ inertial_parameters() == inverse_dynamics(q, v, a)``: the torque is linear
+        in the ten inertial parameters of each joint's body (see :meth:`inertial_parameters`).
+        """
+        return pin.computeJointTorqueRegressor(  # type: ignore[no-any-return]
+            self.model, self._data, self._check_q(q), self._check_v(v), self._check_v(a, "a")
+        )
+
+    def inertial_parameters(self) -> FloatArray:
+        """The stacked inertial parameters φ of the joints' bodies, 10 per joint.
+
+        Per body, in Pinocchio's order: m, m·c_x, m·c_y, m·c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz
+        (mass [kg], first moment [kg·m], rotational inertia about the joint frame's origin
+        [kg·m²], in the joint frame).
+        """
+        return np.concatenate(
+            [self.model.inertias[j].toDynamicParameters() for j in range(1, self.model.njoints)]
+        )
+
+    # ------------------------------------------------------------------ frames
+    def frame_pose(self, q: ArrayLike, frame: str | None = None) -> pin.SE3:
+        """The pose of a frame in the world, ``oMf`` (rotation and translation [m]).
+
+        Args:
+            q: configuration ``(nq,)``.
+            frame: frame name; ``None`` for the end-effector frame.
+        """
+        frame_id = self.frame_id(frame)
+        pin.forwardKinematics(self.model, self._data, self._check_q(q))
+        return pin.updateFramePlacement(self.model, self._data, frame_id).copy()
+
+    def frame_jacobian(self, q: ArrayLike, frame: str | None = None) -> FloatArray:
+        """The frame Jacobian ``J_world`` ``(6, nv)``: world-aligned axes, at the frame's origin.
+
+        Rows 0-2 map v to the frame origin's linear velocity in world axes [m/s], rows 3-5 to its
+        angular velocity in world axes [rad/s].
+        """
+        frame_id = self.frame_id(frame)
+        return pin.computeFrameJacobian(  # type: ignore[no-any-return]
+            self.model, self._data, self._check_q(q), frame_id, _WORLD_ALIGNED
+        )
+
+    def frame_jacobian_dot(
+        self, q: ArrayLike, v: ArrayLike, frame: str | None = None
+    ) -> FloatArray:
+        """The time derivative J̇ ``(6, nv)`` of :meth:`frame_jacobian` along the motion (q, v).
+
+        In the same world-aligned frame as the Jacobian, so the frame origin's *classical*
+        acceleration (the second time derivative of its position, and the derivative of its angular
+        velocity) is ``J(q) a + J̇(q, v) v``.
+        """
+        frame_id = self.frame_id(frame)
+        pin.computeJointJacobiansTimeVariation(
+            self.model, self._data, self._check_q(q), self._check_v(v)
+        )
+        pin.updateFramePlacements(self.model, self._data)
+        return pin.getFrameJacobianTimeVariation(  # type: ignore[no-any-return]
+            self.model, self._data, frame_id, _WORLD_ALIGNED
+        )
+
+    # ------------------------------------------------------------------ variants
+    def with_payload(
+        self,
+        mass: float,
+        com: ArrayLike | None = None,
+        frame: str | None = None,
+        inertia: ArrayLike | None = None,
+    ) -> RobotModel:
+        """A new model with a payload rigidly attached to the body that carries ``frame``.
+
+        Args:
+            mass: payload mass [kg], > 0.
+            com: the payload's centre of mass in ``frame`` [m]; the frame's origin by default.
+            frame: the frame it is attached at; the end-effector frame by default.
+            inertia: its rotational inertia about its centre of mass, in ``frame`` axes, shape
+                ``(3, 3)`` [kg·m²]; zero (a point mass) by default.
+        """
+        mass = require_positive(mass, "mass")
+        frame_id = self.frame_id(frame)
+        com_local = np.zeros(3) if com is None else as_vector(com, 3, "com", broadcast=False)
+        inertia_local = np.zeros((3, 3)) if inertia is None else as_float_array(inertia, "inertia")
+        if inertia_local.shape != (3, 3):
+            raise ShapeError("inertia", "(3, 3)", inertia_local.shape)
+        if (
+            not np.allclose(inertia_local, inertia_local.T)
+            or np.linalg.eigvalsh(inertia_local).min() < -1e-12
+        ):
+            raise InvalidParameterError(
+                "inertia", inertia, "must be symmetric positive semidefinite"
+            )
+        pin_frame = self.model.frames[frame_id]
+        payload = pin.Inertia(mass, com_local, inertia_local)
+        model = self.model.copy()
+        joint = pin_frame.parentJoint
+        model.inertias[joint] = model.inertias[joint] + pin_frame.placement.act(payload)
+        label = f"{self.name}+payload({mass:g} kg at {self.model.frames[frame_id].name})"
+        return self._variant(model, label)
+
+    def scaled(self, factors: ArrayLike | Mapping[str, float]) -> RobotModel:
+        """A new model whose bodies' mass and rotational inertia are multiplied by factors.
+
+        The centres of mass stay where they are. Each joint's body is the one it moves (with every
+        link fixed to it).
+
+        Args:
+            factors: one factor > 0 per joint (shape ``(njoints,)`` in :attr:`joint_names` order, or
+                a scalar for all), or a dict ``{joint_name: factor}`` (joints not named keep 1).
+        """
+        per_joint = np.ones(len(self.joint_names))
+        if isinstance(factors, Mapping):
+            for joint, factor in factors.items():
+                per_joint[self.joint_id(joint) - 1] = factor
+        else:
+            per_joint = as_vector(factors, len(self.joint_names), "factors")
+        for joint, factor in zip(self.joint_names, per_joint, strict=True):
+            require_positive(float(factor), f"factors[{joint!r}]")
+        model = self.model.copy()
+        for index, factor in enumerate(per_joint, start=1):
+            body = model.inertias[index]
+            model.inertias[index] = pin.Inertia(
+                body.mass * factor, body.lever, body.inertia * factor
+            )
+        return self._variant(model, f"{self.name}*scaled")
+
+    def perturbed(self, rel_std: float = 0.1, seed: int | None = None) -> RobotModel:
+        """A new model with randomly perturbed inertial parameters (physically consistent).
+
+        For each joint's body: mass and rotational inertia are multiplied by ``exp(σ n₁)`` and
+        ``exp(σ n₂)``, and the centre of mass moves by ``σ · max(|c|, 1 cm) · n₃`` with ``n``
+        standard normal draws and ``σ = rel_std``, so masses stay positive and inertias positive
+        definite.
+
+        Args:
+            rel_std: the relative standard deviation σ of the perturbation, >= 0.
+            seed: the random seed, for repeatable perturbations.
+        """
+        sigma = require_positive(rel_std, "rel_std", strict=False)
+        rng = np.random.default_rng(seed)
+        model = self.model.copy()
+        for index in range(1, model.njoints):
+            body = model.inertias[index]
+            n_mass, n_inertia = rng.standard_normal(2)
+            shift = sigma * max(float(np.linalg.norm(body.lever)), 0.01) * rng.standard_normal(3)
+            model.inertias[index] = pin.Inertia(
+                body.mass * math.exp(sigma * n_mass),
+                body.lever + shift,
+                body.inertia * math.exp(sigma * n_inertia),
+            )
+        return self._variant(model, f"{self.name}~perturbed(seed={seed})")
+
+    def _variant(self, model: pin.Model, name: str) -> RobotModel:
+        variant = RobotModel(
+            model, name=name, ee_frame=self.ee_frame, source=replace(self.source), home=self._home
+        )
+        variant._visual_model = self._visual_model
+        return variant
+
+    # ------------------------------------------------------------------ geometry
+    def visual_model(self) -> GeometryModel:
+        """The visual geometry (meshes and primitives), loaded from the URDF on first use.
+
+        Raises:
+            RobotLoadError: the model has no URDF to load geometry from.
+        """
+        if self._visual_model is None:
+            from ctkit.robots import load_visual_model
+
+            self._visual_model = load_visual_model(self)
+        return self._visual_model
+
+    # ------------------------------------------------------------------ checks
+    def _check_q(self, q: ArrayLike, name: str = "q") -> FloatArray:
+        if q.__class__ is np.ndarray and q.shape == (self.nq,) and q.dtype == _F64:
+            return q
+        return _coerce(q, self.nq, name, "configuration")
+
+    def _check_v(self, v: ArrayLike, name: str = "v") -> FloatArray:
+        if v.__class__ is np.ndarray and v.shape == (self.nv,) and v.dtype == _F64:
+            return v
+        return _coerce(v, self.nv, name, "tangent (velocity-sized)")
+
+    def _default_home(self) -> FloatArray:
+        q = self.neutral()
+        if not self.is_euclidean:
+            return q
+        lower, upper = self.model.lowerPositionLimit, self.model.upperPositionLimit
+        outside = (q < lower) | (q > upper)
+        q[outside] = 0.5 * (lower[outside] + upper[outside])
+        return q
+
+
+def _coerce(value: ArrayLike, size: int, name: str, kind: str) -> FloatArray:
+    try:
+        array = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ShapeError(name, f"({size},) {kind} vector of floats", type(value).__name__) from None
+    if array.shape != (size,):
+        raise ShapeError(name, f"({size},)", array.shape)
+    return array

@@ -1,0 +1,333 @@
+"""The result of a simulation: sampled signals, metrics, save/load, and the lab-style figure.
+
+All trajectories are sampled at the control instants ``t_k = k·dt`` and shaped ``(steps, n)``:
+``tau[k]`` is the torque applied over ``[t_k, t_k+1)`` (after saturation), ``tau_cmd[k]`` what the
+controller asked for.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ctkit._validation import FloatArray
+from ctkit.exceptions import CtkitError, InvalidParameterError
+
+if TYPE_CHECKING:
+    from ctkit.model import RobotModel
+
+_FORMAT = "ctkit-result/1"
+_ARRAYS = ("t", "q", "v", "tau", "tau_cmd", "q_ref", "v_ref", "a_ref", "error", "disturbance")
+_META = ("dt", "joint_names", "robot", "controller", "integrator", "status", "message")
+
+
+class ResultFileError(CtkitError, ValueError):
+    """A file is not a ctkit result (or is of an unknown format version)."""
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """Per-joint performance figures of a run (each an array ``(nv,)``).
+
+    Attributes:
+        joint_names: the joints, in column order.
+        window: the time window ``(t_start, t_end)`` [s] the figures were computed over.
+        rms_error: root-mean-square position error [rad].
+        max_abs_error: peak |e| [rad].
+        steady_state_error: mean e over the final ``steady_window`` seconds [rad].
+        settling_time: the time [s] after which |e − e_ss| stays within ``band`` (inf: never).
+        band: the settling band per joint [rad].
+        mean_torque: mean applied torque [N·m] (signed, as the lab's "average torque").
+        rms_torque: root-mean-square applied torque [N·m].
+        peak_torque: peak |τ| applied [N·m].
+        time_in_saturation: total time [s] the commanded torque exceeded the torque limit.
+    """
+
+    joint_names: list[str]
+    window: tuple[float, float]
+    rms_error: FloatArray
+    max_abs_error: FloatArray
+    steady_state_error: FloatArray
+    settling_time: FloatArray
+    band: FloatArray
+    mean_torque: FloatArray
+    rms_torque: FloatArray
+    peak_torque: FloatArray
+    time_in_saturation: FloatArray
+
+    _ROWS = (
+        ("rms_error", "RMS error [rad]"),
+        ("max_abs_error", "max |error| [rad]"),
+        ("steady_state_error", "steady-state error [rad]"),
+        ("settling_time", "settling time [s]"),
+        ("mean_torque", "mean torque [N·m]"),
+        ("rms_torque", "RMS torque [N·m]"),
+        ("peak_torque", "peak |torque| [N·m]"),
+        ("time_in_saturation", "time saturated [s]"),
+    )
+
+    def table(self) -> str:
+        """The metrics as a text table, one column per joint."""
+        names = self.joint_names
+        width = max(11, *(len(n) for n in names))
+        lines = [f"{'metric':<26}" + "".join(f"{n:>{width + 1}}" for n in names)]
+        for attribute, label in self._ROWS:
+            values = getattr(self, attribute)
+            lines.append(f"{label:<26}" + "".join(f"{x:>{width + 1}.4g}" for x in values))
+        return "\n".join(lines)
+
+    def as_dict(self) -> dict[str, Any]:
+        """The metrics as plain Python lists (for JSON)."""
+        out: dict[str, Any] = {"joint_names": self.joint_names, "window": list(self.window)}
+        for attribute, _ in self._ROWS:
+            out[attribute] = getattr(self, attribute).tolist()
+        return out
+
+
+@dataclass
+class SimulationResult:
+    """What :func:`ctkit.simulate` returns: a run sampled at the control instants.
+
+    Attributes:
+        t: sample times ``(steps,)`` [s].
+        q: measured configurations ``(steps, nq)`` [rad].
+        v: measured velocities ``(steps, nv)`` [rad/s].
+        tau: applied torques ``(steps, nv)`` [N·m], held over ``[t_k, t_k+1)``.
+        tau_cmd: commanded torques before saturation ``(steps, nv)`` [N·m].
+        q_ref: reference configurations ``(steps, nq)`` [rad].
+        v_ref: reference velocities ``(steps, nv)`` [rad/s].
+        a_ref: reference accelerations ``(steps, nv)`` [rad/s²].
+        error: position error q_ref ⊖ q ``(steps, nv)`` [rad].
+        disturbance: the plant's disturbance load τ_D at the samples ``(steps, nv)`` [N·m].
+        signals: the controller's internal signals by name, each ``(steps, ...)``.
+        dt: control period [s].
+        joint_names: the joints, in column order.
+        robot: the plant's name.
+        controller: a description of the controller and its gains.
+        integrator: the plant integrator used.
+        torque_limit: the saturation limits ``(nv,)`` [N·m], or ``None``.
+        status: ``"completed"``, ``"diverged"`` or ``"failed"``.
+        message: why a run did not complete.
+        plant: the plant model (kept in memory, not saved).
+    """
+
+    t: FloatArray
+    q: FloatArray
+    v: FloatArray
+    tau: FloatArray
+    tau_cmd: FloatArray
+    q_ref: FloatArray
+    v_ref: FloatArray
+    a_ref: FloatArray
+    error: FloatArray
+    disturbance: FloatArray
+    signals: dict[str, FloatArray]
+    dt: float
+    joint_names: list[str]
+    robot: str
+    controller: str
+    integrator: str
+    torque_limit: FloatArray | None = None
+    status: str = "completed"
+    message: str = ""
+    plant: RobotModel | None = field(default=None, repr=False, compare=False)
+
+    def __repr__(self) -> str:
+        return (
+            f"SimulationResult(robot={self.robot!r}, steps={len(self.t)}, dt={self.dt:g} s, "
+            f"duration={self.duration:g} s, status={self.status!r})"
+        )
+
+    @property
+    def duration(self) -> float:
+        """The simulated time span [s]."""
+        return float(self.t[-1] - self.t[0]) if len(self.t) else 0.0
+
+    @property
+    def velocity_error(self) -> FloatArray:
+        """ė = q̇_ref − q̇ ``(steps, nv)`` [rad/s]."""
+        return self.v_ref - self.v
+
+    # ------------------------------------------------------------------ metrics
+    def metrics(
+        self,
+        window: tuple[float, float] | None = None,
+        *,
+        band: float | FloatArray | None = None,
+        steady_window: float | None = None,
+    ) -> Metrics:
+        """Per-joint metrics over a time window.
+
+        Args:
+            window: ``(t_start, t_end)`` [s]; the whole run by default.
+            band: the settling band [rad] around the steady-state error; by default 2 % of the
+                peak |e − e_ss| of each joint, and at least 1e-4 rad (below that, the ripple of
+                a sampled controller would count as "not settled").
+            steady_window: the final span [s] over which the steady-state error is averaged;
+                by default the last 10 % of the window.
+
+        Raises:
+            InvalidParameterError: the window holds no sample.
+        """
+        start, end = (float(self.t[0]), float(self.t[-1])) if window is None else window
+        mask = (self.t >= start - 1e-12) & (self.t <= end + 1e-12)
+        if not np.any(mask):
+            raise InvalidParameterError(
+                "window", window, f"holds no sample of t in [{self.t[0]:g}, {self.t[-1]:g}] s"
+            )
+        t, e, tau = self.t[mask], self.error[mask], self.tau[mask]
+        span = float(t[-1] - t[0])
+        tail = 0.1 * span if steady_window is None else steady_window
+        steady = e[t >= t[-1] - tail - 1e-12].mean(axis=0)
+        deviation = np.abs(e - steady)
+        if band is None:
+            band_values = np.maximum(0.02 * deviation.max(axis=0), 1e-4)
+        else:
+            band_values = np.broadcast_to(np.asarray(band, dtype=np.float64), steady.shape).copy()
+        settling = np.empty(e.shape[1])
+        for j in range(e.shape[1]):
+            outside = np.flatnonzero(deviation[:, j] > band_values[j])
+            if outside.size == 0:
+                settling[j] = t[0]
+            elif outside[-1] == len(t) - 1:
+                settling[j] = np.inf
+            else:
+                settling[j] = t[outside[-1] + 1]
+        if self.torque_limit is None:
+            saturated = np.zeros(e.shape[1])
+        else:
+            over = np.abs(self.tau_cmd[mask]) > self.torque_limit * (1 + 1e-12)
+            saturated = over.sum(axis=0) * self.dt
+        return Metrics(
+            joint_names=list(self.joint_names),
+            window=(float(t[0]), float(t[-1])),
+            rms_error=np.sqrt(np.mean(e**2, axis=0)),
+            max_abs_error=np.abs(e).max(axis=0),
+            steady_state_error=steady,
+            settling_time=settling - t[0],
+            band=band_values,
+            mean_torque=tau.mean(axis=0),
+            rms_torque=np.sqrt(np.mean(tau**2, axis=0)),
+            peak_torque=np.abs(tau).max(axis=0),
+            time_in_saturation=saturated,
+        )
+
+    # ------------------------------------------------------------------ save / load
+    def _metadata(self) -> dict[str, Any]:
+        meta: dict[str, Any] = {name: getattr(self, name) for name in _META}
+        meta["format"] = _FORMAT
+        meta["torque_limit"] = None if self.torque_limit is None else self.torque_limit.tolist()
+        meta["shapes"] = {name: list(getattr(self, name).shape[1:]) for name in _ARRAYS}
+        meta["signal_shapes"] = {name: list(a.shape[1:]) for name, a in self.signals.items()}
+        return meta
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Save to ``.npz`` or ``.csv``; both load back exactly with :meth:`load`.
+
+        ``.npz`` holds compressed arrays; ``.csv`` one column per scalar (17 significant digits)
+        with the metadata as JSON in a ``#`` header line.
+
+        Returns:
+            The path written.
+
+        Raises:
+            InvalidParameterError: the suffix is neither ``.npz`` nor ``.csv``.
+        """
+        target = Path(path)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        meta = json.dumps(self._metadata())
+        if target.suffix == ".npz":
+            arrays = {name: getattr(self, name) for name in _ARRAYS}
+            arrays.update({f"signal:{name}": value for name, value in self.signals.items()})
+            np.savez_compressed(target, __meta__=np.array(meta), **arrays)
+        elif target.suffix == ".csv":
+            columns, header = self._columns()
+            np.savetxt(
+                target,
+                np.column_stack(columns),
+                delimiter=",",
+                fmt="%.17g",
+                header=f"{meta}\n" + ",".join(header),
+                comments="# ",
+            )
+        else:
+            raise InvalidParameterError("path", str(path), "the suffix must be .npz or .csv")
+        return target
+
+    def _columns(self) -> tuple[list[FloatArray], list[str]]:
+        columns: list[FloatArray] = []
+        header: list[str] = []
+        named = [(name, getattr(self, name)) for name in _ARRAYS]
+        named += [(f"signal:{name}", value) for name, value in self.signals.items()]
+        for name, array in named:
+            flat = array.reshape(len(self.t), -1)
+            columns.append(flat)
+            header += [name] if array.ndim == 1 else [f"{name}[{i}]" for i in range(flat.shape[1])]
+        return columns, header
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> SimulationResult:
+        """Load a result written by :meth:`save` (``.npz`` or ``.csv``).
+
+        Raises:
+            ResultFileError: the file is not a ctkit result.
+        """
+        source = Path(path)
+        try:
+            if source.suffix == ".npz":
+                with np.load(source, allow_pickle=False) as archive:
+                    meta = json.loads(str(archive["__meta__"]))
+                    arrays = {key: archive[key] for key in archive.files if key != "__meta__"}
+            else:
+                with source.open() as handle:
+                    meta = json.loads(handle.readline()[2:])
+                table = np.loadtxt(source, delimiter=",", comments="#", ndmin=2)
+                arrays = _split_columns(table, meta)
+        except (OSError, ValueError, KeyError) as exc:
+            raise ResultFileError(f"{source}: not a ctkit result file ({exc})") from exc
+        if meta.get("format") != _FORMAT:
+            raise ResultFileError(f"{source}: format {meta.get('format')!r}, expected {_FORMAT!r}")
+        signals = {
+            key.removeprefix("signal:"): value
+            for key, value in arrays.items()
+            if key.startswith("signal:")
+        }
+        limit = meta["torque_limit"]
+        return cls(
+            **{name: arrays[name] for name in _ARRAYS},
+            signals=signals,
+            torque_limit=None if limit is None else np.asarray(limit, dtype=np.float64),
+            **{name: meta[name] for name in _META},
+        )
+
+    # ------------------------------------------------------------------ plot
+    def plot(self, path: str | os.PathLike[str] | None = None, *, title: str | None = None) -> Any:
+        """Draw the lab-style figure, and write it to ``path`` (PNG) when given.
+
+        Panels: positions with references, torques, position errors and velocity errors, one line
+        per joint.
+
+        Returns:
+            The matplotlib ``Figure``.
+        """
+        from ctkit.plotting import plot_result
+
+        return plot_result(self, path, title=title)
+
+
+def _split_columns(table: FloatArray, meta: dict[str, Any]) -> dict[str, FloatArray]:
+    arrays: dict[str, FloatArray] = {}
+    column = 0
+    shapes = [(name, meta["shapes"][name]) for name in _ARRAYS]
+    shapes += [(f"signal:{name}", shape) for name, shape in meta["signal_shapes"].items()]
+    for name, shape in shapes:
+        width = int(np.prod(shape)) if shape else 1
+        block = table[:, column : column + width]
+        arrays[name] = block.reshape(len(table), *shape) if shape else block[:, 0].copy()
+        column += width
+    return arrays

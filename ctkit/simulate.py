@@ -1,0 +1,454 @@
+"""`simulate`: a sampled controller driving a continuously integrated plant.
+
+The plant follows the lab report's convention
+
+    M(q) q̈ + N(q, q̇) + B q̇ + τ_D = τ,
+
+where τ_D is a disturbance load the actuators must overcome and B an optional viscous friction, both
+unknown to the controller. The controller runs at its own period ``dt``: at every control instant
+``t_k = k·dt`` it reads the state, and its torque (saturated to the torque limit) is held constant
+(zero-order hold) while the plant is integrated over ``[t_k, t_k+1)`` — by fixed-step RK4 or
+semi-implicit Euler with substeps no longer than ``plant_dt``, or adaptively by scipy's
+``solve_ivp``. So a slow controller (50 ms, 100 ms) misbehaves as it would on a real arm.
+
+Configurations are integrated in local coordinates, q = q_k ⊕ δ with δ̇ = q̇, which is exact for
+revolute, prismatic and continuous joints.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ctkit._validation import FloatArray, as_vector, describe_shape, require_positive
+from ctkit.controllers.base import Controller
+from ctkit.exceptions import (
+    InvalidParameterError,
+    ShapeError,
+    SimulationDivergedError,
+    SimulationError,
+)
+from ctkit.model import RobotModel
+from ctkit.result import SimulationResult
+from ctkit.trajectory import JointReference, JointSample
+
+__all__ = ["Disturbance", "Integrator", "simulate"]
+
+Integrator = Literal["rk4", "euler", "adaptive"]
+DisturbanceFunction = Callable[[float, FloatArray, FloatArray], ArrayLike]
+Disturbance = float | ArrayLike | DisturbanceFunction | None
+_INTEGRATORS = ("rk4", "euler", "adaptive")
+
+
+def simulate(
+    plant: RobotModel,
+    controller: Controller,
+    reference: JointReference,
+    duration: float,
+    *,
+    dt: float = 1e-3,
+    q0: ArrayLike | None = None,
+    v0: ArrayLike | None = None,
+    disturbance: Disturbance = None,
+    torque_limit: float | ArrayLike | Literal["urdf"] | None = None,
+    friction: float | ArrayLike | None = None,
+    integrator: Integrator = "rk4",
+    plant_dt: float = 1e-3,
+    rtol: float = 1e-9,
+    atol: float = 1e-11,
+    max_state: float = 1e6,
+) -> SimulationResult:
+    """Simulate ``controller`` driving ``plant`` along ``reference`` for ``duration`` seconds.
+
+    Args:
+        plant: the simulated arm (the truth); the controller holds its own model.
+        controller: the controller, sampled every ``dt``.
+        reference: the joint reference; its positions are joint coordinates (``nv`` of them),
+            mapped to configurations by q_d = neutral ⊕ θ_d (the identity when nq == nv).
+        duration: simulated time [s]; the run has ``round(duration/dt) + 1`` samples.
+        dt: control period [s] (zero-order hold in between).
+        q0: initial configuration ``(nq,)`` [rad]; the reference's initial position by default.
+        v0: initial velocity ``(nv,)`` [rad/s]; zero (the arm starts at rest) by default.
+        disturbance: the load τ_D [N·m]: a scalar or ``(nv,)`` constant, or a function
+            ``f(t, q, v) -> (nv,)`` evaluated by the plant integrator.
+        torque_limit: actuator saturation |τ| <= limit [N·m]: a scalar, ``(nv,)``, or ``"urdf"`` for
+            the robot description's effort limits; ``None`` for no saturation.
+        friction: viscous friction coefficients B [N·m·s/rad] of the plant, scalar or ``(nv,)``.
+        integrator: ``"rk4"`` (fixed-step classical Runge–Kutta), ``"euler"`` (semi-implicit Euler)
+            or ``"adaptive"`` (scipy ``solve_ivp``, DOP853, tolerances ``rtol``/``atol``).
+        plant_dt: the longest fixed plant step [s]; each control period is split into
+            ``ceil(dt/plant_dt)`` equal substeps.
+        rtol: relative tolerance of the adaptive integrator.
+        atol: absolute tolerance of the adaptive integrator.
+        max_state: the run stops as diverged when ‖(q, q̇)‖ exceeds this bound.
+
+    Returns:
+        The sampled trajectories, torques, references, errors and controller signals.
+
+    Raises:
+        ShapeError: an argument has the wrong shape (the message names it).
+        InvalidParameterError: a period, duration or tolerance is not positive, or the integrator
+            name is unknown.
+        SimulationDivergedError: the state became non-finite or exceeded ``max_state``; its
+            ``result`` holds the run up to the last valid sample.
+        SimulationError: the controller or a disturbance function failed; ``result`` holds the
+            run so far.
+    """
+    run = _Run(
+        plant,
+        controller,
+        reference,
+        duration,
+        dt,
+        q0,
+        v0,
+        disturbance,
+        torque_limit,
+        friction,
+        integrator,
+        plant_dt,
+        rtol,
+        atol,
+        max_state,
+    )
+    return run.execute()
+
+
+class _Run:
+    """One simulation: validated inputs, preallocated logs, and the plant stepper."""
+
+    def __init__(
+        self,
+        plant: RobotModel,
+        controller: Controller,
+        reference: JointReference,
+        duration: float,
+        dt: float,
+        q0: ArrayLike | None,
+        v0: ArrayLike | None,
+        disturbance: Disturbance,
+        torque_limit: float | ArrayLike | Literal["urdf"] | None,
+        friction: float | ArrayLike | None,
+        integrator: str,
+        plant_dt: float,
+        rtol: float,
+        atol: float,
+        max_state: float,
+    ) -> None:
+        if not isinstance(plant, RobotModel):
+            raise InvalidParameterError("plant", plant, "expected a ctkit.RobotModel")
+        if not isinstance(controller, Controller):
+            raise InvalidParameterError("controller", controller, "expected a ctkit Controller")
+        if not isinstance(reference, JointReference):
+            raise InvalidParameterError("reference", reference, "expected a JointReference")
+        if controller.nv != plant.nv:
+            raise ShapeError(
+                "controller", f"a controller of nv = {plant.nv}", f"nv = {controller.nv}"
+            )
+        if reference.dof != plant.nv:
+            raise ShapeError(
+                "reference", f"dof = {plant.nv} (the plant's nv)", f"dof = {reference.dof}"
+            )
+        if integrator not in _INTEGRATORS:
+            raise InvalidParameterError("integrator", integrator, f"expected one of {_INTEGRATORS}")
+        self.dt = require_positive(dt, "dt")
+        duration = require_positive(duration, "duration", strict=False)
+        self.plant = plant
+        self.controller = controller
+        self.integrator = integrator
+        self.steps = round(duration / self.dt) + 1
+        self.t: FloatArray = np.arange(self.steps, dtype=np.float64) * self.dt
+        self.n_sub = max(1, math.ceil(self.dt / require_positive(plant_dt, "plant_dt") - 1e-9))
+        self.rtol = require_positive(rtol, "rtol")
+        self.atol = require_positive(atol, "atol")
+        self.max_state_sq = require_positive(max_state, "max_state") ** 2
+        nv = plant.nv
+        sample = reference.sample(self.t)
+        self.v_ref = sample.v
+        self.a_ref = sample.a
+        self.q_ref = (
+            sample.q
+            if plant.is_euclidean
+            else np.stack([plant.integrate(plant.neutral(), theta) for theta in sample.q])
+        )
+        self.q0 = self.q_ref[0].copy() if q0 is None else _state(plant._check_q(q0, "q0"))
+        self.v0 = np.zeros(nv) if v0 is None else _state(plant._check_v(v0, "v0"))
+        self.limit = _torque_limit(torque_limit, plant)
+        self.friction = None if friction is None else as_vector(friction, nv, "friction")
+        if self.friction is not None and np.any(self.friction < 0):
+            raise InvalidParameterError("friction", friction, "coefficients must be >= 0")
+        self.constant_disturbance, self.disturbance_fn = _disturbance(disturbance, nv)
+
+    # ------------------------------------------------------------------ plant
+    def _acceleration_fn(self) -> Callable[[float, FloatArray, FloatArray, FloatArray], FloatArray]:
+        """a(t, q, v, τ_net) with τ_net = τ − τ_D(constant) and the plant-side terms added."""
+        aba = self.plant.unchecked.forward_dynamics
+        friction, fn = self.friction, self.disturbance_fn
+        if fn is None and friction is None:
+            return lambda t, q, v, tau: aba(q, v, tau)
+        if fn is None:
+            assert friction is not None
+            return lambda t, q, v, tau: aba(q, v, tau - friction * v)
+        if friction is None:
+            return lambda t, q, v, tau: aba(q, v, tau - _evaluate(fn, t, q, v, self.plant.nv))
+        return lambda t, q, v, tau: aba(
+            q, v, tau - friction * v - _evaluate(fn, t, q, v, self.plant.nv)
+        )
+
+    def _stepper(
+        self,
+    ) -> Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]:
+        """The function that advances (q, v) over one control period under constant τ_net."""
+        acc = self._acceleration_fn()
+        n_sub, h = self.n_sub, self.dt / self.n_sub
+        plus = (lambda q, d: q + d) if self.plant.is_euclidean else self.plant.unchecked.integrate
+
+        def euler(
+            t: float, q: FloatArray, v: FloatArray, tau: FloatArray
+        ) -> tuple[FloatArray, FloatArray]:
+            for i in range(n_sub):
+                v = v + h * acc(t + i * h, q, v, tau)
+                q = plus(q, h * v)
+            return q, v
+
+        def rk4(
+            t: float, q: FloatArray, v: FloatArray, tau: FloatArray
+        ) -> tuple[FloatArray, FloatArray]:
+            half, sixth = 0.5 * h, h / 6.0
+            for i in range(n_sub):
+                ts = t + i * h
+                a1 = acc(ts, q, v, tau)
+                v2 = v + half * a1
+                a2 = acc(ts + half, plus(q, half * v), v2, tau)
+                v3 = v + half * a2
+                a3 = acc(ts + half, plus(q, half * v2), v3, tau)
+                v4 = v + h * a3
+                a4 = acc(ts + h, plus(q, h * v3), v4, tau)
+                q = plus(q, sixth * (v + 2.0 * (v2 + v3) + v4))
+                v = v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
+            return q, v
+
+        def adaptive(
+            t: float, q: FloatArray, v: FloatArray, tau: FloatArray
+        ) -> tuple[FloatArray, FloatArray]:
+            from scipy.integrate import solve_ivp
+
+            nv = v.shape[0]
+
+            def rhs(s: float, x: FloatArray) -> FloatArray:
+                return np.concatenate((x[nv:], acc(s, plus(q, x[:nv]), x[nv:], tau)))
+
+            x0 = np.concatenate((np.zeros(nv), v))
+            sol = solve_ivp(
+                rhs, (t, t + self.dt), x0, method="DOP853", rtol=self.rtol, atol=self.atol
+            )
+            if not sol.success:
+                raise FloatingPointError(f"solve_ivp failed: {sol.message}")
+            x = sol.y[:, -1]
+            return plus(q, x[:nv]), x[nv:]
+
+        return {"euler": euler, "rk4": rk4, "adaptive": adaptive}[self.integrator]
+
+    # ------------------------------------------------------------------ loop
+    def execute(self) -> SimulationResult:
+        steps, nq, nv = self.steps, self.plant.nq, self.plant.nv
+        q_log = np.empty((steps, nq))
+        v_log = np.empty((steps, nv))
+        tau_log = np.empty((steps, nv))
+        cmd_log = np.empty((steps, nv))
+        logs = {name: None for name in self.controller.signal_names}
+        signal_logs: dict[str, FloatArray] = {}
+        step = self._stepper()
+        controller, limit, t_grid = self.controller, self.limit, self.t
+        dist = self.constant_disturbance
+        q_ref, v_ref, a_ref = self.q_ref, self.v_ref, self.a_ref
+        q, v = self.q0, self.v0
+        k = 0
+        try:
+            controller.reset(float(t_grid[0]), q.copy(), v.copy())
+            for k in range(steps):
+                t = float(t_grid[k])
+                tau_cmd = controller.compute(t, q, v, JointSample(q_ref[k], v_ref[k], a_ref[k]))
+                if k == 0:
+                    tau_cmd = _first_torque(tau_cmd, nv, controller)
+                    signal_logs = _signal_logs(controller, logs, steps)
+                tau = tau_cmd if limit is None else np.minimum(np.maximum(tau_cmd, -limit), limit)
+                q_log[k] = q
+                v_log[k] = v
+                cmd_log[k] = tau_cmd
+                tau_log[k] = tau
+                if signal_logs:
+                    for name, value in controller.signals().items():
+                        signal_logs[name][k] = value
+                if k == steps - 1:
+                    break
+                controller.advance(self.dt, tau)
+                q, v = step(t, q, v, tau if dist is None else tau - dist)
+                size = q.dot(q) + v.dot(v)
+                if not size < self.max_state_sq:
+                    raise _DivergedError(t + self.dt)
+        except _DivergedError as diverged:
+            result = self._result(
+                k + 1,
+                q_log,
+                v_log,
+                tau_log,
+                cmd_log,
+                signal_logs,
+                "diverged",
+                f"diverged at t = {diverged.time:.6g} s",
+            )
+            raise SimulationDivergedError(
+                f"simulation of {self.plant.name!r} diverged at t = {diverged.time:.6g} s "
+                f"(state non-finite or beyond max_state): lower the gains, shorten dt, or check "
+                f"the model; the result up to t = {t_grid[k]:.6g} s is in .result",
+                diverged.time,
+                result,
+            ) from None
+        except (ShapeError, InvalidParameterError):
+            raise
+        except Exception as exc:
+            result = self._result(
+                k, q_log, v_log, tau_log, cmd_log, signal_logs, "failed", str(exc)
+            )
+            raise SimulationError(
+                f"simulation stopped at t = {t_grid[k]:.6g} s: {type(exc).__name__}: {exc}; "
+                f"the result before that sample is in .result",
+                result,
+            ) from exc
+        return self._result(steps, q_log, v_log, tau_log, cmd_log, signal_logs, "completed", "")
+
+    def _result(
+        self,
+        n: int,
+        q: FloatArray,
+        v: FloatArray,
+        tau: FloatArray,
+        cmd: FloatArray,
+        signals: dict[str, FloatArray],
+        status: str,
+        message: str,
+    ) -> SimulationResult:
+        plant = self.plant
+        q, v = q[:n], v[:n]
+        q_ref = self.q_ref[:n]
+        error = (
+            q_ref - q
+            if plant.is_euclidean
+            else np.array(
+                [plant.difference(qi, qr) for qi, qr in zip(q, q_ref, strict=True)]
+            ).reshape(n, plant.nv)
+        )
+        t = self.t[:n]
+        return SimulationResult(
+            t=t,
+            q=q,
+            v=v,
+            tau=tau[:n],
+            tau_cmd=cmd[:n],
+            q_ref=q_ref,
+            v_ref=self.v_ref[:n],
+            a_ref=self.a_ref[:n],
+            error=error,
+            disturbance=self._disturbance_log(t, q, v),
+            signals={name: log[:n] for name, log in signals.items()},
+            dt=self.dt,
+            joint_names=list(plant.joint_names),
+            robot=plant.name,
+            controller=repr(self.controller),
+            integrator=self.integrator,
+            torque_limit=self.limit,
+            status=status,
+            message=message,
+            plant=plant,
+        )
+
+    def _disturbance_log(self, t: FloatArray, q: FloatArray, v: FloatArray) -> FloatArray:
+        """τ_D at the samples (constant, function values, or zeros)."""
+        nv = self.plant.nv
+        if self.disturbance_fn is not None:
+            fn = self.disturbance_fn
+            return np.array(
+                [_evaluate(fn, ti, qi, vi, nv) for ti, qi, vi in zip(t, q, v, strict=True)]
+            ).reshape(len(t), nv)
+        base = np.zeros(nv) if self.constant_disturbance is None else self.constant_disturbance
+        return np.tile(base, (len(t), 1))
+
+
+class _DivergedError(Exception):
+    def __init__(self, time: float) -> None:
+        self.time = time
+
+
+def _state(x: FloatArray) -> FloatArray:
+    return np.array(x, dtype=np.float64)
+
+
+def _first_torque(tau: object, nv: int, controller: Controller) -> FloatArray:
+    """Check the controller's first output once: a float vector of shape (nv,)."""
+    if not isinstance(tau, np.ndarray) or tau.shape != (nv,):
+        raise ShapeError(
+            f"{type(controller).__name__}.compute() result", f"({nv},)", describe_shape(tau)
+        )
+    return tau.astype(np.float64, copy=False)
+
+
+def _signal_logs(
+    controller: Controller, logs: dict[str, None], steps: int
+) -> dict[str, FloatArray]:
+    """Preallocate one log per declared signal, shaped like its first value."""
+    first = controller.signals()
+    missing = sorted(set(logs) - set(first))
+    if missing:
+        raise InvalidParameterError(
+            f"{type(controller).__name__}.signals()",
+            sorted(first),
+            f"must return every name in signal_names; missing {missing}",
+        )
+    return {name: np.empty((steps, *np.shape(first[name]))) for name in logs}
+
+
+def _torque_limit(limit: float | ArrayLike | str | None, plant: RobotModel) -> FloatArray | None:
+    if limit is None:
+        return None
+    if isinstance(limit, str):
+        if limit != "urdf":
+            raise InvalidParameterError("torque_limit", limit, 'expected a number, (nv,) or "urdf"')
+        effort = plant.limits.effort
+        if not np.all((effort > 0) & np.isfinite(effort)):
+            raise InvalidParameterError(
+                "torque_limit",
+                "urdf",
+                f"the URDF of {plant.name!r} gives no positive effort limit for joints "
+                f"{[n for n, e in zip(plant.joint_names, effort, strict=False) if not e > 0]}",
+            )
+        return effort
+    values = as_vector(limit, plant.nv, "torque_limit")
+    if np.any(values <= 0):
+        raise InvalidParameterError("torque_limit", limit, "limits must be > 0 [N·m]")
+    return values
+
+
+def _disturbance(
+    disturbance: Disturbance, nv: int
+) -> tuple[FloatArray | None, DisturbanceFunction | None]:
+    if disturbance is None:
+        return None, None
+    if callable(disturbance):
+        return None, disturbance
+    return as_vector(disturbance, nv, "disturbance"), None
+
+
+def _evaluate(
+    fn: DisturbanceFunction, t: float, q: FloatArray, v: FloatArray, nv: int
+) -> FloatArray:
+    value = np.asarray(fn(t, q, v), dtype=np.float64)
+    if value.shape != (nv,):
+        if value.shape == ():
+            return np.full(nv, float(value))
+        raise ShapeError("disturbance(t, q, v) result", f"({nv},) or scalar", value.shape)
+    return value

@@ -1,0 +1,43 @@
+"""Shared command line of the examples: ``--quick`` (short runs, for the tests) and ``--out``."""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+from pathlib import Path
+
+from ctkit import SimulationResult
+
+
+@dataclass(frozen=True)
+class ExampleOptions:
+    """How an example runs.
+
+    Attributes:
+        quick: shorten the runs (the test suite runs every example this way).
+        out: the folder for figures and saved results.
+    """
+
+    quick: bool
+    out: Path
+
+    def duration(self, full: float, quick: float = 2.0) -> float:
+        """The simulated time [s]: ``full``, or ``quick`` in quick mode."""
+        return quick if self.quick else full
+
+    def report(self, label: str, result: SimulationResult) -> None:
+        """Print a run's metrics and write its figure as ``<label>.png``."""
+        figure = self.out / f"{label}.png"
+        result.plot(figure, title=f"{label}: {result.controller}")
+        print(f"\n== {label} ({result.status}, {result.duration:g} s)")
+        print(result.metrics().table())
+        print(f"figure: {figure}")
+
+
+def parse_options(description: str, default_out: str) -> ExampleOptions:
+    """Parse ``--quick`` and ``--out`` from the command line."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--quick", action="store_true", help="short runs (used by the tests)")
+    parser.add_argument("--out", type=Path, default=Path("ctkit-output") / default_out)
+    args = parser.parse_args()
+    return ExampleOptions(quick=args.quick, out=args.out)

@@ -1,0 +1,50 @@
+"""The lab report's sampling study (chapter 4): CT-PD (Kp = 100, Kd = 20) sampled at 1, 50, 100 ms.
+
+The plant is integrated accurately (adaptive step) while the controller's torque is held over each
+period. At 1 ms the run matches the continuous design; at 50 ms the error rings; at 100 ms the
+loop is unstable and the error grows.
+
+Run: ``python examples/lab_sampling.py [--quick] [--out DIR]``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from _common import parse_options
+
+import ctkit
+from ctkit.controllers import ComputedTorque
+from ctkit.trajectory import Sinusoid
+
+
+def main() -> None:
+    """Run the three sampling periods and compare their errors."""
+    options = parse_options(__doc__ or "", "lab_sampling")
+    arm = ctkit.load_robot("planar2dof")
+    reference = Sinusoid(0.1, np.pi, phase=[0.0, np.pi / 2])
+    for period in (0.001, 0.05, 0.1):
+        controller = ComputedTorque(arm, kp=100.0, kd=20.0)
+        label = f"sampling_{period * 1e3:g}ms"
+        try:
+            result = ctkit.simulate(
+                arm,
+                controller,
+                reference,
+                options.duration(10.0, 3.0),
+                dt=period,
+                q0=np.zeros(2),
+                integrator="adaptive",
+                max_state=1e3,
+            )
+        except ctkit.SimulationDivergedError as diverged:
+            print(f"\n{label}: {diverged}")
+            if diverged.result is None:
+                continue
+            result = diverged.result
+        options.report(label, result)
+        late = result.t >= result.t[-1] - 1.0
+        print(f"max |e| over the last second: {np.abs(result.error[late]).max(axis=0)} rad")
+
+
+if __name__ == "__main__":
+    main()

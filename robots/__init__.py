@@ -1,0 +1,1 @@
+"""Robot descriptions bundled with ctkit (installed as ``ctkit.robots_data``)."""
