@@ -23,8 +23,8 @@ test: $(VENV)/.installed
 	$(BIN)/pytest
 
 lint: $(VENV)/.installed
-	$(BIN)/ruff check .
-	$(BIN)/ruff format --check .
+	$(BIN)/ruff check ctkit robots tests examples
+	$(BIN)/ruff format --check ctkit robots tests examples
 	$(BIN)/mypy
 
 clean:

@@ -344,14 +344,7 @@ def closed_loop_poles(
     inertia: ArrayLike = 1.0,
     damping: ArrayLike = 0.0,
 ) -> ComplexArray:
-    """The roots of :func:`characteristic_polynomial`, per joint.
-
-    Args:
-        kp: proportional gains ``Kp`` [1/s² for CT, N·m/rad for a joint], scalar or ``(dof,)``.
-        kd: derivative gains ``Kd`` [1/s, N·m·s/rad], scalar or ``(dof,)``.
-        ki: integral gains ``Ki`` [1/s³, N·m/(rad·s)], scalar or ``(dof,)``; ``None`` for PD.
-        inertia: joint inertias ``J`` [kg·m²], scalar or ``(dof,)``, > 0.
-        damping: viscous damping ``B`` [N·m·s/rad], scalar or ``(dof,)``.
+    """The roots of :func:`characteristic_polynomial`, per joint (same arguments).
 
     Returns:
         The poles [1/s], complex, shape ``(dof, 2)`` for PD or ``(dof, 3)`` for PID, each row

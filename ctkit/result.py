@@ -82,10 +82,14 @@ class Metrics:
         return "\n".join(lines)
 
     def as_dict(self) -> dict[str, Any]:
-        """The metrics as plain Python lists (for JSON)."""
+        """The metrics as plain Python lists, for strict JSON.
+
+        A non-finite value, such as the settling time of a joint that never settled, is ``None``.
+        """
         out: dict[str, Any] = {"joint_names": self.joint_names, "window": list(self.window)}
-        for attribute, _ in self._ROWS:
-            out[attribute] = getattr(self, attribute).tolist()
+        for attribute in (*(name for name, _ in self._ROWS), "band"):
+            values = getattr(self, attribute)
+            out[attribute] = [float(x) if np.isfinite(x) else None for x in values]
         return out
 
 
@@ -239,13 +243,15 @@ class SimulationResult:
             InvalidParameterError: the suffix is neither ``.npz`` nor ``.csv``.
         """
         target = Path(path)
+        if target.suffix not in (".npz", ".csv"):
+            raise InvalidParameterError("path", str(path), "the suffix must be .npz or .csv")
         target.parent.mkdir(parents=True, exist_ok=True)
         meta = json.dumps(self._metadata())
         if target.suffix == ".npz":
             arrays = {name: getattr(self, name) for name in _ARRAYS}
             arrays.update({f"signal:{name}": value for name, value in self.signals.items()})
             np.savez_compressed(target, __meta__=np.array(meta), **arrays)
-        elif target.suffix == ".csv":
+        else:
             columns, header = self._columns()
             np.savetxt(
                 target,
@@ -255,8 +261,6 @@ class SimulationResult:
                 header=f"{meta}\n" + ",".join(header),
                 comments="# ",
             )
-        else:
-            raise InvalidParameterError("path", str(path), "the suffix must be .npz or .csv")
         return target
 
     def _columns(self) -> tuple[list[FloatArray], list[str]]:
@@ -279,31 +283,24 @@ class SimulationResult:
         """
         source = Path(path)
         try:
-            if source.suffix == ".npz":
-                with np.load(source, allow_pickle=False) as archive:
-                    meta = json.loads(str(archive["__meta__"]))
-                    arrays = {key: archive[key] for key in archive.files if key != "__meta__"}
-            else:
-                with source.open() as handle:
-                    meta = json.loads(handle.readline()[2:])
-                table = np.loadtxt(source, delimiter=",", comments="#", ndmin=2)
-                arrays = _split_columns(table, meta)
-        except (OSError, ValueError, KeyError) as exc:
-            raise ResultFileError(f"{source}: not a ctkit result file ({exc})") from exc
-        if meta.get("format") != _FORMAT:
-            raise ResultFileError(f"{source}: format {meta.get('format')!r}, expected {_FORMAT!r}")
-        signals = {
-            key.removeprefix("signal:"): value
-            for key, value in arrays.items()
-            if key.startswith("signal:")
-        }
-        limit = meta["torque_limit"]
-        return cls(
-            **{name: arrays[name] for name in _ARRAYS},
-            signals=signals,
-            torque_limit=None if limit is None else np.asarray(limit, dtype=np.float64),
-            **{name: meta[name] for name in _META},
-        )
+            meta, arrays = _read(source)
+            if not isinstance(meta, dict) or meta.get("format") != _FORMAT:
+                found = meta.get("format") if isinstance(meta, dict) else type(meta).__name__
+                raise ResultFileError(f"{source}: format {found!r}, expected {_FORMAT!r}")
+            signals = {
+                key.removeprefix("signal:"): value
+                for key, value in arrays.items()
+                if key.startswith("signal:")
+            }
+            limit = meta["torque_limit"]
+            fields: dict[str, Any] = {name: arrays[name] for name in _ARRAYS}
+            fields.update({name: meta[name] for name in _META})
+            fields["torque_limit"] = None if limit is None else np.asarray(limit, np.float64)
+            return cls(signals=signals, **fields)
+        except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+            if isinstance(exc, ResultFileError):
+                raise
+            raise ResultFileError(f"{source}: not a ctkit result file ({exc!r})") from exc
 
     # ------------------------------------------------------------------ plot
     def plot(self, path: str | os.PathLike[str] | None = None, *, title: str | None = None) -> Any:
@@ -318,6 +315,20 @@ class SimulationResult:
         from ctkit.plotting import plot_result
 
         return plot_result(self, path, title=title)
+
+
+def _read(source: Path) -> tuple[Any, dict[str, FloatArray]]:
+    """The metadata and the named arrays of a result file (``.npz``, else CSV)."""
+    if source.suffix == ".npz":
+        with np.load(source, allow_pickle=False) as archive:
+            if not isinstance(archive, np.lib.npyio.NpzFile):
+                raise ResultFileError(f"{source}: a single array, not a ctkit .npz archive")
+            arrays = {key: archive[key] for key in archive.files if key != "__meta__"}
+            return json.loads(str(archive["__meta__"])), arrays
+    with source.open() as handle:
+        meta = json.loads(handle.readline()[2:])
+    table = np.loadtxt(source, delimiter=",", comments="#", ndmin=2)
+    return meta, _split_columns(table, meta)
 
 
 def _split_columns(table: FloatArray, meta: dict[str, Any]) -> dict[str, FloatArray]:
