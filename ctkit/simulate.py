@@ -185,19 +185,20 @@ class _Run:
 
     # ------------------------------------------------------------------ plant
     def _acceleration_fn(self) -> Callable[[float, FloatArray, FloatArray, FloatArray], FloatArray]:
-        """a(t, q, v, τ_net) with τ_net = τ − τ_D(constant) and the plant-side terms added."""
+        """a(t, q, v, τ_net) = ABA(q, v, τ_net − B v − τ_D(t, q, v)), τ_net = τ − constant τ_D."""
         aba = self.plant.unchecked.forward_dynamics
-        friction, fn = self.friction, self.disturbance_fn
+        friction, fn, nv = self.friction, self.disturbance_fn, self.plant.nv
         if fn is None and friction is None:
             return lambda t, q, v, tau: aba(q, v, tau)
-        if fn is None:
-            assert friction is not None
-            return lambda t, q, v, tau: aba(q, v, tau - friction * v)
-        if friction is None:
-            return lambda t, q, v, tau: aba(q, v, tau - _evaluate(fn, t, q, v, self.plant.nv))
-        return lambda t, q, v, tau: aba(
-            q, v, tau - friction * v - _evaluate(fn, t, q, v, self.plant.nv)
-        )
+
+        def acceleration(t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
+            if friction is not None:
+                tau = tau - friction * v
+            if fn is not None:
+                tau = tau - _evaluate(fn, t, q, v, nv)
+            return aba(q, v, tau)
+
+        return acceleration
 
     def _stepper(
         self,
@@ -260,7 +261,6 @@ class _Run:
         v_log = np.empty((steps, nv))
         tau_log = np.empty((steps, nv))
         cmd_log = np.empty((steps, nv))
-        logs = {name: None for name in self.controller.signal_names}
         signal_logs: dict[str, FloatArray] = {}
         step = self._stepper()
         controller, limit, t_grid = self.controller, self.limit, self.t
@@ -275,15 +275,16 @@ class _Run:
                 tau_cmd = controller.compute(t, q, v, JointSample(q_ref[k], v_ref[k], a_ref[k]))
                 if k == 0:
                     tau_cmd = _first_torque(tau_cmd, nv, controller)
-                    signal_logs = _signal_logs(controller, logs, steps)
+                    signal_logs = _signal_logs(controller, steps)
                 tau = tau_cmd if limit is None else np.minimum(np.maximum(tau_cmd, -limit), limit)
                 q_log[k] = q
                 v_log[k] = v
                 cmd_log[k] = tau_cmd
                 tau_log[k] = tau
                 if signal_logs:
-                    for name, value in controller.signals().items():
-                        signal_logs[name][k] = value
+                    values = controller.signals()
+                    for name, log in signal_logs.items():
+                        log[k] = values[name]
                 if k == steps - 1:
                     break
                 controller.advance(self.dt, tau)
@@ -397,19 +398,17 @@ def _first_torque(tau: object, nv: int, controller: Controller) -> FloatArray:
     return tau.astype(np.float64, copy=False)
 
 
-def _signal_logs(
-    controller: Controller, logs: dict[str, None], steps: int
-) -> dict[str, FloatArray]:
+def _signal_logs(controller: Controller, steps: int) -> dict[str, FloatArray]:
     """Preallocate one log per declared signal, shaped like its first value."""
     first = controller.signals()
-    missing = sorted(set(logs) - set(first))
+    missing = sorted(set(controller.signal_names) - set(first))
     if missing:
         raise InvalidParameterError(
             f"{type(controller).__name__}.signals()",
             sorted(first),
             f"must return every name in signal_names; missing {missing}",
         )
-    return {name: np.empty((steps, *np.shape(first[name]))) for name in logs}
+    return {name: np.empty((steps, *np.shape(first[name]))) for name in controller.signal_names}
 
 
 def _torque_limit(limit: float | ArrayLike | str | None, plant: RobotModel) -> FloatArray | None:
