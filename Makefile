@@ -22,9 +22,12 @@ demo: $(VENV)/.installed
 test: $(VENV)/.installed
 	$(BIN)/pytest
 
+bench: $(VENV)/.installed
+	$(BIN)/python benchmarks/bench_dynamics.py --json ctkit-output/bench_dynamics.json
+
 lint: $(VENV)/.installed
-	$(BIN)/ruff check ctkit robots tests examples
-	$(BIN)/ruff format --check ctkit robots tests examples
+	$(BIN)/ruff check ctkit robots tests examples benchmarks
+	$(BIN)/ruff format --check ctkit robots tests examples benchmarks
 	$(BIN)/mypy
 
 clean:

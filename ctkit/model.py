@@ -173,6 +173,8 @@ class RobotModel:
         self.nq: int = self.model.nq
         self.nv: int = self.model.nv
         self.is_euclidean: bool = self.nq == self.nv
+        self._q_shape = (self.nq,)
+        self._v_shape = (self.nv,)
         self.joint_names: list[str] = [self.model.names[i] for i in range(1, self.model.njoints)]
         if ee_frame is None:
             bodies = [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]
@@ -481,12 +483,12 @@ class RobotModel:
 
     # ------------------------------------------------------------------ checks
     def _check_q(self, q: ArrayLike, name: str = "q") -> FloatArray:
-        if q.__class__ is np.ndarray and q.shape == (self.nq,) and q.dtype == _F64:
+        if q.__class__ is np.ndarray and q.shape == self._q_shape and q.dtype is _F64:
             return q
         return _coerce(q, self.nq, name, "configuration")
 
     def _check_v(self, v: ArrayLike, name: str = "v") -> FloatArray:
-        if v.__class__ is np.ndarray and v.shape == (self.nv,) and v.dtype == _F64:
+        if v.__class__ is np.ndarray and v.shape == self._v_shape and v.dtype is _F64:
             return v
         return _coerce(v, self.nv, name, "tangent (velocity-sized)")
 
