@@ -46,7 +46,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"{result.robot}: {result.controller}")
     print(
         f"{len(result.t)} samples, dt = {result.dt:g} s, {result.duration:g} s simulated "
-        f"in {elapsed:.2f} s ({result.integrator})"
+        f"({result.integrator}); load, simulation, figure and save took {elapsed:.2f} s"
     )
     print(output.metrics.table())
     print(f"figure: {output.figure}")

@@ -260,6 +260,11 @@ class RobotModel:
             return np.asarray(rng.uniform(lower, upper), dtype=np.float64)
         return self.integrate(self.neutral(), rng.uniform(-math.pi, math.pi, self.nv))
 
+    def is_valid_configuration(self, q: ArrayLike, tolerance: float = 1e-9) -> bool:
+        """Whether ``q`` is finite and normalized (unit (cos, sin) pairs of continuous joints)."""
+        q = self._check_q(q)
+        return bool(np.all(np.isfinite(q))) and bool(pin.isNormalized(self.model, q, tolerance))
+
     def integrate(self, q: ArrayLike, v: ArrayLike, dt: float = 1.0) -> FloatArray:
         """The configuration q ⊕ (v·dt) reached from ``q`` at velocity ``v`` after ``dt`` [s]."""
         return self.unchecked.integrate(self._check_q(q), self._check_v(v) * dt)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -269,7 +270,7 @@ class SimulationResult:
         named = [(name, getattr(self, name)) for name in _ARRAYS]
         named += [(f"signal:{name}", value) for name, value in self.signals.items()]
         for name, array in named:
-            flat = array.reshape(len(self.t), -1)
+            flat = array.reshape(len(self.t), int(np.prod(array.shape[1:])))
             columns.append(flat)
             header += [name] if array.ndim == 1 else [f"{name}[{i}]" for i in range(flat.shape[1])]
         return columns, header
@@ -327,7 +328,9 @@ def _read(source: Path) -> tuple[Any, dict[str, FloatArray]]:
             return json.loads(str(archive["__meta__"])), arrays
     with source.open() as handle:
         meta = json.loads(handle.readline()[2:])
-    table = np.loadtxt(source, delimiter=",", comments="#", ndmin=2)
+    with warnings.catch_warnings():  # a run that failed at its first sample has no rows
+        warnings.filterwarnings("ignore", "loadtxt: input contained no data", UserWarning)
+        table = np.loadtxt(source, delimiter=",", comments="#", ndmin=2)
     return meta, _split_columns(table, meta)
 
 

@@ -21,6 +21,7 @@ from typing import IO, Literal
 import numpy as np
 import pinocchio as pin
 
+from ctkit._validation import as_vector
 from ctkit.exceptions import JointNotFoundError, RobotLoadError, RobotNotFoundError
 from ctkit.model import ModelSource, RobotModel
 
@@ -178,7 +179,7 @@ def load_robot(
     dirs = _package_dirs(urdf_path, package_dirs)
     full = _build_model(urdf_path, dirs)
     if gravity is not None:
-        full.gravity = pin.Motion(np.asarray(gravity, dtype=np.float64), np.zeros(3))
+        full.gravity = pin.Motion(as_vector(gravity, 3, "gravity", broadcast=False), np.zeros(3))
     lock_q = _lock_configuration(full)
     model = _reduce(full, locked, lock_q, name)
     source = ModelSource(str(urdf_path), tuple(dirs), locked, tuple(lock_q))

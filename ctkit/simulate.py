@@ -149,6 +149,11 @@ class _Run:
             raise ShapeError(
                 "controller", f"a controller of nv = {plant.nv}", f"nv = {controller.nv}"
             )
+        controller_model = getattr(controller, "model", None)
+        if isinstance(controller_model, RobotModel) and controller_model.nq != plant.nq:
+            raise ShapeError(
+                "controller", f"a model of nq = {plant.nq}", f"nq = {controller_model.nq}"
+            )
         if reference.dof != plant.nv:
             raise ShapeError(
                 "reference", f"dof = {plant.nv} (the plant's nv)", f"dof = {reference.dof}"
@@ -175,8 +180,8 @@ class _Run:
             if plant.is_euclidean
             else np.stack([plant.integrate(plant.neutral(), theta) for theta in sample.q])
         )
-        self.q0 = self.q_ref[0].copy() if q0 is None else _state(plant._check_q(q0, "q0"))
-        self.v0 = np.zeros(nv) if v0 is None else _state(plant._check_v(v0, "v0"))
+        self.q0 = self.q_ref[0].copy() if q0 is None else _initial_configuration(plant, q0)
+        self.v0 = np.zeros(nv) if v0 is None else as_vector(v0, nv, "v0", broadcast=False)
         self.limit = _torque_limit(torque_limit, plant)
         self.friction = None if friction is None else as_vector(friction, nv, "friction")
         if self.friction is not None and np.any(self.friction < 0):
@@ -256,36 +261,35 @@ class _Run:
 
     # ------------------------------------------------------------------ loop
     def execute(self) -> SimulationResult:
-        steps, nq, nv = self.steps, self.plant.nq, self.plant.nv
-        q_log = np.empty((steps, nq))
-        v_log = np.empty((steps, nv))
-        tau_log = np.empty((steps, nv))
-        cmd_log = np.empty((steps, nv))
-        signal_logs: dict[str, FloatArray] = {}
+        """Run the loop; on failure, raise with the samples logged so far."""
+        logs = _Logs(self.steps, self.plant.nq, self.plant.nv, self.constant_disturbance)
         step = self._stepper()
         controller, limit, t_grid = self.controller, self.limit, self.t
-        dist = self.constant_disturbance
+        dist, dist_fn, nv = self.constant_disturbance, self.disturbance_fn, self.plant.nv
         q_ref, v_ref, a_ref = self.q_ref, self.v_ref, self.a_ref
         q, v = self.q0, self.v0
         k = 0
         try:
             controller.reset(float(t_grid[0]), q.copy(), v.copy())
-            for k in range(steps):
+            for k in range(self.steps):
                 t = float(t_grid[k])
                 tau_cmd = controller.compute(t, q, v, JointSample(q_ref[k], v_ref[k], a_ref[k]))
                 if k == 0:
                     tau_cmd = _first_torque(tau_cmd, nv, controller)
-                    signal_logs = _signal_logs(controller, steps)
+                    logs.signals = _signal_logs(controller, self.steps)
                 tau = tau_cmd if limit is None else np.minimum(np.maximum(tau_cmd, -limit), limit)
-                q_log[k] = q
-                v_log[k] = v
-                cmd_log[k] = tau_cmd
-                tau_log[k] = tau
-                if signal_logs:
+                logs.q[k] = q
+                logs.v[k] = v
+                logs.tau_cmd[k] = tau_cmd
+                logs.tau[k] = tau
+                if dist_fn is not None:
+                    logs.disturbance[k] = _evaluate(dist_fn, t, q, v, nv)
+                if logs.signals:
                     values = controller.signals()
-                    for name, log in signal_logs.items():
+                    for name, log in logs.signals.items():
                         log[k] = values[name]
-                if k == steps - 1:
+                logs.count = k + 1
+                if k == self.steps - 1:
                     break
                 controller.advance(self.dt, tau)
                 q, v = step(t, q, v, tau if dist is None else tau - dist)
@@ -293,50 +297,33 @@ class _Run:
                 if not size < self.max_state_sq:
                     raise _DivergedError(t + self.dt)
         except _DivergedError as diverged:
-            result = self._result(
-                k + 1,
-                q_log,
-                v_log,
-                tau_log,
-                cmd_log,
-                signal_logs,
-                "diverged",
-                f"diverged at t = {diverged.time:.6g} s",
-            )
             raise SimulationDivergedError(
                 f"simulation of {self.plant.name!r} diverged at t = {diverged.time:.6g} s "
                 f"(state non-finite or beyond max_state): lower the gains, shorten dt, or check "
                 f"the model; the result up to t = {t_grid[k]:.6g} s is in .result",
                 diverged.time,
-                result,
+                self._result(logs, "diverged", f"diverged at t = {diverged.time:.6g} s"),
             ) from None
-        except (ShapeError, InvalidParameterError):
-            raise
+        except (ShapeError, InvalidParameterError) as exc:
+            if k == 0:  # a controller or disturbance of the wrong kind: a usage error
+                raise
+            raise self._failure(logs, k, exc) from exc
         except Exception as exc:
-            result = self._result(
-                k, q_log, v_log, tau_log, cmd_log, signal_logs, "failed", str(exc)
-            )
-            raise SimulationError(
-                f"simulation stopped at t = {t_grid[k]:.6g} s: {type(exc).__name__}: {exc}; "
-                f"the result before that sample is in .result",
-                result,
-            ) from exc
-        return self._result(steps, q_log, v_log, tau_log, cmd_log, signal_logs, "completed", "")
+            raise self._failure(logs, k, exc) from exc
+        return self._result(logs, "completed", "")
 
-    def _result(
-        self,
-        n: int,
-        q: FloatArray,
-        v: FloatArray,
-        tau: FloatArray,
-        cmd: FloatArray,
-        signals: dict[str, FloatArray],
-        status: str,
-        message: str,
-    ) -> SimulationResult:
-        plant = self.plant
-        q, v = q[:n], v[:n]
-        q_ref = self.q_ref[:n]
+    def _failure(self, logs: _Logs, k: int, exc: Exception) -> SimulationError:
+        """The error for ``exc`` raised at sample ``k``, carrying the samples logged so far."""
+        message = f"{type(exc).__name__}: {exc}"
+        return SimulationError(
+            f"simulation stopped at t = {self.t[k]:.6g} s: {message}; the {logs.count} samples "
+            f"logged before are in .result",
+            self._result(logs, "failed", message),
+        )
+
+    def _result(self, logs: _Logs, status: str, message: str) -> SimulationResult:
+        plant, n = self.plant, logs.count
+        q, q_ref = logs.q[:n], self.q_ref[:n]
         error = (
             q_ref - q
             if plant.is_euclidean
@@ -344,19 +331,18 @@ class _Run:
                 [plant.difference(qi, qr) for qi, qr in zip(q, q_ref, strict=True)]
             ).reshape(n, plant.nv)
         )
-        t = self.t[:n]
         return SimulationResult(
-            t=t,
+            t=self.t[:n],
             q=q,
-            v=v,
-            tau=tau[:n],
-            tau_cmd=cmd[:n],
+            v=logs.v[:n],
+            tau=logs.tau[:n],
+            tau_cmd=logs.tau_cmd[:n],
             q_ref=q_ref,
             v_ref=self.v_ref[:n],
             a_ref=self.a_ref[:n],
             error=error,
-            disturbance=self._disturbance_log(t, q, v),
-            signals={name: log[:n] for name, log in signals.items()},
+            disturbance=logs.disturbance[:n],
+            signals={name: log[:n] for name, log in logs.signals.items()},
             dt=self.dt,
             joint_names=list(plant.joint_names),
             robot=plant.name,
@@ -368,16 +354,20 @@ class _Run:
             plant=plant,
         )
 
-    def _disturbance_log(self, t: FloatArray, q: FloatArray, v: FloatArray) -> FloatArray:
-        """τ_D at the samples (constant, function values, or zeros)."""
-        nv = self.plant.nv
-        if self.disturbance_fn is not None:
-            fn = self.disturbance_fn
-            return np.array(
-                [_evaluate(fn, ti, qi, vi, nv) for ti, qi, vi in zip(t, q, v, strict=True)]
-            ).reshape(len(t), nv)
-        base = np.zeros(nv) if self.constant_disturbance is None else self.constant_disturbance
-        return np.tile(base, (len(t), 1))
+
+class _Logs:
+    """Preallocated per-sample logs of one run, and how many samples they hold."""
+
+    def __init__(self, steps: int, nq: int, nv: int, constant: FloatArray | None) -> None:
+        self.q = np.empty((steps, nq))
+        self.v = np.empty((steps, nv))
+        self.tau = np.empty((steps, nv))
+        self.tau_cmd = np.empty((steps, nv))
+        self.disturbance = np.zeros((steps, nv))
+        if constant is not None:
+            self.disturbance[:] = constant
+        self.signals: dict[str, FloatArray] = {}
+        self.count = 0
 
 
 class _DivergedError(Exception):
@@ -385,8 +375,17 @@ class _DivergedError(Exception):
         self.time = time
 
 
-def _state(x: FloatArray) -> FloatArray:
-    return np.array(x, dtype=np.float64)
+def _initial_configuration(plant: RobotModel, q0: ArrayLike) -> FloatArray:
+    """Check q0: finite, of shape (nq,), and a valid configuration (unit (cos, sin) pairs)."""
+    q = as_vector(plant._check_q(q0, "q0"), plant.nq, "q0", broadcast=False)
+    if not plant.is_valid_configuration(q):
+        raise InvalidParameterError(
+            "q0",
+            q0,
+            "not a valid configuration: continuous joints take (cos θ, sin θ) pairs of "
+            "unit norm; build it with robot.integrate(robot.neutral(), theta)",
+        )
+    return q
 
 
 def _first_torque(tau: object, nv: int, controller: Controller) -> FloatArray:

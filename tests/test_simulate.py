@@ -278,3 +278,73 @@ def test_gains_are_validated_when_the_controller_is_built(lab: RobotModel) -> No
     coupled = ComputedTorque(lab, kp=[[100.0, 10.0], [10.0, 100.0]], kd=np.diag([20.0, 20.0]))
     result = ctkit.simulate(lab, coupled, SetPoint([0.1, 0.1]), 2.0, q0=np.zeros(2))
     assert np.abs(result.error[-1]).max() < 1e-4
+
+
+def test_a_failing_disturbance_keeps_the_samples_logged_before(lab: RobotModel) -> None:
+    def load(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        if t > 0.5:
+            raise RuntimeError("load cell unplugged")
+        return np.ones(2)
+
+    with pytest.raises(SimulationError, match="load cell unplugged") as info:
+        ctkit.simulate(
+            lab, ComputedTorque(lab, 100.0, 20.0), SetPoint([0.1, 0.1]), 1.0, disturbance=load
+        )
+    partial = info.value.result
+    assert partial is not None
+    assert 0.5 <= partial.t[-1] < 0.51
+    np.testing.assert_array_equal(partial.disturbance, 1.0)
+
+
+def test_a_disturbance_that_changes_shape_mid_run_keeps_the_result(lab: RobotModel) -> None:
+    def load(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return np.zeros(2) if t < 0.2 else np.zeros(3)
+
+    with pytest.raises(SimulationError, match="disturbance") as info:
+        ctkit.simulate(
+            lab, ComputedTorque(lab, 100.0, 20.0), SetPoint([0.1, 0.1]), 1.0, disturbance=load
+        )
+    assert info.value.result is not None
+    assert info.value.result.t[-1] == pytest.approx(0.199, abs=1.5e-3)
+
+
+def test_initial_state_must_be_a_finite_valid_configuration(lab: RobotModel) -> None:
+    ct = ComputedTorque(lab, 100.0, 20.0)
+    with pytest.raises(InvalidParameterError, match="q0"):
+        ctkit.simulate(lab, ct, LAB_REFERENCE, 1.0, q0=[np.nan, 0.0])
+    with pytest.raises(InvalidParameterError, match="v0"):
+        ctkit.simulate(lab, ct, LAB_REFERENCE, 1.0, v0=[np.inf, 0.0])
+    kinova = ctkit.load_robot("kinova")
+    with pytest.raises(InvalidParameterError, match=r"cos θ, sin θ"):
+        ctkit.simulate(
+            kinova,
+            ComputedTorque(kinova, 100.0, 20.0),
+            Sinusoid(0.1, 1.0, dof=6),
+            1.0,
+            q0=np.zeros(9),
+        )
+
+
+def test_controller_model_must_match_the_plants_configuration_size() -> None:
+    kinova, ur5 = ctkit.load_robot("kinova"), ctkit.load_robot("ur5")
+    with pytest.raises(ShapeError, match="nq = 9"):
+        ctkit.simulate(kinova, ComputedTorque(ur5, 100.0, 20.0), Sinusoid(0.1, 1.0, dof=6), 1.0)
+
+
+def test_gravity_of_the_wrong_shape_is_refused() -> None:
+    with pytest.raises(ShapeError, match="gravity"):
+        ctkit.load_robot("planar2dof", gravity=(0.0, -9.81))
+
+
+def test_a_run_that_failed_at_its_first_sample_still_saves(lab: RobotModel, tmp_path) -> None:
+    class Fails(ZeroTorque):
+        def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: JointSample) -> np.ndarray:
+            raise RuntimeError("no encoder")
+
+    with pytest.raises(SimulationError) as info:
+        ctkit.simulate(lab, Fails(2), SetPoint([0.0, 0.0]), 1.0)
+    partial = info.value.result
+    assert partial is not None
+    assert len(partial.t) == 0
+    loaded = ctkit.SimulationResult.load(partial.save(tmp_path / "empty.csv"))
+    assert loaded.q.shape == (0, 2)
