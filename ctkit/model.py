@@ -181,7 +181,11 @@ class RobotModel:
             ee_frame = bodies[-1] if bodies else self.model.frames[-1].name
         self._ee_id = self.frame_id(ee_frame)
         self.ee_frame: str = ee_frame
-        self._home = self._default_home() if home is None else self._check_q(home, "home").copy()
+        self._home = (
+            neutral_within_limits(self.model)
+            if home is None
+            else self._check_q(home, "home").copy()
+        )
         self._visual_model: GeometryModel | None = None
 
     def __repr__(self) -> str:
@@ -497,14 +501,18 @@ class RobotModel:
             return v
         return _coerce(v, self.nv, name, "tangent (velocity-sized)")
 
-    def _default_home(self) -> FloatArray:
-        q = self.neutral()
-        if not self.is_euclidean:
-            return q
-        lower, upper = self.model.lowerPositionLimit, self.model.upperPositionLimit
+
+def neutral_within_limits(model: pin.Model) -> FloatArray:
+    """Pinocchio's neutral configuration, moved to mid-range where 0 lies outside the limits.
+
+    Used as the default home of a robot and as the configuration locked joints are held at.
+    """
+    q = np.array(pin.neutral(model))
+    if model.nq == model.nv:
+        lower, upper = model.lowerPositionLimit, model.upperPositionLimit
         outside = (q < lower) | (q > upper)
         q[outside] = 0.5 * (lower[outside] + upper[outside])
-        return q
+    return q
 
 
 def _coerce(value: ArrayLike, size: int, name: str, kind: str) -> FloatArray:

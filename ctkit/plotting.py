@@ -40,10 +40,11 @@ def plot_result(
     axes = figure.subplots(2, 2, sharex=True)
     t = result.t
     colors = [f"C{i % 10}" for i in range(len(result.joint_names))]
-    positions = result.q if result.q.shape == result.q_ref.shape else None
+    # joint angles are q's columns only when nq == nv (no continuous joints)
+    angles = result.q.shape[1] == len(result.joint_names)
     for j, (name, color) in enumerate(zip(result.joint_names, colors, strict=True)):
-        if positions is not None and positions.shape[1] == len(result.joint_names):
-            axes[0, 0].plot(t, positions[:, j], color=color, label=name)
+        if angles:
+            axes[0, 0].plot(t, result.q[:, j], color=color, label=name)
             axes[0, 0].plot(t, result.q_ref[:, j], color=color, linestyle="--", linewidth=1)
         axes[0, 1].plot(t, result.tau[:, j], color=color, label=name)
         if result.torque_limit is not None and not np.allclose(

@@ -23,7 +23,7 @@ import pinocchio as pin
 
 from ctkit._validation import as_vector
 from ctkit.exceptions import JointNotFoundError, RobotLoadError, RobotNotFoundError
-from ctkit.model import ModelSource, RobotModel
+from ctkit.model import ModelSource, RobotModel, neutral_within_limits
 
 __all__ = ["RobotSpec", "list_robots", "load_robot", "robot_spec"]
 
@@ -180,7 +180,7 @@ def load_robot(
     full = _build_model(urdf_path, dirs)
     if gravity is not None:
         full.gravity = pin.Motion(as_vector(gravity, 3, "gravity", broadcast=False), np.zeros(3))
-    lock_q = _lock_configuration(full)
+    lock_q = neutral_within_limits(full)
     model = _reduce(full, locked, lock_q, name)
     source = ModelSource(str(urdf_path), tuple(dirs), locked, tuple(lock_q))
     robot = RobotModel(model, name=name, ee_frame=ee_frame, source=source, home=home)
@@ -286,16 +286,6 @@ class _StderrReader:
         self.consumed = True
         self._sink.seek(0)
         return self._sink.read().decode(errors="replace")
-
-
-def _lock_configuration(model: pin.Model) -> np.ndarray:
-    """Neutral configuration, moved to the middle of the range where 0 is outside the limits."""
-    q = np.array(pin.neutral(model))
-    if model.nq == model.nv:
-        lower, upper = model.lowerPositionLimit, model.upperPositionLimit
-        outside = (q < lower) | (q > upper)
-        q[outside] = 0.5 * (lower[outside] + upper[outside])
-    return q
 
 
 def _reduce(model: pin.Model, locked: tuple[str, ...], q_lock: np.ndarray, name: str) -> pin.Model:

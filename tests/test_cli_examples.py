@@ -93,15 +93,14 @@ def test_cli_without_a_command_is_a_usage_error(capsys):
     assert "usage" in capsys.readouterr().err
 
 
-def test_python_dash_m_ctkit_robots_runs_in_a_subprocess():
-    done = subprocess.run(
-        [sys.executable, "-m", "ctkit", "robots"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        env=headless_env(),
-        check=False,
+def run_headless(command: list[str]) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        command, capture_output=True, text=True, timeout=120, env=headless_env(), check=False
     )
+
+
+def test_python_dash_m_ctkit_robots_runs_in_a_subprocess():
+    done = run_headless([sys.executable, "-m", "ctkit", "robots"])
     assert done.returncode == 0, done.stderr
     for name in ("planar2dof", "panda", "ur5"):
         assert name in done.stdout
@@ -111,14 +110,7 @@ def test_ctkit_console_script_runs_robots():
     script = Path(sys.executable).parent / "ctkit"
     if not script.is_file():
         pytest.skip("the ctkit console script is not installed next to this interpreter")
-    done = subprocess.run(
-        [str(script), "robots"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        env=headless_env(),
-        check=False,
-    )
+    done = run_headless([str(script), "robots"])
     assert done.returncode == 0, done.stderr
     assert "planar2dof" in done.stdout
 
