@@ -16,6 +16,7 @@ and look at the result::
     print(result.metrics().table())
 """
 
+from ctkit.estimate import ModelEstimate
 from ctkit.exceptions import (
     CtkitError,
     CtkitWarning,
@@ -44,6 +45,7 @@ __all__ = [
     "JointLimits",
     "JointNotFoundError",
     "Metrics",
+    "ModelEstimate",
     "RobotLoadError",
     "RobotModel",
     "RobotNotFoundError",

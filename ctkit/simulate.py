@@ -149,11 +149,9 @@ class _Run:
             raise ShapeError(
                 "controller", f"a controller of nv = {plant.nv}", f"nv = {controller.nv}"
             )
-        controller_model = getattr(controller, "model", None)
-        if isinstance(controller_model, RobotModel) and controller_model.nq != plant.nq:
-            raise ShapeError(
-                "controller", f"a model of nq = {plant.nq}", f"nq = {controller_model.nq}"
-            )
+        controller_nq = getattr(getattr(controller, "model", None), "nq", plant.nq)
+        if controller_nq != plant.nq:
+            raise ShapeError("controller", f"a model of nq = {plant.nq}", f"nq = {controller_nq}")
         if reference.dof != plant.nv:
             raise ShapeError(
                 "reference", f"dof = {plant.nv} (the plant's nv)", f"dof = {reference.dof}"

@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike
 from ctkit._validation import FloatArray
 from ctkit.controllers.base import Controller
 from ctkit.controllers.outer_loop import PIDOuterLoop
-from ctkit.model import RobotModel
+from ctkit.estimate import DynamicsModel, as_estimate
 from ctkit.trajectory import JointSample
 
 
@@ -35,7 +35,7 @@ class ComputedTorque(Controller):
     signal_names = ("integral_error", "a_cmd")
 
     def __init__(
-        self, model: RobotModel, kp: ArrayLike, kd: ArrayLike, ki: ArrayLike = 0.0
+        self, model: DynamicsModel, kp: ArrayLike, kd: ArrayLike, ki: ArrayLike = 0.0
     ) -> None:
         """Build the controller.
 
@@ -52,7 +52,7 @@ class ComputedTorque(Controller):
         self.model = model
         self.nv = model.nv
         self.outer = PIDOuterLoop(model, kp, kd, ki)
-        self._unchecked = model.unchecked
+        self.estimate = as_estimate(model)
 
     def __repr__(self) -> str:
         return f"ComputedTorque({self.model.name!r}, {self.outer!r})"
@@ -63,7 +63,7 @@ class ComputedTorque(Controller):
 
     def compute(self, t: float, q: FloatArray, v: FloatArray, ref: JointSample) -> FloatArray:
         """τ = RNEA(q, q̇, q̈_calc) with q̈_calc = q̈_d + Kd ė + Kp e + Ki ε [N·m]."""
-        return self._unchecked.inverse_dynamics(q, v, self.outer.acceleration(q, v, ref))
+        return self.estimate.inverse_dynamics(q, v, self.outer.acceleration(q, v, ref))
 
     def advance(self, dt: float, tau: FloatArray) -> None:
         """ε ← ε + dt·e (the integrator of a digital controller)."""

@@ -15,9 +15,9 @@ from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray
 from ctkit.controllers.base import Gain
+from ctkit.estimate import DynamicsModel, as_estimate
 from ctkit.exceptions import InvalidParameterError
 from ctkit.gains import check_ct_pid
-from ctkit.model import RobotModel
 from ctkit.trajectory import JointSample
 
 
@@ -34,7 +34,7 @@ class PIDOuterLoop:
     """
 
     def __init__(
-        self, model: RobotModel, kp: ArrayLike, kd: ArrayLike, ki: ArrayLike = 0.0
+        self, model: DynamicsModel, kp: ArrayLike, kd: ArrayLike, ki: ArrayLike = 0.0
     ) -> None:
         """Check and store the gains (scalar, per-joint vector or matrix each).
 
@@ -59,7 +59,7 @@ class PIDOuterLoop:
                 if np.linalg.eigvalsh(0.5 * (gain.matrix + gain.matrix.T)).min() <= 0.0:
                     raise InvalidParameterError(name, gain.matrix, "must be positive definite")
         self._integrating = not self.ki.is_zero
-        self._difference = None if model.is_euclidean else model.unchecked.difference
+        self._difference = None if model.is_euclidean else as_estimate(model).difference
         self.integral: FloatArray = np.zeros(nv)
         self.error: FloatArray = np.zeros(nv)
         self.velocity_error: FloatArray = np.zeros(nv)
