@@ -118,7 +118,8 @@ class ModelEstimate:
 
     def coriolis_matrix(self, q: FloatArray, v: FloatArray) -> FloatArray:
         """Ĉ(q, q̇) = α_C C(q, q̇) [N·m·s], with Ṁ − 2C skew-symmetric."""
-        return self.coriolis * self.model.coriolis_matrix(q, v)
+        coriolis: FloatArray = self.coriolis * self.model.coriolis_matrix(q, v)
+        return coriolis
 
     def nonlinear_effects(self, q: FloatArray, v: FloatArray) -> FloatArray:
         """N̂(q, q̇) = α_C C(q, q̇) q̇ + α_g g(q) [N·m]."""
