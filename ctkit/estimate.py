@@ -112,7 +112,7 @@ class ModelEstimate:
     def gravity(self, q: FloatArray) -> FloatArray:
         """ĝ(q) = α_g g(q) [N·m]."""
         if self.gravity_scale == 0.0:
-            return self._zero.copy()
+            return np.zeros(self.nv)
         g = self._g(q)
         return g if self.gravity_scale == 1.0 else self.gravity_scale * g
 
