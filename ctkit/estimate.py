@@ -23,10 +23,10 @@ from __future__ import annotations
 import numpy as np
 
 from ctkit._validation import FloatArray
-from ctkit.exceptions import InvalidParameterError
+from ctkit.exceptions import InvalidParameterError, ShapeError
 from ctkit.model import RobotModel
 
-__all__ = ["DynamicsModel", "ModelEstimate", "as_estimate"]
+__all__ = ["DynamicsModel", "ModelEstimate", "as_estimate", "average_inertia", "workspace_samples"]
 
 
 class ModelEstimate:
@@ -146,6 +146,22 @@ class ModelEstimate:
         inertial = self._rnea(q, self._zero, a) - g
         return alpha * inertial + self.coriolis * (self._nle(q, v) - g) + self.gravity_scale * g
 
+    def inverse_dynamics_batch(self, q: FloatArray, v: FloatArray, a: FloatArray) -> FloatArray:
+        """τ̂_k = M̂(q_k) a_k + N̂(q_k, v_k) for a batch ``(B, nq)``, ``(B, nv)`` [N·m].
+
+        Parallel RNEA calls (one when exact): with R(q, v, a) the batched RNEA,
+        τ̂ = α_M (R(q, 0, a) − g) + α_C (R(q, v, 0) − g) + α_g g, g = R(q, 0, 0).
+        """
+        batch = self.model.inverse_dynamics_batch
+        if self.is_exact:
+            return batch(q, v, a)
+        zero = np.zeros_like(v)
+        g = batch(q, zero, zero)
+        inertial = batch(q, zero, a) - g
+        coriolis = batch(q, v, zero) - g if self.coriolis else zero
+        tau: FloatArray = self.inertia * inertial + self.coriolis * coriolis
+        return tau + self.gravity_scale * g
+
     def reference_torque(
         self, q: FloatArray, v: FloatArray, v_ref: FloatArray, a_ref: FloatArray
     ) -> FloatArray:
@@ -180,6 +196,36 @@ def as_estimate(model: DynamicsModel) -> ModelEstimate:
         model,
         "expected a ctkit.RobotModel or a ctkit.ModelEstimate (the controller's model of the arm)",
     )
+
+
+def average_inertia(
+    model: DynamicsModel, configurations: FloatArray, *, diagonal: bool = True
+) -> FloatArray:
+    """The average inertia M̄ of ``model`` over ``configurations`` ``(K, nq)``.
+
+    M̄ = (1/K) Σ_k M̂(q_k): the constant inertia of the simplified CT-like controllers. With
+    ``diagonal``, only the average of each M_ii is kept (``(nv,)``, the decoupled choice of the lab
+    report's chapter 5); otherwise the full ``(nv, nv)`` average.
+
+    Raises:
+        ShapeError: ``configurations`` is not of shape ``(K, nq)`` with K >= 1.
+    """
+    estimate = as_estimate(model)
+    samples = np.asarray(configurations, dtype=np.float64)
+    if samples.ndim != 2 or samples.shape[1] != estimate.nq or len(samples) == 0:
+        raise ShapeError("configurations", f"(K, {estimate.nq}) with K >= 1", samples.shape)
+    total = np.zeros((estimate.nv, estimate.nv))
+    for q in samples:
+        total += estimate.mass_matrix(q)
+    mean: FloatArray = total / len(samples)
+    return mean.diagonal().copy() if diagonal else mean
+
+
+def workspace_samples(model: DynamicsModel, count: int = 256, seed: int = 0) -> FloatArray:
+    """``count`` configurations ``(count, nq)`` drawn uniformly within the joint limits."""
+    robot = model.model if isinstance(model, ModelEstimate) else model
+    rng = np.random.default_rng(seed)
+    return np.stack([robot.random_configuration(rng) for _ in range(count)])
 
 
 def _factor(value: float, name: str, *, strict: bool) -> float:

@@ -187,6 +187,7 @@ class RobotModel:
             else self._check_q(home, "home").copy()
         )
         self._visual_model: GeometryModel | None = None
+        self._pool: pin.ModelPool | None = None
 
     def __repr__(self) -> str:
         return (
@@ -307,6 +308,25 @@ class RobotModel:
         return self.unchecked.forward_dynamics(
             self._check_q(q), self._check_v(v), self._check_v(tau, "tau")
         )
+
+    def inverse_dynamics_batch(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> FloatArray:
+        """τ_k = M(q_k) a_k + N(q_k, v_k) for a batch of states, in one parallel RNEA call.
+
+        Args:
+            q: configurations ``(B, nq)`` [rad].
+            v: velocities ``(B, nv)`` [rad/s].
+            a: accelerations ``(B, nv)`` [rad/s²].
+
+        Returns:
+            The torques ``(B, nv)`` [N·m] (Pinocchio's ``rneaInParallel`` over two threads).
+        """
+        q_batch = _batch(q, self.nq, "q")
+        v_batch = _batch(v, self.nv, "v", len(q_batch))
+        a_batch = _batch(a, self.nv, "a", len(q_batch))
+        if self._pool is None:
+            self._pool = pin.ModelPool(self.model, 2)
+        tau = pin.rneaInParallel(2, self._pool, q_batch.T, v_batch.T, a_batch.T)
+        return np.ascontiguousarray(np.asarray(tau, dtype=np.float64).T)
 
     def kinetic_energy(self, q: ArrayLike, v: ArrayLike) -> float:
         """T = ½ vᵀ M(q) v [J]."""
@@ -523,3 +543,12 @@ def _coerce(value: ArrayLike, size: int, name: str, kind: str) -> FloatArray:
     if array.shape != (size,):
         raise ShapeError(name, f"({size},)", array.shape)
     return array
+
+
+def _batch(value: ArrayLike, size: int, name: str, rows: int | None = None) -> FloatArray:
+    """``value`` as a finite C-ordered ``(rows, size)`` float64 array; raise naming ``name``."""
+    array = as_float_array(value, name)
+    if array.ndim != 2 or array.shape[1] != size or (rows is not None and len(array) != rows):
+        expected = f"({'B' if rows is None else rows}, {size})"
+        raise ShapeError(name, expected, array.shape)
+    return np.ascontiguousarray(array)

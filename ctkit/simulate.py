@@ -268,6 +268,7 @@ class _Run:
         q, v = self.q0, self.v0
         k = 0
         try:
+            controller.prepare(t_grid, JointSample(q_ref, v_ref, a_ref))
             controller.reset(float(t_grid[0]), q.copy(), v.copy())
             for k in range(self.steps):
                 t = float(t_grid[k])

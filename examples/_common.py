@@ -6,6 +6,8 @@ import argparse
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from ctkit import SimulationResult
 
 
@@ -32,6 +34,19 @@ class ExampleOptions:
         print(f"\n== {label} ({result.status}, {result.duration:g} s)")
         print(result.metrics().table())
         print(f"figure: {figure}")
+
+
+def comparison_table(runs: list[tuple[str, SimulationResult]]) -> str:
+    """One row per run: RMS error over all joints, the worst joint's peak torque and saturation."""
+    lines = [f"{'run':<34}{'RMS error [rad]':>17}{'peak |τ| [N·m]':>16}{'saturated [s]':>15}"]
+    for label, result in runs:
+        metrics = result.metrics()
+        rms = float(np.sqrt(np.mean(np.square(metrics.rms_error))))
+        lines.append(
+            f"{label:<34}{rms:>17.4g}{metrics.peak_torque.max():>16.4g}"
+            f"{metrics.time_in_saturation.max():>15.4g}"
+        )
+    return "\n".join(lines)
 
 
 def parse_options(description: str, default_out: str) -> ExampleOptions:

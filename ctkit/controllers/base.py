@@ -2,6 +2,8 @@
 
 A controller is sampled by :func:`ctkit.simulate` at the control instants ``t_k = k·dt``:
 
+0. ``prepare(t, reference)`` once before a run, with the whole reference sampled at every control
+   instant, for what can be computed off-line (a feedforward torque, an average inertia);
 1. ``reset(t0, q0, v0)`` once at the start of a run (integrators and estimates back to zero);
 2. at each sample, ``compute(t, q, v, ref)`` returns the commanded torque τ_cmd from the measured
    state and the reference sample (it may remember what it needs for step 3, nothing else);
@@ -16,7 +18,6 @@ leading batch axis ``(B, nv)`` can pass through the same arithmetic.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -35,7 +36,16 @@ class Controller(ABC):
     """
 
     nv: int
-    signal_names: ClassVar[tuple[str, ...]] = ()
+    signal_names: tuple[str, ...] = ()
+
+    def prepare(self, t: FloatArray, reference: JointSample) -> None:  # noqa: B027
+        """Precompute along the run's reference before it starts; most controllers need nothing.
+
+        Args:
+            t: the control instants ``(steps,)`` [s].
+            reference: the reference at those instants: ``q (steps, nq)``, ``v`` and ``a``
+                ``(steps, nv)``.
+        """
 
     def reset(self, t0: float, q0: FloatArray, v0: FloatArray) -> None:  # noqa: B027
         """Start a run at time ``t0`` [s] from ``(q0, v0)``; stateless controllers ignore it."""

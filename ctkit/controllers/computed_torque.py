@@ -1,74 +1,600 @@
-"""Joint-space computed torque with a PD or PID outer loop.
+"""The computed-torque family: τ = M̂ (q̈_d − u) + N̂, one law with named choices.
 
-The computed-torque law (lecture notes, "Computed torque control"; lab report, chapter 2) is
+The lecture notes ("CT like controllers") and the lab report (chapters 2, 3 and 5) derive a
+family of controllers from the computed-torque law
 
-    τ = M(q) (q̈_d − u) + N(q, q̇),    u = −Kd ė − Kp e − Ki ε,    ε̇ = e,    e = q_d − q,
+    τ = M̂ q̈_calc + N̂ (+ τ̂),    q̈_calc = q̈_d − u = q̈_d + Kd ė + Kp e + Ki ε,
 
-which linearises the arm into one double integrator per joint: with a perfect model and no
-disturbance the error obeys ë + Kd ė + Kp e + Ki ε = 0. Computed torque *is* inverse dynamics at
-the commanded acceleration q̈_calc = q̈_d − u, so τ comes from a single RNEA call.
+where the outer loop u is PD or PID on e = q_d ⊖ q and the inner loop's M̂ and N̂ are design
+choices; τ̂ is an optional online disturbance estimate (:mod:`ctkit.controllers.observers`).
+:class:`CTLike` is that one mechanism; the named controllers are its common choices:
+
+=============================  ====================  =======================  ============
+controller                     M̂                     N̂                        q̈_d fed?
+=============================  ====================  =======================  ============
+:class:`ComputedTorque`        M(q) (or estimate)    N(q, q̇) (or estimate)    yes
+:class:`PDGravity`             I                     g(q)                     no
+:class:`JointPID`              I                     0                        no
+:class:`FeedforwardPD`         I                     M̂(q_d) q̈_d + N̂(q_d, q̇_d)  no
+:class:`DecoupledCT`           diag(M̄_ii)            ŵ (estimator)            yes
+=============================  ====================  =======================  ============
+
+Approximate computed torque is :class:`ComputedTorque` on a model estimate (another
+:class:`~ctkit.RobotModel`, or a term-wise :class:`~ctkit.ModelEstimate`); the simplified inner
+loops (a constant or diagonal inertia averaged over the workspace or along the reference, the
+identity) are :class:`CTLike`'s ``inertia`` choices. Where M̂ = M and N̂ = N the whole inner loop
+is one RNEA at q̈_calc.
+
+With M̂ = I the gains are in torque units (Kp [N·m/rad], Kd [N·m·s/rad], Ki [N·m/(rad·s)]);
+otherwise in those of the normalised error dynamics (Kp [1/s²], Kd [1/s], Ki [1/s³]).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Literal
+
+import numpy as np
 from numpy.typing import ArrayLike
 
-from ctkit._validation import FloatArray
+from ctkit._validation import FloatArray, as_float_array, as_vector
 from ctkit.controllers.base import Controller
-from ctkit.controllers.outer_loop import PIDOuterLoop
-from ctkit.estimate import DynamicsModel, as_estimate
+from ctkit.controllers.observers import DisturbanceEstimator, Observer
+from ctkit.controllers.outer_loop import AntiWindup, PIDOuterLoop
+from ctkit.estimate import (
+    DynamicsModel,
+    ModelEstimate,
+    as_estimate,
+    average_inertia,
+    workspace_samples,
+)
+from ctkit.exceptions import InvalidParameterError, ShapeError
+from ctkit.gains import check_joint_pid
 from ctkit.trajectory import JointSample
 
+InertiaChoice = Literal["model", "identity", "workspace", "reference"]
+ReferenceTerm = Callable[[JointSample], FloatArray]
+NonlinearChoice = Literal["model", "gravity", "reference"] | ReferenceTerm | None
+_INERTIA = ("model", "identity", "workspace", "reference")
+_NONLINEAR = ("model", "gravity", "reference", None)
+_TermFn = Callable[[FloatArray, FloatArray, FloatArray, JointSample, float], FloatArray]
 
-class ComputedTorque(Controller):
-    """Computed torque with a PD/PID outer loop, on the controller's own model.
 
-    τ = M(q)(q̈_d + Kd ė + Kp e + Ki ε) + N(q, q̇), computed as one RNEA at q̈_calc.
+class CTLike(Controller):
+    """τ = M̂ q̈_calc + N̂ (+ τ̂), clipped to ``torque_limit``: the CT-like family's one mechanism.
 
-    Signals: ``integral_error`` ε [rad·s] (zero when Ki = 0) and ``a_cmd`` q̈_calc [rad/s²].
+    Signals: ``integral_error`` ε [rad·s], ``a_cmd`` q̈_calc [rad/s²], and the observer's.
 
     Attributes:
-        model: the controller's model of the arm (not the plant).
-        outer: the outer loop (gains and integrator state).
+        model: the controller's model (``None`` for a model-free loop).
+        outer: the outer loop (gains, integrator, anti-windup).
+        inertia: the constant M̂ in use, ``(nv,)`` diagonal or ``(nv, nv)``, or ``None`` while
+            M̂ = M̂(q) (or before ``prepare`` with ``inertia="reference"``).
+        observer: the disturbance observer, if any.
+        compensate: whether the observer's estimate is added to the torque.
+        torque_limit: the controller's own output limit ``(nv,)`` [N·m], or ``None``.
     """
 
-    signal_names = ("integral_error", "a_cmd")
+    def __init__(
+        self,
+        model: DynamicsModel | None,
+        kp: ArrayLike,
+        kd: ArrayLike,
+        ki: ArrayLike = 0.0,
+        *,
+        inertia: InertiaChoice | ArrayLike = "model",
+        nonlinear: NonlinearChoice = "model",
+        feedforward: bool = True,
+        torque_limit: ArrayLike | None = None,
+        anti_windup: AntiWindup = None,
+        tracking_gain: ArrayLike | None = None,
+        observer: Observer | None = None,
+        compensate: bool = True,
+        nv: int | None = None,
+        check: bool = True,
+    ) -> None:
+        """Build a member of the family.
+
+        Args:
+            model: the controller's model of the arm (a RobotModel or a ModelEstimate), or
+                ``None`` for a model-free loop (``inertia="identity"``, ``nonlinear=None``, and
+                ``nv``).
+            kp: proportional gain: scalar, ``(nv,)`` or ``(nv, nv)``.
+            kd: derivative gain, same forms.
+            ki: integral gain, same forms; 0 for PD.
+            inertia: M̂: ``"model"`` (M̂(q)), ``"identity"``, ``"workspace"`` (diag of M_ii
+                averaged over 256 configurations drawn within the joint limits),
+                ``"reference"`` (averaged along the run's reference, when it is prepared), or a
+                constant ``(nv,)`` diagonal or ``(nv, nv)`` matrix [kg·m²].
+            nonlinear: N̂: ``"model"`` (N̂(q, q̇)), ``"gravity"`` (ĝ(q)), ``"reference"`` (the
+                nominal torque M̂(q_d) q̈_d + N̂(q_d, q̇_d), computed off-line along the reference),
+                a function ``f(ref) -> (nv,)`` of the reference sample, or ``None``.
+            feedforward: feed q̈_d forward in q̈_calc.
+            torque_limit: clip the output to ±limit [N·m] (scalar or ``(nv,)``); the plant's
+                own saturation is ``simulate(..., torque_limit=...)``.
+            anti_windup: ``None``, ``"clamp"`` or ``"back-calculation"`` (see
+                :mod:`ctkit.controllers.outer_loop`); acts whenever the applied torque differs
+                from the command, whichever side saturated it.
+            tracking_gain: K_t [1/s] of back-calculation.
+            observer: a disturbance observer whose estimate τ̂ is added to the torque.
+            compensate: add the observer's estimate (``False``: only log it).
+            nv: number of joints of a model-free loop.
+            check: run the CT Routh–Hurwitz check on diagonal gains.
+
+        Raises:
+            InvalidParameterError: an unknown choice, a choice that needs a model without one,
+                or a non-positive torque limit.
+            ShapeError: a gain, inertia or limit has the wrong shape.
+            UnstableGainsError: the gains fail the Routh–Hurwitz conditions.
+        """
+        self.model = model
+        self._estimate = None if model is None else as_estimate(model)
+        self.outer = PIDOuterLoop(
+            model,
+            kp,
+            kd,
+            ki,
+            nv=nv,
+            feedforward=feedforward,
+            check=check,
+            anti_windup=anti_windup,
+            tracking_gain=tracking_gain,
+        )
+        self.nv = self.outer.nv
+        self._inertia_choice = inertia
+        self.inertia: FloatArray | None = self._initial_inertia(inertia)
+        if not callable(nonlinear) and nonlinear not in _NONLINEAR:
+            raise InvalidParameterError(
+                "nonlinear", nonlinear, f"expected one of {_NONLINEAR} or a function of ref"
+            )
+        if isinstance(nonlinear, str) and self._estimate is None:
+            raise InvalidParameterError("nonlinear", nonlinear, "needs a model; pass model=...")
+        self._nonlinear_choice = nonlinear
+        self._feedforward_t: FloatArray | None = None
+        self._feedforward_tau: FloatArray | None = None
+        self._term: _TermFn = self._terms()
+        self.torque_limit = None if torque_limit is None else _limit(torque_limit, self.nv)
+        if observer is not None and observer.nv != self.nv:
+            raise ShapeError("observer", f"an observer of nv = {self.nv}", f"nv = {observer.nv}")
+        self.observer = observer
+        self.compensate = compensate
+        self.signal_names = ("integral_error", "a_cmd") + (
+            () if observer is None else observer.signal_names
+        )
+        self._q: FloatArray = np.zeros(self.nv if model is None else model.nq)
+        self._tau_cmd: FloatArray = np.zeros(self.nv)
+
+    # ------------------------------------------------------------------ choices
+    def _initial_inertia(self, inertia: InertiaChoice | ArrayLike) -> FloatArray | None:
+        if isinstance(inertia, str):
+            if inertia not in _INERTIA:
+                raise InvalidParameterError("inertia", inertia, f"expected one of {_INERTIA}")
+            if inertia == "identity":
+                return np.ones(self.nv)
+            if self._estimate is None:
+                raise InvalidParameterError("inertia", inertia, "needs a model; pass model=...")
+            if inertia == "workspace":
+                return average_inertia(self._estimate, workspace_samples(self._estimate))
+            return None
+        matrix = as_float_array(inertia, "inertia")
+        if matrix.shape not in ((self.nv,), (self.nv, self.nv)):
+            raise ShapeError("inertia", f"({self.nv},) or ({self.nv}, {self.nv})", matrix.shape)
+        diagonal = matrix if matrix.ndim == 1 else matrix.diagonal()
+        if np.any(diagonal <= 0):
+            raise InvalidParameterError("inertia", inertia, "M̂ must have positive diagonal")
+        return matrix
+
+    def _terms(self) -> _TermFn:
+        """The inner loop τ = M̂ a + N̂ as one function of (q, v, a, ref, t)."""
+        estimate, nonlinear = self._estimate, self._nonlinear_choice
+        model_inertia = isinstance(self._inertia_choice, str) and self._inertia_choice == "model"
+        if model_inertia and nonlinear == "model" and estimate is not None:
+            rnea = estimate.inverse_dynamics
+            return lambda q, v, a, ref, t: rnea(q, v, a)
+
+        def term(
+            q: FloatArray, v: FloatArray, a: FloatArray, ref: JointSample, t: float
+        ) -> FloatArray:
+            tau = self._inertial(q, a)
+            if callable(nonlinear):
+                return tau + nonlinear(ref)
+            if nonlinear is None or estimate is None:
+                return tau
+            if nonlinear == "model":
+                return tau + estimate.nonlinear_effects(q, v)
+            if nonlinear == "gravity":
+                return tau + estimate.gravity(q)
+            return tau + self._reference_torque(estimate, ref, t)
+
+        return term
+
+    def _inertial(self, q: FloatArray, a: FloatArray) -> FloatArray:
+        """M̂ a [N·m]."""
+        inertia = self.inertia
+        if inertia is None:
+            if (
+                self._estimate is None
+                or not isinstance(self._inertia_choice, str)
+                or (self._inertia_choice != "model")
+            ):
+                raise InvalidParameterError(
+                    "inertia",
+                    self._inertia_choice,
+                    'M̂ "reference" is averaged along the reference in prepare(); simulate calls '
+                    "it, a hand-written loop must call controller.prepare(t, reference) first",
+                )
+            return self._estimate.mass_matrix(q) @ a
+        return inertia * a if inertia.ndim == 1 else inertia @ a
+
+    def _reference_torque(self, estimate: ModelEstimate, ref: JointSample, t: float) -> FloatArray:
+        """u_d(t) = M̂(q_d) q̈_d + N̂(q_d, q̇_d): precomputed, or one RNEA off the prepared grid."""
+        times, torques = self._feedforward_t, self._feedforward_tau
+        if times is not None and torques is not None and len(times) > 1:
+            k = round((t - times[0]) / (times[1] - times[0]))
+            if 0 <= k < len(times) and abs(times[k] - t) <= 1e-9 * max(1.0, abs(t)):
+                torque: FloatArray = torques[k]
+                return torque
+        return estimate.inverse_dynamics(ref.q, ref.v, ref.a)
+
+    # ------------------------------------------------------------------ Controller
+    def __repr__(self) -> str:
+        name = "model-free" if self.model is None else repr(self.model.name)
+        return f"{type(self).__name__}({name}, {self.outer!r})"
+
+    def prepare(self, t: FloatArray, reference: JointSample) -> None:
+        """Average M̂ along the reference and precompute u_d, where those are the choices."""
+        estimate = self._estimate
+        if estimate is None:
+            return
+        if isinstance(self._inertia_choice, str) and self._inertia_choice == "reference":
+            step = max(1, len(reference.q) // 1000)
+            self.inertia = average_inertia(estimate, reference.q[::step])
+        if self._nonlinear_choice == "reference":
+            self._feedforward_t = np.asarray(t, dtype=np.float64)
+            self._feedforward_tau = estimate.inverse_dynamics_batch(
+                reference.q, reference.v, reference.a
+            )
+
+    def reset(self, t0: float, q0: FloatArray, v0: FloatArray) -> None:
+        """Zero the integrator and the observer."""
+        self.outer.reset()
+        if self.observer is not None:
+            self.observer.reset(q0, v0)
+
+    def compute(self, t: float, q: FloatArray, v: FloatArray, ref: JointSample) -> FloatArray:
+        """τ = M̂ q̈_calc + N̂ (+ τ̂), clipped to the controller's limit [N·m]."""
+        a_cmd = self.outer.acceleration(q, v, ref)
+        tau = self._term(q, v, a_cmd, ref, t)
+        if self.observer is not None:
+            estimate = self.observer.estimate(q, v, a_cmd)
+            if self.compensate:
+                tau = tau + estimate
+        self._q = q
+        self._tau_cmd = tau
+        limit = self.torque_limit
+        return tau if limit is None else np.minimum(np.maximum(tau, -limit), limit)
+
+    def advance(self, dt: float, tau: FloatArray) -> None:
+        """Integrate ε (with anti-windup on the excess M̂⁻¹(τ − τ_cmd)) and the observer."""
+        excess = tau - self._tau_cmd
+        if np.any(excess):
+            self.outer.advance(dt, self._acceleration_excess(excess))
+        else:
+            self.outer.advance(dt)
+        if self.observer is not None:
+            self.observer.advance(dt, tau)
+
+    def _acceleration_excess(self, excess: FloatArray) -> FloatArray:
+        inertia = self.inertia
+        if inertia is None:
+            if self._estimate is None:
+                return excess
+            inertia = self._estimate.mass_matrix(self._q)
+        if inertia.ndim == 1:
+            return excess / inertia
+        return np.asarray(np.linalg.solve(inertia, excess), dtype=np.float64)
+
+    def signals(self) -> dict[str, FloatArray]:
+        """ε, q̈_calc and the observer's estimate at the current sample."""
+        values = self.outer.signals()
+        if self.observer is not None:
+            values.update(self.observer.signals())
+        return values
+
+
+class ComputedTorque(CTLike):
+    """Computed torque: τ = M̂(q)(q̈_d + Kd ė + Kp e + Ki ε) + N̂(q, q̇), one RNEA at q̈_calc.
+
+    Exact CT on the true model; approximate CT on an estimate (a RobotModel with wrong masses or
+    without the payload, or a :class:`~ctkit.ModelEstimate`). With a perfect model and no
+    disturbance the error obeys ë + Kd ė + Kp e + Ki ε = 0. Gains in [1/s²], [1/s], [1/s³].
+    """
 
     def __init__(
-        self, model: DynamicsModel, kp: ArrayLike, kd: ArrayLike, ki: ArrayLike = 0.0
+        self,
+        model: DynamicsModel,
+        kp: ArrayLike,
+        kd: ArrayLike,
+        ki: ArrayLike = 0.0,
+        *,
+        torque_limit: ArrayLike | None = None,
+        anti_windup: AntiWindup = None,
+        tracking_gain: ArrayLike | None = None,
+        observer: Observer | None = None,
+        compensate: bool = True,
+    ) -> None:
+        """Build the controller (see :class:`CTLike` for the arguments)."""
+        super().__init__(
+            model,
+            kp,
+            kd,
+            ki,
+            torque_limit=torque_limit,
+            anti_windup=anti_windup,
+            tracking_gain=tracking_gain,
+            observer=observer,
+            compensate=compensate,
+        )
+
+
+class PDGravity(CTLike):
+    """PD + gravity: τ = Kp e + Kd ė + ĝ(q) (M̂ = I, N̂ = ĝ, no q̈_d).
+
+    Reaches any set-point with zero steady-state error (at rest only gravity acts). Gains in
+    torque units, Kp [N·m/rad], Kd [N·m·s/rad].
+    """
+
+    def __init__(
+        self,
+        model: DynamicsModel,
+        kp: ArrayLike,
+        kd: ArrayLike,
+        *,
+        torque_limit: ArrayLike | None = None,
+        observer: Observer | None = None,
+        compensate: bool = True,
+    ) -> None:
+        """Build the controller (see :class:`CTLike` for the arguments)."""
+        super().__init__(
+            model,
+            kp,
+            kd,
+            inertia="identity",
+            nonlinear="gravity",
+            feedforward=False,
+            torque_limit=torque_limit,
+            observer=observer,
+            compensate=compensate,
+        )
+
+
+class JointPID(CTLike):
+    """Classical independent-joint PD/PID: τ = −u = Kp e + Kd ė + Ki ε per joint, no model.
+
+    Each joint sees J θ̈ + B θ̇ = u − τ_D/N: the rest of the arm (gravity, coupling) is a
+    disturbance, which leaves PD with a set-point error ≈ g(q)/Kp and which PID integrates away.
+    With ``torque_limit`` the output saturates and ``anti_windup`` keeps the integrator from
+    winding up. Gains in torque units.
+    """
+
+    def __init__(
+        self,
+        kp: ArrayLike,
+        kd: ArrayLike,
+        ki: ArrayLike = 0.0,
+        torque_limit: ArrayLike | None = None,
+        anti_windup: AntiWindup = None,
+        *,
+        tracking_gain: ArrayLike | None = None,
+        model: DynamicsModel | None = None,
+        dof: int | None = None,
+        inertia: ArrayLike | None = None,
+        damping: ArrayLike = 0.0,
+        observer: Observer | None = None,
     ) -> None:
         """Build the controller.
 
         Args:
-            model: the controller's model of the arm.
-            kp: proportional gain Kp [1/s²]: a scalar, a per-joint vector ``(nv,)`` or ``(nv, nv)``.
-            kd: derivative gain Kd [1/s], same forms.
-            ki: integral gain Ki [1/s³], same forms; 0 for a PD outer loop.
+            kp: Kp [N·m/rad], scalar or ``(nv,)`` (or ``(nv, nv)``).
+            kd: Kd [N·m·s/rad].
+            ki: Ki [N·m/(rad·s)]; 0 for PD.
+            torque_limit: output saturation ±limit [N·m].
+            anti_windup: ``None`` (the lab's case), ``"clamp"`` or ``"back-calculation"``.
+            tracking_gain: K_t [1/s] of back-calculation; √(Ki/Kd) by default.
+            model: only for the error on configuration manifolds (continuous joints) and nv.
+            dof: the number of joints when neither ``model`` nor a vector gain gives it.
+            inertia: the joints' effective inertias J [kg·m²]; when given, the Routh–Hurwitz
+                condition Ki < (B + Kd) Kp / J is checked.
+            damping: the joints' effective damping B [N·m·s/rad] for that check.
+            observer: a disturbance observer whose estimate is added.
 
         Raises:
-            ShapeError: a gain has the wrong shape.
-            UnstableGainsError: the gains violate Kp > 0, Kd > 0 or Kd Kp > Ki (Routh–Hurwitz).
+            InvalidParameterError: the number of joints cannot be told.
+            UnstableGainsError: the gains fail the check against ``inertia``.
         """
-        self.model = model
-        self.nv = model.nv
-        self.outer = PIDOuterLoop(model, kp, kd, ki)
-        self.estimate = as_estimate(model)
+        nv = dof if model is None else model.nv
+        if nv is None:
+            sizes = {np.size(value) for value in (kp, kd, ki) if np.ndim(value) == 1}
+            if len(sizes) != 1:
+                raise InvalidParameterError(
+                    "dof", dof, "give dof=... (or per-joint gains, or model=...)"
+                )
+            nv = sizes.pop()
+        super().__init__(
+            model,
+            kp,
+            kd,
+            ki,
+            inertia="identity",
+            nonlinear=None,
+            feedforward=False,
+            torque_limit=torque_limit,
+            anti_windup=anti_windup,
+            tracking_gain=tracking_gain,
+            observer=observer,
+            nv=nv,
+            check=bool(np.all(np.asarray(ki) == 0)),
+        )
+        if inertia is not None:
+            check_joint_pid(
+                np.diag(self.outer.kp.matrix),
+                np.diag(self.outer.kd.matrix),
+                np.diag(self.outer.ki.matrix),
+                inertia=as_vector(inertia, nv, "inertia"),
+                damping=as_vector(damping, nv, "damping"),
+            )
 
-    def __repr__(self) -> str:
-        return f"ComputedTorque({self.model.name!r}, {self.outer!r})"
 
-    def reset(self, t0: float, q0: FloatArray, v0: FloatArray) -> None:
-        """Zero the integrator."""
-        self.outer.reset()
+class FeedforwardPD(CTLike):
+    """Feedforward + PD: τ = u_d(t) + Kp e + Kd ė (+ Ki ε), u_d = M̂(q_d) q̈_d + N̂(q_d, q̇_d).
 
-    def compute(self, t: float, q: FloatArray, v: FloatArray, ref: JointSample) -> FloatArray:
-        """τ = RNEA(q, q̇, q̈_calc) with q̈_calc = q̈_d + Kd ė + Kp e + Ki ε [N·m]."""
-        return self.estimate.inverse_dynamics(q, v, self.outer.acceleration(q, v, ref))
+    The nominal torque along the reference (Control II notes, "Multivariable control") is
+    computed off-line once, by one batched RNEA over the reference sampled at every control
+    instant (``prepare``), so the on-line part is linear feedback only. Exact reproduction of the
+    motion from a matched initial state; feedback handles the mismatch. Gains in torque units.
+    """
 
-    def advance(self, dt: float, tau: FloatArray) -> None:
-        """ε ← ε + dt·e (the integrator of a digital controller)."""
-        self.outer.advance(dt)
+    def __init__(
+        self,
+        model: DynamicsModel,
+        kp: ArrayLike,
+        kd: ArrayLike,
+        ki: ArrayLike = 0.0,
+        *,
+        torque_limit: ArrayLike | None = None,
+        anti_windup: AntiWindup = None,
+    ) -> None:
+        """Build the controller (see :class:`CTLike` for the arguments)."""
+        super().__init__(
+            model,
+            kp,
+            kd,
+            ki,
+            inertia="identity",
+            nonlinear="reference",
+            feedforward=False,
+            torque_limit=torque_limit,
+            anti_windup=anti_windup,
+            check=bool(np.all(np.asarray(ki) == 0)),
+        )
 
-    def signals(self) -> dict[str, FloatArray]:
-        """ε and q̈_calc at the current sample."""
-        return self.outer.signals()
+
+class IndependentJointFeedforward(CTLike):
+    """The independent-joint feedforward of the Control II notes: V = J q̈_d + B q̇_d + Kd ė + Kp e.
+
+    For the joint model J θ̈ + B θ̇ = V − d/r the error obeys J ë + (B + Kd) ė + Kp e = d/r: the
+    feedforward f = J q̈_d + B q̇_d inverts the linear joint model, feedback rejects d. In the
+    family's form M̂ = J, N̂ = B q̇_d and the outer gains are Kp/J, Kd/J. J and B are the
+    effective (reflected) inertia and damping of each joint. Gains in torque units.
+    """
+
+    def __init__(
+        self,
+        inertia: ArrayLike,
+        damping: ArrayLike,
+        kp: ArrayLike,
+        kd: ArrayLike,
+        *,
+        dof: int,
+        torque_limit: ArrayLike | None = None,
+    ) -> None:
+        """Build the controller.
+
+        Args:
+            inertia: J [kg·m²], scalar or ``(dof,)``, > 0.
+            damping: B [N·m·s/rad], scalar or ``(dof,)``, >= 0.
+            kp: Kp [N·m/rad], scalar or ``(dof,)``.
+            kd: Kd [N·m·s/rad], scalar or ``(dof,)``.
+            dof: number of joints.
+            torque_limit: output saturation ±limit.
+
+        Raises:
+            InvalidParameterError: J is not > 0 or B is negative.
+        """
+        joint_inertia = as_vector(inertia, dof, "inertia")
+        if np.any(joint_inertia <= 0):
+            raise InvalidParameterError("inertia", inertia, "J must be > 0 [kg·m²]")
+        self.damping = as_vector(damping, dof, "damping")
+        if np.any(self.damping < 0):
+            raise InvalidParameterError("damping", damping, "B must be >= 0 [N·m·s/rad]")
+        super().__init__(
+            None,
+            as_vector(kp, dof, "kp") / joint_inertia,
+            as_vector(kd, dof, "kd") / joint_inertia,
+            inertia=joint_inertia,
+            nonlinear=self._damping_feedforward,
+            nv=dof,
+            torque_limit=torque_limit,
+        )
+
+    def _damping_feedforward(self, ref: JointSample) -> FloatArray:
+        """N̂ = B q̇_d [N·m]."""
+        return self.damping * ref.v
+
+
+class DecoupledCT(CTLike):
+    """Decoupled CT-like control with the lab's disturbance estimator (lab report, chapter 5).
+
+    τ_i = M̄_ii q̈_calc,i + ŵ_i,  q̈_calc = q̈_d + Kd ė + Kp e,  ŵ_i = l_i (q̇_calc,i − q̇_i),
+
+    with M̄_ii the average inertia of joint i. Each joint needs only its own measurements. The
+    estimator's bandwidth is ω_estim,i = l_i / M̄_ii (:class:`DisturbanceEstimator`); without it
+    (``estimator_gain=None``) this is the decoupled PD law τ_i = M̄_ii q̈_calc,i. Gains in [1/s²],
+    [1/s].
+    """
+
+    def __init__(
+        self,
+        model: DynamicsModel,
+        kp: ArrayLike,
+        kd: ArrayLike,
+        *,
+        estimator_gain: ArrayLike | None = None,
+        inertia: Literal["workspace", "reference"] | ArrayLike = "reference",
+        torque_limit: ArrayLike | None = None,
+    ) -> None:
+        """Build the controller.
+
+        Args:
+            model: the model M̄ is averaged from.
+            kp: Kp [1/s²].
+            kd: Kd [1/s].
+            estimator_gain: l [N·m·s/rad] per joint, or ``None`` for no estimator.
+            inertia: ``"reference"`` (M_ii averaged along the run's reference), ``"workspace"``
+                or a constant diagonal ``(nv,)`` [kg·m²].
+            torque_limit: output saturation ±limit.
+        """
+        nv = model.nv
+        observer = None if estimator_gain is None else DisturbanceEstimator(estimator_gain, nv)
+        if not isinstance(inertia, str) and np.ndim(inertia) != 1:
+            raise ShapeError("inertia", f"({nv},) (a decoupled, diagonal M̄)", np.shape(inertia))
+        super().__init__(
+            model,
+            kp,
+            kd,
+            inertia=inertia,
+            nonlinear=None,
+            observer=observer,
+            torque_limit=torque_limit,
+        )
+
+    def bandwidth(self) -> FloatArray:
+        """ω_estim = l / M̄_ii [rad/s] (M̄ must be known: prepared, or workspace/given).
+
+        Raises:
+            InvalidParameterError: there is no estimator, or M̄ is not known yet.
+        """
+        if not isinstance(self.observer, DisturbanceEstimator):
+            raise InvalidParameterError("estimator_gain", None, "this controller has no estimator")
+        if self.inertia is None:
+            raise InvalidParameterError(
+                "inertia", "reference", "M̄ is averaged along the reference: prepare() first"
+            )
+        return self.observer.bandwidth(self.inertia)
+
+
+def _limit(value: ArrayLike, nv: int) -> FloatArray:
+    limit = as_vector(value, nv, "torque_limit")
+    if np.any(limit <= 0):
+        raise InvalidParameterError("torque_limit", value, "limits must be > 0 [N·m]")
+    return limit
