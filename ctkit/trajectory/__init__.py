@@ -1,9 +1,18 @@
 """Reference trajectories for the controllers.
 
-Joint-space references live in :mod:`ctkit.trajectory.joint`; Cartesian references will live
-beside them later.
+Joint-space references live in :mod:`ctkit.trajectory.joint`, Cartesian references (pose, twist
+and classical acceleration of a frame) in :mod:`ctkit.trajectory.cartesian`, and sampled joint
+references (such as the output of inverse kinematics) in :mod:`ctkit.trajectory.sampled`.
 """
 
+from ctkit.trajectory.cartesian import (
+    CartesianCircle,
+    CartesianLine,
+    CartesianReference,
+    CartesianSample,
+    PoseToPose,
+    PoseWaypoints,
+)
 from ctkit.trajectory.joint import (
     JointReference,
     JointSample,
@@ -12,5 +21,20 @@ from ctkit.trajectory.joint import (
     Sinusoid,
     Waypoints,
 )
+from ctkit.trajectory.sampled import SampledJointReference
 
-__all__ = ["JointReference", "JointSample", "Quintic", "SetPoint", "Sinusoid", "Waypoints"]
+__all__ = [
+    "CartesianCircle",
+    "CartesianLine",
+    "CartesianReference",
+    "CartesianSample",
+    "JointReference",
+    "JointSample",
+    "PoseToPose",
+    "PoseWaypoints",
+    "Quintic",
+    "SampledJointReference",
+    "SetPoint",
+    "Sinusoid",
+    "Waypoints",
+]
