@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, as_vector, describe_shape, require_positive
+from ctkit.contact import ContactPlane
 from ctkit.controllers.base import Controller
 from ctkit.exceptions import (
     InvalidParameterError,
@@ -34,7 +35,8 @@ from ctkit.exceptions import (
 )
 from ctkit.model import RobotModel
 from ctkit.result import SimulationResult
-from ctkit.trajectory import JointReference, JointSample
+from ctkit.task_run import prepare_task_run
+from ctkit.trajectory import CartesianReference, JointReference, JointSample
 
 __all__ = ["Disturbance", "Integrator", "simulate"]
 
@@ -47,7 +49,7 @@ _INTEGRATORS = ("rk4", "euler", "adaptive")
 def simulate(
     plant: RobotModel,
     controller: Controller,
-    reference: JointReference,
+    reference: JointReference | CartesianReference,
     duration: float,
     *,
     dt: float = 1e-3,
@@ -61,6 +63,7 @@ def simulate(
     rtol: float = 1e-9,
     atol: float = 1e-11,
     max_state: float = 1e6,
+    contact: ContactPlane | None = None,
 ) -> SimulationResult:
     """Simulate ``controller`` driving ``plant`` along ``reference`` for ``duration`` seconds.
 
@@ -68,7 +71,10 @@ def simulate(
         plant: the simulated arm (the truth); the controller holds its own model.
         controller: the controller, sampled every ``dt``.
         reference: the joint reference; its positions are joint coordinates (``nv`` of them),
-            mapped to configurations by q_d = neutral ⊕ θ_d (the identity when nq == nv).
+            mapped to configurations by q_d = neutral ⊕ θ_d (the identity when nq == nv). Or a
+            Cartesian reference for a task-space controller: the joint columns of the result
+            then hold its inverse kinematics, and ``signals`` gain ``x`` and ``x_ref`` (see
+            :mod:`ctkit.task_run`).
         duration: simulated time [s]; the run has ``round(duration/dt) + 1`` samples.
         dt: control period [s] (zero-order hold in between).
         q0: initial configuration ``(nq,)`` [rad]; the reference's initial position by default.
@@ -85,6 +91,8 @@ def simulate(
         rtol: relative tolerance of the adaptive integrator.
         atol: absolute tolerance of the adaptive integrator.
         max_state: the run stops as diverged when ‖(q, q̇)‖ exceeds this bound.
+        contact: a contact plane acting on a frame of the plant (its torque joins the
+            disturbance); ``signals`` gain ``contact_force`` and ``penetration``.
 
     Returns:
         The sampled trajectories, torques, references, errors and controller signals.
@@ -114,6 +122,7 @@ def simulate(
         rtol,
         atol,
         max_state,
+        contact,
     )
     return run.execute()
 
@@ -125,7 +134,7 @@ class _Run:
         self,
         plant: RobotModel,
         controller: Controller,
-        reference: JointReference,
+        reference: JointReference | CartesianReference,
         duration: float,
         dt: float,
         q0: ArrayLike | None,
@@ -138,11 +147,23 @@ class _Run:
         rtol: float,
         atol: float,
         max_state: float,
+        contact: ContactPlane | None = None,
     ) -> None:
         if not isinstance(plant, RobotModel):
             raise InvalidParameterError("plant", plant, "expected a ctkit.RobotModel")
         if not isinstance(controller, Controller):
             raise InvalidParameterError("controller", controller, "expected a ctkit Controller")
+        self.task_run = prepare_task_run(
+            plant,
+            controller,
+            reference,
+            contact,
+            disturbance,
+            q0,
+            require_positive(duration, "duration", strict=False),
+            require_positive(dt, "dt"),
+        )
+        reference, disturbance = self.task_run.reference, self.task_run.disturbance
         if not isinstance(reference, JointReference):
             raise InvalidParameterError("reference", reference, "expected a JointReference")
         if controller.nv != plant.nv:
@@ -342,7 +363,10 @@ class _Run:
             a_ref=self.a_ref[:n],
             error=error,
             disturbance=logs.disturbance[:n],
-            signals={name: log[:n] for name, log in logs.signals.items()},
+            signals={
+                **{name: log[:n] for name, log in logs.signals.items()},
+                **self.task_run.signals(self.t[:n], q, logs.v[:n]),
+            },
             dt=self.dt,
             joint_names=list(plant.joint_names),
             robot=plant.name,

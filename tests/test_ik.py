@@ -42,7 +42,7 @@ def test_planar_ik_meets_position_velocity_and_acceleration_of_the_circle(arm):
 def test_panda_pose_ik_tracks_and_the_posture_only_moves_the_null_space(panda):
     home = panda.home()
     start = panda.frame_pose(home)
-    end = (start.translation + [0.05, -0.1, 0.05], start.rotation)
+    end = (start.translation + np.array([0.05, -0.1, 0.05]), start.rotation)
     motion = PoseToPose(start, end, 1.0)
     t = np.arange(0.0, 1.2, 5e-3)
     posture = home + np.array([0.4, 0.0, -0.4, 0.0, 0.0, 0.0, 0.0])
@@ -59,7 +59,7 @@ def test_ik_keeps_joints_inside_their_limits(panda):
     home = panda.home()
     start = panda.frame_pose(home).translation
     # far beyond reach: the solution must saturate at the limits, never cross them
-    line = CartesianLine(start, start + [1.5, 0.0, 0.8], 0.5)
+    line = CartesianLine(start, start + np.array([1.5, 0.0, 0.8]), 0.5)
     sol = solve_ik(panda, line, np.arange(0.0, 0.6, 1e-2), home)
     lower, upper = panda.limits.lower, panda.limits.upper
     assert np.all(sol.q >= lower - 1e-12)
