@@ -33,15 +33,12 @@ class DampedInverse(NamedTuple):
         damping: λ used (0 away from singularities).
         sigma_min: the smallest singular value of J (0 when m > nv).
         manipulability: w = Π σ_i = √det(J Jᵀ).
-        inertia: the task-space inertia Λ ``(m, m)`` for the dynamically consistent inverse, else
-            ``None``.
     """
 
     matrix: FloatArray
     damping: float
     sigma_min: float
     manipulability: float
-    inertia: FloatArray | None = None
 
 
 class Damping(NamedTuple):
@@ -87,15 +84,13 @@ def damped_inverse(jacobian: FloatArray, damping: Damping) -> DampedInverse:
 
 def dynamically_consistent_inverse(
     jacobian: FloatArray, mass_matrix: FloatArray, damping: Damping
-) -> DampedInverse:
-    """J̄ = M⁻¹ Jᵀ Λ with Λ = (J M⁻¹ Jᵀ + λ² I)⁻¹, for J ``(m, nv)`` and M ``(nv, nv)``."""
+) -> tuple[DampedInverse, FloatArray]:
+    """J̄ = M⁻¹ Jᵀ Λ and Λ = (J M⁻¹ Jᵀ + λ² I)⁻¹, for J ``(m, nv)`` and M ``(nv, nv)``."""
     _, lam2, sigma_min, manipulability = _conditioning(jacobian, damping)
     m_inv_jt = np.linalg.solve(mass_matrix, jacobian.T)
     inertia = np.linalg.inv(jacobian @ m_inv_jt + max(lam2, 1e-12) * np.eye(jacobian.shape[0]))
-    return DampedInverse(
-        m_inv_jt @ inertia,
-        float(np.sqrt(lam2)),
-        sigma_min,
-        manipulability,
-        np.asarray(inertia, dtype=np.float64),
+    task_inertia: FloatArray = np.asarray(inertia, dtype=np.float64)
+    return (
+        DampedInverse(m_inv_jt @ task_inertia, float(np.sqrt(lam2)), sigma_min, manipulability),
+        task_inertia,
     )

@@ -37,7 +37,7 @@ from ctkit.pinv import DampedInverse, Damping, damped_inverse, dynamically_consi
 from ctkit.task import FrameTask, TaskErrors, TaskState
 from ctkit.trajectory import CartesianSample
 
-__all__ = ["CartesianComputedTorque", "NullSpacePosture", "TaskFeedback"]
+__all__ = ["CartesianComputedTorque", "NullSpacePosture", "TaskFeedback", "null_space_torque"]
 
 Inverse = Literal["pseudo", "dynamic"]
 Formulation = Literal["inverse_dynamics", "operational_space"]
@@ -50,6 +50,11 @@ def positive_definite_gain(value: ArrayLike, n: int, name: str) -> Gain:
     if np.linalg.eigvalsh(0.5 * (gain.matrix + gain.matrix.T)).min() <= 0.0:
         raise InvalidParameterError(name, value, "must be positive definite (every entry > 0)")
     return gain
+
+
+def null_space_torque(jacobian: FloatArray, inverse: FloatArray, torque: FloatArray) -> FloatArray:
+    """(I − Jᵀ J̄ᵀ) τ₀: the part of τ₀ that gives no task acceleration (J̄ dynamically consistent)."""
+    return np.asarray(torque - jacobian.T @ (inverse.T @ torque))
 
 
 class NullSpacePosture:
@@ -106,14 +111,17 @@ class TaskFeedback:
         a_task = e.acceleration_ref + self.kd(e.velocity_error) + self.kp(e.error)
         return state, a_task - state.jacobian_dot_v
 
-    def invert(self, jacobian: FloatArray, mass: FloatArray | None) -> DampedInverse:
-        """J# (``mass is None``) or J̄ with Λ; remembered for :meth:`signals`."""
-        self.inverse = (
-            damped_inverse(jacobian, self.damping)
-            if mass is None
-            else dynamically_consistent_inverse(jacobian, mass, self.damping)
-        )
+    def invert(self, jacobian: FloatArray) -> DampedInverse:
+        """J# by damped least squares; remembered for :meth:`signals`."""
+        self.inverse = damped_inverse(jacobian, self.damping)
         return self.inverse
+
+    def invert_dynamic(
+        self, jacobian: FloatArray, mass: FloatArray
+    ) -> tuple[DampedInverse, FloatArray]:
+        """J̄ and the task inertia Λ; remembered for :meth:`signals`."""
+        self.inverse, inertia = dynamically_consistent_inverse(jacobian, mass, self.damping)
+        return self.inverse, inertia
 
     def signals(self) -> dict[str, FloatArray]:
         """``task_error`` e, ``manipulability`` w, ``sigma_min`` σ_min, ``damping`` λ."""
@@ -213,18 +221,18 @@ class CartesianComputedTorque(TaskController):
         """τ [N·m] by the chosen inverse and formulation."""
         state, a_task = self.feedback.measure(q, v, ref)
         jacobian = state.jacobian
-        dynamic = self.inverse == "dynamic" or self.formulation == "operational_space"
-        mass = self._unchecked.mass_matrix(q) if dynamic else None
-        inverse = self.feedback.invert(jacobian, mass)
         a_null = np.zeros(self.nv) if self.posture is None else self.posture.acceleration(q, v)
-        inertia = inverse.inertia
-        if self.formulation == "operational_space" and mass is not None and inertia is not None:
-            force = inertia @ a_task
-            null_torque = mass @ a_null
-            null_torque = null_torque - jacobian.T @ (inverse.matrix.T @ null_torque)
-            return np.asarray(
-                jacobian.T @ force + self._unchecked.nonlinear_effects(q, v) + null_torque
-            )
+        if self.inverse == "pseudo" and self.formulation == "inverse_dynamics":
+            inverse = self.feedback.invert(jacobian)
+        else:
+            mass = self._unchecked.mass_matrix(q)
+            inverse, inertia = self.feedback.invert_dynamic(jacobian, mass)
+            if self.formulation == "operational_space":
+                return np.asarray(
+                    jacobian.T @ (inertia @ a_task)
+                    + self._unchecked.nonlinear_effects(q, v)
+                    + null_space_torque(jacobian, inverse.matrix, mass @ a_null)
+                )
         a_cmd = inverse.matrix @ a_task + a_null - inverse.matrix @ (jacobian @ a_null)
         return self._unchecked.inverse_dynamics(q, v, a_cmd)
 

@@ -1,0 +1,170 @@
+"""Hybrid force/position control: motion on some task axes, force on the others.
+
+Following the Control II notes, a selection splits the task space: with the unit contact normal
+n (world) embedded in task coordinates n_t, the force subspace is P_f = n_t n_tᵀ and the motion
+subspace S = I − P_f. The motion axes run Cartesian computed torque on the position error
+Δr = S (r_d − r); the force axis runs a PI loop on the measured normal force
+f = n·F_ext (the force the surface exerts on the robot, ≥ 0 while pressing):
+
+    f_cmd = f_d + k_f (f_d − f) + k_i ∫ (f_d − f) dt,
+    a = S (ÿ_d + Kd ė + Kp e) − k_v (n_tᵀ ẏ) n_t,
+    q̈_cmd = J⁺ (a − J̇ q̇) + (I − J⁺J) q̈₀,     τ = M q̈_cmd + N − Jᵀ n_t f_cmd.
+
+At a steady contact the normal motion stops, so f → f_d (the integrator removes any offset), while
+the tangential axes track the reference; k_v damps the normal motion against the surface's
+stiffness.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ctkit._validation import FloatArray, as_vector, require_positive
+from ctkit.controllers.cartesian import NullSpacePosture, TaskFeedback
+from ctkit.controllers.task_base import ForceSensing, TaskController
+from ctkit.exceptions import InvalidParameterError
+from ctkit.model import RobotModel
+from ctkit.pinv import Damping
+from ctkit.task import FrameTask
+from ctkit.trajectory import CartesianSample
+
+__all__ = ["HybridForceMotion"]
+
+_DEFAULT_DAMPING = Damping()
+
+
+class HybridForceMotion(ForceSensing, TaskController):
+    """Hybrid force/motion control with a PI loop on the measured normal contact force.
+
+    Signals: ``task_error`` e, ``manipulability``, ``sigma_min``, ``damping``, ``normal_force``
+    f [N], ``force_error`` f_d − f [N], ``force_command`` f_cmd [N].
+
+    Attributes:
+        model: the controller's model; task: the frame task.
+        normal: the contact normal n in the world (unit).
+        force: the desired normal force f_d [N] (the robot presses with it).
+        selection: S ``(m, m)``, the motion-controlled subspace.
+        integral: ∫ (f_d − f) dt [N·s].
+    """
+
+    signal_names = (
+        "task_error",
+        "manipulability",
+        "sigma_min",
+        "damping",
+        "normal_force",
+        "force_error",
+        "force_command",
+    )
+
+    def __init__(
+        self,
+        model: RobotModel,
+        kp: ArrayLike,
+        kd: ArrayLike,
+        force: float,
+        normal: ArrayLike = (0.0, 0.0, 1.0),
+        *,
+        force_kp: float = 0.5,
+        force_ki: float = 10.0,
+        normal_damping: float = 60.0,
+        frame: str | None = None,
+        task: str = "position",
+        posture: ArrayLike | None = None,
+        posture_kp: float = 25.0,
+        posture_kd: float = 10.0,
+        singularity: Damping = _DEFAULT_DAMPING,
+    ) -> None:
+        """Build it.
+
+        Args:
+            model: the controller's model.
+            kp: motion gain Kp [1/s²] (task-sized, positive definite).
+            kd: motion gain Kd [1/s].
+            force: desired normal force f_d [N], >= 0.
+            normal: the contact normal (world), pointing away from the surface.
+            force_kp: proportional force gain k_f (dimensionless), >= 0.
+            force_ki: integral force gain k_i [1/s], >= 0.
+            normal_damping: k_v [1/s], > 0, damping of the motion along the normal.
+            frame: the task frame (end effector for ``None``).
+            task: ``"planar"``, ``"position"`` or ``"pose"``.
+            posture: null-space posture ``(nq,)``; the initial q by default.
+            posture_kp: Kp₀ [1/s²].
+            posture_kd: Kd₀ [1/s].
+            singularity: the damping schedule of the inverse near singularities.
+
+        Raises:
+            InvalidParameterError: a gain out of range, or a normal the task cannot represent.
+        """
+        self.model = model
+        self.nv = model.nv
+        self.task = FrameTask(model, task, frame)
+        self.feedback = TaskFeedback(self.task, kp, kd, singularity)
+        n = as_vector(normal, 3, "normal", broadcast=False)
+        if not np.linalg.norm(n) > 1e-12:
+            raise InvalidParameterError("normal", normal, "must be a non-zero vector")
+        self.normal = n / np.linalg.norm(n)
+        n_task = self.task.embed_direction(self.normal)
+        if not np.isclose(np.linalg.norm(n_task), 1.0):
+            raise InvalidParameterError(
+                "normal", normal, f"must lie in the coordinates of the {task!r} task"
+            )
+        self._n_task = n_task
+        self.selection = np.eye(self.task.dim) - np.outer(n_task, n_task)
+        self.force = require_positive(force, "force", strict=False)
+        self.force_kp = require_positive(force_kp, "force_kp", strict=False)
+        self.force_ki = require_positive(force_ki, "force_ki", strict=False)
+        self.normal_damping = require_positive(normal_damping, "normal_damping")
+        redundant = model.nv > self.task.dim
+        self.posture = (
+            NullSpacePosture(model, posture_kp, posture_kd, posture) if redundant else None
+        )
+        self._unchecked = model.unchecked
+        self.integral = 0.0
+        self._f = self._f_error = self._f_cmd = 0.0
+
+    def __repr__(self) -> str:
+        fb = self.feedback
+        return (
+            f"HybridForceMotion({self.model.name!r}, {self.task.kind!r} of {self.task.frame!r}, "
+            f"kp={fb.kp!r}, kd={fb.kd!r}, f_d={self.force:g} N along {self.normal.tolist()}, "
+            f"k_f={self.force_kp:g}, k_i={self.force_ki:g})"
+        )
+
+    def reset(self, t0: float, q0: FloatArray, v0: FloatArray) -> None:
+        """Zero the force integrator; hold q0 as posture unless one was given."""
+        self.integral = 0.0
+        if self.posture is not None:
+            self.posture.reset(q0)
+
+    def compute_task(
+        self, t: float, q: FloatArray, v: FloatArray, ref: CartesianSample
+    ) -> FloatArray:
+        """τ [N·m] of the hybrid law."""
+        state, a_pd = self.feedback.measure(q, v, ref)
+        a_motion = self.selection @ (a_pd + state.jacobian_dot_v)
+        a_task = a_motion - self.normal_damping * (self._n_task @ state.velocity) * self._n_task
+        self._f = float(self.normal @ self.measured_force(q, v, np.zeros(3)))
+        self._f_error = self.force - self._f
+        self._f_cmd = self.force + self.force_kp * self._f_error + self.force_ki * self.integral
+        inverse = self.feedback.invert(state.jacobian)
+        a_null = np.zeros(self.nv) if self.posture is None else self.posture.acceleration(q, v)
+        jacobian = state.jacobian
+        a_cmd = inverse.matrix @ (a_task - state.jacobian_dot_v)
+        a_cmd = a_cmd + a_null - inverse.matrix @ (jacobian @ a_null)
+        push = jacobian.T @ (self._n_task * self._f_cmd)
+        return np.asarray(self._unchecked.inverse_dynamics(q, v, a_cmd) - push)
+
+    def advance(self, dt: float, tau: FloatArray) -> None:
+        """∫ (f_d − f) dt ← ∫ + dt·(f_d − f)."""
+        self.integral += dt * self._f_error
+
+    def signals(self) -> dict[str, FloatArray]:
+        """Task signals and the force loop's f, f_d − f and f_cmd [N]."""
+        return {
+            **self.feedback.signals(),
+            "normal_force": np.asarray(self._f),
+            "force_error": np.asarray(self._f_error),
+            "force_command": np.asarray(self._f_cmd),
+        }

@@ -1,0 +1,244 @@
+"""Impedance control: a virtual mass-spring-damper between the reference and the robot.
+
+The 1-DoF law of the Control II notes: for the plant m q̈ + d q̇ = τ + N_E (N_E the external
+torque), the target impedance m_d (q̈ − q̈_d) + d_d (q̇ − q̇_d) + k_d (q − q_d) = N_E is met by
+
+    τ = m q̈_d + d q̇ + (m/m_d) [k_d (q_d − q) + d_d (q̇_d − q̇)] − (1 − m/m_d) N_E
+
+(:func:`one_dof_impedance_torque`; with m_d = m no force measurement is needed). The same idea on
+the arm M(q) q̈ + N(q, q̇) = τ + τ_ext:
+
+* :class:`JointImpedance`: τ = M q̈_d + N + K_d (q_d ⊖ q) + D_d (q̇_d − q̇), giving
+  M (q̈ − q̈_d) + D_d (q̇ − q̇_d) + K_d (q − q_d) = τ_ext; with a desired inertia M_d it becomes
+  q̈_cmd = q̈_d + M_d⁻¹ (K_d e + D_d ė + τ_ext), τ = M q̈_cmd + N − τ_ext, τ_ext = J_sᵀ F measured.
+* :class:`CartesianImpedance`: with e, ė the task errors of :mod:`ctkit.task`,
+  τ = Jᵀ [Λ (ÿ_d − J̇ q̇) + K_d e + D_d ė] + N + (I − Jᵀ J̄ᵀ) M q̈₀, so that
+  Λ (ÿ − ÿ_d) + D_d (ẏ − ẏ_d) + K_d (y − y_d) = F_ext (the arm's own task inertia Λ; at rest
+  F_ext = K_d (y − y_d)); with a desired inertia M_d (needs the measured force F_ext)
+  ÿ_cmd = ÿ_d + M_d⁻¹ (K_d e + D_d ė + F_ext), q̈ = J⁺ (ÿ_cmd − J̇ q̇) + (I − J⁺J) q̈₀,
+  τ = M q̈ + N − Jᵀ F_ext, giving M_d (ÿ − ÿ_d) + D_d (ẏ − ẏ_d) + K_d (y − y_d) = F_ext.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ctkit._validation import FloatArray, require_positive
+from ctkit.controllers.base import Controller, Gain
+from ctkit.controllers.cartesian import (
+    NullSpacePosture,
+    TaskFeedback,
+    null_space_torque,
+    positive_definite_gain,
+)
+from ctkit.controllers.task_base import ForceSensing, TaskController
+from ctkit.model import RobotModel
+from ctkit.pinv import Damping
+from ctkit.task import FrameTask
+from ctkit.trajectory import CartesianSample, JointSample
+
+__all__ = ["CartesianImpedance", "JointImpedance", "one_dof_impedance_torque"]
+
+_DEFAULT_DAMPING = Damping()
+
+
+def one_dof_impedance_torque(
+    q: float,
+    v: float,
+    q_d: float,
+    v_d: float,
+    external: float,
+    *,
+    m: float,
+    d: float,
+    m_d: float,
+    d_d: float,
+    k_d: float,
+    a_d: float = 0.0,
+) -> float:
+    """The notes' 1-DoF impedance law for the plant m q̈ + d q̇ = τ + N_E.
+
+    τ = m q̈_d + d q̇ + (m/m_d)[k_d (q_d − q) + d_d (q̇_d − q̇)] − (1 − m/m_d) N_E, which makes
+    m_d (q̈ − q̈_d) + d_d (q̇ − q̇_d) + k_d (q − q_d) = N_E.
+
+    Args:
+        q: position [rad].
+        v: velocity [rad/s].
+        q_d: set-point [rad].
+        v_d: set-point velocity [rad/s].
+        external: the measured external torque N_E [N·m].
+        m: plant inertia [kg·m²].
+        d: plant damping [N·m·s/rad].
+        m_d: desired inertia [kg·m²], > 0.
+        d_d: desired damping [N·m·s/rad].
+        k_d: desired stiffness [N·m/rad].
+        a_d: set-point acceleration [rad/s²].
+
+    Returns:
+        τ [N·m].
+    """
+    ratio = m / require_positive(m_d, "m_d")
+    return m * a_d + d * v + ratio * (k_d * (q_d - q) + d_d * (v_d - v)) - (1.0 - ratio) * external
+
+
+class JointImpedance(ForceSensing, Controller):
+    """Joint-space impedance τ = M q̈_d + N + K_d e + D_d ė (or with a desired inertia M_d).
+
+    Attributes:
+        model: the controller's model of the arm.
+        stiffness: K_d [N·m/rad]; damping: D_d [N·m·s/rad]; inertia: M_d [kg·m²] or ``None``.
+        sensor_frame: the frame whose force sensor gives τ_ext = J_sᵀ F (M_d only).
+    """
+
+    signal_names = ("external_torque",)
+
+    def __init__(
+        self,
+        model: RobotModel,
+        stiffness: ArrayLike,
+        damping: ArrayLike,
+        inertia: ArrayLike | None = None,
+        *,
+        sensor_frame: str | None = None,
+    ) -> None:
+        """Build it: gains scalar, ``(nv,)`` or ``(nv, nv)``; ``inertia`` positive definite.
+
+        Raises:
+            ShapeError: a gain has the wrong shape.
+            InvalidParameterError: a gain is negative, or M_d is not positive definite.
+        """
+        self.model = model
+        self.nv = model.nv
+        self.stiffness = Gain(stiffness, model.nv, "stiffness")
+        self.damping = Gain(damping, model.nv, "damping")
+        self.inertia = (
+            None if inertia is None else positive_definite_gain(inertia, model.nv, "inertia")
+        )
+        self._inertia_inv = None if self.inertia is None else np.linalg.inv(self.inertia.matrix)
+        model.frame_id(sensor_frame)
+        self.sensor_frame = sensor_frame
+        self._unchecked = model.unchecked
+        self._tau_ext = np.zeros(model.nv)
+
+    def __repr__(self) -> str:
+        return (
+            f"JointImpedance({self.model.name!r}, K_d={self.stiffness!r}, D_d={self.damping!r}, "
+            f"M_d={self.inertia!r})"
+        )
+
+    def compute(self, t: float, q: FloatArray, v: FloatArray, ref: JointSample) -> FloatArray:
+        """τ [N·m] of the joint impedance law."""
+        e = ref.q - q if self.model.is_euclidean else self._unchecked.difference(q, ref.q)
+        restoring = self.stiffness(e) + self.damping(ref.v - v)
+        if self._inertia_inv is None:
+            return np.asarray(self._unchecked.inverse_dynamics(q, v, ref.a) + restoring)
+        force = self.measured_force(q, v, np.zeros(3))
+        jacobian = self.model.frame_jacobian(q, self.sensor_frame)[:3]
+        self._tau_ext = jacobian.T @ force
+        a_cmd = ref.a + self._inertia_inv @ (restoring + self._tau_ext)
+        return np.asarray(self._unchecked.inverse_dynamics(q, v, a_cmd) - self._tau_ext)
+
+    def signals(self) -> dict[str, FloatArray]:
+        """``external_torque`` τ_ext = J_sᵀ F [N·m] (zero without M_d)."""
+        return {"external_torque": self._tau_ext}
+
+
+class CartesianImpedance(ForceSensing, TaskController):
+    """Cartesian impedance: stiffness K_d, damping D_d, optional inertia M_d (needs F_ext).
+
+    Signals: ``task_error`` e, ``manipulability``, ``sigma_min``, ``damping`` (as
+    :class:`~ctkit.controllers.CartesianComputedTorque`) and ``measured_force`` F_ext in task
+    coordinates.
+
+    Attributes:
+        model: the controller's model; task: the frame task.
+        stiffness: K_d [N/m, N·m/rad]; damping: D_d [N·s/m, N·m·s/rad]; inertia: M_d or ``None``.
+        posture: the null-space posture task (redundant arms only).
+    """
+
+    signal_names = ("task_error", "manipulability", "sigma_min", "damping", "measured_force")
+
+    def __init__(
+        self,
+        model: RobotModel,
+        stiffness: ArrayLike,
+        damping: ArrayLike,
+        inertia: ArrayLike | None = None,
+        *,
+        frame: str | None = None,
+        task: str = "position",
+        posture: ArrayLike | None = None,
+        posture_kp: float = 25.0,
+        posture_kd: float = 10.0,
+        singularity: Damping = _DEFAULT_DAMPING,
+    ) -> None:
+        """Build it.
+
+        Args:
+            model: the controller's model.
+            stiffness: K_d ``()``, ``(m,)`` or ``(m, m)``, positive definite [N/m, N·m/rad].
+            damping: D_d, same forms [N·s/m, N·m·s/rad].
+            inertia: M_d, same forms [kg, kg·m²]; ``None`` keeps the arm's own Λ.
+            frame: the task frame (end effector for ``None``).
+            task: ``"planar"``, ``"position"`` or ``"pose"``.
+            posture: null-space posture ``(nq,)``; the initial q by default.
+            posture_kp: Kp₀ [1/s²].
+            posture_kd: Kd₀ [1/s].
+            singularity: the damping schedule of the inverse near singularities.
+        """
+        self.model = model
+        self.nv = model.nv
+        self.task = FrameTask(model, task, frame)
+        self.feedback = TaskFeedback(self.task, stiffness, damping, singularity)
+        self.inertia = (
+            None if inertia is None else positive_definite_gain(inertia, self.task.dim, "inertia")
+        )
+        self._inertia_inv = None if self.inertia is None else np.linalg.inv(self.inertia.matrix)
+        redundant = model.nv > self.task.dim
+        self.posture = (
+            NullSpacePosture(model, posture_kp, posture_kd, posture) if redundant else None
+        )
+        self._unchecked = model.unchecked
+        self._force_task = np.zeros(self.task.dim)
+
+    def __repr__(self) -> str:
+        fb = self.feedback
+        return (
+            f"CartesianImpedance({self.model.name!r}, {self.task.kind!r} of {self.task.frame!r}, "
+            f"K_d={fb.kp!r}, D_d={fb.kd!r}, M_d={self.inertia!r})"
+        )
+
+    def reset(self, t0: float, q0: FloatArray, v0: FloatArray) -> None:
+        """Hold the initial configuration as posture unless one was given."""
+        if self.posture is not None:
+            self.posture.reset(q0)
+
+    def compute_task(
+        self, t: float, q: FloatArray, v: FloatArray, ref: CartesianSample
+    ) -> FloatArray:
+        """τ [N·m] of the impedance law."""
+        fb = self.feedback
+        state = self.task.measure(q, v)
+        errors = self.task.errors(state, ref)
+        fb.errors = errors
+        restoring = fb.kp(errors.error) + fb.kd(errors.velocity_error)
+        jacobian = state.jacobian
+        mass = self._unchecked.mass_matrix(q)
+        inverse, inertia = fb.invert_dynamic(jacobian, mass)
+        a_null = np.zeros(self.nv) if self.posture is None else self.posture.acceleration(q, v)
+        force_world = self.measured_force(q, v, np.zeros(3))
+        self._force_task = self.task.embed_force(force_world)
+        nonlinear = self._unchecked.nonlinear_effects(q, v)
+        if self._inertia_inv is None:
+            wrench = inertia @ (errors.acceleration_ref - state.jacobian_dot_v) + restoring
+            null_torque = null_space_torque(jacobian, inverse.matrix, mass @ a_null)
+            return np.asarray(jacobian.T @ wrench + nonlinear + null_torque)
+        a_task = errors.acceleration_ref + self._inertia_inv @ (restoring + self._force_task)
+        a_cmd = inverse.matrix @ (a_task - state.jacobian_dot_v)
+        a_cmd = a_cmd + a_null - inverse.matrix @ (jacobian @ a_null)
+        return np.asarray(mass @ a_cmd + nonlinear - jacobian.T @ self._force_task)
+
+    def signals(self) -> dict[str, FloatArray]:
+        """The task signals and the measured force in task coordinates."""
+        return {**self.feedback.signals(), "measured_force": self._force_task}
