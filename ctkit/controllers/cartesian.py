@@ -28,112 +28,21 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ctkit._validation import FloatArray, require_positive
-from ctkit.controllers.base import Gain
-from ctkit.controllers.task_base import TaskController
+from ctkit._validation import FloatArray
+from ctkit.controllers.task_feedback import PostureTaskController, null_space_torque
 from ctkit.exceptions import InvalidParameterError
 from ctkit.model import RobotModel
-from ctkit.pinv import DampedInverse, Damping, damped_inverse, dynamically_consistent_inverse
-from ctkit.task import FrameTask, TaskErrors, TaskState
+from ctkit.pinv import Damping
 from ctkit.trajectory import CartesianSample
 
-__all__ = ["CartesianComputedTorque", "NullSpacePosture", "TaskFeedback", "null_space_torque"]
+__all__ = ["CartesianComputedTorque"]
 
 Inverse = Literal["pseudo", "dynamic"]
 Formulation = Literal["inverse_dynamics", "operational_space"]
 _DEFAULT_DAMPING = Damping()
 
 
-def positive_definite_gain(value: ArrayLike, n: int, name: str) -> Gain:
-    """A task gain that must be positive definite (not only semidefinite)."""
-    gain = Gain(value, n, name)
-    if np.linalg.eigvalsh(0.5 * (gain.matrix + gain.matrix.T)).min() <= 0.0:
-        raise InvalidParameterError(name, value, "must be positive definite (every entry > 0)")
-    return gain
-
-
-def null_space_torque(jacobian: FloatArray, inverse: FloatArray, torque: FloatArray) -> FloatArray:
-    """(I − Jᵀ J̄ᵀ) τ₀: the part of τ₀ that gives no task acceleration (J̄ dynamically consistent)."""
-    return np.asarray(torque - jacobian.T @ (inverse.T @ torque))
-
-
-class NullSpacePosture:
-    """The posture task q̈₀ = Kp₀ (q_p ⊖ q) − Kd₀ q̇ of a redundant arm.
-
-    Attributes:
-        kp: Kp₀ [1/s²].
-        kd: Kd₀ [1/s].
-        target: q_p ``(nq,)``, or ``None`` until :meth:`reset` sets it to the initial q.
-    """
-
-    def __init__(
-        self, model: RobotModel, kp: float, kd: float, target: ArrayLike | None = None
-    ) -> None:
-        """Store the gains (>= 0) and the optional posture ``target`` [rad]."""
-        self.kp = require_positive(kp, "posture_kp", strict=False)
-        self.kd = require_positive(kd, "posture_kd", strict=False)
-        self._fixed = None if target is None else model._check_q(target, "posture").copy()
-        self.target: FloatArray | None = self._fixed
-        self._difference = model.unchecked.difference
-
-    def reset(self, q0: FloatArray) -> None:
-        """Hold q0 when no posture was given."""
-        self.target = q0.copy() if self._fixed is None else self._fixed
-
-    def acceleration(self, q: FloatArray, v: FloatArray) -> FloatArray:
-        """q̈₀ [rad/s²]."""
-        target = q if self.target is None else self.target
-        return np.asarray(self.kp * self._difference(q, target) - self.kd * v)
-
-
-class TaskFeedback:
-    """The task-space PD loop, the inverse of J and its conditioning at one sample.
-
-    Shared by the task-space controllers: ``a_task = ÿ_d + Kd ė + Kp e − J̇ q̇``.
-    """
-
-    def __init__(self, task: FrameTask, kp: ArrayLike, kd: ArrayLike, damping: Damping) -> None:
-        """Check the gains (positive definite, task-sized) and the damping schedule."""
-        self.task = task
-        self.kp = positive_definite_gain(kp, task.dim, "kp")
-        self.kd = positive_definite_gain(kd, task.dim, "kd")
-        self.damping = damping.check()
-        self.inverse = DampedInverse(np.zeros((task.model.nv, task.dim)), 0.0, 0.0, 0.0)
-        self.errors = TaskErrors(np.zeros(task.dim), np.zeros(task.dim), np.zeros(task.dim))
-
-    def measure(
-        self, q: FloatArray, v: FloatArray, ref: CartesianSample
-    ) -> tuple[TaskState, FloatArray]:
-        """The task state and a_task = ÿ_d + Kd ė + Kp e − J̇ q̇ [m/s², rad/s²]."""
-        state = self.task.measure(q, v)
-        self.errors = self.task.errors(state, ref)
-        e = self.errors
-        a_task = e.acceleration_ref + self.kd(e.velocity_error) + self.kp(e.error)
-        return state, a_task - state.jacobian_dot_v
-
-    def invert(self, jacobian: FloatArray) -> DampedInverse:
-        """J# by damped least squares; remembered for :meth:`signals`."""
-        self.inverse = damped_inverse(jacobian, self.damping)
-        return self.inverse
-
-    def invert_dynamic(
-        self, jacobian: FloatArray, mass: FloatArray
-    ) -> tuple[DampedInverse, FloatArray]:
-        """J̄ and the task inertia Λ; remembered for :meth:`signals`."""
-        self.inverse, inertia = dynamically_consistent_inverse(jacobian, mass, self.damping)
-        return self.inverse, inertia
-
-    def signals(self) -> dict[str, FloatArray]:
-        """``task_error`` e, ``manipulability`` w, ``sigma_min`` σ_min, ``damping`` λ."""
-        return {
-            "task_error": self.errors.error,
-            "manipulability": np.asarray(self.inverse.manipulability),
-            "sigma_min": np.asarray(self.inverse.sigma_min),
-            "damping": np.asarray(self.inverse.damping),
-        }
-
-
-class CartesianComputedTorque(TaskController):
+class CartesianComputedTorque(PostureTaskController):
     """Cartesian computed torque, τ = M J⁺(ÿ_d + Kd ė + Kp e − J̇ q̇) + N (+ null-space posture).
 
     Signals: ``task_error`` e ``(m,)`` [m, rad], ``manipulability`` w = √det(J Jᵀ),
@@ -190,17 +99,9 @@ class CartesianComputedTorque(TaskController):
             raise InvalidParameterError(
                 "formulation", formulation, "expected 'inverse_dynamics' or 'operational_space'"
             )
-        self.model = model
-        self.nv = model.nv
-        self.task = FrameTask(model, task, frame)
-        self.feedback = TaskFeedback(self.task, kp, kd, damping)
+        super().__init__(model, kp, kd, frame, task, posture, posture_kp, posture_kd, damping)
         self.inverse: Inverse = inverse
         self.formulation: Formulation = formulation
-        redundant = model.nv > self.task.dim
-        self.posture = (
-            NullSpacePosture(model, posture_kp, posture_kd, posture) if redundant else None
-        )
-        self._unchecked = model.unchecked
 
     def __repr__(self) -> str:
         fb = self.feedback
@@ -210,18 +111,13 @@ class CartesianComputedTorque(TaskController):
             f"formulation={self.formulation!r})"
         )
 
-    def reset(self, t0: float, q0: FloatArray, v0: FloatArray) -> None:
-        """Hold the initial configuration as posture unless one was given."""
-        if self.posture is not None:
-            self.posture.reset(q0)
-
     def compute_task(
         self, t: float, q: FloatArray, v: FloatArray, ref: CartesianSample
     ) -> FloatArray:
         """τ [N·m] by the chosen inverse and formulation."""
         state, a_task = self.feedback.measure(q, v, ref)
         jacobian = state.jacobian
-        a_null = np.zeros(self.nv) if self.posture is None else self.posture.acceleration(q, v)
+        a_null = self.null_acceleration(q, v)
         if self.inverse == "pseudo" and self.formulation == "inverse_dynamics":
             inverse = self.feedback.invert(jacobian)
         else:

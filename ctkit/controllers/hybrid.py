@@ -21,12 +21,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, as_vector, require_positive
-from ctkit.controllers.cartesian import NullSpacePosture, TaskFeedback
-from ctkit.controllers.task_base import ForceSensing, TaskController
+from ctkit.controllers.task_base import ForceSensing
+from ctkit.controllers.task_feedback import PostureTaskController
 from ctkit.exceptions import InvalidParameterError
 from ctkit.model import RobotModel
 from ctkit.pinv import Damping
-from ctkit.task import FrameTask
 from ctkit.trajectory import CartesianSample
 
 __all__ = ["HybridForceMotion"]
@@ -34,7 +33,7 @@ __all__ = ["HybridForceMotion"]
 _DEFAULT_DAMPING = Damping()
 
 
-class HybridForceMotion(ForceSensing, TaskController):
+class HybridForceMotion(ForceSensing, PostureTaskController):
     """Hybrid force/motion control with a PI loop on the measured normal contact force.
 
     Signals: ``task_error`` e, ``manipulability``, ``sigma_min``, ``damping``, ``normal_force``
@@ -97,10 +96,7 @@ class HybridForceMotion(ForceSensing, TaskController):
         Raises:
             InvalidParameterError: a gain out of range, or a normal the task cannot represent.
         """
-        self.model = model
-        self.nv = model.nv
-        self.task = FrameTask(model, task, frame)
-        self.feedback = TaskFeedback(self.task, kp, kd, singularity)
+        super().__init__(model, kp, kd, frame, task, posture, posture_kp, posture_kd, singularity)
         n = as_vector(normal, 3, "normal", broadcast=False)
         if not np.linalg.norm(n) > 1e-12:
             raise InvalidParameterError("normal", normal, "must be a non-zero vector")
@@ -116,11 +112,6 @@ class HybridForceMotion(ForceSensing, TaskController):
         self.force_kp = require_positive(force_kp, "force_kp", strict=False)
         self.force_ki = require_positive(force_ki, "force_ki", strict=False)
         self.normal_damping = require_positive(normal_damping, "normal_damping")
-        redundant = model.nv > self.task.dim
-        self.posture = (
-            NullSpacePosture(model, posture_kp, posture_kd, posture) if redundant else None
-        )
-        self._unchecked = model.unchecked
         self.integral = 0.0
         self._f = self._f_error = self._f_cmd = 0.0
 
@@ -135,8 +126,7 @@ class HybridForceMotion(ForceSensing, TaskController):
     def reset(self, t0: float, q0: FloatArray, v0: FloatArray) -> None:
         """Zero the force integrator; hold q0 as posture unless one was given."""
         self.integral = 0.0
-        if self.posture is not None:
-            self.posture.reset(q0)
+        super().reset(t0, q0, v0)
 
     def compute_task(
         self, t: float, q: FloatArray, v: FloatArray, ref: CartesianSample
@@ -149,7 +139,7 @@ class HybridForceMotion(ForceSensing, TaskController):
         self._f_error = self.force - self._f
         self._f_cmd = self.force + self.force_kp * self._f_error + self.force_ki * self.integral
         inverse = self.feedback.invert(state.jacobian)
-        a_null = np.zeros(self.nv) if self.posture is None else self.posture.acceleration(q, v)
+        a_null = self.null_acceleration(q, v)
         jacobian = state.jacobian
         a_cmd = inverse.matrix @ (a_task - state.jacobian_dot_v)
         a_cmd = a_cmd + a_null - inverse.matrix @ (jacobian @ a_null)

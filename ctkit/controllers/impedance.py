@@ -26,16 +26,14 @@ from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, require_positive
 from ctkit.controllers.base import Controller, Gain
-from ctkit.controllers.cartesian import (
-    NullSpacePosture,
-    TaskFeedback,
+from ctkit.controllers.task_base import ForceSensing
+from ctkit.controllers.task_feedback import (
+    PostureTaskController,
     null_space_torque,
     positive_definite_gain,
 )
-from ctkit.controllers.task_base import ForceSensing, TaskController
 from ctkit.model import RobotModel
 from ctkit.pinv import Damping
-from ctkit.task import FrameTask
 from ctkit.trajectory import CartesianSample, JointSample
 
 __all__ = ["CartesianImpedance", "JointImpedance", "one_dof_impedance_torque"]
@@ -144,7 +142,7 @@ class JointImpedance(ForceSensing, Controller):
         return {"external_torque": self._tau_ext}
 
 
-class CartesianImpedance(ForceSensing, TaskController):
+class CartesianImpedance(ForceSensing, PostureTaskController):
     """Cartesian impedance: stiffness K_d, damping D_d, optional inertia M_d (needs F_ext).
 
     Signals: ``task_error`` e, ``manipulability``, ``sigma_min``, ``damping`` (as
@@ -187,19 +185,13 @@ class CartesianImpedance(ForceSensing, TaskController):
             posture_kd: Kd₀ [1/s].
             singularity: the damping schedule of the inverse near singularities.
         """
-        self.model = model
-        self.nv = model.nv
-        self.task = FrameTask(model, task, frame)
-        self.feedback = TaskFeedback(self.task, stiffness, damping, singularity)
+        super().__init__(
+            model, stiffness, damping, frame, task, posture, posture_kp, posture_kd, singularity
+        )
         self.inertia = (
             None if inertia is None else positive_definite_gain(inertia, self.task.dim, "inertia")
         )
         self._inertia_inv = None if self.inertia is None else np.linalg.inv(self.inertia.matrix)
-        redundant = model.nv > self.task.dim
-        self.posture = (
-            NullSpacePosture(model, posture_kp, posture_kd, posture) if redundant else None
-        )
-        self._unchecked = model.unchecked
         self._force_task = np.zeros(self.task.dim)
 
     def __repr__(self) -> str:
@@ -208,11 +200,6 @@ class CartesianImpedance(ForceSensing, TaskController):
             f"CartesianImpedance({self.model.name!r}, {self.task.kind!r} of {self.task.frame!r}, "
             f"K_d={fb.kp!r}, D_d={fb.kd!r}, M_d={self.inertia!r})"
         )
-
-    def reset(self, t0: float, q0: FloatArray, v0: FloatArray) -> None:
-        """Hold the initial configuration as posture unless one was given."""
-        if self.posture is not None:
-            self.posture.reset(q0)
 
     def compute_task(
         self, t: float, q: FloatArray, v: FloatArray, ref: CartesianSample
@@ -226,7 +213,7 @@ class CartesianImpedance(ForceSensing, TaskController):
         jacobian = state.jacobian
         mass = self._unchecked.mass_matrix(q)
         inverse, inertia = fb.invert_dynamic(jacobian, mass)
-        a_null = np.zeros(self.nv) if self.posture is None else self.posture.acceleration(q, v)
+        a_null = self.null_acceleration(q, v)
         force_world = self.measured_force(q, v, np.zeros(3))
         self._force_task = self.task.embed_force(force_world)
         nonlinear = self._unchecked.nonlinear_effects(q, v)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from typing import Any, NamedTuple, Protocol
 
 import numpy as np
@@ -25,6 +26,7 @@ from numpy.typing import ArrayLike
 from ctkit._validation import FloatArray, as_float_array, as_vector, require_positive
 from ctkit.exceptions import InvalidParameterError, ShapeError
 from ctkit.so3 import as_rotation, exp3, log3
+from ctkit.trajectory.joint import JointReference
 
 __all__ = [
     "CartesianCircle",
@@ -96,12 +98,7 @@ class CartesianReference(ABC):
     def _parameters(self) -> dict[str, Any]:
         """The constructor arguments, for :meth:`__repr__`."""
 
-    def __repr__(self) -> str:
-        arguments = ", ".join(
-            f"{name}={value.tolist() if isinstance(value, np.ndarray) else value!r}"
-            for name, value in self._parameters().items()
-        )
-        return f"{type(self).__name__}({arguments})"
+    __repr__ = JointReference.__repr__  # "Name(arg=value, ...)" from _parameters()
 
 
 def quintic_timing(tau: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -312,7 +309,7 @@ class PoseWaypoints(CartesianReference):
         rotations: the waypoint orientations ``(W, 3, 3)``.
     """
 
-    def __init__(self, times: ArrayLike, poses: list[Pose]) -> None:
+    def __init__(self, times: ArrayLike, poses: Sequence[Pose]) -> None:
         """Build the path.
 
         Args:

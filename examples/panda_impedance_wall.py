@@ -1,0 +1,47 @@
+"""The Panda presses against a wall under Cartesian impedance control.
+
+A compliant wall (k = 20 kN/m, d = 50 N·s/m) stands at x = 0.40 m. The hand's set-point moves
+5 cm into it along a minimum-jerk line; the impedance K_d = 500 N/m, D_d = 60 N·s/m makes the
+contact force settle at F = K_d (x − x_d) ≈ K_d · 5 cm ≈ 24 N (less the wall's own give).
+
+Run: ``python examples/panda_impedance_wall.py [--quick] [--out DIR]``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from _common import parse_options
+
+import ctkit
+from ctkit.contact import ContactPlane
+from ctkit.controllers import CartesianImpedance
+from ctkit.trajectory import CartesianLine
+
+
+def main() -> None:
+    """Run the press and compare the contact force with the spring law."""
+    options = parse_options(__doc__ or "", "panda_impedance_wall")
+    panda = ctkit.load_robot("panda")
+    home = panda.home()
+    hand = panda.frame_pose(home)
+    wall_x, stiffness, k_d = 0.40, 2e4, 500.0
+    set_point = np.array([wall_x + 0.05, hand.translation[1], hand.translation[2]])
+    wall = ContactPlane([wall_x, 0.0, 0.0], [-1.0, 0.0, 0.0], stiffness, 50.0)
+    line = CartesianLine(hand.translation, set_point, 1.0, rotation=hand.rotation)
+    controller = CartesianImpedance(panda, k_d, 60.0, task="position")
+    result = ctkit.simulate(
+        panda, controller, line, options.duration(3.0, 1.5), q0=home, contact=wall
+    )
+    options.report("panda_impedance_wall", result)
+    force = result.signals["contact_force"][-1]
+    spring = k_d * (result.signals["x"][-1] - set_point)
+    print(f"contact force at the end [N]: {np.array2string(force, precision=3)}")
+    print(f"K_d (x − x_d) at the end [N]: {np.array2string(spring, precision=3)}")
+    print(
+        f"K_d · set-point penetration: {k_d * 0.05:.3f} N; with the wall's give: "
+        f"{k_d * 0.05 * stiffness / (stiffness + k_d):.3f} N"
+    )
+
+
+if __name__ == "__main__":
+    main()
