@@ -180,25 +180,25 @@ def solve_ik(
     nv, steps = model.nv, t.size
     qs, vs, accs = np.empty((steps, model.nq)), np.empty((steps, nv)), np.empty((steps, nv))
     residual, sigma = np.empty((steps, frame_task.dim)), np.empty(steps)
-    zero_v, all_free = np.zeros(nv), np.ones(nv, dtype=bool)
+    all_free = np.ones(nv, dtype=bool)
     q = limits.clip(q)
     for k in range(steps):
         ref = type(samples)(*(field[k] for field in samples))
         if k > 0 and gain > 0.0:  # the posture step first: the Newton iterations then clean up
-            state = frame_task.measure(q, zero_v)
+            state = frame_task.measure_at_rest(q)
             pull = gain * model.difference(q, q_posture)
             step_null, _ = _resolve(
                 state.jacobian, np.zeros(frame_task.dim), pull, all_free, damping
             )
             q = limits.clip(model.integrate(q, (t[k] - t[k - 1]) * step_null))
         for _ in range(iterations * (5 if k == 0 else 1)):
-            state = frame_task.measure(q, zero_v)
+            state = frame_task.measure_at_rest(q)
             error = frame_task.errors(state, ref).error
             if np.linalg.norm(error) < tolerance:
                 break
             step = damped_inverse(state.jacobian, damping).matrix @ error
             q = limits.clip(model.integrate(q, step))
-        state = frame_task.measure(q, zero_v)
+        state = frame_task.measure_at_rest(q)
         pull = gain * model.difference(q, q_posture)
         v, sigma[k] = _resolve(
             state.jacobian, ref.velocity[frame_task.rows], pull, all_free, damping

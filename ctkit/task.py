@@ -117,6 +117,13 @@ class FrameTask:
         jacobian_dot = self.model.frame_jacobian_dot(q, v, self.frame)[self.rows]
         return TaskState(pose.translation, pose.rotation, jacobian, jacobian_dot @ v, jacobian @ v)
 
+    def measure_at_rest(self, q: FloatArray) -> TaskState:
+        """The task state at ``(q, 0)``: J̇ q̇ and the velocity are zero (no J̇ evaluated)."""
+        pose = self.model.frame_pose(q, self.frame)
+        jacobian = self.model.frame_jacobian(q, self.frame)[self.rows]
+        zero = np.zeros(self.dim)
+        return TaskState(pose.translation, pose.rotation, jacobian, zero, zero)
+
     def errors(self, state: TaskState, ref: CartesianSample) -> TaskErrors:
         """e, ė and ÿ_d for the measured ``state`` and one reference sample."""
         e_position = ref.position - state.position

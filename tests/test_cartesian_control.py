@@ -46,6 +46,33 @@ def test_square_task_error_follows_the_analytic_second_order_solution(arm, inver
     assert np.abs(error[0]).max() > 0.02  # a real initial error, which then decays
 
 
+def test_ur5_pose_task_position_error_is_analytic_and_orientation_error_nearly_so():
+    """Square 6x6 J: the position rows obey ë + Kd ė + Kp e = 0 exactly; the orientation rows
+    obey it for the twist error, so e_o = log(R_d Rᵀ) follows it to first order in ‖e_o‖."""
+    ur5 = ctkit.load_robot("ur5")
+    home = ur5.home() + np.array([0.0, 0.2, -0.4, 0.0, 0.3, 0.0])
+    pose = ur5.frame_pose(home)
+    hold = PoseToPose(pose, pose, 1.0)
+    q0 = home + np.array([0.02, -0.02, 0.03, 0.02, -0.02, 0.03])
+    kp, kd = 100.0, 20.0
+    controller = CartesianComputedTorque(ur5, kp, kd, task="pose")
+    result = ctkit.simulate(ur5, controller, hold, 0.6, dt=5e-4, plant_dt=5e-4, q0=q0)
+    error = result.signals["task_error"]
+    for axis in range(6):
+        expected = analytic_error(kp, kd, error[0, axis], 0.0, result.t[::50])
+        tolerance = (5e-3 if axis < 3 else 3e-2) * np.abs(error[0]).max()
+        np.testing.assert_allclose(error[::50, axis], expected, atol=tolerance)
+    assert np.abs(error[0, 3:]).max() > 0.01
+
+
+def test_planar_task_uses_the_plane_the_arm_moves_in(arm):
+    from ctkit.task import FrameTask
+
+    task = FrameTask(arm, "planar")
+    assert task.rows.tolist() == [0, 2]  # the lab arm turns about y: it moves in x-z
+    assert task.dim == 2
+
+
 def test_operational_space_form_gives_the_same_torque_as_the_dynamically_consistent_law(panda):
     rng = np.random.default_rng(1)
     q = panda.home() + 0.2 * rng.standard_normal(7)

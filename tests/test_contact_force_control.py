@@ -82,6 +82,23 @@ def test_joint_impedance_yields_k_d_times_the_deflection_at_rest():
     assert np.abs(stiff.error[-1]).max() < np.abs(result.error[-1]).max()
 
 
+def test_joint_impedance_with_desired_inertia_reads_the_contact_force_and_saves(tmp_path):
+    """Planar arm pushed into a floor: τ_ext = J_pᵀ F from the sensor; at rest K_d e = −τ_ext."""
+    arm = ctkit.load_robot("planar2dof")
+    floor = ContactPlane([0.0, 0.0, -0.2], [0.0, 0.0, 1.0], 1e4, 20.0)
+    q_d = np.array([-0.6, 0.9])  # the tip's set-point lies below the floor
+    k_d = 150.0
+    controller = JointImpedance(arm, k_d, 30.0, inertia=0.5)
+    result = ctkit.simulate(arm, controller, SetPoint(q_d), 3.0, q0=[-0.2, 0.4], contact=floor)
+    force = result.signals["contact_force"][-1]
+    assert force[2] > 1.0  # really pressing
+    jacobian = arm.frame_jacobian(result.q[-1])[:3]
+    np.testing.assert_allclose(result.signals["external_torque"][-1], jacobian.T @ force, atol=1e-9)
+    np.testing.assert_allclose(k_d * (q_d - result.q[-1]), -jacobian.T @ force, rtol=1e-3)
+    saved = ctkit.SimulationResult.load(result.save(tmp_path / "press.npz"))
+    np.testing.assert_allclose(saved.signals["contact_force"], result.signals["contact_force"])
+
+
 @pytest.mark.parametrize("inertia", [None, 2.0])
 def test_cartesian_impedance_at_rest_against_the_wall_gives_k_d_times_the_set_point_penetration(
     panda, inertia
