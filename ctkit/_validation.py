@@ -28,6 +28,19 @@ def as_float_array(value: ArrayLike, name: str) -> FloatArray:
     return array
 
 
+def as_times(value: ArrayLike) -> tuple[FloatArray, bool]:
+    """Sample times ``t`` [s] as a ``(T,)`` array, and whether ``t`` was a scalar.
+
+    Raises:
+        ShapeError: ``t`` has more than one dimension.
+        InvalidParameterError: ``t`` is not numeric or not finite.
+    """
+    times = as_float_array(value, "t")
+    if times.ndim > 1:
+        raise ShapeError("t", "scalar or (T,)", times.shape)
+    return times.reshape(-1), times.ndim == 0
+
+
 def as_vector(value: ArrayLike, size: int, name: str, *, broadcast: bool = True) -> FloatArray:
     """Return ``value`` as a vector of shape ``(size,)``.
 

@@ -7,7 +7,7 @@ import pytest
 from scipy.linalg import expm
 
 import ctkit
-from ctkit.controllers import CartesianComputedTorque, ComputedTorque
+from ctkit.controllers import CartesianComputedTorque, ComputedTorque, Posture
 from ctkit.exceptions import InvalidParameterError
 from ctkit.ik import solve_ik
 from ctkit.trajectory import CartesianCircle, CartesianLine, PoseToPose, SetPoint
@@ -106,7 +106,7 @@ def test_panda_null_space_posture_leaves_the_end_effector_error_unchanged(panda)
     runs = {}
     for label, kp0, kd0 in (("off", 0.0, 0.0), ("on", 100.0, 20.0)):
         controller = CartesianComputedTorque(
-            panda, 400.0, 40.0, task="position", posture=posture, posture_kp=kp0, posture_kd=kd0
+            panda, 400.0, 40.0, task="position", posture=Posture(posture, kp0, kd0)
         )
         runs[label] = ctkit.simulate(panda, controller, circle, 0.6, q0=q0)
     off, on = runs["off"], runs["on"]

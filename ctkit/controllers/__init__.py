@@ -7,6 +7,7 @@ from ctkit.controllers.hybrid import HybridForceMotion
 from ctkit.controllers.impedance import CartesianImpedance, JointImpedance
 from ctkit.controllers.outer_loop import PIDOuterLoop
 from ctkit.controllers.task_base import ForceSensing, TaskController
+from ctkit.controllers.task_feedback import Posture
 
 __all__ = [
     "CartesianComputedTorque",
@@ -18,5 +19,6 @@ __all__ = [
     "HybridForceMotion",
     "JointImpedance",
     "PIDOuterLoop",
+    "Posture",
     "TaskController",
 ]

@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray
-from ctkit.controllers.task_feedback import PostureTaskController, null_space_torque
+from ctkit.controllers.task_feedback import PostureInput, PostureTaskController, null_space_torque
 from ctkit.exceptions import InvalidParameterError
 from ctkit.model import RobotModel
 from ctkit.pinv import Damping
@@ -67,10 +67,8 @@ class CartesianComputedTorque(PostureTaskController):
         *,
         inverse: Inverse = "pseudo",
         formulation: Formulation = "inverse_dynamics",
-        posture: ArrayLike | None = None,
-        posture_kp: float = 25.0,
-        posture_kd: float = 10.0,
-        damping: Damping = _DEFAULT_DAMPING,
+        posture: PostureInput = None,
+        singularity: Damping = _DEFAULT_DAMPING,
     ) -> None:
         """Build the controller.
 
@@ -83,10 +81,9 @@ class CartesianComputedTorque(PostureTaskController):
             inverse: ``"pseudo"`` (damped least squares) or ``"dynamic"`` (dynamically consistent).
             formulation: ``"inverse_dynamics"`` (τ = RNEA at q̈_cmd) or ``"operational_space"``
                 (τ = Jᵀ Λ a + N + null-space torque; always dynamically consistent).
-            posture: the null-space posture q_p ``(nq,)`` [rad]; the initial q by default.
-            posture_kp: Kp₀ [1/s²] of the posture task.
-            posture_kd: Kd₀ [1/s] of the posture task.
-            damping: the singularity damping schedule (ε, λ_max).
+            posture: the null-space posture task (redundant arms): a ``Posture(target, kp, kd)``
+                or its target ``(nq,)`` [rad]; the initial q with Kp₀ = 25, Kd₀ = 10 by default.
+            singularity: the singularity damping schedule (ε, λ_max).
 
         Raises:
             InvalidParameterError: unknown task, inverse or formulation, or a gain not positive.
@@ -99,7 +96,7 @@ class CartesianComputedTorque(PostureTaskController):
             raise InvalidParameterError(
                 "formulation", formulation, "expected 'inverse_dynamics' or 'operational_space'"
             )
-        super().__init__(model, kp, kd, frame, task, posture, posture_kp, posture_kd, damping)
+        super().__init__(model, kp, kd, frame, task, posture, singularity)
         self.inverse: Inverse = inverse
         self.formulation: Formulation = formulation
 

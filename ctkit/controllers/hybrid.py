@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, as_vector, require_positive
 from ctkit.controllers.task_base import ForceSensing
-from ctkit.controllers.task_feedback import PostureTaskController
+from ctkit.controllers.task_feedback import PostureInput, PostureTaskController
 from ctkit.exceptions import InvalidParameterError
 from ctkit.model import RobotModel
 from ctkit.pinv import Damping
@@ -70,9 +70,7 @@ class HybridForceMotion(ForceSensing, PostureTaskController):
         normal_damping: float = 60.0,
         frame: str | None = None,
         task: str = "position",
-        posture: ArrayLike | None = None,
-        posture_kp: float = 25.0,
-        posture_kd: float = 10.0,
+        posture: PostureInput = None,
         singularity: Damping = _DEFAULT_DAMPING,
     ) -> None:
         """Build it.
@@ -88,15 +86,14 @@ class HybridForceMotion(ForceSensing, PostureTaskController):
             normal_damping: k_v [1/s], > 0, damping of the motion along the normal.
             frame: the task frame (end effector for ``None``).
             task: ``"planar"``, ``"position"`` or ``"pose"``.
-            posture: null-space posture ``(nq,)``; the initial q by default.
-            posture_kp: Kp₀ [1/s²].
-            posture_kd: Kd₀ [1/s].
+            posture: the null-space posture task (redundant arms): a ``Posture(target, kp, kd)``
+                or its target ``(nq,)`` [rad]; the initial q with Kp₀ = 25, Kd₀ = 10 by default.
             singularity: the damping schedule of the inverse near singularities.
 
         Raises:
             InvalidParameterError: a gain out of range, or a normal the task cannot represent.
         """
-        super().__init__(model, kp, kd, frame, task, posture, posture_kp, posture_kd, singularity)
+        super().__init__(model, kp, kd, frame, task, posture, singularity)
         n = as_vector(normal, 3, "normal", broadcast=False)
         if not np.linalg.norm(n) > 1e-12:
             raise InvalidParameterError("normal", normal, "must be a non-zero vector")

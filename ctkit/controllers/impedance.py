@@ -28,6 +28,7 @@ from ctkit._validation import FloatArray, require_positive
 from ctkit.controllers.base import Controller, Gain
 from ctkit.controllers.task_base import ForceSensing
 from ctkit.controllers.task_feedback import (
+    PostureInput,
     PostureTaskController,
     null_space_torque,
     positive_definite_gain,
@@ -166,9 +167,7 @@ class CartesianImpedance(ForceSensing, PostureTaskController):
         *,
         frame: str | None = None,
         task: str = "position",
-        posture: ArrayLike | None = None,
-        posture_kp: float = 25.0,
-        posture_kd: float = 10.0,
+        posture: PostureInput = None,
         singularity: Damping = _DEFAULT_DAMPING,
     ) -> None:
         """Build it.
@@ -180,14 +179,11 @@ class CartesianImpedance(ForceSensing, PostureTaskController):
             inertia: M_d, same forms [kg, kg·m²]; ``None`` keeps the arm's own Λ.
             frame: the task frame (end effector for ``None``).
             task: ``"planar"``, ``"position"`` or ``"pose"``.
-            posture: null-space posture ``(nq,)``; the initial q by default.
-            posture_kp: Kp₀ [1/s²].
-            posture_kd: Kd₀ [1/s].
+            posture: the null-space posture task (redundant arms): a ``Posture(target, kp, kd)``
+                or its target ``(nq,)`` [rad]; the initial q with Kp₀ = 25, Kd₀ = 10 by default.
             singularity: the damping schedule of the inverse near singularities.
         """
-        super().__init__(
-            model, stiffness, damping, frame, task, posture, posture_kp, posture_kd, singularity
-        )
+        super().__init__(model, stiffness, damping, frame, task, posture, singularity)
         self.inertia = (
             None if inertia is None else positive_definite_gain(inertia, self.task.dim, "inertia")
         )

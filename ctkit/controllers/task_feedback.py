@@ -9,6 +9,8 @@ of redundant arms, and :func:`null_space_torque` its torque-level projection (I 
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -23,6 +25,8 @@ from ctkit.trajectory import CartesianSample
 
 __all__ = [
     "NullSpacePosture",
+    "Posture",
+    "PostureInput",
     "PostureTaskController",
     "TaskFeedback",
     "null_space_torque",
@@ -41,6 +45,23 @@ def positive_definite_gain(value: ArrayLike, n: int, name: str) -> Gain:
 def null_space_torque(jacobian: FloatArray, inverse: FloatArray, torque: FloatArray) -> FloatArray:
     """(I − Jᵀ J̄ᵀ) τ₀: the part of τ₀ that gives no task acceleration (J̄ dynamically consistent)."""
     return np.asarray(torque - jacobian.T @ (inverse.T @ torque))
+
+
+class Posture(NamedTuple):
+    """The null-space posture task of a redundant arm: q̈₀ = Kp₀ (q_p ⊖ q) − Kd₀ q̇.
+
+    Attributes:
+        target: q_p ``(nq,)`` [rad]; ``None`` holds the configuration the run starts from.
+        kp: Kp₀ [1/s²], >= 0.
+        kd: Kd₀ [1/s], >= 0.
+    """
+
+    target: ArrayLike | None = None
+    kp: float = 25.0
+    kd: float = 10.0
+
+
+PostureInput = Posture | ArrayLike | None
 
 
 class NullSpacePosture:
@@ -136,20 +157,20 @@ class PostureTaskController(TaskController):
         kd: ArrayLike,
         frame: str | None,
         task: str,
-        posture: ArrayLike | None,
-        posture_kp: float,
-        posture_kd: float,
-        damping: Damping,
+        posture: PostureInput,
+        singularity: Damping,
     ) -> None:
-        """Build the task, its feedback and the posture task (see the subclasses' arguments)."""
+        """Build the task, its feedback and the posture task (see the subclasses' arguments).
+
+        ``posture`` is a :class:`Posture`, or just its target q_p ``(nq,)`` with the default gains.
+        """
         self.model = model
         self.nv = model.nv
         self.task = FrameTask(model, task, frame)
-        self.feedback = TaskFeedback(self.task, kp, kd, damping)
+        self.feedback = TaskFeedback(self.task, kp, kd, singularity)
+        spec = posture if isinstance(posture, Posture) else Posture(posture)
         redundant = model.nv > self.task.dim
-        self.posture = (
-            NullSpacePosture(model, posture_kp, posture_kd, posture) if redundant else None
-        )
+        self.posture = NullSpacePosture(model, spec.kp, spec.kd, spec.target) if redundant else None
         self._unchecked = model.unchecked
 
     def reset(self, t0: float, q0: FloatArray, v0: FloatArray) -> None:

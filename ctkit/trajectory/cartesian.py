@@ -23,7 +23,13 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ctkit._validation import FloatArray, as_float_array, as_vector, require_positive
+from ctkit._validation import (
+    FloatArray,
+    as_float_array,
+    as_times,
+    as_vector,
+    require_positive,
+)
 from ctkit.exceptions import InvalidParameterError, ShapeError
 from ctkit.so3 import as_rotation, exp3, log3
 from ctkit.trajectory.joint import JointReference
@@ -82,11 +88,9 @@ class CartesianReference(ABC):
             ShapeError: ``t`` has more than one dimension.
             InvalidParameterError: ``t`` is not numeric or not finite.
         """
-        times = as_float_array(t, "t")
-        if times.ndim > 1:
-            raise ShapeError("t", "scalar or (T,)", times.shape)
-        sample = self._evaluate(times.reshape(-1))
-        if times.ndim == 0:
+        times, scalar = as_times(t)
+        sample = self._evaluate(times)
+        if scalar:
             return CartesianSample(*(field[0] for field in sample))
         return sample
 

@@ -14,7 +14,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ctkit._validation import FloatArray, as_float_array, as_vector
+from ctkit._validation import FloatArray, as_float_array, as_times, as_vector
 from ctkit.exceptions import InvalidParameterError, ShapeError
 
 __all__ = ["JointReference", "JointSample", "Quintic", "SetPoint", "Sinusoid", "Waypoints"]
@@ -65,11 +65,9 @@ class JointReference(ABC):
             ShapeError: ``t`` has more than one dimension.
             InvalidParameterError: ``t`` is not numeric or not finite.
         """
-        times = as_float_array(t, "t")
-        if times.ndim > 1:
-            raise ShapeError("t", "scalar or (T,)", times.shape)
-        q, v, a = self._evaluate(times.reshape(-1))
-        if times.ndim == 0:
+        times, scalar = as_times(t)
+        q, v, a = self._evaluate(times)
+        if scalar:
             return JointSample(q[0], v[0], a[0])
         return JointSample(q, v, a)
 
