@@ -148,6 +148,24 @@ def test_hybrid_holds_the_normal_force_while_tracking_the_line(panda):
     assert result.signals["x"][-1, 1] == pytest.approx(0.05, abs=2e-3)
 
 
+def test_hybrid_approach_through_free_space_does_not_wind_up_the_force_integrator(panda):
+    home = panda.home()
+    rotation = panda.frame_pose(home).rotation
+    z_table = 0.40
+    above = np.array([0.35, 0.0, z_table + 0.02])  # start 2 cm above the table
+    hold = CartesianLine(above, above, 1.0, rotation=rotation)
+    q0 = solve_ik(panda, hold, [0.0, 1e-3], home, task="pose").q[0]
+    table = ContactPlane([0.0, 0.0, z_table], [0.0, 0.0, 1.0], K_WALL, 50.0)
+    controller = HybridForceMotion(panda, 400.0, 40.0, 10.0, task="pose")
+    result = ctkit.simulate(panda, controller, hold, 1.5, q0=q0, contact=table)
+    normal = result.signals["contact_force"][:, 2]
+    touch = np.argmax(normal > 0.0)
+    assert 0.05 < result.t[touch] < 1.0
+    np.testing.assert_allclose(result.signals["force_error"][:touch], 10.0)
+    assert normal.max() < 20.0  # a bounded impact, no wound-up integral behind it
+    assert normal[-1] == pytest.approx(10.0, abs=0.1)
+
+
 def test_invalid_contact_and_force_arguments(panda):
     with pytest.raises(InvalidParameterError, match="stiffness"):
         ContactPlane([0, 0, 0], [0, 0, 1], 0.0)

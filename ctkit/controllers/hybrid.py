@@ -12,7 +12,8 @@ f = n·F_ext (the force the surface exerts on the robot, ≥ 0 while pressing):
 
 At a steady contact the normal motion stops, so f → f_d (the integrator removes any offset), while
 the tangential axes track the reference; k_v damps the normal motion against the surface's
-stiffness.
+stiffness. The integrator runs only while in contact (f > 0), so an approach through free space
+(at the speed f_cmd / (Λ_n k_v)) does not wind it up.
 """
 
 from __future__ import annotations
@@ -144,8 +145,9 @@ class HybridForceMotion(ForceSensing, PostureTaskController):
         return np.asarray(self._unchecked.inverse_dynamics(q, v, a_cmd) - push)
 
     def advance(self, dt: float, tau: FloatArray) -> None:
-        """∫ (f_d − f) dt ← ∫ + dt·(f_d − f)."""
-        self.integral += dt * self._f_error
+        """∫ (f_d − f) dt ← ∫ + dt·(f_d − f), only while in contact (f > 0): no wind-up."""
+        if self._f > 0.0:
+            self.integral += dt * self._f_error
 
     def signals(self) -> dict[str, FloatArray]:
         """Task signals and the force loop's f, f_d − f and f_cmd [N]."""
