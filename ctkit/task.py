@@ -13,7 +13,7 @@ a planar arm moves in, ``"position"`` the three of p, ``"pose"`` all six.
 
 from __future__ import annotations
 
-from typing import Literal, NamedTuple
+from typing import Literal, NamedTuple, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -75,7 +75,7 @@ class FrameTask:
         dim: m, the task dimension.
     """
 
-    def __init__(self, model: RobotModel, task: str = "position", frame: str | None = None):
+    def __init__(self, model: RobotModel, task: str = "position", frame: str | None = None) -> None:
         """Build the task.
 
         Args:
@@ -92,7 +92,7 @@ class FrameTask:
             raise InvalidParameterError("task", task, f"expected one of {TASKS}")
         model.frame_id(frame)
         self.model = model
-        self.kind: TaskKind = task  # type: ignore[assignment]
+        self.kind = cast(TaskKind, task)
         self.frame: str = model.ee_frame if frame is None else frame
         self.position_rows: IndexArray
         self.rows: IndexArray

@@ -100,7 +100,6 @@ def prepare_task_run(
         InvalidParameterError: a joint controller was given a Cartesian reference (solve the IK
             first), a task controller a joint reference, or ``contact`` is not a contact model.
     """
-    run = TaskRun(reference, disturbance)  # type: ignore[arg-type]
     if isinstance(reference, CartesianReference):
         if not isinstance(controller, TaskController):
             raise InvalidParameterError(
@@ -117,11 +116,12 @@ def prepare_task_run(
         solution = solve_ik(
             plant, reference, np.arange(steps) * dt, start, task=task.kind, frame=task.frame
         )
-        run.reference = solution.reference
-        run.task = FrameTask(plant, task.kind, task.frame)
+        run = TaskRun(solution.reference, disturbance, FrameTask(plant, task.kind, task.frame))
         run.cartesian = reference
     elif isinstance(reference, IKReference):
-        run.task = FrameTask(plant, reference.task.kind, reference.task.frame)
+        run = TaskRun(
+            reference, disturbance, FrameTask(plant, reference.task.kind, reference.task.frame)
+        )
         run.cartesian = reference.cartesian
     elif isinstance(controller, TaskController):
         raise InvalidParameterError(
@@ -130,6 +130,8 @@ def prepare_task_run(
             f"{type(controller).__name__} follows a Cartesian reference "
             f"(ctkit.trajectory.CartesianLine, CartesianCircle, PoseToPose, ...)",
         )
+    else:
+        run = TaskRun(reference, disturbance)
     if contact is not None:
         if not isinstance(contact, ContactPlane):
             raise InvalidParameterError("contact", contact, "expected a ctkit.contact.ContactPlane")
