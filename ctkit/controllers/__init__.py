@@ -1,6 +1,7 @@
 """Controllers: one family per module behind the :class:`Controller` interface."""
 
 from ctkit.controllers.base import Controller, Gain
+from ctkit.controllers.cartesian import CartesianComputedTorque
 from ctkit.controllers.computed_torque import (
     ComputedTorque,
     CTLike,
@@ -10,21 +11,32 @@ from ctkit.controllers.computed_torque import (
     JointPID,
     PDGravity,
 )
+from ctkit.controllers.hybrid import HybridForceMotion
+from ctkit.controllers.impedance import CartesianImpedance, JointImpedance
 from ctkit.controllers.observers import DisturbanceEstimator, MomentumObserver, Observer
 from ctkit.controllers.outer_loop import PIDOuterLoop
+from ctkit.controllers.task_base import ForceSensing, TaskController
+from ctkit.controllers.task_feedback import Posture
 
 __all__ = [
     "CTLike",
+    "CartesianComputedTorque",
+    "CartesianImpedance",
     "ComputedTorque",
     "Controller",
     "DecoupledCT",
     "DisturbanceEstimator",
     "FeedforwardPD",
+    "ForceSensing",
     "Gain",
+    "HybridForceMotion",
     "IndependentJointFeedforward",
+    "JointImpedance",
     "JointPID",
     "MomentumObserver",
     "Observer",
     "PDGravity",
     "PIDOuterLoop",
+    "Posture",
+    "TaskController",
 ]
