@@ -47,6 +47,8 @@ class Metrics:
         rms_torque: root-mean-square applied torque [N·m].
         peak_torque: peak |τ| applied [N·m].
         time_in_saturation: total time [s] the commanded torque exceeded the torque limit.
+        torque_variation: the chattering measure: total variation of the applied torque per
+            second, Σ_k |τ_k+1 − τ_k| / (t_end − t_start) [N·m/s] (0 for a single sample).
     """
 
     joint_names: list[str]
@@ -60,6 +62,7 @@ class Metrics:
     rms_torque: FloatArray
     peak_torque: FloatArray
     time_in_saturation: FloatArray
+    torque_variation: FloatArray
 
     _ROWS = (
         ("rms_error", "RMS error [rad]"),
@@ -70,6 +73,7 @@ class Metrics:
         ("rms_torque", "RMS torque [N·m]"),
         ("peak_torque", "peak |torque| [N·m]"),
         ("time_in_saturation", "time saturated [s]"),
+        ("torque_variation", "torque variation [N·m/s]"),
     )
 
     def table(self) -> str:
@@ -220,6 +224,9 @@ class SimulationResult:
             rms_torque=np.sqrt(np.mean(tau**2, axis=0)),
             peak_torque=np.abs(tau).max(axis=0),
             time_in_saturation=saturated,
+            torque_variation=np.abs(np.diff(tau, axis=0)).sum(axis=0) / span
+            if span > 0
+            else np.zeros(e.shape[1]),
         )
 
     # ------------------------------------------------------------------ save / load

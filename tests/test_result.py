@@ -27,6 +27,7 @@ ROW_LABELS = (
     "RMS torque [N·m]",
     "peak |torque| [N·m]",
     "time saturated [s]",
+    "torque variation [N·m/s]",
 )
 
 
@@ -290,6 +291,18 @@ def test_window_without_samples_raises_invalid_parameter_error(window):
         result.metrics(window=window)
 
 
+def test_torque_variation_is_the_total_variation_per_second():
+    # joint 0 toggles ±1 every 1 ms sample (|Δτ| = 2 a step), joint 1 is 3 sin(2πt) over 2 periods
+    # (total variation 4·3 per period): 2000 and 12 N·m/s over the 2 s run
+    t = np.arange(2001) * 1e-3
+    tau = np.column_stack([(-1.0) ** np.arange(t.size), 3.0 * np.sin(2 * np.pi * t)])
+    m = make_result(t, np.zeros((t.size, 2)), tau=tau).metrics()
+    assert m.torque_variation == pytest.approx([2000.0, 12.0], rel=1e-4)
+    assert make_result(t, np.zeros((t.size, 2))).metrics().torque_variation == pytest.approx(0.0)
+    half = make_result(t, np.zeros((t.size, 2)), tau=tau).metrics(window=(1.0, 2.0))
+    assert half.torque_variation == pytest.approx([2000.0, 12.0], rel=1e-3)
+
+
 # ---------------------------------------------------------------------- Metrics presentation
 
 
@@ -328,6 +341,7 @@ def test_metrics_as_dict_is_json_serialisable_and_round_trips(synthetic_metrics)
         "rms_torque",
         "peak_torque",
         "time_in_saturation",
+        "torque_variation",
         "band",
     ):
         expected = [x if math.isfinite(x) else None for x in getattr(synthetic_metrics, attribute)]

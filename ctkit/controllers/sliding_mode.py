@@ -1,0 +1,146 @@
+"""Sliding-mode control with an ideal (sign) switch or a boundary layer (saturation, tanh).
+
+The law of the lab report (chapter 6) is
+
+    τ = M̂(q) q̈_s + Ĉ(q, q̇) q̇_s + ĝ(q) + K φ(s),    s = ė + Λe,
+    q̇_s = q̇_d + Λe,    q̈_s = q̈_d + Λė,
+
+with the model terms from the controller's estimate (a :class:`~ctkit.ModelEstimate` such as the
+lab's M̂ = 0.25 M, Ĉ = 0.75 C, ĝ = 0.75 g, or another :class:`~ctkit.RobotModel`). With the true
+plant M s˙ + C s = K φ(s) + (model error), so s reaches the surface s = 0 and slides on it,
+ė = −Λe, as long as each K_i exceeds what the model error needs. The switching function φ acts
+per joint:
+
+* ``"sign"``: φ(s) = sign(s), the ideal switch: s → 0 despite the model error, at the price of
+  chattering (the torque jumps by 2K between samples; the simulator holds each sample);
+* ``"sat"``: φ(s) = sat(s/ε), linear inside the boundary layer |s| < ε;
+* ``"tanh"``: φ(s) = tanh(s/ε), a smooth layer (the lab's tanh(s) is ε = 1, tanh(5s) is ε = 0.2).
+
+A boundary layer of width ε trades the chattering for a residual: s only reaches a band of a
+size set by ε and the model error, and e the band divided by Λ.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ctkit._validation import FloatArray, as_vector
+from ctkit.controllers.base import Controller, Gain
+from ctkit.controllers.sliding_surface import SlidingSurface
+from ctkit.estimate import DynamicsModel, as_estimate
+from ctkit.exceptions import InvalidParameterError
+from ctkit.trajectory import JointSample
+
+__all__ = ["SlidingMode", "Switching"]
+
+Switching = Literal["sign", "sat", "tanh"]
+_SWITCHING = ("sign", "sat", "tanh")
+
+
+class SlidingMode(Controller):
+    """Sliding-mode control τ = M̂ q̈_s + Ĉ q̇_s + ĝ + K φ(s) on the controller's model estimate.
+
+    Signals: ``s`` the sliding variable s = ė + Λe [rad/s].
+
+    Attributes:
+        model: the controller's model of the arm (not the plant).
+        estimate: the estimate it computes M̂, Ĉ and ĝ with.
+        surface: Λ and the sliding variable.
+        k: the switching gain K [N·m].
+        switching: ``"sign"``, ``"sat"`` or ``"tanh"``.
+        width: the boundary-layer width ε per joint ``(nv,)`` [rad/s], ``None`` for ``"sign"``.
+    """
+
+    signal_names = ("s",)
+
+    def __init__(
+        self,
+        model: DynamicsModel,
+        lam: ArrayLike,
+        k: ArrayLike,
+        switching: Switching = "sign",
+        width: ArrayLike | None = None,
+    ) -> None:
+        """Build the controller.
+
+        Args:
+            model: the controller's model: a ``RobotModel`` (another arm's, or the plant's own) or
+                a ``ModelEstimate`` of term-wise scaled M̂, Ĉ, ĝ.
+            lam: Λ [1/s], positive definite: a scalar, a per-joint vector ``(nv,)`` or a matrix.
+            k: K [N·m], positive semidefinite, same forms.
+            switching: the switching function φ: ``"sign"``, ``"sat"`` or ``"tanh"``.
+            width: ε > 0 [rad/s] of sat(s/ε) or tanh(s/ε), a scalar or ``(nv,)``; required for
+                ``"sat"`` and ``"tanh"``, not allowed for ``"sign"``.
+
+        Raises:
+            ShapeError: a gain or the width has the wrong shape.
+            InvalidParameterError: Λ is not positive definite, K has a negative gain, the
+                switching function is unknown, or the width is missing, not positive, or given
+                for ``"sign"``.
+        """
+        self.model = model
+        self.estimate = as_estimate(model)
+        self.nv = model.nv
+        self.surface = SlidingSurface(model, lam)
+        self.k = Gain(k, self.nv, "k")
+        self.switching = switching
+        self.width = _width(switching, width, self.nv)
+        self._switch = _switching_function(switching, self.width)
+        self._s = np.zeros(self.nv)
+
+    def __repr__(self) -> str:
+        layer = "" if self.width is None else f", width={self.width}"
+        return (
+            f"SlidingMode({self.estimate.name!r}, lam={self.surface.lam!r}, k={self.k!r}, "
+            f"switching={self.switching!r}{layer})"
+        )
+
+    def compute(self, t: float, q: FloatArray, v: FloatArray, ref: JointSample) -> FloatArray:
+        """τ = M̂ q̈_s + Ĉ(q, q̇) q̇_s + ĝ + K φ(s) [N·m]."""
+        sample = self.surface(q, v, ref)
+        self._s = sample.s
+        model_term = self.estimate.reference_torque(q, v, sample.v_ref, sample.a_ref)
+        return model_term + self.k(self._switch(sample.s))
+
+    def signals(self) -> dict[str, FloatArray]:
+        """The sliding variable s at the current sample."""
+        return {"s": self._s}
+
+
+def _width(switching: str, width: ArrayLike | None, nv: int) -> FloatArray | None:
+    if switching not in _SWITCHING:
+        raise InvalidParameterError("switching", switching, f"expected one of {_SWITCHING}")
+    if switching == "sign":
+        if width is not None:
+            raise InvalidParameterError(
+                "width",
+                width,
+                "the ideal switch sign(s) has no boundary layer; use switching='sat' or 'tanh'",
+            )
+        return None
+    if width is None:
+        raise InvalidParameterError(
+            "width",
+            width,
+            f"switching={switching!r} needs the boundary-layer width ε [rad/s] "
+            f"(e.g. width=1.0 for {switching}(s), width=0.2 for {switching}(5 s))",
+        )
+    values = as_vector(width, nv, "width")
+    if np.any(values <= 0.0):
+        raise InvalidParameterError("width", width, "the boundary-layer width ε must be > 0")
+    return values
+
+
+def _switching_function(
+    switching: str, width: FloatArray | None
+) -> Callable[[FloatArray], FloatArray]:
+    """φ(s): sign(s), sat(s/ε) = clip(s/ε, −1, 1), or tanh(s/ε)."""
+    if width is None:
+        return np.sign
+    if switching == "sat":
+        return lambda s: np.clip(s / width, -1.0, 1.0)
+    return lambda s: np.tanh(s / width)
