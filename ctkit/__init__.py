@@ -31,6 +31,7 @@ from ctkit.exceptions import (
     UnstableGainsError,
 )
 from ctkit.model import JointLimits, RobotModel
+from ctkit.parameters import ParameterSet
 from ctkit.result import Metrics, SimulationResult
 from ctkit.robots import list_robots, load_robot
 from ctkit.simulate import simulate
@@ -46,6 +47,7 @@ __all__ = [
     "JointNotFoundError",
     "Metrics",
     "ModelEstimate",
+    "ParameterSet",
     "RobotLoadError",
     "RobotModel",
     "RobotNotFoundError",

@@ -8,7 +8,15 @@ import pytest
 
 from ctkit._validation import FloatArray
 from ctkit.exceptions import InvalidParameterError, ShapeError
-from ctkit.trajectory import JointReference, JointSample, Quintic, SetPoint, Sinusoid, Waypoints
+from ctkit.trajectory import (
+    JointReference,
+    JointSample,
+    Quintic,
+    SetPoint,
+    Sinusoid,
+    SumOfSinusoids,
+    Waypoints,
+)
 
 STEP = 1e-6
 
@@ -37,6 +45,7 @@ def references() -> list[JointReference]:
         Waypoints(
             np.cumsum(rng.uniform(0.3, 1.5, 5)), rng.uniform(-1.0, 1.0, (5, dof)), velocities=given
         ),
+        SumOfSinusoids.excitation(rng.uniform(-1.0, 1.0, dof), 0.5, 1.3, harmonics=3, seed=5),
     ]
 
 

@@ -4,6 +4,7 @@ Joint-space references live in :mod:`ctkit.trajectory.joint`; Cartesian referenc
 beside them later.
 """
 
+from ctkit.trajectory.excitation import SumOfSinusoids
 from ctkit.trajectory.joint import (
     JointReference,
     JointSample,
@@ -13,4 +14,12 @@ from ctkit.trajectory.joint import (
     Waypoints,
 )
 
-__all__ = ["JointReference", "JointSample", "Quintic", "SetPoint", "Sinusoid", "Waypoints"]
+__all__ = [
+    "JointReference",
+    "JointSample",
+    "Quintic",
+    "SetPoint",
+    "Sinusoid",
+    "SumOfSinusoids",
+    "Waypoints",
+]

@@ -1,0 +1,176 @@
+"""Slotine–Li adaptive control with the regressor from Pinocchio.
+
+The law of the lab report (chapter 7) on any arm:
+
+    r = ė + Λe,    q̇_r = q̇_d + Λe,    q̈_r = q̈_d + Λė,
+    τ = Y(q, q̇, q̇_r, q̈_r) φ̂ + Y π_known + K_v r,    dφ̂/dt = Γ Yᵀ r,
+
+where Y φ + Y π_known = M(q) q̈_r + C(q, q̇) q̇_r + g(q) is exact for the true φ
+(:mod:`ctkit.regressor`, with Pinocchio's C, Ṁ − 2C skew-symmetric) and φ the unknowns of a
+:class:`~ctkit.parameters.ParameterSet` (link scales, the ten parameters of chosen links, or a
+payload). With V = ½ rᵀ M r + ½ φ̃ᵀ Γ⁻¹ φ̃ the closed loop has V̇ = −rᵀ K_v r <= 0, so r → 0 and
+e → 0; φ̂ reaches the true values when the reference excites them persistently
+(:class:`ctkit.trajectory.SumOfSinusoids`).
+
+The adaptation is integrated by the controller over each control period,
+φ̂_{k+1} = φ̂_k + dt Γ Yₖᵀ rₖ, optionally followed by the projection of the masses onto m >= 0
+(clipping, the Γ-weighted projection for a diagonal Γ).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ctkit._validation import FloatArray
+from ctkit.controllers.base import Controller, Gain
+from ctkit.controllers.sliding_surface import SlidingSurface
+from ctkit.estimate import DynamicsModel, ModelEstimate
+from ctkit.exceptions import InvalidParameterError
+from ctkit.model import RobotModel
+from ctkit.parameters import ParameterSet
+from ctkit.regressor import check_christoffel_coriolis, slotine_li_regressor
+from ctkit.trajectory import JointSample
+
+__all__ = ["SlotineLiAdaptive"]
+
+_NAMED_SETS = ("link-scales", "inertial", "payload")
+
+
+class SlotineLiAdaptive(Controller):
+    """Slotine–Li adaptive control τ = Y φ̂ + Y π_known + K_v r, dφ̂/dt = Γ Yᵀ r.
+
+    Signals: ``phi_hat`` the estimate φ̂ ``(p,)`` (units in ``parameters.names``) and ``r`` the
+    filtered error r = ė + Λe [rad/s].
+
+    Attributes:
+        model: the nominal model (its kinematics, and its parameters where they are known).
+        parameters: the unknowns φ and how they enter π.
+        surface: Λ and r.
+        kv: K_v [N·m·s/rad].
+        gamma: Γ, the adaptation gain (units of φ² per N·m·rad).
+        phi0: φ̂ at the start of each run.
+        phi_hat: the current estimate.
+    """
+
+    signal_names = ("phi_hat", "r")
+
+    def __init__(
+        self,
+        model: DynamicsModel,
+        lam: ArrayLike,
+        kv: ArrayLike,
+        gamma: ArrayLike,
+        parameters: str | ParameterSet = "link-scales",
+        phi0: ArrayLike | None = None,
+        *,
+        nonnegative_masses: bool = False,
+    ) -> None:
+        """Build the controller.
+
+        Args:
+            model: the nominal model: a ``RobotModel`` (or an exact ``ModelEstimate`` of one).
+            lam: Λ [1/s], positive definite: a scalar, a per-joint vector ``(nv,)`` or a matrix.
+            kv: K_v [N·m·s/rad], positive definite, same forms.
+            gamma: Γ, positive semidefinite: a scalar, ``(p,)`` or ``(p, p)`` (0: no adaptation).
+            parameters: ``"link-scales"`` (one factor per joint's body), ``"inertial"`` (all ten
+                parameters of every body), ``"payload"`` (a payload at the end effector), or a
+                :class:`ParameterSet` (e.g. ``ParameterSet.inertial(model, ["joint7"])``).
+            phi0: φ̂(0) ``(p,)``; the nominal model's values by default (ones for link scales,
+                the nominal parameters, zero payload).
+            nonnegative_masses: project the estimated masses onto m >= 0 after each step
+                (requires a diagonal Γ).
+
+        Raises:
+            ShapeError: a gain or ``phi0`` has the wrong shape.
+            InvalidParameterError: a gain is not (semi)definite as required, the parameter set is
+                unknown, the model is a scaled estimate, its joints give no exact regressor, or
+                the projection is asked for with a coupled Γ.
+        """
+        self.model = _nominal_model(model)
+        check_christoffel_coriolis(self.model)
+        self.nv = self.model.nv
+        self.parameters = _parameter_set(self.model, parameters)
+        size = self.parameters.size
+        self.surface = SlidingSurface(self.model, lam)
+        self.kv = Gain(kv, self.nv, "kv")
+        if np.linalg.eigvalsh(0.5 * (self.kv.matrix + self.kv.matrix.T)).min() <= 0.0:
+            raise InvalidParameterError("kv", kv, "K_v must be positive definite")
+        self.gamma = Gain(gamma, size, "gamma")
+        self.nonnegative_masses = bool(nonnegative_masses)
+        if self.nonnegative_masses and self.gamma.diagonal is None:
+            raise InvalidParameterError(
+                "gamma", gamma, "clipping the masses projects only for a diagonal Γ"
+            )
+        self.phi0 = (
+            self.parameters.nominal.copy()
+            if phi0 is None
+            else self.parameters.check_values(phi0, "phi0")
+        )
+        self.phi_hat = self.phi0.copy()
+        self._basis = self.parameters.basis
+        self._known = self.parameters.known if np.any(self.parameters.known) else None
+        self._masses = np.array(self.parameters.mass_indices, dtype=np.intp)
+        self._Y = np.zeros((self.nv, size))
+        self._r = np.zeros(self.nv)
+
+    def __repr__(self) -> str:
+        return (
+            f"SlotineLiAdaptive({self.model.name!r}, {self.parameters.kind}, "
+            f"lam={self.surface.lam!r}, kv={self.kv!r}, gamma={self.gamma!r})"
+        )
+
+    def reset(self, t0: float, q0: FloatArray, v0: FloatArray) -> None:
+        """φ̂ ← φ̂(0)."""
+        self.phi_hat = self.phi0.copy()
+
+    def compute(self, t: float, q: FloatArray, v: FloatArray, ref: JointSample) -> FloatArray:
+        """τ = Y(q, q̇, q̇_r, q̈_r)(P φ̂ + π_known) + K_v r [N·m]."""
+        sample = self.surface(q, v, ref)
+        full = slotine_li_regressor(self.model, q, v, sample.v_ref, sample.a_ref)
+        self._Y = full @ self._basis
+        self._r = sample.s
+        tau: FloatArray = self._Y @ self.phi_hat + self.kv(sample.s)
+        return tau if self._known is None else tau + full @ self._known
+
+    def advance(self, dt: float, tau: FloatArray) -> None:
+        """φ̂ ← φ̂ + dt Γ Yᵀ r, then the masses clipped to m >= 0 when projecting."""
+        phi_hat = self.phi_hat + dt * self.gamma(self._Y.T @ self._r)
+        if self.nonnegative_masses:
+            phi_hat[self._masses] = np.maximum(phi_hat[self._masses], 0.0)
+        self.phi_hat = phi_hat
+
+    def signals(self) -> dict[str, FloatArray]:
+        """φ̂ and r at the current sample."""
+        return {"phi_hat": self.phi_hat, "r": self._r}
+
+
+def _nominal_model(model: DynamicsModel) -> RobotModel:
+    if isinstance(model, RobotModel):
+        return model
+    if isinstance(model, ModelEstimate) and model.is_exact:
+        return model.model
+    raise InvalidParameterError(
+        "model",
+        model,
+        "expected the nominal ctkit.RobotModel: the adaptive law estimates the parameters "
+        "itself, so pass the unscaled model (and phi0 for a wrong initial guess)",
+    )
+
+
+def _parameter_set(model: RobotModel, parameters: str | ParameterSet) -> ParameterSet:
+    if isinstance(parameters, ParameterSet):
+        if parameters.known.size != model.inertial_parameters().size:
+            raise InvalidParameterError(
+                "parameters", parameters.kind, f"was built for another model than {model.name!r}"
+            )
+        return parameters
+    if parameters == "link-scales":
+        return ParameterSet.link_scales(model)
+    if parameters == "inertial":
+        return ParameterSet.inertial(model)
+    if parameters == "payload":
+        return ParameterSet.payload(model)
+    raise InvalidParameterError(
+        "parameters", parameters, f"expected one of {_NAMED_SETS} or a ctkit.ParameterSet"
+    )
