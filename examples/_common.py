@@ -3,10 +3,16 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+from numpy.typing import NDArray
+
 from ctkit import SimulationResult
+from ctkit.parameters import convergence
+from ctkit.plotting import plot_parameter_estimates
 
 
 @dataclass(frozen=True)
@@ -31,6 +37,17 @@ class ExampleOptions:
         result.plot(figure, title=f"{label}: {result.controller}")
         print(f"\n== {label} ({result.status}, {result.duration:g} s)")
         print(result.metrics().table())
+        print(f"figure: {figure}")
+
+    def report_estimates(
+        self, label: str, result: SimulationResult, names: Sequence[str], true: NDArray[np.float64]
+    ) -> None:
+        """Print an adaptive run's convergence and write ``<label>_estimates.png``."""
+        figure = self.out / f"{label}_estimates.png"
+        plot_parameter_estimates(result, names, true, figure, title=f"{label}: estimates")
+        report = convergence(result.t, result.signals["phi_hat"], true, rtol=0.05, atol=1e-3)
+        print("estimates (within 5 % of the true value, or 1e-3 where it is 0):")
+        print(report.table(names))
         print(f"figure: {figure}")
 
 
