@@ -68,12 +68,7 @@ def plot_result(
         axis.set_xlabel("time t [s]")
     if len(result.joint_names) <= 8:
         axes[0, 1].legend(loc="best", fontsize=8)
-    figure.suptitle(title or f"{result.robot}: {result.controller}", fontsize=11)
-    if path is not None:
-        target = Path(path)
-        target.parent.mkdir(parents=True, exist_ok=True)
-        figure.savefig(target, dpi=110)
-    return figure
+    return _finish(figure, title or f"{result.robot}: {result.controller}", path)
 
 
 def plot_parameter_estimates(
@@ -137,7 +132,12 @@ def plot_parameter_estimates(
         if k >= count - columns:
             axis.set_xlabel("time t [s]")
     axes[0].legend(loc="best", fontsize=8)
-    figure.suptitle(title or f"{result.robot}: parameter estimates", fontsize=11)
+    return _finish(figure, title or f"{result.robot}: parameter estimates", path)
+
+
+def _finish(figure: Any, title: str, path: str | os.PathLike[str] | None) -> Any:
+    """Title the figure and write it to ``path`` (PNG, parent folders created) when given."""
+    figure.suptitle(title, fontsize=11)
     if path is not None:
         target = Path(path)
         target.parent.mkdir(parents=True, exist_ok=True)

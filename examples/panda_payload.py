@@ -6,7 +6,8 @@ home pose (``SumOfSinusoids.excitation``, ±0.3 rad), started on the reference (
 
 * Slotine–Li adaptive control estimating the payload's ten inertial parameters from φ̂(0) = 0,
   with Λ = 5, K_v = 50 M(q_home) and Γ scaled to each parameter's plausible size (kg, kg·m,
-  kg·m²). Its estimates are plotted against the true values.
+  kg·m²). Its estimates are plotted against the true values. The same law told the true payload
+  (φ̂ = φ, Γ = 0) is the floor it can reach.
 * Computed torque with the same closed-loop poles (−5 and −50: Kp = 250, Kd = 55), once with the
   true model (the benchmark) and once with the bare arm (what the payload does unnoticed).
 * Sliding mode on the bare arm, K φ(s) above the payload's gravity torque (up to 9 N·m), with
@@ -39,13 +40,16 @@ def main() -> None:
     reference = SumOfSinusoids.excitation(home, amplitude=0.3, omega=2.0)
     start = reference.sample(0.0)
     duration = options.duration(20.0)
-    gamma = np.r_[5.0, np.full(3, 0.2), np.full(6, 0.002)]
-    adaptive = SlotineLiAdaptive(
-        arm, LAM, KV_RATE * arm.mass_matrix(home), gamma, parameters="payload"
+    gamma = np.r_[10.0, np.full(3, 2.0), np.full(6, 0.002)]
+    kv = KV_RATE * arm.mass_matrix(home)
+    adaptive = SlotineLiAdaptive(arm, LAM, kv, gamma, parameters="payload")
+    known = SlotineLiAdaptive(
+        arm, LAM, kv, 0.0, parameters="payload", phi0=adaptive.parameters.values_of(plant)
     )
     switching_gain = [30.0, 30.0, 30.0, 30.0, 8.0, 8.0, 2.0]  # payload gravity: 6 and 9 N·m
     controllers: list[tuple[str, Controller]] = [
         ("panda_adaptive_payload", adaptive),
+        ("panda_slotine_li_known_payload", known),
         ("panda_ct_true_model", ComputedTorque(plant, LAM * KV_RATE, LAM + KV_RATE)),
         ("panda_ct_bare_arm", ComputedTorque(arm, LAM * KV_RATE, LAM + KV_RATE)),
         ("panda_smc_sign", SlidingMode(arm, LAM, switching_gain)),
@@ -66,7 +70,7 @@ def main() -> None:
         f"{'controller':<26}{'RMS |e| [rad]':>15}{'max |e| [rad]':>15}{'Σ torque var. [N·m/s]':>24}"
     )
     for label, rms, peak, metrics in rows:
-        print(f"{label:<26}{rms:>15.3g}{peak:>15.3g}{metrics.torque_variation.sum():>24.4g}")
+        print(f"{label:<32}{rms:>15.3g}{peak:>15.3g}{metrics.torque_variation.sum():>24.4g}")
 
 
 if __name__ == "__main__":

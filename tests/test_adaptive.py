@@ -199,7 +199,7 @@ def test_projection_keeps_the_estimated_masses_non_negative(
 def test_panda_learns_an_unknown_payload_mass(panda: ctkit.RobotModel) -> None:
     loaded = panda.with_payload(2.0, com=[0.0, 0.0, 0.05])
     reference = SumOfSinusoids.excitation(panda.home(), 0.3, 2.0)
-    gamma = np.r_[5.0, np.full(3, 0.2), np.full(6, 0.002)]
+    gamma = np.r_[10.0, np.full(3, 2.0), np.full(6, 0.002)]
     controller = SlotineLiAdaptive(
         panda, 5.0, 50.0 * panda.mass_matrix(panda.home()), gamma, parameters="payload"
     )
@@ -209,8 +209,8 @@ def test_panda_learns_an_unknown_payload_mass(panda: ctkit.RobotModel) -> None:
         result.t, result.signals["phi_hat"], controller.parameters.values_of(loaded), rtol=0.05
     )
     assert report.converged[0]
-    assert report.time[0] < 2.0
-    assert abs(report.final[0] - 2.0) < 0.05
+    assert report.time[0] < 1.0
+    assert abs(report.final[0] - 2.0) < 0.02
 
 
 # ---------------------------------------------------------------------- reports and checks
