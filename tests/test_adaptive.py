@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 import ctkit
-from ctkit.controllers import SlotineLiAdaptive
+from ctkit.controllers import ComputedTorque, SlidingMode, SlotineLiAdaptive
 from ctkit.parameters import ParameterSet, convergence
 from ctkit.trajectory import JointSample, Sinusoid, SumOfSinusoids
 
@@ -139,7 +141,12 @@ def test_true_parameters_without_adaptation_give_the_exact_error_dynamics(
     np.testing.assert_array_equal(exact.signals["phi_hat"], np.tile(LAB_MASSES, (exact.t.size, 1)))
     late_exact = exact.metrics(window=(2.0, 3.0)).max_abs_error
     late_nominal = results["nominal"].metrics(window=(2.0, 3.0)).max_abs_error
+    computed_torque = ctkit.simulate(
+        plant, ComputedTorque(plant, 500.0, 105.0), LAB_REFERENCE, 3.0, q0=np.zeros(2)
+    )  # exact CT with poles −5 and −100
+    late_ct = computed_torque.metrics(window=(2.0, 3.0)).max_abs_error
     assert np.all(late_exact < 1e-4)
+    assert np.all(late_ct < 1e-4)
     assert np.all(late_nominal > 30.0 * late_exact)
 
 
@@ -211,6 +218,42 @@ def test_panda_learns_an_unknown_payload_mass(panda: ctkit.RobotModel) -> None:
     assert report.converged[0]
     assert report.time[0] < 1.0
     assert abs(report.final[0] - 2.0) < 0.02
+
+
+def test_both_laws_track_on_an_arm_with_continuous_joints() -> None:
+    # kinova: nq = 9, nv = 6, so e = q_d ⊖ q goes through Pinocchio's difference
+    kinova = ctkit.load_robot("kinova")
+    reference = SumOfSinusoids.excitation(np.zeros(6), 0.2, 1.0, harmonics=2)
+    q0 = kinova.integrate(kinova.neutral(), np.full(6, 0.05))
+    start_error = np.abs(kinova.difference(q0, kinova.integrate(kinova.neutral(), np.zeros(6))))
+    inertia = np.diag(kinova.mass_matrix(q0))
+    laws = (
+        SlotineLiAdaptive(kinova, 5.0, 20.0 * kinova.mass_matrix(q0), 0.1),
+        # K ∝ the joint inertias: a sampled boundary layer needs K·dt / (ε·M_ii) well below 1
+        SlidingMode(kinova.scaled(0.7), 5.0, 45.0 * inertia, switching="sat", width=0.5),
+    )
+    for law in laws:
+        result = ctkit.simulate(kinova, law, reference, 1.5, q0=q0)
+        assert result.status == "completed"
+        assert np.all(result.metrics(window=(1.0, 1.5)).max_abs_error < 0.2 * start_error.max())
+
+
+def test_estimate_figure_needs_an_adaptive_run_and_one_name_per_estimate(
+    arm: ctkit.RobotModel, plant: ctkit.RobotModel, tmp_path: Path
+) -> None:
+    from ctkit.plotting import plot_parameter_estimates
+
+    adaptive = SlotineLiAdaptive(arm, 5.0, 100.0, 10.0, phi0=np.zeros(2))
+    result = ctkit.simulate(plant, adaptive, LAB_REFERENCE, 0.2, q0=np.zeros(2))
+    plot_parameter_estimates(result, adaptive.parameters.names, LAB_MASSES, tmp_path / "e.png")
+    assert (tmp_path / "e.png").stat().st_size > 0
+    with pytest.raises(ctkit.ShapeError, match="names"):
+        plot_parameter_estimates(result, ["only one"])
+    with pytest.raises(ctkit.ShapeError, match="true"):
+        plot_parameter_estimates(result, adaptive.parameters.names, [1.0, 2.0, 3.0])
+    other = ctkit.simulate(plant, SlidingMode(arm, 5.0, 1.0), LAB_REFERENCE, 0.1, q0=np.zeros(2))
+    with pytest.raises(ctkit.InvalidParameterError, match="phi_hat"):
+        plot_parameter_estimates(other, adaptive.parameters.names)
 
 
 # ---------------------------------------------------------------------- reports and checks
