@@ -272,6 +272,7 @@ def convergence(
     if phi_hat.ndim != 2 or phi_hat.shape != (times.size, phi.size):
         raise ShapeError("estimates", f"({times.size}, {phi.size})", phi_hat.shape)
     require_positive(rtol, "rtol", strict=False)
+    require_positive(atol, "atol", strict=False)
     error = np.abs(phi_hat - phi)
     outside = error > rtol * np.abs(phi) + atol
     entered = np.full(phi.size, np.inf)

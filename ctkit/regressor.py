@@ -33,7 +33,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ctkit._validation import FloatArray
+from ctkit._validation import FloatArray, as_vector
 from ctkit.exceptions import InvalidParameterError
 from ctkit.model import RobotModel
 
@@ -60,13 +60,21 @@ def slotine_li_regressor(
     Raises:
         ShapeError: an argument has the wrong shape.
     """
-    v = np.asarray(v, dtype=np.float64)
-    v_ref = np.asarray(v_ref, dtype=np.float64)
-    a = np.asarray(a_ref, dtype=np.float64)
+    v, v_ref, a = (
+        _tangent(value, model.nv, name)
+        for value, name in ((v, "v"), (v_ref, "v_ref"), (a_ref, "a_ref"))
+    )
     forward = model.torque_regressor(q, (v + v_ref) / _SQRT5, 0.8 * a)
     backward = model.torque_regressor(q, v - v_ref, np.zeros_like(a))
     regressor: FloatArray = 1.25 * forward - 0.25 * backward
     return regressor
+
+
+def _tangent(value: ArrayLike, nv: int, name: str) -> FloatArray:
+    """``value`` as a float64 ``(nv,)`` vector: as it is when it already is one."""
+    if isinstance(value, np.ndarray) and value.shape == (nv,) and value.dtype == np.float64:
+        return value
+    return as_vector(value, nv, name, broadcast=False)
 
 
 def check_christoffel_coriolis(model: RobotModel, seed: int = 0, rtol: float = 1e-9) -> None:

@@ -20,6 +20,7 @@ from _common import parse_options
 
 import ctkit
 from ctkit.controllers import SlidingMode
+from ctkit.controllers.sliding_mode import Switching
 from ctkit.trajectory import Sinusoid
 
 LAB_REFERENCE = Sinusoid(1.0, 1.0, phase=[0.0, np.pi / 2])  # q1 = sin t, q2 = cos t
@@ -32,7 +33,7 @@ def main() -> None:
     lab = ctkit.ModelEstimate(arm, inertia=0.25, coriolis=0.75, gravity=0.75)
     no_gravity = ctkit.ModelEstimate(arm, inertia=0.25, coriolis=0.75, gravity=0.0)
     duration = options.duration(10.0)
-    cases: list[tuple[str, ctkit.ModelEstimate, float, float, str, float | None]] = [
+    cases: list[tuple[str, ctkit.ModelEstimate, float, float, Switching, float | None]] = [
         ("smc_lam10_k20", lab, 10.0, 20.0, "sign", None),
         ("smc_lam10_k10", lab, 10.0, 10.0, "sign", None),
         ("smc_lam25_k10", lab, 25.0, 10.0, "sign", None),
@@ -45,7 +46,7 @@ def main() -> None:
     rows = []
     late = (duration / 2, duration)
     for label, estimate, lam, k, switching, width in cases:
-        controller = SlidingMode(estimate, lam, k, switching=switching, width=width)  # type: ignore[arg-type]
+        controller = SlidingMode(estimate, lam, k, switching=switching, width=width)
         result = ctkit.simulate(arm, controller, LAB_REFERENCE, duration, q0=np.zeros(2))
         options.report(label, result)
         metrics = result.metrics(window=late)

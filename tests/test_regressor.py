@@ -111,3 +111,16 @@ def test_benchmark_runs_quick_and_both_routes_agree(capsys: pytest.CaptureFixtur
     row = capsys.readouterr().out.splitlines()[1].split()
     assert row[0] == "planar2dof"
     assert float(row[-1]) < 1e-12
+
+
+def test_wrong_shapes_raise_a_shape_error_naming_the_argument() -> None:
+    arm = ctkit.load_robot("planar2dof")
+    q, v, v_ref, a_ref = _state(arm, 0)
+    with pytest.raises(ctkit.ShapeError, match="v_ref"):
+        slotine_li_regressor(arm, q, v, v_ref[:1], a_ref)
+    with pytest.raises(ctkit.ShapeError, match="q"):
+        slotine_li_regressor(arm, q[:1], v, v_ref, a_ref)
+    np.testing.assert_array_equal(
+        slotine_li_regressor(arm, q, v.tolist(), v_ref, a_ref),
+        slotine_li_regressor(arm, q, v, v_ref, a_ref),
+    )
