@@ -3,9 +3,10 @@
 The law of the lab report (chapter 7) on any arm:
 
     r = ė + Λe,    q̇_r = q̇_d + Λe,    q̈_r = q̈_d + Λė,
-    τ = Y(q, q̇, q̇_r, q̈_r) φ̂ + Y π_known + K_v r,    dφ̂/dt = Γ Yᵀ r,
+    τ = Y_φ φ̂ + Y π_known + K_v r,    dφ̂/dt = Γ Y_φᵀ r,    Y_φ = Y P,
 
-where Y φ + Y π_known = M(q) q̈_r + C(q, q̇) q̇_r + g(q) is exact for the true φ
+where Y = Y(q, q̇, q̇_r, q̈_r) and Y (π_known + P φ) = M(q) q̈_r + C(q, q̇) q̇_r + g(q) is exact for
+the true φ
 (:mod:`ctkit.regressor`, with Pinocchio's C, Ṁ − 2C skew-symmetric) and φ the unknowns of a
 :class:`~ctkit.parameters.ParameterSet` (link scales, the ten parameters of chosen links, or a
 payload). With V = ½ rᵀ M r + ½ φ̃ᵀ Γ⁻¹ φ̃ the closed loop has V̇ = −rᵀ K_v r <= 0, so r → 0 and
@@ -13,7 +14,7 @@ e → 0; φ̂ reaches the true values when the reference excites them persistent
 (:class:`ctkit.trajectory.SumOfSinusoids`).
 
 The adaptation is integrated by the controller over each control period,
-φ̂_{k+1} = φ̂_k + dt Γ Yₖᵀ rₖ, optionally followed by the projection of the masses onto m >= 0
+φ̂_{k+1} = φ̂_k + dt Γ Y_φ,kᵀ rₖ, optionally followed by the projection of the masses onto m >= 0
 (clipping, the Γ-weighted projection for a diagonal Γ).
 """
 
@@ -38,7 +39,7 @@ _NAMED_SETS = ("link-scales", "inertial", "payload")
 
 
 class SlotineLiAdaptive(Controller):
-    """Slotine–Li adaptive control τ = Y φ̂ + Y π_known + K_v r, dφ̂/dt = Γ Yᵀ r.
+    """Slotine–Li adaptive control τ = Y P φ̂ + Y π_known + K_v r, dφ̂/dt = Γ (Y P)ᵀ r.
 
     Signals: ``phi_hat`` the estimate φ̂ ``(p,)`` (units in ``parameters.names``) and ``r`` the
     filtered error r = ė + Λe [rad/s].
@@ -134,7 +135,7 @@ class SlotineLiAdaptive(Controller):
         return tau if self._known is None else tau + full @ self._known
 
     def advance(self, dt: float, tau: FloatArray) -> None:
-        """φ̂ ← φ̂ + dt Γ Yᵀ r, then the masses clipped to m >= 0 when projecting."""
+        """φ̂ ← φ̂ + dt Γ (Y P)ᵀ r, then the masses clipped to m >= 0 when projecting."""
         phi_hat = self.phi_hat + dt * self.gamma(self._Y.T @ self._r)
         if self.nonnegative_masses:
             phi_hat[self._masses] = np.maximum(phi_hat[self._masses], 0.0)

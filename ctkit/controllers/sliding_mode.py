@@ -6,10 +6,14 @@ The law of the lab report (chapter 6) is
     q̇_s = q̇_d + Λe,    q̈_s = q̈_d + Λė,
 
 with the model terms from the controller's estimate (a :class:`~ctkit.ModelEstimate` such as the
-lab's M̂ = 0.25 M, Ĉ = 0.75 C, ĝ = 0.75 g, or another :class:`~ctkit.RobotModel`). With the true
-plant M s˙ + C s = K φ(s) + (model error), so s reaches the surface s = 0 and slides on it,
-ė = −Λe, as long as each K_i exceeds what the model error needs. The switching function φ acts
-per joint:
+lab's M̂ = 0.25 M, Ĉ = 0.75 C, ĝ = 0.75 g, or another :class:`~ctkit.RobotModel`). As
+s = q̇_s − q̇, the plant M q̈ + C q̇ + g = τ gives
+
+    M ṡ + C s = −K φ(s) − Δ,    Δ = (M̂ − M) q̈_s + (Ĉ − C) q̇_s + ĝ − g,
+
+and, with Ṁ − 2C skew-symmetric, d/dt (½ sᵀ M s) = −sᵀ (K φ(s) + Δ): s reaches the surface
+s = 0 and slides on it, ė = −Λe, as long as each K_i exceeds |Δ_i|. The switching function φ
+acts per joint:
 
 * ``"sign"``: φ(s) = sign(s), the ideal switch: s → 0 despite the model error, at the price of
   chattering (the torque jumps by 2K between samples; the simulator holds each sample);
