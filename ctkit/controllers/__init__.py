@@ -1,5 +1,6 @@
 """Controllers: one family per module behind the :class:`Controller` interface."""
 
+from ctkit.controllers.adaptive import SlotineLiAdaptive
 from ctkit.controllers.base import Controller, Gain
 from ctkit.controllers.cartesian import CartesianComputedTorque
 from ctkit.controllers.computed_torque import (
@@ -15,6 +16,7 @@ from ctkit.controllers.hybrid import HybridForceMotion
 from ctkit.controllers.impedance import CartesianImpedance, JointImpedance
 from ctkit.controllers.observers import DisturbanceEstimator, MomentumObserver, Observer
 from ctkit.controllers.outer_loop import PIDOuterLoop
+from ctkit.controllers.sliding_mode import SlidingMode
 from ctkit.controllers.task_base import ForceSensing, TaskController
 from ctkit.controllers.task_feedback import Posture
 
@@ -38,5 +40,7 @@ __all__ = [
     "PDGravity",
     "PIDOuterLoop",
     "Posture",
+    "SlidingMode",
+    "SlotineLiAdaptive",
     "TaskController",
 ]

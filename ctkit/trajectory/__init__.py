@@ -13,6 +13,7 @@ from ctkit.trajectory.cartesian import (
     PoseToPose,
     PoseWaypoints,
 )
+from ctkit.trajectory.excitation import SumOfSinusoids
 from ctkit.trajectory.joint import (
     JointReference,
     JointSample,
@@ -36,5 +37,6 @@ __all__ = [
     "SampledJointReference",
     "SetPoint",
     "Sinusoid",
+    "SumOfSinusoids",
     "Waypoints",
 ]
