@@ -13,6 +13,10 @@ semi-implicit Euler with substeps no longer than ``plant_dt``, or adaptively by 
 
 Configurations are integrated in local coordinates, q = q_k ⊕ δ with δ̇ = q̇, which is exact for
 revolute, prismatic and continuous joints.
+
+With ``actuator=`` (:mod:`ctkit.actuators`) the plant includes the drives: their reflected inertia
+N² J_m adds to the diagonal of M and their damping N² B_m to the friction; a DC motor makes the
+plant voltage-driven, with the armature currents integrated too in its full model.
 """
 
 from __future__ import annotations
@@ -24,7 +28,9 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ctkit._actuated_plant import ActuatedPlant
 from ctkit._validation import FloatArray, as_vector, describe_shape, require_positive
+from ctkit.actuators import Actuator
 from ctkit.controllers.base import Controller
 from ctkit.exceptions import (
     InvalidParameterError,
@@ -61,6 +67,7 @@ def simulate(
     rtol: float = 1e-9,
     atol: float = 1e-11,
     max_state: float = 1e6,
+    actuator: Actuator | None = None,
 ) -> SimulationResult:
     """Simulate ``controller`` driving ``plant`` along ``reference`` for ``duration`` seconds.
 
@@ -85,6 +92,15 @@ def simulate(
         rtol: relative tolerance of the adaptive integrator.
         atol: absolute tolerance of the adaptive integrator.
         max_state: the run stops as diverged when ‖(q, q̇)‖ exceeds this bound.
+        actuator: the drives of the plant's joints, ``None`` for ideal torque sources. A
+            :class:`~ctkit.actuators.GearedDrive` adds N² J_m to M's diagonal and N² B_m q̇ to
+            the friction; the command stays the joint torque. A
+            :class:`~ctkit.actuators.DCMotor` also makes the command the motor voltage [V]:
+            ``tau_cmd``/``tau`` in the result then hold volts, the limit is the motor's
+            ``voltage_limit`` (``torque_limit`` must be ``None``), and the armature currents [A]
+            and joint torques N K_m i [N·m] are in ``signals["motor_current"]`` and
+            ``signals["motor_torque"]``. Its full model integrates the currents with every
+            integrator (RK4 then takes substeps no longer than L/R).
 
     Returns:
         The sampled trajectories, torques, references, errors and controller signals.
@@ -114,6 +130,7 @@ def simulate(
         rtol,
         atol,
         max_state,
+        actuator,
     )
     return run.execute()
 
@@ -138,6 +155,7 @@ class _Run:
         rtol: float,
         atol: float,
         max_state: float,
+        actuator: Actuator | None = None,
     ) -> None:
         if not isinstance(plant, RobotModel):
             raise InvalidParameterError("plant", plant, "expected a ctkit.RobotModel")
@@ -185,6 +203,13 @@ class _Run:
         if self.friction is not None and np.any(self.friction < 0):
             raise InvalidParameterError("friction", friction, "coefficients must be >= 0")
         self.constant_disturbance, self.disturbance_fn = _disturbance(disturbance, nv)
+        self.actuated: ActuatedPlant | None = None
+        if actuator is not None:
+            self.actuated = ActuatedPlant(actuator, plant, self.steps, controller.signal_names)
+            self.plant = self.actuated.model
+            self.limit = self.actuated.command_limit(self.limit)
+            damping = self.actuated.damping
+            self.friction = damping if self.friction is None else self.friction + damping
 
     # ------------------------------------------------------------------ plant
     def _acceleration_fn(self) -> Callable[[float, FloatArray, FloatArray, FloatArray], FloatArray]:
@@ -264,6 +289,18 @@ class _Run:
         step = self._stepper()
         controller, limit, t_grid = self.controller, self.limit, self.t
         dist, dist_fn, nv = self.constant_disturbance, self.disturbance_fn, self.plant.nv
+        actuated = self.actuated
+        if actuated is not None:  # the command is a voltage or a torque: the actuator applies τ_D
+            step = actuated.stepper(
+                step,
+                self._acceleration_fn(),
+                self.integrator,
+                self.dt,
+                self.n_sub,
+                (self.rtol, self.atol),
+                dist,
+            )
+            dist = None
         q_ref, v_ref, a_ref = self.q_ref, self.v_ref, self.a_ref
         q, v = self.q0, self.v0
         k = 0
@@ -286,6 +323,8 @@ class _Run:
                     values = controller.signals()
                     for name, log in logs.signals.items():
                         log[k] = values[name]
+                if actuated is not None:
+                    actuated.record(k, tau, v)
                 logs.count = k + 1
                 if k == self.steps - 1:
                     break
@@ -340,7 +379,10 @@ class _Run:
             a_ref=self.a_ref[:n],
             error=error,
             disturbance=logs.disturbance[:n],
-            signals={name: log[:n] for name, log in logs.signals.items()},
+            signals={
+                **{name: log[:n] for name, log in logs.signals.items()},
+                **({} if self.actuated is None else self.actuated.signals(n)),
+            },
             dt=self.dt,
             joint_names=list(plant.joint_names),
             robot=plant.name,

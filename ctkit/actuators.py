@@ -1,0 +1,449 @@
+"""Actuators on the plant side: geared drives and armature-controlled DC motors.
+
+**Geared drive** (classical joint-control slides; Control II notes, "load dynamics"). Joint k is
+moved by a motor of inertia J_m [kg·m²] and viscous damping B_m [N·m·s/rad] through a gear of
+ratio N (motor angle θ_m = N q). On the motor side
+
+    J_m θ̈_m + B_m θ̇_m = τ_m − τ_l / N,
+
+with τ_l the load torque the arm puts on the joint. Multiplied by N, in joint coordinates:
+
+    (M(q) + N² J_m) q̈ + N(q, q̇) + N² B_m q̇ = τ,    τ = N τ_m,
+
+so the drive adds its *reflected* inertia N² J_m to the diagonal of M (Pinocchio's ``armature``,
+used by CRBA, RNEA and ABA alike) and its reflected damping N² B_m to the plant's viscous friction.
+The command of a geared drive is the joint-side torque τ [N·m].
+
+**DC motor** (Control II notes, "actuator dynamics"): a geared drive whose motor is an armature-
+controlled DC motor of resistance R [Ω], inductance L [H], torque constant K_m [N·m/A] and back-EMF
+constant K_b [V·s/rad], driven by the terminal voltage V [V]:
+
+    L di/dt = V − R i − K_b θ̇_m = V − R i − K_b N q̇,    τ = N K_m i.
+
+The *full* model integrates the armature currents i [A] with the arm, state (q, q̇, i). The
+*reduced-order* model (L/R → 0) has no current state, i = (V − K_b N q̇)/R, so that
+
+    τ = (N K_m / R) V − (N² K_m K_b / R) q̇:
+
+a torque proportional to the voltage plus an electrical (back-EMF) damping N² K_m K_b / R.
+
+Parameters are per joint: a scalar applies to every joint of the arm the actuator drives, a vector
+gives one value per joint. :func:`effective_drive` gives the joint model J θ̈ + B θ̇ = u that the
+independent-joint gain design (:func:`ctkit.gains.check_joint_pid`) expects.
+"""
+
+from __future__ import annotations
+
+from typing import Literal, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ctkit._validation import FloatArray, as_float_array, as_vector
+from ctkit.exceptions import InvalidParameterError, ShapeError
+from ctkit.gains import PDGains, PIDGains, pd_gains, pid_gains
+from ctkit.model import RobotModel
+
+__all__ = [
+    "Actuator",
+    "DCMotor",
+    "EffectiveDrive",
+    "GearedDrive",
+    "JointActuation",
+    "MotorOrder",
+    "actuated_model",
+    "effective_drive",
+    "joint_actuation",
+]
+
+MotorOrder = Literal["full", "reduced"]
+_ORDERS = ("full", "reduced")
+
+
+class JointActuation(NamedTuple):
+    """An actuator's parameters resolved for an arm of ``nv`` joints, in joint coordinates.
+
+    Every field is an array ``(nv,)``.
+
+    Attributes:
+        reflected_inertia: N² J_m [kg·m²], added to the diagonal of M.
+        reflected_damping: N² B_m [N·m·s/rad], the drive's viscous damping.
+        back_emf_damping: N² K_m K_b / R [N·m·s/rad], the damping the reduced-order motor adds
+            when its voltage does not compensate the back-EMF (0 for a geared drive).
+        torque_per_volt: N K_m / R [N·m/V], the joint torque per volt at standstill (reduced
+            order); 1 for a geared drive, whose input is already the torque.
+        torque_per_amp: N K_m [N·m/A], the joint torque per ampere (1 for a geared drive).
+        back_emf: N K_b [V·s/rad], the voltage per joint velocity (0 for a geared drive).
+        resistance: R [Ω] (1 for a geared drive).
+        inductance: L [H] (0 for a geared drive).
+    """
+
+    reflected_inertia: FloatArray
+    reflected_damping: FloatArray
+    back_emf_damping: FloatArray
+    torque_per_volt: FloatArray
+    torque_per_amp: FloatArray
+    back_emf: FloatArray
+    resistance: FloatArray
+    inductance: FloatArray
+
+
+def _parameter(value: ArrayLike, name: str, *, positive: bool) -> FloatArray:
+    """A per-joint parameter: a finite scalar or vector, > 0 (``positive``) or >= 0."""
+    array = as_float_array(value, name)
+    if array.ndim > 1 or array.size == 0:
+        raise ShapeError(name, "scalar or (nv,)", array.shape)
+    bad = array <= 0.0 if positive else array < 0.0
+    if np.any(bad):
+        raise InvalidParameterError(
+            name, value, "must be > 0 per joint" if positive else "must be >= 0 per joint"
+        )
+    return array
+
+
+def _per_joint(value: FloatArray, nv: int, name: str) -> FloatArray:
+    """Broadcast a validated per-joint parameter to ``(nv,)``; raise naming it if it has no fit."""
+    if value.ndim == 1 and value.shape != (nv,):
+        raise ShapeError(name, f"scalar or ({nv},) for an arm of nv = {nv}", value.shape)
+    return as_vector(value, nv, name)
+
+
+class GearedDrive:
+    """One motor and gear per joint: reflected inertia N² J_m and damping N² B_m.
+
+    The plant becomes (M(q) + N² J_m) q̈ + N(q, q̇) + N² B_m q̇ = τ, driven by the joint torque τ.
+
+    Attributes:
+        motor_inertia: J_m [kg·m²], scalar or ``(nv,)``, >= 0 (rotor plus gear, motor side).
+        motor_damping: B_m [N·m·s/rad], scalar or ``(nv,)``, >= 0 (motor side).
+        gear_ratio: N [-], scalar or ``(nv,)``, > 0 (θ_m = N q).
+    """
+
+    def __init__(
+        self,
+        motor_inertia: ArrayLike = 0.0,
+        motor_damping: ArrayLike = 0.0,
+        gear_ratio: ArrayLike = 1.0,
+    ) -> None:
+        """Check and store the drive's parameters.
+
+        Raises:
+            ShapeError: a parameter is neither a scalar nor a vector.
+            InvalidParameterError: an inertia or damping is negative, a gear ratio not > 0, or a
+                value not finite.
+        """
+        self.motor_inertia = _parameter(motor_inertia, "motor_inertia", positive=False)
+        self.motor_damping = _parameter(motor_damping, "motor_damping", positive=False)
+        self.gear_ratio = _parameter(gear_ratio, "gear_ratio", positive=True)
+
+    def __repr__(self) -> str:
+        return (
+            f"GearedDrive(J_m={_text(self.motor_inertia)}, B_m={_text(self.motor_damping)}, "
+            f"N={_text(self.gear_ratio)})"
+        )
+
+    def joint_actuation(self, nv: int) -> JointActuation:
+        """The parameters in joint coordinates for an arm of ``nv`` joints.
+
+        Raises:
+            ShapeError: a vector parameter does not have ``nv`` entries.
+        """
+        ratio = _per_joint(self.gear_ratio, nv, "gear_ratio")
+        ones, zeros = np.ones(nv), np.zeros(nv)
+        return JointActuation(
+            reflected_inertia=ratio**2 * _per_joint(self.motor_inertia, nv, "motor_inertia"),
+            reflected_damping=ratio**2 * _per_joint(self.motor_damping, nv, "motor_damping"),
+            back_emf_damping=zeros,
+            torque_per_volt=ones,
+            torque_per_amp=ones,
+            back_emf=zeros,
+            resistance=ones,
+            inductance=zeros,
+        )
+
+
+class DCMotor:
+    """An armature-controlled DC motor per joint, behind a geared drive, driven by voltage.
+
+    Full model: L di/dt = V − R i − K_b N q̇ and τ = N K_m i, state (q, q̇, i). Reduced order
+    (``order="reduced"``, L/R → 0): i = (V − K_b N q̇)/R. The mechanical part is
+    :attr:`drive`; the plant is (M + N² J_m) q̈ + N(q, q̇) + N² B_m q̇ = τ.
+
+    The plant's input is the voltage: :func:`ctkit.simulate` saturates the command to
+    ``voltage_limit`` (simulate's ``torque_limit`` does not apply to a voltage-driven plant), and
+    its result's ``tau_cmd`` and ``tau`` then hold the commanded and applied voltages [V]; the
+    armature currents [A] and the joint torques τ = N K_m i [N·m] are logged in the result's
+    ``signals["motor_current"]`` and ``signals["motor_torque"]``. The currents start at zero.
+
+    Attributes:
+        resistance: R [Ω], > 0.
+        inductance: L [H], > 0 for the full model, >= 0 for the reduced one (unused there).
+        torque_constant: K_m [N·m/A], > 0.
+        back_emf_constant: K_b [V·s/rad], >= 0 (motor side; K_b = K_m in SI units).
+        drive: the gear and the rotor: J_m, B_m and N.
+        voltage_limit: the supply limit |V| <= limit [V] per joint, or ``None``.
+        order: ``"full"`` (with current states) or ``"reduced"`` (L/R → 0).
+    """
+
+    def __init__(
+        self,
+        resistance: ArrayLike,
+        inductance: ArrayLike,
+        torque_constant: ArrayLike,
+        back_emf_constant: ArrayLike,
+        *,
+        motor_inertia: ArrayLike = 0.0,
+        motor_damping: ArrayLike = 0.0,
+        gear_ratio: ArrayLike = 1.0,
+        voltage_limit: ArrayLike | None = None,
+        order: MotorOrder = "full",
+    ) -> None:
+        """Check and store the motor's parameters (each a scalar or a per-joint vector).
+
+        Args:
+            resistance: armature resistance R [Ω], > 0.
+            inductance: armature inductance L [H], > 0 (>= 0 with ``order="reduced"``).
+            torque_constant: K_m [N·m/A], > 0.
+            back_emf_constant: K_b [V·s/rad], >= 0.
+            motor_inertia: rotor and gear inertia J_m [kg·m²], >= 0, motor side.
+            motor_damping: viscous damping B_m [N·m·s/rad], >= 0, motor side.
+            gear_ratio: N [-], > 0.
+            voltage_limit: the supply voltage limit [V], > 0, or ``None`` for no limit.
+            order: ``"full"`` or ``"reduced"``.
+
+        Raises:
+            ShapeError: a parameter is neither a scalar nor a vector.
+            InvalidParameterError: a parameter is out of range (the message names it), or
+                ``order`` is unknown.
+        """
+        if order not in _ORDERS:
+            raise InvalidParameterError("order", order, f"expected one of {_ORDERS}")
+        self.order: MotorOrder = order
+        self.resistance = _parameter(resistance, "resistance", positive=True)
+        self.inductance = _parameter(inductance, "inductance", positive=order == "full")
+        self.torque_constant = _parameter(torque_constant, "torque_constant", positive=True)
+        self.back_emf_constant = _parameter(back_emf_constant, "back_emf_constant", positive=False)
+        self.drive = GearedDrive(motor_inertia, motor_damping, gear_ratio)
+        self.voltage_limit = (
+            None
+            if voltage_limit is None
+            else _parameter(voltage_limit, "voltage_limit", positive=True)
+        )
+
+    def __repr__(self) -> str:
+        limit = "" if self.voltage_limit is None else f", V_max={_text(self.voltage_limit)}"
+        return (
+            f"DCMotor({self.order}, R={_text(self.resistance)}, L={_text(self.inductance)}, "
+            f"K_m={_text(self.torque_constant)}, K_b={_text(self.back_emf_constant)}, "
+            f"J_m={_text(self.drive.motor_inertia)}, B_m={_text(self.drive.motor_damping)}, "
+            f"N={_text(self.drive.gear_ratio)}{limit})"
+        )
+
+    def reduced(self) -> DCMotor:
+        """The same motor with the reduced-order model (L/R → 0)."""
+        return DCMotor(
+            self.resistance,
+            self.inductance,
+            self.torque_constant,
+            self.back_emf_constant,
+            motor_inertia=self.drive.motor_inertia,
+            motor_damping=self.drive.motor_damping,
+            gear_ratio=self.drive.gear_ratio,
+            voltage_limit=self.voltage_limit,
+            order="reduced",
+        )
+
+    def electrical_time_constant(self, nv: int) -> FloatArray:
+        """L/R [s] per joint, for an arm of ``nv`` joints."""
+        actuation = self.joint_actuation(nv)
+        return actuation.inductance / actuation.resistance
+
+    def voltage_limits(self, nv: int) -> FloatArray | None:
+        """The voltage limits ``(nv,)`` [V], or ``None`` without a limit."""
+        if self.voltage_limit is None:
+            return None
+        return _per_joint(self.voltage_limit, nv, "voltage_limit")
+
+    def joint_actuation(self, nv: int) -> JointActuation:
+        """The parameters in joint coordinates for an arm of ``nv`` joints.
+
+        Raises:
+            ShapeError: a vector parameter does not have ``nv`` entries.
+        """
+        mechanical = self.drive.joint_actuation(nv)
+        ratio = _per_joint(self.drive.gear_ratio, nv, "gear_ratio")
+        resistance = _per_joint(self.resistance, nv, "resistance")
+        torque_per_amp = ratio * _per_joint(self.torque_constant, nv, "torque_constant")
+        back_emf = ratio * _per_joint(self.back_emf_constant, nv, "back_emf_constant")
+        return mechanical._replace(
+            back_emf_damping=torque_per_amp * back_emf / resistance,
+            torque_per_volt=torque_per_amp / resistance,
+            torque_per_amp=torque_per_amp,
+            back_emf=back_emf,
+            resistance=resistance,
+            inductance=_per_joint(self.inductance, nv, "inductance"),
+        )
+
+
+Actuator = GearedDrive | DCMotor
+"""An actuator model :func:`ctkit.simulate` accepts as ``actuator=``."""
+
+
+def actuated_model(robot: RobotModel, actuator: Actuator) -> RobotModel:
+    """The arm with the actuators' reflected inertia N² J_m added to the diagonal of M.
+
+    Pinocchio's ``armature`` holds it, so CRBA gives M + diag(N² J_m) and RNEA and ABA use it
+    too; the kinematics are unchanged. Give this model to a model-based controller that should
+    know the rotor inertia; :func:`ctkit.simulate` builds it for the plant itself.
+
+    Args:
+        robot: the arm (left unchanged).
+        actuator: the drive or motor of every joint.
+
+    Raises:
+        ShapeError: a per-joint parameter does not have ``robot.nv`` entries.
+    """
+    actuation = joint_actuation(actuator, robot.nv)
+    model = robot.model.copy()
+    model.armature = np.asarray(model.armature) + actuation.reflected_inertia
+    return RobotModel(
+        model,
+        name=f"{robot.name}+actuators",
+        ee_frame=robot.ee_frame,
+        source=robot.source,
+        home=robot.home(),
+    )
+
+
+class EffectiveDrive(NamedTuple):
+    """The independent-joint model J θ̈ + B θ̇ = u of each joint, in joint coordinates.
+
+    J = N² J_m + M̄_ii, with M̄_ii the mean of M_ii(q) over the configurations given to
+    :func:`effective_drive`, and B = N² B_m: the model a joint torque command u [N·m] sees (a DC
+    motor's torque command through :class:`~ctkit.controllers.VoltageDrive`, which cancels the
+    back-EMF). A loop that sets the motor voltage directly sees B + ``back_emf_damping`` and the
+    gain ``torque_per_volt`` from volts to joint torque. Pass ``inertia`` and ``damping`` to
+    :func:`ctkit.gains.check_joint_pid` or :func:`ctkit.gains.characteristic_polynomial`; the
+    Routh–Hurwitz bound Ki < (B + Kd) Kp / J is tightest at the largest inertia, so check with
+    ``inertia=inertia_max`` to cover every configuration given.
+
+    Attributes:
+        inertia: J_eff = N² J_m + M̄_ii [kg·m²], ``(nv,)``.
+        damping: B_eff = N² B_m [N·m·s/rad], ``(nv,)``.
+        inertia_min: N² J_m + min M_ii over the configurations [kg·m²].
+        inertia_max: N² J_m + max M_ii over the configurations [kg·m²].
+        reflected_inertia: N² J_m [kg·m²].
+        back_emf_damping: N² K_m K_b / R [N·m·s/rad] (0 for a geared drive).
+        torque_per_volt: N K_m / R [N·m/V] (1 for a geared drive).
+    """
+
+    inertia: FloatArray
+    damping: FloatArray
+    inertia_min: FloatArray
+    inertia_max: FloatArray
+    reflected_inertia: FloatArray
+    back_emf_damping: FloatArray
+    torque_per_volt: FloatArray
+
+    def pd_gains(self, omega_n: ArrayLike, zeta: ArrayLike = 1.0) -> PDGains:
+        """Physical PD gains making J s² + (B + Kd) s + Kp = J (s² + 2ζωn s + ωn²).
+
+        Kp = J ωn² [N·m/rad] and Kd = 2ζωn J − B [N·m·s/rad], from :func:`ctkit.gains.pd_gains`
+        scaled by the effective inertia J (the returned gains are in these physical units).
+
+        Raises:
+            InvalidParameterError: ``omega_n`` or ``zeta`` is not > 0, or the drive's damping B
+                alone exceeds 2ζωn J (Kd would be negative).
+        """
+        normalised = pd_gains(omega_n, zeta, dof=self.inertia.size)
+        return PDGains(
+            kp=self.inertia * normalised.kp, kd=self._derivative_gain(normalised.kd, "zeta")
+        )
+
+    def pid_gains(
+        self, omega_n: ArrayLike, zeta: ArrayLike = 1.0, pole: ArrayLike | None = None
+    ) -> PIDGains:
+        """Physical PID gains making J s³ + (B + Kd) s² + Kp s + Ki = J (s² + 2ζωn s + ωn²)(s + a).
+
+        Kp = J (2ζωn a + ωn²), Kd = J (2ζωn + a) − B and Ki = J ωn² a, from
+        :func:`ctkit.gains.pid_gains` scaled by the effective inertia (``pole`` a defaults to
+        ωn); units N·m/rad, N·m·s/rad and N·m/(rad·s).
+
+        Raises:
+            InvalidParameterError: an argument is not > 0, or the drive's damping B alone
+                exceeds J (2ζωn + a) (Kd would be negative).
+        """
+        normalised = pid_gains(omega_n, zeta, pole, dof=self.inertia.size)
+        return PIDGains(
+            kp=self.inertia * normalised.kp,
+            kd=self._derivative_gain(normalised.kd, "zeta"),
+            ki=self.inertia * normalised.ki,
+        )
+
+    def _derivative_gain(self, normalised_kd: FloatArray, name: str) -> FloatArray:
+        kd = self.inertia * normalised_kd - self.damping
+        if np.any(kd < 0.0):
+            raise InvalidParameterError(
+                name,
+                kd.tolist(),
+                "the drive's damping B already exceeds the damping asked for (Kd < 0): "
+                "raise omega_n or zeta",
+            )
+        return kd
+
+
+def effective_drive(
+    robot: RobotModel, actuator: Actuator, configurations: ArrayLike | None = None
+) -> EffectiveDrive:
+    """The effective inertia and damping of each joint, J = N² J_m + M̄_ii and B = N² B_m.
+
+    M̄_ii is the mean of the diagonal of the arm's M(q) over ``configurations`` (for example a
+    reference sampled in time, or random draws over the workspace); the classical independent-
+    joint design treats the rest of M q̈ + N(q, q̇) as a disturbance.
+
+    Args:
+        robot: the arm, without the actuators (its M holds the links only).
+        actuator: the drive or motor of every joint.
+        configurations: one configuration ``(nq,)`` or several ``(K, nq)``; the robot's home
+            configuration by default.
+
+    Raises:
+        ShapeError: ``configurations`` is not ``(nq,)`` or ``(K, nq)``, or a per-joint parameter
+            does not have ``robot.nv`` entries.
+    """
+    actuation = joint_actuation(actuator, robot.nv)
+    q = robot.home() if configurations is None else as_float_array(configurations, "configurations")
+    if q.ndim == 1:
+        q = q[np.newaxis]
+    if q.ndim != 2 or q.shape[1] != robot.nq or q.shape[0] == 0:
+        raise ShapeError("configurations", f"({robot.nq},) or (K, {robot.nq})", q.shape)
+    diagonals = np.array([np.diag(robot.mass_matrix(qk)) for qk in q])
+    reflected = actuation.reflected_inertia
+    return EffectiveDrive(
+        inertia=reflected + diagonals.mean(axis=0),
+        damping=actuation.reflected_damping,
+        inertia_min=reflected + diagonals.min(axis=0),
+        inertia_max=reflected + diagonals.max(axis=0),
+        reflected_inertia=reflected,
+        back_emf_damping=actuation.back_emf_damping,
+        torque_per_volt=actuation.torque_per_volt,
+    )
+
+
+def joint_actuation(actuator: Actuator, nv: int) -> JointActuation:
+    """The actuator's parameters in joint coordinates for an arm of ``nv`` joints.
+
+    Raises:
+        InvalidParameterError: ``actuator`` is neither a :class:`GearedDrive` nor a
+            :class:`DCMotor`.
+        ShapeError: a vector parameter does not have ``nv`` entries.
+    """
+    if not isinstance(actuator, (GearedDrive, DCMotor)):
+        raise InvalidParameterError(
+            "actuator", actuator, "expected a ctkit.actuators.GearedDrive or DCMotor"
+        )
+    return actuator.joint_actuation(nv)
+
+
+def _text(value: FloatArray) -> str:
+    return f"{float(value):g}" if value.ndim == 0 else np.array2string(value, precision=4)
