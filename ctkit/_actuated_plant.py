@@ -37,9 +37,14 @@ class ActuatedPlant:
     """An actuator bound to one simulated arm: its model, damping, input limit and logs.
 
     Attributes:
+        actuator: the actuator model.
+        params: its parameters in joint coordinates.
         model: the arm with the reflected inertia on the diagonal of M.
         damping: the viscous damping the actuator adds [N·m·s/rad], ``(nv,)``.
+        is_motor: whether the input is a voltage (a DC motor).
         electrical: whether the armature currents are states (full DC model).
+        current: the armature currents i [A] at the current sample (full model).
+        logs: the motor signals per sample, by name (DC motors only).
     """
 
     def __init__(

@@ -173,7 +173,9 @@ class DCMotor:
     ``voltage_limit`` (simulate's ``torque_limit`` does not apply to a voltage-driven plant), and
     its result's ``tau_cmd`` and ``tau`` then hold the commanded and applied voltages [V]; the
     armature currents [A] and the joint torques τ = N K_m i [N·m] are logged in the result's
-    ``signals["motor_current"]`` and ``signals["motor_torque"]``. The currents start at zero.
+    ``signals["motor_current"]`` and ``signals["motor_torque"]``: at t_k, the state i(t_k) of the
+    full model (which the voltage V_k has not yet changed), or the reduced model's
+    (V_k − K_b N q̇_k)/R. The currents start at zero.
 
     Attributes:
         resistance: R [Ω], > 0.

@@ -408,3 +408,33 @@ def test_reduced_copy_keeps_the_parameters() -> None:
     assert (motor.order, reduced.order) == ("full", "reduced")
     assert repr(reduced) == repr(motor).replace("DCMotor(full", "DCMotor(reduced")
     np.testing.assert_allclose(motor.electrical_time_constant(2), [5e-4, 5e-4])
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5", "kinova"])
+def test_geared_dc_motors_on_the_arms_equal_the_torque_plant_with_armature(name: str) -> None:
+    """Reduced order, K_b = 0, B_m = 0: the motor plant is the arm with N² J_m, via the drive."""
+    arm = ctkit.load_robot(name)
+    motor = DCMotor(0.5, 0.0, 0.05, 0.0, motor_inertia=5e-5, gear_ratio=100.0, order="reduced")
+    with_rotors = actuated_model(arm, motor)
+    q, v, a = arm.random_configuration(1), np.linspace(-1, 1, arm.nv), np.ones(arm.nv)
+    np.testing.assert_allclose(
+        with_rotors.mass_matrix(q), arm.mass_matrix(q) + 0.5 * np.eye(arm.nv), rtol=1e-13
+    )
+    np.testing.assert_allclose(
+        with_rotors.inverse_dynamics(q, v, a), arm.inverse_dynamics(q, v, a) + 0.5 * a, rtol=1e-12
+    )
+    ct = ComputedTorque(with_rotors, 400.0, 40.0)
+    target = SetPoint(
+        arm.difference(arm.neutral(), arm.integrate(arm.home(), np.full(arm.nv, 0.1)))
+    )
+    torque_plant = ctkit.simulate(with_rotors, ct, target, 0.1, dt=2e-4, q0=arm.home())
+    motor_plant = ctkit.simulate(
+        arm, VoltageDrive(ct, motor), target, 0.1, dt=2e-4, q0=arm.home(), actuator=motor
+    )
+    np.testing.assert_allclose(motor_plant.q, torque_plant.q, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(motor_plant.signals["motor_torque"], torque_plant.tau, atol=1e-9)
+    # CT error dynamics of the exact model, up to sampling: e = e0 (1 + ωn t) exp(−ωn t), ωn = 20
+    decay = (1 + 20.0 * motor_plant.t) * np.exp(-20.0 * motor_plant.t)
+    np.testing.assert_allclose(
+        motor_plant.error, np.outer(decay, motor_plant.error[0]), atol=1.5e-4
+    )
