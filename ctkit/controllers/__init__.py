@@ -19,6 +19,7 @@ from ctkit.controllers.outer_loop import PIDOuterLoop
 from ctkit.controllers.sliding_mode import SlidingMode
 from ctkit.controllers.task_base import ForceSensing, TaskController
 from ctkit.controllers.task_feedback import Posture
+from ctkit.controllers.voltage_drive import VoltageDrive
 
 __all__ = [
     "CTLike",
@@ -43,4 +44,5 @@ __all__ = [
     "SlidingMode",
     "SlotineLiAdaptive",
     "TaskController",
+    "VoltageDrive",
 ]
