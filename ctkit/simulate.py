@@ -33,6 +33,7 @@ from ctkit.exceptions import (
     SimulationError,
 )
 from ctkit.model import RobotModel
+from ctkit.progress import ProgressBar, SampleCallback, sample_hook
 from ctkit.result import SimulationResult
 from ctkit.trajectory import JointReference, JointSample
 
@@ -61,6 +62,8 @@ def simulate(
     rtol: float = 1e-9,
     atol: float = 1e-11,
     max_state: float = 1e6,
+    callback: SampleCallback | None = None,
+    progress: bool | None = None,
 ) -> SimulationResult:
     """Simulate ``controller`` driving ``plant`` along ``reference`` for ``duration`` seconds.
 
@@ -85,6 +88,9 @@ def simulate(
         rtol: relative tolerance of the adaptive integrator.
         atol: absolute tolerance of the adaptive integrator.
         max_state: the run stops as diverged when ‖(q, q̇)‖ exceeds this bound.
+        callback: called as ``callback(t, q, v)`` once per sample, after it is logged (for a live
+            view, e.g. :meth:`ctkit.viewer.LiveViewer.follow`); it must not modify q or v.
+        progress: show a progress bar on stderr; ``None``: only when stderr is a terminal.
 
     Returns:
         The sampled trajectories, torques, references, errors and controller signals.
@@ -115,7 +121,8 @@ def simulate(
         atol,
         max_state,
     )
-    return run.execute()
+    with ProgressBar(float(run.t[-1]), f"simulate {plant.name}", enabled=progress) as bar:
+        return run.execute(sample_hook(callback, bar))
 
 
 class _Run:
@@ -260,8 +267,9 @@ class _Run:
         return {"euler": euler, "rk4": rk4, "adaptive": adaptive}[self.integrator]
 
     # ------------------------------------------------------------------ loop
-    def execute(self) -> SimulationResult:
-        """Run the loop; on failure, raise with the samples logged so far."""
+    def execute(self, on_sample: SampleCallback | None = None) -> SimulationResult:
+        """Run the loop, calling ``on_sample(t, q, v)`` per sample; on failure, raise with the
+        samples logged so far."""
         logs = _Logs(self.steps, self.plant.nq, self.plant.nv, self.constant_disturbance)
         step = self._stepper()
         controller, limit, t_grid = self.controller, self.limit, self.t
@@ -289,6 +297,8 @@ class _Run:
                     for name, log in logs.signals.items():
                         log[k] = values[name]
                 logs.count = k + 1
+                if on_sample is not None:
+                    on_sample(t, q, v)
                 if k == self.steps - 1:
                     break
                 controller.advance(self.dt, tau)

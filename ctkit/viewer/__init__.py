@@ -1,0 +1,10 @@
+"""ctkit's meshcat viewer: a self-contained HTML replay of a run, and a live view.
+
+* :func:`export_html` writes one HTML file (meshes, animation, plots; no URL, no server).
+* :class:`LiveViewer` runs a meshcat server on 127.0.0.1 for a live replay, or a live view of a
+  running simulation (``simulate(..., callback=viewer.follow())``).
+"""
+
+from ctkit.viewer.html import HtmlExport, export_html
+
+__all__ = ["HtmlExport", "export_html"]

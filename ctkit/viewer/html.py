@@ -1,0 +1,348 @@
+"""`export_html`: one self-contained HTML page replaying a run, with its plots beside the 3D view.
+
+The page inlines meshcat's viewer script, the scene (meshes included) as msgpack commands, and the
+result's figure as a PNG: it loads no URL at all and opens offline from a ``file://`` path. The
+animation is driven by the page's own clock (play, pause, speed, a time slider); a cursor on every
+plot panel follows the animation, and a click on a panel jumps the animation to that time.
+
+In the page, ``window.ctkit`` exposes ``ready`` (true once the scene is built), ``duration`` [s],
+``time`` [s], ``seek(t)``, ``play()``, ``pause()`` and meshcat's ``viewer``.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+import os
+import re
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ctkit.exceptions import InvalidParameterError
+from ctkit.progress import ProgressBar
+from ctkit.viewer.recorder import recording_visualizer
+from ctkit.viewer.scene import (
+    ReferenceStyle,
+    RobotGeometry,
+    add_contact_arrows,
+    add_paths,
+    contact_signals,
+    frame_indices,
+    frame_robot,
+    scene_points,
+    set_camera,
+)
+
+if TYPE_CHECKING:
+    from ctkit.model import RobotModel
+    from ctkit.result import SimulationResult
+
+__all__ = ["HtmlExport", "export_html"]
+
+_REFERENCE_STYLES = ("trace", "ghost", "both", "none")
+_GHOST_COLOR = (1.0, 0.55, 0.1, 0.35)
+
+
+@dataclass(frozen=True)
+class HtmlExport:
+    """What :func:`export_html` wrote.
+
+    Attributes:
+        path: the HTML file.
+        size_bytes: its size [bytes].
+        frames: the number of animation frames.
+        fps: animation frames per second of simulated time [1/s].
+        seconds: the wall-clock time the export took [s].
+    """
+
+    path: Path
+    size_bytes: int
+    frames: int
+    fps: float
+    seconds: float
+
+
+def export_html(
+    result: SimulationResult,
+    path: str | os.PathLike[str],
+    *,
+    robot: RobotModel | None = None,
+    fps: float = 30.0,
+    reference: ReferenceStyle = "trace",
+    contact_scale: float = 0.01,
+    speed: float = 1.0,
+    autoplay: bool = True,
+    title: str | None = None,
+    progress: bool | None = None,
+) -> HtmlExport:
+    """Write a self-contained HTML replay of ``result``: the 3D animation and the result's plots.
+
+    Args:
+        result: the run to replay; its ``plant`` is the robot shown.
+        path: the HTML file to write (folders are created).
+        robot: the robot to show, for a result loaded from a file (which has no ``plant``).
+        fps: animation frames per second of simulated time [1/s]; each frame shows the sample
+            nearest to its time.
+        reference: how the reference is drawn: ``"trace"`` (the end-effector paths of the
+            reference and of the run, and a moving target sphere), ``"ghost"`` (a translucent
+            robot at q_ref; it doubles the size of a page with meshes), ``"both"`` or ``"none"``.
+        contact_scale: arrow length per newton of contact force [m/N] (drawn when the result has
+            a ``contact_force`` signal, see :mod:`ctkit.viewer.scene`).
+        speed: the initial playback speed (1: real time).
+        autoplay: whether the page starts playing when opened.
+        title: the page and figure title; by default the robot and the controller.
+        progress: show a progress bar on stderr: ``None`` when stderr is a terminal.
+
+    Returns:
+        The file written, its size, frame count and the time taken.
+
+    Raises:
+        InvalidParameterError: no robot is known, or an option is out of range.
+        ShapeError: a contact signal has the wrong shape.
+        RobotLoadError: the robot's geometry cannot be loaded.
+    """
+    start = time.perf_counter()
+    arm = robot if robot is not None else result.plant
+    if arm is None:
+        raise InvalidParameterError(
+            "robot",
+            None,
+            f"the result has no plant (it was loaded from a file): pass "
+            f"robot=ctkit.load_robot({result.robot!r})",
+        )
+    if reference not in _REFERENCE_STYLES:
+        raise InvalidParameterError("reference", reference, f"expected one of {_REFERENCE_STYLES}")
+    if not speed > 0:
+        raise InvalidParameterError("speed", speed, "must be > 0")
+    if len(result.t) == 0:
+        raise InvalidParameterError("result", result, "has no samples to replay")
+    indices = frame_indices(result.t, fps)
+    contacts = contact_signals(result, arm)
+    import meshcat.animation
+
+    vis, recorder = recording_visualizer()
+    animation = meshcat.animation.Animation(default_framerate=fps)
+    ghost = reference in ("ghost", "both")
+    with ProgressBar(len(indices) * (2 if ghost else 1), "export", enabled=progress) as bar:
+        body = RobotGeometry(vis, arm, "robot")
+        body.display(result.q[indices[0]])
+        body.animate(animation, vis, result.q[indices], bar)
+        points = [scene_points(body, result.q[indices])]
+        if ghost:
+            shadow = RobotGeometry(vis, arm, "reference", color=_GHOST_COLOR)
+            shadow.display(result.q_ref[indices[0]])
+            shadow.animate(animation, vis, result.q_ref[indices], bar)
+        if reference in ("trace", "both"):
+            points.append(add_paths(vis, arm, result, indices, animation))
+        if contacts is not None:
+            add_contact_arrows(vis, *contacts, indices, animation, contact_scale)
+        set_camera(vis, frame_robot(np.concatenate(points)))
+        vis.set_animation(animation, play=False)
+        page = _page(result, recorder.packed(), len(indices), fps, speed, autoplay, title)
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    target.write_text(page, encoding="utf-8")
+    return HtmlExport(
+        target, target.stat().st_size, len(indices), fps, time.perf_counter() - start
+    )
+
+
+def _figure(result: SimulationResult, title: str | None) -> tuple[str, list[dict[str, float]]]:
+    """The result's figure as a base64 PNG, and each panel's box and time range.
+
+    Boxes are figure fractions measured from the top left: ``left``, ``top``, ``width``,
+    ``height``; ``t0``, ``t1`` are the panel's time limits [s].
+    """
+    figure = result.plot(title=title)
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=80)
+    panels = []
+    for axis in figure.axes:
+        box = axis.get_position()
+        t0, t1 = axis.get_xlim()
+        panels.append(
+            {
+                "left": box.x0,
+                "top": 1.0 - box.y1,
+                "width": box.width,
+                "height": box.height,
+                "t0": t0,
+                "t1": t1,
+            }
+        )
+    return base64.b64encode(buffer.getvalue()).decode("ascii"), panels
+
+
+def _page(
+    result: SimulationResult,
+    commands: list[str],
+    frames: int,
+    fps: float,
+    speed: float,
+    autoplay: bool,
+    title: str | None,
+) -> str:
+    """The HTML text: meshcat's script, the scene commands, the figure and the page's player."""
+    from meshcat.servers.zmqserver import VIEWER_ROOT
+
+    viewer_js = Path(VIEWER_ROOT, "main.min.js").read_text(encoding="utf-8")
+    heading = title or f"{result.robot}: {result.controller}"
+    png, panels = _figure(result, title)
+    config: dict[str, Any] = {
+        "commands": commands,
+        "duration": (frames - 1) / fps,
+        "t0": float(result.t[0]),
+        "speed": speed,
+        "autoplay": autoplay,
+        "panels": panels,
+    }
+    values = {
+        "TITLE": html.escape(heading),
+        "FIGURE": png,
+        "CONFIG": json.dumps(config).replace("</", "<\\/"),
+        "VIEWER_JS": viewer_js.replace("</script", "<\\/script"),
+        "PLAYER_JS": _PLAYER_JS,
+    }
+    return re.sub(r"@([A-Z_]+)@", lambda match: values[match.group(1)], _TEMPLATE)
+
+
+_PLAYER_JS = """
+(function () {
+  const config = JSON.parse(document.getElementById("ctkit-config").textContent);
+  const viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+  for (const text of config.commands) {
+    const raw = atob(text);
+    const bytes = new Uint8Array(raw.length);
+    for (let i = 0; i < raw.length; i++) bytes[i] = raw.charCodeAt(i);
+    viewer.handle_command_bytearray(bytes);
+  }
+  viewer.animator.play();
+  viewer.animator.pause();
+  const slider = document.getElementById("ctkit-slider");
+  const readout = document.getElementById("ctkit-time");
+  const button = document.getElementById("ctkit-play");
+  const speed = document.getElementById("ctkit-speed");
+  const plot = document.getElementById("ctkit-plot");
+  slider.max = config.duration;
+  speed.value = String(config.speed);
+  const cursors = config.panels.map((panel) => {
+    const line = document.createElement("div");
+    line.className = "ctkit-cursor";
+    line.style.top = 100 * panel.top + "%";
+    line.style.height = 100 * panel.height + "%";
+    plot.appendChild(line);
+    return line;
+  });
+  const state = {
+    ready: false, viewer, duration: config.duration, time: 0, playing: false, speed: config.speed,
+    seek(time) {
+      state.time = Math.max(0, Math.min(config.duration, time));
+      viewer.animator.seek(state.time);
+      viewer.set_dirty();
+      slider.value = state.time;
+      readout.textContent = (config.t0 + state.time).toFixed(3) + " s";
+      const t = config.t0 + state.time;
+      config.panels.forEach((panel, i) => {
+        const f = (t - panel.t0) / (panel.t1 - panel.t0);
+        cursors[i].style.left = 100 * (panel.left + f * panel.width) + "%";
+      });
+    },
+    play() {
+      if (state.time >= config.duration) state.seek(0);
+      state.playing = true; last = null; button.textContent = "pause";
+    },
+    pause() { state.playing = false; button.textContent = "play"; },
+  };
+  window.ctkit = state;
+  let last = null;
+  function tick(now) {
+    if (state.playing) {
+      if (last !== null) {
+        const t = state.time + (now - last) / 1000 * state.speed;
+        state.seek(t);
+        if (t >= config.duration) state.pause();
+      }
+      last = now;
+    }
+    requestAnimationFrame(tick);
+  }
+  button.addEventListener("click", () => (state.playing ? state.pause() : state.play()));
+  slider.addEventListener("input", () => { state.pause(); state.seek(parseFloat(slider.value)); });
+  speed.addEventListener("change", () => { state.speed = parseFloat(speed.value); });
+  plot.addEventListener("click", (event) => {
+    const box = plot.getBoundingClientRect();
+    const x = (event.clientX - box.left) / box.width;
+    const y = (event.clientY - box.top) / box.height;
+    for (const panel of config.panels) {
+      if (x >= panel.left && x <= panel.left + panel.width &&
+          y >= panel.top && y <= panel.top + panel.height) {
+        state.pause();
+        state.seek(panel.t0 + (x - panel.left) / panel.width * (panel.t1 - panel.t0) - config.t0);
+        return;
+      }
+    }
+  });
+  document.addEventListener("keydown", (event) => {
+    if (event.code === "Space") { event.preventDefault(); button.click(); }
+  });
+  state.seek(0);
+  requestAnimationFrame(() => requestAnimationFrame(() => {
+    state.ready = true;
+    if (config.autoplay) state.play();
+    requestAnimationFrame(tick);
+  }));
+})();
+"""
+
+_TEMPLATE = """<!DOCTYPE html>
+<html>
+<head>
+<meta charset="utf-8">
+<title>@TITLE@</title>
+<style>
+  body { margin: 0; font-family: sans-serif; display: flex; height: 100vh; overflow: hidden; }
+  #ctkit-3d { position: relative; flex: 1 1 55%; min-width: 0; }
+  #meshcat-pane { width: 100%; height: 100vh; overflow: hidden; }
+  #ctkit-side { flex: 0 0 45%; display: flex; flex-direction: column; padding: 8px;
+                box-sizing: border-box; overflow-y: auto; background: #fff; }
+  #ctkit-side h1 { font-size: 14px; margin: 0 0 6px 0; }
+  #ctkit-bar { display: flex; gap: 8px; align-items: center; margin-bottom: 6px; }
+  #ctkit-slider { flex: 1; }
+  #ctkit-time { font-family: monospace; min-width: 6em; text-align: right; }
+  #ctkit-plot { position: relative; cursor: crosshair; }
+  #ctkit-plot img { width: 100%; display: block; }
+  .ctkit-cursor { position: absolute; width: 2px; margin-left: -1px; background: #d62728;
+                  pointer-events: none; }
+  #ctkit-help { font-size: 11px; color: #555; margin-top: 4px; }
+</style>
+</head>
+<body>
+<div id="ctkit-3d"><div id="meshcat-pane"></div></div>
+<div id="ctkit-side">
+  <h1>@TITLE@</h1>
+  <div id="ctkit-bar">
+    <button id="ctkit-play">play</button>
+    <select id="ctkit-speed">
+      <option value="0.1">0.1x</option><option value="0.25">0.25x</option>
+      <option value="0.5">0.5x</option><option value="1">1x</option>
+      <option value="2">2x</option><option value="4">4x</option>
+    </select>
+    <input id="ctkit-slider" type="range" min="0" max="1" step="0.001" value="0">
+    <span id="ctkit-time">0.000 s</span>
+  </div>
+  <div id="ctkit-plot"><img alt="plots of the run" src="data:image/png;base64,@FIGURE@"></div>
+  <div id="ctkit-help">Click a plot to jump to that time; space plays or pauses.
+  Orange: reference end-effector path and target; blue: the measured path.</div>
+</div>
+<script id="ctkit-config" type="application/json">@CONFIG@</script>
+<script>@VIEWER_JS@</script>
+<script>@PLAYER_JS@</script>
+</body>
+</html>
+"""
