@@ -189,9 +189,10 @@ def _page(
     title: str | None,
 ) -> str:
     """The HTML text: meshcat's script, the scene commands, the figure and the page's player."""
-    from meshcat.servers.zmqserver import VIEWER_ROOT
+    import meshcat
 
-    viewer_js = Path(VIEWER_ROOT, "main.min.js").read_text(encoding="utf-8")
+    viewer_js = Path(meshcat.__file__).with_name("viewer").joinpath("dist", "main.min.js")
+    viewer_js = viewer_js.read_text(encoding="utf-8")
     heading = title or f"{result.robot}: {result.controller}"
     png, panels = _figure(result, title)
     config: dict[str, Any] = {

@@ -1,0 +1,90 @@
+"""The exported page in a real browser: headless Chromium, file:// URL, no network.
+
+Skipped only when Chromium is not installed (``.ci/run`` installs it).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from _chromium import CHROMIUM, Chromium, file_url
+
+from ctkit import load_robot, simulate
+from ctkit.controllers import ComputedTorque
+from ctkit.demo import lab_reference
+from ctkit.gains import pd_gains
+from ctkit.trajectory import Sinusoid
+from ctkit.viewer import export_html
+
+pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed")
+
+READY = "window.ctkit && window.ctkit.ready"
+WIDTH, HEIGHT = 1000, 600
+
+
+def run(name, reference_of, duration):
+    arm = load_robot(name)
+    gains = pd_gains(10.0, 1.0, dof=arm.nv)
+    return simulate(
+        arm, ComputedTorque(arm, gains.kp, gains.kd), reference_of(arm), duration, dt=2e-3,
+        q0=arm.home(),
+    )
+
+
+def shot_3d(browser, time):
+    """The 3D pane (the page's left part) at animation time ``time``."""
+    browser.evaluate(f"(ctkit.pause(), ctkit.seek({time}), true)")
+    browser.next_frames()
+    return browser.screenshot()[:, : int(0.5 * WIDTH)].astype(np.int16)
+
+
+def changed_fraction(a, b):
+    return float(np.mean(np.abs(a - b).sum(axis=2) > 30))
+
+
+@pytest.mark.parametrize(
+    ("name", "reference_of"),
+    [
+        ("planar2dof", lambda arm: Sinusoid(0.8, np.pi, phase=[0.0, np.pi / 2])),
+        ("panda", lambda arm: lab_reference(arm, amplitude=0.5)),
+    ],
+)
+def test_page_renders_the_robot_offline_and_moves_it(name, reference_of, tmp_path):
+    result = run(name, reference_of, 1.0)
+    page = export_html(result, tmp_path / f"{name}.html", progress=False, autoplay=False).path
+    with Chromium(timeout=90, width=WIDTH, height=HEIGHT) as browser:
+        browser.open(file_url(page), READY)
+        start = shot_3d(browser, 0.0)
+        middle = shot_3d(browser, 0.5)
+        browser.evaluate(
+            "(ctkit.viewer.scene_tree.find(['meshcat']).object.visible = false, true)"
+        )
+        empty = shot_3d(browser, 0.5)
+        assert browser.errors == []
+        assert all(url.startswith(("file:", "data:")) for url in browser.requests)
+    assert changed_fraction(middle, empty) > 0.005  # the robot covers part of the view
+    assert changed_fraction(start, middle) > 0.002  # and it moved between t = 0 and 0.5 s
+
+
+def test_clicking_a_plot_jumps_the_animation_to_that_time(tmp_path):
+    result = run("planar2dof", lab_reference, 2.0)
+    page = export_html(result, tmp_path / "lab.html", progress=False, autoplay=False).path
+    with Chromium(timeout=60, width=WIDTH, height=HEIGHT) as browser:
+        browser.open(file_url(page), READY)
+        box = browser.evaluate(
+            "(() => { const b = document.getElementById('ctkit-plot').getBoundingClientRect();"
+            " const p = JSON.parse(document.getElementById('ctkit-config').textContent).panels[0];"
+            " return [b.left, b.top, b.width, b.height, p.left, p.top, p.width, p.height,"
+            " p.t0, p.t1]; })()"
+        )
+        left, top, width, height, p_left, p_top, p_width, p_height, t0, t1 = box
+        fraction = 0.6
+        x = left + (p_left + fraction * p_width) * width
+        y = top + (p_top + 0.5 * p_height) * height
+        for kind in ("mousePressed", "mouseReleased"):
+            browser.call(
+                "Input.dispatchMouseEvent", type=kind, x=x, y=y, button="left", clickCount=1
+            )
+        time = browser.evaluate("ctkit.time")
+        assert browser.errors == []
+    assert time == pytest.approx(t0 + fraction * (t1 - t0), abs=2.0 / width * (t1 - t0) + 1e-3)
