@@ -6,5 +6,7 @@
 """
 
 from ctkit.viewer.html import HtmlExport, export_html
+from ctkit.viewer.live import LiveViewer
+from ctkit.viewer.server import ViewerServer, ViewerServerError
 
-__all__ = ["HtmlExport", "export_html"]
+__all__ = ["HtmlExport", "LiveViewer", "ViewerServer", "ViewerServerError", "export_html"]

@@ -1,0 +1,163 @@
+"""`LiveViewer`: a robot in a browser, live: replay a result, jump to a time, follow a simulation.
+
+The viewer starts its own meshcat server on 127.0.0.1 (:class:`ctkit.viewer.server.ViewerServer`)
+and stops it on :meth:`LiveViewer.close` or at the end of a ``with`` block::
+
+    with LiveViewer(arm) as viewer:
+        print(viewer.url)                       # open it in a browser
+        result = simulate(arm, controller, reference, 5.0, callback=viewer.follow())
+        viewer.replay(result, speed=0.5)        # slow motion
+        viewer.show_time(result, 1.2)           # the arm as it was at t = 1.2 s
+"""
+
+from __future__ import annotations
+
+import time
+from types import TracebackType
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ctkit._validation import FloatArray
+from ctkit.exceptions import InvalidParameterError
+from ctkit.progress import SampleCallback
+from ctkit.viewer.scene import RobotGeometry, frame_robot, scene_points, set_camera
+from ctkit.viewer.server import ViewerServer
+
+if TYPE_CHECKING:
+    from ctkit.model import RobotModel
+    from ctkit.result import SimulationResult
+
+__all__ = ["LiveViewer"]
+
+
+class LiveViewer:
+    """A live meshcat view of one robot.
+
+    Args:
+        robot: the robot shown.
+        fps: the most frames per second of wall-clock time sent to the browser [1/s].
+        open_browser: open :attr:`url` in the system's web browser.
+
+    Raises:
+        ViewerServerError: the meshcat server did not start.
+        RobotLoadError: the robot's geometry cannot be loaded.
+    """
+
+    def __init__(self, robot: RobotModel, *, fps: float = 30.0, open_browser: bool = False) -> None:
+        if not fps > 0:
+            raise InvalidParameterError("fps", fps, "must be > 0 frames per second")
+        import meshcat
+
+        self.robot = robot
+        self.period = 1.0 / fps
+        self.server = ViewerServer()
+        try:
+            self.vis = meshcat.Visualizer(zmq_url=self.server.zmq_url)
+            self.geometry = RobotGeometry(self.vis, robot)
+            self.frame(robot.home()[None, :])
+            self.show(robot.home())
+        except BaseException:
+            self.server.stop()
+            raise
+        if open_browser:
+            import webbrowser
+
+            webbrowser.open(self.url, new=2)
+
+    @property
+    def url(self) -> str:
+        """The page to open in a browser (on 127.0.0.1)."""
+        return self.server.web_url
+
+    def frame(self, q: FloatArray) -> None:
+        """Aim the camera so that the robot at every configuration of ``q`` ``(n, nq)`` is seen."""
+        set_camera(self.vis, frame_robot(scene_points(self.geometry, np.atleast_2d(q))))
+
+    def show(self, q: FloatArray) -> None:
+        """Show the robot at configuration ``q`` ``(nq,)``."""
+        self.geometry.display(self.robot._check_q(q))
+
+    def show_time(self, result: SimulationResult, t: float) -> int:
+        """Show the robot as it was at time ``t`` [s] of ``result`` (the nearest sample).
+
+        Returns:
+            The index of the sample shown.
+        """
+        index = int(np.clip(np.rint((t - result.t[0]) / result.dt), 0, len(result.t) - 1))
+        self.show(result.q[index])
+        return index
+
+    def replay(
+        self,
+        result: SimulationResult,
+        *,
+        speed: float = 1.0,
+        start: float | None = None,
+        end: float | None = None,
+    ) -> float:
+        """Play ``result`` from ``start`` to ``end`` [s] at ``speed`` times real time (blocking).
+
+        Args:
+            result: the run to play.
+            speed: simulated seconds per wall-clock second (1: real time, 0.5: slow motion).
+            start: the first time shown [s]; the run's start by default.
+            end: the last time shown [s]; the run's end by default.
+
+        Returns:
+            The wall-clock time the replay took [s], ≈ (end − start) / speed.
+        """
+        if not speed > 0:
+            raise InvalidParameterError("speed", speed, "must be > 0")
+        first = float(result.t[0]) if start is None else start
+        last = float(result.t[-1]) if end is None else end
+        self.frame(result.q[:: max(1, len(result.t) // 50)])
+        began = time.perf_counter()
+        while True:
+            now = first + speed * (time.perf_counter() - began)
+            self.show_time(result, min(now, last))
+            if now >= last:
+                return time.perf_counter() - began
+            time.sleep(self.period)
+
+    def follow(self) -> SampleCallback:
+        """A ``simulate`` callback that shows the running simulation (at most ``fps`` frames/s)."""
+        due = [0.0]
+
+        def callback(t: float, q: FloatArray, v: FloatArray) -> None:
+            now = time.perf_counter()
+            if now >= due[0]:
+                due[0] = now + self.period
+                self.geometry.display(q)
+
+        return callback
+
+    def browsers(self) -> int:
+        """How many browsers have :attr:`url` open."""
+        window = self.vis.window
+        window.zmq_socket.send(b"clients")
+        return int(window.zmq_socket.recv().decode())
+
+    def wait_for_browser(self, timeout: float) -> bool:
+        """Wait up to ``timeout`` seconds for a browser to open :attr:`url`; whether one did."""
+        deadline = time.monotonic() + timeout
+        while self.browsers() == 0:
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.1)
+        return True
+
+    def close(self) -> None:
+        """Stop the meshcat server."""
+        self.server.stop()
+
+    def __enter__(self) -> LiveViewer:
+        return self
+
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        value: BaseException | None,
+        traceback: TracebackType | None,
+    ) -> None:
+        self.close()
