@@ -268,8 +268,7 @@ class _Run:
 
     # ------------------------------------------------------------------ loop
     def execute(self, on_sample: SampleCallback | None = None) -> SimulationResult:
-        """Run the loop, calling ``on_sample(t, q, v)`` per sample; on failure, raise with the
-        samples logged so far."""
+        """Run the loop, with ``on_sample(t, q, v)`` per sample; raise with the logs on failure."""
         logs = _Logs(self.steps, self.plant.nq, self.plant.nv, self.constant_disturbance)
         step = self._stepper()
         controller, limit, t_grid = self.controller, self.limit, self.t

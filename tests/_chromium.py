@@ -7,6 +7,7 @@ browser has no network: every host name resolves to nothing and the proxy is a c
 from __future__ import annotations
 
 import base64
+import contextlib
 import io
 import json
 import os
@@ -169,9 +170,8 @@ class Chromium:
     def next_frames(self, count: int = 2) -> None:
         """Wait until the page has rendered ``count`` more animation frames."""
         self.evaluate(
-            "new Promise((done) => { let n = %d; const step = () => "
+            f"new Promise((done) => {{ let n = {count}; const step = () => "
             "(--n > 0 ? requestAnimationFrame(step) : done(true)); requestAnimationFrame(step); })"
-            % count
         )
 
     def screenshot(self) -> np.ndarray:
@@ -184,18 +184,14 @@ class Chromium:
     # ------------------------------------------------------------------ lifetime
     def close(self) -> None:
         """Kill the browser and remove its profile."""
-        try:  # the browser leads its own process group: end it with its renderers
-            os.killpg(self._process.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
+        with contextlib.suppress(ProcessLookupError):  # the browser leads its process group
+            os.killpg(self._process.pid, signal.SIGKILL)  # so its renderers end with it
         try:
             self._process.wait(timeout=10)
         finally:
             for fd in (self._to_browser, self._from_browser):
-                try:
+                with contextlib.suppress(OSError):
                     os.close(fd)
-                except OSError:
-                    pass
             shutil.rmtree(self._profile, ignore_errors=True)
 
     def __enter__(self) -> Chromium:

@@ -26,7 +26,11 @@ def run(name, reference_of, duration):
     arm = load_robot(name)
     gains = pd_gains(10.0, 1.0, dof=arm.nv)
     return simulate(
-        arm, ComputedTorque(arm, gains.kp, gains.kd), reference_of(arm), duration, dt=2e-3,
+        arm,
+        ComputedTorque(arm, gains.kp, gains.kd),
+        reference_of(arm),
+        duration,
+        dt=2e-3,
         q0=arm.home(),
     )
 
@@ -56,9 +60,7 @@ def test_page_renders_the_robot_offline_and_moves_it(name, reference_of, tmp_pat
         browser.open(file_url(page), READY)
         start = shot_3d(browser, 0.0)
         middle = shot_3d(browser, 0.5)
-        browser.evaluate(
-            "(ctkit.viewer.scene_tree.find(['meshcat']).object.visible = false, true)"
-        )
+        browser.evaluate("(ctkit.viewer.scene_tree.find(['meshcat']).object.visible = false, true)")
         empty = shot_3d(browser, 0.5)
         assert browser.errors == []
         assert all(url.startswith(("file:", "data:")) for url in browser.requests)

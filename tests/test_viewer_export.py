@@ -33,14 +33,20 @@ def lab_run(lab_arm):
     gains = pd_gains(10.0, 1.0, dof=2)
     reference = Sinusoid(0.6, np.pi, phase=[0.0, np.pi / 2])
     return simulate(
-        lab_arm, ComputedTorque(lab_arm, gains.kp, gains.kd), reference, 1.0, dt=2e-3,
+        lab_arm,
+        ComputedTorque(lab_arm, gains.kp, gains.kd),
+        reference,
+        1.0,
+        dt=2e-3,
         q0=np.zeros(2),
     )
 
 
 def page_commands(path):
     text = path.read_text(encoding="utf-8")
-    match = re.search(r'<script id="ctkit-config" type="application/json">(.*?)</script>', text, re.S)
+    match = re.search(
+        r'<script id="ctkit-config" type="application/json">(.*?)</script>', text, re.S
+    )
     assert match is not None
     config = json.loads(match.group(1))
     commands = [umsgpack.unpackb(base64.b64decode(c)) for c in config["commands"]]
@@ -88,10 +94,12 @@ def test_export_is_one_self_contained_file_without_any_url(lab_run, tmp_path):
     markup = Markup()
     markup.feed(text)
     assert markup.tags >= {"html", "script", "img", "style"}
-    assert "link" not in markup.tags and "iframe" not in markup.tags
+    assert "link" not in markup.tags
+    assert "iframe" not in markup.tags
     for url in markup.urls:
         assert url.startswith("data:"), url
-    assert "url(" not in markup.style and "@import" not in markup.style
+    assert "url(" not in markup.style
+    assert "@import" not in markup.style
 
 
 def test_animation_places_the_tip_where_the_closed_form_kinematics_put_it(lab_run, tmp_path):
@@ -126,7 +134,8 @@ def test_ghost_reference_is_a_translucent_robot_following_q_ref(lab_run, tmp_pat
     assert len(ghost) == 5
     for command in ghost:
         material = command["object"]["materials"][0]
-        assert material["transparent"] and material["opacity"] < 1
+        assert material["transparent"]
+        assert material["opacity"] < 1
     keys = animation_tracks(commands)[("/meshcat/ctkit/reference/visuals/link2_1", ".position")]
     indices = frame_indices(lab_run.t, FPS)
     np.testing.assert_allclose(keys[7]["value"], planar_tip(lab_run.q_ref[indices[7]]), atol=1e-12)

@@ -80,7 +80,9 @@ def test_live_viewer_shows_the_sample_at_a_time_and_replays_at_speed(lab_arm, la
         assert not viewer.wait_for_browser(0.2)
         index = viewer.show_time(lab_run, 0.2)
         assert lab_run.t[index] == pytest.approx(0.2)
-        np.testing.assert_allclose(scene_transforms(viewer)[TIP][:3, 3], planar_tip(lab_run.q[index]))
+        np.testing.assert_allclose(
+            scene_transforms(viewer)[TIP][:3, 3], planar_tip(lab_run.q[index])
+        )
         took = viewer.replay(lab_run, speed=5.0, start=0.1)
         assert took == pytest.approx((0.5 - 0.1) / 5.0, abs=0.05)
         np.testing.assert_allclose(scene_transforms(viewer)[TIP][:3, 3], planar_tip(lab_run.q[-1]))
@@ -93,7 +95,12 @@ def test_follow_shows_the_running_simulation(lab_arm):
     controller = ComputedTorque(lab_arm, gains.kp, gains.kd)
     with LiveViewer(lab_arm, fps=1e6) as viewer:  # no throttling: every sample is shown
         result = simulate(
-            lab_arm, controller, Sinusoid(0.5, np.pi, dof=2), 0.05, dt=5e-3, q0=np.zeros(2),
+            lab_arm,
+            controller,
+            Sinusoid(0.5, np.pi, dof=2),
+            0.05,
+            dt=5e-3,
+            q0=np.zeros(2),
             callback=viewer.follow(),
         )
         np.testing.assert_allclose(scene_transforms(viewer)[TIP][:3, 3], planar_tip(result.q[-1]))
@@ -103,8 +110,12 @@ def test_simulate_calls_back_once_per_sample_with_the_logged_state(lab_arm, lab_
     seen = []
     gains = pd_gains(10.0, 1.0, dof=2)
     result = simulate(
-        lab_arm, ComputedTorque(lab_arm, gains.kp, gains.kd),
-        Sinusoid(0.5, np.pi, phase=[0.0, np.pi / 2]), 0.5, dt=5e-3, q0=np.zeros(2),
+        lab_arm,
+        ComputedTorque(lab_arm, gains.kp, gains.kd),
+        Sinusoid(0.5, np.pi, phase=[0.0, np.pi / 2]),
+        0.5,
+        dt=5e-3,
+        q0=np.zeros(2),
         callback=lambda t, q, v: seen.append((t, q.copy(), v.copy())),
     )
     assert [t for t, _, _ in seen] == pytest.approx(result.t.tolist())

@@ -2,8 +2,9 @@
 
 meshcat 0.3.2's server binds its ZMQ socket to 127.0.0.1 but its HTTP/websocket port to every
 interface; this one passes the loopback address to that ``listen`` too. It prints ``zmq_url=...``
-and ``web_url=...`` on its first two lines, like meshcat's own server, and also answers a ``clients``
-request with the number of connected browsers (meshcat's ``wait`` blocks until one connects).
+and ``web_url=...`` on its first two lines, like meshcat's own server, and also answers a
+``clients`` request with the number of connected browsers (meshcat's ``wait`` blocks until one
+connects).
 """
 
 from __future__ import annotations
@@ -20,14 +21,14 @@ class LoopbackBridge(ZMQWebSocketBridge):  # type: ignore[misc]
     """meshcat's ZMQ-to-websocket bridge with its web server bound to 127.0.0.1."""
 
     def make_app(self) -> Any:
-        """meshcat's web application, whose ``listen`` binds the loopback address only."""
+        """Meshcat's web application, whose ``listen`` binds the loopback address only."""
         app = super().make_app()
         listen = app.listen
         app.listen = lambda port, **options: listen(port, address=HOST, **options)
         return app
 
     def handle_zmq(self, frames: list[bytes]) -> None:
-        """meshcat's commands, plus ``clients``: how many browsers are connected, at once."""
+        """Meshcat's commands, plus ``clients``: how many browsers are connected, at once."""
         if frames[0] == b"clients":
             self.zmq_socket.send(str(len(self.websocket_pool)).encode())
         else:

@@ -148,9 +148,7 @@ def export_html(
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     target.write_text(page, encoding="utf-8")
-    return HtmlExport(
-        target, target.stat().st_size, len(indices), fps, time.perf_counter() - start
-    )
+    return HtmlExport(target, target.stat().st_size, len(indices), fps, time.perf_counter() - start)
 
 
 def _figure(result: SimulationResult, title: str | None) -> tuple[str, list[dict[str, float]]]:
@@ -191,8 +189,8 @@ def _page(
     """The HTML text: meshcat's script, the scene commands, the figure and the page's player."""
     import meshcat
 
-    viewer_js = Path(meshcat.__file__).with_name("viewer").joinpath("dist", "main.min.js")
-    viewer_js = viewer_js.read_text(encoding="utf-8")
+    script = Path(meshcat.__file__).with_name("viewer").joinpath("dist", "main.min.js")
+    viewer_js = script.read_text(encoding="utf-8")
     heading = title or f"{result.robot}: {result.controller}"
     png, panels = _figure(result, title)
     config: dict[str, Any] = {
@@ -203,7 +201,7 @@ def _page(
         "autoplay": autoplay,
         "panels": panels,
     }
-    values = {
+    values: dict[str, str] = {
         "TITLE": html.escape(heading),
         "FIGURE": png,
         "CONFIG": json.dumps(config).replace("</", "<\\/"),

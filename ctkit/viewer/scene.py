@@ -220,7 +220,9 @@ def _contact_array(value: FloatArray, steps: int, name: str) -> FloatArray:
     if array.ndim == 2:
         array = array[:, None, :]
     if array.ndim != 3 or array.shape[0] != steps or array.shape[2] != 3:
-        raise ShapeError(f"signals[{name!r}]", f"({steps}, 3) or ({steps}, n_contacts, 3)", array.shape)
+        raise ShapeError(
+            f"signals[{name!r}]", f"({steps}, 3) or ({steps}, n_contacts, 3)", array.shape
+        )
     return array
 
 
