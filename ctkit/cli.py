@@ -6,8 +6,14 @@ import argparse
 import sys
 import time
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from ctkit.exceptions import CtkitError
+
+if TYPE_CHECKING:
+    from ctkit.demo import DemoOutput
+    from ctkit.model import RobotModel
+    from ctkit.progress import SampleCallback
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -20,6 +26,13 @@ def _parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", default="ctkit-output", help="output folder [%(default)s]")
     demo.add_argument("--duration", type=float, default=10.0, help="simulated time [s]")
     demo.add_argument("--dt", type=float, default=1e-3, help="control period [s]")
+    demo.add_argument(
+        "--view",
+        action="store_true",
+        help="watch the run live in a browser (meshcat on 127.0.0.1), then replay it",
+    )
+    demo.add_argument("--speed", type=float, default=1.0, help="--view replay speed [x real time]")
+    demo.add_argument("--no-progress", action="store_true", help="no progress bars")
     commands.add_parser("robots", help="list the robot names load_robot accepts")
     return parser
 
@@ -34,10 +47,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             for name in list_robots():
                 print(f"{name:<12} {robot_spec(name).description}")
             return 0
-        from ctkit.demo import run_demo
-
         start = time.perf_counter()
-        output = run_demo(args.robot, args.out, duration=args.duration, dt=args.dt)
+        output = _view_demo(args) if args.view else _demo(args, args.robot)
         elapsed = time.perf_counter() - start
     except CtkitError as exc:
         print(f"ctkit: error: {exc}", file=sys.stderr)
@@ -46,9 +57,38 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"{result.robot}: {result.controller}")
     print(
         f"{len(result.t)} samples, dt = {result.dt:g} s, {result.duration:g} s simulated "
-        f"({result.integrator}); load, simulation, figure and save took {elapsed:.2f} s"
+        f"({result.integrator}); load, simulation, figure, result and page took {elapsed:.2f} s"
     )
     print(output.metrics.table())
     print(f"figure: {output.figure}")
     print(f"result: {output.saved}")
+    print(f"page: {output.page}")
     return 0
+
+
+def _demo(
+    args: argparse.Namespace, robot: str | RobotModel, callback: SampleCallback | None = None
+) -> DemoOutput:
+    from ctkit.demo import run_demo
+
+    progress = False if args.no_progress else None
+    return run_demo(
+        robot, args.out, duration=args.duration, dt=args.dt, callback=callback, progress=progress
+    )
+
+
+def _view_demo(args: argparse.Namespace) -> DemoOutput:
+    """The demo watched live: open the viewer, follow the simulation, replay it at --speed."""
+    from ctkit.robots import load_robot
+    from ctkit.viewer import LiveViewer
+
+    arm = load_robot(args.robot)
+    with LiveViewer(arm, open_browser=True) as viewer:
+        print(f"viewer: {viewer.url}", flush=True)
+        if not viewer.wait_for_browser(30.0):
+            print("viewer: no browser connected in 30 s; open the address above", flush=True)
+        output = _demo(args, arm, viewer.follow())
+        viewer.replay(output.result, speed=args.speed)
+        if sys.stdin is not None and sys.stdin.isatty():
+            input("viewer: press Enter to stop it ")
+    return output

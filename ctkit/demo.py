@@ -18,6 +18,7 @@ import numpy as np
 from ctkit.controllers import ComputedTorque
 from ctkit.gains import pd_gains
 from ctkit.model import RobotModel
+from ctkit.progress import SampleCallback
 from ctkit.result import Metrics, SimulationResult
 from ctkit.robots import load_robot
 from ctkit.simulate import simulate
@@ -33,12 +34,14 @@ class DemoOutput:
         metrics: its metrics over the whole run.
         figure: the PNG figure's path.
         saved: the saved result's path (``.npz``).
+        page: the HTML replay's path (:func:`ctkit.viewer.export_html`), or ``None``.
     """
 
     result: SimulationResult
     metrics: Metrics
     figure: Path
     saved: Path
+    page: Path | None = None
 
 
 def lab_reference(robot: RobotModel, amplitude: float = 0.1, omega: float = np.pi) -> Sinusoid:
@@ -58,32 +61,52 @@ def lab_reference(robot: RobotModel, amplitude: float = 0.1, omega: float = np.p
 
 
 def run_demo(
-    robot: str | os.PathLike[str] = "planar2dof",
+    robot: str | os.PathLike[str] | RobotModel = "planar2dof",
     out_dir: str | os.PathLike[str] = "ctkit-output",
     *,
     duration: float = 10.0,
     dt: float = 1e-3,
     omega_n: float = 10.0,
     zeta: float = 1.0,
+    page: bool = True,
+    callback: SampleCallback | None = None,
+    progress: bool | None = None,
 ) -> DemoOutput:
-    """Run computed torque with a PD outer loop on ``robot`` and write its figure and result.
+    """Run computed torque with a PD outer loop on ``robot``; write its figure, result and page.
 
     Args:
-        robot: a robot name or URDF path.
+        robot: a robot name, a URDF path, or a loaded robot.
         out_dir: the output folder (created if needed).
         duration: simulated time [s].
         dt: control period [s].
         omega_n: natural frequency of the error dynamics [rad/s].
         zeta: damping ratio of the error dynamics.
+        page: also write the HTML replay (``demo_<robot>.html``, next to the figure).
+        callback: passed to :func:`ctkit.simulate` (called once per sample).
+        progress: progress bars for the simulation and the page; ``None``: on a terminal.
     """
-    arm = load_robot(robot)
+    arm = robot if isinstance(robot, RobotModel) else load_robot(robot)
     gains = pd_gains(omega_n, zeta, dof=arm.nv)
     controller = ComputedTorque(arm, gains.kp, gains.kd)
-    result = simulate(arm, controller, lab_reference(arm), duration, dt=dt, q0=arm.home())
+    result = simulate(
+        arm,
+        controller,
+        lab_reference(arm),
+        duration,
+        dt=dt,
+        q0=arm.home(),
+        callback=callback,
+        progress=progress,
+    )
     folder = Path(out_dir)
     stem = f"demo_{arm.name}"
     title = f"{arm.name}: computed torque, PD outer loop, ζ = {zeta:g}, ωn = {omega_n:g} rad/s"
     figure = folder / f"{stem}.png"
     result.plot(figure, title=title)
     saved = result.save(folder / f"{stem}.npz")
-    return DemoOutput(result, result.metrics(), figure, saved)
+    html = None
+    if page:
+        from ctkit.viewer import export_html
+
+        html = export_html(result, folder / f"{stem}.html", title=title, progress=progress).path
+    return DemoOutput(result, result.metrics(), figure, saved, html)

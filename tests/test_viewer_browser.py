@@ -5,11 +5,14 @@ Skipped only when Chromium is not installed (``.ci/run`` installs it).
 
 from __future__ import annotations
 
+import webbrowser
+
 import numpy as np
 import pytest
 from _chromium import CHROMIUM, Chromium, file_url
 
 from ctkit import load_robot, simulate
+from ctkit.cli import main
 from ctkit.controllers import ComputedTorque
 from ctkit.demo import lab_reference
 from ctkit.gains import pd_gains
@@ -90,3 +93,35 @@ def test_clicking_a_plot_jumps_the_animation_to_that_time(tmp_path):
         time = browser.evaluate("ctkit.time")
         assert browser.errors == []
     assert time == pytest.approx(t0 + fraction * (t1 - t0), abs=2.0 / width * (t1 - t0) + 1e-3)
+
+
+def test_demo_view_streams_the_run_to_a_browser_and_stops_its_server(tmp_path, monkeypatch, capsys):
+    browsers = []
+
+    def open_in_chromium(url, new=0):
+        browser = Chromium(timeout=60, width=WIDTH, height=HEIGHT)
+        browsers.append(browser)
+        browser.open(
+            url, "window.viewer && viewer.connection && viewer.connection.readyState === 1"
+        )
+        return True
+
+    monkeypatch.setattr(webbrowser, "open", open_in_chromium)
+    argv = ["demo", "--view", "--speed", "4", "--duration", "0.4", "--out", str(tmp_path)]
+    try:
+        assert main([*argv, "--no-progress"]) == 0
+        (browser,) = browsers
+        assert browser.errors == []
+        closed = browser.evaluate(  # the socket's state once closed, or after 5 s
+            "new Promise((done) => { const end = Date.now() + 5000; const poll = () => "
+            "(viewer.connection.readyState >= 2 || Date.now() > end ? "
+            "done(viewer.connection.readyState) : setTimeout(poll, 50)); poll(); })"
+        )
+    finally:
+        for browser in browsers:
+            browser.close()
+    out = capsys.readouterr().out
+    assert "viewer: http://127.0.0.1:" in out
+    assert "no browser connected" not in out
+    assert (tmp_path / "demo_planar2dof.html").is_file()
+    assert closed in (2, 3)  # WebSocket CLOSING or CLOSED

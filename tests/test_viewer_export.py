@@ -13,6 +13,7 @@ import pytest
 import umsgpack
 
 from ctkit import InvalidParameterError, ShapeError, SimulationResult, load_robot, simulate
+from ctkit.cli import main
 from ctkit.controllers import ComputedTorque
 from ctkit.gains import pd_gains
 from ctkit.viewer import export_html
@@ -205,3 +206,13 @@ def test_loaded_result_needs_its_robot(lab_arm, lab_run, tmp_path):
         export_html(loaded, tmp_path / "run.html", progress=False)
     export = export_html(loaded, tmp_path / "run.html", robot=lab_arm, progress=False)
     assert export.path.is_file()
+
+
+def test_cli_demo_writes_the_page_next_to_its_figure_and_prints_its_path(tmp_path, capsys):
+    assert main(["demo", "--duration", "0.3", "--out", str(tmp_path), "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    page = tmp_path / "demo_planar2dof.html"
+    assert f"page: {page}" in out
+    assert (tmp_path / "demo_planar2dof.png").is_file()
+    _, config, _ = page_commands(page)
+    assert config["duration"] == pytest.approx(0.3)
