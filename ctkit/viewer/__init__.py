@@ -5,6 +5,12 @@
   running simulation (``simulate(..., callback=viewer.follow())``).
 """
 
+import warnings
+
+with warnings.catch_warnings():  # meshcat 0.3.2 imports pyzmq's deprecated event loop
+    warnings.filterwarnings("ignore", "zmq.eventloop.ioloop", DeprecationWarning)
+    import meshcat  # noqa: F401
+
 from ctkit.viewer.html import HtmlExport, export_html
 from ctkit.viewer.live import LiveViewer
 from ctkit.viewer.server import ViewerServer, ViewerServerError
