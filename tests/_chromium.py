@@ -71,6 +71,8 @@ class Chromium:
             incoming, outgoing = os.dup(to_browser_r), os.dup(from_browser_w)
             os.dup2(incoming, 3)
             os.dup2(outgoing, 4)
+            for fd in (3, 4):  # dup2 onto itself keeps close-on-exec: clear it
+                os.set_inheritable(fd, True)
 
         self._process = subprocess.Popen(
             [CHROMIUM, *FLAGS, f"--user-data-dir={self._profile}", "about:blank"],
