@@ -26,7 +26,7 @@ import numpy as np
 
 from ctkit.exceptions import InvalidParameterError
 from ctkit.progress import ProgressBar
-from ctkit.viewer.recorder import recording_visualizer
+from ctkit.viewer.recorder import SceneRecorder
 from ctkit.viewer.scene import (
     ReferenceStyle,
     RobotGeometry,
@@ -126,7 +126,8 @@ def export_html(
     contacts = contact_signals(result, arm)
     import meshcat.animation
 
-    vis, recorder = recording_visualizer()
+    recorder = SceneRecorder()
+    vis = recorder.visualizer()
     animation = meshcat.animation.Animation(default_framerate=fps)
     ghost = reference in ("ghost", "both")
     with ProgressBar(len(indices) * (2 if ghost else 1), "export", enabled=progress) as bar:
@@ -141,7 +142,7 @@ def export_html(
         if reference in ("trace", "both"):
             points.append(add_paths(vis, arm, result, indices, animation))
         if contacts is not None:
-            add_contact_arrows(vis, *contacts, indices, animation, contact_scale)
+            add_contact_arrows(vis, contacts, indices, animation, contact_scale)
         set_camera(vis, frame_robot(np.concatenate(points)))
         vis.set_animation(animation, play=False)
         page = _page(result, recorder.packed(), len(indices), fps, speed, autoplay, title)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import base64
 from typing import Any
 
-__all__ = ["SceneRecorder", "recording_visualizer"]
+__all__ = ["SceneRecorder"]
 
 
 class SceneRecorder:
@@ -26,16 +26,14 @@ class SceneRecorder:
         """Record a meshcat command (anything with a ``lower()`` method)."""
         self.commands.append(command.lower())
 
+    def visualizer(self) -> Any:
+        """A ``meshcat.Visualizer`` whose commands come to this recorder."""
+        import meshcat
+
+        return meshcat.Visualizer(window=self)
+
     def packed(self) -> list[str]:
         """The commands msgpack-encoded and base64-encoded, as a meshcat page decodes them."""
         import umsgpack
 
         return [base64.b64encode(umsgpack.packb(cmd)).decode("ascii") for cmd in self.commands]
-
-
-def recording_visualizer() -> tuple[Any, SceneRecorder]:
-    """A ``meshcat.Visualizer`` whose commands go to a new :class:`SceneRecorder`."""
-    import meshcat
-
-    recorder = SceneRecorder()
-    return meshcat.Visualizer(window=recorder), recorder

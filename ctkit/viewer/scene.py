@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -36,13 +36,19 @@ if TYPE_CHECKING:
     from ctkit.result import SimulationResult
 
 __all__ = [
+    "ArrowPose",
     "CameraView",
+    "Contacts",
     "ReferenceStyle",
     "RobotGeometry",
     "add_contact_arrows",
     "add_paths",
+    "arrow_pose",
+    "contact_signals",
+    "ee_positions",
     "frame_indices",
     "frame_robot",
+    "scene_points",
     "set_camera",
 ]
 
@@ -64,6 +70,30 @@ class CameraView:
 
     target: FloatArray
     position: FloatArray
+
+
+class Contacts(NamedTuple):
+    """The contacts of a run, per sample.
+
+    Attributes:
+        force: the force on the robot at each contact, world frame ``(steps, n_contacts, 3)`` [N].
+        point: where it acts, world frame ``(steps, n_contacts, 3)`` [m].
+    """
+
+    force: FloatArray
+    point: FloatArray
+
+
+class ArrowPose(NamedTuple):
+    """How the unit arrow (along its y axis) is placed to draw one force.
+
+    Attributes:
+        pose: the 4x4 homogeneous pose of the arrow's tail in the world frame.
+        scale: the scale ``(3,)`` of the arrow (its length is ``scale[1]`` [m]).
+    """
+
+    pose: FloatArray
+    scale: FloatArray
 
 
 class RobotGeometry:
@@ -191,10 +221,8 @@ def add_paths(
     return target
 
 
-def contact_signals(
-    result: SimulationResult, robot: RobotModel
-) -> tuple[FloatArray, FloatArray] | None:
-    """The contact forces and points ``(steps, n_contacts, 3)`` of a run, or ``None``.
+def contact_signals(result: SimulationResult, robot: RobotModel) -> Contacts | None:
+    """The contact forces and points of a run, or ``None`` when it has no ``contact_force``.
 
     Raises:
         ShapeError: ``contact_force`` or ``contact_point`` is not shaped ``(steps, [n,] 3)``.
@@ -212,7 +240,7 @@ def contact_signals(
         point = _contact_array(point, steps, "contact_point")
         if point.shape != force.shape:
             raise ShapeError("signals['contact_point']", str(force.shape), point.shape)
-    return force, point
+    return Contacts(force, point)
 
 
 def _contact_array(value: FloatArray, steps: int, name: str) -> FloatArray:
@@ -226,19 +254,21 @@ def _contact_array(value: FloatArray, steps: int, name: str) -> FloatArray:
     return array
 
 
-def arrow_pose(force: FloatArray, point: FloatArray, scale: float) -> tuple[FloatArray, FloatArray]:
+def arrow_pose(force: FloatArray, point: FloatArray, scale: float) -> ArrowPose:
     """The pose and scale of a unit arrow (along its y axis) drawing ``force`` at ``point``.
 
     The rotation R takes e_y to f/|f| (Rodrigues' formula about e_y × f̂); the arrow is stretched
     to length ``scale · |f|`` along y. A (near) zero force gives a vanishing scale.
 
-    Returns:
-        The 4x4 homogeneous pose and the scale ``(3,)``.
+    Args:
+        force: the force f ``(3,)`` [N], world frame.
+        point: where it acts ``(3,)`` [m], world frame.
+        scale: arrow length per newton [m/N].
     """
     magnitude = float(np.linalg.norm(force))
     pose = _translation(point)
     if magnitude < 1e-9:
-        return pose, np.full(3, _HIDDEN_SCALE)
+        return ArrowPose(pose, np.full(3, _HIDDEN_SCALE))
     direction = force / magnitude
     e_y = np.array([0.0, 1.0, 0.0])
     axis = np.cross(e_y, direction)
@@ -250,13 +280,12 @@ def arrow_pose(force: FloatArray, point: FloatArray, scale: float) -> tuple[Floa
         skew = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
         rotation = np.eye(3) + sin * skew + (1.0 - cos) * skew @ skew
     pose[:3, :3] = rotation
-    return pose, np.array([1.0, scale * magnitude, 1.0])
+    return ArrowPose(pose, np.array([1.0, scale * magnitude, 1.0]))
 
 
 def add_contact_arrows(
     vis: Visualizer,
-    forces: FloatArray,
-    points: FloatArray,
+    contacts: Contacts,
     indices: FloatArray,
     animation: Animation,
     scale: float,
@@ -265,6 +294,7 @@ def add_contact_arrows(
     import meshcat.geometry as mg
 
     material = mg.MeshPhongMaterial(color=0xD62728)
+    forces, points = contacts
     for c in range(forces.shape[1]):
         node = f"{ROOT}/contacts/{c}"
         vis[f"{node}/shaft"].set_object(mg.Cylinder(1.0, 0.012), material)
