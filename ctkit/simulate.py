@@ -40,6 +40,7 @@ from ctkit.exceptions import (
     SimulationError,
 )
 from ctkit.model import RobotModel
+from ctkit.progress import ProgressBar, SampleCallback, sample_hook
 from ctkit.result import SimulationResult
 from ctkit.task_run import prepare_task_run
 from ctkit.trajectory import CartesianReference, JointReference, JointSample
@@ -71,6 +72,8 @@ def simulate(
     max_state: float = 1e6,
     contact: ContactPlane | None = None,
     actuator: Actuator | None = None,
+    callback: SampleCallback | None = None,
+    progress: bool | None = None,
 ) -> SimulationResult:
     """Simulate ``controller`` driving ``plant`` along ``reference`` for ``duration`` seconds.
 
@@ -109,6 +112,9 @@ def simulate(
             and joint torques N K_m i [N·m] are in ``signals["motor_current"]`` and
             ``signals["motor_torque"]``. Its full model integrates the currents with every
             integrator (RK4 then takes substeps no longer than L/R).
+        callback: called as ``callback(t, q, v)`` once per sample, after it is logged (for a live
+            view, e.g. :meth:`ctkit.viewer.LiveViewer.follow`); it must not modify q or v.
+        progress: show a progress bar on stderr; ``None``: only when stderr is a terminal.
 
     Returns:
         The sampled trajectories, torques, references, errors and controller signals.
@@ -141,7 +147,8 @@ def simulate(
         contact,
         actuator,
     )
-    return run.execute()
+    with ProgressBar(float(run.t[-1]), f"simulate {plant.name}", enabled=progress) as bar:
+        return run.execute(sample_hook(callback, bar))
 
 
 class _Run:
@@ -304,8 +311,8 @@ class _Run:
         return {"euler": euler, "rk4": rk4, "adaptive": adaptive}[self.integrator]
 
     # ------------------------------------------------------------------ loop
-    def execute(self) -> SimulationResult:
-        """Run the loop; on failure, raise with the samples logged so far."""
+    def execute(self, on_sample: SampleCallback | None = None) -> SimulationResult:
+        """Run the loop, with ``on_sample(t, q, v)`` per sample; raise with the logs on failure."""
         logs = _Logs(self.steps, self.plant.nq, self.plant.nv, self.constant_disturbance)
         step = self._stepper()
         controller, limit, t_grid = self.controller, self.limit, self.t
@@ -348,6 +355,8 @@ class _Run:
                 if actuated is not None:
                     actuated.record(k, tau, v)
                 logs.count = k + 1
+                if on_sample is not None:
+                    on_sample(t, q, v)
                 if k == self.steps - 1:
                     break
                 controller.advance(self.dt, tau)
