@@ -23,7 +23,7 @@ test: $(VENV)/.installed
 	$(BIN)/pytest
 
 bench: $(VENV)/.installed
-	$(BIN)/python benchmarks/bench_dynamics.py --json ctkit-output/bench_dynamics.json
+	$(BIN)/ctkit bench --out ctkit-output
 
 lint: $(VENV)/.installed
 	$(BIN)/ruff check ctkit robots tests examples benchmarks

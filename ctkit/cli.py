@@ -1,4 +1,4 @@
-"""The ``ctkit`` command line: ``ctkit demo`` and ``ctkit robots``."""
+"""The ``ctkit`` command line: ``ctkit demo``, ``ctkit robots`` and ``ctkit bench``."""
 
 from __future__ import annotations
 
@@ -21,6 +21,30 @@ def _parser() -> argparse.ArgumentParser:
     demo.add_argument("--duration", type=float, default=10.0, help="simulated time [s]")
     demo.add_argument("--dt", type=float, default=1e-3, help="control period [s]")
     commands.add_parser("robots", help="list the robot names load_robot accepts")
+    bench = commands.add_parser(
+        "bench", help="time the dynamics and a closed loop, ctkit vs raw Pinocchio; table + JSON"
+    )
+    bench.add_argument("--quick", action="store_true", help="a smoke run of a few seconds")
+    bench.add_argument(
+        "--robot",
+        dest="robots",
+        nargs="+",
+        metavar="NAME",
+        default=["planar2dof", "ur5", "panda", "talos"],
+        help="robots with nq == nv (default: %(default)s)",
+    )
+    bench.add_argument(
+        "--chains",
+        nargs="*",
+        type=int,
+        metavar="N",
+        default=[2, 4, 8, 16, 32, 64],
+        help="joints of the generated serial chains of the scaling curve (default: %(default)s)",
+    )
+    bench.add_argument("--no-memory", action="store_true", help="skip the 60 s memory run")
+    bench.add_argument(
+        "--out", default="ctkit-output", help="folder for bench.json and bench_scaling.png"
+    )
     return parser
 
 
@@ -34,6 +58,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             for name in list_robots():
                 print(f"{name:<12} {robot_spec(name).description}")
             return 0
+        if args.command == "bench":
+            return _bench(args)
         from ctkit.demo import run_demo
 
         start = time.perf_counter()
@@ -51,4 +77,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(output.metrics.table())
     print(f"figure: {output.figure}")
     print(f"result: {output.saved}")
+    return 0
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from ctkit.benchmark import run_benchmark, write_outputs
+
+    report = run_benchmark(
+        args.robots,
+        quick=args.quick,
+        chain_sizes=args.chains,
+        memory=not args.no_memory,
+        echo=lambda table: print(table, end="\n\n", flush=True),
+    )
+    for path in write_outputs(report, args.out):
+        print(f"wrote {path}")
     return 0

@@ -136,6 +136,12 @@ class RobotModel:
     :meth:`perturbed`) are new objects and leave this one unchanged, so that a controller's model
     and a plant's model never share state.
 
+    The dynamics methods check their arguments at almost no cost: a float64 array of the right
+    size goes straight to Pinocchio, and only what Pinocchio refuses (a list, a wrong size, a
+    string) goes through ctkit's checks, which convert lists and raise :class:`ShapeError` naming
+    the argument. :attr:`unchecked` skips even that, for inner loops whose inputs were checked
+    once.
+
     Attributes:
         name: the robot's name.
         model: the Pinocchio model (read it, do not modify it: make a variant instead).
@@ -278,35 +284,57 @@ class RobotModel:
         return self.unchecked.difference(self._check_q(q0, "q0"), self._check_q(q1, "q1"))
 
     # ------------------------------------------------------------------ joint-space dynamics
+    # Each checked method first hands its arguments to Pinocchio as they are: Pinocchio accepts
+    # any real array of the right size (a float64 array of the right shape passes with no extra
+    # cost) and refuses the rest with TypeError or ValueError. Only then are ctkit's checks run,
+    # which convert what is convertible (lists, tuples) and raise ShapeError naming the argument.
     def mass_matrix(self, q: ArrayLike) -> FloatArray:
         """The joint-space inertia matrix M(q) [kg·m²], by CRBA; symmetric positive definite."""
-        return self.unchecked.mass_matrix(self._check_q(q))
+        try:
+            return pin.crba(self.model, self._data, q)  # type: ignore[no-any-return]
+        except (TypeError, ValueError):
+            return self.unchecked.mass_matrix(self._check_q(q))
 
     def nonlinear_effects(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
         """N(q, v) = C(q, v) v + g(q) [N·m]: Coriolis, centrifugal and gravity torques, by RNEA."""
-        return self.unchecked.nonlinear_effects(self._check_q(q), self._check_v(v))
+        try:
+            return pin.nonLinearEffects(self.model, self._data, q, v)  # type: ignore[no-any-return]
+        except (TypeError, ValueError):
+            return self.unchecked.nonlinear_effects(self._check_q(q), self._check_v(v))
 
     def gravity(self, q: ArrayLike) -> FloatArray:
         """The gravity torque g(q) [N·m]."""
-        return self.unchecked.gravity(self._check_q(q))
+        try:
+            return pin.computeGeneralizedGravity(self.model, self._data, q)  # type: ignore[no-any-return]
+        except (TypeError, ValueError):
+            return self.unchecked.gravity(self._check_q(q))
 
     def coriolis_matrix(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
         """The Coriolis matrix C(q, v) [N·m·s] with C v = N − g and Ṁ − 2C skew-symmetric."""
-        return pin.computeCoriolisMatrix(  # type: ignore[no-any-return]
-            self.model, self._data, self._check_q(q), self._check_v(v)
-        )
+        try:
+            return pin.computeCoriolisMatrix(self.model, self._data, q, v)  # type: ignore[no-any-return]
+        except (TypeError, ValueError):
+            return pin.computeCoriolisMatrix(  # type: ignore[no-any-return]
+                self.model, self._data, self._check_q(q), self._check_v(v)
+            )
 
     def inverse_dynamics(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> FloatArray:
         """τ = M(q) a + N(q, v) [N·m], by RNEA."""
-        return self.unchecked.inverse_dynamics(
-            self._check_q(q), self._check_v(v), self._check_v(a, "a")
-        )
+        try:
+            return pin.rnea(self.model, self._data, q, v, a)  # type: ignore[no-any-return]
+        except (TypeError, ValueError):
+            return self.unchecked.inverse_dynamics(
+                self._check_q(q), self._check_v(v), self._check_v(a, "a")
+            )
 
     def forward_dynamics(self, q: ArrayLike, v: ArrayLike, tau: ArrayLike) -> FloatArray:
         """The joint acceleration a = M(q)⁻¹ (τ − N(q, v)) [rad/s²], by ABA."""
-        return self.unchecked.forward_dynamics(
-            self._check_q(q), self._check_v(v), self._check_v(tau, "tau")
-        )
+        try:
+            return pin.aba(self.model, self._data, q, v, tau)  # type: ignore[no-any-return]
+        except (TypeError, ValueError):
+            return self.unchecked.forward_dynamics(
+                self._check_q(q), self._check_v(v), self._check_v(tau, "tau")
+            )
 
     def kinetic_energy(self, q: ArrayLike, v: ArrayLike) -> float:
         """T = ½ vᵀ M(q) v [J]."""
@@ -324,9 +352,14 @@ class RobotModel:
         ``Y(q, v, a) @ inertial_parameters() == inverse_dynamics(q, v, a)``: the torque is linear
         in the ten inertial parameters of each joint's body (see :meth:`inertial_parameters`).
         """
-        return pin.computeJointTorqueRegressor(  # type: ignore[no-any-return]
-            self.model, self._data, self._check_q(q), self._check_v(v), self._check_v(a, "a")
-        )
+        try:
+            return pin.computeJointTorqueRegressor(  # type: ignore[no-any-return]
+                self.model, self._data, q, v, a
+            )
+        except (TypeError, ValueError):
+            return pin.computeJointTorqueRegressor(  # type: ignore[no-any-return]
+                self.model, self._data, self._check_q(q), self._check_v(v), self._check_v(a, "a")
+            )
 
     def inertial_parameters(self) -> FloatArray:
         """The stacked inertial parameters φ of the joints' bodies, 10 per joint.
@@ -347,8 +380,11 @@ class RobotModel:
             q: configuration ``(nq,)``.
             frame: frame name; ``None`` for the end-effector frame.
         """
-        frame_id = self.frame_id(frame)
-        pin.forwardKinematics(self.model, self._data, self._check_q(q))
+        frame_id = self._ee_id if frame is None else self.frame_id(frame)
+        try:
+            pin.forwardKinematics(self.model, self._data, q)
+        except (TypeError, ValueError):
+            pin.forwardKinematics(self.model, self._data, self._check_q(q))
         return pin.updateFramePlacement(self.model, self._data, frame_id).copy()
 
     def frame_jacobian(self, q: ArrayLike, frame: str | None = None) -> FloatArray:
@@ -357,10 +393,15 @@ class RobotModel:
         Rows 0-2 map v to the frame origin's linear velocity in world axes [m/s], rows 3-5 to its
         angular velocity in world axes [rad/s].
         """
-        frame_id = self.frame_id(frame)
-        return pin.computeFrameJacobian(  # type: ignore[no-any-return]
-            self.model, self._data, self._check_q(q), frame_id, _WORLD_ALIGNED
-        )
+        frame_id = self._ee_id if frame is None else self.frame_id(frame)
+        try:
+            return pin.computeFrameJacobian(  # type: ignore[no-any-return]
+                self.model, self._data, q, frame_id, _WORLD_ALIGNED
+            )
+        except (TypeError, ValueError):
+            return pin.computeFrameJacobian(  # type: ignore[no-any-return]
+                self.model, self._data, self._check_q(q), frame_id, _WORLD_ALIGNED
+            )
 
     def frame_jacobian_dot(
         self, q: ArrayLike, v: ArrayLike, frame: str | None = None
@@ -371,13 +412,15 @@ class RobotModel:
         acceleration (the second time derivative of its position, and the derivative of its angular
         velocity) is ``J(q) a + J̇(q, v) v``.
         """
-        frame_id = self.frame_id(frame)
-        pin.computeJointJacobiansTimeVariation(
-            self.model, self._data, self._check_q(q), self._check_v(v)
-        )
-        pin.updateFramePlacements(self.model, self._data)
+        frame_id = self._ee_id if frame is None else self.frame_id(frame)
+        model, data = self.model, self._data
+        try:
+            pin.computeJointJacobiansTimeVariation(model, data, q, v)
+        except (TypeError, ValueError):
+            pin.computeJointJacobiansTimeVariation(model, data, self._check_q(q), self._check_v(v))
+        pin.updateFramePlacements(model, data)
         return pin.getFrameJacobianTimeVariation(  # type: ignore[no-any-return]
-            self.model, self._data, frame_id, _WORLD_ALIGNED
+            model, data, frame_id, _WORLD_ALIGNED
         )
 
     # ------------------------------------------------------------------ variants

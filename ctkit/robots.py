@@ -103,6 +103,13 @@ _REGISTRY: dict[str, RobotSpec] = {
             home=(0.0, -0.5, 0.0, 0.8, 0.0, 1.3, 0.0),
         ),
         RobotSpec(
+            "talos",
+            "PAL Talos humanoid with its base fixed: a 44-joint tree (benchmarks of large models)",
+            "example-robot-data",
+            "talos_data/robots/talos_full_v2.urdf",
+            "gripper_left_base_link",
+        ),
+        RobotSpec(
             "kinova",
             "Kinova Jaco2 6-DOF, three continuous joints (nq = 9, nv = 6)",
             "example-robot-data",

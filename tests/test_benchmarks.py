@@ -1,21 +1,26 @@
-"""The benchmark script runs in quick mode and writes a well-formed report; speed is not tested."""
+"""The benchmark runs in quick mode and writes a well-formed report; speed is never tested."""
 
 from __future__ import annotations
 
-import contextlib
-import importlib.util
-import io
 import json
 import math
+import subprocess
 import sys
 from pathlib import Path
-from types import ModuleType
 from typing import Any
 
+import numpy as np
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_dynamics.py"
-ROBOTS = ("planar2dof", "ur5", "panda")
+from ctkit.benchmark import CHAIN_SIZES, DEFAULT_ROBOTS, serial_chain
+from ctkit.benchmark.closed_loop import returned_bytes
+from ctkit.benchmark.report import TARGET_QUANTITIES
+from ctkit.benchmark.timing import Stats, compare
+from ctkit.cli import main
+from ctkit.exceptions import InvalidParameterError
+
+ROOT = Path(__file__).resolve().parents[1]
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 QUANTITIES = (
     "mass_matrix",
     "nonlinear_effects",
@@ -23,34 +28,30 @@ QUANTITIES = (
     "coriolis_matrix",
     "inverse_dynamics",
     "forward_dynamics",
+    "frame_pose",
     "frame_jacobian",
     "frame_jacobian_dot",
+    "torque_regressor",
 )
 INTEGRATORS = ("euler", "rk4")
-MACHINE_KEYS = ("platform", "cpu_count", "python", "numpy", "pin")
+MACHINE_KEYS = ("platform", "cpu_count", "python", "numpy", "pin", "ctkit", "date")
 
 
 @pytest.fixture(scope="module")
-def bench() -> Any:
-    spec = importlib.util.spec_from_file_location("bench_dynamics", SCRIPT)
-    assert spec is not None
-    assert spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up while it executes
-    try:
-        spec.loader.exec_module(module)
-        yield module
-    finally:
-        del sys.modules[spec.name]
-
-
-@pytest.fixture(scope="module")
-def run(bench: ModuleType, tmp_path_factory: pytest.TempPathFactory) -> tuple[str, dict[str, Any]]:
-    path = tmp_path_factory.mktemp("bench") / "b.json"
-    out = io.StringIO()
-    with contextlib.redirect_stdout(out):
-        assert bench.main(["--quick", "--json", str(path)]) == 0
-    return out.getvalue(), json.loads(path.read_text(encoding="utf-8"))
+def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, dict[str, Any], Path]:
+    """``ctkit bench --quick``: every default robot, every chain size, the memory run."""
+    out = tmp_path_factory.mktemp("bench")
+    completed = subprocess.run(
+        [sys.executable, "-m", "ctkit", "bench", "--quick", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=300,
+        cwd=out,  # the installed ctkit, not the source tree
+    )
+    assert completed.returncode == 0, completed.stderr
+    report = json.loads((out / "bench.json").read_text(encoding="utf-8"))
+    return completed.stdout, report, out
 
 
 def assert_side(side: dict[str, Any], rate: str) -> None:
@@ -70,32 +71,46 @@ def assert_comparison(row: dict[str, Any], rate: str) -> None:
     assert row["repeats"] >= 2
 
 
-def test_report_records_the_machine_and_settings(run: tuple[str, dict[str, Any]]) -> None:
+def test_report_records_the_machine_and_settings(run: tuple[str, dict[str, Any], Path]) -> None:
     report = run[1]
     for key in MACHINE_KEYS:
         assert report["machine"][key], key
     assert report["settings"]["quick"] is True
+    assert report["settings"]["robots"] == list(DEFAULT_ROBOTS)
+    assert report["settings"]["chain_sizes"] == list(CHAIN_SIZES)
 
 
-def test_every_quantity_is_timed_on_every_robot(run: tuple[str, dict[str, Any]]) -> None:
+def test_every_quantity_is_timed_on_every_robot(run: tuple[str, dict[str, Any], Path]) -> None:
     rows = run[1]["per_call"]
     timed = [(row["robot"], row["quantity"]) for row in rows]
-    assert sorted(timed) == sorted((robot, q) for robot in ROBOTS for q in QUANTITIES)
+    assert sorted(timed) == sorted((robot, q) for robot in DEFAULT_ROBOTS for q in QUANTITIES)
+    assert max(row["nv"] for row in rows) >= 30  # a large robot (the Talos humanoid)
 
 
-def test_per_call_rows_are_well_formed(run: tuple[str, dict[str, Any]]) -> None:
-    for row in run[1]["per_call"]:
+def test_scaling_covers_every_quantity_on_chains_of_2_to_64_joints(
+    run: tuple[str, dict[str, Any], Path],
+) -> None:
+    rows = run[1]["scaling"]
+    timed = sorted((row["nv"], row["quantity"]) for row in rows)
+    assert timed == sorted((n, q) for n in CHAIN_SIZES for q in QUANTITIES)
+    assert CHAIN_SIZES[0] == 2
+    assert CHAIN_SIZES[-1] == 64
+
+
+def test_per_call_rows_are_well_formed_and_both_sides_agree(
+    run: tuple[str, dict[str, Any], Path],
+) -> None:
+    for row in run[1]["per_call"] + run[1]["scaling"]:
         assert_comparison(row, "calls_per_s")
-        # ctkit and the raw call compute the same thing
         assert row["max_abs_difference"] <= 1e-9, row
 
 
 def test_closed_loop_rows_cover_euler_and_rk4_on_every_robot(
-    run: tuple[str, dict[str, Any]],
+    run: tuple[str, dict[str, Any], Path],
 ) -> None:
     rows = run[1]["closed_loop"]
     assert sorted((row["robot"], row["integrator"]) for row in rows) == sorted(
-        (robot, integrator) for robot in ROBOTS for integrator in INTEGRATORS
+        (robot, integrator) for robot in DEFAULT_ROBOTS for integrator in INTEGRATORS
     )
     for row in rows:
         assert_comparison(row, "steps_per_s")
@@ -105,17 +120,139 @@ def test_closed_loop_rows_cover_euler_and_rk4_on_every_robot(
             assert difference <= 1e-9, (row["robot"], row["integrator"], name)
 
 
-def test_tables_are_printed(run: tuple[str, dict[str, Any]]) -> None:
-    out = run[0]
-    assert "Per call" in out
-    assert "Closed loop" in out
-    for name in (*ROBOTS, *QUANTITIES, *INTEGRATORS):
+def test_memory_row_compares_the_peak_with_the_returned_arrays(
+    run: tuple[str, dict[str, Any], Path],
+) -> None:
+    memory = run[1]["memory"]
+    assert memory["robot"] == "panda"
+    assert memory["samples"] == round(memory["duration_s"] / 1e-3) + 1
+    # at least q, v, τ, τ_cmd, references, error, disturbance: 10 arrays (samples, 7) of float64
+    assert memory["returned_bytes"] >= 10 * memory["samples"] * 7 * 8
+    assert memory["peak_bytes"] > 0
+    assert memory["ratio"] == pytest.approx(memory["peak_bytes"] / memory["returned_bytes"])
+
+
+def test_targets_list_the_issue_targets_with_their_verdict(
+    run: tuple[str, dict[str, Any], Path],
+) -> None:
+    found = {(t["section"], t["name"]): t for t in run[1]["targets"]}
+    expected = [("per call", f"{q} ctkit/raw") for q in TARGET_QUANTITIES]
+    expected += [("simulate", f"{i} ctkit/minimal loop") for i in INTEGRATORS]
+    assert sorted(found) == sorted([*expected, ("memory", "0.2 s run peak/returned")])
+    per_call = {(row["robot"], row["quantity"]): row["ratio"] for row in run[1]["per_call"]}
+    for quantity in TARGET_QUANTITIES:
+        target = found["per call", f"{quantity} ctkit/raw"]
+        assert target["value"] == per_call["panda", quantity]
+        assert target["met"] == (target["value"] <= target["limit"])
+
+
+def test_tables_are_printed_and_the_scaling_plot_written(
+    run: tuple[str, dict[str, Any], Path],
+) -> None:
+    out, _, folder = run
+    for title in ("Per call", "Scaling", "Closed loop", "Memory", "Targets"):
+        assert title in out
+    for name in (*DEFAULT_ROBOTS, *QUANTITIES, *INTEGRATORS, "chain64"):
         assert name in out
+    png = (folder / "bench_scaling.png").read_bytes()
+    assert png.startswith(PNG_MAGIC)
+    assert len(png) > 10_000  # a drawn figure, not an empty canvas
 
 
-def test_robot_with_nq_not_nv_is_refused(bench: ModuleType) -> None:
-    err = io.StringIO()
-    with pytest.raises(SystemExit) as exit_info, contextlib.redirect_stderr(err):
-        bench.main(["--quick", "--robot", "kinova"])
-    assert exit_info.value.code == 2
-    assert "nq = 9 != nv = 6" in err.getvalue()
+def test_benchmark_script_is_the_cli_command(tmp_path: Path) -> None:
+    completed = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "benchmarks" / "bench_dynamics.py"),
+            "--quick",
+            "--robot",
+            "planar2dof",
+            "--chains",
+            "--no-memory",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=120,
+        cwd=tmp_path,
+    )
+    assert completed.returncode == 0, completed.stderr
+    report = json.loads((tmp_path / "bench.json").read_text(encoding="utf-8"))
+    assert {row["robot"] for row in report["per_call"]} == {"planar2dof"}
+    assert report["scaling"] == []
+    assert report["memory"] is None
+    assert not (tmp_path / "bench_scaling.png").exists()
+
+
+def test_robot_with_nq_not_nv_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["bench", "--quick", "--robot", "kinova", "--out", str(tmp_path)]) == 2
+    assert "nq = 9 != nv = 6" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------- building blocks
+
+
+def test_stats_are_the_median_and_interquartile_range() -> None:
+    stats = Stats.of([5.0, 1.0, 4.0, 2.0, 3.0])
+    assert stats.median_us == 3.0
+    assert stats.iqr_us == 2.0  # quartiles 2 and 4
+    assert stats.as_dict("calls_per_s")["calls_per_s"] == pytest.approx(1e6 / 3.0)
+
+
+def test_compare_counts_every_call_and_reports_per_unit_times() -> None:
+    counts = {"a": 0, "b": 0}
+
+    def side(name: str) -> None:
+        counts[name] += 1
+
+    comparison = compare(
+        lambda: side("a"), lambda: side("b"), warmup=5, batch_ns=10_000, repeats=4, units=10
+    )
+    calls = comparison.calls
+    assert counts == {"a": 5 + 4 * calls, "b": 5 + 4 * calls}
+    assert comparison.repeats == 4
+    assert comparison.ratio == pytest.approx(comparison.ctkit.median_us / comparison.raw.median_us)
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 64])
+def test_serial_chain_has_the_requested_joints_mass_and_length(n: int) -> None:
+    chain = serial_chain(n, link_length=0.2, link_mass=1.5)
+    assert (chain.nq, chain.nv) == (n, n)
+    assert chain.total_mass == pytest.approx(1.5 * n)
+    assert chain.ee_frame == "ee"
+    # straight up at q = 0: the tip at n link lengths
+    np.testing.assert_allclose(chain.frame_pose(np.zeros(n)).translation, [0, 0, 0.2 * n])
+    M = chain.mass_matrix(chain.random_configuration(0))
+    np.testing.assert_allclose(M, M.T, atol=1e-12)
+    assert np.linalg.eigvalsh(M).min() > 0
+    # gravity torque at q = 0 is zero (every centre of mass above its joint axes)
+    np.testing.assert_allclose(chain.gravity(np.zeros(n)), 0.0, atol=1e-12)
+
+
+def test_serial_chain_moves_in_space_not_in_a_plane() -> None:
+    chain = serial_chain(3)
+    J = chain.frame_jacobian(chain.random_configuration(1))
+    assert np.linalg.matrix_rank(J[3:]) == 3  # the three axes z, y, x span every rotation
+
+
+def test_serial_chain_refuses_no_joints() -> None:
+    with pytest.raises(InvalidParameterError, match="n_joints"):
+        serial_chain(0)
+
+
+def test_returned_bytes_count_every_array_of_a_result() -> None:
+    import ctkit
+    from ctkit.controllers import ComputedTorque
+    from ctkit.trajectory import Sinusoid
+
+    arm = ctkit.load_robot("planar2dof")
+    result = ctkit.simulate(
+        arm, ComputedTorque(arm, 100.0, 20.0), Sinusoid(0.1, 1.0, dof=2), 0.01, integrator="euler"
+    )
+    samples = len(result.t)
+    # t, then q v τ τ_cmd q_ref v_ref a_ref error disturbance and two signals of (samples, 2)
+    assert returned_bytes(result) == 8 * samples * (1 + 11 * 2)

@@ -1,0 +1,35 @@
+"""ctkit's benchmark: what each dynamics quantity and a closed-loop run cost, against raw Pinocchio.
+
+Run it as ``ctkit bench`` (``--quick`` for a smoke run of a few seconds). Sections:
+
+* **per call** on the named robots (default: the lab arm, the UR5, the Panda and the 44-joint
+  Talos): M, N, g, C, τ (RNEA), q̈ (ABA), the frame pose, J, J̇ and the torque regressor Y, each
+  through ctkit's checked ``RobotModel`` method and the raw Pinocchio call, side by side
+  (:mod:`ctkit.benchmark.per_call`);
+* **scaling**: the same on generated serial chains of 2 … 64 joints, drawn as a PNG
+  (:mod:`ctkit.benchmark.chains`);
+* **closed loop**: ``ctkit.simulate`` of computed torque at 1 kHz, semi-implicit Euler and RK4,
+  against a minimal hand-written loop (:mod:`ctkit.benchmark.closed_loop`);
+* **memory** of a 60 s run of the Panda at 1 kHz, and the targets on the Panda.
+
+The timing method (interleaved batches, medians, ratios within one run) is in
+:mod:`ctkit.benchmark.timing`. Compare ratios across machines, not times.
+"""
+
+from ctkit.benchmark.chains import serial_chain
+from ctkit.benchmark.run import (
+    CHAIN_SIZES,
+    DEFAULT_ROBOTS,
+    BenchmarkReport,
+    run_benchmark,
+    write_outputs,
+)
+
+__all__ = [
+    "CHAIN_SIZES",
+    "DEFAULT_ROBOTS",
+    "BenchmarkReport",
+    "run_benchmark",
+    "serial_chain",
+    "write_outputs",
+]

@@ -1,0 +1,275 @@
+"""The benchmark's report: text tables, the JSON document, the targets and the scaling plot."""
+
+from __future__ import annotations
+
+import datetime
+import os
+import platform
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ctkit.benchmark.closed_loop import DT, LoopRow, MemoryRow
+from ctkit.benchmark.per_call import CallRow
+from ctkit.benchmark.timing import Comparison
+
+__all__ = [
+    "Target",
+    "call_table",
+    "loop_table",
+    "machine_info",
+    "memory_table",
+    "plot_scaling",
+    "target_table",
+    "targets",
+]
+
+TARGET_ROBOT = "panda"
+TARGET_QUANTITIES = (
+    "inverse_dynamics",
+    "mass_matrix",
+    "forward_dynamics",
+    "frame_jacobian",
+    "frame_jacobian_dot",
+)
+RATIO_LIMIT = 1.3  # ctkit / raw, per call and per step
+MEMORY_LIMIT = 3.0  # peak memory / returned arrays
+
+
+@dataclass(frozen=True)
+class Target:
+    """One speed or memory target and the value this run measured.
+
+    Attributes:
+        section: ``"per call"``, ``"simulate"`` or ``"memory"``.
+        name: what is measured.
+        value: the measured ratio.
+        limit: the largest acceptable ratio.
+    """
+
+    section: str
+    name: str
+    value: float
+    limit: float
+
+    @property
+    def met(self) -> bool:
+        """Whether the value is within the limit."""
+        return self.value <= self.limit
+
+    def as_dict(self) -> dict[str, Any]:
+        """The target as JSON-ready values."""
+        return {
+            "section": self.section,
+            "name": self.name,
+            "value": self.value,
+            "limit": self.limit,
+            "met": self.met,
+        }
+
+
+def targets(
+    calls: Sequence[CallRow], loops: Sequence[LoopRow], memory: MemoryRow | None
+) -> list[Target]:
+    """The issue's targets on the Panda, from the rows of this run (those measured)."""
+    found = [
+        Target("per call", f"{row.quantity} ctkit/raw", row.comparison.ratio, RATIO_LIMIT)
+        for row in calls
+        if row.robot == TARGET_ROBOT and row.quantity in TARGET_QUANTITIES
+    ]
+    found += [
+        Target(
+            "simulate", f"{row.integrator} ctkit/minimal loop", row.comparison.ratio, RATIO_LIMIT
+        )
+        for row in loops
+        if row.robot == TARGET_ROBOT
+    ]
+    if memory is not None:
+        found.append(
+            Target(
+                "memory",
+                f"{memory.duration_s:g} s run peak/returned",
+                memory.ratio,
+                MEMORY_LIMIT,
+            )
+        )
+    return found
+
+
+def _table(title: str, header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    """A text table: the first two columns left-aligned, the others right-aligned."""
+    widths = [max(len(cell) for cell in column) for column in zip(header, *rows, strict=True)]
+
+    def line(cells: Sequence[str]) -> str:
+        return "  ".join(
+            cell.ljust(width) if i < 2 else cell.rjust(width)
+            for i, (cell, width) in enumerate(zip(cells, widths, strict=True))
+        )
+
+    rule = "-" * len(line(header))
+    return "\n".join([title, rule, line(header), rule, *(line(row) for row in rows), rule])
+
+
+def _cells(comparison: Comparison) -> list[str]:
+    c, r = comparison.ctkit, comparison.raw
+    return [
+        f"{c.median_us:.3f}",
+        f"{r.median_us:.3f}",
+        f"{comparison.ratio:.2f}",
+        f"{c.iqr_us:.3f} / {r.iqr_us:.3f}",
+        f"{1e6 / c.median_us:,.0f}",
+    ]
+
+
+def call_table(rows: Sequence[CallRow], title: str) -> str:
+    """A per-call section as a text table."""
+    header = [
+        "robot",
+        "quantity",
+        "N x R",
+        "ctkit µs",
+        "raw µs",
+        "ratio",
+        "IQR µs ctkit / raw",
+        "ctkit calls/s",
+    ]
+    return _table(
+        title,
+        header,
+        [
+            [
+                row.robot,
+                f"{row.quantity} [{row.label}]",
+                f"{row.comparison.calls} x {row.comparison.repeats}",
+                *_cells(row.comparison),
+            ]
+            for row in rows
+        ],
+    )
+
+
+def loop_table(rows: Sequence[LoopRow]) -> str:
+    """The closed-loop section as a text table."""
+    header = [
+        "robot",
+        "integrator",
+        "steps x R",
+        "ctkit µs",
+        "loop µs",
+        "ratio",
+        "IQR µs ctkit / loop",
+        "ctkit steps/s",
+    ]
+    return _table(
+        f"Closed loop: ctkit.simulate vs minimal Pinocchio loop (median per step, dt = {DT:g} s)",
+        header,
+        [
+            [
+                row.robot,
+                row.integrator,
+                f"{row.steps} x {row.comparison.repeats}",
+                *_cells(row.comparison),
+            ]
+            for row in rows
+        ],
+    )
+
+
+def memory_table(row: MemoryRow) -> str:
+    """The memory section as a text table."""
+    mib = 1024.0**2
+    return _table(
+        "Memory: peak traced during simulate vs the arrays it returns (tracemalloc)",
+        ["robot", "integrator", "samples", "returned MiB", "peak MiB", "ratio"],
+        [
+            [
+                row.robot,
+                row.integrator,
+                str(row.samples),
+                f"{row.returned_bytes / mib:.2f}",
+                f"{row.peak_bytes / mib:.2f}",
+                f"{row.ratio:.2f}",
+            ]
+        ],
+    )
+
+
+def target_table(found: Sequence[Target]) -> str:
+    """The targets as a text table."""
+    return _table(
+        f"Targets on the {TARGET_ROBOT} (this run)",
+        ["target", "", "value", "limit", "met"],
+        [[t.name, "", f"{t.value:.2f}", f"{t.limit:.2f}", "yes" if t.met else "NO"] for t in found],
+    )
+
+
+def machine_info() -> dict[str, Any]:
+    """Where and with what the benchmark ran."""
+    import ctkit
+
+    return {
+        "platform": platform.platform(),
+        "machine": platform.machine(),
+        "processor": platform.processor() or _cpu_model(),
+        "cpu_count": os.cpu_count(),
+        "python": platform.python_version(),
+        "python_implementation": platform.python_implementation(),
+        "numpy": np.__version__,
+        "pin": pin.__version__,
+        "ctkit": ctkit.__version__,
+        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+    }
+
+
+def _cpu_model() -> str:
+    """The CPU's model name from /proc/cpuinfo (Linux), or an empty string."""
+    try:
+        text = Path("/proc/cpuinfo").read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        return ""
+    for line in text.splitlines():
+        if line.startswith("model name"):
+            return line.split(":", 1)[1].strip()
+    return ""
+
+
+def plot_scaling(rows: Sequence[CallRow], path: str | os.PathLike[str]) -> Path:
+    """Plot time per call against the number of joints, ctkit (solid) and raw (dashed), log-log.
+
+    Args:
+        rows: per-call rows of the generated chains (several sizes of every quantity).
+        path: where to write the PNG.
+
+    Returns:
+        The path written.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(9, 6), layout="constrained")
+    axis = figure.subplots()
+    quantities = list(dict.fromkeys(row.quantity for row in rows))
+    for i, quantity in enumerate(quantities):
+        mine = sorted((row for row in rows if row.quantity == quantity), key=lambda row: row.nv)
+        nv = [row.nv for row in mine]
+        color = f"C{i % 10}"
+        label = f"{quantity} [{mine[0].label}]"
+        axis.plot(nv, [r.comparison.ctkit.median_us for r in mine], "o-", color=color, label=label)
+        axis.plot(nv, [r.comparison.raw.median_us for r in mine], "--", color=color, linewidth=1)
+    axis.set_xscale("log", base=2)
+    axis.set_yscale("log")
+    axis.set_xlabel("number of joints n (generated serial chain)")
+    axis.set_ylabel("time per call [µs] (median)")
+    axis.set_title("Per-call cost: ctkit RobotModel (solid) vs raw Pinocchio (dashed)")
+    axis.grid(True, which="both", alpha=0.3)
+    axis.legend(fontsize=8, loc="upper left")
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(target, dpi=110)
+    return target
