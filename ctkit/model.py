@@ -17,8 +17,9 @@ with :meth:`RobotModel.integrate` and :meth:`RobotModel.difference` and never as
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -80,41 +81,51 @@ class UncheckedDynamics:
     Same quantities and conventions as the checked methods of :class:`RobotModel`; arguments must
     already be float64 numpy arrays of the right shapes (``q`` of ``(nq,)``, others ``(nv,)``).
     Wrong input here gives whatever Pinocchio gives: use the checked methods at API boundaries.
+    Each attribute is the Pinocchio function with the model and its data bound
+    (``functools.partial``), so a call costs what the bare Pinocchio call costs.
+
+    Attributes:
+        mass_matrix: ``mass_matrix(q)``, M(q) [kg·m²] by CRBA (symmetric).
+        nonlinear_effects: ``nonlinear_effects(q, v)``, N(q, v) = C(q, v) v + g(q) [N·m] by RNEA.
+        gravity: ``gravity(q)``, g(q) [N·m].
+        inverse_dynamics: ``inverse_dynamics(q, v, a)``, τ = M(q) a + N(q, v) [N·m] by RNEA.
+        forward_dynamics: ``forward_dynamics(q, v, tau)``, a = M(q)⁻¹ (τ − N(q, v)) [rad/s²] by
+            ABA.
+        integrate: ``integrate(q, v)``, the configuration q ⊕ v reached from q along the tangent
+            vector v in unit time.
+        difference: ``difference(q0, q1)``, q1 ⊖ q0: the tangent vector that takes q0 to q1 in
+            unit time.
     """
 
-    __slots__ = ("_data", "_model")
+    __slots__ = (
+        "difference",
+        "forward_dynamics",
+        "gravity",
+        "integrate",
+        "inverse_dynamics",
+        "mass_matrix",
+        "nonlinear_effects",
+    )
 
     def __init__(self, model: pin.Model, data: pin.Data) -> None:
-        self._model = model
-        self._data = data
-
-    def mass_matrix(self, q: FloatArray) -> FloatArray:
-        """M(q) [kg·m²] by CRBA (symmetric)."""
-        return pin.crba(self._model, self._data, q)  # type: ignore[no-any-return]
-
-    def nonlinear_effects(self, q: FloatArray, v: FloatArray) -> FloatArray:
-        """N(q, v) = C(q, v) v + g(q) [N·m] by RNEA."""
-        return pin.nonLinearEffects(self._model, self._data, q, v)  # type: ignore[no-any-return]
-
-    def gravity(self, q: FloatArray) -> FloatArray:
-        """g(q) [N·m]."""
-        return pin.computeGeneralizedGravity(self._model, self._data, q)  # type: ignore[no-any-return]
-
-    def inverse_dynamics(self, q: FloatArray, v: FloatArray, a: FloatArray) -> FloatArray:
-        """τ = M(q) a + N(q, v) [N·m] by RNEA."""
-        return pin.rnea(self._model, self._data, q, v, a)  # type: ignore[no-any-return]
-
-    def forward_dynamics(self, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
-        """The acceleration a = M(q)⁻¹ (τ − N(q, v)) [rad/s²] by ABA."""
-        return pin.aba(self._model, self._data, q, v, tau)  # type: ignore[no-any-return]
-
-    def integrate(self, q: FloatArray, v: FloatArray) -> FloatArray:
-        """The configuration q ⊕ v reached from q along the tangent vector v in unit time."""
-        return pin.integrate(self._model, q, v)  # type: ignore[no-any-return]
-
-    def difference(self, q0: FloatArray, q1: FloatArray) -> FloatArray:
-        """q1 ⊖ q0: the tangent vector that takes q0 to q1 in unit time."""
-        return pin.difference(self._model, q0, q1)  # type: ignore[no-any-return]
+        bind = functools.partial
+        self.mass_matrix: Callable[[FloatArray], FloatArray] = bind(pin.crba, model, data)
+        self.nonlinear_effects: Callable[[FloatArray, FloatArray], FloatArray] = bind(
+            pin.nonLinearEffects, model, data
+        )
+        self.gravity: Callable[[FloatArray], FloatArray] = bind(
+            pin.computeGeneralizedGravity, model, data
+        )
+        self.inverse_dynamics: Callable[[FloatArray, FloatArray, FloatArray], FloatArray] = bind(
+            pin.rnea, model, data
+        )
+        self.forward_dynamics: Callable[[FloatArray, FloatArray, FloatArray], FloatArray] = bind(
+            pin.aba, model, data
+        )
+        self.integrate: Callable[[FloatArray, FloatArray], FloatArray] = bind(pin.integrate, model)
+        self.difference: Callable[[FloatArray, FloatArray], FloatArray] = bind(
+            pin.difference, model
+        )
 
 
 @dataclass

@@ -17,7 +17,9 @@ revolute, prismatic and continuous joints.
 
 from __future__ import annotations
 
+import functools
 import math
+import operator
 from collections.abc import Callable
 from typing import Literal
 
@@ -42,6 +44,10 @@ Integrator = Literal["rk4", "euler", "adaptive"]
 DisturbanceFunction = Callable[[float, FloatArray, FloatArray], ArrayLike]
 Disturbance = float | ArrayLike | DisturbanceFunction | None
 _INTEGRATORS = ("rk4", "euler", "adaptive")
+# JointSample(q, v, a) from the tuple (q, v, a), built in C (a NamedTuple's __new__ is Python)
+_joint_sample: Callable[[tuple[FloatArray, FloatArray, FloatArray]], JointSample] = (
+    functools.partial(tuple.__new__, JointSample)
+)
 
 
 def simulate(
@@ -209,7 +215,19 @@ class _Run:
         """The function that advances (q, v) over one control period under constant τ_net."""
         acc = self._acceleration_fn()
         n_sub, h = self.n_sub, self.dt / self.n_sub
-        plus = (lambda q, d: q + d) if self.plant.is_euclidean else self.plant.unchecked.integrate
+        plus = operator.add if self.plant.is_euclidean else self.plant.unchecked.integrate
+        bare = self.friction is None and self.disturbance_fn is None
+        if self.integrator == "euler" and n_sub == 1 and bare and self.plant.is_euclidean:
+            aba = self.plant.unchecked.forward_dynamics
+
+            def euler_bare(
+                t: float, q: FloatArray, v: FloatArray, tau: FloatArray
+            ) -> tuple[FloatArray, FloatArray]:
+                """One step of the bare plant: v ← v + h·ABA(q, v, τ); q ← q + h·v."""
+                v = v + h * aba(q, v, tau)
+                return q + h * v, v
+
+            return euler_bare
 
         def euler(
             t: float, q: FloatArray, v: FloatArray, tau: FloatArray
@@ -259,46 +277,58 @@ class _Run:
 
     # ------------------------------------------------------------------ loop
     def execute(self) -> SimulationResult:
-        """Run the loop; on failure, raise with the samples logged so far."""
+        """Run the loop; on failure, raise with the samples logged so far.
+
+        The loop is the hot path: everything it touches is bound to a local name first, the
+        logs are preallocated, and it allocates nothing but the arrays the arithmetic produces.
+        """
         logs = _Logs(self.steps, self.plant.nq, self.plant.nv, self.constant_disturbance)
         step = self._stepper()
-        controller, limit, t_grid = self.controller, self.limit, self.t
+        controller, limit, dt, last = self.controller, self.limit, self.dt, self.steps - 1
+        compute, advance = controller.compute, controller.advance
         dist, dist_fn, nv = self.constant_disturbance, self.disturbance_fn, self.plant.nv
-        q_ref, v_ref, a_ref = self.q_ref, self.v_ref, self.a_ref
+        q_log, v_log, tau_cmd_log, tau_log = logs.q, logs.v, logs.tau_cmd, logs.tau
+        max_state_sq = self.max_state_sq
+        signal_logs: list[tuple[str, FloatArray]] = []
         q, v = self.q0, self.v0
         k = 0
         try:
-            controller.reset(float(t_grid[0]), q.copy(), v.copy())
-            for k in range(self.steps):
-                t = float(t_grid[k])
-                tau_cmd = controller.compute(t, q, v, JointSample(q_ref[k], v_ref[k], a_ref[k]))
+            controller.reset(float(self.t[0]), q.copy(), v.copy())
+            for k, q_d, v_d, a_d in zip(
+                range(self.steps), self.q_ref, self.v_ref, self.a_ref, strict=True
+            ):
+                t = k * dt  # == self.t[k], bit for bit
+                tau_cmd = compute(t, q, v, _joint_sample((q_d, v_d, a_d)))
                 if k == 0:
                     tau_cmd = _first_torque(tau_cmd, nv, controller)
                     logs.signals = _signal_logs(controller, self.steps)
-                tau = tau_cmd if limit is None else np.minimum(np.maximum(tau_cmd, -limit), limit)
-                logs.q[k] = q
-                logs.v[k] = v
-                logs.tau_cmd[k] = tau_cmd
-                logs.tau[k] = tau
+                    signal_logs = list(logs.signals.items())
+                q_log[k] = q
+                v_log[k] = v
+                tau_cmd_log[k] = tau_cmd
+                if limit is None:
+                    tau = tau_cmd  # logs.tau is filled from logs.tau_cmd at the end
+                else:
+                    tau = np.minimum(np.maximum(tau_cmd, -limit), limit)
+                    tau_log[k] = tau
                 if dist_fn is not None:
                     logs.disturbance[k] = _evaluate(dist_fn, t, q, v, nv)
-                if logs.signals:
+                if signal_logs:
                     values = controller.signals()
-                    for name, log in logs.signals.items():
+                    for name, log in signal_logs:
                         log[k] = values[name]
                 logs.count = k + 1
-                if k == self.steps - 1:
+                if k == last:
                     break
-                controller.advance(self.dt, tau)
+                advance(dt, tau)
                 q, v = step(t, q, v, tau if dist is None else tau - dist)
-                size = q.dot(q) + v.dot(v)
-                if not size < self.max_state_sq:
-                    raise _DivergedError(t + self.dt)
+                if not q.dot(q) + v.dot(v) < max_state_sq:
+                    raise _DivergedError(t + dt)
         except _DivergedError as diverged:
             raise SimulationDivergedError(
                 f"simulation of {self.plant.name!r} diverged at t = {diverged.time:.6g} s "
                 f"(state non-finite or beyond max_state): lower the gains, shorten dt, or check "
-                f"the model; the result up to t = {t_grid[k]:.6g} s is in .result",
+                f"the model; the result up to t = {self.t[k]:.6g} s is in .result",
                 diverged.time,
                 self._result(logs, "diverged", f"diverged at t = {diverged.time:.6g} s"),
             ) from None
@@ -321,6 +351,8 @@ class _Run:
 
     def _result(self, logs: _Logs, status: str, message: str) -> SimulationResult:
         plant, n = self.plant, logs.count
+        if self.limit is None:  # unsaturated: the applied torque is the commanded one
+            logs.tau[:n] = logs.tau_cmd[:n]
         q, q_ref = logs.q[:n], self.q_ref[:n]
         error = (
             q_ref - q

@@ -53,6 +53,12 @@ class ComputedTorque(Controller):
         self.nv = model.nv
         self.outer = PIDOuterLoop(model, kp, kd, ki)
         self.estimate = as_estimate(model)
+        # an exact estimate's τ̂ is the model's own RNEA: call it without the scaling layer
+        self._inverse_dynamics = (
+            self.estimate.model.unchecked.inverse_dynamics
+            if self.estimate.is_exact
+            else self.estimate.inverse_dynamics
+        )
 
     def __repr__(self) -> str:
         return f"ComputedTorque({self.model.name!r}, {self.outer!r})"
@@ -63,7 +69,7 @@ class ComputedTorque(Controller):
 
     def compute(self, t: float, q: FloatArray, v: FloatArray, ref: JointSample) -> FloatArray:
         """τ = RNEA(q, q̇, q̈_calc) with q̈_calc = q̈_d + Kd ė + Kp e + Ki ε [N·m]."""
-        return self.estimate.inverse_dynamics(q, v, self.outer.acceleration(q, v, ref))
+        return self._inverse_dynamics(q, v, self.outer.acceleration(q, v, ref))
 
     def advance(self, dt: float, tau: FloatArray) -> None:
         """ε ← ε + dt·e (the integrator of a digital controller)."""

@@ -79,8 +79,15 @@ class PIDOuterLoop:
 
     def acceleration(self, q: FloatArray, v: FloatArray, ref: JointSample) -> FloatArray:
         """q̈_calc = q̈_d + Kd ė + Kp e + Ki ε [rad/s²] at this sample."""
-        self.tracking_errors(q, v, ref)
-        a_cmd = ref.a + self.kd(self.velocity_error) + self.kp(self.error)
+        # the hot path of every CT-family controller: tracking_errors and the Gain calls inlined
+        error = ref.q - q if self._difference is None else self._difference(q, ref.q)
+        velocity_error = ref.v - v
+        self.error, self.velocity_error = error, velocity_error
+        kp, kd = self.kp.diagonal, self.kd.diagonal
+        if kp is not None and kd is not None:
+            a_cmd: FloatArray = ref.a + kd * velocity_error + kp * error
+        else:
+            a_cmd = ref.a + self.kd(velocity_error) + self.kp(error)
         if self._integrating:
             a_cmd = a_cmd + self.ki(self.integral)
         self._a_cmd = a_cmd
