@@ -69,7 +69,7 @@ class Gain:
         diagonal: its diagonal ``(n,)`` when K is diagonal, else ``None``.
     """
 
-    __slots__ = ("diagonal", "matrix")
+    __slots__ = ("_repr", "diagonal", "matrix")
 
     def __init__(self, value: ArrayLike, n: int, name: str) -> None:
         """Build K from a scalar, a per-joint vector or a matrix.
@@ -86,6 +86,7 @@ class Gain:
             )
         is_diagonal = np.count_nonzero(self.matrix - np.diag(np.diag(self.matrix))) == 0
         self.diagonal: FloatArray | None = np.diag(self.matrix).copy() if is_diagonal else None
+        self._repr: tuple[object, str] | None = None
 
     def __call__(self, x: FloatArray) -> FloatArray:
         """K x for ``x`` of shape ``(..., n)``."""
@@ -99,5 +100,10 @@ class Gain:
         return not np.any(self.matrix)
 
     def __repr__(self) -> str:
+        # array2string costs tens of µs; every simulate() result names its controller, so the
+        # text is kept until the values or numpy's print options change
         shown = self.diagonal if self.diagonal is not None else self.matrix
-        return np.array2string(shown, precision=4, separator=", ")
+        key = (shown.shape, shown.tobytes(), np.get_printoptions())
+        if self._repr is None or self._repr[0] != key:
+            self._repr = (key, np.array2string(shown, precision=4, separator=", "))
+        return self._repr[1]
