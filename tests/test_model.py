@@ -275,3 +275,42 @@ def test_unchecked_path_gives_the_same_numbers(robot: RobotModel) -> None:
         robot.unchecked.inverse_dynamics(q, v, a), robot.inverse_dynamics(q, v, a)
     )
     np.testing.assert_array_equal(robot.unchecked.mass_matrix(q), robot.mass_matrix(q))
+
+
+CHECKED_CALLS = {
+    "mass_matrix": ("q",),
+    "nonlinear_effects": ("q", "v"),
+    "gravity": ("q",),
+    "coriolis_matrix": ("q", "v"),
+    "inverse_dynamics": ("q", "v", "a"),
+    "forward_dynamics": ("q", "v", "tau"),
+    "torque_regressor": ("q", "v", "a"),
+    "frame_jacobian": ("q",),
+    "frame_jacobian_dot": ("q", "v"),
+}
+
+
+@pytest.mark.parametrize("method", sorted(CHECKED_CALLS))
+def test_every_checked_method_names_the_wrong_argument_and_converts_lists(
+    lab: RobotModel, method: str
+) -> None:
+    # Pinocchio refuses these; ctkit's checks then name the argument instead of Pinocchio's text
+    names = CHECKED_CALLS[method]
+    good = [np.array([0.3, -0.2]) for _ in names]
+    call = getattr(lab, method)
+    for i, name in enumerate(names):
+        for bad in (np.zeros(3), "not a vector"):
+            args = [*good[:i], bad, *good[i + 1 :]]
+            with pytest.raises(ShapeError, match=rf"^{name}: "):
+                call(*args)
+    # lists are converted: the same numbers as float arrays
+    expected = call(*good)
+    np.testing.assert_array_equal(call(*[list(x) for x in good]), expected)
+
+
+def test_frame_pose_checks_q_and_converts_lists(lab: RobotModel) -> None:
+    with pytest.raises(ShapeError, match=r"^q: "):
+        lab.frame_pose(np.zeros(3))
+    np.testing.assert_array_equal(
+        lab.frame_pose([0.3, -0.2]).homogeneous, lab.frame_pose(np.array([0.3, -0.2])).homogeneous
+    )

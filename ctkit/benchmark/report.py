@@ -202,8 +202,11 @@ def target_table(found: Sequence[Target]) -> str:
     """The targets as a text table."""
     return _table(
         f"Targets on the {TARGET_ROBOT} (this run)",
-        ["target", "", "value", "limit", "met"],
-        [[t.name, "", f"{t.value:.2f}", f"{t.limit:.2f}", "yes" if t.met else "NO"] for t in found],
+        ["section", "target", "value", "limit", "met"],
+        [
+            [t.section, t.name, f"{t.value:.2f}", f"{t.limit:.2f}", "yes" if t.met else "NO"]
+            for t in found
+        ],
     )
 
 

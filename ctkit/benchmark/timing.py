@@ -46,7 +46,7 @@ class Settings:
 
 
 FULL = Settings(
-    warmup=300, batch_ns=5_000_000, repeats=31, duration=1.0, loop_repeats=21, memory_duration=60.0
+    warmup=300, batch_ns=2_000_000, repeats=61, duration=0.5, loop_repeats=41, memory_duration=60.0
 )
 QUICK = Settings(
     warmup=3, batch_ns=20_000, repeats=3, duration=0.01, loop_repeats=3, memory_duration=0.2
