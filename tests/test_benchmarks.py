@@ -55,9 +55,9 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, dict[str, Any], 
 
 
 def assert_side(side: dict[str, Any], rate: str) -> None:
-    median, iqr = side["median_us"], side["iqr_us"]
+    median, iqr, fastest = side["median_us"], side["iqr_us"], side["min_us"]
     assert math.isfinite(median)
-    assert median > 0
+    assert 0 < fastest <= median
     assert math.isfinite(iqr)
     assert iqr >= 0
     assert side[rate] == pytest.approx(1e6 / median)
@@ -66,7 +66,11 @@ def assert_side(side: dict[str, Any], rate: str) -> None:
 def assert_comparison(row: dict[str, Any], rate: str) -> None:
     assert_side(row["ctkit"], rate)
     assert_side(row["raw"], rate)
-    assert row["ratio"] == pytest.approx(row["ctkit"]["median_us"] / row["raw"]["median_us"])
+    assert row["ratio_of_medians"] == pytest.approx(
+        row["ctkit"]["median_us"] / row["raw"]["median_us"]
+    )
+    assert math.isfinite(row["ratio"])
+    assert row["ratio"] > 0
     assert row["calls_per_repeat"] >= 1
     assert row["repeats"] >= 2
 
@@ -196,10 +200,11 @@ def test_robot_with_nq_not_nv_is_refused(
 # ---------------------------------------------------------------------- building blocks
 
 
-def test_stats_are_the_median_and_interquartile_range() -> None:
+def test_stats_are_the_median_interquartile_range_and_minimum() -> None:
     stats = Stats.of([5.0, 1.0, 4.0, 2.0, 3.0])
     assert stats.median_us == 3.0
     assert stats.iqr_us == 2.0  # quartiles 2 and 4
+    assert stats.min_us == 1.0
     assert stats.as_dict("calls_per_s")["calls_per_s"] == pytest.approx(1e6 / 3.0)
 
 
@@ -215,7 +220,24 @@ def test_compare_counts_every_call_and_reports_per_unit_times() -> None:
     calls = comparison.calls
     assert counts == {"a": 5 + 4 * calls, "b": 5 + 4 * calls}
     assert comparison.repeats == 4
-    assert comparison.ratio == pytest.approx(comparison.ctkit.median_us / comparison.raw.median_us)
+    assert comparison.ratio_of_medians == pytest.approx(
+        comparison.ctkit.median_us / comparison.raw.median_us
+    )
+
+
+def test_compare_ratio_is_the_median_of_paired_batch_ratios(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # batches alternate A B A B ...; feed them known durations: pairs (30, 10), (20, 20), (90, 30)
+    import ctkit.benchmark.timing as timing
+
+    durations = iter([100, 100, 30, 10, 20, 20, 90, 30])  # two warm-up batches, then R = 3 pairs
+    monkeypatch.setattr(timing, "_batch_ns", lambda fn, calls: next(durations))
+    comparison = compare(lambda: None, lambda: None, warmup=1, batch_ns=100, repeats=3)
+    assert comparison.calls == 1
+    assert comparison.ratio == 3.0  # median of 3, 1, 3
+    assert comparison.ratio_of_medians == pytest.approx(30.0 / 20.0)
+    assert comparison.ctkit.min_us == pytest.approx(0.020)
 
 
 @pytest.mark.parametrize("n", [1, 2, 7, 64])

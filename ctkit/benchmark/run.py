@@ -119,7 +119,10 @@ def run_benchmark(
             )
     calls = [row for model in models for row in bench_calls(model, settings)]
     show(
-        call_table(calls, "Per call: checked RobotModel method vs raw Pinocchio (median per call)")
+        call_table(
+            calls,
+            "Per call: checked RobotModel method vs raw Pinocchio (median per call)",
+        )
     )
     scaling_repeats = max(3, settings.repeats // 2)
     scaling = [

@@ -6,8 +6,10 @@ that one batch lasts about ``batch_ns``. Then side A (ctkit) and side B (raw Pin
 hand-written loop) are timed alternately, A B A B ..., R batches of N calls each, with
 ``time.perf_counter_ns`` and the garbage collector off, so that slow drifts (frequency scaling,
 other processes) hit both sides alike. Reported: the median over the R batches of the time per
-call [µs], the interquartile range (IQR) over the batches as the spread, and the ratio of the two
-medians of the same run.
+call [µs], the interquartile range (IQR) over the batches as the spread, the fastest batch, and
+the ratio ctkit/raw as the median over the R pairs of adjacent batches of their ratio: a burst of
+load from another process slows both batches of a pair alike and cancels out of the ratio, which
+is therefore steadier than the ratio of the two medians (also reported).
 """
 
 from __future__ import annotations
@@ -55,20 +57,26 @@ QUICK = Settings(
 
 @dataclass(frozen=True)
 class Stats:
-    """Median and interquartile range of one side's repeats [µs per unit]."""
+    """Median, interquartile range and minimum of one side's repeats [µs per unit]."""
 
     median_us: float
     iqr_us: float
+    min_us: float
 
     @classmethod
     def of(cls, samples_us: Sequence[float]) -> Stats:
         """The statistics of a list of per-unit times (at least two)."""
         q1, _, q3 = statistics.quantiles(samples_us, n=4, method="inclusive")
-        return cls(statistics.median(samples_us), q3 - q1)
+        return cls(statistics.median(samples_us), q3 - q1, min(samples_us))
 
     def as_dict(self, rate: str) -> dict[str, float]:
         """The statistics, plus the rate ``1/median`` per second under the key ``rate``."""
-        return {"median_us": self.median_us, "iqr_us": self.iqr_us, rate: 1e6 / self.median_us}
+        return {
+            "median_us": self.median_us,
+            "iqr_us": self.iqr_us,
+            "min_us": self.min_us,
+            rate: 1e6 / self.median_us,
+        }
 
 
 @dataclass(frozen=True)
@@ -80,15 +88,17 @@ class Comparison:
         raw: the raw Pinocchio (or hand-written loop) statistics.
         calls: N, the number of calls per timed batch.
         repeats: R, the number of timed batches per side.
+        ratio: ctkit/raw, the median over the R adjacent pairs of batches of their ratio.
     """
 
     ctkit: Stats
     raw: Stats
     calls: int
     repeats: int
+    ratio: float
 
     @property
-    def ratio(self) -> float:
+    def ratio_of_medians(self) -> float:
         """The ratio of the medians, ctkit over raw."""
         return self.ctkit.median_us / self.raw.median_us
 
@@ -100,6 +110,7 @@ class Comparison:
             "ctkit": self.ctkit.as_dict(rate),
             "raw": self.raw.as_dict(rate),
             "ratio": self.ratio,
+            "ratio_of_medians": self.ratio_of_medians,
         }
 
 
@@ -142,4 +153,5 @@ def compare(
         Stats.of([ns * scale for ns in raw_ns]),
         calls,
         repeats,
+        statistics.median(a / b for a, b in zip(ctkit_ns, raw_ns, strict=True)),
     )
