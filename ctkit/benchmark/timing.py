@@ -3,13 +3,17 @@
 Everything measured is a zero-argument callable (a ``functools.partial`` of the call, so both
 sides pay the same call overhead). A warm-up of each side also calibrates the batch size N, so
 that one batch lasts about ``batch_ns``. Then side A (ctkit) and side B (raw Pinocchio or a
-hand-written loop) are timed alternately, A B A B ..., R batches of N calls each, with
-``time.perf_counter_ns`` and the garbage collector off, so that slow drifts (frequency scaling,
-other processes) hit both sides alike. Reported: the median over the R batches of the time per
-call [µs], the interquartile range (IQR) over the batches as the spread, the fastest batch, and
-the ratio ctkit/raw as the median over the R pairs of adjacent batches of their ratio: a burst of
-load from another process slows both batches of a pair alike and cancels out of the ratio, which
-is therefore steadier than the ratio of the two medians (also reported).
+hand-written loop) are timed alternately, A B A B ..., R batches of N calls each, with the
+garbage collector off, so that slow drifts (frequency scaling, other processes) hit both sides
+alike. Each batch is timed by the CPU time of this thread (``time.thread_time_ns``), not the wall
+clock: while another process has the core, this thread's clock stops, so being descheduled (the
+common case on a shared 2-core machine) does not count; what remains of the other processes'
+load is their effect on caches and memory bandwidth.
+
+Reported: the median over the R batches of the time per call [µs], the interquartile range (IQR)
+over the batches as the spread, the fastest batch, and the ratio ctkit/raw as the median over the
+R pairs of adjacent batches of their ratio: what slows both batches of a pair alike cancels out
+of the ratio, which is therefore steadier than the ratio of the two medians (also reported).
 """
 
 from __future__ import annotations
@@ -115,10 +119,11 @@ class Comparison:
 
 
 def _batch_ns(fn: Timed, calls: int) -> int:
-    start = time.perf_counter_ns()
+    """The CPU time of this thread spent in ``calls`` calls of ``fn`` [ns]."""
+    start = time.thread_time_ns()
     for _ in range(calls):
         fn()
-    return time.perf_counter_ns() - start
+    return time.thread_time_ns() - start
 
 
 def compare(
