@@ -285,7 +285,7 @@ class _Run:
         logs = _Logs(self.steps, self.plant.nq, self.plant.nv, self.constant_disturbance)
         step = self._stepper()
         controller, limit, dt, last = self.controller, self.limit, self.dt, self.steps - 1
-        compute, advance = controller.compute, controller.advance
+        compute, advance, signals = controller.compute, controller.advance, controller.signals
         dist, dist_fn, nv = self.constant_disturbance, self.disturbance_fn, self.plant.nv
         q_log, v_log, tau_cmd_log, tau_log = logs.q, logs.v, logs.tau_cmd, logs.tau
         max_state_sq = self.max_state_sq
@@ -294,11 +294,11 @@ class _Run:
         k = 0
         try:
             controller.reset(float(self.t[0]), q.copy(), v.copy())
-            for k, q_d, v_d, a_d in zip(
-                range(self.steps), self.q_ref, self.v_ref, self.a_ref, strict=True
-            ):
+            # the reference samples, JointSample(q_ref[k], v_ref[k], a_ref[k]), made in C
+            samples = map(_joint_sample, zip(self.q_ref, self.v_ref, self.a_ref, strict=True))
+            for k, ref in enumerate(samples):
                 t = k * dt  # == self.t[k], bit for bit
-                tau_cmd = compute(t, q, v, _joint_sample((q_d, v_d, a_d)))
+                tau_cmd = compute(t, q, v, ref)
                 if k == 0:
                     tau_cmd = _first_torque(tau_cmd, nv, controller)
                     logs.signals = _signal_logs(controller, self.steps)
@@ -314,7 +314,7 @@ class _Run:
                 if dist_fn is not None:
                     logs.disturbance[k] = _evaluate(dist_fn, t, q, v, nv)
                 if signal_logs:
-                    values = controller.signals()
+                    values = signals()
                     for name, log in signal_logs:
                         log[k] = values[name]
                 logs.count = k + 1
