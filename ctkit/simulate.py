@@ -287,24 +287,29 @@ class _Run:
         controller, limit, dt, last = self.controller, self.limit, self.dt, self.steps - 1
         compute, advance, signals = controller.compute, controller.advance, controller.signals
         dist, dist_fn, nv = self.constant_disturbance, self.disturbance_fn, self.plant.nv
-        q_log, v_log, tau_cmd_log, tau_log = logs.q, logs.v, logs.tau_cmd, logs.tau
+        state_log, q_log, v_log = logs.state, logs.q, logs.v
+        tau_cmd_log, tau_log = logs.tau_cmd, logs.tau
         max_state_sq = self.max_state_sq
         signal_logs: list[tuple[str, FloatArray]] = []
         q, v = self.q0, self.v0
-        k = 0
+        k, t = 0, 0.0
         try:
             controller.reset(float(self.t[0]), q.copy(), v.copy())
             # the reference samples, JointSample(q_ref[k], v_ref[k], a_ref[k]), made in C
             samples = map(_joint_sample, zip(self.q_ref, self.v_ref, self.a_ref, strict=True))
             for k, ref in enumerate(samples):
+                q_log[k] = q
+                v_log[k] = v
+                if k:  # the state the last period reached, checked before anything uses it
+                    state = state_log[k]  # (q, v) as one row: one dot product for ‖(q, q̇)‖²
+                    if not state.dot(state) < max_state_sq:
+                        raise _DivergedError(t + dt)
                 t = k * dt  # == self.t[k], bit for bit
                 tau_cmd = compute(t, q, v, ref)
                 if k == 0:
                     tau_cmd = _first_torque(tau_cmd, nv, controller)
                     logs.signals = _signal_logs(controller, self.steps)
                     signal_logs = list(logs.signals.items())
-                q_log[k] = q
-                v_log[k] = v
                 tau_cmd_log[k] = tau_cmd
                 if limit is None:
                     tau = tau_cmd  # logs.tau is filled from logs.tau_cmd at the end
@@ -322,13 +327,11 @@ class _Run:
                     break
                 advance(dt, tau)
                 q, v = step(t, q, v, tau if dist is None else tau - dist)
-                if not q.dot(q) + v.dot(v) < max_state_sq:
-                    raise _DivergedError(t + dt)
         except _DivergedError as diverged:
             raise SimulationDivergedError(
                 f"simulation of {self.plant.name!r} diverged at t = {diverged.time:.6g} s "
                 f"(state non-finite or beyond max_state): lower the gains, shorten dt, or check "
-                f"the model; the result up to t = {self.t[k]:.6g} s is in .result",
+                f"the model; the result up to t = {self.t[logs.count - 1]:.6g} s is in .result",
                 diverged.time,
                 self._result(logs, "diverged", f"diverged at t = {diverged.time:.6g} s"),
             ) from None
@@ -353,7 +356,7 @@ class _Run:
         plant, n = self.plant, logs.count
         if self.limit is None:  # unsaturated: the applied torque is the commanded one
             logs.tau[:n] = logs.tau_cmd[:n]
-        q, q_ref = logs.q[:n], self.q_ref[:n]
+        q, q_ref = np.ascontiguousarray(logs.q[:n]), self.q_ref[:n]
         error = (
             q_ref - q
             if plant.is_euclidean
@@ -364,7 +367,7 @@ class _Run:
         return SimulationResult(
             t=self.t[:n],
             q=q,
-            v=logs.v[:n],
+            v=np.ascontiguousarray(logs.v[:n]),
             tau=logs.tau[:n],
             tau_cmd=logs.tau_cmd[:n],
             q_ref=q_ref,
@@ -389,8 +392,10 @@ class _Logs:
     """Preallocated per-sample logs of one run, and how many samples they hold."""
 
     def __init__(self, steps: int, nq: int, nv: int, constant: FloatArray | None) -> None:
-        self.q = np.empty((steps, nq))
-        self.v = np.empty((steps, nv))
+        # q and v side by side, so that one row is the state (q, q̇) of one sample
+        self.state = np.empty((steps, nq + nv))
+        self.q = self.state[:, :nq]
+        self.v = self.state[:, nq:]
         self.tau = np.empty((steps, nv))
         self.tau_cmd = np.empty((steps, nv))
         self.disturbance = np.zeros((steps, nv))
