@@ -12,12 +12,15 @@ from typing import Any
 import numpy as np
 import pytest
 
-from ctkit.benchmark import CHAIN_SIZES, DEFAULT_ROBOTS, serial_chain
+import ctkit
+from ctkit.benchmark import CHAIN_SIZES, DEFAULT_ROBOTS, serial_chain, timing
 from ctkit.benchmark.closed_loop import returned_bytes
 from ctkit.benchmark.report import TARGET_QUANTITIES
 from ctkit.benchmark.timing import Stats, compare
 from ctkit.cli import main
+from ctkit.controllers import ComputedTorque
 from ctkit.exceptions import InvalidParameterError
+from ctkit.trajectory import Sinusoid
 
 ROOT = Path(__file__).resolve().parents[1]
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -229,8 +232,6 @@ def test_compare_ratio_is_the_median_of_paired_batch_ratios(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     # batches alternate A B A B ...; feed them known durations: pairs (30, 10), (20, 20), (90, 30)
-    import ctkit.benchmark.timing as timing
-
     durations = iter([100, 100, 30, 10, 20, 20, 90, 30])  # two warm-up batches, then R = 3 pairs
     monkeypatch.setattr(timing, "_batch_ns", lambda fn, calls: next(durations))
     comparison = compare(lambda: None, lambda: None, warmup=1, batch_ns=100, repeats=3)
@@ -267,10 +268,6 @@ def test_serial_chain_refuses_no_joints() -> None:
 
 
 def test_returned_bytes_count_every_array_of_a_result() -> None:
-    import ctkit
-    from ctkit.controllers import ComputedTorque
-    from ctkit.trajectory import Sinusoid
-
     arm = ctkit.load_robot("planar2dof")
     result = ctkit.simulate(
         arm, ComputedTorque(arm, 100.0, 20.0), Sinusoid(0.1, 1.0, dof=2), 0.01, integrator="euler"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import datetime
+import importlib.metadata
 import os
 import platform
 from collections.abc import Sequence
@@ -212,8 +213,6 @@ def target_table(found: Sequence[Target]) -> str:
 
 def machine_info() -> dict[str, Any]:
     """Where and with what the benchmark ran."""
-    import ctkit
-
     return {
         "platform": platform.platform(),
         "machine": platform.machine(),
@@ -223,7 +222,7 @@ def machine_info() -> dict[str, Any]:
         "python_implementation": platform.python_implementation(),
         "numpy": np.__version__,
         "pin": pin.__version__,
-        "ctkit": ctkit.__version__,
+        "ctkit": importlib.metadata.version("ctkit"),
         "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
     }
 
