@@ -7,6 +7,7 @@ import sys
 import time
 from collections.abc import Sequence
 
+from ctkit.benchmark.run import CHAIN_SIZES, DEFAULT_ROBOTS
 from ctkit.exceptions import CtkitError
 
 
@@ -30,20 +31,23 @@ def _parser() -> argparse.ArgumentParser:
         dest="robots",
         nargs="+",
         metavar="NAME",
-        default=["planar2dof", "ur5", "panda", "talos"],
-        help="robots with nq == nv (default: %(default)s)",
+        default=list(DEFAULT_ROBOTS),
+        help=f"robots with nq == nv (default: {' '.join(DEFAULT_ROBOTS)})",
     )
     bench.add_argument(
         "--chains",
         nargs="*",
         type=int,
         metavar="N",
-        default=[2, 4, 8, 16, 32, 64],
-        help="joints of the generated serial chains of the scaling curve (default: %(default)s)",
+        default=list(CHAIN_SIZES),
+        help="joints of the generated serial chains of the scaling curve (default: "
+        f"{' '.join(map(str, CHAIN_SIZES))}; none for no scaling section)",
     )
     bench.add_argument("--no-memory", action="store_true", help="skip the 60 s memory run")
     bench.add_argument(
-        "--out", default="ctkit-output", help="folder for bench.json and bench_scaling.png"
+        "--out",
+        default="ctkit-output",
+        help="folder for bench.json and bench_scaling.png [%(default)s]",
     )
     return parser
 
