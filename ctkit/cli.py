@@ -1,4 +1,4 @@
-"""The ``ctkit`` command line: ``ctkit demo`` and ``ctkit robots``."""
+"""The ``ctkit`` command line: ``ctkit demo``, ``ctkit robots`` and ``ctkit bench``."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import time
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
+from ctkit.benchmark.run import CHAIN_SIZES, DEFAULT_ROBOTS
 from ctkit.exceptions import CtkitError
 
 if TYPE_CHECKING:
@@ -34,6 +35,33 @@ def _parser() -> argparse.ArgumentParser:
     demo.add_argument("--speed", type=float, default=1.0, help="--view replay speed [x real time]")
     demo.add_argument("--no-progress", action="store_true", help="no progress bars")
     commands.add_parser("robots", help="list the robot names load_robot accepts")
+    bench = commands.add_parser(
+        "bench", help="time the dynamics and a closed loop, ctkit vs raw Pinocchio; table + JSON"
+    )
+    bench.add_argument("--quick", action="store_true", help="a smoke run of a few seconds")
+    bench.add_argument(
+        "--robot",
+        dest="robots",
+        nargs="+",
+        metavar="NAME",
+        default=list(DEFAULT_ROBOTS),
+        help=f"robots with nq == nv (default: {' '.join(DEFAULT_ROBOTS)})",
+    )
+    bench.add_argument(
+        "--chains",
+        nargs="*",
+        type=int,
+        metavar="N",
+        default=list(CHAIN_SIZES),
+        help="joints of the generated serial chains of the scaling curve (default: "
+        f"{' '.join(map(str, CHAIN_SIZES))}; none for no scaling section)",
+    )
+    bench.add_argument("--no-memory", action="store_true", help="skip the 60 s memory run")
+    bench.add_argument(
+        "--out",
+        default="ctkit-output",
+        help="folder for bench.json and bench_scaling.png [%(default)s]",
+    )
     return parser
 
 
@@ -47,6 +75,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             for name in list_robots():
                 print(f"{name:<12} {robot_spec(name).description}")
             return 0
+        if args.command == "bench":
+            return _bench(args)
         start = time.perf_counter()
         output = _view_demo(args) if args.view else _demo(args, args.robot)
         elapsed = time.perf_counter() - start
@@ -92,3 +122,18 @@ def _view_demo(args: argparse.Namespace) -> DemoOutput:
         if sys.stdin is not None and sys.stdin.isatty():
             input("viewer: press Enter to stop it ")
     return output
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from ctkit.benchmark import run_benchmark, write_outputs
+
+    report = run_benchmark(
+        args.robots,
+        quick=args.quick,
+        chain_sizes=args.chains,
+        memory=not args.no_memory,
+        echo=lambda table: print(table, end="\n\n", flush=True),
+    )
+    for path in write_outputs(report, args.out):
+        print(f"wrote {path}")
+    return 0

@@ -189,7 +189,12 @@ class CTLike(Controller):
         estimate, nonlinear = self._estimate, self._nonlinear_choice
         model_inertia = isinstance(self._inertia_choice, str) and self._inertia_choice == "model"
         if model_inertia and nonlinear == "model" and estimate is not None:
-            rnea = estimate.inverse_dynamics
+            # an exact estimate's τ̂ is the model's own RNEA: call it without the scaling layer
+            rnea = (
+                estimate.model.unchecked.inverse_dynamics
+                if estimate.is_exact
+                else estimate.inverse_dynamics
+            )
             return lambda q, v, a, ref, t: rnea(q, v, a)
 
         def term(
