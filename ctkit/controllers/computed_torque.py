@@ -161,6 +161,17 @@ class CTLike(Controller):
         self.signal_names = ("integral_error", "a_cmd") + (
             () if observer is None else observer.signal_names
         )
+        self._plain_rnea = (
+            self._estimate.model.unchecked.inverse_dynamics
+            if self._estimate is not None
+            and self._estimate.is_exact
+            and isinstance(inertia, str)
+            and inertia == "model"
+            and nonlinear == "model"
+            and observer is None
+            and self.torque_limit is None
+            else None
+        )
         self._q: FloatArray = np.zeros(self.nv if model is None else model.nq)
         self._tau_cmd: FloatArray = np.zeros(self.nv)
 
@@ -189,12 +200,7 @@ class CTLike(Controller):
         estimate, nonlinear = self._estimate, self._nonlinear_choice
         model_inertia = isinstance(self._inertia_choice, str) and self._inertia_choice == "model"
         if model_inertia and nonlinear == "model" and estimate is not None:
-            # an exact estimate's τ̂ is the model's own RNEA: call it without the scaling layer
-            rnea = (
-                estimate.model.unchecked.inverse_dynamics
-                if estimate.is_exact
-                else estimate.inverse_dynamics
-            )
+            rnea = estimate.inverse_dynamics
             return lambda q, v, a, ref, t: rnea(q, v, a)
 
         def term(
@@ -269,6 +275,11 @@ class CTLike(Controller):
     def compute(self, t: float, q: FloatArray, v: FloatArray, ref: JointSample) -> FloatArray:
         """τ = M̂ q̈_calc + N̂ (+ τ̂), clipped to the controller's limit [N·m]."""
         a_cmd = self.outer.acceleration(q, v, ref)
+        rnea = self._plain_rnea
+        if rnea is not None:  # exact CT, nothing added or clipped: the hot path is one RNEA
+            self._q = q
+            tau = self._tau_cmd = rnea(q, v, a_cmd)
+            return tau
         tau = self._term(q, v, a_cmd, ref, t)
         if self.observer is not None:
             estimate = self.observer.estimate(q, v, a_cmd)
@@ -281,8 +292,8 @@ class CTLike(Controller):
 
     def advance(self, dt: float, tau: FloatArray) -> None:
         """Integrate ε (with anti-windup on the excess M̂⁻¹(τ − τ_cmd)) and the observer."""
-        excess = tau - self._tau_cmd
-        if np.any(excess):
+        excess = None if tau is self._tau_cmd else tau - self._tau_cmd
+        if excess is not None and np.any(excess):
             self.outer.advance(dt, self._acceleration_excess(excess))
         else:
             self.outer.advance(dt)

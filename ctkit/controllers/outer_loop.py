@@ -160,14 +160,9 @@ class PIDOuterLoop:
         """Zero the integrator."""
         self.integral = np.zeros_like(self.integral)
 
-    def tracking_errors(self, q: FloatArray, v: FloatArray, ref: JointSample) -> None:
-        """Store e = q_d ⊖ q and ė = q̇_d − q̇ for this sample."""
-        self.error = ref.q - q if self._difference is None else self._difference(q, ref.q)
-        self.velocity_error = ref.v - v
-
     def acceleration(self, q: FloatArray, v: FloatArray, ref: JointSample) -> FloatArray:
         """q̈_calc = q̈_d + Kd ė + Kp e + Ki ε at this sample (q̈_d only with feedforward)."""
-        # the hot path of every CT-family controller: tracking_errors and the Gain calls inlined
+        # the hot path of every CT-family controller: e, ė and diagonal gains inlined
         error = ref.q - q if self._difference is None else self._difference(q, ref.q)
         velocity_error = ref.v - v
         self.error, self.velocity_error = error, velocity_error
