@@ -16,6 +16,7 @@ and look at the result::
     print(result.metrics().table())
 """
 
+from ctkit.batch import simulate_batch
 from ctkit.estimate import ModelEstimate
 from ctkit.exceptions import (
     CtkitError,
@@ -57,4 +58,5 @@ __all__ = [
     "list_robots",
     "load_robot",
     "simulate",
+    "simulate_batch",
 ]

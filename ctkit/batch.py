@@ -1,0 +1,397 @@
+"""`simulate_batch`: B scenarios advanced in lockstep, one Python step for the whole batch.
+
+Each scenario b is what :func:`ctkit.simulate` would run alone — its own plant model (a payload,
+perturbed inertias), controller (gains, model), reference, initial state and disturbance load —
+
+    M_b(q_b) q̈_b + N_b(q_b, q̇_b) + B q̇_b + τ_D,b = τ_b,
+
+with the controller sampled every ``dt`` and its torque held (zero-order hold) while the plant is
+integrated by fixed-step semi-implicit Euler or RK4 over ``ceil(dt/plant_dt)`` substeps. The batch
+shares the sampling period, the duration and the integrator, so every step advances all scenarios:
+one parallel ABA per plant-model group and stage (:class:`~ctkit.parallel.ModelBatch`), and the
+controllers on ``(B, nv)`` arrays (:func:`~ctkit.controllers.batched.partition`: one batched
+computed torque for all CT scenarios, a per-scenario loop for controllers without a batched path).
+
+The results are one :class:`~ctkit.SimulationResult` per scenario, equal to round-off to
+``ctkit.simulate`` on that scenario alone (the parallel ABA uses Pinocchio's WORLD convention, the
+serial one LOCAL). A scenario that diverges stops there, with status ``"diverged"``, while the
+others go on; nothing is raised for it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from typing import Literal, TypeVar
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+import ctkit.controllers.batched_computed_torque  # noqa: F401  (registers the batched CT)
+from ctkit._validation import FloatArray
+from ctkit.controllers.base import Controller
+from ctkit.controllers.batched import ControllerGroup, partition
+from ctkit.exceptions import InvalidParameterError, ShapeError, SimulationError
+from ctkit.model import RobotModel
+from ctkit.parallel import ModelBatch
+from ctkit.result import SimulationResult
+from ctkit.simulate import Disturbance, _evaluate, _Logs, _Run
+from ctkit.trajectory import JointReference, JointSample
+
+__all__ = ["simulate_batch"]
+
+T = TypeVar("T")
+_LOCKSTEP_INTEGRATORS = ("euler", "rk4")
+
+
+def simulate_batch(
+    plants: RobotModel | Sequence[RobotModel],
+    controllers: Sequence[Controller],
+    references: JointReference | Sequence[JointReference],
+    duration: float,
+    *,
+    dt: float = 1e-3,
+    q0s: Sequence[ArrayLike | None] | FloatArray | None = None,
+    v0s: Sequence[ArrayLike | None] | FloatArray | None = None,
+    disturbances: Sequence[Disturbance] | None = None,
+    torque_limit: float | ArrayLike | Literal["urdf"] | None = None,
+    friction: float | ArrayLike | None = None,
+    integrator: Literal["euler", "rk4"] = "rk4",
+    plant_dt: float = 1e-3,
+    max_state: float = 1e6,
+    threads: int | None = None,
+) -> list[SimulationResult]:
+    """Simulate B scenarios in lockstep; the batch size is ``len(controllers)``.
+
+    Args:
+        plants: one plant model per scenario, or one shared by all.
+        controllers: one controller per scenario (distinct objects: each keeps its own state).
+        references: one joint reference per scenario, or one shared by all.
+        duration: simulated time [s]; each run has ``round(duration/dt) + 1`` samples.
+        dt: control period [s] of every scenario.
+        q0s: initial configurations, one ``(nq,)`` [rad] (or ``None``: the reference's start) per
+            scenario, or a ``(B, nq)`` array; all from the reference by default.
+        v0s: initial velocities, one ``(nv,)`` [rad/s] (or ``None``: rest) per scenario, or a
+            ``(B, nv)`` array; all at rest by default.
+        disturbances: one load τ_D [N·m] per scenario, each as :func:`ctkit.simulate` takes it
+            (``None``, a scalar, ``(nv,)`` or ``f(t, q, v)``; functions are called per scenario).
+        torque_limit: the shared actuator saturation, as in :func:`ctkit.simulate`.
+        friction: the shared viscous friction B [N·m·s/rad], scalar or ``(nv,)``.
+        integrator: ``"euler"`` (semi-implicit) or ``"rk4"``; the adaptive integrator of
+            ``simulate`` picks its own steps per scenario and cannot run in lockstep.
+        plant_dt: the longest plant step [s].
+        max_state: a scenario stops as diverged when ‖(q, q̇)‖ exceeds this bound.
+        threads: threads of the parallel dynamics (the CPU count by default).
+
+    Returns:
+        One result per scenario, in order; a diverged scenario's result ends at its last valid
+        sample with status ``"diverged"``.
+
+    Raises:
+        ShapeError: an argument has the wrong shape or length (the message names it).
+        InvalidParameterError: a period or duration is not positive, an integrator is not
+            ``"euler"`` or ``"rk4"``, a controller is shared by two scenarios, or the scenarios
+            do not share nq and nv.
+        SimulationError: a controller or a disturbance function failed; the message names the
+            scenario.
+    """
+    size = len(controllers)
+    if size == 0:
+        raise InvalidParameterError("controllers", controllers, "a batch needs >= 1 scenario")
+    if len({id(c) for c in controllers}) != size:
+        raise InvalidParameterError(
+            "controllers", "the same object twice", "give each scenario its own controller"
+        )
+    if integrator not in _LOCKSTEP_INTEGRATORS:
+        raise InvalidParameterError(
+            "integrator",
+            integrator,
+            f"expected one of {_LOCKSTEP_INTEGRATORS} (run adaptive integration with simulate)",
+        )
+    plant_list = _per_scenario(plants, RobotModel, size, "plants")
+    reference_list = _per_scenario(references, JointReference, size, "references")
+    runs = [
+        _Run(
+            plant_list[b],
+            controllers[b],
+            reference_list[b],
+            duration,
+            dt,
+            _entry(q0s, b, size, "q0s"),
+            _entry(v0s, b, size, "v0s"),
+            None if disturbances is None else _entry(disturbances, b, size, "disturbances"),
+            torque_limit,
+            friction,
+            integrator,
+            plant_dt,
+            1.0,
+            1.0,
+            max_state,
+        )
+        for b in range(size)
+    ]
+    for b, plant in enumerate(plant_list):
+        if (plant.nq, plant.nv) != (plant_list[0].nq, plant_list[0].nv):
+            raise InvalidParameterError(
+                f"plants[{b}]", plant.name, "every scenario of a batch needs the same nq and nv"
+            )
+    return _Lockstep(runs, ModelBatch(plant_list, threads)).execute()
+
+
+def _per_scenario(value: T | Sequence[T], kind: type, size: int, name: str) -> list[T]:
+    """One value per scenario: a shared ``kind`` instance repeated, or a sequence of ``size``."""
+    if isinstance(value, kind):
+        return [value] * size  # type: ignore[list-item]
+    values = list(value)  # type: ignore[arg-type]
+    if len(values) != size:
+        raise ShapeError(name, f"one per scenario ({size})", f"{len(values)} entries")
+    return values
+
+
+def _entry(values: Sequence[T] | FloatArray | None, b: int, size: int, name: str) -> T | None:
+    """The b-th entry of a per-scenario argument (``None`` when not given)."""
+    if values is None:
+        return None
+    if len(values) != size:
+        raise ShapeError(name, f"one entry per scenario ({size})", f"{len(values)} entries")
+    return values[b]
+
+
+class _Lockstep:
+    """The validated scenarios, their stacked logs, and the batch loop."""
+
+    def __init__(self, runs: list[_Run], plants: ModelBatch) -> None:
+        first = runs[0]
+        self.runs = runs
+        self.plants = plants
+        self.size = len(runs)
+        self.steps, self.dt, self.n_sub = first.steps, first.dt, first.n_sub
+        self.integrator = first.integrator
+        self.max_state_sq = first.max_state_sq
+        self.t = first.t
+        self.friction = first.friction
+        nq, nv, size = plants.nq, plants.nv, self.size
+        self.q_ref = np.stack([run.q_ref for run in runs], axis=1)
+        self.v_ref = np.stack([run.v_ref for run in runs], axis=1)
+        self.a_ref = np.stack([run.a_ref for run in runs], axis=1)
+        self.limit = np.stack([_or_inf(run.limit, nv) for run in runs])
+        self.saturating = any(run.limit is not None for run in runs)
+        self.constant = np.stack(
+            [
+                np.zeros(nv) if r.constant_disturbance is None else r.constant_disturbance
+                for r in runs
+            ]
+        )
+        self.functions = [(b, r.disturbance_fn) for b, r in enumerate(runs) if r.disturbance_fn]
+        self.q = np.empty((self.steps, size, nq))
+        self.v = np.empty((self.steps, size, nv))
+        self.tau = np.empty((self.steps, size, nv))
+        self.tau_cmd = np.empty((self.steps, size, nv))
+        self.disturbance = np.broadcast_to(self.constant, (self.steps, size, nv)).copy()
+        self.count = np.zeros(size, dtype=np.intp)
+        self.status = ["completed"] * size
+        self.message = [""] * size
+        self.groups: list[ControllerGroup] = partition([run.controller for run in runs])
+        self.signals: list[dict[str, FloatArray]] = []
+
+    # ------------------------------------------------------------------ plant
+    def _acceleration(self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
+        """The accelerations ABA(q, v, τ_net − B v − τ_D(t, q, v)) of every scenario."""
+        if self.friction is not None:
+            tau = tau - self.friction * v
+        if self.functions:
+            tau = tau.copy()
+            for b, fn in self.functions:
+                tau[b] = tau[b] - self._call(b, fn, t, q[b], v[b])
+        return self.plants.forward_dynamics(q, v, tau)
+
+    def _call(
+        self,
+        b: int,
+        fn: Callable[[float, FloatArray, FloatArray], ArrayLike],
+        t: float,
+        q: FloatArray,
+        v: FloatArray,
+    ) -> FloatArray:
+        try:
+            return _evaluate(fn, t, q, v, self.plants.nv)
+        except Exception as exc:
+            raise SimulationError(
+                f"scenario {b}: the disturbance function failed at t = {t:.6g} s: "
+                f"{type(exc).__name__}: {exc}"
+            ) from exc
+
+    def _step(
+        self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """Advance every scenario over one control period under constant τ_net."""
+        n_sub, h, acc, plus = (
+            self.n_sub,
+            self.dt / self.n_sub,
+            self._acceleration,
+            self.plants.integrate,
+        )
+        if self.integrator == "euler":
+            for i in range(n_sub):
+                v = v + h * acc(t + i * h, q, v, tau)
+                q = plus(q, h * v)
+            return q, v
+        half, sixth = 0.5 * h, h / 6.0
+        for i in range(n_sub):
+            ts = t + i * h
+            a1 = acc(ts, q, v, tau)
+            v2 = v + half * a1
+            a2 = acc(ts + half, plus(q, half * v), v2, tau)
+            v3 = v + half * a2
+            a3 = acc(ts + half, plus(q, half * v2), v3, tau)
+            v4 = v + h * a3
+            a4 = acc(ts + h, plus(q, h * v3), v4, tau)
+            q = plus(q, sixth * (v + 2.0 * (v2 + v3) + v4))
+            v = v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
+        return q, v
+
+    # ------------------------------------------------------------------ controllers
+    def _torques(self, k: int, t: float, q: FloatArray, v: FloatArray) -> FloatArray:
+        ref = JointSample(self.q_ref[k], self.v_ref[k], self.a_ref[k])
+        if len(self.groups) == 1:
+            return self._group_torque(self.groups[0], k, t, q, v, ref)
+        tau = np.empty((self.size, self.plants.nv))
+        for group in self.groups:
+            i = group.indices
+            tau[i] = self._group_torque(
+                group, k, t, q[i], v[i], JointSample(ref.q[i], ref.v[i], ref.a[i])
+            )
+        return tau
+
+    def _group_torque(
+        self,
+        group: ControllerGroup,
+        k: int,
+        t: float,
+        q: FloatArray,
+        v: FloatArray,
+        ref: JointSample,
+    ) -> FloatArray:
+        try:
+            tau = group.controller.compute(t, q, v, ref)
+        except (ShapeError, InvalidParameterError):
+            if k == 0:
+                raise
+            raise self._failure(group, t) from None
+        except Exception as exc:
+            raise self._failure(group, t) from exc
+        if k == 0 and (
+            not isinstance(tau, np.ndarray) or tau.shape != (len(group.indices), self.plants.nv)
+        ):
+            raise ShapeError(
+                f"{type(group.controller).__name__}.compute() result",
+                f"({len(group.indices)}, {self.plants.nv})",
+                getattr(tau, "shape", type(tau).__name__),
+            )
+        return tau
+
+    def _failure(self, group: ControllerGroup, t: float) -> SimulationError:
+        scenarios = group.indices.tolist()
+        return SimulationError(
+            f"the controllers of scenarios {scenarios} failed at t = {t:.6g} s "
+            f"({type(group.controller).__name__}); see the chained exception"
+        )
+
+    # ------------------------------------------------------------------ loop
+    def execute(self) -> list[SimulationResult]:
+        """Run the batch loop and split the logs into one result per scenario."""
+        q = np.stack([run.q0 for run in self.runs])
+        v = np.stack([run.v0 for run in self.runs])
+        active = np.ones(self.size, dtype=bool)
+        for group in self.groups:
+            group.controller.reset(
+                float(self.t[0]), q[group.indices].copy(), v[group.indices].copy()
+            )
+        with np.errstate(over="ignore", invalid="ignore"):
+            for k in range(self.steps):
+                t = float(self.t[k])
+                tau_cmd = self._torques(k, t, q, v)
+                tau = (
+                    np.minimum(np.maximum(tau_cmd, -self.limit), self.limit)
+                    if self.saturating
+                    else tau_cmd
+                )
+                self._log(k, t, q, v, tau_cmd, tau, active)
+                if k == self.steps - 1:
+                    break
+                for group in self.groups:
+                    group.controller.advance(self.dt, tau[group.indices])
+                q_next, v_next = self._step(t, q, v, tau - self.constant)
+                size = np.einsum("bi,bi->b", q_next, q_next) + np.einsum("bi,bi->b", v_next, v_next)
+                diverged = active & ~(size < self.max_state_sq)
+                for b in np.flatnonzero(diverged):
+                    self.status[b] = "diverged"
+                    self.message[b] = f"diverged at t = {t + self.dt:.6g} s"
+                active &= ~diverged
+                if not active.any():
+                    break
+                # a stopped scenario stays at its last valid state (its samples are no longer kept)
+                q = np.where(active[:, None], q_next, q)
+                v = np.where(active[:, None], v_next, v)
+        return [self._result(b) for b in range(self.size)]
+
+    def _log(
+        self,
+        k: int,
+        t: float,
+        q: FloatArray,
+        v: FloatArray,
+        tau_cmd: FloatArray,
+        tau: FloatArray,
+        active: np.ndarray,
+    ) -> None:
+        self.q[k] = q
+        self.v[k] = v
+        self.tau_cmd[k] = tau_cmd
+        self.tau[k] = tau
+        for b, fn in self.functions:
+            if active[b]:
+                self.disturbance[k, b] = self._call(b, fn, t, q[b], v[b])
+        if k == 0:
+            self.signals = [self._signal_logs(group) for group in self.groups]
+        for group, logs in zip(self.groups, self.signals, strict=True):
+            if logs:
+                values = group.controller.signals()
+                for name, log in logs.items():
+                    log[k] = values[name]
+        self.count[active] = k + 1
+
+    def _signal_logs(self, group: ControllerGroup) -> dict[str, FloatArray]:
+        first = group.controller.signals()
+        missing = sorted(set(group.controller.signal_names) - set(first))
+        if missing:
+            raise InvalidParameterError(
+                f"{type(group.controller).__name__}.signals()",
+                sorted(first),
+                f"must return every name in signal_names; missing {missing}",
+            )
+        return {
+            name: np.empty((self.steps, *np.shape(first[name])))
+            for name in group.controller.signal_names
+        }
+
+    def _result(self, b: int) -> SimulationResult:
+        run, n = self.runs[b], int(self.count[b])
+        logs = _Logs(self.steps, self.plants.nq, self.plants.nv, None)
+        logs.q = np.ascontiguousarray(self.q[:n, b])
+        logs.v = np.ascontiguousarray(self.v[:n, b])
+        logs.tau = np.ascontiguousarray(self.tau[:n, b])
+        logs.tau_cmd = np.ascontiguousarray(self.tau_cmd[:n, b])
+        logs.disturbance = np.ascontiguousarray(self.disturbance[:n, b])
+        group_index = next(g for g, group in enumerate(self.groups) if b in group.indices)
+        row = int(np.flatnonzero(self.groups[group_index].indices == b)[0])
+        logs.signals = {
+            name: np.ascontiguousarray(log[:n, row])
+            for name, log in self.signals[group_index].items()
+        }
+        logs.count = n
+        return run._result(logs, self.status[b], self.message[b])
+
+
+def _or_inf(limit: FloatArray | None, nv: int) -> FloatArray:
+    return np.full(nv, math.inf) if limit is None else limit

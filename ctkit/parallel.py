@@ -1,0 +1,157 @@
+"""`ModelBatch`: the dynamics of B scenarios at once, through Pinocchio's parallel algorithms.
+
+Each scenario of a lockstep batch has its own :class:`~ctkit.model.RobotModel` (a payload, scaled or
+perturbed inertias). Pinocchio's ``rneaInParallel`` and ``abaInParallel`` evaluate one model on the
+columns of ``(nq, B)`` matrices with ``threads`` OpenMP threads; their ``ModelPool`` holds one copy
+of that model per thread, not one model per column. So scenarios whose models are equal (the same
+object, or ``pin.Model ==``) form a group, and each group costs one parallel call per evaluation:
+
+    a[:, g] = ABA_g(q[:, g], v[:, g], τ[:, g]),    τ[:, g] = RNEA_g(q[:, g], v[:, g], a[:, g]).
+
+``abaInParallel`` uses the WORLD convention of ABA, ``ctkit.simulate`` Pinocchio's default (LOCAL):
+the two agree to round-off (about 1e-15 relative), not bit for bit.
+
+Arrays here have the batch axis first, ``(B, nq)`` and ``(B, nv)``, C-contiguous; their transposes
+are the column-major ``(nq, B)`` matrices Pinocchio reads and writes without copying.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from ctkit._validation import FloatArray
+from ctkit.exceptions import InvalidParameterError, ShapeError
+from ctkit.model import RobotModel
+
+__all__ = ["ModelBatch", "default_threads"]
+
+_PER_THREAD = 8
+"""The fewest scenarios per thread: below, a thread costs more to start and join than it saves."""
+
+
+def default_threads() -> int:
+    """The number of threads for the parallel algorithms: the machine's CPU count."""
+    return max(1, os.cpu_count() or 1)
+
+
+class _Group:
+    """Scenarios sharing one model: their indices and a Pinocchio pool of that model."""
+
+    __slots__ = ("indices", "model", "pool", "whole")
+
+    def __init__(self, model: RobotModel, indices: list[int], threads: int, size: int) -> None:
+        self.model = model
+        self.indices: NDArray[np.intp] = np.asarray(indices, dtype=np.intp)
+        self.whole = len(indices) == size
+        self.pool = pin.ModelPool(model.model, max(1, min(threads, len(indices) // _PER_THREAD)))
+
+
+class ModelBatch:
+    """The batched dynamics of B scenarios, each with its own robot model.
+
+    Attributes:
+        models: the B models, in scenario order.
+        size: B.
+        nq: configuration size (shared).
+        nv: velocity size (shared).
+        is_euclidean: whether nq == nv (configurations add like vectors).
+        threads: the most threads per parallel call (a group of n scenarios uses at most n/8).
+        group_count: how many distinct models the batch holds (one parallel call each).
+    """
+
+    def __init__(self, models: Sequence[RobotModel], threads: int | None = None) -> None:
+        """Group equal models and build one Pinocchio pool per group.
+
+        Args:
+            models: one model per scenario (at least one); all of one structure (nq, nv).
+            threads: the threads per parallel call; :func:`default_threads` by default.
+
+        Raises:
+            InvalidParameterError: no model, a model that is not a RobotModel, or threads < 1.
+            ShapeError: the models differ in nq or nv.
+        """
+        if not models:
+            raise InvalidParameterError("models", models, "a batch needs at least one scenario")
+        for index, model in enumerate(models):
+            if not isinstance(model, RobotModel):
+                raise InvalidParameterError(f"models[{index}]", model, "expected a RobotModel")
+            if (model.nq, model.nv) != (models[0].nq, models[0].nv):
+                raise ShapeError(
+                    f"models[{index}]",
+                    f"nq = {models[0].nq}, nv = {models[0].nv} like models[0]",
+                    f"nq = {model.nq}, nv = {model.nv}",
+                )
+        count = default_threads() if threads is None else int(threads)
+        if count < 1:
+            raise InvalidParameterError("threads", threads, "must be >= 1")
+        self.models = list(models)
+        self.size = len(models)
+        self.nq, self.nv = models[0].nq, models[0].nv
+        self.is_euclidean = models[0].is_euclidean
+        self.threads = count
+        self._groups = [
+            _Group(models[members[0]], members, count, self.size)
+            for members in _equal_model_groups(self.models)
+        ]
+        self.group_count = len(self._groups)
+
+    def forward_dynamics(self, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
+        """The accelerations a = M(q)⁻¹ (τ − N(q, v)) [rad/s²], shape ``(B, nv)``, by ABA."""
+        return self._evaluate(pin.abaInParallel, q, v, tau)
+
+    def inverse_dynamics(self, q: FloatArray, v: FloatArray, a: FloatArray) -> FloatArray:
+        """τ = M(q) a + N(q, v) per scenario [N·m], shape ``(B, nv)``, by RNEA."""
+        return self._evaluate(pin.rneaInParallel, q, v, a)
+
+    def _evaluate(
+        self, algorithm: object, q: FloatArray, v: FloatArray, x: FloatArray
+    ) -> FloatArray:
+        out = np.empty((self.size, self.nv))
+        for group in self._groups:
+            threads = group.pool.size()
+            if group.whole:
+                algorithm(threads, group.pool, q.T, v.T, x.T, out.T)  # type: ignore[operator]
+                continue
+            index = group.indices
+            part = np.empty((len(index), self.nv))
+            algorithm(threads, group.pool, q[index].T, v[index].T, x[index].T, part.T)  # type: ignore[operator]
+            out[index] = part
+        return out
+
+    def integrate(self, q: FloatArray, dq: FloatArray) -> FloatArray:
+        """The configurations q ⊕ dq, shape ``(B, nq)`` (``q + dq`` when nq == nv)."""
+        if self.is_euclidean:
+            return q + dq
+        return np.stack(
+            [m.unchecked.integrate(qi, di) for m, qi, di in zip(self.models, q, dq, strict=True)]
+        )
+
+    def difference(self, q0: FloatArray, q1: FloatArray) -> FloatArray:
+        """The tangent vectors q1 ⊖ q0, shape ``(B, nv)`` (``q1 − q0`` when nq == nv)."""
+        if self.is_euclidean:
+            return q1 - q0
+        return np.stack(
+            [m.unchecked.difference(a, b) for m, a, b in zip(self.models, q0, q1, strict=True)]
+        )
+
+
+def _equal_model_groups(models: list[RobotModel]) -> list[list[int]]:
+    """Partition scenario indices by equal Pinocchio models (hash of the inertias, then ``==``)."""
+    groups: dict[bytes, list[list[int]]] = {}
+    for index, model in enumerate(models):
+        key = model.inertial_parameters().tobytes() + model.gravity_world.tobytes()
+        candidates = groups.setdefault(key, [])
+        for members in candidates:
+            first = models[members[0]]
+            if first is model or first.model == model.model:
+                members.append(index)
+                break
+        else:
+            candidates.append([index])
+    ordered = [members for candidates in groups.values() for members in candidates]
+    return sorted(ordered, key=lambda members: members[0])

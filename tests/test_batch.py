@@ -1,0 +1,230 @@
+"""simulate_batch: lockstep scenarios equal, to round-off, to simulate on each scenario alone."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import ctkit
+from ctkit import InvalidParameterError, RobotModel, ShapeError, SimulationResult
+from ctkit.controllers import ComputedTorque, Controller
+from ctkit.controllers.batched import ScenarioLoop, partition
+from ctkit.controllers.batched_computed_torque import BatchedComputedTorque
+from ctkit.estimate import ModelEstimate
+from ctkit.parallel import ModelBatch
+from ctkit.trajectory import JointSample, SetPoint, Sinusoid
+
+LAB_REFERENCE = Sinusoid(0.1, np.pi, phase=[0.0, np.pi / 2])
+ARRAYS = ("t", "q", "v", "tau", "tau_cmd", "q_ref", "v_ref", "a_ref", "error", "disturbance")
+
+
+@pytest.fixture(scope="module")
+def lab() -> RobotModel:
+    return ctkit.load_robot("planar2dof")
+
+
+@pytest.fixture(scope="module")
+def panda() -> RobotModel:
+    return ctkit.load_robot("panda")
+
+
+class SerialPD(Controller):
+    """τ = Kp e + Kd ė with an integrator-like signal: a controller without a batched path."""
+
+    signal_names = ("elapsed",)
+
+    def __init__(self, nv: int, kp: float, kd: float) -> None:
+        self.nv, self.kp, self.kd = nv, kp, kd
+        self.elapsed = np.zeros(1)
+
+    def __repr__(self) -> str:
+        return f"SerialPD(kp={self.kp}, kd={self.kd})"
+
+    def reset(self, t0: float, q0: np.ndarray, v0: np.ndarray) -> None:
+        self.elapsed = np.zeros(1)
+
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: JointSample) -> np.ndarray:
+        return np.asarray(self.kp * (ref.q - q) + self.kd * (ref.v - v))
+
+    def advance(self, dt: float, tau: np.ndarray) -> None:
+        self.elapsed = self.elapsed + dt
+
+    def signals(self) -> dict[str, np.ndarray]:
+        return {"elapsed": self.elapsed}
+
+
+def assert_same(batch: SimulationResult, alone: SimulationResult, atol: float = 1e-9) -> None:
+    assert batch.status == alone.status
+    assert batch.message == alone.message
+    assert batch.controller == alone.controller
+    assert batch.robot == alone.robot
+    assert sorted(batch.signals) == sorted(alone.signals)
+    pairs = [(name, getattr(batch, name), getattr(alone, name)) for name in ARRAYS]
+    pairs += [(name, batch.signals[name], values) for name, values in alone.signals.items()]
+    for name, a, b in pairs:
+        assert a.shape == b.shape, name
+        scale = max(1.0, float(np.abs(b).max(initial=0.0)))
+        np.testing.assert_allclose(a, b, rtol=0, atol=atol * scale, err_msg=name)
+    if alone.torque_limit is None:
+        assert batch.torque_limit is None
+    else:
+        np.testing.assert_array_equal(batch.torque_limit, alone.torque_limit)
+
+
+def lab_scenarios(lab: RobotModel) -> list[dict[str, object]]:
+    heavy = lab.with_payload(0.5)
+    light = lab.scaled(0.8)
+    return [
+        {"plant": lab, "controller": lambda: ComputedTorque(lab, 100.0, 20.0), "q0": [0.0, 0.0]},
+        {
+            "plant": heavy,
+            "controller": lambda: ComputedTorque(lab, 64.0, 16.0, 40.0),
+            "reference": SetPoint([0.3, -0.2]),
+            "disturbance": [0.5, -0.2],
+        },
+        {
+            "plant": light,
+            "controller": lambda: ComputedTorque(ModelEstimate(lab, 0.9, 0.9, 0.9), 25.0, 10.0),
+            "v0": [0.2, -0.1],
+            "disturbance": lambda t, q, v: 0.3 * np.sin(3.0 * t) + 0.1 * v,
+        },
+        {"plant": heavy, "controller": lambda: SerialPD(2, 80.0, 12.0), "q0": [0.05, 0.0]},
+        {
+            "plant": lab,
+            "controller": lambda: ComputedTorque(ModelEstimate(lab, 0.7, 1.0, 0.5), 49.0, 14.0),
+        },
+        {  # a coupled gain: every CT scenario of the batch then takes the matrix path
+            "plant": light,
+            "controller": lambda: ComputedTorque(lab, [[100.0, 10.0], [10.0, 80.0]], 18.0),
+        },
+    ]
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_lockstep_batch_equals_each_scenario_simulated_alone(lab, integrator):
+    scenarios = lab_scenarios(lab)
+    options = {"dt": 0.004, "plant_dt": 0.002, "integrator": integrator, "torque_limit": 30.0}
+    batch = ctkit.simulate_batch(
+        [s["plant"] for s in scenarios],
+        [s["controller"]() for s in scenarios],
+        [s.get("reference", LAB_REFERENCE) for s in scenarios],
+        1.0,
+        q0s=[s.get("q0") for s in scenarios],
+        v0s=[s.get("v0") for s in scenarios],
+        disturbances=[s.get("disturbance") for s in scenarios],
+        **options,
+    )
+    assert len(batch) == len(scenarios)
+    for result, s in zip(batch, scenarios, strict=True):
+        alone = ctkit.simulate(
+            s["plant"],
+            s["controller"](),
+            s.get("reference", LAB_REFERENCE),
+            1.0,
+            q0=s.get("q0"),
+            v0=s.get("v0"),
+            disturbance=s.get("disturbance"),
+            **options,
+        )
+        assert_same(result, alone)
+    # the scenarios really differ: the batch did not run one scenario B times
+    assert len({round(float(r.metrics().rms_error.sum()), 9) for r in batch}) == len(batch)
+
+
+def test_panda_payload_batch_equals_simulate_with_euler(panda):
+    plants = [panda, panda.with_payload(1.5), panda.with_payload(3.0)]
+    gains = [(100.0, 20.0), (400.0, 40.0), (100.0, 20.0)]
+    reference = Sinusoid(0.2, 2.0, offset=panda.home())
+    q0 = panda.home() + 0.05
+    controllers = [ComputedTorque(panda, kp, kd) for kp, kd in gains]
+    batch = ctkit.simulate_batch(
+        plants, controllers, reference, 0.3, q0s=[q0] * 3, integrator="euler"
+    )
+    for plant, (kp, kd), result in zip(plants, gains, batch, strict=True):
+        alone = ctkit.simulate(
+            plant, ComputedTorque(panda, kp, kd), reference, 0.3, q0=q0, integrator="euler"
+        )
+        assert_same(result, alone)
+    # exact CT on the unloaded arm tracks better than nominal CT on the 3 kg payload
+    assert batch[0].metrics().rms_error.max() < batch[2].metrics().rms_error.max()
+
+
+def test_a_diverging_scenario_stops_alone_and_matches_simulate(lab):
+    reference = LAB_REFERENCE
+    options = {"dt": 0.12, "plant_dt": 0.002, "integrator": "rk4", "max_state": 1e3}
+    gains = [(100.0, 20.0), (4.0, 4.0)]  # 120 ms: the sampled CT-PD loop has |z| = 1.56
+    batch = ctkit.simulate_batch(
+        lab,
+        [ComputedTorque(lab, kp, kd) for kp, kd in gains],
+        reference,
+        20.0,
+        q0s=[[0.0, 0.0]] * 2,
+        **options,
+    )
+    assert [r.status for r in batch] == ["diverged", "completed"]
+    with pytest.raises(ctkit.SimulationDivergedError) as diverged:
+        ctkit.simulate(
+            lab, ComputedTorque(lab, 100.0, 20.0), reference, 20.0, q0=[0.0, 0.0], **options
+        )
+    assert diverged.value.result is not None
+    # the unstable loop amplifies the round-off of the parallel ABA by |z|^k ~ 1.56^12
+    assert_same(batch[0], diverged.value.result, atol=1e-6)
+    alone = ctkit.simulate(
+        lab, ComputedTorque(lab, 4.0, 4.0), reference, 20.0, q0=[0.0, 0.0], **options
+    )
+    assert_same(batch[1], alone)
+
+
+def test_partition_batches_computed_torque_and_loops_over_the_rest(lab):
+    controllers = [
+        ComputedTorque(lab, 1.0, 2.0),
+        SerialPD(2, 1.0, 1.0),
+        ComputedTorque(ModelEstimate(lab, 0.5, 1.0, 1.0), 1.0, 2.0),
+        ComputedTorque(lab.with_payload(1.0), 4.0, 4.0),
+    ]
+    groups = partition(controllers)
+    kinds = [(type(g.controller), g.indices.tolist()) for g in groups]
+    assert kinds == [
+        (BatchedComputedTorque, [0, 3]),
+        (ScenarioLoop, [1]),
+        (ScenarioLoop, [2]),  # a non-uniform estimate has no batched path
+    ]
+
+
+def test_model_batch_groups_equal_models_and_evaluates_each_with_its_own(lab):
+    heavy = lab.with_payload(1.0)
+    models = [lab, heavy, lab.with_payload(1.0), lab]
+    batch = ModelBatch(models, threads=2)
+    assert batch.group_count == 2
+    rng = np.random.default_rng(3)
+    q, v, x = (rng.standard_normal((4, 2)) for _ in range(3))
+    tau = batch.inverse_dynamics(q, v, x)
+    acc = batch.forward_dynamics(q, v, x)
+    for b, model in enumerate(models):
+        np.testing.assert_allclose(tau[b], model.inverse_dynamics(q[b], v[b], x[b]), atol=1e-12)
+        np.testing.assert_allclose(acc[b], model.forward_dynamics(q[b], v[b], x[b]), atol=1e-10)
+    # ABA inverts RNEA scenario by scenario
+    np.testing.assert_allclose(batch.forward_dynamics(q, v, tau), x, atol=1e-10)
+
+
+def test_batch_argument_errors_name_the_argument(lab):
+    with pytest.raises(InvalidParameterError, match="integrator"):
+        ctkit.simulate_batch(
+            lab, [ComputedTorque(lab, 1.0, 2.0)], LAB_REFERENCE, 0.1, integrator="adaptive"
+        )  # type: ignore[arg-type]
+    shared = ComputedTorque(lab, 1.0, 2.0)
+    with pytest.raises(InvalidParameterError, match="its own controller"):
+        ctkit.simulate_batch(lab, [shared, shared], LAB_REFERENCE, 0.1)
+    with pytest.raises(ShapeError, match="plants"):
+        ctkit.simulate_batch(
+            [lab],
+            [ComputedTorque(lab, 1.0, 2.0)] * 1 + [ComputedTorque(lab, 1.0, 2.0)],
+            LAB_REFERENCE,
+            0.1,
+        )
+    with pytest.raises(ShapeError, match="q0s"):
+        ctkit.simulate_batch(
+            lab, [ComputedTorque(lab, 1.0, 2.0)], LAB_REFERENCE, 0.1, q0s=[None, None]
+        )
+    with pytest.raises(InvalidParameterError, match="controllers"):
+        ctkit.simulate_batch(lab, [], LAB_REFERENCE, 0.1)
