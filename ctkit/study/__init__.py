@@ -1,0 +1,44 @@
+"""Parameter studies at scale: sweeps of scenarios run in lockstep batches, here or on Dask.
+
+::
+
+    from ctkit.study import Study, grid, run_study
+
+    study = Study("panda", grid(payload=[0, 1, 2, 3], controller=["exact CT", "nominal CT"]), 2.0)
+    result = run_study(study, directory="ctkit-output/payload-study")
+    result.table.to_csv("payload.csv")
+    result.table.plot("payload", path="payload.png")
+"""
+
+from ctkit.study.dask_backend import MissingDependencyError
+from ctkit.study.runner import StudyDirectoryError, StudyError, StudyResult, run_batch, run_study
+from ctkit.study.spec import (
+    DEFAULT_CONTROLLERS,
+    ControllerFactory,
+    ScenarioSetup,
+    Study,
+    exact_ct,
+    nominal_ct,
+)
+from ctkit.study.sweep import PARAMETERS, grid, random_sample
+from ctkit.study.table import StudyTable, StudyTableError
+
+__all__ = [
+    "DEFAULT_CONTROLLERS",
+    "PARAMETERS",
+    "ControllerFactory",
+    "MissingDependencyError",
+    "ScenarioSetup",
+    "Study",
+    "StudyDirectoryError",
+    "StudyError",
+    "StudyResult",
+    "StudyTable",
+    "StudyTableError",
+    "exact_ct",
+    "grid",
+    "nominal_ct",
+    "random_sample",
+    "run_batch",
+    "run_study",
+]

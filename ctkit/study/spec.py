@@ -1,0 +1,227 @@
+"""`Study`: what a parameter study simulates, declared once and run anywhere.
+
+A study names the robot (loaded by name, so that a Dask worker can load it too), the reference,
+the duration, the scenarios (:mod:`ctkit.study.sweep`) and the controllers by name. Each
+controller is a factory ``f(setup) -> Controller`` called per scenario with a
+:class:`ScenarioSetup`: the nominal model, the plant and the outer-loop gains
+
+    Kp = ωn²,    Kd = 2ζωn    (:func:`ctkit.gains.pd_gains`).
+
+Built in: ``"exact CT"`` (computed torque on the plant itself: the payload known) and
+``"nominal CT"`` (computed torque on the nominal model: the payload unknown, approximate CT).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ctkit._validation import FloatArray, require_positive
+from ctkit.controllers import ComputedTorque, Controller
+from ctkit.exceptions import InvalidParameterError
+from ctkit.gains import pd_gains
+from ctkit.model import RobotModel
+from ctkit.robots import load_robot
+from ctkit.study.sweep import complete
+from ctkit.trajectory import JointReference, Sinusoid
+
+__all__ = [
+    "DEFAULT_CONTROLLERS",
+    "ControllerFactory",
+    "ScenarioSetup",
+    "Study",
+    "exact_ct",
+    "nominal_ct",
+]
+
+
+@dataclass(frozen=True)
+class ScenarioSetup:
+    """What a controller factory gets for one scenario.
+
+    Attributes:
+        nominal: the robot as loaded (the model a controller knows without the scenario's changes).
+        plant: the simulated arm: the nominal one with the scenario's payload, scale, perturbation.
+        kp: proportional gain Kp = ωn² ``(nv,)`` [1/s²].
+        kd: derivative gain Kd = 2ζωn ``(nv,)`` [1/s].
+        parameters: the scenario's complete parameters.
+    """
+
+    nominal: RobotModel
+    plant: RobotModel
+    kp: FloatArray
+    kd: FloatArray
+    parameters: Mapping[str, Any]
+
+
+ControllerFactory = Callable[[ScenarioSetup], Controller]
+
+
+def exact_ct(setup: ScenarioSetup) -> Controller:
+    """Computed torque on the plant's own model (exact CT: τ = M(q) q̈_calc + N(q, q̇))."""
+    return ComputedTorque(setup.plant, setup.kp, setup.kd)
+
+
+def nominal_ct(setup: ScenarioSetup) -> Controller:
+    """Computed torque on the nominal model (approximate CT: τ = M̂(q) q̈_calc + N̂(q, q̇))."""
+    return ComputedTorque(setup.nominal, setup.kp, setup.kd)
+
+
+DEFAULT_CONTROLLERS: Mapping[str, ControllerFactory] = {
+    "exact CT": exact_ct,
+    "nominal CT": nominal_ct,
+}
+
+
+@dataclass(frozen=True)
+class Study:
+    """A declarative parameter study.
+
+    Attributes:
+        robot: the robot's registered name (:func:`ctkit.load_robot`).
+        scenarios: the scenarios (:func:`~ctkit.study.grid`, :func:`~ctkit.study.random_sample`,
+            or mappings of parameter names to values), completed with the defaults.
+        duration: simulated time of every scenario [s].
+        reference: the joint reference; by default a sinusoid of 0.1 rad at π rad/s about the
+            robot's home configuration, phase-shifted by π/2 joint to joint.
+        controllers: controller name -> factory; the scenarios' ``controller`` values name them.
+        integrator: ``"euler"`` (semi-implicit) or ``"rk4"``.
+        plant_dt: the longest plant step [s].
+        torque_limit: the actuator saturation, as :func:`ctkit.simulate` takes it.
+        initial_error: the initial position error on every joint [rad] (q0 = q_d(0) − e0).
+        max_state: a scenario stops as diverged when ‖(q, q̇)‖ exceeds this bound.
+        batch_size: the most scenarios simulated in lockstep in one batch.
+    """
+
+    robot: str
+    scenarios: Sequence[Mapping[str, Any]]
+    duration: float
+    reference: JointReference | None = None
+    controllers: Mapping[str, ControllerFactory] = field(
+        default_factory=lambda: dict(DEFAULT_CONTROLLERS)
+    )
+    integrator: Literal["euler", "rk4"] = "euler"
+    plant_dt: float = 1e-3
+    torque_limit: float | ArrayLike | Literal["urdf"] | None = None
+    initial_error: float = 0.0
+    max_state: float = 1e4
+    batch_size: int = 64
+
+    def __post_init__(self) -> None:
+        """Complete and check the scenarios and settings.
+
+        Raises:
+            InvalidParameterError: no scenario, an unknown parameter or controller name, or a
+                non-positive duration, period or batch size.
+        """
+        scenarios = [complete(s) for s in self.scenarios]
+        if not scenarios:
+            raise InvalidParameterError("scenarios", self.scenarios, "a study needs >= 1 scenario")
+        object.__setattr__(self, "scenarios", scenarios)
+        for s in scenarios:
+            if s["controller"] not in self.controllers:
+                raise InvalidParameterError(
+                    "controller",
+                    s["controller"],
+                    f"not one of the study's {sorted(self.controllers)}",
+                )
+            require_positive(float(s["dt"]), "dt")
+        require_positive(self.duration, "duration")
+        require_positive(self.plant_dt, "plant_dt")
+        if (
+            isinstance(self.batch_size, bool)
+            or not isinstance(self.batch_size, int)
+            or self.batch_size < 1
+        ):
+            raise InvalidParameterError("batch_size", self.batch_size, "must be a positive integer")
+
+    def fingerprint(self) -> str:
+        """A hash of everything that determines the results (to recognise saved batches).
+
+        Controllers enter by name and by their factory's qualified name.
+        """
+        description = {
+            "robot": self.robot,
+            "scenarios": self.scenarios,
+            "duration": self.duration,
+            "reference": repr(self.reference),
+            "controllers": {
+                name: f"{getattr(f, '__module__', '')}.{getattr(f, '__qualname__', repr(f))}"
+                for name, f in sorted(self.controllers.items())
+            },
+            "integrator": self.integrator,
+            "plant_dt": self.plant_dt,
+            "torque_limit": np.asarray(self.torque_limit).tolist()
+            if not isinstance(self.torque_limit, str)
+            else self.torque_limit,
+            "initial_error": self.initial_error,
+            "max_state": self.max_state,
+            "batch_size": self.batch_size,
+        }
+        text = json.dumps(description, sort_keys=True, default=repr)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def batches(self) -> list[list[int]]:
+        """The scenario indices of each batch: scenarios sharing ``dt``, in chunks of batch_size."""
+        by_period: dict[float, list[int]] = {}
+        for index, s in enumerate(self.scenarios):
+            by_period.setdefault(float(s["dt"]), []).append(index)
+        size = self.batch_size
+        return [
+            members[start : start + size]
+            for members in by_period.values()
+            for start in range(0, len(members), size)
+        ]
+
+    def default_reference(self, robot: RobotModel) -> JointReference:
+        """The study's reference for ``robot`` (``reference``, or the default sinusoid)."""
+        if self.reference is not None:
+            return self.reference
+        phase = 0.5 * math.pi * np.arange(robot.nv)
+        return Sinusoid(0.1, math.pi, phase=phase, offset=robot.home())
+
+
+@lru_cache(maxsize=8)
+def nominal_robot(name: str) -> RobotModel:
+    """The robot as loaded, once per process (workers reuse it across batches)."""
+    return load_robot(name)
+
+
+def plant_for(
+    nominal: RobotModel, scenario: Mapping[str, Any], cache: dict[tuple[float, ...], RobotModel]
+) -> RobotModel:
+    """The scenario's plant: payload, inertia scale and perturbation applied to the nominal model.
+
+    Equal settings give the same object (from ``cache``), so that the batch pools them.
+    """
+    key = (
+        float(scenario["payload"]),
+        float(scenario["inertia_scale"]),
+        float(scenario["perturbation"]),
+        float(scenario["seed"]) if float(scenario["perturbation"]) > 0 else 0.0,
+    )
+    if key not in cache:
+        plant = nominal
+        payload, scale, perturbation, seed = key
+        if scale != 1.0:
+            plant = plant.scaled(scale)
+        if perturbation > 0.0:
+            plant = plant.perturbed(perturbation, int(seed))
+        if payload > 0.0:
+            plant = plant.with_payload(payload)
+        cache[key] = plant
+    return cache[key]
+
+
+def setup_for(nominal: RobotModel, plant: RobotModel, scenario: Mapping[str, Any]) -> ScenarioSetup:
+    """The factory input of one scenario: models and the PD gains from ωn and ζ."""
+    gains = pd_gains(float(scenario["omega_n"]), float(scenario["zeta"]), dof=nominal.nv)
+    return ScenarioSetup(nominal, plant, gains.kp, gains.kd, scenario)

@@ -1,0 +1,226 @@
+"""`StudyTable`: one row per scenario — its parameters, its status and its metrics — and plots.
+
+Metric columns come from :meth:`ctkit.SimulationResult.metrics` over the whole run:
+
+* per joint, ``<metric>:<joint>`` for every field of :class:`ctkit.Metrics`;
+* summaries over the joints: ``rms_error`` = √(mean_j rms_error_j²) [rad], ``max_abs_error``,
+  ``peak_torque``, ``rms_torque`` (root-mean-square over joints), ``settling_time`` and
+  ``time_in_saturation`` (the worst joint).
+
+A diverged scenario keeps the metrics of its run up to divergence, with status ``"diverged"``.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ctkit.exceptions import CtkitError, InvalidParameterError
+from ctkit.result import Metrics, SimulationResult
+
+__all__ = ["StudyTable", "metric_row"]
+
+_PER_JOINT = (
+    "rms_error",
+    "max_abs_error",
+    "steady_state_error",
+    "settling_time",
+    "mean_torque",
+    "rms_torque",
+    "peak_torque",
+    "time_in_saturation",
+)
+_SUMMARY = {
+    "rms_error": "rms",
+    "max_abs_error": "max",
+    "rms_torque": "rms",
+    "peak_torque": "max",
+    "settling_time": "max",
+    "time_in_saturation": "max",
+}
+
+
+class StudyTableError(CtkitError, ValueError):
+    """A CSV file is not a study table."""
+
+
+def metric_row(result: SimulationResult) -> dict[str, Any]:
+    """The status and metric columns of one scenario's result."""
+    row: dict[str, Any] = {"status": result.status, "steps": len(result.t)}
+    if len(result.t) == 0:
+        return row
+    metrics: Metrics = result.metrics()
+    for name, kind in _SUMMARY.items():
+        values = np.asarray(getattr(metrics, name))
+        row[name] = float(np.sqrt(np.mean(values**2))) if kind == "rms" else float(values.max())
+    for name in _PER_JOINT:
+        for joint, value in zip(metrics.joint_names, getattr(metrics, name), strict=True):
+            row[f"{name}:{joint}"] = float(value)
+    return row
+
+
+@dataclass(frozen=True)
+class StudyTable:
+    """Columns of equal length: numbers as float arrays, names (controller, status) as str.
+
+    Attributes:
+        columns: column name -> values ``(rows,)``, in column order.
+    """
+
+    columns: Mapping[str, np.ndarray]
+
+    @classmethod
+    def from_rows(cls, rows: Sequence[Mapping[str, Any]]) -> StudyTable:
+        """Build from row mappings; a column missing in a row is NaN (or "" for names)."""
+        names: dict[str, None] = {}
+        for row in rows:
+            names.update(dict.fromkeys(row))
+        columns: dict[str, np.ndarray] = {}
+        for name in names:
+            values = [row.get(name) for row in rows]
+            if any(isinstance(v, str) for v in values):
+                columns[name] = np.array(
+                    ["" if v is None else str(v) for v in values], dtype=object
+                )
+            else:
+                columns[name] = np.array(
+                    [math.nan if v is None else float(v) for v in values], dtype=np.float64
+                )
+        return cls(columns)
+
+    @classmethod
+    def concatenate(cls, tables: Iterable[StudyTable]) -> StudyTable:
+        """The rows of several tables, sorted by the ``scenario`` column when there is one."""
+        rows = [row for table in tables for row in table.rows()]
+        if rows and all("scenario" in row for row in rows):
+            rows.sort(key=lambda row: row["scenario"])
+        return cls.from_rows(rows)
+
+    def __len__(self) -> int:
+        return len(next(iter(self.columns.values()))) if self.columns else 0
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """One column.
+
+        Raises:
+            InvalidParameterError: no column of that name (the message lists them).
+        """
+        try:
+            return self.columns[name]
+        except KeyError:
+            raise InvalidParameterError(
+                "column", name, f"not one of {list(self.columns)}"
+            ) from None
+
+    def rows(self) -> list[dict[str, Any]]:
+        """The rows as dicts (floats and str)."""
+        items = list(self.columns.items())
+        return [
+            {
+                name: (values[i] if values.dtype == object else float(values[i]))
+                for name, values in items
+            }
+            for i in range(len(self))
+        ]
+
+    def where(self, **equal: Any) -> StudyTable:
+        """The rows whose columns equal the given values, e.g. ``where(controller="exact CT")``."""
+        mask = np.ones(len(self), dtype=bool)
+        for name, value in equal.items():
+            mask &= self[name] == value
+        return StudyTable({name: values[mask] for name, values in self.columns.items()})
+
+    def to_csv(self, path: str | os.PathLike[str]) -> Path:
+        """Write the table as CSV (floats with 17 significant digits; loads back exactly)."""
+        target = Path(path)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        names = list(self.columns)
+        with target.open("w", newline="", encoding="utf-8") as handle:
+            writer = csv.writer(handle)
+            writer.writerow(names)
+            for row in self.rows():
+                writer.writerow(
+                    [row[n] if isinstance(row[n], str) else format(row[n], ".17g") for n in names]
+                )
+        return target
+
+    @classmethod
+    def from_csv(cls, path: str | os.PathLike[str]) -> StudyTable:
+        """Read a table written by :meth:`to_csv`.
+
+        Raises:
+            StudyTableError: the file is empty or its rows do not match its header.
+        """
+        source = Path(path)
+        with source.open(newline="", encoding="utf-8") as handle:
+            lines = list(csv.reader(handle))
+        if not lines:
+            raise StudyTableError(f"{source}: empty file, not a study table")
+        header, body = lines[0], lines[1:]
+        if any(len(line) != len(header) for line in body):
+            raise StudyTableError(f"{source}: a row's length differs from the header's")
+        columns: dict[str, np.ndarray] = {}
+        for j, name in enumerate(header):
+            texts = [line[j] for line in body]
+            try:
+                columns[name] = np.array([float(text) for text in texts], dtype=np.float64)
+            except ValueError:
+                columns[name] = np.array(texts, dtype=object)
+        return cls(columns)
+
+    def plot(
+        self,
+        x: str,
+        metrics: Sequence[str] = ("rms_error", "peak_torque"),
+        *,
+        by: str = "controller",
+        path: str | os.PathLike[str] | None = None,
+        title: str | None = None,
+        log_y: bool = False,
+    ) -> Any:
+        """Plot metrics against a parameter, one line per value of ``by``, one panel per metric.
+
+        Points are averaged over the rows sharing ``x`` and ``by`` (the other parameters); a
+        diverged scenario is drawn as a cross.
+
+        Returns:
+            The matplotlib ``Figure`` (written to ``path`` as PNG when given).
+        """
+        import matplotlib
+
+        matplotlib.use("Agg", force=False)
+        from matplotlib.figure import Figure
+
+        figure = Figure(figsize=(7, 2.8 * len(metrics)), layout="constrained")
+        axes = figure.subplots(len(metrics), 1, sharex=True, squeeze=False)
+        groups = sorted(set(self[by].tolist()), key=str)
+        for axis, metric in zip(axes[:, 0], metrics, strict=True):
+            for group in groups:
+                part = self.where(**{by: group})
+                xs = np.unique(part[x])
+                ys = [float(np.nanmean(part[metric][part[x] == value])) for value in xs]
+                (line,) = axis.plot(xs, ys, marker="o", label=str(group))
+                if "status" in part.columns:
+                    bad = part["status"] != "completed"
+                    axis.plot(
+                        part[x][bad], part[metric][bad], "x", color=line.get_color(), markersize=9
+                    )
+            axis.set_ylabel(metric)
+            if log_y:
+                axis.set_yscale("log")
+            axis.grid(True, alpha=0.3)
+        axes[0, 0].legend(title=by)
+        axes[-1, 0].set_xlabel(x)
+        if title:
+            figure.suptitle(title)
+        if path is not None:
+            Path(path).parent.mkdir(parents=True, exist_ok=True)
+            figure.savefig(path, dpi=110)
+        return figure

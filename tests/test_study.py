@@ -1,0 +1,255 @@
+"""Studies: sweeps, batches, the table (CSV, plots), resuming from saved batches, Dask."""
+
+from __future__ import annotations
+
+import functools
+import io
+import json
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ctkit
+from ctkit import InvalidParameterError
+from ctkit.controllers import ComputedTorque
+from ctkit.study import (
+    PARAMETERS,
+    MissingDependencyError,
+    ScenarioSetup,
+    Study,
+    StudyDirectoryError,
+    StudyError,
+    StudyTable,
+    exact_ct,
+    grid,
+    random_sample,
+    run_study,
+)
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+FAIL_FLAG = "CTKIT_TEST_STUDY_FAIL"
+
+
+def payload_study(**options: object) -> Study:
+    settings: dict[str, object] = {"initial_error": 0.05, "batch_size": 2}
+    settings.update(options)
+    return Study(
+        "planar2dof",
+        grid(payload=[0.0, 0.5, 1.0], controller=["exact CT", "nominal CT"]),
+        0.5,
+        **settings,  # type: ignore[arg-type]
+    )
+
+
+def test_grid_is_the_product_of_the_axes_completed_with_defaults():
+    scenarios = grid(payload=[0, 1, 2], zeta=[0.5, 1.0], controller="nominal CT")
+    assert len(scenarios) == 6
+    assert [(s["payload"], s["zeta"]) for s in scenarios[:3]] == [
+        (0.0, 0.5),
+        (0.0, 1.0),
+        (1.0, 0.5),
+    ]
+    for s in scenarios:
+        assert set(s) == set(PARAMETERS)
+        assert s["controller"] == "nominal CT"
+        assert s["omega_n"] == PARAMETERS["omega_n"]
+
+
+def test_random_sample_is_repeatable_and_within_its_ranges():
+    first = random_sample(
+        50, seed=4, payload=(0.0, 3.0), controller=["exact CT", "nominal CT"], perturbation=0.1
+    )
+    again = random_sample(
+        50, seed=4, payload=(0.0, 3.0), controller=["exact CT", "nominal CT"], perturbation=0.1
+    )
+    assert first == again
+    payloads = np.array([s["payload"] for s in first])
+    assert payloads.min() >= 0.0
+    assert payloads.max() <= 3.0
+    assert payloads.std() > 0.5
+    assert {s["controller"] for s in first} == {"exact CT", "nominal CT"}
+    assert len({s["seed"] for s in first}) == 50  # one perturbation per scenario
+
+
+def test_unknown_parameters_and_controllers_are_refused_with_the_valid_names():
+    with pytest.raises(InvalidParameterError, match="payload"):
+        grid(paylod=[1.0])
+    with pytest.raises(InvalidParameterError, match="exact CT"):
+        Study("planar2dof", grid(controller=["PD"]), 1.0)
+    with pytest.raises(InvalidParameterError, match="low <= high"):
+        random_sample(3, payload=(2.0, 1.0))
+
+
+def test_batches_share_the_control_period_and_respect_the_batch_size():
+    study = Study("planar2dof", grid(dt=[0.001, 0.002], payload=[0, 1, 2]), 0.1, batch_size=2)
+    batches = study.batches()
+    assert sorted(i for batch in batches for i in batch) == list(range(6))
+    for batch in batches:
+        assert len(batch) <= 2
+        assert len({study.scenarios[i]["dt"] for i in batch}) == 1
+
+
+def test_study_rows_match_simulate_and_exact_ct_error_ignores_the_payload(tmp_path):
+    study = payload_study()
+    table = run_study(study, progress=False).table
+    assert len(table) == 6
+    assert table["scenario"].tolist() == list(range(6))
+    assert set(table["status"]) == {"completed"}
+    exact = table.where(controller="exact CT")
+    nominal = table.where(controller="nominal CT")
+    # exact CT linearises every plant into the same error dynamics
+    np.testing.assert_allclose(exact["rms_error"], exact["rms_error"][0], rtol=1e-9)
+    # the nominal model misses the payload: the error grows with it
+    assert np.all(np.diff(nominal["rms_error"]) > 0)
+    assert nominal["rms_error"][0] == pytest.approx(exact["rms_error"][0], rel=1e-12)
+    # one row recomputed by hand with simulate
+    arm = ctkit.load_robot("planar2dof")
+    plant = arm.with_payload(1.0)
+    reference = study.default_reference(arm)
+    alone = ctkit.simulate(
+        plant,
+        ComputedTorque(arm, 100.0, 20.0),
+        reference,
+        0.5,
+        q0=reference.sample(0.0).q - 0.05,
+        integrator="euler",
+    )
+    metrics = alone.metrics()
+    row = table.where(controller="nominal CT", payload=1.0).rows()[0]
+    assert row["rms_error"] == pytest.approx(np.sqrt(np.mean(metrics.rms_error**2)), rel=1e-9)
+    assert row["peak_torque"] == pytest.approx(metrics.peak_torque.max(), rel=1e-9)
+    assert row["rms_error:joint2"] == pytest.approx(metrics.rms_error[1], rel=1e-9)
+
+
+def test_table_csv_round_trip_is_exact_and_plot_writes_a_png(tmp_path):
+    table = run_study(payload_study(), progress=False).table
+    loaded = StudyTable.from_csv(table.to_csv(tmp_path / "study.csv"))
+    assert list(loaded.columns) == list(table.columns)
+    for name, values in table.columns.items():
+        if values.dtype == object:
+            assert loaded[name].tolist() == values.tolist()
+        else:
+            np.testing.assert_array_equal(loaded[name], values)
+    table.plot("payload", path=tmp_path / "study.png")
+    assert (tmp_path / "study.png").read_bytes().startswith(PNG_MAGIC)
+
+
+def test_progress_bar_reports_batches_and_can_be_disabled():
+    stream = io.StringIO()
+    run_study(payload_study(), stream=stream)
+    assert "3/3 batches, 6/6 scenarios" in stream.getvalue()
+    quiet = io.StringIO()
+    run_study(payload_study(), progress=False, stream=quiet)
+    assert quiet.getvalue() == ""
+
+
+def failing_ct(setup: ScenarioSetup) -> ComputedTorque:
+    """Nominal CT, failing on the 1 kg payload while the flag is set (an interrupted study)."""
+    if os.environ.get(FAIL_FLAG) and setup.parameters["payload"] == 1.0:
+        raise RuntimeError("simulated crash")
+    return ComputedTorque(setup.nominal, setup.kp, setup.kd)
+
+
+def test_an_interrupted_study_resumes_from_its_saved_batches(tmp_path, monkeypatch):
+    controllers = {"exact CT": exact_ct, "nominal CT": failing_ct}
+    study = payload_study(controllers=controllers)
+    monkeypatch.setenv(FAIL_FLAG, "1")
+    with pytest.raises(StudyError, match="after 2 of 3 batches") as stopped:
+        run_study(study, directory=tmp_path, progress=False)
+    assert "run the study again to resume" in str(stopped.value)
+    manifest = json.loads((tmp_path / "manifest.json").read_text())
+    assert manifest["batches"] == [[0, 1], [2, 3], [4, 5]]
+    assert sorted(p.name for p in tmp_path.glob("batch-*.csv")) == [
+        "batch-00000.csv",
+        "batch-00001.csv",
+    ]
+    monkeypatch.delenv(FAIL_FLAG)
+    resumed = run_study(study, directory=tmp_path, progress=False)
+    assert (resumed.batches_loaded, resumed.batches_run) == (2, 1)
+    fresh = run_study(payload_study(), progress=False).table
+    for name in ("scenario", "payload", "rms_error", "peak_torque", "rms_error:joint1"):
+        np.testing.assert_array_equal(resumed.table[name], fresh[name])
+    again = run_study(study, directory=tmp_path, progress=False)
+    assert (again.batches_loaded, again.batches_run) == (3, 0)
+
+
+def test_a_directory_of_another_study_is_refused(tmp_path):
+    run_study(payload_study(), directory=tmp_path, progress=False)
+    with pytest.raises(StudyDirectoryError, match="another study"):
+        run_study(payload_study(initial_error=0.1), directory=tmp_path, progress=False)
+
+
+def test_missing_dask_gives_a_ctkit_error(monkeypatch):
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)
+    with pytest.raises(MissingDependencyError, match=r"ctkit\[dask\]"):
+        run_study(payload_study(), scheduler="tcp://127.0.0.1:1", progress=False)
+
+
+# ---------------------------------------------------------------------- Dask on loopback
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    distributed = pytest.importorskip("dask.distributed")
+    import dask
+
+    with (
+        dask.config.set({"distributed.scheduler.allowed-failures": 0}),
+        distributed.LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            worker_dashboard_address=None,
+        ) as local,
+    ):
+        yield local
+
+
+def exiting_ct(setup: ScenarioSetup, marker: str) -> ComputedTorque:
+    """Nominal CT whose worker process dies on the 1 kg payload until ``marker`` exists."""
+    if setup.parameters["payload"] == 1.0 and not Path(marker).exists():
+        os._exit(3)
+    return ComputedTorque(setup.nominal, setup.kp, setup.kd)
+
+
+def test_dask_study_equals_the_local_study(cluster):
+    local = run_study(payload_study(), progress=False).table
+    remote = run_study(payload_study(), scheduler=cluster.scheduler_address, progress=False)
+    assert remote.batches_run == 3
+    for name, values in local.columns.items():
+        if values.dtype == object:
+            assert remote.table[name].tolist() == values.tolist()
+        else:
+            np.testing.assert_allclose(remote.table[name], values, rtol=1e-12, atol=0)
+
+
+def test_a_study_that_loses_a_worker_resumes_from_its_saved_batches(cluster, tmp_path):
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    marker = tmp_path / "marker"
+    from dask.distributed import Client
+
+    with Client(cluster.scheduler_address) as client:
+        study = Study(
+            "planar2dof",
+            grid(payload=[0.0, 0.5, 1.0], controller=["nominal CT"]),
+            0.3,
+            controllers={"nominal CT": functools.partial(exiting_ct, marker=str(marker))},
+            batch_size=1,
+        )
+        with pytest.raises(StudyError, match="of 3 batches"):
+            run_study(study, client=client, directory=tmp_path / "run", progress=False)
+        saved = sorted(p.name for p in (tmp_path / "run").glob("batch-*.csv"))
+        assert "batch-00002.csv" not in saved
+        marker.touch()
+        resumed = run_study(study, client=client, directory=tmp_path / "run", progress=False)
+    assert resumed.batches_loaded == len(saved)
+    assert resumed.batches_run == 3 - len(saved)
+    assert resumed.table["payload"].tolist() == [0.0, 0.5, 1.0]
+    assert set(resumed.table["status"]) == {"completed"}
