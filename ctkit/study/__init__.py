@@ -19,6 +19,7 @@ from ctkit.study.spec import (
     Study,
     exact_ct,
     nominal_ct,
+    nominal_ct_pid,
 )
 from ctkit.study.sweep import PARAMETERS, grid, random_sample
 from ctkit.study.table import StudyTable, StudyTableError
@@ -38,6 +39,7 @@ __all__ = [
     "exact_ct",
     "grid",
     "nominal_ct",
+    "nominal_ct_pid",
     "random_sample",
     "run_batch",
     "run_study",

@@ -19,6 +19,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
+import numpy as np
+
+from ctkit._validation import as_vector
 from ctkit.batch import simulate_batch
 from ctkit.exceptions import CtkitError, InvalidParameterError
 from ctkit.parallel import default_threads
@@ -78,12 +81,12 @@ def run_batch(study: Study, indices: Sequence[int], threads: int | None = None) 
     ]
     reference = study.default_reference(nominal)
     q0 = None
-    if study.initial_error:
+    if np.any(np.asarray(study.initial_error) != 0.0):
         if not nominal.is_euclidean:
             raise InvalidParameterError(
                 "initial_error", study.initial_error, f"needs nq == nv; {nominal.name} has not"
             )
-        q0 = reference.sample(0.0).q - study.initial_error
+        q0 = reference.sample(0.0).q - as_vector(study.initial_error, nominal.nv, "initial_error")
     results = simulate_batch(
         plants,
         controllers,

@@ -7,8 +7,10 @@ controller is a factory ``f(setup) -> Controller`` called per scenario with a
 
     Kp = ωn²,    Kd = 2ζωn    (:func:`ctkit.gains.pd_gains`).
 
-Built in: ``"exact CT"`` (computed torque on the plant itself: the payload known) and
-``"nominal CT"`` (computed torque on the nominal model: the payload unknown, approximate CT).
+Built in: ``"exact CT"`` (computed torque on the plant itself: the payload known),
+``"nominal CT"`` (computed torque on the nominal model: the payload unknown, approximate CT) and
+``"nominal CT-PID"`` (the same with integral action, :func:`ctkit.gains.pid_gains` at ωn, ζ, whose
+integrator removes the constant part of the model error).
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from numpy.typing import ArrayLike
 from ctkit._validation import FloatArray, require_positive
 from ctkit.controllers import ComputedTorque, Controller
 from ctkit.exceptions import InvalidParameterError
-from ctkit.gains import pd_gains
+from ctkit.gains import pd_gains, pid_gains
 from ctkit.model import RobotModel
 from ctkit.robots import load_robot
 from ctkit.study.sweep import complete
@@ -40,6 +42,7 @@ __all__ = [
     "Study",
     "exact_ct",
     "nominal_ct",
+    "nominal_ct_pid",
 ]
 
 
@@ -75,9 +78,17 @@ def nominal_ct(setup: ScenarioSetup) -> Controller:
     return ComputedTorque(setup.nominal, setup.kp, setup.kd)
 
 
+def nominal_ct_pid(setup: ScenarioSetup) -> Controller:
+    """Computed torque with a PID outer loop on the nominal model (poles of the PD pair and -ωn)."""
+    p = setup.parameters
+    gains = pid_gains(float(p["omega_n"]), float(p["zeta"]), dof=setup.nominal.nv)
+    return ComputedTorque(setup.nominal, gains.kp, gains.kd, gains.ki)
+
+
 DEFAULT_CONTROLLERS: Mapping[str, ControllerFactory] = {
     "exact CT": exact_ct,
     "nominal CT": nominal_ct,
+    "nominal CT-PID": nominal_ct_pid,
 }
 
 
@@ -96,7 +107,8 @@ class Study:
         integrator: ``"euler"`` (semi-implicit) or ``"rk4"``.
         plant_dt: the longest plant step [s].
         torque_limit: the actuator saturation, as :func:`ctkit.simulate` takes it.
-        initial_error: the initial position error on every joint [rad] (q0 = q_d(0) − e0).
+        initial_error: the initial position error e0 [rad], scalar or ``(nv,)``:
+            q0 = q_d(0) − e0 (robots with nq == nv).
         max_state: a scenario stops as diverged when ‖(q, q̇)‖ exceeds this bound.
         batch_size: the most scenarios simulated in lockstep in one batch.
     """
@@ -111,7 +123,7 @@ class Study:
     integrator: Literal["euler", "rk4"] = "euler"
     plant_dt: float = 1e-3
     torque_limit: float | ArrayLike | Literal["urdf"] | None = None
-    initial_error: float = 0.0
+    initial_error: float | Sequence[float] = 0.0
     max_state: float = 1e4
     batch_size: int = 64
 
@@ -162,7 +174,7 @@ class Study:
             "torque_limit": np.asarray(self.torque_limit).tolist()
             if not isinstance(self.torque_limit, str)
             else self.torque_limit,
-            "initial_error": self.initial_error,
+            "initial_error": np.asarray(self.initial_error).tolist(),
             "max_state": self.max_state,
             "batch_size": self.batch_size,
         }

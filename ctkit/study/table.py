@@ -3,9 +3,12 @@
 Metric columns come from :meth:`ctkit.SimulationResult.metrics` over the whole run:
 
 * per joint, ``<metric>:<joint>`` for every field of :class:`ctkit.Metrics`;
-* summaries over the joints: ``rms_error`` = √(mean_j rms_error_j²) [rad], ``max_abs_error``,
-  ``peak_torque``, ``rms_torque`` (root-mean-square over joints), ``settling_time`` and
-  ``time_in_saturation`` (the worst joint).
+* summaries over the joints: ``rms_error`` = √(mean_j rms_error_j²) [rad], ``max_abs_error``
+  [rad], ``peak_torque`` [N·m], ``rms_torque`` [N·m] (root-mean-square over joints),
+  ``settling_time`` [s] and ``time_in_saturation`` [s] (the worst joint), and
+  ``final_max_abs_error``, the largest |e| over the final 10 % of the run [rad] (what is left of
+  the error: small when the loop is stable, growing when it is not), and likewise
+  ``final_max_abs_velocity_error`` [rad/s].
 
 A diverged scenario keeps the metrics of its run up to divergence, with status ``"diverged"``.
 """
@@ -46,6 +49,17 @@ _SUMMARY = {
     "time_in_saturation": "max",
 }
 
+_UNITS = {
+    "rms_error": "rad",
+    "max_abs_error": "rad",
+    "final_max_abs_error": "rad",
+    "final_max_abs_velocity_error": "rad/s",
+    "rms_torque": "N·m",
+    "peak_torque": "N·m",
+    "settling_time": "s",
+    "time_in_saturation": "s",
+}
+
 
 class StudyTableError(CtkitError, ValueError):
     """A CSV file is not a study table."""
@@ -60,6 +74,9 @@ def metric_row(result: SimulationResult) -> dict[str, Any]:
     for name, kind in _SUMMARY.items():
         values = np.asarray(getattr(metrics, name))
         row[name] = float(np.sqrt(np.mean(values**2))) if kind == "rms" else float(values.max())
+    final = result.t >= result.t[-1] - 0.1 * (result.t[-1] - result.t[0]) - 1e-12
+    row["final_max_abs_error"] = float(np.abs(result.error[final]).max())
+    row["final_max_abs_velocity_error"] = float(np.abs(result.velocity_error[final]).max())
     for name in _PER_JOINT:
         for joint, value in zip(metrics.joint_names, getattr(metrics, name), strict=True):
             row[f"{name}:{joint}"] = float(value)
@@ -212,7 +229,8 @@ class StudyTable:
                     axis.plot(
                         part[x][bad], part[metric][bad], "x", color=line.get_color(), markersize=9
                     )
-            axis.set_ylabel(metric)
+            unit = _UNITS.get(metric.split(":")[0])
+            axis.set_ylabel(metric if unit is None else f"{metric} [{unit}]")
             if log_y:
                 axis.set_yscale("log")
             axis.grid(True, alpha=0.3)

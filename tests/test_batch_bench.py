@@ -1,0 +1,56 @@
+"""The batch benchmark runs in quick mode and writes a well-formed curve; speed is not tested."""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.util
+import io
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_batch.py"
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, dict[str, Any]]:
+    spec = importlib.util.spec_from_file_location("bench_batch", SCRIPT)
+    assert spec is not None
+    assert spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up while it executes
+    path = tmp_path_factory.mktemp("bench") / "batch.json"
+    out = io.StringIO()
+    try:
+        spec.loader.exec_module(module)
+        with contextlib.redirect_stdout(out):
+            assert module.main(["--quick", "--threads", "1", "2", "--json", str(path)]) == 0
+    finally:
+        del sys.modules[spec.name]
+    return out.getvalue(), json.loads(path.read_text(encoding="utf-8"))
+
+
+def test_curve_covers_every_batch_size_and_thread_count(run: tuple[str, dict[str, Any]]) -> None:
+    report = run[1]
+    assert report["settings"]["quick"] is True
+    keys = sorted((row["batch"], row["threads"]) for row in report["curve"])
+    assert keys == sorted((b, t) for b in (1, 4, 16, 64, 256) for t in (1, 2))
+    for row in report["curve"]:
+        assert math.isfinite(row["median_us"])
+        assert row["median_us"] > 0
+        assert row["iqr_us"] >= 0
+        assert row["scenario_steps_per_s"] == pytest.approx(1e6 / row["median_us"])
+        assert row["speedup"] == pytest.approx(report["serial_us_per_step"] / row["median_us"])
+        # the batch's first scenario is the serial run, to round-off
+        assert row["max_abs_difference_q"] <= 1e-9
+
+
+def test_table_and_target_line_are_printed(run: tuple[str, dict[str, Any]]) -> None:
+    out = run[0]
+    assert "µs/scenario-step" in out
+    assert "target at B = 256" in out
+    assert run[1]["machine"]["cpu_count"] >= 1
