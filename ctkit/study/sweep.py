@@ -24,7 +24,7 @@ controller such as nominal CT knows) is the robot as loaded.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -77,7 +77,7 @@ def complete(scenario: Mapping[str, Any]) -> Scenario:
     return full
 
 
-def grid(**axes: Sequence[ParameterValue] | ParameterValue) -> list[Scenario]:
+def grid(**axes: Iterable[ParameterValue] | ParameterValue) -> list[Scenario]:
     """The product of parameter axes: one scenario per combination, the last axis fastest.
 
     Args:
@@ -128,7 +128,7 @@ def random_sample(
     return [complete({name: column[i] for name, column in columns.items()}) for i in range(count)]
 
 
-def _axis(name: str, values: Sequence[ParameterValue] | ParameterValue) -> list[ParameterValue]:
+def _axis(name: str, values: Iterable[ParameterValue] | ParameterValue) -> list[ParameterValue]:
     if isinstance(values, (str, int, float)):
         return [values]
     axis = list(values)

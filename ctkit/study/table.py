@@ -30,16 +30,7 @@ from ctkit.result import Metrics, SimulationResult
 
 __all__ = ["StudyTable", "metric_row"]
 
-_PER_JOINT = (
-    "rms_error",
-    "max_abs_error",
-    "steady_state_error",
-    "settling_time",
-    "mean_torque",
-    "rms_torque",
-    "peak_torque",
-    "time_in_saturation",
-)
+_PER_JOINT = tuple(name for name, _ in Metrics._ROWS)  # every per-joint field, in table order
 _SUMMARY = {
     "rms_error": "rms",
     "max_abs_error": "max",
