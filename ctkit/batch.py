@@ -81,7 +81,9 @@ def simulate_batch(
             ``simulate`` picks its own steps per scenario and cannot run in lockstep.
         plant_dt: the longest plant step [s].
         max_state: a scenario stops as diverged when ‖(q, q̇)‖ exceeds this bound.
-        threads: threads of the parallel dynamics (the CPU count by default).
+        threads: threads of the parallel dynamics, plant and batched controllers (the CPU count
+            by default); on a machine whose cores are busy with other work, 1 is faster (an
+            OpenMP region waits for its slowest thread).
 
     Returns:
         One result per scenario, in order; a diverged scenario's result ends at its last valid
@@ -135,7 +137,7 @@ def simulate_batch(
             raise InvalidParameterError(
                 f"plants[{b}]", plant.name, "every scenario of a batch needs the same nq and nv"
             )
-    return _Lockstep(runs, ModelBatch(plant_list, threads)).execute()
+    return _Lockstep(runs, ModelBatch(plant_list, threads), threads).execute()
 
 
 def _per_scenario(value: T | Sequence[T], kind: type, size: int, name: str) -> list[T]:
@@ -160,7 +162,7 @@ def _entry(values: Sequence[T] | FloatArray | None, b: int, size: int, name: str
 class _Lockstep:
     """The validated scenarios, their stacked logs, and the batch loop."""
 
-    def __init__(self, runs: list[_Run], plants: ModelBatch) -> None:
+    def __init__(self, runs: list[_Run], plants: ModelBatch, threads: int | None) -> None:
         first = runs[0]
         self.runs = runs
         self.plants = plants
@@ -191,7 +193,7 @@ class _Lockstep:
         self.count = np.zeros(size, dtype=np.intp)
         self.status = ["completed"] * size
         self.message = [""] * size
-        self.groups: list[ControllerGroup] = partition([run.controller for run in runs])
+        self.groups: list[ControllerGroup] = partition([run.controller for run in runs], threads)
         self.signals: list[dict[str, FloatArray]] = []
 
     # ------------------------------------------------------------------ plant

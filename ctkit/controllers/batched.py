@@ -5,7 +5,8 @@ with a leading batch axis — states ``(B, nq)`` and ``(B, nv)``, torques ``(B, 
 :class:`BatchedController`, which follows the sampling protocol of :class:`Controller`
 (reset / compute / advance / signals) for the whole batch at once.
 
-A controller family gets a fast batched path by registering a factory for its class::
+A controller family gets a fast batched path by registering a factory for its class, called with
+the class's controllers (in scenario order) and the thread count for parallel dynamics::
 
     register_batched(MyController, BatchedMyController, accepts=lambda c: ...)
 
@@ -65,7 +66,7 @@ class BatchedController(ABC):
         return {}
 
 
-BatchedFactory = Callable[[Sequence[Controller]], BatchedController]
+BatchedFactory = Callable[[Sequence[Controller], int | None], BatchedController]
 _REGISTRY: dict[type[Controller], tuple[BatchedFactory, Callable[[Controller], bool] | None]] = {}
 
 
@@ -80,8 +81,9 @@ def register_batched(
     Args:
         controller_type: the class; only exact instances use the factory (a subclass may
             override ``compute``), so register subclasses separately.
-        factory: builds the batched controller from that class's controllers (in scenario
-            order); it may read their gains and models, and must not modify them.
+        factory: ``factory(controllers, threads)`` builds the batched controller from that
+            class's controllers (in scenario order) and the threads its parallel dynamics may use
+            (``None``: the CPU count); it may read their gains and models, not modify them.
         accepts: which instances the factory handles (all by default); the others fall back to
             a :class:`ScenarioLoop`.
 
@@ -107,11 +109,14 @@ class ControllerGroup(NamedTuple):
     controller: BatchedController
 
 
-def partition(controllers: Sequence[Controller]) -> list[ControllerGroup]:
+def partition(
+    controllers: Sequence[Controller], threads: int | None = None
+) -> list[ControllerGroup]:
     """Group a batch's controllers: one batched controller per registered class, else a loop.
 
     Args:
         controllers: one controller per scenario.
+        threads: the threads of the batched controllers' parallel dynamics (the CPU count).
 
     Returns:
         The groups, covering every scenario once, ordered by their first scenario.
@@ -124,7 +129,7 @@ def partition(controllers: Sequence[Controller]) -> list[ControllerGroup]:
     groups = []
     for (kind, batched), indices in members.items():
         chosen = [controllers[i] for i in indices]
-        group = _REGISTRY[kind][0](chosen) if batched else ScenarioLoop(chosen)
+        group = _REGISTRY[kind][0](chosen, threads) if batched else ScenarioLoop(chosen)
         groups.append(ControllerGroup(np.asarray(indices, dtype=np.intp), group))
     return sorted(groups, key=lambda group: int(group.indices[0]))
 
