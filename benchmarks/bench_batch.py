@@ -11,7 +11,8 @@ of 0.1 rad at π rad/s about its home pose, semi-implicit Euler, dt = plant_dt =
 results — and divided by B × steps. The serial baseline is ``ctkit.simulate`` on one scenario,
 timed the same way; the speed-up is baseline / batch per scenario-step. Runs of the batch sizes
 and of the baseline are interleaved repeat by repeat, so that other load on the machine hits them
-alike; reported are the median and the interquartile range (IQR) over the repeats.
+alike; reported are the median, the interquartile range (IQR) and the best (minimum) over the
+repeats — on a machine shared with other work the best is the closest to the code's own cost.
 
 The first scenario of every batch is compared with ``ctkit.simulate`` on its own (the largest
 difference in q is recorded; it is round-off).
@@ -69,6 +70,7 @@ class Row:
     threads: int
     median_us: float
     iqr_us: float
+    best_us: float
     speedup: float
     scenario_steps_per_s: float
     max_abs_difference_q: float
@@ -138,7 +140,14 @@ def bench(
         median, iqr = _median_iqr(values)
         rows.append(
             Row(
-                size, count, median, iqr, baseline / median, 1e6 / median, difference[(size, count)]
+                batch=size,
+                threads=count,
+                median_us=median,
+                iqr_us=iqr,
+                best_us=min(values),
+                speedup=baseline / median,
+                scenario_steps_per_s=1e6 / median,
+                max_abs_difference_q=difference[(size, count)],
             )
         )
     return baseline, rows
@@ -185,19 +194,23 @@ def table(baseline: float, rows: Sequence[Row]) -> str:
     lines = [
         "Lockstep batch, Panda CT, semi-implicit Euler, dt = 1 ms; "
         f"serial simulate: {baseline:.2f} µs/step",
-        f"{'B':>5} {'threads':>7} {'µs/scenario-step':>17} {'IQR':>7} {'speed-up':>9} "
-        f"{'max|Δq|':>9}",
+        f"{'B':>5} {'threads':>7} {'µs/scenario-step':>17} {'IQR':>7} {'best':>7} "
+        f"{'speed-up':>9} {'max|Δq|':>9}",
     ]
     lines += [
-        f"{r.batch:>5} {r.threads:>7} {r.median_us:>17.3f} {r.iqr_us:>7.3f} {r.speedup:>8.1f}x "
+        f"{r.batch:>5} {r.threads:>7} {r.median_us:>17.3f} {r.iqr_us:>7.3f} {r.best_us:>7.3f} "
+        f"{r.speedup:>8.1f}x "
         f"{r.max_abs_difference_q:>9.1e}"
         for r in rows
     ]
-    best = [r.median_us for r in rows if r.batch == 256]
-    if best:
-        verdict = "met" if min(best) <= TARGET_US else "not met"
+    at_256 = [r for r in rows if r.batch == 256]
+    if at_256:
+        median = min(r.median_us for r in at_256)
+        best = min(r.best_us for r in at_256)
+        verdict = "met" if median <= TARGET_US else "not met"
         lines.append(
-            f"target at B = 256: <= {TARGET_US} µs/scenario-step, best {min(best):.3f}: {verdict}"
+            f"target at B = 256: <= {TARGET_US} µs/scenario-step; median {median:.3f} ({verdict}), "
+            f"best run {best:.3f}"
         )
     return "\n".join(lines)
 
