@@ -17,8 +17,9 @@ repeats — on a machine shared with other work the best is the closest to the c
 The first scenario of every batch is compared with ``ctkit.simulate`` on its own (the largest
 difference in q is recorded; it is round-off).
 
-``--dask`` adds a study of 256 payload scenarios (8 batches of 32) run locally and on a Dask
-``LocalCluster`` on 127.0.0.1 (two worker processes, one thread each): wall times of both.
+``--dask`` adds a study of 256 payload scenarios (8 batches of 32) run locally (with the CPU count
+of threads, then with one) and on a Dask ``LocalCluster`` on 127.0.0.1 (two worker processes, one
+thread each): the wall times of the three.
 """
 
 from __future__ import annotations
@@ -167,6 +168,9 @@ def bench_dask(duration: float) -> dict[str, float]:
     start = time.perf_counter()
     local = run_study(study, progress=False)
     local_s = time.perf_counter() - start
+    start = time.perf_counter()
+    run_study(study, progress=False, threads=1)
+    local_1_s = time.perf_counter() - start
     with (
         LocalCluster(  # type: ignore[no-untyped-call]
             n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None
@@ -183,8 +187,10 @@ def bench_dask(duration: float) -> dict[str, float]:
         "batches": float(len(study.batches())),
         "duration_s": duration,
         "local_wall_s": local_s,
+        "local_one_thread_wall_s": local_1_s,
         "dask_wall_s": dask_s,
         "dask_over_local": dask_s / local_s,
+        "dask_over_local_one_thread": dask_s / local_1_s,
         "tables_equal": float(same),
     }
 
@@ -263,8 +269,9 @@ def main(argv: list[str] | None = None) -> int:
         d = report["dask"]
         print(
             f"\nDask study ({int(d['scenarios'])} scenarios, {int(d['batches'])} batches): "
-            f"local {d['local_wall_s']:.2f} s, Dask {d['dask_wall_s']:.2f} s "
-            f"(ratio {d['dask_over_local']:.2f})"
+            f"local {d['local_wall_s']:.2f} s ({os.cpu_count()} threads), "
+            f"{d['local_one_thread_wall_s']:.2f} s (1 thread); Dask, 2 workers x 1 thread: "
+            f"{d['dask_wall_s']:.2f} s (Dask/local {d['dask_over_local']:.2f})"
         )
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)

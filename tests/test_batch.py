@@ -2,13 +2,20 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import pytest
 
 import ctkit
 from ctkit import InvalidParameterError, RobotModel, ShapeError, SimulationResult
-from ctkit.controllers import ComputedTorque, Controller
-from ctkit.controllers.batched import ScenarioLoop, partition
+from ctkit.controllers import ComputedTorque, Controller, batched
+from ctkit.controllers.batched import (
+    BatchedController,
+    ScenarioLoop,
+    partition,
+    register_batched,
+)
 from ctkit.controllers.batched_computed_torque import BatchedComputedTorque
 from ctkit.estimate import ModelEstimate
 from ctkit.parallel import ModelBatch
@@ -228,3 +235,59 @@ def test_batch_argument_errors_name_the_argument(lab):
         )
     with pytest.raises(InvalidParameterError, match="controllers"):
         ctkit.simulate_batch(lab, [], LAB_REFERENCE, 0.1)
+
+
+class BatchedSerialPD(BatchedController):
+    """SerialPD on (n, nv) arrays, registered by the test through the extension point."""
+
+    signal_names = ("elapsed",)
+
+    def __init__(self, controllers: Sequence[Controller], threads: int | None) -> None:
+        chosen = [c for c in controllers if isinstance(c, SerialPD)]
+        self.size = len(chosen)
+        self.kp = np.array([[c.kp] for c in chosen])
+        self.kd = np.array([[c.kd] for c in chosen])
+        self.elapsed = np.zeros((self.size, 1))
+
+    def reset(self, t0: float, q0: np.ndarray, v0: np.ndarray) -> None:
+        self.elapsed = np.zeros((self.size, 1))
+
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: JointSample) -> np.ndarray:
+        return np.asarray(self.kp * (ref.q - q) + self.kd * (ref.v - v))
+
+    def advance(self, dt: float, tau: np.ndarray) -> None:
+        self.elapsed = self.elapsed + dt
+
+    def signals(self) -> dict[str, np.ndarray]:
+        return {"elapsed": self.elapsed}
+
+
+def test_a_registered_batched_implementation_is_used_and_matches_simulate(lab, monkeypatch):
+    monkeypatch.setitem(batched._REGISTRY, SerialPD, (BatchedSerialPD, None))
+    gains = [(80.0, 12.0), (40.0, 9.0), (20.0, 6.0)]
+    groups = partition([SerialPD(2, kp, kd) for kp, kd in gains])
+    assert [type(g.controller) for g in groups] == [BatchedSerialPD]
+    batch = ctkit.simulate_batch(
+        lab, [SerialPD(2, kp, kd) for kp, kd in gains], LAB_REFERENCE, 0.5, integrator="rk4"
+    )
+    for (kp, kd), result in zip(gains, batch, strict=True):
+        alone = ctkit.simulate(lab, SerialPD(2, kp, kd), LAB_REFERENCE, 0.5, integrator="rk4")
+        assert_same(result, alone)
+
+
+def test_register_batched_refuses_a_class_that_is_not_a_controller():
+    with pytest.raises(InvalidParameterError, match="Controller subclass"):
+        register_batched(int, BatchedSerialPD)  # type: ignore[arg-type]
+
+
+def test_batch_on_a_robot_with_continuous_joints_equals_simulate():
+    arm = ctkit.load_robot("kinova")
+    assert arm.nq != arm.nv
+    reference = Sinusoid(0.05, 2.0, dof=arm.nv)
+    plants = [arm, arm.with_payload(0.5)]
+    batch = ctkit.simulate_batch(
+        plants, [ComputedTorque(arm, 100.0, 20.0, 50.0) for _ in plants], reference, 0.05
+    )
+    for plant, result in zip(plants, batch, strict=True):
+        alone = ctkit.simulate(plant, ComputedTorque(arm, 100.0, 20.0, 50.0), reference, 0.05)
+        assert_same(result, alone)
