@@ -126,7 +126,7 @@ def simulate_batch(
             friction,
             integrator,
             plant_dt,
-            1.0,
+            1.0,  # rtol and atol serve the adaptive integrator only
             1.0,
             max_state,
         )
@@ -173,6 +173,8 @@ class _Lockstep:
         self.t = first.t
         self.friction = first.friction
         nq, nv, size = plants.nq, plants.nv, self.size
+        # the references are (steps, B, n), read one step at a time; the logs are (B, steps, n):
+        # each scenario's rows are contiguous, and its result holds views of them
         self.q_ref = np.stack([run.q_ref for run in runs], axis=1)
         self.v_ref = np.stack([run.v_ref for run in runs], axis=1)
         self.a_ref = np.stack([run.a_ref for run in runs], axis=1)
@@ -185,16 +187,22 @@ class _Lockstep:
             ]
         )
         self.functions = [(b, r.disturbance_fn) for b, r in enumerate(runs) if r.disturbance_fn]
-        self.q = np.empty((self.steps, size, nq))
-        self.v = np.empty((self.steps, size, nv))
-        self.tau = np.empty((self.steps, size, nv))
-        self.tau_cmd = np.empty((self.steps, size, nv))
-        self.disturbance = np.broadcast_to(self.constant, (self.steps, size, nv)).copy()
+        self.q = np.empty((size, self.steps, nq))
+        self.v = np.empty((size, self.steps, nv))
+        self.tau = np.empty((size, self.steps, nv))
+        # without saturation the applied torque is the commanded one: one log serves both
+        self.tau_cmd = np.empty((size, self.steps, nv)) if self.saturating else self.tau
+        self.disturbance = np.repeat(self.constant[:, None, :], self.steps, axis=1)
         self.count = np.zeros(size, dtype=np.intp)
         self.status = ["completed"] * size
         self.message = [""] * size
         self.groups: list[ControllerGroup] = partition([run.controller for run in runs], threads)
         self.signals: list[dict[str, FloatArray]] = []
+        self.position = {  # scenario -> (its controller group, its row in the group)
+            int(b): (g, row)
+            for g, group in enumerate(self.groups)
+            for row, b in enumerate(group.indices)
+        }
 
     # ------------------------------------------------------------------ plant
     def _acceleration(self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
@@ -276,10 +284,10 @@ class _Lockstep:
     ) -> FloatArray:
         try:
             tau = group.controller.compute(t, q, v, ref)
-        except (ShapeError, InvalidParameterError):
-            if k == 0:
+        except (ShapeError, InvalidParameterError) as exc:
+            if k == 0:  # a controller of the wrong kind: a usage error
                 raise
-            raise self._failure(group, t) from None
+            raise self._failure(group, t) from exc
         except Exception as exc:
             raise self._failure(group, t) from exc
         if k == 0 and (
@@ -309,6 +317,9 @@ class _Lockstep:
             group.controller.reset(
                 float(self.t[0]), q[group.indices].copy(), v[group.indices].copy()
             )
+        single = len(self.groups) == 1
+        constant = self.constant if np.any(self.constant) else None
+        k = 0
         with np.errstate(over="ignore", invalid="ignore"):
             for k in range(self.steps):
                 t = float(self.t[k])
@@ -322,19 +333,25 @@ class _Lockstep:
                 if k == self.steps - 1:
                     break
                 for group in self.groups:
-                    group.controller.advance(self.dt, tau[group.indices])
-                q_next, v_next = self._step(t, q, v, tau - self.constant)
+                    group.controller.advance(self.dt, tau if single else tau[group.indices])
+                q_next, v_next = self._step(t, q, v, tau if constant is None else tau - constant)
                 size = np.einsum("bi,bi->b", q_next, q_next) + np.einsum("bi,bi->b", v_next, v_next)
-                diverged = active & ~(size < self.max_state_sq)
+                bounded = size < self.max_state_sq
+                if bounded.all() and active.all():
+                    q, v = q_next, v_next
+                    continue
+                diverged = active & ~bounded
                 for b in np.flatnonzero(diverged):
                     self.status[b] = "diverged"
                     self.message[b] = f"diverged at t = {t + self.dt:.6g} s"
+                    self.count[b] = k + 1
                 active &= ~diverged
                 if not active.any():
                     break
                 # a stopped scenario stays at its last valid state (its samples are no longer kept)
                 q = np.where(active[:, None], q_next, q)
                 v = np.where(active[:, None], v_next, v)
+        self.count[active] = k + 1
         return [self._result(b) for b in range(self.size)]
 
     def _log(
@@ -347,21 +364,21 @@ class _Lockstep:
         tau: FloatArray,
         active: np.ndarray,
     ) -> None:
-        self.q[k] = q
-        self.v[k] = v
-        self.tau_cmd[k] = tau_cmd
-        self.tau[k] = tau
+        self.q[:, k] = q
+        self.v[:, k] = v
+        self.tau[:, k] = tau
+        if self.saturating:
+            self.tau_cmd[:, k] = tau_cmd
         for b, fn in self.functions:
             if active[b]:
-                self.disturbance[k, b] = self._call(b, fn, t, q[b], v[b])
+                self.disturbance[b, k] = self._call(b, fn, t, q[b], v[b])
         if k == 0:
             self.signals = [self._signal_logs(group) for group in self.groups]
         for group, logs in zip(self.groups, self.signals, strict=True):
             if logs:
                 values = group.controller.signals()
                 for name, log in logs.items():
-                    log[k] = values[name]
-        self.count[active] = k + 1
+                    log[:, k] = values[name]
 
     def _signal_logs(self, group: ControllerGroup) -> dict[str, FloatArray]:
         first = group.controller.signals()
@@ -373,24 +390,20 @@ class _Lockstep:
                 f"must return every name in signal_names; missing {missing}",
             )
         return {
-            name: np.empty((self.steps, *np.shape(first[name])))
+            name: np.empty((len(group.indices), self.steps, *np.shape(first[name])[1:]))
             for name in group.controller.signal_names
         }
 
     def _result(self, b: int) -> SimulationResult:
         run, n = self.runs[b], int(self.count[b])
-        logs = _Logs(self.steps, self.plants.nq, self.plants.nv, None)
-        logs.q = np.ascontiguousarray(self.q[:n, b])
-        logs.v = np.ascontiguousarray(self.v[:n, b])
-        logs.tau = np.ascontiguousarray(self.tau[:n, b])
-        logs.tau_cmd = np.ascontiguousarray(self.tau_cmd[:n, b])
-        logs.disturbance = np.ascontiguousarray(self.disturbance[:n, b])
-        group_index = next(g for g, group in enumerate(self.groups) if b in group.indices)
-        row = int(np.flatnonzero(self.groups[group_index].indices == b)[0])
-        logs.signals = {
-            name: np.ascontiguousarray(log[:n, row])
-            for name, log in self.signals[group_index].items()
-        }
+        logs = _Logs(0, self.plants.nq, self.plants.nv, None)
+        logs.q = self.q[b, :n]
+        logs.v = self.v[b, :n]
+        logs.tau = self.tau[b, :n]
+        logs.tau_cmd = self.tau_cmd[b, :n]
+        logs.disturbance = self.disturbance[b, :n]
+        group_index, row = self.position[b]
+        logs.signals = {name: log[row, :n] for name, log in self.signals[group_index].items()}
         logs.count = n
         return run._result(logs, self.status[b], self.message[b])
 

@@ -74,7 +74,7 @@ def main() -> None:
     figure = options.out / "sampling_study.png"
     table.plot(
         "dt",
-        ("final_max_abs_error", "peak_torque"),
+        ("final_max_abs_error", "final_max_abs_velocity_error", "peak_torque"),
         path=figure,
         title="CT-PD on the lab arm: final error against the sampling period",
         log_y=True,

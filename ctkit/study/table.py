@@ -49,6 +49,10 @@ _UNITS = {
     "peak_torque": "N·m",
     "settling_time": "s",
     "time_in_saturation": "s",
+    "payload": "kg",
+    "omega_n": "rad/s",
+    "dt": "s",
+    "disturbance": "N·m",
 }
 
 
@@ -220,16 +224,21 @@ class StudyTable:
                     axis.plot(
                         part[x][bad], part[metric][bad], "x", color=line.get_color(), markersize=9
                     )
-            unit = _UNITS.get(metric.split(":")[0])
-            axis.set_ylabel(metric if unit is None else f"{metric} [{unit}]")
+            axis.set_ylabel(_label(metric))
             if log_y:
                 axis.set_yscale("log")
             axis.grid(True, alpha=0.3)
         axes[0, 0].legend(title=by)
-        axes[-1, 0].set_xlabel(x)
+        axes[-1, 0].set_xlabel(_label(x))
         if title:
             figure.suptitle(title)
         if path is not None:
             Path(path).parent.mkdir(parents=True, exist_ok=True)
             figure.savefig(path, dpi=110)
         return figure
+
+
+def _label(column: str) -> str:
+    """An axis label: the column's name and its unit when known (``payload [kg]``)."""
+    unit = _UNITS.get(column.split(":")[0])
+    return column if unit is None else f"{column} [{unit}]"
