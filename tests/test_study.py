@@ -23,6 +23,7 @@ from ctkit.study import (
     StudyDirectoryError,
     StudyError,
     StudyTable,
+    StudyTableError,
     exact_ct,
     grid,
     random_sample,
@@ -253,3 +254,34 @@ def test_a_study_that_loses_a_worker_resumes_from_its_saved_batches(cluster, tmp
     assert resumed.batches_run == 3 - len(saved)
     assert resumed.table["payload"].tolist() == [0.0, 0.5, 1.0]
     assert set(resumed.table["status"]) == {"completed"}
+
+
+def test_monte_carlo_exact_ct_error_is_independent_of_the_inertial_errors():
+    scenarios = random_sample(
+        6, seed=2, perturbation=0.3, inertia_scale=(0.5, 2.0), controller=["exact CT", "nominal CT"]
+    )
+    study = Study("planar2dof", scenarios, 0.4, initial_error=0.05)
+    table = run_study(study, progress=False).table
+    exact = table.where(controller="exact CT")
+    nominal = table.where(controller="nominal CT")
+    assert len(exact) >= 1
+    assert len(nominal) >= 1
+    reference = run_study(Study("planar2dof", [{}], 0.4, initial_error=0.05), progress=False)
+    # exact CT with one Euler step per period: v⁺ = v + dt q̈_calc, q⁺ = q + dt v⁺ on any plant
+    np.testing.assert_allclose(exact["rms_error"], reference.table["rms_error"][0], rtol=1e-9)
+    # nominal CT on a wrong model tracks differently
+    assert np.all(np.abs(nominal["rms_error"] / reference.table["rms_error"][0] - 1.0) > 1e-3)
+
+
+def test_table_lookups_name_the_valid_columns_and_bad_csv_is_refused(tmp_path):
+    table = StudyTable.from_rows(
+        [{"scenario": 0, "controller": "a", "x": 1.0}, {"scenario": 1, "controller": "b"}]
+    )
+    assert np.isnan(table["x"][1])
+    assert len(table.where(controller="b")) == 1
+    with pytest.raises(InvalidParameterError, match="controller"):
+        table["nope"]
+    bad = tmp_path / "bad.csv"
+    bad.write_text("a,b\n1\n")
+    with pytest.raises(StudyTableError, match="header"):
+        StudyTable.from_csv(bad)
