@@ -14,6 +14,9 @@ and of the baseline are interleaved repeat by repeat, so that other load on the 
 alike; reported are the median, the interquartile range (IQR) and the best (minimum) over the
 repeats — on a machine shared with other work the best is the closest to the code's own cost.
 
+The largest batch is also run with distinct plants (every one but the first perturbed): each is then
+its own model group, with one serial ABA call per scenario instead of one parallel call.
+
 The first scenario of every batch is compared with ``ctkit.simulate`` on its own (the largest
 difference in q is recorded; it is round-off).
 
@@ -69,6 +72,7 @@ class Row:
 
     batch: int
     threads: int
+    distinct_plants: bool
     median_us: float
     iqr_us: float
     best_us: float
@@ -89,15 +93,19 @@ def _workload() -> tuple[ctkit.RobotModel, Sinusoid]:
     return arm, Sinusoid(0.1, np.pi, offset=arm.home())
 
 
-def _time_batch(size: int, threads: int, duration: float) -> tuple[float, ctkit.SimulationResult]:
+def _time_batch(
+    size: int, threads: int, duration: float, distinct: bool = False
+) -> tuple[float, ctkit.SimulationResult]:
     arm, reference = _workload()
     controllers = [ComputedTorque(arm, KP, KD) for _ in range(size)]
+    # distinct: every plant but the first perturbed, so each is its own model group
+    plants = [arm] + [arm.perturbed(0.1, seed=i) for i in range(1, size)] if distinct else arm
     gc.collect()
     gc.disable()
     try:
         start = time.perf_counter()
         results = ctkit.simulate_batch(
-            arm, controllers, reference, duration, dt=DT, integrator="euler", threads=threads
+            plants, controllers, reference, duration, dt=DT, integrator="euler", threads=threads
         )
         elapsed = time.perf_counter() - start
     finally:
@@ -123,32 +131,39 @@ def _time_serial(duration: float) -> tuple[float, ctkit.SimulationResult]:
 def bench(
     sizes: Sequence[int], threads: Sequence[int], settings: Settings
 ) -> tuple[float, list[Row]]:
-    """The serial baseline [µs per step] and one row per (batch size, threads)."""
+    """The serial baseline [µs per step] and one row per (batch size, threads, plants).
+
+    Every size runs with one shared plant model; the largest also with distinct plants.
+    """
     _time_batch(4, 1, settings.duration)  # warm-up: imports, pools, caches
     serial: list[float] = []
-    samples: dict[tuple[int, int], list[float]] = {(b, t): [] for b in sizes for t in threads}
-    difference: dict[tuple[int, int], float] = {}
+    keys = [(b, t, False) for b in sizes for t in threads] + [
+        (max(sizes), t, True) for t in threads
+    ]
+    samples: dict[tuple[int, int, bool], list[float]] = {key: [] for key in keys}
+    difference: dict[tuple[int, int, bool], float] = {}
     for _ in range(settings.repeats):
         us, alone = _time_serial(settings.duration)
         serial.append(us)
         for key in samples:
-            us, first = _time_batch(key[0], key[1], settings.duration)
+            us, first = _time_batch(key[0], key[1], settings.duration, key[2])
             samples[key].append(us)
             difference[key] = float(np.abs(first.q - alone.q).max())
     baseline, _ = _median_iqr(serial)
     rows = []
-    for (size, count), values in samples.items():
+    for (size, count, distinct), values in samples.items():
         median, iqr = _median_iqr(values)
         rows.append(
             Row(
                 batch=size,
                 threads=count,
+                distinct_plants=distinct,
                 median_us=median,
                 iqr_us=iqr,
                 best_us=min(values),
                 speedup=baseline / median,
                 scenario_steps_per_s=1e6 / median,
-                max_abs_difference_q=difference[(size, count)],
+                max_abs_difference_q=difference[(size, count, distinct)],
             )
         )
     return baseline, rows
@@ -200,16 +215,17 @@ def table(baseline: float, rows: Sequence[Row]) -> str:
     lines = [
         "Lockstep batch, Panda CT, semi-implicit Euler, dt = 1 ms; "
         f"serial simulate: {baseline:.2f} µs/step",
-        f"{'B':>5} {'threads':>7} {'µs/scenario-step':>17} {'IQR':>7} {'best':>7} "
+        f"{'B':>5} {'threads':>7} {'plants':>9} {'µs/scenario-step':>17} {'IQR':>7} {'best':>7} "
         f"{'speed-up':>9} {'max|Δq|':>9}",
     ]
     lines += [
-        f"{r.batch:>5} {r.threads:>7} {r.median_us:>17.3f} {r.iqr_us:>7.3f} {r.best_us:>7.3f} "
+        f"{r.batch:>5} {r.threads:>7} {'distinct' if r.distinct_plants else 'shared':>9} "
+        f"{r.median_us:>17.3f} {r.iqr_us:>7.3f} {r.best_us:>7.3f} "
         f"{r.speedup:>8.1f}x "
         f"{r.max_abs_difference_q:>9.1e}"
         for r in rows
     ]
-    at_256 = [r for r in rows if r.batch == 256]
+    at_256 = [r for r in rows if r.batch == 256 and not r.distinct_plants]
     if at_256:
         median = min(r.median_us for r in at_256)
         best = min(r.best_us for r in at_256)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -30,6 +31,7 @@ from ctkit.model import RobotModel
 
 __all__ = ["ModelBatch", "default_threads"]
 
+_WORLD = pin.Convention.WORLD
 _PER_THREAD = 8
 """The fewest scenarios per thread: below, a thread costs more to start and join than it saves."""
 
@@ -40,15 +42,28 @@ def default_threads() -> int:
 
 
 class _Group:
-    """Scenarios sharing one model: their indices and a Pinocchio pool of that model."""
+    """Scenarios sharing one model: their indices and a Pinocchio pool of that model.
 
-    __slots__ = ("indices", "model", "pool", "whole")
+    A group of one scenario calls the serial algorithm on its row instead (the same arithmetic:
+    ABA in the WORLD convention, RNEA), without the pool's dispatch and the gather and scatter.
+    """
+
+    __slots__ = ("data", "indices", "model", "pool", "single", "whole")
 
     def __init__(self, model: RobotModel, indices: list[int], threads: int, size: int) -> None:
-        self.model = model
+        self.model = model.model
+        self.data = model.model.createData()
         self.indices: NDArray[np.intp] = np.asarray(indices, dtype=np.intp)
         self.whole = len(indices) == size
+        self.single: int | None = indices[0] if len(indices) == 1 else None
         self.pool = pin.ModelPool(model.model, max(1, min(threads, len(indices) // _PER_THREAD)))
+
+
+def _aba(
+    model: pin.Model, data: pin.Data, q: FloatArray, v: FloatArray, tau: FloatArray
+) -> FloatArray:
+    """ABA of one scenario in the convention of ``abaInParallel`` (WORLD)."""
+    return pin.aba(model, data, q, v, tau, _WORLD)  # type: ignore[no-any-return]
 
 
 class ModelBatch:
@@ -102,25 +117,27 @@ class ModelBatch:
 
     def forward_dynamics(self, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
         """The accelerations a = M(q)⁻¹ (τ − N(q, v)) [rad/s²], shape ``(B, nv)``, by ABA."""
-        return self._evaluate(pin.abaInParallel, q, v, tau)
+        return self._evaluate(pin.abaInParallel, _aba, q, v, tau)
 
     def inverse_dynamics(self, q: FloatArray, v: FloatArray, a: FloatArray) -> FloatArray:
         """τ = M(q) a + N(q, v) per scenario [N·m], shape ``(B, nv)``, by RNEA."""
-        return self._evaluate(pin.rneaInParallel, q, v, a)
+        return self._evaluate(pin.rneaInParallel, pin.rnea, q, v, a)
 
     def _evaluate(
-        self, algorithm: object, q: FloatArray, v: FloatArray, x: FloatArray
+        self, parallel: Any, serial: Any, q: FloatArray, v: FloatArray, x: FloatArray
     ) -> FloatArray:
         out = np.empty((self.size, self.nv))
         for group in self._groups:
-            threads = group.pool.size()
             if group.whole:
-                algorithm(threads, group.pool, q.T, v.T, x.T, out.T)  # type: ignore[operator]
-                continue
-            index = group.indices
-            part = np.empty((len(index), self.nv))
-            algorithm(threads, group.pool, q[index].T, v[index].T, x[index].T, part.T)  # type: ignore[operator]
-            out[index] = part
+                parallel(group.pool.size(), group.pool, q.T, v.T, x.T, out.T)
+            elif group.single is not None:
+                b = group.single
+                out[b] = serial(group.model, group.data, q[b], v[b], x[b])
+            else:
+                index = group.indices
+                part = np.empty((len(index), self.nv))
+                parallel(group.pool.size(), group.pool, q[index].T, v[index].T, x[index].T, part.T)
+                out[index] = part
         return out
 
     def integrate(self, q: FloatArray, dq: FloatArray) -> FloatArray:

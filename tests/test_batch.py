@@ -200,11 +200,11 @@ def test_partition_batches_computed_torque_and_loops_over_the_rest(lab):
 
 def test_model_batch_groups_equal_models_and_evaluates_each_with_its_own(lab):
     heavy = lab.with_payload(1.0)
-    models = [lab, heavy, lab.with_payload(1.0), lab]
+    models = [lab, heavy, lab.with_payload(1.0), lab, lab.scaled(0.5)]  # the last one alone
     batch = ModelBatch(models, threads=2)
-    assert batch.group_count == 2
+    assert batch.group_count == 3
     rng = np.random.default_rng(3)
-    q, v, x = (rng.standard_normal((4, 2)) for _ in range(3))
+    q, v, x = (rng.standard_normal((5, 2)) for _ in range(3))
     tau = batch.inverse_dynamics(q, v, x)
     acc = batch.forward_dynamics(q, v, x)
     for b, model in enumerate(models):

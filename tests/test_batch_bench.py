@@ -37,8 +37,9 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, dict[str, Any]]:
 def test_curve_covers_every_batch_size_and_thread_count(run: tuple[str, dict[str, Any]]) -> None:
     report = run[1]
     assert report["settings"]["quick"] is True
-    keys = sorted((row["batch"], row["threads"]) for row in report["curve"])
-    assert keys == sorted((b, t) for b in (1, 4, 16, 64, 256) for t in (1, 2))
+    keys = sorted((row["batch"], row["threads"], row["distinct_plants"]) for row in report["curve"])
+    shared = [(b, t, False) for b in (1, 4, 16, 64, 256) for t in (1, 2)]
+    assert keys == sorted([*shared, (256, 1, True), (256, 2, True)])
     for row in report["curve"]:
         assert math.isfinite(row["median_us"])
         assert row["median_us"] > 0
