@@ -194,6 +194,7 @@ class _Lockstep:
         self.tau_cmd = np.empty((size, self.steps, nv)) if self.saturating else self.tau
         self.disturbance = np.repeat(self.constant[:, None, :], self.steps, axis=1)
         self.count = np.zeros(size, dtype=np.intp)
+        self.active = np.ones(size, dtype=bool)
         self.status = ["completed"] * size
         self.message = [""] * size
         self.groups: list[ControllerGroup] = partition([run.controller for run in runs], threads)
@@ -212,7 +213,8 @@ class _Lockstep:
         if self.functions:
             tau = tau.copy()
             for b, fn in self.functions:
-                tau[b] = tau[b] - self._call(b, fn, t, q[b], v[b])
+                if self.active[b]:  # a stopped scenario's state is no longer the function's
+                    tau[b] = tau[b] - self._call(b, fn, t, q[b], v[b])
         return self.plants.forward_dynamics(q, v, tau)
 
     def _call(
@@ -312,7 +314,7 @@ class _Lockstep:
         """Run the batch loop and split the logs into one result per scenario."""
         q = np.stack([run.q0 for run in self.runs])
         v = np.stack([run.v0 for run in self.runs])
-        active = np.ones(self.size, dtype=bool)
+        active = self.active
         for group in self.groups:
             group.controller.reset(
                 float(self.t[0]), q[group.indices].copy(), v[group.indices].copy()
