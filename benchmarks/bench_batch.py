@@ -17,6 +17,10 @@ repeats — on a machine shared with other work the best is the closest to the c
 The largest batch is also run with distinct plants (every one but the first perturbed): each is then
 its own model group, with one serial ABA call per scenario instead of one parallel call.
 
+``threads`` is the most threads per parallel call: every model group keeps the faster of one thread
+and that many, tried again every 512 calls (on a loaded machine two OpenMP threads can be far
+slower than one).
+
 The first scenario of every batch is compared with ``ctkit.simulate`` on its own (the largest
 difference in q is recorded; it is round-off).
 
@@ -262,7 +266,7 @@ def main(argv: list[str] | None = None) -> int:
         nargs="+",
         default=sorted({1, os.cpu_count() or 1}),
         metavar="T",
-        help="threads of the parallel dynamics (default: 1 and the CPU count)",
+        help="most threads of the parallel dynamics (default: 1 and the CPU count)",
     )
     parser.add_argument(
         "--dask", action="store_true", help="also time a study on a local Dask cluster"

@@ -13,11 +13,18 @@ the two agree to round-off (about 1e-15 relative), not bit for bit.
 
 Arrays here have the batch axis first, ``(B, nq)`` and ``(B, nv)``, C-contiguous; their transposes
 are the column-major ``(nq, B)`` matrices Pinocchio reads and writes without copying.
+
+Threads are a ceiling, not an order. An OpenMP region ends when its slowest thread does. So on a
+machine whose cores are busy with other work, two threads can be many times slower than one: the
+second thread waits for a core. Each group therefore times its calls with one thread and with
+all of them for a few calls every 512 and keeps the faster. The result is the same either way,
+because every column is computed alone.
 """
 
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -34,6 +41,8 @@ __all__ = ["ModelBatch", "default_threads"]
 _WORLD = pin.Convention.WORLD
 _PER_THREAD = 8
 """The fewest scenarios per thread: below, a thread costs more to start and join than it saves."""
+_RETUNE_EVERY = 512  # calls between two trials of the thread counts
+_TRIAL_CALLS = 8  # calls per trial, alternating the candidates
 
 
 def default_threads() -> int:
@@ -42,13 +51,13 @@ def default_threads() -> int:
 
 
 class _Group:
-    """Scenarios sharing one model: their indices and a Pinocchio pool of that model.
+    """Scenarios sharing one model: their indices and Pinocchio pools of that model.
 
     A group of one scenario calls the serial algorithm on its row instead (the same arithmetic:
     ABA in the WORLD convention, RNEA), without the pool's dispatch and the gather and scatter.
     """
 
-    __slots__ = ("data", "indices", "model", "pool", "single", "whole")
+    __slots__ = ("data", "indices", "model", "single", "tuners", "whole")
 
     def __init__(self, model: RobotModel, indices: list[int], threads: int, size: int) -> None:
         self.model = model.model
@@ -56,7 +65,43 @@ class _Group:
         self.indices: NDArray[np.intp] = np.asarray(indices, dtype=np.intp)
         self.whole = len(indices) == size
         self.single: int | None = indices[0] if len(indices) == 1 else None
-        self.pool = pin.ModelPool(model.model, max(1, min(threads, len(indices) // _PER_THREAD)))
+        most = max(1, min(threads, len(indices) // _PER_THREAD))
+        counts = sorted({1, most})
+        self.tuners = {
+            name: _ThreadChoice([pin.ModelPool(model.model, n) for n in counts])
+            for name in ("aba", "rnea")
+        }
+
+
+class _ThreadChoice:
+    """The faster on average of a group's pools (1 thread, n threads), tried every 512 calls."""
+
+    __slots__ = ("best", "calls", "pools", "samples")
+
+    def __init__(self, pools: list[pin.ModelPool]) -> None:
+        self.pools = pools
+        self.best = len(pools) - 1
+        self.calls = 0
+        self.samples: list[list[float]] = [[] for _ in pools]
+
+    def call(
+        self, parallel: Any, q: FloatArray, v: FloatArray, x: FloatArray, out: FloatArray
+    ) -> None:
+        """``parallel(threads, pool, q, v, x, out)`` on the chosen pool, timing the trial calls."""
+        phase = self.calls % _RETUNE_EVERY
+        self.calls += 1
+        if len(self.pools) == 1 or phase >= _TRIAL_CALLS:
+            pool = self.pools[self.best]
+            parallel(pool.size(), pool, q, v, x, out)
+            return
+        index = phase % len(self.pools)
+        pool = self.pools[index]
+        start = time.perf_counter()
+        parallel(pool.size(), pool, q, v, x, out)
+        self.samples[index].append(time.perf_counter() - start)
+        if phase == _TRIAL_CALLS - 1:
+            self.best = int(np.argmin([np.mean(s) for s in self.samples]))  # stalls count
+            self.samples = [[] for _ in self.pools]
 
 
 def _aba(
@@ -75,7 +120,8 @@ class ModelBatch:
         nq: configuration size (shared).
         nv: velocity size (shared).
         is_euclidean: whether nq == nv (configurations add like vectors).
-        threads: the most threads per parallel call (a group of n scenarios uses at most n/8).
+        threads: the most threads per parallel call (a group of n scenarios uses at most n/8, and
+            one thread when that is faster: see the module's notes).
         group_count: how many distinct models the batch holds (one parallel call each).
     """
 
@@ -117,26 +163,26 @@ class ModelBatch:
 
     def forward_dynamics(self, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
         """The accelerations a = M(q)⁻¹ (τ − N(q, v)) [rad/s²], shape ``(B, nv)``, by ABA."""
-        return self._evaluate(pin.abaInParallel, _aba, q, v, tau)
+        return self._evaluate("aba", pin.abaInParallel, _aba, q, v, tau)
 
     def inverse_dynamics(self, q: FloatArray, v: FloatArray, a: FloatArray) -> FloatArray:
         """τ = M(q) a + N(q, v) per scenario [N·m], shape ``(B, nv)``, by RNEA."""
-        return self._evaluate(pin.rneaInParallel, pin.rnea, q, v, a)
+        return self._evaluate("rnea", pin.rneaInParallel, pin.rnea, q, v, a)
 
     def _evaluate(
-        self, parallel: Any, serial: Any, q: FloatArray, v: FloatArray, x: FloatArray
+        self, name: str, parallel: Any, serial: Any, q: FloatArray, v: FloatArray, x: FloatArray
     ) -> FloatArray:
         out = np.empty((self.size, self.nv))
         for group in self._groups:
             if group.whole:
-                parallel(group.pool.size(), group.pool, q.T, v.T, x.T, out.T)
+                group.tuners[name].call(parallel, q.T, v.T, x.T, out.T)
             elif group.single is not None:
                 b = group.single
                 out[b] = serial(group.model, group.data, q[b], v[b], x[b])
             else:
                 index = group.indices
                 part = np.empty((len(index), self.nv))
-                parallel(group.pool.size(), group.pool, q[index].T, v[index].T, x[index].T, part.T)
+                group.tuners[name].call(parallel, q[index].T, v[index].T, x[index].T, part.T)
                 out[index] = part
         return out
 

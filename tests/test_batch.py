@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import ctkit
@@ -18,7 +20,7 @@ from ctkit.controllers.batched import (
 )
 from ctkit.controllers.batched_computed_torque import BatchedComputedTorque
 from ctkit.estimate import ModelEstimate
-from ctkit.parallel import ModelBatch
+from ctkit.parallel import _RETUNE_EVERY, _TRIAL_CALLS, ModelBatch, _ThreadChoice
 from ctkit.trajectory import JointSample, SetPoint, Sinusoid
 
 LAB_REFERENCE = Sinusoid(0.1, np.pi, phase=[0.0, np.pi / 2])
@@ -291,3 +293,24 @@ def test_batch_on_a_robot_with_continuous_joints_equals_simulate():
     for plant, result in zip(plants, batch, strict=True):
         alone = ctkit.simulate(plant, ComputedTorque(arm, 100.0, 20.0, 50.0), reference, 0.05)
         assert_same(result, alone)
+
+
+@pytest.mark.parametrize("slow_threads", [1, 2])
+def test_thread_choice_keeps_the_faster_pool_and_tries_again_later(lab, slow_threads):
+    pools = [pin.ModelPool(lab.model, 1), pin.ModelPool(lab.model, 2)]
+    choice = _ThreadChoice(pools)
+    used: list[int] = []
+
+    def parallel(threads, pool, q, v, x, out):  # sleeps when it runs on the slow thread count
+        used.append(threads)
+        if threads == slow_threads:
+            time.sleep(0.002)
+
+    arrays = [np.zeros((2, 1)) for _ in range(4)]
+    for _ in range(_RETUNE_EVERY + _TRIAL_CALLS):
+        choice.call(parallel, *arrays)
+    fast = 3 - slow_threads
+    assert used[:_TRIAL_CALLS] == [1, 2] * (_TRIAL_CALLS // 2)  # the trial alternates
+    assert set(used[_TRIAL_CALLS:_RETUNE_EVERY]) == {fast}  # then the faster one only
+    assert used[_RETUNE_EVERY:] == [1, 2] * (_TRIAL_CALLS // 2)  # and a new trial later
+    assert choice.best == fast - 1
