@@ -12,7 +12,9 @@ results — and divided by B × steps. The serial baseline is ``ctkit.simulate``
 timed the same way; the speed-up is baseline / batch per scenario-step. Runs of the batch sizes
 and of the baseline are interleaved repeat by repeat, so that other load on the machine hits them
 alike; reported are the median, the interquartile range (IQR) and the best (minimum) over the
-repeats — on a machine shared with other work the best is the closest to the code's own cost.
+repeats — on a machine shared with other work the best is the closest to the code's own cost —
+and the median CPU time (``time.process_time``, all threads) per scenario-step, which waiting for
+a core does not inflate.
 
 The largest batch is also run with distinct plants (every one but the first perturbed): each is then
 its own model group, with one serial ABA call per scenario instead of one parallel call.
@@ -80,6 +82,7 @@ class Row:
     median_us: float
     iqr_us: float
     best_us: float
+    cpu_median_us: float
     speedup: float
     scenario_steps_per_s: float
     max_abs_difference_q: float
@@ -99,7 +102,7 @@ def _workload() -> tuple[ctkit.RobotModel, Sinusoid]:
 
 def _time_batch(
     size: int, threads: int, duration: float, distinct: bool = False
-) -> tuple[float, ctkit.SimulationResult]:
+) -> tuple[float, float, ctkit.SimulationResult]:
     arm, reference = _workload()
     controllers = [ComputedTorque(arm, KP, KD) for _ in range(size)]
     # distinct: every plant but the first perturbed, so each is its own model group
@@ -107,14 +110,15 @@ def _time_batch(
     gc.collect()
     gc.disable()
     try:
-        start = time.perf_counter()
+        start, cpu_start = time.perf_counter(), time.process_time()
         results = ctkit.simulate_batch(
             plants, controllers, reference, duration, dt=DT, integrator="euler", threads=threads
         )
-        elapsed = time.perf_counter() - start
+        elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu_start
     finally:
         gc.enable()
-    return elapsed / (size * len(results[0].t)) * 1e6, results[0]
+    per_step = 1e6 / (size * len(results[0].t))
+    return elapsed * per_step, cpu * per_step, results[0]
 
 
 def _time_serial(duration: float) -> tuple[float, ctkit.SimulationResult]:
@@ -145,13 +149,15 @@ def bench(
         (max(sizes), t, True) for t in threads
     ]
     samples: dict[tuple[int, int, bool], list[float]] = {key: [] for key in keys}
+    cpu: dict[tuple[int, int, bool], list[float]] = {key: [] for key in keys}
     difference: dict[tuple[int, int, bool], float] = {}
     for _ in range(settings.repeats):
         us, alone = _time_serial(settings.duration)
         serial.append(us)
         for key in samples:
-            us, first = _time_batch(key[0], key[1], settings.duration, key[2])
+            us, cpu_us, first = _time_batch(key[0], key[1], settings.duration, key[2])
             samples[key].append(us)
+            cpu[key].append(cpu_us)
             difference[key] = float(np.abs(first.q - alone.q).max())
     baseline, _ = _median_iqr(serial)
     rows = []
@@ -165,6 +171,7 @@ def bench(
                 median_us=median,
                 iqr_us=iqr,
                 best_us=min(values),
+                cpu_median_us=statistics.median(cpu[(size, count, distinct)]),
                 speedup=baseline / median,
                 scenario_steps_per_s=1e6 / median,
                 max_abs_difference_q=difference[(size, count, distinct)],
@@ -220,11 +227,11 @@ def table(baseline: float, rows: Sequence[Row]) -> str:
         "Lockstep batch, Panda CT, semi-implicit Euler, dt = 1 ms; "
         f"serial simulate: {baseline:.2f} µs/step",
         f"{'B':>5} {'threads':>7} {'plants':>9} {'µs/scenario-step':>17} {'IQR':>7} {'best':>7} "
-        f"{'speed-up':>9} {'max|Δq|':>9}",
+        f"{'CPU µs':>7} {'speed-up':>9} {'max|Δq|':>9}",
     ]
     lines += [
         f"{r.batch:>5} {r.threads:>7} {'distinct' if r.distinct_plants else 'shared':>9} "
-        f"{r.median_us:>17.3f} {r.iqr_us:>7.3f} {r.best_us:>7.3f} "
+        f"{r.median_us:>17.3f} {r.iqr_us:>7.3f} {r.best_us:>7.3f} {r.cpu_median_us:>7.3f} "
         f"{r.speedup:>8.1f}x "
         f"{r.max_abs_difference_q:>9.1e}"
         for r in rows

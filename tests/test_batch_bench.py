@@ -45,6 +45,7 @@ def test_curve_covers_every_batch_size_and_thread_count(run: tuple[str, dict[str
         assert row["median_us"] > 0
         assert row["iqr_us"] >= 0
         assert 0 < row["best_us"] <= row["median_us"]
+        assert row["cpu_median_us"] > 0
         assert row["scenario_steps_per_s"] == pytest.approx(1e6 / row["median_us"])
         assert row["speedup"] == pytest.approx(report["serial_us_per_step"] / row["median_us"])
         # the batch's first scenario is the serial run, to round-off
