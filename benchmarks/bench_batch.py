@@ -68,7 +68,7 @@ class Settings:
     repeats: int
 
 
-FULL = Settings(duration=0.5, repeats=5)
+FULL = Settings(duration=1.0, repeats=5)
 QUICK = Settings(duration=0.02, repeats=2)
 
 
