@@ -17,7 +17,8 @@ are the column-major ``(nq, B)`` matrices Pinocchio reads and writes without cop
 Threads are a ceiling, not an order. An OpenMP region ends when its slowest thread does. So on a
 machine whose cores are busy with other work, two threads can be many times slower than one: the
 second thread waits for a core. Each group therefore times its calls with one thread and with
-all of them for a few calls every 512 and keeps the faster. The result is the same either way,
+all of them over a few calls now and then (every 512 calls, less often while one thread keeps
+winning) and keeps the faster. The result is the same either way,
 because every column is computed alone.
 """
 
@@ -39,9 +40,10 @@ from ctkit.model import RobotModel
 __all__ = ["ModelBatch", "default_threads"]
 
 _WORLD = pin.Convention.WORLD
-_PER_THREAD = 8
+_PER_THREAD = 16
 """The fewest scenarios per thread: below, a thread costs more to start and join than it saves."""
 _RETUNE_EVERY = 512  # calls between two trials of the thread counts
+_RETUNE_MAX = 16384  # the longest wait after one thread kept winning
 _TRIAL_CALLS = 8  # calls per trial, alternating the candidates
 
 
@@ -74,23 +76,30 @@ class _Group:
 
 
 class _ThreadChoice:
-    """The faster on average of a group's pools (1 thread, n threads), tried every 512 calls."""
+    """The faster on average of a group's pools (1 thread, n threads), tried now and then.
 
-    __slots__ = ("best", "calls", "pools", "samples")
+    A trial alternates the pools over a few calls and keeps the one of lower mean time (a stall
+    counts in full). The next trial comes 512 calls later; each time one thread wins again, the
+    wait doubles (up to 16384 calls), since on a loaded machine the trial's stalls are the cost.
+    """
+
+    __slots__ = ("best", "calls", "interval", "next_trial", "pools", "samples")
 
     def __init__(self, pools: list[pin.ModelPool]) -> None:
         self.pools = pools
         self.best = len(pools) - 1
         self.calls = 0
+        self.next_trial = 0
+        self.interval = _RETUNE_EVERY
         self.samples: list[list[float]] = [[] for _ in pools]
 
     def call(
         self, parallel: Any, q: FloatArray, v: FloatArray, x: FloatArray, out: FloatArray
     ) -> None:
         """``parallel(threads, pool, q, v, x, out)`` on the chosen pool, timing the trial calls."""
-        phase = self.calls % _RETUNE_EVERY
+        phase = self.calls - self.next_trial
         self.calls += 1
-        if len(self.pools) == 1 or phase >= _TRIAL_CALLS:
+        if len(self.pools) == 1 or not 0 <= phase < _TRIAL_CALLS:
             pool = self.pools[self.best]
             parallel(pool.size(), pool, q, v, x, out)
             return
@@ -100,8 +109,11 @@ class _ThreadChoice:
         parallel(pool.size(), pool, q, v, x, out)
         self.samples[index].append(time.perf_counter() - start)
         if phase == _TRIAL_CALLS - 1:
-            self.best = int(np.argmin([np.mean(s) for s in self.samples]))  # stalls count
+            self.best = int(np.argmin([np.mean(s) for s in self.samples]))
             self.samples = [[] for _ in self.pools]
+            single_won = self.best == 0
+            self.interval = min(2 * self.interval, _RETUNE_MAX) if single_won else _RETUNE_EVERY
+            self.next_trial += self.interval
 
 
 def _aba(

@@ -307,10 +307,15 @@ def test_thread_choice_keeps_the_faster_pool_and_tries_again_later(lab, slow_thr
             time.sleep(0.002)
 
     arrays = [np.zeros((2, 1)) for _ in range(4)]
-    for _ in range(_RETUNE_EVERY + _TRIAL_CALLS):
+    for _ in range(_TRIAL_CALLS + 3 * _RETUNE_EVERY):
         choice.call(parallel, *arrays)
     fast = 3 - slow_threads
-    assert used[:_TRIAL_CALLS] == [1, 2] * (_TRIAL_CALLS // 2)  # the trial alternates
-    assert set(used[_TRIAL_CALLS:_RETUNE_EVERY]) == {fast}  # then the faster one only
-    assert used[_RETUNE_EVERY:] == [1, 2] * (_TRIAL_CALLS // 2)  # and a new trial later
+    trial = [1, 2] * (_TRIAL_CALLS // 2)
+    assert used[:_TRIAL_CALLS] == trial  # the first trial alternates
     assert choice.best == fast - 1
+    if fast == 2:  # two threads won: the next trial comes 512 calls later
+        assert used[_TRIAL_CALLS:_RETUNE_EVERY] == [2] * (_RETUNE_EVERY - _TRIAL_CALLS)
+        assert used[_RETUNE_EVERY : _RETUNE_EVERY + _TRIAL_CALLS] == trial
+    else:  # one thread won: the wait doubles, 1024 calls
+        assert set(used[_TRIAL_CALLS : 2 * _RETUNE_EVERY]) == {1}
+        assert used[2 * _RETUNE_EVERY : 2 * _RETUNE_EVERY + _TRIAL_CALLS] == trial
