@@ -50,7 +50,7 @@ class SerialPD(Controller):
         return f"SerialPD(kp={self.kp}, kd={self.kd})"
 
     def reset(self, t0: float, q0: np.ndarray, v0: np.ndarray) -> None:
-        self.elapsed = np.zeros(1)
+        self.elapsed = np.zeros((*q0.shape[:-1], 1))  # (1,), or (n, 1) for a batch
 
     def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: JointSample) -> np.ndarray:
         return np.asarray(self.kp * (ref.q - q) + self.kd * (ref.v - v))
@@ -239,29 +239,15 @@ def test_batch_argument_errors_name_the_argument(lab):
         ctkit.simulate_batch(lab, [], LAB_REFERENCE, 0.1)
 
 
-class BatchedSerialPD(BatchedController):
-    """SerialPD on (n, nv) arrays, registered by the test through the extension point."""
-
-    signal_names = ("elapsed",)
+class BatchedSerialPD(SerialPD, BatchedController):
+    """SerialPD itself on (n, nv) arrays: its arithmetic broadcasts over a leading batch axis."""
 
     def __init__(self, controllers: Sequence[Controller], threads: int | None) -> None:
         chosen = [c for c in controllers if isinstance(c, SerialPD)]
+        kp = np.array([[c.kp] for c in chosen])
+        kd = np.array([[c.kd] for c in chosen])
+        super().__init__(chosen[0].nv, kp, kd)  # type: ignore[arg-type]
         self.size = len(chosen)
-        self.kp = np.array([[c.kp] for c in chosen])
-        self.kd = np.array([[c.kd] for c in chosen])
-        self.elapsed = np.zeros((self.size, 1))
-
-    def reset(self, t0: float, q0: np.ndarray, v0: np.ndarray) -> None:
-        self.elapsed = np.zeros((self.size, 1))
-
-    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: JointSample) -> np.ndarray:
-        return np.asarray(self.kp * (ref.q - q) + self.kd * (ref.v - v))
-
-    def advance(self, dt: float, tau: np.ndarray) -> None:
-        self.elapsed = self.elapsed + dt
-
-    def signals(self) -> dict[str, np.ndarray]:
-        return {"elapsed": self.elapsed}
 
 
 def test_a_registered_batched_implementation_is_used_and_matches_simulate(lab, monkeypatch):
