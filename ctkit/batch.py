@@ -36,6 +36,7 @@ from ctkit.model import RobotModel
 from ctkit.parallel import ModelBatch
 from ctkit.result import SimulationResult
 from ctkit.simulate import Disturbance, _evaluate, _Logs, _Run
+from ctkit.stepping import euler_period, rk4_period
 from ctkit.trajectory import JointReference, JointSample
 
 __all__ = ["simulate_batch"]
@@ -237,30 +238,9 @@ class _Lockstep:
         self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
         """Advance every scenario over one control period under constant τ_net."""
-        n_sub, h, acc, plus = (
-            self.n_sub,
-            self.dt / self.n_sub,
-            self._acceleration,
-            self.plants.integrate,
-        )
-        if self.integrator == "euler":
-            for i in range(n_sub):
-                v = v + h * acc(t + i * h, q, v, tau)
-                q = plus(q, h * v)
-            return q, v
-        half, sixth = 0.5 * h, h / 6.0
-        for i in range(n_sub):
-            ts = t + i * h
-            a1 = acc(ts, q, v, tau)
-            v2 = v + half * a1
-            a2 = acc(ts + half, plus(q, half * v), v2, tau)
-            v3 = v + half * a2
-            a3 = acc(ts + half, plus(q, half * v2), v3, tau)
-            v4 = v + h * a3
-            a4 = acc(ts + h, plus(q, h * v3), v4, tau)
-            q = plus(q, sixth * (v + 2.0 * (v2 + v3) + v4))
-            v = v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
-        return q, v
+        period = euler_period if self.integrator == "euler" else rk4_period
+        h = self.dt / self.n_sub
+        return period(self._acceleration, self.plants.integrate, t, q, v, tau, self.n_sub, h)
 
     # ------------------------------------------------------------------ controllers
     def _torques(self, k: int, t: float, q: FloatArray, v: FloatArray) -> FloatArray:
