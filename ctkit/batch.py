@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from typing import Literal, TypeVar
+from typing import Any, Literal, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -88,7 +88,8 @@ def simulate_batch(
 
     Returns:
         One result per scenario, in order; a diverged scenario's result ends at its last valid
-        sample with status ``"diverged"``.
+        sample with status ``"diverged"``. Scenarios given the same reference object share its
+        samples (``q_ref``, ``v_ref``, ``a_ref``), which are then read-only arrays.
 
     Raises:
         ShapeError: an argument has the wrong shape or length (the message names it).
@@ -112,7 +113,7 @@ def simulate_batch(
             f"expected one of {_LOCKSTEP_INTEGRATORS} (run adaptive integration with simulate)",
         )
     plant_list = _per_scenario(plants, RobotModel, size, "plants")
-    reference_list = _per_scenario(references, JointReference, size, "references")
+    reference_list = _shared_samples(_per_scenario(references, JointReference, size, "references"))
     runs = [
         _Run(
             plant_list[b],
@@ -139,6 +140,54 @@ def simulate_batch(
                 f"plants[{b}]", plant.name, "every scenario of a batch needs the same nq and nv"
             )
     return _Lockstep(runs, ModelBatch(plant_list, threads), threads).execute()
+
+
+class _SampledOnce(JointReference):
+    """A reference that scenarios share, sampled once on the common time grid.
+
+    The samples are read-only arrays shared by the scenarios' results.
+    """
+
+    def __init__(self, reference: JointReference) -> None:
+        self.reference = reference
+        self._grid: FloatArray | None = None
+        self._sample: JointSample | None = None
+
+    @property
+    def dof(self) -> int:
+        return self.reference.dof
+
+    @property
+    def duration(self) -> float:
+        return self.reference.duration
+
+    def sample(self, t: float | ArrayLike) -> JointSample:
+        """The wrapped reference's sample, computed once for the grid the runs share."""
+        if self._sample is not None and self._grid is not None and np.array_equal(t, self._grid):
+            return self._sample
+        sample = self.reference.sample(t)
+        for array in sample:
+            array.flags.writeable = False
+        self._grid, self._sample = np.array(t), sample
+        return sample
+
+    def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        return self.reference._evaluate(t)
+
+    def _parameters(self) -> dict[str, Any]:
+        return self.reference._parameters()
+
+
+def _shared_samples(references: list[JointReference]) -> list[JointReference]:
+    """The references, each object shared by several scenarios wrapped to be sampled once."""
+    counts: dict[int, int] = {}
+    for reference in references:
+        counts[id(reference)] = counts.get(id(reference), 0) + 1
+    wrapped: dict[int, JointReference] = {}
+    for reference in references:
+        if counts[id(reference)] > 1 and id(reference) not in wrapped:
+            wrapped[id(reference)] = _SampledOnce(reference)
+    return [wrapped.get(id(reference), reference) for reference in references]
 
 
 def _per_scenario(value: T | Sequence[T], kind: type, size: int, name: str) -> list[T]:
@@ -174,11 +223,17 @@ class _Lockstep:
         self.t = first.t
         self.friction = first.friction
         nq, nv, size = plants.nq, plants.nv, self.size
-        # the references are (steps, B, n), read one step at a time; the logs are (B, steps, n):
-        # each scenario's rows are contiguous, and its result holds views of them
-        self.q_ref = np.stack([run.q_ref for run in runs], axis=1)
-        self.v_ref = np.stack([run.v_ref for run in runs], axis=1)
-        self.a_ref = np.stack([run.a_ref for run in runs], axis=1)
+        # references and logs are (steps, B, n): a step reads and writes one block, and a
+        # scenario's result holds strided views [:, b] of the logs (each row contiguous); a
+        # reference all scenarios share is read as one (steps, 1, n) block, broadcast
+        shared = all(run.q_ref is first.q_ref for run in runs)
+        self.q_ref, self.v_ref, self.a_ref = (
+            np.stack([getattr(run, name) for run in runs], axis=1)
+            if not shared
+            else getattr(first, name)[:, None, :]
+            for name in ("q_ref", "v_ref", "a_ref")
+        )
+        self.ref_shape = (size, nq), (size, nv)
         self.limit = np.stack([_or_inf(run.limit, nv) for run in runs])
         self.saturating = any(run.limit is not None for run in runs)
         self.constant = np.stack(
@@ -188,12 +243,14 @@ class _Lockstep:
             ]
         )
         self.functions = [(b, r.disturbance_fn) for b, r in enumerate(runs) if r.disturbance_fn]
-        self.q = np.empty((size, self.steps, nq))
-        self.v = np.empty((size, self.steps, nv))
-        self.tau = np.empty((size, self.steps, nv))
+        self.q = np.empty((self.steps, size, nq))
+        self.v = np.empty((self.steps, size, nv))
+        self.tau = np.empty((self.steps, size, nv))
         # without saturation the applied torque is the commanded one: one log serves both
-        self.tau_cmd = np.empty((size, self.steps, nv)) if self.saturating else self.tau
-        self.disturbance = np.repeat(self.constant[:, None, :], self.steps, axis=1)
+        self.tau_cmd = np.empty((self.steps, size, nv)) if self.saturating else self.tau
+        self.disturbance = np.zeros((self.steps, size, nv))
+        if np.any(self.constant):
+            self.disturbance[:] = self.constant
         self.count = np.zeros(size, dtype=np.intp)
         self.active = np.ones(size, dtype=bool)
         self.status = ["completed"] * size
@@ -244,7 +301,12 @@ class _Lockstep:
 
     # ------------------------------------------------------------------ controllers
     def _torques(self, k: int, t: float, q: FloatArray, v: FloatArray) -> FloatArray:
-        ref = JointSample(self.q_ref[k], self.v_ref[k], self.a_ref[k])
+        (shape_q, shape_v), broadcast = self.ref_shape, np.broadcast_to
+        ref = JointSample(
+            broadcast(self.q_ref[k], shape_q),
+            broadcast(self.v_ref[k], shape_v),
+            broadcast(self.a_ref[k], shape_v),
+        )
         if len(self.groups) == 1:
             return self._group_torque(self.groups[0], k, t, q, v, ref)
         tau = np.empty((self.size, self.plants.nv))
@@ -346,21 +408,21 @@ class _Lockstep:
         tau: FloatArray,
         active: np.ndarray,
     ) -> None:
-        self.q[:, k] = q
-        self.v[:, k] = v
-        self.tau[:, k] = tau
+        self.q[k] = q
+        self.v[k] = v
+        self.tau[k] = tau
         if self.saturating:
-            self.tau_cmd[:, k] = tau_cmd
+            self.tau_cmd[k] = tau_cmd
         for b, fn in self.functions:
             if active[b]:
-                self.disturbance[b, k] = self._call(b, fn, t, q[b], v[b])
+                self.disturbance[k, b] = self._call(b, fn, t, q[b], v[b])
         if k == 0:
             self.signals = [self._signal_logs(group) for group in self.groups]
         for group, logs in zip(self.groups, self.signals, strict=True):
             if logs:
                 values = group.controller.signals()
                 for name, log in logs.items():
-                    log[:, k] = values[name]
+                    log[k] = values[name]
 
     def _signal_logs(self, group: ControllerGroup) -> dict[str, FloatArray]:
         first = group.controller.signals()
@@ -372,20 +434,20 @@ class _Lockstep:
                 f"must return every name in signal_names; missing {missing}",
             )
         return {
-            name: np.empty((len(group.indices), self.steps, *np.shape(first[name])[1:]))
+            name: np.empty((self.steps, *np.shape(first[name])))
             for name in group.controller.signal_names
         }
 
     def _result(self, b: int) -> SimulationResult:
         run, n = self.runs[b], int(self.count[b])
         logs = _Logs(0, self.plants.nq, self.plants.nv, None)
-        logs.q = self.q[b, :n]
-        logs.v = self.v[b, :n]
-        logs.tau = self.tau[b, :n]
-        logs.tau_cmd = self.tau_cmd[b, :n]
-        logs.disturbance = self.disturbance[b, :n]
+        logs.q = self.q[:n, b]
+        logs.v = self.v[:n, b]
+        logs.tau = self.tau[:n, b]
+        logs.tau_cmd = self.tau_cmd[:n, b]
+        logs.disturbance = self.disturbance[:n, b]
         group_index, row = self.position[b]
-        logs.signals = {name: log[row, :n] for name, log in self.signals[group_index].items()}
+        logs.signals = {name: log[:n, row] for name, log in self.signals[group_index].items()}
         logs.count = n
         return run._result(logs, self.status[b], self.message[b])
 

@@ -154,6 +154,10 @@ def test_panda_payload_batch_equals_simulate_with_euler(panda):
             plant, ComputedTorque(panda, kp, kd), reference, 0.3, q0=q0, integrator="euler"
         )
         assert_same(result, alone)
+    # the shared reference was sampled once: its samples are shared, read-only
+    assert batch[0].q_ref is not batch[1].q_ref
+    assert np.shares_memory(batch[0].q_ref, batch[1].q_ref)
+    assert not batch[0].q_ref.flags.writeable
     # exact CT on the unloaded arm tracks better than nominal CT on the 3 kg payload
     assert batch[0].metrics().rms_error.max() < batch[2].metrics().rms_error.max()
 
