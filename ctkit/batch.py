@@ -225,15 +225,18 @@ class _Lockstep:
         nq, nv, size = plants.nq, plants.nv, self.size
         # references and logs are (steps, B, n): a step reads and writes one block, and a
         # scenario's result holds strided views [:, b] of the logs (each row contiguous); a
-        # reference all scenarios share is read as one (steps, 1, n) block, broadcast
+        # reference all scenarios share is one (steps, n) array broadcast over the batch axis
         shared = all(run.q_ref is first.q_ref for run in runs)
         self.q_ref, self.v_ref, self.a_ref = (
-            np.stack([getattr(run, name) for run in runs], axis=1)
-            if not shared
-            else getattr(first, name)[:, None, :]
-            for name in ("q_ref", "v_ref", "a_ref")
+            np.broadcast_to(first_array[:, None, :], (self.steps, size, first_array.shape[1]))
+            if shared
+            else np.stack([getattr(run, name) for run in runs], axis=1)
+            for name, first_array in (
+                ("q_ref", first.q_ref),
+                ("v_ref", first.v_ref),
+                ("a_ref", first.a_ref),
+            )
         )
-        self.ref_shape = (size, nq), (size, nv)
         self.limit = np.stack([_or_inf(run.limit, nv) for run in runs])
         self.saturating = any(run.limit is not None for run in runs)
         self.constant = np.stack(
@@ -301,12 +304,7 @@ class _Lockstep:
 
     # ------------------------------------------------------------------ controllers
     def _torques(self, k: int, t: float, q: FloatArray, v: FloatArray) -> FloatArray:
-        (shape_q, shape_v), broadcast = self.ref_shape, np.broadcast_to
-        ref = JointSample(
-            broadcast(self.q_ref[k], shape_q),
-            broadcast(self.v_ref[k], shape_v),
-            broadcast(self.a_ref[k], shape_v),
-        )
+        ref = JointSample(self.q_ref[k], self.v_ref[k], self.a_ref[k])
         if len(self.groups) == 1:
             return self._group_torque(self.groups[0], k, t, q, v, ref)
         tau = np.empty((self.size, self.plants.nv))
