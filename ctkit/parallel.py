@@ -1,0 +1,232 @@
+"""`ModelBatch`: the dynamics of B scenarios at once, through Pinocchio's parallel algorithms.
+
+Each scenario of a lockstep batch has its own :class:`~ctkit.model.RobotModel` (a payload, scaled or
+perturbed inertias). Pinocchio's ``rneaInParallel`` and ``abaInParallel`` evaluate one model on the
+columns of ``(nq, B)`` matrices with ``threads`` OpenMP threads; their ``ModelPool`` holds one copy
+of that model per thread, not one model per column. So scenarios whose models are equal (the same
+object, or ``pin.Model ==``) form a group, and each group costs one parallel call per evaluation:
+
+    a[:, g] = ABA_g(q[:, g], v[:, g], τ[:, g]),    τ[:, g] = RNEA_g(q[:, g], v[:, g], a[:, g]).
+
+``abaInParallel`` uses the WORLD convention of ABA, ``ctkit.simulate`` Pinocchio's default (LOCAL):
+the two agree to round-off (about 1e-15 relative), not bit for bit.
+
+Arrays here have the batch axis first, ``(B, nq)`` and ``(B, nv)``, C-contiguous; their transposes
+are the column-major ``(nq, B)`` matrices Pinocchio reads and writes without copying.
+
+Threads are a ceiling, not an order. An OpenMP region ends when its slowest thread does. So on a
+machine whose cores are busy with other work, two threads can be many times slower than one: the
+second thread waits for a core. Each group therefore times its calls with one thread and with
+all of them over a few calls now and then (every 512 calls, less often while one thread keeps
+winning) and keeps the faster. The result is the same either way,
+because every column is computed alone.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from ctkit._validation import FloatArray
+from ctkit.exceptions import InvalidParameterError, ShapeError
+from ctkit.model import RobotModel
+
+__all__ = ["ModelBatch", "default_threads"]
+
+_WORLD = pin.Convention.WORLD
+_PER_THREAD = 16
+"""The fewest scenarios per thread: below, a thread costs more to start and join than it saves."""
+_RETUNE_EVERY = 512  # calls between two trials of the thread counts
+_RETUNE_MAX = 16384  # the longest wait after one thread kept winning
+_TRIAL_CALLS = 8  # calls per trial, alternating the candidates
+
+
+def default_threads() -> int:
+    """The number of threads for the parallel algorithms: the machine's CPU count."""
+    return max(1, os.cpu_count() or 1)
+
+
+class _Group:
+    """Scenarios sharing one model: their indices and Pinocchio pools of that model.
+
+    A group of one scenario calls the serial algorithm on its row instead (the same arithmetic:
+    ABA in the WORLD convention, RNEA), without the pool's dispatch and the gather and scatter.
+    """
+
+    __slots__ = ("data", "indices", "model", "single", "tuners", "whole")
+
+    def __init__(self, model: RobotModel, indices: list[int], threads: int, size: int) -> None:
+        self.model = model.model
+        self.data = model.model.createData()
+        self.indices: NDArray[np.intp] = np.asarray(indices, dtype=np.intp)
+        self.whole = len(indices) == size
+        self.single: int | None = indices[0] if len(indices) == 1 else None
+        most = max(1, min(threads, len(indices) // _PER_THREAD))
+        counts = sorted({1, most})
+        self.tuners = {
+            name: _ThreadChoice([pin.ModelPool(model.model, n) for n in counts])
+            for name in ("aba", "rnea")
+        }
+
+
+class _ThreadChoice:
+    """The faster on average of a group's pools (1 thread, n threads), tried now and then.
+
+    A trial alternates the pools over a few calls and keeps the one of lower mean time (a stall
+    counts in full). The next trial comes 512 calls later; each time one thread wins again, the
+    wait doubles (up to 16384 calls), since on a loaded machine the trial's stalls are the cost.
+    """
+
+    __slots__ = ("best", "calls", "interval", "next_trial", "pools", "samples")
+
+    def __init__(self, pools: list[pin.ModelPool]) -> None:
+        self.pools = pools
+        self.best = len(pools) - 1
+        self.calls = 0
+        self.next_trial = 0
+        self.interval = _RETUNE_EVERY
+        self.samples: list[list[float]] = [[] for _ in pools]
+
+    def call(
+        self, parallel: Any, q: FloatArray, v: FloatArray, x: FloatArray, out: FloatArray
+    ) -> None:
+        """``parallel(threads, pool, q, v, x, out)`` on the chosen pool, timing the trial calls."""
+        phase = self.calls - self.next_trial
+        self.calls += 1
+        if len(self.pools) == 1 or not 0 <= phase < _TRIAL_CALLS:
+            pool = self.pools[self.best]
+            parallel(pool.size(), pool, q, v, x, out)
+            return
+        index = phase % len(self.pools)
+        pool = self.pools[index]
+        start = time.perf_counter()
+        parallel(pool.size(), pool, q, v, x, out)
+        self.samples[index].append(time.perf_counter() - start)
+        if phase == _TRIAL_CALLS - 1:
+            self.best = int(np.argmin([np.mean(s) for s in self.samples]))
+            self.samples = [[] for _ in self.pools]
+            single_won = self.best == 0
+            self.interval = min(2 * self.interval, _RETUNE_MAX) if single_won else _RETUNE_EVERY
+            self.next_trial += self.interval
+
+
+def _aba(
+    model: pin.Model, data: pin.Data, q: FloatArray, v: FloatArray, tau: FloatArray
+) -> FloatArray:
+    """ABA of one scenario in the convention of ``abaInParallel`` (WORLD)."""
+    return pin.aba(model, data, q, v, tau, _WORLD)  # type: ignore[no-any-return]
+
+
+class ModelBatch:
+    """The batched dynamics of B scenarios, each with its own robot model.
+
+    Attributes:
+        models: the B models, in scenario order.
+        size: B.
+        nq: configuration size (shared).
+        nv: velocity size (shared).
+        is_euclidean: whether nq == nv (configurations add like vectors).
+        threads: the most threads per parallel call (a group of n scenarios uses at most n/8, and
+            one thread when that is faster: see the module's notes).
+        group_count: how many distinct models the batch holds (one parallel call each).
+    """
+
+    def __init__(self, models: Sequence[RobotModel], threads: int | None = None) -> None:
+        """Group equal models and build one Pinocchio pool per group.
+
+        Args:
+            models: one model per scenario (at least one); all of one structure (nq, nv).
+            threads: the threads per parallel call; :func:`default_threads` by default.
+
+        Raises:
+            InvalidParameterError: no model, a model that is not a RobotModel, or threads < 1.
+            ShapeError: the models differ in nq or nv.
+        """
+        if not models:
+            raise InvalidParameterError("models", models, "a batch needs at least one scenario")
+        for index, model in enumerate(models):
+            if not isinstance(model, RobotModel):
+                raise InvalidParameterError(f"models[{index}]", model, "expected a RobotModel")
+            if (model.nq, model.nv) != (models[0].nq, models[0].nv):
+                raise ShapeError(
+                    f"models[{index}]",
+                    f"nq = {models[0].nq}, nv = {models[0].nv} like models[0]",
+                    f"nq = {model.nq}, nv = {model.nv}",
+                )
+        count = default_threads() if threads is None else int(threads)
+        if count < 1:
+            raise InvalidParameterError("threads", threads, "must be >= 1")
+        self.models = list(models)
+        self.size = len(models)
+        self.nq, self.nv = models[0].nq, models[0].nv
+        self.is_euclidean = models[0].is_euclidean
+        self.threads = count
+        self._groups = [
+            _Group(models[members[0]], members, count, self.size)
+            for members in _equal_model_groups(self.models)
+        ]
+        self.group_count = len(self._groups)
+
+    def forward_dynamics(self, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
+        """The accelerations a = M(q)⁻¹ (τ − N(q, v)) [rad/s²], shape ``(B, nv)``, by ABA."""
+        return self._evaluate("aba", pin.abaInParallel, _aba, q, v, tau)
+
+    def inverse_dynamics(self, q: FloatArray, v: FloatArray, a: FloatArray) -> FloatArray:
+        """τ = M(q) a + N(q, v) per scenario [N·m], shape ``(B, nv)``, by RNEA."""
+        return self._evaluate("rnea", pin.rneaInParallel, pin.rnea, q, v, a)
+
+    def _evaluate(
+        self, name: str, parallel: Any, serial: Any, q: FloatArray, v: FloatArray, x: FloatArray
+    ) -> FloatArray:
+        out = np.empty((self.size, self.nv))
+        for group in self._groups:
+            if group.whole:
+                group.tuners[name].call(parallel, q.T, v.T, x.T, out.T)
+            elif group.single is not None:
+                b = group.single
+                out[b] = serial(group.model, group.data, q[b], v[b], x[b])
+            else:
+                index = group.indices
+                part = np.empty((len(index), self.nv))
+                group.tuners[name].call(parallel, q[index].T, v[index].T, x[index].T, part.T)
+                out[index] = part
+        return out
+
+    def integrate(self, q: FloatArray, dq: FloatArray) -> FloatArray:
+        """The configurations q ⊕ dq, shape ``(B, nq)`` (``q + dq`` when nq == nv)."""
+        if self.is_euclidean:
+            return q + dq
+        return np.stack(
+            [m.unchecked.integrate(qi, di) for m, qi, di in zip(self.models, q, dq, strict=True)]
+        )
+
+    def difference(self, q0: FloatArray, q1: FloatArray) -> FloatArray:
+        """The tangent vectors q1 ⊖ q0, shape ``(B, nv)`` (``q1 − q0`` when nq == nv)."""
+        if self.is_euclidean:
+            return q1 - q0
+        return np.stack(
+            [m.unchecked.difference(a, b) for m, a, b in zip(self.models, q0, q1, strict=True)]
+        )
+
+
+def _equal_model_groups(models: list[RobotModel]) -> list[list[int]]:
+    """Partition scenario indices by equal Pinocchio models (hash of the inertias, then ``==``)."""
+    groups: dict[bytes, list[list[int]]] = {}
+    for index, model in enumerate(models):
+        key = model.inertial_parameters().tobytes() + model.gravity_world.tobytes()
+        candidates = groups.setdefault(key, [])
+        for members in candidates:
+            first = models[members[0]]
+            if first is model or first.model == model.model:
+                members.append(index)
+                break
+        else:
+            candidates.append([index])
+    ordered = [members for candidates in groups.values() for members in candidates]
+    return sorted(ordered, key=lambda members: members[0])
