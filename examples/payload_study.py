@@ -1,4 +1,4 @@
-"""Payload study on the Panda: exact CT, nominal CT and nominal CT-PID from 0 to 3 kg.
+"""Payload study on the Panda: exact CT, nominal CT, CT-PID and PD + gravity from 0 to 3 kg.
 
 Every scenario tracks the same sinusoid about the home pose (0.1 rad at π rad/s, ωn = 10 rad/s,
 ζ = 1) with the URDF's torque limits. Exact CT knows the payload (its model is the plant), so its
@@ -17,7 +17,7 @@ from _common import parse_options
 
 from ctkit.study import Study, grid, run_study
 
-CONTROLLERS = ["exact CT", "nominal CT", "nominal CT-PID"]
+CONTROLLERS = ["exact CT", "nominal CT", "nominal CT-PID", "nominal PD+gravity"]
 
 
 def main() -> None:

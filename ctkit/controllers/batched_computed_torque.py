@@ -51,8 +51,18 @@ class _StackedGain:
 
 
 def batchable(controller: Controller) -> bool:
-    """Whether a ComputedTorque's model is a RobotModel or a uniformly scaled estimate."""
-    model = getattr(controller, "model", None)
+    """Whether a controller is plain CT on a RobotModel or a uniformly scaled estimate.
+
+    Plain: a :class:`ComputedTorque` without observer, own torque limit or anti-windup (those run
+    through the per-scenario fallback).
+    """
+    if not isinstance(controller, ComputedTorque) or (
+        controller.observer is not None
+        or controller.torque_limit is not None
+        or controller.outer.anti_windup is not None
+    ):
+        return False
+    model = controller.model
     if isinstance(model, ModelEstimate):
         return model.inertia == model.coriolis == model.gravity_scale
     return model is not None
@@ -65,7 +75,7 @@ class BatchedComputedTorque(BatchedController):
     as :class:`~ctkit.controllers.ComputedTorque` logs them.
     """
 
-    signal_names = ComputedTorque.signal_names
+    signal_names = ("integral_error", "a_cmd")
 
     def __init__(self, controllers: Sequence[Controller], threads: int | None = None) -> None:
         """Stack the gains and pool the models of ComputedTorque controllers.
@@ -75,7 +85,7 @@ class BatchedComputedTorque(BatchedController):
             threads: the threads of the parallel RNEA (the CPU count by default).
         """
         chosen = [c for c in controllers if isinstance(c, ComputedTorque)]
-        estimates = [c.estimate for c in chosen]
+        estimates = [c.estimate for c in chosen if c.estimate is not None]
         self.size = len(chosen)
         self.models = ModelBatch([e.model for e in estimates], threads)
         self.scale: FloatArray = np.array([[e.inertia] for e in estimates])

@@ -128,7 +128,7 @@ class CTLike(Controller):
             UnstableGainsError: the gains fail the Routh–Hurwitz conditions.
         """
         self.model = model
-        self._estimate = None if model is None else as_estimate(model)
+        self.estimate = None if model is None else as_estimate(model)
         self.outer = PIDOuterLoop(
             model,
             kp,
@@ -147,7 +147,7 @@ class CTLike(Controller):
             raise InvalidParameterError(
                 "nonlinear", nonlinear, f"expected one of {_NONLINEAR} or a function of ref"
             )
-        if isinstance(nonlinear, str) and self._estimate is None:
+        if isinstance(nonlinear, str) and self.estimate is None:
             raise InvalidParameterError("nonlinear", nonlinear, "needs a model; pass model=...")
         self._nonlinear_choice = nonlinear
         self._feedforward_t: FloatArray | None = None
@@ -162,9 +162,9 @@ class CTLike(Controller):
             () if observer is None else observer.signal_names
         )
         self._plain_rnea = (
-            self._estimate.model.unchecked.inverse_dynamics
-            if self._estimate is not None
-            and self._estimate.is_exact
+            self.estimate.model.unchecked.inverse_dynamics
+            if self.estimate is not None
+            and self.estimate.is_exact
             and isinstance(inertia, str)
             and inertia == "model"
             and nonlinear == "model"
@@ -182,10 +182,10 @@ class CTLike(Controller):
                 raise InvalidParameterError("inertia", inertia, f"expected one of {_INERTIA}")
             if inertia == "identity":
                 return np.ones(self.nv)
-            if self._estimate is None:
+            if self.estimate is None:
                 raise InvalidParameterError("inertia", inertia, "needs a model; pass model=...")
             if inertia == "workspace":
-                return average_inertia(self._estimate, workspace_samples(self._estimate))
+                return average_inertia(self.estimate, workspace_samples(self.estimate))
             return None
         matrix = as_float_array(inertia, "inertia")
         if matrix.shape not in ((self.nv,), (self.nv, self.nv)):
@@ -197,7 +197,7 @@ class CTLike(Controller):
 
     def _terms(self) -> _TermFn:
         """The inner loop τ = M̂ a + N̂ as one function of (q, v, a, ref, t)."""
-        estimate, nonlinear = self._estimate, self._nonlinear_choice
+        estimate, nonlinear = self.estimate, self._nonlinear_choice
         model_inertia = isinstance(self._inertia_choice, str) and self._inertia_choice == "model"
         if model_inertia and nonlinear == "model" and estimate is not None:
             rnea = estimate.inverse_dynamics
@@ -224,7 +224,7 @@ class CTLike(Controller):
         inertia = self.inertia
         if inertia is None:
             if (
-                self._estimate is None
+                self.estimate is None
                 or not isinstance(self._inertia_choice, str)
                 or (self._inertia_choice != "model")
             ):
@@ -234,7 +234,7 @@ class CTLike(Controller):
                     'M̂ "reference" is averaged along the reference in prepare(); simulate calls '
                     "it, a hand-written loop must call controller.prepare(t, reference) first",
                 )
-            return self._estimate.mass_matrix(q) @ a
+            return self.estimate.mass_matrix(q) @ a
         return inertia * a if inertia.ndim == 1 else inertia @ a
 
     def _reference_torque(self, estimate: ModelEstimate, ref: JointSample, t: float) -> FloatArray:
@@ -254,7 +254,7 @@ class CTLike(Controller):
 
     def prepare(self, t: FloatArray, reference: JointSample) -> None:
         """Average M̂ along the reference and precompute u_d, where those are the choices."""
-        estimate = self._estimate
+        estimate = self.estimate
         if estimate is None:
             return
         if isinstance(self._inertia_choice, str) and self._inertia_choice == "reference":
@@ -303,9 +303,9 @@ class CTLike(Controller):
     def _acceleration_excess(self, excess: FloatArray) -> FloatArray:
         inertia = self.inertia
         if inertia is None:
-            if self._estimate is None:
+            if self.estimate is None:
                 return excess
-            inertia = self._estimate.mass_matrix(self._q)
+            inertia = self.estimate.mass_matrix(self._q)
         if inertia.ndim == 1:
             return excess / inertia
         return np.asarray(np.linalg.solve(inertia, excess), dtype=np.float64)

@@ -8,9 +8,10 @@ controller is a factory ``f(setup) -> Controller`` called per scenario with a
     Kp = ωn²,    Kd = 2ζωn    (:func:`ctkit.gains.pd_gains`).
 
 Built in: ``"exact CT"`` (computed torque on the plant itself: the payload known),
-``"nominal CT"`` (computed torque on the nominal model: the payload unknown, approximate CT) and
+``"nominal CT"`` (computed torque on the nominal model: the payload unknown, approximate CT),
 ``"nominal CT-PID"`` (the same with integral action, :func:`ctkit.gains.pid_gains` at ωn, ζ, whose
-integrator removes the constant part of the model error).
+integrator removes the constant part of the model error) and ``"nominal PD+gravity"`` (PD +
+gravity on the nominal model, gains scaled by M_ii).
 """
 
 from __future__ import annotations
@@ -27,7 +28,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, require_positive
-from ctkit.controllers import ComputedTorque, Controller
+from ctkit.controllers import ComputedTorque, Controller, PDGravity
+from ctkit.estimate import average_inertia
 from ctkit.exceptions import InvalidParameterError
 from ctkit.gains import pd_gains, pid_gains
 from ctkit.model import RobotModel
@@ -85,10 +87,21 @@ def nominal_ct_pid(setup: ScenarioSetup) -> Controller:
     return ComputedTorque(setup.nominal, gains.kp, gains.kd, gains.ki)
 
 
+def nominal_pd_gravity(setup: ScenarioSetup) -> Controller:
+    """PD + gravity on the nominal model, τ = Kp e + Kd ė + ĝ(q), in torque units.
+
+    The design's Kp = ωn², Kd = 2ζωn are scaled per joint by the nominal M_ii at the home pose,
+    as an independent-joint design on J_i = M_ii would.
+    """
+    inertia = average_inertia(setup.nominal, setup.nominal.home()[None, :])
+    return PDGravity(setup.nominal, inertia * setup.kp, inertia * setup.kd)
+
+
 DEFAULT_CONTROLLERS: Mapping[str, ControllerFactory] = {
     "exact CT": exact_ct,
     "nominal CT": nominal_ct,
     "nominal CT-PID": nominal_ct_pid,
+    "nominal PD+gravity": nominal_pd_gravity,
 }
 
 
