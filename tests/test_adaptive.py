@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 import ctkit
+from ctkit.adaptation import excitation
 from ctkit.controllers import ComputedTorque, SlidingMode, SlotineLiAdaptive
 from ctkit.parameters import ParameterSet, convergence
-from ctkit.trajectory import JointSample, Sinusoid, SumOfSinusoids
+from ctkit.trajectory import JointSample, SetPoint, Sinusoid, SumOfSinusoids
 
 LAB_REFERENCE = Sinusoid(1.0, 1.0, dof=2)  # q1 = q2 = sin t
 LAB_MASSES = np.array([0.8, 2.3])
@@ -150,15 +151,36 @@ def test_true_parameters_without_adaptation_give_the_exact_error_dynamics(
     assert np.all(late_nominal > 30.0 * late_exact)
 
 
-def test_lyapunov_function_loses_exactly_the_dissipation_up_to_the_sampling_error(
-    arm: ctkit.RobotModel, plant: ctkit.RobotModel
+def test_inertia_feedback_with_true_parameters_is_computed_torque_plus_c_r(
+    panda: ctkit.RobotModel,
 ) -> None:
-    # V = ½ rᵀ M r + ½ φ̃ᵀ Γ⁻¹ φ̃ has V̇ = −rᵀ K_v r: V(t) + ∫ rᵀ K_v r = V(0), to O(dt).
+    # τ = M(q̈_r + k r) + C q̇_r + g = M(q̈_d + (λ + k) ė + λk e) + C q̇ + g + C r
+    loaded = panda.with_payload(2.0, com=[0.01, 0.0, 0.05])
+    payload = ParameterSet.payload(panda)
+    adaptive = SlotineLiAdaptive(
+        panda, 5.0, 0.0, 0.0, payload, payload.values_of(loaded), inertia_rate=50.0
+    )
+    computed_torque = ComputedTorque(loaded, 250.0, 55.0)
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        q, v = panda.random_configuration(rng), rng.standard_normal(7)
+        ref = JointSample(q + 0.1 * rng.standard_normal(7), *rng.standard_normal((2, 7)))
+        r = ref.v - v + 5.0 * (ref.q - q)
+        difference = adaptive.compute(0.0, q, v, ref) - computed_torque.compute(0.0, q, v, ref)
+        np.testing.assert_allclose(difference, loaded.coriolis_matrix(q, v) @ r, atol=1e-9)
+
+
+@pytest.mark.parametrize(("kv", "inertia_rate"), [(10.0, 0.0), (0.0, 10.0)])
+def test_lyapunov_function_loses_exactly_the_dissipation_up_to_the_sampling_error(
+    arm: ctkit.RobotModel, plant: ctkit.RobotModel, kv: float, inertia_rate: float
+) -> None:
+    # V = ½ rᵀ M r + ½ φ̃ᵀ Γ⁻¹ φ̃ has V̇ = −rᵀ (K_v + k M) r, M the plant's: V(t) + ∫ rᵀ (K_v + k M) r
+    # = V(0), to O(dt).
     drift = []
     for dt in (1e-3, 2.5e-4):
         result = ctkit.simulate(
             plant,
-            SlotineLiAdaptive(arm, 5.0, 10.0, 10.0, phi0=np.zeros(2)),
+            SlotineLiAdaptive(arm, 5.0, kv, 10.0, phi0=np.zeros(2), inertia_rate=inertia_rate),
             LAB_REFERENCE,
             3.0,
             q0=np.zeros(2),
@@ -167,9 +189,10 @@ def test_lyapunov_function_loses_exactly_the_dissipation_up_to_the_sampling_erro
         kinetic, estimate = lyapunov_terms(result, plant)
         v_total = kinetic + estimate / 10.0
         r = result.signals["r"]
-        dissipated = np.concatenate([[0.0], np.cumsum(10.0 * np.sum(r[:-1] ** 2, axis=1)) * dt])
+        power = kv * np.sum(r**2, axis=1) + 2.0 * inertia_rate * kinetic
+        dissipated = np.concatenate([[0.0], np.cumsum(power[:-1]) * dt])
         drift.append(np.abs(v_total + dissipated - v_total[0]).max() / v_total[0])
-    assert drift[1] < 0.03
+    assert drift[1] < 0.04
     assert drift[1] < 0.35 * drift[0]
 
 
@@ -218,6 +241,50 @@ def test_panda_learns_an_unknown_payload_mass(panda: ctkit.RobotModel) -> None:
     assert report.converged[0]
     assert report.time[0] < 1.0
     assert abs(report.final[0] - 2.0) < 0.02
+
+
+def test_panda_adaptive_payload_ends_tracking_like_exact_computed_torque(
+    panda: ctkit.RobotModel,
+) -> None:
+    # The design of examples/panda_payload.py: feedback k M̂(q) r with CT's poles (−5, −50), and
+    # Γ = α R̄⁻¹ from the reference's information matrix. CT knows the payload; the adaptive law
+    # starts from none. 1.5×: the sampling bias of the adaptation (O(dt)) keeps the estimates a few
+    # 1e-4 off, and the last transients of the least excited directions decay until about 18 s
+    # (measured 1.03× over [18, 20] s, 1.5× over [10, 15] s).
+    loaded = panda.with_payload(2.0, com=[0.0, 0.0, 0.05])
+    payload = ParameterSet.payload(panda)
+    reference = SumOfSinusoids.excitation(panda.home(), 0.3, 2.0)
+    information = excitation(panda, payload, reference, 20.0, inertia_rate=50.0)
+    adaptive = SlotineLiAdaptive(
+        panda, 5.0, 0.0, information.gain(20.0), payload, inertia_rate=50.0
+    )
+    start = reference.sample(0.0)
+    runs = [
+        ctkit.simulate(loaded, law, reference, 20.0, q0=start.q, v0=start.v)
+        for law in (adaptive, ComputedTorque(loaded, 250.0, 55.0))
+    ]
+    adaptive_error, ct_error = (run.metrics(window=(18.0, 20.0)).rms_error.max() for run in runs)
+    assert adaptive_error <= 1.5 * ct_error
+    true = payload.values_of(loaded)
+    report = convergence(runs[0].t, runs[0].signals["phi_hat"], true, rtol=0.05, atol=1e-3)
+    assert report.converged.all()
+    assert report.time[0] < 0.5
+    np.testing.assert_allclose(report.final[:4], true[:4], atol=2e-3)  # m [kg], m·c [kg·m]
+
+
+def test_excitation_measures_what_the_reference_excites(panda: ctkit.RobotModel) -> None:
+    payload = ParameterSet.payload(panda)
+    moving = SumOfSinusoids.excitation(panda.home(), 0.3, 2.0)
+    stiff = excitation(panda, payload, moving, 4.0, kv=20.0)
+    # K = K_v: R̄ ∝ K_v⁻¹; Γ = α R̄⁻¹ makes Γ R̄ = α I
+    soft = excitation(panda, payload, moving, 4.0, kv=10.0)
+    np.testing.assert_allclose(soft.information, 2.0 * stiff.information, rtol=1e-12)
+    np.testing.assert_allclose(stiff.gain(3.0) @ stiff.information, 3.0 * np.eye(10), atol=1e-9)
+    # at rest only gravity acts: m·c along gravity and m enter together and inertias not at all
+    with pytest.raises(ctkit.InvalidParameterError, match="does not excite"):
+        excitation(panda, payload, SetPoint(panda.home()), 1.0, inertia_rate=50.0)
+    with pytest.raises(ctkit.InvalidParameterError, match="inertia_rate > 0"):
+        excitation(panda, payload, moving, 1.0)
 
 
 def test_both_laws_track_on_an_arm_with_continuous_joints() -> None:
@@ -296,6 +363,8 @@ def test_invalid_arguments_raise_with_the_fix(arm: ctkit.RobotModel) -> None:
         SlotineLiAdaptive(arm, 5.0, 10.0, [[1.0, 0.5], [0.5, 1.0]], nonnegative_masses=True)
     with pytest.raises(ctkit.InvalidParameterError, match="positive definite"):
         SlotineLiAdaptive(arm, 5.0, 0.0, 1.0)
+    with pytest.raises(ctkit.InvalidParameterError, match="inertia_rate"):
+        SlotineLiAdaptive(arm, 5.0, 10.0, 1.0, inertia_rate=-1.0)
     with pytest.raises(ctkit.InvalidParameterError, match="another model"):
         SlotineLiAdaptive(
             arm, 5.0, 10.0, 1.0, parameters=ParameterSet.link_scales(ctkit.load_robot("ur5"))

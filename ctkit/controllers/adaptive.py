@@ -5,13 +5,22 @@ The law of the lab report (chapter 7) on any arm:
     r = ė + Λe,    q̇_r = q̇_d + Λe,    q̈_r = q̈_d + Λė,
     τ = Y_φ φ̂ + Y π_known + K_v r,    dφ̂/dt = Γ Y_φᵀ r,    Y_φ = Y P,
 
-where Y = Y(q, q̇, q̇_r, q̈_r) and Y (π_known + P φ) = M(q) q̈_r + C(q, q̇) q̇_r + g(q) is exact for
-the true φ
-(:mod:`ctkit.regressor`, with Pinocchio's C, Ṁ − 2C skew-symmetric) and φ the unknowns of a
-:class:`~ctkit.parameters.ParameterSet` (link scales, the ten parameters of chosen links, or a
-payload). With V = ½ rᵀ M r + ½ φ̃ᵀ Γ⁻¹ φ̃ the closed loop has V̇ = −rᵀ K_v r <= 0, so r → 0 and
-e → 0; φ̂ reaches the true values when the reference excites them persistently
-(:class:`ctkit.trajectory.SumOfSinusoids`).
+where Y = Y(q, q̇, q̇_r, q̈_r + k r) and Y (π_known + P φ) = M(q)(q̈_r + k r) + C(q, q̇) q̇_r + g(q)
+is exact for the true φ (:mod:`ctkit.regressor`, with Pinocchio's C, Ṁ − 2C skew-symmetric) and
+φ the unknowns of a :class:`~ctkit.parameters.ParameterSet` (link scales, the ten parameters of
+chosen links, or a payload). The rate k >= 0 (``inertia_rate``, 0 by default: the lab's law) adds
+the feedback k M̂(q) r through the estimated inertia. The closed loop is
+
+    M ṙ + C r + (K_v + k M) r = Y_φ φ̃,    φ̃ = φ − φ̂,
+
+so with V = ½ rᵀ M r + ½ φ̃ᵀ Γ⁻¹ φ̃ it has V̇ = −rᵀ (K_v + k M) r <= 0 (M the plant's own, positive
+definite, whatever φ̂), r → 0 and e → 0; φ̂ reaches the true values when the reference excites
+them persistently (:class:`ctkit.trajectory.SumOfSinusoids`, :func:`ctkit.adaptation.excitation`).
+
+With the true φ̂, K_v = 0 and k > 0 the torque is exact computed torque with Kp = λk and
+Kd = λ + k (poles −λ and −k) plus C(q, q̇) r, which vanishes with r: the feedback is as stiff as
+CT's on every joint and in every configuration, where a constant K_v is stiff only where it
+matches the plant's inertia.
 
 The adaptation is integrated by the controller over each control period,
 φ̂_{k+1} = φ̂_k + dt Γ Y_φ,kᵀ rₖ, optionally followed by the projection of the masses onto m >= 0
@@ -23,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ctkit._validation import FloatArray
+from ctkit._validation import FloatArray, require_positive
 from ctkit.controllers.base import Controller, Gain
 from ctkit.controllers.sliding_surface import SlidingSurface
 from ctkit.estimate import DynamicsModel, ModelEstimate
@@ -41,6 +50,8 @@ _NAMED_SETS = ("link-scales", "inertial", "payload")
 class SlotineLiAdaptive(Controller):
     """Slotine–Li adaptive control τ = Y P φ̂ + Y π_known + K_v r, dφ̂/dt = Γ (Y P)ᵀ r.
 
+    Y = Y(q, q̇, q̇_r, q̈_r + k r), so that Y (P φ̂ + π_known) = M̂ (q̈_r + k r) + Ĉ q̇_r + ĝ.
+
     Signals: ``phi_hat`` the estimate φ̂ ``(p,)`` (units in ``parameters.names``) and ``r`` the
     filtered error r = ė + Λe [rad/s].
 
@@ -49,6 +60,7 @@ class SlotineLiAdaptive(Controller):
         parameters: the unknowns φ and how they enter π.
         surface: Λ and r.
         kv: K_v [N·m·s/rad].
+        inertia_rate: k [1/s], the rate of the feedback k M̂(q) r.
         gamma: Γ, the adaptation gain (units of φ² per N·m·rad).
         phi0: φ̂ at the start of each run.
         phi_hat: the current estimate.
@@ -66,13 +78,15 @@ class SlotineLiAdaptive(Controller):
         phi0: ArrayLike | None = None,
         *,
         nonnegative_masses: bool = False,
+        inertia_rate: float = 0.0,
     ) -> None:
         """Build the controller.
 
         Args:
             model: the nominal model: a ``RobotModel`` (or an exact ``ModelEstimate`` of one).
             lam: Λ [1/s], positive definite: a scalar, a per-joint vector ``(nv,)`` or a matrix.
-            kv: K_v [N·m·s/rad], positive definite, same forms.
+            kv: K_v [N·m·s/rad], same forms: positive definite, or positive semidefinite (0)
+                when ``inertia_rate`` > 0.
             gamma: Γ, positive semidefinite: a scalar, ``(p,)`` or ``(p, p)`` (0: no adaptation).
             parameters: ``"link-scales"`` (one factor per joint's body), ``"inertial"`` (all ten
                 parameters of every body), ``"payload"`` (a payload at the end effector), or a
@@ -81,6 +95,8 @@ class SlotineLiAdaptive(Controller):
                 the nominal parameters, zero payload).
             nonnegative_masses: project the estimated masses onto m >= 0 after each step
                 (requires a diagonal Γ).
+            inertia_rate: k [1/s] >= 0 of the feedback k M̂(q) r (0: none, the lab's law).
+                ``kv=0, inertia_rate=k`` with φ̂ = φ is exact CT with poles −λ and −k.
 
         Raises:
             ShapeError: a gain or ``phi0`` has the wrong shape.
@@ -95,8 +111,14 @@ class SlotineLiAdaptive(Controller):
         size = self.parameters.size
         self.surface = SlidingSurface(self.model, lam)
         self.kv = Gain(kv, self.nv, "kv")
-        if np.linalg.eigvalsh(0.5 * (self.kv.matrix + self.kv.matrix.T)).min() <= 0.0:
-            raise InvalidParameterError("kv", kv, "K_v must be positive definite")
+        self.inertia_rate = require_positive(inertia_rate, "inertia_rate", strict=False)
+        if (
+            self.inertia_rate == 0.0
+            and np.linalg.eigvalsh(0.5 * (self.kv.matrix + self.kv.matrix.T)).min() <= 0.0
+        ):
+            raise InvalidParameterError(
+                "kv", kv, "K_v must be positive definite (or give inertia_rate > 0)"
+            )
         self.gamma = Gain(gamma, size, "gamma")
         self.nonnegative_masses = bool(nonnegative_masses)
         if self.nonnegative_masses and self.gamma.diagonal is None:
@@ -116,9 +138,10 @@ class SlotineLiAdaptive(Controller):
         self._r = np.zeros(self.nv)
 
     def __repr__(self) -> str:
+        rate = f", inertia_rate={self.inertia_rate:g}" if self.inertia_rate else ""
         return (
             f"SlotineLiAdaptive({self.model.name!r}, {self.parameters.kind}, "
-            f"lam={self.surface.lam!r}, kv={self.kv!r}, gamma={self.gamma!r})"
+            f"lam={self.surface.lam!r}, kv={self.kv!r}{rate}, gamma={self.gamma!r})"
         )
 
     def reset(self, t0: float, q0: FloatArray, v0: FloatArray) -> None:
@@ -126,9 +149,10 @@ class SlotineLiAdaptive(Controller):
         self.phi_hat = self.phi0.copy()
 
     def compute(self, t: float, q: FloatArray, v: FloatArray, ref: JointSample) -> FloatArray:
-        """τ = Y(q, q̇, q̇_r, q̈_r)(P φ̂ + π_known) + K_v r [N·m]."""
+        """τ = Y(q, q̇, q̇_r, q̈_r + k r)(P φ̂ + π_known) + K_v r [N·m]."""
         sample = self.surface(q, v, ref)
-        full = slotine_li_regressor(self.model, q, v, sample.v_ref, sample.a_ref)
+        a_ref = sample.a_ref + self.inertia_rate * sample.s if self.inertia_rate else sample.a_ref
+        full = slotine_li_regressor(self.model, q, v, sample.v_ref, a_ref)
         self._Y = full @ self._basis
         self._r = sample.s
         tau: FloatArray = self._Y @ self.phi_hat + self.kv(sample.s)
