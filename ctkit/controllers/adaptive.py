@@ -20,7 +20,9 @@ them persistently (:class:`ctkit.trajectory.SumOfSinusoids`, :func:`ctkit.adapta
 With the true φ̂, K_v = 0 and k > 0 the torque is exact computed torque with Kp = λk and
 Kd = λ + k (poles −λ and −k) plus C(q, q̇) r, which vanishes with r: the feedback is as stiff as
 CT's on every joint and in every configuration, where a constant K_v is stiff only where it
-matches the plant's inertia.
+matches the plant's inertia. The feedback k M̂(q) r is only as good as the estimated inertia: it is
+sound where the known part π_known carries most of it (a payload on a known arm); from
+φ̂(0) = 0 on link scales M̂ = 0 at first, so keep a K_v > 0 floor there.
 
 The adaptation is integrated by the controller over each control period,
 φ̂_{k+1} = φ̂_k + dt Γ Y_φ,kᵀ rₖ, optionally followed by the projection of the masses onto m >= 0
