@@ -248,24 +248,26 @@ def test_panda_adaptive_payload_ends_tracking_like_exact_computed_torque(
 ) -> None:
     # The design of examples/panda_payload.py: feedback k M̂(q) r with CT's poles (−5, −50), and
     # Γ = α R̄⁻¹ from the reference's information matrix. CT knows the payload; the adaptive law
-    # starts from none. 1.5×: the sampling bias of the adaptation (O(dt)) keeps the estimates a few
-    # 1e-4 off, and the last transients of the least excited directions decay until about 18 s
-    # (measured 1.03× over [18, 20] s, 1.5× over [10, 15] s).
+    # starts from none, and by 18 s it has forgotten that: it tracks like the same law started
+    # at the true payload (measured 2 % apart). That law is not exactly CT: its sampled
+    # adaptation re-fits the zero-order hold's O(dt) error, and its error over 2 s windows after
+    # 20 s ranges 0.67–1.62× CT's. Over [18, 20] s: 1.03× here, 0.78–1.05× for other phases,
+    # centres of mass and masses; hence the bound 1.5×.
     loaded = panda.with_payload(2.0, com=[0.0, 0.0, 0.05])
     payload = ParameterSet.payload(panda)
-    reference = SumOfSinusoids.excitation(panda.home(), 0.3, 2.0)
-    information = excitation(panda, payload, reference, 20.0, inertia_rate=50.0)
-    adaptive = SlotineLiAdaptive(
-        panda, 5.0, 0.0, information.gain(20.0), payload, inertia_rate=50.0
-    )
-    start = reference.sample(0.0)
-    runs = [
-        ctkit.simulate(loaded, law, reference, 20.0, q0=start.q, v0=start.v)
-        for law in (adaptive, ComputedTorque(loaded, 250.0, 55.0))
-    ]
-    adaptive_error, ct_error = (run.metrics(window=(18.0, 20.0)).rms_error.max() for run in runs)
-    assert adaptive_error <= 1.5 * ct_error
     true = payload.values_of(loaded)
+    reference = SumOfSinusoids.excitation(panda.home(), 0.3, 2.0)
+    gamma = excitation(panda, payload, reference, 20.0, inertia_rate=50.0).gain(20.0)
+    start = reference.sample(0.0)
+    laws = (
+        SlotineLiAdaptive(panda, 5.0, 0.0, gamma, payload, inertia_rate=50.0),
+        SlotineLiAdaptive(panda, 5.0, 0.0, gamma, payload, true, inertia_rate=50.0),
+        ComputedTorque(loaded, 250.0, 55.0),
+    )
+    runs = [ctkit.simulate(loaded, law, reference, 20.0, q0=start.q, v0=start.v) for law in laws]
+    adaptive, from_true, ct = (run.metrics(window=(18.0, 20.0)).rms_error.max() for run in runs)
+    assert adaptive <= 1.5 * ct
+    assert abs(adaptive / from_true - 1.0) < 0.1
     report = convergence(runs[0].t, runs[0].signals["phi_hat"], true, rtol=0.05, atol=1e-3)
     assert report.converged.all()
     assert report.time[0] < 0.5
