@@ -37,7 +37,7 @@ from ctkit._validation import FloatArray, as_vector
 from ctkit.exceptions import InvalidParameterError
 from ctkit.model import RobotModel
 
-__all__ = ["check_christoffel_coriolis", "slotine_li_regressor"]
+__all__ = ["check_christoffel_coriolis", "mass_matrix_of", "slotine_li_regressor"]
 
 _SQRT5 = math.sqrt(5.0)
 
@@ -68,6 +68,31 @@ def slotine_li_regressor(
     backward = model.torque_regressor(q, v - v_ref, np.zeros_like(a))
     regressor: FloatArray = 1.25 * forward - 0.25 * backward
     return regressor
+
+
+def mass_matrix_of(model: RobotModel, q: ArrayLike, pi: ArrayLike) -> FloatArray:
+    """M(q; π) ``(nv, nv)`` [kg·m²]: the inertia matrix of ``model`` with parameters π.
+
+    Inverse dynamics is linear in π and in q̈, so column j is (Y_τ(q, 0, e_j) − Y_τ(q, 0, 0)) π;
+    nv + 1 regressor calls, from estimated parameters that no Pinocchio model holds.
+
+    Args:
+        model: the robot model; π is in its :meth:`~ctkit.RobotModel.inertial_parameters` layout.
+        q: configuration ``(nq,)`` [rad].
+        pi: inertial parameters ``(10·(njoints − 1),)``.
+
+    Raises:
+        ShapeError: an argument has the wrong shape.
+    """
+    parameters = as_vector(pi, 10 * (model.model.njoints - 1), "pi", broadcast=False)
+    zero = np.zeros(model.nv)
+    gravity = model.torque_regressor(q, zero, zero) @ parameters
+    columns = [
+        model.torque_regressor(q, zero, unit) @ parameters - gravity for unit in np.eye(model.nv)
+    ]
+    inertia = np.column_stack(columns)
+    symmetric: FloatArray = 0.5 * (inertia + inertia.T)
+    return symmetric
 
 
 def _tangent(value: ArrayLike, nv: int, name: str) -> FloatArray:

@@ -243,35 +243,81 @@ def test_panda_learns_an_unknown_payload_mass(panda: ctkit.RobotModel) -> None:
     assert abs(report.final[0] - 2.0) < 0.02
 
 
+@pytest.mark.parametrize(("kv", "inertia_rate"), [(100.0, 0.0), (0.0, 50.0)])
+def test_hold_correction_removes_the_sampling_drift_of_true_estimates(
+    arm: ctkit.RobotModel, plant: ctkit.RobotModel, kv: float, inertia_rate: float
+) -> None:
+    # Started at the truth on the reference, φ̂ drifts only because the zero-order hold leaves
+    # r = O(dt) correlated with Y; r_hold models that part (measured: 23 to 44 times less drift).
+    start = LAB_REFERENCE.sample(0.0)
+    drift = [
+        np.abs(
+            ctkit.simulate(
+                plant,
+                SlotineLiAdaptive(
+                    arm,
+                    5.0,
+                    kv,
+                    10.0,
+                    phi0=LAB_MASSES,
+                    inertia_rate=inertia_rate,
+                    hold_correction=corrected,
+                ),
+                LAB_REFERENCE,
+                8.0,
+                q0=start.q,
+                v0=start.v,
+            ).signals["phi_hat"]
+            - LAB_MASSES
+        ).max()
+        for corrected in (False, True)
+    ]
+    assert drift[0] > 1e-3
+    assert drift[1] < 0.1 * drift[0]
+
+
 def test_panda_adaptive_payload_ends_tracking_like_exact_computed_torque(
     panda: ctkit.RobotModel,
 ) -> None:
-    # The design of examples/panda_payload.py: feedback k M̂(q) r with CT's poles (−5, −50), and
-    # Γ = α R̄⁻¹ from the reference's information matrix. CT knows the payload; the adaptive law
-    # starts from none, and by 18 s it has forgotten that: it tracks like the same law started
-    # at the true payload (measured 2 % apart). That law is not exactly CT: its sampled
-    # adaptation re-fits the zero-order hold's O(dt) error, and its error over 2 s windows after
-    # 20 s ranges 0.67–1.62× CT's. Over [18, 20] s: 1.03× here, 0.78–1.05× for other phases,
-    # centres of mass and masses; hence the bound 1.5×.
+    # The design of examples/panda_payload.py: feedback k M̂(q) r with CT's poles (−5, −50),
+    # Γ = α R̄⁻¹ from the reference's information matrix, and the hold correction. CT knows the
+    # payload; the adaptive law starts from none. Over [18, 20] s: measured 0.99× CT here
+    # (0.91–1.04× over the 2 s windows after 12 s); 1.25× leaves room for the last transients.
+    # Then the learned payload, frozen (Γ = 0), on another motion: measured 1.03× CT; without
+    # the hold correction the learned estimate carries the sampling bias and that is 21×.
     loaded = panda.with_payload(2.0, com=[0.0, 0.0, 0.05])
     payload = ParameterSet.payload(panda)
     true = payload.values_of(loaded)
-    reference = SumOfSinusoids.excitation(panda.home(), 0.3, 2.0)
-    gamma = excitation(panda, payload, reference, 20.0, inertia_rate=50.0).gain(20.0)
-    start = reference.sample(0.0)
-    laws = (
-        SlotineLiAdaptive(panda, 5.0, 0.0, gamma, payload, inertia_rate=50.0),
-        SlotineLiAdaptive(panda, 5.0, 0.0, gamma, payload, true, inertia_rate=50.0),
-        ComputedTorque(loaded, 250.0, 55.0),
+    learning = SumOfSinusoids.excitation(panda.home(), 0.3, 2.0)
+    gamma = excitation(panda, payload, learning, 20.0, inertia_rate=50.0).gain(20.0)
+    adaptive = SlotineLiAdaptive(
+        panda, 5.0, 0.0, gamma, payload, inertia_rate=50.0, hold_correction=True
     )
-    runs = [ctkit.simulate(loaded, law, reference, 20.0, q0=start.q, v0=start.v) for law in laws]
-    adaptive, from_true, ct = (run.metrics(window=(18.0, 20.0)).rms_error.max() for run in runs)
-    assert adaptive <= 1.5 * ct
-    assert abs(adaptive / from_true - 1.0) < 0.1
-    report = convergence(runs[0].t, runs[0].signals["phi_hat"], true, rtol=0.05, atol=1e-3)
+    errors = []
+    for reference, duration, law in (
+        (learning, 20.0, adaptive),
+        (learning, 20.0, ComputedTorque(loaded, 250.0, 55.0)),
+    ):
+        start = reference.sample(0.0)
+        run = ctkit.simulate(loaded, law, reference, duration, q0=start.q, v0=start.v)
+        errors.append(run.metrics(window=(duration - 2.0, duration)).rms_error.max())
+        if law is adaptive:
+            estimates = run.signals["phi_hat"]
+            report = convergence(run.t, estimates, true, rtol=0.05, atol=1e-3)
+    assert errors[0] <= 1.25 * errors[1]
     assert report.converged.all()
     assert report.time[0] < 0.5
     np.testing.assert_allclose(report.final[:4], true[:4], atol=2e-3)  # m [kg], m·c [kg·m]
+    task = SumOfSinusoids.excitation(panda.home(), 0.3, 2.0, seed=1)
+    start = task.sample(0.0)
+    frozen = SlotineLiAdaptive(panda, 5.0, 0.0, 0.0, payload, estimates[-1], inertia_rate=50.0)
+    task_errors = [
+        ctkit.simulate(loaded, law, task, 10.0, q0=start.q, v0=start.v)
+        .metrics(window=(8.0, 10.0))
+        .rms_error.max()
+        for law in (frozen, ComputedTorque(loaded, 250.0, 55.0))
+    ]
+    assert task_errors[0] <= 1.5 * task_errors[1]
 
 
 def test_excitation_measures_what_the_reference_excites(panda: ctkit.RobotModel) -> None:

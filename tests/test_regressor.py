@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 
 import ctkit
-from ctkit.regressor import check_christoffel_coriolis, slotine_li_regressor
+from ctkit.regressor import check_christoffel_coriolis, mass_matrix_of, slotine_li_regressor
 
 
 def _state(arm: ctkit.RobotModel, seed: int) -> tuple[np.ndarray, ...]:
@@ -19,6 +19,21 @@ def _state(arm: ctkit.RobotModel, seed: int) -> tuple[np.ndarray, ...]:
 @pytest.fixture(scope="module", params=ctkit.list_robots())
 def arm(request: pytest.FixtureRequest) -> ctkit.RobotModel:
     return ctkit.load_robot(request.param)
+
+
+def test_mass_matrix_of_parameters_is_crba_of_the_model_that_has_them(
+    arm: ctkit.RobotModel,
+) -> None:
+    perturbed = arm.perturbed(0.3, seed=5)  # other parameters than arm's own: M(q; π) of those
+    for seed in range(2):
+        q = arm.random_configuration(np.random.default_rng(seed))
+        expected = perturbed.mass_matrix(q)
+        np.testing.assert_allclose(
+            mass_matrix_of(arm, q, perturbed.inertial_parameters()),
+            expected,
+            rtol=0,
+            atol=1e-12 * (1.0 + np.abs(expected).max()),
+        )
 
 
 def test_regressor_times_parameters_is_the_slotine_li_reference_torque(

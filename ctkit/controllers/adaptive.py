@@ -27,6 +27,20 @@ sound where the known part π_known carries most of it (a payload on a known arm
 The adaptation is integrated by the controller over each control period,
 φ̂_{k+1} = φ̂_k + dt Γ Y_φ,kᵀ rₖ, optionally followed by the projection of the masses onto m >= 0
 (clipping, the Γ-weighted projection for a diagonal Γ).
+
+The zero-order hold leaves r = O(dt) even with the true φ, correlated with Y, so these estimates
+hover around the truth with a bias and a fluctuation O(dt); while the adaptation runs it re-fits
+the sampling error and costs no tracking, but a frozen estimate carries it. ``hold_correction``
+removes that part of r before adapting. Over [t_k, t_{k+1}) the plant receives τ_k where the
+continuous law would ramp to τ_{k+1}, a deficit (t − t_k)(τ_{k+1} − τ_k)/dt that the r-loop
+M ṙ + C r + K r = (forcing), K = K_v + k M, turns into r_hold; integrated per period (C dropped,
+M and K frozen over it),
+
+    r_hold,k+1 = r_hold,k + dt M̂⁻¹ [½ (τ_{k+1} − τ_k) − K̂ r_hold,k],    K̂ = K_v + k M̂(q),
+
+and the law adapts on r − r_hold. M̂ is the inertia of the current estimate
+(:func:`ctkit.regressor.mass_matrix_of`); where it is not positive definite (an estimate far
+from physical) r_hold restarts at 0. For a fast r-loop r_hold → ½ K⁻¹ (τ_{k+1} − τ_k).
 """
 
 from __future__ import annotations
@@ -41,7 +55,7 @@ from ctkit.estimate import DynamicsModel, ModelEstimate
 from ctkit.exceptions import InvalidParameterError
 from ctkit.model import RobotModel
 from ctkit.parameters import ParameterSet
-from ctkit.regressor import check_christoffel_coriolis, slotine_li_regressor
+from ctkit.regressor import check_christoffel_coriolis, mass_matrix_of, slotine_li_regressor
 from ctkit.trajectory import JointSample
 
 __all__ = ["SlotineLiAdaptive"]
@@ -63,6 +77,7 @@ class SlotineLiAdaptive(Controller):
         surface: Λ and r.
         kv: K_v [N·m·s/rad].
         inertia_rate: k [1/s], the rate of the feedback k M̂(q) r.
+        hold_correction: whether the adaptation removes the zero-order hold's part of r.
         gamma: Γ, the adaptation gain (units of φ² per N·m·rad).
         phi0: φ̂ at the start of each run.
         phi_hat: the current estimate.
@@ -81,6 +96,7 @@ class SlotineLiAdaptive(Controller):
         *,
         nonnegative_masses: bool = False,
         inertia_rate: float = 0.0,
+        hold_correction: bool = False,
     ) -> None:
         """Build the controller.
 
@@ -99,6 +115,8 @@ class SlotineLiAdaptive(Controller):
                 (requires a diagonal Γ).
             inertia_rate: k [1/s] >= 0 of the feedback k M̂(q) r (0: none, the lab's law).
                 ``kv=0, inertia_rate=k`` with φ̂ = φ is exact CT with poles −λ and −k.
+            hold_correction: adapt on r − r_hold, the part of r the zero-order hold causes
+                removed (see the module; costs nv + 1 regressor calls a step).
 
         Raises:
             ShapeError: a gain or ``phi0`` has the wrong shape.
@@ -122,6 +140,7 @@ class SlotineLiAdaptive(Controller):
                 "kv", kv, "K_v must be positive definite (or give inertia_rate > 0)"
             )
         self.gamma = Gain(gamma, size, "gamma")
+        self.hold_correction = bool(hold_correction)
         self.nonnegative_masses = bool(nonnegative_masses)
         if self.nonnegative_masses and self.gamma.diagonal is None:
             raise InvalidParameterError(
@@ -138,6 +157,10 @@ class SlotineLiAdaptive(Controller):
         self._masses = np.array(self.parameters.mass_indices, dtype=np.intp)
         self._Y = np.zeros((self.nv, size))
         self._r = np.zeros(self.nv)
+        self._r_adapt = self._r
+        self._r_hold = np.zeros(self.nv)
+        self._tau_held: FloatArray | None = None
+        self._dt = 0.0
 
     def __repr__(self) -> str:
         rate = f", inertia_rate={self.inertia_rate:g}" if self.inertia_rate else ""
@@ -147,8 +170,10 @@ class SlotineLiAdaptive(Controller):
         )
 
     def reset(self, t0: float, q0: FloatArray, v0: FloatArray) -> None:
-        """φ̂ ← φ̂(0)."""
+        """φ̂ ← φ̂(0), and no torque held yet."""
         self.phi_hat = self.phi0.copy()
+        self._tau_held = None
+        self._r_hold = np.zeros(self.nv)
 
     def compute(self, t: float, q: FloatArray, v: FloatArray, ref: JointSample) -> FloatArray:
         """τ = Y(q, q̇, q̇_r, q̈_r + k r)(P φ̂ + π_known) + K_v r [N·m]."""
@@ -158,11 +183,32 @@ class SlotineLiAdaptive(Controller):
         self._Y = full @ self._basis
         self._r = sample.s
         tau: FloatArray = self._Y @ self.phi_hat + self.kv(sample.s)
-        return tau if self._known is None else tau + full @ self._known
+        if self._known is not None:
+            tau = tau + full @ self._known
+        self._r_adapt = self._r
+        if self.hold_correction and self._tau_held is not None:
+            self._r_hold = self._hold_response(q, tau - self._tau_held)
+            self._r_adapt = self._r - self._r_hold
+        return tau
+
+    def _hold_response(self, q: FloatArray, change: FloatArray) -> FloatArray:
+        """r_hold + dt M̂⁻¹ [½ Δτ − (K_v + k M̂) r_hold], or 0 where M̂ is not positive definite."""
+        pi_hat = self.parameters.known + self._basis @ self.phi_hat
+        inertia = mass_matrix_of(self.model, q, pi_hat)
+        try:
+            factor = np.linalg.cholesky(inertia)
+        except np.linalg.LinAlgError:
+            return np.zeros(self.nv)
+        stiffness_r = self.kv(self._r_hold) + self.inertia_rate * (inertia @ self._r_hold)
+        forcing = self._dt * (0.5 * change - stiffness_r)
+        step: FloatArray = np.linalg.solve(factor.T, np.linalg.solve(factor, forcing))
+        return self._r_hold + step
 
     def advance(self, dt: float, tau: FloatArray) -> None:
         """φ̂ ← φ̂ + dt Γ (Y P)ᵀ r, then the masses clipped to m >= 0 when projecting."""
-        phi_hat = self.phi_hat + dt * self.gamma(self._Y.T @ self._r)
+        self._tau_held = tau
+        self._dt = dt
+        phi_hat = self.phi_hat + dt * self.gamma(self._Y.T @ self._r_adapt)
         if self.nonnegative_masses:
             phi_hat[self._masses] = np.maximum(phi_hat[self._masses], 0.0)
         self.phi_hat = phi_hat
