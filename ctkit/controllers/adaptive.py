@@ -164,6 +164,7 @@ class SlotineLiAdaptive(Controller):
 
     def __repr__(self) -> str:
         rate = f", inertia_rate={self.inertia_rate:g}" if self.inertia_rate else ""
+        rate += ", hold_correction" if self.hold_correction else ""
         return (
             f"SlotineLiAdaptive({self.model.name!r}, {self.parameters.kind}, "
             f"lam={self.surface.lam!r}, kv={self.kv!r}{rate}, gamma={self.gamma!r})"
