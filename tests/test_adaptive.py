@@ -293,21 +293,19 @@ def test_panda_adaptive_payload_ends_tracking_like_exact_computed_torque(
     adaptive = SlotineLiAdaptive(
         panda, 5.0, 0.0, gamma, payload, inertia_rate=50.0, hold_correction=True
     )
-    errors = []
-    for reference, duration, law in (
-        (learning, 20.0, adaptive),
-        (learning, 20.0, ComputedTorque(loaded, 250.0, 55.0)),
-    ):
-        start = reference.sample(0.0)
-        run = ctkit.simulate(loaded, law, reference, duration, q0=start.q, v0=start.v)
-        errors.append(run.metrics(window=(duration - 2.0, duration)).rms_error.max())
-        if law is adaptive:
-            estimates = run.signals["phi_hat"]
-            report = convergence(run.t, estimates, true, rtol=0.05, atol=1e-3)
+    start = learning.sample(0.0)
+    runs = [
+        ctkit.simulate(loaded, law, learning, 20.0, q0=start.q, v0=start.v)
+        for law in (adaptive, ComputedTorque(loaded, 250.0, 55.0))
+    ]
+    errors = [run.metrics(window=(18.0, 20.0)).rms_error.max() for run in runs]
+    estimates = runs[0].signals["phi_hat"]
+    report = convergence(runs[0].t, estimates, true, rtol=0.05, atol=1e-3)
     assert errors[0] <= 1.25 * errors[1]
     assert report.converged.all()
     assert report.time[0] < 0.5
-    np.testing.assert_allclose(report.final[:4], true[:4], atol=2e-3)  # m [kg], m·c [kg·m]
+    # measured: m within 4e-5 kg, m·c within 4e-5 kg·m, I within 5e-5 kg·m² (I_xx)
+    np.testing.assert_allclose(report.final, true, rtol=0, atol=1e-4)
     task = SumOfSinusoids.excitation(panda.home(), 0.3, 2.0, seed=1)
     start = task.sample(0.0)
     frozen = SlotineLiAdaptive(panda, 5.0, 0.0, 0.0, payload, estimates[-1], inertia_rate=50.0)
