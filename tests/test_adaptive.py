@@ -170,9 +170,12 @@ def test_inertia_feedback_with_true_parameters_is_computed_torque_plus_c_r(
         np.testing.assert_allclose(difference, loaded.coriolis_matrix(q, v) @ r, atol=1e-9)
 
 
-@pytest.mark.parametrize(("kv", "inertia_rate"), [(10.0, 0.0), (0.0, 10.0)])
+@pytest.mark.parametrize(
+    ("kv", "inertia_rate", "bound"),
+    [(10.0, 0.0, 0.03), (0.0, 10.0, 0.04)],  # measured at dt/4: 0.019 and 0.034
+)
 def test_lyapunov_function_loses_exactly_the_dissipation_up_to_the_sampling_error(
-    arm: ctkit.RobotModel, plant: ctkit.RobotModel, kv: float, inertia_rate: float
+    arm: ctkit.RobotModel, plant: ctkit.RobotModel, kv: float, inertia_rate: float, bound: float
 ) -> None:
     # V = ½ rᵀ M r + ½ φ̃ᵀ Γ⁻¹ φ̃ has V̇ = −rᵀ (K_v + k M) r, M the plant's: V(t) + ∫ rᵀ (K_v + k M) r
     # = V(0), to O(dt).
@@ -192,7 +195,7 @@ def test_lyapunov_function_loses_exactly_the_dissipation_up_to_the_sampling_erro
         power = kv * np.sum(r**2, axis=1) + 2.0 * inertia_rate * kinetic
         dissipated = np.concatenate([[0.0], np.cumsum(power[:-1]) * dt])
         drift.append(np.abs(v_total + dissipated - v_total[0]).max() / v_total[0])
-    assert drift[1] < 0.04
+    assert drift[1] < bound
     assert drift[1] < 0.35 * drift[0]
 
 
