@@ -6,6 +6,7 @@ import argparse
 import sys
 import time
 from collections.abc import Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ctkit.benchmark.run import CHAIN_SIZES, DEFAULT_ROBOTS
@@ -57,6 +58,11 @@ def _parser() -> argparse.ArgumentParser:
         f"{' '.join(map(str, CHAIN_SIZES))}; none for no scaling section)",
     )
     bench.add_argument("--no-memory", action="store_true", help="skip the 60 s memory run")
+    bench.add_argument(
+        "--batch",
+        action="store_true",
+        help="also time lockstep batch simulation (µs per scenario-step against B)",
+    )
     bench.add_argument(
         "--out",
         default="ctkit-output",
@@ -136,4 +142,9 @@ def _bench(args: argparse.Namespace) -> int:
     )
     for path in write_outputs(report, args.out):
         print(f"wrote {path}")
+    if args.batch:
+        from ctkit.benchmark import batch
+
+        options = ["--json", str(Path(args.out) / "bench_batch.json")]
+        return batch.main(["--quick", *options] if args.quick else options)
     return 0

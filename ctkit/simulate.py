@@ -44,6 +44,7 @@ from ctkit.exceptions import (
 from ctkit.model import RobotModel
 from ctkit.progress import ProgressBar, SampleCallback, sample_hook
 from ctkit.result import SimulationResult
+from ctkit.stepping import euler_period, rk4_period
 from ctkit.task_run import prepare_task_run
 from ctkit.trajectory import CartesianReference, JointReference, JointSample
 
@@ -53,6 +54,7 @@ Integrator = Literal["rk4", "euler", "adaptive"]
 DisturbanceFunction = Callable[[float, FloatArray, FloatArray], ArrayLike]
 Disturbance = float | ArrayLike | DisturbanceFunction | None
 _INTEGRATORS = ("rk4", "euler", "adaptive")
+Stepper = Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]
 # JointSample(q, v, a) from the tuple (q, v, a), built in C (a NamedTuple's __new__ is Python)
 _joint_sample: Callable[[tuple[FloatArray, FloatArray, FloatArray]], JointSample] = (
     functools.partial(tuple.__new__, JointSample)
@@ -262,9 +264,7 @@ class _Run:
 
         return acceleration
 
-    def _stepper(
-        self,
-    ) -> Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]:
+    def _stepper(self) -> Stepper:
         """The function that advances (q, v) over one control period under constant τ_net."""
         acc = self._acceleration_fn()
         n_sub, h = self.n_sub, self.dt / self.n_sub
@@ -282,30 +282,8 @@ class _Run:
 
             return euler_bare
 
-        def euler(
-            t: float, q: FloatArray, v: FloatArray, tau: FloatArray
-        ) -> tuple[FloatArray, FloatArray]:
-            for i in range(n_sub):
-                v = v + h * acc(t + i * h, q, v, tau)
-                q = plus(q, h * v)
-            return q, v
-
-        def rk4(
-            t: float, q: FloatArray, v: FloatArray, tau: FloatArray
-        ) -> tuple[FloatArray, FloatArray]:
-            half, sixth = 0.5 * h, h / 6.0
-            for i in range(n_sub):
-                ts = t + i * h
-                a1 = acc(ts, q, v, tau)
-                v2 = v + half * a1
-                a2 = acc(ts + half, plus(q, half * v), v2, tau)
-                v3 = v + half * a2
-                a3 = acc(ts + half, plus(q, half * v2), v3, tau)
-                v4 = v + h * a3
-                a4 = acc(ts + h, plus(q, h * v3), v4, tau)
-                q = plus(q, sixth * (v + 2.0 * (v2 + v3) + v4))
-                v = v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
-            return q, v
+        euler = functools.partial(euler_period, acc, plus, n_sub=n_sub, h=h)
+        rk4 = functools.partial(rk4_period, acc, plus, n_sub=n_sub, h=h)
 
         def adaptive(
             t: float, q: FloatArray, v: FloatArray, tau: FloatArray
@@ -326,7 +304,8 @@ class _Run:
             x = sol.y[:, -1]
             return plus(q, x[:nv]), x[nv:]
 
-        return {"euler": euler, "rk4": rk4, "adaptive": adaptive}[self.integrator]
+        steppers: dict[str, Stepper] = {"euler": euler, "rk4": rk4, "adaptive": adaptive}
+        return steppers[self.integrator]
 
     # ------------------------------------------------------------------ loop
     def execute(self, on_sample: SampleCallback | None = None) -> SimulationResult:

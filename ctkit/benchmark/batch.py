@@ -1,0 +1,314 @@
+"""Benchmark lockstep batch simulation: µs per simulated scenario-step against the batch size B.
+
+Usage::
+
+    ctkit bench --batch            # after the dynamics sections, into DIR/bench_batch.json
+    python benchmarks/bench_batch.py [--quick] [--sizes B ...] [--threads T ...] [--dask]
+                                     [--json PATH]
+
+The workload is the issue's: the Panda under computed torque (Kp = 100, Kd = 20) tracking a sinusoid
+of 0.1 rad at π rad/s about its home pose, semi-implicit Euler, dt = plant_dt = 1 ms. Each run of
+``ctkit.simulate_batch`` is timed end to end — set-up, the lockstep loop, and the split into B
+results — and divided by B × steps. The serial baseline is ``ctkit.simulate`` on one scenario,
+timed the same way; the speed-up is baseline / batch per scenario-step. Runs of the batch sizes
+and of the baseline are interleaved repeat by repeat, so that other load on the machine hits them
+alike; reported are the median, the interquartile range (IQR) and the best (minimum) over the
+repeats — on a machine shared with other work the best is the closest to the code's own cost —
+and the median CPU time (``time.process_time``, all threads) per scenario-step, which waiting for
+a core does not inflate.
+
+The largest batch is also run with distinct plants (every one but the first perturbed): each is then
+its own model group, with one serial ABA call per scenario instead of one parallel call.
+
+``threads`` is the most threads per parallel call: every model group keeps the faster of one thread
+and that many, tried again every 512 calls (on a loaded machine two OpenMP threads can be far
+slower than one).
+
+The first scenario of every batch is compared with ``ctkit.simulate`` on its own (the largest
+difference in q is recorded; it is round-off).
+
+``--dask`` adds a study of 256 payload scenarios (8 batches of 32) run locally (with the CPU count
+of threads, then with one) and on a Dask ``LocalCluster`` on 127.0.0.1 (two worker processes, one
+thread each): the wall times of the three.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import gc
+import json
+import os
+import platform
+import statistics
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+import ctkit
+from ctkit.controllers import ComputedTorque
+from ctkit.study import Study, grid, run_study
+from ctkit.trajectory import Sinusoid
+
+KP, KD = 100.0, 20.0  # computed-torque gains [1/s², 1/s]
+DT = 1e-3  # control period and plant step [s]
+TARGET_US = 2.5  # the issue's target at B = 256 [µs per scenario-step]
+SIZES = (1, 4, 16, 64, 256)
+
+
+@dataclass(frozen=True)
+class Settings:
+    """How long to measure: simulated duration [s] per run and repeats per batch size."""
+
+    duration: float
+    repeats: int
+
+
+FULL = Settings(duration=1.0, repeats=5)
+QUICK = Settings(duration=0.02, repeats=2)
+
+
+@dataclass(frozen=True)
+class Row:
+    """One batch size: median and IQR of µs per scenario-step over the repeats."""
+
+    batch: int
+    threads: int
+    distinct_plants: bool
+    median_us: float
+    iqr_us: float
+    best_us: float
+    cpu_median_us: float
+    speedup: float
+    scenario_steps_per_s: float
+    max_abs_difference_q: float
+
+
+def _median_iqr(samples: Sequence[float]) -> tuple[float, float]:
+    if len(samples) < 2:
+        return samples[0], 0.0
+    quartiles = statistics.quantiles(samples, n=4, method="inclusive")
+    return statistics.median(samples), quartiles[2] - quartiles[0]
+
+
+def _workload() -> tuple[ctkit.RobotModel, Sinusoid]:
+    arm = ctkit.load_robot("panda")
+    return arm, Sinusoid(0.1, np.pi, offset=arm.home())
+
+
+def _time_batch(
+    size: int, threads: int, duration: float, distinct: bool = False
+) -> tuple[float, float, ctkit.SimulationResult]:
+    arm, reference = _workload()
+    controllers = [ComputedTorque(arm, KP, KD) for _ in range(size)]
+    # distinct: every plant but the first perturbed, so each is its own model group
+    plants = [arm] + [arm.perturbed(0.1, seed=i) for i in range(1, size)] if distinct else arm
+    gc.collect()
+    gc.disable()
+    try:
+        start, cpu_start = time.perf_counter(), time.process_time()
+        results = ctkit.simulate_batch(
+            plants, controllers, reference, duration, dt=DT, integrator="euler", threads=threads
+        )
+        elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu_start
+    finally:
+        gc.enable()
+    per_step = 1e6 / (size * len(results[0].t))
+    return elapsed * per_step, cpu * per_step, results[0]
+
+
+def _time_serial(duration: float) -> tuple[float, ctkit.SimulationResult]:
+    arm, reference = _workload()
+    gc.collect()
+    gc.disable()
+    try:
+        start = time.perf_counter()
+        result = ctkit.simulate(
+            arm, ComputedTorque(arm, KP, KD), reference, duration, dt=DT, integrator="euler"
+        )
+        elapsed = time.perf_counter() - start
+    finally:
+        gc.enable()
+    return elapsed / len(result.t) * 1e6, result
+
+
+def bench(
+    sizes: Sequence[int], threads: Sequence[int], settings: Settings
+) -> tuple[float, list[Row]]:
+    """The serial baseline [µs per step] and one row per (batch size, threads, plants).
+
+    Every size runs with one shared plant model; the largest also with distinct plants.
+    """
+    _time_batch(4, 1, settings.duration)  # warm-up: imports, pools, caches
+    serial: list[float] = []
+    keys = [(b, t, False) for b in sizes for t in threads] + [
+        (max(sizes), t, True) for t in threads
+    ]
+    samples: dict[tuple[int, int, bool], list[float]] = {key: [] for key in keys}
+    cpu: dict[tuple[int, int, bool], list[float]] = {key: [] for key in keys}
+    difference: dict[tuple[int, int, bool], float] = {}
+    for _ in range(settings.repeats):
+        us, alone = _time_serial(settings.duration)
+        serial.append(us)
+        for key in samples:
+            us, cpu_us, first = _time_batch(key[0], key[1], settings.duration, key[2])
+            samples[key].append(us)
+            cpu[key].append(cpu_us)
+            difference[key] = float(np.abs(first.q - alone.q).max())
+    baseline, _ = _median_iqr(serial)
+    rows = []
+    for (size, count, distinct), values in samples.items():
+        median, iqr = _median_iqr(values)
+        rows.append(
+            Row(
+                batch=size,
+                threads=count,
+                distinct_plants=distinct,
+                median_us=median,
+                iqr_us=iqr,
+                best_us=min(values),
+                cpu_median_us=statistics.median(cpu[(size, count, distinct)]),
+                speedup=baseline / median,
+                scenario_steps_per_s=1e6 / median,
+                max_abs_difference_q=difference[(size, count, distinct)],
+            )
+        )
+    return baseline, rows
+
+
+def bench_dask(duration: float) -> dict[str, float]:
+    """Wall time [s] of one payload study run locally and on a two-worker LocalCluster."""
+    from dask.distributed import Client, LocalCluster
+
+    payloads = np.linspace(0.0, 3.0, 128).tolist()
+    study = Study(
+        "panda",
+        grid(payload=payloads, controller=["exact CT", "nominal CT"]),
+        duration,
+        batch_size=32,
+    )
+    start = time.perf_counter()
+    local = run_study(study, progress=False)
+    local_s = time.perf_counter() - start
+    start = time.perf_counter()
+    run_study(study, progress=False, threads=1)
+    local_1_s = time.perf_counter() - start
+    with (
+        LocalCluster(  # type: ignore[no-untyped-call]
+            n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None
+        ) as cluster,
+        Client(cluster) as client,  # type: ignore[no-untyped-call]
+    ):
+        client.run(ctkit.load_robot, "panda")  # workers import ctkit before the clock starts
+        start = time.perf_counter()
+        remote = run_study(study, client=client, progress=False)
+        dask_s = time.perf_counter() - start
+    same = bool(np.array_equal(local.table["rms_error"], remote.table["rms_error"]))
+    return {
+        "scenarios": float(len(study.scenarios)),
+        "batches": float(len(study.batches())),
+        "duration_s": duration,
+        "local_wall_s": local_s,
+        "local_one_thread_wall_s": local_1_s,
+        "dask_wall_s": dask_s,
+        "dask_over_local": dask_s / local_s,
+        "dask_over_local_one_thread": dask_s / local_1_s,
+        "tables_equal": float(same),
+    }
+
+
+def table(baseline: float, rows: Sequence[Row]) -> str:
+    """The throughput curve as a text table."""
+    lines = [
+        "Lockstep batch, Panda CT, semi-implicit Euler, dt = 1 ms; "
+        f"serial simulate: {baseline:.2f} µs/step",
+        f"{'B':>5} {'threads':>7} {'plants':>9} {'µs/scenario-step':>17} {'IQR':>7} {'best':>7} "
+        f"{'CPU µs':>7} {'speed-up':>9} {'max|Δq|':>9}",
+    ]
+    lines += [
+        f"{r.batch:>5} {r.threads:>7} {'distinct' if r.distinct_plants else 'shared':>9} "
+        f"{r.median_us:>17.3f} {r.iqr_us:>7.3f} {r.best_us:>7.3f} {r.cpu_median_us:>7.3f} "
+        f"{r.speedup:>8.1f}x "
+        f"{r.max_abs_difference_q:>9.1e}"
+        for r in rows
+    ]
+    at_256 = [r for r in rows if r.batch == 256 and not r.distinct_plants]
+    if at_256:
+        median = min(r.median_us for r in at_256)
+        best = min(r.best_us for r in at_256)
+        verdict = "met" if median <= TARGET_US else "not met"
+        lines.append(
+            f"target at B = 256: <= {TARGET_US} µs/scenario-step; median {median:.3f} ({verdict}), "
+            f"best run {best:.3f}"
+        )
+    return "\n".join(lines)
+
+
+def machine() -> dict[str, Any]:
+    """Where the benchmark ran, with the load average (other processes share the cores)."""
+    return {
+        "platform": platform.platform(),
+        "cpu_count": os.cpu_count(),
+        "load_average": list(os.getloadavg()),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "pin": pin.__version__,
+        "ctkit": ctkit.__version__,
+        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark, print the curve, optionally write JSON; return the exit status."""
+    parser = argparse.ArgumentParser(
+        prog="ctkit bench --batch", description=__doc__.splitlines()[0]
+    )
+    parser.add_argument("--quick", action="store_true", help="short runs: a smoke test of seconds")
+    parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES), metavar="B")
+    parser.add_argument(
+        "--threads",
+        type=int,
+        nargs="+",
+        default=sorted({1, os.cpu_count() or 1}),
+        metavar="T",
+        help="most threads of the parallel dynamics (default: 1 and the CPU count)",
+    )
+    parser.add_argument(
+        "--dask", action="store_true", help="also time a study on a local Dask cluster"
+    )
+    parser.add_argument("--json", type=Path, metavar="PATH", help="also write the results here")
+    args = parser.parse_args(argv)
+    if min(args.sizes) < 1 or min(args.threads) < 1:
+        parser.error("batch sizes and thread counts must be >= 1")
+    settings = QUICK if args.quick else FULL
+    baseline, rows = bench(args.sizes, args.threads, settings)
+    print(table(baseline, rows), flush=True)
+    report: dict[str, Any] = {
+        "machine": machine(),
+        "settings": {"quick": args.quick, **asdict(settings), "dt_s": DT, "kp": KP, "kd": KD},
+        "serial_us_per_step": baseline,
+        "curve": [asdict(row) for row in rows],
+    }
+    if args.dask:
+        report["dask"] = bench_dask(settings.duration)
+        d = report["dask"]
+        print(
+            f"\nDask study ({int(d['scenarios'])} scenarios, {int(d['batches'])} batches): "
+            f"local {d['local_wall_s']:.2f} s ({os.cpu_count()} threads), "
+            f"{d['local_one_thread_wall_s']:.2f} s (1 thread); Dask, 2 workers x 1 thread: "
+            f"{d['dask_wall_s']:.2f} s (Dask/local {d['dask_over_local']:.2f})"
+        )
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+        print(f"\nwrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
