@@ -11,9 +11,9 @@ import os
 import sys
 import time
 from collections.abc import Callable
-from types import TracebackType
 from typing import TextIO
 
+from ctkit._closing import Closing
 from ctkit._validation import FloatArray
 
 __all__ = ["ProgressBar", "sample_hook"]
@@ -22,7 +22,7 @@ SampleCallback = Callable[[float, FloatArray, FloatArray], object]
 _WIDTH = 30
 
 
-class ProgressBar:
+class ProgressBar(Closing):
     """A text bar ``label [#####.....]  42% 3.1 s`` redrawn in place on ``stream``.
 
     Args:
@@ -84,17 +84,6 @@ class ProgressBar:
         self.stream.write(f"\r{self.label} [{bar}] {100 * fraction:3.0f}% {elapsed:.1f} s")
         self.stream.flush()
         self._drawn = True
-
-    def __enter__(self) -> ProgressBar:
-        return self
-
-    def __exit__(
-        self,
-        kind: type[BaseException] | None,
-        value: BaseException | None,
-        traceback: TracebackType | None,
-    ) -> None:
-        self.close()
 
 
 def sample_hook(

@@ -13,11 +13,11 @@ and stops it on :meth:`LiveViewer.close` or at the end of a ``with`` block::
 from __future__ import annotations
 
 import time
-from types import TracebackType
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ctkit._closing import Closing
 from ctkit._validation import FloatArray
 from ctkit.exceptions import InvalidParameterError
 from ctkit.progress import SampleCallback
@@ -31,7 +31,7 @@ if TYPE_CHECKING:
 __all__ = ["LiveViewer"]
 
 
-class LiveViewer:
+class LiveViewer(Closing):
     """A live meshcat view of one robot.
 
     Args:
@@ -150,14 +150,3 @@ class LiveViewer:
     def close(self) -> None:
         """Stop the meshcat server."""
         self.server.stop()
-
-    def __enter__(self) -> LiveViewer:
-        return self
-
-    def __exit__(
-        self,
-        kind: type[BaseException] | None,
-        value: BaseException | None,
-        traceback: TracebackType | None,
-    ) -> None:
-        self.close()

@@ -13,8 +13,8 @@ import selectors
 import subprocess
 import sys
 import time
-from types import TracebackType
 
+from ctkit._closing import Closing
 from ctkit.exceptions import CtkitError
 
 __all__ = ["ViewerServer", "ViewerServerError"]
@@ -24,7 +24,7 @@ class ViewerServerError(CtkitError, RuntimeError):
     """The meshcat server did not start."""
 
 
-class ViewerServer:
+class ViewerServer(Closing):
     """A meshcat server subprocess listening on 127.0.0.1.
 
     Args:
@@ -98,13 +98,4 @@ class ViewerServer:
             self.process.stdout.close()
         atexit.unregister(self.stop)
 
-    def __enter__(self) -> ViewerServer:
-        return self
-
-    def __exit__(
-        self,
-        kind: type[BaseException] | None,
-        value: BaseException | None,
-        traceback: TracebackType | None,
-    ) -> None:
-        self.stop()
+    close = stop
