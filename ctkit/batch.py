@@ -223,9 +223,10 @@ class _Lockstep:
         self.t = first.t
         self.friction = first.friction
         nq, nv, size = plants.nq, plants.nv, self.size
-        # references and logs are (steps, B, n): a step reads and writes one block, and a
-        # scenario's result holds strided views [:, b] of the logs (each row contiguous); a
-        # reference all scenarios share is one (steps, n) array broadcast over the batch axis
+        # references are (steps, B, n): a step reads one block; a reference all scenarios share
+        # is one (steps, n) array broadcast over the batch axis. Logs are (B, steps, n): a step
+        # writes one row per scenario, and a scenario's result holds the contiguous block [b]
+        # itself (no copy of its q and q̇ into fresh memory, whose first touch is page faults)
         shared = all(run.q_ref is first.q_ref for run in runs)
         self.q_ref, self.v_ref, self.a_ref = (
             np.broadcast_to(first_array[:, None, :], (self.steps, size, first_array.shape[1]))
@@ -246,14 +247,14 @@ class _Lockstep:
             ]
         )
         self.functions = [(b, r.disturbance_fn) for b, r in enumerate(runs) if r.disturbance_fn]
-        self.q = np.empty((self.steps, size, nq))
-        self.v = np.empty((self.steps, size, nv))
-        self.tau = np.empty((self.steps, size, nv))
+        self.q = np.empty((size, self.steps, nq))
+        self.v = np.empty((size, self.steps, nv))
+        self.tau = np.empty((size, self.steps, nv))
         # without saturation the applied torque is the commanded one: one log serves both
-        self.tau_cmd = np.empty((self.steps, size, nv)) if self.saturating else self.tau
-        self.disturbance = np.zeros((self.steps, size, nv))
+        self.tau_cmd = np.empty((size, self.steps, nv)) if self.saturating else self.tau
+        self.disturbance = np.zeros((size, self.steps, nv))
         if np.any(self.constant):
-            self.disturbance[:] = self.constant
+            self.disturbance[:] = self.constant[:, None, :]
         self.count = np.zeros(size, dtype=np.intp)
         self.active = np.ones(size, dtype=bool)
         self.status = ["completed"] * size
@@ -406,21 +407,21 @@ class _Lockstep:
         tau: FloatArray,
         active: np.ndarray,
     ) -> None:
-        self.q[k] = q
-        self.v[k] = v
-        self.tau[k] = tau
+        self.q[:, k] = q
+        self.v[:, k] = v
+        self.tau[:, k] = tau
         if self.saturating:
-            self.tau_cmd[k] = tau_cmd
+            self.tau_cmd[:, k] = tau_cmd
         for b, fn in self.functions:
             if active[b]:
-                self.disturbance[k, b] = self._call(b, fn, t, q[b], v[b])
+                self.disturbance[b, k] = self._call(b, fn, t, q[b], v[b])
         if k == 0:
             self.signals = [self._signal_logs(group) for group in self.groups]
         for group, logs in zip(self.groups, self.signals, strict=True):
             if logs:
                 values = group.controller.signals()
                 for name, log in logs.items():
-                    log[k] = values[name]
+                    log[:, k] = values[name]
 
     def _signal_logs(self, group: ControllerGroup) -> dict[str, FloatArray]:
         first = group.controller.signals()
@@ -431,21 +432,22 @@ class _Lockstep:
                 sorted(first),
                 f"must return every name in signal_names; missing {missing}",
             )
-        return {
-            name: np.empty((self.steps, *np.shape(first[name])))
+        return {  # (n, steps, ...): the group's scenario axis first, like the state logs
+            name: np.empty((shape[0], self.steps, *shape[1:]))
             for name in group.controller.signal_names
+            for shape in [np.shape(first[name])]
         }
 
     def _result(self, b: int) -> SimulationResult:
         run, n = self.runs[b], int(self.count[b])
         logs = _Logs(0, self.plants.nq, self.plants.nv, None)
-        logs.q = self.q[:n, b]
-        logs.v = self.v[:n, b]
-        logs.tau = self.tau[:n, b]
-        logs.tau_cmd = self.tau_cmd[:n, b]
-        logs.disturbance = self.disturbance[:n, b]
+        logs.q = self.q[b, :n]
+        logs.v = self.v[b, :n]
+        logs.tau = self.tau[b, :n]
+        logs.tau_cmd = self.tau_cmd[b, :n]
+        logs.disturbance = self.disturbance[b, :n]
         group_index, row = self.position[b]
-        logs.signals = {name: log[:n, row] for name, log in self.signals[group_index].items()}
+        logs.signals = {name: log[row, :n] for name, log in self.signals[group_index].items()}
         logs.count = n
         return run._result(logs, self.status[b], self.message[b])
 

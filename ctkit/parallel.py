@@ -18,12 +18,14 @@ Threads are a ceiling, not an order. An OpenMP region ends when its slowest thre
 machine whose cores are busy with other work, two threads can be many times slower than one: the
 second thread waits for a core. Each group therefore times its calls with one thread and with
 all of them over a few calls now and then (every 512 calls, less often while one thread keeps
-winning) and keeps the faster. The result is the same either way,
-because every column is computed alone.
+winning) and keeps the faster; between trials, one call of the many-thread pool that stalls
+(slower than one thread by half) switches to one thread at once. The result is the same either
+way, because every column is computed alone.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from collections.abc import Sequence
@@ -45,6 +47,7 @@ _PER_THREAD = 16
 _RETUNE_EVERY = 512  # calls between two trials of the thread counts
 _RETUNE_MAX = 16384  # the longest wait after one thread kept winning
 _TRIAL_CALLS = 8  # calls per trial, alternating the candidates
+_STALL = 1.5  # an n-thread call this many times slower than one thread: a thread waited for a core
 
 
 def default_threads() -> int:
@@ -76,14 +79,20 @@ class _Group:
 
 
 class _ThreadChoice:
-    """The faster on average of a group's pools (1 thread, n threads), tried now and then.
+    """The faster of a group's pools (1 thread, n threads), tried now and then and watched.
 
     A trial alternates the pools over a few calls and keeps the one of lower mean time (a stall
     counts in full). The next trial comes 512 calls later; each time one thread wins again, the
     wait doubles (up to 16384 calls), since on a loaded machine the trial's stalls are the cost.
+
+    A stall is an n-thread call slower than ``_STALL`` times the one-thread calls: a thread waited
+    for a core that other work holds (with OpenMP's default spinning barrier, for a whole time
+    slice of the scheduler, milliseconds). One stall ends a trial, and one stall of the chosen
+    n-thread pool switches to one thread at once, so that a batch loses one call to the load of
+    the machine, not the hundreds until the next trial.
     """
 
-    __slots__ = ("best", "calls", "interval", "next_trial", "pools", "samples")
+    __slots__ = ("best", "calls", "interval", "next_trial", "pools", "reference", "samples")
 
     def __init__(self, pools: list[pin.ModelPool]) -> None:
         self.pools = pools
@@ -91,6 +100,7 @@ class _ThreadChoice:
         self.calls = 0
         self.next_trial = 0
         self.interval = _RETUNE_EVERY
+        self.reference = math.inf  # the mean one-thread call of the last trial [s]
         self.samples: list[list[float]] = [[] for _ in pools]
 
     def call(
@@ -99,21 +109,37 @@ class _ThreadChoice:
         """``parallel(threads, pool, q, v, x, out)`` on the chosen pool, timing the trial calls."""
         phase = self.calls - self.next_trial
         self.calls += 1
-        if len(self.pools) == 1 or not 0 <= phase < _TRIAL_CALLS:
-            pool = self.pools[self.best]
+        trial = 0 <= phase < _TRIAL_CALLS
+        index = phase % len(self.pools) if trial else self.best
+        pool = self.pools[index]
+        if len(self.pools) == 1 or (index == 0 and not trial):
             parallel(pool.size(), pool, q, v, x, out)
             return
-        index = phase % len(self.pools)
-        pool = self.pools[index]
         start = time.perf_counter()
         parallel(pool.size(), pool, q, v, x, out)
-        self.samples[index].append(time.perf_counter() - start)
-        if phase == _TRIAL_CALLS - 1:
-            self.best = int(np.argmin([np.mean(s) for s in self.samples]))
-            self.samples = [[] for _ in self.pools]
-            single_won = self.best == 0
-            self.interval = min(2 * self.interval, _RETUNE_MAX) if single_won else _RETUNE_EVERY
-            self.next_trial += self.interval
+        elapsed = time.perf_counter() - start
+        stalled = index > 0 and elapsed > _STALL * self.reference
+        if not trial:
+            if stalled:
+                self._settle(0, self.calls)
+            return
+        self.samples[index].append(elapsed)
+        if index == 0:
+            self.reference = float(np.mean(self.samples[0]))
+        if stalled:
+            self._settle(0, self.next_trial)
+        elif phase == _TRIAL_CALLS - 1:
+            self._settle(int(np.argmin([np.mean(s) for s in self.samples])), self.next_trial)
+
+    def _settle(self, best: int, since: int) -> None:
+        """Use pool ``best`` until the next trial, an interval after call ``since``.
+
+        The interval doubles after each win of one thread and is 512 calls after a loss.
+        """
+        self.best = best
+        self.samples = [[] for _ in self.pools]
+        self.interval = min(2 * self.interval, _RETUNE_MAX) if best == 0 else _RETUNE_EVERY
+        self.next_trial = since + self.interval
 
 
 def _aba(

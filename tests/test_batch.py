@@ -301,11 +301,29 @@ def test_thread_choice_keeps_the_faster_pool_and_tries_again_later(lab, slow_thr
         choice.call(parallel, *arrays)
     fast = 3 - slow_threads
     trial = [1, 2] * (_TRIAL_CALLS // 2)
-    assert used[:_TRIAL_CALLS] == trial  # the first trial alternates
     assert choice.best == fast - 1
-    if fast == 2:  # two threads won: the next trial comes 512 calls later
+    if fast == 2:  # two threads won the alternating trial: the next comes 512 calls later
+        assert used[:_TRIAL_CALLS] == trial
         assert used[_TRIAL_CALLS:_RETUNE_EVERY] == [2] * (_RETUNE_EVERY - _TRIAL_CALLS)
         assert used[_RETUNE_EVERY : _RETUNE_EVERY + _TRIAL_CALLS] == trial
-    else:  # one thread won: the wait doubles, 1024 calls
-        assert set(used[_TRIAL_CALLS : 2 * _RETUNE_EVERY]) == {1}
-        assert used[2 * _RETUNE_EVERY : 2 * _RETUNE_EVERY + _TRIAL_CALLS] == trial
+    else:  # two threads stalled: the trial ends there, and the wait doubles, 1024 calls
+        assert used[:2] == [1, 2]
+        assert set(used[2 : 2 * _RETUNE_EVERY]) == {1}
+        assert used[2 * _RETUNE_EVERY : 2 * _RETUNE_EVERY + 2] == [1, 2]
+
+
+def test_thread_choice_leaves_a_stalling_pool_at_once(lab):
+    pools = [pin.ModelPool(lab.model, 1), pin.ModelPool(lab.model, 2)]
+    choice = _ThreadChoice(pools)
+    used: list[int] = []
+
+    def parallel(threads, pool, q, v, x, out):  # one thread costs 1 ms; two, 0.5 ms until the
+        used.append(threads)  # 20th call, then 5 ms (the other core taken by other work)
+        time.sleep(0.001 if threads == 1 else 0.0005 if len(used) < 20 else 0.005)
+
+    arrays = [np.zeros((2, 1)) for _ in range(4)]
+    for _ in range(40):
+        choice.call(parallel, *arrays)
+    assert used[:_TRIAL_CALLS] == [1, 2] * (_TRIAL_CALLS // 2)
+    assert used[_TRIAL_CALLS:20] == [2] * (20 - _TRIAL_CALLS)  # two threads won the trial
+    assert used[20:] == [1] * 20  # the first stall of two threads switched to one
