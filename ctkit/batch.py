@@ -43,6 +43,7 @@ __all__ = ["simulate_batch"]
 
 T = TypeVar("T")
 _LOCKSTEP_INTEGRATORS = ("euler", "rk4")
+_BLOCK_BYTES = 1 << 18  # the size of a log's block of samples [bytes]: a few steps of the batch
 
 
 def simulate_batch(
@@ -252,6 +253,9 @@ class _Lockstep:
         self.tau = np.empty((size, self.steps, nv))
         # without saturation the applied torque is the commanded one: one log serves both
         self.tau_cmd = np.empty((size, self.steps, nv)) if self.saturating else self.tau
+        self.blocks = [_BlockLog(log) for log in (self.q, self.v, self.tau)]
+        if self.saturating:
+            self.blocks.append(_BlockLog(self.tau_cmd))
         self.disturbance = np.zeros((size, self.steps, nv))
         if np.any(self.constant):
             self.disturbance[:] = self.constant[:, None, :]
@@ -260,7 +264,7 @@ class _Lockstep:
         self.status = ["completed"] * size
         self.message = [""] * size
         self.groups: list[ControllerGroup] = partition([run.controller for run in runs], threads)
-        self.signals: list[dict[str, FloatArray]] = []
+        self.signals: list[dict[str, _BlockLog]] = []
         self.position = {  # scenario -> (its controller group, its row in the group)
             int(b): (g, row)
             for g, group in enumerate(self.groups)
@@ -395,6 +399,8 @@ class _Lockstep:
                 q = np.where(active[:, None], q_next, q)
                 v = np.where(active[:, None], v_next, v)
         self.count[active] = k + 1
+        for block in [*self.blocks, *(log for logs in self.signals for log in logs.values())]:
+            block.flush(k + 1)
         return [self._result(b) for b in range(self.size)]
 
     def _log(
@@ -407,11 +413,8 @@ class _Lockstep:
         tau: FloatArray,
         active: np.ndarray,
     ) -> None:
-        self.q[:, k] = q
-        self.v[:, k] = v
-        self.tau[:, k] = tau
-        if self.saturating:
-            self.tau_cmd[:, k] = tau_cmd
+        for block, value in zip(self.blocks, (q, v, tau, tau_cmd), strict=False):  # tau_cmd: saturating
+            block.write(k, value)
         for b, fn in self.functions:
             if active[b]:
                 self.disturbance[b, k] = self._call(b, fn, t, q[b], v[b])
@@ -421,9 +424,9 @@ class _Lockstep:
             if logs:
                 values = group.controller.signals()
                 for name, log in logs.items():
-                    log[:, k] = values[name]
+                    log.write(k, values[name])
 
-    def _signal_logs(self, group: ControllerGroup) -> dict[str, FloatArray]:
+    def _signal_logs(self, group: ControllerGroup) -> dict[str, _BlockLog]:
         first = group.controller.signals()
         missing = sorted(set(group.controller.signal_names) - set(first))
         if missing:
@@ -433,7 +436,7 @@ class _Lockstep:
                 f"must return every name in signal_names; missing {missing}",
             )
         return {  # (n, steps, ...): the group's scenario axis first, like the state logs
-            name: np.empty((shape[0], self.steps, *shape[1:]))
+            name: _BlockLog(np.empty((shape[0], self.steps, *shape[1:])))
             for name in group.controller.signal_names
             for shape in [np.shape(first[name])]
         }
@@ -447,9 +450,41 @@ class _Lockstep:
         logs.tau_cmd = self.tau_cmd[b, :n]
         logs.disturbance = self.disturbance[b, :n]
         group_index, row = self.position[b]
-        logs.signals = {name: log[row, :n] for name, log in self.signals[group_index].items()}
+        logs.signals = {
+            name: block.log[row, :n] for name, block in self.signals[group_index].items()
+        }
         logs.count = n
         return run._result(logs, self.status[b], self.message[b])
+
+
+class _BlockLog:
+    """A log ``(n, steps, ...)`` written one step ``(n, ...)`` at a time, through a block.
+
+    Writing a step straight into the log touches n rows far apart (a row of 7 numbers per page
+    and per step); the block ``(K, n, ...)`` takes the steps whole, and every K steps goes into the
+    log in one copy, K consecutive samples per scenario.
+    """
+
+    __slots__ = ("block", "log", "start")
+
+    def __init__(self, log: FloatArray) -> None:
+        self.log = log
+        rows = max(1, _BLOCK_BYTES // max(1, log[:, 0].nbytes))
+        self.block: FloatArray = np.empty((min(rows, log.shape[1]), log.shape[0], *log.shape[2:]))
+        self.start = 0  # the sample in the block's first row
+
+    def write(self, k: int, value: FloatArray) -> None:
+        """Log sample ``k`` (the samples come in order, from 0)."""
+        row = k - self.start
+        self.block[row] = value
+        if row == len(self.block) - 1:
+            self.flush(k + 1)
+
+    def flush(self, end: int) -> None:
+        """Copy the block's samples before ``end`` into the log."""
+        if end > self.start:
+            self.log[:, self.start : end] = self.block[: end - self.start].swapaxes(0, 1)
+        self.start = end
 
 
 def _or_inf(limit: FloatArray | None, nv: int) -> FloatArray:
