@@ -47,6 +47,7 @@ _PER_THREAD = 16
 _RETUNE_EVERY = 512  # calls between two trials of the thread counts
 _RETUNE_MAX = 16384  # the longest wait after one thread kept winning
 _TRIAL_CALLS = 8  # calls per trial, alternating the candidates
+_RETRY_AFTER_STALL = 64  # calls to the next trial after one stall (doubling with each further one)
 _STALL = 1.5  # an n-thread call this many times slower than one thread: a thread waited for a core
 
 
@@ -89,10 +90,21 @@ class _ThreadChoice:
     for a core that other work holds (with OpenMP's default spinning barrier, for a whole time
     slice of the scheduler, milliseconds). One stall ends a trial, and one stall of the chosen
     n-thread pool switches to one thread at once, so that a batch loses one call to the load of
-    the machine, not the hundreds until the next trial.
+    the machine, not the hundreds until the next trial; the trial after a stall comes 64 calls
+    later, doubling with each stall in a row (a passing load costs little, a lasting one one
+    stall per doubled wait).
     """
 
-    __slots__ = ("best", "calls", "interval", "next_trial", "pools", "reference", "samples")
+    __slots__ = (
+        "best",
+        "calls",
+        "interval",
+        "next_trial",
+        "pools",
+        "reference",
+        "samples",
+        "stalls",
+    )
 
     def __init__(self, pools: list[pin.ModelPool]) -> None:
         self.pools = pools
@@ -101,6 +113,7 @@ class _ThreadChoice:
         self.next_trial = 0
         self.interval = _RETUNE_EVERY
         self.reference = math.inf  # the mean one-thread call of the last trial [s]
+        self.stalls = 0  # stalls in a row
         self.samples: list[list[float]] = [[] for _ in pools]
 
     def call(
@@ -121,24 +134,32 @@ class _ThreadChoice:
         stalled = index > 0 and elapsed > _STALL * self.reference
         if not trial:
             if stalled:
-                self._settle(0, self.calls)
+                self._settle(0, self.calls, stalled=True)
             return
         self.samples[index].append(elapsed)
         if index == 0:
             self.reference = float(np.mean(self.samples[0]))
         if stalled:
-            self._settle(0, self.next_trial)
+            self._settle(0, self.next_trial, stalled=True)
         elif phase == _TRIAL_CALLS - 1:
-            self._settle(int(np.argmin([np.mean(s) for s in self.samples])), self.next_trial)
+            best = int(np.argmin([np.mean(s) for s in self.samples]))
+            self._settle(best, self.next_trial, stalled=False)
 
-    def _settle(self, best: int, since: int) -> None:
+    def _settle(self, best: int, since: int, stalled: bool) -> None:
         """Use pool ``best`` until the next trial, an interval after call ``since``.
 
-        The interval doubles after each win of one thread and is 512 calls after a loss.
+        After a stall the next trial comes soon (64 calls: a stall may be a moment's load) and
+        later after each further stall in a row; after a trial won by one thread, twice as late
+        as the last time; after a win of n threads, 512 calls later.
         """
         self.best = best
         self.samples = [[] for _ in self.pools]
-        self.interval = min(2 * self.interval, _RETUNE_MAX) if best == 0 else _RETUNE_EVERY
+        if stalled:
+            self.stalls += 1
+            self.interval = min(_RETRY_AFTER_STALL << (self.stalls - 1), _RETUNE_MAX)
+        else:
+            self.stalls = 0
+            self.interval = min(2 * self.interval, _RETUNE_MAX) if best == 0 else _RETUNE_EVERY
         self.next_trial = since + self.interval
 
 

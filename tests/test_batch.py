@@ -306,10 +306,12 @@ def test_thread_choice_keeps_the_faster_pool_and_tries_again_later(lab, slow_thr
         assert used[:_TRIAL_CALLS] == trial
         assert used[_TRIAL_CALLS:_RETUNE_EVERY] == [2] * (_RETUNE_EVERY - _TRIAL_CALLS)
         assert used[_RETUNE_EVERY : _RETUNE_EVERY + _TRIAL_CALLS] == trial
-    else:  # two threads stalled: the trial ends there, and the wait doubles, 1024 calls
+    else:  # two threads stall: each trial ends there; the next come 64, then 128 calls later
         assert used[:2] == [1, 2]
-        assert set(used[2 : 2 * _RETUNE_EVERY]) == {1}
-        assert used[2 * _RETUNE_EVERY : 2 * _RETUNE_EVERY + 2] == [1, 2]
+        assert set(used[2:64]) == {1}
+        assert used[64:66] == [1, 2]
+        assert set(used[66:192]) == {1}
+        assert used[192:194] == [1, 2]
 
 
 def test_thread_choice_leaves_a_stalling_pool_at_once(lab):
