@@ -413,7 +413,8 @@ class _Lockstep:
         tau: FloatArray,
         active: np.ndarray,
     ) -> None:
-        for block, value in zip(self.blocks, (q, v, tau, tau_cmd), strict=False):  # tau_cmd: saturating
+        # the blocks of q, q̇ and τ, and of τ_cmd when it is a log of its own (saturation)
+        for block, value in zip(self.blocks, (q, v, tau, tau_cmd), strict=False):
             block.write(k, value)
         for b, fn in self.functions:
             if active[b]:

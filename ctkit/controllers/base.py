@@ -69,6 +69,11 @@ class Controller(ABC):
         return {}
 
 
+_GAIN_TEXT: dict[tuple[tuple[int, ...], bytes], tuple[object, str]] = {}
+"""The text of each gain's values (shape, bytes) and the print options it was made under."""
+_GAIN_TEXT_MAX = 4096
+
+
 class Gain:
     """A gain matrix K, applied as ``K x`` to vectors or batches of vectors ``(..., n)``.
 
@@ -79,7 +84,7 @@ class Gain:
         diagonal: its diagonal ``(n,)`` when K is diagonal, else ``None``.
     """
 
-    __slots__ = ("_repr", "diagonal", "matrix")
+    __slots__ = ("diagonal", "matrix")
 
     def __init__(self, value: ArrayLike, n: int, name: str) -> None:
         """Build K from a scalar, a per-joint vector or a matrix.
@@ -96,7 +101,6 @@ class Gain:
             )
         is_diagonal = np.count_nonzero(self.matrix - np.diag(np.diag(self.matrix))) == 0
         self.diagonal: FloatArray | None = np.diag(self.matrix).copy() if is_diagonal else None
-        self._repr: tuple[object, str] | None = None
 
     def __call__(self, x: FloatArray) -> FloatArray:
         """K x for ``x`` of shape ``(..., n)``."""
@@ -111,9 +115,15 @@ class Gain:
 
     def __repr__(self) -> str:
         # array2string costs tens of µs; every simulate() result names its controller, so the
-        # text is kept until the values or numpy's print options change
+        # text is kept, for all gains of equal values (a batch holds hundreds), until numpy's
+        # print options change
         shown = self.diagonal if self.diagonal is not None else self.matrix
-        key = (shown.shape, shown.tobytes(), np.get_printoptions())
-        if self._repr is None or self._repr[0] != key:
-            self._repr = (key, np.array2string(shown, precision=4, separator=", "))
-        return self._repr[1]
+        key, options = (shown.shape, shown.tobytes()), np.get_printoptions()
+        cached = _GAIN_TEXT.get(key)
+        if cached is not None and cached[0] == options:
+            return cached[1]
+        if len(_GAIN_TEXT) >= _GAIN_TEXT_MAX:
+            _GAIN_TEXT.clear()
+        text = np.array2string(shown, precision=4, separator=", ")
+        _GAIN_TEXT[key] = (options, text)
+        return text
