@@ -253,9 +253,9 @@ class _Lockstep:
         self.tau = np.empty((size, self.steps, nv))
         # without saturation the applied torque is the commanded one: one log serves both
         self.tau_cmd = np.empty((size, self.steps, nv)) if self.saturating else self.tau
-        self.blocks = [_BlockLog(log) for log in (self.q, self.v, self.tau)]
-        if self.saturating:
-            self.blocks.append(_BlockLog(self.tau_cmd))
+        self.blocks = _BlockLogs(self.steps, max(1, _BLOCK_BYTES // self.tau[:, 0].nbytes))
+        for log in [self.q, self.v, self.tau] + ([self.tau_cmd] if self.saturating else []):
+            self.blocks.add(log)
         self.disturbance = np.zeros((size, self.steps, nv))
         if np.any(self.constant):
             self.disturbance[:] = self.constant[:, None, :]
@@ -264,7 +264,7 @@ class _Lockstep:
         self.status = ["completed"] * size
         self.message = [""] * size
         self.groups: list[ControllerGroup] = partition([run.controller for run in runs], threads)
-        self.signals: list[dict[str, _BlockLog]] = []
+        self.signals: list[dict[str, FloatArray]] = []
         self.position = {  # scenario -> (its controller group, its row in the group)
             int(b): (g, row)
             for g, group in enumerate(self.groups)
@@ -399,8 +399,7 @@ class _Lockstep:
                 q = np.where(active[:, None], q_next, q)
                 v = np.where(active[:, None], v_next, v)
         self.count[active] = k + 1
-        for block in [*self.blocks, *(log for logs in self.signals for log in logs.values())]:
-            block.flush(k + 1)
+        self.blocks.flush(k + 1)
         return [self._result(b) for b in range(self.size)]
 
     def _log(
@@ -413,21 +412,22 @@ class _Lockstep:
         tau: FloatArray,
         active: np.ndarray,
     ) -> None:
-        # the blocks of q, q̇ and τ, and of τ_cmd when it is a log of its own (saturation)
-        for block, value in zip(self.blocks, (q, v, tau, tau_cmd), strict=False):
-            block.write(k, value)
+        values = [q, v, tau, tau_cmd] if self.saturating else [q, v, tau]
         for b, fn in self.functions:
             if active[b]:
                 self.disturbance[b, k] = self._call(b, fn, t, q[b], v[b])
         if k == 0:
             self.signals = [self._signal_logs(group) for group in self.groups]
+            for logs in self.signals:
+                for log in logs.values():
+                    self.blocks.add(log)
         for group, logs in zip(self.groups, self.signals, strict=True):
             if logs:
-                values = group.controller.signals()
-                for name, log in logs.items():
-                    log.write(k, values[name])
+                signals = group.controller.signals()
+                values += [signals[name] for name in logs]
+        self.blocks.write(k, values)
 
-    def _signal_logs(self, group: ControllerGroup) -> dict[str, _BlockLog]:
+    def _signal_logs(self, group: ControllerGroup) -> dict[str, FloatArray]:
         first = group.controller.signals()
         missing = sorted(set(group.controller.signal_names) - set(first))
         if missing:
@@ -437,7 +437,7 @@ class _Lockstep:
                 f"must return every name in signal_names; missing {missing}",
             )
         return {  # (n, steps, ...): the group's scenario axis first, like the state logs
-            name: _BlockLog(np.empty((shape[0], self.steps, *shape[1:])))
+            name: np.empty((shape[0], self.steps, *shape[1:]))
             for name in group.controller.signal_names
             for shape in [np.shape(first[name])]
         }
@@ -451,40 +451,46 @@ class _Lockstep:
         logs.tau_cmd = self.tau_cmd[b, :n]
         logs.disturbance = self.disturbance[b, :n]
         group_index, row = self.position[b]
-        logs.signals = {
-            name: block.log[row, :n] for name, block in self.signals[group_index].items()
-        }
+        logs.signals = {name: log[row, :n] for name, log in self.signals[group_index].items()}
         logs.count = n
         return run._result(logs, self.status[b], self.message[b])
 
 
-class _BlockLog:
-    """A log ``(n, steps, ...)`` written one step ``(n, ...)`` at a time, through a block.
+class _BlockLogs:
+    """Logs ``(n, steps, ...)`` written one step ``(n, ...)`` at a time, through blocks of K steps.
 
-    Writing a step straight into the log touches n rows far apart (a row of 7 numbers per page
-    and per step); the block ``(K, n, ...)`` takes the steps whole, and every K steps goes into the
+    Writing a step straight into a log touches n rows far apart (a row of 7 numbers per page
+    and per step); a block ``(K, n, ...)`` takes the steps whole, and every K steps goes into its
     log in one copy, K consecutive samples per scenario.
     """
 
-    __slots__ = ("block", "log", "start")
+    __slots__ = ("blocks", "logs", "rows", "start")
 
-    def __init__(self, log: FloatArray) -> None:
-        self.log = log
-        rows = max(1, _BLOCK_BYTES // max(1, log[:, 0].nbytes))
-        self.block: FloatArray = np.empty((min(rows, log.shape[1]), log.shape[0], *log.shape[2:]))
-        self.start = 0  # the sample in the block's first row
+    def __init__(self, steps: int, rows: int) -> None:
+        """Blocks of ``rows`` steps (at most ``steps``) for logs of ``steps`` samples."""
+        self.rows = min(rows, steps)
+        self.logs: list[FloatArray] = []
+        self.blocks: list[FloatArray] = []
+        self.start = 0  # the sample in the blocks' first row
 
-    def write(self, k: int, value: FloatArray) -> None:
-        """Log sample ``k`` (the samples come in order, from 0)."""
+    def add(self, log: FloatArray) -> None:
+        """Write ``log`` through a block from now on (before the first flush)."""
+        self.logs.append(log)
+        self.blocks.append(np.empty((self.rows, log.shape[0], *log.shape[2:])))
+
+    def write(self, k: int, values: Sequence[FloatArray]) -> None:
+        """Log sample ``k`` of every log, in the order they were added (samples come in order)."""
         row = k - self.start
-        self.block[row] = value
-        if row == len(self.block) - 1:
+        for block, value in zip(self.blocks, values, strict=True):
+            block[row] = value
+        if row == self.rows - 1:
             self.flush(k + 1)
 
     def flush(self, end: int) -> None:
-        """Copy the block's samples before ``end`` into the log."""
+        """Copy the blocks' samples before ``end`` into the logs."""
         if end > self.start:
-            self.log[:, self.start : end] = self.block[: end - self.start].swapaxes(0, 1)
+            for log, block in zip(self.logs, self.blocks, strict=True):
+                log[:, self.start : end] = block[: end - self.start].swapaxes(0, 1)
         self.start = end
 
 

@@ -120,13 +120,16 @@ class _ThreadChoice:
         self, parallel: Any, q: FloatArray, v: FloatArray, x: FloatArray, out: FloatArray
     ) -> None:
         """``parallel(threads, pool, q, v, x, out)`` on the chosen pool, timing the trial calls."""
+        if len(self.pools) == 1:
+            parallel(self.pools[0].size(), self.pools[0], q, v, x, out)
+            return
         phase = self.calls - self.next_trial
         self.calls += 1
         trial = 0 <= phase < _TRIAL_CALLS
         index = phase % len(self.pools) if trial else self.best
         pool = self.pools[index]
-        if len(self.pools) == 1 or (index == 0 and not trial):
-            parallel(pool.size(), pool, q, v, x, out)
+        if index == 0 and not trial:
+            parallel(1, pool, q, v, x, out)
             return
         start = time.perf_counter()
         parallel(pool.size(), pool, q, v, x, out)
