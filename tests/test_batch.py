@@ -10,6 +10,7 @@ import pinocchio as pin
 import pytest
 
 import ctkit
+import ctkit.batch as batch_module
 from ctkit import InvalidParameterError, RobotModel, ShapeError, SimulationResult
 from ctkit.controllers import ComputedTorque, Controller, batched
 from ctkit.controllers.batched import (
@@ -109,9 +110,15 @@ def lab_scenarios(lab: RobotModel) -> list[dict[str, object]]:
     ]
 
 
-@pytest.mark.parametrize("integrator", ["euler", "rk4"])
-def test_lockstep_batch_equals_each_scenario_simulated_alone(lab, integrator):
+@pytest.mark.parametrize(
+    ("integrator", "block_steps"), [("euler", None), ("rk4", None), ("euler", 7)]
+)
+def test_lockstep_batch_equals_each_scenario_simulated_alone(
+    lab, integrator, block_steps, monkeypatch
+):
     scenarios = lab_scenarios(lab)
+    if block_steps is not None:  # logs flushed every 7 steps (the run's 251 samples: 35 7 + 6)
+        monkeypatch.setattr(batch_module, "_BLOCK_BYTES", block_steps * len(scenarios) * 2 * 8)
     options = {"dt": 0.004, "plant_dt": 0.002, "integrator": integrator, "torque_limit": 30.0}
     batch = ctkit.simulate_batch(
         [s["plant"] for s in scenarios],
@@ -162,7 +169,8 @@ def test_panda_payload_batch_equals_simulate_with_euler(panda):
     assert batch[0].metrics().rms_error.max() < batch[2].metrics().rms_error.max()
 
 
-def test_a_diverging_scenario_stops_alone_and_matches_simulate(lab):
+def test_a_diverging_scenario_stops_alone_and_matches_simulate(lab, monkeypatch):
+    monkeypatch.setattr(batch_module, "_BLOCK_BYTES", 5 * 2 * 2 * 8)  # flushes every 5 steps
     reference = LAB_REFERENCE
     options = {"dt": 0.12, "plant_dt": 0.002, "integrator": "rk4", "max_state": 1e3}
     gains = [(100.0, 20.0), (4.0, 4.0)]  # 120 ms: the sampled CT-PD loop has |z| = 1.56
@@ -301,11 +309,31 @@ def test_thread_choice_keeps_the_faster_pool_and_tries_again_later(lab, slow_thr
         choice.call(parallel, *arrays)
     fast = 3 - slow_threads
     trial = [1, 2] * (_TRIAL_CALLS // 2)
-    assert used[:_TRIAL_CALLS] == trial  # the first trial alternates
     assert choice.best == fast - 1
-    if fast == 2:  # two threads won: the next trial comes 512 calls later
+    if fast == 2:  # two threads won the alternating trial: the next comes 512 calls later
+        assert used[:_TRIAL_CALLS] == trial
         assert used[_TRIAL_CALLS:_RETUNE_EVERY] == [2] * (_RETUNE_EVERY - _TRIAL_CALLS)
         assert used[_RETUNE_EVERY : _RETUNE_EVERY + _TRIAL_CALLS] == trial
-    else:  # one thread won: the wait doubles, 1024 calls
-        assert set(used[_TRIAL_CALLS : 2 * _RETUNE_EVERY]) == {1}
-        assert used[2 * _RETUNE_EVERY : 2 * _RETUNE_EVERY + _TRIAL_CALLS] == trial
+    else:  # two threads stall: each trial ends there; the next come 64, then 128 calls later
+        assert used[:2] == [1, 2]
+        assert set(used[2:64]) == {1}
+        assert used[64:66] == [1, 2]
+        assert set(used[66:192]) == {1}
+        assert used[192:194] == [1, 2]
+
+
+def test_thread_choice_leaves_a_stalling_pool_at_once(lab):
+    pools = [pin.ModelPool(lab.model, 1), pin.ModelPool(lab.model, 2)]
+    choice = _ThreadChoice(pools)
+    used: list[int] = []
+
+    def parallel(threads, pool, q, v, x, out):  # one thread costs 1 ms; two, 0.5 ms until the
+        used.append(threads)  # 20th call, then 5 ms (the other core taken by other work)
+        time.sleep(0.001 if threads == 1 else 0.0005 if len(used) < 20 else 0.005)
+
+    arrays = [np.zeros((2, 1)) for _ in range(4)]
+    for _ in range(40):
+        choice.call(parallel, *arrays)
+    assert used[:_TRIAL_CALLS] == [1, 2] * (_TRIAL_CALLS // 2)
+    assert used[_TRIAL_CALLS:20] == [2] * (20 - _TRIAL_CALLS)  # two threads won the trial
+    assert used[20:] == [1] * 20  # the first stall of two threads switched to one
