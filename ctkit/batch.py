@@ -360,6 +360,8 @@ class _Lockstep:
         q = np.stack([run.q0 for run in self.runs])
         v = np.stack([run.v0 for run in self.runs])
         active = self.active
+        for run in self.runs:  # off-line work along each scenario's reference, as simulate does
+            run.controller.prepare(self.t, JointSample(run.q_ref, run.v_ref, run.a_ref))
         for group in self.groups:
             group.controller.reset(
                 float(self.t[0]), q[group.indices].copy(), v[group.indices].copy()

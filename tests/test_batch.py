@@ -12,7 +12,7 @@ import pytest
 import ctkit
 import ctkit.batch as batch_module
 from ctkit import InvalidParameterError, RobotModel, ShapeError, SimulationResult
-from ctkit.controllers import ComputedTorque, Controller, batched
+from ctkit.controllers import ComputedTorque, Controller, DecoupledCT, FeedforwardPD, batched
 from ctkit.controllers.batched import (
     BatchedController,
     ScenarioLoop,
@@ -337,3 +337,18 @@ def test_thread_choice_leaves_a_stalling_pool_at_once(lab):
     assert used[:_TRIAL_CALLS] == [1, 2] * (_TRIAL_CALLS // 2)
     assert used[_TRIAL_CALLS:20] == [2] * (20 - _TRIAL_CALLS)  # two threads won the trial
     assert used[20:] == [1] * 20  # the first stall of two threads switched to one
+
+
+def test_controllers_are_prepared_along_their_reference_as_simulate_does() -> None:
+    arm = ctkit.load_robot("planar2dof")
+    reference = Sinusoid(0.1, np.pi, phase=[0.0, np.pi / 2])
+    plants = [arm, arm.with_payload(0.5)]
+
+    def controllers() -> list[Controller]:
+        return [FeedforwardPD(arm, 400.0, 40.0), DecoupledCT(arm, 100.0, 20.0, estimator_gain=20.0)]
+
+    batch = ctkit.simulate_batch(plants, controllers(), reference, 0.3, integrator="euler")
+    for plant, controller, result in zip(plants, controllers(), batch, strict=True):
+        alone = ctkit.simulate(plant, controller, reference, 0.3, integrator="euler")
+        np.testing.assert_allclose(result.q, alone.q, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(result.tau, alone.tau, rtol=0, atol=1e-9)
