@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 import pytest
+from conftest import ROTOR_INERTIA
 from scipy.linalg import expm
 
 import ctkit
@@ -15,23 +15,6 @@ from ctkit.gains import check_joint_pid, closed_loop_poles
 from ctkit.trajectory import JointSample, SetPoint, Sinusoid
 
 LAB_REFERENCE = Sinusoid(0.1, np.pi, phase=[0.0, np.pi / 2])
-LINK_INERTIA = 0.5  # [kg·m²] of the rotor's link about its joint axis
-
-
-@pytest.fixture(scope="module")
-def lab() -> RobotModel:
-    return ctkit.load_robot("planar2dof")
-
-
-@pytest.fixture(scope="module")
-def rotor() -> RobotModel:
-    """One revolute joint about the vertical axis: constant inertia, no gravity torque."""
-    model = pin.Model()
-    joint = model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "joint1")
-    body = pin.Inertia(1.0, np.zeros(3), np.diag([0.1, 0.1, LINK_INERTIA]))
-    model.appendBodyToJoint(joint, body, pin.SE3.Identity())
-    model.addBodyFrame("link1", joint, pin.SE3.Identity(), 0)
-    return RobotModel(model, name="rotor")
 
 
 def lab_motor(inductance: float = 1e-3, **overrides: float) -> DCMotor:
@@ -103,7 +86,7 @@ def test_geared_joint_free_response_is_the_closed_form_of_j_eff_and_b_eff(
 ) -> None:
     """J_eff q̈ + B_eff q̇ = τ from rest: q̇ = τ/B (1 − e^(−t/T)), q = τ/B (t − T (1 − e^(−t/T)))."""
     drive = GearedDrive(motor_inertia=2e-4, motor_damping=1e-4, gear_ratio=50.0)
-    j_eff, b_eff, tau = LINK_INERTIA + 2500 * 2e-4, 2500 * 1e-4, 2.0
+    j_eff, b_eff, tau = ROTOR_INERTIA + 2500 * 2e-4, 2500 * 1e-4, 2.0
     design = effective_drive(rotor, drive)
     np.testing.assert_allclose([design.inertia[0], design.damping[0]], [j_eff, b_eff], rtol=1e-14)
     result = ctkit.simulate(
@@ -123,7 +106,7 @@ def test_geared_joint_free_response_is_the_closed_form_of_j_eff_and_b_eff(
     np.testing.assert_allclose(result.q[:, 0], expected_q, rtol=1e-8, atol=1e-10)
     # without the drive the same torque accelerates the bare link: q̇ = τ t / J_link
     bare = ctkit.simulate(rotor, Constant(np.array([tau])), SetPoint([0.0]), 4.0, dt=1e-2)
-    np.testing.assert_allclose(bare.v[:, 0], tau * bare.t / LINK_INERTIA, rtol=1e-10)
+    np.testing.assert_allclose(bare.v[:, 0], tau * bare.t / ROTOR_INERTIA, rtol=1e-10)
 
 
 def test_effective_drive_averages_the_link_inertia_over_the_configurations(
@@ -173,7 +156,7 @@ def test_routh_hurwitz_with_the_effective_inertia_predicts_pid_stability(
     check_joint_pid(kp, kd, stable_ki, inertia=design.inertia, damping=design.damping)
     with pytest.raises(UnstableGainsError, match="Ki < "):
         check_joint_pid(kp, kd, unstable_ki, inertia=design.inertia, damping=design.damping)
-    check_joint_pid(kp, kd, unstable_ki, inertia=LINK_INERTIA)  # the bare link misjudges it
+    check_joint_pid(kp, kd, unstable_ki, inertia=ROTOR_INERTIA)  # the bare link misjudges it
     for ki, stable in ((stable_ki, True), (unstable_ki, False)):
         poles = closed_loop_poles(kp, kd, ki, inertia=design.inertia, damping=design.damping)
         assert (poles.real.max() < 0) == stable
@@ -200,7 +183,7 @@ def test_step_voltage_on_a_fixed_inertia_follows_the_motor_equations(
     """J θ̈_m + B θ̇_m = K_m i, L di/dt = V − R i − K_b θ̇_m: ω_ss = K_m V / (R B + K_m K_b)."""
     r, ind, km, kb, jm, bm, n, volts = 2.0, 5e-3, 0.1, 0.1, 1e-4, 2e-5, 50.0, 12.0
     motor = DCMotor(r, ind, km, kb, motor_inertia=jm, motor_damping=bm, gear_ratio=n)
-    j = jm + LINK_INERTIA / n**2  # the load's inertia seen by the motor
+    j = jm + ROTOR_INERTIA / n**2  # the load's inertia seen by the motor
     result = ctkit.simulate(
         rotor,
         Constant(np.array([volts])),
@@ -233,7 +216,7 @@ def test_reduced_order_step_response_has_the_analytic_time_constant(rotor: Robot
     motor = DCMotor(
         r, 0.0, km, kb, motor_inertia=jm, motor_damping=bm, gear_ratio=n, order="reduced"
     )
-    j = jm + LINK_INERTIA / n**2
+    j = jm + ROTOR_INERTIA / n**2
     omega_ss = km * volts / (r * bm + km * kb)
     time_constant = j * r / (r * bm + km * kb)
     result = ctkit.simulate(

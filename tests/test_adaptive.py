@@ -18,18 +18,8 @@ LAB_MASSES = np.array([0.8, 2.3])
 
 
 @pytest.fixture(scope="module")
-def arm() -> ctkit.RobotModel:
-    return ctkit.load_robot("planar2dof")
-
-
-@pytest.fixture(scope="module")
 def plant(arm: ctkit.RobotModel) -> ctkit.RobotModel:
     return arm.scaled(LAB_MASSES)
-
-
-@pytest.fixture(scope="module")
-def panda() -> ctkit.RobotModel:
-    return ctkit.load_robot("panda")
 
 
 def lyapunov_terms(

@@ -28,16 +28,6 @@ LAB_REFERENCE = Sinusoid(0.1, np.pi, phase=[0.0, np.pi / 2])
 ARRAYS = ("t", "q", "v", "tau", "tau_cmd", "q_ref", "v_ref", "a_ref", "error", "disturbance")
 
 
-@pytest.fixture(scope="module")
-def lab() -> RobotModel:
-    return ctkit.load_robot("planar2dof")
-
-
-@pytest.fixture(scope="module")
-def panda() -> RobotModel:
-    return ctkit.load_robot("panda")
-
-
 class SerialPD(Controller):
     """τ = Kp e + Kd ė with an integrator-like signal: a controller without a batched path."""
 

@@ -15,16 +15,6 @@ from ctkit.trajectory import CartesianCircle, CartesianLine, PoseToPose, SetPoin
 CIRCLE_2DOF = CartesianCircle([1.2, 0.0, 0.3], 0.3, 2.0, normal=(0, 1, 0), ramp=0.5)
 
 
-@pytest.fixture(scope="module")
-def arm():
-    return ctkit.load_robot("planar2dof")
-
-
-@pytest.fixture(scope="module")
-def panda():
-    return ctkit.load_robot("panda")
-
-
 def analytic_error(kp, kd, e0, de0, t):
     a = np.array([[0.0, 1.0], [-kp, -kd]])
     return np.array([(expm(a * s) @ np.array([e0, de0]))[0] for s in t])

@@ -21,11 +21,6 @@ from ctkit.trajectory import CartesianLine, SetPoint
 WALL_X, K_WALL, K_D = 0.40, 2e4, 500.0
 
 
-@pytest.fixture(scope="module")
-def panda():
-    return ctkit.load_robot("panda")
-
-
 def test_plane_force_is_spring_damper_only_while_penetrating_with_coulomb_friction():
     plane = ContactPlane([0, 0, 1.0], [0, 0, 2.0], 1000.0, 20.0, friction=0.5, slip_velocity=1e-6)
     force, depth = plane.force(np.array([0.0, 0.0, 1.01]), np.array([0.0, 0.0, -1.0]))

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 import pytest
+from conftest import ROTOR_INERTIA
 
 import ctkit
 from ctkit.controllers import (
@@ -23,29 +23,6 @@ from ctkit.estimate import average_inertia, workspace_samples
 from ctkit.exceptions import InvalidParameterError, ShapeError, UnstableGainsError
 from ctkit.gains import pd_gains, pid_from_ki
 from ctkit.trajectory import JointSample, SetPoint, Sinusoid
-
-ROTOR_INERTIA = 0.5
-
-
-@pytest.fixture(scope="module")
-def arm() -> ctkit.RobotModel:
-    return ctkit.load_robot("planar2dof")
-
-
-@pytest.fixture(scope="module")
-def panda() -> ctkit.RobotModel:
-    return ctkit.load_robot("panda")
-
-
-@pytest.fixture(scope="module")
-def rotor() -> ctkit.RobotModel:
-    """One revolute joint about the vertical axis: constant inertia 0.5 kg·m², no gravity torque."""
-    model = pin.Model()
-    joint = model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "rotor_joint")
-    inertia = pin.Inertia(1.0, np.zeros(3), np.diag([0.1, 0.1, ROTOR_INERTIA]))
-    model.appendBodyToJoint(joint, inertia, pin.SE3.Identity())
-    model.addBodyFrame("rotor", joint, pin.SE3.Identity(), 0)
-    return ctkit.RobotModel(model, name="rotor")
 
 
 # ---------------------------------------------------------------------- computed torque

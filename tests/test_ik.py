@@ -12,16 +12,6 @@ from ctkit.task import FrameTask
 from ctkit.trajectory import CartesianCircle, CartesianLine, PoseToPose
 
 
-@pytest.fixture(scope="module")
-def arm():
-    return ctkit.load_robot("planar2dof")
-
-
-@pytest.fixture(scope="module")
-def panda():
-    return ctkit.load_robot("panda")
-
-
 def test_planar_ik_meets_position_velocity_and_acceleration_of_the_circle(arm):
     circle = CartesianCircle([1.2, 0.0, 0.3], 0.3, 2.0, normal=(0, 1, 0), ramp=0.5)
     t = np.arange(0.0, 1.0, 2e-3)

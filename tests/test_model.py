@@ -18,11 +18,6 @@ def robot(request: pytest.FixtureRequest) -> RobotModel:
     return ctkit.load_robot(request.param)
 
 
-@pytest.fixture(scope="module")
-def lab() -> RobotModel:
-    return ctkit.load_robot("planar2dof")
-
-
 def lab_closed_form(q, v, m1=1.0, m2=1.0, a1=1.0, a2=1.0):
     """M, v(q, q̇) and g of the lab report, section 1.1."""
     c2, s2 = np.cos(q[1]), np.sin(q[1])

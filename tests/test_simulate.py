@@ -15,11 +15,6 @@ from ctkit.trajectory import JointSample, SetPoint, Sinusoid
 LAB_REFERENCE = Sinusoid(0.1, np.pi, phase=[0.0, np.pi / 2])
 
 
-@pytest.fixture(scope="module")
-def lab() -> RobotModel:
-    return ctkit.load_robot("planar2dof")
-
-
 class ZeroTorque(Controller):
     """τ = 0: the arm swings freely."""
 

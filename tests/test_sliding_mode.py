@@ -13,11 +13,6 @@ LAB_REFERENCE = Sinusoid(1.0, 1.0, phase=[0.0, np.pi / 2])  # q1 = sin t, q2 = c
 
 
 @pytest.fixture(scope="module")
-def arm() -> ctkit.RobotModel:
-    return ctkit.load_robot("planar2dof")
-
-
-@pytest.fixture(scope="module")
 def lab_estimate(arm: ctkit.RobotModel) -> ctkit.ModelEstimate:
     return ctkit.ModelEstimate(arm, inertia=0.25, coriolis=0.75, gravity=0.75)
 

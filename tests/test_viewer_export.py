@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import umsgpack
 
-from ctkit import InvalidParameterError, ShapeError, SimulationResult, load_robot, simulate
+from ctkit import InvalidParameterError, ShapeError, SimulationResult, simulate
 from ctkit.cli import main
 from ctkit.controllers import ComputedTorque
 from ctkit.gains import pd_gains
@@ -23,19 +23,14 @@ FPS = 30.0
 
 
 @pytest.fixture(scope="module")
-def lab_arm():
-    return load_robot("planar2dof")
-
-
-@pytest.fixture(scope="module")
-def lab_run(lab_arm):
+def lab_run(lab):
     from ctkit.trajectory import Sinusoid
 
     gains = pd_gains(10.0, 1.0, dof=2)
     reference = Sinusoid(0.6, np.pi, phase=[0.0, np.pi / 2])
     return simulate(
-        lab_arm,
-        ComputedTorque(lab_arm, gains.kp, gains.kd),
+        lab,
+        ComputedTorque(lab, gains.kp, gains.kd),
         reference,
         1.0,
         dt=2e-3,
@@ -199,12 +194,12 @@ def test_camera_sees_every_point_within_its_field_of_view():
     assert angles.max() < 75.0 / 2  # meshcat's vertical field of view
 
 
-def test_loaded_result_needs_its_robot(lab_arm, lab_run, tmp_path):
+def test_loaded_result_needs_its_robot(lab, lab_run, tmp_path):
     lab_run.save(tmp_path / "run.npz")
     loaded = SimulationResult.load(tmp_path / "run.npz")
     with pytest.raises(InvalidParameterError, match="load_robot"):
         export_html(loaded, tmp_path / "run.html", progress=False)
-    export = export_html(loaded, tmp_path / "run.html", robot=lab_arm, progress=False)
+    export = export_html(loaded, tmp_path / "run.html", robot=lab, progress=False)
     assert export.path.is_file()
 
 

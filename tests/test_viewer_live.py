@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import umsgpack
 
-from ctkit import load_robot, simulate
+from ctkit import simulate
 from ctkit.controllers import ComputedTorque
 from ctkit.gains import pd_gains
 from ctkit.progress import ProgressBar, sample_hook
@@ -21,16 +21,11 @@ TIP = "/meshcat/ctkit/robot/visuals/link2_1"
 
 
 @pytest.fixture(scope="module")
-def lab_arm():
-    return load_robot("planar2dof")
-
-
-@pytest.fixture(scope="module")
-def lab_run(lab_arm):
+def lab_run(lab):
     gains = pd_gains(10.0, 1.0, dof=2)
-    controller = ComputedTorque(lab_arm, gains.kp, gains.kd)
+    controller = ComputedTorque(lab, gains.kp, gains.kd)
     reference = Sinusoid(0.5, np.pi, phase=[0.0, np.pi / 2])
-    return simulate(lab_arm, controller, reference, 0.5, dt=5e-3, q0=np.zeros(2))
+    return simulate(lab, controller, reference, 0.5, dt=5e-3, q0=np.zeros(2))
 
 
 def listening_addresses(port):
@@ -62,7 +57,7 @@ def planar_tip(q):
     return np.array([np.cos(q1) + np.cos(q1 + q2), 0.0, np.sin(q1) + np.sin(q1 + q2)])
 
 
-def test_server_listens_on_loopback_only_and_stops(lab_arm):
+def test_server_listens_on_loopback_only_and_stops(lab):
     with ViewerServer() as server:
         web_port = int(re.search(r":(\d+)/", server.web_url).group(1))
         zmq_port = int(server.zmq_url.rsplit(":", 1)[1])
@@ -74,8 +69,8 @@ def test_server_listens_on_loopback_only_and_stops(lab_arm):
     assert listening_addresses(web_port) == []
 
 
-def test_live_viewer_shows_the_sample_at_a_time_and_replays_at_speed(lab_arm, lab_run):
-    with LiveViewer(lab_arm) as viewer:
+def test_live_viewer_shows_the_sample_at_a_time_and_replays_at_speed(lab, lab_run):
+    with LiveViewer(lab) as viewer:
         assert viewer.browsers() == 0
         assert not viewer.wait_for_browser(0.2)
         index = viewer.show_time(lab_run, 0.2)
@@ -90,12 +85,12 @@ def test_live_viewer_shows_the_sample_at_a_time_and_replays_at_speed(lab_arm, la
     assert process.poll() is not None
 
 
-def test_follow_shows_the_running_simulation(lab_arm):
+def test_follow_shows_the_running_simulation(lab):
     gains = pd_gains(10.0, 1.0, dof=2)
-    controller = ComputedTorque(lab_arm, gains.kp, gains.kd)
-    with LiveViewer(lab_arm, fps=1e6) as viewer:  # no throttling: every sample is shown
+    controller = ComputedTorque(lab, gains.kp, gains.kd)
+    with LiveViewer(lab, fps=1e6) as viewer:  # no throttling: every sample is shown
         result = simulate(
-            lab_arm,
+            lab,
             controller,
             Sinusoid(0.5, np.pi, dof=2),
             0.05,
@@ -106,12 +101,12 @@ def test_follow_shows_the_running_simulation(lab_arm):
         np.testing.assert_allclose(scene_transforms(viewer)[TIP][:3, 3], planar_tip(result.q[-1]))
 
 
-def test_simulate_calls_back_once_per_sample_with_the_logged_state(lab_arm, lab_run):
+def test_simulate_calls_back_once_per_sample_with_the_logged_state(lab, lab_run):
     seen = []
     gains = pd_gains(10.0, 1.0, dof=2)
     result = simulate(
-        lab_arm,
-        ComputedTorque(lab_arm, gains.kp, gains.kd),
+        lab,
+        ComputedTorque(lab, gains.kp, gains.kd),
         Sinusoid(0.5, np.pi, phase=[0.0, np.pi / 2]),
         0.5,
         dt=5e-3,

@@ -1,0 +1,41 @@
+"""Robots the test modules share, each loaded once per module that asks for it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import ctkit
+
+ROTOR_INERTIA = 0.5
+"""Inertia of the ``rotor`` fixture's link about its joint axis [kg·m²]."""
+
+
+@pytest.fixture(scope="module")
+def lab() -> ctkit.RobotModel:
+    """The bundled 2-DOF lab arm (1 kg point masses at the tips of two 1 m links)."""
+    return ctkit.load_robot("planar2dof")
+
+
+@pytest.fixture(scope="module")
+def arm(lab: ctkit.RobotModel) -> ctkit.RobotModel:
+    """The lab arm, under the name the controller tests use."""
+    return lab
+
+
+@pytest.fixture(scope="module")
+def panda() -> ctkit.RobotModel:
+    """The Panda from example-robot-data (fingers locked)."""
+    return ctkit.load_robot("panda")
+
+
+@pytest.fixture(scope="module")
+def rotor() -> ctkit.RobotModel:
+    """One revolute joint about the vertical axis: constant inertia 0.5 kg·m², no gravity torque."""
+    model = pin.Model()
+    joint = model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "joint1")
+    body = pin.Inertia(1.0, np.zeros(3), np.diag([0.1, 0.1, ROTOR_INERTIA]))
+    model.appendBodyToJoint(joint, body, pin.SE3.Identity())
+    model.addBodyFrame("link1", joint, pin.SE3.Identity(), 0)
+    return ctkit.RobotModel(model, name="rotor")
