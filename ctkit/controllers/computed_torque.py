@@ -152,6 +152,7 @@ class CTLike(Controller):
         self._nonlinear_choice = nonlinear
         self._feedforward_t: FloatArray | None = None
         self._feedforward_tau: FloatArray | None = None
+        self._rnea = self._one_rnea()
         self._term: _TermFn = self._terms()
         self.torque_limit = None if torque_limit is None else _limit(torque_limit, self.nv)
         if observer is not None and observer.nv != self.nv:
@@ -161,17 +162,8 @@ class CTLike(Controller):
         self.signal_names = ("integral_error", "a_cmd") + (
             () if observer is None else observer.signal_names
         )
-        self._plain_rnea = (
-            self.estimate.model.unchecked.inverse_dynamics
-            if self.estimate is not None
-            and self.estimate.is_exact
-            and isinstance(inertia, str)
-            and inertia == "model"
-            and nonlinear == "model"
-            and observer is None
-            and self.torque_limit is None
-            else None
-        )
+        # with nothing added or clipped, the whole law is the one RNEA of the inner loop
+        self._plain_rnea = self._rnea if observer is None and self.torque_limit is None else None
         self._q: FloatArray = np.zeros(self.nv if model is None else model.nq)
         self._tau_cmd: FloatArray = np.zeros(self.nv)
 
@@ -195,12 +187,25 @@ class CTLike(Controller):
             raise InvalidParameterError("inertia", inertia, "M̂ must have positive diagonal")
         return matrix
 
+    def _one_rnea(self) -> Callable[[FloatArray, FloatArray, FloatArray], FloatArray] | None:
+        """The inner loop as one RNEA τ = M̂ a + N̂ where M̂ and N̂ are both the model's.
+
+        An exact estimate's is the model's own RNEA, called without the scaling layer.
+        """
+        estimate, inertia = self.estimate, self._inertia_choice
+        if estimate is None or not isinstance(inertia, str) or inertia != "model":
+            return None
+        if self._nonlinear_choice != "model":
+            return None
+        if estimate.is_exact:
+            return estimate.model.unchecked.inverse_dynamics
+        return estimate.inverse_dynamics
+
     def _terms(self) -> _TermFn:
         """The inner loop τ = M̂ a + N̂ as one function of (q, v, a, ref, t)."""
         estimate, nonlinear = self.estimate, self._nonlinear_choice
-        model_inertia = isinstance(self._inertia_choice, str) and self._inertia_choice == "model"
-        if model_inertia and nonlinear == "model" and estimate is not None:
-            rnea = estimate.inverse_dynamics
+        rnea = self._rnea
+        if rnea is not None:
             return lambda q, v, a, ref, t: rnea(q, v, a)
 
         def term(

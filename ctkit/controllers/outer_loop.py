@@ -116,6 +116,7 @@ class PIDOuterLoop:
             for name, gain in (("kp", self.kp), ("kd", self.kd)):
                 if np.linalg.eigvalsh(0.5 * (gain.matrix + gain.matrix.T)).min() <= 0.0:
                     raise InvalidParameterError(name, gain.matrix, "must be positive definite")
+        self._kp_diagonal, self._kd_diagonal = self.kp.diagonal, self.kd.diagonal
         self._integrating = not self.ki.is_zero
         self.anti_windup, self.tracking_gain, self._ki_inverse = self._anti_windup(
             anti_windup, tracking_gain
@@ -166,7 +167,7 @@ class PIDOuterLoop:
         error = ref.q - q if self._difference is None else self._difference(q, ref.q)
         velocity_error = ref.v - v
         self.error, self.velocity_error = error, velocity_error
-        kp, kd = self.kp.diagonal, self.kd.diagonal
+        kp, kd = self._kp_diagonal, self._kd_diagonal
         if kp is not None and kd is not None:
             a_cmd: FloatArray = kd * velocity_error + kp * error
         else:
