@@ -43,7 +43,6 @@ __all__ = ["simulate_batch"]
 
 T = TypeVar("T")
 _LOCKSTEP_INTEGRATORS = ("euler", "rk4")
-_BLOCK_BYTES = 1 << 18  # the size of a log's block of samples [bytes]: a few steps of the batch
 
 
 def simulate_batch(
@@ -224,10 +223,10 @@ class _Lockstep:
         self.t = first.t
         self.friction = first.friction
         nq, nv, size = plants.nq, plants.nv, self.size
-        # references are (steps, B, n): a step reads one block; a reference all scenarios share
-        # is one (steps, n) array broadcast over the batch axis. Logs are (B, steps, n): a step
-        # writes one row per scenario, and a scenario's result holds the contiguous block [b]
-        # itself (no copy of its q and q̇ into fresh memory, whose first touch is page faults)
+        # references and logs are (steps, B, n): a step reads and writes one contiguous block,
+        # and a scenario's result holds the strided view [:, b] of its samples (no copy into
+        # fresh memory, whose first touch is page faults). A reference all scenarios share is
+        # one (steps, n) array broadcast over the batch axis.
         shared = all(run.q_ref is first.q_ref for run in runs)
         self.q_ref, self.v_ref, self.a_ref = (
             np.broadcast_to(first_array[:, None, :], (self.steps, size, first_array.shape[1]))
@@ -248,14 +247,11 @@ class _Lockstep:
             ]
         )
         self.functions = [(b, r.disturbance_fn) for b, r in enumerate(runs) if r.disturbance_fn]
-        self.q = np.empty((size, self.steps, nq))
-        self.v = np.empty((size, self.steps, nv))
-        self.tau = np.empty((size, self.steps, nv))
+        self.q = np.empty((self.steps, size, nq))
+        self.v = np.empty((self.steps, size, nv))
+        self.tau = np.empty((self.steps, size, nv))
         # without saturation the applied torque is the commanded one: one log serves both
-        self.tau_cmd = np.empty((size, self.steps, nv)) if self.saturating else self.tau
-        self.blocks = _BlockLogs(self.steps, max(1, _BLOCK_BYTES // self.tau[:, 0].nbytes))
-        for log in [self.q, self.v, self.tau] + ([self.tau_cmd] if self.saturating else []):
-            self.blocks.add(log)
+        self.tau_cmd = np.empty((self.steps, size, nv)) if self.saturating else self.tau
         self.disturbance = np.zeros((size, self.steps, nv))
         if np.any(self.constant):
             self.disturbance[:] = self.constant[:, None, :]
@@ -401,8 +397,9 @@ class _Lockstep:
                 q = np.where(active[:, None], q_next, q)
                 v = np.where(active[:, None], v_next, v)
         self.count[active] = k + 1
-        self.blocks.flush(k + 1)
-        return [self._result(b) for b in range(self.size)]
+        # the tracking errors of all scenarios in one operation (else each result's own)
+        errors = self.q_ref[: k + 1] - self.q[: k + 1] if self.plants.is_euclidean else None
+        return [self._result(b, errors) for b in range(self.size)]
 
     def _log(
         self,
@@ -414,20 +411,21 @@ class _Lockstep:
         tau: FloatArray,
         active: np.ndarray,
     ) -> None:
-        values = [q, v, tau, tau_cmd] if self.saturating else [q, v, tau]
+        self.q[k] = q
+        self.v[k] = v
+        self.tau[k] = tau
+        if self.saturating:
+            self.tau_cmd[k] = tau_cmd
         for b, fn in self.functions:
             if active[b]:
                 self.disturbance[b, k] = self._call(b, fn, t, q[b], v[b])
         if k == 0:
             self.signals = [self._signal_logs(group) for group in self.groups]
-            for logs in self.signals:
-                for log in logs.values():
-                    self.blocks.add(log)
         for group, logs in zip(self.groups, self.signals, strict=True):
             if logs:
                 signals = group.controller.signals()
-                values += [signals[name] for name in logs]
-        self.blocks.write(k, values)
+                for name, log in logs.items():
+                    log[k] = signals[name]
 
     def _signal_logs(self, group: ControllerGroup) -> dict[str, FloatArray]:
         first = group.controller.signals()
@@ -438,62 +436,27 @@ class _Lockstep:
                 sorted(first),
                 f"must return every name in signal_names; missing {missing}",
             )
-        return {  # (n, steps, ...): the group's scenario axis first, like the state logs
-            name: np.empty((shape[0], self.steps, *shape[1:]))
+        return {  # (steps, n, ...): the group's scenario axis second, like the state logs
+            name: np.empty((self.steps, *shape))
             for name in group.controller.signal_names
             for shape in [np.shape(first[name])]
         }
 
-    def _result(self, b: int) -> SimulationResult:
+    def _result(self, b: int, errors: FloatArray | None) -> SimulationResult:
         run, n = self.runs[b], int(self.count[b])
-        logs = _Logs(0, self.plants.nq, self.plants.nv, None)
-        logs.q = self.q[b, :n]
-        logs.v = self.v[b, :n]
-        logs.tau = self.tau[b, :n]
-        logs.tau_cmd = self.tau_cmd[b, :n]
-        logs.disturbance = self.disturbance[b, :n]
+        tau = self.tau[:n, b]
+        logs = _Logs(
+            self.q[:n, b],
+            self.v[:n, b],
+            tau,
+            tau if self.tau_cmd is self.tau else self.tau_cmd[:n, b],
+            self.disturbance[b, :n],
+            None if errors is None else errors[:n, b],
+        )
         group_index, row = self.position[b]
-        logs.signals = {name: log[row, :n] for name, log in self.signals[group_index].items()}
+        logs.signals = {name: log[:n, row] for name, log in self.signals[group_index].items()}
         logs.count = n
         return run._result(logs, self.status[b], self.message[b])
-
-
-class _BlockLogs:
-    """Logs ``(n, steps, ...)`` written one step ``(n, ...)`` at a time, through blocks of K steps.
-
-    Writing a step straight into a log touches n rows far apart (a row of 7 numbers per page
-    and per step); a block ``(K, n, ...)`` takes the steps whole, and every K steps goes into its
-    log in one copy, K consecutive samples per scenario.
-    """
-
-    __slots__ = ("blocks", "logs", "rows", "start")
-
-    def __init__(self, steps: int, rows: int) -> None:
-        """Blocks of ``rows`` steps (at most ``steps``) for logs of ``steps`` samples."""
-        self.rows = min(rows, steps)
-        self.logs: list[FloatArray] = []
-        self.blocks: list[FloatArray] = []
-        self.start = 0  # the sample in the blocks' first row
-
-    def add(self, log: FloatArray) -> None:
-        """Write ``log`` through a block from now on (before the first flush)."""
-        self.logs.append(log)
-        self.blocks.append(np.empty((self.rows, log.shape[0], *log.shape[2:])))
-
-    def write(self, k: int, values: Sequence[FloatArray]) -> None:
-        """Log sample ``k`` of every log, in the order they were added (samples come in order)."""
-        row = k - self.start
-        for block, value in zip(self.blocks, values, strict=True):
-            block[row] = value
-        if row == self.rows - 1:
-            self.flush(k + 1)
-
-    def flush(self, end: int) -> None:
-        """Copy the blocks' samples before ``end`` into the logs."""
-        if end > self.start:
-            for log, block in zip(self.logs, self.blocks, strict=True):
-                log[:, self.start : end] = block[: end - self.start].swapaxes(0, 1)
-        self.start = end
 
 
 def _or_inf(limit: FloatArray | None, nv: int) -> FloatArray:

@@ -266,17 +266,24 @@ class ModelBatch:
 
 
 def _equal_model_groups(models: list[RobotModel]) -> list[list[int]]:
-    """Partition scenario indices by equal Pinocchio models (hash of the inertias, then ``==``)."""
-    groups: dict[bytes, list[list[int]]] = {}
+    """Partition scenario indices by equal Pinocchio models.
+
+    The same object is one model at once; distinct objects are compared by a hash of their
+    inertias and gravity, then ``==``.
+    """
+    by_object: dict[int, list[int]] = {}
     for index, model in enumerate(models):
+        by_object.setdefault(id(model), []).append(index)
+    groups: dict[bytes, list[list[int]]] = {}
+    for members in by_object.values():
+        model = models[members[0]]
         key = model.inertial_parameters().tobytes() + model.gravity_world.tobytes()
         candidates = groups.setdefault(key, [])
-        for members in candidates:
-            first = models[members[0]]
-            if first is model or first.model == model.model:
-                members.append(index)
+        for group in candidates:
+            if models[group[0]].model == model.model:
+                group.extend(members)
                 break
         else:
-            candidates.append([index])
-    ordered = [members for candidates in groups.values() for members in candidates]
+            candidates.append(list(members))
+    ordered = [sorted(group) for candidates in groups.values() for group in candidates]
     return sorted(ordered, key=lambda members: members[0])

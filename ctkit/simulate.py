@@ -314,7 +314,7 @@ class _Run:
         The loop is the hot path: everything it touches is bound to a local name first, the
         logs are preallocated, and it allocates nothing but the arrays the arithmetic produces.
         """
-        logs = _Logs(self.steps, self.plant.nq, self.plant.nv, self.constant_disturbance)
+        logs = _StateLogs(self.steps, self.plant.nq, self.plant.nv, self.constant_disturbance)
         step = self._stepper()
         controller, limit, dt, last = self.controller, self.limit, self.dt, self.steps - 1
         compute, advance, signals = controller.compute, controller.advance, controller.signals
@@ -403,11 +403,13 @@ class _Run:
 
     def _result(self, logs: _Logs, status: str, message: str) -> SimulationResult:
         plant, n = self.plant, logs.count
-        if self.limit is None:  # unsaturated: the applied torque is the commanded one
-            logs.tau[:n] = logs.tau_cmd[:n]
-        q, q_ref = np.ascontiguousarray(logs.q[:n]), self.q_ref[:n]
+        if self.limit is None and logs.tau is not logs.tau_cmd:
+            logs.tau[:n] = logs.tau_cmd[:n]  # unsaturated: the applied torque is the commanded one
+        (q, v), q_ref = logs.trajectory(n), self.q_ref[:n]
         error = (
-            q_ref - q
+            logs.error[:n]
+            if logs.error is not None
+            else q_ref - q
             if plant.is_euclidean
             else np.array(
                 [plant.difference(qi, qr) for qi, qr in zip(q, q_ref, strict=True)]
@@ -416,7 +418,7 @@ class _Run:
         return SimulationResult(
             t=self.t[:n],
             q=q,
-            v=np.ascontiguousarray(logs.v[:n]),
+            v=v,
             tau=logs.tau[:n],
             tau_cmd=logs.tau_cmd[:n],
             q_ref=q_ref,
@@ -426,7 +428,7 @@ class _Run:
             disturbance=logs.disturbance[:n],
             signals={
                 **{name: log[:n] for name, log in logs.signals.items()},
-                **self.task_run.signals(self.t[:n], q, logs.v[:n]),
+                **self.task_run.signals(self.t[:n], q, v),
                 **({} if self.actuated is None else self.actuated.signals(n)),
             },
             dt=self.dt,
@@ -442,20 +444,51 @@ class _Run:
 
 
 class _Logs:
-    """Preallocated per-sample logs of one run, and how many samples they hold."""
+    """Per-sample logs of one run, and how many samples they hold.
 
-    def __init__(self, steps: int, nq: int, nv: int, constant: FloatArray | None) -> None:
-        # q and v side by side, so that one row is the state (q, q̇) of one sample
-        self.state = np.empty((steps, nq + nv))
-        self.q = self.state[:, :nq]
-        self.v = self.state[:, nq:]
-        self.tau = np.empty((steps, nv))
-        self.tau_cmd = np.empty((steps, nv))
-        self.disturbance = np.zeros((steps, nv))
-        if constant is not None:
-            self.disturbance[:] = constant
+    ``simulate_batch`` gives each scenario views of the batch's logs; ``simulate`` preallocates
+    its own (:class:`_StateLogs`).
+    """
+
+    def __init__(
+        self,
+        q: FloatArray,
+        v: FloatArray,
+        tau: FloatArray,
+        tau_cmd: FloatArray,
+        disturbance: FloatArray,
+        error: FloatArray | None = None,
+    ) -> None:
+        self.q, self.v, self.tau, self.tau_cmd = q, v, tau, tau_cmd
+        self.disturbance = disturbance
+        self.error = error  # q_ref ⊖ q when computed already (else the result computes it)
         self.signals: dict[str, FloatArray] = {}
         self.count = 0
+
+    def trajectory(self, n: int) -> tuple[FloatArray, FloatArray]:
+        """The configurations and velocities of the first ``n`` samples."""
+        return self.q[:n], self.v[:n]
+
+
+class _StateLogs(_Logs):
+    """Preallocated logs of ``steps`` samples; a row of ``state`` is (q, q̇) of one sample."""
+
+    def __init__(self, steps: int, nq: int, nv: int, constant: FloatArray | None) -> None:
+        self.state = np.empty((steps, nq + nv))
+        disturbance = np.zeros((steps, nv))
+        if constant is not None:
+            disturbance[:] = constant
+        super().__init__(
+            self.state[:, :nq],
+            self.state[:, nq:],
+            np.empty((steps, nv)),
+            np.empty((steps, nv)),
+            disturbance,
+        )
+
+    def trajectory(self, n: int) -> tuple[FloatArray, FloatArray]:
+        """The first ``n`` configurations and velocities, copied out of the state rows."""
+        return np.ascontiguousarray(self.q[:n]), np.ascontiguousarray(self.v[:n])
 
 
 class _DivergedError(Exception):

@@ -10,7 +10,6 @@ import pinocchio as pin
 import pytest
 
 import ctkit
-import ctkit.batch as batch_module
 from ctkit import InvalidParameterError, RobotModel, ShapeError, SimulationResult
 from ctkit.controllers import ComputedTorque, Controller, DecoupledCT, FeedforwardPD, batched
 from ctkit.controllers.batched import (
@@ -100,15 +99,9 @@ def lab_scenarios(lab: RobotModel) -> list[dict[str, object]]:
     ]
 
 
-@pytest.mark.parametrize(
-    ("integrator", "block_steps"), [("euler", None), ("rk4", None), ("euler", 7)]
-)
-def test_lockstep_batch_equals_each_scenario_simulated_alone(
-    lab, integrator, block_steps, monkeypatch
-):
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_lockstep_batch_equals_each_scenario_simulated_alone(lab, integrator):
     scenarios = lab_scenarios(lab)
-    if block_steps is not None:  # logs flushed every 7 steps (the run's 251 samples: 35 7 + 6)
-        monkeypatch.setattr(batch_module, "_BLOCK_BYTES", block_steps * len(scenarios) * 2 * 8)
     options = {"dt": 0.004, "plant_dt": 0.002, "integrator": integrator, "torque_limit": 30.0}
     batch = ctkit.simulate_batch(
         [s["plant"] for s in scenarios],
@@ -159,8 +152,7 @@ def test_panda_payload_batch_equals_simulate_with_euler(panda):
     assert batch[0].metrics().rms_error.max() < batch[2].metrics().rms_error.max()
 
 
-def test_a_diverging_scenario_stops_alone_and_matches_simulate(lab, monkeypatch):
-    monkeypatch.setattr(batch_module, "_BLOCK_BYTES", 5 * 2 * 2 * 8)  # flushes every 5 steps
+def test_a_diverging_scenario_stops_alone_and_matches_simulate(lab):
     reference = LAB_REFERENCE
     options = {"dt": 0.12, "plant_dt": 0.002, "integrator": "rk4", "max_state": 1e3}
     gains = [(100.0, 20.0), (4.0, 4.0)]  # 120 ms: the sampled CT-PD loop has |z| = 1.56
