@@ -19,6 +19,7 @@ and look at the result::
 from ctkit.batch import simulate_batch
 from ctkit.estimate import ModelEstimate
 from ctkit.exceptions import (
+    BatchSimulationError,
     CtkitError,
     CtkitWarning,
     FrameNotFoundError,
@@ -40,6 +41,7 @@ from ctkit.simulate import simulate
 __version__ = "0.1.0"
 
 __all__ = [
+    "BatchSimulationError",
     "CtkitError",
     "CtkitWarning",
     "FrameNotFoundError",

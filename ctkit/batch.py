@@ -31,7 +31,11 @@ import ctkit.controllers.batched_computed_torque  # noqa: F401  (registers the b
 from ctkit._validation import FloatArray
 from ctkit.controllers.base import Controller
 from ctkit.controllers.batched import ControllerGroup, partition
-from ctkit.exceptions import InvalidParameterError, ShapeError, SimulationError
+from ctkit.exceptions import (
+    BatchSimulationError,
+    InvalidParameterError,
+    ShapeError,
+)
 from ctkit.model import RobotModel
 from ctkit.parallel import ModelBatch
 from ctkit.result import SimulationResult
@@ -96,8 +100,8 @@ def simulate_batch(
         InvalidParameterError: a period or duration is not positive, an integrator is not
             ``"euler"`` or ``"rk4"``, a controller is shared by two scenarios, or the scenarios
             do not share nq and nv.
-        SimulationError: a controller or a disturbance function failed; the message names the
-            scenario.
+        BatchSimulationError: a controller or a disturbance function failed (chained); the
+            message names the scenarios, and ``.results`` holds every scenario's samples so far.
     """
     size = len(controllers)
     if size == 0:
@@ -290,9 +294,10 @@ class _Lockstep:
         try:
             return _evaluate(fn, t, q, v, self.plants.nv)
         except Exception as exc:
-            raise SimulationError(
-                f"scenario {b}: the disturbance function failed at t = {t:.6g} s: "
-                f"{type(exc).__name__}: {exc}"
+            raise _ScenarioCodeError(
+                [b],
+                f"the disturbance function of scenario {b} failed at t = {t:.6g} s: "
+                f"{type(exc).__name__}: {exc}",
             ) from exc
 
     def _step(
@@ -343,12 +348,21 @@ class _Lockstep:
             )
         return tau
 
-    def _failure(self, group: ControllerGroup, t: float) -> SimulationError:
+    def _failure(self, group: ControllerGroup, t: float) -> _ScenarioCodeError:
         scenarios = group.indices.tolist()
-        return SimulationError(
-            f"the controllers of scenarios {scenarios} failed at t = {t:.6g} s "
-            f"({type(group.controller).__name__}); see the chained exception"
+        return _ScenarioCodeError(
+            scenarios,
+            f"the controllers of scenarios {_ranges(scenarios)} "
+            f"({type(group.controller).__name__}) failed at t = {t:.6g} s",
         )
+
+    def _advance(self, tau: FloatArray, t: float, single: bool) -> None:
+        """Advance every group's controller over the period under its applied torques."""
+        for group in self.groups:
+            try:
+                group.controller.advance(self.dt, tau if single else tau[group.indices])
+            except Exception as exc:
+                raise self._failure(group, t) from exc
 
     # ------------------------------------------------------------------ loop
     def execute(self) -> list[SimulationResult]:
@@ -364,41 +378,71 @@ class _Lockstep:
             )
         single = len(self.groups) == 1
         constant = self.constant if np.any(self.constant) else None
-        k = 0
-        with np.errstate(over="ignore", invalid="ignore"):
-            for k in range(self.steps):
-                t = float(self.t[k])
-                tau_cmd = self._torques(k, t, q, v)
-                tau = (
-                    np.minimum(np.maximum(tau_cmd, -self.limit), self.limit)
-                    if self.saturating
-                    else tau_cmd
-                )
-                self._log(k, t, q, v, tau_cmd, tau, active)
-                if k == self.steps - 1:
-                    break
-                for group in self.groups:
-                    group.controller.advance(self.dt, tau if single else tau[group.indices])
-                q_next, v_next = self._step(t, q, v, tau if constant is None else tau - constant)
-                size = np.einsum("bi,bi->b", q_next, q_next) + np.einsum("bi,bi->b", v_next, v_next)
-                bounded = size < self.max_state_sq
-                if bounded.all() and active.all():
-                    q, v = q_next, v_next
-                    continue
-                diverged = active & ~bounded
-                for b in np.flatnonzero(diverged):
-                    self.status[b] = "diverged"
-                    self.message[b] = f"diverged at t = {t + self.dt:.6g} s"
-                    self.count[b] = k + 1
-                active &= ~diverged
-                if not active.any():
-                    break
-                # a stopped scenario stays at its last valid state (its samples are no longer kept)
-                q = np.where(active[:, None], q_next, q)
-                v = np.where(active[:, None], v_next, v)
-        self.count[active] = k + 1
+        k = logged = 0  # logged: the samples written whole
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):
+                for k in range(self.steps):
+                    t = float(self.t[k])
+                    tau_cmd = self._torques(k, t, q, v)
+                    tau = (
+                        np.minimum(np.maximum(tau_cmd, -self.limit), self.limit)
+                        if self.saturating
+                        else tau_cmd
+                    )
+                    self._log(k, t, q, v, tau_cmd, tau, active)
+                    logged = k + 1
+                    if logged == self.steps:
+                        break
+                    self._advance(tau, t, single)
+                    q_next, v_next = self._step(
+                        t, q, v, tau if constant is None else tau - constant
+                    )
+                    size = np.einsum("bi,bi->b", q_next, q_next) + np.einsum(
+                        "bi,bi->b", v_next, v_next
+                    )
+                    bounded = size < self.max_state_sq
+                    if bounded.all() and active.all():
+                        q, v = q_next, v_next
+                        continue
+                    diverged = active & ~bounded
+                    for b in np.flatnonzero(diverged):
+                        self.status[b] = "diverged"
+                        self.message[b] = f"diverged at t = {t + self.dt:.6g} s"
+                        self.count[b] = k + 1
+                    active &= ~diverged
+                    if not active.any():
+                        break
+                    # a stopped scenario stays at its last valid state (its samples are no
+                    # longer kept)
+                    q = np.where(active[:, None], q_next, q)
+                    v = np.where(active[:, None], v_next, v)
+        except _ScenarioCodeError as failure:
+            raise self._stopped(failure, logged) from failure.__cause__
+        self.count[active] = logged
+        return self._results(logged)
+
+    def _stopped(self, failure: _ScenarioCodeError, logged: int) -> BatchSimulationError:
+        """The error of a batch stopped by ``failure``, with every scenario's samples so far."""
+        active = self.active
+        self.count[active] = logged
+        for b in np.flatnonzero(active):
+            self.status[b] = "failed"
+            self.message[b] = (
+                failure.message
+                if b in failure.scenarios
+                else f"stopped with the batch: {failure.message}"
+            )
+        return BatchSimulationError(
+            f"{failure.message}; the samples logged before, one result per scenario, are in "
+            ".results (see the chained exception)",
+            failure.scenarios,
+            self._results(logged),
+        )
+
+    def _results(self, logged: int) -> list[SimulationResult]:
+        """One result per scenario from the first ``logged`` samples of the logs."""
         # the tracking errors of all scenarios in one operation (else each result's own)
-        errors = self.q_ref[: k + 1] - self.q[: k + 1] if self.plants.is_euclidean else None
+        errors = self.q_ref[:logged] - self.q[:logged] if self.plants.is_euclidean else None
         return [self._result(b, errors) for b in range(self.size)]
 
     def _log(
@@ -457,6 +501,26 @@ class _Lockstep:
         logs.signals = {name: log[:n, row] for name, log in self.signals[group_index].items()}
         logs.count = n
         return run._result(logs, self.status[b], self.message[b])
+
+
+class _ScenarioCodeError(Exception):
+    """The code of some scenarios raised (chained): which, and what to tell the user."""
+
+    def __init__(self, scenarios: list[int], message: str) -> None:
+        self.scenarios = scenarios
+        self.message = message
+        super().__init__(message)
+
+
+def _ranges(indices: Sequence[int]) -> str:
+    """Sorted indices as ranges: ``[0, 1, 2, 5, 7, 8]`` -> ``"0-2, 5, 7-8"``."""
+    runs: list[list[int]] = []
+    for index in indices:
+        if runs and index == runs[-1][-1] + 1:
+            runs[-1].append(index)
+        else:
+            runs.append([index])
+    return ", ".join(str(r[0]) if len(r) == 1 else f"{r[0]}-{r[-1]}" for r in runs)
 
 
 def _or_inf(limit: FloatArray | None, nv: int) -> FloatArray:

@@ -138,6 +138,22 @@ class SimulationError(CtkitError, RuntimeError):
         super().__init__(message)
 
 
+class BatchSimulationError(SimulationError):
+    """A lockstep batch stopped: the controller or disturbance code of some scenarios failed.
+
+    Attributes:
+        scenarios: the indices of the scenarios whose code failed.
+        results: one partial result per scenario, in order, holding the samples logged before the
+            failure (status ``"failed"``; ``"diverged"`` for a scenario that had stopped before).
+        result: the partial result of the first failing scenario.
+    """
+
+    def __init__(self, message: str, scenarios: list[int], results: list[SimulationResult]) -> None:
+        self.scenarios = scenarios
+        self.results = results
+        super().__init__(message, results[scenarios[0]])
+
+
 class SimulationDivergedError(SimulationError):
     """The closed loop diverged: the state became NaN/inf or left the blow-up bound.
 

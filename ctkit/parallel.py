@@ -18,9 +18,9 @@ Threads are a ceiling, not an order. An OpenMP region ends when its slowest thre
 machine whose cores are busy with other work, two threads can be many times slower than one: the
 second thread waits for a core. Each group therefore times its calls with one thread and with
 all of them over a few calls now and then (every 512 calls, less often while one thread keeps
-winning) and keeps the faster; between trials, one call of the many-thread pool that stalls
-(slower than one thread by half) switches to one thread at once. The result is the same either
-way, because every column is computed alone.
+winning) and keeps the faster; between trials, the many-thread pool is kept while its last 64
+calls took no longer than 64 calls of one thread would have. The result is the same either way,
+because every column is computed alone.
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 import os
 import time
+from collections import deque
 from collections.abc import Sequence
 from typing import Any
 
@@ -47,8 +48,7 @@ _PER_THREAD = 16
 _RETUNE_EVERY = 512  # calls between two trials of the thread counts
 _RETUNE_MAX = 16384  # the longest wait after one thread kept winning
 _TRIAL_CALLS = 8  # calls per trial, alternating the candidates
-_RETRY_AFTER_STALL = 64  # calls to the next trial after one stall (doubling with each further one)
-_STALL = 1.5  # an n-thread call this many times slower than one thread: a thread waited for a core
+_WATCH = 64  # the n-thread calls watched between trials; also the calls to the trial after leaving
 
 
 def default_threads() -> int:
@@ -82,17 +82,18 @@ class _Group:
 class _ThreadChoice:
     """The faster of a group's pools (1 thread, n threads), tried now and then and watched.
 
-    A trial alternates the pools over a few calls and keeps the one of lower mean time (a stall
-    counts in full). The next trial comes 512 calls later; each time one thread wins again, the
-    wait doubles (up to 16384 calls), since on a loaded machine the trial's stalls are the cost.
+    A trial alternates the pools over a few calls and keeps the one of lower median time: a
+    median, because one call in a few hundred waits for a core that the host gave to other work
+    for a time slice (measured on this 2-core VM, idle: 0.3 % of two-thread ABA calls over the
+    batch of 256 took 0.6 to 5 ms instead of 0.23 ms). The next trial comes 512 calls later;
+    each time one thread wins again, the wait doubles (up to 16384 calls).
 
-    A stall is an n-thread call slower than ``_STALL`` times the one-thread calls: a thread waited
-    for a core that other work holds (with OpenMP's default spinning barrier, for a whole time
-    slice of the scheduler, milliseconds). One stall ends a trial, and one stall of the chosen
-    n-thread pool switches to one thread at once, so that a batch loses one call to the load of
-    the machine, not the hundreds until the next trial; the trial after a stall comes 64 calls
-    later, doubling with each stall in a row (a passing load costs little, a lasting one one
-    stall per doubled wait).
+    Between trials the chosen n-thread pool is watched over its last 64 calls. While together
+    they took no longer than 64 calls of one thread (the last trial's median), it is kept: a lone
+    stall costs less than the 64 calls of one thread that leaving would cost. Once they took
+    longer — the other cores are busy, and every OpenMP region waits for its slowest thread —
+    the choice switches to one thread at once, and tries again 64 calls later, then twice as
+    late with each switch in a row.
     """
 
     __slots__ = (
@@ -103,7 +104,9 @@ class _ThreadChoice:
         "pools",
         "reference",
         "samples",
-        "stalls",
+        "spent",
+        "switches",
+        "window",
     )
 
     def __init__(self, pools: list[pin.ModelPool]) -> None:
@@ -112,14 +115,16 @@ class _ThreadChoice:
         self.calls = 0
         self.next_trial = 0
         self.interval = _RETUNE_EVERY
-        self.reference = math.inf  # the mean one-thread call of the last trial [s]
-        self.stalls = 0  # stalls in a row
+        self.reference = math.inf  # the median one-thread call of the last trial [s]
+        self.switches = 0  # switches to one thread in a row
         self.samples: list[list[float]] = [[] for _ in pools]
+        self.window: deque[float] = deque(maxlen=_WATCH)  # the last n-thread calls [s]
+        self.spent = 0.0  # their sum [s]
 
     def call(
         self, parallel: Any, q: FloatArray, v: FloatArray, x: FloatArray, out: FloatArray
     ) -> None:
-        """``parallel(threads, pool, q, v, x, out)`` on the chosen pool, timing the trial calls."""
+        """``parallel(threads, pool, q, v, x, out)`` on the chosen pool, timing what it watches."""
         if len(self.pools) == 1:
             parallel(self.pools[0].size(), self.pools[0], q, v, x, out)
             return
@@ -134,34 +139,37 @@ class _ThreadChoice:
         start = time.perf_counter()
         parallel(pool.size(), pool, q, v, x, out)
         elapsed = time.perf_counter() - start
-        stalled = index > 0 and elapsed > _STALL * self.reference
-        if not trial:
-            if stalled:
-                self._settle(0, self.calls, stalled=True)
+        if trial:
+            self.samples[index].append(elapsed)
+            if phase == _TRIAL_CALLS - 1:
+                medians = [float(np.median(s)) for s in self.samples]
+                self.reference = medians[0]
+                self._settle(int(np.argmin(medians)), self.next_trial, switched=False)
             return
-        self.samples[index].append(elapsed)
-        if index == 0:
-            self.reference = float(np.mean(self.samples[0]))
-        if stalled:
-            self._settle(0, self.next_trial, stalled=True)
-        elif phase == _TRIAL_CALLS - 1:
-            best = int(np.argmin([np.mean(s) for s in self.samples]))
-            self._settle(best, self.next_trial, stalled=False)
+        if len(self.window) == _WATCH:
+            self.spent -= self.window[0]
+        self.window.append(elapsed)
+        self.spent += elapsed
+        if self.spent > _WATCH * self.reference:
+            self._settle(0, self.calls, switched=True)
 
-    def _settle(self, best: int, since: int, stalled: bool) -> None:
+    def _settle(self, best: int, since: int, switched: bool) -> None:
         """Use pool ``best`` until the next trial, an interval after call ``since``.
 
-        After a stall the next trial comes soon (64 calls: a stall may be a moment's load) and
-        later after each further stall in a row; after a trial won by one thread, twice as late
-        as the last time; after a win of n threads, 512 calls later.
+        After a switch to one thread, the next trial comes soon (64 calls: the load may pass)
+        and twice as late with each further switch in a row; after a trial won by one thread,
+        twice as late as the last time; after a win of n threads, 512 calls later.
         """
         self.best = best
         self.samples = [[] for _ in self.pools]
-        if stalled:
-            self.stalls += 1
-            self.interval = min(_RETRY_AFTER_STALL << (self.stalls - 1), _RETUNE_MAX)
+        self.window.clear()
+        self.spent = 0.0
+        if switched:
+            self.switches += 1
+            self.interval = min(_WATCH << (self.switches - 1), _RETUNE_MAX)
         else:
-            self.stalls = 0
+            if best:
+                self.switches = 0
             self.interval = min(2 * self.interval, _RETUNE_MAX) if best == 0 else _RETUNE_EVERY
         self.next_trial = since + self.interval
 

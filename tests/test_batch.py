@@ -10,7 +10,14 @@ import pinocchio as pin
 import pytest
 
 import ctkit
-from ctkit import InvalidParameterError, RobotModel, ShapeError, SimulationResult
+from ctkit import (
+    BatchSimulationError,
+    InvalidParameterError,
+    RobotModel,
+    ShapeError,
+    SimulationError,
+    SimulationResult,
+)
 from ctkit.controllers import ComputedTorque, Controller, DecoupledCT, FeedforwardPD, batched
 from ctkit.controllers.batched import (
     BatchedController,
@@ -178,6 +185,64 @@ def test_a_diverging_scenario_stops_alone_and_matches_simulate(lab):
     assert_same(batch[1], alone)
 
 
+class FailingPD(SerialPD):
+    """SerialPD that raises from the sample at ``fail_at`` [s] on."""
+
+    def __init__(self, nv: int, fail_at: float) -> None:
+        super().__init__(nv, 100.0, 20.0)
+        self.fail_at = fail_at
+
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: JointSample) -> np.ndarray:
+        if t >= self.fail_at - 1e-12:
+            raise ValueError("sensor timeout")
+        return super().compute(t, q, v, ref)
+
+
+def test_a_failing_controller_stops_the_batch_and_keeps_every_scenarios_samples(lab):
+    controllers: list[Controller] = [ComputedTorque(lab, 100.0, 20.0) for _ in range(6)]
+    controllers[2] = FailingPD(2, fail_at=0.1)
+    controllers[3] = FailingPD(2, fail_at=0.5)
+    with pytest.raises(BatchSimulationError) as caught:
+        ctkit.simulate_batch(lab, controllers, LAB_REFERENCE, 1.0, dt=0.01, integrator="euler")
+    error = caught.value
+    assert isinstance(error, SimulationError)
+    assert isinstance(error.__cause__, ValueError)  # the controller's own exception, chained
+    assert error.scenarios == [2, 3]  # the FailingPD group computes together
+    assert "scenarios 2-3 (ScenarioLoop) failed at t = 0.1 s" in str(error)
+    assert len(error.results) == 6
+    assert error.result is error.results[2]
+    alone = ctkit.simulate(
+        lab, ComputedTorque(lab, 100.0, 20.0), LAB_REFERENCE, 1.0, dt=0.01, integrator="euler"
+    )
+    for b, result in enumerate(error.results):
+        assert result.status == "failed"
+        assert len(result.t) == 10  # samples 0 to 0.09 s, logged before the failing one
+        assert ("stopped with the batch" in result.message) == (b not in (2, 3))
+        if b not in (2, 3):  # the CT scenarios' samples so far are simulate's
+            np.testing.assert_allclose(result.q, alone.q[:10], rtol=0, atol=1e-12)
+
+
+def test_a_failing_disturbance_names_its_scenario_and_keeps_the_samples(lab):
+    def load(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        if t > 0.05:
+            raise RuntimeError("load cell unplugged")
+        return np.ones(2)
+
+    with pytest.raises(BatchSimulationError, match="disturbance function of scenario 1") as caught:
+        ctkit.simulate_batch(
+            lab,
+            [ComputedTorque(lab, 100.0, 20.0) for _ in range(3)],
+            LAB_REFERENCE,
+            1.0,
+            dt=0.01,
+            disturbances=[None, load, None],
+        )
+    error = caught.value
+    assert error.scenarios == [1]
+    assert [len(r.t) for r in error.results] == [6] * 3  # t = 0 to 0.05 s
+    np.testing.assert_array_equal(error.results[1].disturbance, np.ones((6, 2)))
+
+
 def test_partition_batches_computed_torque_and_loops_over_the_rest(lab):
     controllers = [
         ComputedTorque(lab, 1.0, 2.0),
@@ -287,38 +352,55 @@ def test_thread_choice_keeps_the_faster_pool_and_tries_again_later(lab, slow_thr
             time.sleep(0.002)
 
     arrays = [np.zeros((2, 1)) for _ in range(4)]
-    for _ in range(_TRIAL_CALLS + 3 * _RETUNE_EVERY):
+    calls = _TRIAL_CALLS + 3 * _RETUNE_EVERY
+    for _ in range(calls):
         choice.call(parallel, *arrays)
     fast = 3 - slow_threads
     trial = [1, 2] * (_TRIAL_CALLS // 2)
     assert choice.best == fast - 1
+    assert used[:_TRIAL_CALLS] == trial
     if fast == 2:  # two threads won the alternating trial: the next comes 512 calls later
-        assert used[:_TRIAL_CALLS] == trial
         assert used[_TRIAL_CALLS:_RETUNE_EVERY] == [2] * (_RETUNE_EVERY - _TRIAL_CALLS)
         assert used[_RETUNE_EVERY : _RETUNE_EVERY + _TRIAL_CALLS] == trial
-    else:  # two threads stall: each trial ends there; the next come 64, then 128 calls later
-        assert used[:2] == [1, 2]
-        assert set(used[2:64]) == {1}
-        assert used[64:66] == [1, 2]
-        assert set(used[66:192]) == {1}
-        assert used[192:194] == [1, 2]
+    else:  # one thread won: the next trial comes twice as late, 1024 calls after the first
+        assert set(used[_TRIAL_CALLS : 2 * _RETUNE_EVERY]) == {1}
+        assert used[2 * _RETUNE_EVERY : 2 * _RETUNE_EVERY + _TRIAL_CALLS] == trial
+        assert set(used[2 * _RETUNE_EVERY + _TRIAL_CALLS :]) == {1}
 
 
-def test_thread_choice_leaves_a_stalling_pool_at_once(lab):
-    pools = [pin.ModelPool(lab.model, 1), pin.ModelPool(lab.model, 2)]
-    choice = _ThreadChoice(pools)
+def _one_thread_1ms_two_threads(slow_calls):
+    """Calls of 1 ms on one thread and 0.5 ms on two, but 5 ms on two for the calls in slow_calls."""
     used: list[int] = []
 
-    def parallel(threads, pool, q, v, x, out):  # one thread costs 1 ms; two, 0.5 ms until the
-        used.append(threads)  # 20th call, then 5 ms (the other core taken by other work)
-        time.sleep(0.001 if threads == 1 else 0.0005 if len(used) < 20 else 0.005)
+    def parallel(threads, pool, q, v, x, out):
+        used.append(threads)
+        time.sleep(0.001 if threads == 1 else 0.005 if len(used) in slow_calls else 0.0005)
 
+    return used, parallel
+
+
+def test_thread_choice_leaves_two_threads_once_they_cost_more_than_one(lab):
+    choice = _ThreadChoice([pin.ModelPool(lab.model, 1), pin.ModelPool(lab.model, 2)])
+    used, parallel = _one_thread_1ms_two_threads(range(20, 100))  # the other core taken at 20
     arrays = [np.zeros((2, 1)) for _ in range(4)]
-    for _ in range(40):
+    for _ in range(60):
         choice.call(parallel, *arrays)
     assert used[:_TRIAL_CALLS] == [1, 2] * (_TRIAL_CALLS // 2)
     assert used[_TRIAL_CALLS:20] == [2] * (20 - _TRIAL_CALLS)  # two threads won the trial
-    assert used[20:] == [1] * 20  # the first stall of two threads switched to one
+    left = used.index(1, 20)
+    # two threads were kept until their last 64 calls had taken more than 64 ms (12 x 0.5 ms
+    # before the load, then 5 ms a call: 12 or 13 slow calls), then one thread for good
+    assert 20 + 11 <= left <= 20 + 15
+    assert set(used[left:]) == {1}
+
+
+def test_thread_choice_keeps_two_threads_through_a_lone_stall(lab):
+    choice = _ThreadChoice([pin.ModelPool(lab.model, 1), pin.ModelPool(lab.model, 2)])
+    used, parallel = _one_thread_1ms_two_threads({20, 40})  # two calls preempted by the host
+    arrays = [np.zeros((2, 1)) for _ in range(4)]
+    for _ in range(80):
+        choice.call(parallel, *arrays)
+    assert used[_TRIAL_CALLS:] == [2] * (80 - _TRIAL_CALLS)
 
 
 def test_controllers_are_prepared_along_their_reference_as_simulate_does() -> None:

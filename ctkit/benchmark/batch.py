@@ -21,9 +21,9 @@ The largest batch is also run with distinct plants (every one but the first pert
 its own model group, with one serial ABA call per scenario instead of one parallel call.
 
 ``threads`` is the most threads per parallel call: every model group keeps the faster of one thread
-and that many, tried again every 512 calls, and leaves the many-thread pool at its first stall
-(on a loaded machine two OpenMP threads can be far slower than one), trying it again 64 calls
-later.
+and that many (a trial of a few calls every 512), and leaves the many-thread pool once its last 64
+calls took longer than 64 calls of one thread (on a loaded machine two OpenMP threads can be far
+slower than one), trying it again 64 calls later.
 
 The first scenario of every batch is compared with ``ctkit.simulate`` on its own (the largest
 difference in q is recorded; it is round-off).
