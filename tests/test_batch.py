@@ -369,7 +369,7 @@ def test_thread_choice_keeps_the_faster_pool_and_tries_again_later(lab, slow_thr
 
 
 def _one_thread_1ms_two_threads(slow_calls):
-    """Calls of 1 ms on one thread and 0.5 ms on two, but 5 ms on two for the calls in slow_calls."""
+    """Calls of 1 ms on one thread, 0.5 ms on two, and 5 ms on two for the calls in slow_calls."""
     used: list[int] = []
 
     def parallel(threads, pool, q, v, x, out):
