@@ -161,6 +161,8 @@ def test_an_interrupted_study_resumes_from_its_saved_batches(tmp_path, monkeypat
     with pytest.raises(StudyError, match="after 2 of 3 batches") as stopped:
         run_study(study, directory=tmp_path, progress=False)
     assert "run the study again to resume" in str(stopped.value)
+    assert stopped.value.table is not None  # the finished batches' rows, scenarios 0 to 3
+    np.testing.assert_array_equal(stopped.value.table["scenario"], [0, 1, 2, 3])
     manifest = json.loads((tmp_path / "manifest.json").read_text())
     assert manifest["batches"] == [[0, 1], [2, 3], [4, 5]]
     assert sorted(p.name for p in tmp_path.glob("batch-*.csv")) == [
@@ -175,6 +177,19 @@ def test_an_interrupted_study_resumes_from_its_saved_batches(tmp_path, monkeypat
         np.testing.assert_array_equal(resumed.table[name], fresh[name])
     again = run_study(study, directory=tmp_path, progress=False)
     assert (again.batches_loaded, again.batches_run) == (3, 0)
+
+
+def test_a_study_without_a_directory_keeps_its_finished_rows_in_the_error(monkeypatch):
+    study = payload_study(controllers={"exact CT": exact_ct, "nominal CT": failing_ct})
+    monkeypatch.setenv(FAIL_FLAG, "1")
+    with pytest.raises(StudyError, match="pass directory=") as stopped:
+        run_study(study, progress=False)
+    assert isinstance(stopped.value.__cause__, RuntimeError)
+    fresh = run_study(payload_study(), progress=False).table
+    table = stopped.value.table
+    assert table is not None
+    for name in ("scenario", "payload", "rms_error"):
+        np.testing.assert_array_equal(table[name], fresh[name][:4])
 
 
 def test_a_directory_of_another_study_is_refused(tmp_path):

@@ -34,7 +34,16 @@ _FORMAT = "ctkit-study/1"
 
 
 class StudyError(CtkitError, RuntimeError):
-    """A study stopped before every batch ran; the finished ones are saved (when a directory is)."""
+    """A study stopped before every batch ran; the finished ones are saved (when a directory is).
+
+    Attributes:
+        table: the rows of the batches finished before (loaded or run), in scenario order;
+            ``None`` when none finished.
+    """
+
+    def __init__(self, message: str, table: StudyTable | None = None) -> None:
+        self.table = table
+        super().__init__(message)
 
 
 class StudyDirectoryError(CtkitError, ValueError):
@@ -172,7 +181,7 @@ def run_study(
             for index, batch in pending:
                 finished(index, run_batch(study, batch, count))
     except Exception as exc:
-        raise _stopped(exc, len(tables), len(batches), store) from exc
+        raise _stopped(exc, tables, len(batches), store) from exc
     finally:
         bar.close()
         if dask_client is not None and client is None:
@@ -186,14 +195,18 @@ def run_study(
     )
 
 
-def _stopped(exc: Exception, done: int, total: int, store: _Store | None) -> StudyError:
+def _stopped(
+    exc: Exception, tables: dict[int, StudyTable], total: int, store: _Store | None
+) -> StudyError:
     where = (
         f"they are saved in {store.directory}: run the study again to resume"
         if store is not None
         else "pass directory= to keep finished batches and resume"
     )
     return StudyError(
-        f"the study stopped after {done} of {total} batches ({type(exc).__name__}: {exc}); {where}"
+        f"the study stopped after {len(tables)} of {total} batches "
+        f"({type(exc).__name__}: {exc}); their rows are in .table, and {where}",
+        StudyTable.concatenate(tables[i] for i in sorted(tables)) if tables else None,
     )
 
 
