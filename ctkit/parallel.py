@@ -57,20 +57,18 @@ def default_threads() -> int:
 
 
 class _Group:
-    """Scenarios sharing one model: their indices and Pinocchio pools of that model.
+    """Scenarios sharing one model (two or more): their indices and Pinocchio pools of that model.
 
-    A group of one scenario calls the serial algorithm on its row instead (the same arithmetic:
-    ABA in the WORLD convention, RNEA), without the pool's dispatch and the gather and scatter.
+    A scenario whose model no other shares is not a group: it calls the serial algorithm on its
+    row instead (the same arithmetic: ABA in the WORLD convention, RNEA), without a pool's
+    dispatch and the gather and scatter.
     """
 
-    __slots__ = ("data", "indices", "model", "single", "tuners", "whole")
+    __slots__ = ("indices", "tuners", "whole")
 
     def __init__(self, model: RobotModel, indices: list[int], threads: int, size: int) -> None:
-        self.model = model.model
-        self.data = model.model.createData()
         self.indices: NDArray[np.intp] = np.asarray(indices, dtype=np.intp)
         self.whole = len(indices) == size
-        self.single: int | None = indices[0] if len(indices) == 1 else None
         most = max(1, min(threads, len(indices) // _PER_THREAD))
         counts = sorted({1, most})
         self.tuners = {
@@ -225,11 +223,20 @@ class ModelBatch:
         self.nq, self.nv = models[0].nq, models[0].nv
         self.is_euclidean = models[0].is_euclidean
         self.threads = count
+        partition = _equal_model_groups(self.models)
         self._groups = [
             _Group(models[members[0]], members, count, self.size)
-            for members in _equal_model_groups(self.models)
+            for members in partition
+            if len(members) > 1
         ]
-        self.group_count = len(self._groups)
+        # the scenarios alone with their model: (row, Pinocchio model, its data)
+        self._alone = [
+            (members[0], model, model.createData())
+            for members in partition
+            if len(members) == 1
+            for model in [models[members[0]].model]
+        ]
+        self.group_count = len(partition)
 
     def forward_dynamics(self, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
         """The accelerations a = M(q)⁻¹ (τ − N(q, v)) [rad/s²], shape ``(B, nv)``, by ABA."""
@@ -246,14 +253,13 @@ class ModelBatch:
         for group in self._groups:
             if group.whole:
                 group.tuners[name].call(parallel, q.T, v.T, x.T, out.T)
-            elif group.single is not None:
-                b = group.single
-                out[b] = serial(group.model, group.data, q[b], v[b], x[b])
             else:
                 index = group.indices
                 part = np.empty((len(index), self.nv))
                 group.tuners[name].call(parallel, q[index].T, v[index].T, x[index].T, part.T)
                 out[index] = part
+        for b, model, data in self._alone:
+            out[b] = serial(model, data, q[b], v[b], x[b])
         return out
 
     def integrate(self, q: FloatArray, dq: FloatArray) -> FloatArray:
