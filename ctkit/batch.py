@@ -467,7 +467,10 @@ class _Lockstep:
             self.signals = [self._signal_logs(group) for group in self.groups]
         for group, logs in zip(self.groups, self.signals, strict=True):
             if logs:
-                signals = group.controller.signals()
+                try:
+                    signals = group.controller.signals()
+                except Exception as exc:
+                    raise self._failure(group, t) from exc
                 for name, log in logs.items():
                     log[k] = signals[name]
 
