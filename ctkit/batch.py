@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike
 import ctkit.controllers.batched_computed_torque  # noqa: F401  (registers the batched CT)
 from ctkit._validation import FloatArray
 from ctkit.controllers.base import Controller
-from ctkit.controllers.batched import ControllerGroup, partition
+from ctkit.controllers.batched import ControllerGroup, ControllerRowError, partition
 from ctkit.exceptions import (
     BatchSimulationError,
     InvalidParameterError,
@@ -103,6 +103,7 @@ def simulate_batch(
         BatchSimulationError: a controller or a disturbance function failed (chained); the
             message names the scenarios, and ``.results`` holds every scenario's samples so far.
     """
+    controllers = _as_list(controllers, "controllers", "one Controller per scenario")
     size = len(controllers)
     if size == 0:
         raise InvalidParameterError("controllers", controllers, "a batch needs >= 1 scenario")
@@ -198,16 +199,27 @@ def _per_scenario(value: T | Sequence[T], kind: type, size: int, name: str) -> l
     """One value per scenario: a shared ``kind`` instance repeated, or a sequence of ``size``."""
     if isinstance(value, kind):
         return [value] * size  # type: ignore[list-item]
-    values = list(value)  # type: ignore[arg-type]
+    values: list[T] = _as_list(value, name, f"one {kind.__name__} for all or one per scenario")
     if len(values) != size:
         raise ShapeError(name, f"one per scenario ({size})", f"{len(values)} entries")
     return values
+
+
+def _as_list(values: Any, name: str, expected: str) -> list[Any]:
+    """``values`` as a list (any iterable but a string), else a ShapeError naming ``name``."""
+    if isinstance(values, str) or not hasattr(values, "__iter__"):
+        raise ShapeError(name, expected, type(values).__name__)
+    return list(values)
 
 
 def _entry(values: Sequence[T] | FloatArray | None, b: int, size: int, name: str) -> T | None:
     """The b-th entry of a per-scenario argument (``None`` when not given)."""
     if values is None:
         return None
+    if not hasattr(values, "__len__") or isinstance(values, str):
+        raise ShapeError(
+            name, f"a sequence of one entry per scenario ({size})", type(values).__name__
+        )
     if len(values) != size:
         raise ShapeError(name, f"one entry per scenario ({size})", f"{len(values)} entries")
     return values[b]
@@ -332,12 +344,11 @@ class _Lockstep:
     ) -> FloatArray:
         try:
             tau = group.controller.compute(t, q, v, ref)
-        except (ShapeError, InvalidParameterError) as exc:
-            if k == 0:  # a controller of the wrong kind: a usage error
-                raise
-            raise self._failure(group, t) from exc
         except Exception as exc:
-            raise self._failure(group, t) from exc
+            cause = _cause(exc)
+            if k == 0 and isinstance(cause, (ShapeError, InvalidParameterError)):
+                raise cause from None  # a controller of the wrong kind: a usage error
+            raise self._failure(group, t, exc) from cause
         if k == 0 and (
             not isinstance(tau, np.ndarray) or tau.shape != (len(group.indices), self.plants.nv)
         ):
@@ -348,12 +359,21 @@ class _Lockstep:
             )
         return tau
 
-    def _failure(self, group: ControllerGroup, t: float) -> _ScenarioCodeError:
+    def _failure(self, group: ControllerGroup, t: float, exc: Exception) -> _ScenarioCodeError:
+        """The failure of a group's controller: the one scenario, when a ScenarioLoop names it."""
+        if isinstance(exc, ControllerRowError):
+            b = int(group.indices[exc.row])
+            return _ScenarioCodeError(
+                [b],
+                f"the controller of scenario {b} ({type(exc.controller).__name__}.{exc.method}) "
+                f"failed at t = {t:.6g} s: {type(exc.__cause__).__name__}: {exc.__cause__}",
+            )
         scenarios = group.indices.tolist()
         return _ScenarioCodeError(
             scenarios,
             f"the controllers of scenarios {_ranges(scenarios)} "
-            f"({type(group.controller).__name__}) failed at t = {t:.6g} s",
+            f"({type(group.controller).__name__}) failed at t = {t:.6g} s: "
+            f"{type(exc).__name__}: {exc}",
         )
 
     def _advance(self, tau: FloatArray, t: float, single: bool) -> None:
@@ -362,7 +382,7 @@ class _Lockstep:
             try:
                 group.controller.advance(self.dt, tau if single else tau[group.indices])
             except Exception as exc:
-                raise self._failure(group, t) from exc
+                raise self._failure(group, t, exc) from _cause(exc)
 
     # ------------------------------------------------------------------ loop
     def execute(self) -> list[SimulationResult]:
@@ -470,7 +490,7 @@ class _Lockstep:
                 try:
                     signals = group.controller.signals()
                 except Exception as exc:
-                    raise self._failure(group, t) from exc
+                    raise self._failure(group, t, exc) from _cause(exc)
                 for name, log in logs.items():
                     log[k] = signals[name]
 
@@ -501,7 +521,8 @@ class _Lockstep:
             None if errors is None else errors[:n, b],
         )
         group_index, row = self.position[b]
-        logs.signals = {name: log[:n, row] for name, log in self.signals[group_index].items()}
+        if self.signals:  # (made at the first sample; a batch stopped before has none)
+            logs.signals = {name: log[:n, row] for name, log in self.signals[group_index].items()}
         logs.count = n
         return run._result(logs, self.status[b], self.message[b])
 
@@ -513,6 +534,13 @@ class _ScenarioCodeError(Exception):
         self.scenarios = scenarios
         self.message = message
         super().__init__(message)
+
+
+def _cause(exc: Exception) -> BaseException:
+    """The controller's own exception: the one a ScenarioLoop's row error chains to."""
+    if isinstance(exc, ControllerRowError) and exc.__cause__ is not None:
+        return exc.__cause__
+    return exc
 
 
 def _ranges(indices: Sequence[int]) -> str:

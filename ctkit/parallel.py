@@ -188,7 +188,7 @@ class ModelBatch:
         nq: configuration size (shared).
         nv: velocity size (shared).
         is_euclidean: whether nq == nv (configurations add like vectors).
-        threads: the most threads per parallel call (a group of n scenarios uses at most n/8, and
+        threads: the most threads per parallel call (a group of n scenarios uses at most n/16, and
             one thread when that is faster: see the module's notes).
         group_count: how many distinct models the batch holds (one parallel call each).
     """

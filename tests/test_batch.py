@@ -207,8 +207,8 @@ def test_a_failing_controller_stops_the_batch_and_keeps_every_scenarios_samples(
     error = caught.value
     assert isinstance(error, SimulationError)
     assert isinstance(error.__cause__, ValueError)  # the controller's own exception, chained
-    assert error.scenarios == [2, 3]  # the FailingPD group computes together
-    assert "scenarios 2-3 (ScenarioLoop) failed at t = 0.1 s" in str(error)
+    assert error.scenarios == [2]  # of the FailingPD loop (scenarios 2 and 3), the one that raised
+    assert "scenario 2 (FailingPD.compute) failed at t = 0.1 s: ValueError: sensor" in str(error)
     assert len(error.results) == 6
     assert error.result is error.results[2]
     alone = ctkit.simulate(
@@ -217,9 +217,32 @@ def test_a_failing_controller_stops_the_batch_and_keeps_every_scenarios_samples(
     for b, result in enumerate(error.results):
         assert result.status == "failed"
         assert len(result.t) == 10  # samples 0 to 0.09 s, logged before the failing one
-        assert ("stopped with the batch" in result.message) == (b not in (2, 3))
+        assert ("stopped with the batch" in result.message) == (b != 2)
         if b not in (2, 3):  # the CT scenarios' samples so far are simulate's
             np.testing.assert_allclose(result.q, alone.q[:10], rtol=0, atol=1e-12)
+
+
+def test_a_batch_failing_at_its_first_sample_raises_with_empty_results(lab):
+    controllers = [ComputedTorque(lab, 100.0, 20.0), FailingPD(2, fail_at=0.0)]
+    with pytest.raises(BatchSimulationError, match="scenario 1 ") as caught:
+        ctkit.simulate_batch(lab, controllers, LAB_REFERENCE, 0.1, dt=0.01)
+    assert [len(r.t) for r in caught.value.results] == [0, 0]
+    assert [r.status for r in caught.value.results] == ["failed", "failed"]
+
+
+def test_batched_controllers_that_raise_are_blamed_as_a_group(lab, monkeypatch):
+    class ExplodingPD(SerialPD):
+        pass
+
+    class ExplodingBatch(BatchedSerialPD):
+        def compute(self, t, q, v, ref):
+            raise FloatingPointError("overflow in the batched law")
+
+    monkeypatch.setitem(batched._REGISTRY, ExplodingPD, (ExplodingBatch, None))
+    controllers = [ExplodingPD(2, 10.0, 1.0), ComputedTorque(lab, 100.0, 20.0)]
+    controllers.append(ExplodingPD(2, 10.0, 1.0))
+    with pytest.raises(BatchSimulationError, match=r"scenarios 0, 2 .* FloatingPointError"):
+        ctkit.simulate_batch(lab, controllers, LAB_REFERENCE, 0.1, dt=0.01)
 
 
 def test_a_failing_disturbance_names_its_scenario_and_keeps_the_samples(lab):
@@ -296,6 +319,20 @@ def test_batch_argument_errors_name_the_argument(lab):
         )
     with pytest.raises(InvalidParameterError, match="controllers"):
         ctkit.simulate_batch(lab, [], LAB_REFERENCE, 0.1)
+    with pytest.raises(ShapeError, match="disturbances"):
+        ctkit.simulate_batch(
+            lab, [ComputedTorque(lab, 1.0, 2.0)], LAB_REFERENCE, 0.1, disturbances=0.5
+        )  # type: ignore[arg-type]
+    with pytest.raises(ShapeError, match="controllers"):
+        ctkit.simulate_batch(lab, ComputedTorque(lab, 1.0, 2.0), LAB_REFERENCE, 0.1)  # type: ignore[arg-type]
+    generated = (ComputedTorque(lab, 1.0, 2.0) for _ in range(2))  # any iterable will do
+    assert len(ctkit.simulate_batch(lab, generated, LAB_REFERENCE, 0.02)) == 2  # type: ignore[arg-type]
+
+
+def test_batched_computed_torque_refuses_a_controller_it_cannot_batch(lab):
+    limited = ComputedTorque(lab, 100.0, 20.0, torque_limit=10.0)
+    with pytest.raises(InvalidParameterError, match=r"controllers\[1\].*no observer"):
+        BatchedComputedTorque([ComputedTorque(lab, 100.0, 20.0), limited])
 
 
 class BatchedSerialPD(SerialPD, BatchedController):

@@ -26,12 +26,13 @@ from numpy.typing import NDArray
 
 from ctkit._validation import FloatArray, describe_shape
 from ctkit.controllers.base import Controller
-from ctkit.exceptions import InvalidParameterError, ShapeError
+from ctkit.exceptions import CtkitError, InvalidParameterError, ShapeError
 from ctkit.trajectory import JointSample
 
 __all__ = [
     "BatchedController",
     "ControllerGroup",
+    "ControllerRowError",
     "ScenarioLoop",
     "partition",
     "register_batched",
@@ -134,6 +135,20 @@ def partition(
     return sorted(groups, key=lambda group: int(group.indices[0]))
 
 
+class ControllerRowError(CtkitError, RuntimeError):
+    """The controller of one row of a :class:`ScenarioLoop` raised (chained to its exception).
+
+    Attributes:
+        row: its row in the loop (the scenario's position among the loop's controllers).
+        controller: the controller that raised.
+        method: ``"compute"``, ``"advance"`` or ``"signals"``.
+    """
+
+    def __init__(self, row: int, controller: Controller, method: str) -> None:
+        self.row, self.controller, self.method = row, controller, method
+        super().__init__(f"row {row}: {type(controller).__name__}.{method}() raised")
+
+
 class ScenarioLoop(BatchedController):
     """The fallback: each scenario's own :class:`Controller`, called one after the other.
 
@@ -156,7 +171,10 @@ class ScenarioLoop(BatchedController):
         """Each controller's τ_cmd on its own row of the batch."""
         tau = np.empty((self.size, self._nv))
         for j, controller in enumerate(self.controllers):
-            out = controller.compute(t, q[j], v[j], JointSample(ref.q[j], ref.v[j], ref.a[j]))
+            try:
+                out = controller.compute(t, q[j], v[j], JointSample(ref.q[j], ref.v[j], ref.a[j]))
+            except Exception as exc:
+                raise ControllerRowError(j, controller, "compute") from exc
             if not isinstance(out, np.ndarray) or out.shape != (self._nv,):
                 raise ShapeError(
                     f"{type(controller).__name__}.compute() result",
@@ -168,12 +186,20 @@ class ScenarioLoop(BatchedController):
 
     def advance(self, dt: float, tau: FloatArray) -> None:
         """Advance every controller under its row of ``tau``."""
-        for controller, row in zip(self.controllers, tau, strict=True):
-            controller.advance(dt, row)
+        for j, (controller, row) in enumerate(zip(self.controllers, tau, strict=True)):
+            try:
+                controller.advance(dt, row)
+            except Exception as exc:
+                raise ControllerRowError(j, controller, "advance") from exc
 
     def signals(self) -> dict[str, FloatArray]:
         """The declared signals, stacked over the scenarios."""
         if not self.signal_names:
             return {}
-        values = [controller.signals() for controller in self.controllers]
+        values = []
+        for j, controller in enumerate(self.controllers):
+            try:
+                values.append(controller.signals())
+            except Exception as exc:
+                raise ControllerRowError(j, controller, "signals") from exc
         return {name: np.stack([np.asarray(v[name]) for v in values]) for name in self.signal_names}

@@ -13,6 +13,7 @@ arithmetic on ``(B, nv)`` arrays; the RNEAs of all scenarios go through
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TypeGuard
 
 import numpy as np
 
@@ -21,6 +22,7 @@ from ctkit.controllers.base import Controller, Gain
 from ctkit.controllers.batched import BatchedController, register_batched
 from ctkit.controllers.computed_torque import ComputedTorque
 from ctkit.estimate import ModelEstimate
+from ctkit.exceptions import InvalidParameterError
 from ctkit.parallel import ModelBatch
 from ctkit.trajectory import JointSample
 
@@ -36,12 +38,10 @@ class _StackedGain:
     __slots__ = ("diagonal", "values")
 
     def __init__(self, gains: Sequence[Gain]) -> None:
-        diagonals = [gain.diagonal for gain in gains]
-        self.diagonal = all(d is not None for d in diagonals)
+        diagonals = [gain.diagonal for gain in gains if gain.diagonal is not None]
+        self.diagonal = len(diagonals) == len(gains)
         self.values: FloatArray = np.stack(
-            [gain.diagonal if gain.diagonal is not None else gain.matrix for gain in gains]
-            if self.diagonal
-            else [gain.matrix for gain in gains]
+            diagonals if self.diagonal else [gain.matrix for gain in gains]
         )
 
     def __call__(self, x: FloatArray) -> FloatArray:
@@ -50,7 +50,7 @@ class _StackedGain:
         return np.asarray(np.matmul(self.values, x[:, :, None])[:, :, 0])
 
 
-def batchable(controller: Controller) -> bool:
+def batchable(controller: Controller) -> TypeGuard[ComputedTorque]:
     """Whether a controller is plain CT on a RobotModel or a uniformly scaled estimate.
 
     Plain: a :class:`ComputedTorque` without observer, own torque limit or anti-windup (those run
@@ -83,9 +83,23 @@ class BatchedComputedTorque(BatchedController):
         Args:
             controllers: ComputedTorque controllers accepted by :func:`batchable`.
             threads: the threads of the parallel RNEA (the CPU count by default).
+
+        Raises:
+            InvalidParameterError: a controller that :func:`batchable` does not accept.
         """
-        chosen = [c for c in controllers if isinstance(c, ComputedTorque)]
-        estimates = [c.estimate for c in chosen if c.estimate is not None]
+        chosen: list[ComputedTorque] = []
+        estimates: list[ModelEstimate] = []
+        for index, controller in enumerate(controllers):
+            if not batchable(controller) or controller.estimate is None:
+                raise InvalidParameterError(
+                    f"controllers[{index}]",
+                    controller,
+                    "BatchedComputedTorque takes plain ComputedTorque controllers on a model "
+                    "(no observer, own torque limit or anti-windup); simulate_batch runs the "
+                    "others one by one",
+                )
+            chosen.append(controller)
+            estimates.append(controller.estimate)
         self.size = len(chosen)
         self.models = ModelBatch([e.model for e in estimates], threads)
         self.scale: FloatArray = np.array([[e.inertia] for e in estimates])
