@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -39,3 +41,14 @@ def rotor() -> ctkit.RobotModel:
     model.appendBodyToJoint(joint, body, pin.SE3.Identity())
     model.addBodyFrame("link1", joint, pin.SE3.Identity(), 0)
     return ctkit.RobotModel(model, name="rotor")
+
+
+def failing_load(after: float) -> Callable[[float, np.ndarray, np.ndarray], np.ndarray]:
+    """A disturbance τ_D = (1, 1) N·m that raises once t > ``after`` [s] (a sensor unplugged)."""
+
+    def load(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        if t > after:
+            raise RuntimeError("load cell unplugged")
+        return np.ones(2)
+
+    return load

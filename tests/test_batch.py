@@ -8,6 +8,7 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import failing_load
 
 import ctkit
 from ctkit import (
@@ -246,11 +247,7 @@ def test_batched_controllers_that_raise_are_blamed_as_a_group(lab, monkeypatch):
 
 
 def test_a_failing_disturbance_names_its_scenario_and_keeps_the_samples(lab):
-    def load(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        if t > 0.05:
-            raise RuntimeError("load cell unplugged")
-        return np.ones(2)
-
+    load = failing_load(after=0.05)
     with pytest.raises(BatchSimulationError, match="disturbance function of scenario 1") as caught:
         ctkit.simulate_batch(
             lab,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import failing_load
 from scipy.linalg import expm
 
 import ctkit
@@ -276,11 +277,7 @@ def test_gains_are_validated_when_the_controller_is_built(lab: RobotModel) -> No
 
 
 def test_a_failing_disturbance_keeps_the_samples_logged_before(lab: RobotModel) -> None:
-    def load(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        if t > 0.5:
-            raise RuntimeError("load cell unplugged")
-        return np.ones(2)
-
+    load = failing_load(after=0.5)
     with pytest.raises(SimulationError, match="load cell unplugged") as info:
         ctkit.simulate(
             lab, ComputedTorque(lab, 100.0, 20.0), SetPoint([0.1, 0.1]), 1.0, disturbance=load
