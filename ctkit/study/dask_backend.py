@@ -8,7 +8,7 @@ worker or a failed batch leaves every finished batch on disk.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 from ctkit.exceptions import CtkitError
@@ -47,7 +47,8 @@ def run_on_dask(
 ) -> None:
     """Submit every pending batch and hand each result to ``finished`` as it arrives.
 
-    On the first failure the remaining tasks are cancelled and the error is raised.
+    On a failure the batches not yet started are cancelled, those running are waited for and
+    handed to ``finished`` as they complete, and then the first failure is raised.
     """
     from dask.distributed import as_completed
 
@@ -57,10 +58,30 @@ def run_on_dask(
         client.submit(run_batch, study, batch, threads, pure=False): index
         for index, batch in pending
     }
+    failure: BaseException | None = None
     try:
         for future in as_completed(futures):  # type: ignore[no-untyped-call]
-            finished(futures[future], future.result())
+            if future.cancelled():
+                continue
+            try:
+                table = future.result()
+            except Exception as exc:
+                if failure is None:
+                    failure = exc
+                    _cancel_queued(client, futures)
+                continue
+            finished(futures[future], table)
     finally:
         for future in futures:
             if not future.done():
                 future.cancel()
+    if failure is not None:
+        raise failure
+
+
+def _cancel_queued(client: Any, futures: Iterable[Any]) -> None:
+    """Cancel the futures whose tasks no worker is processing yet."""
+    running = {key for keys in client.processing().values() for key in keys}
+    for future in futures:
+        if not future.done() and future.key not in running:
+            future.cancel()

@@ -21,16 +21,16 @@ from typing import IO, Any
 
 import numpy as np
 
-from ctkit._validation import as_vector
 from ctkit.batch import simulate_batch
 from ctkit.exceptions import CtkitError, InvalidParameterError
 from ctkit.parallel import default_threads
 from ctkit.study.spec import Study, nominal_robot, plant_for, setup_for
-from ctkit.study.table import StudyTable, metric_row
+from ctkit.study.sweep import PARAMETERS
+from ctkit.study.table import StudyTable, StudyTableError, metric_row
 
 __all__ = ["StudyDirectoryError", "StudyError", "StudyResult", "run_batch", "run_study"]
 
-_FORMAT = "ctkit-study/1"
+_FORMAT = "ctkit-study/2"  # 2: names quoted in the batch files, factories described by code
 
 
 class StudyError(CtkitError, RuntimeError):
@@ -47,7 +47,7 @@ class StudyError(CtkitError, RuntimeError):
 
 
 class StudyDirectoryError(CtkitError, ValueError):
-    """A study directory holds the batches of another study."""
+    """A study directory cannot be used: another study's batches, no manifest, not a directory."""
 
 
 @dataclass(frozen=True)
@@ -89,13 +89,7 @@ def run_batch(study: Study, indices: Sequence[int], threads: int | None = None) 
         for s, plant in zip(scenarios, plants, strict=True)
     ]
     reference = study.default_reference(nominal)
-    q0 = None
-    if np.any(np.asarray(study.initial_error) != 0.0):
-        if not nominal.is_euclidean:
-            raise InvalidParameterError(
-                "initial_error", study.initial_error, f"needs nq == nv; {nominal.name} has not"
-            )
-        q0 = reference.sample(0.0).q - as_vector(study.initial_error, nominal.nv, "initial_error")
+    q0 = study.initial_position(nominal)
     results = simulate_batch(
         plants,
         controllers,
@@ -150,6 +144,10 @@ def run_study(
         MissingDependencyError: Dask is asked for but not installed.
     """
     started = time.perf_counter()
+    if threads is not None and (
+        isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1
+    ):
+        raise InvalidParameterError("threads", threads, "must be a positive integer (or None)")
     batches = study.batches()
     store = _Store(Path(directory), study, batches) if directory is not None else None
     tables: dict[int, StudyTable] = {}
@@ -198,14 +196,16 @@ def run_study(
 def _stopped(
     exc: Exception, tables: dict[int, StudyTable], total: int, store: _Store | None
 ) -> StudyError:
-    where = (
-        f"they are saved in {store.directory}: run the study again to resume"
-        if store is not None
-        else "pass directory= to keep finished batches and resume"
-    )
+    if store is None:
+        where = "pass directory= to keep finished batches and resume"
+    elif tables:
+        where = f"they are saved in {store.directory}: run the study again to resume"
+    else:
+        where = f"run the study again to resume in {store.directory}"
+    rows = "their rows are in .table, and " if tables else ""
     return StudyError(
         f"the study stopped after {len(tables)} of {total} batches "
-        f"({type(exc).__name__}: {exc}); their rows are in .table, and {where}",
+        f"({type(exc).__name__}: {exc}); {rows}{where}",
         StudyTable.concatenate(tables[i] for i in sorted(tables)) if tables else None,
     )
 
@@ -215,17 +215,32 @@ class _Store:
 
     def __init__(self, directory: Path, study: Study, batches: list[list[int]]) -> None:
         self.directory = directory
+        self.study = study
         self.batches = batches
+        if directory.exists() and not directory.is_dir():
+            raise StudyDirectoryError(
+                f"directory {directory} is a file, not a directory: give a directory's path"
+            )
         manifest = directory / "manifest.json"
         fingerprint = study.fingerprint()
         if manifest.is_file():
-            saved = json.loads(manifest.read_text(encoding="utf-8"))
-            if saved.get("format") != _FORMAT or saved.get("fingerprint") != fingerprint:
+            saved = _read_manifest(manifest)
+            if saved.get("format") != _FORMAT:
+                raise StudyDirectoryError(
+                    f"{directory} holds batches in format {saved.get('format')!r} (this ctkit "
+                    f"writes {_FORMAT!r}): use another directory or empty this one"
+                )
+            if saved.get("fingerprint") != fingerprint:
                 raise StudyDirectoryError(
                     f"{directory} holds another study (fingerprint {saved.get('fingerprint')!r}, "
                     f"this one {fingerprint!r}): use another directory or empty this one"
                 )
             return
+        if directory.is_dir() and any(directory.glob("batch-*.csv")):
+            raise StudyDirectoryError(
+                f"{directory} holds batch files but no manifest.json, so they cannot be matched "
+                "to this study: use another directory or empty this one"
+            )
         directory.mkdir(parents=True, exist_ok=True)
         content = {
             "format": _FORMAT,
@@ -240,17 +255,68 @@ class _Store:
         return self.directory / f"batch-{index:05d}.csv"
 
     def load_finished(self) -> dict[int, StudyTable]:
-        """The batches saved by earlier runs (complete files only: they are written atomically)."""
-        return {
-            index: StudyTable.from_csv(self.path(index))
-            for index in range(len(self.batches))
-            if self.path(index).is_file()
-        }
+        """The batches saved by earlier runs, each checked against the study's scenarios.
+
+        A file that cannot be read as a table or holds no rows is not finished (its batch runs
+        again and replaces it); one that holds other scenarios is another study's.
+
+        Raises:
+            StudyDirectoryError: a batch file's scenarios or parameters differ from the batch's.
+        """
+        tables: dict[int, StudyTable] = {}
+        for index, batch in enumerate(self.batches):
+            path = self.path(index)
+            if not path.is_file():
+                continue
+            try:
+                table = StudyTable.from_csv(path)
+            except StudyTableError:
+                continue
+            if len(table) == 0:
+                continue
+            if not self._matches(table, batch):
+                raise StudyDirectoryError(
+                    f"{path} does not hold the scenarios {batch} of this study's batch {index}: "
+                    "use another directory or empty this one"
+                )
+            tables[index] = table
+        return tables
+
+    def _matches(self, table: StudyTable, batch: list[int]) -> bool:
+        """Whether ``table`` holds the scenarios of ``batch``, with this study's parameters."""
+        if "scenario" not in table.columns or table["scenario"].tolist() != batch:
+            return False
+        for name in PARAMETERS:
+            expected = [self.study.scenarios[i][name] for i in batch]
+            if name not in table.columns or table[name].tolist() != expected:
+                return False
+        return True
 
     def save(self, index: int, table: StudyTable) -> None:
         temporary = self.path(index).with_suffix(".csv.part")
         table.to_csv(temporary)
         os.replace(temporary, self.path(index))
+
+
+def _read_manifest(path: Path) -> dict[str, Any]:
+    """The manifest's content.
+
+    Raises:
+        StudyDirectoryError: the file is not a study manifest (empty, not JSON, not an object).
+    """
+    try:
+        content = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise StudyDirectoryError(
+            f"{path} is not a study manifest ({exc}): delete it and the batch files next to it, "
+            "or use another directory"
+        ) from None
+    if not isinstance(content, dict):
+        raise StudyDirectoryError(
+            f"{path} is not a study manifest (not a JSON object): delete it and the batch files "
+            "next to it, or use another directory"
+        )
+    return content
 
 
 def _write_atomically(path: Path, text: str) -> None:

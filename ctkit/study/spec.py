@@ -19,7 +19,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any, Literal
@@ -27,14 +27,16 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ctkit._validation import FloatArray, require_positive
+from ctkit._validation import FloatArray, as_vector, require_positive
 from ctkit.controllers import ComputedTorque, Controller, PDGravity
 from ctkit.estimate import average_inertia
 from ctkit.exceptions import InvalidParameterError
 from ctkit.gains import pd_gains, pid_gains
 from ctkit.model import RobotModel
 from ctkit.robots import load_robot
-from ctkit.study.sweep import complete
+from ctkit.simulate import _torque_limit as torque_limit_for
+from ctkit.study.fingerprint import describe
+from ctkit.study.sweep import Scenario, complete
 from ctkit.trajectory import JointReference, Sinusoid
 
 __all__ = [
@@ -141,57 +143,105 @@ class Study:
     batch_size: int = 64
 
     def __post_init__(self) -> None:
-        """Complete and check the scenarios and settings.
+        """Complete and check the scenarios and settings, so that no bad value fails a batch.
 
         Raises:
-            InvalidParameterError: no scenario, an unknown parameter or controller name, or a
-                non-positive duration, period or batch size.
+            InvalidParameterError: no scenario; a scenario that is not a mapping, an unknown
+                parameter or controller name, or a value out of its range (the message names the
+                scenario: ``scenario 3: payload = -1.0: must be >= 0 [kg]``); a control period
+                longer than the duration; a non-positive duration, ``plant_dt``, ``max_state`` or
+                batch size; an unknown integrator; a factory that is not callable; a torque limit
+                or initial error that does not fit the robot.
+            ShapeError: ``initial_error`` or ``torque_limit`` of the wrong shape.
+            RobotNotFoundError: ``robot`` is not a registered name.
         """
-        scenarios = [complete(s) for s in self.scenarios]
+        if isinstance(self.scenarios, (str, bytes, Mapping)) or not isinstance(
+            self.scenarios, Iterable
+        ):
+            raise InvalidParameterError(
+                "scenarios", self.scenarios, "expected a list of scenarios (grid, random_sample)"
+            )
+        scenarios = [_scenario(index, s) for index, s in enumerate(self.scenarios)]
         if not scenarios:
             raise InvalidParameterError("scenarios", self.scenarios, "a study needs >= 1 scenario")
         object.__setattr__(self, "scenarios", scenarios)
-        for s in scenarios:
+        require_positive(self.duration, "duration")
+        for name, factory in self.controllers.items():
+            if not callable(factory):
+                raise InvalidParameterError(
+                    f"controllers[{name!r}]", factory, "expected a factory f(setup) -> Controller"
+                )
+        for index, s in enumerate(scenarios):
             if s["controller"] not in self.controllers:
                 raise InvalidParameterError(
-                    "controller",
+                    f"scenario {index}: controller",
                     s["controller"],
                     f"not one of the study's {sorted(self.controllers)}",
                 )
-            require_positive(float(s["dt"]), "dt")
-        require_positive(self.duration, "duration")
+            if float(s["dt"]) > self.duration:
+                raise InvalidParameterError(
+                    f"scenario {index}: dt",
+                    s["dt"],
+                    f"the control period must be <= the duration ({self.duration} s)",
+                )
         require_positive(self.plant_dt, "plant_dt")
+        require_positive(self.max_state, "max_state")
+        if self.integrator not in ("euler", "rk4"):
+            raise InvalidParameterError(
+                "integrator", self.integrator, "expected 'euler' or 'rk4' (lockstep batches)"
+            )
         if (
-            isinstance(self.batch_size, bool)
-            or not isinstance(self.batch_size, int)
+            isinstance(self.batch_size, (bool, np.bool_))
+            or not isinstance(self.batch_size, (int, np.integer))
             or self.batch_size < 1
         ):
             raise InvalidParameterError("batch_size", self.batch_size, "must be a positive integer")
+        object.__setattr__(self, "batch_size", int(self.batch_size))
+        robot = nominal_robot(self.robot)
+        self.initial_position(robot)
+        torque_limit_for(self.torque_limit, robot)
+
+    def initial_position(self, robot: RobotModel) -> FloatArray | None:
+        """q0 = q_d(0) − e0, or ``None`` when the initial error is zero (start on the reference).
+
+        Raises:
+            InvalidParameterError: e0 is not finite, or non-zero on a robot with nq != nv.
+            ShapeError: e0 is neither a scalar nor ``(nv,)``.
+        """
+        error = as_vector(self.initial_error, robot.nv, "initial_error")
+        if not np.any(error != 0.0):
+            return None
+        if not robot.is_euclidean:
+            raise InvalidParameterError(
+                "initial_error", self.initial_error, f"needs nq == nv; {robot.name} has not"
+            )
+        return self.default_reference(robot).sample(0.0).q - error
 
     def fingerprint(self) -> str:
-        """A hash of everything that determines the results (to recognise saved batches).
+        """A hash of the study's declaration, to recognise the batches it saved.
 
-        Controllers enter by name and by their factory's qualified name.
+        It covers the robot's name, the scenarios, the duration, the settings, the reference (its
+        class and attributes) and each controller by name and by a description of its factory
+        (:func:`ctkit.study.fingerprint.describe`): a function's code, defaults, closure values
+        and the module-level data it reads; a ``functools.partial``'s function and arguments; a
+        callable instance's ``__call__`` and attributes. It does not cover the robot's files, the
+        code of library classes and functions a factory calls (ctkit's controllers), nor the
+        versions of ctkit, Pinocchio and Python: after changing those, use a new directory.
         """
         description = {
             "robot": self.robot,
             "scenarios": self.scenarios,
             "duration": self.duration,
-            "reference": repr(self.reference),
-            "controllers": {
-                name: f"{getattr(f, '__module__', '')}.{getattr(f, '__qualname__', repr(f))}"
-                for name, f in sorted(self.controllers.items())
-            },
+            "reference": describe(self.reference),
+            "controllers": {name: describe(f) for name, f in sorted(self.controllers.items())},
             "integrator": self.integrator,
             "plant_dt": self.plant_dt,
-            "torque_limit": np.asarray(self.torque_limit).tolist()
-            if not isinstance(self.torque_limit, str)
-            else self.torque_limit,
-            "initial_error": np.asarray(self.initial_error).tolist(),
+            "torque_limit": describe(self.torque_limit),
+            "initial_error": describe(np.asarray(self.initial_error, dtype=np.float64)),
             "max_state": self.max_state,
             "batch_size": self.batch_size,
         }
-        text = json.dumps(description, sort_keys=True, default=repr)
+        text = json.dumps(description, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def batches(self) -> list[list[int]]:
@@ -218,6 +268,16 @@ class Study:
 def nominal_robot(name: str) -> RobotModel:
     """The robot as loaded, once per process (workers reuse it across batches)."""
     return load_robot(name)
+
+
+def _scenario(index: int, scenario: Any) -> Scenario:
+    """The completed scenario; its errors name its index (``scenario 3: payload = ...``)."""
+    try:
+        return complete(scenario)
+    except InvalidParameterError as exc:
+        where = f"scenario {index}"
+        name = where if exc.parameter == "scenario" else f"{where}: {exc.parameter}"
+        raise InvalidParameterError(name, exc.value, exc.requirement) from None
 
 
 def plant_for(

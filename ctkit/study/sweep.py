@@ -24,6 +24,7 @@ controller such as nominal CT knows) is the robot as loaded.
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
@@ -49,12 +50,36 @@ PARAMETERS: Mapping[str, ParameterValue] = {
 }
 
 
+# The valid range of each numeric parameter: (lowest, whether the lowest is allowed, unit).
+_RANGES: Mapping[str, tuple[float, bool, str]] = {
+    "omega_n": (0.0, False, "rad/s"),
+    "zeta": (0.0, False, "-"),
+    "payload": (0.0, True, "kg"),
+    "inertia_scale": (0.0, False, "-"),
+    "perturbation": (0.0, True, "-"),
+    "seed": (0.0, True, "-"),
+    "dt": (0.0, False, "s"),
+    "disturbance": (-math.inf, False, "N·m"),
+}
+
+
 def complete(scenario: Mapping[str, Any]) -> Scenario:
     """A scenario with every parameter: the given values over the defaults of :data:`PARAMETERS`.
 
+    Numbers may be Python or numpy scalars; ``seed`` must be an integer (or an integer-valued
+    float), the others finite and within their range: ``payload``, ``perturbation`` and ``seed``
+    >= 0, ``omega_n``, ``zeta``, ``inertia_scale`` and ``dt`` > 0.
+
     Raises:
-        InvalidParameterError: an unknown parameter name, or a value of the wrong type.
+        InvalidParameterError: not a mapping, an unknown parameter name, a value of the wrong type
+            or out of its range.
     """
+    if not isinstance(scenario, Mapping):
+        raise InvalidParameterError(
+            "scenario",
+            scenario,
+            "expected a mapping of parameter names to values (as grid or random_sample give)",
+        )
     unknown = sorted(set(scenario) - set(PARAMETERS))
     if unknown:
         raise InvalidParameterError(
@@ -62,19 +87,29 @@ def complete(scenario: Mapping[str, Any]) -> Scenario:
         )
     full: Scenario = dict(PARAMETERS)
     for name, value in scenario.items():
-        default = PARAMETERS[name]
-        if isinstance(default, str):
-            if not isinstance(value, str):
-                raise InvalidParameterError(name, value, "expected a name (str)")
-            full[name] = value
-        elif name == "seed":
-            full[name] = int(value)
-        else:
-            try:
-                full[name] = float(value)
-            except (TypeError, ValueError):
-                raise InvalidParameterError(name, value, "expected a number") from None
+        full[name] = _value(name, value)
     return full
+
+
+def _value(name: str, value: Any) -> ParameterValue:
+    """One parameter's value, checked and converted (str, int for ``seed``, float otherwise)."""
+    if isinstance(PARAMETERS[name], str):
+        if not isinstance(value, str):
+            raise InvalidParameterError(name, value, "expected a name (str)")
+        return value
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
+        raise InvalidParameterError(name, value, "expected a number")
+    number = float(value)
+    lowest, allowed, unit = _RANGES[name]
+    if not math.isfinite(number):
+        raise InvalidParameterError(name, value, "must be finite (no NaN or inf)")
+    if number < lowest or (number == lowest and not allowed):
+        raise InvalidParameterError(name, value, f"must be {'>=' if allowed else '>'} 0 [{unit}]")
+    if name == "seed":
+        if not number.is_integer():
+            raise InvalidParameterError(name, value, "a seed is an integer")
+        return int(value) if isinstance(value, (int, np.integer)) else int(number)
+    return number
 
 
 def grid(**axes: Iterable[ParameterValue] | ParameterValue) -> list[Scenario]:
@@ -104,37 +139,63 @@ def random_sample(
 
     Args:
         count: the number of scenarios.
-        seed: the seed of the draws (the sample is repeatable).
-        ranges: parameter name -> a ``(low, high)`` tuple (uniform draw), a list (uniform choice
-            among its values) or a single value (fixed). A ``perturbation`` with no ``seed`` range
-            gets a different seed per scenario.
+        seed: the seed of the random generator (one integer: the sample is repeatable). It is not
+            the scenarios' ``seed`` parameter: when ``perturbation`` is given, each scenario's
+            perturbation seed is drawn from the generator, so every scenario gets its own
+            inertial errors. For chosen perturbation seeds use :func:`grid` (``grid(seed=[...])``).
+        ranges: parameter name -> a ``(low, high)`` tuple of finite numbers (uniform draw), a list
+            (uniform choice among its values) or a single value (fixed).
 
     Raises:
-        InvalidParameterError: ``count`` < 1, an unknown parameter or a bad range.
+        InvalidParameterError: ``count`` < 1, ``seed`` not one integer, an unknown parameter or a
+            bad range.
     """
-    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+    if isinstance(count, (bool, np.bool_)) or not isinstance(count, (int, np.integer)) or count < 1:
         raise InvalidParameterError("count", count, "must be a positive integer")
-    rng = np.random.default_rng(seed)
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
+        raise InvalidParameterError(
+            "seed",
+            seed,
+            "random_sample's seed is its generator's seed, one integer; the scenarios' "
+            "perturbation seeds are drawn from it (for chosen ones use grid(seed=[...]))",
+        )
+    rng = np.random.default_rng(int(seed))
     columns: dict[str, list[Any]] = {}
     for name, spec in ranges.items():
         if isinstance(spec, tuple):
-            low, high = _bounds(name, spec)
-            columns[name] = rng.uniform(low, high, count).tolist()
+            columns[name] = _uniform(rng, name, spec, int(count))
         else:
             choices = _axis(name, spec)
-            columns[name] = [choices[i] for i in rng.integers(0, len(choices), count)]
-    if "perturbation" in columns and "seed" not in columns:
-        columns["seed"] = rng.integers(0, 2**31 - 1, count).tolist()
-    return [complete({name: column[i] for name, column in columns.items()}) for i in range(count)]
+            columns[name] = [choices[i] for i in rng.integers(0, len(choices), int(count))]
+    if "perturbation" in columns:
+        columns["seed"] = rng.integers(0, 2**31 - 1, int(count)).tolist()
+    return [
+        complete({name: column[i] for name, column in columns.items()}) for i in range(int(count))
+    ]
 
 
 def _axis(name: str, values: Iterable[ParameterValue] | ParameterValue) -> list[ParameterValue]:
-    if isinstance(values, (str, int, float)):
-        return [values]
-    axis = list(values)
+    """The values of one axis: an iterable's items, or a single value (str or number) alone."""
+    if isinstance(values, (str, int, float, np.generic)) or values is None:
+        return [values]  # a bad value (None) is refused by complete
+    try:
+        axis = list(values)
+    except TypeError:
+        raise InvalidParameterError(
+            name, values, "expected a value or a list of values (numbers, or names for controller)"
+        ) from None
     if not axis:
         raise InvalidParameterError(name, values, "an axis needs at least one value")
     return axis
+
+
+def _uniform(rng: np.random.Generator, name: str, spec: tuple[Any, ...], count: int) -> list[float]:
+    """``count`` uniform draws in the range ``spec`` = (low, high)."""
+    low, high = _bounds(name, spec)
+    try:
+        return rng.uniform(low, high, count).tolist()  # type: ignore[no-any-return]
+    except OverflowError:
+        raise InvalidParameterError(name, spec, "the range's width high - low overflows") from None
 
 
 def _bounds(name: str, spec: tuple[Any, ...]) -> tuple[float, float]:
@@ -142,6 +203,8 @@ def _bounds(name: str, spec: tuple[Any, ...]) -> tuple[float, float]:
         low, high = (float(x) for x in spec)
     except (TypeError, ValueError):
         raise InvalidParameterError(name, spec, "a range is (low, high), two numbers") from None
+    if not (math.isfinite(low) and math.isfinite(high)):
+        raise InvalidParameterError(name, spec, "a range (low, high) needs finite bounds")
     if not low <= high:
         raise InvalidParameterError(name, spec, "a range (low, high) needs low <= high")
     return low, high

@@ -16,6 +16,7 @@ A diverged scenario keeps the metrics of its run up to divergence, with status `
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
 from collections.abc import Iterable, Mapping, Sequence
@@ -54,6 +55,9 @@ _UNITS = {
     "dt": "s",
     "disturbance": "N·m",
 }
+
+
+_TEXT_COLUMNS = ("controller", "status")  # names in every study table
 
 
 class StudyTableError(CtkitError, ValueError):
@@ -150,41 +154,51 @@ class StudyTable:
         return StudyTable({name: values[mask] for name, values in self.columns.items()})
 
     def to_csv(self, path: str | os.PathLike[str]) -> Path:
-        """Write the table as CSV (floats with 17 significant digits; loads back exactly)."""
+        """Write the table as CSV: names quoted, numbers bare (their exact shortest repr).
+
+        The quoting is the column's type, so :meth:`from_csv` gives back the same table: a
+        controller named ``"1"`` stays a name.
+        """
         target = Path(path)
         target.parent.mkdir(parents=True, exist_ok=True)
         names = list(self.columns)
         with target.open("w", newline="", encoding="utf-8") as handle:
-            writer = csv.writer(handle)
+            writer = csv.writer(handle, quoting=csv.QUOTE_NONNUMERIC)
             writer.writerow(names)
-            for row in self.rows():
-                writer.writerow(
-                    [row[n] if isinstance(row[n], str) else format(row[n], ".17g") for n in names]
-                )
+            writer.writerows([row[n] for n in names] for row in self.rows())
         return target
 
     @classmethod
     def from_csv(cls, path: str | os.PathLike[str]) -> StudyTable:
-        """Read a table written by :meth:`to_csv`.
+        """Read a table written by :meth:`to_csv`: quoted fields are names, bare ones numbers.
+
+        A file without quoted names (written by an older ctkit or another program) is read with
+        every column numeric that parses as numbers, except the name columns ``controller`` and
+        ``status``.
 
         Raises:
             StudyTableError: the file is empty or its rows do not match its header.
         """
         source = Path(path)
         with source.open(newline="", encoding="utf-8") as handle:
-            lines = list(csv.reader(handle))
+            text = handle.read()
+        try:
+            lines: list[list[Any]] = list(
+                csv.reader(io.StringIO(text), quoting=csv.QUOTE_NONNUMERIC)
+            )
+            typed = True
+        except ValueError:  # a bare field that is not a number: no quoting by type
+            lines = list(csv.reader(io.StringIO(text)))
+            typed = False
         if not lines:
             raise StudyTableError(f"{source}: empty file, not a study table")
-        header, body = lines[0], lines[1:]
+        header, body = [str(name) for name in lines[0]], lines[1:]
         if any(len(line) != len(header) for line in body):
             raise StudyTableError(f"{source}: a row's length differs from the header's")
         columns: dict[str, np.ndarray] = {}
         for j, name in enumerate(header):
-            texts = [line[j] for line in body]
-            try:
-                columns[name] = np.array([float(text) for text in texts], dtype=np.float64)
-            except ValueError:
-                columns[name] = np.array(texts, dtype=object)
+            values = [line[j] for line in body]
+            columns[name] = _typed(values) if typed else _untyped(name, values)
         return cls(columns)
 
     def plot(
@@ -236,6 +250,23 @@ class StudyTable:
             Path(path).parent.mkdir(parents=True, exist_ok=True)
             figure.savefig(path, dpi=110)
         return figure
+
+
+def _typed(values: list[Any]) -> np.ndarray:
+    """A column read with quoting by type: names if any field was quoted, else numbers."""
+    if any(isinstance(v, str) for v in values):
+        return np.array([str(v) for v in values], dtype=object)
+    return np.array(values, dtype=np.float64)
+
+
+def _untyped(name: str, texts: list[str]) -> np.ndarray:
+    """A column of a CSV file without quoting by type: numbers when they all parse."""
+    if name not in _TEXT_COLUMNS:
+        try:
+            return np.array([float(text) for text in texts], dtype=np.float64)
+        except ValueError:
+            pass
+    return np.array(texts, dtype=object)
 
 
 def _label(column: str) -> str:
