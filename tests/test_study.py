@@ -7,6 +7,7 @@ import io
 import json
 import os
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -269,6 +270,37 @@ def test_a_study_that_loses_a_worker_resumes_from_its_saved_batches(cluster, tmp
     assert resumed.batches_run == 3 - len(saved)
     assert resumed.table["payload"].tolist() == [0.0, 0.5, 1.0]
     assert set(resumed.table["status"]) == {"completed"}
+
+
+def slow_or_failing_ct(setup: ScenarioSetup) -> ComputedTorque:
+    """Nominal CT that fails at once on the 1 kg payload and takes a while on 0.5 kg."""
+    if setup.parameters["payload"] == 1.0:
+        raise RuntimeError("broken on 1 kg")
+    if setup.parameters["payload"] == 0.5:
+        time.sleep(1.5)
+    return ComputedTorque(setup.nominal, setup.kp, setup.kd)
+
+
+def test_a_failed_dask_batch_still_saves_the_batch_running_next_to_it(cluster, tmp_path):
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    study = Study(
+        "planar2dof",
+        grid(payload=[1.0, 0.5, 0.0], controller="f"),
+        0.1,
+        controllers={"f": slow_or_failing_ct},
+        batch_size=1,
+    )
+    with pytest.raises(StudyError, match="broken on 1 kg") as stopped:
+        run_study(study, scheduler=cluster.scheduler_address, directory=tmp_path, progress=False)
+    saved = sorted(p.name for p in tmp_path.glob("batch-*.csv"))
+    assert "batch-00000.csv" not in saved
+    assert "batch-00001.csv" in saved  # running when batch 0 failed: waited for and saved
+    table = stopped.value.table
+    assert table is not None
+    assert 1.0 in table["scenario"].tolist()
+    assert set(table["status"]) == {"completed"}
 
 
 def test_monte_carlo_exact_ct_error_is_independent_of_the_inertial_errors():
