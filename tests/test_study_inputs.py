@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from ctkit import InvalidParameterError, RobotNotFoundError, ShapeError
+from ctkit import InvalidParameterError, RobotNotFoundError, ShapeError, load_robot
 from ctkit.controllers import ComputedTorque, Controller
 from ctkit.study import (
     ScenarioSetup,
@@ -55,7 +55,7 @@ def mine(factory: Any) -> Study:
     return Study("planar2dof", grid(controller="mine"), DURATION, controllers={"mine": factory})
 
 
-def factory_from_source(source: str, constants: dict[str, float]) -> Any:
+def factory_from_source(source: str, constants: dict[str, Any]) -> Any:
     """The function ``f`` of a script's source (the same name before and after an edit)."""
     namespace: dict[str, Any] = {"__name__": "user_script", "ComputedTorque": ComputedTorque}
     namespace.update(constants)
@@ -87,6 +87,12 @@ def test_the_fingerprint_sees_a_factory_s_gains_code_and_constants():
     )
     assert fp(factory_from_source(body.format(25.0), {"KD": 10.0})) != fp(
         factory_from_source(body.format(25.0), {"KD": 12.0})
+    )
+    # a module-level model it uses
+    on_arm = "def f(setup):\n    return ComputedTorque(ARM, setup.kp, setup.kd)\n"
+    arm = load_robot("planar2dof")
+    assert fp(factory_from_source(on_arm, {"ARM": arm})) != fp(
+        factory_from_source(on_arm, {"ARM": arm.with_payload(1.0)})
     )
     # partials and callable instances: their arguments and attributes
     assert fp(functools.partial(ct_with, kp=25.0, kd=10.0)) == fp(

@@ -7,12 +7,14 @@ addresses) and differs when the value's behaviour can differ:
   ``tolist``, with their dtype and shape);
 * a function by its qualified name and its code — the bytecode, the constants (nested code
   objects recursively, e.g. of a lambda inside it), the names it uses — its defaults, its
-  closure's cell values, and among the module-level names its code reads the plain data (a
-  constant ``KP = 100.0``) and the functions of its own module (a helper it calls);
+  closure's cell values, and the module-level names its code reads, except modules, classes and
+  functions of other modules (a constant ``KP = 100.0``, a model ``arm = load_robot(...)``, a
+  helper function of the same script);
 * ``functools.partial`` by its function, arguments and keywords; a bound method by its function
   and its object;
 * a callable instance (or any other object) by its class's qualified name, the class's
   ``__call__`` when it defines one, and its attributes (``__dict__``, or dataclass fields);
+  an extension object (a Pinocchio model) has no Python attributes and is known by its class;
 * classes, modules and builtins by their qualified name only.
 
 What is not covered: the code of classes and library functions that a factory calls (a changed
@@ -102,10 +104,8 @@ def _function(function: types.FunctionType, seen: set[int], depth: int) -> dict[
     cells = function.__closure__ or ()
     module_names = {}
     for name in function.__code__.co_names:
-        target = function.__globals__.get(name)
-        local = isinstance(target, types.FunctionType) and target.__module__ == function.__module__
-        if local or (name in function.__globals__ and _is_data(target)):
-            module_names[name] = _describe(target, seen, depth)
+        if name in function.__globals__ and _own(function.__globals__[name], function.__module__):
+            module_names[name] = _describe(function.__globals__[name], seen, depth)
     return {
         "function": _name(function),
         "code": _code(function.__code__, seen, depth),
@@ -123,15 +123,13 @@ def _cell(cell: types.CellType) -> Any:
         return None
 
 
-def _is_data(value: Any) -> bool:
-    """Plain data: numbers, strings, arrays, and tuples, lists and mappings of them."""
-    if value is None or isinstance(value, (bool, int, float, str, bytes, np.ndarray, np.generic)):
-        return True
-    if isinstance(value, (list, tuple, frozenset, set)):
-        return all(_is_data(item) for item in value)
-    if isinstance(value, Mapping):
-        return all(_is_data(k) and _is_data(v) for k, v in value.items())
-    return False
+def _own(value: Any, module: str) -> bool:
+    """Whether a module-level name is the script's own: not a module, class or library routine."""
+    if isinstance(value, (type, types.ModuleType)):
+        return False
+    if inspect.isroutine(value):
+        return getattr(value, "__module__", None) == module
+    return True
 
 
 def _instance(value: Any, seen: set[int], depth: int) -> dict[str, Any]:
