@@ -36,6 +36,11 @@ import numpy as np
 __all__ = ["describe"]
 
 _DEPTH = 12  # nesting beyond which a value is described by its type's name only
+# Values described by some of their attributes: (type, ((key, attribute), ...)).
+_PARTS: tuple[tuple[type, tuple[tuple[str, str], ...]], ...] = (
+    (functools.partial, (("partial", "func"), ("args", "args"), ("keywords", "keywords"))),
+    (types.MethodType, (("method", "__func__"), ("self", "__self__"))),
+)
 
 
 def describe(value: Any) -> Any:
@@ -72,23 +77,15 @@ def _describe(value: Any, seen: set[int], depth: int) -> Any:
         return {"mapping": sorted(items, key=lambda item: item[0])}
     if isinstance(value, types.CodeType):
         return _code(value, seen, deeper)
-    if isinstance(value, functools.partial):
-        return {
-            "partial": _describe(value.func, seen, deeper),
-            "args": _describe(value.args, seen, deeper),
-            "keywords": _describe(value.keywords, seen, deeper),
-        }
+    for kind, attributes in _PARTS:
+        if isinstance(value, kind):
+            return {key: _describe(getattr(value, a), seen, deeper) for key, a in attributes}
     if isinstance(value, types.FunctionType):
         return _function(value, seen, deeper)
-    if isinstance(value, types.MethodType):
-        return {
-            "method": _describe(value.__func__, seen, deeper),
-            "self": _describe(value.__self__, seen, deeper),
-        }
-    if isinstance(value, (type, types.ModuleType, types.BuiltinFunctionType)) or inspect.isroutine(
-        value
-    ):
-        return {"name": _name(value) if not isinstance(value, types.ModuleType) else value.__name__}
+    if isinstance(value, types.ModuleType):
+        return {"module": value.__name__}
+    if isinstance(value, type) or inspect.isroutine(value):
+        return {"name": _name(value)}
     return _instance(value, seen, deeper)
 
 
