@@ -142,16 +142,25 @@ class BatchSimulationError(SimulationError):
     """A lockstep batch stopped: the controller or disturbance code of some scenarios failed.
 
     Attributes:
-        scenarios: the indices of the scenarios whose code failed.
-        results: one partial result per scenario, in order, holding the samples logged before the
-            failure (status ``"failed"``; ``"diverged"`` for a scenario that had stopped before).
+        scenarios: the indices of the scenarios whose code failed (in a study, the study's own
+            scenario indices).
+        results: one partial result per scenario of the batch, in order, holding the samples
+            logged before the failure (status ``"failed"``; ``"diverged"`` for a scenario that
+            had stopped before).
         result: the partial result of the first failing scenario.
     """
 
-    def __init__(self, message: str, scenarios: list[int], results: list[SimulationResult]) -> None:
+    def __init__(
+        self,
+        message: str,
+        scenarios: list[int],
+        results: list[SimulationResult],
+        result: SimulationResult | None = None,
+    ) -> None:
+        """``result`` defaults to ``results[scenarios[0]]`` (when scenarios index the results)."""
         self.scenarios = scenarios
         self.results = results
-        super().__init__(message, results[scenarios[0]])
+        super().__init__(message, results[scenarios[0]] if result is None else result)
 
 
 class SimulationDivergedError(SimulationError):

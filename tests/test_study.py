@@ -180,6 +180,33 @@ def test_an_interrupted_study_resumes_from_its_saved_batches(tmp_path, monkeypat
     assert (again.batches_loaded, again.batches_run) == (3, 0)
 
 
+class TimingOutCT(ComputedTorque):
+    """Computed torque whose sensor times out at t = 0.2 s."""
+
+    def compute(self, t, q, v, ref):  # type: ignore[no-untyped-def]
+        if t >= 0.2:
+            raise TimeoutError("joint encoder")
+        return super().compute(t, q, v, ref)
+
+
+def timing_out_on_1kg(setup: ScenarioSetup) -> ComputedTorque:
+    cls = TimingOutCT if setup.parameters["payload"] == 1.0 else ComputedTorque
+    return cls(setup.nominal, setup.kp, setup.kd)
+
+
+def test_a_scenario_failing_mid_run_is_named_by_its_study_index():
+    study = payload_study(controllers={"exact CT": exact_ct, "nominal CT": timing_out_on_1kg})
+    with pytest.raises(StudyError, match="after 2 of 3 batches") as stopped:
+        run_study(study, progress=False)
+    failure = stopped.value.__cause__
+    assert isinstance(failure, ctkit.BatchSimulationError)
+    assert failure.scenarios == [5]  # (1 kg, nominal CT): the second of the third batch
+    assert "study scenarios [5] (positions [1] of the batch)" in str(failure)
+    assert "TimeoutError: joint encoder" in str(failure)
+    assert failure.result is failure.results[1]
+    assert len(failure.result.t) == 200  # 0 to 0.199 s at the default 1 ms period
+
+
 def test_a_study_without_a_directory_keeps_its_finished_rows_in_the_error(monkeypatch):
     study = payload_study(controllers={"exact CT": exact_ct, "nominal CT": failing_ct})
     monkeypatch.setenv(FAIL_FLAG, "1")

@@ -22,7 +22,7 @@ from typing import IO, Any
 import numpy as np
 
 from ctkit.batch import simulate_batch
-from ctkit.exceptions import CtkitError, InvalidParameterError
+from ctkit.exceptions import BatchSimulationError, CtkitError, InvalidParameterError
 from ctkit.parallel import default_threads
 from ctkit.study.spec import Study, nominal_robot, plant_for, setup_for
 from ctkit.study.sweep import PARAMETERS
@@ -79,6 +79,10 @@ def run_batch(study: Study, indices: Sequence[int], threads: int | None = None) 
 
     Returns:
         One row per scenario: ``scenario`` (its index), its parameters, ``status``, metrics.
+
+    Raises:
+        BatchSimulationError: a scenario's controller or disturbance failed; ``scenarios`` are
+            the study's scenario indices, ``results`` the batch's partial results.
     """
     nominal = nominal_robot(study.robot)
     scenarios = [study.scenarios[i] for i in indices]
@@ -90,20 +94,29 @@ def run_batch(study: Study, indices: Sequence[int], threads: int | None = None) 
     ]
     reference = study.default_reference(nominal)
     q0 = study.initial_position(nominal)
-    results = simulate_batch(
-        plants,
-        controllers,
-        reference,
-        study.duration,
-        dt=float(scenarios[0]["dt"]),
-        q0s=None if q0 is None else [q0] * len(scenarios),
-        disturbances=[float(s["disturbance"]) or None for s in scenarios],
-        torque_limit=study.torque_limit,
-        integrator=study.integrator,
-        plant_dt=study.plant_dt,
-        max_state=study.max_state,
-        threads=threads,
-    )
+    try:
+        results = simulate_batch(
+            plants,
+            controllers,
+            reference,
+            study.duration,
+            dt=float(scenarios[0]["dt"]),
+            q0s=None if q0 is None else [q0] * len(scenarios),
+            disturbances=[float(s["disturbance"]) or None for s in scenarios],
+            torque_limit=study.torque_limit,
+            integrator=study.integrator,
+            plant_dt=study.plant_dt,
+            max_state=study.max_state,
+            threads=threads,
+        )
+    except BatchSimulationError as exc:  # its scenarios are positions in this batch
+        failed = [int(indices[b]) for b in exc.scenarios]
+        raise BatchSimulationError(
+            f"study scenarios {failed} (positions {exc.scenarios} of the batch): {exc}",
+            failed,
+            exc.results,
+            exc.result,
+        ) from exc
     return StudyTable.from_rows(
         [
             {"scenario": index, **s, **metric_row(result)}
