@@ -21,7 +21,7 @@ import functools
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -205,6 +205,14 @@ class RobotModel:
         )
         self._visual_model: GeometryModel | None = None
         self._pool: pin.ModelPool | None = None
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickle by the constructor's arguments (the Pinocchio model pickles itself).
+
+        So a model can go to another process (multiprocessing, a Dask worker); its geometry is
+        loaded again there, on demand, from :attr:`source`.
+        """
+        return (_restore, (self.model, self.name, self.ee_frame, self.source, self._home))
 
     def __repr__(self) -> str:
         return (
@@ -606,3 +614,10 @@ def _batch(value: ArrayLike, size: int, name: str, rows: int | None = None) -> F
         expected = f"({'B' if rows is None else rows}, {size})"
         raise ShapeError(name, expected, array.shape)
     return np.ascontiguousarray(array)
+
+
+def _restore(
+    model: pin.Model, name: str, ee_frame: str, source: ModelSource, home: FloatArray
+) -> RobotModel:
+    """A pickled :class:`RobotModel` rebuilt (see ``RobotModel.__reduce__``)."""
+    return RobotModel(model, name=name, ee_frame=ee_frame, source=source, home=home)

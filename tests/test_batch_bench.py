@@ -14,6 +14,7 @@ from typing import Any
 import pytest
 
 SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_batch.py"
+HAS_DASK = importlib.util.find_spec("distributed") is not None  # the optional extra ctkit[dask]
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +29,9 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, dict[str, Any]]:
     try:
         spec.loader.exec_module(module)
         with contextlib.redirect_stdout(out):
-            assert module.main(["--quick", "--threads", "1", "2", "--json", str(path)]) == 0
+            dask = ["--dask"] if HAS_DASK else []
+            arguments = ["--quick", "--threads", "1", "2", *dask, "--json", str(path)]
+            assert module.main(arguments) == 0
     finally:
         del sys.modules[spec.name]
     return out.getvalue(), json.loads(path.read_text(encoding="utf-8"))
@@ -57,3 +60,14 @@ def test_table_and_target_line_are_printed(run: tuple[str, dict[str, Any]]) -> N
     assert "µs/scenario-step" in out
     assert "target at B = 256" in out
     assert run[1]["machine"]["cpu_count"] >= 1
+
+
+@pytest.mark.skipif(not HAS_DASK, reason="dask.distributed is not installed")
+def test_the_dask_study_runs_and_equals_the_local_one(run: tuple[str, dict[str, Any]]) -> None:
+    dask = run[1]["dask"]
+    assert (dask["scenarios"], dask["batches"]) == (256, 8)
+    assert dask["tables_equal"] == 1.0  # the same rows from the workers as from the local run
+    for key in ("local_wall_s", "local_one_thread_wall_s", "dask_wall_s"):
+        assert dask[key] > 0
+    assert dask["dask_over_local"] == pytest.approx(dask["dask_wall_s"] / dask["local_wall_s"])
+    assert "Dask study (256 scenarios, 8 batches)" in run[0]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -309,3 +311,22 @@ def test_frame_pose_checks_q_and_converts_lists(lab: RobotModel) -> None:
     np.testing.assert_array_equal(
         lab.frame_pose([0.3, -0.2]).homogeneous, lab.frame_pose(np.array([0.3, -0.2])).homogeneous
     )
+
+
+def test_a_model_and_its_variants_pickle_to_the_same_dynamics(panda: RobotModel) -> None:
+    rng = np.random.default_rng(7)
+    q, v, a = panda.home() + 0.1 * rng.standard_normal((3, panda.nv))
+    for model in (panda, panda.with_payload(1.5).perturbed(0.1, seed=3)):
+        copy = pickle.loads(pickle.dumps(model))
+        assert copy is not model
+        assert (copy.name, copy.ee_frame, copy.joint_names) == (
+            model.name,
+            model.ee_frame,
+            model.joint_names,
+        )
+        np.testing.assert_array_equal(copy.home(), model.home())
+        np.testing.assert_array_equal(copy.mass_matrix(q), model.mass_matrix(q))
+        np.testing.assert_array_equal(
+            copy.inverse_dynamics(q, v, a), model.inverse_dynamics(q, v, a)
+        )
+        assert copy.source == model.source
