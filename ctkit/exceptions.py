@@ -16,7 +16,24 @@ if TYPE_CHECKING:
 
 
 class CtkitError(Exception):
-    """Base class of every error raised by ctkit."""
+    """Base class of every error raised by ctkit.
+
+    Every ctkit error pickles with its message and attributes, so that one raised in a worker
+    process (a study on Dask or in local processes) reaches the caller as itself.
+    """
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # the default rebuilds through __init__(*self.args), which the subclasses' own
+        # signatures do not take: rebuild from the message and the attributes instead
+        return (_rebuild, (type(self), self.args, self.__dict__))
+
+
+def _rebuild(cls: type[CtkitError], args: tuple[Any, ...], state: dict[str, Any]) -> CtkitError:
+    """A pickled ctkit error, without calling its ``__init__``."""
+    error = cls.__new__(cls)
+    error.args = args
+    error.__dict__.update(state)
+    return error
 
 
 class RobotLoadError(CtkitError, ValueError):

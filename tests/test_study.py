@@ -232,6 +232,51 @@ def test_missing_dask_gives_a_ctkit_error(monkeypatch):
         run_study(payload_study(), scheduler="tcp://127.0.0.1:1", progress=False)
 
 
+# ---------------------------------------------------------------------- local processes
+
+
+def test_a_study_in_two_worker_processes_equals_the_local_run():
+    local = run_study(payload_study(), progress=False).table
+    spread = run_study(payload_study(), processes=2, progress=False)
+    assert spread.batches_run == 3
+    for name in ("scenario", "payload", "controller", "rms_error", "peak_torque", "status"):
+        np.testing.assert_array_equal(spread.table[name], local[name])
+
+
+def test_worker_processes_keep_finished_batches_of_a_failing_study(tmp_path, monkeypatch):
+    study = payload_study(controllers={"exact CT": exact_ct, "nominal CT": failing_ct})
+    monkeypatch.setenv(FAIL_FLAG, "1")  # the spawned workers inherit it
+    with pytest.raises(StudyError, match="of 3 batches") as stopped:
+        run_study(study, directory=tmp_path, processes=2, progress=False)
+    assert isinstance(stopped.value.__cause__, RuntimeError)
+    saved = sorted(p.name for p in tmp_path.glob("batch-*.csv"))
+    assert saved == ["batch-00000.csv", "batch-00001.csv"]  # the batch with 1 kg is the third
+    monkeypatch.delenv(FAIL_FLAG)
+    resumed = run_study(study, directory=tmp_path, processes=2, progress=False)
+    assert (resumed.batches_loaded, resumed.batches_run) == (2, 1)
+
+
+def test_a_scenario_failing_in_a_worker_process_comes_back_as_itself():
+    study = payload_study(controllers={"exact CT": exact_ct, "nominal CT": timing_out_on_1kg})
+    with pytest.raises(StudyError) as stopped:
+        run_study(study, processes=2, progress=False)
+    failure = stopped.value.__cause__
+    assert isinstance(failure, ctkit.BatchSimulationError)  # pickled back from the worker
+    assert failure.scenarios == [5]
+    assert len(failure.results) == 2
+    assert len(failure.result.t) == 200
+
+
+def test_worker_processes_refuse_a_study_that_does_not_pickle():
+    study = payload_study(controllers={"exact CT": exact_ct, "nominal CT": lambda s: exact_ct(s)})
+    with pytest.raises(InvalidParameterError, match="top level of a module"):
+        run_study(study, processes=2, progress=False)
+    with pytest.raises(InvalidParameterError, match="processes"):
+        run_study(payload_study(), processes=0, progress=False)
+    with pytest.raises(InvalidParameterError, match="either local processes or a Dask"):
+        run_study(payload_study(), processes=2, scheduler="tcp://127.0.0.1:1", progress=False)
+
+
 # ---------------------------------------------------------------------- Dask on loopback
 
 

@@ -1,4 +1,4 @@
-"""Parameter studies at scale: sweeps of scenarios run in lockstep batches, here or on Dask.
+"""Parameter studies at scale: sweeps of scenarios in lockstep batches, locally or on Dask.
 
 ::
 

@@ -12,6 +12,7 @@ from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 from ctkit.exceptions import CtkitError
+from ctkit.study._futures import collect
 from ctkit.study.spec import Study
 from ctkit.study.table import StudyTable
 
@@ -58,25 +59,12 @@ def run_on_dask(
         client.submit(run_batch, study, batch, threads, pure=False): index
         for index, batch in pending
     }
-    failure: BaseException | None = None
-    try:
-        for future in as_completed(futures):  # type: ignore[no-untyped-call]
-            if future.cancelled():
-                continue
-            try:
-                table = future.result()
-            except Exception as exc:
-                if failure is None:
-                    failure = exc
-                    _cancel_queued(client, futures)
-                continue
-            finished(futures[future], table)
-    finally:
-        for future in futures:
-            if not future.done():
-                future.cancel()
-    if failure is not None:
-        raise failure
+    collect(
+        futures,
+        as_completed(futures),  # type: ignore[no-untyped-call]
+        finished,
+        lambda: _cancel_queued(client, futures),
+    )
 
 
 def _cancel_queued(client: Any, futures: Iterable[Any]) -> None:

@@ -1,4 +1,4 @@
-"""`run_study`: run a study's batches — here or on a Dask cluster — saving each as it finishes.
+"""`run_study`: run a study's batches — here, in local processes or on Dask — saving each one.
 
 The scenarios are split into batches (:meth:`Study.batches`: those sharing the control period, at
 most ``batch_size`` each); a batch is one :func:`ctkit.simulate_batch` call. With a ``directory``
@@ -132,6 +132,7 @@ def run_study(
     progress: bool = True,
     scheduler: str | None = None,
     client: Any = None,
+    processes: int | None = None,
     threads: int | None = None,
     stream: IO[str] | None = None,
 ) -> StudyResult:
@@ -143,24 +144,38 @@ def run_study(
         progress: show a progress bar (on ``stream``).
         scheduler: a Dask scheduler's address (``"tcp://host:8786"``): run the batches there.
         client: an existing ``dask.distributed.Client`` instead of ``scheduler``.
-        threads: threads of the parallel dynamics per batch; the CPU count locally, 1 on Dask
-            (the workers already run in parallel).
+        processes: run the batches in this many local worker processes (spawned; the study must
+            pickle: controller factories defined at a module's top level). ``None``: in this
+            process. Faster when plants differ per scenario (their ABA calls are serial).
+        threads: threads of the parallel dynamics per batch; the CPU count in this process, 1 in
+            worker processes and on Dask (the workers already run in parallel).
         stream: where the progress bar goes (standard error by default).
 
     Returns:
         The table and how many batches were run and loaded.
 
     Raises:
+        InvalidParameterError: ``threads`` or ``processes`` is not a positive integer, both
+            ``processes`` and Dask are asked for, or the study does not pickle for ``processes``.
         StudyDirectoryError: ``directory`` holds another study's batches.
         StudyError: a batch failed or a worker was lost; the finished batches are saved in
             ``directory`` and a rerun resumes from them.
         MissingDependencyError: Dask is asked for but not installed.
     """
     started = time.perf_counter()
-    if threads is not None and (
-        isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1
-    ):
-        raise InvalidParameterError("threads", threads, "must be a positive integer (or None)")
+    for name, value in (("threads", threads), ("processes", processes)):
+        if value is not None and (
+            isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1
+        ):
+            raise InvalidParameterError(name, value, "must be a positive integer (or None)")
+    if processes is not None and (scheduler is not None or client is not None):
+        raise InvalidParameterError(
+            "processes", processes, "give either local processes or a Dask scheduler/client"
+        )
+    if processes is not None:
+        from ctkit.study.process_backend import require_picklable
+
+        require_picklable(study)
     batches = study.batches()
     store = _Store(Path(directory), study, batches) if directory is not None else None
     tables: dict[int, StudyTable] = {}
@@ -187,6 +202,11 @@ def run_study(
             from ctkit.study.dask_backend import run_on_dask
 
             run_on_dask(dask_client, study, pending, finished, 1 if threads is None else threads)
+        elif processes is not None:
+            from ctkit.study.process_backend import run_in_processes
+
+            count = 1 if threads is None else threads
+            run_in_processes(study, pending, finished, int(processes), count)
         else:
             count = default_threads() if threads is None else threads
             for index, batch in pending:

@@ -1,0 +1,71 @@
+"""Running a study's batches in local worker processes (the standard library's process pool).
+
+Each pending batch is one task, ``run_batch(study, indices, threads)``, in a pool of ``processes``
+workers started with ``spawn`` (a fresh interpreter each: Pinocchio's OpenMP threads do not
+survive a ``fork``). The study travels to the workers pickled by the standard :mod:`pickle`, so its
+controller factories must be importable by name: functions defined at a module's top level, not
+lambdas or local functions (Dask's cloudpickle takes those). Each worker loads the robot by name
+once. Results come back as they finish and are saved by the caller.
+
+Worth it when the batch's dynamics run serially: plants that differ per scenario (a payload
+sweep) are one serial ABA call each, so two processes use two cores where one process uses one.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import pickle
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+
+from ctkit.exceptions import InvalidParameterError
+from ctkit.study._futures import collect
+from ctkit.study.spec import Study
+from ctkit.study.table import StudyTable
+
+__all__ = ["require_picklable", "run_in_processes"]
+
+
+def require_picklable(study: Study) -> None:
+    """Check that the study can travel to a worker process.
+
+    Raises:
+        InvalidParameterError: the study does not pickle (a lambda or local function as a
+            controller factory, say).
+    """
+    try:
+        pickle.dumps(study)
+    except (pickle.PicklingError, AttributeError, TypeError) as exc:
+        raise InvalidParameterError(
+            "study",
+            f"{type(exc).__name__}: {exc}",
+            "worker processes need a study that pickles: define controller factories at the "
+            "top level of a module (not lambdas or local functions), or run it on Dask",
+        ) from exc
+
+
+def run_in_processes(
+    study: Study,
+    pending: Sequence[tuple[int, list[int]]],
+    finished: Callable[[int, StudyTable], None],
+    processes: int,
+    threads: int,
+) -> None:
+    """Run every pending batch in a pool of ``processes`` workers; ``finished`` gets each table.
+
+    The study must pickle (:func:`require_picklable`). On a failure (a batch's exception, or a
+    worker that died) the batches not yet started are cancelled, those running are waited for
+    and handed to ``finished``, and the first failure is raised.
+    """
+    from ctkit.study.runner import run_batch
+
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=processes, mp_context=context) as pool:
+        futures = {pool.submit(run_batch, study, batch, threads): index for index, batch in pending}
+        collect(futures, as_completed(futures), finished, lambda: _cancel(futures))
+
+
+def _cancel(futures: Iterable[Future[StudyTable]]) -> None:
+    """Cancel the futures not started (cancelling a running one does nothing)."""
+    for future in futures:
+        future.cancel()
