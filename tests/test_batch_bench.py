@@ -66,8 +66,13 @@ def test_table_and_target_line_are_printed(run: tuple[str, dict[str, Any]]) -> N
 def test_the_dask_study_runs_and_equals_the_local_one(run: tuple[str, dict[str, Any]]) -> None:
     dask = run[1]["dask"]
     assert (dask["scenarios"], dask["batches"]) == (256, 8)
-    assert dask["tables_equal"] == 1.0  # the same rows from the workers as from the local run
-    for key in ("local_wall_s", "local_one_thread_wall_s", "dask_wall_s"):
+    assert dask["tables_equal"] == 1.0  # the same rows from Dask and processes as run here
+    for key in (
+        "local_wall_s",
+        "local_one_thread_wall_s",
+        "local_two_processes_wall_s",
+        "dask_wall_s",
+    ):
         assert dask[key] > 0
     assert dask["dask_over_local"] == pytest.approx(dask["dask_wall_s"] / dask["local_wall_s"])
     assert "Dask study (256 scenarios, 8 batches)" in run[0]

@@ -29,8 +29,8 @@ The first scenario of every batch is compared with ``ctkit.simulate`` on its own
 difference in q is recorded; it is round-off).
 
 ``--dask`` adds a study of 256 payload scenarios (8 batches of 32) run locally (with the CPU count
-of threads, then with one) and on a Dask ``LocalCluster`` on 127.0.0.1 (two worker processes, one
-thread each): the wall times of the three.
+of threads, then with one, then in two worker processes) and on a Dask ``LocalCluster`` on
+127.0.0.1 (two worker processes, one thread each): the wall times of the four.
 """
 
 from __future__ import annotations
@@ -199,6 +199,9 @@ def bench_dask(duration: float) -> dict[str, float]:
     start = time.perf_counter()
     run_study(study, progress=False, threads=1)
     local_1_s = time.perf_counter() - start
+    start = time.perf_counter()
+    spread = run_study(study, progress=False, processes=2)
+    processes_s = time.perf_counter() - start
     with (
         LocalCluster(  # type: ignore[no-untyped-call]
             n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None
@@ -209,13 +212,17 @@ def bench_dask(duration: float) -> dict[str, float]:
         start = time.perf_counter()
         remote = run_study(study, client=client, progress=False)
         dask_s = time.perf_counter() - start
-    same = bool(np.array_equal(local.table["rms_error"], remote.table["rms_error"]))
+    same = all(
+        np.array_equal(local.table["rms_error"], other.table["rms_error"])
+        for other in (remote, spread)
+    )
     return {
         "scenarios": float(len(study.scenarios)),
         "batches": float(len(study.batches())),
         "duration_s": duration,
         "local_wall_s": local_s,
         "local_one_thread_wall_s": local_1_s,
+        "local_two_processes_wall_s": processes_s,
         "dask_wall_s": dask_s,
         "dask_over_local": dask_s / local_s,
         "dask_over_local_one_thread": dask_s / local_1_s,
@@ -301,7 +308,8 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"\nDask study ({int(d['scenarios'])} scenarios, {int(d['batches'])} batches): "
             f"local {d['local_wall_s']:.2f} s ({os.cpu_count()} threads), "
-            f"{d['local_one_thread_wall_s']:.2f} s (1 thread); Dask, 2 workers x 1 thread: "
+            f"{d['local_one_thread_wall_s']:.2f} s (1 thread), "
+            f"{d['local_two_processes_wall_s']:.2f} s (processes=2); Dask, 2 workers x 1 thread: "
             f"{d['dask_wall_s']:.2f} s (Dask/local {d['dask_over_local']:.2f})"
         )
     if args.json is not None:
