@@ -61,7 +61,8 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument(
         "--batch",
         action="store_true",
-        help="also time lockstep batch simulation (µs per scenario-step against B)",
+        help="also time lockstep batch simulation (µs per scenario-step against B; "
+        "bench_batch.json and bench_batch.png)",
     )
     bench.add_argument(
         "--out",
@@ -145,6 +146,7 @@ def _bench(args: argparse.Namespace) -> int:
     if args.batch:
         from ctkit.benchmark import batch
 
-        options = ["--json", str(Path(args.out) / "bench_batch.json")]
+        out = Path(args.out)
+        options = ["--json", str(out / "bench_batch.json"), "--plot", str(out / "bench_batch.png")]
         return batch.main(["--quick", *options] if args.quick else options)
     return 0

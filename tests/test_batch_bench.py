@@ -30,10 +30,12 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, dict[str, Any]]:
         spec.loader.exec_module(module)
         with contextlib.redirect_stdout(out):
             dask = ["--dask"] if HAS_DASK else []
-            arguments = ["--quick", "--threads", "1", "2", *dask, "--json", str(path)]
+            plot = ["--plot", str(path.with_suffix(".png"))]
+            arguments = ["--quick", "--threads", "1", "2", *dask, "--json", str(path), *plot]
             assert module.main(arguments) == 0
     finally:
         del sys.modules[spec.name]
+    assert path.with_suffix(".png").read_bytes().startswith(b"\x89PNG")  # the curve's figure
     return out.getvalue(), json.loads(path.read_text(encoding="utf-8"))
 
 

@@ -2,9 +2,9 @@
 
 Usage::
 
-    ctkit bench --batch            # after the dynamics sections, into DIR/bench_batch.json
+    ctkit bench --batch            # after the dynamics sections: DIR/bench_batch.json and .png
     python benchmarks/bench_batch.py [--quick] [--sizes B ...] [--threads T ...] [--dask]
-                                     [--json PATH]
+                                     [--json PATH] [--plot PATH]
 
 The workload is the issue's: the Panda under computed torque (Kp = 100, Kd = 20) tracking a sinusoid
 of 0.1 rad at π rad/s about its home pose, semi-implicit Euler, dt = plant_dt = 1 ms. Each run of
@@ -257,6 +257,74 @@ def table(baseline: float, rows: Sequence[Row]) -> str:
     return "\n".join(lines)
 
 
+def plot_curve(baseline: float, rows: Sequence[Row], path: str | os.PathLike[str]) -> Path:
+    """Plot µs per scenario-step against B, one line per thread count, log-log.
+
+    The serial ``simulate`` baseline and the target are horizontal lines; distinct plants at the
+    largest B are single points. IQRs are the error bars.
+
+    Args:
+        baseline: serial ``simulate`` [µs per step].
+        rows: the curve (:func:`bench`).
+        path: where to write the PNG.
+
+    Returns:
+        The path written.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import ScalarFormatter
+
+    figure = Figure(figsize=(8, 5), layout="constrained")
+    axis = figure.subplots()
+    for i, count in enumerate(sorted({row.threads for row in rows})):
+        color = f"C{i}"
+        shared = sorted(
+            (r for r in rows if r.threads == count and not r.distinct_plants),
+            key=lambda r: r.batch,
+        )
+        axis.errorbar(
+            [r.batch for r in shared],
+            [r.median_us for r in shared],
+            yerr=[r.iqr_us / 2 for r in shared],
+            fmt="o-",
+            color=color,
+            capsize=3,
+            label=f"{count} thread{'s' if count > 1 else ''}, one shared plant",
+        )
+        distinct = [r for r in rows if r.threads == count and r.distinct_plants]
+        if distinct:
+            axis.plot(
+                [r.batch for r in distinct],
+                [r.median_us for r in distinct],
+                "s",
+                color=color,
+                fillstyle="none",
+                markersize=9,
+                label=f"{count} thread{'s' if count > 1 else ''}, a plant per scenario",
+            )
+    axis.axhline(baseline, color="grey", linestyle="--", label=f"serial simulate ({baseline:.1f})")
+    axis.axhline(TARGET_US, color="red", linestyle=":", label=f"target at B = 256 ({TARGET_US})")
+    axis.set_xscale("log", base=2)
+    axis.set_yscale("log")
+    sizes = sorted({row.batch for row in rows})
+    axis.set_xticks(sizes, [str(b) for b in sizes])
+    axis.yaxis.set_major_formatter(ScalarFormatter())
+    axis.yaxis.set_minor_formatter(ScalarFormatter())
+    axis.tick_params(axis="y", which="minor", labelsize=7)
+    axis.set_xlabel("batch size B (scenarios in lockstep)")
+    axis.set_ylabel("µs per simulated scenario-step (median)")
+    axis.set_title("Lockstep batch: Panda, computed torque, semi-implicit Euler, dt = 1 ms")
+    axis.grid(True, which="both", alpha=0.3)
+    axis.legend(fontsize=8, loc="upper right")
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(target, dpi=110)
+    return target
+
+
 def machine() -> dict[str, Any]:
     """Where the benchmark ran, with the load average (other processes share the cores)."""
     return {
@@ -290,6 +358,7 @@ def main(argv: list[str] | None = None) -> int:
         "--dask", action="store_true", help="also time a study on a local Dask cluster"
     )
     parser.add_argument("--json", type=Path, metavar="PATH", help="also write the results here")
+    parser.add_argument("--plot", type=Path, metavar="PATH", help="also plot the curve (PNG)")
     args = parser.parse_args(argv)
     if min(args.sizes) < 1 or min(args.threads) < 1:
         parser.error("batch sizes and thread counts must be >= 1")
@@ -312,6 +381,8 @@ def main(argv: list[str] | None = None) -> int:
             f"{d['local_two_processes_wall_s']:.2f} s (processes=2); Dask, 2 workers x 1 thread: "
             f"{d['dask_wall_s']:.2f} s (Dask/local {d['dask_over_local']:.2f})"
         )
+    if args.plot is not None:
+        print(f"\nwrote {plot_curve(baseline, rows, args.plot)}")
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
