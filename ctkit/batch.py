@@ -25,7 +25,7 @@ from collections.abc import Callable, Sequence
 from typing import Any, Literal, TypeVar
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 import ctkit.controllers.batched_computed_torque  # noqa: F401  (registers the batched CT)
 from ctkit._validation import FloatArray
@@ -33,6 +33,7 @@ from ctkit.controllers.base import Controller
 from ctkit.controllers.batched import ControllerGroup, ControllerRowError, partition
 from ctkit.exceptions import (
     BatchSimulationError,
+    CtkitError,
     InvalidParameterError,
     ShapeError,
 )
@@ -118,32 +119,37 @@ def simulate_batch(
             f"expected one of {_LOCKSTEP_INTEGRATORS} (run adaptive integration with simulate)",
         )
     plant_list = _per_scenario(plants, RobotModel, size, "plants")
-    reference_list = _shared_samples(_per_scenario(references, JointReference, size, "references"))
-    runs = [
-        _Run(
-            plant_list[b],
-            controllers[b],
-            reference_list[b],
-            duration,
-            dt,
-            _entry(q0s, b, size, "q0s"),
-            _entry(v0s, b, size, "v0s"),
-            None if disturbances is None else _entry(disturbances, b, size, "disturbances"),
-            torque_limit,
-            friction,
-            integrator,
-            plant_dt,
-            1.0,  # rtol and atol serve the adaptive integrator only
-            1.0,
-            max_state,
-        )
-        for b in range(size)
-    ]
     for b, plant in enumerate(plant_list):
         if (plant.nq, plant.nv) != (plant_list[0].nq, plant_list[0].nv):
             raise InvalidParameterError(
                 f"plants[{b}]", plant.name, "every scenario of a batch needs the same nq and nv"
             )
+    reference_list = _shared_samples(_per_scenario(references, JointReference, size, "references"))
+    runs = []
+    for b in range(size):
+        try:
+            runs.append(
+                _Run(
+                    plant_list[b],
+                    controllers[b],
+                    reference_list[b],
+                    duration,
+                    dt,
+                    _entry(q0s, b, size, "q0s"),
+                    _entry(v0s, b, size, "v0s"),
+                    None if disturbances is None else _entry(disturbances, b, size, "disturbances"),
+                    torque_limit,
+                    friction,
+                    integrator,
+                    plant_dt,
+                    1.0,  # rtol and atol serve the adaptive integrator only
+                    1.0,
+                    max_state,
+                )
+            )
+        except CtkitError as exc:  # a scenario's argument: say which scenario
+            _name_scenario(exc, b)
+            raise
     return _Lockstep(runs, ModelBatch(plant_list, threads), threads).execute()
 
 
@@ -205,6 +211,14 @@ def _per_scenario(value: T | Sequence[T], kind: type, size: int, name: str) -> l
     return values
 
 
+def _name_scenario(error: CtkitError, b: int) -> None:
+    """Prefix ``error``'s message with the scenario it is about (``scenario 3: ...``)."""
+    if error.args and isinstance(error.args[0], str):
+        error.args = (f"scenario {b}: {error.args[0]}", *error.args[1:])
+    if isinstance(getattr(error, "message", None), str):
+        error.message = f"scenario {b}: {error.message}"  # type: ignore[attr-defined]
+
+
 def _as_list(values: Any, name: str, expected: str) -> list[Any]:
     """``values`` as a list (any iterable but a string), else a ShapeError naming ``name``."""
     if isinstance(values, str) or not hasattr(values, "__iter__"):
@@ -220,6 +234,8 @@ def _entry(values: Sequence[T] | FloatArray | None, b: int, size: int, name: str
         raise ShapeError(
             name, f"a sequence of one entry per scenario ({size})", type(values).__name__
         )
+    if name in ("q0s", "v0s") and isinstance(values, np.ndarray) and values.ndim != 2:
+        raise ShapeError(name, f"({size}, n): one row per scenario", values.shape)
     if len(values) != size:
         raise ShapeError(name, f"one entry per scenario ({size})", f"{len(values)} entries")
     return values[b]
@@ -432,6 +448,7 @@ class _Lockstep:
                     active &= ~diverged
                     if not active.any():
                         break
+                    self._stop(np.flatnonzero(diverged))
                     # a stopped scenario stays at its last valid state (its samples are no
                     # longer kept)
                     q = np.where(active[:, None], q_next, q)
@@ -440,6 +457,15 @@ class _Lockstep:
             raise self._stopped(failure, logged) from failure.__cause__
         self.count[active] = logged
         return self._results(logged)
+
+    def _stop(self, scenarios: NDArray[np.intp]) -> None:
+        """Tell the controllers of scenarios that ended that their rows are no longer used."""
+        rows: dict[int, list[int]] = {}
+        for b in scenarios:
+            group, row = self.position[int(b)]
+            rows.setdefault(group, []).append(row)
+        for group, members in rows.items():
+            self.groups[group].controller.stop(members)
 
     def _stopped(self, failure: _ScenarioCodeError, logged: int) -> BatchSimulationError:
         """The error of a batch stopped by ``failure``, with every scenario's samples so far."""
@@ -484,7 +510,7 @@ class _Lockstep:
             if active[b]:
                 self.disturbance[b, k] = self._call(b, fn, t, q[b], v[b])
         if k == 0:
-            self.signals = [self._signal_logs(group) for group in self.groups]
+            self.signals = [self._signal_logs(group, t) for group in self.groups]
         for group, logs in zip(self.groups, self.signals, strict=True):
             if logs:
                 try:
@@ -494,8 +520,12 @@ class _Lockstep:
                 for name, log in logs.items():
                     log[k] = signals[name]
 
-    def _signal_logs(self, group: ControllerGroup) -> dict[str, FloatArray]:
-        first = group.controller.signals()
+    def _signal_logs(self, group: ControllerGroup, t: float) -> dict[str, FloatArray]:
+        """One log per declared signal of the group, shaped like its first value (at ``t``)."""
+        try:
+            first = group.controller.signals()
+        except Exception as exc:
+            raise self._failure(group, t, exc) from _cause(exc)
         missing = sorted(set(group.controller.signal_names) - set(first))
         if missing:
             raise InvalidParameterError(

@@ -8,6 +8,7 @@ handlers keep working.
 
 from __future__ import annotations
 
+import pickle
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -18,21 +19,37 @@ if TYPE_CHECKING:
 class CtkitError(Exception):
     """Base class of every error raised by ctkit.
 
-    Every ctkit error pickles with its message and attributes, so that one raised in a worker
-    process (a study on Dask or in local processes) reaches the caller as itself.
+    Every ctkit error pickles with its message and attributes (those that do not pickle as their
+    repr), so that one raised in a worker process (a study on Dask or in local processes)
+    reaches the caller as itself.
     """
 
     def __reduce__(self) -> tuple[Any, ...]:
         # the default rebuilds through __init__(*self.args), which the subclasses' own
-        # signatures do not take: rebuild from the message and the attributes instead
-        return (_rebuild, (type(self), self.args, self.__dict__))
+        # signatures do not take: rebuild from the message and the attributes instead; an
+        # attribute that does not pickle (a controller holding Pinocchio functions, a lambda)
+        # travels as its repr
+        state = dict(self.__dict__)
+        if isinstance(self, ImportError):  # attributes of the built-in type, not in __dict__
+            state.update(name=self.name, path=self.path)
+        return (_rebuild, (type(self), self.args, {k: _picklable(v) for k, v in state.items()}))
+
+
+def _picklable(value: Any) -> Any:
+    """``value`` if it pickles, else its repr."""
+    try:
+        pickle.dumps(value)
+    except Exception:
+        return repr(value)
+    return value
 
 
 def _rebuild(cls: type[CtkitError], args: tuple[Any, ...], state: dict[str, Any]) -> CtkitError:
     """A pickled ctkit error, without calling its ``__init__``."""
     error = cls.__new__(cls)
     error.args = args
-    error.__dict__.update(state)
+    for name, value in state.items():
+        setattr(error, name, value)
     return error
 
 

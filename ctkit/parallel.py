@@ -91,7 +91,8 @@ class _ThreadChoice:
     stall costs less than the 64 calls of one thread that leaving would cost. Once they took
     longer — the other cores are busy, and every OpenMP region waits for its slowest thread —
     the choice switches to one thread at once, and tries again 64 calls later, then twice as
-    late with each switch in a row.
+    late with each switch in a row (a load that trials do not see, because it comes and goes,
+    costs less and less); the streak ends when n threads run a whole interval without a switch.
     """
 
     __slots__ = (
@@ -155,20 +156,21 @@ class _ThreadChoice:
         """Use pool ``best`` until the next trial, an interval after call ``since``.
 
         After a switch to one thread, the next trial comes soon (64 calls: the load may pass)
-        and twice as late with each further switch in a row; after a trial won by one thread,
-        twice as late as the last time; after a win of n threads, 512 calls later.
+        and twice as late with each further switch in a row; a streak of switches ends when n
+        threads run a whole interval without one. After a trial won by one thread, the next
+        comes twice as late as the last time; after a win of n threads, 512 calls later.
         """
-        self.best = best
-        self.samples = [[] for _ in self.pools]
-        self.window.clear()
-        self.spent = 0.0
         if switched:
             self.switches += 1
             self.interval = min(_WATCH << (self.switches - 1), _RETUNE_MAX)
         else:
-            if best:
+            if self.best:  # n threads ran until this trial without a switch: the load passed
                 self.switches = 0
             self.interval = min(2 * self.interval, _RETUNE_MAX) if best == 0 else _RETUNE_EVERY
+        self.best = best
+        self.samples = [[] for _ in self.pools]
+        self.window.clear()
+        self.spent = 0.0
         self.next_trial = since + self.interval
 
 
@@ -215,9 +217,13 @@ class ModelBatch:
                     f"nq = {models[0].nq}, nv = {models[0].nv} like models[0]",
                     f"nq = {model.nq}, nv = {model.nv}",
                 )
+        if threads is not None and (
+            isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1
+        ):
+            raise InvalidParameterError(
+                "threads", threads, "must be a positive integer (None: the CPU count)"
+            )
         count = default_threads() if threads is None else int(threads)
-        if count < 1:
-            raise InvalidParameterError("threads", threads, "must be >= 1")
         self.models = list(models)
         self.size = len(models)
         self.nq, self.nv = models[0].nq, models[0].nv

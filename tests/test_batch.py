@@ -189,8 +189,8 @@ def test_a_diverging_scenario_stops_alone_and_matches_simulate(lab):
 class FailingPD(SerialPD):
     """SerialPD that raises from the sample at ``fail_at`` [s] on."""
 
-    def __init__(self, nv: int, fail_at: float) -> None:
-        super().__init__(nv, 100.0, 20.0)
+    def __init__(self, nv: int, fail_at: float, kp: float = 100.0, kd: float = 20.0) -> None:
+        super().__init__(nv, kp, kd)
         self.fail_at = fail_at
 
     def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: JointSample) -> np.ndarray:
@@ -263,6 +263,22 @@ def test_a_failing_disturbance_names_its_scenario_and_keeps_the_samples(lab):
     np.testing.assert_array_equal(error.results[1].disturbance, np.ones((6, 2)))
 
 
+def test_a_scenario_that_diverged_is_no_longer_asked_for_torques(lab):
+    def controllers() -> list[Controller]:  # 1 diverges at once, then its controller would fail
+        unstable = FailingPD(2, fail_at=1.0, kp=1e6, kd=-1e3)
+        return [SerialPD(2, 100.0, 20.0), unstable, ComputedTorque(lab, 100.0, 20.0)]
+
+    options = {"dt": 0.05, "plant_dt": 0.05, "integrator": "euler", "max_state": 1e3}
+    batch = ctkit.simulate_batch(lab, controllers(), LAB_REFERENCE, 2.0, **options)
+    assert [r.status for r in batch] == ["diverged", "diverged", "completed"]
+    for result, controller in zip(batch, controllers(), strict=True):
+        try:
+            alone = ctkit.simulate(lab, controller, LAB_REFERENCE, 2.0, **options)
+        except ctkit.SimulationDivergedError as exc:
+            alone = exc.result
+        assert_same(result, alone)
+
+
 def test_partition_batches_computed_torque_and_loops_over_the_rest(lab):
     controllers = [
         ComputedTorque(lab, 1.0, 2.0),
@@ -322,6 +338,18 @@ def test_batch_argument_errors_name_the_argument(lab):
         )  # type: ignore[arg-type]
     with pytest.raises(ShapeError, match="controllers"):
         ctkit.simulate_batch(lab, ComputedTorque(lab, 1.0, 2.0), LAB_REFERENCE, 0.1)  # type: ignore[arg-type]
+    pair = [ComputedTorque(lab, 1.0, 2.0), ComputedTorque(lab, 1.0, 2.0)]
+    with pytest.raises(ShapeError, match=r"q0s: expected shape \(2, n\)"):
+        ctkit.simulate_batch(lab, pair, LAB_REFERENCE, 0.1, q0s=np.zeros(2))
+    with pytest.raises(ShapeError, match="scenario 1: q0: expected shape"):
+        ctkit.simulate_batch(lab, pair, LAB_REFERENCE, 0.1, q0s=[None, [0.0, 0.0, 0.0]])
+    panda = ctkit.load_robot("panda")
+    with pytest.raises(InvalidParameterError, match=r"plants\[1\].*same nq and nv"):
+        ctkit.simulate_batch([lab, panda], pair, LAB_REFERENCE, 0.1)
+    with pytest.raises(ShapeError, match="scenario 1: controller"):
+        ctkit.simulate_batch(lab, [pair[0], ComputedTorque(panda, 1.0, 2.0)], LAB_REFERENCE, 0.1)
+    with pytest.raises(InvalidParameterError, match="threads"):
+        ctkit.simulate_batch(lab, pair, LAB_REFERENCE, 0.1, threads=1.5)  # type: ignore[arg-type]
     generated = (ComputedTorque(lab, 1.0, 2.0) for _ in range(2))  # any iterable will do
     assert len(ctkit.simulate_batch(lab, generated, LAB_REFERENCE, 0.02)) == 2  # type: ignore[arg-type]
 
@@ -426,6 +454,23 @@ def test_thread_choice_leaves_two_threads_once_they_cost_more_than_one(lab):
     # before the load, then 5 ms a call: 12 or 13 slow calls), then one thread for good
     assert 20 + 11 <= left <= 20 + 15
     assert set(used[left:]) == {1}
+
+
+def test_thread_choice_waits_longer_after_each_switch_when_trials_miss_the_load(lab):
+    choice = _ThreadChoice([pin.ModelPool(lab.model, 1), pin.ModelPool(lab.model, 2)])
+
+    def parallel(threads, pool, q, v, x, out):  # two threads are fast in trials only: a load
+        trial = 0 <= choice.calls - 1 - choice.next_trial < _TRIAL_CALLS  # that comes and goes
+        time.sleep(0.001 if threads == 1 else 0.0005 if trial else 0.005)
+
+    arrays = [np.zeros((2, 1)) for _ in range(4)]
+    waits = []  # the calls from each switch to the next trial
+    while len(waits) < 3:
+        switches = choice.switches
+        choice.call(parallel, *arrays)
+        if choice.switches > switches:
+            waits.append(choice.next_trial - choice.calls)
+    assert waits == [64, 128, 256]
 
 
 def test_thread_choice_keeps_two_threads_through_a_lone_stall(lab):

@@ -10,7 +10,8 @@ import pytest
 import ctkit
 from ctkit import exceptions as errors
 from ctkit.controllers import ComputedTorque
-from ctkit.study import StudyDirectoryError, StudyError, StudyTable
+from ctkit.controllers.batched import ControllerRowError
+from ctkit.study import MissingDependencyError, StudyDirectoryError, StudyError, StudyTable
 from ctkit.trajectory import SetPoint
 
 
@@ -60,3 +61,21 @@ def test_simulation_errors_pickle_with_their_short_results(lab: ctkit.RobotModel
     assert copy.scenarios == [1]
     assert len(copy.results) == 2
     assert pickle.loads(pickle.dumps(diverged)).time == 0.04
+
+
+def test_attributes_that_do_not_pickle_travel_as_their_repr(lab: ctkit.RobotModel) -> None:
+    controller = ComputedTorque(lab, 100.0, 20.0)  # holds Pinocchio's bound functions
+    row = ControllerRowError(1, controller, "compute")
+    refused = errors.InvalidParameterError("factory", lambda s: s, "must be a module function")
+    for error in (row, refused):
+        copy = pickle.loads(pickle.dumps(error))
+        assert type(copy) is type(error)
+        assert str(copy) == str(error)
+    assert pickle.loads(pickle.dumps(row)).controller == repr(controller)
+    assert pickle.loads(pickle.dumps(row)).row == 1
+
+
+def test_a_missing_dependency_keeps_the_module_name() -> None:
+    error = MissingDependencyError("needs dask.distributed")
+    error.name = "dask.distributed"
+    assert pickle.loads(pickle.dumps(error)).name == "dask.distributed"

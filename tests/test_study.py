@@ -6,6 +6,7 @@ import functools
 import io
 import json
 import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -267,12 +268,31 @@ def test_a_scenario_failing_in_a_worker_process_comes_back_as_itself():
     assert len(failure.result.t) == 200
 
 
-def test_worker_processes_refuse_a_study_that_does_not_pickle():
+def test_worker_processes_refuse_a_study_that_does_not_pickle(tmp_path):
     study = payload_study(controllers={"exact CT": exact_ct, "nominal CT": lambda s: exact_ct(s)})
     with pytest.raises(InvalidParameterError, match="top level of a module"):
         run_study(study, processes=2, progress=False)
     with pytest.raises(InvalidParameterError, match="processes"):
         run_study(payload_study(), processes=0, progress=False)
+    code = (  # a factory typed at an interactive prompt: the workers could not import it
+        "from ctkit.controllers import ComputedTorque\n"
+        "from ctkit.study import Study, grid, run_study\n"
+        "def mine(setup):\n"
+        "    return ComputedTorque(setup.nominal, setup.kp, setup.kd)\n"
+        "study = Study('planar2dof', grid(controller='mine'), 0.1, controllers={'mine': mine})\n"
+        "run_study(study, processes=2, progress=False)\n"
+    )
+    interactive = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+        cwd=tmp_path,  # the installed ctkit, not the source tree
+    )
+    assert interactive.returncode != 0
+    assert "InvalidParameterError" in interactive.stderr
+    assert "define it in a .py module" in interactive.stderr
     with pytest.raises(InvalidParameterError, match="either local processes or a Dask"):
         run_study(payload_study(), processes=2, scheduler="tcp://127.0.0.1:1", progress=False)
 

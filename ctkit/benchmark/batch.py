@@ -183,7 +183,7 @@ def bench(
 
 
 def bench_dask(duration: float) -> dict[str, float]:
-    """Wall time [s] of one payload study run locally and on a two-worker LocalCluster."""
+    """Wall times [s] of one payload study: here (all threads, one), in 2 processes, on Dask."""
     from dask.distributed import Client, LocalCluster
 
     payloads = np.linspace(0.0, 3.0, 128).tolist()

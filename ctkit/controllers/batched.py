@@ -66,6 +66,14 @@ class BatchedController(ABC):
         """The internal signals at the current sample, by name, each ``(n, ...)``."""
         return {}
 
+    def stop(self, rows: Sequence[int]) -> None:  # noqa: B027 (optional: most need nothing)
+        """These rows' scenarios ended (diverged): their rows are no longer used.
+
+        A controller whose rows are independent numbers needs nothing; one that calls code per
+        row (:class:`ScenarioLoop`) stops calling it, so that a scenario that ended cannot fail
+        the others.
+        """
+
 
 BatchedFactory = Callable[[Sequence[Controller], int | None], BatchedController]
 _REGISTRY: dict[type[Controller], tuple[BatchedFactory, Callable[[Controller], bool] | None]] = {}
@@ -161,6 +169,13 @@ class ScenarioLoop(BatchedController):
         self.size = len(self.controllers)
         self.signal_names = tuple(self.controllers[0].signal_names)
         self._nv = self.controllers[0].nv
+        self._running = [True] * self.size
+        self._last: list[dict[str, FloatArray]] = [{} for _ in self.controllers]
+
+    def stop(self, rows: Sequence[int]) -> None:
+        """Stop calling these rows' controllers: τ = 0 and their last signals from now on."""
+        for row in rows:
+            self._running[int(row)] = False
 
     def reset(self, t0: float, q0: FloatArray, v0: FloatArray) -> None:
         """Reset every controller on a copy of its initial state."""
@@ -169,8 +184,10 @@ class ScenarioLoop(BatchedController):
 
     def compute(self, t: float, q: FloatArray, v: FloatArray, ref: JointSample) -> FloatArray:
         """Each controller's τ_cmd on its own row of the batch."""
-        tau = np.empty((self.size, self._nv))
+        tau = np.zeros((self.size, self._nv))
         for j, controller in enumerate(self.controllers):
+            if not self._running[j]:
+                continue
             try:
                 out = controller.compute(t, q[j], v[j], JointSample(ref.q[j], ref.v[j], ref.a[j]))
             except Exception as exc:
@@ -187,6 +204,8 @@ class ScenarioLoop(BatchedController):
     def advance(self, dt: float, tau: FloatArray) -> None:
         """Advance every controller under its row of ``tau``."""
         for j, (controller, row) in enumerate(zip(self.controllers, tau, strict=True)):
+            if not self._running[j]:
+                continue
             try:
                 controller.advance(dt, row)
             except Exception as exc:
@@ -196,10 +215,12 @@ class ScenarioLoop(BatchedController):
         """The declared signals, stacked over the scenarios."""
         if not self.signal_names:
             return {}
-        values = []
         for j, controller in enumerate(self.controllers):
+            if not self._running[j]:
+                continue
             try:
-                values.append(controller.signals())
+                self._last[j] = controller.signals()
             except Exception as exc:
                 raise ControllerRowError(j, controller, "signals") from exc
+        values = self._last
         return {name: np.stack([np.asarray(v[name]) for v in values]) for name in self.signal_names}

@@ -4,8 +4,9 @@ Each pending batch is one task, ``run_batch(study, indices, threads)``, in a poo
 workers started with ``spawn`` (a fresh interpreter each: Pinocchio's OpenMP threads do not
 survive a ``fork``). The study travels to the workers pickled by the standard :mod:`pickle`, so its
 controller factories must be importable by name: functions defined at a module's top level, not
-lambdas or local functions (Dask's cloudpickle takes those). Each worker loads the robot by name
-once. Results come back as they finish and are saved by the caller.
+lambdas or local functions (Dask's cloudpickle takes those); a script that runs a study this way
+needs the ``if __name__ == "__main__":`` guard, since each worker imports it. Each worker loads
+the robot by name once. Results come back as they finish and are saved by the caller.
 
 Worth it when the batch's dynamics run serially: plants that differ per scenario (a payload
 sweep) are one serial ABA call each, so two processes use two cores where one process uses one.
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import multiprocessing
 import pickle
+import sys
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 
@@ -31,8 +33,19 @@ def require_picklable(study: Study) -> None:
 
     Raises:
         InvalidParameterError: the study does not pickle (a lambda or local function as a
-            controller factory, say).
+            controller factory, say), or a factory lives in the ``__main__`` of an interactive
+            session.
     """
+    if getattr(sys.modules.get("__main__"), "__file__", None) is None:
+        for name, factory in study.controllers.items():
+            if getattr(getattr(factory, "func", factory), "__module__", None) == "__main__":
+                raise InvalidParameterError(
+                    f"controllers[{name!r}]",
+                    factory,
+                    "is defined in the __main__ of an interactive session (or python -c), "
+                    "which worker processes cannot import: define it in a .py module and "
+                    "import it, or run on Dask (cloudpickle sends it by value)",
+                )
     try:
         pickle.dumps(study)
     except (pickle.PicklingError, AttributeError, TypeError) as exc:
@@ -53,9 +66,10 @@ def run_in_processes(
 ) -> None:
     """Run every pending batch in a pool of ``processes`` workers; ``finished`` gets each table.
 
-    The study must pickle (:func:`require_picklable`). On a failure (a batch's exception, or a
-    worker that died) the batches not yet started are cancelled, those running are waited for
-    and handed to ``finished``, and the first failure is raised.
+    The study must pickle (:func:`require_picklable`). On a batch's exception the batches not
+    yet started are cancelled, those running are waited for and handed to ``finished``, and the
+    first failure is raised. A worker that dies breaks the whole pool: the batches still running
+    then fail too (the finished ones are kept, and a rerun with a directory resumes).
     """
     from ctkit.study.runner import run_batch
 
