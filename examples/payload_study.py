@@ -37,10 +37,10 @@ def main() -> None:
         f"{len(table)} scenarios in {len(study.batches())} batches: {result.batches_run} run, "
         f"{result.batches_loaded} loaded from {result.directory}, {result.wall_time:.1f} s"
     )
-    print(f"\n{'controller':<16}{'payload [kg]':>13}{'RMS error [rad]':>17}{'peak |τ| [N·m]':>16}")
+    print(f"\n{'controller':<20}{'payload [kg]':>13}{'RMS error [rad]':>17}{'peak |τ| [N·m]':>16}")
     for row in table.rows():
         print(
-            f"{row['controller']:<16}{row['payload']:>13.2f}{row['rms_error']:>17.3e}"
+            f"{row['controller']:<20}{row['payload']:>13.2f}{row['rms_error']:>17.3e}"
             f"{row['peak_torque']:>16.2f}"
         )
     csv = table.to_csv(options.out / "payload_study.csv")
