@@ -10,7 +10,8 @@ integrated by fixed-step semi-implicit Euler or RK4 over ``ceil(dt/plant_dt)`` s
 shares the sampling period, the duration and the integrator, so every step advances all scenarios:
 one parallel ABA per plant-model group and stage (:class:`~ctkit.parallel.ModelBatch`), and the
 controllers on ``(B, nv)`` arrays (:func:`~ctkit.controllers.batched.partition`: one batched
-computed torque for all CT scenarios, a per-scenario loop for controllers without a batched path).
+computed torque for all CT scenarios, one for PD + gravity, a per-scenario loop for controllers
+without a batched path).
 
 The results are one :class:`~ctkit.SimulationResult` per scenario, equal to round-off to
 ``ctkit.simulate`` on that scenario alone (the parallel ABA uses Pinocchio's WORLD convention, the

@@ -19,14 +19,21 @@ from ctkit import (
     SimulationError,
     SimulationResult,
 )
-from ctkit.controllers import ComputedTorque, Controller, DecoupledCT, FeedforwardPD, batched
+from ctkit.controllers import (
+    ComputedTorque,
+    Controller,
+    DecoupledCT,
+    FeedforwardPD,
+    PDGravity,
+    batched,
+)
 from ctkit.controllers.batched import (
     BatchedController,
     ScenarioLoop,
     partition,
     register_batched,
 )
-from ctkit.controllers.batched_computed_torque import BatchedComputedTorque
+from ctkit.controllers.batched_computed_torque import BatchedCTLike
 from ctkit.estimate import ModelEstimate
 from ctkit.parallel import _RETUNE_EVERY, _TRIAL_CALLS, ModelBatch, _ThreadChoice
 from ctkit.trajectory import JointSample, SetPoint, Sinusoid
@@ -96,6 +103,14 @@ def lab_scenarios(lab: RobotModel) -> list[dict[str, object]]:
             "disturbance": lambda t, q, v: 0.3 * np.sin(3.0 * t) + 0.1 * v,
         },
         {"plant": heavy, "controller": lambda: SerialPD(2, 80.0, 12.0), "q0": [0.05, 0.0]},
+        {"plant": heavy, "controller": lambda: PDGravity(lab, 400.0, 40.0), "q0": [0.1, 0.0]},
+        {  # PD + gravity on a 0.8 g estimate, with a PID-like coupled gain: the batched path
+            "plant": lab,
+            "controller": lambda: PDGravity(
+                ModelEstimate(lab, 1.0, 1.0, 0.8), [[300.0, 20.0], [20.0, 200.0]], 30.0
+            ),
+            "reference": SetPoint([0.2, 0.4]),
+        },
         {
             "plant": lab,
             "controller": lambda: ComputedTorque(ModelEstimate(lab, 0.7, 1.0, 0.5), 49.0, 14.0),
@@ -285,13 +300,17 @@ def test_partition_batches_computed_torque_and_loops_over_the_rest(lab):
         SerialPD(2, 1.0, 1.0),
         ComputedTorque(ModelEstimate(lab, 0.5, 1.0, 1.0), 1.0, 2.0),
         ComputedTorque(lab.with_payload(1.0), 4.0, 4.0),
+        PDGravity(lab, 10.0, 2.0),
+        PDGravity(lab, 10.0, 2.0, torque_limit=5.0),
     ]
     groups = partition(controllers)
     kinds = [(type(g.controller), g.indices.tolist()) for g in groups]
     assert kinds == [
-        (BatchedComputedTorque, [0, 3]),
+        (BatchedCTLike, [0, 3]),
         (ScenarioLoop, [1]),
         (ScenarioLoop, [2]),  # a non-uniform estimate has no batched path
+        (BatchedCTLike, [4]),  # PD + gravity, a group of its own class
+        (ScenarioLoop, [5]),  # its own torque limit runs through the loop
     ]
 
 
@@ -357,7 +376,7 @@ def test_batch_argument_errors_name_the_argument(lab):
 def test_batched_computed_torque_refuses_a_controller_it_cannot_batch(lab):
     limited = ComputedTorque(lab, 100.0, 20.0, torque_limit=10.0)
     with pytest.raises(InvalidParameterError, match=r"controllers\[1\].*no observer"):
-        BatchedComputedTorque([ComputedTorque(lab, 100.0, 20.0), limited])
+        BatchedCTLike([ComputedTorque(lab, 100.0, 20.0), limited])
 
 
 class BatchedSerialPD(SerialPD, BatchedController):
