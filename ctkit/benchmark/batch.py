@@ -52,6 +52,7 @@ import numpy as np
 import pinocchio as pin
 
 import ctkit
+from ctkit.benchmark.report import log_log_axes, save_figure
 from ctkit.controllers import ComputedTorque
 from ctkit.study import Study, grid, run_study
 from ctkit.trajectory import Sinusoid
@@ -271,44 +272,35 @@ def plot_curve(baseline: float, rows: Sequence[Row], path: str | os.PathLike[str
     Returns:
         The path written.
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
     from matplotlib.ticker import ScalarFormatter
 
-    figure = Figure(figsize=(8, 5), layout="constrained")
-    axis = figure.subplots()
+    figure, axis = log_log_axes((8, 5))
     for i, count in enumerate(sorted({row.threads for row in rows})):
-        color = f"C{i}"
-        shared = sorted(
-            (r for r in rows if r.threads == count and not r.distinct_plants),
-            key=lambda r: r.batch,
-        )
+        threads = f"{count} thread{'s' if count > 1 else ''}"
+        mine = sorted((r for r in rows if r.threads == count), key=lambda r: r.batch)
+        shared = [r for r in mine if not r.distinct_plants]
+        distinct = [r for r in mine if r.distinct_plants]
         axis.errorbar(
             [r.batch for r in shared],
             [r.median_us for r in shared],
             yerr=[r.iqr_us / 2 for r in shared],
             fmt="o-",
-            color=color,
+            color=f"C{i}",
             capsize=3,
-            label=f"{count} thread{'s' if count > 1 else ''}, one shared plant",
+            label=f"{threads}, one shared plant",
         )
-        distinct = [r for r in rows if r.threads == count and r.distinct_plants]
         if distinct:
             axis.plot(
                 [r.batch for r in distinct],
                 [r.median_us for r in distinct],
                 "s",
-                color=color,
+                color=f"C{i}",
                 fillstyle="none",
                 markersize=9,
-                label=f"{count} thread{'s' if count > 1 else ''}, a plant per scenario",
+                label=f"{threads}, a plant per scenario",
             )
     axis.axhline(baseline, color="grey", linestyle="--", label=f"serial simulate ({baseline:.1f})")
     axis.axhline(TARGET_US, color="red", linestyle=":", label=f"target at B = 256 ({TARGET_US})")
-    axis.set_xscale("log", base=2)
-    axis.set_yscale("log")
     sizes = sorted({row.batch for row in rows})
     axis.set_xticks(sizes, [str(b) for b in sizes])
     axis.yaxis.set_major_formatter(ScalarFormatter())
@@ -317,12 +309,7 @@ def plot_curve(baseline: float, rows: Sequence[Row], path: str | os.PathLike[str
     axis.set_xlabel("batch size B (scenarios in lockstep)")
     axis.set_ylabel("µs per simulated scenario-step (median)")
     axis.set_title("Lockstep batch: Panda, computed torque, semi-implicit Euler, dt = 1 ms")
-    axis.grid(True, which="both", alpha=0.3)
-    axis.legend(fontsize=8, loc="upper right")
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(target, dpi=110)
-    return target
+    return save_figure(figure, axis, path, legend="upper right")
 
 
 def machine() -> dict[str, Any]:

@@ -21,10 +21,12 @@ from ctkit.benchmark.timing import Comparison
 __all__ = [
     "Target",
     "call_table",
+    "log_log_axes",
     "loop_table",
     "machine_info",
     "memory_table",
     "plot_scaling",
+    "save_figure",
     "target_table",
     "targets",
 ]
@@ -249,13 +251,7 @@ def plot_scaling(rows: Sequence[CallRow], path: str | os.PathLike[str]) -> Path:
     Returns:
         The path written.
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
-
-    figure = Figure(figsize=(9, 6), layout="constrained")
-    axis = figure.subplots()
+    figure, axis = log_log_axes((9, 6))
     quantities = list(dict.fromkeys(row.quantity for row in rows))
     for i, quantity in enumerate(quantities):
         mine = sorted((row for row in rows if row.quantity == quantity), key=lambda row: row.nv)
@@ -264,13 +260,30 @@ def plot_scaling(rows: Sequence[CallRow], path: str | os.PathLike[str]) -> Path:
         label = f"{quantity} [{mine[0].label}]"
         axis.plot(nv, [r.comparison.ctkit.median_us for r in mine], "o-", color=color, label=label)
         axis.plot(nv, [r.comparison.raw.median_us for r in mine], "--", color=color, linewidth=1)
-    axis.set_xscale("log", base=2)
-    axis.set_yscale("log")
     axis.set_xlabel("number of joints n (generated serial chain)")
     axis.set_ylabel("time per call [µs] (median)")
     axis.set_title("Per-call cost: ctkit RobotModel (solid) vs raw Pinocchio (dashed)")
+    return save_figure(figure, axis, path, legend="upper left")
+
+
+def log_log_axes(size: tuple[float, float]) -> tuple[Any, Any]:
+    """A matplotlib figure of ``size`` [in] (headless backend) and its axes, base-2 x, log y."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=size, layout="constrained")
+    axis = figure.subplots()
+    axis.set_xscale("log", base=2)
+    axis.set_yscale("log")
+    return figure, axis
+
+
+def save_figure(figure: Any, axis: Any, path: str | os.PathLike[str], legend: str) -> Path:
+    """Grid and legend (at ``legend``) on ``axis``, then the figure as a PNG at ``path``."""
     axis.grid(True, which="both", alpha=0.3)
-    axis.legend(fontsize=8, loc="upper left")
+    axis.legend(fontsize=8, loc=legend)
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(target, dpi=110)
