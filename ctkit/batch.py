@@ -547,7 +547,7 @@ class _Lockstep:
             self.q[:n, b],
             self.v[:n, b],
             tau,
-            tau if self.tau_cmd is self.tau else self.tau_cmd[:n, b],
+            self.tau_cmd[:n, b] if self.saturating else tau,
             self.disturbance[b, :n],
             None if errors is None else errors[:n, b],
         )
