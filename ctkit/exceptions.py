@@ -215,3 +215,34 @@ class CtkitWarning(UserWarning):
 
 class MarginalStabilityWarning(CtkitWarning):
     """Gains sit on a stability boundary (a Routh–Hurwitz condition holds with equality)."""
+
+
+class InertiaError(RobotLoadError):
+    """A link's inertial parameters are not those of a physical body.
+
+    Attributes:
+        link: the first offending link's name.
+        value: its offending value, as text (with units).
+        fix: how to repair the file.
+        problems: every violation found, one sentence each (link, value, reason, fix).
+    """
+
+    def __init__(self, source: str, link: str, value: str, fix: str, problems: Sequence[str]):
+        self.link = link
+        self.value = value
+        self.fix = fix
+        self.problems = list(problems)
+        more = f" (and {len(self.problems) - 1} more: {'; '.join(self.problems[1:])})"
+        super().__init__(
+            source,
+            f"{self.problems[0]}{more if len(self.problems) > 1 else ''}; or pass strict=False "
+            "to load it anyway (the problems become warnings)",
+        )
+
+
+class RobotLoadWarning(CtkitWarning):
+    """Something about a loaded robot that the user should know.
+
+    A parser's message, a physical-consistency problem accepted with ``strict=False``, a mesh
+    package not found.
+    """

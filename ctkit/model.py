@@ -38,6 +38,8 @@ from ctkit.exceptions import (
 if TYPE_CHECKING:
     from pinocchio import GeometryModel
 
+    from ctkit.formats.inspection import LoadReport, RobotDescription
+
 _F64 = np.dtype(np.float64)
 _WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -63,16 +65,28 @@ class ModelSource:
     """Where a model came from, so that its geometry can be loaded again on demand.
 
     Attributes:
-        urdf_path: the URDF file, or ``None`` for a model built in memory.
+        urdf_path: the URDF file, or ``None`` for a model built in memory or from another format.
         package_dirs: folders searched for ``package://`` paths.
         locked_joints: names of the joints removed from the model, held at ``lock_configuration``.
         lock_configuration: the configuration of the full model at which they are held.
+        urdf_xml: the URDF text when it is not a file of its own (the expansion of a xacro file),
+            so that the geometry can be loaded again in another process.
+        mjcf_path: the MJCF file of a model read from MJCF.
+        file: the file the user gave (URDF, xacro or MJCF), for messages.
     """
 
     urdf_path: str | None = None
     package_dirs: tuple[str, ...] = ()
     locked_joints: tuple[str, ...] = ()
     lock_configuration: tuple[float, ...] = ()
+    urdf_xml: str | None = None
+    mjcf_path: str | None = None
+    file: str | None = None
+
+    @property
+    def has_geometry(self) -> bool:
+        """Whether geometry can be loaded from this source."""
+        return bool(self.urdf_path or self.urdf_xml or self.mjcf_path)
 
 
 class UncheckedDynamics:
@@ -167,6 +181,7 @@ class RobotModel:
         ee_frame: str | None = None,
         source: ModelSource | None = None,
         home: ArrayLike | None = None,
+        report: LoadReport | None = None,
     ) -> None:
         """Wrap a Pinocchio model.
 
@@ -175,8 +190,10 @@ class RobotModel:
             name: the robot's name, used in messages.
             ee_frame: the end-effector frame's name; by default the last body frame of the model.
             source: where the model came from (to load its geometry later).
-            home: a nominal configuration ``(nq,)`` [rad] used by demos; by default the neutral
-                configuration moved inside the position limits.
+            home: a nominal configuration ``(nq,)`` [rad] used by demos; by default
+                :func:`home_within_limits`.
+            report: what the loader decided (end effector, locks, warnings), for
+                :meth:`describe`.
 
         Raises:
             FrameNotFoundError: ``ee_frame`` is not a frame of the model.
@@ -198,10 +215,9 @@ class RobotModel:
             ee_frame = bodies[-1] if bodies else self.model.frames[-1].name
         self._ee_id = self.frame_id(ee_frame)
         self.ee_frame: str = ee_frame
+        self.report = report
         self._home = (
-            neutral_within_limits(self.model)
-            if home is None
-            else self._check_q(home, "home").copy()
+            home_within_limits(self.model) if home is None else self._check_q(home, "home").copy()
         )
         self._visual_model: GeometryModel | None = None
         self._pool: pin.ModelPool | None = None
@@ -212,13 +228,28 @@ class RobotModel:
         So a model can go to another process (multiprocessing, a Dask worker); its geometry is
         loaded again there, on demand, from :attr:`source`.
         """
-        return (_restore, (self.model, self.name, self.ee_frame, self.source, self._home))
+        return (
+            _restore,
+            (self.model, self.name, self.ee_frame, self.source, self._home, self.report),
+        )
 
     def __repr__(self) -> str:
         return (
             f"RobotModel({self.name!r}, nq={self.nq}, nv={self.nv}, ee_frame={self.ee_frame!r}, "
             f"mass={self.total_mass:.3f} kg)"
         )
+
+    def describe(self) -> RobotDescription:
+        """What ctkit understood of this robot: its tree, joints, masses, end effector, locks.
+
+        The kinematic tree, each joint's type, limits, effort and velocity limits and mimic
+        relation, the total and per-link masses, the end effector and why, the joints proposed
+        for locking (and those locked), and every warning of the load. ``ctkit inspect`` prints
+        it (``print(robot.describe())``).
+        """
+        from ctkit.formats.inspection import describe_robot
+
+        return describe_robot(self)
 
     # ------------------------------------------------------------------ names, limits, states
     @property
@@ -554,7 +585,12 @@ class RobotModel:
 
     def _variant(self, model: pin.Model, name: str) -> RobotModel:
         variant = RobotModel(
-            model, name=name, ee_frame=self.ee_frame, source=replace(self.source), home=self._home
+            model,
+            name=name,
+            ee_frame=self.ee_frame,
+            source=replace(self.source),
+            home=self._home,
+            report=self.report,
         )
         variant._visual_model = self._visual_model
         return variant
@@ -582,6 +618,37 @@ class RobotModel:
         if v.__class__ is np.ndarray and v.shape == self._v_shape and v.dtype is _F64:
             return v
         return _coerce(v, self.nv, name, "tangent (velocity-sized)")
+
+
+HOME_MARGIN = 0.1
+"""The fraction of each joint's range that the default home keeps from either limit [-]."""
+
+
+def _finite_range(lower: float, upper: float) -> bool:
+    return bool(np.isfinite(lower) and np.isfinite(upper) and upper - lower < 1e10)
+
+
+def home_within_limits(model: pin.Model) -> FloatArray:
+    """The default home: the configuration nearest zero inside the joint limits.
+
+    Per revolute or prismatic joint with finite limits ``[l, u]``:
+    ``θ_home = clip(0, l + μ (u − l), u − μ (u − l))`` with ``μ =`` :data:`HOME_MARGIN`, so the
+    home keeps 10 % of the range from either limit (the middle of the range for a joint whose
+    range has no width). Unbounded and continuous joints stay at 0 (Pinocchio's neutral).
+    """
+    q = np.array(pin.neutral(model))
+    lower, upper = model.lowerPositionLimit, model.upperPositionLimit
+    for index in range(1, model.njoints):
+        joint = model.joints[index]
+        if joint.nq != 1 or joint.nv != 1:
+            continue
+        i = joint.idx_q
+        low, high = float(lower[i]), float(upper[i])
+        if not _finite_range(low, high) or high < low:
+            continue
+        margin = HOME_MARGIN * (high - low)
+        q[i] = min(max(0.0, low + margin), high - margin)
+    return q
 
 
 def neutral_within_limits(model: pin.Model) -> FloatArray:
@@ -617,7 +684,12 @@ def _batch(value: ArrayLike, size: int, name: str, rows: int | None = None) -> F
 
 
 def _restore(
-    model: pin.Model, name: str, ee_frame: str, source: ModelSource, home: FloatArray
+    model: pin.Model,
+    name: str,
+    ee_frame: str,
+    source: ModelSource,
+    home: FloatArray,
+    report: LoadReport | None = None,
 ) -> RobotModel:
     """A pickled :class:`RobotModel` rebuilt (see ``RobotModel.__reduce__``)."""
-    return RobotModel(model, name=name, ee_frame=ee_frame, source=source, home=home)
+    return RobotModel(model, name=name, ee_frame=ee_frame, source=source, home=home, report=report)

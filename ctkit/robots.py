@@ -1,8 +1,11 @@
-"""Robot registry and loaders: bundled robots, example-robot-data arms, and any URDF file.
+"""Robot registry and loaders: bundled robots, example-robot-data arms, and any robot file.
 
-``load_robot(spec)`` accepts a registered name (see :func:`list_robots`) or the path of a URDF
-file. Registered robots are frozen :class:`RobotSpec` records: where the URDF is, which frame is the
-end effector, which joints are locked (the Panda's fingers), and a home configuration.
+``load_robot(spec)`` accepts a registered name (see :func:`list_robots`) or the path of a URDF,
+xacro or MJCF file (read by :mod:`ctkit.formats`). Registered robots are frozen
+:class:`RobotSpec` records: where the URDF is, which frame is the end effector, which joints are
+locked (the Panda's fingers), and a home configuration. For a file, ctkit finds the main chain,
+its end effector and the gripper joints itself (:mod:`ctkit.formats.tree`) and says why in
+``robot.describe()``.
 """
 
 from __future__ import annotations
@@ -11,18 +14,28 @@ import contextlib
 import importlib.metadata
 import importlib.resources
 import os
-import tempfile
-import xml.etree.ElementTree as ET
-from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+import warnings
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import IO, Literal
+from typing import Literal
 
 import numpy as np
 import pinocchio as pin
 
 from ctkit._validation import as_vector
-from ctkit.exceptions import JointNotFoundError, RobotLoadError, RobotNotFoundError
+from ctkit.exceptions import (
+    InertiaError,
+    JointNotFoundError,
+    RobotLoadError,
+    RobotLoadWarning,
+    RobotNotFoundError,
+)
+from ctkit.formats import inertia_problems, read_robot_file
+from ctkit.formats.inspection import LinkMass, LoadReport, joint_infos
+from ctkit.formats.messages import captured_stderr
+from ctkit.formats.tree import analyse_tree
+from ctkit.formats.xacro import unresolved_packages
 from ctkit.model import ModelSource, RobotModel, neutral_within_limits
 
 __all__ = ["RobotSpec", "list_robots", "load_robot", "robot_spec"]
@@ -142,75 +155,192 @@ def load_robot(
     *,
     ee_frame: str | None = None,
     locked_joints: Sequence[str] | None = None,
+    lock_grippers: bool = True,
     package_dirs: Sequence[str | os.PathLike[str]] = (),
+    xacro_args: Mapping[str, object] | None = None,
     gravity: Sequence[float] | None = None,
+    strict: bool = True,
 ) -> RobotModel:
-    """Load a robot: a registered name, or the path of a URDF file.
+    """Load a robot: a registered name, or a URDF, xacro or MJCF file.
+
+    The file's format is read from the file itself (:func:`ctkit.formats.detect_format`): a
+    ``.xacro`` name, a ``<robot>`` root (URDF) or a ``<mujoco>`` root (MJCF). Every number is
+    checked, every link's inertia must be physically consistent, and every parser message is
+    issued as a :class:`~ctkit.exceptions.RobotLoadWarning`. ``robot.describe()`` (or
+    ``ctkit inspect``) shows what was understood and why.
 
     Args:
-        spec: a name from :func:`list_robots` (``"planar2dof"``, ``"panda"``, ``"ur5"``, ...) or a
-            URDF path.
-        ee_frame: the end-effector frame; the registry's default, or for a URDF file the last body
-            frame of the chain.
-        locked_joints: joints to remove, each held at 0 [rad] (or at the middle of its range when 0
-            is outside it); the registry's default (the Panda's fingers), none for a URDF file. Pass
-            ``()`` to keep every joint.
-        package_dirs: extra folders searched for ``package://`` paths (after the URDF's own folder
-            and its parents, and example-robot-data).
+        spec: a name from :func:`list_robots` (``"planar2dof"``, ``"panda"``, ``"ur5"``, ...) or
+            the path of a ``.urdf``, ``.xacro`` or MJCF ``.xml`` file.
+        ee_frame: the end-effector frame; the registry's default, or for a file the tip of the
+            main chain (the chain from the root with the most actuated joints), preferring a
+            frame named like tcp/tool/ee/flange/gripper/hand on its last body.
+        locked_joints: joints to remove, each held at 0 [rad or m] (or at the middle of its
+            range when 0 is outside it); by default the registry's (the Panda's fingers), or for
+            a file the detected gripper joints (fingers, mimic joints, joints named like a
+            gripper). Pass ``()`` to keep every joint.
+        lock_grippers: lock the detected (or registered) gripper joints when ``locked_joints``
+            is not given; ``False`` keeps them free.
+        package_dirs: extra folders searched for ``package://`` paths and xacro's
+            ``$(find pkg)`` (before the file's own folder and its parents, example-robot-data
+            and ``ROS_PACKAGE_PATH``).
+        xacro_args: the arguments of a xacro file (``{"name": value}``).
         gravity: the gravity vector in the world frame [m/s²]; ``(0, 0, -9.81)`` by default.
+        strict: refuse physically inconsistent inertias and a mass matrix that is not positive
+            definite (``False``: load anyway and warn).
 
     Raises:
         RobotNotFoundError: ``spec`` is neither a registered name nor an existing file.
-        RobotLoadError: the file is not a valid URDF or describes an arm ctkit cannot simulate
-            (for example a moving joint that carries no mass).
+        RobotLoadError: the file is invalid (a non-number, NaN, reversed limits, an unresolved
+            xacro package, the parser's reason), has no moving joint, or describes an arm ctkit
+            cannot simulate (a moving joint that carries no mass).
+        InertiaError: a link's inertia is not physical (``strict=True``).
         FrameNotFoundError: ``ee_frame`` is not a frame of the robot.
         JointNotFoundError: a locked joint is not a joint of the robot.
     """
     text = os.fspath(spec)
-    home: tuple[float, ...] | None = None
+    entry: RobotSpec | None = None
     if text in _REGISTRY:
         entry = _REGISTRY[text]
-        urdf_path = _resolve_registered(entry)
+        path = _resolve_registered(entry)
         name = entry.name
-        ee_frame = entry.ee_frame if ee_frame is None else ee_frame
-        locked = entry.locked_joints if locked_joints is None else tuple(locked_joints)
-        home = entry.home if locked == entry.locked_joints else None
-    elif text.endswith((".urdf", ".xml")) or os.path.sep in text or Path(text).is_file():
-        urdf_path = Path(text).expanduser().resolve()
-        if not urdf_path.is_file():
-            raise RobotLoadError(text, f"no such file: {urdf_path}")
-        name = urdf_path.stem
-        locked = () if locked_joints is None else tuple(locked_joints)
+    elif text.endswith((".urdf", ".xml", ".xacro")) or os.path.sep in text or Path(text).is_file():
+        path = Path(text).expanduser().resolve()
+        if not path.is_file():
+            raise RobotLoadError(text, f"no such file: {path}")
+        name = path.name.split(".")[0] or path.stem
     else:
         raise RobotNotFoundError(text, list_robots())
-    dirs = _package_dirs(urdf_path, package_dirs)
-    full = _build_model(urdf_path, dirs)
+    dirs = _package_dirs(path, package_dirs)
+    parsed = read_robot_file(path, package_dirs=dirs, xacro_args=xacro_args)
+    source_name = str(path)
+    full = parsed.model
+    _check_joints(full, source_name)
+    notes = list(parsed.messages)
+    problems = [problem for link in parsed.links for problem in inertia_problems(link)]
+    if problems and strict:
+        first = problems[0]
+        raise InertiaError(
+            source_name, first.link, first.value, first.fix, [p.message() for p in problems]
+        )
+    notes += [f"inertia: {p.message()} (accepted: strict=False)" for p in problems]
+    if parsed.urdf_xml is not None:
+        notes += [
+            f"meshes: package {package!r} of package:// paths is in no package directory: the "
+            "dynamics load, the geometry will not (pass package_dirs=[...] / --package-dir)"
+            for package in unresolved_packages(parsed.urdf_xml, dirs)
+        ]
     if gravity is not None:
         full.gravity = pin.Motion(as_vector(gravity, 3, "gravity", broadcast=False), np.zeros(3))
+    analysis = analyse_tree(full, parsed.mimic)
+    detected = tuple(g.name for g in analysis.grippers)
+    if locked_joints is not None:
+        locked = tuple(locked_joints)
+        lock_reason = "given (locked_joints=...)" if locked else "none asked (locked_joints=())"
+    elif entry is not None:
+        locked = entry.locked_joints if lock_grippers else ()
+        lock_reason = (
+            "the registry's default"
+            if lock_grippers
+            else "grippers kept free (lock_grippers=False)"
+        )
+    elif lock_grippers:
+        locked = detected
+        lock_reason = "detected gripper joints, locked by default" if detected else "no gripper"
+    else:
+        locked = ()
+        lock_reason = "grippers kept free (lock_grippers=False)"
+    if ee_frame is not None:
+        ee, ee_reason = ee_frame, "given (ee_frame=...)"
+    elif entry is not None:
+        ee, ee_reason = entry.ee_frame, "the registry's default"
+    else:
+        ee, ee_reason = analysis.ee_frame, analysis.ee_reason
+    home = entry.home if entry is not None and locked == entry.locked_joints else None
+    home_reason = (
+        "the registry's home"
+        if home is not None
+        else "the configuration nearest zero inside the limits, 10 % of each range from them"
+    )
     lock_q = neutral_within_limits(full)
-    model = _reduce(full, locked, lock_q, name)
-    source = ModelSource(str(urdf_path), tuple(dirs), locked, tuple(lock_q))
-    robot = RobotModel(model, name=name, ee_frame=ee_frame, source=source, home=home)
-    _check_mass_matrix(robot, str(urdf_path))
+    model = _reduce(full, locked, lock_q, name, source_name)
+    lock_values = {
+        joint: float(lock_q[full.joints[full.getJointId(joint)].idx_q]) for joint in locked
+    }
+    source = ModelSource(
+        str(path) if parsed.format == "urdf" else None,
+        tuple(dirs),
+        locked,
+        tuple(lock_q),
+        urdf_xml=parsed.urdf_xml if parsed.format == "xacro" else None,
+        mjcf_path=str(path) if parsed.format == "mjcf" else None,
+        file=str(path),
+    )
+    report = LoadReport(
+        parsed.format,
+        str(path),
+        joint_infos(full, parsed.mimic, lock_values),
+        tuple(LinkMass(link.link, link.mass) for link in parsed.links),
+        analysis.main_chain,
+        analysis.branches,
+        ee_reason,
+        analysis.grippers,
+        locked,
+        lock_reason,
+        home_reason,
+    )
+    robot = RobotModel(model, name=name, ee_frame=ee, source=source, home=home, report=report)
+    notes += _check_mass_matrix(robot, source_name, strict)
+    robot.report = replace(report, warnings=tuple(notes))
+    for note in notes:
+        warnings.warn(f"{name}: {note}", RobotLoadWarning, stacklevel=2)
     return robot
 
 
 def load_visual_model(robot: RobotModel) -> pin.GeometryModel:
-    """Load the visual geometry of ``robot`` from its URDF, reduced like the robot's model.
+    """Load the visual geometry of ``robot`` from its file, reduced like the robot's model.
+
+    URDF files are read again, xacro robots from the expanded URDF kept in their
+    :class:`~ctkit.model.ModelSource` (so a pickled robot loads its meshes in another process),
+    MJCF robots from their MJCF file.
 
     Raises:
-        RobotLoadError: the robot was not loaded from a URDF, or its meshes cannot be found.
+        RobotLoadError: the robot has no file (a model built in memory), a mesh package is not
+            in the package directories (the message names it), or the meshes cannot be loaded.
     """
     source = robot.source
-    if source.urdf_path is None:
-        raise RobotLoadError(robot.name, "the model was not loaded from a URDF: it has no geometry")
-    with _captured_stderr() as stderr:
+    where = source.file or source.urdf_path or source.mjcf_path or robot.name
+    if not source.has_geometry:
+        raise RobotLoadError(robot.name, "the model was not loaded from a file: it has no geometry")
+    xml = source.urdf_xml
+    if xml is None and source.urdf_path is not None:
+        xml = Path(source.urdf_path).read_text(encoding="utf-8", errors="replace")
+    if xml is not None:
+        missing = unresolved_packages(xml, source.package_dirs)
+        if missing:
+            raise RobotLoadError(
+                where,
+                f"its meshes need the package {missing[0]!r} (package://{missing[0]}/...), which "
+                f"is in none of the package directories {list(source.package_dirs)}: pass the "
+                "folder that holds it (package_dirs=[...] or --package-dir)",
+            )
+    failure: Exception | None = None
+    with captured_stderr() as printed:
         try:
-            full, geometry = pin.buildModelsFromUrdf(
-                source.urdf_path, list(source.package_dirs), geometry_types=pin.VISUAL
-            )[:2]
+            if xml is not None:
+                full = pin.buildModelFromXML(xml)
+                geometry = pin.buildGeomFromUrdfString(
+                    full, xml, pin.VISUAL, package_dirs=list(source.package_dirs)
+                )
+            else:
+                full = pin.buildModelFromMJCF(source.mjcf_path)
+                geometry = pin.buildGeomFromMJCF(full, source.mjcf_path, pin.VISUAL)
         except (ValueError, RuntimeError, OSError) as exc:
-            raise RobotLoadError(source.urdf_path, f"{exc}. {stderr.read()}".strip()) from None
+            failure = exc
+    if failure is not None:
+        raise RobotLoadError(where, f"{failure}. {' '.join(printed.lines)}".strip())
+    for line in printed.lines:
+        warnings.warn(f"{robot.name}: geometry: {line}", RobotLoadWarning, stacklevel=2)
     if source.locked_joints:
         ids = [full.getJointId(joint) for joint in source.locked_joints]
         _, geometry = pin.buildReducedModel(
@@ -251,51 +381,31 @@ def _package_dirs(urdf_path: Path, extra: Sequence[str | os.PathLike[str]]) -> l
     return dirs
 
 
-def _build_model(urdf_path: Path, package_dirs: list[str]) -> pin.Model:
-    """Parse a URDF with Pinocchio, turning its generic failure into a specific message."""
-    try:
-        root = ET.parse(urdf_path).getroot()
-    except ET.ParseError as exc:
-        raise RobotLoadError(str(urdf_path), f"not well-formed XML: {exc}") from None
-    if root.tag != "robot":
-        raise RobotLoadError(str(urdf_path), f"the root element is <{root.tag}>, not <robot>")
-    with _captured_stderr() as stderr:
-        try:
-            return pin.buildModelFromUrdf(str(urdf_path))
-        except (ValueError, RuntimeError) as exc:
-            reason = stderr.read().strip() or str(exc)
-    raise RobotLoadError(str(urdf_path), f"not a valid URDF model: {reason}")
+def _check_joints(model: pin.Model, source: str) -> None:
+    """Refuse a model without moving joints, and reversed position limits (lower > upper)."""
+    if model.nv == 0:
+        raise RobotLoadError(
+            source,
+            "it has no moving joint (every joint is fixed): ctkit drives arms with at least one "
+            "revolute, continuous or prismatic joint",
+        )
+    for index in range(1, model.njoints):
+        joint = model.joints[index]
+        if joint.nq != 1:
+            continue
+        lower = float(model.lowerPositionLimit[joint.idx_q])
+        upper = float(model.upperPositionLimit[joint.idx_q])
+        if lower > upper:
+            raise RobotLoadError(
+                source,
+                f"joint {model.names[index]!r} has reversed limits: lower = {lower:g} > "
+                f"upper = {upper:g}; swap them",
+            )
 
 
-@contextlib.contextmanager
-def _captured_stderr() -> Iterator[_StderrReader]:
-    """Capture what C++ code writes to file descriptor 2 (Pinocchio's URDF parser reasons)."""
-    with tempfile.TemporaryFile(mode="w+b") as sink:
-        saved = os.dup(2)
-        reader = _StderrReader(sink)
-        try:
-            os.dup2(sink.fileno(), 2)
-            yield reader
-        finally:
-            os.dup2(saved, 2)
-            os.close(saved)
-            text = reader.read()
-            if text and not reader.consumed:
-                os.write(2, text.encode())
-
-
-class _StderrReader:
-    def __init__(self, sink: IO[bytes]) -> None:
-        self._sink = sink
-        self.consumed = False
-
-    def read(self) -> str:
-        self.consumed = True
-        self._sink.seek(0)
-        return self._sink.read().decode(errors="replace")
-
-
-def _reduce(model: pin.Model, locked: tuple[str, ...], q_lock: np.ndarray, name: str) -> pin.Model:
+def _reduce(
+    model: pin.Model, locked: tuple[str, ...], q_lock: np.ndarray, name: str, source: str
+) -> pin.Model:
     if not locked:
         return model
     names = [model.names[i] for i in range(1, model.njoints)]
@@ -303,16 +413,41 @@ def _reduce(model: pin.Model, locked: tuple[str, ...], q_lock: np.ndarray, name:
         if joint not in names:
             raise JointNotFoundError(joint, names, name)
     ids = [model.getJointId(joint) for joint in locked]
+    if all(model.joints[i].nv == 0 for i in range(1, model.njoints) if i not in ids):
+        raise RobotLoadError(
+            source,
+            f"locking {list(locked)} leaves no moving joint: lock fewer joints "
+            "(locked_joints=[...], or lock_grippers=False / --no-lock)",
+        )
     return pin.buildReducedModel(model, ids, q_lock)
 
 
-def _check_mass_matrix(robot: RobotModel, source: str) -> None:
-    """Refuse a model whose mass matrix is singular (a moving joint that carries no mass)."""
+MASS_MATRIX_SAMPLES = 8
+"""Random configurations (besides home) at which ``load_robot`` checks that M(q) is PD."""
+
+
+def _check_mass_matrix(robot: RobotModel, source: str, strict: bool) -> list[str]:
+    """Check that M(q) is positive definite at home and at sampled configurations.
+
+    A mass matrix singular at home (a moving joint that carries no mass) is always refused. One
+    that is indefinite, at home or at any of :data:`MASS_MATRIX_SAMPLES` random configurations
+    within the limits (seeded, so loads are repeatable), means inertias that are not physical:
+    refused with ``strict``, else returned as a warning.
+
+    Returns:
+        The warnings (with ``strict=False``).
+    """
     M = robot.mass_matrix(robot.home())
+    eigenvalues = np.linalg.eigvalsh(M)
+    scale = max(float(np.max(np.abs(np.diag(M)))), 1.0)
+    indefinite = "M(q) is indefinite: some link inertias are not physical (see the warnings)"
+    if eigenvalues[0] < -1e-9 * scale:
+        if strict:
+            raise RobotLoadError(source, f"at home, {indefinite}")
+        return [f"at home, {indefinite}"]
     try:
         np.linalg.cholesky(M)
     except np.linalg.LinAlgError:
-        scale = max(float(np.max(np.abs(np.diag(M)))), 1.0)
         empty = [robot.joint_names[i] for i in range(robot.nv) if M[i, i] <= 1e-12 * scale]
         detail = (
             f"joints {empty} move no mass or inertia" if empty else "the mass matrix is singular"
@@ -322,3 +457,18 @@ def _check_mass_matrix(robot: RobotModel, source: str) -> None:
             f"{detail}: their child links have no <inertial> (Pinocchio gives them zero mass); "
             "add <inertial> elements or lock those joints (locked_joints=...)",
         ) from None
+    rng = np.random.default_rng(0)
+    for _ in range(MASS_MATRIX_SAMPLES):
+        q = robot.random_configuration(rng)
+        try:
+            np.linalg.cholesky(robot.mass_matrix(q))
+        except np.linalg.LinAlgError:
+            where = ", ".join(f"{v:.3g}" for v in q)
+            message = (
+                f"M(q) is positive definite at home but not at q = [{where}]: some link "
+                "inertias are not physical (an indefinite or singular mass matrix)"
+            )
+            if strict:
+                raise RobotLoadError(source, message) from None
+            return [message]
+    return []

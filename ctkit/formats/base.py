@@ -1,0 +1,61 @@
+"""What every format reader returns: one Pinocchio model and what the file says beyond it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import pinocchio as pin
+
+from ctkit.formats.inertia import LinkInertia
+
+__all__ = ["Format", "MimicRelation", "RobotFile"]
+
+Format = Literal["urdf", "xacro", "mjcf"]
+"""The robot-description formats ctkit reads."""
+
+
+@dataclass(frozen=True)
+class MimicRelation:
+    """A joint that follows another: ``q_joint = multiplier · q_leader + offset``.
+
+    Attributes:
+        joint: the following joint.
+        leader: the joint it follows.
+        multiplier: the gear ratio [-].
+        offset: the offset [rad or m].
+    """
+
+    joint: str
+    leader: str
+    multiplier: float = 1.0
+    offset: float = 0.0
+
+
+@dataclass(frozen=True)
+class RobotFile:
+    """A robot description read from a file, before ctkit chooses locks and an end effector.
+
+    Attributes:
+        path: the file that was read.
+        format: ``"urdf"``, ``"xacro"`` or ``"mjcf"``.
+        model: the full Pinocchio model (every joint).
+        links: the inertial parameters of every link that states them, in file order.
+        mimic: the mimic relations, by following joint.
+        urdf_xml: the URDF text the model was built from (the expanded URDF of a xacro file);
+            ``None`` for MJCF.
+        messages: what the parsers printed and what ctkit noticed, one line each (non-fatal).
+    """
+
+    path: str
+    format: Format
+    model: pin.Model
+    links: tuple[LinkInertia, ...]
+    mimic: dict[str, MimicRelation] = field(default_factory=dict)
+    urdf_xml: str | None = None
+    messages: tuple[str, ...] = ()
+
+    @property
+    def file_mass(self) -> float:
+        """The total mass the file states [kg]: the sum of its links' masses."""
+        return float(sum(link.mass for link in self.links))

@@ -1,0 +1,218 @@
+"""The kinematic tree of a robot: its main chain, its gripper joints and its end effector.
+
+The rules, in order (each choice carries its reason, shown by ``ctkit inspect``):
+
+1. **Gripper joints by name and by mimicry**: a moving joint named like ``finger``, ``gripper``,
+   ``jaw``, ``claw``, ``knuckle`` or ``thumb``, and every joint that mimics another.
+2. **The main chain** is the path from the root to the joint with the most actuated joints on
+   it, gripper joints not counted (so a 7-joint arm beats a 2-joint head or a sensor mast); a tie
+   goes to the branch that comes first in the file.
+3. **Prismatic fingers**: prismatic joints at the end of the main chain after at least two
+   revolute joints, and prismatic leaf joints on the main chain's last body, are fingers too.
+4. **The end effector** is a frame on the main chain's last body (the body its last joint moves,
+   with every link fixed to it): the one named like ``tcp``, then ``tool``, ``ee``/``eef``/
+   ``end_effector``, ``flange``, ``gripper``, ``hand``, the deepest of those in the fixed-link
+   tree; without such a name, the deepest body there. Frames named like sensors (camera, sonar,
+   range, imu, laser, force-torque, ...) are never chosen while another frame is there.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import pinocchio as pin
+
+from ctkit.formats.base import MimicRelation
+
+__all__ = ["GripperJoint", "TreeAnalysis", "analyse_tree", "joint_kind"]
+
+_GRIPPER_WORDS = ("finger", "gripper", "jaw", "claw", "knuckle", "thumb")
+_SENSOR_WORDS = (
+    "camera",
+    "sensor",
+    "sonar",
+    "range",
+    "imu",
+    "accelerometer",
+    "gyro",
+    "laser",
+    "lidar",
+    "optical",
+    "depth",
+    "rgb",
+    "kinect",
+    "ft",
+    "force",
+    "torque",
+    "screen",
+    "display",
+    "led",
+)
+_EE_WORDS: tuple[tuple[str, frozenset[str]], ...] = (
+    ("TCP", frozenset({"tcp"})),
+    ("tool", frozenset({"tool"})),
+    ("end effector", frozenset({"ee", "eef", "endeffector", "effector"})),
+    ("flange", frozenset({"flange"})),
+    ("gripper", frozenset({"gripper"})),
+    ("hand", frozenset({"hand"})),
+)
+
+
+def _tokens(name: str) -> list[str]:
+    """Lower-case words of a name: ``"gripperStator_link2"`` → gripper, stator, link."""
+    spaced = re.sub(r"([a-z])([A-Z])", r"\1 \2", name)
+    return re.findall(r"[a-z]+", spaced.lower())
+
+
+def joint_kind(joint: pin.JointModel) -> str:
+    """``"revolute"``, ``"continuous"``, ``"prismatic"``, ``"fixed"`` or Pinocchio's short name."""
+    short = str(joint.shortname())
+    if "Mimic" in short:
+        return "mimic"
+    if "Unbounded" in short or short.startswith("JointModelRUB"):
+        return "continuous"
+    if short.startswith(("JointModelR", "JointModelRevolute")):
+        return "revolute"
+    if short.startswith(("JointModelP", "JointModelPrismatic")) and "Planar" not in short:
+        return "prismatic"
+    return short.removeprefix("JointModel").lower()
+
+
+@dataclass(frozen=True)
+class GripperJoint:
+    """A joint ctkit takes for part of a gripper.
+
+    Attributes:
+        name: the joint's name.
+        reason: why (its name, a mimic relation, a prismatic finger after the main chain).
+    """
+
+    name: str
+    reason: str
+
+
+@dataclass(frozen=True)
+class TreeAnalysis:
+    """What :func:`analyse_tree` found.
+
+    Attributes:
+        main_chain: the actuated joints of the main chain, root to tip (grippers excluded).
+        branches: the other chains' tip joints with their actuated-joint counts.
+        grippers: the gripper joints, with the reason for each.
+        ee_frame: the proposed end-effector frame.
+        ee_reason: why that frame.
+    """
+
+    main_chain: tuple[str, ...]
+    branches: tuple[tuple[str, int], ...]
+    grippers: tuple[GripperJoint, ...]
+    ee_frame: str
+    ee_reason: str
+
+
+def _chain(model: pin.Model, joint: int) -> list[int]:
+    path = []
+    while joint > 0:
+        path.append(joint)
+        joint = model.parents[joint]
+    return path[::-1]
+
+
+def _frame_depth(model: pin.Model, index: int, joint: int) -> int:
+    depth = 0
+    frame = model.frames[index]
+    while frame.parentJoint == joint and frame.parentFrame != index and index > 0:
+        index = frame.parentFrame
+        frame = model.frames[index]
+        depth += 1
+    return depth
+
+
+def _choose_frame(model: pin.Model, joint: int, chain_text: str) -> tuple[str, str]:
+    body_types = (pin.FrameType.BODY, pin.FrameType.OP_FRAME)
+    frames = [
+        index
+        for index, frame in enumerate(model.frames)
+        if frame.parentJoint == joint and frame.type in body_types
+    ]
+    if not frames:
+        name = str(model.names[joint])
+        return name, f"the joint frame of {name}, the tip of the main chain ({chain_text})"
+    plain = [i for i in frames if not set(_tokens(model.frames[i].name)) & set(_SENSOR_WORDS)]
+    for label, words in _EE_WORDS:
+        named = [i for i in plain if set(_tokens(model.frames[i].name)) & words]
+        if named:
+            best = max(named, key=lambda i: (_frame_depth(model, i, joint), i))
+            name = str(model.frames[best].name)
+            return name, (
+                f"named like a {label}, on the last body of the main chain ({chain_text})"
+            )
+    pool = plain or frames
+    bodies = [i for i in pool if model.frames[i].type == pin.FrameType.BODY] or pool
+    best = max(bodies, key=lambda i: (_frame_depth(model, i, joint), i))
+    return str(model.frames[best].name), (
+        f"the last body of the main chain ({chain_text}); no frame there is named like "
+        "tcp, tool, ee, flange, gripper or hand"
+    )
+
+
+def analyse_tree(model: pin.Model, mimic: dict[str, MimicRelation]) -> TreeAnalysis:
+    """Find the main chain, the gripper joints and the end-effector frame of ``model``.
+
+    Args:
+        model: the full Pinocchio model (before any joint is locked).
+        mimic: the file's mimic relations, by following joint.
+
+    Returns:
+        The analysis; for a model without moving joints, an empty chain and the last frame.
+    """
+    names = [str(model.names[j]) for j in range(model.njoints)]
+    moving = [j for j in range(1, model.njoints) if model.joints[j].nv > 0]
+    grippers: dict[int, str] = {}
+    for j in moving:
+        if names[j] in mimic:
+            grippers[j] = f"mimics {mimic[names[j]].leader}"
+        elif any(word in names[j].lower() for word in _GRIPPER_WORDS):
+            grippers[j] = "named like a gripper joint"
+    if len(grippers) == len(moving):  # nothing but a gripper: drive it all
+        grippers = {}
+    arm = [j for j in moving if j not in grippers]
+    if not arm:
+        last = model.frames[len(model.frames) - 1].name
+        return TreeAnalysis((), (), (), str(last), "the model has no moving joint")
+
+    def score(j: int) -> int:
+        return sum(1 for k in _chain(model, j) if k in arm)
+
+    end = max(arm, key=lambda j: (score(j), -j))
+    chain = [k for k in _chain(model, end) if k in arm]
+    while (
+        len(chain) > 2
+        and joint_kind(model.joints[chain[-1]]) == "prismatic"
+        and sum(joint_kind(model.joints[k]) in ("revolute", "continuous") for k in chain) >= 2
+    ):
+        grippers[chain[-1]] = "a prismatic joint after the main chain's revolute joints: a finger"
+        chain.pop()
+    end = chain[-1]
+    descendants = {j: [k for k in moving if model.parents[k] == j] for j in moving}
+    for k in descendants.get(end, []):
+        if joint_kind(model.joints[k]) == "prismatic" and not descendants.get(k):
+            grippers.setdefault(k, "a prismatic leaf joint on the main chain's last body: a finger")
+    arm = [j for j in moving if j not in grippers]
+    leaves = [j for j in arm if not any(k in arm for k in descendants.get(j, []))]
+    branches = tuple(
+        (names[j], sum(1 for k in _chain(model, j) if k in arm)) for j in leaves if j != end
+    )
+    ties = [name for name, count in branches if count == len(chain)]
+    chain_text = (
+        f"{names[chain[0]]} → {names[chain[-1]]}, {len(chain)} actuated joint"
+        f"{'s' if len(chain) > 1 else ''}"
+    )
+    if ties:
+        chain_text += f"; tied with the chain ending at {ties[0]}, the first in the file wins"
+    elif branches:
+        chain_text += f"; other branches have at most {max(c for _, c in branches)}"
+    frame, reason = _choose_frame(model, end, chain_text)
+    gripper_list = tuple(GripperJoint(names[j], grippers[j]) for j in sorted(grippers))
+    return TreeAnalysis(tuple(names[k] for k in chain), branches, gripper_list, frame, reason)
