@@ -23,15 +23,18 @@ from ctkit.exceptions import (
     CtkitError,
     CtkitWarning,
     FrameNotFoundError,
+    InertiaError,
     InvalidParameterError,
     JointNotFoundError,
     RobotLoadError,
+    RobotLoadWarning,
     RobotNotFoundError,
     ShapeError,
     SimulationDivergedError,
     SimulationError,
     UnstableGainsError,
 )
+from ctkit.formats.inspection import RobotDescription
 from ctkit.model import JointLimits, RobotModel
 from ctkit.parameters import ParameterSet
 from ctkit.result import Metrics, SimulationResult
@@ -45,13 +48,16 @@ __all__ = [
     "CtkitError",
     "CtkitWarning",
     "FrameNotFoundError",
+    "InertiaError",
     "InvalidParameterError",
     "JointLimits",
     "JointNotFoundError",
     "Metrics",
     "ModelEstimate",
     "ParameterSet",
+    "RobotDescription",
     "RobotLoadError",
+    "RobotLoadWarning",
     "RobotModel",
     "RobotNotFoundError",
     "ShapeError",

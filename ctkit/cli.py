@@ -1,10 +1,11 @@
-"""The ``ctkit`` command line: ``ctkit demo``, ``ctkit robots`` and ``ctkit bench``."""
+"""The ``ctkit`` command line: ``demo``, ``inspect``, ``robots`` and ``bench``."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 import time
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -16,6 +17,45 @@ if TYPE_CHECKING:
     from ctkit.demo import DemoOutput
     from ctkit.model import RobotModel
     from ctkit.progress import SampleCallback
+
+
+def _robot_options(parser: argparse.ArgumentParser) -> None:
+    """The options of ``load_robot`` shared by ``demo`` and ``inspect``."""
+    parser.add_argument(
+        "--ee-frame", default=None, help="end-effector frame (default: the main chain's tip)"
+    )
+    locks = parser.add_mutually_exclusive_group()
+    locks.add_argument(
+        "--lock",
+        nargs="+",
+        metavar="JOINT",
+        default=None,
+        help="lock exactly these joints (default: the detected gripper joints)",
+    )
+    locks.add_argument(
+        "--no-lock", action="store_true", help="lock no joint (keep the grippers free)"
+    )
+    parser.add_argument(
+        "--package-dir",
+        dest="package_dirs",
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="folder searched for package:// paths and $(find pkg) (repeatable)",
+    )
+    parser.add_argument(
+        "--xacro-arg",
+        dest="xacro_args",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="an argument of a xacro file (repeatable)",
+    )
+    parser.add_argument(
+        "--lenient",
+        action="store_true",
+        help="load physically inconsistent inertias with warnings (strict=False)",
+    )
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -35,6 +75,14 @@ def _parser() -> argparse.ArgumentParser:
     )
     demo.add_argument("--speed", type=float, default=1.0, help="--view replay speed [x real time]")
     demo.add_argument("--no-progress", action="store_true", help="no progress bars")
+    _robot_options(demo)
+    inspect = commands.add_parser(
+        "inspect",
+        help="what ctkit understands of a robot: tree, joints, limits, masses, end effector, "
+        "locks, warnings (run this first on your own robot)",
+    )
+    inspect.add_argument("robot", metavar="ROBOT", help="robot name or URDF/xacro/MJCF path")
+    _robot_options(inspect)
     commands.add_parser("robots", help="list the robot names load_robot accepts")
     bench = commands.add_parser(
         "bench", help="time the dynamics and a closed loop, ctkit vs raw Pinocchio; table + JSON"
@@ -85,9 +133,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "bench":
             return _bench(args)
         start = time.perf_counter()
-        output = _view_demo(args) if args.view else _demo(args, args.robot)
+        arm, notes = _load(args, args.robot)
+        if args.command == "inspect":
+            print(arm.describe())
+            return 0
+        _print_choices(arm, notes)
+        output = _view_demo(args, arm) if args.view else _demo(args, arm)
         elapsed = time.perf_counter() - start
-    except CtkitError as exc:
+    except (CtkitError, _UsageError) as exc:
         print(f"ctkit: error: {exc}", file=sys.stderr)
         return 2
     result = output.result
@@ -104,7 +157,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _demo(
-    args: argparse.Namespace, robot: str | RobotModel, callback: SampleCallback | None = None
+    args: argparse.Namespace, robot: RobotModel, callback: SampleCallback | None = None
 ) -> DemoOutput:
     from ctkit.demo import run_demo
 
@@ -114,12 +167,49 @@ def _demo(
     )
 
 
-def _view_demo(args: argparse.Namespace) -> DemoOutput:
-    """The demo watched live: open the viewer, follow the simulation, replay it at --speed."""
+def _load(args: argparse.Namespace, robot: str) -> tuple[RobotModel, list[str]]:
+    """Load ``robot`` with the command's options; return it and the load's warnings."""
+    from ctkit.exceptions import RobotLoadWarning
     from ctkit.robots import load_robot
+
+    xacro_args: dict[str, str] = {}
+    for item in args.xacro_args:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise _UsageError(f"--xacro-arg {item!r}: expected NAME=VALUE")
+        xacro_args[key] = value
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RobotLoadWarning)
+        arm = load_robot(
+            robot,
+            ee_frame=args.ee_frame,
+            locked_joints=() if args.no_lock else args.lock,
+            package_dirs=args.package_dirs,
+            xacro_args=xacro_args or None,
+            strict=not args.lenient,
+        )
+    return arm, [str(w.message) for w in caught if issubclass(w.category, RobotLoadWarning)]
+
+
+def _print_choices(arm: RobotModel, notes: Sequence[str]) -> None:
+    """Say which end effector and locked joints the demo uses, and the load's warnings."""
+    described = arm.describe()
+    print(f"end effector: {arm.ee_frame} ({described.ee_reason})")
+    print(
+        f"locked joints: {', '.join(described.locked_joints) or 'none'} ({described.lock_reason})"
+    )
+    for note in notes:
+        print(f"warning: {note}")
+
+
+class _UsageError(Exception):
+    """A command-line value that argparse cannot check itself."""
+
+
+def _view_demo(args: argparse.Namespace, arm: RobotModel) -> DemoOutput:
+    """The demo watched live: open the viewer, follow the simulation, replay it at --speed."""
     from ctkit.viewer import LiveViewer
 
-    arm = load_robot(args.robot)
     with LiveViewer(arm, open_browser=True) as viewer:
         print(f"viewer: {viewer.url}", flush=True)
         if not viewer.wait_for_browser(30.0):

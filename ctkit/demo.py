@@ -4,24 +4,27 @@ It tracks the lab's reference and writes its metrics, figure and saved result.
 
 On the lab arm the reference is the lab report's q1 = 0.1 sin(πt), q2 = 0.1 cos(πt) from q(0) = 0;
 on another arm it is the same pattern about the arm's home configuration: joint j follows
-θ_home,j + 0.1 sin(πt + φ_j), φ_j alternating 0 and π/2, starting at rest at home.
+θ_home,j + A_j sin(πt + φ_j), φ_j alternating 0 and π/2, starting at rest at home, with
+A_j = 0.1 rad, less where the joint's limits are nearer (so the reference stays inside them).
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from ctkit import simulate
+from ctkit._validation import FloatArray, require_positive
 from ctkit.controllers import ComputedTorque
 from ctkit.gains import pd_gains
 from ctkit.model import RobotModel
 from ctkit.progress import SampleCallback
 from ctkit.result import Metrics, SimulationResult
 from ctkit.robots import load_robot
-from ctkit.simulate import simulate
 from ctkit.trajectory import Sinusoid
 
 
@@ -44,20 +47,53 @@ class DemoOutput:
     page: Path | None = None
 
 
-def lab_reference(robot: RobotModel, amplitude: float = 0.1, omega: float = np.pi) -> Sinusoid:
-    """The lab report's reference pattern about ``robot``'s home configuration.
+REFERENCE_ROOM = 0.9
+"""The fraction of the room between home and the nearer limit the demo's reference may use [-]."""
 
-    θ_d,j(t) = θ_home,j + amplitude · sin(omega t + φ_j), with φ_j = 0 for even j and π/2 for odd
-    j (so the lab arm gets q1 = 0.1 sin(πt), q2 = 0.1 cos(πt)).
+
+def reference_amplitudes(robot: RobotModel, amplitude: float = 0.1) -> FloatArray:
+    """Per-joint amplitudes of the demo's reference, sized to each joint's range [rad or m].
+
+    A_j = min(amplitude, ρ · min(θ_home,j − l_j, u_j − θ_home,j)) with ρ =
+    :data:`REFERENCE_ROOM`, so θ_home,j ± A_j stays inside the limits [l_j, u_j]; ``amplitude``
+    for continuous and unbounded joints.
 
     Args:
         robot: the arm.
-        amplitude: the amplitude [rad].
+        amplitude: the largest amplitude [rad or m], >= 0.
+    """
+    amplitude = require_positive(amplitude, "amplitude", strict=False)
+    amplitudes = np.full(robot.nv, amplitude)
+    model, home = robot.model, robot.home()
+    for index in range(1, model.njoints):
+        joint = model.joints[index]
+        if joint.nq != 1 or joint.nv != 1:
+            continue
+        lower = float(model.lowerPositionLimit[joint.idx_q])
+        upper = float(model.upperPositionLimit[joint.idx_q])
+        if not (np.isfinite(lower) and np.isfinite(upper)) or upper - lower > 1e10:
+            continue
+        room = min(home[joint.idx_q] - lower, upper - home[joint.idx_q])
+        amplitudes[joint.idx_v] = min(amplitude, REFERENCE_ROOM * max(room, 0.0))
+    return amplitudes
+
+
+def lab_reference(robot: RobotModel, amplitude: float = 0.1, omega: float = np.pi) -> Sinusoid:
+    """The lab report's reference pattern about ``robot``'s home configuration.
+
+    θ_d,j(t) = θ_home,j + A_j · sin(omega t + φ_j), with φ_j = 0 for even j and π/2 for odd
+    j (so the lab arm gets q1 = 0.1 sin(πt), q2 = 0.1 cos(πt)), and A_j =
+    :func:`reference_amplitudes` (``amplitude``, less where a joint's limits are nearer), so
+    the reference stays inside the joint limits.
+
+    Args:
+        robot: the arm.
+        amplitude: the largest amplitude [rad or m].
         omega: the angular frequency [rad/s].
     """
     offset = robot.difference(robot.neutral(), robot.home())
     phase = np.where(np.arange(robot.nv) % 2 == 0, 0.0, np.pi / 2)
-    return Sinusoid(amplitude, omega, phase=phase, offset=offset)
+    return Sinusoid(reference_amplitudes(robot, amplitude), omega, phase=phase, offset=offset)
 
 
 def run_demo(
@@ -71,6 +107,11 @@ def run_demo(
     page: bool = True,
     callback: SampleCallback | None = None,
     progress: bool | None = None,
+    ee_frame: str | None = None,
+    locked_joints: Sequence[str] | None = None,
+    lock_grippers: bool = True,
+    package_dirs: Sequence[str | os.PathLike[str]] = (),
+    xacro_args: Mapping[str, object] | None = None,
 ) -> DemoOutput:
     """Run computed torque with a PD outer loop on ``robot``; write its figure, result and page.
 
@@ -84,8 +125,24 @@ def run_demo(
         page: also write the HTML replay (``demo_<robot>.html``, next to the figure).
         callback: passed to :func:`ctkit.simulate` (called once per sample).
         progress: progress bars for the simulation and the page; ``None``: on a terminal.
+        ee_frame: passed to :func:`ctkit.load_robot` (for a name or a path).
+        locked_joints: passed to :func:`ctkit.load_robot`.
+        lock_grippers: passed to :func:`ctkit.load_robot`.
+        package_dirs: passed to :func:`ctkit.load_robot`.
+        xacro_args: passed to :func:`ctkit.load_robot`.
     """
-    arm = robot if isinstance(robot, RobotModel) else load_robot(robot)
+    arm = (
+        robot
+        if isinstance(robot, RobotModel)
+        else load_robot(
+            robot,
+            ee_frame=ee_frame,
+            locked_joints=locked_joints,
+            lock_grippers=lock_grippers,
+            package_dirs=package_dirs,
+            xacro_args=xacro_args,
+        )
+    )
     gains = pd_gains(omega_n, zeta, dof=arm.nv)
     controller = ComputedTorque(arm, gains.kp, gains.kd)
     result = simulate(

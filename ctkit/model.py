@@ -144,13 +144,24 @@ class UncheckedDynamics:
 
 @dataclass
 class _Frames:
-    """Frame lookup table of one model: name -> Pinocchio frame index."""
+    """Frame lookup table of one model: name -> Pinocchio frame index.
+
+    Where a link and a joint share a name (a locked joint's frame and its child link), the name
+    means the link's body frame (or a site's operational frame).
+    """
 
     ids: dict[str, int] = field(default_factory=dict)
 
     @classmethod
     def of(cls, model: pin.Model) -> _Frames:
-        return cls({frame.name: index for index, frame in enumerate(model.frames)})
+        ids: dict[str, int] = {}
+        bodies = (pin.FrameType.BODY, pin.FrameType.OP_FRAME)
+        for index, frame in enumerate(model.frames):
+            if frame.name not in ids or (
+                frame.type in bodies and model.frames[ids[frame.name]].type not in bodies
+            ):
+                ids[frame.name] = index
+        return cls(ids)
 
 
 class RobotModel:

@@ -419,7 +419,22 @@ def _reduce(
             f"locking {list(locked)} leaves no moving joint: lock fewer joints "
             "(locked_joints=[...], or lock_grippers=False / --no-lock)",
         )
-    return pin.buildReducedModel(model, ids, q_lock)
+    # Pinocchio cannot lock a joint that shares its name with a link (SO-100's "gripper"):
+    # rename such frames while reducing, then restore their names
+    model = model.copy()
+    renamed: dict[str, str] = {}
+    for index, frame in enumerate(model.frames):
+        if frame.name in locked and frame.type != pin.FrameType.JOINT:
+            temporary = f"{frame.name}\x00ctkit-{index}"
+            renamed[temporary] = frame.name
+            frame.name = temporary
+            model.frames[index] = frame
+    reduced = pin.buildReducedModel(model, ids, q_lock)
+    for index, frame in enumerate(reduced.frames):
+        if frame.name in renamed:
+            frame.name = renamed[frame.name]
+            reduced.frames[index] = frame
+    return reduced
 
 
 MASS_MATRIX_SAMPLES = 8

@@ -13,7 +13,9 @@ The rules, in order (each choice carries its reason, shown by ``ctkit inspect``)
    with every link fixed to it): the one named like ``tcp``, then ``tool``, ``ee``/``eef``/
    ``end_effector``, ``flange``, ``gripper``, ``hand``, the deepest of those in the fixed-link
    tree; without such a name, the deepest body there. Frames named like sensors (camera, sonar,
-   range, imu, laser, force-torque, ...) are never chosen while another frame is there.
+   range, imu, laser, force-torque, ...) and frames fixed to a finger (a link named like a
+   finger, jaw, pad or gripper motor, or fixed through a joint with a ``<mimic>``) are never
+   chosen while another frame is there.
 """
 
 from __future__ import annotations
@@ -49,6 +51,7 @@ _SENSOR_WORDS = (
     "display",
     "led",
 )
+_FINGER_WORDS = ("finger", "fingertip", "jaw", "claw", "knuckle", "thumb", "pad", "mover", "motor")
 _EE_WORDS: tuple[tuple[str, frozenset[str]], ...] = (
     ("TCP", frozenset({"tcp"})),
     ("tool", frozenset({"tool"})),
@@ -129,13 +132,29 @@ def _frame_depth(model: pin.Model, index: int, joint: int) -> int:
     return depth
 
 
-def _choose_frame(model: pin.Model, joint: int, chain_text: str) -> tuple[str, str]:
+def _on_a_finger(model: pin.Model, index: int, joint: int, mimic: dict[str, MimicRelation]) -> bool:
+    """Whether a frame hangs (through fixed links) from a mimic joint or a finger-named link."""
+    while index > 0 and model.frames[index].parentJoint == joint:
+        name = str(model.frames[index].name)
+        if name in mimic or set(_tokens(name)) & set(_FINGER_WORDS):
+            return True
+        parent = model.frames[index].parentFrame
+        if parent == index:
+            break
+        index = parent
+    return False
+
+
+def _choose_frame(
+    model: pin.Model, joint: int, chain_text: str, mimic: dict[str, MimicRelation]
+) -> tuple[str, str]:
     body_types = (pin.FrameType.BODY, pin.FrameType.OP_FRAME)
-    frames = [
+    on_body = [
         index
         for index, frame in enumerate(model.frames)
         if frame.parentJoint == joint and frame.type in body_types
     ]
+    frames = [i for i in on_body if not _on_a_finger(model, i, joint, mimic)] or on_body
     if not frames:
         name = str(model.names[joint])
         return name, f"the joint frame of {name}, the tip of the main chain ({chain_text})"
@@ -213,6 +232,6 @@ def analyse_tree(model: pin.Model, mimic: dict[str, MimicRelation]) -> TreeAnaly
         chain_text += f"; tied with the chain ending at {ties[0]}, the first in the file wins"
     elif branches:
         chain_text += f"; other branches have at most {max(c for _, c in branches)}"
-    frame, reason = _choose_frame(model, end, chain_text)
+    frame, reason = _choose_frame(model, end, chain_text, mimic)
     gripper_list = tuple(GripperJoint(names[j], grippers[j]) for j in sorted(grippers))
     return TreeAnalysis(tuple(names[k] for k in chain), branches, gripper_list, frame, reason)
