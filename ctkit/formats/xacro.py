@@ -30,6 +30,17 @@ class _UnresolvedPackageError(Exception):
         super().__init__(package)
 
 
+def _unresolved_in(error: BaseException | None) -> _UnresolvedPackageError | None:
+    """The unresolved package behind ``error`` (xacro wraps the exceptions it meets)."""
+    seen = 0
+    while error is not None and seen < 10:
+        if isinstance(error, _UnresolvedPackageError):
+            return error
+        error = getattr(error, "exc", None) or error.__cause__ or error.__context__
+        seen += 1
+    return None
+
+
 def find_package(package: str, package_dirs: Sequence[str]) -> Path | None:
     """The folder of ``package``: the first ``DIR/package``, or a ``DIR`` named ``package``."""
     for folder in package_dirs:
@@ -98,7 +109,18 @@ def expand_xacro(
         with _find_through(package_dirs), contextlib.redirect_stderr(printed):
             document = xacro.process_file(source, mappings=mappings)
             text = str(document.toprettyxml(indent="  "))
-    except _UnresolvedPackageError as missing:
+    except Exception as exc:  # xacro raises its own exceptions, NameError, XML errors, ...
+        missing = _unresolved_in(exc)
+        if missing is None:
+            detail = str(exc) or type(exc).__name__
+            if type(exc).__name__ == "ArgException":
+                detail = (
+                    f"the argument {detail} is not set: give it, e.g. "
+                    f"xacro_args={{{detail!r}: ...}} or --xacro-arg {detail}=..."
+                )
+            lines = printed.getvalue().splitlines()
+            extra = " ".join(line.strip() for line in lines if line.strip())
+            raise RobotLoadError(source, f"xacro: {detail}. {extra}".strip()) from None
         searched = ", ".join(package_dirs) or "none given"
         raise RobotLoadError(
             source,
@@ -106,15 +128,6 @@ def expand_xacro(
             f"package directory (searched: {searched}); pass the folder that holds it: "
             "package_dirs=[...] or --package-dir",
         ) from None
-    except Exception as exc:  # xacro raises its own exceptions, NameError, XML errors, ...
-        detail = str(exc) or type(exc).__name__
-        if type(exc).__name__ == "ArgException":
-            detail = (
-                f"the argument {detail} is not set: give it, e.g. xacro_args={{{detail!r}: ...}} "
-                f"or --xacro-arg {detail}=..."
-            )
-        extra = " ".join(line.strip() for line in printed.getvalue().splitlines() if line.strip())
-        raise RobotLoadError(source, f"xacro: {detail}. {extra}".strip()) from None
     messages = [
         f"xacro: {line.strip()}" for line in printed.getvalue().splitlines() if line.strip()
     ]
