@@ -246,7 +246,11 @@ def load_robot(
         )
     elif lock_grippers:
         locked = detected
-        lock_reason = "detected gripper joints, locked by default" if detected else "no gripper"
+        lock_reason = (
+            "detected gripper joints, locked by default"
+            if detected
+            else analysis.note or "no gripper joint detected"
+        )
     else:
         locked = ()
         lock_reason = "grippers kept free (lock_grippers=False)"

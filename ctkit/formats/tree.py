@@ -105,6 +105,7 @@ class TreeAnalysis:
         grippers: the gripper joints, with the reason for each.
         ee_frame: the proposed end-effector frame.
         ee_reason: why that frame.
+        note: why no joint is proposed for locking, where a rule decided it (else empty).
     """
 
     main_chain: tuple[str, ...]
@@ -112,6 +113,7 @@ class TreeAnalysis:
     grippers: tuple[GripperJoint, ...]
     ee_frame: str
     ee_reason: str
+    note: str = ""
 
 
 def _chain(model: pin.Model, joint: int) -> list[int]:
@@ -194,8 +196,13 @@ def analyse_tree(model: pin.Model, mimic: dict[str, MimicRelation]) -> TreeAnaly
             grippers[j] = f"mimics {mimic[names[j]].leader}"
         elif any(word in names[j].lower() for word in _GRIPPER_WORDS):
             grippers[j] = "named like a gripper joint"
+    note = ""
     if len(grippers) == len(moving):  # nothing but a gripper: drive it all
         grippers = {}
+        note = (
+            "every moving joint is named like a gripper's: nothing but a gripper (or a finger), "
+            "so none is locked"
+        )
     arm = [j for j in moving if j not in grippers]
     if not arm:
         last = model.frames[len(model.frames) - 1].name
@@ -234,4 +241,4 @@ def analyse_tree(model: pin.Model, mimic: dict[str, MimicRelation]) -> TreeAnaly
         chain_text += f"; other branches have at most {max(c for _, c in branches)}"
     frame, reason = _choose_frame(model, end, chain_text, mimic)
     gripper_list = tuple(GripperJoint(names[j], grippers[j]) for j in sorted(grippers))
-    return TreeAnalysis(tuple(names[k] for k in chain), branches, gripper_list, frame, reason)
+    return TreeAnalysis(tuple(names[k] for k in chain), branches, gripper_list, frame, reason, note)
