@@ -166,7 +166,8 @@ def test_it_is_described_and_inspected(
     described = robot.describe()
     assert described.format == "urdf"
     assert described.ee_frame == robot.ee_frame
-    assert described.main_chain and described.ee_reason
+    assert described.main_chain
+    assert described.ee_reason
     assert described.total_mass == pytest.approx(sum(link.mass for link in described.links))
     assert main(["inspect", str(ROBOTS / relative)]) == 0
     out = capsys.readouterr().out
@@ -224,9 +225,11 @@ def test_home_is_inside_the_limits_and_a_demo_second_stays_there(
         integrator="euler",
     )
     assert result.status == "completed"
-    assert np.all(np.isfinite(result.q)) and np.all(np.isfinite(result.v))
+    assert np.all(np.isfinite(result.q))
+    assert np.all(np.isfinite(result.v))
     if robot.is_euclidean:
-        assert np.all(result.q >= lower - 1e-9) and np.all(result.q <= upper + 1e-9)
+        assert np.all(result.q >= lower - 1e-9)
+        assert np.all(result.q <= upper + 1e-9)
     moved = np.ptp(result.q, axis=0)
     assert np.all(moved[np.isfinite(upper - lower) & (upper - lower > 0.05)] > 1e-3)
 

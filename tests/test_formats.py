@@ -18,6 +18,7 @@ from robot_files import LINKS, TOTAL_MASS, arm_urdf, write_mjcf, write_urdf, wri
 
 import ctkit
 from ctkit.cli import main
+from ctkit.demo import lab_reference, reference_amplitudes
 from ctkit.formats import detect_format
 from ctkit.formats.inertia import LinkInertia, inertia_problems, pseudo_inertia
 
@@ -69,7 +70,8 @@ def test_every_format_finds_the_gripper_and_the_tool(arms: dict[str, ctkit.Robot
         reasons = {g.name: g.reason for g in described.proposed_locks}
         assert reasons["right_finger_joint"] == "mimics left_finger_joint", kind
         mimic = next(j.mimic for j in described.joints if j.name == "right_finger_joint")
-        assert mimic is not None and mimic.multiplier == -1.0
+        assert mimic is not None
+        assert mimic.multiplier == -1.0
         assert described.main_chain == ("j1", "j2", "j3")
 
 
@@ -288,7 +290,8 @@ def test_cli_inspect_prints_the_description(
         assert re.search(rf"{name}\s+{mass:g} kg", out), name
     assert main(["inspect", str(path), "--no-lock", "--ee-frame", "link3"]) == 0
     out = capsys.readouterr().out
-    assert "locked: none" in out and "end effector: link3 (given" in out
+    assert "locked: none" in out
+    assert "end effector: link3 (given" in out
     assert main(["inspect", str(path), "--lock", "nothing"]) == 2
     assert "unknown joint 'nothing'" in capsys.readouterr().err
 
@@ -311,3 +314,41 @@ def test_cli_demo_says_which_end_effector_and_locks_it_used(
     out = capsys.readouterr().out
     assert "end effector: tool0 (named like a tool" in out
     assert "locked joints: j3 (given" in out
+
+
+def test_an_mjcf_with_a_bad_mass_names_the_body(tmp_path: Path) -> None:
+    path = write_mjcf(tmp_path)
+    path.write_text(path.read_text().replace('mass="1.5"', 'mass="1,5"'))
+    with pytest.raises(ctkit.RobotLoadError, match=r"body 'link2'.*'1,5' is not a number"):
+        ctkit.load_robot(path)
+
+
+# ---------------------------------------------------------------------- home and the reference
+
+
+def test_home_is_nearest_zero_inside_the_limits_and_the_reference_fits_the_range(
+    tmp_path: Path,
+) -> None:
+    """j2 ∈ [0.2, 0.7] (zero outside) and j3 ∈ [-2.5, 0] (zero at a limit)."""
+    text = arm_urdf().replace('lower="-2" upper="2"', 'lower="0.2" upper="0.7"')
+    text = text.replace('lower="-2.5" upper="2.5"', 'lower="-2.5" upper="0"')
+    path = tmp_path / "limited.urdf"
+    path.write_text(text)
+    robot = ctkit.load_robot(path)
+    np.testing.assert_allclose(robot.home(), [0.0, 0.25, -0.25], atol=1e-12)
+    amplitudes = reference_amplitudes(robot, 0.1)
+    np.testing.assert_allclose(amplitudes, [0.1, 0.9 * 0.05, 0.1], atol=1e-12)
+    t = np.linspace(0.0, 2.0, 2001)
+    q = lab_reference(robot).sample(t).q
+    lower, upper = robot.limits.lower, robot.limits.upper
+    assert np.all(q >= lower)
+    assert np.all(q <= upper)
+    assert "nearest zero" in robot.describe().home_reason
+
+
+def test_a_model_built_in_memory_is_described(rotor: ctkit.RobotModel) -> None:
+    described = rotor.describe()
+    assert described.format == "model"
+    assert described.main_chain == ("joint1",)
+    assert described.ee_frame == "link1"
+    assert "joint1 (revolute)" in described.text()

@@ -7,12 +7,30 @@ from typing import Literal
 
 import pinocchio as pin
 
+from ctkit.exceptions import RobotLoadError
 from ctkit.formats.inertia import LinkInertia
 
-__all__ = ["Format", "MimicRelation", "RobotFile"]
+__all__ = ["Format", "MimicRelation", "Place", "RobotFile"]
 
 Format = Literal["urdf", "xacro", "mjcf"]
 """The robot-description formats ctkit reads."""
+
+
+@dataclass(frozen=True)
+class Place:
+    """Where in a file a problem is: the file and the element.
+
+    Attributes:
+        file: the file's path.
+        element: the element, for example ``"link 'link2'"``.
+    """
+
+    file: str
+    element: str
+
+    def error(self, reason: str) -> RobotLoadError:
+        """A :class:`RobotLoadError` for the file whose reason starts with the element."""
+        return RobotLoadError(self.file, f"{self.element}: {reason}")
 
 
 @dataclass(frozen=True)

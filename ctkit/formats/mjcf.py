@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from ctkit.exceptions import RobotLoadError
-from ctkit.formats.base import MimicRelation, RobotFile
+from ctkit.formats.base import MimicRelation, Place, RobotFile
 from ctkit.formats.inertia import LinkInertia
 from ctkit.formats.messages import captured_stderr
 
@@ -25,7 +25,7 @@ __all__ = ["read_mjcf"]
 
 
 def _numbers(
-    element: ET.Element, attribute: str, counts: tuple[int, ...], where: str
+    element: ET.Element, attribute: str, counts: tuple[int, ...], where: Place
 ) -> list[float]:
     text = str(element.get(attribute))
     values: list[float] = []
@@ -34,28 +34,25 @@ def _numbers(
             values.append(float(part))
         except ValueError:
             hint = f" (use a decimal point: {part.replace(',', '.')})" if "," in part else ""
-            raise RobotLoadError(
-                where, f"<{element.tag} {attribute}={text!r}>: {part!r} is not a number{hint}"
+            raise where.error(
+                f"<{element.tag} {attribute}={text!r}>: {part!r} is not a number{hint}"
             ) from None
     if len(values) not in counts:
-        raise RobotLoadError(
-            where,
+        raise where.error(
             f"<{element.tag} {attribute}={text!r}>: expected {' or '.join(map(str, counts))} "
             f"number(s), found {len(values)}",
         )
     if not all(math.isfinite(v) for v in values):
-        raise RobotLoadError(
-            where, f"<{element.tag} {attribute}={text!r}>: not finite; give finite numbers"
-        )
+        raise where.error(f"<{element.tag} {attribute}={text!r}>: not finite; give finite numbers")
     return values
 
 
-def _body_inertia(body: ET.Element, name: str, where: str) -> LinkInertia | None:
+def _body_inertia(body: ET.Element, name: str, where: Place) -> LinkInertia | None:
     inertial = body.find("inertial")
     if inertial is None:
         return None
     if inertial.get("mass") is None:
-        raise RobotLoadError(where, "<inertial> has no mass: give mass=... in kg")
+        raise where.error("<inertial> has no mass: give mass=... in kg")
     (mass,) = _numbers(inertial, "mass", (1,), where)
     com = np.zeros(3)
     if inertial.get("pos") is not None:
@@ -66,14 +63,12 @@ def _body_inertia(body: ET.Element, name: str, where: str) -> LinkInertia | None
     elif inertial.get("diaginertia") is not None:
         tensor = np.diag(_numbers(inertial, "diaginertia", (3,), where))
     else:
-        raise RobotLoadError(
-            where, "<inertial> has neither diaginertia nor fullinertia: give one (kg·m²)"
-        )
+        raise where.error("<inertial> has neither diaginertia nor fullinertia: give one (kg·m²)")
     if inertial.get("quat") is not None:
         w, x, y, z = _numbers(inertial, "quat", (4,), where)
         norm = math.sqrt(w * w + x * x + y * y + z * z)
         if norm == 0.0:
-            raise RobotLoadError(where, '<inertial quat="0 0 0 0">: give a non-zero quaternion')
+            raise where.error('<inertial quat="0 0 0 0">: give a non-zero quaternion')
         rotation = pin.Quaternion(w / norm, x / norm, y / norm, z / norm).matrix()
         tensor = rotation @ tensor @ rotation.T
     return LinkInertia(name, mass, com, tensor)
@@ -97,17 +92,16 @@ def read_mjcf(path: str | os.PathLike[str]) -> RobotFile:
     links: list[LinkInertia] = []
     for index, body in enumerate(root.iter("body")):
         name = body.get("name") or f"body{index + 1}"
-        where = f"{source}: body {name!r}"
+        where = Place(source, f"body {name!r}")
         inertia = _body_inertia(body, name, where)
         if inertia is not None:
             links.append(inertia)
         for joint in body.findall("joint"):
             if joint.get("range") is not None:
-                joint_where = f"{source}: joint {joint.get('name')!r}"
+                joint_where = Place(source, f"joint {joint.get('name')!r}")
                 lower, upper = _numbers(joint, "range", (2,), joint_where)
                 if lower > upper:
-                    raise RobotLoadError(
-                        joint_where,
+                    raise joint_where.error(
                         f"its range is reversed: {lower:g} > {upper:g}; swap the two numbers",
                     )
     mimic: dict[str, MimicRelation] = {}
@@ -117,7 +111,7 @@ def read_mjcf(path: str | os.PathLike[str]) -> RobotFile:
             if follower and leader:
                 coefficients = [0.0, 1.0]
                 if element.get("polycoef") is not None:
-                    where = f"{source}: equality of joint {follower!r}"
+                    where = Place(source, f"equality of joint {follower!r}")
                     coefficients = [*_numbers(element, "polycoef", (1, 2, 3, 4, 5), where), 1.0]
                 mimic[follower] = MimicRelation(follower, leader, coefficients[1], coefficients[0])
     failure: Exception | None = None

@@ -21,7 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from ctkit.exceptions import RobotLoadError
-from ctkit.formats.base import MimicRelation, RobotFile
+from ctkit.formats.base import MimicRelation, Place, RobotFile
 from ctkit.formats.inertia import LinkInertia
 from ctkit.formats.messages import captured_stderr
 
@@ -78,7 +78,7 @@ def rotation_rpy(rpy: Iterable[float]) -> np.ndarray:
     return np.asarray(pin.rpy.rpyToMatrix(np.asarray(list(rpy), dtype=float)))
 
 
-def _numbers(text: str, count: int, where: str, attribute: str, tag: str) -> list[float]:
+def _numbers(text: str, count: int, where: Place, attribute: str, tag: str) -> list[float]:
     parts = [p for p in _NUMBER.split(text.strip()) if p]
     values: list[float] = []
     for part in parts:
@@ -86,24 +86,22 @@ def _numbers(text: str, count: int, where: str, attribute: str, tag: str) -> lis
             values.append(float(part))
         except ValueError:
             hint = f" (use a decimal point: {part.replace(',', '.')})" if "," in part else ""
-            raise RobotLoadError(
-                where,
+            raise where.error(
                 f"<{tag} {attribute}={text!r}>: {part!r} is not a number{hint}",
             ) from None
     if len(values) != count:
-        raise RobotLoadError(
-            where,
+        raise where.error(
             f"<{tag} {attribute}={text!r}>: expected {count} number(s), found {len(values)}",
         )
     bad = [v for v in values if not math.isfinite(v)]
     if bad:
-        raise RobotLoadError(
-            where, f"<{tag} {attribute}={text!r}>: {bad[0]!r} is not finite; give a finite number"
+        raise where.error(
+            f"<{tag} {attribute}={text!r}>: {bad[0]!r} is not finite; give a finite number"
         )
     return values
 
 
-def _check_numbers(element: ET.Element, where: str) -> None:
+def _check_numbers(element: ET.Element, where: Place) -> None:
     for child in element.iter():
         if child.tag in _SKIPPED:
             continue
@@ -123,17 +121,14 @@ def _link_inertia(link: ET.Element, name: str, source: str) -> LinkInertia | Non
     inertial = link.find("inertial")
     if inertial is None:
         return None
-    where = f"{source}: link {name!r}"
+    where = Place(source, f"link {name!r}")
     mass_element = inertial.find("mass")
     if mass_element is None or mass_element.get("value") is None:
-        raise RobotLoadError(
-            where, '<inertial> has no <mass value="..."/>: give the link\'s mass in kg'
-        )
+        raise where.error('<inertial> has no <mass value="..."/>: give the link\'s mass in kg')
     tensor = inertial.find("inertia")
     missing = [k for k in _INERTIA_KEYS if tensor is None or tensor.get(k) is None]
     if tensor is None or missing:
-        raise RobotLoadError(
-            where,
+        raise where.error(
             f"<inertial> lacks the inertia attribute(s) {missing}: give all of "
             f"{', '.join(_INERTIA_KEYS)} in kg·m² (0 for a point mass)",
         )
@@ -146,16 +141,16 @@ def _link_inertia(link: ET.Element, name: str, source: str) -> LinkInertia | Non
 
 
 def _check_joint(joint: ET.Element, name: str, source: str) -> MimicRelation | None:
-    where = f"{source}: joint {name!r}"
+    where = Place(source, f"joint {name!r}")
     kind = joint.get("type")
     if kind not in _JOINT_TYPES:
-        raise RobotLoadError(
-            where, f"type {kind!r} is not a URDF joint type; use one of {sorted(_JOINT_TYPES)}"
+        raise where.error(
+            f"type {kind!r} is not a URDF joint type; use one of {sorted(_JOINT_TYPES)}"
         )
     for end in ("parent", "child"):
         element = joint.find(end)
         if element is None or not element.get("link"):
-            raise RobotLoadError(where, f'has no <{end} link="..."/>')
+            raise where.error(f'has no <{end} link="..."/>')
     axis = joint.find("axis")
     if (
         kind in _MOVING
@@ -163,20 +158,18 @@ def _check_joint(joint: ET.Element, name: str, source: str) -> MimicRelation | N
         and axis.get("xyz") is not None
         and float(np.linalg.norm(_vector(axis, "xyz"))) == 0.0
     ):
-        raise RobotLoadError(where, '<axis xyz="0 0 0"> has no direction: give a unit vector')
+        raise where.error('<axis xyz="0 0 0"> has no direction: give a unit vector')
     limit = joint.find("limit")
     if limit is not None:
         for attribute in ("effort", "velocity"):
             text = limit.get(attribute)
             if text is not None and float(text) < 0:
-                raise RobotLoadError(
-                    where,
+                raise where.error(
                     f"<limit {attribute}={text!r}> is negative: a limit on |{attribute}| is >= 0",
                 )
         lower, upper = limit.get("lower", "0"), limit.get("upper", "0")  # urdfdom's defaults
         if kind in {"revolute", "prismatic"} and float(lower) > float(upper):
-            raise RobotLoadError(
-                where,
+            raise where.error(
                 f"its limits are reversed: lower = {lower} > upper = {upper}; swap them "
                 "(a missing lower or upper limit is 0)",
             )
@@ -185,7 +178,7 @@ def _check_joint(joint: ET.Element, name: str, source: str) -> MimicRelation | N
         return None
     leader = mimic.get("joint")
     if not leader:
-        raise RobotLoadError(where, '<mimic> names no joint: <mimic joint="..."/>')
+        raise where.error('<mimic> names no joint: <mimic joint="..."/>')
     return MimicRelation(
         name, leader, float(mimic.get("multiplier", "1")), float(mimic.get("offset", "0"))
     )
@@ -215,7 +208,7 @@ def read_urdf_xml(text: str, source: str) -> UrdfContents:
         name = link.get("name")
         if not name:
             raise RobotLoadError(source, f"link number {index + 1} has no name")
-        _check_numbers(link, f"{source}: link {name!r}")
+        _check_numbers(link, Place(source, f"link {name!r}"))
         inertia = _link_inertia(link, name, source)
         if inertia is not None:
             links.append(inertia)
@@ -223,12 +216,12 @@ def read_urdf_xml(text: str, source: str) -> UrdfContents:
         name = joint.get("name")
         if not name:
             raise RobotLoadError(source, f"joint number {index + 1} has no name")
-        _check_numbers(joint, f"{source}: joint {name!r}")
+        _check_numbers(joint, Place(source, f"joint {name!r}"))
         relation = _check_joint(joint, name, source)
         if relation is not None:
             mimic[name] = relation
     for material in root.findall("material"):
-        _check_numbers(material, f"{source}: material {material.get('name')!r}")
+        _check_numbers(material, Place(source, f"material {material.get('name')!r}"))
     return UrdfContents(root.get("name", ""), links, mimic)
 
 
