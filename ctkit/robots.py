@@ -51,7 +51,8 @@ class RobotSpec:
         origin: ``"bundled"`` (a file in ctkit's ``robots/``) or ``"example-robot-data"``.
         urdf: the URDF's path relative to its origin's robot folder.
         ee_frame: the default end-effector frame.
-        locked_joints: joints removed by default (held at zero), for example gripper fingers.
+        locked_joints: the gripper joints removed by default (held at zero), for example the
+            Panda's fingers; ``load_robot(..., lock_grippers=False)`` keeps them.
         home: a nominal configuration of the remaining joints [rad].
     """
 
@@ -208,7 +209,7 @@ def load_robot(
         path = Path(text).expanduser().resolve()
         if not path.is_file():
             raise RobotLoadError(text, f"no such file: {path}")
-        name = path.name.split(".")[0] or path.stem
+        name = path.name.removesuffix(".xacro").removesuffix(".urdf").removesuffix(".xml")
     else:
         raise RobotNotFoundError(text, list_robots())
     dirs = _package_dirs(path, package_dirs)

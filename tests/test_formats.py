@@ -256,6 +256,16 @@ def test_parser_messages_reach_the_user(tmp_path: Path) -> None:
         ctkit.load_robot(path)
 
 
+def test_a_parser_message_on_a_loaded_file_becomes_a_warning(tmp_path: Path) -> None:
+    """urdfdom reports a <visual> without <geometry> on stderr and goes on: ctkit passes it on."""
+    path = tmp_path / "nogeometry.urdf"
+    path.write_text(arm_urdf().replace('<geometry><box size="0.05 0.05 0.05"/></geometry>', "", 1))
+    with pytest.warns(ctkit.RobotLoadWarning, match=r"Could not parse visual element for Link"):
+        robot = ctkit.load_robot(path)
+    assert any("base_link" in w for w in robot.describe().warnings)
+    assert robot.total_mass == pytest.approx(TOTAL_MASS)
+
+
 def test_a_prismatic_finger_after_the_chain_is_a_gripper_by_position(tmp_path: Path) -> None:
     text = arm_urdf().replace("left_finger", "slider_a").replace("right_finger", "slider_b")
     text = text.replace('<mimic joint="slider_a_joint" multiplier="-1"/>', "")
