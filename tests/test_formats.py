@@ -208,8 +208,12 @@ def test_a_mass_matrix_indefinite_away_from_home_is_found(tmp_path: Path) -> Non
     path.write_text(mutate_link("link2", inertial(mass="1", ixx="-0.05", iyy="0.03", izz="0.03")))
     with pytest.raises(ctkit.InertiaError, match="link2"):
         ctkit.load_robot(path)
-    with pytest.warns(ctkit.RobotLoadWarning, match="positive definite at home but not at"):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ctkit.RobotLoadWarning)
         robot = ctkit.load_robot(path, strict=False)
+    messages = [str(w.message) for w in caught]
+    assert any("positive definite at home but not at" in m for m in messages), messages
+    assert any("link 'link2'" in m and "not positive semidefinite" in m for m in messages)
     assert np.linalg.eigvalsh(robot.mass_matrix(robot.home())).min() > 0
     assert np.linalg.eigvalsh(robot.mass_matrix(np.array([0.0, 1.5, 0.0]))).min() < 0
 
@@ -260,9 +264,12 @@ def test_a_parser_message_on_a_loaded_file_becomes_a_warning(tmp_path: Path) -> 
     """urdfdom reports a <visual> without <geometry> on stderr and goes on: ctkit passes it on."""
     path = tmp_path / "nogeometry.urdf"
     path.write_text(arm_urdf().replace('<geometry><box size="0.05 0.05 0.05"/></geometry>', "", 1))
-    with pytest.warns(ctkit.RobotLoadWarning, match=r"Could not parse visual element for Link"):
+    with pytest.warns(
+        ctkit.RobotLoadWarning, match=r"Could not parse visual element for Link"
+    ) as caught:
         robot = ctkit.load_robot(path)
-    assert any("base_link" in w for w in robot.describe().warnings)
+    assert all("at line" not in str(w.message).split("(")[0] for w in caught)
+    assert any("Link [base_link]" in w for w in robot.describe().warnings)
     assert robot.total_mass == pytest.approx(TOTAL_MASS)
 
 

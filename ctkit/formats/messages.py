@@ -29,8 +29,20 @@ class CapturedText:
 
     @property
     def lines(self) -> list[str]:
-        """The non-empty captured lines, stripped."""
-        return [line.strip() for line in self.text.splitlines() if line.strip()]
+        """The captured messages, one per entry.
+
+        Non-empty lines, stripped; urdfdom's ``at line N in FILE`` continuation is joined to the
+        message it locates.
+        """
+        messages: list[str] = []
+        for line in (raw.strip() for raw in self.text.splitlines()):
+            if not line:
+                continue
+            if messages and line.startswith("at line "):
+                messages[-1] = f"{messages[-1]} ({line})"
+            else:
+                messages.append(line)
+        return messages
 
 
 @contextlib.contextmanager
