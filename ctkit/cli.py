@@ -169,7 +169,7 @@ def _demo(
 
 def _load(args: argparse.Namespace, robot: str) -> tuple[RobotModel, list[str]]:
     """Load ``robot`` with the command's options; return it and the load's warnings."""
-    from ctkit.exceptions import RobotLoadWarning
+    from ctkit.exceptions import GripperLockWarning, RobotLoadWarning
     from ctkit.robots import load_robot
 
     xacro_args: dict[str, str] = {}
@@ -188,7 +188,12 @@ def _load(args: argparse.Namespace, robot: str) -> tuple[RobotModel, list[str]]:
             xacro_args=xacro_args or None,
             strict=not args.lenient,
         )
-    return arm, [str(w.message) for w in caught if issubclass(w.category, RobotLoadWarning)]
+    return arm, [
+        str(w.message)
+        for w in caught
+        if issubclass(w.category, RobotLoadWarning)
+        and not issubclass(w.category, GripperLockWarning)  # printed as "locked joints:"
+    ]
 
 
 def _print_choices(arm: RobotModel, notes: Sequence[str]) -> None:

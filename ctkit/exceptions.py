@@ -246,3 +246,10 @@ class RobotLoadWarning(CtkitWarning):
     A parser's message, a physical-consistency problem accepted with ``strict=False``, a mesh
     package not found.
     """
+
+
+class GripperLockWarning(RobotLoadWarning):
+    """``load_robot`` locked the gripper joints it detected in a file (the model has fewer joints).
+
+    Pass ``lock_grippers=False`` (CLI ``--no-lock``) to keep them, or ``locked_joints=[...]``.
+    """

@@ -25,6 +25,7 @@ import pinocchio as pin
 
 from ctkit._validation import as_vector
 from ctkit.exceptions import (
+    GripperLockWarning,
     InertiaError,
     JointNotFoundError,
     RobotLoadError,
@@ -190,6 +191,11 @@ def load_robot(
         strict: refuse physically inconsistent inertias and a mass matrix that is not positive
             definite (``False``: load anyway and warn).
 
+    Warns:
+        RobotLoadWarning: a parser's message, an inertia problem accepted with ``strict=False``,
+            a mesh package that is in no package directory.
+        GripperLockWarning: gripper joints detected in a file were locked.
+
     Raises:
         RobotNotFoundError: ``spec`` is neither a registered name nor an existing file.
         RobotLoadError: the file is invalid (a non-number, NaN, reversed limits, an unresolved
@@ -299,6 +305,14 @@ def load_robot(
     robot.report = replace(report, warnings=tuple(notes))
     for note in notes:
         warnings.warn(f"{name}: {note}", RobotLoadWarning, stacklevel=2)
+    if locked and locked == detected and entry is None and locked_joints is None:
+        reasons = "; ".join(f"{g.name}: {g.reason}" for g in analysis.grippers)
+        warnings.warn(
+            f"{name}: locked the gripper joints {list(locked)} ({reasons}); pass "
+            "lock_grippers=False (CLI --no-lock) to keep them free",
+            GripperLockWarning,
+            stacklevel=2,
+        )
     return robot
 
 

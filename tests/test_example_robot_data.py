@@ -156,6 +156,7 @@ def actuated_depth(model: object, joint: int) -> int:
 def arm(request: pytest.FixtureRequest) -> tuple[str, ctkit.RobotModel]:
     with warnings.catch_warnings():
         warnings.simplefilter("error", ctkit.RobotLoadWarning)  # every arm loads cleanly
+        warnings.simplefilter("ignore", ctkit.GripperLockWarning)  # (its locks are checked)
         return request.param, ctkit.load_robot(ROBOTS / request.param)
 
 

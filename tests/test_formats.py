@@ -26,6 +26,7 @@ from ctkit.formats.inertia import LinkInertia, inertia_problems, pseudo_inertia
 def load_quietly(path: Path | str, **options: object) -> ctkit.RobotModel:
     with warnings.catch_warnings():
         warnings.simplefilter("error", ctkit.RobotLoadWarning)
+        warnings.simplefilter("ignore", ctkit.GripperLockWarning)
         return ctkit.load_robot(path, **options)  # type: ignore[arg-type]
 
 
@@ -76,7 +77,11 @@ def test_every_format_finds_the_gripper_and_the_tool(arms: dict[str, ctkit.Robot
 
 
 def test_grippers_can_stay_free(tmp_path: Path) -> None:
-    free = ctkit.load_robot(write_urdf(tmp_path), lock_grippers=False)
+    with pytest.warns(ctkit.GripperLockWarning, match=r"left_finger_joint.*lock_grippers=False"):
+        ctkit.load_robot(write_urdf(tmp_path))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ctkit.RobotLoadWarning)
+        free = ctkit.load_robot(tmp_path / "arm3.urdf", lock_grippers=False)
     assert free.joint_names[-2:] == ["left_finger_joint", "right_finger_joint"]
     assert free.describe().locked_joints == ()
     assert free.total_mass == pytest.approx(TOTAL_MASS)
