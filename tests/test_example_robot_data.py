@@ -45,6 +45,9 @@ from ctkit.controllers import ComputedTorque
 from ctkit.demo import lab_reference
 from ctkit.gains import pd_gains
 
+pytestmark = pytest.mark.filterwarnings("ignore::ctkit.GripperLockWarning")
+
+
 ROBOTS = Path(
     str(
         importlib.metadata.distribution("example-robot-data").locate_file(

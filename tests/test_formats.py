@@ -22,6 +22,8 @@ from ctkit.demo import lab_reference, reference_amplitudes
 from ctkit.formats import detect_format
 from ctkit.formats.inertia import LinkInertia, inertia_problems, pseudo_inertia
 
+pytestmark = pytest.mark.filterwarnings("ignore::ctkit.GripperLockWarning")
+
 
 def load_quietly(path: Path | str, **options: object) -> ctkit.RobotModel:
     with warnings.catch_warnings():
@@ -338,11 +340,24 @@ def test_cli_demo_says_which_end_effector_and_locks_it_used(
     assert "locked joints: j3 (given" in out
 
 
-def test_an_mjcf_with_a_bad_mass_names_the_body(tmp_path: Path) -> None:
+def test_an_mjcf_with_a_bad_mass_or_inertia_names_the_body(tmp_path: Path) -> None:
     path = write_mjcf(tmp_path)
-    path.write_text(path.read_text().replace('mass="1.5"', 'mass="1,5"'))
+    text = path.read_text()
+    path.write_text(text.replace('mass="1.5"', 'mass="1,5"'))
     with pytest.raises(ctkit.RobotLoadError, match=r"body 'link2'.*'1,5' is not a number"):
         ctkit.load_robot(path)
+    path.write_text(text.replace('diaginertia="0.005 0.03 0.03"', 'diaginertia="0.001 0.001 0.03"'))
+    with pytest.raises(ctkit.InertiaError, match=r"link 'link2'.*triangle inequality"):
+        ctkit.load_robot(path)
+
+
+def test_an_mjcf_body_without_inertial_is_reported(tmp_path: Path) -> None:
+    path = write_mjcf(tmp_path)
+    inertial = '<inertial pos="0.15 0 0" mass="0.5" diaginertia="0.001 0.004 0.004"/>'
+    path.write_text(path.read_text().replace(inertial, '<geom type="sphere" size="0.02"/>'))
+    with pytest.warns(ctkit.RobotLoadWarning, match=r"\['link3'\] have no <inertial>"):
+        robot = ctkit.load_robot(path)
+    assert robot.total_mass == pytest.approx(TOTAL_MASS - 0.5 + 1000 * 4 / 3 * np.pi * 0.02**3)
 
 
 # ---------------------------------------------------------------------- home and the reference

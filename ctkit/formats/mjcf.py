@@ -90,12 +90,15 @@ def read_mjcf(path: str | os.PathLike[str]) -> RobotFile:
     if root.tag != "mujoco":
         raise RobotLoadError(source, f"the root element is <{root.tag}>, not <mujoco>")
     links: list[LinkInertia] = []
+    from_geoms: list[str] = []
     for index, body in enumerate(root.iter("body")):
         name = body.get("name") or f"body{index + 1}"
         where = Place(source, f"body {name!r}")
         inertia = _body_inertia(body, name, where)
         if inertia is not None:
             links.append(inertia)
+        else:
+            from_geoms.append(name)
         for joint in body.findall("joint"):
             if joint.get("range") is not None:
                 joint_where = Place(source, f"joint {joint.get('name')!r}")
@@ -123,5 +126,18 @@ def read_mjcf(path: str | os.PathLike[str]) -> RobotFile:
     if failure is not None:
         reason = " ".join([*printed.lines, str(failure)])
         raise RobotLoadError(source, f"not a valid MJCF model: {reason}")
-    messages = tuple(f"MJCF parser: {line}" for line in printed.lines)
-    return RobotFile(source, "mjcf", model, tuple(links), mimic, None, messages)
+    messages = [f"MJCF parser: {line}" for line in printed.lines]
+    if from_geoms:
+        messages.append(
+            f"bodies {from_geoms} have no <inertial>: Pinocchio computed their inertia from "
+            "their geoms (density 1000 kg/m³); ctkit cannot check those against the file"
+        )
+    robot = RobotFile(source, "mjcf", model, tuple(links), mimic, None, tuple(messages))
+    built = float(sum(inertia.mass for inertia in model.inertias))
+    if not from_geoms and not math.isclose(built, robot.file_mass, rel_tol=1e-9, abs_tol=1e-12):
+        raise RobotLoadError(
+            source,
+            f"Pinocchio built a total mass of {built:g} kg from a file that states "
+            f"{robot.file_mass:g} kg; its messages: {' '.join(messages) or 'none'}",
+        )
+    return robot
