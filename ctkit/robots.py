@@ -390,8 +390,15 @@ def _example_robot_data_dir() -> Path:
 
 
 def _package_dirs(urdf_path: Path, extra: Sequence[str | os.PathLike[str]]) -> list[str]:
-    """Folders where ``package://NAME/...`` is looked up as ``DIR/NAME/...``."""
-    dirs = [os.fspath(d) for d in extra]
+    """Folders where ``package://NAME/...`` is looked up as ``DIR/NAME/...``.
+
+    Each folder the user gives counts twice: as a folder of packages and, through its parent, as
+    a package itself (so ``package_dirs=["~/ws/src/my_robot_description"]`` also works).
+    """
+    dirs: list[str] = []
+    for folder in extra:
+        given = Path(folder).expanduser()
+        dirs += [str(given), str(given.parent)]
     dirs += [str(parent) for parent in list(urdf_path.parents)[:4]]
     with contextlib.suppress(RobotLoadError):
         dirs.append(str(_example_robot_data_dir().parent))

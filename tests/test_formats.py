@@ -111,7 +111,8 @@ def test_xacro_and_mjcf_robots_pickle_and_load_their_geometry(
 
 def test_xacro_arguments_change_the_model(tmp_path: Path) -> None:
     xacro_file, packages = write_xacro(tmp_path)
-    default = ctkit.load_robot(xacro_file, package_dirs=[packages])
+    default = ctkit.load_robot(xacro_file, package_dirs=[packages / "arm3_description"])
+    assert default.visual_model().ngeoms >= 2  # the package folder itself also resolves
     longer = ctkit.load_robot(xacro_file, package_dirs=[packages], xacro_args={"tool_x": 0.5})
     q = np.zeros(3)
     x_default = default.frame_pose(q, "tool0").translation[0]

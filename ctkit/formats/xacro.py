@@ -1,9 +1,9 @@
 """xacro: expanded to URDF by the ``xacro`` package from PyPI, without ROS.
 
 ``$(find pkg)`` (and ``${find('pkg')}``) would ask ROS's package index; here it is resolved
-through the package directories the caller gives: ``DIR/pkg`` for each ``DIR``, or ``DIR``
-itself when its name is ``pkg``. ``package://pkg/...`` paths in the expanded URDF (meshes) are
-looked up the same way by :func:`find_package`.
+through the package directories the caller gives: the first ``DIR/pkg``. ``package://pkg/...``
+paths in the expanded URDF (meshes) are looked up the same way by :func:`find_package`, as
+Pinocchio does when it loads the geometry.
 """
 
 from __future__ import annotations
@@ -42,13 +42,11 @@ def _unresolved_in(error: BaseException | None) -> _UnresolvedPackageError | Non
 
 
 def find_package(package: str, package_dirs: Sequence[str]) -> Path | None:
-    """The folder of ``package``: the first ``DIR/package``, or a ``DIR`` named ``package``."""
+    """The folder of ``package``: the first ``DIR/package`` (as Pinocchio resolves them)."""
     for folder in package_dirs:
-        base = Path(folder)
-        if (base / package).is_dir():
-            return base / package
-        if base.name == package and base.is_dir():
-            return base
+        candidate = Path(folder) / package
+        if candidate.is_dir():
+            return candidate
     return None
 
 
