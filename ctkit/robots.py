@@ -35,7 +35,7 @@ from ctkit.exceptions import (
 from ctkit.formats import inertia_problems, read_robot_file
 from ctkit.formats.inspection import LinkMass, LoadReport, joint_infos
 from ctkit.formats.messages import captured_stderr
-from ctkit.formats.tree import analyse_tree
+from ctkit.formats.tree import TreeAnalysis, analyse_tree
 from ctkit.formats.xacro import unresolved_packages
 from ctkit.model import ModelSource, RobotModel, neutral_within_limits
 
@@ -240,39 +240,8 @@ def load_robot(
     if gravity is not None:
         full.gravity = pin.Motion(as_vector(gravity, 3, "gravity", broadcast=False), np.zeros(3))
     analysis = analyse_tree(full, parsed.mimic)
-    detected = tuple(g.name for g in analysis.grippers)
-    if locked_joints is not None:
-        locked = tuple(locked_joints)
-        lock_reason = "given (locked_joints=...)" if locked else "none asked (locked_joints=())"
-    elif entry is not None:
-        locked = entry.locked_joints if lock_grippers else ()
-        lock_reason = (
-            "the registry's default"
-            if lock_grippers
-            else "grippers kept free (lock_grippers=False)"
-        )
-    elif lock_grippers:
-        locked = detected
-        lock_reason = (
-            "detected gripper joints, locked by default"
-            if detected
-            else analysis.note or "no gripper joint detected"
-        )
-    else:
-        locked = ()
-        lock_reason = "grippers kept free (lock_grippers=False)"
-    if ee_frame is not None:
-        ee, ee_reason = ee_frame, "given (ee_frame=...)"
-    elif entry is not None:
-        ee, ee_reason = entry.ee_frame, "the registry's default"
-    else:
-        ee, ee_reason = analysis.ee_frame, analysis.ee_reason
-    home = entry.home if entry is not None and locked == entry.locked_joints else None
-    home_reason = (
-        "the registry's home"
-        if home is not None
-        else "the configuration nearest zero inside the limits, 10 % of each range from them"
-    )
+    choice = _choose(entry, analysis, ee_frame, locked_joints, lock_grippers)
+    locked = choice.locked
     lock_q = neutral_within_limits(full)
     model = _reduce(full, locked, lock_q, name, source_name)
     lock_values = {
@@ -294,18 +263,20 @@ def load_robot(
         tuple(LinkMass(link.link, link.mass) for link in parsed.links),
         analysis.main_chain,
         analysis.branches,
-        ee_reason,
+        choice.ee_reason,
         analysis.grippers,
         locked,
-        lock_reason,
-        home_reason,
+        choice.lock_reason,
+        choice.home_reason,
     )
-    robot = RobotModel(model, name=name, ee_frame=ee, source=source, home=home, report=report)
+    robot = RobotModel(
+        model, name=name, ee_frame=choice.ee_frame, source=source, home=choice.home, report=report
+    )
     notes += _check_mass_matrix(robot, source_name, strict)
     robot.report = replace(report, warnings=tuple(notes))
     for note in notes:
         warnings.warn(f"{name}: {note}", RobotLoadWarning, stacklevel=2)
-    if locked and locked == detected and entry is None and locked_joints is None:
+    if choice.auto_locked:
         reasons = "; ".join(f"{g.name}: {g.reason}" for g in analysis.grippers)
         warnings.warn(
             f"{name}: locked the gripper joints {list(locked)} ({reasons}); pass "
@@ -314,6 +285,58 @@ def load_robot(
             stacklevel=2,
         )
     return robot
+
+
+@dataclass(frozen=True)
+class _Choice:
+    """What ``load_robot`` decided: locks, end effector and home, each with its reason."""
+
+    locked: tuple[str, ...]
+    lock_reason: str
+    auto_locked: bool
+    ee_frame: str
+    ee_reason: str
+    home: tuple[float, ...] | None
+    home_reason: str
+
+
+def _choose(
+    entry: RobotSpec | None,
+    analysis: TreeAnalysis,
+    ee_frame: str | None,
+    locked_joints: Sequence[str] | None,
+    lock_grippers: bool,
+) -> _Choice:
+    """The locks, end effector and home: the caller's, else the registry's, else the analysis'."""
+    detected = tuple(g.name for g in analysis.grippers)
+    auto = False
+    if locked_joints is not None:
+        locked = tuple(locked_joints)
+        lock_reason = "given (locked_joints=...)" if locked else "none asked (locked_joints=())"
+    elif not lock_grippers:
+        locked, lock_reason = (), "grippers kept free (lock_grippers=False)"
+    elif entry is not None:
+        locked, lock_reason = entry.locked_joints, "the registry's default"
+    else:
+        locked, auto = detected, bool(detected)
+        lock_reason = (
+            "detected gripper joints, locked by default"
+            if detected
+            else analysis.note or "no gripper joint detected"
+        )
+    if ee_frame is not None:
+        ee, ee_reason = ee_frame, "given (ee_frame=...)"
+    elif entry is not None:
+        ee, ee_reason = entry.ee_frame, "the registry's default"
+    else:
+        ee, ee_reason = analysis.ee_frame, analysis.ee_reason
+    home = entry.home if entry is not None and locked == entry.locked_joints else None
+    home_reason = (
+        "the registry's home"
+        if home is not None
+        else "the configuration nearest zero inside the limits, 10 % of each range from them"
+    )
+    return _Choice(locked, lock_reason, auto, ee, ee_reason, home, home_reason)
 
 
 def load_visual_model(robot: RobotModel) -> pin.GeometryModel:

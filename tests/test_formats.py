@@ -390,3 +390,15 @@ def test_a_model_built_in_memory_is_described(rotor: ctkit.RobotModel) -> None:
     assert described.main_chain == ("joint1",)
     assert described.ee_frame == "link1"
     assert "joint1 (revolute)" in described.text()
+
+
+def test_a_registered_robot_keeps_its_choices_and_can_free_its_gripper(
+    panda: ctkit.RobotModel,
+) -> None:
+    described = panda.describe()
+    assert described.ee_reason == "the registry's default"
+    assert described.lock_reason == "the registry's default"
+    assert described.home_reason == "the registry's home"
+    free = ctkit.load_robot("panda", lock_grippers=False)
+    assert free.nv == 9
+    assert free.ee_frame == "panda_hand_tcp"
