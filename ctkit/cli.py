@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 import warnings
@@ -135,7 +136,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         start = time.perf_counter()
         arm, notes = _load(args, args.robot)
         if args.command == "inspect":
-            print(arm.describe())
+            try:
+                print(arm.describe(), flush=True)
+            except BrokenPipeError:  # `ctkit inspect ... | head`: the reader has what it wanted
+                os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
             return 0
         _print_choices(arm, notes)
         output = _view_demo(args, arm) if args.view else _demo(args, arm)

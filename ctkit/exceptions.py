@@ -95,7 +95,7 @@ class RobotNotFoundError(NameNotFoundError):
 
     def __init__(self, name: str, valid: Sequence[str]) -> None:
         super().__init__("robot", name, valid)
-        self.message += " (or give the path of a URDF file)"
+        self.message += " (or give the path of a URDF, xacro or MJCF file)"
 
 
 class FrameNotFoundError(NameNotFoundError):
