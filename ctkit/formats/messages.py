@@ -51,6 +51,8 @@ def captured_stderr() -> Iterator[CapturedText]:
 
     The text is available as ``captured.text`` (and ``captured.lines``) after the block, also
     when the block raised: the caller decides where it goes (an error's reason, warnings).
+    File descriptor 2 belongs to the process: what another thread writes to it meanwhile is
+    captured too (and so reported with the parser's messages).
     """
     captured = CapturedText()
     sys.stderr.flush()
