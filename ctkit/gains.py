@@ -358,6 +358,43 @@ def closed_loop_poles(
     return np.array([np.sort_complex(np.roots(row)) for row in rows], dtype=np.complex128)
 
 
+def sampled_ct_eigenvalues(kp: ArrayLike, kd: ArrayLike, period: float) -> ComplexArray:
+    """The eigenvalues of the computed-torque PD loop sampled with a zero-order hold, per joint.
+
+    With exact computed torque each joint's error is a double integrator driven by the PD law
+    held over the period T: ë(t) = −(Kp e_k + Kd ė_k) for t in [t_k, t_k + T). Its one-period map
+    is
+
+        x_{k+1} = (A − b K) x_k,   x = (e, ė),   A = [[1, T], [0, 1]],   b = (T²/2, T),
+        K = (Kp, Kd),
+
+    whose eigenvalues z decide the sampled loop: |z| < 1 decays, |z| = 1 is marginal, |z| > 1
+    grows; a negative real z alternates sign every period (ringing at the Nyquist frequency).
+    For Kp = 100, Kd = 20: 0.989 and 0.991 at T = 1 ms, 0.18 and 0.70 at 50 ms, −1 and 0.5 at
+    100 ms, −2.48 and 0.35 at 150 ms.
+
+    Args:
+        kp: proportional gains [1/s²], scalar or ``(dof,)``.
+        kd: derivative gains [1/s], scalar or ``(dof,)``.
+        period: the control period T [s].
+
+    Returns:
+        The eigenvalues, complex, shape ``(dof, 2)``, each row sorted by real part.
+
+    Raises:
+        ShapeError: the gains are neither scalars nor of one shape ``(dof,)``.
+        InvalidParameterError: ``period`` is not a finite number > 0.
+    """
+    require_positive(period, "period")
+    kp_j, kd_j = _per_joint(None, kp=kp, kd=kd)
+    T = float(period)
+    rows = []
+    for p, d in zip(kp_j, kd_j, strict=True):
+        closed = np.array([[1.0 - 0.5 * T * T * p, T - 0.5 * T * T * d], [-T * p, 1.0 - T * d]])
+        rows.append(np.sort_complex(np.linalg.eigvals(closed).astype(np.complex128)))
+    return np.array(rows, dtype=np.complex128)
+
+
 def routh_hurwitz(coefficients: ArrayLike) -> RouthResult:
     """The Routh–Hurwitz test of ``c₀ sⁿ + c₁ sⁿ⁻¹ + ... + cₙ``.
 

@@ -1,8 +1,13 @@
 """The lab report's sampling study (chapter 4): CT-PD (Kp = 100, Kd = 20) sampled at 1, 50, 100 ms.
 
 The plant is integrated accurately (adaptive step) while the controller's torque is held over each
-period. At 1 ms the run matches the continuous design; at 50 ms the error rings; at 100 ms the
-loop is unstable and the error grows.
+period. With exact computed torque each joint's error is a double integrator under a held PD law,
+so the sampled loop's eigenvalues (:func:`ctkit.gains.sampled_ct_eigenvalues`, printed before
+each run) say what to expect: 0.989 and 0.991 at 1 ms (the continuous design), 0.18 and 0.70 at
+50 ms (still well damped: the error decays without ringing, a little more slowly), and −1 and 0.5
+at 100 ms (marginal: an oscillation at the Nyquist frequency that neither grows nor decays).
+The run at 100 ms shows that oscillation in the torque and the velocity error; 150 ms
+(eigenvalue −2.48) would diverge (see ``sampling_study.py``).
 
 Run: ``python examples/lab_sampling.py [--quick] [--out DIR]``.
 """
@@ -14,6 +19,7 @@ from _common import parse_options
 
 import ctkit
 from ctkit.controllers import ComputedTorque
+from ctkit.gains import sampled_ct_eigenvalues
 from ctkit.trajectory import Sinusoid
 
 
@@ -25,6 +31,10 @@ def main() -> None:
     for period in (0.001, 0.05, 0.1):
         controller = ComputedTorque(arm, kp=100.0, kd=20.0)
         label = f"sampling_{period * 1e3:g}ms"
+        z = sampled_ct_eigenvalues(100.0, 20.0, period)[0]
+        radius = float(np.abs(z).max())
+        verdict = "decays" if radius < 1 - 1e-9 else "is marginal" if radius < 1 + 1e-9 else "grows"
+        print(f"\n{label}: sampled-loop eigenvalues {np.round(z.real, 3)} -> the error {verdict}")
         try:
             result = ctkit.simulate(
                 arm,

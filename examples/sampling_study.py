@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 from _common import parse_options
 
+from ctkit.gains import sampled_ct_eigenvalues
 from ctkit.study import Study, grid, run_study
 from ctkit.trajectory import Sinusoid
 
@@ -31,8 +32,7 @@ SETTLED = 0.01  # below this final error [rad] and velocity error [rad/s] the lo
 
 def spectral_radius(period: float) -> float:
     """ρ(A − b K) of the zero-order-held double integrator under PD at the period [s]."""
-    closed = np.array([[1.0, period], [0.0, 1.0]]) - np.outer([0.5 * period**2, period], [KP, KD])
-    return float(np.abs(np.linalg.eigvals(closed)).max())
+    return float(np.abs(sampled_ct_eigenvalues(KP, KD, period)).max())
 
 
 def _verdict(row: dict[str, float | str]) -> str:

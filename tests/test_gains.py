@@ -598,3 +598,74 @@ def test_shape_errors() -> None:
         pid_design(1.0, [1.0, 2.0], [1.0, 2.0, 3.0])
     with pytest.raises(ShapeError, match="damping"):
         closed_loop_poles([1.0, 2.0], 1.0, inertia=1.0, damping=[1.0, 2.0, 3.0, 4.0])
+
+
+# --- the sampled computed-torque loop ------------------------------------------------------------
+
+
+def _zoh_map(kp: float, kd: float, period: float) -> np.ndarray:
+    """The one-period map of ë = −u under u = Kp e_k + Kd ė_k held, by the matrix exponential."""
+    from scipy.linalg import expm
+
+    # augmented state (e, ė, u): ė' = ė, ė̇ = −u, u̇ = 0 over the period
+    continuous = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, -1.0], [0.0, 0.0, 0.0]])
+    phi = expm(continuous * period)
+    return phi[:2, :2] + phi[:2, 2:3] @ np.array([[kp, kd]])
+
+
+@pytest.mark.parametrize(
+    ("period", "expected"),
+    [(0.001, (0.989, 0.991)), (0.05, (0.18, 0.70)), (0.1, (-1.0, 0.5)), (0.15, (-2.48, 0.35))],
+)
+def test_sampled_ct_eigenvalues_match_the_discrete_time_analysis(
+    period: float, expected: tuple[float, float]
+) -> None:
+    from ctkit.gains import sampled_ct_eigenvalues
+
+    z = sampled_ct_eigenvalues(100.0, 20.0, period)
+    assert z.shape == (1, 2)
+    np.testing.assert_allclose(z[0].imag, 0.0, atol=1e-12)
+    np.testing.assert_allclose(z[0].real, expected, atol=6e-3)
+    exact = np.sort_complex(np.linalg.eigvals(_zoh_map(100.0, 20.0, period)))
+    np.testing.assert_allclose(z[0], exact, atol=1e-12)
+
+
+def test_sampled_ct_eigenvalues_predict_the_simulated_error(rotor) -> None:  # type: ignore[no-untyped-def]
+    """A held CT-PD on a constant-inertia joint: the sampled error follows x_k+1 = (A − bK) x_k.
+
+    (On the lab arm the held torque only cancels M(q) and N(q, q̇) at the sample instants, so the
+    map holds there to first order; on the rotor M is constant and there is no gravity.)"""
+    import ctkit
+    from ctkit.controllers import ComputedTorque
+    from ctkit.trajectory import SetPoint
+
+    period, kp, kd = 0.05, 100.0, 20.0
+    result = ctkit.simulate(
+        rotor,
+        ComputedTorque(rotor, kp, kd),
+        SetPoint([0.3]),
+        1.0,
+        dt=period,
+        q0=[0.1],
+        integrator="rk4",
+        plant_dt=1e-4,
+    )
+    step = _zoh_map(kp, kd, period)
+    x = np.array([result.error[0, 0], -result.v[0, 0]])
+    for k in range(1, len(result.t)):
+        x = step @ x
+        assert abs(result.error[k, 0] - x[0]) < 1e-12
+    from ctkit.gains import sampled_ct_eigenvalues
+
+    radius = np.abs(sampled_ct_eigenvalues(kp, kd, period)).max()
+    ratio = abs(result.error[-1]).max() / abs(result.error[-2]).max()
+    assert ratio == pytest.approx(radius, rel=0.05)
+
+
+def test_sampled_ct_eigenvalues_refuse_a_bad_period() -> None:
+    from ctkit.gains import sampled_ct_eigenvalues
+
+    with pytest.raises(InvalidParameterError, match="period"):
+        sampled_ct_eigenvalues(100.0, 20.0, 0.0)
+    with pytest.raises(ShapeError):
+        sampled_ct_eigenvalues([100.0, 100.0], [20.0, 20.0, 20.0], 0.01)
