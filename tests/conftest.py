@@ -52,3 +52,16 @@ def failing_load(after: float) -> Callable[[float, np.ndarray, np.ndarray], np.n
         return np.ones(2)
 
     return load
+
+
+def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter) -> None:
+    """Say at the end of the run when the browser tests were skipped for want of Chromium."""
+    skipped = terminalreporter.stats.get("skipped", [])
+    browser = [r for r in skipped if "chromium" in str(getattr(r, "longrepr", "")).lower()]
+    if browser:
+        terminalreporter.write_sep("=", "browser tests skipped", yellow=True)
+        terminalreporter.write_line(
+            f"{len(browser)} tests that render the HTML replay in headless Chromium were skipped: "
+            "chromium is not installed. Install Debian's package (apt-get install chromium) to "
+            "run them; .ci/run installs it."
+        )

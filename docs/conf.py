@@ -1,0 +1,204 @@
+"""Sphinx configuration of ctkit's documentation (built offline: ``make docs``)."""
+
+from __future__ import annotations
+
+import ctkit
+
+project = "ctkit"
+author = "the ctkit developers"
+copyright = "2026, the ctkit developers"
+release = ctkit.__version__
+version = release
+
+extensions = [
+    "myst_parser",
+    "sphinx.ext.autodoc",
+    "sphinx.ext.napoleon",
+    "sphinx.ext.mathjax",
+    "sphinx.ext.viewcode",
+]
+source_suffix = {".md": "markdown", ".rst": "restructuredtext"}
+exclude_patterns = ["_build"]
+myst_enable_extensions = ["dollarmath", "colon_fence", "deflist"]
+myst_heading_anchors = 3
+
+autodoc_default_options = {"members": True, "show-inheritance": True}
+autodoc_member_order = "bysource"
+autodoc_typehints = "description"
+autodoc_typehints_format = "short"
+autodoc_preserve_defaults = True
+napoleon_google_docstring = True
+napoleon_numpy_docstring = False
+napoleon_use_rtype = False
+napoleon_attr_annotations = True
+napoleon_use_ivar = True
+# Every cross-reference must resolve (``-n -W``): references into the dependencies' documentation
+# (no intersphinx: the build is offline) and typing aliases are ignored; ctkit's own names resolve
+# through their re-exports (see ``_resolve_reexport``).
+nitpicky = True
+_EXTERNAL = (
+    "numpy|np|collections|typing|os|pathlib|abc|enum|pinocchio|pin|meshcat|matplotlib|scipy|dask"
+    "|distributed|concurrent|threading|multiprocessing|subprocess|json|io|types|tracemalloc"
+    "|pickle|zipfile|functools|dataclasses|argparse|warnings|contextlib|hypothesis|trimesh"
+)
+_ALIASES = (
+    "ArrayLike|NDArray|FloatArray|IntArray|BoolArray|ComplexArray|Path|PathLike|Sequence|Mapping"
+    "|Callable|Iterable|Iterator|Any|Self|Literal|TypeVar|T|Generator|Visualizer|Animation|SE3"
+    "|Model|Data|GeometryModel|Figure|Axes|Client|Future"
+)
+nitpick_ignore_regex = [(r"py:.*", rf"({_EXTERNAL})(\..*)?"), (r"py:.*", rf"({_ALIASES})")]
+
+html_theme = "furo"
+html_title = f"ctkit {release}"
+
+# ---------------------------------------------------------------------------------------------
+# Docstrings are written for readers of the source (Google style, plain-text maths such as |e|
+# or Σ|Δτ|); docutils would read |…| as a substitution. Escape the bars before parsing, and
+# refuse an undocumented public name: with ``-W`` a missing docstring fails the build.
+import re  # noqa: E402
+
+from sphinx.application import Sphinx  # noqa: E402
+from sphinx.util import logging  # noqa: E402
+
+_LOGGER = logging.getLogger("ctkit.docs")
+_BARS = re.compile(r"(?<![\\|])\|(?=[^\s|])([^|`\n]*?[^\s|\\])\|(?![|_])")
+
+
+def _escape_bars(
+    app: Sphinx, what: str, name: str, obj: object, options: object, lines: list[str]
+) -> None:
+    for i, line in enumerate(lines):
+        if line.lstrip().startswith(("+", "|")) and line.rstrip().endswith(("+", "|")):
+            continue  # a grid or line-block table: leave it to docutils
+        lines[i] = _BARS.sub(r"\\|\1\\|", line)
+
+
+def _require_docstring(
+    app: Sphinx, what: str, name: str, obj: object, options: object, lines: list[str]
+) -> None:
+    short = name.rsplit(".", 1)[-1]
+    if short.startswith("_") or what in ("attribute", "data", "property"):
+        return
+    if not any(line.strip() for line in lines):
+        _LOGGER.warning("%s %s has no docstring", what, name, type="ctkit", subtype="docstring")
+
+
+_NAME_INDEX: dict[str, list[str]] = {}
+
+
+def _modules_defining(name: str) -> list[str]:
+    """The ctkit modules with a module-level attribute ``name`` (for bare names in type hints)."""
+    import importlib
+    import pkgutil
+
+    if not _NAME_INDEX:
+        for info in pkgutil.walk_packages(ctkit.__path__, "ctkit."):
+            if info.name.endswith("__main__"):
+                continue  # importing it would run the command line
+            try:
+                module = importlib.import_module(info.name)
+            except ImportError:
+                continue
+            for attr in vars(module):
+                _NAME_INDEX.setdefault(attr, []).append(info.name)
+    return _NAME_INDEX.get(name, [])
+
+
+def _resolve_reexport(app: Sphinx, env: object, node: object, contnode: object) -> object:
+    """Resolve ``ctkit.X`` (a re-export) or a bare name to where the object is documented.
+
+    Docstrings write the names users import (``ctkit.RobotModel``, ``ctkit.simulate``) and type
+    hints name types by the short name the module imported; the API reference documents each
+    object once, in its defining module. Import the target, and retry the reference under the
+    object's own ``__module__.__qualname__``.
+    """
+    import importlib
+
+    if getattr(node, "get", lambda _k: None)("refdomain") != "py":
+        return None
+    target = node["reftarget"]  # type: ignore[index]
+    if any(part.startswith("_") for part in target.split(".")):
+        return contnode  # a private name (a base class, a helper): shown as text, not linked
+    module = node.get("py:module") or ""  # type: ignore[attr-defined]
+    cls = node.get("py:class") or ""  # type: ignore[attr-defined]
+    candidates = [target] if target.startswith("ctkit") else []
+    if "." not in target:
+        candidates += [f"{home}.{target}" for home in _modules_defining(target)]
+    if module and cls:
+        candidates.append(f"{module}.{cls}.{target}")
+    if module:
+        candidates.append(f"{module}.{target}")
+    for candidate in candidates:
+        parts = candidate.split(".")
+        for cut in range(len(parts) - 1, 0, -1):
+            try:
+                obj = importlib.import_module(".".join(parts[:cut]))
+            except ImportError:
+                continue
+            try:
+                for attr in parts[cut:]:
+                    obj = getattr(obj, attr)
+            except AttributeError:
+                break
+            if type(obj).__module__ in ("typing", "types") and not isinstance(obj, type):
+                return contnode  # a type alias (a Literal, a Union): written out as text
+            home = getattr(obj, "__module__", None)
+            qualname = getattr(obj, "__qualname__", None)
+            if isinstance(obj, property | type(importlib)) or not (home and qualname):
+                canonical = candidate
+            else:
+                canonical = f"{home}.{qualname}"
+            if canonical == target and candidate == target:
+                break
+            domain = env.get_domain("py")  # type: ignore[attr-defined]
+            for role in ("class", "func", "meth", "exc", "attr", "data", "obj"):
+                found = domain.resolve_xref(
+                    env,
+                    node["refdoc"],
+                    app.builder,
+                    role,
+                    canonical,
+                    node,
+                    contnode,  # type: ignore[index]
+                )
+                if found is not None:
+                    return found
+            break
+    return None
+
+
+def _check_coverage(app: Sphinx, env: object) -> None:
+    """Warn about every public class or function of a public ctkit module the reference misses."""
+    import importlib
+    import inspect
+    import pkgutil
+
+    documented = set(env.get_domain("py").objects)  # type: ignore[attr-defined]
+    for info in pkgutil.walk_packages(ctkit.__path__, "ctkit."):
+        if any(part.startswith("_") for part in info.name.split(".")):
+            continue
+        module = importlib.import_module(info.name)
+        public = getattr(module, "__all__", None)  # a module's __all__ is its public API
+        for name, obj in vars(module).items():
+            if name.startswith("_") or not (inspect.isclass(obj) or inspect.isfunction(obj)):
+                continue
+            if public is not None and name not in public:
+                continue
+            if getattr(obj, "__module__", None) != info.name:
+                continue  # imported here; documented where it is defined
+            if f"{info.name}.{name}" not in documented:
+                _LOGGER.warning(
+                    "%s.%s is public but not in the API reference (add its module to docs/api/)",
+                    info.name,
+                    name,
+                    type="ctkit",
+                    subtype="coverage",
+                )
+
+
+def setup(app: Sphinx) -> None:
+    """Register the docstring hooks and the re-export resolver."""
+    app.connect("missing-reference", _resolve_reexport)
+    app.connect("env-check-consistency", _check_coverage)
+    app.connect("autodoc-process-docstring", _require_docstring)
+    app.connect("autodoc-process-docstring", _escape_bars)
