@@ -27,6 +27,14 @@ autodoc_member_order = "bysource"
 autodoc_typehints = "description"
 autodoc_typehints_format = "short"
 autodoc_preserve_defaults = True
+# Keep the names the signatures use for array types instead of their numpy expansions.
+autodoc_type_aliases = {
+    "FloatArray": "FloatArray",
+    "ArrayLike": "ArrayLike",
+    "ComplexArray": "ComplexArray",
+    "IntArray": "IntArray",
+    "BoolArray": "BoolArray",
+}
 napoleon_google_docstring = True
 napoleon_numpy_docstring = False
 napoleon_use_rtype = False
@@ -44,9 +52,9 @@ _EXTERNAL = (
 _ALIASES = (
     "ArrayLike|NDArray|FloatArray|IntArray|BoolArray|ComplexArray|Path|PathLike|Sequence|Mapping"
     "|Callable|Iterable|Iterator|Any|Self|Literal|TypeVar|T|Generator|Visualizer|Animation|SE3"
-    "|Model|Data|GeometryModel|Figure|Axes|Client|Future"
+    "|Model|Data|GeometryModel|Figure|Axes|Client|Future|TypeAliasForwardRef"
 )
-nitpick_ignore_regex = [(r"py:.*", rf"({_EXTERNAL})(\..*)?"), (r"py:.*", rf"({_ALIASES})")]
+nitpick_ignore_regex = [(r"py:.*", rf"({_EXTERNAL})(\..*)?"), (r"py:.*", rf"'?({_ALIASES})'?")]
 
 html_theme = "furo"
 html_title = f"ctkit {release}"
