@@ -16,6 +16,8 @@ and look at the result::
     print(result.metrics().table())
 """
 
+from importlib import metadata as _metadata
+
 from ctkit.batch import simulate_batch
 from ctkit.estimate import ModelEstimate
 from ctkit.exceptions import (
@@ -42,7 +44,11 @@ from ctkit.result import Metrics, SimulationResult
 from ctkit.robots import list_robots, load_robot
 from ctkit.simulate import simulate
 
-__version__ = "0.1.0"
+try:
+    __version__ = _metadata.version("ctkit")
+    """The installed distribution's version (PEP 440), as ``ctkit --version`` prints it."""
+except _metadata.PackageNotFoundError:  # run from a source tree that was never installed
+    __version__ = "0+unknown"
 
 __all__ = [
     "BatchSimulationError",

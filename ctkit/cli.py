@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ctkit.benchmark.run import CHAIN_SIZES, DEFAULT_ROBOTS
-from ctkit.exceptions import CtkitError
+from ctkit.exceptions import CtkitError, SimulationError
 
 if TYPE_CHECKING:
     from ctkit.demo import DemoOutput
@@ -59,20 +59,59 @@ def _robot_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Every option's help ends with its default, except flags and options without one."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        if "%(default)" in text or default is None or default is False or default == []:
+            return text
+        if default == argparse.SUPPRESS:
+            return text
+        return super()._get_help_string(action) or text
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="ctkit", description="Model-based robot-arm control.")
-    commands = parser.add_subparsers(dest="command", required=True)
-    demo = commands.add_parser(
-        "demo", help="computed torque (PD, ζ = 1, ωn = 10) on a robot; metrics, figure, result"
+    from ctkit import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="ctkit",
+        description="ctkit: model-based robot-arm control on top of Pinocchio. Start with "
+        "`ctkit demo`; bring your own robot with `ctkit inspect FILE`.",
+        formatter_class=_HelpFormatter,
     )
-    demo.add_argument("--robot", default="planar2dof", help="robot name or URDF path")
-    demo.add_argument("--out", default="ctkit-output", help="output folder [%(default)s]")
+    parser.add_argument("--version", action="version", version=f"ctkit {__version__}")
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND")
+    demo = commands.add_parser(
+        "demo",
+        help="computed torque on a robot: metrics, figure, saved result and HTML replay",
+        description="Computed torque with a PD outer loop (ζ = 1, ωn = 10 rad/s) tracks the lab "
+        "report's reference pattern on a robot, about its home and inside its joint limits. "
+        "Prints the metrics and writes, into --out, the figure (demo_ROBOT.png), the saved "
+        "result (demo_ROBOT.npz) and a self-contained HTML replay with the plots "
+        "(demo_ROBOT.html, opens offline in any browser).",
+        formatter_class=_HelpFormatter,
+    )
+    demo.add_argument(
+        "--robot",
+        default="planar2dof",
+        help="a robot name (`ctkit robots` lists them) or the path of a URDF, xacro or MJCF file",
+    )
+    demo.add_argument("--out", default="ctkit-output", help="output folder")
     demo.add_argument("--duration", type=float, default=10.0, help="simulated time [s]")
     demo.add_argument("--dt", type=float, default=1e-3, help="control period [s]")
     demo.add_argument(
         "--view",
         action="store_true",
-        help="watch the run live in a browser (meshcat on 127.0.0.1), then replay it",
+        help="also watch the run live in a browser (meshcat on 127.0.0.1), then replay it",
+    )
+    demo.add_argument(
+        "--wait",
+        type=float,
+        default=0.0,
+        metavar="SECONDS",
+        help="with --view: wait this long for a browser to connect before simulating",
     )
     demo.add_argument("--speed", type=float, default=1.0, help="--view replay speed [x real time]")
     demo.add_argument("--no-progress", action="store_true", help="no progress bars")
@@ -81,12 +120,17 @@ def _parser() -> argparse.ArgumentParser:
         "inspect",
         help="what ctkit understands of a robot: tree, joints, limits, masses, end effector, "
         "locks, warnings (run this first on your own robot)",
+        formatter_class=_HelpFormatter,
     )
-    inspect.add_argument("robot", metavar="ROBOT", help="robot name or URDF/xacro/MJCF path")
+    inspect.add_argument(
+        "robot", metavar="ROBOT", help="a robot name or the path of a URDF, xacro or MJCF file"
+    )
     _robot_options(inspect)
     commands.add_parser("robots", help="list the robot names load_robot accepts")
     bench = commands.add_parser(
-        "bench", help="time the dynamics and a closed loop, ctkit vs raw Pinocchio; table + JSON"
+        "bench",
+        help="time the dynamics and a closed loop, ctkit vs raw Pinocchio; table + JSON",
+        formatter_class=_HelpFormatter,
     )
     bench.add_argument("--quick", action="store_true", help="a smoke run of a few seconds")
     bench.add_argument(
@@ -95,7 +139,7 @@ def _parser() -> argparse.ArgumentParser:
         nargs="+",
         metavar="NAME",
         default=list(DEFAULT_ROBOTS),
-        help=f"robots with nq == nv (default: {' '.join(DEFAULT_ROBOTS)})",
+        help="robots with nq == nv",
     )
     bench.add_argument(
         "--chains",
@@ -103,8 +147,8 @@ def _parser() -> argparse.ArgumentParser:
         type=int,
         metavar="N",
         default=list(CHAIN_SIZES),
-        help="joints of the generated serial chains of the scaling curve (default: "
-        f"{' '.join(map(str, CHAIN_SIZES))}; none for no scaling section)",
+        help="joints of the generated serial chains of the scaling curve (none: no scaling "
+        "section)",
     )
     bench.add_argument("--no-memory", action="store_true", help="skip the 60 s memory run")
     bench.add_argument(
@@ -116,14 +160,18 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument(
         "--out",
         default="ctkit-output",
-        help="folder for bench.json and bench_scaling.png [%(default)s]",
+        help="folder for bench.json and bench_scaling.png",
     )
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
-    args = _parser().parse_args(argv)
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 0
     try:
         if args.command == "robots":
             from ctkit.robots import list_robots, robot_spec
@@ -142,7 +190,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
             return 0
         _print_choices(arm, notes)
-        output = _view_demo(args, arm) if args.view else _demo(args, arm)
+        try:
+            output = _view_demo(args, arm) if args.view else _demo(args, arm)
+        except SimulationError as failed:
+            return _report_failed_demo(args, failed)
         elapsed = time.perf_counter() - start
     except (CtkitError, _UsageError) as exc:
         print(f"ctkit: error: {exc}", file=sys.stderr)
@@ -211,6 +262,27 @@ def _print_choices(arm: RobotModel, notes: Sequence[str]) -> None:
         print(f"warning: {note}")
 
 
+def _report_failed_demo(args: argparse.Namespace, failed: SimulationError) -> int:
+    """A demo whose simulation stopped: save what it computed, say where, exit with status 1."""
+    reason = str(failed).split("; the result up to", 1)[0]
+    print(f"ctkit: error: {reason}", file=sys.stderr)
+    partial = failed.result
+    if partial is None or len(partial.t) == 0:
+        print("ctkit: nothing was computed, so nothing was saved", file=sys.stderr)
+        return 1
+    folder = Path(args.out)
+    stem = f"demo_{partial.robot}_{partial.status}"
+    saved = partial.save(folder / f"{stem}.npz")
+    figure = folder / f"{stem}.png"
+    partial.plot(figure, title=f"{partial.robot}: {partial.status} at t = {partial.t[-1]:g} s")
+    print(
+        f"ctkit: the run up to t = {partial.t[-1]:g} s ({len(partial.t)} samples) is saved in "
+        f"{saved} (figure: {figure}); `SimulationResult.load` reads it",
+        file=sys.stderr,
+    )
+    return 1
+
+
 class _UsageError(Exception):
     """A command-line value that argparse cannot check itself."""
 
@@ -221,8 +293,8 @@ def _view_demo(args: argparse.Namespace, arm: RobotModel) -> DemoOutput:
 
     with LiveViewer(arm, open_browser=True) as viewer:
         print(f"viewer: {viewer.url}", flush=True)
-        if not viewer.wait_for_browser(30.0):
-            print("viewer: no browser connected in 30 s; open the address above", flush=True)
+        if args.wait > 0 and not viewer.wait_for_browser(args.wait):
+            print(f"viewer: no browser connected in {args.wait:g} s; simulating", flush=True)
         output = _demo(args, arm, viewer.follow())
         viewer.replay(output.result, speed=args.speed)
         if sys.stdin is not None and sys.stdin.isatty():

@@ -86,11 +86,68 @@ def test_cli_invalid_parameter_exits_2_with_an_error_message(tmp_path, capsys, o
     assert "ctkit: error:" in capsys.readouterr().err
 
 
-def test_cli_without_a_command_is_a_usage_error(capsys):
+def test_cli_without_a_command_prints_the_help(capsys):
+    # (issue 16: bare `ctkit` prints its help, where it used to be a usage error with status 2)
+    assert main([]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("usage: ctkit")
+    for command in ("demo", "inspect", "robots", "bench"):
+        assert command in out
+
+
+def test_cli_version_is_the_installed_distributions(capsys):
+    from importlib.metadata import version
+
+    import ctkit
+
     with pytest.raises(SystemExit) as exit_info:
-        main([])
-    assert exit_info.value.code == 2
-    assert "usage" in capsys.readouterr().err
+        main(["--version"])
+    assert exit_info.value.code == 0
+    assert capsys.readouterr().out.strip() == f"ctkit {version('ctkit')}"
+    assert ctkit.__version__ == version("ctkit")
+
+
+def test_cli_demo_help_shows_every_default_and_the_page(capsys):
+    with pytest.raises(SystemExit):
+        main(["demo", "--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    for default in (
+        "(default: planar2dof)",
+        "(default: ctkit-output)",
+        "(default: 10.0)",
+        "(default: 0.001)",
+        "(default: 1.0)",
+        "(default: 0.0)",
+    ):
+        assert default in out
+    assert "HTML replay" in out
+    assert "`ctkit robots` lists them" in out
+
+
+def test_cli_diverged_demo_saves_the_partial_result_and_says_where(tmp_path, capsys):
+    assert main(["demo", "--dt", "5", "--out", str(tmp_path), "--no-progress"]) == 1
+    err = capsys.readouterr().err
+    assert "ctkit: error: simulation of 'planar2dof' diverged" in err
+    assert ".result" not in err  # an attribute means nothing on a command line
+    saved = tmp_path / "demo_planar2dof_diverged.npz"
+    assert str(saved) in err
+    partial = SimulationResult.load(saved)
+    assert partial.status == "diverged"
+    assert len(partial.t) == 2 and partial.t[-1] == 5.0
+    assert (tmp_path / "demo_planar2dof_diverged.png").stat().st_size > 0
+
+
+def test_cli_view_does_not_wait_for_a_browser_unless_asked(tmp_path, capsys, monkeypatch):
+    import time
+    import webbrowser
+
+    monkeypatch.setattr(webbrowser, "open", lambda *args, **kwargs: False)  # no browser here
+    start = time.monotonic()
+    code = main(["demo", "--view", "--duration", "0.2", "--out", str(tmp_path), "--no-progress"])
+    assert code == 0
+    assert time.monotonic() - start < 25.0  # it used to wait 30 s for a browser
+    out = capsys.readouterr().out
+    assert out.count("http://127.0.0.1") == 1
 
 
 def run_headless(command: list[str]) -> subprocess.CompletedProcess[str]:
