@@ -133,7 +133,8 @@ def test_cli_diverged_demo_saves_the_partial_result_and_says_where(tmp_path, cap
     assert str(saved) in err
     partial = SimulationResult.load(saved)
     assert partial.status == "diverged"
-    assert len(partial.t) == 2 and partial.t[-1] == 5.0
+    assert len(partial.t) == 2
+    assert partial.t[-1] == 5.0
     assert (tmp_path / "demo_planar2dof_diverged.png").stat().st_size > 0
 
 
