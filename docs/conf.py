@@ -112,15 +112,47 @@ def _modules_defining(name: str) -> list[str]:
     return _NAME_INDEX.get(name, [])
 
 
-def _resolve_reexport(app: Sphinx, env: object, node: object, contnode: object) -> object:
-    """Resolve ``ctkit.X`` (a re-export) or a bare name to where the object is documented.
-
-    Docstrings write the names users import (``ctkit.RobotModel``, ``ctkit.simulate``) and type
-    hints name types by the short name the module imported; the API reference documents each
-    object once, in its defining module. Import the target, and retry the reference under the
-    object's own ``__module__.__qualname__``.
-    """
+def _lookup(path: str) -> tuple[object, str] | None:
+    """Import the object at a dotted ``path``; return it and the path of what holds it."""
     import importlib
+
+    parts = path.split(".")
+    for cut in range(len(parts) - 1, 0, -1):
+        try:
+            obj: object = importlib.import_module(".".join(parts[:cut]))
+        except ImportError:
+            continue
+        holder = ".".join(parts[:cut])
+        try:
+            for attr in parts[cut:]:
+                holder, obj = f"{holder}.{attr}", getattr(obj, attr)
+        except AttributeError:
+            return None
+        return obj, holder
+    return None
+
+
+def _canonical(obj: object, path: str) -> str:
+    """Where autodoc documents ``obj``: its ``__module__.__qualname__``, else ``path``."""
+    import inspect
+
+    if inspect.isclass(obj) or inspect.isfunction(obj) or inspect.ismethod(obj):
+        return f"{obj.__module__}.{obj.__qualname__}"
+    return path
+
+
+def _resolve_reexport(app: Sphinx, env: object, node: object, contnode: object) -> object:
+    """Resolve ``ctkit.X`` (a re-export), a short name or a class attribute to its documentation.
+
+    Docstrings write the names users import (``ctkit.RobotModel``, ``ctkit.simulate``), type
+    hints name types by the short name the module imported, and ``:attr:`` names an attribute of
+    the class being documented; the API reference documents each object once, in its defining
+    module. Import the target, and retry the reference at the object's own
+    ``__module__.__qualname__``; an instance attribute (documented in its class's
+    ``Attributes:``) links to its class; a type alias is written out as text. What does not
+    import stays unresolved, and ``-W`` fails the build.
+    """
+    import inspect
 
     if getattr(node, "get", lambda _k: None)("refdomain") != "py":
         return None
@@ -130,48 +162,56 @@ def _resolve_reexport(app: Sphinx, env: object, node: object, contnode: object) 
     module = node.get("py:module") or ""  # type: ignore[attr-defined]
     cls = node.get("py:class") or ""  # type: ignore[attr-defined]
     candidates = [target] if target.startswith("ctkit") else []
-    if "." not in target:
-        candidates += [f"{home}.{target}" for home in _modules_defining(target)]
+    head = target.split(".", 1)[0]
+    candidates += [f"{home}.{target}" for home in _modules_defining(head)]
     if module and cls:
         candidates.append(f"{module}.{cls}.{target}")
     if module:
         candidates.append(f"{module}.{target}")
+    domain = env.get_domain("py")  # type: ignore[attr-defined]
+
+    def resolve(path: str) -> object:
+        for role in ("class", "exc", "func", "meth", "attr", "data", "obj", "mod"):
+            found = domain.resolve_xref(
+                env,
+                node["refdoc"],
+                app.builder,
+                role,
+                path,
+                node,
+                contnode,  # type: ignore[index]
+            )
+            if found is not None:
+                return found
+        return None
+
     for candidate in candidates:
-        parts = candidate.split(".")
-        for cut in range(len(parts) - 1, 0, -1):
-            try:
-                obj = importlib.import_module(".".join(parts[:cut]))
-            except ImportError:
-                continue
-            try:
-                for attr in parts[cut:]:
-                    obj = getattr(obj, attr)
-            except AttributeError:
-                break
-            if type(obj).__module__ in ("typing", "types") and not isinstance(obj, type):
-                return contnode  # a type alias (a Literal, a Union): written out as text
-            home = getattr(obj, "__module__", None)
-            qualname = getattr(obj, "__qualname__", None)
-            if isinstance(obj, property | type(importlib)) or not (home and qualname):
-                canonical = candidate
-            else:
-                canonical = f"{home}.{qualname}"
-            if canonical == target and candidate == target:
-                break
-            domain = env.get_domain("py")  # type: ignore[attr-defined]
-            for role in ("class", "func", "meth", "exc", "attr", "data", "obj"):
-                found = domain.resolve_xref(
-                    env,
-                    node["refdoc"],
-                    app.builder,
-                    role,
-                    canonical,
-                    node,
-                    contnode,  # type: ignore[index]
-                )
-                if found is not None:
-                    return found
-            break
+        looked = _lookup(candidate)
+        if looked is None:
+            # an instance attribute: listed in its class's Attributes, set in __init__
+            owner_path, _, attr = candidate.rpartition(".")
+            owner = _lookup(owner_path)
+            if owner is not None and inspect.isclass(owner[0]):
+                text = inspect.getdoc(owner[0]) or ""
+                if f"{attr}:" in text or attr in getattr(owner[0], "__annotations__", {}):
+                    found = resolve(_canonical(owner[0], owner_path))
+                    if found is not None:
+                        return found
+            continue
+        obj, path = looked
+        alias_modules = ("typing", "types", "_collections_abc", "collections.abc")
+        if type(obj).__module__ in alias_modules and not inspect.isclass(obj):
+            return contnode  # a type alias (a Literal, a Union, a Callable): text
+        canonical = _canonical(obj, path)
+        if canonical != target:
+            found = resolve(canonical)
+            if found is not None:
+                return found
+        owner = _lookup(path.rpartition(".")[0])  # an inherited property: link to the class
+        if owner is not None and inspect.isclass(owner[0]):
+            found = resolve(_canonical(owner[0], owner[1]))
+            if found is not None:
+                return found
     return None
 
 
@@ -182,15 +222,22 @@ def _check_coverage(app: Sphinx, env: object) -> None:
     import pkgutil
 
     documented = set(env.get_domain("py").objects)  # type: ignore[attr-defined]
+    exported = set()  # what a public package re-exports in its __all__ is public too
+    for info in [*pkgutil.walk_packages(ctkit.__path__, "ctkit."), None]:
+        name = "ctkit" if info is None else info.name
+        if info is not None and (not info.ispkg or "._" in name or name.endswith("__main__")):
+            continue
+        package = importlib.import_module(name)
+        exported |= {id(getattr(package, n)) for n in getattr(package, "__all__", ())}
     for info in pkgutil.walk_packages(ctkit.__path__, "ctkit."):
         if any(part.startswith("_") for part in info.name.split(".")):
-            continue
+            continue  # private modules, and __main__ (importing it would run the command line)
         module = importlib.import_module(info.name)
         public = getattr(module, "__all__", None)  # a module's __all__ is its public API
         for name, obj in vars(module).items():
             if name.startswith("_") or not (inspect.isclass(obj) or inspect.isfunction(obj)):
                 continue
-            if public is not None and name not in public:
+            if public is not None and name not in public and id(obj) not in exported:
                 continue
             if getattr(obj, "__module__", None) != info.name:
                 continue  # imported here; documented where it is defined

@@ -75,5 +75,5 @@ class RobotFile:
 
     @property
     def file_mass(self) -> float:
-        """The total mass the file states [kg]: the sum of its links' masses."""
+        """The sum of the masses of the file's links [kg], as the file states them."""
         return float(sum(link.mass for link in self.links))

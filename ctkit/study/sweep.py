@@ -48,6 +48,7 @@ PARAMETERS: Mapping[str, ParameterValue] = {
     "dt": 1e-3,
     "disturbance": 0.0,
 }
+"""The study parameters and their defaults: a scenario states only the ones it changes."""
 
 
 # The valid range of each numeric parameter: (lowest, whether the lowest is allowed, unit).
