@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from ctkit._validation import FloatArray
 from ctkit.exceptions import CtkitError, InvalidParameterError
@@ -31,17 +32,31 @@ class ResultFileError(CtkitError, ValueError):
     """A file is not a ctkit result (or is of an unknown format version)."""
 
 
+SETTLING_BAND_FRACTION = 0.02
+"""The default settling band's share of the range a joint is asked to cover."""
+SETTLING_BAND_FLOOR = 1e-3
+"""The default settling band's absolute floor [rad]."""
+
+
 @dataclass(frozen=True)
 class Metrics:
     """Per-joint performance figures of a run (each an array ``(nv,)``).
 
+    Settling is judged around the steady-state error e_ss: the settling time is the first
+    sample time after which |e − e_ss| stays within the band until the window's end, measured
+    from the window's start (0 when the error never leaves the band). It is ``inf`` when the
+    error is still outside the band at the last sample, and NaN when the run is too short to
+    judge (its steady-state window holds fewer than two samples); :attr:`settled` and
+    :attr:`settling_notes` say which, per joint.
+
     Attributes:
-        joint_names: the joints, in column order.
+        joint_names: the joints, in row order.
         window: the time window ``(t_start, t_end)`` [s] the figures were computed over.
         rms_error: root-mean-square position error [rad].
         max_abs_error: peak |e| [rad].
         steady_state_error: mean e over the final ``steady_window`` seconds [rad].
-        settling_time: the time [s] after which |e − e_ss| stays within ``band`` (inf: never).
+        settling_time: the time [s] after which |e − e_ss| stays within ``band`` (0: never left
+            it; inf: still outside at the end; NaN: too short a run to judge).
         band: the settling band per joint [rad].
         mean_torque: mean applied torque [N·m] (signed, as the lab's "average torque").
         rms_torque: root-mean-square applied torque [N·m].
@@ -49,6 +64,11 @@ class Metrics:
         time_in_saturation: total time [s] the commanded torque exceeded the torque limit.
         torque_variation: the chattering measure: total variation of the applied torque per
             second, Σ_k |τ_k+1 − τ_k| / (t_end − t_start) [N·m/s] (0 for a single sample).
+        time_at_limits: total time [s] the joint spent beyond its position limits (samples
+            with ``signals["limit_violation"]`` ≠ 0, times dt; 0 when the run has no such
+            signal).
+        settled: whether each joint's settling time is a judged, finite time.
+        settling_notes: why a joint did not settle (``""`` when it did), one text per joint.
     """
 
     joint_names: list[str]
@@ -63,7 +83,11 @@ class Metrics:
     peak_torque: FloatArray
     time_in_saturation: FloatArray
     torque_variation: FloatArray
+    time_at_limits: FloatArray = field(default_factory=lambda: np.zeros(0))
+    settled: npt.NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    settling_notes: tuple[str, ...] = ()
 
+    # (attribute, label) in table order; the blocks of the text table
     _ROWS = (
         ("rms_error", "RMS error [rad]"),
         ("max_abs_error", "max |error| [rad]"),
@@ -72,29 +96,69 @@ class Metrics:
         ("mean_torque", "mean torque [N·m]"),
         ("rms_torque", "RMS torque [N·m]"),
         ("peak_torque", "peak |torque| [N·m]"),
-        ("time_in_saturation", "time saturated [s]"),
         ("torque_variation", "torque variation [N·m/s]"),
+        ("time_in_saturation", "time in saturation [s]"),
+        ("time_at_limits", "time at limits [s]"),
     )
+    _BLOCKS = (("tracking", 0, 4), ("torque", 4, 8), ("limits", 8, 10))
 
     def table(self) -> str:
-        """The metrics as a text table, one column per joint."""
+        """The metrics as text: one row per joint, the metrics as columns.
+
+        The columns come in three blocks (tracking, torque, limits) so that each stays under
+        about 100 characters wide whatever the number of joints; a joint that did not settle is
+        marked ``*`` and explained below the table.
+        """
         names = self.joint_names
-        width = max(11, *(len(n) for n in names))
-        lines = [f"{'metric':<26}" + "".join(f"{n:>{width + 1}}" for n in names)]
-        for attribute, label in self._ROWS:
-            values = getattr(self, attribute)
-            lines.append(f"{label:<26}" + "".join(f"{x:>{width + 1}.4g}" for x in values))
-        return "\n".join(lines)
+        name_width = max(5, *(len(n) for n in names)) + 1
+        marks = [
+            " " if i >= len(self.settled) or self.settled[i] else "*" for i in range(len(names))
+        ]
+        blocks = []
+        for block, first, last in self._BLOCKS:
+            rows = [row for row in self._ROWS[first:last] if self._present(row[0])]
+            widths = [max(11, len(label)) for _, label in rows]
+            header = f"{block:<{name_width}}" + "".join(
+                f"  {label:>{w}}" for (_, label), w in zip(rows, widths, strict=True)
+            )
+            lines = [header]
+            for j, name in enumerate(names):
+                cells = "".join(
+                    f"  {self._cell(attribute, j):>{w}}"
+                    for (attribute, _), w in zip(rows, widths, strict=True)
+                )
+                lines.append(f"{name:<{name_width}}" + cells)
+            blocks.append("\n".join(lines))
+        notes = [
+            f"* {name}: {note}"
+            for name, note in zip(names, self.settling_notes, strict=False)
+            if note
+        ]
+        return "\n\n".join(blocks) + ("\n\n" + "\n".join(notes) if notes else "")
+
+    def _present(self, attribute: str) -> bool:
+        return len(getattr(self, attribute)) == len(self.joint_names)
+
+    def _cell(self, attribute: str, joint: int) -> str:
+        value = float(getattr(self, attribute)[joint])
+        mark = "*" if attribute == "settling_time" and self._unsettled(joint) else ""
+        return f"{value:.4g}{mark}"
+
+    def _unsettled(self, joint: int) -> bool:
+        return joint < len(self.settled) and not bool(self.settled[joint])
 
     def as_dict(self) -> dict[str, Any]:
         """The metrics as plain Python lists, for strict JSON.
 
-        A non-finite value, such as the settling time of a joint that never settled, is ``None``.
+        A non-finite value, such as the settling time of a joint that never settled, is ``None``
+        (``settled`` and ``settling_notes`` say why).
         """
         out: dict[str, Any] = {"joint_names": self.joint_names, "window": list(self.window)}
         for attribute in (*(name for name, _ in self._ROWS), "band"):
             values = getattr(self, attribute)
             out[attribute] = [float(x) if np.isfinite(x) else None for x in values]
+        out["settled"] = [bool(x) for x in self.settled]
+        out["settling_notes"] = list(self.settling_notes)
         return out
 
 
@@ -174,9 +238,12 @@ class SimulationResult:
 
         Args:
             window: ``(t_start, t_end)`` [s]; the whole run by default.
-            band: the settling band [rad] around the steady-state error; by default 2 % of the
-                peak |e − e_ss| of each joint, and at least 1e-4 rad (below that, the ripple of
-                a sampled controller would count as "not settled").
+            band: the settling band [rad] around the steady-state error, one value or one per
+                joint. By default it is relative to the motion asked of each joint, with an
+                absolute floor: band_j = max(0.02 · R_j, 1e-3 rad), where R_j is the range of
+                q_ref,j over the window together with the joint's starting position q_j(t_start)
+                (so a step from q0 counts its size). Joints whose configuration is not an angle
+                (continuous joints, nq ≠ nv) get the floor.
             steady_window: the final span [s] over which the steady-state error is averaged;
                 by default the last 10 % of the window.
 
@@ -190,28 +257,55 @@ class SimulationResult:
                 "window", window, f"holds no sample of t in [{self.t[0]:g}, {self.t[-1]:g}] s"
             )
         t, e, tau = self.t[mask], self.error[mask], self.tau[mask]
+        nv = e.shape[1]
         span = float(t[-1] - t[0])
         tail = 0.1 * span if steady_window is None else steady_window
-        steady = e[t >= t[-1] - tail - 1e-12].mean(axis=0)
+        in_tail = t >= t[-1] - tail - 1e-12
+        steady = e[in_tail].mean(axis=0)
         deviation = np.abs(e - steady)
         if band is None:
-            band_values = np.maximum(0.02 * deviation.max(axis=0), 1e-4)
+            band_values = np.full(nv, SETTLING_BAND_FLOOR)
+            if self.q_ref.shape[1] == nv:
+                first = int(np.flatnonzero(mask)[0])
+                span_of = np.vstack([self.q_ref[mask], self.q[first : first + 1]])
+                band_values = np.maximum(
+                    SETTLING_BAND_FRACTION * np.ptp(span_of, axis=0), SETTLING_BAND_FLOOR
+                )
         else:
             band_values = np.broadcast_to(np.asarray(band, dtype=np.float64), steady.shape).copy()
-        settling = np.empty(e.shape[1])
-        for j in range(e.shape[1]):
+        settling = np.empty(nv)
+        settled = np.zeros(nv, dtype=bool)
+        notes = []
+        judged = int(np.count_nonzero(in_tail)) >= 2
+        for j in range(nv):
             outside = np.flatnonzero(deviation[:, j] > band_values[j])
-            if outside.size == 0:
-                settling[j] = t[0]
-            elif outside[-1] == len(t) - 1:
+            if not judged:
+                settling[j] = np.nan
+                notes.append(
+                    f"not judged: the run is too short ({span:g} s, {len(t)} samples; the "
+                    f"steady-state window needs 2 samples); |e| = {abs(e[-1, j]):.3g} rad at "
+                    f"the end"
+                )
+            elif outside.size and outside[-1] == len(t) - 1:
                 settling[j] = np.inf
+                notes.append(
+                    f"not settled: |e − e_ss| = {deviation[-1, j]:.3g} rad is still outside the "
+                    f"±{band_values[j]:.3g} rad band at t = {t[-1]:g} s"
+                )
             else:
-                settling[j] = t[outside[-1] + 1]
+                settling[j] = t[outside[-1] + 1] if outside.size else t[0]
+                settled[j] = True
+                notes.append("")
         if self.torque_limit is None:
-            saturated = np.zeros(e.shape[1])
+            saturated = np.zeros(nv)
         else:
             over = np.abs(self.tau_cmd[mask]) > self.torque_limit * (1 + 1e-12)
             saturated = over.sum(axis=0) * self.dt
+        violation = self.signals.get("limit_violation")
+        if violation is None:
+            at_limits = np.zeros(nv)
+        else:
+            at_limits = (np.asarray(violation)[mask] != 0).sum(axis=0) * self.dt
         return Metrics(
             joint_names=list(self.joint_names),
             window=(float(t[0]), float(t[-1])),
@@ -226,7 +320,10 @@ class SimulationResult:
             time_in_saturation=saturated,
             torque_variation=np.abs(np.diff(tau, axis=0)).sum(axis=0) / span
             if span > 0
-            else np.zeros(e.shape[1]),
+            else np.zeros(nv),
+            time_at_limits=np.asarray(at_limits, dtype=np.float64),
+            settled=settled,
+            settling_notes=tuple(notes),
         )
 
     # ------------------------------------------------------------------ save / load

@@ -26,8 +26,9 @@ ROW_LABELS = (
     "mean torque [N·m]",
     "RMS torque [N·m]",
     "peak |torque| [N·m]",
-    "time saturated [s]",
     "torque variation [N·m/s]",
+    "time in saturation [s]",
+    "time at limits [s]",
 )
 
 
@@ -144,29 +145,80 @@ def test_settling_band_accepts_one_value_per_joint():
     np.testing.assert_array_equal(m.band, bands)
 
 
-def test_default_band_is_two_percent_of_peak_deviation_from_steady_state():
+def test_default_band_is_two_percent_of_the_reference_range_including_the_start():
     dt = 1e-3
     t = np.arange(10001) * dt
     e0, tau = 1.0, 0.5
     error = (e0 * np.exp(-t / tau))[:, None]
-    m = make_result(t, error).metrics()
+    result = make_result(t, error)  # q = 0, q_ref = error: the range is [0, e0]
+    m = result.metrics()
+    assert m.band[0] == pytest.approx(0.02 * e0, rel=1e-12)
     e_ss = m.steady_state_error[0]
-    assert m.band[0] == pytest.approx(0.02 * (e0 - e_ss), rel=1e-12)
     # |e − e_ss| <= band  ⇔  t >= τ ln(e0 / (e_ss + band)) ≈ τ ln 50
     exact = tau * math.log(e0 / (e_ss + m.band[0]))
     assert exact - 1e-12 <= m.settling_time[0] < exact + dt
     assert m.settling_time[0] == pytest.approx(tau * math.log(50.0), abs=dt)
+    assert m.settled[0]
+    assert m.settling_notes == ("",)
+    # a constant reference 0.3 rad away from the start is a step of 0.3 rad: band 6e-3 rad
+    step = make_result(t, np.full((len(t), 1), 0.3))
+    assert step.metrics().band[0] == pytest.approx(0.006)
 
 
-def test_default_band_is_floored_at_1e_minus_4_rad():
+def test_default_band_is_floored_at_1e_minus_3_rad():
     t = np.arange(10001) * 1e-3
-    small = 1e-3 * np.exp(-t / 0.5)  # 2 % of the peak is 2e-5 < 1e-4
+    small = 5e-3 * np.exp(-t / 0.5)  # 2 % of the 5 mrad range is 1e-4 < 1e-3
     error = np.column_stack([small, np.full_like(t, 0.2)])
     m = make_result(t, error).metrics()
-    np.testing.assert_array_equal(m.band, [1e-4, 1e-4])
-    # 1e-3 · exp(−t/0.5) <= 1e-4  ⇔  t >= 0.5 ln 10
-    assert m.settling_time[0] == pytest.approx(0.5 * math.log(10.0), abs=1e-3)
+    np.testing.assert_allclose(m.band, [1e-3, 4e-3])
+    # 5e-3 · exp(−t/0.5) − e_ss <= 1e-3  ⇔  t >= 0.5 ln 5 (e_ss ~ 1e-11)
+    assert m.settling_time[0] == pytest.approx(0.5 * math.log(5.0), abs=1e-3)
     assert m.settling_time[1] == 0.0
+
+
+def test_error_that_never_leaves_the_band_settles_at_zero_on_twenty_joints():
+    # 20 joints tracking 0.1 rad sinusoids with errors of at most 1e-4 rad: all settle at 0 s
+    t = np.arange(2001) * 1e-3
+    phases = np.linspace(0.0, np.pi, 20)
+    error = 1e-4 * np.sin(2 * np.pi * t[:, None] + phases)
+    result = make_result(t, error)
+    result.q_ref = 0.1 * np.sin(np.pi * t[:, None] + phases)
+    result.q = result.q_ref - error
+    m = result.metrics()
+    np.testing.assert_allclose(m.band, np.full(20, 0.004), rtol=0.01)  # 2 % of the 0.2 rad range
+    np.testing.assert_array_equal(m.settling_time, np.zeros(20))
+    assert m.settled.all()
+    assert "*" not in m.table()
+
+
+def test_too_short_a_run_is_not_judged_settled_and_says_why():
+    # a single sample (``--duration 0``) with 0.1 rad of error left
+    one = make_result(np.array([0.0, 1e-3]), np.full((2, 2), 0.1)).metrics(window=(0.0, 0.0))
+    assert np.isnan(one.settling_time).all()
+    assert not one.settled.any()
+    assert all("too short" in note for note in one.settling_notes)
+    table = one.table()
+    assert "too short" in table
+    assert "nan*" in table
+    assert one.as_dict()["settling_time"] == [None, None]
+    assert one.as_dict()["settled"] == [False, False]
+
+
+def test_time_at_limits_counts_samples_beyond_the_limits_times_dt():
+    dt = 1e-3
+    t = np.arange(1001) * dt
+    violation = np.zeros((len(t), 3))
+    violation[100:130, 0] = 0.02  # 30 samples beyond the upper limit
+    violation[500:505, 0] = -0.01  # 5 beyond the lower
+    violation[700:800, 2] = 1e-6  # 100 samples
+    result = make_result(t, np.zeros((len(t), 3)))
+    np.testing.assert_array_equal(result.metrics().time_at_limits, [0.0, 0.0, 0.0])
+    result.signals["limit_violation"] = violation
+    np.testing.assert_allclose(result.metrics().time_at_limits, [35 * dt, 0.0, 100 * dt])
+    np.testing.assert_allclose(
+        result.metrics(window=(0.0, 0.5)).time_at_limits, [31 * dt, 0.0, 0.0]  # t = 0.5 s in
+    )
+    assert "time at limits [s]" in result.metrics().table()
 
 
 def test_settling_time_is_inf_when_the_error_is_outside_the_band_at_the_last_sample():
@@ -317,14 +369,30 @@ def synthetic_metrics() -> Metrics:
     return result.metrics()
 
 
-def test_metrics_table_lists_every_joint_and_every_row_label(synthetic_metrics):
+def test_metrics_table_has_one_row_per_joint_and_every_label(synthetic_metrics):
     table = synthetic_metrics.table()
-    lines = table.splitlines()
-    assert "shoulder" in lines[0]
-    assert "elbow" in lines[0]
-    assert len(lines) == 1 + len(ROW_LABELS)
     for label in ROW_LABELS:
-        assert sum(line.startswith(label) for line in lines) == 1, label
+        assert table.count(label) == 1, label
+    lines = table.splitlines()
+    # three blocks, each a header and one row per joint
+    for block in ("tracking", "torque", "limits"):
+        (index,) = [i for i, line in enumerate(lines) if line.startswith(block)]
+        assert lines[index + 1].startswith("shoulder")
+        assert lines[index + 2].startswith("elbow")
+    # the elbow's error ramps away: its settling time is inf, marked and explained
+    assert "inf*" in table
+    assert any(line.startswith("* elbow: not settled") for line in lines)
+
+
+def test_metrics_table_of_twenty_joints_stays_readable():
+    t = np.arange(101) * 1e-2
+    names = [f"arm_joint_{i}" for i in range(20)]
+    result = make_result(t, 0.01 * np.ones((len(t), 20)), joint_names=names)
+    table = result.metrics().table()
+    lines = table.splitlines()
+    assert max(len(line) for line in lines) <= 110
+    for name in names:
+        assert sum(line.startswith(name + " ") for line in lines) == 3  # one row per block
 
 
 def test_metrics_as_dict_is_json_serialisable_and_round_trips(synthetic_metrics):
