@@ -1,74 +1,361 @@
-"""Lab-style figures of simulation results (matplotlib, headless Agg backend)."""
+"""Lab-style figures of simulation results, for any number of joints.
+
+Every figure is a ``matplotlib.figure.Figure`` with its own Agg canvas: nothing here selects or
+changes matplotlib's global backend, and pyplot is not imported (show a figure in a window with
+``matplotlib.pyplot.figure(FigureClass=...)`` or by saving it; in a notebook a ``Figure`` renders
+itself).
+
+Joints are told apart by colour × line style: joint j is drawn in colour j mod 10 of matplotlib's
+``tab10`` cycle and line style ⌊j / 10⌋ mod 4 (solid, dashed, dash-dot, dotted), so 40 joints
+get distinct styles; one legend outside the panels names them all.
+
+Titles are built from the robot and :func:`short_description` of the controller (its class and
+key gains, wrapped over lines), and every piece of text a user or a robot description supplies is
+drawn as plain text whenever it is not valid mathtext (:func:`safe_text`).
+"""
 
 from __future__ import annotations
 
 import os
+import re
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
     from ctkit.result import SimulationResult
 
+__all__ = [
+    "TIME_AXIS",
+    "JointStyle",
+    "figure_title",
+    "joint_style",
+    "new_figure",
+    "plot_parameter_estimates",
+    "plot_result",
+    "safe_text",
+    "save_figure",
+    "short_description",
+]
 
+TIME_AXIS = "ctkit-time-axis"
+"""The ``gid`` of every panel whose x axis is the time [s] (the HTML page's cursors use it)."""
+
+_LINESTYLES = ("-", "--", "-.", ":")
+_TITLE_WIDTH = 110  # characters per title line at 11 pt on a 12 in figure
+
+
+class JointStyle(NamedTuple):
+    """How joint j is drawn.
+
+    Attributes:
+        color: a matplotlib colour (``"C0"`` .. ``"C9"``).
+        linestyle: a matplotlib line style.
+    """
+
+    color: str
+    linestyle: str
+
+
+def joint_style(j: int) -> JointStyle:
+    """Colour j mod 10 and line style ⌊j / 10⌋ mod 4: distinct for the first 40 joints."""
+    return JointStyle(f"C{j % 10}", _LINESTYLES[(j // 10) % len(_LINESTYLES)])
+
+
+def safe_text(text: str) -> dict[str, Any]:
+    """Keyword arguments that draw ``text`` without failing: mathtext only when it parses.
+
+    A text with ``$...$`` is drawn as mathtext when matplotlib's parser accepts it, and as plain
+    text otherwise (``"$\\undefinedmacro$"`` shows as typed instead of raising ``ValueError``).
+
+    Returns:
+        ``{"parse_math": bool}``, for the text's own call: ``suptitle(text, **safe_text(text))``.
+    """
+    if text.count("$") - text.count(r"\$") < 2:
+        return {"parse_math": False}
+    from matplotlib.mathtext import MathTextParser
+
+    try:
+        MathTextParser("path").parse(text, dpi=72)
+    except (ValueError, RuntimeError):
+        return {"parse_math": False}
+    return {"parse_math": True}
+
+
+def new_figure(width: float, height: float) -> Figure:
+    """A constrained-layout ``Figure`` of ``width`` x ``height`` [in] on its own Agg canvas."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(width, height), layout="constrained")
+    FigureCanvasAgg(figure)
+    return figure
+
+
+def save_figure(figure: Figure, path: str | os.PathLike[str], dpi: float = 110) -> Path:
+    """Write ``figure`` as a PNG (parent folders created; written whole or not at all).
+
+    Returns:
+        The path written.
+    """
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    partial = target.with_name(f".{target.name}.partial")
+    try:
+        figure.savefig(partial, dpi=dpi, format="png")
+        partial.replace(target)
+    finally:
+        partial.unlink(missing_ok=True)
+    return target
+
+
+# ---------------------------------------------------------------------- titles
+_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|[-+]?inf|nan")
+
+
+def short_description(controller: str) -> str:
+    """The controller's class and key gains from its description (``result.controller``).
+
+    ``ComputedTorque('panda', kp=[100., 100., ...], kd=[20., ...], ki=[0., ...])`` becomes
+    ``ComputedTorque(kp=100, kd=20, ki=0)``: quoted robot names are dropped (the title names the
+    robot), equal gains are one number, differing ones their range ``lo…hi``, matrices their
+    shape; nested controllers are shortened alike. A text that is not of that form is returned
+    unchanged.
+    """
+    text = controller.strip()
+    try:
+        short = _shorten(text)
+    except ValueError:
+        return text
+    return short if short else text
+
+
+def figure_title(result: SimulationResult, title: str | None = None) -> str:
+    """``title``, or the robot and the controller's :func:`short_description`, wrapped."""
+    text = title if title is not None else f"{result.robot}: {short_description(result.controller)}"
+    lines = [
+        textwrap.fill(line, _TITLE_WIDTH, break_long_words=False, break_on_hyphens=False)
+        for line in text.splitlines() or [""]
+    ]
+    return "\n".join(lines)
+
+
+def _shorten(text: str) -> str:
+    """One value of a description: a call, a list of numbers, a quoted string, or kept as is."""
+    text = text.strip()
+    call = re.fullmatch(r"([A-Za-z_][\w.]*)\((.*)\)", text, re.S)
+    if call is not None:
+        parts = []
+        for argument in _split_arguments(call.group(2)):
+            keyword = re.fullmatch(r"([A-Za-z_]\w*)=(.*)", argument, re.S)
+            if keyword is not None:
+                parts.append(f"{keyword.group(1)}={_shorten(keyword.group(2))}")
+            elif not re.fullmatch(r"'[^']*'|\"[^\"]*\"", argument):  # a quoted name: dropped
+                parts.append(_shorten(argument))
+        return f"{call.group(1)}({', '.join(p for p in parts if p)})"
+    if text.startswith("["):
+        return _numbers(text)
+    return re.sub(r"'([^']*)'", r"\1", text)
+
+
+def _numbers(text: str) -> str:
+    depth = len(text) - len(text.lstrip("["))
+    try:
+        values = np.array([float(x) for x in _NUMBER.findall(text)])
+    except ValueError:
+        return text
+    if values.size == 0:
+        return text
+    if depth >= 2:
+        n = round(np.sqrt(values.size))
+        if n * n == values.size:
+            matrix = values.reshape(n, n)
+            if np.count_nonzero(matrix - np.diag(np.diag(matrix))) == 0:
+                values = np.diag(matrix)
+            else:
+                return f"{n}×{n} matrix"
+    if np.all(values == values[0]):
+        return f"{values[0]:.4g}"
+    if values.size <= 3:
+        return "[" + ", ".join(f"{v:.4g}" for v in values) + "]"
+    return f"{values.min():.4g}…{values.max():.4g}"
+
+
+def _split_arguments(text: str) -> list[str]:
+    """Split at the commas outside brackets and quotes."""
+    parts, depth, quote, current = [], 0, "", []
+    for char in text:
+        if quote:
+            quote = "" if char == quote else quote
+        elif char in "'\"":
+            quote = char
+        elif char in "([{":
+            depth += 1
+        elif char in ")]}":
+            depth -= 1
+            if depth < 0:
+                raise ValueError("unbalanced brackets")
+        elif char == "," and depth == 0:
+            parts.append("".join(current).strip())
+            current = []
+            continue
+        current.append(char)
+    if depth != 0 or quote:
+        raise ValueError("unbalanced brackets or quotes")
+    parts.append("".join(current).strip())
+    return [p for p in parts if p]
+
+
+# ---------------------------------------------------------------------- the run's figure
 def plot_result(
     result: SimulationResult,
     path: str | os.PathLike[str] | None = None,
     *,
     title: str | None = None,
-) -> Any:
-    """Draw a 2x2 figure as in the lab report, one colour per joint.
+) -> Figure:
+    """Draw the lab's 2x2 figure, plus the task-space panels of a task-space run.
 
-    Panels: joint positions with their references (dashed), applied torques (the commanded torque
-    dotted where it saturated), position errors and velocity errors.
+    Joint panels: positions with their references (the wide pale line of the same style),
+    applied torques (the commanded torque dotted in black where it saturated), position errors
+    and velocity errors. A run that logged ``x`` and ``x_ref`` (see :mod:`ctkit.task_run`) adds
+    the Cartesian path (the plane of the two coordinates the reference spans most), the task
+    error x_ref − x per coordinate [mm] (and ‖log(R_d Rᵀ)‖ [rad] for a pose task), and, with
+    ``contact_force``, the contact force per axis [N]. One legend outside the panels names the
+    joints (see :func:`joint_style`).
 
     Args:
         result: the run to draw.
         path: where to write the PNG; nothing is written when ``None``.
-        title: the figure's title; by default the robot and the controller.
+        title: the figure's title; by default :func:`figure_title`.
 
     Returns:
-        The matplotlib ``Figure``.
+        The ``Figure``; panels whose x axis is time carry the gid :data:`TIME_AXIS`.
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
-
-    figure = Figure(figsize=(12, 8), layout="constrained")
-    axes = figure.subplots(2, 2, sharex=True)
+    task = "x" in result.signals and "x_ref" in result.signals
+    extra = _task_panels(result) if task else []
+    rows = 2 + -(-len(extra) // 2)
+    figure = new_figure(12.5, 4.0 * rows if rows > 2 else 8.0)
+    grid = figure.add_gridspec(rows, 2)
+    first = figure.add_subplot(grid[0, 0])
+    joints = [first] + [figure.add_subplot(grid[i // 2, i % 2], sharex=first) for i in (1, 2, 3)]
     t = result.t
-    colors = [f"C{i % 10}" for i in range(len(result.joint_names))]
     # joint angles are q's columns only when nq == nv (no continuous joints)
     angles = result.q.shape[1] == len(result.joint_names)
-    for j, (name, color) in enumerate(zip(result.joint_names, colors, strict=True)):
+    saturated = result.torque_limit is not None
+    handles = []
+    for j, name in enumerate(result.joint_names):
+        color, linestyle = joint_style(j)
+        style = {"color": color, "linestyle": linestyle, "linewidth": 1.2}
         if angles:
-            axes[0, 0].plot(t, result.q[:, j], color=color, label=name)
-            axes[0, 0].plot(t, result.q_ref[:, j], color=color, linestyle="--", linewidth=1)
-        axes[0, 1].plot(t, result.tau[:, j], color=color, label=name)
-        if result.torque_limit is not None and not np.allclose(
-            result.tau[:, j], result.tau_cmd[:, j]
-        ):
-            axes[0, 1].plot(t, result.tau_cmd[:, j], color=color, linestyle=":", linewidth=1)
-        axes[1, 0].plot(t, result.error[:, j], color=color, label=name)
-        axes[1, 1].plot(t, result.velocity_error[:, j], color=color, label=name)
-    panels = (
-        (axes[0, 0], "joint positions q (dashed: reference) [rad]"),
-        (axes[0, 1], "applied torque τ [N·m]"),
-        (axes[1, 0], "position error e = q_d − q [rad]"),
-        (axes[1, 1], "velocity error ė [rad/s]"),
+            joints[0].plot(t, result.q_ref[:, j], color=color, linewidth=3.5, alpha=0.3)
+            joints[0].plot(t, result.q[:, j], **style)
+        (line,) = joints[1].plot(t, result.tau[:, j], **style)
+        handles.append(line)
+        if saturated and not np.allclose(result.tau[:, j], result.tau_cmd[:, j]):
+            joints[1].plot(t, result.tau_cmd[:, j], color="k", linestyle=":", linewidth=0.8)
+        joints[2].plot(t, result.error[:, j], **style)
+        joints[3].plot(t, result.velocity_error[:, j], **style)
+    labels = (
+        "joint positions q (wide pale: reference) [rad]",
+        "applied torque τ [N·m]" + (" (black dotted: commanded)" if saturated else ""),
+        "position error e = q_d − q [rad]",
+        "velocity error ė [rad/s]",
     )
-    for axis, label in panels:
-        axis.set_title(label, fontsize=10)
-        axis.grid(True, alpha=0.3)
-    for axis in axes[1]:
+    for axis, label in zip(joints, labels, strict=True):
+        _time_panel(axis, label)
+    for axis in joints[2:]:
         axis.set_xlabel("time t [s]")
-    if len(result.joint_names) <= 8:
-        axes[0, 1].legend(loc="best", fontsize=8)
-    return _finish(figure, title or f"{result.robot}: {result.controller}", path)
+    for k, draw in enumerate(extra):
+        axis = figure.add_subplot(grid[2 + k // 2, k % 2])
+        if draw(axis):
+            axis.sharex(first)
+    count = len(result.joint_names)
+    if count:
+        figure.legend(
+            handles,
+            [_label(name) for name in result.joint_names],
+            loc="outside right upper",
+            ncols=1 if count <= 24 else 2,
+            fontsize=8,
+            title="joints",
+            title_fontsize=8,
+        )
+    return _finish(figure, figure_title(result, title), path)
+
+
+def _time_panel(axis: Axes, label: str) -> None:
+    axis.set_title(label, fontsize=10)
+    axis.grid(True, alpha=0.3)
+    axis.set_gid(TIME_AXIS)
+
+
+def _label(name: str) -> str:
+    """A legend label drawn as given (matplotlib hides labels that start with ``_``)."""
+    return f" {name}" if name.startswith("_") else name
+
+
+def _task_panels(result: SimulationResult) -> list[Any]:
+    """The task-space panels' drawing functions; each returns whether its x axis is time."""
+    t = result.t
+    x, x_ref = np.asarray(result.signals["x"]), np.asarray(result.signals["x_ref"])
+    axes_names = "xyz"[: x.shape[1]]
+    panels = []
+
+    def path(axis: Axes) -> bool:
+        spread = np.ptp(np.vstack([x_ref, x]), axis=0)
+        a, b = sorted(np.argsort(spread)[::-1][:2])
+        axis.plot(x_ref[:, a], x_ref[:, b], color="0.55", linewidth=3.0, label="reference")
+        axis.plot(x[:, a], x[:, b], color="C3", linewidth=1.2, label="measured")
+        axis.plot(x[:1, a], x[:1, b], "o", color="C3", markersize=4, label="start")
+        axis.set_aspect("equal", adjustable="datalim")
+        axis.set_xlabel(f"{axes_names[a]} [m]")
+        axis.set_ylabel(f"{axes_names[b]} [m]")
+        axis.set_title(f"Cartesian path ({axes_names[a]}–{axes_names[b]} plane)", fontsize=10)
+        axis.grid(True, alpha=0.3)
+        axis.legend(loc="best", fontsize=8)
+        return False
+
+    def task_error(axis: Axes) -> bool:
+        error = 1e3 * (x_ref - x)
+        for i, name in enumerate(axes_names):
+            axis.plot(t, error[:, i], color=f"C{i}", label=name)
+        axis.plot(t, np.linalg.norm(error, axis=1), color="k", linewidth=0.8, label="‖·‖")
+        _time_panel(axis, "task error x_ref − x [mm]")
+        axis.set_xlabel("time t [s]")
+        axis.legend(loc="best", fontsize=8)
+        return True
+
+    panels += [path, task_error]
+    if "orientation_error" in result.signals:
+        rotation = np.asarray(result.signals["orientation_error"])
+
+        def orientation(axis: Axes) -> bool:
+            axis.plot(t, np.linalg.norm(rotation, axis=1), color="C4")
+            _time_panel(axis, "orientation error ‖log(R_d Rᵀ)‖ [rad]")
+            axis.set_xlabel("time t [s]")
+            return True
+
+        panels.append(orientation)
+    if "contact_force" in result.signals:
+        force = np.asarray(result.signals["contact_force"]).reshape(len(t), -1, 3).sum(axis=1)
+
+        def contact(axis: Axes) -> bool:
+            for i, name in enumerate("xyz"):
+                axis.plot(t, force[:, i], color=f"C{i}", label=f"F_{name}")
+            _time_panel(axis, "contact force on the robot F [N]")
+            axis.set_xlabel("time t [s]")
+            axis.legend(loc="best", fontsize=8)
+            return True
+
+        panels.append(contact)
+    return panels
 
 
 def plot_parameter_estimates(
@@ -78,7 +365,7 @@ def plot_parameter_estimates(
     path: str | os.PathLike[str] | None = None,
     *,
     title: str | None = None,
-) -> Any:
+) -> Figure:
     """Draw an adaptive controller's estimates φ̂(t) (``result.signals["phi_hat"]``).
 
     One panel per estimate, with its true value dashed when the plant is known (for example
@@ -92,17 +379,12 @@ def plot_parameter_estimates(
         title: the figure's title; by default the robot and the controller.
 
     Returns:
-        The matplotlib ``Figure``.
+        The ``Figure``.
 
     Raises:
         InvalidParameterError: the result has no ``phi_hat`` signal.
         ShapeError: ``names`` or ``true`` does not match the number of estimates.
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
-
     from ctkit.exceptions import InvalidParameterError, ShapeError
 
     if "phi_hat" not in result.signals:
@@ -118,7 +400,7 @@ def plot_parameter_estimates(
         raise ShapeError("true", f"({count},)", values.shape)
     columns = min(count, 2 if count <= 4 else 5)
     rows = -(-count // columns)
-    figure = Figure(figsize=(3.2 * columns + 1.5, 2.6 * rows + 0.6), layout="constrained")
+    figure = new_figure(3.2 * columns + 1.5, 2.6 * rows + 0.6)
     axes = np.atleast_1d(figure.subplots(rows, columns, sharex=True, squeeze=False)).ravel()
     for k, axis in enumerate(axes):
         if k >= count:
@@ -127,19 +409,18 @@ def plot_parameter_estimates(
         axis.plot(result.t, estimates[:, k], color="C0", label="estimate")
         if values is not None:
             axis.axhline(values[k], color="C3", linestyle="--", linewidth=1, label="true")
-        axis.set_title(names[k], fontsize=9)
+        axis.set_title(names[k], fontsize=9, **safe_text(names[k]))
         axis.grid(True, alpha=0.3)
+        axis.set_gid(TIME_AXIS)
         if k >= count - columns:
             axis.set_xlabel("time t [s]")
     axes[0].legend(loc="best", fontsize=8)
     return _finish(figure, title or f"{result.robot}: parameter estimates", path)
 
 
-def _finish(figure: Any, title: str, path: str | os.PathLike[str] | None) -> Any:
-    """Title the figure and write it to ``path`` (PNG, parent folders created) when given."""
-    figure.suptitle(title, fontsize=11)
+def _finish(figure: Figure, title: str, path: str | os.PathLike[str] | None) -> Figure:
+    """Title the figure (mathtext only when valid) and write it to ``path`` when given."""
+    figure.suptitle(title, fontsize=11, **safe_text(title))
     if path is not None:
-        target = Path(path)
-        target.parent.mkdir(parents=True, exist_ok=True)
-        figure.savefig(target, dpi=110)
+        save_figure(figure, path)
     return figure

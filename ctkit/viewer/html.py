@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ctkit.exceptions import InvalidParameterError
+from ctkit.plotting import TIME_AXIS, figure_title
 from ctkit.progress import ProgressBar
 from ctkit.viewer.recorder import SceneRecorder
 from ctkit.viewer.scene import (
@@ -163,6 +164,8 @@ def _figure(result: SimulationResult, title: str | None) -> tuple[str, list[dict
     figure.savefig(buffer, format="png", dpi=80)
     panels = []
     for axis in figure.axes:
+        if axis.get_gid() != TIME_AXIS:  # a Cartesian path: its x axis is not the time
+            continue
         box = axis.get_position()
         t0, t1 = axis.get_xlim()
         panels.append(
@@ -192,7 +195,7 @@ def _page(
 
     script = Path(meshcat.__file__).with_name("viewer").joinpath("dist", "main.min.js")
     viewer_js = script.read_text(encoding="utf-8")
-    heading = title or f"{result.robot}: {result.controller}"
+    heading = figure_title(result, title)
     png, panels = _figure(result, title)
     config: dict[str, Any] = {
         "commands": commands,
