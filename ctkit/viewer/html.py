@@ -29,13 +29,16 @@ from ctkit.plotting import TIME_AXIS, figure_title
 from ctkit.progress import ProgressBar
 from ctkit.viewer.recorder import SceneRecorder
 from ctkit.viewer.scene import (
+    CameraView,
     ReferenceStyle,
     RobotGeometry,
     add_contact_arrows,
     add_paths,
+    camera_basis,
     contact_signals,
     frame_indices,
     frame_robot,
+    path_radius,
     scene_points,
     set_camera,
 )
@@ -47,6 +50,8 @@ if TYPE_CHECKING:
 __all__ = ["HtmlExport", "export_html"]
 
 _REFERENCE_STYLES = ("trace", "ghost", "both", "none")
+DEFAULT_MESH_QUALITY = 0.3
+"""The default share of each mesh's triangles an exported page keeps."""
 _GHOST_COLOR = (1.0, 0.55, 0.1, 0.35)
 
 
@@ -81,6 +86,7 @@ def export_html(
     autoplay: bool = True,
     title: str | None = None,
     progress: bool | None = None,
+    mesh_quality: float | None = DEFAULT_MESH_QUALITY,
 ) -> HtmlExport:
     """Write a self-contained HTML replay of ``result``: the 3D animation and the result's plots.
 
@@ -99,6 +105,10 @@ def export_html(
         autoplay: whether the page starts playing when opened.
         title: the page and figure title; by default the robot and the controller.
         progress: show a progress bar on stderr: ``None`` when stderr is a terminal.
+        mesh_quality: the share of each mesh's triangles kept on the page, in (0, 1]: meshes are
+            simplified by quadric decimation and sent as binary geometry (see
+            :mod:`ctkit.viewer.meshes`); ``None`` embeds the mesh files as they are (the largest
+            page, the exact look).
 
     Returns:
         The file written, its size, frame count and the time taken.
@@ -123,6 +133,10 @@ def export_html(
         raise InvalidParameterError("speed", speed, "must be > 0")
     if len(result.t) == 0:
         raise InvalidParameterError("result", result, "has no samples to replay")
+    if mesh_quality is not None and not 0.0 < mesh_quality <= 1.0:
+        raise InvalidParameterError(
+            "mesh_quality", mesh_quality, "must be in (0, 1] (the share of triangles kept), or None"
+        )
     indices = frame_indices(result.t, fps)
     contacts = contact_signals(result, arm)
     import meshcat.animation
@@ -132,21 +146,25 @@ def export_html(
     animation = meshcat.animation.Animation(default_framerate=fps)
     ghost = reference in ("ghost", "both")
     with ProgressBar(len(indices) * (2 if ghost else 1), "export", enabled=progress) as bar:
-        body = RobotGeometry(vis, arm, "robot")
+        body = RobotGeometry(vis, arm, "robot", mesh_quality=mesh_quality)
         body.display(result.q[indices[0]])
         body.animate(animation, vis, result.q[indices], bar)
         points = [scene_points(body, result.q[indices])]
         if ghost:
-            shadow = RobotGeometry(vis, arm, "reference", color=_GHOST_COLOR)
+            shadow = RobotGeometry(
+                vis, arm, "reference", color=_GHOST_COLOR, mesh_quality=mesh_quality
+            )
             shadow.display(result.q_ref[indices[0]])
             shadow.animate(animation, vis, result.q_ref[indices], bar)
         if reference in ("trace", "both"):
-            points.append(add_paths(vis, arm, result, indices, animation))
+            radius = path_radius(points[0])
+            points.append(add_paths(vis, arm, result, indices, animation, radius))
         if contacts is not None:
             add_contact_arrows(vis, contacts, indices, animation, contact_scale)
-        set_camera(vis, frame_robot(np.concatenate(points)))
+        view = frame_robot(np.concatenate(points))
+        set_camera(vis, view)
         vis.set_animation(animation, play=False)
-        page = _page(result, recorder.packed(), len(indices), fps, speed, autoplay, title)
+        page = _page(result, recorder.packed(), len(indices), fps, speed, autoplay, title, view)
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     target.write_text(page, encoding="utf-8")
@@ -189,6 +207,7 @@ def _page(
     speed: float,
     autoplay: bool,
     title: str | None,
+    view: CameraView,
 ) -> str:
     """The HTML text: meshcat's script, the scene commands, the figure and the page's player."""
     import meshcat
@@ -204,6 +223,11 @@ def _page(
         "speed": speed,
         "autoplay": autoplay,
         "panels": panels,
+        "camera": {
+            "points": np.round(view.points, 4).tolist() if view.points is not None else [],
+            "margin": 1.08,
+            "basis": camera_basis().tolist(),
+        },
     }
     values: dict[str, str] = {
         "TITLE": html.escape(heading),
@@ -225,6 +249,23 @@ _PLAYER_JS = """
     for (let i = 0; i < raw.length; i++) bytes[i] = raw.charCodeAt(i);
     viewer.handle_command_bytearray(bytes);
   }
+  // frame the robot in both fields of view of this pane (ctkit.viewer.scene.frame_robot)
+  function frameCamera() {
+    const camera = viewer.camera, fit = config.camera;
+    if (!fit.points.length) return;
+    const tanV = Math.tan(camera.fov * Math.PI / 360), tanH = tanV * camera.aspect;
+    let distance = 0.1;
+    for (const [x, y, z] of fit.points) {
+      distance = Math.max(distance, Math.abs(x) / tanH - z, Math.abs(y) / tanV - z);
+    }
+    distance *= fit.margin;
+    const f = fit.basis[2];
+    viewer.set_property(["Cameras", "default", "rotated", "<object>"], "position",
+      [-distance * f[0], -distance * f[2], distance * f[1]]);
+    viewer.set_dirty();
+  }
+  frameCamera();
+  window.addEventListener("resize", () => requestAnimationFrame(frameCamera));
   viewer.animator.play();
   viewer.animator.pause();
   const slider = document.getElementById("ctkit-slider");
@@ -296,6 +337,7 @@ _PLAYER_JS = """
   });
   state.seek(0);
   requestAnimationFrame(() => requestAnimationFrame(() => {
+    frameCamera();
     state.ready = true;
     if (config.autoplay) state.play();
     requestAnimationFrame(tick);
@@ -341,7 +383,7 @@ _TEMPLATE = """<!DOCTYPE html>
   </div>
   <div id="ctkit-plot"><img alt="plots of the run" src="data:image/png;base64,@FIGURE@"></div>
   <div id="ctkit-help">Click a plot to jump to that time; space plays or pauses.
-  Orange: reference end-effector path and target; blue: the measured path.</div>
+  Green: the reference end-effector path and target; magenta: the measured path.</div>
 </div>
 <script id="ctkit-config" type="application/json">@CONFIG@</script>
 <script>@VIEWER_JS@</script>

@@ -19,13 +19,18 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
+from pinocchio.visualize import MeshcatVisualizer
+
 from ctkit._validation import FloatArray
-from ctkit.exceptions import InvalidParameterError, ShapeError
+from ctkit.exceptions import InvalidParameterError, RobotLoadError, ShapeError
+from ctkit.viewer.meshes import MeshGroup, MeshPart
+from ctkit.viewer.meshes import read_mesh
 
 if TYPE_CHECKING:
     from meshcat import Visualizer
@@ -42,19 +47,29 @@ __all__ = [
     "ReferenceStyle",
     "RobotGeometry",
     "add_contact_arrows",
+    "DEFAULT_ASPECT",
+    "FOV_DEG",
+    "MEASURED_COLOR",
+    "REFERENCE_COLOR",
     "add_paths",
     "arrow_pose",
+    "camera_basis",
     "contact_signals",
     "ee_positions",
     "frame_indices",
     "frame_robot",
+    "path_radius",
     "scene_points",
     "set_camera",
+    "tube",
 ]
 
 ReferenceStyle = Literal["trace", "ghost", "both", "none"]
 ROOT = "ctkit"
-_FOV_DEG = 75.0  # meshcat's default perspective camera
+FOV_DEG = 75.0
+"""meshcat's camera: its vertical field of view [deg]."""
+DEFAULT_ASPECT = 1.6
+"""The pane's width / height assumed where it is not known (the live view)."""
 _VIEW_DIRECTION = np.array([0.55, -1.0, 0.45])  # from the front right, slightly above
 _HIDDEN_SCALE = 1e-6
 
@@ -66,10 +81,17 @@ class CameraView:
     Attributes:
         target: the point looked at [m].
         position: the camera position [m].
+        floor: the height of the floor grid [m].
+        grid_size: the floor grid's side [m].
+        points: the framed points in the camera basis (right, up, forward) relative to the
+            target ``(n, 3)`` [m] (see :func:`frame_robot`).
     """
 
     target: FloatArray
     position: FloatArray
+    floor: float = 0.0
+    grid_size: float = 20.0
+    points: FloatArray | None = None
 
 
 class Contacts(NamedTuple):
@@ -96,6 +118,36 @@ class ArrowPose(NamedTuple):
     scale: FloatArray
 
 
+MESH_SUFFIXES = (".dae", ".obj", ".stl")
+
+
+class _Visualizer(MeshcatVisualizer):  # type: ignore[misc]
+    """Pinocchio's meshcat visualizer, with ctkit's mesh files (:mod:`ctkit.viewer.meshes`).
+
+    Pinocchio's own loader turns a failure into a warning and leaves the mesh out; here a mesh
+    file that is missing or unreadable raises :class:`~ctkit.exceptions.RobotLoadError` with its
+    path first. With a ``mesh_quality``, meshes are simplified and sent as compact geometry.
+    """
+
+    mesh_quality: float | None = None
+
+    def loadViewerGeometryObject(  # noqa: N802 (Pinocchio's name)
+        self, geometry_object: pin.GeometryObject, geometry_type: Any, color: Any = None
+    ) -> None:
+        path = geometry_object.meshPath
+        if path and Path(path).suffix.lower() in MESH_SUFFIXES:
+            if not Path(path).is_file():
+                raise RobotLoadError(
+                    path, f"the mesh of visual geometry {geometry_object.name!r} is missing"
+                )
+            if self.mesh_quality is not None:
+                parts = read_mesh(path, geometry_object.meshColor, self.mesh_quality)
+                node = self.viewer[self.getViewerNodeName(geometry_object, geometry_type)]
+                node.set_object(MeshGroup(parts, color))
+                return
+        super().loadViewerGeometryObject(geometry_object, geometry_type, color)
+
+
 class RobotGeometry:
     """One copy of a robot's visual geometry in a meshcat scene.
 
@@ -105,6 +157,11 @@ class RobotGeometry:
         name: the scene node under ``ctkit/`` holding this copy.
         color: an RGBA colour [0..1] overriding every material (a ghost), or ``None`` for the
             robot description's own materials.
+        mesh_quality: the share of each mesh's triangles kept, in (0, 1] (see
+            :mod:`ctkit.viewer.meshes`), or ``None`` to send the mesh files as they are.
+
+    Raises:
+        RobotLoadError: a mesh file is missing or unreadable (its path comes first).
     """
 
     def __init__(
@@ -113,9 +170,8 @@ class RobotGeometry:
         robot: RobotModel,
         name: str = "robot",
         color: tuple[float, float, float, float] | None = None,
+        mesh_quality: float | None = None,
     ) -> None:
-        from pinocchio.visualize import MeshcatVisualizer
-
         visual = robot.visual_model()
         if color is not None:
             visual = visual.copy()
@@ -123,7 +179,8 @@ class RobotGeometry:
                 geometry.overrideMaterial = True
                 geometry.meshColor = np.asarray(color, dtype=np.float64)
         self.robot = robot
-        self._viz = MeshcatVisualizer(robot.model, visual_model=visual)
+        self._viz = _Visualizer(robot.model, visual_model=visual)
+        self._viz.mesh_quality = mesh_quality
         with warnings.catch_warnings():  # "no get_image" probe of Pinocchio's wrapper
             warnings.simplefilter("ignore", UserWarning)
             self._viz.initViewer(viewer=vis)
@@ -132,17 +189,42 @@ class RobotGeometry:
         self.paths = [
             self._viz.getViewerNodeName(g, pin.GeometryType.VISUAL) for g in self._objects
         ]
+        self._scales = [np.diag([*np.asarray(g.meshScale, dtype=np.float64), 1.0]) for g in self._objects]
+        corners = []
+        for g in self._objects:
+            g.geometry.computeLocalAABB()
+            box = g.geometry.aabb_local
+            low, high = np.asarray(box.min_), np.asarray(box.max_)
+            corners.append(
+                np.array([[(low, high)[k >> i & 1][i] for i in range(3)] for k in range(8)])
+            )
+        self._corners = corners
 
     def display(self, q: FloatArray) -> None:
         """Place the geometry at configuration ``q`` ``(nq,)``."""
         self._viz.display(q)
 
     def placements(self, q: FloatArray) -> list[FloatArray]:
-        """The world poses oMg(q) of the geometry objects, as 4x4 homogeneous matrices."""
+        """The node transforms oMg(q) · diag(meshScale, 1) of the geometry objects (4x4)."""
+        poses = self._poses(q)
+        return [pose @ scale for pose, scale in zip(poses, self._scales, strict=True)]
+
+    def _poses(self, q: FloatArray) -> list[FloatArray]:
         viz = self._viz
         pin.forwardKinematics(viz.model, viz.data, q)
         pin.updateGeometryPlacements(viz.model, viz.data, viz.visual_model, viz.visual_data)
         return [viz.visual_data.oMg[i].homogeneous for i in range(len(self._objects))]
+
+    def boxes(self, q: FloatArray) -> FloatArray:
+        """The corners of every geometry's bounding box at ``q``, world frame ``(n, 8, 3)`` [m].
+
+        The boxes bound the geometry itself (a mesh's vertices, a primitive's extent) in its own
+        frame, as Pinocchio loaded it (mesh scale included), placed by oMg(q).
+        """
+        poses = self._poses(q)
+        return np.array(
+            [c @ pose[:3, :3].T + pose[:3, 3] for c, pose in zip(self._corners, poses, strict=True)]
+        ).reshape(len(poses), 8, 3)
 
     def animate(
         self,
@@ -187,17 +269,69 @@ def ee_positions(robot: RobotModel, q: FloatArray) -> FloatArray:
     return np.array([robot.frame_pose(qi).translation for qi in q]).reshape(len(q), 3)
 
 
+REFERENCE_COLOR = (0.0, 0.9, 0.46, 1.0)
+"""The reference path and target: bright green (apart from the robots' greys, whites, reds and
+the lab arm's blue and orange, and from the blue background)."""
+MEASURED_COLOR = (0.94, 0.0, 0.94, 1.0)
+"""The measured path: magenta."""
+
+
+def tube(points: FloatArray, radius: float, sides: int = 8) -> MeshPart:
+    """A tube of ``radius`` [m] along the polyline ``points`` ``(n, 3)`` [m], as a mesh.
+
+    WebGL draws lines one pixel wide whatever their width, so paths are drawn as tubes: a ring
+    of ``sides`` vertices around each point, in the plane normal to the local direction (the
+    rings' frames are carried along the path by projecting the previous normal, so the tube
+    does not twist), joined by triangles. Repeated points are dropped.
+    """
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-9])
+    p = points[keep]
+    if len(p) < 2:
+        p = np.vstack([p[:1], p[:1] + [radius * 1e-3, 0.0, 0.0]])
+    tangent = np.gradient(p, axis=0)
+    tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
+    seed = np.array([0.0, 0.0, 1.0]) if abs(tangent[0, 2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    normal = np.cross(tangent[0], seed)
+    normal /= np.linalg.norm(normal)
+    angles = 2 * np.pi * np.arange(sides) / sides
+    rings = []
+    for k in range(len(p)):
+        normal = normal - (normal @ tangent[k]) * tangent[k]
+        length = np.linalg.norm(normal)
+        if length < 1e-9:
+            normal = np.cross(tangent[k], seed if abs(tangent[k] @ seed) < 0.9 else [0, 1, 0])
+            length = np.linalg.norm(normal)
+        normal = normal / length
+        binormal = np.cross(tangent[k], normal)
+        rings.append(np.outer(np.cos(angles), normal) + np.outer(np.sin(angles), binormal))
+    directions = np.array(rings).reshape(-1, 3)
+    vertices = np.repeat(p, sides, axis=0) + radius * directions
+    i = np.arange(len(p) - 1)[:, None] * sides
+    j = np.arange(sides)[None, :]
+    a, b = i + j, i + (j + 1) % sides
+    c, d = a + sides, b + sides
+    faces = np.concatenate([np.stack([a, b, c], -1), np.stack([b, d, c], -1)]).reshape(-1, 3)
+    return MeshPart(vertices, faces, directions, (1.0, 1.0, 1.0, 1.0))
+
+
+def path_radius(points: FloatArray) -> float:
+    """The tube radius for a scene whose points span ``points``: 0.4 % of its size, ≥ 1.5 mm."""
+    size = float(np.linalg.norm(np.ptp(points, axis=0)))
+    return max(0.004 * size, 1.5e-3)
+
+
 def add_paths(
     vis: Visualizer,
     robot: RobotModel,
     result: SimulationResult,
     indices: FloatArray,
     animation: Animation,
+    radius: float = 0.004,
 ) -> FloatArray:
-    """Draw the end-effector paths (reference: orange, measured: blue) and the moving target.
+    """Draw the end-effector paths (reference: green, measured: magenta) and the moving target.
 
-    The target is a small orange sphere at the reference's end-effector position, animated with
-    the run.
+    The paths are tubes of ``radius`` [m] (see :func:`tube`); the target is a green sphere of
+    2.5 radii at the reference's end-effector position, animated with the run.
 
     Returns:
         The reference end-effector positions at the frames ``(frames, 3)`` [m].
@@ -205,15 +339,18 @@ def add_paths(
     import meshcat.geometry as mg
 
     stride = max(1, len(result.t) // 2000)
-    for name, q, color in (("reference", result.q_ref, 0xFF8C00), ("measured", result.q, 0x1E64C8)):
+    for name, q, color in (
+        ("reference", result.q_ref, REFERENCE_COLOR),
+        ("measured", result.q, MEASURED_COLOR),
+    ):
         points = ee_positions(robot, q[::stride])
-        vis[f"{ROOT}/paths/{name}"].set_object(
-            mg.Line(mg.PointsGeometry(points.T), mg.LineBasicMaterial(color=color))
-        )
+        vis[f"{ROOT}/paths/{name}"].set_object(MeshGroup([tube(points, radius)], color))
     target = ee_positions(robot, result.q_ref[indices])
     node = f"{ROOT}/target"
+    r, g, b = (int(round(255 * c)) for c in REFERENCE_COLOR[:3])
     vis[node].set_object(
-        mg.Sphere(0.02), mg.MeshPhongMaterial(color=0xFF8C00, opacity=0.8, transparent=True)
+        mg.Sphere(2.5 * radius),
+        mg.MeshPhongMaterial(color=(r << 16) + (g << 8) + b, opacity=0.85, transparent=True),
     )
     vis[node].set_transform(_translation(target[0]))
     for k, p in enumerate(target):
@@ -308,33 +445,65 @@ def add_contact_arrows(
             frame.set_property("scale", "vector3", stretch.tolist())
 
 
-def frame_robot(points: FloatArray, margin: float = 1.15) -> CameraView:
+def frame_robot(
+    points: FloatArray, aspect: float = DEFAULT_ASPECT, margin: float = 1.08
+) -> CameraView:
     """A camera view that keeps every point of ``points`` ``(n, 3)`` [m] in sight.
 
-    The target is the centre of the points' bounding box, and the camera sits along a fixed
-    viewing direction at the distance d = margin · r / sin(fov/2) at which the bounding sphere
-    (radius r) fits the field of view.
+    The target c is the centre of the points' bounding box and the camera looks at it along a
+    fixed direction f (from the front right, slightly above), up axis z. With the camera basis
+    r = f × e_z / ‖·‖ (right), u = r × f (up), a point p at x = (p − c)·r, y = (p − c)·u,
+    z = (p − c)·f lies at depth d + z from a camera at distance d, and is in view when
+    |x| ≤ (d + z) tan(fov_h/2) and |y| ≤ (d + z) tan(fov_v/2), tan(fov_h/2) = aspect ·
+    tan(fov_v/2). So d = margin · max_p max(|x|/tan(fov_h/2) − z, |y|/tan(fov_v/2) − z): both
+    fields of view, for the pane's ``aspect`` (width / height). The HTML page repeats this
+    computation with its pane's real aspect (and on every resize).
+
+    The floor is at the lowest point; the floor grid spans a square of side a round number
+    ≥ 2 times the points' horizontal extent.
     """
     lower, upper = points.min(axis=0), points.max(axis=0)
     target = 0.5 * (lower + upper)
-    radius = max(float(np.linalg.norm(upper - lower)) / 2.0, 0.1)
-    distance = margin * radius / np.sin(np.radians(_FOV_DEG) / 2.0)
-    direction = _VIEW_DIRECTION / np.linalg.norm(_VIEW_DIRECTION)
-    return CameraView(target=target, position=target + distance * direction)
+    basis = camera_basis()
+    local = (points - target) @ basis.T  # columns x (right), y (up), z (forward)
+    tan_v = np.tan(np.radians(FOV_DEG) / 2.0)
+    tan_h = aspect * tan_v
+    need = np.maximum(np.abs(local[:, 0]) / tan_h, np.abs(local[:, 1]) / tan_v) - local[:, 2]
+    distance = margin * max(float(need.max()), 0.1)
+    extent = float(np.ptp(points[:, :2], axis=0).max())
+    grid = _round_up(max(2.0 * extent, 0.5))
+    return CameraView(
+        target=target,
+        position=target - distance * basis[2],
+        floor=float(lower[2]),
+        grid_size=grid,
+        points=local,
+    )
+
+
+def camera_basis() -> FloatArray:
+    """The camera's right, up and forward unit vectors in the world frame, as rows ``(3, 3)``."""
+    forward = -_VIEW_DIRECTION / np.linalg.norm(_VIEW_DIRECTION)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    return np.array([right, np.cross(right, forward), forward])
 
 
 def set_camera(vis: Visualizer, view: CameraView) -> None:
     """Look at ``view.target`` from ``view.position``, through meshcat's own scene paths.
 
     meshcat 0.3.2's camera always orbits the world origin (its orbit target cannot be set by a
-    command), so the scene is moved instead: ``/meshcat`` (everything ctkit draws), ``/Grid`` and
-    ``/Axes`` are translated by −target, which brings the target to the orbit centre. The camera
-    lives in the y-up frame ``/Cameras/default/rotated`` = Rx(π/2), where the world offset
-    d = position − target (z up) reads (d_x, d_z, −d_y).
+    command), so the scene is moved instead: ``/meshcat`` (everything ctkit draws) and ``/Axes``
+    (scaled to 5 % of the grid) are translated by −target, which brings the target to the orbit
+    centre. meshcat's floor grid (``/Grid``, 20 m wide, horizontal) is moved to the floor under
+    the robot and scaled to ``view.grid_size``. The camera lives in the y-up frame ``/Cameras/default/rotated`` =
+    Rx(π/2), where the world offset d = position − target (z up) reads (d_x, d_z, −d_y).
     """
-    shift = _translation(-view.target)
-    for node in ("/meshcat", "/Grid", "/Axes"):
-        vis[node].set_transform(shift)
+    vis["/meshcat"].set_transform(_translation(-view.target))
+    floor = _translation(np.array([0.0, 0.0, view.floor]) - view.target)
+    vis["/Grid"].set_transform(floor @ np.diag([view.grid_size / 20.0] * 3 + [1.0]))
+    base = _translation(-view.target)  # the world axes, 5 % of the grid long, at the origin
+    vis["/Axes"].set_transform(base @ np.diag([view.grid_size / 10.0] * 3 + [1.0]))
     offset = view.position - view.target
     vis["/Cameras/default/rotated/<object>"].set_property(
         "position", [float(offset[0]), float(offset[2]), float(-offset[1])]
@@ -342,11 +511,15 @@ def set_camera(vis: Visualizer, view: CameraView) -> None:
 
 
 def scene_points(geometry: RobotGeometry, q_frames: FloatArray) -> FloatArray:
-    """The origins of every geometry object at every frame ``(frames · n_geometries, 3)`` [m]."""
-    stride = max(1, len(q_frames) // 50)
-    return np.array(
-        [pose[:3, 3] for q in q_frames[::stride] for pose in geometry.placements(q)]
-    ).reshape(-1, 3)
+    """The corners of every geometry's bounding box at up to 20 of the frames ``(n, 3)`` [m]."""
+    stride = max(1, -(-len(q_frames) // 20))
+    return np.concatenate([geometry.boxes(q).reshape(-1, 3) for q in q_frames[::stride]])
+
+
+def _round_up(x: float) -> float:
+    """The smallest of 1, 2, 5 times a power of ten that is ≥ ``x`` > 0."""
+    power = 10.0 ** np.floor(np.log10(x))
+    return float(min(m * power for m in (1.0, 2.0, 5.0, 10.0) if m * power >= x * (1 - 1e-12)))
 
 
 def _translation(p: Any) -> FloatArray:

@@ -1,0 +1,150 @@
+"""Meshes for the page: robot mesh files read with trimesh, simplified, sent as compact geometry.
+
+A mesh file (STL, DAE, OBJ, ...) is read with ``trimesh`` (its sub-meshes keep their own colours;
+a file without colours takes the URDF material's) and simplified by quadric decimation (``fast-simplification`` through ``trimesh``) to a share of its
+triangles: ``quality`` q ∈ (0, 1] keeps max(q · n_faces, 200) of a sub-mesh's n_faces triangles.
+The result goes to meshcat as binary float32 positions and normals and integer indices (a
+fraction of the size of the file's text), one three.js ``Group`` of meshes per geometry object.
+"""
+
+from __future__ import annotations
+
+import uuid
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from meshcat.geometry import Object, pack_numpy_array
+
+from ctkit._validation import FloatArray
+from ctkit.exceptions import RobotLoadError
+
+__all__ = ["MIN_FACES", "MeshGroup", "read_mesh"]
+
+MIN_FACES = 200
+"""The fewest triangles a simplified sub-mesh keeps."""
+
+
+class MeshPart:
+    """One single-colour triangle mesh: vertices ``(n, 3)`` [m], faces ``(m, 3)``, RGBA colour."""
+
+    def __init__(self, vertices: FloatArray, faces: Any, normals: FloatArray, rgba: Any) -> None:
+        self.vertices = np.asarray(vertices, dtype=np.float32)
+        self.faces = np.asarray(faces, dtype=np.uint32)
+        self.normals = np.asarray(normals, dtype=np.float32)
+        self.rgba = np.asarray(rgba, dtype=np.float64)
+
+
+class MeshGroup(Object):  # type: ignore[misc]
+    """A meshcat scene object: a three.js ``Group`` of shaded meshes (meshcat's ``set_object``).
+
+    Args:
+        parts: the sub-meshes.
+        color: an RGBA colour [0..1] for every part (a ghost), or ``None`` for each part's own.
+    """
+
+    def __init__(self, parts: list[MeshPart], color: Any = None) -> None:
+        self.uuid = str(uuid.uuid1())
+        self.parts = parts
+        self.color = color
+
+    def lower(self) -> dict[str, Any]:
+        """The three.js JSON object meshcat's loader builds the group from."""
+        geometries, materials, children = [], [], []
+        for part in self.parts:
+            rgba = part.rgba if self.color is None else np.asarray(self.color, dtype=np.float64)
+            g, m = str(uuid.uuid1()), str(uuid.uuid1())
+            index = part.faces
+            geometries.append(
+                {
+                    "uuid": g,
+                    "type": "BufferGeometry",
+                    "data": {
+                        "attributes": {
+                            "position": pack_numpy_array(part.vertices.T),
+                            "normal": pack_numpy_array(part.normals.T),
+                        },
+                        "index": pack_numpy_array(index.T),
+                    },
+                }
+            )
+            r, gr, b = (int(round(255 * float(c))) for c in rgba[:3])
+            material: dict[str, Any] = {
+                "uuid": m,
+                "type": "MeshPhongMaterial",
+                "color": (r << 16) + (gr << 8) + b,
+                "side": 2,
+            }
+            if float(rgba[3]) < 1.0:
+                material.update(transparent=True, opacity=float(rgba[3]))
+            materials.append(material)
+            children.append(
+                {
+                    "uuid": str(uuid.uuid1()),
+                    "type": "Mesh",
+                    "geometry": g,
+                    "material": m,
+                    "matrix": list(np.eye(4).flatten()),
+                }
+            )
+        return {
+            "metadata": {"version": 4.5, "type": "Object"},
+            "geometries": geometries,
+            "materials": materials,
+            "object": {
+                "uuid": self.uuid,
+                "type": "Group",
+                "matrix": list(np.eye(4).flatten()),
+                "children": children,
+            },
+        }
+
+
+def read_mesh(path: str | Path, default_rgba: Any, quality: float) -> list[MeshPart]:
+    """The sub-meshes of a mesh file, simplified (in the file's units: the node's transform
+    carries the geometry's ``meshScale``).
+
+    Args:
+        path: the mesh file.
+        default_rgba: the colour of sub-meshes the file gives none (the URDF material's).
+        quality: the share of triangles kept, in (0, 1] (1: all).
+
+    Raises:
+        RobotLoadError: the file is missing or cannot be read as a mesh (the path first).
+    """
+    import trimesh
+
+    source = Path(path)
+    if not source.is_file():
+        raise RobotLoadError(str(source), "this mesh file of the robot's visual geometry is missing")
+    try:
+        loaded = trimesh.load(source)
+    except Exception as exc:  # trimesh raises many kinds; all mean the same to the user
+        raise RobotLoadError(
+            str(source), f"this mesh file cannot be read ({type(exc).__name__}: {exc})"
+        ) from exc
+    meshes = loaded.dump() if isinstance(loaded, trimesh.Scene) else [loaded]
+    parts = []
+    for mesh in meshes:
+        if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+            continue
+        rgba = _color(mesh, default_rgba)
+        mesh = trimesh.Trimesh(mesh.vertices, mesh.faces)  # the geometry alone, then
+        mesh.merge_vertices()  # one vertex per position: decimation needs connected triangles
+        target = max(int(quality * len(mesh.faces)), MIN_FACES)
+        if target < len(mesh.faces):
+            mesh = mesh.simplify_quadric_decimation(face_count=target)
+        parts.append(MeshPart(mesh.vertices, mesh.faces, mesh.vertex_normals, rgba))
+    if not parts:
+        raise RobotLoadError(str(source), "this mesh file holds no triangles")
+    return parts
+
+
+def _color(mesh: Any, default_rgba: Any) -> FloatArray:
+    visual = mesh.visual
+    material = getattr(visual, "material", None)
+    if material is not None and hasattr(material, "main_color"):
+        return np.asarray(material.main_color, dtype=np.float64) / 255.0
+    if getattr(visual, "kind", None) in ("face", "vertex"):
+        return np.asarray(visual.main_color, dtype=np.float64) / 255.0
+    return np.asarray(default_rgba, dtype=np.float64)
