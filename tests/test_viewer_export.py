@@ -113,11 +113,22 @@ def test_trace_draws_the_reference_end_effector_path_and_animates_the_target(lab
     export = export_html(lab_run, tmp_path / "run.html", progress=False)
     _, _, commands = page_commands(export.path)
     objects = {c["path"]: c for c in commands if c["type"] == "set_object"}
-    line = objects["/meshcat/ctkit/paths/reference"]["object"]["geometries"][0]
-    packed = line["data"]["attributes"]["position"]["array"]  # a msgpack Float32Array
-    points = np.frombuffer(packed.data, dtype=np.float32).reshape(-1, 3)
+    tube = objects["/meshcat/ctkit/paths/reference"]["object"]["geometries"][0]
+    packed = tube["data"]["attributes"]["position"]["array"]  # a msgpack Float32Array
+    rings = np.frombuffer(packed.data, dtype=np.float32).reshape(-1, 8, 3)  # 8 sides a ring
     expected = np.array([planar_tip(q) for q in lab_run.q_ref])
-    np.testing.assert_allclose(points, expected, atol=1e-6)  # float32 in the page
+    # a tube around the path: each ring is centred on its point, at one radius from it
+    np.testing.assert_allclose(rings.mean(axis=1), expected, atol=1e-6)  # float32 in the page
+    radii = np.linalg.norm(rings - expected[:, None, :], axis=2)
+    np.testing.assert_allclose(radii, radii[0, 0], rtol=1e-4)
+    assert radii[0, 0] >= 1.5e-3  # visible: not a 1-pixel line
+    colors = {
+        name: objects[f"/meshcat/ctkit/paths/{name}"]["object"]["materials"][0]["color"]
+        for name in ("reference", "measured")
+    }
+    lab_colors = {0x999AA6, 0x2659CC, 0xF28C1A}  # the lab arm's grey, blue and orange
+    assert len({*colors.values()}) == 2
+    assert not {*colors.values()} & lab_colors
     target = animation_tracks(commands)[("/meshcat/ctkit/target", ".position")]
     indices = frame_indices(lab_run.t, FPS)
     np.testing.assert_allclose(target[-1]["value"], planar_tip(lab_run.q_ref[indices[-1]]))
@@ -183,15 +194,25 @@ def test_frame_indices_pick_the_sample_nearest_each_frame_time():
         frame_indices(t, 0.0)
 
 
-def test_camera_sees_every_point_within_its_field_of_view():
+@pytest.mark.parametrize("aspect", [0.6, 1.0, 2.5])
+def test_camera_sees_every_point_within_both_fields_of_view(aspect):
     rng = np.random.default_rng(3)
     points = rng.uniform([-0.2, -0.5, 0.0], [1.5, 0.5, 1.2], size=(200, 3))
-    view = frame_robot(points)
-    axis = view.target - view.position
-    axis /= np.linalg.norm(axis)
+    view = frame_robot(points, aspect=aspect)
+    forward = view.target - view.position
+    forward /= np.linalg.norm(forward)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
     rays = points - view.position
-    angles = np.degrees(np.arccos(rays @ axis / np.linalg.norm(rays, axis=1)))
-    assert angles.max() < 75.0 / 2  # meshcat's vertical field of view
+    depth = rays @ forward
+    tan_v = np.tan(np.radians(75.0 / 2))  # meshcat's vertical field of view
+    horizontal = np.abs(rays @ right) / depth / (aspect * tan_v)
+    vertical = np.abs(rays @ up) / depth / tan_v
+    assert np.all(depth > 0)
+    assert max(horizontal.max(), vertical.max()) <= 1.0  # inside the view
+    # and framed tightly: the binding field of view is filled to within the 8 % margin
+    assert max(horizontal.max(), vertical.max()) > 0.85
 
 
 def test_loaded_result_needs_its_robot(lab, lab_run, tmp_path):

@@ -16,6 +16,7 @@ import time
 from typing import TYPE_CHECKING
 
 import numpy as np
+from meshcat.visualizer import ViewerWindow
 
 from ctkit._closing import Closing
 from ctkit._validation import FloatArray
@@ -31,6 +32,24 @@ if TYPE_CHECKING:
 __all__ = ["LiveViewer"]
 
 
+class _Window(ViewerWindow):  # type: ignore[misc]
+    """meshcat's window onto a running server, with one ZMQ socket that :meth:`close` closes.
+
+    meshcat 0.3.2's ``ViewerWindow`` connects twice (asking the server for its URL in between)
+    and never closes either socket; ctkit knows the URL already.
+    """
+
+    def __init__(self, zmq_url: str, web_url: str) -> None:
+        self.server_proc = None
+        self.zmq_url = zmq_url
+        self.web_url = web_url
+        self.connect_zmq()
+
+    def close(self) -> None:
+        """Close the socket, dropping unsent commands (idempotent)."""
+        self.zmq_socket.close(linger=0)
+
+
 class LiveViewer(Closing):
     """A live meshcat view of one robot.
 
@@ -38,26 +57,44 @@ class LiveViewer(Closing):
         robot: the robot shown.
         fps: the most frames per second of wall-clock time sent to the browser [1/s].
         open_browser: open :attr:`url` in the system's web browser.
+        mesh_quality: the share of each mesh's triangles sent, in (0, 1], or ``None`` for the
+            mesh files as they are (see :func:`ctkit.viewer.export_html`).
 
     Raises:
         ViewerServerError: the meshcat server did not start.
-        RobotLoadError: the robot's geometry cannot be loaded.
+        RobotLoadError: the robot's geometry cannot be loaded (the server is stopped and the
+            socket closed first).
     """
 
-    def __init__(self, robot: RobotModel, *, fps: float = 30.0, open_browser: bool = False) -> None:
+    def __init__(
+        self,
+        robot: RobotModel,
+        *,
+        fps: float = 30.0,
+        open_browser: bool = False,
+        mesh_quality: float | None = None,
+    ) -> None:
         if not fps > 0:
             raise InvalidParameterError("fps", fps, "must be > 0 frames per second")
+        if mesh_quality is not None and not 0.0 < mesh_quality <= 1.0:
+            raise InvalidParameterError(
+                "mesh_quality", mesh_quality, "must be in (0, 1] (the share of triangles kept), or None"
+            )
         import meshcat
 
         self.robot = robot
         self.period = 1.0 / fps
         self.server = ViewerServer()
+        window = None
         try:
-            self.vis = meshcat.Visualizer(zmq_url=self.server.zmq_url)
-            self.geometry = RobotGeometry(self.vis, robot)
+            window = _Window(self.server.zmq_url, self.server.web_url)
+            self.vis = meshcat.Visualizer(window=window)
+            self.geometry = RobotGeometry(self.vis, robot, mesh_quality=mesh_quality)
             self.frame(robot.home()[None, :])
             self.show(robot.home())
         except BaseException:
+            if window is not None:
+                window.close()
             self.server.stop()
             raise
         if open_browser:
@@ -148,5 +185,6 @@ class LiveViewer(Closing):
         return True
 
     def close(self) -> None:
-        """Stop the meshcat server."""
+        """Close the connection and stop the meshcat server (idempotent)."""
+        self.vis.window.close()
         self.server.stop()
