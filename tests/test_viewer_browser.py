@@ -125,3 +125,63 @@ def test_demo_view_streams_the_run_to_a_browser_and_stops_its_server(tmp_path, m
     assert "no browser connected" not in out
     assert (tmp_path / "demo_planar2dof.html").is_file()
     assert closed in (2, 3)  # WebSocket CLOSING or CLOSED
+
+
+# the NDC box [x_lo, y_lo, x_hi, y_hi] of every visual node's mesh vertices, and the floor height
+# and the lowest vertex (three.js y = world z), at the current animation time
+PROJECTED = """(() => {
+  const viewer = ctkit.viewer, camera = viewer.camera;
+  viewer.scene.updateMatrixWorld(true);
+  camera.updateMatrixWorld(true);
+  const V = camera.position.constructor;
+  const visuals = viewer.scene_tree.find(["meshcat", "ctkit", "robot", "visuals"]);
+  const boxes = {};
+  let lowest = Infinity;
+  for (const [name, node] of Object.entries(visuals.children)) {
+    const box = [Infinity, Infinity, -Infinity, -Infinity];
+    node.object.traverse((mesh) => {
+      if (!mesh.isMesh) return;
+      const p = mesh.geometry.attributes.position;
+      for (let i = 0; i < p.count; i++) {
+        const world = new V(p.getX(i), p.getY(i), p.getZ(i)).applyMatrix4(mesh.matrixWorld);
+        lowest = Math.min(lowest, world.y);
+        const v = world.project(camera);
+        box[0] = Math.min(box[0], v.x); box[1] = Math.min(box[1], v.y);
+        box[2] = Math.max(box[2], v.x); box[3] = Math.max(box[3], v.y);
+      }
+    });
+    boxes[name] = box;
+  }
+  const grid = new V().setFromMatrixPosition(viewer.scene_tree.find(["Grid"]).object.matrixWorld);
+  return {boxes, floor: grid.y, lowest, aspect: camera.aspect};
+})()"""
+
+
+@pytest.mark.parametrize("shape", ["long", "tall", "wide"])
+def test_camera_frames_every_link_mesh_and_the_floor_lies_under_the_robot(shape, tmp_path):
+    from _arms import write_arm
+
+    arm = load_robot(write_arm(tmp_path, shape))
+    gains = pd_gains(10.0, 1.0, dof=arm.nv)
+    reference = Sinusoid(0.3, np.pi, phase=np.zeros(arm.nv))
+    result = simulate(
+        arm, ComputedTorque(arm, gains.kp, gains.kd), reference, 1.0, dt=5e-3, progress=False
+    )
+    page = export_html(result, tmp_path / f"{shape}.html", progress=False, autoplay=False).path
+    seen = []
+    with Chromium(timeout=90, width=900, height=700) as browser:
+        browser.open(file_url(page), READY)
+        for time in np.linspace(0.0, 1.0, 11):
+            browser.evaluate(f"(ctkit.pause(), ctkit.seek({time}), true)")
+            browser.next_frames()
+            seen.append(browser.evaluate(PROJECTED))
+        assert browser.errors == []
+    boxes = np.array([list(view["boxes"].values()) for view in seen])
+    assert boxes.shape == (11, 3, 4)  # one box per link mesh
+    assert np.all(boxes[..., :2] >= -1.0)  # every link's projected box is inside the view
+    assert np.all(boxes[..., 2:] <= 1.0)
+    assert np.abs(boxes).max() > 0.6  # and the arm fills it (not a tiny robot far away)
+    # the floor grid is under the robot at all times, at the lowest point of its motion
+    floor, lowest = seen[0]["floor"], min(view["lowest"] for view in seen)
+    assert floor <= lowest + 1e-6
+    assert floor == pytest.approx(lowest, abs=5e-3)

@@ -511,8 +511,8 @@ def set_camera(vis: Visualizer, view: CameraView) -> None:
 
 
 def scene_points(geometry: RobotGeometry, q_frames: FloatArray) -> FloatArray:
-    """The corners of every geometry's bounding box at up to 20 of the frames ``(n, 3)`` [m]."""
-    stride = max(1, -(-len(q_frames) // 20))
+    """The corners of every geometry's bounding box at up to 200 of the frames ``(n, 3)`` [m]."""
+    stride = max(1, -(-len(q_frames) // 200))
     return np.concatenate([geometry.boxes(q).reshape(-1, 3) for q in q_frames[::stride]])
 
 
