@@ -70,7 +70,7 @@ def joint_style(j: int) -> JointStyle:
 
 
 def safe_text(text: str) -> dict[str, Any]:
-    """Keyword arguments that draw ``text`` without failing: mathtext only when it parses.
+    r"""Keyword arguments that draw ``text`` without failing: mathtext only when it parses.
 
     A text with ``$...$`` is drawn as mathtext when matplotlib's parser accepts it, and as plain
     text otherwise (``"$\\undefinedmacro$"`` shows as typed instead of raising ``ValueError``).
@@ -190,7 +190,9 @@ def _numbers(text: str) -> str:
 
 def _split_arguments(text: str) -> list[str]:
     """Split at the commas outside brackets and quotes."""
-    parts, depth, quote, current = [], 0, "", []
+    parts: list[str] = []
+    current: list[str] = []
+    depth, quote = 0, ""
     for char in text:
         if quote:
             quote = "" if char == quote else quote
@@ -250,18 +252,21 @@ def plot_result(
     angles = result.q.shape[1] == len(result.joint_names)
     saturated = result.torque_limit is not None
     handles = []
-    for j, name in enumerate(result.joint_names):
+    for j in range(len(result.joint_names)):
         color, linestyle = joint_style(j)
-        style = {"color": color, "linestyle": linestyle, "linewidth": 1.2}
         if angles:
             joints[0].plot(t, result.q_ref[:, j], color=color, linewidth=3.5, alpha=0.3)
-            joints[0].plot(t, result.q[:, j], **style)
-        (line,) = joints[1].plot(t, result.tau[:, j], **style)
+            joints[0].plot(t, result.q[:, j], color=color, linestyle=linestyle, linewidth=1.2)
+        (line,) = joints[1].plot(
+            t, result.tau[:, j], color=color, linestyle=linestyle, linewidth=1.2
+        )
         handles.append(line)
         if saturated and not np.allclose(result.tau[:, j], result.tau_cmd[:, j]):
             joints[1].plot(t, result.tau_cmd[:, j], color="k", linestyle=":", linewidth=0.8)
-        joints[2].plot(t, result.error[:, j], **style)
-        joints[3].plot(t, result.velocity_error[:, j], **style)
+        joints[2].plot(t, result.error[:, j], color=color, linestyle=linestyle, linewidth=1.2)
+        joints[3].plot(
+            t, result.velocity_error[:, j], color=color, linestyle=linestyle, linewidth=1.2
+        )
     labels = (
         "joint positions q (wide pale: reference) [rad]",
         "applied torque τ [N·m]" + (" (black dotted: commanded)" if saturated else ""),

@@ -111,9 +111,6 @@ class Metrics:
         """
         names = self.joint_names
         name_width = max(5, *(len(n) for n in names)) + 1
-        marks = [
-            " " if i >= len(self.settled) or self.settled[i] else "*" for i in range(len(names))
-        ]
         blocks = []
         for block, first, last in self._BLOCKS:
             rows = [row for row in self._ROWS[first:last] if self._present(row[0])]

@@ -128,7 +128,7 @@ def wall_press() -> SimulationResult:
     panda = ctkit.load_robot("panda")
     home = panda.home()
     hand = panda.frame_pose(home)
-    goal = hand.translation + [0.02, 0.0, 0.0]
+    goal = hand.translation + np.array([0.02, 0.0, 0.0])
     wall = ContactPlane([hand.translation[0] + 0.01, 0, 0], [-1.0, 0.0, 0.0], 2e4, 50.0)
     line = CartesianLine(hand.translation, goal, 0.1, rotation=hand.rotation)
     controller = CartesianImpedance(panda, 500.0, 60.0, task="position")

@@ -216,7 +216,8 @@ def test_time_at_limits_counts_samples_beyond_the_limits_times_dt():
     result.signals["limit_violation"] = violation
     np.testing.assert_allclose(result.metrics().time_at_limits, [35 * dt, 0.0, 100 * dt])
     np.testing.assert_allclose(
-        result.metrics(window=(0.0, 0.5)).time_at_limits, [31 * dt, 0.0, 0.0]  # t = 0.5 s in
+        result.metrics(window=(0.0, 0.5)).time_at_limits,
+        [31 * dt, 0.0, 0.0],  # t = 0.5 s in
     )
     assert "time at limits [s]" in result.metrics().table()
 

@@ -26,7 +26,9 @@ ViewerWindow = live_module.ViewerWindow
 def robot_bytes(path):
     """The bytes of the page's commands that draw the robot (its meshes)."""
     text = path.read_text(encoding="utf-8")
-    match = re.search(r'<script id="ctkit-config" type="application/json">(.*?)</script>', text, re.S)
+    match = re.search(
+        r'<script id="ctkit-config" type="application/json">(.*?)</script>', text, re.S
+    )
     assert match is not None
     commands = json.loads(match.group(1))["commands"]
     total = 0
@@ -110,9 +112,7 @@ def test_invalid_mathtext_title_does_not_break_the_page(lab, tmp_path):
     assert "<title>$\\undefinedmacro$ run</title>" in text
 
 
-def test_live_viewer_that_fails_to_start_closes_its_socket_and_stops_its_server(
-    lab, monkeypatch
-):
+def test_live_viewer_that_fails_to_start_closes_its_socket_and_stops_its_server(lab, monkeypatch):
     sockets, servers = [], []
     make_socket = ViewerWindow.context.socket
 

@@ -78,7 +78,9 @@ class LiveViewer(Closing):
             raise InvalidParameterError("fps", fps, "must be > 0 frames per second")
         if mesh_quality is not None and not 0.0 < mesh_quality <= 1.0:
             raise InvalidParameterError(
-                "mesh_quality", mesh_quality, "must be in (0, 1] (the share of triangles kept), or None"
+                "mesh_quality",
+                mesh_quality,
+                "must be in (0, 1] (the share of triangles kept), or None",
             )
         import meshcat
 

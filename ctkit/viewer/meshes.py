@@ -1,8 +1,9 @@
 """Meshes for the page: robot mesh files read with trimesh, simplified, sent as compact geometry.
 
 A mesh file (STL, DAE, OBJ, ...) is read with ``trimesh`` (its sub-meshes keep their own colours;
-a file without colours takes the URDF material's) and simplified by quadric decimation (``fast-simplification`` through ``trimesh``) to a share of its
-triangles: ``quality`` q ∈ (0, 1] keeps max(q · n_faces, 200) of a sub-mesh's n_faces triangles.
+a file without colours takes the URDF material's), its vertices merged, and simplified by
+quadric decimation (``fast-simplification`` through ``trimesh``) to a share of its triangles:
+``quality`` q ∈ (0, 1] keeps max(q · n_faces, 200) of a sub-mesh's n_faces triangles.
 The result goes to meshcat as binary float32 positions and normals and integer indices (a
 fraction of the size of the file's text), one three.js ``Group`` of meshes per geometry object.
 """
@@ -68,7 +69,7 @@ class MeshGroup(Object):  # type: ignore[misc]
                     },
                 }
             )
-            r, gr, b = (int(round(255 * float(c))) for c in rgba[:3])
+            r, gr, b = (round(255 * float(c)) for c in rgba[:3])
             material: dict[str, Any] = {
                 "uuid": m,
                 "type": "MeshPhongMaterial",
@@ -101,8 +102,9 @@ class MeshGroup(Object):  # type: ignore[misc]
 
 
 def read_mesh(path: str | Path, default_rgba: Any, quality: float) -> list[MeshPart]:
-    """The sub-meshes of a mesh file, simplified (in the file's units: the node's transform
-    carries the geometry's ``meshScale``).
+    """The sub-meshes of a mesh file, simplified.
+
+    Vertices stay in the file's units: the scene node's transform carries ``meshScale``.
 
     Args:
         path: the mesh file.
@@ -116,7 +118,9 @@ def read_mesh(path: str | Path, default_rgba: Any, quality: float) -> list[MeshP
 
     source = Path(path)
     if not source.is_file():
-        raise RobotLoadError(str(source), "this mesh file of the robot's visual geometry is missing")
+        raise RobotLoadError(
+            str(source), "this mesh file of the robot's visual geometry is missing"
+        )
     try:
         loaded = trimesh.load(source)
     except Exception as exc:  # trimesh raises many kinds; all mean the same to the user

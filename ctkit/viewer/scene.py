@@ -24,13 +24,11 @@ from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 
 import numpy as np
 import pinocchio as pin
-
 from pinocchio.visualize import MeshcatVisualizer
 
 from ctkit._validation import FloatArray
 from ctkit.exceptions import InvalidParameterError, RobotLoadError, ShapeError
-from ctkit.viewer.meshes import MeshGroup, MeshPart
-from ctkit.viewer.meshes import read_mesh
+from ctkit.viewer.meshes import MeshGroup, MeshPart, read_mesh
 
 if TYPE_CHECKING:
     from meshcat import Visualizer
@@ -41,16 +39,16 @@ if TYPE_CHECKING:
     from ctkit.result import SimulationResult
 
 __all__ = [
+    "DEFAULT_ASPECT",
+    "FOV_DEG",
+    "MEASURED_COLOR",
+    "REFERENCE_COLOR",
     "ArrowPose",
     "CameraView",
     "Contacts",
     "ReferenceStyle",
     "RobotGeometry",
     "add_contact_arrows",
-    "DEFAULT_ASPECT",
-    "FOV_DEG",
-    "MEASURED_COLOR",
-    "REFERENCE_COLOR",
     "add_paths",
     "arrow_pose",
     "camera_basis",
@@ -189,7 +187,9 @@ class RobotGeometry:
         self.paths = [
             self._viz.getViewerNodeName(g, pin.GeometryType.VISUAL) for g in self._objects
         ]
-        self._scales = [np.diag([*np.asarray(g.meshScale, dtype=np.float64), 1.0]) for g in self._objects]
+        self._scales = [
+            np.diag([*np.asarray(g.meshScale, dtype=np.float64), 1.0]) for g in self._objects
+        ]
         corners = []
         for g in self._objects:
             g.geometry.computeLocalAABB()
@@ -287,7 +287,7 @@ def tube(points: FloatArray, radius: float, sides: int = 8) -> MeshPart:
     keep = np.concatenate([[True], np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-9])
     p = points[keep]
     if len(p) < 2:
-        p = np.vstack([p[:1], p[:1] + [radius * 1e-3, 0.0, 0.0]])
+        p = np.vstack([p[:1], p[:1] + np.array([radius * 1e-3, 0.0, 0.0])])
     tangent = np.gradient(p, axis=0)
     tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
     seed = np.array([0.0, 0.0, 1.0]) if abs(tangent[0, 2]) < 0.9 else np.array([1.0, 0.0, 0.0])
@@ -347,7 +347,7 @@ def add_paths(
         vis[f"{ROOT}/paths/{name}"].set_object(MeshGroup([tube(points, radius)], color))
     target = ee_positions(robot, result.q_ref[indices])
     node = f"{ROOT}/target"
-    r, g, b = (int(round(255 * c)) for c in REFERENCE_COLOR[:3])
+    r, g, b = (round(255 * c) for c in REFERENCE_COLOR[:3])
     vis[node].set_object(
         mg.Sphere(2.5 * radius),
         mg.MeshPhongMaterial(color=(r << 16) + (g << 8) + b, opacity=0.85, transparent=True),
@@ -496,8 +496,9 @@ def set_camera(vis: Visualizer, view: CameraView) -> None:
     command), so the scene is moved instead: ``/meshcat`` (everything ctkit draws) and ``/Axes``
     (scaled to 5 % of the grid) are translated by −target, which brings the target to the orbit
     centre. meshcat's floor grid (``/Grid``, 20 m wide, horizontal) is moved to the floor under
-    the robot and scaled to ``view.grid_size``. The camera lives in the y-up frame ``/Cameras/default/rotated`` =
-    Rx(π/2), where the world offset d = position − target (z up) reads (d_x, d_z, −d_y).
+    the robot and scaled to ``view.grid_size``. The camera lives in the y-up frame
+    ``/Cameras/default/rotated`` = Rx(π/2), where the world offset d = position − target (z up)
+    reads (d_x, d_z, −d_y).
     """
     vis["/meshcat"].set_transform(_translation(-view.target))
     floor = _translation(np.array([0.0, 0.0, view.floor]) - view.target)
