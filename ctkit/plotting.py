@@ -283,7 +283,7 @@ def plot_result(
             axis.sharex(first)
     count = len(result.joint_names)
     if count:
-        figure.legend(
+        legend = figure.legend(
             handles,
             [_label(name) for name in result.joint_names],
             loc="outside right upper",
@@ -292,6 +292,8 @@ def plot_result(
             title="joints",
             title_fontsize=8,
         )
+        for text in legend.get_texts():  # joint names come from robot descriptions
+            text.set_parse_math(safe_text(text.get_text())["parse_math"])
     return _finish(figure, figure_title(result, title), path)
 
 

@@ -409,7 +409,13 @@ class SimulationResult:
         """Draw the lab-style figure, and write it to ``path`` (PNG) when given.
 
         Panels: positions with references, torques, position errors and velocity errors, one line
-        per joint.
+        per joint (colour × line style, one legend outside the panels); a task-space run adds
+        its Cartesian path, task error and contact force (see :func:`ctkit.plotting.plot_result`).
+        The figure has its own canvas: matplotlib's global backend is left alone.
+
+        Args:
+            path: where to write the PNG; nothing is written when ``None``.
+            title: the title; by default the robot and the controller's short description.
 
         Returns:
             The matplotlib ``Figure``.

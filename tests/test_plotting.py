@@ -161,3 +161,12 @@ def test_joint_space_plot_has_the_four_lab_panels_only():
     figure = hand_built(3).plot()
     assert len(figure.axes) == 4
     assert all(axis.get_gid() == TIME_AXIS for axis in figure.axes)
+
+
+def test_joint_names_that_are_not_mathtext_are_drawn_as_typed(tmp_path):
+    result = hand_built(3)
+    result.joint_names = ["$bad_{", "_hidden", "$\\omega$"]
+    figure = result.plot(tmp_path / "names.png")
+    (legend,) = figure.legends
+    assert [t.get_text() for t in legend.get_texts()] == ["$bad_{", " _hidden", "$\\omega$"]
+    assert (tmp_path / "names.png").read_bytes().startswith(PNG_MAGIC)

@@ -114,6 +114,7 @@ def read_mesh(path: str | Path, default_rgba: Any, quality: float) -> list[MeshP
     Raises:
         RobotLoadError: the file is missing or cannot be read as a mesh (the path first).
     """
+    import fast_simplification
     import trimesh
 
     source = Path(path)
@@ -137,7 +138,10 @@ def read_mesh(path: str | Path, default_rgba: Any, quality: float) -> list[MeshP
         mesh.merge_vertices()  # one vertex per position: decimation needs connected triangles
         target = max(int(quality * len(mesh.faces)), MIN_FACES)
         if target < len(mesh.faces):
-            mesh = mesh.simplify_quadric_decimation(face_count=target)
+            vertices, faces = fast_simplification.simplify(
+                mesh.vertices, mesh.faces, target_reduction=1.0 - target / len(mesh.faces)
+            )
+            mesh = trimesh.Trimesh(vertices, faces)
         parts.append(MeshPart(mesh.vertices, mesh.faces, mesh.vertex_normals, rgba))
     if not parts:
         raise RobotLoadError(str(source), "this mesh file holds no triangles")
