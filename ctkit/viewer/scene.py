@@ -330,8 +330,9 @@ def add_paths(
 ) -> FloatArray:
     """Draw the end-effector paths (reference: green, measured: magenta) and the moving target.
 
-    The paths are tubes of ``radius`` [m] (see :func:`tube`); the target is a green sphere of
-    2.5 radii at the reference's end-effector position, animated with the run.
+    The paths are tubes (see :func:`tube`): the measured one of ``radius`` [m], the reference a
+    wider translucent one (1.6 radii) around it, so both show where they overlap; the target is
+    a green sphere of 2.5 radii at the reference's end-effector position, animated with the run.
 
     Returns:
         The reference end-effector positions at the frames ``(frames, 3)`` [m].
@@ -339,12 +340,12 @@ def add_paths(
     import meshcat.geometry as mg
 
     stride = max(1, len(result.t) // 2000)
-    for name, q, color in (
-        ("reference", result.q_ref, REFERENCE_COLOR),
-        ("measured", result.q, MEASURED_COLOR),
+    for name, q, color, width in (
+        ("reference", result.q_ref, (*REFERENCE_COLOR[:3], 0.6), 1.6 * radius),
+        ("measured", result.q, MEASURED_COLOR, radius),
     ):
         points = ee_positions(robot, q[::stride])
-        vis[f"{ROOT}/paths/{name}"].set_object(MeshGroup([tube(points, radius)], color))
+        vis[f"{ROOT}/paths/{name}"].set_object(MeshGroup([tube(points, width)], color))
     target = ee_positions(robot, result.q_ref[indices])
     node = f"{ROOT}/target"
     r, g, b = (round(255 * c) for c in REFERENCE_COLOR[:3])
