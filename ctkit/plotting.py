@@ -1,9 +1,9 @@
 """Lab-style figures of simulation results, for any number of joints.
 
 Every figure is a ``matplotlib.figure.Figure`` with its own Agg canvas: nothing here selects or
-changes matplotlib's global backend, and pyplot is not imported (show a figure in a window with
-``matplotlib.pyplot.figure(FigureClass=...)`` or by saving it; in a notebook a ``Figure`` renders
-itself).
+changes matplotlib's global backend, and pyplot is not imported, so plotting works the same in a
+script, a server, a test or a notebook (where a ``Figure`` renders itself). Save it with
+:func:`save_figure` (or ``figure.savefig``).
 
 Joints are told apart by colour × line style: joint j is drawn in colour j mod 10 of matplotlib's
 ``tab10`` cycle and line style ⌊j / 10⌋ mod 4 (solid, dashed, dash-dot, dotted), so 40 joints
