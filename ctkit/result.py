@@ -279,7 +279,8 @@ class SimulationResult:
             if not judged:
                 settling[j] = np.nan
                 notes.append(
-                    f"not judged: the run is too short ({span:g} s, {len(t)} samples; the "
+                    f"not judged: the run is too short ({span:g} s, {len(t)} sample"
+                    f"{'' if len(t) == 1 else 's'}; the "
                     f"steady-state window needs 2 samples); |e| = {abs(e[-1, j]):.3g} rad at "
                     f"the end"
                 )
