@@ -29,6 +29,7 @@ from ctkit.plotting import TIME_AXIS, figure_title
 from ctkit.progress import ProgressBar
 from ctkit.viewer.recorder import SceneRecorder
 from ctkit.viewer.scene import (
+    REFERENCE_COLOR,
     CameraView,
     ReferenceStyle,
     RobotGeometry,
@@ -52,7 +53,7 @@ __all__ = ["HtmlExport", "export_html"]
 _REFERENCE_STYLES = ("trace", "ghost", "both", "none")
 DEFAULT_MESH_QUALITY = 0.3
 """The default share of each mesh's triangles an exported page keeps."""
-_GHOST_COLOR = (1.0, 0.55, 0.1, 0.35)
+_GHOST_COLOR = (*REFERENCE_COLOR[:3], 0.35)  # the reference's green, translucent
 
 
 @dataclass(frozen=True)
