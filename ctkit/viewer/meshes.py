@@ -10,6 +10,7 @@ fraction of the size of the file's text), one three.js ``Group`` of meshes per g
 
 from __future__ import annotations
 
+import functools
 import uuid
 from pathlib import Path
 from typing import Any
@@ -114,14 +115,24 @@ def read_mesh(path: str | Path, default_rgba: Any, quality: float) -> list[MeshP
     Raises:
         RobotLoadError: the file is missing or cannot be read as a mesh (the path first).
     """
-    import fast_simplification
-    import trimesh
-
     source = Path(path)
     if not source.is_file():
         raise RobotLoadError(
             str(source), "this mesh file of the robot's visual geometry is missing"
         )
+    rgba = tuple(float(c) for c in np.asarray(default_rgba, dtype=np.float64))
+    return list(_read(str(source.resolve()), source.stat().st_mtime_ns, rgba, float(quality)))
+
+
+@functools.lru_cache(maxsize=256)
+def _read(
+    path: str, mtime_ns: int, default_rgba: tuple[float, ...], quality: float
+) -> tuple[MeshPart, ...]:
+    """:func:`read_mesh` of one version of a file (kept: a ghost and a re-export reuse it)."""
+    import fast_simplification
+    import trimesh
+
+    source = Path(path)
     try:
         loaded = trimesh.load(source)
     except Exception as exc:  # trimesh raises many kinds; all mean the same to the user
@@ -145,7 +156,7 @@ def read_mesh(path: str | Path, default_rgba: Any, quality: float) -> list[MeshP
         parts.append(MeshPart(mesh.vertices, mesh.faces, mesh.vertex_normals, rgba))
     if not parts:
         raise RobotLoadError(str(source), "this mesh file holds no triangles")
-    return parts
+    return tuple(parts)
 
 
 def _color(mesh: Any, default_rgba: Any) -> FloatArray:
