@@ -157,31 +157,36 @@ PROJECTED = """(() => {
 })()"""
 
 
-@pytest.mark.parametrize("shape", ["long", "tall", "wide"])
-def test_camera_frames_every_link_mesh_and_the_floor_lies_under_the_robot(shape, tmp_path):
-    from _arms import write_arm
+def test_camera_frames_every_link_mesh_and_the_floor_lies_under_the_robot(tmp_path):
+    from _arms import SHAPES, write_arm
 
-    arm = load_robot(write_arm(tmp_path, shape))
-    gains = pd_gains(10.0, 1.0, dof=arm.nv)
-    reference = Sinusoid(0.3, np.pi, phase=np.zeros(arm.nv))
-    result = simulate(
-        arm, ComputedTorque(arm, gains.kp, gains.kd), reference, 1.0, dt=5e-3, progress=False
-    )
-    page = export_html(result, tmp_path / f"{shape}.html", progress=False, autoplay=False).path
-    seen = []
+    pages = {}
+    for shape in SHAPES:  # a long, a tall and a wide arm
+        arm = load_robot(write_arm(tmp_path, shape))
+        gains = pd_gains(10.0, 1.0, dof=arm.nv)
+        reference = Sinusoid(0.3, np.pi, phase=np.zeros(arm.nv))
+        result = simulate(
+            arm, ComputedTorque(arm, gains.kp, gains.kd), reference, 1.0, dt=5e-3, progress=False
+        )
+        page = export_html(result, tmp_path / f"{shape}.html", progress=False, autoplay=False)
+        pages[shape] = page.path
+    seen = {}
     with Chromium(timeout=90, width=900, height=700) as browser:
-        browser.open(file_url(page), READY)
-        for time in np.linspace(0.0, 1.0, 11):
-            browser.evaluate(f"(ctkit.pause(), ctkit.seek({time}), true)")
-            browser.next_frames()
-            seen.append(browser.evaluate(PROJECTED))
+        for shape, page in pages.items():
+            browser.open(file_url(page), READY)
+            seen[shape] = []
+            for time in np.linspace(0.0, 1.0, 11):
+                browser.evaluate(f"(ctkit.pause(), ctkit.seek({time}), true)")
+                browser.next_frames()
+                seen[shape].append(browser.evaluate(PROJECTED))
         assert browser.errors == []
-    boxes = np.array([list(view["boxes"].values()) for view in seen])
-    assert boxes.shape == (11, 3, 4)  # one box per link mesh
-    assert np.all(boxes[..., :2] >= -1.0)  # every link's projected box is inside the view
-    assert np.all(boxes[..., 2:] <= 1.0)
-    assert np.abs(boxes).max() > 0.6  # and the arm fills it (not a tiny robot far away)
-    # the floor grid is under the robot at all times, at the lowest point of its motion
-    floor, lowest = seen[0]["floor"], min(view["lowest"] for view in seen)
-    assert floor <= lowest + 1e-6
-    assert floor == pytest.approx(lowest, abs=5e-3)
+    for shape, views in seen.items():
+        boxes = np.array([list(view["boxes"].values()) for view in views])
+        assert boxes.shape == (11, 3, 4), shape  # one box per link mesh
+        assert np.all(boxes[..., :2] >= -1.0), shape  # every link's projected box is in view
+        assert np.all(boxes[..., 2:] <= 1.0), shape
+        assert np.abs(boxes).max() > 0.6, shape  # and the arm fills it (not a speck far away)
+        # the floor grid is under the robot at all times, at the lowest point of its motion
+        floor, lowest = views[0]["floor"], min(view["lowest"] for view in views)
+        assert floor <= lowest + 1e-6, shape
+        assert floor == pytest.approx(lowest, abs=5e-3), shape
