@@ -7,6 +7,9 @@ controller asked for.
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import io
 import json
 import os
 import warnings
@@ -17,18 +20,18 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ctkit._validation import FloatArray
+from ctkit.atomic import atomic_writer
 from ctkit.exceptions import CtkitError, InvalidParameterError
 
 if TYPE_CHECKING:
     from ctkit.model import RobotModel
 
-_FORMAT = "ctkit-result/1"
-_ARRAYS = ("t", "q", "v", "tau", "tau_cmd", "q_ref", "v_ref", "a_ref", "error", "disturbance")
-_META = ("dt", "joint_names", "robot", "controller", "integrator", "status", "message")
+_FORMAT = "ctkit-result/2"  # 2: the header holds the sample count and a checksum
+_READABLE = ("ctkit-result/1", _FORMAT)  # /1 files load with their shapes checked
 
 
 class ResultFileError(CtkitError, ValueError):
-    """A file is not a ctkit result (or is of an unknown format version)."""
+    """A file is not a whole ctkit result: unreadable, foreign, truncated, edited or damaged."""
 
 
 @dataclass(frozen=True)
@@ -231,84 +234,162 @@ class SimulationResult:
 
     # ------------------------------------------------------------------ save / load
     def _metadata(self) -> dict[str, Any]:
-        meta: dict[str, Any] = {name: getattr(self, name) for name in _META}
-        meta["format"] = _FORMAT
-        meta["torque_limit"] = None if self.torque_limit is None else self.torque_limit.tolist()
+        """The header of a result file: the fields that are not sampled arrays, and the layout.
+
+        ``samples`` is the number of samples, ``shapes`` the trailing shape of every sampled
+        array (``(samples, *shape)``), ``signal_shapes`` that of every signal, ``value_shapes``
+        the shape of every optional array saved as a value (the torque limit). The checksum is
+        added by :meth:`save`.
+        """
+        meta: dict[str, Any] = {"format": _FORMAT, "samples": len(self.t)}
+        meta.update({name: getattr(self, name) for name in _META})
         meta["shapes"] = {name: list(getattr(self, name).shape[1:]) for name in _ARRAYS}
         meta["signal_shapes"] = {name: list(a.shape[1:]) for name, a in self.signals.items()}
+        meta["value_shapes"] = {}
+        for name in _VALUES:
+            value = getattr(self, name)
+            meta[name] = None if value is None else np.asarray(value, np.float64).tolist()
+            meta["value_shapes"][name] = None if value is None else list(np.shape(value))
         return meta
 
-    def save(self, path: str | os.PathLike[str]) -> Path:
-        """Save to ``.npz`` or ``.csv``; both load back exactly with :meth:`load`.
+    def _arrays(self) -> dict[str, FloatArray]:
+        """The sampled arrays and the signals (``signal:<name>``), in file order."""
+        arrays = {name: getattr(self, name) for name in _ARRAYS}
+        arrays.update({f"signal:{name}": value for name, value in self.signals.items()})
+        return arrays
 
-        ``.npz`` holds compressed arrays; ``.csv`` one column per scalar (17 significant digits)
-        with the metadata as JSON in a ``#`` header line.
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Save to ``.npz`` or ``.csv``, atomically; both load back exactly with :meth:`load`.
+
+        ``.npz`` holds compressed arrays and the header as JSON (``__meta__``); ``.csv`` has the
+        header as JSON on a first ``#`` line, the column names on a second, then one column per
+        scalar (17 significant digits: exact). The header records the format
+        (``ctkit-result/2``), the sample count, every array's shape and a SHA-256 checksum of
+        the header and the arrays, so that :meth:`load` refuses a truncated or edited file. The
+        file is written to a temporary file, synced and renamed over ``path``
+        (:func:`ctkit.atomic.atomic_writer`): an interrupted save leaves the old file (or none),
+        never a partial one.
 
         Returns:
             The path written.
 
         Raises:
-            InvalidParameterError: the suffix is neither ``.npz`` nor ``.csv``.
+            InvalidParameterError: the suffix is neither ``.npz`` nor ``.csv``, or an array does
+                not have one row per sample.
         """
         target = Path(path)
         if target.suffix not in (".npz", ".csv"):
             raise InvalidParameterError("path", str(path), "the suffix must be .npz or .csv")
-        target.parent.mkdir(parents=True, exist_ok=True)
-        meta = json.dumps(self._metadata())
+        arrays = self._arrays()
+        for name, array in arrays.items():
+            if np.ndim(array) < 1 or len(array) != len(self.t):
+                raise InvalidParameterError(
+                    name, f"shape {np.shape(array)}", f"expected {len(self.t)} rows, one per sample"
+                )
+        meta = self._metadata()
+        meta["checksum"] = _checksum(meta, arrays)
+        header = json.dumps(meta)
         if target.suffix == ".npz":
-            arrays = {name: getattr(self, name) for name in _ARRAYS}
-            arrays.update({f"signal:{name}": value for name, value in self.signals.items()})
-            np.savez_compressed(target, __meta__=np.array(meta), **arrays)
+            with atomic_writer(target, "wb") as binary:
+                np.savez_compressed(binary, __meta__=np.array(header), **arrays)
         else:
-            columns, header = self._columns()
-            np.savetxt(
-                target,
-                np.column_stack(columns),
-                delimiter=",",
-                fmt="%.17g",
-                header=f"{meta}\n" + ",".join(header),
-                comments="# ",
-            )
+            columns, names = self._columns()
+            with atomic_writer(target, "w", newline="\n") as text:
+                text.write(f"# {header}\n# {','.join(names)}\n")
+                if len(self.t):
+                    np.savetxt(text, np.column_stack(columns), delimiter=",", fmt="%.17g")
         return target
 
     def _columns(self) -> tuple[list[FloatArray], list[str]]:
+        """The CSV columns (each array flattened to ``(samples, width)``) and their names."""
         columns: list[FloatArray] = []
         header: list[str] = []
-        named = [(name, getattr(self, name)) for name in _ARRAYS]
-        named += [(f"signal:{name}", value) for name, value in self.signals.items()]
-        for name, array in named:
-            flat = array.reshape(len(self.t), int(np.prod(array.shape[1:])))
+        for name, array in self._arrays().items():
+            flat = np.asarray(array, dtype=np.float64).reshape(
+                len(self.t), int(np.prod(array.shape[1:]))
+            )
             columns.append(flat)
             header += [name] if array.ndim == 1 else [f"{name}[{i}]" for i in range(flat.shape[1])]
         return columns, header
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> SimulationResult:
-        """Load a result written by :meth:`save` (``.npz`` or ``.csv``).
+        """Load a result written by :meth:`save` (``.npz`` or ``.csv``), whole or not at all.
+
+        A file of the current format (``ctkit-result/2``) is checked against its header: the
+        sample count, every array's shape, the CSV's column names and count, and the checksum of
+        the header and the arrays; any difference refuses the file, so a truncated, corrupt or
+        edited file never loads (nor loads fewer samples than were saved). Files of the first
+        format (``ctkit-result/1``, no sample count nor checksum) still load, with their arrays'
+        shapes checked against each other; a ``/1`` CSV cut at a row boundary cannot be told from
+        a shorter run: load and save it again to get the checks.
 
         Raises:
-            ResultFileError: the file is not a ctkit result.
+            ResultFileError: the file is missing, unreadable, of another format, truncated,
+                inconsistent with its header, or its checksum differs (the message says which).
         """
         source = Path(path)
         try:
-            meta, arrays = _read(source)
-            if not isinstance(meta, dict) or meta.get("format") != _FORMAT:
-                found = meta.get("format") if isinstance(meta, dict) else type(meta).__name__
-                raise ResultFileError(f"{source}: format {found!r}, expected {_FORMAT!r}")
-            signals = {
-                key.removeprefix("signal:"): value
-                for key, value in arrays.items()
-                if key.startswith("signal:")
-            }
-            limit = meta["torque_limit"]
-            fields: dict[str, Any] = {name: arrays[name] for name in _ARRAYS}
-            fields.update({name: meta[name] for name in _META})
-            fields["torque_limit"] = None if limit is None else np.asarray(limit, np.float64)
-            return cls(signals=signals, **fields)
-        except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
-            if isinstance(exc, ResultFileError):
-                raise
-            raise ResultFileError(f"{source}: not a ctkit result file ({exc!r})") from exc
+            if source.suffix == ".npz":
+                meta, arrays = _read_npz(source)
+            else:
+                meta, arrays = _read_csv(source)
+            return cls._assemble(source, meta, arrays)
+        except ResultFileError:
+            raise
+        except Exception as exc:  # any decoding failure of a damaged file: zip, zlib, JSON, ...
+            raise ResultFileError(
+                f"{source}: truncated, damaged or not a ctkit result file ({type(exc).__name__}: {exc})"
+            ) from exc
+
+    @classmethod
+    def _assemble(
+        cls, source: Path, meta: dict[str, Any], arrays: dict[str, FloatArray]
+    ) -> SimulationResult:
+        """The result from a file's header and arrays, once they are checked against each other."""
+        samples = len(arrays["t"]) if "t" in arrays else 0
+        if meta["format"] == _FORMAT:
+            samples = _natural(meta, "samples", source)
+            saved = meta.pop("checksum", None)
+            if not isinstance(saved, str):
+                raise ResultFileError(f"{source}: the header has no checksum")
+        shapes = _shapes(meta, source)
+        for name, shape in shapes.items():
+            if name not in arrays:
+                raise ResultFileError(f"{source}: the array {name!r} is missing")
+            if arrays[name].shape != (samples, *shape):
+                raise ResultFileError(
+                    f"{source}: {name!r} has shape {arrays[name].shape}, the header says "
+                    f"{(samples, *shape)} ({samples} samples): the file is truncated or edited"
+                )
+        extra = sorted(set(arrays) - set(shapes))
+        if extra:
+            raise ResultFileError(f"{source}: arrays {extra} are not in the header")
+        if meta["format"] == _FORMAT and _checksum(meta, arrays) != saved:
+            raise ResultFileError(
+                f"{source}: the checksum of its content differs from the one saved in its "
+                "header: the file was altered or damaged after it was written"
+            )
+        fields: dict[str, Any] = {name: arrays[name] for name in _ARRAYS}
+        for name in _META:
+            if name not in meta:
+                raise ResultFileError(f"{source}: the header has no {name!r}")
+            fields[name] = meta[name]
+        value_shapes = meta.get("value_shapes", {})
+        for name in _VALUES:
+            value = meta.get(name)
+            if value is not None:
+                array = np.asarray(value, dtype=np.float64)
+                shape = value_shapes.get(name) if isinstance(value_shapes, dict) else None
+                fields[name] = array if shape is None else array.reshape(shape)
+            else:
+                fields[name] = None
+        signals = {
+            key.removeprefix("signal:"): value
+            for key, value in arrays.items()
+            if key.startswith("signal:")
+        }
+        return cls(signals=signals, **fields)
 
     # ------------------------------------------------------------------ plot
     def plot(self, path: str | os.PathLike[str] | None = None, *, title: str | None = None) -> Any:
@@ -325,30 +406,174 @@ class SimulationResult:
         return plot_result(self, path, title=title)
 
 
-def _read(source: Path) -> tuple[Any, dict[str, FloatArray]]:
-    """The metadata and the named arrays of a result file (``.npz``, else CSV)."""
-    if source.suffix == ".npz":
-        with np.load(source, allow_pickle=False) as archive:
-            if not isinstance(archive, np.lib.npyio.NpzFile):
-                raise ResultFileError(f"{source}: a single array, not a ctkit .npz archive")
-            arrays = {key: archive[key] for key in archive.files if key != "__meta__"}
-            return json.loads(str(archive["__meta__"])), arrays
-    with source.open() as handle:
-        meta = json.loads(handle.readline()[2:])
-    with warnings.catch_warnings():  # a run that failed at its first sample has no rows
-        warnings.filterwarnings("ignore", "loadtxt: input contained no data", UserWarning)
-        table = np.loadtxt(source, delimiter=",", comments="#", ndmin=2)
-    return meta, _split_columns(table, meta)
+def _layout() -> tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]:
+    """The fields of :class:`SimulationResult` by how a file stores them.
+
+    Sampled arrays (annotated ``FloatArray``: one row per sample) are arrays of the file;
+    optional arrays (``FloatArray | None``, the torque limit) and the other saved fields are
+    values of the header. ``signals`` is stored as arrays; fields not compared (the plant) are
+    not saved. Generic, so that a field added to the class is saved and loaded with the rest.
+    """
+    sampled, values, meta = [], [], []
+    for item in dataclasses.fields(SimulationResult):
+        kind = str(item.type).replace(" ", "")
+        if not item.compare or item.name == "signals":
+            continue
+        if kind == "FloatArray":
+            sampled.append(item.name)
+        elif "FloatArray" in kind:
+            values.append(item.name)
+        else:
+            meta.append(item.name)
+    return tuple(sampled), tuple(values), tuple(meta)
 
 
-def _split_columns(table: FloatArray, meta: dict[str, Any]) -> dict[str, FloatArray]:
+_ARRAYS, _VALUES, _META = _layout()
+
+
+def _checksum(meta: dict[str, Any], arrays: dict[str, FloatArray]) -> str:
+    """SHA-256 of a result's header (without its checksum) and of its arrays' values.
+
+    The header enters as sorted-key JSON, each array as its name, shape and float64 bytes, with
+    every NaN made the canonical quiet NaN (CSV keeps no NaN sign or payload): the same for a
+    result and for its copy read back from ``.npz`` or ``.csv``.
+    """
+    digest = hashlib.sha256()
+    header = {key: value for key, value in meta.items() if key != "checksum"}
+    digest.update(json.dumps(header, sort_keys=True).encode("utf-8"))
+    for name, array in arrays.items():
+        values = np.ascontiguousarray(array, dtype=np.float64)
+        values = np.where(np.isnan(values), np.nan, values)
+        digest.update(f"\0{name}\0{list(values.shape)}\0".encode())
+        digest.update(values.tobytes())
+    return digest.hexdigest()
+
+
+def _header(meta: Any, source: Path) -> dict[str, Any]:
+    """A file's header, if it is one of a known format."""
+    if not isinstance(meta, dict):
+        raise ResultFileError(f"{source}: the header is {type(meta).__name__}, not a ctkit header")
+    found = meta.get("format")
+    if found not in _READABLE:
+        raise ResultFileError(
+            f"{source}: format {found!r}, expected one of {list(_READABLE)} (a file of a newer "
+            "ctkit, or not a ctkit result)"
+        )
+    return meta
+
+
+def _natural(meta: dict[str, Any], key: str, source: Path) -> int:
+    value = meta.get(key)
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise ResultFileError(f"{source}: the header's {key!r} is {value!r}, not a count")
+    return value
+
+
+def _shapes(meta: dict[str, Any], source: Path) -> dict[str, tuple[int, ...]]:
+    """The trailing shape of every array of the file, from its header: arrays, then signals."""
+    shapes: dict[str, tuple[int, ...]] = {}
+    sampled, signals = meta.get("shapes"), meta.get("signal_shapes")
+    if not isinstance(sampled, dict) or not isinstance(signals, dict):
+        raise ResultFileError(f"{source}: the header has no array shapes")
+    for name in _ARRAYS:
+        if name not in sampled:
+            raise ResultFileError(f"{source}: the header has no shape for {name!r}")
+    named = [(name, sampled[name]) for name in _ARRAYS]
+    named += [(f"signal:{name}", shape) for name, shape in signals.items()]
+    for name, shape in named:
+        if not isinstance(shape, list) or not all(
+            isinstance(n, int) and not isinstance(n, bool) and n >= 0 for n in shape
+        ):
+            raise ResultFileError(f"{source}: the header's shape of {name!r} is {shape!r}")
+        shapes[name] = tuple(shape)
+    return shapes
+
+
+def _read_npz(source: Path) -> tuple[dict[str, Any], dict[str, FloatArray]]:
+    """The header and the arrays of an ``.npz`` result file."""
+    with np.load(source, allow_pickle=False) as archive:
+        if not isinstance(archive, np.lib.npyio.NpzFile):
+            raise ResultFileError(f"{source}: a single array, not a ctkit .npz archive")
+        if "__meta__" not in archive.files:
+            raise ResultFileError(f"{source}: an .npz archive without a ctkit header (__meta__)")
+        meta = _header(json.loads(str(archive["__meta__"])), source)
+        arrays = {key: archive[key] for key in archive.files if key != "__meta__"}
+    for name, array in arrays.items():
+        if array.dtype.kind not in "biuf":
+            raise ResultFileError(f"{source}: {name!r} holds {array.dtype}, not numbers")
+    return meta, arrays
+
+
+def _read_csv(source: Path) -> tuple[dict[str, Any], dict[str, FloatArray]]:
+    """The header and the arrays of a ``.csv`` result file."""
+    try:
+        text = source.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ResultFileError(f"{source}: not UTF-8 text ({exc}): not a ctkit result") from None
+    first, _, rest = text.partition("\n")
+    if not first.startswith("# "):
+        raise ResultFileError(f"{source}: no ctkit header line ('# {{...}}') at the top")
+    meta = _header(json.loads(first[2:]), source)
+    current = meta["format"] == _FORMAT
+    if not current:  # the first format: the rows as numpy wrote them, checked for consistency
+        with warnings.catch_warnings():  # a run that failed at its first sample has no rows
+            warnings.filterwarnings("ignore", "loadtxt: input contained no data", UserWarning)
+            table = np.loadtxt(io.StringIO(rest), delimiter=",", comments="#", ndmin=2)
+        return meta, _split_columns(table, meta, source)
+    names, _, body = rest.partition("\n")
+    if not names.startswith("# "):
+        raise ResultFileError(f"{source}: no column-name line after the header")
+    if body and not body.endswith("\n"):
+        raise ResultFileError(f"{source}: truncated (its last row is incomplete)")
+    shapes = _shapes(meta, source)
+    expected = [
+        name if not shape else f"{name}[{i}]"
+        for name, shape in shapes.items()
+        for i in range(int(np.prod(shape)) if shape else 1)
+    ]
+    found = names[2:].split(",") if names[2:] else []
+    if found != expected:
+        extra = [n for n in found if n not in expected]
+        missing = [n for n in expected if n not in found]
+        raise ResultFileError(
+            f"{source}: its columns differ from its header's (extra {extra}, missing {missing}, "
+            f"{len(found)} columns instead of {len(expected)})"
+        )
+    rows = body.count("\n")
+    samples = _natural(meta, "samples", source)
+    if rows != samples:
+        raise ResultFileError(
+            f"{source}: {rows} rows but the header says {samples} samples: the file is truncated "
+            "or edited"
+        )
+    if rows == 0:
+        table = np.empty((0, len(expected)))
+    else:
+        table = np.loadtxt(
+            io.StringIO(body), delimiter=",", comments=None, ndmin=2, dtype=np.float64
+        )
+    if table.shape != (samples, len(expected)):
+        raise ResultFileError(
+            f"{source}: {table.shape[1]} values per row, {len(expected)} columns in the header"
+        )
+    return meta, _split_columns(table, meta, source)
+
+
+def _split_columns(
+    table: FloatArray, meta: dict[str, Any], source: Path
+) -> dict[str, FloatArray]:
+    """The arrays of a CSV table, cut by the shapes of the header (arrays, then signals)."""
     arrays: dict[str, FloatArray] = {}
     column = 0
-    shapes = [(name, meta["shapes"][name]) for name in _ARRAYS]
-    shapes += [(f"signal:{name}", shape) for name, shape in meta["signal_shapes"].items()]
-    for name, shape in shapes:
-        width = int(np.prod(shape)) if shape else 1
-        block = table[:, column : column + width]
+    shapes = _shapes(meta, source)
+    width = sum(int(np.prod(shape)) if shape else 1 for shape in shapes.values())
+    if table.shape[1] != width and len(table):
+        raise ResultFileError(
+            f"{source}: {table.shape[1]} columns, the header's shapes make {width}"
+        )
+    for name, shape in shapes.items():
+        size = int(np.prod(shape)) if shape else 1
+        block = table[:, column : column + size]
         arrays[name] = block.reshape(len(table), *shape) if shape else block[:, 0].copy()
-        column += width
+        column += size
     return arrays
