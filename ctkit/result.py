@@ -339,7 +339,8 @@ class SimulationResult:
             raise
         except Exception as exc:  # any decoding failure of a damaged file: zip, zlib, JSON, ...
             raise ResultFileError(
-                f"{source}: truncated, damaged or not a ctkit result file ({type(exc).__name__}: {exc})"
+                f"{source}: truncated, damaged or not a ctkit result file "
+                f"({type(exc).__name__}: {exc})"
             ) from exc
 
     @classmethod
@@ -559,9 +560,7 @@ def _read_csv(source: Path) -> tuple[dict[str, Any], dict[str, FloatArray]]:
     return meta, _split_columns(table, meta, source)
 
 
-def _split_columns(
-    table: FloatArray, meta: dict[str, Any], source: Path
-) -> dict[str, FloatArray]:
+def _split_columns(table: FloatArray, meta: dict[str, Any], source: Path) -> dict[str, FloatArray]:
     """The arrays of a CSV table, cut by the shapes of the header (arrays, then signals)."""
     arrays: dict[str, FloatArray] = {}
     column = 0

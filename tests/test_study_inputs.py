@@ -18,6 +18,7 @@ from ctkit.study import (
     ScenarioSetup,
     Study,
     StudyDirectoryError,
+    StudyResumeWarning,
     StudyError,
     StudyTable,
     grid,
@@ -264,7 +265,8 @@ def test_names_that_look_like_numbers_survive_csv_and_resume(tmp_path):
     resumed = run_study(study, directory=tmp_path, progress=False, threads=1)
     assert resumed.batches_loaded == 2
     (tmp_path / "batch-00001.csv").unlink()
-    partly = run_study(study, directory=tmp_path, progress=False, threads=1)
+    with pytest.warns(StudyResumeWarning, match="batch-00001.csv: missing"):
+        partly = run_study(study, directory=tmp_path, progress=False, threads=1)
     assert (partly.batches_loaded, partly.batches_run) == (1, 1)
     for table in (first, resumed.table, partly.table):
         assert_same_table(table, fresh)
@@ -308,30 +310,37 @@ def test_a_header_only_or_empty_batch_file_is_run_again(tmp_path):
     expected = quick(study, directory=tmp_path)
     for content in ("scenario,status\n", ""):
         (tmp_path / "batch-00001.csv").write_text(content)
-        again = run_study(study, directory=tmp_path, progress=False, threads=1)
+        with pytest.warns(StudyResumeWarning, match="batch-00001.csv: truncated"):
+            again = run_study(study, directory=tmp_path, progress=False, threads=1)
         assert (again.batches_loaded, again.batches_run) == (1, 1)
         assert_same_table(again.table, expected)
 
 
-def test_batch_files_of_another_study_are_refused(tmp_path):
+def test_batch_files_of_another_study_are_refused_or_run_again(tmp_path):
     quick(two_batches(), directory=tmp_path / "a")
     # without a manifest, batch files cannot be matched to a study
     (tmp_path / "a" / "manifest.json").unlink()
     other = Study("planar2dof", grid(payload=[0.0, 2.0]), DURATION, batch_size=1)
     with pytest.raises(StudyDirectoryError, match="no manifest"):
         quick(other, directory=tmp_path / "a")
-    # a file with the right scenario indices but another study's parameters
-    quick(other, directory=tmp_path / "b")
+    # a file with the right scenario indices but another study's parameters: its checksum is
+    # not the one the manifest recorded, so the batch runs again (never loads the other rows)
+    expected = quick(other, directory=tmp_path / "b")
     foreign = (tmp_path / "a" / "batch-00001.csv").read_text()
     (tmp_path / "b" / "batch-00001.csv").write_text(foreign)
-    with pytest.raises(StudyDirectoryError, match="batch 1"):
-        quick(other, directory=tmp_path / "b")
+    with pytest.warns(StudyResumeWarning, match=r"batch-00001.csv: .*altered") as caught:
+        again = run_study(other, directory=tmp_path / "b", progress=False, threads=1)
+    assert (again.batches_loaded, again.batches_run) == (1, 1)
+    assert list(again.batches_rerun) == [1]
+    assert list(caught[0].message.reasons) == [1]  # type: ignore[union-attr]
+    assert_same_table(again.table, expected)
     # a file holding another batch's scenarios
     (tmp_path / "b" / "batch-00001.csv").write_text(
         (tmp_path / "b" / "batch-00000.csv").read_text()
     )
-    with pytest.raises(StudyDirectoryError, match=r"scenarios \[1\]"):
-        quick(other, directory=tmp_path / "b")
+    with pytest.warns(StudyResumeWarning, match="batch-00001.csv"):
+        again = run_study(other, directory=tmp_path / "b", progress=False, threads=1)
+    assert_same_table(again.table, expected)
 
 
 def failing_first(setup: ScenarioSetup) -> Controller:

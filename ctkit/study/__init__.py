@@ -11,7 +11,14 @@
 """
 
 from ctkit.study.dask_backend import MissingDependencyError
-from ctkit.study.runner import StudyDirectoryError, StudyError, StudyResult, run_batch, run_study
+from ctkit.study.runner import (
+    StudyDirectoryError,
+    StudyError,
+    StudyResult,
+    StudyResumeWarning,
+    run_batch,
+    run_study,
+)
 from ctkit.study.spec import (
     DEFAULT_CONTROLLERS,
     ControllerFactory,
@@ -34,6 +41,7 @@ __all__ = [
     "StudyDirectoryError",
     "StudyError",
     "StudyResult",
+    "StudyResumeWarning",
     "StudyTable",
     "StudyTableError",
     "exact_ct",

@@ -5,17 +5,18 @@ most ``batch_size`` each); a batch is one :func:`ctkit.simulate_batch` call. Wit
 every finished batch is written there (``batch-00003.csv``, atomically) next to a
 ``manifest.json`` naming the study's fingerprint, and a rerun of the same study loads the
 finished batches instead of simulating them again: a study interrupted (Ctrl-C, a failure, a lost
-Dask worker) resumes where it stopped.
+Dask worker) resumes where it stopped. The directory is owned by one run at a time, its files
+are checksummed, and its rows are streamed to disk (:mod:`ctkit.study.store`).
 """
 
 from __future__ import annotations
 
-import json
+import contextlib
 import os
 import sys
 import time
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
@@ -25,12 +26,17 @@ from ctkit.batch import simulate_batch
 from ctkit.exceptions import BatchSimulationError, CtkitError, InvalidParameterError
 from ctkit.parallel import default_threads
 from ctkit.study.spec import Study, nominal_robot, plant_for, setup_for
-from ctkit.study.sweep import PARAMETERS
-from ctkit.study.table import StudyTable, StudyTableError, metric_row
+from ctkit.study.store import StudyDirectoryError, StudyResumeWarning, StudyStore, opened
+from ctkit.study.table import StudyTable, metric_row
 
-__all__ = ["StudyDirectoryError", "StudyError", "StudyResult", "run_batch", "run_study"]
-
-_FORMAT = "ctkit-study/2"  # 2: names quoted in the batch files, factories described by code
+__all__ = [
+    "StudyDirectoryError",
+    "StudyError",
+    "StudyResult",
+    "StudyResumeWarning",
+    "run_batch",
+    "run_study",
+]
 
 
 class StudyError(CtkitError, RuntimeError):
@@ -46,10 +52,6 @@ class StudyError(CtkitError, RuntimeError):
         super().__init__(message)
 
 
-class StudyDirectoryError(CtkitError, ValueError):
-    """A study directory cannot be used: another study's batches, no manifest, not a directory."""
-
-
 @dataclass(frozen=True)
 class StudyResult:
     """The outcome of :func:`run_study`.
@@ -60,6 +62,8 @@ class StudyResult:
         batches_loaded: the batches read back from the directory (finished by an earlier run).
         wall_time: the call's wall-clock time [s].
         directory: where the batches are saved, or ``None``.
+        batches_rerun: batch index -> why it ran again: finished by an earlier run, but its file
+            was found missing, unreadable, truncated or altered (also warned about).
     """
 
     table: StudyTable
@@ -67,6 +71,7 @@ class StudyResult:
     batches_loaded: int
     wall_time: float
     directory: Path | None
+    batches_rerun: Mapping[int, str] = field(default_factory=dict)
 
 
 def run_batch(study: Study, indices: Sequence[int], threads: int | None = None) -> StudyTable:
@@ -138,6 +143,14 @@ def run_study(
 ) -> StudyResult:
     """Run every batch of a study and gather the table.
 
+    With a ``directory``, the study owns it while it runs (a lock: a second run into it, of this
+    study or another, is refused with :class:`StudyDirectoryError`), each finished batch is
+    written there atomically with its checksum in the manifest, and the rows are not kept in
+    memory: the table is read back from the files at the end, so memory does not grow with the
+    number of batches. A rerun loads the finished batches; one found damaged (missing,
+    unreadable, truncated, altered) runs again, with a :class:`StudyResumeWarning` saying which
+    and why (see :mod:`ctkit.study.store`).
+
     Args:
         study: the study.
         directory: where to save finished batches and resume from; nothing is saved when ``None``.
@@ -146,18 +159,23 @@ def run_study(
         client: an existing ``dask.distributed.Client`` instead of ``scheduler``.
         processes: run the batches in this many local worker processes (spawned; the study must
             pickle: controller factories defined at a module's top level). ``None``: in this
-            process. Faster when plants differ per scenario (their ABA calls are serial).
+            process. Faster when plants differ per scenario (their ABA calls are serial). The
+            workers exit when this process dies.
         threads: threads of the parallel dynamics per batch; the CPU count in this process, 1 in
             worker processes and on Dask (the workers already run in parallel).
         stream: where the progress bar goes (standard error by default).
 
     Returns:
-        The table and how many batches were run and loaded.
+        The table and how many batches were run, loaded, and found damaged and run again.
 
     Raises:
         InvalidParameterError: ``threads`` or ``processes`` is not a positive integer, both
-            ``processes`` and Dask are asked for, or the study does not pickle for ``processes``.
-        StudyDirectoryError: ``directory`` holds another study's batches.
+            ``processes`` and Dask are asked for, the study does not pickle for ``processes``,
+            or ``scheduler`` is not a valid address.
+        SchedulerConnectionError: no Dask scheduler answers at ``scheduler`` (within a few
+            seconds).
+        StudyDirectoryError: ``directory`` is in use by another run (of this study or
+            another), or holds another study's batches.
         StudyError: a batch failed or a worker was lost; the finished batches are saved in
             ``directory`` and a rerun resumes from them.
         MissingDependencyError: Dask is asked for but not installed.
@@ -177,26 +195,57 @@ def run_study(
 
         require_picklable(study)
     batches = study.batches()
-    store = _Store(Path(directory), study, batches) if directory is not None else None
-    tables: dict[int, StudyTable] = {}
+    with contextlib.ExitStack() as resources:
+        dask_client = None
+        if scheduler is not None or client is not None:
+            from ctkit.study.dask_backend import connect
+
+            dask_client = connect(scheduler, client)
+            if client is None:
+                resources.callback(dask_client.close)
+        store = resources.enter_context(
+            opened(None if directory is None else Path(directory), study, batches)
+        )
+        return _run(
+            study, batches, store, dask_client, processes, threads, progress, stream, started
+        )
+    raise AssertionError("unreachable")  # pragma: no cover - the with block returns
+
+
+def _run(
+    study: Study,
+    batches: list[list[int]],
+    store: StudyStore | None,
+    dask_client: Any,
+    processes: int | None,
+    threads: int | None,
+    progress: bool,
+    stream: IO[str] | None,
+    started: float,
+) -> StudyResult:
+    """The body of :func:`run_study`, once the directory is owned and Dask is connected."""
+    rerun: dict[int, str] = {}
+    done: set[int] = set()
+    tables: dict[int, StudyTable] = {}  # the rows, when there is no directory to stream them to
     if store is not None:
-        tables.update(store.load_finished())
-    loaded = len(tables)
-    pending = [(i, batch) for i, batch in enumerate(batches) if i not in tables]
+        rerun = store.load_finished()
+        done.update(store.finished())
+    loaded = len(done)
+    pending = [(i, batch) for i, batch in enumerate(batches) if i not in done]
     bar = _Progress(len(batches), len(study.scenarios), progress, stream or sys.stderr)
-    bar.update(loaded, sum(len(batches[i]) for i in tables))
+    scenarios_done = sum(len(batches[i]) for i in done)
+    bar.update(loaded, scenarios_done)
 
     def finished(index: int, table: StudyTable) -> None:
+        nonlocal scenarios_done
         if store is not None:
-            store.save(index, table)
-        tables[index] = table
-        bar.update(len(tables), sum(len(batches[i]) for i in tables))
+            store.save(index, table)  # streamed to disk, not kept
+        else:
+            tables[index] = table
+        done.add(index)
+        scenarios_done += len(batches[index])
+        bar.update(len(done), scenarios_done)
 
-    dask_client = None
-    if scheduler is not None or client is not None:
-        from ctkit.study.dask_backend import connect
-
-        dask_client = connect(scheduler, client)
     try:
         if dask_client is not None:
             from ctkit.study.dask_backend import run_on_dask
@@ -212,150 +261,42 @@ def run_study(
             for index, batch in pending:
                 finished(index, run_batch(study, batch, count))
     except Exception as exc:
-        raise _stopped(exc, tables, len(batches), store) from exc
-    finally:
         bar.close()
-        if dask_client is not None and client is None:
-            dask_client.close()
+        raise _stopped(exc, _gather(done, tables, store), len(done), len(batches), store) from exc
+    bar.close()
     return StudyResult(
-        table=StudyTable.concatenate(tables[i] for i in sorted(tables)),
-        batches_run=len(tables) - loaded,
+        table=_gather(done, tables, store),
+        batches_run=len(done) - loaded,
         batches_loaded=loaded,
         wall_time=time.perf_counter() - started,
         directory=None if store is None else store.directory,
+        batches_rerun=rerun,
     )
+
+
+def _gather(done: set[int], tables: dict[int, StudyTable], store: StudyStore | None) -> StudyTable:
+    """The rows of the finished batches in scenario order: from memory, or read back from disk."""
+    indices = sorted(done)
+    if store is None:
+        return StudyTable.concatenate(tables[i] for i in indices)
+    return StudyTable.concatenate(store.read(indices))
 
 
 def _stopped(
-    exc: Exception, tables: dict[int, StudyTable], total: int, store: _Store | None
+    exc: Exception, table: StudyTable, finished: int, total: int, store: StudyStore | None
 ) -> StudyError:
     if store is None:
         where = "pass directory= to keep finished batches and resume"
-    elif tables:
+    elif finished:
         where = f"they are saved in {store.directory}: run the study again to resume"
     else:
         where = f"run the study again to resume in {store.directory}"
-    rows = "their rows are in .table, and " if tables else ""
+    rows = "their rows are in .table, and " if finished else ""
     return StudyError(
-        f"the study stopped after {len(tables)} of {total} batches "
+        f"the study stopped after {finished} of {total} batches "
         f"({type(exc).__name__}: {exc}); {rows}{where}",
-        StudyTable.concatenate(tables[i] for i in sorted(tables)) if tables else None,
+        table if finished else None,
     )
-
-
-class _Store:
-    """The batch files and manifest of one study in one directory."""
-
-    def __init__(self, directory: Path, study: Study, batches: list[list[int]]) -> None:
-        self.directory = directory
-        self.study = study
-        self.batches = batches
-        if directory.exists() and not directory.is_dir():
-            raise StudyDirectoryError(
-                f"directory {directory} is a file, not a directory: give a directory's path"
-            )
-        manifest = directory / "manifest.json"
-        fingerprint = study.fingerprint()
-        if manifest.is_file():
-            saved = _read_manifest(manifest)
-            if saved.get("format") != _FORMAT:
-                raise StudyDirectoryError(
-                    f"{directory} holds batches in format {saved.get('format')!r} (this ctkit "
-                    f"writes {_FORMAT!r}): use another directory or empty this one"
-                )
-            if saved.get("fingerprint") != fingerprint:
-                raise StudyDirectoryError(
-                    f"{directory} holds another study (fingerprint {saved.get('fingerprint')!r}, "
-                    f"this one {fingerprint!r}): use another directory or empty this one"
-                )
-            return
-        if directory.is_dir() and any(directory.glob("batch-*.csv")):
-            raise StudyDirectoryError(
-                f"{directory} holds batch files but no manifest.json, so they cannot be matched "
-                "to this study: use another directory or empty this one"
-            )
-        directory.mkdir(parents=True, exist_ok=True)
-        content = {
-            "format": _FORMAT,
-            "fingerprint": fingerprint,
-            "robot": study.robot,
-            "scenarios": len(study.scenarios),
-            "batches": batches,
-        }
-        _write_atomically(manifest, json.dumps(content, indent=1))
-
-    def path(self, index: int) -> Path:
-        return self.directory / f"batch-{index:05d}.csv"
-
-    def load_finished(self) -> dict[int, StudyTable]:
-        """The batches saved by earlier runs, each checked against the study's scenarios.
-
-        A file that cannot be read as a table or holds no rows is not finished (its batch runs
-        again and replaces it); one that holds other scenarios is another study's.
-
-        Raises:
-            StudyDirectoryError: a batch file's scenarios or parameters differ from the batch's.
-        """
-        tables: dict[int, StudyTable] = {}
-        for index, batch in enumerate(self.batches):
-            path = self.path(index)
-            if not path.is_file():
-                continue
-            try:
-                table = StudyTable.from_csv(path)
-            except StudyTableError:
-                continue
-            if len(table) == 0:
-                continue
-            if not self._matches(table, batch):
-                raise StudyDirectoryError(
-                    f"{path} does not hold the scenarios {batch} of this study's batch {index}: "
-                    "use another directory or empty this one"
-                )
-            tables[index] = table
-        return tables
-
-    def _matches(self, table: StudyTable, batch: list[int]) -> bool:
-        """Whether ``table`` holds the scenarios of ``batch``, with this study's parameters."""
-        if "scenario" not in table.columns or table["scenario"].tolist() != batch:
-            return False
-        for name in PARAMETERS:
-            expected = [self.study.scenarios[i][name] for i in batch]
-            if name not in table.columns or table[name].tolist() != expected:
-                return False
-        return True
-
-    def save(self, index: int, table: StudyTable) -> None:
-        temporary = self.path(index).with_suffix(".csv.part")
-        table.to_csv(temporary)
-        os.replace(temporary, self.path(index))
-
-
-def _read_manifest(path: Path) -> dict[str, Any]:
-    """The manifest's content.
-
-    Raises:
-        StudyDirectoryError: the file is not a study manifest (empty, not JSON, not an object).
-    """
-    try:
-        content = json.loads(path.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise StudyDirectoryError(
-            f"{path} is not a study manifest ({exc}): delete it and the batch files next to it, "
-            "or use another directory"
-        ) from None
-    if not isinstance(content, dict):
-        raise StudyDirectoryError(
-            f"{path} is not a study manifest (not a JSON object): delete it and the batch files "
-            "next to it, or use another directory"
-        )
-    return content
-
-
-def _write_atomically(path: Path, text: str) -> None:
-    temporary = path.with_suffix(path.suffix + ".part")
-    temporary.write_text(text, encoding="utf-8")
-    os.replace(temporary, path)
 
 
 class _Progress:

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from ctkit.atomic import write_text
 from ctkit.exceptions import CtkitError, InvalidParameterError
 from ctkit.result import Metrics, SimulationResult
 
@@ -113,11 +114,41 @@ class StudyTable:
 
     @classmethod
     def concatenate(cls, tables: Iterable[StudyTable]) -> StudyTable:
-        """The rows of several tables, sorted by the ``scenario`` column when there is one."""
-        rows = [row for table in tables for row in table.rows()]
-        if rows and all("scenario" in row for row in rows):
-            rows.sort(key=lambda row: row["scenario"])
-        return cls.from_rows(rows)
+        """The rows of several tables, sorted by the ``scenario`` column when there is one.
+
+        Column by column (no per-row objects, so a study's 10 000 rows cost their arrays only):
+        the columns are those of the tables with rows, in order of appearance; a table without
+        one of them gets NaN (or ``""`` for a column of names) there, and a numeric column
+        joined with names becomes names, as :meth:`from_rows` makes them. The sort is stable.
+        """
+        parts = [table for table in tables if len(table)]
+        names: dict[str, None] = {}
+        for table in parts:
+            names.update(dict.fromkeys(table.columns))
+        columns: dict[str, np.ndarray] = {}
+        for name in names:
+            text = any(
+                name in table.columns and table.columns[name].dtype == object for table in parts
+            )
+            pieces = []
+            for table in parts:
+                values = table.columns.get(name)
+                if values is None:
+                    pieces.append(
+                        np.full(len(table), "", dtype=object)
+                        if text
+                        else np.full(len(table), math.nan)
+                    )
+                elif text and values.dtype != object:
+                    pieces.append(np.array([str(float(v)) for v in values], dtype=object))
+                else:
+                    pieces.append(values if text else values.astype(np.float64, copy=False))
+            columns[name] = np.concatenate(pieces) if pieces else np.array([], dtype=np.float64)
+        if parts and all("scenario" in table.columns for table in parts):
+            order = np.argsort(columns["scenario"], kind="stable")
+            if np.any(order != np.arange(len(order))):
+                columns = {name: values[order] for name, values in columns.items()}
+        return cls(columns)
 
     def __len__(self) -> int:
         return len(next(iter(self.columns.values()))) if self.columns else 0
@@ -154,42 +185,84 @@ class StudyTable:
         return StudyTable({name: values[mask] for name, values in self.columns.items()})
 
     def to_csv(self, path: str | os.PathLike[str]) -> Path:
-        """Write the table as CSV: names quoted, numbers bare (their exact shortest repr).
+        """Write the table as CSV (:meth:`to_csv_text`), atomically: the file is whole or absent.
 
-        The quoting is the column's type, so :meth:`from_csv` gives back the same table: a
-        controller named ``"1"`` stays a name.
+        The text goes to a temporary file that is synced and renamed over ``path``
+        (:func:`ctkit.atomic.atomic_writer`).
         """
-        target = Path(path)
-        target.parent.mkdir(parents=True, exist_ok=True)
+        return write_text(path, self.to_csv_text())
+
+    def to_csv_text(self) -> str:
+        r"""The table as CSV text: names quoted, numbers bare (their exact shortest repr).
+
+        The quoting is the column's type, so :meth:`from_csv_text` gives back the same table: a
+        controller named ``"1"`` stays a name. Lines end with ``\r\n`` (the csv module's).
+        """
         names = list(self.columns)
-        with target.open("w", newline="", encoding="utf-8") as handle:
-            writer = csv.writer(handle, quoting=csv.QUOTE_NONNUMERIC)
-            writer.writerow(names)
-            writer.writerows([row[n] for n in names] for row in self.rows())
-        return target
+        buffer = io.StringIO(newline="")
+        writer = csv.writer(buffer, quoting=csv.QUOTE_NONNUMERIC)
+        writer.writerow(names)
+        columns = [
+            values.tolist() if values.dtype == object else values.astype(np.float64).tolist()
+            for values in self.columns.values()
+        ]
+        writer.writerows(zip(*columns, strict=True))
+        return buffer.getvalue()
 
     @classmethod
     def from_csv(cls, path: str | os.PathLike[str]) -> StudyTable:
-        """Read a table written by :meth:`to_csv`: quoted fields are names, bare ones numbers.
+        """Read a table written by :meth:`to_csv` (see :meth:`from_csv_text`).
 
-        A file without quoted names (written by an older ctkit or another program) is read with
+        Raises:
+            StudyTableError: the file cannot be read, is not UTF-8 text, is empty, or its rows
+                do not match its header.
+        """
+        source = Path(path)
+        try:
+            data = source.read_bytes()
+        except OSError as exc:
+            raise StudyTableError(f"{source}: cannot be read ({exc})") from exc
+        return cls.from_csv_bytes(data, str(source))
+
+    @classmethod
+    def from_csv_bytes(cls, data: bytes, source: str = "<bytes>") -> StudyTable:
+        """Read a table from the bytes of a CSV file (UTF-8), as :meth:`from_csv_text`.
+
+        Raises:
+            StudyTableError: the bytes are not UTF-8, or not a study table.
+        """
+        try:
+            text = data.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise StudyTableError(f"{source}: not UTF-8 text ({exc})") from None
+        return cls.from_csv_text(text, source)
+
+    @classmethod
+    def from_csv_text(cls, text: str, source: str = "<text>") -> StudyTable:
+        """Read a table written by :meth:`to_csv_text`: quoted fields are names, bare ones numbers.
+
+        A text without quoted names (written by an older ctkit or another program) is read with
         every column numeric that parses as numbers, except the name columns ``controller`` and
         ``status``.
 
+        Args:
+            text: the CSV text.
+            source: where it comes from, for the messages.
+
         Raises:
-            StudyTableError: the file is empty or its rows do not match its header.
+            StudyTableError: the text is empty, not CSV, or its rows do not match its header.
         """
-        source = Path(path)
-        with source.open(newline="", encoding="utf-8") as handle:
-            text = handle.read()
         try:
-            lines: list[list[Any]] = list(
-                csv.reader(io.StringIO(text), quoting=csv.QUOTE_NONNUMERIC)
-            )
-            typed = True
-        except ValueError:  # a bare field that is not a number: no quoting by type
-            lines = list(csv.reader(io.StringIO(text)))
-            typed = False
+            try:
+                lines: list[list[Any]] = list(
+                    csv.reader(io.StringIO(text, newline=""), quoting=csv.QUOTE_NONNUMERIC)
+                )
+                typed = True
+            except ValueError:  # a bare field that is not a number: no quoting by type
+                lines = list(csv.reader(io.StringIO(text, newline="")))
+                typed = False
+        except csv.Error as exc:
+            raise StudyTableError(f"{source}: not CSV ({exc})") from None
         if not lines:
             raise StudyTableError(f"{source}: empty file, not a study table")
         header, body = [str(name) for name in lines[0]], lines[1:]

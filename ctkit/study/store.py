@@ -1,0 +1,514 @@
+"""A study's directory: its lock, its manifest and its batch files, safe for concurrent use.
+
+Layout of a directory owned by a study::
+
+    study.lock        held (``flock``) by the process running the study; names it
+    manifest.json     format, fingerprint, the batches, and each finished batch's checksum
+    batch-00000.csv   the rows of batch 0 (StudyTable CSV)
+    ...
+
+**Ownership.** :meth:`StudyStore.open` takes an exclusive, non-blocking lock on ``study.lock``
+(``fcntl.flock``; ``msvcrt.locking`` on Windows) before it reads or writes anything else, and
+keeps it until :meth:`StudyStore.close`. A second :func:`~ctkit.study.run_study` into the same
+directory — the same study or another, in this process or any other — is refused with
+:class:`StudyDirectoryError` naming the owner's fingerprint and process, never both writing. The
+lock dies with its process (a SIGKILL releases it), so a killed study leaves nothing to clean up
+by hand. The lock file is never deleted (a deleted lock file would let two owners lock two
+files).
+
+**Writes.** The manifest and every batch file are written by :func:`ctkit.atomic.write_bytes`:
+unique temporary file, ``fsync``, ``os.replace``, directory ``fsync``. A batch is written first,
+then its SHA-256 and size are recorded in the manifest, so a batch is finished exactly when the
+manifest records it.
+
+**Resume.** A finished batch whose file is missing, unreadable (not UTF-8, not CSV), shorter
+than recorded (truncated) or with another checksum (altered), or a batch file the manifest does
+not record (a run killed between writing it and recording it), is run again, and a
+:class:`StudyResumeWarning` says which and why. Only a real fingerprint (or format) mismatch
+refuses the directory.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import socket
+import sys
+import time
+import warnings
+from collections.abc import Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from ctkit.atomic import remove_temporaries, sha256_hex, write_bytes
+from ctkit.exceptions import CtkitError, CtkitWarning
+from ctkit.study.spec import Study
+from ctkit.study.sweep import PARAMETERS
+from ctkit.study.table import StudyTable, StudyTableError
+
+__all__ = [
+    "FORMAT",
+    "LOCK_NAME",
+    "MANIFEST_NAME",
+    "DirectoryLock",
+    "StudyDirectoryError",
+    "StudyResumeWarning",
+    "StudyStore",
+]
+
+FORMAT = "ctkit-study/3"  # 3: batch checksums in the manifest, a lock file
+_LEGACY = "ctkit-study/2"  # no checksums: its batch files are checked by content, then recorded
+MANIFEST_NAME = "manifest.json"
+LOCK_NAME = "study.lock"
+_OWNER_WAIT = 2.0  # [s] how long to wait for a lock's owner to record itself
+_SHOWN = 8  # re-run batches named in a warning
+
+
+class StudyDirectoryError(CtkitError, ValueError):
+    """A study directory cannot be used: owned by another run, another study's, not a directory.
+
+    Attributes:
+        directory: the directory (``None`` when not given).
+        owner: the fingerprint of the study that owns the directory (the running one's, or its
+            manifest's), when that is the reason; else ``None``.
+        pid: the process holding the directory's lock, when another run holds it; else ``None``.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        directory: str | os.PathLike[str] | None = None,
+        owner: str | None = None,
+        pid: int | None = None,
+    ) -> None:
+        self.directory = None if directory is None else Path(directory)
+        self.owner = owner
+        self.pid = pid
+        super().__init__(message)
+
+
+class StudyResumeWarning(CtkitWarning):
+    """Finished batches of a study's directory were found damaged and are run again.
+
+    Attributes:
+        directory: the study's directory.
+        reasons: batch index -> why it runs again (``"batch-00003.csv: missing"``, ...).
+    """
+
+    def __init__(self, message: str, directory: Path, reasons: Mapping[int, str]) -> None:
+        self.directory = directory
+        self.reasons = dict(reasons)
+        super().__init__(message)
+
+
+class DirectoryLock:
+    """An exclusive, non-blocking lock on a file, released by :meth:`release` or by process death.
+
+    The owner records who it is in the file (JSON: fingerprint, pid, host), so that a refused
+    process can name it.
+    """
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self._descriptor: int | None = None
+
+    def acquire(self) -> bool:
+        """Take the lock if free; ``False`` when another open of the file holds it."""
+        descriptor = os.open(self.path, os.O_RDWR | os.O_CREAT | getattr(os, "O_BINARY", 0), 0o666)
+        try:
+            _lock(descriptor)
+        except OSError:
+            os.close(descriptor)
+            return False
+        self._descriptor = descriptor
+        return True
+
+    def record(self, owner: Mapping[str, Any]) -> None:
+        """Write the owner's description into the lock file (the lock must be held)."""
+        if self._descriptor is None:
+            raise RuntimeError("record() needs the lock")
+        data = json.dumps(dict(owner)).encode("utf-8")
+        os.ftruncate(self._descriptor, 0)
+        os.lseek(self._descriptor, 0, os.SEEK_SET)
+        os.write(self._descriptor, data)
+
+    def release(self) -> None:
+        """Clear the owner's description and release the lock (idempotent)."""
+        if self._descriptor is None:
+            return
+        descriptor, self._descriptor = self._descriptor, None
+        try:
+            os.ftruncate(descriptor, 0)
+            _unlock(descriptor)
+        finally:
+            os.close(descriptor)
+
+    def owner(self, wait: float = _OWNER_WAIT) -> dict[str, Any] | None:
+        """The description recorded by the lock's current owner, waiting up to ``wait`` [s].
+
+        A description left by an owner that was killed (its pid no longer runs, on this host) is
+        not the current owner's; ``None`` when none is found in time.
+        """
+        deadline = time.monotonic() + wait
+        while True:
+            found = _parse_owner(self.path)
+            if found is not None:
+                return found
+            if time.monotonic() >= deadline:
+                return None
+            time.sleep(0.02)
+
+
+def _parse_owner(path: Path) -> dict[str, Any] | None:
+    try:
+        content = json.loads(path.read_bytes().decode("utf-8"))
+    except (OSError, ValueError):  # being written, or empty
+        return None
+    if not isinstance(content, dict) or not isinstance(content.get("pid"), int):
+        return None
+    if content.get("host") == socket.gethostname() and not _alive(content["pid"]):
+        return None  # left by a killed owner: the new one has not recorded itself yet
+    return content
+
+
+def _alive(pid: int) -> bool:
+    if sys.platform == "win32":  # pragma: no cover - no signal 0 there
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # pragma: no cover - another user's process
+        return True
+    return True
+
+
+if sys.platform == "win32":  # pragma: no cover - exercised on Windows only
+    import msvcrt
+
+    _REGION = 1 << 30  # lock a byte far past the owner's record, which others must read
+
+    def _lock(descriptor: int) -> None:
+        os.lseek(descriptor, _REGION, os.SEEK_SET)
+        msvcrt.locking(descriptor, msvcrt.LK_NBLCK, 1)
+
+    def _unlock(descriptor: int) -> None:
+        os.lseek(descriptor, _REGION, os.SEEK_SET)
+        msvcrt.locking(descriptor, msvcrt.LK_UNLCK, 1)
+
+else:
+    import fcntl
+
+    def _lock(descriptor: int) -> None:
+        fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
+
+    def _unlock(descriptor: int) -> None:
+        fcntl.flock(descriptor, fcntl.LOCK_UN)
+
+
+class StudyStore:
+    """The batch files and manifest of one study in one directory, which it owns while open."""
+
+    def __init__(
+        self, directory: Path, study: Study, batches: list[list[int]], lock: DirectoryLock
+    ) -> None:
+        """Use :meth:`open`."""
+        self.directory = directory
+        self.study = study
+        self.batches = batches
+        self.fingerprint = study.fingerprint()
+        self._lock = lock
+        self._finished: dict[str, dict[str, Any]] = {}  # batch index -> sha256, bytes
+        self._legacy = False  # a ctkit-study/2 manifest: batch files checked by content
+
+    @classmethod
+    def open(cls, directory: Path, study: Study, batches: list[list[int]]) -> StudyStore:
+        """Take the directory for ``study``: lock it, then check or create its manifest.
+
+        Raises:
+            StudyDirectoryError: the path is a file; another run (of this study or another)
+                holds the directory; it holds another study's manifest (or one of another
+                format), an unreadable manifest, or batch files without a manifest.
+        """
+        if directory.exists() and not directory.is_dir():
+            raise StudyDirectoryError(
+                f"directory {directory} is a file, not a directory: give a directory's path",
+                directory,
+            )
+        directory.mkdir(parents=True, exist_ok=True)
+        fingerprint = study.fingerprint()
+        lock = DirectoryLock(directory / LOCK_NAME)
+        if not lock.acquire():
+            raise _busy(directory, fingerprint, lock.owner())
+        try:
+            lock.record(
+                {"fingerprint": fingerprint, "pid": os.getpid(), "host": socket.gethostname()}
+            )
+            store = cls(directory, study, batches, lock)
+            store._adopt()
+        except BaseException:
+            lock.release()
+            raise
+        return store
+
+    def close(self) -> None:
+        """Release the directory (idempotent)."""
+        self._lock.release()
+
+    def __enter__(self) -> StudyStore:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @property
+    def manifest(self) -> Path:
+        """The manifest's path."""
+        return self.directory / MANIFEST_NAME
+
+    def path(self, index: int) -> Path:
+        """The file of batch ``index``."""
+        return self.directory / f"batch-{index:05d}.csv"
+
+    def _adopt(self) -> None:
+        """Check the manifest (or create it), and clear temporaries of killed writers."""
+        remove_temporaries(self.directory)
+        self._legacy = False
+        if self.manifest.is_file():
+            saved = _read_manifest(self.manifest)
+            if saved.get("format") not in (FORMAT, _LEGACY):
+                raise StudyDirectoryError(
+                    f"{self.directory} holds batches in format {saved.get('format')!r} (this "
+                    f"ctkit writes {FORMAT!r}): use another directory or empty this one",
+                    self.directory,
+                )
+            if saved.get("fingerprint") != self.fingerprint:
+                raise StudyDirectoryError(
+                    f"{self.directory} holds another study (fingerprint "
+                    f"{saved.get('fingerprint')!r}, this one {self.fingerprint!r}): use another "
+                    "directory or empty this one",
+                    self.directory,
+                    str(saved.get("fingerprint")),
+                )
+            self._legacy = saved["format"] == _LEGACY
+            finished = saved.get("finished", {})
+            if isinstance(finished, dict):
+                self._finished = {
+                    str(k): v
+                    for k, v in finished.items()
+                    if isinstance(v, dict)
+                    and isinstance(v.get("sha256"), str)
+                    and isinstance(v.get("bytes"), int)
+                }
+            if saved.get("batches") != self.batches:  # cannot differ for one fingerprint
+                raise StudyDirectoryError(
+                    f"{self.manifest} lists other batches than this study's: empty the directory",
+                    self.directory,
+                )
+            return
+        if any(self.directory.glob("batch-*.csv")):
+            raise StudyDirectoryError(
+                f"{self.directory} holds batch files but no {MANIFEST_NAME}, so they cannot be "
+                "matched to this study: use another directory or empty this one",
+                self.directory,
+            )
+        self._write_manifest()
+
+    def _write_manifest(self) -> None:
+        content = {
+            "format": FORMAT,
+            "fingerprint": self.fingerprint,
+            "robot": self.study.robot,
+            "scenarios": len(self.study.scenarios),
+            "finished": dict(sorted(self._finished.items(), key=lambda item: int(item[0]))),
+            "batches": self.batches,
+        }
+        write_bytes(self.manifest, json.dumps(content, separators=(",", ":")).encode("utf-8"))
+
+    def load_finished(self) -> dict[int, str]:
+        """Check the batches saved by earlier runs; those found damaged will run again.
+
+        Returns:
+            batch index -> why it runs again, for every finished batch found damaged (also
+            reported by a :class:`StudyResumeWarning`). The finished batches are
+            :meth:`finished`.
+        """
+        reasons: dict[int, str] = {}
+        adopted = False
+        for index in range(len(self.batches)):
+            reason = self._check(index)
+            if reason == "adopted":
+                adopted = True
+            elif reason is not None:
+                reasons[index] = f"{self.path(index).name}: {reason}"
+                self._finished.pop(str(index), None)
+        if reasons or adopted or self._legacy:
+            self._write_manifest()
+            self._legacy = False
+        if reasons:
+            shown = "; ".join(reasons[i] for i in sorted(reasons)[:_SHOWN])
+            more = f"; and {len(reasons) - _SHOWN} more" if len(reasons) > _SHOWN else ""
+            warnings.warn(
+                StudyResumeWarning(
+                    f"{len(reasons)} finished batch(es) of the study in {self.directory} run "
+                    f"again: {shown}{more}",
+                    self.directory,
+                    reasons,
+                ),
+                stacklevel=4,  # load_finished < _run < run_study < the caller
+            )
+        return reasons
+
+    def finished(self) -> list[int]:
+        """The batches whose files are recorded in the manifest, in order."""
+        return sorted(int(index) for index in self._finished)
+
+    def _check(self, index: int) -> str | None:
+        """Why batch ``index``'s file is not a finished batch (``None``: it is, or was never)."""
+        path = self.path(index)
+        record = self._finished.get(str(index))
+        if record is None and not self._legacy:
+            if path.exists():
+                return (
+                    "written but not recorded in the manifest (the run that wrote it stopped "
+                    "before recording it)"
+                )
+            return None
+        try:
+            data = path.read_bytes()
+        except FileNotFoundError:
+            return None if record is None else "missing"
+        except OSError as exc:
+            return f"unreadable ({type(exc).__name__}: {exc})"
+        if record is not None:
+            if len(data) < record["bytes"]:
+                return (
+                    f"truncated or altered (shorter than recorded: {len(data)} of "
+                    f"{record['bytes']} bytes)"
+                )
+            if sha256_hex(data) != record["sha256"]:
+                return (
+                    f"altered ({len(data)} bytes, {record['bytes']} recorded; its SHA-256 "
+                    "differs from the manifest's)"
+                )
+        try:
+            table = StudyTable.from_csv_bytes(data, path.name)
+        except StudyTableError as exc:
+            return f"unreadable ({exc})"
+        mismatch = self._mismatch(table, self.batches[index])
+        if mismatch is not None:
+            return mismatch
+        if record is None:  # a legacy batch file, checked by content: record it
+            self._finished[str(index)] = {"sha256": sha256_hex(data), "bytes": len(data)}
+            return "adopted"
+        return None
+
+    def _mismatch(self, table: StudyTable, batch: list[int]) -> str | None:
+        """Why ``table`` does not hold the scenarios of ``batch`` with this study's parameters."""
+        if len(table) == 0:
+            return "holds no rows"
+        if "scenario" not in table.columns or table["scenario"].tolist() != batch:
+            return f"does not hold the scenarios {batch} of this batch"
+        for name in PARAMETERS:
+            expected = [self.study.scenarios[i][name] for i in batch]
+            if name not in table.columns or table[name].tolist() != expected:
+                return f"its {name!r} values are not this study's"
+        return None
+
+    def save(self, index: int, table: StudyTable) -> None:
+        """Write batch ``index``'s rows, then record its checksum in the manifest."""
+        data = table.to_csv_text().encode("utf-8")
+        write_bytes(self.path(index), data)
+        self._finished[str(index)] = {"sha256": sha256_hex(data), "bytes": len(data)}
+        self._write_manifest()
+
+    def read(self, indices: Sequence[int]) -> Iterator[StudyTable]:
+        """The saved tables of the batches ``indices``, read back one by one.
+
+        Raises:
+            StudyDirectoryError: a file changed since it was checked or written.
+        """
+        for index in indices:
+            path = self.path(index)
+            record = self._finished[str(index)]
+            try:
+                data = path.read_bytes()
+            except OSError as exc:
+                raise StudyDirectoryError(
+                    f"{path} cannot be read any more ({exc}): run the study again", self.directory
+                ) from exc
+            if sha256_hex(data) != record["sha256"]:
+                raise StudyDirectoryError(
+                    f"{path} changed while the study ran (its SHA-256 differs from the "
+                    "manifest's): run the study again to redo it",
+                    self.directory,
+                )
+            yield StudyTable.from_csv_bytes(data, path.name)
+
+
+def _busy(directory: Path, fingerprint: str, owner: dict[str, Any] | None) -> StudyDirectoryError:
+    """The error for a directory whose lock another run holds."""
+    if owner is None:
+        return StudyDirectoryError(
+            f"{directory} is in use by another run_study (its lock {LOCK_NAME} is held; the "
+            "owner did not say which study it runs): wait for it, or use another directory",
+            directory,
+        )
+    found = str(owner.get("fingerprint"))
+    pid = owner.get("pid")
+    where = f"process {pid} on {owner.get('host')}"
+    if found == fingerprint:
+        return StudyDirectoryError(
+            f"{directory} is in use: this study (fingerprint {found!r}) is already running "
+            f"there ({where}); wait for it to finish (a rerun then loads its batches) or use "
+            "another directory",
+            directory,
+            found,
+            pid if isinstance(pid, int) else None,
+        )
+    return StudyDirectoryError(
+        f"{directory} is in use by another study (fingerprint {found!r}, {where}; this one "
+        f"{fingerprint!r}): use another directory",
+        directory,
+        found,
+        pid if isinstance(pid, int) else None,
+    )
+
+
+def _read_manifest(path: Path) -> dict[str, Any]:
+    """The manifest's content.
+
+    Raises:
+        StudyDirectoryError: the file is not a study manifest (empty, not JSON, not an object).
+    """
+    try:
+        content = json.loads(path.read_bytes().decode("utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise StudyDirectoryError(
+            f"{path} is not a study manifest ({exc}): delete it and the batch files next to it, "
+            "or use another directory",
+            path.parent,
+        ) from None
+    if not isinstance(content, dict):
+        raise StudyDirectoryError(
+            f"{path} is not a study manifest (not a JSON object): delete it and the batch files "
+            "next to it, or use another directory",
+            path.parent,
+        )
+    return content
+
+
+@contextlib.contextmanager
+def opened(
+    directory: Path | None, study: Study, batches: list[list[int]]
+) -> Iterator[StudyStore | None]:
+    """:meth:`StudyStore.open` as a context manager (``None`` when ``directory`` is)."""
+    if directory is None:
+        yield None
+        return
+    store = StudyStore.open(directory, study, batches)
+    try:
+        yield store
+    finally:
+        store.close()
