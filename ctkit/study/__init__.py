@@ -10,7 +10,7 @@
     result.table.plot("payload", path="payload.png")
 """
 
-from ctkit.study.dask_backend import MissingDependencyError
+from ctkit.study.dask_backend import MissingDependencyError, SchedulerConnectionError
 from ctkit.study.runner import (
     StudyDirectoryError,
     StudyError,
@@ -37,6 +37,7 @@ __all__ = [
     "ControllerFactory",
     "MissingDependencyError",
     "ScenarioSetup",
+    "SchedulerConnectionError",
     "Study",
     "StudyDirectoryError",
     "StudyError",

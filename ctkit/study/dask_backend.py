@@ -8,26 +8,103 @@ worker or a failed batch leaves every finished batch on disk.
 
 from __future__ import annotations
 
+import re
+import socket
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
-from ctkit.exceptions import CtkitError
+from ctkit.exceptions import CtkitError, InvalidParameterError
 from ctkit.study._futures import collect
 from ctkit.study.spec import Study
 from ctkit.study.table import StudyTable
 
-__all__ = ["MissingDependencyError", "connect", "run_on_dask"]
+__all__ = [
+    "CONNECT_TIMEOUT",
+    "MissingDependencyError",
+    "SchedulerConnectionError",
+    "connect",
+    "parse_scheduler_address",
+    "run_on_dask",
+]
+
+CONNECT_TIMEOUT = 5.0  # [s] to reach a scheduler (Dask's own default is 30 s)
+_DEFAULT_PORT = 8786  # Dask's scheduler port
+_NETWORK = ("tcp", "tls", "ws", "wss")  # schemes with a host and a port
+_SCHEMES = (*_NETWORK, "inproc", "ucx")
+_HOST_PORT = re.compile(
+    r"^(?:\[(?P<ipv6>[0-9A-Fa-f:.]+)\]|(?P<host>[^:/\[\]]+))(?::(?P<port>[^:/]*))?$"
+)
 
 
 class MissingDependencyError(CtkitError, ImportError):
     """An optional dependency is not installed."""
 
 
-def connect(scheduler: str | None, client: Any) -> Any:
+class SchedulerConnectionError(CtkitError, ConnectionError):
+    """No Dask scheduler answers at an address.
+
+    Attributes:
+        address: the scheduler's address, as given.
+        reason: why the connection failed (refused, unknown host, timed out, ...).
+    """
+
+    def __init__(self, address: str, reason: str) -> None:
+        self.address = address
+        self.reason = reason
+        super().__init__(
+            f"cannot reach a Dask scheduler at {address!r}: {reason}; start one there "
+            "(dask scheduler), check the address, or run the study locally (no scheduler)"
+        )
+
+
+def parse_scheduler_address(address: Any) -> tuple[str, str, int | None]:
+    """The scheme, host and port of a Dask scheduler's address.
+
+    ``"tcp://10.0.0.5:8786"``, ``"10.0.0.5"`` (tcp and Dask's port 8786 by default),
+    ``"tls://[::1]:8786"``; ``inproc://`` and ``ucx://`` addresses have no port here (``None``).
+
+    Raises:
+        InvalidParameterError: not a string, an unknown scheme, no host, or a port that is not
+            an integer in 1..65535.
+    """
+    expected = "expected a Dask scheduler address such as 'tcp://host:8786'"
+    if not isinstance(address, str) or not address.strip():
+        raise InvalidParameterError("scheduler", address, expected)
+    text = address.strip()
+    scheme, separator, rest = text.partition("://")
+    if not separator:
+        scheme, rest = "tcp", text
+    if scheme not in _SCHEMES:
+        raise InvalidParameterError(
+            "scheduler", address, f"unknown scheme {scheme!r}: one of {list(_SCHEMES)}"
+        )
+    if scheme not in _NETWORK:
+        return scheme, rest, None
+    match = _HOST_PORT.match(rest.rstrip("/"))
+    if match is None:
+        raise InvalidParameterError("scheduler", address, f"{expected} (no host:port in it)")
+    host = match.group("ipv6") or match.group("host")
+    port_text = match.group("port")
+    if port_text is None:
+        return scheme, host, _DEFAULT_PORT
+    if not port_text.isdigit() or not 1 <= int(port_text) <= 65535:
+        raise InvalidParameterError(
+            "scheduler", address, f"port {port_text!r} is not an integer in 1..65535"
+        )
+    return scheme, host, int(port_text)
+
+
+def connect(scheduler: str | None, client: Any, timeout: float = CONNECT_TIMEOUT) -> Any:
     """The Dask client: ``client`` itself, or a new one connected to ``scheduler``.
+
+    The address is parsed first (:func:`parse_scheduler_address`); for a network address a
+    plain TCP connection is tried (refused at once by a closed port), then the Dask client
+    connects with the same ``timeout`` [s].
 
     Raises:
         MissingDependencyError: ``dask.distributed`` is not installed.
+        InvalidParameterError: ``scheduler`` is not a valid address.
+        SchedulerConnectionError: nothing answers there within ``timeout``.
     """
     try:
         from dask.distributed import Client
@@ -36,7 +113,32 @@ def connect(scheduler: str | None, client: Any) -> Any:
             "running a study on Dask needs dask.distributed: pip install 'ctkit[dask]' "
             "(or run it locally: leave scheduler and client unset)"
         ) from exc
-    return client if client is not None else Client(scheduler)  # type: ignore[no-untyped-call]
+    if client is not None:
+        return client
+    scheme, host, port = parse_scheduler_address(scheduler)
+    address = str(scheduler).strip()
+    if port is not None:
+        address = f"{scheme}://{f'[{host}]' if ':' in host else host}:{port}"
+        try:
+            with socket.create_connection((host, port), timeout=timeout):
+                pass
+        except OSError as exc:
+            raise SchedulerConnectionError(address, _reason(exc, timeout)) from None
+    try:
+        return Client(address, timeout=timeout)  # type: ignore[no-untyped-call]
+    except (OSError, TimeoutError) as exc:
+        raise SchedulerConnectionError(address, _reason(exc, timeout)) from exc
+
+
+def _reason(exc: OSError, timeout: float) -> str:
+    """Why a connection failed, in words."""
+    if isinstance(exc, ConnectionRefusedError):
+        return "connection refused (nothing listens on that port)"
+    if isinstance(exc, socket.gaierror):
+        return f"unknown host ({exc})"
+    if isinstance(exc, TimeoutError):
+        return f"no answer within {timeout:g} s"
+    return f"{type(exc).__name__}: {exc}"
 
 
 def run_on_dask(
