@@ -242,11 +242,12 @@ class SimulationResult:
         added by :meth:`save`.
         """
         meta: dict[str, Any] = {"format": _FORMAT, "samples": len(self.t)}
-        meta.update({name: getattr(self, name) for name in _META})
-        meta["shapes"] = {name: list(getattr(self, name).shape[1:]) for name in _ARRAYS}
+        sampled, values, plain = _layout(type(self))
+        meta.update({name: getattr(self, name) for name in plain})
+        meta["shapes"] = {name: list(getattr(self, name).shape[1:]) for name in sampled}
         meta["signal_shapes"] = {name: list(a.shape[1:]) for name, a in self.signals.items()}
         meta["value_shapes"] = {}
-        for name in _VALUES:
+        for name in values:
             value = getattr(self, name)
             meta[name] = None if value is None else np.asarray(value, np.float64).tolist()
             meta["value_shapes"][name] = None if value is None else list(np.shape(value))
@@ -254,7 +255,7 @@ class SimulationResult:
 
     def _arrays(self) -> dict[str, FloatArray]:
         """The sampled arrays and the signals (``signal:<name>``), in file order."""
-        arrays = {name: getattr(self, name) for name in _ARRAYS}
+        arrays = {name: getattr(self, name) for name in _layout(type(self))[0]}
         arrays.update({f"signal:{name}": value for name, value in self.signals.items()})
         return arrays
 
@@ -291,7 +292,8 @@ class SimulationResult:
         header = json.dumps(meta)
         if target.suffix == ".npz":
             with atomic_writer(target, "wb") as binary:
-                np.savez_compressed(binary, __meta__=np.array(header), **arrays)
+                payload: dict[str, Any] = {"__meta__": np.array(header), **arrays}
+                np.savez_compressed(binary, **payload)
         else:
             columns, names = self._columns()
             with atomic_writer(target, "w", newline="\n") as text:
@@ -333,7 +335,7 @@ class SimulationResult:
             if source.suffix == ".npz":
                 meta, arrays = _read_npz(source)
             else:
-                meta, arrays = _read_csv(source)
+                meta, arrays = _read_csv(source, _layout(cls)[0])
             return cls._assemble(source, meta, arrays)
         except ResultFileError:
             raise
@@ -354,7 +356,8 @@ class SimulationResult:
             saved = meta.pop("checksum", None)
             if not isinstance(saved, str):
                 raise ResultFileError(f"{source}: the header has no checksum")
-        shapes = _shapes(meta, source)
+        sampled, values, plain = _layout(cls)
+        shapes = _shapes(meta, source, sampled)
         for name, shape in shapes.items():
             if name not in arrays:
                 raise ResultFileError(f"{source}: the array {name!r} is missing")
@@ -371,18 +374,18 @@ class SimulationResult:
                 f"{source}: the checksum of its content differs from the one saved in its "
                 "header: the file was altered or damaged after it was written"
             )
-        fields: dict[str, Any] = {name: arrays[name] for name in _ARRAYS}
-        for name in _META:
+        fields: dict[str, Any] = {name: arrays[name] for name in sampled}
+        for name in plain:
             if name not in meta:
                 raise ResultFileError(f"{source}: the header has no {name!r}")
             fields[name] = meta[name]
         value_shapes = meta.get("value_shapes", {})
-        for name in _VALUES:
+        for name in values:
             value = meta.get(name)
             if value is not None:
                 array = np.asarray(value, dtype=np.float64)
-                shape = value_shapes.get(name) if isinstance(value_shapes, dict) else None
-                fields[name] = array if shape is None else array.reshape(shape)
+                saved = value_shapes.get(name) if isinstance(value_shapes, dict) else None
+                fields[name] = array if saved is None else array.reshape(saved)
             else:
                 fields[name] = None
         signals = {
@@ -407,16 +410,23 @@ class SimulationResult:
         return plot_result(self, path, title=title)
 
 
-def _layout() -> tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]:
-    """The fields of :class:`SimulationResult` by how a file stores them.
+_LAYOUTS: dict[type, tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]] = {}
+
+
+def _layout(
+    cls: type[SimulationResult],
+) -> tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]:
+    """The fields of a :class:`SimulationResult` class by how a file stores them.
 
     Sampled arrays (annotated ``FloatArray``: one row per sample) are arrays of the file;
     optional arrays (``FloatArray | None``, the torque limit) and the other saved fields are
     values of the header. ``signals`` is stored as arrays; fields not compared (the plant) are
     not saved. Generic, so that a field added to the class is saved and loaded with the rest.
     """
+    if cls in _LAYOUTS:
+        return _LAYOUTS[cls]
     sampled, values, meta = [], [], []
-    for item in dataclasses.fields(SimulationResult):
+    for item in dataclasses.fields(cls):
         kind = str(item.type).replace(" ", "")
         if not item.compare or item.name == "signals":
             continue
@@ -426,10 +436,11 @@ def _layout() -> tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]:
             values.append(item.name)
         else:
             meta.append(item.name)
-    return tuple(sampled), tuple(values), tuple(meta)
+    _LAYOUTS[cls] = (tuple(sampled), tuple(values), tuple(meta))
+    return _LAYOUTS[cls]
 
 
-_ARRAYS, _VALUES, _META = _layout()
+_ARRAYS, _VALUES, _META = _layout(SimulationResult)  # sampled arrays, optional arrays, values
 
 
 def _checksum(meta: dict[str, Any], arrays: dict[str, FloatArray]) -> str:
@@ -470,16 +481,18 @@ def _natural(meta: dict[str, Any], key: str, source: Path) -> int:
     return value
 
 
-def _shapes(meta: dict[str, Any], source: Path) -> dict[str, tuple[int, ...]]:
+def _shapes(
+    meta: dict[str, Any], source: Path, arrays: tuple[str, ...]
+) -> dict[str, tuple[int, ...]]:
     """The trailing shape of every array of the file, from its header: arrays, then signals."""
     shapes: dict[str, tuple[int, ...]] = {}
     sampled, signals = meta.get("shapes"), meta.get("signal_shapes")
     if not isinstance(sampled, dict) or not isinstance(signals, dict):
         raise ResultFileError(f"{source}: the header has no array shapes")
-    for name in _ARRAYS:
+    for name in arrays:
         if name not in sampled:
             raise ResultFileError(f"{source}: the header has no shape for {name!r}")
-    named = [(name, sampled[name]) for name in _ARRAYS]
+    named = [(name, sampled[name]) for name in arrays]
     named += [(f"signal:{name}", shape) for name, shape in signals.items()]
     for name, shape in named:
         if not isinstance(shape, list) or not all(
@@ -505,8 +518,10 @@ def _read_npz(source: Path) -> tuple[dict[str, Any], dict[str, FloatArray]]:
     return meta, arrays
 
 
-def _read_csv(source: Path) -> tuple[dict[str, Any], dict[str, FloatArray]]:
-    """The header and the arrays of a ``.csv`` result file."""
+def _read_csv(
+    source: Path, sampled: tuple[str, ...]
+) -> tuple[dict[str, Any], dict[str, FloatArray]]:
+    """The header and the arrays of a ``.csv`` result file (``sampled``: the array fields)."""
     try:
         text = source.read_bytes().decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -520,13 +535,13 @@ def _read_csv(source: Path) -> tuple[dict[str, Any], dict[str, FloatArray]]:
         with warnings.catch_warnings():  # a run that failed at its first sample has no rows
             warnings.filterwarnings("ignore", "loadtxt: input contained no data", UserWarning)
             table = np.loadtxt(io.StringIO(rest), delimiter=",", comments="#", ndmin=2)
-        return meta, _split_columns(table, meta, source)
+        return meta, _split_columns(table, _shapes(meta, source, sampled), source)
     names, _, body = rest.partition("\n")
     if not names.startswith("# "):
         raise ResultFileError(f"{source}: no column-name line after the header")
     if body and not body.endswith("\n"):
         raise ResultFileError(f"{source}: truncated (its last row is incomplete)")
-    shapes = _shapes(meta, source)
+    shapes = _shapes(meta, source, sampled)
     expected = [
         name if not shape else f"{name}[{i}]"
         for name, shape in shapes.items()
@@ -557,14 +572,15 @@ def _read_csv(source: Path) -> tuple[dict[str, Any], dict[str, FloatArray]]:
         raise ResultFileError(
             f"{source}: {table.shape[1]} values per row, {len(expected)} columns in the header"
         )
-    return meta, _split_columns(table, meta, source)
+    return meta, _split_columns(table, shapes, source)
 
 
-def _split_columns(table: FloatArray, meta: dict[str, Any], source: Path) -> dict[str, FloatArray]:
-    """The arrays of a CSV table, cut by the shapes of the header (arrays, then signals)."""
+def _split_columns(
+    table: FloatArray, shapes: dict[str, tuple[int, ...]], source: Path
+) -> dict[str, FloatArray]:
+    """The arrays of a CSV table, cut by the header's shapes (:func:`_shapes`)."""
     arrays: dict[str, FloatArray] = {}
     column = 0
-    shapes = _shapes(meta, source)
     width = sum(int(np.prod(shape)) if shape else 1 for shape in shapes.values())
     if table.shape[1] != width and len(table):
         raise ResultFileError(

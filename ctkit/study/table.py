@@ -122,9 +122,20 @@ class StudyTable:
         joined with names becomes names, as :meth:`from_rows` makes them. The sort is stable.
         """
         parts = [table for table in tables if len(table)]
+        order = None
+        if parts and all("scenario" in table.columns for table in parts):
+            scenarios = np.concatenate([np.asarray(t.columns["scenario"]) for t in parts])
+            order = np.argsort(scenarios, kind="stable")
+        sequence = list(range(len(parts)))
+        if order is not None:  # columns appear in the order the sorted rows bring them
+            rank = np.empty_like(order)
+            rank[order] = np.arange(len(order))
+            starts = np.cumsum([0] + [len(table) for table in parts])
+            first = [int(rank[starts[i] : starts[i + 1]].min()) for i in sequence]
+            sequence.sort(key=first.__getitem__)
         names: dict[str, None] = {}
-        for table in parts:
-            names.update(dict.fromkeys(table.columns))
+        for i in sequence:
+            names.update(dict.fromkeys(parts[i].columns))
         columns: dict[str, np.ndarray] = {}
         for name in names:
             text = any(
@@ -143,11 +154,8 @@ class StudyTable:
                     pieces.append(np.array([str(float(v)) for v in values], dtype=object))
                 else:
                     pieces.append(values if text else values.astype(np.float64, copy=False))
-            columns[name] = np.concatenate(pieces) if pieces else np.array([], dtype=np.float64)
-        if parts and all("scenario" in table.columns for table in parts):
-            order = np.argsort(columns["scenario"], kind="stable")
-            if np.any(order != np.arange(len(order))):
-                columns = {name: values[order] for name, values in columns.items()}
+            joined = np.concatenate(pieces)
+            columns[name] = joined if order is None else joined[order]
         return cls(columns)
 
     def __len__(self) -> int:
