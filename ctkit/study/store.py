@@ -114,13 +114,20 @@ class DirectoryLock:
         self._descriptor: int | None = None
 
     def acquire(self) -> bool:
-        """Take the lock if free; ``False`` when another open of the file holds it."""
+        """Take the lock if free; ``False`` when another open of the file holds it.
+
+        Raises:
+            OSError: the file cannot be created or the file system does not support locks.
+        """
         descriptor = os.open(self.path, os.O_RDWR | os.O_CREAT | getattr(os, "O_BINARY", 0), 0o666)
         try:
             _lock(descriptor)
-        except OSError:
+        except BlockingIOError:
             os.close(descriptor)
             return False
+        except BaseException:
+            os.close(descriptor)
+            raise
         self._descriptor = descriptor
         return True
 
@@ -191,7 +198,10 @@ if sys.platform == "win32":  # pragma: no cover - exercised on Windows only
 
     def _lock(descriptor: int) -> None:
         os.lseek(descriptor, _REGION, os.SEEK_SET)
-        msvcrt.locking(descriptor, msvcrt.LK_NBLCK, 1)
+        try:
+            msvcrt.locking(descriptor, msvcrt.LK_NBLCK, 1)
+        except PermissionError as exc:  # held by another process
+            raise BlockingIOError(*exc.args) from exc
 
     def _unlock(descriptor: int) -> None:
         os.lseek(descriptor, _REGION, os.SEEK_SET)
@@ -236,10 +246,18 @@ class StudyStore:
                 f"directory {directory} is a file, not a directory: give a directory's path",
                 directory,
             )
-        directory.mkdir(parents=True, exist_ok=True)
         fingerprint = study.fingerprint()
         lock = DirectoryLock(directory / LOCK_NAME)
-        if not lock.acquire():
+        try:
+            directory.mkdir(parents=True, exist_ok=True)
+            acquired = lock.acquire()
+        except OSError as exc:
+            raise StudyDirectoryError(
+                f"cannot lock {lock.path} ({type(exc).__name__}: {exc}): give a writable "
+                "directory on a file system with file locks",
+                directory,
+            ) from exc
+        if not acquired:
             raise _busy(directory, fingerprint, lock.owner())
         try:
             lock.record(
