@@ -418,9 +418,9 @@ def _layout(
 ) -> tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]:
     """The fields of a :class:`SimulationResult` class by how a file stores them.
 
-    Sampled arrays (annotated ``FloatArray``: one row per sample) are arrays of the file;
-    optional arrays (``FloatArray | None``, the torque limit) and the other saved fields are
-    values of the header. ``signals`` is stored as arrays; fields not compared (the plant) are
+    Sampled arrays (annotated ``FloatArray`` or ``NDArray[...]``: one row per sample) are arrays
+    of the file; optional arrays (``FloatArray | None``, the torque limit) and the other saved
+    fields (JSON values) are values of the header. ``signals`` is stored as arrays; fields not compared (the plant) are
     not saved. Generic, so that a field added to the class is saved and loaded with the rest.
     """
     if cls in _LAYOUTS:
@@ -430,12 +430,12 @@ def _layout(
         kind = str(item.type).replace(" ", "")
         if not item.compare or item.name == "signals":
             continue
-        if kind == "FloatArray":
-            sampled.append(item.name)
-        elif "FloatArray" in kind:
+        if not any(array in kind for array in ("FloatArray", "NDArray", "ndarray")):
+            meta.append(item.name)
+        elif "None" in kind or "Optional" in kind:
             values.append(item.name)
         else:
-            meta.append(item.name)
+            sampled.append(item.name)
     _LAYOUTS[cls] = (tuple(sampled), tuple(values), tuple(meta))
     return _LAYOUTS[cls]
 

@@ -10,13 +10,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from numpy.typing import NDArray
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import ctkit
-from ctkit._validation import FloatArray
 from ctkit.result import ResultFileError, SimulationResult
 
+FloatArray = NDArray[np.float64]
 ARRAYS = ("t", "q", "v", "tau", "tau_cmd", "q_ref", "v_ref", "a_ref", "error", "disturbance")
 META = ("dt", "joint_names", "robot", "controller", "integrator", "status", "message")
 

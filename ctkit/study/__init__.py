@@ -8,6 +8,10 @@
     result = run_study(study, directory="ctkit-output/payload-study")
     result.table.to_csv("payload.csv")
     result.table.plot("payload", path="payload.png")
+
+A directory is owned by one run at a time (a second run into it is refused with
+:class:`StudyDirectoryError`), its files are written atomically and checksummed, and a rerun
+resumes from the finished batches, running again any found damaged (:mod:`ctkit.study.store`).
 """
 
 from ctkit.study.dask_backend import MissingDependencyError, SchedulerConnectionError
