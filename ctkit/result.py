@@ -420,8 +420,9 @@ def _layout(
 
     Sampled arrays (annotated ``FloatArray`` or ``NDArray[...]``: one row per sample) are arrays
     of the file; optional arrays (``FloatArray | None``, the torque limit) and the other saved
-    fields (JSON values) are values of the header. ``signals`` is stored as arrays; fields not compared (the plant) are
-    not saved. Generic, so that a field added to the class is saved and loaded with the rest.
+    fields (JSON values) are values of the header. ``signals`` is stored as arrays; fields not
+    compared (the plant) are not saved. Generic, so that a field added to the class is saved
+    and loaded with the rest.
     """
     if cls in _LAYOUTS:
         return _LAYOUTS[cls]
