@@ -304,6 +304,62 @@ def test_any_mutation_of_a_batch_file_resumes_to_the_same_table(
         assert any(isinstance(w.message, StudyResumeWarning) for w in caught)
 
 
+MANIFEST_EDITS = ("drop record", "checksum", "size", "robot", "fingerprint", "batches", "format")
+
+
+def _edit_manifest(content: dict[str, Any], edit: str, batch: int) -> None:
+    """One edit of a manifest's JSON, on batch ``batch``'s record where it has one."""
+    record = content["finished"][str(batch)]
+    if edit == "drop record":
+        del content["finished"][str(batch)]
+    elif edit == "checksum":
+        record["sha256"] = "0" * 64
+    elif edit == "size":
+        record["bytes"] += 1
+    elif edit == "robot":
+        content["robot"] = "not read back"
+    elif edit == "fingerprint":
+        content["fingerprint"] = "0123456789abcdef"
+    elif edit == "batches":
+        content["batches"] = content["batches"][::-1]
+    else:
+        content["format"] = "ctkit-study/1"
+
+
+@settings(
+    max_examples=25,
+    deadline=None,
+    database=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
+@given(
+    mutation=st.one_of(
+        BATCH_MUTATIONS,
+        st.tuples(st.sampled_from(MANIFEST_EDITS), st.floats(0.0, 1.0), st.integers(0, 2)),
+    )
+)
+def test_any_mutation_of_the_manifest_resumes_to_the_same_table_or_is_refused(
+    saved_study, fresh, tmp_path_factory, mutation
+):
+    directory = tmp_path_factory.mktemp("manifest")
+    for path in saved_study.iterdir():
+        (directory / path.name).write_bytes(path.read_bytes())
+    manifest = directory / MANIFEST_NAME
+    if mutation[0] in MANIFEST_EDITS:
+        content = json.loads(manifest.read_text())
+        _edit_manifest(content, mutation[0], mutation[2])
+        manifest.write_text(json.dumps(content))
+    else:
+        manifest.write_bytes(_mutate_csv(manifest.read_bytes(), mutation, b","))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", StudyResumeWarning)
+        try:
+            again = quick(study_a(), directory)
+        except StudyDirectoryError:
+            return  # refused by name: not this study's manifest any more
+    assert csv_bytes(again.table) == fresh
+
+
 # ------------------------------------------------------------------------------ faults
 
 

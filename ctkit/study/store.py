@@ -221,13 +221,18 @@ class StudyStore:
     """The batch files and manifest of one study in one directory, which it owns while open."""
 
     def __init__(
-        self, directory: Path, study: Study, batches: list[list[int]], lock: DirectoryLock
+        self,
+        directory: Path,
+        study: Study,
+        batches: list[list[int]],
+        lock: DirectoryLock,
+        fingerprint: str,
     ) -> None:
         """Use :meth:`open`."""
         self.directory = directory
         self.study = study
         self.batches = batches
-        self.fingerprint = study.fingerprint()
+        self.fingerprint = fingerprint
         self._lock = lock
         self._finished: dict[str, dict[str, Any]] = {}  # batch index -> sha256, bytes
         self._legacy = False  # a ctkit-study/2 manifest: batch files checked by content
@@ -263,7 +268,7 @@ class StudyStore:
             lock.record(
                 {"fingerprint": fingerprint, "pid": os.getpid(), "host": socket.gethostname()}
             )
-            store = cls(directory, study, batches, lock)
+            store = cls(directory, study, batches, lock, fingerprint)
             store._adopt()
         except BaseException:
             lock.release()
@@ -315,7 +320,9 @@ class StudyStore:
                 self._finished = {
                     str(k): v
                     for k, v in finished.items()
-                    if isinstance(v, dict)
+                    if str(k).isdigit()
+                    and int(k) < len(self.batches)
+                    and isinstance(v, dict)
                     and isinstance(v.get("sha256"), str)
                     and isinstance(v.get("bytes"), int)
                 }

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from ctkit.atomic import write_text
+from ctkit.atomic import atomic_writer, write_text
 from ctkit.exceptions import CtkitError, InvalidParameterError
 from ctkit.result import Metrics, SimulationResult
 
@@ -328,8 +328,9 @@ class StudyTable:
         if title:
             figure.suptitle(title)
         if path is not None:
-            Path(path).parent.mkdir(parents=True, exist_ok=True)
-            figure.savefig(path, dpi=110)
+            target = Path(path)
+            with atomic_writer(target, "wb") as handle:  # whole or absent, as every ctkit file
+                figure.savefig(handle, dpi=110, format=target.suffix[1:].lower() or "png")
         return figure
 
 
