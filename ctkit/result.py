@@ -335,7 +335,7 @@ class SimulationResult:
             if source.suffix == ".npz":
                 meta, arrays = _read_npz(source)
             else:
-                meta, arrays = _read_csv(source, _layout(cls)[0])
+                meta, arrays = _read_csv(source, _layout(cls)[0], cls.__name__)
             return cls._assemble(source, meta, arrays)
         except ResultFileError:
             raise
@@ -351,13 +351,16 @@ class SimulationResult:
     ) -> SimulationResult:
         """The result from a file's header and arrays, once they are checked against each other."""
         samples = len(arrays["t"]) if "t" in arrays else 0
+        checksum: str | None = None
         if meta["format"] == _FORMAT:
             samples = _natural(meta, "samples", source)
-            saved = meta.pop("checksum", None)
-            if not isinstance(saved, str):
+            checksum = meta.pop("checksum", None)
+            if not isinstance(checksum, str):
                 raise ResultFileError(f"{source}: the header has no checksum")
         sampled, values, plain = _layout(cls)
-        shapes = _shapes(meta, source, sampled)
+        required = _required(cls)
+        present = [name for name in sampled if name in required or name in arrays]
+        shapes = _shapes(meta, source, tuple(present))
         for name, shape in shapes.items():
             if name not in arrays:
                 raise ResultFileError(f"{source}: the array {name!r} is missing")
@@ -368,26 +371,28 @@ class SimulationResult:
                 )
         extra = sorted(set(arrays) - set(shapes))
         if extra:
+            _refuse_unknown(meta, sampled, source, cls.__name__)
             raise ResultFileError(f"{source}: arrays {extra} are not in the header")
-        if meta["format"] == _FORMAT and _checksum(meta, arrays) != saved:
+        if checksum is not None and _checksum(meta, arrays) != checksum:
             raise ResultFileError(
                 f"{source}: the checksum of its content differs from the one saved in its "
                 "header: the file was altered or damaged after it was written"
             )
-        fields: dict[str, Any] = {name: arrays[name] for name in sampled}
+        fields: dict[str, Any] = {name: arrays[name] for name in present}
         for name in plain:
-            if name not in meta:
+            if name in meta:
+                fields[name] = meta[name]
+            elif name in required:
                 raise ResultFileError(f"{source}: the header has no {name!r}")
-            fields[name] = meta[name]
         value_shapes = meta.get("value_shapes", {})
         for name in values:
             value = meta.get(name)
-            if value is not None:
-                array = np.asarray(value, dtype=np.float64)
-                saved = value_shapes.get(name) if isinstance(value_shapes, dict) else None
-                fields[name] = array if saved is None else array.reshape(saved)
-            else:
+            if value is None:
                 fields[name] = None
+                continue
+            array = np.asarray(value, dtype=np.float64)
+            stored = value_shapes.get(name) if isinstance(value_shapes, dict) else None
+            fields[name] = array if stored is None else array.reshape(stored)
         signals = {
             key.removeprefix("signal:"): value
             for key, value in arrays.items()
@@ -444,6 +449,15 @@ def _layout(
 _ARRAYS, _VALUES, _META = _layout(SimulationResult)  # sampled arrays, optional arrays, values
 
 
+def _required(cls: type[SimulationResult]) -> frozenset[str]:
+    """The fields without a default: a file without them is refused (the others default)."""
+    return frozenset(
+        item.name
+        for item in dataclasses.fields(cls)
+        if item.default is dataclasses.MISSING and item.default_factory is dataclasses.MISSING
+    )
+
+
 def _checksum(meta: dict[str, Any], arrays: dict[str, FloatArray]) -> str:
     """SHA-256 of a result's header (without its checksum) and of its arrays' values.
 
@@ -473,6 +487,18 @@ def _header(meta: Any, source: Path) -> dict[str, Any]:
             "ctkit, or not a ctkit result)"
         )
     return meta
+
+
+def _refuse_unknown(
+    meta: dict[str, Any], sampled: tuple[str, ...], source: Path, kind: str
+) -> None:
+    """Refuse a file whose header names arrays that ``kind`` has no field for."""
+    recorded = meta.get("shapes")
+    unknown = sorted(set(recorded) - set(sampled)) if isinstance(recorded, dict) else []
+    if unknown:
+        raise ResultFileError(
+            f"{source}: arrays {unknown} are not fields of {kind} (a file of a newer ctkit?)"
+        )
 
 
 def _natural(meta: dict[str, Any], key: str, source: Path) -> int:
@@ -520,9 +546,9 @@ def _read_npz(source: Path) -> tuple[dict[str, Any], dict[str, FloatArray]]:
 
 
 def _read_csv(
-    source: Path, sampled: tuple[str, ...]
+    source: Path, sampled: tuple[str, ...], kind: str
 ) -> tuple[dict[str, Any], dict[str, FloatArray]]:
-    """The header and the arrays of a ``.csv`` result file (``sampled``: the array fields)."""
+    """The header and arrays of a ``.csv`` result file (``sampled``: the arrays of ``kind``)."""
     try:
         text = source.read_bytes().decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -531,6 +557,10 @@ def _read_csv(
     if not first.startswith("# "):
         raise ResultFileError(f"{source}: no ctkit header line ('# {{...}}') at the top")
     meta = _header(json.loads(first[2:]), source)
+    _refuse_unknown(meta, sampled, source, kind)
+    recorded = meta.get("shapes")
+    if isinstance(recorded, dict):  # a field added since the file was saved: its default
+        sampled = tuple(name for name in sampled if name in recorded)
     current = meta["format"] == _FORMAT
     if not current:  # the first format: the rows as numpy wrote them, checked for consistency
         with warnings.catch_warnings():  # a run that failed at its first sample has no rows

@@ -234,6 +234,12 @@ def test_a_new_array_field_is_saved_and_loaded_with_the_rest(tmp_path, original,
     assert isinstance(loaded, WithWrench)
     assert_same(loaded, original)
     np.testing.assert_array_equal(loaded.wrench, extended.wrench)
+    # a file saved before the field existed loads with its default; the other way is refused
+    older = WithWrench.load(original.save(tmp_path / f"older{suffix}"))
+    assert older.wrench.shape == (0, 6)
+    assert_same(older, original)
+    with pytest.raises(ResultFileError, match=r"\['wrench'\] are not fields of SimulationResult"):
+        SimulationResult.load(tmp_path / f"wrench{suffix}")
 
 
 # ------------------------------------------------------------------------------ properties
