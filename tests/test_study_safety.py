@@ -10,6 +10,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import os
+import pickle
 import signal
 import socket
 import subprocess
@@ -509,3 +510,19 @@ def test_study_tables_concatenate_column_by_column_as_rows_would():
         assert csv_bytes(joined) == csv_bytes(expected)
         for name in expected.columns:
             assert joined[name].dtype == expected[name].dtype
+
+
+def test_the_new_errors_pickle_with_their_attributes(tmp_path):
+
+    errors = [
+        StudyDirectoryError("in use", tmp_path, "0123456789abcdef", 42),
+        SchedulerConnectionError("tcp://127.0.0.1:1", "connection refused"),
+    ]
+    for error in errors:
+        copy = pickle.loads(pickle.dumps(error))
+        assert type(copy) is type(error)
+        assert str(copy) == str(error)
+        assert vars(copy) == vars(error)
+    assert errors[0].owner == "0123456789abcdef"
+    assert errors[0].pid == 42
+    assert errors[1].address == "tcp://127.0.0.1:1"
