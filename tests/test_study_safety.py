@@ -140,7 +140,7 @@ def test_a_killed_owner_releases_the_directory_and_its_stale_record_is_ignored(t
             quick(study_a(), tmp_path)
     finally:
         holder.send_signal(signal.SIGKILL)
-        holder.wait()
+        holder.communicate()
     assert "dead" in (tmp_path / LOCK_NAME).read_text()  # the record a SIGKILL leaves behind
     assert quick(study_a(), tmp_path).batches_run == 3  # the lock died with its process
 

@@ -236,6 +236,7 @@ class StudyStore:
         self._lock = lock
         self._finished: dict[str, dict[str, Any]] = {}  # batch index -> sha256, bytes
         self._legacy = False  # a ctkit-study/2 manifest: batch files checked by content
+        self._fixed: list[str] | None = None  # the manifest's JSON around its "finished" value
 
     @classmethod
     def open(cls, directory: Path, study: Study, batches: list[list[int]]) -> StudyStore:
@@ -341,15 +342,20 @@ class StudyStore:
         self._write_manifest()
 
     def _write_manifest(self) -> None:
-        content = {
-            "format": FORMAT,
-            "fingerprint": self.fingerprint,
-            "robot": self.study.robot,
-            "scenarios": len(self.study.scenarios),
-            "finished": dict(sorted(self._finished.items(), key=lambda item: int(item[0]))),
-            "batches": self.batches,
-        }
-        write_bytes(self.manifest, json.dumps(content, separators=(",", ":")).encode("utf-8"))
+        """Write the manifest (atomically); its fixed part is serialised once."""
+        if self._fixed is None:
+            fixed = {
+                "format": FORMAT,
+                "fingerprint": self.fingerprint,
+                "robot": self.study.robot,
+                "scenarios": len(self.study.scenarios),
+                "finished": None,
+                "batches": self.batches,
+            }
+            self._fixed = json.dumps(fixed, separators=(",", ":")).split('"finished":null', 1)
+        finished = dict(sorted(self._finished.items(), key=lambda item: int(item[0])))
+        text = f'"finished":{json.dumps(finished, separators=(",", ":"))}'.join(self._fixed)
+        write_bytes(self.manifest, text.encode("utf-8"))
 
     def load_finished(self) -> dict[int, str]:
         """Check the batches saved by earlier runs; those found damaged will run again.
