@@ -8,10 +8,21 @@
     result = run_study(study, directory="ctkit-output/payload-study")
     result.table.to_csv("payload.csv")
     result.table.plot("payload", path="payload.png")
+
+A directory is owned by one run at a time (a second run into it is refused with
+:class:`StudyDirectoryError`), its files are written atomically and checksummed, and a rerun
+resumes from the finished batches, running again any found damaged (:mod:`ctkit.study.store`).
 """
 
-from ctkit.study.dask_backend import MissingDependencyError
-from ctkit.study.runner import StudyDirectoryError, StudyError, StudyResult, run_batch, run_study
+from ctkit.study.dask_backend import MissingDependencyError, SchedulerConnectionError
+from ctkit.study.runner import (
+    StudyDirectoryError,
+    StudyError,
+    StudyResult,
+    StudyResumeWarning,
+    run_batch,
+    run_study,
+)
 from ctkit.study.spec import (
     DEFAULT_CONTROLLERS,
     ControllerFactory,
@@ -30,10 +41,12 @@ __all__ = [
     "ControllerFactory",
     "MissingDependencyError",
     "ScenarioSetup",
+    "SchedulerConnectionError",
     "Study",
     "StudyDirectoryError",
     "StudyError",
     "StudyResult",
+    "StudyResumeWarning",
     "StudyTable",
     "StudyTableError",
     "exact_ct",
