@@ -275,3 +275,32 @@ def test_returned_bytes_count_every_array_of_a_result() -> None:
     samples = len(result.t)
     # t, then q v τ τ_cmd q_ref v_ref a_ref error disturbance and two signals of (samples, 2)
     assert returned_bytes(result) == 8 * samples * (1 + 11 * 2)
+
+
+def test_a_quick_run_shows_the_targets_but_judges_none():
+    from ctkit.benchmark.report import QUICK_NOTE, Target, target_table
+
+    found = [Target("simulate", "euler", 1.55, 1.3), Target("per call", "ABA", 1.04, 1.3)]
+    full = target_table(found)
+    assert "NO" in full
+    assert "yes" in full
+    quick = target_table(found, quick=True)
+    assert "NO" not in quick
+    assert "yes" not in quick
+    assert "met" not in quick.split(QUICK_NOTE)[0]
+    assert "1.55" in quick
+    assert quick.endswith(QUICK_NOTE)
+    assert "not comparable" in QUICK_NOTE
+
+
+def test_iqr_columns_hold_one_quantity_each():
+    from ctkit.benchmark.report import call_table
+
+    from ctkit.benchmark import run_benchmark
+
+    report = run_benchmark(["planar2dof"], quick=True, chain_sizes=(), memory=False)
+    table = call_table(report.per_call, "per call")
+    header = table.splitlines()[2]
+    assert "ctkit IQR µs" in header
+    assert "raw IQR µs" in header
+    assert " / " not in table

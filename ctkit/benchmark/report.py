@@ -19,6 +19,7 @@ from ctkit.benchmark.per_call import CallRow
 from ctkit.benchmark.timing import Comparison
 
 __all__ = [
+    "QUICK_NOTE",
     "Target",
     "call_table",
     "log_log_axes",
@@ -123,7 +124,8 @@ def _cells(comparison: Comparison) -> list[str]:
         f"{c.median_us:.3f}",
         f"{r.median_us:.3f}",
         f"{comparison.ratio:.2f}",
-        f"{c.iqr_us:.3f} / {r.iqr_us:.3f}",
+        f"{c.iqr_us:.3f}",
+        f"{r.iqr_us:.3f}",
         f"{1e6 / c.median_us:,.0f}",
     ]
 
@@ -137,7 +139,8 @@ def call_table(rows: Sequence[CallRow], title: str) -> str:
         "ctkit µs",
         "raw µs",
         "ratio",
-        "IQR µs ctkit / raw",
+        "ctkit IQR µs",
+        "raw IQR µs",
         "ctkit calls/s",
     ]
     return _table(
@@ -164,7 +167,8 @@ def loop_table(rows: Sequence[LoopRow]) -> str:
         "ctkit µs",
         "loop µs",
         "ratio",
-        "IQR µs ctkit / loop",
+        "ctkit IQR µs",
+        "loop IQR µs",
         "ctkit steps/s",
     ]
     return _table(
@@ -201,8 +205,22 @@ def memory_table(row: MemoryRow) -> str:
     )
 
 
-def target_table(found: Sequence[Target]) -> str:
-    """The targets as a text table."""
+QUICK_NOTE = (
+    "quick mode: a smoke run with tiny batches and short runs; its timings are not comparable "
+    "with a full run's, so no target is judged (run without --quick for the verdicts)"
+)
+"""What a quick run prints instead of verdicts."""
+
+
+def target_table(found: Sequence[Target], *, quick: bool = False) -> str:
+    """The targets as a text table; a quick (smoke) run shows the values but judges none."""
+    if quick:
+        table = _table(
+            f"Targets on the {TARGET_ROBOT} (not judged: smoke run)",
+            ["section", "target", "value", "limit"],
+            [[t.section, t.name, f"{t.value:.2f}", f"{t.limit:.2f}"] for t in found],
+        )
+        return f"{table}\n{QUICK_NOTE}"
     return _table(
         f"Targets on the {TARGET_ROBOT} (this run)",
         ["section", "target", "value", "limit", "met"],

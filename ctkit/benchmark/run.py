@@ -143,7 +143,7 @@ def run_benchmark(
         show(memory_table(memory_row))
     found = targets(calls, loops, memory_row)
     if found:
-        show(target_table(found))
+        show(target_table(found, quick=quick))
     return BenchmarkReport(
         machine=machine_info(),
         settings={
