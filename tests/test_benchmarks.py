@@ -294,9 +294,8 @@ def test_a_quick_run_shows_the_targets_but_judges_none():
 
 
 def test_iqr_columns_hold_one_quantity_each():
-    from ctkit.benchmark.report import call_table
-
     from ctkit.benchmark import run_benchmark
+    from ctkit.benchmark.report import call_table
 
     report = run_benchmark(["planar2dof"], quick=True, chain_sizes=(), memory=False)
     table = call_table(report.per_call, "per call")
