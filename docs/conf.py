@@ -53,6 +53,7 @@ _ALIASES = (
     "ArrayLike|NDArray|FloatArray|IntArray|BoolArray|ComplexArray|Path|PathLike|Sequence|Mapping"
     "|Callable|Iterable|Iterator|Any|Self|Literal|TypeVar|T|Generator|Visualizer|Animation|SE3"
     "|Model|Data|GeometryModel|Figure|Axes|Client|Future|TypeAliasForwardRef"
+    "|open|int|float|complex|str|bytes|bool|list|dict|tuple|set|frozenset|object|type|slice|range"
 )
 nitpick_ignore_regex = [(r"py:.*", rf"({_EXTERNAL})(\..*)?"), (r"py:.*", rf"'?({_ALIASES})'?")]
 
@@ -70,6 +71,24 @@ from sphinx.util import logging  # noqa: E402
 
 _LOGGER = logging.getLogger("ctkit.docs")
 _BARS = re.compile(r"(?<![\\|])\|(?=[^\s|])([^|`\n]*?[^\s|\\])\|(?![|_])")
+
+
+def _prose_not_type(
+    app: Sphinx, what: str, name: str, obj: object, options: object, lines: list[str]
+) -> None:
+    """Undo napoleon's reading of a data docstring's ``Prose text: more`` as ``type: text``."""
+    if what not in ("data", "attribute"):
+        return
+    for i, line in enumerate(lines):
+        if line.startswith(":type: ") and " " in line[7:].strip() and "[" not in line:
+            prose = line[7:].strip()
+            del lines[i]
+            first = next((j for j, text in enumerate(lines) if text.strip()), None)
+            if first is None:
+                lines.insert(0, prose)
+            else:
+                lines[first] = f"{prose}: {lines[first]}"
+            return
 
 
 def _escape_bars(
@@ -257,3 +276,4 @@ def setup(app: Sphinx) -> None:
     app.connect("env-check-consistency", _check_coverage)
     app.connect("autodoc-process-docstring", _require_docstring)
     app.connect("autodoc-process-docstring", _escape_bars)
+    app.connect("autodoc-process-docstring", _prose_not_type)

@@ -30,7 +30,7 @@ from ctkit.atomic import atomic_writer, write_text
 from ctkit.exceptions import CtkitError, InvalidParameterError
 from ctkit.result import Metrics, SimulationResult
 
-__all__ = ["StudyTable", "metric_row"]
+__all__ = ["StudyTable", "StudyTableError", "metric_row"]
 
 _PER_JOINT = tuple(name for name, _ in Metrics._ROWS)  # every per-joint field, in table order
 _SUMMARY = {

@@ -21,7 +21,7 @@ from meshcat.geometry import Object, pack_numpy_array
 from ctkit._validation import FloatArray
 from ctkit.exceptions import RobotLoadError
 
-__all__ = ["MIN_FACES", "MeshGroup", "read_mesh"]
+__all__ = ["MIN_FACES", "MeshGroup", "MeshPart", "read_mesh"]
 
 MIN_FACES = 200
 """The fewest triangles a simplified sub-mesh keeps."""
