@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _mutations import damage_bytes
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
@@ -256,11 +257,9 @@ GARBAGE = [b"", b"nan", b"-nan", b"inf", b"1e309", b"x", b"0", b"-0"]
 
 def mutate_csv(data: bytes, mutation: tuple[str, float, int]) -> bytes:
     kind, where, value = mutation
-    if kind == "truncate":
-        return data[: int(where * len(data))]
-    if kind == "flip":
-        position = min(int(where * len(data)), len(data) - 1)
-        return data[:position] + bytes([data[position] ^ value]) + data[position + 1 :]
+    damaged = damage_bytes(data, kind, where, value)
+    if damaged is not None:
+        return damaged
     lines = data.rstrip(b"\n").split(b"\n")
     row = min(int(where * len(lines)), len(lines) - 1)
     if kind == "rows":  # a row removed, doubled, or two rows swapped

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from _mutations import damage_bytes
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -253,11 +254,9 @@ BATCH_MUTATIONS = st.one_of(
 
 def _mutate_csv(data: bytes, mutation: tuple[str, float, int], separator: bytes) -> bytes:
     kind, where, value = mutation
-    if kind == "truncate":
-        return data[: int(where * len(data))]
-    if kind == "flip":
-        position = min(int(where * len(data)), len(data) - 1)
-        return data[:position] + bytes([data[position] ^ value]) + data[position + 1 :]
+    damaged = damage_bytes(data, kind, where, value)
+    if damaged is not None:
+        return damaged
     lines = data.split(separator)
     row = min(int(where * len(lines)), len(lines) - 1)
     fields = lines[row].split(b",")
