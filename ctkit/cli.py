@@ -198,8 +198,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (CtkitError, _UsageError) as exc:
         print(f"ctkit: error: {exc}", file=sys.stderr)
         return 2
+    from ctkit.plotting import short_description
+
     result = output.result
-    print(f"{result.robot}: {result.controller}")
+    print(f"{result.robot}: {short_description(result.controller)}")
     print(
         f"{len(result.t)} samples, dt = {result.dt:g} s, {result.duration:g} s simulated "
         f"({result.integrator}); load, simulation, figure, result and page took {elapsed:.2f} s"
