@@ -16,7 +16,7 @@ and look at the result::
     print(result.metrics().table())
 """
 
-from ctkit.batch import simulate_batch
+from ctkit.sim.lockstep import simulate_batch
 from ctkit.estimate import ModelEstimate
 from ctkit.exceptions import (
     BatchSimulationError,
@@ -36,7 +36,7 @@ from ctkit.model import JointLimits, RobotModel
 from ctkit.parameters import ParameterSet
 from ctkit.result import Metrics, SimulationResult
 from ctkit.robots import list_robots, load_robot
-from ctkit.simulate import simulate
+from ctkit.sim.serial import simulate
 
 __version__ = "0.1.0"
 

@@ -28,7 +28,7 @@ from ctkit.benchmark.timing import Comparison, Settings, compare
 from ctkit.controllers import ComputedTorque
 from ctkit.model import RobotModel
 from ctkit.result import SimulationResult
-from ctkit.simulate import Integrator, simulate
+from ctkit.sim.serial import Integrator, simulate
 from ctkit.trajectory import Sinusoid
 
 __all__ = [

@@ -28,7 +28,7 @@ from ctkit.controllers.batched import BatchedController, register_batched
 from ctkit.controllers.computed_torque import ComputedTorque, CTLike, PDGravity
 from ctkit.estimate import ModelEstimate
 from ctkit.exceptions import InvalidParameterError
-from ctkit.parallel import ModelBatch
+from ctkit.sim.parallel import ModelBatch
 from ctkit.trajectory import JointSample
 
 __all__ = ["BatchedCTLike", "batchable"]

@@ -20,7 +20,7 @@ import numpy as np
 from ctkit._closing import Closing
 from ctkit._validation import FloatArray
 from ctkit.exceptions import InvalidParameterError
-from ctkit.progress import SampleCallback
+from ctkit.sim.progress import SampleCallback
 from ctkit.viewer.scene import RobotGeometry, frame_robot, scene_points, set_camera
 from ctkit.viewer.server import ViewerServer
 

@@ -39,10 +39,10 @@ from ctkit.exceptions import (
     ShapeError,
 )
 from ctkit.model import RobotModel
-from ctkit.parallel import ModelBatch
+from ctkit.sim.parallel import ModelBatch
 from ctkit.result import SimulationResult
-from ctkit.simulate import Disturbance, _evaluate, _Logs, _Run
-from ctkit.stepping import euler_period, rk4_period
+from ctkit.sim.serial import Disturbance, _evaluate, _Logs, _Run
+from ctkit.sim.steppers import euler_period, rk4_period
 from ctkit.trajectory import JointReference, JointSample
 
 __all__ = ["simulate_batch"]

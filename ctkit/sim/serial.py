@@ -30,7 +30,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ctkit._actuated_plant import ActuatedPlant
+from ctkit.sim.actuation import ActuatedPlant
 from ctkit._validation import FloatArray, as_vector, describe_shape, require_positive
 from ctkit.actuators import Actuator
 from ctkit.contact import ContactPlane
@@ -42,10 +42,10 @@ from ctkit.exceptions import (
     SimulationError,
 )
 from ctkit.model import RobotModel
-from ctkit.progress import ProgressBar, SampleCallback, sample_hook
+from ctkit.sim.progress import ProgressBar, SampleCallback, sample_hook
 from ctkit.result import SimulationResult
-from ctkit.stepping import euler_period, rk4_period
-from ctkit.task_run import prepare_task_run
+from ctkit.sim.steppers import euler_period, rk4_period
+from ctkit.sim.task_run import prepare_task_run
 from ctkit.trajectory import CartesianReference, JointReference, JointSample
 
 __all__ = ["Disturbance", "Integrator", "simulate"]
