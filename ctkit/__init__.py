@@ -36,7 +36,7 @@ from ctkit.model import JointLimits, RobotModel
 from ctkit.parameters import ParameterSet
 from ctkit.result import Metrics, SimulationResult
 from ctkit.robots import list_robots, load_robot
-from ctkit.sim.serial import simulate
+from ctkit.simulate import simulate  # via the shim: keeps ctkit.simulate the function
 
 __version__ = "0.1.0"
 

@@ -35,7 +35,7 @@ from ctkit.controllers.batched import (
 )
 from ctkit.controllers.batched_computed_torque import BatchedCTLike
 from ctkit.estimate import ModelEstimate
-from ctkit.parallel import _RETUNE_EVERY, _TRIAL_CALLS, ModelBatch, _ThreadChoice
+from ctkit.sim.parallel import _RETUNE_EVERY, _TRIAL_CALLS, ModelBatch, _ThreadChoice
 from ctkit.trajectory import JointSample, SetPoint, Sinusoid
 
 LAB_REFERENCE = Sinusoid(0.1, np.pi, phase=[0.0, np.pi / 2])

@@ -1,0 +1,4 @@
+"""The simulator core: one plant, one stepper factory, one run specification, two thin loops.
+
+See docs/architecture.md for the map of the parts.
+"""
