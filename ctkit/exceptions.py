@@ -215,3 +215,17 @@ class CtkitWarning(UserWarning):
 
 class MarginalStabilityWarning(CtkitWarning):
     """Gains sit on a stability boundary (a Routh–Hurwitz condition holds with equality)."""
+
+
+class JointLimitWarning(CtkitWarning):
+    """A reference leaves a joint's position limits (issued once per run, at the first time).
+
+    Attributes:
+        joint: the joint's name.
+        time: the first time the reference is outside the limits [s].
+    """
+
+    def __init__(self, message: str, joint: str, time: float) -> None:
+        self.joint = joint
+        self.time = time
+        super().__init__(message)

@@ -573,6 +573,10 @@ class RobotModel:
         return self._visual_model
 
     # ------------------------------------------------------------------ checks
+    def check_configuration(self, q: ArrayLike, name: str = "q") -> FloatArray:
+        """``q`` as a finite float configuration ``(nq,)``, or a ShapeError naming ``name``."""
+        return self._check_q(q, name)
+
     def _check_q(self, q: ArrayLike, name: str = "q") -> FloatArray:
         if q.__class__ is np.ndarray and q.shape == self._q_shape and q.dtype is _F64:
             return q

@@ -252,7 +252,7 @@ def test_full_model_with_small_inductance_agrees_with_the_reduced_order(lab: Rob
     # at a sample the small-L current has settled to the reduced-order current of the previous
     # period's voltage (the new one has not acted yet), up to a lag of order (L/R) d(K_b N q̇)/dt
     current = full.signals["motor_current"]
-    settled = (full.tau[:-1] - 5.0 * full.v[1:]) / 1.0
+    settled = (full.signals["motor_voltage"][:-1] - 5.0 * full.v[1:]) / 1.0
     assert np.abs(current[1:] - settled).max() < 1e-3 * np.abs(current).max()
     assert differences[1] < 2e-5  # [rad], against 0.1 rad of motion
     assert differences[0] / differences[1] == pytest.approx(10.0, rel=0.2)
@@ -275,7 +275,11 @@ def test_ideal_dc_motor_through_voltage_drive_is_the_torque_driven_plant(
     np.testing.assert_allclose(
         voltage_plant.signals["motor_torque"], torque_plant.tau, rtol=1e-12, atol=1e-12
     )
-    np.testing.assert_allclose(voltage_plant.tau, torque_plant.tau / 5.0, rtol=1e-12, atol=1e-13)
+    np.testing.assert_allclose(
+        voltage_plant.signals["motor_voltage"], torque_plant.tau / 5.0, rtol=1e-12, atol=1e-13
+    )
+    # honest units: a voltage plant's result holds the joint torque [N·m], the volts apart
+    np.testing.assert_array_equal(voltage_plant.tau, voltage_plant.signals["motor_torque"])
     np.testing.assert_allclose(
         voltage_plant.signals["torque_request"], torque_plant.tau, rtol=1e-12, atol=1e-12
     )
@@ -304,12 +308,14 @@ def test_voltage_limit_saturates_and_the_inner_controller_sees_the_applied_torqu
     result = ctkit.simulate(
         rotor, VoltageDrive(inner, motor), SetPoint([1.0]), 0.5, q0=[0.0], actuator=motor
     )
-    assert np.abs(result.tau).max() == pytest.approx(2.0)
-    assert np.abs(result.tau_cmd).max() > 2.0
-    np.testing.assert_allclose(result.torque_limit, [2.0])
-    assert result.metrics().time_in_saturation[0] > 0.05
+    voltage, voltage_cmd = result.signals["motor_voltage"], result.signals["motor_voltage_cmd"]
+    assert np.abs(voltage).max() == pytest.approx(2.0)
+    assert np.abs(voltage_cmd).max() > 2.0
+    assert result.torque_limit is None  # the limit is a voltage, not a torque [N·m]
+    assert np.count_nonzero(np.abs(voltage_cmd[:, 0]) > 2.0) * result.dt > 0.05
+    np.testing.assert_array_equal(result.tau, result.signals["motor_torque"])
     applied = np.array(inner.applied)[:, 0]
-    expected = 10.0 * 0.1 * (result.tau[:-1, 0] - 0.1 * 10.0 * result.v[:-1, 0]) / 1.0
+    expected = 10.0 * 0.1 * (voltage[:-1, 0] - 0.1 * 10.0 * result.v[:-1, 0]) / 1.0
     np.testing.assert_allclose(applied, expected, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(applied, result.signals["motor_torque"][:-1, 0], atol=1e-12)
 

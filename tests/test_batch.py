@@ -331,9 +331,9 @@ def test_model_batch_groups_equal_models_and_evaluates_each_with_its_own(lab):
 
 
 def test_batch_argument_errors_name_the_argument(lab):
-    with pytest.raises(InvalidParameterError, match="integrator"):
+    with pytest.raises(InvalidParameterError, match="integrator"):  # (adaptive runs in batches now)
         ctkit.simulate_batch(
-            lab, [ComputedTorque(lab, 1.0, 2.0)], LAB_REFERENCE, 0.1, integrator="adaptive"
+            lab, [ComputedTorque(lab, 1.0, 2.0)], LAB_REFERENCE, 0.1, integrator="midpoint"
         )  # type: ignore[arg-type]
     shared = ComputedTorque(lab, 1.0, 2.0)
     with pytest.raises(InvalidParameterError, match="its own controller"):

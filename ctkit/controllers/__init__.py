@@ -1,7 +1,7 @@
 """Controllers: one family per module behind the :class:`Controller` interface."""
 
 from ctkit.controllers.adaptive import SlotineLiAdaptive
-from ctkit.controllers.base import Controller, Gain
+from ctkit.controllers.base import Controller, ForceSensor, Gain, RunContext, check_command
 from ctkit.controllers.cartesian import CartesianComputedTorque
 from ctkit.controllers.computed_torque import (
     ComputedTorque,
@@ -31,6 +31,7 @@ __all__ = [
     "DisturbanceEstimator",
     "FeedforwardPD",
     "ForceSensing",
+    "ForceSensor",
     "Gain",
     "HybridForceMotion",
     "IndependentJointFeedforward",
@@ -41,8 +42,10 @@ __all__ = [
     "PDGravity",
     "PIDOuterLoop",
     "Posture",
+    "RunContext",
     "SlidingMode",
     "SlotineLiAdaptive",
     "TaskController",
     "VoltageDrive",
+    "check_command",
 ]

@@ -127,6 +127,7 @@ class SlotineLiAdaptive(Controller):
         self.model = _nominal_model(model)
         check_christoffel_coriolis(self.model)
         self.nv = self.model.nv
+        self.nq = self.model.nq
         self.parameters = _parameter_set(self.model, parameters)
         size = self.parameters.size
         self.surface = SlidingSurface(self.model, lam)

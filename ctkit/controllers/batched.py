@@ -24,9 +24,9 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ctkit._validation import FloatArray, describe_shape
-from ctkit.controllers.base import Controller
-from ctkit.exceptions import CtkitError, InvalidParameterError, ShapeError
+from ctkit._validation import FloatArray
+from ctkit.controllers.base import Controller, check_command
+from ctkit.exceptions import CtkitError, InvalidParameterError
 from ctkit.trajectory import JointSample
 
 __all__ = [
@@ -192,13 +192,9 @@ class ScenarioLoop(BatchedController):
                 out = controller.compute(t, q[j], v[j], JointSample(ref.q[j], ref.v[j], ref.a[j]))
             except Exception as exc:
                 raise ControllerRowError(j, controller, "compute") from exc
-            if not isinstance(out, np.ndarray) or out.shape != (self._nv,):
-                raise ShapeError(
-                    f"{type(controller).__name__}.compute() result",
-                    f"({self._nv},)",
-                    describe_shape(out),
-                )
-            tau[j] = out
+            tau[j] = check_command(
+                out, (self._nv,), f"{type(controller).__name__}.compute() result"
+            )
         return tau
 
     def advance(self, dt: float, tau: FloatArray) -> None:

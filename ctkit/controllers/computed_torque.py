@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, as_float_array, as_vector
-from ctkit.controllers.base import Controller
+from ctkit.controllers.base import Controller, RunContext
 from ctkit.controllers.observers import DisturbanceEstimator, Observer
 from ctkit.controllers.outer_loop import AntiWindup, PIDOuterLoop
 from ctkit.estimate import (
@@ -141,6 +141,7 @@ class CTLike(Controller):
             tracking_gain=tracking_gain,
         )
         self.nv = self.outer.nv
+        self.nq = None if model is None else model.nq
         self._inertia_choice = inertia
         self.inertia: FloatArray | None = self._initial_inertia(inertia)
         if not callable(nonlinear) and nonlinear not in _NONLINEAR:
@@ -257,7 +258,9 @@ class CTLike(Controller):
         name = "model-free" if self.model is None else repr(self.model.name)
         return f"{type(self).__name__}({name}, {self.outer!r})"
 
-    def prepare(self, t: FloatArray, reference: JointSample) -> None:
+    def prepare(
+        self, t: FloatArray, reference: JointSample, context: RunContext | None = None
+    ) -> None:
         """Average M̂ along the reference and precompute u_d, where those are the choices."""
         estimate = self.estimate
         if estimate is None:

@@ -109,6 +109,7 @@ class JointImpedance(ForceSensing, Controller):
         """
         self.model = model
         self.nv = model.nv
+        self.nq = model.nq
         self.stiffness = Gain(stiffness, model.nv, "stiffness")
         self.damping = Gain(damping, model.nv, "damping")
         self.inertia = (

@@ -89,6 +89,7 @@ class SlidingMode(Controller):
         self.model = model
         self.estimate = as_estimate(model)
         self.nv = model.nv
+        self.nq = model.nq
         self.surface = SlidingSurface(model, lam)
         self.k = Gain(k, self.nv, "k")
         self.switching = switching

@@ -79,7 +79,9 @@ class NullSpacePosture:
         """Store the gains (>= 0) and the optional posture ``target`` [rad]."""
         self.kp = require_positive(kp, "posture_kp", strict=False)
         self.kd = require_positive(kd, "posture_kd", strict=False)
-        self._fixed = None if target is None else model._check_q(target, "posture").copy()
+        self._fixed = (
+            None if target is None else model.check_configuration(target, "posture").copy()
+        )
         self.target: FloatArray | None = self._fixed
         self._difference = model.unchecked.difference
 
@@ -166,6 +168,7 @@ class PostureTaskController(TaskController):
         """
         self.model = model
         self.nv = model.nv
+        self.nq = model.nq
         self.task = FrameTask(model, task, frame)
         self.feedback = TaskFeedback(self.task, kp, kd, singularity)
         spec = posture if isinstance(posture, Posture) else Posture(posture)

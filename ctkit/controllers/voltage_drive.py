@@ -18,7 +18,7 @@ import numpy as np
 
 from ctkit._validation import FloatArray
 from ctkit.actuators import DCMotor
-from ctkit.controllers.base import Controller
+from ctkit.controllers.base import Controller, RunContext
 from ctkit.exceptions import InvalidParameterError
 from ctkit.trajectory import JointSample
 
@@ -51,6 +51,7 @@ class VoltageDrive(Controller):
         self.controller = controller
         self.motor = motor
         self.nv = controller.nv
+        self.nq = controller.nq
         self.signal_names = (*controller.signal_names, "torque_request")
         params = motor.joint_actuation(self.nv)
         self._volt_per_torque = params.resistance / params.torque_per_amp
@@ -61,14 +62,11 @@ class VoltageDrive(Controller):
     def __repr__(self) -> str:
         return f"VoltageDrive({self.controller!r}, {self.motor!r})"
 
-    @property
-    def model(self) -> object:
-        """The inner controller's model, if it has one (``simulate`` checks its ``nq``)."""
-        return getattr(self.controller, "model", None)
-
-    def prepare(self, t: FloatArray, reference: JointSample) -> None:
+    def prepare(
+        self, t: FloatArray, reference: JointSample, context: RunContext | None = None
+    ) -> None:
         """Let the inner controller precompute along the reference."""
-        self.controller.prepare(t, reference)
+        self.controller.prepare(t, reference, context)
 
     def reset(self, t0: float, q0: FloatArray, v0: FloatArray) -> None:
         """Reset the inner controller."""

@@ -6,31 +6,41 @@ perturbed inertias), controller (gains, model), reference, initial state and dis
     M_b(q_b) q̈_b + N_b(q_b, q̇_b) + B q̇_b + τ_D,b = τ_b,
 
 with the controller sampled every ``dt`` and its torque held (zero-order hold) while the plant is
-integrated by fixed-step semi-implicit Euler or RK4 over ``ceil(dt/plant_dt)`` substeps. The batch
-shares the sampling period, the duration and the integrator, so every step advances all scenarios:
-one parallel ABA per plant-model group and stage (:class:`~ctkit.parallel.ModelBatch`), and the
-controllers on ``(B, nv)`` arrays (:func:`~ctkit.controllers.batched.partition`: one batched
+integrated. The batch shares the sampling period, the duration and every option of ``simulate``
+(integrator, saturation, friction, contact, actuator, joint limits), so every step advances all
+scenarios: one parallel ABA per plant-model group and stage
+(:class:`~ctkit.sim.parallel.ModelBatch`), and the controllers on ``(B, nv)`` arrays (:func:`~ctkit.controllers.batched.partition`: one batched
 computed torque for all CT scenarios, one for PD + gravity, a per-scenario loop for controllers
 without a batched path).
 
+This module is only the iteration: the scenarios are checked by the same
+:func:`ctkit.sim.spec.build_spec` as ``simulate``, the plant is the same
+:class:`ctkit.sim.plant.Plant` on ``(B, nv)`` arrays, the integrator comes from the same
+:func:`ctkit.sim.steppers.make_stepper`, and each result from the same
+:func:`ctkit.sim.logs.build_result`.
+
 The results are one :class:`~ctkit.SimulationResult` per scenario, equal to round-off to
 ``ctkit.simulate`` on that scenario alone (the parallel ABA uses Pinocchio's WORLD convention, the
-serial one LOCAL). A scenario that diverges stops there, with status ``"diverged"``, while the
-others go on; nothing is raised for it.
+serial one LOCAL); with the adaptive integrator the batch is one stacked system whose error control
+covers every scenario, so each agrees with its serial run to the tolerances. A scenario that
+diverges stops there, with status ``"diverged"``, while the others go on; nothing is raised for it.
 """
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Callable, Sequence
-from typing import Any, Literal, TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 import ctkit.controllers.batched_computed_torque  # noqa: F401  (registers the batched CT)
 from ctkit._validation import FloatArray
-from ctkit.controllers.base import Controller
+from ctkit.actuators import Actuator
+from ctkit.contact import ContactPlane
+from ctkit.controllers.base import Controller, check_command
 from ctkit.controllers.batched import ControllerGroup, ControllerRowError, partition
 from ctkit.exceptions import (
     BatchSimulationError,
@@ -39,41 +49,63 @@ from ctkit.exceptions import (
     ShapeError,
 )
 from ctkit.model import RobotModel
-from ctkit.sim.parallel import ModelBatch
 from ctkit.result import SimulationResult
-from ctkit.sim.serial import Disturbance, _evaluate, _Logs, _Run
-from ctkit.sim.steppers import euler_period, rk4_period
-from ctkit.trajectory import JointReference, JointSample
+from ctkit.sim.checks import bounded_rows, saturate
+from ctkit.sim.logs import Logs, allocate_signal_logs, build_result
+from ctkit.sim.parallel import ModelBatch
+from ctkit.sim.plant import JointStops, Plant
+from ctkit.sim.progress import ProgressBar, SampleCallback, sample_hook
+from ctkit.sim.spec import (
+    Disturbance,
+    Integrator,
+    JointLimitsOption,
+    RunOptions,
+    RunSpec,
+    TorqueLimit,
+    build_spec,
+    evaluate_disturbance,
+)
+from ctkit.sim.steppers import make_stepper
+from ctkit.trajectory import CartesianReference, JointReference, JointSample
 
 __all__ = ["simulate_batch"]
 
 T = TypeVar("T")
-_LOCKSTEP_INTEGRATORS = ("euler", "rk4")
 
 
 def simulate_batch(
     plants: RobotModel | Sequence[RobotModel],
     controllers: Sequence[Controller],
-    references: JointReference | Sequence[JointReference],
+    references: JointReference | CartesianReference | Sequence[JointReference | CartesianReference],
     duration: float,
     *,
     dt: float = 1e-3,
     q0s: Sequence[ArrayLike | None] | FloatArray | None = None,
     v0s: Sequence[ArrayLike | None] | FloatArray | None = None,
     disturbances: Sequence[Disturbance] | None = None,
-    torque_limit: float | ArrayLike | Literal["urdf"] | None = None,
+    torque_limit: TorqueLimit = None,
     friction: float | ArrayLike | None = None,
-    integrator: Literal["euler", "rk4"] = "rk4",
+    integrator: Integrator = "rk4",
     plant_dt: float = 1e-3,
+    rtol: float = 1e-9,
+    atol: float = 1e-11,
     max_state: float = 1e6,
+    contact: ContactPlane | None = None,
+    actuator: Actuator | None = None,
+    joint_limits: JointLimitsOption = None,
+    callback: SampleCallback | None = None,
+    progress: bool | None = None,
     threads: int | None = None,
 ) -> list[SimulationResult]:
     """Simulate B scenarios in lockstep; the batch size is ``len(controllers)``.
 
+    Every option of :func:`ctkit.simulate` applies to every scenario alike (see there).
+
     Args:
         plants: one plant model per scenario, or one shared by all.
         controllers: one controller per scenario (distinct objects: each keeps its own state).
-        references: one joint reference per scenario, or one shared by all.
+        references: one reference per scenario (joint, or Cartesian for task-space
+            controllers), or one shared by all.
         duration: simulated time [s]; each run has ``round(duration/dt) + 1`` samples.
         dt: control period [s] of every scenario.
         q0s: initial configurations, one ``(nq,)`` [rad] (or ``None``: the reference's start) per
@@ -84,10 +116,17 @@ def simulate_batch(
             (``None``, a scalar, ``(nv,)`` or ``f(t, q, v)``; functions are called per scenario).
         torque_limit: the shared actuator saturation, as in :func:`ctkit.simulate`.
         friction: the shared viscous friction B [N·m·s/rad], scalar or ``(nv,)``.
-        integrator: ``"euler"`` (semi-implicit) or ``"rk4"``; the adaptive integrator of
-            ``simulate`` picks its own steps per scenario and cannot run in lockstep.
+        integrator: ``"euler"``, ``"rk4"`` or ``"adaptive"`` (one stacked ``solve_ivp`` system).
         plant_dt: the longest plant step [s].
+        rtol: relative tolerance of the adaptive integrator.
+        atol: absolute tolerance of the adaptive integrator.
         max_state: a scenario stops as diverged when ‖(q, q̇)‖ exceeds this bound.
+        contact: a contact plane acting on every scenario's plant.
+        actuator: the drives of every scenario's joints.
+        joint_limits: ``"urdf"`` for hard stops at every plant's position limits, or ``None``.
+        callback: called as ``callback(t, q, v)`` once per sample with the whole batch,
+            ``q (B, nq)`` and ``v (B, nv)`` (rows of scenarios that stopped are stale).
+        progress: show a progress bar on stderr; ``None``: only when stderr is a terminal.
         threads: threads of the parallel dynamics, plant and batched controllers (the CPU count
             by default); on a machine whose cores are busy with other work, 1 is faster (an
             OpenMP region waits for its slowest thread).
@@ -99,9 +138,8 @@ def simulate_batch(
 
     Raises:
         ShapeError: an argument has the wrong shape or length (the message names it).
-        InvalidParameterError: a period or duration is not positive, an integrator is not
-            ``"euler"`` or ``"rk4"``, a controller is shared by two scenarios, or the scenarios
-            do not share nq and nv.
+        InvalidParameterError: a period or duration is not positive, the integrator is unknown,
+            a controller is shared by two scenarios, or the scenarios do not share nq and nv.
         BatchSimulationError: a controller or a disturbance function failed (chained); the
             message names the scenarios, and ``.results`` holds every scenario's samples so far.
     """
@@ -113,45 +151,50 @@ def simulate_batch(
         raise InvalidParameterError(
             "controllers", "the same object twice", "give each scenario its own controller"
         )
-    if integrator not in _LOCKSTEP_INTEGRATORS:
-        raise InvalidParameterError(
-            "integrator",
-            integrator,
-            f"expected one of {_LOCKSTEP_INTEGRATORS} (run adaptive integration with simulate)",
-        )
     plant_list = _per_scenario(plants, RobotModel, size, "plants")
     for b, plant in enumerate(plant_list):
         if (plant.nq, plant.nv) != (plant_list[0].nq, plant_list[0].nv):
             raise InvalidParameterError(
                 f"plants[{b}]", plant.name, "every scenario of a batch needs the same nq and nv"
             )
-    reference_list = _shared_samples(_per_scenario(references, JointReference, size, "references"))
-    runs = []
+    reference_list = _shared_samples(
+        _per_scenario(references, (JointReference, CartesianReference), size, "references")
+    )
+    options = RunOptions(
+        dt=dt,
+        torque_limit=torque_limit,
+        friction=friction,
+        integrator=integrator,
+        plant_dt=plant_dt,
+        rtol=rtol,
+        atol=atol,
+        max_state=max_state,
+        contact=contact,
+        actuator=actuator,
+        joint_limits=joint_limits,
+    )
+    specs = []
     for b in range(size):
         try:
-            runs.append(
-                _Run(
+            specs.append(
+                build_spec(
                     plant_list[b],
                     controllers[b],
                     reference_list[b],
                     duration,
-                    dt,
+                    options,
                     _entry(q0s, b, size, "q0s"),
                     _entry(v0s, b, size, "v0s"),
                     None if disturbances is None else _entry(disturbances, b, size, "disturbances"),
-                    torque_limit,
-                    friction,
-                    integrator,
-                    plant_dt,
-                    1.0,  # rtol and atol serve the adaptive integrator only
-                    1.0,
-                    max_state,
                 )
             )
         except CtkitError as exc:  # a scenario's argument: say which scenario
             _name_scenario(exc, b)
             raise
-    return _Lockstep(runs, ModelBatch(plant_list, threads), threads).execute()
+    models = ModelBatch([spec.plant for spec in specs], threads)
+    lockstep = _Lockstep(specs, models, threads)
+    with ProgressBar(float(specs[0].t[-1]), f"simulate_batch ({size})", enabled=progress) as bar:
+        return lockstep.execute(sample_hook(callback, bar))
 
 
 class _SampledOnce(JointReference):
@@ -190,23 +233,30 @@ class _SampledOnce(JointReference):
         return self.reference._parameters()
 
 
-def _shared_samples(references: list[JointReference]) -> list[JointReference]:
+def _shared_samples(
+    references: list[JointReference | CartesianReference],
+) -> list[JointReference | CartesianReference]:
     """The references, each object shared by several scenarios wrapped to be sampled once."""
     counts: dict[int, int] = {}
     for reference in references:
         counts[id(reference)] = counts.get(id(reference), 0) + 1
     wrapped: dict[int, JointReference] = {}
     for reference in references:
-        if counts[id(reference)] > 1 and id(reference) not in wrapped:
+        shared = counts[id(reference)] > 1 and isinstance(reference, JointReference)
+        if shared and id(reference) not in wrapped and isinstance(reference, JointReference):
             wrapped[id(reference)] = _SampledOnce(reference)
     return [wrapped.get(id(reference), reference) for reference in references]
 
 
-def _per_scenario(value: T | Sequence[T], kind: type, size: int, name: str) -> list[T]:
+def _per_scenario(
+    value: T | Sequence[T], kind: type | tuple[type, ...], size: int, name: str
+) -> list[T]:
     """One value per scenario: a shared ``kind`` instance repeated, or a sequence of ``size``."""
     if isinstance(value, kind):
         return [value] * size  # type: ignore[list-item]
-    values: list[T] = _as_list(value, name, f"one {kind.__name__} for all or one per scenario")
+    kinds = kind if isinstance(kind, tuple) else (kind,)
+    label = " or ".join(k.__name__ for k in kinds)
+    values: list[T] = _as_list(value, name, f"one {label} for all or one per scenario")
     if len(values) != size:
         raise ShapeError(name, f"one per scenario ({size})", f"{len(values)} entries")
     return values
@@ -245,54 +295,59 @@ def _entry(values: Sequence[T] | FloatArray | None, b: int, size: int, name: str
 class _Lockstep:
     """The validated scenarios, their stacked logs, and the batch loop."""
 
-    def __init__(self, runs: list[_Run], plants: ModelBatch, threads: int | None) -> None:
-        first = runs[0]
-        self.runs = runs
-        self.plants = plants
-        self.size = len(runs)
-        self.steps, self.dt, self.n_sub = first.steps, first.dt, first.n_sub
-        self.integrator = first.integrator
-        self.max_state_sq = first.max_state_sq
-        self.t = first.t
-        self.friction = first.friction
-        nq, nv, size = plants.nq, plants.nv, self.size
-        # references and logs are (steps, B, n): a step reads and writes one contiguous block,
-        # and a scenario's result holds the strided view [:, b] of its samples (no copy into
-        # fresh memory, whose first touch is page faults). A reference all scenarios share is
-        # one (steps, n) array broadcast over the batch axis.
-        shared = all(run.q_ref is first.q_ref for run in runs)
+    def __init__(self, specs: list[RunSpec], models: ModelBatch, threads: int | None) -> None:
+        first = specs[0]
+        self.specs = specs
+        self.models = models
+        self.size = size = len(specs)
+        self.steps, self.dt, self.t = first.steps, first.dt, first.t
+        nq, nv = models.nq, models.nv
+        # references are (steps, B, n): a step reads one contiguous block; a reference all
+        # scenarios share is one (steps, n) array broadcast over the batch axis
+        shared = all(spec.q_ref is first.q_ref for spec in specs)
         self.q_ref, self.v_ref, self.a_ref = (
             np.broadcast_to(first_array[:, None, :], (self.steps, size, first_array.shape[1]))
             if shared
-            else np.stack([getattr(run, name) for run in runs], axis=1)
+            else np.stack([getattr(spec, name) for spec in specs], axis=1)
             for name, first_array in (
                 ("q_ref", first.q_ref),
                 ("v_ref", first.v_ref),
                 ("a_ref", first.a_ref),
             )
         )
-        self.limit = np.stack([_or_inf(run.limit, nv) for run in runs])
-        self.saturating = any(run.limit is not None for run in runs)
-        self.constant = np.stack(
+        self.limit = np.stack([_or_inf(spec.limit, nv) for spec in specs])
+        self.saturating = any(spec.limit is not None for spec in specs)
+        constant = np.stack(
             [
-                np.zeros(nv) if r.constant_disturbance is None else r.constant_disturbance
-                for r in runs
+                np.zeros(nv) if s.constant_disturbance is None else s.constant_disturbance
+                for s in specs
             ]
         )
-        self.functions = [(b, r.disturbance_fn) for b, r in enumerate(runs) if r.disturbance_fn]
-        self.q = np.empty((self.steps, size, nq))
-        self.v = np.empty((self.steps, size, nv))
-        self.tau = np.empty((self.steps, size, nv))
-        # without saturation the applied torque is the commanded one: one log serves both
-        self.tau_cmd = np.empty((self.steps, size, nv)) if self.saturating else self.tau
-        self.disturbance = np.zeros((size, self.steps, nv))
-        if np.any(self.constant):
-            self.disturbance[:] = self.constant[:, None, :]
-        self.count = np.zeros(size, dtype=np.intp)
+        self.functions = [(b, s.disturbance_fn) for b, s in enumerate(specs) if s.disturbance_fn]
         self.active = np.ones(size, dtype=bool)
+        self.plant = Plant.batch(
+            models,
+            friction=first.friction,
+            load=self._load if self.functions else None,
+            stops=_stacked_stops(specs),
+            constant=constant if np.any(constant) else None,
+            actuation=first.actuation,
+        )
+        # logs are (steps, B, n): a step writes one contiguous block, and a scenario's result
+        # holds the strided view [:, b] of its samples (no copy into fresh memory)
+        self.logs = Logs(
+            self.steps,
+            nq,
+            nv,
+            size=size,
+            saturating=self.saturating,
+            constant=constant,
+            motor=self.plant.motor is not None,
+        )
+        self.count = np.zeros(size, dtype=np.intp)
         self.status = ["completed"] * size
         self.message = [""] * size
-        self.groups: list[ControllerGroup] = partition([run.controller for run in runs], threads)
+        self.groups: list[ControllerGroup] = partition([s.controller for s in specs], threads)
         self.signals: list[dict[str, FloatArray]] = []
         self.position = {  # scenario -> (its controller group, its row in the group)
             int(b): (g, row)
@@ -301,16 +356,13 @@ class _Lockstep:
         }
 
     # ------------------------------------------------------------------ plant
-    def _acceleration(self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
-        """The accelerations ABA(q, v, τ_net − B v − τ_D(t, q, v)) of every scenario."""
-        if self.friction is not None:
-            tau = tau - self.friction * v
-        if self.functions:
-            tau = tau.copy()
-            for b, fn in self.functions:
-                if self.active[b]:  # a stopped scenario's state is no longer the function's
-                    tau[b] = tau[b] - self._call(b, fn, t, q[b], v[b])
-        return self.plants.forward_dynamics(q, v, tau)
+    def _load(self, t: float, q: FloatArray, v: FloatArray) -> FloatArray:
+        """The disturbance functions' τ_D(t, q, q̇) of the running scenarios ``(B, nv)``."""
+        out = np.zeros((self.size, self.models.nv))
+        for b, fn in self.functions:
+            if self.active[b]:  # a stopped scenario's state is no longer the function's
+                out[b] = self._call(b, fn, t, q[b], v[b])
+        return out
 
     def _call(
         self,
@@ -321,7 +373,7 @@ class _Lockstep:
         v: FloatArray,
     ) -> FloatArray:
         try:
-            return _evaluate(fn, t, q, v, self.plants.nv)
+            return evaluate_disturbance(fn, t, q, v, self.models.nv)
         except Exception as exc:
             raise _ScenarioCodeError(
                 [b],
@@ -329,20 +381,18 @@ class _Lockstep:
                 f"{type(exc).__name__}: {exc}",
             ) from exc
 
-    def _step(
-        self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray
-    ) -> tuple[FloatArray, FloatArray]:
-        """Advance every scenario over one control period under constant τ_net."""
-        period = euler_period if self.integrator == "euler" else rk4_period
-        h = self.dt / self.n_sub
-        return period(self._acceleration, self.plants.integrate, t, q, v, tau, self.n_sub, h)
+    def _stepper(self) -> Callable[..., tuple[FloatArray, FloatArray]]:
+        first = self.specs[0]
+        return make_stepper(
+            self.plant, first.integrator, self.dt, first.n_sub, first.rtol, first.atol
+        )
 
     # ------------------------------------------------------------------ controllers
     def _torques(self, k: int, t: float, q: FloatArray, v: FloatArray) -> FloatArray:
         ref = JointSample(self.q_ref[k], self.v_ref[k], self.a_ref[k])
         if len(self.groups) == 1:
             return self._group_torque(self.groups[0], k, t, q, v, ref)
-        tau = np.empty((self.size, self.plants.nv))
+        tau = np.empty((self.size, self.models.nv))
         for group in self.groups:
             i = group.indices
             tau[i] = self._group_torque(
@@ -361,19 +411,17 @@ class _Lockstep:
     ) -> FloatArray:
         try:
             tau = group.controller.compute(t, q, v, ref)
+            if k == 0:
+                tau = check_command(
+                    tau,
+                    (len(group.indices), self.models.nv),
+                    f"{type(group.controller).__name__}.compute() result",
+                )
         except Exception as exc:
             cause = _cause(exc)
             if k == 0 and isinstance(cause, (ShapeError, InvalidParameterError)):
                 raise cause from None  # a controller of the wrong kind: a usage error
             raise self._failure(group, t, exc) from cause
-        if k == 0 and (
-            not isinstance(tau, np.ndarray) or tau.shape != (len(group.indices), self.plants.nv)
-        ):
-            raise ShapeError(
-                f"{type(group.controller).__name__}.compute() result",
-                f"({len(group.indices)}, {self.plants.nv})",
-                getattr(tau, "shape", type(tau).__name__),
-            )
         return tau
 
     def _failure(self, group: ControllerGroup, t: float, exc: Exception) -> _ScenarioCodeError:
@@ -402,62 +450,79 @@ class _Lockstep:
                 raise self._failure(group, t, exc) from _cause(exc)
 
     # ------------------------------------------------------------------ loop
-    def execute(self) -> list[SimulationResult]:
+    def execute(self, on_sample: SampleCallback | None = None) -> list[SimulationResult]:
         """Run the batch loop and split the logs into one result per scenario."""
-        q = np.stack([run.q0 for run in self.runs])
-        v = np.stack([run.v0 for run in self.runs])
-        active = self.active
-        for run in self.runs:  # off-line work along each scenario's reference, as simulate does
-            run.controller.prepare(self.t, JointSample(run.q_ref, run.v_ref, run.a_ref))
+        logs, active = self.logs, self.active
+        q = np.stack([spec.q0 for spec in self.specs])
+        v = np.stack([spec.v0 for spec in self.specs])
+        for spec in self.specs:  # off-line work along each scenario's reference, as simulate does
+            context = spec.context
+            spec.controller.prepare(context.t, context.reference, context)
         for group in self.groups:
             group.controller.reset(
                 float(self.t[0]), q[group.indices].copy(), v[group.indices].copy()
             )
+        step = self._stepper()
         single = len(self.groups) == 1
-        constant = self.constant if np.any(self.constant) else None
+        state_log, q_log, v_log = logs.state, logs.q, logs.v
+        max_state_sq = self.specs[0].max_state_sq
         k = logged = 0  # logged: the samples written whole
+        t = 0.0
         try:
             with np.errstate(over="ignore", invalid="ignore"):
                 for k in range(self.steps):
                     t = float(self.t[k])
+                    q_log[k] = q
+                    v_log[k] = v
+                    if k:  # the states the last period reached, checked before anything uses them
+                        diverged = active & ~bounded_rows(state_log[k], max_state_sq)
+                        if diverged.any():
+                            q, v = self._diverged(diverged, k, t, q, v)
+                            if not active.any():
+                                break
+                            step = self._stepper()
                     tau_cmd = self._torques(k, t, q, v)
-                    tau = (
-                        np.minimum(np.maximum(tau_cmd, -self.limit), self.limit)
-                        if self.saturating
-                        else tau_cmd
-                    )
-                    self._log(k, t, q, v, tau_cmd, tau, active)
+                    tau = saturate(tau_cmd, self.limit) if self.saturating else tau_cmd
+                    self._log(k, t, q, v, tau_cmd, tau)
                     logged = k + 1
+                    if on_sample is not None:
+                        on_sample(t, q, v)
                     if logged == self.steps:
                         break
                     self._advance(tau, t, single)
-                    q_next, v_next = self._step(
-                        t, q, v, tau if constant is None else tau - constant
-                    )
-                    size = np.einsum("bi,bi->b", q_next, q_next) + np.einsum(
-                        "bi,bi->b", v_next, v_next
-                    )
-                    bounded = size < self.max_state_sq
-                    if bounded.all() and active.all():
-                        q, v = q_next, v_next
-                        continue
-                    diverged = active & ~bounded
-                    for b in np.flatnonzero(diverged):
-                        self.status[b] = "diverged"
-                        self.message[b] = f"diverged at t = {t + self.dt:.6g} s"
-                        self.count[b] = k + 1
-                    active &= ~diverged
-                    if not active.any():
-                        break
-                    self._stop(np.flatnonzero(diverged))
-                    # a stopped scenario stays at its last valid state (its samples are no
-                    # longer kept)
-                    q = np.where(active[:, None], q_next, q)
-                    v = np.where(active[:, None], v_next, v)
+                    try:
+                        q, v = step(t, q, v, tau)
+                    except _ScenarioCodeError:
+                        raise
+                    except Exception as exc:  # the integrator itself (solve_ivp)
+                        running = np.flatnonzero(active).tolist()
+                        raise _ScenarioCodeError(
+                            running,
+                            f"the plant integration of scenarios {_ranges(running)} failed at "
+                            f"t = {t:.6g} s: {type(exc).__name__}: {exc}",
+                        ) from exc
         except _ScenarioCodeError as failure:
             raise self._stopped(failure, logged) from failure.__cause__
         self.count[active] = logged
         return self._results(logged)
+
+    def _diverged(
+        self, diverged: NDArray[np.bool_], k: int, t: float, q: FloatArray, v: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """Stop the scenarios whose state at sample ``k`` left the bound; hold them still."""
+        for b in np.flatnonzero(diverged):
+            self.status[b] = "diverged"
+            self.message[b] = f"diverged at t = {t:.6g} s"
+            self.count[b] = k
+        self.active &= ~diverged
+        if not self.active.any():
+            return q, v
+        self._stop(np.flatnonzero(diverged))
+        self.plant.freeze(diverged)
+        # a stopped scenario stays at its last valid configuration, at rest (its samples are
+        # no longer kept)
+        rows = diverged[:, None]
+        return np.where(rows, self.logs.q[k - 1], q), np.where(rows, 0.0, v)
 
     def _stop(self, scenarios: NDArray[np.intp]) -> None:
         """Tell the controllers of scenarios that ended that their rows are no longer used."""
@@ -489,7 +554,8 @@ class _Lockstep:
     def _results(self, logged: int) -> list[SimulationResult]:
         """One result per scenario from the first ``logged`` samples of the logs."""
         # the tracking errors of all scenarios in one operation (else each result's own)
-        errors = self.q_ref[:logged] - self.q[:logged] if self.plants.is_euclidean else None
+        q = self.logs.q
+        errors = self.q_ref[:logged] - q[:logged] if self.models.is_euclidean else None
         return [self._result(b, errors) for b in range(self.size)]
 
     def _log(
@@ -500,62 +566,45 @@ class _Lockstep:
         v: FloatArray,
         tau_cmd: FloatArray,
         tau: FloatArray,
-        active: np.ndarray,
     ) -> None:
-        self.q[k] = q
-        self.v[k] = v
-        self.tau[k] = tau
+        logs = self.logs
+        logs.tau_cmd[k] = tau_cmd
         if self.saturating:
-            self.tau_cmd[k] = tau_cmd
+            logs.tau[k] = tau
         for b, fn in self.functions:
-            if active[b]:
-                self.disturbance[b, k] = self._call(b, fn, t, q[b], v[b])
+            if self.active[b]:
+                logs.disturbance[b, k] = self._call(b, fn, t, q[b], v[b])
+        if logs.motor_current is not None and self.plant.motor is not None:
+            logs.motor_current[k] = self.plant.motor.current
         if k == 0:
             self.signals = [self._signal_logs(group, t) for group in self.groups]
-        for group, logs in zip(self.groups, self.signals, strict=True):
-            if logs:
+        for group, signal_logs in zip(self.groups, self.signals, strict=True):
+            if signal_logs:
                 try:
                     signals = group.controller.signals()
                 except Exception as exc:
                     raise self._failure(group, t, exc) from _cause(exc)
-                for name, log in logs.items():
+                for name, log in signal_logs.items():
                     log[k] = signals[name]
 
     def _signal_logs(self, group: ControllerGroup, t: float) -> dict[str, FloatArray]:
-        """One log per declared signal of the group, shaped like its first value (at ``t``)."""
+        """One log per declared signal of the group, ``(steps, n, ...)``, from its first value."""
         try:
             first = group.controller.signals()
         except Exception as exc:
             raise self._failure(group, t, exc) from _cause(exc)
-        missing = sorted(set(group.controller.signal_names) - set(first))
-        if missing:
-            raise InvalidParameterError(
-                f"{type(group.controller).__name__}.signals()",
-                sorted(first),
-                f"must return every name in signal_names; missing {missing}",
-            )
-        return {  # (steps, n, ...): the group's scenario axis second, like the state logs
-            name: np.empty((self.steps, *shape))
-            for name in group.controller.signal_names
-            for shape in [np.shape(first[name])]
-        }
+        return allocate_signal_logs(
+            type(group.controller).__name__, group.controller.signal_names, first, self.steps
+        )
 
     def _result(self, b: int, errors: FloatArray | None) -> SimulationResult:
-        run, n = self.runs[b], int(self.count[b])
-        tau = self.tau[:n, b]
-        logs = _Logs(
-            self.q[:n, b],
-            self.v[:n, b],
-            tau,
-            self.tau_cmd[:n, b] if self.saturating else tau,
-            self.disturbance[b, :n],
-            None if errors is None else errors[:n, b],
-        )
+        n = int(self.count[b])
+        trace = self.logs.trace(n, b)
+        trace.error = None if errors is None else errors[:n, b]
         group_index, row = self.position[b]
         if self.signals:  # (made at the first sample; a batch stopped before has none)
-            logs.signals = {name: log[:n, row] for name, log in self.signals[group_index].items()}
-        logs.count = n
-        return run._result(logs, self.status[b], self.message[b])
+            trace.signals = {name: log[:n, row] for name, log in self.signals[group_index].items()}
+        return build_result(self.specs[b], trace, self.status[b], self.message[b])
 
 
 class _ScenarioCodeError(Exception):
@@ -587,3 +636,20 @@ def _ranges(indices: Sequence[int]) -> str:
 
 def _or_inf(limit: FloatArray | None, nv: int) -> FloatArray:
     return np.full(nv, math.inf) if limit is None else limit
+
+
+def _stacked_stops(specs: list[RunSpec]) -> JointStops | None:
+    """The joint stops of every scenario as one object over ``(B, ...)`` arrays."""
+    if specs[0].stops is None:
+        return None
+    first = specs[0].stops
+    for b, spec in enumerate(specs):
+        stops = spec.stops
+        if stops is None or not np.array_equal(stops.q_index, first.q_index):
+            raise InvalidParameterError(
+                f"plants[{b}]", spec.plant.name, "every scenario needs the same limited joints"
+            )
+    stacked = copy.copy(first)
+    for name in ("lower", "upper", "stiffness", "damping"):
+        setattr(stacked, name, np.stack([getattr(spec.stops, name) for spec in specs]))
+    return stacked

@@ -3,7 +3,8 @@
 Before the run, :func:`prepare_task_run` resolves the reference and the contact:
 
 * a :class:`~ctkit.trajectory.CartesianReference` needs a
-  :class:`~ctkit.controllers.TaskController`, which is bound to it (``controller.follow``). The
+  :class:`~ctkit.controllers.TaskController`, which receives it in the run context
+  (``context.cartesian``, see :class:`~ctkit.controllers.RunContext`). The
   result's joint columns (``q_ref``, ``v_ref``, ``a_ref``, ``error``) are filled with the
   damped-least-squares inverse kinematics of the path on the plant (:func:`ctkit.ik.solve_ik`,
   same task and frame as the controller, started from ``q0`` or the robot's home, null-space
@@ -13,7 +14,7 @@ Before the run, :func:`prepare_task_run` resolves the reference and the contact:
   records the task-space signals;
 * a contact (:class:`~ctkit.contact.ContactPlane`) is attached to the plant; its joint torque
   J_pᵀ F joins the disturbance load (τ_D = τ_D,user − J_pᵀ F, which ``result.disturbance`` shows),
-  and force-sensing controllers get its force sensor.
+  and force-sensing controllers find its force sensor in the run context.
 
 After the run, :meth:`TaskRun.signals` adds to ``result.signals``: ``x`` and ``x_ref``, the task's
 position coordinates of the frame and of its reference ``(steps, 2 or 3)`` [m] (plus
@@ -33,7 +34,7 @@ from numpy.typing import ArrayLike
 from ctkit._validation import FloatArray, as_vector
 from ctkit.contact import AttachedContact, ContactPlane
 from ctkit.controllers.base import Controller
-from ctkit.controllers.task_base import ForceSensing, TaskController
+from ctkit.controllers.task_base import TaskController
 from ctkit.exceptions import InvalidParameterError
 from ctkit.ik import IKReference, solve_ik
 from ctkit.model import RobotModel
@@ -110,7 +111,6 @@ def prepare_task_run(
                 f"its .reference, or use a task-space controller",
             )
         task = controller.task
-        controller.follow(reference)
         steps = max(2, round(duration / dt) + 1)
         start = plant.home() if q0 is None else as_vector(q0, plant.nq, "q0", broadcast=False)
         solution = solve_ik(
@@ -140,6 +140,4 @@ def prepare_task_run(
         if base is not None and not callable(base):
             base = as_vector(base, plant.nv, "disturbance")
         run.disturbance = run.contact.load(base)
-    if isinstance(controller, ForceSensing):
-        controller.use_force_sensor(run.contact)
     return run

@@ -34,7 +34,7 @@ from ctkit.exceptions import InvalidParameterError
 from ctkit.gains import pd_gains, pid_gains
 from ctkit.model import RobotModel
 from ctkit.robots import load_robot
-from ctkit.sim.serial import _torque_limit as torque_limit_for
+from ctkit.sim.spec import resolve_torque_limit as torque_limit_for
 from ctkit.study.fingerprint import describe
 from ctkit.study.sweep import Scenario, complete
 from ctkit.trajectory import JointReference, Sinusoid

@@ -76,7 +76,7 @@ class LiveViewer(Closing):
 
     def show(self, q: FloatArray) -> None:
         """Show the robot at configuration ``q`` ``(nq,)``."""
-        self.geometry.display(self.robot._check_q(q))
+        self.geometry.display(self.robot.check_configuration(q))
 
     def show_time(self, result: SimulationResult, t: float) -> int:
         """Show the robot as it was at time ``t`` [s] of ``result`` (the nearest sample).

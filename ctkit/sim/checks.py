@@ -1,0 +1,43 @@
+"""The checks both loops apply, written once: saturation, the state bound, and their messages.
+
+The controller-output check is :func:`ctkit.controllers.check_command` (the per-scenario fallback
+of the batched controllers uses it too); the checks of a run's inputs are in
+:mod:`ctkit.sim.spec`; the rule that a wrong-kind error at the first sample is a usage error (raised
+as itself) is applied by each loop where it calls the controller.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ctkit._validation import FloatArray
+
+__all__ = ["bounded_rows", "diverged_message", "saturate", "stopped_message"]
+
+
+def saturate(command: FloatArray, limit: FloatArray) -> FloatArray:
+    """The applied input min(max(u, −limit), limit) (``limit`` broadcast against ``u``)."""
+    return np.minimum(np.maximum(command, -limit), limit)
+
+
+def bounded_rows(state: FloatArray, max_state_sq: float) -> NDArray[np.bool_]:
+    """Which state rows ``(B, nq + nv)`` satisfy ‖(q, q̇)‖² < max_state² (NaN rows do not)."""
+    return np.einsum("bi,bi->b", state, state) < max_state_sq  # type: ignore[no-any-return]
+
+
+def diverged_message(robot: str, time: float, last_valid: float) -> str:
+    """The text of a divergence at ``time`` [s], the result kept up to ``last_valid`` [s]."""
+    return (
+        f"simulation of {robot!r} diverged at t = {time:.6g} s (state non-finite or beyond "
+        f"max_state): lower the gains, shorten dt, or check the model; the result up to "
+        f"t = {last_valid:.6g} s is in .result"
+    )
+
+
+def stopped_message(time: float, cause: str, count: int) -> str:
+    """The text of a run stopped at ``time`` [s] by ``cause``, with ``count`` samples kept."""
+    return (
+        f"simulation stopped at t = {time:.6g} s: {cause}; the {count} samples logged before "
+        f"are in .result"
+    )

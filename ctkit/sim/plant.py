@@ -1,0 +1,395 @@
+"""The one plant: q̈ = f(t, q, q̇, τ) for one scenario ``(nv,)`` or a lockstep batch ``(B, nv)``.
+
+The plant follows the lab report's convention
+
+    M(q) q̈ + N(q, q̇) + B q̇ + τ_D(t, q, q̇) = τ + τ_stop(q, q̇),
+
+solved by ABA — Pinocchio's, through :attr:`ctkit.RobotModel.unchecked` for one scenario, or
+through :class:`~ctkit.sim.parallel.ModelBatch` (one model per scenario, grouped) for a batch:
+
+* B q̇: viscous friction, plus the actuators' reflected damping N² B_m (and the reduced-order
+  DC motor's back-EMF damping);
+* τ_D: the disturbance load; its constant part is subtracted once per control period
+  (:attr:`Plant.input_torque`), its state-dependent part — a user function, a contact's
+  −J_pᵀ F — at every evaluation (:attr:`Plant.load`);
+* τ_stop: the joint stops (:class:`JointStops`), when asked for;
+* the actuators' reflected inertia N² J_m sits on the model's diagonal (Pinocchio's
+  ``armature``); a DC motor makes the input a voltage (:class:`Motor` for the full model's
+  currents, a gain N K_m / R for the reduced one).
+
+New plant effects go here: a term of :meth:`Plant.acceleration`, built from the run
+specification (:mod:`ctkit.sim.spec`), so that both loops and every integrator get it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ctkit._validation import FloatArray, require_positive
+from ctkit.actuators import Actuator, DCMotor, JointActuation, actuated_model, joint_actuation
+from ctkit.exceptions import InvalidParameterError
+from ctkit.model import RobotModel
+
+if TYPE_CHECKING:
+    from ctkit.sim.parallel import ModelBatch
+
+__all__ = ["Actuation", "JointStops", "Load", "Motor", "Plant"]
+
+Load = Callable[[float, FloatArray, FloatArray], FloatArray]
+"""The state-dependent disturbance load τ_D(t, q, q̇) [N·m], same leading shape as q̇."""
+
+
+class Actuation:
+    """An actuator bound to one arm: the model with its inertia, its damping and input limit.
+
+    Attributes:
+        actuator: the actuator model.
+        params: its parameters in joint coordinates.
+        model: the arm with the reflected inertia on the diagonal of M.
+        damping: the viscous damping the actuator adds [N·m·s/rad], ``(nv,)``.
+        is_motor: whether the input is a voltage (a DC motor).
+        electrical: whether the armature currents are states (full DC model).
+    """
+
+    SIGNALS = ("motor_current", "motor_torque", "motor_voltage", "motor_voltage_cmd")
+    """The signals a DC motor adds to the result: i [A], τ = N K_m i [N·m], V and V_cmd [V]."""
+
+    def __init__(self, actuator: Actuator, plant: RobotModel) -> None:
+        """Bind ``actuator`` to ``plant``.
+
+        Raises:
+            ShapeError: a per-joint parameter does not fit the plant's ``nv``.
+        """
+        self.actuator = actuator
+        self.params: JointActuation = joint_actuation(actuator, plant.nv)
+        self.model = actuated_model(plant, actuator)
+        self.is_motor = isinstance(actuator, DCMotor)
+        self.electrical = isinstance(actuator, DCMotor) and actuator.order == "full"
+        self.damping: FloatArray = self.params.reflected_damping + (
+            self.params.back_emf_damping if self.is_motor and not self.electrical else 0.0
+        )
+
+    def check_signals(self, controller_signals: Sequence[str]) -> None:
+        """Refuse a controller whose signal names clash with the motor's.
+
+        Raises:
+            InvalidParameterError: a controller signal has a motor signal's name.
+        """
+        clash = sorted(set(controller_signals) & set(self.SIGNALS)) if self.is_motor else []
+        if clash:
+            raise InvalidParameterError(
+                "controller", clash, "its signal names clash with the DC motor's signals"
+            )
+
+    def command_limit(self, torque_limit: FloatArray | None) -> FloatArray | None:
+        """The saturation of the plant's input: the torque limit, or a DC motor's voltage limit.
+
+        Raises:
+            InvalidParameterError: a torque limit was given for a voltage-driven plant.
+        """
+        if not isinstance(self.actuator, DCMotor):
+            return torque_limit
+        if torque_limit is not None:
+            raise InvalidParameterError(
+                "torque_limit",
+                torque_limit.tolist(),
+                "a DC-motor plant is driven by voltage: give its limit as "
+                "DCMotor(..., voltage_limit=...) instead",
+            )
+        return self.actuator.voltage_limits(self.model.nv)
+
+    def current(self, u: FloatArray, v: FloatArray, motor: Motor | None) -> FloatArray:
+        """The armature currents i [A] at a sample: the full model's state, else (u − N K_b q̇)/R."""
+        if motor is not None:
+            return motor.current
+        return (u - self.params.back_emf * v) / self.params.resistance
+
+    def input_gain(self) -> FloatArray | None:
+        """Joint torque per unit input: N K_m / R [N·m/V] for a reduced motor, else ``None``."""
+        if self.is_motor and not self.electrical:
+            return self.params.torque_per_volt
+        return None
+
+
+class Motor:
+    """The armature currents of full-order DC motors, i [A], one per joint (any leading shape).
+
+    L di/dt = u − R i − N K_b q̇ and τ = N K_m i − τ_D,const, for the held voltage u [V].
+    """
+
+    def __init__(
+        self, params: JointActuation, shape: tuple[int, ...], constant: FloatArray
+    ) -> None:
+        """Currents of ``shape`` (``(nv,)`` or ``(B, nv)``), at zero; ``constant`` τ_D [N·m]."""
+        self.kt, self.ke = params.torque_per_amp, params.back_emf
+        self.res, self.ind = params.resistance, params.inductance
+        self.constant = constant
+        self.current: FloatArray = np.zeros(shape)
+
+    def torque(self, current: FloatArray) -> FloatArray:
+        """The net joint torque N K_m i − τ_D,const [N·m]."""
+        return np.asarray(self.kt * current - self.constant)
+
+    def current_rate(self, u: FloatArray, v: FloatArray, current: FloatArray) -> FloatArray:
+        """di/dt = (u − R i − N K_b q̇) / L [A/s]."""
+        return np.asarray((u - self.res * current - self.ke * v) / self.ind)
+
+    def implicit_current(
+        self, current: FloatArray, u: FloatArray, v: FloatArray, h: float
+    ) -> FloatArray:
+        """Backward Euler: i ← (L i + h (u − N K_b q̇)) / (L + h R), stable for any ``h`` [s]."""
+        return np.asarray((self.ind * current + h * (u - self.ke * v)) / (self.ind + h * self.res))
+
+    def rk4_substeps(self, dt: float) -> int:
+        """RK4 substeps per period so that h <= min(L/R): the pole −R/L inside RK4's region."""
+        return max(1, math.ceil(dt / float(np.min(self.ind / self.res)) - 1e-9))
+
+
+class JointStops:
+    """Hard stops at the position limits: a stiff, damped, one-sided spring per limited joint.
+
+    Beyond a limit, with δ = q − q_upper > 0 (or q − q_lower < 0) and ω = ``omega``:
+
+        τ_stop = −k δ − d q̇,   k = m ω²,  d = 2 ζ m ω,   clipped to push back only,
+
+    where m is the joint's smallest effective inertia 1/(M⁻¹(q_home))_jj [kg·m²] (the other joints
+    free), so that the stop's natural frequency is at least ω. The default ω = 0.5/h for the plant
+    step h keeps ω h = 0.5, inside the stability region of semi-implicit Euler (ω h < 2) and
+    RK4 (|λ h| < 2.8), with ζ = 1 (critically damped: no bounce). A joint of a 1 ms plant step
+    then meets a stop of 500 rad/s: a torque τ pushing into it sinks δ = τ/k in (0.4 mrad for
+    10 N·m on an inertia of 0.1 kg·m²). Only single-coordinate joints (revolute, prismatic)
+    with finite limits get stops.
+
+    Attributes:
+        q_index: the limited joints' configuration indices ``(n,)``.
+        v_index: their velocity indices ``(n,)``.
+        lower: their lower limits ``(n,)`` [rad or m].
+        upper: their upper limits ``(n,)`` [rad or m].
+        stiffness: k ``(n,)`` [N·m/rad].
+        damping: d ``(n,)`` [N·m·s/rad].
+        names: the limited joints' names.
+    """
+
+    def __init__(
+        self, plant: RobotModel, h: float, *, omega: float | None = None, damping_ratio: float = 1.0
+    ) -> None:
+        """Stops for the finite limits of ``plant``, tuned for the plant step ``h`` [s]."""
+        model = plant.model
+        q_index, v_index, names = [], [], []
+        lower, upper = np.asarray(model.lowerPositionLimit), np.asarray(model.upperPositionLimit)
+        for j in range(1, model.njoints):
+            if model.nqs[j] != 1 or model.nvs[j] != 1:
+                continue
+            iq = model.idx_qs[j]
+            if np.isfinite(lower[iq]) and np.isfinite(upper[iq]) and lower[iq] < upper[iq]:
+                q_index.append(iq)
+                v_index.append(model.idx_vs[j])
+                names.append(model.names[j])
+        self.q_index: NDArray[np.intp] = np.asarray(q_index, dtype=np.intp)
+        self.v_index: NDArray[np.intp] = np.asarray(v_index, dtype=np.intp)
+        self.lower: FloatArray = lower[self.q_index].astype(np.float64)
+        self.upper: FloatArray = upper[self.q_index].astype(np.float64)
+        self.names = names
+        self.nv = plant.nv
+        w = 0.5 / require_positive(h, "plant step") if omega is None else omega
+        inverse = np.linalg.inv(plant.mass_matrix(plant.home()))
+        inertia = 1.0 / np.diag(inverse)[self.v_index]
+        self.stiffness: FloatArray = inertia * w**2
+        self.damping: FloatArray = (
+            2.0 * require_positive(damping_ratio, "damping_ratio") * inertia * w
+        )
+
+    def __bool__(self) -> bool:
+        return self.q_index.size > 0
+
+    def violation(self, q: FloatArray) -> FloatArray:
+        """The signed excess beyond the limits ``(..., nv)`` [rad]: q − upper, q − lower, or 0."""
+        out = np.zeros((*q.shape[:-1], self.nv))
+        x = q[..., self.q_index]
+        out[..., self.v_index] = np.where(
+            x > self.upper, x - self.upper, np.where(x < self.lower, x - self.lower, 0.0)
+        )
+        return out
+
+    def torque(self, q: FloatArray, v: FloatArray) -> FloatArray:
+        """τ_stop ``(..., nv)`` [N·m]; exactly zero inside the limits (adding it changes no bit)."""
+        x = q[..., self.q_index]
+        above, below = x - self.upper, x - self.lower
+        delta = np.where(above > 0.0, above, np.where(below < 0.0, below, 0.0))
+        push = -self.stiffness * delta - self.damping * v[..., self.v_index]
+        push = np.where(
+            delta > 0.0, np.minimum(push, 0.0), np.where(delta < 0.0, np.maximum(push, 0.0), 0.0)
+        )
+        out = np.zeros((*q.shape[:-1], self.nv))
+        out[..., self.v_index] = push
+        return out
+
+    def first_exit(self, t: FloatArray, q: FloatArray) -> tuple[str, float, float] | None:
+        """The first limited joint ``q (steps, nq)`` leaves: (name, time [s], value), or None."""
+        x = q[:, self.q_index]
+        outside = (x > self.upper) | (x < self.lower)
+        if not outside.any():
+            return None
+        k, j = divmod(int(np.argmax(outside.ravel())), outside.shape[1])
+        return self.names[j], float(t[k]), float(x[k, j])
+
+
+class Plant:
+    """q̈ = f(t, q, q̇, τ) of one scenario or a batch: the one right-hand side both loops integrate.
+
+    Attributes:
+        nq: configuration size.
+        nv: velocity size.
+        is_euclidean: whether q ⊕ δ = q + δ.
+        friction: B ``(nv,)`` [N·m·s/rad] (the actuators' damping included), or ``None``.
+        load: τ_D(t, q, q̇), the state-dependent disturbance, or ``None``.
+        stops: the joint stops, or ``None``.
+        motor: the full DC motor's currents, or ``None``.
+        input_torque: u ↦ the constant net joint torque of a period (gain·u − τ_D,const), or
+            ``None`` when it is u itself.
+        bare_forward_dynamics: ABA(q, q̇, τ) when the plant has no other effect, else ``None``.
+    """
+
+    def __init__(
+        self,
+        forward_dynamics: Callable[[FloatArray, FloatArray, FloatArray], FloatArray],
+        plus: Callable[[FloatArray, FloatArray], FloatArray],
+        *,
+        nq: int,
+        nv: int,
+        is_euclidean: bool,
+        friction: FloatArray | None = None,
+        load: Load | None = None,
+        stops: JointStops | None = None,
+        constant: FloatArray | None = None,
+        input_gain: FloatArray | None = None,
+        motor: Motor | None = None,
+    ) -> None:
+        """Assemble the plant from its dynamics and effects (see the attributes)."""
+        self.forward_dynamics = forward_dynamics
+        self.plus = plus
+        self.nq, self.nv, self.is_euclidean = nq, nv, is_euclidean
+        self.friction = friction
+        self.load = load
+        self.stops = stops if stops else None
+        self.motor = motor
+        self._frozen: NDArray[np.bool_] | None = None
+        self.input_torque = _input_map(None if motor is not None else constant, input_gain)
+        bare = friction is None and load is None and self.stops is None
+        self.bare_forward_dynamics = forward_dynamics if bare else None
+        self.acceleration: Callable[[float, FloatArray, FloatArray, FloatArray], FloatArray] = (
+            (lambda t, q, v, tau: forward_dynamics(q, v, tau)) if bare else self._acceleration
+        )
+
+    @classmethod
+    def single(
+        cls,
+        model: RobotModel,
+        *,
+        friction: FloatArray | None = None,
+        load: Load | None = None,
+        stops: JointStops | None = None,
+        constant: FloatArray | None = None,
+        actuation: Actuation | None = None,
+    ) -> Plant:
+        """The plant of one scenario on ``model`` (the actuated model when there are drives)."""
+        motor, gain = _drive(actuation, (model.nv,), constant)
+        plus = (lambda q, d: q + d) if model.is_euclidean else model.unchecked.integrate
+        return cls(
+            model.unchecked.forward_dynamics,
+            plus,
+            nq=model.nq,
+            nv=model.nv,
+            is_euclidean=model.is_euclidean,
+            friction=friction,
+            load=load,
+            stops=stops,
+            constant=constant,
+            input_gain=gain,
+            motor=motor,
+        )
+
+    @classmethod
+    def batch(
+        cls,
+        models: ModelBatch,
+        *,
+        friction: FloatArray | None = None,
+        load: Load | None = None,
+        stops: JointStops | None = None,
+        constant: FloatArray | None = None,
+        actuation: Actuation | None = None,
+    ) -> Plant:
+        """The plant of a batch: ABA of every scenario by its own model (``constant (B, nv)``)."""
+        motor, gain = _drive(actuation, (models.size, models.nv), constant)
+        return cls(
+            models.forward_dynamics,
+            models.integrate,
+            nq=models.nq,
+            nv=models.nv,
+            is_euclidean=models.is_euclidean,
+            friction=friction,
+            load=load,
+            stops=stops,
+            constant=constant,
+            input_gain=gain,
+            motor=motor,
+        )
+
+    def _acceleration(self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
+        """ABA(q, q̇, τ − B q̇ + τ_stop(q, q̇) − τ_D(t, q, q̇))."""
+        if self.friction is not None:
+            tau = tau - self.friction * v
+        if self.stops is not None:
+            tau = tau + self.stops.torque(q, v)
+        if self.load is not None:
+            tau = tau - self.load(t, q, v)
+        return self.forward_dynamics(q, v, tau)
+
+    def freeze(self, rows: NDArray[np.bool_]) -> None:
+        """Hold these batch rows still (q̈ = 0) from now on: their scenarios ended.
+
+        Steppers bind :attr:`acceleration` when made: make the stepper again afterwards.
+        """
+        if self._frozen is None:
+            self._frozen = frozen = np.zeros(rows.shape, dtype=bool)
+            inner = self.acceleration
+
+            def held(t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
+                return np.where(frozen[:, None], 0.0, inner(t, q, v, tau))
+
+            self.acceleration = held
+            self.bare_forward_dynamics = None
+        self._frozen |= rows
+
+
+def _drive(
+    actuation: Actuation | None, shape: tuple[int, ...], constant: FloatArray | None
+) -> tuple[Motor | None, FloatArray | None]:
+    """The full motor's current states, or the reduced motor's volts-to-torque gain."""
+    if actuation is None:
+        return None, None
+    if actuation.electrical:
+        return Motor(
+            actuation.params, shape, np.zeros(shape[-1]) if constant is None else constant
+        ), None
+    return None, actuation.input_gain()
+
+
+def _input_map(
+    constant: FloatArray | None, gain: FloatArray | None
+) -> Callable[[FloatArray], FloatArray] | None:
+    """The map u ↦ gain·u − τ_D,const, or ``None`` when it is the identity."""
+    if gain is None and constant is None:
+        return None
+    if gain is None:
+        offset = constant
+        return lambda u: np.asarray(u - offset)
+    if constant is None:
+        return lambda u: np.asarray(gain * u)
+    return lambda u: np.asarray(gain * u - constant)

@@ -1,0 +1,334 @@
+"""The run specification: every input of one run, validated once, for either loop.
+
+:class:`RunOptions` holds the options ``simulate`` and ``simulate_batch`` share (period,
+saturation, friction, integrator, tolerances, state bound, contact, actuator, joint limits);
+:func:`build_spec` checks them with one scenario's plant, controller, reference, initial state and
+disturbance and returns the frozen :class:`RunSpec` both loops read. All checks of a run's inputs
+live here: sizes (the controller's ``nv``/``nq`` against the plant's), periods, tolerances, the
+torque limit, friction, the initial configuration, the disturbance.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ctkit._validation import FloatArray, as_vector, require_positive
+from ctkit.actuators import Actuator
+from ctkit.contact import ContactPlane
+from ctkit.controllers.base import Controller, RunContext
+from ctkit.exceptions import InvalidParameterError, JointLimitWarning, ShapeError
+from ctkit.model import RobotModel
+from ctkit.sim.plant import Actuation, JointStops
+from ctkit.sim.steppers import INTEGRATORS
+from ctkit.sim.task_run import TaskRun, prepare_task_run
+from ctkit.trajectory import CartesianReference, JointReference, JointSample
+
+__all__ = [
+    "Disturbance",
+    "DisturbanceFunction",
+    "Integrator",
+    "JointLimitsOption",
+    "RunOptions",
+    "RunSpec",
+    "TorqueLimit",
+    "build_spec",
+    "evaluate_disturbance",
+    "initial_configuration",
+    "resolve_torque_limit",
+]
+
+Integrator = Literal["rk4", "euler", "adaptive"]
+DisturbanceFunction = Callable[[float, FloatArray, FloatArray], ArrayLike]
+Disturbance = float | ArrayLike | DisturbanceFunction | None
+TorqueLimit = float | ArrayLike | Literal["urdf"] | None
+JointLimitsOption = Literal["urdf"] | None
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """The options every scenario of a run shares (see :func:`ctkit.simulate` for each)."""
+
+    dt: float = 1e-3
+    torque_limit: TorqueLimit = None
+    friction: float | ArrayLike | None = None
+    integrator: str = "rk4"
+    plant_dt: float = 1e-3
+    rtol: float = 1e-9
+    atol: float = 1e-11
+    max_state: float = 1e6
+    contact: ContactPlane | None = None
+    actuator: Actuator | None = None
+    joint_limits: JointLimitsOption = None
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One scenario, validated: what a loop needs to run it and to build its result.
+
+    Attributes:
+        plant: the simulated model (with the actuators' reflected inertia, if any).
+        controller: the controller.
+        context: what the controller is told before the run (reference, sensors, sizes).
+        t: the control instants ``(steps,)`` [s].
+        dt: the control period [s].
+        q_ref: the reference configurations ``(steps, nq)`` [rad].
+        v_ref: the reference velocities ``(steps, nv)`` [rad/s].
+        a_ref: the reference accelerations ``(steps, nv)`` [rad/s²].
+        q0: the initial configuration ``(nq,)`` [rad].
+        v0: the initial velocity ``(nv,)`` [rad/s].
+        limit: the saturation of the plant's input ``(nv,)`` [N·m, or V for a DC motor], or None.
+        friction: viscous friction B ``(nv,)`` [N·m·s/rad] (actuator damping included), or None.
+        constant_disturbance: the constant part of τ_D ``(nv,)`` [N·m], or ``None``.
+        disturbance_fn: the state-dependent τ_D(t, q, q̇) (a user function and/or the contact's
+            load), or ``None``.
+        integrator: ``"rk4"``, ``"euler"`` or ``"adaptive"``.
+        n_sub: fixed plant substeps per control period.
+        rtol: the adaptive integrator's relative tolerance.
+        atol: the adaptive integrator's absolute tolerance.
+        max_state_sq: the divergence bound ‖(q, q̇)‖² < max_state².
+        actuation: the actuator bound to the plant, or ``None``.
+        task: the task-space logging and contact of the run.
+        stops: the joint stops, or ``None``.
+    """
+
+    plant: RobotModel
+    controller: Controller
+    context: RunContext
+    t: FloatArray
+    dt: float
+    q_ref: FloatArray
+    v_ref: FloatArray
+    a_ref: FloatArray
+    q0: FloatArray
+    v0: FloatArray
+    limit: FloatArray | None
+    friction: FloatArray | None
+    constant_disturbance: FloatArray | None
+    disturbance_fn: DisturbanceFunction | None
+    integrator: str
+    n_sub: int
+    rtol: float
+    atol: float
+    max_state_sq: float
+    actuation: Actuation | None
+    task: TaskRun
+    stops: JointStops | None
+
+    @property
+    def steps(self) -> int:
+        """The number of samples."""
+        return int(self.t.size)
+
+
+def build_spec(
+    plant: RobotModel,
+    controller: Controller,
+    reference: JointReference | CartesianReference,
+    duration: float,
+    options: RunOptions,
+    q0: ArrayLike | None = None,
+    v0: ArrayLike | None = None,
+    disturbance: Disturbance = None,
+) -> RunSpec:
+    """Validate one scenario's inputs and sample its reference.
+
+    Raises:
+        ShapeError: an argument has the wrong shape (the message names it).
+        InvalidParameterError: a period, duration or tolerance is not positive, the integrator
+            is unknown, or an argument is of the wrong kind.
+    """
+    if not isinstance(plant, RobotModel):
+        raise InvalidParameterError("plant", plant, "expected a ctkit.RobotModel")
+    if not isinstance(controller, Controller):
+        raise InvalidParameterError("controller", controller, "expected a ctkit Controller")
+    dt = require_positive(options.dt, "dt")
+    duration = require_positive(duration, "duration", strict=False)
+    task = prepare_task_run(
+        plant, controller, reference, options.contact, disturbance, q0, duration, dt
+    )
+    joint_reference = task.reference
+    if not isinstance(joint_reference, JointReference):
+        raise InvalidParameterError("reference", reference, "expected a JointReference")
+    if controller.nv != plant.nv:
+        raise ShapeError("controller", f"a controller of nv = {plant.nv}", f"nv = {controller.nv}")
+    if controller.nq is not None and controller.nq != plant.nq:
+        raise ShapeError("controller", f"a model of nq = {plant.nq}", f"nq = {controller.nq}")
+    if joint_reference.dof != plant.nv:
+        raise ShapeError(
+            "reference", f"dof = {plant.nv} (the plant's nv)", f"dof = {joint_reference.dof}"
+        )
+    if options.integrator not in INTEGRATORS:
+        raise InvalidParameterError(
+            "integrator", options.integrator, f"expected one of {INTEGRATORS}"
+        )
+    if options.joint_limits not in (None, "urdf"):
+        raise InvalidParameterError(
+            "joint_limits", options.joint_limits, 'expected "urdf" (hard stops) or None'
+        )
+    steps = round(duration / dt) + 1
+    t: FloatArray = np.arange(steps, dtype=np.float64) * dt
+    n_sub = max(1, math.ceil(dt / require_positive(options.plant_dt, "plant_dt") - 1e-9))
+    rtol = require_positive(options.rtol, "rtol")
+    atol = require_positive(options.atol, "atol")
+    max_state = require_positive(options.max_state, "max_state")
+    sample = joint_reference.sample(t)
+    q_ref = (
+        sample.q
+        if plant.is_euclidean
+        else np.stack([plant.integrate(plant.neutral(), theta) for theta in sample.q])
+    )
+    nv = plant.nv
+    start = q_ref[0].copy() if q0 is None else initial_configuration(plant, q0)
+    start_v = np.zeros(nv) if v0 is None else as_vector(v0, nv, "v0", broadcast=False)
+    limit = resolve_torque_limit(options.torque_limit, plant)
+    friction = None if options.friction is None else as_vector(options.friction, nv, "friction")
+    if friction is not None and np.any(friction < 0):
+        raise InvalidParameterError("friction", options.friction, "coefficients must be >= 0")
+    constant, function = _split_disturbance(task.disturbance, nv)
+    simulated, actuation = plant, None
+    if options.actuator is not None:
+        actuation = Actuation(options.actuator, plant)
+        actuation.check_signals(controller.signal_names)
+        simulated = actuation.model
+        limit = actuation.command_limit(limit)
+        friction = actuation.damping if friction is None else friction + actuation.damping
+    stops = _stops(plant, options.joint_limits, dt / n_sub, t, q_ref)
+    context = RunContext(
+        t=t,
+        reference=JointSample(q_ref, sample.v, sample.a),
+        nq=plant.nq,
+        nv=nv,
+        dt=dt,
+        cartesian=task.cartesian,
+        force_sensor=task.contact,
+    )
+    return RunSpec(
+        plant=simulated,
+        controller=controller,
+        context=context,
+        t=t,
+        dt=dt,
+        q_ref=q_ref,
+        v_ref=sample.v,
+        a_ref=sample.a,
+        q0=start,
+        v0=start_v,
+        limit=limit,
+        friction=friction,
+        constant_disturbance=constant,
+        disturbance_fn=function,
+        integrator=options.integrator,
+        n_sub=n_sub,
+        rtol=rtol,
+        atol=atol,
+        max_state_sq=max_state**2,
+        actuation=actuation,
+        task=task,
+        stops=stops,
+    )
+
+
+def _stops(
+    plant: RobotModel, option: JointLimitsOption, h: float, t: FloatArray, q_ref: FloatArray
+) -> JointStops | None:
+    """The joint stops (``"urdf"``), and one warning when the reference leaves the limits."""
+    stops = JointStops(plant, h)
+    if not stops:
+        return None
+    exit_ = stops.first_exit(t, q_ref)
+    if exit_ is not None:
+        joint, time, value = exit_
+        advice = (
+            "the plant's hard stops will hold the joint at the limit"
+            if option == "urdf"
+            else 'the plant has no stops (joint_limits=None): pass joint_limits="urdf" for them'
+        )
+        warnings.warn(
+            JointLimitWarning(
+                f"the reference leaves the position limits of joint {joint!r} of "
+                f"{plant.name!r} first at t = {time:.6g} s (q_ref = {value:.6g}); {advice}",
+                joint,
+                time,
+            ),
+            stacklevel=4,
+        )
+    return stops if option == "urdf" else None
+
+
+def initial_configuration(plant: RobotModel, q0: ArrayLike) -> FloatArray:
+    """Check q0: finite, of shape (nq,), and a valid configuration (unit (cos, sin) pairs).
+
+    Raises:
+        ShapeError: q0 is not ``(nq,)``.
+        InvalidParameterError: q0 is not finite or not a valid configuration.
+    """
+    q = as_vector(plant.check_configuration(q0, "q0"), plant.nq, "q0", broadcast=False)
+    if not plant.is_valid_configuration(q):
+        raise InvalidParameterError(
+            "q0",
+            q0,
+            "not a valid configuration: continuous joints take (cos θ, sin θ) pairs of "
+            "unit norm; build it with robot.integrate(robot.neutral(), theta)",
+        )
+    return q
+
+
+def resolve_torque_limit(limit: TorqueLimit | str, plant: RobotModel) -> FloatArray | None:
+    """The saturation limits ``(nv,)`` [N·m]: a number, ``(nv,)``, ``"urdf"`` (effort), or None.
+
+    Raises:
+        InvalidParameterError: a limit is not > 0, or the URDF gives no positive effort limit.
+        ShapeError: the limits are not scalar or ``(nv,)``.
+    """
+    if limit is None:
+        return None
+    if isinstance(limit, str):
+        if limit != "urdf":
+            raise InvalidParameterError("torque_limit", limit, 'expected a number, (nv,) or "urdf"')
+        effort = plant.limits.effort
+        if not np.all((effort > 0) & np.isfinite(effort)):
+            raise InvalidParameterError(
+                "torque_limit",
+                "urdf",
+                f"the URDF of {plant.name!r} gives no positive effort limit for joints "
+                f"{[n for n, e in zip(plant.joint_names, effort, strict=False) if not e > 0]}",
+            )
+        return effort
+    values = as_vector(limit, plant.nv, "torque_limit")
+    if np.any(values <= 0):
+        raise InvalidParameterError("torque_limit", limit, "limits must be > 0 [N·m]")
+    return values
+
+
+def _split_disturbance(
+    disturbance: Disturbance, nv: int
+) -> tuple[FloatArray | None, DisturbanceFunction | None]:
+    """The constant part ``(nv,)`` and the function of a disturbance (one of them, or neither)."""
+    if disturbance is None:
+        return None, None
+    if callable(disturbance):
+        return None, disturbance
+    return as_vector(disturbance, nv, "disturbance"), None
+
+
+def evaluate_disturbance(
+    fn: DisturbanceFunction, t: float, q: FloatArray, v: FloatArray, nv: int
+) -> FloatArray:
+    """τ_D = fn(t, q, q̇) as ``(nv,)`` [N·m] (a scalar applies to every joint).
+
+    Raises:
+        ShapeError: the function returned another shape.
+    """
+    value = np.asarray(fn(t, q, v), dtype=np.float64)
+    if value.shape != (nv,):
+        if value.shape == ():
+            return np.full(nv, float(value))
+        raise ShapeError("disturbance(t, q, v) result", f"({nv},) or scalar", value.shape)
+    return value
