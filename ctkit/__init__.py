@@ -16,7 +16,6 @@ and look at the result::
     print(result.metrics().table())
 """
 
-from ctkit.sim.lockstep import simulate_batch
 from ctkit.estimate import ModelEstimate
 from ctkit.exceptions import (
     BatchSimulationError,
@@ -24,6 +23,7 @@ from ctkit.exceptions import (
     CtkitWarning,
     FrameNotFoundError,
     InvalidParameterError,
+    JointLimitWarning,
     JointNotFoundError,
     RobotLoadError,
     RobotNotFoundError,
@@ -36,6 +36,7 @@ from ctkit.model import JointLimits, RobotModel
 from ctkit.parameters import ParameterSet
 from ctkit.result import Metrics, SimulationResult
 from ctkit.robots import list_robots, load_robot
+from ctkit.sim.lockstep import simulate_batch
 from ctkit.simulate import simulate  # via the shim: keeps ctkit.simulate the function
 
 __version__ = "0.1.0"
@@ -46,6 +47,7 @@ __all__ = [
     "CtkitWarning",
     "FrameNotFoundError",
     "InvalidParameterError",
+    "JointLimitWarning",
     "JointLimits",
     "JointNotFoundError",
     "Metrics",

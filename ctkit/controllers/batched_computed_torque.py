@@ -12,7 +12,9 @@ model gives:
 
 The outer loop is numpy arithmetic on ``(B, nv)`` arrays; the RNEAs of all scenarios go through
 :class:`~ctkit.parallel.ModelBatch` (``rneaInParallel`` over the pool of controller models).
-Members with an observer, their own torque limit or anti-windup run one by one instead.
+The PD/PID arithmetic, anti-windup included, is the shared
+:class:`~ctkit.controllers.pid.PIDKernel` over ``(B, nv)``. Members with an observer or their own
+torque limit run one by one instead.
 """
 
 from __future__ import annotations
@@ -23,9 +25,10 @@ from typing import TypeGuard
 import numpy as np
 
 from ctkit._validation import FloatArray
-from ctkit.controllers.base import Controller, Gain
+from ctkit.controllers.base import Controller
 from ctkit.controllers.batched import BatchedController, register_batched
 from ctkit.controllers.computed_torque import ComputedTorque, CTLike, PDGravity
+from ctkit.controllers.pid import PIDKernel
 from ctkit.estimate import ModelEstimate
 from ctkit.exceptions import InvalidParameterError
 from ctkit.sim.parallel import ModelBatch
@@ -36,47 +39,29 @@ __all__ = ["BatchedCTLike", "batchable"]
 _MEMBERS = (ComputedTorque, PDGravity)
 
 
-class _StackedGain:
-    """Gains K_b of n scenarios applied row-wise: ``K_b x_b`` for ``x`` of shape ``(n, nv)``.
-
-    Stored as diagonals ``(n, nv)`` when every K_b is diagonal, else as matrices ``(n, nv, nv)``.
-    """
-
-    __slots__ = ("diagonal", "values")
-
-    def __init__(self, gains: Sequence[Gain]) -> None:
-        diagonals = [gain.diagonal for gain in gains if gain.diagonal is not None]
-        self.diagonal = len(diagonals) == len(gains)
-        self.values: FloatArray = np.stack(
-            diagonals if self.diagonal else [gain.matrix for gain in gains]
-        )
-
-    def __call__(self, x: FloatArray) -> FloatArray:
-        if self.diagonal:
-            return np.asarray(self.values * x)
-        return np.asarray(np.matmul(self.values, x[:, :, None])[:, :, 0])
-
-
 def batchable(controller: Controller) -> TypeGuard[CTLike]:
     """Whether a controller is plain CT or PD + gravity that :class:`BatchedCTLike` computes.
 
-    Plain: exactly a :class:`ComputedTorque` or :class:`PDGravity` on a model, without observer,
-    own torque limit or anti-windup (those run through the per-scenario fallback); computed
-    torque's estimate scales M, C and g alike.
+    Plain: exactly a :class:`ComputedTorque` or :class:`PDGravity` on a model, without observer
+    or own torque limit (those run through the per-scenario fallback), with any anti-windup
+    (the shared :class:`~ctkit.controllers.pid.PIDKernel` batches it); computed torque's estimate
+    scales M, C and g alike, and its M̂ is the model's M(q).
     """
     if type(controller) not in _MEMBERS or not isinstance(controller, CTLike):
         return False
     if (
         controller.observer is not None
         or controller.torque_limit is not None
-        or controller.outer.anti_windup is not None
         or controller.estimate is None
     ):
         return False
     estimate = controller.estimate
     if isinstance(controller, ComputedTorque):
-        return estimate.inertia == estimate.coriolis == estimate.gravity_scale
-    return True
+        return (
+            controller.inertia is None
+            and estimate.inertia == estimate.coriolis == estimate.gravity_scale
+        )
+    return controller.inertia is not None and controller.inertia.ndim == 1
 
 
 class BatchedCTLike(BatchedController):
@@ -108,8 +93,8 @@ class BatchedCTLike(BatchedController):
                     f"controllers[{index}]",
                     controller,
                     "BatchedCTLike takes plain ComputedTorque or PDGravity controllers on a "
-                    "model (no observer, own torque limit or anti-windup); simulate_batch runs "
-                    "the others one by one",
+                    "model (no observer or own torque limit); simulate_batch runs the others "
+                    "one by one",
                 )
             if type(controller) is not type(controllers[0]):
                 raise InvalidParameterError(
@@ -127,45 +112,56 @@ class BatchedCTLike(BatchedController):
         factors = [e.inertia if self.computed_torque else e.gravity_scale for e in estimates]
         self.scale: FloatArray = np.array([[factor] for factor in factors])
         self._scaled = bool(np.any(self.scale != 1.0))
-        loops = [c.outer for c in chosen]
-        self.kp = _StackedGain([loop.kp for loop in loops])
-        self.kd = _StackedGain([loop.kd for loop in loops])
-        self.ki = _StackedGain([loop.ki for loop in loops])
-        self.integrating: FloatArray = np.array([[float(not loop.ki.is_zero)] for loop in loops])
-        self._any_integrating = bool(np.any(self.integrating))
+        self.inertia: FloatArray | None = (
+            None if self.computed_torque else np.stack([c.inertia for c in chosen])  # type: ignore[misc]
+        )
+        self.kernel = PIDKernel.stack([c.outer.kernel for c in chosen])
         nv = self.models.nv
-        self.integral: FloatArray = np.zeros((self.size, nv))
-        self.error: FloatArray = np.zeros((self.size, nv))
-        self.a_cmd: FloatArray = np.zeros((self.size, nv))
         self._rest: FloatArray = np.zeros((self.size, nv))  # q̇ = q̈ = 0: RNEA gives g(q)
+        self._q: FloatArray = np.zeros((self.size, self.models.nq))
+        self._tau_cmd: FloatArray = np.zeros((self.size, nv))
+
+    @property
+    def integral(self) -> FloatArray:
+        """The integrators ε ``(n, nv)`` [rad·s]."""
+        return self.kernel.integral
 
     def reset(self, t0: float, q0: FloatArray, v0: FloatArray) -> None:
         """Zero the integrators."""
-        self.integral = np.zeros_like(self.integral)
+        self.kernel.reset()
 
     def compute(self, t: float, q: FloatArray, v: FloatArray, ref: JointSample) -> FloatArray:
         """τ = α RNEA(q, q̇, q̈_calc) (CT) or q̈_calc + α_g RNEA(q, 0, 0) (PD + g) [N·m]."""
-        self.error = self.models.difference(q, ref.q)
-        a_cmd = self.kd(ref.v - v) + self.kp(self.error)
-        if self.computed_torque:
-            a_cmd = ref.a + a_cmd
-        if self._any_integrating:
-            a_cmd = a_cmd + self.ki(self.integral)
-        self.a_cmd = a_cmd
+        a_cmd = self.kernel.acceleration(self.models.difference(q, ref.q), ref.v - v, ref.a)
+        self._q = q
         if self.computed_torque:
             tau = self.models.inverse_dynamics(q, v, a_cmd)
-            return self.scale * tau if self._scaled else tau
-        gravity = self.models.inverse_dynamics(q, self._rest, self._rest)
-        return a_cmd + (self.scale * gravity if self._scaled else gravity)
+            tau = self.scale * tau if self._scaled else tau
+        else:
+            gravity = self.models.inverse_dynamics(q, self._rest, self._rest)
+            tau = a_cmd + (self.scale * gravity if self._scaled else gravity)
+        self._tau_cmd = tau
+        return tau
 
     def advance(self, dt: float, tau: FloatArray) -> None:
-        """ε ← ε + dt·e where Ki ≠ 0."""
-        if self._any_integrating:
-            self.integral = self.integral + dt * self.error * self.integrating
+        """ε ← ε + dt·ε̇, with each row's anti-windup on Δ = M̂⁻¹(τ − τ_cmd) when saturated."""
+        excess = None if tau is self._tau_cmd else tau - self._tau_cmd
+        if excess is not None and np.any(excess):
+            self.kernel.advance(dt, self._acceleration_excess(excess))
+        else:
+            self.kernel.advance(dt)
+
+    def _acceleration_excess(self, excess: FloatArray) -> FloatArray:
+        """M̂⁻¹ Δ per row: Δ / M̂ (PD + g's diagonal M̂), or M⁻¹Δ/α = ABA(q, 0, Δ + g)/α (CT)."""
+        if self.inertia is not None:
+            return np.asarray(excess / self.inertia)
+        gravity = self.models.inverse_dynamics(self._q, self._rest, self._rest)
+        solved = self.models.forward_dynamics(self._q, self._rest, excess + gravity)
+        return np.asarray(solved / self.scale) if self._scaled else solved
 
     def signals(self) -> dict[str, FloatArray]:
         """ε and q̈_calc at the current sample."""
-        return {"integral_error": self.integral, "a_cmd": self.a_cmd}
+        return {"integral_error": self.kernel.integral, "a_cmd": self.kernel.a_cmd}
 
 
 for _member in _MEMBERS:

@@ -31,6 +31,7 @@ from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, as_vector
 from ctkit.controllers.base import Gain
+from ctkit.controllers.pid import GainArray, PIDKernel
 from ctkit.estimate import DynamicsModel, as_estimate
 from ctkit.exceptions import InvalidParameterError
 from ctkit.gains import check_ct_pid
@@ -116,15 +117,39 @@ class PIDOuterLoop:
             for name, gain in (("kp", self.kp), ("kd", self.kd)):
                 if np.linalg.eigvalsh(0.5 * (gain.matrix + gain.matrix.T)).min() <= 0.0:
                     raise InvalidParameterError(name, gain.matrix, "must be positive definite")
-        self._kp_diagonal, self._kd_diagonal = self.kp.diagonal, self.kd.diagonal
         self._integrating = not self.ki.is_zero
         self.anti_windup, self.tracking_gain, self._ki_inverse = self._anti_windup(
             anti_windup, tracking_gain
         )
-        self.integral: FloatArray = np.zeros(n)
-        self.error: FloatArray = np.zeros(n)
+        tracking = (
+            self.tracking_gain * self._ki_inverse
+            if self.tracking_gain is not None and self._ki_inverse is not None
+            else np.zeros(n)
+        )
+        self.kernel = PIDKernel(
+            GainArray(self.kp),
+            GainArray(self.kd),
+            GainArray(self.ki),
+            feedforward=feedforward,
+            integrating=np.full(n, float(self._integrating)),
+            clamp=np.full(n, self.anti_windup == "clamp" and self._integrating),
+            tracking=tracking,
+        )
         self.velocity_error: FloatArray = np.zeros(n)
-        self._a_cmd: FloatArray = np.zeros(n)
+
+    @property
+    def integral(self) -> FloatArray:
+        """The integrator state ε [rad·s]."""
+        return self.kernel.integral
+
+    @integral.setter
+    def integral(self, value: FloatArray) -> None:
+        self.kernel.integral = value
+
+    @property
+    def error(self) -> FloatArray:
+        """The position error e [rad] at the last sample."""
+        return self.kernel.error
 
     def _anti_windup(
         self, scheme: AntiWindup, tracking_gain: ArrayLike | None
@@ -159,44 +184,27 @@ class PIDOuterLoop:
 
     def reset(self) -> None:
         """Zero the integrator."""
-        self.integral = np.zeros_like(self.integral)
+        self.kernel.reset()
 
     def acceleration(self, q: FloatArray, v: FloatArray, ref: JointSample) -> FloatArray:
         """q̈_calc = q̈_d + Kd ė + Kp e + Ki ε at this sample (q̈_d only with feedforward)."""
-        # the hot path of every CT-family controller: e, ė and diagonal gains inlined
-        error = ref.q - q if self._difference is None else self._difference(q, ref.q)
+        # the hot path of every CT-family controller
+        difference = self._difference
+        error = ref.q - q if difference is None else difference(q, ref.q)
         velocity_error = ref.v - v
-        self.error, self.velocity_error = error, velocity_error
-        kp, kd = self._kp_diagonal, self._kd_diagonal
-        if kp is not None and kd is not None:
-            a_cmd: FloatArray = kd * velocity_error + kp * error
-        else:
-            a_cmd = self.kd(velocity_error) + self.kp(error)
-        if self.feedforward:
-            a_cmd = ref.a + a_cmd
-        if self._integrating:
-            a_cmd = a_cmd + self.ki(self.integral)
-        self._a_cmd = a_cmd
-        return a_cmd
+        self.velocity_error = velocity_error
+        return self.kernel.acceleration(error, velocity_error, ref.a)
 
     def advance(self, dt: float, excess: FloatArray | None = None) -> None:
-        """ε ← ε + dt·ε̇ with the anti-windup law.
+        """ε ← ε + dt·ε̇ with the anti-windup law (:class:`~ctkit.controllers.pid.PIDKernel`).
 
         Args:
             dt: the control period [s].
             excess: the saturation excess Δ = M̂⁻¹(τ_applied − τ_cmd) at the sample, or ``None``
                 when the actuators followed the command.
         """
-        if not self._integrating:
-            return
-        rate = self.error
-        if excess is not None and self._ki_inverse is not None:
-            if self.tracking_gain is None:
-                rate = np.where(excess * rate < 0.0, 0.0, rate)
-            else:
-                rate = rate + self.tracking_gain * self._ki_inverse * excess
-        self.integral = self.integral + dt * rate
+        self.kernel.advance(dt, excess)
 
     def signals(self) -> dict[str, FloatArray]:
         """``integral_error`` ε and ``a_cmd`` q̈_calc."""
-        return {"integral_error": self.integral, "a_cmd": self._a_cmd}
+        return {"integral_error": self.kernel.integral, "a_cmd": self.kernel.a_cmd}

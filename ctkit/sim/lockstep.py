@@ -9,9 +9,9 @@ with the controller sampled every ``dt`` and its torque held (zero-order hold) w
 integrated. The batch shares the sampling period, the duration and every option of ``simulate``
 (integrator, saturation, friction, contact, actuator, joint limits), so every step advances all
 scenarios: one parallel ABA per plant-model group and stage
-(:class:`~ctkit.sim.parallel.ModelBatch`), and the controllers on ``(B, nv)`` arrays (:func:`~ctkit.controllers.batched.partition`: one batched
-computed torque for all CT scenarios, one for PD + gravity, a per-scenario loop for controllers
-without a batched path).
+(:class:`~ctkit.sim.parallel.ModelBatch`), and the controllers on ``(B, nv)`` arrays
+(:func:`~ctkit.controllers.batched.partition`: one batched computed torque for all CT scenarios,
+one for PD + gravity, a per-scenario loop for controllers without a batched path).
 
 This module is only the iteration: the scenarios are checked by the same
 :func:`ctkit.sim.spec.build_spec` as ``simulate``, the plant is the same
