@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -113,7 +114,7 @@ class Logs:
 
 
 def allocate_signal_logs(
-    owner: str, names: Sequence[str], first: Mapping[str, object], steps: int
+    owner: str, names: Sequence[str], first: Mapping[str, Any], steps: int
 ) -> dict[str, FloatArray]:
     """One log ``(steps, *shape)`` per declared signal, shaped like its first value.
 

@@ -385,11 +385,12 @@ def _input_map(
     constant: FloatArray | None, gain: FloatArray | None
 ) -> Callable[[FloatArray], FloatArray] | None:
     """The map u ↦ gain·u − τ_D,const, or ``None`` when it is the identity."""
-    if gain is None and constant is None:
-        return None
     if gain is None:
+        if constant is None:
+            return None
         offset = constant
         return lambda u: np.asarray(u - offset)
     if constant is None:
         return lambda u: np.asarray(gain * u)
-    return lambda u: np.asarray(gain * u - constant)
+    shift = constant
+    return lambda u: np.asarray(gain * u - shift)
