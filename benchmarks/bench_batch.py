@@ -5,13 +5,13 @@ Usage::
     python benchmarks/bench_batch.py [--quick] [--sizes B ...] [--threads T ...] [--dask]
                                      [--json PATH]
 
-The benchmark itself lives in :mod:`ctkit.benchmark.batch`, so that the installed ``ctkit bench``
+The benchmark itself lives in :mod:`ctkit.benchmark.lockstep`, so that the installed ``ctkit bench``
 command runs it too.
 """
 
 from __future__ import annotations
 
-from ctkit.benchmark.batch import main
+from ctkit.benchmark.lockstep import main
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -16,7 +16,7 @@ and look at the result::
     print(result.metrics().table())
 """
 
-from ctkit.estimate import ModelEstimate
+from ctkit.identification.estimate import ModelEstimate
 from ctkit.exceptions import (
     BatchSimulationError,
     CtkitError,
@@ -33,7 +33,7 @@ from ctkit.exceptions import (
     UnstableGainsError,
 )
 from ctkit.model import JointLimits, RobotModel
-from ctkit.parameters import ParameterSet
+from ctkit.identification.parameters import ParameterSet
 from ctkit.result import Metrics, SimulationResult
 from ctkit.robots import list_robots, load_robot
 from ctkit.sim.lockstep import simulate_batch

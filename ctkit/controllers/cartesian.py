@@ -32,7 +32,7 @@ from ctkit._validation import FloatArray
 from ctkit.controllers.task_feedback import PostureInput, PostureTaskController, null_space_torque
 from ctkit.exceptions import InvalidParameterError
 from ctkit.model import RobotModel
-from ctkit.pinv import Damping
+from ctkit.taskspace.pinv import Damping
 from ctkit.trajectory import CartesianSample
 
 __all__ = ["CartesianComputedTorque"]

@@ -41,7 +41,7 @@ from ctkit._validation import FloatArray, as_float_array, as_vector
 from ctkit.controllers.base import Controller, RunContext
 from ctkit.controllers.observers import DisturbanceEstimator, Observer
 from ctkit.controllers.outer_loop import AntiWindup, PIDOuterLoop
-from ctkit.estimate import (
+from ctkit.identification.estimate import (
     DynamicsModel,
     ModelEstimate,
     as_estimate,

@@ -26,7 +26,7 @@ from ctkit.controllers.task_base import ForceSensing
 from ctkit.controllers.task_feedback import PostureInput, PostureTaskController
 from ctkit.exceptions import InvalidParameterError
 from ctkit.model import RobotModel
-from ctkit.pinv import Damping
+from ctkit.taskspace.pinv import Damping
 from ctkit.trajectory import CartesianSample
 
 __all__ = ["HybridForceMotion"]

@@ -34,7 +34,7 @@ from ctkit.controllers.task_feedback import (
     positive_definite_gain,
 )
 from ctkit.model import RobotModel
-from ctkit.pinv import Damping
+from ctkit.taskspace.pinv import Damping
 from ctkit.trajectory import CartesianSample, JointSample
 
 __all__ = ["CartesianImpedance", "JointImpedance", "one_dof_impedance_torque"]

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, as_vector
-from ctkit.estimate import DynamicsModel, as_estimate
+from ctkit.identification.estimate import DynamicsModel, as_estimate
 from ctkit.exceptions import InvalidParameterError
 
 

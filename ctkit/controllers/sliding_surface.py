@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray
 from ctkit.controllers.base import Gain
-from ctkit.estimate import DynamicsModel, as_estimate
+from ctkit.identification.estimate import DynamicsModel, as_estimate
 from ctkit.exceptions import InvalidParameterError
 from ctkit.trajectory import JointSample
 

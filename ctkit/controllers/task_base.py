@@ -20,7 +20,7 @@ from abc import abstractmethod
 from ctkit._validation import FloatArray
 from ctkit.controllers.base import Controller, ForceSensor, RunContext
 from ctkit.exceptions import InvalidParameterError
-from ctkit.task import FrameTask
+from ctkit.taskspace.task import FrameTask
 from ctkit.trajectory import CartesianReference, CartesianSample, JointSample
 
 __all__ = ["ForceSensing", "ForceSensor", "TaskController"]

@@ -19,8 +19,8 @@ from ctkit.controllers.base import Gain
 from ctkit.controllers.task_base import TaskController
 from ctkit.exceptions import InvalidParameterError
 from ctkit.model import RobotModel
-from ctkit.pinv import DampedInverse, Damping, damped_inverse, dynamically_consistent_inverse
-from ctkit.task import FrameTask, TaskErrors, TaskState
+from ctkit.taskspace.pinv import DampedInverse, Damping, damped_inverse, dynamically_consistent_inverse
+from ctkit.taskspace.task import FrameTask, TaskErrors, TaskState
 from ctkit.trajectory import CartesianSample
 
 __all__ = [

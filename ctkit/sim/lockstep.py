@@ -39,7 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 import ctkit.controllers.batched_computed_torque  # noqa: F401  (registers the batched CT)
 from ctkit._validation import FloatArray
 from ctkit.actuators import Actuator
-from ctkit.contact import ContactPlane
+from ctkit.taskspace.contact import ContactPlane
 from ctkit.controllers.base import Controller, check_command
 from ctkit.controllers.batched import ControllerGroup, ControllerRowError, partition
 from ctkit.exceptions import (

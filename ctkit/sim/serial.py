@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray
 from ctkit.actuators import Actuator
-from ctkit.contact import ContactPlane
+from ctkit.taskspace.contact import ContactPlane
 from ctkit.controllers.base import Controller, check_command
 from ctkit.exceptions import (
     InvalidParameterError,

@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, as_vector, require_positive
 from ctkit.actuators import Actuator
-from ctkit.contact import ContactPlane
+from ctkit.taskspace.contact import ContactPlane
 from ctkit.controllers.base import Controller, RunContext
 from ctkit.exceptions import InvalidParameterError, JointLimitWarning, ShapeError
 from ctkit.model import RobotModel

@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, as_vector, require_positive
 from ctkit.controllers import ComputedTorque, Controller, PDGravity
-from ctkit.estimate import average_inertia
+from ctkit.identification.estimate import average_inertia
 from ctkit.exceptions import InvalidParameterError
 from ctkit.gains import pd_gains, pid_gains
 from ctkit.model import RobotModel

@@ -31,7 +31,7 @@ from ctkit._validation import (
     require_positive,
 )
 from ctkit.exceptions import InvalidParameterError, ShapeError
-from ctkit.so3 import as_rotation, exp3, log3
+from ctkit.taskspace.so3 import as_rotation, exp3, log3
 from ctkit.trajectory.joint import JointReference
 
 __all__ = [

@@ -25,8 +25,8 @@ from numpy.typing import ArrayLike, NDArray
 from ctkit._validation import FloatArray, as_float_array, as_vector, require_positive
 from ctkit.exceptions import InvalidParameterError, ShapeError
 from ctkit.model import RobotModel
-from ctkit.pinv import Damping, damped_inverse
-from ctkit.task import FrameTask
+from ctkit.taskspace.pinv import Damping, damped_inverse
+from ctkit.taskspace.task import FrameTask
 from ctkit.trajectory.cartesian import CartesianReference
 from ctkit.trajectory.sampled import SampledJointReference
 

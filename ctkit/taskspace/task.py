@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from ctkit._validation import FloatArray
 from ctkit.exceptions import InvalidParameterError
 from ctkit.model import RobotModel
-from ctkit.so3 import orientation_error
+from ctkit.taskspace.so3 import orientation_error
 from ctkit.trajectory.cartesian import CartesianSample
 
 __all__ = ["TASKS", "FrameTask", "TaskErrors", "TaskKind", "TaskState"]

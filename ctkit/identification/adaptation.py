@@ -29,8 +29,8 @@ from ctkit._validation import FloatArray, require_positive
 from ctkit.controllers.base import Gain
 from ctkit.exceptions import InvalidParameterError
 from ctkit.model import RobotModel
-from ctkit.parameters import ParameterSet
-from ctkit.regressor import slotine_li_regressor
+from ctkit.identification.parameters import ParameterSet
+from ctkit.identification.regressor import slotine_li_regressor
 from ctkit.trajectory import JointReference
 
 __all__ = ["Excitation", "excitation"]
