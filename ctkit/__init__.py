@@ -16,7 +16,6 @@ and look at the result::
     print(result.metrics().table())
 """
 
-from ctkit.identification.estimate import ModelEstimate
 from ctkit.exceptions import (
     BatchSimulationError,
     CtkitError,
@@ -32,8 +31,9 @@ from ctkit.exceptions import (
     SimulationError,
     UnstableGainsError,
 )
-from ctkit.model import JointLimits, RobotModel
+from ctkit.identification.estimate import ModelEstimate
 from ctkit.identification.parameters import ParameterSet
+from ctkit.model import JointLimits, RobotModel
 from ctkit.result import Metrics, SimulationResult
 from ctkit.robots import list_robots, load_robot
 from ctkit.sim.lockstep import simulate_batch

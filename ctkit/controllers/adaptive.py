@@ -51,11 +51,15 @@ from numpy.typing import ArrayLike
 from ctkit._validation import FloatArray, require_positive
 from ctkit.controllers.base import Controller, Gain
 from ctkit.controllers.sliding_surface import SlidingSurface
-from ctkit.identification.estimate import DynamicsModel, ModelEstimate
 from ctkit.exceptions import InvalidParameterError
-from ctkit.model import RobotModel
+from ctkit.identification.estimate import DynamicsModel, ModelEstimate
 from ctkit.identification.parameters import ParameterSet
-from ctkit.identification.regressor import check_christoffel_coriolis, mass_matrix_of, slotine_li_regressor
+from ctkit.identification.regressor import (
+    check_christoffel_coriolis,
+    mass_matrix_of,
+    slotine_li_regressor,
+)
+from ctkit.model import RobotModel
 from ctkit.trajectory import JointSample
 
 __all__ = ["SlotineLiAdaptive"]

@@ -29,8 +29,8 @@ from ctkit.controllers.base import Controller
 from ctkit.controllers.batched import BatchedController, register_batched
 from ctkit.controllers.computed_torque import ComputedTorque, CTLike, PDGravity
 from ctkit.controllers.pid import PIDKernel
-from ctkit.identification.estimate import ModelEstimate
 from ctkit.exceptions import InvalidParameterError
+from ctkit.identification.estimate import ModelEstimate
 from ctkit.sim.parallel import ModelBatch
 from ctkit.trajectory import JointSample
 

@@ -41,6 +41,8 @@ from ctkit._validation import FloatArray, as_float_array, as_vector
 from ctkit.controllers.base import Controller, RunContext
 from ctkit.controllers.observers import DisturbanceEstimator, Observer
 from ctkit.controllers.outer_loop import AntiWindup, PIDOuterLoop
+from ctkit.exceptions import InvalidParameterError, ShapeError
+from ctkit.gains import check_joint_pid
 from ctkit.identification.estimate import (
     DynamicsModel,
     ModelEstimate,
@@ -48,8 +50,6 @@ from ctkit.identification.estimate import (
     average_inertia,
     workspace_samples,
 )
-from ctkit.exceptions import InvalidParameterError, ShapeError
-from ctkit.gains import check_joint_pid
 from ctkit.trajectory import JointSample
 
 InertiaChoice = Literal["model", "identity", "workspace", "reference"]

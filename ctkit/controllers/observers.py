@@ -23,8 +23,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, as_vector
-from ctkit.identification.estimate import DynamicsModel, as_estimate
 from ctkit.exceptions import InvalidParameterError
+from ctkit.identification.estimate import DynamicsModel, as_estimate
 
 
 class Observer(ABC):

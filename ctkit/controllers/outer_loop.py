@@ -32,9 +32,9 @@ from numpy.typing import ArrayLike
 from ctkit._validation import FloatArray, as_vector
 from ctkit.controllers.base import Gain
 from ctkit.controllers.pid import GainArray, PIDKernel
-from ctkit.identification.estimate import DynamicsModel, as_estimate
 from ctkit.exceptions import InvalidParameterError
 from ctkit.gains import check_ct_pid
+from ctkit.identification.estimate import DynamicsModel, as_estimate
 from ctkit.trajectory import JointSample
 
 AntiWindup = Literal["clamp", "back-calculation"] | None

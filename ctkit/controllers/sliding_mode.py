@@ -35,8 +35,8 @@ from numpy.typing import ArrayLike
 from ctkit._validation import FloatArray, as_vector
 from ctkit.controllers.base import Controller, Gain
 from ctkit.controllers.sliding_surface import SlidingSurface
-from ctkit.identification.estimate import DynamicsModel, as_estimate
 from ctkit.exceptions import InvalidParameterError
+from ctkit.identification.estimate import DynamicsModel, as_estimate
 from ctkit.trajectory import JointSample
 
 __all__ = ["SlidingMode", "Switching"]

@@ -20,8 +20,8 @@ from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray
 from ctkit.controllers.base import Gain
-from ctkit.identification.estimate import DynamicsModel, as_estimate
 from ctkit.exceptions import InvalidParameterError
+from ctkit.identification.estimate import DynamicsModel, as_estimate
 from ctkit.trajectory import JointSample
 
 

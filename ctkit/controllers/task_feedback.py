@@ -19,7 +19,12 @@ from ctkit.controllers.base import Gain
 from ctkit.controllers.task_base import TaskController
 from ctkit.exceptions import InvalidParameterError
 from ctkit.model import RobotModel
-from ctkit.taskspace.pinv import DampedInverse, Damping, damped_inverse, dynamically_consistent_inverse
+from ctkit.taskspace.pinv import (
+    DampedInverse,
+    Damping,
+    damped_inverse,
+    dynamically_consistent_inverse,
+)
 from ctkit.taskspace.task import FrameTask, TaskErrors, TaskState
 from ctkit.trajectory import CartesianSample
 

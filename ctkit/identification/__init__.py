@@ -1,2 +1,4 @@
-"""Identification: the Slotine–Li regressor (regressor), inertial parameter sets (parameters),
-adaptation laws (adaptation) and model estimates (estimate)."""
+"""Identification: regressor, inertial parameter sets, adaptation laws, model estimates.
+
+Modules: regressor, parameters, adaptation, estimate.
+"""

@@ -28,9 +28,9 @@ from numpy.typing import ArrayLike
 from ctkit._validation import FloatArray, require_positive
 from ctkit.controllers.base import Gain
 from ctkit.exceptions import InvalidParameterError
-from ctkit.model import RobotModel
 from ctkit.identification.parameters import ParameterSet
 from ctkit.identification.regressor import slotine_li_regressor
+from ctkit.model import RobotModel
 from ctkit.trajectory import JointReference
 
 __all__ = ["Excitation", "excitation"]

@@ -39,7 +39,6 @@ from numpy.typing import ArrayLike, NDArray
 import ctkit.controllers.batched_computed_torque  # noqa: F401  (registers the batched CT)
 from ctkit._validation import FloatArray
 from ctkit.actuators import Actuator
-from ctkit.taskspace.contact import ContactPlane
 from ctkit.controllers.base import Controller, check_command
 from ctkit.controllers.batched import ControllerGroup, ControllerRowError, partition
 from ctkit.exceptions import (
@@ -66,6 +65,7 @@ from ctkit.sim.spec import (
     evaluate_disturbance,
 )
 from ctkit.sim.steppers import make_stepper
+from ctkit.taskspace.contact import ContactPlane
 from ctkit.trajectory import CartesianReference, JointReference, JointSample
 
 __all__ = ["simulate_batch"]

@@ -33,7 +33,6 @@ from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray
 from ctkit.actuators import Actuator
-from ctkit.taskspace.contact import ContactPlane
 from ctkit.controllers.base import Controller, check_command
 from ctkit.exceptions import (
     InvalidParameterError,
@@ -58,6 +57,7 @@ from ctkit.sim.spec import (
     evaluate_disturbance,
 )
 from ctkit.sim.steppers import make_stepper
+from ctkit.taskspace.contact import ContactPlane
 from ctkit.trajectory import CartesianReference, JointReference, JointSample
 
 __all__ = ["Disturbance", "Integrator", "simulate"]

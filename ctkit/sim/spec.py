@@ -21,13 +21,13 @@ from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, as_vector, require_positive
 from ctkit.actuators import Actuator
-from ctkit.taskspace.contact import ContactPlane
 from ctkit.controllers.base import Controller, RunContext
 from ctkit.exceptions import InvalidParameterError, JointLimitWarning, ShapeError
 from ctkit.model import RobotModel
 from ctkit.sim.plant import Actuation, JointStops
 from ctkit.sim.steppers import INTEGRATORS
 from ctkit.sim.task_run import TaskRun, prepare_task_run
+from ctkit.taskspace.contact import ContactPlane
 from ctkit.trajectory import CartesianReference, JointReference, JointSample
 
 __all__ = [

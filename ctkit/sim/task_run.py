@@ -32,12 +32,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, as_vector
-from ctkit.taskspace.contact import AttachedContact, ContactPlane
 from ctkit.controllers.base import Controller
 from ctkit.controllers.task_base import TaskController
 from ctkit.exceptions import InvalidParameterError
-from ctkit.taskspace.ik import IKReference, solve_ik
 from ctkit.model import RobotModel
+from ctkit.taskspace.contact import AttachedContact, ContactPlane
+from ctkit.taskspace.ik import IKReference, solve_ik
 from ctkit.taskspace.so3 import orientation_error
 from ctkit.taskspace.task import FrameTask
 from ctkit.trajectory import CartesianReference, JointReference

@@ -29,9 +29,9 @@ from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, as_vector, require_positive
 from ctkit.controllers import ComputedTorque, Controller, PDGravity
-from ctkit.identification.estimate import average_inertia
 from ctkit.exceptions import InvalidParameterError
 from ctkit.gains import pd_gains, pid_gains
+from ctkit.identification.estimate import average_inertia
 from ctkit.model import RobotModel
 from ctkit.robots import load_robot
 from ctkit.sim.spec import resolve_torque_limit as torque_limit_for

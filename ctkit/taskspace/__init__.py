@@ -1,2 +1,4 @@
-"""Task space: frame tasks (task), inverse kinematics (ik), damped inverses (pinv), SO(3) (so3),
-and contact with the environment (contact)."""
+"""Task space: frame tasks, inverse kinematics, damped inverses, SO(3), contact.
+
+Modules: task, ik, pinv, so3, contact.
+"""
