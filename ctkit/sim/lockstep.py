@@ -31,14 +31,13 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Callable, Sequence
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 import ctkit.controllers.batched_computed_torque  # noqa: F401  (registers the batched CT)
 from ctkit._validation import FloatArray
-from ctkit.actuators import Actuator
 from ctkit.controllers.base import Controller, check_command
 from ctkit.controllers.batched import ControllerGroup, ControllerRowError, partition
 from ctkit.exceptions import (
@@ -56,17 +55,17 @@ from ctkit.sim.plant import JointStops, Plant
 from ctkit.sim.progress import ProgressBar, SampleCallback, sample_hook
 from ctkit.sim.spec import (
     Disturbance,
-    Integrator,
-    JointLimitsOption,
     RunOptions,
     RunSpec,
-    TorqueLimit,
+    SimulateOptions,
     build_spec,
     evaluate_disturbance,
 )
 from ctkit.sim.steppers import make_stepper
-from ctkit.taskspace.contact import ContactPlane
 from ctkit.trajectory import CartesianReference, JointReference, JointSample
+
+if TYPE_CHECKING:
+    from typing_extensions import Unpack
 
 __all__ = ["simulate_batch"]
 
@@ -79,23 +78,11 @@ def simulate_batch(
     references: JointReference | CartesianReference | Sequence[JointReference | CartesianReference],
     duration: float,
     *,
-    dt: float = 1e-3,
     q0s: Sequence[ArrayLike | None] | FloatArray | None = None,
     v0s: Sequence[ArrayLike | None] | FloatArray | None = None,
     disturbances: Sequence[Disturbance] | None = None,
-    torque_limit: TorqueLimit = None,
-    friction: float | ArrayLike | None = None,
-    integrator: Integrator = "rk4",
-    plant_dt: float = 1e-3,
-    rtol: float = 1e-9,
-    atol: float = 1e-11,
-    max_state: float = 1e6,
-    contact: ContactPlane | None = None,
-    actuator: Actuator | None = None,
-    joint_limits: JointLimitsOption = None,
-    callback: SampleCallback | None = None,
-    progress: bool | None = None,
     threads: int | None = None,
+    **options: Unpack[SimulateOptions],
 ) -> list[SimulationResult]:
     """Simulate B scenarios in lockstep; the batch size is ``len(controllers)``.
 
@@ -107,29 +94,21 @@ def simulate_batch(
         references: one reference per scenario (joint, or Cartesian for task-space
             controllers), or one shared by all.
         duration: simulated time [s]; each run has ``round(duration/dt) + 1`` samples.
-        dt: control period [s] of every scenario.
         q0s: initial configurations, one ``(nq,)`` [rad] (or ``None``: the reference's start) per
             scenario, or a ``(B, nq)`` array; all from the reference by default.
         v0s: initial velocities, one ``(nv,)`` [rad/s] (or ``None``: rest) per scenario, or a
             ``(B, nv)`` array; all at rest by default.
         disturbances: one load τ_D [N·m] per scenario, each as :func:`ctkit.simulate` takes it
             (``None``, a scalar, ``(nv,)`` or ``f(t, q, v)``; functions are called per scenario).
-        torque_limit: the shared actuator saturation, as in :func:`ctkit.simulate`.
-        friction: the shared viscous friction B [N·m·s/rad], scalar or ``(nv,)``.
-        integrator: ``"euler"``, ``"rk4"`` or ``"adaptive"`` (one stacked ``solve_ivp`` system).
-        plant_dt: the longest plant step [s].
-        rtol: relative tolerance of the adaptive integrator.
-        atol: absolute tolerance of the adaptive integrator.
-        max_state: a scenario stops as diverged when ‖(q, q̇)‖ exceeds this bound.
-        contact: a contact plane acting on every scenario's plant.
-        actuator: the drives of every scenario's joints.
-        joint_limits: ``"urdf"`` for hard stops at every plant's position limits, or ``None``.
-        callback: called as ``callback(t, q, v)`` once per sample with the whole batch,
-            ``q (B, nq)`` and ``v (B, nv)`` (rows of scenarios that stopped are stale).
-        progress: show a progress bar on stderr; ``None``: only when stderr is a terminal.
         threads: threads of the parallel dynamics, plant and batched controllers (the CPU count
             by default); on a machine whose cores are busy with other work, 1 is faster (an
             OpenMP region waits for its slowest thread).
+        **options: every keyword option of :func:`ctkit.simulate` (``dt``, ``torque_limit``,
+            ``friction``, ``integrator`` — ``"adaptive"`` too, as one stacked ``solve_ivp``
+            system —, ``plant_dt``, ``rtol``, ``atol``, ``max_state``, ``contact``, ``actuator``,
+            ``joint_limits``, ``progress``), alike for every scenario; ``callback`` is called as
+            ``callback(t, q, v)`` once per sample with the whole batch, ``q (B, nq)`` and
+            ``v (B, nv)`` (rows of scenarios that stopped are stale).
 
     Returns:
         One result per scenario, in order; a diverged scenario's result ends at its last valid
@@ -160,19 +139,7 @@ def simulate_batch(
     reference_list = _shared_samples(
         _per_scenario(references, (JointReference, CartesianReference), size, "references")
     )
-    options = RunOptions(
-        dt=dt,
-        torque_limit=torque_limit,
-        friction=friction,
-        integrator=integrator,
-        plant_dt=plant_dt,
-        rtol=rtol,
-        atol=atol,
-        max_state=max_state,
-        contact=contact,
-        actuator=actuator,
-        joint_limits=joint_limits,
-    )
+    run_options = RunOptions.of("simulate_batch", dict(options))
     specs = []
     for b in range(size):
         try:
@@ -182,7 +149,7 @@ def simulate_batch(
                     controllers[b],
                     reference_list[b],
                     duration,
-                    options,
+                    run_options,
                     _entry(q0s, b, size, "q0s"),
                     _entry(v0s, b, size, "v0s"),
                     None if disturbances is None else _entry(disturbances, b, size, "disturbances"),
@@ -193,8 +160,9 @@ def simulate_batch(
             raise
     models = ModelBatch([spec.plant for spec in specs], threads)
     lockstep = _Lockstep(specs, models, threads)
-    with ProgressBar(float(specs[0].t[-1]), f"simulate_batch ({size})", enabled=progress) as bar:
-        return lockstep.execute(sample_hook(callback, bar))
+    label, enabled = f"simulate_batch ({size})", options.get("progress")
+    with ProgressBar(float(specs[0].t[-1]), label, enabled=enabled) as bar:
+        return lockstep.execute(sample_hook(options.get("callback"), bar))
 
 
 class _SampledOnce(JointReference):
@@ -325,7 +293,7 @@ class _Lockstep:
         )
         self.functions = [(b, s.disturbance_fn) for b, s in enumerate(specs) if s.disturbance_fn]
         self.active = np.ones(size, dtype=bool)
-        self.plant = Plant.batch(
+        self.plant = Plant.of(
             models,
             friction=first.friction,
             load=self._load if self.functions else None,

@@ -287,9 +287,9 @@ class Plant:
         )
 
     @classmethod
-    def single(
+    def of(
         cls,
-        model: RobotModel,
+        dynamics: RobotModel | ModelBatch,
         *,
         friction: FloatArray | None = None,
         load: Load | None = None,
@@ -297,42 +297,27 @@ class Plant:
         constant: FloatArray | None = None,
         actuation: Actuation | None = None,
     ) -> Plant:
-        """The plant of one scenario on ``model`` (the actuated model when there are drives)."""
-        motor, gain = _drive(actuation, (model.nv,), constant)
-        plus = (lambda q, d: q + d) if model.is_euclidean else model.unchecked.integrate
-        return cls(
-            model.unchecked.forward_dynamics,
-            plus,
-            nq=model.nq,
-            nv=model.nv,
-            is_euclidean=model.is_euclidean,
-            friction=friction,
-            load=load,
-            stops=stops,
-            constant=constant,
-            input_gain=gain,
-            motor=motor,
-        )
+        """The plant of one scenario on a model, or of a batch on a :class:`ModelBatch`.
 
-    @classmethod
-    def batch(
-        cls,
-        models: ModelBatch,
-        *,
-        friction: FloatArray | None = None,
-        load: Load | None = None,
-        stops: JointStops | None = None,
-        constant: FloatArray | None = None,
-        actuation: Actuation | None = None,
-    ) -> Plant:
-        """The plant of a batch: ABA of every scenario by its own model (``constant (B, nv)``)."""
-        motor, gain = _drive(actuation, (models.size, models.nv), constant)
+        One scenario integrates with the model's own ABA (Pinocchio's LOCAL convention) on
+        ``(nv,)`` arrays; a batch evaluates every scenario by its own model on ``(B, nv)``
+        arrays, with ``constant`` τ_D ``(B, nv)``. ``dynamics`` is the actuated model (or models)
+        when there are drives.
+        """
+        if isinstance(dynamics, RobotModel):
+            shape: tuple[int, ...] = (dynamics.nv,)
+            forward = dynamics.unchecked.forward_dynamics
+            plus = (lambda q, d: q + d) if dynamics.is_euclidean else dynamics.unchecked.integrate
+        else:
+            shape = (dynamics.size, dynamics.nv)
+            forward, plus = dynamics.forward_dynamics, dynamics.integrate
+        motor, gain = _drive(actuation, shape, constant)
         return cls(
-            models.forward_dynamics,
-            models.integrate,
-            nq=models.nq,
-            nv=models.nv,
-            is_euclidean=models.is_euclidean,
+            forward,
+            plus,
+            nq=dynamics.nq,
+            nv=dynamics.nv,
+            is_euclidean=dynamics.is_euclidean,
             friction=friction,
             load=load,
             stops=stops,

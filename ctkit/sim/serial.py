@@ -171,7 +171,7 @@ def simulate(
 def single_plant(spec: RunSpec) -> Plant:
     """The plant of one scenario: ABA, friction, disturbance function, stops, actuator."""
     fn, nv = spec.disturbance_fn, spec.plant.nv
-    return Plant.single(
+    return Plant.of(
         spec.plant,
         friction=spec.friction,
         load=None if fn is None else functools.partial(_load, fn, nv),

@@ -13,8 +13,8 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Literal
+from dataclasses import dataclass, fields
+from typing import Any, Literal, TypedDict
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -25,6 +25,7 @@ from ctkit.controllers.base import Controller, RunContext
 from ctkit.exceptions import InvalidParameterError, JointLimitWarning, ShapeError
 from ctkit.model import RobotModel
 from ctkit.sim.plant import Actuation, JointStops
+from ctkit.sim.progress import SampleCallback
 from ctkit.sim.steppers import INTEGRATORS
 from ctkit.sim.task_run import TaskRun, prepare_task_run
 from ctkit.taskspace.contact import ContactPlane
@@ -37,6 +38,7 @@ __all__ = [
     "JointLimitsOption",
     "RunOptions",
     "RunSpec",
+    "SimulateOptions",
     "TorqueLimit",
     "build_spec",
     "evaluate_disturbance",
@@ -49,6 +51,28 @@ DisturbanceFunction = Callable[[float, FloatArray, FloatArray], ArrayLike]
 Disturbance = float | ArrayLike | DisturbanceFunction | None
 TorqueLimit = float | ArrayLike | Literal["urdf"] | None
 JointLimitsOption = Literal["urdf"] | None
+
+
+class SimulateOptions(TypedDict, total=False):
+    """The keyword options of :func:`ctkit.simulate` that :func:`ctkit.simulate_batch` takes too.
+
+    Each means what ``simulate`` documents; ``callback`` and ``progress`` are the loop's, the
+    others become the :class:`RunOptions` of every scenario.
+    """
+
+    dt: float
+    torque_limit: TorqueLimit
+    friction: float | ArrayLike | None
+    integrator: Integrator
+    plant_dt: float
+    rtol: float
+    atol: float
+    max_state: float
+    contact: ContactPlane | None
+    actuator: Actuator | None
+    joint_limits: JointLimitsOption
+    callback: SampleCallback | None
+    progress: bool | None
 
 
 @dataclass(frozen=True)
@@ -66,6 +90,19 @@ class RunOptions:
     contact: ContactPlane | None = None
     actuator: Actuator | None = None
     joint_limits: JointLimitsOption = None
+
+    @classmethod
+    def of(cls, caller: str, options: dict[str, Any]) -> RunOptions:
+        """The run options among keyword ``options`` (``callback`` and ``progress`` aside).
+
+        Raises:
+            TypeError: an unknown keyword, named as Python names it.
+        """
+        names = {f.name for f in fields(cls)}
+        for key in options:
+            if key not in names and key not in ("callback", "progress"):
+                raise TypeError(f"{caller}() got an unexpected keyword argument {key!r}")
+        return cls(**{key: value for key, value in options.items() if key in names})
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -34,6 +34,7 @@ if TYPE_CHECKING:
 __all__ = [
     "INTEGRATORS",
     "Acceleration",
+    "Drive",
     "Plus",
     "Stepper",
     "adaptive_period",
@@ -46,6 +47,43 @@ INTEGRATORS = ("rk4", "euler", "adaptive")
 Acceleration = Callable[[float, FloatArray, FloatArray, FloatArray], FloatArray]
 Plus = Callable[[FloatArray, FloatArray], FloatArray]
 Stepper = Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]
+
+
+class Drive(Protocol):
+    """The input side of a plant over a period: its current states and the torque they give."""
+
+    current: Any
+
+    def torque(self, current: Any) -> FloatArray:
+        """The net joint torque [N·m] at the currents."""
+        ...
+
+    def current_rate(self, u: FloatArray, v: FloatArray, current: Any) -> Any:
+        """di/dt [A/s] under the held input ``u``."""
+        ...
+
+    def implicit_current(self, current: Any, u: FloatArray, v: FloatArray, h: float) -> Any:
+        """The currents after a backward-Euler step of ``h`` [s]."""
+        ...
+
+
+class _Held:
+    """The drive of a plant without current states: the held net torque, whatever the state."""
+
+    __slots__ = ("current", "tau")
+
+    def __init__(self, tau: FloatArray) -> None:
+        self.tau = tau
+        self.current = 0.0
+
+    def torque(self, current: Any) -> FloatArray:
+        return self.tau
+
+    def current_rate(self, u: FloatArray, v: FloatArray, current: Any) -> float:
+        return 0.0
+
+    def implicit_current(self, current: Any, u: FloatArray, v: FloatArray, h: float) -> float:
+        return 0.0
 
 
 def euler_period(
@@ -64,17 +102,13 @@ def euler_period(
     Without a motor ``tau`` is the net joint torque [N·m]; with one it is the voltage [V] and
     the currents advance by backward Euler, i ← (L i + h (u − N K_b v)) / (L + h R).
     """
-    if motor is None:
-        for i in range(n_sub):
-            v = v + h * acc(t + i * h, q, v, tau)
-            q = plus(q, h * v)
-        return q, v
-    current = motor.current
+    drive: Drive = _Held(tau) if motor is None else motor
+    current, torque, implicit = drive.current, drive.torque, drive.implicit_current
     for i in range(n_sub):
-        v = v + h * acc(t + i * h, q, v, motor.torque(current))
+        v = v + h * acc(t + i * h, q, v, torque(current))
         q = plus(q, h * v)
-        current = motor.implicit_current(current, tau, v, h)
-    motor.current = current
+        current = implicit(current, tau, v, h)
+    drive.current = current
     return q, v
 
 
@@ -95,20 +129,8 @@ def rk4_period(
     and the four stages carry the currents too (di/dt from :meth:`Motor.current_rate`).
     """
     half, sixth = 0.5 * h, h / 6.0
-    if motor is None:
-        for i in range(n_sub):
-            ts = t + i * h
-            a1 = acc(ts, q, v, tau)
-            v2 = v + half * a1
-            a2 = acc(ts + half, plus(q, half * v), v2, tau)
-            v3 = v + half * a2
-            a3 = acc(ts + half, plus(q, half * v2), v3, tau)
-            v4 = v + h * a3
-            a4 = acc(ts + h, plus(q, h * v3), v4, tau)
-            q = plus(q, sixth * (v + 2.0 * (v2 + v3) + v4))
-            v = v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
-        return q, v
-    c, rate, torque = motor.current, motor.current_rate, motor.torque
+    drive: Drive = _Held(tau) if motor is None else motor
+    c, rate, torque = drive.current, drive.current_rate, drive.torque
     for i in range(n_sub):
         ts = t + i * h
         a1, d1 = acc(ts, q, v, torque(c)), rate(tau, v, c)
@@ -121,7 +143,7 @@ def rk4_period(
         q = plus(q, sixth * (v + 2.0 * (v2 + v3) + v4))
         v = v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
         c = c + sixth * (d1 + 2.0 * (d2 + d3) + d4)
-    motor.current = c
+    drive.current = c
     return q, v
 
 
