@@ -51,6 +51,9 @@ Stepper = Callable[
 ]
 
 
+# The minimal loop's integrators are written out by hand ON PURPOSE: they are the measurement
+# reference that ctkit.simulate (whose one stepper factory is ctkit.sim.steppers.make_stepper) is
+# timed against, so they must stay the bare arithmetic over Pinocchio, not ctkit's own code.
 def _euler(
     model: pin.Model, data: pin.Data, q: FloatArray, v: FloatArray, tau: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
