@@ -229,3 +229,39 @@ class JointLimitWarning(CtkitWarning):
         self.joint = joint
         self.time = time
         super().__init__(message)
+
+
+class NonFiniteError(CtkitError, ArithmeticError):
+    """A reference, a disturbance or a controller output is NaN or infinite.
+
+    Attributes:
+        source: what produced it (``"reference"``, ``"disturbance(t, q, v)"``, ``"X.compute()"``).
+        time: the time of the value [s].
+        joint: the first joint whose value is not finite.
+    """
+
+    def __init__(self, source: str, time: float, joint: str, value: float) -> None:
+        self.source = source
+        self.time = time
+        self.joint = joint
+        super().__init__(
+            f"{source} is not finite ({value}) at t = {time:.6g} s for joint {joint!r}: the "
+            f"value, not the plant, is the cause"
+        )
+
+
+class AllocationError(CtkitError, MemoryError):
+    """A run would need more memory for its logs than is sensible to allocate.
+
+    Attributes:
+        samples: the samples the run would log.
+        bytes: the bytes its logs would take.
+    """
+
+    def __init__(self, samples: int, size: int, limit: int) -> None:
+        self.samples = samples
+        self.bytes = size
+        super().__init__(
+            f"the run would log {samples} samples, {size / 2**30:.3g} GiB of arrays (more than "
+            f"{limit / 2**30:.3g} GiB): lengthen dt or shorten the duration"
+        )

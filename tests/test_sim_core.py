@@ -3,6 +3,7 @@ run context of the controller contract, the joint stops, and honest units with a
 
 from __future__ import annotations
 
+import time
 import warnings
 from typing import Any
 
@@ -12,7 +13,14 @@ import pytest
 from test_batch import LAB_REFERENCE, SerialPD, assert_same
 
 import ctkit
-from ctkit import JointLimitWarning, RobotModel, ShapeError
+from ctkit import (
+    InvalidParameterError,
+    JointLimitWarning,
+    RobotModel,
+    ShapeError,
+    SimulationDivergedError,
+    SimulationError,
+)
 from ctkit.actuators import DCMotor, GearedDrive
 from ctkit.contact import ContactPlane
 from ctkit.controllers import (
@@ -27,7 +35,8 @@ from ctkit.controllers import (
 )
 from ctkit.controllers.batched import ScenarioLoop, partition
 from ctkit.controllers.batched_computed_torque import BatchedCTLike
-from ctkit.trajectory import CartesianLine, JointSample, SetPoint
+from ctkit.exceptions import AllocationError, NonFiniteError
+from ctkit.trajectory import CartesianLine, JointReference, JointSample, SetPoint, Sinusoid
 
 OPTIONS = {"dt": 0.004, "plant_dt": 0.002}
 MOTOR = DCMotor(1.0, 1e-3, 0.1, 0.1, motor_inertia=1e-4, motor_damping=1e-4, gear_ratio=50.0)
@@ -330,3 +339,104 @@ def test_scenario_loop_checks_every_output_with_the_one_check(lab):
         ScenarioLoop([Lister(2, 1.0, 1.0)]).compute(
             0.0, np.zeros((1, 2)), np.zeros((1, 2)), JointSample(*(np.zeros((1, 2)),) * 3)
         )
+
+
+# ---------------------------------------------------------------------- runs that cannot hang,
+# errors that name the real cause (issue 15's simulator items)
+
+
+class _NaNAfter(JointReference):
+    """The lab reference, with a NaN velocity of the second joint from t = 0.25 s on."""
+
+    @property
+    def dof(self) -> int:
+        return 2
+
+    @property
+    def duration(self) -> float:
+        return 1.0
+
+    def _evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        q, v, a = LAB_REFERENCE.sample(t)
+        v = v.copy()
+        v[t >= 0.25, 1] = np.nan
+        return q, v, a
+
+    def _parameters(self) -> dict[str, Any]:
+        return {}
+
+
+class _NaNTorque(ComputedTorque):
+    def compute(self, t: float, q: Any, v: Any, ref: JointSample) -> Any:
+        tau = super().compute(t, q, v, ref)
+        return tau * np.array([1.0, np.nan]) if t > 0.2 else tau
+
+
+def test_adaptive_integration_of_a_diverging_loop_stops_quickly_with_the_partial_result(lab):
+    """Issue 15's example: it never returned; RK4 raises at once, and now the adaptive too."""
+    start = time.perf_counter()
+    with pytest.raises(SimulationDivergedError, match="adaptive integrator") as caught:
+        ctkit.simulate(
+            lab,
+            ComputedTorque(lab, 1e6, 2e3),
+            Sinusoid(0.1, np.pi, phase=[0, np.pi / 2]),
+            10.0,
+            dt=0.1,
+            q0=np.zeros(2),
+            integrator="adaptive",
+        )
+    assert time.perf_counter() - start < 15.0
+    assert caught.value.result is not None and caught.value.result.status == "diverged"
+    # a state bound between two control instants stops it too, at the event's time
+    with pytest.raises(SimulationDivergedError, match="between two control instants") as bound:
+        ctkit.simulate(
+            lab, ComputedTorque(lab, 1e4, 200.0), LAB_REFERENCE, 1.0, dt=0.05,
+            q0=np.zeros(2), integrator="adaptive", max_state=5.0,
+        )  # fmt: skip
+    assert 0.0 < bound.value.time < 1.0
+
+
+def test_sizes_that_cannot_run_are_refused_before_allocating(lab):
+    controller = ComputedTorque(lab, 100.0, 20.0)
+    with pytest.raises(AllocationError, match=r"1000000000001 samples") as caught:
+        ctkit.simulate(lab, controller, LAB_REFERENCE, 1.0, dt=1e-12)
+    assert caught.value.samples == 10**12 + 1 and caught.value.bytes > 2**40
+    with pytest.raises(InvalidParameterError, match="exceeds the duration"):
+        ctkit.simulate(lab, controller, LAB_REFERENCE, 1.0, dt=2.0)
+    # a bound beyond 1.3e154 (whose square overflows a float) is simply no bound
+    assert ctkit.simulate(lab, controller, LAB_REFERENCE, 0.05, max_state=1e200).status == (
+        "completed"
+    )
+
+
+def test_non_finite_inputs_are_named_with_their_source_time_and_joint(lab):
+    with pytest.raises(NonFiniteError, match=r"reference velocity.*t = 0.25 s.*'joint2'"):
+        ctkit.simulate(lab, ComputedTorque(lab, 100.0, 20.0), _NaNAfter(), 1.0)
+    with pytest.raises(SimulationError, match=r"disturbance.*t = 0.3\d* s.*'joint2'") as caught:
+        ctkit.simulate(
+            lab,
+            ComputedTorque(lab, 100.0, 20.0),
+            LAB_REFERENCE,
+            1.0,
+            disturbance=lambda t, q, v: np.array([0.0, np.nan if t > 0.3 else 0.0]),
+        )
+    assert "diverged" not in str(caught.value)
+    with pytest.raises(SimulationError, match=r"_NaNTorque.compute\(\).*'joint2'") as output:
+        ctkit.simulate(lab, _NaNTorque(lab, 100.0, 20.0), LAB_REFERENCE, 1.0)
+    assert not isinstance(output.value, SimulationDivergedError)
+    assert output.value.result is not None and output.value.result.status == "failed"
+    # in a batch, the scenario of the NaN output fails with that cause; the other completes
+    batch = ctkit.simulate_batch(
+        lab, [_NaNTorque(lab, 100.0, 20.0), ComputedTorque(lab, 100.0, 20.0)], LAB_REFERENCE, 0.5
+    )
+    assert batch[0].status == "failed" and "'joint2'" in batch[0].message
+    assert batch[1].status == "completed"
+
+
+def test_a_list_from_a_controller_is_refused_with_its_type(lab):
+    class Lister(SerialPD):
+        def compute(self, t: float, q: Any, v: Any, ref: JointSample) -> Any:
+            return list(super().compute(t, q, v, ref))
+
+    with pytest.raises(ShapeError, match=r"a numpy array of shape \(2,\), got a list"):
+        ctkit.simulate(lab, Lister(2, 1.0, 1.0), LAB_REFERENCE, 0.1)

@@ -8,12 +8,24 @@ as itself) is applied by each loop where it calls the controller.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numpy.typing import NDArray
 
 from ctkit._validation import FloatArray
+from ctkit.exceptions import NonFiniteError
 
-__all__ = ["bounded_rows", "diverged_message", "saturate", "stopped_message"]
+if TYPE_CHECKING:
+    from ctkit.sim.spec import RunSpec
+
+__all__ = [
+    "bounded_rows",
+    "diverged_message",
+    "nonfinite_command",
+    "saturate",
+    "stopped_message",
+]
 
 
 def saturate(command: FloatArray, limit: FloatArray) -> FloatArray:
@@ -26,13 +38,23 @@ def bounded_rows(state: FloatArray, max_state_sq: float) -> NDArray[np.bool_]:
     return np.einsum("bi,bi->b", state, state) < max_state_sq  # type: ignore[no-any-return]
 
 
-def diverged_message(robot: str, time: float, last_valid: float) -> str:
+def diverged_message(robot: str, time: float, last_valid: float, reason: str = "") -> str:
     """The text of a divergence at ``time`` [s], the result kept up to ``last_valid`` [s]."""
+    why = reason or "state non-finite or beyond max_state"
     return (
-        f"simulation of {robot!r} diverged at t = {time:.6g} s (state non-finite or beyond "
-        f"max_state): lower the gains, shorten dt, or check the model; the result up to "
-        f"t = {last_valid:.6g} s is in .result"
+        f"simulation of {robot!r} diverged at t = {time:.6g} s ({why}): lower the gains, "
+        f"shorten dt, or check the model; the result up to t = {last_valid:.6g} s is in .result"
     )
+
+
+def nonfinite_command(command: FloatArray, spec: RunSpec, time: float) -> NonFiniteError | None:
+    """The error naming a controller output that is not finite (the cause of a divergence)."""
+    bad = ~np.isfinite(command)
+    if not bad.any():
+        return None
+    j = int(np.argmax(bad))
+    source = f"{type(spec.controller).__name__}.compute() result"
+    return NonFiniteError(source, time, spec.plant.joint_names[j], float(command[j]))
 
 
 def stopped_message(time: float, cause: str, count: int) -> str:

@@ -48,7 +48,7 @@ from ctkit.exceptions import (
 )
 from ctkit.model import RobotModel
 from ctkit.result import SimulationResult
-from ctkit.sim.checks import bounded_rows, saturate
+from ctkit.sim.checks import bounded_rows, nonfinite_command, saturate
 from ctkit.sim.logs import Logs, allocate_signal_logs, build_result
 from ctkit.sim.parallel import ModelBatch
 from ctkit.sim.plant import JointStops, Plant
@@ -291,6 +291,7 @@ class _Lockstep:
                 for s in specs
             ]
         )
+        self.joints = tuple(first.plant.joint_names)
         self.functions = [(b, s.disturbance_fn) for b, s in enumerate(specs) if s.disturbance_fn]
         self.active = np.ones(size, dtype=bool)
         self.plant = Plant.of(
@@ -341,7 +342,7 @@ class _Lockstep:
         v: FloatArray,
     ) -> FloatArray:
         try:
-            return evaluate_disturbance(fn, t, q, v, self.models.nv)
+            return evaluate_disturbance(fn, t, q, v, self.joints)
         except Exception as exc:
             raise _ScenarioCodeError(
                 [b],
@@ -352,7 +353,13 @@ class _Lockstep:
     def _stepper(self) -> Callable[..., tuple[FloatArray, FloatArray]]:
         first = self.specs[0]
         return make_stepper(
-            self.plant, first.integrator, self.dt, first.n_sub, first.rtol, first.atol
+            self.plant,
+            first.integrator,
+            self.dt,
+            first.n_sub,
+            first.rtol,
+            first.atol,
+            first.max_state_sq,
         )
 
     # ------------------------------------------------------------------ controllers
@@ -479,8 +486,11 @@ class _Lockstep:
     ) -> tuple[FloatArray, FloatArray]:
         """Stop the scenarios whose state at sample ``k`` left the bound; hold them still."""
         for b in np.flatnonzero(diverged):
-            self.status[b] = "diverged"
-            self.message[b] = f"diverged at t = {t:.6g} s"
+            cause = nonfinite_command(
+                self.logs.tau_cmd[k - 1, b], self.specs[b], float(self.t[k - 1])
+            )
+            self.status[b] = "diverged" if cause is None else "failed"
+            self.message[b] = f"diverged at t = {t:.6g} s" if cause is None else str(cause)
             self.count[b] = k
         self.active &= ~diverged
         if not self.active.any():

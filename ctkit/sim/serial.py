@@ -42,7 +42,7 @@ from ctkit.exceptions import (
 )
 from ctkit.model import RobotModel
 from ctkit.result import SimulationResult
-from ctkit.sim.checks import diverged_message, saturate, stopped_message
+from ctkit.sim.checks import diverged_message, nonfinite_command, saturate, stopped_message
 from ctkit.sim.logs import Logs, allocate_signal_logs, build_result
 from ctkit.sim.plant import Plant
 from ctkit.sim.progress import ProgressBar, SampleCallback, sample_hook
@@ -56,7 +56,7 @@ from ctkit.sim.spec import (
     build_spec,
     evaluate_disturbance,
 )
-from ctkit.sim.steppers import make_stepper
+from ctkit.sim.steppers import StateBoundError, make_stepper
 from ctkit.taskspace.contact import ContactPlane
 from ctkit.trajectory import CartesianReference, JointReference, JointSample
 
@@ -170,11 +170,11 @@ def simulate(
 
 def single_plant(spec: RunSpec) -> Plant:
     """The plant of one scenario: ABA, friction, disturbance function, stops, actuator."""
-    fn, nv = spec.disturbance_fn, spec.plant.nv
+    fn, joints = spec.disturbance_fn, tuple(spec.plant.joint_names)
     return Plant.of(
         spec.plant,
         friction=spec.friction,
-        load=None if fn is None else functools.partial(_load, fn, nv),
+        load=None if fn is None else functools.partial(_load, fn, joints),
         stops=spec.stops,
         constant=spec.constant_disturbance,
         actuation=spec.actuation,
@@ -182,9 +182,9 @@ def single_plant(spec: RunSpec) -> Plant:
 
 
 def _load(
-    fn: Callable[..., ArrayLike], nv: int, t: float, q: FloatArray, v: FloatArray
+    fn: Callable[..., ArrayLike], joints: tuple[str, ...], t: float, q: FloatArray, v: FloatArray
 ) -> FloatArray:
-    return evaluate_disturbance(fn, t, q, v, nv)
+    return evaluate_disturbance(fn, t, q, v, joints)
 
 
 def run(spec: RunSpec, on_sample: SampleCallback | None = None) -> SimulationResult:
@@ -194,7 +194,9 @@ def run(spec: RunSpec, on_sample: SampleCallback | None = None) -> SimulationRes
     logs are preallocated, and it allocates nothing but the arrays the arithmetic produces.
     """
     plant = single_plant(spec)
-    step = make_stepper(plant, spec.integrator, spec.dt, spec.n_sub, spec.rtol, spec.atol)
+    step = make_stepper(
+        plant, spec.integrator, spec.dt, spec.n_sub, spec.rtol, spec.atol, spec.max_state_sq
+    )
     controller, limit, dt, steps = spec.controller, spec.limit, spec.dt, spec.steps
     nq, nv, last = spec.plant.nq, spec.plant.nv, steps - 1
     logs = Logs(
@@ -207,6 +209,7 @@ def run(spec: RunSpec, on_sample: SampleCallback | None = None) -> SimulationRes
     )
     compute, advance, signals = controller.compute, controller.advance, controller.signals
     dist_fn, motor, motor_log = spec.disturbance_fn, plant.motor, logs.motor_current
+    joints = tuple(spec.plant.joint_names)
     state_log, q_log, v_log = logs.state, logs.q, logs.v
     tau_cmd_log, tau_log = logs.tau_cmd, logs.tau
     max_state_sq = spec.max_state_sq
@@ -233,7 +236,7 @@ def run(spec: RunSpec, on_sample: SampleCallback | None = None) -> SimulationRes
             if k:  # the state the last period reached, checked before anything uses it
                 state = state_log[k]  # (q, v) as one row: one dot product for ‖(q, q̇)‖²
                 if not state.dot(state) < max_state_sq:
-                    raise _DivergedError(t + dt)
+                    raise _DivergedError(t + dt, "")
             t = k * dt  # == spec.t[k], bit for bit
             tau_cmd = compute(t, q, v, ref)
             if k == 0:
@@ -249,7 +252,7 @@ def run(spec: RunSpec, on_sample: SampleCallback | None = None) -> SimulationRes
                 tau = saturate(tau_cmd, limit)
                 tau_log[k] = tau
             if dist_fn is not None:
-                logs.disturbance[k] = evaluate_disturbance(dist_fn, t, q, v, nv)
+                logs.disturbance[k] = evaluate_disturbance(dist_fn, t, q, v, joints)
             if signal_logs:
                 values = signals()
                 for name, log in signal_logs:
@@ -262,10 +265,20 @@ def run(spec: RunSpec, on_sample: SampleCallback | None = None) -> SimulationRes
             if k == last:
                 break
             advance(dt, tau)
-            q, v = step(t, q, v, tau)
+            try:
+                q, v = step(t, q, v, tau)
+            except StateBoundError as stopped:
+                raise _DivergedError(stopped.time, stopped.reason) from None
     except _DivergedError as diverged:
+        cause = nonfinite_command(tau_cmd_log[count - 1], spec, float(spec.t[count - 1]))
+        if cause is not None:  # the controller's NaN, not the plant, made the state non-finite
+            raise SimulationError(
+                stopped_message(cause.time, str(cause), count), result("failed", str(cause))
+            ) from cause
         raise SimulationDivergedError(
-            diverged_message(spec.plant.name, diverged.time, float(spec.t[count - 1])),
+            diverged_message(
+                spec.plant.name, diverged.time, float(spec.t[count - 1]), diverged.reason
+            ),
             diverged.time,
             result("diverged", f"diverged at t = {diverged.time:.6g} s"),
         ) from None
@@ -287,5 +300,6 @@ def _failure(
 
 
 class _DivergedError(Exception):
-    def __init__(self, time: float) -> None:
+    def __init__(self, time: float, reason: str) -> None:
         self.time = time
+        self.reason = reason

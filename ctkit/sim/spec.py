@@ -11,8 +11,9 @@ torque limit, friction, the initial configuration, the disturbance.
 from __future__ import annotations
 
 import math
+import os
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
 from typing import Any, Literal, TypedDict
 
@@ -22,7 +23,13 @@ from numpy.typing import ArrayLike
 from ctkit._validation import FloatArray, as_vector, require_positive
 from ctkit.actuators import Actuator
 from ctkit.controllers.base import Controller, RunContext
-from ctkit.exceptions import InvalidParameterError, JointLimitWarning, ShapeError
+from ctkit.exceptions import (
+    AllocationError,
+    InvalidParameterError,
+    JointLimitWarning,
+    NonFiniteError,
+    ShapeError,
+)
 from ctkit.model import RobotModel
 from ctkit.sim.plant import Actuation, JointStops
 from ctkit.sim.progress import SampleCallback
@@ -41,6 +48,7 @@ __all__ = [
     "SimulateOptions",
     "TorqueLimit",
     "build_spec",
+    "check_allocation",
     "evaluate_disturbance",
     "initial_configuration",
     "resolve_torque_limit",
@@ -209,13 +217,27 @@ def build_spec(
         raise InvalidParameterError(
             "joint_limits", options.joint_limits, 'expected "urdf" (hard stops) or None'
         )
+    if duration > 0.0 and dt > duration:
+        raise InvalidParameterError(
+            "dt",
+            dt,
+            f"the control period exceeds the duration ({duration:g} s): the run would "
+            f"be its first sample only; shorten dt or lengthen the duration",
+        )
     steps = round(duration / dt) + 1
+    check_allocation(steps, 2 * plant.nq + 8 * plant.nv + 1)
     t: FloatArray = np.arange(steps, dtype=np.float64) * dt
     n_sub = max(1, math.ceil(dt / require_positive(options.plant_dt, "plant_dt") - 1e-9))
     rtol = require_positive(options.rtol, "rtol")
     atol = require_positive(options.atol, "atol")
     max_state = require_positive(options.max_state, "max_state")
     sample = joint_reference.sample(t)
+    for name, values in (
+        ("position", sample.q),
+        ("velocity", sample.v),
+        ("acceleration", sample.a),
+    ):
+        _check_finite(f"the reference {name}", values, t, plant.joint_names)
     q_ref = (
         sample.q
         if plant.is_euclidean
@@ -265,7 +287,7 @@ def build_spec(
         n_sub=n_sub,
         rtol=rtol,
         atol=atol,
-        max_state_sq=max_state**2,
+        max_state_sq=max_state * max_state,  # inf beyond 1.3e154, never an OverflowError
         actuation=actuation,
         task=task,
         stops=stops,
@@ -297,6 +319,32 @@ def _stops(
             stacklevel=4,
         )
     return stops if option == "urdf" else None
+
+
+def check_allocation(steps: int, floats_per_sample: int) -> None:
+    """Refuse a run whose logs would not fit in memory, before anything is allocated.
+
+    The limit is half the machine's physical memory (16 GiB where it cannot be read).
+
+    Raises:
+        AllocationError: the logs would take more (it names the samples and bytes).
+    """
+    size = int(steps) * int(floats_per_sample) * 8
+    try:
+        physical = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, ValueError, OSError):
+        physical = 32 * 2**30
+    limit = physical // 2
+    if size > limit:
+        raise AllocationError(int(steps), size, limit)
+
+
+def _check_finite(source: str, values: FloatArray, t: FloatArray, joints: list[str]) -> None:
+    """Raise naming the first sample and joint of ``values (steps, n)`` that is not finite."""
+    bad = ~np.isfinite(values)
+    if bad.any():
+        k, j = divmod(int(np.argmax(bad.ravel())), values.shape[1])
+        raise NonFiniteError(source, float(t[k]), joints[j], float(values[k, j]))
 
 
 def initial_configuration(plant: RobotModel, q0: ArrayLike) -> FloatArray:
@@ -356,16 +404,21 @@ def _split_disturbance(
 
 
 def evaluate_disturbance(
-    fn: DisturbanceFunction, t: float, q: FloatArray, v: FloatArray, nv: int
+    fn: DisturbanceFunction, t: float, q: FloatArray, v: FloatArray, joints: Sequence[str]
 ) -> FloatArray:
-    """τ_D = fn(t, q, q̇) as ``(nv,)`` [N·m] (a scalar applies to every joint).
+    """τ_D = fn(t, q, q̇) as ``(nv,)`` [N·m] (a scalar applies to every joint; nv = len(joints)).
 
     Raises:
         ShapeError: the function returned another shape.
+        NonFiniteError: it returned NaN or an infinity.
     """
+    nv = len(joints)
     value = np.asarray(fn(t, q, v), dtype=np.float64)
     if value.shape != (nv,):
-        if value.shape == ():
-            return np.full(nv, float(value))
-        raise ShapeError("disturbance(t, q, v) result", f"({nv},) or scalar", value.shape)
+        if value.shape != ():
+            raise ShapeError("disturbance(t, q, v) result", f"({nv},) or scalar", value.shape)
+        value = np.full(nv, float(value))
+    if not np.isfinite(value).all():
+        j = int(np.argmax(~np.isfinite(value)))
+        raise NonFiniteError("the disturbance(t, q, v) result", t, joints[j], float(value[j]))
     return value

@@ -21,6 +21,7 @@ updates them by backward Euler (stable at any step), RK4 and the adaptive solver
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -32,10 +33,12 @@ if TYPE_CHECKING:
     from ctkit.sim.plant import Motor, Plant
 
 __all__ = [
+    "ADAPTIVE_BUDGET",
     "INTEGRATORS",
     "Acceleration",
     "Drive",
     "Plus",
+    "StateBoundError",
     "Stepper",
     "adaptive_period",
     "euler_period",
@@ -47,6 +50,26 @@ INTEGRATORS = ("rk4", "euler", "adaptive")
 Acceleration = Callable[[float, FloatArray, FloatArray, FloatArray], FloatArray]
 Plus = Callable[[FloatArray, FloatArray], FloatArray]
 Stepper = Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]
+ADAPTIVE_BUDGET = 20_000
+"""Right-hand-side evaluations the adaptive integrator may spend on one control period."""
+
+
+class StateBoundError(FloatingPointError):
+    """The adaptive integrator stopped inside a period: the state bound, or its step budget.
+
+    Attributes:
+        time: when it stopped [s].
+        reason: what stopped it, for the user.
+    """
+
+    def __init__(self, time: float, reason: str) -> None:
+        self.time = time
+        self.reason = reason
+        super().__init__(f"at t = {time:.6g} s: {reason}")
+
+
+class _BudgetError(Exception):
+    """The right-hand side was evaluated more often than the period's budget allows."""
 
 
 class Drive(Protocol):
@@ -158,33 +181,69 @@ def adaptive_period(
     rtol: float,
     atol: float,
     motor: Motor | None = None,
+    max_state_sq: float = math.inf,
+    budget: int = ADAPTIVE_BUDGET,
 ) -> tuple[FloatArray, FloatArray]:
     """(q, v) after one period ``dt`` [s] of ``solve_ivp`` (DOP853) on (δ, v[, i]), q = q_k ⊕ δ.
 
     A batch is integrated as one stacked system (one step size for every scenario, so the error
     control covers all of them: each scenario then agrees with its serial run to the tolerance,
-    not to round-off).
+    not to round-off). The solver cannot run away: a terminal event stops it where a scenario's
+    ‖(q, q̇)‖² reaches ``max_state_sq``, and it may evaluate the dynamics ``budget`` times per
+    period; either raises :class:`StateBoundError` at once, which the loops report as a
+    divergence with the run so far.
 
     Raises:
-        FloatingPointError: the solver failed (the loops report it as a failure at ``t``).
+        StateBoundError: the state bound was reached, or the budget spent, inside the period.
+        FloatingPointError: the solver failed otherwise (the loops report it at ``t``).
     """
     from scipy.integrate import solve_ivp
 
     shape, n = v.shape, v.size
     torque = None if motor is None else motor.torque
     rate = None if motor is None else motor.current_rate
+    calls = [0]
 
     def rhs(s: float, x: FloatArray) -> FloatArray:
+        calls[0] += 1
+        if calls[0] > budget:
+            raise _BudgetError
         vs = x[n : 2 * n].reshape(shape)
         qs = plus(q, x[:n].reshape(shape))
-        if motor is None or torque is None or rate is None:
+        if torque is None or rate is None:
             return np.concatenate((x[n:], acc(s, qs, vs, tau).ravel()))
         c = x[2 * n :].reshape(shape)
         a = acc(s, qs, vs, torque(c))
         return np.concatenate((vs.ravel(), a.ravel(), rate(tau, vs, c).ravel()))
 
+    def bound(s: float, x: FloatArray) -> float:
+        qs = plus(q, x[:n].reshape(shape)).reshape(-1, q.shape[-1])
+        vs = x[n : 2 * n].reshape(-1, shape[-1])
+        size = np.einsum("bi,bi->b", qs, qs) + np.einsum("bi,bi->b", vs, vs)
+        return float(max_state_sq - size.max()) if np.all(np.isfinite(size)) else -1.0
+
+    bound.terminal = True  # type: ignore[attr-defined]
     parts = [np.zeros(n), v.ravel()] + ([] if motor is None else [motor.current.ravel()])
-    sol = solve_ivp(rhs, (t, t + dt), np.concatenate(parts), method="DOP853", rtol=rtol, atol=atol)
+    events = None if math.isinf(max_state_sq) else bound
+    try:
+        sol = solve_ivp(
+            rhs,
+            (t, t + dt),
+            np.concatenate(parts),
+            method="DOP853",
+            rtol=rtol,
+            atol=atol,
+            events=events,
+        )
+    except _BudgetError:
+        raise StateBoundError(
+            t,
+            f"the adaptive integrator spent its budget of {budget} evaluations on the period "
+            f"[{t:.6g}, {t + dt:.6g}] s (the loop diverges or is stiff)",
+        ) from None
+    if sol.status == 1:
+        when = float(sol.t_events[0][0])
+        raise StateBoundError(when, "the state reached max_state between two control instants")
     if not sol.success:
         raise FloatingPointError(f"solve_ivp failed: {sol.message}")
     x = sol.y[:, -1]
@@ -200,6 +259,7 @@ def make_stepper(
     n_sub: int,
     rtol: float = 1e-9,
     atol: float = 1e-11,
+    max_state_sq: float = math.inf,
 ) -> Stepper:
     """The function ``step(t, q, v, u) -> (q, v)`` advancing ``plant`` over one control period.
 
@@ -216,11 +276,19 @@ def make_stepper(
             enough for h <= min(L/R)).
         rtol: relative tolerance of the adaptive integrator.
         atol: absolute tolerance of the adaptive integrator.
+        max_state_sq: the divergence bound ‖(q, q̇)‖² the adaptive integrator stops at.
     """
     acc, plus, motor = plant.acceleration, plant.plus, plant.motor
     if integrator == "adaptive":
         step: Stepper = functools.partial(
-            adaptive_period, acc, plus, dt=dt, rtol=rtol, atol=atol, motor=motor
+            adaptive_period,
+            acc,
+            plus,
+            dt=dt,
+            rtol=rtol,
+            atol=atol,
+            motor=motor,
+            max_state_sq=max_state_sq,
         )
     elif integrator == "euler":
         h = dt / n_sub
