@@ -386,7 +386,8 @@ def test_adaptive_integration_of_a_diverging_loop_stops_quickly_with_the_partial
             integrator="adaptive",
         )
     assert time.perf_counter() - start < 15.0
-    assert caught.value.result is not None and caught.value.result.status == "diverged"
+    assert caught.value.result is not None
+    assert caught.value.result.status == "diverged"
     # a state bound between two control instants stops it too, at the event's time
     with pytest.raises(SimulationDivergedError, match="between two control instants") as bound:
         ctkit.simulate(
@@ -400,7 +401,8 @@ def test_sizes_that_cannot_run_are_refused_before_allocating(lab):
     controller = ComputedTorque(lab, 100.0, 20.0)
     with pytest.raises(AllocationError, match=r"1000000000001 samples") as caught:
         ctkit.simulate(lab, controller, LAB_REFERENCE, 1.0, dt=1e-12)
-    assert caught.value.samples == 10**12 + 1 and caught.value.bytes > 2**40
+    assert caught.value.samples == 10**12 + 1
+    assert caught.value.bytes > 2**40
     with pytest.raises(InvalidParameterError, match="exceeds the duration"):
         ctkit.simulate(lab, controller, LAB_REFERENCE, 1.0, dt=2.0)
     # a bound beyond 1.3e154 (whose square overflows a float) is simply no bound
@@ -424,12 +426,14 @@ def test_non_finite_inputs_are_named_with_their_source_time_and_joint(lab):
     with pytest.raises(SimulationError, match=r"_NaNTorque.compute\(\).*'joint2'") as output:
         ctkit.simulate(lab, _NaNTorque(lab, 100.0, 20.0), LAB_REFERENCE, 1.0)
     assert not isinstance(output.value, SimulationDivergedError)
-    assert output.value.result is not None and output.value.result.status == "failed"
+    assert output.value.result is not None
+    assert output.value.result.status == "failed"
     # in a batch, the scenario of the NaN output fails with that cause; the other completes
     batch = ctkit.simulate_batch(
         lab, [_NaNTorque(lab, 100.0, 20.0), ComputedTorque(lab, 100.0, 20.0)], LAB_REFERENCE, 0.5
     )
-    assert batch[0].status == "failed" and "'joint2'" in batch[0].message
+    assert batch[0].status == "failed"
+    assert "'joint2'" in batch[0].message
     assert batch[1].status == "completed"
 
 
