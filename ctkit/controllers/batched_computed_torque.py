@@ -145,11 +145,7 @@ class BatchedCTLike(BatchedController):
 
     def advance(self, dt: float, tau: FloatArray) -> None:
         """ε ← ε + dt·ε̇, with each row's anti-windup on Δ = M̂⁻¹(τ − τ_cmd) when saturated."""
-        excess = None if tau is self._tau_cmd else tau - self._tau_cmd
-        if excess is not None and np.any(excess):
-            self.kernel.advance(dt, self._acceleration_excess(excess))
-        else:
-            self.kernel.advance(dt)
+        self.kernel.advance_applied(dt, tau, self._tau_cmd, self._acceleration_excess)
 
     def _acceleration_excess(self, excess: FloatArray) -> FloatArray:
         """M̂⁻¹ Δ per row: Δ / M̂ (PD + g's diagonal M̂), or M⁻¹Δ/α = ABA(q, 0, Δ + g)/α (CT)."""

@@ -300,11 +300,7 @@ class CTLike(Controller):
 
     def advance(self, dt: float, tau: FloatArray) -> None:
         """Integrate ε (with anti-windup on the excess M̂⁻¹(τ − τ_cmd)) and the observer."""
-        excess = None if tau is self._tau_cmd else tau - self._tau_cmd
-        if excess is not None and np.any(excess):
-            self.outer.advance(dt, self._acceleration_excess(excess))
-        else:
-            self.outer.advance(dt)
+        self.outer.kernel.advance_applied(dt, tau, self._tau_cmd, self._acceleration_excess)
         if self.observer is not None:
             self.observer.advance(dt, tau)
 

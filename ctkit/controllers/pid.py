@@ -17,7 +17,7 @@ compute with this class.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -144,6 +144,27 @@ class PIDKernel:
             a_cmd = a_cmd + self.ki(self.integral)
         self.a_cmd = a_cmd
         return a_cmd
+
+    def advance_applied(
+        self,
+        dt: float,
+        applied: FloatArray,
+        commanded: FloatArray,
+        inverse_inertia: Callable[[FloatArray], FloatArray],
+    ) -> None:
+        """Advance under the torque the plant applied: Δ = M̂⁻¹(τ − τ_cmd) where they differ.
+
+        Args:
+            dt: the control period [s].
+            applied: τ applied (the very ``commanded`` array when nothing saturated) [N·m].
+            commanded: τ_cmd [N·m].
+            inverse_inertia: x ↦ M̂⁻¹ x, row by row.
+        """
+        excess = None if applied is commanded else applied - commanded
+        if excess is not None and np.any(excess):
+            self.advance(dt, inverse_inertia(excess))
+        else:
+            self.advance(dt)
 
     def advance(self, dt: float, excess: FloatArray | None = None) -> None:
         """ε ← ε + dt ε̇ under the anti-windup law; ``excess`` Δ, or ``None`` when unsaturated."""
