@@ -444,3 +444,21 @@ def test_a_list_from_a_controller_is_refused_with_its_type(lab):
 
     with pytest.raises(ShapeError, match=r"a numpy array of shape \(2,\), got a list"):
         ctkit.simulate(lab, Lister(2, 1.0, 1.0), LAB_REFERENCE, 0.1)
+
+
+def test_adaptive_batch_stops_the_scenario_at_the_state_bound_and_runs_the_others_on(lab):
+    def make() -> list[Controller]:
+        return [ComputedTorque(lab, 1e4, 200.0), ComputedTorque(lab, 100.0, 20.0)]
+
+    options = {"dt": 0.05, "integrator": "adaptive", "max_state": 5.0}
+    batch = ctkit.simulate_batch(lab, make(), LAB_REFERENCE, 1.0, q0s=[[0.0, 0.0]] * 2, **options)
+    with pytest.raises(SimulationDivergedError) as caught:
+        ctkit.simulate(lab, make()[0], LAB_REFERENCE, 1.0, q0=[0.0, 0.0], **options)
+    alone = caught.value.result
+    assert alone is not None
+    assert batch[0].status == "diverged"
+    assert batch[0].t.size == alone.t.size
+    np.testing.assert_allclose(batch[0].q, alone.q, atol=1e-7)
+    healthy = ctkit.simulate(lab, make()[1], LAB_REFERENCE, 1.0, q0=[0.0, 0.0], **options)
+    assert batch[1].status == "completed"
+    np.testing.assert_allclose(batch[1].q, healthy.q, atol=1e-7)

@@ -61,7 +61,7 @@ from ctkit.sim.spec import (
     build_spec,
     evaluate_disturbance,
 )
-from ctkit.sim.steppers import make_stepper
+from ctkit.sim.steppers import StateBoundError, Stepper, make_stepper
 from ctkit.trajectory import CartesianReference, JointReference, JointSample
 
 if TYPE_CHECKING:
@@ -350,7 +350,7 @@ class _Lockstep:
                 f"{type(exc).__name__}: {exc}",
             ) from exc
 
-    def _stepper(self) -> Callable[..., tuple[FloatArray, FloatArray]]:
+    def _stepper(self) -> Stepper:
         first = self.specs[0]
         return make_stepper(
             self.plant,
@@ -465,26 +465,61 @@ class _Lockstep:
                     if logged == self.steps:
                         break
                     self._advance(tau, t, single)
-                    try:
-                        q, v = step(t, q, v, tau)
-                    except _ScenarioCodeError:
-                        raise
-                    except Exception as exc:  # the integrator itself (solve_ivp)
-                        running = np.flatnonzero(active).tolist()
-                        raise _ScenarioCodeError(
-                            running,
-                            f"the plant integration of scenarios {_ranges(running)} failed at "
-                            f"t = {t:.6g} s: {type(exc).__name__}: {exc}",
-                        ) from exc
+                    q, v, step = self._period(step, k, t, q, v, tau)
+                    if not active.any():
+                        break
         except _ScenarioCodeError as failure:
             raise self._stopped(failure, logged) from failure.__cause__
         self.count[active] = logged
         return self._results(logged)
 
+    def _period(
+        self, step: Stepper, k: int, t: float, q: FloatArray, v: FloatArray, tau: FloatArray
+    ) -> tuple[FloatArray, FloatArray, Stepper]:
+        """The states one period on, and the stepper to use from then on.
+
+        Scenarios the adaptive integrator finds at the state bound inside the period stop there
+        (diverged), and the period runs again for the others.
+        """
+        while True:
+            try:
+                q_next, v_next = step(t, q, v, tau)
+                return q_next, v_next, step
+            except _ScenarioCodeError:
+                raise
+            except StateBoundError as exc:
+                reached = None if exc.rows is None else self.active & exc.rows
+                if reached is None or not reached.any():
+                    raise self._integration_failure(t, exc) from exc
+                q, v = self._diverged(reached, k + 1, exc.time, q, v, restore=False)
+                if not self.active.any():
+                    return q, v, step
+                step = self._stepper()
+            except Exception as exc:  # the integrator itself (solve_ivp)
+                raise self._integration_failure(t, exc) from exc
+
+    def _integration_failure(self, t: float, exc: Exception) -> _ScenarioCodeError:
+        running = np.flatnonzero(self.active).tolist()
+        return _ScenarioCodeError(
+            running,
+            f"the plant integration of scenarios {_ranges(running)} failed at "
+            f"t = {t:.6g} s: {type(exc).__name__}: {exc}",
+        )
+
     def _diverged(
-        self, diverged: NDArray[np.bool_], k: int, t: float, q: FloatArray, v: FloatArray
+        self,
+        diverged: NDArray[np.bool_],
+        k: int,
+        t: float,
+        q: FloatArray,
+        v: FloatArray,
+        restore: bool = True,
     ) -> tuple[FloatArray, FloatArray]:
-        """Stop the scenarios whose state at sample ``k`` left the bound; hold them still."""
+        """Stop the scenarios that left the bound at ``t``, keeping ``k`` samples; hold them still.
+
+        ``restore``: ``q`` is sample ``k``'s (beyond the bound), so the stopped rows go back to
+        sample ``k − 1``'s configuration; else ``q`` is still valid.
+        """
         for b in np.flatnonzero(diverged):
             cause = nonfinite_command(
                 self.logs.tau_cmd[k - 1, b], self.specs[b], float(self.t[k - 1])
@@ -500,7 +535,8 @@ class _Lockstep:
         # a stopped scenario stays at its last valid configuration, at rest (its samples are
         # no longer kept)
         rows = diverged[:, None]
-        return np.where(rows, self.logs.q[k - 1], q), np.where(rows, 0.0, v)
+        held = np.where(rows, self.logs.q[k - 1], q) if restore else q
+        return held, np.where(rows, 0.0, v)
 
     def _stop(self, scenarios: NDArray[np.intp]) -> None:
         """Tell the controllers of scenarios that ended that their rows are no longer used."""

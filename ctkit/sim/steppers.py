@@ -26,6 +26,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ctkit._validation import FloatArray
 
@@ -60,11 +61,14 @@ class StateBoundError(FloatingPointError):
     Attributes:
         time: when it stopped [s].
         reason: what stopped it, for the user.
+        rows: for the state bound, which rows (scenarios) reached it ``(B,)``; ``None`` for
+            the budget (which row made the steps small is unknown).
     """
 
-    def __init__(self, time: float, reason: str) -> None:
+    def __init__(self, time: float, reason: str, rows: NDArray[np.bool_] | None = None) -> None:
         self.time = time
         self.reason = reason
+        self.rows = rows
         super().__init__(f"at t = {time:.6g} s: {reason}")
 
 
@@ -216,10 +220,14 @@ def adaptive_period(
         a = acc(s, qs, vs, torque(c))
         return np.concatenate((vs.ravel(), a.ravel(), rate(tau, vs, c).ravel()))
 
-    def bound(s: float, x: FloatArray) -> float:
+    def sizes(x: FloatArray) -> FloatArray:
+        """‖(q, q̇)‖² of every row of the state ``x``."""
         qs = plus(q, x[:n].reshape(shape)).reshape(-1, q.shape[-1])
         vs = x[n : 2 * n].reshape(-1, shape[-1])
-        size = np.einsum("bi,bi->b", qs, qs) + np.einsum("bi,bi->b", vs, vs)
+        return np.asarray(np.einsum("bi,bi->b", qs, qs) + np.einsum("bi,bi->b", vs, vs))
+
+    def bound(s: float, x: FloatArray) -> float:
+        size = sizes(x)
         return float(max_state_sq - size.max()) if np.all(np.isfinite(size)) else -1.0
 
     bound.terminal = True  # type: ignore[attr-defined]
@@ -243,7 +251,11 @@ def adaptive_period(
         ) from None
     if sol.status == 1:
         when = float(sol.t_events[0][0])
-        raise StateBoundError(when, "the state reached max_state between two control instants")
+        size = sizes(sol.y_events[0][0])
+        rows = ~(size < max_state_sq * (1.0 - 1e-6))  # at the bound (to the root's accuracy)
+        raise StateBoundError(
+            when, "the state reached max_state between two control instants", rows
+        )
     if not sol.success:
         raise FloatingPointError(f"solve_ivp failed: {sol.message}")
     x = sol.y[:, -1]
