@@ -462,3 +462,17 @@ def test_adaptive_batch_stops_the_scenario_at_the_state_bound_and_runs_the_other
     healthy = ctkit.simulate(lab, make()[1], LAB_REFERENCE, 1.0, q0=[0.0, 0.0], **options)
     assert batch[1].status == "completed"
     np.testing.assert_allclose(batch[1].q, healthy.q, atol=1e-7)
+
+
+def test_a_batch_warns_once_about_a_reference_outside_the_limits():
+    rotor = limited_rotor(0.3)
+    with pytest.warns(JointLimitWarning, match="3 more scenarios") as caught:
+        ctkit.simulate_batch(
+            [rotor, rotor.with_payload(0.1, frame="link1"), rotor, rotor],
+            [SerialPD(1, 40.0, 12.0) for _ in range(4)],
+            SetPoint([0.6]),
+            0.02,
+            q0s=[[0.0]] * 4,
+            dt=0.01,
+        )
+    assert len([w for w in caught if issubclass(w.category, JointLimitWarning)]) == 1

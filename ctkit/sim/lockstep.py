@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import copy
 import math
+import warnings
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any, TypeVar
 
@@ -44,6 +45,7 @@ from ctkit.exceptions import (
     BatchSimulationError,
     CtkitError,
     InvalidParameterError,
+    JointLimitWarning,
     ShapeError,
 )
 from ctkit.model import RobotModel
@@ -141,28 +143,45 @@ def simulate_batch(
     )
     run_options = RunOptions.of("simulate_batch", dict(options))
     specs = []
-    for b in range(size):
-        try:
-            specs.append(
-                build_spec(
-                    plant_list[b],
-                    controllers[b],
-                    reference_list[b],
-                    duration,
-                    run_options,
-                    _entry(q0s, b, size, "q0s"),
-                    _entry(v0s, b, size, "v0s"),
-                    None if disturbances is None else _entry(disturbances, b, size, "disturbances"),
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", JointLimitWarning)
+        for b in range(size):
+            try:
+                specs.append(
+                    build_spec(
+                        plant_list[b],
+                        controllers[b],
+                        reference_list[b],
+                        duration,
+                        run_options,
+                        _entry(q0s, b, size, "q0s"),
+                        _entry(v0s, b, size, "v0s"),
+                        None
+                        if disturbances is None
+                        else _entry(disturbances, b, size, "disturbances"),
+                    )
                 )
-            )
-        except CtkitError as exc:  # a scenario's argument: say which scenario
-            _name_scenario(exc, b)
-            raise
+            except CtkitError as exc:  # a scenario's argument: say which scenario
+                _name_scenario(exc, b)
+                raise
+    _warn_once(caught)
     models = ModelBatch([spec.plant for spec in specs], threads)
     lockstep = _Lockstep(specs, models, threads)
     label, enabled = f"simulate_batch ({size})", options.get("progress")
     with ProgressBar(float(specs[0].t[-1]), label, enabled=enabled) as bar:
         return lockstep.execute(sample_hook(options.get("callback"), bar))
+
+
+def _warn_once(caught: list[warnings.WarningMessage]) -> None:
+    """Re-issue the scenarios' warnings, with one JointLimitWarning for the whole batch."""
+    limits = [w.message for w in caught if isinstance(w.message, JointLimitWarning)]
+    for w in caught:
+        if not isinstance(w.message, JointLimitWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    if limits:
+        first = limits[0]
+        more = f" (and in {len(limits) - 1} more scenarios of the batch)" if len(limits) > 1 else ""
+        warnings.warn(JointLimitWarning(f"{first}{more}", first.joint, first.time), stacklevel=3)
 
 
 class _SampledOnce(JointReference):
