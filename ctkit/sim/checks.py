@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ctkit._validation import FloatArray
-from ctkit.exceptions import NonFiniteError
+from ctkit.exceptions import InvalidParameterError, NonFiniteError, ShapeError
 
 if TYPE_CHECKING:
     from ctkit.sim.spec import RunSpec
@@ -22,10 +22,21 @@ if TYPE_CHECKING:
 __all__ = [
     "bounded_rows",
     "diverged_message",
+    "is_usage_error",
     "nonfinite_command",
     "saturate",
     "stopped_message",
 ]
+
+
+def is_usage_error(exc: BaseException, k: int) -> bool:
+    """Whether ``exc`` at sample ``k`` is the user's mistake, raised as itself, not a failure.
+
+    At the first sample a :class:`ShapeError` or :class:`InvalidParameterError` means a
+    controller or a disturbance of the wrong kind (a usage error); later, the run failed and
+    the error is wrapped with the samples logged so far.
+    """
+    return k == 0 and isinstance(exc, (ShapeError, InvalidParameterError))
 
 
 def saturate(command: FloatArray, limit: FloatArray) -> FloatArray:

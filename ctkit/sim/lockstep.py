@@ -50,7 +50,7 @@ from ctkit.exceptions import (
 )
 from ctkit.model import RobotModel
 from ctkit.result import SimulationResult
-from ctkit.sim.checks import bounded_rows, nonfinite_command, saturate
+from ctkit.sim.checks import bounded_rows, is_usage_error, nonfinite_command, saturate
 from ctkit.sim.logs import Logs, allocate_signal_logs, build_result
 from ctkit.sim.parallel import ModelBatch
 from ctkit.sim.plant import JointStops, Plant
@@ -413,8 +413,8 @@ class _Lockstep:
                 )
         except Exception as exc:
             cause = _cause(exc)
-            if k == 0 and isinstance(cause, (ShapeError, InvalidParameterError)):
-                raise cause from None  # a controller of the wrong kind: a usage error
+            if is_usage_error(cause, k):
+                raise cause from None
             raise self._failure(group, t, exc) from cause
         return tau
 

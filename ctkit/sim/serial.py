@@ -35,14 +35,18 @@ from ctkit._validation import FloatArray
 from ctkit.actuators import Actuator
 from ctkit.controllers.base import Controller, check_command
 from ctkit.exceptions import (
-    InvalidParameterError,
-    ShapeError,
     SimulationDivergedError,
     SimulationError,
 )
 from ctkit.model import RobotModel
 from ctkit.result import SimulationResult
-from ctkit.sim.checks import diverged_message, nonfinite_command, saturate, stopped_message
+from ctkit.sim.checks import (
+    diverged_message,
+    is_usage_error,
+    nonfinite_command,
+    saturate,
+    stopped_message,
+)
 from ctkit.sim.logs import Logs, allocate_signal_logs, build_result
 from ctkit.sim.plant import Plant
 from ctkit.sim.progress import ProgressBar, SampleCallback, sample_hook
@@ -282,11 +286,9 @@ def run(spec: RunSpec, on_sample: SampleCallback | None = None) -> SimulationRes
             diverged.time,
             result("diverged", f"diverged at t = {diverged.time:.6g} s"),
         ) from None
-    except (ShapeError, InvalidParameterError) as exc:
-        if k == 0:  # a controller or disturbance of the wrong kind: a usage error
-            raise
-        raise _failure(exc, float(spec.t[k]), count, result) from exc
     except Exception as exc:
+        if is_usage_error(exc, k):
+            raise
         raise _failure(exc, float(spec.t[k]), count, result) from exc
     return result("completed", "")
 
