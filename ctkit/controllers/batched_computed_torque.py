@@ -115,7 +115,7 @@ class BatchedCTLike(BatchedController):
         self.inertia: FloatArray | None = (
             None if self.computed_torque else np.stack([c.inertia for c in chosen])  # type: ignore[misc]
         )
-        self.kernel = PIDKernel.stack([c.outer.kernel for c in chosen])
+        self.kernel = PIDKernel.stack([c.outer.kernel for c in chosen], self.models.difference)
         nv = self.models.nv
         self._rest: FloatArray = np.zeros((self.size, nv))  # q̇ = q̈ = 0: RNEA gives g(q)
         self._q: FloatArray = np.zeros((self.size, self.models.nq))
@@ -132,7 +132,7 @@ class BatchedCTLike(BatchedController):
 
     def compute(self, t: float, q: FloatArray, v: FloatArray, ref: JointSample) -> FloatArray:
         """τ = α RNEA(q, q̇, q̈_calc) (CT) or q̈_calc + α_g RNEA(q, 0, 0) (PD + g) [N·m]."""
-        a_cmd = self.kernel.acceleration(self.models.difference(q, ref.q), ref.v - v, ref.a)
+        a_cmd = self.kernel.acceleration(q, v, ref)
         self._q = q
         if self.computed_torque:
             tau = self.models.inverse_dynamics(q, v, a_cmd)

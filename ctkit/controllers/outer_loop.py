@@ -24,6 +24,7 @@ zero while the actuators follow the command.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Literal
 
 import numpy as np
@@ -134,8 +135,12 @@ class PIDOuterLoop:
             integrating=np.full(n, float(self._integrating)),
             clamp=np.full(n, self.anti_windup == "clamp" and self._integrating),
             tracking=tracking,
+            difference=self._difference,
         )
-        self.velocity_error: FloatArray = np.zeros(n)
+        # q̈_calc at a sample is the kernel's (bound here: the hot path pays no extra call)
+        self.acceleration: Callable[[FloatArray, FloatArray, JointSample], FloatArray] = (
+            self.kernel.acceleration
+        )
 
     @property
     def integral(self) -> FloatArray:
@@ -150,6 +155,11 @@ class PIDOuterLoop:
     def error(self) -> FloatArray:
         """The position error e [rad] at the last sample."""
         return self.kernel.error
+
+    @property
+    def velocity_error(self) -> FloatArray:
+        """The velocity error ė [rad/s] at the last sample."""
+        return self.kernel.velocity_error
 
     def _anti_windup(
         self, scheme: AntiWindup, tracking_gain: ArrayLike | None
@@ -185,15 +195,6 @@ class PIDOuterLoop:
     def reset(self) -> None:
         """Zero the integrator."""
         self.kernel.reset()
-
-    def acceleration(self, q: FloatArray, v: FloatArray, ref: JointSample) -> FloatArray:
-        """q̈_calc = q̈_d + Kd ė + Kp e + Ki ε at this sample (q̈_d only with feedforward)."""
-        # the hot path of every CT-family controller
-        difference = self._difference
-        error = ref.q - q if difference is None else difference(q, ref.q)
-        velocity_error = ref.v - v
-        self.velocity_error = velocity_error
-        return self.kernel.acceleration(error, velocity_error, ref.a)
 
     def advance(self, dt: float, excess: FloatArray | None = None) -> None:
         """ε ← ε + dt·ε̇ with the anti-windup law (:class:`~ctkit.controllers.pid.PIDKernel`).

@@ -23,6 +23,7 @@ import numpy as np
 
 from ctkit._validation import FloatArray
 from ctkit.controllers.base import Gain
+from ctkit.trajectory import JointSample
 
 __all__ = ["GainArray", "PIDKernel"]
 
@@ -83,9 +84,14 @@ class PIDKernel:
         integrating: FloatArray,
         clamp: FloatArray,
         tracking: FloatArray,
+        difference: Callable[[FloatArray, FloatArray], FloatArray] | None = None,
     ) -> None:
-        """Assemble from gains and per-joint anti-windup arrays (see the attributes)."""
+        """Assemble from gains and per-joint anti-windup arrays (see the attributes).
+
+        ``difference(q, q_d)`` is q_d ⊖ q on configuration manifolds (``None``: q_d − q).
+        """
         self.kp, self.kd, self.ki = kp, kd, ki
+        self.difference = difference
         self._kp_diagonal = kp.values if kp.diagonal else None
         self._kd_diagonal = kd.values if kd.diagonal else None
         self.feedforward = feedforward
@@ -98,11 +104,18 @@ class PIDKernel:
         shape = clamp.shape
         self.integral: FloatArray = np.zeros(shape)
         self.error: FloatArray = np.zeros(shape)
+        self.velocity_error: FloatArray = np.zeros(shape)
         self.a_cmd: FloatArray = np.zeros(shape)
 
     @classmethod
-    def stack(cls, kernels: Sequence[PIDKernel]) -> PIDKernel:
+    def stack(
+        cls,
+        kernels: Sequence[PIDKernel],
+        difference: Callable[[FloatArray, FloatArray], FloatArray] | None = None,
+    ) -> PIDKernel:
         """The kernels of n scenarios as one ``(n, nv)`` kernel (all with or without q̈_d).
+
+        ``difference`` is the batch's q_d ⊖ q on ``(n, nq)`` rows (``None``: q_d − q).
 
         Raises:
             ValueError: the kernels differ in feedforward.
@@ -122,24 +135,29 @@ class PIDKernel:
             integrating=np.stack([np.full(nv, float(k.integrating)) for k in kernels]),
             clamp=np.stack([k.clamp for k in kernels]),
             tracking=np.stack([k.tracking for k in kernels]),
+            difference=difference,
         )
 
     def reset(self) -> None:
         """Zero the integrators."""
         self.integral = np.zeros_like(self.integral)
 
-    def acceleration(
-        self, error: FloatArray, velocity_error: FloatArray, a_ref: FloatArray
-    ) -> FloatArray:
-        """q̈_calc = [q̈_d] + Kd ė + Kp e + Ki ε (remembers e and q̈_calc)."""
-        self.error = error
+    def acceleration(self, q: FloatArray, v: FloatArray, ref: JointSample) -> FloatArray:
+        """q̈_calc = [q̈_d] + Kd ė + Kp e + Ki ε with e = q_d ⊖ q, ė = q̇_d − q̇.
+
+        Remembers e, ė and q̈_calc. The hot path of every CT-family controller.
+        """
+        difference = self.difference
+        error = ref.q - q if difference is None else difference(q, ref.q)
+        velocity_error = ref.v - v
+        self.error, self.velocity_error = error, velocity_error
         kp, kd = self._kp_diagonal, self._kd_diagonal
         if kp is not None and kd is not None:
             a_cmd: FloatArray = kd * velocity_error + kp * error
         else:
             a_cmd = self.kd(velocity_error) + self.kp(error)
         if self.feedforward:
-            a_cmd = a_ref + a_cmd
+            a_cmd = ref.a + a_cmd
         if self.integrating:
             a_cmd = a_cmd + self.ki(self.integral)
         self.a_cmd = a_cmd
@@ -160,6 +178,8 @@ class PIDKernel:
             commanded: τ_cmd [N·m].
             inverse_inertia: x ↦ M̂⁻¹ x, row by row.
         """
+        if not self.integrating:
+            return
         excess = None if applied is commanded else applied - commanded
         if excess is not None and np.any(excess):
             self.advance(dt, inverse_inertia(excess))

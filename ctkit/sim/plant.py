@@ -25,9 +25,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
 from ctkit._validation import FloatArray, require_positive
@@ -175,34 +176,33 @@ class JointStops:
         names: the limited joints' names.
     """
 
-    def __init__(
-        self, plant: RobotModel, h: float, *, omega: float | None = None, damping_ratio: float = 1.0
-    ) -> None:
-        """Stops for the finite limits of ``plant``, tuned for the plant step ``h`` [s]."""
+    def __init__(self, plant: RobotModel) -> None:
+        """The limited joints of ``plant``; :meth:`tune` sets the stops' springs."""
         model = plant.model
-        q_index, v_index, names = [], [], []
         lower, upper = np.asarray(model.lowerPositionLimit), np.asarray(model.upperPositionLimit)
-        for j in range(1, model.njoints):
-            if model.nqs[j] != 1 or model.nvs[j] != 1:
-                continue
-            iq = model.idx_qs[j]
-            if np.isfinite(lower[iq]) and np.isfinite(upper[iq]) and lower[iq] < upper[iq]:
-                q_index.append(iq)
-                v_index.append(model.idx_vs[j])
-                names.append(model.names[j])
-        self.q_index: NDArray[np.intp] = np.asarray(q_index, dtype=np.intp)
-        self.v_index: NDArray[np.intp] = np.asarray(v_index, dtype=np.intp)
-        self.lower: FloatArray = lower[self.q_index].astype(np.float64)
-        self.upper: FloatArray = upper[self.q_index].astype(np.float64)
-        self.names = names
+        nqs, nvs, idx_qs, idx_vs, names = _joint_structure(model)
+        single = (nqs == 1) & (nvs == 1)
+        q_of = np.where(single, idx_qs, 0)
+        low, high = lower[q_of], upper[q_of]
+        limited = single & np.isfinite(low) & np.isfinite(high) & (low < high)
+        self.q_index: NDArray[np.intp] = idx_qs[limited].astype(np.intp)
+        self.v_index: NDArray[np.intp] = idx_vs[limited].astype(np.intp)
+        self.lower: FloatArray = low[limited].astype(np.float64)
+        self.upper: FloatArray = high[limited].astype(np.float64)
+        self.names = [name for name, keep in zip(names, limited, strict=True) if keep]
         self.nv = plant.nv
+        self._plant = plant
+        self.stiffness: FloatArray = np.zeros(self.q_index.size)
+        self.damping: FloatArray = np.zeros(self.q_index.size)
+
+    def tune(self, h: float, *, omega: float | None = None, damping_ratio: float = 1.0) -> None:
+        """Set k = m ω² and d = 2 ζ m ω for the plant step ``h`` [s] (ω = 0.5/h by default)."""
+        plant = self._plant
         w = 0.5 / require_positive(h, "plant step") if omega is None else omega
         inverse = np.linalg.inv(plant.mass_matrix(plant.home()))
         inertia = 1.0 / np.diag(inverse)[self.v_index]
-        self.stiffness: FloatArray = inertia * w**2
-        self.damping: FloatArray = (
-            2.0 * require_positive(damping_ratio, "damping_ratio") * inertia * w
-        )
+        self.stiffness = inertia * w**2
+        self.damping = 2.0 * require_positive(damping_ratio, "damping_ratio") * inertia * w
 
     def __bool__(self) -> bool:
         return self.q_index.size > 0
@@ -237,6 +237,32 @@ class JointStops:
             return None
         k, j = divmod(int(np.argmax(outside.ravel())), outside.shape[1])
         return self.names[j], float(t[k]), float(x[k, j])
+
+
+_STRUCTURES: dict[int, tuple[pin.Model, tuple[Any, ...]]] = {}
+_STRUCTURES_MAX = 64
+
+
+def _joint_structure(model: pin.Model) -> tuple[Any, ...]:
+    """The joints' nq, nv, first indices ``(njoints − 1,)`` and names, universe excluded.
+
+    Pinocchio's vectors cost microseconds to read each, so the structure (fixed once a model is
+    built) is kept per model object; the cache holds the model, so its id stays its own.
+    """
+    entry = _STRUCTURES.get(id(model))
+    if entry is not None and entry[0] is model:
+        return entry[1]
+    structure = (
+        np.array(model.nqs[1:]),
+        np.array(model.nvs[1:]),
+        np.array(model.idx_qs[1:]),
+        np.array(model.idx_vs[1:]),
+        list(model.names)[1:],
+    )
+    if len(_STRUCTURES) >= _STRUCTURES_MAX:
+        _STRUCTURES.clear()
+    _STRUCTURES[id(model)] = (model, structure)
+    return structure
 
 
 class Plant:

@@ -261,7 +261,7 @@ def run(spec: RunSpec, on_sample: SampleCallback | None = None) -> SimulationRes
                 values = signals()
                 for name, log in signal_logs:
                     log[k] = values[name]
-            if motor_log is not None and motor is not None:
+            if motor is not None and motor_log is not None:  # (motor is None without currents)
                 motor_log[k] = motor.current
             count = k + 1
             if on_sample is not None:

@@ -10,6 +10,7 @@ torque limit, friction, the initial configuration, the disturbance.
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import warnings
@@ -298,7 +299,7 @@ def _stops(
     plant: RobotModel, option: JointLimitsOption, h: float, t: FloatArray, q_ref: FloatArray
 ) -> JointStops | None:
     """The joint stops (``"urdf"``), and one warning when the reference leaves the limits."""
-    stops = JointStops(plant, h)
+    stops = JointStops(plant)
     if not stops:
         return None
     exit_ = stops.first_exit(t, q_ref)
@@ -318,7 +319,10 @@ def _stops(
             ),
             stacklevel=4,
         )
-    return stops if option == "urdf" else None
+    if option != "urdf":
+        return None
+    stops.tune(h)
+    return stops
 
 
 def check_allocation(steps: int, floats_per_sample: int) -> None:
@@ -330,13 +334,19 @@ def check_allocation(steps: int, floats_per_sample: int) -> None:
         AllocationError: the logs would take more (it names the samples and bytes).
     """
     size = int(steps) * int(floats_per_sample) * 8
+    limit = _memory_limit()
+    if size > limit:
+        raise AllocationError(int(steps), size, limit)
+
+
+@functools.cache
+def _memory_limit() -> int:
+    """Half the physical memory [bytes] (16 GiB where it cannot be read)."""
     try:
         physical = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     except (AttributeError, ValueError, OSError):
         physical = 32 * 2**30
-    limit = physical // 2
-    if size > limit:
-        raise AllocationError(int(steps), size, limit)
+    return int(physical) // 2
 
 
 def _check_finite(source: str, values: FloatArray, t: FloatArray, joints: list[str]) -> None:

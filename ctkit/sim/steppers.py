@@ -153,10 +153,25 @@ def rk4_period(
     """(q, v) after ``n_sub`` classical RK4 steps of ``h`` [s] from time ``t`` [s].
 
     Without a motor ``tau`` is the net joint torque [N·m], held; with one it is the voltage [V]
-    and the four stages carry the currents too (di/dt from :meth:`Motor.current_rate`).
+    and the four stages carry the currents too (di/dt from :meth:`Motor.current_rate`). The two
+    cases are one scheme; the first is written without the current terms because it is the
+    simulator's hot path (the current arithmetic on a held torque cost 8 % of a UR5 RK4 step).
     """
     half, sixth = 0.5 * h, h / 6.0
-    drive: Drive = _Held(tau) if motor is None else motor
+    if motor is None:  # the hot path: the four stages on (q, v) alone
+        for i in range(n_sub):
+            ts = t + i * h
+            a1 = acc(ts, q, v, tau)
+            v2 = v + half * a1
+            a2 = acc(ts + half, plus(q, half * v), v2, tau)
+            v3 = v + half * a2
+            a3 = acc(ts + half, plus(q, half * v2), v3, tau)
+            v4 = v + h * a3
+            a4 = acc(ts + h, plus(q, h * v3), v4, tau)
+            q = plus(q, sixth * (v + 2.0 * (v2 + v3) + v4))
+            v = v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
+        return q, v
+    drive: Drive = motor
     c, rate, torque = drive.current, drive.current_rate, drive.torque
     for i in range(n_sub):
         ts = t + i * h
