@@ -52,13 +52,13 @@ def lab_motor(inductance: float) -> DCMotor:
 
 
 def in_joint_torques(result: ctkit.SimulationResult) -> ctkit.SimulationResult:
-    """The run with the motors' joint torques N K_m i in place of the voltages, for the figures."""
-    return dataclasses.replace(
-        result,
-        tau=result.signals["motor_torque"],
-        tau_cmd=result.signals["torque_request"],
-        torque_limit=None,
-    )
+    """The run with the torque the controller asked for as the command, for the figures.
+
+    A voltage-driven run's ``tau`` already is the joint torque N K_m i [N·m] (its voltages are
+    ``signals["motor_voltage"]``); the command shown next to it is ``VoltageDrive``'s torque
+    request.
+    """
+    return dataclasses.replace(result, tau_cmd=result.signals["torque_request"])
 
 
 def compare(runs: dict[str, ctkit.SimulationResult]) -> None:
@@ -70,10 +70,11 @@ def compare(runs: dict[str, ctkit.SimulationResult]) -> None:
     for label, result in runs.items():
         columns = [np.abs(result.q - reduced.q).max(axis=0)]
         if "motor_current" in result.signals:
+            voltage, asked = result.signals["motor_voltage"], result.signals["motor_voltage_cmd"]
             columns += [
                 np.abs(result.signals["motor_current"]).max(axis=0),
-                np.abs(result.tau).max(axis=0),
-                result.metrics().time_in_saturation,
+                np.abs(voltage).max(axis=0),
+                np.count_nonzero(np.abs(asked) > np.abs(voltage), axis=0) * result.dt,
             ]
         print(f"{label:<14}" + "".join(f"{_pair(values):>24}" for values in columns))
 
