@@ -18,8 +18,6 @@ and look at the result::
 
 from importlib import metadata as _metadata
 
-from ctkit.batch import simulate_batch
-from ctkit.estimate import ModelEstimate
 from ctkit.exceptions import (
     BatchSimulationError,
     CtkitError,
@@ -28,7 +26,9 @@ from ctkit.exceptions import (
     GripperLockWarning,
     InertiaError,
     InvalidParameterError,
+    JointLimitWarning,
     JointNotFoundError,
+    NonFiniteError,
     RobotLoadError,
     RobotLoadWarning,
     RobotNotFoundError,
@@ -38,11 +38,13 @@ from ctkit.exceptions import (
     UnstableGainsError,
 )
 from ctkit.formats.inspection import RobotDescription
+from ctkit.identification.estimate import ModelEstimate
+from ctkit.identification.parameters import ParameterSet
 from ctkit.model import JointLimits, RobotModel
-from ctkit.parameters import ParameterSet
 from ctkit.result import Metrics, SimulationResult
 from ctkit.robots import list_robots, load_robot
-from ctkit.simulate import simulate
+from ctkit.sim.lockstep import simulate_batch
+from ctkit.simulate import simulate  # via the shim: keeps ctkit.simulate the function
 
 try:
     __version__ = _metadata.version("ctkit")
@@ -58,10 +60,12 @@ __all__ = [
     "GripperLockWarning",
     "InertiaError",
     "InvalidParameterError",
+    "JointLimitWarning",
     "JointLimits",
     "JointNotFoundError",
     "Metrics",
     "ModelEstimate",
+    "NonFiniteError",
     "ParameterSet",
     "RobotDescription",
     "RobotLoadError",

@@ -35,7 +35,7 @@ from ctkit.controllers.batched import (
 )
 from ctkit.controllers.batched_computed_torque import BatchedCTLike
 from ctkit.estimate import ModelEstimate
-from ctkit.parallel import _RETUNE_EVERY, _TRIAL_CALLS, ModelBatch, _ThreadChoice
+from ctkit.sim.parallel import _RETUNE_EVERY, _TRIAL_CALLS, ModelBatch, _ThreadChoice
 from ctkit.trajectory import JointSample, SetPoint, Sinusoid
 
 LAB_REFERENCE = Sinusoid(0.1, np.pi, phase=[0.0, np.pi / 2])
@@ -331,9 +331,9 @@ def test_model_batch_groups_equal_models_and_evaluates_each_with_its_own(lab):
 
 
 def test_batch_argument_errors_name_the_argument(lab):
-    with pytest.raises(InvalidParameterError, match="integrator"):
+    with pytest.raises(InvalidParameterError, match="integrator"):  # (adaptive runs in batches now)
         ctkit.simulate_batch(
-            lab, [ComputedTorque(lab, 1.0, 2.0)], LAB_REFERENCE, 0.1, integrator="adaptive"
+            lab, [ComputedTorque(lab, 1.0, 2.0)], LAB_REFERENCE, 0.1, integrator="midpoint"
         )  # type: ignore[arg-type]
     shared = ComputedTorque(lab, 1.0, 2.0)
     with pytest.raises(InvalidParameterError, match="its own controller"):

@@ -19,8 +19,13 @@ from ctkit.controllers.base import Gain
 from ctkit.controllers.task_base import TaskController
 from ctkit.exceptions import InvalidParameterError
 from ctkit.model import RobotModel
-from ctkit.pinv import DampedInverse, Damping, damped_inverse, dynamically_consistent_inverse
-from ctkit.task import FrameTask, TaskErrors, TaskState
+from ctkit.taskspace.pinv import (
+    DampedInverse,
+    Damping,
+    damped_inverse,
+    dynamically_consistent_inverse,
+)
+from ctkit.taskspace.task import FrameTask, TaskErrors, TaskState
 from ctkit.trajectory import CartesianSample
 
 __all__ = [
@@ -79,7 +84,9 @@ class NullSpacePosture:
         """Store the gains (>= 0) and the optional posture ``target`` [rad]."""
         self.kp = require_positive(kp, "posture_kp", strict=False)
         self.kd = require_positive(kd, "posture_kd", strict=False)
-        self._fixed = None if target is None else model._check_q(target, "posture").copy()
+        self._fixed = (
+            None if target is None else model.check_configuration(target, "posture").copy()
+        )
         self.target: FloatArray | None = self._fixed
         self._difference = model.unchecked.difference
 
@@ -166,6 +173,7 @@ class PostureTaskController(TaskController):
         """
         self.model = model
         self.nv = model.nv
+        self.nq = model.nq
         self.task = FrameTask(model, task, frame)
         self.feedback = TaskFeedback(self.task, kp, kd, singularity)
         spec = posture if isinstance(posture, Posture) else Posture(posture)

@@ -29,12 +29,12 @@ from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, as_vector, require_positive
 from ctkit.controllers import ComputedTorque, Controller, PDGravity
-from ctkit.estimate import average_inertia
 from ctkit.exceptions import InvalidParameterError
 from ctkit.gains import pd_gains, pid_gains
+from ctkit.identification.estimate import average_inertia
 from ctkit.model import RobotModel
 from ctkit.robots import load_robot
-from ctkit.simulate import _torque_limit as torque_limit_for
+from ctkit.sim.spec import resolve_torque_limit as torque_limit_for
 from ctkit.study.fingerprint import describe
 from ctkit.study.sweep import Scenario, complete
 from ctkit.trajectory import JointReference, Sinusoid

@@ -21,7 +21,7 @@ from meshcat.visualizer import ViewerWindow
 from ctkit._closing import Closing
 from ctkit._validation import FloatArray
 from ctkit.exceptions import InvalidParameterError
-from ctkit.progress import SampleCallback
+from ctkit.sim.progress import SampleCallback
 from ctkit.viewer.scene import RobotGeometry, frame_robot, scene_points, set_camera
 from ctkit.viewer.server import ViewerServer
 
@@ -115,7 +115,7 @@ class LiveViewer(Closing):
 
     def show(self, q: FloatArray) -> None:
         """Show the robot at configuration ``q`` ``(nq,)``."""
-        self.geometry.display(self.robot._check_q(q))
+        self.geometry.display(self.robot.check_configuration(q))
 
     def show_time(self, result: SimulationResult, t: float) -> int:
         """Show the robot as it was at time ``t`` [s] of ``result`` (the nearest sample).

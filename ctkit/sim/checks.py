@@ -1,0 +1,76 @@
+"""The checks both loops apply, written once: saturation, the state bound, and their messages.
+
+The controller-output check is :func:`ctkit.controllers.check_command` (the per-scenario fallback
+of the batched controllers uses it too); the checks of a run's inputs are in
+:mod:`ctkit.sim.spec`; the rule that a wrong-kind error at the first sample is a usage error (raised
+as itself) is applied by each loop where it calls the controller.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ctkit._validation import FloatArray
+from ctkit.exceptions import InvalidParameterError, NonFiniteError, ShapeError
+
+if TYPE_CHECKING:
+    from ctkit.sim.spec import RunSpec
+
+__all__ = [
+    "bounded_rows",
+    "diverged_message",
+    "is_usage_error",
+    "nonfinite_command",
+    "saturate",
+    "stopped_message",
+]
+
+
+def is_usage_error(exc: BaseException, k: int) -> bool:
+    """Whether ``exc`` at sample ``k`` is the user's mistake, raised as itself, not a failure.
+
+    At the first sample a :class:`ShapeError` or :class:`InvalidParameterError` means a
+    controller or a disturbance of the wrong kind (a usage error); later, the run failed and
+    the error is wrapped with the samples logged so far.
+    """
+    return k == 0 and isinstance(exc, (ShapeError, InvalidParameterError))
+
+
+def saturate(command: FloatArray, limit: FloatArray) -> FloatArray:
+    """The applied input min(max(u, −limit), limit) (``limit`` broadcast against ``u``)."""
+    return np.minimum(np.maximum(command, -limit), limit)
+
+
+def bounded_rows(state: FloatArray, max_state_sq: float) -> NDArray[np.bool_]:
+    """Which state rows ``(B, nq + nv)`` satisfy ‖(q, q̇)‖² < max_state² (NaN rows do not)."""
+    return np.einsum("bi,bi->b", state, state) < max_state_sq  # type: ignore[no-any-return]
+
+
+def diverged_message(robot: str, time: float, last_valid: float, reason: str = "") -> str:
+    """The text of a divergence at ``time`` [s], the result kept up to ``last_valid`` [s]."""
+    why = reason or "state non-finite or beyond max_state"
+    return (
+        f"simulation of {robot!r} diverged at t = {time:.6g} s ({why}): lower the gains, "
+        f"shorten dt, or check the model; the result up to t = {last_valid:.6g} s is in .result"
+    )
+
+
+def nonfinite_command(command: FloatArray, spec: RunSpec, time: float) -> NonFiniteError | None:
+    """The error naming a controller output that is not finite (the cause of a divergence)."""
+    bad = ~np.isfinite(command)
+    if not bad.any():
+        return None
+    j = int(np.argmax(bad))
+    source = f"{type(spec.controller).__name__}.compute() result"
+    return NonFiniteError(source, time, spec.plant.joint_names[j], float(command[j]))
+
+
+def stopped_message(time: float, cause: str, count: int) -> str:
+    """The text of a run stopped at ``time`` [s] by ``cause``, with ``count`` samples kept."""
+    return (
+        f"simulation stopped at t = {time:.6g} s: {cause}; the {count} samples logged before "
+        f"are in .result"
+    )

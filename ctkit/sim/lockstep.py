@@ -1,0 +1,688 @@
+"""`simulate_batch`: B scenarios advanced in lockstep, one Python step for the whole batch.
+
+Each scenario b is what :func:`ctkit.simulate` would run alone — its own plant model (a payload,
+perturbed inertias), controller (gains, model), reference, initial state and disturbance load —
+
+    M_b(q_b) q̈_b + N_b(q_b, q̇_b) + B q̇_b + τ_D,b = τ_b,
+
+with the controller sampled every ``dt`` and its torque held (zero-order hold) while the plant is
+integrated. The batch shares the sampling period, the duration and every option of ``simulate``
+(integrator, saturation, friction, contact, actuator, joint limits), so every step advances all
+scenarios: one parallel ABA per plant-model group and stage
+(:class:`~ctkit.sim.parallel.ModelBatch`), and the controllers on ``(B, nv)`` arrays
+(:func:`~ctkit.controllers.batched.partition`: one batched computed torque for all CT scenarios,
+one for PD + gravity, a per-scenario loop for controllers without a batched path).
+
+This module is only the iteration: the scenarios are checked by the same
+:func:`ctkit.sim.spec.build_spec` as ``simulate``, the plant is the same
+:class:`ctkit.sim.plant.Plant` on ``(B, nv)`` arrays, the integrator comes from the same
+:func:`ctkit.sim.steppers.make_stepper`, and each result from the same
+:func:`ctkit.sim.logs.build_result`.
+
+The results are one :class:`~ctkit.SimulationResult` per scenario, equal to round-off to
+``ctkit.simulate`` on that scenario alone (the parallel ABA uses Pinocchio's WORLD convention, the
+serial one LOCAL); with the adaptive integrator the batch is one stacked system whose error control
+covers every scenario, so each agrees with its serial run to the tolerances. A scenario that
+diverges stops there, with status ``"diverged"``, while the others go on; nothing is raised for it.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import warnings
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any, TypeVar
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+import ctkit.controllers.batched_computed_torque  # noqa: F401  (registers the batched CT)
+from ctkit._validation import FloatArray
+from ctkit.controllers.base import Controller, check_command
+from ctkit.controllers.batched import ControllerGroup, ControllerRowError, partition
+from ctkit.exceptions import (
+    BatchSimulationError,
+    CtkitError,
+    InvalidParameterError,
+    JointLimitWarning,
+    ShapeError,
+)
+from ctkit.model import RobotModel
+from ctkit.result import SimulationResult
+from ctkit.sim.checks import bounded_rows, is_usage_error, nonfinite_command, saturate
+from ctkit.sim.logs import Logs, allocate_signal_logs, build_result
+from ctkit.sim.parallel import ModelBatch
+from ctkit.sim.plant import JointStops, Plant
+from ctkit.sim.progress import ProgressBar, SampleCallback, sample_hook
+from ctkit.sim.spec import (
+    Disturbance,
+    RunOptions,
+    RunSpec,
+    SimulateOptions,
+    build_spec,
+    evaluate_disturbance,
+)
+from ctkit.sim.steppers import StateBoundError, Stepper, make_stepper
+from ctkit.trajectory import CartesianReference, JointReference, JointSample
+
+if TYPE_CHECKING:
+    from typing_extensions import Unpack
+
+__all__ = ["simulate_batch"]
+
+T = TypeVar("T")
+
+
+def simulate_batch(
+    plants: RobotModel | Sequence[RobotModel],
+    controllers: Sequence[Controller],
+    references: JointReference | CartesianReference | Sequence[JointReference | CartesianReference],
+    duration: float,
+    *,
+    q0s: Sequence[ArrayLike | None] | FloatArray | None = None,
+    v0s: Sequence[ArrayLike | None] | FloatArray | None = None,
+    disturbances: Sequence[Disturbance] | None = None,
+    threads: int | None = None,
+    **options: Unpack[SimulateOptions],
+) -> list[SimulationResult]:
+    """Simulate B scenarios in lockstep; the batch size is ``len(controllers)``.
+
+    Every option of :func:`ctkit.simulate` applies to every scenario alike (see there).
+
+    Args:
+        plants: one plant model per scenario, or one shared by all.
+        controllers: one controller per scenario (distinct objects: each keeps its own state).
+        references: one reference per scenario (joint, or Cartesian for task-space
+            controllers), or one shared by all.
+        duration: simulated time [s]; each run has ``round(duration/dt) + 1`` samples.
+        q0s: initial configurations, one ``(nq,)`` [rad] (or ``None``: the reference's start) per
+            scenario, or a ``(B, nq)`` array; all from the reference by default.
+        v0s: initial velocities, one ``(nv,)`` [rad/s] (or ``None``: rest) per scenario, or a
+            ``(B, nv)`` array; all at rest by default.
+        disturbances: one load τ_D [N·m] per scenario, each as :func:`ctkit.simulate` takes it
+            (``None``, a scalar, ``(nv,)`` or ``f(t, q, v)``; functions are called per scenario).
+        threads: threads of the parallel dynamics, plant and batched controllers (the CPU count
+            by default); on a machine whose cores are busy with other work, 1 is faster (an
+            OpenMP region waits for its slowest thread).
+        **options: every keyword option of :func:`ctkit.simulate` (``dt``, ``torque_limit``,
+            ``friction``, ``integrator`` — ``"adaptive"`` too, as one stacked ``solve_ivp``
+            system —, ``plant_dt``, ``rtol``, ``atol``, ``max_state``, ``contact``, ``actuator``,
+            ``joint_limits``, ``progress``), alike for every scenario; ``callback`` is called as
+            ``callback(t, q, v)`` once per sample with the whole batch, ``q (B, nq)`` and
+            ``v (B, nv)`` (rows of scenarios that stopped are stale).
+
+    Returns:
+        One result per scenario, in order; a diverged scenario's result ends at its last valid
+        sample with status ``"diverged"``. Scenarios given the same reference object share its
+        samples (``q_ref``, ``v_ref``, ``a_ref``), which are then read-only arrays.
+
+    Raises:
+        ShapeError: an argument has the wrong shape or length (the message names it).
+        InvalidParameterError: a period or duration is not positive, the integrator is unknown,
+            a controller is shared by two scenarios, or the scenarios do not share nq and nv.
+        BatchSimulationError: a controller or a disturbance function failed (chained); the
+            message names the scenarios, and ``.results`` holds every scenario's samples so far.
+    """
+    controllers = _as_list(controllers, "controllers", "one Controller per scenario")
+    size = len(controllers)
+    if size == 0:
+        raise InvalidParameterError("controllers", controllers, "a batch needs >= 1 scenario")
+    if len({id(c) for c in controllers}) != size:
+        raise InvalidParameterError(
+            "controllers", "the same object twice", "give each scenario its own controller"
+        )
+    plant_list = _per_scenario(plants, RobotModel, size, "plants")
+    for b, plant in enumerate(plant_list):
+        if (plant.nq, plant.nv) != (plant_list[0].nq, plant_list[0].nv):
+            raise InvalidParameterError(
+                f"plants[{b}]", plant.name, "every scenario of a batch needs the same nq and nv"
+            )
+    reference_list = _shared_samples(
+        _per_scenario(references, (JointReference, CartesianReference), size, "references")
+    )
+    run_options = RunOptions.of("simulate_batch", dict(options))
+    specs = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", JointLimitWarning)
+        for b in range(size):
+            try:
+                specs.append(
+                    build_spec(
+                        plant_list[b],
+                        controllers[b],
+                        reference_list[b],
+                        duration,
+                        run_options,
+                        _entry(q0s, b, size, "q0s"),
+                        _entry(v0s, b, size, "v0s"),
+                        None
+                        if disturbances is None
+                        else _entry(disturbances, b, size, "disturbances"),
+                    )
+                )
+            except CtkitError as exc:  # a scenario's argument: say which scenario
+                _name_scenario(exc, b)
+                raise
+    _warn_once(caught)
+    models = ModelBatch([spec.plant for spec in specs], threads)
+    lockstep = _Lockstep(specs, models, threads)
+    label, enabled = f"simulate_batch ({size})", options.get("progress")
+    with ProgressBar(float(specs[0].t[-1]), label, enabled=enabled) as bar:
+        return lockstep.execute(sample_hook(options.get("callback"), bar))
+
+
+def _warn_once(caught: list[warnings.WarningMessage]) -> None:
+    """Re-issue the scenarios' warnings, with one JointLimitWarning for the whole batch."""
+    limits = [w.message for w in caught if isinstance(w.message, JointLimitWarning)]
+    for w in caught:
+        if not isinstance(w.message, JointLimitWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    if limits:
+        first = limits[0]
+        more = f" (and in {len(limits) - 1} more scenarios of the batch)" if len(limits) > 1 else ""
+        warnings.warn(JointLimitWarning(f"{first}{more}", first.joint, first.time), stacklevel=3)
+
+
+class _SampledOnce(JointReference):
+    """A reference that scenarios share, sampled once on the common time grid.
+
+    The samples are read-only arrays shared by the scenarios' results.
+    """
+
+    def __init__(self, reference: JointReference) -> None:
+        self.reference = reference
+        self._grid: FloatArray | None = None
+        self._sample: JointSample | None = None
+
+    @property
+    def dof(self) -> int:
+        return self.reference.dof
+
+    @property
+    def duration(self) -> float:
+        return self.reference.duration
+
+    def sample(self, t: float | ArrayLike) -> JointSample:
+        """The wrapped reference's sample, computed once for the grid the runs share."""
+        if self._sample is not None and self._grid is not None and np.array_equal(t, self._grid):
+            return self._sample
+        sample = self.reference.sample(t)
+        for array in sample:
+            array.flags.writeable = False
+        self._grid, self._sample = np.array(t), sample
+        return sample
+
+    def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        return self.reference._evaluate(t)
+
+    def _parameters(self) -> dict[str, Any]:
+        return self.reference._parameters()
+
+
+def _shared_samples(
+    references: list[JointReference | CartesianReference],
+) -> list[JointReference | CartesianReference]:
+    """The references, each object shared by several scenarios wrapped to be sampled once."""
+    counts: dict[int, int] = {}
+    for reference in references:
+        counts[id(reference)] = counts.get(id(reference), 0) + 1
+    wrapped: dict[int, JointReference] = {}
+    for reference in references:
+        shared = counts[id(reference)] > 1 and isinstance(reference, JointReference)
+        if shared and id(reference) not in wrapped and isinstance(reference, JointReference):
+            wrapped[id(reference)] = _SampledOnce(reference)
+    return [wrapped.get(id(reference), reference) for reference in references]
+
+
+def _per_scenario(
+    value: T | Sequence[T], kind: type | tuple[type, ...], size: int, name: str
+) -> list[T]:
+    """One value per scenario: a shared ``kind`` instance repeated, or a sequence of ``size``."""
+    if isinstance(value, kind):
+        return [value] * size  # type: ignore[list-item]
+    kinds = kind if isinstance(kind, tuple) else (kind,)
+    label = " or ".join(k.__name__ for k in kinds)
+    values: list[T] = _as_list(value, name, f"one {label} for all or one per scenario")
+    if len(values) != size:
+        raise ShapeError(name, f"one per scenario ({size})", f"{len(values)} entries")
+    return values
+
+
+def _name_scenario(error: CtkitError, b: int) -> None:
+    """Prefix ``error``'s message with the scenario it is about (``scenario 3: ...``)."""
+    if error.args and isinstance(error.args[0], str):
+        error.args = (f"scenario {b}: {error.args[0]}", *error.args[1:])
+    if isinstance(getattr(error, "message", None), str):
+        error.message = f"scenario {b}: {error.message}"  # type: ignore[attr-defined]
+
+
+def _as_list(values: Any, name: str, expected: str) -> list[Any]:
+    """``values`` as a list (any iterable but a string), else a ShapeError naming ``name``."""
+    if isinstance(values, str) or not hasattr(values, "__iter__"):
+        raise ShapeError(name, expected, type(values).__name__)
+    return list(values)
+
+
+def _entry(values: Sequence[T] | FloatArray | None, b: int, size: int, name: str) -> T | None:
+    """The b-th entry of a per-scenario argument (``None`` when not given)."""
+    if values is None:
+        return None
+    if not hasattr(values, "__len__") or isinstance(values, str):
+        raise ShapeError(
+            name, f"a sequence of one entry per scenario ({size})", type(values).__name__
+        )
+    if name in ("q0s", "v0s") and isinstance(values, np.ndarray) and values.ndim != 2:
+        raise ShapeError(name, f"({size}, n): one row per scenario", values.shape)
+    if len(values) != size:
+        raise ShapeError(name, f"one entry per scenario ({size})", f"{len(values)} entries")
+    return values[b]
+
+
+class _Lockstep:
+    """The validated scenarios, their stacked logs, and the batch loop."""
+
+    def __init__(self, specs: list[RunSpec], models: ModelBatch, threads: int | None) -> None:
+        first = specs[0]
+        self.specs = specs
+        self.models = models
+        self.size = size = len(specs)
+        self.steps, self.dt, self.t = first.steps, first.dt, first.t
+        nq, nv = models.nq, models.nv
+        # references are (steps, B, n): a step reads one contiguous block; a reference all
+        # scenarios share is one (steps, n) array broadcast over the batch axis
+        shared = all(spec.q_ref is first.q_ref for spec in specs)
+        self.q_ref, self.v_ref, self.a_ref = (
+            np.broadcast_to(first_array[:, None, :], (self.steps, size, first_array.shape[1]))
+            if shared
+            else np.stack([getattr(spec, name) for spec in specs], axis=1)
+            for name, first_array in (
+                ("q_ref", first.q_ref),
+                ("v_ref", first.v_ref),
+                ("a_ref", first.a_ref),
+            )
+        )
+        self.limit = np.stack([_or_inf(spec.limit, nv) for spec in specs])
+        self.saturating = any(spec.limit is not None for spec in specs)
+        constant = np.stack(
+            [
+                np.zeros(nv) if s.constant_disturbance is None else s.constant_disturbance
+                for s in specs
+            ]
+        )
+        self.joints = tuple(first.plant.joint_names)
+        self.functions = [(b, s.disturbance_fn) for b, s in enumerate(specs) if s.disturbance_fn]
+        self.active = np.ones(size, dtype=bool)
+        self.plant = Plant.of(
+            models,
+            friction=first.friction,
+            load=self._load if self.functions else None,
+            stops=_stacked_stops(specs),
+            constant=constant if np.any(constant) else None,
+            actuation=first.actuation,
+        )
+        # logs are (steps, B, n): a step writes one contiguous block, and a scenario's result
+        # holds the strided view [:, b] of its samples (no copy into fresh memory)
+        self.logs = Logs(
+            self.steps,
+            nq,
+            nv,
+            size=size,
+            saturating=self.saturating,
+            constant=constant,
+            motor=self.plant.motor is not None,
+        )
+        self.count = np.zeros(size, dtype=np.intp)
+        self.status = ["completed"] * size
+        self.message = [""] * size
+        self.groups: list[ControllerGroup] = partition([s.controller for s in specs], threads)
+        self.signals: list[dict[str, FloatArray]] = []
+        self.position = {  # scenario -> (its controller group, its row in the group)
+            int(b): (g, row)
+            for g, group in enumerate(self.groups)
+            for row, b in enumerate(group.indices)
+        }
+
+    # ------------------------------------------------------------------ plant
+    def _load(self, t: float, q: FloatArray, v: FloatArray) -> FloatArray:
+        """The disturbance functions' τ_D(t, q, q̇) of the running scenarios ``(B, nv)``."""
+        out = np.zeros((self.size, self.models.nv))
+        for b, fn in self.functions:
+            if self.active[b]:  # a stopped scenario's state is no longer the function's
+                out[b] = self._call(b, fn, t, q[b], v[b])
+        return out
+
+    def _call(
+        self,
+        b: int,
+        fn: Callable[[float, FloatArray, FloatArray], ArrayLike],
+        t: float,
+        q: FloatArray,
+        v: FloatArray,
+    ) -> FloatArray:
+        try:
+            return evaluate_disturbance(fn, t, q, v, self.joints)
+        except Exception as exc:
+            raise _ScenarioCodeError(
+                [b],
+                f"the disturbance function of scenario {b} failed at t = {t:.6g} s: "
+                f"{type(exc).__name__}: {exc}",
+            ) from exc
+
+    def _stepper(self) -> Stepper:
+        first = self.specs[0]
+        return make_stepper(
+            self.plant,
+            first.integrator,
+            self.dt,
+            first.n_sub,
+            first.rtol,
+            first.atol,
+            first.max_state_sq,
+        )
+
+    # ------------------------------------------------------------------ controllers
+    def _torques(self, k: int, t: float, q: FloatArray, v: FloatArray) -> FloatArray:
+        ref = JointSample(self.q_ref[k], self.v_ref[k], self.a_ref[k])
+        if len(self.groups) == 1:
+            return self._group_torque(self.groups[0], k, t, q, v, ref)
+        tau = np.empty((self.size, self.models.nv))
+        for group in self.groups:
+            i = group.indices
+            tau[i] = self._group_torque(
+                group, k, t, q[i], v[i], JointSample(ref.q[i], ref.v[i], ref.a[i])
+            )
+        return tau
+
+    def _group_torque(
+        self,
+        group: ControllerGroup,
+        k: int,
+        t: float,
+        q: FloatArray,
+        v: FloatArray,
+        ref: JointSample,
+    ) -> FloatArray:
+        try:
+            tau = group.controller.compute(t, q, v, ref)
+            if k == 0:
+                tau = check_command(
+                    tau,
+                    (len(group.indices), self.models.nv),
+                    f"{type(group.controller).__name__}.compute() result",
+                )
+        except Exception as exc:
+            cause = _cause(exc)
+            if is_usage_error(cause, k):
+                raise cause from None
+            raise self._failure(group, t, exc) from cause
+        return tau
+
+    def _failure(self, group: ControllerGroup, t: float, exc: Exception) -> _ScenarioCodeError:
+        """The failure of a group's controller: the one scenario, when a ScenarioLoop names it."""
+        if isinstance(exc, ControllerRowError):
+            b = int(group.indices[exc.row])
+            return _ScenarioCodeError(
+                [b],
+                f"the controller of scenario {b} ({type(exc.controller).__name__}.{exc.method}) "
+                f"failed at t = {t:.6g} s: {type(exc.__cause__).__name__}: {exc.__cause__}",
+            )
+        scenarios = group.indices.tolist()
+        return _ScenarioCodeError(
+            scenarios,
+            f"the controllers of scenarios {_ranges(scenarios)} "
+            f"({type(group.controller).__name__}) failed at t = {t:.6g} s: "
+            f"{type(exc).__name__}: {exc}",
+        )
+
+    def _advance(self, tau: FloatArray, t: float, single: bool) -> None:
+        """Advance every group's controller over the period under its applied torques."""
+        for group in self.groups:
+            try:
+                group.controller.advance(self.dt, tau if single else tau[group.indices])
+            except Exception as exc:
+                raise self._failure(group, t, exc) from _cause(exc)
+
+    # ------------------------------------------------------------------ loop
+    def execute(self, on_sample: SampleCallback | None = None) -> list[SimulationResult]:
+        """Run the batch loop and split the logs into one result per scenario."""
+        logs, active = self.logs, self.active
+        q = np.stack([spec.q0 for spec in self.specs])
+        v = np.stack([spec.v0 for spec in self.specs])
+        for spec in self.specs:  # off-line work along each scenario's reference, as simulate does
+            context = spec.context
+            spec.controller.prepare(context.t, context.reference, context)
+        for group in self.groups:
+            group.controller.reset(
+                float(self.t[0]), q[group.indices].copy(), v[group.indices].copy()
+            )
+        step = self._stepper()
+        single = len(self.groups) == 1
+        state_log, q_log, v_log = logs.state, logs.q, logs.v
+        max_state_sq = self.specs[0].max_state_sq
+        k = logged = 0  # logged: the samples written whole
+        t = 0.0
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):
+                for k in range(self.steps):
+                    t = float(self.t[k])
+                    q_log[k] = q
+                    v_log[k] = v
+                    if k:  # the states the last period reached, checked before anything uses them
+                        diverged = active & ~bounded_rows(state_log[k], max_state_sq)
+                        if diverged.any():
+                            q, v = self._diverged(diverged, k, t, q, v)
+                            if not active.any():
+                                break
+                            step = self._stepper()
+                    tau_cmd = self._torques(k, t, q, v)
+                    tau = saturate(tau_cmd, self.limit) if self.saturating else tau_cmd
+                    self._log(k, t, q, v, tau_cmd, tau)
+                    logged = k + 1
+                    if on_sample is not None:
+                        on_sample(t, q, v)
+                    if logged == self.steps:
+                        break
+                    self._advance(tau, t, single)
+                    q, v, step = self._period(step, k, t, q, v, tau)
+                    if not active.any():
+                        break
+        except _ScenarioCodeError as failure:
+            raise self._stopped(failure, logged) from failure.__cause__
+        self.count[active] = logged
+        return self._results(logged)
+
+    def _period(
+        self, step: Stepper, k: int, t: float, q: FloatArray, v: FloatArray, tau: FloatArray
+    ) -> tuple[FloatArray, FloatArray, Stepper]:
+        """The states one period on, and the stepper to use from then on.
+
+        Scenarios the adaptive integrator finds at the state bound inside the period stop there
+        (diverged), and the period runs again for the others.
+        """
+        while True:
+            try:
+                q_next, v_next = step(t, q, v, tau)
+                return q_next, v_next, step
+            except _ScenarioCodeError:
+                raise
+            except StateBoundError as exc:
+                reached = None if exc.rows is None else self.active & exc.rows
+                if reached is None or not reached.any():
+                    raise self._integration_failure(t, exc) from exc
+                q, v = self._diverged(reached, k + 1, exc.time, q, v, restore=False)
+                if not self.active.any():
+                    return q, v, step
+                step = self._stepper()
+            except Exception as exc:  # the integrator itself (solve_ivp)
+                raise self._integration_failure(t, exc) from exc
+
+    def _integration_failure(self, t: float, exc: Exception) -> _ScenarioCodeError:
+        running = np.flatnonzero(self.active).tolist()
+        return _ScenarioCodeError(
+            running,
+            f"the plant integration of scenarios {_ranges(running)} failed at "
+            f"t = {t:.6g} s: {type(exc).__name__}: {exc}",
+        )
+
+    def _diverged(
+        self,
+        diverged: NDArray[np.bool_],
+        k: int,
+        t: float,
+        q: FloatArray,
+        v: FloatArray,
+        restore: bool = True,
+    ) -> tuple[FloatArray, FloatArray]:
+        """Stop the scenarios that left the bound at ``t``, keeping ``k`` samples; hold them still.
+
+        ``restore``: ``q`` is sample ``k``'s (beyond the bound), so the stopped rows go back to
+        sample ``k − 1``'s configuration; else ``q`` is still valid.
+        """
+        for b in np.flatnonzero(diverged):
+            cause = nonfinite_command(
+                self.logs.tau_cmd[k - 1, b], self.specs[b], float(self.t[k - 1])
+            )
+            self.status[b] = "diverged" if cause is None else "failed"
+            self.message[b] = f"diverged at t = {t:.6g} s" if cause is None else str(cause)
+            self.count[b] = k
+        self.active &= ~diverged
+        if not self.active.any():
+            return q, v
+        self._stop(np.flatnonzero(diverged))
+        self.plant.freeze(diverged)
+        # a stopped scenario stays at its last valid configuration, at rest (its samples are
+        # no longer kept)
+        rows = diverged[:, None]
+        held = np.where(rows, self.logs.q[k - 1], q) if restore else q
+        return held, np.where(rows, 0.0, v)
+
+    def _stop(self, scenarios: NDArray[np.intp]) -> None:
+        """Tell the controllers of scenarios that ended that their rows are no longer used."""
+        rows: dict[int, list[int]] = {}
+        for b in scenarios:
+            group, row = self.position[int(b)]
+            rows.setdefault(group, []).append(row)
+        for group, members in rows.items():
+            self.groups[group].controller.stop(members)
+
+    def _stopped(self, failure: _ScenarioCodeError, logged: int) -> BatchSimulationError:
+        """The error of a batch stopped by ``failure``, with every scenario's samples so far."""
+        active = self.active
+        self.count[active] = logged
+        for b in np.flatnonzero(active):
+            self.status[b] = "failed"
+            self.message[b] = (
+                failure.message
+                if b in failure.scenarios
+                else f"stopped with the batch: {failure.message}"
+            )
+        return BatchSimulationError(
+            f"{failure.message}; the samples logged before, one result per scenario, are in "
+            ".results (see the chained exception)",
+            failure.scenarios,
+            self._results(logged),
+        )
+
+    def _results(self, logged: int) -> list[SimulationResult]:
+        """One result per scenario from the first ``logged`` samples of the logs."""
+        # the tracking errors of all scenarios in one operation (else each result's own)
+        q = self.logs.q
+        errors = self.q_ref[:logged] - q[:logged] if self.models.is_euclidean else None
+        return [self._result(b, errors) for b in range(self.size)]
+
+    def _log(
+        self,
+        k: int,
+        t: float,
+        q: FloatArray,
+        v: FloatArray,
+        tau_cmd: FloatArray,
+        tau: FloatArray,
+    ) -> None:
+        logs = self.logs
+        logs.tau_cmd[k] = tau_cmd
+        if self.saturating:
+            logs.tau[k] = tau
+        for b, fn in self.functions:
+            if self.active[b]:
+                logs.disturbance[b, k] = self._call(b, fn, t, q[b], v[b])
+        if logs.motor_current is not None and self.plant.motor is not None:
+            logs.motor_current[k] = self.plant.motor.current
+        if k == 0:
+            self.signals = [self._signal_logs(group, t) for group in self.groups]
+        for group, signal_logs in zip(self.groups, self.signals, strict=True):
+            if signal_logs:
+                try:
+                    signals = group.controller.signals()
+                except Exception as exc:
+                    raise self._failure(group, t, exc) from _cause(exc)
+                for name, log in signal_logs.items():
+                    log[k] = signals[name]
+
+    def _signal_logs(self, group: ControllerGroup, t: float) -> dict[str, FloatArray]:
+        """One log per declared signal of the group, ``(steps, n, ...)``, from its first value."""
+        try:
+            first = group.controller.signals()
+        except Exception as exc:
+            raise self._failure(group, t, exc) from _cause(exc)
+        return allocate_signal_logs(
+            type(group.controller).__name__, group.controller.signal_names, first, self.steps
+        )
+
+    def _result(self, b: int, errors: FloatArray | None) -> SimulationResult:
+        n = int(self.count[b])
+        trace = self.logs.trace(n, b)
+        trace.error = None if errors is None else errors[:n, b]
+        group_index, row = self.position[b]
+        if self.signals:  # (made at the first sample; a batch stopped before has none)
+            trace.signals = {name: log[:n, row] for name, log in self.signals[group_index].items()}
+        return build_result(self.specs[b], trace, self.status[b], self.message[b])
+
+
+class _ScenarioCodeError(Exception):
+    """The code of some scenarios raised (chained): which, and what to tell the user."""
+
+    def __init__(self, scenarios: list[int], message: str) -> None:
+        self.scenarios = scenarios
+        self.message = message
+        super().__init__(message)
+
+
+def _cause(exc: Exception) -> BaseException:
+    """The controller's own exception: the one a ScenarioLoop's row error chains to."""
+    if isinstance(exc, ControllerRowError) and exc.__cause__ is not None:
+        return exc.__cause__
+    return exc
+
+
+def _ranges(indices: Sequence[int]) -> str:
+    """Sorted indices as ranges: ``[0, 1, 2, 5, 7, 8]`` -> ``"0-2, 5, 7-8"``."""
+    runs: list[list[int]] = []
+    for index in indices:
+        if runs and index == runs[-1][-1] + 1:
+            runs[-1].append(index)
+        else:
+            runs.append([index])
+    return ", ".join(str(r[0]) if len(r) == 1 else f"{r[0]}-{r[-1]}" for r in runs)
+
+
+def _or_inf(limit: FloatArray | None, nv: int) -> FloatArray:
+    return np.full(nv, math.inf) if limit is None else limit
+
+
+def _stacked_stops(specs: list[RunSpec]) -> JointStops | None:
+    """The joint stops of every scenario as one object over ``(B, ...)`` arrays."""
+    if specs[0].stops is None:
+        return None
+    first = specs[0].stops
+    for b, spec in enumerate(specs):
+        stops = spec.stops
+        if stops is None or not np.array_equal(stops.q_index, first.q_index):
+            raise InvalidParameterError(
+                f"plants[{b}]", spec.plant.name, "every scenario needs the same limited joints"
+            )
+    stacked = copy.copy(first)
+    for name in ("lower", "upper", "stiffness", "damping"):
+        setattr(stacked, name, np.stack([getattr(spec.stops, name) for spec in specs]))
+    return stacked

@@ -1,0 +1,307 @@
+"""`simulate`: a sampled controller driving a continuously integrated plant.
+
+The plant follows the lab report's convention
+
+    M(q) q̈ + N(q, q̇) + B q̇ + τ_D = τ,
+
+where τ_D is a disturbance load the actuators must overcome and B an optional viscous friction, both
+unknown to the controller. The controller runs at its own period ``dt``: at every control instant
+``t_k = k·dt`` it reads the state, and its torque (saturated to the torque limit) is held constant
+(zero-order hold) while the plant is integrated over ``[t_k, t_k+1)`` — by fixed-step RK4 or
+semi-implicit Euler with substeps no longer than ``plant_dt``, or adaptively by scipy's
+``solve_ivp``. So a slow controller (50 ms, 100 ms) misbehaves as it would on a real arm.
+
+Configurations are integrated in local coordinates, q = q_k ⊕ δ with δ̇ = q̇, which is exact for
+revolute, prismatic and continuous joints.
+
+With ``actuator=`` (:mod:`ctkit.actuators`) the plant includes the drives: their reflected inertia
+N² J_m adds to the diagonal of M and their damping N² B_m to the friction; a DC motor makes the
+plant voltage-driven, with the armature currents integrated too in its full model.
+
+This module is only the iteration: the inputs are checked and sampled by
+:func:`ctkit.sim.spec.build_spec`, the plant is :class:`ctkit.sim.plant.Plant`, the integrator comes
+from :func:`ctkit.sim.steppers.make_stepper`, and the result from
+:func:`ctkit.sim.logs.build_result` — the same parts :func:`ctkit.simulate_batch` runs in lockstep.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+
+from numpy.typing import ArrayLike
+
+from ctkit._validation import FloatArray
+from ctkit.actuators import Actuator
+from ctkit.controllers.base import Controller, check_command
+from ctkit.exceptions import (
+    SimulationDivergedError,
+    SimulationError,
+)
+from ctkit.model import RobotModel
+from ctkit.result import SimulationResult
+from ctkit.sim.checks import (
+    diverged_message,
+    is_usage_error,
+    nonfinite_command,
+    saturate,
+    stopped_message,
+)
+from ctkit.sim.logs import Logs, allocate_signal_logs, build_result
+from ctkit.sim.plant import Plant
+from ctkit.sim.progress import ProgressBar, SampleCallback, sample_hook
+from ctkit.sim.spec import (
+    Disturbance,
+    Integrator,
+    JointLimitsOption,
+    RunOptions,
+    RunSpec,
+    TorqueLimit,
+    build_spec,
+    evaluate_disturbance,
+)
+from ctkit.sim.steppers import StateBoundError, make_stepper
+from ctkit.taskspace.contact import ContactPlane
+from ctkit.trajectory import CartesianReference, JointReference, JointSample
+
+__all__ = ["Disturbance", "Integrator", "simulate"]
+
+# JointSample(q, v, a) from the tuple (q, v, a), built in C (a NamedTuple's __new__ is Python)
+_joint_sample: Callable[[tuple[FloatArray, FloatArray, FloatArray]], JointSample] = (
+    functools.partial(tuple.__new__, JointSample)
+)
+
+
+def simulate(
+    plant: RobotModel,
+    controller: Controller,
+    reference: JointReference | CartesianReference,
+    duration: float,
+    *,
+    dt: float = 1e-3,
+    q0: ArrayLike | None = None,
+    v0: ArrayLike | None = None,
+    disturbance: Disturbance = None,
+    torque_limit: TorqueLimit = None,
+    friction: float | ArrayLike | None = None,
+    integrator: Integrator = "rk4",
+    plant_dt: float = 1e-3,
+    rtol: float = 1e-9,
+    atol: float = 1e-11,
+    max_state: float = 1e6,
+    contact: ContactPlane | None = None,
+    actuator: Actuator | None = None,
+    joint_limits: JointLimitsOption = None,
+    callback: SampleCallback | None = None,
+    progress: bool | None = None,
+) -> SimulationResult:
+    """Simulate ``controller`` driving ``plant`` along ``reference`` for ``duration`` seconds.
+
+    Args:
+        plant: the simulated arm (the truth); the controller holds its own model.
+        controller: the controller, sampled every ``dt``.
+        reference: the joint reference; its positions are joint coordinates (``nv`` of them),
+            mapped to configurations by q_d = neutral ⊕ θ_d (the identity when nq == nv). Or a
+            Cartesian reference for a task-space controller: the joint columns of the result
+            then hold its inverse kinematics, and ``signals`` gain ``x`` and ``x_ref`` (see
+            :mod:`ctkit.sim.task_run`).
+        duration: simulated time [s]; the run has ``round(duration/dt) + 1`` samples.
+        dt: control period [s] (zero-order hold in between).
+        q0: initial configuration ``(nq,)`` [rad]; the reference's initial position by default.
+        v0: initial velocity ``(nv,)`` [rad/s]; zero (the arm starts at rest) by default.
+        disturbance: the load τ_D [N·m]: a scalar or ``(nv,)`` constant, or a function
+            ``f(t, q, v) -> (nv,)`` evaluated by the plant integrator.
+        torque_limit: actuator saturation |τ| <= limit [N·m]: a scalar, ``(nv,)``, or ``"urdf"`` for
+            the robot description's effort limits; ``None`` for no saturation.
+        friction: viscous friction coefficients B [N·m·s/rad] of the plant, scalar or ``(nv,)``.
+        integrator: ``"rk4"`` (fixed-step classical Runge–Kutta), ``"euler"`` (semi-implicit Euler)
+            or ``"adaptive"`` (scipy ``solve_ivp``, DOP853, tolerances ``rtol``/``atol``).
+        plant_dt: the longest fixed plant step [s]; each control period is split into
+            ``ceil(dt/plant_dt)`` equal substeps.
+        rtol: relative tolerance of the adaptive integrator.
+        atol: absolute tolerance of the adaptive integrator.
+        max_state: the run stops as diverged when ‖(q, q̇)‖ exceeds this bound.
+        contact: a contact plane acting on a frame of the plant (its torque joins the
+            disturbance); ``signals`` gain ``contact_force`` and ``penetration``.
+        actuator: the drives of the plant's joints, ``None`` for ideal torque sources. A
+            :class:`~ctkit.actuators.GearedDrive` adds N² J_m to M's diagonal and N² B_m q̇ to
+            the friction; the command stays the joint torque. A
+            :class:`~ctkit.actuators.DCMotor` makes the command the motor voltage [V]: the
+            limit is the motor's ``voltage_limit`` (``torque_limit`` must be ``None``); the
+            result's ``tau`` and ``tau_cmd`` hold the joint torque N K_m i [N·m] (a voltage
+            plant takes no torque command), ``torque_limit`` is ``None``, and ``signals`` gain
+            ``motor_voltage`` and ``motor_voltage_cmd`` (applied and commanded voltage [V]),
+            ``motor_current`` [A] and ``motor_torque`` [N·m]. Its full model integrates the
+            currents with every integrator (RK4 then takes substeps no longer than L/R).
+        joint_limits: ``"urdf"``: hard stops at the model's finite position limits (see
+            :class:`~ctkit.sim.plant.JointStops`), and ``signals["limit_violation"]``
+            ``(steps, nv)`` [rad], the signed excess beyond the limits (0 inside); ``None``
+            (default): no stops, results as without limits. Either way a reference that leaves
+            the limits gets one :class:`~ctkit.exceptions.JointLimitWarning`.
+        callback: called as ``callback(t, q, v)`` once per sample, after it is logged (for a live
+            view, e.g. :meth:`ctkit.viewer.LiveViewer.follow`); it must not modify q or v.
+        progress: show a progress bar on stderr; ``None``: only when stderr is a terminal.
+
+    Returns:
+        The sampled trajectories, torques, references, errors and controller signals.
+
+    Raises:
+        ShapeError: an argument has the wrong shape (the message names it).
+        InvalidParameterError: a period, duration or tolerance is not positive, or the integrator
+            name is unknown.
+        SimulationDivergedError: the state became non-finite or exceeded ``max_state``; its
+            ``result`` holds the run up to the last valid sample.
+        SimulationError: the controller or a disturbance function failed; ``result`` holds the
+            run so far.
+    """
+    options = RunOptions(
+        dt=dt,
+        torque_limit=torque_limit,
+        friction=friction,
+        integrator=integrator,
+        plant_dt=plant_dt,
+        rtol=rtol,
+        atol=atol,
+        max_state=max_state,
+        contact=contact,
+        actuator=actuator,
+        joint_limits=joint_limits,
+    )
+    spec = build_spec(plant, controller, reference, duration, options, q0, v0, disturbance)
+    with ProgressBar(float(spec.t[-1]), f"simulate {plant.name}", enabled=progress) as bar:
+        return run(spec, sample_hook(callback, bar))
+
+
+def single_plant(spec: RunSpec) -> Plant:
+    """The plant of one scenario: ABA, friction, disturbance function, stops, actuator."""
+    fn, joints = spec.disturbance_fn, tuple(spec.plant.joint_names)
+    return Plant.of(
+        spec.plant,
+        friction=spec.friction,
+        load=None if fn is None else functools.partial(_load, fn, joints),
+        stops=spec.stops,
+        constant=spec.constant_disturbance,
+        actuation=spec.actuation,
+    )
+
+
+def _load(
+    fn: Callable[..., ArrayLike], joints: tuple[str, ...], t: float, q: FloatArray, v: FloatArray
+) -> FloatArray:
+    return evaluate_disturbance(fn, t, q, v, joints)
+
+
+def run(spec: RunSpec, on_sample: SampleCallback | None = None) -> SimulationResult:
+    """Run one scenario, with ``on_sample(t, q, v)`` per sample; raise with the logs on failure.
+
+    The loop is the hot path: everything it touches is bound to a local name first, the
+    logs are preallocated, and it allocates nothing but the arrays the arithmetic produces.
+    """
+    plant = single_plant(spec)
+    step = make_stepper(
+        plant, spec.integrator, spec.dt, spec.n_sub, spec.rtol, spec.atol, spec.max_state_sq
+    )
+    controller, limit, dt, steps = spec.controller, spec.limit, spec.dt, spec.steps
+    nq, nv, last = spec.plant.nq, spec.plant.nv, steps - 1
+    logs = Logs(
+        steps,
+        nq,
+        nv,
+        saturating=limit is not None,
+        constant=spec.constant_disturbance,
+        motor=plant.motor is not None,
+    )
+    compute, advance, signals = controller.compute, controller.advance, controller.signals
+    dist_fn, motor, motor_log = spec.disturbance_fn, plant.motor, logs.motor_current
+    joints = tuple(spec.plant.joint_names)
+    state_log, q_log, v_log = logs.state, logs.q, logs.v
+    tau_cmd_log, tau_log = logs.tau_cmd, logs.tau
+    max_state_sq = spec.max_state_sq
+    signal_logs: list[tuple[str, FloatArray]] = []
+    signal_dict: dict[str, FloatArray] = {}
+    q, v = spec.q0, spec.v0
+    k, t, count = 0, 0.0, 0
+    source = f"{type(controller).__name__}.compute() result"
+
+    def result(status: str, message: str) -> SimulationResult:
+        trace = logs.trace(count)
+        trace.signals = signal_dict
+        return build_result(spec, trace, status, message)
+
+    try:
+        context = spec.context
+        controller.prepare(context.t, context.reference, context)
+        controller.reset(float(spec.t[0]), q.copy(), v.copy())
+        # the reference samples, JointSample(q_ref[k], v_ref[k], a_ref[k]), made in C
+        samples = map(_joint_sample, zip(spec.q_ref, spec.v_ref, spec.a_ref, strict=True))
+        for k, ref in enumerate(samples):
+            q_log[k] = q
+            v_log[k] = v
+            if k:  # the state the last period reached, checked before anything uses it
+                state = state_log[k]  # (q, v) as one row: one dot product for ‖(q, q̇)‖²
+                if not state.dot(state) < max_state_sq:
+                    raise _DivergedError(t + dt, "")
+            t = k * dt  # == spec.t[k], bit for bit
+            tau_cmd = compute(t, q, v, ref)
+            if k == 0:
+                tau_cmd = check_command(tau_cmd, (nv,), source)
+                signal_dict = allocate_signal_logs(
+                    type(controller).__name__, controller.signal_names, signals(), steps
+                )
+                signal_logs = list(signal_dict.items())
+            tau_cmd_log[k] = tau_cmd
+            if limit is None:
+                tau = tau_cmd
+            else:
+                tau = saturate(tau_cmd, limit)
+                tau_log[k] = tau
+            if dist_fn is not None:
+                logs.disturbance[k] = evaluate_disturbance(dist_fn, t, q, v, joints)
+            if signal_logs:
+                values = signals()
+                for name, log in signal_logs:
+                    log[k] = values[name]
+            if motor is not None and motor_log is not None:  # (motor is None without currents)
+                motor_log[k] = motor.current
+            count = k + 1
+            if on_sample is not None:
+                on_sample(t, q, v)
+            if k == last:
+                break
+            advance(dt, tau)
+            try:
+                q, v = step(t, q, v, tau)
+            except StateBoundError as stopped:
+                raise _DivergedError(stopped.time, stopped.reason) from None
+    except _DivergedError as diverged:
+        cause = nonfinite_command(tau_cmd_log[count - 1], spec, float(spec.t[count - 1]))
+        if cause is not None:  # the controller's NaN, not the plant, made the state non-finite
+            raise SimulationError(
+                stopped_message(cause.time, str(cause), count), result("failed", str(cause))
+            ) from cause
+        raise SimulationDivergedError(
+            diverged_message(
+                spec.plant.name, diverged.time, float(spec.t[count - 1]), diverged.reason
+            ),
+            diverged.time,
+            result("diverged", f"diverged at t = {diverged.time:.6g} s"),
+        ) from None
+    except Exception as exc:
+        if is_usage_error(exc, k):
+            raise
+        raise _failure(exc, float(spec.t[k]), count, result) from exc
+    return result("completed", "")
+
+
+def _failure(
+    exc: Exception, t: float, count: int, result: Callable[[str, str], SimulationResult]
+) -> SimulationError:
+    """The error for ``exc`` raised at time ``t``, carrying the ``count`` samples logged."""
+    message = f"{type(exc).__name__}: {exc}"
+    return SimulationError(stopped_message(t, message, count), result("failed", message))
+
+
+class _DivergedError(Exception):
+    def __init__(self, time: float, reason: str) -> None:
+        self.time = time
+        self.reason = reason
