@@ -317,9 +317,9 @@ def _bench(args: argparse.Namespace) -> int:
     for path in write_outputs(report, args.out):
         print(f"wrote {path}")
     if args.batch:
-        from ctkit.benchmark import batch
+        from ctkit.benchmark import lockstep
 
         out = Path(args.out)
         options = ["--json", str(out / "bench_batch.json"), "--plot", str(out / "bench_batch.png")]
-        return batch.main(["--quick", *options] if args.quick else options)
+        return lockstep.main(["--quick", *options] if args.quick else options)
     return 0

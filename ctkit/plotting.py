@@ -226,7 +226,7 @@ def plot_result(
 
     Joint panels: positions with their references (the wide pale line of the same style),
     applied torques (the commanded torque dotted in black where it saturated), position errors
-    and velocity errors. A run that logged ``x`` and ``x_ref`` (see :mod:`ctkit.task_run`) adds
+    and velocity errors. A run that logged ``x`` and ``x_ref`` (see :mod:`ctkit.sim.task_run`) adds
     the Cartesian path (the plane of the two coordinates the reference spans most), the task
     error x_ref − x per coordinate [mm] (and ‖log(R_d Rᵀ)‖ [rad] for a pose task), and, with
     ``contact_force``, the contact force per axis [N]. One legend outside the panels names the

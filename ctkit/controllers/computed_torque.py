@@ -9,15 +9,33 @@ where the outer loop u is PD or PID on e = q_d ⊖ q and the inner loop's M̂ an
 choices; τ̂ is an optional online disturbance estimate (:mod:`ctkit.controllers.observers`).
 :class:`CTLike` is that one mechanism; the named controllers are its common choices:
 
-=============================  ====================  =======================  ============
-controller                     M̂                     N̂                        q̈_d fed?
-=============================  ====================  =======================  ============
-:class:`ComputedTorque`        M(q) (or estimate)    N(q, q̇) (or estimate)    yes
-:class:`PDGravity`             I                     g(q)                     no
-:class:`JointPID`              I                     0                        no
-:class:`FeedforwardPD`         I                     M̂(q_d) q̈_d + N̂(q_d, q̇_d)  no
-:class:`DecoupledCT`           diag(M̄_ii)            ŵ (estimator)            yes
-=============================  ====================  =======================  ============
+.. list-table::
+   :header-rows: 1
+
+   * - controller
+     - M̂
+     - N̂
+     - q̈_d fed?
+   * - :class:`ComputedTorque`
+     - M(q) (or estimate)
+     - N(q, q̇) (or estimate)
+     - yes
+   * - :class:`PDGravity`
+     - I
+     - g(q)
+     - no
+   * - :class:`JointPID`
+     - I
+     - 0
+     - no
+   * - :class:`FeedforwardPD`
+     - I
+     - M̂(q_d) q̈_d + N̂(q_d, q̇_d)
+     - no
+   * - :class:`DecoupledCT`
+     - diag(M̄_ii)
+     - ŵ (estimator)
+     - yes
 
 Approximate computed torque is :class:`ComputedTorque` on a model estimate (another
 :class:`~ctkit.RobotModel`, or a term-wise :class:`~ctkit.ModelEstimate`); the simplified inner

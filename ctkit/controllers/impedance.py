@@ -11,7 +11,7 @@ the arm M(q) q̈ + N(q, q̇) = τ + τ_ext:
 * :class:`JointImpedance`: τ = M q̈_d + N + K_d (q_d ⊖ q) + D_d (q̇_d − q̇), giving
   M (q̈ − q̈_d) + D_d (q̇ − q̇_d) + K_d (q − q_d) = τ_ext; with a desired inertia M_d it becomes
   q̈_cmd = q̈_d + M_d⁻¹ (K_d e + D_d ė + τ_ext), τ = M q̈_cmd + N − τ_ext, τ_ext = J_sᵀ F measured.
-* :class:`CartesianImpedance`: with e, ė the task errors of :mod:`ctkit.task`,
+* :class:`CartesianImpedance`: with e, ė the task errors of :mod:`ctkit.taskspace.task`,
   τ = Jᵀ [Λ (ÿ_d − J̇ q̇) + K_d e + D_d ė] + N + (I − Jᵀ J̄ᵀ) M q̈₀, so that
   Λ (ÿ − ÿ_d) + D_d (ẏ − ẏ_d) + K_d (y − y_d) = F_ext (the arm's own task inertia Λ; at rest
   F_ext = K_d (y − y_d)); with a desired inertia M_d (needs the measured force F_ext)

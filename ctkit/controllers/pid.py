@@ -2,7 +2,7 @@
 
 For one scenario the arrays are ``(nv,)``; for n scenarios stacked by :meth:`PIDKernel.stack`
 they are ``(n, nv)`` (gains ``(n, nv)`` when diagonal, ``(n, nv, nv)`` when coupled). The law is
-that of :class:`~ctkit.controllers.PIDOuterLoop`:
+that of :class:`~ctkit.controllers.PIDOuterLoop`::
 
     q̈_calc = [q̈_d] + Kd ė + Kp e + Ki ε,
     ε ← ε + dt ε̇,   ε̇ = e                            (no anti-windup),

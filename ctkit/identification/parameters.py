@@ -7,7 +7,7 @@ as an affine map
     π = π_known + P φ,
 
 so that M q̈_r + C q̇_r + g = Y (π_known + P φ) = Y π_known + (Y P) φ with the regressor Y of
-:mod:`ctkit.regressor`. Three sets cover the usual cases:
+:mod:`ctkit.identification.regressor`. Three sets cover the usual cases:
 
 * :meth:`ParameterSet.link_scales` — one factor per joint's body multiplying the nominal model's
   ten parameters (the body's shape and centre of mass fixed, its mass and inertia scaled), so

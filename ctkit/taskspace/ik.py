@@ -1,7 +1,7 @@
 """Inverse kinematics: a Cartesian reference turned into a joint reference (q_d, q̇_d, q̈_d).
 
 At each sample time t_k (warm-started from the previous solution) :func:`solve_ik` solves the
-three levels by damped least squares (:mod:`ctkit.pinv`), with N = I − J# J the null-space
+three levels by damped least squares (:mod:`ctkit.taskspace.pinv`), with N = I − J# J the null-space
 projector and a posture q_p pulled at the rate K_n [1/s]:
 
 * position:     the posture step q ← q ⊕ dt·N K_n (q_p ⊖ q), then q ← q ⊕ J# e(q) repeated
