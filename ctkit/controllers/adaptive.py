@@ -6,10 +6,10 @@ The law of the lab report (chapter 7) on any arm:
     τ = Y_φ φ̂ + Y π_known + K_v r,    dφ̂/dt = Γ Y_φᵀ r,    Y_φ = Y P,
 
 where Y = Y(q, q̇, q̇_r, q̈_r + k r) and Y (π_known + P φ) = M(q)(q̈_r + k r) + C(q, q̇) q̇_r + g(q)
-is exact for the true φ (:mod:`ctkit.identification.regressor`, with Pinocchio's C, Ṁ − 2C skew-symmetric) and
-φ the unknowns of a :class:`~ctkit.parameters.ParameterSet` (link scales, the ten parameters of
-chosen links, or a payload). The rate k >= 0 (``inertia_rate``, 0 by default: the lab's law) adds
-the feedback k M̂(q) r through the estimated inertia. The closed loop is
+is exact for the true φ (:mod:`ctkit.identification.regressor`, with Pinocchio's C, Ṁ − 2C
+skew-symmetric) and φ the unknowns of a :class:`~ctkit.parameters.ParameterSet` (link scales,
+the ten parameters of chosen links, or a payload). The rate k >= 0 (``inertia_rate``, 0 by
+default: the lab's law) adds the feedback k M̂(q) r through the estimated inertia. The closed loop is
 
     M ṙ + C r + (K_v + k M) r = Y_φ φ̃,    φ̃ = φ − φ̂,
 

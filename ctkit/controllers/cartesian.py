@@ -17,8 +17,8 @@ The operational-space variant (``formulation="operational_space"``) writes the s
 
 For redundant arms (nv > m) the posture task q̈₀ = Kp₀ (q_p ⊖ q) − Kd₀ q̇ acts in the null space,
 where it cannot disturb the task (J (I − J⁺J) = 0). Near a singularity (σ_min < ε) the inverse is
-damped (:mod:`ctkit.taskspace.pinv`) instead of blowing up; the signals ``manipulability``, ``sigma_min`` and
-``damping`` record why tracking degraded.
+damped (:mod:`ctkit.taskspace.pinv`) instead of blowing up; the signals ``manipulability``,
+``sigma_min`` and ``damping`` record why tracking degraded.
 """
 
 from __future__ import annotations

@@ -1,10 +1,10 @@
 """The machinery task-space controllers share: task PD feedback, inverses, null-space posture.
 
 :class:`TaskFeedback` measures the task, forms a_task = ÿ_d + Kd ė + Kp e − J̇ q̇ and inverts J
-(damped least squares or dynamically consistent, :mod:`ctkit.taskspace.pinv`), keeping the conditioning
-for the logged signals. :class:`NullSpacePosture` is the posture task q̈₀ = Kp₀ (q_p ⊖ q) − Kd₀ q̇
-of redundant arms, and :func:`null_space_torque` its torque-level projection (I − Jᵀ J̄ᵀ) τ₀.
-:class:`PostureTaskController` builds these for its subclasses.
+(damped least squares or dynamically consistent, :mod:`ctkit.taskspace.pinv`), keeping the
+conditioning for the logged signals. :class:`NullSpacePosture` is the posture task
+q̈₀ = Kp₀ (q_p ⊖ q) − Kd₀ q̇ of redundant arms, and :func:`null_space_torque` its torque-level
+projection (I − Jᵀ J̄ᵀ) τ₀. :class:`PostureTaskController` builds these for its subclasses.
 """
 
 from __future__ import annotations
