@@ -105,14 +105,11 @@ def save_figure(figure: Figure, path: str | os.PathLike[str], dpi: float = 110) 
     Returns:
         The path written.
     """
+    from ctkit.atomic import atomic_writer
+
     target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    partial = target.with_name(f".{target.name}.partial")
-    try:
-        figure.savefig(partial, dpi=dpi, format="png")
-        partial.replace(target)
-    finally:
-        partial.unlink(missing_ok=True)
+    with atomic_writer(target, "wb") as handle:  # whole or absent, as every file ctkit writes
+        figure.savefig(handle, dpi=dpi, format="png")
     return target
 
 

@@ -170,3 +170,29 @@ def test_joint_names_that_are_not_mathtext_are_drawn_as_typed(tmp_path):
     (legend,) = figure.legends
     assert [t.get_text() for t in legend.get_texts()] == ["$bad_{", " _hidden", "$\\omega$"]
     assert (tmp_path / "names.png").read_bytes().startswith(PNG_MAGIC)
+
+
+def test_study_and_benchmark_figures_leave_the_global_backend_alone(monkeypatch, tmp_path):
+    from ctkit.benchmark.report import log_log_axes, save_figure
+    from ctkit.study.table import StudyTable
+
+    calls = []
+    monkeypatch.setattr(matplotlib, "use", lambda *a, **k: calls.append(a))
+    table = StudyTable(
+        {
+            "payload": np.array([0.0, 1.0]),
+            "controller": np.array(["a", "a"], dtype=object),
+            "rms_error": np.array([0.1, 0.2]),
+        }
+    )
+    table.plot("payload", ("rms_error",), by="controller", path=tmp_path / "study.png")
+    figure, axis = log_log_axes((4, 3))
+    axis.plot([1, 2], [1, 2], label="x")
+    save_figure(figure, axis, tmp_path / "bench.png", legend="upper left")
+    assert calls == []
+    for name in ("study.png", "bench.png"):
+        assert (tmp_path / name).read_bytes().startswith(PNG_MAGIC)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "bench.png",
+        "study.png",
+    ]  # no temporaries

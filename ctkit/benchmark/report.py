@@ -285,13 +285,10 @@ def plot_scaling(rows: Sequence[CallRow], path: str | os.PathLike[str]) -> Path:
 
 
 def log_log_axes(size: tuple[float, float]) -> tuple[Any, Any]:
-    """A matplotlib figure of ``size`` [in] (headless backend) and its axes, base-2 x, log y."""
-    import matplotlib
+    """A matplotlib figure of ``size`` [in] on its own canvas and its axes, base-2 x, log y."""
+    from ctkit.plotting import new_figure
 
-    matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
-
-    figure = Figure(figsize=size, layout="constrained")
+    figure = new_figure(*size)
     axis = figure.subplots()
     axis.set_xscale("log", base=2)
     axis.set_yscale("log")
@@ -300,9 +297,8 @@ def log_log_axes(size: tuple[float, float]) -> tuple[Any, Any]:
 
 def save_figure(figure: Any, axis: Any, path: str | os.PathLike[str], legend: str) -> Path:
     """Grid and legend (at ``legend``) on ``axis``, then the figure as a PNG at ``path``."""
+    from ctkit import plotting
+
     axis.grid(True, which="both", alpha=0.3)
     axis.legend(fontsize=8, loc=legend)
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(target, dpi=110)
-    return target
+    return plotting.save_figure(figure, path)

@@ -300,12 +300,9 @@ class StudyTable:
         Returns:
             The matplotlib ``Figure`` (written to ``path`` as PNG when given).
         """
-        import matplotlib
+        from ctkit.plotting import new_figure
 
-        matplotlib.use("Agg", force=False)
-        from matplotlib.figure import Figure
-
-        figure = Figure(figsize=(7, 2.8 * len(metrics)), layout="constrained")
+        figure = new_figure(7, 2.8 * len(metrics))
         axes = figure.subplots(len(metrics), 1, sharex=True, squeeze=False)
         groups = sorted(set(self[by].tolist()), key=str)
         for axis, metric in zip(axes[:, 0], metrics, strict=True):
