@@ -62,6 +62,10 @@ def test_table_and_target_line_are_printed(run: tuple[str, dict[str, Any]]) -> N
     assert "µs/scenario-step" in out
     assert "target at B = 256" in out
     assert run[1]["machine"]["cpu_count"] >= 1
+    # a quick run is a smoke run: no verdict on a target its timings cannot judge
+    assert "not met" not in out
+    assert "(met)" not in out
+    assert "not judged" in out
 
 
 @pytest.mark.skipif(not HAS_DASK, reason="dask.distributed is not installed")

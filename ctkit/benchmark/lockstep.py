@@ -52,7 +52,7 @@ import numpy as np
 import pinocchio as pin
 
 import ctkit
-from ctkit.benchmark.report import log_log_axes, save_figure
+from ctkit.benchmark.report import QUICK_NOTE, log_log_axes, save_figure
 from ctkit.controllers import ComputedTorque
 from ctkit.study import Study, grid, run_study
 from ctkit.trajectory import Sinusoid
@@ -231,8 +231,8 @@ def bench_dask(duration: float) -> dict[str, float]:
     }
 
 
-def table(baseline: float, rows: Sequence[Row]) -> str:
-    """The throughput curve as a text table."""
+def table(baseline: float, rows: Sequence[Row], *, quick: bool = False) -> str:
+    """The throughput curve as a text table; a quick (smoke) run judges no target."""
     lines = [
         "Lockstep batch, Panda CT, semi-implicit Euler, dt = 1 ms; "
         f"serial simulate: {baseline:.2f} µs/step",
@@ -247,7 +247,11 @@ def table(baseline: float, rows: Sequence[Row]) -> str:
         for r in rows
     ]
     at_256 = [r for r in rows if r.batch == 256 and not r.distinct_plants]
-    if at_256:
+    if quick:
+        lines.append(
+            f"target at B = 256: <= {TARGET_US} µs/scenario-step, not judged; {QUICK_NOTE}"
+        )
+    elif at_256:
         median = min(r.median_us for r in at_256)
         best = min(r.best_us for r in at_256)
         verdict = "met" if median <= TARGET_US else "not met"
@@ -351,7 +355,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("batch sizes and thread counts must be >= 1")
     settings = QUICK if args.quick else FULL
     baseline, rows = bench(args.sizes, args.threads, settings)
-    print(table(baseline, rows), flush=True)
+    print(table(baseline, rows, quick=args.quick), flush=True)
     report: dict[str, Any] = {
         "machine": machine(),
         "settings": {"quick": args.quick, **asdict(settings), "dt_s": DT, "kp": KP, "kd": KD},
