@@ -141,12 +141,33 @@ def test_table_csv_round_trip_is_exact_and_plot_writes_a_png(tmp_path):
 
 
 def test_progress_bar_reports_batches_and_can_be_disabled():
+    # (issue 16: the study's bar is ctkit's one ProgressBar; on a stream that is not a terminal
+    # it is off unless asked for, so this test now asks for it)
     stream = io.StringIO()
-    run_study(payload_study(), stream=stream)
+    run_study(payload_study(), progress=True, stream=stream)
     assert "3/3 batches, 6/6 scenarios" in stream.getvalue()
     quiet = io.StringIO()
     run_study(payload_study(), progress=False, stream=quiet)
     assert quiet.getvalue() == ""
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_study_progress_follows_the_terminal_check_and_ctkit_progress(monkeypatch):
+    redirected = io.StringIO()  # stderr sent to a file: no bar, no carriage returns in the log
+    run_study(payload_study(), stream=redirected)
+    assert redirected.getvalue() == ""
+    monkeypatch.setenv("CTKIT_PROGRESS", "0")
+    terminal = _Terminal()
+    run_study(payload_study(), stream=terminal)
+    assert terminal.getvalue() == ""
+    monkeypatch.setenv("CTKIT_PROGRESS", "1")
+    from ctkit.progress import ProgressBar
+
+    assert ProgressBar(1.0, "study", stream=_Terminal()).enabled  # a terminal gets the bar
 
 
 def failing_ct(setup: ScenarioSetup) -> ComputedTorque:

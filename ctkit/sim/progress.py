@@ -53,10 +53,13 @@ class ProgressBar(Closing):
         self._start = time.perf_counter()
         self._next_draw = self._start + delay
         self._drawn = False
+        self.note = ""
 
-    def update(self, done: float) -> None:
-        """Set the work done so far (redraws when due)."""
+    def update(self, done: float, note: str | None = None) -> None:
+        """Set the work done so far, and optionally the text after the bar (redraws when due)."""
         self.done = done
+        if note is not None:
+            self.note = note
         if self.enabled:
             now = time.perf_counter()
             if now >= self._next_draw:
@@ -81,7 +84,8 @@ class ProgressBar(Closing):
         filled = round(fraction * _WIDTH)
         bar = "#" * filled + "." * (_WIDTH - filled)
         elapsed = now - self._start
-        self.stream.write(f"\r{self.label} [{bar}] {100 * fraction:3.0f}% {elapsed:.1f} s")
+        note = f" {self.note}," if self.note else ""
+        self.stream.write(f"\r{self.label} [{bar}] {100 * fraction:3.0f}%{note} {elapsed:.1f} s")
         self.stream.flush()
         self._drawn = True
 

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import sys
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -22,9 +21,10 @@ from typing import IO, Any
 
 import numpy as np
 
-from ctkit.batch import simulate_batch
 from ctkit.exceptions import BatchSimulationError, CtkitError, InvalidParameterError
-from ctkit.parallel import default_threads
+from ctkit.sim.lockstep import simulate_batch
+from ctkit.sim.parallel import default_threads
+from ctkit.sim.progress import ProgressBar
 from ctkit.study.spec import Study, nominal_robot, plant_for, setup_for
 from ctkit.study.store import StudyDirectoryError, StudyResumeWarning, StudyStore, opened
 from ctkit.study.table import StudyTable, metric_row
@@ -134,7 +134,7 @@ def run_study(
     study: Study,
     *,
     directory: str | os.PathLike[str] | None = None,
-    progress: bool = True,
+    progress: bool | None = None,
     scheduler: str | None = None,
     client: Any = None,
     processes: int | None = None,
@@ -154,7 +154,8 @@ def run_study(
     Args:
         study: the study.
         directory: where to save finished batches and resume from; nothing is saved when ``None``.
-        progress: show a progress bar (on ``stream``).
+        progress: show a progress bar on ``stream``; ``None`` (the default): only when
+            ``stream`` is a terminal and ``CTKIT_PROGRESS`` is not ``0``, as every ctkit bar.
         scheduler: a Dask scheduler's address (``"tcp://host:8786"``): run the batches there.
         client: an existing ``dask.distributed.Client`` instead of ``scheduler``.
         processes: run the batches in this many local worker processes (spawned; the study must
@@ -219,7 +220,7 @@ def _run(
     dask_client: Any,
     processes: int | None,
     threads: int | None,
-    progress: bool,
+    progress: bool | None,
     stream: IO[str] | None,
     started: float,
 ) -> StudyResult:
@@ -232,9 +233,24 @@ def _run(
         done.update(store.finished())
     loaded = len(done)
     pending = [(i, batch) for i, batch in enumerate(batches) if i not in done]
-    bar = _Progress(len(batches), len(study.scenarios), progress, stream or sys.stderr)
+    # the one progress bar of ctkit: off unless asked for or on a terminal (CTKIT_PROGRESS=0: off)
+    bar = ProgressBar(
+        len(study.scenarios),
+        "study",
+        enabled=progress,
+        stream=stream,
+        delay=0.0 if progress else 0.5,
+    )
     scenarios_done = sum(len(batches[i]) for i in done)
-    bar.update(loaded, scenarios_done)
+
+    def show() -> None:
+        bar.update(
+            scenarios_done,
+            f"{len(done)}/{len(batches)} batches, "
+            f"{scenarios_done}/{len(study.scenarios)} scenarios",
+        )
+
+    show()
 
     def finished(index: int, table: StudyTable) -> None:
         nonlocal scenarios_done
@@ -244,7 +260,7 @@ def _run(
             tables[index] = table
         done.add(index)
         scenarios_done += len(batches[index])
-        bar.update(len(done), scenarios_done)
+        show()
 
     try:
         if dask_client is not None:
@@ -297,36 +313,3 @@ def _stopped(
         f"({type(exc).__name__}: {exc}); {rows}{where}",
         table if finished else None,
     )
-
-
-class _Progress:
-    """A one-line text progress bar: batches and scenarios done, elapsed time."""
-
-    def __init__(self, batches: int, scenarios: int, enabled: bool, stream: IO[str]) -> None:
-        self.batches, self.scenarios, self.enabled, self.stream = (
-            batches,
-            scenarios,
-            enabled,
-            stream,
-        )
-        self.started = time.perf_counter()
-        self.shown = False
-
-    def update(self, batches_done: int, scenarios_done: int) -> None:
-        if not self.enabled:
-            return
-        width = 30
-        filled = round(width * scenarios_done / self.scenarios)
-        bar = "#" * filled + "." * (width - filled)
-        elapsed = time.perf_counter() - self.started
-        self.stream.write(
-            f"\rstudy [{bar}] {batches_done}/{self.batches} batches, "
-            f"{scenarios_done}/{self.scenarios} scenarios, {elapsed:.1f} s"
-        )
-        self.stream.flush()
-        self.shown = True
-
-    def close(self) -> None:
-        if self.shown:
-            self.stream.write("\n")
-            self.stream.flush()
