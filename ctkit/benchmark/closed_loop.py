@@ -36,6 +36,7 @@ __all__ = [
     "INTEGRATORS",
     "LoopRow",
     "MemoryRow",
+    "amplitudes",
     "bench_loop",
     "bench_memory",
     "minimal_loop",
@@ -79,9 +80,15 @@ STEPPERS: dict[Integrator, Stepper] = {"euler": _euler, "rk4": _rk4}
 
 
 def minimal_loop(
-    model: pin.Model, home: FloatArray, duration: float, integrator: Integrator
+    model: pin.Model,
+    home: FloatArray,
+    duration: float,
+    integrator: Integrator,
+    amplitude: float | FloatArray = AMPLITUDE,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Computed torque on the plant ``model`` written directly over Pinocchio.
+
+    The reference is q_ref = home + A sin(ω t) with A = ``amplitude`` [rad] per joint.
 
     Returns:
         The logged q, v and τ, each ``(steps, nv)``, sampled like :func:`ctkit.simulate`.
@@ -91,9 +98,9 @@ def minimal_loop(
     steps = round(duration / DT) + 1
     t = np.arange(steps, dtype=np.float64) * DT
     angle = np.repeat(OMEGA * t[:, None], home.size, axis=1)
-    q_ref = home + AMPLITUDE * np.sin(angle)
-    v_ref = AMPLITUDE * OMEGA * np.cos(angle)
-    a_ref = -AMPLITUDE * OMEGA**2 * np.sin(angle)
+    q_ref = home + amplitude * np.sin(angle)
+    v_ref = amplitude * OMEGA * np.cos(angle)
+    a_ref = -amplitude * OMEGA**2 * np.sin(angle)
     q_log, v_log, tau_log = np.empty_like(q_ref), np.empty_like(q_ref), np.empty_like(q_ref)
     q, v = q_ref[0].copy(), np.zeros_like(home)
     for k in range(steps):
@@ -104,6 +111,17 @@ def minimal_loop(
     return q_log, v_log, tau_log
 
 
+def amplitudes(robot: RobotModel) -> FloatArray:
+    """The reference's amplitude per joint [rad]: :data:`AMPLITUDE`, less near a joint's limits.
+
+    The same sizing as the demo's (:func:`ctkit.demo.reference_amplitudes`), so the run stays
+    inside every joint's range (a gripper joint of a few centimetres included).
+    """
+    from ctkit.demo import reference_amplitudes
+
+    return reference_amplitudes(robot, AMPLITUDE)
+
+
 def _ctkit_run(
     robot: RobotModel, duration: float, integrator: Integrator
 ) -> Callable[[], SimulationResult]:
@@ -112,7 +130,7 @@ def _ctkit_run(
         simulate,
         robot,
         ComputedTorque(robot, KP, KD),
-        Sinusoid(AMPLITUDE, OMEGA, offset=robot.home()),
+        Sinusoid(amplitudes(robot), OMEGA, offset=robot.home()),
         duration,
         dt=DT,
         integrator=integrator,
@@ -147,7 +165,7 @@ def bench_loop(robot: RobotModel, integrator: Integrator, settings: Settings) ->
     """Time ``ctkit.simulate`` against :func:`minimal_loop` on ``robot`` (nq == nv)."""
     run_ctkit = _ctkit_run(robot, settings.duration, integrator)
     run_raw = functools.partial(
-        minimal_loop, robot.model, robot.home(), settings.duration, integrator
+        minimal_loop, robot.model, robot.home(), settings.duration, integrator, amplitudes(robot)
     )
     result = run_ctkit()
     logs = run_raw()

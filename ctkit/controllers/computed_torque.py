@@ -318,7 +318,9 @@ class CTLike(Controller):
 
     def advance(self, dt: float, tau: FloatArray) -> None:
         """Integrate ε (with anti-windup on the excess M̂⁻¹(τ − τ_cmd)) and the observer."""
-        self.outer.kernel.advance_applied(dt, tau, self._tau_cmd, self._acceleration_excess)
+        kernel = self.outer.kernel
+        if kernel.integrating:  # (the hot path of PD laws skips the call altogether)
+            kernel.advance_applied(dt, tau, self._tau_cmd, self._acceleration_excess)
         if self.observer is not None:
             self.observer.advance(dt, tau)
 

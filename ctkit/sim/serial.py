@@ -213,6 +213,7 @@ def run(spec: RunSpec, on_sample: SampleCallback | None = None) -> SimulationRes
     )
     compute, advance, signals = controller.compute, controller.advance, controller.signals
     dist_fn, motor, motor_log = spec.disturbance_fn, plant.motor, logs.motor_current
+    current_log = motor_log if motor is not None else None  # (motor is None without currents)
     joints = tuple(spec.plant.joint_names)
     state_log, q_log, v_log = logs.state, logs.q, logs.v
     tau_cmd_log, tau_log = logs.tau_cmd, logs.tau
@@ -261,8 +262,8 @@ def run(spec: RunSpec, on_sample: SampleCallback | None = None) -> SimulationRes
                 values = signals()
                 for name, log in signal_logs:
                     log[k] = values[name]
-            if motor is not None and motor_log is not None:  # (motor is None without currents)
-                motor_log[k] = motor.current
+            if current_log is not None:
+                current_log[k] = motor.current  # type: ignore[union-attr]
             count = k + 1
             if on_sample is not None:
                 on_sample(t, q, v)
