@@ -326,6 +326,7 @@ def test_excitation_measures_what_the_reference_excites(panda: ctkit.RobotModel)
         excitation(panda, payload, moving, 1.0)
 
 
+@pytest.mark.filterwarnings("ignore::ctkit.JointLimitWarning")  # a reference about 0, on purpose
 def test_both_laws_track_on_an_arm_with_continuous_joints() -> None:
     # kinova: nq = 9, nv = 6, so e = q_d ⊖ q goes through Pinocchio's difference
     kinova = ctkit.load_robot("kinova")

@@ -408,6 +408,7 @@ def test_register_batched_refuses_a_class_that_is_not_a_controller():
         register_batched(int, BatchedSerialPD)  # type: ignore[arg-type]
 
 
+@pytest.mark.filterwarnings("ignore::ctkit.JointLimitWarning")  # a reference about 0, on purpose
 def test_batch_on_a_robot_with_continuous_joints_equals_simulate():
     arm = ctkit.load_robot("kinova")
     assert arm.nq != arm.nv
