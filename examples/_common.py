@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 
 from ctkit import SimulationResult
 from ctkit.parameters import convergence
-from ctkit.plotting import plot_parameter_estimates
+from ctkit.plotting import plot_parameter_estimates, short_description
 
 
 @dataclass(frozen=True)
@@ -34,7 +34,7 @@ class ExampleOptions:
     def report(self, label: str, result: SimulationResult) -> None:
         """Print a run's metrics and write its figure as ``<label>.png``."""
         figure = self.out / f"{label}.png"
-        result.plot(figure, title=f"{label}: {result.controller}")
+        result.plot(figure, title=f"{label}: {short_description(result.controller)}")
         print(f"\n== {label} ({result.status}, {result.duration:g} s)")
         print(result.metrics().table())
         print(f"figure: {figure}")

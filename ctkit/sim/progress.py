@@ -11,7 +11,7 @@ import os
 import sys
 import time
 from collections.abc import Callable
-from typing import TextIO
+from typing import IO
 
 from ctkit._closing import Closing
 from ctkit._validation import FloatArray
@@ -40,7 +40,7 @@ class ProgressBar(Closing):
         label: str,
         *,
         enabled: bool | None = None,
-        stream: TextIO | None = None,
+        stream: IO[str] | None = None,
         delay: float = 0.5,
     ) -> None:
         self.stream = sys.stderr if stream is None else stream
