@@ -42,6 +42,7 @@ __all__ = [
     "DEFAULT_ASPECT",
     "FOV_DEG",
     "MEASURED_COLOR",
+    "PATH_POINTS",
     "REFERENCE_COLOR",
     "ArrowPose",
     "CameraView",
@@ -314,6 +315,11 @@ def tube(points: FloatArray, radius: float, sides: int = 8) -> MeshPart:
     return MeshPart(vertices, faces, directions, (1.0, 1.0, 1.0, 1.0))
 
 
+PATH_POINTS = 600
+"""About how many samples of a run each drawn path keeps (a ring of tube vertices per sample):
+twice the frames of a 10 s replay at 30 fps; the two tubes then weigh about 0.5 MB of a page."""
+
+
 def path_radius(points: FloatArray) -> float:
     """The tube radius for a scene whose points span ``points``: 0.4 % of its size, ≥ 1.5 mm."""
     size = float(np.linalg.norm(np.ptp(points, axis=0)))
@@ -339,7 +345,7 @@ def add_paths(
     """
     import meshcat.geometry as mg
 
-    stride = max(1, len(result.t) // 2000)
+    stride = max(1, len(result.t) // PATH_POINTS)
     for name, q, color, width in (
         ("reference", result.q_ref, (*REFERENCE_COLOR[:3], 0.6), 1.6 * radius),
         ("measured", result.q, MEASURED_COLOR, radius),
