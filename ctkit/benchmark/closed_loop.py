@@ -112,7 +112,7 @@ def minimal_loop(
 
 
 def amplitudes(robot: RobotModel) -> FloatArray:
-    """The reference's amplitude per joint [rad]: :data:`AMPLITUDE`, less near a joint's limits.
+    """The reference's amplitude per joint [rad]: ``AMPLITUDE`` (0.1), less near a joint's limits.
 
     The same sizing as the demo's (:func:`ctkit.demo.reference_amplitudes`), so the run stays
     inside every joint's range (a gripper joint of a few centimetres included).
