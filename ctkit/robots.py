@@ -39,7 +39,7 @@ from ctkit.formats.tree import TreeAnalysis, analyse_tree
 from ctkit.formats.xacro import unresolved_packages
 from ctkit.model import ModelSource, RobotModel, neutral_within_limits
 
-__all__ = ["RobotSpec", "list_robots", "load_robot", "robot_spec"]
+__all__ = ["RobotSpec", "list_robots", "load_robot", "reduce_model", "robot_spec"]
 
 
 @dataclass(frozen=True)
@@ -385,9 +385,9 @@ def load_visual_model(robot: RobotModel) -> pin.GeometryModel:
         warnings.warn(f"{robot.name}: geometry: {line}", RobotLoadWarning, stacklevel=2)
     if source.locked_joints:
         ids = [full.getJointId(joint) for joint in source.locked_joints]
-        _, geometry = pin.buildReducedModel(
-            full, geometry, ids, np.asarray(source.lock_configuration)
-        )
+        _, reduced = reduce_model(full, ids, np.asarray(source.lock_configuration), geometry)
+        if reduced is not None:  # (always: a geometry in, a geometry out)
+            geometry = reduced
     return geometry
 
 
@@ -468,22 +468,53 @@ def _reduce(
             f"locking {list(locked)} leaves no moving joint: lock fewer joints "
             "(locked_joints=[...], or lock_grippers=False / --no-lock)",
         )
-    # Pinocchio cannot lock a joint that shares its name with a link (SO-100's "gripper"):
-    # rename such frames while reducing, then restore their names
+    reduced, _ = reduce_model(model, ids, q_lock)
+    return reduced
+
+
+def reduce_model(
+    model: pin.Model,
+    joint_ids: Sequence[int],
+    q_lock: np.ndarray,
+    geometry: pin.GeometryModel | None = None,
+) -> tuple[pin.Model, pin.GeometryModel | None]:
+    """``pin.buildReducedModel`` that also works when frames share a name.
+
+    URDF lets a joint and a link have one name (SO-100's ``gripper``, z1's ``gripperStator``);
+    Pinocchio's reduction looks frames up by name and fails on such a pair ("Several frames
+    match the filter"). The non-joint frames of a shared name get temporary unique names while
+    reducing, and their names back afterwards.
+
+    Args:
+        model: the full model (not modified).
+        joint_ids: the joints to lock.
+        q_lock: the full configuration they are locked at.
+        geometry: a geometry model of ``model`` to reduce along, if any.
+
+    Returns:
+        The reduced model, and the reduced geometry (``None`` without one).
+    """
     model = model.copy()
+    counts: dict[str, int] = {}
+    for frame in model.frames:
+        counts[frame.name] = counts.get(frame.name, 0) + 1
     renamed: dict[str, str] = {}
     for index, frame in enumerate(model.frames):
-        if frame.name in locked and frame.type != pin.FrameType.JOINT:
+        if counts[frame.name] > 1 and frame.type != pin.FrameType.JOINT:
             temporary = f"{frame.name}\x00ctkit-{index}"
             renamed[temporary] = frame.name
             frame.name = temporary
             model.frames[index] = frame
-    reduced = pin.buildReducedModel(model, ids, q_lock)
+    ids = list(joint_ids)
+    if geometry is None:
+        reduced, reduced_geometry = pin.buildReducedModel(model, ids, q_lock), None
+    else:
+        reduced, reduced_geometry = pin.buildReducedModel(model, geometry, ids, q_lock)
     for index, frame in enumerate(reduced.frames):
         if frame.name in renamed:
             frame.name = renamed[frame.name]
             reduced.frames[index] = frame
-    return reduced
+    return reduced, reduced_geometry
 
 
 MASS_MATRIX_SAMPLES = 8

@@ -247,3 +247,25 @@ def test_the_invalid_and_the_inconsistent_files_are_refused_by_name() -> None:
     with pytest.warns(ctkit.RobotLoadWarning, match="triangle inequality"):
         robot = ctkit.load_robot(ROBOTS / INCONSISTENT, strict=False)
     assert robot.nv > 0
+
+
+@pytest.mark.parametrize(
+    ("path", "locked"),
+    [
+        ("so_arm_description/urdf/so100.urdf", None),  # its gripper joint and link share a name
+        ("z1_description/urdf/z1.urdf", ["joint6"]),  # so do gripperStator's joint and link
+    ],
+)
+def test_frames_sharing_a_name_neither_stop_a_lock_nor_the_page_geometry(
+    path: str, locked: list[str] | None
+) -> None:
+    robot = ctkit.load_robot(ROBOTS / path, locked_joints=locked)
+    if locked is not None:
+        assert robot.source is not None
+        assert list(robot.source.locked_joints) == locked
+    names = [f.name for f in robot.model.frames]
+    assert len(names) > len(set(names))  # the shared names are kept as they were
+    geometry = robot.visual_model()  # the page's meshes, reduced like the model
+    assert geometry.ngeoms > 0
+    for obj in geometry.geometryObjects:
+        assert 0 <= obj.parentJoint < robot.model.njoints
