@@ -672,10 +672,14 @@ def neutral_within_limits(model: pin.Model) -> FloatArray:
     Used as the default home of a robot and as the configuration locked joints are held at.
     """
     q = np.array(pin.neutral(model))
-    if model.nq == model.nv:
-        lower, upper = model.lowerPositionLimit, model.upperPositionLimit
-        outside = (q < lower) | (q > upper)
-        q[outside] = 0.5 * (lower[outside] + upper[outside])
+    lower, upper = model.lowerPositionLimit, model.upperPositionLimit
+    for index in range(1, model.njoints):  # one coordinate per joint: continuous ones stay
+        joint = model.joints[index]
+        if joint.nq != 1 or joint.nv != 1:
+            continue
+        i = joint.idx_q
+        if not lower[i] <= q[i] <= upper[i]:
+            q[i] = 0.5 * (lower[i] + upper[i])
     return q
 
 

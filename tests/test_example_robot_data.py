@@ -37,6 +37,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import ctkit
@@ -269,3 +270,12 @@ def test_frames_sharing_a_name_neither_stop_a_lock_nor_the_page_geometry(
     assert geometry.ngeoms > 0
     for obj in geometry.geometryObjects:
         assert 0 <= obj.parentJoint < robot.model.njoints
+
+
+def test_a_locked_joint_is_held_inside_its_limits_on_an_arm_with_continuous_joints() -> None:
+    robot = ctkit.load_robot("kinova", locked_joints=["j2s6s200_joint_2"])  # nq != nv
+    full = pin.buildModelFromUrdf(robot.source.urdf_path)  # type: ignore[union-attr]
+    i = full.joints[full.getJointId("j2s6s200_joint_2")].idx_q
+    held = robot.source.lock_configuration[i]  # type: ignore[union-attr]
+    assert full.lowerPositionLimit[i] <= held <= full.upperPositionLimit[i]  # 0 is outside
+    assert held == pytest.approx(0.5 * (full.lowerPositionLimit[i] + full.upperPositionLimit[i]))
