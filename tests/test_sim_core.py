@@ -35,7 +35,7 @@ from ctkit.controllers import (
 )
 from ctkit.controllers.batched import ScenarioLoop, partition
 from ctkit.controllers.batched_computed_torque import BatchedCTLike
-from ctkit.exceptions import AllocationError, NonFiniteError
+from ctkit.exceptions import AllocationError, BatchSimulationError, NonFiniteError
 from ctkit.trajectory import CartesianLine, JointReference, JointSample, SetPoint, Sinusoid
 
 OPTIONS = {"dt": 0.004, "plant_dt": 0.002}
@@ -476,3 +476,103 @@ def test_a_batch_warns_once_about_a_reference_outside_the_limits():
             dt=0.01,
         )
     assert len([w for w in caught if issubclass(w.category, JointLimitWarning)]) == 1
+
+
+# --- found in review: the batch must fail as named as the serial loop, and stop as tuned -------
+
+
+def test_a_batch_mixing_plants_with_and_without_stops_is_refused_in_either_order(lab):
+    def with_limits(bound: float, name: str) -> RobotModel:
+        model = lab.model.copy()
+        model.lowerPositionLimit[:], model.upperPositionLimit[:] = -bound, bound
+        return RobotModel(model, name=name, home=[0.0, 0.0])
+
+    free, limited = with_limits(np.inf, "free"), with_limits(0.5, "limited")
+    for plants in ([free, limited], [limited, free]):
+        with pytest.raises(InvalidParameterError, match="same limited joints"):
+            ctkit.simulate_batch(
+                plants,
+                [ComputedTorque(lab, 100.0, 20.0) for _ in plants],
+                Sinusoid(1.0, 3.0, dof=2),
+                0.1,
+                q0s=[[0.0, 0.0]] * 2,
+                joint_limits="urdf",
+            )
+
+
+def test_a_batch_too_large_to_log_is_refused_before_anything_is_sampled(lab):
+    start = time.perf_counter()
+    with pytest.raises(AllocationError):
+        ctkit.simulate_batch(
+            lab, [ComputedTorque(lab, 100.0, 20.0) for _ in range(400)], LAB_REFERENCE, 2000.0
+        )
+    assert time.perf_counter() - start < 5.0  # it used to allocate for 26 s, then MemoryError
+
+
+def test_substeps_beyond_the_bound_are_refused_with_the_option_named(lab):
+    with pytest.raises(InvalidParameterError, match=r"plant_dt.*substeps"):
+        ctkit.simulate(
+            lab, ComputedTorque(lab, 10.0, 5.0), LAB_REFERENCE, 0.01, dt=0.01, plant_dt=1e-12
+        )
+    motor = DCMotor(1.0, 1e-12, 0.1, 0.1, gear_ratio=50.0)
+    with pytest.raises(InvalidParameterError, match=r"actuator.*substeps"):
+        ctkit.simulate(
+            lab,
+            VoltageDrive(ComputedTorque(lab, 10.0, 5.0), motor),
+            LAB_REFERENCE,
+            0.01,
+            dt=0.01,
+            actuator=motor,
+        )
+
+
+def test_a_batch_callback_or_prepare_that_raises_stops_it_with_its_samples(lab):
+    def closed_viewer(t, q, v):
+        if t > 0.02:
+            raise RuntimeError("viewer closed")
+
+    with pytest.raises(BatchSimulationError, match="callback raised") as stopped:
+        ctkit.simulate_batch(
+            lab,
+            [ComputedTorque(lab, 10.0, 5.0)],
+            LAB_REFERENCE,
+            0.05,
+            dt=0.01,
+            callback=closed_viewer,
+        )
+    assert [len(r.t) for r in stopped.value.results] == [4]  # t = 0, 0.01, 0.02, 0.03
+    assert isinstance(stopped.value.__cause__, RuntimeError)
+
+    class NoTable(ComputedTorque):
+        def prepare(self, t, reference, context=None):  # type: ignore[no-untyped-def]
+            raise RuntimeError("no table")
+
+    with pytest.raises(BatchSimulationError, match=r"NoTable.prepare\(\) raised") as failed:
+        ctkit.simulate_batch(
+            lab,
+            [ComputedTorque(lab, 10.0, 5.0), NoTable(lab, 10.0, 5.0)],
+            LAB_REFERENCE,
+            0.05,
+            dt=0.01,
+        )
+    assert failed.value.scenarios == [1]
+
+
+def test_a_stop_behind_a_drive_is_tuned_with_the_reflected_inertia():
+    drive = GearedDrive(1e-3, 0.0, 30.0)  # N² J_m = 0.9 kg·m² on top of the rotor's 0.5
+    peaks = []
+    for actuator in (None, drive):
+        with pytest.warns(ctkit.JointLimitWarning):  # the set point lies beyond the stop
+            result = ctkit.simulate(
+                limited_rotor(0.3),
+                SerialPD(1, 40.0, 12.0),
+                SetPoint([0.6]),
+                3.0,
+                q0=[0.0],
+                joint_limits="urdf",
+                actuator=actuator,
+            )
+        peaks.append(result.signals["limit_violation"][:, 0].max())
+    # the stop's stiffness k = m ω² scales with the inertia it holds (rotor + N² J_m), so the
+    # penetration under the same push stays the same (tuned on the bare rotor: 2.3 times deeper)
+    assert peaks[1] == pytest.approx(peaks[0], rel=0.1)

@@ -61,6 +61,7 @@ from ctkit.sim.spec import (
     RunSpec,
     SimulateOptions,
     build_spec,
+    check_allocation,
     evaluate_disturbance,
 )
 from ctkit.sim.steppers import StateBoundError, Stepper, make_stepper
@@ -142,6 +143,11 @@ def simulate_batch(
         _per_scenario(references, (JointReference, CartesianReference), size, "references")
     )
     run_options = RunOptions.of("simulate_batch", dict(options))
+    # every scenario's logs at once, checked before any scenario samples its reference
+    first = plant_list[0]
+    dt, span = float(run_options.dt), float(duration)
+    if np.isfinite(dt) and dt > 0 and np.isfinite(span) and span >= 0:
+        check_allocation(round(span / dt) + 1, size * (2 * first.nq + 8 * first.nv + 1))
     specs = []
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", JointLimitWarning)
@@ -449,13 +455,10 @@ class _Lockstep:
         logs, active = self.logs, self.active
         q = np.stack([spec.q0 for spec in self.specs])
         v = np.stack([spec.v0 for spec in self.specs])
-        for spec in self.specs:  # off-line work along each scenario's reference, as simulate does
-            context = spec.context
-            spec.controller.prepare(context.t, context.reference, context)
-        for group in self.groups:
-            group.controller.reset(
-                float(self.t[0]), q[group.indices].copy(), v[group.indices].copy()
-            )
+        try:
+            self._start(q, v)
+        except _ScenarioCodeError as failure:
+            raise self._stopped(failure, 0) from failure.__cause__
         step = self._stepper()
         single = len(self.groups) == 1
         state_log, q_log, v_log = logs.state, logs.q, logs.v
@@ -480,7 +483,12 @@ class _Lockstep:
                     self._log(k, t, q, v, tau_cmd, tau)
                     logged = k + 1
                     if on_sample is not None:
-                        on_sample(t, q, v)
+                        try:
+                            on_sample(t, q, v)
+                        except Exception as exc:  # the user's callback (a live view, say)
+                            rows = np.flatnonzero(active).tolist()
+                            message = f"the callback raised at t = {t:.6g} s: {exc!r}"
+                            raise _ScenarioCodeError(rows, message) from exc
                     if logged == self.steps:
                         break
                     self._advance(tau, t, single)
@@ -491,6 +499,34 @@ class _Lockstep:
             raise self._stopped(failure, logged) from failure.__cause__
         self.count[active] = logged
         return self._results(logged)
+
+    def _start(self, q: FloatArray, v: FloatArray) -> None:
+        """``prepare`` each scenario's controller along its reference, then ``reset`` the groups.
+
+        Raises:
+            _ScenarioCodeError: a controller raised (a usage error is raised as itself, as
+                ``simulate`` raises it).
+        """
+        for b, spec in enumerate(self.specs):  # off-line work along each reference, as simulate
+            context = spec.context
+            try:
+                spec.controller.prepare(context.t, context.reference, context)
+            except Exception as exc:
+                if is_usage_error(exc, 0):
+                    raise
+                name = type(spec.controller).__name__
+                raise _ScenarioCodeError([b], f"{name}.prepare() raised: {exc!r}") from exc
+        for group in self.groups:
+            try:
+                group.controller.reset(
+                    float(self.t[0]), q[group.indices].copy(), v[group.indices].copy()
+                )
+            except Exception as exc:
+                if is_usage_error(exc, 0):
+                    raise
+                rows = [int(b) for b in group.indices]
+                name = type(group.controller).__name__
+                raise _ScenarioCodeError(rows, f"{name}.reset() raised: {exc!r}") from exc
 
     def _period(
         self, step: Stepper, k: int, t: float, q: FloatArray, v: FloatArray, tau: FloatArray
@@ -673,9 +709,10 @@ def _or_inf(limit: FloatArray | None, nv: int) -> FloatArray:
 
 def _stacked_stops(specs: list[RunSpec]) -> JointStops | None:
     """The joint stops of every scenario as one object over ``(B, ...)`` arrays."""
-    if specs[0].stops is None:
+    limited = [spec.stops for spec in specs if spec.stops is not None]
+    if not limited:
         return None
-    first = specs[0].stops
+    first = limited[0]
     for b, spec in enumerate(specs):
         stops = spec.stops
         if stops is None or not np.array_equal(stops.q_index, first.q_index):

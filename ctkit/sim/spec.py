@@ -40,6 +40,7 @@ from ctkit.taskspace.contact import ContactPlane
 from ctkit.trajectory import CartesianReference, JointReference, JointSample
 
 __all__ = [
+    "MAX_SUBSTEPS",
     "Disturbance",
     "DisturbanceFunction",
     "Integrator",
@@ -50,6 +51,7 @@ __all__ = [
     "TorqueLimit",
     "build_spec",
     "check_allocation",
+    "check_substeps",
     "evaluate_disturbance",
     "initial_configuration",
     "resolve_torque_limit",
@@ -229,6 +231,7 @@ def build_spec(
     check_allocation(steps, 2 * plant.nq + 8 * plant.nv + 1)
     t: FloatArray = np.arange(steps, dtype=np.float64) * dt
     n_sub = max(1, math.ceil(dt / require_positive(options.plant_dt, "plant_dt") - 1e-9))
+    check_substeps(n_sub, "plant_dt", options.plant_dt, dt)
     rtol = require_positive(options.rtol, "rtol")
     atol = require_positive(options.atol, "atol")
     max_state = require_positive(options.max_state, "max_state")
@@ -259,7 +262,8 @@ def build_spec(
         simulated = actuation.model
         limit = actuation.command_limit(limit)
         friction = actuation.damping if friction is None else friction + actuation.damping
-    stops = _stops(plant, options.joint_limits, dt / n_sub, t, q_ref)
+    # tuned on the plant as simulated: a drive's reflected inertia N² J_m is part of the mass
+    stops = _stops(simulated, options.joint_limits, dt / n_sub, t, q_ref)
     context = RunContext(
         t=t,
         reference=JointSample(q_ref, sample.v, sample.a),
@@ -323,6 +327,25 @@ def _stops(
         return None
     stops.tune(h)
     return stops
+
+
+MAX_SUBSTEPS = 1_000_000
+"""The most fixed plant substeps one control period may take (beyond, a run would not end)."""
+
+
+def check_substeps(n_sub: int, name: str, value: object, dt: float) -> None:
+    """Refuse a fixed-step plant that would take more than :data:`MAX_SUBSTEPS` per period.
+
+    Raises:
+        InvalidParameterError: it names the option that asks for them and the count.
+    """
+    if n_sub > MAX_SUBSTEPS:
+        raise InvalidParameterError(
+            name,
+            value,
+            f"asks for {n_sub:.3g} plant substeps per control period of {dt:g} s (at most "
+            f"{MAX_SUBSTEPS:,}): the run would not end in reasonable time",
+        )
 
 
 def check_allocation(steps: int, floats_per_sample: int) -> None:

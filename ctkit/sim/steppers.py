@@ -333,6 +333,10 @@ def make_stepper(
             step = functools.partial(euler_period, acc, plus, n_sub=n_sub, h=h, motor=motor)
     else:
         n = n_sub if motor is None else max(n_sub, motor.rk4_substeps(dt))
+        if n > n_sub:  # the motor's electrical time constant L/R sets the step
+            from ctkit.sim.spec import check_substeps
+
+            check_substeps(n, "actuator", "a DCMotor with L/R this small (try .reduced())", dt)
         step = functools.partial(rk4_period, acc, plus, n_sub=n, h=dt / n, motor=motor)
     to_torque = plant.input_torque
     if to_torque is None:
