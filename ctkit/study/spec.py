@@ -173,10 +173,16 @@ class Study:
                 )
         for index, s in enumerate(scenarios):
             if s["controller"] not in self.controllers:
+                hint = (
+                    "; controllers= replaces the built-in ones: pass "
+                    "{**DEFAULT_CONTROLLERS, ...} to keep them"
+                    if s["controller"] in DEFAULT_CONTROLLERS
+                    else ""
+                )
                 raise InvalidParameterError(
                     f"scenario {index}: controller",
                     s["controller"],
-                    f"not one of the study's {sorted(self.controllers)}",
+                    f"not one of the study's {sorted(self.controllers)}{hint}",
                 )
             if float(s["dt"]) > self.duration:
                 raise InvalidParameterError(
