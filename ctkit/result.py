@@ -90,8 +90,7 @@ class Metrics:
     settled: npt.NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
     settling_notes: tuple[str, ...] = ()
 
-    # (attribute, label) in table order; the blocks of the text table
-    _ROWS = (
+    ROWS = (
         ("rms_error", "RMS error [rad]"),
         ("max_abs_error", "max |error| [rad]"),
         ("steady_state_error", "steady-state error [rad]"),
@@ -103,6 +102,8 @@ class Metrics:
         ("time_in_saturation", "time in saturation [s]"),
         ("time_at_limits", "time at limits [s]"),
     )
+    """The per-joint metrics as (attribute, label) pairs, in table order (the text table's
+    blocks, study tables' columns)."""
     _BLOCKS = (("tracking", 0, 4), ("torque", 4, 8), ("limits", 8, 10))
 
     def table(self) -> str:
@@ -116,7 +117,7 @@ class Metrics:
         name_width = max(5, *(len(n) for n in names)) + 1
         blocks = []
         for block, first, last in self._BLOCKS:
-            rows = [row for row in self._ROWS[first:last] if self._present(row[0])]
+            rows = [row for row in self.ROWS[first:last] if self._present(row[0])]
             widths = [max(11, len(label)) for _, label in rows]
             header = f"{block:<{name_width}}" + "".join(
                 f"  {label:>{w}}" for (_, label), w in zip(rows, widths, strict=True)
@@ -154,7 +155,7 @@ class Metrics:
         (``settled`` and ``settling_notes`` say why).
         """
         out: dict[str, Any] = {"joint_names": self.joint_names, "window": list(self.window)}
-        for attribute in (*(name for name, _ in self._ROWS), "band"):
+        for attribute in (*(name for name, _ in self.ROWS), "band"):
             values = getattr(self, attribute)
             out[attribute] = [float(x) if np.isfinite(x) else None for x in values]
         out["settled"] = [bool(x) for x in self.settled]
@@ -391,6 +392,14 @@ class SimulationResult:
                 np.savez_compressed(binary, **payload)
         else:
             columns, names = self._columns()
+            unsafe = [n for n in names if any(c in n for c in ',"\r\n')]
+            if unsafe:  # the column line could not be split back into these names
+                raise InvalidParameterError(
+                    "path",
+                    str(path),
+                    f"the columns {unsafe} hold a comma, a quote or a line break, which a CSV "
+                    "header cannot keep apart: save as .npz (or rename those signals)",
+                )
             with atomic_writer(target, "w", newline="\n") as text:
                 text.write(f"# {header}\n# {','.join(names)}\n")
                 if len(self.t):

@@ -361,3 +361,26 @@ def test_any_mutation_of_an_npz_result_loads_exactly_or_is_refused(
     outcome = _exact_or_refused(path, original)
     if mutation[0] in ("truncate", "array") and path.read_bytes() != saved[".npz"]:
         assert outcome == "refused"
+
+
+def test_a_csv_refuses_column_names_it_could_not_split_back(tmp_path):
+    import ctkit
+    from ctkit.controllers import Controller
+
+    class Odd(Controller):
+        nv = 2
+        signal_names = ("a,b",)
+
+        def compute(self, t, q, v, ref):  # type: ignore[no-untyped-def]
+            return np.zeros(2)
+
+        def signals(self):  # type: ignore[no-untyped-def]
+            return {"a,b": np.zeros(1)}
+
+    lab = ctkit.load_robot("planar2dof")
+    result = ctkit.simulate(lab, Odd(), ctkit.trajectory.SetPoint([0.0, 0.0]), 0.01)
+    with pytest.raises(ctkit.InvalidParameterError, match=r"save as \.npz"):
+        result.save(tmp_path / "odd.csv")
+    assert not list(tmp_path.iterdir())  # nothing half-written
+    loaded = ctkit.SimulationResult.load(result.save(tmp_path / "odd.npz"))
+    np.testing.assert_array_equal(loaded.signals["a,b"], result.signals["a,b"])

@@ -525,3 +525,15 @@ def test_the_new_errors_pickle_with_their_attributes(tmp_path):
     assert errors[0].owner == "0123456789abcdef"
     assert errors[0].pid == 42
     assert errors[1].address == "tcp://127.0.0.1:1"
+
+
+def test_a_manifest_key_that_is_a_digit_but_not_a_number_is_ignored_not_raised(tmp_path):
+    import json
+
+    first = run_study(study_a(), directory=tmp_path, progress=False)
+    manifest = tmp_path / "manifest.json"
+    saved = json.loads(manifest.read_text())
+    saved["finished"]["²"] = {"sha256": "0" * 64, "bytes": 1}  # "²".isdigit(), int("²") raises
+    manifest.write_text(json.dumps(saved))
+    again = run_study(study_a(), directory=tmp_path, progress=False)
+    assert again.table.to_csv_text() == first.table.to_csv_text()

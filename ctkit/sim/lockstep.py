@@ -220,10 +220,14 @@ class _SampledOnce(JointReference):
         return sample
 
     def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        return self.reference._evaluate(t)
+        sample = self.reference.sample(t)  # (the wrapped reference's public interface only)
+        return sample.q, sample.v, sample.a
 
     def _parameters(self) -> dict[str, Any]:
-        return self.reference._parameters()
+        return {"reference": self.reference}
+
+    def __repr__(self) -> str:
+        return repr(self.reference)  # the wrapper is invisible: the same text as the reference
 
 
 def _shared_samples(

@@ -87,7 +87,7 @@ def parse_scheduler_address(address: Any) -> tuple[str, str, int | None]:
     port_text = match.group("port")
     if port_text is None:
         return scheme, host, _DEFAULT_PORT
-    if not port_text.isdigit() or not 1 <= int(port_text) <= 65535:
+    if not (port_text.isascii() and port_text.isdigit()) or not 1 <= int(port_text) <= 65535:
         raise InvalidParameterError(
             "scheduler", address, f"port {port_text!r} is not an integer in 1..65535"
         )

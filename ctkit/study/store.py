@@ -321,7 +321,8 @@ class StudyStore:
                 self._finished = {
                     str(k): v
                     for k, v in finished.items()
-                    if str(k).isdigit()
+                    if str(k).isascii()
+                    and str(k).isdigit()  # ("²".isdigit(), but int("²") raises)
                     and int(k) < len(self.batches)
                     and isinstance(v, dict)
                     and isinstance(v.get("sha256"), str)

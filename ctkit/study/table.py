@@ -32,7 +32,7 @@ from ctkit.result import Metrics, SimulationResult
 
 __all__ = ["StudyTable", "StudyTableError", "metric_row"]
 
-_PER_JOINT = tuple(name for name, _ in Metrics._ROWS)  # every per-joint field, in table order
+_PER_JOINT = tuple(name for name, _ in Metrics.ROWS)  # every per-joint field, in table order
 _SUMMARY = {
     "rms_error": "rms",
     "max_abs_error": "max",
