@@ -309,7 +309,12 @@ def _task_panels(result: SimulationResult) -> list[Any]:
     """The task-space panels' drawing functions; each returns whether its x axis is time."""
     t = result.t
     x, x_ref = np.asarray(result.signals["x"]), np.asarray(result.signals["x_ref"])
-    axes_names = "xyz"[: x.shape[1]]
+    # a position task's coordinates are the world x, y, z; a planar task keeps two world axes,
+    # and the result does not say which: name them as the task's own coordinates
+    axes_names = (
+        ("x", "y", "z") if x.shape[1] == 3 else tuple(f"y{i + 1}" for i in range(x.shape[1]))
+    )
+    planar = x.shape[1] != 3
     panels = []
 
     def path(axis: Axes) -> bool:
@@ -321,7 +326,8 @@ def _task_panels(result: SimulationResult) -> list[Any]:
         axis.set_aspect("equal", adjustable="datalim")
         axis.set_xlabel(f"{axes_names[a]} [m]")
         axis.set_ylabel(f"{axes_names[b]} [m]")
-        axis.set_title(f"Cartesian path ({axes_names[a]}–{axes_names[b]} plane)", fontsize=10)
+        plane = "the task's plane" if planar else f"{axes_names[a]}–{axes_names[b]} plane"
+        axis.set_title(f"Cartesian path ({plane})", fontsize=10)
         axis.grid(True, alpha=0.3)
         axis.legend(loc="best", fontsize=8)
         return False

@@ -196,3 +196,26 @@ def test_study_and_benchmark_figures_leave_the_global_backend_alone(monkeypatch,
         "bench.png",
         "study.png",
     ]  # no temporaries
+
+
+def test_a_planar_task_s_path_is_not_labelled_with_world_axes_it_may_not_be_on():
+    from ctkit.controllers import CartesianComputedTorque
+    from ctkit.trajectory import CartesianCircle
+
+    planar = ctkit.load_robot("planar2dof")  # it moves in the world x–z plane
+    circle = CartesianCircle([1.2, 0.0, 0.3], 0.3, 2.0, normal=(0, 1, 0))
+    run = ctkit.simulate(
+        planar,
+        CartesianComputedTorque(planar, 100.0, 20.0, task="planar"),
+        circle,
+        0.2,
+        q0=[-0.5, 1.4],
+    )
+    figure = run.plot()
+    titles = [axis.get_title() for axis in figure.axes]
+    assert "Cartesian path (the task's plane)" in titles
+    assert not any("x–y plane" in title for title in titles)
+    labels = {axis.get_xlabel() for axis in figure.axes} | {
+        axis.get_ylabel() for axis in figure.axes
+    }
+    assert {"y1 [m]", "y2 [m]"} <= labels
