@@ -182,6 +182,9 @@ class RobotModel:
         name: the robot's name.
         model: the Pinocchio model (read it, do not modify it: make a variant instead).
         unchecked: the same dynamics without input checks, for inner loops.
+        joint_names: the moving joints' names, one per joint.
+        dof_names: one label per velocity coordinate (``nv`` of them, the columns of a result):
+            the joint's name, or ``name[k]`` for each coordinate of a multi-DOF joint.
     """
 
     def __init__(
@@ -221,6 +224,13 @@ class RobotModel:
         self._q_shape = (self.nq,)
         self._v_shape = (self.nv,)
         self.joint_names: list[str] = [self.model.names[i] for i in range(1, self.model.njoints)]
+        # one label per velocity coordinate (the columns of a result): a joint's name, or
+        # name[k] for each coordinate of a joint with several (a ball joint, a free base)
+        self.dof_names: list[str] = [
+            name if joint.nv == 1 else f"{name}[{k}]"
+            for name, joint in zip(self.joint_names, list(self.model.joints)[1:], strict=True)
+            for k in range(joint.nv)
+        ]
         if ee_frame is None:
             bodies = [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]
             ee_frame = bodies[-1] if bodies else self.model.frames[-1].name

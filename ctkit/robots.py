@@ -431,13 +431,21 @@ def _package_dirs(urdf_path: Path, extra: Sequence[str | os.PathLike[str]]) -> l
 
 
 def _check_joints(model: pin.Model, source: str) -> None:
-    """Refuse a model without moving joints, and reversed position limits (lower > upper)."""
+    """Refuse a model without moving joints, a floating base, and reversed position limits."""
     if model.nv == 0:
         raise RobotLoadError(
             source,
             "it has no moving joint (every joint is fixed): ctkit drives arms with at least one "
             "revolute, continuous or prismatic joint",
         )
+    for index in range(1, model.njoints):
+        if "FreeFlyer" in str(model.joints[index].shortname()):
+            raise RobotLoadError(
+                source,
+                f"joint {model.names[index]!r} is a free (floating-base) joint: ctkit drives "
+                "fixed-base arms, whose base cannot move unactuated; weld the base (remove the "
+                "MJCF <freejoint/> or <joint type='free'>)",
+            )
     for index in range(1, model.njoints):
         joint = model.joints[index]
         if joint.nq != 1:

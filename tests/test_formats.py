@@ -402,3 +402,39 @@ def test_a_registered_robot_keeps_its_choices_and_can_free_its_gripper(
     free = ctkit.load_robot("panda", lock_grippers=False)
     assert free.nv == 9
     assert free.ee_frame == "panda_hand_tcp"
+
+
+_THREE_BODIES = """<mujoco model="{name}"><worldbody><body name="base" pos="0 0 0">{base}
+<inertial pos="0 0 0" mass="1" diaginertia="0.1 0.1 0.1"/>
+<body name="l1" pos="0 0 0.1"><joint name="j1" type="{first}"{axis}/>
+<inertial pos="0 0 0.5" mass="1" diaginertia="0.01 0.01 0.01"/>
+<body name="l2" pos="0 0 1"><joint name="j2" type="hinge" axis="0 1 0"/>
+<inertial pos="0 0 0.5" mass="1" diaginertia="0.01 0.01 0.01"/></body></body></body>
+</worldbody></mujoco>"""
+
+
+def test_a_floating_base_is_refused_naming_the_joint_and_the_fix(tmp_path):
+    path = tmp_path / "free.xml"
+    path.write_text(
+        _THREE_BODIES.format(name="free", base="<freejoint/>", first="hinge", axis=' axis="0 1 0"')
+    )
+    with pytest.raises(ctkit.RobotLoadError, match=r"free \(floating-base\) joint.*weld the base"):
+        ctkit.load_robot(path)
+
+
+def test_a_multi_dof_joint_gets_one_labelled_column_per_coordinate(tmp_path):
+    from ctkit.controllers import ComputedTorque
+    from ctkit.trajectory import Sinusoid
+
+    path = tmp_path / "ball.xml"
+    path.write_text(_THREE_BODIES.format(name="ball", base="", first="ball", axis=""))
+    robot = ctkit.load_robot(path)
+    assert (robot.nq, robot.nv) == (5, 4)
+    assert robot.dof_names == ["j1[0]", "j1[1]", "j1[2]", "j2"]
+    result = ctkit.simulate(
+        robot, ComputedTorque(robot, 100.0, 20.0), Sinusoid(0.05, 2.0, dof=robot.nv), 0.05
+    )
+    assert result.joint_names == robot.dof_names
+    table = result.metrics().table()
+    for name in robot.dof_names:
+        assert f"\n{name} " in table  # a row per coordinate (it used to print no column at all)

@@ -65,7 +65,7 @@ def nonfinite_command(command: FloatArray, spec: RunSpec, time: float) -> NonFin
         return None
     j = int(np.argmax(bad))
     source = f"{type(spec.controller).__name__}.compute() result"
-    return NonFiniteError(source, time, spec.plant.joint_names[j], float(command[j]))
+    return NonFiniteError(source, time, spec.plant.dof_names[j], float(command[j]))
 
 
 def stopped_message(time: float, cause: str, count: int) -> str:

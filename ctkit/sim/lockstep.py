@@ -320,7 +320,7 @@ class _Lockstep:
                 for s in specs
             ]
         )
-        self.joints = tuple(first.plant.joint_names)
+        self.joints = tuple(first.plant.dof_names)
         self.functions = [(b, s.disturbance_fn) for b, s in enumerate(specs) if s.disturbance_fn]
         self.active = np.ones(size, dtype=bool)
         self.plant = Plant.of(

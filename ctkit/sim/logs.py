@@ -178,7 +178,7 @@ def build_result(spec: RunSpec, trace: Trace, status: str, message: str) -> Simu
         disturbance=trace.disturbance,
         signals=signals,
         dt=spec.dt,
-        joint_names=list(plant.joint_names),
+        joint_names=list(plant.dof_names),  # one per column (nv), multi-DOF joints expanded
         robot=plant.name,
         controller=repr(spec.controller),
         integrator=spec.integrator,

@@ -174,7 +174,7 @@ def simulate(
 
 def single_plant(spec: RunSpec) -> Plant:
     """The plant of one scenario: ABA, friction, disturbance function, stops, actuator."""
-    fn, joints = spec.disturbance_fn, tuple(spec.plant.joint_names)
+    fn, joints = spec.disturbance_fn, tuple(spec.plant.dof_names)
     return Plant.of(
         spec.plant,
         friction=spec.friction,
@@ -214,7 +214,7 @@ def run(spec: RunSpec, on_sample: SampleCallback | None = None) -> SimulationRes
     compute, advance, signals = controller.compute, controller.advance, controller.signals
     dist_fn, motor, motor_log = spec.disturbance_fn, plant.motor, logs.motor_current
     current_log = motor_log if motor is not None else None  # (motor is None without currents)
-    joints = tuple(spec.plant.joint_names)
+    joints = tuple(spec.plant.dof_names)
     state_log, q_log, v_log = logs.state, logs.q, logs.v
     tau_cmd_log, tau_log = logs.tau_cmd, logs.tau
     max_state_sq = spec.max_state_sq

@@ -241,7 +241,7 @@ def build_spec(
         ("velocity", sample.v),
         ("acceleration", sample.a),
     ):
-        _check_finite(f"the reference {name}", values, t, plant.joint_names)
+        _check_finite(f"the reference {name}", values, t, plant.dof_names)
     q_ref = (
         sample.q
         if plant.is_euclidean
@@ -415,8 +415,9 @@ def resolve_torque_limit(limit: TorqueLimit | str, plant: RobotModel) -> FloatAr
             raise InvalidParameterError(
                 "torque_limit",
                 "urdf",
-                f"the URDF of {plant.name!r} gives no positive effort limit for joints "
-                f"{[n for n, e in zip(plant.joint_names, effort, strict=False) if not e > 0]}",
+                f"the robot file of {plant.name!r} gives no finite positive effort limit for "
+                f"{[n for n, e in zip(plant.dof_names, effort, strict=True) if not 0 < e < np.inf]}"
+                ": give torque_limit as a number or (nv,) [N·m]",
             )
         return effort
     values = as_vector(limit, plant.nv, "torque_limit")
