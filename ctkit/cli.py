@@ -209,7 +209,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(output.metrics.table())
     print(f"figure: {output.figure}")
     print(f"result: {output.saved}")
-    print(f"page: {output.page}")
+    print(f"page: {output.page}" if output.page else "page: not written (the warning says why)")
     return 0
 
 

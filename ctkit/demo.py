@@ -11,6 +11,7 @@ A_j = 0.1 rad, less where the joint's limits are nearer (so the reference stays 
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,6 +21,7 @@ import numpy as np
 from ctkit import simulate
 from ctkit._validation import FloatArray, require_positive
 from ctkit.controllers import ComputedTorque
+from ctkit.exceptions import RobotLoadError, RobotLoadWarning
 from ctkit.gains import pd_gains
 from ctkit.model import RobotModel
 from ctkit.progress import SampleCallback
@@ -37,7 +39,8 @@ class DemoOutput:
         metrics: its metrics over the whole run.
         figure: the PNG figure's path.
         saved: the saved result's path (``.npz``).
-        page: the HTML replay's path (:func:`ctkit.viewer.export_html`), or ``None``.
+        page: the HTML replay's path (:func:`ctkit.viewer.export_html`), or ``None`` (not
+            asked for, or not written: a ``RobotLoadWarning`` says why).
     """
 
     result: SimulationResult
@@ -165,5 +168,12 @@ def run_demo(
     if page:
         from ctkit.viewer import export_html
 
-        html = export_html(result, folder / f"{stem}.html", title=title, progress=progress).path
+        try:
+            html = export_html(result, folder / f"{stem}.html", title=title, progress=progress).path
+        except RobotLoadError as exc:  # (a mesh the page needs): the run and its files stand
+            warnings.warn(
+                f"{arm.name}: the HTML replay was not written: {exc}",
+                RobotLoadWarning,
+                stacklevel=2,
+            )
     return DemoOutput(result, result.metrics(), figure, saved, html)

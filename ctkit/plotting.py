@@ -283,7 +283,8 @@ def plot_result(
         legend = figure.legend(
             handles,
             [_label(name) for name in result.joint_names],
-            loc="outside right upper",
+            # a long legend centred on the right edge, clear of the title above the panels
+            loc="outside right upper" if count <= 12 else "outside right center",
             ncols=1 if count <= 24 else 2,
             fontsize=8,
             title="joints",

@@ -39,7 +39,14 @@ from ctkit.formats.tree import TreeAnalysis, analyse_tree
 from ctkit.formats.xacro import unresolved_packages
 from ctkit.model import ModelSource, RobotModel, neutral_within_limits
 
-__all__ = ["RobotSpec", "list_robots", "load_robot", "reduce_model", "robot_spec"]
+__all__ = [
+    "RobotSpec",
+    "list_robots",
+    "load_robot",
+    "missing_meshes",
+    "reduce_model",
+    "robot_spec",
+]
 
 
 @dataclass(frozen=True)
@@ -380,6 +387,15 @@ def load_visual_model(robot: RobotModel) -> pin.GeometryModel:
         except (ValueError, RuntimeError, OSError) as exc:
             failure = exc
     if failure is not None:
+        absent = [] if xml is None else missing_meshes(xml, source.package_dirs, where)
+        if absent:
+            link, mesh = absent[0]
+            more = f" (and {len(absent) - 1} more)" if len(absent) > 1 else ""
+            raise RobotLoadError(
+                where,
+                f"the mesh {mesh} of link {link!r} does not exist{more}: fix its <mesh "
+                "filename=...>, or pass the folder that holds it (package_dirs=[...])",
+            )
         raise RobotLoadError(where, f"{failure}. {' '.join(printed.lines)}".strip())
     for line in printed.lines:
         warnings.warn(f"{robot.name}: geometry: {line}", RobotLoadWarning, stacklevel=2)
@@ -389,6 +405,38 @@ def load_visual_model(robot: RobotModel) -> pin.GeometryModel:
         if reduced is not None:  # (always: a geometry in, a geometry out)
             geometry = reduced
     return geometry
+
+
+def missing_meshes(
+    xml: str, package_dirs: Sequence[str], source: str | os.PathLike[str]
+) -> list[tuple[str, str]]:
+    """The ``(link, file)`` of each mesh of a URDF text that is not on disk.
+
+    ``file://`` and plain paths are taken as given (relative to the file's folder);
+    ``package://pkg/...`` is looked up in each of ``package_dirs`` (as the folder that holds
+    ``pkg``, or as ``pkg`` itself).
+    """
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.fromstring(xml)
+    except ET.ParseError:
+        return []
+    folder = Path(source).parent if Path(source).suffix else Path(".")
+    absent = []
+    for link in root.findall("link"):
+        for mesh in link.iter("mesh"):
+            name = mesh.get("filename", "")
+            if name.startswith("package://"):
+                package, _, rest = name[len("package://") :].partition("/")
+                candidates = [Path(d) / package / rest for d in package_dirs]
+                candidates += [Path(d) / rest for d in package_dirs if Path(d).name == package]
+            else:
+                path = Path(name[len("file://") :] if name.startswith("file://") else name)
+                candidates = [path if path.is_absolute() else folder / path]
+            if name and not any(c.is_file() for c in candidates):
+                absent.append((link.get("name", "?"), name))
+    return absent
 
 
 def _resolve_registered(entry: RobotSpec) -> Path:

@@ -438,3 +438,31 @@ def test_a_multi_dof_joint_gets_one_labelled_column_per_coordinate(tmp_path):
     table = result.metrics().table()
     for name in robot.dof_names:
         assert f"\n{name} " in table  # a row per coordinate (it used to print no column at all)
+
+
+def test_a_missing_mesh_is_named_with_its_link_and_the_demo_keeps_its_other_outputs(tmp_path):
+    from ctkit.demo import run_demo
+
+    urdf = tmp_path / "arm.urdf"
+    inertial = (
+        '<inertial><origin xyz="0 0 0.5"/><mass value="1"/>'
+        '<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>'
+    )
+    urdf.write_text(
+        f'<robot name="arm"><link name="base"/><link name="l1">{inertial}<visual><geometry>'
+        '<mesh filename="file:///nonexistent/link.stl"/></geometry></visual></link>'
+        f'<link name="l2">{inertial}</link>'
+        '<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>'
+        '<axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="100" velocity="5"/></joint>'
+        '<joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>'
+        '<origin xyz="0 0 1"/><axis xyz="0 1 0"/>'
+        '<limit lower="-3" upper="3" effort="100" velocity="5"/></joint></robot>'
+    )
+    robot = ctkit.load_robot(urdf)
+    with pytest.raises(ctkit.RobotLoadError, match=r"file:///nonexistent/link\.stl of link 'l1'"):
+        robot.visual_model()
+    with pytest.warns(ctkit.RobotLoadWarning, match="HTML replay was not written"):
+        output = run_demo(robot, tmp_path / "out", duration=0.05, progress=False)
+    assert output.page is None
+    assert output.figure.is_file()
+    assert output.saved.is_file()

@@ -447,7 +447,15 @@ def evaluate_disturbance(
         NonFiniteError: it returned NaN or an infinity.
     """
     nv = len(joints)
-    value = np.asarray(fn(t, q, v), dtype=np.float64)
+    raw = fn(t, q, v)
+    try:
+        value = np.asarray(raw, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ShapeError(
+            "disturbance(t, q, v) result", f"({nv},) or scalar numbers", type(raw).__name__
+        ) from None
+    if raw is None:  # np.asarray(None, float) is NaN: name the real mistake
+        raise ShapeError("disturbance(t, q, v) result", f"({nv},) or scalar numbers", "None")
     if value.shape != (nv,):
         if value.shape != ():
             raise ShapeError("disturbance(t, q, v) result", f"({nv},) or scalar", value.shape)
