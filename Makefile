@@ -3,13 +3,18 @@
 # exercise the installed package, bundled robot files included. Each target installs only what it
 # needs: the demo the runtime dependencies, the tests the `test` extra, lint the `dev` extra and
 # the documentation the `docs` extra (stamp files in .venv record what is installed).
+# Both also build the compiled kernel (kernel/, about 20 s on two cores) against the Pinocchio
+# just installed; without a C++ compiler that step says so and ctkit runs its Python loops.
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 SOURCES := pyproject.toml $(shell find ctkit robots -type f -not -name '*.pyc' 2>/dev/null)
+KERNEL_SOURCES := kernel/pyproject.toml kernel/CMakeLists.txt $(wildcard kernel/src/*.* kernel/src/ctkit_kernel/*.py)
+# what the kernel's build needs beside the Pinocchio that ctkit installs (headers and build tools)
+KERNEL_BUILD := "scikit-build-core>=0.10" "nanobind>=2.4" "cmeel-eigen>=3.4" "cmeel-urdfdom-headers>=1.1" "ninja>=1.11"
 PYTEST_ARGS ?=
 
-.PHONY: demo test lint docs gallery bench clean
+.PHONY: demo test lint docs gallery bench kernel clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -20,13 +25,28 @@ $(VENV)/.installed-%: $(BIN)/python $(SOURCES)
 	$(BIN)/python -m pip install --quiet "$(if $(filter runtime,$*),.,.[$*])"
 	touch $@
 
-demo: $(VENV)/.installed-runtime
+# The compiled kernel, built against the installed Pinocchio (after ctkit, which installs it), with
+# no build isolation: the extension must see that very Pinocchio. A failed build is not fatal.
+$(VENV)/.installed-kernel: $(KERNEL_SOURCES) pyproject.toml | $(BIN)/python
+	@$(BIN)/python -c "import pinocchio" 2>/dev/null || $(BIN)/python -m pip install --quiet .
+	@if $(BIN)/python -m pip install --quiet $(KERNEL_BUILD) && \
+	    $(BIN)/python -m pip install --quiet --no-build-isolation ./kernel; then \
+	    echo "ctkit: the compiled kernel is installed"; \
+	else \
+	    echo "ctkit: the compiled kernel did not build (is a C++ compiler installed?);" \
+	         "ctkit runs its Python loops"; \
+	fi
+	touch $@
+
+kernel: $(VENV)/.installed-kernel
+
+demo: $(VENV)/.installed-runtime $(VENV)/.installed-kernel
 	$(BIN)/ctkit demo --out ctkit-output
 
-test: $(VENV)/.installed-test
+test: $(VENV)/.installed-test $(VENV)/.installed-kernel
 	$(BIN)/pytest $(PYTEST_ARGS)
 
-bench: $(VENV)/.installed-runtime
+bench: $(VENV)/.installed-runtime $(VENV)/.installed-kernel
 	$(BIN)/ctkit bench --out ctkit-output
 
 lint: $(VENV)/.installed-dev
@@ -39,8 +59,9 @@ docs: $(VENV)/.installed-docs
 	$(BIN)/sphinx-build -W --keep-going -q -b html docs docs/_build/html
 
 # Re-run every example and refresh the figures of the gallery page (minutes).
-gallery: $(VENV)/.installed-runtime
+gallery: $(VENV)/.installed-runtime $(VENV)/.installed-kernel
 	$(BIN)/python docs/make_gallery.py
 
 clean:
-	rm -rf $(VENV) build ctkit.egg-info ctkit-output docs/_build .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) build ctkit.egg-info ctkit-output docs/_build .pytest_cache .mypy_cache .ruff_cache \
+	    kernel/build

@@ -213,6 +213,14 @@ class CtkitWarning(UserWarning):
     """Base class of the warnings ctkit issues."""
 
 
+class KernelUnavailableWarning(CtkitWarning):
+    """The compiled kernel is not installed or not built for this Pinocchio: Python loops only.
+
+    Issued once per process, by the first simulation that could have used the kernel; the
+    message says why and how to install it (:func:`ctkit.sim.compiled.kernel_status`).
+    """
+
+
 class MarginalStabilityWarning(CtkitWarning):
     """Gains sit on a stability boundary (a Routh–Hurwitz condition holds with equality)."""
 

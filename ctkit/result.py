@@ -187,6 +187,8 @@ class SimulationResult:
         torque_limit: the saturation limits ``(nv,)`` [N·m], or ``None``.
         status: ``"completed"``, ``"diverged"`` or ``"failed"``.
         message: why a run did not complete.
+        engine: which loop ran it: ``"python"``, or ``"compiled"`` (the kernel of
+            :mod:`ctkit.sim.compiled`; the results agree to round-off).
         plant: the plant model (kept in memory, not saved).
     """
 
@@ -209,6 +211,7 @@ class SimulationResult:
     torque_limit: FloatArray | None = None
     status: str = "completed"
     message: str = ""
+    engine: str = "python"
     plant: RobotModel | None = field(default=None, repr=False, compare=False)
 
     def __repr__(self) -> str:

@@ -50,6 +50,7 @@ otherwise in those of the normalised error dynamics (Kp [1/s²], Kd [1/s], Ki [1
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -76,6 +77,31 @@ NonlinearChoice = Literal["model", "gravity", "reference"] | ReferenceTerm | Non
 _INERTIA = ("model", "identity", "workspace", "reference")
 _NONLINEAR = ("model", "gravity", "reference", None)
 _TermFn = Callable[[FloatArray, FloatArray, FloatArray, JointSample, float], FloatArray]
+
+
+@dataclass(frozen=True)
+class InnerLoop:
+    """The inner loop τ = M̂ q̈_calc + N̂ of a prepared CT-like controller, as data.
+
+    What a loop other than :meth:`CTLike.compute` (the compiled kernel,
+    :mod:`ctkit.sim.compiled`) needs to evaluate the same law.
+
+    Attributes:
+        estimate: the controller's model, or ``None`` (model-free).
+        one_rnea: M̂ = M̂(q) and N̂ = N̂(q, q̇) of the estimate: τ = RNEA(q, q̇, q̈_calc).
+        inertia: the constant M̂, ``(nv,)`` diagonal or ``(nv, nv)`` [kg·m²], or ``None`` for
+            M̂(q) of the estimate.
+        nonlinear: N̂: ``"model"`` (N̂(q, q̇)), ``"gravity"`` (ĝ(q)), ``"table"`` (one row per
+            control instant, :attr:`table`), ``"function"`` (a function of the reference sample,
+            not tabulated), or ``None``.
+        table: N̂ at the control instants ``(steps, nv)`` [N·m] for ``"table"``, else ``None``.
+    """
+
+    estimate: ModelEstimate | None
+    one_rnea: bool
+    inertia: FloatArray | None
+    nonlinear: Literal["model", "gravity", "table", "function"] | None
+    table: FloatArray | None = None
 
 
 class CTLike(Controller):
@@ -291,6 +317,28 @@ class CTLike(Controller):
             self._feedforward_tau = estimate.inverse_dynamics_batch(
                 reference.q, reference.v, reference.a
             )
+
+    def inner_loop(self, t: FloatArray, reference: JointSample) -> InnerLoop:
+        """The inner loop as data, for the control instants ``t`` [s] of a prepared run.
+
+        Args:
+            t: the control instants ``(steps,)`` [s] the run samples ``reference`` at.
+            reference: the reference samples at ``t`` (what :meth:`prepare` was given).
+        """
+        nonlinear = self._nonlinear_choice
+        table = None
+        if nonlinear == "reference":
+            times = self._feedforward_t
+            if times is not None and np.array_equal(times, t):
+                table = self._feedforward_tau
+        kind: Literal["model", "gravity", "table", "function"] | None
+        if callable(nonlinear) or (nonlinear == "reference" and table is None):
+            kind = "function"
+        elif nonlinear == "reference":
+            kind = "table"
+        else:
+            kind = nonlinear
+        return InnerLoop(self.estimate, self._rnea is not None, self.inertia, kind, table)
 
     def reset(self, t0: float, q0: FloatArray, v0: FloatArray) -> None:
         """Zero the integrator and the observer."""
@@ -570,6 +618,10 @@ class IndependentJointFeedforward(CTLike):
     def _damping_feedforward(self, ref: JointSample) -> FloatArray:
         """N̂ = B q̇_d [N·m]."""
         return self.damping * ref.v
+
+    def inner_loop(self, t: FloatArray, reference: JointSample) -> InnerLoop:
+        """The inner loop as data: M̂ = J and N̂ = B q̇_d tabulated along ``reference``."""
+        return InnerLoop(None, False, self.inertia, "table", self.damping * reference.v)
 
 
 class DecoupledCT(CTLike):

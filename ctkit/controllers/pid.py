@@ -182,7 +182,11 @@ class PIDKernel:
             return
         excess = None if applied is commanded else applied - commanded
         if excess is not None and np.any(excess):
-            self.advance(dt, inverse_inertia(excess))
+            solved = inverse_inertia(excess)
+            if excess.ndim > 1:  # a row the actuators followed has no excess, exactly (as alone:
+                # M̂⁻¹ by ABA(q, 0, 0 + g) leaves round-off that would trip its clamp)
+                solved = np.where(np.any(excess != 0.0, axis=-1, keepdims=True), solved, 0.0)
+            self.advance(dt, solved)
         else:
             self.advance(dt)
 

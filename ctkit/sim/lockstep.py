@@ -32,6 +32,7 @@ import copy
 import math
 import warnings
 from collections.abc import Callable, Sequence
+from types import ModuleType
 from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
@@ -50,9 +51,10 @@ from ctkit.exceptions import (
 )
 from ctkit.model import RobotModel
 from ctkit.result import SimulationResult
+from ctkit.sim import compiled
 from ctkit.sim.checks import bounded_rows, is_usage_error, nonfinite_command, saturate
 from ctkit.sim.logs import Logs, allocate_signal_logs, build_result
-from ctkit.sim.parallel import ModelBatch
+from ctkit.sim.parallel import ModelBatch, resolve_threads
 from ctkit.sim.plant import JointStops, Plant
 from ctkit.sim.progress import ProgressBar, SampleCallback, sample_hook
 from ctkit.sim.spec import (
@@ -126,6 +128,7 @@ def simulate_batch(
             message names the scenarios, and ``.results`` holds every scenario's samples so far.
     """
     controllers = _as_list(controllers, "controllers", "one Controller per scenario")
+    thread_count = resolve_threads(threads)
     size = len(controllers)
     if size == 0:
         raise InvalidParameterError("controllers", controllers, "a batch needs >= 1 scenario")
@@ -171,11 +174,70 @@ def simulate_batch(
                 _name_scenario(exc, b)
                 raise
     _warn_once(caught)
+    label, enabled = f"simulate_batch ({size})", options.get("progress")
+    core = compiled.select(specs, options.get("callback"))
+    if core is not None:
+        with ProgressBar(float(specs[0].t[-1]), label, enabled=enabled) as bar:
+            results = _compiled_batch(core, specs, thread_count, bar)
+        if results is not None:
+            return results
     models = ModelBatch([spec.plant for spec in specs], threads)
     lockstep = _Lockstep(specs, models, threads)
-    label, enabled = f"simulate_batch ({size})", options.get("progress")
     with ProgressBar(float(specs[0].t[-1]), label, enabled=enabled) as bar:
-        return lockstep.execute(sample_hook(options.get("callback"), bar))
+        return lockstep.execute(options.get("callback"), bar)
+
+
+def _compiled_batch(
+    core: ModuleType, specs: list[RunSpec], threads: int, bar: ProgressBar
+) -> list[SimulationResult] | None:
+    """The batch run by the compiled kernel, its scenarios spread over ``threads`` threads.
+
+    Each scenario is prepared, reset and run on its own (the kernel needs no lockstep: nothing
+    couples the scenarios), into its own logs; one that diverges ends there with the status and
+    message the lockstep loop gives it (``"failed"`` when the controller's command was not
+    finite). ``None`` when a controller raised in ``prepare`` or ``reset`` or turned out to need
+    Python: the lockstep loop then runs the batch (and reports such an error as it does).
+    """
+    logs = []
+    for spec in specs:
+        context = spec.context
+        try:
+            spec.controller.prepare(context.t, context.reference, context)
+            spec.controller.reset(float(spec.t[0]), spec.q0.copy(), spec.v0.copy())
+        except Exception:
+            return None
+        saturating = spec.limit is not None
+        logs.append(
+            Logs(
+                spec.steps,
+                spec.plant.nq,
+                spec.plant.nv,
+                saturating=saturating,
+                constant=spec.constant_disturbance,
+            )
+        )
+    kernel = compiled.plan(core, specs, logs)
+    if kernel is None:
+        return None
+    first = specs[0]
+    kernel.run(first.steps, threads, bar, first.dt)
+    results = []
+    for b, spec in enumerate(specs):
+        count, diverged, _ = kernel.outcome(b)
+        status, message = "completed", ""
+        if diverged:
+            cause = nonfinite_command(logs[b].tau_cmd[count - 1], spec, float(spec.t[count - 1]))
+            status = "diverged" if cause is None else "failed"
+            message = (
+                f"diverged at t = {float(spec.t[count]):.6g} s" if cause is None else str(cause)
+            )
+        trace = logs[b].trace(count)
+        trace.signals = {name: log[:count] for name, log in kernel.signals[b].items()}
+        trace.engine = "compiled"
+        if count:
+            kernel.finish(b, spec, trace.q[-1], trace.v[-1])
+        results.append(build_result(spec, trace, status, message))
+    return results
 
 
 def _warn_once(caught: list[warnings.WarningMessage]) -> None:
@@ -296,6 +358,7 @@ class _Lockstep:
         first = specs[0]
         self.specs = specs
         self.models = models
+        self.threads = threads
         self.size = size = len(specs)
         self.steps, self.dt, self.t = first.steps, first.dt, first.t
         nq, nv = models.nq, models.nv
@@ -454,8 +517,13 @@ class _Lockstep:
                 raise self._failure(group, t, exc) from _cause(exc)
 
     # ------------------------------------------------------------------ loop
-    def execute(self, on_sample: SampleCallback | None = None) -> list[SimulationResult]:
-        """Run the batch loop and split the logs into one result per scenario."""
+    def execute(
+        self, callback: SampleCallback | None = None, bar: ProgressBar | None = None
+    ) -> list[SimulationResult]:
+        """Run the batch and split the logs into one result per scenario.
+
+        The Python loop: every scenario advanced in lockstep.
+        """
         logs, active = self.logs, self.active
         q = np.stack([spec.q0 for spec in self.specs])
         v = np.stack([spec.v0 for spec in self.specs])
@@ -463,6 +531,7 @@ class _Lockstep:
             self._start(q, v)
         except _ScenarioCodeError as failure:
             raise self._stopped(failure, 0) from failure.__cause__
+        on_sample = callback if bar is None else sample_hook(callback, bar)
         step = self._stepper()
         single = len(self.groups) == 1
         state_log, q_log, v_log = logs.state, logs.q, logs.v

@@ -40,6 +40,7 @@ class Trace:
         signals: the controller's signal logs ``(steps, ...)`` by name.
         motor_current: the full DC motor's currents ``(steps, nv)`` [A], or ``None``.
         error: q_ref ⊖ q when computed already ``(count, nv)``, else ``None``.
+        engine: the loop that wrote the samples (``"python"`` or ``"compiled"``).
     """
 
     q: FloatArray
@@ -51,6 +52,7 @@ class Trace:
     signals: dict[str, FloatArray] = field(default_factory=dict)
     motor_current: FloatArray | None = None
     error: FloatArray | None = None
+    engine: str = "python"
 
 
 class Logs:
@@ -89,6 +91,10 @@ class Logs:
         if constant is not None and np.any(constant):
             self.disturbance[:] = constant[..., None, :] if size is not None else constant
         self.motor_current = np.zeros((steps, *lead, nv)) if motor else None
+
+    def outputs(self) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+        """The arrays a compiled loop writes: state, tau_cmd, and tau (``None``: tau_cmd's)."""
+        return self.state, self.tau_cmd, None if self.tau is self.tau_cmd else self.tau
 
     def trace(self, count: int, b: int | None = None) -> Trace:
         """The first ``count`` samples of scenario ``b`` (``None``: the only one), as views."""
@@ -185,5 +191,6 @@ def build_result(spec: RunSpec, trace: Trace, status: str, message: str) -> Simu
         torque_limit=limit,
         status=status,
         message=message,
+        engine=trace.engine,
         plant=plant,
     )

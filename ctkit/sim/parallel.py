@@ -40,7 +40,7 @@ from ctkit._validation import FloatArray
 from ctkit.exceptions import InvalidParameterError, ShapeError
 from ctkit.model import RobotModel
 
-__all__ = ["ModelBatch", "default_threads"]
+__all__ = ["ModelBatch", "default_threads", "resolve_threads"]
 
 _WORLD = pin.Convention.WORLD
 _PER_THREAD = 16
@@ -54,6 +54,21 @@ _WATCH = 64  # the n-thread calls watched between trials; also the calls to the 
 def default_threads() -> int:
     """The number of threads for the parallel algorithms: the machine's CPU count."""
     return max(1, os.cpu_count() or 1)
+
+
+def resolve_threads(threads: int | None) -> int:
+    """The thread count ``threads`` asks for: itself, or :func:`default_threads` for ``None``.
+
+    Raises:
+        InvalidParameterError: ``threads`` is not a positive integer (nor ``None``).
+    """
+    if threads is not None and (
+        isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1
+    ):
+        raise InvalidParameterError(
+            "threads", threads, "must be a positive integer (None: the CPU count)"
+        )
+    return default_threads() if threads is None else int(threads)
 
 
 class _Group:
@@ -217,13 +232,7 @@ class ModelBatch:
                     f"nq = {models[0].nq}, nv = {models[0].nv} like models[0]",
                     f"nq = {model.nq}, nv = {model.nv}",
                 )
-        if threads is not None and (
-            isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1
-        ):
-            raise InvalidParameterError(
-                "threads", threads, "must be a positive integer (None: the CPU count)"
-            )
-        count = default_threads() if threads is None else int(threads)
+        count = resolve_threads(threads)
         self.models = list(models)
         self.size = len(models)
         self.nq, self.nv = models[0].nq, models[0].nv

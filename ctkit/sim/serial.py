@@ -40,6 +40,7 @@ from ctkit.exceptions import (
 )
 from ctkit.model import RobotModel
 from ctkit.result import SimulationResult
+from ctkit.sim import compiled
 from ctkit.sim.checks import (
     diverged_message,
     is_usage_error,
@@ -169,7 +170,7 @@ def simulate(
     )
     spec = build_spec(plant, controller, reference, duration, options, q0, v0, disturbance)
     with ProgressBar(float(spec.t[-1]), f"simulate {plant.name}", enabled=progress) as bar:
-        return run(spec, sample_hook(callback, bar))
+        return run(spec, callback, bar)
 
 
 def single_plant(spec: RunSpec) -> Plant:
@@ -191,12 +192,20 @@ def _load(
     return evaluate_disturbance(fn, t, q, v, joints)
 
 
-def run(spec: RunSpec, on_sample: SampleCallback | None = None) -> SimulationResult:
-    """Run one scenario, with ``on_sample(t, q, v)`` per sample; raise with the logs on failure.
+def run(
+    spec: RunSpec, callback: SampleCallback | None = None, bar: ProgressBar | None = None
+) -> SimulationResult:
+    """Run one scenario, with ``callback(t, q, v)`` per sample; raise with the logs on failure.
 
-    The loop is the hot path: everything it touches is bound to a local name first, the
+    After the controller's ``prepare`` and ``reset``, a run the compiled kernel implements
+    (:mod:`ctkit.sim.compiled`; never one with a callback) is handed to it, writing into the
+    same logs; every other run is the Python loop below. Either way the result and the errors
+    are built here, by the same code.
+
+    The Python loop is the hot path: everything it touches is bound to a local name first, the
     logs are preallocated, and it allocates nothing but the arrays the arithmetic produces.
     """
+    on_sample = callback if bar is None else sample_hook(callback, bar)
     plant = single_plant(spec)
     step = make_stepper(
         plant, spec.integrator, spec.dt, spec.n_sub, spec.rtol, spec.atol, spec.max_state_sq
@@ -224,15 +233,29 @@ def run(spec: RunSpec, on_sample: SampleCallback | None = None) -> SimulationRes
     k, t, count = 0, 0.0, 0
     source = f"{type(controller).__name__}.compute() result"
 
+    engine = "python"
+
     def result(status: str, message: str) -> SimulationResult:
         trace = logs.trace(count)
         trace.signals = signal_dict
+        trace.engine = engine
         return build_result(spec, trace, status, message)
 
     try:
         context = spec.context
         controller.prepare(context.t, context.reference, context)
         controller.reset(float(spec.t[0]), q.copy(), v.copy())
+        core = compiled.select([spec], callback)
+        kernel = None if core is None else compiled.plan(core, [spec], [logs])
+        if kernel is not None:
+            engine = "compiled"
+            kernel.run(steps, 1, bar, dt)
+            count, diverged, stop = kernel.outcome(0)
+            signal_dict = kernel.signals[0]
+            kernel.finish(0, spec, q_log[count - 1], v_log[count - 1])
+            if diverged:
+                raise _DivergedError(stop, "")
+            return result("completed", "")
         # the reference samples, JointSample(q_ref[k], v_ref[k], a_ref[k]), made in C
         samples = map(_joint_sample, zip(spec.q_ref, spec.v_ref, spec.a_ref, strict=True))
         for k, ref in enumerate(samples):

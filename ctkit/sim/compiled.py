@@ -1,0 +1,388 @@
+"""The compiled closed loop: the computed-torque family at C++ speed, chosen automatically.
+
+:func:`ctkit.simulate` and :func:`ctkit.simulate_batch` hand a run to the compiled kernel
+(the ``ctkit-kernel`` extension, ``kernel/`` in the source tree) when every part of it is one the
+kernel implements, and run the Python loop otherwise; the result is the same to round-off (the
+tests hold the two paths to 1e-12), so the choice is invisible but for the time it takes.
+
+The kernel implements
+
+* controllers: the CT-like family of :mod:`ctkit.controllers.computed_torque` —
+  :class:`~ctkit.controllers.ComputedTorque` (on the nominal model or an estimated
+  :class:`~ctkit.RobotModel`, exact :class:`~ctkit.ModelEstimate` included), :class:`CTLike`'s
+  inertia and nonlinear choices, PD/PID with either anti-windup, PD + gravity, independent-joint
+  PID with its own saturation, feedforward + PD, the independent-joint feedforward, decoupled
+  CT without an estimator — as their exact classes (a subclass may change the law: Python);
+* the plant: ABA, viscous friction, a constant disturbance (per scenario in a batch), the torque
+  limit, continuous and other non-Euclidean joints (q ⊕ δ by Pinocchio's ``integrate``);
+* integrators: semi-implicit Euler and RK4, with substeps; the zero-order hold;
+* the logs ``q``, ``v``, ``tau``, ``tau_cmd`` and the signals ``integral_error`` and ``a_cmd``,
+  divergence with the run so far, a controller's non-finite output named.
+
+Everything else runs in Python: a controller of the user's own, an observer, a term-scaled model
+estimate, a disturbance function, contact, an actuator model, joint stops, the adaptive
+integrator, a per-sample callback. A batch uses the kernel when all its scenarios can.
+
+:func:`engine` forces a path (for tests and benchmarks); the environment variable
+``CTKIT_ENGINE`` (``auto``, ``python`` or ``compiled``) sets the default. :func:`kernel_status`
+says whether the kernel is there; when it is not (no compiler at install, or built against
+another Pinocchio), the first run that could have used it warns once with a
+:class:`~ctkit.exceptions.KernelUnavailableWarning`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import contextvars
+import os
+import warnings
+from collections.abc import Iterator
+from dataclasses import dataclass
+from types import ModuleType
+from typing import Any, Literal
+
+import numpy as np
+import pinocchio as pin
+
+from ctkit._validation import FloatArray
+from ctkit.controllers import computed_torque as ct
+from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
+from ctkit.sim.logs import Logs
+from ctkit.sim.progress import ProgressBar
+from ctkit.sim.spec import RunSpec
+from ctkit.trajectory import JointSample
+
+__all__ = [
+    "ENGINES",
+    "Engine",
+    "KernelRun",
+    "KernelStatus",
+    "engine",
+    "kernel_status",
+    "plan",
+    "select",
+    "unsupported_reason",
+]
+
+Engine = Literal["auto", "python", "compiled"]
+ENGINES: tuple[Engine, ...] = ("auto", "python", "compiled")
+_KINDS = (
+    ct.CTLike,
+    ct.ComputedTorque,
+    ct.PDGravity,
+    ct.JointPID,
+    ct.FeedforwardPD,
+    ct.IndependentJointFeedforward,
+    ct.DecoupledCT,
+)
+_METHODS = ("compute", "advance", "prepare", "reset", "signals", "inner_loop")
+_SIGNALS = ("integral_error", "a_cmd")
+_CHUNKS = 100  # kernel calls per run when a progress bar follows it
+
+
+_ENGINE: contextvars.ContextVar[Engine | None] = contextvars.ContextVar(
+    "ctkit_engine", default=None
+)
+
+
+def current_engine() -> Engine:
+    """The path runs take now: :func:`engine`'s, else ``CTKIT_ENGINE``'s, else ``"auto"``."""
+    chosen = _ENGINE.get()
+    if chosen is not None:
+        return chosen
+    value = os.environ.get("CTKIT_ENGINE", "auto").strip().lower()
+    for mode in ENGINES:
+        if value == mode:
+            return mode
+    return "auto"
+
+
+@contextlib.contextmanager
+def engine(mode: Engine) -> Iterator[None]:
+    """Run the simulations inside the ``with`` block on one path.
+
+    Args:
+        mode: ``"auto"`` (the kernel where it applies), ``"python"`` (never the kernel) or
+            ``"compiled"`` (the kernel, and an error for a run it cannot take).
+
+    Raises:
+        InvalidParameterError: an unknown mode; or, with ``"compiled"``, on entry when the kernel
+            is not available (the message says why).
+    """
+    if mode not in ENGINES:
+        raise InvalidParameterError("engine", mode, f"expected one of {ENGINES}")
+    if mode == "compiled":
+        status = kernel_status()
+        if not status.available:
+            raise InvalidParameterError("engine", mode, status.reason)
+    token = _ENGINE.set(mode)
+    try:
+        yield
+    finally:
+        _ENGINE.reset(token)
+
+
+@dataclass(frozen=True)
+class KernelStatus:
+    """Whether the compiled kernel can run here.
+
+    Attributes:
+        available: the extension imported and matches this Pinocchio.
+        reason: why it is not available (empty when it is).
+        pinocchio_version: the Pinocchio it was built against (empty when it did not import).
+    """
+
+    available: bool
+    reason: str
+    pinocchio_version: str = ""
+
+
+_STATUS: list[tuple[KernelStatus, ModuleType | None]] = []
+_WARNED: list[bool] = []
+
+
+def _load() -> tuple[KernelStatus, ModuleType | None]:
+    if _STATUS:
+        return _STATUS[0]
+    fix = "reinstall it with `make kernel` (needs a C++ compiler) or run `make demo` again"
+    try:
+        import ctkit_kernel._core as core
+    except ImportError as exc:
+        entry: tuple[KernelStatus, ModuleType | None] = (
+            KernelStatus(False, f"the ctkit-kernel extension is not installed ({exc}); {fix}"),
+            None,
+        )
+    else:
+        built = str(core.PINOCCHIO_VERSION)
+        if built != pin.__version__:
+            entry = (
+                KernelStatus(
+                    False,
+                    f"ctkit-kernel was built against Pinocchio {built}, this is "
+                    f"{pin.__version__}; {fix}",
+                    built,
+                ),
+                None,
+            )
+        else:
+            entry = (KernelStatus(True, "", built), core)
+    _STATUS.append(entry)
+    return entry
+
+
+def kernel_status() -> KernelStatus:
+    """Whether the compiled kernel is installed and built for this Pinocchio."""
+    return _load()[0]
+
+
+def unsupported_reason(spec: RunSpec) -> str | None:
+    """Why the kernel cannot run ``spec`` (``None``: it can), for one scenario."""
+    controller = spec.controller
+    kind = type(controller)
+    if kind not in _KINDS:
+        return f"the controller {kind.__name__} is not one of the CT-like family's classes"
+    if any(name in vars(controller) for name in _METHODS):
+        return "the controller's methods were replaced on the instance"
+    assert isinstance(controller, ct.CTLike)  # (one of _KINDS)
+    estimate = controller.estimate
+    if estimate is not None and not estimate.is_exact:
+        return "a term-scaled ModelEstimate"
+    if controller.observer is not None:
+        return "the controller has an observer"
+    if tuple(controller.signal_names) != _SIGNALS:
+        return "the controller logs other signals"
+    if spec.integrator not in ("euler", "rk4"):
+        return f"the {spec.integrator} integrator"
+    if spec.actuation is not None:
+        return "an actuator model"
+    if spec.disturbance_fn is not None:
+        return "a state-dependent disturbance (a function, or contact)"
+    if spec.stops is not None:
+        return "joint stops (joint_limits='urdf')"
+    if spec.task.task is not None or spec.task.cartesian is not None:
+        return "a task-space run"
+    if spec.steps < 2:
+        return "a run of one sample"
+    return None
+
+
+@dataclass
+class KernelRun:
+    """Scenarios handed to the kernel, each writing into its own logs.
+
+    Attributes:
+        scenarios: the kernel's scenario objects, one per spec.
+        signals: per scenario, the controller signal logs ``integral_error`` and ``a_cmd``
+            ``(steps, nv)`` each.
+        core: the extension module.
+    """
+
+    scenarios: list[Any]
+    signals: list[dict[str, FloatArray]]
+    core: ModuleType
+
+    def run(self, steps: int, threads: int, bar: ProgressBar | None, dt: float) -> None:
+        """Run every scenario to its end, in chunks when ``bar`` follows the progress."""
+        core = self.core
+        if bar is None or not bar.enabled:
+            core.run(self.scenarios, steps, threads)
+            return
+        chunk = max(1, steps // _CHUNKS)
+        for until in range(chunk, steps + chunk, chunk):
+            core.run(self.scenarios, min(until, steps), threads)
+            bar.update(min(until, steps) * dt - dt)
+            if all(s.status != core.RUNNING for s in self.scenarios):
+                break
+
+    def finish(self, index: int, spec: RunSpec, q: FloatArray, v: FloatArray) -> None:
+        """Leave scenario ``index``'s controller as the Python loop leaves it after the run.
+
+        The outer loop's integrator ε, errors e and ė, and q̈_calc at the last logged sample,
+        whose state is ``q`` ``(nq,)`` [rad] and ``v`` ``(nv,)`` [rad/s].
+        """
+        count = int(self.scenarios[index].count)
+        if count == 0:
+            return
+        controller = spec.controller
+        assert isinstance(controller, ct.CTLike)
+        pid, k = controller.outer.kernel, count - 1
+        signals = self.signals[index]
+        pid.integral = signals["integral_error"][k].copy()
+        pid.a_cmd = signals["a_cmd"][k].copy()
+        q_ref = spec.q_ref[k]
+        pid.error = q_ref - q if pid.difference is None else pid.difference(q, q_ref)
+        pid.velocity_error = spec.v_ref[k] - v
+
+    def outcome(self, index: int) -> tuple[int, bool, float]:
+        """Scenario ``index``'s samples logged, whether it diverged, and when [s].
+
+        Raises:
+            RuntimeError: the kernel failed inside (a C++ exception: a bug, reported as such).
+        """
+        s = self.scenarios[index]
+        if s.status == self.core.FAILED:
+            raise RuntimeError(f"the compiled kernel failed: {s.error}")
+        return int(s.count), s.status == self.core.DIVERGED, float(s.stop_time)
+
+
+def select(specs: list[RunSpec], callback: object = None) -> ModuleType | None:
+    """The kernel module if the engine and every scenario let it run ``specs``, else ``None``.
+
+    ``callback`` is the run's per-sample callback (the kernel calls none).
+
+    Warns once (:class:`~ctkit.exceptions.KernelUnavailableWarning`) when the kernel would
+    apply but is not available.
+
+    Raises:
+        InvalidParameterError: the engine is ``"compiled"`` and a scenario cannot use it.
+    """
+    mode = current_engine()
+    if mode == "python":
+        return None
+    reason = "a per-sample callback" if callback is not None else None
+    if reason is None:
+        reason = next((r for r in map(unsupported_reason, specs) if r is not None), None)
+    status, core = _load()
+    if reason is None and core is None:
+        reason = status.reason
+        if mode == "auto" and not _WARNED:
+            _WARNED.append(True)
+            warnings.warn(
+                KernelUnavailableWarning(f"the compiled fast path is off: {reason}"), stacklevel=5
+            )
+    if reason is not None:
+        if mode == "compiled":
+            raise InvalidParameterError(
+                "engine", mode, f"this run cannot use the compiled kernel: {reason}"
+            )
+        return None
+    return core
+
+
+def plan(core: ModuleType, specs: list[RunSpec], logs: list[Logs]) -> KernelRun | None:
+    """The kernel run of ``specs`` (prepared and reset) writing into ``logs``, one per spec.
+
+    ``None`` when a controller's law turns out to need Python after ``prepare`` (a nonlinear
+    term it could not tabulate).
+
+    Raises:
+        InvalidParameterError: the engine is ``"compiled"`` and that happened.
+    """
+    scenarios, signals = [], []
+    steps = specs[0].steps
+    for spec, log in zip(specs, logs, strict=True):
+        scenario = _scenario(core, spec)
+        if scenario is None:
+            if current_engine() == "compiled":
+                raise InvalidParameterError(
+                    "engine",
+                    "compiled",
+                    "this run cannot use the compiled kernel: the controller's nonlinear term "
+                    "is a function of the reference it does not tabulate",
+                )
+            return None
+        nv = spec.plant.nv
+        own = {name: np.empty((steps, nv)) for name in _SIGNALS}
+        state, tau_cmd, tau = log.outputs()
+        scenario.set_logs(state, tau_cmd, tau, own["integral_error"], own["a_cmd"])
+        scenarios.append(scenario)
+        signals.append(own)
+    return KernelRun(scenarios, signals, core)
+
+
+def _gain(values: FloatArray) -> FloatArray:
+    return np.ascontiguousarray(values, dtype=np.float64)
+
+
+def _scenario(core: ModuleType, spec: RunSpec) -> Any | None:
+    """The kernel's scenario for one supported, prepared spec (``None``: an untabulated N̂)."""
+    controller = spec.controller
+    assert isinstance(controller, ct.CTLike)
+    reference = JointSample(spec.q_ref, spec.v_ref, spec.a_ref)
+    law = controller.inner_loop(spec.t, reference)
+    outer = controller.outer
+    pid = outer.kernel
+    estimate = law.estimate
+    needs_model = law.one_rnea or law.inertia is None or law.nonlinear in ("model", "gravity")
+    if law.nonlinear == "function" or (needs_model and estimate is None):
+        return None
+    plant = spec.plant
+    s = core.Scenario()
+    s.nq, s.nv, s.steps = plant.nq, plant.nv, spec.steps
+    s.dt, s.n_sub, s.rk4 = spec.dt, spec.n_sub, spec.integrator == "rk4"
+    s.max_state_sq = spec.max_state_sq
+    s.plant_euclidean = plant.is_euclidean
+    s.set_models(plant.model, None if estimate is None else estimate.model.model)
+    if spec.limit is not None:
+        s.has_limit, s.limit = True, spec.limit
+    if spec.friction is not None:
+        s.has_friction, s.friction = True, spec.friction
+    if spec.constant_disturbance is not None:
+        s.has_constant, s.constant = True, spec.constant_disturbance
+    s.control_euclidean = pid.difference is None
+    s.one_rnea = law.one_rnea
+    if law.inertia is None:
+        s.inertia = 0
+    elif law.inertia.ndim == 1:
+        s.inertia, s.inertia_diag = 1, law.inertia
+    else:
+        s.inertia, s.inertia_matrix = 2, law.inertia
+    s.nonlinear = {None: 0, "model": 1, "gravity": 2, "table": 3}[law.nonlinear]
+    if law.table is not None:
+        s.set_nonlinear_table(np.ascontiguousarray(law.table, dtype=np.float64))
+    s.feedforward = bool(pid.feedforward)
+    s.integrating = bool(pid.integrating)
+    s.anti_windup = bool(np.any(pid.clamp) or np.any(pid.tracking))
+    s.tracking = np.asarray(pid.tracking, dtype=np.float64)
+    s.set_gains(
+        _gain(pid.kp.values), _gain(pid.kd.values), _gain(pid.ki.values), pid.clamp.tolist()
+    )
+    if controller.torque_limit is not None:
+        s.has_control_limit, s.control_limit = True, controller.torque_limit
+    s.q0, s.v0 = spec.q0, spec.v0
+    s.set_reference(
+        np.ascontiguousarray(spec.q_ref),
+        np.ascontiguousarray(spec.v_ref),
+        np.ascontiguousarray(spec.a_ref),
+    )
+    return s

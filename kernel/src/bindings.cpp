@@ -1,0 +1,241 @@
+// The Python module ctkit_kernel._core: scenarios filled from Python, run with the GIL released.
+//
+// ctkit.sim.compiled is the only caller: it checks every input and allocates every log (numpy
+// arrays it owns); this module checks only what would make C++ read or write out of bounds.
+#include <nanobind/eigen/dense.h>
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "kernel.hpp"
+
+namespace nb = nanobind;
+using namespace ctkit_kernel;
+
+namespace {
+
+using Input = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
+using Output = nb::ndarray<double, nb::c_contig, nb::device::cpu>;
+
+/// A scenario and the Python objects whose memory it reads and writes.
+struct PyScenario : Scenario {
+  std::vector<nb::object> keep;
+};
+
+void check_shape(const char *name, size_t ndim, const int64_t *shape, size_t rows, size_t cols) {
+  if (ndim != 2 || static_cast<size_t>(shape[0]) != rows || static_cast<size_t>(shape[1]) != cols)
+    throw nb::value_error((std::string(name) + ": expected a C-contiguous float64 array of (" +
+                           std::to_string(rows) + ", " + std::to_string(cols) + ")")
+                              .c_str());
+}
+
+const double *input(PyScenario &s, const char *name, const Input &array, nb::handle owner,
+                    size_t cols) {
+  check_shape(name, array.ndim(), array.shape_ptr(), static_cast<size_t>(s.steps), cols);
+  s.keep.emplace_back(nb::borrow(owner));
+  return array.data();
+}
+
+/// Row ``row`` of a (steps, n) or (steps, B, n) log: its first element and the stride of a sample.
+double *output(PyScenario &s, const char *name, const Output &array, nb::handle owner, size_t cols,
+               size_t row, std::ptrdiff_t &stride) {
+  const size_t steps = static_cast<size_t>(s.steps);
+  const bool flat = array.ndim() == 2 && array.shape(0) == steps && array.shape(1) == cols;
+  const bool stacked = array.ndim() == 3 && array.shape(0) == steps && array.shape(1) > row &&
+                       array.shape(2) == cols;
+  if (!(flat && row == 0) && !stacked)
+    throw nb::value_error((std::string(name) + ": expected a C-contiguous float64 array of (" +
+                           std::to_string(steps) + ", " + std::to_string(cols) + ") or (" +
+                           std::to_string(steps) + ", B > " + std::to_string(row) + ", " +
+                           std::to_string(cols) + ")")
+                              .c_str());
+  s.keep.emplace_back(nb::borrow(owner));
+  const size_t size = flat ? 1 : array.shape(1);
+  const std::ptrdiff_t step = static_cast<std::ptrdiff_t>(size * cols);
+  if (stride != 0 && stride != step)
+    throw nb::value_error((std::string(name) + ": the logs must share their batch size").c_str());
+  stride = step;
+  return array.data() + row * cols;
+}
+
+const Model *model(PyScenario &s, const char *name, nb::handle object) {
+  const Model *m = model_from_python(object.ptr());
+  if (m == nullptr)
+    throw nb::type_error((std::string(name) + ": expected a pinocchio.Model").c_str());
+  s.keep.emplace_back(nb::borrow(object));
+  return m;
+}
+
+Gain gain(const Input &array, int nv, const char *name) {
+  Gain g;
+  if (array.ndim() == 1 && array.shape(0) == static_cast<size_t>(nv)) {
+    g.diagonal = true;
+    g.diag = Eigen::Map<const Vec>(array.data(), nv);
+    return g;
+  }
+  if (array.ndim() == 2 && array.shape(0) == static_cast<size_t>(nv) &&
+      array.shape(1) == static_cast<size_t>(nv)) {
+    g.diagonal = false;
+    // row-major numpy into a column-major matrix
+    g.matrix = Eigen::Map<const Eigen::Matrix<double, -1, -1, Eigen::RowMajor>>(array.data(), nv,
+                                                                                 nv);
+    return g;
+  }
+  throw nb::value_error((std::string(name) + ": expected (nv,) or (nv, nv)").c_str());
+}
+
+void run(const std::vector<PyScenario *> &scenarios, int until, int threads) {
+  for (PyScenario *s : scenarios)
+    if (s->plant == nullptr || s->state == nullptr || s->q_ref == nullptr ||
+        s->tau_cmd == nullptr || s->integral == nullptr || s->a_cmd == nullptr)
+      throw nb::value_error("scenario: plant, reference and logs must be set before run()");
+  std::vector<Scenario *> plain(scenarios.begin(), scenarios.end());
+  nb::gil_scoped_release release;
+  run_scenarios(plain, until, threads);
+}
+
+}  // namespace
+
+NB_MODULE(_core, m) {
+  m.doc() = "ctkit's compiled closed loop (see ctkit.sim.compiled)";
+  m.attr("PINOCCHIO_VERSION") = CTKIT_PINOCCHIO_VERSION;
+  m.attr("RUNNING") = static_cast<int>(RUNNING);
+  m.attr("COMPLETED") = static_cast<int>(COMPLETED);
+  m.attr("DIVERGED") = static_cast<int>(DIVERGED);
+  m.attr("FAILED") = static_cast<int>(FAILED);
+
+  nb::class_<PyScenario>(m, "Scenario")
+      .def(nb::init<>())
+      .def_rw("nq", &PyScenario::nq)
+      .def_rw("nv", &PyScenario::nv)
+      .def_rw("steps", &PyScenario::steps)
+      .def_rw("n_sub", &PyScenario::n_sub)
+      .def_rw("dt", &PyScenario::dt)
+      .def_rw("rk4", &PyScenario::rk4)
+      .def_rw("max_state_sq", &PyScenario::max_state_sq)
+      .def_rw("plant_euclidean", &PyScenario::plant_euclidean)
+      .def_rw("has_limit", &PyScenario::has_limit)
+      .def_rw("limit", &PyScenario::limit)
+      .def_rw("has_friction", &PyScenario::has_friction)
+      .def_rw("friction", &PyScenario::friction)
+      .def_rw("has_constant", &PyScenario::has_constant)
+      .def_rw("constant", &PyScenario::constant)
+      .def_rw("control_euclidean", &PyScenario::control_euclidean)
+      .def_rw("one_rnea", &PyScenario::one_rnea)
+      .def_rw("inertia", &PyScenario::inertia)
+      .def_rw("inertia_diag", &PyScenario::inertia_diag)
+      .def_rw("inertia_matrix", &PyScenario::inertia_matrix)
+      .def_rw("nonlinear", &PyScenario::nonlinear)
+      .def_rw("feedforward", &PyScenario::feedforward)
+      .def_rw("integrating", &PyScenario::integrating)
+      .def_rw("anti_windup", &PyScenario::anti_windup)
+      .def_rw("tracking", &PyScenario::tracking)
+      .def_rw("has_control_limit", &PyScenario::has_control_limit)
+      .def_rw("control_limit", &PyScenario::control_limit)
+      .def_rw("q0", &PyScenario::q0)
+      .def_rw("v0", &PyScenario::v0)
+      .def_ro("count", &PyScenario::count)
+      .def_ro("status", &PyScenario::status)
+      .def_ro("stop_time", &PyScenario::stop_time)
+      .def_ro("error", &PyScenario::error)
+      .def(
+          "set_models",
+          [](PyScenario &s, nb::handle plant, nb::handle control) {
+            s.plant = model(s, "plant", plant);
+            s.control = control.is_none() ? nullptr : model(s, "control", control);
+          },
+          nb::arg("plant"), nb::arg("control").none())
+      .def(
+          "set_gains",
+          [](PyScenario &s, const Input &kp, const Input &kd, const Input &ki,
+             const std::vector<bool> &clamp) {
+            s.kp = gain(kp, s.nv, "kp");
+            s.kd = gain(kd, s.nv, "kd");
+            s.ki = gain(ki, s.nv, "ki");
+            if (clamp.size() != static_cast<size_t>(s.nv))
+              throw nb::value_error("clamp: expected one flag per joint");
+            s.clamp.resize(s.nv);
+            for (int i = 0; i < s.nv; ++i) s.clamp[i] = clamp[i];
+          },
+          nb::arg("kp"), nb::arg("kd"), nb::arg("ki"), nb::arg("clamp"))
+      .def(
+          "set_reference",
+          [](PyScenario &s, nb::handle q, nb::handle v, nb::handle a) {
+            s.q_ref = input(s, "q_ref", nb::cast<Input>(q), q, s.nq);
+            s.v_ref = input(s, "v_ref", nb::cast<Input>(v), v, s.nv);
+            s.a_ref = input(s, "a_ref", nb::cast<Input>(a), a, s.nv);
+          },
+          nb::arg("q_ref"), nb::arg("v_ref"), nb::arg("a_ref"))
+      .def(
+          "set_nonlinear_table",
+          [](PyScenario &s, nb::handle table) {
+            s.nonlinear_table = input(s, "nonlinear table", nb::cast<Input>(table), table, s.nv);
+          },
+          nb::arg("table"))
+      .def(
+          "set_logs",
+          [](PyScenario &s, nb::handle state, nb::handle tau_cmd, nb::handle tau,
+             nb::handle integral, nb::handle a_cmd, size_t row) {
+            const size_t nv = static_cast<size_t>(s.nv), width = nv + static_cast<size_t>(s.nq);
+            std::ptrdiff_t state_stride = 0, log_stride = 0;
+            s.state = output(s, "state", nb::cast<Output>(state), state, width, row, state_stride);
+            s.tau_cmd = output(s, "tau_cmd", nb::cast<Output>(tau_cmd), tau_cmd, nv, row,
+                               log_stride);
+            s.tau = tau.is_none()
+                        ? nullptr
+                        : output(s, "tau", nb::cast<Output>(tau), tau, nv, row, log_stride);
+            s.integral =
+                output(s, "integral", nb::cast<Output>(integral), integral, nv, row, log_stride);
+            s.a_cmd = output(s, "a_cmd", nb::cast<Output>(a_cmd), a_cmd, nv, row, log_stride);
+            s.state_stride = state_stride;
+            s.log_stride = log_stride;
+          },
+          nb::arg("state"), nb::arg("tau_cmd"), nb::arg("tau").none(), nb::arg("integral"),
+          nb::arg("a_cmd"), nb::arg("row") = 0,
+          "Where to log: (steps, n) arrays, or row `row` of (steps, B, n) arrays.");
+
+  m.def("run", &run, nb::arg("scenarios"), nb::arg("until"), nb::arg("threads"),
+        "Run the scenarios until `until` samples are logged (each stops earlier if it ends).");
+
+  m.def(
+      "reference_loop",
+      [](nb::handle model_object, bool rk4, double dt, const Input &q_ref, const Input &v_ref,
+         const Input &a_ref, const Vec &q0, double kp, double kd, Output q_log, Output v_log,
+         Output tau_log) {
+        PyScenario holder;
+        const Model *m = model(holder, "model", model_object);
+        const size_t steps = q_ref.shape(0);
+        const size_t nq = static_cast<size_t>(model_nq(*m)), nv = static_cast<size_t>(model_nv(*m));
+        check_shape("q_ref", q_ref.ndim(), q_ref.shape_ptr(), steps, nq);
+        check_shape("v_ref", v_ref.ndim(), v_ref.shape_ptr(), steps, nv);
+        check_shape("a_ref", a_ref.ndim(), a_ref.shape_ptr(), steps, nv);
+        check_shape("q_log", q_log.ndim(), q_log.shape_ptr(), steps, nq);
+        check_shape("v_log", v_log.ndim(), v_log.shape_ptr(), steps, nv);
+        check_shape("tau_log", tau_log.ndim(), tau_log.shape_ptr(), steps, nv);
+        if (q0.size() != model_nq(*m)) throw nb::value_error("q0: expected (nq,)");
+        nb::gil_scoped_release release;
+        reference_loop(*m, rk4, static_cast<int>(steps), dt, q_ref.data(), v_ref.data(),
+                       a_ref.data(), q0, kp, kd, q_log.data(), v_log.data(), tau_log.data());
+      },
+      nb::arg("model"), nb::arg("rk4"), nb::arg("dt"), nb::arg("q_ref"), nb::arg("v_ref"),
+      nb::arg("a_ref"), nb::arg("q0"), nb::arg("kp"), nb::arg("kd"), nb::arg("q_log"),
+      nb::arg("v_log"), nb::arg("tau_log"),
+      "The minimal C++ computed-torque loop (Euclidean joints), logging q, v and tau.");
+
+  m.def(
+      "dynamics_floor",
+      [](nb::handle model_object, const Vec &q, int calls, int repeats) {
+        PyScenario holder;
+        const Model *m = model(holder, "model", model_object);
+        if (q.size() != model_nq(*m)) throw nb::value_error("q: expected (nq,)");
+        nb::gil_scoped_release release;
+        return dynamics_floor(*m, q, calls, repeats);
+      },
+      nb::arg("model"), nb::arg("q"), nb::arg("calls") = 2000, nb::arg("repeats") = 7,
+      "Seconds per ABA + RNEA pair on the model (median of the rounds).");
+}

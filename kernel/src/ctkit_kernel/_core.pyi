@@ -1,0 +1,89 @@
+"""Type stubs of ctkit's compiled closed loop (kernel/src/bindings.cpp)."""
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+PINOCCHIO_VERSION: str
+RUNNING: int
+COMPLETED: int
+DIVERGED: int
+FAILED: int
+
+class Scenario:
+    nq: int
+    nv: int
+    steps: int
+    n_sub: int
+    dt: float
+    rk4: bool
+    max_state_sq: float
+    plant_euclidean: bool
+    has_limit: bool
+    limit: NDArray[np.float64]
+    has_friction: bool
+    friction: NDArray[np.float64]
+    has_constant: bool
+    constant: NDArray[np.float64]
+    control_euclidean: bool
+    one_rnea: bool
+    inertia: int
+    inertia_diag: NDArray[np.float64]
+    inertia_matrix: NDArray[np.float64]
+    nonlinear: int
+    feedforward: bool
+    integrating: bool
+    anti_windup: bool
+    tracking: NDArray[np.float64]
+    has_control_limit: bool
+    control_limit: NDArray[np.float64]
+    q0: NDArray[np.float64]
+    v0: NDArray[np.float64]
+    @property
+    def count(self) -> int: ...
+    @property
+    def status(self) -> int: ...
+    @property
+    def stop_time(self) -> float: ...
+    @property
+    def error(self) -> str: ...
+    def __init__(self) -> None: ...
+    def set_models(self, plant: object, control: object | None) -> None: ...
+    def set_gains(
+        self,
+        kp: NDArray[np.float64],
+        kd: NDArray[np.float64],
+        ki: NDArray[np.float64],
+        clamp: Sequence[bool],
+    ) -> None: ...
+    def set_reference(
+        self, q_ref: NDArray[np.float64], v_ref: NDArray[np.float64], a_ref: NDArray[np.float64]
+    ) -> None: ...
+    def set_nonlinear_table(self, table: NDArray[np.float64]) -> None: ...
+    def set_logs(
+        self,
+        state: NDArray[np.float64],
+        tau_cmd: NDArray[np.float64],
+        tau: NDArray[np.float64] | None,
+        integral: NDArray[np.float64],
+        a_cmd: NDArray[np.float64],
+        row: int = 0,
+    ) -> None: ...
+
+def run(scenarios: Sequence[Scenario], until: int, threads: int) -> None: ...
+def reference_loop(
+    model: object,
+    rk4: bool,
+    dt: float,
+    q_ref: NDArray[np.float64],
+    v_ref: NDArray[np.float64],
+    a_ref: NDArray[np.float64],
+    q0: NDArray[np.float64],
+    kp: float,
+    kd: float,
+    q_log: NDArray[np.float64],
+    v_log: NDArray[np.float64],
+    tau_log: NDArray[np.float64],
+) -> None: ...
+def dynamics_floor(model: object, q: NDArray[np.float64], calls: int = 2000, repeats: int = 7) -> float: ...

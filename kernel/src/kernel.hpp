@@ -1,0 +1,132 @@
+// ctkit's compiled closed loop: one scenario's inputs and logs, and the functions over them.
+//
+// The loop is ctkit.sim.serial.run specialised to the computed-torque family
+// (ctkit.controllers.computed_torque.CTLike) and the plant without state-dependent effects
+// (ctkit.sim.plant.Plant: ABA, viscous friction, a constant disturbance), integrated by
+// semi-implicit Euler or RK4 with substeps under a zero-order hold. Every operation is written in
+// the order the Python path performs it, so that both round alike (see loop.cpp).
+#pragma once
+
+#include <Eigen/Core>
+#include <pinocchio/multibody/fwd.hpp>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace ctkit_kernel {
+
+using Model = pinocchio::ModelTpl<double, 0, pinocchio::JointCollectionDefaultTpl>;
+using Vec = Eigen::VectorXd;
+using Mat = Eigen::MatrixXd;
+
+/// A gain K applied as K x: a diagonal (``diag``) or a full matrix (``matrix``).
+struct Gain {
+  bool diagonal = true;
+  Vec diag;
+  Mat matrix;
+};
+
+/// How M̂ is formed: M̂(q) by CRBA on the controller's model, a constant diagonal, a matrix.
+enum Inertia : int { INERTIA_MODEL = 0, INERTIA_DIAGONAL = 1, INERTIA_MATRIX = 2 };
+
+/// How N̂ is formed: none, N̂(q, q̇) by RNEA, ĝ(q), or a table of one row per sample.
+enum Nonlinear : int {
+  NONLINEAR_NONE = 0,
+  NONLINEAR_MODEL = 1,
+  NONLINEAR_GRAVITY = 2,
+  NONLINEAR_TABLE = 3
+};
+
+/// How a run ended.
+enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3 };
+
+struct LoopState;  // the state a run carries between calls (loop.cpp)
+
+/// One scenario: the plant, the controller, the reference, the logs, and how far it got.
+///
+/// Arrays are row-major (steps, n) blocks owned by Python (the binding keeps them alive).
+struct Scenario {
+  Scenario();
+  ~Scenario();
+  Scenario(const Scenario &) = delete;
+  Scenario &operator=(const Scenario &) = delete;
+
+  // sizes and timing
+  int nq = 0, nv = 0, steps = 0, n_sub = 1;
+  double dt = 1e-3;          // control period [s]
+  bool rk4 = true;           // RK4, else semi-implicit Euler
+  double max_state_sq = 1e12;  // the divergence bound ‖(q, q̇)‖²
+
+  // the plant (the truth)
+  const Model *plant = nullptr;
+  bool plant_euclidean = true;
+  bool has_limit = false;
+  Vec limit;  // |u| <= limit [N·m]
+  bool has_friction = false;
+  Vec friction;  // B [N·m·s/rad]
+  bool has_constant = false;
+  Vec constant;  // τ_D,const [N·m]
+
+  // the controller: τ = M̂ (q̈_d − u) + N̂, clipped
+  const Model *control = nullptr;  // its model, or null (model-free)
+  bool control_euclidean = true;   // e = q_d − q, else q_d ⊖ q on the controller's model
+  bool one_rnea = false;           // M̂ = M, N̂ = N: the inner loop is one RNEA
+  int inertia = INERTIA_DIAGONAL;
+  Vec inertia_diag;
+  Mat inertia_matrix;
+  int nonlinear = NONLINEAR_NONE;
+  const double *nonlinear_table = nullptr;  // (steps, nv) [N·m]
+  bool feedforward = true;
+  Gain kp, kd, ki;
+  bool integrating = false;
+  bool anti_windup = false;
+  Eigen::Array<bool, Eigen::Dynamic, 1> clamp;  // conditional integration per joint
+  Vec tracking;                                 // K_t Ki⁻¹ per joint (back-calculation)
+  bool has_control_limit = false;
+  Vec control_limit;  // the controller's own output limit [N·m]
+
+  // the reference, (steps, nq) and (steps, nv) twice
+  const double *q_ref = nullptr, *v_ref = nullptr, *a_ref = nullptr;
+  Vec q0, v0;
+
+  // the logs: state rows (q, q̇) of nq + nv; τ_cmd, τ (null: not saturating), ε and q̈_calc
+  // rows of nv; sample k of a log starts ``k * stride`` doubles after its pointer (a batch's
+  // logs are (steps, B, n) blocks: the stride is B n, the pointer the scenario's first row)
+  double *state = nullptr, *tau_cmd = nullptr, *tau = nullptr, *integral = nullptr,
+         *a_cmd = nullptr;
+  std::ptrdiff_t state_stride = 0, log_stride = 0;
+
+  // progress
+  int count = 0;          // samples logged
+  int status = RUNNING;
+  double stop_time = 0.0;  // when it diverged [s]
+  std::string error;       // what failed (status FAILED)
+  std::unique_ptr<LoopState> loop;
+};
+
+/// Run ``scenario`` until ``until`` samples are logged (or it ends); never throws.
+void run_scenario(Scenario &scenario, int until);
+
+/// Run every scenario until ``until`` samples, spread over ``threads`` threads.
+void run_scenarios(const std::vector<Scenario *> &scenarios, int until, int threads);
+
+/// The minimal C++ computed-torque loop the benchmark measures against: τ = RNEA(q, q̇, q̈_calc),
+/// q̈_calc = q̈_d + Kd ė + Kp e; the plant one ABA per step (Euler) or four (RK4); q, q̇, τ
+/// logged into ``q_log`` (steps, nq), ``v_log`` (steps, nv), ``tau_log`` (steps, nv).
+void reference_loop(const Model &model, bool rk4, int steps, double dt, const double *q_ref,
+                    const double *v_ref, const double *a_ref, const Vec &q0, double kp, double kd,
+                    double *q_log, double *v_log, double *tau_log);
+
+/// The seconds one ABA plus one RNEA take on ``model`` at ``q`` (q̇ = 0.1, q̈ = 0.2), the median
+/// of ``repeats`` rounds of ``calls`` pairs: the dynamics floor of one scenario-step.
+double dynamics_floor(const Model &model, const Vec &q, int calls, int repeats);
+
+/// The model wrapped by a ``pinocchio.Model`` Python object, or null if it is not one.
+const Model *model_from_python(void *object);
+
+/// The configuration and velocity sizes of ``model``.
+int model_nq(const Model &model);
+int model_nv(const Model &model);
+
+}  // namespace ctkit_kernel

@@ -1,0 +1,330 @@
+// The closed loop of one scenario: the CT-like controller sampled every dt, its torque held while
+// the plant is integrated (ZOH), every sample logged.
+//
+// The operations mirror the Python path one for one, in its order, so that they round alike:
+//   ctkit.controllers.pid.PIDKernel.acceleration   q̈_calc = [q̈_d] + Kd ė + Kp e + Ki ε
+//   ctkit.controllers.computed_torque.CTLike       τ = M̂ q̈_calc + N̂ (one RNEA when exact), clip
+//   ctkit.sim.checks.saturate                      u = min(max(τ_cmd, −limit), limit)
+//   ctkit.controllers.pid.PIDKernel.advance        ε ← ε + dt ε̇ (clamp, back-calculation)
+//   ctkit.sim.plant.Plant                          q̈ = ABA(q, q̇, u − τ_D,const − B q̇)
+//   ctkit.sim.steppers.euler_period / rk4_period   n_sub steps of h = dt / n_sub
+// Pinocchio's algorithms are called with Eigen::Ref arguments and the LOCAL convention, the
+// signatures the pin wheel instantiated (and its Python bindings call).
+#include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/joint-configuration.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+#include <pinocchio/multibody/data.hpp>
+#include <pinocchio/multibody/model.hpp>
+
+#include <Eigen/LU>
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <exception>
+#include <thread>
+
+#include "kernel.hpp"
+
+namespace ctkit_kernel {
+
+using Data = pinocchio::DataTpl<double, 0, pinocchio::JointCollectionDefaultTpl>;
+using VecRef = Eigen::Ref<const Vec>;
+using RowMap = Eigen::Map<const Vec>;
+using OutMap = Eigen::Map<Vec>;
+
+namespace {
+
+/// One model and its workspace: the dynamics the loop calls.
+struct Dynamics {
+  const Model *model;
+  Data data;
+  explicit Dynamics(const Model &m) : model(&m), data(m) {}
+
+  const Vec &aba(const Vec &q, const Vec &v, const Vec &tau) {
+    return pinocchio::aba(*model, data, VecRef(q), VecRef(v), VecRef(tau),
+                          pinocchio::Convention::LOCAL);
+  }
+  const Vec &rnea(const Vec &q, const Vec &v, const Vec &a) {
+    return pinocchio::rnea(*model, data, VecRef(q), VecRef(v), VecRef(a));
+  }
+  /// M(q), both triangles (as pinocchio.crba returns it).
+  const Mat &mass(const Vec &q) {
+    pinocchio::crba(*model, data, VecRef(q), pinocchio::Convention::LOCAL);
+    data.M.triangularView<Eigen::StrictlyLower>() =
+        data.M.transpose().triangularView<Eigen::StrictlyLower>();
+    return data.M;
+  }
+  const Vec &nonlinear(const Vec &q, const Vec &v) {
+    return pinocchio::nonLinearEffects(*model, data, VecRef(q), VecRef(v));
+  }
+  const Vec &gravity(const Vec &q) {
+    return pinocchio::computeGeneralizedGravity(*model, data, VecRef(q));
+  }
+};
+
+/// min(max(x, −limit), limit) with NaN kept, as numpy's minimum and maximum keep it.
+void clip(const Vec &x, const Vec &limit, Vec &out) {
+  out.resize(x.size());
+  for (Eigen::Index i = 0; i < x.size(); ++i) {
+    const double value = x[i], l = limit[i];
+    out[i] = std::isnan(value) ? value : std::min(std::max(value, -l), l);
+  }
+}
+
+/// K x for a diagonal or full gain.
+void apply(const Gain &gain, const Vec &x, Vec &out) {
+  if (gain.diagonal)
+    out = gain.diag.cwiseProduct(x);
+  else
+    out.noalias() = gain.matrix * x;
+}
+
+}  // namespace
+
+/// What a run carries between calls of run_scenario: the models' workspaces and the state.
+struct LoopState {
+  Dynamics plant;
+  std::unique_ptr<Dynamics> control;
+  Vec q, v, integral, error, velocity_error, a, term, tau, tau_cmd, u, excess, rate;
+  Vec acc, q_next, step, v2, v3, v4, a1, a2, a3, a4, q_stage, tau_net;
+  int k = 0;
+  explicit LoopState(const Scenario &s) : plant(*s.plant) {
+    if (s.control != nullptr) control = std::make_unique<Dynamics>(*s.control);
+    q = s.q0;
+    v = s.v0;
+    integral = Vec::Zero(s.nv);
+    // Pinocchio's integrate and difference write into outputs of the right size only
+    for (Vec *x : {&error, &velocity_error, &a, &term, &tau, &tau_cmd, &u, &excess, &rate, &acc,
+                   &step, &v2, &v3, &v4, &a1, &a2, &a3, &a4, &tau_net})
+      x->setZero(s.nv);
+    q_next.setZero(s.nq);
+    q_stage.setZero(s.nq);
+  }
+};
+
+Scenario::Scenario() = default;
+Scenario::~Scenario() = default;
+
+namespace {
+
+/// q ⊕ d on the plant.
+void plus(const Scenario &s, Dynamics &plant, const Vec &q, const Vec &d, Vec &out) {
+  if (s.plant_euclidean)
+    out = q + d;
+  else
+    pinocchio::integrate(*plant.model, q, d, out);
+}
+
+/// The plant's acceleration ABA(q, q̇, τ − B q̇) under the held net torque τ.
+const Vec &acceleration(const Scenario &s, LoopState &st, const Vec &q, const Vec &v,
+                        const Vec &tau) {
+  if (!s.has_friction) return st.plant.aba(q, v, tau);
+  st.tau_net = tau - s.friction.cwiseProduct(v);
+  return st.plant.aba(q, v, st.tau_net);
+}
+
+/// (q, v) one control period on under the held net torque ``tau``.
+void period(const Scenario &s, LoopState &st, const Vec &tau) {
+  const int n = s.n_sub;
+  const double h = s.dt / n;
+  Vec &q = st.q, &v = st.v;
+  if (!s.rk4) {
+    for (int i = 0; i < n; ++i) {
+      v = v + h * acceleration(s, st, q, v, tau);
+      st.step = h * v;
+      plus(s, st.plant, q, st.step, st.q_next);
+      q.swap(st.q_next);
+    }
+    return;
+  }
+  const double half = 0.5 * h, sixth = h / 6.0;
+  for (int i = 0; i < n; ++i) {
+    st.a1 = acceleration(s, st, q, v, tau);
+    st.v2 = v + half * st.a1;
+    st.step = half * v;
+    plus(s, st.plant, q, st.step, st.q_stage);
+    st.a2 = acceleration(s, st, st.q_stage, st.v2, tau);
+    st.v3 = v + half * st.a2;
+    st.step = half * st.v2;
+    plus(s, st.plant, q, st.step, st.q_stage);
+    st.a3 = acceleration(s, st, st.q_stage, st.v3, tau);
+    st.v4 = v + h * st.a3;
+    st.step = h * st.v3;
+    plus(s, st.plant, q, st.step, st.q_stage);
+    st.a4 = acceleration(s, st, st.q_stage, st.v4, tau);
+    st.step = sixth * (v + 2.0 * (st.v2 + st.v3) + st.v4);
+    plus(s, st.plant, q, st.step, st.q_next);
+    q.swap(st.q_next);
+    v = v + sixth * (st.a1 + 2.0 * (st.a2 + st.a3) + st.a4);
+  }
+}
+
+/// q̈_calc at sample k (PIDKernel.acceleration); remembers e.
+void outer_loop(const Scenario &s, LoopState &st, int k) {
+  const RowMap q_ref(s.q_ref + static_cast<std::ptrdiff_t>(k) * s.nq, s.nq);
+  const RowMap v_ref(s.v_ref + static_cast<std::ptrdiff_t>(k) * s.nv, s.nv);
+  const RowMap a_ref(s.a_ref + static_cast<std::ptrdiff_t>(k) * s.nv, s.nv);
+  if (s.control_euclidean) {
+    st.error = q_ref - st.q;
+  } else {
+    Vec target = q_ref;
+    pinocchio::difference(*st.control->model, st.q, target, st.error);
+  }
+  st.velocity_error = v_ref - st.v;
+  if (s.kp.diagonal && s.kd.diagonal) {
+    st.a = s.kd.diag.cwiseProduct(st.velocity_error) + s.kp.diag.cwiseProduct(st.error);
+  } else {
+    apply(s.kd, st.velocity_error, st.a);
+    apply(s.kp, st.error, st.term);
+    st.a = st.a + st.term;
+  }
+  if (s.feedforward) st.a = a_ref + st.a;
+  if (s.integrating) {
+    apply(s.ki, st.integral, st.term);
+    st.a = st.a + st.term;
+  }
+}
+
+/// τ = M̂ q̈_calc + N̂ at sample k (CTLike.compute before its clip), into st.tau.
+void inner_loop(const Scenario &s, LoopState &st, int k) {
+  if (s.one_rnea) {
+    st.tau = st.control->rnea(st.q, st.v, st.a);
+    return;
+  }
+  switch (s.inertia) {
+    case INERTIA_MODEL:
+      st.tau.noalias() = st.control->mass(st.q) * st.a;
+      break;
+    case INERTIA_MATRIX:
+      st.tau.noalias() = s.inertia_matrix * st.a;
+      break;
+    default:
+      st.tau = s.inertia_diag.cwiseProduct(st.a);
+  }
+  switch (s.nonlinear) {
+    case NONLINEAR_MODEL:
+      st.tau = st.tau + st.control->nonlinear(st.q, st.v);
+      break;
+    case NONLINEAR_GRAVITY:
+      st.tau = st.tau + st.control->gravity(st.q);
+      break;
+    case NONLINEAR_TABLE:
+      st.tau = st.tau + RowMap(s.nonlinear_table + static_cast<std::ptrdiff_t>(k) * s.nv, s.nv);
+      break;
+    default:
+      break;
+  }
+}
+
+/// ε ← ε + dt ε̇ under the applied input u (PIDKernel.advance_applied and advance).
+void advance(const Scenario &s, LoopState &st) {
+  if (!s.integrating) return;
+  st.rate = st.error;
+  // Δ = u − τ_cmd exists only where something can saturate (else u *is* the command)
+  bool excess = false;
+  if (s.has_limit || s.has_control_limit) {
+    st.excess = st.u - st.tau;
+    excess = (st.excess.array() != 0.0).any();  // (NaN counts, as np.any counts it)
+  }
+  if (excess && s.anti_windup) {
+    // Δ in the outer loop's units: M̂⁻¹ (u − τ_cmd)
+    switch (s.inertia) {
+      case INERTIA_MODEL:
+        st.excess = st.control->mass(st.q).partialPivLu().solve(st.excess);
+        break;
+      case INERTIA_MATRIX:
+        st.excess = s.inertia_matrix.partialPivLu().solve(st.excess);
+        break;
+      default:
+        st.excess = st.excess.cwiseQuotient(s.inertia_diag);
+    }
+    for (int i = 0; i < s.nv; ++i)
+      if (s.clamp[i] && st.excess[i] * st.rate[i] < 0.0) st.rate[i] = 0.0;
+    st.rate = st.rate + s.tracking.cwiseProduct(st.excess);
+  }
+  st.integral = st.integral + s.dt * st.rate;
+}
+
+void loop(Scenario &s, int until) {
+  if (!s.loop) s.loop = std::make_unique<LoopState>(s);
+  LoopState &st = *s.loop;
+  const int nq = s.nq, nv = s.nv, width = nq + nv, last = s.steps - 1;
+  const int end = std::min(until, s.steps);
+  for (int &k = st.k; k < end; ++k) {
+    double *row = s.state + static_cast<std::ptrdiff_t>(k) * s.state_stride;
+    OutMap(row, nq) = st.q;
+    OutMap(row + nq, nv) = st.v;
+    if (k > 0) {  // the state the last period reached, checked before anything uses it
+      const double size = Eigen::Map<const Vec>(row, width).squaredNorm();
+      if (!(size < s.max_state_sq)) {
+        s.status = DIVERGED;
+        s.stop_time = static_cast<double>(k - 1) * s.dt + s.dt;
+        return;
+      }
+    }
+    outer_loop(s, st, k);
+    inner_loop(s, st, k);
+    const std::ptrdiff_t at = static_cast<std::ptrdiff_t>(k) * s.log_stride;
+    // the command: the controller's own clip, then the plant's saturation
+    if (s.has_control_limit)
+      clip(st.tau, s.control_limit, st.tau_cmd);
+    else
+      st.tau_cmd = st.tau;
+    if (s.has_limit)
+      clip(st.tau_cmd, s.limit, st.u);
+    else
+      st.u = st.tau_cmd;
+    OutMap(s.tau_cmd + at, nv) = st.tau_cmd;
+    if (s.tau != nullptr) OutMap(s.tau + at, nv) = st.u;
+    OutMap(s.integral + at, nv) = st.integral;
+    OutMap(s.a_cmd + at, nv) = st.a;
+    s.count = k + 1;
+    if (k == last) {
+      s.status = COMPLETED;
+      ++k;
+      return;
+    }
+    advance(s, st);
+    if (s.has_constant) {
+      st.tau_net = st.u - s.constant;
+      st.u.swap(st.tau_net);
+    }
+    period(s, st, st.u);
+  }
+}
+
+}  // namespace
+
+void run_scenario(Scenario &s, int until) {
+  if (s.status != RUNNING) return;
+  try {
+    loop(s, until);
+  } catch (const std::exception &exc) {
+    s.status = FAILED;
+    s.error = exc.what();
+  } catch (...) {
+    s.status = FAILED;
+    s.error = "unknown C++ exception";
+  }
+}
+
+void run_scenarios(const std::vector<Scenario *> &scenarios, int until, int threads) {
+  const int n = static_cast<int>(scenarios.size());
+  const int workers = std::max(1, std::min(threads, n));
+  if (workers == 1) {
+    for (Scenario *s : scenarios) run_scenario(*s, until);
+    return;
+  }
+  std::atomic<int> next{0};
+  auto work = [&]() {
+    for (int i = next++; i < n; i = next++) run_scenario(*scenarios[i], until);
+  };
+  std::vector<std::thread> pool;
+  pool.reserve(workers - 1);
+  for (int w = 1; w < workers; ++w) pool.emplace_back(work);
+  work();
+  for (std::thread &t : pool) t.join();
+}
+
+}  // namespace ctkit_kernel

@@ -1,0 +1,478 @@
+"""The compiled kernel against the Python loops: the same results, the same errors, chosen alone.
+
+Every combination the kernel implements is run on both paths (``ctkit.sim.compiled.engine``) and
+held to the issue's bound: the state differs by at most 1e-12 relative over a 1 s run (in
+practice the two are bit-identical but where numpy's BLAS sums a matrix product in another
+order). Without the kernel installed these tests skip, unless ``CTKIT_REQUIRE_KERNEL=1`` (CI sets
+it), where they fail.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import subprocess
+import sys
+import textwrap
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pytest
+
+import ctkit
+from ctkit.controllers import (
+    ComputedTorque,
+    Controller,
+    CTLike,
+    DecoupledCT,
+    FeedforwardPD,
+    IndependentJointFeedforward,
+    JointPID,
+    PDGravity,
+)
+from ctkit.exceptions import (
+    InvalidParameterError,
+    KernelUnavailableWarning,
+    NonFiniteError,
+    SimulationDivergedError,
+    SimulationError,
+)
+from ctkit.sim import compiled
+from ctkit.sim.progress import ProgressBar
+from ctkit.sim.serial import run
+from ctkit.sim.spec import RunOptions, build_spec
+from ctkit.trajectory import SetPoint, Sinusoid
+
+STATUS = compiled.kernel_status()
+pytestmark = pytest.mark.skipif(
+    not STATUS.available and os.environ.get("CTKIT_REQUIRE_KERNEL") != "1",
+    reason=f"the compiled kernel is not available: {STATUS.reason}",
+)
+
+RTOL = 1e-12  # the issue's bound on the state difference, relative, over a 1 s run
+
+
+def both(
+    plant: ctkit.RobotModel,
+    make: Callable[[], Controller],
+    reference: Any,
+    duration: float = 1.0,
+    **options: Any,
+) -> tuple[Any, Any]:
+    """The run (or its SimulationError) on the Python path and on the compiled one."""
+    out: list[Any] = []
+    for mode in ("python", "compiled"):
+        with compiled.engine(mode):
+            try:
+                out.append(ctkit.simulate(plant, make(), reference, duration, **options))
+            except SimulationError as exc:
+                out.append(exc)
+    return out[0], out[1]
+
+
+def assert_same(a: ctkit.SimulationResult, b: ctkit.SimulationResult, rtol: float = RTOL) -> None:
+    """Equal runs: the same samples, status and message; states within ``rtol`` relative."""
+    assert (a.status, a.message, len(a.t)) == (b.status, b.message, len(b.t))
+    assert (a.engine, b.engine) == ("python", "compiled")
+    for name in ("q", "v"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert np.abs(x - y).max(initial=0.0) <= rtol * max(1.0, np.abs(x).max(initial=0.0)), name
+    for name in ("tau", "tau_cmd", "error"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert np.allclose(x, y, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(x).max())), name
+    assert a.signals.keys() == b.signals.keys()
+    for name in a.signals:
+        x, y = a.signals[name], b.signals[name]
+        assert np.allclose(x, y, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(x).max())), name
+    assert np.array_equal(a.disturbance, b.disturbance)
+
+
+@pytest.fixture(scope="module")
+def kinova() -> ctkit.RobotModel:
+    """A 6-DOF arm with three continuous joints: nq = 9 != nv = 6."""
+    return ctkit.load_robot("kinova")
+
+
+def sine(plant: ctkit.RobotModel, amplitude: float = 0.3) -> Sinusoid:
+    """A sinusoid about the home pose (in joint coordinates: q_d = neutral ⊕ θ_d)."""
+    offset = plant.difference(plant.neutral(), plant.home())
+    return Sinusoid(amplitude, np.pi, offset=offset, dof=plant.nv)
+
+
+LAB_CASES: dict[str, tuple[Callable[[ctkit.RobotModel], Controller], dict[str, Any]]] = {
+    "ct euler": (lambda m: ComputedTorque(m, 100, 20), {"integrator": "euler"}),
+    "ct rk4": (lambda m: ComputedTorque(m, 100, 20), {}),
+    "ct rk4 substeps": (lambda m: ComputedTorque(m, 100, 20), {"dt": 5e-3, "plant_dt": 1e-3}),
+    "ct euler substeps": (
+        lambda m: ComputedTorque(m, 100, 20),
+        {"dt": 5e-3, "plant_dt": 1.25e-3, "integrator": "euler"},
+    ),
+    "ct sampled 50 ms": (lambda m: ComputedTorque(m, 100, 20), {"dt": 0.05, "plant_dt": 1e-3}),
+    "ct pid": (lambda m: ComputedTorque(m, 100, 20, 300), {}),
+    "ct pid saturated": (lambda m: ComputedTorque(m, 400, 40, 2000), {"torque_limit": 8.0}),
+    "ct clamp": (
+        lambda m: ComputedTorque(m, 400, 40, 2000, anti_windup="clamp"),
+        {"torque_limit": [8.0, 4.0]},
+    ),
+    "ct back-calculation": (
+        lambda m: ComputedTorque(m, 400, 40, 2000, anti_windup="back-calculation"),
+        {"torque_limit": 8.0, "integrator": "euler"},
+    ),
+    "ct own limit": (
+        lambda m: ComputedTorque(m, 400, 40, 2000, torque_limit=9.0, anti_windup="clamp"),
+        {},
+    ),
+    "ct friction and load": (
+        lambda m: ComputedTorque(m, 100, 20, 200),
+        {"friction": [0.5, 0.2], "disturbance": [1.0, -2.0]},
+    ),
+    "ct coupled gains": (
+        lambda m: ComputedTorque(m, [[100, 10], [10, 80]], [[20, 1], [1, 18]]),
+        {},
+    ),
+    "pd gravity": (lambda m: PDGravity(m, 200, 30), {"torque_limit": 25.0}),
+    "joint pid clamp": (
+        lambda m: JointPID(300, 40, 400, torque_limit=30.0, anti_windup="clamp", dof=2),
+        {"torque_limit": 25.0},
+    ),
+    "joint pid back-calculation": (
+        lambda m: JointPID(300, 40, 400, 30.0, "back-calculation", dof=2),
+        {"integrator": "euler"},
+    ),
+    "joint pd": (lambda m: JointPID(300, 40, dof=2), {"disturbance": 0.5}),
+    "feedforward pd": (lambda m: FeedforwardPD(m, 200, 30, 50, anti_windup="clamp"), {}),
+    "independent feedforward": (
+        lambda m: IndependentJointFeedforward([2.0, 1.0], [0.1, 0.2], 300, 40, dof=2),
+        {"friction": 0.1},
+    ),
+    "decoupled ct": (lambda m: DecoupledCT(m, 100, 20), {}),
+    "ct-like workspace inertia": (
+        lambda m: CTLike(m, 100, 20, inertia="workspace", nonlinear="gravity"),
+        {},
+    ),
+    "ct-like constant matrix": (
+        lambda m: CTLike(m, 100, 20, 50, inertia=[[2.0, 0.5], [0.5, 1.0]], nonlinear="model"),
+        {"torque_limit": 15.0},
+    ),
+    "ct-like inertia model, no N": (
+        lambda m: CTLike(m, 100, 20, 100, nonlinear=None, anti_windup="back-calculation"),
+        {"torque_limit": 12.0},
+    ),
+    "ct-like no feedforward": (
+        lambda m: CTLike(m, 100, 20, nonlinear="gravity", feedforward=False),
+        {},
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(LAB_CASES))
+def test_every_supported_law_matches_the_python_loop(lab: ctkit.RobotModel, case: str) -> None:
+    make, options = LAB_CASES[case]
+    a, b = both(lab, lambda: make(lab), sine(lab), **options)
+    assert_same(a, b)
+
+
+def test_an_estimated_model_and_a_payload_plant(lab: ctkit.RobotModel) -> None:
+    """Approximate CT: the plant carries a payload the controller's model does not know."""
+    plant = lab.with_payload(0.7)
+    for make in (
+        lambda: ComputedTorque(lab, 100, 20, 100),
+        lambda: ComputedTorque(ctkit.ModelEstimate(lab), 100, 20),
+        lambda: ComputedTorque(lab.scaled([1.2, 0.8]), 100, 20),
+    ):
+        a, b = both(plant, make, sine(lab), integrator="euler", torque_limit=30.0)
+        assert_same(a, b)
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_panda(panda: ctkit.RobotModel, integrator: str) -> None:
+    a, b = both(
+        panda, lambda: ComputedTorque(panda, 100, 20), sine(panda, 0.1), integrator=integrator
+    )
+    assert_same(a, b)
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_continuous_joints_nq_differs_from_nv(kinova: ctkit.RobotModel, integrator: str) -> None:
+    """q ⊕ δ by Pinocchio's integrate, e = q_d ⊖ q by its difference: nq = 9, nv = 6."""
+    assert (kinova.nq, kinova.nv) == (9, 6)
+    q0 = kinova.integrate(kinova.home(), np.full(kinova.nv, 0.05))
+    for make in (
+        lambda: ComputedTorque(kinova, 100, 20, 50),
+        lambda: JointPID(50, 10, 5, model=kinova, torque_limit=20.0, anti_windup="clamp"),
+    ):
+        a, b = both(kinova, make, sine(kinova, 0.2), integrator=integrator, q0=q0)
+        assert_same(a, b)
+
+
+def test_divergence_gives_the_same_error_and_partial_result(lab: ctkit.RobotModel) -> None:
+    """A loop sampled far too slowly for its gains diverges at the same sample on both paths."""
+    a, b = both(
+        lab,
+        lambda: ComputedTorque(lab, 900, 60),  # |z| = 2.5 at dt = 50 ms
+        SetPoint([0.5, 0.5]),
+        5.0,
+        dt=0.05,
+        q0=[0.6, 0.4],
+        max_state=1e3,
+    )
+    assert isinstance(a, SimulationDivergedError)
+    assert isinstance(b, SimulationDivergedError)
+    assert str(a) == str(b)
+    assert a.time == b.time
+    assert a.result.status == b.result.status == "diverged"
+    assert 1 < len(b.result.t) < 100
+    assert_same(a.result, b.result)
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # (the Python path overflows numpy)
+def test_a_non_finite_command_is_named(lab: ctkit.RobotModel) -> None:
+    """Gains that overflow: the command is infinite at t = 0, and both paths say so."""
+    q0 = lab.home() + 10.0
+    a, b = both(lab, lambda: ComputedTorque(lab, 1e308, 1e308), sine(lab), q0=q0)
+    assert type(a) is type(b) is SimulationError
+    assert str(a) == str(b)
+    assert isinstance(a.__cause__, NonFiniteError)
+    assert isinstance(b.__cause__, NonFiniteError)
+    assert a.result.status == b.result.status == "failed"
+    assert len(a.result.t) == len(b.result.t) == 1
+
+
+def test_the_controller_is_left_as_the_python_loop_leaves_it(lab: ctkit.RobotModel) -> None:
+    controllers = []
+    for mode in ("python", "compiled"):
+        controller = ComputedTorque(lab, 400, 40, 2000, anti_windup="clamp")
+        with compiled.engine(mode):
+            ctkit.simulate(lab, controller, sine(lab), 0.3, torque_limit=8.0)
+        controllers.append(controller.outer)
+    py, kernel = controllers
+    for name in ("integral", "error", "velocity_error"):
+        assert np.allclose(getattr(py, name), getattr(kernel, name), rtol=0, atol=1e-12), name
+
+
+def test_auto_takes_the_kernel_when_it_can(lab: ctkit.RobotModel) -> None:
+    with compiled.engine("auto"):
+        fast = ctkit.simulate(lab, ComputedTorque(lab, 100, 20), sine(lab), 0.2)
+        python = ctkit.simulate(
+            lab, ComputedTorque(lab, 100, 20), sine(lab), 0.2, callback=lambda t, q, v: None
+        )
+        estimator = ctkit.simulate(
+            lab, DecoupledCT(lab, 100, 20, estimator_gain=5.0), sine(lab), 0.2
+        )
+        adaptive = ctkit.simulate(
+            lab, ComputedTorque(lab, 100, 20), sine(lab), 0.2, integrator="adaptive"
+        )
+    assert fast.engine == "compiled"
+    assert python.engine == estimator.engine == adaptive.engine == "python"
+
+
+class _MyCT(ComputedTorque):
+    """A user's controller: a subclass may change the law, so it runs in Python."""
+
+
+@pytest.mark.parametrize(
+    ("make", "options", "why"),
+    [
+        (lambda m: _MyCT(m, 100, 20), {}, "_MyCT is not one of"),
+        (lambda m: DecoupledCT(m, 100, 20, estimator_gain=5.0), {}, "observer"),
+        (lambda m: ComputedTorque(m, 100, 20), {"integrator": "adaptive"}, "adaptive"),
+        (lambda m: ComputedTorque(m, 100, 20), {"joint_limits": "urdf"}, "joint stops"),
+        (
+            lambda m: ComputedTorque(m, 100, 20),
+            {"disturbance": lambda t, q, v: np.zeros(2)},
+            "state-dependent disturbance",
+        ),
+        (
+            lambda m: ComputedTorque(m, 100, 20),
+            {"callback": lambda t, q, v: None},
+            "callback",
+        ),
+        (
+            lambda m: ComputedTorque(ctkit.ModelEstimate(m, inertia=0.9), 100, 20),
+            {},
+            "term-scaled",
+        ),
+        (
+            lambda m: CTLike(m, 100, 20, nonlinear=lambda ref: np.zeros(2)),
+            {},
+            "nonlinear term",
+        ),
+    ],
+)
+def test_forcing_the_kernel_names_what_it_cannot_run(
+    lab: ctkit.RobotModel, make: Callable[[Any], Controller], options: dict[str, Any], why: str
+) -> None:
+    with compiled.engine("compiled"), pytest.raises(InvalidParameterError, match=why):
+        ctkit.simulate(lab, make(lab), sine(lab), 0.1, **options)
+    with compiled.engine("auto"):
+        result = ctkit.simulate(lab, make(lab), sine(lab), 0.1, **options)
+    assert result.engine == "python"
+
+
+def test_an_unknown_engine_is_refused() -> None:
+    with pytest.raises(InvalidParameterError, match="engine"), compiled.engine("fast"):  # type: ignore[arg-type]
+        pass
+
+
+def test_a_progress_bar_follows_the_kernel_in_chunks(lab: ctkit.RobotModel) -> None:
+    """The kernel runs in chunks between the bar's updates; the result is the same."""
+    options = RunOptions(integrator="euler")
+    with compiled.engine("python"):
+        a = ctkit.simulate(lab, ComputedTorque(lab, 100, 20), sine(lab), 1.0, **vars(options))
+    spec = build_spec(lab, ComputedTorque(lab, 100, 20), sine(lab), 1.0, options)
+    stream = io.StringIO()
+    with (
+        compiled.engine("compiled"),
+        ProgressBar(1.0, "kernel", enabled=True, stream=stream, delay=0.0) as bar,
+    ):
+        b = run(spec, None, bar)
+    assert_same(a, b)
+    assert stream.getvalue().startswith("\rkernel [")
+    assert "100%" in stream.getvalue()
+
+
+# ---------------------------------------------------------------------- batches
+
+
+def batch_scenarios(lab: ctkit.RobotModel) -> dict[str, Any]:
+    """Eight lab-arm scenarios: payload plants, mixed controllers and loads, one diverging."""
+    plants = [lab.with_payload(0.1 + 0.2 * b) for b in range(8)]
+    makers: list[Callable[[], Controller]] = [
+        lambda: ComputedTorque(lab, 100, 20),
+        lambda: ComputedTorque(lab, 400, 40, 2000, torque_limit=40.0, anti_windup="clamp"),
+        lambda: PDGravity(lab, 200, 30, torque_limit=40.0),
+        lambda: JointPID(300, 40, 400, torque_limit=30.0, anti_windup="back-calculation", dof=2),
+        lambda: ComputedTorque(lab, 1e4, 1e3),  # at dt = 10 ms: diverges
+        lambda: FeedforwardPD(lab, 200, 30),
+        lambda: CTLike(lab, 100, 20, inertia="workspace", nonlinear="gravity"),
+        lambda: ComputedTorque(lab.with_payload(0.5), 100, 20, 100),
+    ]
+    return {
+        "plants": plants,
+        "makers": makers,
+        "disturbances": [None, 1.0, [0.5, -0.5], None, None, 2.0, None, [1.0, 0.0]],
+    }
+
+
+def run_batch(lab: ctkit.RobotModel, mode: str, threads: int = 2) -> list[ctkit.SimulationResult]:
+    s = batch_scenarios(lab)
+    with compiled.engine(mode):  # type: ignore[arg-type]
+        return ctkit.simulate_batch(
+            s["plants"],
+            [make() for make in s["makers"]],
+            sine(lab),
+            1.0,
+            disturbances=s["disturbances"],
+            dt=0.01,
+            plant_dt=2.5e-3,
+            threads=threads,
+        )
+
+
+def test_a_batch_matches_serial_runs_and_the_lockstep_loop(lab: ctkit.RobotModel) -> None:
+    kernel = run_batch(lab, "compiled")
+    lockstep = run_batch(lab, "python")
+    s = batch_scenarios(lab)
+    assert [r.engine for r in kernel] == ["compiled"] * 8
+    assert [r.status for r in kernel] == [r.status for r in lockstep]
+    assert kernel[4].status == "diverged"
+    assert 1 < len(kernel[4].t) < 101
+    for b, (x, y) in enumerate(zip(lockstep, kernel, strict=True)):
+        assert (x.status, x.message, len(x.t)) == (y.status, y.message, len(y.t)), b
+        # the lockstep loop's parallel ABA uses Pinocchio's WORLD convention: round-off apart
+        assert np.abs(x.q - y.q).max() <= 1e-9, b
+        if b == 4:
+            continue
+        with compiled.engine("python"):
+            alone = ctkit.simulate(
+                s["plants"][b],
+                s["makers"][b](),
+                sine(lab),
+                1.0,
+                disturbance=s["disturbances"][b],
+                dt=0.01,
+                plant_dt=2.5e-3,
+            )
+        assert_same(alone, y)
+
+
+def test_threads_do_not_change_a_batch(lab: ctkit.RobotModel) -> None:
+    one, two = run_batch(lab, "compiled", threads=1), run_batch(lab, "compiled", threads=2)
+    for x, y in zip(one, two, strict=True):
+        assert np.array_equal(x.q, y.q)
+        assert np.array_equal(x.tau, y.tau)
+
+
+def test_a_batch_with_an_unsupported_scenario_runs_in_python(lab: ctkit.RobotModel) -> None:
+    controllers = [ComputedTorque(lab, 100, 20), DecoupledCT(lab, 100, 20, estimator_gain=5.0)]
+    with compiled.engine("auto"):
+        results = ctkit.simulate_batch(lab, controllers, sine(lab), 0.2)
+    assert [r.engine for r in results] == ["python", "python"]
+    with compiled.engine("compiled"), pytest.raises(InvalidParameterError, match="observer"):
+        ctkit.simulate_batch(
+            lab,
+            [ComputedTorque(lab, 100, 20), DecoupledCT(lab, 100, 20, estimator_gain=5.0)],
+            sine(lab),
+            0.2,
+        )
+
+
+# ---------------------------------------------------------------------- without the kernel
+
+
+def _python(code: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd="/",  # (not the source tree: the installed ctkit)
+        env={**os.environ, "CTKIT_ENGINE": "auto"},
+        check=False,
+    )
+
+
+def test_without_the_extension_ctkit_runs_python_and_says_so_once() -> None:
+    done = _python(
+        """
+        import sys, warnings
+        sys.modules["ctkit_kernel"] = None  # the extension cannot be imported
+        sys.modules["ctkit_kernel._core"] = None
+        import ctkit
+        from ctkit.controllers import ComputedTorque
+        from ctkit.trajectory import SetPoint
+        arm = ctkit.load_robot("planar2dof")
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            runs = [ctkit.simulate(arm, ComputedTorque(arm, 100, 20), SetPoint([0.1, 0.1]), 0.1)
+                    for _ in range(3)]
+        unavailable = ctkit.exceptions.KernelUnavailableWarning
+        said = [w for w in caught if issubclass(w.category, unavailable)]
+        print(len(said), [r.engine for r in runs], ctkit.sim.compiled.kernel_status().available)
+        print(said[0].message)
+        """
+    )
+    assert done.returncode == 0, done.stderr
+    first, message = done.stdout.splitlines()[:2]
+    assert first == "1 ['python', 'python', 'python'] False"
+    assert "fast path is off" in message
+    assert "make kernel" in message
+
+
+def test_a_kernel_built_for_another_pinocchio_is_not_used() -> None:
+    done = _python(
+        """
+        import pinocchio
+        pinocchio.__version__ = "0.0.1"  # as if pin were upgraded after the kernel was built
+        import ctkit
+        status = ctkit.sim.compiled.kernel_status()
+        print(status.available, "built against Pinocchio" in status.reason)
+        """
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["False", "True"]
+
+
+def test_the_warning_class_is_a_ctkit_warning() -> None:
+    assert issubclass(KernelUnavailableWarning, ctkit.exceptions.CtkitWarning)
