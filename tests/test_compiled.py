@@ -474,5 +474,35 @@ def test_a_kernel_built_for_another_pinocchio_is_not_used() -> None:
     assert done.stdout.split() == ["False", "True"]
 
 
+KERNEL_SPEC_FIELDS = {
+    # what the kernel implements
+    "plant", "controller", "context", "t", "dt", "q_ref", "v_ref", "a_ref", "q0", "v0", "limit",
+    "friction", "constant_disturbance", "integrator", "n_sub", "max_state_sq",
+    # what unsupported_reason sends to Python
+    "disturbance_fn", "actuation", "task", "stops",
+    # the adaptive integrator's (Python only)
+    "rtol", "atol",
+}  # fmt: skip
+KERNEL_CT_PARAMETERS = {
+    "self", "model", "kp", "kd", "ki", "inertia", "nonlinear", "feedforward", "torque_limit",
+    "anti_windup", "tracking_gain", "observer", "compensate", "nv", "check",
+}  # fmt: skip
+
+
+def test_a_new_run_option_or_law_choice_is_not_silently_ignored_by_the_kernel() -> None:
+    """A field added to RunSpec, or a choice added to CTLike, must be taught to the kernel.
+
+    Implement it in kernel/src/loop.cpp (and test it here), or send the runs that use it to
+    Python in ctkit.sim.compiled.unsupported_reason; then add it to the sets above.
+    """
+    import dataclasses
+    import inspect
+
+    from ctkit.sim.spec import RunSpec
+
+    assert {f.name for f in dataclasses.fields(RunSpec)} == KERNEL_SPEC_FIELDS
+    assert set(inspect.signature(CTLike.__init__).parameters) == KERNEL_CT_PARAMETERS
+
+
 def test_the_warning_class_is_a_ctkit_warning() -> None:
     assert issubclass(KernelUnavailableWarning, ctkit.exceptions.CtkitWarning)

@@ -47,7 +47,7 @@ import pinocchio as pin
 from ctkit._validation import FloatArray
 from ctkit.controllers import computed_torque as ct
 from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
-from ctkit.sim.logs import Logs
+from ctkit.sim.logs import Trace
 from ctkit.sim.progress import ProgressBar
 from ctkit.sim.spec import RunSpec
 from ctkit.trajectory import JointSample
@@ -55,6 +55,7 @@ from ctkit.trajectory import JointSample
 __all__ = [
     "ENGINES",
     "Engine",
+    "KernelLogs",
     "KernelRun",
     "KernelStatus",
     "engine",
@@ -206,19 +207,73 @@ def unsupported_reason(spec: RunSpec) -> str | None:
     return None
 
 
+class KernelLogs:
+    """The logs the kernel writes for one scenario, each its own ``(steps, n)`` array.
+
+    Attributes:
+        q: configurations ``(steps, nq)`` [rad].
+        v: velocities ``(steps, nv)`` [rad/s].
+        error: the tracking error q_ref ⊖ q on the plant ``(steps, nv)`` [rad].
+        tau_cmd: the commanded torque ``(steps, nv)`` [N·m].
+        tau: the applied torque (the same array as ``tau_cmd`` without saturation).
+        disturbance: τ_D at the samples ``(steps, nv)`` [N·m] (its constant part).
+        signals: ``integral_error`` ε [rad·s] and ``a_cmd`` q̈_calc ``(steps, nv)`` each.
+    """
+
+    def __init__(self, spec: RunSpec) -> None:
+        """Allocate the logs of ``spec``'s run."""
+        steps, nq, nv = spec.steps, spec.plant.nq, spec.plant.nv
+        self.q: FloatArray = np.empty((steps, nq))
+        self.v: FloatArray = np.empty((steps, nv))
+        self.error: FloatArray = np.empty((steps, nv))
+        self.tau_cmd: FloatArray = np.empty((steps, nv))
+        self.tau: FloatArray = np.empty((steps, nv)) if spec.limit is not None else self.tau_cmd
+        self.disturbance: FloatArray = np.zeros((steps, nv))
+        constant = spec.constant_disturbance
+        if constant is not None and np.any(constant):
+            self.disturbance[:] = constant
+        self.signals: dict[str, FloatArray] = {name: np.empty((steps, nv)) for name in _SIGNALS}
+
+    def bind(self, scenario: Any) -> None:
+        """Point the kernel's ``scenario`` at these arrays."""
+        scenario.set_logs(
+            self.q,
+            self.v,
+            self.error,
+            self.tau_cmd,
+            None if self.tau is self.tau_cmd else self.tau,
+            self.signals["integral_error"],
+            self.signals["a_cmd"],
+        )
+
+    def trace(self, count: int) -> Trace:
+        """The first ``count`` samples (views), with the signals and the error."""
+        trace = Trace(
+            self.q[:count],
+            self.v[:count],
+            self.tau[:count],
+            self.tau_cmd[:count],
+            self.disturbance[:count],
+            count,
+            signals={name: log[:count] for name, log in self.signals.items()},
+            error=self.error[:count],
+        )
+        trace.engine = "compiled"
+        return trace
+
+
 @dataclass
 class KernelRun:
     """Scenarios handed to the kernel, each writing into its own logs.
 
     Attributes:
         scenarios: the kernel's scenario objects, one per spec.
-        signals: per scenario, the controller signal logs ``integral_error`` and ``a_cmd``
-            ``(steps, nv)`` each.
+        logs: their logs, one per spec.
         core: the extension module.
     """
 
     scenarios: list[Any]
-    signals: list[dict[str, FloatArray]]
+    logs: list[KernelLogs]
     core: ModuleType
 
     def run(self, steps: int, threads: int, bar: ProgressBar | None, dt: float) -> None:
@@ -234,24 +289,22 @@ class KernelRun:
             if all(s.status != core.RUNNING for s in self.scenarios):
                 break
 
-    def finish(self, index: int, spec: RunSpec, q: FloatArray, v: FloatArray) -> None:
+    def finish(self, index: int, spec: RunSpec) -> None:
         """Leave scenario ``index``'s controller as the Python loop leaves it after the run.
 
-        The outer loop's integrator ε, errors e and ė, and q̈_calc at the last logged sample,
-        whose state is ``q`` ``(nq,)`` [rad] and ``v`` ``(nv,)`` [rad/s].
+        The outer loop's integrator ε, errors e and ė, and q̈_calc at the last logged sample.
         """
         count = int(self.scenarios[index].count)
         if count == 0:
             return
         controller = spec.controller
         assert isinstance(controller, ct.CTLike)
-        pid, k = controller.outer.kernel, count - 1
-        signals = self.signals[index]
-        pid.integral = signals["integral_error"][k].copy()
-        pid.a_cmd = signals["a_cmd"][k].copy()
-        q_ref = spec.q_ref[k]
+        pid, k, logs = controller.outer.kernel, count - 1, self.logs[index]
+        pid.integral = logs.signals["integral_error"][k].copy()
+        pid.a_cmd = logs.signals["a_cmd"][k].copy()
+        q, q_ref = logs.q[k], spec.q_ref[k]
         pid.error = q_ref - q if pid.difference is None else pid.difference(q, q_ref)
-        pid.velocity_error = spec.v_ref[k] - v
+        pid.velocity_error = spec.v_ref[k] - logs.v[k]
 
     def outcome(self, index: int) -> tuple[int, bool, float]:
         """Scenario ``index``'s samples logged, whether it diverged, and when [s].
@@ -299,8 +352,8 @@ def select(specs: list[RunSpec], callback: object = None) -> ModuleType | None:
     return core
 
 
-def plan(core: ModuleType, specs: list[RunSpec], logs: list[Logs]) -> KernelRun | None:
-    """The kernel run of ``specs`` (prepared and reset) writing into ``logs``, one per spec.
+def plan(core: ModuleType, specs: list[RunSpec]) -> KernelRun | None:
+    """The kernel run of ``specs`` (prepared and reset), with the logs it will write.
 
     ``None`` when a controller's law turns out to need Python after ``prepare`` (a nonlinear
     term it could not tabulate).
@@ -308,9 +361,8 @@ def plan(core: ModuleType, specs: list[RunSpec], logs: list[Logs]) -> KernelRun 
     Raises:
         InvalidParameterError: the engine is ``"compiled"`` and that happened.
     """
-    scenarios, signals = [], []
-    steps = specs[0].steps
-    for spec, log in zip(specs, logs, strict=True):
+    scenarios, logs = [], []
+    for spec in specs:
         scenario = _scenario(core, spec)
         if scenario is None:
             if current_engine() == "compiled":
@@ -321,13 +373,11 @@ def plan(core: ModuleType, specs: list[RunSpec], logs: list[Logs]) -> KernelRun 
                     "is a function of the reference it does not tabulate",
                 )
             return None
-        nv = spec.plant.nv
-        own = {name: np.empty((steps, nv)) for name in _SIGNALS}
-        state, tau_cmd, tau = log.outputs()
-        scenario.set_logs(state, tau_cmd, tau, own["integral_error"], own["a_cmd"])
+        log = KernelLogs(spec)
+        log.bind(scenario)
         scenarios.append(scenario)
-        signals.append(own)
-    return KernelRun(scenarios, signals, core)
+        logs.append(log)
+    return KernelRun(scenarios, logs, core)
 
 
 def _gain(values: FloatArray) -> FloatArray:

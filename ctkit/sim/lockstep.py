@@ -198,7 +198,6 @@ def _compiled_batch(
     finite). ``None`` when a controller raised in ``prepare`` or ``reset`` or turned out to need
     Python: the lockstep loop then runs the batch (and reports such an error as it does).
     """
-    logs = []
     for spec in specs:
         context = spec.context
         try:
@@ -206,37 +205,21 @@ def _compiled_batch(
             spec.controller.reset(float(spec.t[0]), spec.q0.copy(), spec.v0.copy())
         except Exception:
             return None
-        saturating = spec.limit is not None
-        logs.append(
-            Logs(
-                spec.steps,
-                spec.plant.nq,
-                spec.plant.nv,
-                saturating=saturating,
-                constant=spec.constant_disturbance,
-            )
-        )
-    kernel = compiled.plan(core, specs, logs)
+    kernel = compiled.plan(core, specs)
     if kernel is None:
         return None
-    first = specs[0]
-    kernel.run(first.steps, threads, bar, first.dt)
+    kernel.run(specs[0].steps, threads, bar, specs[0].dt)
     results = []
     for b, spec in enumerate(specs):
         count, diverged, _ = kernel.outcome(b)
+        kernel.finish(b, spec)
+        logs = kernel.logs[b]
         status, message = "completed", ""
         if diverged:
-            cause = nonfinite_command(logs[b].tau_cmd[count - 1], spec, float(spec.t[count - 1]))
+            cause = nonfinite_command(logs.tau_cmd[count - 1], spec, float(spec.t[count - 1]))
             status = "diverged" if cause is None else "failed"
-            message = (
-                f"diverged at t = {float(spec.t[count]):.6g} s" if cause is None else str(cause)
-            )
-        trace = logs[b].trace(count)
-        trace.signals = {name: log[:count] for name, log in kernel.signals[b].items()}
-        trace.engine = "compiled"
-        if count:
-            kernel.finish(b, spec, trace.q[-1], trace.v[-1])
-        results.append(build_result(spec, trace, status, message))
+            message = f"diverged at t = {float(spec.t[count]):.6g} s" if cause is None else str(cause)
+        results.append(build_result(spec, logs.trace(count), status, message))
     return results
 
 

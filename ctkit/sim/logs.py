@@ -92,10 +92,6 @@ class Logs:
             self.disturbance[:] = constant[..., None, :] if size is not None else constant
         self.motor_current = np.zeros((steps, *lead, nv)) if motor else None
 
-    def outputs(self) -> tuple[FloatArray, FloatArray, FloatArray | None]:
-        """The arrays a compiled loop writes: state, tau_cmd, and tau (``None``: tau_cmd's)."""
-        return self.state, self.tau_cmd, None if self.tau is self.tau_cmd else self.tau
-
     def trace(self, count: int, b: int | None = None) -> Trace:
         """The first ``count`` samples of scenario ``b`` (``None``: the only one), as views."""
         if b is None:

@@ -233,12 +233,13 @@ def run(
     k, t, count = 0, 0.0, 0
     source = f"{type(controller).__name__}.compute() result"
 
-    engine = "python"
+    kernel: compiled.KernelRun | None = None
 
     def result(status: str, message: str) -> SimulationResult:
+        if kernel is not None:
+            return build_result(spec, kernel.logs[0].trace(count), status, message)
         trace = logs.trace(count)
         trace.signals = signal_dict
-        trace.engine = engine
         return build_result(spec, trace, status, message)
 
     try:
@@ -246,13 +247,12 @@ def run(
         controller.prepare(context.t, context.reference, context)
         controller.reset(float(spec.t[0]), q.copy(), v.copy())
         core = compiled.select([spec], callback)
-        kernel = None if core is None else compiled.plan(core, [spec], [logs])
-        if kernel is not None:
-            engine = "compiled"
+        kernel = None if core is None else compiled.plan(core, [spec])
+        if kernel is not None:  # the compiled loop, into its own logs
             kernel.run(steps, 1, bar, dt)
             count, diverged, stop = kernel.outcome(0)
-            signal_dict = kernel.signals[0]
-            kernel.finish(0, spec, q_log[count - 1], v_log[count - 1])
+            kernel.finish(0, spec)
+            tau_cmd_log = kernel.logs[0].tau_cmd
             if diverged:
                 raise _DivergedError(stop, "")
             return result("completed", "")

@@ -303,6 +303,15 @@ def _stops(
     plant: RobotModel, option: JointLimitsOption, h: float, t: FloatArray, q_ref: FloatArray
 ) -> JointStops | None:
     """The joint stops (``"urdf"``), and one warning when the reference leaves the limits."""
+    if option != "urdf":
+        # the common case, cheaply: a reference inside every finite limit needs no joint stops
+        # and leaves no limit (JointStops' limited joints are a subset of these coordinates)
+        model = plant.model
+        lower = np.asarray(model.lowerPositionLimit)
+        upper = np.asarray(model.upperPositionLimit)
+        unlimited = ~(np.isfinite(lower) & np.isfinite(upper))
+        if np.all(unlimited | ((q_ref >= lower) & (q_ref <= upper))):
+            return None
     stops = JointStops(plant)
     if not stops:
         return None

@@ -41,26 +41,11 @@ const double *input(PyScenario &s, const char *name, const Input &array, nb::han
   return array.data();
 }
 
-/// Row ``row`` of a (steps, n) or (steps, B, n) log: its first element and the stride of a sample.
-double *output(PyScenario &s, const char *name, const Output &array, nb::handle owner, size_t cols,
-               size_t row, std::ptrdiff_t &stride) {
-  const size_t steps = static_cast<size_t>(s.steps);
-  const bool flat = array.ndim() == 2 && array.shape(0) == steps && array.shape(1) == cols;
-  const bool stacked = array.ndim() == 3 && array.shape(0) == steps && array.shape(1) > row &&
-                       array.shape(2) == cols;
-  if (!(flat && row == 0) && !stacked)
-    throw nb::value_error((std::string(name) + ": expected a C-contiguous float64 array of (" +
-                           std::to_string(steps) + ", " + std::to_string(cols) + ") or (" +
-                           std::to_string(steps) + ", B > " + std::to_string(row) + ", " +
-                           std::to_string(cols) + ")")
-                              .c_str());
+double *output(PyScenario &s, const char *name, const Output &array, nb::handle owner,
+               size_t cols) {
+  check_shape(name, array.ndim(), array.shape_ptr(), static_cast<size_t>(s.steps), cols);
   s.keep.emplace_back(nb::borrow(owner));
-  const size_t size = flat ? 1 : array.shape(1);
-  const std::ptrdiff_t step = static_cast<std::ptrdiff_t>(size * cols);
-  if (stride != 0 && stride != step)
-    throw nb::value_error((std::string(name) + ": the logs must share their batch size").c_str());
-  stride = step;
-  return array.data() + row * cols;
+  return array.data();
 }
 
 const Model *model(PyScenario &s, const char *name, nb::handle object) {
@@ -91,7 +76,7 @@ Gain gain(const Input &array, int nv, const char *name) {
 
 void run(const std::vector<PyScenario *> &scenarios, int until, int threads) {
   for (PyScenario *s : scenarios)
-    if (s->plant == nullptr || s->state == nullptr || s->q_ref == nullptr ||
+    if (s->plant == nullptr || s->q_log == nullptr || s->q_ref == nullptr ||
         s->tau_cmd == nullptr || s->integral == nullptr || s->a_cmd == nullptr)
       throw nb::value_error("scenario: plant, reference and logs must be set before run()");
   std::vector<Scenario *> plain(scenarios.begin(), scenarios.end());
@@ -179,25 +164,20 @@ NB_MODULE(_core, m) {
           nb::arg("table"))
       .def(
           "set_logs",
-          [](PyScenario &s, nb::handle state, nb::handle tau_cmd, nb::handle tau,
-             nb::handle integral, nb::handle a_cmd, size_t row) {
-            const size_t nv = static_cast<size_t>(s.nv), width = nv + static_cast<size_t>(s.nq);
-            std::ptrdiff_t state_stride = 0, log_stride = 0;
-            s.state = output(s, "state", nb::cast<Output>(state), state, width, row, state_stride);
-            s.tau_cmd = output(s, "tau_cmd", nb::cast<Output>(tau_cmd), tau_cmd, nv, row,
-                               log_stride);
-            s.tau = tau.is_none()
-                        ? nullptr
-                        : output(s, "tau", nb::cast<Output>(tau), tau, nv, row, log_stride);
-            s.integral =
-                output(s, "integral", nb::cast<Output>(integral), integral, nv, row, log_stride);
-            s.a_cmd = output(s, "a_cmd", nb::cast<Output>(a_cmd), a_cmd, nv, row, log_stride);
-            s.state_stride = state_stride;
-            s.log_stride = log_stride;
+          [](PyScenario &s, nb::handle q, nb::handle v, nb::handle error, nb::handle tau_cmd,
+             nb::handle tau, nb::handle integral, nb::handle a_cmd) {
+            const size_t nq = static_cast<size_t>(s.nq), nv = static_cast<size_t>(s.nv);
+            s.q_log = output(s, "q", nb::cast<Output>(q), q, nq);
+            s.v_log = output(s, "v", nb::cast<Output>(v), v, nv);
+            s.error_log = output(s, "error", nb::cast<Output>(error), error, nv);
+            s.tau_cmd = output(s, "tau_cmd", nb::cast<Output>(tau_cmd), tau_cmd, nv);
+            s.tau = tau.is_none() ? nullptr : output(s, "tau", nb::cast<Output>(tau), tau, nv);
+            s.integral = output(s, "integral", nb::cast<Output>(integral), integral, nv);
+            s.a_cmd = output(s, "a_cmd", nb::cast<Output>(a_cmd), a_cmd, nv);
           },
-          nb::arg("state"), nb::arg("tau_cmd"), nb::arg("tau").none(), nb::arg("integral"),
-          nb::arg("a_cmd"), nb::arg("row") = 0,
-          "Where to log: (steps, n) arrays, or row `row` of (steps, B, n) arrays.");
+          nb::arg("q"), nb::arg("v"), nb::arg("error"), nb::arg("tau_cmd"), nb::arg("tau").none(),
+          nb::arg("integral"), nb::arg("a_cmd"),
+          "Where to log, (steps, n) arrays each; tau None when nothing saturates.");
 
   m.def("run", &run, nb::arg("scenarios"), nb::arg("until"), nb::arg("threads"),
         "Run the scenarios until `until` samples are logged (each stops earlier if it ends).");

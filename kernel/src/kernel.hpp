@@ -90,12 +90,10 @@ struct Scenario {
   const double *q_ref = nullptr, *v_ref = nullptr, *a_ref = nullptr;
   Vec q0, v0;
 
-  // the logs: state rows (q, q̇) of nq + nv; τ_cmd, τ (null: not saturating), ε and q̈_calc
-  // rows of nv; sample k of a log starts ``k * stride`` doubles after its pointer (a batch's
-  // logs are (steps, B, n) blocks: the stride is B n, the pointer the scenario's first row)
-  double *state = nullptr, *tau_cmd = nullptr, *tau = nullptr, *integral = nullptr,
-         *a_cmd = nullptr;
-  std::ptrdiff_t state_stride = 0, log_stride = 0;
+  // the logs, each (steps, n) row-major: q (nq), q̇, e = q_d ⊖ q on the plant, τ_cmd, τ (null:
+  // not saturating, τ is τ_cmd), ε and q̈_calc (nv)
+  double *q_log = nullptr, *v_log = nullptr, *error_log = nullptr, *tau_cmd = nullptr,
+         *tau = nullptr, *integral = nullptr, *a_cmd = nullptr;
 
   // progress
   int count = 0;          // samples logged

@@ -246,17 +246,34 @@ void advance(const Scenario &s, LoopState &st) {
   st.integral = st.integral + s.dt * st.rate;
 }
 
+/// The result's tracking error e = q_d ⊖ q on the plant (as ctkit.sim.logs.build_result forms
+/// it): the controller's own e when both are formed alike.
+void log_error(const Scenario &s, LoopState &st, int k, OutMap out) {
+  if (s.plant_euclidean && s.control_euclidean) {
+    out = st.error;
+    return;
+  }
+  const RowMap q_ref(s.q_ref + static_cast<std::ptrdiff_t>(k) * s.nq, s.nq);
+  if (s.plant_euclidean) {
+    out = q_ref - st.q;
+    return;
+  }
+  st.q_stage = q_ref;
+  pinocchio::difference(*st.plant.model, st.q, st.q_stage, st.excess);
+  out = st.excess;
+}
+
 void loop(Scenario &s, int until) {
   if (!s.loop) s.loop = std::make_unique<LoopState>(s);
   LoopState &st = *s.loop;
-  const int nq = s.nq, nv = s.nv, width = nq + nv, last = s.steps - 1;
+  const int nq = s.nq, nv = s.nv, last = s.steps - 1;
   const int end = std::min(until, s.steps);
   for (int &k = st.k; k < end; ++k) {
-    double *row = s.state + static_cast<std::ptrdiff_t>(k) * s.state_stride;
-    OutMap(row, nq) = st.q;
-    OutMap(row + nq, nv) = st.v;
+    const std::ptrdiff_t at = static_cast<std::ptrdiff_t>(k) * nv;
+    OutMap(s.q_log + static_cast<std::ptrdiff_t>(k) * nq, nq) = st.q;
+    OutMap(s.v_log + at, nv) = st.v;
     if (k > 0) {  // the state the last period reached, checked before anything uses it
-      const double size = Eigen::Map<const Vec>(row, width).squaredNorm();
+      const double size = st.q.squaredNorm() + st.v.squaredNorm();
       if (!(size < s.max_state_sq)) {
         s.status = DIVERGED;
         s.stop_time = static_cast<double>(k - 1) * s.dt + s.dt;
@@ -265,7 +282,6 @@ void loop(Scenario &s, int until) {
     }
     outer_loop(s, st, k);
     inner_loop(s, st, k);
-    const std::ptrdiff_t at = static_cast<std::ptrdiff_t>(k) * s.log_stride;
     // the command: the controller's own clip, then the plant's saturation
     if (s.has_control_limit)
       clip(st.tau, s.control_limit, st.tau_cmd);
@@ -275,6 +291,7 @@ void loop(Scenario &s, int until) {
       clip(st.tau_cmd, s.limit, st.u);
     else
       st.u = st.tau_cmd;
+    log_error(s, st, k, OutMap(s.error_log + at, nv));
     OutMap(s.tau_cmd + at, nv) = st.tau_cmd;
     if (s.tau != nullptr) OutMap(s.tau + at, nv) = st.u;
     OutMap(s.integral + at, nv) = st.integral;

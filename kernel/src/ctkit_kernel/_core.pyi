@@ -63,12 +63,13 @@ class Scenario:
     def set_nonlinear_table(self, table: NDArray[np.float64]) -> None: ...
     def set_logs(
         self,
-        state: NDArray[np.float64],
+        q: NDArray[np.float64],
+        v: NDArray[np.float64],
+        error: NDArray[np.float64],
         tau_cmd: NDArray[np.float64],
         tau: NDArray[np.float64] | None,
         integral: NDArray[np.float64],
         a_cmd: NDArray[np.float64],
-        row: int = 0,
     ) -> None: ...
 
 def run(scenarios: Sequence[Scenario], until: int, threads: int) -> None: ...
