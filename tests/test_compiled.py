@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import io
 import os
+import signal
 import subprocess
 import sys
 import textwrap
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -472,6 +474,43 @@ def test_a_kernel_built_for_another_pinocchio_is_not_used() -> None:
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["False", "True"]
+
+
+def test_ctrl_c_stops_a_long_kernel_run() -> None:
+    """The kernel runs in chunks: SIGINT (Ctrl-C) ends a 10 s-of-wall-time run within a chunk."""
+    code = textwrap.dedent(
+        """
+        import sys, time
+        import ctkit
+        from ctkit.controllers import ComputedTorque
+        from ctkit.trajectory import SetPoint
+        arm = ctkit.load_robot("panda")
+        controller = ComputedTorque(arm, 100, 20)
+        print("ready", flush=True)
+        # 400 ABA per sample (RK4, 100 substeps): about 1 ms per sample, 10 s in all
+        ctkit.simulate(arm, controller, SetPoint(arm.home()), 10.0, plant_dt=1e-5)
+        print("finished", flush=True)
+        """
+    )
+    process = subprocess.Popen(
+        [sys.executable, "-c", code],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd="/",
+        env={**os.environ, "CTKIT_ENGINE": "compiled"},
+    )
+    assert process.stdout is not None
+    assert process.stdout.readline().strip() == "ready"
+    time.sleep(1.0)  # inside the run
+    started = time.perf_counter()
+    process.send_signal(signal.SIGINT)
+    out, err = process.communicate(timeout=60)
+    stopped_after = time.perf_counter() - started
+    assert process.returncode != 0
+    assert "KeyboardInterrupt" in err
+    assert "finished" not in out
+    assert stopped_after < 5.0  # one chunk is 1/16 of the run (about 0.6 s here)
 
 
 KERNEL_SPEC_FIELDS = {

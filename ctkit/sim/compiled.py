@@ -79,6 +79,8 @@ _KINDS = (
 _METHODS = ("compute", "advance", "prepare", "reset", "signals", "inner_loop")
 _SIGNALS = ("integral_error", "a_cmd")
 _CHUNKS = 100  # kernel calls per run when a progress bar follows it
+_PARTS = 16  # kernel calls per run otherwise (the interpreter sees Ctrl-C in between)
+_MIN_CHUNK = 64  # the fewest samples per call
 
 
 _ENGINE: contextvars.ContextVar[Engine | None] = contextvars.ContextVar(
@@ -277,15 +279,19 @@ class KernelRun:
     core: ModuleType
 
     def run(self, steps: int, threads: int, bar: ProgressBar | None, dt: float) -> None:
-        """Run every scenario to its end, in chunks when ``bar`` follows the progress."""
+        """Run every scenario to its end, in chunks of samples.
+
+        Between chunks the interpreter runs: a progress bar ``bar`` is updated, and Ctrl-C
+        (KeyboardInterrupt) stops a long run, as it stops the Python loop.
+        """
         core = self.core
-        if bar is None or not bar.enabled:
-            core.run(self.scenarios, steps, threads)
-            return
-        chunk = max(1, steps // _CHUNKS)
+        parts = _CHUNKS if bar is not None and bar.enabled else _PARTS
+        chunk = max(_MIN_CHUNK, -(-steps // parts))
         for until in range(chunk, steps + chunk, chunk):
-            core.run(self.scenarios, min(until, steps), threads)
-            bar.update(min(until, steps) * dt - dt)
+            done = min(until, steps)
+            core.run(self.scenarios, done, threads)
+            if bar is not None:
+                bar.update(done * dt - dt)
             if all(s.status != core.RUNNING for s in self.scenarios):
                 break
 

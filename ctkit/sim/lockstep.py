@@ -218,7 +218,7 @@ def _compiled_batch(
         if diverged:
             cause = nonfinite_command(logs.tau_cmd[count - 1], spec, float(spec.t[count - 1]))
             status = "diverged" if cause is None else "failed"
-            message = f"diverged at t = {float(spec.t[count]):.6g} s" if cause is None else str(cause)
+            message = str(cause) if cause else f"diverged at t = {float(spec.t[count]):.6g} s"
         results.append(build_result(spec, logs.trace(count), status, message))
     return results
 
