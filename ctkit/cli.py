@@ -204,7 +204,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"{result.robot}: {short_description(result.controller)}")
     print(
         f"{len(result.t)} samples, dt = {result.dt:g} s, {result.duration:g} s simulated "
-        f"({result.integrator}); load, simulation, figure, result and page took {elapsed:.2f} s"
+        f"({result.integrator}, {result.engine} loop); load, simulation, figure, result and page "
+        f"took {elapsed:.2f} s"
     )
     print(output.metrics.table())
     print(f"figure: {output.figure}")

@@ -513,6 +513,30 @@ def test_ctrl_c_stops_a_long_kernel_run() -> None:
     assert stopped_after < 5.0  # one chunk is 1/16 of the run (about 0.6 s here)
 
 
+def test_the_extension_refuses_what_would_read_or_write_out_of_bounds(
+    lab: ctkit.RobotModel,
+) -> None:
+    """The C++ side checks shapes and kinds itself (its only caller is ctkit.sim.compiled)."""
+    core = pytest.importorskip("ctkit_kernel._core")
+    s = core.Scenario()
+    s.nq, s.nv, s.steps = 2, 2, 10
+    with pytest.raises(TypeError, match="plant: expected a pinocchio.Model"):
+        s.set_models(lab, None)  # the RobotModel, not its pinocchio.Model
+    s.set_models(lab.model, None)
+    with pytest.raises(ValueError, match=r"q_ref: expected .* \(10, 2\)"):
+        s.set_reference(np.zeros((9, 2)), np.zeros((10, 2)), np.zeros((10, 2)))
+    with pytest.raises(ValueError, match="kp: expected"):
+        s.set_gains(np.ones(3), np.ones(2), np.zeros(2), [False, False])
+    logs = [np.zeros((10, 2)) for _ in range(7)]
+    logs[2] = np.zeros((10, 3))
+    with pytest.raises(ValueError, match="error: expected"):
+        s.set_logs(*logs)
+    with pytest.raises(ValueError, match="must be set before run"):
+        core.run([core.Scenario()], 10, 1)
+    with pytest.raises(ValueError, match=r"q0: expected \(nq,\)"):
+        core.dynamics_floor(lab.model, np.zeros(3))
+
+
 KERNEL_SPEC_FIELDS = {
     # what the kernel implements
     "plant", "controller", "context", "t", "dt", "q_ref", "v_ref", "a_ref", "q0", "v0", "limit",
