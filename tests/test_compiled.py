@@ -520,7 +520,7 @@ def test_the_extension_refuses_what_would_read_or_write_out_of_bounds(
     core = pytest.importorskip("ctkit_kernel._core")
     s = core.Scenario()
     s.nq, s.nv, s.steps = 2, 2, 10
-    with pytest.raises(TypeError, match="plant: expected a pinocchio.Model"):
+    with pytest.raises(TypeError, match=r"plant: expected a pinocchio\.Model"):
         s.set_models(lab, None)  # the RobotModel, not its pinocchio.Model
     s.set_models(lab.model, None)
     with pytest.raises(ValueError, match=r"q_ref: expected .* \(10, 2\)"):
@@ -533,7 +533,7 @@ def test_the_extension_refuses_what_would_read_or_write_out_of_bounds(
         s.set_logs(*logs)
     with pytest.raises(ValueError, match="must be set before run"):
         core.run([core.Scenario()], 10, 1)
-    with pytest.raises(ValueError, match=r"q0: expected \(nq,\)"):
+    with pytest.raises(ValueError, match=r"q: expected \(nq,\)"):
         core.dynamics_floor(lab.model, np.zeros(3))
 
 
