@@ -58,6 +58,7 @@ __all__ = [
     "KernelLogs",
     "KernelRun",
     "KernelStatus",
+    "current_engine",
     "engine",
     "kernel_status",
     "plan",
