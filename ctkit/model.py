@@ -504,15 +504,16 @@ class RobotModel:
         velocity) is ``J(q) a + J̇(q, v) v``.
         """
         frame_id = self._ee_id if frame is None else self.frame_id(frame)
-        model, data = self.model, self._data
+        # One call: joint Jacobians and their time variation, every frame placement, then J̇ of
+        # the frame (the same as those three calls, bit for bit, with one Python crossing)
         try:
-            pin.computeJointJacobiansTimeVariation(model, data, q, v)
+            return pin.frameJacobianTimeVariation(  # type: ignore[no-any-return]
+                self.model, self._data, q, v, frame_id, _WORLD_ALIGNED
+            )
         except (TypeError, ValueError):
-            pin.computeJointJacobiansTimeVariation(model, data, self._check_q(q), self._check_v(v))
-        pin.updateFramePlacements(model, data)
-        return pin.getFrameJacobianTimeVariation(  # type: ignore[no-any-return]
-            model, data, frame_id, _WORLD_ALIGNED
-        )
+            return pin.frameJacobianTimeVariation(  # type: ignore[no-any-return]
+                self.model, self._data, self._check_q(q), self._check_v(v), frame_id, _WORLD_ALIGNED
+            )
 
     # ------------------------------------------------------------------ variants
     def with_payload(

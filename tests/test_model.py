@@ -168,6 +168,32 @@ def test_jacobian_dot_is_the_time_derivative_of_the_world_aligned_jacobian(
     np.testing.assert_allclose(expected[3:], classical.angular, atol=1e-9)
 
 
+@pytest.mark.parametrize("name", ["panda", "kinova"])  # kinova: continuous joints, nq 9, nv 6
+@pytest.mark.parametrize("seed", range(3))
+def test_jacobian_dot_is_the_three_call_sequence_bit_for_bit(name: str, seed: int) -> None:
+    robot = ctkit.load_robot(name)
+    q, v, _ = random_state(robot, seed)
+    model, data = robot.model, robot.model.createData()
+    world_aligned = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    for frame in (None, robot.frame_names[len(robot.frame_names) // 2]):
+        pin.computeJointJacobiansTimeVariation(model, data, q, v)
+        pin.updateFramePlacements(model, data)
+        expected = pin.getFrameJacobianTimeVariation(
+            model, data, robot.frame_id(frame), world_aligned
+        )
+        J_dot = robot.frame_jacobian_dot(q, v, frame)
+        assert J_dot.shape == (6, robot.nv)
+        assert np.array_equal(J_dot, expected)
+        # lists take the checked path to the same numbers
+        assert np.array_equal(robot.frame_jacobian_dot(list(q), list(v), frame), expected)
+        # the side effects too: every frame placement updated, as the three calls did
+        placements = robot._data.oMf
+        assert all(
+            np.array_equal(a.homogeneous, b.homogeneous)
+            for a, b in zip(placements, data.oMf, strict=True)
+        )
+
+
 def test_energy_derivative_is_power(robot: RobotModel) -> None:
     """dE/dt = vᵀ τ for the frictionless arm (E = T + V): the plant is conservative."""
     q, v, _ = random_state(robot, 7)
