@@ -10,11 +10,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import ctkit
 from ctkit.benchmark import CHAIN_SIZES, DEFAULT_ROBOTS, serial_chain, timing
 from ctkit.benchmark.closed_loop import returned_bytes
+from ctkit.benchmark.per_call import cases, fastest
 from ctkit.benchmark.report import TARGET_QUANTITIES
 from ctkit.benchmark.timing import Stats, compare
 from ctkit.cli import main
@@ -36,6 +38,7 @@ QUANTITIES = (
     "frame_jacobian_dot",
     "torque_regressor",
 )
+RAW_CALLS = {case.quantity: set(case.raw_fns) for case in cases(ctkit.load_robot("planar2dof"))}
 INTEGRATORS = ("euler", "rk4")
 MACHINE_KEYS = ("platform", "cpu_count", "python", "numpy", "pin", "ctkit", "date")
 
@@ -109,7 +112,8 @@ def test_per_call_rows_are_well_formed_and_both_sides_agree(
 ) -> None:
     for row in run[1]["per_call"] + run[1]["scaling"]:
         assert_comparison(row, "calls_per_s")
-        assert row["max_abs_difference"] <= 1e-9, row
+        assert row["max_abs_difference"] <= 1e-9, row  # over every raw sequence, timed or not
+        assert row["raw_call"] in RAW_CALLS[row["quantity"]], row
 
 
 def test_closed_loop_rows_cover_euler_and_rk4_on_every_robot(
@@ -239,6 +243,30 @@ def test_compare_ratio_is_the_median_of_paired_batch_ratios(
     assert comparison.ratio == 3.0  # median of 3, 1, 3
     assert comparison.ratio_of_medians == pytest.approx(30.0 / 20.0)
     assert comparison.ctkit.min_us == pytest.approx(0.020)
+
+
+def test_fastest_picks_the_cheapest_call_sequence() -> None:
+    def cheap() -> None:
+        pass
+
+    def costly() -> int:
+        return sum(range(2_000))
+
+    fns = {"costly": costly, "cheap": cheap}
+    assert fastest(fns, warmup=5, batch_ns=200_000, repeats=3) == "cheap"
+    assert fastest({"only": costly}, warmup=5, batch_ns=200_000, repeats=3) == "only"
+
+
+def test_every_raw_sequence_computes_what_ctkit_computes() -> None:
+    def array(value: object) -> np.ndarray:
+        return np.asarray(value.homogeneous if isinstance(value, pin.SE3) else value)
+
+    for name in ("panda", "kinova"):
+        for case in cases(ctkit.load_robot(name)):
+            assert case.raw_fns, case.quantity
+            expected = array(case.ctkit_fn())
+            for call, fn in case.raw_fns.items():
+                np.testing.assert_allclose(array(fn()), expected, rtol=0, atol=1e-12, err_msg=call)
 
 
 @pytest.mark.parametrize("n", [1, 2, 7, 64])
