@@ -399,6 +399,25 @@ def test_a_batch_matches_serial_runs_and_the_lockstep_loop(lab: ctkit.RobotModel
         assert_same(alone, y)
 
 
+def test_a_batch_on_continuous_joints_matches_the_lockstep_loop(kinova: ctkit.RobotModel) -> None:
+    plants = [kinova, kinova.with_payload(0.3), kinova.with_payload(0.6)]
+    q0s = [kinova.integrate(kinova.home(), np.full(kinova.nv, 0.05 * b)) for b in range(3)]
+    runs = []
+    for mode in ("python", "compiled"):
+        controllers = [
+            ComputedTorque(kinova, 100, 20, 50),
+            ComputedTorque(kinova, 100, 20, 50, torque_limit=5.0, anti_windup="clamp"),
+            JointPID(50, 10, model=kinova),
+        ]
+        with compiled.engine(mode):  # type: ignore[arg-type]
+            runs.append(ctkit.simulate_batch(plants, controllers, sine(kinova, 0.2), 1.0, q0s=q0s))
+    for x, y in zip(*runs, strict=True):
+        assert (x.engine, y.engine) == ("python", "compiled")
+        assert (x.status, len(x.t)) == (y.status, len(y.t))
+        assert np.abs(x.q - y.q).max() <= 1e-9  # the lockstep ABA: WORLD convention
+        assert np.allclose(x.error, y.error, atol=1e-9)
+
+
 def test_threads_do_not_change_a_batch(lab: ctkit.RobotModel) -> None:
     one, two = run_batch(lab, "compiled", threads=1), run_batch(lab, "compiled", threads=2)
     for x, y in zip(one, two, strict=True):
