@@ -16,7 +16,7 @@ import ctkit
 from ctkit.benchmark import CHAIN_SIZES, DEFAULT_ROBOTS, serial_chain, timing
 from ctkit.benchmark.closed_loop import returned_bytes
 from ctkit.benchmark.report import TARGET_QUANTITIES
-from ctkit.benchmark.timing import Stats, compare
+from ctkit.benchmark.timing import Stats, compare, interleave
 from ctkit.cli import main
 from ctkit.controllers import ComputedTorque
 from ctkit.exceptions import InvalidParameterError
@@ -239,6 +239,36 @@ def test_compare_ratio_is_the_median_of_paired_batch_ratios(
     assert comparison.ratio == 3.0  # median of 3, 1, 3
     assert comparison.ratio_of_medians == pytest.approx(30.0 / 20.0)
     assert comparison.ctkit.min_us == pytest.approx(0.020)
+
+
+def test_interleave_times_every_side_in_turn_and_pairs_them_by_round(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    order: list[str] = []
+    # three warm-up batches, then R = 3 rounds A B C with known durations
+    durations = iter([100, 100, 100, 30, 10, 60, 20, 20, 20, 90, 30, 30])
+    monkeypatch.setattr(timing, "_batch_ns", lambda fn, calls: (fn(), next(durations))[1])
+    timed = interleave(
+        [lambda: order.append("a"), lambda: order.append("b"), lambda: order.append("c")],
+        warmup=1,
+        batch_ns=100,
+        repeats=3,
+    )
+    assert "".join(order) == "abc" * 4  # the warm-up, then every round in the order given
+    assert timed.calls == 1
+    assert timed.ratio(0, 1) == 3.0  # median of 3, 1, 3
+    assert timed.ratio(0, 2) == 1.0  # median of 0.5, 1, 3
+    assert timed.ratio(2, 1) == 1.0  # median of 6, 1, 1
+    comparison = timed.comparison(0, 2)
+    assert comparison.ratio == 1.0
+    assert comparison.ctkit == timed.stats[0]
+    assert comparison.raw == timed.stats[2]
+    assert [s.median_us for s in timed.stats] == pytest.approx([0.030, 0.020, 0.030])
+
+
+def test_interleave_needs_two_sides() -> None:
+    with pytest.raises(ValueError, match="at least two"):
+        interleave([lambda: None], warmup=1, batch_ns=100, repeats=2)
 
 
 @pytest.mark.parametrize("n", [1, 2, 7, 64])

@@ -1,19 +1,20 @@
-"""Interleaved timing of two callables, robust to a small, noisy machine.
+"""Interleaved timing of two or more callables, robust to a small, noisy machine.
 
-Everything measured is a zero-argument callable (a ``functools.partial`` of the call, so both
-sides pay the same call overhead). A warm-up of each side also calibrates the batch size N, so
-that one batch lasts about ``batch_ns``. Then side A (ctkit) and side B (raw Pinocchio or a
-hand-written loop) are timed alternately, A B A B ..., R batches of N calls each, with the
-garbage collector off, so that slow drifts (frequency scaling, other processes) hit both sides
+Everything measured is a zero-argument callable (a ``functools.partial`` of the call, so every
+side pays the same call overhead). A warm-up of each side also calibrates the batch size N, so
+that one batch of the slowest side lasts about ``batch_ns``. Then the sides are timed in turn,
+A B A B ... (or A B C A B C ... for three), R rounds of one batch of N calls each, with the
+garbage collector off, so that slow drifts (frequency scaling, other processes) hit every side
 alike. Each batch is timed by the CPU time of this thread (``time.thread_time_ns``), not the wall
 clock: while another process has the core, this thread's clock stops, so being descheduled (the
 common case on a shared 2-core machine) does not count; what remains of the other processes'
 load is their effect on caches and memory bandwidth.
 
 Reported: the median over the R batches of the time per call [µs], the interquartile range (IQR)
-over the batches as the spread, the fastest batch, and the ratio ctkit/raw as the median over the
-R pairs of adjacent batches of their ratio: what slows both batches of a pair alike cancels out
+over the batches as the spread, the fastest batch, and the ratio of two sides as the median over
+the R rounds of the ratio of their batches in that round: what slows one round alike cancels out
 of the ratio, which is therefore steadier than the ratio of the two medians (also reported).
+:func:`interleave` times any number of sides; :func:`compare` is its two-sided form.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from typing import Any
 
 Timed = Callable[[], object]
 
-__all__ = ["Comparison", "Settings", "Stats", "Timed", "compare"]
+__all__ = ["Comparison", "Interleaved", "Settings", "Stats", "Timed", "compare", "interleave"]
 
 
 @dataclass(frozen=True)
@@ -92,7 +93,8 @@ class Comparison:
         raw: the raw Pinocchio (or hand-written loop) statistics.
         calls: N, the number of calls per timed batch.
         repeats: R, the number of timed batches per side.
-        ratio: ctkit/raw, the median over the R adjacent pairs of batches of their ratio.
+        ratio: ctkit/raw, the median over the R rounds of the ratio of the two sides' batches
+            (adjacent in time when the two are timed one after the other).
     """
 
     ctkit: Stats
@@ -126,10 +128,84 @@ def _batch_ns(fn: Timed, calls: int) -> int:
     return time.thread_time_ns() - start
 
 
+@dataclass(frozen=True)
+class Interleaved:
+    """Two or more sides measured in one interleaved run.
+
+    Attributes:
+        stats: per side, in the order given, its statistics [µs per unit].
+        calls: N, the number of calls per timed batch (the same for every side).
+        repeats: R, the number of rounds (one batch of every side each).
+        batches_ns: per side, the R batch durations [ns] in round order.
+    """
+
+    stats: tuple[Stats, ...]
+    calls: int
+    repeats: int
+    batches_ns: tuple[tuple[int, ...], ...]
+
+    def ratio(self, side: int, reference: int) -> float:
+        """Side ``side`` over side ``reference``: the median over the rounds of their ratio."""
+        return statistics.median(
+            a / b for a, b in zip(self.batches_ns[side], self.batches_ns[reference], strict=True)
+        )
+
+    def comparison(self, side: int, reference: int) -> Comparison:
+        """The two-sided view: ``side`` as ctkit's, ``reference`` as the raw side."""
+        return Comparison(
+            self.stats[side],
+            self.stats[reference],
+            self.calls,
+            self.repeats,
+            self.ratio(side, reference),
+        )
+
+
+def interleave(
+    fns: Sequence[Timed], *, warmup: int, batch_ns: int, repeats: int, units: int = 1
+) -> Interleaved:
+    """Time callables in turn (A B C A B C ...), reporting µs per call per ``units``.
+
+    Args:
+        fns: the sides, at least two, timed in this order in every round.
+        warmup: calls of each side before timing; they also estimate the time per call.
+        batch_ns: the target duration of one batch of the slowest side [ns], which sets N (at
+            least 1).
+        repeats: R, the number of rounds (at least 2).
+        units: what one call counts for (the number of steps of a simulation run).
+
+    Raises:
+        ValueError: fewer than two sides.
+    """
+    if len(fns) < 2:
+        raise ValueError(f"interleave needs at least two callables, got {len(fns)}")
+    gc_was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        per_call_ns = max(_batch_ns(fn, warmup) for fn in fns) / warmup
+        calls = max(1, round(batch_ns / per_call_ns))
+        batches: list[list[int]] = [[] for _ in fns]
+        for _ in range(repeats):
+            for fn, mine in zip(fns, batches, strict=True):
+                mine.append(_batch_ns(fn, calls))
+    finally:
+        if gc_was_enabled:
+            gc.enable()
+    scale = 1e-3 / (calls * units)
+    return Interleaved(
+        tuple(Stats.of([ns * scale for ns in mine]) for mine in batches),
+        calls,
+        repeats,
+        tuple(tuple(mine) for mine in batches),
+    )
+
+
 def compare(
     ctkit_fn: Timed, raw_fn: Timed, *, warmup: int, batch_ns: int, repeats: int, units: int = 1
 ) -> Comparison:
     """Time two callables alternately (A B A B ...), reporting µs per call per ``units``.
+
+    The two-sided :func:`interleave`.
 
     Args:
         ctkit_fn: side A.
@@ -139,24 +215,7 @@ def compare(
         repeats: R, the number of timed batches per side (at least 2).
         units: what one call counts for (the number of steps of a simulation run).
     """
-    gc_was_enabled = gc.isenabled()
-    gc.disable()
-    try:
-        per_call_ns = max(_batch_ns(ctkit_fn, warmup), _batch_ns(raw_fn, warmup)) / warmup
-        calls = max(1, round(batch_ns / per_call_ns))
-        ctkit_ns: list[int] = []
-        raw_ns: list[int] = []
-        for _ in range(repeats):
-            ctkit_ns.append(_batch_ns(ctkit_fn, calls))
-            raw_ns.append(_batch_ns(raw_fn, calls))
-    finally:
-        if gc_was_enabled:
-            gc.enable()
-    scale = 1e-3 / (calls * units)
-    return Comparison(
-        Stats.of([ns * scale for ns in ctkit_ns]),
-        Stats.of([ns * scale for ns in raw_ns]),
-        calls,
-        repeats,
-        statistics.median(a / b for a, b in zip(ctkit_ns, raw_ns, strict=True)),
+    timed = interleave(
+        [ctkit_fn, raw_fn], warmup=warmup, batch_ns=batch_ns, repeats=repeats, units=units
     )
+    return timed.comparison(0, 1)
