@@ -20,6 +20,7 @@ from ctkit.benchmark.timing import Stats, compare, interleave
 from ctkit.cli import main
 from ctkit.controllers import ComputedTorque
 from ctkit.exceptions import InvalidParameterError
+from ctkit.sim import compiled
 from ctkit.trajectory import Sinusoid
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -37,7 +38,8 @@ QUANTITIES = (
     "torque_regressor",
 )
 INTEGRATORS = ("euler", "rk4")
-MACHINE_KEYS = ("platform", "cpu_count", "python", "numpy", "pin", "ctkit", "date")
+MACHINE_KEYS = ("platform", "cpu_count", "load_average", "python", "numpy", "pin", "ctkit", "date")
+KERNEL = compiled.kernel_status()
 
 
 @pytest.fixture(scope="module")
@@ -85,6 +87,29 @@ def test_report_records_the_machine_and_settings(run: tuple[str, dict[str, Any],
     assert report["settings"]["quick"] is True
     assert report["settings"]["robots"] == list(DEFAULT_ROBOTS)
     assert report["settings"]["chain_sizes"] == list(CHAIN_SIZES)
+    assert len(report["machine"]["load_average"]) == 3
+
+
+def test_report_states_the_kernel_status_and_the_engine(
+    run: tuple[str, dict[str, Any], Path],
+) -> None:
+    out, report, _ = run
+    kernel = report["kernel"]
+    assert kernel["available"] is KERNEL.available
+    assert kernel["reason"] == KERNEL.reason
+    if KERNEL.available:
+        assert kernel["summary"] == (
+            f"compiled kernel: available (built against Pinocchio {KERNEL.pinocchio_version})"
+        )
+    else:
+        assert kernel["summary"] == f"compiled kernel: not available ({KERNEL.reason})"
+    assert out.startswith(kernel["summary"] + "\n")  # the header
+    assert report["engine"]["mode"] == compiled.current_engine()
+    assert f"engine: {report['engine']['mode']}" in out.splitlines()[1]
+    ran = {row["engine"] for row in report["closed_loop"] + report["closed_loop_scaling"]}
+    assert sorted(ran) == report["engine"]["closed_loop"]
+    if KERNEL.available and report["engine"]["mode"] != "python":
+        assert ran == {"compiled"}  # every benchmark run is one the kernel implements
 
 
 def test_every_quantity_is_timed_on_every_robot(run: tuple[str, dict[str, Any], Path]) -> None:
@@ -112,6 +137,27 @@ def test_per_call_rows_are_well_formed_and_both_sides_agree(
         assert row["max_abs_difference"] <= 1e-9, row
 
 
+def assert_loop_row(row: dict[str, Any]) -> None:
+    assert_comparison(row, "steps_per_s")
+    assert row["steps"] >= 1
+    assert row["engine"] in ("compiled", "python")
+    # the minimal Python loop follows the same trajectory as ctkit.simulate
+    for name, difference in row["max_abs_difference"].items():
+        assert difference <= 1e-9, (row["robot"], row["integrator"], name)
+    cpp = row["cpp_loop"]
+    if not KERNEL.available:
+        assert cpp is None
+        return
+    assert_side(cpp, "steps_per_s")
+    assert math.isfinite(cpp["ratio"])
+    assert cpp["ratio"] > 0
+    assert cpp["ratio_of_medians"] == pytest.approx(row["ctkit"]["median_us"] / cpp["median_us"])
+    # so does the minimal C++ loop, to round-off
+    assert sorted(cpp["max_abs_difference"]) == ["q", "tau", "v"]
+    for name, difference in cpp["max_abs_difference"].items():
+        assert difference <= 1e-9, (row["robot"], row["integrator"], name)
+
+
 def test_closed_loop_rows_cover_euler_and_rk4_on_every_robot(
     run: tuple[str, dict[str, Any], Path],
 ) -> None:
@@ -120,11 +166,18 @@ def test_closed_loop_rows_cover_euler_and_rk4_on_every_robot(
         (robot, integrator) for robot in DEFAULT_ROBOTS for integrator in INTEGRATORS
     )
     for row in rows:
-        assert_comparison(row, "steps_per_s")
-        assert row["steps"] >= 1
-        # the minimal loop follows the same trajectory as ctkit.simulate
-        for name, difference in row["max_abs_difference"].items():
-            assert difference <= 1e-9, (row["robot"], row["integrator"], name)
+        assert_loop_row(row)
+
+
+def test_closed_loop_curve_covers_every_chain_size(
+    run: tuple[str, dict[str, Any], Path],
+) -> None:
+    rows = run[1]["closed_loop_scaling"]
+    assert [(row["robot"], row["nv"], row["integrator"]) for row in rows] == [
+        (f"chain{n}", n, "euler") for n in CHAIN_SIZES
+    ]
+    for row in rows:
+        assert_loop_row(row)
 
 
 def test_memory_row_compares_the_peak_with_the_returned_arrays(
@@ -144,26 +197,38 @@ def test_targets_list_the_issue_targets_with_their_verdict(
 ) -> None:
     found = {(t["section"], t["name"]): t for t in run[1]["targets"]}
     expected = [("per call", f"{q} ctkit/raw") for q in TARGET_QUANTITIES]
-    expected += [("simulate", f"{i} ctkit/minimal loop") for i in INTEGRATORS]
+    expected += [("simulate", f"{i} simulate/Python loop") for i in INTEGRATORS]
+    if KERNEL.available:
+        expected += [("simulate", f"{i} simulate/C++ loop") for i in INTEGRATORS]
     assert sorted(found) == sorted([*expected, ("memory", "0.2 s run peak/returned")])
     per_call = {(row["robot"], row["quantity"]): row["ratio"] for row in run[1]["per_call"]}
     for quantity in TARGET_QUANTITIES:
         target = found["per call", f"{quantity} ctkit/raw"]
         assert target["value"] == per_call["panda", quantity]
         assert target["met"] == (target["value"] <= target["limit"])
+    loops = {row["integrator"]: row for row in run[1]["closed_loop"] if row["robot"] == "panda"}
+    for integrator in INTEGRATORS:
+        target = found["simulate", f"{integrator} simulate/Python loop"]
+        assert (target["value"], target["limit"]) == (loops[integrator]["ratio"], 1.3)
+        if KERNEL.available:
+            target = found["simulate", f"{integrator} simulate/C++ loop"]
+            assert target["value"] == loops[integrator]["cpp_loop"]["ratio"]
+            assert target["limit"] == 1.5
 
 
 def test_tables_are_printed_and_the_scaling_plot_written(
     run: tuple[str, dict[str, Any], Path],
 ) -> None:
     out, _, folder = run
-    for title in ("Per call", "Scaling", "Closed loop", "Memory", "Targets"):
+    titles = ("Per call", "Scaling", "Closed loop:", "Closed loop against", "Memory", "Targets")
+    for title in titles:
         assert title in out
-    for name in (*DEFAULT_ROBOTS, *QUANTITIES, *INTEGRATORS, "chain64"):
+    for name in (*DEFAULT_ROBOTS, *QUANTITIES, *INTEGRATORS, "chain64", "C++ loop µs", "sim/C++"):
         assert name in out
-    png = (folder / "bench_scaling.png").read_bytes()
-    assert png.startswith(PNG_MAGIC)
-    assert len(png) > 10_000  # a drawn figure, not an empty canvas
+    for figure in ("bench_scaling.png", "bench_closed_loop_scaling.png"):
+        png = (folder / figure).read_bytes()
+        assert png.startswith(PNG_MAGIC)
+        assert len(png) > 10_000  # a drawn figure, not an empty canvas
 
 
 def test_benchmark_script_is_the_cli_command(tmp_path: Path) -> None:
@@ -189,8 +254,10 @@ def test_benchmark_script_is_the_cli_command(tmp_path: Path) -> None:
     report = json.loads((tmp_path / "bench.json").read_text(encoding="utf-8"))
     assert {row["robot"] for row in report["per_call"]} == {"planar2dof"}
     assert report["scaling"] == []
+    assert report["closed_loop_scaling"] == []
     assert report["memory"] is None
     assert not (tmp_path / "bench_scaling.png").exists()
+    assert not (tmp_path / "bench_closed_loop_scaling.png").exists()
 
 
 def test_robot_with_nq_not_nv_is_refused(
@@ -333,3 +400,33 @@ def test_iqr_columns_hold_one_quantity_each():
     assert "ctkit IQR µs" in header
     assert "raw IQR µs" in header
     assert " / " not in table
+
+
+def test_without_the_kernel_the_cpp_columns_say_so(monkeypatch: pytest.MonkeyPatch) -> None:
+    from ctkit.benchmark import run_benchmark
+
+    missing = compiled.KernelStatus(False, "no compiler here")
+    monkeypatch.setattr(compiled, "kernel_status", lambda: missing)
+    printed: list[str] = []
+    report = run_benchmark(
+        ["panda"], quick=True, chain_sizes=(2,), memory=False, echo=printed.append
+    )
+    out = "\n".join(printed)
+    assert printed[0].startswith("compiled kernel: not available (no compiler here)\n")
+    assert report.kernel["available"] is False
+    for row in report.closed_loop + report.closed_loop_scaling:
+        assert row.compiled is None
+        assert row.compiled_difference is None
+        assert row.as_dict()["cpp_loop"] is None
+    loop_lines = [
+        line for line in out.splitlines() if line.split()[2:3] in (["compiled"], ["python"])
+    ]
+    assert len(loop_lines) == 3  # Euler and RK4 on the Panda, Euler on the chain
+    assert all(line.split().count("n/a") == 4 for line in loop_lines)
+    assert {t.name for t in report.targets if t.section == "simulate"} == {
+        "euler simulate/Python loop",
+        "rk4 simulate/Python loop",
+    }
+    assert (
+        "simulate/C++ loop: not measured, compiled kernel not available (no compiler here)" in out
+    )

@@ -1,6 +1,7 @@
 """ctkit's benchmark: what each dynamics quantity and a closed-loop run cost, against raw Pinocchio.
 
-Run it as ``ctkit bench`` (``--quick`` for a smoke run of a few seconds). Sections:
+Run it as ``ctkit bench`` (``--quick`` for a smoke run of a few seconds). Its header says
+whether the compiled kernel is available and which engine mode runs take. Sections:
 
 * **per call** on the named robots (default: the lab arm, the UR5, the Panda and the 44-joint
   Talos): M, N, g, C, τ (RNEA), q̈ (ABA), the frame pose, J, J̇ and the torque regressor Y, each
@@ -9,7 +10,10 @@ Run it as ``ctkit bench`` (``--quick`` for a smoke run of a few seconds). Sectio
 * **scaling**: the same on generated serial chains of 2 … 64 joints, drawn as a PNG
   (:mod:`ctkit.benchmark.chains`);
 * **closed loop**: ``ctkit.simulate`` of computed torque at 1 kHz, semi-implicit Euler and RK4,
-  against a minimal hand-written loop (:mod:`ctkit.benchmark.closed_loop`);
+  against a minimal hand-written Python loop and the same loop in C++ (the compiled kernel's
+  reference: the distance to the limit), naming the path each run took
+  (:mod:`ctkit.benchmark.closed_loop`); and the same on the generated chains against the number
+  of joints, drawn as a PNG;
 * **memory** of a 60 s run of the Panda at 1 kHz, and the targets on the Panda.
 
 The timing method (interleaved batches, medians, ratios within one run) is in

@@ -1,4 +1,4 @@
-"""The benchmark's report: text tables, the JSON document, the targets and the scaling plot."""
+"""The benchmark's report: text tables, the JSON document, the targets and the scaling plots."""
 
 from __future__ import annotations
 
@@ -17,15 +17,20 @@ import pinocchio as pin
 from ctkit.benchmark.closed_loop import DT, LoopRow, MemoryRow
 from ctkit.benchmark.per_call import CallRow
 from ctkit.benchmark.timing import Comparison
+from ctkit.sim import compiled
 
 __all__ = [
     "QUICK_NOTE",
     "Target",
     "call_table",
+    "engine_line",
+    "kernel_info",
+    "kernel_line",
     "log_log_axes",
     "loop_table",
     "machine_info",
     "memory_table",
+    "plot_loop_scaling",
     "plot_scaling",
     "save_figure",
     "target_table",
@@ -40,7 +45,8 @@ TARGET_QUANTITIES = (
     "frame_jacobian",
     "frame_jacobian_dot",
 )
-RATIO_LIMIT = 1.3  # ctkit / raw, per call and per step
+RATIO_LIMIT = 1.3  # ctkit / raw, per call; simulate / the Python loop, per step
+COMPILED_LIMIT = 1.5  # simulate / the C++ loop, per step
 MEMORY_LIMIT = 3.0  # peak memory / returned arrays
 
 
@@ -85,13 +91,26 @@ def targets(
         for row in calls
         if row.robot == TARGET_ROBOT and row.quantity in TARGET_QUANTITIES
     ]
-    found += [
-        Target(
-            "simulate", f"{row.integrator} ctkit/minimal loop", row.comparison.ratio, RATIO_LIMIT
+    for row in loops:
+        if row.robot != TARGET_ROBOT:
+            continue
+        found.append(
+            Target(
+                "simulate",
+                f"{row.integrator} simulate/Python loop",
+                row.comparison.ratio,
+                RATIO_LIMIT,
+            )
         )
-        for row in loops
-        if row.robot == TARGET_ROBOT
-    ]
+        if row.compiled is not None:
+            found.append(
+                Target(
+                    "simulate",
+                    f"{row.integrator} simulate/C++ loop",
+                    row.compiled.ratio,
+                    COMPILED_LIMIT,
+                )
+            )
     if memory is not None:
         found.append(
             Target(
@@ -158,32 +177,64 @@ def call_table(rows: Sequence[CallRow], title: str) -> str:
     )
 
 
-def loop_table(rows: Sequence[LoopRow]) -> str:
-    """The closed-loop section as a text table."""
+NOT_AVAILABLE = "n/a"
+"""What a C++ loop column holds when the compiled kernel is not available."""
+
+
+def loop_table(rows: Sequence[LoopRow], title: str | None = None) -> str:
+    """A closed-loop section as a text table: simulate, the Python and the C++ loop per step.
+
+    Columns: ``sim`` is ``ctkit.simulate``, ``Py loop`` and ``C++ loop`` the minimal loops;
+    ``sim/C++`` and ``sim/Py`` the paired ratios; ``C++ max|Δq|`` how far the C++ loop's q is
+    from simulate's [rad]; ``n/a`` without the compiled kernel.
+
+    Args:
+        rows: the rows (:func:`ctkit.benchmark.closed_loop.bench_loop`).
+        title: the table's title (default: the named robots' section).
+    """
     header = [
         "robot",
         "integrator",
+        "engine",
         "steps x R",
-        "ctkit µs",
-        "loop µs",
-        "ratio",
-        "ctkit IQR µs",
-        "loop IQR µs",
-        "ctkit steps/s",
+        "sim µs",
+        "Py loop µs",
+        "C++ loop µs",
+        "sim/C++",
+        "sim/Py",
+        "sim IQR µs",
+        "C++ IQR µs",
+        "C++ max|Δq|",
+        "sim steps/s",
     ]
-    return _table(
-        f"Closed loop: ctkit.simulate vs minimal Pinocchio loop (median per step, dt = {DT:g} s)",
-        header,
-        [
+    lines = []
+    for row in rows:
+        c, py, cpp = row.comparison.ctkit, row.comparison.raw, row.compiled
+        lines.append(
             [
                 row.robot,
                 row.integrator,
+                row.engine,
                 f"{row.steps} x {row.comparison.repeats}",
-                *_cells(row.comparison),
+                f"{c.median_us:.3f}",
+                f"{py.median_us:.3f}",
+                NOT_AVAILABLE if cpp is None else f"{cpp.raw.median_us:.3f}",
+                NOT_AVAILABLE if cpp is None else f"{cpp.ratio:.2f}",
+                f"{row.comparison.ratio:.2f}",
+                f"{c.iqr_us:.3f}",
+                NOT_AVAILABLE if cpp is None else f"{cpp.raw.iqr_us:.3f}",
+                NOT_AVAILABLE
+                if row.compiled_difference is None
+                else f"{row.compiled_difference['q']:.1e}",
+                f"{1e6 / c.median_us:,.0f}",
             ]
-            for row in rows
-        ],
-    )
+        )
+    if title is None:
+        title = (
+            "Closed loop: ctkit.simulate vs the minimal Python and C++ loops "
+            f"(median per step, dt = {DT:g} s, set-up included)"
+        )
+    return _table(title, header, lines)
 
 
 def memory_table(row: MemoryRow) -> str:
@@ -212,16 +263,24 @@ QUICK_NOTE = (
 """What a quick run prints instead of verdicts."""
 
 
-def target_table(found: Sequence[Target], *, quick: bool = False) -> str:
-    """The targets as a text table; a quick (smoke) run shows the values but judges none."""
+def target_table(
+    found: Sequence[Target], *, quick: bool = False, missing: Sequence[str] = ()
+) -> str:
+    """The targets as a text table; a quick (smoke) run shows the values but judges none.
+
+    Args:
+        found: the targets measured.
+        quick: a smoke run: no verdicts, :data:`QUICK_NOTE` instead.
+        missing: lines naming targets this run could not measure, and why.
+    """
     if quick:
         table = _table(
             f"Targets on the {TARGET_ROBOT} (not judged: smoke run)",
             ["section", "target", "value", "limit"],
             [[t.section, t.name, f"{t.value:.2f}", f"{t.limit:.2f}"] for t in found],
         )
-        return f"{table}\n{QUICK_NOTE}"
-    return _table(
+        return "\n".join([table, *missing, QUICK_NOTE])
+    table = _table(
         f"Targets on the {TARGET_ROBOT} (this run)",
         ["section", "target", "value", "limit", "met"],
         [
@@ -229,6 +288,37 @@ def target_table(found: Sequence[Target], *, quick: bool = False) -> str:
             for t in found
         ],
     )
+    return "\n".join([table, *missing])
+
+
+def kernel_info() -> dict[str, Any]:
+    """The compiled kernel's status as JSON-ready values (:func:`kernel_line` as ``summary``)."""
+    status = compiled.kernel_status()
+    return {
+        "available": status.available,
+        "reason": status.reason,
+        "pinocchio_version": status.pinocchio_version,
+        "summary": kernel_line(),
+    }
+
+
+def kernel_line() -> str:
+    """One line: whether the compiled kernel is available, and built against which Pinocchio."""
+    status = compiled.kernel_status()
+    if status.available:
+        return f"compiled kernel: available (built against Pinocchio {status.pinocchio_version})"
+    return f"compiled kernel: not available ({status.reason})"
+
+
+def engine_line() -> str:
+    """One line: the engine mode runs take (``CTKIT_ENGINE`` or ``compiled.engine``)."""
+    mode = compiled.current_engine()
+    meaning = {
+        "auto": "the compiled kernel where it applies",
+        "python": "the Python loop only",
+        "compiled": "the compiled kernel only",
+    }[mode]
+    return f"engine: {mode} ({meaning}); each closed-loop row names the path it took"
 
 
 def machine_info() -> dict[str, Any]:
@@ -238,6 +328,7 @@ def machine_info() -> dict[str, Any]:
         "machine": platform.machine(),
         "processor": platform.processor() or _cpu_model(),
         "cpu_count": os.cpu_count(),
+        "load_average": list(os.getloadavg()),
         "python": platform.python_version(),
         "python_implementation": platform.python_implementation(),
         "numpy": np.__version__,
@@ -282,6 +373,84 @@ def plot_scaling(rows: Sequence[CallRow], path: str | os.PathLike[str]) -> Path:
     axis.set_ylabel("time per call [µs] (median)")
     axis.set_title("Per-call cost: ctkit RobotModel (solid) vs raw Pinocchio (dashed)")
     return save_figure(figure, axis, path, legend="upper left")
+
+
+def plot_loop_scaling(rows: Sequence[LoopRow], path: str | os.PathLike[str]) -> Path:
+    """Plot the closed loop's µs per step and the ratios against the number of joints.
+
+    Left, log-log: ``simulate`` (solid), the C++ loop (dashed) and the Python loop (dotted), one
+    colour per integrator. Right: ``simulate`` / C++ loop and ``simulate`` / Python loop.
+
+    Args:
+        rows: closed-loop rows of the generated chains (several sizes).
+        path: where to write the PNG.
+
+    Returns:
+        The path written.
+    """
+    from ctkit.plotting import new_figure
+
+    figure = new_figure(12, 5)
+    times, ratios = figure.subplots(1, 2)
+    times.set_xscale("log", base=2)
+    times.set_yscale("log")
+    ratios.set_xscale("log", base=2)
+    integrators = list(dict.fromkeys(row.integrator for row in rows))
+    for i, integrator in enumerate(integrators):
+        mine = sorted((r for r in rows if r.integrator == integrator), key=lambda r: r.nv)
+        nv = [r.nv for r in mine]
+        color = f"C{i % 10}"
+        times.plot(
+            nv,
+            [r.comparison.ctkit.median_us for r in mine],
+            "o-",
+            color=color,
+            label=f"simulate, {integrator}",
+        )
+        times.plot(
+            nv,
+            [r.comparison.raw.median_us for r in mine],
+            ":",
+            color=color,
+            label=f"Python loop, {integrator}",
+        )
+        ratios.plot(
+            nv,
+            [r.comparison.ratio for r in mine],
+            "s:",
+            color=color,
+            fillstyle="none",
+            label=f"simulate / Python loop, {integrator}",
+        )
+        cpp = [(r.nv, r.compiled) for r in mine if r.compiled is not None]
+        if cpp:
+            times.plot(
+                [n for n, _ in cpp],
+                [c.raw.median_us for _, c in cpp],
+                "--",
+                color=color,
+                label=f"C++ loop, {integrator}",
+            )
+            ratios.plot(
+                [n for n, _ in cpp],
+                [c.ratio for _, c in cpp],
+                "o-",
+                color=color,
+                label=f"simulate / C++ loop, {integrator}",
+            )
+    ratios.axhline(1.0, color="grey", linewidth=1)
+    sizes = sorted({row.nv for row in rows})
+    for axis in (times, ratios):
+        axis.set_xticks(sizes, [str(n) for n in sizes])
+    times.set_xlabel("number of joints n (generated serial chain)")
+    times.set_ylabel("time per control period [µs] (median)")
+    times.set_title("Closed loop: simulate, the minimal C++ and Python loops")
+    times.grid(True, which="both", alpha=0.3)
+    times.legend(fontsize=8, loc="upper left")
+    ratios.set_xlabel("number of joints n (generated serial chain)")
+    ratios.set_ylabel("ratio (median of the rounds)")
+    ratios.set_title("simulate over the minimal loops")
+    return save_figure(figure, ratios, path, legend="upper right")
 
 
 def log_log_axes(size: tuple[float, float]) -> tuple[Any, Any]:

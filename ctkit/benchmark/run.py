@@ -24,9 +24,13 @@ from ctkit.benchmark.per_call import CallRow, bench_calls
 from ctkit.benchmark.report import (
     Target,
     call_table,
+    engine_line,
+    kernel_info,
+    kernel_line,
     loop_table,
     machine_info,
     memory_table,
+    plot_loop_scaling,
     plot_scaling,
     target_table,
     targets,
@@ -34,12 +38,15 @@ from ctkit.benchmark.report import (
 from ctkit.benchmark.timing import FULL, QUICK
 from ctkit.exceptions import InvalidParameterError
 from ctkit.robots import load_robot
+from ctkit.sim import compiled
+from ctkit.sim.serial import Integrator
 
 __all__ = ["CHAIN_SIZES", "DEFAULT_ROBOTS", "BenchmarkReport", "run_benchmark", "write_outputs"]
 
 DEFAULT_ROBOTS = ("planar2dof", "ur5", "panda", "talos")
 CHAIN_SIZES = (2, 4, 8, 16, 32, 64)
 MEMORY_ROBOT = "panda"
+LOOP_SCALING_INTEGRATORS: tuple[Integrator, ...] = ("euler",)
 
 
 @dataclass(frozen=True)
@@ -47,13 +54,17 @@ class BenchmarkReport:
     """Everything one benchmark run measured.
 
     Attributes:
-        machine: platform, CPU, versions and date.
+        machine: platform, CPU, load average, versions and date.
         settings: how long it measured.
         per_call: per-call rows of the named robots.
         scaling: per-call rows of the generated chains.
         closed_loop: closed-loop rows (every robot, both integrators).
+        closed_loop_scaling: closed-loop rows of the generated chains (Euler).
         memory: the memory of the long run, or ``None`` when skipped.
         targets: the issue's targets on the Panda with this run's values.
+        kernel: the compiled kernel's status (:func:`ctkit.benchmark.report.kernel_info`).
+        engine: the engine mode (``auto``, ``python`` or ``compiled``) and the paths the
+            closed-loop runs took.
     """
 
     machine: dict[str, Any]
@@ -61,17 +72,23 @@ class BenchmarkReport:
     per_call: list[CallRow]
     scaling: list[CallRow]
     closed_loop: list[LoopRow]
+    closed_loop_scaling: list[LoopRow]
     memory: MemoryRow | None
     targets: list[Target]
+    kernel: dict[str, Any]
+    engine: dict[str, Any]
 
     def as_dict(self) -> dict[str, Any]:
         """The report as a JSON-ready document."""
         return {
             "machine": self.machine,
+            "kernel": self.kernel,
+            "engine": self.engine,
             "settings": self.settings,
             "per_call": [row.as_dict() for row in self.per_call],
             "scaling": [row.as_dict() for row in self.scaling],
             "closed_loop": [row.as_dict() for row in self.closed_loop],
+            "closed_loop_scaling": [row.as_dict() for row in self.closed_loop_scaling],
             "memory": None if self.memory is None else self.memory.as_dict(),
             "targets": [target.as_dict() for target in self.targets],
         }
@@ -99,7 +116,8 @@ def run_benchmark(
             q += h·v needs it).
         quick: tiny batches and repeats, short runs: a smoke run of a few seconds whose numbers
             mean nothing.
-        chain_sizes: the numbers of joints of the generated chains (none for no scaling section).
+        chain_sizes: the numbers of joints of the generated chains, for the per-call scaling and
+            the closed loop against the number of joints (none for neither).
         memory: whether to measure the memory of a long run (60 s, 0.2 s when quick) on the
             Panda, or on the last robot when the Panda is not among ``robots``.
         echo: called with each section's table as soon as it is measured (``print``, say).
@@ -109,6 +127,8 @@ def run_benchmark(
     """
     settings = QUICK if quick else FULL
     show = echo if echo is not None else (lambda text: None)
+    load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    show(f"{kernel_line()}\n{engine_line()}\nload average (1, 5, 15 min) at the start: {load}")
     models = [load_robot(name) for name in robots]
     for model in models:
         if not model.is_euclidean:
@@ -136,14 +156,34 @@ def run_benchmark(
         bench_loop(model, integrator, settings) for model in models for integrator in INTEGRATORS
     ]
     show(loop_table(loops))
+    loop_scaling_repeats = max(3, settings.loop_repeats // 2)
+    loop_scaling = [
+        bench_loop(serial_chain(n), integrator, settings, repeats=loop_scaling_repeats)
+        for integrator in LOOP_SCALING_INTEGRATORS
+        for n in chain_sizes
+    ]
+    if loop_scaling:
+        show(
+            loop_table(
+                loop_scaling,
+                "Closed loop against the number of joints: generated serial chains "
+                f"(median per step, dt = {DT:g} s, set-up included)",
+            )
+        )
     memory_row = None
     if memory and models:
         chosen = next((m for m in models if m.name == MEMORY_ROBOT), models[-1])
         memory_row = bench_memory(chosen, "euler", settings.memory_duration)
         show(memory_table(memory_row))
     found = targets(calls, loops, memory_row)
+    status = compiled.kernel_status()
+    missing = (
+        []
+        if status.available
+        else [f"simulate/C++ loop: not measured, compiled kernel not available ({status.reason})"]
+    )
     if found:
-        show(target_table(found, quick=quick))
+        show(target_table(found, quick=quick, missing=missing))
     return BenchmarkReport(
         machine=machine_info(),
         settings={
@@ -154,6 +194,8 @@ def run_benchmark(
             "scaling_repeats": scaling_repeats,
             "loop_duration_s": settings.duration,
             "loop_repeats": settings.loop_repeats,
+            "loop_scaling_repeats": loop_scaling_repeats,
+            "loop_scaling_integrators": list(LOOP_SCALING_INTEGRATORS),
             "memory_duration_s": settings.memory_duration,
             "dt_s": DT,
             "kp": KP,
@@ -164,15 +206,29 @@ def run_benchmark(
         per_call=calls,
         scaling=scaling,
         closed_loop=loops,
+        closed_loop_scaling=loop_scaling,
         memory=memory_row,
         targets=found,
+        kernel=kernel_info(),
+        engine={
+            "mode": compiled.current_engine(),
+            "closed_loop": sorted({row.engine for row in [*loops, *loop_scaling]}),
+        },
     )
 
 
 def write_outputs(report: BenchmarkReport, out: str | os.PathLike[str]) -> list[Path]:
-    """Write ``bench.json`` and (with a scaling section) ``bench_scaling.png`` in ``out``."""
+    """Write ``bench.json`` and the scaling plots in ``out``.
+
+    ``bench_scaling.png`` (per call) and ``bench_closed_loop_scaling.png`` (the closed loop),
+    each when its section ran.
+    """
     folder = Path(out)
     written = [report.save_json(folder / "bench.json")]
     if report.scaling:
         written.append(plot_scaling(report.scaling, folder / "bench_scaling.png"))
+    if report.closed_loop_scaling:
+        written.append(
+            plot_loop_scaling(report.closed_loop_scaling, folder / "bench_closed_loop_scaling.png")
+        )
     return written
