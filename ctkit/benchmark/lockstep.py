@@ -20,6 +20,17 @@ a core does not inflate.
 The largest batch is also run with distinct plants (every one but the first perturbed): each is then
 its own model group, with one serial ABA call per scenario instead of one parallel call.
 
+The floor: the compiled kernel's ``dynamics_floor`` times one ABA + RNEA pair on the Panda in C++
+(what one scenario-step of this Euler loop cannot do without), once per repeat in the same run;
+its median divided by a row's threads is that row's floor [µs per scenario-step], the cost if the
+threads shared the dynamics perfectly and nothing else ran, and every row reports its
+µs-per-scenario-step over it. The target: at B = 256, with the most threads measured (both cores
+of a 2-core machine), within 1.2× that floor, with one shared plant and with a plant per
+scenario. The older absolute line (≤ 2.5 µs per scenario-step at B = 256, one shared plant) is
+kept beside it, to compare with earlier runs; it depends on the machine, the ratio much less.
+Every row names the engine ``simulate_batch`` took (``"compiled"`` or ``"python"``); without the
+compiled kernel there is no floor (the rows say ``None``, the table ``n/a``).
+
 ``threads`` is the most threads per parallel call: every model group keeps the faster of one thread
 and that many (a trial of a few calls every 512), and leaves the many-thread pool once its last 64
 calls took longer than 64 calls of one thread (on a loaded machine two OpenMP threads can be far
@@ -52,14 +63,17 @@ import numpy as np
 import pinocchio as pin
 
 import ctkit
-from ctkit.benchmark.report import QUICK_NOTE, log_log_axes, save_figure
+from ctkit.benchmark.report import QUICK_NOTE, kernel_info, kernel_line, log_log_axes, save_figure
 from ctkit.controllers import ComputedTorque
+from ctkit.sim import compiled
 from ctkit.study import Study, grid, run_study
 from ctkit.trajectory import Sinusoid
 
 KP, KD = 100.0, 20.0  # computed-torque gains [1/s², 1/s]
 DT = 1e-3  # control period and plant step [s]
-TARGET_US = 2.5  # the issue's target at B = 256 [µs per scenario-step]
+TARGET_US = 2.5  # the issue's first target at B = 256 [µs per scenario-step]
+FLOOR_LIMIT = 1.2  # the target at B = 256: µs per scenario-step / (dynamics floor / threads)
+TARGET_BATCH = 256
 SIZES = (1, 4, 16, 64, 256)
 
 
@@ -77,7 +91,25 @@ QUICK = Settings(duration=0.02, repeats=2)
 
 @dataclass(frozen=True)
 class Row:
-    """One batch size: median and IQR of µs per scenario-step over the repeats."""
+    """One batch size: median and IQR of µs per scenario-step over the repeats.
+
+    Attributes:
+        batch: B, the scenarios in lockstep.
+        threads: the most threads per parallel call.
+        distinct_plants: a plant per scenario (else one shared plant).
+        median_us: µs per scenario-step, the median over the repeats.
+        iqr_us: their interquartile range [µs].
+        best_us: the fastest repeat [µs].
+        cpu_median_us: the median CPU time (all threads) per scenario-step [µs].
+        speedup: serial ``simulate``'s µs per step over ``median_us``.
+        scenario_steps_per_s: 1 / ``median_us``.
+        max_abs_difference_q: the largest |Δq| of the batch's first scenario against
+            ``simulate`` [rad].
+        engine: the path ``simulate_batch`` took (``"compiled"`` or ``"python"``).
+        floor_us: the dynamics floor divided by ``threads`` [µs per scenario-step]; ``None``
+            without the compiled kernel.
+        floor_ratio: ``median_us`` / ``floor_us`` (``None`` without the floor).
+    """
 
     batch: int
     threads: int
@@ -89,6 +121,29 @@ class Row:
     speedup: float
     scenario_steps_per_s: float
     max_abs_difference_q: float
+    engine: str
+    floor_us: float | None
+    floor_ratio: float | None
+
+
+@dataclass(frozen=True)
+class Curve:
+    """One run of the batch benchmark.
+
+    Attributes:
+        serial_us: serial ``simulate`` [µs per step], the median over the repeats.
+        serial_engine: the path the serial runs took.
+        floor_us: the dynamics floor, one thread [µs per ABA + RNEA pair], the median over the
+            repeats; ``None`` without the compiled kernel.
+        floor_samples_us: the floor of every repeat [µs].
+        rows: one per (batch size, threads, plants).
+    """
+
+    serial_us: float
+    serial_engine: str
+    floor_us: float | None
+    floor_samples_us: list[float]
+    rows: list[Row]
 
 
 def _median_iqr(samples: Sequence[float]) -> tuple[float, float]:
@@ -139,33 +194,55 @@ def _time_serial(duration: float) -> tuple[float, ctkit.SimulationResult]:
     return elapsed / len(result.t) * 1e6, result
 
 
-def bench(
-    sizes: Sequence[int], threads: Sequence[int], settings: Settings
-) -> tuple[float, list[Row]]:
-    """The serial baseline [µs per step] and one row per (batch size, threads, plants).
+def dynamics_floor_us() -> float | None:
+    """One ABA + RNEA pair on the Panda at its home pose in C++ [µs]; ``None`` without the kernel.
 
-    Every size runs with one shared plant model; the largest also with distinct plants.
+    The compiled kernel's ``dynamics_floor``: the median of 7 rounds of 2000 pairs.
+    """
+    if not compiled.kernel_status().available:
+        return None
+    import ctkit_kernel._core as core
+
+    arm, _ = _workload()
+    return core.dynamics_floor(arm.model, arm.home()) * 1e6
+
+
+def measure(sizes: Sequence[int], threads: Sequence[int], settings: Settings) -> Curve:
+    """The serial baseline, the dynamics floor and one row per (batch size, threads, plants).
+
+    Every size runs with one shared plant model; the largest also with distinct plants. Every
+    repeat runs the serial baseline, the floor and every row once, in that order.
     """
     _time_batch(4, 1, settings.duration)  # warm-up: imports, pools, caches
     serial: list[float] = []
+    floors: list[float] = []
     keys = [(b, t, False) for b in sizes for t in threads] + [
         (max(sizes), t, True) for t in threads
     ]
     samples: dict[tuple[int, int, bool], list[float]] = {key: [] for key in keys}
     cpu: dict[tuple[int, int, bool], list[float]] = {key: [] for key in keys}
     difference: dict[tuple[int, int, bool], float] = {}
+    engines: dict[tuple[int, int, bool], str] = {}
+    serial_engine = "python"
     for _ in range(settings.repeats):
         us, alone = _time_serial(settings.duration)
         serial.append(us)
+        serial_engine = alone.engine
+        floor_sample = dynamics_floor_us()
+        if floor_sample is not None:
+            floors.append(floor_sample)
         for key in samples:
             us, cpu_us, first = _time_batch(key[0], key[1], settings.duration, key[2])
             samples[key].append(us)
             cpu[key].append(cpu_us)
             difference[key] = float(np.abs(first.q - alone.q).max())
+            engines[key] = first.engine
     baseline, _ = _median_iqr(serial)
+    floor = statistics.median(floors) if floors else None
     rows = []
     for (size, count, distinct), values in samples.items():
         median, iqr = _median_iqr(values)
+        floor_us = None if floor is None else floor / count
         rows.append(
             Row(
                 batch=size,
@@ -178,9 +255,66 @@ def bench(
                 speedup=baseline / median,
                 scenario_steps_per_s=1e6 / median,
                 max_abs_difference_q=difference[(size, count, distinct)],
+                engine=engines[(size, count, distinct)],
+                floor_us=floor_us,
+                floor_ratio=None if floor_us is None else median / floor_us,
             )
         )
-    return baseline, rows
+    return Curve(baseline, serial_engine, floor, floors, rows)
+
+
+def bench(
+    sizes: Sequence[int], threads: Sequence[int], settings: Settings
+) -> tuple[float, list[Row]]:
+    """The serial baseline [µs per step] and one row per (batch size, threads, plants).
+
+    :func:`measure` without the floor's and the serial engine's summary (each row has its own).
+    """
+    curve = measure(sizes, threads, settings)
+    return curve.serial_us, curve.rows
+
+
+@dataclass(frozen=True)
+class FloorTarget:
+    """The floor target on one row: B = 256, the most threads, one plant or a plant each.
+
+    Attributes:
+        row: the row judged.
+        limit: the largest acceptable ``row.floor_ratio``.
+    """
+
+    row: Row
+    limit: float = FLOOR_LIMIT
+
+    @property
+    def met(self) -> bool:
+        """Whether the row is within ``limit`` times its floor."""
+        return self.row.floor_ratio is not None and self.row.floor_ratio <= self.limit
+
+    def as_dict(self, *, quick: bool) -> dict[str, Any]:
+        """The target as JSON-ready values (``met`` is ``None`` in a quick run: not judged)."""
+        r = self.row
+        return {
+            "batch": r.batch,
+            "threads": r.threads,
+            "distinct_plants": r.distinct_plants,
+            "floor_us": r.floor_us,
+            "value": r.floor_ratio,
+            "limit": self.limit,
+            "met": None if quick else self.met,
+        }
+
+
+def floor_targets(rows: Sequence[Row]) -> list[FloorTarget]:
+    """The floor targets of a run: B = 256 with the most threads measured, shared and distinct.
+
+    Empty when B = 256 was not run or there is no floor (no compiled kernel).
+    """
+    judged = [r for r in rows if r.batch == TARGET_BATCH and r.floor_ratio is not None]
+    if not judged:
+        return []
+    most = max(r.threads for r in judged)
+    return [FloorTarget(r) for r in judged if r.threads == most]
 
 
 def bench_dask(duration: float) -> dict[str, float]:
@@ -231,42 +365,81 @@ def bench_dask(duration: float) -> dict[str, float]:
     }
 
 
-def table(baseline: float, rows: Sequence[Row], *, quick: bool = False) -> str:
-    """The throughput curve as a text table; a quick (smoke) run judges no target."""
+def _optional(value: float | None, spec: str) -> str:
+    return "n/a" if value is None else format(value, spec)
+
+
+def table(
+    baseline: float, rows: Sequence[Row], *, quick: bool = False, serial_engine: str | None = None
+) -> str:
+    """The throughput curve as a text table; a quick (smoke) run judges no target.
+
+    Args:
+        baseline: serial ``simulate`` [µs per step].
+        rows: the curve (:func:`measure`).
+        quick: a smoke run: the target lines show the values but no verdict.
+        serial_engine: the path the serial runs took, when known.
+    """
+    floor = next((r.floor_us * r.threads for r in rows if r.floor_us is not None), None)
+    serial = f"serial simulate: {baseline:.2f} µs/step"
+    if serial_engine is not None:
+        serial += f" ({serial_engine})"
     lines = [
+        kernel_line(),
         "Lockstep batch, Panda CT, semi-implicit Euler, dt = 1 ms; "
-        f"serial simulate: {baseline:.2f} µs/step",
-        f"{'B':>5} {'threads':>7} {'plants':>9} {'µs/scenario-step':>17} {'IQR':>7} {'best':>7} "
-        f"{'CPU µs':>7} {'speed-up':>9} {'max|Δq|':>9}",
+        f"{serial}; dynamics floor (ABA + RNEA, C++, one thread): "
+        f"{_optional(floor, '.3f')} µs/scenario-step",
+        f"{'B':>5} {'threads':>7} {'plants':>9} {'engine':>8} {'µs/scenario-step':>17} "
+        f"{'IQR':>7} {'best':>7} {'CPU µs':>7} {'floor µs':>8} {'x floor':>7} {'speed-up':>9} "
+        f"{'max|Δq|':>9}",
     ]
     lines += [
         f"{r.batch:>5} {r.threads:>7} {'distinct' if r.distinct_plants else 'shared':>9} "
-        f"{r.median_us:>17.3f} {r.iqr_us:>7.3f} {r.best_us:>7.3f} {r.cpu_median_us:>7.3f} "
-        f"{r.speedup:>8.1f}x "
-        f"{r.max_abs_difference_q:>9.1e}"
+        f"{r.engine:>8} {r.median_us:>17.3f} {r.iqr_us:>7.3f} {r.best_us:>7.3f} "
+        f"{r.cpu_median_us:>7.3f} {_optional(r.floor_us, '.3f'):>8} "
+        f"{_optional(r.floor_ratio, '.2f'):>7} {r.speedup:>8.1f}x {r.max_abs_difference_q:>9.1e}"
         for r in rows
     ]
-    at_256 = [r for r in rows if r.batch == 256 and not r.distinct_plants]
-    if quick:
-        lines.append(
-            f"target at B = 256: <= {TARGET_US} µs/scenario-step, not judged; {QUICK_NOTE}"
-        )
-    elif at_256:
+    at_256 = [r for r in rows if r.batch == TARGET_BATCH and not r.distinct_plants]
+    if at_256:
         median = min(r.median_us for r in at_256)
         best = min(r.best_us for r in at_256)
-        verdict = "met" if median <= TARGET_US else "not met"
+        verdict = "not judged" if quick else "met" if median <= TARGET_US else "not met"
         lines.append(
-            f"target at B = 256: <= {TARGET_US} µs/scenario-step; median {median:.3f} ({verdict}), "
-            f"best run {best:.3f}"
+            f"target at B = {TARGET_BATCH}: <= {TARGET_US} µs/scenario-step (one shared plant); "
+            f"median {median:.3f} ({verdict}), best run {best:.3f}"
         )
+    found = floor_targets(rows)
+    if found:
+        most = found[0].row.threads
+        parts = []
+        for target in found:
+            verdict = "not judged" if quick else "met" if target.met else "not met"
+            plants = "a plant per scenario" if target.row.distinct_plants else "one shared plant"
+            parts.append(f"{plants} {target.row.floor_ratio:.2f}x ({verdict})")
+        lines.append(
+            f"target at B = {TARGET_BATCH}: <= {FLOOR_LIMIT}x the floor on {most} "
+            f"thread{'s' if most > 1 else ''} ({found[0].row.floor_us:.3f} µs/scenario-step "
+            f"= dynamics floor / {most}); " + ", ".join(parts)
+        )
+    elif any(r.batch == TARGET_BATCH for r in rows):
+        status = compiled.kernel_status()
+        reason = "" if status.available else f", compiled kernel not available ({status.reason})"
+        lines.append(
+            f"target at B = {TARGET_BATCH}: <= {FLOOR_LIMIT}x the dynamics floor: not measured"
+            + reason
+        )
+    if quick:
+        lines.append(QUICK_NOTE)
     return "\n".join(lines)
 
 
 def plot_curve(baseline: float, rows: Sequence[Row], path: str | os.PathLike[str]) -> Path:
     """Plot µs per scenario-step against B, one line per thread count, log-log.
 
-    The serial ``simulate`` baseline and the target are horizontal lines; distinct plants at the
-    largest B are single points. IQRs are the error bars.
+    The serial ``simulate`` baseline, the dynamics floor divided by each thread count and the
+    absolute target are horizontal lines; distinct plants at the largest B are single points.
+    IQRs are the error bars.
 
     Args:
         baseline: serial ``simulate`` [µs per step].
@@ -303,6 +476,15 @@ def plot_curve(baseline: float, rows: Sequence[Row], path: str | os.PathLike[str
                 markersize=9,
                 label=f"{threads}, a plant per scenario",
             )
+    floors = sorted({(r.threads, r.floor_us) for r in rows if r.floor_us is not None})
+    for i, (count, floor_us) in enumerate(floors):
+        axis.axhline(
+            floor_us,
+            color=f"C{i}",
+            linestyle="-.",
+            linewidth=1,
+            label=f"dynamics floor / {count} ({floor_us:.2f})",
+        )
     axis.axhline(baseline, color="grey", linestyle="--", label=f"serial simulate ({baseline:.1f})")
     axis.axhline(TARGET_US, color="red", linestyle=":", label=f"target at B = 256 ({TARGET_US})")
     sizes = sorted({row.batch for row in rows})
@@ -354,13 +536,31 @@ def main(argv: list[str] | None = None) -> int:
     if min(args.sizes) < 1 or min(args.threads) < 1:
         parser.error("batch sizes and thread counts must be >= 1")
     settings = QUICK if args.quick else FULL
-    baseline, rows = bench(args.sizes, args.threads, settings)
-    print(table(baseline, rows, quick=args.quick), flush=True)
+    start_load = list(os.getloadavg())
+    print(
+        "load average (1, 5, 15 min) at the start: " + ", ".join(f"{x:.2f}" for x in start_load),
+        flush=True,
+    )
+    curve = measure(args.sizes, args.threads, settings)
+    baseline, rows = curve.serial_us, curve.rows
+    print(table(baseline, rows, quick=args.quick, serial_engine=curve.serial_engine), flush=True)
     report: dict[str, Any] = {
-        "machine": machine(),
+        "machine": {**machine(), "load_average_start": start_load},
+        "kernel": kernel_info(),
+        "engine": {
+            "mode": compiled.current_engine(),
+            "serial": curve.serial_engine,
+            "batch": sorted({row.engine for row in rows}),
+        },
         "settings": {"quick": args.quick, **asdict(settings), "dt_s": DT, "kp": KP, "kd": KD},
         "serial_us_per_step": baseline,
+        "dynamics_floor_us": curve.floor_us,
+        "dynamics_floor_samples_us": curve.floor_samples_us,
         "curve": [asdict(row) for row in rows],
+        "targets": {
+            "absolute_us": TARGET_US,
+            "floor": [target.as_dict(quick=args.quick) for target in floor_targets(rows)],
+        },
     }
     if args.dask:
         report["dask"] = bench_dask(settings.duration)
