@@ -495,7 +495,7 @@ def plot_curve(baseline: float, rows: Sequence[Row], path: str | os.PathLike[str
     axis.set_xlabel("batch size B (scenarios in lockstep)")
     axis.set_ylabel("µs per simulated scenario-step (median)")
     axis.set_title("Lockstep batch: Panda, computed torque, semi-implicit Euler, dt = 1 ms")
-    return save_figure(figure, axis, path, legend="upper right")
+    return save_figure(figure, axis, path, legend="best")
 
 
 def machine() -> dict[str, Any]:
