@@ -129,7 +129,8 @@ def _parser() -> argparse.ArgumentParser:
     commands.add_parser("robots", help="list the robot names load_robot accepts")
     bench = commands.add_parser(
         "bench",
-        help="time the dynamics and a closed loop, ctkit vs raw Pinocchio; table + JSON",
+        help="time the dynamics and a closed loop, ctkit vs raw Pinocchio and a C++ loop; "
+        "table + JSON",
         formatter_class=_HelpFormatter,
     )
     bench.add_argument("--quick", action="store_true", help="a smoke run of a few seconds")
@@ -147,8 +148,8 @@ def _parser() -> argparse.ArgumentParser:
         type=int,
         metavar="N",
         default=list(CHAIN_SIZES),
-        help="joints of the generated serial chains of the scaling curve (none: no scaling "
-        "section)",
+        help="joints of the generated serial chains of the scaling curves, per call and closed "
+        "loop (none: neither)",
     )
     bench.add_argument("--no-memory", action="store_true", help="skip the 60 s memory run")
     bench.add_argument(
@@ -160,7 +161,7 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument(
         "--out",
         default="ctkit-output",
-        help="folder for bench.json and bench_scaling.png",
+        help="folder for bench.json, bench_scaling.png and bench_closed_loop_scaling.png",
     )
     return parser
 

@@ -161,7 +161,7 @@ def compiled_loop(
 
     Raises:
         ImportError: the compiled kernel is not installed (see
-            :func:`ctkit.sim.compiled.kernel_status`).
+            ``ctkit.sim.compiled.kernel_status()``).
     """
     import ctkit_kernel._core as core
 
@@ -264,7 +264,7 @@ def bench_loop(
 ) -> LoopRow:
     """Time ``ctkit.simulate`` against the minimal loops on ``robot`` (nq == nv).
 
-    The Python loop always; the C++ loop when :func:`ctkit.sim.compiled.kernel_status` says the
+    The Python loop always; the C++ loop when ``ctkit.sim.compiled.kernel_status()`` says the
     compiled kernel is available.
 
     Args:
