@@ -11,10 +11,12 @@ BIN := $(VENV)/bin
 SOURCES := pyproject.toml $(shell find ctkit robots -type f -not -name '*.pyc' 2>/dev/null)
 KERNEL_SOURCES := kernel/pyproject.toml kernel/CMakeLists.txt $(wildcard kernel/src/*.* kernel/src/ctkit_kernel/*.py)
 # what the kernel's build needs beside the Pinocchio that ctkit installs (headers and build tools)
-KERNEL_BUILD := "scikit-build-core>=0.10" "nanobind>=2.4" "cmeel-eigen>=3.4" "cmeel-urdfdom-headers>=1.1" "ninja>=1.11"
+KERNEL_BUILD := "scikit-build-core>=0.10" "nanobind>=2.4" "cmeel-eigen>=3.4,<3.5" "cmeel-urdfdom-headers>=1.1" "ninja>=1.11"
 PYTEST_ARGS ?=
 
 .PHONY: demo test lint docs gallery bench kernel clean
+# one pip at a time into the one virtual environment (make -j would race the installs)
+.NOTPARALLEL:
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -31,12 +33,11 @@ $(VENV)/.installed-kernel: $(KERNEL_SOURCES) pyproject.toml | $(BIN)/python
 	@$(BIN)/python -c "import pinocchio" 2>/dev/null || $(BIN)/python -m pip install --quiet .
 	@if $(BIN)/python -m pip install --quiet $(KERNEL_BUILD) && \
 	    $(BIN)/python -m pip install --quiet --no-build-isolation ./kernel; then \
-	    echo "ctkit: the compiled kernel is installed"; \
+	    echo "ctkit: the compiled kernel is installed"; touch $@; \
 	else \
 	    echo "ctkit: the compiled kernel did not build (is a C++ compiler installed?);" \
-	         "ctkit runs its Python loops"; \
+	         "ctkit runs its Python loops (the next make tries again)"; \
 	fi
-	touch $@
 
 kernel: $(VENV)/.installed-kernel
 

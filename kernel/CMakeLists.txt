@@ -39,8 +39,12 @@ find_library(BOOST_PYTHON_LIBRARY
 nanobind_add_module(_core NB_STATIC NOMINSIZE
   src/bindings.cpp src/loop.cpp src/reference.cpp src/model_handle.cpp)
 target_link_libraries(_core PRIVATE pinocchio::pinocchio_default "${BOOST_PYTHON_LIBRARY}")
+# Eigen's alignment as the wheel's (16 bytes, its SSE2/NEON build): fixed-size members of
+# pinocchio::Model and Data must lie where libpinocchio_default expects them, even if CXXFLAGS
+# carries an -march that would raise it
 target_compile_definitions(_core PRIVATE
-  CTKIT_PINOCCHIO_VERSION="${pinocchio_VERSION}")
+  CTKIT_PINOCCHIO_VERSION="${pinocchio_VERSION}"
+  EIGEN_MAX_ALIGN_BYTES=16 EIGEN_MAX_STATIC_ALIGN_BYTES=16)
 # the libraries are found where the pin wheel put them, next to this package in site-packages
 set_target_properties(_core PROPERTIES
   INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib"

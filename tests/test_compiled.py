@@ -1,10 +1,13 @@
 """The compiled kernel against the Python loops: the same results, the same errors, chosen alone.
 
 Every combination the kernel implements is run on both paths (``ctkit.sim.compiled.engine``) and
-held to the issue's bound: the state differs by at most 1e-12 relative over a 1 s run (in
-practice the two are bit-identical but where numpy's BLAS sums a matrix product in another
-order). Without the kernel installed these tests skip, unless ``CTKIT_REQUIRE_KERNEL=1`` (CI sets
-it), where they fail.
+held to the issue's bound: the state differs by at most 1e-12 relative over a 1 s run. The two are
+bit-identical wherever only elementwise arithmetic and Pinocchio's algorithms are involved; a
+matrix product (coupled gains, M̂(q) q̈_calc without the one RNEA, a constant matrix M̂) or the
+anti-windup's solve rounds as its library does (numpy's OpenBLAS, which itself dispatches on the
+CPU, against Eigen), 1e-16 per step, which a saturated integrating loop amplifies: on the Kinova
+such runs agree to 1e-10 over 1 s (tested at that bound below). Without the kernel installed
+these tests skip, unless ``CTKIT_REQUIRE_KERNEL=1`` (CI sets it), where they fail.
 """
 
 from __future__ import annotations
@@ -208,6 +211,64 @@ def test_continuous_joints_nq_differs_from_nv(kinova: ctkit.RobotModel, integrat
         assert_same(a, b)
 
 
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda k: CTLike(k, 400, 40, 2000, nonlinear="gravity", anti_windup="clamp"),
+        lambda k: ComputedTorque(k, 400 * np.eye(6) + 10.0, 40, 2000),
+        lambda k: ComputedTorque(k, 400, 40, 2000, anti_windup="back-calculation"),
+    ],
+    ids=["M(q) a and clamp", "coupled kp", "back-calculation solve"],
+)
+def test_matrix_products_round_apart_only_by_round_off_amplified_by_saturation(
+    kinova: ctkit.RobotModel, make: Callable[[ctkit.RobotModel], Controller]
+) -> None:
+    """BLAS/LAPACK against Eigen, in saturated integrating runs: 1e-10 relative over 1 s."""
+    a, b = both(kinova, lambda: make(kinova), sine(kinova), torque_limit=5.0)
+    assert_same(a, b, rtol=1e-10)
+    assert np.any(a.tau != a.tau_cmd)  # (really saturated)
+
+
+def test_what_the_review_found_runs_alike(kinova: ctkit.RobotModel, lab: ctkit.RobotModel) -> None:
+    """A float32 reference, a limit set after construction, a model-free loop on nq != nv."""
+
+    class Float32Sine(Sinusoid):
+        def _evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            q, v, a = super()._evaluate(t)
+            return q.astype(np.float32), v.astype(np.float32), a.astype(np.float32)
+
+    reference = Float32Sine(0.3, np.pi, dof=2)
+    assert reference.sample(np.zeros(1)).q.dtype == np.float32
+    a, b = both(lab, lambda: ComputedTorque(lab, 100, 20), reference)
+    assert_same(a, b)
+
+    def limited_later() -> Controller:
+        controller = ComputedTorque(lab, 400, 40)
+        controller.torque_limit = 3.0  # the Python loop's one-RNEA hot path must notice too
+        return controller
+
+    a, b = both(lab, limited_later, sine(lab))
+    assert_same(a, b)
+    assert np.abs(a.tau_cmd).max() <= 3.0
+
+    def model_free() -> Controller:
+        return JointPID(50, 10, dof=kinova.nv)  # e = q_d − q cannot work on nq = 9, nv = 6
+
+    with compiled.engine("auto"), pytest.raises(SimulationError) as auto:
+        ctkit.simulate(kinova, model_free(), sine(kinova), 0.1)
+    assert auto.value.result.engine == "python"
+    with compiled.engine("compiled"), pytest.raises(InvalidParameterError, match="model-free"):
+        ctkit.simulate(kinova, model_free(), sine(kinova), 0.1)
+
+
+def test_a_constant_inertia_matrix_must_be_symmetric_positive_definite(
+    lab: ctkit.RobotModel,
+) -> None:
+    for matrix in ([[1.0, 1.0], [1.0, 1.0]], [[1.0, 0.5], [0.0, 1.0]]):
+        with pytest.raises(InvalidParameterError, match="symmetric positive definite"):
+            CTLike(lab, 100, 20, inertia=matrix)
+
+
 def test_divergence_gives_the_same_error_and_partial_result(lab: ctkit.RobotModel) -> None:
     """A loop sampled far too slowly for its gains diverges at the same sample on both paths."""
     a, b = both(
@@ -241,16 +302,27 @@ def test_a_non_finite_command_is_named(lab: ctkit.RobotModel) -> None:
     assert len(a.result.t) == len(b.result.t) == 1
 
 
-def test_the_controller_is_left_as_the_python_loop_leaves_it(lab: ctkit.RobotModel) -> None:
+@pytest.mark.parametrize("diverging", [False, True])
+def test_the_controller_is_left_as_the_python_loop_leaves_it(
+    lab: ctkit.RobotModel, diverging: bool
+) -> None:
+    """ε, e and ė after the run, also after a divergence (ε then advanced past the last sample)."""
     controllers = []
     for mode in ("python", "compiled"):
-        controller = ComputedTorque(lab, 400, 40, 2000, anti_windup="clamp")
+        controller = ComputedTorque(lab, 900 if diverging else 400, 60, 100, anti_windup="clamp")
+        options: dict[str, Any] = {"dt": 0.05, "q0": [0.6, 0.4], "max_state": 1e3}
         with compiled.engine(mode):
-            ctkit.simulate(lab, controller, sine(lab), 0.3, torque_limit=8.0)
+            try:
+                if diverging:
+                    ctkit.simulate(lab, controller, SetPoint([0.5, 0.5]), 5.0, **options)
+                else:
+                    ctkit.simulate(lab, controller, sine(lab), 0.3, torque_limit=8.0)
+            except SimulationDivergedError:
+                pass
         controllers.append(controller.outer)
     py, kernel = controllers
     for name in ("integral", "error", "velocity_error"):
-        assert np.allclose(getattr(py, name), getattr(kernel, name), rtol=0, atol=1e-12), name
+        assert np.array_equal(getattr(py, name), getattr(kernel, name)), name
 
 
 def test_auto_takes_the_kernel_when_it_can(lab: ctkit.RobotModel) -> None:
@@ -271,6 +343,26 @@ def test_auto_takes_the_kernel_when_it_can(lab: ctkit.RobotModel) -> None:
 
 class _MyCT(ComputedTorque):
     """A user's controller: a subclass may change the law, so it runs in Python."""
+
+
+class _MyEstimate(ctkit.ModelEstimate):
+    """A user's model estimate: its methods may compute other terms."""
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        return np.asarray(0.5 * super().gravity(q))
+
+
+def _replaced_acceleration(m: ctkit.RobotModel) -> Controller:
+    controller = ComputedTorque(m, 100, 20)
+    inner = controller.outer.acceleration
+    controller.outer.acceleration = lambda q, v, ref: 0.5 * inner(q, v, ref)
+    return controller
+
+
+def _replaced_inertial(m: ctkit.RobotModel) -> Controller:
+    controller = CTLike(m, 100, 20, nonlinear="gravity")
+    controller._inertial = lambda q, a: 2.0 * a  # type: ignore[method-assign]
+    return controller
 
 
 @pytest.mark.parametrize(
@@ -300,6 +392,9 @@ class _MyCT(ComputedTorque):
             {},
             "nonlinear term",
         ),
+        (lambda m: ComputedTorque(_MyEstimate(m), 100, 20), {}, "subclassed"),
+        (_replaced_acceleration, {}, "was replaced"),
+        (_replaced_inertial, {}, "was replaced"),
     ],
 )
 def test_forcing_the_kernel_names_what_it_cannot_run(
@@ -552,6 +647,21 @@ def test_the_extension_refuses_what_would_read_or_write_out_of_bounds(
         s.set_logs(*logs)
     with pytest.raises(ValueError, match="must be set before run"):
         core.run([core.Scenario()], 10, 1)
+    s.set_reference(np.zeros((10, 2)), np.zeros((10, 2)), np.zeros((10, 2)))
+    s.set_logs(*[np.zeros((10, 2)) for _ in range(7)])
+    s.set_gains(np.ones(2), np.ones(2), np.zeros(2), [False, False])
+    s.q0, s.v0, s.tracking = np.zeros(2), np.zeros(2), np.zeros(2)
+    s.inertia, s.inertia_diag = 1, np.ones(1)
+    with pytest.raises(ValueError, match="inertia_diag has 1 entries, expected 2"):
+        core.run([s], 10, 1)
+    s.inertia_diag, s.nonlinear = np.ones(2), 3
+    with pytest.raises(ValueError, match="nonlinear table is not set"):
+        core.run([s], 10, 1)
+    s.nonlinear, s.one_rnea = 0, True
+    with pytest.raises(ValueError, match="needs the controller's model"):
+        core.run([s], 10, 1)
+    with pytest.raises(TypeError, match="float64"):
+        s.set_reference(np.zeros((10, 2), np.float32), np.zeros((10, 2)), np.zeros((10, 2)))
     with pytest.raises(ValueError, match=r"q: expected \(nq,\)"):
         core.dynamics_floor(lab.model, np.zeros(3))
 

@@ -114,9 +114,9 @@ class CTLike(Controller):
         outer: the outer loop (gains, integrator, anti-windup).
         inertia: the constant M̂ in use, ``(nv,)`` diagonal or ``(nv, nv)``, or ``None`` while
             M̂ = M̂(q) (or before ``prepare`` with ``inertia="reference"``).
-        observer: the disturbance observer, if any.
         compensate: whether the observer's estimate is added to the torque.
-        torque_limit: the controller's own output limit ``(nv,)`` [N·m], or ``None``.
+
+    :attr:`observer` and :attr:`torque_limit` may be set after construction too.
     """
 
     def __init__(
@@ -199,18 +199,52 @@ class CTLike(Controller):
         self._feedforward_tau: FloatArray | None = None
         self._rnea = self._one_rnea()
         self._term: _TermFn = self._terms()
-        self.torque_limit = None if torque_limit is None else _limit(torque_limit, self.nv)
-        if observer is not None and observer.nv != self.nv:
-            raise ShapeError("observer", f"an observer of nv = {self.nv}", f"nv = {observer.nv}")
+        self._torque_limit: FloatArray | None = None
+        self._observer: Observer | None = None
+        self.torque_limit = torque_limit  # (checked, and the hot path chosen, by the setters)
         self.observer = observer
         self.compensate = compensate
-        self.signal_names = ("integral_error", "a_cmd") + (
-            () if observer is None else observer.signal_names
-        )
-        # with nothing added or clipped, the whole law is the one RNEA of the inner loop
-        self._plain_rnea = self._rnea if observer is None and self.torque_limit is None else None
         self._q: FloatArray = np.zeros(self.nv if model is None else model.nq)
         self._tau_cmd: FloatArray = np.zeros(self.nv)
+
+    @property
+    def torque_limit(self) -> FloatArray | None:
+        """The controller's own output limit ``(nv,)`` [N·m], or ``None``; may be set.
+
+        Raises:
+            InvalidParameterError: (when set) a limit that is not > 0.
+            ShapeError: (when set) a limit that is neither a scalar nor ``(nv,)``.
+        """
+        return self._torque_limit
+
+    @torque_limit.setter
+    def torque_limit(self, value: ArrayLike | None) -> None:
+        self._torque_limit = None if value is None else _limit(value, self.nv)
+        self._choose_hot_path()
+
+    @property
+    def observer(self) -> Observer | None:
+        """The disturbance observer whose estimate τ̂ is added (or logged), or ``None``; may be set.
+
+        Raises:
+            ShapeError: (when set) an observer of another ``nv``.
+        """
+        return self._observer
+
+    @observer.setter
+    def observer(self, value: Observer | None) -> None:
+        if value is not None and value.nv != self.nv:
+            raise ShapeError("observer", f"an observer of nv = {self.nv}", f"nv = {value.nv}")
+        self._observer = value
+        self.signal_names = ("integral_error", "a_cmd") + (
+            () if value is None else value.signal_names
+        )
+        self._choose_hot_path()
+
+    def _choose_hot_path(self) -> None:
+        """With nothing added or clipped, the whole law is the one RNEA of the inner loop."""
+        plain = self._observer is None and self._torque_limit is None
+        self._plain_rnea = self._rnea if plain else None
 
     # ------------------------------------------------------------------ choices
     def _initial_inertia(self, inertia: InertiaChoice | ArrayLike) -> FloatArray | None:
@@ -230,6 +264,10 @@ class CTLike(Controller):
         diagonal = matrix if matrix.ndim == 1 else matrix.diagonal()
         if np.any(diagonal <= 0):
             raise InvalidParameterError("inertia", inertia, "M̂ must have positive diagonal")
+        if matrix.ndim == 2 and not _symmetric_positive_definite(matrix):
+            raise InvalidParameterError(
+                "inertia", inertia, "a constant M̂ must be symmetric positive definite (as M(q) is)"
+            )
         return matrix
 
     def _one_rnea(self) -> Callable[[FloatArray, FloatArray, FloatArray], FloatArray] | None:
@@ -683,6 +721,18 @@ class DecoupledCT(CTLike):
                 "inertia", "reference", "M̄ is averaged along the reference: prepare() first"
             )
         return self.observer.bandwidth(self.inertia)
+
+
+def _symmetric_positive_definite(matrix: FloatArray) -> bool:
+    """Whether ``matrix`` is symmetric (to round-off) with a Cholesky factor."""
+    scale = max(1.0, float(np.abs(matrix).max()))
+    if not np.allclose(matrix, matrix.T, rtol=0.0, atol=1e-12 * scale):
+        return False
+    try:
+        np.linalg.cholesky(matrix)
+    except np.linalg.LinAlgError:
+        return False
+    return True
 
 
 def _limit(value: ArrayLike, nv: int) -> FloatArray:

@@ -46,7 +46,10 @@ import pinocchio as pin
 
 from ctkit._validation import FloatArray
 from ctkit.controllers import computed_torque as ct
+from ctkit.controllers.outer_loop import PIDOuterLoop
+from ctkit.controllers.pid import PIDKernel
 from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
+from ctkit.identification.estimate import ModelEstimate
 from ctkit.sim.logs import Trace
 from ctkit.sim.progress import ProgressBar
 from ctkit.sim.spec import RunSpec
@@ -77,11 +80,7 @@ _KINDS = (
     ct.IndependentJointFeedforward,
     ct.DecoupledCT,
 )
-_METHODS = ("compute", "advance", "prepare", "reset", "signals", "inner_loop")
 _SIGNALS = ("integral_error", "a_cmd")
-_CHUNKS = 100  # kernel calls per run when a progress bar follows it
-_PARTS = 16  # kernel calls per run otherwise (the interpreter sees Ctrl-C in between)
-_MIN_CHUNK = 64  # the fewest samples per call
 
 
 _ENGINE: contextvars.ContextVar[Engine | None] = contextvars.ContextVar(
@@ -142,6 +141,7 @@ class KernelStatus:
 
 
 _STATUS: list[tuple[KernelStatus, ModuleType | None]] = []
+_SAMPLE = pin.buildSampleModelManipulator()  # (a model whose sizes the kernel must read alike)
 _WARNED: list[bool] = []
 
 
@@ -168,6 +168,16 @@ def _load() -> tuple[KernelStatus, ModuleType | None]:
                 ),
                 None,
             )
+        elif core.model_sizes(_SAMPLE) != (_SAMPLE.nq, _SAMPLE.nv):
+            entry = (
+                KernelStatus(
+                    False,
+                    "ctkit-kernel reads another layout of pinocchio.Model than this Pinocchio's "
+                    f"(a build of {built} other than the one installed); {fix}",
+                    built,
+                ),
+                None,
+            )
         else:
             entry = (KernelStatus(True, "", built), core)
     _STATUS.append(entry)
@@ -179,18 +189,34 @@ def kernel_status() -> KernelStatus:
     return _load()[0]
 
 
+def _replaced_methods(obj: object) -> bool:
+    """Whether an instance attribute of ``obj`` shadows a method of its class."""
+    kind = type(obj)
+    return any(callable(getattr(kind, name, None)) for name in vars(obj))
+
+
 def unsupported_reason(spec: RunSpec) -> str | None:
     """Why the kernel cannot run ``spec`` (``None``: it can), for one scenario."""
     controller = spec.controller
     kind = type(controller)
     if kind not in _KINDS:
         return f"the controller {kind.__name__} is not one of the CT-like family's classes"
-    if any(name in vars(controller) for name in _METHODS):
-        return "the controller's methods were replaced on the instance"
     assert isinstance(controller, ct.CTLike)  # (one of _KINDS)
     estimate = controller.estimate
-    if estimate is not None and not estimate.is_exact:
-        return "a term-scaled ModelEstimate"
+    if estimate is not None and (type(estimate) is not ModelEstimate or not estimate.is_exact):
+        return "a term-scaled (or subclassed) ModelEstimate"
+    outer, pid = controller.outer, controller.outer.kernel
+    if (
+        type(outer) is not PIDOuterLoop
+        or type(pid) is not PIDKernel
+        or outer.acceleration != pid.acceleration
+        or _replaced_methods(pid)
+        or _replaced_methods(controller)
+        or (estimate is not None and _replaced_methods(estimate))
+    ):
+        return "a method of the controller, its outer loop or its model was replaced"
+    if pid.difference is None and spec.plant.nq != spec.plant.nv:
+        return "a model-free controller (e = q_d − q) on joints with nq != nv"
     if controller.observer is not None:
         return "the controller has an observer"
     if tuple(controller.signal_names) != _SIGNALS:
@@ -280,26 +306,29 @@ class KernelRun:
     core: ModuleType
 
     def run(self, steps: int, threads: int, bar: ProgressBar | None, dt: float) -> None:
-        """Run every scenario to its end, in chunks of samples.
+        """Run every scenario to its end on ``threads`` threads, the GIL released.
 
-        Between chunks the interpreter runs: a progress bar ``bar`` is updated, and Ctrl-C
-        (KeyboardInterrupt) stops a long run, as it stops the Python loop.
+        Now and then (every 256 samples the calling thread runs) the kernel takes the GIL back
+        for a moment: Ctrl-C (KeyboardInterrupt) stops a long run, as it stops the Python loop,
+        and the progress ``bar`` (over ``steps`` samples of ``dt`` [s]) is updated.
         """
-        core = self.core
-        parts = _CHUNKS if bar is not None and bar.enabled else _PARTS
-        chunk = max(_MIN_CHUNK, -(-steps // parts))
-        for until in range(chunk, steps + chunk, chunk):
-            done = min(until, steps)
-            core.run(self.scenarios, done, threads)
-            if bar is not None:
-                bar.update(done * dt - dt)
-            if all(s.status != core.RUNNING for s in self.scenarios):
-                break
+        progress = None
+        if bar is not None and bar.enabled:
+            span = (steps - 1) * dt
+
+            def progress(fraction: float) -> None:
+                bar.update(fraction * span)
+
+        self.core.run(self.scenarios, steps, threads, progress)
+        if progress is not None:
+            progress(1.0)
 
     def finish(self, index: int, spec: RunSpec) -> None:
         """Leave scenario ``index``'s controller as the Python loop leaves it after the run.
 
-        The outer loop's integrator ε, errors e and ė, and q̈_calc at the last logged sample.
+        The outer loop's integrator ε where the loop stands (advanced past the last sample when
+        the run diverged, as the Python loop advances it), and e, ė and q̈_calc at the last logged
+        sample.
         """
         count = int(self.scenarios[index].count)
         if count == 0:
@@ -307,22 +336,24 @@ class KernelRun:
         controller = spec.controller
         assert isinstance(controller, ct.CTLike)
         pid, k, logs = controller.outer.kernel, count - 1, self.logs[index]
-        pid.integral = logs.signals["integral_error"][k].copy()
+        pid.integral = np.array(self.scenarios[index].integral_state)
         pid.a_cmd = logs.signals["a_cmd"][k].copy()
         q, q_ref = logs.q[k], spec.q_ref[k]
         pid.error = q_ref - q if pid.difference is None else pid.difference(q, q_ref)
         pid.velocity_error = spec.v_ref[k] - logs.v[k]
 
-    def outcome(self, index: int) -> tuple[int, bool, float]:
-        """Scenario ``index``'s samples logged, whether it diverged, and when [s].
+    def outcome(self, index: int) -> tuple[int, str, float]:
+        """Scenario ``index``'s samples logged, its end and when it diverged [s].
 
-        Raises:
-            RuntimeError: the kernel failed inside (a C++ exception: a bug, reported as such).
+        The end is ``"completed"``, ``"diverged"``, or the text of a failure inside the kernel (a
+        C++ exception: a bug, reported as such, with the samples logged before it).
         """
         s = self.scenarios[index]
         if s.status == self.core.FAILED:
-            raise RuntimeError(f"the compiled kernel failed: {s.error}")
-        return int(s.count), s.status == self.core.DIVERGED, float(s.stop_time)
+            end = f"the compiled kernel failed: {s.error}"
+        else:
+            end = "diverged" if s.status == self.core.DIVERGED else "completed"
+        return int(s.count), end, float(s.stop_time)
 
 
 def select(specs: list[RunSpec], callback: object = None) -> ModuleType | None:
@@ -438,8 +469,8 @@ def _scenario(core: ModuleType, spec: RunSpec) -> Any | None:
         s.has_control_limit, s.control_limit = True, controller.torque_limit
     s.q0, s.v0 = spec.q0, spec.v0
     s.set_reference(
-        np.ascontiguousarray(spec.q_ref),
-        np.ascontiguousarray(spec.v_ref),
-        np.ascontiguousarray(spec.a_ref),
+        np.ascontiguousarray(spec.q_ref, dtype=np.float64),
+        np.ascontiguousarray(spec.v_ref, dtype=np.float64),
+        np.ascontiguousarray(spec.a_ref, dtype=np.float64),
     )
     return s

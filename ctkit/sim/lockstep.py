@@ -211,11 +211,13 @@ def _compiled_batch(
     kernel.run(specs[0].steps, threads, bar, specs[0].dt)
     results = []
     for b, spec in enumerate(specs):
-        count, diverged, _ = kernel.outcome(b)
+        count, end, _ = kernel.outcome(b)
         kernel.finish(b, spec)
         logs = kernel.logs[b]
         status, message = "completed", ""
-        if diverged:
+        if end not in ("completed", "diverged"):  # (a C++ exception: a bug, said as such)
+            status, message = "failed", end
+        elif end == "diverged":
             cause = nonfinite_command(logs.tau_cmd[count - 1], spec, float(spec.t[count - 1]))
             status = "diverged" if cause is None else "failed"
             message = str(cause) if cause else f"diverged at t = {float(spec.t[count]):.6g} s"

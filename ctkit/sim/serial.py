@@ -250,11 +250,14 @@ def run(
         kernel = None if core is None else compiled.plan(core, [spec])
         if kernel is not None:  # the compiled loop, into its own logs
             kernel.run(steps, 1, bar, dt)
-            count, diverged, stop = kernel.outcome(0)
+            count, end, stop = kernel.outcome(0)
             kernel.finish(0, spec)
             tau_cmd_log = kernel.logs[0].tau_cmd
-            if diverged:
+            if end == "diverged":
                 raise _DivergedError(stop, "")
+            if end != "completed":
+                k = min(count, last)  # (the sample it failed at, for the message)
+                raise RuntimeError(end)
             return result("completed", "")
         # the reference samples, JointSample(q_ref[k], v_ref[k], a_ref[k]), made in C
         samples = map(_joint_sample, zip(spec.q_ref, spec.v_ref, spec.a_ref, strict=True))

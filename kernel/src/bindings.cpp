@@ -6,6 +6,7 @@
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/string.h>
+#include <nanobind/stl/pair.h>
 #include <nanobind/stl/vector.h>
 
 #include <cstdint>
@@ -32,6 +33,17 @@ void check_shape(const char *name, size_t ndim, const int64_t *shape, size_t row
     throw nb::value_error((std::string(name) + ": expected a C-contiguous float64 array of (" +
                            std::to_string(rows) + ", " + std::to_string(cols) + ")")
                               .c_str());
+}
+
+/// ``object`` as the array the kernel reads or writes in place: a C-contiguous float64 array, never
+/// a converted copy (the scenario keeps ``object`` alive, not a temporary).
+template <typename Array>
+Array exact(const char *name, nb::handle object) {
+  Array array;
+  if (!nb::try_cast<Array>(object, array, false))
+    throw nb::type_error(
+        (std::string(name) + ": expected a C-contiguous float64 numpy array").c_str());
+  return array;
 }
 
 const double *input(PyScenario &s, const char *name, const Input &array, nb::handle owner,
@@ -74,14 +86,80 @@ Gain gain(const Input &array, int nv, const char *name) {
   throw nb::value_error((std::string(name) + ": expected (nv,) or (nv, nv)").c_str());
 }
 
-void run(const std::vector<PyScenario *> &scenarios, int until, int threads) {
-  for (PyScenario *s : scenarios)
-    if (s->plant == nullptr || s->q_log == nullptr || s->q_ref == nullptr ||
-        s->tau_cmd == nullptr || s->integral == nullptr || s->a_cmd == nullptr)
-      throw nb::value_error("scenario: plant, reference and logs must be set before run()");
+/// A scenario the loop can run without reading or writing out of bounds, or a ValueError naming
+/// what is missing or of the wrong size.
+void validate(const PyScenario &s) {
+  auto fail = [](const std::string &what) { throw nb::value_error(("scenario: " + what).c_str()); };
+  auto size = [&](const char *name, Eigen::Index got, Eigen::Index want) {
+    if (got != want)
+      fail(std::string(name) + " has " + std::to_string(got) + " entries, expected " +
+           std::to_string(want));
+  };
+  if (s.plant == nullptr || s.q_log == nullptr || s.q_ref == nullptr || s.tau_cmd == nullptr ||
+      s.integral == nullptr || s.a_cmd == nullptr || s.error_log == nullptr)
+    fail("plant, reference and logs must be set before run()");
+  if (s.nq < 1 || s.nv < 1 || s.steps < 1 || s.n_sub < 1 || !(s.dt > 0.0))
+    fail("nq, nv, steps, n_sub and dt must be positive");
+  if (model_nq(*s.plant) != s.nq || model_nv(*s.plant) != s.nv)
+    fail("the plant's model does not have nq and nv");
+  const bool needs_control = s.one_rnea || s.inertia == INERTIA_MODEL ||
+                             s.nonlinear == NONLINEAR_MODEL || s.nonlinear == NONLINEAR_GRAVITY ||
+                             !s.control_euclidean;
+  if (needs_control && s.control == nullptr) fail("the law needs the controller's model");
+  if (s.control != nullptr && (model_nq(*s.control) != s.nq || model_nv(*s.control) != s.nv))
+    fail("the controller's model does not have nq and nv");
+  if (s.control_euclidean && s.nq != s.nv) fail("e = q_d - q needs nq == nv");
+  size("q0", s.q0.size(), s.nq);
+  size("v0", s.v0.size(), s.nv);
+  if (s.has_limit) size("limit", s.limit.size(), s.nv);
+  if (s.has_friction) size("friction", s.friction.size(), s.nv);
+  if (s.has_constant) size("constant", s.constant.size(), s.nv);
+  if (s.has_control_limit) size("control_limit", s.control_limit.size(), s.nv);
+  for (const Gain *g : {&s.kp, &s.kd, &s.ki}) {
+    if (g->diagonal) size("a gain", g->diag.size(), s.nv);
+    else if (g->matrix.rows() != s.nv || g->matrix.cols() != s.nv) fail("a gain is not nv x nv");
+  }
+  if (s.clamp.size() != s.nv) fail("set_gains() must be called");
+  size("tracking", s.tracking.size(), s.nv);
+  if (s.inertia == INERTIA_DIAGONAL) size("inertia_diag", s.inertia_diag.size(), s.nv);
+  else if (s.inertia == INERTIA_MATRIX) {
+    if (s.inertia_matrix.rows() != s.nv || s.inertia_matrix.cols() != s.nv)
+      fail("inertia_matrix is not nv x nv");
+  } else if (s.inertia != INERTIA_MODEL) fail("unknown inertia kind");
+  if (s.nonlinear < NONLINEAR_NONE || s.nonlinear > NONLINEAR_TABLE) fail("unknown nonlinear kind");
+  if (s.nonlinear == NONLINEAR_TABLE && s.nonlinear_table == nullptr)
+    fail("the nonlinear table is not set");
+}
+
+void run(const std::vector<PyScenario *> &scenarios, int until, int threads,
+         nb::object progress, int poll_every) {
+  for (PyScenario *s : scenarios) validate(*s);
   std::vector<Scenario *> plain(scenarios.begin(), scenarios.end());
-  nb::gil_scoped_release release;
-  run_scenarios(plain, until, threads);
+  // the calling thread takes the GIL back now and then: for Ctrl-C (the interpreter's signal
+  // handlers), and for ``progress(fraction)``; an exception from either stops the run
+  bool raised = false;
+  Poll poll = [&](double fraction) {
+    nb::gil_scoped_acquire acquire;
+    if (PyErr_CheckSignals() != 0) {
+      raised = true;
+      return false;
+    }
+    if (!progress.is_none()) {
+      try {
+        progress(fraction);
+      } catch (nb::python_error &error) {
+        error.restore();
+        raised = true;
+        return false;
+      }
+    }
+    return true;
+  };
+  {
+    nb::gil_scoped_release release;
+    run_scenarios(plain, until, threads, poll, poll_every);
+  }
+  if (raised) throw nb::python_error();
 }
 
 }  // namespace
@@ -128,6 +206,10 @@ NB_MODULE(_core, m) {
       .def_ro("status", &PyScenario::status)
       .def_ro("stop_time", &PyScenario::stop_time)
       .def_ro("error", &PyScenario::error)
+      .def_prop_ro(
+          "integral_state",
+          [](const PyScenario &s) { return integral_state(s); },
+          "The integrator ε where the loop stands (after the last advance) [rad·s].")
       .def(
           "set_models",
           [](PyScenario &s, nb::handle plant, nb::handle control) {
@@ -151,15 +233,15 @@ NB_MODULE(_core, m) {
       .def(
           "set_reference",
           [](PyScenario &s, nb::handle q, nb::handle v, nb::handle a) {
-            s.q_ref = input(s, "q_ref", nb::cast<Input>(q), q, s.nq);
-            s.v_ref = input(s, "v_ref", nb::cast<Input>(v), v, s.nv);
-            s.a_ref = input(s, "a_ref", nb::cast<Input>(a), a, s.nv);
+            s.q_ref = input(s, "q_ref", exact<Input>("q_ref", q), q, s.nq);
+            s.v_ref = input(s, "v_ref", exact<Input>("v_ref", v), v, s.nv);
+            s.a_ref = input(s, "a_ref", exact<Input>("a_ref", a), a, s.nv);
           },
           nb::arg("q_ref"), nb::arg("v_ref"), nb::arg("a_ref"))
       .def(
           "set_nonlinear_table",
           [](PyScenario &s, nb::handle table) {
-            s.nonlinear_table = input(s, "nonlinear table", nb::cast<Input>(table), table, s.nv);
+            s.nonlinear_table = input(s, "nonlinear table", exact<Input>("nonlinear table", table), table, s.nv);
           },
           nb::arg("table"))
       .def(
@@ -167,20 +249,23 @@ NB_MODULE(_core, m) {
           [](PyScenario &s, nb::handle q, nb::handle v, nb::handle error, nb::handle tau_cmd,
              nb::handle tau, nb::handle integral, nb::handle a_cmd) {
             const size_t nq = static_cast<size_t>(s.nq), nv = static_cast<size_t>(s.nv);
-            s.q_log = output(s, "q", nb::cast<Output>(q), q, nq);
-            s.v_log = output(s, "v", nb::cast<Output>(v), v, nv);
-            s.error_log = output(s, "error", nb::cast<Output>(error), error, nv);
-            s.tau_cmd = output(s, "tau_cmd", nb::cast<Output>(tau_cmd), tau_cmd, nv);
-            s.tau = tau.is_none() ? nullptr : output(s, "tau", nb::cast<Output>(tau), tau, nv);
-            s.integral = output(s, "integral", nb::cast<Output>(integral), integral, nv);
-            s.a_cmd = output(s, "a_cmd", nb::cast<Output>(a_cmd), a_cmd, nv);
+            s.q_log = output(s, "q", exact<Output>("q", q), q, nq);
+            s.v_log = output(s, "v", exact<Output>("v", v), v, nv);
+            s.error_log = output(s, "error", exact<Output>("error", error), error, nv);
+            s.tau_cmd = output(s, "tau_cmd", exact<Output>("tau_cmd", tau_cmd), tau_cmd, nv);
+            s.tau = tau.is_none() ? nullptr : output(s, "tau", exact<Output>("tau", tau), tau, nv);
+            s.integral = output(s, "integral", exact<Output>("integral", integral), integral, nv);
+            s.a_cmd = output(s, "a_cmd", exact<Output>("a_cmd", a_cmd), a_cmd, nv);
           },
           nb::arg("q"), nb::arg("v"), nb::arg("error"), nb::arg("tau_cmd"), nb::arg("tau").none(),
           nb::arg("integral"), nb::arg("a_cmd"),
           "Where to log, (steps, n) arrays each; tau None when nothing saturates.");
 
   m.def("run", &run, nb::arg("scenarios"), nb::arg("until"), nb::arg("threads"),
-        "Run the scenarios until `until` samples are logged (each stops earlier if it ends).");
+        nb::arg("progress").none() = nb::none(), nb::arg("poll_every") = 256,
+        "Run the scenarios until `until` samples are logged (each stops earlier if it ends), on "
+        "`threads` threads; `progress(fraction)` is called now and then, and Ctrl-C stops the "
+        "run (every `poll_every` samples of the calling thread).");
 
   m.def(
       "reference_loop",
@@ -202,10 +287,20 @@ NB_MODULE(_core, m) {
         reference_loop(*m, rk4, static_cast<int>(steps), dt, q_ref.data(), v_ref.data(),
                        a_ref.data(), q0, kp, kd, q_log.data(), v_log.data(), tau_log.data());
       },
-      nb::arg("model"), nb::arg("rk4"), nb::arg("dt"), nb::arg("q_ref"), nb::arg("v_ref"),
-      nb::arg("a_ref"), nb::arg("q0"), nb::arg("kp"), nb::arg("kd"), nb::arg("q_log"),
-      nb::arg("v_log"), nb::arg("tau_log"),
+      nb::arg("model"), nb::arg("rk4"), nb::arg("dt"), nb::arg("q_ref").noconvert(),
+      nb::arg("v_ref").noconvert(), nb::arg("a_ref").noconvert(), nb::arg("q0"), nb::arg("kp"),
+      nb::arg("kd"), nb::arg("q_log").noconvert(), nb::arg("v_log").noconvert(),
+      nb::arg("tau_log").noconvert(),
       "The minimal C++ computed-torque loop (Euclidean joints), logging q, v and tau.");
+
+  m.def(
+      "model_sizes",
+      [](nb::handle model_object) {
+        PyScenario holder;
+        const Model *m = model(holder, "model", model_object);
+        return std::make_pair(model_nq(*m), model_nv(*m));
+      },
+      nb::arg("model"), "(nq, nv) of a pinocchio.Model as the kernel reads it.");
 
   m.def(
       "dynamics_floor",

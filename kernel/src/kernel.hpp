@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 #include <pinocchio/multibody/fwd.hpp>
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -106,8 +107,20 @@ struct Scenario {
 /// Run ``scenario`` until ``until`` samples are logged (or it ends); never throws.
 void run_scenario(Scenario &scenario, int until);
 
-/// Run every scenario until ``until`` samples, spread over ``threads`` threads.
-void run_scenarios(const std::vector<Scenario *> &scenarios, int until, int threads);
+/// Asked now and then by the calling thread with the fraction of the samples done; ``false`` stops
+/// every worker (at its next piece of ``poll_every`` samples).
+using Poll = std::function<bool(double)>;
+
+/// Run every scenario until ``until`` samples, spread over ``threads`` threads (the calling one
+/// included), ``poll`` asked every ``poll_every`` samples the calling thread runs.
+void run_scenarios(const std::vector<Scenario *> &scenarios, int until, int threads,
+                   const Poll &poll = Poll(), int poll_every = 256);
+
+/// The next sample ``scenario`` will log (its samples logged so far, as far as it ran).
+int next_sample(const Scenario &scenario);
+
+/// The integrator ε where ``scenario``'s loop stands (after its last advance), or its start.
+Vec integral_state(const Scenario &scenario);
 
 /// The minimal C++ computed-torque loop the benchmark measures against: τ = RNEA(q, q̇, q̈_calc),
 /// q̈_calc = q̈_d + Kd ė + Kp e; the plant one ABA per step (Euler) or four (RK4); q, q̇, τ

@@ -22,6 +22,8 @@
 #include <atomic>
 #include <cmath>
 #include <exception>
+#include <functional>
+#include <system_error>
 #include <thread>
 
 #include "kernel.hpp"
@@ -326,22 +328,49 @@ void run_scenario(Scenario &s, int until) {
   }
 }
 
-void run_scenarios(const std::vector<Scenario *> &scenarios, int until, int threads) {
+void run_scenarios(const std::vector<Scenario *> &scenarios, int until, int threads,
+                   const Poll &poll, int poll_every) {
   const int n = static_cast<int>(scenarios.size());
-  const int workers = std::max(1, std::min(threads, n));
-  if (workers == 1) {
-    for (Scenario *s : scenarios) run_scenario(*s, until);
-    return;
-  }
+  // no more workers than scenarios, nor than the CPU has threads (this work only computes)
+  const int cpus = static_cast<int>(std::thread::hardware_concurrency());
+  const int workers = std::max(1, std::min({threads, n, cpus > 0 ? cpus : threads}));
+  const int every = std::max(1, poll_every);
+  double total = 0.0;  // the samples to run
+  for (const Scenario *s : scenarios)
+    if (s->status == RUNNING) total += std::max(0, std::min(until, s->steps) - next_sample(*s));
   std::atomic<int> next{0};
-  auto work = [&]() {
-    for (int i = next++; i < n; i = next++) run_scenario(*scenarios[i], until);
+  std::atomic<bool> stop{false};
+  std::atomic<long long> done{0};
+  // each scenario to its end, ``every`` samples at a time; the calling thread (worker 0) polls
+  // between those pieces, and a poll that says stop ends every worker at its next piece
+  auto work = [&](bool polling) {
+    for (int i = next++; i < n && !stop; i = next++) {
+      Scenario &s = *scenarios[i];
+      while (s.status == RUNNING && next_sample(s) < std::min(until, s.steps) && !stop) {
+        const int from = next_sample(s);
+        run_scenario(s, std::min(from + every, until));
+        done += next_sample(s) - from;
+        if (polling && poll && !poll(total > 0 ? static_cast<double>(done) / total : 1.0))
+          stop = true;
+        if (next_sample(s) == from) break;  // (it ended: diverged or failed)
+      }
+    }
   };
   std::vector<std::thread> pool;
   pool.reserve(workers - 1);
-  for (int w = 1; w < workers; ++w) pool.emplace_back(work);
-  work();
+  for (int w = 1; w < workers; ++w) {
+    try {
+      pool.emplace_back(work, false);
+    } catch (const std::system_error &) {
+      break;  // no thread to be had: the ones started (and this one) take every scenario
+    }
+  }
+  work(true);
   for (std::thread &t : pool) t.join();
 }
+
+int next_sample(const Scenario &s) { return s.loop ? s.loop->k : 0; }
+
+Vec integral_state(const Scenario &s) { return s.loop ? s.loop->integral : Vec::Zero(s.nv); }
 
 }  // namespace ctkit_kernel

@@ -1,6 +1,6 @@
 """Type stubs of ctkit's compiled closed loop (kernel/src/bindings.cpp)."""
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -48,6 +48,8 @@ class Scenario:
     def stop_time(self) -> float: ...
     @property
     def error(self) -> str: ...
+    @property
+    def integral_state(self) -> NDArray[np.float64]: ...
     def __init__(self) -> None: ...
     def set_models(self, plant: object, control: object | None) -> None: ...
     def set_gains(
@@ -72,7 +74,13 @@ class Scenario:
         a_cmd: NDArray[np.float64],
     ) -> None: ...
 
-def run(scenarios: Sequence[Scenario], until: int, threads: int) -> None: ...
+def run(
+    scenarios: Sequence[Scenario],
+    until: int,
+    threads: int,
+    progress: Callable[[float], object] | None = None,
+    poll_every: int = 256,
+) -> None: ...
 def reference_loop(
     model: object,
     rk4: bool,
@@ -87,4 +95,5 @@ def reference_loop(
     v_log: NDArray[np.float64],
     tau_log: NDArray[np.float64],
 ) -> None: ...
+def model_sizes(model: object) -> tuple[int, int]: ...
 def dynamics_floor(model: object, q: NDArray[np.float64], calls: int = 2000, repeats: int = 7) -> float: ...
