@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
+import functools
 import os
 import warnings
 from collections.abc import Iterator
@@ -189,10 +190,15 @@ def kernel_status() -> KernelStatus:
     return _load()[0]
 
 
+@functools.lru_cache(maxsize=64)
+def _methods(kind: type) -> frozenset[str]:
+    """The names of ``kind``'s methods (and other callables of the class)."""
+    return frozenset(name for name in dir(kind) if callable(getattr(kind, name, None)))
+
+
 def _replaced_methods(obj: object) -> bool:
     """Whether an instance attribute of ``obj`` shadows a method of its class."""
-    kind = type(obj)
-    return any(callable(getattr(kind, name, None)) for name in vars(obj))
+    return not _methods(type(obj)).isdisjoint(vars(obj))
 
 
 def unsupported_reason(spec: RunSpec) -> str | None:

@@ -87,12 +87,19 @@ void apply(const Gain &gain, const Vec &x, Vec &out) {
 /// What a run carries between calls of run_scenario: the models' workspaces and the state.
 struct LoopState {
   Dynamics plant;
-  std::unique_ptr<Dynamics> control;
+  std::unique_ptr<Dynamics> own_control;
+  Dynamics *control = nullptr;  // the controller's dynamics: its own, or the plant's when it
+                                // computes with the very plant model (one workspace, warm)
   Vec q, v, integral, error, velocity_error, a, term, tau, tau_cmd, u, excess, rate;
   Vec acc, q_next, step, v2, v3, v4, a1, a2, a3, a4, q_stage, tau_net;
   int k = 0;
   explicit LoopState(const Scenario &s) : plant(*s.plant) {
-    if (s.control != nullptr) control = std::make_unique<Dynamics>(*s.control);
+    if (s.control == s.plant) {
+      control = &plant;
+    } else if (s.control != nullptr) {
+      own_control = std::make_unique<Dynamics>(*s.control);
+      control = own_control.get();
+    }
     q = s.q0;
     v = s.v0;
     integral = Vec::Zero(s.nv);
