@@ -567,10 +567,12 @@ def test_without_the_extension_ctkit_runs_python_and_says_so_once() -> None:
         said = [w for w in caught if issubclass(w.category, unavailable)]
         print(len(said), [r.engine for r in runs], ctkit.sim.compiled.kernel_status().available)
         print(said[0].message)
+        print(said[0].filename)  # the user's line (here the -c program), not ctkit's
         """
     )
     assert done.returncode == 0, done.stderr
-    first, message = done.stdout.splitlines()[:2]
+    first, message, where = done.stdout.splitlines()[:3]
+    assert where == "<string>"
     assert first == "1 ['python', 'python', 'python'] False"
     assert "fast path is off" in message
     assert "make kernel" in message

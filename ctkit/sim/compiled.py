@@ -142,7 +142,6 @@ class KernelStatus:
 
 
 _STATUS: list[tuple[KernelStatus, ModuleType | None]] = []
-_SAMPLE = pin.buildSampleModelManipulator()  # (a model whose sizes the kernel must read alike)
 _WARNED: list[bool] = []
 
 
@@ -169,7 +168,10 @@ def _load() -> tuple[KernelStatus, ModuleType | None]:
                 ),
                 None,
             )
-        elif core.model_sizes(_SAMPLE) != (_SAMPLE.nq, _SAMPLE.nv):
+        elif core.model_sizes(sample := pin.buildSampleModelManipulator()) != (
+            sample.nq,
+            sample.nv,
+        ):  # (a model whose sizes the kernel must read as Pinocchio does)
             entry = (
                 KernelStatus(
                     False,
@@ -362,10 +364,11 @@ class KernelRun:
         return int(s.count), end, float(s.stop_time)
 
 
-def select(specs: list[RunSpec], callback: object = None) -> ModuleType | None:
+def select(specs: list[RunSpec], callback: object = None, stacklevel: int = 2) -> ModuleType | None:
     """The kernel module if the engine and every scenario let it run ``specs``, else ``None``.
 
-    ``callback`` is the run's per-sample callback (the kernel calls none).
+    ``callback`` is the run's per-sample callback (the kernel calls none); ``stacklevel`` is the
+    warning's, from the caller of ``select`` (2: the caller's caller).
 
     Warns once (:class:`~ctkit.exceptions.KernelUnavailableWarning`) when the kernel would
     apply but is not available.
@@ -385,7 +388,8 @@ def select(specs: list[RunSpec], callback: object = None) -> ModuleType | None:
         if mode == "auto" and not _WARNED:
             _WARNED.append(True)
             warnings.warn(
-                KernelUnavailableWarning(f"the compiled fast path is off: {reason}"), stacklevel=5
+                KernelUnavailableWarning(f"the compiled fast path is off: {reason}"),
+                stacklevel=stacklevel + 1,
             )
     if reason is not None:
         if mode == "compiled":

@@ -175,7 +175,7 @@ def simulate_batch(
                 raise
     _warn_once(caught)
     label, enabled = f"simulate_batch ({size})", options.get("progress")
-    core = compiled.select(specs, options.get("callback"))
+    core = compiled.select(specs, options.get("callback"))  # (the warning: our caller's line)
     if core is not None:
         with ProgressBar(float(specs[0].t[-1]), label, enabled=enabled) as bar:
             results = _compiled_batch(core, specs, thread_count, bar)

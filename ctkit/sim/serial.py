@@ -246,7 +246,7 @@ def run(
         context = spec.context
         controller.prepare(context.t, context.reference, context)
         controller.reset(float(spec.t[0]), q.copy(), v.copy())
-        core = compiled.select([spec], callback)
+        core = compiled.select([spec], callback, stacklevel=3)  # (simulate's caller)
         kernel = None if core is None else compiled.plan(core, [spec])
         if kernel is not None:  # the compiled loop, into its own logs
             kernel.run(steps, 1, bar, dt)
