@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
-import functools
 import os
 import warnings
 from collections.abc import Iterator
@@ -192,10 +191,16 @@ def kernel_status() -> KernelStatus:
     return _load()[0]
 
 
-@functools.lru_cache(maxsize=64)
+_METHOD_NAMES: dict[type, frozenset[str]] = {}
+
+
 def _methods(kind: type) -> frozenset[str]:
-    """The names of ``kind``'s methods (and other callables of the class)."""
-    return frozenset(name for name in dir(kind) if callable(getattr(kind, name, None)))
+    """The names of ``kind``'s methods (and other callables of the class), found once."""
+    names = _METHOD_NAMES.get(kind)
+    if names is None:
+        names = frozenset(name for name in dir(kind) if callable(getattr(kind, name, None)))
+        _METHOD_NAMES[kind] = names
+    return names
 
 
 def _replaced_methods(obj: object) -> bool:
