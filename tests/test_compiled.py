@@ -513,6 +513,15 @@ def test_a_batch_on_continuous_joints_matches_the_lockstep_loop(kinova: ctkit.Ro
         assert np.allclose(x.error, y.error, atol=1e-9)
 
 
+def test_a_batch_leaves_its_controllers_as_the_lockstep_loop_does(lab: ctkit.RobotModel) -> None:
+    """Both batch paths leave the scenarios' controllers as reset left them (ε = 0)."""
+    for mode in ("python", "compiled"):
+        controllers = [ComputedTorque(lab, 400, 40, 2000, anti_windup="clamp") for _ in range(2)]
+        with compiled.engine(mode):  # type: ignore[arg-type]
+            ctkit.simulate_batch(lab, controllers, sine(lab), 0.3, torque_limit=8.0)
+        assert all(np.array_equal(c.outer.integral, np.zeros(2)) for c in controllers), mode
+
+
 def test_threads_do_not_change_a_batch(lab: ctkit.RobotModel) -> None:
     one, two = run_batch(lab, "compiled", threads=1), run_batch(lab, "compiled", threads=2)
     for x, y in zip(one, two, strict=True):

@@ -195,8 +195,10 @@ def _compiled_batch(
     Each scenario is prepared, reset and run on its own (the kernel needs no lockstep: nothing
     couples the scenarios), into its own logs; one that diverges ends there with the status and
     message the lockstep loop gives it (``"failed"`` when the controller's command was not
-    finite). ``None`` when a controller raised in ``prepare`` or ``reset`` or turned out to need
-    Python: the lockstep loop then runs the batch (and reports such an error as it does).
+    finite). As after the lockstep loop (whose batched controllers hold the state), the
+    scenarios' controllers are left as ``reset`` left them. ``None`` when a controller raised in
+    ``prepare`` or ``reset`` or turned out to need Python: the lockstep loop then runs the batch
+    (and reports such an error as it does).
     """
     for spec in specs:
         context = spec.context
@@ -212,7 +214,6 @@ def _compiled_batch(
     results = []
     for b, spec in enumerate(specs):
         count, end, _ = kernel.outcome(b)
-        kernel.finish(b, spec)
         logs = kernel.logs[b]
         status, message = "completed", ""
         if end not in ("completed", "diverged"):  # (a C++ exception: a bug, said as such)

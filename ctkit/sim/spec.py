@@ -14,6 +14,7 @@ import functools
 import math
 import os
 import warnings
+import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
 from typing import Any, Literal, TypedDict
@@ -299,18 +300,30 @@ def build_spec(
     )
 
 
+_INSIDE: weakref.WeakValueDictionary[tuple[int, bytes, bytes], FloatArray] = (
+    weakref.WeakValueDictionary()
+)
+"""Read-only reference samples found inside given limits, by (id, lower, upper)."""
+
+
 def _stops(
     plant: RobotModel, option: JointLimitsOption, h: float, t: FloatArray, q_ref: FloatArray
 ) -> JointStops | None:
     """The joint stops (``"urdf"``), and one warning when the reference leaves the limits."""
     if option != "urdf":
         # the common case, cheaply: a reference inside every finite limit needs no joint stops
-        # and leaves no limit (JointStops' limited joints are a subset of these coordinates)
+        # and leaves no limit (JointStops' limited joints are a subset of these coordinates);
+        # the read-only samples a batch's scenarios share are compared with the same limits once
         model = plant.model
         lower = np.asarray(model.lowerPositionLimit)
         upper = np.asarray(model.upperPositionLimit)
+        key = (id(q_ref), lower.tobytes(), upper.tobytes())
+        if not q_ref.flags.writeable and _INSIDE.get(key) is q_ref:
+            return None
         unlimited = ~(np.isfinite(lower) & np.isfinite(upper))
         if np.all(unlimited | ((q_ref >= lower) & (q_ref <= upper))):
+            if not q_ref.flags.writeable:
+                _INSIDE[key] = q_ref
             return None
     stops = JointStops(plant)
     if not stops:
