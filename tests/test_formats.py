@@ -348,8 +348,10 @@ def test_an_mjcf_with_a_bad_mass_or_inertia_names_the_body(tmp_path: Path) -> No
     with pytest.raises(ctkit.RobotLoadError, match=r"body 'link2'.*'1,5' is not a number"):
         ctkit.load_robot(path)
     path.write_text(text.replace('diaginertia="0.005 0.03 0.03"', 'diaginertia="0.001 0.001 0.03"'))
-    with pytest.raises(ctkit.InertiaError, match=r"link 'link2'.*triangle inequality"):
-        ctkit.load_robot(path)
+    # MuJoCo refuses to compile a non-physical inertia, so strict=False cannot load it either:
+    # a RobotLoadError (no longer an InertiaError, whose message offers strict=False).
+    with pytest.raises(ctkit.RobotLoadError, match=r"link 'link2'.*triangle inequality.*MuJoCo"):
+        ctkit.load_robot(path, strict=False)
 
 
 def test_an_mjcf_body_without_inertial_is_reported(tmp_path: Path) -> None:

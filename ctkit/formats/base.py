@@ -10,7 +10,7 @@ import pinocchio as pin
 from ctkit.exceptions import RobotLoadError
 from ctkit.formats.inertia import LinkInertia
 
-__all__ = ["Format", "MimicRelation", "Place", "RobotFile"]
+__all__ = ["ActuatorInfo", "Format", "MimicRelation", "Place", "RobotFile"]
 
 Format = Literal["urdf", "xacro", "mjcf"]
 """The robot-description formats ctkit reads."""
@@ -51,6 +51,39 @@ class MimicRelation:
 
 
 @dataclass(frozen=True)
+class ActuatorInfo:
+    """An actuator the file drives a joint with, and the joint torque limit it implies.
+
+    The joint torque of an actuator on a joint transmission is ``τ = gear · f`` with the
+    actuator's scalar force ``f`` (MuJoCo's ``actuator_force``). ``f`` is clamped to
+    ``forcerange`` when the actuator is force-limited; for a motor-like actuator (``f = gain ·
+    ctrl``, no bias, no activation dynamics) ``ctrlrange`` bounds it too.
+
+    Attributes:
+        name: the actuator's name (``actuator{index}`` when the file gives none).
+        joint: the joint it drives.
+        kind: ``"motor"`` (f = gain · ctrl), ``"position"`` (f = kp (ctrl − q) − kv q̇),
+            ``"velocity"`` (f = kv (ctrl − q̇)) or ``"general"`` (any other gain, bias or
+            dynamics), as read from the compiled gain and bias.
+        gear: the transmission's gear ratio [-] (joint torque per unit actuator force).
+        ctrlrange: the control range ``(lower, upper)`` where the control is limited, else
+            ``None`` (units of the control: N·m for a motor, rad or m for a position servo).
+        forcerange: the actuator force range ``(lower, upper)`` [N·m or N, before the gear]
+            where the force is limited, else ``None``.
+        effort: the symmetric joint torque limit this actuator gives alone [N·m or N]
+            (``inf`` where it gives none).
+    """
+
+    name: str
+    joint: str
+    kind: str
+    gear: float
+    ctrlrange: tuple[float, float] | None
+    forcerange: tuple[float, float] | None
+    effort: float
+
+
+@dataclass(frozen=True)
 class RobotFile:
     """A robot description read from a file, before ctkit chooses locks and an end effector.
 
@@ -63,6 +96,13 @@ class RobotFile:
         urdf_xml: the URDF text the model was built from (the expanded URDF of a xacro file);
             ``None`` for MJCF.
         messages: what the parsers printed and what ctkit noticed, one line each (non-fatal).
+        actuators: the file's actuators on joints, in file order (MJCF; empty for URDF).
+        gravcomp_model: a model of ``model``'s joint structure whose bodies carry the fraction
+            of their inertia that the file's gravity compensation cancels (MJCF
+            ``gravcomp``: mass × gravcomp, the same centre of mass, rotational inertia ×
+            gravcomp); its generalised gravity ``g_gc(q)`` (``pin.computeGeneralizedGravity``)
+            is MuJoCo's ``qfrc_gravcomp``, the force the file adds at the joints:
+            ``M q̈ + C q̇ + g(q) = τ + g_gc(q)``. ``None`` when no body is compensated.
     """
 
     path: str
@@ -72,6 +112,8 @@ class RobotFile:
     mimic: dict[str, MimicRelation] = field(default_factory=dict)
     urdf_xml: str | None = None
     messages: tuple[str, ...] = ()
+    actuators: tuple[ActuatorInfo, ...] = ()
+    gravcomp_model: pin.Model | None = None
 
     @property
     def file_mass(self) -> float:
