@@ -333,7 +333,8 @@ def _build(m: Any, names: MjcfNames, scale: np.ndarray) -> pin.Model:
         body_joint[b], body_in_joint[b] = joint_id, placement
         com, inertia = _body_inertia(m, b)
         model.appendBodyToJoint(
-            joint_id, pin.Inertia(float(m.body_mass[b] * scale[b]), com, inertia * scale[b]),
+            joint_id,
+            pin.Inertia(float(m.body_mass[b] * scale[b]), com, inertia * scale[b]),
             placement,
         )
         body_frame[b] = model.addFrame(
@@ -409,9 +410,7 @@ def _kind(m: Any, a: int) -> str:
     return "general"
 
 
-def _actuator_limits(
-    m: Any, names: MjcfNames
-) -> tuple[np.ndarray, list[ActuatorInfo], list[str]]:
+def _actuator_limits(m: Any, names: MjcfNames) -> tuple[np.ndarray, list[ActuatorInfo], list[str]]:
     """Each joint's symmetric actuator torque limit [N·m or N], the actuators and the notes.
 
     For one actuator on a joint, the joint torque ``τ = gear · f`` lies in
@@ -468,9 +467,7 @@ def _actuator_limits(
                 f"min(|lower|, upper) = {effort:g}"
             )
         if int(m.jnt_type[j]) not in (_HINGE, _SLIDE):
-            notes.append(
-                f"actuator {name!r} drives the multi-DOF joint {joint!r}: no effort limit"
-            )
+            notes.append(f"actuator {name!r} drives the multi-DOF joint {joint!r}: no effort limit")
             effort = math.inf
         actuators.append(ActuatorInfo(name, joint, kind, gear, ctrlrange, forcerange, effort))
         per_joint.setdefault(j, []).append(effort)
@@ -549,9 +546,7 @@ def _ignored_notes(m: Any, names: MjcfNames) -> list[str]:
     if springs:
         notes.append(f"joint stiffness (springs, springref) on {springs} is not modelled")
     cones = [
-        names.joints[j]
-        for j in range(m.njnt)
-        if int(m.jnt_type[j]) == _BALL and m.jnt_limited[j]
+        names.joints[j] for j in range(m.njnt) if int(m.jnt_type[j]) == _BALL and m.jnt_limited[j]
     ]
     if cones:
         notes.append(f"the cone limit of the ball joint(s) {cones} is not modelled")
