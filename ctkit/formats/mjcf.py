@@ -106,13 +106,14 @@ def import_mujoco(source: str) -> ModuleType:
         RobotLoadError: ``mujoco`` cannot be imported.
     """
     try:
-        import mujoco
+        import mujoco  # type: ignore[import-untyped]
     except ImportError as exc:
         raise RobotLoadError(
             source,
             f"MJCF files are read by MuJoCo, which is not installed ({exc}): pip install mujoco",
         ) from None
-    return mujoco
+    module: ModuleType = mujoco
+    return module
 
 
 @dataclass(frozen=True)
@@ -131,7 +132,7 @@ class MjcfNames:
 
 
 def mjcf_names(m: Any) -> MjcfNames:
-    """The names of a compiled ``mujoco.MjModel``'s bodies, joints and sites (see :class:`MjcfNames`)."""
+    """The names ctkit gives a compiled ``mujoco.MjModel``'s bodies, joints and sites."""
     bodies = [m.body(b).name or f"body{b}" for b in range(m.nbody)]
     bodies[0] = "world"
     taken = {m.joint(j).name for j in range(m.njnt)}
@@ -617,7 +618,7 @@ def _bad_number(element: _Element, attribute: str) -> str | None:
 
 
 def _explicit_inertia_problems(spec: Any, body: str) -> list[str]:
-    """ctkit's inertia problems of ``body``'s ``<inertial>`` in the (uncompiled) spec."""
+    """The inertia problems ctkit finds in ``body``'s ``<inertial>`` (the uncompiled spec)."""
     if spec is None:
         return []
     for candidate in spec.bodies:
@@ -654,7 +655,13 @@ def _compile_error(source: str, text: str, spec: Any) -> RobotLoadError:
     named = _NAMED.search(text)
     if named and ("inertia" in reason or "mass" in reason):
         body = named.group(1)
-        problems = _explicit_inertia_problems(spec, body) or [f"body {body!r}: {reason}"]
+        problems = _explicit_inertia_problems(spec, body)
+        if not problems:
+            return RobotLoadError(
+                source,
+                f"body {body!r}: {reason} (MuJoCo refuses to compile it, so strict=False cannot "
+                "load it either): give the body mass and inertia (an <inertial>, or geoms)",
+            )
         return RobotLoadError(
             source,
             f"{'; '.join(problems)} — MuJoCo refuses to compile it ({reason}), so strict=False "
@@ -668,13 +675,12 @@ def _compile_error(source: str, text: str, spec: Any) -> RobotLoadError:
         )
     element_match, attribute = _ELEMENT.search(text), _ATTRIBUTE.search(text)
     if element_match and line:
-        element = _element_at(source, line, element_match.group(1))
-        if element is not None:
-            where = f"body {element.body!r}: " if element.body else ""
-            bad = _bad_number(element, attribute.group(1)) if attribute else None
-            return RobotLoadError(
-                source, f"{where}{bad or f'<{element.tag}>: {reason}'}{at} (MuJoCo: {reason})"
-            )
+        found = _element_at(source, line, element_match.group(1))
+        if found is not None:
+            where = f"body {found.body!r}: " if found.body else ""
+            bad = _bad_number(found, attribute.group(1)) if attribute else None
+            said = f"{bad}{at} (MuJoCo: {reason})" if bad else f"<{found.tag}>: {reason}{at}"
+            return RobotLoadError(source, f"{where}{said}")
     if named:
         return RobotLoadError(
             source, f"MuJoCo cannot compile it: {reason} (element {named.group(1)!r}{at})"
