@@ -35,6 +35,8 @@ from ctkit.exceptions import (
 from ctkit.formats import inertia_problems, read_robot_file
 from ctkit.formats.inspection import LinkMass, LoadReport, joint_infos
 from ctkit.formats.messages import captured_stderr
+from ctkit.formats.mjcf import read_mjcf
+from ctkit.formats.mjcf_geometry import mjcf_visual_model
 from ctkit.formats.tree import TreeAnalysis, analyse_tree
 from ctkit.formats.xacro import unresolved_packages
 from ctkit.model import ModelSource, RobotModel, neutral_within_limits
@@ -381,9 +383,9 @@ def load_visual_model(robot: RobotModel) -> pin.GeometryModel:
                 geometry = pin.buildGeomFromUrdfString(
                     full, xml, pin.VISUAL, package_dirs=list(source.package_dirs)
                 )
-            else:
-                full = pin.buildModelFromMJCF(source.mjcf_path)
-                geometry = pin.buildGeomFromMJCF(full, source.mjcf_path, pin.VISUAL)
+            else:  # MJCF: MuJoCo's compiled geoms on the model ctkit built from the file
+                full = read_mjcf(str(source.mjcf_path)).model
+                geometry = mjcf_visual_model(str(source.mjcf_path), full)
         except (ValueError, RuntimeError, OSError) as exc:
             failure = exc
     if failure is not None:

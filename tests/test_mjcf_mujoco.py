@@ -23,6 +23,7 @@ import pytest
 import ctkit
 from ctkit.formats import read_robot_file
 from ctkit.formats.base import RobotFile
+from ctkit.formats.mjcf_geometry import mjcf_visual_model
 
 mujoco = pytest.importorskip("mujoco")
 
@@ -468,3 +469,90 @@ def test_without_mujoco_an_mjcf_file_is_refused_with_the_fix(
     monkeypatch.setitem(sys.modules, "mujoco", None)  # `import mujoco` raises ImportError
     with pytest.raises(ctkit.RobotLoadError, match=r"read by MuJoCo.*pip install mujoco"):
         read_robot_file(path)
+
+
+# ------------------------------------------------------------------------- visual geometry
+
+TETRAHEDRON_OBJ = """v 0 0 0
+v 0.1 0 0
+v 0 0.2 0
+v 0 0 0.05
+f 1 3 2
+f 1 2 4
+f 1 4 3
+f 2 3 4
+"""
+
+
+def geometry_world_poses(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """ctkit's and MuJoCo's world poses of the drawn geoms at a random q, stacked (n, 4, 4)."""
+    m = mujoco.MjModel.from_xml_path(str(path))
+    d = mujoco.MjData(m)
+    robot_file = read_robot_file(path)
+    model = robot_file.model
+    geometry = mjcf_visual_model(path, model)
+    q_index, _ = dof_map(m, model)
+    qpos = random_qpos(m, np.random.default_rng(5))
+    d.qpos[:] = qpos
+    mujoco.mj_forward(m, d)
+    q = np.zeros(model.nq)
+    q[q_index] = qpos[np.array(m.jnt_qposadr)]
+    data, geometry_data = model.createData(), geometry.createData()
+    pin.forwardKinematics(model, data, q)
+    pin.updateGeometryPlacements(model, data, geometry, geometry_data, q)
+    ours, theirs = [], []
+    drawn = [g for g in range(m.ngeom) if m.geom_bodyid[g] != 0 and m.geom_group[g] <= 2]
+    assert len(drawn) == geometry.ngeoms
+    for g, placement in zip(drawn, geometry_data.oMg, strict=True):
+        pose = np.eye(4)
+        pose[:3, :3] = d.geom_xmat[g].reshape(3, 3)
+        pose[:3, 3] = d.geom_xpos[g]
+        ours.append(placement.homogeneous)
+        theirs.append(pose)
+    return np.array(ours), np.array(theirs)
+
+
+def test_the_visual_geometry_sits_where_mujoco_puts_its_geoms(tmp_path: Path) -> None:
+    text = MULTI.replace(
+        '<geom type="sphere" size="0.03" pos="0.03 0 0"/>',
+        '<geom name="ball" type="sphere" size="0.03" pos="0.03 0 0"/>'
+        '<geom name="hidden" type="box" size="0.01 0.01 0.01" group="3"/>',
+    )
+    path = write(tmp_path, "multi.xml", text)
+    ours, theirs = geometry_world_poses(path)
+    assert len(ours) == 4  # every geom but the group-3 one
+    np.testing.assert_allclose(ours, theirs, atol=TOLERANCE, rtol=0)
+    geometry = mjcf_visual_model(path, read_robot_file(path).model)
+    shapes = {g.name: g.geometry for g in geometry.geometryObjects}
+    assert "hidden" not in shapes
+    assert shapes["ball"].radius == 0.03
+    ours, theirs = geometry_world_poses(write(tmp_path, "bimanual.xml", two_arms()))
+    np.testing.assert_allclose(ours, theirs, atol=TOLERANCE, rtol=0)
+
+
+def test_a_mesh_geom_is_drawn_where_the_file_puts_the_mesh(tmp_path: Path) -> None:
+    """MuJoCo re-centres a mesh on its inertial frame; its vertices stay where the file says."""
+    (tmp_path / "tetra.obj").write_text(TETRAHEDRON_OBJ)
+    text = """<mujoco><compiler angle="radian"/>
+<asset><mesh name="tetra" file="tetra.obj"/></asset>
+<worldbody><body name="arm" pos="0.1 0.2 0.3"><joint name="j" axis="0 1 0"/>
+<geom type="mesh" mesh="tetra" pos="0.5 0 0" euler="0 0 0.4" density="500"/></body>
+</worldbody></mujoco>"""
+    path = write(tmp_path, "mesh.xml", text)
+    robot = quietly_loaded(path)
+    geometry = robot.visual_model()
+    (mesh,) = geometry.geometryObjects
+    data, geometry_data = robot.model.createData(), geometry.createData()
+    q = np.zeros(1)
+    pin.updateGeometryPlacements(robot.model, data, geometry, geometry_data, q)
+    vertices = np.asarray(mesh.geometry.vertices())
+    drawn = (geometry_data.oMg[0].rotation @ vertices.T).T + geometry_data.oMg[0].translation
+    file_vertices = np.array([[0, 0, 0], [0.1, 0, 0], [0, 0.2, 0], [0, 0, 0.05]])
+    rotation = pin.rpy.rpyToMatrix(0.0, 0.0, 0.4)
+    expected = (rotation @ file_vertices.T).T + np.array([0.6, 0.2, 0.3])
+
+    def ordered(points: np.ndarray) -> np.ndarray:
+        return points[np.lexsort(np.round(points, 6).T)]
+
+    # MuJoCo keeps mesh vertices in single precision: agreement to ~1e-8 m
+    np.testing.assert_allclose(ordered(drawn), ordered(expected), atol=1e-7, rtol=0)

@@ -1,0 +1,112 @@
+"""The visual geometry of an MJCF file, from MuJoCo's compiled geoms, for ctkit's viewer.
+
+:func:`mjcf_visual_model` turns the geoms MuJoCo compiled (``geom_type``, ``geom_size``,
+``geom_pos``/``geom_quat`` in the body frame, ``geom_rgba``) into a ``pin.GeometryModel`` attached
+to the joints and body frames of the model :func:`~ctkit.formats.mjcf.read_mjcf` built, so a
+geom sits where MuJoCo draws it: ``oMg(q) = oMi(q) · body_in_joint · G``.
+
+Which geoms: those MuJoCo's viewer shows by default (``group`` 0, 1 or 2; Menagerie files put
+their collision copies in group 3), not fully transparent (``rgba`` alpha > 0), and not on the
+world body (floors, walls and lights' props belong to the scene, not to the robot). Shapes:
+sphere, capsule, cylinder, box and ellipsoid become coal primitives of the same size (MuJoCo's
+half-sizes: a capsule or cylinder of radius ``size[0]`` and half-length ``size[1]`` along z); a
+plane with a finite size becomes a 1 mm thin box (an infinite one is skipped); a mesh becomes a
+coal triangle model of MuJoCo's compiled vertices and faces (``mesh_vert``/``mesh_face``, already
+in the geom frame: MuJoCo re-centres a mesh file on its inertial frame, so the file itself with
+the geom's pose would be misplaced); height fields and SDFs are skipped. The colour is the
+geom's ``rgba`` (its material's where it has one).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ctkit.formats.mjcf import compile_mjcf, mjcf_names
+
+__all__ = ["mjcf_visual_model"]
+
+_PLANE, _SPHERE, _CAPSULE, _ELLIPSOID, _CYLINDER, _BOX, _MESH = 0, 2, 3, 4, 5, 6, 7  # mjtGeom
+_VISIBLE_GROUPS = (0, 1, 2)  # the geom groups MuJoCo's viewer shows by default
+_PLANE_THICKNESS = 1e-3  # [m]
+
+
+def _coal() -> Any:
+    try:
+        import coal  # type: ignore[import-untyped]
+    except ImportError:  # Pinocchio 3.x before coal: the same API as hppfcl
+        import hppfcl as coal  # type: ignore[import-untyped]
+    return coal
+
+
+def _shape(m: Any, g: int, coal: Any) -> Any | None:
+    """The coal shape of geom ``g`` in its own frame, or ``None`` for one ctkit does not draw."""
+    kind, size = int(m.geom_type[g]), np.asarray(m.geom_size[g], dtype=float)
+    if kind == _SPHERE:
+        return coal.Sphere(size[0])
+    if kind == _CAPSULE:
+        return coal.Capsule(size[0], 2.0 * size[1])
+    if kind == _CYLINDER:
+        return coal.Cylinder(size[0], 2.0 * size[1])
+    if kind == _BOX:
+        return coal.Box(*(2.0 * size))
+    if kind == _ELLIPSOID:
+        return coal.Ellipsoid(*size)
+    if kind == _PLANE and size[0] > 0.0 and size[1] > 0.0:
+        return coal.Box(2.0 * size[0], 2.0 * size[1], _PLANE_THICKNESS)
+    if kind == _MESH and int(m.geom_dataid[g]) >= 0:
+        mesh = int(m.geom_dataid[g])
+        start, count = int(m.mesh_vertadr[mesh]), int(m.mesh_vertnum[mesh])
+        first, faces = int(m.mesh_faceadr[mesh]), int(m.mesh_facenum[mesh])
+        vertices = np.asarray(m.mesh_vert[start : start + count], dtype=float)
+        triangles = np.asarray(m.mesh_face[first : first + faces], dtype=int)
+        model = coal.BVHModelOBBRSS()
+        model.beginModel(faces, count)
+        model.addVertices(vertices)
+        model.addTriangles(triangles)
+        model.endModel()
+        return model
+    return None
+
+
+def mjcf_visual_model(path: str | os.PathLike[str], model: pin.Model) -> pin.GeometryModel:
+    """The visual geometry of an MJCF file, on the joints of ``model`` (see the module's rules).
+
+    Args:
+        path: the MJCF file.
+        model: the full model :func:`~ctkit.formats.mjcf.read_mjcf` built from it (its
+            ``BODY`` frames, named as the file's bodies, carry the geoms).
+
+    Raises:
+        RobotLoadError: ``mujoco`` is not installed or MuJoCo cannot compile the file.
+    """
+    _, m, _ = compile_mjcf(os.fspath(path))
+    names = mjcf_names(m)
+    coal = _coal()
+    geometry = pin.GeometryModel()
+    for g in range(m.ngeom):
+        body = int(m.geom_bodyid[g])
+        rgba = np.asarray(m.geom_rgba[g], dtype=float)
+        if int(m.geom_matid[g]) >= 0:
+            rgba = np.asarray(m.mat_rgba[int(m.geom_matid[g])], dtype=float)
+        if body == 0 or int(m.geom_group[g]) not in _VISIBLE_GROUPS or rgba[3] <= 0.0:
+            continue
+        shape = _shape(m, g, coal)
+        if shape is None:
+            continue
+        frame_id = model.getFrameId(names.bodies[body], pin.BODY)
+        frame = model.frames[frame_id]
+        w, x, y, z = (float(v) for v in m.geom_quat[g])
+        in_body = pin.SE3(
+            pin.Quaternion(w, x, y, z).normalized().matrix(), np.array(m.geom_pos[g], dtype=float)
+        )
+        name = m.geom(g).name or f"{names.bodies[body]}_geom{g}"
+        visual = pin.GeometryObject(
+            name, frame.parentJoint, frame_id, frame.placement * in_body, shape
+        )
+        visual.meshColor = rgba
+        geometry.addGeometryObject(visual)
+    return geometry
