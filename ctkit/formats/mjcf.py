@@ -421,6 +421,7 @@ def _actuator_limits(m: Any, names: MjcfNames) -> tuple[np.ndarray, list[Actuato
     notes: list[str] = []
     per_joint: dict[int, list[float]] = {}
     actuators: list[ActuatorInfo] = []
+    set_points: dict[bool, list[str]] = {True: [], False: []}  # by "has a forcerange"
     for a in range(m.nu):
         name = m.actuator(a).name or f"actuator{a}"
         transmission = int(m.actuator_trntype[a])
@@ -445,15 +446,7 @@ def _actuator_limits(m: Any, names: MjcfNames) -> tuple[np.ndarray, list[Actuato
             ends = sorted((scale * ctrlrange[0], scale * ctrlrange[1]))
             lower, upper = max(lower, ends[0]), min(upper, ends[1])
         elif ctrlrange is not None:
-            notes.append(
-                f"actuator {name!r} ({kind}) on joint {joint!r}: its ctrlrange "
-                f"{_range_text(*ctrlrange)} is a set point, not a force: "
-                + (
-                    "its effort limit comes from its forcerange only"
-                    if forcerange is not None
-                    else "it gives no effort limit (give it a forcerange)"
-                )
-            )
+            set_points[forcerange is not None].append(f"{name} ({kind}, on {joint})")
         effort = _symmetric(lower, upper)
         if math.isfinite(lower) and math.isfinite(upper) and not math.isfinite(effort):
             notes.append(
@@ -472,6 +465,17 @@ def _actuator_limits(m: Any, names: MjcfNames) -> tuple[np.ndarray, list[Actuato
             effort = math.inf
         actuators.append(ActuatorInfo(name, joint, kind, gear, ctrlrange, forcerange, effort))
         per_joint.setdefault(j, []).append(effort)
+    for limited, listed in set_points.items():
+        if listed:
+            notes.append(
+                f"actuators {', '.join(listed)}: their ctrlrange is a set point (a position or "
+                "velocity), not a force, so "
+                + (
+                    "their effort limits come from their forcerange only"
+                    if limited
+                    else "they give no effort limit (give them a forcerange)"
+                )
+            )
     limits = np.full(m.njnt, np.inf)
     for j, efforts in per_joint.items():
         limits[j] = sum(efforts)
