@@ -535,7 +535,7 @@ def test_a_mesh_geom_is_drawn_where_the_file_puts_the_mesh(tmp_path: Path) -> No
     """MuJoCo re-centres a mesh on its inertial frame; its vertices stay where the file says."""
     (tmp_path / "tetra.obj").write_text(TETRAHEDRON_OBJ)
     text = """<mujoco><compiler angle="radian"/>
-<asset><mesh name="tetra" file="tetra.obj"/></asset>
+<asset><mesh name="tetra" file="tetra.obj" scale="2 1 0.5"/></asset>
 <worldbody><body name="arm" pos="0.1 0.2 0.3"><joint name="j" axis="0 1 0"/>
 <geom type="mesh" mesh="tetra" pos="0.5 0 0" euler="0 0 0.4" density="500"/></body>
 </worldbody></mujoco>"""
@@ -546,9 +546,11 @@ def test_a_mesh_geom_is_drawn_where_the_file_puts_the_mesh(tmp_path: Path) -> No
     data, geometry_data = robot.model.createData(), geometry.createData()
     q = np.zeros(1)
     pin.updateGeometryPlacements(robot.model, data, geometry, geometry_data, q)
-    vertices = np.asarray(mesh.geometry.vertices())
+    assert mesh.meshPath == str(tmp_path / "tetra.obj")  # the viewer reads the file itself
+    np.testing.assert_array_equal(mesh.meshScale, [2.0, 1.0, 0.5])
+    vertices = np.asarray(mesh.geometry.vertices()) * mesh.meshScale  # in the file's frame
     drawn = (geometry_data.oMg[0].rotation @ vertices.T).T + geometry_data.oMg[0].translation
-    file_vertices = np.array([[0, 0, 0], [0.1, 0, 0], [0, 0.2, 0], [0, 0, 0.05]])
+    file_vertices = np.array([[0, 0, 0], [0.1, 0, 0], [0, 0.2, 0], [0, 0, 0.05]]) * [2, 1, 0.5]
     rotation = pin.rpy.rpyToMatrix(0.0, 0.0, 0.4)
     expected = (rotation @ file_vertices.T).T + np.array([0.6, 0.2, 0.3])
 

@@ -10,10 +10,13 @@ their collision copies in group 3), not fully transparent (``rgba`` alpha > 0), 
 world body (floors, walls and lights' props belong to the scene, not to the robot). Shapes:
 sphere, capsule, cylinder, box and ellipsoid become coal primitives of the same size (MuJoCo's
 half-sizes: a capsule or cylinder of radius ``size[0]`` and half-length ``size[1]`` along z); a
-plane with a finite size becomes a 1 mm thin box (an infinite one is skipped); a mesh becomes a
-coal triangle model of MuJoCo's compiled vertices and faces (``mesh_vert``/``mesh_face``, already
-in the geom frame: MuJoCo re-centres a mesh file on its inertial frame, so the file itself with
-the geom's pose would be misplaced); height fields and SDFs are skipped. The colour is the
+plane with a finite size becomes a 1 mm thin box (an infinite one is skipped); a mesh is drawn from
+its file (``meshPath``, ``meshScale`` = the mesh's ``scale``) placed in its own frame — MuJoCo
+re-centres a mesh file on its inertial frame (``mesh_pos``/``mesh_quat``), so the file's frame is
+``(R, p)⁻¹`` in the geom's — and carries a coal triangle model of MuJoCo's compiled vertices
+(``mesh_vert``/``mesh_face``) in that frame for bounding boxes; a mesh whose file the viewer
+cannot read (not ``.stl``/``.obj``/``.dae``, or gone) is drawn from the compiled vertices alone.
+Height fields and SDFs are skipped. The colour is the
 geom's ``rgba`` (its material's where it has one).
 """
 
@@ -32,6 +35,7 @@ __all__ = ["mjcf_visual_model"]
 _PLANE, _SPHERE, _CAPSULE, _ELLIPSOID, _CYLINDER, _BOX, _MESH = 0, 2, 3, 4, 5, 6, 7  # mjtGeom
 _VISIBLE_GROUPS = (0, 1, 2)  # the geom groups MuJoCo's viewer shows by default
 _PLANE_THICKNESS = 1e-3  # [m]
+_MESH_SUFFIXES = (".stl", ".obj", ".dae")  # the mesh files ctkit's viewer reads
 
 
 def _coal() -> Any:
@@ -42,7 +46,7 @@ def _coal() -> Any:
     return coal
 
 
-def _shape(m: Any, g: int, coal: Any) -> Any | None:
+def _shape(m: Any, g: int, coal: Any, source: str) -> Any | None:
     """The coal shape of geom ``g`` in its own frame, or ``None`` for one ctkit does not draw."""
     kind, size = int(m.geom_type[g]), np.asarray(m.geom_size[g], dtype=float)
     if kind == _SPHERE:
@@ -63,6 +67,11 @@ def _shape(m: Any, g: int, coal: Any) -> Any | None:
         first, faces = int(m.mesh_faceadr[mesh]), int(m.mesh_facenum[mesh])
         vertices = np.asarray(m.mesh_vert[start : start + count], dtype=float)
         triangles = np.asarray(m.mesh_face[first : first + faces], dtype=int)
+        file = _mesh_file(m, mesh, source)
+        if file is not None:  # in the file's (unscaled) frame: v_file = (R v + p) / s
+            geom_in_file = _mesh_in_geom(m, mesh).inverse()
+            vertices = vertices @ geom_in_file.rotation.T + geom_in_file.translation
+            vertices = vertices / np.asarray(m.mesh_scale[mesh], dtype=float)
         model = coal.BVHModelOBBRSS()
         model.beginModel(faces, count)
         model.addVertices(vertices)
@@ -70,6 +79,32 @@ def _shape(m: Any, g: int, coal: Any) -> Any | None:
         model.endModel()
         return model
     return None
+
+
+def _mesh_file(m: Any, mesh: int, source: str) -> str | None:
+    """The file mesh ``mesh`` was read from, when the viewer can read it (else ``None``)."""
+    addresses = getattr(m, "mesh_pathadr", None)  # (MuJoCo keeps the paths since 3.1)
+    start = -1 if addresses is None else int(addresses[mesh])
+    if start < 0:
+        return None
+    name: str = m.paths[start : m.paths.index(b"\0", start)].decode()
+    if not os.path.isabs(name):
+        name = os.path.join(os.path.dirname(os.path.abspath(source)), name)
+    if not os.path.isfile(name) or not name.lower().endswith(_MESH_SUFFIXES):
+        return None
+    return name
+
+
+def _mesh_in_geom(m: Any, mesh: int) -> pin.SE3:
+    """The placement of mesh ``mesh``'s file frame in its geom's frame.
+
+    MuJoCo moves a mesh file's (scaled) vertices into the mesh's inertial frame,
+    ``v = Rᵀ (s ⊙ v_file − p)`` with ``p, R`` = ``mesh_pos``, ``mesh_quat``: the file's frame
+    is ``(R, p)⁻¹`` in the geom frame.
+    """
+    w, x, y, z = (float(v) for v in m.mesh_quat[mesh])
+    rotation = pin.Quaternion(w, x, y, z).normalized().matrix()
+    return pin.SE3(rotation, np.asarray(m.mesh_pos[mesh], dtype=float)).inverse()
 
 
 def mjcf_visual_model(path: str | os.PathLike[str], model: pin.Model) -> pin.GeometryModel:
@@ -83,7 +118,8 @@ def mjcf_visual_model(path: str | os.PathLike[str], model: pin.Model) -> pin.Geo
     Raises:
         RobotLoadError: ``mujoco`` is not installed or MuJoCo cannot compile the file.
     """
-    _, m, _ = compile_mjcf(os.fspath(path))
+    source = os.fspath(path)
+    _, m, _ = compile_mjcf(source)
     names = mjcf_names(m)
     coal = _coal()
     geometry = pin.GeometryModel()
@@ -94,7 +130,7 @@ def mjcf_visual_model(path: str | os.PathLike[str], model: pin.Model) -> pin.Geo
             rgba = np.asarray(m.mat_rgba[int(m.geom_matid[g])], dtype=float)
         if body == 0 or int(m.geom_group[g]) not in _VISIBLE_GROUPS or rgba[3] <= 0.0:
             continue
-        shape = _shape(m, g, coal)
+        shape = _shape(m, g, coal, source)
         if shape is None:
             continue
         frame_id = model.getFrameId(names.bodies[body], pin.BODY)
@@ -104,9 +140,15 @@ def mjcf_visual_model(path: str | os.PathLike[str], model: pin.Model) -> pin.Geo
             pin.Quaternion(w, x, y, z).normalized().matrix(), np.array(m.geom_pos[g], dtype=float)
         )
         name = m.geom(g).name or f"{names.bodies[body]}_geom{g}"
-        visual = pin.GeometryObject(
-            name, frame.parentJoint, frame_id, frame.placement * in_body, shape
-        )
+        placement = frame.placement * in_body
+        mesh = int(m.geom_dataid[g]) if int(m.geom_type[g]) == _MESH else -1
+        file = _mesh_file(m, mesh, source) if mesh >= 0 else None
+        if file is not None:  # the file itself, drawn in its own frame and scale
+            placement = placement * _mesh_in_geom(m, mesh)
+        visual = pin.GeometryObject(name, frame.parentJoint, frame_id, placement, shape)
+        if file is not None:
+            visual.meshPath = file
+            visual.meshScale = np.asarray(m.mesh_scale[mesh], dtype=float)
         visual.meshColor = rgba
         geometry.addGeometryObject(visual)
     return geometry
