@@ -559,3 +559,59 @@ def test_a_mesh_geom_is_drawn_where_the_file_puts_the_mesh(tmp_path: Path) -> No
 
     # MuJoCo keeps mesh vertices in single precision: agreement to ~1e-8 m
     np.testing.assert_allclose(ordered(drawn), ordered(expected), atol=1e-7, rtol=0)
+
+
+# ------------------------------------------------------------------------- more joints, notes
+
+BALL = """<mujoco><compiler angle="radian"/><worldbody>
+<body name="base" pos="0 0 1" euler="0.3 0 0">
+<body name="l1" pos="0 0 0.1"><joint name="j1" type="ball" pos="0 0 0.05" armature="0.02"
+  damping="0.3"/><inertial pos="0 0.1 0.5" mass="1" diaginertia="0.01 0.02 0.03"/>
+<body name="l2" pos="0 0 1"><joint name="j2" type="hinge" axis="0 1 0"/>
+<inertial pos="0 0 0.5" mass="1" diaginertia="0.01 0.01 0.01"/></body></body></body>
+</worldbody></mujoco>"""
+
+
+def test_a_ball_joint_agrees_with_mujoco_in_pinocchios_quaternion_order(tmp_path: Path) -> None:
+    path = write(tmp_path, "ball.xml", BALL)
+    m = mujoco.MjModel.from_xml_path(str(path))
+    d = mujoco.MjData(m)
+    model = read_robot_file(path).model
+    data = model.createData()
+    np.testing.assert_array_equal(model.damping, [0.3, 0.3, 0.3, 0.0])
+    np.testing.assert_array_equal(model.armature, [0.02, 0.02, 0.02, 0.0])
+    rng = np.random.default_rng(2)
+    for _ in range(3):
+        quaternion = rng.normal(size=4)
+        quaternion /= np.linalg.norm(quaternion)  # MuJoCo's w, x, y, z
+        angle = rng.uniform(-1.0, 1.0)
+        d.qpos[:] = [*quaternion, angle]
+        mujoco.mj_forward(m, d)
+        q = np.array([*quaternion[1:], quaternion[0], angle])  # Pinocchio's x, y, z, w
+        mass = pin.crba(model, data, q)
+        mass = np.triu(mass) + np.triu(mass, 1).T
+        np.testing.assert_allclose(mass, full_mass_matrix(m, d), atol=TOLERANCE, rtol=0)
+        gravity = pin.computeGeneralizedGravity(model, data, q)
+        np.testing.assert_allclose(gravity, d.qfrc_bias, atol=TOLERANCE, rtol=0)
+
+
+def test_what_ctkit_does_not_model_is_named_and_a_mimic_keeps_the_refs(tmp_path: Path) -> None:
+    text = WALL_ARM.replace(
+        '<joint name="wrist" axis="1 0 0"',
+        '<joint name="wrist" axis="1 0 0" stiffness="3" ref="0.1"',
+    ).replace(
+        "<actuator>",
+        '<tendon><fixed name="t"><joint joint="shoulder" coef="1"/></fixed></tendon>'
+        '<equality><joint joint1="wrist" joint2="elbow" polycoef="0.2 -2 0.5 0 0"/>'
+        '<connect body1="hand" body2="world" anchor="0 0 0"/></equality><actuator>',
+    )
+    robot_file = read_robot_file(write(tmp_path, "notes.xml", text))
+    text = " ".join(robot_file.messages)
+    assert "1 tendon(s) are not modelled" in text
+    assert "equality constraints of type connect are not modelled" in text
+    assert "joint stiffness (springs, springref) on ['wrist']" in text
+    assert "polycoef [0.2, -2.0, 0.5, 0.0, 0.0]" in text
+    mimic = robot_file.mimic["wrist"]
+    # q_wrist − 0.1 = 0.2 − 2 (q_elbow − 0.3)  ⇒  q_wrist = −2 q_elbow + 0.9
+    assert (mimic.leader, mimic.multiplier) == ("elbow", -2.0)
+    assert mimic.offset == pytest.approx(0.9, abs=1e-15)

@@ -49,7 +49,8 @@ The Pinocchio model is built from the compiled ``MjModel``:
   it), and a range that does not contain 0 inside it gives none. Joints without a limit get
   ``inf``.
 * **Mimic**: a joint equality ``<equality><joint joint1="a" joint2="b" polycoef="c0 c1 ...">``
-  (compiled ``eq_*``) is ``q_a = c1 q_b + c0``.
+  (compiled ``eq_*``; MuJoCo's ``q_a − ref_a = c0 + c1 (q_b − ref_b) + …``) is the mimic
+  relation ``q_a = c1 q_b + (c0 + ref_a − c1 ref_b)``; higher terms are dropped with a message.
 * **Gravity compensation** (``body_gravcomp``): :attr:`RobotFile.gravcomp_model` is a second
   model of the same joints whose bodies carry ``gravcomp`` × their mass and rotational inertia
   (same centre of mass), so that ``pin.computeGeneralizedGravity(gravcomp_model, data, q)`` is
@@ -502,7 +503,7 @@ def _actuator_limits(m: Any, names: MjcfNames) -> tuple[np.ndarray, list[Actuato
 
 
 def _mimic(m: Any, names: MjcfNames, messages: list[str]) -> dict[str, MimicRelation]:
-    """The joint equalities ``q1 = c0 + c1 q2`` (a note for higher coefficients)."""
+    """The joint equalities ``q1 − ref1 = c0 + c1 (q2 − ref2)`` (a note for higher terms)."""
     mimic: dict[str, MimicRelation] = {}
     for e in range(m.neq):
         if int(m.eq_type[e]) != _EQ_JOINT or int(m.eq_obj2id[e]) < 0:
@@ -514,7 +515,10 @@ def _mimic(m: Any, names: MjcfNames, messages: list[str]) -> dict[str, MimicRela
                 f"the joint equality of {follower!r} on {leader!r} has polycoef {c}: ctkit "
                 "keeps its linear part q1 = c0 + c1 q2"
             )
-        mimic[follower] = MimicRelation(follower, leader, c[1], c[0])
+        # MuJoCo: q1 − ref1 = c0 + c1 (q2 − ref2) + ... with the joints' refs (qpos0)
+        ref1 = float(m.qpos0[m.jnt_qposadr[int(m.eq_obj1id[e])]])
+        ref2 = float(m.qpos0[m.jnt_qposadr[int(m.eq_obj2id[e])]])
+        mimic[follower] = MimicRelation(follower, leader, c[1], c[0] + ref1 - c[1] * ref2)
     return mimic
 
 
@@ -550,6 +554,15 @@ def _ignored_notes(m: Any, names: MjcfNames) -> list[str]:
     springs = [names.joints[j] for j in np.flatnonzero(np.asarray(m.jnt_stiffness) != 0.0)]
     if springs:
         notes.append(f"joint stiffness (springs, springref) on {springs} is not modelled")
+    through_actuators = [
+        names.joints[j] for j in np.flatnonzero(np.asarray(getattr(m, "jnt_actgravcomp", [])))
+    ]
+    if through_actuators:
+        notes.append(
+            f"the gravity compensation of joints {through_actuators} goes through their actuators "
+            "(actuatorgravcomp): MuJoCo clamps it with the actuator forces; "
+            "RobotFile.gravcomp_model does not"
+        )
     cones = [
         names.joints[j] for j in range(m.njnt) if int(m.jnt_type[j]) == _BALL and m.jnt_limited[j]
     ]
