@@ -15,7 +15,9 @@ import sys
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
+import mujoco  # type: ignore[import-untyped]
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -24,8 +26,6 @@ import ctkit
 from ctkit.formats import read_robot_file
 from ctkit.formats.base import RobotFile
 from ctkit.formats.mjcf_geometry import mjcf_visual_model
-
-mujoco = pytest.importorskip("mujoco")
 
 TOLERANCE = 1e-10
 
@@ -151,27 +151,27 @@ def quietly_loaded(path: Path) -> ctkit.RobotModel:
         return ctkit.load_robot(path, locked_joints=())
 
 
-def random_qpos(m: object, rng: np.random.Generator) -> np.ndarray:
-    qpos = np.array(m.qpos0, dtype=float)  # type: ignore[attr-defined]
-    for j in range(m.njnt):  # type: ignore[attr-defined]
-        lower, upper = m.jnt_range[j] if m.jnt_limited[j] else (-2.0, 2.0)  # type: ignore[attr-defined]
-        qpos[m.jnt_qposadr[j]] = rng.uniform(lower, upper)  # type: ignore[attr-defined]
+def random_qpos(m: Any, rng: np.random.Generator) -> np.ndarray:
+    qpos = np.array(m.qpos0, dtype=float)
+    for j in range(m.njnt):
+        lower, upper = m.jnt_range[j] if m.jnt_limited[j] else (-2.0, 2.0)
+        qpos[m.jnt_qposadr[j]] = rng.uniform(lower, upper)
     return qpos
 
 
-def dof_map(m: object, model: pin.Model) -> tuple[np.ndarray, np.ndarray]:
+def dof_map(m: Any, model: pin.Model) -> tuple[np.ndarray, np.ndarray]:
     """For each MuJoCo joint by name: Pinocchio's q index and v index (1-DOF joints)."""
     q_index, v_index = [], []
-    for j in range(m.njnt):  # type: ignore[attr-defined]
-        joint = model.joints[model.getJointId(m.joint(j).name)]  # type: ignore[attr-defined]
+    for j in range(m.njnt):
+        joint = model.joints[model.getJointId(m.joint(j).name)]
         q_index.append(joint.idx_q)
         v_index.append(joint.idx_v)
     return np.array(q_index), np.array(v_index)
 
 
-def full_mass_matrix(m: object, d: object) -> np.ndarray:
+def full_mass_matrix(m: Any, d: Any) -> np.ndarray:
     """MuJoCo's dense M(q) (``mj_fullM``: ``(m, d, dst)`` in MuJoCo 4, ``(m, dst, qM)`` before)."""
-    full = np.zeros((m.nv, m.nv))  # type: ignore[attr-defined]
+    full = np.zeros((m.nv, m.nv))
     if hasattr(d, "qM"):
         mujoco.mj_fullM(m, full, d.qM)
     else:

@@ -526,9 +526,9 @@ def _inferred_inertia_notes(spec: Any, m: Any, names: MjcfNames) -> list[str]:
     """A note naming the bodies whose inertia MuJoCo computed from their geoms."""
     everywhere = int(spec.compiler.inertiafromgeom) == _INERTIA_FROM_GEOM_TRUE
     inferred = [
-        body.name or names.bodies[b]
-        for b, body in enumerate(spec.bodies)
-        if b > 0 and (everywhere or not body.explicitinertial) and m.body_mass[b] > 0.0
+        names.bodies[body.id]
+        for body in spec.bodies
+        if body.id > 0 and (everywhere or not body.explicitinertial) and m.body_mass[body.id] > 0.0
     ]
     if not inferred:
         return []
