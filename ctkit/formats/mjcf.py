@@ -187,6 +187,9 @@ def read_mjcf(path: str | os.PathLike[str]) -> RobotFile:
     spec, m, printed = compile_mjcf(source)
     names = mjcf_names(m)
     _check_joints(m, names, source)
+    # The model is built from the masses MuJoCo compiled (explicit or inferred from geoms), so the
+    # old cross-check of the built masses against the file's <inertial> elements has nothing
+    # left to catch; what remains to check is that the total is a mass at all.
     total = float(np.sum(m.body_mass))
     if not math.isfinite(total) or total <= 0.0:
         raise RobotLoadError(
@@ -212,6 +215,7 @@ def read_mjcf(path: str | os.PathLike[str]) -> RobotFile:
         *actuator_notes,
         *_ignored_notes(m, names),
     ]
+    mimic = _mimic(m, names, messages)
     if gravcomp_model is not None:
         compensated = [f"{names.bodies[b]} ({gravcomp[b]:g})" for b in np.flatnonzero(gravcomp)]
         messages.append(
@@ -226,7 +230,7 @@ def read_mjcf(path: str | os.PathLike[str]) -> RobotFile:
         "mjcf",
         model,
         links,
-        _mimic(m, names, messages),
+        mimic,
         None,
         tuple(messages),
         tuple(actuators),
