@@ -615,3 +615,24 @@ def test_what_ctkit_does_not_model_is_named_and_a_mimic_keeps_the_refs(tmp_path:
     # q_wrist − 0.1 = 0.2 − 2 (q_elbow − 0.3)  ⇒  q_wrist = −2 q_elbow + 0.9
     assert (mimic.leader, mimic.multiplier) == ("elbow", -2.0)
     assert mimic.offset == pytest.approx(0.9, abs=1e-15)
+
+
+def test_a_missing_mesh_file_is_named(tmp_path: Path) -> None:
+    path = write(
+        tmp_path,
+        "nomesh.xml",
+        '<mujoco><asset><mesh name="m" file="gone/link.stl"/></asset><worldbody><body name="b">'
+        '<joint name="j"/><geom type="mesh" mesh="m"/></body></worldbody></mujoco>',
+    )
+    with pytest.raises(
+        ctkit.RobotLoadError, match=r"cannot open the file 'gone/link.stl'.*meshdir"
+    ):
+        read_robot_file(path)
+
+
+def test_a_bad_number_outside_an_inertial_names_its_body(tmp_path: Path) -> None:
+    path = write(tmp_path, "bad.xml", WALL_ARM.replace('pos="0.25 0 0"', 'pos="0.25 0 0,1"'))
+    with pytest.raises(
+        ctkit.RobotLoadError, match=r"body 'hand': <body pos='0.25 0 0,1'>: '0,1' is not a number"
+    ):
+        read_robot_file(path)

@@ -600,13 +600,18 @@ class _Element:
 
 
 def _element_at(source: str, line: int, tag: str) -> _Element | None:
-    """The element ``tag`` that starts at ``line`` of ``source``, with its enclosing body's name."""
+    """The element ``tag`` that starts at ``line`` of ``source``, with its body's name.
+
+    (The body an element belongs to: the innermost enclosing ``<body>``, or the ``<body>`` itself.)
+    """
     found: list[_Element] = []
     stack: list[str | None] = []
     parser = xml.parsers.expat.ParserCreate()
 
     def start(name: str, attributes: dict[str, str]) -> None:
         enclosing = next((b for b in reversed(stack) if b is not None), None)
+        if name == "body":  # a <body>'s own attributes are the body's
+            enclosing = attributes.get("name", "?")
         if not found and name == tag and parser.CurrentLineNumber == line:
             found.append(_Element(name, attributes, enclosing))
         stack.append(attributes.get("name", "?") if name == "body" else None)
@@ -667,11 +672,18 @@ def _compile_error(source: str, text: str, spec: Any) -> RobotLoadError:
         missing = opening.group(1)
         resolved = os.path.join(os.path.dirname(os.path.abspath(source)), missing)
         element = _ELEMENT.search(text)
-        what = f"<{element.group(1)}>" if element else "an element"
+        if element:  # an <include> (relative to the main file's folder)
+            return RobotLoadError(
+                source,
+                f"the file {missing!r} that <{element.group(1)}>{at} refers to cannot be opened "
+                f"(looked for {resolved}): fix the path (relative to the file's folder) or add "
+                "the file",
+            )
         return RobotLoadError(
             source,
-            f"the file {missing!r} that {what}{at} refers to cannot be opened (looked for "
-            f"{resolved}): fix the path (relative to the file's folder) or add the file",
+            f"MuJoCo cannot open the file {missing!r} (a mesh, texture or height field; relative "
+            "to the file's folder and its <compiler meshdir/texturedir/assetdir>): fix the path "
+            "or add the file",
         )
     named = _NAMED.search(text)
     if named and ("inertia" in reason or "mass" in reason):
