@@ -636,3 +636,13 @@ def test_a_bad_number_outside_an_inertial_names_its_body(tmp_path: Path) -> None
         ctkit.RobotLoadError, match=r"body 'hand': <body pos='0.25 0 0,1'>: '0,1' is not a number"
     ):
         read_robot_file(path)
+
+
+def test_mujocos_warnings_become_messages_not_a_log_file(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    path = write(tmp_path, "nan.xml", WALL_ARM.replace('damping="0.4"', 'damping="0.4" user="nan"'))
+    robot_file = read_robot_file(path)
+    assert any("MuJoCo: XML contains a 'NaN'" in message for message in robot_file.messages)
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()

@@ -162,15 +162,22 @@ def compile_mjcf(source: str) -> tuple[Any, Any, tuple[str, ...]]:
     mujoco = import_mujoco(source)
     failure: Exception | None = None
     spec: Any = None
-    with captured_stderr() as printed:
-        try:
-            spec = mujoco.MjSpec.from_file(source)
-            m = spec.compile()
-        except ValueError as exc:
-            failure = exc
+    warned: list[str] = []  # MuJoCo's warnings (else it prints them and writes MUJOCO_LOG.TXT)
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(warned.append)
+    try:
+        with captured_stderr() as printed:
+            try:
+                spec = mujoco.MjSpec.from_file(source)
+                m = spec.compile()
+            except ValueError as exc:
+                failure = exc
+    finally:
+        mujoco.set_mju_user_warning(previous)
     if failure is not None:
         raise _compile_error(source, str(failure), spec) from None
-    return spec, m, tuple(f"MuJoCo: {line}" for line in printed.lines)
+    said = [*warned, *printed.lines]
+    return spec, m, tuple(f"MuJoCo: {line.strip()}" for line in said if line.strip())
 
 
 def read_mjcf(path: str | os.PathLike[str]) -> RobotFile:
