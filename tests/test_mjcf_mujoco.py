@@ -310,7 +310,7 @@ def test_the_wall_arms_actuator_limits_are_what_mujoco_saturates_at(tmp_path: Pa
     assert wrist.ctrlrange == (-1.0, 1.0)
     assert wrist.forcerange == (-4.0, 4.0)
     text = " ".join(robot_file.messages)
-    assert "actuators p_wrist (position, on wrist): their ctrlrange is a set point" in text
+    assert "actuators p_wrist (position, on wrist): their ctrlrange does not bound" in text
     assert "their effort limits come from their forcerange only" in text
     assert "[-60, 40] is not symmetric" in text
     assert "gravity is [0.0, 0.0, -9.5]" in text

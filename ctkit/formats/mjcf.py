@@ -480,8 +480,8 @@ def _actuator_limits(m: Any, names: MjcfNames) -> tuple[np.ndarray, list[Actuato
     for limited, listed in set_points.items():
         if listed:
             notes.append(
-                f"actuators {', '.join(listed)}: their ctrlrange is a set point (a position or "
-                "velocity), not a force, so "
+                f"actuators {', '.join(listed)}: their ctrlrange does not bound their force (a "
+                "position or velocity set point, or a control with activation dynamics), so "
                 + (
                     "their effort limits come from their forcerange only"
                     if limited
