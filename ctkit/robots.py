@@ -33,6 +33,7 @@ from ctkit.exceptions import (
     RobotNotFoundError,
 )
 from ctkit.formats import inertia_problems, read_robot_file
+from ctkit.formats.inertia import InertiaProblem, LinkInertia
 from ctkit.formats.inspection import LinkMass, LoadReport, joint_infos
 from ctkit.formats.messages import captured_stderr
 from ctkit.formats.tree import TreeAnalysis, analyse_tree
@@ -232,6 +233,8 @@ def load_robot(
     _check_joints(full, source_name)
     notes = list(parsed.messages)
     problems = [problem for link in parsed.links for problem in inertia_problems(link)]
+    problems, harmless = _harmless_massless_links(full, parsed.links, problems)
+    notes += harmless
     if problems and strict:
         first = problems[0]
         raise InertiaError(
@@ -279,7 +282,7 @@ def load_robot(
     robot = RobotModel(
         model, name=name, ee_frame=choice.ee_frame, source=source, home=choice.home, report=report
     )
-    notes += _check_mass_matrix(robot, source_name, strict)
+    notes += _check_mass_matrix(robot, source_name, strict, parsed.links)
     robot.report = replace(report, warnings=tuple(notes))
     for note in notes:
         warnings.warn(f"{name}: {note}", RobotLoadWarning, stacklevel=2)
@@ -478,6 +481,64 @@ def _package_dirs(urdf_path: Path, extra: Sequence[str | os.PathLike[str]]) -> l
     return dirs
 
 
+def _harmless_massless_links(
+    model: pin.Model, links: Sequence[LinkInertia], problems: list[InertiaProblem]
+) -> tuple[list[InertiaProblem], list[str]]:
+    """Sort out massless links with rotational inertia that cannot move anything.
+
+    A body without mass has no rotational inertia (I = ∫ρ r² dV and m = ∫ρ dV = 0 give ρ = 0),
+    so a link stating ``mass = 0`` with a tensor is a file convention (pybullet's "static" or
+    "frame" link), not a body. Where it sits decides whether that matters:
+
+    - **welded to the world** (fixed joints only up to the root, Pinocchio's joint 0): its
+      inertia is in the universe body, which no joint moves; M(q) and g(q) do not depend on it;
+    - **fused into its parent** (attached by a fixed joint to a moving body, e.g. a flange or a
+      grasp-target frame): Pinocchio would add its tensor to the body the joint moves; ctkit
+      removes it from that body (``model.inertias`` is changed in place), keeping the frame;
+    - **the body a moving joint moves directly**: its inertia would move with the joint: this
+      stays an :class:`~ctkit.exceptions.InertiaError` (``strict=True``).
+
+    Returns:
+        The problems that remain, and one warning per harmless link (naming it and why).
+    """
+    by_name = {link.link: link for link in links}
+    remaining: list[InertiaProblem] = []
+    notes: list[str] = []
+    frames = {str(f.name): i for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY}
+    for problem in problems:
+        index = frames.get(problem.link)
+        if not problem.massless or index is None or problem.link not in by_name:
+            remaining.append(problem)
+            continue
+        frame = model.frames[index]
+        attached = model.frames[frame.parentFrame]
+        if frame.parentJoint == 0:
+            notes.append(
+                f"inertia: link {problem.link!r} has rotational inertia without mass "
+                f"({problem.value}): it is welded to the world through fixed joints only, so "
+                "no joint moves it and M(q), g(q) do not depend on it; harmless (ignored)"
+            )
+            continue
+        if attached.type != pin.FrameType.FIXED_JOINT:
+            remaining.append(problem)
+            continue
+        link = by_name[problem.link]
+        tensor = frame.placement.act(pin.Inertia(0.0, link.com, link.inertia))
+        body = model.inertias[frame.parentJoint]
+        model.inertias[frame.parentJoint] = pin.Inertia.FromDynamicParameters(
+            body.toDynamicParameters() - tensor.toDynamicParameters()
+        )
+        notes.append(
+            f"inertia: link {problem.link!r} has rotational inertia without mass "
+            f"({problem.value}): a massless frame fused into the body of joint "
+            f"{model.names[frame.parentJoint]!r} through the fixed joint "
+            f"{attached.name!r}; a body without mass has no inertia, so ctkit drops that "
+            "tensor (Pinocchio would add it to the moving body) and keeps the frame; give the "
+            "link a mass if it is a real body"
+        )
+    return remaining, notes
+
+
 def _check_joints(model: pin.Model, source: str) -> None:
     """Refuse a model without moving joints, a floating base, and reversed position limits."""
     if model.nv == 0:
@@ -577,7 +638,20 @@ MASS_MATRIX_SAMPLES = 8
 """Random configurations (besides home) at which ``load_robot`` checks that M(q) is PD."""
 
 
-def _check_mass_matrix(robot: RobotModel, source: str, strict: bool) -> list[str]:
+def _largest_number(links: Sequence[LinkInertia]) -> str:
+    """The link with the largest mass or inertia entry, as text (for messages)."""
+    if not links:
+        return "no link states an inertia"
+    largest = max(links, key=lambda link: max(abs(link.mass), float(np.max(np.abs(link.inertia)))))
+    return (
+        f"the largest link inertia is {largest.link!r}'s: mass {largest.mass:g} kg, "
+        f"inertia up to {float(np.max(np.abs(largest.inertia))):g} kg·m²"
+    )
+
+
+def _check_mass_matrix(
+    robot: RobotModel, source: str, strict: bool, links: Sequence[LinkInertia] = ()
+) -> list[str]:
     """Check that M(q) is positive definite at home and at sampled configurations.
 
     A mass matrix singular at home (a moving joint that carries no mass) is always refused. One
@@ -589,6 +663,13 @@ def _check_mass_matrix(robot: RobotModel, source: str, strict: bool) -> list[str
         The warnings (with ``strict=False``).
     """
     M = robot.mass_matrix(robot.home())
+    if not np.all(np.isfinite(M)):
+        raise RobotLoadError(
+            source,
+            f"M(q) at home is not finite ({_largest_number(links)}): a mass, inertia or length "
+            "too large for double-precision arithmetic; give masses in kg, inertias in kg·m² "
+            "and lengths in m",
+        )
     eigenvalues = np.linalg.eigvalsh(M)
     scale = max(float(np.max(np.abs(np.diag(M)))), 1.0)
     indefinite = "M(q) is indefinite: some link inertias are not physical (see the warnings)"
@@ -599,7 +680,14 @@ def _check_mass_matrix(robot: RobotModel, source: str, strict: bool) -> list[str
     try:
         np.linalg.cholesky(M)
     except np.linalg.LinAlgError:
-        empty = [robot.joint_names[i] for i in range(robot.nv) if M[i, i] <= 1e-12 * scale]
+        joint_of_dof = [
+            str(robot.model.names[j])
+            for j in range(1, robot.model.njoints)
+            for _ in range(robot.model.joints[j].nv)
+        ]
+        empty = list(
+            dict.fromkeys(joint_of_dof[i] for i in range(robot.nv) if M[i, i] <= 1e-12 * scale)
+        )
         detail = (
             f"joints {empty} move no mass or inertia" if empty else "the mass matrix is singular"
         )
@@ -612,7 +700,10 @@ def _check_mass_matrix(robot: RobotModel, source: str, strict: bool) -> list[str
     for _ in range(MASS_MATRIX_SAMPLES):
         q = robot.random_configuration(rng)
         try:
-            np.linalg.cholesky(robot.mass_matrix(q))
+            sample = robot.mass_matrix(q)
+            if not np.all(np.isfinite(sample)):
+                raise np.linalg.LinAlgError("not finite")
+            np.linalg.cholesky(sample)
         except np.linalg.LinAlgError:
             where = ", ".join(f"{v:.3g}" for v in q)
             message = (

@@ -57,12 +57,15 @@ class InertiaProblem:
         value: the offending value, as text (with units).
         reason: what is wrong.
         fix: how to repair the file.
+        massless: the problem is rotational inertia on a link without mass (which
+            :func:`ctkit.load_robot` refuses only where that link can move something).
     """
 
     link: str
     value: str
     reason: str
     fix: str
+    massless: bool = False
 
     def message(self) -> str:
         """The problem in one sentence: link, value, reason and fix."""
@@ -114,8 +117,11 @@ def inertia_problems(link: LinkInertia) -> list[InertiaProblem]:
             )
         )
         return problems
-    slack = RELATIVE_TOLERANCE * float(np.trace(np.abs(inertia))) + ABSOLUTE_TOLERANCE
-    if not np.allclose(inertia, inertia.T, rtol=0.0, atol=slack):
+    # scaled by the largest entry, so that huge tensors (1e308 kg·m²) do not overflow
+    scale = float(np.max(np.abs(inertia)))
+    unit = inertia / scale if scale > 0 else inertia
+    slack = RELATIVE_TOLERANCE * scale * float(np.trace(np.abs(unit))) + ABSOLUTE_TOLERANCE
+    if not np.allclose(unit, unit.T, rtol=0.0, atol=slack / scale if scale > 0 else slack):
         problems.append(
             InertiaProblem(
                 name,
@@ -125,7 +131,7 @@ def inertia_problems(link: LinkInertia) -> list[InertiaProblem]:
             )
         )
         return problems
-    moments = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
+    moments = np.linalg.eigvalsh(0.5 * (unit + unit.T)) * (scale if scale > 0 else 1.0)
     shown = ", ".join(f"{m:.6g}" for m in moments)
     if moments[0] < -slack:
         problems.append(
@@ -158,6 +164,7 @@ def inertia_problems(link: LinkInertia) -> list[InertiaProblem]:
                 f"mass = 0 kg with principal moments {shown} kg·m²",
                 "a link without mass has rotational inertia",
                 "give its mass in kg, or remove the <inertial> of a massless link",
+                massless=True,
             )
         )
     return problems

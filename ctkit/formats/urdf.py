@@ -54,6 +54,12 @@ _SKIPPED = {"gazebo", "transmission", "sensor", "plugin"}
 _MOVING = {"revolute", "continuous", "prismatic", "floating", "planar"}
 _JOINT_TYPES = _MOVING | {"fixed"}
 _NUMBER = re.compile(r"\s+")
+URDF_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+"""A number as urdfdom reads it: C-locale decimal, ASCII digits, optional exponent."""
+_COMMENT = re.compile(r"<!--.*?-->|<!\[CDATA\[.*?\]\]>", re.DOTALL)
+_TAG = re.compile(r"<\s*([A-Za-z_][\w.:-]*)((?:[^<>\"']|\"[^\"]*\"|'[^']*')*)>")
+_ATTRIBUTE = re.compile(r"([A-Za-z_][\w.:-]*)\s*=\s*(?:\"([^\"]*)\"|'([^']*)')")
+_RAW_SPACE = re.compile(r"[\t\n\r]")
 
 
 class UrdfContents:
@@ -78,17 +84,55 @@ def rotation_rpy(rpy: Iterable[float]) -> np.ndarray:
     return np.asarray(pin.rpy.rpyToMatrix(np.asarray(list(rpy), dtype=float)))
 
 
+def _spelling_problem(piece: str) -> str:
+    """Why urdfdom would not read ``piece`` as Python's ``float`` does (empty if it would)."""
+    if any(c in piece for c in "\t\n\r\u00a0") or (piece != piece.strip()):
+        return "it has whitespace after or inside the number"
+    if "_" in piece:
+        return "urdfdom does not read digit-group underscores"
+    if any(not c.isascii() for c in piece):
+        return "it has non-ASCII characters (urdfdom reads only the digits 0-9)"
+    if piece.lower().lstrip("+-") in {"inf", "infinity", "nan"}:
+        return "urdfdom does not read inf or nan"
+    return "urdfdom reads only C-locale decimal numbers such as 1.5, -0.25 or 2e-3"
+
+
 def _numbers(text: str, count: int, where: Place, attribute: str, tag: str) -> list[float]:
-    parts = [p for p in _NUMBER.split(text.strip()) if p]
+    """The ``count`` numbers of an attribute, read exactly as urdfdom reads them, or an error.
+
+    urdfdom (behind Pinocchio's URDF parser) reads one number with a C-locale stream that skips
+    leading whitespace and must then consume the rest (so ``"1.5 "`` fails), and a vector by
+    splitting on spaces. A number it cannot read becomes 0 or drops the element, where Python's
+    ``float`` accepts ``" 1.5 "``, ``"1_5"`` or Arabic digits: every number must match
+    :data:`URDF_NUMBER`, so ctkit and urdfdom read the same value or ctkit refuses.
+    """
+    if count == 1:  # leading spaces are skipped, everything after them must be the number
+        parts = [text.lstrip(" ")] if text.strip(" ") else []
+    else:
+        parts = [part for part in text.split(" ") if part]
     values: list[float] = []
     for part in parts:
-        try:
+        if URDF_NUMBER.fullmatch(part):
             values.append(float(part))
+            continue
+        try:
+            meant = float(part)
         except ValueError:
             hint = f" (use a decimal point: {part.replace(',', '.')})" if "," in part else ""
             raise where.error(
                 f"<{tag} {attribute}={text!r}>: {part!r} is not a number{hint}",
             ) from None
+        fix = (
+            f"write it as {meant!r}"
+            if math.isfinite(meant)
+            else "give a finite number (in the C-locale spelling, e.g. 1.5e3)"
+        )
+        raise where.error(
+            f"<{tag} {attribute}={text!r}>: {part!r} is not a number as urdfdom (Pinocchio's "
+            f"URDF parser) reads it, although Python's float reads {meant!r}: "
+            f"{_spelling_problem(part)}, so the model would silently get another value; {fix}"
+            + (" (separate the numbers with single spaces)" if count > 1 else ""),
+        )
     if len(values) != count:
         raise where.error(
             f"<{tag} {attribute}={text!r}>: expected {count} number(s), found {len(values)}",
@@ -99,6 +143,35 @@ def _numbers(text: str, count: int, where: Place, attribute: str, tag: str) -> l
             f"<{tag} {attribute}={text!r}>: {bad[0]!r} is not finite; give a finite number"
         )
     return values
+
+
+def _check_raw_attributes(text: str, source: str) -> None:
+    """Refuse tabs, newlines and character references inside the numeric attributes.
+
+    An XML reader normalises a raw tab or newline in an attribute to a space, and Python's
+    reader decodes ``&#9;`` to a tab; urdfdom's XML reader keeps raw tabs and newlines, which
+    then stop its number parser. What ctkit's check would see is then not what urdfdom reads:
+    the number is refused before either reads it.
+    """
+    body = _COMMENT.sub(lambda match: " " * len(match.group(0)), text)
+    for tag in _TAG.finditer(body):
+        keys = _NUMERIC.get(tag.group(1), {})
+        if not keys:
+            continue
+        for attribute in _ATTRIBUTE.finditer(tag.group(2)):
+            name = attribute.group(1)
+            value = attribute.group(2) if attribute.group(2) is not None else attribute.group(3)
+            if name in keys and (_RAW_SPACE.search(value) or "&#" in value):
+                line = body.count("\n", 0, tag.start()) + 1
+                shown = value.replace("\t", "\\t").replace("\n", "\\n").replace("\r", "\\r")
+                raise RobotLoadError(
+                    source,
+                    f"line {line}: <{tag.group(1)} {name}=\"{shown}\">: a tab, newline or "
+                    "character reference inside a number attribute, which urdfdom (Pinocchio's "
+                    "URDF parser) reads differently from other XML readers (the number could "
+                    "silently become 0); write the numbers on one line, separated by single "
+                    "spaces",
+                )
 
 
 def _check_numbers(element: ET.Element, where: Place) -> None:
@@ -200,6 +273,7 @@ def read_urdf_xml(text: str, source: str) -> UrdfContents:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
         raise RobotLoadError(source, f"not well-formed XML: {exc}") from None
+    _check_raw_attributes(text, source)
     if root.tag != "robot":
         raise RobotLoadError(source, f"the root element is <{root.tag}>, not <robot>")
     links: list[LinkInertia] = []
