@@ -3,19 +3,24 @@
 The rules, in order (each choice carries its reason, shown by ``ctkit inspect``):
 
 1. **Gripper joints by name and by mimicry**: a moving joint named like ``finger``, ``gripper``,
-   ``jaw``, ``claw``, ``knuckle`` or ``thumb``, and every joint that mimics another.
+   ``jaw``, ``claw``, ``knuckle`` or ``thumb`` (or with the word ``carriage``, ``prop`` or
+   ``pad``), every joint that mimics another, and a joint that moves a body named like a
+   finger, knuckle, jaw, claw, thumb, pad or carriage and hangs from the same body as another
+   gripper joint (xArm's ``right_driver_joint`` moving ``right_outer_knuckle``; a wrist whose
+   body is a gripper's static finger is not one: no gripper joint hangs beside it).
 2. **The main chain** is the path from the root to the joint with the most actuated joints on
    it, gripper joints not counted (so a 7-joint arm beats a 2-joint head or a sensor mast); a tie
    goes to the branch that comes first in the file.
 3. **Prismatic fingers**: prismatic joints at the end of the main chain after at least two
    revolute joints, and prismatic leaf joints on the main chain's last body, are fingers too.
 4. **The end effector** is a frame on the main chain's last body (the body its last joint moves,
-   with every link fixed to it): the one named like ``tcp``, then ``tool``, ``ee``/``eef``/
+   with every link fixed to it): the one named like ``tcp``, then a grasp point (``pinch``,
+   ``grasp``, ``grasptarget``, ``attachment``, ``grip``), then ``tool``, ``ee``/``eef``/
    ``end_effector``, ``flange``, ``gripper``, ``hand``, the deepest of those in the fixed-link
    tree; without such a name, the deepest body there. Frames named like sensors (camera, sonar,
    range, imu, laser, force-torque, ...) and frames fixed to a finger (a link named like a
-   finger, jaw, pad or gripper motor, or fixed through a joint with a ``<mimic>``) are never
-   chosen while another frame is there.
+   finger, jaw, knuckle, pad, prop, carriage, driver or gripper motor, or fixed through a joint
+   with a ``<mimic>``) are never chosen while another frame is there.
 """
 
 from __future__ import annotations
@@ -30,6 +35,12 @@ from ctkit.formats.base import MimicRelation
 __all__ = ["GripperJoint", "TreeAnalysis", "analyse_tree", "joint_kind"]
 
 _GRIPPER_WORDS = ("finger", "gripper", "jaw", "claw", "knuckle", "thumb")
+_GRIPPER_TOKENS = frozenset({"carriage", "prop", "pad"})
+"""Whole words (not parts of words) that also make a joint name a gripper's."""
+_GRIPPER_BODY_WORDS = frozenset(
+    {"finger", "fingertip", "knuckle", "jaw", "claw", "thumb", "pad", "carriage"}
+)
+"""Body words that make a joint a gripper's when it hangs beside another gripper joint."""
 _SENSOR_WORDS = (
     "camera",
     "sensor",
@@ -51,9 +62,27 @@ _SENSOR_WORDS = (
     "display",
     "led",
 )
-_FINGER_WORDS = ("finger", "fingertip", "jaw", "claw", "knuckle", "thumb", "pad", "mover", "motor")
+_FINGER_WORDS = (
+    "finger",
+    "fingertip",
+    "jaw",
+    "claw",
+    "knuckle",
+    "thumb",
+    "pad",
+    "mover",
+    "motor",
+    "prop",
+    "carriage",
+    "driver",
+    "follower",
+)
 _EE_WORDS: tuple[tuple[str, frozenset[str]], ...] = (
     ("TCP", frozenset({"tcp"})),
+    (
+        "grasp point",
+        frozenset({"pinch", "grasp", "grasptarget", "attachment", "grip", "grasping"}),
+    ),
     ("tool", frozenset({"tool"})),
     ("end effector", frozenset({"ee", "eef", "endeffector", "effector"})),
     ("flange", frozenset({"flange"})),
@@ -124,6 +153,15 @@ def _chain(model: pin.Model, joint: int) -> list[int]:
     return path[::-1]
 
 
+def _body_names(model: pin.Model) -> dict[int, str]:
+    """The first body frame of each joint (the link or body the joint moves)."""
+    bodies: dict[int, str] = {}
+    for frame in model.frames:
+        if frame.type == pin.FrameType.BODY and frame.parentJoint not in bodies:
+            bodies[frame.parentJoint] = str(frame.name)
+    return bodies
+
+
 def _frame_depth(model: pin.Model, index: int, joint: int) -> int:
     depth = 0
     frame = model.frames[index]
@@ -174,7 +212,12 @@ def _choose_frame(
     best = max(bodies, key=lambda i: (_frame_depth(model, i, joint), i))
     return str(model.frames[best].name), (
         f"the last body of the main chain ({chain_text}); no frame there is named like "
-        "tcp, tool, ee, flange, gripper or hand"
+        "tcp, pinch/grasp/attachment, tool, ee, flange, gripper or hand"
+        + (
+            "; every frame there is named like a finger or gripper part"
+            if not [i for i in on_body if not _on_a_finger(model, i, joint, mimic)]
+            else ""
+        )
     )
 
 
@@ -194,8 +237,19 @@ def analyse_tree(model: pin.Model, mimic: dict[str, MimicRelation]) -> TreeAnaly
     for j in moving:
         if names[j] in mimic:
             grippers[j] = f"mimics {mimic[names[j]].leader}"
-        elif any(word in names[j].lower() for word in _GRIPPER_WORDS):
+        elif any(word in names[j].lower() for word in _GRIPPER_WORDS) or (
+            set(_tokens(names[j])) & _GRIPPER_TOKENS
+        ):
             grippers[j] = "named like a gripper joint"
+    bodies = _body_names(model)
+    for j in moving:
+        body = bodies.get(j, "")
+        beside = [k for k in grippers if model.parents[k] == model.parents[j] and k != j]
+        if j not in grippers and beside and set(_tokens(body)) & _GRIPPER_BODY_WORDS:
+            grippers[j] = (
+                f"moves {body!r} (named like a finger or knuckle) beside the gripper joint "
+                f"{names[beside[0]]}"
+            )
     note = ""
     if len(grippers) == len(moving):  # nothing but a gripper: drive it all
         grippers = {}

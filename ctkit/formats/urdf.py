@@ -92,8 +92,6 @@ def _spelling_problem(piece: str) -> str:
         return "urdfdom does not read digit-group underscores"
     if any(not c.isascii() for c in piece):
         return "it has non-ASCII characters (urdfdom reads only the digits 0-9)"
-    if piece.lower().lstrip("+-") in {"inf", "infinity", "nan"}:
-        return "urdfdom does not read inf or nan"
     return "urdfdom reads only C-locale decimal numbers such as 1.5, -0.25 or 2e-3"
 
 
@@ -122,15 +120,14 @@ def _numbers(text: str, count: int, where: Place, attribute: str, tag: str) -> l
             raise where.error(
                 f"<{tag} {attribute}={text!r}>: {part!r} is not a number{hint}",
             ) from None
-        fix = (
-            f"write it as {meant!r}"
-            if math.isfinite(meant)
-            else "give a finite number (in the C-locale spelling, e.g. 1.5e3)"
-        )
+        if not math.isfinite(meant):  # nan, inf, 1e400: refused as not finite below
+            values.append(meant)
+            continue
         raise where.error(
             f"<{tag} {attribute}={text!r}>: {part!r} is not a number as urdfdom (Pinocchio's "
             f"URDF parser) reads it, although Python's float reads {meant!r}: "
-            f"{_spelling_problem(part)}, so the model would silently get another value; {fix}"
+            f"{_spelling_problem(part)}, so the model would silently get another value; write "
+            f"it as {meant!r}"
             + (" (separate the numbers with single spaces)" if count > 1 else ""),
         )
     if len(values) != count:
@@ -166,7 +163,7 @@ def _check_raw_attributes(text: str, source: str) -> None:
                 shown = value.replace("\t", "\\t").replace("\n", "\\n").replace("\r", "\\r")
                 raise RobotLoadError(
                     source,
-                    f"line {line}: <{tag.group(1)} {name}=\"{shown}\">: a tab, newline or "
+                    f'line {line}: <{tag.group(1)} {name}="{shown}">: a tab, newline or '
                     "character reference inside a number attribute, which urdfdom (Pinocchio's "
                     "URDF parser) reads differently from other XML readers (the number could "
                     "silently become 0); write the numbers on one line, separated by single "
