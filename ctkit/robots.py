@@ -18,7 +18,7 @@ import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import pinocchio as pin
@@ -28,15 +28,23 @@ from ctkit.exceptions import (
     GripperLockWarning,
     InertiaError,
     JointNotFoundError,
+    NameNotFoundError,
     RobotLoadError,
     RobotLoadWarning,
     RobotNotFoundError,
 )
 from ctkit.formats import inertia_problems, read_robot_file
 from ctkit.formats.inertia import InertiaProblem, LinkInertia
-from ctkit.formats.inspection import LinkMass, LoadReport, joint_infos
+from ctkit.formats.inspection import (
+    LinkMass,
+    LoadReport,
+    actuator_lines,
+    effort_sources,
+    gravcomp_text,
+    joint_infos,
+)
 from ctkit.formats.messages import captured_stderr
-from ctkit.formats.tree import TreeAnalysis, analyse_tree
+from ctkit.formats.tree import Chain, TreeAnalysis, analyse_tree
 from ctkit.formats.xacro import unresolved_packages
 from ctkit.model import ModelSource, RobotModel, neutral_within_limits
 
@@ -170,6 +178,7 @@ def load_robot(
     xacro_args: Mapping[str, object] | None = None,
     gravity: Sequence[float] | None = None,
     strict: bool = True,
+    chain: str | None = None,
 ) -> RobotModel:
     """Load a robot: a registered name, or a URDF, xacro or MJCF file.
 
@@ -197,7 +206,15 @@ def load_robot(
         xacro_args: the arguments of a xacro file (``{"name": value}``).
         gravity: the gravity vector in the world frame [m/s²]; ``(0, 0, -9.81)`` by default.
         strict: refuse physically inconsistent inertias and a mass matrix that is not positive
-            definite (``False``: load anyway and warn).
+            definite (``False``: load anyway and warn). A link with rotational inertia but no
+            mass is refused only where a joint moves it directly: welded to the world, or fused
+            into its parent by a fixed joint (its tensor is then dropped), it is a warning.
+        chain: for a file with several arms (chains from the root to each tip of the moving
+            tree, listed by ``describe()``), the chain to drive, by its name: its own first
+            joint (where it branches off; for one arm, its root joint). The joints off that
+            chain are locked and the end effector is its tip. Without it the file loads whole
+            (the main chain is the one with the most actuated joints; ``ee_frame=`` in another
+            chain makes that one the reported main chain, locking nothing).
 
     Warns:
         RobotLoadWarning: a parser's message, an inertia problem accepted with ``strict=False``,
@@ -212,6 +229,7 @@ def load_robot(
         InertiaError: a link's inertia is not physical (``strict=True``).
         FrameNotFoundError: ``ee_frame`` is not a frame of the robot.
         JointNotFoundError: a locked joint is not a joint of the robot.
+        NameNotFoundError: ``chain`` is not the name of a chain (the error lists them).
     """
     text = os.fspath(spec)
     entry: RobotSpec | None = None
@@ -250,10 +268,20 @@ def load_robot(
     if gravity is not None:
         full.gravity = pin.Motion(as_vector(gravity, 3, "gravity", broadcast=False), np.zeros(3))
     analysis = analyse_tree(full, parsed.mimic)
-    choice = _choose(entry, analysis, ee_frame, locked_joints, lock_grippers)
+    picked = _pick_chain(full, analysis, chain, ee_frame, name)
+    others = (
+        _other_chains_joints(full, picked, [g.name for g in analysis.grippers])
+        if picked is not None and chain is not None
+        else []
+    )
+    choice = _choose(entry, analysis, ee_frame, locked_joints, lock_grippers, picked, others)
     locked = choice.locked
     lock_q = neutral_within_limits(full)
     model = _reduce(full, locked, lock_q, name, source_name)
+    gravcomp_full = getattr(parsed, "gravcomp_model", None)
+    gravcomp = (
+        None if gravcomp_full is None else _reduce(gravcomp_full, locked, lock_q, name, source_name)
+    )
     lock_values = {
         joint: float(lock_q[full.joints[full.getJointId(joint)].idx_q]) for joint in locked
     }
@@ -266,21 +294,38 @@ def load_robot(
         mjcf_path=str(path) if parsed.format == "mjcf" else None,
         file=str(path),
     )
+    actuators = tuple(getattr(parsed, "actuators", ()))
     report = LoadReport(
         parsed.format,
         str(path),
-        joint_infos(full, parsed.mimic, lock_values),
+        joint_infos(
+            full,
+            parsed.mimic,
+            lock_values,
+            effort_sources(parsed.urdf_xml, actuators, full),
+        ),
         tuple(LinkMass(link.link, link.mass) for link in parsed.links),
-        analysis.main_chain,
+        picked.joints if picked is not None else analysis.main_chain,
         analysis.branches,
         choice.ee_reason,
         analysis.grippers,
         locked,
         choice.lock_reason,
         choice.home_reason,
+        chains=analysis.chains,
+        chain=picked.name if picked is not None else "",
+        actuators=actuator_lines(actuators),
+        gravcomp=gravcomp_text(gravcomp),
     )
+    options: dict[str, Any] = {} if gravcomp is None else {"gravcomp_model": gravcomp}
     robot = RobotModel(
-        model, name=name, ee_frame=choice.ee_frame, source=source, home=choice.home, report=report
+        model,
+        name=name,
+        ee_frame=choice.ee_frame,
+        source=source,
+        home=choice.home,
+        report=report,
+        **options,
     )
     notes += _check_mass_matrix(robot, source_name, strict, parsed.links)
     robot.report = replace(report, warnings=tuple(notes))
@@ -310,14 +355,56 @@ class _Choice:
     home_reason: str
 
 
+def _pick_chain(
+    model: pin.Model, analysis: TreeAnalysis, chain: str | None, ee_frame: str | None, robot: str
+) -> Chain | None:
+    """The chain asked for by ``chain=``, else the one holding ``ee_frame`` (several chains).
+
+    Raises:
+        NameNotFoundError: no chain is called ``chain``; the error lists the chains' names.
+    """
+    if chain is not None:
+        found = analysis.chain(chain)
+        if found is None:
+            raise NameNotFoundError("chain", chain, [c.name for c in analysis.chains], robot)
+        return found
+    if ee_frame is not None and len(analysis.chains) > 1:
+        return analysis.chain_of_frame(model, ee_frame)
+    return None
+
+
+def _other_chains_joints(model: pin.Model, picked: Chain, grippers: Sequence[str]) -> list[str]:
+    """The moving joints off ``picked``: every one but its own and the grippers at its tip."""
+    own = set(picked.joints)
+    tip = model.getJointId(picked.joints[-1])
+    kept = []
+    for index in range(1, model.njoints):
+        name = str(model.names[index])
+        if model.joints[index].nv == 0 or name in own:
+            continue
+        ancestor = model.parents[index]
+        while ancestor > 0 and ancestor != tip:
+            ancestor = model.parents[ancestor]
+        if name in grippers and ancestor == tip:
+            continue  # the picked chain's own gripper: locked or not by the gripper rule
+        kept.append(name)
+    return kept
+
+
 def _choose(
     entry: RobotSpec | None,
     analysis: TreeAnalysis,
     ee_frame: str | None,
     locked_joints: Sequence[str] | None,
     lock_grippers: bool,
+    picked: Chain | None = None,
+    others: Sequence[str] = (),
 ) -> _Choice:
-    """The locks, end effector and home: the caller's, else the registry's, else the analysis'."""
+    """The locks, end effector and home: the caller's, else the registry's, else the analysis'.
+
+    ``picked`` is the chain asked for with ``chain=`` and ``others`` the joints off it, which
+    are locked on top of the rest.
+    """
     detected = tuple(g.name for g in analysis.grippers)
     auto = False
     if locked_joints is not None:
@@ -334,8 +421,13 @@ def _choose(
             if detected
             else analysis.note or "no gripper joint detected"
         )
+    if picked is not None and others:
+        locked = (*locked, *(joint for joint in others if joint not in locked))
+        lock_reason += f"; and the joints off the chain {picked.name!r} (chain=...)"
     if ee_frame is not None:
         ee, ee_reason = ee_frame, "given (ee_frame=...)"
+    elif picked is not None:
+        ee, ee_reason = picked.tip, f"{picked.tip_reason}; the tip of the chain {picked.name!r}"
     elif entry is not None:
         ee, ee_reason = entry.ee_frame, "the registry's default"
     else:

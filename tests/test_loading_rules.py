@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import ctkit
+from ctkit.exceptions import NameNotFoundError
 
 pytestmark = pytest.mark.filterwarnings("ignore::ctkit.GripperLockWarning")
 
@@ -76,7 +77,11 @@ def load(path: Path, **options: object) -> tuple[ctkit.RobotModel, list[str]]:
 
 # ------------------------------------------------------------------- massless links with inertia
 
-MASSLESS = '<link name="{name}"><inertial><mass value="0"/>' + DIAGONAL.format(i=0.1) + "</inertial></link>"
+MASSLESS = (
+    '<link name="{name}"><inertial><mass value="0"/>'
+    + DIAGONAL.format(i=0.1)
+    + "</inertial></link>"
+)
 
 
 def test_a_massless_welded_base_with_inertia_is_a_warning_and_changes_nothing(
@@ -126,3 +131,148 @@ def test_a_massless_link_with_inertia_that_a_joint_moves_is_still_refused(
     body = arm().replace(link("l2"), MASSLESS.format(name="l2"))
     with pytest.raises(ctkit.InertiaError, match=r"link 'l2'.*without mass has rotational inertia"):
         ctkit.load_robot(write(tmp_path, body))
+
+
+# ------------------------------------------------------------------------------- end effector
+
+
+def test_xarm_pattern_tcp_beats_a_driver_joint_that_moves_a_knuckle(tmp_path: Path) -> None:
+    """xArm 7 (MJCF): ``right_driver_joint`` moves ``right_outer_knuckle`` beside the gripper's
+    other joints; it is not the arm's last joint, and the ``link_tcp`` frame is the tip."""
+    gripper = (
+        link("gripper_base", 0.5)
+        + joint("gripper_fix", "l3", "gripper_base", "fixed", xyz="0 0 0.05")
+        + link("link_tcp", None)
+        + joint("tcp_fix", "gripper_base", "link_tcp", "fixed", xyz="0 0 0.17")
+    )
+    for side in ("left", "right"):
+        gripper += link(f"{side}_outer_knuckle", 0.03) + link(f"{side}_inner_knuckle", 0.02)
+        gripper += joint(
+            f"{side}_driver_joint", "gripper_base", f"{side}_outer_knuckle", xyz="0 0.03 0.06"
+        )
+        gripper += joint(
+            f"{side}_inner_knuckle_joint",
+            "gripper_base",
+            f"{side}_inner_knuckle",
+            xyz="0 0.02 0.07",
+            extra=f'<mimic joint="{side}_driver_joint"/>' if side == "left" else "",
+        )
+    robot, _ = load(write(tmp_path, arm() + gripper))
+    assert robot.ee_frame == "link_tcp"
+    assert robot.joint_names == ["j1", "j2", "j3"]
+    reasons = {g.name: g.reason for g in robot.describe().proposed_locks}
+    assert "right_outer_knuckle" in reasons["right_driver_joint"]
+    assert "TCP" in robot.describe().ee_reason
+
+
+def test_xarm6_pattern_a_drive_joint_of_a_knuckle_with_mimic_siblings_is_a_gripper(
+    tmp_path: Path,
+) -> None:
+    """xarm6_with_gripper (URDF): ``drive_joint`` moves ``left_outer_knuckle``; its siblings
+    mimic it. The end effector must not be the knuckle."""
+    gripper = link("xarm_gripper_base_link", 0.5) + joint(
+        "gripper_fix", "l3", "xarm_gripper_base_link", "fixed", xyz="0 0 0.05"
+    )
+    gripper += link("left_outer_knuckle", 0.03) + joint(
+        "drive_joint", "xarm_gripper_base_link", "left_outer_knuckle", xyz="0 0.03 0.06"
+    )
+    for name in ("left_inner_knuckle", "right_outer_knuckle", "right_inner_knuckle"):
+        gripper += link(name, 0.02) + joint(
+            f"{name}_joint",
+            "xarm_gripper_base_link",
+            name,
+            xyz="0 -0.03 0.06",
+            extra='<mimic joint="drive_joint"/>',
+        )
+    robot, _ = load(write(tmp_path, arm() + gripper))
+    assert robot.joint_names == ["j1", "j2", "j3"]
+    assert robot.ee_frame == "xarm_gripper_base_link"  # named like a gripper, on the last body
+    assert "knuckle" not in robot.ee_frame
+
+
+def test_vx300s_pattern_a_pinch_frame_beats_the_gripper_prop(tmp_path: Path) -> None:
+    """vx300s: ``gripper_link`` carries a ``pinch`` site and the fixed ``gripper_prop_link``
+    (both on the last body); the pinch point is the end effector, in URDF and in MJCF."""
+    body = arm("gripper_link") + link("gripper_prop_link", 0.008) + link("pinch", None)
+    body += joint("prop_fix", "gripper_link", "gripper_prop_link", "fixed", xyz="0.05 0 0")
+    body += joint("pinch_fix", "gripper_link", "pinch", "fixed", xyz="0.1 0 0")
+    for side in ("left", "right"):
+        body += link(f"{side}_finger_link", 0.03) + joint(
+            f"{side}_finger", "gripper_link", f"{side}_finger_link", "prismatic", xyz="0.07 0 0"
+        )
+    robot, _ = load(write(tmp_path, body))
+    assert robot.ee_frame == "pinch"
+    assert "grasp point" in robot.describe().ee_reason
+    mjcf = tmp_path / "vx.xml"
+    mjcf.write_text(
+        """<mujoco model="vx"><compiler angle="radian"/><worldbody>
+<body name="base_link"><inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
+<body name="upper" pos="0 0 0.1"><joint name="waist" axis="0 0 1" range="-3 3"/>
+<inertial pos="0 0 0.1" mass="1" diaginertia="0.01 0.01 0.01"/>
+<body name="gripper_link" pos="0 0 0.3"><joint name="wrist" axis="0 1 0" range="-2 2"/>
+<inertial pos="0.04 0 0" mass="0.25" diaginertia="0.001 0.001 0.001"/>
+<site name="pinch" pos="0.1 0 0"/>
+<body name="gripper_prop_link" pos="0.0485 0 0">
+<inertial pos="0 0 0" mass="0.008" diaginertia="1e-6 1e-6 1e-6"/></body>
+<body name="left_finger_link" pos="0.0687 0 0"><joint name="left_finger" type="slide"
+ axis="0 1 0" range="0.02 0.05"/><inertial pos="0 0 0" mass="0.03" diaginertia="1e-5 1e-5 1e-5"/>
+</body></body></body></body></worldbody></mujoco>"""
+    )
+    robot, _ = load(mjcf)
+    assert robot.ee_frame == "pinch"
+
+
+def test_low_cost_arm_pattern_the_wrist_body_named_static_finger_stays_the_tip(
+    tmp_path: Path,
+) -> None:
+    """low_cost_robot_arm: the wrist-roll joint moves ``gripper_static_finger``, the moving jaw
+    hangs from it. No gripper joint hangs beside the wrist, so it stays on the arm; the body is
+    the only frame there, and the reason says that every frame there is a finger's."""
+    body = arm("gripper_static_finger") + link("gripper_moving_finger", 0.01)
+    body += joint("gripper", "gripper_static_finger", "gripper_moving_finger", xyz="0 0.01 0")
+    robot, _ = load(write(tmp_path, body))
+    assert robot.joint_names == ["j1", "j2", "j3"]
+    assert robot.ee_frame == "gripper_static_finger"
+    assert "every frame on that body is named like a finger" in robot.describe().ee_reason
+
+
+# --------------------------------------------------------------------------- several arms
+
+
+def two_arms() -> str:
+    """A URDF with two 2-joint arms from one base, each with its tool frame."""
+    body = link("base", 5.0)
+    for side, y in (("left", "0.3"), ("right", "-0.3")):
+        body += link(f"{side}_l1") + link(f"{side}_l2") + link(f"{side}_tool", None)
+        body += joint(f"{side}_j1", "base", f"{side}_l1", xyz=f"0 {y} 0.1", axis="0 0 1")
+        body += joint(f"{side}_j2", f"{side}_l1", f"{side}_l2")
+        body += joint(f"{side}_tool_fix", f"{side}_l2", f"{side}_tool", "fixed", xyz="0 0 0.3")
+    return body
+
+
+def test_a_file_with_two_arms_lists_both_chains_and_chain_picks_one(tmp_path: Path) -> None:
+    path = write(tmp_path, two_arms())
+    whole, _ = load(path)
+    assert whole.nv == 4
+    described = whole.describe()
+    chains = {c.name: c for c in described.chains}
+    assert set(chains) == {"left_j1", "right_j1"}
+    assert chains["right_j1"].joints == ("right_j1", "right_j2")
+    assert chains["right_j1"].tip == "right_tool"
+    assert "chains (pick one" in described.text()
+    right, _ = load(path, chain="right_j1")
+    assert right.joint_names == ["right_j1", "right_j2"]
+    assert right.ee_frame == "right_tool"
+    assert set(right.describe().locked_joints) == {"left_j1", "left_j2"}
+    assert right.describe().main_chain == ("right_j1", "right_j2")
+    # the locked arm is welded at its lock configuration (zero): the right arm's dynamics are
+    # those of the whole robot's right-arm block with the left arm held at zero
+    q = np.array([0.0, 0.0, 0.4, -0.7])
+    M = whole.mass_matrix(q)
+    np.testing.assert_allclose(right.mass_matrix(q[2:]), M[2:, 2:], atol=1e-14)
+    np.testing.assert_allclose(right.gravity(q[2:]), whole.gravity(q)[2:], atol=1e-13)
+    with pytest.raises(NameNotFoundError, match=r"'middle'.*left_j1.*right_j1"):
+        ctkit.load_robot(path, chain="middle")
+    by_frame, _ = load(path, ee_frame="right_tool")
+    assert by_frame.nv == 4  # ee_frame= only picks the reported chain
+    assert by_frame.describe().main_chain == ("right_j1", "right_j2")

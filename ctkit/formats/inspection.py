@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -10,7 +12,7 @@ import numpy as np
 import pinocchio as pin
 
 from ctkit.formats.base import MimicRelation
-from ctkit.formats.tree import GripperJoint, analyse_tree, joint_kind
+from ctkit.formats.tree import Chain, GripperJoint, analyse_tree, joint_kind
 
 if TYPE_CHECKING:
     from ctkit.model import RobotModel
@@ -20,8 +22,12 @@ __all__ = [
     "LinkMass",
     "LoadReport",
     "RobotDescription",
+    "actuator_lines",
     "describe_robot",
+    "effort_sources",
+    "gravcomp_text",
     "joint_infos",
+    "welded_links",
 ]
 
 
@@ -40,6 +46,16 @@ class JointInfo:
         effort: the effort limit [N·m or N] (``inf`` when the file gives none).
         mimic: the mimic relation it follows, if any.
         locked_at: the value it is locked at [rad or m], or ``None`` for a moving joint.
+        armature: the rotor inertia added to M's diagonal [kg·m² or kg] (MJCF ``armature``).
+        damping: the viscous friction coefficient [N·m·s/rad or N·s/m] (URDF ``<dynamics
+            damping>``, MJCF ``damping``).
+        friction: the Coulomb friction (friction loss) [N·m or N] (URDF ``<dynamics
+            friction>``, MJCF ``frictionloss``).
+        effort_source: where the effort limit comes from (``"URDF <limit effort>"``, an MJCF
+            actuator, ...; ``"none"`` when the file gives none).
+        placeholder_limits: the position limits are urdfdom's placeholder ``0..0`` (a
+            ``<limit>`` without ``lower``/``upper``), not a range: the joint has no position
+            limit in the file.
     """
 
     name: str
@@ -52,6 +68,11 @@ class JointInfo:
     effort: float
     mimic: MimicRelation | None = None
     locked_at: float | None = None
+    armature: float = 0.0
+    damping: float = 0.0
+    friction: float = 0.0
+    effort_source: str = ""
+    placeholder_limits: bool = False
 
 
 @dataclass(frozen=True)
@@ -85,6 +106,12 @@ class LoadReport:
         home_reason: where the home configuration comes from.
         warnings: every warning of the load (parser messages, inertia problems under
             ``strict=False``, unresolved mesh packages).
+        chains: every chain of the file (root to each tip), see :class:`~ctkit.formats.tree.Chain`.
+        chain: the chain picked with ``load_robot(..., chain=...)`` (or by ``ee_frame=``), empty
+            when none was asked for.
+        actuators: the file's actuators, one line each (MJCF ``<actuator>``: name, joint, kind,
+            gear, ctrlrange, forcerange).
+        gravcomp: what the file's gravity compensation (MJCF ``gravcomp``) does, empty if none.
     """
 
     format: str
@@ -99,6 +126,10 @@ class LoadReport:
     lock_reason: str
     home_reason: str
     warnings: tuple[str, ...] = ()
+    chains: tuple[Chain, ...] = ()
+    chain: str = ""
+    actuators: tuple[str, ...] = ()
+    gravcomp: str = ""
 
 
 @dataclass(frozen=True)
@@ -125,6 +156,13 @@ class RobotDescription:
         home_reason: where it comes from.
         gravity: the gravity vector [m/s²].
         warnings: every warning of the load.
+        moving_mass: the mass the joints move [kg] (every body but those welded to the world).
+        welded_links: the links welded to the world (fixed joints only up to the root) with
+            their masses: they do not enter M(q) or g(q).
+        chains: every chain of the file (root to each tip).
+        chain: the chain picked (``load_robot(..., chain=...)`` or ``ee_frame=``), else empty.
+        actuators: the file's actuators, one line each.
+        gravcomp: the file's gravity compensation, empty if none.
     """
 
     name: str
@@ -146,6 +184,26 @@ class RobotDescription:
     home_reason: str
     gravity: tuple[float, float, float]
     warnings: tuple[str, ...] = field(default=())
+    moving_mass: float = 0.0
+    welded_links: tuple[LinkMass, ...] = ()
+    chains: tuple[Chain, ...] = ()
+    chain: str = ""
+    actuators: tuple[str, ...] = ()
+    gravcomp: str = ""
+
+    def mass_text(self) -> str:
+        """The moving mass and the welded base links it excludes, as text.
+
+        The moving mass is what the joints move: finite and meaningful also where a file gives
+        its welded base a huge or infinite mass to mean "fixed".
+        """
+        text = f"moving mass {_mass(self.moving_mass)} kg"
+        if self.welded_links:
+            welded = sum(link.mass for link in self.welded_links)
+            names = ", ".join(link.link for link in self.welded_links)
+            text += f" (excluding the welded base link{'s' if len(self.welded_links) > 1 else ''} "
+            text += f"{names}: {_mass(welded)} kg)"
+        return text
 
     def tree(self) -> str:
         """The kinematic tree, one joint a line, indented under its parent."""
@@ -175,7 +233,7 @@ class RobotDescription:
         """The whole description as readable text (what ``ctkit inspect`` prints)."""
         out = [
             f"robot {self.name!r} ({self.format}{f': {self.file}' if self.file else ''})",
-            f"  nq = {self.nq}, nv = {self.nv} moving joints, total mass {self.total_mass:.4g} kg,"
+            f"  nq = {self.nq}, nv = {self.nv} moving joints, {self.mass_text()},"
             f" gravity {list(self.gravity)} m/s²",
             "",
             "kinematic tree:",
@@ -184,26 +242,54 @@ class RobotDescription:
             "joints:",
         ]
         width = max([len(j.name) for j in self.joints] + [5])
+        sources = {j.effort_source for j in self.joints if j.effort_source}
+        shared = next(iter(sources)) if len(sources) == 1 else ""
         out.append(
             f"  {'name':<{width}}  {'type':<10} {'lower':>9} {'upper':>9} {'velocity':>9} "
-            f"{'effort':>9}  notes"
+            f"{'effort':>9} {'armature':>9} {'damping':>9} {'friction':>9}  notes"
         )
         for joint in self.joints:
             notes = []
+            if joint.placeholder_limits:
+                notes.append("no position limit (placeholder 0..0)")
             if joint.mimic is not None:
                 m = joint.mimic
                 notes.append(f"mimics {m.leader} (×{m.multiplier:g} {m.offset:+g})")
             if joint.locked_at is not None:
                 notes.append(f"locked at {joint.locked_at:g}")
+            if joint.effort_source and not shared:
+                notes.append(f"effort: {joint.effort_source}")
             out.append(
                 f"  {joint.name:<{width}}  {joint.kind:<10} {_num(joint.lower):>9} "
-                f"{_num(joint.upper):>9} {_num(joint.velocity):>9} {_num(joint.effort):>9}  "
+                f"{_num(joint.upper):>9} {_num(joint.velocity):>9} {_num(joint.effort):>9} "
+                f"{_num(joint.armature):>9} {_num(joint.damping):>9} {_num(joint.friction):>9}  "
                 f"{'; '.join(notes)}".rstrip()
             )
-        out += ["", f"masses: total {self.total_mass:.6g} kg"]
+        out += [
+            "  (armature [kg·m² or kg] on M's diagonal; damping: viscous [N·m·s/rad or N·s/m]; "
+            "friction: Coulomb friction loss [N·m or N])",
+        ]
+        if shared:
+            out.append(f"  effort limits: {shared}, for every joint")
+        if self.actuators:
+            out += ["", "actuators:"] + [f"  {line}" for line in self.actuators]
+        if self.gravcomp:
+            out += ["", f"gravity compensation: {self.gravcomp}"]
+        total = f"{self.total_mass:.6g} kg" if math.isfinite(self.total_mass) else "not finite"
+        out += ["", f"masses: total {total}; {self.mass_text()}"]
         if self.links:
             lw = max(len(link.link) for link in self.links)
             out += [f"  {link.link:<{lw}}  {link.mass:.6g} kg" for link in self.links]
+        if len(self.chains) > 1:
+            out += ["", "chains (pick one: load_robot(..., chain=NAME), ctkit inspect --chain):"]
+            for chain in self.chains:
+                marks = " [picked]" if chain.name == self.chain else ""
+                if chain.joints == self.main_chain and not self.chain:
+                    marks = " [main]"
+                out.append(
+                    f"  {chain.name}: {' → '.join(chain.joints)} ({len(chain.joints)} joints), "
+                    f"tip {chain.tip}{marks}"
+                )
         out += [
             "",
             f"main chain: {' → '.join(self.main_chain) or '(none)'}",
@@ -223,6 +309,10 @@ class RobotDescription:
         return "\n".join(out)
 
 
+def _mass(value: float) -> str:
+    return f"{value:.6g}" if math.isfinite(value) else "not finite"
+
+
 def _num(value: float) -> str:
     if math.isinf(value):
         return "inf" if value > 0 else "-inf"
@@ -233,15 +323,24 @@ def joint_infos(
     model: pin.Model,
     mimic: dict[str, MimicRelation],
     locked: dict[str, float] | None = None,
+    effort_sources: dict[str, str] | None = None,
 ) -> tuple[JointInfo, ...]:
     """One :class:`JointInfo` per joint of ``model`` (Pinocchio's order).
+
+    Armature, damping and friction are the model's (``model.armature``, ``model.damping``,
+    ``model.friction``: the first coordinate of a multi-DOF joint); position limits that are
+    both exactly 0 on a revolute or prismatic joint are urdfdom's placeholder for a ``<limit>``
+    without ``lower``/``upper``.
 
     Args:
         model: the Pinocchio model (the full one, for a report of locked joints).
         mimic: the mimic relations, by following joint.
         locked: the locked joints and the values they are held at.
+        effort_sources: where each joint's effort limit comes from (see
+            :func:`effort_sources`).
     """
     locked = locked or {}
+    effort_sources = effort_sources or {}
     bodies: dict[int, str] = {}
     for frame in model.frames:
         if frame.type == pin.FrameType.BODY and frame.parentJoint not in bodies:
@@ -261,6 +360,11 @@ def joint_infos(
             upper = math.inf
         velocity = float(model.velocityLimit[joint.idx_v]) if joint.nv else 0.0
         effort = float(model.effortLimit[joint.idx_v]) if joint.nv else 0.0
+        kind = joint_kind(joint)
+        dynamics = [
+            float(np.asarray(values)[joint.idx_v]) if joint.nv else 0.0
+            for values in (model.armature, model.damping, model.friction)
+        ]
         infos.append(
             JointInfo(
                 name,
@@ -273,9 +377,111 @@ def joint_infos(
                 effort,
                 mimic.get(name),
                 locked.get(name),
+                dynamics[0],
+                dynamics[1],
+                dynamics[2],
+                effort_sources.get(name, ""),
+                kind in ("revolute", "prismatic") and lower == 0.0 and upper == 0.0,
             )
         )
     return tuple(infos)
+
+
+def effort_sources(
+    urdf_xml: str | None, actuators: Sequence[object], model: pin.Model
+) -> dict[str, str]:
+    """Where each joint's effort limit comes from, by joint name.
+
+    URDF: ``"URDF <limit effort>"`` for a joint whose ``<limit>`` states ``effort``. MJCF: the
+    actuators that drive the joint (``forcerange``, or ``ctrlrange`` × ``gear`` of a motor).
+    ``"none (unlimited)"`` for a moving joint with an infinite limit and no source.
+
+    Args:
+        urdf_xml: the URDF text, if the file is URDF or xacro.
+        actuators: the file's actuators (objects with ``name``, ``joint``, ``kind``, ``gear``,
+            ``ctrlrange``, ``forcerange``; MJCF only).
+        model: the full model (for the joints without a source).
+    """
+    sources: dict[str, str] = {}
+    if urdf_xml is not None:
+        try:
+            root = ET.fromstring(urdf_xml)
+        except ET.ParseError:
+            root = None
+        for joint in root.findall("joint") if root is not None else []:
+            limit = joint.find("limit")
+            if limit is not None and limit.get("effort") is not None:
+                sources[str(joint.get("name"))] = "URDF <limit effort>"
+    for actuator in actuators:
+        joint_name = str(getattr(actuator, "joint", "") or "")
+        if not joint_name:
+            continue
+        kind = getattr(actuator, "kind", "actuator")
+        label = f"MJCF {kind} actuator {getattr(actuator, 'name', '')!r}"
+        forcerange = getattr(actuator, "forcerange", None)
+        ctrlrange = getattr(actuator, "ctrlrange", None)
+        if forcerange is not None:
+            label += " forcerange"
+        elif ctrlrange is not None:
+            label += " ctrlrange × gear"
+        sources[joint_name] = f"{sources[joint_name]}, {label}" if joint_name in sources else label
+    for index in range(1, model.njoints):
+        joint = model.joints[index]
+        name = str(model.names[index])
+        if joint.nv and name not in sources and math.isinf(model.effortLimit[joint.idx_v]):
+            sources[name] = "none (unlimited)"
+    return sources
+
+
+def actuator_lines(actuators: Sequence[object]) -> tuple[str, ...]:
+    """One line per actuator: name, kind, joint, gear, ctrlrange, forcerange."""
+
+    def shown(value: object) -> str:
+        if value is None:
+            return "none"
+        values = np.atleast_1d(np.asarray(value, dtype=float))
+        return " ".join(_num(float(v)) for v in values)
+
+    lines = []
+    for actuator in actuators:
+        gear = np.atleast_1d(np.asarray(getattr(actuator, "gear", 1.0), dtype=float))
+        lines.append(
+            f"{getattr(actuator, 'name', '?')} ({getattr(actuator, 'kind', '?')}) on joint "
+            f"{getattr(actuator, 'joint', '?')}: gear {_num(float(gear[0]))}, ctrlrange "
+            f"{shown(getattr(actuator, 'ctrlrange', None))}, forcerange "
+            f"{shown(getattr(actuator, 'forcerange', None))}"
+        )
+    return tuple(lines)
+
+
+def gravcomp_text(gravcomp_model: pin.Model | None) -> str:
+    """The bodies a gravity-compensation model (MJCF ``gravcomp``) lifts, as text (empty: none).
+
+    ``gravcomp_model`` carries, per joint, the compensated part of each body's mass (MuJoCo
+    applies ``-gravcomp · m · g`` at each body's centre of mass).
+    """
+    if gravcomp_model is None:
+        return ""
+    lifted = [
+        f"{gravcomp_model.names[j]} {gravcomp_model.inertias[j].mass:.4g} kg"
+        for j in range(1, gravcomp_model.njoints)
+        if gravcomp_model.inertias[j].mass > 0
+    ]
+    if not lifted:
+        return ""
+    return "a force cancelling gravity on the compensated mass of the bodies moved by " + ", ".join(
+        lifted
+    )
+
+
+def welded_links(model: pin.Model, links: Sequence[LinkMass]) -> tuple[LinkMass, ...]:
+    """The file's links that are welded to the world in ``model`` (their body is joint 0's)."""
+    welded = {
+        str(frame.name)
+        for frame in model.frames
+        if frame.type == pin.FrameType.BODY and frame.parentJoint == 0
+    }
+    return tuple(link for link in links if link.link in welded)
 
 
 def describe_robot(robot: RobotModel) -> RobotDescription:
@@ -302,6 +508,7 @@ def describe_robot(robot: RobotModel) -> RobotDescription:
             "the configuration nearest zero inside the limits",
         )
     gravity = np.array(robot.model.gravity.linear, dtype=float)
+    moving = float(sum(robot.model.inertias[j].mass for j in range(1, robot.model.njoints)))
     return RobotDescription(
         name=robot.name,
         format=report.format,
@@ -322,4 +529,10 @@ def describe_robot(robot: RobotModel) -> RobotDescription:
         home_reason=report.home_reason,
         gravity=(float(gravity[0]), float(gravity[1]), float(gravity[2])),
         warnings=report.warnings,
+        moving_mass=moving,
+        welded_links=welded_links(robot.model, report.links),
+        chains=report.chains,
+        chain=report.chain,
+        actuators=report.actuators,
+        gravcomp=report.gravcomp,
     )

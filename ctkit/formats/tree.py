@@ -32,7 +32,7 @@ import pinocchio as pin
 
 from ctkit.formats.base import MimicRelation
 
-__all__ = ["GripperJoint", "TreeAnalysis", "analyse_tree", "joint_kind"]
+__all__ = ["Chain", "GripperJoint", "TreeAnalysis", "analyse_tree", "joint_kind"]
 
 _GRIPPER_WORDS = ("finger", "gripper", "jaw", "claw", "knuckle", "thumb")
 _GRIPPER_TOKENS = frozenset({"carriage", "prop", "pad"})
@@ -125,6 +125,25 @@ class GripperJoint:
 
 
 @dataclass(frozen=True)
+class Chain:
+    """One arm of the robot: the actuated joints from the root to one tip of the moving tree.
+
+    Attributes:
+        name: the chain's name, its own first joint (the first joint on it that is on no other
+            chain: where it branches off; for a single arm, the root joint). ``load_robot(...,
+            chain=name)`` picks it.
+        joints: its actuated joints, root to tip (a shared trunk included, grippers excluded).
+        tip: the end-effector frame proposed for it.
+        tip_reason: why that frame.
+    """
+
+    name: str
+    joints: tuple[str, ...]
+    tip: str
+    tip_reason: str
+
+
+@dataclass(frozen=True)
 class TreeAnalysis:
     """What :func:`analyse_tree` found.
 
@@ -135,6 +154,8 @@ class TreeAnalysis:
         ee_frame: the proposed end-effector frame.
         ee_reason: why that frame.
         note: why no joint is proposed for locking, where a rule decided it (else empty).
+        chains: every chain (root to each tip of the moving tree), in file order of their tips;
+            the main chain is among them.
     """
 
     main_chain: tuple[str, ...]
@@ -143,6 +164,27 @@ class TreeAnalysis:
     ee_frame: str
     ee_reason: str
     note: str = ""
+    chains: tuple[Chain, ...] = ()
+
+    def chain(self, name: str) -> Chain | None:
+        """The chain called ``name`` (see :attr:`Chain.name`), or ``None``."""
+        return next((chain for chain in self.chains if chain.name == name), None)
+
+    def chain_of_frame(self, model: pin.Model, frame: str) -> Chain | None:
+        """The chain whose joints move ``frame`` with the most of them (``None``: no chain)."""
+        if not model.existFrame(frame):
+            return None
+        moved = {
+            str(model.names[j])
+            for j in _chain(model, model.frames[model.getFrameId(frame)].parentJoint)
+        }
+        scored = [(len(moved & set(c.joints)), c) for c in self.chains]
+        best = max(scored, key=lambda pair: pair[0], default=(0, None))
+        if best[0] == 0:
+            return None
+        # the chain that ends nearest the frame: all its joints move the frame
+        exact = [c for count, c in scored if count == best[0] and set(c.joints) <= moved]
+        return exact[0] if exact else best[1]
 
 
 def _chain(model: pin.Model, joint: int) -> list[int]:
@@ -194,10 +236,17 @@ def _choose_frame(
         for index, frame in enumerate(model.frames)
         if frame.parentJoint == joint and frame.type in body_types
     ]
-    frames = [i for i in on_body if not _on_a_finger(model, i, joint, mimic)] or on_body
+    clear = [i for i in on_body if not _on_a_finger(model, i, joint, mimic)]
+    frames = clear or on_body
     if not frames:
         name = str(model.names[joint])
         return name, f"the joint frame of {name}, the tip of the main chain ({chain_text})"
+    only_fingers = (
+        "; every frame on that body is named like a finger or gripper part (the body the "
+        "chain's last joint moves)"
+        if not clear
+        else ""
+    )
     plain = [i for i in frames if not set(_tokens(model.frames[i].name)) & set(_SENSOR_WORDS)]
     for label, words in _EE_WORDS:
         named = [i for i in plain if set(_tokens(model.frames[i].name)) & words]
@@ -206,18 +255,14 @@ def _choose_frame(
             name = str(model.frames[best].name)
             return name, (
                 f"named like a {label}, on the last body of the main chain ({chain_text})"
+                f"{only_fingers}"
             )
     pool = plain or frames
     bodies = [i for i in pool if model.frames[i].type == pin.FrameType.BODY] or pool
     best = max(bodies, key=lambda i: (_frame_depth(model, i, joint), i))
     return str(model.frames[best].name), (
         f"the last body of the main chain ({chain_text}); no frame there is named like "
-        "tcp, pinch/grasp/attachment, tool, ee, flange, gripper or hand"
-        + (
-            "; every frame there is named like a finger or gripper part"
-            if not [i for i in on_body if not _on_a_finger(model, i, joint, mimic)]
-            else ""
-        )
+        f"tcp, pinch/grasp/attachment, tool, ee, flange, gripper or hand{only_fingers}"
     )
 
 
@@ -295,4 +340,27 @@ def analyse_tree(model: pin.Model, mimic: dict[str, MimicRelation]) -> TreeAnaly
         chain_text += f"; other branches have at most {max(c for _, c in branches)}"
     frame, reason = _choose_frame(model, end, chain_text, mimic)
     gripper_list = tuple(GripperJoint(names[j], grippers[j]) for j in sorted(grippers))
-    return TreeAnalysis(tuple(names[k] for k in chain), branches, gripper_list, frame, reason, note)
+    tips = sorted(set(leaves) | {end})
+    paths = {j: [k for k in _chain(model, j) if k in arm] for j in tips}
+    chains = []
+    for leaf in tips:
+        path = paths[leaf]
+        if leaf == end:
+            tip, tip_reason = frame, reason
+        else:
+            plural = "s" if len(path) > 1 else ""
+            text = f"{names[path[0]]} → {names[path[-1]]}, {len(path)} actuated joint{plural}"
+            tip, tip_reason = _choose_frame(model, leaf, text, mimic)
+            tip_reason = tip_reason.replace("the main chain", "the chain")
+        name = _own_first(leaf, paths, names)
+        chains.append(Chain(name, tuple(names[k] for k in path), tip, tip_reason))
+    return TreeAnalysis(
+        tuple(names[k] for k in chain), branches, gripper_list, frame, reason, note, tuple(chains)
+    )
+
+
+def _own_first(leaf: int, paths: dict[int, list[int]], names: list[str]) -> str:
+    """The first joint of ``leaf``'s path that is on no other path (the chain's name)."""
+    others = {k for other, path in paths.items() if other != leaf for k in path}
+    own = [k for k in paths[leaf] if k not in others]
+    return names[own[0] if own else paths[leaf][-1]]
