@@ -276,3 +276,84 @@ def test_a_file_with_two_arms_lists_both_chains_and_chain_picks_one(tmp_path: Pa
     by_frame, _ = load(path, ee_frame="right_tool")
     assert by_frame.nv == 4  # ee_frame= only picks the reported chain
     assert by_frame.describe().main_chain == ("right_j1", "right_j2")
+
+
+# -------------------------------------------------------------------------------------- xacro
+
+KR210 = """<?xml version="1.0"?>
+<robot name="kr210" xmlns:xacro="http://www.ros.org/wiki/xacro">
+  <property name="deg" value="0.017453293"/>
+  <xacro:arg name="tool_x" default="0.1"/>
+  <link name="base"/>
+  {link}
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <origin xyz="$(arg tool_x) 0 0" rpy="0 0 ${{90*deg}}"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+</robot>
+"""
+
+
+def test_a_ros1_property_without_the_xacro_prefix_is_named_with_its_fix(tmp_path: Path) -> None:
+    """kr210: ``<property name="deg">`` (ROS 1 style) is ignored by xacro 2, so ``${90*deg}``
+    fails with "name 'deg' is not defined": the message names the file, the expression, the
+    line of the unprefixed property and the fix."""
+    path = tmp_path / "kr210.urdf.xacro"
+    path.write_text(KR210.format(link=link("l1")))
+    with pytest.raises(ctkit.RobotLoadError) as info:
+        ctkit.load_robot(path)
+    message = str(info.value)
+    assert "kr210.urdf.xacro" in message
+    assert "'90*deg'" in message
+    assert "line 3 defines <property name='deg'> without the xacro: prefix" in message
+    assert "<xacro:property name='deg'" in message
+    path.write_text(KR210.format(link=link("l1")).replace("<property", "<xacro:property"))
+    robot = ctkit.load_robot(path)
+    assert robot.frame_pose(np.zeros(1), "l1").translation[0] == pytest.approx(0.1)
+
+
+def test_a_xacro_argument_the_file_does_not_declare_is_refused(tmp_path: Path) -> None:
+    """issue 23: ``xacro_args={"typo": 1}`` used to be ignored silently."""
+    path = tmp_path / "kr210.urdf.xacro"
+    path.write_text(KR210.format(link=link("l1")).replace("<property", "<xacro:property"))
+    with pytest.raises(ctkit.RobotLoadError, match=r"\['typo'\] is not an argument.*'tool_x'"):
+        ctkit.load_robot(path, xacro_args={"typo": 1})
+    moved = ctkit.load_robot(path, xacro_args={"tool_x": 0.4})
+    assert moved.frame_pose(np.zeros(1), "l1").translation[0] == pytest.approx(0.4)
+
+
+def test_xacro_expansions_in_threads_each_find_their_own_package(tmp_path: Path) -> None:
+    """``$(find pkg)`` is swapped inside one lock: threads with different package folders each
+    get theirs, and xacro's own resolver is back afterwards."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    import xacro.substitution_args as substitution
+
+    from ctkit.formats.xacro import expand_xacro
+
+    original = substitution._eval_find
+    files = []
+    for index in range(4):
+        folder = tmp_path / f"ws{index}"
+        (folder / "pkg" / "urdf").mkdir(parents=True)
+        (folder / "pkg" / "urdf" / "part.xacro").write_text(
+            '<robot xmlns:xacro="http://www.ros.org/wiki/xacro">'
+            f'<xacro:property name="offset" value="{index}"/></robot>'
+        )
+        robot = folder / "robot.urdf.xacro"
+        robot.write_text(
+            '<robot name="r" xmlns:xacro="http://www.ros.org/wiki/xacro">'
+            '<xacro:include filename="$(find pkg)/urdf/part.xacro"/>'
+            '<link name="a"><visual><origin xyz="${offset} 0 0"/><geometry>'
+            '<box size="1 1 1"/></geometry></visual></link></robot>'
+        )
+        files.append((robot, folder))
+
+    def expand(item: tuple[Path, Path]) -> str:
+        text, _ = expand_xacro(item[0], None, [str(item[1])])
+        return text
+
+    with ThreadPoolExecutor(4) as pool:
+        texts = list(pool.map(expand, files * 5))
+    for index, text in enumerate(texts):
+        assert f'xyz="{index % 4} 0 0"' in text
+    assert substitution._eval_find is original
