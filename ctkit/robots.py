@@ -746,6 +746,7 @@ def _check_mass_matrix(
 ) -> list[str]:
     """Check that M(q) is positive definite at home and at sampled configurations.
 
+    M(q) and g(q) at home must be finite (a 1e308 kg link overflows them): always refused.
     A mass matrix singular at home (a moving joint that carries no mass) is always refused. One
     that is indefinite, at home or at any of :data:`MASS_MATRIX_SAMPLES` random configurations
     within the limits (seeded, so loads are repeatable), means inertias that are not physical:
@@ -755,13 +756,14 @@ def _check_mass_matrix(
         The warnings (with ``strict=False``).
     """
     M = robot.mass_matrix(robot.home())
-    if not np.all(np.isfinite(M)):
-        raise RobotLoadError(
-            source,
-            f"M(q) at home is not finite ({_largest_number(links)}): a mass, inertia or length "
-            "too large for double-precision arithmetic; give masses in kg, inertias in kg·m² "
-            "and lengths in m",
-        )
+    for label, values in (("M(q)", M), ("g(q)", robot.gravity(robot.home()))):
+        if not np.all(np.isfinite(values)):
+            raise RobotLoadError(
+                source,
+                f"{label} at home is not finite ({_largest_number(links)}): a mass, inertia "
+                "or length too large for double-precision arithmetic; give masses in kg, "
+                "inertias in kg·m² and lengths in m",
+            )
     eigenvalues = np.linalg.eigvalsh(M)
     scale = max(float(np.max(np.abs(np.diag(M)))), 1.0)
     indefinite = "M(q) is indefinite: some link inertias are not physical (see the warnings)"

@@ -23,13 +23,19 @@ pytestmark = pytest.mark.filterwarnings("ignore::ctkit.GripperLockWarning")
 DIAGONAL = '<inertia ixx="{i}" ixy="0" ixz="0" iyy="{i}" iyz="0" izz="{i}"/>'
 
 
-def link(name: str, mass: float | None = 1.0, inertia: float = 0.01, com: str = "0 0 0.1") -> str:
+def link(
+    name: str,
+    mass: float | None = 1.0,
+    inertia: float = 0.01,
+    com: str = "0 0 0.1",
+    tensor: str | None = None,
+) -> str:
     """A URDF link; ``mass=None`` gives a link without ``<inertial>``."""
     if mass is None:
         return f'<link name="{name}"/>'
     return (
         f'<link name="{name}"><inertial><origin xyz="{com}"/><mass value="{mass:g}"/>'
-        f"{DIAGONAL.format(i=inertia)}</inertial></link>"
+        f"{tensor or DIAGONAL.format(i=inertia)}</inertial></link>"
     )
 
 
@@ -357,3 +363,164 @@ def test_xacro_expansions_in_threads_each_find_their_own_package(tmp_path: Path)
     for index, text in enumerate(texts):
         assert f'xyz="{index % 4} 0 0"' in text
     assert substitution._eval_find is original
+
+
+# --------------------------------------------------------- numbers urdfdom reads differently
+
+
+def urdfdom_reads(body: str) -> tuple[object, str]:
+    """What Pinocchio's URDF parser (urdfdom) builds from ``body``: the model, or None, and
+    its messages (the oracle ctkit's number check must agree with)."""
+    import pinocchio as pin
+
+    from ctkit.formats.messages import captured_stderr
+
+    with captured_stderr() as printed:
+        try:
+            model = pin.buildModelFromXML(f'<robot name="r">{body}</robot>')
+        except ValueError:
+            model = None
+    return model, printed.text
+
+
+RESPELLED = {
+    # value of ixx: (spelling, Python's float of it)
+    "spaces around": " 0.012 ",
+    "trailing space": "0.012 ",
+    "digit underscore": "0.0_12",
+    "Arabic-Indic digits": "٠٫٠١٢".replace("٫", "."),
+    "full-width digits": "０.０１２",
+    "trailing newline": "0.012\n",
+}
+
+
+@pytest.mark.parametrize("case", sorted(RESPELLED))
+def test_an_inertia_number_urdfdom_reads_as_zero_is_refused_naming_the_fix(
+    tmp_path: Path, case: str
+) -> None:
+    """issue 23: Python's float reads these, urdfdom gives ixx = 0 (the link keeps its mass)."""
+    spelling = RESPELLED[case]
+    tensor = f'<inertia ixx="{spelling}" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.02"/>'
+    body = arm().replace(link("l1"), link("l1", tensor=tensor))
+    model, printed = urdfdom_reads(body)
+    assert model is not None, printed
+    assert float(model.inertias[1].inertia[0, 0]) == 0.0, printed
+    path = tmp_path / "respelled.urdf"
+    path.write_text(f'<robot name="r">{body}</robot>')
+    expected = (
+        r"<inertia ixx=\"0.012\\n\">: a tab, newline"
+        if "\n" in spelling
+        else r"link 'l1'.*<inertia ixx=.*write it as 0.012"
+    )
+    with pytest.raises(ctkit.RobotLoadError, match=expected):
+        ctkit.load_robot(path)
+
+
+@pytest.mark.parametrize(
+    "spelling", ["0.012", "+0.012", "1.2e-2", "1.2E-2", ".012", "12e-3", "  0.012", "00.012"]
+)
+def test_spellings_urdfdom_reads_like_python_still_load(tmp_path: Path, spelling: str) -> None:
+    tensor = f'<inertia ixx="{spelling}" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.02"/>'
+    body = arm().replace(link("l1"), link("l1", tensor=tensor))
+    model, printed = urdfdom_reads(body)
+    assert model is not None, printed
+    assert float(model.inertias[1].inertia[0, 0]) == 0.012, printed
+    path = tmp_path / "plain.urdf"
+    path.write_text(f'<robot name="r">{body}</robot>')
+    robot = ctkit.load_robot(path)
+    assert float(robot.model.inertias[1].inertia[0, 0]) == 0.012
+
+
+def test_a_tab_inside_a_vector_is_refused_with_its_line(tmp_path: Path) -> None:
+    """Python's XML reader turns a raw tab into a space, urdfdom's keeps it and fails."""
+    body = arm().replace('<origin xyz="0 0 0.2"/>', '<origin xyz="0\t0\t0.2"/>', 1)
+    path = tmp_path / "tab.urdf"
+    path.write_text(f'<robot name="r">\n{body}</robot>')
+    with pytest.raises(ctkit.RobotLoadError, match=r"line 2: <origin xyz=\"0\\t0\\t0.2\">"):
+        ctkit.load_robot(path)
+
+
+def test_a_huge_inertia_and_a_huge_mass_give_named_errors(tmp_path: Path) -> None:
+    """``iyy="1e308"`` overflowed ``0.5 (I + Iᵀ)`` into numpy's LinAlgError; a 1e308 kg link
+    makes M(q) overflow."""
+    huge = '<inertia ixx="0.01" ixy="0" ixz="0" iyy="1e308" iyz="0" izz="0.01"/>'
+    path = write(tmp_path, arm().replace(link("l1"), link("l1", tensor=huge)))
+    with pytest.raises(ctkit.InertiaError, match=r"link 'l1'.*triangle"):
+        ctkit.load_robot(path)
+    heavy = write(tmp_path, arm().replace(link("l2"), link("l2").replace('"1"', '"1e308"')))
+    with pytest.raises(ctkit.RobotLoadError, match=r"g\(q\) at home is not finite.*'l2'"):
+        ctkit.load_robot(heavy)
+
+
+def test_a_massless_leaf_on_a_planar_joint_is_a_named_error(tmp_path: Path) -> None:
+    """The velocity indices of a 3-DOF planar joint were used on joint names (IndexError)."""
+    body = arm() + link("leaf", None) + joint("slider", "l3", "leaf", "planar", axis="0 0 1")
+    with pytest.raises(ctkit.RobotLoadError, match=r"\['slider'\] move no mass"):
+        ctkit.load_robot(write(tmp_path, body))
+
+
+# ------------------------------------------------------------------ describe(): the file's dynamics
+
+
+def test_describe_reports_damping_friction_effort_source_and_placeholder_limits(
+    tmp_path: Path,
+) -> None:
+    dynamics = '<dynamics damping="0.7" friction="0.2"/>'
+    body = arm().replace(
+        'velocity="2"/></joint><joint name="j2"',
+        f'velocity="2"/>{dynamics}</joint><joint name="j2"',
+        1,
+    )
+    body = body.replace(
+        '<joint name="j3" type="revolute"><parent link="l2"/><child link="l3"/>'
+        '<origin xyz="0 0 0.2"/><axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="10" '
+        'velocity="2"/>',
+        '<joint name="j3" type="revolute"><parent link="l2"/><child link="l3"/>'
+        '<origin xyz="0 0 0.2"/><axis xyz="0 1 0"/><limit effort="10" velocity="2"/>',
+    )
+    robot, _ = load(write(tmp_path, body))
+    joints = {j.name: j for j in robot.describe().joints}
+    assert (joints["j1"].damping, joints["j1"].friction) == (0.7, 0.2)
+    assert joints["j2"].damping == 0.0
+    assert joints["j3"].placeholder_limits
+    assert not joints["j2"].placeholder_limits
+    assert joints["j1"].effort_source == "URDF <limit effort>"
+    text = robot.describe().text()
+    assert "no position limit (placeholder 0..0)" in text
+    assert "effort limits: URDF <limit effort>, for every joint" in text
+    assert "moving mass 2.5 kg (excluding the welded base link base: 2 kg)" in text
+
+
+def test_describe_lists_actuators_and_gravcomp_the_reader_provides() -> None:
+    """The MJCF reader fills ``actuators`` and ``gravcomp_model``; the report shows them."""
+    from dataclasses import dataclass
+
+    import pinocchio as pin
+
+    from ctkit.formats.inspection import actuator_lines, effort_sources, gravcomp_text
+
+    @dataclass
+    class Actuator:
+        name: str
+        joint: str
+        kind: str
+        gear: float
+        ctrlrange: tuple[float, float] | None
+        forcerange: tuple[float, float] | None
+
+    model = pin.buildSampleModelManipulator()
+    first = str(model.names[1])
+    actuators = [Actuator("act1", first, "motor", 50.0, (-1.0, 1.0), None)]
+    assert actuator_lines(actuators) == (
+        f"act1 (motor) on joint {first}: gear 50, ctrlrange -1 1, forcerange none",
+    )
+    assert (
+        effort_sources(None, actuators, model)[first]
+        == "MJCF motor actuator 'act1' ctrlrange × gear"
+    )
+    lifted = model.copy()
+    for j in range(1, lifted.njoints):
+        lifted.inertias[j] = pin.Inertia.Zero()
+    lifted.inertias[2] = pin.Inertia(0.5, np.zeros(3), np.eye(3) * 1e-3)
+    assert gravcomp_text(lifted).endswith(f"{lifted.names[2]} 0.5 kg")
+    assert gravcomp_text(None) == ""

@@ -1,4 +1,4 @@
-"""Property: a mutated URDF loads with the file's total mass, or raises RobotLoadError.
+"""Properties: a mutated URDF loads faithfully, or raises a named error.
 
 Random mutations of a valid URDF (the 3-DOF arm of tests/robot_files.py): attributes removed,
 numbers replaced by garbage (``"abc"``, ``"1,5"``, empty, ``nan``, ``inf``, ``1e400``), negated,
@@ -11,12 +11,15 @@ changed model.
 from __future__ import annotations
 
 import math
+import os
 import tempfile
 import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
+from _mutations import OPERATIONS as MUTATION_OPERATIONS
+from _mutations import Mutation, classify, mutate_urdf, mutation_base
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from robot_files import arm_urdf
@@ -104,3 +107,33 @@ def test_a_mutated_urdf_loads_faithfully_or_raises_robot_load_error(
     M = robot.mass_matrix(robot.home())
     assert np.all(np.isfinite(M))
     assert np.linalg.eigvalsh(M).min() > 0
+
+
+BASE_TEXT = mutation_base()
+
+
+@settings(max_examples=int(os.environ.get("CTKIT_URDF_MUTATIONS", "80")), deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.sampled_from(MUTATION_OPERATIONS),
+            st.integers(0, 999),
+            st.integers(0, 999),
+            st.integers(0, 999),
+        ),
+        min_size=1,
+        max_size=3,
+    )
+)
+def test_a_respelled_retyped_or_huge_urdf_loads_as_it_means_or_raises_a_named_error(
+    mutations: list[Mutation],
+) -> None:
+    """Respelled numbers in every numeric attribute (spaces, underscores, Arabic and full-width
+    digits, a Unicode minus, tabs, newlines, character references, ...), huge and tiny
+    magnitudes, joint types × massless child links: ``load_robot`` either raises a
+    ``CtkitError`` or returns the model the file means (every number as Python reads it,
+    compared by inertias, joint placements, limits, damping, friction and forward kinematics);
+    never a raw exception, never a silently different model (``tests/_mutations.py``; the
+    outcome counts of a large run: ``benchmarks/bench_urdf_mutations.py``)."""
+    outcome = classify(mutate_urdf(BASE_TEXT, mutations))
+    assert outcome in ("named error", "loaded unchanged"), (outcome, mutations)
