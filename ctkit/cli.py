@@ -53,6 +53,13 @@ def _robot_options(parser: argparse.ArgumentParser) -> None:
         help="an argument of a xacro file (repeatable)",
     )
     parser.add_argument(
+        "--chain",
+        default=None,
+        metavar="NAME",
+        help="for a file with several arms, the chain to drive (its first own joint, as "
+        "`ctkit inspect` lists them); the other chains' joints are locked",
+    )
+    parser.add_argument(
         "--lenient",
         action="store_true",
         help="load physically inconsistent inertias with warnings (strict=False)",
@@ -246,6 +253,7 @@ def _load(args: argparse.Namespace, robot: str) -> tuple[RobotModel, list[str]]:
             package_dirs=args.package_dirs,
             xacro_args=xacro_args or None,
             strict=not args.lenient,
+            chain=args.chain,
         )
     return arm, [
         str(w.message)

@@ -524,3 +524,23 @@ def test_describe_lists_actuators_and_gravcomp_the_reader_provides() -> None:
     lifted.inertias[2] = pin.Inertia(0.5, np.zeros(3), np.eye(3) * 1e-3)
     assert gravcomp_text(lifted).endswith(f"{lifted.names[2]} 0.5 kg")
     assert gravcomp_text(None) == ""
+
+
+def test_cli_inspect_and_demo_take_a_chain(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from ctkit.cli import main
+
+    path = write(tmp_path, two_arms())
+    assert main(["inspect", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "left_j1: left_j1 → left_j2 (2 joints), tip left_tool [main]" in out
+    assert main(["inspect", str(path), "--chain", "right_j1"]) == 0
+    out = capsys.readouterr().out
+    assert "right_j1: right_j1 → right_j2 (2 joints), tip right_tool [picked]" in out
+    assert "end effector: right_tool" in out
+    assert main(["inspect", str(path), "--chain", "nope"]) == 2
+    assert "right_j1" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["demo", "--help"])
+    assert "--chain NAME" in capsys.readouterr().out  # the demo takes it too (same loader)
