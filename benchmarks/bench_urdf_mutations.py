@@ -26,7 +26,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
-from _mutations import OUTCOMES, classify, mutate_urdf, mutation_base, random_mutations
+from _mutations import (  # type: ignore[import-not-found]  # tests/ is on the path above
+    OUTCOMES,
+    classify,
+    mutate_urdf,
+    mutation_base,
+    random_mutations,
+)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -8,6 +8,14 @@ geometry sizes) and refuses a non-number, a non-finite value, a negative effort 
 limit, reversed position limits, a zero joint axis and an ``<inertial>`` without its mass or
 tensor, naming the link or joint, the attribute and the fix. After Pinocchio, the total mass it
 built is compared with the file's, so no silently changed number survives.
+
+Numbers are read as urdfdom reads them, not as Python does: Python's ``float`` accepts
+``" 0.012 "``, ``"0.0_12"``, Arabic-Indic or full-width digits, where urdfdom's C-locale stream
+fails and Pinocchio silently uses 0 (a link that keeps its mass and loses its rotational
+inertia). Every number must match :data:`URDF_NUMBER` (leading spaces allowed before a single
+number, vectors split on single spaces), and a raw tab, newline or character reference inside a
+number attribute is refused before any XML reader normalises it: ctkit's check and urdfdom agree
+on every number, or ctkit refuses the file.
 """
 
 from __future__ import annotations
@@ -25,7 +33,14 @@ from ctkit.formats.base import MimicRelation, Place, RobotFile
 from ctkit.formats.inertia import LinkInertia
 from ctkit.formats.messages import captured_stderr
 
-__all__ = ["UrdfContents", "build_urdf_model", "read_urdf", "read_urdf_xml", "rotation_rpy"]
+__all__ = [
+    "URDF_NUMBER",
+    "UrdfContents",
+    "build_urdf_model",
+    "read_urdf",
+    "read_urdf_xml",
+    "rotation_rpy",
+]
 
 _INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 _NUMERIC: dict[str, dict[str, int]] = {

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from ctkit.exceptions import RobotLoadError
 
-__all__ = ["expand_xacro", "find_package", "unresolved_packages"]
+__all__ = ["declared_arguments", "expand_xacro", "find_package", "unresolved_packages"]
 
 _LOCK = threading.Lock()
 _PACKAGE_URI = re.compile(r"package://([^/\"'\s]+)")
