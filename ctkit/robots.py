@@ -18,7 +18,7 @@ import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import pinocchio as pin
@@ -28,16 +28,25 @@ from ctkit.exceptions import (
     GripperLockWarning,
     InertiaError,
     JointNotFoundError,
+    NameNotFoundError,
     RobotLoadError,
     RobotLoadWarning,
     RobotNotFoundError,
 )
 from ctkit.formats import inertia_problems, read_robot_file
-from ctkit.formats.inspection import LinkMass, LoadReport, joint_infos
+from ctkit.formats.inertia import InertiaProblem, LinkInertia
+from ctkit.formats.inspection import (
+    LinkMass,
+    LoadReport,
+    actuator_lines,
+    effort_sources,
+    gravcomp_text,
+    joint_infos,
+)
 from ctkit.formats.messages import captured_stderr
 from ctkit.formats.mjcf import read_mjcf
 from ctkit.formats.mjcf_geometry import mjcf_visual_model
-from ctkit.formats.tree import TreeAnalysis, analyse_tree
+from ctkit.formats.tree import Chain, TreeAnalysis, analyse_tree
 from ctkit.formats.xacro import unresolved_packages
 from ctkit.model import ModelSource, RobotModel, neutral_within_limits
 
@@ -171,6 +180,7 @@ def load_robot(
     xacro_args: Mapping[str, object] | None = None,
     gravity: Sequence[float] | None = None,
     strict: bool = True,
+    chain: str | None = None,
 ) -> RobotModel:
     """Load a robot: a registered name, or a URDF, xacro or MJCF file.
 
@@ -196,9 +206,18 @@ def load_robot(
             ``$(find pkg)`` (before the file's own folder and its parents, example-robot-data
             and ``ROS_PACKAGE_PATH``).
         xacro_args: the arguments of a xacro file (``{"name": value}``).
-        gravity: the gravity vector in the world frame [m/s²]; ``(0, 0, -9.81)`` by default.
+        gravity: the gravity vector in the world frame [m/s²]; by default the file's (an MJCF
+            ``<option gravity>``), else ``(0, 0, -9.81)``.
         strict: refuse physically inconsistent inertias and a mass matrix that is not positive
-            definite (``False``: load anyway and warn).
+            definite (``False``: load anyway and warn). A link with rotational inertia but no
+            mass is refused only where a joint moves it directly: welded to the world, or fused
+            into its parent by a fixed joint (its tensor is then dropped), it is a warning.
+        chain: for a file with several arms (chains from the root to each tip of the moving
+            tree, listed by ``describe()``), the chain to drive, by its name: its own first
+            joint (where it branches off; for one arm, its root joint). The joints off that
+            chain are locked and the end effector is its tip. Without it the file loads whole
+            (the main chain is the one with the most actuated joints; ``ee_frame=`` in another
+            chain makes that one the reported main chain, locking nothing).
 
     Warns:
         RobotLoadWarning: a parser's message, an inertia problem accepted with ``strict=False``,
@@ -213,6 +232,7 @@ def load_robot(
         InertiaError: a link's inertia is not physical (``strict=True``).
         FrameNotFoundError: ``ee_frame`` is not a frame of the robot.
         JointNotFoundError: a locked joint is not a joint of the robot.
+        NameNotFoundError: ``chain`` is not the name of a chain (the error lists them).
     """
     text = os.fspath(spec)
     entry: RobotSpec | None = None
@@ -234,6 +254,8 @@ def load_robot(
     _check_joints(full, source_name)
     notes = list(parsed.messages)
     problems = [problem for link in parsed.links for problem in inertia_problems(link)]
+    problems, harmless = _harmless_massless_links(full, parsed.links, problems)
+    notes += harmless
     if problems and strict:
         first = problems[0]
         raise InertiaError(
@@ -249,10 +271,20 @@ def load_robot(
     if gravity is not None:
         full.gravity = pin.Motion(as_vector(gravity, 3, "gravity", broadcast=False), np.zeros(3))
     analysis = analyse_tree(full, parsed.mimic)
-    choice = _choose(entry, analysis, ee_frame, locked_joints, lock_grippers)
+    picked = _pick_chain(full, analysis, chain, ee_frame, name)
+    others = (
+        _other_chains_joints(full, picked, [g.name for g in analysis.grippers])
+        if picked is not None and chain is not None
+        else []
+    )
+    choice = _choose(entry, analysis, ee_frame, locked_joints, lock_grippers, picked, others)
     locked = choice.locked
     lock_q = neutral_within_limits(full)
     model = _reduce(full, locked, lock_q, name, source_name)
+    gravcomp_full = getattr(parsed, "gravcomp_model", None)
+    gravcomp = (
+        None if gravcomp_full is None else _reduce(gravcomp_full, locked, lock_q, name, source_name)
+    )
     lock_values = {
         joint: float(lock_q[full.joints[full.getJointId(joint)].idx_q]) for joint in locked
     }
@@ -265,23 +297,40 @@ def load_robot(
         mjcf_path=str(path) if parsed.format == "mjcf" else None,
         file=str(path),
     )
+    actuators = tuple(getattr(parsed, "actuators", ()))
     report = LoadReport(
         parsed.format,
         str(path),
-        joint_infos(full, parsed.mimic, lock_values),
+        joint_infos(
+            full,
+            parsed.mimic,
+            lock_values,
+            effort_sources(parsed.urdf_xml, actuators, full),
+        ),
         tuple(LinkMass(link.link, link.mass) for link in parsed.links),
-        analysis.main_chain,
+        picked.joints if picked is not None else analysis.main_chain,
         analysis.branches,
         choice.ee_reason,
         analysis.grippers,
         locked,
         choice.lock_reason,
         choice.home_reason,
+        chains=analysis.chains,
+        chain=picked.name if picked is not None else "",
+        actuators=actuator_lines(actuators),
+        gravcomp=gravcomp_text(gravcomp),
     )
+    options: dict[str, Any] = {} if gravcomp is None else {"gravcomp_model": gravcomp}
     robot = RobotModel(
-        model, name=name, ee_frame=choice.ee_frame, source=source, home=choice.home, report=report
+        model,
+        name=name,
+        ee_frame=choice.ee_frame,
+        source=source,
+        home=choice.home,
+        report=report,
+        **options,
     )
-    notes += _check_mass_matrix(robot, source_name, strict)
+    notes += _check_mass_matrix(robot, source_name, strict, parsed.links)
     robot.report = replace(report, warnings=tuple(notes))
     for note in notes:
         warnings.warn(f"{name}: {note}", RobotLoadWarning, stacklevel=2)
@@ -309,14 +358,56 @@ class _Choice:
     home_reason: str
 
 
+def _pick_chain(
+    model: pin.Model, analysis: TreeAnalysis, chain: str | None, ee_frame: str | None, robot: str
+) -> Chain | None:
+    """The chain asked for by ``chain=``, else the one holding ``ee_frame`` (several chains).
+
+    Raises:
+        NameNotFoundError: no chain is called ``chain``; the error lists the chains' names.
+    """
+    if chain is not None:
+        found = analysis.chain(chain)
+        if found is None:
+            raise NameNotFoundError("chain", chain, [c.name for c in analysis.chains], robot)
+        return found
+    if ee_frame is not None and len(analysis.chains) > 1:
+        return analysis.chain_of_frame(model, ee_frame)
+    return None
+
+
+def _other_chains_joints(model: pin.Model, picked: Chain, grippers: Sequence[str]) -> list[str]:
+    """The moving joints off ``picked``: every one but its own and the grippers at its tip."""
+    own = set(picked.joints)
+    tip = model.getJointId(picked.joints[-1])
+    kept = []
+    for index in range(1, model.njoints):
+        name = str(model.names[index])
+        if model.joints[index].nv == 0 or name in own:
+            continue
+        ancestor = model.parents[index]
+        while ancestor > 0 and ancestor != tip:
+            ancestor = model.parents[ancestor]
+        if name in grippers and ancestor == tip:
+            continue  # the picked chain's own gripper: locked or not by the gripper rule
+        kept.append(name)
+    return kept
+
+
 def _choose(
     entry: RobotSpec | None,
     analysis: TreeAnalysis,
     ee_frame: str | None,
     locked_joints: Sequence[str] | None,
     lock_grippers: bool,
+    picked: Chain | None = None,
+    others: Sequence[str] = (),
 ) -> _Choice:
-    """The locks, end effector and home: the caller's, else the registry's, else the analysis'."""
+    """The locks, end effector and home: the caller's, else the registry's, else the analysis'.
+
+    ``picked`` is the chain asked for with ``chain=`` and ``others`` the joints off it, which
+    are locked on top of the rest.
+    """
     detected = tuple(g.name for g in analysis.grippers)
     auto = False
     if locked_joints is not None:
@@ -333,8 +424,13 @@ def _choose(
             if detected
             else analysis.note or "no gripper joint detected"
         )
+    if picked is not None and others:
+        locked = (*locked, *(joint for joint in others if joint not in locked))
+        lock_reason += f"; and the joints off the chain {picked.name!r} (chain=...)"
     if ee_frame is not None:
         ee, ee_reason = ee_frame, "given (ee_frame=...)"
+    elif picked is not None:
+        ee, ee_reason = picked.tip, f"{picked.tip_reason}; the tip of the chain {picked.name!r}"
     elif entry is not None:
         ee, ee_reason = entry.ee_frame, "the registry's default"
     else:
@@ -480,6 +576,64 @@ def _package_dirs(urdf_path: Path, extra: Sequence[str | os.PathLike[str]]) -> l
     return dirs
 
 
+def _harmless_massless_links(
+    model: pin.Model, links: Sequence[LinkInertia], problems: list[InertiaProblem]
+) -> tuple[list[InertiaProblem], list[str]]:
+    """Sort out massless links with rotational inertia that cannot move anything.
+
+    A body without mass has no rotational inertia (I = ∫ρ r² dV and m = ∫ρ dV = 0 give ρ = 0),
+    so a link stating ``mass = 0`` with a tensor is a file convention (pybullet's "static" or
+    "frame" link), not a body. Where it sits decides whether that matters:
+
+    - **welded to the world** (fixed joints only up to the root, Pinocchio's joint 0): its
+      inertia is in the universe body, which no joint moves; M(q) and g(q) do not depend on it;
+    - **fused into its parent** (attached by a fixed joint to a moving body, e.g. a flange or a
+      grasp-target frame): Pinocchio would add its tensor to the body the joint moves; ctkit
+      removes it from that body (``model.inertias`` is changed in place), keeping the frame;
+    - **the body a moving joint moves directly**: its inertia would move with the joint: this
+      stays an :class:`~ctkit.exceptions.InertiaError` (``strict=True``).
+
+    Returns:
+        The problems that remain, and one warning per harmless link (naming it and why).
+    """
+    by_name = {link.link: link for link in links}
+    remaining: list[InertiaProblem] = []
+    notes: list[str] = []
+    frames = {str(f.name): i for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY}
+    for problem in problems:
+        index = frames.get(problem.link)
+        if not problem.massless or index is None or problem.link not in by_name:
+            remaining.append(problem)
+            continue
+        frame = model.frames[index]
+        attached = model.frames[frame.parentFrame]
+        if frame.parentJoint == 0:
+            notes.append(
+                f"inertia: link {problem.link!r} has rotational inertia without mass "
+                f"({problem.value}): it is welded to the world through fixed joints only, so "
+                "no joint moves it and M(q), g(q) do not depend on it; harmless (ignored)"
+            )
+            continue
+        if attached.type != pin.FrameType.FIXED_JOINT:
+            remaining.append(problem)
+            continue
+        link = by_name[problem.link]
+        tensor = frame.placement.act(pin.Inertia(0.0, link.com, link.inertia))
+        body = model.inertias[frame.parentJoint]
+        model.inertias[frame.parentJoint] = pin.Inertia.FromDynamicParameters(
+            body.toDynamicParameters() - tensor.toDynamicParameters()
+        )
+        notes.append(
+            f"inertia: link {problem.link!r} has rotational inertia without mass "
+            f"({problem.value}): a massless frame fused into the body of joint "
+            f"{model.names[frame.parentJoint]!r} through the fixed joint "
+            f"{attached.name!r}; a body without mass has no inertia, so ctkit drops that "
+            "tensor (Pinocchio would add it to the moving body) and keeps the frame; give the "
+            "link a mass if it is a real body"
+        )
+    return remaining, notes
+
+
 def _check_joints(model: pin.Model, source: str) -> None:
     """Refuse a model without moving joints, a floating base, and reversed position limits."""
     if model.nv == 0:
@@ -579,9 +733,23 @@ MASS_MATRIX_SAMPLES = 8
 """Random configurations (besides home) at which ``load_robot`` checks that M(q) is PD."""
 
 
-def _check_mass_matrix(robot: RobotModel, source: str, strict: bool) -> list[str]:
+def _largest_number(links: Sequence[LinkInertia]) -> str:
+    """The link with the largest mass or inertia entry, as text (for messages)."""
+    if not links:
+        return "no link states an inertia"
+    largest = max(links, key=lambda link: max(abs(link.mass), float(np.max(np.abs(link.inertia)))))
+    return (
+        f"the largest link inertia is {largest.link!r}'s: mass {largest.mass:g} kg, "
+        f"inertia up to {float(np.max(np.abs(largest.inertia))):g} kg·m²"
+    )
+
+
+def _check_mass_matrix(
+    robot: RobotModel, source: str, strict: bool, links: Sequence[LinkInertia] = ()
+) -> list[str]:
     """Check that M(q) is positive definite at home and at sampled configurations.
 
+    M(q) and g(q) at home must be finite (a 1e308 kg link overflows them): always refused.
     A mass matrix singular at home (a moving joint that carries no mass) is always refused. One
     that is indefinite, at home or at any of :data:`MASS_MATRIX_SAMPLES` random configurations
     within the limits (seeded, so loads are repeatable), means inertias that are not physical:
@@ -591,6 +759,14 @@ def _check_mass_matrix(robot: RobotModel, source: str, strict: bool) -> list[str
         The warnings (with ``strict=False``).
     """
     M = robot.mass_matrix(robot.home())
+    for label, values in (("M(q)", M), ("g(q)", robot.gravity(robot.home()))):
+        if not np.all(np.isfinite(values)):
+            raise RobotLoadError(
+                source,
+                f"{label} at home is not finite ({_largest_number(links)}): a mass, inertia "
+                "or length too large for double-precision arithmetic; give masses in kg, "
+                "inertias in kg·m² and lengths in m",
+            )
     eigenvalues = np.linalg.eigvalsh(M)
     scale = max(float(np.max(np.abs(np.diag(M)))), 1.0)
     indefinite = "M(q) is indefinite: some link inertias are not physical (see the warnings)"
@@ -601,7 +777,14 @@ def _check_mass_matrix(robot: RobotModel, source: str, strict: bool) -> list[str
     try:
         np.linalg.cholesky(M)
     except np.linalg.LinAlgError:
-        empty = [robot.joint_names[i] for i in range(robot.nv) if M[i, i] <= 1e-12 * scale]
+        joint_of_dof = [
+            str(robot.model.names[j])
+            for j in range(1, robot.model.njoints)
+            for _ in range(robot.model.joints[j].nv)
+        ]
+        empty = list(
+            dict.fromkeys(joint_of_dof[i] for i in range(robot.nv) if M[i, i] <= 1e-12 * scale)
+        )
         detail = (
             f"joints {empty} move no mass or inertia" if empty else "the mass matrix is singular"
         )
@@ -614,7 +797,10 @@ def _check_mass_matrix(robot: RobotModel, source: str, strict: bool) -> list[str
     for _ in range(MASS_MATRIX_SAMPLES):
         q = robot.random_configuration(rng)
         try:
-            np.linalg.cholesky(robot.mass_matrix(q))
+            sample = robot.mass_matrix(q)
+            if not np.all(np.isfinite(sample)):
+                raise np.linalg.LinAlgError("not finite")
+            np.linalg.cholesky(sample)
         except np.linalg.LinAlgError:
             where = ", ".join(f"{v:.3g}" for v in q)
             message = (
