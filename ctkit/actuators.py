@@ -314,6 +314,7 @@ def actuated_model(robot: RobotModel, actuator: Actuator) -> RobotModel:
         ee_frame=robot.ee_frame,
         source=robot.source,
         home=robot.home(),
+        gravcomp_model=robot.gravcomp_model,
     )
 
 

@@ -185,6 +185,12 @@ class RobotModel:
         joint_names: the moving joints' names, one per joint.
         dof_names: one label per velocity coordinate (``nv`` of them, the columns of a result):
             the joint's name, or ``name[k]`` for each coordinate of a multi-DOF joint.
+        gravcomp_model: the gravity-compensated fractions of the bodies (MJCF ``gravcomp``) as
+            a Pinocchio model of the same joints, or ``None``. The simulated plant adds
+            τ_gc = g_gc(q) (``pinocchio.computeGeneralizedGravity`` on it); the variants
+            (:meth:`with_payload`, :meth:`scaled`, :meth:`perturbed`) keep it unchanged, so they
+            compensate the original bodies (a payload is not compensated), and it is pickled with
+            the model.
     """
 
     def __init__(
@@ -196,6 +202,7 @@ class RobotModel:
         source: ModelSource | None = None,
         home: ArrayLike | None = None,
         report: LoadReport | None = None,
+        gravcomp_model: pin.Model | None = None,
     ) -> None:
         """Wrap a Pinocchio model.
 
@@ -208,11 +215,31 @@ class RobotModel:
                 :func:`home_within_limits`.
             report: what the loader decided (end effector, locks, warnings), for
                 :meth:`describe`.
+            gravcomp_model: the gravity-compensated part of the bodies (MJCF ``gravcomp``): a
+                Pinocchio model of the same joints whose body inertias are the compensated
+                fractions of the bodies'; the plant adds τ_gc = g_gc(q) (MuJoCo's
+                ``qfrc_gravcomp``). ``None`` (no compensation) by default; it is copied.
 
         Raises:
             FrameNotFoundError: ``ee_frame`` is not a frame of the model.
+            InvalidParameterError: ``gravcomp_model`` does not have the model's joints.
         """
         self.model: pin.Model = model.copy()
+        self.gravcomp_model: pin.Model | None = None
+        if gravcomp_model is not None:
+            if (gravcomp_model.njoints, gravcomp_model.nq, gravcomp_model.nv) != (
+                model.njoints,
+                model.nq,
+                model.nv,
+            ) or list(gravcomp_model.names) != list(model.names):
+                raise InvalidParameterError(
+                    "gravcomp_model",
+                    gravcomp_model.name,
+                    f"it must have the joints of {name!r} ({model.njoints - 1} joints, nq = "
+                    f"{model.nq}, nv = {model.nv}, the same names): build it from the same "
+                    "model with the compensated body inertias",
+                )
+            self.gravcomp_model = gravcomp_model.copy()
         self.name = name
         self.source = source if source is not None else ModelSource()
         self._data = self.model.createData()
@@ -251,7 +278,15 @@ class RobotModel:
         """
         return (
             _restore,
-            (self.model, self.name, self.ee_frame, self.source, self._home, self.report),
+            (
+                self.model,
+                self.name,
+                self.ee_frame,
+                self.source,
+                self._home,
+                self.report,
+                self.gravcomp_model,
+            ),
         )
 
     def __repr__(self) -> str:
@@ -613,6 +648,7 @@ class RobotModel:
             source=replace(self.source),
             home=self._home,
             report=self.report,
+            gravcomp_model=self.gravcomp_model,
         )
         variant._visual_model = self._visual_model
         return variant
@@ -720,6 +756,15 @@ def _restore(
     source: ModelSource,
     home: FloatArray,
     report: LoadReport | None = None,
+    gravcomp_model: pin.Model | None = None,
 ) -> RobotModel:
     """A pickled :class:`RobotModel` rebuilt (see ``RobotModel.__reduce__``)."""
-    return RobotModel(model, name=name, ee_frame=ee_frame, source=source, home=home, report=report)
+    return RobotModel(
+        model,
+        name=name,
+        ee_frame=ee_frame,
+        source=source,
+        home=home,
+        report=report,
+        gravcomp_model=gravcomp_model,
+    )

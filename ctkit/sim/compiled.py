@@ -13,14 +13,17 @@ The kernel implements
   inertia and nonlinear choices, PD/PID with either anti-windup, PD + gravity, independent-joint
   PID with its own saturation, feedforward + PD, the independent-joint feedforward, decoupled
   CT without an estimator — as their exact classes (a subclass may change the law: Python);
-* the plant: ABA, viscous friction, a constant disturbance (per scenario in a batch), the torque
-  limit, continuous and other non-Euclidean joints (q ⊕ δ by Pinocchio's ``integrate``);
+* the plant: ABA, the joint friction (viscous and regularised Coulomb,
+  :class:`~ctkit.sim.friction.JointFriction`, the robot file's by default), a constant
+  disturbance (per scenario in a batch), the torque limit, continuous and other non-Euclidean
+  joints (q ⊕ δ by Pinocchio's ``integrate``);
 * integrators: semi-implicit Euler and RK4, with substeps; the zero-order hold;
 * the logs ``q``, ``v``, ``tau``, ``tau_cmd`` and the signals ``integral_error`` and ``a_cmd``,
   divergence with the run so far, a controller's non-finite output named.
 
 Everything else runs in Python: a controller of the user's own, an observer, a term-scaled model
-estimate, a disturbance function, contact, an actuator model, joint stops, the adaptive
+estimate, a disturbance function, contact, an actuator model, joint stops, gravity
+compensation (the file's ``gravcomp``), the adaptive
 integrator, a per-sample callback. A batch uses the kernel when all its scenarios can.
 
 :func:`engine` forces a path (for tests and benchmarks); the environment variable
@@ -242,6 +245,8 @@ def unsupported_reason(spec: RunSpec) -> str | None:
         return "a state-dependent disturbance (a function, or contact)"
     if spec.stops is not None:
         return "joint stops (joint_limits='urdf')"
+    if spec.gravcomp is not None:
+        return "gravity compensation of the plant's bodies (the file's gravcomp)"
     if spec.task.task is not None or spec.task.cartesian is not None:
         return "a task-space run"
     if spec.steps < 2:
@@ -458,8 +463,12 @@ def _scenario(core: ModuleType, spec: RunSpec) -> Any | None:
     s.set_models(plant.model, None if estimate is None else estimate.model.model)
     if spec.limit is not None:
         s.has_limit, s.limit = True, spec.limit
-    if spec.friction is not None:
-        s.has_friction, s.friction = True, spec.friction
+    friction = spec.friction
+    if friction is not None:
+        s.has_friction, s.friction = True, friction.viscous
+        if friction.coulomb is not None and friction.velocity_scale is not None:
+            s.has_coulomb, s.coulomb = True, friction.coulomb
+            s.velocity_scale = friction.velocity_scale
     if spec.constant_disturbance is not None:
         s.has_constant, s.constant = True, spec.constant_disturbance
     s.control_euclidean = pid.difference is None

@@ -53,9 +53,10 @@ from ctkit.model import RobotModel
 from ctkit.result import SimulationResult
 from ctkit.sim import compiled
 from ctkit.sim.checks import bounded_rows, is_usage_error, nonfinite_command, saturate
+from ctkit.sim.friction import stack_friction
 from ctkit.sim.logs import Logs, allocate_signal_logs, build_result
 from ctkit.sim.parallel import ModelBatch, resolve_threads
-from ctkit.sim.plant import JointStops, Plant
+from ctkit.sim.plant import GravityCompensation, JointStops, Plant
 from ctkit.sim.progress import ProgressBar, SampleCallback, sample_hook
 from ctkit.sim.spec import (
     Disturbance,
@@ -372,13 +373,15 @@ class _Lockstep:
         self.joints = tuple(first.plant.dof_names)
         self.functions = [(b, s.disturbance_fn) for b, s in enumerate(specs) if s.disturbance_fn]
         self.active = np.ones(size, dtype=bool)
+        gravcomp = [spec.gravcomp for spec in specs]
         self.plant = Plant.of(
             models,
-            friction=first.friction,
+            friction=stack_friction([spec.friction for spec in specs], nv),
             load=self._load if self.functions else None,
             stops=_stacked_stops(specs),
             constant=constant if np.any(constant) else None,
             actuation=first.actuation,
+            gravcomp=None if all(g is None for g in gravcomp) else GravityCompensation(gravcomp),
         )
         # logs are (steps, B, n): a step writes one contiguous block, and a scenario's result
         # holds the strided view [:, b] of its samples (no copy into fresh memory)

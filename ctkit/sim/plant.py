@@ -2,17 +2,20 @@
 
 The plant follows the lab report's convention
 
-    M(q) q̈ + N(q, q̇) + B q̇ + τ_D(t, q, q̇) = τ + τ_stop(q, q̇),
+    M(q) q̈ + N(q, q̇) + B q̇ + F_c sat(q̇/v_s) + τ_D(t, q, q̇) = τ + τ_stop(q, q̇) + τ_gc(q),
 
 solved by ABA — Pinocchio's, through :attr:`ctkit.RobotModel.unchecked` for one scenario, or
 through :class:`~ctkit.sim.parallel.ModelBatch` (one model per scenario, grouped) for a batch:
 
-* B q̇: viscous friction, plus the actuators' reflected damping N² B_m (and the reduced-order
-  DC motor's back-EMF damping);
+* B q̇ + F_c sat(q̇/v_s): the joint friction (:class:`~ctkit.sim.friction.JointFriction`, the
+  robot file's by default), its viscous part plus the actuators' reflected damping N² B_m (and
+  the reduced-order DC motor's back-EMF damping);
 * τ_D: the disturbance load; its constant part is subtracted once per control period
   (:attr:`Plant.input_torque`), its state-dependent part — a user function, a contact's
   −J_pᵀ F — at every evaluation (:attr:`Plant.load`);
 * τ_stop: the joint stops (:class:`JointStops`), when asked for;
+* τ_gc = g_gc(q): the gravity compensation of the file's ``gravcomp`` bodies
+  (:class:`GravityCompensation`, from :attr:`ctkit.RobotModel.gravcomp_model`);
 * the actuators' reflected inertia N² J_m sits on the model's diagonal (Pinocchio's
   ``armature``); a DC motor makes the input a voltage (:class:`Motor` for the full model's
   currents, a gain N K_m / R for the reduced one).
@@ -35,11 +38,12 @@ from ctkit._validation import FloatArray, require_positive
 from ctkit.actuators import Actuator, DCMotor, JointActuation, actuated_model, joint_actuation
 from ctkit.exceptions import InvalidParameterError
 from ctkit.model import RobotModel
+from ctkit.sim.friction import JointFriction
 
 if TYPE_CHECKING:
     from ctkit.sim.parallel import ModelBatch
 
-__all__ = ["Actuation", "JointStops", "Load", "Motor", "Plant"]
+__all__ = ["Actuation", "GravityCompensation", "JointStops", "Load", "Motor", "Plant"]
 
 Load = Callable[[float, FloatArray, FloatArray], FloatArray]
 """The state-dependent disturbance load τ_D(t, q, q̇) [N·m], same leading shape as q̇."""
@@ -239,6 +243,40 @@ class JointStops:
         return self.names[j], float(t[k]), float(x[k, j])
 
 
+class GravityCompensation:
+    """Gravity compensation of bodies (MJCF ``gravcomp``): τ_gc = +g_gc(q) [N·m], as MuJoCo.
+
+    MuJoCo's ``gravcomp`` applies to each body the force −γ m g at its centre of mass (γ its
+    compensated fraction), which is the generalised force ``qfrc_gravcomp`` = g_gc(q): the
+    generalised gravity torque of a model whose body inertias are the fractions γ (m, c, I)
+    (:attr:`ctkit.RobotModel.gravcomp_model`), computed by Pinocchio's
+    ``computeGeneralizedGravity``. The plant adds it to the joint torque at every evaluation.
+
+    Attributes:
+        models: the gravity-compensation model of each row (one for one scenario; one per
+            scenario of a batch, ``None`` for a scenario without compensation).
+    """
+
+    def __init__(self, models: Sequence[pin.Model | None]) -> None:
+        """The compensation of one scenario (one model) or of a batch (one entry per row)."""
+        self.models = list(models)
+        self._data = [None if m is None else m.createData() for m in self.models]
+
+    def torque(self, q: FloatArray) -> FloatArray:
+        """τ_gc = g_gc(q) [N·m] for q ``(nq,)`` (one scenario) or ``(B, nq)`` (a batch)."""
+        if q.ndim == 1:
+            model, data = self.models[0], self._data[0]
+            return np.array(pin.computeGeneralizedGravity(model, data, q))
+        out = np.zeros((q.shape[0], self._nv()))
+        for b, (model, data) in enumerate(zip(self.models, self._data, strict=True)):
+            if model is not None:
+                out[b] = pin.computeGeneralizedGravity(model, data, q[b])
+        return out
+
+    def _nv(self) -> int:
+        return int(next(m.nv for m in self.models if m is not None))
+
+
 _STRUCTURES: dict[int, tuple[pin.Model, tuple[Any, ...]]] = {}
 _STRUCTURES_MAX = 64
 
@@ -272,9 +310,11 @@ class Plant:
         nq: configuration size.
         nv: velocity size.
         is_euclidean: whether q ⊕ δ = q + δ.
-        friction: B ``(nv,)`` [N·m·s/rad] (the actuators' damping included), or ``None``.
+        friction: the bound joint friction (``(nv,)`` or ``(B, nv)``, the actuators' damping
+            included in its viscous part), or ``None``.
         load: τ_D(t, q, q̇), the state-dependent disturbance, or ``None``.
         stops: the joint stops, or ``None``.
+        gravcomp: the gravity compensation τ_gc(q), or ``None``.
         motor: the full DC motor's currents, or ``None``.
         input_torque: u ↦ the constant net joint torque of a period (gain·u − τ_D,const), or
             ``None`` when it is u itself.
@@ -289,24 +329,27 @@ class Plant:
         nq: int,
         nv: int,
         is_euclidean: bool,
-        friction: FloatArray | None = None,
+        friction: JointFriction | None = None,
         load: Load | None = None,
         stops: JointStops | None = None,
         constant: FloatArray | None = None,
         input_gain: FloatArray | None = None,
         motor: Motor | None = None,
+        gravcomp: GravityCompensation | None = None,
     ) -> None:
         """Assemble the plant from its dynamics and effects (see the attributes)."""
         self.forward_dynamics = forward_dynamics
         self.plus = plus
         self.nq, self.nv, self.is_euclidean = nq, nv, is_euclidean
         self.friction = friction
+        self._resisting = None if friction is None else friction.resisting
         self.load = load
         self.stops = stops if stops else None
+        self.gravcomp = gravcomp
         self.motor = motor
         self._frozen: NDArray[np.bool_] | None = None
         self.input_torque = _input_map(None if motor is not None else constant, input_gain)
-        bare = friction is None and load is None and self.stops is None
+        bare = friction is None and load is None and self.stops is None and gravcomp is None
         self.bare_forward_dynamics = forward_dynamics if bare else None
         self.acceleration: Callable[[float, FloatArray, FloatArray, FloatArray], FloatArray] = (
             (lambda t, q, v, tau: forward_dynamics(q, v, tau)) if bare else self._acceleration
@@ -317,11 +360,12 @@ class Plant:
         cls,
         dynamics: RobotModel | ModelBatch,
         *,
-        friction: FloatArray | None = None,
+        friction: JointFriction | None = None,
         load: Load | None = None,
         stops: JointStops | None = None,
         constant: FloatArray | None = None,
         actuation: Actuation | None = None,
+        gravcomp: GravityCompensation | None = None,
     ) -> Plant:
         """The plant of one scenario on a model, or of a batch on a :class:`ModelBatch`.
 
@@ -350,14 +394,17 @@ class Plant:
             constant=constant,
             input_gain=gain,
             motor=motor,
+            gravcomp=gravcomp,
         )
 
     def _acceleration(self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
-        """ABA(q, q̇, τ − B q̇ + τ_stop(q, q̇) − τ_D(t, q, q̇))."""
-        if self.friction is not None:
-            tau = tau - self.friction * v
+        """ABA(q, q̇, τ − (B q̇ + F_c sat(q̇/v_s)) + τ_stop(q, q̇) + τ_gc(q) − τ_D(t, q, q̇))."""
+        if self._resisting is not None:
+            tau = tau - self._resisting(v)
         if self.stops is not None:
             tau = tau + self.stops.torque(q, v)
+        if self.gravcomp is not None:
+            tau = tau + self.gravcomp.torque(q)
         if self.load is not None:
             tau = tau - self.load(t, q, v)
         return self.forward_dynamics(q, v, tau)

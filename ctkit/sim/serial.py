@@ -49,10 +49,11 @@ from ctkit.sim.checks import (
     stopped_message,
 )
 from ctkit.sim.logs import Logs, allocate_signal_logs, build_result
-from ctkit.sim.plant import Plant
+from ctkit.sim.plant import GravityCompensation, Plant
 from ctkit.sim.progress import ProgressBar, SampleCallback, sample_hook
 from ctkit.sim.spec import (
     Disturbance,
+    FrictionOption,
     Integrator,
     JointLimitsOption,
     RunOptions,
@@ -84,7 +85,7 @@ def simulate(
     v0: ArrayLike | None = None,
     disturbance: Disturbance = None,
     torque_limit: TorqueLimit = None,
-    friction: float | ArrayLike | None = None,
+    friction: FrictionOption = "file",
     integrator: Integrator = "rk4",
     plant_dt: float = 1e-3,
     rtol: float = 1e-9,
@@ -112,9 +113,20 @@ def simulate(
         v0: initial velocity ``(nv,)`` [rad/s]; zero (the arm starts at rest) by default.
         disturbance: the load τ_D [N·m]: a scalar or ``(nv,)`` constant, or a function
             ``f(t, q, v) -> (nv,)`` evaluated by the plant integrator.
-        torque_limit: actuator saturation |τ| <= limit [N·m]: a scalar, ``(nv,)``, or ``"urdf"`` for
-            the robot description's effort limits; ``None`` for no saturation.
-        friction: viscous friction coefficients B [N·m·s/rad] of the plant, scalar or ``(nv,)``.
+        torque_limit: actuator saturation |τ| <= limit [N·m]: a scalar, ``(nv,)``, or ``"file"``
+            for the robot file's actuator limits (URDF ``effort``, MJCF ``forcerange`` or
+            ``ctrlrange`` × ``gear``: ``model.effortLimit``; ``"urdf"`` is the same); ``None``
+            (the default) for no saturation. Saturation is opt-in, not the file's default,
+            because the designs studied with ctkit are unsaturated: a limit changes the law
+            that is being studied (its windup, its stability), so it is asked for by name.
+        friction: the plant's joint friction τ_f = −B q̇ − F_c sat(q̇/v_s)
+            (:mod:`ctkit.sim.friction`): ``"file"`` (the default) takes the robot file's
+            damping B (``model.damping``) and Coulomb friction F_c (``model.friction``,
+            MJCF ``frictionloss``), with the velocity scale v_s tuned to ``plant_dt``; a file
+            without either runs exactly as without friction. A scalar or ``(nv,)`` is viscous
+            B [N·m·s/rad] alone (no Coulomb part); a
+            :class:`~ctkit.sim.friction.JointFriction` sets both; ``None`` is no friction at
+            all (the rigid, frictionless plant). An actuator's damping adds to B either way.
         integrator: ``"rk4"`` (fixed-step classical Runge–Kutta), ``"euler"`` (semi-implicit Euler)
             or ``"adaptive"`` (scipy ``solve_ivp``, DOP853, tolerances ``rtol``/``atol``).
         plant_dt: the longest fixed plant step [s]; each control period is split into
@@ -174,7 +186,7 @@ def simulate(
 
 
 def single_plant(spec: RunSpec) -> Plant:
-    """The plant of one scenario: ABA, friction, disturbance function, stops, actuator."""
+    """The plant of one scenario: ABA, friction, disturbance function, stops, actuator, gravcomp."""
     fn, joints = spec.disturbance_fn, tuple(spec.plant.dof_names)
     return Plant.of(
         spec.plant,
@@ -183,6 +195,7 @@ def single_plant(spec: RunSpec) -> Plant:
         stops=spec.stops,
         constant=spec.constant_disturbance,
         actuation=spec.actuation,
+        gravcomp=None if spec.gravcomp is None else GravityCompensation([spec.gravcomp]),
     )
 
 

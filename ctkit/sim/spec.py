@@ -20,6 +20,7 @@ from dataclasses import dataclass, fields
 from typing import Any, Literal, TypedDict
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, as_vector, require_positive
@@ -33,6 +34,7 @@ from ctkit.exceptions import (
     ShapeError,
 )
 from ctkit.model import RobotModel
+from ctkit.sim.friction import FrictionOption, JointFriction, resolve_friction
 from ctkit.sim.plant import Actuation, JointStops
 from ctkit.sim.progress import SampleCallback
 from ctkit.sim.steppers import INTEGRATORS
@@ -44,6 +46,7 @@ __all__ = [
     "MAX_SUBSTEPS",
     "Disturbance",
     "DisturbanceFunction",
+    "FrictionOption",
     "Integrator",
     "JointLimitsOption",
     "RunOptions",
@@ -61,7 +64,7 @@ __all__ = [
 Integrator = Literal["rk4", "euler", "adaptive"]
 DisturbanceFunction = Callable[[float, FloatArray, FloatArray], ArrayLike]
 Disturbance = float | ArrayLike | DisturbanceFunction | None
-TorqueLimit = float | ArrayLike | Literal["urdf"] | None
+TorqueLimit = float | ArrayLike | Literal["file", "urdf"] | None
 JointLimitsOption = Literal["urdf"] | None
 
 
@@ -74,7 +77,7 @@ class SimulateOptions(TypedDict, total=False):
 
     dt: float
     torque_limit: TorqueLimit
-    friction: float | ArrayLike | None
+    friction: FrictionOption
     integrator: Integrator
     plant_dt: float
     rtol: float
@@ -93,7 +96,7 @@ class RunOptions:
 
     dt: float = 1e-3
     torque_limit: TorqueLimit = None
-    friction: float | ArrayLike | None = None
+    friction: FrictionOption = "file"
     integrator: str = "rk4"
     plant_dt: float = 1e-3
     rtol: float = 1e-9
@@ -133,7 +136,8 @@ class RunSpec:
         q0: the initial configuration ``(nq,)`` [rad].
         v0: the initial velocity ``(nv,)`` [rad/s].
         limit: the saturation of the plant's input ``(nv,)`` [N·m, or V for a DC motor], or None.
-        friction: viscous friction B ``(nv,)`` [N·m·s/rad] (actuator damping included), or None.
+        friction: the plant's joint friction, bound ``(nv,)`` (viscous B with the actuator
+            damping included, and the regularised Coulomb part), or ``None``.
         constant_disturbance: the constant part of τ_D ``(nv,)`` [N·m], or ``None``.
         disturbance_fn: the state-dependent τ_D(t, q, q̇) (a user function and/or the contact's
             load), or ``None``.
@@ -145,6 +149,7 @@ class RunSpec:
         actuation: the actuator bound to the plant, or ``None``.
         task: the task-space logging and contact of the run.
         stops: the joint stops, or ``None``.
+        gravcomp: the plant's gravity-compensation model (its ``gravcomp_model``), or ``None``.
     """
 
     plant: RobotModel
@@ -158,7 +163,7 @@ class RunSpec:
     q0: FloatArray
     v0: FloatArray
     limit: FloatArray | None
-    friction: FloatArray | None
+    friction: JointFriction | None
     constant_disturbance: FloatArray | None
     disturbance_fn: DisturbanceFunction | None
     integrator: str
@@ -169,6 +174,7 @@ class RunSpec:
     actuation: Actuation | None
     task: TaskRun
     stops: JointStops | None
+    gravcomp: pin.Model | None
 
     @property
     def steps(self) -> int:
@@ -252,9 +258,6 @@ def build_spec(
     start = q_ref[0].copy() if q0 is None else initial_configuration(plant, q0)
     start_v = np.zeros(nv) if v0 is None else as_vector(v0, nv, "v0", broadcast=False)
     limit = resolve_torque_limit(options.torque_limit, plant)
-    friction = None if options.friction is None else as_vector(options.friction, nv, "friction")
-    if friction is not None and np.any(friction < 0):
-        raise InvalidParameterError("friction", options.friction, "coefficients must be >= 0")
     constant, function = _split_disturbance(task.disturbance, nv)
     simulated, actuation = plant, None
     if options.actuator is not None:
@@ -262,7 +265,13 @@ def build_spec(
         actuation.check_signals(controller.signal_names)
         simulated = actuation.model
         limit = actuation.command_limit(limit)
-        friction = actuation.damping if friction is None else friction + actuation.damping
+    # on the plant as simulated (a drive's N² J_m is part of the inertia that sets the step)
+    asked = n_sub
+    friction, n_sub = resolve_friction(
+        options.friction, simulated, dt, n_sub, None if actuation is None else actuation.damping
+    )
+    if n_sub > asked:
+        check_substeps(n_sub, "friction", options.friction, dt)
     # tuned on the plant as simulated: a drive's reflected inertia N² J_m is part of the mass
     stops = _stops(simulated, options.joint_limits, dt / n_sub, t, q_ref)
     context = RunContext(
@@ -297,6 +306,7 @@ def build_spec(
         actuation=actuation,
         task=task,
         stops=stops,
+        gravcomp=simulated.gravcomp_model,
     )
 
 
@@ -421,22 +431,28 @@ def initial_configuration(plant: RobotModel, q0: ArrayLike) -> FloatArray:
 
 
 def resolve_torque_limit(limit: TorqueLimit | str, plant: RobotModel) -> FloatArray | None:
-    """The saturation limits ``(nv,)`` [N·m]: a number, ``(nv,)``, ``"urdf"`` (effort), or None.
+    """The saturation limits ``(nv,)`` [N·m]: a number, ``(nv,)``, ``"file"``, or None.
+
+    ``"file"`` (``"urdf"`` is the same, its older name) takes the robot file's actuator limits,
+    Pinocchio's ``model.effortLimit``: URDF ``<limit effort>``, or what the MJCF reader made of
+    the actuators' ``forcerange``, ``ctrlrange`` × ``gear`` and ``actuatorfrcrange``.
 
     Raises:
-        InvalidParameterError: a limit is not > 0, or the URDF gives no positive effort limit.
+        InvalidParameterError: a limit is not > 0, or the file gives no positive effort limit.
         ShapeError: the limits are not scalar or ``(nv,)``.
     """
     if limit is None:
         return None
     if isinstance(limit, str):
-        if limit != "urdf":
-            raise InvalidParameterError("torque_limit", limit, 'expected a number, (nv,) or "urdf"')
+        if limit not in ("file", "urdf"):
+            raise InvalidParameterError(
+                "torque_limit", limit, 'expected a number, (nv,), "file" or None'
+            )
         effort = plant.limits.effort
         if not np.all((effort > 0) & np.isfinite(effort)):
             raise InvalidParameterError(
                 "torque_limit",
-                "urdf",
+                limit,
                 f"the robot file of {plant.name!r} gives no finite positive effort limit for "
                 f"{[n for n, e in zip(plant.dof_names, effort, strict=True) if not 0 < e < np.inf]}"
                 ": give torque_limit as a number or (nv,) [N·m]",

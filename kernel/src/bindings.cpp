@@ -113,6 +113,11 @@ void validate(const PyScenario &s) {
   size("v0", s.v0.size(), s.nv);
   if (s.has_limit) size("limit", s.limit.size(), s.nv);
   if (s.has_friction) size("friction", s.friction.size(), s.nv);
+  if (s.has_coulomb) {
+    if (!s.has_friction) fail("has_coulomb needs has_friction (B, zeros for none)");
+    size("coulomb", s.coulomb.size(), s.nv);
+    size("velocity_scale", s.velocity_scale.size(), s.nv);
+  }
   if (s.has_constant) size("constant", s.constant.size(), s.nv);
   if (s.has_control_limit) size("control_limit", s.control_limit.size(), s.nv);
   for (const Gain *g : {&s.kp, &s.kd, &s.ki}) {
@@ -186,6 +191,9 @@ NB_MODULE(_core, m) {
       .def_rw("limit", &PyScenario::limit)
       .def_rw("has_friction", &PyScenario::has_friction)
       .def_rw("friction", &PyScenario::friction)
+      .def_rw("has_coulomb", &PyScenario::has_coulomb)
+      .def_rw("coulomb", &PyScenario::coulomb)
+      .def_rw("velocity_scale", &PyScenario::velocity_scale)
       .def_rw("has_constant", &PyScenario::has_constant)
       .def_rw("constant", &PyScenario::constant)
       .def_rw("control_euclidean", &PyScenario::control_euclidean)

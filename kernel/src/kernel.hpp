@@ -2,7 +2,7 @@
 //
 // The loop is ctkit.sim.serial.run specialised to the computed-torque family
 // (ctkit.controllers.computed_torque.CTLike) and the plant without state-dependent effects
-// (ctkit.sim.plant.Plant: ABA, viscous friction, a constant disturbance), integrated by
+// (ctkit.sim.plant.Plant: ABA, joint friction, a constant disturbance), integrated by
 // semi-implicit Euler or RK4 with substeps under a zero-order hold. Every operation is written in
 // the order the Python path performs it, so that both round alike (see loop.cpp).
 #pragma once
@@ -66,6 +66,9 @@ struct Scenario {
   Vec limit;  // |u| <= limit [N·m]
   bool has_friction = false;
   Vec friction;  // B [N·m·s/rad]
+  bool has_coulomb = false;  // (with has_friction) the regularised Coulomb part
+  Vec coulomb;               // F_c [N·m]
+  Vec velocity_scale;        // v_s [rad/s]
   bool has_constant = false;
   Vec constant;  // τ_D,const [N·m]
 

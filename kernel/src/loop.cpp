@@ -6,7 +6,8 @@
 //   ctkit.controllers.computed_torque.CTLike       τ = M̂ q̈_calc + N̂ (one RNEA when exact), clip
 //   ctkit.sim.checks.saturate                      u = min(max(τ_cmd, −limit), limit)
 //   ctkit.controllers.pid.PIDKernel.advance        ε ← ε + dt ε̇ (clamp, back-calculation)
-//   ctkit.sim.plant.Plant                          q̈ = ABA(q, q̇, u − τ_D,const − B q̇)
+//   ctkit.sim.plant.Plant                          q̈ = ABA(q, q̇, u − τ_D,const − τ_f)
+//   ctkit.sim.friction.JointFriction.resisting     τ_f = B q̇ [+ F_c min(max(q̇/v_s, −1), 1)]
 //   ctkit.sim.steppers.euler_period / rk4_period   n_sub steps of h = dt / n_sub
 // Pinocchio's algorithms are called with Eigen::Ref arguments and the LOCAL convention, the
 // signatures the pin wheel instantiated (and its Python bindings call).
@@ -91,7 +92,7 @@ struct LoopState {
   Dynamics *control = nullptr;  // the controller's dynamics: its own, or the plant's when it
                                 // computes with the very plant model (one workspace, warm)
   Vec q, v, integral, error, velocity_error, a, term, tau, tau_cmd, u, excess, rate;
-  Vec acc, q_next, step, v2, v3, v4, a1, a2, a3, a4, q_stage, tau_net;
+  Vec acc, q_next, step, v2, v3, v4, a1, a2, a3, a4, q_stage, tau_net, band;
   int k = 0;
   explicit LoopState(const Scenario &s) : plant(*s.plant) {
     if (s.control == s.plant) {
@@ -105,7 +106,7 @@ struct LoopState {
     integral = Vec::Zero(s.nv);
     // Pinocchio's integrate and difference write into outputs of the right size only
     for (Vec *x : {&error, &velocity_error, &a, &term, &tau, &tau_cmd, &u, &excess, &rate, &acc,
-                   &step, &v2, &v3, &v4, &a1, &a2, &a3, &a4, &tau_net})
+                   &step, &v2, &v3, &v4, &a1, &a2, &a3, &a4, &tau_net, &band})
       x->setZero(s.nv);
     q_next.setZero(s.nq);
     q_stage.setZero(s.nq);
@@ -125,11 +126,22 @@ void plus(const Scenario &s, Dynamics &plant, const Vec &q, const Vec &d, Vec &o
     pinocchio::integrate(*plant.model, q, d, out);
 }
 
-/// The plant's acceleration ABA(q, q̇, τ − B q̇) under the held net torque τ.
+/// The plant's acceleration ABA(q, q̇, τ − τ_f) under the held net torque τ, with the friction
+/// τ_f = B q̇ + F_c sat(q̇/v_s), sat(x) = min(max(x, −1), 1), in JointFriction.resisting's order
+/// (elementwise products, a quotient and min/max: the same roundings as numpy's).
 const Vec &acceleration(const Scenario &s, LoopState &st, const Vec &q, const Vec &v,
                         const Vec &tau) {
   if (!s.has_friction) return st.plant.aba(q, v, tau);
-  st.tau_net = tau - s.friction.cwiseProduct(v);
+  if (!s.has_coulomb) {
+    st.tau_net = tau - s.friction.cwiseProduct(v);
+    return st.plant.aba(q, v, st.tau_net);
+  }
+  for (Eigen::Index i = 0; i < v.size(); ++i) {
+    const double x = v[i] / s.velocity_scale[i];
+    // numpy's maximum and minimum: NaN propagates (std::max(NaN, -1) returns its first argument)
+    st.band[i] = std::isnan(x) ? x : std::min(std::max(x, -1.0), 1.0);
+  }
+  st.tau_net = tau - (s.friction.cwiseProduct(v) + s.coulomb.cwiseProduct(st.band));
   return st.plant.aba(q, v, st.tau_net);
 }
 

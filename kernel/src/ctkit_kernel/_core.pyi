@@ -24,6 +24,9 @@ class Scenario:
     limit: NDArray[np.float64]
     has_friction: bool
     friction: NDArray[np.float64]
+    has_coulomb: bool
+    coulomb: NDArray[np.float64]
+    velocity_scale: NDArray[np.float64]
     has_constant: bool
     constant: NDArray[np.float64]
     control_euclidean: bool
