@@ -287,8 +287,10 @@ def test_panda_adaptive_payload_ends_tracking_like_exact_computed_torque(
         panda, 5.0, 0.0, gamma, payload, inertia_rate=50.0, hold_correction=True
     )
     start = learning.sample(0.0)
+    # the estimate converges to the payload when the plant is the rigid model the regressor
+    # describes: the file's joint damping (0.003 N·m·s/rad) is left out (friction=None)
     runs = [
-        ctkit.simulate(loaded, law, learning, 20.0, q0=start.q, v0=start.v)
+        ctkit.simulate(loaded, law, learning, 20.0, q0=start.q, v0=start.v, friction=None)
         for law in (adaptive, ComputedTorque(loaded, 250.0, 55.0))
     ]
     errors = [run.metrics(window=(18.0, 20.0)).rms_error.max() for run in runs]
@@ -303,7 +305,7 @@ def test_panda_adaptive_payload_ends_tracking_like_exact_computed_torque(
     start = task.sample(0.0)
     frozen = SlotineLiAdaptive(panda, 5.0, 0.0, 0.0, payload, estimates[-1], inertia_rate=50.0)
     task_errors = [
-        ctkit.simulate(loaded, law, task, 10.0, q0=start.q, v0=start.v)
+        ctkit.simulate(loaded, law, task, 10.0, q0=start.q, v0=start.v, friction=None)
         .metrics(window=(8.0, 10.0))
         .rms_error.max()
         for law in (frozen, ComputedTorque(loaded, 250.0, 55.0))

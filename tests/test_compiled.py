@@ -682,7 +682,7 @@ KERNEL_SPEC_FIELDS = {
     "plant", "controller", "context", "t", "dt", "q_ref", "v_ref", "a_ref", "q0", "v0", "limit",
     "friction", "constant_disturbance", "integrator", "n_sub", "max_state_sq",
     # what unsupported_reason sends to Python
-    "disturbance_fn", "actuation", "task", "stops",
+    "disturbance_fn", "actuation", "task", "stops", "gravcomp",
     # the adaptive integrator's (Python only)
     "rtol", "atol",
 }  # fmt: skip

@@ -134,8 +134,14 @@ def test_free_frictionless_arm_conserves_energy(lab: RobotModel) -> None:
 
 def test_free_panda_conserves_energy_with_adaptive_integration() -> None:
     panda = ctkit.load_robot("panda")
-    result = ctkit.simulate(
-        panda, ZeroTorque(7), SetPoint(panda.home()), 0.5, dt=0.01, integrator="adaptive"
+    result = ctkit.simulate(  # (conservation needs the rigid plant: not the file's damping)
+        panda,
+        ZeroTorque(7),
+        SetPoint(panda.home()),
+        0.5,
+        dt=0.01,
+        integrator="adaptive",
+        friction=None,
     )
     E = energy(panda, result.q, result.v)
     assert np.abs(E - E[0]).max() < 1e-6

@@ -197,6 +197,7 @@ def _ctkit_run(
         dt=DT,
         integrator=integrator,
         plant_dt=DT,
+        friction=None,  # the minimal loops' plant: rigid, frictionless (not the file's damping)
     )
 
 
