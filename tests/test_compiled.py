@@ -44,6 +44,7 @@ from ctkit.exceptions import (
     SimulationError,
 )
 from ctkit.sim import compiled
+from ctkit.sim.friction import JointFriction
 from ctkit.sim.progress import ProgressBar
 from ctkit.sim.serial import run
 from ctkit.sim.spec import RunOptions, build_spec
@@ -132,6 +133,18 @@ LAB_CASES: dict[str, tuple[Callable[[ctkit.RobotModel], Controller], dict[str, A
         lambda m: ComputedTorque(m, 100, 20, 200),
         {"friction": [0.5, 0.2], "disturbance": [1.0, -2.0]},
     ),
+    "ct coulomb friction euler": (
+        lambda m: ComputedTorque(m, 100, 20, 200),
+        {"friction": JointFriction([0.2, 0.1], [1.0, 0.5]), "integrator": "euler"},
+    ),
+    "ct coulomb friction rk4 substeps": (
+        lambda m: ComputedTorque(m, 100, 20),
+        {"friction": JointFriction(0.0, [2.0, 1.0]), "dt": 5e-3, "plant_dt": 1e-3},
+    ),
+    "ct coulomb friction given scale, saturated": (
+        lambda m: ComputedTorque(m, 400, 40, 2000, anti_windup="clamp"),
+        {"friction": JointFriction(0.3, 1.5, velocity_scale=0.05), "torque_limit": 8.0},
+    ),
     "ct coupled gains": (
         lambda m: ComputedTorque(m, [[100, 10], [10, 80]], [[20, 1], [1, 18]]),
         {},
@@ -196,6 +209,31 @@ def test_panda(panda: ctkit.RobotModel, integrator: str) -> None:
         panda, lambda: ComputedTorque(panda, 100, 20), sine(panda, 0.1), integrator=integrator
     )
     assert_same(a, b)
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_panda_with_coulomb_friction(panda: ctkit.RobotModel, integrator: str) -> None:
+    """The file's damping and a Coulomb friction of 0.5 N·m on every joint, v_s tuned."""
+    friction = JointFriction(np.array(panda.model.damping), 0.5)
+    a, b = both(
+        panda,
+        lambda: ComputedTorque(panda, 100, 20),
+        sine(panda, 0.1),
+        integrator=integrator,
+        friction=friction,
+    )
+    assert_same(a, b)
+    assert np.array_equal(a.q, b.q)  # (elementwise arithmetic and min/max: bit for bit)
+
+
+def test_the_kernel_takes_the_default_runs_of_files_with_friction(panda: ctkit.RobotModel) -> None:
+    """friction="file" by default: the Panda's damping, xarm7's damping and Coulomb friction."""
+    xarm = ctkit.load_robot("xarm7")
+    assert np.any(np.asarray(xarm.model.friction) > 0)
+    for arm in (panda, xarm):
+        with compiled.engine("auto"):
+            result = ctkit.simulate(arm, ComputedTorque(arm, 100, 20), sine(arm, 0.1), 0.05)
+        assert result.engine == "compiled", arm.name
 
 
 @pytest.mark.parametrize("integrator", ["euler", "rk4"])
@@ -494,6 +532,41 @@ def test_a_batch_matches_serial_runs_and_the_lockstep_loop(lab: ctkit.RobotModel
         assert_same(alone, y)
 
 
+def _with_file_friction(arm: ctkit.RobotModel, damping: float, coulomb: float) -> ctkit.RobotModel:
+    model = arm.model.copy()
+    model.damping[:] = damping
+    model.friction[:] = coulomb
+    return ctkit.RobotModel(model, name=f"{arm.name}+friction", ee_frame=arm.ee_frame)
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_a_batch_with_each_plants_own_coulomb_friction(
+    lab: ctkit.RobotModel, integrator: str
+) -> None:
+    """friction="file" per scenario, stacked (B, nv): kernel = lockstep = serial to round-off."""
+    plants = [
+        _with_file_friction(lab, 0.2, 1.0),
+        lab,
+        _with_file_friction(lab.with_payload(0.5), 0.0, 0.5),
+        _with_file_friction(lab, 0.4, 0.0),
+    ]
+    options: dict[str, Any] = {"dt": 5e-3, "plant_dt": 1e-3, "integrator": integrator}
+    runs = []
+    for mode in ("python", "compiled"):
+        controllers = [ComputedTorque(lab, 100, 20, 100) for _ in plants]
+        with compiled.engine(mode):  # type: ignore[arg-type]
+            runs.append(ctkit.simulate_batch(plants, controllers, sine(lab), 1.0, **options))
+    for b, (x, y) in enumerate(zip(*runs, strict=True)):
+        assert (x.engine, y.engine) == ("python", "compiled")
+        assert np.abs(x.q - y.q).max() <= 1e-9, b  # (the lockstep ABA: WORLD convention)
+        with compiled.engine("python"):
+            alone = ctkit.simulate(
+                plants[b], ComputedTorque(lab, 100, 20, 100), sine(lab), 1.0, **options
+            )
+        assert_same(alone, y)
+    assert np.abs(runs[1][0].q - runs[1][1].q).max() > 1e-3  # (the frictions differ)
+
+
 def test_a_batch_on_continuous_joints_matches_the_lockstep_loop(kinova: ctkit.RobotModel) -> None:
     plants = [kinova, kinova.with_payload(0.3), kinova.with_payload(0.6)]
     q0s = [kinova.integrate(kinova.home(), np.full(kinova.nv, 0.05 * b)) for b in range(3)]
@@ -665,6 +738,13 @@ def test_the_extension_refuses_what_would_read_or_write_out_of_bounds(
     s.inertia, s.inertia_diag = 1, np.ones(1)
     with pytest.raises(ValueError, match="inertia_diag has 1 entries, expected 2"):
         core.run([s], 10, 1)
+    s.inertia_diag, s.has_coulomb = np.ones(2), True
+    with pytest.raises(ValueError, match="has_coulomb needs has_friction"):
+        core.run([s], 10, 1)
+    s.has_friction, s.friction, s.coulomb = True, np.zeros(2), np.ones(2)
+    with pytest.raises(ValueError, match="velocity_scale has 0 entries, expected 2"):
+        core.run([s], 10, 1)
+    s.has_coulomb = s.has_friction = False
     s.inertia_diag, s.nonlinear = np.ones(2), 3
     with pytest.raises(ValueError, match="nonlinear table is not set"):
         core.run([s], 10, 1)

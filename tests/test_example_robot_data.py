@@ -45,6 +45,7 @@ from ctkit.cli import main
 from ctkit.controllers import ComputedTorque
 from ctkit.demo import lab_reference
 from ctkit.gains import pd_gains
+from ctkit.sim.friction import FrictionOption
 
 pytestmark = pytest.mark.filterwarnings("ignore::ctkit.GripperLockWarning")
 
@@ -220,21 +221,32 @@ def test_home_is_inside_the_limits_and_a_demo_second_stays_there(
     home = robot.home()
     assert np.all((home >= lower) & (home <= upper))
     gains = pd_gains(10.0, 1.0, dof=robot.nv)
-    result = ctkit.simulate(
-        robot,
-        ComputedTorque(robot, gains.kp, gains.kd),
-        lab_reference(robot),
-        1.0,
-        dt=2e-3,
-        q0=home,
-        integrator="euler",
-    )
+
+    def demo(friction: FrictionOption) -> ctkit.SimulationResult:
+        return ctkit.simulate(
+            robot,
+            ComputedTorque(robot, gains.kp, gains.kd),
+            lab_reference(robot),
+            1.0,
+            dt=2e-3,
+            q0=home,
+            integrator="euler",
+            friction=friction,
+        )
+
+    result = demo("file")  # the default: the file's damping and friction, if any
     assert result.status == "completed"
     assert np.all(np.isfinite(result.q))
     assert np.all(np.isfinite(result.v))
     if robot.is_euclidean:
         assert np.all(result.q >= lower - 1e-9)
         assert np.all(result.q <= upper + 1e-9)
+    # that the lab's gains (ωn = 10 on the rigid model) move every joint is a statement about the
+    # rigid plant: a file's Coulomb friction (xarm7, z1: up to 1 N·m on wrists of 1e-4 kg·m²)
+    # holds a light joint that those gains push with millinewton-metres
+    model = robot.model
+    if np.any(np.asarray(model.damping)) or np.any(np.asarray(model.friction)):
+        result = demo(None)
     moved = np.ptp(result.q, axis=0)
     assert np.all(moved[np.isfinite(upper - lower) & (upper - lower > 0.05)] > 1e-3)
 

@@ -340,7 +340,9 @@ def test_torque_limit_file_is_the_effort_limit_and_urdf_its_alias(panda: ctkit.R
         for limit in ("file", "urdf", np.array(panda.model.effortLimit))
     ]
     assert np.array_equal(runs[0].torque_limit, np.array(panda.model.effortLimit))
-    assert np.array_equal(runs[0].q, runs[1].q) and np.array_equal(runs[0].q, runs[2].q)
+    assert np.array_equal(runs[0].q, runs[1].q)
+    assert np.array_equal(runs[0].q, runs[2].q)
+    assert np.any(runs[0].tau != runs[0].tau_cmd)  # (really saturated)
 
 
 # ---------------------------------------------------------------------- serial and batch

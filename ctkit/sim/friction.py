@@ -177,7 +177,11 @@ class JointFriction:
         bound = JointFriction.__new__(JointFriction)
         bound.viscous = viscous = as_vector(self.viscous, nv, "friction viscous")
         bound.coulomb, bound.velocity_scale = None, None
-        coulomb = as_vector(self.coulomb, nv, "friction coulomb") if self.has_coulomb else None
+        coulomb = (
+            as_vector(self.coulomb, nv, "friction coulomb")
+            if self.coulomb is not None and np.any(self.coulomb)
+            else None
+        )
         if coulomb is None and not np.any(viscous > 0.0):
             return bound, n_sub
         inertia = effective_inertia(plant)
@@ -195,23 +199,17 @@ class JointFriction:
         bound.coulomb, bound.velocity_scale = coulomb, scale
         return bound, n
 
-    def with_viscous(self, extra: FloatArray) -> JointFriction:
-        """A copy with ``extra`` [N·m·s/rad] added to B (a drive's damping): B + extra."""
-        out = JointFriction.__new__(JointFriction)
-        out.viscous = self.viscous + extra
-        out.coulomb, out.velocity_scale = self.coulomb, self.velocity_scale
-        return out
-
     def resisting(self, v: FloatArray) -> FloatArray:
         """B q̇ + F_c sat(q̇ / v_s) [N·m] for q̇ ``(nv,)`` or ``(B, nv)``: the torque it takes away.
 
         Bound frictions only. Viscous only, it is ``B * q̇`` (the very operation of the plant
         without Coulomb friction); the compiled kernel performs the same operations in this order.
         """
-        if self.coulomb is None:
+        coulomb, scale = self.coulomb, self.velocity_scale
+        if coulomb is None or scale is None:
             return np.asarray(self.viscous * v)
-        band = np.minimum(np.maximum(v / self.velocity_scale, -1.0), 1.0)
-        return np.asarray(self.viscous * v + self.coulomb * band)
+        band = np.minimum(np.maximum(v / scale, -1.0), 1.0)
+        return np.asarray(self.viscous * v + coulomb * band)
 
     def torque(self, v: FloatArray) -> FloatArray:
         """τ_f = −B q̇ − F_c sat(q̇ / v_s) [N·m], same shape as ``v`` (bound frictions only)."""
@@ -258,8 +256,16 @@ def resolve_friction(
         ShapeError: coefficients that are neither scalar nor ``(nv,)``.
     """
     chosen = _chosen(option, plant)
-    if added is not None:
-        chosen = JointFriction(added) if chosen is None else chosen.with_viscous(added)
+    if added is not None:  # B + added, the chosen B sized first (a ShapeError names it)
+        chosen = (
+            JointFriction(added)
+            if chosen is None
+            else JointFriction(
+                as_vector(chosen.viscous, plant.nv, "friction viscous") + added,
+                0.0 if chosen.coulomb is None else chosen.coulomb,
+                chosen.velocity_scale,
+            )
+        )
     if chosen is None:
         return None, n_sub
     return chosen.bind(plant, dt, n_sub)
