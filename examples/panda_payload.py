@@ -1,6 +1,7 @@
 """An unknown 2 kg payload on the Panda: adaptive control learns it, sliding mode rides it out.
 
-The plant is the Panda carrying 2 kg 5 cm beyond its tool frame (``arm.with_payload``); every
+The plant is the Panda carrying 2 kg 5 cm beyond its tool frame (``arm.with_payload``), rigid
+(``friction=None``: without the URDF's joint damping, which no controller here models); every
 controller's model is the bare arm. The learning reference is a sum of three sinusoids per joint
 about the home pose (``SumOfSinusoids.excitation``, ±0.3 rad), started on the reference.
 
@@ -118,7 +119,11 @@ def _run(
 ) -> tuple[ctkit.SimulationResult, Row]:
     """Simulate from the reference's start, report, and the table row of the run."""
     start = reference.sample(0.0)
-    result = ctkit.simulate(plant, controller, reference, duration, q0=start.q, v0=start.v)
+    # the rigid plant the payload regressor describes (the estimate then converges to the true
+    # payload): without the URDF's joint damping of 0.003 N·m·s/rad, friction=None
+    result = ctkit.simulate(
+        plant, controller, reference, duration, q0=start.q, v0=start.v, friction=None
+    )
     options.report(label, result)
     windows = [(duration - min(span, duration / 2), duration) for span in (2.0, 5.0)]
     return result, (
