@@ -3,12 +3,13 @@
 Each scenario b is what :func:`ctkit.simulate` would run alone — its own plant model (a payload,
 perturbed inertias), controller (gains, model), reference, initial state and disturbance load —
 
-    M_b(q_b) q̈_b + N_b(q_b, q̇_b) + B q̇_b + τ_D,b = τ_b,
+    M_b(q_b) q̈_b + N_b(q_b, q̇_b) + τ_f,b(q̇_b) + τ_D,b = τ_b,
 
 with the controller sampled every ``dt`` and its torque held (zero-order hold) while the plant is
 integrated. The batch shares the sampling period, the duration and every option of ``simulate``
-(integrator, saturation, friction, contact, actuator, joint limits), so every step advances all
-scenarios: one parallel ABA per plant-model group and stage
+(integrator, saturation, friction, contact, actuator, joint limits; ``friction="file"`` takes
+each scenario's own plant's damping and Coulomb friction, stacked ``(B, nv)``), so every step
+advances all scenarios: one parallel ABA per plant-model group and stage
 (:class:`~ctkit.sim.parallel.ModelBatch`), and the controllers on ``(B, nv)`` arrays
 (:func:`~ctkit.controllers.batched.partition`: one batched computed torque for all CT scenarios,
 one for PD + gravity, a per-scenario loop for controllers without a batched path).

@@ -4,7 +4,8 @@ The plant follows the lab report's convention
 
     M(q) q̈ + N(q, q̇) + B q̇ + τ_D = τ,
 
-where τ_D is a disturbance load the actuators must overcome and B an optional viscous friction, both
+where τ_D is a disturbance load the actuators must overcome and B q̇ the viscous part of the joint
+friction (the robot file's by default, with its Coulomb part: :mod:`ctkit.sim.friction`), both
 unknown to the controller. The controller runs at its own period ``dt``: at every control instant
 ``t_k = k·dt`` it reads the state, and its torque (saturated to the torque limit) is held constant
 (zero-order hold) while the plant is integrated over ``[t_k, t_k+1)`` — by fixed-step RK4 or
@@ -130,7 +131,9 @@ def simulate(
         integrator: ``"rk4"`` (fixed-step classical Runge–Kutta), ``"euler"`` (semi-implicit Euler)
             or ``"adaptive"`` (scipy ``solve_ivp``, DOP853, tolerances ``rtol``/``atol``).
         plant_dt: the longest fixed plant step [s]; each control period is split into
-            ``ceil(dt/plant_dt)`` equal substeps.
+            ``ceil(dt/plant_dt)`` equal substeps, or more where the friction's damping is stiff
+            for that step (h B/m > 0.5 on a joint of effective inertia m: see
+            :mod:`ctkit.sim.friction`); it also sets the Coulomb band's v_s.
         rtol: relative tolerance of the adaptive integrator.
         atol: absolute tolerance of the adaptive integrator.
         max_state: the run stops as diverged when ‖(q, q̇)‖ exceeds this bound.
