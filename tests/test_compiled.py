@@ -674,6 +674,21 @@ def test_a_kernel_built_for_another_pinocchio_is_not_used() -> None:
     assert done.stdout.split() == ["False", "True"]
 
 
+def test_a_kernel_built_from_another_ctkit_is_not_used() -> None:
+    """A build whose Scenario lacks fields this ctkit sets (Coulomb friction, say) is refused."""
+    done = _python(
+        """
+        import ctkit_kernel._core as core
+        core.INTERFACE = 1  # as if built before the Coulomb fields were added
+        import ctkit
+        status = ctkit.sim.compiled.kernel_status()
+        print(status.available, "interface 1" in status.reason)
+        """
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["False", "True"]
+
+
 def test_ctrl_c_stops_a_long_kernel_run() -> None:
     """The kernel runs in chunks: SIGINT (Ctrl-C) ends a 10 s-of-wall-time run within a chunk."""
     code = textwrap.dedent(

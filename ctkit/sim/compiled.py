@@ -84,6 +84,8 @@ _KINDS = (
     ct.DecoupledCT,
 )
 _SIGNALS = ("integral_error", "a_cmd")
+_INTERFACE = 2
+"""The kernel INTERFACE (its Scenario fields) this module fills; another build is not used."""
 
 
 _ENGINE: contextvars.ContextVar[Engine | None] = contextvars.ContextVar(
@@ -160,7 +162,18 @@ def _load() -> tuple[KernelStatus, ModuleType | None]:
         )
     else:
         built = str(core.PINOCCHIO_VERSION)
-        if built != pin.__version__:
+        interface = int(getattr(core, "INTERFACE", 1))
+        if interface != _INTERFACE:
+            entry = (
+                KernelStatus(
+                    False,
+                    f"ctkit-kernel has interface {interface}, this ctkit fills interface "
+                    f"{_INTERFACE} (the kernel was built from another ctkit); {fix}",
+                    built,
+                ),
+                None,
+            )
+        elif built != pin.__version__:
             entry = (
                 KernelStatus(
                     False,

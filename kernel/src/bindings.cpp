@@ -172,6 +172,8 @@ void run(const std::vector<PyScenario *> &scenarios, int until, int threads,
 NB_MODULE(_core, m) {
   m.doc() = "ctkit's compiled closed loop (see ctkit.sim.compiled)";
   m.attr("PINOCCHIO_VERSION") = CTKIT_PINOCCHIO_VERSION;
+  // the Scenario fields ctkit.sim.compiled sets: raised when one is added (2: Coulomb friction)
+  m.attr("INTERFACE") = 2;
   m.attr("RUNNING") = static_cast<int>(RUNNING);
   m.attr("COMPLETED") = static_cast<int>(COMPLETED);
   m.attr("DIVERGED") = static_cast<int>(DIVERGED);

@@ -6,6 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 PINOCCHIO_VERSION: str
+INTERFACE: int
 RUNNING: int
 COMPLETED: int
 DIVERGED: int
