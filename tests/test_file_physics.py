@@ -5,10 +5,10 @@ the file) closes the loop on ctkit's plant (``friction="file"``, the default) an
 both integrated by RK4 at the same step with the torque held over each control period (through
 ``qfrc_applied``; the motors' ``ctrl`` stay zero and the joints are unlimited). Damping and
 armature are the same explicit ODE on both sides, so the runs agree to round-off. MuJoCo's
-friction loss is a constraint (exact stiction) and ctkit's Coulomb friction is regularised
+friction loss is a (soft) constraint and ctkit's Coulomb friction a regularised force
 (:mod:`ctkit.sim.friction`): they agree to round-off while no joint's velocity is inside ctkit's
-band |q̇| < v_s, and differ by what the band does at a velocity reversal otherwise (measured
-below). Closed forms on one joint check the law itself: the creep under a load below F_c, the
+band |q̇| < v_s, and differ by what each does in the stick phase of a velocity reversal otherwise
+(measured below). Closed forms on one joint check the law itself: the creep under a load below F_c, the
 acceleration above it, the viscous decay.
 """
 
@@ -249,6 +249,25 @@ def test_a_load_below_coulomb_creeps_at_the_predicted_velocity(integrator: str) 
     )
     assert result.v[-1, 0] == pytest.approx(creep, rel=1e-9)
     assert 0 < creep < float(friction.velocity_scale[0])  # (a creep, inside the band)
+
+
+def test_the_creep_is_the_size_of_mujocos_own_under_its_default_solref() -> None:
+    """Neither law holds a joint under a load below F_c: MuJoCo's soft friction-loss constraint
+    creeps too. One joint, τ = 0.5 and 0.9 N·m against F_c = 1 N·m, 1 s at 1 ms steps: measured
+    1.00/1.06 and 1.80/1.90 mrad/s (ctkit/MuJoCo), within 10 %."""
+    xml = """<mujoco><option timestep="0.001" gravity="0 0 0" integrator="RK4"/><worldbody>
+      <body name="b"><joint name="j" type="hinge" axis="0 0 1" frictionloss="1" damping="0.2"/>
+      <inertial pos="0 0 0" mass="1" diaginertia="0.3 0.3 0.5"/></body></worldbody></mujoco>"""
+    m = mujoco.MjModel.from_xml_string(xml)
+    d = mujoco.MjData(m)
+    for tau in (0.5, 0.9):
+        mujoco.mj_resetData(m, d)
+        d.qfrc_applied[:] = tau
+        for _ in range(1000):
+            mujoco.mj_step(m, d)
+        ours = ctkit.simulate(rotor(0.2, 1.0), Hold(), SetPoint([0.0]), 1.0, disturbance=-tau)
+        assert 0.0 < ours.q[-1, 0] < 2e-3  # (a creep of millirads, not a slide)
+        assert ours.v[-1, 0] == pytest.approx(float(d.qvel[0]), rel=0.1)
 
 
 @pytest.mark.parametrize("integrator", ["euler", "rk4"])

@@ -51,9 +51,12 @@ the friction balances the load,
     q̇_creep = τ / (B + F_c / v_s)  ≈ v_s τ / F_c   (for B ≪ F_c / v_s),
 
 i.e. at most v_s. A load above F_c accelerates the joint as exact Coulomb friction does,
-q̈ = (τ − F_c − B q̇) / m once |q̇| > v_s. Over a 1 s hold under 0.5 F_c with v_s = 0.01 rad/s the
-joint drifts 5 mrad, where a real or MuJoCo joint would not move: compare such runs with a
-stiction model in mind.
+q̈ = (τ − F_c − B q̇) / m once |q̇| > v_s. Measured on one joint (m = 0.5 kg·m², F_c = 1 N·m,
+B = 0.2 N·m·s/rad, 1 ms steps, v_s = 2 mrad/s) under τ = 0.5 N·m: it creeps at 1.00 mrad/s,
+where a joint with true stiction would not move. MuJoCo's friction loss, a soft constraint,
+creeps too at its default ``solref``: 1.06 mrad/s on the same joint. A finer ``plant_dt``
+narrows the band and the creep with it (0.10 mrad/s at 0.1 ms). Judge long holds under a load
+below F_c with that in mind.
 
 :class:`JointFriction` is the user's explicit choice (``friction=JointFriction(...)`` in
 :func:`ctkit.simulate`); :func:`resolve_friction` turns every form of the ``friction`` option
