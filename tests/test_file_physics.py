@@ -8,8 +8,8 @@ armature are the same explicit ODE on both sides, so the runs agree to round-off
 friction loss is a (soft) constraint and ctkit's Coulomb friction a regularised force
 (:mod:`ctkit.sim.friction`): they agree to round-off while no joint's velocity is inside ctkit's
 band |q̇| < v_s, and differ by what each does in the stick phase of a velocity reversal otherwise
-(measured below). Closed forms on one joint check the law itself: the creep under a load below F_c, the
-acceleration above it, the viscous decay.
+(measured below). Closed forms on one joint check the law itself: the creep under a load below
+F_c, the acceleration above it, the viscous decay.
 """
 
 from __future__ import annotations
@@ -421,15 +421,18 @@ def test_gravcomp_agrees_with_mujoco(tmp_path: Path) -> None:
     assert np.abs(without.q - theirs).max() > 1e-4
 
 
-def test_full_gravcomp_is_weightlessness(lab: ctkit.RobotModel) -> None:
+@pytest.mark.parametrize("integrator", ["euler", "rk4", "adaptive"])
+def test_full_gravcomp_is_weightlessness(lab: ctkit.RobotModel, integrator: str) -> None:
     """Every body compensated whole: the arm released at rest stays where it is, in a batch too."""
     robot = ctkit.RobotModel(
         lab.model, name="floating", gravcomp_model=gravcomp_model(lab, {1: 1.0, 2: 1.0})
     )
     q0 = [0.7, -0.3]
-    alone = ctkit.simulate(robot, Hold2(), SetPoint(q0), 0.5, q0=q0)
+    alone = ctkit.simulate(robot, Hold2(), SetPoint(q0), 0.5, q0=q0, integrator=integrator)
     assert np.abs(alone.q - q0).max() < 1e-12
-    batch = ctkit.simulate_batch([robot, lab], [Hold2(), Hold2()], SetPoint(q0), 0.5, q0s=[q0, q0])
+    batch = ctkit.simulate_batch(
+        [robot, lab], [Hold2(), Hold2()], SetPoint(q0), 0.5, q0s=[q0, q0], integrator=integrator
+    )
     assert np.abs(batch[0].q - q0).max() < 1e-12
     assert np.abs(batch[1].q - q0).max() > 0.1  # (the other scenario falls)
     with compiled.engine("compiled"), pytest.raises(InvalidParameterError, match="gravcomp"):
