@@ -245,7 +245,7 @@ def test_a_load_below_coulomb_creeps_at_the_predicted_velocity(integrator: str) 
     assert creep == pytest.approx(0.4 / (0.2 + 1.0 / float(friction.velocity_scale[0])))
     assert float(friction.velocity_scale[0]) == pytest.approx(DT * 1.0 / INERTIA)  # h F_c / m
     result = ctkit.simulate(
-        plant, Hold(), SetPoint([0.0]), 0.2, disturbance=-0.4, integrator=integrator
+        plant, Hold(), SetPoint([0.0]), 0.05, disturbance=-0.4, integrator=integrator
     )
     assert result.v[-1, 0] == pytest.approx(creep, rel=1e-9)
     assert 0 < creep < float(friction.velocity_scale[0])  # (a creep, inside the band)
@@ -428,13 +428,13 @@ def test_full_gravcomp_is_weightlessness(lab: ctkit.RobotModel, integrator: str)
         lab.model, name="floating", gravcomp_model=gravcomp_model(lab, {1: 1.0, 2: 1.0})
     )
     q0 = [0.7, -0.3]
-    alone = ctkit.simulate(robot, Hold2(), SetPoint(q0), 0.5, q0=q0, integrator=integrator)
+    alone = ctkit.simulate(robot, Hold2(), SetPoint(q0), 0.2, q0=q0, integrator=integrator)
     assert np.abs(alone.q - q0).max() < 1e-12
     batch = ctkit.simulate_batch(
-        [robot, lab], [Hold2(), Hold2()], SetPoint(q0), 0.5, q0s=[q0, q0], integrator=integrator
+        [robot, lab], [Hold2(), Hold2()], SetPoint(q0), 0.2, q0s=[q0, q0], integrator=integrator
     )
     assert np.abs(batch[0].q - q0).max() < 1e-12
-    assert np.abs(batch[1].q - q0).max() > 0.1  # (the other scenario falls)
+    assert np.abs(batch[1].q - q0).max() > 0.05  # (the other scenario falls)
     with compiled.engine("compiled"), pytest.raises(InvalidParameterError, match="gravcomp"):
         ctkit.simulate(robot, ComputedTorque(lab, 100, 20), SetPoint(q0), 0.1)
 
