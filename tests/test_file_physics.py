@@ -471,3 +471,19 @@ def test_effective_inertia_is_the_inverse_of_the_inverse_mass_diagonal(
 ) -> None:
     inverse = np.linalg.inv(lab.mass_matrix(lab.home()))
     assert np.allclose(effective_inertia(lab) * np.diag(inverse), 1.0)
+
+
+def test_a_drives_damping_adds_to_the_files(panda: ctkit.RobotModel) -> None:
+    """B = the file's damping + N² B_m; the Coulomb part is the file's, v_s on the actuated M."""
+    drive = ctkit.actuators.GearedDrive(1e-5, 1e-4, 50.0)  # N² B_m = 0.25 N·m·s/rad
+    model = panda.model.copy()
+    model.friction[:] = 0.4
+    plant = ctkit.RobotModel(model, name="panda")
+    options = RunOptions(actuator=drive)
+    spec = build_spec(plant, ComputedTorque(panda, 100, 20), SetPoint(panda.home()), 0.1, options)
+    assert spec.friction is not None
+    assert np.allclose(spec.friction.viscous, np.asarray(panda.model.damping) + 0.25)
+    assert np.array_equal(spec.friction.coulomb, np.full(7, 0.4))
+    inertia = effective_inertia(spec.plant)  # (with N² J_m = 0.025 kg·m² on the diagonal)
+    assert np.allclose(spec.friction.velocity_scale, DT / spec.n_sub * 0.4 / inertia)
+    assert np.all(inertia > effective_inertia(plant))
