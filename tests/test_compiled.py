@@ -383,6 +383,13 @@ class _MyCT(ComputedTorque):
     """A user's controller: a subclass may change the law, so it runs in Python."""
 
 
+class _MyFriction(JointFriction):
+    """A user's friction law (here Coulomb doubled): the kernel knows only JointFriction's."""
+
+    def resisting(self, v: np.ndarray) -> np.ndarray:
+        return np.asarray(2.0 * super().resisting(v))
+
+
 class _MyEstimate(ctkit.ModelEstimate):
     """A user's model estimate: its methods may compute other terms."""
 
@@ -407,6 +414,11 @@ def _replaced_inertial(m: ctkit.RobotModel) -> Controller:
     ("make", "options", "why"),
     [
         (lambda m: _MyCT(m, 100, 20), {}, "_MyCT is not one of"),
+        (
+            lambda m: ComputedTorque(m, 100, 20),
+            {"friction": _MyFriction(0.1, 1.0)},
+            "friction law of its own",
+        ),
         (lambda m: DecoupledCT(m, 100, 20, estimator_gain=5.0), {}, "observer"),
         (lambda m: ComputedTorque(m, 100, 20), {"integrator": "adaptive"}, "adaptive"),
         (lambda m: ComputedTorque(m, 100, 20), {"joint_limits": "urdf"}, "joint stops"),

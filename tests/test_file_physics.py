@@ -487,3 +487,27 @@ def test_a_drives_damping_adds_to_the_files(panda: ctkit.RobotModel) -> None:
     inertia = effective_inertia(spec.plant)  # (with N² J_m = 0.025 kg·m² on the diagonal)
     assert np.allclose(spec.friction.velocity_scale, DT / spec.n_sub * 0.4 / inertia)
     assert np.all(inertia > effective_inertia(plant))
+
+
+class DoubledFriction(JointFriction):
+    """A friction law of the user's: twice JointFriction's (2 (B q̇ + F_c sat) exactly)."""
+
+    def resisting(self, v: np.ndarray) -> np.ndarray:
+        return np.asarray(2.0 * super().resisting(v))
+
+
+def test_a_friction_law_of_ones_own_is_integrated_not_ignored(lab: ctkit.RobotModel) -> None:
+    """A subclass keeps its law through binding and stacking (and runs in Python)."""
+    reference = Sinusoid(0.3, np.pi, dof=2)
+    mine = DoubledFriction(0.1, 0.5, velocity_scale=0.05)
+    same = JointFriction(0.2, 1.0, velocity_scale=0.05)
+    runs = [
+        ctkit.simulate(lab, ComputedTorque(lab, 100, 20), reference, 0.5, friction=f)
+        for f in (mine, same)
+    ]
+    assert runs[0].engine == "python"
+    assert np.array_equal(runs[0].q, runs[1].q)
+    batch = ctkit.simulate_batch(
+        lab, [ComputedTorque(lab, 100, 20) for _ in range(2)], reference, 0.5, friction=mine
+    )
+    assert np.abs(batch[0].q - runs[0].q).max() < 1e-12

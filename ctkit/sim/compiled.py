@@ -53,6 +53,7 @@ from ctkit.controllers.outer_loop import PIDOuterLoop
 from ctkit.controllers.pid import PIDKernel
 from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
 from ctkit.identification.estimate import ModelEstimate
+from ctkit.sim.friction import JointFriction
 from ctkit.sim.logs import Trace
 from ctkit.sim.progress import ProgressBar
 from ctkit.sim.spec import RunSpec
@@ -260,6 +261,8 @@ def unsupported_reason(spec: RunSpec) -> str | None:
         return "joint stops (joint_limits='urdf')"
     if spec.gravcomp is not None:
         return "gravity compensation of the plant's bodies (the file's gravcomp)"
+    if spec.friction is not None and type(spec.friction) is not JointFriction:
+        return f"a friction law of its own ({type(spec.friction).__name__})"
     if spec.task.task is not None or spec.task.cartesian is not None:
         return "a task-space run"
     if spec.steps < 2:

@@ -66,6 +66,7 @@ friction, or ``None`` when it has none.
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Sequence
 from typing import Literal
@@ -177,7 +178,7 @@ class JointFriction:
             ShapeError: a coefficient is neither scalar nor ``(nv,)``.
         """
         nv = plant.nv
-        bound = JointFriction.__new__(JointFriction)
+        bound = copy.copy(self)  # (a subclass stays itself: the kernel then leaves it to Python)
         bound.viscous = viscous = as_vector(self.viscous, nv, "friction viscous")
         bound.coulomb, bound.velocity_scale = None, None
         coulomb = (
@@ -323,10 +324,17 @@ def stack_friction(frictions: Sequence[JointFriction | None], nv: int) -> JointF
     has friction. Each row computes what its scenario's own friction computes (B q̇ + 0, at most a
     zero's sign apart).
     """
-    if all(f is None for f in frictions):
+    given = [f for f in frictions if f is not None]
+    if not given:
         return None
+    if len({type(f) for f in given}) > 1:
+        raise InvalidParameterError(
+            "friction",
+            sorted({type(f).__name__ for f in given}),
+            "a batch's scenarios need frictions of one class (they are stacked into one)",
+        )
     zeros = np.zeros(nv)
-    out = JointFriction.__new__(JointFriction)
+    out = copy.copy(given[0])
     out.viscous = np.stack([zeros if f is None else f.viscous for f in frictions])
     out.coulomb, out.velocity_scale = None, None
     if any(f is not None and f.coulomb is not None for f in frictions):
