@@ -6,6 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 PINOCCHIO_VERSION: str
+INTERFACE: int
 RUNNING: int
 COMPLETED: int
 DIVERGED: int
@@ -24,6 +25,9 @@ class Scenario:
     limit: NDArray[np.float64]
     has_friction: bool
     friction: NDArray[np.float64]
+    has_coulomb: bool
+    coulomb: NDArray[np.float64]
+    velocity_scale: NDArray[np.float64]
     has_constant: bool
     constant: NDArray[np.float64]
     control_euclidean: bool
