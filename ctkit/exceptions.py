@@ -8,8 +8,10 @@ handlers keep working.
 
 from __future__ import annotations
 
+import os
 import pickle
 from collections.abc import Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -311,3 +313,37 @@ class AllocationError(CtkitError, MemoryError):
             f"the run would log {samples} samples, {size / 2**30:.3g} GiB of arrays (more than "
             f"{limit / 2**30:.3g} GiB): lengthen dt or shorten the duration"
         )
+
+
+# ---------------------------------------------------------------- files, studies (issue 23)
+
+
+class ResultFileError(CtkitError, ValueError, OSError):
+    """A file cannot be written, or is not a whole ctkit result when read.
+
+    Writing: the file system refused (read-only, full, past a file-size limit, no permission, a
+    directory at the path); ``errno`` is the operating system's, so ``except OSError`` handlers
+    keep working. Reading: the file is unreadable, foreign, truncated, edited or damaged
+    (``errno`` is ``None``).
+
+    Attributes:
+        path: the file, when known.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        path: str | os.PathLike[str] | None = None,
+        errno: int | None = None,
+    ) -> None:
+        super().__init__(message)
+        self.path = None if path is None else Path(path)
+        self.errno = errno
+        self.strerror = None if errno is None else os.strerror(errno)
+        self.filename = None if path is None else str(path)
+
+    def __str__(self) -> str:  # OSError would otherwise format errno and strerror itself
+        return str(self.args[0])
+
+    def __reduce__(self) -> tuple[Any, ...]:  # errno and filename are OSError's slots
+        return (type(self), (self.args[0], self.filename, self.errno))

@@ -22,17 +22,13 @@ import numpy.typing as npt
 
 from ctkit._validation import FloatArray
 from ctkit.atomic import atomic_writer
-from ctkit.exceptions import CtkitError, InvalidParameterError
+from ctkit.exceptions import InvalidParameterError, ResultFileError
 
 if TYPE_CHECKING:
     from ctkit.model import RobotModel
 
 _FORMAT = "ctkit-result/2"  # 2: the header holds the sample count and a checksum
 _READABLE = ("ctkit-result/1", _FORMAT)  # /1 files load with their shapes checked
-
-
-class ResultFileError(CtkitError, ValueError):
-    """A file is not a whole ctkit result: unreadable, foreign, truncated, edited or damaged."""
 
 
 SETTLING_BAND_FRACTION = 0.02
@@ -376,6 +372,9 @@ class SimulationResult:
         Raises:
             InvalidParameterError: the suffix is neither ``.npz`` nor ``.csv``, or an array does
                 not have one row per sample.
+            ResultFileError: the file system refused the file (read-only, full, past a
+                file-size limit, no permission, a directory at ``path``): the message names
+                the path, the reason and a fix; an :class:`OSError` with the system's ``errno``.
         """
         target = Path(path)
         if target.suffix not in (".npz", ".csv"):
@@ -449,7 +448,9 @@ class SimulationResult:
         except Exception as exc:  # any decoding failure of a damaged file: zip, zlib, JSON, ...
             raise ResultFileError(
                 f"{source}: truncated, damaged or not a ctkit result file "
-                f"({type(exc).__name__}: {exc})"
+                f"({type(exc).__name__}: {exc})",
+                source,
+                exc.errno if isinstance(exc, OSError) else None,
             ) from exc
 
     @classmethod

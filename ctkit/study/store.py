@@ -41,7 +41,7 @@ from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from ctkit.atomic import remove_temporaries, sha256_hex, write_bytes
+from ctkit.atomic import pid_alive, remove_temporaries, sha256_hex, write_bytes
 from ctkit.exceptions import CtkitError, CtkitWarning
 from ctkit.study.spec import Study
 from ctkit.study.sweep import PARAMETERS
@@ -174,21 +174,9 @@ def _parse_owner(path: Path) -> dict[str, Any] | None:
         return None
     if not isinstance(content, dict) or not isinstance(content.get("pid"), int):
         return None
-    if content.get("host") == socket.gethostname() and not _alive(content["pid"]):
+    if content.get("host") == socket.gethostname() and not pid_alive(content["pid"]):
         return None  # left by a killed owner: the new one has not recorded itself yet
     return content
-
-
-def _alive(pid: int) -> bool:
-    if sys.platform == "win32":  # pragma: no cover - no signal 0 there
-        return True
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # pragma: no cover - another user's process
-        return True
-    return True
 
 
 if sys.platform == "win32":  # pragma: no cover - exercised on Windows only
