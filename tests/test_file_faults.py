@@ -169,7 +169,8 @@ def test_a_refusing_file_system_is_a_named_result_file_error(
         sample_result().save(target)
     monkeypatch.undo()
     error = caught.value
-    assert isinstance(error, OSError) and isinstance(error, CtkitError)
+    assert isinstance(error, OSError)
+    assert isinstance(error, CtkitError)
     assert error.errno == code
     assert error.path == target
     message = str(error)
@@ -226,7 +227,8 @@ def test_a_save_past_rlimit_fsize_is_a_named_result_file_error(tmp_path):
     report = json.loads(completed.stdout.strip().splitlines()[-1])
     assert report["type"] == "ResultFileError"
     assert report["errno"] == errno.EFBIG
-    assert "File too large" in report["message"] and "RLIMIT_FSIZE" in report["message"]
+    assert "File too large" in report["message"]
+    assert "RLIMIT_FSIZE" in report["message"]
     assert target.read_text() == "the previous file"
     assert temporaries(tmp_path) == []
 
@@ -267,7 +269,8 @@ def test_a_long_file_name_saves_and_its_temporary_name_fits(tmp_path, stem):
     prefix = temporary_prefix(target.name)
     assert prefix == temporary_prefix(target.name)  # the same for every writer of the target
     if len(target.name.encode()) > NAME_MAX - 40:
-        assert "~" in prefix and prefix != temporary_prefix(target.name[:-5] + "y.npz")
+        assert "~" in prefix
+        assert prefix != temporary_prefix(target.name[:-5] + "y.npz")
 
 
 def test_saving_over_a_symlink_writes_its_target_and_keeps_the_link(tmp_path):
@@ -279,9 +282,11 @@ def test_saving_over_a_symlink_writes_its_target_and_keeps_the_link(tmp_path):
     link.symlink_to(real)
     original = sample_result()
     original.save(link)
-    assert link.is_symlink() and link.resolve() == real.resolve()
+    assert link.is_symlink()
+    assert link.resolve() == real.resolve()
     assert_same(SimulationResult.load(real), original)
-    assert temporaries(tmp_path) == [] and temporaries(store) == []
+    assert temporaries(tmp_path) == []
+    assert temporaries(store) == []
     dangling = tmp_path / "next.npz"
     dangling.symlink_to(store / "next.npz")  # a link to a file not written yet
     original.save(dangling)
