@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import json
 import math
 import subprocess
 import sys
@@ -19,6 +20,7 @@ from ctkit.study import (
     Study,
     StudyDirectoryError,
     StudyError,
+    StudyManifestWarning,
     StudyResumeWarning,
     StudyTable,
     grid,
@@ -292,10 +294,14 @@ def two_batches() -> Study:
 
 
 @pytest.mark.parametrize("content", ["", "{", "[1, 2]"])
-def test_an_unreadable_manifest_is_a_directory_error(tmp_path, content):
+def test_an_unreadable_manifest_without_batches_is_rebuilt_with_a_warning(tmp_path, content):
+    # (ctkit <= 0.x refused the directory: "not a study manifest ... delete it")
     (tmp_path / "manifest.json").write_text(content)
-    with pytest.raises(StudyDirectoryError, match="not a study manifest"):
-        quick(two_batches(), directory=tmp_path)
+    with pytest.warns(StudyManifestWarning, match="manifest.json is damaged") as caught:
+        result = run_study(two_batches(), directory=tmp_path, progress=False, threads=1)
+    assert caught[0].filename == __file__  # pointed at the caller's run_study
+    assert result.batches_run == 2
+    assert json.loads((tmp_path / "manifest.json").read_text())["batches"] == [[0], [1]]
 
 
 def test_a_directory_path_that_is_a_file_is_a_directory_error(tmp_path):

@@ -32,6 +32,7 @@ from ctkit.study.spec import (
     nominal_ct,
     nominal_ct_pid,
 )
+from ctkit.study.store import StudyManifestWarning
 from ctkit.study.sweep import PARAMETERS, grid, random_sample
 from ctkit.study.table import StudyTable, StudyTableError
 
@@ -45,6 +46,7 @@ __all__ = [
     "Study",
     "StudyDirectoryError",
     "StudyError",
+    "StudyManifestWarning",
     "StudyResult",
     "StudyResumeWarning",
     "StudyTable",

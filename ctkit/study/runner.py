@@ -25,6 +25,7 @@ from ctkit.exceptions import BatchSimulationError, CtkitError, InvalidParameterE
 from ctkit.sim.lockstep import simulate_batch
 from ctkit.sim.parallel import default_threads
 from ctkit.sim.progress import ProgressBar
+from ctkit.study.dask_backend import CONNECT_TIMEOUT, connect
 from ctkit.study.spec import Study, nominal_robot, plant_for, setup_for
 from ctkit.study.store import StudyDirectoryError, StudyResumeWarning, StudyStore, opened
 from ctkit.study.table import StudyTable, metric_row
@@ -140,6 +141,7 @@ def run_study(
     processes: int | None = None,
     threads: int | None = None,
     stream: IO[str] | None = None,
+    connect_timeout: float = CONNECT_TIMEOUT,
 ) -> StudyResult:
     """Run every batch of a study and gather the table.
 
@@ -165,6 +167,9 @@ def run_study(
         threads: threads of the parallel dynamics per batch; the CPU count in this process, 1 in
             worker processes and on Dask (the workers already run in parallel).
         stream: where the progress bar goes (standard error by default).
+        connect_timeout: how long to wait for the Dask scheduler at ``scheduler`` [s]: to
+            connect, and for its handshake (a server there that stays silent or is no Dask
+            scheduler is refused at once or after this time).
 
     Returns:
         The table and how many batches were run, loaded, and found damaged and run again.
@@ -172,9 +177,11 @@ def run_study(
     Raises:
         InvalidParameterError: ``threads`` or ``processes`` is not a positive integer, both
             ``processes`` and Dask are asked for, the study does not pickle for ``processes``,
-            or ``scheduler`` is not a valid address.
-        SchedulerConnectionError: no Dask scheduler answers at ``scheduler`` (within a few
-            seconds).
+            ``scheduler`` is not a valid address, or ``connect_timeout`` is not a positive
+            number.
+        SchedulerConnectionError: no Dask scheduler answers at ``scheduler`` within
+            ``connect_timeout`` (nothing listens, a silent server, another kind of server, an
+            ``inproc://`` address of no scheduler in this process).
         StudyDirectoryError: ``directory`` is in use by another run (of this study or
             another), or holds another study's batches.
         StudyError: a batch failed or a worker was lost; the finished batches are saved in
@@ -199,9 +206,7 @@ def run_study(
     with contextlib.ExitStack() as resources:
         dask_client = None
         if scheduler is not None or client is not None:
-            from ctkit.study.dask_backend import connect
-
-            dask_client = connect(scheduler, client)
+            dask_client = connect(scheduler, client, connect_timeout)
             if client is None:
                 resources.callback(dask_client.close)
         store = resources.enter_context(

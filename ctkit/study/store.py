@@ -31,8 +31,10 @@ refuses the directory.
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
+import re
 import socket
 import sys
 import time
@@ -53,6 +55,7 @@ __all__ = [
     "MANIFEST_NAME",
     "DirectoryLock",
     "StudyDirectoryError",
+    "StudyManifestWarning",
     "StudyResumeWarning",
     "StudyStore",
 ]
@@ -63,6 +66,8 @@ MANIFEST_NAME = "manifest.json"
 LOCK_NAME = "study.lock"
 _OWNER_WAIT = 2.0  # [s] how long to wait for a lock's owner to record itself
 _SHOWN = 8  # re-run batches named in a warning
+_READ_ONLY = (errno.EROFS, errno.EACCES, errno.EPERM)  # a directory that cannot be written
+_FINGERPRINT = re.compile(r'"fingerprint"\s*:\s*"([0-9a-f]{16})"')
 
 
 class StudyDirectoryError(CtkitError, ValueError):
@@ -102,6 +107,21 @@ class StudyResumeWarning(CtkitWarning):
         super().__init__(message)
 
 
+class StudyManifestWarning(StudyResumeWarning):
+    """A study's manifest was found damaged and is rebuilt (see :meth:`StudyStore.open`).
+
+    Attributes:
+        directory: the study's directory.
+        damage: what is wrong with the manifest.
+        reasons: empty (the batches run again, if any, are in the next
+            :class:`StudyResumeWarning`).
+    """
+
+    def __init__(self, message: str, directory: Path, damage: str) -> None:
+        super().__init__(message, directory, {})
+        self.damage = damage
+
+
 class DirectoryLock:
     """An exclusive, non-blocking lock on a file, released by :meth:`release` or by process death.
 
@@ -112,6 +132,7 @@ class DirectoryLock:
     def __init__(self, path: Path) -> None:
         self.path = path
         self._descriptor: int | None = None
+        self._shared = False
 
     def acquire(self) -> bool:
         """Take the lock if free; ``False`` when another open of the file holds it.
@@ -131,6 +152,28 @@ class DirectoryLock:
         self._descriptor = descriptor
         return True
 
+    def acquire_shared(self) -> bool:
+        """Take a shared lock for reading a directory that cannot be written (read-only).
+
+        A missing lock file (a directory copied without it) is no lock to take: ``True``.
+        ``False`` when a writer holds the lock. The lock is never written to.
+        """
+        try:
+            descriptor = os.open(self.path, os.O_RDONLY | getattr(os, "O_BINARY", 0))
+        except FileNotFoundError:
+            return True
+        try:
+            _lock(descriptor, shared=True)
+        except BlockingIOError:
+            os.close(descriptor)
+            return False
+        except OSError:  # a file system without locks: nobody can write there either
+            os.close(descriptor)
+            return True
+        self._descriptor = descriptor
+        self._shared = True
+        return True
+
     def record(self, owner: Mapping[str, Any]) -> None:
         """Write the owner's description into the lock file (the lock must be held)."""
         if self._descriptor is None:
@@ -146,7 +189,8 @@ class DirectoryLock:
             return
         descriptor, self._descriptor = self._descriptor, None
         try:
-            os.ftruncate(descriptor, 0)
+            if not self._shared:
+                os.ftruncate(descriptor, 0)
             _unlock(descriptor)
         finally:
             os.close(descriptor)
@@ -184,10 +228,10 @@ if sys.platform == "win32":  # pragma: no cover - exercised on Windows only
 
     _REGION = 1 << 30  # lock a byte far past the owner's record, which others must read
 
-    def _lock(descriptor: int) -> None:
+    def _lock(descriptor: int, shared: bool = False) -> None:
         os.lseek(descriptor, _REGION, os.SEEK_SET)
         try:
-            msvcrt.locking(descriptor, msvcrt.LK_NBLCK, 1)
+            msvcrt.locking(descriptor, msvcrt.LK_NBRLCK if shared else msvcrt.LK_NBLCK, 1)
         except PermissionError as exc:  # held by another process
             raise BlockingIOError(*exc.args) from exc
 
@@ -198,8 +242,8 @@ if sys.platform == "win32":  # pragma: no cover - exercised on Windows only
 else:
     import fcntl
 
-    def _lock(descriptor: int) -> None:
-        fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    def _lock(descriptor: int, shared: bool = False) -> None:
+        fcntl.flock(descriptor, (fcntl.LOCK_SH if shared else fcntl.LOCK_EX) | fcntl.LOCK_NB)
 
     def _unlock(descriptor: int) -> None:
         fcntl.flock(descriptor, fcntl.LOCK_UN)
@@ -225,6 +269,7 @@ class StudyStore:
         self._finished: dict[str, dict[str, Any]] = {}  # batch index -> sha256, bytes
         self._legacy = False  # a ctkit-study/2 manifest: batch files checked by content
         self._fixed: list[str] | None = None  # the manifest's JSON around its "finished" value
+        self.read_only: str | None = None  # why the directory cannot be written, when it cannot
 
     @classmethod
     def open(cls, directory: Path, study: Study, batches: list[list[int]]) -> StudyStore:
@@ -242,22 +287,29 @@ class StudyStore:
             )
         fingerprint = study.fingerprint()
         lock = DirectoryLock(directory / LOCK_NAME)
+        read_only: str | None = None
         try:
-            directory.mkdir(parents=True, exist_ok=True)
+            if not directory.is_dir():
+                directory.mkdir(parents=True, exist_ok=True)
             acquired = lock.acquire()
         except OSError as exc:
-            raise StudyDirectoryError(
-                f"cannot lock {lock.path} ({type(exc).__name__}: {exc}): give a writable "
-                "directory on a file system with file locks",
-                directory,
-            ) from exc
+            if exc.errno not in _READ_ONLY or not (directory / MANIFEST_NAME).is_file():
+                raise StudyDirectoryError(
+                    f"cannot lock {lock.path} ({type(exc).__name__}: {exc}): give a writable "
+                    "directory on a file system with file locks",
+                    directory,
+                ) from exc
+            read_only = f"{exc.strerror or exc}"  # a finished study can still be read
+            acquired = lock.acquire_shared()
         if not acquired:
             raise _busy(directory, fingerprint, lock.owner())
         try:
-            lock.record(
-                {"fingerprint": fingerprint, "pid": os.getpid(), "host": socket.gethostname()}
-            )
+            if read_only is None:
+                lock.record(
+                    {"fingerprint": fingerprint, "pid": os.getpid(), "host": socket.gethostname()}
+                )
             store = cls(directory, study, batches, lock, fingerprint)
+            store.read_only = read_only
             store._adopt()
         except BaseException:
             lock.release()
@@ -284,51 +336,81 @@ class StudyStore:
         return self.directory / f"batch-{index:05d}.csv"
 
     def _adopt(self) -> None:
-        """Check the manifest (or create it), and clear temporaries of killed writers."""
-        remove_temporaries(self.directory)
+        """Check the manifest (or create or rebuild it); clear temporaries of killed writers.
+
+        A manifest that cannot be parsed, or whose fields are damaged, is rebuilt (with a
+        :class:`StudyManifestWarning`) when it still names this study's fingerprint: its intact
+        batch records are kept (each is checked against its file's checksum) and the other batch
+        files are checked by content. When no fingerprint can be read from it, the batch files
+        cannot be matched to a study and run again. Only another study's fingerprint (or a
+        manifest of another ctkit-study format) refuses the directory.
+        """
+        if self.read_only is None:
+            remove_temporaries(self.directory)
         self._legacy = False
-        if self.manifest.is_file():
-            saved = _read_manifest(self.manifest)
-            if saved.get("format") not in (FORMAT, _LEGACY):
+        if not self.manifest.is_file():
+            if any(self.directory.glob("batch-*.csv")):
                 raise StudyDirectoryError(
-                    f"{self.directory} holds batches in format {saved.get('format')!r} (this "
-                    f"ctkit writes {FORMAT!r}): use another directory or empty this one",
+                    f"{self.directory} holds batch files but no {MANIFEST_NAME}, so they cannot "
+                    "be matched to this study: use another directory or empty this one",
                     self.directory,
                 )
-            if saved.get("fingerprint") != self.fingerprint:
-                raise StudyDirectoryError(
-                    f"{self.directory} holds another study (fingerprint "
-                    f"{saved.get('fingerprint')!r}, this one {self.fingerprint!r}): use another "
-                    "directory or empty this one",
-                    self.directory,
-                    str(saved.get("fingerprint")),
-                )
-            self._legacy = saved["format"] == _LEGACY
-            finished = saved.get("finished", {})
-            if isinstance(finished, dict):
-                self._finished = {
-                    str(k): v
-                    for k, v in finished.items()
-                    if str(k).isascii()
-                    and str(k).isdigit()  # ("²".isdigit(), but int("²") raises)
-                    and int(k) < len(self.batches)
-                    and isinstance(v, dict)
-                    and isinstance(v.get("sha256"), str)
-                    and isinstance(v.get("bytes"), int)
-                }
-            if saved.get("batches") != self.batches:  # cannot differ for one fingerprint
-                raise StudyDirectoryError(
-                    f"{self.manifest} lists other batches than this study's: empty the directory",
-                    self.directory,
-                )
+            self._write_manifest()
             return
-        if any(self.directory.glob("batch-*.csv")):
-            raise StudyDirectoryError(
-                f"{self.directory} holds batch files but no {MANIFEST_NAME}, so they cannot be "
-                "matched to this study: use another directory or empty this one",
-                self.directory,
+        saved, damage = _read_manifest(self.manifest)
+        found = saved.get("format")
+        if damage is None and found not in (FORMAT, _LEGACY):
+            if isinstance(found, str) and re.fullmatch(r"ctkit-study/\d+", found):
+                raise StudyDirectoryError(
+                    f"{self.directory} holds batches in format {found!r} (this ctkit writes "
+                    f"{FORMAT!r}): use another directory or empty this one",
+                    self.directory,
+                )
+            damage = f"its format {found!r} is not a ctkit-study format"
+        owner = saved.get("fingerprint")
+        if isinstance(owner, str) and _FINGERPRINT.fullmatch(f'"fingerprint":"{owner}"'):
+            if owner != self.fingerprint:
+                raise StudyDirectoryError(
+                    f"{self.directory} holds another study (fingerprint {owner!r}, this one "
+                    f"{self.fingerprint!r}): use another directory or empty this one",
+                    self.directory,
+                    owner,
+                )
+        elif damage is None:
+            damage = f"its fingerprint {owner!r} is not a study fingerprint"
+        if damage is None and saved.get("batches") != self.batches:
+            damage = "it lists other batches than this study's"
+        finished = saved.get("finished", {})
+        if damage is None and not isinstance(finished, dict):
+            damage = f"its finished batches are {type(finished).__name__}, not an object"
+        self._finished = _records(finished, len(self.batches))
+        if damage is None:
+            self._legacy = saved["format"] == _LEGACY
+            return
+        ours = owner == self.fingerprint
+        self._legacy = ours  # unrecorded batch files of this study: checked by content
+        if ours:
+            outcome = (
+                "it names this study, so it is rebuilt: recorded batches are checked against "
+                "their checksums, the other batch files by their content"
             )
-        self._write_manifest()
+        else:
+            self._finished = {}
+            outcome = (
+                "no study fingerprint can be read from it, so its batch files cannot be "
+                "matched to this study and run again; it is rebuilt"
+            )
+        warnings.warn(
+            StudyManifestWarning(
+                f"{self.manifest} is damaged ({damage}): {outcome}"
+                + ("" if self.read_only is None else " (in memory: the directory is read-only)"),
+                self.directory,
+                damage,
+            ),
+            stacklevel=7,  # _adopt < open < opened < contextlib (2) < run_study < the caller
+        )
+        if self.read_only is None:
+            self._write_manifest()
 
     def _write_manifest(self) -> None:
         """Write the manifest (atomically); its fixed part is serialised once."""
@@ -363,7 +445,9 @@ class StudyStore:
             elif reason is not None:
                 reasons[index] = f"{self.path(index).name}: {reason}"
                 self._finished.pop(str(index), None)
-        if reasons or adopted or self._legacy:
+        if self.read_only is not None:
+            self._refuse_unfinished(reasons)
+        elif reasons or adopted or self._legacy:
             self._write_manifest()
             self._legacy = False
         if reasons:
@@ -379,6 +463,25 @@ class StudyStore:
                 stacklevel=4,  # load_finished < _run < run_study < the caller
             )
         return reasons
+
+    def _refuse_unfinished(self, reasons: Mapping[int, str]) -> None:
+        """In a read-only directory: nothing to do when every batch is finished, else refuse.
+
+        Raises:
+            StudyDirectoryError: a batch would have to run, and its file cannot be written.
+        """
+        missing = [i for i in range(len(self.batches)) if str(i) not in self._finished]
+        if not missing:
+            return
+        why = "; ".join(reasons[i] for i in sorted(reasons)[:_SHOWN])
+        raise StudyDirectoryError(
+            f"{self.directory} cannot be written ({self.read_only}) and {len(missing)} of "
+            f"{len(self.batches)} batches of this study are not finished there (batches "
+            f"{missing[:_SHOWN]}{' ...' if len(missing) > _SHOWN else ''}"
+            f"{'; ' + why if why else ''}): copy the directory to a writable place and run the "
+            "study there, or make it writable",
+            self.directory,
+        )
 
     def finished(self) -> list[int]:
         """The batches whose files are recorded in the manifest, in order."""
@@ -496,27 +599,51 @@ def _busy(directory: Path, fingerprint: str, owner: dict[str, Any] | None) -> St
     )
 
 
-def _read_manifest(path: Path) -> dict[str, Any]:
-    """The manifest's content.
+def _read_manifest(path: Path) -> tuple[dict[str, Any], str | None]:
+    """The manifest's content, and what is damaged in it (``None``: it is a JSON object).
+
+    A manifest that is not a JSON object (empty, truncated, not UTF-8, altered) gives what can
+    still be read of it: its fingerprint, when one is written in it.
 
     Raises:
-        StudyDirectoryError: the file is not a study manifest (empty, not JSON, not an object).
+        StudyDirectoryError: the file cannot be read at all.
     """
     try:
-        content = json.loads(path.read_bytes().decode("utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        data = path.read_bytes()
+    except OSError as exc:
         raise StudyDirectoryError(
-            f"{path} is not a study manifest ({exc}): delete it and the batch files next to it, "
-            "or use another directory",
+            f"{path} cannot be read ({type(exc).__name__}: {exc}): check its permissions, or "
+            "use another directory",
             path.parent,
         ) from None
-    if not isinstance(content, dict):
-        raise StudyDirectoryError(
-            f"{path} is not a study manifest (not a JSON object): delete it and the batch files "
-            "next to it, or use another directory",
-            path.parent,
-        )
-    return content
+    try:
+        content = json.loads(data.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        damage = f"not JSON: {exc}"
+    else:
+        if isinstance(content, dict):
+            return content, None
+        damage = f"a JSON {type(content).__name__}, not an object"
+    fingerprints = set(_FINGERPRINT.findall(data.decode("utf-8", "replace")))
+    if len(fingerprints) == 1:
+        return {"fingerprint": fingerprints.pop()}, damage
+    return {}, damage
+
+
+def _records(finished: Any, batches: int) -> dict[str, dict[str, Any]]:
+    """The well-formed batch records of a manifest's ``finished`` object (index -> record)."""
+    if not isinstance(finished, dict):
+        return {}
+    return {
+        str(k): v
+        for k, v in finished.items()
+        if str(k).isascii()
+        and str(k).isdigit()  # ("²".isdigit(), but int("²") raises)
+        and int(k) < batches
+        and isinstance(v, dict)
+        and isinstance(v.get("sha256"), str)
+        and isinstance(v.get("bytes"), int)
+    }
 
 
 @contextlib.contextmanager
