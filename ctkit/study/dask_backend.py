@@ -215,7 +215,7 @@ def _check_local_transport(scheme: str, location: str, address: str) -> None:
         from distributed.comm.inproc import global_manager
 
         try:
-            listener = global_manager.get_listener_for(location)
+            listener = global_manager.get_listener_for(location)  # type: ignore[no-untyped-call]
         except Exception as exc:  # ValueError: not ip/pid/n, or another process's pid
             raise SchedulerConnectionError(
                 address,

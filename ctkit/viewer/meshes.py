@@ -6,14 +6,20 @@ quadric decimation (``fast-simplification`` through ``trimesh``) to a share of i
 ``quality`` q ∈ (0, 1] keeps max(q · n_faces, 200) of a sub-mesh's n_faces triangles.
 The result goes to meshcat as binary float32 positions and normals and integer indices (a
 fraction of the size of the file's text), one three.js ``Group`` of meshes per geometry object.
+
+Without simplification (``mesh_quality=None``) the files are sent as they are, less what is not
+geometry (:func:`geometry_only`): OBJ comments, COLLADA comments and authoring records, STL
+solid names and the binary header's text, so nothing of a file but its shape reaches a page.
 """
 
 from __future__ import annotations
 
 import functools
+import re
+import struct
 import uuid
 from pathlib import Path
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 from meshcat.geometry import Object, pack_numpy_array
@@ -21,7 +27,7 @@ from meshcat.geometry import Object, pack_numpy_array
 from ctkit._validation import FloatArray
 from ctkit.exceptions import RobotLoadError
 
-__all__ = ["MIN_FACES", "MeshGroup", "MeshPart", "read_mesh"]
+__all__ = ["MIN_FACES", "MeshGroup", "MeshPart", "geometry_only", "read_mesh"]
 
 MIN_FACES = 200
 """The fewest triangles a simplified sub-mesh keeps."""
@@ -167,3 +173,51 @@ def _color(mesh: Any, default_rgba: Any) -> FloatArray:
     if getattr(visual, "kind", None) in ("face", "vertex"):
         return np.asarray(visual.main_color, dtype=np.float64) / 255.0
     return np.asarray(default_rgba, dtype=np.float64)
+
+
+_XML_COMMENT = re.compile(r"<!--.*?-->", re.S)
+# <asset> records of who made the file and how; <unit> and <up_axis> (which place it) are kept
+_COLLADA_AUTHORING = re.compile(
+    r"<(contributor|comments|keywords|subject|title|revision)\b[^>]*?(?:/>|>.*?</\1\s*>)", re.S
+)
+_STL_HEADER = 80  # bytes of a binary STL before its triangle count
+
+
+@overload
+def geometry_only(contents: str, mesh_format: str) -> str: ...
+
+
+@overload
+def geometry_only(contents: bytes, mesh_format: str) -> bytes: ...
+
+
+def geometry_only(contents: str | bytes, mesh_format: str) -> str | bytes:
+    """A mesh file's contents without what is not geometry, for embedding in a page.
+
+    * OBJ (text): comments (``#`` to the end of a line) and the blank lines left;
+    * COLLADA (``dae``, XML): comments and the ``<asset>``'s authoring records (contributor,
+      comments, keywords, subject, title, revision); ``<unit>`` and ``<up_axis>`` stay;
+    * STL: an ASCII file's solid names (``solid name`` → ``solid``); a binary file's 80-byte
+      header, zeroed (a binary file is one of 84 + 50·n bytes for the n triangles it announces).
+
+    Args:
+        contents: the file's text (OBJ, DAE) or bytes (STL).
+        mesh_format: ``"obj"``, ``"dae"`` or ``"stl"``; other formats are returned unchanged.
+
+    Returns:
+        The cleaned contents, of the type given.
+    """
+    if mesh_format == "obj" and isinstance(contents, str):
+        lines = (line.split("#", 1)[0].rstrip() for line in contents.splitlines())
+        return "".join(f"{line}\n" for line in lines if line)
+    if mesh_format == "dae" and isinstance(contents, str):
+        return _COLLADA_AUTHORING.sub("", _XML_COMMENT.sub("", contents))
+    if mesh_format == "stl" and isinstance(contents, bytes):
+        if len(contents) >= _STL_HEADER + 4:
+            (count,) = struct.unpack_from("<I", contents, _STL_HEADER)
+            if len(contents) == _STL_HEADER + 4 + 50 * count:  # binary
+                return bytes(_STL_HEADER) + contents[_STL_HEADER:]
+        text = contents.decode("ascii", "replace")
+        named = re.compile(r"^(\s*(?:end)?solid)\b[^\r\n]*", re.M | re.I)
+        return named.sub(r"\1", text).encode("ascii", "replace")
+    return contents

@@ -24,11 +24,13 @@ from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 
 import numpy as np
 import pinocchio as pin
+import umsgpack
+from meshcat.geometry import MeshGeometry
 from pinocchio.visualize import MeshcatVisualizer
 
 from ctkit._validation import FloatArray
 from ctkit.exceptions import InvalidParameterError, RobotLoadError, ShapeError
-from ctkit.viewer.meshes import MeshGroup, MeshPart, read_mesh
+from ctkit.viewer.meshes import MeshGroup, MeshPart, geometry_only, read_mesh
 
 if TYPE_CHECKING:
     from meshcat import Visualizer
@@ -44,6 +46,8 @@ __all__ = [
     "MEASURED_COLOR",
     "PATH_POINTS",
     "REFERENCE_COLOR",
+    "SKELETON_COLOR",
+    "SKELETON_RADIUS",
     "ArrowPose",
     "CameraView",
     "Contacts",
@@ -60,6 +64,7 @@ __all__ = [
     "path_radius",
     "scene_points",
     "set_camera",
+    "skeleton",
     "tube",
 ]
 
@@ -146,6 +151,20 @@ class _Visualizer(MeshcatVisualizer):  # type: ignore[misc]
                 return
         super().loadViewerGeometryObject(geometry_object, geometry_type, color)
 
+    def loadMeshFromFile(self, geometry_object: pin.GeometryObject) -> Any:  # noqa: N802
+        """Pinocchio's mesh object of a file, its contents stripped to geometry."""
+        mesh = super().loadMeshFromFile(geometry_object)
+        if hasattr(mesh, "dae_raw"):  # Pinocchio's COLLADA element (with its textures)
+            mesh.dae_raw = geometry_only(mesh.dae_raw, "dae")
+        elif isinstance(mesh, MeshGeometry):
+            contents = mesh.contents
+            if isinstance(contents, umsgpack.Ext):  # STL: bytes in a msgpack extension
+                contents = umsgpack.Ext(contents.type, geometry_only(contents.data, "stl"))
+            else:
+                contents = geometry_only(contents, mesh.mesh_format)
+            mesh.contents = contents
+        return mesh
+
 
 class RobotGeometry:
     """One copy of a robot's visual geometry in a meshcat scene.
@@ -172,12 +191,28 @@ class RobotGeometry:
         mesh_quality: float | None = None,
     ) -> None:
         visual = robot.visual_model()
+        self.robot = robot
+        self._vis = vis
+        self._data = robot.model.createData()
+        if len(visual.geometryObjects) == 0:  # a description without <visual>: its skeleton
+            self._viz: _Visualizer | None = None
+            self._bodies, parts = skeleton(robot, color)
+            self.paths = [f"{ROOT}/{name}/skeleton/{robot.model.names[i]}" for i in self._bodies]
+            self._scales = [np.eye(4)] * len(self._bodies)
+            self._corners = []
+            for path, group in zip(self.paths, parts, strict=True):
+                vis[path].set_object(MeshGroup(group))
+                points = np.concatenate([part.vertices for part in group]).astype(np.float64)
+                low, high = points.min(axis=0), points.max(axis=0)
+                self._corners.append(
+                    np.array([[(low, high)[k >> i & 1][i] for i in range(3)] for k in range(8)])
+                )
+            return
         if color is not None:
             visual = visual.copy()
             for geometry in visual.geometryObjects:
                 geometry.overrideMaterial = True
                 geometry.meshColor = np.asarray(color, dtype=np.float64)
-        self.robot = robot
         self._viz = _Visualizer(robot.model, visual_model=visual)
         self._viz.mesh_quality = mesh_quality
         with warnings.catch_warnings():  # "no get_image" probe of Pinocchio's wrapper
@@ -203,7 +238,11 @@ class RobotGeometry:
 
     def display(self, q: FloatArray) -> None:
         """Place the geometry at configuration ``q`` ``(nq,)``."""
-        self._viz.display(q)
+        if self._viz is not None:
+            self._viz.display(q)
+            return
+        for path, pose in zip(self.paths, self.placements(q), strict=True):
+            self._vis[path].set_transform(pose)
 
     def placements(self, q: FloatArray) -> list[FloatArray]:
         """The node transforms oMg(q) · diag(meshScale, 1) of the geometry objects (4x4)."""
@@ -212,6 +251,9 @@ class RobotGeometry:
 
     def _poses(self, q: FloatArray) -> list[FloatArray]:
         viz = self._viz
+        if viz is None:  # the skeleton: one node per joint, at oMi(q)
+            pin.forwardKinematics(self.robot.model, self._data, q)
+            return [self._data.oMi[i].homogeneous for i in self._bodies]
         pin.forwardKinematics(viz.model, viz.data, q)
         pin.updateGeometryPlacements(viz.model, viz.data, viz.visual_model, viz.visual_data)
         return [viz.visual_data.oMg[i].homogeneous for i in range(len(self._objects))]
@@ -241,6 +283,66 @@ class RobotGeometry:
                 frame[path].set_transform(pose)
             if progress is not None:
                 progress.advance()
+
+
+SKELETON_COLOR = (0.62, 0.66, 0.72, 1.0)
+"""The colour of a robot drawn as its skeleton (a description without visual geometry)."""
+SKELETON_RADIUS = 0.03
+"""The skeleton's link radius as a share of its longest link (1.5 mm at least, 1 cm for a robot
+whose joints all sit at one point)."""
+
+
+def skeleton(
+    robot: RobotModel, color: tuple[float, float, float, float] | None = None
+) -> tuple[list[int], list[list[MeshPart]]]:
+    """A robot drawn from its kinematics alone: a tube per link, a cylinder per 1-DoF joint.
+
+    Joint i's body is drawn in its own frame (placed by oMi(q)): a tube of radius r from its
+    origin to each child joint's origin (the child's placement in it, constant), and to the
+    end-effector frame when it is attached there; a revolute or prismatic joint is a cylinder of
+    radius 1.6 r and length 4 r along its axis. The universe (joint 0) draws the base: the tube
+    from the world origin to the first joints. r = :data:`SKELETON_RADIUS` · the longest link.
+
+    Args:
+        robot: the robot.
+        color: the RGBA colour [0..1]; :data:`SKELETON_COLOR` by default.
+
+    Returns:
+        The joints drawn (with at least one part) and, per joint, its parts.
+    """
+    model = robot.model
+    rgba = SKELETON_COLOR if color is None else color
+    ends: dict[int, list[FloatArray]] = {i: [] for i in range(model.njoints)}
+    for child in range(1, model.njoints):
+        ends[model.parents[child]].append(np.array(model.jointPlacements[child].translation))
+    frame = model.frames[robot.frame_id()]
+    ends[frame.parentJoint].append(np.array(frame.placement.translation))
+    lengths = [float(np.linalg.norm(p)) for points in ends.values() for p in points]
+    longest = max(lengths, default=0.0)
+    radius = max(SKELETON_RADIUS * longest, 1.5e-3) if longest > 1e-9 else 0.01
+    data = model.createData()
+    pin.forwardKinematics(model, data, pin.neutral(model))
+    bodies, parts = [], []
+    for joint, points in ends.items():
+        group = [
+            _colored(tube(np.array([np.zeros(3), p]), radius), rgba)
+            for p in points
+            if np.linalg.norm(p) > 1e-9
+        ]
+        if joint > 0 and model.nvs[joint] == 1:
+            motion = np.asarray(data.joints[joint].S, dtype=np.float64).reshape(6)  # (v; ω)
+            axis = motion[3:] if np.linalg.norm(motion[3:]) > 1e-12 else motion[:3]
+            axis = 2.0 * radius * axis / np.linalg.norm(axis)
+            group.append(_colored(tube(np.array([-axis, axis]), 1.6 * radius), rgba))
+        if group:
+            bodies.append(joint)
+            parts.append(group)
+    return bodies, parts
+
+
+def _colored(part: MeshPart, rgba: tuple[float, float, float, float]) -> MeshPart:
+    part.rgba = np.asarray(rgba, dtype=np.float64)
+    return part
 
 
 def frame_indices(t: FloatArray, fps: float) -> FloatArray:
