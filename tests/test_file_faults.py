@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _benchmarks import load_benchmark
 from test_result_files import assert_same, sample_result
 
 from ctkit.atomic import (
@@ -36,6 +37,7 @@ from ctkit.exceptions import CtkitError, ResultFileError
 from ctkit.result import SimulationResult
 
 TESTS = Path(__file__).resolve().parent
+
 
 # a child that opens an atomic writer on argv[1], writes, says so, and waits to be killed
 WRITER = """
@@ -308,3 +310,18 @@ def test_a_save_keeps_the_file_s_permissions_and_a_new_file_gets_the_umask_s(tmp
     finally:
         os.umask(previous)
     assert stat.S_IMODE((tmp_path / "new.bin").stat().st_mode) == 0o640
+
+
+# ------------------------------------------------------------------------------ the benchmark
+
+
+def test_fault_injection_benchmark_kills_savers_and_the_next_save_leaves_no_temporary(tmp_path):
+    faults = load_benchmark("bench_file_faults")
+    counts = faults.inject(rounds=1, writers=2, samples=2_000, seed=15, work=tmp_path)
+    print(counts)
+    assert counts.failures == []
+    assert counts.kills == 2
+    assert counts.target_whole == 1  # every kill left the target loadable
+    assert counts.temporaries_after == 0
+    assert counts.bytes_after == 0
+    assert [p.name for p in tmp_path.iterdir()] == ["run.npz"]

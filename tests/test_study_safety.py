@@ -7,7 +7,6 @@ runs the benchmark ``benchmarks/bench_study_faults.py`` in quick mode; the memor
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import pickle
@@ -18,11 +17,11 @@ import sys
 import time
 import warnings
 from pathlib import Path
-from types import ModuleType
 from typing import Any
 
 import numpy as np
 import pytest
+from _benchmarks import load_benchmark
 from _mutations import damage_bytes
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -42,7 +41,6 @@ from ctkit.study import (
 from ctkit.study.dask_backend import parse_scheduler_address
 from ctkit.study.store import LOCK_NAME, MANIFEST_NAME, StudyStore
 
-BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 DURATION = 0.03  # [s]: 30 control periods
 
 
@@ -73,19 +71,6 @@ def csv_bytes(table: StudyTable) -> bytes:
 def fresh() -> bytes:
     """Study A's table, uninterrupted and without a directory."""
     return csv_bytes(quick(study_a()).table)
-
-
-def load_benchmark(name: str) -> ModuleType:
-    spec = importlib.util.spec_from_file_location(name, BENCHMARKS / f"{name}.py")
-    assert spec is not None
-    assert spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module  # dataclasses look their module up while it executes
-    try:
-        spec.loader.exec_module(module)
-    finally:
-        del sys.modules[name]
-    return module
 
 
 # ------------------------------------------------------------------------------ ownership
