@@ -45,19 +45,27 @@ def make_result(samples: int) -> Any:
     from ctkit import SimulationResult
 
     rng = np.random.default_rng(15)
-    arrays = {
-        name: rng.normal(size=(samples, 6))
-        for name in ("q", "v", "tau", "tau_cmd", "q_ref", "v_ref", "a_ref", "error", "disturbance")
-    }
+
+    def block() -> Any:
+        return rng.normal(size=(samples, 6))
+
     return SimulationResult(
-        t=np.arange(samples) * 1e-3,
+        t=np.arange(samples, dtype=np.float64) * np.float64(1e-3),
+        q=block(),
+        v=block(),
+        tau=block(),
+        tau_cmd=block(),
+        q_ref=block(),
+        v_ref=block(),
+        a_ref=block(),
+        error=block(),
+        disturbance=block(),
+        signals={},
         dt=1e-3,
         joint_names=[f"j{i}" for i in range(6)],
         robot="bench",
         controller="none",
         integrator="rk4",
-        signals={},
-        **arrays,
     )
 
 
