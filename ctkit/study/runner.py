@@ -183,7 +183,8 @@ def run_study(
             ``connect_timeout`` (nothing listens, a silent server, another kind of server, an
             ``inproc://`` address of no scheduler in this process).
         StudyDirectoryError: ``directory`` is in use by another run (of this study or
-            another), or holds another study's batches.
+            another), holds another study's batches, or cannot be written while batches remain
+            to run there (a finished study reloads from a read-only directory).
         StudyError: a batch failed or a worker was lost; the finished batches are saved in
             ``directory`` and a rerun resumes from them.
         MissingDependencyError: Dask is asked for but not installed.

@@ -24,8 +24,16 @@ manifest records it.
 **Resume.** A finished batch whose file is missing, unreadable (not UTF-8, not CSV), shorter
 than recorded (truncated) or with another checksum (altered), or a batch file the manifest does
 not record (a run killed between writing it and recording it), is run again, and a
-:class:`StudyResumeWarning` says which and why. Only a real fingerprint (or format) mismatch
-refuses the directory.
+:class:`StudyResumeWarning` says which and why. A damaged manifest (not JSON, truncated, a field
+altered) that still names the study's fingerprint is rebuilt with a :class:`StudyManifestWarning`:
+its intact records are kept (checked against the batch files' checksums) and the other batch
+files are checked by content (scenario indices and parameters), so no finished batch is lost.
+Only a real fingerprint (or format) mismatch refuses the directory. Opening it removes the
+temporary files left by killed writers.
+
+**Read-only.** A directory that cannot be written but holds a finished study is read without
+writing anything (a shared lock, a damaged manifest rebuilt in memory); one with batches left to
+run is refused by name.
 """
 
 from __future__ import annotations
@@ -273,12 +281,18 @@ class StudyStore:
 
     @classmethod
     def open(cls, directory: Path, study: Study, batches: list[list[int]]) -> StudyStore:
-        """Take the directory for ``study``: lock it, then check or create its manifest.
+        """Take the directory for ``study``: lock it, then check, create or rebuild its manifest.
+
+        A directory that cannot be written (read-only: ``EROFS``, ``EACCES``, ``EPERM``) but
+        holds a manifest is opened for reading: the lock is taken shared (a writer's lock still
+        refuses it), nothing is written, and :meth:`load_finished` refuses unless every batch is
+        finished there (:attr:`read_only` says why it cannot be written).
 
         Raises:
             StudyDirectoryError: the path is a file; another run (of this study or another)
                 holds the directory; it holds another study's manifest (or one of another
-                format), an unreadable manifest, or batch files without a manifest.
+                format), a manifest that cannot be read at all, or batch files without a
+                manifest; it cannot be written and holds no manifest.
         """
         if directory.exists() and not directory.is_dir():
             raise StudyDirectoryError(
@@ -435,6 +449,10 @@ class StudyStore:
             batch index -> why it runs again, for every finished batch found damaged (also
             reported by a :class:`StudyResumeWarning`). The finished batches are
             :meth:`finished`.
+
+        Raises:
+            StudyDirectoryError: the directory cannot be written and a batch is not finished
+                there (missing, or found damaged).
         """
         reasons: dict[int, str] = {}
         adopted = False
