@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ctkit.atomic import write_text
 from ctkit.exceptions import InvalidParameterError
 from ctkit.plotting import TIME_AXIS, figure_title
 from ctkit.progress import ProgressBar
@@ -118,6 +119,7 @@ def export_html(
         InvalidParameterError: no robot is known, or an option is out of range.
         ShapeError: a contact signal has the wrong shape.
         RobotLoadError: the robot's geometry cannot be loaded.
+        ResultFileError: the page cannot be written there (read-only, full, ...).
     """
     start = time.perf_counter()
     arm = robot if robot is not None else result.plant
@@ -166,9 +168,7 @@ def export_html(
         set_camera(vis, view)
         vis.set_animation(animation, play=False)
         page = _page(result, recorder.packed(), len(indices), fps, speed, autoplay, title, view)
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    target.write_text(page, encoding="utf-8")
+    target = write_text(path, page)  # atomic: a page is whole or absent
     return HtmlExport(target, target.stat().st_size, len(indices), fps, time.perf_counter() - start)
 
 
