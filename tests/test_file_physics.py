@@ -417,7 +417,12 @@ def test_gravcomp_agrees_with_mujoco(tmp_path: Path) -> None:
     theirs = mujoco_run(xml, base, ct(base), reference, 0.5)
     assert ours.engine == "python"  # (the kernel does not compensate gravity)
     assert np.abs(ours.q - theirs).max() < 1e-10
-    without = ctkit.simulate(base, ct(base), reference, 0.5, dt=DT)
+    # the loader reads the file's gravcomp itself: the loaded robot runs as MuJoCo's too
+    assert base.gravcomp_model is not None
+    loaded = ctkit.simulate(base, ct(base), reference, 0.5, dt=DT)
+    assert np.abs(loaded.q - theirs).max() < 1e-10
+    rigid = ctkit.RobotModel(base.model, name="arm3", ee_frame=base.ee_frame)
+    without = ctkit.simulate(rigid, ct(base), reference, 0.5, dt=DT)
     assert np.abs(without.q - theirs).max() > 1e-4
 
 

@@ -551,23 +551,11 @@ def test_a_gravcomp_model_is_reduced_with_the_same_locks(
 ) -> None:
     """The MJCF reader's ``gravcomp_model`` (the compensated masses) reaches the RobotModel
     reduced like the model: the same joints, the locked gripper folded in."""
-    from dataclasses import dataclass
+    import dataclasses
 
     import pinocchio as pin
 
     import ctkit.robots as robots
-    from ctkit.formats.base import RobotFile as RobotFileType
-
-    received: dict[str, pin.Model] = {}
-
-    class Recording(ctkit.RobotModel):
-        def __init__(self, model: pin.Model, **options: object) -> None:
-            received["gravcomp"] = options.pop("gravcomp_model")  # type: ignore[assignment]
-            super().__init__(model, **options)  # type: ignore[arg-type]
-
-    @dataclass(frozen=True)
-    class WithGravcomp(RobotFileType):
-        gravcomp_model: pin.Model | None = None
 
     real = robots.read_robot_file
 
@@ -577,14 +565,13 @@ def test_a_gravcomp_model_is_reduced_with_the_same_locks(
         for j in range(half.njoints):
             inertia = half.inertias[j]
             half.inertias[j] = pin.Inertia(0.5 * inertia.mass, inertia.lever, inertia.inertia)
-        fields = {f: getattr(parsed, f) for f in parsed.__dataclass_fields__}
-        return WithGravcomp(**fields, gravcomp_model=half)
+        return dataclasses.replace(parsed, gravcomp_model=half)
 
     monkeypatch.setattr(robots, "read_robot_file", read)
-    monkeypatch.setattr(robots, "RobotModel", Recording)
     gripper = link("finger_a", 0.2) + joint("finger_a_joint", "l3", "finger_a", "prismatic")
     robot = ctkit.load_robot(write(tmp_path, arm() + gripper))
-    lifted = received["gravcomp"]
+    lifted = robot.gravcomp_model
+    assert lifted is not None
     assert robot.joint_names == ["j1", "j2", "j3"]
     assert [str(n) for n in lifted.names] == ["universe", *robot.joint_names]
     for j in range(1, lifted.njoints):  # half of every moving body, the finger folded in
