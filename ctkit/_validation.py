@@ -15,17 +15,38 @@ from ctkit.exceptions import InvalidParameterError, ShapeError
 FloatArray = NDArray[np.float64]
 
 
+_NOT_REAL = frozenset("cUSMmV")
+"""numpy dtype kinds that are not real numbers: complex, text, bytes, dates, durations, records."""
+
+
 def as_float_array(value: ArrayLike, name: str) -> FloatArray:
-    """Convert ``value`` to a float64 array; raise naming ``name`` if not numeric or not finite."""
+    """Convert ``value`` to a float64 array; raise naming ``name`` if not real or not finite.
+
+    Complex values are refused, not cast (numpy's cast drops the imaginary part with only a
+    ``ComplexWarning``), and so are strings, which numpy would parse.
+    """
     try:
-        array = np.array(value, dtype=np.float64)
+        raw = value if isinstance(value, np.ndarray) else np.asarray(value)
+        kind = raw.dtype.kind
+        if kind in _NOT_REAL or (kind == "O" and _holds_non_real(raw)):
+            raise InvalidParameterError(
+                name, value, "expected a real number or an array of them (not complex, not text)"
+            )
+        array = np.array(raw, dtype=np.float64)
     except (TypeError, ValueError) as exc:
+        if isinstance(exc, InvalidParameterError):
+            raise
         raise InvalidParameterError(
             name, value, "expected a real number or an array of them"
         ) from exc
     if not np.all(np.isfinite(array)):
         raise InvalidParameterError(name, value, "must be finite (no NaN or inf)")
     return array
+
+
+def _holds_non_real(raw: NDArray[Any]) -> bool:
+    """Whether an object array holds a complex number or text (numpy would cast or parse it)."""
+    return any(isinstance(x, (complex, np.complexfloating, str, bytes)) for x in raw.flat)
 
 
 def as_times(value: ArrayLike) -> tuple[FloatArray, bool]:

@@ -221,6 +221,43 @@ class KernelUnavailableWarning(CtkitWarning):
     """
 
 
+class BatchSimulationWarning(CtkitWarning):
+    """Some scenarios of a :func:`ctkit.simulate_batch` call failed (status ``"failed"``).
+
+    The batch returned its results; the failed scenarios' end at their failure (a controller's
+    non-finite command, a failure inside the compiled kernel). ``strict=True`` raises a
+    :class:`BatchSimulationError` instead. A scenario that diverged is a result, not a failure:
+    it is not warned about.
+
+    Attributes:
+        scenarios: the failed scenarios' indices.
+        reasons: their failure messages, in the same order.
+    """
+
+    def __init__(self, message: str, scenarios: Sequence[int], reasons: Sequence[str]) -> None:
+        self.scenarios = list(scenarios)
+        self.reasons = list(reasons)
+        super().__init__(message)
+
+
+class PlaceholderLimitWarning(CtkitWarning):
+    """Joint stops were asked for, but some joints' position limits are placeholders.
+
+    ``joint_limits="urdf"`` puts hard stops at finite limits ``lower < upper``; a revolute or
+    prismatic joint whose limits are ``lower >= upper`` — urdfdom gives ``lower = upper = 0`` to a
+    joint whose ``<limit>`` has no ``lower``/``upper`` — gets none, and moves freely.
+
+    Attributes:
+        joints: the names of the joints without stops for that reason.
+        robot: the robot's name.
+    """
+
+    def __init__(self, message: str, joints: Sequence[str], robot: str) -> None:
+        self.joints = list(joints)
+        self.robot = robot
+        super().__init__(message)
+
+
 class MarginalStabilityWarning(CtkitWarning):
     """Gains sit on a stability boundary (a Routh–Hurwitz condition holds with equality)."""
 
@@ -277,23 +314,90 @@ class JointLimitWarning(CtkitWarning):
         super().__init__(message)
 
 
-class NonFiniteError(CtkitError, ArithmeticError):
+class NonFiniteError(SimulationError, ArithmeticError):
     """A reference, a disturbance or a controller output is NaN or infinite.
+
+    Raised as itself wherever it is found: by ``simulate``'s checks before the run (a reference),
+    and by the loops during it (a disturbance function's value when it is evaluated, a
+    controller's command before it is saturated: a clipped infinity is refused, not applied). It
+    is a :class:`SimulationError` too, so a run stopped by it keeps its samples in ``result``.
 
     Attributes:
         source: what produced it (``"reference"``, ``"disturbance(t, q, v)"``, ``"X.compute()"``).
         time: the time of the value [s].
         joint: the first joint whose value is not finite.
+        value: that value (NaN, inf or -inf).
+        result: the partial :class:`~ctkit.result.SimulationResult` of the run it stopped, up to
+            and including the sample of the value (status ``"failed"``), or ``None`` when it was
+            found before the run.
     """
 
-    def __init__(self, source: str, time: float, joint: str, value: float) -> None:
+    def __init__(
+        self,
+        source: str,
+        time: float,
+        joint: str,
+        value: float,
+        result: SimulationResult | None = None,
+    ) -> None:
         self.source = source
         self.time = time
         self.joint = joint
+        self.value = value
+        kept = (
+            ""
+            if result is None
+            else f"; the simulation stopped there, {_samples(len(result.t))} logged are in "
+            ".result"
+        )
         super().__init__(
             f"{source} is not finite ({value}) at t = {time:.6g} s for joint {joint!r}: the "
-            f"value, not the plant, is the cause"
+            f"value, not the plant, is the cause{kept}",
+            result,
         )
+
+    def with_result(self, result: SimulationResult | None) -> NonFiniteError:
+        """The same error, carrying the partial ``result`` of the run it stopped."""
+        error = NonFiniteError(self.source, self.time, self.joint, self.value, result)
+        error.__traceback__ = self.__traceback__
+        return error
+
+
+def _samples(count: int) -> str:
+    """``"the 1 sample"``, ``"the 12 samples"``."""
+    return f"the {count} sample{'' if count == 1 else 's'}"
+
+
+class SimulationInterrupted(KeyboardInterrupt):
+    """Ctrl-C (SIGINT, or a KeyboardInterrupt raised by a callback) stopped a simulation.
+
+    It is a :class:`KeyboardInterrupt` — ``except Exception`` does not catch it and an
+    interactive session stops as for any Ctrl-C — that keeps what was computed: the samples
+    logged before the interruption, whichever loop ran (Python or the compiled kernel), with
+    status ``"interrupted"``.
+
+    Attributes:
+        result: the partial :class:`~ctkit.result.SimulationResult` of ``simulate`` (of the first
+            scenario for ``simulate_batch``), or ``None`` when no sample was logged.
+        results: ``simulate_batch``'s partial results, one per scenario in order (a scenario that
+            had ended keeps its status: ``"completed"``, ``"diverged"``, ``"failed"``);
+            ``[result]`` for ``simulate`` (empty when no sample was logged).
+        time: the last sample time logged [s] (``None`` when none was).
+    """
+
+    def __init__(
+        self,
+        message: str,
+        results: Sequence[SimulationResult],
+        time: float | None,
+    ) -> None:
+        self.results = list(results)
+        self.result = self.results[0] if self.results else None
+        self.time = time
+        super().__init__(message)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (_rebuild, (type(self), self.args, dict(self.__dict__)))
 
 
 class AllocationError(CtkitError, MemoryError):

@@ -35,6 +35,7 @@ from ctkit.controllers.batched import (
 )
 from ctkit.controllers.batched_computed_torque import BatchedCTLike
 from ctkit.estimate import ModelEstimate
+from ctkit.sim import parallel as parallel_module
 from ctkit.sim.parallel import _RETUNE_EVERY, _TRIAL_CALLS, ModelBatch, _ThreadChoice
 from ctkit.trajectory import JointSample, SetPoint, Sinusoid
 
@@ -422,16 +423,39 @@ def test_batch_on_a_robot_with_continuous_joints_equals_simulate():
         assert_same(result, alone)
 
 
+class _Clock:
+    """The clock _ThreadChoice times its calls with, advanced by the calls' stated durations.
+
+    The thread choice is decision logic over measured times: the tests state the times (no
+    sleeping, no wall clock), so that a loaded machine cannot change what they check.
+    """
+
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def perf_counter(self) -> float:
+        return self.now
+
+    def sleep(self, seconds: float) -> None:
+        self.now += seconds
+
+
+@pytest.fixture
+def clock(monkeypatch: pytest.MonkeyPatch) -> _Clock:
+    fake = _Clock()
+    monkeypatch.setattr(parallel_module, "time", fake)
+    return fake
+
+
 @pytest.mark.parametrize("slow_threads", [1, 2])
-def test_thread_choice_keeps_the_faster_pool_and_tries_again_later(lab, slow_threads):
+def test_thread_choice_keeps_the_faster_pool_and_tries_again_later(lab, slow_threads, clock):
     pools = [pin.ModelPool(lab.model, 1), pin.ModelPool(lab.model, 2)]
     choice = _ThreadChoice(pools)
     used: list[int] = []
 
     def parallel(threads, pool, q, v, x, out):  # sleeps when it runs on the slow thread count
         used.append(threads)
-        if threads == slow_threads:
-            time.sleep(0.002)
+        clock.sleep(0.002 if threads == slow_threads else 0.0)
 
     arrays = [np.zeros((2, 1)) for _ in range(4)]
     calls = _TRIAL_CALLS + 3 * _RETUNE_EVERY
@@ -450,38 +474,39 @@ def test_thread_choice_keeps_the_faster_pool_and_tries_again_later(lab, slow_thr
         assert set(used[2 * _RETUNE_EVERY + _TRIAL_CALLS :]) == {1}
 
 
-def _one_thread_1ms_two_threads(slow_calls):
+def _one_thread_1ms_two_threads(slow_calls, clock):
     """Calls of 1 ms on one thread, 0.5 ms on two, and 5 ms on two for the calls in slow_calls."""
     used: list[int] = []
 
     def parallel(threads, pool, q, v, x, out):
         used.append(threads)
-        time.sleep(0.001 if threads == 1 else 0.005 if len(used) in slow_calls else 0.0005)
+        clock.sleep(0.001 if threads == 1 else 0.005 if len(used) in slow_calls else 0.0005)
 
     return used, parallel
 
 
-def test_thread_choice_leaves_two_threads_once_they_cost_more_than_one(lab):
+def test_thread_choice_leaves_two_threads_once_they_cost_more_than_one(lab, clock):
     choice = _ThreadChoice([pin.ModelPool(lab.model, 1), pin.ModelPool(lab.model, 2)])
-    used, parallel = _one_thread_1ms_two_threads(range(20, 100))  # the other core taken at 20
+    used, parallel = _one_thread_1ms_two_threads(range(20, 100), clock)  # other core taken at 20
     arrays = [np.zeros((2, 1)) for _ in range(4)]
     for _ in range(60):
         choice.call(parallel, *arrays)
     assert used[:_TRIAL_CALLS] == [1, 2] * (_TRIAL_CALLS // 2)
     assert used[_TRIAL_CALLS:20] == [2] * (20 - _TRIAL_CALLS)  # two threads won the trial
     left = used.index(1, 20)
-    # two threads were kept until their last 64 calls had taken more than 64 ms (12 x 0.5 ms
-    # before the load, then 5 ms a call: 12 or 13 slow calls), then one thread for good
-    assert 20 + 11 <= left <= 20 + 15
+    # two threads were kept until their last 64 calls had taken more than 64 ms (64 calls of
+    # one thread): the 11 calls of 0.5 ms from the trial's end to the load (the 20th call on),
+    # then calls of 5 ms, the 12th of which makes 65.5 ms; from the next on, one thread for good
+    assert left == 20 + 11
     assert set(used[left:]) == {1}
 
 
-def test_thread_choice_waits_longer_after_each_switch_when_trials_miss_the_load(lab):
+def test_thread_choice_waits_longer_after_each_switch_when_trials_miss_the_load(lab, clock):
     choice = _ThreadChoice([pin.ModelPool(lab.model, 1), pin.ModelPool(lab.model, 2)])
 
     def parallel(threads, pool, q, v, x, out):  # two threads are fast in trials only: a load
         trial = 0 <= choice.calls - 1 - choice.next_trial < _TRIAL_CALLS  # that comes and goes
-        time.sleep(0.001 if threads == 1 else 0.0005 if trial else 0.005)
+        clock.sleep(0.001 if threads == 1 else 0.0005 if trial else 0.005)
 
     arrays = [np.zeros((2, 1)) for _ in range(4)]
     waits = []  # the calls from each switch to the next trial
@@ -493,9 +518,9 @@ def test_thread_choice_waits_longer_after_each_switch_when_trials_miss_the_load(
     assert waits == [64, 128, 256]
 
 
-def test_thread_choice_keeps_two_threads_through_a_lone_stall(lab):
+def test_thread_choice_keeps_two_threads_through_a_lone_stall(lab, clock):
     choice = _ThreadChoice([pin.ModelPool(lab.model, 1), pin.ModelPool(lab.model, 2)])
-    used, parallel = _one_thread_1ms_two_threads({20, 40})  # two calls preempted by the host
+    used, parallel = _one_thread_1ms_two_threads({20, 40}, clock)  # two calls preempted
     arrays = [np.zeros((2, 1)) for _ in range(4)]
     for _ in range(80):
         choice.call(parallel, *arrays)

@@ -294,10 +294,10 @@ def test_a_non_finite_command_is_named(lab: ctkit.RobotModel) -> None:
     """Gains that overflow: the command is infinite at t = 0, and both paths say so."""
     q0 = lab.home() + 10.0
     a, b = both(lab, lambda: ComputedTorque(lab, 1e308, 1e308), sine(lab), q0=q0)
-    assert type(a) is type(b) is SimulationError
+    assert type(a) is type(b) is NonFiniteError  # (a SimulationError, raised as itself)
+    assert isinstance(a, SimulationError)
     assert str(a) == str(b)
-    assert isinstance(a.__cause__, NonFiniteError)
-    assert isinstance(b.__cause__, NonFiniteError)
+    assert a.source == b.source == "ComputedTorque.compute() result"
     assert a.result.status == b.result.status == "failed"
     assert len(a.result.t) == len(b.result.t) == 1
 

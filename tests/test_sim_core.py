@@ -35,7 +35,12 @@ from ctkit.controllers import (
 )
 from ctkit.controllers.batched import ScenarioLoop, partition
 from ctkit.controllers.batched_computed_torque import BatchedCTLike
-from ctkit.exceptions import AllocationError, BatchSimulationError, NonFiniteError
+from ctkit.exceptions import (
+    AllocationError,
+    BatchSimulationError,
+    BatchSimulationWarning,
+    NonFiniteError,
+)
 from ctkit.trajectory import CartesianLine, JointReference, JointSample, SetPoint, Sinusoid
 
 OPTIONS = {"dt": 0.004, "plant_dt": 0.002}
@@ -429,9 +434,13 @@ def test_non_finite_inputs_are_named_with_their_source_time_and_joint(lab):
     assert output.value.result is not None
     assert output.value.result.status == "failed"
     # in a batch, the scenario of the NaN output fails with that cause; the other completes
-    batch = ctkit.simulate_batch(
-        lab, [_NaNTorque(lab, 100.0, 20.0), ComputedTorque(lab, 100.0, 20.0)], LAB_REFERENCE, 0.5
-    )
+    with pytest.warns(BatchSimulationWarning, match="scenario 0"):
+        batch = ctkit.simulate_batch(
+            lab,
+            [_NaNTorque(lab, 100.0, 20.0), ComputedTorque(lab, 100.0, 20.0)],
+            LAB_REFERENCE,
+            0.5,
+        )
     assert batch[0].status == "failed"
     assert "'joint2'" in batch[0].message
     assert batch[1].status == "completed"

@@ -1,4 +1,4 @@
-"""The checks both loops apply, written once: saturation, the state bound, and their messages.
+"""The checks both loops apply, written once: saturation, the state bound, the command's finiteness.
 
 The controller-output check is :func:`ctkit.controllers.check_command` (the per-scenario fallback
 of the batched controllers uses it too); the checks of a run's inputs are in
@@ -8,6 +8,7 @@ as itself) is applied by each loop where it calls the controller.
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -20,8 +21,12 @@ if TYPE_CHECKING:
     from ctkit.sim.spec import RunSpec
 
 __all__ = [
+    "INTERRUPTED",
     "bounded_rows",
     "diverged_message",
+    "finite_command",
+    "finite_rows",
+    "interrupted_message",
     "is_usage_error",
     "nonfinite_command",
     "saturate",
@@ -58,14 +63,43 @@ def diverged_message(robot: str, time: float, last_valid: float, reason: str = "
     )
 
 
+def finite_command(command: FloatArray) -> bool:
+    """Whether every entry of a command ``(nv,)`` is finite, for the cost of one dot product.
+
+    u·u < inf holds for every finite u but one beyond 1e154 (whose square overflows: the exact
+    test then settles it), and fails for NaN and ±inf without raising a floating-point flag
+    (inf·inf is inf, NaN is quiet). The loops apply it to the controller's command before
+    saturating it, so that a clipped infinity is never applied.
+    """
+    return bool(command.dot(command) < math.inf) or bool(np.isfinite(command).all())
+
+
+def finite_rows(commands: FloatArray) -> NDArray[np.bool_]:
+    """Which rows of the commands ``(B, nv)`` are finite (see :func:`finite_command`)."""
+    finite = np.einsum("bi,bi->b", commands, commands) < math.inf
+    if not finite.all():
+        finite = np.isfinite(commands).all(axis=1)
+    return finite  # type: ignore[no-any-return]
+
+
 def nonfinite_command(command: FloatArray, spec: RunSpec, time: float) -> NonFiniteError | None:
-    """The error naming a controller output that is not finite (the cause of a divergence)."""
+    """The error naming a controller output that is not finite (``None`` when it is finite)."""
     bad = ~np.isfinite(command)
     if not bad.any():
         return None
     j = int(np.argmax(bad))
     source = f"{type(spec.controller).__name__}.compute() result"
     return NonFiniteError(source, time, spec.plant.dof_names[j], float(command[j]))
+
+
+INTERRUPTED = "interrupted (KeyboardInterrupt: Ctrl-C)"
+"""The message of a result cut short by Ctrl-C (status ``"interrupted"``)."""
+
+
+def interrupted_message(time: float | None, kept: str) -> str:
+    """The text of a run interrupted after its sample at ``time`` [s] (``None``: before any)."""
+    when = "before its first sample" if time is None else f"after t = {time:.6g} s"
+    return f"simulation interrupted (Ctrl-C) {when}; {kept}"
 
 
 def stopped_message(time: float, cause: str, count: int) -> str:

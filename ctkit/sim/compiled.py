@@ -17,7 +17,8 @@ The kernel implements
   limit, continuous and other non-Euclidean joints (q ⊕ δ by Pinocchio's ``integrate``);
 * integrators: semi-implicit Euler and RK4, with substeps; the zero-order hold;
 * the logs ``q``, ``v``, ``tau``, ``tau_cmd`` and the signals ``integral_error`` and ``a_cmd``,
-  divergence with the run so far, a controller's non-finite output named.
+  divergence with the run so far, a controller's non-finite command refused (before the torque
+  limit) and named, Ctrl-C with the samples so far.
 
 Everything else runs in Python: a controller of the user's own, an observer, a term-scaled model
 estimate, a disturbance function, contact, an actuator model, joint stops, the adaptive
@@ -180,6 +181,16 @@ def _load() -> tuple[KernelStatus, ModuleType | None]:
                 ),
                 None,
             )
+        elif not hasattr(core, "NONFINITE"):  # (built from an older source tree)
+            entry = (
+                KernelStatus(
+                    False,
+                    "ctkit-kernel is older than this ctkit (it does not refuse a non-finite "
+                    f"command before the torque limit); {fix}",
+                    built,
+                ),
+                None,
+            )
         else:
             entry = (KernelStatus(True, "", built), core)
     _STATUS.append(entry)
@@ -323,7 +334,10 @@ class KernelRun:
 
         Now and then (every 256 samples the calling thread runs) the kernel takes the GIL back
         for a moment: Ctrl-C (KeyboardInterrupt) stops a long run, as it stops the Python loop,
-        and the progress ``bar`` (over ``steps`` samples of ``dt`` [s]) is updated.
+        and the progress ``bar`` (over ``steps`` samples of ``dt`` [s]) is updated. An
+        interrupted run raises the ``KeyboardInterrupt`` once every thread has stopped (at its
+        next piece of 256 samples): the samples logged are kept, and :meth:`outcome` says
+        ``"running"`` for the scenarios it cut short.
         """
         progress = None
         if bar is not None and bar.enabled:
@@ -356,16 +370,25 @@ class KernelRun:
         pid.velocity_error = spec.v_ref[k] - logs.v[k]
 
     def outcome(self, index: int) -> tuple[int, str, float]:
-        """Scenario ``index``'s samples logged, its end and when it diverged [s].
+        """Scenario ``index``'s samples logged, its end and when it stopped [s].
 
-        The end is ``"completed"``, ``"diverged"``, or the text of a failure inside the kernel (a
-        C++ exception: a bug, reported as such, with the samples logged before it).
+        The end is ``"completed"``, ``"diverged"``, ``"nonfinite"`` (the controller's command at
+        the last sample logged is NaN or infinite: refused before the plant's saturation),
+        ``"running"`` (the run was interrupted before it ended: Ctrl-C), or the text of a failure
+        inside the kernel (a C++ exception: a bug, reported as such, with the samples logged
+        before it).
         """
-        s = self.scenarios[index]
-        if s.status == self.core.FAILED:
+        s, core = self.scenarios[index], self.core
+        status = s.status
+        if status == core.FAILED:
             end = f"the compiled kernel failed: {s.error}"
         else:
-            end = "diverged" if s.status == self.core.DIVERGED else "completed"
+            end = {
+                core.COMPLETED: "completed",
+                core.DIVERGED: "diverged",
+                core.NONFINITE: "nonfinite",
+                core.RUNNING: "running",
+            }[status]
         return int(s.count), end, float(s.stop_time)
 
 

@@ -44,15 +44,25 @@ from ctkit.controllers.base import Controller, check_command
 from ctkit.controllers.batched import ControllerGroup, ControllerRowError, partition
 from ctkit.exceptions import (
     BatchSimulationError,
+    BatchSimulationWarning,
     CtkitError,
     InvalidParameterError,
     JointLimitWarning,
     ShapeError,
+    SimulationInterrupted,
 )
 from ctkit.model import RobotModel
 from ctkit.result import SimulationResult
 from ctkit.sim import compiled
-from ctkit.sim.checks import bounded_rows, is_usage_error, nonfinite_command, saturate
+from ctkit.sim.checks import (
+    INTERRUPTED,
+    bounded_rows,
+    finite_rows,
+    interrupted_message,
+    is_usage_error,
+    nonfinite_command,
+    saturate,
+)
 from ctkit.sim.logs import Logs, allocate_signal_logs, build_result
 from ctkit.sim.parallel import ModelBatch, resolve_threads
 from ctkit.sim.plant import JointStops, Plant
@@ -87,6 +97,7 @@ def simulate_batch(
     v0s: Sequence[ArrayLike | None] | FloatArray | None = None,
     disturbances: Sequence[Disturbance] | None = None,
     threads: int | None = None,
+    strict: bool = False,
     **options: Unpack[SimulateOptions],
 ) -> list[SimulationResult]:
     """Simulate B scenarios in lockstep; the batch size is ``len(controllers)``.
@@ -108,6 +119,9 @@ def simulate_batch(
         threads: threads of the parallel dynamics, plant and batched controllers (the CPU count
             by default); on a machine whose cores are busy with other work, 1 is faster (an
             OpenMP region waits for its slowest thread).
+        strict: raise a :class:`~ctkit.exceptions.BatchSimulationError` (with every result)
+            when a scenario failed, instead of returning the results with a
+            :class:`~ctkit.exceptions.BatchSimulationWarning`.
         **options: every keyword option of :func:`ctkit.simulate` (``dt``, ``torque_limit``,
             ``friction``, ``integrator`` — ``"adaptive"`` too, as one stacked ``solve_ivp``
             system —, ``plant_dt``, ``rtol``, ``atol``, ``max_state``, ``contact``, ``actuator``,
@@ -117,8 +131,13 @@ def simulate_batch(
 
     Returns:
         One result per scenario, in order; a diverged scenario's result ends at its last valid
-        sample with status ``"diverged"``. Scenarios given the same reference object share its
-        samples (``q_ref``, ``v_ref``, ``a_ref``), which are then read-only arrays.
+        sample with status ``"diverged"``. A scenario whose controller's command is NaN or
+        infinite (before saturation) ends at that sample with status ``"failed"`` and the
+        :class:`~ctkit.exceptions.NonFiniteError`'s text as its ``message``, while the others
+        go on; the batch then warns once (:class:`~ctkit.exceptions.BatchSimulationWarning`)
+        naming the failed scenarios and why, or raises with ``strict=True``. Scenarios given the
+        same reference object share its samples (``q_ref``, ``v_ref``, ``a_ref``), which are then
+        read-only arrays.
 
     Raises:
         ShapeError: an argument has the wrong shape or length (the message names it).
@@ -126,6 +145,10 @@ def simulate_batch(
             a controller is shared by two scenarios, or the scenarios do not share nq and nv.
         BatchSimulationError: a controller or a disturbance function failed (chained); the
             message names the scenarios, and ``.results`` holds every scenario's samples so far.
+            With ``strict=True``, also when a scenario failed (its status ``"failed"``).
+        SimulationInterrupted: Ctrl-C (a ``KeyboardInterrupt``, which it is) stopped the batch;
+            ``.results`` holds every scenario's samples so far (status ``"interrupted"`` for the
+            scenarios it cut short).
     """
     controllers = _as_list(controllers, "controllers", "one Controller per scenario")
     thread_count = resolve_threads(threads)
@@ -180,11 +203,42 @@ def simulate_batch(
         with ProgressBar(float(specs[0].t[-1]), label, enabled=enabled) as bar:
             results = _compiled_batch(core, specs, thread_count, bar)
         if results is not None:
-            return results
+            return _report_failures(results, strict)
     models = ModelBatch([spec.plant for spec in specs], threads)
     lockstep = _Lockstep(specs, models, threads)
     with ProgressBar(float(specs[0].t[-1]), label, enabled=enabled) as bar:
-        return lockstep.execute(options.get("callback"), bar)
+        return _report_failures(lockstep.execute(options.get("callback"), bar), strict)
+
+
+def _report_failures(results: list[SimulationResult], strict: bool) -> list[SimulationResult]:
+    """``results``, after one warning naming the failed scenarios (an error when ``strict``).
+
+    Raises:
+        BatchSimulationError: ``strict`` and some scenarios failed (it holds every result).
+    """
+    failed = [b for b, result in enumerate(results) if result.status == "failed"]
+    if not failed:
+        return results
+    reasons = [results[b].message for b in failed]
+    shown = "; ".join(
+        f"scenario {b}: {reason}" for b, reason in zip(failed[:5], reasons[:5], strict=True)
+    )
+    more = f"; and {len(failed) - 5} more" if len(failed) > 5 else ""
+    head = f"{len(failed)} of {len(results)} scenarios failed ({_ranges(failed)}): {shown}{more}"
+    if strict:
+        raise BatchSimulationError(
+            f"{head}; every scenario's result is in .results (strict=True)", failed, results
+        )
+    warnings.warn(
+        BatchSimulationWarning(
+            f"{head}; their results end at the failure (status 'failed'); pass strict=True to "
+            "raise instead",
+            failed,
+            reasons,
+        ),
+        stacklevel=3,
+    )
+    return results
 
 
 def _compiled_batch(
@@ -193,9 +247,10 @@ def _compiled_batch(
     """The batch run by the compiled kernel, its scenarios spread over ``threads`` threads.
 
     Each scenario is prepared, reset and run on its own (the kernel needs no lockstep: nothing
-    couples the scenarios), into its own logs; one that diverges ends there with the status and
-    message the lockstep loop gives it (``"failed"`` when the controller's command was not
-    finite). As after the lockstep loop (whose batched controllers hold the state), the
+    couples the scenarios), into its own logs; one that diverges, or whose controller's command
+    is not finite, ends there with the status and message the lockstep loop gives it. Ctrl-C
+    raises :class:`~ctkit.exceptions.SimulationInterrupted` with every scenario's samples so
+    far. As after the lockstep loop (whose batched controllers hold the state), the
     scenarios' controllers are left as ``reset`` left them. ``None`` when a controller raised in
     ``prepare`` or ``reset`` or turned out to need Python: the lockstep loop then runs the batch
     (and reports such an error as it does).
@@ -210,27 +265,59 @@ def _compiled_batch(
     kernel = compiled.plan(core, specs)
     if kernel is None:
         return None
-    kernel.run(specs[0].steps, threads, bar, specs[0].dt)
+    try:
+        kernel.run(specs[0].steps, threads, bar, specs[0].dt)
+    except KeyboardInterrupt as interrupt:
+        results = _kernel_results(kernel, specs)
+        raise _interrupted(results) from interrupt
+    return _kernel_results(kernel, specs)
+
+
+def _kernel_results(kernel: compiled.KernelRun, specs: list[RunSpec]) -> list[SimulationResult]:
+    """Every scenario's result from the kernel's logs, with the lockstep loop's statuses."""
     results = []
     for b, spec in enumerate(specs):
         count, end, _ = kernel.outcome(b)
         logs = kernel.logs[b]
         status, message = "completed", ""
-        if end not in ("completed", "diverged"):  # (a C++ exception: a bug, said as such)
-            status, message = "failed", end
-        elif end == "diverged":
+        if end == "diverged":
+            message = f"diverged at t = {float(spec.t[count]):.6g} s"
+            status = "diverged"
+        elif end == "nonfinite":
             cause = nonfinite_command(logs.tau_cmd[count - 1], spec, float(spec.t[count - 1]))
-            status = "diverged" if cause is None else "failed"
-            message = str(cause) if cause else f"diverged at t = {float(spec.t[count]):.6g} s"
+            status, message = "failed", str(cause)
+        elif end == "running":  # (cut short by Ctrl-C)
+            status, message = "interrupted", INTERRUPTED
+        elif end != "completed":  # (a C++ exception: a bug, said as such)
+            status, message = "failed", end
         results.append(build_result(spec, logs.trace(count), status, message))
     return results
 
 
+def _interrupted(results: list[SimulationResult]) -> SimulationInterrupted:
+    """The Ctrl-C of a batch, with every scenario's ``results`` so far."""
+    cut = [b for b, result in enumerate(results) if result.status == "interrupted"]
+    times = [float(result.t[-1]) for result in results if len(result.t)]
+    time = max(times) if times else None
+    return SimulationInterrupted(
+        interrupted_message(
+            time,
+            f"every scenario's samples so far are in .results (status 'interrupted' for "
+            f"scenarios {_ranges(cut) if cut else 'none'})",
+        ),
+        results,
+        time,
+    )
+
+
 def _warn_once(caught: list[warnings.WarningMessage]) -> None:
-    """Re-issue the scenarios' warnings, with one JointLimitWarning for the whole batch."""
+    """Re-issue the scenarios' warnings, each text once, with one JointLimitWarning in all."""
     limits = [w.message for w in caught if isinstance(w.message, JointLimitWarning)]
+    seen: set[tuple[type, str]] = set()
     for w in caught:
-        if not isinstance(w.message, JointLimitWarning):
+        key = (w.category, str(w.message))
+        if not isinstance(w.message, JointLimitWarning) and key not in seen:
+            seen.add(key)
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     if limits:
         first = limits[0]
@@ -517,6 +604,8 @@ class _Lockstep:
             self._start(q, v)
         except _ScenarioCodeError as failure:
             raise self._stopped(failure, 0) from failure.__cause__
+        except KeyboardInterrupt as interrupt:
+            raise self._interrupted(0) from interrupt
         on_sample = callback if bar is None else sample_hook(callback, bar)
         step = self._stepper()
         single = len(self.groups) == 1
@@ -541,6 +630,12 @@ class _Lockstep:
                     tau = saturate(tau_cmd, self.limit) if self.saturating else tau_cmd
                     self._log(k, t, q, v, tau_cmd, tau)
                     logged = k + 1
+                    refused = active & ~finite_rows(tau_cmd)  # (before the saturation acts)
+                    if refused.any():
+                        q, v, tau = self._nonfinite(refused, k, t, q, v, tau)
+                        if not active.any():
+                            break
+                        step = self._stepper()
                     if on_sample is not None:
                         try:
                             on_sample(t, q, v)
@@ -556,8 +651,18 @@ class _Lockstep:
                         break
         except _ScenarioCodeError as failure:
             raise self._stopped(failure, logged) from failure.__cause__
+        except KeyboardInterrupt as interrupt:
+            raise self._interrupted(logged) from interrupt
         self.count[active] = logged
         return self._results(logged)
+
+    def _interrupted(self, logged: int) -> SimulationInterrupted:
+        """The Ctrl-C of the batch after ``logged`` samples, with every scenario's so far."""
+        active = self.active
+        self.count[active] = logged
+        for b in np.flatnonzero(active):
+            self.status[b], self.message[b] = "interrupted", INTERRUPTED
+        return _interrupted(self._results(logged))
 
     def _start(self, q: FloatArray, v: FloatArray) -> None:
         """``prepare`` each scenario's controller along its reference, then ``reset`` the groups.
@@ -635,22 +740,48 @@ class _Lockstep:
         sample ``k − 1``'s configuration; else ``q`` is still valid.
         """
         for b in np.flatnonzero(diverged):
-            cause = nonfinite_command(
-                self.logs.tau_cmd[k - 1, b], self.specs[b], float(self.t[k - 1])
-            )
-            self.status[b] = "diverged" if cause is None else "failed"
-            self.message[b] = f"diverged at t = {t:.6g} s" if cause is None else str(cause)
+            self.status[b] = "diverged"
+            self.message[b] = f"diverged at t = {t:.6g} s"
             self.count[b] = k
-        self.active &= ~diverged
+        held = np.where(diverged[:, None], self.logs.q[k - 1], q) if restore else q
+        return self._halt(diverged, held, v)
+
+    def _nonfinite(
+        self,
+        refused: NDArray[np.bool_],
+        k: int,
+        t: float,
+        q: FloatArray,
+        v: FloatArray,
+        tau: FloatArray,
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Stop the scenarios whose command at sample ``k`` is not finite (failed, named).
+
+        They keep ``k + 1`` samples (the last with its command) and are held still; their
+        commands are never applied (the applied inputs of their rows become 0).
+        """
+        for b in np.flatnonzero(refused):
+            cause = nonfinite_command(self.logs.tau_cmd[k, b], self.specs[b], t)
+            self.status[b] = "failed"
+            self.message[b] = str(cause)
+            self.count[b] = k + 1
+        q, v = self._halt(refused, q, v)
+        return q, v, np.where(refused[:, None], 0.0, tau)
+
+    def _halt(
+        self, rows: NDArray[np.bool_], q: FloatArray, v: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """End the scenarios of ``rows`` (their status set): their controllers told, held still.
+
+        A stopped scenario stays at its configuration ``q``, at rest (its samples are no longer
+        kept); make the stepper again afterwards (the plant froze the rows).
+        """
+        self.active &= ~rows
         if not self.active.any():
             return q, v
-        self._stop(np.flatnonzero(diverged))
-        self.plant.freeze(diverged)
-        # a stopped scenario stays at its last valid configuration, at rest (its samples are
-        # no longer kept)
-        rows = diverged[:, None]
-        held = np.where(rows, self.logs.q[k - 1], q) if restore else q
-        return held, np.where(rows, 0.0, v)
+        self._stop(np.flatnonzero(rows))
+        self.plant.freeze(rows)
+        return q, np.where(rows[:, None], 0.0, v)
 
     def _stop(self, scenarios: NDArray[np.intp]) -> None:
         """Tell the controllers of scenarios that ended that their rows are no longer used."""

@@ -174,6 +174,8 @@ class JointStops:
         stiffness: k ``(n,)`` [N·m/rad].
         damping: d ``(n,)`` [N·m·s/rad].
         names: the limited joints' names.
+        placeholders: the single-coordinate joints with finite limits ``lower >= upper`` (no
+            range: a placeholder, such as urdfdom's 0 and 0), which get no stop.
     """
 
     def __init__(self, plant: RobotModel) -> None:
@@ -184,7 +186,13 @@ class JointStops:
         single = (nqs == 1) & (nvs == 1)
         q_of = np.where(single, idx_qs, 0)
         low, high = lower[q_of], upper[q_of]
-        limited = single & np.isfinite(low) & np.isfinite(high) & (low < high)
+        finite = single & np.isfinite(low) & np.isfinite(high)
+        limited = finite & (low < high)
+        # lower >= upper: no interval, no stop (urdfdom's lower = upper = 0 when a <limit> of a
+        # revolute joint has no lower/upper): named, so that asking for stops can say so
+        self.placeholders = [
+            name for name, bad in zip(names, finite & ~limited, strict=True) if bad
+        ]
         self.q_index: NDArray[np.intp] = idx_qs[limited].astype(np.intp)
         self.v_index: NDArray[np.intp] = idx_vs[limited].astype(np.intp)
         self.lower: FloatArray = low[limited].astype(np.float64)

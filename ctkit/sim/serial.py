@@ -35,14 +35,19 @@ from ctkit._validation import FloatArray
 from ctkit.actuators import Actuator
 from ctkit.controllers.base import Controller, check_command
 from ctkit.exceptions import (
+    NonFiniteError,
     SimulationDivergedError,
     SimulationError,
+    SimulationInterrupted,
 )
 from ctkit.model import RobotModel
 from ctkit.result import SimulationResult
 from ctkit.sim import compiled
 from ctkit.sim.checks import (
+    INTERRUPTED,
     diverged_message,
+    finite_command,
+    interrupted_message,
     is_usage_error,
     nonfinite_command,
     saturate,
@@ -152,8 +157,14 @@ def simulate(
             name is unknown.
         SimulationDivergedError: the state became non-finite or exceeded ``max_state``; its
             ``result`` holds the run up to the last valid sample.
+        NonFiniteError: the reference, a disturbance function's value or the controller's
+            command is NaN or infinite (a command before it is saturated: an infinity is not
+            clipped); during the run, ``result`` holds it up to that sample (status
+            ``"failed"``).
         SimulationError: the controller or a disturbance function failed; ``result`` holds the
             run so far.
+        SimulationInterrupted: Ctrl-C (a ``KeyboardInterrupt``, which it is) stopped the run;
+            ``result`` holds the samples logged before (status ``"interrupted"``).
     """
     options = RunOptions(
         dt=dt,
@@ -200,7 +211,10 @@ def run(
     After the controller's ``prepare`` and ``reset``, a run the compiled kernel implements
     (:mod:`ctkit.sim.compiled`; never one with a callback) is handed to it, writing into the
     same logs; every other run is the Python loop below. Either way the result and the errors
-    are built here, by the same code.
+    are built here, by the same code. A controller's command is checked before it is saturated
+    (one dot product a sample): a NaN or an infinity stops the run at its sample with a
+    :class:`~ctkit.exceptions.NonFiniteError` carrying the samples so far; Ctrl-C raises
+    :class:`~ctkit.exceptions.SimulationInterrupted` with them, from either loop.
 
     The Python loop is the hot path: everything it touches is bound to a local name first, the
     logs are preallocated, and it allocates nothing but the arrays the arithmetic produces.
@@ -249,12 +263,16 @@ def run(
         core = compiled.select([spec], callback, stacklevel=3)  # (simulate's caller)
         kernel = None if core is None else compiled.plan(core, [spec])
         if kernel is not None:  # the compiled loop, into its own logs
-            kernel.run(steps, 1, bar, dt)
-            count, end, stop = kernel.outcome(0)
-            kernel.finish(0, spec)
-            tau_cmd_log = kernel.logs[0].tau_cmd
+            try:
+                kernel.run(steps, 1, bar, dt)
+            finally:  # (interrupted too: the samples it logged are kept)
+                count, end, stop = kernel.outcome(0)
+                kernel.finish(0, spec)
+                tau_cmd_log = kernel.logs[0].tau_cmd
             if end == "diverged":
                 raise _DivergedError(stop, "")
+            if end == "nonfinite":
+                raise _NonFiniteCommandError
             if end != "completed":
                 k = min(count, last)  # (the sample it failed at, for the message)
                 raise RuntimeError(end)
@@ -291,6 +309,8 @@ def run(
             if current_log is not None:
                 current_log[k] = motor.current  # type: ignore[union-attr]
             count = k + 1
+            if not finite_command(tau_cmd):  # (logged whole, then refused: never applied)
+                raise _NonFiniteCommandError
             if on_sample is not None:
                 on_sample(t, q, v)
             if k == last:
@@ -300,12 +320,11 @@ def run(
                 q, v = step(t, q, v, tau)
             except StateBoundError as stopped:
                 raise _DivergedError(stopped.time, stopped.reason) from None
-    except _DivergedError as diverged:
+    except _NonFiniteCommandError:
         cause = nonfinite_command(tau_cmd_log[count - 1], spec, float(spec.t[count - 1]))
-        if cause is not None:  # the controller's NaN, not the plant, made the state non-finite
-            raise SimulationError(
-                stopped_message(cause.time, str(cause), count), result("failed", str(cause))
-            ) from cause
+        assert cause is not None  # (what _NonFiniteCommandError says)
+        raise cause.with_result(result("failed", str(cause))) from None
+    except _DivergedError as diverged:
         raise SimulationDivergedError(
             diverged_message(
                 spec.plant.name, diverged.time, float(spec.t[count - 1]), diverged.reason
@@ -313,6 +332,18 @@ def run(
             diverged.time,
             result("diverged", f"diverged at t = {diverged.time:.6g} s"),
         ) from None
+    except KeyboardInterrupt as interrupt:
+        partial = [result("interrupted", INTERRUPTED)] if count else []
+        time = float(spec.t[count - 1]) if count else None
+        raise SimulationInterrupted(
+            interrupted_message(
+                time, f"the {count} samples logged are in .result" if count else "nothing logged"
+            ),
+            partial,
+            time,
+        ) from interrupt
+    except NonFiniteError as exc:  # a disturbance function's value: raised as itself
+        raise exc.with_result(result("failed", str(exc))) from None
     except Exception as exc:
         if is_usage_error(exc, k):
             raise
@@ -326,6 +357,10 @@ def _failure(
     """The error for ``exc`` raised at time ``t``, carrying the ``count`` samples logged."""
     message = f"{type(exc).__name__}: {exc}"
     return SimulationError(stopped_message(t, message, count), result("failed", message))
+
+
+class _NonFiniteCommandError(Exception):
+    """The command of the last sample logged is not finite."""
 
 
 class _DivergedError(Exception):

@@ -30,6 +30,7 @@ from ctkit.exceptions import (
     InvalidParameterError,
     JointLimitWarning,
     NonFiniteError,
+    PlaceholderLimitWarning,
     ShapeError,
 )
 from ctkit.model import RobotModel
@@ -41,6 +42,7 @@ from ctkit.taskspace.contact import ContactPlane
 from ctkit.trajectory import CartesianReference, JointReference, JointSample
 
 __all__ = [
+    "MAX_PLANT_STEPS",
     "MAX_SUBSTEPS",
     "Disturbance",
     "DisturbanceFunction",
@@ -52,6 +54,7 @@ __all__ = [
     "TorqueLimit",
     "build_spec",
     "check_allocation",
+    "check_plant_steps",
     "check_substeps",
     "evaluate_disturbance",
     "initial_configuration",
@@ -233,6 +236,7 @@ def build_spec(
     t: FloatArray = np.arange(steps, dtype=np.float64) * dt
     n_sub = max(1, math.ceil(dt / require_positive(options.plant_dt, "plant_dt") - 1e-9))
     check_substeps(n_sub, "plant_dt", options.plant_dt, dt)
+    check_plant_steps(steps, n_sub, options.plant_dt, dt, options.integrator)
     rtol = require_positive(options.rtol, "rtol")
     atol = require_positive(options.atol, "atol")
     max_state = require_positive(options.max_state, "max_state")
@@ -309,7 +313,11 @@ _INSIDE: weakref.WeakValueDictionary[tuple[int, bytes, bytes], FloatArray] = (
 def _stops(
     plant: RobotModel, option: JointLimitsOption, h: float, t: FloatArray, q_ref: FloatArray
 ) -> JointStops | None:
-    """The joint stops (``"urdf"``), and one warning when the reference leaves the limits."""
+    """The joint stops (``"urdf"``), and one warning when the reference leaves the limits.
+
+    With ``"urdf"``, joints whose limits are placeholders (no range) get no stop and one
+    :class:`~ctkit.exceptions.PlaceholderLimitWarning` names them.
+    """
     if option != "urdf":
         # the common case, cheaply: a reference inside every finite limit needs no joint stops
         # and leaves no limit (JointStops' limited joints are a subset of these coordinates);
@@ -326,6 +334,18 @@ def _stops(
                 _INSIDE[key] = q_ref
             return None
     stops = JointStops(plant)
+    if option == "urdf" and stops.placeholders:
+        warnings.warn(
+            PlaceholderLimitWarning(
+                f"joint_limits='urdf': the joints {stops.placeholders} of {plant.name!r} get no "
+                "stops: their position limits are placeholders (lower >= upper, as urdfdom's "
+                "lower = upper = 0 for a <limit> without lower and upper), so they move freely; "
+                "give them lower < upper in the robot file",
+                stops.placeholders,
+                plant.name,
+            ),
+            stacklevel=4,
+        )
     if not stops:
         return None
     exit_ = stops.first_exit(t, q_ref)
@@ -370,6 +390,36 @@ def check_substeps(n_sub: int, name: str, value: object, dt: float) -> None:
         )
 
 
+MAX_PLANT_STEPS = 100_000_000
+"""The most fixed plant steps one run may take, (samples − 1) × substeps per period.
+
+10⁸ steps take about an hour and a half in the Python loop (RK4 on a 6-joint arm, some 50 µs a
+step) and minutes in the compiled kernel: beyond, ``plant_dt`` is a typo (``1e-9`` for ``1e-3``)
+far more often than a wish. Set ``ctkit.sim.spec.MAX_PLANT_STEPS`` higher for a run that needs it.
+"""
+
+
+def check_plant_steps(steps: int, n_sub: int, plant_dt: object, dt: float, integrator: str) -> None:
+    """Refuse a fixed-step run of more than :data:`MAX_PLANT_STEPS` plant steps in all.
+
+    The adaptive integrator takes its own steps (``plant_dt`` does not apply to it).
+
+    Raises:
+        InvalidParameterError: it names ``plant_dt``, the count and the fix.
+    """
+    total = max(steps - 1, 0) * n_sub
+    if integrator == "adaptive" or total <= MAX_PLANT_STEPS:
+        return
+    raise InvalidParameterError(
+        "plant_dt",
+        plant_dt,
+        f"asks for {total:.3g} plant steps over the run ({steps - 1} control periods of "
+        f"{dt:g} s, {n_sub} substeps each; at most {MAX_PLANT_STEPS:.3g}, "
+        "ctkit.sim.spec.MAX_PLANT_STEPS): the run would take hours; give plant_dt in seconds "
+        f"(plant_dt = dt = {dt:g} takes one step per period), or shorten the duration",
+    )
+
+
 def check_allocation(steps: int, floats_per_sample: int) -> None:
     """Refuse a run whose logs would not fit in memory, before anything is allocated.
 
@@ -403,13 +453,15 @@ def _check_finite(source: str, values: FloatArray, t: FloatArray, joints: list[s
 
 
 def initial_configuration(plant: RobotModel, q0: ArrayLike) -> FloatArray:
-    """Check q0: finite, of shape (nq,), and a valid configuration (unit (cos, sin) pairs).
+    """Check q0: real, finite, of shape (nq,), and a valid configuration (unit (cos, sin) pairs).
 
     Raises:
         ShapeError: q0 is not ``(nq,)``.
-        InvalidParameterError: q0 is not finite or not a valid configuration.
+        InvalidParameterError: q0 is not real (complex, text), not finite, or not a valid
+            configuration.
     """
-    q = as_vector(plant.check_configuration(q0, "q0"), plant.nq, "q0", broadcast=False)
+    # as_vector first: it refuses complex and text values, which a float cast would hide
+    q = plant.check_configuration(as_vector(q0, plant.nq, "q0", broadcast=False), "q0")
     if not plant.is_valid_configuration(q):
         raise InvalidParameterError(
             "q0",

@@ -171,6 +171,7 @@ NB_MODULE(_core, m) {
   m.attr("COMPLETED") = static_cast<int>(COMPLETED);
   m.attr("DIVERGED") = static_cast<int>(DIVERGED);
   m.attr("FAILED") = static_cast<int>(FAILED);
+  m.attr("NONFINITE") = static_cast<int>(NONFINITE);
 
   nb::class_<PyScenario>(m, "Scenario")
       .def(nb::init<>())

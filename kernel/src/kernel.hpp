@@ -39,8 +39,9 @@ enum Nonlinear : int {
   NONLINEAR_TABLE = 3
 };
 
-/// How a run ended.
-enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3 };
+/// How a run ended: NONFINITE when the controller's command (before the plant's saturation) was
+/// NaN or infinite at the last sample logged.
+enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFINITE = 4 };
 
 struct LoopState;  // the state a run carries between calls (loop.cpp)
 

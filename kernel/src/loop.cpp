@@ -306,6 +306,13 @@ void loop(Scenario &s, int until) {
     OutMap(s.integral + at, nv) = st.integral;
     OutMap(s.a_cmd + at, nv) = st.a;
     s.count = k + 1;
+    // a command that is not finite is logged whole, then refused before anything applies it
+    // (the plant's clip would turn an infinity into the limit): ctkit.sim.checks.finite_command
+    if (!st.tau_cmd.allFinite()) {
+      s.status = NONFINITE;
+      s.stop_time = static_cast<double>(k) * s.dt;
+      return;
+    }
     if (k == last) {
       s.status = COMPLETED;
       ++k;
