@@ -8,6 +8,7 @@ kernel must fail alike, at the same sample, with the same message and the same p
 from __future__ import annotations
 
 import os
+import pickle
 import signal
 import threading
 import warnings
@@ -18,7 +19,7 @@ import numpy as np
 import pytest
 
 import ctkit
-from ctkit.controllers import ComputedTorque, JointPID
+from ctkit.controllers import CartesianComputedTorque, ComputedTorque, JointPID
 from ctkit.exceptions import (
     BatchSimulationError,
     BatchSimulationWarning,
@@ -29,10 +30,11 @@ from ctkit.exceptions import (
     SimulationError,
     SimulationInterrupted,
 )
+from ctkit.ik import solve_ik
 from ctkit.sim import compiled
 from ctkit.sim.spec import MAX_PLANT_STEPS
 from ctkit.study import ScenarioSetup, Study, exact_ct, grid, run_study
-from ctkit.trajectory import SetPoint, Sinusoid
+from ctkit.trajectory import CartesianCircle, SetPoint, Sinusoid
 
 # (a runaway controller overflows numpy on its way to inf: its own warnings, not the subject)
 pytestmark = pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")
@@ -131,6 +133,21 @@ def test_a_nan_from_a_controller_or_a_disturbance_is_a_non_finite_error(lab):
         assert error.result.status == "failed"
         assert 100 <= len(error.result.t) <= 102
         assert np.all(np.isfinite(error.result.q))
+
+
+def test_a_task_space_run_refuses_an_infinite_command_and_keeps_its_task_signals(lab):
+    circle = CartesianCircle([1.2, 0.0, 0.3], 0.3, 2.0, normal=(0, 1, 0), ramp=0.5)
+    start = solve_ik(lab, circle, [0.0, 1e-3], [0.3, 1.2], task="planar").q[0]
+    controller = CartesianComputedTorque(lab, 1e308, 1e308, task="planar")
+    with pytest.raises(NonFiniteError, match="CartesianComputedTorque") as caught:
+        ctkit.simulate(
+            lab, controller, circle, 0.1, q0=start + np.array([1.5, -1.5]), torque_limit=LIMIT
+        )
+    result = caught.value.result
+    assert result is not None
+    assert result.status == "failed"
+    assert result.signals["x"].shape == (len(result.t), 2)  # (the task's logs, as kept)
+    assert not np.all(np.isfinite(result.tau_cmd[-1]))
 
 
 def test_a_reference_nan_stays_a_non_finite_error_without_a_result(lab):
@@ -421,3 +438,19 @@ def test_complex_initial_states_of_a_batch_are_refused_naming_the_scenario(lab):
     with pytest.raises(InvalidParameterError, match="scenario 1: q0"):
         ctkit.simulate_batch(lab, [ComputedTorque(lab, 100.0, 20.0) for _ in range(2)], TARGET,
                              0.05, q0s=q0s)  # fmt: skip
+
+
+def test_the_new_errors_pickle_with_their_partial_results(lab):
+    """A study's worker sends them back to the caller as themselves."""
+    result = ctkit.simulate(lab, ComputedTorque(lab, 100.0, 20.0), TARGET, 0.05)
+    errors = [
+        NonFiniteError("X.compute() result", 0.05, "joint2", float("nan"), result),
+        SimulationInterrupted("interrupted", [result, result], 0.05),
+    ]
+    for error in errors:
+        copy = pickle.loads(pickle.dumps(error))
+        assert type(copy) is type(error)
+        assert str(copy) == str(error)
+        np.testing.assert_array_equal(copy.result.q, result.q)
+    assert pickle.loads(pickle.dumps(errors[0])).joint == "joint2"
+    assert len(pickle.loads(pickle.dumps(errors[1])).results) == 2
