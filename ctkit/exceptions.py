@@ -347,8 +347,7 @@ class NonFiniteError(SimulationError, ArithmeticError):
         kept = (
             ""
             if result is None
-            else f"; the simulation stopped there, {_samples(len(result.t))} logged are in "
-            ".result"
+            else f"; the simulation stopped there, {_samples(len(result.t))} logged are in .result"
         )
         super().__init__(
             f"{source} is not finite ({value}) at t = {time:.6g} s for joint {joint!r}: the "

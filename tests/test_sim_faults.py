@@ -190,6 +190,55 @@ def test_a_batch_with_a_failed_scenario_warns_naming_it(lab, engine):
     assert results[1].message == str(alone.value.with_result(None))
 
 
+def nan_load_after(seconds: float) -> Any:
+    """τ_D = 0 until ``seconds``, then NaN on joint 2 (a sensor gone bad)."""
+
+    def load(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return np.array([0.0, np.nan if t > seconds else 0.0])
+
+    return load
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "adaptive"])
+def test_a_nan_disturbance_fails_its_scenario_of_a_batch_as_it_fails_alone(lab, integrator):
+    options: dict[str, Any] = {"integrator": integrator}
+    with pytest.raises(NonFiniteError) as alone:
+        ctkit.simulate(
+            lab, ComputedTorque(lab, 100.0, 20.0), TARGET, 0.2, disturbance=nan_load_after(0.1),
+            **options,
+        )  # fmt: skip
+    controllers = [ComputedTorque(lab, 100.0, 20.0) for _ in range(3)]
+    disturbances = [None, nan_load_after(0.1), 1.0]
+    with pytest.warns(BatchSimulationWarning, match=r"scenario 1: the disturbance") as caught:
+        results = ctkit.simulate_batch(
+            lab, controllers, TARGET, 0.2, disturbances=disturbances, **options
+        )
+    assert caught[0].message.scenarios == [1]  # type: ignore[union-attr]
+    assert [r.status for r in results] == ["completed", "failed", "completed"]
+    failed, expected = results[1], alone.value.result
+    if integrator == "rk4":  # the same stages as alone: the same sample, the same message
+        assert failed.message == str(alone.value.with_result(None))
+        assert len(failed.t) == len(expected.t)
+        np.testing.assert_allclose(failed.q, expected.q, rtol=0, atol=1e-9)
+    else:  # (the stacked system takes its own steps: the NaN is met within the same period)
+        assert "the disturbance(t, q, v) result is not finite (nan)" in failed.message
+        assert len(failed.t) in (len(expected.t), len(expected.t) + 1)
+    # the other scenarios are those of a batch without it
+    again = ctkit.simulate_batch(
+        lab,
+        [ComputedTorque(lab, 100.0, 20.0) for _ in range(2)],
+        TARGET,
+        0.2,
+        disturbances=[None, 1.0],
+        **options,
+    )
+    if integrator == "rk4":  # (one stacked adaptive system: its steps see every scenario)
+        np.testing.assert_array_equal(results[0].q, again[0].q)
+        np.testing.assert_array_equal(results[2].q, again[1].q)
+    else:
+        np.testing.assert_allclose(results[2].q, again[1].q, rtol=0, atol=1e-8)
+
+
 def test_strict_raises_with_every_result_and_a_diverged_scenario_is_no_failure(lab):
     controllers = [NaNAfter(lab, 100.0, 20.0), ComputedTorque(lab, 100.0, 20.0)]
     with pytest.raises(BatchSimulationError, match=r"1 of 2 scenarios failed.*scenario 0") as e:

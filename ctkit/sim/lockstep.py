@@ -48,6 +48,7 @@ from ctkit.exceptions import (
     CtkitError,
     InvalidParameterError,
     JointLimitWarning,
+    NonFiniteError,
     ShapeError,
     SimulationInterrupted,
 )
@@ -131,8 +132,9 @@ def simulate_batch(
 
     Returns:
         One result per scenario, in order; a diverged scenario's result ends at its last valid
-        sample with status ``"diverged"``. A scenario whose controller's command is NaN or
-        infinite (before saturation) ends at that sample with status ``"failed"`` and the
+        sample with status ``"diverged"``. A scenario whose controller's command (before
+        saturation) or disturbance function's value is NaN or infinite ends there, as
+        :func:`ctkit.simulate` would end it, with status ``"failed"`` and the
         :class:`~ctkit.exceptions.NonFiniteError`'s text as its ``message``, while the others
         go on; the batch then warns once (:class:`~ctkit.exceptions.BatchSimulationWarning`)
         naming the failed scenarios and why, or raises with ``strict=True``. Scenarios given the
@@ -458,6 +460,8 @@ class _Lockstep:
         )
         self.joints = tuple(first.plant.dof_names)
         self.functions = [(b, s.disturbance_fn) for b, s in enumerate(specs) if s.disturbance_fn]
+        # the first NaN or ±inf of each scenario's disturbance function since the last check
+        self.bad_loads: dict[int, NonFiniteError] = {}
         self.active = np.ones(size, dtype=bool)
         self.plant = Plant.of(
             models,
@@ -508,6 +512,9 @@ class _Lockstep:
     ) -> FloatArray:
         try:
             return evaluate_disturbance(fn, t, q, v, self.joints)
+        except NonFiniteError as error:  # a value, not a failure of the code: its scenario fails
+            self.bad_loads.setdefault(b, error)
+            return np.zeros(len(self.joints))
         except Exception as exc:
             raise _ScenarioCodeError(
                 [b],
@@ -630,6 +637,11 @@ class _Lockstep:
                     tau = saturate(tau_cmd, self.limit) if self.saturating else tau_cmd
                     self._log(k, t, q, v, tau_cmd, tau)
                     logged = k + 1
+                    if self.bad_loads:  # (sample k is not whole for them: k samples kept)
+                        q, v = self._failed_loads(k, q, v)
+                        if not active.any():
+                            break
+                        step = self._stepper()
                     refused = active & ~finite_rows(tau_cmd)  # (before the saturation acts)
                     if refused.any():
                         q, v, tau = self._nonfinite(refused, k, t, q, v, tau)
@@ -647,6 +659,9 @@ class _Lockstep:
                         break
                     self._advance(tau, t, single)
                     q, v, step = self._period(step, k, t, q, v, tau)
+                    if self.bad_loads:  # (in the period from sample k: k + 1 samples kept)
+                        q, v = self._failed_loads(k + 1, q, v)
+                        step = self._stepper()
                     if not active.any():
                         break
         except _ScenarioCodeError as failure:
@@ -745,6 +760,23 @@ class _Lockstep:
             self.count[b] = k
         held = np.where(diverged[:, None], self.logs.q[k - 1], q) if restore else q
         return self._halt(diverged, held, v)
+
+    def _failed_loads(
+        self, count: int, q: FloatArray, v: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """Stop the scenarios whose disturbance function gave NaN or ±inf (failed, named).
+
+        They keep ``count`` samples, as ``simulate`` keeps them, and are held still at the
+        configuration of their last sample (the state the period reached is not theirs).
+        """
+        rows = np.zeros(self.size, dtype=bool)
+        for b, error in self.bad_loads.items():
+            if self.active[b]:
+                rows[b] = True
+                self.status[b], self.message[b], self.count[b] = "failed", str(error), count
+        self.bad_loads.clear()
+        held = np.where(rows[:, None], self.logs.q[max(count - 1, 0)], q)
+        return self._halt(rows, held, v)
 
     def _nonfinite(
         self,
