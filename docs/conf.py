@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import ctkit
+
+sys.path.insert(0, str(Path(__file__).parent))  # docs/mathsvg.py, the offline math renderer
 
 project = "ctkit"
 author = "the ctkit developers"
@@ -14,9 +19,12 @@ extensions = [
     "myst_parser",
     "sphinx.ext.autodoc",
     "sphinx.ext.napoleon",
-    "sphinx.ext.mathjax",
     "sphinx.ext.viewcode",
+    "mathsvg",
 ]
+# Formulas are SVG images rendered at build time (docs/mathsvg.py): the site loads no script from
+# a CDN and reads offline (``_check_site`` refuses a remote script, stylesheet or image).
+html_math_renderer = "mathsvg"
 source_suffix = {".md": "markdown", ".rst": "restructuredtext"}
 exclude_patterns = ["_build"]
 myst_enable_extensions = ["dollarmath", "colon_fence", "deflist"]
@@ -27,13 +35,25 @@ autodoc_member_order = "bysource"
 autodoc_typehints = "description"
 autodoc_typehints_format = "short"
 autodoc_preserve_defaults = True
-# Keep the names the signatures use for array types instead of their numpy expansions.
+# Keep the names the signatures use for array types and ctkit's type aliases instead of their
+# expansions (numpy's ArrayLike is five lines of its internals); a ctkit alias links to its entry
+# in the reference. Literal aliases (Integrator, Switching, ...) stay expanded: their values are
+# the useful part. (``setup`` fixes how Sphinx prints an alias inside a union.)
 autodoc_type_aliases = {
     "FloatArray": "FloatArray",
     "ArrayLike": "ArrayLike",
     "ComplexArray": "ComplexArray",
     "IntArray": "IntArray",
     "BoolArray": "BoolArray",
+    "IndexArray": "IndexArray",
+    "Disturbance": "~ctkit.sim.spec.Disturbance",
+    "DisturbanceFunction": "~ctkit.sim.spec.DisturbanceFunction",
+    "DisturbanceInput": "~ctkit.sim.spec.Disturbance",  # the same union, in ctkit.sim.task_run
+    "TorqueLimit": "~ctkit.sim.spec.TorqueLimit",
+    "SampleCallback": "~ctkit.sim.progress.SampleCallback",
+    "PostureInput": "~ctkit.controllers.task_feedback.PostureInput",
+    "ControllerFactory": "~ctkit.study.spec.ControllerFactory",
+    "Logs": "tuple[FloatArray, FloatArray, FloatArray]",
 }
 napoleon_google_docstring = True
 napoleon_numpy_docstring = False
@@ -89,6 +109,20 @@ def _prose_not_type(
             else:
                 lines[first] = f"{prose}: {lines[first]}"
             return
+
+
+def _drop_type_docstring(
+    app: Sphinx, what: str, name: str, obj: object, options: object, lines: list[str]
+) -> None:
+    """Drop the docstring a constant only inherits from its type (``tuple``'s, ``dict``'s).
+
+    An ``autodata`` in docs/api/ documents such a constant by its directive's content instead.
+    """
+    doc = type(obj).__doc__
+    if what not in ("data", "attribute") or not isinstance(doc, str) or not doc.strip():
+        return
+    if " ".join(" ".join(lines).split()) == " ".join(doc.split()):
+        lines.clear()
 
 
 def _escape_bars(
@@ -270,10 +304,159 @@ def _check_coverage(app: Sphinx, env: object) -> None:
                 )
 
 
+def _public_modules() -> list[str]:
+    """The names of ctkit and its public modules (no ``_private`` part, no ``__main__``)."""
+    import pkgutil
+
+    names = [info.name for info in pkgutil.walk_packages(ctkit.__path__, "ctkit.")]
+    return ["ctkit", *(n for n in names if not any(p.startswith("_") for p in n.split(".")))]
+
+
+def _check_exports(app: Sphinx, env: object) -> None:
+    """Warn about every name of a public ``__all__`` the reference misses, and every duplicate.
+
+    A name is documented when the reference has an object of that name that is the very same
+    Python object: a class or function where it is defined, a constant or type alias by a
+    docstring (or ``#:`` comment) where it is assigned, or an ``autodata`` in docs/api/. An
+    object documented under two names (a re-export listed in two automodules) is refused: the
+    source view would link one module's code to the other's anchors.
+    """
+    import importlib
+    import inspect
+
+    objects = env.get_domain("py").objects  # type: ignore[attr-defined]
+    by_short: dict[str, list[str]] = {}
+    for full in objects:
+        by_short.setdefault(full.rsplit(".", 1)[-1], []).append(full)
+    for module_name in _public_modules():
+        module = importlib.import_module(module_name)
+        if (module.__doc__ or "").startswith("Deprecated"):
+            continue  # a deprecated module path: its names are checked where they now live
+        for name in getattr(module, "__all__", ()):
+            obj = getattr(module, name)
+            if inspect.ismodule(obj):
+                continue
+            found = [f for f in by_short.get(name, ()) if (_lookup(f) or (None,))[0] is obj]
+            if not found:
+                _LOGGER.warning(
+                    "%s.%s is in __all__ but not in the API reference (give it a docstring where "
+                    "it is assigned, or an autodata in docs/api/)",
+                    module_name,
+                    name,
+                    type="ctkit",
+                    subtype="coverage",
+                )
+    seen: dict[int, str] = {}
+    for full, entry in sorted(objects.items()):
+        if entry.objtype not in ("class", "exception", "function") or entry.aliased:
+            continue
+        looked = _lookup(full)
+        if looked is None:
+            continue
+        if id(looked[0]) in seen:
+            _LOGGER.warning(
+                "%s is documented twice, as %s and %s: document it once, where it is defined "
+                "(an :exclude-members: on the other automodule in docs/api/)",
+                _canonical(*looked),
+                seen[id(looked[0])],
+                full,
+                type="ctkit",
+                subtype="duplicate",
+            )
+        seen[id(looked[0])] = full
+
+
+def _check_site(app: Sphinx, exc: Exception | None) -> None:
+    """Check the built HTML: every local link and anchor resolves, and nothing loads remotely.
+
+    Each ``href="page.html#anchor"`` between the site's pages (the source view's links to the
+    API included) must name an existing page and an ``id`` on it; a ``<script>``, stylesheet or
+    image from another host would leave the site broken offline.
+    """
+    import posixpath
+    from html.parser import HTMLParser
+    from urllib.parse import unquote, urlsplit
+
+    if exc is not None or app.builder.format != "html":
+        return
+
+    class Page(HTMLParser):
+        def __init__(self) -> None:
+            super().__init__()
+            self.ids: set[str] = set()
+            self.links: list[str] = []
+            self.remote: list[str] = []
+
+        def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+            values = {key: value or "" for key, value in attrs}
+            self.ids.update(values[key] for key in ("id", "name") if values.get(key))
+            if tag == "a" and "href" in values:
+                self.links.append(values["href"])
+            loaded = values.get("src") if tag in ("script", "img") else None
+            if tag == "link" and "stylesheet" in values.get("rel", ""):
+                loaded = values.get("href")
+            if loaded and (urlsplit(loaded).scheme or loaded.startswith("//")):
+                self.remote.append(f"<{tag}> {loaded}")
+
+    root = Path(app.outdir)
+    pages: dict[str, Page] = {}
+    for path in sorted(root.rglob("*.html")):
+        page = Page()
+        page.feed(path.read_text(encoding="utf-8"))
+        pages[path.relative_to(root).as_posix()] = page
+    for name, page in pages.items():
+        for loaded in page.remote:
+            _LOGGER.warning(
+                "%s loads %s from another host: the site must work offline",
+                name,
+                loaded,
+                type="ctkit",
+                subtype="offline",
+            )
+        for href in page.links:
+            url = urlsplit(href)
+            if url.scheme or url.netloc or not (url.path or url.fragment):
+                continue  # an external link (not checked offline), or "#"
+            target = posixpath.normpath(posixpath.join(posixpath.dirname(name), unquote(url.path)))
+            target = target if url.path else name
+            if target not in pages:
+                if not (root / target).exists():
+                    _LOGGER.warning(
+                        "%s links to %s, which is not in the site",
+                        name,
+                        href,
+                        type="ctkit",
+                        subtype="link",
+                    )
+                continue
+            if url.fragment and unquote(url.fragment) not in pages[target].ids:
+                _LOGGER.warning(
+                    "%s links to %s, but %s has no anchor %r",
+                    name,
+                    href,
+                    target,
+                    unquote(url.fragment),
+                    type="ctkit",
+                    subtype="anchor",
+                )
+
+
+def _alias_name(self: object) -> str:
+    return str(self.name)  # type: ignore[attr-defined]
+
+
 def setup(app: Sphinx) -> None:
-    """Register the docstring hooks and the re-export resolver."""
+    """Register the docstring hooks, the re-export resolver and the checks of the reference."""
+    from sphinx.util.inspect import TypeAliasForwardRef
+
+    # Sphinx writes an alias of autodoc_type_aliases inside a union (``ArrayLike | None``) by the
+    # repr of its placeholder, ``TypeAliasForwardRef('ArrayLike')``: print the alias's name.
+    TypeAliasForwardRef.__repr__ = _alias_name  # type: ignore[method-assign,assignment]
     app.connect("missing-reference", _resolve_reexport)
     app.connect("env-check-consistency", _check_coverage)
+    app.connect("env-check-consistency", _check_exports)
+    app.connect("build-finished", _check_site)
+    app.connect("autodoc-process-docstring", _drop_type_docstring, priority=400)  # before napoleon
     app.connect("autodoc-process-docstring", _require_docstring)
     app.connect("autodoc-process-docstring", _escape_bars)
     app.connect("autodoc-process-docstring", _prose_not_type)

@@ -61,3 +61,44 @@ def test_every_example_is_in_the_gallery() -> None:
         assert figures, f"{example.name} has no figure in docs/gallery/ (run make gallery)"
         for figure in figures:
             assert f"(gallery/{example.stem}/{figure.name})" in page
+
+
+def test_the_docs_render_their_formulas_offline() -> None:
+    """No MathJax from a CDN: docs/mathsvg.py draws each formula as an SVG at build time.
+
+    Every formula of the pages (``$$...$$`` blocks and ``$...$`` outside code) renders through
+    the build's own function, glyphs as paths (no font, no script, nothing remote); one that
+    mathtext cannot read fails here as it fails the build.
+    """
+    import importlib.util
+
+    conf = (ROOT / "docs" / "conf.py").read_text()
+    assert 'html_math_renderer = "mathsvg"' in conf
+    assert "sphinx.ext.mathjax" not in conf
+    assert "mathjax_path" not in conf
+    spec = importlib.util.spec_from_file_location("mathsvg", ROOT / "docs" / "mathsvg.py")
+    assert spec is not None
+    assert spec.loader is not None
+    mathsvg = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mathsvg)
+
+    display = re.compile(r"^\$\$\n(.*?)\n\$\$", flags=re.DOTALL | re.MULTILINE)
+    inline = re.compile(r"(?<![\\$\w])\$(?=\S)([^$\n]+?)(?<=\S)\$(?![\w$])")
+    formulas = []
+    for page in PAGES:
+        prose = re.sub(r"^```.*?^```|`[^`\n]*`", "", page.read_text(), flags=re.S | re.M)
+        formulas += [m.group(1) for m in display.finditer(prose)]
+        formulas += [m.group(1) for m in inline.finditer(display.sub("", prose))]
+    assert any(r"\ddot q" in f for f in formulas), "the simulation guide's plant equation"
+    drawn = set()
+    for tex in formulas:
+        svg, depth = mathsvg.render_svg(tex)
+        assert svg.startswith(b"<?xml"), tex
+        assert b"<path" in svg, tex  # the glyphs, drawn
+        for absent in (b"<text", b"<script", b"<image", b"http:", b"https:"):
+            assert absent not in svg.replace(b"http://www.w3.org/", b""), (tex, absent)
+        assert depth >= 0.0
+        drawn.add(svg)
+    assert len(drawn) == len(set(formulas)), "two different formulas drew the same image"
+    with pytest.raises(ValueError, match="Unknown symbol"):  # the build warns, -W fails
+        mathsvg.render_svg(r"\begin{aligned} x &= 1 \end{aligned}")
