@@ -3,8 +3,9 @@
 # exercise the installed package, bundled robot files included. Each target installs only what it
 # needs: the demo the runtime dependencies, the tests the `test` extra, lint the `dev` extra and
 # the documentation the `docs` extra (stamp files in .venv record what is installed).
-# Both also build the compiled kernel (kernel/, about 20 s on two cores) against the Pinocchio
-# just installed; without a C++ compiler that step says so and ctkit runs its Python loops.
+# Both also build the compiled kernel (kernel/: 54 s of compiler CPU time, 2 min 18 s measured on
+# two busy cores, plus the first download of its build tools) against the Pinocchio just
+# installed; without a C++ compiler that step says so and ctkit runs its Python loops.
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
@@ -51,8 +52,10 @@ bench: $(VENV)/.installed-runtime $(VENV)/.installed-kernel
 	$(BIN)/ctkit bench --out ctkit-output
 
 lint: $(VENV)/.installed-dev
-	$(BIN)/ruff check ctkit robots tests examples benchmarks docs/conf.py docs/make_gallery.py
-	$(BIN)/ruff format --check ctkit robots tests examples benchmarks docs/conf.py docs/make_gallery.py
+	$(BIN)/ruff check ctkit robots tests examples benchmarks docs/conf.py docs/make_gallery.py \
+	    docs/mathsvg.py
+	$(BIN)/ruff format --check ctkit robots tests examples benchmarks docs/conf.py docs/make_gallery.py \
+	    docs/mathsvg.py
 	$(BIN)/mypy
 
 # The documentation site, offline, warnings as errors: docs/_build/html/index.html.
