@@ -26,6 +26,9 @@ EXAMPLES = ROOT / "examples"
 GALLERY = ROOT / "docs" / "gallery"
 PAGE = ROOT / "docs" / "gallery.md"
 WIDTH = 800
+# how the page says to run an example: with the interpreter of the environment `make demo` makes
+# (the system Python has no ctkit)
+RUN = ".venv/bin/python"
 
 
 def examples() -> list[Path]:
@@ -64,13 +67,15 @@ def write_page() -> None:
         "# Example gallery",
         "",
         "Every script in `examples/` with the figures it draws (regenerate them with",
-        "`make gallery`). Run one with `.venv/bin/python examples/NAME.py`; `--quick` shortens its",
+        "`make gallery`). Run one from the top folder of the clone, after `make demo` has made",
+        "the environment `.venv`: `.venv/bin/python examples/NAME.py`. `--quick` shortens its",
         "runs (the test suite runs every example that way) and `--out DIR` chooses where its",
-        "figures and results go. Each prints its metrics as a table.",
+        "figures and results go. Each prints its metrics as a table. The lab report whose",
+        "chapters the `lab_*` examples rerun is described in [references](references.md).",
         "",
     ]
     for path in examples():
-        lines += [f"## {path.stem}", "", summary(path), "", f"`python examples/{path.name}`", ""]
+        lines += [f"## {path.stem}", "", summary(path), "", f"`{RUN} examples/{path.name}`", ""]
         for figure in sorted((GALLERY / path.stem).glob("*.png")):
             caption = figure.stem.replace("_", " ")
             lines += [f"![{caption}](gallery/{path.stem}/{figure.name})", ""]
