@@ -61,9 +61,13 @@ def render_svg(tex: str, size: float = INLINE_SIZE) -> tuple[bytes, float]:
     if not formula:
         raise ValueError("an empty formula")
     out = io.BytesIO()
-    with mpl.rc_context(
-        {"mathtext.fontset": "cm", "svg.fonttype": "path", "svg.hashsalt": "ctkit"}
-    ):
+    style = {
+        "mathtext.fontset": "cm",  # Computer Modern, as TeX sets it
+        "svg.fonttype": "path",  # glyphs as paths: no font needed to show them
+        "svg.hashsalt": "ctkit",  # the same ids for the same formula, build after build
+        "savefig.transparent": True,  # the page's background shows through (dark theme too)
+    }
+    with mpl.rc_context(style):
         depth = mathtext.math_to_image(
             f"${formula}$", out, prop=FontProperties(size=size), dpi=72, format="svg"
         )
