@@ -50,6 +50,7 @@ autodoc_type_aliases = {
     "DisturbanceFunction": "~ctkit.sim.spec.DisturbanceFunction",
     "DisturbanceInput": "~ctkit.sim.spec.Disturbance",  # the same union, in ctkit.sim.task_run
     "TorqueLimit": "~ctkit.sim.spec.TorqueLimit",
+    "FrictionOption": "~ctkit.sim.friction.FrictionOption",
     "SampleCallback": "~ctkit.sim.progress.SampleCallback",
     "PostureInput": "~ctkit.controllers.task_feedback.PostureInput",
     "ControllerFactory": "~ctkit.study.spec.ControllerFactory",

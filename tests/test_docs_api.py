@@ -26,6 +26,8 @@ from functools import cache
 from pathlib import Path
 from types import ModuleType
 
+import pytest
+
 import ctkit
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -181,15 +183,40 @@ def test_every_single_entry_names_an_existing_object() -> None:
     assert not stale, f"docs/api/ documents names that do not exist: {stale}"
 
 
-def test_the_check_sees_an_undocumented_constant() -> None:
-    """The rules above on a page that documents one module: a bare constant is not documented."""
-    ref = read_reference(
-        "```{eval-rst}\n.. automodule:: ctkit.benchmark.run\n```\n"
-        "```{eval-rst}\n.. automodule:: ctkit.study.runner\n   :exclude-members: StudyError\n```\n"
+def test_the_rules_on_a_module_of_their_own(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A bare constant, an excluded class or a name outside ``__all__`` is not documented."""
+    (tmp_path / "docs_api_probe.py").write_text(
+        '__all__ = ["WITH_DOCSTRING", "WITH_COMMENT", "BARE", "Thing", "bare_function"]\n'
+        "WITH_DOCSTRING = 1\n"
+        '"""A docstring after the assignment."""\n'
+        "#: A doc comment before it.\n"
+        "WITH_COMMENT = 2\n"
+        "BARE = 3\n"
+        "HIDDEN = 4\n"
+        '"""Documented, but not in __all__."""\n'
+        "class Thing:\n"
+        '    """A class."""\n'
+        "def bare_function():\n"
+        "    pass\n"
     )
-    run = importlib.import_module("ctkit.benchmark.run")
-    runner = importlib.import_module("ctkit.study.runner")
-    assert documented(ref, "ctkit.benchmark.run", "run_benchmark", run.run_benchmark)
-    assert not documented(ref, "ctkit.benchmark.run", "CHAIN_SIZES", run.CHAIN_SIZES)
-    assert not documented(ref, "ctkit.study.runner", "StudyError", runner.StudyError)
-    assert documented(reference(), "ctkit.benchmark.run", "CHAIN_SIZES", run.CHAIN_SIZES)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    probe = importlib.import_module("docs_api_probe")
+    whole = read_reference("```{eval-rst}\n.. automodule:: docs_api_probe\n```\n")
+    assert documented(whole, "docs_api_probe", "WITH_DOCSTRING", probe.WITH_DOCSTRING)
+    assert documented(whole, "docs_api_probe", "WITH_COMMENT", probe.WITH_COMMENT)
+    assert documented(whole, "docs_api_probe", "Thing", probe.Thing)
+    assert not documented(whole, "docs_api_probe", "BARE", probe.BARE)
+    assert not documented(whole, "docs_api_probe", "HIDDEN", probe.HIDDEN)
+    assert not documented(whole, "docs_api_probe", "bare_function", probe.bare_function)
+    page = (
+        "```{eval-rst}\n.. automodule:: docs_api_probe\n   :exclude-members: Thing\n\n"
+        ".. py:data:: BARE\n   :module: docs_api_probe\n\n   Documented here.\n```\n"
+    )
+    partial = read_reference(page)
+    assert not documented(partial, "docs_api_probe", "Thing", probe.Thing)
+    assert documented(partial, "docs_api_probe", "BARE", probe.BARE)
+    listed = read_reference(".. automodule:: docs_api_probe\n   :no-members:\n   :members: BARE\n")
+    assert documented(listed, "docs_api_probe", "BARE", probe.BARE)
+    assert not documented(listed, "docs_api_probe", "WITH_DOCSTRING", probe.WITH_DOCSTRING)
