@@ -53,16 +53,6 @@ def test_code_block_runs_on_its_own(code: str, tmp_path: Path) -> None:
     assert run.returncode == 0, f"the block failed on its own:\n{run.stderr[-3000:]}"
 
 
-def test_every_example_is_in_the_gallery() -> None:
-    page = (ROOT / "docs" / "gallery.md").read_text()
-    for example in sorted((ROOT / "examples").glob("[!_]*.py")):
-        assert f"## {example.stem}\n" in page, f"{example.name} has no gallery entry"
-        figures = sorted((ROOT / "docs" / "gallery" / example.stem).glob("*.png"))
-        assert figures, f"{example.name} has no figure in docs/gallery/ (run make gallery)"
-        for figure in figures:
-            assert f"(gallery/{example.stem}/{figure.name})" in page
-
-
 def test_the_docs_render_their_formulas_offline() -> None:
     """No MathJax from a CDN: docs/mathsvg.py draws each formula as an SVG at build time.
 
@@ -102,3 +92,13 @@ def test_the_docs_render_their_formulas_offline() -> None:
     assert len(drawn) == len(set(formulas)), "two different formulas drew the same image"
     with pytest.raises(ValueError, match="Unknown symbol"):  # the build warns, -W fails
         mathsvg.render_svg(r"\begin{aligned} x &= 1 \end{aligned}")
+
+
+def test_every_example_is_in_the_gallery() -> None:
+    page = (ROOT / "docs" / "gallery.md").read_text()
+    for example in sorted((ROOT / "examples").glob("[!_]*.py")):
+        assert f"## {example.stem}\n" in page, f"{example.name} has no gallery entry"
+        figures = sorted((ROOT / "docs" / "gallery" / example.stem).glob("*.png"))
+        assert figures, f"{example.name} has no figure in docs/gallery/ (run make gallery)"
+        for figure in figures:
+            assert f"(gallery/{example.stem}/{figure.name})" in page
