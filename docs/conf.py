@@ -306,11 +306,21 @@ def _check_coverage(app: Sphinx, env: object) -> None:
 
 
 def _public_modules() -> list[str]:
-    """The names of ctkit and its public modules (no ``_private`` part, no ``__main__``)."""
+    """The names of ctkit and its public modules (no ``_private`` part, no ``__main__``).
+
+    The deprecated module paths of ``ctkit._deprecated.MOVED`` are left out unimported
+    (importing one warns); their names are checked where they live now.
+    """
+    import importlib
     import pkgutil
 
+    try:
+        moved = set(getattr(importlib.import_module("ctkit._deprecated"), "MOVED", ()))
+    except ImportError:
+        moved = set()
     names = [info.name for info in pkgutil.walk_packages(ctkit.__path__, "ctkit.")]
-    return ["ctkit", *(n for n in names if not any(p.startswith("_") for p in n.split(".")))]
+    public = (n for n in names if not any(p.startswith("_") for p in n.split(".")))
+    return ["ctkit", *(n for n in public if n not in moved)]
 
 
 def _check_exports(app: Sphinx, env: object) -> None:

@@ -69,11 +69,20 @@ def reference() -> Reference:
     return read_reference("\n".join(p.read_text() for p in sorted(API.glob("*.md"))))
 
 
+@cache
 def public_modules() -> list[ModuleType]:
-    """ctkit and its public modules, less the deprecated module paths (shims)."""
+    """ctkit and its public modules, less the deprecated module paths (shims).
+
+    A path of ``ctkit._deprecated.MOVED`` is left out before it is imported (importing it warns).
+    """
+    try:
+        moved = set(getattr(importlib.import_module("ctkit._deprecated"), "MOVED", ()))
+    except ImportError:
+        moved = set()
     names = ["ctkit"]
     for info in pkgutil.walk_packages(ctkit.__path__, "ctkit."):
-        if not any(part.startswith("_") for part in info.name.split(".")):
+        private = any(part.startswith("_") for part in info.name.split("."))
+        if not private and info.name not in moved:
             names.append(info.name)
     modules = [importlib.import_module(name) for name in names]
     return [m for m in modules if not (m.__doc__ or "").startswith("Deprecated")]
