@@ -16,6 +16,8 @@ and look at the result::
     print(result.metrics().table())
 """
 
+import sys as _sys
+import types as _types
 from importlib import metadata as _metadata
 
 from ctkit.exceptions import (
@@ -44,7 +46,21 @@ from ctkit.model import JointLimits, RobotModel
 from ctkit.result import Metrics, SimulationResult
 from ctkit.robots import list_robots, load_robot
 from ctkit.sim.lockstep import simulate_batch
-from ctkit.simulate import simulate  # via the shim: keeps ctkit.simulate the function
+from ctkit.sim.serial import simulate
+
+
+class _Package(_types.ModuleType):
+    """The package's module type: importing the deprecated module ``ctkit.simulate`` (a
+    submodule, which the import system binds as the package's attribute of that name) leaves
+    ``ctkit.simulate`` the function."""
+
+    def __setattr__(self, name: str, value: object) -> None:
+        if name == "simulate" and isinstance(value, _types.ModuleType):
+            return
+        super().__setattr__(name, value)
+
+
+_sys.modules[__name__].__class__ = _Package
 
 try:
     __version__ = _metadata.version("ctkit")

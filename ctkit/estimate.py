@@ -1,8 +1,10 @@
-"""Deprecated module path: use :mod:`ctkit.identification.estimate` instead.
+"""Deprecated module path: use :mod:`ctkit.identification.estimate` (removed in ctkit 0.4.0).
 
-This re-export of ``ctkit.estimate`` stays for one release (see docs/architecture.md).
+Importing ``ctkit.estimate`` warns (:class:`DeprecationWarning`) and re-exports the names of
+:mod:`ctkit.identification.estimate`.
 """
 
+from ctkit._deprecated import warn_moved
 from ctkit.identification.estimate import (
     DynamicsModel,
     ModelEstimate,
@@ -12,3 +14,5 @@ from ctkit.identification.estimate import (
 )
 
 __all__ = ["DynamicsModel", "ModelEstimate", "as_estimate", "average_inertia", "workspace_samples"]
+
+warn_moved(__name__)

@@ -1,8 +1,12 @@
-"""Deprecated module path: use :mod:`ctkit.taskspace.ik` instead.
+"""Deprecated module path: use :mod:`ctkit.taskspace.ik` (removed in ctkit 0.4.0).
 
-This re-export of ``ctkit.ik`` stays for one release (see docs/architecture.md).
+Importing ``ctkit.ik`` warns (:class:`DeprecationWarning`) and re-exports the names of
+:mod:`ctkit.taskspace.ik`.
 """
 
+from ctkit._deprecated import warn_moved
 from ctkit.taskspace.ik import IKReference, IKSolution, solve_ik
 
 __all__ = ["IKReference", "IKSolution", "solve_ik"]
+
+warn_moved(__name__)

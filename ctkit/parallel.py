@@ -1,9 +1,12 @@
-"""Deprecated module path: use :mod:`ctkit.sim.parallel` (this re-export stays for one release).
+"""Deprecated module path: use :mod:`ctkit.sim.parallel` (removed in ctkit 0.4.0).
 
-``ctkit.parallel`` moved to ``ctkit.sim.parallel`` when the simulator became the
-:mod:`ctkit.sim` package.
+Importing ``ctkit.parallel`` warns (:class:`DeprecationWarning`) and re-exports the names of
+:mod:`ctkit.sim.parallel`.
 """
 
+from ctkit._deprecated import warn_moved
 from ctkit.sim.parallel import ModelBatch, default_threads
 
 __all__ = ["ModelBatch", "default_threads"]
+
+warn_moved(__name__)

@@ -1,8 +1,12 @@
-"""Deprecated module path: use :mod:`ctkit.identification.parameters` instead.
+"""Deprecated module path: use :mod:`ctkit.identification.parameters` (removed in ctkit 0.4.0).
 
-This re-export of ``ctkit.parameters`` stays for one release (see docs/architecture.md).
+Importing ``ctkit.parameters`` warns (:class:`DeprecationWarning`) and re-exports the names of
+:mod:`ctkit.identification.parameters`.
 """
 
+from ctkit._deprecated import warn_moved
 from ctkit.identification.parameters import Convergence, ParameterSet, convergence
 
 __all__ = ["Convergence", "ParameterSet", "convergence"]
+
+warn_moved(__name__)

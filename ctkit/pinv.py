@@ -1,8 +1,10 @@
-"""Deprecated module path: use :mod:`ctkit.taskspace.pinv` instead.
+"""Deprecated module path: use :mod:`ctkit.taskspace.pinv` (removed in ctkit 0.4.0).
 
-This re-export of ``ctkit.pinv`` stays for one release (see docs/architecture.md).
+Importing ``ctkit.pinv`` warns (:class:`DeprecationWarning`) and re-exports the names of
+:mod:`ctkit.taskspace.pinv`.
 """
 
+from ctkit._deprecated import warn_moved
 from ctkit.taskspace.pinv import (
     DampedInverse,
     Damping,
@@ -11,3 +13,5 @@ from ctkit.taskspace.pinv import (
 )
 
 __all__ = ["DampedInverse", "Damping", "damped_inverse", "dynamically_consistent_inverse"]
+
+warn_moved(__name__)

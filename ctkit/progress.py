@@ -1,9 +1,12 @@
-"""Deprecated module path: use :mod:`ctkit.sim.progress` (this re-export stays for one release).
+"""Deprecated module path: use :mod:`ctkit.sim.progress` (removed in ctkit 0.4.0).
 
-``ctkit.progress`` moved to ``ctkit.sim.progress`` when the simulator became the
-:mod:`ctkit.sim` package.
+Importing ``ctkit.progress`` warns (:class:`DeprecationWarning`) and re-exports the names of
+:mod:`ctkit.sim.progress`.
 """
 
+from ctkit._deprecated import warn_moved
 from ctkit.sim.progress import ProgressBar, SampleCallback, sample_hook
 
 __all__ = ["ProgressBar", "SampleCallback", "sample_hook"]
+
+warn_moved(__name__)

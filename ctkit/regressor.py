@@ -1,8 +1,10 @@
-"""Deprecated module path: use :mod:`ctkit.identification.regressor` instead.
+"""Deprecated module path: use :mod:`ctkit.identification.regressor` (removed in ctkit 0.4.0).
 
-This re-export of ``ctkit.regressor`` stays for one release (see docs/architecture.md).
+Importing ``ctkit.regressor`` warns (:class:`DeprecationWarning`) and re-exports the names of
+:mod:`ctkit.identification.regressor`.
 """
 
+from ctkit._deprecated import warn_moved
 from ctkit.identification.regressor import (
     check_christoffel_coriolis,
     mass_matrix_of,
@@ -10,3 +12,5 @@ from ctkit.identification.regressor import (
 )
 
 __all__ = ["check_christoffel_coriolis", "mass_matrix_of", "slotine_li_regressor"]
+
+warn_moved(__name__)

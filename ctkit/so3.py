@@ -1,8 +1,12 @@
-"""Deprecated module path: use :mod:`ctkit.taskspace.so3` instead.
+"""Deprecated module path: use :mod:`ctkit.trajectory.so3` (removed in ctkit 0.4.0).
 
-This re-export of ``ctkit.so3`` stays for one release (see docs/architecture.md).
+Importing ``ctkit.so3`` warns (:class:`DeprecationWarning`) and re-exports the names of
+:mod:`ctkit.trajectory.so3`.
 """
 
-from ctkit.taskspace.so3 import as_rotation, exp3, hat, log3, orientation_error
+from ctkit._deprecated import warn_moved
+from ctkit.trajectory.so3 import as_rotation, exp3, hat, log3, orientation_error
 
 __all__ = ["as_rotation", "exp3", "hat", "log3", "orientation_error"]
+
+warn_moved(__name__)

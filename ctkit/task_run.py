@@ -1,9 +1,12 @@
-"""Deprecated module path: use :mod:`ctkit.sim.task_run` (this re-export stays for one release).
+"""Deprecated module path: use :mod:`ctkit.sim.task_run` (removed in ctkit 0.4.0).
 
-``ctkit.task_run`` moved to ``ctkit.sim.task_run`` when the simulator became the
-:mod:`ctkit.sim` package.
+Importing ``ctkit.task_run`` warns (:class:`DeprecationWarning`) and re-exports the names of
+:mod:`ctkit.sim.task_run`.
 """
 
+from ctkit._deprecated import warn_moved
 from ctkit.sim.task_run import TaskRun, prepare_task_run
 
 __all__ = ["TaskRun", "prepare_task_run"]
+
+warn_moved(__name__)

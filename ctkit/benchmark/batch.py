@@ -1,8 +1,10 @@
-"""Deprecated module path: use :mod:`ctkit.benchmark.lockstep` instead.
+"""Deprecated module path: use :mod:`ctkit.benchmark.lockstep` (removed in ctkit 0.4.0).
 
-This re-export of ``ctkit.benchmark.batch`` stays for one release (see docs/architecture.md).
+Importing ``ctkit.benchmark.batch`` warns (:class:`DeprecationWarning`) and re-exports the names of
+:mod:`ctkit.benchmark.lockstep`.
 """
 
+from ctkit._deprecated import warn_moved
 from ctkit.benchmark.lockstep import (
     DT,
     FULL,
@@ -34,3 +36,5 @@ __all__ = [
     "plot_curve",
     "table",
 ]
+
+warn_moved(__name__)
