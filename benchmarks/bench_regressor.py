@@ -28,7 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 import ctkit
-from ctkit.regressor import slotine_li_regressor
+from ctkit.identification.regressor import slotine_li_regressor
 
 FloatArray = np.typing.NDArray[np.float64]
 

@@ -50,9 +50,11 @@ from ctkit.sim.serial import simulate
 
 
 class _Package(_types.ModuleType):
-    """The package's module type: importing the deprecated module ``ctkit.simulate`` (a
-    submodule, which the import system binds as the package's attribute of that name) leaves
-    ``ctkit.simulate`` the function."""
+    """The package's module type: ``ctkit.simulate`` stays the function.
+
+    Importing the deprecated submodule ``ctkit.simulate`` makes the import system bind it as the
+    package's attribute of that name; this type ignores that one binding.
+    """
 
     def __setattr__(self, name: str, value: object) -> None:
         if name == "simulate" and isinstance(value, _types.ModuleType):

@@ -17,7 +17,7 @@ from ctkit.exceptions import CtkitError, SimulationError
 if TYPE_CHECKING:
     from ctkit.demo import DemoOutput
     from ctkit.model import RobotModel
-    from ctkit.progress import SampleCallback
+    from ctkit.sim.progress import SampleCallback
 
 
 def _robot_options(parser: argparse.ArgumentParser) -> None:

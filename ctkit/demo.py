@@ -24,7 +24,7 @@ from ctkit.controllers import ComputedTorque
 from ctkit.exceptions import RobotLoadError, RobotLoadWarning
 from ctkit.gains import pd_gains
 from ctkit.model import RobotModel
-from ctkit.progress import SampleCallback
+from ctkit.sim.progress import SampleCallback
 from ctkit.result import Metrics, SimulationResult
 from ctkit.robots import load_robot
 from ctkit.trajectory import Sinusoid

@@ -29,7 +29,13 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ctkit._validation import FloatArray, as_float_array, as_vector, require_positive
+from ctkit._validation import (
+    FloatArray,
+    as_float_array,
+    as_gain_matrix,
+    as_vector,
+    require_positive,
+)
 from ctkit.exceptions import (
     InvalidParameterError,
     MarginalStabilityWarning,
@@ -114,6 +120,66 @@ class RouthResult(NamedTuple):
     sign_changes: int
     stable: bool
     marginal: bool
+
+
+_GAIN_TEXT: dict[tuple[tuple[int, ...], bytes], tuple[object, str]] = {}
+"""The text of each gain's values (shape, bytes) and the print options it was made under."""
+_GAIN_TEXT_MAX = 4096
+
+
+class Gain:
+    """A gain matrix K, applied as ``K x`` to vectors or batches of vectors ``(..., n)``.
+
+    Stored as a vector when K is diagonal, so the common case costs one elementwise product.
+
+    Attributes:
+        matrix: K as an ``(n, n)`` matrix.
+        diagonal: its diagonal ``(n,)`` when K is diagonal, else ``None``.
+    """
+
+    __slots__ = ("diagonal", "matrix")
+
+    def __init__(self, value: ArrayLike, n: int, name: str) -> None:
+        """Build K from a scalar, a per-joint vector or a matrix.
+
+        Raises:
+            ShapeError: the value is not of shape ``()``, ``(n,)`` or ``(n, n)``.
+            InvalidParameterError: K is not symmetric positive semidefinite.
+        """
+        self.matrix = as_gain_matrix(value, n, name)
+        symmetric = 0.5 * (self.matrix + self.matrix.T)
+        if np.linalg.eigvalsh(symmetric).min() < -1e-12 * max(1.0, np.abs(symmetric).max()):
+            raise InvalidParameterError(
+                name, value, "must be positive semidefinite (no negative gains)"
+            )
+        is_diagonal = np.count_nonzero(self.matrix - np.diag(np.diag(self.matrix))) == 0
+        self.diagonal: FloatArray | None = np.diag(self.matrix).copy() if is_diagonal else None
+
+    def __call__(self, x: FloatArray) -> FloatArray:
+        """K x for ``x`` of shape ``(..., n)``."""
+        if self.diagonal is not None:
+            return np.asarray(self.diagonal * x)
+        return np.asarray(x @ self.matrix.T)
+
+    @property
+    def is_zero(self) -> bool:
+        """Whether K = 0."""
+        return not np.any(self.matrix)
+
+    def __repr__(self) -> str:
+        # array2string costs tens of µs; every simulate() result names its controller, so the
+        # text is kept, for all gains of equal values (a batch holds hundreds), until numpy's
+        # print options change
+        shown = self.diagonal if self.diagonal is not None else self.matrix
+        key, options = (shown.shape, shown.tobytes()), np.get_printoptions()
+        cached = _GAIN_TEXT.get(key)
+        if cached is not None and cached[0] == options:
+            return cached[1]
+        if len(_GAIN_TEXT) >= _GAIN_TEXT_MAX:
+            _GAIN_TEXT.clear()
+        text = np.array2string(shown, precision=4, separator=", ")
+        _GAIN_TEXT[key] = (options, text)
+        return text
 
 
 class _Condition(NamedTuple):

@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ctkit import SimulationResult
-from ctkit.parameters import convergence
+from ctkit.identification import convergence
 from ctkit.plotting import plot_parameter_estimates, short_description
 
 

@@ -17,7 +17,7 @@ from _common import parse_options
 import ctkit
 from ctkit.controllers import CartesianComputedTorque, ComputedTorque
 from ctkit.gains import pd_gains
-from ctkit.ik import solve_ik
+from ctkit.taskspace import solve_ik
 from ctkit.trajectory import CartesianCircle
 
 

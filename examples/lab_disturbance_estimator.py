@@ -18,8 +18,8 @@ from _common import comparison_table, parse_options
 import ctkit
 from ctkit.controllers import DecoupledCT
 from ctkit.demo import lab_reference
-from ctkit.estimate import average_inertia
 from ctkit.gains import pd_gains
+from ctkit.identification import average_inertia
 
 
 def main() -> None:

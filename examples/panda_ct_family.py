@@ -30,8 +30,8 @@ from ctkit.controllers import (
     PDGravity,
 )
 from ctkit.demo import lab_reference
-from ctkit.estimate import average_inertia
 from ctkit.gains import pd_gains, pid_from_ki
+from ctkit.identification import average_inertia
 
 
 def controllers(

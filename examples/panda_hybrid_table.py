@@ -15,9 +15,8 @@ from _cartesian import normal_force_error_line
 from _common import parse_options
 
 import ctkit
-from ctkit.contact import ContactPlane
 from ctkit.controllers import HybridForceMotion
-from ctkit.ik import solve_ik
+from ctkit.taskspace import ContactPlane, solve_ik
 from ctkit.trajectory import CartesianLine
 
 

@@ -13,8 +13,8 @@ import numpy as np
 from _common import parse_options
 
 import ctkit
-from ctkit.contact import ContactPlane
 from ctkit.controllers import CartesianImpedance
+from ctkit.taskspace import ContactPlane
 from ctkit.trajectory import CartesianLine
 
 

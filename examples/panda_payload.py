@@ -32,9 +32,8 @@ import numpy as np
 from _common import ExampleOptions, parse_options
 
 import ctkit
-from ctkit.adaptation import excitation
 from ctkit.controllers import ComputedTorque, Controller, SlidingMode, SlotineLiAdaptive
-from ctkit.parameters import ParameterSet
+from ctkit.identification import ParameterSet, excitation
 from ctkit.trajectory import JointReference, SumOfSinusoids
 
 LAM = 5.0

@@ -18,7 +18,7 @@ import numpy as np
 from _common import parse_options
 
 from ctkit.controllers import Controller, SlotineLiAdaptive
-from ctkit.parameters import ParameterSet
+from ctkit.identification import ParameterSet
 from ctkit.study import DEFAULT_CONTROLLERS, ScenarioSetup, Study, grid, run_study
 
 CONTROLLERS = ["exact CT", "nominal CT", "nominal CT-PID", "nominal PD+gravity", "adaptive"]

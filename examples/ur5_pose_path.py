@@ -16,8 +16,8 @@ from _common import parse_options
 import ctkit
 from ctkit.controllers import CartesianComputedTorque
 from ctkit.gains import pd_gains
-from ctkit.so3 import exp3
 from ctkit.trajectory import PoseWaypoints
+from ctkit.trajectory.so3 import exp3
 
 
 def main() -> None:

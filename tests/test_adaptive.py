@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import ctkit
-from ctkit.adaptation import excitation
 from ctkit.controllers import ComputedTorque, SlidingMode, SlotineLiAdaptive
-from ctkit.parameters import ParameterSet, convergence
+from ctkit.identification.adaptation import excitation
+from ctkit.identification.parameters import ParameterSet, convergence
 from ctkit.trajectory import JointSample, SetPoint, Sinusoid, SumOfSinusoids
 
 LAB_REFERENCE = Sinusoid(1.0, 1.0, dof=2)  # q1 = q2 = sin t

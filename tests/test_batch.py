@@ -32,9 +32,9 @@ from ctkit.controllers.batched import (
     partition,
     register_batched,
 )
-from ctkit.controllers.batched_computed_torque import BatchedCTLike
-from ctkit.estimate import ModelEstimate
+from ctkit.identification.estimate import ModelEstimate
 from ctkit.sim import parallel as parallel_module
+from ctkit.sim.batched_computed_torque import BatchedCTLike
 from ctkit.sim.parallel import _RETUNE_EVERY, _TRIAL_CALLS, ModelBatch, _ThreadChoice
 from ctkit.trajectory import JointSample, SetPoint, Sinusoid
 

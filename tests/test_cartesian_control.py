@@ -9,7 +9,7 @@ from scipy.linalg import expm
 import ctkit
 from ctkit.controllers import CartesianComputedTorque, ComputedTorque, Posture
 from ctkit.exceptions import InvalidParameterError
-from ctkit.ik import solve_ik
+from ctkit.taskspace.ik import solve_ik
 from ctkit.trajectory import CartesianCircle, CartesianLine, PoseToPose, SetPoint
 
 CIRCLE_2DOF = CartesianCircle([1.2, 0.0, 0.3], 0.3, 2.0, normal=(0, 1, 0), ramp=0.5)
@@ -56,7 +56,7 @@ def test_ur5_pose_task_position_error_is_analytic_and_orientation_error_nearly_s
 
 
 def test_planar_task_uses_the_plane_the_arm_moves_in(arm):
-    from ctkit.task import FrameTask
+    from ctkit.taskspace.task import FrameTask
 
     task = FrameTask(arm, "planar")
     assert task.rows.tolist() == [0, 2]  # the lab arm turns about y: it moves in x-z

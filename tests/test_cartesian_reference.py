@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from ctkit.exceptions import InvalidParameterError, ShapeError
-from ctkit.so3 import exp3, log3, orientation_error
 from ctkit.trajectory import (
     CartesianCircle,
     CartesianLine,
@@ -14,6 +13,7 @@ from ctkit.trajectory import (
     PoseToPose,
     PoseWaypoints,
 )
+from ctkit.trajectory.so3 import exp3, log3, orientation_error
 
 H = 1e-5
 

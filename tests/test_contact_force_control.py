@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 import ctkit
-from ctkit.contact import ContactPlane
 from ctkit.controllers import (
     CartesianImpedance,
     ComputedTorque,
@@ -15,7 +14,8 @@ from ctkit.controllers import (
 )
 from ctkit.controllers.impedance import one_dof_impedance_torque
 from ctkit.exceptions import InvalidParameterError
-from ctkit.ik import solve_ik
+from ctkit.taskspace.contact import ContactPlane
+from ctkit.taskspace.ik import solve_ik
 from ctkit.trajectory import CartesianLine, SetPoint
 
 WALL_X, K_WALL, K_D = 0.40, 2e4, 500.0

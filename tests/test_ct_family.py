@@ -19,9 +19,9 @@ from ctkit.controllers import (
     PDGravity,
 )
 from ctkit.demo import lab_reference
-from ctkit.estimate import average_inertia, workspace_samples
 from ctkit.exceptions import InvalidParameterError, ShapeError, UnstableGainsError
 from ctkit.gains import pd_gains, pid_from_ki
+from ctkit.identification.estimate import average_inertia, workspace_samples
 from ctkit.trajectory import JointSample, SetPoint, Sinusoid
 
 

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 import ctkit
-from ctkit.estimate import ModelEstimate, as_estimate
 from ctkit.exceptions import InvalidParameterError
+from ctkit.identification.estimate import ModelEstimate, as_estimate
 
 FACTORS = [(1.0, 1.0, 1.0), (0.25, 0.75, 0.75), (0.5, 0.5, 0.2), (1.0, 0.0, 0.0), (2.0, 1.0, 0.0)]
 

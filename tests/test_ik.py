@@ -7,8 +7,8 @@ import pytest
 
 import ctkit
 from ctkit.exceptions import FrameNotFoundError, InvalidParameterError
-from ctkit.ik import solve_ik
-from ctkit.task import FrameTask
+from ctkit.taskspace.ik import solve_ik
+from ctkit.taskspace.task import FrameTask
 from ctkit.trajectory import CartesianCircle, CartesianLine, PoseToPose
 
 

@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 import ctkit
-from ctkit.contact import ContactPlane
 from ctkit.controllers import CartesianImpedance
 from ctkit.plotting import (
     TIME_AXIS,
@@ -17,6 +16,7 @@ from ctkit.plotting import (
     short_description,
 )
 from ctkit.result import SimulationResult
+from ctkit.taskspace.contact import ContactPlane
 from ctkit.trajectory import CartesianLine
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

@@ -7,7 +7,11 @@ import pinocchio as pin
 import pytest
 
 import ctkit
-from ctkit.regressor import check_christoffel_coriolis, mass_matrix_of, slotine_li_regressor
+from ctkit.identification.regressor import (
+    check_christoffel_coriolis,
+    mass_matrix_of,
+    slotine_li_regressor,
+)
 
 
 def _state(arm: ctkit.RobotModel, seed: int) -> tuple[np.ndarray, ...]:

@@ -22,7 +22,6 @@ from ctkit import (
     SimulationError,
 )
 from ctkit.actuators import DCMotor, GearedDrive
-from ctkit.contact import ContactPlane
 from ctkit.controllers import (
     CartesianComputedTorque,
     ComputedTorque,
@@ -34,13 +33,14 @@ from ctkit.controllers import (
     check_command,
 )
 from ctkit.controllers.batched import ScenarioLoop, partition
-from ctkit.controllers.batched_computed_torque import BatchedCTLike
 from ctkit.exceptions import (
     AllocationError,
     BatchSimulationError,
     BatchSimulationWarning,
     NonFiniteError,
 )
+from ctkit.sim.batched_computed_torque import BatchedCTLike
+from ctkit.taskspace.contact import ContactPlane
 from ctkit.trajectory import CartesianLine, JointReference, JointSample, SetPoint, Sinusoid
 
 OPTIONS = {"dt": 0.004, "plant_dt": 0.002}

@@ -165,7 +165,7 @@ def test_study_progress_follows_the_terminal_check_and_ctkit_progress(monkeypatc
     run_study(payload_study(), stream=terminal)
     assert terminal.getvalue() == ""
     monkeypatch.setenv("CTKIT_PROGRESS", "1")
-    from ctkit.progress import ProgressBar
+    from ctkit.sim.progress import ProgressBar
 
     assert ProgressBar(1.0, "study", stream=_Terminal()).enabled  # a terminal gets the bar
 

@@ -13,7 +13,7 @@ import umsgpack
 from ctkit import simulate
 from ctkit.controllers import ComputedTorque
 from ctkit.gains import pd_gains
-from ctkit.progress import ProgressBar, sample_hook
+from ctkit.sim.progress import ProgressBar, sample_hook
 from ctkit.trajectory import Sinusoid
 from ctkit.viewer import LiveViewer, ViewerServer
 

@@ -1,7 +1,7 @@
 """Controllers: one family per module behind the :class:`Controller` interface."""
 
 from ctkit.controllers.adaptive import SlotineLiAdaptive
-from ctkit.controllers.base import Controller, ForceSensor, Gain, RunContext, check_command
+from ctkit.controllers.base import Controller, ForceSensor, RunContext, check_command
 from ctkit.controllers.cartesian import CartesianComputedTorque
 from ctkit.controllers.computed_torque import (
     ComputedTorque,
@@ -20,6 +20,7 @@ from ctkit.controllers.sliding_mode import SlidingMode
 from ctkit.controllers.task_base import ForceSensing, TaskController
 from ctkit.controllers.task_feedback import Posture
 from ctkit.controllers.voltage_drive import VoltageDrive
+from ctkit.gains import Gain
 
 __all__ = [
     "CTLike",

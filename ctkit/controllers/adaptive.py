@@ -49,9 +49,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, require_positive
-from ctkit.controllers.base import Controller, Gain
+from ctkit.controllers.base import Controller
 from ctkit.controllers.sliding_surface import SlidingSurface
 from ctkit.exceptions import InvalidParameterError
+from ctkit.gains import Gain
 from ctkit.identification.estimate import DynamicsModel, ModelEstimate
 from ctkit.identification.parameters import ParameterSet
 from ctkit.identification.regressor import (

@@ -1,4 +1,4 @@
-"""The controller interface, and gains as matrices.
+"""The controller interface.
 
 A controller is sampled by :func:`ctkit.simulate` at the control instants ``t_k = k·dt``:
 
@@ -25,13 +25,13 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from numpy.typing import ArrayLike
 
-from ctkit._validation import FloatArray, as_gain_matrix, describe_shape
-from ctkit.exceptions import InvalidParameterError, ShapeError
+from ctkit._validation import FloatArray, describe_shape
+from ctkit.exceptions import ShapeError
+from ctkit.gains import Gain as Gain  # re-exported: its home before 0.3.0
 from ctkit.trajectory import CartesianReference, JointSample
 
-__all__ = ["Controller", "ForceSensor", "Gain", "RunContext", "check_command"]
+__all__ = ["Controller", "ForceSensor", "RunContext", "check_command"]
 
 
 class ForceSensor(Protocol):
@@ -140,63 +140,3 @@ class Controller(ABC):
     def signals(self) -> dict[str, FloatArray]:
         """The internal signals at the current sample (views; the caller copies), by name."""
         return {}
-
-
-_GAIN_TEXT: dict[tuple[tuple[int, ...], bytes], tuple[object, str]] = {}
-"""The text of each gain's values (shape, bytes) and the print options it was made under."""
-_GAIN_TEXT_MAX = 4096
-
-
-class Gain:
-    """A gain matrix K, applied as ``K x`` to vectors or batches of vectors ``(..., n)``.
-
-    Stored as a vector when K is diagonal, so the common case costs one elementwise product.
-
-    Attributes:
-        matrix: K as an ``(n, n)`` matrix.
-        diagonal: its diagonal ``(n,)`` when K is diagonal, else ``None``.
-    """
-
-    __slots__ = ("diagonal", "matrix")
-
-    def __init__(self, value: ArrayLike, n: int, name: str) -> None:
-        """Build K from a scalar, a per-joint vector or a matrix.
-
-        Raises:
-            ShapeError: the value is not of shape ``()``, ``(n,)`` or ``(n, n)``.
-            InvalidParameterError: K is not symmetric positive semidefinite.
-        """
-        self.matrix = as_gain_matrix(value, n, name)
-        symmetric = 0.5 * (self.matrix + self.matrix.T)
-        if np.linalg.eigvalsh(symmetric).min() < -1e-12 * max(1.0, np.abs(symmetric).max()):
-            raise InvalidParameterError(
-                name, value, "must be positive semidefinite (no negative gains)"
-            )
-        is_diagonal = np.count_nonzero(self.matrix - np.diag(np.diag(self.matrix))) == 0
-        self.diagonal: FloatArray | None = np.diag(self.matrix).copy() if is_diagonal else None
-
-    def __call__(self, x: FloatArray) -> FloatArray:
-        """K x for ``x`` of shape ``(..., n)``."""
-        if self.diagonal is not None:
-            return np.asarray(self.diagonal * x)
-        return np.asarray(x @ self.matrix.T)
-
-    @property
-    def is_zero(self) -> bool:
-        """Whether K = 0."""
-        return not np.any(self.matrix)
-
-    def __repr__(self) -> str:
-        # array2string costs tens of µs; every simulate() result names its controller, so the
-        # text is kept, for all gains of equal values (a batch holds hundreds), until numpy's
-        # print options change
-        shown = self.diagonal if self.diagonal is not None else self.matrix
-        key, options = (shown.shape, shown.tobytes()), np.get_printoptions()
-        cached = _GAIN_TEXT.get(key)
-        if cached is not None and cached[0] == options:
-            return cached[1]
-        if len(_GAIN_TEXT) >= _GAIN_TEXT_MAX:
-            _GAIN_TEXT.clear()
-        text = np.array2string(shown, precision=4, separator=", ")
-        _GAIN_TEXT[key] = (options, text)
-        return text

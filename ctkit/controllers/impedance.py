@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, require_positive
-from ctkit.controllers.base import Controller, Gain
+from ctkit.controllers.base import Controller
 from ctkit.controllers.task_base import ForceSensing
 from ctkit.controllers.task_feedback import (
     PostureInput,
@@ -33,6 +33,7 @@ from ctkit.controllers.task_feedback import (
     null_space_torque,
     positive_definite_gain,
 )
+from ctkit.gains import Gain
 from ctkit.model import RobotModel
 from ctkit.taskspace.pinv import Damping
 from ctkit.trajectory import CartesianSample, JointSample

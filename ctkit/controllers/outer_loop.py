@@ -31,10 +31,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, as_vector
-from ctkit.controllers.base import Gain
 from ctkit.controllers.pid import GainArray, PIDKernel
 from ctkit.exceptions import InvalidParameterError
-from ctkit.gains import check_ct_pid
+from ctkit.gains import Gain, check_ct_pid
 from ctkit.identification.estimate import DynamicsModel, as_estimate
 from ctkit.trajectory import JointSample
 

@@ -11,7 +11,7 @@ that of :class:`~ctkit.controllers.PIDOuterLoop`::
 
 with Δ = M̂⁻¹(τ_applied − τ_cmd) the saturation excess. Each row keeps its own scheme (stored as
 per-joint masks and tracking gains), so a batch can mix them. Both ``PIDOuterLoop`` (one row)
-and the batched CT family (:class:`~ctkit.controllers.batched_computed_torque.BatchedCTLike`)
+and the batched CT family (:class:`~ctkit.sim.batched_computed_torque.BatchedCTLike`)
 compute with this class.
 """
 
@@ -22,7 +22,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from ctkit._validation import FloatArray
-from ctkit.controllers.base import Gain
+from ctkit.gains import Gain
 from ctkit.trajectory import JointSample
 
 __all__ = ["GainArray", "PIDKernel"]

@@ -33,9 +33,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, as_vector
-from ctkit.controllers.base import Controller, Gain
+from ctkit.controllers.base import Controller
 from ctkit.controllers.sliding_surface import SlidingSurface
 from ctkit.exceptions import InvalidParameterError
+from ctkit.gains import Gain
 from ctkit.identification.estimate import DynamicsModel, as_estimate
 from ctkit.trajectory import JointSample
 

@@ -19,8 +19,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray
-from ctkit.controllers.base import Gain
 from ctkit.exceptions import InvalidParameterError
+from ctkit.gains import Gain
 from ctkit.identification.estimate import DynamicsModel, as_estimate
 from ctkit.trajectory import JointSample
 

@@ -15,9 +15,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, require_positive
-from ctkit.controllers.base import Gain
 from ctkit.controllers.task_base import TaskController
 from ctkit.exceptions import InvalidParameterError
+from ctkit.gains import Gain
 from ctkit.model import RobotModel
 from ctkit.taskspace.pinv import (
     DampedInverse,

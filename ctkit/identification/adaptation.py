@@ -26,8 +26,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, require_positive
-from ctkit.controllers.base import Gain
 from ctkit.exceptions import InvalidParameterError
+from ctkit.gains import Gain
 from ctkit.identification.parameters import ParameterSet
 from ctkit.identification.regressor import slotine_li_regressor
 from ctkit.model import RobotModel

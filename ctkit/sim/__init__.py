@@ -2,3 +2,5 @@
 
 See docs/architecture.md for the map of the parts.
 """
+
+__all__: list[str] = []

@@ -39,7 +39,7 @@ from typing import TYPE_CHECKING, Any, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-import ctkit.controllers.batched_computed_torque  # noqa: F401  (registers the batched CT)
+import ctkit.sim.batched_computed_torque  # noqa: F401  (registers the batched CT)
 from ctkit._validation import FloatArray
 from ctkit.controllers.base import Controller, check_command
 from ctkit.controllers.batched import ControllerGroup, ControllerRowError, partition

@@ -38,9 +38,9 @@ from ctkit.exceptions import InvalidParameterError
 from ctkit.model import RobotModel
 from ctkit.taskspace.contact import AttachedContact, ContactPlane
 from ctkit.taskspace.ik import IKReference, solve_ik
-from ctkit.taskspace.so3 import orientation_error
 from ctkit.taskspace.task import FrameTask
 from ctkit.trajectory import CartesianReference, JointReference
+from ctkit.trajectory.so3 import orientation_error
 
 __all__ = ["TaskRun", "prepare_task_run"]
 

@@ -21,8 +21,8 @@ from numpy.typing import NDArray
 from ctkit._validation import FloatArray
 from ctkit.exceptions import InvalidParameterError
 from ctkit.model import RobotModel
-from ctkit.taskspace.so3 import orientation_error
 from ctkit.trajectory.cartesian import CartesianSample
+from ctkit.trajectory.so3 import orientation_error
 
 __all__ = ["TASKS", "FrameTask", "TaskErrors", "TaskKind", "TaskState"]
 

@@ -31,8 +31,8 @@ from ctkit._validation import (
     require_positive,
 )
 from ctkit.exceptions import InvalidParameterError, ShapeError
-from ctkit.taskspace.so3 import as_rotation, exp3, log3
 from ctkit.trajectory.joint import JointReference
+from ctkit.trajectory.so3 import as_rotation, exp3, log3
 
 __all__ = [
     "CartesianCircle",

@@ -27,7 +27,7 @@ import numpy as np
 from ctkit.atomic import write_text
 from ctkit.exceptions import InvalidParameterError
 from ctkit.plotting import TIME_AXIS, figure_title
-from ctkit.progress import ProgressBar
+from ctkit.sim.progress import ProgressBar
 from ctkit.viewer.recorder import SceneRecorder
 from ctkit.viewer.scene import (
     REFERENCE_COLOR,

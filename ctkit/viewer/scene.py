@@ -37,7 +37,7 @@ if TYPE_CHECKING:
     from meshcat.animation import Animation
 
     from ctkit.model import RobotModel
-    from ctkit.progress import ProgressBar
+    from ctkit.sim.progress import ProgressBar
     from ctkit.result import SimulationResult
 
 __all__ = [
