@@ -24,9 +24,9 @@ from ctkit.controllers import ComputedTorque
 from ctkit.exceptions import RobotLoadError, RobotLoadWarning
 from ctkit.gains import pd_gains
 from ctkit.model import RobotModel
-from ctkit.sim.progress import SampleCallback
 from ctkit.result import Metrics, SimulationResult
 from ctkit.robots import load_robot
+from ctkit.sim.progress import SampleCallback
 from ctkit.trajectory import Sinusoid
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ctkit
+from ctkit._deprecated import MOVED  # the deprecated module paths: never imported here
 
 project = "ctkit"
 author = "the ctkit developers"
@@ -120,8 +121,8 @@ def _modules_defining(name: str) -> list[str]:
 
     if not _NAME_INDEX:
         for info in pkgutil.walk_packages(ctkit.__path__, "ctkit."):
-            if info.name.endswith("__main__"):
-                continue  # importing it would run the command line
+            if info.name.endswith("__main__") or info.name in MOVED:
+                continue  # importing it would run the command line, or warn
             try:
                 module = importlib.import_module(info.name)
             except ImportError:
@@ -249,8 +250,8 @@ def _check_coverage(app: Sphinx, env: object) -> None:
         package = importlib.import_module(name)
         exported |= {id(getattr(package, n)) for n in getattr(package, "__all__", ())}
     for info in pkgutil.walk_packages(ctkit.__path__, "ctkit."):
-        if any(part.startswith("_") for part in info.name.split(".")):
-            continue  # private modules, and __main__ (importing it would run the command line)
+        if any(part.startswith("_") for part in info.name.split(".")) or info.name in MOVED:
+            continue  # private and deprecated modules, and __main__ (it would run the CLI)
         module = importlib.import_module(info.name)
         public = getattr(module, "__all__", None)  # a module's __all__ is its public API
         for name, obj in vars(module).items():

@@ -7,11 +7,14 @@ empty folder, as a reader would paste it: a block that needs an earlier one's na
 from __future__ import annotations
 
 import ast
+import importlib
+import inspect
 import os
 import re
 import subprocess
 import sys
 from pathlib import Path
+from types import ModuleType
 
 import pytest
 
@@ -61,3 +64,81 @@ def test_every_example_is_in_the_gallery() -> None:
         assert figures, f"{example.name} has no figure in docs/gallery/ (run make gallery)"
         for figure in figures:
             assert f"(gallery/{example.stem}/{figure.name})" in page
+
+
+AUTOMODULE = re.compile(r"^\.\. automodule:: (\S+)\n((?:[ \t]+:.*\n)*)", flags=re.MULTILINE)
+
+
+def _documented_modules() -> dict[str, set[str] | None]:
+    """Each module docs/api documents, with the members it shows (``None``: all public ones)."""
+    found: dict[str, set[str] | None] = {}
+    for page in sorted((ROOT / "docs" / "api").glob("*.md")):
+        for match in AUTOMODULE.finditer(page.read_text()):
+            options = match.group(2)
+            listed = re.search(r":members:[ \t]*(\S.*)", options)
+            if listed:
+                found[match.group(1)] = {name.strip() for name in listed.group(1).split(",")}
+            else:
+                found[match.group(1)] = set() if ":no-members:" in options else None
+    return found
+
+
+def _defines(module: ModuleType, name: str) -> tuple[bool, bool]:
+    """Whether ``module`` assigns ``name`` at top level, and with a docstring right after it."""
+    body = ast.parse(inspect.getsource(module)).body
+    for node, after in zip(body, [*body[1:], None], strict=True):
+        targets = node.targets if isinstance(node, ast.Assign) else []
+        if isinstance(node, ast.AnnAssign):
+            targets = [node.target]
+        if any(isinstance(target, ast.Name) and target.id == name for target in targets):
+            documented = (
+                isinstance(after, ast.Expr)
+                and isinstance(after.value, ast.Constant)
+                and isinstance(after.value.value, str)
+            )
+            return True, documented
+    return False, False
+
+
+def _home(package: ModuleType, name: str, obj: object) -> tuple[str, bool]:
+    """The module that defines a public name of ``package``, and whether it documents it there."""
+    if inspect.isclass(obj) or inspect.isfunction(obj):
+        return obj.__module__, bool(inspect.getdoc(obj))
+    candidates = [
+        package,
+        *(
+            m
+            for n, m in sorted(sys.modules.items())
+            if n.startswith(package.__name__ + ".") and m is not None
+        ),
+    ]
+    for module in candidates:
+        if vars(module).get(name) is obj:
+            defined, documented = _defines(module, name)
+            if defined:
+                return module.__name__, documented
+    return "?", False
+
+
+def _subpackages() -> list[str]:
+    return sorted(f"ctkit.{p.parent.name}" for p in (ROOT / "ctkit").glob("*/__init__.py"))
+
+
+def test_every_subpackage_has_all_and_each_name_is_documented() -> None:
+    documented = _documented_modules()
+    assert "ctkit.taskspace.task" in documented
+    assert documented["ctkit.formats"] == {"detect_format", "read_robot_file"}
+    assert {"ctkit.sim", "ctkit.taskspace", "ctkit.identification"} <= set(_subpackages())
+    missing = []
+    for name in _subpackages():
+        package = importlib.import_module(name)
+        assert "__all__" in vars(package), f"{name} has no __all__"
+        for public in package.__all__:
+            assert hasattr(package, public), f"{name}.__all__ names {public}, which it lacks"
+            home, has_doc = _home(package, public, getattr(package, public))
+            shown = documented.get(home, set())
+            in_home = getattr(importlib.import_module(home), "__all__", None) if home != "?" else []
+            listed = (public in in_home) if in_home is not None else not public.startswith("_")
+            if not (has_doc and ((shown is None and listed) or (shown and public in shown))):
+                missing.append(f"{name}.{public} (defined in {home})")
+    assert not missing, f"public names the API reference (docs/api) does not document: {missing}"

@@ -44,7 +44,9 @@ from ctkit.sim.serial import Integrator
 __all__ = ["CHAIN_SIZES", "DEFAULT_ROBOTS", "BenchmarkReport", "run_benchmark", "write_outputs"]
 
 DEFAULT_ROBOTS = ("planar2dof", "ur5", "panda", "talos")
+"""The robots of the per-call section by default: the lab arm, the UR5, the Panda, Talos."""
 CHAIN_SIZES = (2, 4, 8, 16, 32, 64)
+"""The joint counts of the generated serial chains (the scaling sections)."""
 MEMORY_ROBOT = "panda"
 LOOP_SCALING_INTEGRATORS: tuple[Integrator, ...] = ("euler",)
 

@@ -70,6 +70,7 @@ class ScenarioSetup:
 
 
 ControllerFactory = Callable[[ScenarioSetup], Controller]
+"""A study's controller by name: a function from a scenario's setup to a new controller."""
 
 
 def exact_ct(setup: ScenarioSetup) -> Controller:
@@ -105,6 +106,7 @@ DEFAULT_CONTROLLERS: Mapping[str, ControllerFactory] = {
     "nominal CT-PID": nominal_ct_pid,
     "nominal PD+gravity": nominal_pd_gravity,
 }
+"""The controllers a :class:`Study` compares unless it names its own, by name."""
 
 
 @dataclass(frozen=True)

@@ -27,8 +27,10 @@ from ctkit.trajectory.so3 import orientation_error
 __all__ = ["TASKS", "FrameTask", "TaskErrors", "TaskKind", "TaskState"]
 
 TaskKind = Literal["planar", "position", "pose"]
+"""What a :class:`FrameTask` controls: the planar position, the 3-D position, or the pose."""
 IndexArray = NDArray[np.intp]
 TASKS: tuple[str, ...] = ("planar", "position", "pose")
+"""The task kinds (:data:`TaskKind`), in order of their size: 2, 3 and 6 rows."""
 
 
 class TaskState(NamedTuple):

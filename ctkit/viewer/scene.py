@@ -37,8 +37,8 @@ if TYPE_CHECKING:
     from meshcat.animation import Animation
 
     from ctkit.model import RobotModel
-    from ctkit.sim.progress import ProgressBar
     from ctkit.result import SimulationResult
+    from ctkit.sim.progress import ProgressBar
 
 __all__ = [
     "DEFAULT_ASPECT",
