@@ -3,16 +3,17 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import time
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NoReturn
 
 from ctkit.benchmark.run import CHAIN_SIZES, DEFAULT_ROBOTS
-from ctkit.exceptions import CtkitError, SimulationError
+from ctkit.exceptions import CtkitError, InvalidParameterError, SimulationError
 
 if TYPE_CHECKING:
     from ctkit.demo import DemoOutput
@@ -66,6 +67,19 @@ def _robot_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors print its (sub)command's usage, then return status 2.
+
+    ``error`` raises :class:`_UsageError`, which :func:`main` prints as ``ctkit: error: ...``
+    and turns into exit status 2, like every other command-line error of ctkit. The
+    subcommands' parsers are of this class too (argparse builds them with the parent's).
+    """
+
+    def error(self, message: str) -> NoReturn:
+        self.print_usage(sys.stderr)
+        raise _UsageError(message)
+
+
 class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
     """Every option's help ends with its default, except flags and options without one."""
 
@@ -82,7 +96,7 @@ class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
 def _parser() -> argparse.ArgumentParser:
     from ctkit import __version__
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="ctkit",
         description="ctkit: model-based robot-arm control on top of Pinocchio. Start with "
         "`ctkit demo`; bring your own robot with `ctkit inspect FILE`.",
@@ -106,8 +120,10 @@ def _parser() -> argparse.ArgumentParser:
         help="a robot name (`ctkit robots` lists them) or the path of a URDF, xacro or MJCF file",
     )
     demo.add_argument("--out", default="ctkit-output", help="output folder")
-    demo.add_argument("--duration", type=float, default=10.0, help="simulated time [s]")
-    demo.add_argument("--dt", type=float, default=1e-3, help="control period [s]")
+    demo.add_argument(
+        "--duration", type=_duration, default=10.0, help="simulated time [s], at least --dt"
+    )
+    demo.add_argument("--dt", type=_positive, default=1e-3, help="control period [s]")
     demo.add_argument(
         "--view",
         action="store_true",
@@ -115,12 +131,14 @@ def _parser() -> argparse.ArgumentParser:
     )
     demo.add_argument(
         "--wait",
-        type=float,
+        type=_non_negative,
         default=0.0,
         metavar="SECONDS",
         help="with --view: wait this long for a browser to connect before simulating",
     )
-    demo.add_argument("--speed", type=float, default=1.0, help="--view replay speed [x real time]")
+    demo.add_argument(
+        "--speed", type=_positive, default=1.0, help="--view replay speed [x real time]"
+    )
     demo.add_argument("--no-progress", action="store_true", help="no progress bars")
     _robot_options(demo)
     inspect = commands.add_parser(
@@ -170,13 +188,117 @@ def _parser() -> argparse.ArgumentParser:
         default="ctkit-output",
         help="folder for bench.json, bench_scaling.png and bench_closed_loop_scaling.png",
     )
+    for command in commands.choices.values():  # errors print the usage of their own command
+        command.set_defaults(command_parser=command)
     return parser
+
+
+def _duration(text: str) -> float:
+    """``--duration``: a finite number of seconds > 0 (a run has at least 2 samples)."""
+    value = _number(text)
+    if not value > 0.0:
+        raise argparse.ArgumentTypeError(
+            f"must be > 0 [s], got {text}: a run has at least 2 samples, t = 0 and t = --dt"
+        )
+    return value
+
+
+def _positive(text: str) -> float:
+    """An option's value as a finite float > 0 (argparse's ``type``: a bad one is a usage error)."""
+    value = _number(text)
+    if not value > 0.0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
+
+
+def _non_negative(text: str) -> float:
+    """An option's value as a finite float >= 0."""
+    value = _number(text)
+    if not value >= 0.0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
+    return value
+
+
+def _number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text}")
+    return value
+
+
+def _parse(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespace:
+    """Parse and check the command line before any work.
+
+    An error (:class:`_UsageError`, status 2) is reported as argparse reports one (``usage`` and
+    ``error:`` on stderr), with the usage of the command it belongs to: an unknown option after
+    ``demo`` is ``demo``'s. The values argparse cannot check alone are checked here, before
+    anything loads: the output folder first (a file, or a folder ctkit cannot write into), then
+    ``--dt`` against ``--duration`` (a run needs at least 2 samples), then a robot path that is
+    not a robot file.
+    """
+    args, unknown = parser.parse_known_args(argv)
+    command: argparse.ArgumentParser | None = getattr(args, "command_parser", None)
+    if unknown:
+        before = args.command is None or argv.index(unknown[0]) < argv.index(args.command)
+        owner = parser if before or command is None else command
+        owner.error(f"unrecognized arguments: {' '.join(unknown)}")
+    if command is None:
+        return args
+    if getattr(args, "out", None) is not None:
+        from ctkit.demo import check_output_folder
+
+        try:
+            check_output_folder(args.out, "--out")
+        except InvalidParameterError as exc:
+            command.error(f"argument --out: {args.out}: {exc.requirement}")
+    if args.command == "demo" and args.dt > args.duration:
+        command.error(
+            f"argument --dt: the control period ({args.dt:g} s) is longer than --duration "
+            f"({args.duration:g} s): the run would be its first sample only, and it needs at "
+            "least 2 (t = 0 and t = --dt); shorten --dt or lengthen --duration"
+        )
+    if args.command in ("demo", "inspect"):
+        _check_robot_file(command, "--robot" if args.command == "demo" else "ROBOT", args.robot)
+    return args
+
+
+def _check_robot_file(command: argparse.ArgumentParser, option: str, robot: str) -> None:
+    """Refuse an existing path that is not a robot file (a folder, a README) as a usage error.
+
+    A registered name, or a path that does not exist, is left to ``load_robot`` (whose error
+    lists the names).
+    """
+    from ctkit.exceptions import RobotLoadError
+    from ctkit.formats import detect_format
+    from ctkit.robots import list_robots
+
+    path = Path(robot).expanduser()
+    if robot in list_robots() or not path.exists():
+        return
+    if path.is_dir():
+        command.error(
+            f"argument {option}: {robot} is a folder, not a robot file: give a URDF, xacro or "
+            "MJCF file, or a robot name (`ctkit robots` lists them)"
+        )
+    try:
+        detect_format(path)
+    except RobotLoadError as exc:
+        command.error(f"argument {option}: {robot} is not a robot file: {exc.reason}")
+    except OSError as exc:
+        command.error(f"argument {option}: cannot read {robot}: {exc.strerror or exc}")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     parser = _parser()
-    args = parser.parse_args(argv)
+    try:
+        args = _parse(parser, sys.argv[1:] if argv is None else list(argv))
+    except _UsageError as exc:
+        print(f"ctkit: error: {exc}", file=sys.stderr)
+        return 2
     if args.command is None:
         parser.print_help()
         return 0

@@ -11,6 +11,7 @@ A_j = 0.1 rad, less where the joint's limits are nearer (so the reference stays 
 from __future__ import annotations
 
 import os
+import tempfile
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -21,7 +22,7 @@ import numpy as np
 from ctkit import simulate
 from ctkit._validation import FloatArray, require_positive
 from ctkit.controllers import ComputedTorque
-from ctkit.exceptions import RobotLoadError, RobotLoadWarning
+from ctkit.exceptions import InvalidParameterError, RobotLoadError, RobotLoadWarning
 from ctkit.gains import pd_gains
 from ctkit.model import RobotModel
 from ctkit.result import Metrics, SimulationResult
@@ -48,6 +49,37 @@ class DemoOutput:
     figure: Path
     saved: Path
     page: Path | None = None
+
+
+def check_output_folder(path: str | os.PathLike[str], name: str = "out_dir") -> Path:
+    """The folder a run will write into, checked before the run: one ctkit can write into.
+
+    ``path`` is an existing folder, or a path whose nearest existing parent is a folder; that
+    folder must let ctkit create an entry (probed with a temporary folder, removed at once, so
+    nothing is left behind on success or failure).
+
+    Args:
+        path: the output folder (created later, by the writers, if it does not exist).
+        name: the parameter's name in the error.
+
+    Raises:
+        InvalidParameterError: ``path`` or one of its parents is a file, or the folder cannot be
+            written into (read-only, no permission, no such file system).
+    """
+    folder = Path(path).expanduser()
+    existing = folder
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        where = "it" if existing == folder else str(existing)
+        raise InvalidParameterError(name, os.fspath(path), f"{where} is a file, not a folder")
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".ctkit-", dir=existing))
+    except OSError as exc:
+        raise InvalidParameterError(
+            name, os.fspath(path), f"cannot write into {existing}: {exc.strerror or exc}"
+        ) from None
+    return folder
 
 
 REFERENCE_ROOM = 0.9
@@ -133,7 +165,13 @@ def run_demo(
         lock_grippers: passed to :func:`ctkit.load_robot`.
         package_dirs: passed to :func:`ctkit.load_robot`.
         xacro_args: passed to :func:`ctkit.load_robot`.
+
+    Raises:
+        InvalidParameterError: ``out_dir`` is not a folder ctkit can write into, or ``duration``
+            is not > 0 (both checked before the robot loads).
     """
+    folder = check_output_folder(out_dir)
+    duration = require_positive(duration, "duration")
     arm = (
         robot
         if isinstance(robot, RobotModel)
@@ -158,7 +196,6 @@ def run_demo(
         callback=callback,
         progress=progress,
     )
-    folder = Path(out_dir)
     stem = f"demo_{arm.name}"
     title = f"{arm.name}: computed torque, PD outer loop, ζ = {zeta:g}, ωn = {omega_n:g} rad/s"
     figure = folder / f"{stem}.png"
