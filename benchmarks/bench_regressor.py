@@ -4,8 +4,9 @@ Usage::
 
     python benchmarks/bench_regressor.py [--quick] [--robot NAME ...]
 
-* **two regressor calls** — :func:`ctkit.regressor.slotine_li_regressor`: two calls of Pinocchio's
-  ``computeJointTorqueRegressor`` combined by the polarisation identity (what ctkit uses);
+* **two regressor calls** — :func:`ctkit.identification.slotine_li_regressor`: two calls of
+  Pinocchio's ``computeJointTorqueRegressor`` combined by the polarisation identity (what ctkit
+  uses);
 * **parameter directions** — one column per inertial parameter: M, C and g of a model whose only
   body inertia is that parameter direction, ``M_p q̈_r + C_p q̇_r + g_p`` (CRBA, Coriolis matrix and
   gravity per column: 10·(njoints − 1) of each);

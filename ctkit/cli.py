@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
 from ctkit.benchmark.run import CHAIN_SIZES, DEFAULT_ROBOTS
-from ctkit.exceptions import CtkitError, InvalidParameterError, SimulationError
+from ctkit.exceptions import CtkitError, InvalidParameterError, RobotLoadError, SimulationError
 
 if TYPE_CHECKING:
     from ctkit.demo import DemoOutput
@@ -271,7 +271,6 @@ def _check_robot_file(command: argparse.ArgumentParser, option: str, robot: str)
     A registered name, or a path that does not exist, is left to ``load_robot`` (whose error
     lists the names).
     """
-    from ctkit.exceptions import RobotLoadError
     from ctkit.formats import detect_format
     from ctkit.robots import list_robots
 

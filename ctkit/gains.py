@@ -19,6 +19,9 @@ Every gain is a per-joint array of shape ``(dof,)``. Scalars broadcast to every 
 number of joints ``dof`` is taken from the array arguments (which must then agree), or from the
 ``dof`` keyword where there is one, and is 1 when every argument is a scalar and ``dof`` is not
 given.
+
+The controllers hold their gains as :class:`Gain`: a matrix K applied as ``K x`` (a scalar, a
+per-joint vector or a full matrix, symmetric positive semidefinite).
 """
 
 from __future__ import annotations

@@ -9,11 +9,11 @@ about the home pose (``SumOfSinusoids.excitation``, ±0.3 rad), started on the r
   designed to match computed torque: Λ = 5 and the feedback k M̂(q) r with k = 50 1/s
   (``inertia_rate``, K_v = 0), which with the true parameters is CT with poles −5 and −50;
   Γ = α R̄⁻¹ with α = 20 1/s from the reference's information matrix
-  (:func:`ctkit.adaptation.excitation`), so that every direction of φ̃ converges at about the same
-  rate; and ``hold_correction``, which removes from r the part the zero-order hold causes before
-  adapting. Its estimates are plotted against the true values. The same design without the hold
-  correction, the lab's design (a constant K_v = 50 M(q_home), Γ per parameter size: 10, 2, 0.002
-  for kg, kg·m, kg·m²) and the law told the true payload (Γ = 0) are run too.
+  (:func:`ctkit.identification.excitation`), so that every direction of φ̃ converges at about
+  the same rate; and ``hold_correction``, which removes from r the part the zero-order hold causes
+  before adapting. Its estimates are plotted against the true values. The same design without the
+  hold correction, the lab's design (a constant K_v = 50 M(q_home), Γ per parameter size: 10, 2,
+  0.002 for kg, kg·m, kg·m²) and the law told the true payload (Γ = 0) are run too.
 * Computed torque with the same closed-loop poles (−5 and −50: Kp = 250, Kd = 55), once with the
   true model (the benchmark) and once with the bare arm (what the payload does unnoticed).
 * Sliding mode on the bare arm, K φ(s) above the payload's gravity torque (up to 9 N·m), with

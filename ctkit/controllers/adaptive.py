@@ -7,7 +7,7 @@ The law of the lab report (chapter 7) on any arm:
 
 where Y = Y(q, q̇, q̇_r, q̈_r + k r) and Y (π_known + P φ) = M(q)(q̈_r + k r) + C(q, q̇) q̇_r + g(q)
 is exact for the true φ (:mod:`ctkit.identification.regressor`, with Pinocchio's C, Ṁ − 2C
-skew-symmetric) and φ the unknowns of a :class:`~ctkit.parameters.ParameterSet` (link scales,
+skew-symmetric) and φ the unknowns of a :class:`~ctkit.identification.ParameterSet` (link scales,
 the ten parameters of chosen links, or a payload). The rate k >= 0 (``inertia_rate``, 0 by
 default: the lab's law) adds the feedback k M̂(q) r through the estimated inertia. The closed loop is
 
@@ -15,7 +15,8 @@ default: the lab's law) adds the feedback k M̂(q) r through the estimated inert
 
 so with V = ½ rᵀ M r + ½ φ̃ᵀ Γ⁻¹ φ̃ it has V̇ = −rᵀ (K_v + k M) r <= 0 (M the plant's own, positive
 definite, whatever φ̂), r → 0 and e → 0; φ̂ reaches the true values when the reference excites
-them persistently (:class:`ctkit.trajectory.SumOfSinusoids`, :func:`ctkit.adaptation.excitation`).
+them persistently (:class:`ctkit.trajectory.SumOfSinusoids`,
+:func:`ctkit.identification.excitation`).
 
 With the true φ̂, K_v = 0 and k > 0 the torque is exact computed torque with Kp = λk and
 Kd = λ + k (poles −λ and −k) plus C(q, q̇) r, which vanishes with r: the feedback is as stiff as
@@ -39,7 +40,7 @@ M and K frozen over it),
     r_hold,k+1 = r_hold,k + dt M̂⁻¹ [½ (τ_{k+1} − τ_k) − K̂ r_hold,k],    K̂ = K_v + k M̂(q),
 
 and the law adapts on r − r_hold. M̂ is the inertia of the current estimate
-(:func:`ctkit.regressor.mass_matrix_of`); where it is not positive definite (an estimate far
+(:func:`ctkit.identification.mass_matrix_of`); where it is not positive definite (an estimate far
 from physical) r_hold restarts at 0. For a fast r-loop r_hold → ½ K⁻¹ (τ_{k+1} − τ_k).
 """
 

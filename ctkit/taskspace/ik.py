@@ -5,7 +5,7 @@ three levels by damped least squares (:mod:`ctkit.taskspace.pinv`), with N = I �
 projector and a posture q_p pulled at the rate K_n [1/s]:
 
 * position:     the posture step q ← q ⊕ dt·N K_n (q_p ⊖ q), then q ← q ⊕ J# e(q) repeated
-  until ‖e‖ < tolerance, e the task error (:class:`ctkit.task.FrameTask`);
+  until ‖e‖ < tolerance, e the task error (:class:`ctkit.taskspace.FrameTask`);
 * velocity:     q̇_d = J# ẏ_d + N K_n (q_p ⊖ q_d);
 * acceleration: q̈_d = J# (ÿ_d − J̇ q̇_d) − N K_n q̇_d,
 
@@ -146,7 +146,7 @@ def solve_ik(
         reference: the Cartesian reference of the task frame.
         times: increasing sample times ``(T,)`` [s], T >= 2.
         q0: the configuration ``(nq,)`` the first solve starts from; the robot's home by default.
-        task: ``"planar"``, ``"position"`` or ``"pose"`` (see :class:`ctkit.task.FrameTask`).
+        task: ``"planar"``, ``"position"`` or ``"pose"`` (see :class:`ctkit.taskspace.FrameTask`).
         frame: the task frame; the end effector for ``None``.
         posture: the null-space posture q_p ``(nq,)`` [rad]; ``q0`` by default.
         posture_gain: K_n [1/s], >= 0; the rate the redundant joints drift towards q_p.

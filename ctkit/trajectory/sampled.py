@@ -1,7 +1,8 @@
 """A joint reference given by samples: times with positions, velocities and accelerations.
 
-This is how a computed joint trajectory (for instance the output of :func:`ctkit.ik.solve_ik`)
-becomes a :class:`~ctkit.trajectory.JointReference` that every joint controller can follow.
+This is how a computed joint trajectory (for instance the output of
+:func:`ctkit.taskspace.solve_ik`) becomes a :class:`~ctkit.trajectory.JointReference` that every
+joint controller can follow.
 Between samples each of q, q̇ and q̈ is interpolated linearly (so at the sample times the values
 are exactly the stored ones); outside the sampled span the first or last sample is held.
 """
