@@ -30,10 +30,10 @@ from ctkit.exceptions import (
     SimulationError,
     SimulationInterrupted,
 )
-from ctkit.ik import solve_ik
 from ctkit.sim import compiled
 from ctkit.sim.spec import MAX_PLANT_STEPS
 from ctkit.study import ScenarioSetup, Study, exact_ct, grid, run_study
+from ctkit.taskspace.ik import solve_ik
 from ctkit.trajectory import CartesianCircle, SetPoint, Sinusoid
 
 # (a runaway controller overflows numpy on its way to inf: its own warnings, not the subject)
