@@ -33,11 +33,13 @@ if TYPE_CHECKING:
     from ctkit.result import SimulationResult
 
 __all__ = [
+    "LEGEND_BELOW_WIDTH",
     "TIME_AXIS",
     "JointStyle",
     "figure_title",
     "joint_style",
     "new_figure",
+    "panel_rows",
     "plot_parameter_estimates",
     "plot_result",
     "safe_text",
@@ -218,6 +220,8 @@ def plot_result(
     path: str | os.PathLike[str] | None = None,
     *,
     title: str | None = None,
+    size: tuple[float, float] | None = None,
+    font_size: float = 10.0,
 ) -> Figure:
     """Draw the lab's 2x2 figure, plus the task-space panels of a task-space run.
 
@@ -232,15 +236,40 @@ def plot_result(
     Args:
         result: the run to draw.
         path: where to write the PNG; nothing is written when ``None``.
-        title: the figure's title; by default :func:`figure_title`.
+        title: the figure's title; by default :func:`figure_title` (``""``: none).
+        size: the figure's (width, height) [in]; by default 12.5 in wide and 4 in per row of
+            panels (8 in at least). A figure narrower than :data:`LEGEND_BELOW_WIDTH` has its
+            joint legend below the panels, in as many columns as fit, instead of on the right.
+        font_size: the size of the panel titles, tick labels and axis labels [pt]; legends
+            are 2 pt smaller, the figure's title 1 pt larger.
 
     Returns:
         The ``Figure``; panels whose x axis is time carry the gid :data:`TIME_AXIS`.
     """
-    task = "x" in result.signals and "x_ref" in result.signals
-    extra = _task_panels(result) if task else []
-    rows = 2 + -(-len(extra) // 2)
-    figure = new_figure(12.5, 4.0 * rows if rows > 2 else 8.0)
+    from matplotlib import rc_context
+
+    extra = _task_panels(result)
+    rows = panel_rows(result)
+    width, height = (12.5, 4.0 * rows if rows > 2 else 8.0) if size is None else size
+    with rc_context({"font.size": font_size, "legend.fontsize": font_size - 2.0}):
+        figure = new_figure(width, height)
+        _draw_result(figure, result, extra, rows, font_size)
+    return _finish(figure, figure_title(result, title), path, font_size + 1.0)
+
+
+def panel_rows(result: SimulationResult) -> int:
+    """The rows of panels :func:`plot_result` draws: 2, and a task-space run's, two per row."""
+    return 2 + -(-len(_task_panels(result)) // 2)
+
+
+LEGEND_BELOW_WIDTH = 10.0
+"""The figure width [in] under which :func:`plot_result` puts the joint legend below the panels."""
+
+
+def _draw_result(
+    figure: Figure, result: SimulationResult, extra: list[Any], rows: int, font_size: float
+) -> None:
+    """The panels and the joint legend of :func:`plot_result` (fonts from the rc context)."""
     grid = figure.add_gridspec(rows, 2)
     first = figure.add_subplot(grid[0, 0])
     joints = [first] + [figure.add_subplot(grid[i // 2, i % 2], sharex=first) for i in (1, 2, 3)]
@@ -271,32 +300,42 @@ def plot_result(
         "velocity error ė [rad/s]",
     )
     for axis, label in zip(joints, labels, strict=True):
-        _time_panel(axis, label)
+        _time_panel(axis, label, font_size)
     for axis in joints[2:]:
         axis.set_xlabel("time t [s]")
     for k, draw in enumerate(extra):
         axis = figure.add_subplot(grid[2 + k // 2, k % 2])
-        if draw(axis):
+        if draw(axis, font_size):
             axis.sharex(first)
     count = len(result.joint_names)
     if count:
+        names = [_label(name) for name in result.joint_names]
+        width = float(figure.get_figwidth())
+        if width < LEGEND_BELOW_WIDTH:  # a narrow figure: the legend's columns below the panels
+            # an entry is about 0.6 em per character plus 3 em of line and gaps [pt]
+            entry = (0.6 * max(len(name) for name in names) + 3.0) * (font_size - 2.0)
+            placement = {
+                "loc": "outside lower center",
+                "ncols": int(min(count, max(1, 0.9 * 72.0 * width // entry))),
+            }
+        else:  # a long legend centred on the right edge, clear of the title above the panels
+            placement = {
+                "loc": "outside right upper" if count <= 12 else "outside right center",
+                "ncols": 1 if count <= 24 else 2,
+            }
         legend = figure.legend(
             handles,
-            [_label(name) for name in result.joint_names],
-            # a long legend centred on the right edge, clear of the title above the panels
-            loc="outside right upper" if count <= 12 else "outside right center",
-            ncols=1 if count <= 24 else 2,
-            fontsize=8,
+            names,
+            **placement,
             title="joints",
-            title_fontsize=8,
+            title_fontsize=font_size - 2.0,
         )
         for text in legend.get_texts():  # joint names come from robot descriptions
             text.set_parse_math(safe_text(text.get_text())["parse_math"])
-    return _finish(figure, figure_title(result, title), path)
 
 
-def _time_panel(axis: Axes, label: str) -> None:
-    axis.set_title(label, fontsize=10)
+def _time_panel(axis: Axes, label: str, font_size: float) -> None:
+    axis.set_title(label, fontsize=font_size)
     axis.grid(True, alpha=0.3)
     axis.set_gid(TIME_AXIS)
 
@@ -307,7 +346,12 @@ def _label(name: str) -> str:
 
 
 def _task_panels(result: SimulationResult) -> list[Any]:
-    """The task-space panels' drawing functions; each returns whether its x axis is time."""
+    """The task-space panels' drawers ``draw(axis, font_size)``, each saying if x is time.
+
+    None for a run without the task signals ``x`` and ``x_ref``.
+    """
+    if "x" not in result.signals or "x_ref" not in result.signals:
+        return []
     t = result.t
     x, x_ref = np.asarray(result.signals["x"]), np.asarray(result.signals["x_ref"])
     # a position task's coordinates are the world x, y, z; a planar task keeps two world axes,
@@ -318,7 +362,7 @@ def _task_panels(result: SimulationResult) -> list[Any]:
     planar = x.shape[1] != 3
     panels = []
 
-    def path(axis: Axes) -> bool:
+    def path(axis: Axes, font_size: float) -> bool:
         spread = np.ptp(np.vstack([x_ref, x]), axis=0)
         a, b = sorted(np.argsort(spread)[::-1][:2])
         axis.plot(x_ref[:, a], x_ref[:, b], color="0.55", linewidth=3.0, label="reference")
@@ -328,28 +372,28 @@ def _task_panels(result: SimulationResult) -> list[Any]:
         axis.set_xlabel(f"{axes_names[a]} [m]")
         axis.set_ylabel(f"{axes_names[b]} [m]")
         plane = "the task's plane" if planar else f"{axes_names[a]}–{axes_names[b]} plane"
-        axis.set_title(f"Cartesian path ({plane})", fontsize=10)
+        axis.set_title(f"Cartesian path ({plane})", fontsize=font_size)
         axis.grid(True, alpha=0.3)
-        axis.legend(loc="best", fontsize=8)
+        axis.legend(loc="best")
         return False
 
-    def task_error(axis: Axes) -> bool:
+    def task_error(axis: Axes, font_size: float) -> bool:
         error = 1e3 * (x_ref - x)
         for i, name in enumerate(axes_names):
             axis.plot(t, error[:, i], color=f"C{i}", label=name)
         axis.plot(t, np.linalg.norm(error, axis=1), color="k", linewidth=0.8, label="‖·‖")
-        _time_panel(axis, "task error x_ref − x [mm]")
+        _time_panel(axis, "task error x_ref − x [mm]", font_size)
         axis.set_xlabel("time t [s]")
-        axis.legend(loc="best", fontsize=8)
+        axis.legend(loc="best")
         return True
 
     panels += [path, task_error]
     if "orientation_error" in result.signals:
         rotation = np.asarray(result.signals["orientation_error"])
 
-        def orientation(axis: Axes) -> bool:
+        def orientation(axis: Axes, font_size: float) -> bool:
             axis.plot(t, np.linalg.norm(rotation, axis=1), color="C4")
-            _time_panel(axis, "orientation error ‖log(R_d Rᵀ)‖ [rad]")
+            _time_panel(axis, "orientation error ‖log(R_d Rᵀ)‖ [rad]", font_size)
             axis.set_xlabel("time t [s]")
             return True
 
@@ -357,12 +401,12 @@ def _task_panels(result: SimulationResult) -> list[Any]:
     if "contact_force" in result.signals:
         force = np.asarray(result.signals["contact_force"]).reshape(len(t), -1, 3).sum(axis=1)
 
-        def contact(axis: Axes) -> bool:
+        def contact(axis: Axes, font_size: float) -> bool:
             for i, name in enumerate("xyz"):
                 axis.plot(t, force[:, i], color=f"C{i}", label=f"F_{name}")
-            _time_panel(axis, "contact force on the robot F [N]")
+            _time_panel(axis, "contact force on the robot F [N]", font_size)
             axis.set_xlabel("time t [s]")
-            axis.legend(loc="best", fontsize=8)
+            axis.legend(loc="best")
             return True
 
         panels.append(contact)
@@ -429,9 +473,11 @@ def plot_parameter_estimates(
     return _finish(figure, title or f"{result.robot}: parameter estimates", path)
 
 
-def _finish(figure: Figure, title: str, path: str | os.PathLike[str] | None) -> Figure:
-    """Title the figure (mathtext only when valid) and write it to ``path`` when given."""
-    figure.suptitle(title, fontsize=11, **safe_text(title))
+def _finish(
+    figure: Figure, title: str, path: str | os.PathLike[str] | None, font_size: float = 11.0
+) -> Figure:
+    """Title the figure (``font_size`` [pt], mathtext when valid); write it to ``path`` if given."""
+    figure.suptitle(title, fontsize=font_size, **safe_text(title))
     if path is not None:
         save_figure(figure, path)
     return figure

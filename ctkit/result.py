@@ -38,6 +38,96 @@ SETTLING_BAND_FLOOR = 1e-3
 
 
 @dataclass(frozen=True)
+class TaskMetrics:
+    """Task-space figures of a run that logged the task signals (see :mod:`ctkit.sim.task_run`).
+
+    Each row is one error signal, with its RMS over the window, its peak and its steady-state
+    value (the mean over the metrics' steady-state window): the position error x_ref − x per task
+    coordinate [m] and its norm ‖x_ref − x‖, the orientation error ‖log(R_d Rᵀ)‖ [rad] of a pose
+    task, and the contact force ‖F‖ [N] of a run with contact. A norm row's RMS and peak are
+    those of the norm; its steady-state value is the norm of the steady-state vector.
+
+    Attributes:
+        labels: the rows' labels, units in brackets (``"position x [m]"``, ...).
+        rms: the RMS of each row's signal.
+        peak: the peak |·| of each row's signal.
+        steady_state: each row's steady-state value (signed for a coordinate).
+    """
+
+    labels: tuple[str, ...]
+    rms: FloatArray
+    peak: FloatArray
+    steady_state: FloatArray
+
+    COLUMNS = ("RMS", "max |·|", "steady-state")
+    """The columns of :meth:`table`."""
+
+    def table(self) -> str:
+        """The task errors as text: one row per signal, RMS, peak and steady-state as columns."""
+        width = max(len("task"), *(len(label) for label in self.labels)) + 1
+        lines = [f"{'task':<{width}}" + "".join(f"  {c:>12}" for c in self.COLUMNS)]
+        for k, label in enumerate(self.labels):
+            values = (self.rms[k], self.peak[k], self.steady_state[k])
+            lines.append(f"{label:<{width}}" + "".join(f"  {float(v):>12.4g}" for v in values))
+        return "\n".join(lines)
+
+    def as_dict(self) -> dict[str, Any]:
+        """The figures as plain Python lists (non-finite values as ``None``), for strict JSON."""
+        out: dict[str, Any] = {"labels": list(self.labels)}
+        for name in ("rms", "peak", "steady_state"):
+            out[name] = [float(x) if np.isfinite(x) else None for x in getattr(self, name)]
+        return out
+
+
+def task_metrics(
+    signals: dict[str, FloatArray], mask: npt.NDArray[np.bool_], in_tail: npt.NDArray[np.bool_]
+) -> TaskMetrics | None:
+    """The :class:`TaskMetrics` of a run's signals over the samples ``mask``, or ``None``.
+
+    Args:
+        signals: the run's signals; ``x`` and ``x_ref`` ``(steps, 2 or 3)`` [m] make it a
+            task-space run, ``orientation_error`` ``(steps, 3)`` [rad] and ``contact_force``
+            ``(steps, [n,] 3)`` [N] (summed over contacts) add their rows.
+        mask: the samples of the window ``(steps,)``.
+        in_tail: the window's samples in its steady-state window ``(mask.sum(),)``.
+
+    Returns:
+        The figures, or ``None`` when the run has no ``x`` and ``x_ref``.
+    """
+    if "x" not in signals or "x_ref" not in signals:
+        return None
+    error = (np.asarray(signals["x_ref"]) - np.asarray(signals["x"]))[mask]
+    names = (
+        ("x", "y", "z")
+        if error.shape[1] == 3
+        else tuple(f"y{i + 1}" for i in range(error.shape[1]))
+    )
+    labels: list[str] = []
+    rms: list[float] = []
+    peak: list[float] = []
+    steady: list[float] = []
+
+    def add(label: str, values: FloatArray, steady_value: float) -> None:
+        labels.append(label)
+        rms.append(float(np.sqrt(np.mean(values**2))))
+        peak.append(float(np.abs(values).max()))
+        steady.append(steady_value)
+
+    for i in range(error.shape[1]):
+        add(f"position {names[i]} [m]", error[:, i], float(error[in_tail, i].mean()))
+    vectors = [("position ‖x_ref − x‖ [m]", error)]
+    if "orientation_error" in signals:
+        rotation = np.asarray(signals["orientation_error"])[mask]
+        vectors.append(("orientation ‖log(R_d Rᵀ)‖ [rad]", rotation))
+    if "contact_force" in signals:
+        force = np.asarray(signals["contact_force"])[mask]
+        vectors.append(("contact force ‖F‖ [N]", force.reshape(len(force), -1, 3).sum(axis=1)))
+    for label, vector in vectors:
+        add(label, np.linalg.norm(vector, axis=1), float(np.linalg.norm(vector[in_tail].mean(0))))
+    return TaskMetrics(tuple(labels), np.array(rms), np.array(peak), np.array(steady))
+
+
+@dataclass(frozen=True)
 class Metrics:
     """Per-joint performance figures of a run (each an array ``(nv,)``).
 
@@ -68,6 +158,11 @@ class Metrics:
             signal).
         settled: whether each joint's settling time is a judged, finite time.
         settling_notes: why a joint did not settle (``""`` when it did), one text per joint.
+        task: the task-space figures of a task-space run (one that logged ``x`` and
+            ``x_ref``), or ``None``. In such a run q_ref is the inverse kinematics of the
+            Cartesian path (see :mod:`ctkit.sim.task_run`), so the joint figures measure the
+            motion against that IK solution, including the null-space motion that the task does
+            not constrain; the task's own figures are these.
     """
 
     joint_names: list[str]
@@ -85,6 +180,7 @@ class Metrics:
     time_at_limits: FloatArray = field(default_factory=lambda: np.zeros(0))
     settled: npt.NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
     settling_notes: tuple[str, ...] = ()
+    task: TaskMetrics | None = None
 
     ROWS = (
         ("rms_error", "RMS error [rad]"),
@@ -101,14 +197,27 @@ class Metrics:
     """The per-joint metrics as (attribute, label) pairs, in table order (the text table's
     blocks, study tables' columns)."""
     _BLOCKS = (("tracking", 0, 4), ("torque", 4, 8), ("limits", 8, 10))
+    JOINT_ERROR_NOTE = (
+        "joint error vs the IK joint reference of the Cartesian path: it includes the motion\n"
+        "in the null space, which the task does not constrain (the task's own errors are above)"
+    )
+    """The line that heads the joint blocks of a task-space run's :meth:`table`."""
 
     def table(self) -> str:
         """The metrics as text: one row per joint, the metrics as columns.
 
         The columns come in three blocks (tracking, torque, limits) so that each stays under
         about 100 characters wide whatever the number of joints; a joint that did not settle is
-        marked ``*`` and explained below the table.
+        marked ``*`` and explained below the table. A task-space run's table opens with its task
+        errors (:meth:`TaskMetrics.table`), and its joint blocks are headed by
+        :data:`JOINT_ERROR_NOTE`: what the joint error measures there.
         """
+        joints = self._joint_table()
+        if self.task is None:
+            return joints
+        return f"{self.task.table()}\n\n{self.JOINT_ERROR_NOTE}:\n{joints}"
+
+    def _joint_table(self) -> str:
         names = self.joint_names
         name_width = max(5, *(len(n) for n in names)) + 1
         blocks = []
@@ -156,6 +265,7 @@ class Metrics:
             out[attribute] = [float(x) if np.isfinite(x) else None for x in values]
         out["settled"] = [bool(x) for x in self.settled]
         out["settling_notes"] = list(self.settling_notes)
+        out["task"] = None if self.task is None else self.task.as_dict()
         return out
 
 
@@ -234,7 +344,10 @@ class SimulationResult:
         band: float | FloatArray | None = None,
         steady_window: float | None = None,
     ) -> Metrics:
-        """Per-joint metrics over a time window.
+        """Per-joint metrics over a time window, and a task-space run's task errors.
+
+        A run that logged ``x`` and ``x_ref`` also gets :attr:`Metrics.task` over the same
+        window and steady-state window (see :func:`task_metrics`).
 
         Args:
             window: ``(t_start, t_end)`` [s]; the whole run by default.
@@ -325,6 +438,7 @@ class SimulationResult:
             time_at_limits=np.asarray(at_limits, dtype=np.float64),
             settled=settled,
             settling_notes=tuple(notes),
+            task=task_metrics(self.signals, mask, in_tail),
         )
 
     # ------------------------------------------------------------------ save / load

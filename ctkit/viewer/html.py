@@ -26,7 +26,7 @@ import numpy as np
 
 from ctkit.atomic import write_text
 from ctkit.exceptions import InvalidParameterError
-from ctkit.plotting import TIME_AXIS, figure_title
+from ctkit.plotting import TIME_AXIS, figure_title, panel_rows, plot_result
 from ctkit.progress import ProgressBar
 from ctkit.viewer.recorder import SceneRecorder
 from ctkit.viewer.scene import (
@@ -46,15 +46,45 @@ from ctkit.viewer.scene import (
 )
 
 if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
     from ctkit.model import RobotModel
     from ctkit.result import SimulationResult
 
-__all__ = ["HtmlExport", "export_html"]
+__all__ = [
+    "CURSOR_COLOR",
+    "FIGURE_DPI",
+    "FIGURE_FONT_SIZE",
+    "FIGURE_HEIGHT",
+    "FIGURE_WIDTH",
+    "HtmlExport",
+    "export_html",
+    "replay_figure",
+]
 
 _REFERENCE_STYLES = ("trace", "ghost", "both", "none")
 DEFAULT_MESH_QUALITY = 0.3
 """The default share of each mesh's triangles an exported page keeps."""
 _GHOST_COLOR = (*REFERENCE_COLOR[:3], 0.35)  # the reference's green, translucent
+CURSOR_COLOR = "#7a00ff"
+"""The plots' time cursor: an electric violet, outside matplotlib's ``tab10`` cycle (the joints'
+colours), black and grey; its CIE76 colour difference ΔE*ab to every one of them is over 60."""
+FIGURE_WIDTH = 600.0
+"""The page's figure: its width at design size [CSS px] (1 pt of its text = 1 px at that size).
+
+The page shows the figure at the side panel's size: scaled to fit the panel, but never below its
+design size to fit the panel's height (the panel scrolls instead) unless the panel is narrower
+than the figure, so its text is :data:`FIGURE_FONT_SIZE` px or more wherever the side panel
+(45 % of the window) is 600 px wide or more, a window 1400 px wide for instance."""
+FIGURE_HEIGHT = 780.0
+"""The page's figure: its height at design size [CSS px], the side panel's free height in a
+window 900 px high; 200 px per row of panels at least (a task-space run has 3 or 4 rows)."""
+FIGURE_FONT_SIZE = 13.0
+"""The page's figure: the size of its panel titles and tick labels at design size [px] (its
+legends' 2 px less)."""
+FIGURE_DPI = 2.0 * 72.0
+"""The page's figure: the PNG's pixels per inch (2 pixels per CSS pixel at design size, sharp on
+a high-density screen)."""
 
 
 @dataclass(frozen=True)
@@ -105,7 +135,7 @@ def export_html(
             a ``contact_force`` signal, see :mod:`ctkit.viewer.scene`).
         speed: the initial playback speed (1: real time).
         autoplay: whether the page starts playing when opened.
-        title: the page and figure title; by default the robot and the controller.
+        title: the page's title; by default the robot and the controller.
         progress: show a progress bar on stderr: ``None`` when stderr is a terminal.
         mesh_quality: the share of each mesh's triangles kept on the page, in (0, 1]: meshes are
             simplified by quadric decimation and sent as binary geometry (see
@@ -172,15 +202,29 @@ def export_html(
     return HtmlExport(target, target.stat().st_size, len(indices), fps, time.perf_counter() - start)
 
 
-def _figure(result: SimulationResult, title: str | None) -> tuple[str, list[dict[str, float]]]:
-    """The result's figure as a base64 PNG, and each panel's box and time range.
+def replay_figure(result: SimulationResult) -> Figure:
+    """The figure of the page's side panel: :func:`~ctkit.plotting.plot_result` sized for it.
+
+    :data:`FIGURE_WIDTH` x max(:data:`FIGURE_HEIGHT`, 200 px per row) at 72 px per inch, text of
+    :data:`FIGURE_FONT_SIZE` pt (so px at design size), no title (the page's heading has it), the
+    joint legend below the panels (see :data:`ctkit.plotting.LEGEND_BELOW_WIDTH`).
+    """
+    height = max(FIGURE_HEIGHT, 200.0 * panel_rows(result))
+    return plot_result(
+        result, title="", size=(FIGURE_WIDTH / 72.0, height / 72.0), font_size=FIGURE_FONT_SIZE
+    )
+
+
+def _figure(result: SimulationResult) -> tuple[str, dict[str, Any]]:
+    """The page's figure as a base64 PNG, its design size and each panel's box and time range.
 
     Boxes are figure fractions measured from the top left: ``left``, ``top``, ``width``,
-    ``height``; ``t0``, ``t1`` are the panel's time limits [s].
+    ``height``; ``t0``, ``t1`` are the panel's time limits [s]; ``width`` and ``height`` of the
+    figure are its design size [CSS px].
     """
-    figure = result.plot(title=title)
+    figure = replay_figure(result)
     buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=80)
+    figure.savefig(buffer, format="png", dpi=FIGURE_DPI)
     panels = []
     for axis in figure.axes:
         if axis.get_gid() != TIME_AXIS:  # a Cartesian path: its x axis is not the time
@@ -197,7 +241,9 @@ def _figure(result: SimulationResult, title: str | None) -> tuple[str, list[dict
                 "t1": t1,
             }
         )
-    return base64.b64encode(buffer.getvalue()).decode("ascii"), panels
+    width, height = (72.0 * float(x) for x in figure.get_size_inches())
+    layout = {"width": width, "height": height, "panels": panels}
+    return base64.b64encode(buffer.getvalue()).decode("ascii"), layout
 
 
 def _page(
@@ -216,14 +262,15 @@ def _page(
     script = Path(meshcat.__file__).with_name("viewer").joinpath("dist", "main.min.js")
     viewer_js = script.read_text(encoding="utf-8")
     heading = figure_title(result, title)
-    png, panels = _figure(result, title)
+    png, layout = _figure(result)
     config: dict[str, Any] = {
         "commands": commands,
         "duration": (frames - 1) / fps,
         "t0": float(result.t[0]),
         "speed": speed,
         "autoplay": autoplay,
-        "panels": panels,
+        "panels": layout["panels"],
+        "figure": {"width": layout["width"], "height": layout["height"]},
         "camera": {
             "points": np.round(view.points, 4).tolist() if view.points is not None else [],
             "margin": 1.08,
@@ -236,6 +283,7 @@ def _page(
         "CONFIG": json.dumps(config).replace("</", "<\\/"),
         "VIEWER_JS": viewer_js.replace("</script", "<\\/script"),
         "PLAYER_JS": _PLAYER_JS,
+        "CURSOR": CURSOR_COLOR,
     }
     return re.sub(r"@([A-Z_]+)@", lambda match: values[match.group(1)], _TEMPLATE)
 
@@ -274,6 +322,20 @@ _PLAYER_JS = """
   const button = document.getElementById("ctkit-play");
   const speed = document.getElementById("ctkit-speed");
   const plot = document.getElementById("ctkit-plot");
+  // the figure at the side panel's size: fit to it, never shrunk below its design size to fit
+  // the height (the panel scrolls) unless the panel is narrower (ctkit.viewer.html.FIGURE_WIDTH)
+  const area = document.getElementById("ctkit-area");
+  function fitFigure() {
+    const w = config.figure.width, h = config.figure.height;
+    for (let pass = 0; pass < 2; pass++) {  // again once a scroll bar came or went
+      const across = area.clientWidth / w;
+      const scale = Math.max(Math.min(across, area.clientHeight / h), Math.min(across, 1));
+      plot.style.width = w * scale + "px";
+      plot.style.height = h * scale + "px";
+    }
+  }
+  fitFigure();
+  window.addEventListener("resize", fitFigure);
   slider.max = config.duration;
   speed.value = String(config.speed);
   const cursors = config.panels.map((panel) => {
@@ -356,16 +418,17 @@ _TEMPLATE = """<!DOCTYPE html>
   #ctkit-3d { position: relative; flex: 1 1 55%; min-width: 0; }
   #meshcat-pane { width: 100%; height: 100vh; overflow: hidden; }
   #ctkit-side { flex: 0 0 45%; display: flex; flex-direction: column; padding: 8px;
-                box-sizing: border-box; overflow-y: auto; background: #fff; }
-  #ctkit-side h1 { font-size: 14px; margin: 0 0 6px 0; }
-  #ctkit-bar { display: flex; gap: 8px; align-items: center; margin-bottom: 6px; }
+                box-sizing: border-box; height: 100vh; overflow: hidden; background: #fff; }
+  #ctkit-side h1 { font-size: 15px; margin: 0 0 6px 0; flex: none; }
+  #ctkit-bar { display: flex; gap: 8px; align-items: center; margin-bottom: 6px; flex: none; }
   #ctkit-slider { flex: 1; }
   #ctkit-time { font-family: monospace; min-width: 6em; text-align: right; }
-  #ctkit-plot { position: relative; cursor: crosshair; }
-  #ctkit-plot img { width: 100%; display: block; }
-  .ctkit-cursor { position: absolute; width: 2px; margin-left: -1px; background: #d62728;
+  #ctkit-area { flex: 1 1 0; min-height: 0; overflow-y: auto; }
+  #ctkit-plot { position: relative; cursor: crosshair; margin: 0 auto; }
+  #ctkit-plot img { width: 100%; height: 100%; display: block; }
+  .ctkit-cursor { position: absolute; width: 3px; margin-left: -1.5px; background: @CURSOR@;
                   pointer-events: none; }
-  #ctkit-help { font-size: 11px; color: #555; margin-top: 4px; }
+  #ctkit-help { font-size: 12px; color: #555; margin-top: 4px; flex: none; }
 </style>
 </head>
 <body>
@@ -382,9 +445,12 @@ _TEMPLATE = """<!DOCTYPE html>
     <input id="ctkit-slider" type="range" min="0" max="1" step="0.001" value="0">
     <span id="ctkit-time">0.000 s</span>
   </div>
-  <div id="ctkit-plot"><img alt="plots of the run" src="data:image/png;base64,@FIGURE@"></div>
+  <div id="ctkit-area">
+    <div id="ctkit-plot"><img alt="plots of the run" src="data:image/png;base64,@FIGURE@"></div>
+  </div>
   <div id="ctkit-help">Click a plot to jump to that time; space plays or pauses.
-  Green: the reference end-effector path and target; magenta: the measured path.</div>
+  Green: the reference end-effector path and target; magenta: the measured path (seen through
+  the robot where it hides them).</div>
 </div>
 <script id="ctkit-config" type="application/json">@CONFIG@</script>
 <script>@VIEWER_JS@</script>

@@ -46,15 +46,22 @@ class MeshPart:
 class MeshGroup(Object):  # type: ignore[misc]
     """A meshcat scene object: a three.js ``Group`` of shaded meshes (meshcat's ``set_object``).
 
+    With ``xray``, every part is drawn a second time through whatever stands in front of it
+    (three.js ``depthTest`` and ``depthWrite`` off, ``renderOrder`` 1: after the scene), at that
+    opacity and sharing the part's geometry: a path inside a gripper's mesh shows through it,
+    faintly, while its visible stretches look as without.
+
     Args:
         parts: the sub-meshes.
         color: an RGBA colour [0..1] for every part (a ghost), or ``None`` for each part's own.
+        xray: the opacity in (0, 1] of the copy seen through the scene, or ``None`` for none.
     """
 
-    def __init__(self, parts: list[MeshPart], color: Any = None) -> None:
+    def __init__(self, parts: list[MeshPart], color: Any = None, xray: float | None = None) -> None:
         self.uuid = str(uuid.uuid1())
         self.parts = parts
         self.color = color
+        self.xray = xray
 
     def lower(self) -> dict[str, Any]:
         """The three.js JSON object meshcat's loader builds the group from."""
@@ -86,15 +93,12 @@ class MeshGroup(Object):  # type: ignore[misc]
             if float(rgba[3]) < 1.0:
                 material.update(transparent=True, opacity=float(rgba[3]))
             materials.append(material)
-            children.append(
-                {
-                    "uuid": str(uuid.uuid1()),
-                    "type": "Mesh",
-                    "geometry": g,
-                    "material": m,
-                    "matrix": list(np.eye(4).flatten()),
-                }
-            )
+            children.append(_mesh(g, m))
+            if self.xray is not None:  # the same geometry, drawn last and through the scene
+                seen = {**material, "uuid": str(uuid.uuid1()), "transparent": True}
+                seen.update(opacity=float(self.xray), depthTest=False, depthWrite=False)
+                materials.append(seen)
+                children.append({**_mesh(g, seen["uuid"]), "renderOrder": 1})
         return {
             "metadata": {"version": 4.5, "type": "Object"},
             "geometries": geometries,
@@ -106,6 +110,17 @@ class MeshGroup(Object):  # type: ignore[misc]
                 "children": children,
             },
         }
+
+
+def _mesh(geometry: str, material: str) -> dict[str, Any]:
+    """A three.js ``Mesh`` of a geometry and a material (their uuids), at the group's origin."""
+    return {
+        "uuid": str(uuid.uuid1()),
+        "type": "Mesh",
+        "geometry": geometry,
+        "material": material,
+        "matrix": list(np.eye(4).flatten()),
+    }
 
 
 def read_mesh(path: str | Path, default_rgba: Any, quality: float) -> list[MeshPart]:

@@ -48,6 +48,7 @@ __all__ = [
     "REFERENCE_COLOR",
     "SKELETON_COLOR",
     "SKELETON_RADIUS",
+    "XRAY_OPACITY",
     "ArrowPose",
     "CameraView",
     "Contacts",
@@ -65,6 +66,7 @@ __all__ = [
     "scene_points",
     "set_camera",
     "skeleton",
+    "sphere",
     "tube",
 ]
 
@@ -417,6 +419,16 @@ def tube(points: FloatArray, radius: float, sides: int = 8) -> MeshPart:
     return MeshPart(vertices, faces, directions, (1.0, 1.0, 1.0, 1.0))
 
 
+def sphere(radius: float) -> MeshPart:
+    """A sphere of ``radius`` [m] about the origin: an icosphere of 320 triangles, as a mesh."""
+    import trimesh
+
+    ball = trimesh.creation.icosphere(subdivisions=2, radius=radius)
+    return MeshPart(ball.vertices, ball.faces, ball.vertex_normals, (1.0, 1.0, 1.0, 1.0))
+
+
+XRAY_OPACITY = 0.45
+"""The opacity of the paths and the target where the robot stands in front of them."""
 PATH_POINTS = 600
 """About how many samples of a run each drawn path keeps (a ring of tube vertices per sample):
 twice the frames of a 10 s replay at 30 fps; the two tubes then weigh about 0.5 MB of a page."""
@@ -441,25 +453,26 @@ def add_paths(
     The paths are tubes (see :func:`tube`): the measured one of ``radius`` [m], the reference a
     wider translucent one (1.6 radii) around it, so both show where they overlap; the target is
     a green sphere of 2.5 radii at the reference's end-effector position, animated with the run.
+    The end-effector frame often lies inside the hand or gripper's mesh: the paths and the target
+    are also drawn through the robot, at :data:`XRAY_OPACITY` (see
+    :class:`~ctkit.viewer.meshes.MeshGroup`), so that the robot never hides them.
 
     Returns:
         The reference end-effector positions at the frames ``(frames, 3)`` [m].
     """
-    import meshcat.geometry as mg
-
     stride = max(1, len(result.t) // PATH_POINTS)
     for name, q, color, width in (
         ("reference", result.q_ref, (*REFERENCE_COLOR[:3], 0.6), 1.6 * radius),
         ("measured", result.q, MEASURED_COLOR, radius),
     ):
         points = ee_positions(robot, q[::stride])
-        vis[f"{ROOT}/paths/{name}"].set_object(MeshGroup([tube(points, width)], color))
+        vis[f"{ROOT}/paths/{name}"].set_object(
+            MeshGroup([tube(points, width)], color, xray=XRAY_OPACITY)
+        )
     target = ee_positions(robot, result.q_ref[indices])
     node = f"{ROOT}/target"
-    r, g, b = (round(255 * c) for c in REFERENCE_COLOR[:3])
     vis[node].set_object(
-        mg.Sphere(2.5 * radius),
-        mg.MeshPhongMaterial(color=(r << 16) + (g << 8) + b, opacity=0.85, transparent=True),
+        MeshGroup([sphere(2.5 * radius)], (*REFERENCE_COLOR[:3], 0.85), xray=XRAY_OPACITY)
     )
     vis[node].set_transform(_translation(target[0]))
     for k, p in enumerate(target):
