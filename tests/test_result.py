@@ -612,3 +612,66 @@ def test_plot_without_a_path_writes_nothing(tmp_path, simulated, monkeypatch):
     assert isinstance(figure, Figure)
     assert figure.get_suptitle() == "custom title"
     assert list(tmp_path.iterdir()) == []
+
+
+def task_space_result(t: np.ndarray, pose: bool = True) -> SimulationResult:
+    """A hand-built task-space run: a known task error, a large joint (null-space) error."""
+    error = np.column_stack([0.3 * np.ones_like(t), -0.2 * t])  # the joints drift [rad]
+    result = make_result(t, error)
+    x_ref = np.column_stack([0.4 + 0 * t, 0.1 * t, 0.5 + 0 * t])
+    offset = np.column_stack([0.003 * np.sin(2 * np.pi * t), 0 * t, 0.004 + 0 * t])
+    result.signals = {"x": x_ref - offset, "x_ref": x_ref}  # x_ref − x = offset
+    if pose:
+        result.signals["orientation_error"] = np.column_stack([0 * t, 0.02 * t, 0 * t])
+    result.signals["contact_force"] = np.column_stack([0 * t, -30.0 * t, 40.0 * t])
+    return result
+
+
+def test_task_metrics_of_a_task_space_run_match_their_closed_forms():
+    t = np.linspace(0.0, 1.0, 1001)
+    task = task_space_result(t).metrics(steady_window=0.1).task
+    assert task is not None
+    figures = zip(task.rms, task.peak, task.steady_state, strict=True)
+    rows = dict(zip(task.labels, figures, strict=True))
+    tail = t >= 0.9 - 1e-12
+    x = rows["position x [m]"]  # 3 mm · sin(2πt): RMS 3/√2 mm, peak 3 mm, mean over the tail
+    assert x[0] == pytest.approx(0.003 / np.sqrt(2), rel=1e-3)
+    assert x[1] == pytest.approx(0.003, rel=1e-5)
+    assert x[2] == pytest.approx(np.mean(0.003 * np.sin(2 * np.pi * t[tail])))
+    assert rows["position y [m]"] == (0.0, 0.0, 0.0)
+    assert rows["position z [m]"] == pytest.approx((0.004, 0.004, 0.004))
+    norm = rows["position ‖x_ref − x‖ [m]"]
+    assert norm[1] == pytest.approx(np.hypot(0.003, 0.004), rel=1e-5)
+    assert norm[2] == pytest.approx(np.hypot(x[2], 0.004))  # ‖mean of the vector‖
+    angle = rows["orientation ‖log(R_d Rᵀ)‖ [rad]"]  # 0.02 t: RMS 0.02/√3, peak 0.02
+    assert angle[:2] == pytest.approx((0.02 / np.sqrt(3), 0.02), rel=1e-3)
+    force = rows["contact force ‖F‖ [N]"]  # ‖(0, −30, 40) t‖ = 50 t
+    assert force == pytest.approx((50 / np.sqrt(3), 50.0, 50 * np.mean(t[tail])), rel=1e-3)
+    assert json.dumps(task_space_result(t).metrics().as_dict(), allow_nan=False)
+
+
+def test_a_task_space_run_s_table_leads_with_the_task_and_says_what_the_joint_error_is():
+    t = np.linspace(0.0, 1.0, 101)
+    table = task_space_result(t, pose=False).metrics().table()
+    first, *_ = table.splitlines()
+    assert first.split()[:4] == ["task", "RMS", "max", "|·|"]
+    task_block, _, joints = table.partition("\n\n")
+    assert "position ‖x_ref − x‖ [m]" in task_block
+    assert "orientation" not in task_block  # a position task has none
+    assert joints.startswith(Metrics.JOINT_ERROR_NOTE + ":\ntracking")
+    assert "null space" in Metrics.JOINT_ERROR_NOTE
+    assert all(len(line) <= 100 for line in table.splitlines())
+    # a joint-space run's table is as before: the joint blocks alone
+    plain = make_result(t, np.zeros((len(t), 2))).metrics()
+    assert plain.task is None
+    assert plain.table().startswith("tracking")
+    assert "null space" not in plain.table()
+
+
+@pytest.mark.parametrize(("window", "peak"), [((0.5, 1.0), 50.0), ((0.0, 0.5), 25.0)])
+def test_the_task_metrics_follow_the_window(window, peak):
+    t = np.linspace(0.0, 1.0, 101)
+    task = task_space_result(t).metrics(window=window).task
+    assert task is not None
+    force = dict(zip(task.labels, task.peak, strict=True))["contact force ‖F‖ [N]"]
+    assert force == pytest.approx(peak)  # ‖F‖ = 50 t [N] peaks at the window's end

@@ -190,3 +190,50 @@ def test_camera_frames_every_link_mesh_and_the_floor_lies_under_the_robot(tmp_pa
         floor, lowest = views[0]["floor"], min(view["lowest"] for view in views)
         assert floor <= lowest + 1e-6, shape
         assert floor == pytest.approx(lowest, abs=5e-3), shape
+
+
+def test_at_1400_px_the_plots_are_legible_fill_the_side_panel_and_the_cursor_stands_out(tmp_path):
+    from matplotlib.text import Text
+
+    from ctkit.viewer.html import CURSOR_COLOR, replay_figure
+
+    result = run("planar2dof", lab_reference, 1.0)
+    page = export_html(result, tmp_path / "lab.html", progress=False, autoplay=False).path
+    figure = replay_figure(result)
+    figure.canvas.draw()
+    texts = [t for t in figure.findobj(Text) if t.get_visible() and t.get_text().strip()]
+    smallest = min(t.get_fontsize() for t in texts)  # [pt]: 1/72 in of the figure
+    with Chromium(timeout=90, width=1400, height=900) as browser:
+        browser.open(file_url(page), READY)
+        browser.evaluate("(ctkit.pause(), ctkit.seek(0.5), true)")
+        browser.next_frames()
+        seen = browser.evaluate(
+            "(() => { const box = (id) => { const b = document.getElementById(id)"
+            ".getBoundingClientRect(); return [b.left, b.top, b.width, b.height]; };"
+            " const cursors = [...document.querySelectorAll('.ctkit-cursor')];"
+            " return {plot: box('ctkit-plot'), side: box('ctkit-side'),"
+            " area: box('ctkit-area'), help: box('ctkit-help'),"
+            " cursors: cursors.map((c) => c.getBoundingClientRect().left + 1.5),"
+            " color: getComputedStyle(cursors[0]).backgroundColor}; })()"
+        )
+        shot = browser.screenshot()
+        assert browser.errors == []
+    left, top, width, height = seen["plot"]
+    # the figure's text on screen [px]: its size [pt] times the CSS px per point shown
+    assert smallest * width / (72.0 * figure.get_figwidth()) >= 11.0
+    # the side panel has no dead half: the figure fills the free height (or else its width)
+    _, _, area_width, area_height = seen["area"]
+    assert height >= 0.95 * area_height or width >= 0.95 * area_width
+    assert top + height >= 0.9 * 900
+    # the cursors are drawn in their own colour, and no curve of the figure has it
+    rgb = np.array([int(CURSOR_COLOR[i : i + 2], 16) for i in (1, 3, 5)])
+    assert seen["color"] == f"rgb({rgb[0]}, {rgb[1]}, {rgb[2]})"
+    plot = shot[int(top) : int(top + height), int(left) : int(left + width)].astype(int)
+    like_cursor = np.abs(plot - rgb).sum(axis=2) < 40
+    columns = sorted({int(x - left) for x in seen["cursors"]})
+    assert len(seen["cursors"]) == 4  # one per time panel, two panels per column
+    assert len(columns) == 2
+    for x in columns:  # each column of cursors is their colour over most of the figure
+        assert like_cursor[:, x].sum() > 0.5 * height
+        like_cursor[:, x - 3 : x + 4] = False
+    assert not like_cursor.any()  # and nothing else is

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+import io
 import json
 import re
 from dataclasses import replace
@@ -232,3 +233,129 @@ def test_cli_demo_writes_the_page_next_to_its_figure_and_prints_its_path(tmp_pat
     assert (tmp_path / "demo_planar2dof.png").is_file()
     _, config, _ = page_commands(page)
     assert config["duration"] == pytest.approx(0.3)
+
+
+def cie_lab(color):
+    """CIE L*a*b* (D65) of a matplotlib colour."""
+    from matplotlib.colors import to_rgb
+
+    rgb = np.asarray(to_rgb(color))
+    linear = np.where(rgb <= 0.04045, rgb / 12.92, ((rgb + 0.055) / 1.055) ** 2.4)
+    xyz = np.array([[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]])
+    xyz = xyz @ linear / np.array([0.95047, 1.0, 1.08883])
+    f = np.where(xyz > (6 / 29) ** 3, np.cbrt(xyz), xyz / (3 * (6 / 29) ** 2) + 4 / 29)
+    return np.array([116 * f[1] - 16, 500 * (f[0] - f[1]), 200 * (f[1] - f[2])])
+
+
+@pytest.fixture(scope="module")
+def every_panel_run():
+    """A hand-made task-space run of 12 joints, saturated, with orientation and contact force:
+    every curve colour the page's figure can draw (all of tab10, black, greys)."""
+    n, steps = 12, 101
+    t = np.arange(steps) * 1e-2
+    phase = np.linspace(0.0, np.pi, n)
+    q_ref = 0.1 * np.sin(np.pi * t[:, None] + phase)
+    q = q_ref - 0.01 * np.exp(-t[:, None])
+    tau = np.clip(np.cos(t[:, None] + phase), -0.5, 0.5)
+    zeros = np.zeros((steps, n))
+    x_ref = np.column_stack([0.3 + 0.1 * t, 0.05 * np.sin(t), 0.5 + 0 * t])
+    return SimulationResult(
+        t=t,
+        q=q,
+        v=zeros,
+        tau=tau,
+        tau_cmd=np.cos(t[:, None] + phase),
+        q_ref=q_ref,
+        v_ref=zeros,
+        a_ref=zeros,
+        error=q_ref - q,
+        disturbance=zeros,
+        signals={
+            "x": x_ref - 1e-3,
+            "x_ref": x_ref,
+            "orientation_error": np.full((steps, 3), 1e-3),
+            "contact_force": np.column_stack([-10 * t, 0 * t, 0 * t]),
+        },
+        dt=1e-2,
+        joint_names=[f"joint_{i}" for i in range(n)],
+        robot="many",
+        controller="hand-made",
+        integrator="none",
+        torque_limit=np.full(n, 0.5),
+    )
+
+
+def test_the_time_cursor_has_a_colour_no_curve_of_the_page_figure_uses(every_panel_run):
+    from matplotlib.lines import Line2D
+
+    from ctkit.viewer.html import CURSOR_COLOR, replay_figure
+
+    figure = replay_figure(every_panel_run)
+    colors = {line.get_color() for line in figure.findobj(Line2D) if len(line.get_xdata())}
+    tab10 = {f"C{i}" for i in range(10)}
+    drawn = {to_hex(c) for c in colors}
+    assert {to_hex(c) for c in tab10} <= drawn  # the run does draw every colour of the cycle
+    cursor = cie_lab(CURSOR_COLOR)
+    differences = {c: float(np.linalg.norm(cie_lab(c) - cursor)) for c in drawn | {"k", "0.55"}}
+    assert min(differences.values()) > 40.0, differences  # CIE76 ΔE*ab: clearly another colour
+
+
+def to_hex(color):
+    from matplotlib.colors import to_hex as hex_of
+
+    return hex_of(color)
+
+
+def test_the_page_figure_is_sized_for_the_side_panel_with_legible_text(every_panel_run, lab_run):
+    from matplotlib.text import Text
+
+    from ctkit.viewer.html import FIGURE_HEIGHT, FIGURE_WIDTH, replay_figure
+
+    for result, rows in ((lab_run, 2), (every_panel_run, 4)):
+        figure = replay_figure(result)
+        width, height = 72.0 * figure.get_size_inches()  # its design size [CSS px]
+        assert width == pytest.approx(FIGURE_WIDTH)
+        assert height == pytest.approx(max(FIGURE_HEIGHT, 200.0 * rows))
+        figure.canvas.draw()  # tick labels are made at drawing time
+        texts = [t for t in figure.findobj(Text) if t.get_visible() and t.get_text().strip()]
+        assert len(texts) > 30
+        assert min(t.get_fontsize() for t in texts) >= 11.0  # [pt] = [px] at design size
+        assert figure.get_suptitle() == ""  # the page's heading has the title
+        (legend,) = figure.legends  # the joint legend: below the panels, inside the figure
+        box = legend.get_window_extent().transformed(figure.transFigure.inverted())
+        assert min(box.x0, box.y0) >= 0.0
+        assert box.x1 <= 1.0
+        assert box.y1 <= min(axis.get_position().y0 for axis in figure.axes) + 1e-9
+
+
+def test_the_page_embeds_the_figure_at_its_design_size_and_the_cursor_colour(lab_run, tmp_path):
+    from PIL import Image
+
+    from ctkit.viewer.html import CURSOR_COLOR, FIGURE_DPI, FIGURE_WIDTH
+
+    text, config, _ = page_commands(export_html(lab_run, tmp_path / "p.html", progress=False).path)
+    assert config["figure"]["width"] == pytest.approx(FIGURE_WIDTH)
+    png = re.search(r'src="data:image/png;base64,([^"]+)"', text).group(1)
+    image = Image.open(io.BytesIO(base64.b64decode(png)))
+    assert image.width == round(FIGURE_WIDTH / 72.0 * FIGURE_DPI)  # 2 px per CSS px
+    assert f"background: {CURSOR_COLOR};" in text
+    assert "#d62728" not in text  # tab10's red, the cursor's colour before
+
+
+def test_paths_and_target_are_also_drawn_through_the_robot(lab_run, tmp_path):
+    from ctkit.viewer.scene import XRAY_OPACITY
+
+    _, _, commands = page_commands(export_html(lab_run, tmp_path / "p.html", progress=False).path)
+    objects = {c["path"]: c["object"] for c in commands if c["type"] == "set_object"}
+    for node in ("paths/reference", "paths/measured", "target"):
+        (scene,) = [value for path, value in objects.items() if path.endswith(f"ctkit/{node}")]
+        children = scene["object"]["children"]
+        materials = {m["uuid"]: m for m in scene["materials"]}
+        normal, seen = children  # the mesh as it is, and its copy seen through the scene
+        assert normal["geometry"] == seen["geometry"]  # one geometry, sent once
+        assert len(scene["geometries"]) == 1
+        assert materials[normal["material"]].get("depthTest", True) is True
+        xray = materials[seen["material"]]
+        assert (xray["depthTest"], xray["depthWrite"], xray["transparent"]) == (False, False, True)
+        assert xray["opacity"] == XRAY_OPACITY
+        assert (seen["renderOrder"], normal.get("renderOrder", 0)) == (1, 0)
