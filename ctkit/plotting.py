@@ -311,25 +311,22 @@ def _draw_result(
     if count:
         names = [_label(name) for name in result.joint_names]
         width = float(figure.get_figwidth())
+        heading: dict[str, Any] = {"title": "joints", "title_fontsize": font_size - 2.0}
         if width < LEGEND_BELOW_WIDTH:  # a narrow figure: the legend's columns below the panels
             # an entry is about 0.6 em per character plus 3 em of line and gaps [pt]
             entry = (0.6 * max(len(name) for name in names) + 3.0) * (font_size - 2.0)
-            placement = {
-                "loc": "outside lower center",
-                "ncols": int(min(count, max(1, 0.9 * 72.0 * width // entry))),
-            }
+            columns = int(min(count, max(1, 0.9 * 72.0 * width // entry)))
+            legend = figure.legend(
+                handles, names, loc="outside lower center", ncols=columns, **heading
+            )
         else:  # a long legend centred on the right edge, clear of the title above the panels
-            placement = {
-                "loc": "outside right upper" if count <= 12 else "outside right center",
-                "ncols": 1 if count <= 24 else 2,
-            }
-        legend = figure.legend(
-            handles,
-            names,
-            **placement,
-            title="joints",
-            title_fontsize=font_size - 2.0,
-        )
+            legend = figure.legend(
+                handles,
+                names,
+                loc="outside right upper" if count <= 12 else "outside right center",
+                ncols=1 if count <= 24 else 2,
+                **heading,
+            )
         for text in legend.get_texts():  # joint names come from robot descriptions
             text.set_parse_math(safe_text(text.get_text())["parse_math"])
 

@@ -217,7 +217,15 @@ def test_at_1400_px_the_plots_are_legible_fill_the_side_panel_and_the_cursor_sta
             " color: getComputedStyle(cursors[0]).backgroundColor}; })()"
         )
         shot = browser.screenshot()
+        xray = browser.evaluate(  # the paths' and target's copies seen through the robot
+            "(() => { const out = []; ctkit.viewer.scene.traverse((node) => { if (node.material"
+            " && node.material.name === 'ctkit-xray') out.push([node.material.depthTest,"
+            " node.material.depthFunc, node.material.depthWrite, node.renderOrder]); });"
+            " return out; })()"
+        )
         assert browser.errors == []
+    # loaded, then narrowed to where the robot hides them (THREE.GreaterDepth = 6)
+    assert xray == [[True, 6, False, 1]] * 3
     left, top, width, height = seen["plot"]
     # the figure's text on screen [px]: its size [pt] times the CSS px per point shown
     assert smallest * width / (72.0 * figure.get_figwidth()) >= 11.0

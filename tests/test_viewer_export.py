@@ -343,6 +343,7 @@ def test_the_page_embeds_the_figure_at_its_design_size_and_the_cursor_colour(lab
 
 
 def test_paths_and_target_are_also_drawn_through_the_robot(lab_run, tmp_path):
+    from ctkit.viewer.meshes import XRAY_MATERIAL
     from ctkit.viewer.scene import XRAY_OPACITY
 
     _, _, commands = page_commands(export_html(lab_run, tmp_path / "p.html", progress=False).path)
@@ -354,8 +355,26 @@ def test_paths_and_target_are_also_drawn_through_the_robot(lab_run, tmp_path):
         normal, seen = children  # the mesh as it is, and its copy seen through the scene
         assert normal["geometry"] == seen["geometry"]  # one geometry, sent once
         assert len(scene["geometries"]) == 1
-        assert materials[normal["material"]].get("depthTest", True) is True
+        drawn = materials[normal["material"]]
+        assert drawn.get("depthTest", True) is True
+        # a translucent tube writes no depth: the path inside it is x-rayed only through the robot
+        assert drawn.get("depthWrite", True) is (drawn.get("opacity", 1.0) == 1.0)
         xray = materials[seen["material"]]
         assert (xray["depthTest"], xray["depthWrite"], xray["transparent"]) == (False, False, True)
+        assert (xray["name"], xray["side"]) == (XRAY_MATERIAL, 0)  # front faces: not its own back
         assert xray["opacity"] == XRAY_OPACITY
         assert (seen["renderOrder"], normal.get("renderOrder", 0)) == (1, 0)
+
+
+def test_the_default_figure_keeps_its_size_fonts_and_legend_on_the_right(lab_run):
+    figure = lab_run.plot()
+    assert tuple(figure.get_size_inches()) == (12.5, 8.0)
+    assert {axis.title.get_fontsize() for axis in figure.axes} == {10.0}
+    (legend,) = figure.legends
+    assert legend.get_texts()[0].get_fontsize() == 8.0
+    assert legend.get_title().get_fontsize() == 8.0
+    assert figure.get_suptitle() != ""
+    assert figure._suptitle.get_fontsize() == 11.0
+    figure.canvas.draw()
+    box = legend.get_window_extent().transformed(figure.transFigure.inverted())
+    assert box.x0 >= max(axis.get_position().x1 for axis in figure.axes) - 1e-9  # on the right

@@ -28,6 +28,7 @@ from ctkit.atomic import write_text
 from ctkit.exceptions import InvalidParameterError
 from ctkit.plotting import TIME_AXIS, figure_title, panel_rows, plot_result
 from ctkit.progress import ProgressBar
+from ctkit.viewer.meshes import XRAY_MATERIAL
 from ctkit.viewer.recorder import SceneRecorder
 from ctkit.viewer.scene import (
     REFERENCE_COLOR,
@@ -270,6 +271,7 @@ def _page(
         "speed": speed,
         "autoplay": autoplay,
         "panels": layout["panels"],
+        "xray": XRAY_MATERIAL,
         "figure": {"width": layout["width"], "height": layout["height"]},
         "camera": {
             "points": np.round(view.points, 4).tolist() if view.points is not None else [],
@@ -298,6 +300,15 @@ _PLAYER_JS = """
     for (let i = 0; i < raw.length; i++) bytes[i] = raw.charCodeAt(i);
     viewer.handle_command_bytearray(bytes);
   }
+  // the x-ray copies of the paths and the target (ctkit.viewer.meshes.MeshGroup): drawn only
+  // where something stands in front of them (THREE.GreaterDepth = 6)
+  viewer.scene.traverse((node) => {
+    if (node.material && node.material.name === config.xray) {
+      node.material.depthTest = true;
+      node.material.depthFunc = 6;
+      node.material.needsUpdate = true;
+    }
+  });
   // frame the robot in both fields of view of this pane (ctkit.viewer.scene.frame_robot)
   function frameCamera() {
     const camera = viewer.camera, fit = config.camera;

@@ -27,10 +27,12 @@ from meshcat.geometry import Object, pack_numpy_array
 from ctkit._validation import FloatArray
 from ctkit.exceptions import RobotLoadError
 
-__all__ = ["MIN_FACES", "MeshGroup", "MeshPart", "geometry_only", "read_mesh"]
+__all__ = ["MIN_FACES", "XRAY_MATERIAL", "MeshGroup", "MeshPart", "geometry_only", "read_mesh"]
 
 MIN_FACES = 200
 """The fewest triangles a simplified sub-mesh keeps."""
+XRAY_MATERIAL = "ctkit-xray"
+"""The name of the materials of :class:`MeshGroup`'s copies seen through the scene."""
 
 
 class MeshPart:
@@ -47,9 +49,13 @@ class MeshGroup(Object):  # type: ignore[misc]
     """A meshcat scene object: a three.js ``Group`` of shaded meshes (meshcat's ``set_object``).
 
     With ``xray``, every part is drawn a second time through whatever stands in front of it
-    (three.js ``depthTest`` and ``depthWrite`` off, ``renderOrder`` 1: after the scene), at that
-    opacity and sharing the part's geometry: a path inside a gripper's mesh shows through it,
-    faintly, while its visible stretches look as without.
+    (a material named :data:`XRAY_MATERIAL`, ``depthTest`` and ``depthWrite`` off,
+    ``renderOrder`` 1: after the scene, front faces only), at that opacity and sharing the
+    part's geometry (outward-wound, as :func:`ctkit.viewer.scene.tube`'s), so a
+    path inside a gripper's mesh shows through it. The HTML page then narrows those copies to
+    the hidden stretches alone (depth test ``GreaterDepth``, which the JSON loader cannot set),
+    so the visible stretches look as without; and a translucent part of such a group does not
+    write depth, so that what it wraps is seen through the robot only, not through it.
 
     Args:
         parts: the sub-meshes.
@@ -92,11 +98,19 @@ class MeshGroup(Object):  # type: ignore[misc]
             }
             if float(rgba[3]) < 1.0:
                 material.update(transparent=True, opacity=float(rgba[3]))
+                if self.xray is not None:
+                    material["depthWrite"] = False
             materials.append(material)
             children.append(_mesh(g, m))
             if self.xray is not None:  # the same geometry, drawn last and through the scene
-                seen = {**material, "uuid": str(uuid.uuid1()), "transparent": True}
-                seen.update(opacity=float(self.xray), depthTest=False, depthWrite=False)
+                seen = {**material, "uuid": str(uuid.uuid1()), "name": XRAY_MATERIAL}
+                seen.update(  # front faces only: its own back faces are behind its front
+                    transparent=True,
+                    opacity=float(self.xray),
+                    depthTest=False,
+                    depthWrite=False,
+                    side=0,
+                )
                 materials.append(seen)
                 children.append({**_mesh(g, seen["uuid"]), "renderOrder": 1})
         return {
