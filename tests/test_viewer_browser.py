@@ -225,7 +225,7 @@ def test_at_1400_px_the_plots_are_legible_fill_the_side_panel_and_the_cursor_sta
         )
         assert browser.errors == []
     # loaded, then narrowed to where the robot hides them (THREE.GreaterDepth = 6)
-    assert xray == [[True, 6, False, 1]] * 3
+    assert sorted(xray) == [[True, 6, False, 1]] * 2 + [[True, 6, False, 2]]
     left, top, width, height = seen["plot"]
     # the figure's text on screen [px]: its size [pt] times the CSS px per point shown
     assert smallest * width / (72.0 * figure.get_figwidth()) >= 11.0
@@ -245,3 +245,76 @@ def test_at_1400_px_the_plots_are_legible_fill_the_side_panel_and_the_cursor_sta
         assert like_cursor[:, x].sum() > 0.5 * height
         like_cursor[:, x - 3 : x + 4] = False
     assert not like_cursor.any()  # and nothing else is
+
+
+def hand_arm(folder):
+    """A 2-link arm whose tip (the end-effector frame) sits inside a 0.3 m hand cube."""
+    import trimesh
+    from _arms import box_inertial
+
+    folder.mkdir(parents=True, exist_ok=True)
+    meshes = {
+        "link0": trimesh.creation.box(extents=[0.5, 0.06, 0.06]),
+        "link1": trimesh.util.concatenate(
+            [trimesh.creation.box(extents=[0.5, 0.06, 0.06]), trimesh.creation.box([0.3] * 3)]
+        ),
+    }
+    meshes["link0"].apply_translation([0.25, 0.0, 0.0])
+    parts = meshes["link1"]
+    parts.vertices[:8] += [0.25, 0.0, 0.0]  # the forearm, from the elbow to the hand
+    parts.vertices[8:] += [0.5, 0.0, 0.0]  # the hand cube, centred on the tip
+    links, joints = ['<link name="base"/>'], []
+    for k, (name, mesh) in enumerate(meshes.items()):
+        parent = "base" if k == 0 else "link0"
+        stl = folder / f"{name}.stl"
+        mesh.export(stl)
+        links.append(
+            f'<link name="{name}"><visual><geometry><mesh filename="{stl}"/></geometry>'
+            f'<material name="m{k}"><color rgba="0.7 0.7 0.7 1"/></material></visual>'
+            + box_inertial(1.0, np.array([0.5, 0.06, 0.06]), np.array([0.25, 0.0, 0.0]))
+            + "</link>"
+        )
+        joints.append(
+            f'<joint name="joint{k}" type="revolute"><parent link="{parent}"/>'
+            f'<child link="{name}"/><origin xyz="{0.5 * k} 0 0"/><axis xyz="0 0 1"/>'
+            '<limit lower="-3" upper="3" effort="100" velocity="5"/></joint>'
+        )
+    links.append('<link name="tip"/>')
+    joints.append(
+        '<joint name="tip_joint" type="fixed"><parent link="link1"/><child link="tip"/>'
+        '<origin xyz="0.5 0 0"/></joint>'
+    )
+    path = folder / "hand.urdf"
+    path.write_text('<robot name="hand">' + "".join(links + joints) + "</robot>")
+    return path
+
+
+def test_paths_inside_a_hand_mesh_are_seen_through_it(tmp_path):
+    from ctkit.viewer.scene import ee_positions
+
+    arm = load_robot(hand_arm(tmp_path))
+    gains = pd_gains(10.0, 1.0, dof=arm.nv)
+    reference = Sinusoid(0.08, np.pi, phase=[0.0, np.pi / 2])  # the tip moves ±12 cm at most
+    result = simulate(
+        arm, ComputedTorque(arm, gains.kp, gains.kd), reference, 1.0, dt=5e-3, progress=False
+    )
+    tip = ee_positions(arm, result.q)
+    # the whole path lies inside the 0.3 m hand, wherever it is: |tip(t) − tip(s)| < 0.13 m
+    assert np.linalg.norm(tip[:, None] - tip[None], axis=2).max() < 0.13
+    page = export_html(result, tmp_path / "hand.html", progress=False, autoplay=False).path
+    xray = "(ctkit.viewer.scene.traverse((n) => { if (n.material && n.material.name === "
+    xray += "'ctkit-xray') n.visible = false; }), ctkit.viewer.set_dirty(), true)"
+    paths = "(['paths', 'target'].forEach((name) => { ctkit.viewer.scene_tree.find(['meshcat',"
+    paths += " 'ctkit', name]).object.visible = false; }), ctkit.viewer.set_dirty(), true)"
+    with Chromium(timeout=90, width=WIDTH, height=HEIGHT) as browser:
+        browser.open(file_url(page), READY)
+        seen = shot_3d(browser, 0.5)
+        browser.evaluate(xray)
+        hidden = shot_3d(browser, 0.5)
+        browser.evaluate(paths)
+        without = shot_3d(browser, 0.5)
+        assert browser.errors == []
+    assert changed_fraction(hidden, without) < 1e-4  # the hand hides the paths (a pixel or so)
+    assert changed_fraction(seen, without) > 3e-4  # and their x-ray copies show them (200 px)
+    r, g, b = (seen[..., i] for i in range(3))
+    assert np.count_nonzero((r - g > 60) & (b - g > 60)) > 20  # the measured one, magenta

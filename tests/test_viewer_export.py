@@ -363,7 +363,8 @@ def test_paths_and_target_are_also_drawn_through_the_robot(lab_run, tmp_path):
         assert (xray["depthTest"], xray["depthWrite"], xray["transparent"]) == (False, False, True)
         assert (xray["name"], xray["side"]) == (XRAY_MATERIAL, 0)  # front faces: not its own back
         assert xray["opacity"] == XRAY_OPACITY
-        assert (seen["renderOrder"], normal.get("renderOrder", 0)) == (1, 0)
+        layer = 2 if node == "paths/measured" else 1  # the measured path over the reference
+        assert (seen["renderOrder"], normal.get("renderOrder", 0)) == (layer, 0)
 
 
 def test_the_default_figure_keeps_its_size_fonts_and_legend_on_the_right(lab_run):

@@ -50,7 +50,7 @@ class MeshGroup(Object):  # type: ignore[misc]
 
     With ``xray``, every part is drawn a second time through whatever stands in front of it
     (a material named :data:`XRAY_MATERIAL`, ``depthTest`` and ``depthWrite`` off,
-    ``renderOrder`` 1: after the scene, front faces only), at that opacity and sharing the
+    ``renderOrder`` ``layer``: after the scene, front faces only), at that opacity and sharing the
     part's geometry (outward-wound, as :func:`ctkit.viewer.scene.tube`'s), so a
     path inside a gripper's mesh shows through it. The HTML page then narrows those copies to
     the hidden stretches alone (depth test ``GreaterDepth``, which the JSON loader cannot set),
@@ -61,13 +61,17 @@ class MeshGroup(Object):  # type: ignore[misc]
         parts: the sub-meshes.
         color: an RGBA colour [0..1] for every part (a ghost), or ``None`` for each part's own.
         xray: the opacity in (0, 1] of the copy seen through the scene, or ``None`` for none.
+        layer: the copy's ``renderOrder`` (≥ 1): of two copies, the higher layer is drawn over.
     """
 
-    def __init__(self, parts: list[MeshPart], color: Any = None, xray: float | None = None) -> None:
+    def __init__(
+        self, parts: list[MeshPart], color: Any = None, xray: float | None = None, layer: int = 1
+    ) -> None:
         self.uuid = str(uuid.uuid1())
         self.parts = parts
         self.color = color
         self.xray = xray
+        self.layer = layer
 
     def lower(self) -> dict[str, Any]:
         """The three.js JSON object meshcat's loader builds the group from."""
@@ -112,7 +116,7 @@ class MeshGroup(Object):  # type: ignore[misc]
                     side=0,
                 )
                 materials.append(seen)
-                children.append({**_mesh(g, seen["uuid"]), "renderOrder": 1})
+                children.append({**_mesh(g, seen["uuid"]), "renderOrder": self.layer})
         return {
             "metadata": {"version": 4.5, "type": "Object"},
             "geometries": geometries,

@@ -461,13 +461,13 @@ def add_paths(
         The reference end-effector positions at the frames ``(frames, 3)`` [m].
     """
     stride = max(1, len(result.t) // PATH_POINTS)
-    for name, q, color, width in (
-        ("reference", result.q_ref, (*REFERENCE_COLOR[:3], 0.6), 1.6 * radius),
-        ("measured", result.q, MEASURED_COLOR, radius),
+    for name, q, color, width, layer in (
+        ("reference", result.q_ref, (*REFERENCE_COLOR[:3], 0.6), 1.6 * radius, 1),
+        ("measured", result.q, MEASURED_COLOR, radius, 2),  # seen over the reference it is in
     ):
         points = ee_positions(robot, q[::stride])
         vis[f"{ROOT}/paths/{name}"].set_object(
-            MeshGroup([tube(points, width)], color, xray=XRAY_OPACITY)
+            MeshGroup([tube(points, width)], color, xray=XRAY_OPACITY, layer=layer)
         )
     target = ee_positions(robot, result.q_ref[indices])
     node = f"{ROOT}/target"
