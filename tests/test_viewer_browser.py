@@ -190,3 +190,131 @@ def test_camera_frames_every_link_mesh_and_the_floor_lies_under_the_robot(tmp_pa
         floor, lowest = views[0]["floor"], min(view["lowest"] for view in views)
         assert floor <= lowest + 1e-6, shape
         assert floor == pytest.approx(lowest, abs=5e-3), shape
+
+
+def test_at_1400_px_the_plots_are_legible_fill_the_side_panel_and_the_cursor_stands_out(tmp_path):
+    from matplotlib.text import Text
+
+    from ctkit.viewer.html import CURSOR_COLOR, replay_figure
+
+    result = run("planar2dof", lab_reference, 1.0)
+    page = export_html(result, tmp_path / "lab.html", progress=False, autoplay=False).path
+    figure = replay_figure(result)
+    figure.canvas.draw()
+    texts = [t for t in figure.findobj(Text) if t.get_visible() and t.get_text().strip()]
+    smallest = min(t.get_fontsize() for t in texts)  # [pt]: 1/72 in of the figure
+    with Chromium(timeout=90, width=1400, height=900) as browser:
+        browser.open(file_url(page), READY)
+        browser.evaluate("(ctkit.pause(), ctkit.seek(0.5), true)")
+        browser.next_frames()
+        seen = browser.evaluate(
+            "(() => { const box = (id) => { const b = document.getElementById(id)"
+            ".getBoundingClientRect(); return [b.left, b.top, b.width, b.height]; };"
+            " const cursors = [...document.querySelectorAll('.ctkit-cursor')];"
+            " return {plot: box('ctkit-plot'), side: box('ctkit-side'),"
+            " area: box('ctkit-area'), help: box('ctkit-help'),"
+            " cursors: cursors.map((c) => c.getBoundingClientRect().left + 1.5),"
+            " color: getComputedStyle(cursors[0]).backgroundColor}; })()"
+        )
+        shot = browser.screenshot()
+        xray = browser.evaluate(  # the paths' and target's copies seen through the robot
+            "(() => { const out = []; ctkit.viewer.scene.traverse((node) => { if (node.material"
+            " && node.material.name === 'ctkit-xray') out.push([node.material.depthTest,"
+            " node.material.depthFunc, node.material.depthWrite, node.renderOrder]); });"
+            " return out; })()"
+        )
+        assert browser.errors == []
+    # loaded, then narrowed to where the robot hides them (THREE.GreaterDepth = 6)
+    assert sorted(xray) == [[True, 6, False, 1]] * 2 + [[True, 6, False, 2]]
+    left, top, width, height = seen["plot"]
+    # the figure's text on screen [px]: its size [pt] times the CSS px per point shown
+    assert smallest * width / (72.0 * figure.get_figwidth()) >= 11.0
+    # the side panel has no dead half: the figure fills the free height (or else its width)
+    _, _, area_width, area_height = seen["area"]
+    assert height >= 0.95 * area_height or width >= 0.95 * area_width
+    assert top + height >= 0.9 * 900
+    # the cursors are drawn in their own colour, and no curve of the figure has it
+    rgb = np.array([int(CURSOR_COLOR[i : i + 2], 16) for i in (1, 3, 5)])
+    assert seen["color"] == f"rgb({rgb[0]}, {rgb[1]}, {rgb[2]})"
+    plot = shot[int(top) : int(top + height), int(left) : int(left + width)].astype(int)
+    like_cursor = np.abs(plot - rgb).sum(axis=2) < 40
+    columns = sorted({int(x - left) for x in seen["cursors"]})
+    assert len(seen["cursors"]) == 4  # one per time panel, two panels per column
+    assert len(columns) == 2
+    for x in columns:  # each column of cursors is their colour over most of the figure
+        assert like_cursor[:, x].sum() > 0.5 * height
+        like_cursor[:, x - 3 : x + 4] = False
+    assert not like_cursor.any()  # and nothing else is
+
+
+def hand_arm(folder):
+    """A 2-link arm whose tip (the end-effector frame) sits inside a 0.3 m hand cube."""
+    import trimesh
+    from _arms import box_inertial
+
+    folder.mkdir(parents=True, exist_ok=True)
+    meshes = {
+        "link0": trimesh.creation.box(extents=[0.5, 0.06, 0.06]),
+        "link1": trimesh.util.concatenate(
+            [trimesh.creation.box(extents=[0.5, 0.06, 0.06]), trimesh.creation.box([0.3] * 3)]
+        ),
+    }
+    meshes["link0"].apply_translation([0.25, 0.0, 0.0])
+    parts = meshes["link1"]
+    parts.vertices[:8] += [0.25, 0.0, 0.0]  # the forearm, from the elbow to the hand
+    parts.vertices[8:] += [0.5, 0.0, 0.0]  # the hand cube, centred on the tip
+    links, joints = ['<link name="base"/>'], []
+    for k, (name, mesh) in enumerate(meshes.items()):
+        parent = "base" if k == 0 else "link0"
+        stl = folder / f"{name}.stl"
+        mesh.export(stl)
+        links.append(
+            f'<link name="{name}"><visual><geometry><mesh filename="{stl}"/></geometry>'
+            f'<material name="m{k}"><color rgba="0.7 0.7 0.7 1"/></material></visual>'
+            + box_inertial(1.0, np.array([0.5, 0.06, 0.06]), np.array([0.25, 0.0, 0.0]))
+            + "</link>"
+        )
+        joints.append(
+            f'<joint name="joint{k}" type="revolute"><parent link="{parent}"/>'
+            f'<child link="{name}"/><origin xyz="{0.5 * k} 0 0"/><axis xyz="0 0 1"/>'
+            '<limit lower="-3" upper="3" effort="100" velocity="5"/></joint>'
+        )
+    links.append('<link name="tip"/>')
+    joints.append(
+        '<joint name="tip_joint" type="fixed"><parent link="link1"/><child link="tip"/>'
+        '<origin xyz="0.5 0 0"/></joint>'
+    )
+    path = folder / "hand.urdf"
+    path.write_text('<robot name="hand">' + "".join(links + joints) + "</robot>")
+    return path
+
+
+def test_paths_inside_a_hand_mesh_are_seen_through_it(tmp_path):
+    from ctkit.viewer.scene import ee_positions
+
+    arm = load_robot(hand_arm(tmp_path))
+    gains = pd_gains(10.0, 1.0, dof=arm.nv)
+    reference = Sinusoid(0.08, np.pi, phase=[0.0, np.pi / 2])  # the tip moves ±12 cm at most
+    result = simulate(
+        arm, ComputedTorque(arm, gains.kp, gains.kd), reference, 1.0, dt=5e-3, progress=False
+    )
+    tip = ee_positions(arm, result.q)
+    # the whole path lies inside the 0.3 m hand, wherever it is: |tip(t) − tip(s)| < 0.13 m
+    assert np.linalg.norm(tip[:, None] - tip[None], axis=2).max() < 0.13
+    page = export_html(result, tmp_path / "hand.html", progress=False, autoplay=False).path
+    xray = "(ctkit.viewer.scene.traverse((n) => { if (n.material && n.material.name === "
+    xray += "'ctkit-xray') n.visible = false; }), ctkit.viewer.set_dirty(), true)"
+    paths = "(['paths', 'target'].forEach((name) => { ctkit.viewer.scene_tree.find(['meshcat',"
+    paths += " 'ctkit', name]).object.visible = false; }), ctkit.viewer.set_dirty(), true)"
+    with Chromium(timeout=90, width=WIDTH, height=HEIGHT) as browser:
+        browser.open(file_url(page), READY)
+        seen = shot_3d(browser, 0.5)
+        browser.evaluate(xray)
+        hidden = shot_3d(browser, 0.5)
+        browser.evaluate(paths)
+        without = shot_3d(browser, 0.5)
+        assert browser.errors == []
+    assert changed_fraction(hidden, without) < 1e-4  # the hand hides the paths (a pixel or so)
+    assert changed_fraction(seen, without) > 3e-4  # and their x-ray copies show them (200 px)
+    r, g, b = (seen[..., i] for i in range(3))
+    assert np.count_nonzero((r - g > 60) & (b - g > 60)) > 20  # the measured one, magenta

@@ -27,10 +27,12 @@ from meshcat.geometry import Object, pack_numpy_array
 from ctkit._validation import FloatArray
 from ctkit.exceptions import RobotLoadError
 
-__all__ = ["MIN_FACES", "MeshGroup", "MeshPart", "geometry_only", "read_mesh"]
+__all__ = ["MIN_FACES", "XRAY_MATERIAL", "MeshGroup", "MeshPart", "geometry_only", "read_mesh"]
 
 MIN_FACES = 200
 """The fewest triangles a simplified sub-mesh keeps."""
+XRAY_MATERIAL = "ctkit-xray"
+"""The name of the materials of :class:`MeshGroup`'s copies seen through the scene."""
 
 
 class MeshPart:
@@ -46,15 +48,30 @@ class MeshPart:
 class MeshGroup(Object):  # type: ignore[misc]
     """A meshcat scene object: a three.js ``Group`` of shaded meshes (meshcat's ``set_object``).
 
+    With ``xray``, every part is drawn a second time through whatever stands in front of it
+    (a material named :data:`XRAY_MATERIAL`, ``depthTest`` and ``depthWrite`` off,
+    ``renderOrder`` ``layer``: after the scene, front faces only), at that opacity and sharing the
+    part's geometry (outward-wound, as :func:`ctkit.viewer.scene.tube`'s), so a
+    path inside a gripper's mesh shows through it. The HTML page then narrows those copies to
+    the hidden stretches alone (depth test ``GreaterDepth``, which the JSON loader cannot set),
+    so the visible stretches look as without; and a translucent part of such a group does not
+    write depth, so that what it wraps is seen through the robot only, not through it.
+
     Args:
         parts: the sub-meshes.
         color: an RGBA colour [0..1] for every part (a ghost), or ``None`` for each part's own.
+        xray: the opacity in (0, 1] of the copy seen through the scene, or ``None`` for none.
+        layer: the copy's ``renderOrder`` (≥ 1): of two copies, the higher layer is drawn over.
     """
 
-    def __init__(self, parts: list[MeshPart], color: Any = None) -> None:
+    def __init__(
+        self, parts: list[MeshPart], color: Any = None, xray: float | None = None, layer: int = 1
+    ) -> None:
         self.uuid = str(uuid.uuid1())
         self.parts = parts
         self.color = color
+        self.xray = xray
+        self.layer = layer
 
     def lower(self) -> dict[str, Any]:
         """The three.js JSON object meshcat's loader builds the group from."""
@@ -85,16 +102,21 @@ class MeshGroup(Object):  # type: ignore[misc]
             }
             if float(rgba[3]) < 1.0:
                 material.update(transparent=True, opacity=float(rgba[3]))
+                if self.xray is not None:
+                    material["depthWrite"] = False
             materials.append(material)
-            children.append(
-                {
-                    "uuid": str(uuid.uuid1()),
-                    "type": "Mesh",
-                    "geometry": g,
-                    "material": m,
-                    "matrix": list(np.eye(4).flatten()),
-                }
-            )
+            children.append(_mesh(g, m))
+            if self.xray is not None:  # the same geometry, drawn last and through the scene
+                seen = {**material, "uuid": str(uuid.uuid1()), "name": XRAY_MATERIAL}
+                seen.update(  # front faces only: its own back faces are behind its front
+                    transparent=True,
+                    opacity=float(self.xray),
+                    depthTest=False,
+                    depthWrite=False,
+                    side=0,
+                )
+                materials.append(seen)
+                children.append({**_mesh(g, seen["uuid"]), "renderOrder": self.layer})
         return {
             "metadata": {"version": 4.5, "type": "Object"},
             "geometries": geometries,
@@ -106,6 +128,17 @@ class MeshGroup(Object):  # type: ignore[misc]
                 "children": children,
             },
         }
+
+
+def _mesh(geometry: str, material: str) -> dict[str, Any]:
+    """A three.js ``Mesh`` of a geometry and a material (their uuids), at the group's origin."""
+    return {
+        "uuid": str(uuid.uuid1()),
+        "type": "Mesh",
+        "geometry": geometry,
+        "material": material,
+        "matrix": list(np.eye(4).flatten()),
+    }
 
 
 def read_mesh(path: str | Path, default_rgba: Any, quality: float) -> list[MeshPart]:
