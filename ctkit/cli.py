@@ -1,4 +1,4 @@
-"""The ``ctkit`` command line: ``demo``, ``inspect``, ``robots`` and ``bench``."""
+"""The ``ctkit`` command line: ``demo``, ``inspect``, ``robots``, ``bench`` and ``identify``."""
 
 from __future__ import annotations
 
@@ -163,6 +163,7 @@ def _parser() -> argparse.ArgumentParser:
         default="ctkit-output",
         help="folder for bench.json, bench_scaling.png and bench_closed_loop_scaling.png",
     )
+    _identify_parser(commands)
     return parser
 
 
@@ -182,6 +183,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         if args.command == "bench":
             return _bench(args)
+        if args.command == "identify":
+            return _identify(args)
         start = time.perf_counter()
         arm, notes = _load(args, args.robot)
         if args.command == "inspect":
@@ -212,6 +215,90 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"figure: {output.figure}")
     print(f"result: {output.saved}")
     print(f"page: {output.page}" if output.page else "page: not written (the warning says why)")
+    return 0
+
+
+# ---------------------------------------------------------------- ctkit identify (issue 28)
+def _identify_parser(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """The ``identify`` subcommand's options."""
+    identify = commands.add_parser(
+        "identify",
+        help="identify a robot's inertial parameters and friction from a logged run; "
+        "base parameters, fit and held-out torque prediction as tables",
+        description="Reads a log (CSV with a header row of column names, npz, or a ctkit "
+        "result file), estimates the velocities and accelerations it lacks (zero-phase "
+        "Butterworth filter and central differences), finds the base parameters, fits them "
+        "by weighted least squares with viscous and Coulomb friction, and builds a physically "
+        "consistent model. Prints the base parameters with their standard deviations and the "
+        "torque prediction errors of the identified and the file's model.",
+        formatter_class=_HelpFormatter,
+    )
+    identify.add_argument("log", metavar="LOG", help="the log: .csv or .npz")
+    identify.add_argument(
+        "--robot", required=True, help="a robot name or the path of a URDF, xacro or MJCF file"
+    )
+    identify.add_argument(
+        "--columns",
+        nargs="+",
+        metavar="ROLE=NAME[,NAME...]",
+        default=[],
+        help="the log's column names per role t, q, tau, v, a (one name for a vector means "
+        "NAME[0], NAME[1], ...; default: ctkit's names t, q, tau, v)",
+    )
+    identify.add_argument(
+        "--validate",
+        metavar="LOG2",
+        default=None,
+        help="a held-out log (same columns) to predict (default: the log itself, in-sample)",
+    )
+    identify.add_argument(
+        "--cutoff", type=float, default=None, help="filter cutoff [Hz] (default: 20 × the "
+        "measured excitation bandwidth)"
+    )
+    identify.add_argument(
+        "--friction",
+        nargs="*",
+        choices=("viscous", "coulomb"),
+        default=["viscous", "coulomb"],
+        help="friction terms to fit",
+    )
+    identify.add_argument(
+        "--held-torque",
+        action="store_true",
+        help="the torques were held over each sample period (a zero-order-hold command)",
+    )
+    _robot_options(identify)
+
+
+def _identify(args: argparse.Namespace) -> int:
+    """``ctkit identify LOG --robot FILE``: identify, then print the tables."""
+    from dataclasses import replace
+
+    from ctkit.identification.fit import identify
+    from ctkit.identification.recording import read_recording
+
+    arm, notes = _load(args, args.robot)
+    for note in notes:
+        print(f"warning: {note}")
+    columns: dict[str, str | list[str]] | None = None
+    if args.columns:
+        columns = {}
+        for item in args.columns:
+            role, sep, names = item.partition("=")
+            if not sep or not role or not names:
+                raise _UsageError(f"--columns {item!r}: expected ROLE=NAME[,NAME...]")
+            split = [name.strip() for name in names.split(",")]
+            columns[role.strip()] = split[0] if len(split) == 1 else split
+    logs = [args.log] + ([args.validate] if args.validate else [])
+    recordings = [read_recording(log, columns, dof=arm.nv) for log in logs]
+    if args.held_torque:
+        recordings = [replace(r, held=True) for r in recordings]
+    result = identify(arm, recordings[0], friction=args.friction, cutoff=args.cutoff)
+    print(f"{arm.name}: identified from {args.log}")
+    print(result.table())
+    held_out = recordings[-1]
+    print(f"\n{'held-out log ' + args.validate if args.validate else 'in-sample (no --validate)'}")
+    print(result.validate(held_out, cutoff=args.cutoff).table())
     return 0
 
 

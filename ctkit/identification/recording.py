@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -267,7 +267,8 @@ def read_recording(
 ) -> Recording:
     """Read a recording from a CSV (a header row of column names) or an npz file.
 
-    A ctkit result file (``SimulationResult.save``) loads with its checks and no ``columns``.
+    A ctkit result file (``SimulationResult.save``) without ``columns`` loads with its checks,
+    as :meth:`Recording.from_result` (its torques held over each period).
     Other CSV files: the first line that is not a ``#`` comment holds the column names, the
     rows below the numbers. Missing optional roles (``v``, ``a``) are left out.
 
@@ -283,6 +284,9 @@ def read_recording(
     source = Path(path)
     if not source.is_file():
         raise RecordingError(f"{source}: no such file")
+    if columns is None and _is_ctkit_result(source):
+        recording = Recording.from_result(SimulationResult.load(source))
+        return replace(recording, source=str(source))
     roles = dict(DEFAULT_COLUMNS if columns is None else columns)
     unknown = set(roles) - {"t", "q", "tau", "v", "a"}
     if unknown:
@@ -318,6 +322,18 @@ def read_recording(
         arrays.get("a"),
         str(source),
     )
+
+
+def _is_ctkit_result(source: Path) -> bool:
+    """Whether the file is a ctkit result (an npz with a ``meta`` entry, a CSV with its header)."""
+    try:
+        if source.suffix == ".npz":
+            with np.load(source, allow_pickle=False) as archive:
+                return "meta" in archive.files or "__meta__" in archive.files
+        with source.open() as text:
+            return text.readline().startswith('# {"format": "ctkit-result')
+    except (OSError, ValueError, UnicodeDecodeError):
+        return False
 
 
 def _read_table(source: Path) -> dict[str, FloatArray]:
