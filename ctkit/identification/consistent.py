@@ -44,6 +44,7 @@ from ctkit.identification.base_parameters import BaseParameters
 
 __all__ = [
     "PRIOR_WEIGHT",
+    "START_FLOOR",
     "consistent_parameters",
     "from_log_cholesky",
     "log_cholesky_jacobian",
@@ -55,6 +56,9 @@ __all__ = [
 
 PRIOR_WEIGHT = 1e-4
 """λ, the default weight of the prior toward the file's parameters [-]."""
+
+START_FLOOR = 1e-4
+"""The smallest eigenvalue of a starting pseudo-inertia, relative to its trace [-]."""
 
 _EXP_LIMIT = 60.0
 """|α|, |d_i| beyond which e^x is held (e^60 ≈ 1e26: no body's scale) [-]."""
@@ -164,12 +168,12 @@ def _exp(x: float) -> float:
 def to_log_cholesky(parameters: FloatArray, floor: float = 1e-9) -> FloatArray:
     """The log-Cholesky numbers z of one body (J made positive definite first).
 
-    J is raised to at least ``floor`` · (its trace, or 1) on its eigenvalues, so that a point
-    mass or a massless body (J singular) gets the nearest positive definite neighbour.
+    J's eigenvalues are raised to at least ``floor`` · Σ|λ|, so that a point mass or a body
+    outside the cone (J singular or indefinite) gets a nearby positive definite neighbour.
     """
     J = pseudo_inertia_of(parameters)
     values, vectors = np.linalg.eigh(J)
-    scale = max(float(np.trace(np.abs(J))), 1.0)
+    scale = max(float(np.sum(np.abs(values))), 1e-12)
     J = (vectors * np.maximum(values, floor * scale)) @ vectors.T
     flip = np.eye(4)[::-1]
     lower = np.linalg.cholesky(flip @ J @ flip)
@@ -201,6 +205,7 @@ def consistent_parameters(
     bodies: int,
     prior_weight: float = PRIOR_WEIGHT,
     nonnegative: tuple[int, ...] = (),
+    start: FloatArray | None = None,
     max_evaluations: int = 200,
 ) -> FloatArray:
     """The full parameters x = (π(z), friction) closest to ``estimate`` with every J ≻ 0.
@@ -214,6 +219,9 @@ def consistent_parameters(
         bodies: the number of bodies (ten parameters each, first in x).
         prior_weight: λ >= 0 (see the module).
         nonnegative: entries of x past the bodies' bounded >= 0 (friction).
+        start: x to start from (default: the prior), each body's J lifted to at least
+            :data:`START_FLOOR` of its trace so that the start is well inside the cone: the
+            least-squares parameters nearest the file start the fit next to its solution.
         max_evaluations: the optimiser's budget of function evaluations (a true point mass,
             J singular, is approached only in the limit: the budget ends the approach).
 
@@ -227,13 +235,15 @@ def consistent_parameters(
         values, vectors = np.linalg.eigh(information)
         R = (vectors * np.sqrt(np.maximum(values, 0.0))).T
     scales = prior_scales(prior, bodies)
-    start = np.concatenate(
-        [to_log_cholesky(prior[10 * j : 10 * j + 10]) for j in range(bodies)] + [prior[n_inertial:]]
+    initial = prior if start is None else start
+    z0 = np.concatenate(
+        [to_log_cholesky(initial[10 * j : 10 * j + 10], START_FLOOR) for j in range(bodies)]
+        + [initial[n_inertial:]]
     )
-    lower = np.full(start.size, -np.inf)
+    lower = np.full(z0.size, -np.inf)
     for k in nonnegative:
         lower[k] = 0.0
-    start = np.maximum(start, lower)
+    z0 = np.maximum(z0, lower)
     weight = math.sqrt(prior_weight)
 
     def full(z: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -261,12 +271,11 @@ def consistent_parameters(
 
     solution = scipy.optimize.least_squares(
         residual,
-        start,
+        z0,
         jac=jacobian,
-        bounds=(lower, np.full(start.size, np.inf)),
+        bounds=(lower, np.full(z0.size, np.inf)),
         method="trf",
-        x_scale="jac",
-        xtol=1e-12,
+        xtol=1e-15,
         ftol=1e-12,
         gtol=1e-12,
         max_nfev=max_evaluations,

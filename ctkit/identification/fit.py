@@ -296,6 +296,7 @@ def identify(
     filter_order: int = FILTER_ORDER,
     rank_tolerance: float = RANK_TOLERANCE,
     prior_weight: float = PRIOR_WEIGHT,
+    consistent: bool = True,
 ) -> Identification:
     """Identify the base parameters, friction and a consistent model of ``robot`` from data.
 
@@ -310,6 +311,10 @@ def identify(
         filter_order: the Butterworth filter's order.
         rank_tolerance: the relative rank tolerance of the base parameters.
         prior_weight: λ of the prior toward the file's values (0: none).
+        consistent: fit the physically consistent parameters (step 5). ``False`` skips it (a
+            faster fit when only the base parameters matter): :attr:`Identification.parameters`
+            and the model then hold the least-squares parameters nearest the file's, which may
+            not be physical.
 
     Raises:
         InvalidParameterError: an unknown friction term, a negative v_s or prior weight, or
@@ -357,14 +362,20 @@ def identify(
     prior = file_parameters(robot, kinds)
     bodies = robot.model.njoints - 1
     nonnegative = tuple(range(10 * bodies, prior.size))
-    parameters = consistent_parameters(
-        base,
-        values,
-        information,
-        prior,
-        bodies=bodies,
-        prior_weight=prior_weight,
-        nonnegative=nonnegative,
+    unconstrained = _nearest(base, values, prior, bodies)
+    parameters = (
+        consistent_parameters(
+            base,
+            values,
+            information,
+            prior,
+            bodies=bodies,
+            prior_weight=prior_weight,
+            nonnegative=nonnegative,
+            start=unconstrained,
+        )
+        if consistent
+        else unconstrained
     )
     return Identification(
         robot=robot,
@@ -376,7 +387,7 @@ def identify(
         noise=noise,
         residual_rms=np.sqrt(np.mean(fitted**2, axis=0)),
         parameters=parameters,
-        unconstrained=_nearest(base, values, prior, bodies),
+        unconstrained=unconstrained,
         friction_kinds=kinds,
         coulomb_velocity=float(coulomb_velocity),
         samples=count,
