@@ -252,8 +252,10 @@ def _identify_parser(commands: argparse._SubParsersAction[argparse.ArgumentParse
         help="a held-out log (same columns) to predict (default: the log itself, in-sample)",
     )
     identify.add_argument(
-        "--cutoff", type=float, default=None, help="filter cutoff [Hz] (default: 20 × the "
-        "measured excitation bandwidth)"
+        "--cutoff",
+        type=float,
+        default=None,
+        help="filter cutoff [Hz] (default: 20 × the measured excitation bandwidth)",
     )
     identify.add_argument(
         "--friction",

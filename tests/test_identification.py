@@ -98,7 +98,8 @@ def test_lab_arm_rank_is_the_closed_form_3n_and_3n_minus_2_without_gravity(arm):
     inertial = [text for text in base.texts() if not text.startswith("Fv")]
     assert len(inertial) == 3 * arm.nv == 6
     # the regrouping of the closed form, with l₁ = 1 m
-    assert "m1·c1x + 1·m2" in inertial and "I1yy + 1·m2" in inertial
+    assert "m1·c1x + 1·m2" in inertial
+    assert "I1yy + 1·m2" in inertial
     assert {"m1·c1z", "m2·c2x", "m2·c2z", "I2yy"} <= set(inertial)
     flat = arm.model.copy()
     flat.gravity = pin.Motion.Zero()
@@ -157,7 +158,8 @@ def test_consistent_estimate_is_physical_where_least_squares_is_not(arm, plant, 
     # the constrained fit stays within the data's precision of the least-squares one
     shift = (result.base.of(result.parameters) - result.values) / result.std
     assert np.abs(shift).max() < 5.0
-    assert (result.coulomb >= 0.0).all() and (result.viscous >= 0.0).all()
+    assert (result.coulomb >= 0.0).all()
+    assert (result.viscous >= 0.0).all()
     # the identified model is a RobotModel computed torque accepts as it is
     ctkit.simulate(result.model, ComputedTorque(result.model, 100.0, 20.0), _reference(), 0.05)
 
@@ -215,9 +217,8 @@ def test_optimised_excitation_is_better_conditioned_and_inside_the_limits(arm):
     )
     states = best.sample(np.linspace(0.0, 4.0, 4001))
     limits = arm.limits
-    assert (states.q >= limits.lower + 0.1 - 1e-9).all() and (
-        states.q <= limits.upper - 0.1 + 1e-9
-    ).all()
+    assert (states.q >= limits.lower + 0.1 - 1e-9).all()
+    assert (states.q <= limits.upper - 0.1 + 1e-9).all()
     assert (np.abs(states.v) <= limits.velocity).all()
     assert (np.abs(states.a) <= 10.0 + 1e-9).all()
     assert np.allclose(best.omegas, 2 * np.pi / 4.0 * np.arange(1, 4))
@@ -250,7 +251,8 @@ def test_validation_table_and_cli_on_a_csv_written_here(arm, plant, tmp_path, ca
         == 0
     )
     out = capsys.readouterr().out
-    assert "10 base parameters" in out and "I1yy + 1·m2" in out
+    assert "10 base parameters" in out
+    assert "I1yy + 1·m2" in out
     assert "held-out log" in out
     recording = dataclasses.replace(
         read_recording(held, {"t": "time", "q": ["p1", "p2"], "tau": ["u1", "u2"]}), held=True

@@ -47,8 +47,8 @@ __all__ = [
     "START_FLOOR",
     "consistent_parameters",
     "from_log_cholesky",
-    "log_cholesky_jacobian",
     "is_consistent",
+    "log_cholesky_jacobian",
     "prior_scales",
     "pseudo_inertia_of",
     "to_log_cholesky",
@@ -135,9 +135,8 @@ def _linear_map() -> FloatArray:
     """L ``(10, 16)`` with x = L vec(J) (row-major vec), from the definition above."""
     columns = []
     for k in range(16):
-        J = np.zeros(16)
-        J[k] = 1.0
-        J = J.reshape(4, 4)
+        J = np.zeros((4, 4))
+        J.flat[k] = 1.0
         sigma = J[:3, :3]
         inertia = np.trace(sigma) * np.eye(3) - sigma
         columns.append(
@@ -154,7 +153,7 @@ def _linear_map() -> FloatArray:
                 inertia[2, 2],
             ]
         )
-    return np.array(columns).T
+    return np.asarray(np.array(columns).T, dtype=np.float64)
 
 
 _FROM_PSEUDO_INERTIA = _linear_map()
@@ -254,7 +253,7 @@ def consistent_parameters(
             rows = slice(10 * j, 10 * j + 10)
             x_j, jacobian[rows, rows] = log_cholesky_jacobian(z[rows])
             inertial.append(x_j)
-        return np.concatenate(inertial + [z[n_inertial:]]), jacobian
+        return np.concatenate([*inertial, z[n_inertial:]]), jacobian
 
     RK = R @ base.combination
     prior_rows = weight * np.diag(1.0 / scales)

@@ -81,7 +81,8 @@ def excitation_condition(
     states = reference.sample(t)
     q = np.asarray(states.q)
     W = stacked_regressor(
-        robot, Samples(q, np.asarray(states.v), np.asarray(states.a), np.zeros_like(q)),
+        robot,
+        Samples(q, np.asarray(states.v), np.asarray(states.a), np.zeros_like(q)),
         _DESIGN_FRICTION,
     )
     return float(np.linalg.cond(base.columns(W)))
@@ -184,8 +185,9 @@ def optimise_excitation(
     reference = SumOfSinusoids(
         np.sqrt(a**2 + b**2), np.tile(k * omega, (n, 1)), np.arctan2(b, a), center
     )
-    _check_limits(robot, reference, period, 10 * samples, center - room, center + room,
-                  speed, accel)
+    _check_limits(
+        robot, reference, period, 10 * samples, center - room, center + room, speed, accel
+    )
     return reference
 
 
@@ -202,9 +204,7 @@ def _start(
     """A 1/k-weighted series with random phases at half the tightest of the three limits."""
     weights = (1.0 / k) / np.sum(1.0 / k)
     sums = np.stack([np.ones_like(k), k * omega, (k * omega) ** 2])  # per unit amplitude
-    scale = 0.5 * np.min(
-        np.stack([room, speed, accel]) / (sums @ weights)[:, None], axis=0
-    )  # (n,)
+    scale = 0.5 * np.min(np.stack([room, speed, accel]) / (sums @ weights)[:, None], axis=0)  # (n,)
     amplitude = scale[:, None] * weights[None, :]
     phases = np.random.default_rng(seed).uniform(0.0, 2.0 * math.pi, (n, harmonics))
     return np.concatenate(

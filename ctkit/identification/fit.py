@@ -112,7 +112,7 @@ def stacked_regressor(
 
 
 def file_parameters(robot: RobotModel, friction: Sequence[str] = FRICTION_KINDS) -> FloatArray:
-    """x of the robot file: its inertial parameters, then its damping and friction loss."""
+    """X of the robot file: its inertial parameters, then its damping and friction loss."""
     parts = [robot.inertial_parameters()]
     for kind in friction:
         source = robot.model.damping if kind == "viscous" else robot.model.friction
@@ -436,7 +436,7 @@ def identified_model(
 def _nearest(
     base: BaseParameters, values: FloatArray, prior: FloatArray, bodies: int
 ) -> FloatArray:
-    """x with K x = θ̂_b closest to the file's x in the prior's scaled metric."""
+    """X with K x = θ̂_b closest to the file's x in the prior's scaled metric."""
     scales = prior_scales(prior, bodies)
     K = base.combination * scales[None, :]
     correction, *_ = scipy.linalg.lstsq(K, values - base.of(prior), lapack_driver="gelsy")
@@ -462,7 +462,10 @@ def _samples(data: Data, cutoff: float | None, order: int) -> Samples:
     if len(prepared) == 1:
         return prepared[0]
     return Samples(
-        *(np.concatenate([getattr(s, name) for s in prepared]) for name in ("q", "v", "a", "tau")),
+        np.concatenate([s.q for s in prepared]),
+        np.concatenate([s.v for s in prepared]),
+        np.concatenate([s.a for s in prepared]),
+        np.concatenate([s.tau for s in prepared]),
         cutoff=prepared[0].cutoff,
         bandwidth=prepared[0].bandwidth,
     )

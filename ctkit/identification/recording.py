@@ -20,9 +20,10 @@ and τ; a real robot's log is a CSV or npz file whose columns the user names
 the highest one, f_x, its gain must be within :data:`GAIN_TOLERANCE` = 1e-3 of one, i.e.
 f_x <= f_c (1e-3)^{1/(2n)} ≈ 0.42 f_c for n = 4. f_x is measured from the data: the frequency
 below which 99.9 % of the power of the detrended positions lies (largest over the joints,
-:func:`excitation_bandwidth`). By default f_c = :data:`CUTOFF_FACTOR` · f_x = 20 f_x (a gain of
-1 − 4e-11 at f_x, and a filter short enough that little of the log is trimmed), limited to 0.4 of the Nyquist frequency; a cutoff given by the user that
-violates the rule, or a sampling rate too low to meet it, raises :class:`InvalidParameterError`.
+:func:`excitation_bandwidth`). By default f_c = :data:`CUTOFF_FACTOR` · f_x = 20 f_x (a gain
+of 1 − 4e-11 at f_x, and a filter short enough that little of the log is trimmed), limited to
+0.4 of the Nyquist frequency; a cutoff given by the user that violates the rule, or a sampling
+rate too low to meet it, raises :class:`InvalidParameterError`.
 """
 
 from __future__ import annotations
@@ -393,7 +394,7 @@ def _column(
     if not vector:
         return None
     for pattern in ("{}[{}]", "{}{}", "{}_{}"):
-        block = []
+        block: list[FloatArray] = []
         while pattern.format(name, len(block)) in table:
             block.append(table[pattern.format(name, len(block))])
         if block:
