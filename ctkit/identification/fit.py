@@ -8,7 +8,7 @@
    (:func:`~ctkit.identification.recording.prepare`).
 2. **Stacked regressor.** Per sample k, τ_k = Y(q_k, q̇_k, q̈_k) π + diag(q̇_k) F_v +
    diag(s(q̇_k)) F_c, with Y Pinocchio's joint-torque regressor (ten parameters per body) and
-   the joint friction of the plant (:mod:`ctkit.sim.friction`): viscous F_v [N·m·s/rad] and
+   the joint friction of the plant (``ctkit.sim.friction``): viscous F_v [N·m·s/rad] and
    Coulomb F_c [N·m] with s(q̇) = sat(q̇ / v_s) (``coulomb_velocity`` v_s; sign(q̇) for
    v_s = 0, the default). Stacked: τ = W x, x = (π, F_v, F_c).
 3. **Base parameters** θ_b = K x and the base regressor W_b
