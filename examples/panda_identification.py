@@ -34,6 +34,7 @@ from _common import ExampleOptions, parse_options
 
 import ctkit
 from ctkit.controllers import ComputedTorque, Controller
+from ctkit.exceptions import SimulationError
 from ctkit.identification import Recording, identify, optimise_excitation
 from ctkit.identification.excitation_design import excitation_condition
 from ctkit.trajectory import JointReference, JointSample, SumOfSinusoids
@@ -86,10 +87,16 @@ def main() -> None:
         ("true", plant, VISCOUS, true_coulomb),
     )
     for label, model, viscous, coulomb in models:
-        run = _track(plant, model, friction, task, task_duration, (viscous, coulomb))
+        try:
+            run = _track(plant, model, friction, task, task_duration, (viscous, coulomb))
+        except SimulationError as failed:  # a poor model (a too short log) can destabilise CT
+            if failed.result is None:
+                raise
+            run = failed.result
         options.report(f"ct_{label}_model", run)
         rms = run.metrics().rms_error
-        print(f"{label:<14}{rms.max():>30.4g}{rms.mean():>25.4g}")
+        state = "" if run.status == "completed" else f"  ({run.status} at {run.t[-1]:.3g} s)"
+        print(f"{label:<14}{rms.max():>30.4g}{rms.mean():>25.4g}{state}")
 
 
 def _true_panda(arm: ctkit.RobotModel) -> ctkit.RobotModel:
