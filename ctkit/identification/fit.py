@@ -175,6 +175,8 @@ class Identification:
         coulomb_velocity: v_s of the Coulomb term [rad/s] (0: sign).
         samples: the number of samples used.
         model: the identified :class:`~ctkit.RobotModel` (the consistent estimate).
+        cutoff: the filter cutoff used to estimate q̇, q̈ [Hz], or ``None`` when the data had
+            accelerations (nothing was filtered).
     """
 
     robot: RobotModel
