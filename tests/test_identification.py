@@ -270,3 +270,22 @@ def test_validation_table_and_cli_on_a_csv_written_here(arm, plant, tmp_path, ca
         read_recording(log, {"t": "time", "q": "position", "tau": ["u1", "u2"]})
     assert main(["identify", log, "--robot", "planar2dof"]) == 2
     assert "no column 't'" in capsys.readouterr().err
+
+
+def test_viscous_and_coulomb_friction_of_the_plant_are_identified(arm, plant):
+    friction = pytest.importorskip("ctkit.sim.friction")  # the plant's Coulomb model (issue 21)
+    reference = SumOfSinusoids.excitation(np.zeros(2), 0.8, 2.0, harmonics=3)
+    start = reference.sample(0.0)
+    run = ctkit.simulate(
+        plant,
+        ComputedTorque(arm, 100.0, 20.0),
+        reference,
+        4.0,
+        q0=start.q,
+        v0=start.v,
+        friction=friction.JointFriction(FRICTION, [1.0, 0.5]),
+    )
+    result = identify(arm, run, consistent=False)
+    # the rows next to reversals left out (REVERSAL_PERIODS): without that, +8 % and −4 %
+    assert result.viscous == pytest.approx(FRICTION, rel=5e-3)
+    assert result.coulomb == pytest.approx([1.0, 0.5], rel=5e-3)

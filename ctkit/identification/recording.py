@@ -157,6 +157,7 @@ class Samples:
         tau: torques ``(N, n)`` [N·m].
         cutoff: the filter's cutoff f_c [Hz], or ``None`` when nothing was filtered.
         bandwidth: the measured excitation bandwidth f_x [Hz], or ``None``.
+        step: the sample period [s], or ``None`` when nothing was filtered.
     """
 
     q: FloatArray
@@ -165,6 +166,7 @@ class Samples:
     tau: FloatArray
     cutoff: float | None = None
     bandwidth: float | None = None
+    step: float | None = None
 
 
 def excitation_bandwidth(t: FloatArray, q: FloatArray, fraction: float = POWER_FRACTION) -> float:
@@ -249,7 +251,7 @@ def prepare(
         tau = np.vstack([tau[:1], 0.5 * (tau[1:] + tau[:-1])])
     tau = smooth(tau) if filter_torque else tau
     keep = slice(trim, t.shape[0] - trim)
-    return Samples(q[keep], v[keep], acceleration[keep], tau[keep], chosen, bandwidth)
+    return Samples(q[keep], v[keep], acceleration[keep], tau[keep], chosen, bandwidth, step)
 
 
 ColumnSpec = Mapping[str, str | Sequence[str]]
