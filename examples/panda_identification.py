@@ -14,9 +14,10 @@ friction (viscous, and Coulomb where the plant models it). The steps:
    parameters, weighted least squares with friction, a physically consistent model; then the
    torques of a held-out run predicted by the file's and the identified model.
 4. **Computed torque** (ωn = 10 rad/s, ζ = 1) on another motion with the file's model, the
-   identified model and the true model, each with its own friction compensated
-   (τ += B̂ q̇ + F̂_c sign(q̇): none in the file, the identified values, the true ones): the
-   worst-joint RMS tracking errors side by side.
+   identified model and the true model, each with its own friction compensated along the
+   reference (τ += B̂ q̇_d + F̂_c tanh(q̇_d / 0.01 rad/s): none in the file, the identified
+   values, the true ones; feed-forward on q̇_d, as a sampled sign(q̇) chatters on light
+   wrists): the worst-joint RMS tracking errors side by side.
 
 Run: ``python examples/panda_identification.py [--quick] [--out DIR]`` (``--quick``: a 2 s log
 and a short design, for the tests).
@@ -44,6 +45,7 @@ COULOMB = np.array([0.8, 0.8, 0.6, 0.6, 0.3, 0.3, 0.2])  # F_c [N·m], where the
 TORQUE_NOISE = 0.05  # [N·m]
 ENCODER_NOISE = 1e-5  # [rad]
 OMEGA_N = 10.0
+COMPENSATION_WIDTH = 0.01  # ε of the Coulomb compensation F_c tanh(q̇_d / ε) [rad/s]
 
 
 def main() -> None:
@@ -51,7 +53,7 @@ def main() -> None:
     options = parse_options(__doc__ or "", "panda_identification")
     arm = ctkit.load_robot("panda")
     plant = _true_panda(arm)
-    friction = _friction()
+    friction, band = _friction(plant)
     period, harmonics = (2.0, 2) if options.quick else (10.0, 5)
     samples = 20 if options.quick else 50
     start, excitation = (
@@ -66,7 +68,7 @@ def main() -> None:
 
     duration = options.duration(20.0)
     log = _logged_run(options, arm, plant, friction, excitation, duration, "excitation_run")
-    result = identify(arm, log)
+    result = identify(arm, log, coulomb_velocity=band)
     print(f"\n== identification from {duration:g} s of encoder positions and torques")
     print(result.table())
     held_out = SumOfSinusoids.excitation(arm.home(), amplitude=0.3, omega=2.0, seed=1)
@@ -115,13 +117,19 @@ def _true_panda(arm: ctkit.RobotModel) -> ctkit.RobotModel:
     return bench.with_payload(1.0, com=[0.0, 0.0, 0.05])
 
 
-def _friction() -> Any:
-    """The plant's joint friction: viscous and Coulomb where the plant has a Coulomb model."""
+def _friction(plant: ctkit.RobotModel) -> tuple[Any, Any]:
+    """The plant's joint friction and its Coulomb band v_s [rad/s] (0: no Coulomb part).
+
+    Where the plant models Coulomb friction (``ctkit.sim.friction``) it regularises it over a
+    band v_s tuned to the plant step; a light wrist spends much of the run inside it, so the
+    identification is told that band (on a real arm: 0, the sign).
+    """
     try:
-        friction = importlib.import_module("ctkit.sim.friction")
+        module = importlib.import_module("ctkit.sim.friction")
     except ImportError:  # a plant with viscous friction only
-        return VISCOUS
-    return friction.JointFriction(VISCOUS, COULOMB)
+        return VISCOUS, 0.0
+    friction = module.JointFriction(VISCOUS, COULOMB)
+    return friction, friction.bind(plant, 1e-3)[0].velocity_scale
 
 
 def _logged_run(
@@ -147,7 +155,10 @@ def _logged_run(
 
 
 class FrictionCompensated(Controller):
-    """A controller plus the friction it believes in: τ = τ_inner + B̂ q̇ + F̂_c sign(q̇)."""
+    """A controller plus the friction it believes in, along the reference.
+
+    τ = τ_inner + B̂ q̇_d + F̂_c tanh(q̇_d / ε), ε = :data:`COMPENSATION_WIDTH`.
+    """
 
     def __init__(self, inner: Controller, viscous: np.ndarray, coulomb: np.ndarray) -> None:
         self.inner, self.viscous, self.coulomb = inner, viscous, coulomb
@@ -160,7 +171,9 @@ class FrictionCompensated(Controller):
     def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: JointSample) -> np.ndarray:
         """The inner controller's torque plus the friction compensation [N·m]."""
         tau = np.asarray(self.inner.compute(t, q, v, ref), dtype=np.float64)
-        return np.asarray(tau + self.viscous * v + self.coulomb * np.sign(v))
+        velocity = ref.v
+        smooth = np.tanh(velocity / COMPENSATION_WIDTH)
+        return np.asarray(tau + self.viscous * velocity + self.coulomb * smooth)
 
 
 def _track(

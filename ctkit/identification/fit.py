@@ -36,10 +36,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import pinocchio as pin
 import scipy.linalg
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ctkit._validation import FloatArray
-from ctkit.exceptions import InvalidParameterError
+from ctkit.exceptions import InvalidParameterError, ShapeError
 from ctkit.identification.base_parameters import (
     RANK_TOLERANCE,
     BaseParameters,
@@ -92,18 +92,23 @@ Data = SimulationResult | Recording | Samples | Sequence[SimulationResult | Reco
 """What :func:`identify` takes: one run or several (their samples are stacked)."""
 
 
-def friction_column(v: FloatArray, velocity_scale: float) -> FloatArray:
-    """s(q̇) = sat(q̇ / v_s) (``sign(q̇)`` for v_s = 0): the Coulomb term's regressor [-]."""
-    if velocity_scale <= 0.0:
-        return np.sign(v)
-    return np.clip(v / velocity_scale, -1.0, 1.0)
+def friction_column(v: FloatArray, velocity_scale: ArrayLike) -> FloatArray:
+    """s(q̇) = sat(q̇ / v_s) per joint, ``sign(q̇)`` where v_s = 0: the Coulomb term's regressor.
+
+    Args:
+        v: velocities ``(N, n)`` [rad/s].
+        velocity_scale: v_s [rad/s], scalar or ``(n,)``.
+    """
+    scale = np.broadcast_to(np.asarray(velocity_scale, dtype=np.float64), v.shape[-1:])
+    band = np.clip(v / np.where(scale > 0.0, scale, 1.0), -1.0, 1.0)
+    return np.asarray(np.where(scale > 0.0, band, np.sign(v)))
 
 
 def stacked_regressor(
     robot: RobotModel,
     samples: Samples,
     friction: Sequence[str] = FRICTION_KINDS,
-    coulomb_velocity: float = 0.0,
+    coulomb_velocity: ArrayLike = 0.0,
 ) -> FloatArray:
     """W ``(N·n, p)``: row k·n + j is joint j's torque at sample k (see the module).
 
@@ -186,7 +191,7 @@ class Identification:
         unconstrained: x reproducing θ̂_b exactly, closest to the file's values (scaled metric);
             its pseudo-inertias may not be positive semidefinite ``(p,)``.
         friction_kinds: the friction terms fitted (``"viscous"``, ``"coulomb"``).
-        coulomb_velocity: v_s of the Coulomb term [rad/s] (0: sign).
+        coulomb_velocity: v_s of the Coulomb term per joint ``(n,)`` [rad/s] (0: sign).
         samples: the number of samples used.
         model: the identified :class:`~ctkit.RobotModel` (the consistent estimate).
         cutoff: the filter cutoff used to estimate q̇, q̈ [Hz], or ``None`` when the data had
@@ -204,7 +209,7 @@ class Identification:
     parameters: FloatArray
     unconstrained: FloatArray
     friction_kinds: tuple[str, ...]
-    coulomb_velocity: float
+    coulomb_velocity: FloatArray
     samples: int
     model: RobotModel = field(repr=False)
     cutoff: float | None = None
@@ -307,7 +312,7 @@ def identify(
     data: Data,
     *,
     friction: Sequence[str] = FRICTION_KINDS,
-    coulomb_velocity: float = 0.0,
+    coulomb_velocity: ArrayLike = 0.0,
     cutoff: float | None = None,
     filter_order: int = FILTER_ORDER,
     rank_tolerance: float = RANK_TOLERANCE,
@@ -321,7 +326,10 @@ def identify(
         data: one or several runs (:class:`~ctkit.SimulationResult`), recordings
             (:func:`~ctkit.identification.recording.read_recording`) or prepared samples.
         friction: the friction terms to fit: a subset of ``("viscous", "coulomb")``.
-        coulomb_velocity: v_s [rad/s] of the Coulomb term sat(q̇ / v_s); 0 for sign(q̇).
+        coulomb_velocity: v_s [rad/s] of the Coulomb term sat(q̇ / v_s), scalar or ``(n,)``;
+            0 for sign(q̇) (a real arm). ctkit's plant regularises Coulomb friction over a band
+            v_s of its own (``ctkit.sim.friction``): to identify ctkit's runs exactly, give that
+            band (``JointFriction.bind(plant, dt)[0].velocity_scale``).
         cutoff: the filter cutoff [Hz] for data without accelerations (default: 20 × the
             measured excitation bandwidth, see :mod:`~ctkit.identification.recording`).
         filter_order: the Butterworth filter's order.
@@ -344,8 +352,12 @@ def identify(
     if len(set(kinds)) != len(kinds):
         raise InvalidParameterError("friction", kinds, "each friction term once")
     kinds = tuple(kind for kind in FRICTION_KINDS if kind in kinds)
-    if coulomb_velocity < 0.0:
+    band = np.asarray(coulomb_velocity, dtype=np.float64)
+    if band.ndim > 1 or (band.ndim == 1 and band.size != robot.nv):
+        raise ShapeError("coulomb_velocity", f"scalar or ({robot.nv},)", band.shape)
+    if not np.all(np.isfinite(band)) or np.any(band < 0.0):
         raise InvalidParameterError("coulomb_velocity", coulomb_velocity, "must be >= 0 [rad/s]")
+    band = np.broadcast_to(band, (robot.nv,)).copy()
     if prior_weight < 0.0:
         raise InvalidParameterError("prior_weight", prior_weight, "must be >= 0")
     samples = _samples(data, cutoff, filter_order)
@@ -356,7 +368,7 @@ def identify(
     n, count = robot.nv, samples.q.shape[0]
     keep = _away_from_reversals(samples) if "coulomb" in kinds else np.ones((count, n), bool)
     rows = keep.reshape(-1)
-    W = stacked_regressor(robot, samples, kinds, coulomb_velocity)[rows]
+    W = stacked_regressor(robot, samples, kinds, band)[rows]
     tau = samples.tau.reshape(-1)[rows]
     joint = np.tile(np.arange(n), count)[rows]
     base = base_parameters(W, parameter_names(robot, kinds), rank_tolerance)
@@ -409,7 +421,7 @@ def identify(
         parameters=parameters,
         unconstrained=unconstrained,
         friction_kinds=kinds,
-        coulomb_velocity=float(coulomb_velocity),
+        coulomb_velocity=band,
         samples=count,
         model=identified_model(robot, parameters, kinds),
         cutoff=samples.cutoff,
