@@ -347,7 +347,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 # ---------------------------------------------------------------- ctkit identify (issue 28)
-def _identify_parser(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+def _identify_parser(commands: argparse._SubParsersAction[_Parser]) -> None:
     """The ``identify`` subcommand's options."""
     identify = commands.add_parser(
         "identify",

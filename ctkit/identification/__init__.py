@@ -1,5 +1,4 @@
-"""Identification: regressor, inertial parameter sets, adaptation laws, model estimates, and the
-identification of a robot from logged runs.
+"""Identification: regressor, parameter sets, adaptation, estimates, identification from logs.
 
 Modules: :mod:`~ctkit.identification.regressor` (the Slotine–Li regressor),
 :mod:`~ctkit.identification.parameters` (:class:`ParameterSet`),
