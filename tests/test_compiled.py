@@ -790,6 +790,8 @@ KERNEL_SPEC_FIELDS = {
     "friction", "constant_disturbance", "integrator", "n_sub", "max_state_sq",
     # what unsupported_reason sends to Python
     "disturbance_fn", "actuation", "task", "stops", "gravcomp",
+    # the plant terms (each says whether the kernel implements it)
+    "terms",
     # the adaptive integrator's (Python only)
     "rtol", "atol",
 }  # fmt: skip

@@ -1,4 +1,6 @@
-"""The checks both loops apply, written once: saturation, the state bound, the command's finiteness.
+"""The checks both loops apply, written once: saturation, the state bound, the command's finiteness,
+and the one classification of how a run ended (:func:`classify`), which the serial loop, the
+lockstep loop and the compiled kernel's results all use.
 
 The controller-output check is :func:`ctkit.controllers.check_command` (the per-scenario fallback
 of the batched controllers uses it too); the checks of a run's inputs are in
@@ -9,20 +11,31 @@ as itself) is applied by each loop where it calls the controller.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from collections.abc import Callable
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ctkit._validation import FloatArray
-from ctkit.exceptions import InvalidParameterError, NonFiniteError, ShapeError
+from ctkit.exceptions import (
+    InvalidParameterError,
+    NonFiniteError,
+    ShapeError,
+    SimulationDivergedError,
+    SimulationError,
+)
 
 if TYPE_CHECKING:
+    from ctkit.result import SimulationResult
     from ctkit.sim.spec import RunSpec
 
 __all__ = [
+    "ENDS",
     "INTERRUPTED",
+    "Ending",
     "bounded_rows",
+    "classify",
     "diverged_message",
     "finite_command",
     "finite_rows",
@@ -108,3 +121,75 @@ def stopped_message(time: float, cause: str, count: int) -> str:
         f"simulation stopped at t = {time:.6g} s: {cause}; the {count} samples logged before "
         f"are in .result"
     )
+
+
+ENDS = ("completed", "diverged", "nonfinite", "interrupted", "failed")
+"""How a run can end: to its last sample; beyond the state bound; at a controller's non-finite
+command; cut short by Ctrl-C; or failed (a user function, the integrator, the kernel)."""
+
+
+class Ending(NamedTuple):
+    """How one scenario ended: its result's status and message, and the error ``simulate`` raises.
+
+    Attributes:
+        status: the result's status (``"completed"``, ``"diverged"``, ``"failed"``,
+            ``"interrupted"``).
+        message: the result's message.
+        error: ``error(result)``, the exception :func:`ctkit.simulate` raises with the result
+            (``None`` for a completed or interrupted run: the loop says those itself).
+    """
+
+    status: str
+    message: str
+    error: Callable[[SimulationResult], Exception] | None
+
+
+def classify(
+    end: str,
+    spec: RunSpec,
+    count: int,
+    time: float,
+    *,
+    command: FloatArray | None = None,
+    reason: str = "",
+) -> Ending:
+    """The one classification of a run's end, for every loop (serial, lockstep, compiled).
+
+    Args:
+        end: one of :data:`ENDS`.
+        spec: the scenario.
+        count: the samples logged (kept in the result).
+        time: when it ended [s]: where it diverged, the sample of the refused command, the
+            sample it failed at.
+        command: the refused command ``(nv,)`` (``"nonfinite"``).
+        reason: what stopped it (``"diverged"``: the integrator's reason; ``"failed"``: the
+            failure's text).
+
+    Raises:
+        InvalidParameterError: ``end`` is not one of :data:`ENDS`, or a non-finite end has no
+            non-finite command.
+    """
+    if end == "completed":
+        return Ending("completed", "", None)
+    if end == "interrupted":
+        return Ending("interrupted", INTERRUPTED, None)
+    if end == "diverged":
+        last = float(spec.t[count - 1]) if count else time
+        text = diverged_message(spec.plant.name, time, last, reason)
+
+        def diverged(result: SimulationResult) -> Exception:
+            return SimulationDivergedError(text, time, result)
+
+        return Ending("diverged", f"diverged at t = {time:.6g} s", diverged)
+    if end == "nonfinite":
+        cause = None if command is None else nonfinite_command(command, spec, time)
+        if cause is None:
+            raise InvalidParameterError("command", command, "a non-finite end needs the command")
+        return Ending("failed", str(cause), cause.with_result)
+    if end == "failed":
+
+        def failed(result: SimulationResult) -> Exception:
+            return SimulationError(stopped_message(time, reason, count), result)
+
+        return Ending("failed", reason, failed)
+    raise InvalidParameterError("end", end, f"expected one of {ENDS}")

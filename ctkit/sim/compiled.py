@@ -54,7 +54,6 @@ from ctkit.controllers.outer_loop import PIDOuterLoop
 from ctkit.controllers.pid import PIDKernel
 from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
 from ctkit.identification.estimate import ModelEstimate
-from ctkit.sim.friction import JointFriction
 from ctkit.sim.logs import Trace
 from ctkit.sim.progress import ProgressBar
 from ctkit.sim.spec import RunSpec
@@ -264,16 +263,10 @@ def unsupported_reason(spec: RunSpec) -> str | None:
         return "the controller logs other signals"
     if spec.integrator not in ("euler", "rk4"):
         return f"the {spec.integrator} integrator"
-    if spec.actuation is not None:
-        return "an actuator model"
-    if spec.disturbance_fn is not None:
-        return "a state-dependent disturbance (a function, or contact)"
-    if spec.stops is not None:
-        return "joint stops (joint_limits='urdf')"
-    if spec.gravcomp is not None:
-        return "gravity compensation of the plant's bodies (the file's gravcomp)"
-    if spec.friction is not None and type(spec.friction) is not JointFriction:
-        return f"a friction law of its own ({type(spec.friction).__name__})"
+    for term in spec.terms:  # (every plant term says whether the kernel implements it)
+        reason = term.kernel_support()
+        if reason is not None:
+            return reason
     if spec.task.task is not None or spec.task.cartesian is not None:
         return "a task-space run"
     if spec.steps < 2:

@@ -78,6 +78,7 @@ from numpy.typing import ArrayLike
 from ctkit._validation import FloatArray, as_float_array, as_vector
 from ctkit.exceptions import InvalidParameterError, ShapeError
 from ctkit.model import RobotModel
+from ctkit.sim.terms import Batch, Term
 
 __all__ = [
     "FrictionOption",
@@ -88,8 +89,11 @@ __all__ = [
 ]
 
 
-class JointFriction:
+class JointFriction(Term):
     """Viscous plus regularised Coulomb joint friction, τ_f = −B q̇ − F_c sat(q̇ / v_s).
+
+    A plant term (:class:`~ctkit.sim.terms.Term`) once bound: it adds τ_f, carries no state,
+    stacks by :func:`stack_friction`, and the compiled kernel implements this exact class.
 
     See :mod:`ctkit.sim.friction` for the law, the plant step it needs, the tuning of v_s and
     what it does with stiction.
@@ -218,6 +222,23 @@ class JointFriction:
     def torque(self, v: FloatArray) -> FloatArray:
         """τ_f = −B q̇ − F_c sat(q̇ / v_s) [N·m], same shape as ``v`` (bound frictions only)."""
         return -self.resisting(v)
+
+    def apply(
+        self, t: float, q: FloatArray, v: FloatArray, x: FloatArray | None, tau: FloatArray
+    ) -> FloatArray:
+        """τ − (B q̇ + F_c sat(q̇ / v_s)) (bound frictions only)."""
+        return tau - self.resisting(v)
+
+    def kernel_support(self) -> str | None:
+        """The kernel implements this law, not a subclass's."""
+        if type(self) is JointFriction:
+            return None
+        return f"a friction law of its own ({type(self).__name__})"
+
+    @classmethod
+    def stack(cls, terms: Sequence[Term | None], batch: Batch) -> Term | None:
+        """The scenarios' frictions as one on ``(B, nv)`` (:func:`stack_friction`)."""
+        return stack_friction([t if isinstance(t, JointFriction) else None for t in terms], batch.nv)
 
     def creep_velocity(self, load: FloatArray | float) -> FloatArray:
         """The steady velocity q̇ = τ / (B + F_c/v_s) [rad/s] under a load |τ| < F_c (bound).

@@ -29,7 +29,6 @@ diverges stops there, with status ``"diverged"``, while the others go on; nothin
 
 from __future__ import annotations
 
-import copy
 import math
 import warnings
 from collections.abc import Callable, Sequence
@@ -57,18 +56,16 @@ from ctkit.model import RobotModel
 from ctkit.result import SimulationResult
 from ctkit.sim import compiled
 from ctkit.sim.checks import (
-    INTERRUPTED,
     bounded_rows,
+    classify,
     finite_rows,
     interrupted_message,
     is_usage_error,
-    nonfinite_command,
     saturate,
 )
-from ctkit.sim.friction import stack_friction
 from ctkit.sim.logs import Logs, allocate_signal_logs, build_result
 from ctkit.sim.parallel import ModelBatch, resolve_threads
-from ctkit.sim.plant import GravityCompensation, JointStops, Plant
+from ctkit.sim.plant import Plant, States
 from ctkit.sim.progress import ProgressBar, SampleCallback, sample_hook
 from ctkit.sim.spec import (
     Disturbance,
@@ -80,6 +77,7 @@ from ctkit.sim.spec import (
     evaluate_disturbance,
 )
 from ctkit.sim.steppers import StateBoundError, Stepper, make_stepper
+from ctkit.sim.terms import Batch, stack_terms
 from ctkit.trajectory import CartesianReference, JointReference, JointSample
 
 if TYPE_CHECKING:
@@ -283,18 +281,18 @@ def _kernel_results(kernel: compiled.KernelRun, specs: list[RunSpec]) -> list[Si
     for b, spec in enumerate(specs):
         count, end, _ = kernel.outcome(b)
         logs = kernel.logs[b]
-        status, message = "completed", ""
         if end == "diverged":
-            message = f"diverged at t = {float(spec.t[count]):.6g} s"
-            status = "diverged"
+            ending = classify(end, spec, count, float(spec.t[count]))
         elif end == "nonfinite":
-            cause = nonfinite_command(logs.tau_cmd[count - 1], spec, float(spec.t[count - 1]))
-            status, message = "failed", str(cause)
+            when = float(spec.t[count - 1])
+            ending = classify(end, spec, count, when, command=logs.tau_cmd[count - 1])
         elif end == "running":  # (cut short by Ctrl-C)
-            status, message = "interrupted", INTERRUPTED
+            ending = classify("interrupted", spec, count, float(spec.t[max(count - 1, 0)]))
         elif end != "completed":  # (a C++ exception: a bug, said as such)
-            status, message = "failed", end
-        results.append(build_result(spec, logs.trace(count), status, message))
+            ending = classify("failed", spec, count, float(spec.t[max(count - 1, 0)]), reason=end)
+        else:
+            ending = classify(end, spec, count, float(spec.t[count - 1]))
+        results.append(build_result(spec, logs.trace(count), ending.status, ending.message))
     return results
 
 
@@ -465,16 +463,15 @@ class _Lockstep:
         # the first NaN or ±inf of each scenario's disturbance function since the last check
         self.bad_loads: dict[int, NonFiniteError] = {}
         self.active = np.ones(size, dtype=bool)
-        gravcomp = [spec.gravcomp for spec in specs]
+        batch = Batch(size, nv, [s.plant.name for s in specs], self.active, self._call)
+        actuation = first.actuation
         self.plant = Plant.of(
             models,
-            friction=stack_friction([spec.friction for spec in specs], nv),
-            load=self._load if self.functions else None,
-            stops=_stacked_stops(specs),
+            stack_terms([spec.terms for spec in specs], batch),
             constant=constant if np.any(constant) else None,
-            actuation=first.actuation,
-            gravcomp=None if all(g is None for g in gravcomp) else GravityCompensation(gravcomp),
+            input_gain=None if actuation is None else actuation.input_gain(),
         )
+        self.x0 = self.plant.initial_states((size,))
         # logs are (steps, B, n): a step writes one contiguous block, and a scenario's result
         # holds the strided view [:, b] of its samples (no copy into fresh memory)
         self.logs = Logs(
@@ -484,7 +481,10 @@ class _Lockstep:
             size=size,
             saturating=self.saturating,
             constant=constant,
-            motor=self.plant.motor is not None,
+            states=[
+                (term.state_name(), x0)
+                for term, x0 in zip(self.plant.stateful, self.x0, strict=True)
+            ],
         )
         self.count = np.zeros(size, dtype=np.intp)
         self.status = ["completed"] * size
@@ -498,14 +498,6 @@ class _Lockstep:
         }
 
     # ------------------------------------------------------------------ plant
-    def _load(self, t: float, q: FloatArray, v: FloatArray) -> FloatArray:
-        """The disturbance functions' τ_D(t, q, q̇) of the running scenarios ``(B, nv)``."""
-        out = np.zeros((self.size, self.models.nv))
-        for b, fn in self.functions:
-            if self.active[b]:  # a stopped scenario's state is no longer the function's
-                out[b] = self._call(b, fn, t, q[b], v[b])
-        return out
-
     def _call(
         self,
         b: int,
@@ -611,6 +603,7 @@ class _Lockstep:
         logs, active = self.logs, self.active
         q = np.stack([spec.q0 for spec in self.specs])
         v = np.stack([spec.v0 for spec in self.specs])
+        x = self.x0  # the plant terms' states ((): none)
         try:
             self._start(q, v)
         except _ScenarioCodeError as failure:
@@ -639,7 +632,7 @@ class _Lockstep:
                             step = self._stepper()
                     tau_cmd = self._torques(k, t, q, v)
                     tau = saturate(tau_cmd, self.limit) if self.saturating else tau_cmd
-                    self._log(k, t, q, v, tau_cmd, tau)
+                    self._log(k, t, q, v, x, tau_cmd, tau)
                     logged = k + 1
                     if self.bad_loads:  # (sample k is not whole for them: k samples kept)
                         q, v = self._failed_loads(k, q, v)
@@ -662,7 +655,7 @@ class _Lockstep:
                     if logged == self.steps:
                         break
                     self._advance(tau, t, single)
-                    q, v, step = self._period(step, k, t, q, v, tau)
+                    q, v, x, step = self._period(step, k, t, q, v, x, tau)
                     if self.bad_loads:  # (in the period from sample k: k + 1 samples kept)
                         q, v = self._failed_loads(k + 1, q, v)
                         step = self._stepper()
@@ -680,7 +673,8 @@ class _Lockstep:
         active = self.active
         self.count[active] = logged
         for b in np.flatnonzero(active):
-            self.status[b], self.message[b] = "interrupted", INTERRUPTED
+            ending = classify("interrupted", self.specs[b], logged, float(self.t[0]))
+            self.status[b], self.message[b] = ending.status, ending.message
         return _interrupted(self._results(logged))
 
     def _start(self, q: FloatArray, v: FloatArray) -> None:
@@ -712,8 +706,15 @@ class _Lockstep:
                 raise _ScenarioCodeError(rows, f"{name}.reset() raised: {exc!r}") from exc
 
     def _period(
-        self, step: Stepper, k: int, t: float, q: FloatArray, v: FloatArray, tau: FloatArray
-    ) -> tuple[FloatArray, FloatArray, Stepper]:
+        self,
+        step: Stepper,
+        k: int,
+        t: float,
+        q: FloatArray,
+        v: FloatArray,
+        x: States,
+        tau: FloatArray,
+    ) -> tuple[FloatArray, FloatArray, States, Stepper]:
         """The states one period on, and the stepper to use from then on.
 
         Scenarios the adaptive integrator finds at the state bound inside the period stop there
@@ -721,8 +722,8 @@ class _Lockstep:
         """
         while True:
             try:
-                q_next, v_next = step(t, q, v, tau)
-                return q_next, v_next, step
+                q_next, v_next, x_next = step(t, q, v, x, tau)
+                return q_next, v_next, x_next, step
             except _ScenarioCodeError:
                 raise
             except StateBoundError as exc:
@@ -731,7 +732,7 @@ class _Lockstep:
                     raise self._integration_failure(t, exc) from exc
                 q, v = self._diverged(reached, k + 1, exc.time, q, v, restore=False)
                 if not self.active.any():
-                    return q, v, step
+                    return q, v, x, step
                 step = self._stepper()
             except Exception as exc:  # the integrator itself (solve_ivp)
                 raise self._integration_failure(t, exc) from exc
@@ -759,8 +760,8 @@ class _Lockstep:
         sample ``k − 1``'s configuration; else ``q`` is still valid.
         """
         for b in np.flatnonzero(diverged):
-            self.status[b] = "diverged"
-            self.message[b] = f"diverged at t = {t:.6g} s"
+            ending = classify("diverged", self.specs[b], k, t)
+            self.status[b], self.message[b] = ending.status, ending.message
             self.count[b] = k
         held = np.where(diverged[:, None], self.logs.q[k - 1], q) if restore else q
         return self._halt(diverged, held, v)
@@ -797,9 +798,9 @@ class _Lockstep:
         commands are never applied (the applied inputs of their rows become 0).
         """
         for b in np.flatnonzero(refused):
-            cause = nonfinite_command(self.logs.tau_cmd[k, b], self.specs[b], t)
-            self.status[b] = "failed"
-            self.message[b] = str(cause)
+            command = self.logs.tau_cmd[k, b]
+            ending = classify("nonfinite", self.specs[b], k + 1, t, command=command)
+            self.status[b], self.message[b] = ending.status, ending.message
             self.count[b] = k + 1
         q, v = self._halt(refused, q, v)
         return q, v, np.where(refused[:, None], 0.0, tau)
@@ -859,6 +860,7 @@ class _Lockstep:
         t: float,
         q: FloatArray,
         v: FloatArray,
+        x: States,
         tau_cmd: FloatArray,
         tau: FloatArray,
     ) -> None:
@@ -869,8 +871,8 @@ class _Lockstep:
         for b, fn in self.functions:
             if self.active[b]:
                 logs.disturbance[b, k] = self._call(b, fn, t, q[b], v[b])
-        if logs.motor_current is not None and self.plant.motor is not None:
-            logs.motor_current[k] = self.plant.motor.current
+        for log, state in zip(logs.states, x, strict=True):
+            log[k] = state
         if k == 0:
             self.signals = [self._signal_logs(group, t) for group in self.groups]
         for group, signal_logs in zip(self.groups, self.signals, strict=True):
@@ -931,21 +933,3 @@ def _ranges(indices: Sequence[int]) -> str:
 
 def _or_inf(limit: FloatArray | None, nv: int) -> FloatArray:
     return np.full(nv, math.inf) if limit is None else limit
-
-
-def _stacked_stops(specs: list[RunSpec]) -> JointStops | None:
-    """The joint stops of every scenario as one object over ``(B, ...)`` arrays."""
-    limited = [spec.stops for spec in specs if spec.stops is not None]
-    if not limited:
-        return None
-    first = limited[0]
-    for b, spec in enumerate(specs):
-        stops = spec.stops
-        if stops is None or not np.array_equal(stops.q_index, first.q_index):
-            raise InvalidParameterError(
-                f"plants[{b}]", spec.plant.name, "every scenario needs the same limited joints"
-            )
-    stacked = copy.copy(first)
-    for name in ("lower", "upper", "stiffness", "damping"):
-        setattr(stacked, name, np.stack([getattr(spec.stops, name) for spec in specs]))
-    return stacked

@@ -3,9 +3,10 @@
 :class:`Logs` preallocates every per-sample array with an optional leading batch axis — state
 rows ``(steps, [B,] nq + nv)`` (one row is (q, q̇), so one dot product gives ‖(q, q̇)‖²), the
 plant input commanded and applied ``(steps, [B,] nv)``, the disturbance ``([B,] steps, nv)``,
-the full DC motor's currents — and :meth:`Logs.trace` gives one scenario's views. Then
+the states of the plant's terms (a full DC motor's currents) — and :meth:`Logs.trace` gives one scenario's views. Then
 :func:`build_result` turns a scenario's trace into its :class:`~ctkit.SimulationResult`, with the
-controller's, the task's, the motor's and the joint stops' signals, and honest units: ``tau`` is
+controller's, the task's and every plant term's signals (:meth:`~ctkit.sim.terms.Term.signals`:
+the motor's, the joint stops'), and honest units: ``tau`` is
 always the joint torque [N·m]; a DC motor's voltage goes to ``signals["motor_voltage"]`` (applied)
 and ``signals["motor_voltage_cmd"]`` (commanded) [V].
 """
@@ -22,6 +23,7 @@ from ctkit._validation import FloatArray
 from ctkit.exceptions import InvalidParameterError
 from ctkit.result import SimulationResult
 from ctkit.sim.spec import RunSpec
+from ctkit.sim.terms import Samples
 
 __all__ = ["Logs", "Trace", "allocate_signal_logs", "build_result"]
 
@@ -38,7 +40,8 @@ class Trace:
         disturbance: τ_D at the samples ``(steps, nv)`` [N·m].
         count: the valid samples.
         signals: the controller's signal logs ``(steps, ...)`` by name.
-        motor_current: the full DC motor's currents ``(steps, nv)`` [A], or ``None``.
+        states: the states of the plant's terms that carry one ``(steps, ...)``, by name (a
+            full DC motor's currents [A] as ``"motor_current"``).
         error: q_ref ⊖ q when computed already ``(count, nv)``, else ``None``.
         engine: the loop that wrote the samples (``"python"`` or ``"compiled"``).
     """
@@ -50,7 +53,7 @@ class Trace:
     disturbance: FloatArray
     count: int
     signals: dict[str, FloatArray] = field(default_factory=dict)
-    motor_current: FloatArray | None = None
+    states: dict[str, FloatArray] = field(default_factory=dict)
     error: FloatArray | None = None
     engine: str = "python"
 
@@ -65,7 +68,8 @@ class Logs:
         tau_cmd: the commanded input ``(steps, [B,] nv)``.
         tau: the applied input (the same array as ``tau_cmd`` without saturation).
         disturbance: τ_D ``([B,] steps, nv)`` [N·m], filled with its constant part.
-        motor_current: the full motor's currents ``(steps, [B,] nv)`` [A], or ``None``.
+        states: the states of the plant's stateful terms ``(steps, [B,] ...)``, in their order,
+            with their names in :attr:`state_names`.
     """
 
     def __init__(
@@ -77,9 +81,12 @@ class Logs:
         size: int | None = None,
         saturating: bool = True,
         constant: FloatArray | None = None,
-        motor: bool = False,
+        states: Sequence[tuple[str, FloatArray]] = (),
     ) -> None:
-        """Allocate; ``constant`` is τ_D's constant part, ``(nv,)`` or ``(B, nv)``."""
+        """Allocate; ``constant`` is τ_D's constant part, ``(nv,)`` or ``(B, nv)``.
+
+        ``states`` names each stateful term's log and gives its initial state (its shape).
+        """
         lead = () if size is None else (size,)
         self.nq = nq
         self.state = np.empty((steps, *lead, nq + nv))
@@ -90,7 +97,8 @@ class Logs:
         self.disturbance = np.zeros((*lead, steps, nv))
         if constant is not None and np.any(constant):
             self.disturbance[:] = constant[..., None, :] if size is not None else constant
-        self.motor_current = np.zeros((steps, *lead, nv)) if motor else None
+        self.state_names = [name for name, _ in states]
+        self.states = [np.zeros((steps, *np.shape(x0))) for _, x0 in states]
 
     def trace(self, count: int, b: int | None = None) -> Trace:
         """The first ``count`` samples of scenario ``b`` (``None``: the only one), as views."""
@@ -102,7 +110,7 @@ class Logs:
                 self.tau_cmd[:count],
                 self.disturbance[:count],
                 count,
-                motor_current=None if self.motor_current is None else self.motor_current[:count],
+                states={n: log[:count] for n, log in zip(self.state_names, self.states, strict=True)},
             )
         return Trace(
             self.q[:count, b],
@@ -111,7 +119,7 @@ class Logs:
             self.tau_cmd[:count, b],
             self.disturbance[b, :count],
             count,
-            motor_current=None if self.motor_current is None else self.motor_current[:count, b],
+            states={n: log[:count, b] for n, log in zip(self.state_names, self.states, strict=True)},
         )
 
 
@@ -150,23 +158,13 @@ def build_result(spec: RunSpec, trace: Trace, status: str, message: str) -> Simu
     tau, tau_cmd, limit = trace.tau, trace.tau_cmd, spec.limit
     signals = {name: log[:n] for name, log in trace.signals.items()}
     signals.update(spec.task.signals(spec.t[:n], q, v))
+    samples = Samples(spec.t[:n], q, v, tau, tau_cmd, trace.states)
+    for term in spec.terms:
+        signals.update(term.signals(samples))
     actuation = spec.actuation
-    if actuation is not None and actuation.is_motor:
-        current = (
-            trace.motor_current
-            if trace.motor_current is not None
-            else actuation.current(tau, v, None)
-        )
-        torque = actuation.params.torque_per_amp * current
-        signals.update(
-            motor_current=current,
-            motor_torque=torque,
-            motor_voltage=tau,
-            motor_voltage_cmd=tau_cmd,
-        )
+    if actuation is not None and actuation.is_motor:  # the input is a voltage
+        torque = signals["motor_torque"]
         tau, tau_cmd, limit = torque, torque, None  # the joint torque [N·m]; no torque limit
-    if spec.stops is not None:
-        signals["limit_violation"] = spec.stops.violation(q)
     return SimulationResult(
         t=spec.t[:n],
         q=q,

@@ -20,12 +20,15 @@ through :class:`~ctkit.sim.parallel.ModelBatch` (one model per scenario, grouped
   ``armature``); a DC motor makes the input a voltage (:class:`Motor` for the full model's
   currents, a gain N K_m / R for the reduced one).
 
-New plant effects go here: a term of :meth:`Plant.acceleration`, built from the run
-specification (:mod:`ctkit.sim.spec`), so that both loops and every integrator get it.
+Each effect is a :class:`~ctkit.sim.terms.Term` (its force, its state, its batch form, its
+signals, whether the kernel implements it); the plant is the rigid-body dynamics plus the list of
+terms of the run specification (:attr:`ctkit.sim.spec.RunSpec.terms`), and a new effect is a new
+term (docs/architecture.md), never a change here.
 """
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
@@ -38,19 +41,32 @@ from ctkit._validation import FloatArray, require_positive
 from ctkit.actuators import Actuator, DCMotor, JointActuation, actuated_model, joint_actuation
 from ctkit.exceptions import InvalidParameterError
 from ctkit.model import RobotModel
-from ctkit.sim.friction import JointFriction
+from ctkit.sim.terms import Batch, Samples, Term
 
 if TYPE_CHECKING:
     from ctkit.sim.parallel import ModelBatch
 
-__all__ = ["Actuation", "GravityCompensation", "JointStops", "Load", "Motor", "Plant"]
+__all__ = [
+    "Acceleration",
+    "Actuation",
+    "GravityCompensation",
+    "JointStops",
+    "Load",
+    "Motor",
+    "Plant",
+    "States",
+]
 
 Load = Callable[[float, FloatArray, FloatArray], FloatArray]
 """The state-dependent disturbance load τ_D(t, q, q̇) [N·m], same leading shape as q̇."""
 
 
-class Actuation:
+class Actuation(Term):
     """An actuator bound to one arm: the model with its inertia, its damping and input limit.
+
+    As a plant term it adds no force of its own (its inertia is in the model, its damping in the
+    friction, its gain in the input map, a full DC motor's currents in :class:`Motor`): it
+    gives the motor's signals and tells the kernel that it does not model actuators.
 
     Attributes:
         actuator: the actuator model.
@@ -63,6 +79,8 @@ class Actuation:
 
     SIGNALS = ("motor_current", "motor_torque", "motor_voltage", "motor_voltage_cmd")
     """The signals a DC motor adds to the result: i [A], τ = N K_m i [N·m], V and V_cmd [V]."""
+
+    acts = False
 
     def __init__(self, actuator: Actuator, plant: RobotModel) -> None:
         """Bind ``actuator`` to ``plant``.
@@ -108,54 +126,103 @@ class Actuation:
             )
         return self.actuator.voltage_limits(self.model.nv)
 
-    def current(self, u: FloatArray, v: FloatArray, motor: Motor | None) -> FloatArray:
+    def current(self, u: FloatArray, v: FloatArray, state: FloatArray | None) -> FloatArray:
         """The armature currents i [A] at a sample: the full model's state, else (u − N K_b q̇)/R."""
-        if motor is not None:
-            return motor.current
-        return (u - self.params.back_emf * v) / self.params.resistance
+        if state is not None:
+            return state
+        return np.asarray((u - self.params.back_emf * v) / self.params.resistance)
 
     def input_gain(self) -> FloatArray | None:
-        """Joint torque per unit input: N K_m / R [N·m/V] for a reduced motor, else ``None``."""
+        """Joint torque per unit input held over a period [N·m/V], ``None`` for 1.
+
+        N K_m / R for a reduced motor; 0 for a full one (its voltage acts through the currents,
+        :class:`Motor`); ``None`` for a geared drive (the command is the joint torque).
+        """
         if self.is_motor and not self.electrical:
             return self.params.torque_per_volt
+        if self.electrical:
+            return np.zeros(self.model.nv)
         return None
 
+    def terms(self) -> list[Term]:
+        """The plant terms of the actuator: itself, and a full DC motor's currents."""
+        return [self, Motor(self.params)] if self.electrical else [self]
 
-class Motor:
-    """The armature currents of full-order DC motors, i [A], one per joint (any leading shape).
+    def signals(self, samples: Samples) -> dict[str, FloatArray]:
+        """A DC motor's i [A], N K_m i [N·m], V and V_cmd [V] at the samples (else none)."""
+        if not self.is_motor:
+            return {}
+        current = self.current(samples.u, samples.v, samples.states.get(Motor.state_name()))
+        return {
+            "motor_current": current,
+            "motor_torque": self.params.torque_per_amp * current,
+            "motor_voltage": samples.u,
+            "motor_voltage_cmd": samples.u_cmd,
+        }
 
-    L di/dt = u − R i − N K_b q̇ and τ = N K_m i − τ_D,const, for the held voltage u [V].
+    def kernel_support(self) -> str | None:
+        """The kernel has no actuator model."""
+        return "an actuator model"
+
+    @classmethod
+    def stack(cls, terms: Sequence[Term | None], batch: Batch) -> Term | None:
+        """The scenarios share the actuator (an option): the first scenario's binding."""
+        return terms[0]
+
+
+class Motor(Term):
+    """The armature currents of full-order DC motors, i [A], one per joint: a term with state.
+
+    L di/dt = u − R i − N K_b q̇ for the held voltage u [V], and the force f = N K_m i [N·m]
+    (the voltage reaches the joints only through the currents: the input map's gain is 0).
     """
 
-    def __init__(
-        self, params: JointActuation, shape: tuple[int, ...], constant: FloatArray
-    ) -> None:
-        """Currents of ``shape`` (``(nv,)`` or ``(B, nv)``), at zero; ``constant`` τ_D [N·m]."""
+    name = "motor_current"
+    has_state = True
+
+    def __init__(self, params: JointActuation) -> None:
+        """The motors of ``params`` (per joint); their currents start at zero."""
         self.kt, self.ke = params.torque_per_amp, params.back_emf
         self.res, self.ind = params.resistance, params.inductance
-        self.constant = constant
-        self.current: FloatArray = np.zeros(shape)
+        self.nv = int(np.size(params.resistance))
 
-    def torque(self, current: FloatArray) -> FloatArray:
-        """The net joint torque N K_m i − τ_D,const [N·m]."""
-        return np.asarray(self.kt * current - self.constant)
+    def initial_state(self, lead: tuple[int, ...]) -> FloatArray:
+        """i(0) = 0 [A]."""
+        return np.zeros((*lead, self.nv))
 
-    def current_rate(self, u: FloatArray, v: FloatArray, current: FloatArray) -> FloatArray:
+    def apply(
+        self, t: float, q: FloatArray, v: FloatArray, x: FloatArray | None, tau: FloatArray
+    ) -> FloatArray:
+        """τ + N K_m i [N·m]."""
+        return np.asarray(tau + self.kt * x)
+
+    def rate(
+        self, t: float, q: FloatArray, v: FloatArray, x: FloatArray, u: FloatArray
+    ) -> FloatArray:
         """di/dt = (u − R i − N K_b q̇) / L [A/s]."""
-        return np.asarray((u - self.res * current - self.ke * v) / self.ind)
+        return np.asarray((u - self.res * x - self.ke * v) / self.ind)
 
-    def implicit_current(
-        self, current: FloatArray, u: FloatArray, v: FloatArray, h: float
+    def euler_state(
+        self, t: float, q: FloatArray, v: FloatArray, x: FloatArray, u: FloatArray, h: float
     ) -> FloatArray:
         """Backward Euler: i ← (L i + h (u − N K_b q̇)) / (L + h R), stable for any ``h`` [s]."""
-        return np.asarray((self.ind * current + h * (u - self.ke * v)) / (self.ind + h * self.res))
+        return np.asarray((self.ind * x + h * (u - self.ke * v)) / (self.ind + h * self.res))
+
+    def kernel_support(self) -> str | None:
+        """The kernel has no actuator model."""
+        return "an actuator model"
+
+    @classmethod
+    def stack(cls, terms: Sequence[Term | None], batch: Batch) -> Term | None:
+        """The scenarios share the motor (an option): one motor over ``(B, nv)`` currents."""
+        return terms[0]
 
     def rk4_substeps(self, dt: float) -> int:
         """RK4 substeps per period so that h <= min(L/R): the pole −R/L inside RK4's region."""
         return max(1, math.ceil(dt / float(np.min(self.ind / self.res)) - 1e-9))
 
 
-class JointStops:
+class JointStops(Term):
     """Hard stops at the position limits: a stiff, damped, one-sided spring per limited joint.
 
     Beyond a limit, with δ = q − q_upper > 0 (or q − q_lower < 0) and ω = ``omega``:
@@ -219,6 +286,42 @@ class JointStops:
     def __bool__(self) -> bool:
         return self.q_index.size > 0
 
+    def apply(
+        self, t: float, q: FloatArray, v: FloatArray, x: FloatArray | None, tau: FloatArray
+    ) -> FloatArray:
+        """τ + τ_stop(q, q̇)."""
+        return tau + self.torque(q, v)
+
+    def signals(self, samples: Samples) -> dict[str, FloatArray]:
+        """``limit_violation``: the signed excess beyond the limits ``(n, nv)`` [rad]."""
+        return {"limit_violation": self.violation(samples.q)}
+
+    def kernel_support(self) -> str | None:
+        """The kernel has no joint stops."""
+        return "joint stops (joint_limits='urdf')"
+
+    @classmethod
+    def stack(cls, terms: Sequence[Term | None], batch: Batch) -> Term | None:
+        """The stops of every scenario as one object over ``(B, ...)`` arrays.
+
+        Raises:
+            InvalidParameterError: the scenarios do not limit the same joints.
+        """
+        first = next(term for term in terms if isinstance(term, JointStops))
+        stops: list[JointStops] = []
+        for b, term in enumerate(terms):
+            if not isinstance(term, JointStops) or not np.array_equal(
+                term.q_index, first.q_index
+            ):
+                raise InvalidParameterError(
+                    f"plants[{b}]", batch.names[b], "every scenario needs the same limited joints"
+                )
+            stops.append(term)
+        stacked = copy.copy(first)
+        for name in ("lower", "upper", "stiffness", "damping"):
+            setattr(stacked, name, np.stack([getattr(term, name) for term in stops]))
+        return stacked
+
     def violation(self, q: FloatArray) -> FloatArray:
         """The signed excess beyond the limits ``(..., nv)`` [rad]: q − upper, q − lower, or 0."""
         out = np.zeros((*q.shape[:-1], self.nv))
@@ -251,7 +354,7 @@ class JointStops:
         return self.names[j], float(t[k]), float(x[k, j])
 
 
-class GravityCompensation:
+class GravityCompensation(Term):
     """Gravity compensation of bodies (MJCF ``gravcomp``): τ_gc = +g_gc(q) [N·m], as MuJoCo.
 
     MuJoCo's ``gravcomp`` applies to each body the force −γ m g at its centre of mass (γ its
@@ -284,6 +387,21 @@ class GravityCompensation:
     def _nv(self) -> int:
         return int(next(m.nv for m in self.models if m is not None))
 
+    def apply(
+        self, t: float, q: FloatArray, v: FloatArray, x: FloatArray | None, tau: FloatArray
+    ) -> FloatArray:
+        """τ + τ_gc(q)."""
+        return tau + self.torque(q)
+
+    def kernel_support(self) -> str | None:
+        """The kernel has no gravity compensation."""
+        return "gravity compensation of the plant's bodies (the file's gravcomp)"
+
+    @classmethod
+    def stack(cls, terms: Sequence[Term | None], batch: Batch) -> Term | None:
+        """One compensation with a model per row (``None`` for a scenario without)."""
+        return cls([term.models[0] if isinstance(term, cls) else None for term in terms])
+
 
 _STRUCTURES: dict[int, tuple[pin.Model, tuple[Any, ...]]] = {}
 _STRUCTURES_MAX = 64
@@ -311,22 +429,27 @@ def _joint_structure(model: pin.Model) -> tuple[Any, ...]:
     return structure
 
 
+States = tuple[FloatArray, ...]
+"""The states of a plant's terms that have one, in the order of the terms (empty for most)."""
+
+
 class Plant:
-    """q̈ = f(t, q, q̇, τ) of one scenario or a batch: the one right-hand side both loops integrate.
+    """q̈ = f(t, q, q̇, τ, x) of one scenario or a batch: the one right-hand side both loops integrate.
+
+    M(q) q̈ + N(q, q̇) = τ + Σ_i f_i(t, q, q̇, x_i), the f_i the :attr:`terms` in their order,
+    and ẋ_i = g_i(t, q, q̇, x_i, u) for the terms with state (:attr:`stateful`).
 
     Attributes:
         nq: configuration size.
         nv: velocity size.
         is_euclidean: whether q ⊕ δ = q + δ.
-        friction: the bound joint friction (``(nv,)`` or ``(B, nv)``, the actuators' damping
-            included in its viscous part), or ``None``.
-        load: τ_D(t, q, q̇), the state-dependent disturbance, or ``None``.
-        stops: the joint stops, or ``None``.
-        gravcomp: the gravity compensation τ_gc(q), or ``None``.
-        motor: the full DC motor's currents, or ``None``.
+        terms: the plant terms.
+        stateful: the terms that carry state, in order (the states are :data:`States`).
+        acceleration: ``a(t, q, v, tau, x)``, ABA of τ with every term's force added.
         input_torque: u ↦ the constant net joint torque of a period (gain·u − τ_D,const), or
             ``None`` when it is u itself.
-        bare_forward_dynamics: ABA(q, q̇, τ) when the plant has no other effect, else ``None``.
+        bare_forward_dynamics: ABA(q, q̇, τ) when the plant has no term acting, else ``None``
+            (the one shortcut: an empty list of forces).
     """
 
     def __init__(
@@ -337,85 +460,78 @@ class Plant:
         nq: int,
         nv: int,
         is_euclidean: bool,
-        friction: JointFriction | None = None,
-        load: Load | None = None,
-        stops: JointStops | None = None,
+        terms: Sequence[Term] = (),
         constant: FloatArray | None = None,
         input_gain: FloatArray | None = None,
-        motor: Motor | None = None,
-        gravcomp: GravityCompensation | None = None,
     ) -> None:
-        """Assemble the plant from its dynamics and effects (see the attributes)."""
+        """Assemble the plant from its dynamics, terms and input map (see the attributes)."""
         self.forward_dynamics = forward_dynamics
         self.plus = plus
         self.nq, self.nv, self.is_euclidean = nq, nv, is_euclidean
-        self.friction = friction
-        self._resisting = None if friction is None else friction.resisting
-        self.load = load
-        self.stops = stops if stops else None
-        self.gravcomp = gravcomp
-        self.motor = motor
+        self.terms = tuple(terms)
+        self.stateful = tuple(term for term in self.terms if term.has_state)
         self._frozen: NDArray[np.bool_] | None = None
-        self.input_torque = _input_map(None if motor is not None else constant, input_gain)
-        bare = friction is None and load is None and self.stops is None and gravcomp is None
-        self.bare_forward_dynamics = forward_dynamics if bare else None
-        self.acceleration: Callable[[float, FloatArray, FloatArray, FloatArray], FloatArray] = (
-            (lambda t, q, v, tau: forward_dynamics(q, v, tau)) if bare else self._acceleration
-        )
+        self.input_torque = _input_map(constant, input_gain)
+        acting = [term for term in self.terms if term.acts]
+        self.bare_forward_dynamics = forward_dynamics if not acting else None
+        self.acceleration: Acceleration = _chain(forward_dynamics, acting, self.stateful)
 
     @classmethod
     def of(
         cls,
         dynamics: RobotModel | ModelBatch,
+        terms: Sequence[Term] = (),
         *,
-        friction: JointFriction | None = None,
-        load: Load | None = None,
-        stops: JointStops | None = None,
         constant: FloatArray | None = None,
-        actuation: Actuation | None = None,
-        gravcomp: GravityCompensation | None = None,
+        input_gain: FloatArray | None = None,
     ) -> Plant:
         """The plant of one scenario on a model, or of a batch on a :class:`ModelBatch`.
 
         One scenario integrates with the model's own ABA (Pinocchio's LOCAL convention) on
         ``(nv,)`` arrays; a batch evaluates every scenario by its own model on ``(B, nv)``
-        arrays, with ``constant`` τ_D ``(B, nv)``. ``dynamics`` is the actuated model (or models)
+        arrays, with ``constant`` τ_D ``(B, nv)`` and its terms stacked
+        (:func:`~ctkit.sim.terms.stack_terms`). ``dynamics`` is the actuated model (or models)
         when there are drives.
         """
         if isinstance(dynamics, RobotModel):
-            shape: tuple[int, ...] = (dynamics.nv,)
             forward = dynamics.unchecked.forward_dynamics
             plus = (lambda q, d: q + d) if dynamics.is_euclidean else dynamics.unchecked.integrate
         else:
-            shape = (dynamics.size, dynamics.nv)
             forward, plus = dynamics.forward_dynamics, dynamics.integrate
-        motor, gain = _drive(actuation, shape, constant)
         return cls(
             forward,
             plus,
             nq=dynamics.nq,
             nv=dynamics.nv,
             is_euclidean=dynamics.is_euclidean,
-            friction=friction,
-            load=load,
-            stops=stops,
+            terms=terms,
             constant=constant,
-            input_gain=gain,
-            motor=motor,
-            gravcomp=gravcomp,
+            input_gain=input_gain,
         )
 
-    def _acceleration(self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
-        """ABA(q, q̇, τ − (B q̇ + F_c sat(q̇/v_s)) + τ_stop(q, q̇) + τ_gc(q) − τ_D(t, q, q̇))."""
-        if self._resisting is not None:
-            tau = tau - self._resisting(v)
-        if self.stops is not None:
-            tau = tau + self.stops.torque(q, v)
-        if self.gravcomp is not None:
-            tau = tau + self.gravcomp.torque(q)
-        if self.load is not None:
-            tau = tau - self.load(t, q, v)
-        return self.forward_dynamics(q, v, tau)
+    def initial_states(self, lead: tuple[int, ...]) -> States:
+        """Every stateful term's x(0), for leading shape ``lead`` (``()`` or ``(B,)``)."""
+        return tuple(term.initial_state(lead) for term in self.stateful)
+
+    def state_rates(
+        self, t: float, q: FloatArray, v: FloatArray, x: States, u: FloatArray
+    ) -> States:
+        """Every stateful term's ẋ under the held input ``u``."""
+        return tuple(
+            term.rate(t, q, v, xi, u) for term, xi in zip(self.stateful, x, strict=True)
+        )
+
+    def euler_states(
+        self, t: float, q: FloatArray, v: FloatArray, x: States, u: FloatArray, h: float
+    ) -> States:
+        """Every stateful term's Euler update over ``h`` [s] (after q and q̇'s)."""
+        return tuple(
+            term.euler_state(t, q, v, xi, u, h) for term, xi in zip(self.stateful, x, strict=True)
+        )
+
+    def rk4_substeps(self, dt: float) -> int:
+        """The fewest RK4 substeps per period the terms' states need (1 without state)."""
+        return max((term.rk4_substeps(dt) for term in self.stateful), default=1)
 
     def freeze(self, rows: NDArray[np.bool_]) -> None:
         """Hold these batch rows still (q̈ = 0) from now on: their scenarios ended.
@@ -426,25 +542,57 @@ class Plant:
             self._frozen = frozen = np.zeros(rows.shape, dtype=bool)
             inner = self.acceleration
 
-            def held(t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
-                return np.where(frozen[:, None], 0.0, inner(t, q, v, tau))
+            def held(
+                t: float, q: FloatArray, v: FloatArray, tau: FloatArray, x: States
+            ) -> FloatArray:
+                return np.where(frozen[:, None], 0.0, inner(t, q, v, tau, x))
 
             self.acceleration = held
             self.bare_forward_dynamics = None
         self._frozen |= rows
 
 
-def _drive(
-    actuation: Actuation | None, shape: tuple[int, ...], constant: FloatArray | None
-) -> tuple[Motor | None, FloatArray | None]:
-    """The full motor's current states, or the reduced motor's volts-to-torque gain."""
-    if actuation is None:
-        return None, None
-    if actuation.electrical:
-        return Motor(
-            actuation.params, shape, np.zeros(shape[-1]) if constant is None else constant
-        ), None
-    return None, actuation.input_gain()
+Acceleration = Callable[[float, FloatArray, FloatArray, FloatArray, States], FloatArray]
+"""``a(t, q, v, tau, x)`` [rad/s²]: the plant's acceleration under the torque ``tau``."""
+
+
+def _chain(
+    forward_dynamics: Callable[[FloatArray, FloatArray, FloatArray], FloatArray],
+    acting: Sequence[Term],
+    stateful: Sequence[Term],
+) -> Acceleration:
+    """ABA(q, q̇, τ + Σ f_i): the terms' forces added in order, each with its own state.
+
+    Written for the hot loop: no term is one call of ABA; terms without state (the usual case)
+    are a loop over their bound ``apply`` methods, none skipped.
+    """
+    if not acting:
+        return lambda t, q, v, tau, x: forward_dynamics(q, v, tau)
+    slots = tuple(stateful.index(term) if term.has_state else -1 for term in acting)
+    if all(slot < 0 for slot in slots):
+        if len(acting) == 1:
+            only = acting[0].apply
+            return lambda t, q, v, tau, x: forward_dynamics(q, v, only(t, q, v, None, tau))
+        applies = tuple(term.apply for term in acting)
+
+        def stateless(
+            t: float, q: FloatArray, v: FloatArray, tau: FloatArray, x: States
+        ) -> FloatArray:
+            for apply in applies:
+                tau = apply(t, q, v, None, tau)
+            return forward_dynamics(q, v, tau)
+
+        return stateless
+    pairs = tuple((term.apply, slot) for term, slot in zip(acting, slots, strict=True))
+
+    def with_states(
+        t: float, q: FloatArray, v: FloatArray, tau: FloatArray, x: States
+    ) -> FloatArray:
+        for apply, slot in pairs:
+            tau = apply(t, q, v, x[slot] if slot >= 0 else None, tau)
+        return forward_dynamics(q, v, tau)
+
+    return with_states
 
 
 def _input_map(

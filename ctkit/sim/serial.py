@@ -28,34 +28,28 @@ from :func:`ctkit.sim.steppers.make_stepper`, and the result from
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray
 from ctkit.actuators import Actuator
 from ctkit.controllers.base import Controller, check_command
-from ctkit.exceptions import (
-    NonFiniteError,
-    SimulationDivergedError,
-    SimulationError,
-    SimulationInterrupted,
-)
+from ctkit.exceptions import NonFiniteError, SimulationError, SimulationInterrupted
 from ctkit.model import RobotModel
 from ctkit.result import SimulationResult
 from ctkit.sim import compiled
 from ctkit.sim.checks import (
     INTERRUPTED,
-    diverged_message,
+    Ending,
+    classify,
     finite_command,
     interrupted_message,
     is_usage_error,
-    nonfinite_command,
     saturate,
-    stopped_message,
 )
 from ctkit.sim.logs import Logs, allocate_signal_logs, build_result
-from ctkit.sim.plant import GravityCompensation, Plant
+from ctkit.sim.plant import Plant
 from ctkit.sim.progress import ProgressBar, SampleCallback, sample_hook
 from ctkit.sim.spec import (
     Disturbance,
@@ -69,6 +63,7 @@ from ctkit.sim.spec import (
     evaluate_disturbance,
 )
 from ctkit.sim.steppers import StateBoundError, make_stepper
+from ctkit.sim.terms import Term
 from ctkit.taskspace.contact import ContactPlane
 from ctkit.trajectory import CartesianReference, JointReference, JointSample
 
@@ -100,6 +95,7 @@ def simulate(
     contact: ContactPlane | None = None,
     actuator: Actuator | None = None,
     joint_limits: JointLimitsOption = None,
+    terms: Sequence[Term] = (),
     callback: SampleCallback | None = None,
     progress: bool | None = None,
 ) -> SimulationResult:
@@ -159,6 +155,10 @@ def simulate(
             ``(steps, nv)`` [rad], the signed excess beyond the limits (0 inside); ``None``
             (default): no stops, results as without limits. Either way a reference that leaves
             the limits gets one :class:`~ctkit.exceptions.JointLimitWarning`.
+        terms: the run's own plant terms (:class:`~ctkit.sim.terms.Term`), added after ctkit's
+            (friction, stops, loads): each adds its force, carries its state, logs its signals
+            (docs/architecture.md shows one); a run with a term the compiled kernel does not
+            implement takes the Python loop.
         callback: called as ``callback(t, q, v)`` once per sample, after it is logged (for a live
             view, e.g. :meth:`ctkit.viewer.LiveViewer.follow`); it must not modify q or v.
         progress: show a progress bar on stderr; ``None``: only when stderr is a terminal.
@@ -193,6 +193,7 @@ def simulate(
         contact=contact,
         actuator=actuator,
         joint_limits=joint_limits,
+        terms=terms,
     )
     spec = build_spec(plant, controller, reference, duration, options, q0, v0, disturbance)
     with ProgressBar(float(spec.t[-1]), f"simulate {plant.name}", enabled=progress) as bar:
@@ -200,23 +201,14 @@ def simulate(
 
 
 def single_plant(spec: RunSpec) -> Plant:
-    """The plant of one scenario: ABA, friction, disturbance function, stops, actuator, gravcomp."""
-    fn, joints = spec.disturbance_fn, tuple(spec.plant.dof_names)
+    """The plant of one scenario: ABA and the run's terms (:attr:`RunSpec.terms`), all of them."""
+    actuation = spec.actuation
     return Plant.of(
         spec.plant,
-        friction=spec.friction,
-        load=None if fn is None else functools.partial(_load, fn, joints),
-        stops=spec.stops,
+        spec.terms,
         constant=spec.constant_disturbance,
-        actuation=spec.actuation,
-        gravcomp=None if spec.gravcomp is None else GravityCompensation([spec.gravcomp]),
+        input_gain=None if actuation is None else actuation.input_gain(),
     )
-
-
-def _load(
-    fn: Callable[..., ArrayLike], joints: tuple[str, ...], t: float, q: FloatArray, v: FloatArray
-) -> FloatArray:
-    return evaluate_disturbance(fn, t, q, v, joints)
 
 
 def run(
@@ -242,17 +234,17 @@ def run(
     )
     controller, limit, dt, steps = spec.controller, spec.limit, spec.dt, spec.steps
     nq, nv, last = spec.plant.nq, spec.plant.nv, steps - 1
+    x = plant.initial_states(())  # the terms' states ((): none)
     logs = Logs(
         steps,
         nq,
         nv,
         saturating=limit is not None,
         constant=spec.constant_disturbance,
-        motor=plant.motor is not None,
+        states=[(term.state_name(), x0) for term, x0 in zip(plant.stateful, x, strict=True)],
     )
     compute, advance, signals = controller.compute, controller.advance, controller.signals
-    dist_fn, motor, motor_log = spec.disturbance_fn, plant.motor, logs.motor_current
-    current_log = motor_log if motor is not None else None  # (motor is None without currents)
+    dist_fn, state_logs = spec.disturbance_fn, logs.states
     joints = tuple(spec.plant.dof_names)
     state_log, q_log, v_log = logs.state, logs.q, logs.v
     tau_cmd_log, tau_log = logs.tau_cmd, logs.tau
@@ -289,7 +281,7 @@ def run(
                 raise _DivergedError(stop, "")
             if end == "nonfinite":
                 raise _NonFiniteCommandError
-            if end != "completed":
+            if end != "completed":  # (a failure inside the kernel: a bug, said as such)
                 k = min(count, last)  # (the sample it failed at, for the message)
                 raise RuntimeError(end)
             return result("completed", "")
@@ -322,8 +314,9 @@ def run(
                 values = signals()
                 for name, log in signal_logs:
                     log[k] = values[name]
-            if current_log is not None:
-                current_log[k] = motor.current  # type: ignore[union-attr]
+            if state_logs:
+                for log, state in zip(state_logs, x, strict=True):
+                    log[k] = state
             count = k + 1
             if not finite_command(tau_cmd):  # (logged whole, then refused: never applied)
                 raise _NonFiniteCommandError
@@ -333,21 +326,17 @@ def run(
                 break
             advance(dt, tau)
             try:
-                q, v = step(t, q, v, tau)
+                q, v, x = step(t, q, v, x, tau)
             except StateBoundError as stopped:
                 raise _DivergedError(stopped.time, stopped.reason) from None
     except _NonFiniteCommandError:
-        cause = nonfinite_command(tau_cmd_log[count - 1], spec, float(spec.t[count - 1]))
-        assert cause is not None  # (what _NonFiniteCommandError says)
-        raise cause.with_result(result("failed", str(cause))) from None
-    except _DivergedError as diverged:
-        raise SimulationDivergedError(
-            diverged_message(
-                spec.plant.name, diverged.time, float(spec.t[count - 1]), diverged.reason
-            ),
-            diverged.time,
-            result("diverged", f"diverged at t = {diverged.time:.6g} s"),
+        when = float(spec.t[count - 1])
+        raise _raised(
+            classify("nonfinite", spec, count, when, command=tau_cmd_log[count - 1]), result
         ) from None
+    except _DivergedError as diverged:
+        ending = classify("diverged", spec, count, diverged.time, reason=diverged.reason)
+        raise _raised(ending, result) from None
     except KeyboardInterrupt as interrupt:
         partial = [result("interrupted", INTERRUPTED)] if count else []
         time = float(spec.t[count - 1]) if count else None
@@ -363,16 +352,22 @@ def run(
     except Exception as exc:
         if is_usage_error(exc, k):
             raise
-        raise _failure(exc, float(spec.t[k]), count, result) from exc
+        message = f"{type(exc).__name__}: {exc}"
+        raise _failed(spec, count, float(spec.t[k]), message, result) from exc
     return result("completed", "")
 
 
-def _failure(
-    exc: Exception, t: float, count: int, result: Callable[[str, str], SimulationResult]
-) -> SimulationError:
-    """The error for ``exc`` raised at time ``t``, carrying the ``count`` samples logged."""
-    message = f"{type(exc).__name__}: {exc}"
-    return SimulationError(stopped_message(t, message, count), result("failed", message))
+def _raised(ending: Ending, result: Callable[[str, str], SimulationResult]) -> Exception:
+    """The error ``simulate`` raises for ``ending``, with the result it classified."""
+    assert ending.error is not None  # (a run that did not complete)
+    return ending.error(result(ending.status, ending.message))
+
+
+def _failed(
+    spec: RunSpec, count: int, t: float, message: str, result: Callable[[str, str], SimulationResult]
+) -> Exception:
+    """The error of a run that failed at time ``t`` [s], carrying the ``count`` samples logged."""
+    return _raised(classify("failed", spec, count, t, reason=message), result)
 
 
 class _NonFiniteCommandError(Exception):

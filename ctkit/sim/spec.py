@@ -36,10 +36,11 @@ from ctkit.exceptions import (
 )
 from ctkit.model import RobotModel
 from ctkit.sim.friction import FrictionOption, JointFriction, resolve_friction
-from ctkit.sim.plant import Actuation, JointStops
+from ctkit.sim.plant import Actuation, GravityCompensation, JointStops
 from ctkit.sim.progress import SampleCallback
 from ctkit.sim.steppers import INTEGRATORS
 from ctkit.sim.task_run import TaskRun, prepare_task_run
+from ctkit.sim.terms import Load, Term
 from ctkit.taskspace.contact import ContactPlane
 from ctkit.trajectory import CartesianReference, JointReference, JointSample
 
@@ -89,6 +90,7 @@ class SimulateOptions(TypedDict, total=False):
     contact: ContactPlane | None
     actuator: Actuator | None
     joint_limits: JointLimitsOption
+    terms: Sequence[Term]
     callback: SampleCallback | None
     progress: bool | None
 
@@ -108,6 +110,7 @@ class RunOptions:
     contact: ContactPlane | None = None
     actuator: Actuator | None = None
     joint_limits: JointLimitsOption = None
+    terms: Sequence[Term] = ()
 
     @classmethod
     def of(cls, caller: str, options: dict[str, Any]) -> RunOptions:
@@ -153,6 +156,10 @@ class RunSpec:
         task: the task-space logging and contact of the run.
         stops: the joint stops, or ``None``.
         gravcomp: the plant's gravity-compensation model (its ``gravcomp_model``), or ``None``.
+        terms: the plant's terms (:mod:`ctkit.sim.terms`), in the order their forces add: the
+            actuator's, the friction, the stops, the gravity compensation, the state-dependent
+            load, then the run's own (``terms=``). The loops build the plant from these alone;
+            the fields above that describe the same effects are what the compiled kernel reads.
     """
 
     plant: RobotModel
@@ -178,6 +185,7 @@ class RunSpec:
     task: TaskRun
     stops: JointStops | None
     gravcomp: pin.Model | None
+    terms: tuple[Term, ...]
 
     @property
     def steps(self) -> int:
@@ -278,6 +286,7 @@ def build_spec(
         check_substeps(n_sub, "friction", options.friction, dt)
     # tuned on the plant as simulated: a drive's reflected inertia N² J_m is part of the mass
     stops = _stops(simulated, options.joint_limits, dt / n_sub, t, q_ref)
+    terms = _terms(actuation, friction, stops, simulated, function, options.terms)
     context = RunContext(
         t=t,
         reference=JointSample(q_ref, sample.v, sample.a),
@@ -311,7 +320,42 @@ def build_spec(
         task=task,
         stops=stops,
         gravcomp=simulated.gravcomp_model,
+        terms=terms,
     )
+
+
+def _terms(
+    actuation: Actuation | None,
+    friction: JointFriction | None,
+    stops: JointStops | None,
+    plant: RobotModel,
+    function: DisturbanceFunction | None,
+    extra: Sequence[Term],
+) -> tuple[Term, ...]:
+    """The plant's terms, in the order their forces add (see :attr:`RunSpec.terms`).
+
+    Raises:
+        InvalidParameterError: an entry of ``terms=`` is not a :class:`~ctkit.sim.terms.Term`.
+    """
+    terms: list[Term] = [] if actuation is None else actuation.terms()
+    if friction is not None:
+        terms.append(friction)
+    if stops is not None:
+        terms.append(stops)
+    if plant.gravcomp_model is not None:
+        terms.append(GravityCompensation([plant.gravcomp_model]))
+    if function is not None:
+        joints = tuple(plant.dof_names)
+        terms.append(Load(functools.partial(evaluate_disturbance, function, joints=joints), function))
+    if isinstance(extra, Term) or not isinstance(extra, Sequence):
+        raise InvalidParameterError("terms", extra, "expected a sequence of ctkit.sim.terms.Term")
+    for term in extra:
+        if not isinstance(term, Term):
+            raise InvalidParameterError(
+                "terms", term, "expected a ctkit.sim.terms.Term (see docs/architecture.md)"
+            )
+        terms.append(term)
+    return tuple(terms)
 
 
 _INSIDE: weakref.WeakValueDictionary[tuple[int, bytes, bytes], FloatArray] = (

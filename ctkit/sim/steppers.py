@@ -1,18 +1,18 @@
 """The one stepper factory: plant integrators over one control period under a held input.
 
 Every integrator here works on states of any leading shape — one scenario ``(nq,)``/``(nv,)`` or
-a batch ``(B, nq)``/``(B, nv)`` — given the plant's acceleration ``a(t, q, v, τ)`` and the
-configuration update ``q ⊕ δ`` (:class:`~ctkit.sim.plant.Plant`). Each period of ``dt`` is
-``n_sub`` steps of ``h = dt / n_sub``:
+a batch ``(B, nq)``/``(B, nv)`` — given the plant's acceleration ``a(t, q, v, τ, x)``, the
+configuration update ``q ⊕ δ`` and the states x of the plant's terms that carry one, with their
+rates ẋ = g(t, q, v, x, u) (:class:`~ctkit.sim.plant.Plant`, :mod:`ctkit.sim.terms`). Each
+period of ``dt`` is ``n_sub`` steps of ``h = dt / n_sub``:
 
-* Euler (semi-implicit): v ← v + h a(t, q, v, τ),  q ← q ⊕ h v;
-* RK4: the classical four stages on (q, v), with q̇ = v;
-* adaptive: scipy's ``solve_ivp`` (DOP853) on (δ, v) with q = q_k ⊕ δ, tolerances ``rtol``/``atol``.
+* Euler (semi-implicit): v ← v + h a(t, q, v, τ, x),  q ← q ⊕ h v,  x ← each term's update
+  (explicit, or backward Euler for a DC motor's currents: stable at any step);
+* RK4: the classical four stages on (q, v, x), with q̇ = v;
+* adaptive: scipy's ``solve_ivp`` (DOP853) on (δ, v, x) with q = q_k ⊕ δ, tolerances
+  ``rtol``/``atol``.
 
-With a full-order DC motor (:class:`~ctkit.sim.plant.Motor`) the held input u is the voltage and
-the armature currents i are states too, L di/dt = u − R i − K_b N q̇, τ = N K_m i − τ_D: Euler
-updates them by backward Euler (stable at any step), RK4 and the adaptive solver integrate
-(q, v, i) together.
+A plant without state takes each scheme's hot path, on (q, v) alone (x stays ``()``).
 
 :func:`make_stepper` is the factory both loops (:func:`ctkit.simulate`,
 :func:`ctkit.simulate_batch`) call; the module functions are the integrators it binds.
@@ -23,22 +23,22 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ctkit._validation import FloatArray
 
-if TYPE_CHECKING:
-    from ctkit.sim.plant import Motor, Plant
+from ctkit.sim.plant import Acceleration, Plant, States
 
 __all__ = [
     "ADAPTIVE_BUDGET",
     "INTEGRATORS",
     "Acceleration",
-    "Drive",
     "Plus",
+    "StateRate",
+    "StateUpdate",
+    "States",
     "StateBoundError",
     "Stepper",
     "adaptive_period",
@@ -48,9 +48,14 @@ __all__ = [
 ]
 
 INTEGRATORS = ("rk4", "euler", "adaptive")
-Acceleration = Callable[[float, FloatArray, FloatArray, FloatArray], FloatArray]
 Plus = Callable[[FloatArray, FloatArray], FloatArray]
-Stepper = Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]
+Stepper = Callable[
+    [float, FloatArray, FloatArray, "States", FloatArray], tuple[FloatArray, FloatArray, "States"]
+]
+"""``step(t, q, v, x, u) -> (q, v, x)``: one control period under the held input ``u``."""
+_Inner = Callable[..., tuple[FloatArray, FloatArray, "States"]]
+StateRate = Callable[[float, FloatArray, FloatArray, "States", FloatArray], "States"]
+StateUpdate = Callable[[float, FloatArray, FloatArray, "States", FloatArray, float], "States"]
 ADAPTIVE_BUDGET = 20_000
 """Right-hand-side evaluations the adaptive integrator may spend on one control period."""
 
@@ -76,67 +81,42 @@ class _BudgetError(Exception):
     """The right-hand side was evaluated more often than the period's budget allows."""
 
 
-class Drive(Protocol):
-    """The input side of a plant over a period: its current states and the torque they give."""
-
-    current: Any
-
-    def torque(self, current: Any) -> FloatArray:
-        """The net joint torque [N·m] at the currents."""
-        ...
-
-    def current_rate(self, u: FloatArray, v: FloatArray, current: Any) -> Any:
-        """di/dt [A/s] under the held input ``u``."""
-        ...
-
-    def implicit_current(self, current: Any, u: FloatArray, v: FloatArray, h: float) -> Any:
-        """The currents after a backward-Euler step of ``h`` [s]."""
-        ...
-
-
-class _Held:
-    """The drive of a plant without current states: the held net torque, whatever the state."""
-
-    __slots__ = ("current", "tau")
-
-    def __init__(self, tau: FloatArray) -> None:
-        self.tau = tau
-        self.current = 0.0
-
-    def torque(self, current: Any) -> FloatArray:
-        return self.tau
-
-    def current_rate(self, u: FloatArray, v: FloatArray, current: Any) -> float:
-        return 0.0
-
-    def implicit_current(self, current: Any, u: FloatArray, v: FloatArray, h: float) -> float:
-        return 0.0
-
-
 def euler_period(
     acc: Acceleration,
     plus: Plus,
     t: float,
     q: FloatArray,
     v: FloatArray,
+    x: States,
     tau: FloatArray,
     n_sub: int,
     h: float,
-    motor: Motor | None = None,
-) -> tuple[FloatArray, FloatArray]:
-    """(q, v) after ``n_sub`` semi-implicit Euler steps of ``h`` [s] from time ``t`` [s].
+    u: FloatArray | None = None,
+    states: StateUpdate | None = None,
+) -> tuple[FloatArray, FloatArray, States]:
+    """(q, v, x) after ``n_sub`` semi-implicit Euler steps of ``h`` [s] from time ``t`` [s].
 
-    Without a motor ``tau`` is the net joint torque [N·m]; with one it is the voltage [V] and
-    the currents advance by backward Euler, i ← (L i + h (u − N K_b v)) / (L + h R).
+    ``tau`` is the held net joint torque [N·m]; the terms' states ``x`` advance after (q, v)
+    by their own update ``states(t, q, v, x, u, h)`` under the held input ``u`` (a DC motor's
+    currents by backward Euler, i ← (L i + h (u − N K_b v)) / (L + h R)).
     """
-    drive: Drive = _Held(tau) if motor is None else motor
-    current, torque, implicit = drive.current, drive.torque, drive.implicit_current
+    if states is None:  # the hot path: no state but (q, v)
+        for i in range(n_sub):
+            v = v + h * acc(t + i * h, q, v, tau, x)
+            q = plus(q, h * v)
+        return q, v, x
+    held = tau if u is None else u
     for i in range(n_sub):
-        v = v + h * acc(t + i * h, q, v, torque(current))
+        ts = t + i * h
+        v = v + h * acc(ts, q, v, tau, x)
         q = plus(q, h * v)
-        current = implicit(current, tau, v, h)
-    drive.current = current
-    return q, v
+        x = states(ts, q, v, x, held, h)
+    return q, v, x
+
+
+def _axpy(x: States, a: float, d: States) -> States:
+    """x + a d, term by term."""
+    return tuple(xi + a * di for xi, di in zip(x, d, strict=True))
 
 
 def rk4_period(
@@ -145,48 +125,51 @@ def rk4_period(
     t: float,
     q: FloatArray,
     v: FloatArray,
+    x: States,
     tau: FloatArray,
     n_sub: int,
     h: float,
-    motor: Motor | None = None,
-) -> tuple[FloatArray, FloatArray]:
-    """(q, v) after ``n_sub`` classical RK4 steps of ``h`` [s] from time ``t`` [s].
+    u: FloatArray | None = None,
+    rates: StateRate | None = None,
+) -> tuple[FloatArray, FloatArray, States]:
+    """(q, v, x) after ``n_sub`` classical RK4 steps of ``h`` [s] from time ``t`` [s].
 
-    Without a motor ``tau`` is the net joint torque [N·m], held; with one it is the voltage [V]
-    and the four stages carry the currents too (di/dt from :meth:`Motor.current_rate`). The two
-    cases are one scheme; the first is written without the current terms because it is the
-    simulator's hot path (the current arithmetic on a held torque cost 8 % of a UR5 RK4 step).
+    ``tau`` is the held net joint torque [N·m]; with terms that carry state the four stages
+    carry (q, v, x) together, ẋ = ``rates(t, q, v, x, u)`` under the held input ``u``. The two
+    cases are one scheme; the first is written without the state arithmetic because it is the
+    simulator's hot path.
     """
     half, sixth = 0.5 * h, h / 6.0
-    if motor is None:  # the hot path: the four stages on (q, v) alone
+    if rates is None:  # the hot path: the four stages on (q, v) alone
         for i in range(n_sub):
             ts = t + i * h
-            a1 = acc(ts, q, v, tau)
+            a1 = acc(ts, q, v, tau, x)
             v2 = v + half * a1
-            a2 = acc(ts + half, plus(q, half * v), v2, tau)
+            a2 = acc(ts + half, plus(q, half * v), v2, tau, x)
             v3 = v + half * a2
-            a3 = acc(ts + half, plus(q, half * v2), v3, tau)
+            a3 = acc(ts + half, plus(q, half * v2), v3, tau, x)
             v4 = v + h * a3
-            a4 = acc(ts + h, plus(q, h * v3), v4, tau)
+            a4 = acc(ts + h, plus(q, h * v3), v4, tau, x)
             q = plus(q, sixth * (v + 2.0 * (v2 + v3) + v4))
             v = v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
-        return q, v
-    drive: Drive = motor
-    c, rate, torque = drive.current, drive.current_rate, drive.torque
+        return q, v, x
+    held = tau if u is None else u
     for i in range(n_sub):
         ts = t + i * h
-        a1, d1 = acc(ts, q, v, torque(c)), rate(tau, v, c)
-        v2, c2 = v + half * a1, c + half * d1
-        a2, d2 = acc(ts + half, plus(q, half * v), v2, torque(c2)), rate(tau, v2, c2)
-        v3, c3 = v + half * a2, c + half * d2
-        a3, d3 = acc(ts + half, plus(q, half * v2), v3, torque(c3)), rate(tau, v3, c3)
-        v4, c4 = v + h * a3, c + h * d3
-        a4, d4 = acc(ts + h, plus(q, h * v3), v4, torque(c4)), rate(tau, v4, c4)
+        a1, d1 = acc(ts, q, v, tau, x), rates(ts, q, v, x, held)
+        v2, x2, q2 = v + half * a1, _axpy(x, half, d1), plus(q, half * v)
+        a2, d2 = acc(ts + half, q2, v2, tau, x2), rates(ts + half, q2, v2, x2, held)
+        v3, x3, q3 = v + half * a2, _axpy(x, half, d2), plus(q, half * v2)
+        a3, d3 = acc(ts + half, q3, v3, tau, x3), rates(ts + half, q3, v3, x3, held)
+        v4, x4, q4 = v + h * a3, _axpy(x, h, d3), plus(q, h * v3)
+        a4, d4 = acc(ts + h, q4, v4, tau, x4), rates(ts + h, q4, v4, x4, held)
         q = plus(q, sixth * (v + 2.0 * (v2 + v3) + v4))
         v = v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
-        c = c + sixth * (d1 + 2.0 * (d2 + d3) + d4)
-    drive.current = c
-    return q, v
+        x = tuple(
+            xi + sixth * (e1 + 2.0 * (e2 + e3) + e4)
+            for xi, e1, e2, e3, e4 in zip(x, d1, d2, d3, d4, strict=True)
+        )
+    return q, v, x
 
 
 def adaptive_period(
@@ -195,22 +178,25 @@ def adaptive_period(
     t: float,
     q: FloatArray,
     v: FloatArray,
+    x: States,
     tau: FloatArray,
     dt: float,
     rtol: float,
     atol: float,
-    motor: Motor | None = None,
+    u: FloatArray | None = None,
+    rates: StateRate | None = None,
     max_state_sq: float = math.inf,
     budget: int = ADAPTIVE_BUDGET,
-) -> tuple[FloatArray, FloatArray]:
-    """(q, v) after one period ``dt`` [s] of ``solve_ivp`` (DOP853) on (δ, v[, i]), q = q_k ⊕ δ.
+) -> tuple[FloatArray, FloatArray, States]:
+    """(q, v, x) after one period ``dt`` [s] of ``solve_ivp`` (DOP853) on (δ, v, x), q = q_k ⊕ δ.
 
-    A batch is integrated as one stacked system (one step size for every scenario, so the error
-    control covers all of them: each scenario then agrees with its serial run to the tolerance,
-    not to round-off). The solver cannot run away: a terminal event stops it where a scenario's
-    ‖(q, q̇)‖² reaches ``max_state_sq``, and it may evaluate the dynamics ``budget`` times per
-    period; either raises :class:`StateBoundError` at once, which the loops report as a
-    divergence with the run so far.
+    The terms' states ``x`` are integrated with (δ, v) as one vector, ẋ = ``rates(t, q, v, x,
+    u)``. A batch is integrated as one stacked system (one step size for every scenario, so the
+    error control covers all of them: each scenario then agrees with its serial run to the
+    tolerance, not to round-off). The solver cannot run away: a terminal event stops it where a
+    scenario's ‖(q, q̇)‖² reaches ``max_state_sq``, and it may evaluate the dynamics ``budget``
+    times per period; either raises :class:`StateBoundError` at once, which the loops report as
+    a divergence with the run so far.
 
     Raises:
         StateBoundError: the state bound was reached, or the budget spent, inside the period.
@@ -219,34 +205,42 @@ def adaptive_period(
     from scipy.integrate import solve_ivp
 
     shape, n = v.shape, v.size
-    torque = None if motor is None else motor.torque
-    rate = None if motor is None else motor.current_rate
+    held = tau if u is None else u
+    shapes = [xi.shape for xi in x]
+    ends = np.cumsum([2 * n] + [xi.size for xi in x]).tolist()
     calls = [0]
 
-    def rhs(s: float, x: FloatArray) -> FloatArray:
+    def split(y: FloatArray) -> States:
+        return tuple(
+            y[a:b].reshape(s) for a, b, s in zip(ends[:-1], ends[1:], shapes, strict=True)
+        )
+
+    def rhs(s: float, y: FloatArray) -> FloatArray:
         calls[0] += 1
         if calls[0] > budget:
             raise _BudgetError
-        vs = x[n : 2 * n].reshape(shape)
-        qs = plus(q, x[:n].reshape(shape))
-        if torque is None or rate is None:
-            return np.concatenate((x[n:], acc(s, qs, vs, tau).ravel()))
-        c = x[2 * n :].reshape(shape)
-        a = acc(s, qs, vs, torque(c))
-        return np.concatenate((vs.ravel(), a.ravel(), rate(tau, vs, c).ravel()))
+        vs = y[n : 2 * n].reshape(shape)
+        qs = plus(q, y[:n].reshape(shape))
+        if rates is None:
+            return np.concatenate((y[n:], acc(s, qs, vs, tau, x).ravel()))
+        xs = split(y)
+        a = acc(s, qs, vs, tau, xs)
+        return np.concatenate(
+            (vs.ravel(), a.ravel(), *(d.ravel() for d in rates(s, qs, vs, xs, held)))
+        )
 
-    def sizes(x: FloatArray) -> FloatArray:
-        """‖(q, q̇)‖² of every row of the state ``x``."""
-        qs = plus(q, x[:n].reshape(shape)).reshape(-1, q.shape[-1])
-        vs = x[n : 2 * n].reshape(-1, shape[-1])
+    def sizes(y: FloatArray) -> FloatArray:
+        """‖(q, q̇)‖² of every row of the state ``y``."""
+        qs = plus(q, y[:n].reshape(shape)).reshape(-1, q.shape[-1])
+        vs = y[n : 2 * n].reshape(-1, shape[-1])
         return np.asarray(np.einsum("bi,bi->b", qs, qs) + np.einsum("bi,bi->b", vs, vs))
 
-    def bound(s: float, x: FloatArray) -> float:
-        size = sizes(x)
+    def bound(s: float, y: FloatArray) -> float:
+        size = sizes(y)
         return float(max_state_sq - size.max()) if np.all(np.isfinite(size)) else -1.0
 
     bound.terminal = True  # type: ignore[attr-defined]
-    parts = [np.zeros(n), v.ravel()] + ([] if motor is None else [motor.current.ravel()])
+    parts = [np.zeros(n), v.ravel()] + ([] if rates is None else [xi.ravel() for xi in x])
     events = None if math.isinf(max_state_sq) else bound
     try:
         sol = solve_ivp(
@@ -273,10 +267,9 @@ def adaptive_period(
         )
     if not sol.success:
         raise FloatingPointError(f"solve_ivp failed: {sol.message}")
-    x = sol.y[:, -1]
-    if motor is not None:
-        motor.current = x[2 * n :].reshape(shape)
-    return plus(q, x[:n].reshape(shape)), x[n : 2 * n].reshape(shape)
+    y = sol.y[:, -1]
+    states = x if rates is None else split(y)
+    return plus(q, y[:n].reshape(shape)), y[n : 2 * n].reshape(shape), states
 
 
 def make_stepper(
@@ -288,12 +281,14 @@ def make_stepper(
     atol: float = 1e-11,
     max_state_sq: float = math.inf,
 ) -> Stepper:
-    """The function ``step(t, q, v, u) -> (q, v)`` advancing ``plant`` over one control period.
+    """The function ``step(t, q, v, x, u) -> (q, v, x)`` advancing ``plant`` over one period.
 
     ``u`` is the plant's input held over the period (after saturation): the joint torque
     [N·m], or a DC motor's voltage [V]; :meth:`~ctkit.sim.plant.Plant.input_torque` maps it to
     the constant part of the net joint torque (the constant disturbance removed), and
-    ``plant.acceleration`` adds the state-dependent effects.
+    ``plant.acceleration`` adds every term's force; ``x`` are the states of the terms that
+    carry one (:attr:`~ctkit.sim.plant.Plant.stateful`), integrated with (q, v) by every
+    integrator, and passed through unchanged (``()``) by a plant without.
 
     Args:
         plant: the plant dynamics (one scenario or a batch).
@@ -305,47 +300,55 @@ def make_stepper(
         atol: absolute tolerance of the adaptive integrator.
         max_state_sq: the divergence bound ‖(q, q̇)‖² the adaptive integrator stops at.
     """
-    acc, plus, motor = plant.acceleration, plant.plus, plant.motor
+    acc, plus = plant.acceleration, plant.plus
+    stateful = bool(plant.stateful)
+    rates = plant.state_rates if stateful else None
     if integrator == "adaptive":
-        step: Stepper = functools.partial(
+        step: _Inner = functools.partial(
             adaptive_period,
             acc,
             plus,
             dt=dt,
             rtol=rtol,
             atol=atol,
-            motor=motor,
+            rates=rates,
             max_state_sq=max_state_sq,
         )
     elif integrator == "euler":
         h = dt / n_sub
         bare = plant.bare_forward_dynamics
-        if motor is None and n_sub == 1 and bare is not None and plant.is_euclidean:
+        if not stateful and n_sub == 1 and bare is not None and plant.is_euclidean:
             # the common case, without the loop: v ← v + h·ABA(q, v, τ); q ← q + h·v
             def euler_bare(
-                t: float, q: FloatArray, v: FloatArray, tau: FloatArray
-            ) -> tuple[FloatArray, FloatArray]:
+                t: float,
+                q: FloatArray,
+                v: FloatArray,
+                x: States,
+                tau: FloatArray,
+                u: FloatArray | None = None,
+            ) -> tuple[FloatArray, FloatArray, States]:
                 v = v + h * bare(q, v, tau)
-                return q + h * v, v
+                return q + h * v, v, x
 
             step = euler_bare
         else:
-            step = functools.partial(euler_period, acc, plus, n_sub=n_sub, h=h, motor=motor)
+            euler_states = plant.euler_states if stateful else None
+            step = functools.partial(euler_period, acc, plus, n_sub=n_sub, h=h, states=euler_states)
     else:
-        n = n_sub if motor is None else max(n_sub, motor.rk4_substeps(dt))
-        if n > n_sub:  # the motor's electrical time constant L/R sets the step
+        n = max(n_sub, plant.rk4_substeps(dt))
+        if n > n_sub:  # a term's state (a DC motor's L/R) sets the step
             from ctkit.sim.spec import check_substeps
 
             check_substeps(n, "actuator", "a DCMotor with L/R this small (try .reduced())", dt)
-        step = functools.partial(rk4_period, acc, plus, n_sub=n, h=dt / n, motor=motor)
+        step = functools.partial(rk4_period, acc, plus, n_sub=n, h=dt / n, rates=rates)
     to_torque = plant.input_torque
-    if to_torque is None:
+    if to_torque is None:  # (the held input is the joint torque: the stepper itself)
         return step
     inner = step
 
     def with_input(
-        t: float, q: FloatArray, v: FloatArray, u: FloatArray
-    ) -> tuple[FloatArray, FloatArray]:
-        return inner(t, q, v, to_torque(u))
+        t: float, q: FloatArray, v: FloatArray, x: States, u: FloatArray
+    ) -> tuple[FloatArray, FloatArray, States]:
+        return inner(t, q, v, x, to_torque(u), u=u)
 
     return with_input
