@@ -1,6 +1,7 @@
-"""The checks both loops apply, written once: saturation, the state bound, the command's finiteness,
-and the one classification of how a run ended (:func:`classify`), which the serial loop, the
-lockstep loop and the compiled kernel's results all use.
+"""The checks both loops apply, written once: saturation, the state bound, the run's end.
+
+The command's finiteness, and the one classification of how a run ended (:func:`classify`),
+which the serial loop, the lockstep loop and the compiled kernel's results all use.
 
 The controller-output check is :func:`ctkit.controllers.check_command` (the per-scenario fallback
 of the batched controllers uses it too); the checks of a run's inputs are in

@@ -238,7 +238,9 @@ class JointFriction(Term):
     @classmethod
     def stack(cls, terms: Sequence[Term | None], batch: Batch) -> Term | None:
         """The scenarios' frictions as one on ``(B, nv)`` (:func:`stack_friction`)."""
-        return stack_friction([t if isinstance(t, JointFriction) else None for t in terms], batch.nv)
+        return stack_friction(
+            [t if isinstance(t, JointFriction) else None for t in terms], batch.nv
+        )
 
     def creep_velocity(self, load: FloatArray | float) -> FloatArray:
         """The steady velocity q̇ = τ / (B + F_c/v_s) [rad/s] under a load |τ| < F_c (bound).

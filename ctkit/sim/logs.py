@@ -3,7 +3,8 @@
 :class:`Logs` preallocates every per-sample array with an optional leading batch axis — state
 rows ``(steps, [B,] nq + nv)`` (one row is (q, q̇), so one dot product gives ‖(q, q̇)‖²), the
 plant input commanded and applied ``(steps, [B,] nv)``, the disturbance ``([B,] steps, nv)``,
-the states of the plant's terms (a full DC motor's currents) — and :meth:`Logs.trace` gives one scenario's views. Then
+the states of the plant's terms (a full DC motor's currents) — and :meth:`Logs.trace` gives
+one scenario's views. Then
 :func:`build_result` turns a scenario's trace into its :class:`~ctkit.SimulationResult`, with the
 controller's, the task's and every plant term's signals (:meth:`~ctkit.sim.terms.Term.signals`:
 the motor's, the joint stops'), and honest units: ``tau`` is
@@ -110,7 +111,9 @@ class Logs:
                 self.tau_cmd[:count],
                 self.disturbance[:count],
                 count,
-                states={n: log[:count] for n, log in zip(self.state_names, self.states, strict=True)},
+                states={
+                    n: log[:count] for n, log in zip(self.state_names, self.states, strict=True)
+                },
             )
         return Trace(
             self.q[:count, b],
@@ -119,7 +122,9 @@ class Logs:
             self.tau_cmd[:count, b],
             self.disturbance[b, :count],
             count,
-            states={n: log[:count, b] for n, log in zip(self.state_names, self.states, strict=True)},
+            states={
+                n: log[:count, b] for n, log in zip(self.state_names, self.states, strict=True)
+            },
         )
 
 

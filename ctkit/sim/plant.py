@@ -194,6 +194,8 @@ class Motor(Term):
         self, t: float, q: FloatArray, v: FloatArray, x: FloatArray | None, tau: FloatArray
     ) -> FloatArray:
         """τ + N K_m i [N·m]."""
+        if x is None:
+            raise InvalidParameterError("x", x, "the motor's force needs its currents")
         return np.asarray(tau + self.kt * x)
 
     def rate(
@@ -310,9 +312,7 @@ class JointStops(Term):
         first = next(term for term in terms if isinstance(term, JointStops))
         stops: list[JointStops] = []
         for b, term in enumerate(terms):
-            if not isinstance(term, JointStops) or not np.array_equal(
-                term.q_index, first.q_index
-            ):
+            if not isinstance(term, JointStops) or not np.array_equal(term.q_index, first.q_index):
                 raise InvalidParameterError(
                     f"plants[{b}]", batch.names[b], "every scenario needs the same limited joints"
                 )
@@ -434,7 +434,7 @@ States = tuple[FloatArray, ...]
 
 
 class Plant:
-    """q̈ = f(t, q, q̇, τ, x) of one scenario or a batch: the one right-hand side both loops integrate.
+    """q̈ = f(t, q, q̇, τ, x) of one scenario or a batch: the one right-hand side of both loops.
 
     M(q) q̈ + N(q, q̇) = τ + Σ_i f_i(t, q, q̇, x_i), the f_i the :attr:`terms` in their order,
     and ẋ_i = g_i(t, q, q̇, x_i, u) for the terms with state (:attr:`stateful`).
@@ -517,9 +517,7 @@ class Plant:
         self, t: float, q: FloatArray, v: FloatArray, x: States, u: FloatArray
     ) -> States:
         """Every stateful term's ẋ under the held input ``u``."""
-        return tuple(
-            term.rate(t, q, v, xi, u) for term, xi in zip(self.stateful, x, strict=True)
-        )
+        return tuple(term.rate(t, q, v, xi, u) for term, xi in zip(self.stateful, x, strict=True))
 
     def euler_states(
         self, t: float, q: FloatArray, v: FloatArray, x: States, u: FloatArray, h: float

@@ -35,7 +35,7 @@ from numpy.typing import ArrayLike
 from ctkit._validation import FloatArray
 from ctkit.actuators import Actuator
 from ctkit.controllers.base import Controller, check_command
-from ctkit.exceptions import NonFiniteError, SimulationError, SimulationInterrupted
+from ctkit.exceptions import NonFiniteError, SimulationInterrupted
 from ctkit.model import RobotModel
 from ctkit.result import SimulationResult
 from ctkit.sim import compiled
@@ -364,7 +364,11 @@ def _raised(ending: Ending, result: Callable[[str, str], SimulationResult]) -> E
 
 
 def _failed(
-    spec: RunSpec, count: int, t: float, message: str, result: Callable[[str, str], SimulationResult]
+    spec: RunSpec,
+    count: int,
+    t: float,
+    message: str,
+    result: Callable[[str, str], SimulationResult],
 ) -> Exception:
     """The error of a run that failed at time ``t`` [s], carrying the ``count`` samples logged."""
     return _raised(classify("failed", spec, count, t, reason=message), result)

@@ -346,7 +346,9 @@ def _terms(
         terms.append(GravityCompensation([plant.gravcomp_model]))
     if function is not None:
         joints = tuple(plant.dof_names)
-        terms.append(Load(functools.partial(evaluate_disturbance, function, joints=joints), function))
+        terms.append(
+            Load(functools.partial(evaluate_disturbance, function, joints=joints), function)
+        )
     if isinstance(extra, Term) or not isinstance(extra, Sequence):
         raise InvalidParameterError("terms", extra, "expected a sequence of ctkit.sim.terms.Term")
     for term in extra:

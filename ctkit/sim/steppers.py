@@ -28,7 +28,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ctkit._validation import FloatArray
-
 from ctkit.sim.plant import Acceleration, Plant, States
 
 __all__ = [
@@ -36,10 +35,10 @@ __all__ = [
     "INTEGRATORS",
     "Acceleration",
     "Plus",
+    "StateBoundError",
     "StateRate",
     "StateUpdate",
     "States",
-    "StateBoundError",
     "Stepper",
     "adaptive_period",
     "euler_period",
@@ -115,7 +114,7 @@ def euler_period(
 
 
 def _axpy(x: States, a: float, d: States) -> States:
-    """x + a d, term by term."""
+    """X + a d, term by term."""
     return tuple(xi + a * di for xi, di in zip(x, d, strict=True))
 
 
@@ -211,9 +210,7 @@ def adaptive_period(
     calls = [0]
 
     def split(y: FloatArray) -> States:
-        return tuple(
-            y[a:b].reshape(s) for a, b, s in zip(ends[:-1], ends[1:], shapes, strict=True)
-        )
+        return tuple(y[a:b].reshape(s) for a, b, s in zip(ends[:-1], ends[1:], shapes, strict=True))
 
     def rhs(s: float, y: FloatArray) -> FloatArray:
         calls[0] += 1

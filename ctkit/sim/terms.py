@@ -57,9 +57,9 @@ class Batch:
     nv: int
     names: list[str]
     active: NDArray[np.bool_]
-    call: Callable[[int, Callable[..., ArrayLike], float, FloatArray, FloatArray], FloatArray] | None = (
-        None
-    )
+    call: (
+        Callable[[int, Callable[..., ArrayLike], float, FloatArray, FloatArray], FloatArray] | None
+    ) = None
 
 
 @dataclass
@@ -133,7 +133,7 @@ class Term:
     def euler_state(
         self, t: float, q: FloatArray, v: FloatArray, x: FloatArray, u: FloatArray, h: float
     ) -> FloatArray:
-        """x after one semi-implicit Euler step of ``h`` [s] (with the step's new q, q̇).
+        """X after one semi-implicit Euler step of ``h`` [s] (with the step's new q, q̇).
 
         Explicit by default, x + h ẋ; a stiff state (the DC motor's currents) overrides it.
         """
@@ -173,8 +173,10 @@ class Term:
 
 
 class Load(Term):
-    """The state-dependent disturbance load τ_D(t, q, q̇) [N·m]: f = −τ_D (the user's function,
-    and a contact's −J_pᵀ F folded into it by :meth:`ctkit.taskspace.contact.AttachedContact.load`).
+    """The state-dependent disturbance load τ_D(t, q, q̇) [N·m]: the term's force is f = −τ_D.
+
+    τ_D is the user's function, with a contact's J_pᵀ F folded into it by
+    :meth:`ctkit.taskspace.contact.AttachedContact.load` (a contact is a state-dependent load).
 
     Attributes:
         function: τ_D(t, q, q̇) of one scenario, checked (shape, finiteness), or of a batch.
@@ -242,14 +244,14 @@ def stack_terms(per_scenario: Sequence[Sequence[Term]], batch: Batch) -> list[Te
             else:
                 kinds.insert(at, kind)
                 at += 1
-    stacked = []
+    stacked: list[Term] = []
     for kind in kinds:
         rows: list[Term | None] = [
             next((term for term in terms if _kind(term) is kind), None) for terms in per_scenario
         ]
-        term = kind.stack(rows, batch)
-        if term is not None:
-            stacked.append(term)
+        one = kind.stack(rows, batch)
+        if one is not None:
+            stacked.append(one)
     return stacked
 
 
