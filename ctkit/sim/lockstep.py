@@ -126,8 +126,10 @@ def simulate_batch(
         **options: every keyword option of :func:`ctkit.simulate` (``dt``, ``torque_limit``,
             ``friction``, ``integrator`` — ``"adaptive"`` too, as one stacked ``solve_ivp``
             system —, ``plant_dt``, ``rtol``, ``atol``, ``max_state``, ``contact``, ``actuator``,
-            ``joint_limits``, ``progress``), alike for every scenario; ``callback`` is called as
-            ``callback(t, q, v)`` once per sample with the whole batch, ``q (B, nq)`` and
+            ``joint_limits``, ``terms``, ``progress``), alike for every scenario (a run's own
+            term is one object for the whole batch, on ``(B, ...)`` arrays, unless its class
+            stacks the scenarios' own: :meth:`~ctkit.sim.terms.Term.stack`); ``callback`` is
+            called as ``callback(t, q, v)`` once per sample with the whole batch, ``q (B, nq)`` and
             ``v (B, nv)`` (rows of scenarios that stopped are stale).
 
     Returns:
@@ -464,12 +466,11 @@ class _Lockstep:
         self.bad_loads: dict[int, NonFiniteError] = {}
         self.active = np.ones(size, dtype=bool)
         batch = Batch(size, nv, [s.plant.name for s in specs], self.active, self._call)
-        actuation = first.actuation
         self.plant = Plant.of(
             models,
             stack_terms([spec.terms for spec in specs], batch),
             constant=constant if np.any(constant) else None,
-            input_gain=None if actuation is None else actuation.input_gain(),
+            actuation=first.actuation,
         )
         self.x0 = self.plant.initial_states((size,))
         # logs are (steps, B, n): a step writes one contiguous block, and a scenario's result

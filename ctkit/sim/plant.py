@@ -483,7 +483,7 @@ class Plant:
         terms: Sequence[Term] = (),
         *,
         constant: FloatArray | None = None,
-        input_gain: FloatArray | None = None,
+        actuation: Actuation | None = None,
     ) -> Plant:
         """The plant of one scenario on a model, or of a batch on a :class:`ModelBatch`.
 
@@ -491,7 +491,8 @@ class Plant:
         ``(nv,)`` arrays; a batch evaluates every scenario by its own model on ``(B, nv)``
         arrays, with ``constant`` τ_D ``(B, nv)`` and its terms stacked
         (:func:`~ctkit.sim.terms.stack_terms`). ``dynamics`` is the actuated model (or models)
-        when there are drives.
+        when there are drives; ``actuation`` sets the input map's gain
+        (:meth:`Actuation.input_gain`).
         """
         if isinstance(dynamics, RobotModel):
             forward = dynamics.unchecked.forward_dynamics
@@ -506,7 +507,7 @@ class Plant:
             is_euclidean=dynamics.is_euclidean,
             terms=terms,
             constant=constant,
-            input_gain=input_gain,
+            input_gain=None if actuation is None else actuation.input_gain(),
         )
 
     def initial_states(self, lead: tuple[int, ...]) -> States:

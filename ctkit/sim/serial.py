@@ -202,12 +202,8 @@ def simulate(
 
 def single_plant(spec: RunSpec) -> Plant:
     """The plant of one scenario: ABA and the run's terms (:attr:`RunSpec.terms`), all of them."""
-    actuation = spec.actuation
     return Plant.of(
-        spec.plant,
-        spec.terms,
-        constant=spec.constant_disturbance,
-        input_gain=None if actuation is None else actuation.input_gain(),
+        spec.plant, spec.terms, constant=spec.constant_disturbance, actuation=spec.actuation
     )
 
 
