@@ -160,3 +160,35 @@ def test_terms_must_be_terms() -> None:
     arm = ctkit.load_robot("planar2dof")
     with pytest.raises(InvalidParameterError, match="terms"):
         ctkit.simulate(arm, _controller(arm), SetPoint(TARGET), 0.1, terms=[object()])  # type: ignore[list-item]
+
+
+def test_one_classification_of_a_run_end() -> None:
+    """checks.classify: the status, message and error every loop gives an end."""
+    from ctkit.exceptions import NonFiniteError, SimulationDivergedError, SimulationError
+    from ctkit.sim.checks import INTERRUPTED, classify
+
+    arm = ctkit.load_robot("planar2dof")
+    spec = build_spec(arm, _controller(arm), SetPoint(TARGET), 0.1, RunOptions())
+    assert classify("completed", spec, 101, 0.1)[:2] == ("completed", "")
+    assert classify("interrupted", spec, 5, 0.004)[:2] == ("interrupted", INTERRUPTED)
+    diverged = classify("diverged", spec, 5, 0.005, reason="why")
+    assert diverged[:2] == ("diverged", "diverged at t = 0.005 s")
+    assert diverged.error is not None
+    error = diverged.error(None)  # type: ignore[arg-type]
+    assert isinstance(error, SimulationDivergedError)
+    assert error.time == 0.005
+    assert "(why)" in str(error)
+    assert "t = 0.004 s" in str(error)
+    refused = classify("nonfinite", spec, 3, 0.002, command=np.array([0.0, np.nan]))
+    assert refused.status == "failed"
+    assert "nan" in refused.message.lower()
+    assert refused.error is not None
+    assert isinstance(refused.error(None), NonFiniteError)
+    failed = classify("failed", spec, 3, 0.002, reason="ValueError: boom")
+    assert failed[:2] == ("failed", "ValueError: boom")
+    assert failed.error is not None
+    assert isinstance(failed.error(None), SimulationError)
+    with pytest.raises(InvalidParameterError, match="command"):
+        classify("nonfinite", spec, 3, 0.002, command=np.zeros(2))
+    with pytest.raises(InvalidParameterError, match="end"):
+        classify("exploded", spec, 3, 0.002)

@@ -69,8 +69,8 @@ class Logs:
         tau_cmd: the commanded input ``(steps, [B,] nv)``.
         tau: the applied input (the same array as ``tau_cmd`` without saturation).
         disturbance: τ_D ``([B,] steps, nv)`` [N·m], filled with its constant part.
-        states: the states of the plant's stateful terms ``(steps, [B,] ...)``, in their order,
-            with their names in :attr:`state_names`.
+        states: the states of the plant's stateful terms ``(steps, [B,] ...)``, in their order.
+        state_names: their names (:meth:`~ctkit.sim.terms.Term.state_name`).
     """
 
     def __init__(

@@ -1,4 +1,4 @@
-"""The one plant: q̈ = f(t, q, q̇, τ) for one scenario ``(nv,)`` or a lockstep batch ``(B, nv)``.
+"""The one plant: q̈ = f(t, q, q̇, τ, x) for one scenario ``(nv,)`` or a lockstep batch ``(B, nv)``.
 
 The plant follows the lab report's convention
 
@@ -12,13 +12,13 @@ through :class:`~ctkit.sim.parallel.ModelBatch` (one model per scenario, grouped
   the reduced-order DC motor's back-EMF damping);
 * τ_D: the disturbance load; its constant part is subtracted once per control period
   (:attr:`Plant.input_torque`), its state-dependent part — a user function, a contact's
-  −J_pᵀ F — at every evaluation (:attr:`Plant.load`);
+  −J_pᵀ F — at every evaluation (the term :class:`~ctkit.sim.terms.Load`);
 * τ_stop: the joint stops (:class:`JointStops`), when asked for;
 * τ_gc = g_gc(q): the gravity compensation of the file's ``gravcomp`` bodies
   (:class:`GravityCompensation`, from :attr:`ctkit.RobotModel.gravcomp_model`);
 * the actuators' reflected inertia N² J_m sits on the model's diagonal (Pinocchio's
   ``armature``); a DC motor makes the input a voltage (:class:`Motor` for the full model's
-  currents, a gain N K_m / R for the reduced one).
+  currents, the plant's first term with state, a gain N K_m / R for the reduced one).
 
 Each effect is a :class:`~ctkit.sim.terms.Term` (its force, its state, its batch form, its
 signals, whether the kernel implements it); the plant is the rigid-body dynamics plus the list of

@@ -1,11 +1,12 @@
 """Plant terms: the effects a plant adds to its rigid-body dynamics, each one object.
 
 A plant is M(q) q̈ + N(q, q̇) = τ_in(u) + Σ_i f_i(t, q, q̇, x_i), where τ_in is the held input
-map of a control period (u, or gain·u, minus the constant disturbance: :class:`~ctkit.sim.plant.
-Plant`) and each :class:`Term` i adds the generalised force f_i and may carry continuous state
-x_i with ẋ_i = g_i(t, q, q̇, x_i, u). Every integrator (:mod:`ctkit.sim.steppers`) integrates
-(q, q̇, x_1 … x_n) as one state; both loops (:func:`ctkit.simulate`, :func:`ctkit.simulate_batch`)
-build the plant from :attr:`ctkit.sim.spec.RunSpec.terms` and nothing else, so no integrator and no
+map of a control period (u, or gain·u, minus the constant disturbance:
+:class:`~ctkit.sim.plant.Plant`) and each :class:`Term` i adds the generalised force f_i and
+may carry continuous state x_i with ẋ_i = g_i(t, q, q̇, x_i, u). Every integrator
+(:mod:`ctkit.sim.steppers`) integrates (q, q̇, x_1 … x_n) as one state; both loops
+(:func:`ctkit.simulate`, :func:`ctkit.simulate_batch`) build the plant from
+:attr:`ctkit.sim.spec.RunSpec.terms` and nothing else, so no integrator and no
 loop can skip a term. A term says
 
 * the force it adds, :meth:`Term.apply` (``tau + f``), for ``(nv,)`` and ``(B, nv)`` arrays;
