@@ -153,6 +153,7 @@ def classify(
     *,
     command: FloatArray | None = None,
     reason: str = "",
+    cause: NonFiniteError | None = None,
 ) -> Ending:
     """The one classification of a run's end, for every loop (serial, lockstep, compiled).
 
@@ -165,6 +166,8 @@ def classify(
         command: the refused command ``(nv,)`` (``"nonfinite"``).
         reason: what stopped it (``"diverged"``: the integrator's reason; ``"failed"``: the
             failure's text).
+        cause: for ``"failed"``, a non-finite value (a disturbance function's) that ended the
+            run: its text is the message and ``simulate`` raises it as itself.
 
     Raises:
         InvalidParameterError: ``end`` is not one of :data:`ENDS`, or a non-finite end has no
@@ -186,6 +189,8 @@ def classify(
         cause = None if command is None else nonfinite_command(command, spec, time)
         if cause is None:
             raise InvalidParameterError("command", command, "a non-finite end needs the command")
+        return Ending("failed", str(cause), cause.with_result)
+    if end == "failed" and cause is not None:
         return Ending("failed", str(cause), cause.with_result)
     if end == "failed":
 

@@ -779,7 +779,12 @@ class _Lockstep:
         for b, error in self.bad_loads.items():
             if self.active[b]:
                 rows[b] = True
-                self.status[b], self.message[b], self.count[b] = "failed", str(error), count
+                ending = classify("failed", self.specs[b], count, error.time, cause=error)
+                self.status[b], self.message[b], self.count[b] = (
+                    ending.status,
+                    ending.message,
+                    count,
+                )
         self.bad_loads.clear()
         held = np.where(rows[:, None], self.logs.q[max(count - 1, 0)], q)
         return self._halt(rows, held, v)
@@ -835,12 +840,13 @@ class _Lockstep:
         active = self.active
         self.count[active] = logged
         for b in np.flatnonzero(active):
-            self.status[b] = "failed"
-            self.message[b] = (
+            reason = (
                 failure.message
                 if b in failure.scenarios
                 else f"stopped with the batch: {failure.message}"
             )
+            ending = classify("failed", self.specs[b], logged, float(self.t[0]), reason=reason)
+            self.status[b], self.message[b] = ending.status, ending.message
         return BatchSimulationError(
             f"{failure.message}; the samples logged before, one result per scenario, are in "
             ".results (see the chained exception)",

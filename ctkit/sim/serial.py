@@ -40,7 +40,6 @@ from ctkit.model import RobotModel
 from ctkit.result import SimulationResult
 from ctkit.sim import compiled
 from ctkit.sim.checks import (
-    INTERRUPTED,
     Ending,
     classify,
     finite_command,
@@ -334,7 +333,8 @@ def run(
         ending = classify("diverged", spec, count, diverged.time, reason=diverged.reason)
         raise _raised(ending, result) from None
     except KeyboardInterrupt as interrupt:
-        partial = [result("interrupted", INTERRUPTED)] if count else []
+        ending = classify("interrupted", spec, count, float(spec.t[max(count - 1, 0)]))
+        partial = [result(ending.status, ending.message)] if count else []
         time = float(spec.t[count - 1]) if count else None
         raise SimulationInterrupted(
             interrupted_message(
@@ -344,7 +344,8 @@ def run(
             time,
         ) from interrupt
     except NonFiniteError as exc:  # a disturbance function's value: raised as itself
-        raise exc.with_result(result("failed", str(exc))) from None
+        when = float(spec.t[max(count - 1, 0)])
+        raise _raised(classify("failed", spec, count, when, cause=exc), result) from None
     except Exception as exc:
         if is_usage_error(exc, k):
             raise
