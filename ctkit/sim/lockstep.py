@@ -472,7 +472,6 @@ class _Lockstep:
             constant=constant if np.any(constant) else None,
             actuation=first.actuation,
         )
-        self.x0 = self.plant.initial_states((size,))
         # logs are (steps, B, n): a step writes one contiguous block, and a scenario's result
         # holds the strided view [:, b] of its samples (no copy into fresh memory)
         self.logs = Logs(
@@ -482,10 +481,7 @@ class _Lockstep:
             size=size,
             saturating=self.saturating,
             constant=constant,
-            states=[
-                (term.state_name(), x0)
-                for term, x0 in zip(self.plant.stateful, self.x0, strict=True)
-            ],
+            states=self.plant.state_logs(),
         )
         self.count = np.zeros(size, dtype=np.intp)
         self.status = ["completed"] * size
@@ -604,7 +600,7 @@ class _Lockstep:
         logs, active = self.logs, self.active
         q = np.stack([spec.q0 for spec in self.specs])
         v = np.stack([spec.v0 for spec in self.specs])
-        x = self.x0  # the plant terms' states ((): none)
+        x = self.plant.x0  # the plant terms' states (n_x = 0: none)
         try:
             self._start(q, v)
         except _ScenarioCodeError as failure:
@@ -878,8 +874,8 @@ class _Lockstep:
         for b, fn in self.functions:
             if self.active[b]:
                 logs.disturbance[b, k] = self._call(b, fn, t, q[b], v[b])
-        for log, state in zip(logs.states, x, strict=True):
-            log[k] = state
+        if logs.states is not None:
+            logs.states[k] = x
         if k == 0:
             self.signals = [self._signal_logs(group, t) for group in self.groups]
         for group, signal_logs in zip(self.groups, self.signals, strict=True):

@@ -69,8 +69,8 @@ class Logs:
         tau_cmd: the commanded input ``(steps, [B,] nv)``.
         tau: the applied input (the same array as ``tau_cmd`` without saturation).
         disturbance: τ_D ``([B,] steps, nv)`` [N·m], filled with its constant part.
-        states: the states of the plant's stateful terms ``(steps, [B,] ...)``, in their order.
-        state_names: their names (:meth:`~ctkit.sim.terms.Term.state_name`).
+        states: the plant terms' states ``(steps, [B,] n_x)``, or ``None`` without state.
+        state_columns: each stateful term's ``(name, start, stop)`` columns of them.
     """
 
     def __init__(
@@ -82,11 +82,11 @@ class Logs:
         size: int | None = None,
         saturating: bool = True,
         constant: FloatArray | None = None,
-        states: Sequence[tuple[str, FloatArray]] = (),
+        states: Sequence[tuple[str, int, int]] = (),
     ) -> None:
         """Allocate; ``constant`` is τ_D's constant part, ``(nv,)`` or ``(B, nv)``.
 
-        ``states`` names each stateful term's log and gives its initial state (its shape).
+        ``states`` names each stateful term's columns ``(name, start, stop)`` of the states.
         """
         lead = () if size is None else (size,)
         self.nq = nq
@@ -98,8 +98,9 @@ class Logs:
         self.disturbance = np.zeros((*lead, steps, nv))
         if constant is not None and np.any(constant):
             self.disturbance[:] = constant[..., None, :] if size is not None else constant
-        self.state_names = [name for name, _ in states]
-        self.states = [np.zeros((steps, *np.shape(x0))) for _, x0 in states]
+        self.state_columns = list(states)
+        width = max((stop for _, _, stop in states), default=0)
+        self.states = np.zeros((steps, *lead, width)) if states else None
 
     def trace(self, count: int, b: int | None = None) -> Trace:
         """The first ``count`` samples of scenario ``b`` (``None``: the only one), as views."""
@@ -111,9 +112,7 @@ class Logs:
                 self.tau_cmd[:count],
                 self.disturbance[:count],
                 count,
-                states={
-                    n: log[:count] for n, log in zip(self.state_names, self.states, strict=True)
-                },
+                states=self._states(count, None),
             )
         return Trace(
             self.q[:count, b],
@@ -122,10 +121,15 @@ class Logs:
             self.tau_cmd[:count, b],
             self.disturbance[b, :count],
             count,
-            states={
-                n: log[:count, b] for n, log in zip(self.state_names, self.states, strict=True)
-            },
+            states=self._states(count, b),
         )
+
+    def _states(self, count: int, b: int | None) -> dict[str, FloatArray]:
+        """Each stateful term's first ``count`` states of scenario ``b``, by name."""
+        if self.states is None:
+            return {}
+        logged = self.states[:count] if b is None else self.states[:count, b]
+        return {name: logged[..., a:z] for name, a, z in self.state_columns}
 
 
 def allocate_signal_logs(

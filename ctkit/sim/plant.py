@@ -29,6 +29,7 @@ term (docs/architecture.md), never a change here.
 from __future__ import annotations
 
 import copy
+import itertools
 import math
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
@@ -429,8 +430,9 @@ def _joint_structure(model: pin.Model) -> tuple[Any, ...]:
     return structure
 
 
-States = tuple[FloatArray, ...]
-"""The states of a plant's terms that have one, in the order of the terms (empty for most)."""
+States = FloatArray
+"""The states of a plant's terms, one array ``(..., n_x)``: each stateful term's columns in the
+order of the terms (``n_x = 0`` for most plants)."""
 
 
 class Plant:
@@ -444,7 +446,9 @@ class Plant:
         nv: velocity size.
         is_euclidean: whether q ⊕ δ = q + δ.
         terms: the plant terms.
-        stateful: the terms that carry state, in order (the states are :data:`States`).
+        stateful: the terms that carry state, in order (their states are :data:`States`).
+        state_columns: each stateful term's columns ``(start, stop)`` of the states.
+        x0: the states at the start ``(*lead, n_x)`` (each term's :meth:`Term.initial_state`).
         acceleration: ``a(t, q, v, tau, x)``, ABA of τ with every term's force added.
         input_torque: u ↦ the constant net joint torque of a period (gain·u − τ_D,const), or
             ``None`` when it is u itself.
@@ -463,18 +467,26 @@ class Plant:
         terms: Sequence[Term] = (),
         constant: FloatArray | None = None,
         input_gain: FloatArray | None = None,
+        lead: tuple[int, ...] = (),
     ) -> None:
-        """Assemble the plant from its dynamics, terms and input map (see the attributes)."""
+        """Assemble the plant from its dynamics, terms and input map (see the attributes).
+
+        ``lead`` is the states' leading shape: ``()`` for one scenario, ``(B,)`` for a batch.
+        """
         self.forward_dynamics = forward_dynamics
         self.plus = plus
         self.nq, self.nv, self.is_euclidean = nq, nv, is_euclidean
         self.terms = tuple(terms)
         self.stateful = tuple(term for term in self.terms if term.has_state)
+        self.state_columns: list[tuple[int, int]] = []
         self._frozen: NDArray[np.bool_] | None = None
         self.input_torque = _input_map(constant, input_gain)
         acting = [term for term in self.terms if term.acts]
         self.bare_forward_dynamics = forward_dynamics if not acting else None
-        self.acceleration: Acceleration = _chain(forward_dynamics, acting, self.stateful)
+        self.x0 = self._initial_states(lead)
+        self.acceleration: Acceleration = _chain(
+            forward_dynamics, acting, self.stateful, self.state_columns
+        )
 
     @classmethod
     def of(
@@ -494,11 +506,13 @@ class Plant:
         when there are drives; ``actuation`` sets the input map's gain
         (:meth:`Actuation.input_gain`).
         """
+        lead: tuple[int, ...] = ()
         if isinstance(dynamics, RobotModel):
             forward = dynamics.unchecked.forward_dynamics
             plus = (lambda q, d: q + d) if dynamics.is_euclidean else dynamics.unchecked.integrate
         else:
             forward, plus = dynamics.forward_dynamics, dynamics.integrate
+            lead = (dynamics.size,)
         return cls(
             forward,
             plus,
@@ -508,24 +522,51 @@ class Plant:
             terms=terms,
             constant=constant,
             input_gain=None if actuation is None else actuation.input_gain(),
+            lead=lead,
         )
 
-    def initial_states(self, lead: tuple[int, ...]) -> States:
-        """Every stateful term's x(0), for leading shape ``lead`` (``()`` or ``(B,)``)."""
-        return tuple(term.initial_state(lead) for term in self.stateful)
+    def _initial_states(self, lead: tuple[int, ...]) -> States:
+        """Every stateful term's x(0) as one array ``(*lead, n_x)``; sets :attr:`state_columns`."""
+        parts = [term.initial_state(lead) for term in self.stateful]
+        stops = np.cumsum([0] + [part.shape[-1] for part in parts]).tolist()
+        self.state_columns = list(itertools.pairwise(stops))
+        return np.concatenate(parts, axis=-1) if parts else np.zeros((*lead, 0))
+
+    def state_logs(self) -> list[tuple[str, int, int]]:
+        """Each stateful term's name and columns ``(name, start, stop)`` of the states."""
+        return [
+            (term.state_name(), a, b)
+            for term, (a, b) in zip(self.stateful, self.state_columns, strict=True)
+        ]
 
     def state_rates(
         self, t: float, q: FloatArray, v: FloatArray, x: States, u: FloatArray
     ) -> States:
-        """Every stateful term's ẋ under the held input ``u``."""
-        return tuple(term.rate(t, q, v, xi, u) for term, xi in zip(self.stateful, x, strict=True))
+        """ẋ of every stateful term, under the held input ``u``, as one array."""
+        stateful = self.stateful
+        if len(stateful) == 1:  # (the usual case, a DC motor: the states are its own)
+            return stateful[0].rate(t, q, v, x, u)
+        return np.concatenate(
+            [
+                term.rate(t, q, v, x[..., a:b], u)
+                for term, (a, b) in zip(stateful, self.state_columns, strict=True)
+            ],
+            axis=-1,
+        )
 
     def euler_states(
         self, t: float, q: FloatArray, v: FloatArray, x: States, u: FloatArray, h: float
     ) -> States:
-        """Every stateful term's Euler update over ``h`` [s] (after q and q̇'s)."""
-        return tuple(
-            term.euler_state(t, q, v, xi, u, h) for term, xi in zip(self.stateful, x, strict=True)
+        """Every stateful term's Euler update over ``h`` [s] (after q and q̇'s), as one array."""
+        stateful = self.stateful
+        if len(stateful) == 1:
+            return stateful[0].euler_state(t, q, v, x, u, h)
+        return np.concatenate(
+            [
+                term.euler_state(t, q, v, x[..., a:b], u, h)
+                for term, (a, b) in zip(stateful, self.state_columns, strict=True)
+            ],
+            axis=-1,
         )
 
     def rk4_substeps(self, dt: float) -> int:
@@ -559,6 +600,7 @@ def _chain(
     forward_dynamics: Callable[[FloatArray, FloatArray, FloatArray], FloatArray],
     acting: Sequence[Term],
     stateful: Sequence[Term],
+    columns: Sequence[tuple[int, int]],
 ) -> Acceleration:
     """ABA(q, q̇, τ + Σ f_i): the terms' forces added in order, each with its own state.
 
@@ -582,13 +624,17 @@ def _chain(
             return forward_dynamics(q, v, tau)
 
         return stateless
-    pairs = tuple((term.apply, slot) for term, slot in zip(acting, slots, strict=True))
+    whole = len(stateful) == 1  # (one stateful term: the states are its own)
+    pairs = tuple(
+        (term.apply, None if slot < 0 else slice(*columns[slot]))
+        for term, slot in zip(acting, slots, strict=True)
+    )
 
     def with_states(
         t: float, q: FloatArray, v: FloatArray, tau: FloatArray, x: States
     ) -> FloatArray:
-        for apply, slot in pairs:
-            tau = apply(t, q, v, x[slot] if slot >= 0 else None, tau)
+        for apply, part in pairs:
+            tau = apply(t, q, v, None if part is None else x if whole else x[..., part], tau)
         return forward_dynamics(q, v, tau)
 
     return with_states

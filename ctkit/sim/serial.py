@@ -229,17 +229,17 @@ def run(
     )
     controller, limit, dt, steps = spec.controller, spec.limit, spec.dt, spec.steps
     nq, nv, last = spec.plant.nq, spec.plant.nv, steps - 1
-    x = plant.initial_states(())  # the terms' states ((): none)
+    x = plant.x0  # the terms' states (n_x = 0: none)
     logs = Logs(
         steps,
         nq,
         nv,
         saturating=limit is not None,
         constant=spec.constant_disturbance,
-        states=[(term.state_name(), x0) for term, x0 in zip(plant.stateful, x, strict=True)],
+        states=plant.state_logs(),
     )
     compute, advance, signals = controller.compute, controller.advance, controller.signals
-    dist_fn, state_logs = spec.disturbance_fn, logs.states
+    dist_fn, x_log = spec.disturbance_fn, logs.states
     joints = tuple(spec.plant.dof_names)
     state_log, q_log, v_log = logs.state, logs.q, logs.v
     tau_cmd_log, tau_log = logs.tau_cmd, logs.tau
@@ -309,9 +309,8 @@ def run(
                 values = signals()
                 for name, log in signal_logs:
                     log[k] = values[name]
-            if state_logs:
-                for log, state in zip(state_logs, x, strict=True):
-                    log[k] = state
+            if x_log is not None:
+                x_log[k] = x
             count = k + 1
             if not finite_command(tau_cmd):  # (logged whole, then refused: never applied)
                 raise _NonFiniteCommandError

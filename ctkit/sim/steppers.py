@@ -12,7 +12,8 @@ period of ``dt`` is ``n_sub`` steps of ``h = dt / n_sub``:
 * adaptive: scipy's ``solve_ivp`` (DOP853) on (δ, v, x) with q = q_k ⊕ δ, tolerances
   ``rtol``/``atol``.
 
-A plant without state takes each scheme's hot path, on (q, v) alone (x stays ``()``).
+A plant without state takes each scheme's hot path, on (q, v) alone (x, ``(..., 0)``, passes
+through).
 
 :func:`make_stepper` is the factory both loops (:func:`ctkit.simulate`,
 :func:`ctkit.simulate_batch`) call; the module functions are the integrators it binds.
@@ -113,11 +114,6 @@ def euler_period(
     return q, v, x
 
 
-def _axpy(x: States, a: float, d: States) -> States:
-    """X + a d, term by term."""
-    return tuple(xi + a * di for xi, di in zip(x, d, strict=True))
-
-
 def rk4_period(
     acc: Acceleration,
     plus: Plus,
@@ -156,18 +152,15 @@ def rk4_period(
     for i in range(n_sub):
         ts = t + i * h
         a1, d1 = acc(ts, q, v, tau, x), rates(ts, q, v, x, held)
-        v2, x2, q2 = v + half * a1, _axpy(x, half, d1), plus(q, half * v)
+        v2, x2, q2 = v + half * a1, x + half * d1, plus(q, half * v)
         a2, d2 = acc(ts + half, q2, v2, tau, x2), rates(ts + half, q2, v2, x2, held)
-        v3, x3, q3 = v + half * a2, _axpy(x, half, d2), plus(q, half * v2)
+        v3, x3, q3 = v + half * a2, x + half * d2, plus(q, half * v2)
         a3, d3 = acc(ts + half, q3, v3, tau, x3), rates(ts + half, q3, v3, x3, held)
-        v4, x4, q4 = v + h * a3, _axpy(x, h, d3), plus(q, h * v3)
+        v4, x4, q4 = v + h * a3, x + h * d3, plus(q, h * v3)
         a4, d4 = acc(ts + h, q4, v4, tau, x4), rates(ts + h, q4, v4, x4, held)
         q = plus(q, sixth * (v + 2.0 * (v2 + v3) + v4))
         v = v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
-        x = tuple(
-            xi + sixth * (e1 + 2.0 * (e2 + e3) + e4)
-            for xi, e1, e2, e3, e4 in zip(x, d1, d2, d3, d4, strict=True)
-        )
+        x = x + sixth * (d1 + 2.0 * (d2 + d3) + d4)
     return q, v, x
 
 
@@ -205,12 +198,10 @@ def adaptive_period(
 
     shape, n = v.shape, v.size
     held = tau if u is None else u
-    shapes = [xi.shape for xi in x]
-    ends = np.cumsum([2 * n] + [xi.size for xi in x]).tolist()
     calls = [0]
 
     def split(y: FloatArray) -> States:
-        return tuple(y[a:b].reshape(s) for a, b, s in zip(ends[:-1], ends[1:], shapes, strict=True))
+        return y[2 * n :].reshape(x.shape)
 
     def rhs(s: float, y: FloatArray) -> FloatArray:
         calls[0] += 1
@@ -222,9 +213,7 @@ def adaptive_period(
             return np.concatenate((y[n:], acc(s, qs, vs, tau, x).ravel()))
         xs = split(y)
         a = acc(s, qs, vs, tau, xs)
-        return np.concatenate(
-            (vs.ravel(), a.ravel(), *(d.ravel() for d in rates(s, qs, vs, xs, held)))
-        )
+        return np.concatenate((vs.ravel(), a.ravel(), rates(s, qs, vs, xs, held).ravel()))
 
     def sizes(y: FloatArray) -> FloatArray:
         """‖(q, q̇)‖² of every row of the state ``y``."""
@@ -237,7 +226,7 @@ def adaptive_period(
         return float(max_state_sq - size.max()) if np.all(np.isfinite(size)) else -1.0
 
     bound.terminal = True  # type: ignore[attr-defined]
-    parts = [np.zeros(n), v.ravel()] + ([] if rates is None else [xi.ravel() for xi in x])
+    parts = [np.zeros(n), v.ravel()] + ([] if rates is None else [x.ravel()])
     events = None if math.isinf(max_state_sq) else bound
     try:
         sol = solve_ivp(
