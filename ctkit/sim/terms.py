@@ -122,7 +122,12 @@ class Term:
         return tau
 
     def initial_state(self, lead: tuple[int, ...]) -> FloatArray:
-        """x(0) for leading shape ``lead`` (``()`` one scenario, ``(B,)`` a batch)."""
+        """x(0), ``(*lead, n)`` for ``lead`` ``()`` (one scenario) or ``(B,)`` (a batch).
+
+        The plant stacks every stateful term's columns into one state array ``(..., n_x)``
+        (:data:`~ctkit.sim.plant.States`); :meth:`apply`, :meth:`rate` and
+        :meth:`euler_state` receive the term's own columns.
+        """
         raise NotImplementedError(f"{type(self).__name__} has no state")
 
     def rate(
