@@ -52,7 +52,6 @@ Plus = Callable[[FloatArray, FloatArray], FloatArray]
 Stepper = Callable[
     [float, FloatArray, FloatArray, "States", FloatArray], tuple[FloatArray, FloatArray, "States"]
 ]
-"""``step(t, q, v, x, u) -> (q, v, x)``: one control period under the held input ``u``."""
 _Inner = Callable[..., tuple[FloatArray, FloatArray, "States"]]
 StateRate = Callable[[float, FloatArray, FloatArray, "States", FloatArray], "States"]
 StateUpdate = Callable[[float, FloatArray, FloatArray, "States", FloatArray, float], "States"]

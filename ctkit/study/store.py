@@ -258,7 +258,15 @@ else:
 
 
 class StudyStore:
-    """The batch files and manifest of one study in one directory, which it owns while open."""
+    """The batch files and manifest of one study in one directory, which it owns while open.
+
+    Attributes:
+        directory: the study's directory.
+        study: the study.
+        batches: the scenario indices of each batch.
+        fingerprint: the study's fingerprint, as the manifest records it.
+        read_only: why the directory cannot be written (the OS reason), or ``None`` when it can.
+    """
 
     def __init__(
         self,
