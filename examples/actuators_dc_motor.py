@@ -17,7 +17,7 @@ gears' damping N² B_m, which leaves a small tracking error in every motor run. 
 metrics show the joint torques N K_m i [N·m] (not the voltages); the table at the end compares
 the runs with the reduced-order one.
 
-Run: ``python examples/actuators_dc_motor.py [--quick] [--out DIR]``.
+Run: ``.venv/bin/python examples/actuators_dc_motor.py [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ Each arm moves through four waypoints around its home configuration (a C² path 
 segments), with ζ = 1, ωn = 20 rad/s and the integrator pole at 5 rad/s, under a constant load of
 2 % of each joint's effort limit, and with the URDF's effort limits as torque saturation.
 
-Run: ``python examples/arms_ct_pid.py [--quick] [--out DIR]``.
+Run: ``.venv/bin/python examples/arms_ct_pid.py [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations

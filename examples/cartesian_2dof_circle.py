@@ -5,7 +5,7 @@ by the two routes of the lecture notes: control in Cartesian space (τ = M J⁻�
 J̇ q̇) + N, planar task, square J), and inverse kinematics to a joint reference followed by joint
 computed torque. Same ωn = 10 rad/s, ζ = 1; the arm starts 5 cm off the path.
 
-Run: ``python examples/cartesian_2dof_circle.py [--quick] [--out DIR]``.
+Run: ``.venv/bin/python examples/cartesian_2dof_circle.py [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ with λ = 5, γ = 10 and k_v = 100, then k_v = 10, along q1 = q2 = sin t from q(
 Each run prints its metrics and when the estimates came within 5 % of the true masses for good,
 and plots the estimates against the true values.
 
-Run: ``python examples/lab_adaptive.py [--quick] [--out DIR]``.
+Run: ``.venv/bin/python examples/lab_adaptive.py [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations

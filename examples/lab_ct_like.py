@@ -13,7 +13,7 @@ the joint needs anyway, so clamping (which holds it) and back-calculation (which
 *more slowly* than no anti-windup. On a set-point step the wound-up integrator only overshoots,
 and anti-windup cuts the overshoot — the last part of this example shows both cases.
 
-Run: ``python examples/lab_ct_like.py [--quick] [--out DIR]``.
+Run: ``.venv/bin/python examples/lab_ct_like.py [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations

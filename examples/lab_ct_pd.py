@@ -4,7 +4,7 @@ The 2-DOF lab arm tracks q1 = 0.1 sin(πt), q2 = 0.1 cos(πt) from q(0) = 0 at r
 ωn = 10 rad/s and ζ = 1 (critical), 0.1 (under-damped) and 10 (over-damped), and again with ζ = 1
 under a 1 N·m disturbance load on each joint, which leaves a steady-state error M⁻¹τ_D / Kp.
 
-Run: ``python examples/lab_ct_pd.py [--quick] [--out DIR]``.
+Run: ``.venv/bin/python examples/lab_ct_pd.py [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations

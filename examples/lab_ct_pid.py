@@ -5,7 +5,7 @@ says ωn = 8, a typo). Under a 1 N·m disturbance on each joint the integrator r
 steady-state error that PD leaves; with an unknown 0.5 kg payload at the tip of link 2 (the plant
 is heavier than the controller's model) the error no longer converges to zero.
 
-Run: ``python examples/lab_ct_pid.py [--quick] [--out DIR]``.
+Run: ``.venv/bin/python examples/lab_ct_pid.py [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ and the report sets ωn from l and the ratio ω_estim/ωn: (l, ratio) = (20, 2),
 Each run is compared with the same decoupled PD law without the estimator, which gravity drags
 far off the reference.
 
-Run: ``python examples/lab_disturbance_estimator.py [--quick] [--out DIR]``.
+Run: ``.venv/bin/python examples/lab_disturbance_estimator.py [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ at 100 ms (marginal: an oscillation at the Nyquist frequency that neither grows 
 The run at 100 ms shows that oscillation in the torque and the velocity error; 150 ms
 (eigenvalue −2.48) would diverge (see ``sampling_study.py``).
 
-Run: ``python examples/lab_sampling.py [--quick] [--out DIR]``.
+Run: ``.venv/bin/python examples/lab_sampling.py [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations

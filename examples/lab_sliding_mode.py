@@ -10,7 +10,7 @@ and 30; then the boundary layer φ = tanh(s/ε) with tanh(s) at k = 20 and 40 an
 A final table gives the trade-off in numbers: the chattering (total variation of τ per second)
 against the residual |s| and |e| over the last half of the run.
 
-Run: ``python examples/lab_sliding_mode.py [--quick] [--out DIR]``.
+Run: ``.venv/bin/python examples/lab_sliding_mode.py [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations

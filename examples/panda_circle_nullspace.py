@@ -6,7 +6,7 @@ The 7-joint Panda is redundant for the 6-D pose task: Cartesian computed torque 
 It runs twice: with the exact model, and with a controller model whose inertial parameters are
 perturbed by 10 % (seeded), so the error is that of model mismatch.
 
-Run: ``python examples/panda_circle_nullspace.py [--quick] [--out DIR]``.
+Run: ``.venv/bin/python examples/panda_circle_nullspace.py [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ saturate the actuators. Compared in one table against exact computed torque:
 * feedforward + PD (the nominal torque along the reference, computed off-line),
 * decoupled CT with the disturbance estimator (M̄_ii along the reference, ω_estim = 5 ωn).
 
-Run: ``python examples/panda_ct_family.py [--quick] [--out DIR]``.
+Run: ``.venv/bin/python examples/panda_ct_family.py [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ starts touching it; the selection puts the table normal under a PI force loop (f
 measured contact force) and the other five pose axes under Cartesian computed torque along a
 20 cm minimum-jerk line that starts at t = 1 s.
 
-Run: ``python examples/panda_hybrid_table.py [--quick] [--out DIR]``.
+Run: ``.venv/bin/python examples/panda_hybrid_table.py [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations

@@ -19,8 +19,8 @@ friction (viscous, and Coulomb where the plant models it). The steps:
    values, the true ones; feed-forward on q̇_d, as a sampled sign(q̇) chatters on light
    wrists): the worst-joint RMS tracking errors side by side.
 
-Run: ``python examples/panda_identification.py [--quick] [--out DIR]`` (``--quick``: a 2 s log
-and a short design, for the tests).
+Run: ``.venv/bin/python examples/panda_identification.py [--quick] [--out DIR]``
+(``--quick``: a 2 s log and a short design, for the tests).
 """
 
 from __future__ import annotations

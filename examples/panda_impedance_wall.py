@@ -8,7 +8,7 @@ The metrics lead with the task errors: the impedance law acts on the hand's posi
 joints move in the null space the task leaves free and drift away from the IK joint reference
 (about 0.3 rad) while the hand follows its line (task error ≈ 0 before the contact).
 
-Run: ``python examples/panda_impedance_wall.py [--quick] [--out DIR]``.
+Run: ``.venv/bin/python examples/panda_impedance_wall.py [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations

@@ -23,7 +23,7 @@ The first table compares the tracking over the final two seconds (and five), the
 over the whole run and the chattering. Then the task: another motion (other phases), 10 s, with
 each learned payload frozen (Γ = 0) against exact CT.
 
-Run: ``python examples/panda_payload.py [--quick] [--out DIR]``.
+Run: ``.venv/bin/python examples/panda_payload.py [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ parameters from zero while it tracks; with Λ = k = ωn it has exact CT's poles 
 All scenarios run as lockstep batches; each finished batch is saved, so a rerun with the same
 ``--out`` resumes instead of starting over.
 
-Run: ``python examples/payload_study.py [--quick] [--out DIR]``.
+Run: ``.venv/bin/python examples/payload_study.py [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ one-period map is
 stable while its spectral radius ρ(T) < 1. For Kp = 100, Kd = 20, ρ crosses 1 at T = 100 ms:
 there the loop is marginal, beyond it the error grows.
 
-Run: ``python examples/sampling_study.py [--quick] [--out DIR]``.
+Run: ``.venv/bin/python examples/sampling_study.py [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ Four poses around the home pose, joined by minimum-jerk pose-to-pose segments wi
 interpolated along SO(3) geodesics; Cartesian computed torque on the full pose task of ``tool0``
 (ωn = 15 rad/s, ζ = 1), torque-limited by the URDF.
 
-Run: ``python examples/ur5_pose_path.py [--quick] [--out DIR]``.
+Run: ``.venv/bin/python examples/ur5_pose_path.py [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations
