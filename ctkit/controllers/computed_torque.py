@@ -51,15 +51,16 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, TypeVar
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from ctkit._validation import FloatArray, as_float_array, as_vector
 from ctkit.controllers.base import Controller, RunContext
 from ctkit.controllers.observers import DisturbanceEstimator, Observer
 from ctkit.controllers.outer_loop import AntiWindup, PIDOuterLoop
+from ctkit.controllers.pid import PIDKernel
 from ctkit.exceptions import InvalidParameterError, ShapeError
 from ctkit.gains import check_joint_pid
 from ctkit.identification.estimate import (
@@ -76,32 +77,140 @@ ReferenceTerm = Callable[[JointSample], FloatArray]
 NonlinearChoice = Literal["model", "gravity", "reference"] | ReferenceTerm | None
 _INERTIA = ("model", "identity", "workspace", "reference")
 _NONLINEAR = ("model", "gravity", "reference", None)
+_Scalar = TypeVar("_Scalar", bound=np.generic)
 _TermFn = Callable[[FloatArray, FloatArray, FloatArray, JointSample, float], FloatArray]
 
 
-@dataclass(frozen=True)
-class InnerLoop:
-    """The inner loop τ = M̂ q̈_calc + N̂ of a prepared CT-like controller, as data.
+NonlinearKind = Literal["model", "gravity", "table", "function"] | None
+"""How a :class:`CTLaw` forms N̂ (see :attr:`CTLaw.nonlinear`)."""
 
-    What a loop other than :meth:`CTLike.compute` (the compiled kernel,
-    :mod:`ctkit.sim.compiled`) needs to evaluate the same law.
+SIGNALS: tuple[str, ...] = ("integral_error", "a_cmd")
+"""The signals a CT-like law without an observer logs: ε [rad·s] and q̈_calc."""
+
+
+@dataclass(frozen=True)
+class CTLaw:
+    """A CT-like controller's whole law, as data: what every other loop computes it from.
+
+    τ = sat_limit(M̂ q̈_calc + N̂ (+ τ̂)),  q̈_calc = [q̈_d] + Kd ė + Kp e + Ki ε,  e = q_d ⊖ q,
+
+    with ε advanced by :class:`~ctkit.controllers.pid.PIDKernel`'s anti-windup law. Produced by
+    :meth:`CTLike.law` (after ``prepare`` the tables are filled); read by the compiled kernel's
+    scenario builder (:mod:`ctkit.sim.compiled`) and the batched family
+    (:mod:`ctkit.sim.batched_computed_torque`); :func:`plain_law_reason` is their one gate. Its
+    arrays are read-only views of the controller's.
 
     Attributes:
+        nv: the number of joints.
         estimate: the controller's model, or ``None`` (model-free).
+        euclidean: e = q_d − q (``False``: q_d ⊖ q on the estimate's configuration manifold).
+        feedforward: q̈_d is fed forward.
+        kp: Kp, ``(nv,)`` diagonal or ``(nv, nv)``.
+        kd: Kd, same forms.
+        ki: Ki, same forms.
+        integrating: Ki ≠ 0 (ε is integrated).
+        clamp: the joints with conditional integration ``(nv,)`` (anti-windup "clamp").
+        tracking: K_t Ki⁻¹ per joint ``(nv,)`` (anti-windup "back-calculation"; 0 elsewhere).
         one_rnea: M̂ = M̂(q) and N̂ = N̂(q, q̇) of the estimate: τ = RNEA(q, q̇, q̈_calc).
         inertia: the constant M̂, ``(nv,)`` diagonal or ``(nv, nv)`` [kg·m²], or ``None`` for
-            M̂(q) of the estimate.
+            M̂(q) of the estimate (or, while ``"inertia"`` is :attr:`pending`, not known yet).
         nonlinear: N̂: ``"model"`` (N̂(q, q̇)), ``"gravity"`` (ĝ(q)), ``"table"`` (one row per
-            control instant, :attr:`table`), ``"function"`` (a function of the reference sample,
-            not tabulated), or ``None``.
-        table: N̂ at the control instants ``(steps, nv)`` [N·m] for ``"table"``, else ``None``.
+            control instant, :attr:`table`), ``"function"`` (a function of the reference sample
+            that is not tabulated), or ``None``.
+        table: N̂ at the control instants :attr:`times` ``(steps, nv)`` [N·m], once prepared.
+        times: the control instants ``(steps,)`` [s] of :attr:`table`'s rows.
+        torque_limit: the controller's own output limit ``(nv,)`` [N·m], or ``None``.
+        observer: the disturbance observer (τ̂), or ``None``.
+        compensate: τ̂ is added (``False``: only logged).
+        signals: the signals the controller logs.
+        pending: what ``prepare`` has yet to compute (``"inertia"``, ``"table"``); empty once
+            the law is whole.
     """
 
+    nv: int
     estimate: ModelEstimate | None
+    euclidean: bool
+    feedforward: bool
+    kp: FloatArray
+    kd: FloatArray
+    ki: FloatArray
+    integrating: bool
+    clamp: NDArray[np.bool_]
+    tracking: FloatArray
     one_rnea: bool
     inertia: FloatArray | None
-    nonlinear: Literal["model", "gravity", "table", "function"] | None
-    table: FloatArray | None = None
+    nonlinear: NonlinearKind
+    table: FloatArray | None
+    times: FloatArray | None
+    torque_limit: FloatArray | None
+    observer: Observer | None
+    compensate: bool
+    signals: tuple[str, ...]
+    pending: tuple[str, ...]
+
+    @property
+    def anti_windup(self) -> bool:
+        """Whether any joint has anti-windup (clamp or back-calculation)."""
+        return bool(np.any(self.clamp) or np.any(self.tracking))
+
+    @property
+    def scale(self) -> float | None:
+        """The one factor α of the estimate's terms that the law evaluates on-line, or ``None``.
+
+        τ = α × the law on the estimate's model: α_M where M̂ = M̂(q), α_C and α_g where
+        N̂ = N̂(q, q̇), α_g where N̂ = ĝ(q); 1 when no term is used (or model-free); ``None``
+        when the terms used have different factors.
+        """
+        estimate = self.estimate
+        if estimate is None:
+            return 1.0
+        used = []
+        if self.one_rnea or self.inertia is None:
+            used.append(estimate.inertia)
+        if self.one_rnea or self.nonlinear == "model":
+            used += [estimate.coriolis, estimate.gravity_scale]
+        if self.nonlinear == "gravity":
+            used.append(estimate.gravity_scale)
+        if not used:
+            return 1.0
+        return float(used[0]) if all(x == used[0] for x in used) else None
+
+
+@dataclass(frozen=True)
+class CTState:
+    """Where a CT-like law stands after a sample: what a loop other than ``compute`` hands back.
+
+    Attributes:
+        integral: ε [rad·s] where the integrator stands ``(nv,)``.
+        error: e at the last sample ``(nv,)`` [rad].
+        velocity_error: ė at the last sample ``(nv,)`` [rad/s].
+        a_cmd: q̈_calc at the last sample ``(nv,)``.
+    """
+
+    integral: FloatArray
+    error: FloatArray
+    velocity_error: FloatArray
+    a_cmd: FloatArray
+
+
+@dataclass(frozen=True)
+class LawPath:
+    """What a fast path (the compiled kernel, the batched family) computes of the CT-like law.
+
+    :func:`plain_law_reason` holds a controller against it; each path declares its own.
+
+    Attributes:
+        name: the path, for messages (``"the compiled kernel"``).
+        classes: the exact classes it computes (a subclass may change the law).
+        scaled_estimate: it computes on a :class:`~ctkit.ModelEstimate` whose terms the law
+            uses are scaled by one common factor (``False``: only on an exact one).
+        torque_limit: it applies the controller's own torque limit.
+    """
+
+    name: str
+    classes: tuple[type[CTLike], ...]
+    scaled_estimate: bool
+    torque_limit: bool
 
 
 class CTLike(Controller):
@@ -356,27 +465,86 @@ class CTLike(Controller):
                 reference.q, reference.v, reference.a
             )
 
-    def inner_loop(self, t: FloatArray, reference: JointSample) -> InnerLoop:
-        """The inner loop as data, for the control instants ``t`` [s] of a prepared run.
-
-        Args:
-            t: the control instants ``(steps,)`` [s] the run samples ``reference`` at.
-            reference: the reference samples at ``t`` (what :meth:`prepare` was given).
-        """
-        nonlinear = self._nonlinear_choice
-        table = None
-        if nonlinear == "reference":
-            times = self._feedforward_t
-            if times is not None and np.array_equal(times, t):
-                table = self._feedforward_tau
-        kind: Literal["model", "gravity", "table", "function"] | None
-        if callable(nonlinear) or (nonlinear == "reference" and table is None):
-            kind = "function"
-        elif nonlinear == "reference":
+    def law(self) -> CTLaw:
+        """The whole law as data (:class:`CTLaw`): after :meth:`prepare`, with its tables."""
+        pid, nonlinear = self.outer.kernel, self._nonlinear_choice
+        table, times = self._table()
+        kind: NonlinearKind
+        if nonlinear == "reference" or self._tabulated():
             kind = "table"
+        elif callable(nonlinear):
+            kind = "function"
         else:
             kind = nonlinear
-        return InnerLoop(self.estimate, self._rnea is not None, self.inertia, kind, table)
+        pending = (("inertia",) if self._inertia_pending() else ()) + (
+            ("table",) if kind == "table" and table is None else ()
+        )
+        return CTLaw(
+            nv=self.nv,
+            estimate=self.estimate,
+            euclidean=pid.difference is None,
+            feedforward=bool(pid.feedforward),
+            kp=_frozen(pid.kp.values),
+            kd=_frozen(pid.kd.values),
+            ki=_frozen(pid.ki.values),
+            integrating=bool(pid.integrating),
+            clamp=_frozen(pid.clamp),
+            tracking=_frozen(np.asarray(pid.tracking, dtype=np.float64)),
+            one_rnea=self._rnea is not None,
+            inertia=None if self.inertia is None else _frozen(self.inertia),
+            nonlinear=kind,
+            table=None if table is None else _frozen(table),
+            times=None if times is None else _frozen(times),
+            torque_limit=None if self.torque_limit is None else _frozen(self.torque_limit),
+            observer=self.observer,
+            compensate=self.compensate,
+            signals=tuple(self.signal_names),
+            pending=pending,
+        )
+
+    def _tabulated(self) -> bool:
+        """Whether N̂ is a function of the reference that :meth:`prepare` tabulates."""
+        return False
+
+    def _table(self) -> tuple[FloatArray | None, FloatArray | None]:
+        """N̂ at the prepared control instants ``(steps, nv)`` and those instants, or ``None``s."""
+        if self._nonlinear_choice == "reference":
+            return self._feedforward_tau, self._feedforward_t
+        return None, None
+
+    def _inertia_pending(self) -> bool:
+        return self.inertia is None and not (
+            isinstance(self._inertia_choice, str) and self._inertia_choice == "model"
+        )
+
+    def state(self) -> CTState:
+        """Where the law stands (ε, and e, ė, q̈_calc at the last sample): copies."""
+        pid = self.outer.kernel
+        return CTState(
+            np.array(pid.integral),
+            np.array(pid.error),
+            np.array(pid.velocity_error),
+            np.array(pid.a_cmd),
+        )
+
+    def load_state(self, state: CTState) -> None:
+        """Stand where another loop left this law (the compiled kernel after its run).
+
+        Args:
+            state: ε, and e, ė, q̈_calc at the last sample, each ``(nv,)``.
+
+        Raises:
+            ShapeError: an array of ``state`` is not ``(nv,)``.
+        """
+        values = vars(state)
+        for name, value in values.items():
+            if np.shape(value) != (self.nv,):
+                raise ShapeError(f"state.{name}", f"({self.nv},)", np.shape(value))
+        pid: PIDKernel = self.outer.kernel
+        pid.integral = np.array(state.integral, dtype=np.float64)
+        pid.error = np.array(state.error, dtype=np.float64)
+        pid.velocity_error = np.array(state.velocity_error, dtype=np.float64)
+        pid.a_cmd = np.array(state.a_cmd, dtype=np.float64)
 
     def reset(self, t0: float, q0: FloatArray, v0: FloatArray) -> None:
         """Zero the integrator and the observer."""
@@ -657,9 +825,18 @@ class IndependentJointFeedforward(CTLike):
         """N̂ = B q̇_d [N·m]."""
         return self.damping * ref.v
 
-    def inner_loop(self, t: FloatArray, reference: JointSample) -> InnerLoop:
-        """The inner loop as data: M̂ = J and N̂ = B q̇_d tabulated along ``reference``."""
-        return InnerLoop(None, False, self.inertia, "table", self.damping * reference.v)
+    def prepare(
+        self, t: FloatArray, reference: JointSample, context: RunContext | None = None
+    ) -> None:
+        """Tabulate N̂ = B q̇_d at the control instants (for :meth:`law`)."""
+        self._feedforward_t = np.asarray(t, dtype=np.float64)
+        self._feedforward_tau = self.damping * reference.v
+
+    def _tabulated(self) -> bool:
+        return True
+
+    def _table(self) -> tuple[FloatArray | None, FloatArray | None]:
+        return self._feedforward_tau, self._feedforward_t
 
 
 class DecoupledCT(CTLike):
@@ -721,6 +898,86 @@ class DecoupledCT(CTLike):
                 "inertia", "reference", "M̄ is averaged along the reference: prepare() first"
             )
         return self.observer.bandwidth(self.inertia)
+
+
+FAMILY: tuple[type[CTLike], ...] = (
+    CTLike,
+    ComputedTorque,
+    PDGravity,
+    JointPID,
+    FeedforwardPD,
+    IndependentJointFeedforward,
+    DecoupledCT,
+)
+"""The CT-like family's classes, whose exact instances compute :meth:`CTLike.law` as such."""
+
+
+def plain_law_reason(controller: object, path: LawPath) -> str | None:
+    """Why ``controller`` is not a CT-like law that ``path`` computes (``None``: it is).
+
+    The one gate of the fast paths (the compiled kernel, the batched family), read before
+    ``prepare``: an exact class of ``path``'s, no method replaced (on the controller, its outer
+    loop, its PID kernel or its model), a plain :class:`~ctkit.ModelEstimate` (exact, or scaled
+    as ``path`` allows), no observer, the signals :data:`SIGNALS`, no untabulated nonlinear
+    function, and a torque limit only where ``path`` applies one.
+
+    Args:
+        controller: any controller.
+        path: what the path computes.
+    """
+    kind = type(controller)
+    if kind not in path.classes or not isinstance(controller, CTLike):
+        return f"the controller {kind.__name__} is not one of the classes {path.name} computes"
+    law = controller.law()
+    estimate, outer, pid = law.estimate, controller.outer, controller.outer.kernel
+    if estimate is not None and type(estimate) is not ModelEstimate:
+        return "a term-scaled (or subclassed) ModelEstimate"
+    if (
+        type(outer) is not PIDOuterLoop
+        or type(pid) is not PIDKernel
+        or outer.acceleration != pid.acceleration
+        or _replaced_methods(pid)
+        or _replaced_methods(controller)
+        or (estimate is not None and _replaced_methods(estimate))
+    ):
+        return "a method of the controller, its outer loop or its model was replaced"
+    if estimate is not None and law.scale is None:
+        return "a term-scaled ModelEstimate (its factors differ on the terms the law uses)"
+    if estimate is not None and not path.scaled_estimate and not estimate.is_exact:
+        return "a term-scaled (or subclassed) ModelEstimate"
+    if law.observer is not None:
+        return "the controller has an observer"
+    if law.signals != SIGNALS:
+        return "the controller logs other signals"
+    if law.nonlinear == "function":
+        return "the controller's nonlinear term is a function of the reference it does not tabulate"
+    if law.torque_limit is not None and not path.torque_limit:
+        return f"the controller's own torque limit (which {path.name} does not apply)"
+    return None
+
+
+_METHOD_NAMES: dict[type, frozenset[str]] = {}
+
+
+def _methods(kind: type) -> frozenset[str]:
+    """The names of ``kind``'s methods (and other callables of the class), found once."""
+    names = _METHOD_NAMES.get(kind)
+    if names is None:
+        names = frozenset(name for name in dir(kind) if callable(getattr(kind, name, None)))
+        _METHOD_NAMES[kind] = names
+    return names
+
+
+def _replaced_methods(obj: object) -> bool:
+    """Whether an instance attribute of ``obj`` shadows a method of its class."""
+    return not _methods(type(obj)).isdisjoint(vars(obj))
+
+
+def _frozen(array: NDArray[_Scalar]) -> NDArray[_Scalar]:
+    """A read-only view of ``array`` (no copy)."""
+    view: NDArray[_Scalar] = array.view()
+    view.flags.writeable = False
+    return view
 
 
 def _symmetric_positive_definite(matrix: FloatArray) -> bool:

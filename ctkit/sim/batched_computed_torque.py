@@ -27,41 +27,38 @@ import numpy as np
 from ctkit._validation import FloatArray
 from ctkit.controllers.base import Controller
 from ctkit.controllers.batched import BatchedController, register_batched
-from ctkit.controllers.computed_torque import ComputedTorque, CTLike, PDGravity
+from ctkit.controllers.computed_torque import (
+    ComputedTorque,
+    CTLaw,
+    CTLike,
+    LawPath,
+    PDGravity,
+    plain_law_reason,
+)
 from ctkit.controllers.pid import PIDKernel
 from ctkit.exceptions import InvalidParameterError
-from ctkit.identification.estimate import ModelEstimate
 from ctkit.sim.parallel import ModelBatch
 from ctkit.trajectory import JointSample
 
-__all__ = ["BatchedCTLike", "batchable"]
+__all__ = ["BATCH", "BatchedCTLike", "batchable"]
 
-_MEMBERS = (ComputedTorque, PDGravity)
+BATCH = LawPath(
+    "the batched CT-like family",
+    (ComputedTorque, PDGravity),
+    scaled_estimate=True,
+    torque_limit=False,
+)
+"""What :class:`BatchedCTLike` computes of the CT-like law: CT (τ = α RNEA(q, q̇, q̈_calc)) and
+PD + gravity (τ = q̈_calc + α_g g(q)), on a model or a ModelEstimate whose terms in use share one
+factor α, with any anti-windup; observers and the controller's own torque limit run one by one."""
 
 
 def batchable(controller: Controller) -> TypeGuard[CTLike]:
-    """Whether a controller is plain CT or PD + gravity that :class:`BatchedCTLike` computes.
+    """Whether :class:`BatchedCTLike` computes ``controller``: the one gate against :data:`BATCH`.
 
-    Plain: exactly a :class:`ComputedTorque` or :class:`PDGravity` on a model, without observer
-    or own torque limit (those run through the per-scenario fallback), with any anti-windup
-    (the shared :class:`~ctkit.controllers.pid.PIDKernel` batches it); computed torque's estimate
-    scales M, C and g alike, and its M̂ is the model's M(q).
+    (:func:`~ctkit.controllers.computed_torque.plain_law_reason`, which the kernel's gate is too.)
     """
-    if type(controller) not in _MEMBERS or not isinstance(controller, CTLike):
-        return False
-    if (
-        controller.observer is not None
-        or controller.torque_limit is not None
-        or controller.estimate is None
-    ):
-        return False
-    estimate = controller.estimate
-    if isinstance(controller, ComputedTorque):
-        return (
-            controller.inertia is None
-            and estimate.inertia == estimate.coriolis == estimate.gravity_scale
-        )
-    return controller.inertia is not None and controller.inertia.ndim == 1
+    return plain_law_reason(controller, BATCH) is None
 
 
 class BatchedCTLike(BatchedController):
@@ -86,15 +83,16 @@ class BatchedCTLike(BatchedController):
                 controllers of both classes.
         """
         chosen: list[CTLike] = []
-        estimates: list[ModelEstimate] = []
+        laws: list[CTLaw] = []
         for index, controller in enumerate(controllers):
-            if not batchable(controller) or controller.estimate is None:
+            reason = plain_law_reason(controller, BATCH)
+            if reason is not None or not isinstance(controller, CTLike):
                 raise InvalidParameterError(
                     f"controllers[{index}]",
                     controller,
                     "BatchedCTLike takes plain ComputedTorque or PDGravity controllers on a "
-                    "model (no observer or own torque limit); simulate_batch runs the others "
-                    "one by one",
+                    f"model (no observer or own torque limit), not {reason}; simulate_batch "
+                    "runs the others one by one",
                 )
             if type(controller) is not type(controllers[0]):
                 raise InvalidParameterError(
@@ -104,16 +102,16 @@ class BatchedCTLike(BatchedController):
                     f"({type(controllers[0]).__name__})",
                 )
             chosen.append(controller)
-            estimates.append(controller.estimate)
+            laws.append(controller.law())
         self.size = len(chosen)
-        self.computed_torque = isinstance(chosen[0], ComputedTorque)
-        self.models = ModelBatch([e.model for e in estimates], threads)
-        # α of CT's M, C and g alike, or α_g of PD + gravity's ĝ
-        factors = [e.inertia if self.computed_torque else e.gravity_scale for e in estimates]
-        self.scale: FloatArray = np.array([[factor] for factor in factors])
+        self.computed_torque = laws[0].one_rnea
+        estimates = [law.estimate for law in laws]
+        self.models = ModelBatch([e.model for e in estimates if e is not None], threads)
+        # α of CT's M, C and g alike, or α_g of PD + gravity's ĝ (CTLaw.scale)
+        self.scale: FloatArray = np.array([[law.scale] for law in laws], dtype=np.float64)
         self._scaled = bool(np.any(self.scale != 1.0))
         self.inertia: FloatArray | None = (
-            None if self.computed_torque else np.stack([c.inertia for c in chosen])  # type: ignore[misc]
+            None if self.computed_torque else np.stack([law.inertia for law in laws])  # type: ignore[misc]
         )
         self.kernel = PIDKernel.stack([c.outer.kernel for c in chosen], self.models.difference)
         nv = self.models.nv
@@ -160,5 +158,5 @@ class BatchedCTLike(BatchedController):
         return {"integral_error": self.kernel.integral, "a_cmd": self.kernel.a_cmd}
 
 
-for _member in _MEMBERS:
+for _member in BATCH.classes:
     register_batched(_member, BatchedCTLike, accepts=batchable)

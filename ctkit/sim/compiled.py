@@ -43,25 +43,26 @@ import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
 from types import ModuleType
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import pinocchio as pin
 
 from ctkit._validation import FloatArray
 from ctkit.controllers import computed_torque as ct
-from ctkit.controllers.outer_loop import PIDOuterLoop
-from ctkit.controllers.pid import PIDKernel
 from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
-from ctkit.identification.estimate import ModelEstimate
 from ctkit.sim.friction import JointFriction
 from ctkit.sim.logs import Trace
 from ctkit.sim.progress import ProgressBar
 from ctkit.sim.spec import RunSpec
-from ctkit.trajectory import JointSample
+
+if TYPE_CHECKING:  # the extension's stub (kernel/src/ctkit_kernel/_core.pyi): mypy checks the
+    # scenario's fields and the module's functions against it
+    from ctkit_kernel import _core
 
 __all__ = [
     "ENGINES",
+    "KERNEL",
     "Engine",
     "KernelLogs",
     "KernelRun",
@@ -76,16 +77,9 @@ __all__ = [
 
 Engine = Literal["auto", "python", "compiled"]
 ENGINES: tuple[Engine, ...] = ("auto", "python", "compiled")
-_KINDS = (
-    ct.CTLike,
-    ct.ComputedTorque,
-    ct.PDGravity,
-    ct.JointPID,
-    ct.FeedforwardPD,
-    ct.IndependentJointFeedforward,
-    ct.DecoupledCT,
-)
-_SIGNALS = ("integral_error", "a_cmd")
+KERNEL = ct.LawPath("the compiled kernel", ct.FAMILY, scaled_estimate=False, torque_limit=True)
+"""What the kernel computes of the CT-like law (the gate
+:func:`~ctkit.controllers.computed_torque.plain_law_reason` holds controllers against it)."""
 _INTERFACE = 2
 """The kernel INTERFACE (its Scenario fields) this module fills; another build is not used."""
 
@@ -219,49 +213,15 @@ def kernel_status() -> KernelStatus:
     return _load()[0]
 
 
-_METHOD_NAMES: dict[type, frozenset[str]] = {}
-
-
-def _methods(kind: type) -> frozenset[str]:
-    """The names of ``kind``'s methods (and other callables of the class), found once."""
-    names = _METHOD_NAMES.get(kind)
-    if names is None:
-        names = frozenset(name for name in dir(kind) if callable(getattr(kind, name, None)))
-        _METHOD_NAMES[kind] = names
-    return names
-
-
-def _replaced_methods(obj: object) -> bool:
-    """Whether an instance attribute of ``obj`` shadows a method of its class."""
-    return not _methods(type(obj)).isdisjoint(vars(obj))
-
-
 def unsupported_reason(spec: RunSpec) -> str | None:
     """Why the kernel cannot run ``spec`` (``None``: it can), for one scenario."""
     controller = spec.controller
-    kind = type(controller)
-    if kind not in _KINDS:
-        return f"the controller {kind.__name__} is not one of the CT-like family's classes"
-    assert isinstance(controller, ct.CTLike)  # (one of _KINDS)
-    estimate = controller.estimate
-    if estimate is not None and (type(estimate) is not ModelEstimate or not estimate.is_exact):
-        return "a term-scaled (or subclassed) ModelEstimate"
-    outer, pid = controller.outer, controller.outer.kernel
-    if (
-        type(outer) is not PIDOuterLoop
-        or type(pid) is not PIDKernel
-        or outer.acceleration != pid.acceleration
-        or _replaced_methods(pid)
-        or _replaced_methods(controller)
-        or (estimate is not None and _replaced_methods(estimate))
-    ):
-        return "a method of the controller, its outer loop or its model was replaced"
-    if pid.difference is None and spec.plant.nq != spec.plant.nv:
+    reason = ct.plain_law_reason(controller, KERNEL)
+    if reason is not None:
+        return reason
+    assert isinstance(controller, ct.CTLike)  # (one of KERNEL's classes)
+    if controller.outer.kernel.difference is None and spec.plant.nq != spec.plant.nv:
         return "a model-free controller (e = q_d − q) on joints with nq != nv"
-    if controller.observer is not None:
-        return "the controller has an observer"
-    if tuple(controller.signal_names) != _SIGNALS:
-        return "the controller logs other signals"
     if spec.integrator not in ("euler", "rk4"):
         return f"the {spec.integrator} integrator"
     if spec.actuation is not None:
@@ -306,9 +266,9 @@ class KernelLogs:
         constant = spec.constant_disturbance
         if constant is not None and np.any(constant):
             self.disturbance[:] = constant
-        self.signals: dict[str, FloatArray] = {name: np.empty((steps, nv)) for name in _SIGNALS}
+        self.signals: dict[str, FloatArray] = {name: np.empty((steps, nv)) for name in ct.SIGNALS}
 
-    def bind(self, scenario: Any) -> None:
+    def bind(self, scenario: _core.Scenario) -> None:
         """Point the kernel's ``scenario`` at these arrays."""
         scenario.set_logs(
             self.q,
@@ -346,7 +306,7 @@ class KernelRun:
         core: the extension module.
     """
 
-    scenarios: list[Any]
+    scenarios: list[_core.Scenario]
     logs: list[KernelLogs]
     core: ModuleType
 
@@ -367,7 +327,9 @@ class KernelRun:
             def progress(fraction: float) -> None:
                 bar.update(fraction * span)
 
-        self.core.run(self.scenarios, steps, threads, progress)
+        from ctkit_kernel import _core  # (the module ``core`` is, typed by its stub)
+
+        _core.run(self.scenarios, steps, threads, progress)
         if progress is not None:
             progress(1.0)
 
@@ -382,13 +344,17 @@ class KernelRun:
         if count == 0:
             return
         controller = spec.controller
-        assert isinstance(controller, ct.CTLike)
-        pid, k, logs = controller.outer.kernel, count - 1, self.logs[index]
-        pid.integral = np.array(self.scenarios[index].integral_state)
-        pid.a_cmd = logs.signals["a_cmd"][k].copy()
+        assert isinstance(controller, ct.CTLike)  # (unsupported_reason: one of KERNEL's classes)
+        difference, k, logs = controller.outer.kernel.difference, count - 1, self.logs[index]
         q, q_ref = logs.q[k], spec.q_ref[k]
-        pid.error = q_ref - q if pid.difference is None else pid.difference(q, q_ref)
-        pid.velocity_error = spec.v_ref[k] - logs.v[k]
+        controller.load_state(
+            ct.CTState(
+                integral=np.array(self.scenarios[index].integral_state),
+                error=q_ref - q if difference is None else difference(q, q_ref),
+                velocity_error=spec.v_ref[k] - logs.v[k],
+                a_cmd=logs.signals["a_cmd"][k].copy(),
+            )
+        )
 
     def outcome(self, index: int) -> tuple[int, str, float]:
         """Scenario ``index``'s samples logged, its end and when it stopped [s].
@@ -399,7 +365,9 @@ class KernelRun:
         inside the kernel (a C++ exception: a bug, reported as such, with the samples logged
         before it).
         """
-        s, core = self.scenarios[index], self.core
+        from ctkit_kernel import _core as core  # (typed by its stub)
+
+        s = self.scenarios[index]
         status = s.status
         if status == core.FAILED:
             end = f"the compiled kernel failed: {s.error}"
@@ -460,14 +428,14 @@ def plan(core: ModuleType, specs: list[RunSpec]) -> KernelRun | None:
     """
     scenarios, logs = [], []
     for spec in specs:
-        scenario = _scenario(core, spec)
+        scenario = _scenario(spec)
         if scenario is None:
             if current_engine() == "compiled":
                 raise InvalidParameterError(
                     "engine",
                     "compiled",
-                    "this run cannot use the compiled kernel: the controller's nonlinear term "
-                    "is a function of the reference it does not tabulate",
+                    "this run cannot use the compiled kernel: the controller's law is not "
+                    "whole after prepare (its table of N̂ is not at the run's control instants)",
                 )
             return None
         log = KernelLogs(spec)
@@ -477,63 +445,80 @@ def plan(core: ModuleType, specs: list[RunSpec]) -> KernelRun | None:
     return KernelRun(scenarios, logs, core)
 
 
-def _gain(values: FloatArray) -> FloatArray:
-    return np.ascontiguousarray(values, dtype=np.float64)
+def _array(values: FloatArray | None) -> FloatArray:
+    """A C-contiguous float64 copy-if-needed of ``values`` (empty for ``None``: unused)."""
+    return np.zeros(0) if values is None else np.ascontiguousarray(values, dtype=np.float64)
 
 
-def _scenario(core: ModuleType, spec: RunSpec) -> Any | None:
-    """The kernel's scenario for one supported, prepared spec (``None``: an untabulated N̂)."""
+_INERTIA = {0: 1, 1: 1, 2: 2}  # M̂'s ndim -> the kernel's Inertia (INERTIA_DIAGONAL, _MATRIX)
+_NONLINEAR = {None: 0, "model": 1, "gravity": 2, "table": 3}  # -> the kernel's Nonlinear
+
+
+def scenario_fields(spec: RunSpec, law: ct.CTLaw) -> _core.ScenarioFields:
+    """The kernel's plain scenario fields of a supported spec and its controller's law.
+
+    One entry per field of kernel/src/kernel.hpp's ``CTKIT_SCENARIO_FIELDS`` (mypy checks the
+    names and types against the stub's ``ScenarioFields``): the run and the plant from ``spec``,
+    the controller from ``law`` alone.
+    """
+    plant, friction = spec.plant, spec.friction
+    coulomb = None if friction is None else friction.coulomb
+    scale = None if friction is None or coulomb is None else friction.velocity_scale
+    inertia = law.inertia
+    return {
+        "nq": plant.nq,
+        "nv": plant.nv,
+        "steps": spec.steps,
+        "n_sub": spec.n_sub,
+        "dt": spec.dt,
+        "rk4": spec.integrator == "rk4",
+        "max_state_sq": spec.max_state_sq,
+        "plant_euclidean": plant.is_euclidean,
+        "has_limit": spec.limit is not None,
+        "limit": _array(spec.limit),
+        "has_friction": friction is not None,
+        "friction": _array(None if friction is None else friction.viscous),
+        "has_coulomb": coulomb is not None and scale is not None,
+        "coulomb": _array(coulomb if scale is not None else None),
+        "velocity_scale": _array(scale if coulomb is not None else None),
+        "has_constant": spec.constant_disturbance is not None,
+        "constant": _array(spec.constant_disturbance),
+        # the controller: its law
+        "control_euclidean": law.euclidean,
+        "one_rnea": law.one_rnea,
+        "inertia": 0 if inertia is None else _INERTIA[inertia.ndim],
+        "inertia_diag": _array(inertia if inertia is not None and inertia.ndim == 1 else None),
+        "inertia_matrix": (
+            _array(inertia) if inertia is not None and inertia.ndim == 2 else np.zeros((0, 0))
+        ),
+        "nonlinear": _NONLINEAR[law.nonlinear],
+        "feedforward": law.feedforward,
+        "integrating": law.integrating,
+        "anti_windup": law.anti_windup,
+        "tracking": _array(law.tracking),
+        "has_control_limit": law.torque_limit is not None,
+        "control_limit": _array(law.torque_limit),
+        "q0": _array(spec.q0),
+        "v0": _array(spec.v0),
+    }
+
+
+def _scenario(spec: RunSpec) -> _core.Scenario | None:
+    """The kernel's scenario for one supported, prepared spec (``None``: a law not yet whole)."""
+    from ctkit_kernel import _core  # (the module ``select`` returned, typed by its stub)
+
     controller = spec.controller
-    assert isinstance(controller, ct.CTLike)
-    reference = JointSample(spec.q_ref, spec.v_ref, spec.a_ref)
-    law = controller.inner_loop(spec.t, reference)
-    outer = controller.outer
-    pid = outer.kernel
-    estimate = law.estimate
-    needs_model = law.one_rnea or law.inertia is None or law.nonlinear in ("model", "gravity")
-    if law.nonlinear == "function" or (needs_model and estimate is None):
+    assert isinstance(controller, ct.CTLike)  # (unsupported_reason: one of KERNEL's classes)
+    law = controller.law()
+    if law.pending or (law.times is not None and not np.array_equal(law.times, spec.t)):
         return None
-    plant = spec.plant
-    s = core.Scenario()
-    s.nq, s.nv, s.steps = plant.nq, plant.nv, spec.steps
-    s.dt, s.n_sub, s.rk4 = spec.dt, spec.n_sub, spec.integrator == "rk4"
-    s.max_state_sq = spec.max_state_sq
-    s.plant_euclidean = plant.is_euclidean
-    s.set_models(plant.model, None if estimate is None else estimate.model.model)
-    if spec.limit is not None:
-        s.has_limit, s.limit = True, spec.limit
-    friction = spec.friction
-    if friction is not None:
-        s.has_friction, s.friction = True, friction.viscous
-        if friction.coulomb is not None and friction.velocity_scale is not None:
-            s.has_coulomb, s.coulomb = True, friction.coulomb
-            s.velocity_scale = friction.velocity_scale
-    if spec.constant_disturbance is not None:
-        s.has_constant, s.constant = True, spec.constant_disturbance
-    s.control_euclidean = pid.difference is None
-    s.one_rnea = law.one_rnea
-    if law.inertia is None:
-        s.inertia = 0
-    elif law.inertia.ndim == 1:
-        s.inertia, s.inertia_diag = 1, law.inertia
-    else:
-        s.inertia, s.inertia_matrix = 2, law.inertia
-    s.nonlinear = {None: 0, "model": 1, "gravity": 2, "table": 3}[law.nonlinear]
+    estimate = law.estimate
+    s = _core.Scenario()
+    for name, value in scenario_fields(spec, law).items():
+        setattr(s, name, value)
+    s.set_models(spec.plant.model, None if estimate is None else estimate.model.model)
     if law.table is not None:
-        s.set_nonlinear_table(np.ascontiguousarray(law.table, dtype=np.float64))
-    s.feedforward = bool(pid.feedforward)
-    s.integrating = bool(pid.integrating)
-    s.anti_windup = bool(np.any(pid.clamp) or np.any(pid.tracking))
-    s.tracking = np.asarray(pid.tracking, dtype=np.float64)
-    s.set_gains(
-        _gain(pid.kp.values), _gain(pid.kd.values), _gain(pid.ki.values), pid.clamp.tolist()
-    )
-    if controller.torque_limit is not None:
-        s.has_control_limit, s.control_limit = True, controller.torque_limit
-    s.q0, s.v0 = spec.q0, spec.v0
-    s.set_reference(
-        np.ascontiguousarray(spec.q_ref, dtype=np.float64),
-        np.ascontiguousarray(spec.v_ref, dtype=np.float64),
-        np.ascontiguousarray(spec.a_ref, dtype=np.float64),
-    )
+        s.set_nonlinear_table(_array(law.table))
+    s.set_gains(_array(law.kp), _array(law.kd), _array(law.ki), law.clamp.tolist())
+    s.set_reference(_array(spec.q_ref), _array(spec.v_ref), _array(spec.a_ref))
     return s

@@ -180,39 +180,13 @@ NB_MODULE(_core, m) {
   m.attr("FAILED") = static_cast<int>(FAILED);
   m.attr("NONFINITE") = static_cast<int>(NONFINITE);
 
-  nb::class_<PyScenario>(m, "Scenario")
-      .def(nb::init<>())
-      .def_rw("nq", &PyScenario::nq)
-      .def_rw("nv", &PyScenario::nv)
-      .def_rw("steps", &PyScenario::steps)
-      .def_rw("n_sub", &PyScenario::n_sub)
-      .def_rw("dt", &PyScenario::dt)
-      .def_rw("rk4", &PyScenario::rk4)
-      .def_rw("max_state_sq", &PyScenario::max_state_sq)
-      .def_rw("plant_euclidean", &PyScenario::plant_euclidean)
-      .def_rw("has_limit", &PyScenario::has_limit)
-      .def_rw("limit", &PyScenario::limit)
-      .def_rw("has_friction", &PyScenario::has_friction)
-      .def_rw("friction", &PyScenario::friction)
-      .def_rw("has_coulomb", &PyScenario::has_coulomb)
-      .def_rw("coulomb", &PyScenario::coulomb)
-      .def_rw("velocity_scale", &PyScenario::velocity_scale)
-      .def_rw("has_constant", &PyScenario::has_constant)
-      .def_rw("constant", &PyScenario::constant)
-      .def_rw("control_euclidean", &PyScenario::control_euclidean)
-      .def_rw("one_rnea", &PyScenario::one_rnea)
-      .def_rw("inertia", &PyScenario::inertia)
-      .def_rw("inertia_diag", &PyScenario::inertia_diag)
-      .def_rw("inertia_matrix", &PyScenario::inertia_matrix)
-      .def_rw("nonlinear", &PyScenario::nonlinear)
-      .def_rw("feedforward", &PyScenario::feedforward)
-      .def_rw("integrating", &PyScenario::integrating)
-      .def_rw("anti_windup", &PyScenario::anti_windup)
-      .def_rw("tracking", &PyScenario::tracking)
-      .def_rw("has_control_limit", &PyScenario::has_control_limit)
-      .def_rw("control_limit", &PyScenario::control_limit)
-      .def_rw("q0", &PyScenario::q0)
-      .def_rw("v0", &PyScenario::v0)
+  nb::class_<PyScenario> scenario(m, "Scenario");
+  scenario.def(nb::init<>());
+  // the plain fields, read-write, as kernel.hpp's list declares them
+#define CTKIT_BIND_FIELD(type, name, init, doc) scenario.def_rw(#name, &PyScenario::name, doc);
+  CTKIT_SCENARIO_FIELDS(CTKIT_BIND_FIELD)
+#undef CTKIT_BIND_FIELD
+  scenario
       .def_ro("count", &PyScenario::count)
       .def_ro("status", &PyScenario::status)
       .def_ro("stop_time", &PyScenario::stop_time)

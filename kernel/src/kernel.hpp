@@ -43,6 +43,48 @@ enum Nonlinear : int {
 /// NaN or infinite at the last sample logged.
 enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFINITE = 4 };
 
+/// The plain fields of a Scenario, each once: X(C++ type, name, initial value, doc). The struct
+/// declares them, the bindings expose them (read-write), ctkit.sim.compiled fills them by name
+/// (its producer is checked by mypy against ScenarioFields in ctkit_kernel/_core.pyi, and
+/// tests/test_law_contract.py checks that stub against this list). Adding a field: one line here,
+/// one in the stub, its producer in ctkit.sim.compiled, and its use in loop.cpp.
+#define CTKIT_SCENARIO_FIELDS(X)                                                                 \
+  /* sizes and timing */                                                                         \
+  X(int, nq, 0, "configuration size")                                                            \
+  X(int, nv, 0, "velocity size")                                                                 \
+  X(int, steps, 0, "samples")                                                                    \
+  X(int, n_sub, 1, "plant steps per control period")                                             \
+  X(double, dt, 1e-3, "control period [s]")                                                      \
+  X(bool, rk4, true, "RK4, else semi-implicit Euler")                                            \
+  X(double, max_state_sq, 1e12, "the divergence bound on |(q, v)|^2")                            \
+  /* the plant (the truth) */                                                                    \
+  X(bool, plant_euclidean, true, "q + dq on the plant, else pinocchio's integrate")             \
+  X(bool, has_limit, false, "the plant saturates |u| <= limit")                                  \
+  X(Vec, limit, Vec(), "the plant's torque limit [N m]")                                         \
+  X(bool, has_friction, false, "viscous friction B")                                             \
+  X(Vec, friction, Vec(), "B [N m s/rad]")                                                       \
+  X(bool, has_coulomb, false, "(with has_friction) the regularised Coulomb part")                \
+  X(Vec, coulomb, Vec(), "F_c [N m]")                                                            \
+  X(Vec, velocity_scale, Vec(), "v_s [rad/s]")                                                   \
+  X(bool, has_constant, false, "a constant disturbance")                                         \
+  X(Vec, constant, Vec(), "tau_D,const [N m]")                                                   \
+  /* the controller: tau = M (qdd_d - u) + N, clipped (ctkit.controllers.computed_torque.CTLaw) */ \
+  X(bool, control_euclidean, true, "e = q_d - q, else q_d (-) q on the controller's model")     \
+  X(bool, one_rnea, false, "M = M(q), N = N(q, v): the inner loop is one RNEA")                  \
+  X(int, inertia, INERTIA_DIAGONAL, "how M is formed (Inertia)")                                 \
+  X(Vec, inertia_diag, Vec(), "a constant diagonal M [kg m^2]")                                  \
+  X(Mat, inertia_matrix, Mat(), "a constant M [kg m^2]")                                         \
+  X(int, nonlinear, NONLINEAR_NONE, "how N is formed (Nonlinear)")                               \
+  X(bool, feedforward, true, "qdd_d is fed forward")                                             \
+  X(bool, integrating, false, "Ki != 0")                                                         \
+  X(bool, anti_windup, false, "a joint clamps or back-calculates")                               \
+  X(Vec, tracking, Vec(), "K_t Ki^-1 per joint (back-calculation)")                              \
+  X(bool, has_control_limit, false, "the controller clips its own output")                       \
+  X(Vec, control_limit, Vec(), "the controller's own output limit [N m]")                        \
+  /* the initial state */                                                                        \
+  X(Vec, q0, Vec(), "q at t0 [rad]")                                                             \
+  X(Vec, v0, Vec(), "v at t0 [rad/s]")
+
 struct LoopState;  // the state a run carries between calls (loop.cpp)
 
 /// One scenario: the plant, the controller, the reference, the logs, and how far it got.
@@ -54,46 +96,22 @@ struct Scenario {
   Scenario(const Scenario &) = delete;
   Scenario &operator=(const Scenario &) = delete;
 
-  // sizes and timing
-  int nq = 0, nv = 0, steps = 0, n_sub = 1;
-  double dt = 1e-3;          // control period [s]
-  bool rk4 = true;           // RK4, else semi-implicit Euler
-  double max_state_sq = 1e12;  // the divergence bound ‖(q, q̇)‖²
+  // the plain fields, each declared once (CTKIT_SCENARIO_FIELDS above)
+#define CTKIT_DECLARE_FIELD(type, name, init, doc) type name = init;
+  CTKIT_SCENARIO_FIELDS(CTKIT_DECLARE_FIELD)
+#undef CTKIT_DECLARE_FIELD
 
-  // the plant (the truth)
+  // the models: the plant (the truth), the controller's or null (model-free)
   const Model *plant = nullptr;
-  bool plant_euclidean = true;
-  bool has_limit = false;
-  Vec limit;  // |u| <= limit [N·m]
-  bool has_friction = false;
-  Vec friction;  // B [N·m·s/rad]
-  bool has_coulomb = false;  // (with has_friction) the regularised Coulomb part
-  Vec coulomb;               // F_c [N·m]
-  Vec velocity_scale;        // v_s [rad/s]
-  bool has_constant = false;
-  Vec constant;  // τ_D,const [N·m]
-
-  // the controller: τ = M̂ (q̈_d − u) + N̂, clipped
-  const Model *control = nullptr;  // its model, or null (model-free)
-  bool control_euclidean = true;   // e = q_d − q, else q_d ⊖ q on the controller's model
-  bool one_rnea = false;           // M̂ = M, N̂ = N: the inner loop is one RNEA
-  int inertia = INERTIA_DIAGONAL;
-  Vec inertia_diag;
-  Mat inertia_matrix;
-  int nonlinear = NONLINEAR_NONE;
-  const double *nonlinear_table = nullptr;  // (steps, nv) [N·m]
-  bool feedforward = true;
+  const Model *control = nullptr;
+  // the controller's gains and per-joint conditional integration (set_gains)
   Gain kp, kd, ki;
-  bool integrating = false;
-  bool anti_windup = false;
-  Eigen::Array<bool, Eigen::Dynamic, 1> clamp;  // conditional integration per joint
-  Vec tracking;                                 // K_t Ki⁻¹ per joint (back-calculation)
-  bool has_control_limit = false;
-  Vec control_limit;  // the controller's own output limit [N·m]
+  Eigen::Array<bool, Eigen::Dynamic, 1> clamp;
+  // N̂ at the samples for NONLINEAR_TABLE (set_nonlinear_table), (steps, nv) [N·m]
+  const double *nonlinear_table = nullptr;
 
-  // the reference, (steps, nq) and (steps, nv) twice
+  // the reference, (steps, nq) and (steps, nv) twice (set_reference)
   const double *q_ref = nullptr, *v_ref = nullptr, *a_ref = nullptr;
-  Vec q0, v0;
 
   // the logs, each (steps, n) row-major: q (nq), q̇, e = q_d ⊖ q on the plant, τ_cmd, τ (null:
   // not saturating, τ is τ_cmd), ε and q̈_calc (nv)

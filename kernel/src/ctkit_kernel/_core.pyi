@@ -1,6 +1,7 @@
 """Type stubs of ctkit's compiled closed loop (kernel/src/bindings.cpp)."""
 
 from collections.abc import Callable, Sequence
+from typing import TypedDict
 
 import numpy as np
 from numpy.typing import NDArray
@@ -11,8 +12,14 @@ RUNNING: int
 COMPLETED: int
 DIVERGED: int
 FAILED: int
+NONFINITE: int
 
-class Scenario:
+class ScenarioFields(TypedDict):
+    """A Scenario's plain fields, as kernel/src/kernel.hpp's CTKIT_SCENARIO_FIELDS lists them.
+
+    tests/test_law_contract.py checks this class against that list (names, order and types).
+    """
+
     nq: int
     nv: int
     steps: int
@@ -44,6 +51,10 @@ class Scenario:
     control_limit: NDArray[np.float64]
     q0: NDArray[np.float64]
     v0: NDArray[np.float64]
+
+class Scenario:
+    """One scenario; its plain fields (:class:`ScenarioFields`) are read-write attributes."""
+
     @property
     def count(self) -> int: ...
     @property
