@@ -802,8 +802,12 @@ KERNEL_CT_PARAMETERS = {
 def test_a_new_run_option_or_law_choice_is_not_silently_ignored_by_the_kernel() -> None:
     """A field added to RunSpec, or a choice added to CTLike, must be taught to the kernel.
 
-    Implement it in kernel/src/loop.cpp (and test it here), or send the runs that use it to
-    Python in ctkit.sim.compiled.unsupported_reason; then add it to the sets above.
+    A run option: implement it in kernel/src/loop.cpp (a field of CTKIT_SCENARIO_FIELDS, filled
+    by ctkit.sim.compiled.scenario_fields) and test it here, or send the runs that use it to
+    Python in ctkit.sim.compiled.unsupported_reason. A CTLike choice: make it part of the law,
+    CTLaw (CTLike.law()), which the kernel reads alone; tests/test_law_contract.py then holds
+    every field of CTLaw to reaching the kernel or being stopped by the one gate
+    (plain_law_reason). Then add it to the sets above.
     """
     import dataclasses
     import inspect

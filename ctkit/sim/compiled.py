@@ -69,8 +69,10 @@ __all__ = [
     "KernelStatus",
     "current_engine",
     "engine",
+    "fill_scenario",
     "kernel_status",
     "plan",
+    "scenario_fields",
     "select",
     "unsupported_reason",
 ]
@@ -503,6 +505,24 @@ def scenario_fields(spec: RunSpec, law: ct.CTLaw) -> _core.ScenarioFields:
     }
 
 
+def fill_scenario(scenario: _core.Scenario, spec: RunSpec, law: ct.CTLaw) -> None:
+    """Fill a kernel ``scenario`` from ``spec`` and its controller's whole ``law``.
+
+    The plain fields by name (:func:`scenario_fields`), then the models, the gains, the table of
+    N̂ and the reference, which the scenario keeps alive. Everything the kernel reads of the
+    controller comes from ``law`` (tests/test_law_contract.py checks that every field of
+    :class:`~ctkit.controllers.computed_torque.CTLaw` is read here or stopped by the gate).
+    """
+    for name, value in scenario_fields(spec, law).items():
+        setattr(scenario, name, value)
+    estimate = law.estimate
+    scenario.set_models(spec.plant.model, None if estimate is None else estimate.model.model)
+    if law.table is not None:
+        scenario.set_nonlinear_table(_array(law.table))
+    scenario.set_gains(_array(law.kp), _array(law.kd), _array(law.ki), law.clamp.tolist())
+    scenario.set_reference(_array(spec.q_ref), _array(spec.v_ref), _array(spec.a_ref))
+
+
 def _scenario(spec: RunSpec) -> _core.Scenario | None:
     """The kernel's scenario for one supported, prepared spec (``None``: a law not yet whole)."""
     from ctkit_kernel import _core  # (the module ``select`` returned, typed by its stub)
@@ -512,13 +532,6 @@ def _scenario(spec: RunSpec) -> _core.Scenario | None:
     law = controller.law()
     if law.pending or (law.times is not None and not np.array_equal(law.times, spec.t)):
         return None
-    estimate = law.estimate
     s = _core.Scenario()
-    for name, value in scenario_fields(spec, law).items():
-        setattr(s, name, value)
-    s.set_models(spec.plant.model, None if estimate is None else estimate.model.model)
-    if law.table is not None:
-        s.set_nonlinear_table(_array(law.table))
-    s.set_gains(_array(law.kp), _array(law.kd), _array(law.ki), law.clamp.tolist())
-    s.set_reference(_array(spec.q_ref), _array(spec.v_ref), _array(spec.a_ref))
+    fill_scenario(s, spec, law)
     return s

@@ -1,0 +1,369 @@
+"""One contract for the CT-like law: CTLaw, its one gate, and the kernel's fields declared once.
+
+* :meth:`CTLike.law` is the law as data: evaluated by hand it gives ``compute``'s torque, and
+  every option of :class:`CTLike` shows in it;
+* every field of :class:`CTLaw` reaches the compiled kernel (:func:`compiled.fill_scenario`) or
+  is one the gate (:func:`plain_law_reason`) or the scenario builder stops;
+* kernel/src/kernel.hpp's ``CTKIT_SCENARIO_FIELDS`` is the one list of the kernel's fields: the
+  stub's ``ScenarioFields``, the extension's attributes and ``scenario_fields`` follow it.
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import inspect
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+import ctkit
+from ctkit.controllers import (
+    ComputedTorque,
+    CTLike,
+    DecoupledCT,
+    DisturbanceEstimator,
+    FeedforwardPD,
+    IndependentJointFeedforward,
+    JointPID,
+    PDGravity,
+)
+from ctkit.controllers.computed_torque import SIGNALS, CTLaw, CTState, plain_law_reason
+from ctkit.exceptions import ShapeError
+from ctkit.sim import compiled
+from ctkit.sim.batched_computed_torque import BATCH, batchable
+from ctkit.sim.spec import RunOptions, build_spec
+from ctkit.trajectory import JointSample, Sinusoid
+
+KERNEL_SRC = Path(__file__).resolve().parents[1] / "kernel" / "src"
+STUB_TYPES = {"int": "int", "double": "float", "bool": "bool"}
+ARRAY = "NDArray[np.float64]"
+
+
+def kernel_fields() -> list[tuple[str, str]]:
+    """(name, stub type) of every entry of kernel.hpp's CTKIT_SCENARIO_FIELDS, in order."""
+    text = (KERNEL_SRC / "kernel.hpp").read_text()
+    block = re.search(r"#define CTKIT_SCENARIO_FIELDS\(X\)((?:.*\\\n)*.*\n)", text)
+    assert block is not None
+    entries = re.findall(r"\bX\((\w+),\s*(\w+),", block.group(1))
+    return [(name, STUB_TYPES.get(kind, ARRAY)) for kind, name in entries]
+
+
+def stub_fields() -> list[tuple[str, str]]:
+    """(name, annotation) of the stub's ScenarioFields, in order."""
+    tree = ast.parse((KERNEL_SRC / "ctkit_kernel" / "_core.pyi").read_text())
+    (cls,) = [n for n in tree.body if isinstance(n, ast.ClassDef) and n.name == "ScenarioFields"]
+    return [
+        (n.target.id, ast.unparse(n.annotation))
+        for n in cls.body
+        if isinstance(n, ast.AnnAssign) and isinstance(n.target, ast.Name)
+    ]
+
+
+def test_the_kernels_fields_are_declared_once_and_the_stub_follows() -> None:
+    fields = kernel_fields()
+    assert len(fields) > 20  # (the list was found and parsed)
+    assert stub_fields() == fields
+    bindings = (KERNEL_SRC / "bindings.cpp").read_text()
+    assert 'def_rw("' not in bindings  # (a field bound by hand would be a second declaration)
+    assert "CTKIT_SCENARIO_FIELDS(CTKIT_BIND_FIELD)" in bindings
+
+
+def spec_of(plant: ctkit.RobotModel, controller: CTLike, **options: Any) -> Any:
+    """A prepared 0.05 s spec of ``controller`` on ``plant``."""
+    reference = Sinusoid(0.3, np.pi, offset=plant.home(), dof=plant.nv)
+    spec = build_spec(plant, controller, reference, 0.05, RunOptions(**options))
+    context = spec.context
+    controller.prepare(context.t, context.reference, context)
+    return spec
+
+
+def test_scenario_fields_fills_every_field_of_the_list(lab: ctkit.RobotModel) -> None:
+    controller = ComputedTorque(lab, 100, 20, 300, anti_windup="clamp")
+    spec = spec_of(lab, controller, torque_limit=5.0)
+    values = compiled.scenario_fields(spec, controller.law())
+    assert list(values) == [name for name, _ in kernel_fields()]
+    for (name, kind), value in zip(kernel_fields(), values.values(), strict=True):
+        expected = {"int": int, "float": float, "bool": bool}.get(kind, np.ndarray)
+        assert isinstance(value, expected), name
+
+
+def test_the_extension_has_every_field_of_the_list() -> None:
+    core = pytest.importorskip("ctkit_kernel._core")
+    s = core.Scenario()
+    for name, kind in kernel_fields():
+        value: Any = {"int": 3, "float": 0.25, "bool": True}.get(kind, np.arange(2.0))
+        if name == "inertia_matrix":
+            value = np.eye(2)
+        setattr(s, name, value)
+        assert np.array_equal(getattr(s, name), value), name
+
+
+class Recorder:
+    """Stands in for a kernel Scenario: records every field set and every set_* call."""
+
+    def __init__(self) -> None:
+        object.__setattr__(self, "calls", {})
+
+    def __setattr__(self, name: str, value: object) -> None:
+        self.calls[name] = value
+
+    def __getattr__(self, name: str) -> Any:
+        if not name.startswith("set_"):
+            raise AttributeError(name)
+        return lambda *args: self.calls.__setitem__(name, args)
+
+
+def same(a: object, b: object) -> bool:
+    """Equal values, arrays and models included (nested in tuples)."""
+    if isinstance(a, tuple | list) and isinstance(b, tuple | list):
+        return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return np.shape(a) == np.shape(b) and np.array_equal(a, b)  # type: ignore[arg-type]
+    if isinstance(a, ctkit.ModelEstimate) and isinstance(b, ctkit.ModelEstimate):
+        factors = ("inertia", "coriolis", "gravity_scale")
+        return a.model is b.model and all(getattr(a, f) == getattr(b, f) for f in factors)
+    return a is b or a == b
+
+
+def recorded(spec: Any, law: CTLaw) -> dict[str, Any]:
+    recorder = Recorder()
+    compiled.fill_scenario(recorder, spec, law)  # type: ignore[arg-type]
+    return recorder.calls  # type: ignore[no-any-return]
+
+
+# The fields the kernel does not read, and what keeps a law with another value from it. Any other
+# field of CTLaw must change what fill_scenario gives the kernel.
+NOT_READ_BY_THE_KERNEL = {
+    "nv": "the plant's nv (build_spec requires the controller's to equal it)",
+    "observer": "the gate: 'the controller has an observer'",
+    "compensate": "an observer's (the gate refuses observers)",
+    "signals": "the gate: 'the controller logs other signals'",
+    "pending": "_scenario: a law still pending is left to Python",
+    "times": "_scenario: a table at other instants than the run's is left to Python",
+}
+
+
+def test_every_field_of_the_law_reaches_the_kernel_or_is_stopped(lab: ctkit.RobotModel) -> None:
+    """Change one field of the law at a time: what the kernel is given changes, or it is gated."""
+    controller = CTLike(
+        lab, [100, 80], 20, 300, inertia=[1.0, 2.0], nonlinear="gravity", anti_windup="clamp"
+    )
+    controller.torque_limit = 9.0
+    spec = spec_of(lab, controller)
+    law = controller.law()
+    base = recorded(spec, law)
+    table = np.ones((spec.steps, 2))
+    other = {
+        "nv": 3,
+        "estimate": None,
+        "euclidean": not law.euclidean,
+        "feedforward": not law.feedforward,
+        "kp": law.kp + 1.0,
+        "kd": law.kd + 1.0,
+        "ki": law.ki + 1.0,
+        "integrating": not law.integrating,
+        "clamp": ~law.clamp,
+        "tracking": law.tracking + 1.0,
+        "one_rnea": not law.one_rnea,
+        "inertia": np.eye(2),
+        "nonlinear": "model",
+        "table": table,
+        "times": spec.t + 1.0,
+        "torque_limit": None,
+        "observer": DisturbanceEstimator(5.0, 2),
+        "compensate": not law.compensate,
+        "signals": (*SIGNALS, "tau_hat"),
+        "pending": ("inertia",),
+    }
+    assert set(other) == {f.name for f in dataclasses.fields(CTLaw)}, (
+        "a new field of CTLaw: give it another value here; fill_scenario must read it (and the "
+        "kernel implement it), or the gate must stop it (then list it in NOT_READ_BY_THE_KERNEL)"
+    )
+    unread = set()
+    for name, value in other.items():
+        changed = recorded(spec, dataclasses.replace(law, **{name: value}))
+        if changed.keys() == base.keys() and all(same(changed[k], base[k]) for k in base):
+            unread.add(name)
+    assert unread == set(NOT_READ_BY_THE_KERNEL)
+
+
+@pytest.mark.parametrize(
+    ("make", "why"),
+    [
+        (lambda m: DecoupledCT(m, 100, 20, estimator_gain=5.0), "observer"),
+        (lambda m: CTLike(m, 100, 20, nonlinear=lambda ref: np.zeros(2)), "nonlinear term"),
+    ],
+)
+def test_the_gate_stops_what_the_kernel_does_not_read(
+    lab: ctkit.RobotModel, make: Any, why: str
+) -> None:
+    for path in (compiled.KERNEL, BATCH):
+        reason = plain_law_reason(make(lab), path)
+        assert reason is not None
+        assert why in reason or "not one of the classes" in reason
+
+
+def test_a_prepared_law_at_other_instants_is_left_to_python(lab: ctkit.RobotModel) -> None:
+    controller = FeedforwardPD(lab, 100, 20)
+    spec = spec_of(lab, controller)
+    law = controller.law()
+    assert law.nonlinear == "table"
+    assert law.pending == ()
+    assert law.table is not None
+    assert law.table.shape == (spec.steps, 2)
+    unprepared = FeedforwardPD(lab, 100, 20).law()
+    assert unprepared.pending == ("table",)
+    assert unprepared.table is None
+    assert DecoupledCT(lab, 100, 20).law().pending == ("inertia",)
+
+
+# Every parameter of CTLike.__init__: (the base's keywords, another value of this one).
+OPTIONS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
+    "model": ({}, {"model": "scaled"}),
+    "kp": ({}, {"kp": 50.0}),
+    "kd": ({}, {"kd": 10.0}),
+    "ki": ({}, {"ki": 30.0}),
+    "inertia": ({}, {"inertia": "identity"}),
+    "nonlinear": ({}, {"nonlinear": "gravity"}),
+    "feedforward": ({}, {"feedforward": False}),
+    "torque_limit": ({}, {"torque_limit": 5.0}),
+    "anti_windup": ({"ki": 30.0}, {"anti_windup": "clamp"}),
+    "tracking_gain": (
+        {"ki": 30.0, "anti_windup": "back-calculation"},
+        {"tracking_gain": 7.0},
+    ),
+    "observer": ({}, {"observer": "estimator"}),
+    "compensate": ({"observer": "estimator"}, {"compensate": False}),
+    "nv": (
+        {"model": None, "inertia": "identity", "nonlinear": None, "nv": 2},
+        {"nv": 3},
+    ),
+}
+VALIDATION_ONLY = {"check"}  # (the Routh–Hurwitz check: no part of the law)
+
+
+def _controller(lab: ctkit.RobotModel, keywords: dict[str, Any]) -> CTLike:
+    keywords = {"model": lab, "kp": 100.0, "kd": 20.0, **keywords}
+    if keywords["model"] == "scaled":
+        keywords["model"] = ctkit.ModelEstimate(lab, inertia=0.9)
+    if keywords.get("observer") == "estimator":
+        keywords["observer"] = DisturbanceEstimator(5.0, keywords.get("nv") or lab.nv)
+    return CTLike(**keywords)
+
+
+def test_every_option_of_ctlike_shows_in_its_law(lab: ctkit.RobotModel) -> None:
+    """A new option of CTLike must be part of CTLaw (then the test above sends it to the kernel)."""
+    parameters = set(inspect.signature(CTLike.__init__).parameters) - {"self"}
+    assert parameters == set(OPTIONS) | VALIDATION_ONLY, (
+        "a new CTLike option: make it part of CTLike.law() (CTLaw) and give it a case here"
+    )
+    for name, (base, change) in OPTIONS.items():
+        a = _controller(lab, base).law()
+        b = _controller(lab, {**base, **change}).law()
+        differs = [
+            f.name
+            for f in dataclasses.fields(CTLaw)
+            if not same(getattr(a, f.name), getattr(b, f.name))
+        ]
+        assert differs, f"{name} does not show in the law"
+
+
+def evaluate(law: CTLaw, q: np.ndarray, v: np.ndarray, ref: JointSample, k: int) -> np.ndarray:
+    """τ from the law's data alone (PIDKernel.acceleration, then M̂ q̈_calc + N̂, then the clip)."""
+    estimate = law.estimate
+    error = ref.q - q if law.euclidean else estimate.difference(q, ref.q)  # type: ignore[union-attr]
+    gain = lambda K, x: K * x if K.ndim == 1 else K @ x  # noqa: E731
+    a = gain(law.kd, ref.v - v) + gain(law.kp, error) + (ref.a if law.feedforward else 0.0)
+    if law.one_rnea:
+        tau = estimate.inverse_dynamics(q, v, a)  # type: ignore[union-attr]
+    else:
+        inertia = estimate.mass_matrix(q) if law.inertia is None else law.inertia  # type: ignore[union-attr]
+        tau = gain(inertia, a)
+        if law.nonlinear == "gravity":
+            tau = tau + estimate.gravity(q)  # type: ignore[union-attr]
+        elif law.nonlinear == "model":
+            tau = tau + estimate.nonlinear_effects(q, v)  # type: ignore[union-attr]
+        elif law.nonlinear == "table":
+            tau = tau + law.table[k]  # type: ignore[index]
+    limit = law.torque_limit
+    return tau if limit is None else np.clip(tau, -limit, limit)
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda m: ComputedTorque(m, 100, 20),
+        lambda m: PDGravity(m, 50, 10, torque_limit=3.0),
+        lambda m: JointPID(50, 10, dof=2),
+        lambda m: FeedforwardPD(m, 40, 8),
+        lambda m: IndependentJointFeedforward([1.0, 2.0], 0.5, 40, 8, dof=2),
+        lambda m: CTLike(m, 100, 20, inertia="workspace", nonlinear="model"),
+        lambda m: CTLike(m, 100, 20, inertia=[[2.0, 0.5], [0.5, 1.0]], nonlinear=None),
+    ],
+)
+def test_the_law_is_what_compute_computes(lab: ctkit.RobotModel, make: Any) -> None:
+    """The law evaluated from its data alone gives the controller's torque (before ε builds up)."""
+    controller = make(lab)
+    spec = spec_of(lab, controller)
+    law = controller.law()
+    controller.reset(0.0, spec.q0, spec.v0)
+    rng = np.random.default_rng(3)
+    for k in (0, 7):
+        q, v = spec.q0 + 0.1 * rng.standard_normal(2), rng.standard_normal(2)
+        ref = JointSample(spec.q_ref[k], spec.v_ref[k], spec.a_ref[k])
+        tau = controller.compute(float(spec.t[k]), q, v, ref)
+        np.testing.assert_allclose(evaluate(law, q, v, ref, k), tau, rtol=1e-12, atol=1e-12)
+
+
+def test_the_law_is_read_only(lab: ctkit.RobotModel) -> None:
+    law = ComputedTorque(lab, 100, 20).law()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        law.one_rnea = False  # type: ignore[misc]
+    with pytest.raises(ValueError, match="read-only"):
+        law.kp[0] = 1.0
+
+
+def test_one_gate_decides_for_both_paths(lab: ctkit.RobotModel) -> None:
+    """The kernel and the batch share one gate; they differ only in what their LawPath states."""
+    plain = ComputedTorque(lab, 100, 20)
+    assert plain_law_reason(plain, compiled.KERNEL) is None
+    assert batchable(plain)
+    patched = ComputedTorque(lab, 100, 20)
+    patched.compute = lambda t, q, v, ref: np.zeros(2)  # type: ignore[method-assign]
+    for path in (compiled.KERNEL, BATCH):
+        assert "was replaced" in str(plain_law_reason(patched, path))
+    assert not batchable(patched)  # (the batch's own rules let it through before)
+    limited = ComputedTorque(lab, 100, 20, torque_limit=5.0)
+    assert plain_law_reason(limited, compiled.KERNEL) is None
+    assert "own torque limit" in str(plain_law_reason(limited, BATCH))
+    # PD + gravity on a term-scaled estimate: the batch scales ĝ by α_g; the kernel does not scale
+    scaled = PDGravity(ctkit.ModelEstimate(lab, inertia=0.9, gravity=0.5), 50, 10)
+    assert scaled.law().scale == 0.5
+    assert batchable(scaled)
+    assert "term-scaled" in str(plain_law_reason(scaled, compiled.KERNEL))
+    uneven = ComputedTorque(ctkit.ModelEstimate(lab, inertia=0.9), 100, 20)
+    assert uneven.law().scale is None
+    assert "term-scaled" in str(plain_law_reason(uneven, BATCH))
+    even = ComputedTorque(ctkit.ModelEstimate(lab, inertia=0.9, coriolis=0.9, gravity=0.9), 100, 20)
+    assert even.law().scale == 0.9
+    assert batchable(even)
+
+
+def test_the_state_is_handed_back_through_load_state(lab: ctkit.RobotModel) -> None:
+    controller = ComputedTorque(lab, 100, 20, 300)
+    state = CTState(np.array([1.0, 2.0]), np.array([3.0, 4.0]), np.array([5.0, 6.0]), np.ones(2))
+    controller.load_state(state)
+    back = controller.state()
+    for field in dataclasses.fields(CTState):
+        assert np.array_equal(getattr(back, field.name), getattr(state, field.name))
+    assert np.array_equal(controller.outer.integral, [1.0, 2.0])
+    # the integrator continues from there: q̈_calc = Kd ė + Kp e + Ki ε + q̈_d
+    ref = JointSample(np.zeros(2), np.zeros(2), np.zeros(2))
+    controller.compute(0.0, np.zeros(2), np.zeros(2), ref)
+    assert np.array_equal(controller.outer.kernel.a_cmd, 300.0 * np.array([1.0, 2.0]))
+    with pytest.raises(ShapeError, match=r"state\.integral"):
+        controller.load_state(dataclasses.replace(state, integral=np.zeros(3)))
