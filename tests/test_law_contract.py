@@ -166,7 +166,7 @@ def test_every_field_of_the_law_reaches_the_kernel_or_is_stopped(lab: ctkit.Robo
         "kd": law.kd + 1.0,
         "ki": law.ki + 1.0,
         "integrating": not law.integrating,
-        "clamp": ~law.clamp,
+        "clamp": tuple(not c for c in law.clamp),
         "tracking": law.tracking + 1.0,
         "one_rnea": not law.one_rnea,
         "inertia": np.eye(2),

@@ -109,7 +109,7 @@ class CTLaw:
         kd: Kd, same forms.
         ki: Ki, same forms.
         integrating: Ki ≠ 0 (ε is integrated).
-        clamp: the joints with conditional integration ``(nv,)`` (anti-windup "clamp").
+        clamp: which joints integrate conditionally, one flag each (anti-windup "clamp").
         tracking: K_t Ki⁻¹ per joint ``(nv,)`` (anti-windup "back-calculation"; 0 elsewhere).
         one_rnea: M̂ = M̂(q) and N̂ = N̂(q, q̇) of the estimate: τ = RNEA(q, q̇, q̈_calc).
         inertia: the constant M̂, ``(nv,)`` diagonal or ``(nv, nv)`` [kg·m²], or ``None`` for
@@ -135,7 +135,7 @@ class CTLaw:
     kd: FloatArray
     ki: FloatArray
     integrating: bool
-    clamp: NDArray[np.bool_]
+    clamp: tuple[bool, ...]
     tracking: FloatArray
     one_rnea: bool
     inertia: FloatArray | None
@@ -151,7 +151,7 @@ class CTLaw:
     @property
     def anti_windup(self) -> bool:
         """Whether any joint has anti-windup (clamp or back-calculation)."""
-        return bool(np.any(self.clamp) or np.any(self.tracking))
+        return any(self.clamp) or bool(np.any(self.tracking))
 
     @property
     def scale(self) -> float | None:
@@ -488,7 +488,7 @@ class CTLike(Controller):
             kd=_frozen(pid.kd.values),
             ki=_frozen(pid.ki.values),
             integrating=bool(pid.integrating),
-            clamp=_frozen(pid.clamp),
+            clamp=tuple(bool(c) for c in pid.clamp),
             tracking=_frozen(np.asarray(pid.tracking, dtype=np.float64)),
             one_rnea=self._rnea is not None,
             inertia=None if self.inertia is None else _frozen(self.inertia),

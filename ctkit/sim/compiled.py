@@ -39,10 +39,10 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import os
+import types
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
-from types import ModuleType
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
@@ -143,18 +143,18 @@ class KernelStatus:
     pinocchio_version: str = ""
 
 
-_STATUS: list[tuple[KernelStatus, ModuleType | None]] = []
+_STATUS: list[tuple[KernelStatus, types.ModuleType | None]] = []
 _WARNED: list[bool] = []
 
 
-def _load() -> tuple[KernelStatus, ModuleType | None]:
+def _load() -> tuple[KernelStatus, types.ModuleType | None]:
     if _STATUS:
         return _STATUS[0]
     fix = "reinstall it with `make kernel` (needs a C++ compiler) or run `make demo` again"
     try:
         import ctkit_kernel._core as core
     except ImportError as exc:
-        entry: tuple[KernelStatus, ModuleType | None] = (
+        entry: tuple[KernelStatus, types.ModuleType | None] = (
             KernelStatus(False, f"the ctkit-kernel extension is not installed ({exc}); {fix}"),
             None,
         )
@@ -222,7 +222,7 @@ def unsupported_reason(spec: RunSpec) -> str | None:
     if reason is not None:
         return reason
     assert isinstance(controller, ct.CTLike)  # (one of KERNEL's classes)
-    if controller.outer.kernel.difference is None and spec.plant.nq != spec.plant.nv:
+    if controller.law().euclidean and spec.plant.nq != spec.plant.nv:
         return "a model-free controller (e = q_d − q) on joints with nq != nv"
     if spec.integrator not in ("euler", "rk4"):
         return f"the {spec.integrator} integrator"
@@ -310,7 +310,7 @@ class KernelRun:
 
     scenarios: list[_core.Scenario]
     logs: list[KernelLogs]
-    core: ModuleType
+    core: types.ModuleType
 
     def run(self, steps: int, threads: int, bar: ProgressBar | None, dt: float) -> None:
         """Run every scenario to its end on ``threads`` threads, the GIL released.
@@ -383,7 +383,9 @@ class KernelRun:
         return int(s.count), end, float(s.stop_time)
 
 
-def select(specs: list[RunSpec], callback: object = None, stacklevel: int = 2) -> ModuleType | None:
+def select(
+    specs: list[RunSpec], callback: object = None, stacklevel: int = 2
+) -> types.ModuleType | None:
     """The kernel module if the engine and every scenario let it run ``specs``, else ``None``.
 
     ``callback`` is the run's per-sample callback (the kernel calls none); ``stacklevel`` is the
@@ -419,7 +421,7 @@ def select(specs: list[RunSpec], callback: object = None, stacklevel: int = 2) -
     return core
 
 
-def plan(core: ModuleType, specs: list[RunSpec]) -> KernelRun | None:
+def plan(core: types.ModuleType, specs: list[RunSpec]) -> KernelRun | None:
     """The kernel run of ``specs`` (prepared and reset), with the logs it will write.
 
     ``None`` when a controller's law turns out to need Python after ``prepare`` (a nonlinear
@@ -519,7 +521,7 @@ def fill_scenario(scenario: _core.Scenario, spec: RunSpec, law: ct.CTLaw) -> Non
     scenario.set_models(spec.plant.model, None if estimate is None else estimate.model.model)
     if law.table is not None:
         scenario.set_nonlinear_table(_array(law.table))
-    scenario.set_gains(_array(law.kp), _array(law.kd), _array(law.ki), law.clamp.tolist())
+    scenario.set_gains(_array(law.kp), _array(law.kd), _array(law.ki), list(law.clamp))
     scenario.set_reference(_array(spec.q_ref), _array(spec.v_ref), _array(spec.a_ref))
 
 
