@@ -88,7 +88,7 @@ SIGNALS: tuple[str, ...] = ("integral_error", "a_cmd")
 """The signals a CT-like law without an observer logs: ε [rad·s] and q̈_calc."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class CTLaw:
     """A CT-like controller's whole law, as data: what every other loop computes it from.
 
@@ -488,7 +488,7 @@ class CTLike(Controller):
             kd=_frozen(pid.kd.values),
             ki=_frozen(pid.ki.values),
             integrating=bool(pid.integrating),
-            clamp=tuple(bool(c) for c in pid.clamp),
+            clamp=tuple(pid.clamp.tolist()),
             tracking=_frozen(np.asarray(pid.tracking, dtype=np.float64)),
             one_rnea=self._rnea is not None,
             inertia=None if self.inertia is None else _frozen(self.inertia),
@@ -976,7 +976,7 @@ def _replaced_methods(obj: object) -> bool:
 def _frozen(array: NDArray[_Scalar]) -> NDArray[_Scalar]:
     """A read-only view of ``array`` (no copy)."""
     view: NDArray[_Scalar] = array.view()
-    view.flags.writeable = False
+    view.setflags(write=False)
     return view
 
 

@@ -222,7 +222,7 @@ def unsupported_reason(spec: RunSpec) -> str | None:
     if reason is not None:
         return reason
     assert isinstance(controller, ct.CTLike)  # (one of KERNEL's classes)
-    if controller.law().euclidean and spec.plant.nq != spec.plant.nv:
+    if spec.plant.nq != spec.plant.nv and controller.law().euclidean:
         return "a model-free controller (e = q_d − q) on joints with nq != nv"
     if spec.integrator not in ("euler", "rk4"):
         return f"the {spec.integrator} integrator"
@@ -449,9 +449,13 @@ def plan(core: types.ModuleType, specs: list[RunSpec]) -> KernelRun | None:
     return KernelRun(scenarios, logs, core)
 
 
+_EMPTY: FloatArray = np.zeros(0)  # (a field the scenario does not use: the kernel copies it)
+_EMPTY_MATRIX: FloatArray = np.zeros((0, 0))
+
+
 def _array(values: FloatArray | None) -> FloatArray:
     """A C-contiguous float64 copy-if-needed of ``values`` (empty for ``None``: unused)."""
-    return np.zeros(0) if values is None else np.ascontiguousarray(values, dtype=np.float64)
+    return _EMPTY if values is None else np.ascontiguousarray(values, dtype=np.float64)
 
 
 _INERTIA = {0: 1, 1: 1, 2: 2}  # M̂'s ndim -> the kernel's Inertia (INERTIA_DIAGONAL, _MATRIX)
@@ -493,7 +497,7 @@ def scenario_fields(spec: RunSpec, law: ct.CTLaw) -> _core.ScenarioFields:
         "inertia": 0 if inertia is None else _INERTIA[inertia.ndim],
         "inertia_diag": _array(inertia if inertia is not None and inertia.ndim == 1 else None),
         "inertia_matrix": (
-            _array(inertia) if inertia is not None and inertia.ndim == 2 else np.zeros((0, 0))
+            _array(inertia) if inertia is not None and inertia.ndim == 2 else _EMPTY_MATRIX
         ),
         "nonlinear": _NONLINEAR[law.nonlinear],
         "feedforward": law.feedforward,
