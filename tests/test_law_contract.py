@@ -367,3 +367,43 @@ def test_the_state_is_handed_back_through_load_state(lab: ctkit.RobotModel) -> N
     assert np.array_equal(controller.outer.kernel.a_cmd, 300.0 * np.array([1.0, 2.0]))
     with pytest.raises(ShapeError, match=r"state\.integral"):
         controller.load_state(dataclasses.replace(state, integral=np.zeros(3)))
+
+
+# How the batched family handles each field of CTLaw: BatchedCTLike reads it from the law, stacks
+# it through the controllers' PIDKernels (PIDKernel.stack), or the gate (plain_law_reason against
+# BATCH) keeps controllers with another value out. A new field of CTLaw fails here until said.
+BATCH_HANDLING = {
+    "nv": "the plant's (ModelBatch over the controllers' models)",
+    "estimate": "read: the pool of controller models, its factor in scale",
+    "euclidean": "stacked: the batch's difference (ModelBatch.difference)",
+    "feedforward": "stacked (PIDKernel.stack refuses a mix)",
+    "kp": "stacked",
+    "kd": "stacked",
+    "ki": "stacked",
+    "integrating": "stacked",
+    "clamp": "stacked",
+    "tracking": "stacked",
+    "one_rnea": "read: CT's one RNEA, else PD + gravity",
+    "inertia": "read: PD + gravity's diagonal M̂",
+    "nonlinear": "gate: only CT (model) and PD + gravity (gravity) are BATCH's classes",
+    "table": "gate: neither of BATCH's classes tabulates N̂",
+    "times": "gate: neither of BATCH's classes tabulates N̂",
+    "torque_limit": "gate: 'own torque limit'",
+    "observer": "gate: 'observer'",
+    "compensate": "gate: an observer's",
+    "signals": "gate: 'other signals'",
+    "pending": "gate: neither of BATCH's classes prepares anything",
+}
+
+
+def test_every_field_of_the_law_is_handled_by_the_batch(lab: ctkit.RobotModel) -> None:
+    assert set(BATCH_HANDLING) == {f.name for f in dataclasses.fields(CTLaw)}
+    for make in (lambda m: ComputedTorque(m, 100, 20), lambda m: PDGravity(m, 50, 10)):
+        law = make(lab).law()
+        assert law.nonlinear in ("model", "gravity")
+        assert law.table is None
+        assert law.pending == ()
+    observed = ComputedTorque(lab, 100, 20, observer=DisturbanceEstimator(5.0, 2))
+    assert "observer" in str(plain_law_reason(observed, BATCH))
+    limited = PDGravity(lab, 50, 10, torque_limit=4.0)
+    assert "own torque limit" in str(plain_law_reason(limited, BATCH))
