@@ -424,8 +424,11 @@ def select(
 def plan(core: types.ModuleType, specs: list[RunSpec]) -> KernelRun | None:
     """The kernel run of ``specs`` (prepared and reset), with the logs it will write.
 
-    ``None`` when a controller's law turns out to need Python after ``prepare`` (a nonlinear
-    term it could not tabulate).
+    ``core`` is the module :func:`select` returned (kept as :attr:`KernelRun.core`; the
+    scenarios are built through the same module imported by name, which mypy checks against its
+    stub). ``None`` when a controller's law is not whole after ``prepare``
+    (:attr:`~ctkit.controllers.computed_torque.CTLaw.pending`, or a table of N̂ at other
+    instants than the run's).
 
     Raises:
         InvalidParameterError: the engine is ``"compiled"`` and that happened.
