@@ -39,52 +39,48 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import os
+import types
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
-from types import ModuleType
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import pinocchio as pin
 
 from ctkit._validation import FloatArray
 from ctkit.controllers import computed_torque as ct
-from ctkit.controllers.outer_loop import PIDOuterLoop
-from ctkit.controllers.pid import PIDKernel
 from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
-from ctkit.identification.estimate import ModelEstimate
 from ctkit.sim.logs import Trace
 from ctkit.sim.progress import ProgressBar
 from ctkit.sim.spec import RunSpec
-from ctkit.trajectory import JointSample
+
+if TYPE_CHECKING:  # the extension's stub (kernel/src/ctkit_kernel/_core.pyi): mypy checks the
+    # scenario's fields and the module's functions against it
+    from ctkit_kernel import _core
 
 __all__ = [
     "ENGINES",
+    "KERNEL",
     "Engine",
     "KernelLogs",
     "KernelRun",
     "KernelStatus",
     "current_engine",
     "engine",
+    "fill_scenario",
     "kernel_status",
     "plan",
+    "scenario_fields",
     "select",
     "unsupported_reason",
 ]
 
 Engine = Literal["auto", "python", "compiled"]
 ENGINES: tuple[Engine, ...] = ("auto", "python", "compiled")
-_KINDS = (
-    ct.CTLike,
-    ct.ComputedTorque,
-    ct.PDGravity,
-    ct.JointPID,
-    ct.FeedforwardPD,
-    ct.IndependentJointFeedforward,
-    ct.DecoupledCT,
-)
-_SIGNALS = ("integral_error", "a_cmd")
+KERNEL = ct.LawPath("the compiled kernel", ct.FAMILY, scaled_estimate=False, torque_limit=True)
+"""What the kernel computes of the CT-like law (the gate
+:func:`~ctkit.controllers.computed_torque.plain_law_reason` holds controllers against it)."""
 _INTERFACE = 2
 """The kernel INTERFACE (its Scenario fields) this module fills; another build is not used."""
 
@@ -146,18 +142,18 @@ class KernelStatus:
     pinocchio_version: str = ""
 
 
-_STATUS: list[tuple[KernelStatus, ModuleType | None]] = []
+_STATUS: list[tuple[KernelStatus, types.ModuleType | None]] = []
 _WARNED: list[bool] = []
 
 
-def _load() -> tuple[KernelStatus, ModuleType | None]:
+def _load() -> tuple[KernelStatus, types.ModuleType | None]:
     if _STATUS:
         return _STATUS[0]
     fix = "reinstall it with `make kernel` (needs a C++ compiler) or run `make demo` again"
     try:
         import ctkit_kernel._core as core
     except ImportError as exc:
-        entry: tuple[KernelStatus, ModuleType | None] = (
+        entry: tuple[KernelStatus, types.ModuleType | None] = (
             KernelStatus(False, f"the ctkit-kernel extension is not installed ({exc}); {fix}"),
             None,
         )
@@ -218,49 +214,16 @@ def kernel_status() -> KernelStatus:
     return _load()[0]
 
 
-_METHOD_NAMES: dict[type, frozenset[str]] = {}
-
-
-def _methods(kind: type) -> frozenset[str]:
-    """The names of ``kind``'s methods (and other callables of the class), found once."""
-    names = _METHOD_NAMES.get(kind)
-    if names is None:
-        names = frozenset(name for name in dir(kind) if callable(getattr(kind, name, None)))
-        _METHOD_NAMES[kind] = names
-    return names
-
-
-def _replaced_methods(obj: object) -> bool:
-    """Whether an instance attribute of ``obj`` shadows a method of its class."""
-    return not _methods(type(obj)).isdisjoint(vars(obj))
-
-
 def unsupported_reason(spec: RunSpec) -> str | None:
     """Why the kernel cannot run ``spec`` (``None``: it can), for one scenario."""
     controller = spec.controller
-    kind = type(controller)
-    if kind not in _KINDS:
-        return f"the controller {kind.__name__} is not one of the CT-like family's classes"
-    assert isinstance(controller, ct.CTLike)  # (one of _KINDS)
-    estimate = controller.estimate
-    if estimate is not None and (type(estimate) is not ModelEstimate or not estimate.is_exact):
-        return "a term-scaled (or subclassed) ModelEstimate"
-    outer, pid = controller.outer, controller.outer.kernel
-    if (
-        type(outer) is not PIDOuterLoop
-        or type(pid) is not PIDKernel
-        or outer.acceleration != pid.acceleration
-        or _replaced_methods(pid)
-        or _replaced_methods(controller)
-        or (estimate is not None and _replaced_methods(estimate))
-    ):
-        return "a method of the controller, its outer loop or its model was replaced"
-    if pid.difference is None and spec.plant.nq != spec.plant.nv:
+    reason = ct.plain_law_reason(controller, KERNEL)
+    if reason is not None:
+        return reason
+    if not isinstance(controller, ct.CTLike):  # (unreachable: KERNEL admits CTLike classes only)
+        return f"a {type(controller).__name__} controller"
+    if spec.plant.nq != spec.plant.nv and controller.law().euclidean:
         return "a model-free controller (e = q_d − q) on joints with nq != nv"
-    if controller.observer is not None:
-        return "the controller has an observer"
-    if tuple(controller.signal_names) != _SIGNALS:
-        return "the controller logs other signals"
     if spec.integrator not in ("euler", "rk4"):
         return f"the {spec.integrator} integrator"
     for term in spec.terms:  # (every plant term says whether the kernel implements it)
@@ -299,9 +262,9 @@ class KernelLogs:
         constant = spec.constant_disturbance
         if constant is not None and np.any(constant):
             self.disturbance[:] = constant
-        self.signals: dict[str, FloatArray] = {name: np.empty((steps, nv)) for name in _SIGNALS}
+        self.signals: dict[str, FloatArray] = {name: np.empty((steps, nv)) for name in ct.SIGNALS}
 
-    def bind(self, scenario: Any) -> None:
+    def bind(self, scenario: _core.Scenario) -> None:
         """Point the kernel's ``scenario`` at these arrays."""
         scenario.set_logs(
             self.q,
@@ -339,9 +302,9 @@ class KernelRun:
         core: the extension module.
     """
 
-    scenarios: list[Any]
+    scenarios: list[_core.Scenario]
     logs: list[KernelLogs]
-    core: ModuleType
+    core: types.ModuleType
 
     def run(self, steps: int, threads: int, bar: ProgressBar | None, dt: float) -> None:
         """Run every scenario to its end on ``threads`` threads, the GIL released.
@@ -360,7 +323,9 @@ class KernelRun:
             def progress(fraction: float) -> None:
                 bar.update(fraction * span)
 
-        self.core.run(self.scenarios, steps, threads, progress)
+        from ctkit_kernel import _core  # (the module ``core`` is, typed by its stub)
+
+        _core.run(self.scenarios, steps, threads, progress)
         if progress is not None:
             progress(1.0)
 
@@ -375,13 +340,17 @@ class KernelRun:
         if count == 0:
             return
         controller = spec.controller
-        assert isinstance(controller, ct.CTLike)
-        pid, k, logs = controller.outer.kernel, count - 1, self.logs[index]
-        pid.integral = np.array(self.scenarios[index].integral_state)
-        pid.a_cmd = logs.signals["a_cmd"][k].copy()
+        assert isinstance(controller, ct.CTLike)  # (unsupported_reason: one of KERNEL's classes)
+        difference, k, logs = controller.outer.kernel.difference, count - 1, self.logs[index]
         q, q_ref = logs.q[k], spec.q_ref[k]
-        pid.error = q_ref - q if pid.difference is None else pid.difference(q, q_ref)
-        pid.velocity_error = spec.v_ref[k] - logs.v[k]
+        controller.load_state(
+            ct.CTState(
+                integral=np.array(self.scenarios[index].integral_state),
+                error=q_ref - q if difference is None else difference(q, q_ref),
+                velocity_error=spec.v_ref[k] - logs.v[k],
+                a_cmd=logs.signals["a_cmd"][k].copy(),
+            )
+        )
 
     def outcome(self, index: int) -> tuple[int, str, float]:
         """Scenario ``index``'s samples logged, its end and when it stopped [s].
@@ -392,7 +361,9 @@ class KernelRun:
         inside the kernel (a C++ exception: a bug, reported as such, with the samples logged
         before it).
         """
-        s, core = self.scenarios[index], self.core
+        from ctkit_kernel import _core as core  # (typed by its stub)
+
+        s = self.scenarios[index]
         status = s.status
         if status == core.FAILED:
             end = f"the compiled kernel failed: {s.error}"
@@ -406,7 +377,9 @@ class KernelRun:
         return int(s.count), end, float(s.stop_time)
 
 
-def select(specs: list[RunSpec], callback: object = None, stacklevel: int = 2) -> ModuleType | None:
+def select(
+    specs: list[RunSpec], callback: object = None, stacklevel: int = 2
+) -> types.ModuleType | None:
     """The kernel module if the engine and every scenario let it run ``specs``, else ``None``.
 
     ``callback`` is the run's per-sample callback (the kernel calls none); ``stacklevel`` is the
@@ -442,25 +415,28 @@ def select(specs: list[RunSpec], callback: object = None, stacklevel: int = 2) -
     return core
 
 
-def plan(core: ModuleType, specs: list[RunSpec]) -> KernelRun | None:
+def plan(core: types.ModuleType, specs: list[RunSpec]) -> KernelRun | None:
     """The kernel run of ``specs`` (prepared and reset), with the logs it will write.
 
-    ``None`` when a controller's law turns out to need Python after ``prepare`` (a nonlinear
-    term it could not tabulate).
+    ``core`` is the module :func:`select` returned (kept as :attr:`KernelRun.core`; the
+    scenarios are built through the same module imported by name, which mypy checks against its
+    stub). ``None`` when a controller's law is not whole after ``prepare``
+    (:attr:`~ctkit.controllers.computed_torque.CTLaw.pending`, or a table of N̂ at other
+    instants than the run's).
 
     Raises:
         InvalidParameterError: the engine is ``"compiled"`` and that happened.
     """
     scenarios, logs = [], []
     for spec in specs:
-        scenario = _scenario(core, spec)
+        scenario = _scenario(spec)
         if scenario is None:
             if current_engine() == "compiled":
                 raise InvalidParameterError(
                     "engine",
                     "compiled",
-                    "this run cannot use the compiled kernel: the controller's nonlinear term "
-                    "is a function of the reference it does not tabulate",
+                    "this run cannot use the compiled kernel: the controller's law is not "
+                    "whole after prepare (its table of N̂ is not at the run's control instants)",
                 )
             return None
         log = KernelLogs(spec)
@@ -470,63 +446,95 @@ def plan(core: ModuleType, specs: list[RunSpec]) -> KernelRun | None:
     return KernelRun(scenarios, logs, core)
 
 
-def _gain(values: FloatArray) -> FloatArray:
-    return np.ascontiguousarray(values, dtype=np.float64)
+_EMPTY: FloatArray = np.zeros(0)  # (a field the scenario does not use: the kernel copies it)
+_EMPTY_MATRIX: FloatArray = np.zeros((0, 0))
 
 
-def _scenario(core: ModuleType, spec: RunSpec) -> Any | None:
-    """The kernel's scenario for one supported, prepared spec (``None``: an untabulated N̂)."""
-    controller = spec.controller
-    assert isinstance(controller, ct.CTLike)
-    reference = JointSample(spec.q_ref, spec.v_ref, spec.a_ref)
-    law = controller.inner_loop(spec.t, reference)
-    outer = controller.outer
-    pid = outer.kernel
+def _array(values: FloatArray | None) -> FloatArray:
+    """A C-contiguous float64 copy-if-needed of ``values`` (empty for ``None``: unused)."""
+    return _EMPTY if values is None else np.ascontiguousarray(values, dtype=np.float64)
+
+
+_INERTIA = {0: 1, 1: 1, 2: 2}  # M̂'s ndim -> the kernel's Inertia (INERTIA_DIAGONAL, _MATRIX)
+_NONLINEAR = {None: 0, "model": 1, "gravity": 2, "table": 3}  # -> the kernel's Nonlinear
+
+
+def scenario_fields(spec: RunSpec, law: ct.CTLaw) -> _core.ScenarioFields:
+    """The kernel's plain scenario fields of a supported spec and its controller's law.
+
+    One entry per field of kernel/src/kernel.hpp's ``CTKIT_SCENARIO_FIELDS`` (mypy checks the
+    names and types against the stub's ``ScenarioFields``): the run and the plant from ``spec``,
+    the controller from ``law`` alone.
+    """
+    plant, friction = spec.plant, spec.friction
+    coulomb = None if friction is None else friction.coulomb
+    scale = None if friction is None or coulomb is None else friction.velocity_scale
+    inertia = law.inertia
+    return {
+        "nq": plant.nq,
+        "nv": plant.nv,
+        "steps": spec.steps,
+        "n_sub": spec.n_sub,
+        "dt": spec.dt,
+        "rk4": spec.integrator == "rk4",
+        "max_state_sq": spec.max_state_sq,
+        "plant_euclidean": plant.is_euclidean,
+        "has_limit": spec.limit is not None,
+        "limit": _array(spec.limit),
+        "has_friction": friction is not None,
+        "friction": _array(None if friction is None else friction.viscous),
+        "has_coulomb": coulomb is not None and scale is not None,
+        "coulomb": _array(coulomb if scale is not None else None),
+        "velocity_scale": _array(scale if coulomb is not None else None),
+        "has_constant": spec.constant_disturbance is not None,
+        "constant": _array(spec.constant_disturbance),
+        # the controller: its law
+        "control_euclidean": law.euclidean,
+        "one_rnea": law.one_rnea,
+        "inertia": 0 if inertia is None else _INERTIA[inertia.ndim],
+        "inertia_diag": _array(inertia if inertia is not None and inertia.ndim == 1 else None),
+        "inertia_matrix": (
+            _array(inertia) if inertia is not None and inertia.ndim == 2 else _EMPTY_MATRIX
+        ),
+        "nonlinear": _NONLINEAR[law.nonlinear],
+        "feedforward": law.feedforward,
+        "integrating": law.integrating,
+        "anti_windup": law.anti_windup,
+        "tracking": _array(law.tracking),
+        "has_control_limit": law.torque_limit is not None,
+        "control_limit": _array(law.torque_limit),
+        "q0": _array(spec.q0),
+        "v0": _array(spec.v0),
+    }
+
+
+def fill_scenario(scenario: _core.Scenario, spec: RunSpec, law: ct.CTLaw) -> None:
+    """Fill a kernel ``scenario`` from ``spec`` and its controller's whole ``law``.
+
+    The plain fields by name (:func:`scenario_fields`), then the models, the gains, the table of
+    N̂ and the reference, which the scenario keeps alive. Everything the kernel reads of the
+    controller comes from ``law`` (tests/test_law_contract.py checks that every field of
+    :class:`~ctkit.controllers.computed_torque.CTLaw` is read here or stopped by the gate).
+    """
+    for name, value in scenario_fields(spec, law).items():
+        setattr(scenario, name, value)
     estimate = law.estimate
-    needs_model = law.one_rnea or law.inertia is None or law.nonlinear in ("model", "gravity")
-    if law.nonlinear == "function" or (needs_model and estimate is None):
-        return None
-    plant = spec.plant
-    s = core.Scenario()
-    s.nq, s.nv, s.steps = plant.nq, plant.nv, spec.steps
-    s.dt, s.n_sub, s.rk4 = spec.dt, spec.n_sub, spec.integrator == "rk4"
-    s.max_state_sq = spec.max_state_sq
-    s.plant_euclidean = plant.is_euclidean
-    s.set_models(plant.model, None if estimate is None else estimate.model.model)
-    if spec.limit is not None:
-        s.has_limit, s.limit = True, spec.limit
-    friction = spec.friction
-    if friction is not None:
-        s.has_friction, s.friction = True, friction.viscous
-        if friction.coulomb is not None and friction.velocity_scale is not None:
-            s.has_coulomb, s.coulomb = True, friction.coulomb
-            s.velocity_scale = friction.velocity_scale
-    if spec.constant_disturbance is not None:
-        s.has_constant, s.constant = True, spec.constant_disturbance
-    s.control_euclidean = pid.difference is None
-    s.one_rnea = law.one_rnea
-    if law.inertia is None:
-        s.inertia = 0
-    elif law.inertia.ndim == 1:
-        s.inertia, s.inertia_diag = 1, law.inertia
-    else:
-        s.inertia, s.inertia_matrix = 2, law.inertia
-    s.nonlinear = {None: 0, "model": 1, "gravity": 2, "table": 3}[law.nonlinear]
+    scenario.set_models(spec.plant.model, None if estimate is None else estimate.model.model)
     if law.table is not None:
-        s.set_nonlinear_table(np.ascontiguousarray(law.table, dtype=np.float64))
-    s.feedforward = bool(pid.feedforward)
-    s.integrating = bool(pid.integrating)
-    s.anti_windup = bool(np.any(pid.clamp) or np.any(pid.tracking))
-    s.tracking = np.asarray(pid.tracking, dtype=np.float64)
-    s.set_gains(
-        _gain(pid.kp.values), _gain(pid.kd.values), _gain(pid.ki.values), pid.clamp.tolist()
-    )
-    if controller.torque_limit is not None:
-        s.has_control_limit, s.control_limit = True, controller.torque_limit
-    s.q0, s.v0 = spec.q0, spec.v0
-    s.set_reference(
-        np.ascontiguousarray(spec.q_ref, dtype=np.float64),
-        np.ascontiguousarray(spec.v_ref, dtype=np.float64),
-        np.ascontiguousarray(spec.a_ref, dtype=np.float64),
-    )
+        scenario.set_nonlinear_table(_array(law.table))
+    scenario.set_gains(_array(law.kp), _array(law.kd), _array(law.ki), list(law.clamp))
+    scenario.set_reference(_array(spec.q_ref), _array(spec.v_ref), _array(spec.a_ref))
+
+
+def _scenario(spec: RunSpec) -> _core.Scenario | None:
+    """The kernel's scenario for one supported, prepared spec (``None``: a law not yet whole)."""
+    from ctkit_kernel import _core  # (the module ``select`` returned, typed by its stub)
+
+    controller = spec.controller
+    assert isinstance(controller, ct.CTLike)  # (unsupported_reason: one of KERNEL's classes)
+    law = controller.law()
+    if law.pending or (law.times is not None and not np.array_equal(law.times, spec.t)):
+        return None
+    s = _core.Scenario()
+    fill_scenario(s, spec, law)
     return s
