@@ -20,7 +20,6 @@ from dataclasses import dataclass, fields
 from typing import Any, Literal, TypedDict
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, as_vector, require_positive
@@ -154,12 +153,11 @@ class RunSpec:
         max_state_sq: the divergence bound ‖(q, q̇)‖² < max_state².
         actuation: the actuator bound to the plant, or ``None``.
         task: the task-space logging and contact of the run.
-        stops: the joint stops, or ``None``.
-        gravcomp: the plant's gravity-compensation model (its ``gravcomp_model``), or ``None``.
         terms: the plant's terms (:mod:`ctkit.sim.terms`), in the order their forces add: the
             actuator's, the friction, the stops, the gravity compensation, the state-dependent
             load, then the run's own (``terms=``). The loops build the plant from these alone;
-            the fields above that describe the same effects are what the compiled kernel reads.
+            ``friction`` and ``constant_disturbance`` above are what the compiled kernel's
+            scenario reads of them, ``disturbance_fn`` what the loops log as τ_D.
     """
 
     plant: RobotModel
@@ -183,8 +181,6 @@ class RunSpec:
     max_state_sq: float
     actuation: Actuation | None
     task: TaskRun
-    stops: JointStops | None
-    gravcomp: pin.Model | None
     terms: tuple[Term, ...]
 
     @property
@@ -318,8 +314,6 @@ def build_spec(
         max_state_sq=max_state * max_state,  # inf beyond 1.3e154, never an OverflowError
         actuation=actuation,
         task=task,
-        stops=stops,
-        gravcomp=simulated.gravcomp_model,
         terms=terms,
     )
 
