@@ -340,7 +340,8 @@ class KernelRun:
         if count == 0:
             return
         controller = spec.controller
-        assert isinstance(controller, ct.CTLike)  # (unsupported_reason: one of KERNEL's classes)
+        if not isinstance(controller, ct.CTLike):  # (unreachable: the kernel runs CTLike only)
+            return
         difference, k, logs = controller.outer.kernel.difference, count - 1, self.logs[index]
         q, q_ref = logs.q[k], spec.q_ref[k]
         controller.load_state(
@@ -517,6 +518,8 @@ def fill_scenario(scenario: _core.Scenario, spec: RunSpec, law: ct.CTLaw) -> Non
     :class:`~ctkit.controllers.computed_torque.CTLaw` is read here or stopped by the gate).
     """
     for name, value in scenario_fields(spec, law).items():
+        if type(value) is np.ndarray and value.size == 0:
+            continue  # the struct's own initial value (an empty vector or matrix): no conversion
         setattr(scenario, name, value)
     estimate = law.estimate
     scenario.set_models(spec.plant.model, None if estimate is None else estimate.model.model)
@@ -531,7 +534,8 @@ def _scenario(spec: RunSpec) -> _core.Scenario | None:
     from ctkit_kernel import _core  # (the module ``select`` returned, typed by its stub)
 
     controller = spec.controller
-    assert isinstance(controller, ct.CTLike)  # (unsupported_reason: one of KERNEL's classes)
+    if not isinstance(controller, ct.CTLike):  # (unreachable: unsupported_reason refuses it)
+        return None
     law = controller.law()
     if law.pending or (law.times is not None and not np.array_equal(law.times, spec.t)):
         return None
