@@ -787,7 +787,7 @@ def test_the_extension_refuses_what_would_read_or_write_out_of_bounds(
 KERNEL_SPEC_FIELDS = {
     # what the kernel implements
     "plant", "controller", "context", "t", "dt", "q_ref", "v_ref", "a_ref", "q0", "v0", "limit",
-    "friction", "constant_disturbance", "integrator", "n_sub", "max_state_sq",
+    "constant_disturbance", "integrator", "n_sub", "max_state_sq",
     # what unsupported_reason sends to Python
     "disturbance_fn", "actuation", "task",
     # the plant terms (each says whether the kernel implements it)

@@ -141,8 +141,6 @@ class RunSpec:
         q0: the initial configuration ``(nq,)`` [rad].
         v0: the initial velocity ``(nv,)`` [rad/s].
         limit: the saturation of the plant's input ``(nv,)`` [N·m, or V for a DC motor], or None.
-        friction: the plant's joint friction, bound ``(nv,)`` (viscous B with the actuator
-            damping included, and the regularised Coulomb part), or ``None``.
         constant_disturbance: the constant part of τ_D ``(nv,)`` [N·m], or ``None``.
         disturbance_fn: the state-dependent τ_D(t, q, q̇) (a user function and/or the contact's
             load), or ``None``.
@@ -156,8 +154,8 @@ class RunSpec:
         terms: the plant's terms (:mod:`ctkit.sim.terms`), in the order their forces add: the
             actuator's, the friction, the stops, the gravity compensation, the state-dependent
             load, then the run's own (``terms=``). The loops build the plant from these alone;
-            ``friction`` and ``constant_disturbance`` above are what the compiled kernel's
-            scenario reads of them, ``disturbance_fn`` what the loops log as τ_D.
+            the compiled kernel's scenario reads :attr:`friction` (the friction term) and
+            ``constant_disturbance`` above, the loops log ``disturbance_fn`` as τ_D.
     """
 
     plant: RobotModel
@@ -171,7 +169,6 @@ class RunSpec:
     q0: FloatArray
     v0: FloatArray
     limit: FloatArray | None
-    friction: JointFriction | None
     constant_disturbance: FloatArray | None
     disturbance_fn: DisturbanceFunction | None
     integrator: str
@@ -187,6 +184,11 @@ class RunSpec:
     def steps(self) -> int:
         """The number of samples."""
         return int(self.t.size)
+
+    @property
+    def friction(self) -> JointFriction | None:
+        """The plant's joint friction term (:attr:`terms`), or ``None``: what the kernel reads."""
+        return next((term for term in self.terms if isinstance(term, JointFriction)), None)
 
 
 def build_spec(
@@ -304,7 +306,6 @@ def build_spec(
         q0=start,
         v0=start_v,
         limit=limit,
-        friction=friction,
         constant_disturbance=constant,
         disturbance_fn=function,
         integrator=options.integrator,
