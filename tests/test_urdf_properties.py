@@ -18,6 +18,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
+import pytest
 from _mutations import OPERATIONS as MUTATION_OPERATIONS
 from _mutations import Mutation, classify, mutate_urdf, mutation_base
 from hypothesis import given, settings
@@ -137,3 +138,22 @@ def test_a_respelled_retyped_or_huge_urdf_loads_as_it_means_or_raises_a_named_er
     outcome counts of a large run: ``benchmarks/bench_urdf_mutations.py``)."""
     outcome = classify(mutate_urdf(BASE_TEXT, mutations))
     assert outcome in ("named error", "loaded unchanged"), (outcome, mutations)
+
+
+def test_the_mutation_benchmark_finds_no_silent_change_and_no_raw_error(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """``benchmarks/bench_urdf_mutations.py`` in a quick mode: 60 seeded mutated files, each a
+    named error or the very model Python's reading of its numbers gives (issue 23's counts)."""
+    from _benchmarks import load_benchmark
+
+    bench = load_benchmark("bench_urdf_mutations")
+    assert bench.main(["--count", "60", "--seed", "3"]) == 0
+    counts = {
+        name.strip(): int(value)
+        for name, value in (line.rsplit(":", 1) for line in capsys.readouterr().out.splitlines())
+    }
+    assert sum(counts.values()) == 60
+    assert counts["loaded changed"] == 0
+    assert counts["raw exception"] == 0
+    assert counts["named error"] > 0
