@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 import pytest
+from _references import Sliding
 
 import ctkit
 from ctkit.controllers import ComputedTorque, Controller
@@ -79,32 +80,6 @@ def load(tmp_path: Path, xml: str) -> ctkit.RobotModel:
     with warnings.catch_warnings():  # (the loader's end-effector notes: not checked here)
         warnings.simplefilter("ignore")
         return ctkit.load_robot(str(path))
-
-
-class Sliding(JointReference):
-    """q_d = q_0 + w t + a sin(ω t): with w > a ω every joint moves forward, never at rest."""
-
-    def __init__(self, q0: np.ndarray, w: float, a: float, omega: float) -> None:
-        self.q0, self.w, self.a, self.omega = q0, w, a, omega
-
-    @property
-    def dof(self) -> int:
-        return len(self.q0)
-
-    @property
-    def duration(self) -> float:
-        return np.inf
-
-    def _evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        s, c = np.sin(self.omega * t)[:, None], np.cos(self.omega * t)[:, None]
-        ones = np.ones((len(t), self.dof))
-        q = self.q0 + self.w * t[:, None] * ones + self.a * s
-        v = self.w * ones + self.a * self.omega * c * ones
-        acc = -self.a * self.omega**2 * s * ones
-        return q, v, acc
-
-    def _parameters(self) -> dict[str, Any]:
-        return {"w": self.w}
 
 
 def mujoco_run(

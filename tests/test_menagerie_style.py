@@ -29,10 +29,10 @@ from typing import Any
 
 import numpy as np
 import pytest
+from _references import Sliding
 
 import ctkit
 from ctkit.controllers import ComputedTorque
-from ctkit.trajectory.joint import JointReference
 
 mujoco = pytest.importorskip("mujoco")
 
@@ -103,32 +103,6 @@ SCENE = """
 """
 DT = 1e-3
 DURATION = 1.0
-
-
-class Sliding(JointReference):
-    """q_d = q_0 + w t + a sin(ω t) per joint: with w > a ω every joint moves forward all along."""
-
-    def __init__(self, q0: np.ndarray, w: np.ndarray, a: float, omega: float) -> None:
-        self.q0, self.w, self.a, self.omega = q0, w, a, omega
-
-    @property
-    def dof(self) -> int:
-        return len(self.q0)
-
-    @property
-    def duration(self) -> float:
-        return np.inf
-
-    def _evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        s, c = np.sin(self.omega * t)[:, None], np.cos(self.omega * t)[:, None]
-        ones = np.ones((len(t), self.dof))
-        q = self.q0 + self.w * t[:, None] + self.a * s * ones
-        v = self.w + self.a * self.omega * c * ones
-        acc = -self.a * self.omega**2 * s * ones
-        return q, v, acc
-
-    def _parameters(self) -> dict[str, Any]:
-        return {"w": self.w.tolist()}
 
 
 @pytest.fixture(scope="module")
