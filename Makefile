@@ -13,6 +13,7 @@ SOURCES := pyproject.toml $(shell find ctkit robots -type f -not -name '*.pyc' 2
 KERNEL_SOURCES := kernel/pyproject.toml kernel/CMakeLists.txt $(wildcard kernel/src/*.* kernel/src/ctkit_kernel/*.py)
 # what the kernel's build needs beside the Pinocchio that ctkit installs (headers and build tools)
 KERNEL_BUILD := "scikit-build-core>=0.10" "nanobind>=2.4" "cmeel-eigen>=3.4,<3.5" "cmeel-urdfdom-headers>=1.1" "ninja>=1.11"
+# the suite runs on every core (pytest-xdist; PYTEST_ARGS="-n 0" runs it in one process)
 PYTEST_ARGS ?=
 
 .PHONY: demo test lint docs gallery bench kernel clean
@@ -46,7 +47,7 @@ demo: $(VENV)/.installed-runtime $(VENV)/.installed-kernel
 	$(BIN)/ctkit demo --out ctkit-output
 
 test: $(VENV)/.installed-test $(VENV)/.installed-kernel
-	$(BIN)/pytest $(PYTEST_ARGS)
+	$(BIN)/pytest -n auto $(PYTEST_ARGS)
 
 bench: $(VENV)/.installed-runtime $(VENV)/.installed-kernel
 	$(BIN)/ctkit bench --out ctkit-output
