@@ -1,0 +1,1 @@
+"""ctkit and MuJoCo: scenes (this branch); the lead merges the exports."""
