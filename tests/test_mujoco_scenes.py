@@ -34,6 +34,7 @@ LAB_MJCF = """<mujoco model="planar2dof">
   <option timestep="0.001"/>
   <worldbody>
     <body name="base_link" pos="0 0 1.0">
+      <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
       <geom type="box" size="0.075 0.075 0.075" rgba="0.6 0.6 0.65 1"/>
       <body name="link1">
         <joint name="joint1" type="hinge" axis="0 -1 0"/>
@@ -270,3 +271,59 @@ def test_a_robot_model_read_from_mjcf_gives_its_file(lab_xml: Path) -> None:
     robot = ctkit.load_robot(os.fspath(lab_xml))
     scene = build_scene(robot, [Floor()])
     assert scene.robot_joints == tuple(robot.model.names[1:])
+
+
+# ------------------------------------------------------------------------- the replay
+
+
+def test_the_html_replay_draws_the_scene_and_moves_the_box_and_the_contact_arrow(
+    lab_xml: Path, tmp_path: Path
+) -> None:
+    from dataclasses import replace
+
+    from ctkit.controllers import ComputedTorque
+    from ctkit.gains import pd_gains
+    from ctkit.trajectory import Sinusoid
+    from ctkit.viewer import export_html
+    from ctkit.viewer.scene import frame_indices
+    from test_viewer_export import animation_tracks, page_commands
+
+    robot = ctkit.load_robot(os.fspath(lab_xml))
+    gains = pd_gains(10.0, 1.0, dof=2)
+    run = simulate_lab(robot, ComputedTorque(robot, gains.kp, gains.kd), Sinusoid(0.3, np.pi, dof=2))
+    objects = [
+        Floor(),
+        Table(position=(0.8, 1.0)),
+        Wall(position=(1.8, 0.0, 0.5)),
+        Box(position=(0.8, 1.0, 0.45)),
+        PegInHole(position=(-0.6, 1.0, 0.06), held_by="tip"),
+    ]
+    scene = build_scene(lab_xml, objects)
+    steps = len(run.t)
+    box = np.zeros((steps, 7))
+    box[:, 0] = np.linspace(0.8, 1.1, steps)  # pushed along x
+    box[:, 1], box[:, 2], box[:, 3] = 1.0, 0.45, 1.0
+    force = np.tile([5.0, 0.0, 0.0], (steps, 1))
+    point = box[:, :3] - [0.05, 0.0, 0.0]
+    signals = {**run.signals, "pose:box": box, "contact_force": force, "contact_point": point}
+    export = export_html(
+        replace(run, signals=signals), tmp_path / "scene.html", scene=scene, progress=False
+    )
+    _, _, commands = page_commands(export.path)
+    drawn = {c["path"].rsplit("/", 1)[-1] for c in commands if c["type"] == "set_object"}
+    assert {"floor", "table_top", "table_leg3", "wall_geom", "box_geom", "peg_peg_geom"} <= drawn
+    assert {"peg_block_wall0", "peg_block_bottom"} <= drawn
+    tracks = animation_tracks(commands)
+    indices = frame_indices(run.t, 30.0)
+    keys = tracks[("/meshcat/ctkit/scene/visuals/box_geom", ".position")]
+    np.testing.assert_allclose([k["value"] for k in keys], box[indices, :3], atol=1e-9)
+    # the held peg follows the tip: its centre 5 cm along the tip frame's z axis, at frame 5
+    peg = tracks[("/meshcat/ctkit/scene/visuals/peg_peg_geom", ".position")][5]["value"]
+    tip = robot.frame_pose(run.q[indices[5]], "tip")
+    np.testing.assert_allclose(peg, tip.translation + 0.05 * tip.rotation[:, 2], atol=ROUNDING)
+    arrow = tracks[("/meshcat/ctkit/contacts/0", ".position")]
+    np.testing.assert_allclose(arrow[-1]["value"], point[indices[-1]], atol=1e-12)
+
+
+def simulate_lab(robot: ctkit.RobotModel, controller: object, reference: object) -> ctkit.SimulationResult:
+    return ctkit.simulate(robot, controller, reference, 0.2, dt=2e-3, q0=np.zeros(2))  # type: ignore[arg-type]

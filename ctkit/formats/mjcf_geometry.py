@@ -30,7 +30,7 @@ import pinocchio as pin
 
 from ctkit.formats.mjcf import compile_mjcf, mjcf_names
 
-__all__ = ["mjcf_visual_model"]
+__all__ = ["geom_in_body", "mjcf_geometry_object", "mjcf_visual_model"]
 
 _PLANE, _SPHERE, _CAPSULE, _ELLIPSOID, _CYLINDER, _BOX, _MESH = 0, 2, 3, 4, 5, 6, 7  # mjtGeom
 _VISIBLE_GROUPS = (0, 1, 2)  # the geom groups MuJoCo's viewer shows by default
@@ -107,6 +107,60 @@ def _mesh_in_geom(m: Any, mesh: int) -> pin.SE3:
     return pin.SE3(rotation, np.asarray(m.mesh_pos[mesh], dtype=float)).inverse()
 
 
+def mjcf_geometry_object(
+    m: Any,
+    g: int,
+    source: str,
+    parent_joint: int,
+    parent_frame: int,
+    placement: pin.SE3,
+    name: str | None = None,
+) -> pin.GeometryObject | None:
+    """Geom ``g`` of a compiled MJCF model as a Pinocchio geometry object (the module's rules).
+
+    Args:
+        m: the compiled ``mujoco.MjModel``.
+        g: the geom's id.
+        source: the MJCF file (mesh files are found relative to its folder).
+        parent_joint: the Pinocchio joint that carries it.
+        parent_frame: the Pinocchio frame that carries it.
+        placement: the geom's frame in the joint's frame.
+        name: its name; by default the geom's (``geom{g}`` when it has none).
+
+    Returns:
+        The object (colour, mesh file and scale set), or ``None`` for a geom that is hidden
+        (group > 2, transparent) or of a kind that is not drawn.
+    """
+    coal = _coal()
+    rgba = np.asarray(m.geom_rgba[g], dtype=float)
+    if int(m.geom_matid[g]) >= 0:
+        rgba = np.asarray(m.mat_rgba[int(m.geom_matid[g])], dtype=float)
+    if int(m.geom_group[g]) not in _VISIBLE_GROUPS or rgba[3] <= 0.0:
+        return None
+    shape = _shape(m, g, coal, source)
+    if shape is None:
+        return None
+    mesh = int(m.geom_dataid[g]) if int(m.geom_type[g]) == _MESH else -1
+    file = _mesh_file(m, mesh, source) if mesh >= 0 else None
+    if file is not None:  # the file itself, drawn in its own frame and scale
+        placement = placement * _mesh_in_geom(m, mesh)
+    label = name or m.geom(g).name or f"geom{g}"
+    visual = pin.GeometryObject(label, parent_joint, parent_frame, placement, shape)
+    if file is not None:
+        visual.meshPath = file
+        visual.meshScale = np.asarray(m.mesh_scale[mesh], dtype=float)
+    visual.meshColor = rgba
+    return visual
+
+
+def geom_in_body(m: Any, g: int) -> pin.SE3:
+    """Geom ``g``'s frame in its body's frame (``geom_pos``, ``geom_quat``)."""
+    w, x, y, z = (float(v) for v in m.geom_quat[g])
+    return pin.SE3(
+        pin.Quaternion(w, x, y, z).normalized().matrix(), np.array(m.geom_pos[g], dtype=float)
+    )
+
+
 def mjcf_visual_model(path: str | os.PathLike[str], model: pin.Model) -> pin.GeometryModel:
     """The visual geometry of an MJCF file, on the joints of ``model`` (see the module's rules).
 
@@ -121,34 +175,17 @@ def mjcf_visual_model(path: str | os.PathLike[str], model: pin.Model) -> pin.Geo
     source = os.fspath(path)
     _, m, _ = compile_mjcf(source)
     names = mjcf_names(m)
-    coal = _coal()
     geometry = pin.GeometryModel()
     for g in range(m.ngeom):
         body = int(m.geom_bodyid[g])
-        rgba = np.asarray(m.geom_rgba[g], dtype=float)
-        if int(m.geom_matid[g]) >= 0:
-            rgba = np.asarray(m.mat_rgba[int(m.geom_matid[g])], dtype=float)
-        if body == 0 or int(m.geom_group[g]) not in _VISIBLE_GROUPS or rgba[3] <= 0.0:
-            continue
-        shape = _shape(m, g, coal, source)
-        if shape is None:
+        if body == 0:
             continue
         frame_id = model.getFrameId(names.bodies[body], pin.BODY)
         frame = model.frames[frame_id]
-        w, x, y, z = (float(v) for v in m.geom_quat[g])
-        in_body = pin.SE3(
-            pin.Quaternion(w, x, y, z).normalized().matrix(), np.array(m.geom_pos[g], dtype=float)
-        )
         name = m.geom(g).name or f"{names.bodies[body]}_geom{g}"
-        placement = frame.placement * in_body
-        mesh = int(m.geom_dataid[g]) if int(m.geom_type[g]) == _MESH else -1
-        file = _mesh_file(m, mesh, source) if mesh >= 0 else None
-        if file is not None:  # the file itself, drawn in its own frame and scale
-            placement = placement * _mesh_in_geom(m, mesh)
-        visual = pin.GeometryObject(name, frame.parentJoint, frame_id, placement, shape)
-        if file is not None:
-            visual.meshPath = file
-            visual.meshScale = np.asarray(m.mesh_scale[mesh], dtype=float)
-        visual.meshColor = rgba
-        geometry.addGeometryObject(visual)
+        visual = mjcf_geometry_object(
+            m, g, source, frame.parentJoint, frame_id, frame.placement * geom_in_body(m, g), name
+        )
+        if visual is not None:
+            geometry.addGeometryObject(visual)
     return geometry

@@ -29,6 +29,7 @@ from ctkit.exceptions import InvalidParameterError
 from ctkit.plotting import TIME_AXIS, figure_title, panel_rows, plot_result
 from ctkit.sim.progress import ProgressBar
 from ctkit.viewer.meshes import XRAY_MATERIAL
+from ctkit.viewer.objects import SceneObjects
 from ctkit.viewer.recorder import SceneRecorder
 from ctkit.viewer.scene import (
     REFERENCE_COLOR,
@@ -120,6 +121,7 @@ def export_html(
     title: str | None = None,
     progress: bool | None = None,
     mesh_quality: float | None = DEFAULT_MESH_QUALITY,
+    scene: Any = None,
 ) -> HtmlExport:
     """Write a self-contained HTML replay of ``result``: the 3D animation and the result's plots.
 
@@ -142,6 +144,9 @@ def export_html(
             simplified by quadric decimation and sent as binary geometry (see
             :mod:`ctkit.viewer.meshes`); ``None`` embeds the mesh files as they are (the largest
             page, the exact look).
+        scene: a MuJoCo scene whose objects are drawn around the robot (a
+            :class:`ctkit.mujoco.scenes.Scene`, a ``mujoco.MjModel`` or a scene file; see
+            :mod:`ctkit.viewer.objects`: free bodies follow the ``pose:<body>`` signals).
 
     Returns:
         The file written, its size, frame count and the time taken.
@@ -149,7 +154,7 @@ def export_html(
     Raises:
         InvalidParameterError: no robot is known, or an option is out of range.
         ShapeError: a contact signal has the wrong shape.
-        RobotLoadError: the robot's geometry cannot be loaded.
+        RobotLoadError: the robot's or the scene's geometry cannot be loaded.
         ResultFileError: the page cannot be written there (read-only, full, ...).
     """
     start = time.perf_counter()
@@ -193,6 +198,13 @@ def export_html(
         if reference in ("trace", "both"):
             radius = path_radius(points[0])
             points.append(add_paths(vis, arm, result, indices, animation, radius))
+        if scene is not None:
+            objects = SceneObjects(vis, scene, arm, mesh_quality=mesh_quality)
+            q_objects = objects.configurations(result.q[indices], result, indices)
+            objects.display(q_objects[0])
+            objects.animate(animation, vis, q_objects)
+            stride = max(1, -(-len(indices) // 200))
+            points += [objects.boxes(q).reshape(-1, 3) for q in q_objects[::stride]]
         if contacts is not None:
             add_contact_arrows(vis, contacts, indices, animation, contact_scale)
         view = frame_robot(np.concatenate(points))

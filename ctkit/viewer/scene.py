@@ -210,12 +210,42 @@ class RobotGeometry:
                     np.array([[(low, high)[k >> i & 1][i] for i in range(3)] for k in range(8)])
                 )
             return
+        self._load(robot.model, visual, name, color, mesh_quality)
+
+    @classmethod
+    def from_geometry(
+        cls,
+        vis: Visualizer,
+        model: pin.Model,
+        visual: pin.GeometryModel,
+        name: str,
+        mesh_quality: float | None = None,
+    ) -> RobotGeometry:
+        """The geometry ``visual`` on the joints of ``model`` (not a robot's: a scene's objects).
+
+        Raises:
+            RobotLoadError: a mesh file is missing or unreadable (its path comes first).
+        """
+        geometry = cls.__new__(cls)
+        geometry._vis = vis
+        geometry._load(model, visual, name, None, mesh_quality)
+        return geometry
+
+    def _load(
+        self,
+        model: pin.Model,
+        visual: pin.GeometryModel,
+        name: str,
+        color: tuple[float, float, float, float] | None,
+        mesh_quality: float | None,
+    ) -> None:
+        vis = self._vis
         if color is not None:
             visual = visual.copy()
             for geometry in visual.geometryObjects:
                 geometry.overrideMaterial = True
                 geometry.meshColor = np.asarray(color, dtype=np.float64)
-        self._viz = _Visualizer(robot.model, visual_model=visual)
+        self._viz = _Visualizer(model, visual_model=visual)
         self._viz.mesh_quality = mesh_quality
         with warnings.catch_warnings():  # "no get_image" probe of Pinocchio's wrapper
             warnings.simplefilter("ignore", UserWarning)
