@@ -63,6 +63,7 @@ from ctkit.sim.checks import (
     is_usage_error,
     saturate,
 )
+from ctkit.sim.engine import EnginePlant
 from ctkit.sim.logs import Logs, allocate_signal_logs, build_result
 from ctkit.sim.parallel import ModelBatch, resolve_threads
 from ctkit.sim.plant import Plant, States
@@ -89,7 +90,7 @@ T = TypeVar("T")
 
 
 def simulate_batch(
-    plants: RobotModel | Sequence[RobotModel],
+    plants: RobotModel | EnginePlant | Sequence[RobotModel | EnginePlant],
     controllers: Sequence[Controller],
     references: JointReference | CartesianReference | Sequence[JointReference | CartesianReference],
     duration: float,
@@ -106,7 +107,8 @@ def simulate_batch(
     Every option of :func:`ctkit.simulate` applies to every scenario alike (see there).
 
     Args:
-        plants: one plant model per scenario, or one shared by all.
+        plants: one plant model per scenario, or one shared by all; an engine's plant
+            (:class:`ctkit.mujoco.MujocoPlant`) runs each scenario on its own engine state.
         controllers: one controller per scenario (distinct objects: each keeps its own state).
         references: one reference per scenario (joint, or Cartesian for task-space
             controllers), or one shared by all.
@@ -163,7 +165,7 @@ def simulate_batch(
         raise InvalidParameterError(
             "controllers", "the same object twice", "give each scenario its own controller"
         )
-    plant_list = _per_scenario(plants, RobotModel, size, "plants")
+    plant_list = _per_scenario(plants, (RobotModel, EnginePlant), size, "plants")
     for b, plant in enumerate(plant_list):
         if (plant.nq, plant.nv) != (plant_list[0].nq, plant_list[0].nv):
             raise InvalidParameterError(

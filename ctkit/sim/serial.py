@@ -47,6 +47,7 @@ from ctkit.sim.checks import (
     is_usage_error,
     saturate,
 )
+from ctkit.sim.engine import EnginePlant
 from ctkit.sim.logs import Logs, allocate_signal_logs, build_result
 from ctkit.sim.plant import Plant
 from ctkit.sim.progress import ProgressBar, SampleCallback, sample_hook
@@ -75,7 +76,7 @@ _joint_sample: Callable[[tuple[FloatArray, FloatArray, FloatArray]], JointSample
 
 
 def simulate(
-    plant: RobotModel,
+    plant: RobotModel | EnginePlant,
     controller: Controller,
     reference: JointReference | CartesianReference,
     duration: float,
@@ -101,7 +102,10 @@ def simulate(
     """Simulate ``controller`` driving ``plant`` along ``reference`` for ``duration`` seconds.
 
     Args:
-        plant: the simulated arm (the truth); the controller holds its own model.
+        plant: the simulated arm (the truth); the controller holds its own model. A
+            :class:`ctkit.mujoco.MujocoPlant` makes MuJoCo the plant: the same loop, MuJoCo's
+            step between samples (its physics, timestep and integrator; see its page for the
+            options of ctkit's plant that it refuses).
         controller: the controller, sampled every ``dt``.
         reference: the joint reference; its positions are joint coordinates (``nv`` of them),
             mapped to configurations by q_d = neutral ⊕ θ_d (the identity when nq == nv). Or a

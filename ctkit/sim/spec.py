@@ -34,6 +34,7 @@ from ctkit.exceptions import (
     ShapeError,
 )
 from ctkit.model import RobotModel
+from ctkit.sim.engine import EnginePlant, EngineTerm
 from ctkit.sim.friction import FrictionOption, JointFriction, resolve_friction
 from ctkit.sim.plant import Actuation, GravityCompensation, JointStops
 from ctkit.sim.progress import SampleCallback
@@ -130,7 +131,8 @@ class RunSpec:
     """One scenario, validated: what a loop needs to run it and to build its result.
 
     Attributes:
-        plant: the simulated model (with the actuators' reflected inertia, if any).
+        plant: the simulated model (with the actuators' reflected inertia, if any); for an
+            engine's plant (:mod:`ctkit.sim.engine`), its robot's model.
         controller: the controller.
         context: what the controller is told before the run (reference, sensors, sizes).
         t: the control instants ``(steps,)`` [s].
@@ -144,8 +146,9 @@ class RunSpec:
         constant_disturbance: the constant part of τ_D ``(nv,)`` [N·m], or ``None``.
         disturbance_fn: the state-dependent τ_D(t, q, q̇) (a user function and/or the contact's
             load), or ``None``.
-        integrator: ``"rk4"``, ``"euler"`` or ``"adaptive"``.
-        n_sub: fixed plant substeps per control period.
+        integrator: ``"rk4"``, ``"euler"`` or ``"adaptive"`` (an engine's plant: its own, such
+            as ``"mujoco:RK4"``).
+        n_sub: fixed plant substeps per control period (an engine's plant: its steps).
         rtol: the adaptive integrator's relative tolerance.
         atol: the adaptive integrator's absolute tolerance.
         max_state_sq: the divergence bound ‖(q, q̇)‖² < max_state².
@@ -192,7 +195,7 @@ class RunSpec:
 
 
 def build_spec(
-    plant: RobotModel,
+    plant: RobotModel | EnginePlant,
     controller: Controller,
     reference: JointReference | CartesianReference,
     duration: float,
@@ -203,11 +206,17 @@ def build_spec(
 ) -> RunSpec:
     """Validate one scenario's inputs and sample its reference.
 
+    An :class:`~ctkit.sim.engine.EnginePlant` (MuJoCo's) is checked as its robot model, and its
+    engine term is the run's only plant term (its physics replaces ctkit's plant terms).
+
     Raises:
         ShapeError: an argument has the wrong shape (the message names it).
         InvalidParameterError: a period, duration or tolerance is not positive, the integrator
             is unknown, or an argument is of the wrong kind.
     """
+    engine_plant = plant if isinstance(plant, EnginePlant) else None
+    if engine_plant is not None:
+        plant = engine_plant.robot
     if not isinstance(plant, RobotModel):
         raise InvalidParameterError("plant", plant, "expected a ctkit.RobotModel")
     if not isinstance(controller, Controller):
@@ -269,6 +278,9 @@ def build_spec(
     start_v = np.zeros(nv) if v0 is None else as_vector(v0, nv, "v0", broadcast=False)
     limit = resolve_torque_limit(options.torque_limit, plant)
     constant, function = _split_disturbance(task.disturbance, nv)
+    engine: EngineTerm | None = None
+    if engine_plant is not None:
+        engine, engine_steps = engine_plant.bind(options, dt, steps, function)
     simulated, actuation = plant, None
     if options.actuator is not None:
         actuation = Actuation(options.actuator, plant)
@@ -285,6 +297,9 @@ def build_spec(
     # tuned on the plant as simulated: a drive's reflected inertia N² J_m is part of the mass
     stops = _stops(simulated, options.joint_limits, dt / n_sub, t, q_ref)
     terms = _terms(actuation, friction, stops, simulated, function, options.terms)
+    integrator = options.integrator
+    if engine is not None:  # the engine's physics replaces ctkit's plant terms
+        terms, n_sub, integrator = (engine,), engine_steps, engine.integrator
     context = RunContext(
         t=t,
         reference=JointSample(q_ref, sample.v, sample.a),
@@ -308,7 +323,7 @@ def build_spec(
         limit=limit,
         constant_disturbance=constant,
         disturbance_fn=function,
-        integrator=options.integrator,
+        integrator=integrator,
         n_sub=n_sub,
         rtol=rtol,
         atol=atol,

@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ctkit._validation import FloatArray
+from ctkit.sim.engine import EngineTerm
 from ctkit.sim.plant import Acceleration, Plant, States
 
 __all__ = [
@@ -273,7 +274,9 @@ def make_stepper(
     the constant part of the net joint torque (the constant disturbance removed), and
     ``plant.acceleration`` adds every term's force; ``x`` are the states of the terms that
     carry one (:attr:`~ctkit.sim.plant.Plant.stateful`), integrated with (q, v) by every
-    integrator, and passed through unchanged (``()``) by a plant without.
+    integrator, and passed through unchanged (``()``) by a plant without. A plant integrated by
+    another engine (an :class:`~ctkit.sim.engine.EngineTerm`, MuJoCo's) is stepped by it,
+    ``n_sub`` engine steps a period (the integrator is the engine's).
 
     Args:
         plant: the plant dynamics (one scenario or a batch).
@@ -288,8 +291,11 @@ def make_stepper(
     acc, plus = plant.acceleration, plant.plus
     stateful = bool(plant.stateful)
     rates = plant.state_rates if stateful else None
-    if integrator == "adaptive":
-        step: _Inner = functools.partial(
+    engine = next((term for term in plant.terms if isinstance(term, EngineTerm)), None)
+    if engine is not None:
+        step: _Inner = engine.stepper(dt, n_sub)
+    elif integrator == "adaptive":
+        step = functools.partial(
             adaptive_period,
             acc,
             plus,
