@@ -130,7 +130,10 @@ class MujocoPlant(EnginePlant):
             spec.option.timestep = timestep
         if integrator is not None:
             spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
-        m = spec.compile()
+        try:
+            m = spec.compile()
+        except ValueError as exc:
+            raise RobotLoadError(path or robot.name, f"MuJoCo cannot compile it: {exc}") from None
         m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_ACTUATION)
         self.mj_model = m
         self.qpos_index, self.dof_index = self._map_joints(m, robot, path or robot.name)
@@ -170,7 +173,7 @@ class MujocoPlant(EnginePlant):
         d.qpos[qpos] = q
         mujoco.mj_forward(m, d)
         full = np.zeros((m.nv, m.nv))
-        mujoco.mj_fullM(m, full, d.qM)
+        mujoco.mj_fullM(m, d, full)
         mass = full[np.ix_(dofs, dofs)]
         gravity = d.qfrc_bias[dofs]
         want_m, want_g = robot.mass_matrix(q), robot.gravity(q)

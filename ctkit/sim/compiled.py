@@ -224,12 +224,12 @@ def unsupported_reason(spec: RunSpec) -> str | None:
         return f"a {type(controller).__name__} controller"
     if spec.plant.nq != spec.plant.nv and controller.law().euclidean:
         return "a model-free controller (e = q_d − q) on joints with nq != nv"
-    if spec.integrator not in ("euler", "rk4"):
-        return f"the {spec.integrator} integrator"
     for term in spec.terms:  # (every plant term says whether the kernel implements it)
         reason = term.kernel_support()
         if reason is not None:
             return reason
+    if spec.integrator not in ("euler", "rk4"):
+        return f"the {spec.integrator} integrator"
     if spec.task.task is not None or spec.task.cartesian is not None:
         return "a task-space run"
     if spec.steps < 2:
