@@ -91,9 +91,11 @@ def track(plant: ctkit.RobotModel | MujocoPlant, robot: ctkit.RobotModel, **opti
 def test_the_lab_arm_file_on_both_engines_agrees_to_round_off(lab) -> None:
     robot, path = lab
     plant = MujocoPlant(robot, integrator="RK4")
-    assert (plant.origin == "file" and plant.source == path.as_posix()) or str(path)
+    assert plant.origin == "file"
+    assert plant.source == str(path)
     ours, theirs = track(robot, robot), track(plant, robot)
-    assert theirs.integrator == "mujoco:RK4" and theirs.engine == "python"
+    assert theirs.integrator == "mujoco:RK4"
+    assert theirs.engine == "python"
     assert np.abs(ours.q - theirs.q).max() < TOL_RK4
     assert np.abs(ours.v - theirs.v).max() < 100 * TOL_RK4
     # the file's damping matters at this size: without it on ctkit's side they differ
@@ -103,7 +105,8 @@ def test_the_lab_arm_file_on_both_engines_agrees_to_round_off(lab) -> None:
 
 def test_the_panda_as_generated_mjcf_agrees_to_round_off(panda) -> None:
     plant = MujocoPlant(panda)  # loaded from URDF: MJCF generated from the Pinocchio model
-    assert plant.origin == "generated" and plant.integrator == "RK4"
+    assert plant.origin == "generated"
+    assert plant.integrator == "RK4"
     ours, theirs = track(panda, panda), track(plant, panda)
     assert np.abs(ours.q - theirs.q).max() < TOL_RK4
     assert np.abs(ours.tau - theirs.tau).max() < 1e6 * TOL_RK4
@@ -142,14 +145,16 @@ def test_a_batch_is_its_serial_runs_bit_for_bit(lab) -> None:
     )
     for b, (kp, kd) in enumerate([(100.0, 20.0), (50.0, 14.0)]):
         serial = ctkit.simulate(plant, ComputedTorque(robot, kp, kd), reference, 0.3, q0=starts[b])
-        assert np.array_equal(batch[b].q, serial.q) and np.array_equal(batch[b].tau, serial.tau)
+        assert np.array_equal(batch[b].q, serial.q)
+        assert np.array_equal(batch[b].tau, serial.tau)
 
 
 def test_joints_are_mapped_by_name_in_a_scene_that_reorders_qpos(lab, tmp_path: Path) -> None:
     robot, _ = lab
     scene = arm_file(tmp_path, "scene.xml", extra=BOX)  # the box's free joint comes first
     plant = MujocoPlant(scene, robot, integrator="RK4")
-    assert plant.qpos_index.tolist() == [7, 8, 9] and plant.dof_index.tolist() == [6, 7, 8]
+    assert plant.qpos_index.tolist() == [7, 8, 9]
+    assert plant.dof_index.tolist() == [6, 7, 8]
     ours, theirs = track(robot, robot), track(plant, robot)
     assert np.abs(ours.q - theirs.q).max() < TOL_RK4 * 10  # the box rests far away
 
@@ -176,7 +181,7 @@ def test_a_joint_missing_from_the_mujoco_model_is_refused_naming_it(lab, tmp_pat
     renamed = arm_file(
         tmp_path, "renamed.xml", links=LINKS.replace('name="j2"', 'name="elbow"'), actuators=""
     )
-    with pytest.raises(RobotLoadError, match="joint 'j2'.*not in the MuJoCo model"):
+    with pytest.raises(RobotLoadError, match=r"joint 'j2'.*not in the MuJoCo model"):
         MujocoPlant(renamed, robot)
 
 
@@ -213,9 +218,8 @@ def test_a_timestep_longer_than_the_period_or_not_dividing_it_is_refused(lab) ->
         0.1,
         RunOptions(),
     )
-    assert spec.n_sub == 4 and compiled.unsupported_reason(spec) == (
-        "the MuJoCo plant (ctkit.mujoco.MujocoPlant)"
-    )
+    assert spec.n_sub == 4
+    assert compiled.unsupported_reason(spec) == ("the MuJoCo plant (ctkit.mujoco.MujocoPlant)")
 
 
 @pytest.mark.parametrize(
@@ -245,8 +249,10 @@ def test_a_diverging_run_keeps_its_samples_until_mujoco_resets(lab) -> None:
             max_state=1e300,
         )
     result = caught.value.result
-    assert result is not None and result.status == "diverged"
-    assert 2 < result.t.size < 501 and np.all(np.isfinite(result.q))
+    assert result is not None
+    assert result.status == "diverged"
+    assert 2 < result.t.size < 501
+    assert np.all(np.isfinite(result.q))
     assert "MuJoCo found the state unstable" in str(caught.value)
 
 
