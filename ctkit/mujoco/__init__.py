@@ -1,1 +1,12 @@
-"""ctkit and MuJoCo: scenes (this branch); the lead merges the exports."""
+"""MuJoCo as ctkit's plant: the controller keeps its Pinocchio model, MuJoCo is the robot.
+
+:class:`MujocoPlant` is a plant of :func:`ctkit.simulate` and :func:`ctkit.simulate_batch`
+(MuJoCo's step inside ctkit's loops: :mod:`ctkit.mujoco.plant`); :func:`robot_mjcf` writes the
+MJCF of a ctkit robot model (:mod:`ctkit.mujoco.export`). ``mujoco`` is an optional dependency
+(``pip install ctkit[mujoco]``).
+"""
+
+from ctkit.mujoco.export import robot_mjcf
+from ctkit.mujoco.plant import MujocoPlant
+
+__all__ = ["MujocoPlant", "robot_mjcf"]
