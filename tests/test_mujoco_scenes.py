@@ -167,7 +167,7 @@ def test_the_wrist_sensor_reads_the_weight_it_holds_in_the_world_frame(lab_xml: 
     """At rest, held against gravity: the force on link 2's subtree is its weight, up."""
     held = PegInHole(position=(0.5, 1.0, 0.06), held_by="tip", peg_mass=0.2)
     scene = build_scene(lab_xml, [held], sensors=[ForceSensor("tip")])
-    assert scene.attached == ("peg_peg_geom",)
+    assert scene.attached == (("peg_peg_geom", "tip"),)
     model = scene.model
     data = mujoco.MjData(model)
     data.qpos[:2] = [0.4, -0.9]
@@ -251,11 +251,35 @@ def test_an_unknown_frame_is_refused_listing_the_frames(lab_xml: Path, tmp_path:
     assert not (tmp_path / "s.xml").exists()
 
 
-def test_a_urdf_robot_or_a_missing_file_is_refused_with_the_fix(tmp_path: Path) -> None:
-    with pytest.raises(RobotLoadError, match=r"URDF.*give an MJCF file"):
+def test_a_urdf_robot_mujoco_cannot_compile_or_a_missing_file_is_refused(tmp_path: Path) -> None:
+    # the bundled lab arm's URDF has point masses: MuJoCo refuses zero rotational inertia
+    with pytest.raises(RobotLoadError, match=r"robot_mjcf.*positive eigenvalues.*MJCF file"):
         build_scene("planar2dof", [Floor()])
     with pytest.raises(RobotLoadError, match=r"no such file"):
         build_scene(tmp_path / "gone.xml")
+
+
+def test_the_panda_from_its_urdf_keeps_its_joints_and_its_tcp_sensor_sits_at_the_tcp(
+    panda: ctkit.RobotModel,
+) -> None:
+    scene = build_scene(
+        panda,
+        [Floor(), Table(position=(0.6, 0.0), size=(0.6, 0.8, 0.3))],
+        sensors=[ForceSensor("panda_hand_tcp")],
+    )
+    assert scene.robot_joints == tuple(panda.model.names[1:])
+    data = mujoco.MjData(scene.model)
+    q = panda.home()
+    data.qpos[:7] = q
+    mujoco.mj_forward(scene.model, data)
+    site = scene.model.site("wrist").id
+    pose = panda.frame_pose(q, "panda_hand_tcp")
+    np.testing.assert_allclose(data.site_xpos[site], pose.translation, atol=ROUNDING)
+    np.testing.assert_allclose(
+        data.site_xmat[site].reshape(3, 3), pose.rotation, atol=ROUNDING
+    )
+    with pytest.raises(FrameNotFoundError, match=r"'panda_hnd'.*'panda_hand_tcp'"):
+        build_scene(panda, sensors=[ForceSensor("panda_hnd")])
 
 
 def test_a_failed_write_leaves_the_old_file_whole(lab_xml: Path, tmp_path: Path) -> None:

@@ -268,8 +268,9 @@ class Scene:
         robot_joints: the robot's joints (every joint but the free ones), named as in its file.
         free_bodies: the bodies on a free joint (the boxes, a free peg).
         sensors: the force sensors' sites.
-        attached: the geoms the scene added to robot bodies (a held peg), which a viewer of the
-            robot's own file does not draw.
+        attached: the geoms the scene added to robot frames (a held peg), which a viewer of the
+            robot's own file does not draw, as (geom, frame) pairs; each geom's body sits at the
+            frame.
     """
 
     model: Any
@@ -278,7 +279,7 @@ class Scene:
     robot_joints: tuple[str, ...]
     free_bodies: tuple[str, ...]
     sensors: tuple[str, ...] = ()
-    attached: tuple[str, ...] = ()
+    attached: tuple[tuple[str, str], ...] = ()
 
 
 # ------------------------------------------------------------------------- validation
@@ -526,48 +527,78 @@ def _check_overlaps(static: list[_Block], free: list[_Block], floor: bool) -> No
 # ------------------------------------------------------------------------- the robot's file
 
 
-def _robot_file(robot: RobotModel | str | os.PathLike[str]) -> str:
-    """The MJCF file of ``robot``: a RobotModel's, a registered robot's, or a path."""
+@dataclass(frozen=True)
+class _Robot:
+    """The robot's MuJoCo spec, compiled once, and where it came from."""
+
+    spec: Any
+    compiled: Any
+    source: str  # the file, or the robot's name for a generated MJCF
+    model: RobotModel | None  # the ctkit model an MJCF was generated from (its frames)
+
+
+def _robot_spec(robot: RobotModel | str | os.PathLike[str]) -> _Robot:
+    """The robot's spec: its MJCF file, or the MJCF :func:`ctkit.mujoco.robot_mjcf` writes."""
     from ctkit.model import RobotModel
+    from ctkit.robots import list_robots, load_robot
 
-    if isinstance(robot, RobotModel):
-        source = robot.source
-        if source.mjcf_path is not None:
-            return source.mjcf_path
-        given = source.file or source.urdf_path or robot.name
-        return _refuse_urdf(given)
-    text = os.fspath(robot)
-    from ctkit.robots import list_robots
+    if not isinstance(robot, RobotModel):
+        text = os.fspath(robot)
+        if text in list_robots() or text.lower().endswith((".urdf", ".xacro")):
+            robot = load_robot(text)
+        elif not Path(text).is_file():
+            raise RobotLoadError(text, f"no such file: {Path(text).resolve()} (an MJCF file)")
+        else:
+            spec, compiled, _ = compile_mjcf(text)
+            return _Robot(spec, compiled, text, None)
+    if robot.source.mjcf_path is not None:
+        spec, compiled, _ = compile_mjcf(robot.source.mjcf_path)
+        return _Robot(spec, compiled, robot.source.mjcf_path, None)
+    from ctkit.mujoco.export import robot_mjcf
 
-    if text in list_robots():
-        from ctkit.robots import load_robot
-
-        return _robot_file(load_robot(text))
-    if not Path(text).is_file():
-        raise RobotLoadError(text, f"no such file: {Path(text).resolve()} (an MJCF .xml file)")
-    if text.lower().endswith((".urdf", ".xacro")):
-        return _refuse_urdf(text)
-    return text
-
-
-def _refuse_urdf(source: str) -> str:
-    raise RobotLoadError(
-        source,
-        "a scene is built on the robot's MJCF file and this robot is a URDF (MuJoCo reads "
-        "neither package:// meshes nor massless links): give an MJCF file of it",
-    )
+    mujoco = import_mujoco(robot.name)
+    spec = mujoco.MjSpec.from_string(robot_mjcf(robot))
+    try:
+        compiled = spec.compile()
+    except ValueError as exc:
+        reason = " ".join(str(exc).split())
+        raise RobotLoadError(
+            robot.name,
+            f"MuJoCo cannot compile the MJCF ctkit.mujoco.robot_mjcf writes of it ({reason}): "
+            "give an MJCF file of the robot (MuJoCo needs positive masses and inertias)",
+        ) from None
+    return _Robot(spec, compiled, robot.name, robot)
 
 
-def _frame_placement(spec: Any, frame: str, valid: Sequence[str], robot: str) -> tuple[Any, Any]:
-    """The body of a robot frame (a body or a site) and the frame's (pos, quat) in it."""
+def _frame_placement(robot: _Robot, frame: str) -> tuple[Any, tuple[list[float], list[float]]]:
+    """The MuJoCo body of a robot frame and the frame's (pos, quat) in it.
+
+    For an MJCF file the frames are its bodies and sites; for a generated MJCF, the ctkit
+    model's frames (each on the body of its parent joint, ``<joint>_body``, at its placement).
+    """
+    spec = robot.spec
+    if robot.model is not None:
+        import pinocchio as pin
+
+        model = robot.model.model
+        if not model.existFrame(frame) or model.frames[model.getFrameId(frame)].parentJoint == 0:
+            valid = [f.name for f in model.frames if f.parentJoint > 0]
+            raise FrameNotFoundError(frame, valid, robot.model.name)
+        placed = model.frames[model.getFrameId(frame)]
+        quat = pin.Quaternion(placed.placement.rotation).coeffs()  # x, y, z, w
+        body = spec.body(f"{model.names[placed.parentJoint]}_body")
+        return body, (
+            [float(v) for v in placed.placement.translation],
+            [float(quat[3]), float(quat[0]), float(quat[1]), float(quat[2])],
+        )
     body = spec.body(frame)
     if body is not None and frame != "world":
         return body, ([0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
     site = spec.site(frame)
     if site is not None:
-        parent = site.parent
-        return parent, (list(site.pos), list(site.quat))
-    raise FrameNotFoundError(frame, valid, robot)
+        return site.parent, (list(site.pos), list(site.quat))
+    names = mjcf_names(robot.compiled)
+    raise FrameNotFoundError(frame, sorted({*names.bodies[1:], *names.sites}), robot.source)
 
 
 # ------------------------------------------------------------------------- building
@@ -638,12 +669,10 @@ def build_scene(
             fit its hole.
         ResultFileError: the file cannot be written.
     """
-    source = _robot_file(robot)
+    arm = _robot_spec(robot)
+    source, spec, compiled = arm.source, arm.spec, arm.compiled
     mujoco = import_mujoco(source)
-    spec, compiled, _ = compile_mjcf(source)
     names = mjcf_names(compiled)
-    robot_name = Path(source).stem
-    frames = sorted({*names.bodies[1:], *names.sites})
     if timestep is not None:
         spec.option.timestep = _positive("scene", "timestep", timestep)
     step = float(spec.option.timestep)
@@ -665,7 +694,7 @@ def build_scene(
     static: list[_Block] = []
     free: list[_Block] = []
     floor = False
-    attached: list[str] = []
+    attached: list[tuple[str, str]] = []
     free_bodies: list[str] = []
     world = spec.worldbody
     for item in objects:
@@ -744,14 +773,14 @@ def build_scene(
             half = [item.peg / 2.0, item.peg / 2.0, item.peg_length / 2.0]
             peg_rgba = (0.75, 0.75, 0.78, 1.0)
             if item.held_by is not None:
-                holder, (pos, quat) = _frame_placement(spec, item.held_by, frames, robot_name)
+                holder, (pos, quat) = _frame_placement(arm, item.held_by)
                 peg = holder.add_body(
                     name=claim(f"{item.name}_peg", item.name), pos=list(pos), quat=list(quat)
                 )  # no joint: welded to the frame's body, its mass and inertia added to it
                 _box_inertial(peg, item.peg_mass, half, [0.0, 0.0, half[2]])
                 name = claim(f"{item.name}_peg_geom", item.name)
                 _add_box_geom(peg, mujoco, name, [0, 0, half[2]], half, peg_rgba, item.surface)
-                attached.append(name)
+                attached.append((name, item.held_by))
             else:
                 block = _free_peg_block(item)
                 peg = world.add_body(
@@ -771,7 +800,7 @@ def build_scene(
             )
     _check_overlaps(static, free, floor)
     for sensor in sensors:
-        holder, (pos, quat) = _frame_placement(spec, sensor.frame, frames, robot_name)
+        holder, (pos, quat) = _frame_placement(arm, sensor.frame)
         site = claim(sensor.name, f"ForceSensor({sensor.frame!r})")
         holder.add_site(name=site, pos=list(pos), quat=list(quat))
         for kind, suffix in ((mujoco.mjtSensor.mjSENS_FORCE, "force"), (mujoco.mjtSensor.mjSENS_TORQUE, "torque")):
@@ -781,7 +810,8 @@ def build_scene(
                 objtype=mujoco.mjtObj.mjOBJ_SITE,
                 objname=site,
             )
-    _absolute_folders(spec, source)
+    if arm.model is None:
+        _absolute_folders(spec, source)
     xml = spec.to_xml()
     model = _compile_text(mujoco, xml, source)
     written = None if path is None else write_text(path, xml)

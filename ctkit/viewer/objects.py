@@ -9,9 +9,9 @@
   Pinocchio free-flyer joint each, animated from the result's signal ``pose:<body>``
   ``(steps, 7)``: the body's world position [m] and orientation quaternion (w, x, y, z) as
   MuJoCo's ``xpos``/``xquat``; without that signal the body stays at its initial pose;
-* **attached** geoms (a peg a robot frame holds: :attr:`ctkit.mujoco.scenes.Scene.attached`):
-  carried by the robot frame named as the first of the geom's body and its ancestors that is a
-  frame of the robot model, at their pose relative to it in MuJoCo's initial configuration.
+* **attached** geoms (a peg a robot frame holds: :attr:`ctkit.mujoco.scenes.Scene.attached`,
+  (geom, frame) pairs, the geom's body at the frame): carried by that frame of the robot model,
+  at the geom's pose in its body.
 
 Shapes, colours, meshes and visibility follow :mod:`ctkit.formats.mjcf_geometry` (a plane of
 finite size is a 1 mm thin box, an infinite plane is not drawn). The objects live in one
@@ -48,8 +48,8 @@ POSE_SIGNAL = "pose:{body}"
 _FREE = 0  # mjtJoint
 
 
-def scene_model(scene: Any) -> tuple[Any, str, tuple[str, ...]]:
-    """A scene's compiled model, its file (for mesh paths) and its attached geoms.
+def scene_model(scene: Any) -> tuple[Any, str, dict[str, str]]:
+    """A scene's compiled model, its file (for mesh paths) and its attached geoms' frames.
 
     Args:
         scene: a :class:`ctkit.mujoco.scenes.Scene` (anything with ``model``), a compiled
@@ -60,11 +60,11 @@ def scene_model(scene: Any) -> tuple[Any, str, tuple[str, ...]]:
     """
     if isinstance(scene, (str, os.PathLike)):
         source = os.fspath(scene)
-        return compile_mjcf(source)[1], source, ()
+        return compile_mjcf(source)[1], source, {}
     if hasattr(scene, "model") and hasattr(scene, "xml"):
         path = getattr(scene, "path", None)
-        return scene.model, "" if path is None else os.fspath(path), tuple(scene.attached)
-    return scene, "", ()
+        return scene.model, "" if path is None else os.fspath(path), dict(scene.attached)
+    return scene, "", {}
 
 
 def _pose(m: Any, d: Any, body: int) -> pin.SE3:
@@ -136,13 +136,14 @@ class SceneObjects:
             elif weld in free_root:
                 relative = _pose(m, d, weld).inverse() * _geom_pose(m, d, g)
                 obj = mjcf_geometry_object(m, g, source, free_root[weld], 0, relative, name)
-            elif label and label in attached and robot is not None:
-                frame_id, carrier = self._carrier(m, names, body, robot)
+            elif label in attached and robot is not None and robot.model.existFrame(
+                attached[label]
+            ):  # its body sits at the robot frame that holds it
+                frame_id = int(robot.model.getFrameId(attached[label]))
                 frame = model.frames[frame_id]
-                relative = _pose(m, d, carrier).inverse() * _geom_pose(m, d, g)
-                placement = frame.placement * relative
+                relative = _pose(m, d, body).inverse() * _geom_pose(m, d, g)
                 obj = mjcf_geometry_object(
-                    m, g, source, frame.parentJoint, frame_id, placement, name
+                    m, g, source, frame.parentJoint, frame_id, frame.placement * relative, name
                 )
             else:
                 continue  # the robot's own geometry
@@ -155,17 +156,6 @@ class SceneObjects:
         )
         self.count = len(visual.geometryObjects)
         self._framed = np.asarray(framed, dtype=bool)
-
-    @staticmethod
-    def _carrier(m: Any, names: Any, body: int, robot: RobotModel) -> tuple[int, int]:
-        """The robot frame carrying ``body`` (it or its first ancestor that is a frame)."""
-        current = body
-        while current > 0:
-            name = names.bodies[current]
-            if robot.model.existFrame(name):
-                return int(robot.model.getFrameId(name)), current
-            current = int(m.body_parentid[current])
-        return 0, 0
 
     def configurations(self, q_robot: FloatArray, result: SimulationResult | None, indices: Any) -> FloatArray:
         """The objects' model configurations at the samples ``indices`` ``(frames, nq)``.
