@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 from collections.abc import Callable, Sequence
@@ -177,6 +178,11 @@ def run_benchmark(
         chosen = next((m for m in models if m.name == MEMORY_ROBOT), models[-1])
         memory_row = bench_memory(chosen, "euler", settings.memory_duration)
         show(memory_table(memory_row))
+    panda = next((m for m in models if m.name == MEMORY_ROBOT), None)
+    if panda is not None and importlib.util.find_spec("mujoco") is not None:
+        from ctkit.benchmark.mujoco_plant import bench_mujoco_plant, mujoco_table
+
+        show(mujoco_table(bench_mujoco_plant(panda, settings)))
     found = targets(calls, loops, memory_row)
     status = compiled.kernel_status()
     missing = (

@@ -384,20 +384,17 @@ class MujocoRun(EngineTerm):
         self._rk4 = plant.integrator == "RK4"
         self._dt = 0.0
         warning = mujoco.mjtWarning
-        self._bad = [
-            int(warning.mjWARN_BADQPOS),
-            int(warning.mjWARN_BADQVEL),
-            int(warning.mjWARN_BADQACC),
-        ]
+        bad = sorted(
+            int(w) for w in (warning.mjWARN_BADQPOS, warning.mjWARN_BADQVEL, warning.mjWARN_BADQACC)
+        )
+        if bad != list(range(bad[0], bad[0] + 3)):  # (MuJoCo's enum: three in a row)
+            raise RuntimeError(f"MuJoCo's instability warnings are not contiguous: {bad}")
+        self._bad = slice(bad[0], bad[0] + 3)
 
     @property
     def records(self) -> bool:
         """Whether the run logs signals."""
         return self._forces is not None or self._site is not None
-
-    def _warnings(self) -> int:
-        warning = self.data.warning
-        return sum(int(warning[i].number) for i in self._bad)
 
     def _record(self, k: int) -> None:
         """Log sample ``k``'s signals from the data's last forward pass."""
@@ -422,12 +419,13 @@ class MujocoRun(EngineTerm):
     def stepper(self, dt: float, n_sub: int) -> Stepper:
         """MuJoCo's step over one period: write (q, q̇, τ), ``mj_step`` n times, read (q, q̇)."""
         mujoco, m, d = self._mujoco, self.plant.mj_model, self.data
-        qi, di = self.plant.qpos_index, self.plant.dof_index
+        qi: NDArray[np.intp] | slice = _as_slice(self.plant.qpos_index)
+        di: NDArray[np.intp] | slice = _as_slice(self.plant.dof_index)
         qpos, qvel, applied = d.qpos, d.qvel, d.qfrc_applied
+        counts, bad = d.warning.number, self._bad
         mj_step, mj_forward = mujoco.mj_step, mujoco.mj_forward
         self._dt = dt
         records, rk4 = self.records, self._rk4
-        warnings = self._warnings
 
         def step(
             t: float,
@@ -441,7 +439,7 @@ class MujocoRun(EngineTerm):
             qvel[di] = v
             applied[di] = tau
             d.time = t
-            before = warnings()
+            before = counts[bad].tobytes()
             if records:
                 k = round(t / dt)
                 if rk4:
@@ -455,13 +453,13 @@ class MujocoRun(EngineTerm):
                         mj_step(m, d, n_sub - 1)
             else:
                 mj_step(m, d, n_sub)
-            if warnings() != before:
+            if counts[bad].tobytes() != before:
                 raise StateBoundError(
                     t + dt,
                     "MuJoCo found the state unstable (qpos, qvel or qacc not finite or beyond "
                     "1e10) and reset it; the run before is kept",
                 )
-            return qpos[qi], qvel[di], x
+            return qpos[qi].copy(), qvel[di].copy(), x
 
         return step
 
@@ -499,6 +497,14 @@ class MujocoRun(EngineTerm):
                 "plants", batch.names, "every scenario of a batch needs a MuJoCo plant, or none"
             )
         return MujocoBatch(runs, batch.active)
+
+
+def _as_slice(index: NDArray[np.intp]) -> NDArray[np.intp] | slice:
+    """``index`` as a slice when it is a contiguous ascending run (faster to read and write)."""
+    start = int(index[0]) if index.size else 0
+    if np.array_equal(index, np.arange(start, start + index.size)):
+        return slice(start, start + index.size)
+    return index
 
 
 class MujocoBatch(EngineTerm):
