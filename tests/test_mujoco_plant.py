@@ -266,3 +266,35 @@ def test_the_mjcf_export_is_the_models_dynamics(panda) -> None:
     mujoco.mj_fullM(m, d, full)
     assert np.allclose(full, panda.mass_matrix(q), atol=1e-12)
     assert np.allclose(d.qfrc_bias, panda.gravity(q), atol=1e-10)
+
+
+def test_a_diverging_scenario_stops_alone_and_the_others_stay_their_serial_runs(lab) -> None:
+    robot, _ = lab
+    plant = MujocoPlant(robot, timestep=1e-2)
+    options = {"dt": 1e-2, "q0s": [Q0 + 0.01, Q0 + 0.01], "max_state": 1e300}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        stable, unstable = ctkit.simulate_batch(
+            plant,
+            [ComputedTorque(robot, 100.0, 20.0), ComputedTorque(robot, 4e4, 10.0)],
+            SetPoint(Q0),
+            2.0,
+            **options,
+        )
+    assert unstable.status == "diverged"
+    assert stable.status == "completed"
+    alone = ctkit.simulate(
+        plant, ComputedTorque(robot, 100.0, 20.0), SetPoint(Q0), 2.0, dt=1e-2, q0=Q0 + 0.01
+    )
+    assert np.array_equal(stable.q, alone.q)
+
+
+def test_the_lab_arms_point_masses_need_a_floor_that_keeps_the_dynamics() -> None:
+    arm = ctkit.load_robot("planar2dof")  # URDF point masses: no rotational inertia
+    with pytest.raises(RobotLoadError, match=r"joint 'joint1'.*min_inertia"):
+        MujocoPlant(arm)
+    plant = MujocoPlant(arm, min_inertia=1e-12)  # M changes by 1e-12 of its 1 kg·m² entries
+    reference = Sinusoid(0.3, 2.0, offset=[0.2, 0.5])
+    ours = ctkit.simulate(arm, ComputedTorque(arm, 100.0, 20.0), reference, 0.5)
+    theirs = ctkit.simulate(plant, ComputedTorque(arm, 100.0, 20.0), reference, 0.5)
+    assert np.abs(ours.q - theirs.q).max() < TOL_RK4

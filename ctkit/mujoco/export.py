@@ -14,7 +14,10 @@ gravity is ``model.gravity``. Each ``OP_FRAME`` frame becomes a ``<site>`` of it
 file) and no actuator (the MuJoCo plant applies the command as joint torque).
 
 Revolute and prismatic joints (about or along any axis) only: a continuous (``nq = 2``),
-spherical or free joint is refused, naming it.
+spherical or free joint is refused, naming it. MuJoCo refuses a moving body without rotational
+inertia (a point mass, such as the lab arm's): it is refused too, naming the joint, unless
+``min_inertia`` > 0 raises every principal moment below it to it (M(q) then changes by at most
+``min_inertia`` per body, said in the file's comment).
 """
 
 from __future__ import annotations
@@ -60,12 +63,36 @@ def _joint_kind(model: pin.Model, i: int, robot: str) -> tuple[str, np.ndarray]:
     )
 
 
+def _floored(rot: np.ndarray, floor: float, joint: str, robot: str) -> np.ndarray:
+    """The rotational inertia with its principal moments raised to ``floor`` [kg·m²].
+
+    Raises:
+        RobotLoadError: a moment is not positive and ``floor`` is 0 (MuJoCo would refuse it).
+    """
+    moments, axes = np.linalg.eigh(rot)
+    if floor <= 0.0:
+        if moments.min() <= 0.0:
+            raise RobotLoadError(
+                robot,
+                f"the body of joint {joint!r} has principal moments of inertia "
+                f"{moments.round(15).tolist()} kg·m² (a point mass?): MuJoCo refuses a moving "
+                "body without rotational inertia; pass min_inertia=1e-9 (MujocoPlant(robot, "
+                "min_inertia=...)) to give it that much",
+            )
+        return rot
+    if moments.min() >= floor:
+        return rot
+    raised = np.maximum(moments, floor)
+    return np.asarray(axes @ np.diag(raised) @ axes.T)
+
+
 def robot_mjcf(
     robot: RobotModel,
     *,
     timestep: float = 1e-3,
     integrator: str = "RK4",
     limits: bool = True,
+    min_inertia: float = 0.0,
 ) -> str:
     """The MJCF text of ``robot``'s kinematic tree, inertias and joint physics (see the module).
 
@@ -75,9 +102,12 @@ def robot_mjcf(
         integrator: ``<option integrator>`` (``"RK4"``, ``"Euler"``, ``"implicit"``,
             ``"implicitfast"``).
         limits: write the finite position limits as joint ``range`` (MuJoCo enforces them).
+        min_inertia: the smallest principal moment of a body's rotational inertia [kg·m²]
+            (0: a body with a smaller one is refused).
 
     Raises:
-        RobotLoadError: a joint of another type (named).
+        RobotLoadError: a joint of another type, or a body with a principal moment of inertia
+            below ``min_inertia`` or not positive (named).
     """
     model = robot.model
     children: dict[int, list[int]] = {}
@@ -103,7 +133,7 @@ def robot_mjcf(
         placement = model.jointPlacements[i]
         quat = np.roll(pin.Quaternion(placement.rotation).coeffs(), 1)  # w, x, y, z
         inertia = model.inertias[i]
-        rot = np.asarray(inertia.inertia)
+        rot = _floored(np.asarray(inertia.inertia), min_inertia, name, robot.name)
         v = int(model.idx_vs[i])
         q = int(model.idx_qs[i])
         joint = (

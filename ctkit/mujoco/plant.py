@@ -82,6 +82,7 @@ class MujocoPlant(EnginePlant):
         integrator: str | None = None,
         contacts: Sequence[tuple[str, str]] = (),
         force_site: str | None = None,
+        min_inertia: float = 0.0,
     ) -> None:
         """Compile the MuJoCo model and map its joints to the controller's model's.
 
@@ -97,6 +98,8 @@ class MujocoPlant(EnginePlant):
                 file's by default (RK4 for generated MJCF).
             contacts: body pairs ``(A, B)`` whose contact force on A is logged.
             force_site: a site whose force/torque sensor is logged.
+            min_inertia: for generated MJCF, the smallest principal moment of inertia of a
+                body [kg·m²] (:func:`robot_mjcf`; MuJoCo refuses a point mass).
 
         Raises:
             RobotLoadError: MuJoCo cannot compile the file, or a joint cannot be mapped (the
@@ -112,7 +115,7 @@ class MujocoPlant(EnginePlant):
             raise InvalidParameterError("timestep", timestep, "MuJoCo's step must be > 0 [s]")
         if isinstance(source, RobotModel):
             robot = source
-            spec, path = self._robot_spec(source)
+            spec, path = self._robot_spec(source, min_inertia)
         else:
             path = os.fspath(source)
             spec = self._file_spec(path)
@@ -150,18 +153,20 @@ class MujocoPlant(EnginePlant):
         except ValueError as exc:
             raise RobotLoadError(path, f"MuJoCo cannot read it: {exc}") from None
 
-    def _robot_spec(self, robot: RobotModel) -> tuple[Any, str | None]:
+    def _robot_spec(self, robot: RobotModel, min_inertia: float) -> tuple[Any, str | None]:
         """The robot's MJCF file when MuJoCo's dynamics of it are the model's, else generated."""
         path = robot.source.mjcf_path
         if path is not None and not robot.source.locked_joints:
             m = self._file_spec(path).compile()
             try:
                 qpos, dofs = self._map_joints(m, robot, path)
-            except RobotLoadError:
-                qpos = dofs = None
-            if qpos is not None and dofs is not None and self._same_dynamics(m, robot, qpos, dofs):
-                return self._file_spec(path), path
-        return self._mujoco.MjSpec.from_string(robot_mjcf(robot)), None
+            except RobotLoadError:  # (the file is not the model's: generate it)
+                pass
+            else:
+                if self._same_dynamics(m, robot, qpos, dofs):
+                    return self._file_spec(path), path
+        text = robot_mjcf(robot, min_inertia=min_inertia)
+        return self._mujoco.MjSpec.from_string(text), None
 
     def _same_dynamics(
         self, m: Any, robot: RobotModel, qpos: NDArray[np.intp], dofs: NDArray[np.intp]

@@ -165,7 +165,9 @@ def simulate_batch(
         raise InvalidParameterError(
             "controllers", "the same object twice", "give each scenario its own controller"
         )
-    plant_list = _per_scenario(plants, (RobotModel, EnginePlant), size, "plants")
+    plant_list: list[RobotModel | EnginePlant] = _per_scenario(
+        plants, (RobotModel, EnginePlant), size, "plants"
+    )
     for b, plant in enumerate(plant_list):
         if (plant.nq, plant.nv) != (plant_list[0].nq, plant_list[0].nv):
             raise InvalidParameterError(
