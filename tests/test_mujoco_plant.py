@@ -298,3 +298,32 @@ def test_the_lab_arms_point_masses_need_a_floor_that_keeps_the_dynamics() -> Non
     ours = ctkit.simulate(arm, ComputedTorque(arm, 100.0, 20.0), reference, 0.5)
     theirs = ctkit.simulate(plant, ComputedTorque(arm, 100.0, 20.0), reference, 0.5)
     assert np.abs(ours.q - theirs.q).max() < TOL_RK4
+
+
+class Sensing(ComputedTorque):
+    """Computed torque that reads the run's force sensor at every sample."""
+
+    def prepare(self, t, reference, context) -> None:  # type: ignore[no-untyped-def]
+        super().prepare(t, reference, context)
+        self.sensor = context.force_sensor
+        self.readings: list[np.ndarray] = []
+
+    def compute(self, t, q, v, reference):  # type: ignore[no-untyped-def]
+        self.readings.append(self.sensor.measure_force(q, v))
+        return super().compute(t, q, v, reference)
+
+
+def test_the_controller_reads_mujocos_contact_force_without_changing_the_run(
+    lab, tmp_path: Path
+) -> None:
+    robot, _ = lab
+    scene = arm_file(tmp_path, "scene.xml", extra=BOX)
+    plant = MujocoPlant(scene, robot, integrator="Euler", contacts=[("box", "world")])
+    law = Sensing(robot, 100.0, 20.0)
+    sensed = ctkit.simulate(plant, law, SetPoint(Q0), 0.3, q0=Q0)
+    plain = ctkit.simulate(plant, ComputedTorque(robot, 100.0, 20.0), SetPoint(Q0), 0.3, q0=Q0)
+    assert np.array_equal(sensed.q, plain.q)  # the sensor's forward passes change nothing
+    readings = np.array(law.readings)
+    assert readings.shape == (sensed.t.size, 3)
+    assert np.allclose(readings[-50:], [0.0, 0.0, 2.0 * 9.81], atol=1e-3)
+    assert np.allclose(readings, sensed.signals["contact_force"][:, 0], atol=1e-6)

@@ -66,7 +66,7 @@ def bench_mujoco_plant(robot: RobotModel, settings: Settings) -> MujocoPlantTimi
     tau = np.asarray(robot.gravity(q))
     x = np.zeros(0)
     ours = make_stepper(Plant.of(robot), "rk4", dt, 1)
-    run = MujocoRun(plant, 2)
+    run = MujocoRun(plant, 2, q, v)
     theirs = run.stepper(dt, 1)
     m, d = plant.mj_model, run.data
     d.qpos[plant.qpos_index] = q

@@ -326,7 +326,13 @@ class MujocoPlant(EnginePlant):
         return n
 
     def bind(
-        self, options: RunOptions, dt: float, steps: int, load: DisturbanceFunction | None
+        self,
+        options: RunOptions,
+        dt: float,
+        steps: int,
+        load: DisturbanceFunction | None,
+        q0: FloatArray,
+        v0: FloatArray,
     ) -> tuple[EngineTerm, int]:
         """One run's MuJoCo state and its steps per period (see :meth:`EnginePlant.bind`).
 
@@ -358,7 +364,7 @@ class MujocoPlant(EnginePlant):
                 "does): model it in the scene (a body, a contact) instead",
             )
         n = self.substeps(dt)
-        return MujocoRun(self, steps), n
+        return MujocoRun(self, steps, q0, v0), n
 
     def __repr__(self) -> str:
         where = self.source if self.source is not None else "generated MJCF"
@@ -373,20 +379,25 @@ class MujocoRun(EngineTerm):
         data: the scenario's ``mujoco.MjData``.
         integrator: ``"mujoco:<integrator>"``.
         recorded: the samples whose signals are logged.
+        force_sensor: the run itself (:meth:`measure_force`) when the plant has ``contacts=``
+            pairs, else ``None``: the controller's ``context.force_sensor``.
     """
 
-    def __init__(self, plant: MujocoPlant, steps: int) -> None:
-        """A fresh ``MjData`` of ``plant`` and logs of ``steps`` samples."""
+    def __init__(self, plant: MujocoPlant, steps: int, q0: FloatArray, v0: FloatArray) -> None:
+        """A fresh ``MjData`` of ``plant`` at (q0, q̇0) and logs of ``steps`` samples."""
         mujoco = plant._mujoco
         self.plant = plant
         self._mujoco = mujoco
         self.data = mujoco.MjData(plant.mj_model)
+        self.data.qpos[plant.qpos_index] = q0
+        self.data.qvel[plant.dof_index] = v0
         self.integrator = f"mujoco:{plant.integrator}"
         self.recorded = 0
         pairs = len(plant._pairs)
         self._forces: FloatArray | None = np.zeros((steps, pairs, 3)) if pairs else None
         self._site: FloatArray | None = np.zeros((steps, 6)) if plant.force_site else None
         self._rk4 = plant.integrator == "RK4"
+        self.force_sensor = self if pairs else None
         self._dt = 0.0
         warning = mujoco.mjtWarning
         bad = sorted(
@@ -401,25 +412,47 @@ class MujocoRun(EngineTerm):
         """Whether the run logs signals."""
         return self._forces is not None or self._site is not None
 
+    def _pair_forces(self) -> FloatArray:
+        """The world-frame force on A from B of each contact pair (A, B) ``(P, 3)`` [N].
+
+        From the data's last forward pass: Σ over the contacts between the two bodies of
+        ±frameᵀ f (``mj_contactForce``'s f is on geom2 from geom1, in the contact frame).
+        """
+        mujoco, m, d = self._mujoco, self.plant.mj_model, self.data
+        pairs = self.plant._pairs
+        out = np.zeros((len(pairs), 3))
+        force = np.zeros(6)
+        bodies = m.geom_bodyid
+        for i in range(d.ncon):
+            contact = d.contact[i]
+            b1, b2 = int(bodies[contact.geom1]), int(bodies[contact.geom2])
+            for p, (a, b) in enumerate(pairs):
+                sign = 1.0 if (b2, b1) == (a, b) else -1.0 if (b1, b2) == (a, b) else 0.0
+                if sign:
+                    mujoco.mj_contactForce(m, d, i, force)
+                    out[p] += sign * (contact.frame.reshape(3, 3).T @ force[:3])
+        return out
+
     def _record(self, k: int) -> None:
         """Log sample ``k``'s signals from the data's last forward pass."""
-        mujoco, m, d = self._mujoco, self.plant.mj_model, self.data
         if self._forces is not None:
-            row = self._forces[k]
-            row[:] = 0.0
-            force = np.zeros(6)
-            bodies = m.geom_bodyid
-            for i in range(d.ncon):
-                contact = d.contact[i]
-                b1, b2 = int(bodies[contact.geom1]), int(bodies[contact.geom2])
-                for p, (a, b) in enumerate(self.plant._pairs):
-                    sign = 1.0 if (b2, b1) == (a, b) else -1.0 if (b1, b2) == (a, b) else 0.0
-                    if sign:
-                        mujoco.mj_contactForce(m, d, i, force)
-                        row[p] += sign * (contact.frame.reshape(3, 3).T @ force[:3])
+            self._forces[k] = self._pair_forces()
         if self._site is not None:
-            self._site[k] = d.sensordata[-6:]
+            self._site[k] = self.data.sensordata[-6:]
         self.recorded = max(self.recorded, k + 1)
+
+    def measure_force(self, q: FloatArray, v: FloatArray) -> FloatArray:
+        """The contact force on the robot at the current sample ``(3,)`` [N], world axes.
+
+        The force sensor of :attr:`force_sensor` (the ``contacts=`` pairs' forces on their
+        first bodies, summed): MuJoCo's ``mj_forward`` on the plant's true state at the sample
+        (the data's: ``q`` and ``q̇``, the controller's view of the state, which a sensor model
+        may have made noisy, do not change the physics), under the torque still held from the
+        last period (at a sample the new command is not yet known). The forward pass changes no
+        state MuJoCo integrates.
+        """
+        self._mujoco.mj_forward(self.plant.mj_model, self.data)
+        return np.asarray(self._pair_forces().sum(axis=0))
 
     def stepper(self, dt: float, n_sub: int) -> Stepper:
         """MuJoCo's step over one period: write (q, q̇, τ), ``mj_step`` n times, read (q, q̇)."""

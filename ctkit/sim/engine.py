@@ -21,10 +21,12 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from typing import TYPE_CHECKING
 
+from ctkit._validation import FloatArray
 from ctkit.model import RobotModel
 from ctkit.sim.terms import Term
 
 if TYPE_CHECKING:
+    from ctkit.controllers.base import ForceSensor
     from ctkit.sim.spec import DisturbanceFunction, RunOptions
     from ctkit.sim.steppers import Stepper
 
@@ -38,10 +40,13 @@ class EngineTerm(Term):
 
     Attributes:
         integrator: the engine's integrator, as results name it (``"mujoco:RK4"``).
+        force_sensor: the contact force sensor the controller is given
+            (:attr:`ctkit.controllers.base.RunContext.force_sensor`), or ``None``.
     """
 
     acts = False
     integrator: str = "engine"
+    force_sensor: ForceSensor | None = None
 
     @abstractmethod
     def stepper(self, dt: float, n_sub: int) -> Stepper:
@@ -80,9 +85,18 @@ class EnginePlant(ABC):
 
     @abstractmethod
     def bind(
-        self, options: RunOptions, dt: float, steps: int, load: DisturbanceFunction | None
+        self,
+        options: RunOptions,
+        dt: float,
+        steps: int,
+        load: DisturbanceFunction | None,
+        q0: FloatArray,
+        v0: FloatArray,
     ) -> tuple[EngineTerm, int]:
         """One run's engine term and its engine steps per control period ``dt`` [s].
+
+        ``steps`` is the run's samples, ``load`` its state-dependent disturbance (or ``None``),
+        ``q0`` and ``v0`` its initial state (the engine's state starts there).
 
         Raises:
             InvalidParameterError: an option of ctkit's plant that does not apply to the

@@ -280,7 +280,7 @@ def build_spec(
     constant, function = _split_disturbance(task.disturbance, nv)
     engine: EngineTerm | None = None
     if engine_plant is not None:
-        engine, engine_steps = engine_plant.bind(options, dt, steps, function)
+        engine, engine_steps = engine_plant.bind(options, dt, steps, function, start, start_v)
     simulated, actuation = plant, None
     if options.actuator is not None:
         actuation = Actuation(options.actuator, plant)
@@ -307,7 +307,7 @@ def build_spec(
         nv=nv,
         dt=dt,
         cartesian=task.cartesian,
-        force_sensor=task.contact,
+        force_sensor=task.contact if engine is None else engine.force_sensor,
     )
     return RunSpec(
         plant=simulated,
