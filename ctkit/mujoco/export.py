@@ -9,9 +9,11 @@ merged into their joint's inertia come with it, so the file's M(q) and g(q) are 
 The joint physics is the model's: ``armature`` (in M), ``damping`` (viscous [N·m·s/rad]),
 ``frictionloss`` (``model.friction``, Coulomb [N·m], a constraint in MuJoCo) and the finite
 position limits as ``range`` (a constraint in MuJoCo; ``limits=False`` leaves them out); the
-gravity is ``model.gravity``. Each ``OP_FRAME`` frame becomes a ``<site>`` of its joint's body
-(for a force sensor). The file has no geometry (no contact: add it in a scene that includes the
-file) and no actuator (the MuJoCo plant applies the command as joint torque).
+gravity is ``model.gravity``. Each ``OP_FRAME`` and ``BODY`` frame (a link of a URDF) becomes a
+``<site>`` of its joint's body, named as the frame (for a force sensor: its body is the joint's
+whole body, the fixed links merged into it, so a site's force is that body's interaction with its
+parent). The file has no geometry (no contact: add it in a scene that includes the file) and no
+actuator (the MuJoCo plant applies the command as joint torque).
 
 Revolute and prismatic joints (about or along any axis) only: a continuous (``nq = 2``),
 spherical or free joint is refused, naming it. MuJoCo refuses a moving body without rotational
@@ -116,8 +118,13 @@ def robot_mjcf(
     lower = np.asarray(model.lowerPositionLimit)
     upper = np.asarray(model.upperPositionLimit)
     sites: dict[int, list[str]] = {}
+    named: set[str] = set()
     for frame in model.frames:
-        if frame.type == pin.FrameType.OP_FRAME and frame.parentJoint > 0:
+        kind = frame.type
+        if kind in (pin.FrameType.OP_FRAME, pin.FrameType.BODY) and frame.parentJoint > 0:
+            if frame.name in named:
+                continue
+            named.add(frame.name)
             placement = frame.placement
             quat = pin.Quaternion(placement.rotation).coeffs()  # x, y, z, w
             sites.setdefault(int(frame.parentJoint), []).append(

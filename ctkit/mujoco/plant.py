@@ -21,9 +21,11 @@ Signals (``result.signals``, ``(steps, ...)``): ``contact_force`` ``(steps, P, 3
 of the ``contacts=`` pairs (body A, body B) the world-frame force on A from B summed over their
 contacts; ``site_force`` and ``site_torque`` ``(steps, 3)`` [N, N·m], MuJoCo's force and torque
 sensors at ``force_site=`` (the interaction between the site's body and its parent, in the site
-frame). Each is recorded at the sample: MuJoCo's values at (q_k, q̇_k) under τ_k, from the first
-engine step of the period (RK4 takes one ``mj_forward`` more for them), and from one
-``mj_forward`` at the last sample.
+frame: at rest the force balances the weight of the body and what it carries). Each is recorded
+at the sample: MuJoCo's values at (q_k, q̇_k) under τ_k, from the first engine step of the period
+(RK4 takes one ``mj_forward`` more for them), and from one ``mj_forward`` at the last sample.
+With ``contacts=``, the controller's ``context.force_sensor`` is the run
+(:meth:`MujocoRun.measure_force`): the pairs' force on their first bodies, summed.
 
 Refused, naming the joint, file or option and the fix: a joint of the controller's model that the
 MuJoCo model does not have (by name) or has of another kind; a free joint, or a joint the
@@ -114,6 +116,13 @@ class MujocoPlant(EnginePlant):
         if timestep is not None and not (math.isfinite(timestep) and timestep > 0):
             raise InvalidParameterError("timestep", timestep, "MuJoCo's step must be > 0 [s]")
         if isinstance(source, RobotModel):
+            if robot is not None and robot is not source:
+                raise InvalidParameterError(
+                    "robot",
+                    robot.name,
+                    "a RobotModel source is the controller's model itself: give robot= only "
+                    "with a file source",
+                )
             robot = source
             spec, path = self._robot_spec(source, min_inertia)
         else:
