@@ -2,8 +2,8 @@
 
 :class:`MujocoPlant` is a plant of :func:`ctkit.simulate` and :func:`ctkit.simulate_batch`
 (MuJoCo's step inside ctkit's loops: :mod:`ctkit.mujoco.plant`); :func:`robot_mjcf` writes the
-MJCF of a ctkit robot model (:mod:`ctkit.mujoco.export`). ``mujoco`` is an optional dependency
-(``pip install ctkit[mujoco]``).
+MJCF of a ctkit robot model (:mod:`ctkit.mujoco.export`). ``mujoco`` is one of ctkit's
+dependencies (it reads MJCF files).
 """
 
 from ctkit.mujoco.export import robot_mjcf
