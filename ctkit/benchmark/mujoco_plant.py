@@ -9,7 +9,9 @@ On one robot (the Panda in ``ctkit bench``), RK4 at h = dt = 1 ms, interleaved
 * the bare ``mj_step`` on the same ``MjData``;
 * ``simulate(MujocoPlant, ComputedTorque, ...)`` per step (ctkit's Python loop around MuJoCo) and
   the bare loop it does (``qfrc_applied = compute(...)``; ``mj_step``) per step; their ratio is
-  the loop's overhead around MuJoCo's step and the controller (the issue's target: < 1.5).
+  the loop's overhead around MuJoCo's step and the controller (the issue's target: < 1.5); and
+  the bare loop logging what ``simulate`` logs (the state, the torque, the controller's
+  signals), whose ratio leaves ctkit's checks and the stepper's own work.
 """
 
 from __future__ import annotations
@@ -41,7 +43,10 @@ class MujocoPlantTiming:
         bare_mj_step: ``mj_step`` alone.
         loop: ctkit's loop around MuJoCo, per step.
         bare_loop: the bare loop (controller + ``mj_step``), per step.
+        logged_loop: the bare loop logging what ``simulate`` logs (state, torque, the
+            controller's signals), per step.
         overhead: ``loop / bare_loop``, the median over the rounds of their ratio.
+        logged_overhead: ``loop / logged_loop``.
     """
 
     robot: str
@@ -50,7 +55,9 @@ class MujocoPlantTiming:
     bare_mj_step: Stats
     loop: Stats
     bare_loop: Stats
+    logged_loop: Stats
     overhead: float
+    logged_overhead: float
 
 
 def bench_mujoco_plant(robot: RobotModel, settings: Settings) -> MujocoPlantTiming:
@@ -102,8 +109,27 @@ def bench_mujoco_plant(robot: RobotModel, settings: Settings) -> MujocoPlantTimi
             applied[di] = law.compute(k * dt, qpos[qi], qvel[di], ref)
             mujoco.mj_step(m, bare_data)
 
+    def logged() -> None:  # the bare loop, logging what simulate logs (state, torque, signals)
+        law = ComputedTorque(robot, 100.0, 20.0)
+        mujoco.mj_resetData(m, bare_data)
+        bare_data.qpos[qi] = sample.q[0]
+        law.reset(0.0, sample.q[0].copy(), np.zeros(robot.nv))
+        applied, qpos, qvel = bare_data.qfrc_applied, bare_data.qpos, bare_data.qvel
+        state = np.empty((count, robot.nq + robot.nv))
+        torque = np.empty((count, robot.nv))
+        logs = {name: np.empty((count, robot.nv)) for name in law.signal_names}
+        for k in range(count):
+            state[k, : robot.nq] = qpos[qi]
+            state[k, robot.nq :] = qvel[di]
+            ref = JointSample(sample.q[k], sample.v[k], sample.a[k])
+            torque[k] = applied[di] = law.compute(k * dt, qpos[qi], qvel[di], ref)
+            values = law.signals()
+            for name, log in logs.items():
+                log[k] = values[name]
+            mujoco.mj_step(m, bare_data)
+
     loops = interleave(
-        [loop, bare],
+        [loop, bare, logged],
         warmup=2,
         batch_ns=settings.batch_ns,
         repeats=max(3, settings.loop_repeats // 4),
@@ -116,7 +142,9 @@ def bench_mujoco_plant(robot: RobotModel, settings: Settings) -> MujocoPlantTimi
         steps.stats[2],
         loops.stats[0],
         loops.stats[1],
+        loops.stats[2],
         loops.ratio(0, 1),
+        loops.ratio(0, 2),
     )
 
 
@@ -128,10 +156,12 @@ def mujoco_table(timing: MujocoPlantTiming) -> str:
         ("bare mj_step (RK4)", timing.bare_mj_step),
         ("simulate(MujocoPlant, CT) per step", timing.loop),
         ("bare loop (CT compute + mj_step) per step", timing.bare_loop),
+        ("bare loop logging state, torque, signals", timing.logged_loop),
     ]
     lines = [
         f"MuJoCo plant on {timing.robot} (RK4, h = dt = 1 ms; median per step [µs], IQR)",
         *(f"  {name:<44} {s.median_us:9.2f}  ({s.iqr_us:.2f})" for name, s in rows),
-        f"  ctkit's loop over the bare loop: {timing.overhead:.2f}× (target < 1.5×)",
+        f"  ctkit's loop over the bare loop: {timing.overhead:.2f}× (target < 1.5×); over the "
+        f"bare loop that logs as it does: {timing.logged_overhead:.2f}×",
     ]
     return "\n".join(lines)
