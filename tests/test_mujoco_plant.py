@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _references import Sliding
 
 import ctkit
 from ctkit.controllers import ComputedTorque
@@ -327,3 +328,28 @@ def test_the_controller_reads_mujocos_contact_force_without_changing_the_run(
     assert readings.shape == (sensed.t.size, 3)
     assert np.allclose(readings[-50:], [0.0, 0.0, 2.0 * 9.81], atol=1e-3)
     assert np.allclose(readings, sensed.signals["contact_force"][:, 0], atol=1e-6)
+
+
+def test_friction_loss_while_every_joint_slides_agrees_to_round_off(tmp_path: Path) -> None:
+    """MuJoCo's friction-loss constraint sits at its bound F_c while joints slide: ±F_c on both."""
+    links = LINKS
+    for joint, loss in (("j1", 0.3), ("j2", 0.2), ("j3", 0.1)):
+        links = links.replace(f'name="{joint}"', f'name="{joint}" frictionloss="{loss}"')
+    path = arm_file(tmp_path, "lossy.xml", links=links, actuators="")
+    robot = quiet_load(path)
+    plant = MujocoPlant(robot, integrator="RK4")
+    assert plant.origin == "file"
+    reference = Sliding(Q0, 0.6, 0.1, np.pi)  # every joint moves forward all along
+    v0 = reference.sample(0.0).v
+    ours = ctkit.simulate(robot, ComputedTorque(robot, 100.0, 20.0), reference, 0.5, v0=v0)
+    theirs = ctkit.simulate(plant, ComputedTorque(robot, 100.0, 20.0), reference, 0.5, v0=v0)
+    assert ours.v.min() > 0.2  # (never inside ctkit's Coulomb band |q̇| < v_s)
+    assert np.abs(ours.q - theirs.q).max() < TOL_RK4
+    lossless = ctkit.simulate(
+        MujocoPlant(quiet_load(arm_file(tmp_path)), integrator="RK4"),
+        ComputedTorque(robot, 100.0, 20.0),
+        reference,
+        0.5,
+        v0=v0,
+    )
+    assert np.abs(lossless.q - theirs.q).max() > 1e4 * TOL_RK4  # (the friction loss matters)
