@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _references import Sliding
 
 import ctkit
 from ctkit.controllers import ComputedTorque
@@ -266,3 +267,89 @@ def test_the_mjcf_export_is_the_models_dynamics(panda) -> None:
     mujoco.mj_fullM(m, d, full)
     assert np.allclose(full, panda.mass_matrix(q), atol=1e-12)
     assert np.allclose(d.qfrc_bias, panda.gravity(q), atol=1e-10)
+
+
+def test_a_diverging_scenario_stops_alone_and_the_others_stay_their_serial_runs(lab) -> None:
+    robot, _ = lab
+    plant = MujocoPlant(robot, timestep=1e-2)
+    options = {"dt": 1e-2, "q0s": [Q0 + 0.01, Q0 + 0.01], "max_state": 1e300}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        stable, unstable = ctkit.simulate_batch(
+            plant,
+            [ComputedTorque(robot, 100.0, 20.0), ComputedTorque(robot, 4e4, 10.0)],
+            SetPoint(Q0),
+            2.0,
+            **options,
+        )
+    assert unstable.status == "diverged"
+    assert stable.status == "completed"
+    alone = ctkit.simulate(
+        plant, ComputedTorque(robot, 100.0, 20.0), SetPoint(Q0), 2.0, dt=1e-2, q0=Q0 + 0.01
+    )
+    assert np.array_equal(stable.q, alone.q)
+
+
+def test_the_lab_arms_point_masses_need_a_floor_that_keeps_the_dynamics() -> None:
+    arm = ctkit.load_robot("planar2dof")  # URDF point masses: no rotational inertia
+    with pytest.raises(RobotLoadError, match=r"joint 'joint1'.*min_inertia"):
+        MujocoPlant(arm)
+    plant = MujocoPlant(arm, min_inertia=1e-12)  # M changes by 1e-12 of its 1 kg·m² entries
+    reference = Sinusoid(0.3, 2.0, offset=[0.2, 0.5])
+    ours = ctkit.simulate(arm, ComputedTorque(arm, 100.0, 20.0), reference, 0.5)
+    theirs = ctkit.simulate(plant, ComputedTorque(arm, 100.0, 20.0), reference, 0.5)
+    assert np.abs(ours.q - theirs.q).max() < TOL_RK4
+
+
+class Sensing(ComputedTorque):
+    """Computed torque that reads the run's force sensor at every sample."""
+
+    def prepare(self, t, reference, context) -> None:  # type: ignore[no-untyped-def]
+        super().prepare(t, reference, context)
+        self.sensor = context.force_sensor
+        self.readings: list[np.ndarray] = []
+
+    def compute(self, t, q, v, reference):  # type: ignore[no-untyped-def]
+        self.readings.append(self.sensor.measure_force(q, v))
+        return super().compute(t, q, v, reference)
+
+
+def test_the_controller_reads_mujocos_contact_force_without_changing_the_run(
+    lab, tmp_path: Path
+) -> None:
+    robot, _ = lab
+    scene = arm_file(tmp_path, "scene.xml", extra=BOX)
+    plant = MujocoPlant(scene, robot, integrator="Euler", contacts=[("box", "world")])
+    law = Sensing(robot, 100.0, 20.0)
+    sensed = ctkit.simulate(plant, law, SetPoint(Q0), 0.3, q0=Q0)
+    plain = ctkit.simulate(plant, ComputedTorque(robot, 100.0, 20.0), SetPoint(Q0), 0.3, q0=Q0)
+    assert np.array_equal(sensed.q, plain.q)  # the sensor's forward passes change nothing
+    readings = np.array(law.readings)
+    assert readings.shape == (sensed.t.size, 3)
+    assert np.allclose(readings[-50:], [0.0, 0.0, 2.0 * 9.81], atol=1e-3)
+    assert np.allclose(readings, sensed.signals["contact_force"][:, 0], atol=1e-6)
+
+
+def test_friction_loss_while_every_joint_slides_agrees_to_round_off(tmp_path: Path) -> None:
+    """MuJoCo's friction-loss constraint sits at its bound F_c while joints slide: ±F_c on both."""
+    links = LINKS
+    for joint, loss in (("j1", 0.3), ("j2", 0.2), ("j3", 0.1)):
+        links = links.replace(f'name="{joint}"', f'name="{joint}" frictionloss="{loss}"')
+    path = arm_file(tmp_path, "lossy.xml", links=links, actuators="")
+    robot = quiet_load(path)
+    plant = MujocoPlant(robot, integrator="RK4")
+    assert plant.origin == "file"
+    reference = Sliding(Q0, 0.6, 0.1, np.pi)  # every joint moves forward all along
+    v0 = reference.sample(0.0).v
+    ours = ctkit.simulate(robot, ComputedTorque(robot, 100.0, 20.0), reference, 0.5, v0=v0)
+    theirs = ctkit.simulate(plant, ComputedTorque(robot, 100.0, 20.0), reference, 0.5, v0=v0)
+    assert ours.v.min() > 0.2  # (never inside ctkit's Coulomb band |q̇| < v_s)
+    assert np.abs(ours.q - theirs.q).max() < TOL_RK4
+    lossless = ctkit.simulate(
+        MujocoPlant(quiet_load(arm_file(tmp_path)), integrator="RK4"),
+        ComputedTorque(robot, 100.0, 20.0),
+        reference,
+        0.5,
+        v0=v0,
+    )
+    assert np.abs(lossless.q - theirs.q).max() > 1e4 * TOL_RK4  # (the friction loss matters)

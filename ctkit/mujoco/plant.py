@@ -21,9 +21,11 @@ Signals (``result.signals``, ``(steps, ...)``): ``contact_force`` ``(steps, P, 3
 of the ``contacts=`` pairs (body A, body B) the world-frame force on A from B summed over their
 contacts; ``site_force`` and ``site_torque`` ``(steps, 3)`` [N, N·m], MuJoCo's force and torque
 sensors at ``force_site=`` (the interaction between the site's body and its parent, in the site
-frame). Each is recorded at the sample: MuJoCo's values at (q_k, q̇_k) under τ_k, from the first
-engine step of the period (RK4 takes one ``mj_forward`` more for them), and from one
-``mj_forward`` at the last sample.
+frame: at rest the force balances the weight of the body and what it carries). Each is recorded
+at the sample: MuJoCo's values at (q_k, q̇_k) under τ_k, from the first engine step of the period
+(RK4 takes one ``mj_forward`` more for them), and from one ``mj_forward`` at the last sample.
+With ``contacts=``, the controller's ``context.force_sensor`` is the run
+(:meth:`MujocoRun.measure_force`): the pairs' force on their first bodies, summed.
 
 Refused, naming the joint, file or option and the fix: a joint of the controller's model that the
 MuJoCo model does not have (by name) or has of another kind; a free joint, or a joint the
@@ -82,6 +84,7 @@ class MujocoPlant(EnginePlant):
         integrator: str | None = None,
         contacts: Sequence[tuple[str, str]] = (),
         force_site: str | None = None,
+        min_inertia: float = 0.0,
     ) -> None:
         """Compile the MuJoCo model and map its joints to the controller's model's.
 
@@ -97,6 +100,8 @@ class MujocoPlant(EnginePlant):
                 file's by default (RK4 for generated MJCF).
             contacts: body pairs ``(A, B)`` whose contact force on A is logged.
             force_site: a site whose force/torque sensor is logged.
+            min_inertia: for generated MJCF, the smallest principal moment of inertia of a
+                body [kg·m²] (:func:`robot_mjcf`; MuJoCo refuses a point mass).
 
         Raises:
             RobotLoadError: MuJoCo cannot compile the file, or a joint cannot be mapped (the
@@ -111,8 +116,15 @@ class MujocoPlant(EnginePlant):
         if timestep is not None and not (math.isfinite(timestep) and timestep > 0):
             raise InvalidParameterError("timestep", timestep, "MuJoCo's step must be > 0 [s]")
         if isinstance(source, RobotModel):
+            if robot is not None and robot is not source:
+                raise InvalidParameterError(
+                    "robot",
+                    robot.name,
+                    "a RobotModel source is the controller's model itself: give robot= only "
+                    "with a file source",
+                )
             robot = source
-            spec, path = self._robot_spec(source)
+            spec, path = self._robot_spec(source, min_inertia)
         else:
             path = os.fspath(source)
             spec = self._file_spec(path)
@@ -150,18 +162,20 @@ class MujocoPlant(EnginePlant):
         except ValueError as exc:
             raise RobotLoadError(path, f"MuJoCo cannot read it: {exc}") from None
 
-    def _robot_spec(self, robot: RobotModel) -> tuple[Any, str | None]:
+    def _robot_spec(self, robot: RobotModel, min_inertia: float) -> tuple[Any, str | None]:
         """The robot's MJCF file when MuJoCo's dynamics of it are the model's, else generated."""
         path = robot.source.mjcf_path
         if path is not None and not robot.source.locked_joints:
             m = self._file_spec(path).compile()
             try:
                 qpos, dofs = self._map_joints(m, robot, path)
-            except RobotLoadError:
-                qpos = dofs = None
-            if qpos is not None and dofs is not None and self._same_dynamics(m, robot, qpos, dofs):
-                return self._file_spec(path), path
-        return self._mujoco.MjSpec.from_string(robot_mjcf(robot)), None
+            except RobotLoadError:  # (the file is not the model's: generate it)
+                pass
+            else:
+                if self._same_dynamics(m, robot, qpos, dofs):
+                    return self._file_spec(path), path
+        text = robot_mjcf(robot, min_inertia=min_inertia)
+        return self._mujoco.MjSpec.from_string(text), None
 
     def _same_dynamics(
         self, m: Any, robot: RobotModel, qpos: NDArray[np.intp], dofs: NDArray[np.intp]
@@ -321,7 +335,13 @@ class MujocoPlant(EnginePlant):
         return n
 
     def bind(
-        self, options: RunOptions, dt: float, steps: int, load: DisturbanceFunction | None
+        self,
+        options: RunOptions,
+        dt: float,
+        steps: int,
+        load: DisturbanceFunction | None,
+        q0: FloatArray,
+        v0: FloatArray,
     ) -> tuple[EngineTerm, int]:
         """One run's MuJoCo state and its steps per period (see :meth:`EnginePlant.bind`).
 
@@ -353,7 +373,7 @@ class MujocoPlant(EnginePlant):
                 "does): model it in the scene (a body, a contact) instead",
             )
         n = self.substeps(dt)
-        return MujocoRun(self, steps), n
+        return MujocoRun(self, steps, q0, v0), n
 
     def __repr__(self) -> str:
         where = self.source if self.source is not None else "generated MJCF"
@@ -368,66 +388,91 @@ class MujocoRun(EngineTerm):
         data: the scenario's ``mujoco.MjData``.
         integrator: ``"mujoco:<integrator>"``.
         recorded: the samples whose signals are logged.
+        force_sensor: the run itself (:meth:`measure_force`) when the plant has ``contacts=``
+            pairs, else ``None``: the controller's ``context.force_sensor``.
     """
 
-    def __init__(self, plant: MujocoPlant, steps: int) -> None:
-        """A fresh ``MjData`` of ``plant`` and logs of ``steps`` samples."""
+    def __init__(self, plant: MujocoPlant, steps: int, q0: FloatArray, v0: FloatArray) -> None:
+        """A fresh ``MjData`` of ``plant`` at (q0, q̇0) and logs of ``steps`` samples."""
         mujoco = plant._mujoco
         self.plant = plant
         self._mujoco = mujoco
         self.data = mujoco.MjData(plant.mj_model)
+        self.data.qpos[plant.qpos_index] = q0
+        self.data.qvel[plant.dof_index] = v0
         self.integrator = f"mujoco:{plant.integrator}"
         self.recorded = 0
         pairs = len(plant._pairs)
         self._forces: FloatArray | None = np.zeros((steps, pairs, 3)) if pairs else None
         self._site: FloatArray | None = np.zeros((steps, 6)) if plant.force_site else None
         self._rk4 = plant.integrator == "RK4"
+        self.force_sensor = self if pairs else None
         self._dt = 0.0
         warning = mujoco.mjtWarning
-        self._bad = [
-            int(warning.mjWARN_BADQPOS),
-            int(warning.mjWARN_BADQVEL),
-            int(warning.mjWARN_BADQACC),
-        ]
+        bad = sorted(
+            int(w) for w in (warning.mjWARN_BADQPOS, warning.mjWARN_BADQVEL, warning.mjWARN_BADQACC)
+        )
+        if bad != list(range(bad[0], bad[0] + 3)):  # (MuJoCo's enum: three in a row)
+            raise RuntimeError(f"MuJoCo's instability warnings are not contiguous: {bad}")
+        self._bad = slice(bad[0], bad[0] + 3)
 
     @property
     def records(self) -> bool:
         """Whether the run logs signals."""
         return self._forces is not None or self._site is not None
 
-    def _warnings(self) -> int:
-        warning = self.data.warning
-        return sum(int(warning[i].number) for i in self._bad)
+    def _pair_forces(self) -> FloatArray:
+        """The world-frame force on A from B of each contact pair (A, B) ``(P, 3)`` [N].
+
+        From the data's last forward pass: Σ over the contacts between the two bodies of
+        ±frameᵀ f (``mj_contactForce``'s f is on geom2 from geom1, in the contact frame).
+        """
+        mujoco, m, d = self._mujoco, self.plant.mj_model, self.data
+        pairs = self.plant._pairs
+        out = np.zeros((len(pairs), 3))
+        force = np.zeros(6)
+        bodies = m.geom_bodyid
+        for i in range(d.ncon):
+            contact = d.contact[i]
+            b1, b2 = int(bodies[contact.geom1]), int(bodies[contact.geom2])
+            for p, (a, b) in enumerate(pairs):
+                sign = 1.0 if (b2, b1) == (a, b) else -1.0 if (b1, b2) == (a, b) else 0.0
+                if sign:
+                    mujoco.mj_contactForce(m, d, i, force)
+                    out[p] += sign * (contact.frame.reshape(3, 3).T @ force[:3])
+        return out
 
     def _record(self, k: int) -> None:
         """Log sample ``k``'s signals from the data's last forward pass."""
-        mujoco, m, d = self._mujoco, self.plant.mj_model, self.data
         if self._forces is not None:
-            row = self._forces[k]
-            row[:] = 0.0
-            force = np.zeros(6)
-            bodies = m.geom_bodyid
-            for i in range(d.ncon):
-                contact = d.contact[i]
-                b1, b2 = int(bodies[contact.geom1]), int(bodies[contact.geom2])
-                for p, (a, b) in enumerate(self.plant._pairs):
-                    sign = 1.0 if (b2, b1) == (a, b) else -1.0 if (b1, b2) == (a, b) else 0.0
-                    if sign:
-                        mujoco.mj_contactForce(m, d, i, force)
-                        row[p] += sign * (contact.frame.reshape(3, 3).T @ force[:3])
+            self._forces[k] = self._pair_forces()
         if self._site is not None:
-            self._site[k] = d.sensordata[-6:]
+            self._site[k] = self.data.sensordata[-6:]
         self.recorded = max(self.recorded, k + 1)
+
+    def measure_force(self, q: FloatArray, v: FloatArray) -> FloatArray:
+        """The contact force on the robot at the current sample ``(3,)`` [N], world axes.
+
+        The force sensor of :attr:`force_sensor` (the ``contacts=`` pairs' forces on their
+        first bodies, summed): MuJoCo's ``mj_forward`` on the plant's true state at the sample
+        (the data's: ``q`` and ``q̇``, the controller's view of the state, which a sensor model
+        may have made noisy, do not change the physics), under the torque still held from the
+        last period (at a sample the new command is not yet known). The forward pass changes no
+        state MuJoCo integrates.
+        """
+        self._mujoco.mj_forward(self.plant.mj_model, self.data)
+        return np.asarray(self._pair_forces().sum(axis=0))
 
     def stepper(self, dt: float, n_sub: int) -> Stepper:
         """MuJoCo's step over one period: write (q, q̇, τ), ``mj_step`` n times, read (q, q̇)."""
         mujoco, m, d = self._mujoco, self.plant.mj_model, self.data
-        qi, di = self.plant.qpos_index, self.plant.dof_index
+        qi: NDArray[np.intp] | slice = _as_slice(self.plant.qpos_index)
+        di: NDArray[np.intp] | slice = _as_slice(self.plant.dof_index)
         qpos, qvel, applied = d.qpos, d.qvel, d.qfrc_applied
+        counts, bad = d.warning.number, self._bad
         mj_step, mj_forward = mujoco.mj_step, mujoco.mj_forward
         self._dt = dt
         records, rk4 = self.records, self._rk4
-        warnings = self._warnings
 
         def step(
             t: float,
@@ -441,7 +486,7 @@ class MujocoRun(EngineTerm):
             qvel[di] = v
             applied[di] = tau
             d.time = t
-            before = warnings()
+            before = counts[bad].tobytes()
             if records:
                 k = round(t / dt)
                 if rk4:
@@ -455,13 +500,13 @@ class MujocoRun(EngineTerm):
                         mj_step(m, d, n_sub - 1)
             else:
                 mj_step(m, d, n_sub)
-            if warnings() != before:
+            if counts[bad].tobytes() != before:
                 raise StateBoundError(
                     t + dt,
                     "MuJoCo found the state unstable (qpos, qvel or qacc not finite or beyond "
                     "1e10) and reset it; the run before is kept",
                 )
-            return qpos[qi], qvel[di], x
+            return qpos[qi].copy(), qvel[di].copy(), x
 
         return step
 
@@ -499,6 +544,14 @@ class MujocoRun(EngineTerm):
                 "plants", batch.names, "every scenario of a batch needs a MuJoCo plant, or none"
             )
         return MujocoBatch(runs, batch.active)
+
+
+def _as_slice(index: NDArray[np.intp]) -> NDArray[np.intp] | slice:
+    """``index`` as a slice when it is a contiguous ascending run (faster to read and write)."""
+    start = int(index[0]) if index.size else 0
+    if np.array_equal(index, np.arange(start, start + index.size)):
+        return slice(start, start + index.size)
+    return index
 
 
 class MujocoBatch(EngineTerm):
