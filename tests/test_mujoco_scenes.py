@@ -1,4 +1,4 @@
-"""MuJoCo scenes: the objects sit where asked, behave as their sizes predict, and bad input is refused.
+"""MuJoCo scenes: objects sit where asked, behave as their sizes predict; bad input is refused.
 
 The robot is the lab arm as MJCF (written here): two hinges about −y in the x–z plane through
 y = 0, 1 kg at the tip of each 1 m link, its base 1 m above the floor. Objects that must not be
@@ -8,18 +8,22 @@ touched by the arm stand at |y| ≥ 0.5 m (the arm's links are 25 mm capsules in
 from __future__ import annotations
 
 import os
+from dataclasses import replace
 from pathlib import Path
 
 import mujoco  # type: ignore[import-untyped]
 import numpy as np
 import pytest
+from test_viewer_export import animation_tracks, page_commands
 
 import ctkit
+from ctkit.controllers import ComputedTorque
 from ctkit.exceptions import FrameNotFoundError, InvalidParameterError, RobotLoadError
+from ctkit.gains import pd_gains
 from ctkit.mujoco.scenes import (
     Box,
     Floor,
-    ForceSensor,
+    WrenchSensor,
     PegInHole,
     Surface,
     Table,
@@ -28,6 +32,9 @@ from ctkit.mujoco.scenes import (
     load_scene,
     sensor_wrench,
 )
+from ctkit.trajectory import Sinusoid
+from ctkit.viewer import export_html
+from ctkit.viewer.scene import frame_indices
 
 LAB_MJCF = """<mujoco model="planar2dof">
   <compiler angle="radian"/>
@@ -55,7 +62,7 @@ G = 9.81
 ROUNDING = 5e-6  # MuJoCo writes 6 significant digits: 5e-6 m on numbers of about 2 m, and products
 
 
-@pytest.fixture()
+@pytest.fixture
 def lab_xml(tmp_path: Path) -> Path:
     path = tmp_path / "lab.xml"
     path.write_text(LAB_MJCF, encoding="utf-8")
@@ -91,7 +98,8 @@ def test_a_box_settles_on_the_floor_and_on_the_table_at_the_height_its_size_pred
     # penetration (≈ m g / stiffness, under a millimetre with the default solref)
     assert table[2] == pytest.approx(0.4 + 0.03, abs=1e-3)
     assert floor[2] == pytest.approx(0.1, abs=1e-3)
-    assert table[2] < 0.43 and floor[2] < 0.1  # it did fall onto its support
+    assert table[2] < 0.43  # it did fall onto its support
+    assert floor[2] < 0.1
     np.testing.assert_allclose(table[:2], [0.8, 1.0], atol=1e-4)  # straight down
     np.testing.assert_allclose(np.linalg.norm(data.qvel[2:]), 0.0, atol=1e-2)  # at rest
     assert scene.free_bodies == ("on_table", "on_floor")
@@ -115,7 +123,8 @@ def test_the_robot_keeps_its_joint_names_and_its_dynamics(lab_xml: Path) -> None
         mujoco.mj_fullM(m, d, full)
         matrices.append(full[:2, :2])
     np.testing.assert_allclose(matrices[1], matrices[0], rtol=0, atol=1e-12)
-    assert model.body("box").jntnum == 1 and model.joint("box_free").type == 0  # free
+    assert model.body("box").jntnum == 1
+    assert model.joint("box_free").type == 0  # free
 
 
 def test_wall_and_table_stand_where_asked(lab_xml: Path) -> None:
@@ -166,7 +175,7 @@ def test_a_free_peg_drops_into_its_hole_and_rests_on_the_bottom(lab_xml: Path) -
 def test_the_wrist_sensor_reads_the_weight_it_holds_in_the_world_frame(lab_xml: Path) -> None:
     """At rest, held against gravity: the force on link 2's subtree is its weight, up."""
     held = PegInHole(position=(0.5, 1.0, 0.06), held_by="tip", peg_mass=0.2)
-    scene = build_scene(lab_xml, [held], sensors=[ForceSensor("tip")])
+    scene = build_scene(lab_xml, [held], sensors=[WrenchSensor("tip")])
     assert scene.attached == (("peg_peg_geom", "tip"),)
     model = scene.model
     data = mujoco.MjData(model)
@@ -207,7 +216,8 @@ def test_the_written_file_compiles_to_the_returned_model_from_another_folder(
 ) -> None:
     target = tmp_path / "elsewhere" / "deep" / "scene.xml"
     scene = build_scene(lab_xml, [Floor(), Box(position=(0.5, 1.0, 0.05))], path=target)
-    assert scene.path == target and target.read_text(encoding="utf-8") == scene.xml
+    assert scene.path == target
+    assert target.read_text(encoding="utf-8") == scene.xml
     again = mujoco.MjModel.from_xml_path(str(target))
     assert (again.nbody, again.ngeom, again.njnt) == (
         scene.model.nbody,
@@ -220,10 +230,16 @@ def test_the_written_file_compiles_to_the_returned_model_from_another_folder(
 @pytest.mark.parametrize(
     ("objects", "match"),
     [
-        ([Floor(), Table(position=(0.5, 1.0)), Box(position=(0.5, 1.0, 0.38))], r"'box' is inside 'table'.*z = 0\.45"),
+        (
+            [Floor(), Table(position=(0.5, 1.0)), Box(position=(0.5, 1.0, 0.38))],
+            r"'box' is inside 'table'.*z = 0\.45",
+        ),
         ([Floor(), Box(position=(0.5, 1.0, 0.02))], r"box\.position.*below the floor.*z ≥ 0\.05"),
         ([Box(), Box(position=(0.62, 0.0, 0.05), name="other")], r"'box' is inside 'other'"),
-        ([Wall(position=(0.5, 1.0, 0.5), yaw=0.0), Box(position=(0.48, 1.0, 0.5))], r"inside 'wall'"),
+        (
+            [Wall(position=(0.5, 1.0, 0.5), yaw=0.0), Box(position=(0.48, 1.0, 0.5))],
+            r"inside 'wall'",
+        ),
         ([PegInHole(hole=0.03, peg=0.03)], r"peg of side 0\.03 m does not fit the hole"),
         ([Box(mass=-1.0)], r"box\.mass = -1\.0"),
         ([Box(size=(0.1, 0.0, 0.1))], r"box\.size"),
@@ -245,16 +261,27 @@ def test_bad_objects_are_refused_naming_the_object_and_the_fix(
 
 def test_an_unknown_frame_is_refused_listing_the_frames(lab_xml: Path, tmp_path: Path) -> None:
     with pytest.raises(FrameNotFoundError, match=r"'wirst'.*'link2'.*'tip'"):
-        build_scene(lab_xml, sensors=[ForceSensor("wirst")], path=tmp_path / "s.xml")
+        build_scene(lab_xml, sensors=[WrenchSensor("wirst")], path=tmp_path / "s.xml")
     with pytest.raises(FrameNotFoundError, match=r"'hand'"):
         build_scene(lab_xml, [PegInHole(held_by="hand")])
     assert not (tmp_path / "s.xml").exists()
 
 
-def test_a_urdf_robot_mujoco_cannot_compile_or_a_missing_file_is_refused(tmp_path: Path) -> None:
+def test_the_bundled_lab_arm_by_name_and_the_refusals_of_its_point_masses_and_of_no_file(
+    tmp_path: Path,
+) -> None:
     # the bundled lab arm's URDF has point masses: MuJoCo refuses zero rotational inertia
-    with pytest.raises(RobotLoadError, match=r"robot_mjcf.*positive eigenvalues.*MJCF file"):
+    with pytest.raises(RobotLoadError, match=r"principal moments of inertia.*min_inertia"):
         build_scene("planar2dof", [Floor()])
+    scene = build_scene("planar2dof", [Floor()], min_inertia=1e-9)
+    assert scene.robot_joints == ("joint1", "joint2")
+    data = mujoco.MjData(scene.model)
+    data.qpos[:] = [0.3, 0.4]
+    mujoco.mj_forward(scene.model, data)
+    full = np.zeros((2, 2))
+    mujoco.mj_fullM(scene.model, data, full)
+    lab = ctkit.load_robot("planar2dof")
+    np.testing.assert_allclose(full, lab.mass_matrix(np.array([0.3, 0.4])), atol=1e-8)
     with pytest.raises(RobotLoadError, match=r"no such file"):
         build_scene(tmp_path / "gone.xml")
 
@@ -265,7 +292,7 @@ def test_the_panda_from_its_urdf_keeps_its_joints_and_its_tcp_sensor_sits_at_the
     scene = build_scene(
         panda,
         [Floor(), Table(position=(0.6, 0.0), size=(0.6, 0.8, 0.3))],
-        sensors=[ForceSensor("panda_hand_tcp")],
+        sensors=[WrenchSensor("panda_hand_tcp")],
     )
     assert scene.robot_joints == tuple(panda.model.names[1:])
     data = mujoco.MjData(scene.model)
@@ -275,11 +302,9 @@ def test_the_panda_from_its_urdf_keeps_its_joints_and_its_tcp_sensor_sits_at_the
     site = scene.model.site("wrist").id
     pose = panda.frame_pose(q, "panda_hand_tcp")
     np.testing.assert_allclose(data.site_xpos[site], pose.translation, atol=ROUNDING)
-    np.testing.assert_allclose(
-        data.site_xmat[site].reshape(3, 3), pose.rotation, atol=ROUNDING
-    )
+    np.testing.assert_allclose(data.site_xmat[site].reshape(3, 3), pose.rotation, atol=ROUNDING)
     with pytest.raises(FrameNotFoundError, match=r"'panda_hnd'.*'panda_hand_tcp'"):
-        build_scene(panda, sensors=[ForceSensor("panda_hnd")])
+        build_scene(panda, sensors=[WrenchSensor("panda_hnd")])
 
 
 def test_a_failed_write_leaves_the_old_file_whole(lab_xml: Path, tmp_path: Path) -> None:
@@ -301,20 +326,19 @@ def test_a_robot_model_read_from_mjcf_gives_its_file(lab_xml: Path) -> None:
 
 
 def test_the_html_replay_draws_the_scene_and_moves_the_box_and_the_contact_arrow(
-    lab_xml: Path, tmp_path: Path
+    lab_xml: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from dataclasses import replace
+    import ctkit.viewer.html
 
-    from ctkit.controllers import ComputedTorque
-    from ctkit.gains import pd_gains
-    from ctkit.trajectory import Sinusoid
-    from ctkit.viewer import export_html
-    from ctkit.viewer.scene import frame_indices
-    from test_viewer_export import animation_tracks, page_commands
-
+    # the page's figure (matplotlib, ~2 s) is not what this test is about
+    monkeypatch.setattr(
+        ctkit.viewer.html, "_figure", lambda result: ("", {"width": 1, "height": 1, "panels": []})
+    )
     robot = ctkit.load_robot(os.fspath(lab_xml))
     gains = pd_gains(10.0, 1.0, dof=2)
-    run = simulate_lab(robot, ComputedTorque(robot, gains.kp, gains.kd), Sinusoid(0.3, np.pi, dof=2))
+    run = simulate_lab(
+        robot, ComputedTorque(robot, gains.kp, gains.kd), Sinusoid(0.3, np.pi, dof=2)
+    )
     objects = [
         Floor(),
         Table(position=(0.8, 1.0)),
@@ -349,5 +373,7 @@ def test_the_html_replay_draws_the_scene_and_moves_the_box_and_the_contact_arrow
     np.testing.assert_allclose(arrow[-1]["value"], point[indices[-1]], atol=1e-12)
 
 
-def simulate_lab(robot: ctkit.RobotModel, controller: object, reference: object) -> ctkit.SimulationResult:
+def simulate_lab(
+    robot: ctkit.RobotModel, controller: object, reference: object
+) -> ctkit.SimulationResult:
     return ctkit.simulate(robot, controller, reference, 0.2, dt=2e-3, q0=np.zeros(2))  # type: ignore[arg-type]

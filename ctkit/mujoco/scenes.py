@@ -30,7 +30,7 @@ The objects:
 * :class:`Box`: a free body (a ``<freejoint>`` named ``<name>_free``) of the given mass.
 * :class:`PegInHole`: a block with a square hole welded to the world, and a square peg that is
   either a free body or held by (a geom of) a robot frame.
-* :class:`ForceSensor`: a site on a robot frame with MuJoCo's ``force`` and ``torque`` sensors
+* :class:`WrenchSensor`: a site on a robot frame with MuJoCo's ``force`` and ``torque`` sensors
   (``<name>_force``, ``<name>_torque``); :func:`sensor_wrench` reads them in the world frame.
 
 Validation (before anything is compiled or written): sizes, masses and contact parameters in
@@ -61,7 +61,7 @@ if TYPE_CHECKING:
 __all__ = [
     "Box",
     "Floor",
-    "ForceSensor",
+    "WrenchSensor",
     "PegInHole",
     "Scene",
     "SceneObject",
@@ -234,7 +234,7 @@ class PegInHole:
 
 
 @dataclass(frozen=True)
-class ForceSensor:
+class WrenchSensor:
     """A force–torque sensor at a robot frame (a wrist sensor).
 
     A site named ``name`` is added to the frame's body at the frame's placement, with MuJoCo's
@@ -295,9 +295,7 @@ def _positive(where: str, parameter: str, value: float) -> float:
 def _vector(where: str, parameter: str, value: Sequence[float], size: int) -> np.ndarray:
     array = np.asarray(value, dtype=float).reshape(-1)
     if array.shape != (size,) or not np.all(np.isfinite(array)):
-        raise InvalidParameterError(
-            f"{where}.{parameter}", value, f"must be {size} finite numbers"
-        )
+        raise InvalidParameterError(f"{where}.{parameter}", value, f"must be {size} finite numbers")
     return array
 
 
@@ -351,7 +349,8 @@ def _corners(block: _Block) -> np.ndarray:
     c, s = math.cos(block.yaw), math.sin(block.yaw)
     axes = np.array([[c, s], [-s, c]])
     signs = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]], dtype=float)
-    return block.centre[:2] + (signs * block.half[:2]) @ axes
+    corners: np.ndarray = block.centre[:2] + (signs * block.half[:2]) @ axes
+    return corners
 
 
 def _overlap(a: _Block, b: _Block) -> float:
@@ -401,7 +400,7 @@ def _table_blocks(table: Table) -> list[tuple[str, _Block]]:
             f"{table.name}_top",
             _Block(
                 table.name,
-                centre + [0.0, 0.0, height - thickness / 2.0],
+                centre + np.array([0.0, 0.0, height - thickness / 2.0]),
                 np.array([length / 2.0, width / 2.0, thickness / 2.0]),
                 table.yaw,
                 False,
@@ -482,7 +481,7 @@ def _hole_blocks(item: PegInHole) -> list[tuple[str, _Block]]:
         parts.append((f"{item.name}_block_wall{k}", block))
     plate = _Block(
         item.name,
-        mouth + [0.0, 0.0, -depth - bottom / 2.0],
+        mouth + np.array([0.0, 0.0, -depth - bottom / 2.0]),
         np.array([outer / 2.0, outer / 2.0, bottom / 2.0]),
         item.yaw,
         False,
@@ -494,7 +493,7 @@ def _hole_blocks(item: PegInHole) -> list[tuple[str, _Block]]:
 def _free_peg_block(item: PegInHole) -> _Block:
     mouth = np.asarray(item.position, dtype=float)
     if item.peg_position is None:
-        centre = mouth + [0.0, 0.0, 0.01 + item.peg_length / 2.0]
+        centre = mouth + np.array([0.0, 0.0, 0.01 + item.peg_length / 2.0])
     else:
         centre = _vector(item.name, "peg_position", item.peg_position, 3)
     half = np.array([item.peg / 2.0, item.peg / 2.0, item.peg_length / 2.0])
@@ -537,7 +536,7 @@ class _Robot:
     model: RobotModel | None  # the ctkit model an MJCF was generated from (its frames)
 
 
-def _robot_spec(robot: RobotModel | str | os.PathLike[str]) -> _Robot:
+def _robot_spec(robot: RobotModel | str | os.PathLike[str], min_inertia: float) -> _Robot:
     """The robot's spec: its MJCF file, or the MJCF :func:`ctkit.mujoco.robot_mjcf` writes."""
     from ctkit.model import RobotModel
     from ctkit.robots import list_robots, load_robot
@@ -557,7 +556,7 @@ def _robot_spec(robot: RobotModel | str | os.PathLike[str]) -> _Robot:
     from ctkit.mujoco.export import robot_mjcf
 
     mujoco = import_mujoco(robot.name)
-    spec = mujoco.MjSpec.from_string(robot_mjcf(robot))
+    spec = mujoco.MjSpec.from_string(robot_mjcf(robot, min_inertia=min_inertia))
     try:
         compiled = spec.compile()
     except ValueError as exc:
@@ -625,7 +624,10 @@ def _add_box_geom(
 
 
 def _box_inertial(
-    body: Any, mass: float, half: Sequence[float], centre: Sequence[float] = (0.0, 0.0, 0.0)
+    body: Any,
+    mass: float,
+    half: Sequence[float] | np.ndarray,
+    centre: Sequence[float] = (0.0, 0.0, 0.0),
 ) -> None:
     """Give ``body`` the explicit inertia of a uniform box of ``mass`` [kg] and half sides [m].
 
@@ -636,15 +638,20 @@ def _box_inertial(
     body.explicitinertial = True
     body.mass = float(mass)
     body.ipos = [float(v) for v in centre]
-    body.inertia = [mass * (b * b + c * c) / 3.0, mass * (a * a + c * c) / 3.0, mass * (a * a + b * b) / 3.0]
+    body.inertia = [
+        mass * (b * b + c * c) / 3.0,
+        mass * (a * a + c * c) / 3.0,
+        mass * (a * a + b * b) / 3.0,
+    ]
 
 
 def build_scene(
     robot: RobotModel | str | os.PathLike[str],
     objects: Sequence[SceneObject] = (),
     *,
-    sensors: Sequence[ForceSensor] = (),
+    sensors: Sequence[WrenchSensor] = (),
     timestep: float | None = None,
+    min_inertia: float = 0.0,
     path: str | os.PathLike[str] | None = None,
 ) -> Scene:
     """Build a MuJoCo scene: the robot's MJCF file with ``objects`` and ``sensors`` added.
@@ -655,6 +662,9 @@ def build_scene(
         objects: the objects to add (see the module).
         sensors: force–torque sensors on robot frames.
         timestep: MuJoCo's timestep [s] (``<option timestep>``); the file's by default.
+        min_inertia: for a robot without an MJCF file, the smallest principal moment of inertia
+            [kg·m²] :func:`ctkit.mujoco.robot_mjcf` gives a body (MuJoCo refuses point masses;
+            0: such a robot is refused, naming the body).
         path: write the scene's MJCF there (atomically: whole or absent); not written by
             default.
 
@@ -669,7 +679,7 @@ def build_scene(
             fit its hole.
         ResultFileError: the file cannot be written.
     """
-    arm = _robot_spec(robot)
+    arm = _robot_spec(robot, min_inertia)
     source, spec, compiled = arm.source, arm.spec, arm.compiled
     mujoco = import_mujoco(source)
     names = mjcf_names(compiled)
@@ -701,11 +711,11 @@ def build_scene(
         where = getattr(item, "name", type(item).__name__)
         _check_surface(where, item.surface, step)
         if isinstance(item, Floor):
-            half = _positive(item.name, "size", item.size)
+            side = _positive(item.name, "size", item.size)
             geom = world.add_geom(
                 name=claim(item.name, item.name),
                 type=mujoco.mjtGeom.mjGEOM_PLANE,
-                size=[half, half, 0.05],
+                size=[side, side, 0.05],
                 rgba=list(item.rgba),
             )
             _surface(geom, item.surface)
@@ -801,9 +811,12 @@ def build_scene(
     _check_overlaps(static, free, floor)
     for sensor in sensors:
         holder, (pos, quat) = _frame_placement(arm, sensor.frame)
-        site = claim(sensor.name, f"ForceSensor({sensor.frame!r})")
+        site = claim(sensor.name, f"WrenchSensor({sensor.frame!r})")
         holder.add_site(name=site, pos=list(pos), quat=list(quat))
-        for kind, suffix in ((mujoco.mjtSensor.mjSENS_FORCE, "force"), (mujoco.mjtSensor.mjSENS_TORQUE, "torque")):
+        for kind, suffix in (
+            (mujoco.mjtSensor.mjSENS_FORCE, "force"),
+            (mujoco.mjtSensor.mjSENS_TORQUE, "torque"),
+        ):
             spec.add_sensor(
                 name=claim(f"{site}_{suffix}", site),
                 type=kind,
@@ -847,9 +860,7 @@ def _compile_text(mujoco: Any, xml: str, source: str) -> Any:
 
 def _robot_joints(model: Any) -> tuple[str, ...]:
     names = mjcf_names(model)
-    return tuple(
-        names.joints[j] for j in range(model.njnt) if int(model.jnt_type[j]) != _FREE
-    )
+    return tuple(names.joints[j] for j in range(model.njnt) if int(model.jnt_type[j]) != _FREE)
 
 
 def load_scene(path: str | os.PathLike[str]) -> Scene:
@@ -877,7 +888,7 @@ def load_scene(path: str | os.PathLike[str]) -> Scene:
 
 
 def sensor_wrench(model: Any, data: Any, name: str) -> tuple[np.ndarray, np.ndarray]:
-    """A :class:`ForceSensor`'s reading in the world frame: force [N] and torque [N·m].
+    """A :class:`WrenchSensor`'s reading in the world frame: force [N] and torque [N·m].
 
     MuJoCo gives both in the site's frame; with R the site's orientation (``site_xmat``),
     f_world = R f_site and τ_world = R τ_site. Call after ``mj_forward`` or ``mj_step``.
@@ -885,7 +896,7 @@ def sensor_wrench(model: Any, data: Any, name: str) -> tuple[np.ndarray, np.ndar
     Args:
         model: the scene's ``mujoco.MjModel``.
         data: its ``mujoco.MjData``.
-        name: the sensor's site (:attr:`ForceSensor.name`).
+        name: the sensor's site (:attr:`WrenchSensor.name`).
 
     Raises:
         FrameNotFoundError: the model has no force sensor on a site of that name.

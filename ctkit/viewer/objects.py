@@ -136,8 +136,8 @@ class SceneObjects:
             elif weld in free_root:
                 relative = _pose(m, d, weld).inverse() * _geom_pose(m, d, g)
                 obj = mjcf_geometry_object(m, g, source, free_root[weld], 0, relative, name)
-            elif label in attached and robot is not None and robot.model.existFrame(
-                attached[label]
+            elif (
+                label in attached and robot is not None and robot.model.existFrame(attached[label])
             ):  # its body sits at the robot frame that holds it
                 frame_id = int(robot.model.getFrameId(attached[label]))
                 frame = model.frames[frame_id]
@@ -157,7 +157,9 @@ class SceneObjects:
         self.count = len(visual.geometryObjects)
         self._framed = np.asarray(framed, dtype=bool)
 
-    def configurations(self, q_robot: FloatArray, result: SimulationResult | None, indices: Any) -> FloatArray:
+    def configurations(
+        self, q_robot: FloatArray, result: SimulationResult | None, indices: Any
+    ) -> FloatArray:
         """The objects' model configurations at the samples ``indices`` ``(frames, nq)``.
 
         The robot's joints are ``q_robot`` ``(frames, nq_robot)``; each free body's pose is its
@@ -197,4 +199,5 @@ class SceneObjects:
         """
         if self.count == 0:
             return np.zeros((0, 8, 3))
-        return self.geometry.boxes(q)[self._framed]
+        boxes: FloatArray = self.geometry.boxes(q)[self._framed]
+        return boxes
