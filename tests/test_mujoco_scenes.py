@@ -23,11 +23,11 @@ from ctkit.gains import pd_gains
 from ctkit.mujoco.scenes import (
     Box,
     Floor,
-    WrenchSensor,
     PegInHole,
     Surface,
     Table,
     Wall,
+    WrenchSensor,
     build_scene,
     load_scene,
     sensor_wrench,
