@@ -1,12 +1,22 @@
 """MuJoCo scenes around a robot: a floor, a table, a wall, a box, a peg and hole, a wrist sensor.
 
-:func:`build_scene` starts from the robot's own MJCF file, read by MuJoCo (``mujoco.MjSpec``:
-its ``<include>``, default classes, compiler settings and names stay as the file has them) and
-adds the scene's objects to its world body, so the robot's joints, bodies and sites keep the
-file's names. The result is a :class:`Scene`: the compiled ``mujoco.MjModel``, its MJCF text (one
-file, includes expanded, mesh and texture folders made absolute) and, with ``path=``, that file
-written atomically (:mod:`ctkit.atomic`: whole or absent). :func:`load_scene` takes any MuJoCo
-scene file as it is (a Menagerie ``scene.xml`` that ``<include>`` s the robot).
+:func:`build_scene` starts from the robot's MJCF, read by MuJoCo (``mujoco.MjSpec``: its
+``<include>``, default classes, compiler settings and names stay as the file has them), and adds
+the scene's objects to its world body, so the robot's joints, bodies and sites keep the file's
+names. The robot is an MJCF file (a robot, or a scene that includes one), a
+:class:`~ctkit.model.RobotModel` read from one, or a robot without an MJCF file (a URDF, a
+registered name such as ``"panda"`` or ``"planar2dof"``): then it is the MJCF
+:func:`ctkit.mujoco.robot_mjcf` writes of the ctkit model (kinematics, inertias, joint physics,
+a site per frame; no link geometry, so the robot's own links touch nothing) and every frame of
+the ctkit model can carry a sensor or a peg. The result is a :class:`Scene`: the compiled
+``mujoco.MjModel``, its MJCF text (one file, includes expanded, mesh and texture folders made
+absolute) and, with ``path=``, that file written atomically (:mod:`ctkit.atomic`: whole or
+absent). :func:`load_scene` takes any MuJoCo scene file as it is (a Menagerie ``scene.xml`` that
+``<include>`` s the robot).
+
+The model is the one the file gives (compiled from the written text), and MuJoCo's XML writer
+keeps 6 significant digits: a number of the robot's file or of an object moves by up to half a
+unit of its 6th digit (5e-6 m on 2 m; a quaternion's components by 5e-7).
 
 Units and frames: lengths [m], angles [rad], masses [kg]; the world frame has z up and the floor
 is its plane z = 0. Every object is upright: its pose is a position and a ``yaw``, the rotation
@@ -16,8 +26,8 @@ Contact: each object's :class:`Surface` gives its geoms MuJoCo's ``friction`` (s
 torsional [m], rolling [m]), ``solref`` (time constant [s] and damping ratio [−] of the soft
 constraint, or −stiffness and −damping in MuJoCo's direct form) and ``solimp`` (the impedance
 d(r) from ``dmin`` to ``dmax`` over a penetration ``width`` [m], ``midpoint``, ``power``). Where
-two geoms touch MuJoCo takes the larger friction of the two (element-wise) and the solref and
-solimp of the geom of higher ``priority`` (here: the mean of the two, MuJoCo's default mixing).
+two geoms of equal ``priority`` touch (as here), MuJoCo takes the larger friction of the two
+(element-wise) and the mean of their solref and solimp (``solmix`` weights, equal by default).
 MuJoCo silently stiffens a time constant below two timesteps; :func:`build_scene` refuses it.
 
 The objects:
