@@ -377,3 +377,32 @@ def simulate_lab(
     robot: ctkit.RobotModel, controller: object, reference: object
 ) -> ctkit.SimulationResult:
     return ctkit.simulate(robot, controller, reference, 0.2, dt=2e-3, q0=np.zeros(2))  # type: ignore[arg-type]
+
+
+def test_the_live_viewer_draws_the_scene_and_shows_the_box_where_the_run_had_it(
+    lab_xml: Path,
+) -> None:
+    from test_viewer_live import scene_transforms
+
+    from ctkit.viewer import LiveViewer
+
+    robot = ctkit.load_robot(os.fspath(lab_xml))
+    gains = pd_gains(10.0, 1.0, dof=2)
+    run = simulate_lab(
+        robot, ComputedTorque(robot, gains.kp, gains.kd), Sinusoid(0.3, np.pi, dof=2)
+    )
+    scene = build_scene(lab_xml, [Floor(), Box(position=(0.8, 1.0, 0.05))])
+    box = np.tile([0.8, 1.0, 0.05, np.cos(0.2), 0.0, 0.0, np.sin(0.2)], (len(run.t), 1))
+    box[:, 0] += np.linspace(0.0, 0.3, len(run.t))
+    run = replace(run, signals={**run.signals, "pose:box": box})
+    with LiveViewer(robot, scene=scene) as viewer:
+        path = "/meshcat/ctkit/scene/visuals/box_geom"
+        np.testing.assert_allclose(scene_transforms(viewer)[path][:3, 3], [0.8, 1.0, 0.05])
+        index = viewer.show_time(run, 0.1)
+        pose = scene_transforms(viewer)[path]
+        np.testing.assert_allclose(pose[:3, 3], box[index, :3], atol=1e-12)
+        yaw = np.arctan2(pose[1, 0], pose[0, 0])
+        assert yaw == pytest.approx(0.4, abs=1e-12)  # the quaternion's rotation about z
+        bad = replace(run, signals={"pose:box": box[:, :3]})
+        with pytest.raises(ctkit.ShapeError, match=r"pose:box.*7"):
+            viewer.show_time(bad, 0.1)

@@ -13,7 +13,7 @@ and stops it on :meth:`LiveViewer.close` or at the end of a ``with`` block::
 from __future__ import annotations
 
 import time
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from meshcat.visualizer import ViewerWindow
@@ -22,6 +22,7 @@ from ctkit._closing import Closing
 from ctkit._validation import FloatArray
 from ctkit.exceptions import InvalidParameterError
 from ctkit.sim.progress import SampleCallback
+from ctkit.viewer.objects import SceneObjects
 from ctkit.viewer.scene import RobotGeometry, frame_robot, scene_points, set_camera
 from ctkit.viewer.server import ViewerServer
 
@@ -59,6 +60,10 @@ class LiveViewer(Closing):
         open_browser: open :attr:`url` in the system's web browser.
         mesh_quality: the share of each mesh's triangles sent, in (0, 1], or ``None`` for the
             mesh files as they are (see :func:`ctkit.viewer.export_html`).
+        scene: a MuJoCo scene whose objects are drawn around the robot (a
+            :class:`ctkit.mujoco.scenes.Scene`, a ``mujoco.MjModel`` or a scene file; see
+            :mod:`ctkit.viewer.objects`): a replay moves its free bodies from the result's
+            ``pose:<body>`` signals.
 
     Raises:
         ViewerServerError: the meshcat server did not start.
@@ -73,6 +78,7 @@ class LiveViewer(Closing):
         fps: float = 30.0,
         open_browser: bool = False,
         mesh_quality: float | None = None,
+        scene: Any = None,
     ) -> None:
         if not fps > 0:
             raise InvalidParameterError("fps", fps, "must be > 0 frames per second")
@@ -92,6 +98,11 @@ class LiveViewer(Closing):
             window = _Window(self.server.zmq_url, self.server.web_url)
             self.vis = meshcat.Visualizer(window=window)
             self.geometry = RobotGeometry(self.vis, robot, mesh_quality=mesh_quality)
+            self.objects = (
+                None
+                if scene is None
+                else SceneObjects(self.vis, scene, robot, mesh_quality=mesh_quality)
+            )
             self.frame(robot.home()[None, :])
             self.show(robot.home())
         except BaseException:
@@ -110,12 +121,23 @@ class LiveViewer(Closing):
         return self.server.web_url
 
     def frame(self, q: FloatArray) -> None:
-        """Aim the camera so that the robot at every configuration of ``q`` ``(n, nq)`` is seen."""
-        set_camera(self.vis, frame_robot(scene_points(self.geometry, np.atleast_2d(q))))
+        """Aim the camera so that the robot at every configuration of ``q`` ``(n, nq)`` is seen.
+
+        A scene's objects (but its planes) are kept in view too, at their initial poses.
+        """
+        q = np.atleast_2d(q)
+        points = [scene_points(self.geometry, q)]
+        if self.objects is not None:
+            start = self.objects.configurations(q[:1], None, [0])[0]
+            points.append(self.objects.boxes(start).reshape(-1, 3))
+        set_camera(self.vis, frame_robot(np.concatenate(points)))
 
     def show(self, q: FloatArray) -> None:
-        """Show the robot at configuration ``q`` ``(nq,)``."""
-        self.geometry.display(self.robot.check_configuration(q))
+        """Show the robot at configuration ``q`` ``(nq,)`` (a scene's free bodies at rest)."""
+        q = self.robot.check_configuration(q)
+        self.geometry.display(q)
+        if self.objects is not None:
+            self.objects.display(self.objects.configurations(q[None, :], None, [0])[0])
 
     def show_time(self, result: SimulationResult, t: float) -> int:
         """Show the robot as it was at time ``t`` [s] of ``result`` (the nearest sample).
@@ -124,7 +146,10 @@ class LiveViewer(Closing):
             The index of the sample shown.
         """
         index = int(np.clip(np.rint((t - result.t[0]) / result.dt), 0, len(result.t) - 1))
-        self.show(result.q[index])
+        q = self.robot.check_configuration(result.q[index])
+        self.geometry.display(q)
+        if self.objects is not None:
+            self.objects.display(self.objects.configurations(q[None, :], result, [index])[0])
         return index
 
     def replay(
