@@ -361,6 +361,8 @@ def test_the_html_replay_draws_the_scene_and_moves_the_box_and_the_contact_arrow
     drawn = {c["path"].rsplit("/", 1)[-1] for c in commands if c["type"] == "set_object"}
     assert {"floor", "table_top", "table_leg3", "wall_geom", "box_geom", "peg_peg_geom"} <= drawn
     assert {"peg_block_wall0", "peg_block_bottom"} <= drawn
+    scene_paths = [c["path"] for c in commands if "/ctkit/scene/" in c["path"]]
+    assert not [p for p in scene_paths if "base_link" in p]  # the robot's base: with the robot
     tracks = animation_tracks(commands)
     indices = frame_indices(run.t, 30.0)
     keys = tracks[("/meshcat/ctkit/scene/visuals/box_geom", ".position")]
@@ -406,3 +408,31 @@ def test_the_live_viewer_draws_the_scene_and_shows_the_box_where_the_run_had_it(
         bad = replace(run, signals={"pose:box": box[:, :3]})
         with pytest.raises(ctkit.ShapeError, match=r"pose:box.*7"):
             viewer.show_time(bad, 0.1)
+
+
+TETRAHEDRON_OBJ = "v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nv 0 0 0.1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n"
+
+
+def test_a_robot_in_degrees_with_meshes_keeps_its_ranges_and_meshes_from_another_folder(
+    tmp_path: Path,
+) -> None:
+    robot = tmp_path / "robot"
+    (robot / "assets").mkdir(parents=True)
+    (robot / "assets" / "tip.obj").write_text(TETRAHEDRON_OBJ, encoding="utf-8")
+    text = (
+        LAB_MJCF.replace('<compiler angle="radian"/>', '<compiler meshdir="assets"/>')
+        .replace("<worldbody>", '<asset><mesh name="tip" file="tip.obj"/></asset><worldbody>')
+        .replace('axis="0 -1 0"/>', 'axis="0 -1 0" range="-90 45"/>')
+        .replace('<site name="tip"', '<geom type="mesh" mesh="tip" mass="0"/><site name="tip"')
+    )
+    (robot / "arm.xml").write_text(text, encoding="utf-8")
+    target = tmp_path / "scenes" / "arm_scene.xml"
+    scene = build_scene(robot / "arm.xml", [Floor()], path=target)
+    again = mujoco.MjModel.from_xml_path(os.fspath(target))  # the meshes found from elsewhere
+    for model in (scene.model, again):
+        np.testing.assert_allclose(
+            model.jnt_range[:2], [[-np.pi / 2, np.pi / 4]] * 2, atol=ROUNDING
+        )
+        assert model.nmesh == 1
+    original = mujoco.MjModel.from_xml_path(os.fspath(robot / "arm.xml"))
+    np.testing.assert_allclose(again.mesh_vert, original.mesh_vert, atol=ROUNDING)

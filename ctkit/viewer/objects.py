@@ -3,8 +3,8 @@
 :class:`SceneObjects` draws every geom of a compiled ``mujoco.MjModel`` that is not the robot's
 (the robot is drawn from its own description by :class:`~ctkit.viewer.scene.RobotGeometry`):
 
-* **static** geoms: on the world body, or on a body welded to it (no joint between them): placed
-  once, at their compiled world pose;
+* **static** geoms: on the world body, or on a body welded to it (no joint between them) that is
+  not a frame of the robot (its base is drawn with it): placed once, at their compiled world pose;
 * **free bodies** (a ``<freejoint>`` on a child of the world, with the bodies welded to it): a
   Pinocchio free-flyer joint each, animated from the result's signal ``pose:<body>``
   ``(steps, 7)``: the body's world position [m] and orientation quaternion (w, x, y, z) as
@@ -131,6 +131,10 @@ class SceneObjects:
             weld = int(m.body_weldid[body])
             name = m.geom(g).name or f"{names.bodies[body]}_geom{g}"
             label = m.geom(g).name
+            if weld == 0 and body != 0 and robot is not None and robot.model.existFrame(
+                names.bodies[body]
+            ):
+                continue  # the robot's base: drawn with the robot
             if weld == 0:
                 obj = mjcf_geometry_object(m, g, source, 0, 0, _geom_pose(m, d, g), name)
             elif weld in free_root:
