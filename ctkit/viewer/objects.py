@@ -131,8 +131,11 @@ class SceneObjects:
             weld = int(m.body_weldid[body])
             name = m.geom(g).name or f"{names.bodies[body]}_geom{g}"
             label = m.geom(g).name
-            if weld == 0 and body != 0 and robot is not None and robot.model.existFrame(
-                names.bodies[body]
+            if (
+                weld == 0
+                and body != 0
+                and robot is not None
+                and robot.model.existFrame(names.bodies[body])
             ):
                 continue  # the robot's base: drawn with the robot
             if weld == 0:
