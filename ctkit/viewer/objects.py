@@ -91,6 +91,10 @@ class SceneObjects:
 
     Attributes:
         free_bodies: the free bodies drawn, in the order of their joints.
+        model: the Pinocchio model carrying them: the robot's joints, then a free-flyer
+            ``scene:<body>`` per free body.
+        geometry: their meshcat geometry (on ``model``'s joints).
+        count: how many geoms are drawn.
 
     Raises:
         RobotLoadError: MuJoCo cannot compile the scene file, or a mesh file is unreadable.
