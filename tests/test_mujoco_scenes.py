@@ -59,7 +59,7 @@ LAB_MJCF = """<mujoco model="planar2dof">
 </mujoco>
 """
 G = 9.81
-ROUNDING = 5e-6  # MuJoCo writes 6 significant digits: 5e-6 m on numbers of about 2 m, and products
+ROUNDING = 1e-12  # the scene keeps the robot file's text and writes its own numbers exactly
 
 
 @pytest.fixture
@@ -125,6 +125,29 @@ def test_the_robot_keeps_its_joint_names_and_its_dynamics(lab_xml: Path) -> None
     np.testing.assert_allclose(matrices[1], matrices[0], rtol=0, atol=1e-12)
     assert model.body("box").jntnum == 1
     assert model.joint("box_free").type == 0  # free
+    assert not scene.rounded  # the robot's own text: every number as the file has it
+
+
+def test_numbers_are_written_exactly_unless_mujoco_expands_an_include(
+    lab_xml: Path, tmp_path: Path
+) -> None:
+    text = LAB_MJCF.replace(
+        '<body name="link2" pos="1 0 0">', '<body name="link2" pos="1.0123456789012345 0 0">'
+    )
+    lab_xml.write_text(text, encoding="utf-8")
+    third = 1.0 + 1.0 / 3.0
+    scene = build_scene(lab_xml, [Box(position=(0.5, third, 0.05))], path=tmp_path / "s.xml")
+    again = mujoco.MjModel.from_xml_path(os.fspath(tmp_path / "s.xml"))
+    for model in (scene.model, again):
+        assert model.body("link2").pos[0] == 1.0123456789012345
+        assert model.body("box").pos[1] == third
+    (tmp_path / "scene.xml").write_text(
+        '<mujoco><include file="lab.xml"/></mujoco>', encoding="utf-8"
+    )
+    included = build_scene(tmp_path / "scene.xml", [Box(position=(0.5, third, 0.05))])
+    assert included.rounded  # MuJoCo's writer: 6 significant digits of the robot's numbers
+    assert included.model.body("link2").pos[0] == pytest.approx(1.01235, abs=1e-12)
+    assert included.model.body("box").pos[1] == third  # the objects' own: exact
 
 
 def test_wall_and_table_stand_where_asked(lab_xml: Path) -> None:

@@ -1,22 +1,20 @@
 """MuJoCo scenes around a robot: a floor, a table, a wall, a box, a peg and hole, a wrist sensor.
 
-:func:`build_scene` starts from the robot's MJCF, read by MuJoCo (``mujoco.MjSpec``: its
-``<include>``, default classes, compiler settings and names stay as the file has them), and adds
-the scene's objects to its world body, so the robot's joints, bodies and sites keep the file's
-names. The robot is an MJCF file (a robot, or a scene that includes one), a
-:class:`~ctkit.model.RobotModel` read from one, or a robot without an MJCF file (a URDF, a
+:func:`build_scene` starts from the robot's MJCF text and adds the scene's objects to its world
+body (and a sensor's site or a held peg to the robot's bodies), so the robot's joints, bodies and
+sites keep the file's names and every number of the file stays as written; the objects' numbers
+are written exactly (``repr``). The robot is an MJCF file (a robot, or a scene that includes
+one), a :class:`~ctkit.model.RobotModel` read from one, or a robot without an MJCF file (a URDF, a
 registered name such as ``"panda"`` or ``"planar2dof"``): then it is the MJCF
 :func:`ctkit.mujoco.robot_mjcf` writes of the ctkit model (kinematics, inertias, joint physics,
 a site per frame; no link geometry, so the robot's own links touch nothing) and every frame of
-the ctkit model can carry a sensor or a peg. The result is a :class:`Scene`: the compiled
-``mujoco.MjModel``, its MJCF text (one file, includes expanded, mesh and texture folders made
-absolute) and, with ``path=``, that file written atomically (:mod:`ctkit.atomic`: whole or
+the ctkit model can carry a sensor or a peg. A file with ``<include>`` s is expanded by MuJoCo
+first (``MjSpec.to_xml``), whose writer keeps 6 significant digits: :attr:`Scene.rounded` says
+so. A last ``<compiler>`` makes the mesh and texture folders absolute, so the scene's file can
+live anywhere. The result is a :class:`Scene`: the ``mujoco.MjModel`` compiled from the scene's
+text, the text and, with ``path=``, that file written atomically (:mod:`ctkit.atomic`: whole or
 absent). :func:`load_scene` takes any MuJoCo scene file as it is (a Menagerie ``scene.xml`` that
 ``<include>`` s the robot).
-
-The model is the one the file gives (compiled from the written text), and MuJoCo's XML writer
-keeps 6 significant digits: a number of the robot's file or of an object moves by up to half a
-unit of its 6th digit (5e-6 m on 2 m; a quaternion's components by 5e-7).
 
 Units and frames: lengths [m], angles [rad], masses [kg]; the world frame has z up and the floor
 is its plane z = 0. Every object is upright: its pose is a position and a ``yaw``, the rotation
@@ -58,6 +56,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+from xml.etree import ElementTree
 
 import numpy as np
 
@@ -281,6 +280,8 @@ class Scene:
         attached: the geoms the scene added to robot frames (a held peg), which a viewer of the
             robot's own file does not draw, as (geom, frame) pairs; each geom's body sits at the
             frame.
+        rounded: whether the robot's numbers went through MuJoCo's XML writer (6 significant
+            digits): a robot file with ``<include>`` s, which MuJoCo expands.
     """
 
     model: Any
@@ -290,6 +291,7 @@ class Scene:
     free_bodies: tuple[str, ...]
     sensors: tuple[str, ...] = ()
     attached: tuple[tuple[str, str], ...] = ()
+    rounded: bool = False
 
 
 # ------------------------------------------------------------------------- validation
@@ -544,6 +546,8 @@ class _Robot:
     compiled: Any
     source: str  # the file, or the robot's name for a generated MJCF
     model: RobotModel | None  # the ctkit model an MJCF was generated from (its frames)
+    text: str  # the MJCF text the scene starts from
+    rounded: bool  # whether that text is MuJoCo's writer's (6 significant digits)
 
 
 def _robot_spec(robot: RobotModel | str | os.PathLike[str], min_inertia: float) -> _Robot:
@@ -558,15 +562,14 @@ def _robot_spec(robot: RobotModel | str | os.PathLike[str], min_inertia: float) 
         elif not Path(text).is_file():
             raise RobotLoadError(text, f"no such file: {Path(text).resolve()} (an MJCF file)")
         else:
-            spec, compiled, _ = compile_mjcf(text)
-            return _Robot(spec, compiled, text, None)
+            return _file_robot(text)
     if robot.source.mjcf_path is not None:
-        spec, compiled, _ = compile_mjcf(robot.source.mjcf_path)
-        return _Robot(spec, compiled, robot.source.mjcf_path, None)
+        return _file_robot(robot.source.mjcf_path)
     from ctkit.mujoco.export import robot_mjcf
 
     mujoco = import_mujoco(robot.name)
-    spec = mujoco.MjSpec.from_string(robot_mjcf(robot, min_inertia=min_inertia))
+    text = robot_mjcf(robot, min_inertia=min_inertia)
+    spec = mujoco.MjSpec.from_string(text)
     try:
         compiled = spec.compile()
     except ValueError as exc:
@@ -576,16 +579,26 @@ def _robot_spec(robot: RobotModel | str | os.PathLike[str], min_inertia: float) 
             f"MuJoCo cannot compile the MJCF ctkit.mujoco.robot_mjcf writes of it ({reason}): "
             "give an MJCF file of the robot (MuJoCo needs positive masses and inertias)",
         ) from None
-    return _Robot(spec, compiled, robot.name, robot)
+    return _Robot(spec, compiled, robot.name, robot, text, False)
 
 
-def _frame_placement(robot: _Robot, frame: str) -> tuple[Any, tuple[list[float], list[float]]]:
-    """The MuJoCo body of a robot frame and the frame's (pos, quat) in it.
+def _file_robot(source: str) -> _Robot:
+    """An MJCF file's robot: its own text, or MuJoCo's expansion of its ``<include>`` s."""
+    spec, compiled, _ = compile_mjcf(source)
+    text = Path(source).read_text(encoding="utf-8")
+    root = ElementTree.fromstring(text)
+    if any(True for _ in root.iter("include")):
+        return _Robot(spec, compiled, source, None, spec.to_xml(), True)
+    return _Robot(spec, compiled, source, None, text, False)
 
-    For an MJCF file the frames are its bodies and sites; for a generated MJCF, the ctkit
-    model's frames (each on the body of its parent joint, ``<joint>_body``, at its placement).
+
+def _frame_placement(robot: _Robot, frame: str) -> tuple[str, list[float], list[float]]:
+    """The MuJoCo body of a robot frame and the frame's position and quaternion in it.
+
+    For an MJCF file the frames are its bodies and sites (placed as MuJoCo compiled them); for
+    a generated MJCF, the ctkit model's frames (each on the body of its parent joint,
+    ``<joint>_body``, at its placement).
     """
-    spec = robot.spec
     if robot.model is not None:
         import pinocchio as pin
 
@@ -594,47 +607,56 @@ def _frame_placement(robot: _Robot, frame: str) -> tuple[Any, tuple[list[float],
             valid = [f.name for f in model.frames if f.parentJoint > 0]
             raise FrameNotFoundError(frame, valid, robot.model.name)
         placed = model.frames[model.getFrameId(frame)]
-        quat = pin.Quaternion(placed.placement.rotation).coeffs()  # x, y, z, w
-        body = spec.body(f"{model.names[placed.parentJoint]}_body")
-        return body, (
-            [float(v) for v in placed.placement.translation],
-            [float(quat[3]), float(quat[0]), float(quat[1]), float(quat[2])],
-        )
-    body = spec.body(frame)
-    if body is not None and frame != "world":
-        return body, ([0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
-    site = spec.site(frame)
-    if site is not None:
-        return site.parent, (list(site.pos), list(site.quat))
-    names = mjcf_names(robot.compiled)
+        x, y, z, w = (float(v) for v in pin.Quaternion(placed.placement.rotation).coeffs())
+        body = f"{model.names[placed.parentJoint]}_body"
+        return body, [float(v) for v in placed.placement.translation], [w, x, y, z]
+    m = robot.compiled
+    names = mjcf_names(m)
+    if frame in names.bodies[1:]:
+        return frame, [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]
+    if frame in names.sites:
+        site = names.sites.index(frame)
+        body = names.bodies[int(m.site_bodyid[site])]
+        return body, [float(v) for v in m.site_pos[site]], [float(v) for v in m.site_quat[site]]
     raise FrameNotFoundError(frame, sorted({*names.bodies[1:], *names.sites}), robot.source)
 
 
 # ------------------------------------------------------------------------- building
 
 
-def _surface(geom: Any, surface: Surface) -> None:
-    geom.friction = list(surface.friction)
-    geom.solref = list(surface.solref)
-    geom.solimp = list(surface.solimp)
+def _numbers(values: Any) -> str:
+    """Numbers as MJCF text, each exactly (``repr``: the shortest text that reads back as it)."""
+    return " ".join(repr(float(v)) for v in np.ravel(np.asarray(values, dtype=float)))
 
 
-def _add_box_geom(
-    body: Any, mujoco: Any, name: str, pos: Any, half: Any, rgba: Any, surface: Surface
-) -> Any:
-    geom = body.add_geom(
-        name=name,
-        type=mujoco.mjtGeom.mjGEOM_BOX,
-        pos=[float(v) for v in pos],
-        size=[float(v) for v in half],
-        rgba=list(rgba),
+def _element(parent: ElementTree.Element, tag: str, **attributes: Any) -> ElementTree.Element:
+    """A child element; numbers and vectors are written exactly, strings as they are."""
+    return ElementTree.SubElement(
+        parent,
+        tag,
+        {k: v if isinstance(v, str) else _numbers(v) for k, v in attributes.items()},
     )
-    _surface(geom, surface)
-    return geom
+
+
+def _box_geom(
+    body: ElementTree.Element, name: str, pos: Any, half: Any, rgba: Any, surface: Surface
+) -> None:
+    _element(
+        body,
+        "geom",
+        name=name,
+        type="box",
+        pos=pos,
+        size=half,
+        rgba=rgba,
+        friction=surface.friction,
+        solref=surface.solref,
+        solimp=surface.solimp,
+    )
 
 
 def _box_inertial(
-    body: Any,
+    body: ElementTree.Element,
     mass: float,
     half: Sequence[float] | np.ndarray,
     centre: Sequence[float] = (0.0, 0.0, 0.0),
@@ -645,14 +667,21 @@ def _box_inertial(
     on; explicit, so that the file's ``inertiafromgeom`` cannot drop or change it.
     """
     a, b, c = (float(v) for v in half)
-    body.explicitinertial = True
-    body.mass = float(mass)
-    body.ipos = [float(v) for v in centre]
-    body.inertia = [
-        mass * (b * b + c * c) / 3.0,
-        mass * (a * a + c * c) / 3.0,
-        mass * (a * a + b * b) / 3.0,
-    ]
+    k = float(mass) / 3.0
+    inertia = [k * (b * b + c * c), k * (a * a + c * c), k * (a * a + b * b)]
+    _element(body, "inertial", pos=centre, mass=mass, diaginertia=inertia)
+
+
+def _robot_body(root: ElementTree.Element, name: str, source: str) -> ElementTree.Element:
+    """The ``<body>`` element named ``name`` of the robot's text."""
+    for body in root.iter("body"):
+        if body.get("name") == name:
+            return body
+    raise RobotLoadError(
+        source,
+        f"the body {name!r} has no name in the file (MuJoCo calls it so): name it to put a "
+        "sensor or a peg on it",
+    )
 
 
 def build_scene(
@@ -693,11 +722,12 @@ def build_scene(
     source, spec, compiled = arm.source, arm.spec, arm.compiled
     mujoco = import_mujoco(source)
     names = mjcf_names(compiled)
-    if timestep is not None:
-        spec.option.timestep = _positive("scene", "timestep", timestep)
     step = float(spec.option.timestep)
+    if timestep is not None:
+        step = _positive("scene", "timestep", timestep)
     taken = {*names.bodies, *names.sites, *names.joints}
     taken |= {compiled.geom(g).name for g in range(compiled.ngeom)} - {""}
+    taken |= {compiled.sensor(k).name for k in range(compiled.nsensor)} - {""}
     added: set[str] = set()
 
     def claim(name: str, owner: str) -> str:
@@ -711,131 +741,144 @@ def build_scene(
         added.add(name)
         return name
 
+    root = ElementTree.fromstring(arm.text)
+    world = root.find("worldbody")
+    if world is None:
+        world = ElementTree.SubElement(root, "worldbody")
     static: list[_Block] = []
     free: list[_Block] = []
     floor = False
     attached: list[tuple[str, str]] = []
     free_bodies: list[str] = []
-    world = spec.worldbody
     for item in objects:
         where = getattr(item, "name", type(item).__name__)
+        if not isinstance(item, (Floor, Table, Wall, Box, PegInHole)):
+            raise InvalidParameterError(
+                "objects", item, "expected a Floor, Table, Wall, Box or PegInHole"
+            )
         _check_surface(where, item.surface, step)
+        surface = item.surface
         if isinstance(item, Floor):
             side = _positive(item.name, "size", item.size)
-            geom = world.add_geom(
+            _element(
+                world,
+                "geom",
                 name=claim(item.name, item.name),
-                type=mujoco.mjtGeom.mjGEOM_PLANE,
+                type="plane",
                 size=[side, side, 0.05],
-                rgba=list(item.rgba),
+                rgba=item.rgba,
+                friction=surface.friction,
+                solref=surface.solref,
+                solimp=surface.solimp,
             )
-            _surface(geom, item.surface)
             floor = True
         elif isinstance(item, Table):
             parts = _table_blocks(item)
-            body = world.add_body(
-                name=claim(item.name, item.name),
-                pos=[*item.position, 0.0],
-                quat=_quat(item.yaw),
+            origin = np.array([*item.position, 0.0])
+            body = _element(
+                world, "body", name=claim(item.name, item.name), pos=origin, quat=_quat(item.yaw)
             )
             rotation = _rotation(item.yaw)
-            origin = np.array([*item.position, 0.0])
             for name, block in parts:
                 local = rotation.T @ (block.centre - origin)
-                _add_box_geom(
-                    body, mujoco, claim(name, item.name), local, block.half, item.rgba, item.surface
-                )
+                _box_geom(body, claim(name, item.name), local, block.half, item.rgba, surface)
                 static.append(block)
         elif isinstance(item, Wall):
             block = _wall_block(item)
-            body = world.add_body(
+            body = _element(
+                world,
+                "body",
                 name=claim(item.name, item.name),
-                pos=block.centre.tolist(),
+                pos=block.centre,
                 quat=_quat(item.yaw),
             )
             name = claim(f"{item.name}_geom", item.name)
-            _add_box_geom(body, mujoco, name, [0, 0, 0], block.half, item.rgba, item.surface)
+            _box_geom(body, name, [0, 0, 0], block.half, item.rgba, surface)
             static.append(block)
         elif isinstance(item, Box):
             block = _box_block(item)
-            body = world.add_body(
+            body = _element(
+                world,
+                "body",
                 name=claim(item.name, item.name),
-                pos=block.centre.tolist(),
+                pos=block.centre,
                 quat=_quat(item.yaw),
             )
-            body.add_freejoint(name=claim(f"{item.name}_free", item.name))
+            _element(body, "freejoint", name=claim(f"{item.name}_free", item.name))
             _box_inertial(body, item.mass, block.half)
-            _add_box_geom(
-                body,
-                mujoco,
-                claim(f"{item.name}_geom", item.name),
-                [0, 0, 0],
-                block.half,
-                item.rgba,
-                item.surface,
-            )
+            name = claim(f"{item.name}_geom", item.name)
+            _box_geom(body, name, [0, 0, 0], block.half, item.rgba, surface)
             free.append(block)
             free_bodies.append(item.name)
-        elif isinstance(item, PegInHole):
+        else:
             parts = _hole_blocks(item)
             mouth = np.asarray(item.position, dtype=float)
-            body = world.add_body(
+            body = _element(
+                world,
+                "body",
                 name=claim(f"{item.name}_block", item.name),
-                pos=mouth.tolist(),
+                pos=mouth,
                 quat=_quat(item.yaw),
             )
             rotation = _rotation(item.yaw)
             for name, block in parts:
                 local = rotation.T @ (block.centre - mouth)
-                _add_box_geom(
-                    body, mujoco, claim(name, item.name), local, block.half, item.rgba, item.surface
-                )
+                _box_geom(body, claim(name, item.name), local, block.half, item.rgba, surface)
                 static.append(block)
             half = [item.peg / 2.0, item.peg / 2.0, item.peg_length / 2.0]
             peg_rgba = (0.75, 0.75, 0.78, 1.0)
             if item.held_by is not None:
-                holder, (pos, quat) = _frame_placement(arm, item.held_by)
-                peg = holder.add_body(
-                    name=claim(f"{item.name}_peg", item.name), pos=list(pos), quat=list(quat)
+                holder, pos, quat = _frame_placement(arm, item.held_by)
+                peg = _element(
+                    _robot_body(root, holder, source),
+                    "body",
+                    name=claim(f"{item.name}_peg", item.name),
+                    pos=pos,
+                    quat=quat,
+                    childclass="main",  # not the holder's defaults
                 )  # no joint: welded to the frame's body, its mass and inertia added to it
                 _box_inertial(peg, item.peg_mass, half, [0.0, 0.0, half[2]])
                 name = claim(f"{item.name}_peg_geom", item.name)
-                _add_box_geom(peg, mujoco, name, [0, 0, half[2]], half, peg_rgba, item.surface)
+                _box_geom(peg, name, [0, 0, half[2]], half, peg_rgba, surface)
                 attached.append((name, item.held_by))
             else:
                 block = _free_peg_block(item)
-                peg = world.add_body(
+                peg = _element(
+                    world,
+                    "body",
                     name=claim(f"{item.name}_peg", item.name),
-                    pos=block.centre.tolist(),
+                    pos=block.centre,
                     quat=_quat(item.yaw),
                 )
-                peg.add_freejoint(name=claim(f"{item.name}_peg_free", item.name))
+                _element(peg, "freejoint", name=claim(f"{item.name}_peg_free", item.name))
                 _box_inertial(peg, item.peg_mass, half)
                 name = claim(f"{item.name}_peg_geom", item.name)
-                _add_box_geom(peg, mujoco, name, [0, 0, 0], half, peg_rgba, item.surface)
+                _box_geom(peg, name, [0, 0, 0], half, peg_rgba, surface)
                 free.append(block)
                 free_bodies.append(f"{item.name}_peg")
-        else:
-            raise InvalidParameterError(
-                "objects", item, "expected a Floor, Table, Wall, Box or PegInHole"
-            )
     _check_overlaps(static, free, floor)
+    readings = ElementTree.Element("sensor")
     for sensor in sensors:
-        holder, (pos, quat) = _frame_placement(arm, sensor.frame)
+        holder, pos, quat = _frame_placement(arm, sensor.frame)
         site = claim(sensor.name, f"WrenchSensor({sensor.frame!r})")
-        holder.add_site(name=site, pos=list(pos), quat=list(quat))
-        for kind, suffix in (
-            (mujoco.mjtSensor.mjSENS_FORCE, "force"),
-            (mujoco.mjtSensor.mjSENS_TORQUE, "torque"),
-        ):
-            spec.add_sensor(
-                name=claim(f"{site}_{suffix}", site),
-                type=kind,
-                objtype=mujoco.mjtObj.mjOBJ_SITE,
-                objname=site,
-            )
+        body = _robot_body(root, holder, source)
+        _element(body, "site", name=site, pos=pos, quat=quat, **{"class": "main"})
+        for kind in ("force", "torque"):
+            _element(readings, kind, name=claim(f"{site}_{kind}", site), site=site)
+    if len(readings):
+        root.append(readings)
+    if timestep is not None:
+        _element(root, "option", timestep=step)
     if arm.model is None:
-        _absolute_folders(spec, source)
-    xml = spec.to_xml()
+        folder = os.path.dirname(os.path.abspath(source))
+        _element(  # the last <compiler> says where the robot's meshes and textures are
+            root,
+            "compiler",
+            meshdir=os.path.join(folder, spec.meshdir or ""),
+            texturedir=os.path.join(folder, spec.texturedir or ""),
+        )
+    ElementTree.indent(root, space="  ")
+    xml = ElementTree.tostring(root, encoding="unicode") + "\n"
     model = _compile_text(mujoco, xml, source)
     written = None if path is None else write_text(path, xml)
     return Scene(
@@ -846,16 +889,8 @@ def build_scene(
         tuple(free_bodies),
         tuple(s.name for s in sensors),
         tuple(attached),
+        arm.rounded,
     )
-
-
-def _absolute_folders(spec: Any, source: str) -> None:
-    """Make the mesh and texture folders absolute, so the scene's file can live anywhere."""
-    folder = os.path.dirname(os.path.abspath(source))
-    for attribute in ("meshdir", "texturedir"):
-        value = getattr(spec, attribute) or ""
-        if not os.path.isabs(value):
-            setattr(spec, attribute, os.path.join(folder, value))
 
 
 def _compile_text(mujoco: Any, xml: str, source: str) -> Any:
