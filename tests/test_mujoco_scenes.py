@@ -459,3 +459,20 @@ def test_a_robot_in_degrees_with_meshes_keeps_its_ranges_and_meshes_from_another
         assert model.nmesh == 1
     original = mujoco.MjModel.from_xml_path(os.fspath(robot / "arm.xml"))
     np.testing.assert_allclose(again.mesh_vert, original.mesh_vert, atol=ROUNDING)
+
+
+def test_a_held_peg_and_a_sensor_site_ignore_the_holders_default_class(lab_xml: Path) -> None:
+    text = LAB_MJCF.replace(
+        "<worldbody>",
+        '<default><default class="visual"><geom contype="0" conaffinity="0" group="2"/>'
+        '<site group="4" size="0.05"/></default></default><worldbody>',
+    ).replace(
+        '<body name="link2" pos="1 0 0">', '<body name="link2" pos="1 0 0" childclass="visual">'
+    )
+    lab_xml.write_text(text, encoding="utf-8")
+    scene = build_scene(lab_xml, [PegInHole(held_by="tip")], sensors=[WrenchSensor("tip")])
+    model = scene.model
+    peg = model.geom("peg_peg_geom")
+    assert (int(peg.contype[0]), int(peg.conaffinity[0]), int(peg.group[0])) == (1, 1, 0)
+    assert int(model.site("wrist").group[0]) == 0
+    assert int(model.geom(model.body("link2").geomadr[0]).contype[0]) == 0  # the file's own
