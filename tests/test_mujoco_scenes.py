@@ -476,3 +476,29 @@ def test_a_held_peg_and_a_sensor_site_ignore_the_holders_default_class(lab_xml: 
     assert (int(peg.contype[0]), int(peg.conaffinity[0]), int(peg.group[0])) == (1, 1, 0)
     assert int(model.site("wrist").group[0]) == 0
     assert int(model.geom(model.body("link2").geomadr[0]).contype[0]) == 0  # the file's own
+
+
+def test_the_mujoco_plant_runs_on_a_scene_and_logs_the_box_weight_on_the_floor(
+    lab_xml: Path, tmp_path: Path
+) -> None:
+    from ctkit.mujoco import MujocoPlant
+
+    robot = ctkit.load_robot(os.fspath(lab_xml))
+    scene = build_scene(
+        lab_xml, [Floor(), Box(position=(0.8, 1.0, 0.05), mass=0.5)], path=tmp_path / "s.xml"
+    )
+    plant = MujocoPlant(scene.path, robot, contacts=[("box", "world")])
+    gains = pd_gains(10.0, 1.0, dof=2)
+    run = ctkit.simulate(
+        plant,
+        ComputedTorque(robot, gains.kp, gains.kd),
+        Sinusoid(0.2, np.pi, dof=2),
+        0.1,
+        dt=1e-3,
+        q0=np.zeros(2),
+    )
+    # the floor holds the box up: the contact force on it is its weight, m g, up (to 1 mN: the
+    # box, placed at rest on the floor, still sinks by its soft-contact penetration, ~0.1 mm,
+    # with the default solref's 20 ms time constant)
+    np.testing.assert_allclose(run.signals["contact_force"][-1, 0], [0.0, 0.0, 0.5 * G], atol=1e-3)
+    assert list(plant.contacts) == [("box", "world")]
