@@ -285,3 +285,20 @@ def test_each_deprecated_module_warns_once_at_the_importing_line_and_reexports(
         assert f"{old} is deprecated" in message
         assert f"removed in ctkit {REMOVED_IN}: import from {new} instead" in message
         assert (Path(filename), line) == (script, where[old]), f"{old} warns at the wrong line"
+
+
+def test_every_subpackage_is_installed() -> None:
+    """pyproject's explicit package list names every package of the source tree (an editable
+    install hides a missing one: the installed wheel then lacks it)."""
+    import tomllib
+
+    root = Path(__file__).resolve().parents[1]
+    listed = set(
+        tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
+    )
+    found = {
+        ".".join(init.parent.relative_to(root).parts)
+        for init in (root / "ctkit").rglob("__init__.py")
+        if "__pycache__" not in init.parts
+    }
+    assert found <= listed, f"add to [tool.setuptools] packages: {sorted(found - listed)}"
