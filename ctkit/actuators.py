@@ -27,6 +27,19 @@ The *full* model integrates the armature currents i [A] with the arm, state (q, 
 
 a torque proportional to the voltage plus an electrical (back-EMF) damping N² K_m K_b / R.
 
+**Series elastic actuator** (Control II notes, "Force Control"; Spong 1987): a motor whose gear
+output drives the link through a spring of stiffness K [N·m/rad] and damping D [N·m·s/rad]. With
+θ the motor angle after the gear (link side), B = N² J_m the rotor inertia and B_m the motor's
+viscous friction reflected to the link side, the flexible-joint model is
+
+    M(q) q̈ + N(q, q̇) = τ_s (+ the plant's other terms),
+    B θ̈ + B_m θ̇ + τ_s = τ_m,    τ_s = K (θ − q) + D (θ̇ − q̇),
+
+driven by the motor torque τ_m [N·m] (link side). A joint of stiffness K = ∞ is rigid: θ = q,
+B adds to M's diagonal and B_m to the damping, as a :class:`GearedDrive` of ratio 1. The plant
+term is :class:`ctkit.sim.elastic.ElasticJoints`; the joint torque sensor
+(:class:`ctkit.sim.joint_torque.JointTorqueSensor`) measures τ_s.
+
 Parameters are per joint: a scalar applies to every joint of the arm the actuator drives, a vector
 gives one value per joint. :func:`effective_drive` gives the joint model J θ̈ + B θ̇ = u that the
 independent-joint gain design (:func:`ctkit.gains.check_joint_pid`) expects.
@@ -37,7 +50,7 @@ from __future__ import annotations
 from typing import Literal, NamedTuple
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from ctkit._validation import FloatArray, as_float_array, as_vector
 from ctkit.exceptions import InvalidParameterError, ShapeError
@@ -51,6 +64,7 @@ __all__ = [
     "GearedDrive",
     "JointActuation",
     "MotorOrder",
+    "SeriesElasticActuator",
     "actuated_model",
     "effective_drive",
     "joint_actuation",
@@ -287,7 +301,194 @@ class DCMotor:
         )
 
 
-Actuator = GearedDrive | DCMotor
+class SeriesElasticActuator:
+    """A series elastic actuator per joint: motor inertia B, spring K and D, motor torque input.
+
+    B θ̈ + B_m θ̇ + τ_s = τ_m and M(q) q̈ + N(q, q̇) = τ_s with τ_s = K (θ − q) + D (θ̇ − q̇) on an
+    elastic joint (K finite); on a rigid joint (K = ``np.inf``) θ = q and the actuator is a
+    :class:`GearedDrive` of ratio 1 (B on M's diagonal, B_m in the damping). The command is the
+    motor torque τ_m [N·m], saturated to ``torque_limit`` (and to ``simulate``'s ``torque_limit``
+    when both are given: the smaller of the two per joint). The motor starts with its spring
+    relaxed, θ(0) = q(0) and θ̇(0) = q̇(0). Elastic joints must be single-coordinate (revolute or
+    prismatic) joints.
+
+    Each parameter is a scalar (every joint alike) or one value per joint ``(nv,)``; the
+    attributes are float arrays of one common shape: ``(nv,)`` when a parameter is given per
+    joint (or ``dof`` is given), else 0-d arrays that apply to every joint alike.
+
+    Attributes:
+        stiffness: K [N·m/rad], >= 0; ``np.inf`` for a rigid joint.
+        damping: D [N·m·s/rad], >= 0 (no effect on a rigid joint, where θ̇ − q̇ = 0).
+        motor_inertia: B = N² J_m [kg·m²], on the link side; > 0 on an elastic joint.
+        motor_damping: B_m [N·m·s/rad], >= 0, on the link side.
+        torque_limit: the motor torque limit |τ_m| <= limit [N·m] (``np.inf``: none).
+        elastic: whether each joint has a spring (K finite), bool.
+    """
+
+    def __init__(
+        self,
+        stiffness: ArrayLike,
+        damping: ArrayLike = 0.0,
+        motor_inertia: ArrayLike | None = None,
+        motor_damping: ArrayLike = 0.0,
+        torque_limit: ArrayLike | None = None,
+        *,
+        dof: int | None = None,
+    ) -> None:
+        """Check and store the actuator's parameters.
+
+        Args:
+            stiffness: K >= 0 [N·m/rad] (``np.inf``: a rigid joint).
+            damping: D >= 0 [N·m·s/rad], the spring's damping.
+            motor_inertia: B > 0 [kg·m²] on the elastic joints (>= 0 on rigid ones), the rotor
+                inertia on the link side N² J_m; required when a joint is elastic.
+            motor_damping: B_m >= 0 [N·m·s/rad], the motor's viscous friction (link side).
+            torque_limit: the motor torque limit > 0 [N·m] (``np.inf`` or ``None``: none).
+            dof: the number of joints, to make every attribute ``(dof,)``.
+
+        Raises:
+            ShapeError: a parameter is neither a scalar nor a vector, or the vectors differ in
+                length (or from ``dof``).
+            InvalidParameterError: a value is out of range; the message names the parameter,
+                the joint (its index) and the fix.
+        """
+        given = {
+            "stiffness": _sea_values(stiffness, "stiffness", infinite=True),
+            "damping": _sea_values(damping, "damping"),
+            "motor_inertia": _sea_values(
+                0.0 if motor_inertia is None else motor_inertia, "motor_inertia"
+            ),
+            "motor_damping": _sea_values(motor_damping, "motor_damping"),
+            "torque_limit": _sea_values(
+                np.inf if torque_limit is None else torque_limit, "torque_limit", infinite=True
+            ),
+        }
+        sizes = {name: value.size for name, value in given.items() if value.ndim == 1}
+        if dof is not None:
+            if not isinstance(dof, (int, np.integer)) or isinstance(dof, bool) or dof < 1:
+                raise InvalidParameterError("dof", dof, "expected a joint count >= 1")
+            sizes = {"dof": int(dof), **sizes}
+        if len(set(sizes.values())) > 1:
+            first, n = next(iter(sizes.items()))
+            name, size = next((k, m) for k, m in sizes.items() if m != n)
+            raise ShapeError(name, f"scalar or ({n},), as {first}", (size,))
+        shape = (next(iter(sizes.values())),) if sizes else ()
+        values = {name: np.broadcast_to(v, shape).copy() for name, v in given.items()}
+        self.stiffness: FloatArray = values["stiffness"]
+        self.damping: FloatArray = values["damping"]
+        self.motor_inertia: FloatArray = values["motor_inertia"]
+        self.motor_damping: FloatArray = values["motor_damping"]
+        self.torque_limit: FloatArray = values["torque_limit"]
+        self.elastic: NDArray[np.bool_] = np.isfinite(self.stiffness)
+        if np.any(self.torque_limit <= 0.0):
+            raise InvalidParameterError(
+                "torque_limit", torque_limit, _at(self.torque_limit <= 0.0, "must be > 0 [N·m]")
+            )
+        light = self.elastic & (self.motor_inertia <= 0.0)
+        if np.any(light):
+            raise InvalidParameterError(
+                "motor_inertia",
+                motor_inertia,
+                _at(
+                    light,
+                    "an elastic joint needs a motor inertia B = N² J_m > 0 [kg·m²] (its motor "
+                    "equation B θ̈ = τ_m − B_m θ̇ − τ_s has no solution with B = 0); give the "
+                    "rotor's inertia, or stiffness=np.inf for a rigid joint",
+                ),
+            )
+
+    def __repr__(self) -> str:
+        limit = self.torque_limit
+        shown = "" if np.all(np.isinf(limit)) else f", limit={_text(limit)}"
+        return (
+            f"SeriesElasticActuator(K={_text(self.stiffness)}, D={_text(self.damping)}, "
+            f"B={_text(self.motor_inertia)}, B_m={_text(self.motor_damping)}{shown})"
+        )
+
+    def per_joint(self, nv: int) -> SeriesElasticActuator:
+        """This actuator with every attribute ``(nv,)``, for an arm of ``nv`` joints.
+
+        Raises:
+            ShapeError: a parameter is given per joint but not for ``nv`` joints.
+        """
+        if self.stiffness.ndim == 1 and self.stiffness.size != nv:
+            raise ShapeError(
+                "SeriesElasticActuator", f"parameters for {nv} joints", self.stiffness.shape
+            )
+        limit = self.torque_limit
+        return SeriesElasticActuator(
+            self.stiffness,
+            self.damping,
+            self.motor_inertia,
+            self.motor_damping,
+            None if np.all(np.isinf(limit)) else limit,
+            dof=nv,
+        )
+
+    def motor_torque_limit(self, nv: int) -> FloatArray | None:
+        """The motor torque limits ``(nv,)`` [N·m], or ``None`` when no joint has one."""
+        limit = self.per_joint(nv).torque_limit
+        return None if np.all(np.isinf(limit)) else limit
+
+    def joint_actuation(self, nv: int) -> JointActuation:
+        """The rigid joints' parameters in joint coordinates (a drive of ratio 1; 0 if elastic).
+
+        The elastic joints' motor inertia and damping act on the motor's own state θ
+        (:class:`ctkit.sim.elastic.ElasticJoints`), not on the link.
+
+        Raises:
+            ShapeError: a vector parameter does not have ``nv`` entries.
+        """
+        bound = self.per_joint(nv)
+        rigid = ~bound.elastic
+        ones, zeros = np.ones(nv), np.zeros(nv)
+        return JointActuation(
+            reflected_inertia=np.where(rigid, bound.motor_inertia, 0.0),
+            reflected_damping=np.where(rigid, bound.motor_damping, 0.0),
+            back_emf_damping=zeros,
+            torque_per_volt=ones,
+            torque_per_amp=ones,
+            back_emf=zeros,
+            resistance=ones,
+            inductance=zeros,
+        )
+
+
+def _sea_values(value: ArrayLike, name: str, *, infinite: bool = False) -> FloatArray:
+    """A series elastic actuator's parameter: >= 0 per joint, scalar or vector (+inf if allowed).
+
+    Raises:
+        ShapeError: more than one dimension, or empty.
+        InvalidParameterError: negative, NaN, or infinite where not allowed (naming the joint).
+    """
+    try:
+        array = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InvalidParameterError(name, value, "expected a real number or an array") from exc
+    if np.iscomplexobj(np.asarray(value)):
+        raise InvalidParameterError(name, value, "expected a real number (not complex)")
+    if array.ndim > 1 or array.size == 0:
+        raise ShapeError(name, "scalar or (nv,)", array.shape)
+    if np.any(np.isnan(array)):
+        raise InvalidParameterError(name, value, _at(np.isnan(array), "is NaN"))
+    if not infinite and np.any(np.isinf(array)):
+        raise InvalidParameterError(name, value, _at(np.isinf(array), "must be finite"))
+    if np.any(array < 0.0):
+        fix = "; give np.inf for a rigid joint" if name == "stiffness" else ""
+        raise InvalidParameterError(name, value, _at(array < 0.0, f"must be >= 0{fix}"))
+    return array
+
+
+def _at(bad: NDArray[np.bool_], requirement: str) -> str:
+    """``requirement``, naming the first joint (by index) where ``bad`` holds."""
+    if np.ndim(bad) == 0:
+        return f"{requirement} (on every joint: the value is a scalar)"
+    joints = np.flatnonzero(bad).tolist()
+    where = f"joint {joints[0]}" if len(joints) == 1 else f"joints {joints}"
+    return f"{requirement} (at {where}, counting the arm's joints from 0)"
+
+
+Actuator = GearedDrive | DCMotor | SeriesElasticActuator
 """An actuator model :func:`ctkit.simulate` accepts as ``actuator=``."""
 
 
@@ -437,13 +638,15 @@ def joint_actuation(actuator: Actuator, nv: int) -> JointActuation:
     """The actuator's parameters in joint coordinates for an arm of ``nv`` joints.
 
     Raises:
-        InvalidParameterError: ``actuator`` is neither a :class:`GearedDrive` nor a
-            :class:`DCMotor`.
+        InvalidParameterError: ``actuator`` is not a :class:`GearedDrive`, a :class:`DCMotor`
+            or a :class:`SeriesElasticActuator`.
         ShapeError: a vector parameter does not have ``nv`` entries.
     """
-    if not isinstance(actuator, (GearedDrive, DCMotor)):
+    if not isinstance(actuator, (GearedDrive, DCMotor, SeriesElasticActuator)):
         raise InvalidParameterError(
-            "actuator", actuator, "expected a ctkit.actuators.GearedDrive or DCMotor"
+            "actuator",
+            actuator,
+            "expected a ctkit.actuators.GearedDrive, DCMotor or SeriesElasticActuator",
         )
     return actuator.joint_actuation(nv)
 

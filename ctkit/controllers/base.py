@@ -31,7 +31,7 @@ from ctkit.exceptions import ShapeError
 from ctkit.gains import Gain as Gain  # re-exported: its home before 0.3.0
 from ctkit.trajectory import CartesianReference, JointSample
 
-__all__ = ["Controller", "ForceSensor", "RunContext", "check_command"]
+__all__ = ["Controller", "ForceSensor", "JointTorqueSensing", "RunContext", "check_command"]
 
 
 class ForceSensor(Protocol):
@@ -39,6 +39,26 @@ class ForceSensor(Protocol):
 
     def measure_force(self, q: FloatArray, v: FloatArray) -> FloatArray:
         """The force the environment exerts on the sensed frame [N]."""
+        ...
+
+
+class JointTorqueSensing(Protocol):
+    """Measures each joint's transmitted torque and motor state at the current control sample.
+
+    The loops refresh it from the true plant state before they call ``compute``
+    (:class:`ctkit.sim.joint_torque.JointTorqueSensor`); each method returns ``(nv,)``.
+    """
+
+    def joint_torque(self) -> FloatArray:
+        """τ_s = K (θ − q) + D (θ̇ − q̇) [N·m] on an elastic joint, the transmitted torque else."""
+        ...
+
+    def motor_position(self) -> FloatArray:
+        """θ, the motor angle after the gear (q on a rigid joint) [rad]."""
+        ...
+
+    def motor_velocity(self) -> FloatArray:
+        """θ̇ (q̇ on a rigid joint) [rad/s]."""
         ...
 
 
@@ -55,6 +75,10 @@ class RunContext:
         dt: the control period [s].
         cartesian: the Cartesian reference of a task-space run, else ``None``.
         force_sensor: the force sensor of the plant's contact, else ``None``.
+        joint_torque_sensor: the plant's joint torque sensor (every plant driven by torque;
+            ``None`` for a DC motor's): the spring torque of a series elastic actuator, the
+            transmitted torque of a rigid joint, at the current sample
+            (:mod:`ctkit.sim.joint_torque`).
     """
 
     t: FloatArray
@@ -64,6 +88,7 @@ class RunContext:
     dt: float
     cartesian: CartesianReference | None = None
     force_sensor: ForceSensor | None = None
+    joint_torque_sensor: JointTorqueSensing | None = None
 
 
 def check_command(value: object, shape: tuple[int, ...], source: str) -> FloatArray:

@@ -63,6 +63,7 @@ from ctkit.sim.checks import (
     is_usage_error,
     saturate,
 )
+from ctkit.sim.joint_torque import JointTorqueSensor
 from ctkit.sim.logs import Logs, allocate_signal_logs, build_result
 from ctkit.sim.parallel import ModelBatch, resolve_threads
 from ctkit.sim.plant import Plant, States
@@ -609,6 +610,12 @@ class _Lockstep:
             raise self._interrupted(0) from interrupt
         on_sample = callback if bar is None else sample_hook(callback, bar)
         step = self._stepper()
+        # the batch's joint torque sensor (each scenario's reads its row), refreshed at each
+        # sample from the states and the inputs held until then (nothing before the run)
+        _, refresh = JointTorqueSensor.of_batch(
+            [_own_sensor(spec) for spec in self.specs], self.plant, self.steps
+        )
+        tau = np.zeros_like(v)
         single = len(self.groups) == 1
         state_log, q_log, v_log = logs.state, logs.q, logs.v
         max_state_sq = self.specs[0].max_state_sq
@@ -627,6 +634,8 @@ class _Lockstep:
                             if not active.any():
                                 break
                             step = self._stepper()
+                    if refresh is not None:
+                        refresh(k, t, q, v, x, tau)
                     tau_cmd = self._torques(k, t, q, v)
                     tau = saturate(tau_cmd, self.limit) if self.saturating else tau_cmd
                     self._log(k, t, q, v, x, tau_cmd, tau)
@@ -936,3 +945,9 @@ def _ranges(indices: Sequence[int]) -> str:
 
 def _or_inf(limit: FloatArray | None, nv: int) -> FloatArray:
     return np.full(nv, math.inf) if limit is None else limit
+
+
+def _own_sensor(spec: RunSpec) -> JointTorqueSensor | None:
+    """The scenario's joint torque sensor, when it is ctkit's (the loops refresh only theirs)."""
+    sensor = spec.context.joint_torque_sensor
+    return sensor if isinstance(sensor, JointTorqueSensor) else None

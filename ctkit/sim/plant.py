@@ -39,9 +39,18 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ctkit._validation import FloatArray, require_positive
-from ctkit.actuators import Actuator, DCMotor, JointActuation, actuated_model, joint_actuation
+from ctkit.actuators import (
+    Actuator,
+    DCMotor,
+    JointActuation,
+    SeriesElasticActuator,
+    actuated_model,
+    joint_actuation,
+)
 from ctkit.exceptions import InvalidParameterError
 from ctkit.model import RobotModel
+from ctkit.sim.elastic import ElasticJoints
+from ctkit.sim.joint_torque import JointTorqueSensor
 from ctkit.sim.terms import Batch, Samples, Term
 
 if TYPE_CHECKING:
@@ -66,8 +75,10 @@ class Actuation(Term):
     """An actuator bound to one arm: the model with its inertia, its damping and input limit.
 
     As a plant term it adds no force of its own (its inertia is in the model, its damping in the
-    friction, its gain in the input map, a full DC motor's currents in :class:`Motor`): it
-    gives the motor's signals and tells the kernel that it does not model actuators.
+    friction, its gain in the input map, a full DC motor's currents in :class:`Motor`, a series
+    elastic actuator's motors in :class:`~ctkit.sim.elastic.ElasticJoints`): it gives the
+    motor's signals (a DC motor's; a series elastic actuator's joint torque sensor's) and tells
+    the kernel that it does not model actuators.
 
     Attributes:
         actuator: the actuator model.
@@ -76,39 +87,81 @@ class Actuation(Term):
         damping: the viscous damping the actuator adds [N·m·s/rad], ``(nv,)``.
         is_motor: whether the input is a voltage (a DC motor).
         electrical: whether the armature currents are states (full DC model).
+        elastic: a series elastic actuator's elastic joints (a term with state), or ``None``.
+        sensor: the plant's joint torque sensor (``None`` for a DC motor, driven by voltage).
     """
 
     SIGNALS = ("motor_current", "motor_torque", "motor_voltage", "motor_voltage_cmd")
     """The signals a DC motor adds to the result: i [A], τ = N K_m i [N·m], V and V_cmd [V]."""
 
+    SEA_SIGNALS = ("joint_torque", "motor_position", "motor_velocity")
+    """The signals a series elastic actuator adds: τ_s [N·m], θ [rad], θ̇ [rad/s]."""
+
     acts = False
 
-    def __init__(self, actuator: Actuator, plant: RobotModel) -> None:
-        """Bind ``actuator`` to ``plant``.
+    def __init__(
+        self,
+        actuator: Actuator,
+        plant: RobotModel,
+        q0: FloatArray | None = None,
+        v0: FloatArray | None = None,
+    ) -> None:
+        """Bind ``actuator`` to ``plant``; a series elastic actuator's motors start at (q0, v0).
 
         Raises:
             ShapeError: a per-joint parameter does not fit the plant's ``nv``.
+            InvalidParameterError: an elastic joint is not revolute or prismatic.
         """
         self.actuator = actuator
         self.params: JointActuation = joint_actuation(actuator, plant.nv)
         self.model = actuated_model(plant, actuator)
         self.is_motor = isinstance(actuator, DCMotor)
         self.electrical = isinstance(actuator, DCMotor) and actuator.order == "full"
+        self.is_sea = isinstance(actuator, SeriesElasticActuator)
         self.damping: FloatArray = self.params.reflected_damping + (
             self.params.back_emf_damping if self.is_motor and not self.electrical else 0.0
         )
+        self.elastic: ElasticJoints | None = None
+        if isinstance(actuator, SeriesElasticActuator):
+            elastic = ElasticJoints(actuator, self.model, q0, v0)
+            self.elastic = elastic if elastic else None
+        self.sensor: JointTorqueSensor | None = (
+            None
+            if self.is_motor
+            else JointTorqueSensor(
+                self.model,
+                self.elastic,
+                self.params.reflected_inertia,
+                self.params.reflected_damping,
+                logs=self.is_sea,
+            )
+        )
 
     def check_signals(self, controller_signals: Sequence[str]) -> None:
-        """Refuse a controller whose signal names clash with the motor's.
+        """Refuse a controller whose signal names clash with the actuator's.
 
         Raises:
             InvalidParameterError: a controller signal has a motor signal's name.
         """
-        clash = sorted(set(controller_signals) & set(self.SIGNALS)) if self.is_motor else []
+        own = self.SIGNALS if self.is_motor else self.SEA_SIGNALS if self.is_sea else ()
+        clash = sorted(set(controller_signals) & set(own))
         if clash:
             raise InvalidParameterError(
-                "controller", clash, "its signal names clash with the DC motor's signals"
+                "controller",
+                clash,
+                f"its signal names clash with the {type(self.actuator).__name__}'s signals",
             )
+
+    def substeps(self, dt: float, n_sub: int, asked: int, integrator: str) -> int:
+        """The fixed plant substeps the actuator needs: a series elastic actuator's springs'.
+
+        Raises:
+            InvalidParameterError: a spring too stiff for the plant step
+                (:meth:`~ctkit.sim.elastic.ElasticJoints.substeps`).
+        """
+        if self.elastic is None:
+            return n_sub
+        return self.elastic.substeps(dt, n_sub, asked, integrator)
 
     def command_limit(self, torque_limit: FloatArray | None) -> FloatArray | None:
         """The saturation of the plant's input: the torque limit, or a DC motor's voltage limit.
@@ -116,7 +169,13 @@ class Actuation(Term):
         Raises:
             InvalidParameterError: a torque limit was given for a voltage-driven plant.
         """
-        if not isinstance(self.actuator, DCMotor):
+        actuator = self.actuator
+        if isinstance(actuator, SeriesElasticActuator):
+            motor = actuator.motor_torque_limit(self.model.nv)
+            if motor is None or torque_limit is None:
+                return torque_limit if motor is None else motor
+            return np.minimum(torque_limit, motor)
+        if not isinstance(actuator, DCMotor):
             return torque_limit
         if torque_limit is not None:
             raise InvalidParameterError(
@@ -125,7 +184,7 @@ class Actuation(Term):
                 "a DC-motor plant is driven by voltage: give its limit as "
                 "DCMotor(..., voltage_limit=...) instead",
             )
-        return self.actuator.voltage_limits(self.model.nv)
+        return actuator.voltage_limits(self.model.nv)
 
     def current(self, u: FloatArray, v: FloatArray, state: FloatArray | None) -> FloatArray:
         """The armature currents i [A] at a sample: the full model's state, else (u − N K_b q̇)/R."""
@@ -137,8 +196,14 @@ class Actuation(Term):
         """Joint torque per unit input held over a period [N·m/V], ``None`` for 1.
 
         N K_m / R for a reduced motor; 0 for a full one (its voltage acts through the currents,
-        :class:`Motor`); ``None`` for a geared drive (the command is the joint torque).
+        :class:`Motor`); ``None`` for a geared drive (the command is the joint torque); for a
+        series elastic actuator 0 on the elastic joints (the motor torque acts through the
+        spring, :class:`~ctkit.sim.elastic.ElasticJoints`), 1 on the rigid ones.
         """
+        if self.elastic is not None:
+            gain = np.ones(self.model.nv)
+            gain[self.elastic.v_index] = 0.0
+            return gain
         if self.is_motor and not self.electrical:
             return self.params.torque_per_volt
         if self.electrical:
@@ -146,11 +211,20 @@ class Actuation(Term):
         return None
 
     def terms(self) -> list[Term]:
-        """The plant terms of the actuator: itself, and a full DC motor's currents."""
+        """The plant terms of the actuator: itself, a full DC motor's currents, elastic joints."""
+        if self.elastic is not None:
+            return [self, self.elastic]
         return [self, Motor(self.params)] if self.electrical else [self]
 
     def signals(self, samples: Samples) -> dict[str, FloatArray]:
-        """A DC motor's i [A], N K_m i [N·m], V and V_cmd [V] at the samples (else none)."""
+        """The actuator's signals at the samples (none for a geared drive).
+
+        A DC motor's i [A], N K_m i [N·m], V and V_cmd [V]; a series elastic actuator's joint
+        torque sensor readings (:mod:`ctkit.sim.joint_torque`).
+        """
+        if self.is_sea and self.sensor is not None:
+            states = samples.states.get(ElasticJoints.state_name())
+            return self.sensor.signals(samples.q, samples.v, samples.u, states)
         if not self.is_motor:
             return {}
         current = self.current(samples.u, samples.v, samples.states.get(Motor.state_name()))
@@ -162,7 +236,9 @@ class Actuation(Term):
         }
 
     def kernel_support(self) -> str | None:
-        """The kernel has no actuator model."""
+        """The kernel has no actuator model (nor a series elastic actuator)."""
+        if self.is_sea:
+            return "a series elastic actuator (the compiled kernel has no elastic joints)"
         return "an actuator model"
 
     @classmethod

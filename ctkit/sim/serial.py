@@ -30,6 +30,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable, Sequence
 
+import numpy as np
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray
@@ -47,6 +48,7 @@ from ctkit.sim.checks import (
     is_usage_error,
     saturate,
 )
+from ctkit.sim.joint_torque import JointTorqueSensor
 from ctkit.sim.logs import Logs, allocate_signal_logs, build_result
 from ctkit.sim.plant import Plant
 from ctkit.sim.progress import ProgressBar, SampleCallback, sample_hook
@@ -248,6 +250,11 @@ def run(
     signal_dict: dict[str, FloatArray] = {}
     q, v = spec.q0, spec.v0
     k, t, count = 0, 0.0, 0
+    # the joint torque sensor, refreshed at each sample from the state and the input held until
+    # then (nothing before the run)
+    sensor = spec.context.joint_torque_sensor
+    refresh = sensor.attach(plant, steps) if isinstance(sensor, JointTorqueSensor) else None
+    tau = np.zeros(nv)
     source = f"{type(controller).__name__}.compute() result"
 
     kernel: compiled.KernelRun | None = None
@@ -290,6 +297,8 @@ def run(
                 if not state.dot(state) < max_state_sq:
                     raise _DivergedError(t + dt, "")
             t = k * dt  # == spec.t[k], bit for bit
+            if refresh is not None:
+                refresh(k, t, q, v, x, tau)
             tau_cmd = compute(t, q, v, ref)
             if k == 0:
                 tau_cmd = check_command(tau_cmd, (nv,), source)

@@ -35,6 +35,7 @@ from ctkit.exceptions import (
 )
 from ctkit.model import RobotModel
 from ctkit.sim.friction import FrictionOption, JointFriction, resolve_friction
+from ctkit.sim.joint_torque import JointTorqueSensor
 from ctkit.sim.plant import Actuation, GravityCompensation, JointStops
 from ctkit.sim.progress import SampleCallback
 from ctkit.sim.steppers import INTEGRATORS
@@ -270,17 +271,23 @@ def build_spec(
     limit = resolve_torque_limit(options.torque_limit, plant)
     constant, function = _split_disturbance(task.disturbance, nv)
     simulated, actuation = plant, None
+    asked = n_sub
     if options.actuator is not None:
-        actuation = Actuation(options.actuator, plant)
+        actuation = Actuation(options.actuator, plant, start, start_v)
         actuation.check_signals(controller.signal_names)
         simulated = actuation.model
         limit = actuation.command_limit(limit)
+        # a series elastic actuator's springs set the step (on the plant as simulated)
+        n_sub = actuation.substeps(dt, n_sub, asked, options.integrator)
+        if n_sub > asked:
+            check_substeps(n_sub, "actuator", options.actuator, dt)
+            check_plant_steps(steps, n_sub, options.plant_dt, dt, options.integrator)
     # on the plant as simulated (a drive's N² J_m is part of the inertia that sets the step)
-    asked = n_sub
+    before = n_sub
     friction, n_sub = resolve_friction(
         options.friction, simulated, dt, n_sub, None if actuation is None else actuation.damping
     )
-    if n_sub > asked:
+    if n_sub > before:
         check_substeps(n_sub, "friction", options.friction, dt)
     # tuned on the plant as simulated: a drive's reflected inertia N² J_m is part of the mass
     stops = _stops(simulated, options.joint_limits, dt / n_sub, t, q_ref)
@@ -293,6 +300,7 @@ def build_spec(
         dt=dt,
         cartesian=task.cartesian,
         force_sensor=task.contact,
+        joint_torque_sensor=JointTorqueSensor(simulated) if actuation is None else actuation.sensor,
     )
     return RunSpec(
         plant=simulated,
