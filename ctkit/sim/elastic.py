@@ -31,11 +31,17 @@ h = dt / n_sub is shortened (n_sub raised) until
 the same product the joint stops keep (ω h = 0.5). For RK4 the undamped mode's amplification
 per step is then |R(i ω h)| = 1 − (ω h)⁶/144 + … = 1 − 1.1e-4 (numerical damping of 0.14 % per
 oscillation period at ρ = 0.5) and its phase error (ω h)⁵/120 = 2.6e-4 rad a step, well inside
-RK4's stability bound ω h < 2√2. For semi-implicit Euler the term's update is the symplectic
-one — the link's velocity, then its angle, then the motor's velocity (implicit in its own
-damping: θ̇ ← (B θ̇ + h (τ_m − K (θ − q) + D q̇)) / (B + h (B_m + D))), then its angle — so the
-undamped mode keeps its energy (bounded, no drift) and oscillates at ω̃ with
-2 sin(ω̃ h / 2) = ω h: 1 % fast at ω h = 0.5 ((ω h)²/24), stable below ω h = 2. The adaptive
+RK4's stability bound ω h < 2√2. For semi-implicit Euler the term's update completes the
+symplectic (kick, then drift) step of the loop's: the link's velocity and the motor's are
+kicked by the forces at the same positions (q_n, θ_n), then both angles drift with the new
+velocities. The loop kicks the link and drifts q; the term then kicks the motor at
+q_n = q_{n+1} − h q̇_{n+1}, implicitly in its own damping,
+
+    θ̇_{n+1} = (B θ̇_n + h (τ_m − K (θ_n − q_n) + D q̇_{n+1})) / (B + h (B_m + D)),
+
+and drifts θ_{n+1} = θ_n + h θ̇_{n+1}. Undamped, the mode keeps its energy to O(ω h) with no
+drift (a symplectic map) and oscillates at ω̃ with 2 sin(ω̃ h / 2) = ω h: 1 % fast at
+ω h = 0.5 ((ω h)²/24), stable below ω h = 2. The adaptive
 integrator sets its own steps (no rule applies; its evaluation budget stops a hopeless one).
 
 A spring the plant step cannot resolve with at most :data:`AUTO_SUBSTEPS` times the substeps the
@@ -183,10 +189,11 @@ class ElasticJoints(Term):
     def euler_state(
         self, t: float, q: FloatArray, v: FloatArray, x: FloatArray, u: FloatArray, h: float
     ) -> FloatArray:
-        """θ̇ ← (B θ̇ + h (τ_m − K (θ − q) + D q̇)) / (B + h (B_m + D)), then θ ← θ + h θ̇.
+        """θ̇ ← (B θ̇ + h (τ_m − K (θ − q_n) + D q̇)) / (B + h (B_m + D)), then θ ← θ + h θ̇.
 
-        The symplectic update after the link's (q and q̇ are the step's new ones), implicit in
-        the motor's own damping (see the module).
+        The symplectic update after the link's: ``q`` and ``q̇`` are the step's new ones, so the
+        motor is kicked at the link's old angle q_n = q − h q̇ (see the module), implicitly in
+        its own damping.
         """
         n = self.size
         theta, omega = x[..., :n], x[..., n:]
@@ -194,8 +201,10 @@ class ElasticJoints(Term):
             qe, ve, motor = q, v, u
         else:
             qe, ve, motor = q[..., self.q_index], v[..., self.v_index], u[..., self.v_index]
+        before = qe - h * ve
         omega = (
-            self.inertia * omega + h * (motor - self.stiffness * (theta - qe) + self.damping * ve)
+            self.inertia * omega
+            + h * (motor - self.stiffness * (theta - before) + self.damping * ve)
         ) / (self.inertia + h * (self.motor_damping + self.damping))
         return np.concatenate((theta + h * omega, omega), axis=-1)
 
