@@ -144,6 +144,33 @@ class ElasticJoints(Term):
         q = np.zeros(plant.nq) if q0 is None else q0
         v = np.zeros(plant.nv) if v0 is None else v0
         self.x0: FloatArray = np.concatenate((q[self.q_index], v[self.v_index]))
+        force, rate = self._linear_maps(plant.nq, plant.nv)
+        width = 2 * self.size + plant.nq + plant.nv
+        self._joint = np.ascontiguousarray(np.hstack((force, rate[:width])))
+        self._input = np.ascontiguousarray(rate[width:])
+        self._stage: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = None
+        self._held: tuple[FloatArray, FloatArray] | None = None
+
+    def _linear_maps(self, nq: int, nv: int) -> tuple[FloatArray, FloatArray]:
+        """F and R: τ_s = (x, q, q̇) F on every joint, ẋ = (x, q, q̇, u) R (see the methods).
+
+        Rows: θ_E, θ̇_E (2 n_E), q (nq), q̇ (nv), and for R the input u (nv).
+        """
+        n, e = self.size, np.arange(self.size)
+        k, d = self.stiffness, self.damping
+        force = np.zeros((2 * n + nq + nv, nv))
+        force[e, self.v_index] = k
+        force[n + e, self.v_index] = d
+        force[2 * n + self.q_index, self.v_index] = -k
+        force[2 * n + nq + self.v_index, self.v_index] = -d
+        rate = np.zeros((2 * n + nq + 2 * nv, 2 * n))
+        rate[n + e, e] = 1.0  # d θ / dt = θ̇
+        # d θ̇ / dt = (u − B_m θ̇ − τ_s) / B
+        spring = force[:, self.v_index]  # τ_s of the elastic joints, (x, q, q̇) ↦ (n_E,)
+        rate[: 2 * n + nq + nv, n:] = -spring / self.inertia
+        rate[n + e, n + e] -= self.motor_damping / self.inertia
+        rate[2 * n + nq + nv + self.v_index, n + e] = 1.0 / self.inertia
+        return force, rate
 
     def __bool__(self) -> bool:
         return self.size > 0
@@ -160,15 +187,19 @@ class ElasticJoints(Term):
     def apply(
         self, t: float, q: FloatArray, v: FloatArray, x: FloatArray | None, tau: FloatArray
     ) -> FloatArray:
-        """τ + τ_s on the elastic joints [N·m]."""
+        """τ + τ_s on the elastic joints [N·m].
+
+        For the hot loop, one product (x, q, q̇) G gives both τ_s on every joint (K and D on
+        the elastic joints' columns, 0 on the rigid ones) and the state's rate but for the
+        input's part, which :meth:`rate` then reuses when it is asked at the same arrays
+        (every integrator asks for a stage's force and rate on the very same objects, and none
+        modifies them in place; the term keeps them, so their identity is theirs).
+        """
         if x is None:
             raise InvalidParameterError("x", x, "the elastic joints' force needs their state")
-        spring = self.spring_torque(q, v, x)
-        if self.whole:
-            return np.asarray(tau + spring)
-        out = np.array(tau)
-        out[..., self.v_index] += spring
-        return out
+        both = np.concatenate((x, q, v), axis=-1) @ self._joint
+        self._stage = (x, q, v, both)
+        return np.asarray(tau + both[..., : self.nv])
 
     def initial_state(self, lead: tuple[int, ...]) -> FloatArray:
         """x(0) = (q(0), q̇(0)) on the elastic joints: the springs relaxed."""
@@ -177,14 +208,20 @@ class ElasticJoints(Term):
     def rate(
         self, t: float, q: FloatArray, v: FloatArray, x: FloatArray, u: FloatArray
     ) -> FloatArray:
-        """ẋ = (θ̇, (τ_m − B_m θ̇ − τ_s) / B) under the held motor torque ``u`` [N·m]."""
-        n = self.size
-        omega = x[..., n:]
-        motor = u if self.whole else u[..., self.v_index]
-        spring = self.spring_torque(q, v, x)
-        return np.concatenate(
-            (omega, (motor - self.motor_damping * omega - spring) / self.inertia), axis=-1
-        )
+        """ẋ = (θ̇, (τ_m − B_m θ̇ − τ_s) / B) under the held motor torque ``u`` [N·m].
+
+        Linear: (x, q, q̇) R_s + u R_u, the first product :meth:`apply`'s at the same arrays,
+        the second once per held input (the same object over a control period).
+        """
+        stage = self._stage
+        if stage is not None and stage[0] is x and stage[1] is q and stage[2] is v:
+            state = stage[3][..., self.nv :]
+        else:
+            state = np.concatenate((x, q, v), axis=-1) @ self._joint[:, self.nv :]
+        held = self._held
+        if held is None or held[0] is not u:
+            held = self._held = (u, u @ self._input)
+        return np.asarray(state + held[1])
 
     def euler_state(
         self, t: float, q: FloatArray, v: FloatArray, x: FloatArray, u: FloatArray, h: float
@@ -273,4 +310,5 @@ class ElasticJoints(Term):
         stacked = object.__new__(cls)
         stacked.__dict__.update(first.__dict__)
         stacked.x0 = np.stack([term.x0 for term in rows])
+        stacked._stage = stacked._held = None
         return stacked
