@@ -69,7 +69,7 @@ from ctkit.sim.terms import Batch, Term
 __all__ = ["AUTO_SUBSTEPS", "SPRING_STEP", "ElasticJoints"]
 
 SPRING_STEP = 0.5
-"""ρ: the largest h max(ω, c) a fixed plant step may give an elastic joint's mode [-]."""
+"""The largest h max(ω, c) (ρ) a fixed plant step may give an elastic joint's mode [-]."""
 
 AUTO_SUBSTEPS = 32
 """How many times the substeps the run asked for the springs may take on their own [-]."""
@@ -145,8 +145,13 @@ class ElasticJoints(Term):
         v = np.zeros(plant.nv) if v0 is None else v0
         self.x0: FloatArray = np.concatenate((q[self.q_index], v[self.v_index]))
         force, rate = self._linear_maps(plant.nq, plant.nv)
-        width = 2 * self.size + plant.nq + plant.nv
-        self._joint = np.ascontiguousarray(np.hstack((force, rate[:width])))
+        width = self._width = 2 * self.size + plant.nq + plant.nv
+        # (x, q, q̇, τ) ↦ (τ + τ_s, the rate's state part): τ passes through the identity
+        linear = np.zeros((width + plant.nv, plant.nv + 2 * self.size))
+        linear[:width, : plant.nv] = force
+        linear[width:, : plant.nv] = np.eye(plant.nv)
+        linear[:width, plant.nv :] = rate[:width]
+        self._joint: FloatArray = linear
         self._input = np.ascontiguousarray(rate[width:])
         self._stage: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = None
         self._held: tuple[FloatArray, FloatArray] | None = None
@@ -189,17 +194,17 @@ class ElasticJoints(Term):
     ) -> FloatArray:
         """τ + τ_s on the elastic joints [N·m].
 
-        For the hot loop, one product (x, q, q̇) G gives both τ_s on every joint (K and D on
-        the elastic joints' columns, 0 on the rigid ones) and the state's rate but for the
+        For the hot loop, one product (x, q, q̇, τ) G gives both τ + τ_s on every joint (K and D
+        on the elastic joints' columns, 0 on the rigid ones) and the state's rate but for the
         input's part, which :meth:`rate` then reuses when it is asked at the same arrays
         (every integrator asks for a stage's force and rate on the very same objects, and none
         modifies them in place; the term keeps them, so their identity is theirs).
         """
         if x is None:
             raise InvalidParameterError("x", x, "the elastic joints' force needs their state")
-        both = np.concatenate((x, q, v), axis=-1) @ self._joint
+        both = np.concatenate((x, q, v, tau), axis=-1) @ self._joint
         self._stage = (x, q, v, both)
-        return np.asarray(tau + both[..., : self.nv])
+        return np.asarray(both[..., : self.nv])
 
     def initial_state(self, lead: tuple[int, ...]) -> FloatArray:
         """x(0) = (q(0), q̇(0)) on the elastic joints: the springs relaxed."""
@@ -217,7 +222,7 @@ class ElasticJoints(Term):
         if stage is not None and stage[0] is x and stage[1] is q and stage[2] is v:
             state = stage[3][..., self.nv :]
         else:
-            state = np.concatenate((x, q, v), axis=-1) @ self._joint[:, self.nv :]
+            state = np.concatenate((x, q, v), axis=-1) @ self._joint[: self._width, self.nv :]
         held = self._held
         if held is None or held[0] is not u:
             held = self._held = (u, u @ self._input)

@@ -16,14 +16,14 @@ A joint torque sensor sits between the actuator (motor and gear) and the link. I
 The sensor is read at the control sample t_k, before the controller's new command acts: τ_m is
 the input held over the period that ends at t_k (u_{k−1}; 0 at t_0, nothing was commanded
 before the run), q̈ the plant's acceleration at t_k under it (t_k⁻: where the command jumps, a
-sampled sensor reads the torque just before). No noise or bias here (:mod:`ctkit.sensing` adds
+sampled sensor reads the torque just before). No noise or bias here (``ctkit.sensing`` adds
 them, one mechanism for every sensor).
 
 Every plant driven by torque has one: ``RunContext.joint_torque_sensor`` (``None`` for a DC
 motor, whose input is a voltage: its torque is the ``motor_torque`` signal). Both loops refresh
-it from the true state at every sample before ``compute`` (one call, :meth:`JointTorqueSensor.
-refresh`); the values are computed when read (a rigid joint with rotor inertia costs one ABA
-then). A run with a series elastic actuator logs them as ``signals["joint_torque"]``,
+it from the true state at every sample before ``compute`` (one call,
+:meth:`JointTorqueSensor.refresh`); the values are computed when read (a rigid joint with rotor
+inertia costs one ABA then; a run that logs them computes that one at every sample). A run with a series elastic actuator logs them as ``signals["joint_torque"]``,
 ``["motor_position"]`` and ``["motor_velocity"]`` ``(steps, nv)``, the values the controller
 could read at each sample. In a batch each scenario's sensor reads its own row ``(nv,)`` of the
 batch's (:attr:`JointTorqueSensor.batch`, whose methods return ``(B, nv)``), so a controller

@@ -150,7 +150,16 @@ def simulate(
             plant takes no torque command), ``torque_limit`` is ``None``, and ``signals`` gain
             ``motor_voltage`` and ``motor_voltage_cmd`` (applied and commanded voltage [V]),
             ``motor_current`` [A] and ``motor_torque`` [N·m]. Its full model integrates the
-            currents with every integrator (RK4 then takes substeps no longer than L/R).
+            currents with every integrator (RK4 then takes substeps no longer than L/R). A
+            :class:`~ctkit.actuators.SeriesElasticActuator` puts a spring between each motor
+            and its link (:mod:`ctkit.sim.elastic`): the command is the motor torque (``tau``,
+            ``tau_cmd``; saturated to the smaller of its ``torque_limit`` and
+            ``torque_limit``), the motors' angles and velocities are integrated with the arm
+            (the fixed step shortened for stiff springs, or the run refused, naming the
+            joint), and ``signals`` gain ``joint_torque`` (the spring torque τ_s [N·m]),
+            ``motor_position`` and ``motor_velocity``: the joint torque sensor's readings
+            (:mod:`ctkit.sim.joint_torque`), which the controller reads at each sample as
+            ``context.joint_torque_sensor``.
         joint_limits: ``"urdf"``: hard stops at the model's finite position limits (see
             :class:`~ctkit.sim.plant.JointStops`), and ``signals["limit_violation"]``
             ``(steps, nv)`` [rad], the signed excess beyond the limits (0 inside); ``None``
