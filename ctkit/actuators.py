@@ -65,6 +65,7 @@ __all__ = [
     "JointActuation",
     "MotorOrder",
     "SeriesElasticActuator",
+    "SpringStart",
     "actuated_model",
     "effective_drive",
     "joint_actuation",
@@ -72,6 +73,8 @@ __all__ = [
 
 MotorOrder = Literal["full", "reduced"]
 _ORDERS = ("full", "reduced")
+SpringStart = Literal["relaxed", "static"]
+_STARTS = ("relaxed", "static")
 
 
 class JointActuation(NamedTuple):
@@ -309,8 +312,11 @@ class SeriesElasticActuator:
     :class:`GearedDrive` of ratio 1 (B on M's diagonal, B_m in the damping). The command is the
     motor torque τ_m [N·m], saturated to ``torque_limit`` (and to ``simulate``'s ``torque_limit``
     when both are given: the smaller of the two per joint). The motor starts with its spring
-    relaxed, θ(0) = q(0) and θ̇(0) = q̇(0). Elastic joints must be single-coordinate (revolute or
-    prismatic) joints.
+    relaxed, θ(0) = q(0) (``start="relaxed"``), or deflected by the torque that holds the link
+    at rest at q(0) (``start="static"``: θ(0) = q(0) + τ_hold/K with τ_hold = g(q0) − g_gc(q0)
+    + τ_D,const, gravity less the file's gravity compensation plus the constant disturbance);
+    θ̇(0) = q̇(0) either way. Elastic joints must be single-coordinate (revolute or prismatic)
+    joints.
 
     Each parameter is a scalar (every joint alike) or one value per joint ``(nv,)``; the
     attributes are float arrays of one common shape: ``(nv,)`` when a parameter is given per
@@ -323,6 +329,7 @@ class SeriesElasticActuator:
         motor_damping: B_m [N·m·s/rad], >= 0, on the link side.
         torque_limit: the motor torque limit |τ_m| <= limit [N·m] (``np.inf``: none).
         elastic: whether each joint has a spring (K finite), bool.
+        start: ``"relaxed"`` or ``"static"``: the springs' deflection at the start.
     """
 
     def __init__(
@@ -334,6 +341,7 @@ class SeriesElasticActuator:
         torque_limit: ArrayLike | None = None,
         *,
         dof: int | None = None,
+        start: SpringStart = "relaxed",
     ) -> None:
         """Check and store the actuator's parameters.
 
@@ -345,6 +353,8 @@ class SeriesElasticActuator:
             motor_damping: B_m >= 0 [N·m·s/rad], the motor's viscous friction (link side).
             torque_limit: the motor torque limit > 0 [N·m] (``np.inf`` or ``None``: none).
             dof: the number of joints, to make every attribute ``(dof,)``.
+            start: ``"relaxed"`` (θ(0) = q(0)) or ``"static"`` (the springs hold the links
+                at rest at q(0): see the class).
 
         Raises:
             ShapeError: a parameter is neither a scalar nor a vector, or the vectors differ in
@@ -352,6 +362,9 @@ class SeriesElasticActuator:
             InvalidParameterError: a value is out of range; the message names the parameter,
                 the joint (its index) and the fix.
         """
+        if start not in _STARTS:
+            raise InvalidParameterError("start", start, f"expected one of {_STARTS}")
+        self.start: SpringStart = start
         given = {
             "stiffness": _sea_values(stiffness, "stiffness", infinite=True),
             "damping": _sea_values(damping, "damping"),
@@ -400,6 +413,7 @@ class SeriesElasticActuator:
     def __repr__(self) -> str:
         limit = self.torque_limit
         shown = "" if np.all(np.isinf(limit)) else f", limit={_text(limit)}"
+        shown += "" if self.start == "relaxed" else f", start={self.start!r}"
         return (
             f"SeriesElasticActuator(K={_text(self.stiffness)}, D={_text(self.damping)}, "
             f"B={_text(self.motor_inertia)}, B_m={_text(self.motor_damping)}{shown})"
@@ -423,6 +437,7 @@ class SeriesElasticActuator:
             self.motor_damping,
             None if np.all(np.isinf(limit)) else limit,
             dof=nv,
+            start=self.start,
         )
 
     def motor_torque_limit(self, nv: int) -> FloatArray | None:

@@ -362,3 +362,23 @@ def test_the_motor_torque_limit_saturates_the_command(lab: ctkit.RobotModel) -> 
         torque_limit=2.0,
     )
     np.testing.assert_array_equal(result.tau[-1], [1.0, 2.0])  # the smaller of the two limits
+
+
+def test_a_static_start_holds_the_arm_at_rest(lab: ctkit.RobotModel) -> None:
+    """start="static": the springs start deflected by g(q0)/K, so τ_m = g(q0) holds the lab
+    arm still under gravity (a relaxed start rings at the spring mode)."""
+    q0 = np.array([0.4, -0.3])
+    hold = lab.gravity(q0)
+    runs = {}
+    for start in ("relaxed", "static"):
+        sea = SeriesElasticActuator([800.0, np.inf], 1.0, motor_inertia=0.03, start=start)
+        runs[start] = ctkit.simulate(
+            lab, Schedule(hold), SetPoint(q0), 0.2, q0=q0, friction=None, actuator=sea
+        )
+    static = runs["static"]
+    np.testing.assert_allclose(static.q, np.tile(q0, (static.t.size, 1)), atol=1e-12)
+    np.testing.assert_allclose(static.signals["joint_torque"][:, 0], hold[0], rtol=1e-12)
+    # relaxed, the spring rings about g/K from 0: its deflection overshoots toward 2 g/K
+    relaxed = runs["relaxed"]
+    deflection = relaxed.signals["motor_position"][:, 0] - relaxed.q[:, 0]
+    assert np.max(deflection) / (hold[0] / 800.0) > 1.5  # (damped by D: 1.7)

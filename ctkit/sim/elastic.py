@@ -13,7 +13,9 @@ control period). :class:`ElasticJoints` is the plant term (:class:`~ctkit.sim.te
 state is x = (θ_E, θ̇_E) of the elastic joints E, its force τ_s on the links, its rate
 ẋ = (θ̇, (τ_m − B_m θ̇ − τ_s)/B); the held command reaches the elastic joints only through it
 (the input map's gain is 0 there, 1 on the rigid joints, which are a drive of ratio 1 with B on
-M's diagonal). The state starts relaxed, θ(0) = q(0), θ̇(0) = q̇(0).
+M's diagonal). The state starts relaxed, θ(0) = q(0), or (``start="static"``) deflected by
+the torque that holds the links at rest (:func:`static_torque`), θ(0) = q(0) + τ_hold/K;
+θ̇(0) = q̇(0).
 
 **The plant step.** One joint against its link is a two-mass oscillator: with m the link's
 effective inertia, the relative coordinate δ = θ − q obeys δ̈ + c δ̇ + ω² δ = (forcing), with
@@ -57,6 +59,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
 from ctkit._validation import FloatArray
@@ -66,7 +69,7 @@ from ctkit.model import RobotModel
 from ctkit.sim.friction import effective_inertia
 from ctkit.sim.terms import Batch, Term
 
-__all__ = ["AUTO_SUBSTEPS", "SPRING_STEP", "ElasticJoints"]
+__all__ = ["AUTO_SUBSTEPS", "SPRING_STEP", "ElasticJoints", "static_torque"]
 
 SPRING_STEP = 0.5
 """The largest h max(ω, c) (ρ) a fixed plant step may give an elastic joint's mode [-]."""
@@ -104,8 +107,12 @@ class ElasticJoints(Term):
         plant: RobotModel,
         q0: FloatArray | None = None,
         v0: FloatArray | None = None,
+        load: FloatArray | None = None,
     ) -> None:
         """The elastic joints of ``actuator`` on ``plant`` (as simulated), starting at (q0, v0).
+
+        ``load`` is the constant disturbance τ_D,const ``(nv,)`` [N·m], which a ``"static"``
+        start holds with gravity (see :class:`~ctkit.actuators.SeriesElasticActuator`).
 
         Raises:
             ShapeError: a per-joint parameter does not have ``plant.nv`` entries.
@@ -143,7 +150,10 @@ class ElasticJoints(Term):
         self.whole = self.size == plant.nv and plant.nq == plant.nv
         q = np.zeros(plant.nq) if q0 is None else q0
         v = np.zeros(plant.nv) if v0 is None else v0
-        self.x0: FloatArray = np.concatenate((q[self.q_index], v[self.v_index]))
+        theta = q[self.q_index]
+        if bound.start == "static":
+            theta = theta + static_torque(plant, q, load)[self.v_index] / self.stiffness
+        self.x0: FloatArray = np.concatenate((theta, v[self.v_index]))
         force, rate = self._linear_maps(plant.nq, plant.nv)
         width = self._width = 2 * self.size + plant.nq + plant.nv
         # (x, q, q̇, τ) ↦ (τ + τ_s, the rate's state part): τ passes through the identity
@@ -317,3 +327,16 @@ class ElasticJoints(Term):
         stacked.x0 = np.stack([term.x0 for term in rows])
         stacked._stage = stacked._held = None
         return stacked
+
+
+def static_torque(plant: RobotModel, q: FloatArray, load: FloatArray | None = None) -> FloatArray:
+    """τ_hold = g(q) − g_gc(q) + τ_D,const ``(nv,)`` [N·m]: what holds the links at rest at q.
+
+    g is the plant's gravity torque, g_gc the file's gravity compensation (MJCF ``gravcomp``)
+    and τ_D,const the constant disturbance ``load`` (``None``: none).
+    """
+    hold = plant.gravity(q)
+    if plant.gravcomp_model is not None:
+        model = plant.gravcomp_model
+        hold = hold - pin.computeGeneralizedGravity(model, model.createData(), q)
+    return np.asarray(hold if load is None else hold + load)

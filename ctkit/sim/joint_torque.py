@@ -23,11 +23,12 @@ Every plant driven by torque has one: ``RunContext.joint_torque_sensor`` (``None
 motor, whose input is a voltage: its torque is the ``motor_torque`` signal). Both loops refresh
 it from the true state at every sample before ``compute`` (one call,
 :meth:`JointTorqueSensor.refresh`); the values are computed when read (a rigid joint with rotor
-inertia costs one ABA then; a run that logs them computes that one at every sample). A run with a series elastic actuator logs them as ``signals["joint_torque"]``,
-``["motor_position"]`` and ``["motor_velocity"]`` ``(steps, nv)``, the values the controller
-could read at each sample. In a batch each scenario's sensor reads its own row ``(nv,)`` of the
-batch's (:attr:`JointTorqueSensor.batch`, whose methods return ``(B, nv)``), so a controller
-computes in a batch what it computes alone.
+inertia costs one ABA then; a run that logs them computes that one at every sample). A run with
+a series elastic actuator logs them as ``signals["joint_torque"]``, ``["motor_position"]`` and
+``["motor_velocity"]`` ``(steps, nv)``, the values the controller could read at each sample. In
+a batch each scenario's sensor reads its own row ``(nv,)`` of the batch's
+(:attr:`JointTorqueSensor.batch`, whose methods return ``(B, nv)``), so a controller computes
+in a batch what it computes alone.
 """
 
 from __future__ import annotations

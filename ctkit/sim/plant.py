@@ -105,8 +105,12 @@ class Actuation(Term):
         plant: RobotModel,
         q0: FloatArray | None = None,
         v0: FloatArray | None = None,
+        load: FloatArray | None = None,
     ) -> None:
         """Bind ``actuator`` to ``plant``; a series elastic actuator's motors start at (q0, v0).
+
+        ``load`` is the constant disturbance [N·m], which a series elastic actuator's
+        ``start="static"`` holds.
 
         Raises:
             ShapeError: a per-joint parameter does not fit the plant's ``nv``.
@@ -123,7 +127,7 @@ class Actuation(Term):
         )
         self.elastic: ElasticJoints | None = None
         if isinstance(actuator, SeriesElasticActuator):
-            elastic = ElasticJoints(actuator, self.model, q0, v0)
+            elastic = ElasticJoints(actuator, self.model, q0, v0, load)
             self.elastic = elastic if elastic else None
         self.sensor: JointTorqueSensor | None = (
             None

@@ -273,7 +273,7 @@ def build_spec(
     simulated, actuation = plant, None
     asked = n_sub
     if options.actuator is not None:
-        actuation = Actuation(options.actuator, plant, start, start_v)
+        actuation = Actuation(options.actuator, plant, start, start_v, constant)
         actuation.check_signals(controller.signal_names)
         simulated = actuation.model
         limit = actuation.command_limit(limit)
