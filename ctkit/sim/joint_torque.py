@@ -95,9 +95,7 @@ class JointTorqueSensor:
         self.logs = logs
         self.batch: JointTorqueSensor | None = None
         self.row = 0
-        self._euclidean = plant.is_euclidean
-        self._neutral = plant.neutral()
-        self._difference = plant.unchecked.difference
+        self._model = plant
         self._rigid_inertia = bool(np.any(self.inertia > 0.0))
         self._plant: Plant | None = None
         self._columns = slice(0, 0)
@@ -106,6 +104,12 @@ class JointTorqueSensor:
             None
         )
         self._cache: dict[str, FloatArray] = {}
+
+    def __getstate__(self) -> dict[str, object]:
+        """The sensor without its loop (a run's plant and sample do not travel)."""
+        state = dict(self.__dict__)
+        state.update(_plant=None, _sample=None, _cache={}, batch=None)
+        return state
 
     # ------------------------------------------------------------------ the loops
     def attach(self, plant: Plant, steps: int) -> Refresh:
@@ -215,7 +219,7 @@ class JointTorqueSensor:
         sample, a batch, a run's samples).
         """
         torque = transmitted_torque(u, v, a, self.inertia, self.damping)
-        position = q if self._euclidean else self._coordinates(q)
+        position = q if self._model.is_euclidean else self._coordinates(q)
         velocity = v
         elastic = self.elastic
         if elastic is not None and own is not None:
@@ -237,7 +241,8 @@ class JointTorqueSensor:
     def _coordinates(self, q: FloatArray) -> FloatArray:
         """The joint coordinates θ with q = neutral ⊕ θ, for any leading shape of ``q``."""
         rows = q.reshape(-1, q.shape[-1])
-        out = np.array([self._difference(self._neutral, row) for row in rows])
+        neutral, difference = self._model.neutral(), self._model.unchecked.difference
+        out = np.array([difference(neutral, row) for row in rows])
         return out.reshape(*q.shape[:-1], self.nv)
 
     def signals(
