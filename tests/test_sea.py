@@ -90,7 +90,7 @@ def test_spring_mode_frequency_matches_the_two_mass_oscillator(
     deflection = result.signals["motor_position"][:, 0] - result.q[:, 0]
     rate = result.signals["motor_velocity"][:, 0] - result.v[:, 0]
     measured = crossing_frequency(result.t[1:], rate[1:])
-    assert measured == pytest.approx(expected, rel=2e-5)
+    assert measured == pytest.approx(expected, rel=1e-6)  # (measured: 5e-8, 1e-7)
     closed = torque / (0.04 * expected**2) * (1.0 - np.cos(expected * result.t))
     np.testing.assert_allclose(deflection, closed, atol=1e-6 * np.max(closed))
     np.testing.assert_allclose(result.signals["joint_torque"][:, 0], 400.0 * deflection, rtol=1e-12)
@@ -243,12 +243,17 @@ def test_mixed_elastic_and_rigid_joints_against_the_spong_model(
     )
 
 
-def test_serial_and_batch_agree_with_the_sensor_readings(lab: ctkit.RobotModel) -> None:
+@pytest.mark.parametrize(
+    ("integrator", "tolerance"), [("rk4", 1e-12), ("euler", 1e-12), ("adaptive", 1e-7)]
+)
+def test_serial_and_batch_agree_with_the_sensor_readings(
+    lab: ctkit.RobotModel, integrator: str, tolerance: float
+) -> None:
     """The batch gives every scenario its serial run; the context sensor read in ``compute``
     gives exactly the logged signals, in both loops (each scenario its own row, ``(nv,)``)."""
     sea = SeriesElasticActuator([800.0, np.inf], 1.0, motor_inertia=0.03, motor_damping=0.1)
     starts = [np.array([0.1, 0.0]), np.array([0.0, 0.3])]
-    options = {"actuator": sea, "integrator": "rk4"}
+    options = {"actuator": sea, "integrator": integrator}
     serial = []
     for q0 in starts:
         controller = Schedule(np.array([2.0, 0.5]), until=0.1)
@@ -261,12 +266,12 @@ def test_serial_and_batch_agree_with_the_sensor_readings(lab: ctkit.RobotModel) 
         lab, controllers, SetPoint([0.0, 0.0]), 0.2, q0s=starts, threads=1, **options
     )
     for controller, one, alone in zip(controllers, batch, serial, strict=True):
-        np.testing.assert_allclose(one.q, alone.q, atol=1e-12)
+        np.testing.assert_allclose(one.q, alone.q, atol=tolerance)
         readings = np.array(controller.readings)
         assert readings.shape == (one.t.size, 3, 2)
         for i, name in enumerate(("joint_torque", "motor_position", "motor_velocity")):
             np.testing.assert_array_equal(readings[:, i], one.signals[name])
-            np.testing.assert_allclose(one.signals[name], alone.signals[name], atol=1e-9)
+            np.testing.assert_allclose(one.signals[name], alone.signals[name], atol=1e3 * tolerance)
 
 
 @pytest.mark.parametrize(
