@@ -264,6 +264,22 @@ class MarginalStabilityWarning(CtkitWarning):
     """Gains sit on a stability boundary (a Routh–Hurwitz condition holds with equality)."""
 
 
+class TorqueLoopBandwidthWarning(CtkitWarning):
+    """A joint torque loop is not faster than the outer loop it serves (time-scale separation).
+
+    The singular-perturbation design of :class:`~ctkit.controllers.JointTorqueLoop` treats the
+    inner torque loop as instantaneous; :func:`ctkit.gains.check_torque_loop_bandwidth` warns
+    when its locked-link bandwidth ω_τ is below ``separation`` × the outer loop's ωn.
+
+    Attributes:
+        joints: the joints whose torque loop is too slow.
+    """
+
+    def __init__(self, message: str, joints: Sequence[int]) -> None:
+        self.joints = list(joints)
+        super().__init__(message)
+
+
 class InertiaError(RobotLoadError):
     """A link's inertial parameters are not those of a physical body.
 

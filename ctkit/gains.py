@@ -43,6 +43,7 @@ from ctkit.exceptions import (
     InvalidParameterError,
     MarginalStabilityWarning,
     ShapeError,
+    TorqueLoopBandwidthWarning,
     UnstableGainsError,
 )
 
@@ -709,3 +710,256 @@ def _require_positive_entries(values: FloatArray, name: str) -> None:
         raise InvalidParameterError(
             name, values[bad].tolist(), f"must be > 0 (joints {bad.tolist()})"
         )
+
+
+# ---------------------------------------------------------------------- joint torque loops
+#
+# An SEA joint with its link held fixed (q = q̇ = 0) under the torque loop of
+# :class:`ctkit.controllers.JointTorqueLoop`,
+#
+#     B θ̈ + B_m θ̇ + τ_s = τ_m,   τ_s = K θ + D θ̇,   τ_m = τ_d + K_τ (τ_d − τ_s) − D_τ K θ̇,
+#
+# (the loop's τ̇_s is the elastic part K (θ̇ − q̇)) has the closed-loop transfer function
+#
+#     τ_s / τ_d = (1 + K_τ)(D s + K) / (B s² + (B_m + (1 + K_τ) D + D_τ K) s + (1 + K_τ) K),
+#
+# a second-order low-pass of unit DC gain, natural frequency ω_τ = √((1 + K_τ) K / B) (the
+# locked-link bandwidth) and damping ratio ζ_τ = (B_m + (1 + K_τ) D + D_τ K) / (2 B ω_τ).
+
+TORQUE_LOOP_SEPARATION = 5.0
+"""The time-scale separation ω_τ / ωn below which :func:`check_torque_loop_bandwidth` warns.
+
+The outer loop (a CT with error dynamics s² + 2ζωn s + ωn²) is designed as if the torque loop
+were a perfect torque source; the inner loop's low-pass adds, at the outer loop's ωn, the phase
+lag atan2(2ζ_τ r⁻¹, 1 − r⁻²) with r = ω_τ/ωn: 16° for ζ_τ = 0.7 and 23° for ζ_τ = 1 at r = 5,
+which the outer loop's phase margin absorbs. Below r = 5 the inner loop's poles sit near the outer
+loop's and the rigid design no longer predicts the response.
+"""
+
+
+class TorqueLoopGains(NamedTuple):
+    """The gains of a joint torque loop, per joint ``(nv,)``.
+
+    Attributes:
+        gain: K_τ [-], the torque-error gain (0 on rigid joints).
+        derivative: D_τ [s], the torque-derivative gain (0 on rigid joints).
+    """
+
+    gain: FloatArray
+    derivative: FloatArray
+
+
+def stiffness_vector(stiffness: ArrayLike, size: int | None = None) -> FloatArray:
+    """Spring stiffnesses K [N·m/rad] per joint: > 0, ``np.inf`` for a rigid joint.
+
+    Args:
+        stiffness: a scalar or a vector.
+        size: the number of joints a scalar is repeated for (a vector must have it), or ``None``.
+
+    Raises:
+        InvalidParameterError: a stiffness is NaN, not > 0, or not a real number.
+        ShapeError: neither a scalar nor a vector (of ``size``).
+    """
+    try:
+        raw = np.asarray(stiffness)
+        if raw.dtype.kind not in "fiub":
+            raise TypeError(f"dtype {raw.dtype}")
+        values = np.array(raw, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InvalidParameterError("stiffness", stiffness, "expected real numbers") from exc
+    if values.ndim > 1:
+        raise ShapeError("stiffness", "scalar or (nv,)", values.shape)
+    if np.any(np.isnan(values)) or np.any(values <= 0.0):
+        raise InvalidParameterError(
+            "stiffness", stiffness, "K must be > 0 [N·m/rad] per joint (np.inf: a rigid joint)"
+        )
+    if size is None:
+        return values.reshape(-1)
+    if values.ndim == 0:
+        return np.full(size, float(values))
+    if values.shape != (size,):
+        raise ShapeError("stiffness", f"scalar or ({size},)", values.shape)
+    return values
+
+
+def torque_loop_gains(
+    stiffness: ArrayLike,
+    motor_inertia: ArrayLike,
+    bandwidth: ArrayLike,
+    damping_ratio: ArrayLike = 1.0,
+    *,
+    motor_damping: ArrayLike = 0.0,
+    spring_damping: ArrayLike = 0.0,
+) -> TorqueLoopGains:
+    """The torque-loop gains that give the locked-link loop ω_τ and ζ_τ.
+
+    K_τ = ω_τ² B / K − 1 and D_τ = (2 ζ_τ ω_τ B − B_m − (1 + K_τ) D) / K, from the locked-link
+    transfer function above (module section "joint torque loops"). Rigid joints (K = inf) get 0.
+
+    Args:
+        stiffness: K [N·m/rad] per joint (np.inf: rigid).
+        motor_inertia: B [kg·m²], link side, > 0.
+        bandwidth: ω_τ [rad/s], > 0; at least √(K/B), the open-loop spring mode (K_τ >= 0).
+        damping_ratio: ζ_τ, > 0.
+        motor_damping: B_m [N·m·s/rad], >= 0.
+        spring_damping: D [N·m·s/rad], >= 0.
+
+    Raises:
+        InvalidParameterError: a parameter out of range, ω_τ below √(K/B) (the loop would slow
+            the spring down: K_τ < 0), or the passive damping alone exceeding ζ_τ (D_τ < 0).
+        ShapeError: the per-joint arguments do not share one length.
+    """
+    size = _common_size(
+        stiffness, motor_inertia, bandwidth, damping_ratio, motor_damping, spring_damping
+    )
+    inertia, omega, zeta, friction, damping = _per_joint(
+        size,
+        motor_inertia=motor_inertia,
+        bandwidth=bandwidth,
+        damping_ratio=damping_ratio,
+        motor_damping=motor_damping,
+        spring_damping=spring_damping,
+    )
+    k = stiffness_vector(stiffness, size)
+    for values, name in ((inertia, "motor_inertia"), (omega, "bandwidth"), (zeta, "damping_ratio")):
+        _require_positive_entries(values, name)
+    for values, name in ((friction, "motor_damping"), (damping, "spring_damping")):
+        if np.any(values < 0.0):
+            raise InvalidParameterError(name, values.tolist(), "must be >= 0 per joint")
+    elastic = np.isfinite(k)
+    ks = np.where(elastic, k, 1.0)
+    gain = np.where(elastic, omega**2 * inertia / ks - 1.0, 0.0)
+    slow = np.flatnonzero(gain < 0.0)
+    if slow.size:
+        spring_mode = np.sqrt(ks / inertia)
+        raise InvalidParameterError(
+            "bandwidth",
+            omega[slow].tolist(),
+            f"below the open-loop spring mode √(K/B) = {spring_mode[slow].tolist()} rad/s of "
+            f"joints {slow.tolist()}: a torque loop this slow would need K_τ < 0; raise it",
+        )
+    derivative = np.where(
+        elastic, (2.0 * zeta * omega * inertia - friction - (1.0 + gain) * damping) / ks, 0.0
+    )
+    over = np.flatnonzero(derivative < 0.0)
+    if over.size:
+        raise InvalidParameterError(
+            "damping_ratio",
+            zeta[over].tolist(),
+            f"the motor and spring damping alone already exceed it on joints {over.tolist()} "
+            "(D_τ would be < 0): raise damping_ratio",
+        )
+    return TorqueLoopGains(gain=gain, derivative=derivative)
+
+
+def torque_loop_bandwidth(
+    stiffness: ArrayLike, motor_inertia: ArrayLike, gain: ArrayLike
+) -> FloatArray:
+    """The locked-link bandwidth ω_τ = √((1 + K_τ) K / B) [rad/s] per joint (inf where rigid).
+
+    Raises:
+        InvalidParameterError: K not > 0, B not > 0 on an elastic joint, or K_τ <= −1.
+        ShapeError: the arguments do not share one length.
+    """
+    size = _common_size(stiffness, motor_inertia, gain)
+    k = stiffness_vector(stiffness, size)
+    inertia, kt = _per_joint(size, motor_inertia=motor_inertia, gain=gain)
+    elastic = np.isfinite(k)
+    _require_positive_entries(inertia[elastic], "motor_inertia")
+    _require_positive_entries(1.0 + kt, "1 + gain")
+    ratio = np.divide((1.0 + kt) * k, inertia, out=np.full(k.shape, np.inf), where=elastic)
+    bandwidth: FloatArray = np.sqrt(ratio)
+    return bandwidth
+
+
+def torque_loop_polynomials(
+    stiffness: ArrayLike,
+    motor_inertia: ArrayLike,
+    gain: ArrayLike,
+    derivative: ArrayLike,
+    *,
+    motor_damping: ArrayLike = 0.0,
+    spring_damping: ArrayLike = 0.0,
+) -> tuple[FloatArray, FloatArray]:
+    """The locked-link transfer function τ_s/τ_d of each elastic joint's torque loop.
+
+    num(s) = (1 + K_τ)(D s + K),  den(s) = B s² + (B_m + (1 + K_τ) D + D_τ K) s + (1 + K_τ) K.
+
+    Args:
+        stiffness: K [N·m/rad] per joint, finite (an elastic joint).
+        motor_inertia: B [kg·m²].
+        gain: K_τ [-].
+        derivative: D_τ [s].
+        motor_damping: B_m [N·m·s/rad].
+        spring_damping: D [N·m·s/rad].
+
+    Returns:
+        ``(num, den)``, each ``(nv, 3)``: the coefficients of s², s, 1 per joint.
+
+    Raises:
+        InvalidParameterError: a stiffness is not finite and > 0.
+        ShapeError: the arguments do not share one length.
+    """
+    size = _common_size(stiffness, motor_inertia, gain, derivative, motor_damping, spring_damping)
+    k = stiffness_vector(stiffness, size)
+    if not np.all(np.isfinite(k)):
+        raise InvalidParameterError("stiffness", stiffness, "a rigid joint has no torque loop")
+    inertia, kt, dt, friction, damping = _per_joint(
+        size,
+        motor_inertia=motor_inertia,
+        gain=gain,
+        derivative=derivative,
+        motor_damping=motor_damping,
+        spring_damping=spring_damping,
+    )
+    loop = 1.0 + kt
+    num = np.stack([np.zeros_like(k), loop * damping, loop * k], axis=-1)
+    den = np.stack([inertia, friction + loop * damping + dt * k, loop * k], axis=-1)
+    return num, den
+
+
+def check_torque_loop_bandwidth(
+    torque_bandwidth: ArrayLike,
+    omega_n: ArrayLike,
+    *,
+    separation: float = TORQUE_LOOP_SEPARATION,
+    stacklevel: int = 2,
+) -> bool:
+    """Warn when a torque loop is not ``separation`` times faster than the outer loop.
+
+    The rule (see :data:`TORQUE_LOOP_SEPARATION`): ω_τ >= separation × ωn on every joint.
+
+    Args:
+        torque_bandwidth: ω_τ [rad/s] per joint (inf on rigid joints).
+        omega_n: the outer loop's natural frequency ωn [rad/s] per joint.
+        separation: the ratio asked for, > 0.
+        stacklevel: for :func:`warnings.warn`.
+
+    Returns:
+        Whether the rule holds on every joint.
+
+    Warns:
+        TorqueLoopBandwidthWarning: naming the joints, their ω_τ and ωn, and the fix.
+    """
+    ratio = require_positive(separation, "separation")
+    bandwidth = np.asarray(torque_bandwidth, dtype=np.float64).reshape(-1)
+    (omega,) = _per_joint(bandwidth.size, omega_n=omega_n)
+    slow = np.flatnonzero(bandwidth < ratio * omega)
+    if not slow.size:
+        return True
+    warnings.warn(
+        TorqueLoopBandwidthWarning(
+            f"the torque loop of joints {slow.tolist()} (ω_τ = {bandwidth[slow].tolist()} rad/s) "
+            f"is not {ratio:g}× faster than the outer loop (ωn = {omega[slow].tolist()} rad/s): "
+            "the rigid design does not hold; raise the torque-loop gain (ω_τ = √((1 + K_τ) K / B)) "
+            "or lower the outer loop's ωn",
+            slow.tolist(),
+        ),
+        stacklevel=stacklevel,
+    )
+    return False
+
+
+def _common_size(*values: ArrayLike) -> int:
+    """The length of the first vector among ``values`` (1 when all are scalars)."""
+    return next((int(np.size(value)) for value in values if np.ndim(value) == 1), 1)

@@ -12,6 +12,7 @@ from ctkit.controllers.computed_torque import (
     JointPID,
     PDGravity,
 )
+from ctkit.controllers.elastic import ElasticJointCT
 from ctkit.controllers.hybrid import HybridForceMotion
 from ctkit.controllers.impedance import CartesianImpedance, JointImpedance
 from ctkit.controllers.observers import DisturbanceEstimator, MomentumObserver, Observer
@@ -19,6 +20,7 @@ from ctkit.controllers.outer_loop import PIDOuterLoop
 from ctkit.controllers.sliding_mode import SlidingMode
 from ctkit.controllers.task_base import ForceSensing, TaskController
 from ctkit.controllers.task_feedback import Posture
+from ctkit.controllers.torque_loop import JointTorqueLoop
 from ctkit.controllers.voltage_drive import VoltageDrive
 from ctkit.gains import Gain
 
@@ -30,6 +32,7 @@ __all__ = [
     "Controller",
     "DecoupledCT",
     "DisturbanceEstimator",
+    "ElasticJointCT",
     "FeedforwardPD",
     "ForceSensing",
     "ForceSensor",
@@ -38,6 +41,7 @@ __all__ = [
     "IndependentJointFeedforward",
     "JointImpedance",
     "JointPID",
+    "JointTorqueLoop",
     "MomentumObserver",
     "Observer",
     "PDGravity",
