@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import warnings
 
 import numpy as np
@@ -10,25 +9,25 @@ import pytest
 import scipy.linalg
 import scipy.signal
 
-from ctkit.controllers import Controller, JointTorqueLoop, RunContext
+import ctkit
+from ctkit.actuators import GearedDrive, SeriesElasticActuator, actuated_model
+from ctkit.controllers import (
+    ComputedTorque,
+    Controller,
+    ElasticJointCT,
+    JointTorqueLoop,
+    RunContext,
+)
+from ctkit.controllers.elastic import motor_reference
 from ctkit.exceptions import InvalidParameterError, TorqueLoopBandwidthWarning
 from ctkit.gains import (
     check_torque_loop_bandwidth,
+    pd_gains,
     torque_loop_bandwidth,
     torque_loop_gains,
     torque_loop_polynomials,
 )
-from ctkit.trajectory import JointSample
-
-
-@dataclasses.dataclass
-class Spring:
-    """A stand-in for the contract's SeriesElasticActuator attributes (one joint)."""
-
-    stiffness: np.ndarray
-    damping: np.ndarray
-    motor_inertia: np.ndarray
-    motor_damping: np.ndarray
+from ctkit.trajectory import JointSample, Sinusoid
 
 
 class StepTorque(Controller):
@@ -59,7 +58,7 @@ class LockedLinkMotor:
     B θ̈ + (B_m + D) θ̇ + K θ = τ_m, τ_s = K θ + D θ̇; also the contract's torque sensor.
     """
 
-    def __init__(self, spring: Spring, dt: float) -> None:
+    def __init__(self, spring: SeriesElasticActuator, dt: float) -> None:
         k, d = float(spring.stiffness[0]), float(spring.damping[0])
         b, bm = float(spring.motor_inertia[0]), float(spring.motor_damping[0])
         a = np.array([[0.0, 1.0], [-k / b, -(bm + d) / b]])
@@ -85,9 +84,9 @@ class LockedLinkMotor:
 
 def _context(sensor, nv: int = 1, dt: float = 1e-3) -> RunContext:
     zeros = np.zeros((2, nv))
-    context = RunContext(np.zeros(2), JointSample(zeros, zeros, zeros), nv, nv, dt)
-    object.__setattr__(context, "joint_torque_sensor", sensor)  # the contract's field
-    return context
+    return RunContext(
+        np.zeros(2), JointSample(zeros, zeros, zeros), nv, nv, dt, joint_torque_sensor=sensor
+    )
 
 
 def _locked_run(loop: JointTorqueLoop, plant: LockedLinkMotor, dt: float, steps: int):
@@ -105,7 +104,7 @@ def _locked_run(loop: JointTorqueLoop, plant: LockedLinkMotor, dt: float, steps:
     return t, measured
 
 
-SEA = Spring(np.array([500.0]), np.array([0.0]), np.array([0.5]), np.array([0.2]))
+SEA = SeriesElasticActuator(500.0, 0.0, 0.5, 0.2, dof=1)
 
 
 def test_locked_link_step_response_converges_to_the_transfer_function_as_the_period_shrinks():
@@ -128,7 +127,7 @@ def test_locked_link_step_response_converges_to_the_transfer_function_as_the_per
 
 
 def test_locked_link_sine_response_has_the_transfer_functions_gain_and_phase_with_damping():
-    spring = dataclasses.replace(SEA, damping=np.array([2.0]))
+    spring = SeriesElasticActuator(500.0, 2.0, 0.5, 0.2, dof=1)
     gains = torque_loop_gains(500.0, 0.5, 100.0, 0.7, motor_damping=0.2, spring_damping=2.0)
     errors = []
     for dt in (4e-5, 2e-5):
@@ -204,3 +203,100 @@ def test_a_torque_loop_slower_than_five_times_the_outer_loop_warns():
         JointTorqueLoop(StepTorque(lambda t: 1.0), SEA, 9.0, omega_n=20.0)  # ω_τ = 100 = 5 ωn
     with pytest.warns(TorqueLoopBandwidthWarning):
         JointTorqueLoop(StepTorque(lambda t: 1.0), SEA, 9.0, omega_n=21.0)
+
+
+# ---------------------------------------------------------------------- on the elastic lab arm
+
+LAB = ctkit.load_robot("planar2dof")
+LAB_REFERENCE = Sinusoid(0.1, np.pi, phase=[0.0, np.pi / 2])
+GAINS = pd_gains(10.0, 1.0, dof=2)
+LAB_SEA = SeriesElasticActuator(400.0, 0.0, 0.25, 0.1, dof=2)
+LOOP = torque_loop_gains(LAB_SEA.stiffness, LAB_SEA.motor_inertia, 100.0, 0.7, motor_damping=0.1)
+
+
+def test_elastic_ct_removes_the_motor_torque_that_limits_the_rigid_ct_in_the_torque_loop():
+    """The baseline's error is the model's prediction; the elastic-aware law removes that term.
+
+    Along the reference the torque loop leaves τ_s − τ* = −w, w = (B θ̈ + B_m θ̇ + D_τ τ̇_s)/(1 + K_τ)
+    (its module), so the rigid CT's error obeys ë + Kd ė + Kp e = M(q_d)⁻¹ w(t) with w taken on
+    the motor reference; ElasticJointCT feeds exactly (1 + K_τ) w forward.
+    """
+    v0 = LAB_REFERENCE.sample(0.0).v
+    runs = {
+        name: ctkit.simulate(LAB, controller, LAB_REFERENCE, 1.2, actuator=LAB_SEA, v0=v0)
+        for name, controller in (
+            ("rigid", JointTorqueLoop(ComputedTorque(LAB, GAINS.kp, GAINS.kd), LAB_SEA, *LOOP)),
+            ("elastic", ElasticJointCT(LAB, LAB_SEA, GAINS.kp, GAINS.kd, *LOOP)),
+        )
+    }
+    t = runs["rigid"].t
+    sample = LAB_REFERENCE.sample(t)
+    motor = motor_reference(LAB, LAB_SEA, t, sample)
+    w = (0.25 * motor.acceleration + 0.1 * motor.velocity + LOOP.derivative * motor.rate) / (
+        1.0 + LOOP.gain
+    )
+    force = np.array(
+        [np.linalg.solve(LAB.mass_matrix(q), wk) for q, wk in zip(sample.q, w, strict=True)]
+    )
+    predicted = np.column_stack(
+        [
+            scipy.signal.lsim(([1.0], [1.0, GAINS.kd[j], GAINS.kp[j]]), force[:, j], t)[1]
+            for j in range(2)
+        ]
+    )
+    steady = t >= 0.9  # the start (a relaxed spring under gravity) has decayed: e^(−ωn t)
+
+    def rms(error):
+        return np.sqrt(np.mean(error[steady] ** 2, axis=0))
+
+    assert rms(runs["rigid"].error) == pytest.approx(rms(predicted), rel=0.1)  # measured: 1.5 %
+    # what the feedforward leaves is second order (sampling, θ ≠ θ_d): under a tenth of it
+    assert np.all(rms(runs["elastic"].error) < 0.1 * rms(predicted))
+    assert set(runs["elastic"].signals) >= {
+        "integral_error",
+        "a_cmd",
+        "desired_torque",
+        "torque_error",
+        "motor_reference",
+        "joint_torque",
+    }
+
+
+def test_the_torque_loop_run_tends_to_the_rigid_run_of_its_shaped_motor_as_one_over_k():
+    """K → ∞ with K_τ and the deflection damping D_τ K fixed: the rigid joint of B_θ = B/(1+K_τ)."""
+    damping, gain = 31.0, 1.0  # D_τ K [N·m·s/rad], K_τ
+    shaped_inertia, shaped_friction = 0.25 / (1.0 + gain), 0.1 / (1.0 + gain)
+    model = actuated_model(LAB, GearedDrive(motor_inertia=shaped_inertia))
+    rigid = ctkit.simulate(
+        LAB,
+        ComputedTorque(model, GAINS.kp, GAINS.kd),
+        LAB_REFERENCE,
+        0.5,
+        actuator=SeriesElasticActuator(np.inf, 0.0, shaped_inertia, shaped_friction, dof=2),
+    )
+    distances = []
+    for stiffness in (1e3, 4e3, 1.6e4):
+        sea = SeriesElasticActuator(stiffness, 0.0, 0.25, 0.1, dof=2)
+        loop = JointTorqueLoop(
+            ComputedTorque(model, GAINS.kp, GAINS.kd), sea, gain, damping / stiffness
+        )
+        assert loop.rigid_equivalent()[0] == pytest.approx([shaped_inertia] * 2)
+        run = ctkit.simulate(LAB, loop, LAB_REFERENCE, 0.5, actuator=sea)
+        distances.append(np.abs(run.q - rigid.q).max())
+    ratios = np.array(distances[:-1]) / np.array(distances[1:])
+    assert np.all(ratios > 4.0 * 0.85), ratios  # 1/K: a factor 4 per factor 4 in K
+
+
+def test_a_simulation_without_the_series_elastic_actuator_is_refused():
+    loop = JointTorqueLoop(ComputedTorque(LAB, GAINS.kp, GAINS.kd), LAB_SEA, *LOOP)
+    with pytest.raises(InvalidParameterError, match=r"actuator=SeriesElasticActuator"):
+        ctkit.simulate(LAB, loop, LAB_REFERENCE, 0.01)
+    elastic = ElasticJointCT(LAB, LAB_SEA, GAINS.kp, GAINS.kd, *LOOP)
+    with pytest.raises(InvalidParameterError, match="elastic joints differ"):
+        ctkit.simulate(
+            LAB,
+            elastic,
+            LAB_REFERENCE,
+            0.01,
+            actuator=SeriesElasticActuator([400.0, np.inf], 0.0, 0.25, dof=2),
+        )

@@ -32,11 +32,15 @@ the law above with K_τ = B/B_θ − 1 and D_τ = 0, which :meth:`JointTorqueLoo
 may be added). Passivity of the shaped motor and spring is what makes the loop stable for any
 K_τ >= 0 and D_τ >= 0 on the moving arm (their theorem, continuous time).
 
-**Rigid limit.** As K → ∞ with K_τ fixed (and D_τ → 0, as it does for a fixed ζ_τ), the spring
-becomes rigid and the joint becomes a rigid joint with the *shaped* motor:
-(M(q) + B_θ) q̈ + N(q, q̇) + (B_θ/B) B_m q̇ = τ_d (:meth:`JointTorqueLoop.rigid_equivalent`). An
+**Rigid limit.** As K → ∞ with K_τ fixed, the spring becomes rigid and the joint a rigid joint
+with the *shaped* motor: (M(q) + B_θ) q̈ + N(q, q̇) + (B_θ/B) B_m q̇ = τ_d
+(:meth:`JointTorqueLoop.rigid_equivalent`), up to the derivative term D_τ τ̇_s / (1 + K_τ). With
+the deflection damping D_τ K [N·m·s/rad] held fixed, the run approaches the rigid one as 1/K
+(measured on the lab arm: the distance falls 4.9× and 5.0× per 4× in K); with D_τ chosen for a
+fixed locked-link ζ_τ, D_τ ∝ K^(−1/2) and the distance falls as K^(−1/2) (2.3× and 2.1×). An
 inner controller that should cancel the whole rigid dynamics is therefore given the link model
-with armature B_θ (:func:`ctkit.actuators.actuated_model` of the rigid equivalent).
+with armature B_θ (:func:`ctkit.actuators.actuated_model` with a drive of inertia B_θ).
+The sampled loop needs ω_τ dt well below 1 for this (the torque loop is closed once a period).
 
 **Singular-perturbation design.** The inner loop is treated as instantaneous: the outer loop is
 designed for the rigid arm, and the inner loop must be much faster (:func:`ctkit.gains.
@@ -47,13 +51,12 @@ On rigid joints (K = inf) the loop passes τ_d through (no torque feedback).
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ctkit._validation import FloatArray, as_float_array, as_vector
-from ctkit.controllers.base import Controller, RunContext
+from ctkit.actuators import SeriesElasticActuator
+from ctkit.controllers.base import Controller, JointTorqueSensing, RunContext
 from ctkit.controllers.computed_torque import ComputedTorque
 from ctkit.exceptions import InvalidParameterError
 from ctkit.gains import (
@@ -65,43 +68,7 @@ from ctkit.gains import (
 )
 from ctkit.trajectory import JointSample
 
-__all__ = [
-    "ElasticActuator",
-    "JointTorqueLoop",
-    "JointTorqueSensing",
-    "elastic_parameters",
-    "require_torque_sensor",
-]
-
-
-@runtime_checkable
-class ElasticActuator(Protocol):
-    """What a controller reads of a series elastic actuator (the attributes of the contract).
-
-    :class:`ctkit.actuators.SeriesElasticActuator` is one; each attribute is a scalar or
-    ``(nv,)`` array: K [N·m/rad] (inf: rigid), D [N·m·s/rad], B [kg·m²], B_m [N·m·s/rad].
-    """
-
-    stiffness: FloatArray
-    damping: FloatArray
-    motor_inertia: FloatArray
-    motor_damping: FloatArray
-
-
-class JointTorqueSensing(Protocol):
-    """The joint torque sensor of an SEA plant, at the current control sample."""
-
-    def joint_torque(self) -> FloatArray:
-        """The spring torque τ_s ``(nv,)`` [N·m] (the transmitted torque on a rigid joint)."""
-        ...
-
-    def motor_position(self) -> FloatArray:
-        """The motor angle θ ``(nv,)`` [rad] (link side)."""
-        ...
-
-    def motor_velocity(self) -> FloatArray:
-        """The motor velocity θ̇ ``(nv,)`` [rad/s]."""
-        ...
+__all__ = ["JointTorqueLoop", "elastic_parameters", "require_torque_sensor"]
 
 
 def elastic_parameters(
@@ -110,8 +77,7 @@ def elastic_parameters(
     """K, D, B, B_m of ``actuator`` as ``(nv,)`` arrays (K = inf on rigid joints).
 
     Args:
-        actuator: a series elastic actuator (anything with the :class:`ElasticActuator`
-            attributes).
+        actuator: a :class:`~ctkit.actuators.SeriesElasticActuator`.
         nv: the number of joints.
         owner: who asks, for the error message.
 
@@ -120,7 +86,7 @@ def elastic_parameters(
             out of range (K > 0, B > 0 where elastic, D >= 0, B_m >= 0).
         ShapeError: a parameter has neither one value nor ``nv``.
     """
-    if not isinstance(actuator, ElasticActuator):
+    if not isinstance(actuator, SeriesElasticActuator):
         raise InvalidParameterError(
             "actuator",
             actuator,
@@ -143,23 +109,49 @@ def elastic_parameters(
     return stiffness, damping, inertia, friction
 
 
-def require_torque_sensor(context: RunContext | None, owner: str) -> JointTorqueSensing:
+def require_torque_sensor(
+    context: RunContext | None, owner: str, elastic: NDArray[np.bool_]
+) -> JointTorqueSensing:
     """The run's joint torque sensor, or an error saying what to pass.
 
+    Args:
+        context: the run's context (``None``: a hand-written loop that passed none).
+        owner: who asks, for the messages.
+        elastic: the joints the controller takes for elastic ``(nv,)``.
+
     Raises:
-        InvalidParameterError: the run has no joint torque sensor (no series elastic actuator).
+        InvalidParameterError: the run has no joint torque sensor, or its plant's elastic joints
+            are not the controller's (a plant without the series elastic actuator: the torque
+            feedback would act on a rigid transmission, an algebraic loop closed one sample
+            late).
     """
-    sensor = None if context is None else getattr(context, "joint_torque_sensor", None)
+    sensor = None if context is None else context.joint_torque_sensor
+    fix = (
+        "pass simulate(..., actuator=SeriesElasticActuator(...)) with the actuator the "
+        "controller was built for (a hand-written loop passes a RunContext with "
+        "joint_torque_sensor=... to prepare())"
+    )
     if sensor is None:
         raise InvalidParameterError(
             "actuator",
             None,
-            f"{owner} reads the joint torque sensor of series elastic actuators, and this run has "
-            "none: pass simulate(..., actuator=SeriesElasticActuator(...)) (the actuator the "
-            "controller was built for); a hand-written loop passes a RunContext with "
-            "joint_torque_sensor=... to prepare()",
+            f"{owner} reads the joint torque sensor of series elastic actuators, and this run "
+            f"has none: {fix}",
         )
-    return sensor  # type: ignore[no-any-return]
+    from ctkit.sim.joint_torque import JointTorqueSensor  # (the simulators import controllers)
+
+    if isinstance(sensor, JointTorqueSensor):
+        plant = np.zeros(len(elastic), dtype=bool)
+        if sensor.elastic is not None:
+            plant[sensor.elastic.v_index] = True
+        if not np.array_equal(plant, elastic):
+            raise InvalidParameterError(
+                "actuator",
+                np.flatnonzero(plant).tolist(),
+                f"the plant's elastic joints differ from those of {owner}'s actuator "
+                f"({np.flatnonzero(elastic).tolist()}): {fix}",
+            )
+    return sensor
 
 
 class JointTorqueLoop(Controller):
@@ -186,7 +178,7 @@ class JointTorqueLoop(Controller):
     def __init__(
         self,
         controller: Controller,
-        actuator: ElasticActuator,
+        actuator: SeriesElasticActuator,
         gain: ArrayLike,
         derivative: ArrayLike = 0.0,
         *,
@@ -247,7 +239,7 @@ class JointTorqueLoop(Controller):
     def shaping(
         cls,
         controller: Controller,
-        actuator: ElasticActuator,
+        actuator: SeriesElasticActuator,
         shaped_inertia: ArrayLike,
         derivative: ArrayLike = 0.0,
         *,
@@ -328,7 +320,7 @@ class JointTorqueLoop(Controller):
         Raises:
             InvalidParameterError: the run has no joint torque sensor.
         """
-        self._sensor = require_torque_sensor(context, "JointTorqueLoop")
+        self._sensor = require_torque_sensor(context, "JointTorqueLoop", self.elastic)
         self.controller.prepare(t, reference, context)
 
     def reset(self, t0: float, q0: FloatArray, v0: FloatArray) -> None:
@@ -344,7 +336,7 @@ class JointTorqueLoop(Controller):
         """
         sensor = self._sensor
         if sensor is None:
-            sensor = self._sensor = require_torque_sensor(None, "JointTorqueLoop")
+            sensor = self._sensor = require_torque_sensor(None, "JointTorqueLoop", self.elastic)
         desired = self.controller.compute(t, q, v, ref)
         measured = sensor.joint_torque()
         rate = self._spring * (sensor.motor_velocity() - v)
