@@ -91,8 +91,9 @@ def free_spring_modes(arm: ctkit.RobotModel, q: np.ndarray) -> np.ndarray:
     n = arm.nv
     mass = scipy.linalg.block_diag(arm.mass_matrix(q), MOTOR_INERTIA * np.eye(n))
     spring = STIFFNESS * np.block([[np.eye(n), -np.eye(n)], [-np.eye(n), np.eye(n)]])
-    squared = scipy.linalg.eigh(spring, mass, eigvals_only=True)
-    return np.sqrt(np.sort(squared)[n:])
+    squared = np.asarray(scipy.linalg.eigh(spring, mass, eigvals_only=True), dtype=np.float64)
+    modes: np.ndarray = np.sqrt(np.sort(squared)[n:])
+    return modes
 
 
 def ringing_frequency(result: ctkit.SimulationResult, end: float) -> float:

@@ -29,8 +29,12 @@ bandwidth ω_τ = √((1 + K_τ) K / B) (:func:`ctkit.gains.torque_loop_polynomi
 
 a motor of the smaller inertia B_θ < B (and friction scaled alike) driven by u. With u = τ_d it is
 the law above with K_τ = B/B_θ − 1 and D_τ = 0, which :meth:`JointTorqueLoop.shaping` builds (D_τ
-may be added). Passivity of the shaped motor and spring is what makes the loop stable for any
-K_τ >= 0 and D_τ >= 0 on the moving arm (their theorem, continuous time).
+may be added). Their stability result (passivity of the shaped motor and the spring, in
+continuous time) holds for outer loops on the *motor* side (collocated: a PD on θ plus gravity
+compensation). An outer loop on the link side, such as the rigid CT, acts through the spring
+(non-collocated) and relies on the torque loop's damping and on time-scale separation instead: on
+the lab arm (K = 1000 N·m/rad, B = 0.25 kg·m², K_τ = 1, CT with ωn = 10 rad/s) the loop without
+D_τ diverges, and with D_τ K = 31 N·m·s/rad it tracks.
 
 **Rigid limit.** As K → ∞ with K_τ fixed, the spring becomes rigid and the joint a rigid joint
 with the *shaped* motor: (M(q) + B_θ) q̈ + N(q, q̇) + (B_θ/B) B_m q̇ = τ_d
@@ -43,8 +47,9 @@ with armature B_θ (:func:`ctkit.actuators.actuated_model` with a drive of inert
 The sampled loop needs ω_τ dt well below 1 for this (the torque loop is closed once a period).
 
 **Singular-perturbation design.** The inner loop is treated as instantaneous: the outer loop is
-designed for the rigid arm, and the inner loop must be much faster (:func:`ctkit.gains.
-check_torque_loop_bandwidth`, ω_τ >= 5 ωn, checked when the outer loop's ωn is known).
+designed for the rigid arm, and the inner loop must be much faster
+(:func:`ctkit.gains.check_torque_loop_bandwidth`: ω_τ >= 5 ωn, checked when the outer loop's ωn
+is known).
 
 On rigid joints (K = inf) the loop passes τ_d through (no torque feedback).
 """
