@@ -143,12 +143,14 @@ def require_torque_sensor(
             f"{owner} reads the joint torque sensor of series elastic actuators, and this run "
             f"has none: {fix}",
         )
-    from ctkit.sim.joint_torque import JointTorqueSensor  # (the simulators import controllers)
-
-    if isinstance(sensor, JointTorqueSensor):
+    # the simulators' sensor (ctkit.sim.joint_torque.JointTorqueSensor, not imported: ctkit.sim
+    # imports the controllers) names its plant's elastic joints: .elastic, None or a term with
+    # the velocity indices .v_index; a hand-written sensor without it is taken at its word
+    if hasattr(sensor, "elastic"):
+        springs = getattr(sensor, "elastic", None)
         plant = np.zeros(len(elastic), dtype=bool)
-        if sensor.elastic is not None:
-            plant[sensor.elastic.v_index] = True
+        if springs is not None:
+            plant[np.asarray(springs.v_index, dtype=np.intp)] = True
         if not np.array_equal(plant, elastic):
             raise InvalidParameterError(
                 "actuator",
