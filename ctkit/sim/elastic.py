@@ -31,11 +31,17 @@ h = dt / n_sub is shortened (n_sub raised) until
 the same product the joint stops keep (ω h = 0.5). For RK4 the undamped mode's amplification
 per step is then |R(i ω h)| = 1 − (ω h)⁶/144 + … = 1 − 1.1e-4 (numerical damping of 0.14 % per
 oscillation period at ρ = 0.5) and its phase error (ω h)⁵/120 = 2.6e-4 rad a step, well inside
-RK4's stability bound ω h < 2√2. For semi-implicit Euler the term's update is the symplectic
-one — the link's velocity, then its angle, then the motor's velocity (implicit in its own
-damping: θ̇ ← (B θ̇ + h (τ_m − K (θ − q) + D q̇)) / (B + h (B_m + D))), then its angle — so the
-undamped mode keeps its energy (bounded, no drift) and oscillates at ω̃ with
-2 sin(ω̃ h / 2) = ω h: 1 % fast at ω h = 0.5 ((ω h)²/24), stable below ω h = 2. The adaptive
+RK4's stability bound ω h < 2√2. For semi-implicit Euler the term's update completes the
+symplectic (kick, then drift) step of the loop's: the link's velocity and the motor's are
+kicked by the forces at the same positions (q_n, θ_n), then both angles drift with the new
+velocities. The loop kicks the link and drifts q; the term then kicks the motor at
+q_n = q_{n+1} − h q̇_{n+1}, implicitly in its own damping,
+
+    θ̇_{n+1} = (B θ̇_n + h (τ_m − K (θ_n − q_n) + D q̇_{n+1})) / (B + h (B_m + D)),
+
+and drifts θ_{n+1} = θ_n + h θ̇_{n+1}. Undamped, the mode keeps its energy to O(ω h) with no
+drift (a symplectic map) and oscillates at ω̃ with 2 sin(ω̃ h / 2) = ω h: 1 % fast at
+ω h = 0.5 ((ω h)²/24), stable below ω h = 2. The adaptive
 integrator sets its own steps (no rule applies; its evaluation budget stops a hopeless one).
 
 A spring the plant step cannot resolve with at most :data:`AUTO_SUBSTEPS` times the substeps the
@@ -63,7 +69,7 @@ from ctkit.sim.terms import Batch, Term
 __all__ = ["AUTO_SUBSTEPS", "SPRING_STEP", "ElasticJoints"]
 
 SPRING_STEP = 0.5
-"""ρ: the largest h max(ω, c) a fixed plant step may give an elastic joint's mode [-]."""
+"""The largest h max(ω, c) (ρ) a fixed plant step may give an elastic joint's mode [-]."""
 
 AUTO_SUBSTEPS = 32
 """How many times the substeps the run asked for the springs may take on their own [-]."""
@@ -138,6 +144,38 @@ class ElasticJoints(Term):
         q = np.zeros(plant.nq) if q0 is None else q0
         v = np.zeros(plant.nv) if v0 is None else v0
         self.x0: FloatArray = np.concatenate((q[self.q_index], v[self.v_index]))
+        force, rate = self._linear_maps(plant.nq, plant.nv)
+        width = self._width = 2 * self.size + plant.nq + plant.nv
+        # (x, q, q̇, τ) ↦ (τ + τ_s, the rate's state part): τ passes through the identity
+        linear = np.zeros((width + plant.nv, plant.nv + 2 * self.size))
+        linear[:width, : plant.nv] = force
+        linear[width:, : plant.nv] = np.eye(plant.nv)
+        linear[:width, plant.nv :] = rate[:width]
+        self._joint: FloatArray = linear
+        self._input = np.ascontiguousarray(rate[width:])
+        self._stage: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = None
+        self._held: tuple[FloatArray, FloatArray] | None = None
+
+    def _linear_maps(self, nq: int, nv: int) -> tuple[FloatArray, FloatArray]:
+        """F and R: τ_s = (x, q, q̇) F on every joint, ẋ = (x, q, q̇, u) R (see the methods).
+
+        Rows: θ_E, θ̇_E (2 n_E), q (nq), q̇ (nv), and for R the input u (nv).
+        """
+        n, e = self.size, np.arange(self.size)
+        k, d = self.stiffness, self.damping
+        force = np.zeros((2 * n + nq + nv, nv))
+        force[e, self.v_index] = k
+        force[n + e, self.v_index] = d
+        force[2 * n + self.q_index, self.v_index] = -k
+        force[2 * n + nq + self.v_index, self.v_index] = -d
+        rate = np.zeros((2 * n + nq + 2 * nv, 2 * n))
+        rate[n + e, e] = 1.0  # d θ / dt = θ̇
+        # d θ̇ / dt = (u − B_m θ̇ − τ_s) / B
+        spring = force[:, self.v_index]  # τ_s of the elastic joints, (x, q, q̇) ↦ (n_E,)
+        rate[: 2 * n + nq + nv, n:] = -spring / self.inertia
+        rate[n + e, n + e] -= self.motor_damping / self.inertia
+        rate[2 * n + nq + nv + self.v_index, n + e] = 1.0 / self.inertia
+        return force, rate
 
     def __bool__(self) -> bool:
         return self.size > 0
@@ -154,15 +192,19 @@ class ElasticJoints(Term):
     def apply(
         self, t: float, q: FloatArray, v: FloatArray, x: FloatArray | None, tau: FloatArray
     ) -> FloatArray:
-        """τ + τ_s on the elastic joints [N·m]."""
+        """τ + τ_s on the elastic joints [N·m].
+
+        For the hot loop, one product (x, q, q̇, τ) G gives both τ + τ_s on every joint (K and D
+        on the elastic joints' columns, 0 on the rigid ones) and the state's rate but for the
+        input's part, which :meth:`rate` then reuses when it is asked at the same arrays
+        (every integrator asks for a stage's force and rate on the very same objects, and none
+        modifies them in place; the term keeps them, so their identity is theirs).
+        """
         if x is None:
             raise InvalidParameterError("x", x, "the elastic joints' force needs their state")
-        spring = self.spring_torque(q, v, x)
-        if self.whole:
-            return np.asarray(tau + spring)
-        out = np.array(tau)
-        out[..., self.v_index] += spring
-        return out
+        both = np.concatenate((x, q, v, tau), axis=-1) @ self._joint
+        self._stage = (x, q, v, both)
+        return np.asarray(both[..., : self.nv])
 
     def initial_state(self, lead: tuple[int, ...]) -> FloatArray:
         """x(0) = (q(0), q̇(0)) on the elastic joints: the springs relaxed."""
@@ -171,22 +213,29 @@ class ElasticJoints(Term):
     def rate(
         self, t: float, q: FloatArray, v: FloatArray, x: FloatArray, u: FloatArray
     ) -> FloatArray:
-        """ẋ = (θ̇, (τ_m − B_m θ̇ − τ_s) / B) under the held motor torque ``u`` [N·m]."""
-        n = self.size
-        omega = x[..., n:]
-        motor = u if self.whole else u[..., self.v_index]
-        spring = self.spring_torque(q, v, x)
-        return np.concatenate(
-            (omega, (motor - self.motor_damping * omega - spring) / self.inertia), axis=-1
-        )
+        """ẋ = (θ̇, (τ_m − B_m θ̇ − τ_s) / B) under the held motor torque ``u`` [N·m].
+
+        Linear: (x, q, q̇) R_s + u R_u, the first product :meth:`apply`'s at the same arrays,
+        the second once per held input (the same object over a control period).
+        """
+        stage = self._stage
+        if stage is not None and stage[0] is x and stage[1] is q and stage[2] is v:
+            state = stage[3][..., self.nv :]
+        else:
+            state = np.concatenate((x, q, v), axis=-1) @ self._joint[: self._width, self.nv :]
+        held = self._held
+        if held is None or held[0] is not u:
+            held = self._held = (u, u @ self._input)
+        return np.asarray(state + held[1])
 
     def euler_state(
         self, t: float, q: FloatArray, v: FloatArray, x: FloatArray, u: FloatArray, h: float
     ) -> FloatArray:
-        """θ̇ ← (B θ̇ + h (τ_m − K (θ − q) + D q̇)) / (B + h (B_m + D)), then θ ← θ + h θ̇.
+        """θ̇ ← (B θ̇ + h (τ_m − K (θ − q_n) + D q̇)) / (B + h (B_m + D)), then θ ← θ + h θ̇.
 
-        The symplectic update after the link's (q and q̇ are the step's new ones), implicit in
-        the motor's own damping (see the module).
+        The symplectic update after the link's: ``q`` and ``q̇`` are the step's new ones, so the
+        motor is kicked at the link's old angle q_n = q − h q̇ (see the module), implicitly in
+        its own damping.
         """
         n = self.size
         theta, omega = x[..., :n], x[..., n:]
@@ -194,8 +243,10 @@ class ElasticJoints(Term):
             qe, ve, motor = q, v, u
         else:
             qe, ve, motor = q[..., self.q_index], v[..., self.v_index], u[..., self.v_index]
+        before = qe - h * ve
         omega = (
-            self.inertia * omega + h * (motor - self.stiffness * (theta - qe) + self.damping * ve)
+            self.inertia * omega
+            + h * (motor - self.stiffness * (theta - before) + self.damping * ve)
         ) / (self.inertia + h * (self.motor_damping + self.damping))
         return np.concatenate((theta + h * omega, omega), axis=-1)
 
@@ -264,4 +315,5 @@ class ElasticJoints(Term):
         stacked = object.__new__(cls)
         stacked.__dict__.update(first.__dict__)
         stacked.x0 = np.stack([term.x0 for term in rows])
+        stacked._stage = stacked._held = None
         return stacked
