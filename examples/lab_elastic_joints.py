@@ -37,6 +37,7 @@ from _common import parse_options
 import ctkit
 from ctkit.actuators import GearedDrive, SeriesElasticActuator, actuated_model
 from ctkit.controllers import ComputedTorque, ElasticJointCT, JointTorqueLoop
+from ctkit.controllers.elastic import rigid_ct_poles
 from ctkit.gains import pd_gains, torque_loop_gains
 from ctkit.plotting import joint_style, new_figure, save_figure
 from ctkit.trajectory import Sinusoid
@@ -45,41 +46,6 @@ LAB_REFERENCE = Sinusoid(0.1, np.pi, phase=[0.0, np.pi / 2])
 STIFFNESS, DAMPING, MOTOR_INERTIA, MOTOR_DAMPING = 400.0, 5.0, 0.25, 0.1
 SETTLED = 1.0
 """From when on the RMS error counts as steady [s]."""
-
-
-def spring_poles(
-    arm: ctkit.RobotModel, q: np.ndarray, kp: np.ndarray, kd: np.ndarray
-) -> np.ndarray:
-    """The eigenvalues of the rigid CT on the elastic arm, linearised at rest at ``q``.
-
-    State (δq, δq̇, δθ, δθ̇); link M δq̈ = K (δθ − δq) + D (δθ̇ − δq̇) − G δq, motor
-    B δθ̈ = δτ_m − B_m δθ̇ − K (δθ − δq) − D (δθ̇ − δq̇), CT δτ_m = (M + B)(−Kp δq − Kd δq̇) + G δq
-    with G = ∂g/∂q (central differences). Continuous time (the 1 ms sampling is left out).
-    """
-    n = arm.nv
-    h = 1e-6
-    gravity = np.column_stack(
-        [(arm.gravity(q + h * e) - arm.gravity(q - h * e)) / (2 * h) for e in np.eye(n)]
-    )
-    mass = arm.mass_matrix(q)
-    inverse = np.linalg.inv(mass)
-    eye, zero = np.eye(n), np.zeros((n, n))
-    k, d, b, bm = STIFFNESS * eye, DAMPING * eye, MOTOR_INERTIA, MOTOR_DAMPING
-    model = mass + b * eye
-    system = np.block(
-        [
-            [zero, eye, zero, zero],
-            [inverse @ (-k - gravity), -inverse @ d, inverse @ k, inverse @ d],
-            [zero, zero, zero, eye],
-            [
-                (k - model @ np.diag(kp) + gravity) / b,
-                (d - model @ np.diag(kd)) / b,
-                -k / b,
-                -(d + bm * eye) / b,
-            ],
-        ]
-    )
-    return np.linalg.eigvals(system)
 
 
 def free_spring_modes(arm: ctkit.RobotModel, q: np.ndarray) -> np.ndarray:
@@ -173,7 +139,7 @@ def main() -> None:
         f"ω_τ = 100 rad/s (locked link), shaped motor inertia B_θ = {shaped[0]:.4g} kg·m²"
     )
 
-    poles = spring_poles(arm, start.q, gains.kp, gains.kd)
+    poles = rigid_ct_poles(arm, sea, gains.kp, gains.kd, start.q)
     upper = poles[poles.imag > 0]
     springs = upper[np.argsort(-upper.imag)][: arm.nv]
     ringing = springs[np.argmax(springs.real)]  # the least damped spring pole rings longest

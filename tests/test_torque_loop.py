@@ -18,8 +18,12 @@ from ctkit.controllers import (
     JointTorqueLoop,
     RunContext,
 )
-from ctkit.controllers.elastic import motor_reference
-from ctkit.exceptions import InvalidParameterError, TorqueLoopBandwidthWarning
+from ctkit.controllers.elastic import motor_reference, rigid_ct_poles
+from ctkit.exceptions import (
+    InvalidParameterError,
+    SimulationDivergedError,
+    TorqueLoopBandwidthWarning,
+)
 from ctkit.gains import (
     check_torque_loop_bandwidth,
     pd_gains,
@@ -300,3 +304,31 @@ def test_a_simulation_without_the_series_elastic_actuator_is_refused():
             0.01,
             actuator=SeriesElasticActuator([400.0, np.inf], 0.0, 0.25, dof=2),
         )
+
+
+def test_the_rigid_ct_on_the_elastic_arm_rings_at_its_linearised_spring_pole():
+    """Undamped springs: a spring pole is unstable and the run diverges; damped: the run rings
+    at the frequency of the least damped spring pole (the error's spectral peak)."""
+    with_motors = actuated_model(LAB, GearedDrive(motor_inertia=0.25))
+    q0 = LAB_REFERENCE.sample(0.0).q
+    for damping in (0.0, 5.0):
+        sea = SeriesElasticActuator(400.0, damping, 0.25, 0.1, dof=2)
+        poles = rigid_ct_poles(LAB, sea, GAINS.kp, GAINS.kd, q0)
+        springs = poles[poles.imag > 2.0 * 10.0]  # above 2 ωn: the spring modes, not the CT's
+        ringing = springs[np.argmax(springs.real)]
+        ct = ComputedTorque(with_motors, GAINS.kp, GAINS.kd)
+        if damping == 0.0:
+            assert ringing.real > 0.0
+            with pytest.raises(SimulationDivergedError):
+                ctkit.simulate(LAB, ct, LAB_REFERENCE, 2.0, actuator=sea)
+            continue
+        assert -2.0 < ringing.real < 0.0  # lightly damped: it rings through the run
+        run = ctkit.simulate(LAB, ct, LAB_REFERENCE, 1.0, actuator=sea)
+        window = run.t > 0.05
+        signal = run.error[window, 0] - run.error[window, 0].mean()
+        size = 16 * signal.size
+        frequency = 2 * np.pi * np.fft.rfftfreq(size, run.dt)
+        spectrum = np.abs(np.fft.rfft(signal * np.hanning(signal.size), size))
+        above = frequency > 20.0
+        peak = frequency[above][np.argmax(spectrum[above])]
+        assert peak == pytest.approx(ringing.imag, rel=0.02)  # measured 43.86 vs 44.06 rad/s

@@ -43,18 +43,19 @@ finite differences (their error is O(Δt² τ_d⁽⁴⁾)); the time-scale separ
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
-from ctkit._validation import FloatArray
+from ctkit._validation import FloatArray, as_vector
 from ctkit.actuators import SeriesElasticActuator
 from ctkit.controllers.base import RunContext
 from ctkit.controllers.computed_torque import ComputedTorque
 from ctkit.controllers.torque_loop import JointTorqueLoop, elastic_parameters
 from ctkit.exceptions import InvalidParameterError
 from ctkit.identification.estimate import DynamicsModel, as_estimate
+from ctkit.model import RobotModel
 from ctkit.trajectory import JointSample
 
-__all__ = ["ElasticJointCT", "MotorReference", "motor_reference"]
+__all__ = ["ElasticJointCT", "MotorReference", "motor_reference", "rigid_ct_poles"]
 
 
 class MotorReference:
@@ -242,3 +243,77 @@ class ElasticJointCT(JointTorqueLoop):
         table = self.reference
         motor = np.zeros(self.nv) if table is None else table.position[self._k]
         return {**super().signals(), "motor_reference": motor}
+
+
+def rigid_ct_poles(
+    model: RobotModel,
+    actuator: SeriesElasticActuator,
+    kp: ArrayLike,
+    kd: ArrayLike,
+    q: ArrayLike,
+) -> NDArray[np.complex128]:
+    """The closed-loop eigenvalues of the rigid CT on the elastic arm, linearised at rest at q.
+
+    The rigid CT on the arm's model with the motors' inertia, τ_m = (M + B)(q̈_d + Kd ė + Kp e) + N,
+    on the flexible-joint plant, about rest at ``q`` (state δq, δq̇, δθ, δθ̇, elastic joints):
+
+        M δq̈ = K (δθ − δq) + D (δθ̇ − δq̇) − G δq,
+        B δθ̈ = δτ_m − B_m δθ̇ − K (δθ − δq) − D (δθ̇ − δq̇),
+        δτ_m = (M + B)(−Kp δq − Kd δq̇) + G δq,
+
+    with G = ∂g/∂q (central differences, step 1e-6 rad). Continuous time (the sampling is left
+    out). Its link-side feedback acts through the springs: the spring modes' poles move right of
+    the free arm's as the gains grow, and without damping (D = B_m = 0) they are unstable.
+
+    Args:
+        model: the arm (link side).
+        actuator: its series elastic actuators, every joint elastic.
+        kp: Kp [1/s²] per joint.
+        kd: Kd [1/s] per joint.
+        q: the configuration ``(nq,)`` [rad].
+
+    Returns:
+        The 4 nv eigenvalues [1/s].
+
+    Raises:
+        InvalidParameterError: a joint is rigid, or the model is not Euclidean.
+    """
+    if not model.is_euclidean:
+        raise InvalidParameterError("model", model.name, "needs Euclidean joints (nq = nv)")
+    n = model.nv
+    k, d, b, b_m = elastic_parameters(actuator, n, "rigid_ct_poles")
+    if not np.all(np.isfinite(k)):
+        raise InvalidParameterError(
+            "actuator", actuator, "rigid_ct_poles linearises an arm whose joints are all elastic"
+        )
+    config = as_vector(q, n, "q")
+    step = 1e-6
+    gravity = np.column_stack(
+        [
+            (model.gravity(config + step * e) - model.gravity(config - step * e)) / (2 * step)
+            for e in np.eye(n)
+        ]
+    )
+    mass = model.mass_matrix(config)
+    inverse = np.linalg.inv(mass)
+    eye, zero = np.eye(n), np.zeros((n, n))
+    spring, damper = np.diag(k), np.diag(d)
+    controller = mass + np.diag(b)
+    p_gain = np.diag(as_vector(kp, n, "kp"))
+    d_gain = np.diag(as_vector(kd, n, "kd"))
+    motor = np.diag(1.0 / b)
+    system = np.block(
+        [
+            [zero, eye, zero, zero],
+            [inverse @ (-spring - gravity), -inverse @ damper, inverse @ spring, inverse @ damper],
+            [zero, zero, zero, eye],
+            [
+                motor @ (spring - controller @ p_gain + gravity),
+                motor @ (damper - controller @ d_gain),
+                -motor @ spring,
+                -motor @ (damper + np.diag(b_m)),
+            ],
+        ]
+    )
+    poles: NDArray[np.complex128] = np.linalg.eigvals(system).astype(np.complex128)
+    return poles
