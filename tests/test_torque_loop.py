@@ -332,3 +332,33 @@ def test_the_rigid_ct_on_the_elastic_arm_rings_at_its_linearised_spring_pole():
         above = frequency > 20.0
         peak = frequency[above][np.argmax(spectrum[above])]
         assert peak == pytest.approx(ringing.imag, rel=0.02)  # measured 43.86 vs 44.06 rad/s
+
+
+def test_torque_loop_gains_place_the_locked_link_poles_per_joint_and_leave_rigid_joints_alone():
+    stiffness = np.array([500.0, 2000.0, np.inf])
+    gains = torque_loop_gains(
+        stiffness,
+        [0.5, 0.1, 0.3],
+        [80.0, 300.0, 1.0],
+        [0.7, 1.0, 1.0],
+        motor_damping=[0.2, 0.0, 0.1],
+        spring_damping=[1.0, 0.5, 0.0],
+    )
+    assert gains.gain[2] == 0.0
+    assert gains.derivative[2] == 0.0
+    num, den = torque_loop_polynomials(
+        stiffness[:2],
+        [0.5, 0.1],
+        gains.gain[:2],
+        gains.derivative[:2],
+        motor_damping=[0.2, 0.0],
+        spring_damping=[1.0, 0.5],
+    )
+    for j, (omega, zeta) in enumerate(((80.0, 0.7), (300.0, 1.0))):
+        poles = np.roots(den[j])
+        assert np.abs(poles) == pytest.approx([omega] * 2)  # ω_τ² = (1 + K_τ) K / B
+        assert -poles.real == pytest.approx([zeta * omega] * 2, rel=1e-6)
+        assert np.polyval(num[j], 0.0) == pytest.approx(np.polyval(den[j], 0.0))  # DC gain 1
+    assert torque_loop_bandwidth(stiffness, [0.5, 0.1, 0.3], gains.gain) == pytest.approx(
+        [80.0, 300.0, np.inf]
+    )
