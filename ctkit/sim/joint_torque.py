@@ -23,11 +23,12 @@ Every plant driven by torque has one: ``RunContext.joint_torque_sensor`` (``None
 motor, whose input is a voltage: its torque is the ``motor_torque`` signal). Both loops refresh
 it from the true state at every sample before ``compute`` (one call,
 :meth:`JointTorqueSensor.refresh`); the values are computed when read (a rigid joint with rotor
-inertia costs one ABA then; a run that logs them computes that one at every sample). A run with a series elastic actuator logs them as ``signals["joint_torque"]``,
-``["motor_position"]`` and ``["motor_velocity"]`` ``(steps, nv)``, the values the controller
-could read at each sample. In a batch each scenario's sensor reads its own row ``(nv,)`` of the
-batch's (:attr:`JointTorqueSensor.batch`, whose methods return ``(B, nv)``), so a controller
-computes in a batch what it computes alone.
+inertia costs one ABA then; a run that logs them computes that one at every sample). A run with
+a series elastic actuator logs them as ``signals["joint_torque"]``, ``["motor_position"]`` and
+``["motor_velocity"]`` ``(steps, nv)``, the values the controller could read at each sample. In
+a batch each scenario's sensor reads its own row ``(nv,)`` of the batch's
+(:attr:`JointTorqueSensor.batch`, whose methods return ``(B, nv)``), so a controller computes
+in a batch what it computes alone.
 """
 
 from __future__ import annotations
@@ -94,9 +95,7 @@ class JointTorqueSensor:
         self.logs = logs
         self.batch: JointTorqueSensor | None = None
         self.row = 0
-        self._euclidean = plant.is_euclidean
-        self._neutral = plant.neutral()
-        self._difference = plant.unchecked.difference
+        self._model = plant
         self._rigid_inertia = bool(np.any(self.inertia > 0.0))
         self._plant: Plant | None = None
         self._columns = slice(0, 0)
@@ -105,6 +104,12 @@ class JointTorqueSensor:
             None
         )
         self._cache: dict[str, FloatArray] = {}
+
+    def __getstate__(self) -> dict[str, object]:
+        """The sensor without its loop (a run's plant and sample do not travel)."""
+        state = dict(self.__dict__)
+        state.update(_plant=None, _sample=None, _cache={}, batch=None)
+        return state
 
     # ------------------------------------------------------------------ the loops
     def attach(self, plant: Plant, steps: int) -> Refresh:
@@ -214,7 +219,7 @@ class JointTorqueSensor:
         sample, a batch, a run's samples).
         """
         torque = transmitted_torque(u, v, a, self.inertia, self.damping)
-        position = q if self._euclidean else self._coordinates(q)
+        position = q if self._model.is_euclidean else self._coordinates(q)
         velocity = v
         elastic = self.elastic
         if elastic is not None and own is not None:
@@ -236,7 +241,8 @@ class JointTorqueSensor:
     def _coordinates(self, q: FloatArray) -> FloatArray:
         """The joint coordinates θ with q = neutral ⊕ θ, for any leading shape of ``q``."""
         rows = q.reshape(-1, q.shape[-1])
-        out = np.array([self._difference(self._neutral, row) for row in rows])
+        neutral, difference = self._model.neutral(), self._model.unchecked.difference
+        out = np.array([difference(neutral, row) for row in rows])
         return out.reshape(*q.shape[:-1], self.nv)
 
     def signals(
