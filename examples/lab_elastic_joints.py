@@ -18,8 +18,10 @@ ways, side by side:
 * **elastic arm, ElasticJointCT**: the same loop with the motors' dynamics along the reference
   fed forward, θ_d = q_d + K⁻¹ τ_d (the reference's fourth derivative through τ̈_d).
 
-Every run starts on the reference with the springs relaxed (θ = q), which gravity then loads: the
-torque loops answer that start with a motor-torque peak (1 + K_τ) times the gravity torque. The
+Every run starts on the reference with the springs relaxed (θ = q), which gravity then loads: that
+start excites the spring mode, and the torque loops answer it with a motor-torque peak (1 + K_τ)
+times the gravity torque. (With ``SeriesElasticActuator(..., start="static")`` the springs start
+loaded: the rigid CT then hardly rings, 2.8e-4 rad RMS as on the rigid arm, and no loop peaks.) The
 figure shows each run's tracking error per joint; the table prints the RMS errors (over the whole
 run, and from 1 s on). The CT models do not know the motors' friction B_m: on the rigid arm it
 stays the CT's error, while the torque loop divides it by 1 + K_τ (with the inertia) — hence the
