@@ -12,6 +12,7 @@ from ctkit.controllers.computed_torque import (
     JointPID,
     PDGravity,
 )
+from ctkit.controllers.direct_force import DirectForceControl
 from ctkit.controllers.hybrid import HybridForceMotion
 from ctkit.controllers.impedance import CartesianImpedance, JointImpedance
 from ctkit.controllers.observers import DisturbanceEstimator, MomentumObserver, Observer
@@ -29,6 +30,7 @@ __all__ = [
     "ComputedTorque",
     "Controller",
     "DecoupledCT",
+    "DirectForceControl",
     "DisturbanceEstimator",
     "FeedforwardPD",
     "ForceSensing",
