@@ -51,7 +51,9 @@ command (the actuator saturated).
 **Assumptions.** A quasi-static contact whose force the sensor measures at the frame's origin
 (the plane's contact point must be that frame's origin: no ``offset``); J_p of full row rank
 (away from singularities; near one the force along a lost direction is not controllable);
-gravity compensation from the controller's model; rigid joints, or on series-elastic arms an
+gravity compensation from the controller's model; a sampled joint damping that the period can
+carry, K_v,ii dt < 2 M_ii (a light wrist joint needs a small K_v,ii: scaling K_v with the
+diagonal of M(q0), K_v = r M_ii, keeps the rate r the same on every joint); rigid joints, or on series-elastic arms an
 inner joint torque loop that makes the joints torque sources (the output here is the desired
 joint torque τ).
 """
