@@ -66,7 +66,7 @@ def test_exact_model_settles_on_the_desired_force_and_the_planes_static_penetrat
 def test_payload_error_leaves_delta_over_one_plus_k_f_and_the_integral_removes_it(
     panda, force_kp, force_ki
 ):
-    """A payload m at the sensed point: Δg = J_pᵀ m g⃗; the P loop settles at f_d + mg/(1 + K_F)."""
+    """A payload m at the sensed point: Δg = J_pᵀ Δ, Δ = −m g⃗; P settles at f_d + m|g⃗|/(1 + K_F)."""
     mass = 0.5
     plant = panda.with_payload(mass)  # at the TCP, the sensed point
     proportional = press(panda, plant, force_kp=force_kp, damping=10.0)
@@ -77,7 +77,7 @@ def test_payload_error_leaves_delta_over_one_plus_k_f_and_the_integral_removes_i
     integral = press(panda, plant, force_kp=force_kp, force_ki=force_ki, damping=10.0)
     f = integral.signals["contact_force"][:, 2]
     assert abs(f[-1] - F_D) < 2e-3 * offset  # the integral took the offset out
-    # and holds it: K_I ξ = −Δ along the normal (F_c = F_d − mg⃗ at rest)
+    # and holds it: K_I ξ = Δ = m |g⃗| e_z (at rest F_c − F = Δ, and F = F_d)
     assert force_ki * integral.signals["force_integral"][-1, 2] == pytest.approx(
         mass * GRAVITY, rel=5e-3
     )
@@ -152,6 +152,18 @@ def test_a_run_without_a_force_sensor_is_refused(panda):
     assert "ContactPlane" in str(raised.value)
     with pytest.raises(InvalidParameterError, match="use_force_sensor"):  # a hand-written loop
         controller.compute(0.0, panda.home(), np.zeros(7), SetPoint(panda.home()).sample(0.0))
+
+
+def test_a_joint_damping_the_period_cannot_carry_is_refused(panda):
+    """Held −K_v q̇_k: q̇ ← (I − dt M⁻¹ K_v) q̇ per period, unstable once dt λ_max(M⁻¹ K_v) >= 2."""
+    home = panda.home()
+    rate = np.linalg.eigvals(np.linalg.solve(panda.mass_matrix(home), 10.0 * np.eye(7))).real.max()
+    assert 1e-3 * rate < 2.0 < 2e-3 * rate  # (the Panda's light wrist: 1.5 and 3.1)
+    table = ContactPlane([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], K_PLANE)
+    controller = DirectForceControl(panda, [0.0, 0.0, -F_D], damping=10.0)
+    with pytest.raises(InvalidParameterError, match=r"dt λ_max\(M⁻¹ K_v\) = 3.07"):
+        ctkit.simulate(panda, controller, SetPoint(home), 0.01, dt=2e-3, contact=table)
+    ctkit.simulate(panda, controller, SetPoint(home), 0.01, dt=1e-3, contact=table)  # runs
 
 
 def test_batch_is_serial(slider):

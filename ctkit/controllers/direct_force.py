@@ -24,12 +24,12 @@ redundant arm and the hand's rotation, which no force acts on.
 so with an exact model (Δg = 0) and J_p of full row rank F_c = F, that is (1 + K_F) e + K_I ξ = 0
 along P: F = F_d with or without the integral, whatever K_F, and on a plane of stiffness k and
 normal n the penetration is δ = n·F_d / k. With a model error that the contact point's Jacobian
-carries, Δg = J_pᵀ Δ (e.g. a payload of mass m at the sensed point: Δ = m g⃗, g⃗ the gravity
-acceleration, pointing down), the proportional loop settles at e = −Δ/(1 + K_F) (the part of
-Δ along P), the force the robot exerts is F = F_d + P Δ/(1 + K_F), and the integral removes it
-(K_I > 0: e → 0, K_I ξ → −P Δ). A model error outside the range of J_pᵀ P has no force to
-balance it: the hand drifts along the free directions unless the hold (K_h > 0) takes it, with
-the offset (I − P) Δ / K_h.
+carries, Δg = J_pᵀ Δ (e.g. a payload of mass m at the sensed point: Δ = −m g⃗, g⃗ the gravity
+acceleration, so Δ points up with the size m |g⃗|), the proportional loop settles at
+e = P Δ/(1 + K_F): the robot exerts F = F_d − P Δ/(1 + K_F), pressing harder by m |g⃗|/(1 + K_F),
+and the integral removes it (K_I > 0: e → 0, K_I ξ → P Δ). A model error outside the range of
+J_pᵀ P has no force to balance it: the hand drifts along the free directions unless the hold
+(K_h > 0) takes it, at the offset x − x_h = −(I − P) Δ / K_h.
 
 **Transient.** For one degree of freedom along n (a slider of mass m on a plane of stiffness k
 and damping d, penetration δ), the linearised loop is
@@ -52,10 +52,11 @@ command (the actuator saturated).
 (the plane's contact point must be that frame's origin: no ``offset``); J_p of full row rank
 (away from singularities; near one the force along a lost direction is not controllable);
 gravity compensation from the controller's model; a sampled joint damping that the period can
-carry, K_v,ii dt < 2 M_ii (a light wrist joint needs a small K_v,ii: scaling K_v with the
-diagonal of M(q0), K_v = r M_ii, keeps the rate r the same on every joint); rigid joints, or on series-elastic arms an
-inner joint torque loop that makes the joints torque sources (the output here is the desired
-joint torque τ).
+carry: over a period the held −K_v q̇_k multiplies q̇ by about I − dt M⁻¹ K_v, so the run is
+refused unless dt λ_max(M̂⁻¹(q0) K_v) < 2 (a light wrist joint needs a small K_v,ii: K_v = r M̂(q0)
+gives λ_max = r exactly, r diag(M̂(q0)) about r, the same rate r < 2/dt [1/s] on every joint);
+rigid joints, or on series-elastic arms an inner joint torque loop that makes the joints torque
+sources (the output here is the desired joint torque τ).
 """
 
 from __future__ import annotations
@@ -204,6 +205,7 @@ class DirectForceControl(ForceSensing, Controller):
         self._command = np.zeros(3)
         self._tau_cmd = np.zeros(model.nv)
         self._integrate = False
+        self._dt: float | None = None
 
     def __repr__(self) -> str:
         return (
@@ -221,6 +223,8 @@ class DirectForceControl(ForceSensing, Controller):
                 regulates a measured force: without one it would push into free space).
         """
         super().prepare(t, reference, context)
+        if context is not None:
+            self._dt = context.dt
         if context is not None and self.force_sensor is None:
             raise InvalidParameterError(
                 "contact",
@@ -231,7 +235,23 @@ class DirectForceControl(ForceSensing, Controller):
             )
 
     def reset(self, t0: float, q0: FloatArray, v0: FloatArray) -> None:
-        """Zero the integral ξ and hold the frame's initial position x_h."""
+        """Zero the integral ξ and hold the frame's initial position x_h.
+
+        Raises:
+            InvalidParameterError: the sampled joint damping is unstable at the run's period,
+                dt λ_max(M̂⁻¹(q0) K_v) >= 2 (known once :meth:`prepare` gave the period).
+        """
+        if self._dt is not None:
+            mass = self._unchecked.mass_matrix(np.asarray(q0, dtype=np.float64))
+            rate = float(np.linalg.eigvals(np.linalg.solve(mass, self.damping.matrix)).real.max())
+            if rate * self._dt >= 2.0:
+                raise InvalidParameterError(
+                    "damping",
+                    self.damping,
+                    f"the sampled joint damping is unstable at dt = {self._dt:g} s: "
+                    f"dt λ_max(M⁻¹ K_v) = {rate * self._dt:.3g} >= 2 at q0; lower K_v (e.g. "
+                    f"K_v = r diag(M(q0)) with r < 2/dt) or shorten dt",
+                )
         self.integral = np.zeros(3)
         self._hold = self.model.frame_pose(q0, self.frame).translation.copy()
         self._started = True
