@@ -51,17 +51,20 @@ def main() -> None:
         duration - 1.0 if not options.quick else 0.6,
         rotation=hand.rotation,
     )
-    runs: list[tuple[str, Controller]] = [
+    runs: list[tuple[str, str, Controller]] = [
         (
             "motion (pose CT), tray modelled",
+            "ct_modelled",
             CartesianComputedTorque(plant, 400.0, 40.0, None, "pose"),
         ),
         (
             "motion (pose CT), tray unmodelled",
+            "ct_unmodelled",
             CartesianComputedTorque(panda, 400.0, 40.0, None, "pose"),
         ),
         (
             "impedance, tray unmodelled",
+            "impedance_unmodelled",
             CartesianImpedance(
                 panda, [500.0] * 3 + [20.0] * 3, [60.0] * 3 + [2.0] * 3, task="pose"
             ),
@@ -70,10 +73,10 @@ def main() -> None:
     lines = [
         f"{'controller':<36}{'peak tilt [deg]':>16}{'final tilt [deg]':>17}{'peak ‖e_x‖ [mm]':>17}"
     ]
-    for index, (label, controller) in enumerate(runs):
+    for index, (label, name, controller) in enumerate(runs):
         result = ctkit.simulate(plant, controller, line, duration, q0=home, dt=dt)
         if index == 0 or not options.quick:  # (quick: one figure)
-            options.report("tray_" + label.split(",")[0].split(" ")[0] + f"_{index}", result)
+            options.report(f"tray_{name}", result)
         tilt = np.degrees(np.linalg.norm(result.signals["orientation_error"][:, :2], axis=1))
         position = np.linalg.norm(result.signals["x_ref"] - result.signals["x"], axis=1)
         lines.append(

@@ -22,8 +22,8 @@ from _common import parse_options
 
 import ctkit
 from ctkit.controllers import DirectForceControl
-from ctkit.taskspace import ContactPlane
-from ctkit.trajectory import SetPoint
+from ctkit.taskspace import ContactPlane, solve_ik
+from ctkit.trajectory import CartesianLine
 
 TARGET = 10.0  # f_d [N]
 K_F, K_I, K_V = 1.0, 20.0, 10.0
@@ -40,20 +40,27 @@ def main() -> None:
     table = ContactPlane([0.0, 0.0, z_table], [0.0, 0.0, 1.0], 2e4, 50.0)
     duration, after = options.duration(3.0, 1.0), options.duration(1.0, 0.6)
     tool = panda.with_payload(TOOL)
+    # the law ignores its reference; holding the start pose (as a joint path that remembers its
+    # Cartesian one) makes the run log the hand's position and the contact force
+    hand = panda.frame_pose(home)
+    hold = CartesianLine(hand.translation, hand.translation, duration, rotation=hand.rotation)
+    times = np.linspace(0.0, duration, 11)  # (a still pose: a coarse grid, interpolated)
+    reference = solve_ik(panda, hold, times, home, task="pose").reference
     runs = [
-        ("exact model, P", panda, 0.0, 0.0),
-        (f"{TOOL:g} kg tool, P", tool, 0.0, TOOL * GRAVITY / (1.0 + K_F)),
-        (f"{TOOL:g} kg tool, PI", tool, K_I, 0.0),
+        ("exact model, P", "exact_P", panda, 0.0, 0.0),
+        (f"{TOOL:g} kg tool, P", "tool_P", tool, 0.0, TOOL * GRAVITY / (1.0 + K_F)),
+        (f"{TOOL:g} kg tool, PI", "tool_PI", tool, K_I, 0.0),
     ]
     rows = []
-    for label, plant, ki, predicted in runs:
+    for label, name, plant, ki, predicted in runs:
         controller = DirectForceControl(
             panda, [0.0, 0.0, -TARGET], force_kp=K_F, force_ki=ki, damping=K_V, force_limit=30.0
         )
         result = ctkit.simulate(
-            plant, controller, SetPoint(home), duration, q0=home, contact=table, friction=None
+            plant, controller, reference, duration, q0=home, contact=table, friction=None
         )
-        options.report("direct_force_" + label.replace(" ", "_").replace(",", ""), result)
+        if name == "tool_PI" or not options.quick:  # (quick: one figure)
+            options.report(f"direct_force_{name}", result)
         force = result.signals["contact_force"][:, 2]
         touch = result.t[np.argmax(force > 0.0)]
         error = force[result.t >= after - 1e-12] - TARGET
