@@ -13,6 +13,7 @@ from ctkit.controllers.computed_torque import (
     PDGravity,
 )
 from ctkit.controllers.direct_force import DirectForceControl
+from ctkit.controllers.elastic import ElasticJointCT
 from ctkit.controllers.hybrid import HybridForceMotion
 from ctkit.controllers.impedance import CartesianImpedance, JointImpedance
 from ctkit.controllers.observers import DisturbanceEstimator, MomentumObserver, Observer
@@ -20,6 +21,7 @@ from ctkit.controllers.outer_loop import PIDOuterLoop
 from ctkit.controllers.sliding_mode import SlidingMode
 from ctkit.controllers.task_base import ForceSensing, TaskController
 from ctkit.controllers.task_feedback import Posture
+from ctkit.controllers.torque_loop import JointTorqueLoop
 from ctkit.controllers.voltage_drive import VoltageDrive
 from ctkit.gains import Gain
 
@@ -32,6 +34,7 @@ __all__ = [
     "DecoupledCT",
     "DirectForceControl",
     "DisturbanceEstimator",
+    "ElasticJointCT",
     "FeedforwardPD",
     "ForceSensing",
     "ForceSensor",
@@ -40,6 +43,7 @@ __all__ = [
     "IndependentJointFeedforward",
     "JointImpedance",
     "JointPID",
+    "JointTorqueLoop",
     "MomentumObserver",
     "Observer",
     "PDGravity",
