@@ -9,9 +9,11 @@ import pytest
 from scipy.linalg import expm
 
 import ctkit
-from ctkit.controllers import DirectForceControl
+from ctkit.actuators import SeriesElasticActuator
+from ctkit.controllers import DirectForceControl, JointTorqueLoop
 from ctkit.controllers.direct_force import force_projector
 from ctkit.exceptions import InvalidParameterError, ShapeError
+from ctkit.gains import torque_loop_gains
 from ctkit.taskspace import ContactPlane
 from ctkit.trajectory import SetPoint
 
@@ -83,15 +85,24 @@ def test_payload_error_leaves_delta_over_one_plus_k_f_and_the_integral_removes_i
     )
 
 
-def sampled_force(k: float, d: float, kv: float, kf: float, ki: float, steps: int, dt: float):
+def sampled_force(
+    k: float,
+    d: float,
+    kv: float,
+    kf: float,
+    ki: float,
+    steps: int,
+    dt: float,
+    mass: float = PAD_MASS,
+):
     """The slider's normal force at the samples, from the exact discretisation of the loop.
 
     Penetration δ, ṡ = A s + B u over each period, s = (δ, δ̇), A = [[0, 1], [−k/m, −d/m]],
     B = (0, 1/m), u_k = f_d + K_F e_k + K_I ξ_k − K_v δ̇_k held, f_k = k δ_k + d δ̇_k,
     e_k = f_d − f_k, ξ_{k+1} = ξ_k + dt e_k while f_k ≠ 0.
     """
-    a = np.array([[0.0, 1.0], [-k / PAD_MASS, -d / PAD_MASS]])
-    b = np.array([0.0, 1.0 / PAD_MASS])
+    a = np.array([[0.0, 1.0], [-k / mass, -d / mass]])
+    b = np.array([0.0, 1.0 / mass])
     block = np.zeros((3, 3))
     block[:2, :2], block[:2, 2] = a * dt, b * dt
     exact = expm(block)
@@ -271,3 +282,37 @@ def test_projector_and_argument_checks(panda):
         DirectForceControl(panda, [0.0, 0.0, -F_D], force_limit=0.0)
     with pytest.raises(ctkit.exceptions.FrameNotFoundError):
         DirectForceControl(panda, [0.0, 0.0, -F_D], frame="no_such_frame")
+
+
+def test_on_a_series_elastic_arm_inside_the_joint_torque_loop(slider):
+    """SEA on the lift joint (K = 20 kN/m, B = 0.5 kg): τ_s = τ_d at rest, so F = F_d again.
+
+    With the torque loop (K_τ = 4, ζ_τ = 0.7: ω_τ = √(5 K / B) = 447 rad/s, ten times the force
+    loop's) the transient is that of the rigid slider with the shaped motor mass B_θ = B / 5
+    added; without it (τ_m = τ_d) the same force loop on the spring is unstable.
+    """
+    k, d, kv, kf, ki = 2e3, 5.0, 80.0, 1.0, 40.0
+    spring, motor = 2e4, 0.5
+    sea = SeriesElasticActuator([np.inf, spring], 0.0, [motor, motor], 0.0)
+    gains = torque_loop_gains(
+        [np.inf, spring], [motor, motor], [1.0, np.sqrt(5 * spring / motor)], [1.0, 0.7]
+    )
+    np.testing.assert_allclose(gains.gain, [0.0, 4.0])
+    plane = ContactPlane([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], k, d)
+    runs = {}
+    for label, gain, derivative in (("loop", gains.gain, gains.derivative), ("bare", 0.0, 0.0)):
+        inner = DirectForceControl(slider, [0, 0, -F_D], force_kp=kf, force_ki=ki, damping=kv)
+        loop = JointTorqueLoop(inner, sea, gain, derivative)
+        runs[label] = ctkit.simulate(
+            slider, loop, SetPoint([0.0, 0.0]), 1.0, contact=plane, friction=None, actuator=sea
+        )
+    result = runs["loop"]
+    force = result.signals["contact_force"][:, 2]
+    assert force[-1] == pytest.approx(F_D, abs=1e-3)
+    np.testing.assert_allclose(  # the spring carries the desired torque at rest
+        result.signals["joint_torque"][-1], result.signals["desired_torque"][-1], atol=1e-3
+    )
+    rigid = sampled_force(k, d, kv, kf, ki, result.t.size, 1e-3, mass=PAD_MASS + motor / 5.0)
+    assert np.abs(force - rigid).max() < 0.1 * np.ptp(rigid)  # (0.54 N of a 13.5 N peak)
+    bare = runs["bare"].signals["contact_force"][:, 2]
+    assert np.abs(bare[-200:] - F_D).max() > 100.0  # without the loop: growing oscillation
