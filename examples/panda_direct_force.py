@@ -10,7 +10,11 @@ table and settles on the force.
 Three runs: the exact model with the proportional loop (at rest F = F_d exactly: J_pᵀ (F_c − F) =
 g − ĝ = 0); an unmodelled 0.5 kg tool at the hand with the proportional loop (the model error
 Δ = m g presses harder by Δ / (1 + K_F), the closed form printed next to the measurement); and the
-same tool with the integral K_I = 20 1/s, which removes that error.
+same tool with the integral K_I = 20 1/s, which removes that error. The full run adds the arm
+with series elastic joints (K = 10 kN·m/rad, motor inertias B = 0.2 to 0.5 kg·m²) and the tool,
+the force law's τ the desired joint torque of :class:`~ctkit.controllers.JointTorqueLoop`
+(K_τ = 4, ζ_τ = 0.7: ω_τ = √(5 K / B) = 316 to 500 rad/s); the motors' inertia slows the approach
+through free space, then the force settles as on the rigid arm.
 
 Run: ``.venv/bin/python examples/panda_direct_force.py [--quick] [--out DIR]``.
 """
@@ -21,7 +25,9 @@ import numpy as np
 from _common import parse_options
 
 import ctkit
-from ctkit.controllers import DirectForceControl
+from ctkit.actuators import SeriesElasticActuator
+from ctkit.controllers import Controller, DirectForceControl, JointTorqueLoop
+from ctkit.gains import torque_loop_gains
 from ctkit.taskspace import ContactPlane, solve_ik
 from ctkit.trajectory import CartesianLine
 
@@ -29,6 +35,10 @@ TARGET = 10.0  # f_d [N]
 K_F, K_I, K_V = 1.0, 20.0, 10.0
 TOOL = 0.5  # [kg]
 GRAVITY = 9.81  # [m/s²]
+# series elastic joints: K [N·m/rad], B [kg·m²] (link side); torque loops of K_τ = 4, ζ_τ = 0.7
+SPRING, MOTOR = np.full(7, 1e4), np.array([0.5, 0.5, 0.3, 0.3, 0.2, 0.2, 0.2])
+SEA = SeriesElasticActuator(SPRING, 0.0, MOTOR, 0.0)
+SEA_GAINS = torque_loop_gains(SPRING, MOTOR, np.sqrt(5.0 * SPRING / MOTOR), 0.7)
 
 
 def main() -> None:
@@ -38,7 +48,7 @@ def main() -> None:
     home = panda.home()
     z_table = panda.frame_pose(home).translation[2] - 0.01
     table = ContactPlane([0.0, 0.0, z_table], [0.0, 0.0, 1.0], 2e4, 50.0)
-    duration, after = options.duration(3.0, 1.0), options.duration(1.0, 0.6)
+    duration, after = options.duration(3.0, 1.0), options.duration(2.0, 0.6)
     tool = panda.with_payload(TOOL)
     # the law ignores its reference; holding the start pose (as a joint path that remembers its
     # Cartesian one) makes the run log the hand's position and the contact force
@@ -47,17 +57,29 @@ def main() -> None:
     times = np.linspace(0.0, duration, 11)  # (a still pose: a coarse grid, interpolated)
     reference = solve_ik(panda, hold, times, home, task="pose").reference
     runs = [
-        ("exact model, P", "exact_P", panda, 0.0, 0.0),
-        (f"{TOOL:g} kg tool, P", "tool_P", tool, 0.0, TOOL * GRAVITY / (1.0 + K_F)),
-        (f"{TOOL:g} kg tool, PI", "tool_PI", tool, K_I, 0.0),
+        ("exact model, P", "exact_P", panda, 0.0, 0.0, False),
+        (f"{TOOL:g} kg tool, P", "tool_P", tool, 0.0, TOOL * GRAVITY / (1.0 + K_F), False),
+        (f"{TOOL:g} kg tool, PI", "tool_PI", tool, K_I, 0.0, False),
     ]
+    if not options.quick:  # (the elastic run costs twice a rigid one: not in the quick mode)
+        runs.append((f"SEA, {TOOL:g} kg tool, PI", "sea_tool_PI", tool, K_I, 0.0, True))
     rows = []
-    for label, name, plant, ki, predicted in runs:
-        controller = DirectForceControl(
+    for label, name, plant, ki, predicted, elastic in runs:
+        law = DirectForceControl(
             panda, [0.0, 0.0, -TARGET], force_kp=K_F, force_ki=ki, damping=K_V, force_limit=30.0
         )
+        controller: Controller = law
+        if elastic:  # the force law's τ becomes the desired torque of the SEA torque loops
+            controller = JointTorqueLoop(law, SEA, SEA_GAINS.gain, SEA_GAINS.derivative)
         result = ctkit.simulate(
-            plant, controller, reference, duration, q0=home, contact=table, friction=None
+            plant,
+            controller,
+            reference,
+            duration,
+            q0=home,
+            contact=table,
+            friction=None,
+            actuator=SEA if elastic else None,
         )
         if name == "tool_PI" or not options.quick:  # (quick: one figure)
             options.report(f"direct_force_{name}", result)
@@ -70,11 +92,11 @@ def main() -> None:
         f"transient; 'closed form': Δ/(1 + K_F) of the proportional loop, 0 otherwise)"
     )
     print(
-        f"{'run':<20}{'contact at [s]':>15}{'peak f [N]':>12}{'final f − f_d [N]':>19}"
+        f"{'run':<26}{'contact at [s]':>15}{'peak f [N]':>12}{'final f − f_d [N]':>19}"
         f"{'closed form [N]':>17}{'RMS f − f_d [N]':>17}"
     )
     for label, touch, peak, final, predicted, rms in rows:
-        print(f"{label:<20}{touch:>15.3f}{peak:>12.3f}{final:>19.5f}{predicted:>17.5f}{rms:>17.5f}")
+        print(f"{label:<26}{touch:>15.3f}{peak:>12.3f}{final:>19.5f}{predicted:>17.5f}{rms:>17.5f}")
 
 
 if __name__ == "__main__":
