@@ -44,7 +44,7 @@ the task inertia along n, nᵀ Λ n, and the joint damping K_v adds about J_p⁻
 
 **Anti-windup.** The integrator stops (conditional integration) while there is no contact (the
 sensor reads no force along P, as on the approach through free space, where F_c = (1 + K_F) F_d
-accelerates the hand to about ‖F_c‖ / K_v in joint terms), while the commanded force is cut at
+drives the hand until the joint damping K_v balances it), while the commanded force is cut at
 ``force_limit`` (‖F_c‖ ≤ F_max), and over a control period whose applied torque differs from the
 command (the actuator saturated).
 
