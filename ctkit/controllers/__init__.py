@@ -12,6 +12,7 @@ from ctkit.controllers.computed_torque import (
     JointPID,
     PDGravity,
 )
+from ctkit.controllers.direct_force import DirectForceControl
 from ctkit.controllers.elastic import ElasticJointCT
 from ctkit.controllers.hybrid import HybridForceMotion
 from ctkit.controllers.impedance import CartesianImpedance, JointImpedance
@@ -31,6 +32,7 @@ __all__ = [
     "ComputedTorque",
     "Controller",
     "DecoupledCT",
+    "DirectForceControl",
     "DisturbanceEstimator",
     "ElasticJointCT",
     "FeedforwardPD",
