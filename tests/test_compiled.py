@@ -789,7 +789,7 @@ KERNEL_SPEC_FIELDS = {
     "plant", "controller", "context", "t", "dt", "q_ref", "v_ref", "a_ref", "q0", "v0", "limit",
     "constant_disturbance", "integrator", "n_sub", "max_state_sq",
     # what unsupported_reason sends to Python
-    "disturbance_fn", "actuation", "task",
+    "disturbance_fn", "actuation", "task", "bench",
     # the plant terms (each says whether the kernel implements it)
     "terms",
     # the adaptive integrator's (Python only)

@@ -234,6 +234,8 @@ def unsupported_reason(spec: RunSpec) -> str | None:
         return "a task-space run"
     if spec.steps < 2:
         return "a run of one sample"
+    if spec.bench is not None:  # (its arrays are on the spec, RunSpec.bench, for the kernel)
+        return spec.bench.describe()
     return None
 
 

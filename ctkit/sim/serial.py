@@ -38,6 +38,8 @@ from ctkit.controllers.base import Controller, check_command
 from ctkit.exceptions import NonFiniteError, SimulationInterrupted
 from ctkit.model import RobotModel
 from ctkit.result import SimulationResult
+from ctkit.sensing.bench import BenchLoop
+from ctkit.sensing.sensors import Sensors
 from ctkit.sim import compiled
 from ctkit.sim.checks import (
     Ending,
@@ -95,6 +97,8 @@ def simulate(
     actuator: Actuator | None = None,
     joint_limits: JointLimitsOption = None,
     terms: Sequence[Term] = (),
+    sensors: Sensors | None = None,
+    delay: int = 0,
     callback: SampleCallback | None = None,
     progress: bool | None = None,
 ) -> SimulationResult:
@@ -158,6 +162,15 @@ def simulate(
             (friction, stops, loads): each adds its force, carries its state, logs its signals
             (docs/architecture.md shows one); a run with a term the compiled kernel does not
             implement takes the Python loop.
+        sensors: what the controller reads (:class:`ctkit.sensing.Sensors`): encoders, noise
+            and bias (seeded), a velocity estimator, a measurement delay, the force and torque
+            sensors' noise. The controller receives (q̃, ṽ); ``q`` and ``v`` stay the truth, as
+            do the metrics, and ``signals`` gain ``q_measured`` and ``v_measured`` (and
+            ``force_measured`` for a noisy force sensor). ``None``: the true state.
+        delay: the command's delay d in control periods (an integer >= 0): the torque applied
+            over [t_k, t_{k+1}) is the saturated command of sample k − d (0 before the run);
+            ``tau`` logs the applied input, ``tau_cmd`` the command of each sample, and the
+            controller's ``advance`` gets the command it issued (saturated), u_k. 0: at once.
         callback: called as ``callback(t, q, v)`` once per sample, after it is logged (for a live
             view, e.g. :meth:`ctkit.viewer.LiveViewer.follow`); it must not modify q or v.
         progress: show a progress bar on stderr; ``None``: only when stderr is a terminal.
@@ -193,6 +206,8 @@ def simulate(
         actuator=actuator,
         joint_limits=joint_limits,
         terms=terms,
+        sensors=sensors,
+        delay=delay,
     )
     spec = build_spec(plant, controller, reference, duration, options, q0, v0, disturbance)
     with ProgressBar(float(spec.t[-1]), f"simulate {plant.name}", enabled=progress) as bar:
@@ -230,14 +245,25 @@ def run(
     controller, limit, dt, steps = spec.controller, spec.limit, spec.dt, spec.steps
     nq, nv, last = spec.plant.nq, spec.plant.nv, steps - 1
     x = plant.x0  # the terms' states (n_x = 0: none)
+    bench_plan = spec.bench
     logs = Logs(
         steps,
         nq,
         nv,
-        saturating=limit is not None,
+        saturating=limit is not None or (bench_plan is not None and bench_plan.delay > 0),
         constant=spec.constant_disturbance,
         states=plant.state_logs(),
     )
+    bench = None  # the sensors and the delay line between plant and controller (ctkit.sensing)
+    if bench_plan is not None:
+        bench = BenchLoop(
+            [bench_plan],
+            logs.q,
+            logs.v,
+            dt,
+            batch=False,
+            force_sensors=[spec.context.force_sensor],
+        )
     compute, advance, signals = controller.compute, controller.advance, controller.signals
     dist_fn, x_log = spec.disturbance_fn, logs.states
     joints = tuple(spec.plant.dof_names)
@@ -256,7 +282,7 @@ def run(
         if kernel is not None:
             return build_result(spec, kernel.logs[0].trace(count), status, message)
         trace = logs.trace(count)
-        trace.signals = signal_dict
+        trace.signals = signal_dict if bench is None else {**signal_dict, **bench.signals()}
         return build_result(spec, trace, status, message)
 
     try:
@@ -290,7 +316,7 @@ def run(
                 if not state.dot(state) < max_state_sq:
                     raise _DivergedError(t + dt, "")
             t = k * dt  # == spec.t[k], bit for bit
-            tau_cmd = compute(t, q, v, ref)
+            tau_cmd = compute(t, q, v, ref) if bench is None else compute(t, *bench.measure(k), ref)
             if k == 0:
                 tau_cmd = check_command(tau_cmd, (nv,), source)
                 signal_dict = allocate_signal_logs(
@@ -298,10 +324,10 @@ def run(
                 )
                 signal_logs = list(signal_dict.items())
             tau_cmd_log[k] = tau_cmd
-            if limit is None:
-                tau = tau_cmd
-            else:
-                tau = saturate(tau_cmd, limit)
+            issued = tau = tau_cmd if limit is None else saturate(tau_cmd, limit)
+            if bench is not None:
+                tau = bench.apply(k, issued)  # u_{k-d}: the delay line
+            if tau_log is not tau_cmd_log:
                 tau_log[k] = tau
             if dist_fn is not None:
                 logs.disturbance[k] = evaluate_disturbance(dist_fn, t, q, v, joints)
@@ -318,7 +344,7 @@ def run(
                 on_sample(t, q, v)
             if k == last:
                 break
-            advance(dt, tau)
+            advance(dt, issued)
             try:
                 q, v, x = step(t, q, v, x, tau)
             except StateBoundError as stopped:

@@ -1,7 +1,8 @@
 """The run specification: every input of one run, validated once, for either loop.
 
 :class:`RunOptions` holds the options ``simulate`` and ``simulate_batch`` share (period,
-saturation, friction, integrator, tolerances, state bound, contact, actuator, joint limits);
+saturation, friction, integrator, tolerances, state bound, contact, actuator, joint limits,
+sensors and delay);
 :func:`build_spec` checks them with one scenario's plant, controller, reference, initial state and
 disturbance and returns the frozen :class:`RunSpec` both loops read. All checks of a run's inputs
 live here: sizes (the controller's ``nv``/``nq`` against the plant's), periods, tolerances, the
@@ -24,7 +25,7 @@ from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, as_vector, require_positive
 from ctkit.actuators import Actuator
-from ctkit.controllers.base import Controller, RunContext
+from ctkit.controllers.base import Controller, ForceSensor, RunContext
 from ctkit.exceptions import (
     AllocationError,
     InvalidParameterError,
@@ -34,6 +35,9 @@ from ctkit.exceptions import (
     ShapeError,
 )
 from ctkit.model import RobotModel
+from ctkit.sensing.plan import BenchPlan, plan_bench
+from ctkit.sensing.readings import Channel, MeasuredForceSensor
+from ctkit.sensing.sensors import Sensors
 from ctkit.sim.friction import FrictionOption, JointFriction, resolve_friction
 from ctkit.sim.plant import Actuation, GravityCompensation, JointStops
 from ctkit.sim.progress import SampleCallback
@@ -90,6 +94,8 @@ class SimulateOptions(TypedDict, total=False):
     actuator: Actuator | None
     joint_limits: JointLimitsOption
     terms: Sequence[Term]
+    sensors: Sensors | None
+    delay: int
     callback: SampleCallback | None
     progress: bool | None
 
@@ -110,6 +116,8 @@ class RunOptions:
     actuator: Actuator | None = None
     joint_limits: JointLimitsOption = None
     terms: Sequence[Term] = ()
+    sensors: Sensors | None = None
+    delay: int = 0
 
     @classmethod
     def of(cls, caller: str, options: dict[str, Any]) -> RunOptions:
@@ -156,6 +164,10 @@ class RunSpec:
             load, then the run's own (``terms=``). The loops build the plant from these alone;
             the compiled kernel's scenario reads :attr:`friction` (the friction term) and
             ``constant_disturbance`` above, the loops log ``disturbance_fn`` as τ_D.
+        bench: the sensing and delay between plant and controller
+            (:class:`~ctkit.sensing.plan.BenchPlan`: the encoders' resolutions, the biases, the
+            pre-drawn noise, the delays, the velocity estimator), or ``None`` when the
+            controller reads the true state and its command acts at once.
     """
 
     plant: RobotModel
@@ -179,6 +191,7 @@ class RunSpec:
     actuation: Actuation | None
     task: TaskRun
     terms: tuple[Term, ...]
+    bench: BenchPlan | None = None
 
     @property
     def steps(self) -> int:
@@ -285,6 +298,12 @@ def build_spec(
     # tuned on the plant as simulated: a drive's reflected inertia N² J_m is part of the mass
     stops = _stops(simulated, options.joint_limits, dt / n_sub, t, q_ref)
     terms = _terms(actuation, friction, stops, simulated, function, options.terms)
+    bench = plan_bench(options.sensors, options.delay, nv, steps, plant.is_euclidean)
+    force_sensor: ForceSensor | None = task.contact
+    if bench is not None and force_sensor is not None:  # read at the true state, with noise
+        force_sensor = MeasuredForceSensor(
+            force_sensor, Channel(bench.force_bias, bench.channel("force"))
+        )
     context = RunContext(
         t=t,
         reference=JointSample(q_ref, sample.v, sample.a),
@@ -292,7 +311,7 @@ def build_spec(
         nv=nv,
         dt=dt,
         cartesian=task.cartesian,
-        force_sensor=task.contact,
+        force_sensor=force_sensor,
     )
     return RunSpec(
         plant=simulated,
@@ -316,6 +335,7 @@ def build_spec(
         actuation=actuation,
         task=task,
         terms=terms,
+        bench=bench,
     )
 
 
