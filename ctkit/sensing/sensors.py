@@ -14,7 +14,6 @@ read the true state, with their own noise and bias (:mod:`ctkit.sensing.readings
 
 from __future__ import annotations
 
-import math
 import numbers
 from typing import Literal
 
