@@ -29,6 +29,7 @@ diverges stops there, with status ``"diverged"``, while the others go on; nothin
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from collections.abc import Callable, Sequence
@@ -54,6 +55,7 @@ from ctkit.exceptions import (
 )
 from ctkit.model import RobotModel
 from ctkit.result import SimulationResult
+from ctkit.sensing.bench import BenchLoop
 from ctkit.sim import compiled
 from ctkit.sim.checks import (
     bounded_rows,
@@ -126,9 +128,11 @@ def simulate_batch(
         **options: every keyword option of :func:`ctkit.simulate` (``dt``, ``torque_limit``,
             ``friction``, ``integrator`` — ``"adaptive"`` too, as one stacked ``solve_ivp``
             system —, ``plant_dt``, ``rtol``, ``atol``, ``max_state``, ``contact``, ``actuator``,
-            ``joint_limits``, ``terms``, ``progress``), alike for every scenario (a run's own
+            ``joint_limits``, ``terms``, ``sensors``, ``delay``, ``progress``), alike for every
+            scenario but ``sensors`` and ``delay``, which also take one entry per scenario (a
+            sequence of :class:`~ctkit.sensing.Sensors` or ``None``, of integers); a run's own
             term is one object for the whole batch, on ``(B, ...)`` arrays, unless its class
-            stacks the scenarios' own: :meth:`~ctkit.sim.terms.Term.stack`); ``callback`` is
+            stacks the scenarios' own: :meth:`~ctkit.sim.terms.Term.stack`; ``callback`` is
             called as ``callback(t, q, v)`` once per sample with the whole batch, ``q (B, nq)`` and
             ``v (B, nv)`` (rows of scenarios that stopped are stale).
 
@@ -172,7 +176,16 @@ def simulate_batch(
     reference_list = _shared_samples(
         _per_scenario(references, (JointReference, CartesianReference), size, "references")
     )
-    run_options = RunOptions.of("simulate_batch", dict(options))
+    given = dict(options)
+    sensing = {  # the options that may differ per scenario: one entry each
+        name: _as_list(given.pop(name), name, "one entry per scenario")
+        for name in ("sensors", "delay")
+        if isinstance(given.get(name), (list, tuple, np.ndarray))
+    }
+    for name, entries in sensing.items():
+        if len(entries) != size:
+            raise ShapeError(name, f"one entry per scenario ({size})", f"{len(entries)} entries")
+    run_options = RunOptions.of("simulate_batch", given)
     # every scenario's logs at once, checked before any scenario samples its reference
     first = plant_list[0]
     dt, span = float(run_options.dt), float(duration)
@@ -189,7 +202,9 @@ def simulate_batch(
                         controllers[b],
                         reference_list[b],
                         duration,
-                        run_options,
+                        dataclasses.replace(
+                            run_options, **{name: e[b] for name, e in sensing.items()}
+                        ),
                         _entry(q0s, b, size, "q0s"),
                         _entry(v0s, b, size, "v0s"),
                         None
@@ -474,15 +489,28 @@ class _Lockstep:
         )
         # logs are (steps, B, n): a step writes one contiguous block, and a scenario's result
         # holds the strided view [:, b] of its samples (no copy into fresh memory)
+        plans = [spec.bench for spec in specs]
+        delayed = any(plan is not None and plan.delay for plan in plans)
         self.logs = Logs(
             self.steps,
             nq,
             nv,
             size=size,
-            saturating=self.saturating,
+            saturating=self.saturating or delayed,  # (tau: the applied input, u_{k-d})
             constant=constant,
             states=self.plant.state_logs(),
         )
+        # the sensors and delay line between plants and controllers (ctkit.sensing), if any
+        self.bench = None
+        if any(plan is not None for plan in plans):
+            self.bench = BenchLoop(
+                plans,
+                self.logs.q,
+                self.logs.v,
+                self.dt,
+                batch=True,
+                force_sensors=[spec.context.force_sensor for spec in specs],
+            )
         self.count = np.zeros(size, dtype=np.intp)
         self.status = ["completed"] * size
         self.message = [""] * size
@@ -582,7 +610,11 @@ class _Lockstep:
         )
 
     def _advance(self, tau: FloatArray, t: float, single: bool) -> None:
-        """Advance every group's controller over the period under its applied torques."""
+        """Advance every group's controller over the period under its issued (saturated) torques.
+
+        Without a command delay these are the applied torques; with one, the commands of this
+        sample, as ``simulate`` gives them (:mod:`ctkit.sensing.bench`).
+        """
         for group in self.groups:
             try:
                 group.controller.advance(self.dt, tau if single else tau[group.indices])
@@ -610,6 +642,7 @@ class _Lockstep:
         on_sample = callback if bar is None else sample_hook(callback, bar)
         step = self._stepper()
         single = len(self.groups) == 1
+        bench = self.bench
         state_log, q_log, v_log = logs.state, logs.q, logs.v
         max_state_sq = self.specs[0].max_state_sq
         k = logged = 0  # logged: the samples written whole
@@ -627,8 +660,11 @@ class _Lockstep:
                             if not active.any():
                                 break
                             step = self._stepper()
-                    tau_cmd = self._torques(k, t, q, v)
-                    tau = saturate(tau_cmd, self.limit) if self.saturating else tau_cmd
+                    seen = (q, v) if bench is None else bench.measure(k)  # (q̃, ṽ)
+                    tau_cmd = self._torques(k, t, *seen)
+                    issued = tau = saturate(tau_cmd, self.limit) if self.saturating else tau_cmd
+                    if bench is not None and bench.delayed:  # u_{k-d}; 0 for stopped rows
+                        tau = np.where(active[:, None], bench.apply(k, issued), 0.0)
                     self._log(k, t, q, v, x, tau_cmd, tau)
                     logged = k + 1
                     if self.bad_loads:  # (sample k is not whole for them: k samples kept)
@@ -639,6 +675,7 @@ class _Lockstep:
                     refused = active & ~finite_rows(tau_cmd)  # (before the saturation acts)
                     if refused.any():
                         q, v, tau = self._nonfinite(refused, k, t, q, v, tau)
+                        issued = np.where(refused[:, None], 0.0, issued)
                         if not active.any():
                             break
                         step = self._stepper()
@@ -651,7 +688,7 @@ class _Lockstep:
                             raise _ScenarioCodeError(rows, message) from exc
                     if logged == self.steps:
                         break
-                    self._advance(tau, t, single)
+                    self._advance(issued, t, single)
                     q, v, x, step = self._period(step, k, t, q, v, x, tau)
                     if self.bad_loads:  # (in the period from sample k: k + 1 samples kept)
                         q, v = self._failed_loads(k + 1, q, v)
@@ -869,7 +906,7 @@ class _Lockstep:
     ) -> None:
         logs = self.logs
         logs.tau_cmd[k] = tau_cmd
-        if self.saturating:
+        if logs.tau is not logs.tau_cmd:
             logs.tau[k] = tau
         for b, fn in self.functions:
             if self.active[b]:
@@ -904,6 +941,8 @@ class _Lockstep:
         group_index, row = self.position[b]
         if self.signals:  # (made at the first sample; a batch stopped before has none)
             trace.signals = {name: log[:n, row] for name, log in self.signals[group_index].items()}
+        if self.bench is not None:
+            trace.signals.update(self.bench.signals(b))
         return build_result(self.specs[b], trace, self.status[b], self.message[b])
 
 

@@ -79,7 +79,8 @@ class SimulateOptions(TypedDict, total=False):
     """The keyword options of :func:`ctkit.simulate` that :func:`ctkit.simulate_batch` takes too.
 
     Each means what ``simulate`` documents; ``callback`` and ``progress`` are the loop's, the
-    others become the :class:`RunOptions` of every scenario.
+    others become the :class:`RunOptions` of every scenario (``sensors`` and ``delay`` may be
+    given per scenario in a batch: one entry each).
     """
 
     dt: float
@@ -94,8 +95,8 @@ class SimulateOptions(TypedDict, total=False):
     actuator: Actuator | None
     joint_limits: JointLimitsOption
     terms: Sequence[Term]
-    sensors: Sensors | None
-    delay: int
+    sensors: Sensors | Sequence[Sensors | None] | None
+    delay: int | Sequence[int]
     callback: SampleCallback | None
     progress: bool | None
 
