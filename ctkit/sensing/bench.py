@@ -84,8 +84,12 @@ class BenchLoop:
         self.velocity_bias = stacked("velocity_bias") if self._any(full, "velocity_bias") else None
         self.noise = self._noise(full, steps, nv)
         slices = channel_slices(nv)
-        self.position_noise = None if self.noise is None else self.noise[..., slices["position"]]
-        self.velocity_noise = None if self.noise is None else self.noise[..., slices["velocity"]]
+        self.position_noise, self.velocity_noise = (
+            self.noise[..., slices[name]]
+            if self.noise is not None and any(p.channel(name) is not None for p in full)
+            else None
+            for name in ("position", "velocity")
+        )
         self.measurement_delay = self._periods([p.measurement_delay for p in full])
         delays = self._periods([p.delay for p in full])
         self.delayed = bool(np.any(delays))
