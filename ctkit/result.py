@@ -138,6 +138,11 @@ class Metrics:
     judge (its steady-state window holds fewer than two samples); :attr:`settled` and
     :attr:`settling_notes` say which, per joint.
 
+    Every figure is computed on the truth: the plant's q and q̇ and the applied torque, also in
+    a run whose controller read measured values (``sensors=``, :mod:`ctkit.sensing`: the
+    encoders' and noise's angles are ``signals["q_measured"]``); :attr:`measured` says so and
+    :meth:`table` then ends with :data:`TRUTH_NOTE`.
+
     Attributes:
         joint_names: the joints, in row order.
         window: the time window ``(t_start, t_end)`` [s] the figures were computed over.
@@ -163,6 +168,8 @@ class Metrics:
             Cartesian path (see :mod:`ctkit.sim.task_run`), so the joint figures measure the
             motion against that IK solution, including the null-space motion that the task does
             not constrain; the task's own figures are these.
+        measured: the controller read measured values, not the truth (a run with
+            ``sensors=``); the figures are the truth's all the same.
     """
 
     joint_names: list[str]
@@ -181,6 +188,7 @@ class Metrics:
     settled: npt.NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
     settling_notes: tuple[str, ...] = ()
     task: TaskMetrics | None = None
+    measured: bool = False
 
     ROWS = (
         ("rms_error", "RMS error [rad]"),
@@ -202,6 +210,11 @@ class Metrics:
         "in the null space, which the task does not constrain (the task's own errors are above)"
     )
     """The line that heads the joint blocks of a task-space run's :meth:`table`."""
+    TRUTH_NOTE = (
+        "figures on the true state q, q̇ and the applied torque; the controller read the "
+        'measured signals["q_measured"], ["v_measured"]'
+    )
+    """The line that ends the :meth:`table` of a run whose controller read measured values."""
 
     def table(self) -> str:
         """The metrics as text: one row per joint, the metrics as columns.
@@ -210,9 +223,13 @@ class Metrics:
         about 100 characters wide whatever the number of joints; a joint that did not settle is
         marked ``*`` and explained below the table. A task-space run's table opens with its task
         errors (:meth:`TaskMetrics.table`), and its joint blocks are headed by
-        :data:`JOINT_ERROR_NOTE`: what the joint error measures there.
+        :data:`JOINT_ERROR_NOTE`: what the joint error measures there. The figures are the
+        truth's; a run whose controller read measured values (:attr:`measured`) ends with
+        :data:`TRUTH_NOTE`.
         """
         joints = self._joint_table()
+        if self.measured:
+            joints = f"{joints}\n\n{self.TRUTH_NOTE}"
         if self.task is None:
             return joints
         return f"{self.task.table()}\n\n{self.JOINT_ERROR_NOTE}:\n{joints}"
@@ -275,10 +292,12 @@ class SimulationResult:
 
     Attributes:
         t: sample times ``(steps,)`` [s].
-        q: measured configurations ``(steps, nq)`` [rad].
-        v: measured velocities ``(steps, nv)`` [rad/s].
-        tau: applied torques ``(steps, nv)`` [N·m], held over ``[t_k, t_k+1)``.
-        tau_cmd: commanded torques before saturation ``(steps, nv)`` [N·m].
+        q: the plant's configurations ``(steps, nq)`` [rad] (the truth; what a controller
+            with ``sensors=`` read is ``signals["q_measured"]``).
+        v: the plant's velocities ``(steps, nv)`` [rad/s] (``signals["v_measured"]``: read).
+        tau: applied torques ``(steps, nv)`` [N·m], held over ``[t_k, t_k+1)`` (with a command
+            delay d, the saturated command of sample k − d).
+        tau_cmd: commanded torques before saturation ``(steps, nv)`` [N·m], each sample's.
         q_ref: reference configurations ``(steps, nq)`` [rad].
         v_ref: reference velocities ``(steps, nv)`` [rad/s].
         a_ref: reference accelerations ``(steps, nv)`` [rad/s²].
@@ -439,6 +458,7 @@ class SimulationResult:
             settled=settled,
             settling_notes=tuple(notes),
             task=task_metrics(self.signals, mask, in_tail),
+            measured="q_measured" in self.signals,
         )
 
     # ------------------------------------------------------------------ save / load

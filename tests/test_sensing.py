@@ -508,3 +508,16 @@ def test_angle_sensing_on_continuous_joints_is_refused_and_a_delay_is_not():
     )  # fmt: skip
     assert result.status == "completed"
     assert result.signals["q_measured"].shape == result.q.shape
+
+
+def test_the_metrics_are_the_truths_and_the_table_says_so(arm, tmp_path):
+    noisy = run(arm, sensors=Sensors(bits=8, position_noise=1e-3))
+    metrics = noisy.metrics()
+    assert metrics.measured
+    np.testing.assert_allclose(metrics.rms_error, np.sqrt(np.mean(noisy.error**2, axis=0)))
+    np.testing.assert_allclose(noisy.error, noisy.q_ref - noisy.q)  # the truth's error
+    assert metrics.table().endswith(metrics.TRUTH_NOTE)
+    assert not run(arm).metrics().measured
+    assert run(arm).metrics().TRUTH_NOTE not in run(arm).metrics().table()
+    loaded = ctkit.SimulationResult.load(noisy.save(tmp_path / "bench.npz"))
+    np.testing.assert_array_equal(loaded.signals["q_measured"], noisy.signals["q_measured"])
