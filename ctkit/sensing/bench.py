@@ -22,7 +22,7 @@ import numpy as np
 from ctkit._validation import FloatArray
 from ctkit.sensing.delay import DelayLine
 from ctkit.sensing.encoders import quantize
-from ctkit.sensing.estimators import EstimatorState, VelocityEstimator
+from ctkit.sensing.estimators import VelocityEstimator
 from ctkit.sensing.noise import channel_slices
 from ctkit.sensing.plan import BenchPlan
 from ctkit.sensing.readings import MeasuredForceSensor, MeasuredJointTorqueSensor
@@ -103,7 +103,7 @@ class BenchLoop:
             (estimator, None if len(estimators) == 1 else np.asarray(rows))
             for estimator, rows in estimators.items()
         ]
-        self.states: list[EstimatorState] = []
+        self.states: list[tuple[FloatArray, ...]] = []
         self.q_measured = np.empty(q_log.shape)
         self.v_measured = np.empty(v_log.shape)
         self.forces = [

@@ -15,7 +15,8 @@ and the stored previous angle is q̃_0.
 * :class:`AlphaBetaTracker`: p = x̂_{k−1} + T v̂_{k−1}, r = q̃_k − p, x̂_k = p + α r,
   v̂_k = v̂_{k−1} + (β / T) r.
 
-The estimators are descriptions (their parameters only); the run's loop holds their state.
+The estimators are descriptions (their parameters only); the run's loop holds their state, a
+tuple of arrays shaped like q̃ (one per state variable, in the order of the state vector s).
 :meth:`VelocityEstimator.start` gives the initial state for the first measurement and
 :meth:`VelocityEstimator.step` one sample on, on ``(nv,)`` or ``(B, nv)`` arrays alike (the
 arithmetic is elementwise, so a scenario of a batch computes what it computes alone, bit for bit).
@@ -34,18 +35,9 @@ from ctkit.exceptions import InvalidParameterError
 __all__ = [
     "AlphaBetaTracker",
     "BackwardDifference",
-    "EstimatorState",
     "LowPassDifference",
-    "StateSpace",
     "VelocityEstimator",
 ]
-
-EstimatorState = tuple[FloatArray, ...]
-"""An estimator's state: one array per state variable, each shaped like q̃ (``(nv,)`` or
-``(B, nv)``), in the order of the state-space model's state vector."""
-
-StateSpace = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
-"""A per-joint discrete state-space model (A ``(n, n)``, B ``(n,)``, C ``(n,)``, D ``()``)."""
 
 
 def _period(period: float) -> float:
@@ -60,7 +52,9 @@ class VelocityEstimator(ABC):
     """A velocity estimator from the measured angles (a linear filter per joint)."""
 
     @abstractmethod
-    def discrete_state_space(self, period: float) -> StateSpace:
+    def discrete_state_space(
+        self, period: float
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """(A, B, C, D) of s_{k+1} = A s_k + B q̃_k, v̂_k = C s_k + D q̃_k at period T [s].
 
         Raises:
@@ -68,13 +62,13 @@ class VelocityEstimator(ABC):
         """
 
     @abstractmethod
-    def start(self, q: FloatArray) -> EstimatorState:
+    def start(self, q: FloatArray) -> tuple[FloatArray, ...]:
         """The state at rest at the first measurement ``q`` (v̂ = 0, previous angle = ``q``)."""
 
     @abstractmethod
     def step(
-        self, state: EstimatorState, q: FloatArray, period: float
-    ) -> tuple[EstimatorState, FloatArray]:
+        self, state: tuple[FloatArray, ...], q: FloatArray, period: float
+    ) -> tuple[tuple[FloatArray, ...], FloatArray]:
         """One sample: the next state and the estimate v̂_k [rad/s] from the angle q̃_k [rad].
 
         Args:
@@ -93,18 +87,20 @@ class BackwardDifference(VelocityEstimator):
     State s_k = q̃_{k−1}: A = 0, B = 1, C = −1/T, D = 1/T.
     """
 
-    def discrete_state_space(self, period: float) -> StateSpace:
+    def discrete_state_space(
+        self, period: float
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """(A, B, C, D) = (0, 1, −1/T, 1/T) (see the class)."""
         T = _period(period)
         return np.zeros((1, 1)), np.ones(1), np.array([-1.0 / T]), np.array(1.0 / T)
 
-    def start(self, q: FloatArray) -> EstimatorState:
+    def start(self, q: FloatArray) -> tuple[FloatArray, ...]:
         """The previous angle q̃_{−1} = q̃_0 (v̂_0 = 0)."""
         return (np.array(q, dtype=np.float64),)
 
     def step(
-        self, state: EstimatorState, q: FloatArray, period: float
-    ) -> tuple[EstimatorState, FloatArray]:
+        self, state: tuple[FloatArray, ...], q: FloatArray, period: float
+    ) -> tuple[tuple[FloatArray, ...], FloatArray]:
         """v̂_k = (q̃_k − q̃_{k−1}) / T; the state becomes q̃_k."""
         (previous,) = state
         return (np.array(q, dtype=np.float64),), (q - previous) / period
@@ -155,7 +151,9 @@ class LowPassDifference(VelocityEstimator):
         """The pole a = exp(−ω_c T), the filter's discrete pole at period T [s]."""
         return math.exp(-self.cutoff * _period(period))
 
-    def discrete_state_space(self, period: float) -> StateSpace:
+    def discrete_state_space(
+        self, period: float
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """(A, B, C, D) as the class gives them."""
         T = _period(period)
         a = self.pole(T)
@@ -167,13 +165,13 @@ class LowPassDifference(VelocityEstimator):
             np.array(g),
         )
 
-    def start(self, q: FloatArray) -> EstimatorState:
+    def start(self, q: FloatArray) -> tuple[FloatArray, ...]:
         """(v̂_{−1}, q̃_{−1}) = (0, q̃_0): v̂_0 = 0."""
         return np.zeros_like(q, dtype=np.float64), np.array(q, dtype=np.float64)
 
     def step(
-        self, state: EstimatorState, q: FloatArray, period: float
-    ) -> tuple[EstimatorState, FloatArray]:
+        self, state: tuple[FloatArray, ...], q: FloatArray, period: float
+    ) -> tuple[tuple[FloatArray, ...], FloatArray]:
         """v̂_k = a v̂_{k−1} + (1 − a)(q̃_k − q̃_{k−1}) / T; the state becomes (v̂_k, q̃_k)."""
         velocity, previous = state
         a = math.exp(-self.cutoff * period)
@@ -237,7 +235,9 @@ class AlphaBetaTracker(VelocityEstimator):
             )
         self.alpha, self.beta = a, b
 
-    def discrete_state_space(self, period: float) -> StateSpace:
+    def discrete_state_space(
+        self, period: float
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """(A, B, C, D) as the class gives them."""
         T = _period(period)
         a, b = self.alpha, self.beta
@@ -248,13 +248,13 @@ class AlphaBetaTracker(VelocityEstimator):
             np.array(b / T),
         )
 
-    def start(self, q: FloatArray) -> EstimatorState:
+    def start(self, q: FloatArray) -> tuple[FloatArray, ...]:
         """(x̂_{−1}, v̂_{−1}) = (q̃_0, 0): the residual at the first sample is 0, v̂_0 = 0."""
         return np.array(q, dtype=np.float64), np.zeros_like(q, dtype=np.float64)
 
     def step(
-        self, state: EstimatorState, q: FloatArray, period: float
-    ) -> tuple[EstimatorState, FloatArray]:
+        self, state: tuple[FloatArray, ...], q: FloatArray, period: float
+    ) -> tuple[tuple[FloatArray, ...], FloatArray]:
         """The tracker's update (see the class); the state becomes (x̂_k, v̂_k)."""
         position, velocity = state
         predicted = position + period * velocity

@@ -28,8 +28,7 @@ from ctkit.sensing.noise import noise_stream
 
 __all__ = ["Sensors", "VelocityOption", "as_periods"]
 
-VelocityOption = Literal["measured"] | VelocityEstimator
-"""The controller's velocity: the plant's, measured, or an estimator's from the angles."""
+VelocityOption = Literal["measured"] | VelocityEstimator  # (a type of docs/api/sensing.md)
 
 
 def as_periods(value: object, name: str) -> int:
@@ -203,7 +202,7 @@ class Sensors:
 
     @property
     def ideal(self) -> bool:
-        """Whether the controller reads the truth: no encoder, noise, bias, estimator or delay."""
+        """Whether the controller reads the truth (no encoder, noise, bias, estimator or delay)."""
         return (
             not np.any(self.resolution)
             and not self.noisy
