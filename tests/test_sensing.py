@@ -521,3 +521,44 @@ def test_the_metrics_are_the_truths_and_the_table_says_so(arm, tmp_path):
     assert run(arm).metrics().TRUTH_NOTE not in run(arm).metrics().table()
     loaded = ctkit.SimulationResult.load(noisy.save(tmp_path / "bench.npz"))
     np.testing.assert_array_equal(loaded.signals["q_measured"], noisy.signals["q_measured"])
+
+
+class TorqueReader(Controller):
+    """A PD that reads the run's joint torque sensor at every sample."""
+
+    nv = 2
+
+    def __init__(self) -> None:
+        self.sensor: Any = None
+        self.readings: list[np.ndarray] = []
+
+    def prepare(self, t: Any, reference: Any, context: Any = None) -> None:
+        self.sensor = context.joint_torque_sensor
+
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: JointSample) -> np.ndarray:
+        self.readings.append(np.array(self.sensor.joint_torque()))
+        return np.asarray(50.0 * (ref.q - q) - 5.0 * v)
+
+
+def test_the_joint_torque_sensor_reads_the_applied_torque_with_noise_and_bias(arm):
+    """A rigid arm's sensor reads the torque held over the last period (an ideal source: the
+    applied u, here delayed by d = 1), plus b_τ and the τ columns of the seed's stream."""
+    bias, sigma, seed = np.array([0.3, -0.1]), 0.05, 3
+    sensors = Sensors(torque_noise=sigma, torque_bias=bias, seed=seed)
+    controller = TorqueReader()
+    options: dict[str, Any] = {"friction": None, "delay": 1, "sensors": sensors}
+    result = ctkit.simulate(arm, controller, SetPoint([0.2, 0.1]), 0.1, q0=[0, 0], **options)
+    n, nv = result.q.shape
+    z = np.random.default_rng(seed).standard_normal((n, 3 * nv + 3))[:, 2 * nv + 3 :]
+    held = np.vstack((np.zeros(nv), result.tau[:-1]))
+    readings = np.array(controller.readings)
+    np.testing.assert_allclose(readings, held + bias + sigma * z, atol=1e-12)
+    np.testing.assert_array_equal(result.signals["joint_torque_measured"], readings)
+    batch = ctkit.simulate_batch(
+        arm, [TorqueReader(), TorqueReader()], SetPoint([0.2, 0.1]), 0.1, q0s=[[0, 0]] * 2,
+        threads=1, **options,
+    )  # fmt: skip
+    for one in batch:
+        np.testing.assert_allclose(
+            one.signals["joint_torque_measured"], readings, rtol=1e-9, atol=1e-9
+        )

@@ -24,7 +24,7 @@ from ctkit._validation import FloatArray
 if TYPE_CHECKING:
     from ctkit.controllers.base import ForceSensor
 
-__all__ = ["Channel", "MeasuredForceSensor", "MeasuredJointTorqueSensor"]
+__all__ = ["Channel", "MeasuredForceSensor", "MeasuredJointTorqueSensor", "plant_sensor"]
 
 
 class Channel:
@@ -108,3 +108,11 @@ class MeasuredJointTorqueSensor:
     def motor_velocity(self) -> FloatArray:
         """The plant's motor velocities [rad/s], unchanged."""
         return np.asarray(self.sensor.motor_velocity())
+
+
+def plant_sensor(sensor: object) -> object:
+    """The plant's own sensor under a :class:`MeasuredJointTorqueSensor` (else ``sensor``).
+
+    The loops refresh the plant's sensor from the true state; the controller reads the wrapper.
+    """
+    return sensor.sensor if isinstance(sensor, MeasuredJointTorqueSensor) else sensor

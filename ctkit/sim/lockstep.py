@@ -56,6 +56,7 @@ from ctkit.exceptions import (
 from ctkit.model import RobotModel
 from ctkit.result import SimulationResult
 from ctkit.sensing.bench import BenchLoop
+from ctkit.sensing.readings import plant_sensor
 from ctkit.sim import compiled
 from ctkit.sim.checks import (
     bounded_rows,
@@ -65,6 +66,7 @@ from ctkit.sim.checks import (
     is_usage_error,
     saturate,
 )
+from ctkit.sim.joint_torque import JointTorqueSensor
 from ctkit.sim.logs import Logs, allocate_signal_logs, build_result
 from ctkit.sim.parallel import ModelBatch, resolve_threads
 from ctkit.sim.plant import Plant, States
@@ -510,6 +512,7 @@ class _Lockstep:
                 self.dt,
                 batch=True,
                 force_sensors=[spec.context.force_sensor for spec in specs],
+                torque_sensors=[spec.context.joint_torque_sensor for spec in specs],
             )
         self.count = np.zeros(size, dtype=np.intp)
         self.status = ["completed"] * size
@@ -641,6 +644,12 @@ class _Lockstep:
             raise self._interrupted(0) from interrupt
         on_sample = callback if bar is None else sample_hook(callback, bar)
         step = self._stepper()
+        # the batch's joint torque sensor (each scenario's reads its row), refreshed at each
+        # sample from the states and the inputs held until then (nothing before the run)
+        _, refresh = JointTorqueSensor.of_batch(
+            [_own_sensor(spec) for spec in self.specs], self.plant, self.steps
+        )
+        tau = np.zeros_like(v)
         single = len(self.groups) == 1
         bench = self.bench
         state_log, q_log, v_log = logs.state, logs.q, logs.v
@@ -660,6 +669,8 @@ class _Lockstep:
                             if not active.any():
                                 break
                             step = self._stepper()
+                    if refresh is not None:
+                        refresh(k, t, q, v, x, tau)
                     seen = (q, v) if bench is None else bench.measure(k)  # (q̃, ṽ)
                     tau_cmd = self._torques(k, t, *seen)
                     issued = tau = saturate(tau_cmd, self.limit) if self.saturating else tau_cmd
@@ -975,3 +986,9 @@ def _ranges(indices: Sequence[int]) -> str:
 
 def _or_inf(limit: FloatArray | None, nv: int) -> FloatArray:
     return np.full(nv, math.inf) if limit is None else limit
+
+
+def _own_sensor(spec: RunSpec) -> JointTorqueSensor | None:
+    """The scenario's joint torque sensor, when it is ctkit's (the loops refresh only theirs)."""
+    sensor = plant_sensor(spec.context.joint_torque_sensor)
+    return sensor if isinstance(sensor, JointTorqueSensor) else None

@@ -30,6 +30,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable, Sequence
 
+import numpy as np
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray
@@ -39,6 +40,7 @@ from ctkit.exceptions import NonFiniteError, SimulationInterrupted
 from ctkit.model import RobotModel
 from ctkit.result import SimulationResult
 from ctkit.sensing.bench import BenchLoop
+from ctkit.sensing.readings import plant_sensor
 from ctkit.sensing.sensors import Sensors
 from ctkit.sim import compiled
 from ctkit.sim.checks import (
@@ -49,6 +51,7 @@ from ctkit.sim.checks import (
     is_usage_error,
     saturate,
 )
+from ctkit.sim.joint_torque import JointTorqueSensor
 from ctkit.sim.logs import Logs, allocate_signal_logs, build_result
 from ctkit.sim.plant import Plant
 from ctkit.sim.progress import ProgressBar, SampleCallback, sample_hook
@@ -166,7 +169,8 @@ def simulate(
             and bias (seeded), a velocity estimator, a measurement delay, the force and torque
             sensors' noise. The controller receives (q̃, ṽ); ``q`` and ``v`` stay the truth, as
             do the metrics, and ``signals`` gain ``q_measured`` and ``v_measured`` (and
-            ``force_measured`` for a noisy force sensor). ``None``: the true state.
+            ``force_measured``, ``joint_torque_measured`` for noisy force and torque sensors).
+            ``None``: the true state.
         delay: the command's delay d in control periods (an integer >= 0): the torque applied
             over [t_k, t_{k+1}) is the saturated command of sample k − d (0 before the run);
             ``tau`` logs the applied input, ``tau_cmd`` the command of each sample, and the
@@ -263,6 +267,7 @@ def run(
             dt,
             batch=False,
             force_sensors=[spec.context.force_sensor],
+            torque_sensors=[spec.context.joint_torque_sensor],
         )
     compute, advance, signals = controller.compute, controller.advance, controller.signals
     dist_fn, x_log = spec.disturbance_fn, logs.states
@@ -274,6 +279,11 @@ def run(
     signal_dict: dict[str, FloatArray] = {}
     q, v = spec.q0, spec.v0
     k, t, count = 0, 0.0, 0
+    # the joint torque sensor, refreshed at each sample from the state and the input held until
+    # then (nothing before the run)
+    sensor = plant_sensor(spec.context.joint_torque_sensor)  # (under its noise, if any)
+    refresh = sensor.attach(plant, steps) if isinstance(sensor, JointTorqueSensor) else None
+    tau = np.zeros(nv)
     source = f"{type(controller).__name__}.compute() result"
 
     kernel: compiled.KernelRun | None = None
@@ -316,6 +326,8 @@ def run(
                 if not state.dot(state) < max_state_sq:
                     raise _DivergedError(t + dt, "")
             t = k * dt  # == spec.t[k], bit for bit
+            if refresh is not None:
+                refresh(k, t, q, v, x, tau)
             tau_cmd = compute(t, q, v, ref) if bench is None else compute(t, *bench.measure(k), ref)
             if k == 0:
                 tau_cmd = check_command(tau_cmd, (nv,), source)
