@@ -183,6 +183,11 @@ class BenchLoop:
                 () if est is None else est.start(q if rows is None else q[rows])
                 for est, rows in self.groups
             ]
+        if len(self.groups) == 1:  # (one estimator for every scenario)
+            estimator = self.groups[0][0]
+            if estimator is not None:
+                self.states[0], estimate = estimator.step(self.states[0], q, self.dt)
+                return estimate
         out = np.array(measured, dtype=np.float64)
         for g, (estimator, rows) in enumerate(self.groups):
             if estimator is None:

@@ -37,6 +37,6 @@ def quantize(x: FloatArray, resolution: FloatArray) -> FloatArray:
     """
     exact = resolution == 0.0
     if not exact.any():
-        return np.asarray(resolution * np.round(x / resolution))
+        return np.asarray(resolution * np.rint(x / resolution))  # (rint: half to even)
     step = np.where(exact, 1.0, resolution)
-    return np.where(exact, x, step * np.round(x / step))
+    return np.where(exact, x, step * np.rint(x / step))
