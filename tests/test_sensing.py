@@ -562,3 +562,96 @@ def test_the_joint_torque_sensor_reads_the_applied_torque_with_noise_and_bias(ar
         np.testing.assert_allclose(
             one.signals["joint_torque_measured"], readings, rtol=1e-9, atol=1e-9
         )
+
+
+# ----------------------------------------------------------------------------- the lifted model
+def rotor(inertia: float) -> ctkit.RobotModel:
+    """One revolute joint about the vertical axis: J q̈ = τ exactly (no gravity, no coupling)."""
+    import pinocchio as pin
+
+    model = pin.Model()
+    joint = model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "joint1")
+    model.addBodyFrame("link1", joint, pin.SE3.Identity(), 0)
+    model.appendBodyToJoint(
+        joint, pin.Inertia(1.0, np.zeros(3), np.diag([0.1, 0.1, inertia])), pin.SE3.Identity()
+    )
+    return ctkit.RobotModel(model, name="rotor")
+
+
+def lifted(kp: float, kd: float, T: float, d: int, estimator: VelocityEstimator | None) -> Any:
+    """Φ of the sampled CT loop on q̈ = c held, the contract's state (q, v, s, c_{k−1..k−d}).
+
+    c_k = −K_p q̃_k − K_d ṽ_k (set-point 0), ṽ = v or the estimator's C s + D q̃; the plant
+    receives c_{k−d}.
+    """
+    if estimator is None:
+        n_s, A, B, C, D = 0, np.zeros((0, 0)), np.zeros(0), np.zeros(0), 0.0
+    else:
+        A, B, C, D = estimator.discrete_state_space(T)
+        n_s = A.shape[0]
+    n = 2 + n_s + d
+    # the command c_k = row @ x_k
+    row = np.zeros(n)
+    row[0] = -kp
+    if estimator is None:
+        row[1] = -kd
+    else:
+        row[0] += -kd * float(D)
+        row[2 : 2 + n_s] = -kd * C
+    applied = row if d == 0 else np.eye(n)[2 + n_s + d - 1]  # c_{k−d}
+    phi = np.zeros((n, n))
+    phi[0] = np.eye(n)[0] + T * np.eye(n)[1] + T * T / 2 * applied
+    phi[1] = np.eye(n)[1] + T * applied
+    if n_s:
+        phi[2 : 2 + n_s, 2 : 2 + n_s] = A
+        phi[2 : 2 + n_s, 0] = B
+    if d:
+        phi[2 + n_s] = row  # c_k becomes c_{(k+1)−1}
+        for i in range(1, d):
+            phi[2 + n_s + i] = np.eye(n)[2 + n_s + i - 1]
+    return phi
+
+
+@pytest.mark.parametrize(
+    ("d", "estimator"),
+    [(1, None), (3, None), (0, BackwardDifference()), (2, LowPassDifference(300.0))],
+    ids=["d=1", "d=3", "backward difference", "d=2 low-pass"],
+)
+def test_the_loop_is_the_lifted_model_of_the_contract(d, estimator):
+    """On J q̈ = τ, CT's loop is linear: every sample of the run is Φ^k x_0 (to round-off), with
+    Φ built from the contract's definitions alone (delay line, estimator started at rest)."""
+    plant, T, kp, kd = rotor(0.05), 2e-3, 400.0, 30.0
+    sensors = None if estimator is None else Sensors(velocity=estimator)
+    result = ctkit.simulate(
+        plant, ComputedTorque(plant, kp, kd), SetPoint([0.0]), 0.2, dt=T, plant_dt=T,
+        q0=[0.1], friction=None, delay=d, sensors=sensors,
+    )  # fmt: skip
+    phi = lifted(kp, kd, T, d, estimator)
+    x = np.zeros(phi.shape[0])
+    x[0] = 0.1
+    if estimator is not None:  # at rest at the first measurement
+        x[2 : 2 + phi.shape[0] - 2 - d] = np.concatenate(estimator.start(np.array([0.1])))
+    for k in range(result.t.size):
+        assert result.q[k, 0] == pytest.approx(x[0], abs=1e-12)
+        assert result.v[k, 0] == pytest.approx(x[1], abs=1e-10)
+        x = phi @ x
+    rho = np.abs(np.linalg.eigvals(phi)).max()
+    assert rho < 1  # (these designs are stable, and the run decays like ρ^k)
+
+
+@pytest.mark.parametrize("integrator", ["euler", "adaptive"])
+def test_serial_equals_batch_with_the_bench_on_the_other_integrators(arm, integrator):
+    options: dict[str, Any] = {
+        "sensors": Sensors(bits=12, position_noise=1e-5, velocity=AlphaBetaTracker(0.5, 0.2)),
+        "delay": 2,
+        "integrator": integrator,
+        "dt": 2e-3,
+    }
+    serial = ctkit.simulate(arm, ComputedTorque(arm, 100, 20), sine(), 0.1, **options)
+    batch = ctkit.simulate_batch(
+        arm, [ComputedTorque(arm, 100, 20) for _ in range(2)], sine(), 0.1, **options
+    )
+    tolerance = 1e-12 if integrator == "euler" else 1e-7  # (one stacked solve_ivp system)
+    for result in batch:
+        np.testing.assert_allclose(result.q, serial.q, rtol=tolerance, atol=tolerance)
+        np.testing.assert_array_equal(result.tau[:2], 0.0)
