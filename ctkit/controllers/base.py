@@ -11,7 +11,8 @@ A controller is sampled by :func:`ctkit.simulate` at the control instants ``t_k 
 2. at each sample, ``compute(t, q, v, ref)`` returns the commanded torque τ_cmd from the measured
    state and the reference sample (it may remember what it needs for step 3, nothing else);
 3. ``advance(dt, tau)`` then moves the internal states (integrators, estimators) over the control
-   period ``[t_k, t_k + dt)``, knowing the torque ``tau`` actually applied (after saturation);
+   period ``[t_k, t_k + dt)``, knowing the torque ``tau`` it issued, after saturation (the torque
+   applied over the period, unless the run delays the command: ``simulate(..., delay=d)``);
 4. ``signals()`` returns the internal signals to log at the sample, by name.
 
 Controllers compute with numpy on arrays whose last axis is the joint axis, so that states with a
