@@ -495,6 +495,19 @@ def test_bad_shapes_delays_and_estimators_are_refused_by_name(arm):
         BackwardDifference().discrete_state_space(0.0)
 
 
+def test_noise_on_a_sensor_the_run_does_not_have_is_refused_by_name(arm):
+    from ctkit.actuators import DCMotor
+
+    with pytest.raises(InvalidParameterError, match="contact"):
+        run(arm, 0.1, sensors=Sensors(force_noise=0.1))
+    motor = DCMotor(1.0, 1e-3, 0.1, 0.1, motor_inertia=1e-4, motor_damping=1e-4, gear_ratio=50.0)
+    with pytest.raises(InvalidParameterError, match="no joint torque sensor"):
+        ctkit.simulate(
+            arm, ComputedTorque(arm, 100, 20), sine(), 0.1, actuator=motor,
+            sensors=Sensors(torque_bias=0.1),
+        )  # fmt: skip
+
+
 def test_angle_sensing_on_continuous_joints_is_refused_and_a_delay_is_not():
     kinova = ctkit.load_robot("kinova")
     offset = kinova.difference(kinova.neutral(), kinova.home())

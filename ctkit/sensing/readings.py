@@ -20,11 +20,19 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ctkit._validation import FloatArray
+from ctkit.exceptions import InvalidParameterError
+from ctkit.sensing.plan import BenchPlan
 
 if TYPE_CHECKING:
     from ctkit.controllers.base import ForceSensor
 
-__all__ = ["Channel", "MeasuredForceSensor", "MeasuredJointTorqueSensor", "plant_sensor"]
+__all__ = [
+    "Channel",
+    "MeasuredForceSensor",
+    "MeasuredJointTorqueSensor",
+    "measured_sensors",
+    "plant_sensor",
+]
 
 
 class Channel:
@@ -116,3 +124,41 @@ def plant_sensor(sensor: object) -> object:
     The loops refresh the plant's sensor from the true state; the controller reads the wrapper.
     """
     return sensor.sensor if isinstance(sensor, MeasuredJointTorqueSensor) else sensor
+
+
+def measured_sensors(
+    plan: BenchPlan | None, force_sensor: ForceSensor | None, torque_sensor: Any
+) -> tuple[ForceSensor | None, Any]:
+    """The run context's force and joint torque sensors under a run's bench ``plan``.
+
+    With a plan, the force sensor (a contact's) is always wrapped, so that it reads the true
+    state whatever angles the controller passes; the joint torque sensor only when its channel
+    has noise or bias (the loops refresh the plant's own, :func:`plant_sensor`). Without a plan
+    both pass unchanged.
+
+    Raises:
+        InvalidParameterError: the force or torque sensor's noise or bias is asked for on a run
+            without that sensor (no contact; a voltage-driven plant).
+    """
+    if plan is None:
+        return force_sensor, torque_sensor
+    force = Channel(plan.force_bias, plan.channel("force"))
+    torque = Channel(plan.torque_bias, plan.channel("torque"))
+    if force_sensor is None and not force.ideal:
+        raise InvalidParameterError(
+            "sensors",
+            "force_noise/force_bias",
+            "the run has no force sensor to disturb: give it a contact (contact=ContactPlane(...))"
+            " or leave the force sensor's noise and bias at 0",
+        )
+    if torque_sensor is None and not torque.ideal:
+        raise InvalidParameterError(
+            "sensors",
+            "torque_noise/torque_bias",
+            "this plant has no joint torque sensor (a DC motor's plant is driven by voltage); "
+            "leave the torque sensor's noise and bias at 0",
+        )
+    wrapped_force = None if force_sensor is None else MeasuredForceSensor(force_sensor, force)
+    if torque_sensor is not None and not torque.ideal:
+        torque_sensor = MeasuredJointTorqueSensor(torque_sensor, torque)
+    return wrapped_force, torque_sensor

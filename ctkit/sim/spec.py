@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, as_vector, require_positive
 from ctkit.actuators import Actuator
-from ctkit.controllers.base import Controller, ForceSensor, JointTorqueSensing, RunContext
+from ctkit.controllers.base import Controller, JointTorqueSensing, RunContext
 from ctkit.exceptions import (
     AllocationError,
     InvalidParameterError,
@@ -36,7 +36,7 @@ from ctkit.exceptions import (
 )
 from ctkit.model import RobotModel
 from ctkit.sensing.plan import BenchPlan, plan_bench
-from ctkit.sensing.readings import Channel, MeasuredForceSensor, MeasuredJointTorqueSensor
+from ctkit.sensing.readings import measured_sensors
 from ctkit.sensing.sensors import Sensors
 from ctkit.sim.friction import FrictionOption, JointFriction, resolve_friction
 from ctkit.sim.joint_torque import JointTorqueSensor
@@ -307,19 +307,11 @@ def build_spec(
     stops = _stops(simulated, options.joint_limits, dt / n_sub, t, q_ref)
     terms = _terms(actuation, friction, stops, simulated, function, options.terms)
     bench = plan_bench(options.sensors, options.delay, nv, steps, plant.is_euclidean)
-    force_sensor: ForceSensor | None = task.contact
-    if bench is not None and force_sensor is not None:  # read at the true state, with noise
-        force_sensor = MeasuredForceSensor(
-            force_sensor, Channel(bench.force_bias, bench.channel("force"))
-        )
     joint_torque: JointTorqueSensing | None = (
         JointTorqueSensor(simulated) if actuation is None else actuation.sensor
     )
-    if bench is not None and joint_torque is not None:  # its noise and bias, if any
-        torque = Channel(bench.torque_bias, bench.channel("torque"))
-        joint_torque = (
-            joint_torque if torque.ideal else MeasuredJointTorqueSensor(joint_torque, torque)
-        )
+    # the sensors as the controller reads them: at the true state, with their noise and bias
+    force_sensor, joint_torque = measured_sensors(bench, task.contact, joint_torque)
     context = RunContext(
         t=t,
         reference=JointSample(q_ref, sample.v, sample.a),
