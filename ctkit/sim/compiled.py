@@ -24,8 +24,9 @@ The kernel implements
 
 Everything else runs in Python: a controller of the user's own, an observer, a term-scaled model
 estimate, a disturbance function, contact, an actuator model, joint stops, gravity
-compensation (the file's ``gravcomp``), the adaptive
-integrator, a per-sample callback. A batch uses the kernel when all its scenarios can.
+compensation (the file's ``gravcomp``), sensing and delay (``sensors=``, ``delay=``; their
+arrays are on ``RunSpec.bench`` for a kernel to take), the adaptive integrator, a per-sample
+callback. A batch uses the kernel when all its scenarios can.
 
 :func:`engine` forces a path (for tests and benchmarks); the environment variable
 ``CTKIT_ENGINE`` (``auto``, ``python`` or ``compiled``) sets the default. :func:`kernel_status`
