@@ -1,7 +1,8 @@
 """The run specification: every input of one run, validated once, for either loop.
 
 :class:`RunOptions` holds the options ``simulate`` and ``simulate_batch`` share (period,
-saturation, friction, integrator, tolerances, state bound, contact, actuator, joint limits);
+saturation, friction, integrator, tolerances, state bound, contact, actuator, joint limits,
+sensors and delay);
 :func:`build_spec` checks them with one scenario's plant, controller, reference, initial state and
 disturbance and returns the frozen :class:`RunSpec` both loops read. All checks of a run's inputs
 live here: sizes (the controller's ``nv``/``nq`` against the plant's), periods, tolerances, the
@@ -24,7 +25,7 @@ from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, as_vector, require_positive
 from ctkit.actuators import Actuator
-from ctkit.controllers.base import Controller, RunContext
+from ctkit.controllers.base import Controller, JointTorqueSensing, RunContext
 from ctkit.exceptions import (
     AllocationError,
     InvalidParameterError,
@@ -34,6 +35,9 @@ from ctkit.exceptions import (
     ShapeError,
 )
 from ctkit.model import RobotModel
+from ctkit.sensing.plan import BenchPlan, plan_bench
+from ctkit.sensing.readings import measured_sensors
+from ctkit.sensing.sensors import Sensors
 from ctkit.sim.engine import EnginePlant, EngineTerm
 from ctkit.sim.friction import FrictionOption, JointFriction, resolve_friction
 from ctkit.sim.joint_torque import JointTorqueSensor
@@ -77,7 +81,8 @@ class SimulateOptions(TypedDict, total=False):
     """The keyword options of :func:`ctkit.simulate` that :func:`ctkit.simulate_batch` takes too.
 
     Each means what ``simulate`` documents; ``callback`` and ``progress`` are the loop's, the
-    others become the :class:`RunOptions` of every scenario.
+    others become the :class:`RunOptions` of every scenario (``sensors`` and ``delay`` may be
+    given per scenario in a batch: one entry each).
     """
 
     dt: float
@@ -92,6 +97,8 @@ class SimulateOptions(TypedDict, total=False):
     actuator: Actuator | None
     joint_limits: JointLimitsOption
     terms: Sequence[Term]
+    sensors: Sensors | Sequence[Sensors | None] | None
+    delay: int | Sequence[int]
     callback: SampleCallback | None
     progress: bool | None
 
@@ -112,6 +119,8 @@ class RunOptions:
     actuator: Actuator | None = None
     joint_limits: JointLimitsOption = None
     terms: Sequence[Term] = ()
+    sensors: Sensors | None = None
+    delay: int = 0
 
     @classmethod
     def of(cls, caller: str, options: dict[str, Any]) -> RunOptions:
@@ -160,6 +169,10 @@ class RunSpec:
             load, then the run's own (``terms=``). The loops build the plant from these alone;
             the compiled kernel's scenario reads :attr:`friction` (the friction term) and
             ``constant_disturbance`` above, the loops log ``disturbance_fn`` as τ_D.
+        bench: the sensing and delay between plant and controller
+            (:class:`~ctkit.sensing.plan.BenchPlan`: the encoders' resolutions, the biases, the
+            pre-drawn noise, the delays, the velocity estimator), or ``None`` when the
+            controller reads the true state and its command acts at once.
     """
 
     plant: RobotModel
@@ -183,6 +196,7 @@ class RunSpec:
     actuation: Actuation | None
     task: TaskRun
     terms: tuple[Term, ...]
+    bench: BenchPlan | None = None
 
     @property
     def steps(self) -> int:
@@ -307,6 +321,13 @@ def build_spec(
     integrator = options.integrator
     if engine is not None:  # the engine's physics replaces ctkit's plant terms
         terms, n_sub, integrator = (engine,), engine_steps, engine.integrator
+    bench = plan_bench(options.sensors, options.delay, nv, steps, plant.is_euclidean)
+    joint_torque: JointTorqueSensing | None = (
+        JointTorqueSensor(simulated) if actuation is None else actuation.sensor
+    )
+    # the sensors as the controller reads them: at the true state, with their noise and bias
+    contact = task.contact if engine is None else engine.force_sensor
+    force_sensor, joint_torque = measured_sensors(bench, contact, joint_torque)
     context = RunContext(
         t=t,
         reference=JointSample(q_ref, sample.v, sample.a),
@@ -314,8 +335,8 @@ def build_spec(
         nv=nv,
         dt=dt,
         cartesian=task.cartesian,
-        force_sensor=task.contact if engine is None else engine.force_sensor,
-        joint_torque_sensor=JointTorqueSensor(simulated) if actuation is None else actuation.sensor,
+        force_sensor=force_sensor,
+        joint_torque_sensor=joint_torque,
     )
     return RunSpec(
         plant=simulated,
@@ -339,6 +360,7 @@ def build_spec(
         actuation=actuation,
         task=task,
         terms=terms,
+        bench=bench,
     )
 
 
