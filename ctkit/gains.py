@@ -27,7 +27,8 @@ per-joint vector or a full matrix, symmetric positive semidefinite).
 from __future__ import annotations
 
 import warnings
-from typing import NamedTuple
+from dataclasses import dataclass
+from typing import NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -427,7 +428,60 @@ def closed_loop_poles(
     return np.array([np.sort_complex(np.roots(row)) for row in rows], dtype=np.complex128)
 
 
-def sampled_ct_eigenvalues(kp: ArrayLike, kd: ArrayLike, period: float) -> ComplexArray:
+class DiscreteVelocityEstimator(Protocol):
+    """What :func:`sampled_ct_eigenvalues` needs of a velocity estimator: its linear recursion.
+
+    Per joint, with the measured angle q̃_k as input and the velocity estimate v̂_k as output::
+
+        s_{k+1} = A s_k + B q̃_k,    v̂_k = C s_k + D q̃_k,
+
+    for the estimator's state ``s`` of size ``n``. The estimators of :mod:`ctkit.sensing` have
+    this method; any object with it will do.
+    """
+
+    def discrete_state_space(
+        self, period: float
+    ) -> tuple[ArrayLike, ArrayLike, ArrayLike, ArrayLike]:
+        """``(A, B, C, D)`` at the control period [s].
+
+        Shapes ``(n, n)``, ``(n,)``, ``(n,)`` and ``()``; ``B`` may also be ``(n, 1)``, ``C``
+        ``(1, n)`` and ``D`` ``(1,)`` or ``(1, 1)``.
+        """
+        ...
+
+
+@dataclass(frozen=True)
+class StabilityLimit:
+    """The largest stable gain of the sampled CT-PD loop (:func:`ct_stability_limit`).
+
+    Attributes:
+        kp: the largest stable ``Kp`` [1/s²] (to the search's relative tolerance, on the stable
+            side).
+        kd: the ``Kd`` [1/s] that goes with it (``2ζ√Kp`` at a fixed damping ratio).
+        omega_n: ``ωn = √Kp`` [rad/s].
+        eigenvalue: the critical eigenvalue at ``kp``, ``|z| ≈ 1`` (of a complex pair, the one
+            with ``Im z >= 0``).
+        frequency: the angular frequency of the growing oscillation past the limit,
+            ``|arg z| / T`` [rad/s] (``π/T``, the Nyquist frequency, when ``z ≈ −1``; 0 when
+            ``z ≈ 1``).
+    """
+
+    kp: float
+    kd: float
+    omega_n: float
+    eigenvalue: complex
+    frequency: float
+
+
+def sampled_ct_eigenvalues(
+    kp: ArrayLike,
+    kd: ArrayLike,
+    period: float,
+    delay: int = 0,
+    estimator: DiscreteVelocityEstimator | None = None,
+    *,
+    measurement_delay: int = 0,
+) -> ComplexArray:
     """The eigenvalues of the computed-torque PD loop sampled with a zero-order hold, per joint.
 
     With exact computed torque each joint's error is a double integrator driven by the PD law
@@ -442,26 +496,300 @@ def sampled_ct_eigenvalues(kp: ArrayLike, kd: ArrayLike, period: float) -> Compl
     For Kp = 100, Kd = 20: 0.989 and 0.991 at T = 1 ms, 0.18 and 0.70 at 50 ms, −1 and 0.5 at
     100 ms, −2.48 and 0.35 at 150 ms.
 
+    With a command delay of d periods, a measurement delay of m periods and a velocity
+    estimator (the loop of :mod:`ctkit.sensing` without quantisation and noise), the controller
+    sees q̃_k = q_{k−m}, ṽ_k = v_{k−m} (measured velocity) or the estimator's v̂_k, computes
+    u_k = −(Kp q̃_k + Kd ṽ_k) (set point at 0; the reference only adds an input) and the plant
+    receives u_{k−d} over the period::
+
+        x_{k+1} = A x_k + b u_{k−d},    s_{k+1} = A_s s_k + B_s q̃_k,    v̂_k = C_s s_k + D_s q̃_k.
+
+    The lifted state ``(q_k, v_k, q_{k−1} … q_{k−m}, [v_{k−1} … v_{k−m}], u_{k−1} … u_{k−d},
+    s_k)`` makes this one linear map, of size ``2 + m + (m if the velocity is measured) + d +
+    n_s``; with ``d = m = 0`` and the measured velocity it is the 2 × 2 map above (bit for bit).
+
     Args:
         kp: proportional gains [1/s²], scalar or ``(dof,)``.
         kd: derivative gains [1/s], scalar or ``(dof,)``.
         period: the control period T [s].
+        delay: the command delay d [control periods], an integer >= 0.
+        estimator: the velocity estimator (:class:`DiscreteVelocityEstimator`, e.g. those of
+            :mod:`ctkit.sensing`), the same on every joint; ``None``: the velocity is measured.
+        measurement_delay: the measurement delay m [control periods], an integer >= 0.
 
     Returns:
-        The eigenvalues, complex, shape ``(dof, 2)``, each row sorted by real part.
+        The eigenvalues, complex, shape ``(dof, n)``, each row sorted by real part, then
+        imaginary part.
 
     Raises:
-        ShapeError: the gains are neither scalars nor of one shape ``(dof,)``.
-        InvalidParameterError: ``period`` is not a finite number > 0.
+        ShapeError: the gains are neither scalars nor of one shape ``(dof,)``, or the
+            estimator's matrices do not fit together.
+        InvalidParameterError: ``period`` is not a finite number > 0, a delay is not an integer
+            >= 0, or the estimator has no ``discrete_state_space`` or gives non-finite values.
     """
     require_positive(period, "period")
     kp_j, kd_j = _per_joint(None, kp=kp, kd=kd)
     T = float(period)
+    model = _estimator_model(estimator, T)
+    layout = _LiftedLayout(
+        _require_count(delay, "delay"),
+        _require_count(measurement_delay, "measurement_delay"),
+        model,
+    )
     rows = []
     for p, d in zip(kp_j, kd_j, strict=True):
-        closed = np.array([[1.0 - 0.5 * T * T * p, T - 0.5 * T * T * d], [-T * p, 1.0 - T * d]])
+        closed = layout.closed_loop(float(p), float(d), T)
         rows.append(np.sort_complex(np.linalg.eigvals(closed).astype(np.complex128)))
     return np.array(rows, dtype=np.complex128)
+
+
+def sampled_ct_decay_factor(
+    kp: ArrayLike,
+    kd: ArrayLike,
+    period: float,
+    delay: int = 0,
+    estimator: DiscreteVelocityEstimator | None = None,
+    *,
+    measurement_delay: int = 0,
+) -> FloatArray:
+    """The decay factor per period of the sampled CT-PD loop: the spectral radius, per joint.
+
+    ρ = max |z| over :func:`sampled_ct_eigenvalues` (same arguments): after the transient the
+    error shrinks by ρ per period (grows when ρ > 1), i.e. as ``exp(−σ t)`` with
+    ``σ = −ln(ρ) / T`` [1/s].
+
+    Returns:
+        ρ [-] per joint, shape ``(dof,)``.
+    """
+    z = sampled_ct_eigenvalues(
+        kp, kd, period, delay, estimator, measurement_delay=measurement_delay
+    )
+    return np.asarray(np.abs(z).max(axis=1), dtype=np.float64)
+
+
+def ct_stability_limit(
+    period: float,
+    *,
+    delay: int = 0,
+    estimator: DiscreteVelocityEstimator | None = None,
+    measurement_delay: int = 0,
+    damping_ratio: float | None = None,
+    kd: float | None = None,
+    rtol: float = 1e-9,
+) -> StabilityLimit:
+    """The largest Kp (and its ωn) for which the sampled CT-PD loop is stable.
+
+    The loop is that of :func:`sampled_ct_eigenvalues` with the given period, delays and
+    estimator, and the gains are either at a fixed damping ratio, ``Kp = ωn²``, ``Kd = 2ζωn``
+    (the default, ``ζ = 1``), or at a fixed ``kd``. For the measured velocity without delay the
+    Jury criterion gives the boundary in closed form: stable iff ``0 < Kd < 2/T`` and
+    ``Kp < 2 Kd / T``, i.e. ``ωn T < min(4ζ, 1/ζ)`` at a fixed ζ.
+
+    The stable set in Kp need not be one interval from 0, so the search is stated exactly:
+    ``Kp`` is scanned on a logarithmic grid (48 points per decade; ``ωn T`` from 1e-4 to 1e2 at
+    a fixed ζ, ``Kp T²`` from 1e-8 to 1e4 at a fixed Kd) from below; the returned limit is the
+    upper end of the first stable stretch of that grid (spectral radius < 1), refined by
+    bisection on ``log Kp`` between its last stable and first unstable grid point until they
+    are within ``rtol`` of each other. A stable stretch beyond a first unstable one, or an
+    unstable one narrower than the grid spacing, is not seen.
+
+    Args:
+        period: the control period T [s].
+        delay: the command delay d [control periods], an integer >= 0.
+        estimator: the velocity estimator (``None``: measured velocity).
+        measurement_delay: the measurement delay m [control periods], an integer >= 0.
+        damping_ratio: the fixed ζ [-] > 0 (``Kd = 2ζ√Kp``); the default when ``kd`` is not
+            given is 1.
+        kd: a fixed ``Kd`` [1/s] > 0 instead of a fixed ζ.
+        rtol: the relative tolerance of the limit on Kp, in (0, 0.1].
+
+    Returns:
+        The limit: ``kp``, ``kd``, ``omega_n``, the critical eigenvalue and its frequency.
+
+    Raises:
+        InvalidParameterError: an argument is out of range, or both ``damping_ratio`` and
+            ``kd`` are given.
+        UnstableGainsError: the loop is unstable at every Kp of the scan (for instance
+            ``Kd >= 2/T`` without delay), or stable at every one (no limit found in the scan).
+    """
+    T = require_positive(period, "period")
+    tolerance = require_positive(rtol, "rtol")
+    if tolerance > 0.1:
+        raise InvalidParameterError("rtol", rtol, "must be in (0, 0.1]")
+    if damping_ratio is not None and kd is not None:
+        raise InvalidParameterError(
+            "damping_ratio", damping_ratio, "give either damping_ratio or kd, not both"
+        )
+    model = _estimator_model(estimator, T)
+    layout = _LiftedLayout(
+        _require_count(delay, "delay"),
+        _require_count(measurement_delay, "measurement_delay"),
+        model,
+    )
+    if kd is None:
+        zeta = 1.0 if damping_ratio is None else require_positive(damping_ratio, "damping_ratio")
+        grid = (np.logspace(-4.0, 2.0, 6 * _SCAN_PER_DECADE + 1) / T) ** 2
+        what = f"at ζ = {zeta:g}"
+
+        def gains(p: float) -> tuple[float, float]:
+            return p, 2.0 * zeta * float(np.sqrt(p))
+
+    else:
+        fixed = require_positive(kd, "kd")
+        grid = np.logspace(-8.0, 4.0, 12 * _SCAN_PER_DECADE + 1) / T**2
+        what = f"at Kd = {fixed:g} 1/s"
+
+        def gains(p: float) -> tuple[float, float]:
+            return p, fixed
+
+    def radius(p: float) -> float:
+        return float(np.abs(np.linalg.eigvals(layout.closed_loop(*gains(p), T))).max())
+
+    stable = np.array([radius(float(p)) < 1.0 for p in grid])
+    loop = f"the CT-PD loop at T = {T:g} s, delay {delay}, measurement delay {measurement_delay}"
+    if not stable.any():
+        raise UnstableGainsError(
+            "spectral radius < 1",
+            [],
+            f"{loop} is unstable {what} for every Kp from {grid[0]:.3g} to {grid[-1]:.3g} 1/s²",
+        )
+    first = int(np.argmax(stable))
+    unstable_after = np.flatnonzero(~stable[first:])
+    if unstable_after.size == 0:
+        raise UnstableGainsError(
+            "spectral radius >= 1 somewhere",
+            [],
+            f"{loop} is stable {what} for every Kp from {grid[first]:.3g} to {grid[-1]:.3g} "
+            "1/s²: no limit in the scan",
+        )
+    upper = first + int(unstable_after[0])
+    low, high = float(np.log(grid[upper - 1])), float(np.log(grid[upper]))
+    while high - low > np.log1p(tolerance):
+        middle = 0.5 * (low + high)
+        if radius(float(np.exp(middle))) < 1.0:
+            low = middle
+        else:
+            high = middle
+    p_limit, d_limit = gains(float(np.exp(low)))
+    z = np.linalg.eigvals(layout.closed_loop(p_limit, d_limit, T)).astype(np.complex128)
+    critical = z[np.argmax(np.abs(z) + 1e-12 * (z.imag >= 0.0))]
+    return StabilityLimit(
+        kp=p_limit,
+        kd=d_limit,
+        omega_n=float(np.sqrt(p_limit)),
+        eigenvalue=complex(critical),
+        frequency=abs(float(np.angle(critical))) / T,
+    )
+
+
+_SCAN_PER_DECADE = 48
+"""Grid points per decade of Kp in the scan of :func:`ct_stability_limit`."""
+
+
+class _EstimatorModel(NamedTuple):
+    """An estimator's ``(A, B, C, D)`` at one period, validated: ``(n, n)``, ``(n,)``, ``(n,)``."""
+
+    a: FloatArray
+    b: FloatArray
+    c: FloatArray
+    d: float
+
+
+def _estimator_model(
+    estimator: DiscreteVelocityEstimator | None, period: float
+) -> _EstimatorModel | None:
+    """The estimator's recursion as validated arrays, ``None`` for a measured velocity."""
+    if estimator is None:
+        return None
+    method = getattr(estimator, "discrete_state_space", None)
+    if not callable(method):
+        raise InvalidParameterError(
+            "estimator",
+            type(estimator).__name__,
+            "needs a method discrete_state_space(period) -> (A, B, C, D) (see "
+            "ctkit.gains.DiscreteVelocityEstimator), or None for a measured velocity",
+        )
+    a, b, c, d = method(period)
+    a_s = as_float_array(a, "estimator A")
+    size = a_s.shape[0] if a_s.ndim == 2 else -1
+    if a_s.ndim != 2 or a_s.shape != (size, size):
+        raise ShapeError("estimator A", "(n, n)", a_s.shape)
+    b_s = as_float_array(b, "estimator B")
+    c_s = as_float_array(c, "estimator C")
+    d_s = as_float_array(d, "estimator D")
+    if b_s.size != size:
+        raise ShapeError("estimator B", f"({size},)", b_s.shape)
+    if c_s.size != size:
+        raise ShapeError("estimator C", f"({size},)", c_s.shape)
+    if d_s.size != 1:
+        raise ShapeError("estimator D", "()", d_s.shape)
+    return _EstimatorModel(a_s, b_s.reshape(size), c_s.reshape(size), float(d_s.reshape(())))
+
+
+def _require_count(value: int, name: str) -> int:
+    """``value`` as an int after checking that it is an integer >= 0 (not a bool)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+        raise InvalidParameterError(name, value, "must be an integer >= 0 [control periods]")
+    return int(value)
+
+
+class _LiftedLayout:
+    """Where each part of the lifted state of :func:`sampled_ct_eigenvalues` sits.
+
+    ``(q, v, q_{k−1} … q_{k−m}, [v_{k−1} … v_{k−m}], u_{k−1} … u_{k−d}, s)``.
+    """
+
+    def __init__(self, delay: int, measurement_delay: int, estimator: _EstimatorModel | None):
+        self.delay = delay
+        self.lag = measurement_delay
+        self.estimator = estimator
+        self.q_lags = 2
+        self.v_lags = self.q_lags + measurement_delay
+        measured_lags = measurement_delay if estimator is None else 0
+        self.u_lags = self.v_lags + measured_lags
+        self.s = self.u_lags + delay
+        self.size = self.s + (0 if estimator is None else estimator.a.shape[0])
+
+    def closed_loop(self, kp: float, kd: float, period: float) -> FloatArray:
+        """The one-period map of the lifted state at the gains ``kp`` [1/s²], ``kd`` [1/s]."""
+        n, T, m, d = self.size, period, self.lag, self.delay
+        measured_q = np.zeros(n)  # the row giving q̃_k = q_{k−m}
+        measured_q[0 if m == 0 else self.q_lags + m - 1] = 1.0
+        if self.estimator is None:
+            measured_v = np.zeros(n)  # ṽ_k = v_{k−m}
+            measured_v[1 if m == 0 else self.v_lags + m - 1] = 1.0
+        else:
+            # v̂_k = C s_k + D q̃_k
+            measured_v = self.estimator.d * measured_q
+            measured_v[self.s :] += self.estimator.c
+        command = -kp * measured_q - kd * measured_v  # u_k
+        if d == 0:
+            applied = command
+        else:
+            applied = np.zeros(n)  # u_{k−d}, the oldest command in the line
+            applied[self.u_lags + d - 1] = 1.0
+        closed = np.zeros((n, n))
+        h = 0.5 * T * T
+        closed[0, 0], closed[0, 1] = 1.0, T  # q' = q + T v + (T²/2) u_{k−d}
+        closed[1, 1] = 1.0  # v' = v + T u_{k−d}
+        closed[0] += h * applied
+        closed[1] += T * applied
+        for start, length, head in (
+            (self.q_lags, m, 0),
+            (self.v_lags, self.u_lags - self.v_lags, 1),
+        ):
+            if length:
+                closed[start, head] = 1.0  # the newest lagged sample is the current one
+                for i in range(1, length):
+                    closed[start + i, start + i - 1] = 1.0
+        if d:
+            closed[self.u_lags] = command  # u_k enters the command line
+            for i in range(1, d):
+                closed[self.u_lags + i, self.u_lags + i - 1] = 1.0
+        if self.estimator is not None:
+            closed[self.s :, self.s :] = self.estimator.a  # s' = A s + B q̃_k
+            closed[self.s :] += np.outer(self.estimator.b, measured_q)
+        return closed
 
 
 def routh_hurwitz(coefficients: ArrayLike) -> RouthResult:
