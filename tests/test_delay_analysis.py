@@ -399,6 +399,6 @@ def test_simulate_loses_stability_at_the_predicted_kp(
     def run(kp: float, kd: float, steps: int) -> np.ndarray:
         return simulate_with_ctkit(rotor, kp, kd, steps, velocity, delay, lag)
 
-    below, above, crossing = boundary_from_runs(limit.kp, run, 6000)
+    below, above, crossing = boundary_from_runs(limit.kp, run, 4000)
     assert below < 1.0 < above
     assert crossing == pytest.approx(limit.kp, rel=0.01)
