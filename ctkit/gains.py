@@ -610,7 +610,9 @@ def ct_stability_limit(
         InvalidParameterError: an argument is out of range, or both ``damping_ratio`` and
             ``kd`` are given.
         UnstableGainsError: the loop is unstable at every Kp of the scan (for instance
-            ``Kd >= 2/T`` without delay), or stable at every one (no limit found in the scan).
+            ``Kd >= 2/T`` without delay).
+        InvalidParameterError: also when the loop is stable at every Kp of the scan (no limit
+            found), naming ``damping_ratio`` or ``kd``.
     """
     T = require_positive(period, "period")
     tolerance = require_positive(rtol, "rtol")
@@ -656,11 +658,12 @@ def ct_stability_limit(
     first = int(np.argmax(stable))
     unstable_after = np.flatnonzero(~stable[first:])
     if unstable_after.size == 0:
-        raise UnstableGainsError(
-            "spectral radius >= 1 somewhere",
-            [],
+        name, value = ("damping_ratio", zeta) if kd is None else ("kd", kd)
+        raise InvalidParameterError(
+            name,
+            value,
             f"{loop} is stable {what} for every Kp from {grid[first]:.3g} to {grid[-1]:.3g} "
-            "1/s²: no limit in the scan",
+            "1/s² of the scan: no limit found",
         )
     upper = first + int(unstable_after[0])
     low, high = float(np.log(grid[upper - 1])), float(np.log(grid[upper]))

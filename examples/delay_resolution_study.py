@@ -156,15 +156,17 @@ def draw(
     bits: list[int],
     path: Path,
 ) -> None:
-    """One RMS map per robot and design on one log colour scale, × on the runs that grew.
+    """One RMS map per robot and design on one log colour scale; × and no colour where it grew.
 
     The analytic boundary is dashed halfway between the last stable and the first unstable
     delay (the delay is a whole number of periods), the unstable side hatched.
     """
     figure = new_figure(11, 8)
     axes = figure.subplots(len(ROBOTS), len(DESIGNS), sharex=True, sharey=True, squeeze=False)
-    logs = np.log10([rms for rms, _ in maps.values()])
-    norm = Normalize(vmin=float(logs.min()), vmax=float(logs.max()))
+    # the colours span the runs that settled; a run whose error grew is left blank (its RMS is
+    # that of a divergence: it says how long the run lasted, not how well it tracked)
+    settled = np.concatenate([np.log10(rms[~grew]) for rms, grew in maps.values()])
+    norm = Normalize(vmin=float(settled.min()), vmax=float(settled.max()))
     x = np.asarray(delays, dtype=float) * PERIOD * 1e3
     y = np.asarray(bits, dtype=float)
     right = x[-1] + 0.5 * (x[-1] - x[-2])
@@ -172,9 +174,10 @@ def draw(
         for column, (design, omega_n) in enumerate(DESIGNS.items()):
             ax = axes[row, column]
             rms, grew = maps[label, design]
-            mesh = ax.pcolormesh(x, y, np.log10(rms), shading="nearest", cmap="viridis", norm=norm)
+            shown = np.ma.masked_array(np.log10(rms), mask=grew)
+            mesh = ax.pcolormesh(x, y, shown, shading="nearest", cmap="viridis", norm=norm)
             rows, columns = np.nonzero(grew)
-            ax.plot(x[columns], y[rows], "x", color="white", markersize=9, label="simulation grows")
+            ax.plot(x[columns], y[rows], "x", color="black", markersize=9, label="simulation grows")
             edge = (largest_stable_delay(omega_n) + 0.5) * PERIOD * 1e3
             if edge < right:
                 ax.axvline(edge, color="red", linestyle="--", linewidth=2, label="analysis: ρ = 1")
@@ -194,7 +197,7 @@ def draw(
         ax.set_xlabel("command delay [ms]")
     for ax in axes[:, 0]:
         ax.set_ylabel("encoder resolution [bit]")
-    figure.colorbar(mesh, ax=axes, label="log10 RMS error, second half [rad]")
+    figure.colorbar(mesh, ax=axes, label="log10 RMS error of the runs that settle [rad]")
     figure.suptitle(
         f"CT-PD at 1 kHz, velocity from a low-pass difference (ω_c = {CUTOFF:g} rad/s): "
         "simulated RMS error and the analytic stability boundary",
