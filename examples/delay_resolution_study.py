@@ -27,7 +27,6 @@ from matplotlib.colors import Normalize
 
 import ctkit
 from ctkit.controllers import ComputedTorque
-from ctkit.exceptions import SimulationDivergedError
 from ctkit.gains import pd_gains, sampled_ct_decay_factor
 from ctkit.plotting import new_figure, save_figure
 from ctkit.result import SimulationResult
@@ -66,28 +65,37 @@ def reference(robot: ctkit.RobotModel) -> Sinusoid:
     return Sinusoid(0.1, math.pi, phase=phase, offset=offset)
 
 
-def run(robot: ctkit.RobotModel, omega_n: float, delay: int, bits: int, duration: float) -> Cell:
-    """One scenario; a run that diverges is kept up to its last valid sample."""
+def run_map(
+    robot: ctkit.RobotModel,
+    omega_n: float,
+    scenarios: list[tuple[int, int]],
+    duration: float,
+) -> list[Cell]:
+    """Every (delay [periods], bits) scenario of one robot and design, as one lockstep batch.
+
+    A run that diverges is kept up to its last valid sample.
+    """
     gains = pd_gains(omega_n, 1.0, dof=robot.nv)
     path = reference(robot)
     q0 = path.sample(0.0)[0] + OFFSET
-    try:
-        result: SimulationResult = ctkit.simulate(
-            robot,
-            ComputedTorque(robot, gains.kp, gains.kd),
-            path,
-            duration,
-            dt=PERIOD,
-            q0=q0,
-            max_state=1e3,
-            sensors=Sensors(bits=bits, velocity=LowPassDifference(CUTOFF)),
-            delay=delay,
-            progress=False,
-        )
-    except SimulationDivergedError as exc:
-        if exc.result is None:
-            raise
-        result = exc.result
+    results = ctkit.simulate_batch(
+        robot,
+        [ComputedTorque(robot, gains.kp, gains.kd) for _ in scenarios],
+        path,
+        duration,
+        q0s=[q0] * len(scenarios),
+        dt=PERIOD,
+        max_state=1e3,
+        sensors=[Sensors(bits=b, velocity=LowPassDifference(CUTOFF)) for _, b in scenarios],
+        delay=[d for d, _ in scenarios],
+        threads=1,
+        progress=False,
+    )
+    return [cell(result) for result in results]
+
+
+def cell(result: SimulationResult) -> Cell:
+    """The RMS error of the run's second half and whether its error grew."""
     error = np.abs(result.error)
     tenth = max(len(result.t) // 10, 1)
     grew = result.status != "completed" or error[-tenth:].max() > error[:tenth].max()
@@ -129,16 +137,18 @@ def main() -> None:
             rho = analytic_rho(omega_n, delays)
             rms = np.empty((len(bits), len(delays)))
             grew = np.zeros_like(rms, dtype=bool)
+            scenarios = [(d, b) for d in delays for b in bits]
+            cells = iter(run_map(robot, omega_n, scenarios, duration))
             for j, delay in enumerate(delays):
                 for i, b in enumerate(bits):
-                    cell = run(robot, omega_n, delay, b, duration)
-                    rms[i, j], grew[i, j] = cell.rms, cell.grew
+                    result = next(cells)
+                    rms[i, j], grew[i, j] = result.rms, result.grew
                     total += 1
-                    agree += cell.grew == (rho[j] >= 1.0)
+                    agree += result.grew == (rho[j] >= 1.0)
                     print(
                         f"{label:<11}{design:<26}{delay * PERIOD * 1e3:>7g}{b:>6}"
-                        f"{cell.rms:>13.3e}{rho[j]:>14.5f}  "
-                        f"{'grows' if cell.grew else 'settles'} ({cell.status})"
+                        f"{result.rms:>13.3e}{rho[j]:>14.5f}  "
+                        f"{'grows' if result.grew else 'settles'} ({result.status})"
                     )
             maps[label, design] = rms, grew
     print(f"\nsimulation and analysis agree on stability in {agree} of {total} scenarios")
