@@ -251,7 +251,8 @@ def test_the_limit_without_delay_is_the_jury_boundary_at_a_fixed_damping_ratio(
             assert limit.eigenvalue.real == pytest.approx(-1.0, abs=1e-4)
             assert limit.frequency == pytest.approx(np.pi / T, rel=1e-3)
         assert sampled_ct_decay_factor(limit.kp, limit.kd, T)[0] < 1.0
-        assert sampled_ct_decay_factor(limit.kp * (1 + 1e-6), limit.kd, T)[0] > 1.0 or zeta >= 0.5
+        beyond = limit.kp * (1.0 + 1e-6)  # just past the limit, at the same ζ
+        assert sampled_ct_decay_factor(beyond, 2.0 * zeta * math.sqrt(beyond), T)[0] > 1.0
 
 
 @pytest.mark.parametrize("kd", [5.0, 50.0, 150.0])
