@@ -742,7 +742,9 @@ class _LiftedLayout:
     ``(q, v, q_{k−1} … q_{k−m}, [v_{k−1} … v_{k−m}], u_{k−1} … u_{k−d}, s)``.
     """
 
-    def __init__(self, delay: int, measurement_delay: int, estimator: _EstimatorModel | None):
+    def __init__(
+        self, delay: int, measurement_delay: int, estimator: _EstimatorModel | None
+    ) -> None:
         self.delay = delay
         self.lag = measurement_delay
         self.estimator = estimator
