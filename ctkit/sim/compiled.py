@@ -81,7 +81,7 @@ ENGINES: tuple[Engine, ...] = ("auto", "python", "compiled")
 KERNEL = ct.LawPath("the compiled kernel", ct.FAMILY, scaled_estimate=False, torque_limit=True)
 """What the kernel computes of the CT-like law (the gate
 :func:`~ctkit.controllers.computed_torque.plain_law_reason` holds controllers against it)."""
-_INTERFACE = 2
+_INTERFACE = 3
 """The kernel INTERFACE (its Scenario fields) this module fills; another build is not used."""
 
 
@@ -504,6 +504,20 @@ def scenario_fields(spec: RunSpec, law: ct.CTLaw) -> _core.ScenarioFields:
         "tracking": _array(law.tracking),
         "has_control_limit": law.torque_limit is not None,
         "control_limit": _array(law.torque_limit),
+        # sensing and delay: none yet (the ideal loop)
+        "sensing": False,
+        "measurement_delay": 0,
+        "quantise": False,
+        "resolution": _EMPTY,
+        "has_position_bias": False,
+        "position_bias": _EMPTY,
+        "velocity": 0,
+        "has_velocity_bias": False,
+        "velocity_bias": _EMPTY,
+        "estimator": 0,
+        "estimator_gain": _EMPTY,
+        "estimator_rate": _EMPTY,
+        "command_delay": 0,
         "q0": _array(spec.q0),
         "v0": _array(spec.v0),
     }

@@ -134,6 +134,31 @@ void validate(const PyScenario &s) {
   if (s.nonlinear < NONLINEAR_NONE || s.nonlinear > NONLINEAR_TABLE) fail("unknown nonlinear kind");
   if (s.nonlinear == NONLINEAR_TABLE && s.nonlinear_table == nullptr)
     fail("the nonlinear table is not set");
+  if (s.command_delay < 0) fail("command_delay must be >= 0");
+  if (s.command_delay > 0 && s.tau == nullptr)
+    fail("a delayed command needs the log of the applied torque (set_logs' tau)");
+  if (!s.sensing) {
+    if (s.position_noise != nullptr || s.velocity_noise != nullptr || s.quantise ||
+        s.has_position_bias || s.has_velocity_bias || s.measurement_delay != 0)
+      fail("a sensor is set but sensing is false");
+    return;
+  }
+  if (s.q_measured == nullptr || s.v_measured == nullptr)
+    fail("sensing needs the measured logs (set_measured_logs)");
+  if (s.measurement_delay < 0) fail("measurement_delay must be >= 0");
+  if (s.quantise) size("resolution", s.resolution.size(), s.nq);
+  if (s.has_position_bias) size("position_bias", s.position_bias.size(), s.nq);
+  if (s.has_velocity_bias) size("velocity_bias", s.velocity_bias.size(), s.nv);
+  if (s.velocity == VELOCITY_ESTIMATED) {
+    if (s.nq != s.nv) fail("a velocity estimator needs nq == nv");
+    if (s.estimator == ESTIMATOR_LOW_PASS || s.estimator == ESTIMATOR_ALPHA_BETA)
+      size("estimator_gain", s.estimator_gain.size(), s.nv);
+    if (s.estimator == ESTIMATOR_ALPHA_BETA) size("estimator_rate", s.estimator_rate.size(), s.nv);
+    else if (s.estimator != ESTIMATOR_BACKWARD && s.estimator != ESTIMATOR_LOW_PASS)
+      fail("unknown estimator kind");
+  } else if (s.velocity != VELOCITY_MEASURED) {
+    fail("unknown velocity kind");
+  }
 }
 
 void run(const std::vector<PyScenario *> &scenarios, int until, int threads,
@@ -172,8 +197,9 @@ void run(const std::vector<PyScenario *> &scenarios, int until, int threads,
 NB_MODULE(_core, m) {
   m.doc() = "ctkit's compiled closed loop (see ctkit.sim.compiled)";
   m.attr("PINOCCHIO_VERSION") = CTKIT_PINOCCHIO_VERSION;
-  // the Scenario fields ctkit.sim.compiled sets: raised when one is added (2: Coulomb friction)
-  m.attr("INTERFACE") = 2;
+  // the Scenario fields ctkit.sim.compiled sets: raised when one is added (2: Coulomb friction,
+  // 3: sensing and delay)
+  m.attr("INTERFACE") = 3;
   m.attr("RUNNING") = static_cast<int>(RUNNING);
   m.attr("COMPLETED") = static_cast<int>(COMPLETED);
   m.attr("DIVERGED") = static_cast<int>(DIVERGED);
@@ -229,6 +255,32 @@ NB_MODULE(_core, m) {
             s.nonlinear_table = input(s, "nonlinear table", exact<Input>("nonlinear table", table), table, s.nv);
           },
           nb::arg("table"))
+      .def(
+          "set_noise",
+          [](PyScenario &s, nb::handle position, nb::handle velocity) {
+            s.position_noise =
+                position.is_none()
+                    ? nullptr
+                    : input(s, "position noise", exact<Input>("position noise", position),
+                            position, static_cast<size_t>(s.nq));
+            s.velocity_noise =
+                velocity.is_none()
+                    ? nullptr
+                    : input(s, "velocity noise", exact<Input>("velocity noise", velocity),
+                            velocity, static_cast<size_t>(s.nv));
+          },
+          nb::arg("position").none(), nb::arg("velocity").none(),
+          "The measurement noise drawn up front, w_q (steps, nq) and w_v (steps, nv), or None.")
+      .def(
+          "set_measured_logs",
+          [](PyScenario &s, nb::handle q, nb::handle v) {
+            s.q_measured = output(s, "q_measured", exact<Output>("q_measured", q), q,
+                                  static_cast<size_t>(s.nq));
+            s.v_measured = output(s, "v_measured", exact<Output>("v_measured", v), v,
+                                  static_cast<size_t>(s.nv));
+          },
+          nb::arg("q_measured"), nb::arg("v_measured"),
+          "Where to log what the controller saw, q~ (steps, nq) and v~ (steps, nv).")
       .def(
           "set_logs",
           [](PyScenario &s, nb::handle q, nb::handle v, nb::handle error, nb::handle tau_cmd,

@@ -41,6 +41,17 @@ enum Nonlinear : int {
 
 /// How a run ended: NONFINITE when the controller's command (before the plant's saturation) was
 /// NaN or infinite at the last sample logged.
+/// The controller's velocity v~ under sensing: the measured one (with the measurement delay, bias
+/// and noise), or an estimator's from the measured angles q~.
+enum Velocity : int { VELOCITY_MEASURED = 0, VELOCITY_ESTIMATED = 1 };
+
+/// The velocity estimators of ctkit.sensing, each a recursion over the measured angle q~_k.
+enum Estimator : int {
+  ESTIMATOR_BACKWARD = 0,   // v^_k = (q~_k − q~_{k−1}) / T
+  ESTIMATOR_LOW_PASS = 1,   // v^_k = a v^_{k−1} + (1 − a) (q~_k − q~_{k−1}) / T
+  ESTIMATOR_ALPHA_BETA = 2  // p = x^ + T v^; r = q~ − p; x^ ← p + α r; v^ ← v^ + (β/T) r
+};
+
 enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFINITE = 4 };
 
 /// The plain fields of a Scenario, each once: X(C++ type, name, initial value, doc). The struct
@@ -81,6 +92,20 @@ enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFIN
   X(Vec, tracking, Vec(), "K_t Ki^-1 per joint (back-calculation)")                              \
   X(bool, has_control_limit, false, "the controller clips its own output")                       \
   X(Vec, control_limit, Vec(), "the controller's own output limit [N m]")                        \
+  /* sensing and delay (ctkit.sensing): what the controller sees, and when its command acts */ \
+  X(bool, sensing, false, "the controller sees (q~, v~), not the state (q, v)")                 \
+  X(int, measurement_delay, 0, "dm: q~_k, v~_k are measured from sample max(k - dm, 0)")       \
+  X(bool, quantise, false, "the encoder: q <- r nearbyint(q / r) where r > 0")                  \
+  X(Vec, resolution, Vec(), "r per coordinate [rad] (0: that one is not quantised)")           \
+  X(bool, has_position_bias, false, "q~ gains the bias b_q")                                    \
+  X(Vec, position_bias, Vec(), "b_q [rad]")                                                     \
+  X(int, velocity, VELOCITY_MEASURED, "the controller's v~ (Velocity)")                            \
+  X(bool, has_velocity_bias, false, "(measured) v~ gains the bias b_v")                         \
+  X(Vec, velocity_bias, Vec(), "b_v [rad/s]")                                                   \
+  X(int, estimator, ESTIMATOR_BACKWARD, "the velocity estimator (Estimator)")                   \
+  X(Vec, estimator_gain, Vec(), "a (low-pass), or alpha (alpha-beta), per joint")              \
+  X(Vec, estimator_rate, Vec(), "beta / T per joint (alpha-beta) [1/s]")                        \
+  X(int, command_delay, 0, "d: the torque applied over [t_k, t_k+1) is u_{k-d} (0 for k < d)")  \
   /* the initial state */                                                                        \
   X(Vec, q0, Vec(), "q at t0 [rad]")                                                             \
   X(Vec, v0, Vec(), "v at t0 [rad/s]")
@@ -110,6 +135,9 @@ struct Scenario {
   // N̂ at the samples for NONLINEAR_TABLE (set_nonlinear_table), (steps, nv) [N·m]
   const double *nonlinear_table = nullptr;
 
+  // the measurement noise w_q (steps, nq) and w_v (steps, nv), drawn up front, or null (set_noise)
+  const double *position_noise = nullptr, *velocity_noise = nullptr;
+
   // the reference, (steps, nq) and (steps, nv) twice (set_reference)
   const double *q_ref = nullptr, *v_ref = nullptr, *a_ref = nullptr;
 
@@ -117,6 +145,8 @@ struct Scenario {
   // not saturating, τ is τ_cmd), ε and q̈_calc (nv)
   double *q_log = nullptr, *v_log = nullptr, *error_log = nullptr, *tau_cmd = nullptr,
          *tau = nullptr, *integral = nullptr, *a_cmd = nullptr;
+  // with sensing: what the controller saw, q~ (nq) and v~ (nv) (set_measured_logs)
+  double *q_measured = nullptr, *v_measured = nullptr;
 
   // progress
   int count = 0;          // samples logged

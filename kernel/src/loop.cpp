@@ -9,6 +9,8 @@
 //   ctkit.sim.plant.Plant                          q̈ = ABA(q, q̇, u − τ_D,const − τ_f)
 //   ctkit.sim.friction.JointFriction.resisting     τ_f = B q̇ [+ F_c min(max(q̇/v_s, −1), 1)]
 //   ctkit.sim.steppers.euler_period / rk4_period   n_sub steps of h = dt / n_sub
+//   ctkit.sensing                                  q~ = r nearbyint(q / r) + b_q + w_q, v~, the
+//                                                  estimators, the command's delay line
 // Pinocchio's algorithms are called with Eigen::Ref arguments and the LOCAL convention, the
 // signatures the pin wheel instantiated (and its Python bindings call).
 #include <pinocchio/algorithm/aba.hpp>
@@ -93,6 +95,15 @@ struct LoopState {
                                 // computes with the very plant model (one workspace, warm)
   Vec q, v, integral, error, velocity_error, a, term, tau, tau_cmd, u, excess, rate;
   Vec acc, q_next, step, v2, v3, v4, a1, a2, a3, a4, q_stage, tau_net, band;
+  // what the controller reads: the state (q, v), or with sensing the measurement (qm, vm)
+  Vec qm, vm;
+  const Vec *cq = &q, *cv = &v;
+  // the velocity estimator's state: q~_{k-1}, and the tracker's x^_{k-1} and v^_{k-1}
+  Vec previous, position, rate_estimate;
+  // the command's delay line: the saturated commands u_{k-d} ... u_{k-1}, oldest at ``head``
+  std::vector<Vec> line;
+  int head = 0;
+  Vec applied, held;
   int k = 0;
   explicit LoopState(const Scenario &s) : plant(*s.plant) {
     if (s.control == s.plant) {
@@ -110,6 +121,19 @@ struct LoopState {
       x->setZero(s.nv);
     q_next.setZero(s.nq);
     q_stage.setZero(s.nq);
+    if (s.sensing) {
+      qm.setZero(s.nq);
+      vm.setZero(s.nv);
+      cq = &qm;
+      cv = &vm;
+      previous.setZero(s.nv);
+      position.setZero(s.nv);
+      rate_estimate.setZero(s.nv);
+    }
+    // nothing was commanded before the run: u_j = 0 for j < 0
+    line.assign(static_cast<size_t>(std::max(s.command_delay, 0)), Vec::Zero(s.nv));
+    applied.setZero(s.nv);
+    held.setZero(s.nv);
   }
 };
 
@@ -186,13 +210,14 @@ void outer_loop(const Scenario &s, LoopState &st, int k) {
   const RowMap q_ref(s.q_ref + static_cast<std::ptrdiff_t>(k) * s.nq, s.nq);
   const RowMap v_ref(s.v_ref + static_cast<std::ptrdiff_t>(k) * s.nv, s.nv);
   const RowMap a_ref(s.a_ref + static_cast<std::ptrdiff_t>(k) * s.nv, s.nv);
+  const Vec &q = *st.cq, &v = *st.cv;
   if (s.control_euclidean) {
-    st.error = q_ref - st.q;
+    st.error = q_ref - q;
   } else {
     Vec target = q_ref;
-    pinocchio::difference(*st.control->model, st.q, target, st.error);
+    pinocchio::difference(*st.control->model, q, target, st.error);
   }
-  st.velocity_error = v_ref - st.v;
+  st.velocity_error = v_ref - v;
   if (s.kp.diagonal && s.kd.diagonal) {
     st.a = s.kd.diag.cwiseProduct(st.velocity_error) + s.kp.diag.cwiseProduct(st.error);
   } else {
@@ -209,13 +234,14 @@ void outer_loop(const Scenario &s, LoopState &st, int k) {
 
 /// τ = M̂ q̈_calc + N̂ at sample k (CTLike.compute before its clip), into st.tau.
 void inner_loop(const Scenario &s, LoopState &st, int k) {
+  const Vec &q = *st.cq, &v = *st.cv;
   if (s.one_rnea) {
-    st.tau = st.control->rnea(st.q, st.v, st.a);
+    st.tau = st.control->rnea(q, v, st.a);
     return;
   }
   switch (s.inertia) {
     case INERTIA_MODEL:
-      st.tau.noalias() = st.control->mass(st.q) * st.a;
+      st.tau.noalias() = st.control->mass(q) * st.a;
       break;
     case INERTIA_MATRIX:
       st.tau.noalias() = s.inertia_matrix * st.a;
@@ -225,10 +251,10 @@ void inner_loop(const Scenario &s, LoopState &st, int k) {
   }
   switch (s.nonlinear) {
     case NONLINEAR_MODEL:
-      st.tau = st.tau + st.control->nonlinear(st.q, st.v);
+      st.tau = st.tau + st.control->nonlinear(q, v);
       break;
     case NONLINEAR_GRAVITY:
-      st.tau = st.tau + st.control->gravity(st.q);
+      st.tau = st.tau + st.control->gravity(q);
       break;
     case NONLINEAR_TABLE:
       st.tau = st.tau + RowMap(s.nonlinear_table + static_cast<std::ptrdiff_t>(k) * s.nv, s.nv);
@@ -252,7 +278,7 @@ void advance(const Scenario &s, LoopState &st) {
     // Δ in the outer loop's units: M̂⁻¹ (u − τ_cmd)
     switch (s.inertia) {
       case INERTIA_MODEL:
-        st.excess = st.control->mass(st.q).partialPivLu().solve(st.excess);
+        st.excess = st.control->mass(*st.cq).partialPivLu().solve(st.excess);
         break;
       case INERTIA_MATRIX:
         st.excess = s.inertia_matrix.partialPivLu().solve(st.excess);
@@ -270,7 +296,7 @@ void advance(const Scenario &s, LoopState &st) {
 /// The result's tracking error e = q_d ⊖ q on the plant (as ctkit.sim.logs.build_result forms
 /// it): the controller's own e when both are formed alike.
 void log_error(const Scenario &s, LoopState &st, int k, OutMap out) {
-  if (s.plant_euclidean && s.control_euclidean) {
+  if (s.plant_euclidean && s.control_euclidean && !s.sensing) {
     out = st.error;
     return;
   }
@@ -282,6 +308,82 @@ void log_error(const Scenario &s, LoopState &st, int k, OutMap out) {
   st.q_stage = q_ref;
   pinocchio::difference(*st.plant.model, st.q, st.q_stage, st.excess);
   out = st.excess;
+}
+
+/// What the controller sees at sample k (ctkit.sensing), into st.qm and st.vm:
+///   q~_k = Q_r(q_j) + b_q + w_q,k,  Q_r(x) = r nearbyint(x / r) (x where r = 0),  j = max(k − dm, 0)
+///   v~_k = v_j + b_v + w_v,k (measured), or an estimator's v^_k from q~ (started at rest at q~_0)
+/// (the true q_j and v_j are the logged ones: j <= k). Each entry is one scalar expression,
+/// evaluated left to right as numpy evaluates the same expression elementwise.
+void measure(const Scenario &s, LoopState &st, int k) {
+  const int nq = s.nq, nv = s.nv, j = std::max(k - s.measurement_delay, 0);
+  const double *q = s.q_log + static_cast<std::ptrdiff_t>(j) * nq;
+  const double *v = s.v_log + static_cast<std::ptrdiff_t>(j) * nv;
+  const double *wq =
+      s.position_noise ? s.position_noise + static_cast<std::ptrdiff_t>(k) * nq : nullptr;
+  const double *wv =
+      s.velocity_noise ? s.velocity_noise + static_cast<std::ptrdiff_t>(k) * nv : nullptr;
+  for (int i = 0; i < nq; ++i) {
+    double x = q[i];
+    if (s.quantise) {
+      const double r = s.resolution[i];
+      if (r > 0.0) x = r * std::nearbyint(x / r);
+    }
+    if (s.has_position_bias) x = x + s.position_bias[i];
+    if (wq != nullptr) x = x + wq[i];
+    st.qm[i] = x;
+  }
+  if (s.velocity == VELOCITY_MEASURED) {
+    for (int i = 0; i < nv; ++i) {
+      double x = v[i];
+      if (s.has_velocity_bias) x = x + s.velocity_bias[i];
+      if (wv != nullptr) x = x + wv[i];
+      st.vm[i] = x;
+    }
+    return;
+  }
+  const double T = s.dt;
+  if (k == 0) {  // at rest at the first measurement
+    st.previous = st.qm;
+    st.position = st.qm;
+    st.rate_estimate.setZero();
+    st.vm.setZero();
+    return;
+  }
+  for (int i = 0; i < nv; ++i) {
+    const double y = st.qm[i];
+    switch (s.estimator) {
+      case ESTIMATOR_BACKWARD:
+        st.vm[i] = (y - st.previous[i]) / T;
+        break;
+      case ESTIMATOR_LOW_PASS: {
+        const double a = s.estimator_gain[i];
+        st.vm[i] = a * st.vm[i] + (1.0 - a) * ((y - st.previous[i]) / T);
+        break;
+      }
+      default: {  // ESTIMATOR_ALPHA_BETA
+        const double p = st.position[i] + T * st.rate_estimate[i];
+        const double r = y - p;
+        st.position[i] = p + s.estimator_gain[i] * r;
+        st.rate_estimate[i] = st.rate_estimate[i] + s.estimator_rate[i] * r;
+        st.vm[i] = st.rate_estimate[i];
+      }
+    }
+    st.previous[i] = y;
+  }
+}
+
+/// The torque applied over [t_k, t_k+1): u_k itself, or u_{k−d} from the delay line (which takes
+/// u_k in its place); ``push`` false only reads it (the last sample applies nothing).
+const Vec &delayed(const Scenario &s, LoopState &st, bool push) {
+  if (s.command_delay <= 0) return st.u;
+  Vec &oldest = st.line[static_cast<size_t>(st.head)];
+  st.applied = oldest;
+  if (push) {
+    oldest = st.u;
+    st.head = (st.head + 1) % s.command_delay;
+  }
+  return st.applied;
 }
 
 void loop(Scenario &s, int until) {
@@ -301,6 +403,11 @@ void loop(Scenario &s, int until) {
         return;
       }
     }
+    if (s.sensing) {
+      measure(s, st, k);
+      OutMap(s.q_measured + static_cast<std::ptrdiff_t>(k) * nq, nq) = st.qm;
+      OutMap(s.v_measured + at, nv) = st.vm;
+    }
     outer_loop(s, st, k);
     inner_loop(s, st, k);
     // the command: the controller's own clip, then the plant's saturation
@@ -314,7 +421,8 @@ void loop(Scenario &s, int until) {
       st.u = st.tau_cmd;
     log_error(s, st, k, OutMap(s.error_log + at, nv));
     OutMap(s.tau_cmd + at, nv) = st.tau_cmd;
-    if (s.tau != nullptr) OutMap(s.tau + at, nv) = st.u;
+    // the torque applied over [t_k, t_k+1) (u_{k-d} under a delay; pushed when it is applied)
+    if (s.tau != nullptr) OutMap(s.tau + at, nv) = delayed(s, st, false);
     OutMap(s.integral + at, nv) = st.integral;
     OutMap(s.a_cmd + at, nv) = st.a;
     s.count = k + 1;
@@ -331,11 +439,13 @@ void loop(Scenario &s, int until) {
       return;
     }
     advance(s, st);
-    if (s.has_constant) {
-      st.tau_net = st.u - s.constant;
-      st.u.swap(st.tau_net);
+    const Vec &u = delayed(s, st, true);
+    if (s.has_constant) {  // (into its own vector: acceleration() writes st.tau_net)
+      st.held = u - s.constant;
+      period(s, st, st.held);
+    } else {
+      period(s, st, u);
     }
-    period(s, st, st.u);
   }
 }
 

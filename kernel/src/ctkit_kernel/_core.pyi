@@ -49,6 +49,19 @@ class ScenarioFields(TypedDict):
     tracking: NDArray[np.float64]
     has_control_limit: bool
     control_limit: NDArray[np.float64]
+    sensing: bool
+    measurement_delay: int
+    quantise: bool
+    resolution: NDArray[np.float64]
+    has_position_bias: bool
+    position_bias: NDArray[np.float64]
+    velocity: int
+    has_velocity_bias: bool
+    velocity_bias: NDArray[np.float64]
+    estimator: int
+    estimator_gain: NDArray[np.float64]
+    estimator_rate: NDArray[np.float64]
+    command_delay: int
     q0: NDArray[np.float64]
     v0: NDArray[np.float64]
 
@@ -78,6 +91,12 @@ class Scenario:
         self, q_ref: NDArray[np.float64], v_ref: NDArray[np.float64], a_ref: NDArray[np.float64]
     ) -> None: ...
     def set_nonlinear_table(self, table: NDArray[np.float64]) -> None: ...
+    def set_noise(
+        self, position: NDArray[np.float64] | None, velocity: NDArray[np.float64] | None
+    ) -> None: ...
+    def set_measured_logs(
+        self, q_measured: NDArray[np.float64], v_measured: NDArray[np.float64]
+    ) -> None: ...
     def set_logs(
         self,
         q: NDArray[np.float64],
