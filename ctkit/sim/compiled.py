@@ -38,12 +38,13 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
+import math
 import os
 import types
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Literal, TypedDict
 
 import numpy as np
 import pinocchio as pin
@@ -51,6 +52,8 @@ import pinocchio as pin
 from ctkit._validation import FloatArray
 from ctkit.controllers import computed_torque as ct
 from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
+from ctkit.sensing.estimators import AlphaBetaTracker, BackwardDifference, LowPassDifference
+from ctkit.sensing.plan import BenchPlan
 from ctkit.sim.logs import Trace
 from ctkit.sim.progress import ProgressBar
 from ctkit.sim.spec import RunSpec
@@ -66,6 +69,7 @@ __all__ = [
     "KernelLogs",
     "KernelRun",
     "KernelStatus",
+    "bench_reason",
     "current_engine",
     "engine",
     "fill_scenario",
@@ -234,8 +238,8 @@ def unsupported_reason(spec: RunSpec) -> str | None:
         return "a task-space run"
     if spec.steps < 2:
         return "a run of one sample"
-    if spec.bench is not None:  # (its arrays are on the spec, RunSpec.bench, for the kernel)
-        return spec.bench.describe()
+    if spec.bench is not None:
+        return bench_reason(spec.bench)
     return None
 
 
@@ -259,12 +263,18 @@ class KernelLogs:
         self.v: FloatArray = np.empty((steps, nv))
         self.error: FloatArray = np.empty((steps, nv))
         self.tau_cmd: FloatArray = np.empty((steps, nv))
-        self.tau: FloatArray = np.empty((steps, nv)) if spec.limit is not None else self.tau_cmd
+        delayed = spec.bench is not None and spec.bench.delay > 0  # (tau: u_{k-d}, applied)
+        self.tau: FloatArray = (
+            np.empty((steps, nv)) if spec.limit is not None or delayed else self.tau_cmd
+        )
         self.disturbance: FloatArray = np.zeros((steps, nv))
         constant = spec.constant_disturbance
         if constant is not None and np.any(constant):
             self.disturbance[:] = constant
         self.signals: dict[str, FloatArray] = {name: np.empty((steps, nv)) for name in ct.SIGNALS}
+        self.measured: tuple[FloatArray, FloatArray] | None = None
+        if spec.bench is not None:  # what the controller read, q~ and v~
+            self.measured = np.empty((steps, nq)), np.empty((steps, nv))
 
     def bind(self, scenario: _core.Scenario) -> None:
         """Point the kernel's ``scenario`` at these arrays."""
@@ -277,6 +287,15 @@ class KernelLogs:
             self.signals["integral_error"],
             self.signals["a_cmd"],
         )
+        if self.measured is not None:
+            scenario.set_measured_logs(*self.measured)
+
+    def measured_signals(self, count: int) -> dict[str, FloatArray]:
+        """``q_measured`` and ``v_measured``, the first ``count`` samples (none without sensing)."""
+        if self.measured is None:
+            return {}
+        q, v = self.measured
+        return {"q_measured": q[:count], "v_measured": v[:count]}
 
     def trace(self, count: int) -> Trace:
         """The first ``count`` samples (views), with the signals and the error."""
@@ -287,7 +306,8 @@ class KernelLogs:
             self.tau_cmd[:count],
             self.disturbance[:count],
             count,
-            signals={name: log[:count] for name, log in self.signals.items()},
+            signals={name: log[:count] for name, log in self.signals.items()}
+            | self.measured_signals(count),
             error=self.error[:count],
         )
         trace.engine = "compiled"
@@ -345,12 +365,13 @@ class KernelRun:
         if not isinstance(controller, ct.CTLike):  # (unreachable: the kernel runs CTLike only)
             return
         difference, k, logs = controller.outer.kernel.difference, count - 1, self.logs[index]
-        q, q_ref = logs.q[k], spec.q_ref[k]
+        q, v = (logs.q, logs.v) if logs.measured is None else logs.measured  # (what it read)
+        q, v, q_ref = q[k], v[k], spec.q_ref[k]
         controller.load_state(
             ct.CTState(
                 integral=np.array(self.scenarios[index].integral_state),
                 error=q_ref - q if difference is None else difference(q, q_ref),
-                velocity_error=spec.v_ref[k] - logs.v[k],
+                velocity_error=spec.v_ref[k] - v,
                 a_cmd=logs.signals["a_cmd"][k].copy(),
             )
         )
@@ -506,23 +527,100 @@ def scenario_fields(spec: RunSpec, law: ct.CTLaw) -> _core.ScenarioFields:
         "tracking": _array(law.tracking),
         "has_control_limit": law.torque_limit is not None,
         "control_limit": _array(law.torque_limit),
-        # sensing and delay: none yet (the ideal loop)
-        "sensing": False,
-        "measurement_delay": 0,
-        "quantise": False,
-        "resolution": _EMPTY,
-        "has_position_bias": False,
-        "position_bias": _EMPTY,
-        "velocity": 0,
-        "has_velocity_bias": False,
-        "velocity_bias": _EMPTY,
-        "estimator": 0,
-        "estimator_gain": _EMPTY,
-        "estimator_rate": _EMPTY,
-        "command_delay": 0,
+        **_bench_fields(spec),
         "q0": _array(spec.q0),
         "v0": _array(spec.v0),
     }
+
+
+_VELOCITY_MEASURED, _VELOCITY_ESTIMATED = 0, 1  # the kernel's Velocity
+_ESTIMATORS: dict[type, int] = {  # the exact classes the kernel implements -> its Estimator
+    BackwardDifference: 0,
+    LowPassDifference: 1,
+    AlphaBetaTracker: 2,
+}
+
+
+class _BenchFields(TypedDict):
+    """The sensing and delay fields of :class:`_core.ScenarioFields` (checked by mypy)."""
+
+    sensing: bool
+    measurement_delay: int
+    quantise: bool
+    resolution: FloatArray
+    has_position_bias: bool
+    position_bias: FloatArray
+    velocity: int
+    has_velocity_bias: bool
+    velocity_bias: FloatArray
+    estimator: int
+    estimator_gain: FloatArray
+    estimator_rate: FloatArray
+    command_delay: int
+
+
+def _bench_fields(spec: RunSpec) -> _BenchFields:
+    """The kernel's fields of the run's sensing and delay (:attr:`RunSpec.bench`).
+
+    As :class:`~ctkit.sensing.bench.BenchLoop` applies them: each bias and noise channel only
+    when it is not all zero, the estimator's constants computed as its ``step`` computes them
+    (the low-pass pole a = exp(−ω_c T), the tracker's α and β / T).
+    """
+    bench = spec.bench
+    if bench is None:
+        return {
+            "sensing": False,
+            "measurement_delay": 0,
+            "quantise": False,
+            "resolution": _EMPTY,
+            "has_position_bias": False,
+            "position_bias": _EMPTY,
+            "velocity": _VELOCITY_MEASURED,
+            "has_velocity_bias": False,
+            "velocity_bias": _EMPTY,
+            "estimator": 0,
+            "estimator_gain": _EMPTY,
+            "estimator_rate": _EMPTY,
+            "command_delay": 0,
+        }
+    estimator, gain, rate = bench.estimator, _EMPTY, _EMPTY
+    if isinstance(estimator, LowPassDifference):
+        gain = np.full(spec.plant.nv, math.exp(-estimator.cutoff * spec.dt))
+    elif isinstance(estimator, AlphaBetaTracker):
+        gain = np.full(spec.plant.nv, estimator.alpha)
+        rate = np.full(spec.plant.nv, estimator.beta / spec.dt)
+    quantise, position_bias = bool(np.any(bench.resolution)), bool(np.any(bench.position_bias))
+    velocity_bias = bool(np.any(bench.velocity_bias))
+    return {
+        "sensing": True,
+        "measurement_delay": bench.measurement_delay,
+        "quantise": quantise,
+        "resolution": _array(bench.resolution) if quantise else _EMPTY,
+        "has_position_bias": position_bias,
+        "position_bias": _array(bench.position_bias) if position_bias else _EMPTY,
+        "velocity": _VELOCITY_MEASURED if estimator is None else _VELOCITY_ESTIMATED,
+        "has_velocity_bias": velocity_bias,
+        "velocity_bias": _array(bench.velocity_bias) if velocity_bias else _EMPTY,
+        "estimator": 0 if estimator is None else _ESTIMATORS[type(estimator)],
+        "estimator_gain": gain,
+        "estimator_rate": rate,
+        "command_delay": bench.delay,
+    }
+
+
+def bench_reason(bench: BenchPlan) -> str | None:
+    """What of a run's sensing and delay the kernel does not implement (``None``: all of it).
+
+    The kernel implements the encoders, the angle and velocity bias and noise (the pre-drawn
+    stream's columns), the measured velocity, the estimators of :mod:`ctkit.sensing` (their
+    exact classes), the measurement delay and the command delay. The wrist force sensor's and
+    the joint torque sensors' noise and bias need a contact or a torque sensor, which the
+    kernel's plant does not have (such a run is refused before: its plant term).
+    """
+    estimator = bench.estimator
+    if estimator is not None and type(estimator) not in _ESTIMATORS:
+        return f"the velocity estimator {estimator!r} (a class of its own)"
+    return None
 
 
 def fill_scenario(scenario: _core.Scenario, spec: RunSpec, law: ct.CTLaw) -> None:
@@ -543,6 +641,13 @@ def fill_scenario(scenario: _core.Scenario, spec: RunSpec, law: ct.CTLaw) -> Non
         scenario.set_nonlinear_table(_array(law.table))
     scenario.set_gains(_array(law.kp), _array(law.kd), _array(law.ki), list(law.clamp))
     scenario.set_reference(_array(spec.q_ref), _array(spec.v_ref), _array(spec.a_ref))
+    bench = spec.bench
+    if bench is not None:
+        position, velocity = bench.channel("position"), bench.channel("velocity")
+        scenario.set_noise(
+            None if position is None else _array(position),
+            None if velocity is None else _array(velocity),
+        )
 
 
 def _scenario(spec: RunSpec) -> _core.Scenario | None:

@@ -343,12 +343,11 @@ void measure(const Scenario &s, LoopState &st, int k) {
     return;
   }
   const double T = s.dt;
-  if (k == 0) {  // at rest at the first measurement
+  if (k == 0) {  // at rest at the first measurement (VelocityEstimator.start), then one step
     st.previous = st.qm;
     st.position = st.qm;
     st.rate_estimate.setZero();
     st.vm.setZero();
-    return;
   }
   for (int i = 0; i < nv; ++i) {
     const double y = st.qm[i];
