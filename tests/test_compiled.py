@@ -787,9 +787,9 @@ def test_the_extension_refuses_what_would_read_or_write_out_of_bounds(
 KERNEL_SPEC_FIELDS = {
     # what the kernel implements
     "plant", "controller", "context", "t", "dt", "q_ref", "v_ref", "a_ref", "q0", "v0", "limit",
-    "constant_disturbance", "integrator", "n_sub", "max_state_sq",
+    "constant_disturbance", "integrator", "n_sub", "max_state_sq", "bench",
     # what unsupported_reason sends to Python
-    "disturbance_fn", "actuation", "task", "bench",
+    "disturbance_fn", "actuation", "task",
     # the plant terms (each says whether the kernel implements it)
     "terms",
     # the adaptive integrator's (Python only)

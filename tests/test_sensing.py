@@ -117,7 +117,9 @@ def test_ideal_sensors_and_no_delay_are_todays_run_bit_for_bit_and_the_kernel_ta
         ({"sensors": Sensors(measurement_delay=2)}, "a measurement delay of 2 periods"),
     ],
 )
-def test_the_kernel_names_the_sensing_it_does_not_implement(arm, options, words):
+def test_the_kernel_takes_the_sensing_and_the_delay(arm, options, words):
+    """The bench describes itself, and the compiled kernel takes it (tests/test_compiled_sensing.py
+    holds the two paths equal)."""
     spec = ctkit.sim.spec.build_spec(
         arm,
         ComputedTorque(arm, 100, 20),
@@ -125,13 +127,12 @@ def test_the_kernel_names_the_sensing_it_does_not_implement(arm, options, words)
         0.1,
         ctkit.sim.spec.RunOptions(**options),
     )
-    reason = compiled.unsupported_reason(spec)
-    assert reason is not None
-    assert words in reason
-    assert spec.bench is not None  # the arrays a kernel will take, on the spec
+    assert spec.bench is not None  # the arrays the kernel takes, on the spec
+    assert words in spec.bench.describe()
+    assert compiled.unsupported_reason(spec) is None
     if compiled.kernel_status().available:
-        with compiled.engine("compiled"), pytest.raises(InvalidParameterError, match="sensing"):
-            run(arm, 0.1, **options)
+        with compiled.engine("compiled"):
+            assert run(arm, 0.1, **options).engine == "compiled"
 
 
 # ----------------------------------------------------------------------------- delay

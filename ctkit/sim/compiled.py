@@ -256,8 +256,12 @@ class KernelLogs:
         signals: ``integral_error`` ε [rad·s] and ``a_cmd`` q̈_calc ``(steps, nv)`` each.
     """
 
-    def __init__(self, spec: RunSpec) -> None:
-        """Allocate the logs of ``spec``'s run."""
+    def __init__(self, spec: RunSpec, measured: bool = False) -> None:
+        """Allocate the logs of ``spec``'s run.
+
+        ``q_measured`` and ``v_measured`` too with sensing, or when ``measured`` (a batch of
+        which some scenario senses logs them for every scenario).
+        """
         steps, nq, nv = spec.steps, spec.plant.nq, spec.plant.nv
         self.q: FloatArray = np.empty((steps, nq))
         self.v: FloatArray = np.empty((steps, nv))
@@ -273,7 +277,7 @@ class KernelLogs:
             self.disturbance[:] = constant
         self.signals: dict[str, FloatArray] = {name: np.empty((steps, nv)) for name in ct.SIGNALS}
         self.measured: tuple[FloatArray, FloatArray] | None = None
-        if spec.bench is not None:  # what the controller read, q~ and v~
+        if measured or spec.bench is not None:  # what the controller read, q~ and v~
             self.measured = np.empty((steps, nq)), np.empty((steps, nv))
 
     def bind(self, scenario: _core.Scenario) -> None:
@@ -452,8 +456,11 @@ def plan(core: types.ModuleType, specs: list[RunSpec]) -> KernelRun | None:
         InvalidParameterError: the engine is ``"compiled"`` and that happened.
     """
     scenarios, logs = [], []
+    # a batch with sensing logs what every scenario read (the ideal ones: their state), as the
+    # lockstep loop does
+    measured = any(spec.bench is not None for spec in specs)
     for spec in specs:
-        scenario = _scenario(spec)
+        scenario = _scenario(spec, measured)
         if scenario is None:
             if current_engine() == "compiled":
                 raise InvalidParameterError(
@@ -463,7 +470,7 @@ def plan(core: types.ModuleType, specs: list[RunSpec]) -> KernelRun | None:
                     "whole after prepare (its table of N̂ is not at the run's control instants)",
                 )
             return None
-        log = KernelLogs(spec)
+        log = KernelLogs(spec, measured)
         log.bind(scenario)
         scenarios.append(scenario)
         logs.append(log)
@@ -483,12 +490,13 @@ _INERTIA = {0: 1, 1: 1, 2: 2}  # M̂'s ndim -> the kernel's Inertia (INERTIA_DIA
 _NONLINEAR = {None: 0, "model": 1, "gravity": 2, "table": 3}  # -> the kernel's Nonlinear
 
 
-def scenario_fields(spec: RunSpec, law: ct.CTLaw) -> _core.ScenarioFields:
+def scenario_fields(spec: RunSpec, law: ct.CTLaw, measured: bool = False) -> _core.ScenarioFields:
     """The kernel's plain scenario fields of a supported spec and its controller's law.
 
     One entry per field of kernel/src/kernel.hpp's ``CTKIT_SCENARIO_FIELDS`` (mypy checks the
-    names and types against the stub's ``ScenarioFields``): the run and the plant from ``spec``,
-    the controller from ``law`` alone.
+    names and types against the stub's ``ScenarioFields``): the run, the plant and the sensing
+    and delay from ``spec``, the controller from ``law`` alone (``measured``: see
+    :func:`fill_scenario`).
     """
     plant, friction = spec.plant, spec.friction
     coulomb = None if friction is None else friction.coulomb
@@ -527,7 +535,7 @@ def scenario_fields(spec: RunSpec, law: ct.CTLaw) -> _core.ScenarioFields:
         "tracking": _array(law.tracking),
         "has_control_limit": law.torque_limit is not None,
         "control_limit": _array(law.torque_limit),
-        **_bench_fields(spec),
+        **_bench_fields(spec, measured),
         "q0": _array(spec.q0),
         "v0": _array(spec.v0),
     }
@@ -559,17 +567,18 @@ class _BenchFields(TypedDict):
     command_delay: int
 
 
-def _bench_fields(spec: RunSpec) -> _BenchFields:
+def _bench_fields(spec: RunSpec, measured: bool) -> _BenchFields:
     """The kernel's fields of the run's sensing and delay (:attr:`RunSpec.bench`).
 
     As :class:`~ctkit.sensing.bench.BenchLoop` applies them: each bias and noise channel only
     when it is not all zero, the estimator's constants computed as its ``step`` computes them
-    (the low-pass pole a = exp(−ω_c T), the tracker's α and β / T).
+    (the low-pass pole a = exp(−ω_c T), the tracker's α and β / T). ``measured``: the loop
+    logs what the controller read even without sensing (q̃ = q, ṽ = v).
     """
     bench = spec.bench
     if bench is None:
         return {
-            "sensing": False,
+            "sensing": measured,
             "measurement_delay": 0,
             "quantise": False,
             "resolution": _EMPTY,
@@ -619,19 +628,24 @@ def bench_reason(bench: BenchPlan) -> str | None:
     """
     estimator = bench.estimator
     if estimator is not None and type(estimator) not in _ESTIMATORS:
-        return f"the velocity estimator {estimator!r} (a class of its own)"
+        return f"the velocity estimator {type(estimator).__name__} (a class of its own)"
     return None
 
 
-def fill_scenario(scenario: _core.Scenario, spec: RunSpec, law: ct.CTLaw) -> None:
+def fill_scenario(
+    scenario: _core.Scenario, spec: RunSpec, law: ct.CTLaw, measured: bool = False
+) -> None:
     """Fill a kernel ``scenario`` from ``spec`` and its controller's whole ``law``.
+
+    ``measured``: it logs ``q_measured`` and ``v_measured`` even without sensing (a batch of
+    which some scenario senses logs them for every one, as the lockstep loop does).
 
     The plain fields by name (:func:`scenario_fields`), then the models, the gains, the table of
     N̂ and the reference, which the scenario keeps alive. Everything the kernel reads of the
     controller comes from ``law`` (tests/test_law_contract.py checks that every field of
     :class:`~ctkit.controllers.computed_torque.CTLaw` is read here or stopped by the gate).
     """
-    for name, value in scenario_fields(spec, law).items():
+    for name, value in scenario_fields(spec, law, measured).items():
         if type(value) is np.ndarray and value.size == 0:
             continue  # the struct's own initial value (an empty vector or matrix): no conversion
         setattr(scenario, name, value)
@@ -650,8 +664,11 @@ def fill_scenario(scenario: _core.Scenario, spec: RunSpec, law: ct.CTLaw) -> Non
         )
 
 
-def _scenario(spec: RunSpec) -> _core.Scenario | None:
-    """The kernel's scenario for one supported, prepared spec (``None``: a law not yet whole)."""
+def _scenario(spec: RunSpec, measured: bool) -> _core.Scenario | None:
+    """The kernel's scenario for one supported, prepared spec (``None``: a law not yet whole).
+
+    ``measured``: it logs what its controller read even without sensing (in a batch with some).
+    """
     from ctkit_kernel import _core  # (the module ``select`` returned, typed by its stub)
 
     controller = spec.controller
@@ -661,5 +678,5 @@ def _scenario(spec: RunSpec) -> _core.Scenario | None:
     if law.pending or (law.times is not None and not np.array_equal(law.times, spec.t)):
         return None
     s = _core.Scenario()
-    fill_scenario(s, spec, law)
+    fill_scenario(s, spec, law, measured)
     return s

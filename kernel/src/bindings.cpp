@@ -10,6 +10,7 @@
 #include <nanobind/stl/vector.h>
 
 #include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -23,9 +24,17 @@ namespace {
 using Input = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
 using Output = nb::ndarray<double, nb::c_contig, nb::device::cpu>;
 
+/// An array a scenario reads or writes: the shape it was bound with, and the size field (nq or
+/// nv) its columns follow, so that a scenario resized after binding is refused, not overrun.
+struct Bound {
+  size_t rows, cols;
+  const int *width;
+};
+
 /// A scenario and the Python objects whose memory it reads and writes.
 struct PyScenario : Scenario {
   std::vector<nb::object> keep;
+  std::map<std::string, Bound> bound;
 };
 
 void check_shape(const char *name, size_t ndim, const int64_t *shape, size_t rows, size_t cols) {
@@ -46,18 +55,25 @@ Array exact(const char *name, nb::handle object) {
   return array;
 }
 
-const double *input(PyScenario &s, const char *name, const Input &array, nb::handle owner,
-                    size_t cols) {
-  check_shape(name, array.ndim(), array.shape_ptr(), static_cast<size_t>(s.steps), cols);
+/// ``array`` (steps, width) bound to ``s`` as ``name`` (kept alive, its shape remembered).
+template <typename Array>
+auto bind(PyScenario &s, const char *name, const Array &array, nb::handle owner,
+          const int &width) {
+  const size_t rows = static_cast<size_t>(s.steps), cols = static_cast<size_t>(width);
+  check_shape(name, array.ndim(), array.shape_ptr(), rows, cols);
   s.keep.emplace_back(nb::borrow(owner));
+  s.bound[name] = Bound{rows, cols, &width};
   return array.data();
 }
 
+const double *input(PyScenario &s, const char *name, const Input &array, nb::handle owner,
+                    const int &width) {
+  return bind(s, name, array, owner, width);
+}
+
 double *output(PyScenario &s, const char *name, const Output &array, nb::handle owner,
-               size_t cols) {
-  check_shape(name, array.ndim(), array.shape_ptr(), static_cast<size_t>(s.steps), cols);
-  s.keep.emplace_back(nb::borrow(owner));
-  return array.data();
+               const int &width) {
+  return bind(s, name, array, owner, width);
 }
 
 const Model *model(PyScenario &s, const char *name, nb::handle object) {
@@ -95,6 +111,11 @@ void validate(const PyScenario &s) {
       fail(std::string(name) + " has " + std::to_string(got) + " entries, expected " +
            std::to_string(want));
   };
+  for (const auto &[name, b] : s.bound)  // (steps, nq or nv) as when it was bound
+    if (b.rows != static_cast<size_t>(s.steps) || b.cols != static_cast<size_t>(*b.width))
+      fail(name + " was bound as (" + std::to_string(b.rows) + ", " + std::to_string(b.cols) +
+           ") but the scenario is now (" + std::to_string(s.steps) + ", " +
+           std::to_string(*b.width) + "): bind it again");
   if (s.plant == nullptr || s.q_log == nullptr || s.q_ref == nullptr || s.tau_cmd == nullptr ||
       s.integral == nullptr || s.a_cmd == nullptr || s.error_log == nullptr)
     fail("plant, reference and logs must be set before run()");
@@ -258,26 +279,26 @@ NB_MODULE(_core, m) {
       .def(
           "set_noise",
           [](PyScenario &s, nb::handle position, nb::handle velocity) {
+            s.bound.erase("position noise");
+            s.bound.erase("velocity noise");
             s.position_noise =
                 position.is_none()
                     ? nullptr
                     : input(s, "position noise", exact<Input>("position noise", position),
-                            position, static_cast<size_t>(s.nq));
+                            position, s.nq);
             s.velocity_noise =
                 velocity.is_none()
                     ? nullptr
                     : input(s, "velocity noise", exact<Input>("velocity noise", velocity),
-                            velocity, static_cast<size_t>(s.nv));
+                            velocity, s.nv);
           },
           nb::arg("position").none(), nb::arg("velocity").none(),
           "The measurement noise drawn up front, w_q (steps, nq) and w_v (steps, nv), or None.")
       .def(
           "set_measured_logs",
           [](PyScenario &s, nb::handle q, nb::handle v) {
-            s.q_measured = output(s, "q_measured", exact<Output>("q_measured", q), q,
-                                  static_cast<size_t>(s.nq));
-            s.v_measured = output(s, "v_measured", exact<Output>("v_measured", v), v,
-                                  static_cast<size_t>(s.nv));
+            s.q_measured = output(s, "q_measured", exact<Output>("q_measured", q), q, s.nq);
+            s.v_measured = output(s, "v_measured", exact<Output>("v_measured", v), v, s.nv);
           },
           nb::arg("q_measured"), nb::arg("v_measured"),
           "Where to log what the controller saw, q~ (steps, nq) and v~ (steps, nv).")
@@ -285,11 +306,12 @@ NB_MODULE(_core, m) {
           "set_logs",
           [](PyScenario &s, nb::handle q, nb::handle v, nb::handle error, nb::handle tau_cmd,
              nb::handle tau, nb::handle integral, nb::handle a_cmd) {
-            const size_t nq = static_cast<size_t>(s.nq), nv = static_cast<size_t>(s.nv);
+            const int &nq = s.nq, &nv = s.nv;
             s.q_log = output(s, "q", exact<Output>("q", q), q, nq);
             s.v_log = output(s, "v", exact<Output>("v", v), v, nv);
             s.error_log = output(s, "error", exact<Output>("error", error), error, nv);
             s.tau_cmd = output(s, "tau_cmd", exact<Output>("tau_cmd", tau_cmd), tau_cmd, nv);
+            s.bound.erase("tau");
             s.tau = tau.is_none() ? nullptr : output(s, "tau", exact<Output>("tau", tau), tau, nv);
             s.integral = output(s, "integral", exact<Output>("integral", integral), integral, nv);
             s.a_cmd = output(s, "a_cmd", exact<Output>("a_cmd", a_cmd), a_cmd, nv);
