@@ -11,6 +11,7 @@ Without the kernel these tests skip, unless ``CTKIT_REQUIRE_KERNEL=1`` (CI), whe
 
 from __future__ import annotations
 
+import json
 import os
 from collections.abc import Callable
 from typing import Any
@@ -448,3 +449,18 @@ def test_the_extension_refuses_sensing_inputs_of_the_wrong_shape(lab: ctkit.Robo
     s.q0, s.v0, s.tracking, s.inertia_diag, s.sensing = *(np.zeros(2),) * 3, np.ones(2), True
     with pytest.raises(ValueError, match="sensing needs the measured logs"):
         core.run([s], 10, 1)
+
+
+def test_the_speed_benchmark_times_runs_equal_on_both_paths(tmp_path: Any) -> None:
+    """benchmarks/bench_sensing.py in its quick mode: every configuration it times is the same
+    computation on the kernel and the Python loop (its timings are the report's, not tested)."""
+    from _benchmarks import load_benchmark
+
+    bench = load_benchmark("bench_sensing")
+    out = tmp_path / "sensing.json"
+    assert (
+        bench.main(["--robot", "planar2dof", "--quick", "--repeats", "1", "--json", str(out)]) == 0
+    )
+    rows = json.loads(out.read_text())["rows"]
+    assert [row["configuration"] for row in rows] == list(bench.CONFIGURATIONS)
+    assert all(row["bit_for_bit"] for row in rows)

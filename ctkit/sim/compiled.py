@@ -18,14 +18,22 @@ The kernel implements
   disturbance (per scenario in a batch), the torque limit, continuous and other non-Euclidean
   joints (q ⊕ δ by Pinocchio's ``integrate``);
 * integrators: semi-implicit Euler and RK4, with substeps; the zero-order hold;
+* the sensing and delay of :mod:`ctkit.sensing` (``sensors=``, ``delay=``): the encoders'
+  quantisation, the angle and velocity noise (the run's pre-drawn stream, the same numbers as
+  the Python loop's) and bias, the measured velocity or the estimators
+  :class:`~ctkit.sensing.BackwardDifference`, :class:`~ctkit.sensing.LowPassDifference` and
+  :class:`~ctkit.sensing.AlphaBetaTracker` (their exact classes), the measurement delay and the
+  command delay, each computed as :class:`~ctkit.sensing.bench.BenchLoop` computes it, bit for
+  bit; the signals ``q_measured`` and ``v_measured``;
 * the logs ``q``, ``v``, ``tau``, ``tau_cmd`` and the signals ``integral_error`` and ``a_cmd``,
   divergence with the run so far, a controller's non-finite command refused (before the torque
   limit) and named, Ctrl-C with the samples so far.
 
 Everything else runs in Python: a controller of the user's own, an observer, a term-scaled model
-estimate, a disturbance function, contact, an actuator model, joint stops, gravity
-compensation (the file's ``gravcomp``), the adaptive
-integrator, a per-sample callback. A batch uses the kernel when all its scenarios can.
+estimate, a disturbance function, contact (and so the force sensor's noise), an actuator model,
+joint stops, gravity compensation (the file's ``gravcomp``), a velocity estimator of the user's
+own class, the adaptive integrator, a per-sample callback. A batch uses the kernel when all
+its scenarios can.
 
 :func:`engine` forces a path (for tests and benchmarks); the environment variable
 ``CTKIT_ENGINE`` (``auto``, ``python`` or ``compiled``) sets the default. :func:`kernel_status`
