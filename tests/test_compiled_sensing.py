@@ -23,7 +23,6 @@ import ctkit
 from ctkit.controllers import ComputedTorque, Controller, CTLike, JointPID, PDGravity
 from ctkit.exceptions import InvalidParameterError, SimulationDivergedError, SimulationError
 from ctkit.sensing import AlphaBetaTracker, BackwardDifference, LowPassDifference, Sensors
-from ctkit.sensing.estimators import EstimatorState
 from ctkit.sim import compiled
 from ctkit.sim.spec import RunOptions, build_spec
 from ctkit.trajectory import SetPoint, Sinusoid
@@ -361,8 +360,8 @@ class Doubled(BackwardDifference):
     """An estimator of the user's own: twice the backward difference."""
 
     def step(
-        self, state: EstimatorState, q: np.ndarray, period: float
-    ) -> tuple[EstimatorState, np.ndarray]:
+        self, state: tuple[np.ndarray, ...], q: np.ndarray, period: float
+    ) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
         state, estimate = super().step(state, q, period)
         return state, 2.0 * estimate
 
