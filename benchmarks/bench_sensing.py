@@ -7,9 +7,10 @@ Usage::
 
 Each configuration is one ``ctkit.simulate`` call of exact computed torque (Kp = 100, Kd = 20)
 at 1 kHz, RK4, along a sinusoid, timed end to end (the spec, the noise drawn up front, the
-kernel's loop, the result) as the median of ``--repeats`` runs; each run builds fresh
-:class:`~ctkit.sensing.Sensors`, so the noise is drawn every time, as a study's new scenario
-draws it. The configurations:
+kernel's loop, the result) as the median of ``--repeats`` runs, the configurations taking turns
+(round after round, so that a change of the machine's load falls on all of them alike); each
+run builds fresh :class:`~ctkit.sensing.Sensors`, so the noise is drawn every time, as a
+study's new scenario draws it. The configurations:
 
 * ``off``: the ideal loop (no sensors, d = 0);
 * ``delay``: the command one period late (d = 1);
@@ -17,8 +18,10 @@ draws it. The configurations:
 * ``estimator+delays``: 14-bit encoders, angle noise, the low-pass difference at 50 Hz as the
   velocity, a measurement delay of 1 and a command delay of 1.
 
-With ``--batch B`` the same for ``simulate_batch`` of B scenarios on ``--threads`` threads; with
-``--python`` the Python loop is timed too (one run: it is ~100x slower). Every configuration is
+The kernel's loop alone (one scenario: its spec, noise and result made before and after) is
+timed too, in the same rounds. With ``--batch B`` the end-to-end runs are ``simulate_batch`` of
+B scenarios on ``--threads`` threads; with
+``--python`` the Python loop is timed too (one run each). Every configuration is
 also run on the Python loop once (a short run) and checked equal bit for bit, so the timing is
 of the same computation. The machine's load is not controlled: say what else ran.
 """
@@ -42,6 +45,7 @@ import ctkit
 from ctkit.controllers import ComputedTorque
 from ctkit.sensing import LowPassDifference, Sensors
 from ctkit.sim import compiled
+from ctkit.sim.spec import RunOptions, build_spec
 from ctkit.trajectory import Sinusoid
 
 Options = Callable[[], dict[str, Any]]
@@ -87,23 +91,33 @@ def run(
 
 
 def timed(
-    plant: ctkit.RobotModel,
-    duration: float,
-    make: Options,
-    repeats: int,
-    batch: int,
-    threads: int,
-) -> list[float]:
-    """The wall times [s] of ``repeats`` runs, each with fresh options."""
-    times = []
-    for _ in range(repeats):
-        options = make()
-        start = time.perf_counter()
-        result = run(plant, duration, options, batch, threads)
-        times.append(time.perf_counter() - start)
-        if result.status != "completed":
-            raise SystemExit(f"the benchmark's run did not complete: {result.message}")
-    return times
+    plant: ctkit.RobotModel, duration: float, make: Options, batch: int, threads: int
+) -> float:
+    """The wall time [s] of one run with fresh options."""
+    options = make()
+    start = time.perf_counter()
+    result = run(plant, duration, options, batch, threads)
+    elapsed = time.perf_counter() - start
+    if result.status != "completed":
+        raise SystemExit(f"the benchmark's run did not complete: {result.message}")
+    return elapsed
+
+
+def loop_time(plant: ctkit.RobotModel, duration: float, make: Options) -> float:
+    """The wall time [s] of the kernel's loop alone (one scenario, spec and result aside)."""
+    spec = build_spec(
+        plant, ComputedTorque(plant, 100, 20), reference(plant), duration, RunOptions(**make())
+    )
+    context = spec.context
+    spec.controller.prepare(context.t, context.reference, context)
+    spec.controller.reset(0.0, spec.q0.copy(), spec.v0.copy())
+    core = compiled.select([spec])
+    kernel = None if core is None else compiled.plan(core, [spec])
+    if kernel is None:
+        raise SystemExit("the kernel does not take the benchmark's run")
+    start = time.perf_counter()
+    kernel.run(spec.steps, 1, None, spec.dt)
+    return time.perf_counter() - start
 
 
 def same_on_both_paths(plant: ctkit.RobotModel, make: Options) -> bool:
@@ -144,29 +158,39 @@ def main(argv: list[str] | None = None) -> int:
         + (f", batch of {args.batch} on {args.threads} threads" if args.batch else "")
         + f"; median of {args.repeats} runs; load average {os.getloadavg()[0]:.2f}"
     )
+    times: dict[str, list[float]] = {name: [] for name in CONFIGURATIONS}
+    loops: dict[str, list[float]] = {name: [] for name in CONFIGURATIONS}
+    with compiled.engine("compiled"):
+        for _ in range(args.repeats):  # (round after round: the load falls on each alike)
+            for name, make in CONFIGURATIONS.items():
+                times[name].append(timed(plant, args.duration, make, args.batch, args.threads))
+                loops[name].append(loop_time(plant, args.duration, make))
     rows: list[dict[str, Any]] = []
-    off = None
+    off = statistics.median(times["off"])
+    loop_off = statistics.median(loops["off"])
     for name, make in CONFIGURATIONS.items():
-        with compiled.engine("compiled"):
-            times = timed(plant, args.duration, make, args.repeats, args.batch, args.threads)
-        median = statistics.median(times)
-        off = median if off is None else off
+        median = statistics.median(times[name])
         row: dict[str, Any] = {
             "configuration": name,
             "median_s": median,
-            "min_s": min(times),
+            "min_s": min(times[name]),
             "us_per_sample": median / (samples * scenarios) * 1e6,
             "vs_off": median / off,
+            "loop_median_s": statistics.median(loops[name]),
+            "loop_us_per_sample": statistics.median(loops[name]) / samples * 1e6,
+            "loop_vs_off": statistics.median(loops[name]) / loop_off,
             "bit_for_bit": same_on_both_paths(plant, make),
         }
         if args.python:
             with compiled.engine("python"):
-                row["python_s"] = timed(plant, args.duration, make, 1, args.batch, args.threads)[0]
+                row["python_s"] = timed(plant, args.duration, make, args.batch, args.threads)
         rows.append(row)
         extra = f"  python {row['python_s']:.3f} s" if args.python else ""
         print(
-            f"  {name:18s} {median * 1e3:9.2f} ms (min {min(times) * 1e3:8.2f})"
+            f"  {name:18s} {median * 1e3:9.2f} ms (min {row['min_s'] * 1e3:8.2f})"
             f"  {row['us_per_sample']:7.2f} us/sample  x{row['vs_off']:.3f} of off"
+            f"  | loop alone {row['loop_us_per_sample']:6.2f} us/sample"
+            f" x{row['loop_vs_off']:.3f}"
             f"  kernel = python: {row['bit_for_bit']}{extra}"
         )
     if args.json is not None:
