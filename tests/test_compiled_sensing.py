@@ -21,7 +21,12 @@ import pytest
 
 import ctkit
 from ctkit.controllers import ComputedTorque, Controller, CTLike, JointPID, PDGravity
-from ctkit.exceptions import InvalidParameterError, SimulationDivergedError, SimulationError
+from ctkit.exceptions import (
+    InvalidParameterError,
+    NonFiniteError,
+    SimulationDivergedError,
+    SimulationError,
+)
 from ctkit.sensing import AlphaBetaTracker, BackwardDifference, LowPassDifference, Sensors
 from ctkit.sim import compiled
 from ctkit.sim.spec import RunOptions, build_spec
@@ -73,14 +78,14 @@ def assert_identical(
     (``same_signals``: and ``b`` has no other)."""
     assert (a.status, a.message, len(a.t)) == (b.status, b.message, len(b.t))
     for name in LOGS:
-        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+        assert np.array_equal(getattr(a, name), getattr(b, name), equal_nan=True), name
     assert (
         a.signals.keys() == b.signals.keys()
         if same_signals
         else a.signals.keys() <= b.signals.keys()
     )
     for name in a.signals:
-        assert np.array_equal(a.signals[name], b.signals[name]), name
+        assert np.array_equal(a.signals[name], b.signals[name], equal_nan=True), name
 
 
 def assert_close(a: ctkit.SimulationResult, b: ctkit.SimulationResult, rtol: float) -> None:
@@ -260,6 +265,27 @@ def test_a_delay_that_destabilises_diverges_at_the_same_sample(lab: ctkit.RobotM
     assert isinstance(b, SimulationDivergedError)
     assert (str(a), a.time) == (str(b), b.time)
     assert 1 < len(b.result.t) < 250
+    assert_identical(a.result, b.result)
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # (the Python path overflows numpy)
+def test_a_non_finite_command_under_delay_is_named_before_it_is_applied(
+    lab: ctkit.RobotModel,
+) -> None:
+    """Sample 0's command is infinite: refused on both paths, the applied torque logged 0."""
+    a, b = both(
+        lab,
+        lambda: ComputedTorque(lab, 1e308, 1e308),
+        sine(lab),
+        0.2,
+        q0=lab.home() + 10.0,
+        delay=2,
+        sensors=Sensors(bits=12),
+    )
+    assert type(a) is type(b) is NonFiniteError
+    assert str(a) == str(b)
+    assert len(b.result.t) == 1
+    assert np.array_equal(b.result.tau, np.zeros((1, 2)))  # (u_{-2} = 0 was to act)
     assert_identical(a.result, b.result)
 
 
