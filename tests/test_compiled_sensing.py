@@ -409,7 +409,7 @@ def test_an_estimator_class_of_ones_own_runs_in_python_by_name(lab: ctkit.RobotM
 
 def test_the_extension_refuses_sensing_inputs_of_the_wrong_shape(lab: ctkit.RobotModel) -> None:
     """Every new input is checked by the C++ side: an error, never a read out of bounds."""
-    core = pytest.importorskip("ctkit_kernel._core")
+    from ctkit_kernel import _core as core  # (CTKIT_REQUIRE_KERNEL=1: fails, never skips)
     spec = build_spec(
         lab,
         ComputedTorque(lab, 100, 20),
