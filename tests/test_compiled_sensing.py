@@ -118,6 +118,10 @@ def features(nv: int) -> dict[str, dict[str, Any]]:
             )
         },
         "velocity noise alone": {"sensors": Sensors(velocity_noise=2e-3, seed=9)},
+        # (no contact, no torque sensor: their columns of the stream are drawn, read by none)
+        "force and torque noise, nothing to read them": {
+            "sensors": Sensors(position_noise=1e-4, force_noise=1.0, torque_noise=0.1, seed=2)
+        },
         "backward difference": {"sensors": Sensors(bits=13, velocity=BackwardDifference())},
         "low-pass": {"sensors": Sensors(position_noise=1e-5, velocity=LowPassDifference(200.0))},
         "alpha-beta": {"sensors": Sensors(bits=12, velocity=AlphaBetaTracker(0.4, 0.1))},
@@ -410,6 +414,7 @@ def test_an_estimator_class_of_ones_own_runs_in_python_by_name(lab: ctkit.RobotM
 def test_the_extension_refuses_sensing_inputs_of_the_wrong_shape(lab: ctkit.RobotModel) -> None:
     """Every new input is checked by the C++ side: an error, never a read out of bounds."""
     from ctkit_kernel import _core as core  # (CTKIT_REQUIRE_KERNEL=1: fails, never skips)
+
     spec = build_spec(
         lab,
         ComputedTorque(lab, 100, 20),
