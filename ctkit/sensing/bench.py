@@ -43,6 +43,8 @@ class BenchLoop:
         v_measured: the velocities it read ``(steps, [B,] nv)`` [rad/s].
         force_measured: the wrist force sensor's readings ``(steps, [B,] 3)`` [N], when it
             has noise or bias, else ``None``.
+        torque_measured: the joint torque sensors' readings τ̃_s ``(steps, [B,] nv)`` [N·m],
+            when they have noise or bias, else ``None``.
         delayed: whether a command delay acts (then the applied input differs from the
             command).
     """
@@ -109,9 +111,12 @@ class BenchLoop:
         self.forces = [
             (b, s) for b, s in enumerate(force_sensors) if isinstance(s, MeasuredForceSensor)
         ]
-        self.torques = [s for s in torque_sensors if isinstance(s, MeasuredJointTorqueSensor)]
+        self.torques = [
+            (b, s) for b, s in enumerate(torque_sensors) if isinstance(s, MeasuredJointTorqueSensor)
+        ]
         noisy_force = any(not s.channel.ideal for _, s in self.forces)
         self.force_measured = np.zeros((steps, *lead, 3)) if noisy_force else None
+        self.torque_measured = np.zeros((steps, *lead, nv)) if self.torques else None
         self._rows = np.arange(len(full))
 
     @staticmethod
@@ -158,8 +163,10 @@ class BenchLoop:
             reading = sensor.refresh(k, self.q_log[k][row], self.v_log[k][row])
             if self.force_measured is not None:
                 self.force_measured[k][row] = reading
-        for torque in self.torques:
+        for b, torque in self.torques:
             torque.refresh(k)
+            if self.torque_measured is not None:
+                self.torque_measured[k][b if self.batch else slice(None)] = torque.joint_torque()
         return q, v
 
     def _velocity(self, k: int, q: FloatArray, v: FloatArray) -> FloatArray:
@@ -176,6 +183,11 @@ class BenchLoop:
                 () if est is None else est.start(q if rows is None else q[rows])
                 for est, rows in self.groups
             ]
+        if len(self.groups) == 1:  # (one estimator for every scenario)
+            estimator = self.groups[0][0]
+            if estimator is not None:
+                self.states[0], estimate = estimator.step(self.states[0], q, self.dt)
+                return estimate
         out = np.array(measured, dtype=np.float64)
         for g, (estimator, rows) in enumerate(self.groups):
             if estimator is None:
@@ -201,4 +213,6 @@ class BenchLoop:
         out = {"q_measured": self.q_measured[row], "v_measured": self.v_measured[row]}
         if self.force_measured is not None:
             out["force_measured"] = self.force_measured[row]
+        if self.torque_measured is not None:
+            out["joint_torque_measured"] = self.torque_measured[row]
         return out

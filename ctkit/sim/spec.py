@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, as_vector, require_positive
 from ctkit.actuators import Actuator
-from ctkit.controllers.base import Controller, ForceSensor, RunContext
+from ctkit.controllers.base import Controller, ForceSensor, JointTorqueSensing, RunContext
 from ctkit.exceptions import (
     AllocationError,
     InvalidParameterError,
@@ -36,9 +36,10 @@ from ctkit.exceptions import (
 )
 from ctkit.model import RobotModel
 from ctkit.sensing.plan import BenchPlan, plan_bench
-from ctkit.sensing.readings import Channel, MeasuredForceSensor
+from ctkit.sensing.readings import Channel, MeasuredForceSensor, MeasuredJointTorqueSensor
 from ctkit.sensing.sensors import Sensors
 from ctkit.sim.friction import FrictionOption, JointFriction, resolve_friction
+from ctkit.sim.joint_torque import JointTorqueSensor
 from ctkit.sim.plant import Actuation, GravityCompensation, JointStops
 from ctkit.sim.progress import SampleCallback
 from ctkit.sim.steppers import INTEGRATORS
@@ -284,17 +285,23 @@ def build_spec(
     limit = resolve_torque_limit(options.torque_limit, plant)
     constant, function = _split_disturbance(task.disturbance, nv)
     simulated, actuation = plant, None
+    asked = n_sub
     if options.actuator is not None:
-        actuation = Actuation(options.actuator, plant)
+        actuation = Actuation(options.actuator, plant, start, start_v)
         actuation.check_signals(controller.signal_names)
         simulated = actuation.model
         limit = actuation.command_limit(limit)
+        # a series elastic actuator's springs set the step (on the plant as simulated)
+        n_sub = actuation.substeps(dt, n_sub, asked, options.integrator)
+        if n_sub > asked:
+            check_substeps(n_sub, "actuator", options.actuator, dt)
+            check_plant_steps(steps, n_sub, options.plant_dt, dt, options.integrator)
     # on the plant as simulated (a drive's N² J_m is part of the inertia that sets the step)
-    asked = n_sub
+    before = n_sub
     friction, n_sub = resolve_friction(
         options.friction, simulated, dt, n_sub, None if actuation is None else actuation.damping
     )
-    if n_sub > asked:
+    if n_sub > before:
         check_substeps(n_sub, "friction", options.friction, dt)
     # tuned on the plant as simulated: a drive's reflected inertia N² J_m is part of the mass
     stops = _stops(simulated, options.joint_limits, dt / n_sub, t, q_ref)
@@ -305,6 +312,14 @@ def build_spec(
         force_sensor = MeasuredForceSensor(
             force_sensor, Channel(bench.force_bias, bench.channel("force"))
         )
+    joint_torque: JointTorqueSensing | None = (
+        JointTorqueSensor(simulated) if actuation is None else actuation.sensor
+    )
+    if bench is not None and joint_torque is not None:  # its noise and bias, if any
+        torque = Channel(bench.torque_bias, bench.channel("torque"))
+        joint_torque = (
+            joint_torque if torque.ideal else MeasuredJointTorqueSensor(joint_torque, torque)
+        )
     context = RunContext(
         t=t,
         reference=JointSample(q_ref, sample.v, sample.a),
@@ -313,6 +328,7 @@ def build_spec(
         dt=dt,
         cartesian=task.cartesian,
         force_sensor=force_sensor,
+        joint_torque_sensor=joint_torque,
     )
     return RunSpec(
         plant=simulated,
