@@ -28,6 +28,7 @@ from ctkit.exceptions import (
     SimulationError,
 )
 from ctkit.sensing import AlphaBetaTracker, BackwardDifference, LowPassDifference, Sensors
+from ctkit.sensing.noise import channel_slices
 from ctkit.sim import compiled
 from ctkit.sim.spec import RunOptions, build_spec
 from ctkit.trajectory import SetPoint, Sinusoid
@@ -118,9 +119,15 @@ def features(nv: int) -> dict[str, dict[str, Any]]:
             )
         },
         "velocity noise alone": {"sensors": Sensors(velocity_noise=2e-3, seed=9)},
-        # (no contact, no torque sensor: their columns of the stream are drawn, read by none)
-        "force and torque noise, nothing to read them": {
+        # (no contact: the force's columns of the stream are drawn and read by none)
+        "force and joint torque noise": {
             "sensors": Sensors(position_noise=1e-4, force_noise=1.0, torque_noise=0.1, seed=2)
+        },
+        "joint torque bias, delayed and saturated": {
+            "sensors": Sensors(torque_bias=np.linspace(-0.5, 0.5, nv)),
+            "delay": 2,
+            "torque_limit": 30.0,
+            "disturbance": 0.5,
         },
         "backward difference": {"sensors": Sensors(bits=13, velocity=BackwardDifference())},
         "low-pass": {"sensors": Sensors(position_noise=1e-5, velocity=LowPassDifference(200.0))},
@@ -158,7 +165,13 @@ def test_each_feature_on_the_lab_arm_is_the_python_loop_bit_for_bit(
         assert not np.array_equal(b.signals["q_measured"], b.q)  # (the controller saw another q)
 
 
-PANDA_FEATURES = ("command delay, saturated", "noise and bias", "alpha-beta", "everything")
+PANDA_FEATURES = (
+    "command delay, saturated",
+    "noise and bias",
+    "alpha-beta",
+    "force and joint torque noise",
+    "everything",
+)
 
 
 @pytest.mark.parametrize("name", PANDA_FEATURES)
@@ -439,8 +452,12 @@ def test_the_extension_refuses_sensing_inputs_of_the_wrong_shape(lab: ctkit.Robo
             fresh().set_noise(bad, None)
         with pytest.raises(ValueError, match="velocity noise: expected"):
             fresh().set_noise(None, bad)
+        with pytest.raises(ValueError, match="torque noise: expected"):
+            fresh().set_noise(None, None, bad)
         with pytest.raises(ValueError, match="q_measured: expected"):
             fresh().set_measured_logs(bad, np.zeros((10, 2)))
+        with pytest.raises(ValueError, match="torque_measured: expected"):
+            fresh().set_measured_logs(np.zeros((10, 2)), np.zeros((10, 2)), bad)
     with pytest.raises(TypeError, match="float64"):
         fresh().set_noise(np.zeros((10, 2), np.float32), None)
     with pytest.raises(TypeError, match="float64"):
@@ -457,6 +474,7 @@ def test_the_extension_refuses_sensing_inputs_of_the_wrong_shape(lab: ctkit.Robo
         ({"command_delay": -2}, "command_delay must be >= 0"),
         ({"sensing": False}, "a sensor is set but sensing is false"),
         ({"steps": 12}, "was bound as \\(10, 2\\) but the scenario is now \\(12, 2\\)"),
+        ({"has_torque_reading": True}, "the torque reading needs its log"),
     ]
     for fields, message in cases:
         s = fresh()
@@ -464,6 +482,15 @@ def test_the_extension_refuses_sensing_inputs_of_the_wrong_shape(lab: ctkit.Robo
             setattr(s, name, value)
         with pytest.raises(ValueError, match=message):
             core.run([s], 10, 1)
+    s = fresh()
+    s.has_torque_reading = True
+    s.set_measured_logs(np.zeros((10, 2)), np.zeros((10, 2)), np.zeros((10, 2)))
+    with pytest.raises(ValueError, match="torque_bias has 0 entries, expected 2"):
+        core.run([s], 10, 1)
+    s = fresh()
+    s.set_noise(None, None, np.zeros((10, 2)))
+    with pytest.raises(ValueError, match="torque noise is set but has_torque_reading is false"):
+        core.run([s], 10, 1)
     s = fresh()
     s.set_logs(*(np.zeros((10, 2)) for _ in range(4)), None, np.zeros((10, 2)), np.zeros((10, 2)))
     with pytest.raises(ValueError, match="delayed command needs the log of the applied torque"):
@@ -494,3 +521,45 @@ def test_the_speed_benchmark_times_runs_equal_on_both_paths(tmp_path: Any) -> No
     rows = json.loads(out.read_text())["rows"]
     assert [row["configuration"] for row in rows] == list(bench.CONFIGURATIONS)
     assert all(row["bit_for_bit"] for row in rows)
+
+
+def test_the_joint_torque_reading_is_the_input_held_with_its_bias_and_noise(
+    lab: ctkit.RobotModel,
+) -> None:
+    """On a torque source τ_J = u_{k−1} (applied, after the delay; 0 at t_0), plus b_τ + w_τ,k."""
+    sensors = Sensors(torque_noise=0.1, torque_bias=[0.2, -0.3], seed=6)
+    a, b = both(lab, lambda: ComputedTorque(lab, 100, 20), sine(lab), 0.3, sensors=sensors, delay=1)
+    assert_identical(a, b)
+    reading = b.signals["joint_torque_measured"]
+    stream = sensors.noise(len(b.t), 2)
+    assert stream is not None
+    held = np.vstack([np.zeros((1, 2)), b.tau[:-1]])
+    columns = channel_slices(2)["torque"]
+    assert np.array_equal(reading, held + np.array([0.2, -0.3]) + stream[:, columns])
+
+
+def test_a_batch_with_some_torque_readings_logs_them_as_the_lockstep_loop(
+    lab: ctkit.RobotModel,
+) -> None:
+    """Zeros for the scenario without one; the others the serial runs' bit for bit."""
+    sensors = [Sensors(torque_noise=0.1, seed=1), Sensors(bits=12), None]
+    results = {}
+    for mode in ("python", "compiled"):
+        with compiled.engine(mode):
+            results[mode] = ctkit.simulate_batch(
+                lab,
+                [ComputedTorque(lab, 100, 20) for _ in sensors],
+                sine(lab),
+                0.2,
+                sensors=sensors,
+                delay=[1, 0, 2],
+            )
+    for x, y in zip(results["python"], results["compiled"], strict=True):
+        assert y.engine == "compiled"
+        assert_close(x, y, 1e-9)
+    assert not results["compiled"][1].signals["joint_torque_measured"].any()
+    with compiled.engine("python"):
+        alone = ctkit.simulate(
+            lab, ComputedTorque(lab, 100, 20), sine(lab), 0.2, sensors=sensors[0], delay=1
+        )
+    assert_identical(alone, results["compiled"][0])

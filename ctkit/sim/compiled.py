@@ -62,6 +62,8 @@ from ctkit.controllers import computed_torque as ct
 from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
 from ctkit.sensing.estimators import AlphaBetaTracker, BackwardDifference, LowPassDifference
 from ctkit.sensing.plan import BenchPlan
+from ctkit.sensing.readings import Channel, MeasuredJointTorqueSensor, plant_sensor
+from ctkit.sim.joint_torque import JointTorqueSensor
 from ctkit.sim.logs import Trace
 from ctkit.sim.progress import ProgressBar
 from ctkit.sim.spec import RunSpec
@@ -85,6 +87,7 @@ __all__ = [
     "plan",
     "scenario_fields",
     "select",
+    "torque_reading",
     "unsupported_reason",
 ]
 
@@ -247,7 +250,7 @@ def unsupported_reason(spec: RunSpec) -> str | None:
     if spec.steps < 2:
         return "a run of one sample"
     if spec.bench is not None:
-        return bench_reason(spec.bench)
+        return bench_reason(spec.bench) or _torque_source_reason(spec)
     return None
 
 
@@ -264,11 +267,13 @@ class KernelLogs:
         signals: ``integral_error`` ε [rad·s] and ``a_cmd`` q̈_calc ``(steps, nv)`` each.
     """
 
-    def __init__(self, spec: RunSpec, measured: bool = False) -> None:
+    def __init__(self, spec: RunSpec, measured: bool = False, torque: bool = False) -> None:
         """Allocate the logs of ``spec``'s run.
 
         ``q_measured`` and ``v_measured`` too with sensing, or when ``measured`` (a batch of
-        which some scenario senses logs them for every scenario).
+        which some scenario senses logs them for every scenario); ``joint_torque_measured``
+        with a noisy joint torque reading, or when ``torque`` (zeros for a scenario of a batch
+        without one, as the lockstep loop logs it).
         """
         steps, nq, nv = spec.steps, spec.plant.nq, spec.plant.nv
         self.q: FloatArray = np.empty((steps, nq))
@@ -287,6 +292,9 @@ class KernelLogs:
         self.measured: tuple[FloatArray, FloatArray] | None = None
         if measured or spec.bench is not None:  # what the controller read, q~ and v~
             self.measured = np.empty((steps, nq)), np.empty((steps, nv))
+        self.torque: FloatArray | None = None
+        if torque or torque_reading(spec) is not None:
+            self.torque = np.zeros((steps, nv))
 
     def bind(self, scenario: _core.Scenario) -> None:
         """Point the kernel's ``scenario`` at these arrays."""
@@ -300,14 +308,17 @@ class KernelLogs:
             self.signals["a_cmd"],
         )
         if self.measured is not None:
-            scenario.set_measured_logs(*self.measured)
+            scenario.set_measured_logs(*self.measured, self.torque)
 
     def measured_signals(self, count: int) -> dict[str, FloatArray]:
         """``q_measured`` and ``v_measured``, the first ``count`` samples (none without sensing)."""
         if self.measured is None:
             return {}
         q, v = self.measured
-        return {"q_measured": q[:count], "v_measured": v[:count]}
+        out = {"q_measured": q[:count], "v_measured": v[:count]}
+        if self.torque is not None:
+            out["joint_torque_measured"] = self.torque[:count]
+        return out
 
     def trace(self, count: int) -> Trace:
         """The first ``count`` samples (views), with the signals and the error."""
@@ -467,6 +478,7 @@ def plan(core: types.ModuleType, specs: list[RunSpec]) -> KernelRun | None:
     # a batch with sensing logs what every scenario read (the ideal ones: their state), as the
     # lockstep loop does
     measured = any(spec.bench is not None for spec in specs)
+    torque = any(torque_reading(spec) is not None for spec in specs)
     for spec in specs:
         scenario = _scenario(spec, measured)
         if scenario is None:
@@ -478,7 +490,7 @@ def plan(core: types.ModuleType, specs: list[RunSpec]) -> KernelRun | None:
                     "whole after prepare (its table of N̂ is not at the run's control instants)",
                 )
             return None
-        log = KernelLogs(spec, measured)
+        log = KernelLogs(spec, measured, torque)
         log.bind(scenario)
         scenarios.append(scenario)
         logs.append(log)
@@ -573,6 +585,18 @@ class _BenchFields(TypedDict):
     estimator_gain: FloatArray
     estimator_rate: FloatArray
     command_delay: int
+    has_torque_reading: bool
+    torque_bias: FloatArray
+
+
+def torque_reading(spec: RunSpec) -> Channel | None:
+    """The bias and noise of the joint torque sensors' logged reading, or ``None`` (none logged).
+
+    The controller's ``context.joint_torque_sensor`` carries them when the run's sensors give
+    that sensor noise or bias (:class:`~ctkit.sensing.readings.MeasuredJointTorqueSensor`).
+    """
+    sensor = spec.context.joint_torque_sensor
+    return sensor.channel if isinstance(sensor, MeasuredJointTorqueSensor) else None
 
 
 def _bench_fields(spec: RunSpec, measured: bool) -> _BenchFields:
@@ -599,6 +623,8 @@ def _bench_fields(spec: RunSpec, measured: bool) -> _BenchFields:
             "estimator_gain": _EMPTY,
             "estimator_rate": _EMPTY,
             "command_delay": 0,
+            "has_torque_reading": False,
+            "torque_bias": _EMPTY,
         }
     estimator, gain, rate = bench.estimator, _EMPTY, _EMPTY
     if isinstance(estimator, LowPassDifference):
@@ -608,6 +634,7 @@ def _bench_fields(spec: RunSpec, measured: bool) -> _BenchFields:
         rate = np.full(spec.plant.nv, estimator.beta / spec.dt)
     quantise, position_bias = bool(np.any(bench.resolution)), bool(np.any(bench.position_bias))
     velocity_bias = bool(np.any(bench.velocity_bias))
+    torque = torque_reading(spec)
     return {
         "sensing": True,
         "measurement_delay": bench.measurement_delay,
@@ -622,6 +649,8 @@ def _bench_fields(spec: RunSpec, measured: bool) -> _BenchFields:
         "estimator_gain": gain,
         "estimator_rate": rate,
         "command_delay": bench.delay,
+        "has_torque_reading": torque is not None,
+        "torque_bias": _EMPTY if torque is None else _array(torque.bias),
     }
 
 
@@ -630,13 +659,27 @@ def bench_reason(bench: BenchPlan) -> str | None:
 
     The kernel implements the encoders, the angle and velocity bias and noise (the pre-drawn
     stream's columns), the measured velocity, the estimators of :mod:`ctkit.sensing` (their
-    exact classes), the measurement delay and the command delay. The wrist force sensor's and
-    the joint torque sensors' noise and bias need a contact or a torque sensor, which the
-    kernel's plant does not have (such a run is refused before: its plant term).
+    exact classes), the measurement delay, the command delay and the joint torque sensors'
+    reading with its bias and noise on its plant (ideal torque sources: τ_J = u, the input
+    held). The wrist force sensor's noise and bias need a contact, which the kernel's plant does
+    not have (such a run is refused before: its plant term), as are an actuator's rotor and
+    springs.
     """
     estimator = bench.estimator
     if estimator is not None and type(estimator) not in _ESTIMATORS:
         return f"the velocity estimator {type(estimator).__name__} (a class of its own)"
+    return None
+
+
+def _torque_source_reason(spec: RunSpec) -> str | None:
+    """Why the kernel cannot log the joint torque reading of ``spec`` (``None``: it can)."""
+    if torque_reading(spec) is None:
+        return None
+    sensor = plant_sensor(spec.context.joint_torque_sensor)
+    if not isinstance(sensor, JointTorqueSensor) or sensor.elastic is not None:
+        return "the joint torque sensors' reading of an elastic or another plant's joints"
+    if np.any(sensor.inertia) or np.any(sensor.damping):
+        return "the joint torque sensors' reading behind an actuator's rotor (B q̈, B_m q̇)"
     return None
 
 
@@ -666,9 +709,11 @@ def fill_scenario(
     bench = spec.bench
     if bench is not None:
         position, velocity = bench.channel("position"), bench.channel("velocity")
+        torque = torque_reading(spec)
         scenario.set_noise(
             None if position is None else _array(position),
             None if velocity is None else _array(velocity),
+            None if torque is None or torque.noise is None else _array(torque.noise),
         )
 
 

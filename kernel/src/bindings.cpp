@@ -160,9 +160,16 @@ void validate(const PyScenario &s) {
     fail("a delayed command needs the log of the applied torque (set_logs' tau)");
   if (!s.sensing) {
     if (s.position_noise != nullptr || s.velocity_noise != nullptr || s.quantise ||
-        s.has_position_bias || s.has_velocity_bias || s.measurement_delay != 0)
+        s.has_position_bias || s.has_velocity_bias || s.measurement_delay != 0 ||
+        s.has_torque_reading || s.torque_noise != nullptr)
       fail("a sensor is set but sensing is false");
     return;
+  }
+  if (s.has_torque_reading) {
+    if (s.torque_measured == nullptr) fail("the torque reading needs its log (set_measured_logs)");
+    size("torque_bias", s.torque_bias.size(), s.nv);
+  } else if (s.torque_noise != nullptr) {
+    fail("torque noise is set but has_torque_reading is false");
   }
   if (s.q_measured == nullptr || s.v_measured == nullptr)
     fail("sensing needs the measured logs (set_measured_logs)");
@@ -278,9 +285,14 @@ NB_MODULE(_core, m) {
           nb::arg("table"))
       .def(
           "set_noise",
-          [](PyScenario &s, nb::handle position, nb::handle velocity) {
+          [](PyScenario &s, nb::handle position, nb::handle velocity, nb::handle torque) {
             s.bound.erase("position noise");
             s.bound.erase("velocity noise");
+            s.bound.erase("torque noise");
+            s.torque_noise = torque.is_none()
+                                 ? nullptr
+                                 : input(s, "torque noise", exact<Input>("torque noise", torque),
+                                         torque, s.nv);
             s.position_noise =
                 position.is_none()
                     ? nullptr
@@ -293,15 +305,23 @@ NB_MODULE(_core, m) {
                             velocity, s.nv);
           },
           nb::arg("position").none(), nb::arg("velocity").none(),
-          "The measurement noise drawn up front, w_q (steps, nq) and w_v (steps, nv), or None.")
+          nb::arg("torque").none() = nb::none(),
+          "The measurement noise drawn up front, w_q (steps, nq), w_v and w_tau (steps, nv), or "
+          "None each.")
       .def(
           "set_measured_logs",
-          [](PyScenario &s, nb::handle q, nb::handle v) {
+          [](PyScenario &s, nb::handle q, nb::handle v, nb::handle torque) {
             s.q_measured = output(s, "q_measured", exact<Output>("q_measured", q), q, s.nq);
             s.v_measured = output(s, "v_measured", exact<Output>("v_measured", v), v, s.nv);
+            s.bound.erase("torque_measured");
+            s.torque_measured =
+                torque.is_none() ? nullptr
+                                 : output(s, "torque_measured",
+                                          exact<Output>("torque_measured", torque), torque, s.nv);
           },
-          nb::arg("q_measured"), nb::arg("v_measured"),
-          "Where to log what the controller saw, q~ (steps, nq) and v~ (steps, nv).")
+          nb::arg("q_measured"), nb::arg("v_measured"), nb::arg("torque").none() = nb::none(),
+          "Where to log what the controller saw, q~ (steps, nq) and v~ (steps, nv), and the joint "
+          "torque sensors' reading (steps, nv) or None.")
       .def(
           "set_logs",
           [](PyScenario &s, nb::handle q, nb::handle v, nb::handle error, nb::handle tau_cmd,

@@ -106,6 +106,8 @@ enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFIN
   X(Vec, estimator_gain, Vec(), "a (low-pass), or alpha (alpha-beta), per joint")              \
   X(Vec, estimator_rate, Vec(), "beta / T per joint (alpha-beta) [1/s]")                        \
   X(int, command_delay, 0, "d: the torque applied over [t_k, t_k+1) is u_{k-d} (0 for k < d)")  \
+  X(bool, has_torque_reading, false, "log the joint torque sensors' tau_J + b_tau + w_tau")       \
+  X(Vec, torque_bias, Vec(), "b_tau [N m]")                                                      \
   /* the initial state */                                                                        \
   X(Vec, q0, Vec(), "q at t0 [rad]")                                                             \
   X(Vec, v0, Vec(), "v at t0 [rad/s]")
@@ -135,8 +137,9 @@ struct Scenario {
   // N̂ at the samples for NONLINEAR_TABLE (set_nonlinear_table), (steps, nv) [N·m]
   const double *nonlinear_table = nullptr;
 
-  // the measurement noise w_q (steps, nq) and w_v (steps, nv), drawn up front, or null (set_noise)
-  const double *position_noise = nullptr, *velocity_noise = nullptr;
+  // the measurement noise w_q (steps, nq), w_v and w_tau (steps, nv), drawn up front, or null
+  // (set_noise)
+  const double *position_noise = nullptr, *velocity_noise = nullptr, *torque_noise = nullptr;
 
   // the reference, (steps, nq) and (steps, nv) twice (set_reference)
   const double *q_ref = nullptr, *v_ref = nullptr, *a_ref = nullptr;
@@ -145,8 +148,9 @@ struct Scenario {
   // not saturating, τ is τ_cmd), ε and q̈_calc (nv)
   double *q_log = nullptr, *v_log = nullptr, *error_log = nullptr, *tau_cmd = nullptr,
          *tau = nullptr, *integral = nullptr, *a_cmd = nullptr;
-  // with sensing: what the controller saw, q~ (nq) and v~ (nv) (set_measured_logs)
-  double *q_measured = nullptr, *v_measured = nullptr;
+  // with sensing: what the controller saw, q~ (nq) and v~ (nv), and the joint torque sensors'
+  // reading (nv) or null (set_measured_logs)
+  double *q_measured = nullptr, *v_measured = nullptr, *torque_measured = nullptr;
 
   // progress
   int count = 0;          // samples logged

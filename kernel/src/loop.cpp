@@ -104,6 +104,7 @@ struct LoopState {
   std::vector<Vec> line;
   int head = 0;
   Vec applied, held;
+  Vec input;  // the input applied over the last period, u_{k−1−d} (0 before the run)
   int k = 0;
   explicit LoopState(const Scenario &s) : plant(*s.plant) {
     if (s.control == s.plant) {
@@ -134,6 +135,7 @@ struct LoopState {
     line.assign(static_cast<size_t>(std::max(s.command_delay, 0)), Vec::Zero(s.nv));
     applied.setZero(s.nv);
     held.setZero(s.nv);
+    input.setZero(s.nv);
   }
 };
 
@@ -333,6 +335,18 @@ void measure(const Scenario &s, LoopState &st, int k) {
     if (wq != nullptr) x = x + wq[i];
     st.qm[i] = x;
   }
+  if (s.has_torque_reading) {  // ctkit.sim.joint_torque at the true state, ctkit.sensing's Channel
+    const double *w =
+        s.torque_noise ? s.torque_noise + static_cast<std::ptrdiff_t>(k) * nv : nullptr;
+    double *out = s.torque_measured + static_cast<std::ptrdiff_t>(k) * nv;
+    for (int i = 0; i < nv; ++i) {
+      // τ_J = u − B_m q̇ with B_m = 0 (a torque source: transmitted_torque's very expression)
+      double x = st.input[i] - 0.0 * st.v[i];
+      x = x + s.torque_bias[i];
+      if (w != nullptr) x = x + w[i];
+      out[i] = x;
+    }
+  }
   if (s.velocity == VELOCITY_MEASURED) {
     for (int i = 0; i < nv; ++i) {
       double x = v[i];
@@ -439,6 +453,7 @@ void loop(Scenario &s, int until) {
     }
     advance(s, st);
     const Vec &u = delayed(s, st, true);
+    if (s.has_torque_reading) st.input = u;
     if (s.has_constant) {  // (into its own vector: acceleration() writes st.tau_net)
       st.held = u - s.constant;
       period(s, st, st.held);

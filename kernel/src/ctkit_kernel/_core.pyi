@@ -62,6 +62,8 @@ class ScenarioFields(TypedDict):
     estimator_gain: NDArray[np.float64]
     estimator_rate: NDArray[np.float64]
     command_delay: int
+    has_torque_reading: bool
+    torque_bias: NDArray[np.float64]
     q0: NDArray[np.float64]
     v0: NDArray[np.float64]
 
@@ -92,10 +94,16 @@ class Scenario:
     ) -> None: ...
     def set_nonlinear_table(self, table: NDArray[np.float64]) -> None: ...
     def set_noise(
-        self, position: NDArray[np.float64] | None, velocity: NDArray[np.float64] | None
+        self,
+        position: NDArray[np.float64] | None,
+        velocity: NDArray[np.float64] | None,
+        torque: NDArray[np.float64] | None = None,
     ) -> None: ...
     def set_measured_logs(
-        self, q_measured: NDArray[np.float64], v_measured: NDArray[np.float64]
+        self,
+        q_measured: NDArray[np.float64],
+        v_measured: NDArray[np.float64],
+        torque: NDArray[np.float64] | None = None,
     ) -> None: ...
     def set_logs(
         self,
