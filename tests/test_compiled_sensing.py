@@ -119,10 +119,7 @@ def features(nv: int) -> dict[str, dict[str, Any]]:
             )
         },
         "velocity noise alone": {"sensors": Sensors(velocity_noise=2e-3, seed=9)},
-        # (no contact: the force's columns of the stream are drawn and read by none)
-        "force and joint torque noise": {
-            "sensors": Sensors(position_noise=1e-4, force_noise=1.0, torque_noise=0.1, seed=2)
-        },
+        "joint torque noise": {"sensors": Sensors(position_noise=1e-4, torque_noise=0.1, seed=2)},
         "joint torque bias, delayed and saturated": {
             "sensors": Sensors(torque_bias=np.linspace(-0.5, 0.5, nv)),
             "delay": 2,
@@ -169,7 +166,7 @@ PANDA_FEATURES = (
     "command delay, saturated",
     "noise and bias",
     "alpha-beta",
-    "force and joint torque noise",
+    "joint torque noise",
     "everything",
 )
 
