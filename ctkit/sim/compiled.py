@@ -24,7 +24,8 @@ The kernel implements
   :class:`~ctkit.sensing.BackwardDifference`, :class:`~ctkit.sensing.LowPassDifference` and
   :class:`~ctkit.sensing.AlphaBetaTracker` (their exact classes), the measurement delay and the
   command delay, each computed as :class:`~ctkit.sensing.bench.BenchLoop` computes it, bit for
-  bit; the signals ``q_measured`` and ``v_measured``;
+  bit, and the joint torque sensors' reading with its bias and noise (on a torque source); the
+  signals ``q_measured``, ``v_measured`` and ``joint_torque_measured``;
 * the logs ``q``, ``v``, ``tau``, ``tau_cmd`` and the signals ``integral_error`` and ``a_cmd``,
   divergence with the run so far, a controller's non-finite command refused (before the torque
   limit) and named, Ctrl-C with the samples so far.
