@@ -1,7 +1,7 @@
 """`BenchPlan`: one scenario's sensing and delay, resolved for its run.
 
 :func:`plan_bench` checks a run's ``sensors=`` and ``delay=`` against the plant and the run's
-length and returns the plain arrays both loops read (and the compiled kernel will): the
+length and returns the plain arrays both loops read (and the compiled kernel): the
 encoders' joint resolutions, the biases, the pre-drawn noise ``(steps, 3 nv + 3)``, the two
 delays and the velocity estimator. ``None`` when everything is ideal: the run is today's loop,
 bit for bit.
