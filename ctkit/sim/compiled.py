@@ -18,15 +18,23 @@ The kernel implements
   disturbance (per scenario in a batch), the torque limit, continuous and other non-Euclidean
   joints (q ⊕ δ by Pinocchio's ``integrate``);
 * integrators: semi-implicit Euler and RK4, with substeps; the zero-order hold;
+* the sensing and delay of :mod:`ctkit.sensing` (``sensors=``, ``delay=``): the encoders'
+  quantisation, the angle and velocity noise (the run's pre-drawn stream, the same numbers as
+  the Python loop's) and bias, the measured velocity or the estimators
+  :class:`~ctkit.sensing.BackwardDifference`, :class:`~ctkit.sensing.LowPassDifference` and
+  :class:`~ctkit.sensing.AlphaBetaTracker` (their exact classes), the measurement delay and the
+  command delay, each computed as :class:`~ctkit.sensing.bench.BenchLoop` computes it, bit for
+  bit, and the joint torque sensors' reading with its bias and noise (on a torque source); the
+  signals ``q_measured``, ``v_measured`` and ``joint_torque_measured``;
 * the logs ``q``, ``v``, ``tau``, ``tau_cmd`` and the signals ``integral_error`` and ``a_cmd``,
   divergence with the run so far, a controller's non-finite command refused (before the torque
   limit) and named, Ctrl-C with the samples so far.
 
 Everything else runs in Python: a controller of the user's own, an observer, a term-scaled model
-estimate, a disturbance function, contact, an actuator model, joint stops, gravity
-compensation (the file's ``gravcomp``), sensing and delay (``sensors=``, ``delay=``; their
-arrays are on ``RunSpec.bench`` for a kernel to take), the adaptive integrator, a per-sample
-callback. A batch uses the kernel when all its scenarios can.
+estimate, a disturbance function, contact (and so the force sensor's noise), an actuator model,
+joint stops, gravity compensation (the file's ``gravcomp``), a velocity estimator of the user's
+own class, the adaptive integrator, a per-sample callback. A batch uses the kernel when all
+its scenarios can.
 
 :func:`engine` forces a path (for tests and benchmarks); the environment variable
 ``CTKIT_ENGINE`` (``auto``, ``python`` or ``compiled``) sets the default. :func:`kernel_status`
@@ -39,12 +47,13 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
+import math
 import os
 import types
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Literal, TypedDict
 
 import numpy as np
 import pinocchio as pin
@@ -52,6 +61,10 @@ import pinocchio as pin
 from ctkit._validation import FloatArray
 from ctkit.controllers import computed_torque as ct
 from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
+from ctkit.sensing.estimators import AlphaBetaTracker, BackwardDifference, LowPassDifference
+from ctkit.sensing.plan import BenchPlan
+from ctkit.sensing.readings import Channel, MeasuredJointTorqueSensor, plant_sensor
+from ctkit.sim.joint_torque import JointTorqueSensor
 from ctkit.sim.logs import Trace
 from ctkit.sim.progress import ProgressBar
 from ctkit.sim.spec import RunSpec
@@ -67,6 +80,7 @@ __all__ = [
     "KernelLogs",
     "KernelRun",
     "KernelStatus",
+    "bench_reason",
     "current_engine",
     "engine",
     "fill_scenario",
@@ -74,6 +88,7 @@ __all__ = [
     "plan",
     "scenario_fields",
     "select",
+    "torque_reading",
     "unsupported_reason",
 ]
 
@@ -82,7 +97,7 @@ ENGINES: tuple[Engine, ...] = ("auto", "python", "compiled")
 KERNEL = ct.LawPath("the compiled kernel", ct.FAMILY, scaled_estimate=False, torque_limit=True)
 """What the kernel computes of the CT-like law (the gate
 :func:`~ctkit.controllers.computed_torque.plain_law_reason` holds controllers against it)."""
-_INTERFACE = 2
+_INTERFACE = 3
 """The kernel INTERFACE (its Scenario fields) this module fills; another build is not used."""
 
 
@@ -235,8 +250,8 @@ def unsupported_reason(spec: RunSpec) -> str | None:
         return "a task-space run"
     if spec.steps < 2:
         return "a run of one sample"
-    if spec.bench is not None:  # (its arrays are on the spec, RunSpec.bench, for the kernel)
-        return spec.bench.describe()
+    if spec.bench is not None:
+        return bench_reason(spec.bench) or _torque_source_reason(spec)
     return None
 
 
@@ -253,19 +268,34 @@ class KernelLogs:
         signals: ``integral_error`` ε [rad·s] and ``a_cmd`` q̈_calc ``(steps, nv)`` each.
     """
 
-    def __init__(self, spec: RunSpec) -> None:
-        """Allocate the logs of ``spec``'s run."""
+    def __init__(self, spec: RunSpec, measured: bool = False, torque: bool = False) -> None:
+        """Allocate the logs of ``spec``'s run.
+
+        ``q_measured`` and ``v_measured`` too with sensing, or when ``measured`` (a batch of
+        which some scenario senses logs them for every scenario); ``joint_torque_measured``
+        with a noisy joint torque reading, or when ``torque`` (zeros for a scenario of a batch
+        without one, as the lockstep loop logs it).
+        """
         steps, nq, nv = spec.steps, spec.plant.nq, spec.plant.nv
         self.q: FloatArray = np.empty((steps, nq))
         self.v: FloatArray = np.empty((steps, nv))
         self.error: FloatArray = np.empty((steps, nv))
         self.tau_cmd: FloatArray = np.empty((steps, nv))
-        self.tau: FloatArray = np.empty((steps, nv)) if spec.limit is not None else self.tau_cmd
+        delayed = spec.bench is not None and spec.bench.delay > 0  # (tau: u_{k-d}, applied)
+        self.tau: FloatArray = (
+            np.empty((steps, nv)) if spec.limit is not None or delayed else self.tau_cmd
+        )
         self.disturbance: FloatArray = np.zeros((steps, nv))
         constant = spec.constant_disturbance
         if constant is not None and np.any(constant):
             self.disturbance[:] = constant
         self.signals: dict[str, FloatArray] = {name: np.empty((steps, nv)) for name in ct.SIGNALS}
+        self.measured: tuple[FloatArray, FloatArray] | None = None
+        if measured or spec.bench is not None:  # what the controller read, q~ and v~
+            self.measured = np.empty((steps, nq)), np.empty((steps, nv))
+        self.torque: FloatArray | None = None
+        if torque or torque_reading(spec) is not None:
+            self.torque = np.zeros((steps, nv))
 
     def bind(self, scenario: _core.Scenario) -> None:
         """Point the kernel's ``scenario`` at these arrays."""
@@ -278,6 +308,18 @@ class KernelLogs:
             self.signals["integral_error"],
             self.signals["a_cmd"],
         )
+        if self.measured is not None:
+            scenario.set_measured_logs(*self.measured, self.torque)
+
+    def measured_signals(self, count: int) -> dict[str, FloatArray]:
+        """``q_measured`` and ``v_measured``, the first ``count`` samples (none without sensing)."""
+        if self.measured is None:
+            return {}
+        q, v = self.measured
+        out = {"q_measured": q[:count], "v_measured": v[:count]}
+        if self.torque is not None:
+            out["joint_torque_measured"] = self.torque[:count]
+        return out
 
     def trace(self, count: int) -> Trace:
         """The first ``count`` samples (views), with the signals and the error."""
@@ -288,7 +330,8 @@ class KernelLogs:
             self.tau_cmd[:count],
             self.disturbance[:count],
             count,
-            signals={name: log[:count] for name, log in self.signals.items()},
+            signals={name: log[:count] for name, log in self.signals.items()}
+            | self.measured_signals(count),
             error=self.error[:count],
         )
         trace.engine = "compiled"
@@ -346,12 +389,13 @@ class KernelRun:
         if not isinstance(controller, ct.CTLike):  # (unreachable: the kernel runs CTLike only)
             return
         difference, k, logs = controller.outer.kernel.difference, count - 1, self.logs[index]
-        q, q_ref = logs.q[k], spec.q_ref[k]
+        q, v = (logs.q, logs.v) if logs.measured is None else logs.measured  # (what it read)
+        q, v, q_ref = q[k], v[k], spec.q_ref[k]
         controller.load_state(
             ct.CTState(
                 integral=np.array(self.scenarios[index].integral_state),
                 error=q_ref - q if difference is None else difference(q, q_ref),
-                velocity_error=spec.v_ref[k] - logs.v[k],
+                velocity_error=spec.v_ref[k] - v,
                 a_cmd=logs.signals["a_cmd"][k].copy(),
             )
         )
@@ -432,8 +476,12 @@ def plan(core: types.ModuleType, specs: list[RunSpec]) -> KernelRun | None:
         InvalidParameterError: the engine is ``"compiled"`` and that happened.
     """
     scenarios, logs = [], []
+    # a batch with sensing logs what every scenario read (the ideal ones: their state), as the
+    # lockstep loop does
+    measured = any(spec.bench is not None for spec in specs)
+    torque = any(torque_reading(spec) is not None for spec in specs)
     for spec in specs:
-        scenario = _scenario(spec)
+        scenario = _scenario(spec, measured)
         if scenario is None:
             if current_engine() == "compiled":
                 raise InvalidParameterError(
@@ -443,7 +491,7 @@ def plan(core: types.ModuleType, specs: list[RunSpec]) -> KernelRun | None:
                     "whole after prepare (its table of N̂ is not at the run's control instants)",
                 )
             return None
-        log = KernelLogs(spec)
+        log = KernelLogs(spec, measured, torque)
         log.bind(scenario)
         scenarios.append(scenario)
         logs.append(log)
@@ -463,12 +511,13 @@ _INERTIA = {0: 1, 1: 1, 2: 2}  # M̂'s ndim -> the kernel's Inertia (INERTIA_DIA
 _NONLINEAR = {None: 0, "model": 1, "gravity": 2, "table": 3}  # -> the kernel's Nonlinear
 
 
-def scenario_fields(spec: RunSpec, law: ct.CTLaw) -> _core.ScenarioFields:
+def scenario_fields(spec: RunSpec, law: ct.CTLaw, measured: bool = False) -> _core.ScenarioFields:
     """The kernel's plain scenario fields of a supported spec and its controller's law.
 
     One entry per field of kernel/src/kernel.hpp's ``CTKIT_SCENARIO_FIELDS`` (mypy checks the
-    names and types against the stub's ``ScenarioFields``): the run and the plant from ``spec``,
-    the controller from ``law`` alone.
+    names and types against the stub's ``ScenarioFields``): the run, the plant and the sensing
+    and delay from ``spec``, the controller from ``law`` alone (``measured``: see
+    :func:`fill_scenario`).
     """
     plant, friction = spec.plant, spec.friction
     coulomb = None if friction is None else friction.coulomb
@@ -507,20 +556,148 @@ def scenario_fields(spec: RunSpec, law: ct.CTLaw) -> _core.ScenarioFields:
         "tracking": _array(law.tracking),
         "has_control_limit": law.torque_limit is not None,
         "control_limit": _array(law.torque_limit),
+        **_bench_fields(spec, measured),
         "q0": _array(spec.q0),
         "v0": _array(spec.v0),
     }
 
 
-def fill_scenario(scenario: _core.Scenario, spec: RunSpec, law: ct.CTLaw) -> None:
+_VELOCITY_MEASURED, _VELOCITY_ESTIMATED = 0, 1  # the kernel's Velocity
+_ESTIMATORS: dict[type, int] = {  # the exact classes the kernel implements -> its Estimator
+    BackwardDifference: 0,
+    LowPassDifference: 1,
+    AlphaBetaTracker: 2,
+}
+
+
+class _BenchFields(TypedDict):
+    """The sensing and delay fields of :class:`_core.ScenarioFields` (checked by mypy)."""
+
+    sensing: bool
+    measurement_delay: int
+    quantise: bool
+    resolution: FloatArray
+    has_position_bias: bool
+    position_bias: FloatArray
+    velocity: int
+    has_velocity_bias: bool
+    velocity_bias: FloatArray
+    estimator: int
+    estimator_gain: FloatArray
+    estimator_rate: FloatArray
+    command_delay: int
+    has_torque_reading: bool
+    torque_bias: FloatArray
+
+
+def torque_reading(spec: RunSpec) -> Channel | None:
+    """The bias and noise of the joint torque sensors' logged reading, or ``None`` (none logged).
+
+    The controller's ``context.joint_torque_sensor`` carries them when the run's sensors give
+    that sensor noise or bias (:class:`~ctkit.sensing.readings.MeasuredJointTorqueSensor`).
+    """
+    sensor = spec.context.joint_torque_sensor
+    return sensor.channel if isinstance(sensor, MeasuredJointTorqueSensor) else None
+
+
+def _bench_fields(spec: RunSpec, measured: bool) -> _BenchFields:
+    """The kernel's fields of the run's sensing and delay (:attr:`RunSpec.bench`).
+
+    As :class:`~ctkit.sensing.bench.BenchLoop` applies them: each bias and noise channel only
+    when it is not all zero, the estimator's constants computed as its ``step`` computes them
+    (the low-pass pole a = exp(−ω_c T), the tracker's α and β / T). ``measured``: the loop
+    logs what the controller read even without sensing (q̃ = q, ṽ = v).
+    """
+    bench = spec.bench
+    if bench is None:
+        return {
+            "sensing": measured,
+            "measurement_delay": 0,
+            "quantise": False,
+            "resolution": _EMPTY,
+            "has_position_bias": False,
+            "position_bias": _EMPTY,
+            "velocity": _VELOCITY_MEASURED,
+            "has_velocity_bias": False,
+            "velocity_bias": _EMPTY,
+            "estimator": 0,
+            "estimator_gain": _EMPTY,
+            "estimator_rate": _EMPTY,
+            "command_delay": 0,
+            "has_torque_reading": False,
+            "torque_bias": _EMPTY,
+        }
+    estimator, gain, rate = bench.estimator, _EMPTY, _EMPTY
+    if isinstance(estimator, LowPassDifference):
+        gain = np.full(spec.plant.nv, math.exp(-estimator.cutoff * spec.dt))
+    elif isinstance(estimator, AlphaBetaTracker):
+        gain = np.full(spec.plant.nv, estimator.alpha)
+        rate = np.full(spec.plant.nv, estimator.beta / spec.dt)
+    quantise, position_bias = bool(np.any(bench.resolution)), bool(np.any(bench.position_bias))
+    velocity_bias = bool(np.any(bench.velocity_bias))
+    torque = torque_reading(spec)
+    return {
+        "sensing": True,
+        "measurement_delay": bench.measurement_delay,
+        "quantise": quantise,
+        "resolution": _array(bench.resolution) if quantise else _EMPTY,
+        "has_position_bias": position_bias,
+        "position_bias": _array(bench.position_bias) if position_bias else _EMPTY,
+        "velocity": _VELOCITY_MEASURED if estimator is None else _VELOCITY_ESTIMATED,
+        "has_velocity_bias": velocity_bias,
+        "velocity_bias": _array(bench.velocity_bias) if velocity_bias else _EMPTY,
+        "estimator": 0 if estimator is None else _ESTIMATORS[type(estimator)],
+        "estimator_gain": gain,
+        "estimator_rate": rate,
+        "command_delay": bench.delay,
+        "has_torque_reading": torque is not None,
+        "torque_bias": _EMPTY if torque is None else _array(torque.bias),
+    }
+
+
+def bench_reason(bench: BenchPlan) -> str | None:
+    """What of a run's sensing and delay the kernel does not implement (``None``: all of it).
+
+    The kernel implements the encoders, the angle and velocity bias and noise (the pre-drawn
+    stream's columns), the measured velocity, the estimators of :mod:`ctkit.sensing` (their
+    exact classes), the measurement delay, the command delay and the joint torque sensors'
+    reading with its bias and noise on its plant (ideal torque sources: τ_J = u, the input
+    held). The wrist force sensor's noise and bias need a contact, which the kernel's plant does
+    not have (such a run is refused before: its plant term), as are an actuator's rotor and
+    springs.
+    """
+    estimator = bench.estimator
+    if estimator is not None and type(estimator) not in _ESTIMATORS:
+        return f"the velocity estimator {type(estimator).__name__} (a class of its own)"
+    return None
+
+
+def _torque_source_reason(spec: RunSpec) -> str | None:
+    """Why the kernel cannot log the joint torque reading of ``spec`` (``None``: it can)."""
+    if torque_reading(spec) is None:
+        return None
+    sensor = plant_sensor(spec.context.joint_torque_sensor)
+    if not isinstance(sensor, JointTorqueSensor) or sensor.elastic is not None:
+        return "the joint torque sensors' reading of an elastic or another plant's joints"
+    if np.any(sensor.inertia) or np.any(sensor.damping):
+        return "the joint torque sensors' reading behind an actuator's rotor (B q̈, B_m q̇)"
+    return None
+
+
+def fill_scenario(
+    scenario: _core.Scenario, spec: RunSpec, law: ct.CTLaw, measured: bool = False
+) -> None:
     """Fill a kernel ``scenario`` from ``spec`` and its controller's whole ``law``.
+
+    ``measured``: it logs ``q_measured`` and ``v_measured`` even without sensing (a batch of
+    which some scenario senses logs them for every one, as the lockstep loop does).
 
     The plain fields by name (:func:`scenario_fields`), then the models, the gains, the table of
     N̂ and the reference, which the scenario keeps alive. Everything the kernel reads of the
     controller comes from ``law`` (tests/test_law_contract.py checks that every field of
     :class:`~ctkit.controllers.computed_torque.CTLaw` is read here or stopped by the gate).
     """
-    for name, value in scenario_fields(spec, law).items():
+    for name, value in scenario_fields(spec, law, measured).items():
         if type(value) is np.ndarray and value.size == 0:
             continue  # the struct's own initial value (an empty vector or matrix): no conversion
         setattr(scenario, name, value)
@@ -530,10 +707,22 @@ def fill_scenario(scenario: _core.Scenario, spec: RunSpec, law: ct.CTLaw) -> Non
         scenario.set_nonlinear_table(_array(law.table))
     scenario.set_gains(_array(law.kp), _array(law.kd), _array(law.ki), list(law.clamp))
     scenario.set_reference(_array(spec.q_ref), _array(spec.v_ref), _array(spec.a_ref))
+    bench = spec.bench
+    if bench is not None:
+        position, velocity = bench.channel("position"), bench.channel("velocity")
+        torque = torque_reading(spec)
+        scenario.set_noise(
+            None if position is None else _array(position),
+            None if velocity is None else _array(velocity),
+            None if torque is None or torque.noise is None else _array(torque.noise),
+        )
 
 
-def _scenario(spec: RunSpec) -> _core.Scenario | None:
-    """The kernel's scenario for one supported, prepared spec (``None``: a law not yet whole)."""
+def _scenario(spec: RunSpec, measured: bool) -> _core.Scenario | None:
+    """The kernel's scenario for one supported, prepared spec (``None``: a law not yet whole).
+
+    ``measured``: it logs what its controller read even without sensing (in a batch with some).
+    """
     from ctkit_kernel import _core  # (the module ``select`` returned, typed by its stub)
 
     controller = spec.controller
@@ -543,5 +732,5 @@ def _scenario(spec: RunSpec) -> _core.Scenario | None:
     if law.pending or (law.times is not None and not np.array_equal(law.times, spec.t)):
         return None
     s = _core.Scenario()
-    fill_scenario(s, spec, law)
+    fill_scenario(s, spec, law, measured)
     return s

@@ -10,6 +10,7 @@
 #include <nanobind/stl/vector.h>
 
 #include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -23,9 +24,17 @@ namespace {
 using Input = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
 using Output = nb::ndarray<double, nb::c_contig, nb::device::cpu>;
 
+/// An array a scenario reads or writes: the shape it was bound with, and the size field (nq or
+/// nv) its columns follow, so that a scenario resized after binding is refused, not overrun.
+struct Bound {
+  size_t rows, cols;
+  const int *width;
+};
+
 /// A scenario and the Python objects whose memory it reads and writes.
 struct PyScenario : Scenario {
   std::vector<nb::object> keep;
+  std::map<std::string, Bound> bound;
 };
 
 void check_shape(const char *name, size_t ndim, const int64_t *shape, size_t rows, size_t cols) {
@@ -46,18 +55,25 @@ Array exact(const char *name, nb::handle object) {
   return array;
 }
 
-const double *input(PyScenario &s, const char *name, const Input &array, nb::handle owner,
-                    size_t cols) {
-  check_shape(name, array.ndim(), array.shape_ptr(), static_cast<size_t>(s.steps), cols);
+/// ``array`` (steps, width) bound to ``s`` as ``name`` (kept alive, its shape remembered).
+template <typename Array>
+auto bind(PyScenario &s, const char *name, const Array &array, nb::handle owner,
+          const int &width) {
+  const size_t rows = static_cast<size_t>(s.steps), cols = static_cast<size_t>(width);
+  check_shape(name, array.ndim(), array.shape_ptr(), rows, cols);
   s.keep.emplace_back(nb::borrow(owner));
+  s.bound[name] = Bound{rows, cols, &width};
   return array.data();
 }
 
+const double *input(PyScenario &s, const char *name, const Input &array, nb::handle owner,
+                    const int &width) {
+  return bind(s, name, array, owner, width);
+}
+
 double *output(PyScenario &s, const char *name, const Output &array, nb::handle owner,
-               size_t cols) {
-  check_shape(name, array.ndim(), array.shape_ptr(), static_cast<size_t>(s.steps), cols);
-  s.keep.emplace_back(nb::borrow(owner));
-  return array.data();
+               const int &width) {
+  return bind(s, name, array, owner, width);
 }
 
 const Model *model(PyScenario &s, const char *name, nb::handle object) {
@@ -95,6 +111,11 @@ void validate(const PyScenario &s) {
       fail(std::string(name) + " has " + std::to_string(got) + " entries, expected " +
            std::to_string(want));
   };
+  for (const auto &[name, b] : s.bound)  // (steps, nq or nv) as when it was bound
+    if (b.rows != static_cast<size_t>(s.steps) || b.cols != static_cast<size_t>(*b.width))
+      fail(name + " was bound as (" + std::to_string(b.rows) + ", " + std::to_string(b.cols) +
+           ") but the scenario is now (" + std::to_string(s.steps) + ", " +
+           std::to_string(*b.width) + "): bind it again");
   if (s.plant == nullptr || s.q_log == nullptr || s.q_ref == nullptr || s.tau_cmd == nullptr ||
       s.integral == nullptr || s.a_cmd == nullptr || s.error_log == nullptr)
     fail("plant, reference and logs must be set before run()");
@@ -134,6 +155,38 @@ void validate(const PyScenario &s) {
   if (s.nonlinear < NONLINEAR_NONE || s.nonlinear > NONLINEAR_TABLE) fail("unknown nonlinear kind");
   if (s.nonlinear == NONLINEAR_TABLE && s.nonlinear_table == nullptr)
     fail("the nonlinear table is not set");
+  if (s.command_delay < 0) fail("command_delay must be >= 0");
+  if (s.command_delay > 0 && s.tau == nullptr)
+    fail("a delayed command needs the log of the applied torque (set_logs' tau)");
+  if (!s.sensing) {
+    if (s.position_noise != nullptr || s.velocity_noise != nullptr || s.quantise ||
+        s.has_position_bias || s.has_velocity_bias || s.measurement_delay != 0 ||
+        s.has_torque_reading || s.torque_noise != nullptr)
+      fail("a sensor is set but sensing is false");
+    return;
+  }
+  if (s.has_torque_reading) {
+    if (s.torque_measured == nullptr) fail("the torque reading needs its log (set_measured_logs)");
+    size("torque_bias", s.torque_bias.size(), s.nv);
+  } else if (s.torque_noise != nullptr) {
+    fail("torque noise is set but has_torque_reading is false");
+  }
+  if (s.q_measured == nullptr || s.v_measured == nullptr)
+    fail("sensing needs the measured logs (set_measured_logs)");
+  if (s.measurement_delay < 0) fail("measurement_delay must be >= 0");
+  if (s.quantise) size("resolution", s.resolution.size(), s.nq);
+  if (s.has_position_bias) size("position_bias", s.position_bias.size(), s.nq);
+  if (s.has_velocity_bias) size("velocity_bias", s.velocity_bias.size(), s.nv);
+  if (s.velocity == VELOCITY_ESTIMATED) {
+    if (s.nq != s.nv) fail("a velocity estimator needs nq == nv");
+    if (s.estimator == ESTIMATOR_LOW_PASS || s.estimator == ESTIMATOR_ALPHA_BETA)
+      size("estimator_gain", s.estimator_gain.size(), s.nv);
+    if (s.estimator == ESTIMATOR_ALPHA_BETA) size("estimator_rate", s.estimator_rate.size(), s.nv);
+    else if (s.estimator != ESTIMATOR_BACKWARD && s.estimator != ESTIMATOR_LOW_PASS)
+      fail("unknown estimator kind");
+  } else if (s.velocity != VELOCITY_MEASURED) {
+    fail("unknown velocity kind");
+  }
 }
 
 void run(const std::vector<PyScenario *> &scenarios, int until, int threads,
@@ -172,8 +225,9 @@ void run(const std::vector<PyScenario *> &scenarios, int until, int threads,
 NB_MODULE(_core, m) {
   m.doc() = "ctkit's compiled closed loop (see ctkit.sim.compiled)";
   m.attr("PINOCCHIO_VERSION") = CTKIT_PINOCCHIO_VERSION;
-  // the Scenario fields ctkit.sim.compiled sets: raised when one is added (2: Coulomb friction)
-  m.attr("INTERFACE") = 2;
+  // the Scenario fields ctkit.sim.compiled sets: raised when one is added (2: Coulomb friction,
+  // 3: sensing and delay)
+  m.attr("INTERFACE") = 3;
   m.attr("RUNNING") = static_cast<int>(RUNNING);
   m.attr("COMPLETED") = static_cast<int>(COMPLETED);
   m.attr("DIVERGED") = static_cast<int>(DIVERGED);
@@ -230,14 +284,54 @@ NB_MODULE(_core, m) {
           },
           nb::arg("table"))
       .def(
+          "set_noise",
+          [](PyScenario &s, nb::handle position, nb::handle velocity, nb::handle torque) {
+            s.bound.erase("position noise");
+            s.bound.erase("velocity noise");
+            s.bound.erase("torque noise");
+            s.torque_noise = torque.is_none()
+                                 ? nullptr
+                                 : input(s, "torque noise", exact<Input>("torque noise", torque),
+                                         torque, s.nv);
+            s.position_noise =
+                position.is_none()
+                    ? nullptr
+                    : input(s, "position noise", exact<Input>("position noise", position),
+                            position, s.nq);
+            s.velocity_noise =
+                velocity.is_none()
+                    ? nullptr
+                    : input(s, "velocity noise", exact<Input>("velocity noise", velocity),
+                            velocity, s.nv);
+          },
+          nb::arg("position").none(), nb::arg("velocity").none(),
+          nb::arg("torque").none() = nb::none(),
+          "The measurement noise drawn up front, w_q (steps, nq), w_v and w_tau (steps, nv), or "
+          "None each.")
+      .def(
+          "set_measured_logs",
+          [](PyScenario &s, nb::handle q, nb::handle v, nb::handle torque) {
+            s.q_measured = output(s, "q_measured", exact<Output>("q_measured", q), q, s.nq);
+            s.v_measured = output(s, "v_measured", exact<Output>("v_measured", v), v, s.nv);
+            s.bound.erase("torque_measured");
+            s.torque_measured =
+                torque.is_none() ? nullptr
+                                 : output(s, "torque_measured",
+                                          exact<Output>("torque_measured", torque), torque, s.nv);
+          },
+          nb::arg("q_measured"), nb::arg("v_measured"), nb::arg("torque").none() = nb::none(),
+          "Where to log what the controller saw, q~ (steps, nq) and v~ (steps, nv), and the joint "
+          "torque sensors' reading (steps, nv) or None.")
+      .def(
           "set_logs",
           [](PyScenario &s, nb::handle q, nb::handle v, nb::handle error, nb::handle tau_cmd,
              nb::handle tau, nb::handle integral, nb::handle a_cmd) {
-            const size_t nq = static_cast<size_t>(s.nq), nv = static_cast<size_t>(s.nv);
+            const int &nq = s.nq, &nv = s.nv;
             s.q_log = output(s, "q", exact<Output>("q", q), q, nq);
             s.v_log = output(s, "v", exact<Output>("v", v), v, nv);
             s.error_log = output(s, "error", exact<Output>("error", error), error, nv);
             s.tau_cmd = output(s, "tau_cmd", exact<Output>("tau_cmd", tau_cmd), tau_cmd, nv);
+            s.bound.erase("tau");
             s.tau = tau.is_none() ? nullptr : output(s, "tau", exact<Output>("tau", tau), tau, nv);
             s.integral = output(s, "integral", exact<Output>("integral", integral), integral, nv);
             s.a_cmd = output(s, "a_cmd", exact<Output>("a_cmd", a_cmd), a_cmd, nv);
