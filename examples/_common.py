@@ -39,6 +39,13 @@ class ExampleOptions:
         print(result.metrics().table())
         print(f"figure: {figure}")
 
+    def replay(self, label: str, result: SimulationResult, scene: object = None) -> None:
+        """Write the run's HTML replay as ``<label>.html``, with a MuJoCo ``scene`` drawn."""
+        from ctkit.viewer import export_html
+
+        page = export_html(result, self.out / f"{label}.html", scene=scene, progress=False)
+        print(f"replay: {page.path}")
+
     def report_estimates(
         self, label: str, result: SimulationResult, names: Sequence[str], true: NDArray[np.float64]
     ) -> None:

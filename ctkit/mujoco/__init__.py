@@ -3,8 +3,8 @@
 :class:`MujocoPlant` is a plant of :func:`ctkit.simulate` and :func:`ctkit.simulate_batch`
 (MuJoCo's step inside ctkit's loops: :mod:`ctkit.mujoco.plant`); :func:`robot_mjcf` writes the
 MJCF of a ctkit robot model (:mod:`ctkit.mujoco.export`); :func:`build_scene` puts a robot among
-a floor, tables, walls, boxes, pegs and holes and a wrist sensor (:mod:`ctkit.mujoco.scenes`). ``mujoco`` is one of ctkit's
-dependencies (it reads MJCF files).
+a floor, tables, walls, boxes, pegs and holes, a held tool and a wrist sensor
+(:mod:`ctkit.mujoco.scenes`). ``mujoco`` is one of ctkit's dependencies (it reads MJCF files).
 """
 
 from ctkit.mujoco.export import robot_mjcf
@@ -17,6 +17,7 @@ from ctkit.mujoco.scenes import (
     SceneObject,
     Surface,
     Table,
+    Tool,
     Wall,
     WrenchSensor,
     build_scene,
@@ -33,6 +34,7 @@ __all__ = [
     "SceneObject",
     "Surface",
     "Table",
+    "Tool",
     "Wall",
     "WrenchSensor",
     "build_scene",

@@ -19,9 +19,18 @@ applied by the loop's saturation and logged as ``tau``. Everything else is MuJoC
 
 Signals (``result.signals``, ``(steps, ...)``): ``contact_force`` ``(steps, P, 3)`` [N], for each
 of the ``contacts=`` pairs (body A, body B) the world-frame force on A from B summed over their
-contacts; ``site_force`` and ``site_torque`` ``(steps, 3)`` [N, N·m], MuJoCo's force and torque
-sensors at ``force_site=`` (the interaction between the site's body and its parent, in the site
-frame: at rest the force balances the weight of the body and what it carries). Each is recorded
+contacts, F = Σ_i F_i; ``contact_point`` ``(steps, P, 3)`` [m], where that force acts, world frame:
+the mean of MuJoCo's contact positions p_i (``contact.pos``, midway between the two surfaces)
+weighted by the contacts' normal forces f_n,i ≥ 0, p = Σ_i f_n,i p_i / Σ_i f_n,i — for contacts on
+one plane the centre of pressure, the point about which the normal forces have no moment — and NaN
+where the pair has no contact or its normal forces sum to 0 (the force is then 0: nothing acts,
+and the viewer draws no arrow); ``pose:<body>`` ``(steps, 7)`` for each free body of the model (a
+free joint on a child of the world: a scene's boxes, a free peg), its world position [m] and
+orientation quaternion (w, x, y, z), MuJoCo's ``xpos`` and ``xquat`` (the viewer's
+:data:`ctkit.viewer.objects.POSE_SIGNAL`, which moves it in the replay); ``site_force`` and
+``site_torque`` ``(steps, 3)`` [N, N·m], MuJoCo's force and torque sensors at ``force_site=`` (the
+interaction between the site's body and its parent, in the site frame: at rest the force
+balances the weight of the body and what it carries). Each is recorded
 at the sample: MuJoCo's values at (q_k, q̇_k) under τ_k, from the first engine step of the period
 (RK4 takes one ``mj_forward`` more for them), and from one ``mj_forward`` at the last sample.
 With ``contacts=``, the controller's ``context.force_sensor`` is the run
@@ -50,6 +59,7 @@ from ctkit.exceptions import InvalidParameterError, RobotLoadError
 from ctkit.formats.mjcf import import_mujoco
 from ctkit.model import RobotModel
 from ctkit.mujoco.export import robot_mjcf
+from ctkit.mujoco.scenes import Scene
 from ctkit.sim.engine import EnginePlant, EngineTerm
 from ctkit.sim.spec import DisturbanceFunction, RunOptions
 from ctkit.sim.steppers import StateBoundError, Stepper
@@ -67,17 +77,20 @@ class MujocoPlant(EnginePlant):
     Attributes:
         robot: the controller-side model; its joints are found in MuJoCo's by name.
         mj_model: the compiled ``mujoco.MjModel`` (actuation disabled).
-        origin: ``"file"`` (the robot file or scene) or ``"generated"`` (:func:`robot_mjcf`).
-        source: the file MuJoCo compiled, or ``None`` for generated MJCF.
+        origin: ``"file"`` (the robot file or scene), ``"scene"`` (a :class:`Scene`'s text) or
+            ``"generated"`` (:func:`robot_mjcf`).
+        source: the file MuJoCo compiled (a scene's file when it was written), or ``None``.
         qpos_index: MuJoCo's ``qpos`` address of each configuration coordinate ``(nq,)``.
         dof_index: MuJoCo's dof address of each velocity coordinate ``(nv,)``.
         contacts: the body pairs whose contact force is logged, by name.
         force_site: the site of the force/torque sensor, or ``None``.
+        free_bodies: the bodies on a free joint of their own (children of the world), whose
+            ``pose:<body>`` signals are logged.
     """
 
     def __init__(
         self,
-        source: RobotModel | str | os.PathLike[str],
+        source: RobotModel | Scene | str | os.PathLike[str],
         robot: RobotModel | None = None,
         *,
         timestep: float | None = None,
@@ -91,10 +104,13 @@ class MujocoPlant(EnginePlant):
         Args:
             source: a :class:`~ctkit.RobotModel` (its MJCF file when the file's M(q) and g(q)
                 are the model's — same joints, no locked joint, no payload added —, else MJCF
-                generated from the model by :func:`robot_mjcf`, without geometry), or the path
-                of an MJCF or URDF file or of a scene that includes the robot.
-            robot: the controller's model of a file ``source``; ``ctkit.load_robot(source)`` by
-                default (a scene with other bodies needs it given).
+                generated from the model by :func:`robot_mjcf`, without geometry), a
+                :class:`~ctkit.mujoco.scenes.Scene` (:func:`~ctkit.mujoco.scenes.build_scene`'s:
+                its MJCF text), or the path of an MJCF or URDF file or of a scene that includes
+                the robot.
+            robot: the controller's model of a file or scene ``source``;
+                ``ctkit.load_robot(source)`` for a file by default (a scene with other bodies,
+                and a :class:`Scene`, need it given).
             timestep: MuJoCo's step h [s]; the file's ``<option timestep>`` by default.
             integrator: ``"Euler"``, ``"RK4"``, ``"implicit"`` or ``"implicitfast"``; the
                 file's by default (RK4 for generated MJCF).
@@ -109,7 +125,7 @@ class MujocoPlant(EnginePlant):
             InvalidParameterError: an unknown integrator, a timestep that is not positive, an
                 unknown body or site name.
         """
-        mujoco = import_mujoco(str(source) if not isinstance(source, RobotModel) else "MJCF")
+        mujoco = import_mujoco(str(source) if isinstance(source, (str, os.PathLike)) else "MJCF")
         self._mujoco = mujoco
         if integrator is not None and integrator not in _INTEGRATORS:
             raise InvalidParameterError("integrator", integrator, f"expected one of {_INTEGRATORS}")
@@ -125,16 +141,29 @@ class MujocoPlant(EnginePlant):
                 )
             robot = source
             spec, path = self._robot_spec(source, min_inertia)
+            origin = "generated" if path is None else "file"
+        elif isinstance(source, Scene):
+            if robot is None:
+                raise InvalidParameterError(
+                    "robot",
+                    None,
+                    "a Scene holds more than the robot: give the controller's model, "
+                    "MujocoPlant(scene, robot)",
+                )
+            path = None if source.path is None else os.fspath(source.path)
+            spec = mujoco.MjSpec.from_string(source.xml)
+            origin = "scene"
         else:
             path = os.fspath(source)
             spec = self._file_spec(path)
+            origin = "file"
             if robot is None:
                 from ctkit.robots import load_robot
 
                 robot = load_robot(path)
         self.robot = robot
         self.source = path
-        self.origin = "generated" if path is None else "file"
+        self.origin = origin
         self.force_site = force_site
         if force_site is not None:
             self._add_sensors(spec, force_site)
@@ -153,6 +182,13 @@ class MujocoPlant(EnginePlant):
         self._pairs = [
             (self._body(a, "contacts"), self._body(b, "contacts")) for a, b in self.contacts
         ]
+        free = int(mujoco.mjtJoint.mjJNT_FREE)
+        self._free = [
+            int(m.jnt_bodyid[j])
+            for j in range(m.njnt)
+            if int(m.jnt_type[j]) == free and int(m.body_parentid[m.jnt_bodyid[j]]) == 0
+        ]
+        self.free_bodies = [m.body(b).name for b in self._free]
 
     # ------------------------------------------------------------------ building
     def _file_spec(self, path: str) -> Any:
@@ -404,6 +440,9 @@ class MujocoRun(EngineTerm):
         self.recorded = 0
         pairs = len(plant._pairs)
         self._forces: FloatArray | None = np.zeros((steps, pairs, 3)) if pairs else None
+        self._points: FloatArray | None = np.zeros((steps, pairs, 3)) if pairs else None
+        bodies = len(plant._free)
+        self._poses: FloatArray | None = np.zeros((steps, bodies, 7)) if bodies else None
         self._site: FloatArray | None = np.zeros((steps, 6)) if plant.force_site else None
         self._rk4 = plant.integrator == "RK4"
         self.force_sensor = self if pairs else None
@@ -419,17 +458,24 @@ class MujocoRun(EngineTerm):
     @property
     def records(self) -> bool:
         """Whether the run logs signals."""
-        return self._forces is not None or self._site is not None
+        return self._forces is not None or self._site is not None or self._poses is not None
 
-    def _pair_forces(self) -> FloatArray:
-        """The world-frame force on A from B of each contact pair (A, B) ``(P, 3)`` [N].
+    def _pair_contacts(self) -> tuple[FloatArray, FloatArray]:
+        """Each contact pair (A, B)'s world-frame force on A from B and where it acts.
 
-        From the data's last forward pass: Σ over the contacts between the two bodies of
-        ±frameᵀ f (``mj_contactForce``'s f is on geom2 from geom1, in the contact frame).
+        From the data's last forward pass: F = Σ over the contacts i between the two bodies of
+        ±frameᵢᵀ fᵢ (``mj_contactForce``'s fᵢ is on geom2 from geom1, in the contact frame, its
+        first component the normal force f_n,i ≥ 0), and p = Σ f_n,i pᵢ / Σ f_n,i, NaN when
+        Σ f_n,i = 0 (see the module).
+
+        Returns:
+            The forces ``(P, 3)`` [N] and the points ``(P, 3)`` [m].
         """
         mujoco, m, d = self._mujoco, self.plant.mj_model, self.data
         pairs = self.plant._pairs
         out = np.zeros((len(pairs), 3))
+        moment = np.zeros((len(pairs), 3))
+        weight = np.zeros(len(pairs))
         force = np.zeros(6)
         bodies = m.geom_bodyid
         for i in range(d.ncon):
@@ -440,12 +486,22 @@ class MujocoRun(EngineTerm):
                 if sign:
                     mujoco.mj_contactForce(m, d, i, force)
                     out[p] += sign * (contact.frame.reshape(3, 3).T @ force[:3])
-        return out
+                    normal = max(float(force[0]), 0.0)
+                    weight[p] += normal
+                    moment[p] += normal * contact.pos
+        points = np.full((len(pairs), 3), np.nan)
+        touching = weight > 0.0
+        points[touching] = moment[touching] / weight[touching, None]
+        return out, points
 
     def _record(self, k: int) -> None:
         """Log sample ``k``'s signals from the data's last forward pass."""
-        if self._forces is not None:
-            self._forces[k] = self._pair_forces()
+        if self._forces is not None and self._points is not None:
+            self._forces[k], self._points[k] = self._pair_contacts()
+        if self._poses is not None:
+            free = self.plant._free
+            self._poses[k, :, :3] = self.data.xpos[free]
+            self._poses[k, :, 3:] = self.data.xquat[free]
         if self._site is not None:
             self._site[k] = self.data.sensordata[-6:]
         self.recorded = max(self.recorded, k + 1)
@@ -461,7 +517,7 @@ class MujocoRun(EngineTerm):
         state MuJoCo integrates.
         """
         self._mujoco.mj_forward(self.plant.mj_model, self.data)
-        return np.asarray(self._pair_forces().sum(axis=0))
+        return np.asarray(self._pair_contacts()[0].sum(axis=0))
 
     def stepper(self, dt: float, n_sub: int) -> Stepper:
         """MuJoCo's step over one period: write (q, q̇, τ), ``mj_step`` n times, read (q, q̇)."""
@@ -520,12 +576,22 @@ class MujocoRun(EngineTerm):
         self._record(count - 1)
 
     def signals(self, samples: Samples) -> dict[str, FloatArray]:
-        """``contact_force`` ``(n, P, 3)`` [N], ``site_force``/``site_torque`` ``(n, 3)``."""
+        """The run's signals (see the module).
+
+        ``contact_force``/``contact_point`` ``(n, P, 3)`` [N, m], ``pose:<body>`` ``(n, 7)``,
+        ``site_force``/``site_torque`` ``(n, 3)`` [N, N·m].
+        """
         n = samples.t.size
         self.finish(n, samples.u)
         out: dict[str, FloatArray] = {}
-        if self._forces is not None:
+        if self._forces is not None and self._points is not None:
             out["contact_force"] = self._forces[:n].copy()
+            out["contact_point"] = self._points[:n].copy()
+        if self._poses is not None:
+            from ctkit.viewer.objects import POSE_SIGNAL  # (the viewer's name; loaded on use)
+
+            for b, name in enumerate(self.plant.free_bodies):
+                out[POSE_SIGNAL.format(body=name)] = self._poses[:n, b].copy()
         if self._site is not None:
             out["site_force"] = self._site[:n, :3].copy()
             out["site_torque"] = self._site[:n, 3:].copy()

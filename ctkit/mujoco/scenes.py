@@ -38,6 +38,9 @@ The objects:
 * :class:`Box`: a free body (a ``<freejoint>`` named ``<name>_free``) of the given mass.
 * :class:`PegInHole`: a block with a square hole welded to the world, and a square peg that is
   either a free body or held by (a geom of) a robot frame.
+* :class:`Tool`: a rigid tool a robot frame holds, one collision geom (a sphere or a box) from
+  the frame's origin along its +z axis: what touches the scene for a robot without link geometry
+  (a generated MJCF), massless by default so that the controller's model stays the plant's.
 * :class:`WrenchSensor`: a site on a robot frame with MuJoCo's ``force`` and ``torque`` sensors
   (``<name>_force``, ``<name>_torque``); :func:`sensor_wrench` reads them in the world frame.
 
@@ -75,6 +78,7 @@ __all__ = [
     "SceneObject",
     "Surface",
     "Table",
+    "Tool",
     "Wall",
     "WrenchSensor",
     "build_scene",
@@ -243,6 +247,37 @@ class PegInHole:
 
 
 @dataclass(frozen=True)
+class Tool:
+    """A rigid tool held by a robot frame: one collision geom, a sphere or a box.
+
+    The geom lies on the frame's +z axis, its near end at the frame's origin: a sphere's centre
+    at ``size[0]`` along z (its tip at 2 ``size[0]``), a box's at ``size[2] / 2`` (its far face at
+    ``size[2]``). It is a body of its own (named ``name``, its geom ``<name>_geom``) welded to the
+    frame's body, so contact forces on the tool are the pair (``name``, the other body).
+
+    Attributes:
+        frame: the robot frame that holds it: a body or site of the robot's file (or a frame of
+            the ctkit model for a generated MJCF).
+        shape: ``"sphere"`` or ``"box"``.
+        size: a sphere's radius ``(r,)``, or a box's extents along the frame's x, y, z [m].
+        mass: its mass [kg]; 0 (the default) leaves the robot's dynamics as they were (the
+            controller's model is then the plant's), a positive mass adds a uniform body the
+            controller's model does not know.
+        surface: its contact parameters (MuJoCo takes the larger friction of two touching geoms).
+        name: the tool's body name.
+        rgba: its colour [0..1].
+    """
+
+    frame: str
+    shape: str = "sphere"
+    size: tuple[float, ...] = (0.01,)
+    mass: float = 0.0
+    surface: Surface = field(default_factory=Surface)
+    name: str = "tool"
+    rgba: tuple[float, float, float, float] = (0.2, 0.2, 0.22, 1.0)
+
+
+@dataclass(frozen=True)
 class WrenchSensor:
     """A force–torque sensor at a robot frame (a wrist sensor).
 
@@ -261,7 +296,7 @@ class WrenchSensor:
     name: str = "wrist"
 
 
-SceneObject = Floor | Table | Wall | Box | PegInHole
+SceneObject = Floor | Table | Wall | Box | PegInHole | Tool
 """One of the objects :func:`build_scene` adds."""
 
 
@@ -455,6 +490,19 @@ def _box_block(box: Box) -> _Block:
     half = np.array([_positive(box.name, "size", v) / 2.0 for v in box.size])
     _positive(box.name, "mass", box.mass)
     return _Block(box.name, centre, half, float(box.yaw), True)
+
+
+def _tool_half(tool: Tool) -> np.ndarray:
+    """A tool's half extents [m] (a sphere's: its radius thrice), validating its shape and mass."""
+    if tool.shape not in ("sphere", "box"):
+        raise InvalidParameterError(f"{tool.name}.shape", tool.shape, 'expected "sphere" or "box"')
+    count = 1 if tool.shape == "sphere" else 3
+    size = _vector(tool.name, "size", tool.size, count)
+    half = np.array([_positive(tool.name, "size", v) for v in size])
+    mass = float(tool.mass)
+    if not math.isfinite(mass) or mass < 0.0:
+        raise InvalidParameterError(f"{tool.name}.mass", tool.mass, "must be a number ≥ 0 [kg]")
+    return np.repeat(half, 3) if count == 1 else half / 2.0
 
 
 def _hole_blocks(item: PegInHole) -> list[tuple[str, _Block]]:
@@ -752,9 +800,9 @@ def build_scene(
     free_bodies: list[str] = []
     for item in objects:
         where = getattr(item, "name", type(item).__name__)
-        if not isinstance(item, (Floor, Table, Wall, Box, PegInHole)):
+        if not isinstance(item, (Floor, Table, Wall, Box, PegInHole, Tool)):
             raise InvalidParameterError(
-                "objects", item, "expected a Floor, Table, Wall, Box or PegInHole"
+                "objects", item, "expected a Floor, Table, Wall, Box, PegInHole or Tool"
             )
         _check_surface(where, item.surface, step)
         surface = item.surface
@@ -795,6 +843,39 @@ def build_scene(
             name = claim(f"{item.name}_geom", item.name)
             _box_geom(body, name, [0, 0, 0], block.half, item.rgba, surface)
             static.append(block)
+        elif isinstance(item, Tool):
+            half = _tool_half(item)
+            holder, pos, quat = _frame_placement(arm, item.frame)
+            body = _element(
+                _robot_body(root, holder, source),
+                "body",
+                name=claim(item.name, item.name),
+                pos=pos,
+                quat=quat,
+                childclass="main",  # not the holder's defaults
+            )  # no joint: welded to the frame's body
+            if item.mass > 0.0 and item.shape == "box":
+                _box_inertial(body, item.mass, half, [0.0, 0.0, half[2]])
+            elif item.mass > 0.0:  # a uniform ball: I = 2 m r² / 5 about every axis
+                inertia = [0.4 * item.mass * half[0] ** 2] * 3
+                _element(
+                    body, "inertial", pos=[0.0, 0.0, half[2]], mass=item.mass, diaginertia=inertia
+                )
+            name = claim(f"{item.name}_geom", item.name)
+            _element(
+                body,
+                "geom",
+                name=name,
+                type=item.shape,
+                pos=[0.0, 0.0, half[2]],
+                size=half[:1] if item.shape == "sphere" else half,
+                mass=0.0 if item.mass == 0.0 else item.mass,  # (the inertial's, when > 0)
+                rgba=item.rgba,
+                friction=surface.friction,
+                solref=surface.solref,
+                solimp=surface.solimp,
+            )
+            attached.append((name, item.frame))
         elif isinstance(item, Box):
             block = _box_block(item)
             body = _element(

@@ -10,7 +10,8 @@ Contact forces are drawn from the result's signals when present:
 * ``signals["contact_force"]``: the force on the robot at each contact, in the world frame [N],
   shaped ``(steps, 3)`` for one contact or ``(steps, n_contacts, 3)``;
 * ``signals["contact_point"]``: where each force acts, in the world frame [m], of the same shape;
-  by default the end-effector position.
+  by default the end-effector position. NaN where a contact has no point (no contact: the MuJoCo
+  plant's pairs, :mod:`ctkit.mujoco.plant`): its arrow is hidden there.
 
 An arrow of length ``contact_scale · |f|`` [m] starts at the point and points along f.
 """
@@ -547,7 +548,8 @@ def arrow_pose(force: FloatArray, point: FloatArray, scale: float) -> ArrowPose:
     """The pose and scale of a unit arrow (along its y axis) drawing ``force`` at ``point``.
 
     The rotation R takes e_y to f/|f| (Rodrigues' formula about e_y × f̂); the arrow is stretched
-    to length ``scale · |f|`` along y. A (near) zero force gives a vanishing scale.
+    to length ``scale · |f|`` along y. A (near) zero force, or a point that is not finite (no
+    contact: the MuJoCo plant's ``contact_point`` is NaN then), gives a vanishing scale.
 
     Args:
         force: the force f ``(3,)`` [N], world frame.
@@ -555,6 +557,8 @@ def arrow_pose(force: FloatArray, point: FloatArray, scale: float) -> ArrowPose:
         scale: arrow length per newton [m/N].
     """
     magnitude = float(np.linalg.norm(force))
+    if not np.all(np.isfinite(point)):
+        return ArrowPose(_translation(np.zeros(3)), np.full(3, _HIDDEN_SCALE))
     pose = _translation(point)
     if magnitude < 1e-9:
         return ArrowPose(pose, np.full(3, _HIDDEN_SCALE))
