@@ -25,7 +25,7 @@ Run: ``.venv/bin/python examples/mujoco_hybrid_table.py [--quick] [--out DIR]``.
 
 from __future__ import annotations
 
-import mujoco
+import mujoco  # type: ignore[import-untyped]
 import numpy as np
 from _common import parse_options
 

@@ -844,7 +844,7 @@ def build_scene(
             _box_geom(body, name, [0, 0, 0], block.half, item.rgba, surface)
             static.append(block)
         elif isinstance(item, Tool):
-            half = _tool_half(item)
+            extent = _tool_half(item)
             holder, pos, quat = _frame_placement(arm, item.frame)
             body = _element(
                 _robot_body(root, holder, source),
@@ -855,11 +855,11 @@ def build_scene(
                 childclass="main",  # not the holder's defaults
             )  # no joint: welded to the frame's body
             if item.mass > 0.0 and item.shape == "box":
-                _box_inertial(body, item.mass, half, [0.0, 0.0, half[2]])
+                _box_inertial(body, item.mass, extent, [0.0, 0.0, extent[2]])
             elif item.mass > 0.0:  # a uniform ball: I = 2 m r² / 5 about every axis
-                inertia = [0.4 * item.mass * half[0] ** 2] * 3
+                inertia = [0.4 * item.mass * extent[0] ** 2] * 3
                 _element(
-                    body, "inertial", pos=[0.0, 0.0, half[2]], mass=item.mass, diaginertia=inertia
+                    body, "inertial", pos=[0.0, 0.0, extent[2]], mass=item.mass, diaginertia=inertia
                 )
             name = claim(f"{item.name}_geom", item.name)
             _element(
@@ -867,8 +867,8 @@ def build_scene(
                 "geom",
                 name=name,
                 type=item.shape,
-                pos=[0.0, 0.0, half[2]],
-                size=half[:1] if item.shape == "sphere" else half,
+                pos=[0.0, 0.0, extent[2]],
+                size=extent[:1] if item.shape == "sphere" else extent,
                 mass=0.0 if item.mass == 0.0 else item.mass,  # (the inertial's, when > 0)
                 rgba=item.rgba,
                 friction=surface.friction,
