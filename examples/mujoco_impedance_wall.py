@@ -1,14 +1,16 @@
 """The Panda presses a ball against a MuJoCo wall under Cartesian impedance control.
 
-A MuJoCo wall's face is the plane x = 0.40 m; the hand holds a 1 cm ball (a massless
-:class:`~ctkit.mujoco.scenes.Tool` at its TCP). :class:`~ctkit.controllers.CartesianImpedance`
+A MuJoCo wall's face is the plane x = 0.40 m; the hand holds a 1 cm ball centred on its TCP
+(a massless :class:`~ctkit.mujoco.scenes.Tool`). :class:`~ctkit.controllers.CartesianImpedance`
 (K_d = 500 N/m, D_d = 60 N·s/m on the TCP's position, designed on the Pinocchio model) moves
 the hand's set-point 5 cm past the face along a minimum-jerk line. At rest the impedance law is
 a spring at the TCP: whatever the wall's stiffness, the contact force balances
 F = K_d (x_d − x) along the normal, with x where the TCP actually is — a prediction that needs
-no model of MuJoCo's contact, which the example prints next to MuJoCo's force. They differ by a
-few percent: the position task leaves the hand's orientation to the null-space posture, so the
-ball, 1 cm from the TCP, touches off the TCP's line and the posture's torques share the load.
+no model of MuJoCo's contact, which the example prints next to MuJoCo's force. It holds as
+long as the contact force acts along a line through the TCP, which a ball's normal force does
+through its centre: the ball is centred on the TCP (``Tool(offset=−r)``), or the hand, free to turn
+(the position task leaves its orientation to the null-space posture), would take the force's
+moment about the TCP on its joints too.
 
 Run: ``.venv/bin/python examples/mujoco_impedance_wall.py [--quick] [--out DIR]``.
 """
@@ -37,11 +39,11 @@ def main() -> None:
         [
             Floor(),
             Wall(position=(WALL_X, 0.0, 0.5), yaw=np.pi, size=(1.0, 1.0, 0.05)),
-            Tool("panda_hand_tcp", size=(RADIUS,)),
+            Tool("panda_hand_tcp", size=(RADIUS,), offset=-RADIUS),  # centred on the TCP
         ],
     )
     plant = MujocoPlant(scene, panda, contacts=[("tool", "wall")])
-    # the ball's centre is 1 cm below the TCP; it touches the face at TCP x = WALL_X − RADIUS
+    # the ball touches the face at TCP x = WALL_X − RADIUS
     set_point = np.array([WALL_X - RADIUS + DEPTH, hand.translation[1], hand.translation[2]])
     line = CartesianLine(hand.translation, set_point, 1.0, rotation=hand.rotation)
     controller = CartesianImpedance(panda, K_D, 60.0, task="position")
@@ -57,8 +59,7 @@ def main() -> None:
     print(
         f"normal force {-force[0]:.4f} N against K_d (x_d − x) = {spring[0]:.4f} N "
         f"(difference {abs(-force[0] - spring[0]):.2e} N); K_d × the set-point's depth "
-        f"{K_D * DEPTH:.3f} N (the hand turns freely: the ball, 1 cm from the TCP, then touches "
-        f"off the TCP's line)"
+        f"{K_D * DEPTH:.3f} N, less the wall's give {1e3 * (x[0] - WALL_X + RADIUS):.4f} mm"
     )
     point = result.signals["contact_point"][-1, 0]
     print(

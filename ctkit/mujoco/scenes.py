@@ -250,10 +250,13 @@ class PegInHole:
 class Tool:
     """A rigid tool held by a robot frame: one collision geom, a sphere or a box.
 
-    The geom lies on the frame's +z axis, its near end at the frame's origin: a sphere's centre
-    at ``size[0]`` along z (its tip at 2 ``size[0]``), a box's at ``size[2] / 2`` (its far face at
-    ``size[2]``). It is a body of its own (named ``name``, its geom ``<name>_geom``) welded to the
-    frame's body, so contact forces on the tool are the pair (``name``, the other body).
+    The geom lies on the frame's +z axis, its near end at ``offset`` along it: a sphere's centre
+    at ``offset + size[0]`` (its tip at ``offset + 2 size[0]``), a box's at
+    ``offset + size[2] / 2`` (its far face at ``offset + size[2]``); ``offset = −size[0]`` puts a
+    ball's centre at the frame's origin, where every normal force on it then acts along a line
+    through the frame (a ball's normal forces pass through its centre). It is a body of its own
+    (named ``name``, its geom ``<name>_geom``) welded to the frame's body, so contact forces on the
+    tool are the pair (``name``, the other body).
 
     Attributes:
         frame: the robot frame that holds it: a body or site of the robot's file (or a frame of
@@ -263,6 +266,7 @@ class Tool:
         mass: its mass [kg]; 0 (the default) leaves the robot's dynamics as they were (the
             controller's model is then the plant's), a positive mass adds a uniform body the
             controller's model does not know.
+        offset: where its near end is along the frame's z axis [m].
         surface: its contact parameters (MuJoCo takes the larger friction of two touching geoms).
         name: the tool's body name.
         rgba: its colour [0..1].
@@ -272,6 +276,7 @@ class Tool:
     shape: str = "sphere"
     size: tuple[float, ...] = (0.01,)
     mass: float = 0.0
+    offset: float = 0.0
     surface: Surface = field(default_factory=Surface)
     name: str = "tool"
     rgba: tuple[float, float, float, float] = (0.2, 0.2, 0.22, 1.0)
@@ -502,6 +507,8 @@ def _tool_half(tool: Tool) -> np.ndarray:
     mass = float(tool.mass)
     if not math.isfinite(mass) or mass < 0.0:
         raise InvalidParameterError(f"{tool.name}.mass", tool.mass, "must be a number ≥ 0 [kg]")
+    if not math.isfinite(float(tool.offset)):
+        raise InvalidParameterError(f"{tool.name}.offset", tool.offset, "must be finite [m]")
     return np.repeat(half, 3) if count == 1 else half / 2.0
 
 
@@ -845,6 +852,7 @@ def build_scene(
             static.append(block)
         elif isinstance(item, Tool):
             extent = _tool_half(item)
+            centre = [0.0, 0.0, float(item.offset) + extent[2]]
             holder, pos, quat = _frame_placement(arm, item.frame)
             body = _element(
                 _robot_body(root, holder, source),
@@ -855,19 +863,17 @@ def build_scene(
                 childclass="main",  # not the holder's defaults
             )  # no joint: welded to the frame's body
             if item.mass > 0.0 and item.shape == "box":
-                _box_inertial(body, item.mass, extent, [0.0, 0.0, extent[2]])
+                _box_inertial(body, item.mass, extent, centre)
             elif item.mass > 0.0:  # a uniform ball: I = 2 m r² / 5 about every axis
                 inertia = [0.4 * item.mass * extent[0] ** 2] * 3
-                _element(
-                    body, "inertial", pos=[0.0, 0.0, extent[2]], mass=item.mass, diaginertia=inertia
-                )
+                _element(body, "inertial", pos=centre, mass=item.mass, diaginertia=inertia)
             name = claim(f"{item.name}_geom", item.name)
             _element(
                 body,
                 "geom",
                 name=name,
                 type=item.shape,
-                pos=[0.0, 0.0, extent[2]],
+                pos=centre,
                 size=extent[:1] if item.shape == "sphere" else extent,
                 mass=0.0 if item.mass == 0.0 else item.mass,  # (the inertial's, when > 0)
                 rgba=item.rgba,
