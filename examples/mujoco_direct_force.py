@@ -39,7 +39,7 @@ def main() -> None:
     home = panda.home()
     hand = panda.frame_pose(home)
     z_table = hand.translation[2] - 2.0 * RADIUS - 0.01  # the ball 1 cm above the table
-    duration, after = options.duration(3.0, 1.2), options.duration(2.0, 0.8)
+    duration, after = options.duration(3.0, 1.0), options.duration(2.0, 0.7)
     # the law ignores its reference; holding the start pose makes the run log the hand's pose
     hold = CartesianLine(hand.translation, hand.translation, duration, rotation=hand.rotation)
     reference = solve_ik(panda, hold, np.linspace(0.0, duration, 11), home, task="pose").reference

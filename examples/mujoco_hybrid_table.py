@@ -61,8 +61,8 @@ def main() -> None:
     # of creeping through a soft friction constraint at a force below μ f_n
     plant.mj_model.opt.cone = int(mujoco.mjtCone.mjCONE_ELLIPTIC)
     plant.mj_model.opt.impratio = 100.0
-    duration = options.duration(3.5, 1.8)
-    start, length = 1.0, 0.2 if not options.quick else 0.03
+    duration = options.duration(3.5, 1.6)
+    start, length = options.duration(1.0, 0.8), 0.2 if not options.quick else 0.03
     tcp = Z_TABLE + 2.0 * RADIUS  # the ball's lowest point touches the table
     line = CartesianLine(
         [0.35, -length / 2, tcp],
@@ -82,7 +82,7 @@ def main() -> None:
     x = result.signals["x"][:, :3]
     speed = np.zeros(len(result.t))
     speed[1:] = np.linalg.norm(np.diff(x[:, :2], axis=0), axis=1) / np.diff(result.t)
-    pressing = (result.t >= 0.6) & (result.t < start)
+    pressing = (result.t >= start - 0.3) & (result.t < start)
     sliding = (result.t >= start) & (speed > 0.01)
     for label, window in (("pressing", pressing), ("sliding (|v_t| > 1 cm/s)", sliding)):
         error = normal[window] - FORCE

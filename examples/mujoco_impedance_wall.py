@@ -47,7 +47,7 @@ def main() -> None:
     set_point = np.array([WALL_X - RADIUS + DEPTH, hand.translation[1], hand.translation[2]])
     line = CartesianLine(hand.translation, set_point, 1.0, rotation=hand.rotation)
     controller = CartesianImpedance(panda, K_D, 60.0, task="position")
-    result = ctkit.simulate(plant, controller, line, options.duration(3.0, 1.5), q0=home)
+    result = ctkit.simulate(plant, controller, line, options.duration(3.0, 1.2), q0=home)
     options.report("mujoco_impedance_wall", result)
     options.replay("mujoco_impedance_wall", result, scene)
 

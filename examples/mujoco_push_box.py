@@ -32,7 +32,7 @@ def main() -> None:
     panda = ctkit.load_robot("panda")
     home = panda.home()
     rotation = panda.frame_pose(home).rotation  # the hand points down, its x axis along world x
-    start_x, push = 0.55, 0.15 if not options.quick else 0.05
+    start_x, push = 0.55, 0.15 if not options.quick else 0.04
     target = np.array([start_x + push, 0.0, SIDE / 2])
     scene = build_scene(
         panda,
@@ -47,7 +47,7 @@ def main() -> None:
     height = SIDE / 2 + PADDLE[2] / 2
     begin = [start_x - SIDE / 2 - PADDLE[0] / 2 - 0.01, 0.0, height]
     end = [target[0] - SIDE / 2 - PADDLE[0] / 2, 0.0, height]
-    duration = options.duration(3.0, 1.6)
+    duration = options.duration(3.0, 1.2)
     line = CartesianLine(begin, end, duration - 0.8, rotation=rotation, start_time=0.2)
     q0 = solve_ik(panda, line, [0.0, 1e-3], home, task="pose").q[0]
     controller = CartesianComputedTorque(panda, 400.0, 40.0, task="pose")
