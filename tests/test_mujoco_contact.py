@@ -98,7 +98,9 @@ def test_the_replay_draws_the_table_the_tool_and_the_arrow_where_the_contact_act
         ctkit.viewer.html, "_figure", lambda result: ("", {"width": 1, "height": 1, "panels": []})
     )
     result, scene, _ = press
-    export = export_html(result, tmp_path / "press.html", scene=scene, progress=False)
+    export = export_html(
+        result, tmp_path / "press.html", scene=scene, progress=False, mesh_quality=None
+    )
     _, _, commands = page_commands(export.path)
     drawn = {c["path"].rsplit("/", 1)[-1] for c in commands if c["type"] == "set_object"}
     assert {"floor", "table_top", "tool_geom"} <= drawn
@@ -114,3 +116,33 @@ def test_the_replay_draws_the_table_the_tool_and_the_arrow_where_the_contact_act
     scale = tracks[("/meshcat/ctkit/contacts/0", ".scale")]
     force = result.signals["contact_force"][indices[-1], 0]
     assert scale[-1]["value"][1] == pytest.approx(0.01 * np.linalg.norm(force), rel=1e-9)
+
+
+@pytest.mark.parametrize("offset", [0.0, -RADIUS, 0.03])
+def test_a_tool_sits_on_its_frames_z_axis_at_its_offset_and_adds_no_mass(offset: float) -> None:
+    import mujoco  # type: ignore[import-untyped]
+
+    panda = ctkit.load_robot("panda")
+    bare = build_scene(panda, [Floor()])
+    scene = build_scene(panda, [Floor(), Tool("panda_hand_tcp", size=(RADIUS,), offset=offset)])
+    np.testing.assert_allclose(scene.model.body_mass.sum(), bare.model.body_mass.sum(), atol=0)
+    data = mujoco.MjData(scene.model)
+    q = panda.home() + 0.1
+    data.qpos[:7] = q
+    mujoco.mj_forward(scene.model, data)
+    tcp = panda.frame_pose(q, "panda_hand_tcp")
+    centre = tcp.translation + (offset + RADIUS) * tcp.rotation[:, 2]
+    np.testing.assert_allclose(data.geom("tool_geom").xpos, centre, atol=1e-9)
+    assert scene.attached == (("tool_geom", "panda_hand_tcp"),)
+
+
+def test_a_bad_tool_is_refused_naming_it() -> None:
+    panda = ctkit.load_robot("panda")
+    with pytest.raises(ctkit.InvalidParameterError, match=r"tool\.shape"):
+        build_scene(panda, [Tool("panda_hand_tcp", shape="cone")])
+    with pytest.raises(ctkit.InvalidParameterError, match=r"tool\.size"):
+        build_scene(panda, [Tool("panda_hand_tcp", shape="box", size=(0.01,))])
+    with pytest.raises(ctkit.InvalidParameterError, match=r"tool\.mass"):
+        build_scene(panda, [Tool("panda_hand_tcp", mass=-1.0)])
+    with pytest.raises(ctkit.FrameNotFoundError):
+        build_scene(panda, [Tool("panda_hnd")])
