@@ -7,7 +7,7 @@ model, follows a minimum-jerk line of the hand that brings the paddle to the box
 box's centre should be at the target, then holds. MuJoCo simulates the box (a free body), its
 contacts with the paddle and the floor; the replay moves the box from the plant's ``pose:box``
 signal and draws both contact forces where they act. It prints the box's final position error
-and the pushing force.
+and the forces against Coulomb's law.
 
 Run: ``.venv/bin/python examples/mujoco_push_box.py [--quick] [--out DIR]``.
 """
@@ -24,6 +24,7 @@ from ctkit.taskspace import solve_ik
 from ctkit.trajectory import CartesianLine
 
 SIDE, PADDLE = 0.1, (0.02, 0.1, 0.04)  # the box's side, the paddle's extents (x, y, z) [m]
+MASS, MU, GRAVITY = 0.5, 1.0, 9.81  # the box [kg], the floor's friction (MuJoCo's default), g
 
 
 def main() -> None:
@@ -38,7 +39,7 @@ def main() -> None:
         panda,
         [
             Floor(),
-            Box(position=(start_x, 0.0, SIDE / 2), size=(SIDE, SIDE, SIDE), mass=0.5),
+            Box(position=(start_x, 0.0, SIDE / 2), size=(SIDE, SIDE, SIDE), mass=MASS),
             Tool("panda_hand_tcp", shape="box", size=PADDLE),
         ],
     )
@@ -50,7 +51,7 @@ def main() -> None:
     duration = options.duration(3.0, 1.2)
     line = CartesianLine(begin, end, duration - 0.8, rotation=rotation, start_time=0.2)
     q0 = solve_ik(panda, line, [0.0, 1e-3], home, task="pose").q[0]
-    controller = CartesianComputedTorque(panda, 400.0, 40.0, task="pose")
+    controller = CartesianComputedTorque(panda, 1600.0, 80.0, task="pose")
     result = ctkit.simulate(plant, controller, line, duration, q0=q0)
     options.report("mujoco_push_box", result)
     options.replay("mujoco_push_box", result, scene)
@@ -66,10 +67,14 @@ def main() -> None:
     pushing = result.signals["contact_force"][:, 0]
     moving = np.linalg.norm(np.diff(pose[:, :2], axis=0), axis=1) / np.diff(result.t) > 0.01
     if moving.any():
+        mean = pushing[1:][moving].mean(axis=0)
+        floor = result.signals["contact_force"][1:, 1][moving].mean(axis=0)
         print(
-            f"pushing force on the paddle while the box slides: mean "
-            f"{np.array2string(pushing[1:][moving].mean(axis=0), precision=3)} N "
-            f"(Coulomb: μ m g = {1.0 * 0.5 * 9.81:.3f} N against the motion)"
+            f"while the box slides: force on the paddle {np.array2string(mean, precision=3)} N "
+            f"(its friction on the box's face presses the box down by {mean[2]:.3f} N); the "
+            f"floor's friction on the box {np.linalg.norm(floor[:2]):.3f} N against Coulomb's "
+            f"μ (m g + {mean[2]:.3f} N) = {MU * (MASS * GRAVITY + mean[2]):.3f} N, its normal "
+            f"force {floor[2]:.3f} N"
         )
 
 

@@ -146,3 +146,14 @@ def test_a_bad_tool_is_refused_naming_it() -> None:
         build_scene(panda, [Tool("panda_hand_tcp", mass=-1.0)])
     with pytest.raises(ctkit.FrameNotFoundError):
         build_scene(panda, [Tool("panda_hnd")])
+
+
+def test_an_arrow_without_a_contact_point_is_hidden() -> None:
+    from ctkit.viewer.scene import arrow_pose
+
+    hidden = arrow_pose(np.zeros(3), np.full(3, np.nan), 0.01)
+    assert np.isfinite(hidden.pose).all()
+    assert hidden.scale.max() < 1e-6
+    shown = arrow_pose(np.array([0.0, 0.0, 10.0]), np.array([0.3, 0.0, 0.4]), 0.01)
+    np.testing.assert_allclose(shown.pose[:3, 3], [0.3, 0.0, 0.4])
+    np.testing.assert_allclose(shown.scale, [1.0, 0.1, 1.0])
