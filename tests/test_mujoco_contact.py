@@ -153,7 +153,7 @@ def test_an_arrow_without_a_contact_point_is_hidden() -> None:
 
     hidden = arrow_pose(np.zeros(3), np.full(3, np.nan), 0.01)
     assert np.isfinite(hidden.pose).all()
-    assert hidden.scale.max() < 1e-6
+    assert hidden.scale.max() <= 1e-6  # (meshcat refuses a zero scale)
     shown = arrow_pose(np.array([0.0, 0.0, 10.0]), np.array([0.3, 0.0, 0.4]), 0.01)
     np.testing.assert_allclose(shown.pose[:3, 3], [0.3, 0.0, 0.4])
     np.testing.assert_allclose(shown.scale, [1.0, 0.1, 1.0])
