@@ -521,13 +521,13 @@ class RobotModel:
         """
         frame_id = self._ee_id if frame is None else self.frame_id(frame)
         try:
-            return pin.computeFrameJacobian(  # type: ignore[no-any-return]
-                self.model, self._data, q, frame_id, _WORLD_ALIGNED
-            )
+            J = pin.computeFrameJacobian(self.model, self._data, q, frame_id, _WORLD_ALIGNED)
         except (TypeError, ValueError):
-            return pin.computeFrameJacobian(  # type: ignore[no-any-return]
+            J = pin.computeFrameJacobian(
                 self.model, self._data, self._check_q(q), frame_id, _WORLD_ALIGNED
             )
+        # (eigenpy returns a (6, 1) matrix as a (6,) vector: one joint keeps its column)
+        return J if J.ndim == 2 else J.reshape(6, 1)  # type: ignore[no-any-return]
 
     def frame_jacobian_dot(
         self, q: ArrayLike, v: ArrayLike, frame: str | None = None
@@ -542,13 +542,14 @@ class RobotModel:
         # One call: joint Jacobians and their time variation, every frame placement, then J̇ of
         # the frame (the same as those three calls, bit for bit, with one Python crossing)
         try:
-            return pin.frameJacobianTimeVariation(  # type: ignore[no-any-return]
+            dJ = pin.frameJacobianTimeVariation(
                 self.model, self._data, q, v, frame_id, _WORLD_ALIGNED
             )
         except (TypeError, ValueError):
-            return pin.frameJacobianTimeVariation(  # type: ignore[no-any-return]
+            dJ = pin.frameJacobianTimeVariation(
                 self.model, self._data, self._check_q(q), self._check_v(v), frame_id, _WORLD_ALIGNED
             )
+        return dJ if dJ.ndim == 2 else dJ.reshape(6, 1)  # type: ignore[no-any-return]
 
     # ------------------------------------------------------------------ variants
     def with_payload(

@@ -356,3 +356,33 @@ def test_a_model_and_its_variants_pickle_to_the_same_dynamics(panda: RobotModel)
             copy.inverse_dynamics(q, v, a), model.inverse_dynamics(q, v, a)
         )
         assert copy.source == model.source
+
+
+ONE_JOINT_URDF = """<robot name="one">
+  <link name="base"/>
+  <link name="l1"><inertial><mass value="1"/><origin xyz="0.5 0 0"/>
+    <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+    <limit effort="10" velocity="1" lower="-3" upper="3"/></joint>
+  <link name="tip"/>
+  <joint name="jt" type="fixed"><parent link="l1"/><child link="tip"/><origin xyz="1 0 0"/></joint>
+</robot>
+"""
+
+
+def test_a_one_joint_arm_keeps_its_jacobian_column(tmp_path):
+    """One joint: J is (6, 1), not the (6,) vector eigenpy makes of a one-column matrix, and it
+    is the tip's velocity per joint rate (a finite difference of the pose); J̇ likewise."""
+    path = tmp_path / "one.urdf"
+    path.write_text(ONE_JOINT_URDF)
+    robot = ctkit.load_robot(str(path), ee_frame="tip")
+    q, v, h = np.array([0.3]), np.array([2.0]), 1e-6
+    J = robot.frame_jacobian(q)
+    assert J.shape == (6, 1)
+    moved = robot.frame_pose(q + h).translation - robot.frame_pose(q - h).translation
+    np.testing.assert_allclose(J[:3, 0], moved / (2 * h), atol=1e-8)
+    np.testing.assert_allclose(J[3:, 0], [0.0, 0.0, 1.0], atol=1e-12)
+    dJ = robot.frame_jacobian_dot(q, v)
+    assert dJ.shape == (6, 1)
+    step = (robot.frame_jacobian(q + h * v) - robot.frame_jacobian(q - h * v)) / (2 * h)
+    np.testing.assert_allclose(dJ, step, atol=1e-7)
