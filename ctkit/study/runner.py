@@ -1,7 +1,8 @@
 """`run_study`: run a study's batches — here, in local processes or on Dask — saving each one.
 
 The scenarios are split into batches (:meth:`Study.batches`: those sharing the control period, at
-most ``batch_size`` each); a batch is one :func:`ctkit.simulate_batch` call. With a ``directory``
+most ``batch_size`` each); a batch is one :func:`ctkit.simulate_batch` call, with each
+scenario's sensors and delay (:meth:`Study.scenario_sensors`, :meth:`Study.scenario_delay`). With a ``directory``
 every finished batch is written there (``batch-00003.csv``, atomically) next to a
 ``manifest.json`` naming the study's fingerprint, and a rerun of the same study loads the
 finished batches instead of simulating them again: a study interrupted (Ctrl-C, a failure, a lost
@@ -110,6 +111,9 @@ def run_batch(study: Study, indices: Sequence[int], threads: int | None = None) 
             q0s=None if q0 is None else [q0] * len(scenarios),
             disturbances=[float(s["disturbance"]) or None for s in scenarios],
             torque_limit=study.torque_limit,
+            friction=study.friction,
+            sensors=[study.scenario_sensors(i) for i in indices],
+            delay=[study.scenario_delay(i) for i in indices],
             integrator=study.integrator,
             plant_dt=study.plant_dt,
             max_state=study.max_state,

@@ -7,6 +7,19 @@ controller is a factory ``f(setup) -> Controller`` called per scenario with a
 
     Kp = ωn²,    Kd = 2ζωn    (:func:`ctkit.gains.pd_gains`).
 
+The loop as it runs on the bench (:mod:`ctkit.sensing`): ``sensors=``, ``delay=`` and
+``friction=`` are study-wide, as :func:`ctkit.simulate` takes them; the command delay and the
+encoders' bits may instead be swept per scenario (the ``delay`` and ``bits`` axes of
+:data:`~ctkit.study.sweep.BENCH_PARAMETERS`). The noise of a study's sensors is seeded per
+scenario (:func:`scenario_noise_seed`): scenario i draws its noise with the seed
+
+    s_i = SeedSequence((s, i)).generate_state(1)[0]    (s: ``sensors.seed``),
+
+independent streams fixed by the study seed and the scenario's index, so a batch, a worker
+process, Dask and a resumed study all draw the same noise; ``common_noise=True`` gives every
+scenario the stream of s itself instead (common random numbers, as one ``Sensors`` shared by a
+batch: a sweep of delay or bits then compares like with like).
+
 Built in: ``"exact CT"`` (computed torque on the plant itself: the payload known),
 ``"nominal CT"`` (computed torque on the nominal model: the payload unknown, approximate CT),
 ``"nominal CT-PID"`` (the same with integral action, :func:`ctkit.gains.pid_gains` at ωn, ζ, whose
@@ -34,9 +47,13 @@ from ctkit.gains import pd_gains, pid_gains
 from ctkit.identification.estimate import average_inertia
 from ctkit.model import RobotModel
 from ctkit.robots import load_robot
+from ctkit.sensing.encoders import bits_resolution
+from ctkit.sensing.plan import plan_bench
+from ctkit.sensing.sensors import Sensors, as_periods
+from ctkit.sim.friction import FrictionOption, resolve_friction
 from ctkit.sim.spec import resolve_torque_limit as torque_limit_for
 from ctkit.study.fingerprint import describe
-from ctkit.study.sweep import Scenario, complete
+from ctkit.study.sweep import BENCH_PARAMETERS, Scenario, complete
 from ctkit.trajectory import JointReference, Sinusoid
 
 __all__ = [
@@ -47,6 +64,7 @@ __all__ = [
     "exact_ct",
     "nominal_ct",
     "nominal_ct_pid",
+    "scenario_noise_seed",
 ]
 
 
@@ -128,6 +146,15 @@ class Study:
             q0 = q_d(0) − e0 (robots with nq == nv).
         max_state: a scenario stops as diverged when ‖(q, q̇)‖ exceeds this bound.
         batch_size: the most scenarios simulated in lockstep in one batch.
+        friction: the plant's joint friction, as :func:`ctkit.simulate` takes it (``"file"``:
+            the robot file's damping and friction).
+        sensors: the sensors between plant and controller (:class:`ctkit.sensing.Sensors`),
+            ``None``: ideal; its noise is seeded per scenario (see the module), and a scenario's
+            ``bits`` (when not 0) sets its encoders' resolution.
+        delay: the command's delay d [control periods] of every scenario (the ``delay`` axis
+            instead sweeps it).
+        common_noise: every scenario draws the noise of ``sensors.seed`` itself instead of its
+            own seed (see the module).
     """
 
     robot: str
@@ -143,6 +170,10 @@ class Study:
     initial_error: float | Sequence[float] = 0.0
     max_state: float = 1e4
     batch_size: int = 64
+    friction: FrictionOption = "file"
+    sensors: Sensors | None = None
+    delay: int = 0
+    common_noise: bool = False
 
     def __post_init__(self) -> None:
         """Complete and check the scenarios and settings, so that no bad value fails a batch.
@@ -166,6 +197,7 @@ class Study:
         scenarios = [_scenario(index, s) for index, s in enumerate(self.scenarios)]
         if not scenarios:
             raise InvalidParameterError("scenarios", self.scenarios, "a study needs >= 1 scenario")
+        scenarios = _with_bench_axes(scenarios)
         object.__setattr__(self, "scenarios", scenarios)
         require_positive(self.duration, "duration")
         for name, factory in self.controllers.items():
@@ -208,6 +240,60 @@ class Study:
         robot = nominal_robot(self.robot)
         self.initial_position(robot)
         torque_limit_for(self.torque_limit, robot)
+        self._check_bench(robot)
+
+    def _check_bench(self, robot: RobotModel) -> None:
+        """Check ``friction``, ``sensors``, ``delay`` and the bench axes against the robot."""
+        resolve_friction(self.friction, robot, float(self.scenarios[0]["dt"]), 1)
+        if self.sensors is not None and not isinstance(self.sensors, Sensors):
+            raise InvalidParameterError(
+                "sensors", self.sensors, "expected a ctkit.sensing.Sensors(...) or None (ideal)"
+            )
+        object.__setattr__(self, "delay", as_periods(self.delay, "delay"))
+        if not isinstance(self.common_noise, (bool, np.bool_)):
+            raise InvalidParameterError("common_noise", self.common_noise, "expected True or False")
+        swept = self.scenarios[0]
+        if "delay" in swept and self.delay:
+            raise InvalidParameterError(
+                "delay",
+                self.delay,
+                "the scenarios sweep the delay (their delay axis): give it study-wide or as an "
+                "axis, not both",
+            )
+        resolution = self.sensors is not None and bool(np.any(self.sensors.resolution))
+        if resolution and any(int(s.get("bits", 0)) for s in self.scenarios):
+            raise InvalidParameterError(
+                "sensors",
+                self.sensors,
+                "the scenarios set their encoders' bits (the bits axis): give the encoders' "
+                "resolution in sensors= or as the bits axis, not both",
+            )
+        # the sensors' per-joint sizes, and angle sensing on this robot (nq == nv)
+        plan_bench(self.sensors, self.delay, robot.nv, 1, robot.is_euclidean)
+        bits = max(int(s.get("bits", 0)) for s in self.scenarios)
+        if bits:
+            plan_bench(Sensors(bits=bits), 0, robot.nv, 1, robot.is_euclidean)
+
+    def scenario_delay(self, index: int) -> int:
+        """Scenario ``index``'s command delay [control periods]: its ``delay``, or the study's."""
+        return int(self.scenarios[index].get("delay", self.delay))
+
+    def scenario_sensors(self, index: int) -> Sensors | None:
+        """Scenario ``index``'s sensors: the study's, its ``bits``, its noise seed (the module).
+
+        ``None`` when the study has no sensors and the scenario no encoder bits (ideal).
+        """
+        bits = int(self.scenarios[index].get("bits", 0))
+        sensors = self.sensors
+        if sensors is None and not bits:
+            return None
+        base = Sensors() if sensors is None else sensors
+        seed = base.seed
+        if base.noisy and not self.common_noise:
+            seed = scenario_noise_seed(base.seed, index)
+        if not bits and seed == base.seed:
+            return base  # (shared by the scenarios it fits: one noise stream, drawn once)
+        return _rebuilt(base, bits_resolution(bits) if bits else base.resolution, seed)
 
     def initial_position(self, robot: RobotModel) -> FloatArray | None:
         """q0 = q_d(0) − e0, or ``None`` when the initial error is zero (start on the reference).
@@ -235,6 +321,11 @@ class Study:
         callable instance's ``__call__`` and attributes. It does not cover the robot's files, the
         code of library classes and functions a factory calls (ctkit's controllers), nor the
         versions of ctkit, Pinocchio and Python: after changing those, use a new directory.
+
+        The bench's options (``friction``, ``sensors`` with its seed, ``delay``,
+        ``common_noise``) are covered when they differ from their defaults, and the ``delay``
+        and ``bits`` axes as the scenarios' parameters: a study without them has the
+        fingerprint it had before they existed, and resumes its directories.
         """
         description = {
             "robot": self.robot,
@@ -249,6 +340,19 @@ class Study:
             "max_state": self.max_state,
             "batch_size": self.batch_size,
         }
+        bench: dict[str, Any] = {
+            "friction": describe(self.friction) if not _is_file(self.friction) else "file",
+            "sensors": None if self.sensors is None else _describe_sensors(self.sensors),
+            "delay": self.delay,
+            "common_noise": bool(self.common_noise),
+        }
+        defaults: dict[str, Any] = {
+            "friction": "file",
+            "sensors": None,
+            "delay": 0,
+            "common_noise": False,
+        }
+        description.update({k: v for k, v in bench.items() if v != defaults[k]})
         text = json.dumps(description, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -270,6 +374,56 @@ class Study:
             return self.reference
         phase = 0.5 * math.pi * np.arange(robot.nv)
         return Sinusoid(0.1, math.pi, phase=phase, offset=robot.home())
+
+
+def scenario_noise_seed(seed: int, index: int) -> int:
+    """The noise seed of a study's scenario ``index``: SeedSequence((seed, index)) [0] (uint32).
+
+    Args:
+        seed: the study's sensors' seed (an integer >= 0).
+        index: the scenario's index in the study (>= 0).
+    """
+    return int(np.random.SeedSequence((int(seed), int(index))).generate_state(1)[0])
+
+
+_SENSOR_FIELDS = (
+    "resolution",
+    "position_noise",
+    "position_bias",
+    "velocity",
+    "velocity_noise",
+    "velocity_bias",
+    "measurement_delay",
+    "force_noise",
+    "force_bias",
+    "torque_noise",
+    "torque_bias",
+    "seed",
+)  # what a Sensors is made of (its constructor's arguments, the resolution on the joint)
+
+
+def _rebuilt(sensors: Sensors, resolution: FloatArray, seed: int) -> Sensors:
+    """A copy of ``sensors`` with another joint resolution [rad] and noise seed."""
+    given = {name: getattr(sensors, name) for name in _SENSOR_FIELDS}
+    given.update(resolution=resolution, seed=seed)
+    return Sensors(**given)
+
+
+def _describe_sensors(sensors: Sensors) -> Any:
+    """The fingerprint's description of a study's sensors (without their cached noise)."""
+    return {name: describe(getattr(sensors, name)) for name in _SENSOR_FIELDS}
+
+
+def _is_file(friction: object) -> bool:
+    return isinstance(friction, str) and friction == "file"
+
+
+def _with_bench_axes(scenarios: list[Scenario]) -> list[Scenario]:
+    """Every scenario with the bench parameters any of them states (at their defaults there)."""
+    axes = [name for name in BENCH_PARAMETERS if any(name in s for s in scenarios)]
+    if not axes:
+        return scenarios
+    return [complete({**{name: BENCH_PARAMETERS[name] for name in axes}, **s}) for s in scenarios]
 
 
 @lru_cache(maxsize=8)

@@ -19,6 +19,19 @@ name                      meaning                                               
 
 The plant (the truth) carries the payload, scale and perturbation; the nominal model (what a
 controller such as nominal CT knows) is the robot as loaded.
+
+Two more parameters, of the loop as it runs on the bench (:mod:`ctkit.sensing`), are
+:data:`BENCH_PARAMETERS`: a scenario has them only when the study sweeps them (a study whose
+scenarios state one gets it in every scenario, at its default where not stated), so that a study
+without them keeps its columns and its fingerprint:
+
+========================  ====================================================  ===========
+name                      meaning                                               default
+========================  ====================================================  ===========
+``delay``                 the command's delay d [control periods]               0
+``bits``                  joint encoders of this many bits, r = 2π / 2^bits;    0
+                          0: the study's ``sensors`` as given
+========================  ====================================================  ===========
 """
 
 from __future__ import annotations
@@ -32,7 +45,7 @@ import numpy as np
 
 from ctkit.exceptions import InvalidParameterError
 
-__all__ = ["PARAMETERS", "complete", "grid", "random_sample"]
+__all__ = ["BENCH_PARAMETERS", "PARAMETERS", "complete", "grid", "random_sample"]
 
 ParameterValue = float | int | str
 Scenario = dict[str, ParameterValue]
@@ -50,6 +63,12 @@ PARAMETERS: Mapping[str, ParameterValue] = {
 }
 """The study parameters and their defaults: a scenario states only the ones it changes."""
 
+BENCH_PARAMETERS: Mapping[str, ParameterValue] = {"delay": 0, "bits": 0}
+"""The bench's parameters and their defaults: in a scenario only when its study sweeps them."""
+
+_INTEGERS = ("seed", "delay", "bits")  # parameters whose values are whole numbers
+_MOST_BITS = 64  # an encoder's bits per revolution: 1-64, as ctkit.sensing.Sensors takes them
+
 
 # The valid range of each numeric parameter: (lowest, whether the lowest is allowed, unit).
 _RANGES: Mapping[str, tuple[float, bool, str]] = {
@@ -61,15 +80,19 @@ _RANGES: Mapping[str, tuple[float, bool, str]] = {
     "seed": (0.0, True, "-"),
     "dt": (0.0, False, "s"),
     "disturbance": (-math.inf, False, "N·m"),
+    "delay": (0.0, True, "control periods"),
+    "bits": (0.0, True, "bits"),
 }
 
 
 def complete(scenario: Mapping[str, Any]) -> Scenario:
     """A scenario with every parameter: the given values over the defaults of :data:`PARAMETERS`.
 
-    Numbers may be Python or numpy scalars; ``seed`` must be an integer (or an integer-valued
-    float), the others finite and within their range: ``payload``, ``perturbation`` and ``seed``
-    >= 0, ``omega_n``, ``zeta``, ``inertia_scale`` and ``dt`` > 0.
+    Numbers may be Python or numpy scalars; ``seed``, ``delay`` and ``bits`` must be integers
+    (or integer-valued floats), the others finite and within their range: ``payload``,
+    ``perturbation``, ``seed`` and ``delay`` >= 0, ``bits`` 0–64, ``omega_n``, ``zeta``,
+    ``inertia_scale`` and ``dt`` > 0. The :data:`BENCH_PARAMETERS` the scenario states follow
+    the others, in that mapping's order.
 
     Raises:
         InvalidParameterError: not a mapping, an unknown parameter name, a value of the wrong type
@@ -81,20 +104,23 @@ def complete(scenario: Mapping[str, Any]) -> Scenario:
             scenario,
             "expected a mapping of parameter names to values (as grid or random_sample give)",
         )
-    unknown = sorted(set(scenario) - set(PARAMETERS))
+    unknown = sorted(set(scenario) - set(PARAMETERS) - set(BENCH_PARAMETERS))
     if unknown:
         raise InvalidParameterError(
-            "scenario", unknown, f"unknown parameter(s); valid names are {sorted(PARAMETERS)}"
+            "scenario",
+            unknown,
+            f"unknown parameter(s); valid names are {sorted({**PARAMETERS, **BENCH_PARAMETERS})}",
         )
     full: Scenario = dict(PARAMETERS)
+    full.update({name: BENCH_PARAMETERS[name] for name in BENCH_PARAMETERS if name in scenario})
     for name, value in scenario.items():
         full[name] = _value(name, value)
     return full
 
 
 def _value(name: str, value: Any) -> ParameterValue:
-    """One parameter's value, checked and converted (str, int for ``seed``, float otherwise)."""
-    if isinstance(PARAMETERS[name], str):
+    """One parameter's value, checked and converted (str, int for the integers, float otherwise)."""
+    if isinstance({**PARAMETERS, **BENCH_PARAMETERS}[name], str):
         if not isinstance(value, str):
             raise InvalidParameterError(name, value, "expected a name (str)")
         return value
@@ -106,9 +132,14 @@ def _value(name: str, value: Any) -> ParameterValue:
         raise InvalidParameterError(name, value, "must be finite (no NaN or inf)")
     if number < lowest or (number == lowest and not allowed):
         raise InvalidParameterError(name, value, f"must be {'>=' if allowed else '>'} 0 [{unit}]")
-    if name == "seed":
+    if name in _INTEGERS:
         if not number.is_integer():
-            raise InvalidParameterError(name, value, "a seed is an integer")
+            what = {"seed": "a seed", "delay": "a delay in control periods", "bits": "bits"}
+            raise InvalidParameterError(name, value, f"{what[name]} is an integer")
+        if name == "bits" and number > _MOST_BITS:
+            raise InvalidParameterError(
+                name, value, f"an encoder has 1–{_MOST_BITS} bits per revolution (0: none)"
+            )
         return int(value) if isinstance(value, (int, np.integer)) else int(number)
     return number
 
