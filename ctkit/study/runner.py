@@ -2,9 +2,9 @@
 
 The scenarios are split into batches (:meth:`Study.batches`: those sharing the control period, at
 most ``batch_size`` each); a batch is one :func:`ctkit.simulate_batch` call, with each
-scenario's sensors and delay (:meth:`Study.scenario_sensors`, :meth:`Study.scenario_delay`). With a ``directory``
-every finished batch is written there (``batch-00003.csv``, atomically) next to a
-``manifest.json`` naming the study's fingerprint, and a rerun of the same study loads the
+scenario's sensors and delay (:meth:`Study.scenario_sensors`, :meth:`Study.scenario_delay`).
+With a ``directory`` every finished batch is written there (``batch-00003.csv``, atomically)
+next to a ``manifest.json`` naming the study's fingerprint, and a rerun of the same study loads the
 finished batches instead of simulating them again: a study interrupted (Ctrl-C, a failure, a lost
 Dask worker) resumes where it stopped. The directory is owned by one run at a time, its files
 are checksummed, and its rows are streamed to disk (:mod:`ctkit.study.store`).
