@@ -21,6 +21,7 @@ from ctkit import InvalidParameterError, ShapeError
 from ctkit.controllers import ComputedTorque, Controller
 from ctkit.gains import pd_gains
 from ctkit.sensing import LowPassDifference, Sensors
+from ctkit.sim import compiled
 from ctkit.study import (
     ScenarioSetup,
     Study,
@@ -160,6 +161,19 @@ def test_study_wide_delay_and_friction_reach_the_runs():
     rows_equal(table, results)
     plain = quick(bench_study(scenarios=grid(payload=[0.0, 0.5]), sensors=None))
     assert plain["rms_error"][0] != table["rms_error"][0]  # the delay and friction acted
+
+
+@pytest.mark.skipif(not compiled.kernel_status().available, reason="the compiled kernel")
+def test_the_compiled_kernel_runs_a_bench_study_with_the_same_noise_as_the_python_loop():
+    study = bench_study()
+    with compiled.engine("compiled"):  # refused if a scenario could not take the kernel
+        kernel = quick(study)
+    with compiled.engine("python"):
+        python = quick(study)
+    np.testing.assert_array_equal(kernel["scenario"], python["scenario"])
+    for name in ("rms_error", "max_abs_error", "rms_torque", "peak_torque"):
+        np.testing.assert_allclose(kernel[name], python[name], rtol=1e-12, atol=1e-15)
+    assert len(set(kernel["rms_error"])) == 4  # the four scenarios differ
 
 
 # ------------------------------------------------------------------------------ resume

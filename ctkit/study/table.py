@@ -55,6 +55,7 @@ _UNITS = {
     "omega_n": "rad/s",
     "dt": "s",
     "disturbance": "N·m",
+    "delay": "control periods",
 }
 
 
