@@ -163,6 +163,18 @@ def test_study_wide_delay_and_friction_reach_the_runs():
     assert plain["rms_error"][0] != table["rms_error"][0]  # the delay and friction acted
 
 
+def test_a_delay_axis_of_one_value_is_the_study_wide_delay_and_unstated_axes_take_defaults():
+    axis = bench_study(scenarios=grid(delay=[2]), sensors=None)
+    wide = bench_study(scenarios=grid(), sensors=None, delay=2)
+    assert axis.scenario_delay(0) == wide.scenario_delay(0) == 2
+    assert quick(axis)["rms_error"][0] == quick(wide)["rms_error"][0]
+    mixed = bench_study(scenarios=[{"delay": 1}, {"payload": 0.5}], sensors=None)
+    assert mixed.scenarios[1]["delay"] == 0  # the axis in every scenario, at its default
+    assert "bits" not in mixed.scenarios[1]
+    assert list(mixed.scenarios[0]) == list(mixed.scenarios[1])  # one column order
+    assert mixed.scenario_sensors(0) is None  # no sensors and no bits: ideal
+
+
 @pytest.mark.skipif(not compiled.kernel_status().available, reason="the compiled kernel")
 def test_the_compiled_kernel_runs_a_bench_study_with_the_same_noise_as_the_python_loop():
     study = bench_study()
