@@ -341,7 +341,7 @@ class Study:
             "batch_size": self.batch_size,
         }
         bench: dict[str, Any] = {
-            "friction": describe(self.friction) if not _is_file(self.friction) else "file",
+            "friction": describe(self.friction),
             "sensors": None if self.sensors is None else _describe_sensors(self.sensors),
             "delay": self.delay,
             "common_noise": bool(self.common_noise),
@@ -412,10 +412,6 @@ def _rebuilt(sensors: Sensors, resolution: FloatArray, seed: int) -> Sensors:
 def _describe_sensors(sensors: Sensors) -> Any:
     """The fingerprint's description of a study's sensors (without their cached noise)."""
     return {name: describe(getattr(sensors, name)) for name in _SENSOR_FIELDS}
-
-
-def _is_file(friction: object) -> bool:
-    return isinstance(friction, str) and friction == "file"
 
 
 def _with_bench_axes(scenarios: list[Scenario]) -> list[Scenario]:
