@@ -105,6 +105,24 @@ def force_projector(directions: ArrayLike | None) -> FloatArray:
     return np.asarray(basis @ basis.T)
 
 
+def _unexertable_force(jacobian: FloatArray, force: FloatArray) -> FloatArray | None:
+    """The part of ``force`` ``(3,)`` [N] outside the range of J_p ``(3, nv)``, or ``None``.
+
+    F − U Uᵀ F with U the left singular vectors of J_p whose singular values exceed 1e-9 times
+    the largest: a force whose J_pᵀ F is zero however large (a planar arm's force normal to its
+    plane). ``None`` when that part is below 1e-9 max(1, ‖F‖) [N].
+    """
+    basis, singular, _ = np.linalg.svd(jacobian, full_matrices=False)
+    if singular.size == 0 or not singular.max() > 0.0:
+        kept = np.zeros((3, 0))
+    else:
+        kept = basis[:, singular > 1e-9 * singular.max()]
+    outside = force - kept @ (kept.T @ force)
+    if np.linalg.norm(outside) > 1e-9 * max(1.0, float(np.linalg.norm(force))):
+        return np.asarray(outside)
+    return None
+
+
 class DirectForceControl(ForceSensing, Controller):
     """Direct force control τ = J_pᵀ F_c + ĝ(q) − K_v q̇ with a PI loop on the measured force.
 
@@ -239,10 +257,26 @@ class DirectForceControl(ForceSensing, Controller):
 
         Raises:
             InvalidParameterError: the sampled joint damping is unstable at the run's period,
-                dt λ_max(M̂⁻¹(q0) K_v) >= 2 (known once :meth:`prepare` gave the period).
+                dt λ_max(M̂⁻¹(q0) K_v) >= 2 (known once :meth:`prepare` gave the period), or F_d
+                has a component the arm cannot exert at q0 (outside the range of J_p(q0), e.g.
+                out of a planar arm's plane: no torque produces it, and the loop would wait on
+                it silently).
         """
+        q_start = np.asarray(q0, dtype=np.float64)
+        # (reshaped: a 1-DoF model's frame_jacobian comes back (6,), not (6, 1))
+        jacobian = np.reshape(self.model.frame_jacobian(q_start, self.frame)[:3], (3, self.nv))
+        unreachable = _unexertable_force(jacobian, self.force)
+        if unreachable is not None:
+            raise InvalidParameterError(
+                "force",
+                self.force.tolist(),
+                f"has the component {np.round(unreachable, 6).tolist()} N that the arm cannot "
+                f"exert at q0 (outside the range of the frame's Jacobian J_p: no joint torque "
+                f"produces it); give F_d in the directions the arm can push (a planar arm: its "
+                f"plane)",
+            )
         if self._dt is not None:
-            mass = self._unchecked.mass_matrix(np.asarray(q0, dtype=np.float64))
+            mass = self._unchecked.mass_matrix(q_start)
             rate = float(np.linalg.eigvals(np.linalg.solve(mass, self.damping.matrix)).real.max())
             if rate * self._dt >= 2.0:
                 raise InvalidParameterError(
