@@ -20,6 +20,7 @@ from ctkit.controllers import (
     HybridForceMotion,
     JointTorqueLoop,
 )
+from ctkit.exceptions import InvalidParameterError
 from ctkit.gains import torque_loop_gains
 from ctkit.taskspace import ContactPlane
 from ctkit.trajectory import CartesianLine, SetPoint
@@ -146,12 +147,8 @@ def test_sea_torque_loop_run_converges_to_the_rigid_run_as_the_springs_stiffen(l
     the rigid joint with the shaped motor inertia B/(1 + K_τ) on M's diagonal.
     """
     motor, shaping = 0.25, 4.0
-    rigid = press(
-        lab,
-        direct_law(lab),
-        floor,
-        actuator=SeriesElasticActuator(np.inf, 0.0, motor / (1.0 + shaping), 0.0, dof=2),
-    )
+    rigid_motor = SeriesElasticActuator(np.inf, 0.0, motor / (1.0 + shaping), 0.0, dof=2)
+    rigid = press(lab, direct_law(lab), floor, actuator=rigid_motor)
     deviations = []
     for stiffness in (1e3, 4e3):
         sea = SeriesElasticActuator(stiffness, 0.0, motor, 0.0, dof=2)
@@ -159,9 +156,20 @@ def test_sea_torque_loop_run_converges_to_the_rigid_run_as_the_springs_stiffen(l
         gains = torque_loop_gains(np.full(2, stiffness), np.full(2, motor), np.full(2, omega), 0.7)
         np.testing.assert_allclose(gains.gain, shaping)
         loop = JointTorqueLoop(direct_law(lab), sea, gains.gain, gains.derivative)
+        np.testing.assert_allclose(loop.rigid_equivalent()[0], rigid_motor.motor_inertia)
         result = press(lab, loop, floor, actuator=sea)
         assert normal_force(result)[-1] == pytest.approx(TARGET, abs=1e-3)
         deviations.append(float(np.abs(result.q - rigid.q).max()))
     assert normal_force(rigid)[-1] == pytest.approx(TARGET, abs=1e-3)
     # measured 4.2e-3 and 1.2e-3 rad: ×3.4 smaller for ×4 stiffer springs
     assert deviations[1] < deviations[0] / 2.5
+
+
+def test_direct_force_refuses_a_force_out_of_the_planar_arms_plane(lab, floor):
+    """F_d along y (normal to the arm's x-z plane): J_pᵀ F_d = 0, no torque exerts it."""
+    law = DirectForceControl(lab, [0.0, 3.0, -TARGET], damping=5.0)
+    with pytest.raises(InvalidParameterError, match="cannot exert at q0"):
+        press(lab, law, floor, 0.01)
+    # in the plane, the default P = I runs: the y loop sees e_y = 0 throughout
+    force = normal_force(press(lab, DirectForceControl(lab, [0.0, 0.0, -TARGET]), floor))
+    assert force[-1] == pytest.approx(TARGET, abs=1e-3)
