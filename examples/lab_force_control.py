@@ -21,9 +21,10 @@ N·s/m, normal +z). Each controller makes the tip press on it with f_d = 10 N:
    measured normal force along z, computed torque (K_p = 400 1/s², K_d = 40 1/s) along x on a 20
    cm minimum-jerk line along the floor that starts at t = 0.5 s.
 
-It prints each run's force regulation error (the final value and the RMS over the window after
-the impact transient) and the hybrid run's tangential tracking error; the figure shows the
-normal force of every run and the hybrid run's tangential error.
+The full run adds kinds 2 and 3 on the SEA arm too (the task-space law's τ the desired torque
+of the same torque loops as in 1). It prints each run's force regulation error (the final value
+and the RMS over the window after the impact transient) and the hybrid runs' tangential tracking
+error; the figure shows the normal force of every run and the hybrid runs' tangential error.
 
 Run: ``.venv/bin/python examples/lab_force_control.py [--quick] [--out DIR]``.
 """
@@ -42,10 +43,11 @@ from ctkit.controllers import (
     DirectForceControl,
     HybridForceMotion,
     JointTorqueLoop,
+    TaskController,
 )
-from ctkit.gains import torque_loop_gains
+from ctkit.gains import TorqueLoopGains, torque_loop_gains
 from ctkit.plotting import new_figure, save_figure
-from ctkit.taskspace import ContactPlane
+from ctkit.taskspace import ContactPlane, solve_ik
 from ctkit.trajectory import CartesianLine, SetPoint
 
 Q0 = np.array([-0.8, 1.4])  # [rad]
@@ -73,6 +75,29 @@ def direct_force_law(arm: ctkit.RobotModel, ki: float) -> DirectForceControl:
         hold_stiffness=HOLD_K,
         hold_damping=HOLD_D,
         force_limit=30.0,
+    )
+
+
+def sea_task_run(
+    lab: ctkit.RobotModel,
+    law: TaskController,
+    path: CartesianLine,
+    duration: float,
+    floor: ContactPlane,
+    sea: SeriesElasticActuator,
+    loop: TorqueLoopGains,
+) -> SimulationResult:
+    """A task-space law's run on the SEA arm, its τ the desired torque of the torque loops.
+
+    ``simulate`` takes a Cartesian reference only for a task controller itself, not wrapped in
+    :class:`~ctkit.controllers.JointTorqueLoop`: the run gets the joint reference of the path's
+    IK, which carries the path for the wrapped law (as ``simulate`` would make it).
+    """
+    times = np.arange(0.0, duration + 5e-4, 1e-3)
+    reference = solve_ik(lab, path, times, Q0, task="planar").reference
+    controller = JointTorqueLoop(law, sea, loop.gain, loop.derivative)
+    return ctkit.simulate(
+        lab, controller, reference, duration, q0=Q0, contact=floor, friction=None, actuator=sea
     )
 
 
@@ -134,6 +159,10 @@ def main() -> None:
     impedance = CartesianImpedance(lab, IMPEDANCE_K, IMPEDANCE_D, task="planar")
     result = ctkit.simulate(lab, impedance, approach, duration, q0=Q0, contact=floor, friction=None)
     runs.append((f"impedance (δ_d = {1e3 * depth:.0f} mm)", result, 0.0))
+    if not options.quick:  # (the elastic runs of kinds 2 and 3: not in the quick mode)
+        law = CartesianImpedance(lab, IMPEDANCE_K, IMPEDANCE_D, task="planar")
+        result = sea_task_run(lab, law, approach, duration, floor, sea, loop)
+        runs.append((f"impedance, SEA (δ_d = {1e3 * depth:.0f} mm)", result, 0.0))
 
     # 3. hybrid force/position: force along z, motion along x
     length = options.duration(0.2, 0.05)
@@ -149,6 +178,10 @@ def main() -> None:
         lab, hybrid_law, stroke, hybrid_duration, q0=Q0, contact=floor, friction=None
     )
     runs.append((f"hybrid ({1e2 * length:g} cm stroke)", hybrid, 0.0))
+    if not options.quick:
+        law = HybridForceMotion(lab, 400.0, 40.0, TARGET, (0.0, 0.0, 1.0), task="planar")
+        result = sea_task_run(lab, law, stroke, hybrid_duration, floor, sea, loop)
+        runs.append((f"hybrid, SEA ({1e2 * length:g} cm stroke)", result, 0.0))
 
     print(
         f"force regulation on the floor (f_d = {TARGET:g} N; RMS over t >= {after:g} s, after the"
@@ -161,13 +194,17 @@ def main() -> None:
     for label, result, predicted in runs:
         touch, peak, final, rms = force_rows(result, after)
         print(f"{label:<32}{touch:>15.3f}{peak:>12.3f}{final:>19.5f}{predicted:>17.5f}{rms:>17.5f}")
-    window = hybrid.t >= after - 1e-12
-    tangential = (hybrid.signals["x_ref"] - hybrid.signals["x"])[:, 0]  # planar: (x, z)
-    print(
-        f"hybrid tangential tracking error (t >= {after:g} s): RMS "
-        f"{1e3 * np.sqrt(np.mean(tangential[window] ** 2)):.4f} mm, max "
-        f"{1e3 * np.abs(tangential[window]).max():.4f} mm"
-    )
+    hybrids = [(label, result) for label, result, _ in runs if label.startswith("hybrid")]
+    tangential = {}
+    for label, result in hybrids:
+        window = result.t >= after - 1e-12
+        error = (result.signals["x_ref"] - result.signals["x"])[:, 0]  # planar task: (x, z)
+        tangential[label] = error
+        print(
+            f"{label}: tangential tracking error (t >= {after:g} s) RMS "
+            f"{1e3 * np.sqrt(np.mean(error[window] ** 2)):.4f} mm, max "
+            f"{1e3 * np.abs(error[window]).max():.4f} mm"
+        )
 
     figure = new_figure(9.0, 6.0)
     force_axis, track_axis = figure.subplots(2, 1, sharex=True)
@@ -178,8 +215,10 @@ def main() -> None:
     force_axis.set_ylim(0.0, 2.5 * TARGET)
     force_axis.legend(fontsize=7, loc="upper right")
     force_axis.set_title("lab arm on a compliant floor: direct force, impedance, hybrid")
-    track_axis.plot(hybrid.t, 1e3 * tangential, color="C6")
+    for label, result in hybrids:
+        track_axis.plot(result.t, 1e3 * tangential[label], label=label, lw=1.0)
     track_axis.set_ylabel("hybrid x_ref − x [mm]")
+    track_axis.legend(fontsize=7, loc="lower right")
     track_axis.set_xlabel("t [s]")
     print(f"figure: {save_figure(figure, options.out / 'lab_force_control.png')}")
 
