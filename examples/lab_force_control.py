@@ -160,8 +160,8 @@ def main() -> None:
     result = ctkit.simulate(lab, impedance, approach, duration, q0=Q0, contact=floor, friction=None)
     runs.append((f"impedance (δ_d = {1e3 * depth:.0f} mm)", result, 0.0))
     if not options.quick:  # (the elastic runs of kinds 2 and 3: not in the quick mode)
-        law = CartesianImpedance(lab, IMPEDANCE_K, IMPEDANCE_D, task="planar")
-        result = sea_task_run(lab, law, approach, duration, floor, sea, loop)
+        elastic_impedance = CartesianImpedance(lab, IMPEDANCE_K, IMPEDANCE_D, task="planar")
+        result = sea_task_run(lab, elastic_impedance, approach, duration, floor, sea, loop)
         runs.append((f"impedance, SEA (δ_d = {1e3 * depth:.0f} mm)", result, 0.0))
 
     # 3. hybrid force/position: force along z, motion along x
@@ -179,8 +179,8 @@ def main() -> None:
     )
     runs.append((f"hybrid ({1e2 * length:g} cm stroke)", hybrid, 0.0))
     if not options.quick:
-        law = HybridForceMotion(lab, 400.0, 40.0, TARGET, (0.0, 0.0, 1.0), task="planar")
-        result = sea_task_run(lab, law, stroke, hybrid_duration, floor, sea, loop)
+        elastic_hybrid = HybridForceMotion(lab, 400.0, 40.0, TARGET, (0.0, 0.0, 1.0), task="planar")
+        result = sea_task_run(lab, elastic_hybrid, stroke, hybrid_duration, floor, sea, loop)
         runs.append((f"hybrid, SEA ({1e2 * length:g} cm stroke)", result, 0.0))
 
     print(
