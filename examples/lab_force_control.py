@@ -47,7 +47,7 @@ from ctkit.controllers import (
 )
 from ctkit.gains import TorqueLoopGains, torque_loop_gains
 from ctkit.plotting import new_figure, save_figure
-from ctkit.taskspace import ContactPlane, solve_ik
+from ctkit.taskspace import ContactPlane
 from ctkit.trajectory import CartesianLine, SetPoint
 
 Q0 = np.array([-0.8, 1.4])  # [rad]
@@ -89,15 +89,12 @@ def sea_task_run(
 ) -> SimulationResult:
     """A task-space law's run on the SEA arm, its τ the desired torque of the torque loops.
 
-    ``simulate`` takes a Cartesian reference only for a task controller itself, not wrapped in
-    :class:`~ctkit.controllers.JointTorqueLoop`: the run gets the joint reference of the path's
-    IK, which carries the path for the wrapped law (as ``simulate`` would make it).
+    ``simulate`` takes the Cartesian path for the law wrapped in
+    :class:`~ctkit.controllers.JointTorqueLoop` as for the law itself.
     """
-    times = np.arange(0.0, duration + 5e-4, 1e-3)
-    reference = solve_ik(lab, path, times, Q0, task="planar").reference
     controller = JointTorqueLoop(law, sea, loop.gain, loop.derivative)
     return ctkit.simulate(
-        lab, controller, reference, duration, q0=Q0, contact=floor, friction=None, actuator=sea
+        lab, controller, path, duration, q0=Q0, contact=floor, friction=None, actuator=sea
     )
 
 

@@ -173,3 +173,41 @@ def test_direct_force_refuses_a_force_out_of_the_planar_arms_plane(lab, floor):
     # in the plane, the default P = I runs: the y loop sees e_y = 0 throughout
     force = normal_force(press(lab, DirectForceControl(lab, [0.0, 0.0, -TARGET]), floor))
     assert force[-1] == pytest.approx(TARGET, abs=1e-3)
+
+
+def test_a_wrapped_task_controller_takes_the_cartesian_reference_as_it_would_itself(lab, floor):
+    """JointTorqueLoop(CartesianImpedance) on the SEA arm: simulate solves the path's IK for the
+    wrapped law (the run equals the one given that IK's joint reference, bit for bit), and the
+    Cartesian signals are the law's; a joint reference for the wrapped law is refused."""
+    from ctkit.sim.task_run import task_controller
+    from ctkit.taskspace import solve_ik
+
+    tip = lab.frame_pose(Q0).translation
+    path = CartesianLine(tip, [tip[0], 0.0, floor.point[2] - 0.02], 0.2)
+    sea = SeriesElasticActuator(2e3, 5.0, 0.25, 0.1, dof=lab.nv)
+    loop = torque_loop_gains(
+        np.full(2, 2e3),
+        np.full(2, 0.25),
+        np.full(2, 200.0),
+        0.7,
+        motor_damping=0.1,
+        spring_damping=5.0,
+    )
+
+    def wrapped() -> JointTorqueLoop:
+        law = CartesianImpedance(lab, 500.0, 60.0, task="planar")
+        return JointTorqueLoop(law, sea, loop.gain, loop.derivative)
+
+    controller = wrapped()
+    assert task_controller(controller) is controller.controller
+    assert task_controller(JointTorqueLoop(direct_law(lab), sea, loop.gain)) is None
+    options = {"q0": Q0, "contact": floor, "friction": None, "actuator": sea}
+    by_path = ctkit.simulate(lab, controller, path, 0.3, **options)
+    times = np.arange(by_path.t.size) * 1e-3
+    ik = solve_ik(lab, path, times, Q0, task="planar").reference
+    by_ik = ctkit.simulate(lab, wrapped(), ik, 0.3, **options)
+    np.testing.assert_array_equal(by_path.q, by_ik.q)
+    assert "x" in by_path.signals
+    assert "x_ref" in by_path.signals
+    with pytest.raises(InvalidParameterError, match="Cartesian reference"):
+        ctkit.simulate(lab, wrapped(), SetPoint(Q0), 0.1, **options)

@@ -42,7 +42,7 @@ from ctkit.taskspace.task import FrameTask
 from ctkit.trajectory import CartesianReference, JointReference
 from ctkit.trajectory.so3 import orientation_error
 
-__all__ = ["TaskRun", "prepare_task_run"]
+__all__ = ["TaskRun", "prepare_task_run", "task_controller"]
 
 DisturbanceInput = float | ArrayLike | Callable[[float, FloatArray, FloatArray], ArrayLike] | None
 
@@ -85,6 +85,20 @@ class TaskRun:
         return out
 
 
+def task_controller(controller: Controller) -> TaskController | None:
+    """The task-space controller that ``controller`` is or wraps, else ``None``.
+
+    A wrapper (:class:`~ctkit.controllers.JointTorqueLoop` around a Cartesian impedance, say)
+    holds the controller it wraps as ``.controller``; the run's Cartesian reference and task are
+    that controller's.
+    """
+    seen: Controller | None = controller
+    while seen is not None and not isinstance(seen, TaskController):
+        inner = getattr(seen, "controller", None)
+        seen = inner if isinstance(inner, Controller) and inner is not seen else None
+    return seen
+
+
 def prepare_task_run(
     plant: RobotModel,
     controller: Controller,
@@ -101,8 +115,9 @@ def prepare_task_run(
         InvalidParameterError: a joint controller was given a Cartesian reference (solve the IK
             first), a task controller a joint reference, or ``contact`` is not a contact model.
     """
+    tasked = task_controller(controller)
     if isinstance(reference, CartesianReference):
-        if not isinstance(controller, TaskController):
+        if tasked is None:
             raise InvalidParameterError(
                 "reference",
                 repr(reference),
@@ -110,7 +125,7 @@ def prepare_task_run(
                 f"into a joint one with ctkit.ik.solve_ik(robot, reference, times, q0) and pass "
                 f"its .reference, or use a task-space controller",
             )
-        task = controller.task
+        task = tasked.task
         steps = max(2, round(duration / dt) + 1)
         start = plant.home() if q0 is None else as_vector(q0, plant.nq, "q0", broadcast=False)
         solution = solve_ik(
@@ -123,7 +138,7 @@ def prepare_task_run(
             reference, disturbance, FrameTask(plant, reference.task.kind, reference.task.frame)
         )
         run.cartesian = reference.cartesian
-    elif isinstance(controller, TaskController):
+    elif tasked is not None:
         raise InvalidParameterError(
             "reference",
             repr(reference),
