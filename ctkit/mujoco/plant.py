@@ -153,6 +153,7 @@ class MujocoPlant(EnginePlant):
         self._pairs = [
             (self._body(a, "contacts"), self._body(b, "contacts")) for a, b in self.contacts
         ]
+        self._spares: list[tuple[Any, Any]] = []  # a finished run's (model, MjData): new_data
 
     # ------------------------------------------------------------------ building
     def _file_spec(self, path: str) -> Any:
@@ -310,6 +311,25 @@ class MujocoPlant(EnginePlant):
             if int(getattr(self._mujoco.mjtIntegrator, f"mjINT_{name.upper()}")) == value
         )
 
+    def new_data(self) -> Any:
+        """A ``mujoco.MjData`` of :attr:`mj_model` at the model's defaults, for a new run.
+
+        The last finished run's data, reset by ``mj_resetData`` (the state a new ``MjData``
+        has), when it is of this model; else a new one. A new one allocates MuJoCo's arena
+        (13 MB and ~0.8 ms for the Panda: 1.6 µs a step of a 0.5 s run), which a run of ctkit's
+        loop pays before its first step. At most one is kept; a run gives its data back when
+        its signals are taken (:meth:`MujocoRun.signals`, the end of its result).
+        """
+        m = self.mj_model
+        try:
+            model, data = self._spares.pop()  # (atomic: two runs never share one)
+        except IndexError:
+            return self._mujoco.MjData(m)
+        if model is not m:
+            return self._mujoco.MjData(m)
+        self._mujoco.mj_resetData(m, data)
+        return data
+
     def substeps(self, dt: float) -> int:
         """The MuJoCo steps n in a control period ``dt`` [s], dt = n h.
 
@@ -397,7 +417,8 @@ class MujocoRun(EngineTerm):
         mujoco = plant._mujoco
         self.plant = plant
         self._mujoco = mujoco
-        self.data = mujoco.MjData(plant.mj_model)
+        self.data = plant.new_data()
+        self._given_back = False
         self.data.qpos[plant.qpos_index] = q0
         self.data.qvel[plant.dof_index] = v0
         self.integrator = f"mujoco:{plant.integrator}"
@@ -464,15 +485,21 @@ class MujocoRun(EngineTerm):
         return np.asarray(self._pair_forces().sum(axis=0))
 
     def stepper(self, dt: float, n_sub: int) -> Stepper:
-        """MuJoCo's step over one period: write (q, q̇, τ), ``mj_step`` n times, read (q, q̇)."""
+        """MuJoCo's step over one period: write (q, q̇, τ), ``mj_step`` n times, read (q, q̇).
+
+        The loops hand each period the state the last one returned: those arrays, unchanged,
+        are what ``qpos`` and ``qvel`` already hold, so they are written only when they are other
+        arrays (the first period, a batch's rows).
+        """
         mujoco, m, d = self._mujoco, self.plant.mj_model, self.data
         qi: NDArray[np.intp] | slice = _as_slice(self.plant.qpos_index)
         di: NDArray[np.intp] | slice = _as_slice(self.plant.dof_index)
         qpos, qvel, applied = d.qpos, d.qvel, d.qfrc_applied
-        counts, bad = d.warning.number, self._bad
+        warnings = d.warning.number[self._bad]  # (a view: the instability warnings' counts)
         mj_step, mj_forward = mujoco.mj_step, mujoco.mj_forward
         self._dt = dt
         records, rk4 = self.records, self._rk4
+        last: list[FloatArray | None] = [None, None]  # the (q, q̇) the last period returned
 
         def step(
             t: float,
@@ -482,11 +509,13 @@ class MujocoRun(EngineTerm):
             tau: FloatArray,
             u: FloatArray | None = None,
         ) -> tuple[FloatArray, FloatArray, FloatArray]:
-            qpos[qi] = q
-            qvel[di] = v
+            if q is not last[0]:
+                qpos[qi] = q
+            if v is not last[1]:
+                qvel[di] = v
             applied[di] = tau
             d.time = t
-            before = counts[bad].tobytes()
+            before = warnings.tobytes()
             if records:
                 k = round(t / dt)
                 if rk4:
@@ -500,13 +529,15 @@ class MujocoRun(EngineTerm):
                         mj_step(m, d, n_sub - 1)
             else:
                 mj_step(m, d, n_sub)
-            if counts[bad].tobytes() != before:
+            if warnings.tobytes() != before:
+                last[:] = None, None
                 raise StateBoundError(
                     t + dt,
                     "MuJoCo found the state unstable (qpos, qvel or qacc not finite or beyond "
                     "1e10) and reset it; the run before is kept",
                 )
-            return qpos[qi].copy(), qvel[di].copy(), x
+            q_next, v_next = last[0], last[1] = qpos[qi].copy(), qvel[di].copy()
+            return q_next, v_next, x
 
         return step
 
@@ -520,7 +551,11 @@ class MujocoRun(EngineTerm):
         self._record(count - 1)
 
     def signals(self, samples: Samples) -> dict[str, FloatArray]:
-        """``contact_force`` ``(n, P, 3)`` [N], ``site_force``/``site_torque`` ``(n, 3)``."""
+        """``contact_force`` ``(n, P, 3)`` [N], ``site_force``/``site_torque`` ``(n, 3)``.
+
+        The end of the run: its ``MjData`` goes back to the plant for the next run
+        (:meth:`MujocoPlant.new_data`), once.
+        """
         n = samples.t.size
         self.finish(n, samples.u)
         out: dict[str, FloatArray] = {}
@@ -529,6 +564,9 @@ class MujocoRun(EngineTerm):
         if self._site is not None:
             out["site_force"] = self._site[:n, :3].copy()
             out["site_torque"] = self._site[:n, 3:].copy()
+        if not self._given_back and not self.plant._spares:  # (the run is over)
+            self._given_back = True
+            self.plant._spares.append((self.plant.mj_model, self.data))
         return out
 
     def kernel_support(self) -> str | None:
