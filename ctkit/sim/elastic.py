@@ -212,7 +212,7 @@ class ElasticJoints(Term):
         """
         if x is None:
             raise InvalidParameterError("x", x, "the elastic joints' force needs their state")
-        both = np.concatenate((x, q, v, tau), axis=-1) @ self._joint
+        both = np.concatenate((x, q, v, tau), axis=-1).dot(self._joint)  # (@'s gemv, faster)
         self._stage = (x, q, v, both)
         return np.asarray(both[..., : self.nv])
 

@@ -619,6 +619,12 @@ class Plant:
             for term, (a, b) in zip(self.stateful, self.state_columns, strict=True)
         ]
 
+    @property
+    def rates(self) -> Callable[[float, FloatArray, FloatArray, States, FloatArray], States]:
+        """:meth:`state_rates`, or the only stateful term's own ``rate`` (the steppers bind it)."""
+        stateful = self.stateful
+        return stateful[0].rate if len(stateful) == 1 else self.state_rates
+
     def state_rates(
         self, t: float, q: FloatArray, v: FloatArray, x: States, u: FloatArray
     ) -> States:

@@ -126,13 +126,16 @@ def rk4_period(
     h: float,
     u: FloatArray | None = None,
     rates: StateRate | None = None,
+    flat: bool = False,
 ) -> tuple[FloatArray, FloatArray, States]:
     """(q, v, x) after ``n_sub`` classical RK4 steps of ``h`` [s] from time ``t`` [s].
 
     ``tau`` is the held net joint torque [N·m]; with terms that carry state the four stages
     carry (q, v, x) together, ẋ = ``rates(t, q, v, x, u)`` under the held input ``u``. The two
     cases are one scheme; the first is written without the state arithmetic because it is the
-    simulator's hot path.
+    simulator's hot path. ``flat``: q ⊕ δ = q + δ and one scenario (``(n,)`` arrays), so the
+    stages with state run on s = (x, q, q̇) as one array, ṡ = (ẋ, q̇, q̈): the same sums, entry by
+    entry (bit for bit), in a third of the array operations (:func:`_rk4_flat`).
     """
     half, sixth = 0.5 * h, h / 6.0
     if rates is None:  # the hot path: the four stages on (q, v) alone
@@ -149,6 +152,8 @@ def rk4_period(
             v = v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
         return q, v, x
     held = tau if u is None else u
+    if flat:
+        return _rk4_flat(acc, rates, t, q, v, x, tau, held, n_sub, h)
     for i in range(n_sub):
         ts = t + i * h
         a1, d1 = acc(ts, q, v, tau, x), rates(ts, q, v, x, held)
@@ -162,6 +167,42 @@ def rk4_period(
         v = v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
         x = x + sixth * (d1 + 2.0 * (d2 + d3) + d4)
     return q, v, x
+
+
+def _rk4_flat(
+    acc: Acceleration,
+    rates: StateRate,
+    t: float,
+    q: FloatArray,
+    v: FloatArray,
+    x: FloatArray,
+    tau: FloatArray,
+    held: FloatArray,
+    n_sub: int,
+    h: float,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """:func:`rk4_period` with state on s = (x, q, q̇) ``(n_x + nq + nv,)`` (q ⊕ δ = q + δ).
+
+    s_2 = s + h/2 ṡ_1, s_3 = s + h/2 ṡ_2, s_4 = s + h ṡ_3, s ← s + h/6 (ṡ_1 + 2 (ṡ_2 + ṡ_3) + ṡ_4)
+    with ṡ_i = (ẋ_i, q̇_i, q̈_i): entry by entry the operations of the three separate updates.
+    """
+    half, sixth = 0.5 * h, h / 6.0
+    a, b = x.shape[-1], x.shape[-1] + q.shape[-1]
+
+    def rate(ts: float, s: FloatArray) -> FloatArray:
+        x, q, v = s[:a], s[a:b], s[b:]  # (each stage's arrays: the terms see the same objects)
+        acceleration = acc(ts, q, v, tau, x)
+        return np.concatenate((rates(ts, q, v, x, held), v, acceleration))
+
+    s = np.concatenate((x, q, v))
+    for i in range(n_sub):
+        ts = t + i * h
+        f1 = rate(ts, s)
+        f2 = rate(ts + half, s + half * f1)
+        f3 = rate(ts + half, s + half * f2)
+        f4 = rate(ts + h, s + h * f3)
+        s = s + sixth * (f1 + 2.0 * (f2 + f3) + f4)
+    return s[a:b], s[b:], s[:a]
 
 
 def adaptive_period(
@@ -290,7 +331,7 @@ def make_stepper(
     """
     acc, plus = plant.acceleration, plant.plus
     stateful = bool(plant.stateful)
-    rates = plant.state_rates if stateful else None
+    rates = plant.rates if stateful else None
     engine = next((term for term in plant.terms if isinstance(term, EngineTerm)), None)
     if engine is not None:
         step: _Inner = engine.stepper(dt, n_sub)
@@ -331,7 +372,8 @@ def make_stepper(
             from ctkit.sim.spec import check_substeps
 
             check_substeps(n, "actuator", "a DCMotor with L/R this small (try .reduced())", dt)
-        step = functools.partial(rk4_period, acc, plus, n_sub=n, h=dt / n, rates=rates)
+        flat = stateful and plant.is_euclidean and plant.x0.ndim == 1
+        step = functools.partial(rk4_period, acc, plus, n_sub=n, h=dt / n, rates=rates, flat=flat)
     to_torque = plant.input_torque
     if to_torque is None:  # (the held input is the joint torque: the stepper itself)
         return step
