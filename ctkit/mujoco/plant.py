@@ -495,7 +495,10 @@ class MujocoRun(EngineTerm):
         qi: NDArray[np.intp] | slice = _as_slice(self.plant.qpos_index)
         di: NDArray[np.intp] | slice = _as_slice(self.plant.dof_index)
         qpos, qvel, applied = d.qpos, d.qvel, d.qfrc_applied
-        warnings = d.warning.number[self._bad]  # (a view: the instability warnings' counts)
+        # the instability warnings' counts (a view): only mj_step's checks raise them, and a
+        # step that does ends the run, so each step compares them with their value now
+        warnings = d.warning.number[self._bad]
+        seen = warnings.tobytes()
         mj_step, mj_forward = mujoco.mj_step, mujoco.mj_forward
         self._dt = dt
         records, rk4 = self.records, self._rk4
@@ -515,7 +518,6 @@ class MujocoRun(EngineTerm):
                 qvel[di] = v
             applied[di] = tau
             d.time = t
-            before = warnings.tobytes()
             if records:
                 k = round(t / dt)
                 if rk4:
@@ -529,7 +531,7 @@ class MujocoRun(EngineTerm):
                         mj_step(m, d, n_sub - 1)
             else:
                 mj_step(m, d, n_sub)
-            if warnings.tobytes() != before:
+            if warnings.tobytes() != seen:
                 last[:] = None, None
                 raise StateBoundError(
                     t + dt,

@@ -28,6 +28,7 @@ from :func:`ctkit.sim.steppers.make_stepper`, and the result from
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -287,7 +288,7 @@ def run(
     joints = tuple(spec.plant.dof_names)
     state_log, q_log, v_log = logs.state, logs.q, logs.v
     tau_cmd_log, tau_log = logs.tau_cmd, logs.tau
-    max_state_sq = spec.max_state_sq
+    max_state_sq, inf = spec.max_state_sq, math.inf
     signal_logs: list[tuple[str, FloatArray]] = []
     signal_dict: dict[str, FloatArray] = {}
     q, v = spec.q0, spec.v0
@@ -363,8 +364,9 @@ def run(
             if x_log is not None:
                 x_log[k] = x
             count = k + 1
-            if not finite_command(tau_cmd):  # (logged whole, then refused: never applied)
-                raise _NonFiniteCommandError
+            # finite_command's dot product, inline (it settles the rare u·u = inf or NaN)
+            if not tau_cmd.dot(tau_cmd) < inf and not finite_command(tau_cmd):
+                raise _NonFiniteCommandError  # (logged whole, then refused: never applied)
             if on_sample is not None:
                 on_sample(t, q, v)
             if k == last:
