@@ -212,9 +212,9 @@ class ElasticJoints(Term):
         """
         if x is None:
             raise InvalidParameterError("x", x, "the elastic joints' force needs their state")
-        both = np.concatenate((x, q, v, tau), axis=-1).dot(self._joint)  # (@'s gemv, faster)
+        both: FloatArray = np.concatenate((x, q, v, tau), axis=-1).dot(self._joint)  # (@'s gemv)
         self._stage = (x, q, v, both)
-        return np.asarray(both[..., : self.nv])
+        return both[..., : self.nv]
 
     def initial_state(self, lead: tuple[int, ...]) -> FloatArray:
         """x(0) = (q(0), q̇(0)) on the elastic joints: the springs relaxed."""
@@ -235,8 +235,9 @@ class ElasticJoints(Term):
             state = np.concatenate((x, q, v), axis=-1) @ self._joint[: self._width, self.nv :]
         held = self._held
         if held is None or held[0] is not u:
-            held = self._held = (u, u @ self._input)
-        return np.asarray(state + held[1])
+            held = self._held = (u, u.dot(self._input))  # (@'s gemv)
+        out: FloatArray = state + held[1]
+        return out
 
     def euler_state(
         self, t: float, q: FloatArray, v: FloatArray, x: FloatArray, u: FloatArray, h: float

@@ -710,7 +710,17 @@ def _chain(
             return forward_dynamics(q, v, tau)
 
         return stateless
-    whole = len(stateful) == 1  # (one stateful term: the states are its own)
+    if len(stateful) == 1:  # (one stateful term: the states are its own, handed whole)
+        owned = tuple((term.apply, term.has_state) for term in acting)
+
+        def with_own_states(
+            t: float, q: FloatArray, v: FloatArray, tau: FloatArray, x: States
+        ) -> FloatArray:
+            for apply, own in owned:
+                tau = apply(t, q, v, x if own else None, tau)
+            return forward_dynamics(q, v, tau)
+
+        return with_own_states
     pairs = tuple(
         (term.apply, None if slot < 0 else slice(*columns[slot]))
         for term, slot in zip(acting, slots, strict=True)
@@ -720,7 +730,7 @@ def _chain(
         t: float, q: FloatArray, v: FloatArray, tau: FloatArray, x: States
     ) -> FloatArray:
         for apply, part in pairs:
-            tau = apply(t, q, v, None if part is None else x if whole else x[..., part], tau)
+            tau = apply(t, q, v, None if part is None else x[..., part], tau)
         return forward_dynamics(q, v, tau)
 
     return with_states

@@ -126,16 +126,14 @@ def rk4_period(
     h: float,
     u: FloatArray | None = None,
     rates: StateRate | None = None,
-    flat: bool = False,
 ) -> tuple[FloatArray, FloatArray, States]:
     """(q, v, x) after ``n_sub`` classical RK4 steps of ``h`` [s] from time ``t`` [s].
 
     ``tau`` is the held net joint torque [N·m]; with terms that carry state the four stages
     carry (q, v, x) together, ẋ = ``rates(t, q, v, x, u)`` under the held input ``u``. The two
     cases are one scheme; the first is written without the state arithmetic because it is the
-    simulator's hot path. ``flat``: q ⊕ δ = q + δ and one scenario (``(n,)`` arrays), so the
-    stages with state run on s = (x, q, q̇) as one array, ṡ = (ẋ, q̇, q̈): the same sums, entry by
-    entry (bit for bit), in a third of the array operations (:func:`_rk4_flat`).
+    simulator's hot path. With state, q ⊕ δ = q + δ and one scenario (``(n,)`` arrays),
+    :func:`make_stepper` takes ``_rk4_flat``, the same sums in fewer array operations.
     """
     half, sixth = 0.5 * h, h / 6.0
     if rates is None:  # the hot path: the four stages on (q, v) alone
@@ -152,8 +150,6 @@ def rk4_period(
             v = v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
         return q, v, x
     held = tau if u is None else u
-    if flat:
-        return _rk4_flat(acc, rates, t, q, v, x, tau, held, n_sub, h)
     for i in range(n_sub):
         ts = t + i * h
         a1, d1 = acc(ts, q, v, tau, x), rates(ts, q, v, x, held)
@@ -177,32 +173,42 @@ def _rk4_flat(
     v: FloatArray,
     x: FloatArray,
     tau: FloatArray,
-    held: FloatArray,
     n_sub: int,
     h: float,
+    u: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """:func:`rk4_period` with state on s = (x, q, q̇) ``(n_x + nq + nv,)`` (q ⊕ δ = q + δ).
+    """:func:`rk4_period` with state, on s = (x, q, q̇) ``(n_x + nq + nv,)`` as one array.
 
-    s_2 = s + h/2 ṡ_1, s_3 = s + h/2 ṡ_2, s_4 = s + h ṡ_3, s ← s + h/6 (ṡ_1 + 2 (ṡ_2 + ṡ_3) + ṡ_4)
-    with ṡ_i = (ẋ_i, q̇_i, q̈_i): entry by entry the operations of the three separate updates.
+    For one scenario of a plant with q ⊕ δ = q + δ: s_2 = s + h/2 ṡ_1, s_3 = s + h/2 ṡ_2,
+    s_4 = s + h ṡ_3, s ← s + h/6 (ṡ_1 + 2 (ṡ_2 + ṡ_3) + ṡ_4) with ṡ_i = (ẋ_i, q̇_i, q̈_i) are,
+    entry by entry, the operations of :func:`rk4_period`'s three updates (bit for bit), in a third
+    of the array operations.
     """
+    held = tau if u is None else u
     half, sixth = 0.5 * h, h / 6.0
     a, b = x.shape[-1], x.shape[-1] + q.shape[-1]
-
-    def rate(ts: float, s: FloatArray) -> FloatArray:
-        x, q, v = s[:a], s[a:b], s[b:]  # (each stage's arrays: the terms see the same objects)
-        acceleration = acc(ts, q, v, tau, x)
-        return np.concatenate((rates(ts, q, v, x, held), v, acceleration))
-
     s = np.concatenate((x, q, v))
+    # each stage's x, q, q̇ are views of its s, handed to acc, then to rates (which reuses what
+    # acc's terms computed at the same objects); a stage's ṡ = (ẋ, q̇, q̈)
     for i in range(n_sub):
         ts = t + i * h
-        f1 = rate(ts, s)
-        f2 = rate(ts + half, s + half * f1)
-        f3 = rate(ts + half, s + half * f2)
-        f4 = rate(ts + h, s + h * f3)
+        a1 = acc(ts, q, v, tau, x)
+        f1 = np.concatenate((rates(ts, q, v, x, held), v, a1))
+        s2 = s + half * f1
+        x2, q2, v2 = s2[:a], s2[a:b], s2[b:]
+        a2 = acc(ts + half, q2, v2, tau, x2)
+        f2 = np.concatenate((rates(ts + half, q2, v2, x2, held), v2, a2))
+        s3 = s + half * f2
+        x3, q3, v3 = s3[:a], s3[a:b], s3[b:]
+        a3 = acc(ts + half, q3, v3, tau, x3)
+        f3 = np.concatenate((rates(ts + half, q3, v3, x3, held), v3, a3))
+        s4 = s + h * f3
+        x4, q4, v4 = s4[:a], s4[a:b], s4[b:]
+        a4 = acc(ts + h, q4, v4, tau, x4)
+        f4 = np.concatenate((rates(ts + h, q4, v4, x4, held), v4, a4))
         s = s + sixth * (f1 + 2.0 * (f2 + f3) + f4)
-    return s[a:b], s[b:], s[:a]
+        x, q, v = s[:a], s[a:b], s[b:]
+    return q, v, x
 
 
 def adaptive_period(
@@ -372,8 +378,10 @@ def make_stepper(
             from ctkit.sim.spec import check_substeps
 
             check_substeps(n, "actuator", "a DCMotor with L/R this small (try .reduced())", dt)
-        flat = stateful and plant.is_euclidean and plant.x0.ndim == 1
-        step = functools.partial(rk4_period, acc, plus, n_sub=n, h=dt / n, rates=rates, flat=flat)
+        if rates is not None and plant.is_euclidean and plant.x0.ndim == 1:
+            step = functools.partial(_rk4_flat, acc, rates, n_sub=n, h=dt / n)
+        else:
+            step = functools.partial(rk4_period, acc, plus, n_sub=n, h=dt / n, rates=rates)
     to_torque = plant.input_torque
     if to_torque is None:  # (the held input is the joint torque: the stepper itself)
         return step
