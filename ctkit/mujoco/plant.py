@@ -37,9 +37,10 @@ period, or a period that is not a whole number of timesteps; the options of ctki
 
 from __future__ import annotations
 
+import functools
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -503,6 +504,7 @@ class MujocoRun(EngineTerm):
         self._dt = dt
         records, rk4 = self.records, self._rk4
         last: list[FloatArray | None] = [None, None]  # the (q, q̇) the last period returned
+        read_q, read_v = _reader(qpos, qi), _reader(qvel, di)
 
         def step(
             t: float,
@@ -538,7 +540,7 @@ class MujocoRun(EngineTerm):
                     "MuJoCo found the state unstable (qpos, qvel or qacc not finite or beyond "
                     "1e10) and reset it; the run before is kept",
                 )
-            q_next, v_next = last[0], last[1] = qpos[qi].copy(), qvel[di].copy()
+            q_next, v_next = last[0], last[1] = read_q(), read_v()
             return q_next, v_next, x
 
         return step
@@ -592,6 +594,13 @@ def _as_slice(index: NDArray[np.intp]) -> NDArray[np.intp] | slice:
     if np.array_equal(index, np.arange(start, start + index.size)):
         return slice(start, start + index.size)
     return index
+
+
+def _reader(values: FloatArray, index: NDArray[np.intp] | slice) -> Callable[[], FloatArray]:
+    """A function returning a copy of ``values[index]`` (of a view held, for a slice)."""
+    if isinstance(index, slice):
+        return values[index].copy
+    return functools.partial(values.__getitem__, index)  # (an index array's read copies)
 
 
 class MujocoBatch(EngineTerm):
