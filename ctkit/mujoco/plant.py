@@ -503,7 +503,8 @@ class MujocoRun(EngineTerm):
         mj_step, mj_forward = mujoco.mj_step, mujoco.mj_forward
         self._dt = dt
         records, rk4 = self.records, self._rk4
-        last: list[FloatArray | None] = [None, None]  # the (q, q̇) the last period returned
+        last_q: FloatArray | None = None  # the (q, q̇) the last period returned
+        last_v: FloatArray | None = None
         read_q, read_v = _reader(qpos, qi), _reader(qvel, di)
 
         def step(
@@ -514,9 +515,10 @@ class MujocoRun(EngineTerm):
             tau: FloatArray,
             u: FloatArray | None = None,
         ) -> tuple[FloatArray, FloatArray, FloatArray]:
-            if q is not last[0]:
+            nonlocal last_q, last_v
+            if q is not last_q:
                 qpos[qi] = q
-            if v is not last[1]:
+            if v is not last_v:
                 qvel[di] = v
             applied[di] = tau
             d.time = t
@@ -534,14 +536,14 @@ class MujocoRun(EngineTerm):
             else:
                 mj_step(m, d, n_sub)
             if warnings.tobytes() != seen:
-                last[:] = None, None
+                last_q = last_v = None
                 raise StateBoundError(
                     t + dt,
                     "MuJoCo found the state unstable (qpos, qvel or qacc not finite or beyond "
                     "1e10) and reset it; the run before is kept",
                 )
-            q_next, v_next = last[0], last[1] = read_q(), read_v()
-            return q_next, v_next, x
+            last_q, last_v = read_q(), read_v()
+            return last_q, last_v, x
 
         return step
 
