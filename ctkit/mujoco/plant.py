@@ -46,9 +46,10 @@ period, or a period that is not a whole number of timesteps; the options of ctki
 
 from __future__ import annotations
 
+import functools
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -189,6 +190,7 @@ class MujocoPlant(EnginePlant):
             if int(m.jnt_type[j]) == free and int(m.body_parentid[m.jnt_bodyid[j]]) == 0
         ]
         self.free_bodies = [m.body(b).name for b in self._free]
+        self._spares: list[tuple[Any, Any]] = []  # a finished run's (model, MjData): new_data
 
     # ------------------------------------------------------------------ building
     def _file_spec(self, path: str) -> Any:
@@ -346,6 +348,25 @@ class MujocoPlant(EnginePlant):
             if int(getattr(self._mujoco.mjtIntegrator, f"mjINT_{name.upper()}")) == value
         )
 
+    def new_data(self) -> Any:
+        """A ``mujoco.MjData`` of :attr:`mj_model` at the model's defaults, for a new run.
+
+        The last finished run's data, reset by ``mj_resetData`` (the state a new ``MjData``
+        has), when it is of this model; else a new one. A new one allocates MuJoCo's arena
+        (13 MB and ~0.8 ms for the Panda: 1.6 µs a step of a 0.5 s run), which a run of ctkit's
+        loop pays before its first step. At most one is kept; a run gives its data back when
+        its signals are taken (:meth:`MujocoRun.signals`, the end of its result).
+        """
+        m = self.mj_model
+        try:
+            model, data = self._spares.pop()  # (atomic: two runs never share one)
+        except IndexError:
+            return self._mujoco.MjData(m)
+        if model is not m:
+            return self._mujoco.MjData(m)
+        self._mujoco.mj_resetData(m, data)
+        return data
+
     def substeps(self, dt: float) -> int:
         """The MuJoCo steps n in a control period ``dt`` [s], dt = n h.
 
@@ -433,7 +454,8 @@ class MujocoRun(EngineTerm):
         mujoco = plant._mujoco
         self.plant = plant
         self._mujoco = mujoco
-        self.data = mujoco.MjData(plant.mj_model)
+        self.data = plant.new_data()
+        self._given_back = False
         self.data.qpos[plant.qpos_index] = q0
         self.data.qvel[plant.dof_index] = v0
         self.integrator = f"mujoco:{plant.integrator}"
@@ -520,15 +542,26 @@ class MujocoRun(EngineTerm):
         return np.asarray(self._pair_contacts()[0].sum(axis=0))
 
     def stepper(self, dt: float, n_sub: int) -> Stepper:
-        """MuJoCo's step over one period: write (q, q̇, τ), ``mj_step`` n times, read (q, q̇)."""
+        """MuJoCo's step over one period: write (q, q̇, τ), ``mj_step`` n times, read (q, q̇).
+
+        The loops hand each period the state the last one returned: those arrays, unchanged,
+        are what ``qpos`` and ``qvel`` already hold, so they are written only when they are other
+        arrays (the first period, a batch's rows).
+        """
         mujoco, m, d = self._mujoco, self.plant.mj_model, self.data
         qi: NDArray[np.intp] | slice = _as_slice(self.plant.qpos_index)
         di: NDArray[np.intp] | slice = _as_slice(self.plant.dof_index)
         qpos, qvel, applied = d.qpos, d.qvel, d.qfrc_applied
-        counts, bad = d.warning.number, self._bad
+        # the instability warnings' counts (a view): only mj_step's checks raise them, and a
+        # step that does ends the run, so each step compares them with their value now
+        warnings = d.warning.number[self._bad]
+        seen = warnings.tobytes()
         mj_step, mj_forward = mujoco.mj_step, mujoco.mj_forward
         self._dt = dt
         records, rk4 = self.records, self._rk4
+        last_q: FloatArray | None = None  # the (q, q̇) the last period returned
+        last_v: FloatArray | None = None
+        read_q, read_v = _reader(qpos, qi), _reader(qvel, di)
 
         def step(
             t: float,
@@ -538,11 +571,13 @@ class MujocoRun(EngineTerm):
             tau: FloatArray,
             u: FloatArray | None = None,
         ) -> tuple[FloatArray, FloatArray, FloatArray]:
-            qpos[qi] = q
-            qvel[di] = v
+            nonlocal last_q, last_v
+            if q is not last_q:
+                qpos[qi] = q
+            if v is not last_v:
+                qvel[di] = v
             applied[di] = tau
             d.time = t
-            before = counts[bad].tobytes()
             if records:
                 k = round(t / dt)
                 if rk4:
@@ -556,13 +591,15 @@ class MujocoRun(EngineTerm):
                         mj_step(m, d, n_sub - 1)
             else:
                 mj_step(m, d, n_sub)
-            if counts[bad].tobytes() != before:
+            if warnings.tobytes() != seen:
+                last_q = last_v = None
                 raise StateBoundError(
                     t + dt,
                     "MuJoCo found the state unstable (qpos, qvel or qacc not finite or beyond "
                     "1e10) and reset it; the run before is kept",
                 )
-            return qpos[qi].copy(), qvel[di].copy(), x
+            last_q, last_v = read_q(), read_v()
+            return last_q, last_v, x
 
         return step
 
@@ -579,7 +616,8 @@ class MujocoRun(EngineTerm):
         """The run's signals (see the module).
 
         ``contact_force``/``contact_point`` ``(n, P, 3)`` [N, m], ``pose:<body>`` ``(n, 7)``,
-        ``site_force``/``site_torque`` ``(n, 3)`` [N, N·m].
+        ``site_force``/``site_torque`` ``(n, 3)`` [N, N·m]. The end of the run: its ``MjData``
+        goes back to the plant for the next run (:meth:`MujocoPlant.new_data`), once.
         """
         n = samples.t.size
         self.finish(n, samples.u)
@@ -595,6 +633,9 @@ class MujocoRun(EngineTerm):
         if self._site is not None:
             out["site_force"] = self._site[:n, :3].copy()
             out["site_torque"] = self._site[:n, 3:].copy()
+        if not self._given_back and not self.plant._spares:  # (the run is over)
+            self._given_back = True
+            self.plant._spares.append((self.plant.mj_model, self.data))
         return out
 
     def kernel_support(self) -> str | None:
@@ -618,6 +659,13 @@ def _as_slice(index: NDArray[np.intp]) -> NDArray[np.intp] | slice:
     if np.array_equal(index, np.arange(start, start + index.size)):
         return slice(start, start + index.size)
     return index
+
+
+def _reader(values: FloatArray, index: NDArray[np.intp] | slice) -> Callable[[], FloatArray]:
+    """A function returning a copy of ``values[index]`` (of a view held, for a slice)."""
+    if isinstance(index, slice):
+        return values[index].copy
+    return functools.partial(values.__getitem__, index)  # (an index array's read copies)
 
 
 class MujocoBatch(EngineTerm):
