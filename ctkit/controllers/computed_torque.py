@@ -936,9 +936,9 @@ def plain_law_reason(controller: object, path: LawPath) -> str | None:
         type(outer) is not PIDOuterLoop
         or type(pid) is not PIDKernel
         or outer.acceleration != pid.acceleration
-        or _replaced_methods(pid)
-        or _replaced_methods(controller)
-        or (estimate is not None and _replaced_methods(estimate))
+        or replaced_methods(pid)
+        or replaced_methods(controller)
+        or (estimate is not None and replaced_methods(estimate))
     ):
         return "a method of the controller, its outer loop or its model was replaced"
     if estimate is not None and law.scale is None:
@@ -968,7 +968,7 @@ def _methods(kind: type) -> frozenset[str]:
     return names
 
 
-def _replaced_methods(obj: object) -> bool:
+def replaced_methods(obj: object) -> bool:
     """Whether an instance attribute of ``obj`` shadows a method of its class."""
     return not _methods(type(obj)).isdisjoint(vars(obj))
 

@@ -27,6 +27,7 @@ size set by ε and the model error, and e the band divided by Λ.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -34,16 +35,51 @@ from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, as_vector
 from ctkit.controllers.base import Controller
+from ctkit.controllers.computed_torque import replaced_methods
 from ctkit.controllers.sliding_surface import SlidingSurface
 from ctkit.exceptions import InvalidParameterError
 from ctkit.gains import Gain
-from ctkit.identification.estimate import DynamicsModel, as_estimate
+from ctkit.identification.estimate import DynamicsModel, ModelEstimate, as_estimate
 from ctkit.trajectory import JointSample
 
-__all__ = ["SlidingMode", "Switching"]
+__all__ = ["SLIDING_SIGNALS", "SlidingLaw", "SlidingMode", "Switching", "sliding_law_reason"]
 
 Switching = Literal["sign", "sat", "tanh"]
 _SWITCHING = ("sign", "sat", "tanh")
+SLIDING_SIGNALS: tuple[str, ...] = ("s",)
+"""The signals sliding mode logs: the sliding variable s [rad/s]."""
+
+
+@dataclass(frozen=True, slots=True)
+class SlidingLaw:
+    """A sliding-mode controller's whole law, as data: what the compiled kernel computes it from.
+
+    τ = (α_M M(q)) q̈_s + (α_C C(q, q̇)) q̇_s + α_g g(q) + K φ(s),  s = ė + Λe,
+    q̇_s = q̇_d + Λe,  q̈_s = q̈_d + Λė,  e = q_d ⊖ q,
+
+    with M, C, g of the estimate's model and α its factors. Produced by :meth:`SlidingMode.law`;
+    read by the compiled kernel's scenario builder (:mod:`ctkit.sim.compiled`);
+    :func:`sliding_law_reason` is its gate. Its arrays are read-only copies.
+
+    Attributes:
+        nv: the number of joints.
+        estimate: the controller's model estimate (M̂, Ĉ, ĝ and its factors α_M, α_C, α_g).
+        euclidean: e = q_d − q (``False``: q_d ⊖ q on the estimate's configuration manifold).
+        lam: Λ [1/s], ``(nv,)`` diagonal or ``(nv, nv)``.
+        k: K [N·m], same forms.
+        switching: φ: ``"sign"``, ``"sat"`` or ``"tanh"``.
+        width: the boundary-layer width ε ``(nv,)`` [rad/s], ``None`` for ``"sign"``.
+        signals: the signals the controller logs.
+    """
+
+    nv: int
+    estimate: ModelEstimate
+    euclidean: bool
+    lam: FloatArray
+    k: FloatArray
+    switching: Switching
+    width: FloatArray | None
+    signals: tuple[str, ...]
 
 
 class SlidingMode(Controller):
@@ -96,6 +132,7 @@ class SlidingMode(Controller):
         self.switching = switching
         self.width = _width(switching, width, self.nv)
         self._switch = _switching_function(switching, self.width)
+        self._built = (switching, self.width)  # (what _switch computes: sliding_law_reason)
         self._s = np.zeros(self.nv)
 
     def __repr__(self) -> str:
@@ -115,6 +152,72 @@ class SlidingMode(Controller):
     def signals(self) -> dict[str, FloatArray]:
         """The sliding variable s at the current sample."""
         return {"s": self._s}
+
+    def law(self) -> SlidingLaw:
+        """The whole law as data (:class:`SlidingLaw`)."""
+        return SlidingLaw(
+            nv=self.nv,
+            estimate=self.estimate,
+            euclidean=self.model.is_euclidean,
+            lam=_gain_values(self.surface.lam),
+            k=_gain_values(self.k),
+            switching=self.switching,
+            width=None if self.width is None else _read_only(self.width),
+            signals=tuple(self.signal_names),
+        )
+
+    def load_state(self, s: FloatArray) -> None:
+        """Stand where another loop left the law: s [rad/s] at its last sample ``(nv,)``."""
+        self._s = np.array(s, dtype=np.float64)
+
+
+def sliding_law_reason(controller: object, path: str = "the compiled kernel") -> str | None:
+    """Why ``controller`` is not a sliding-mode law that ``path`` computes (``None``: it is).
+
+    The gate of the fast path, as :func:`~ctkit.controllers.computed_torque.plain_law_reason`
+    is the CT-like family's: the exact class :class:`SlidingMode`, its exact
+    :class:`SlidingSurface`, gains and :class:`~ctkit.ModelEstimate` (any factors), no method
+    replaced on any of them, the switching function its ``switching`` names, and the signals
+    :data:`SLIDING_SIGNALS`.
+
+    Args:
+        controller: any controller.
+        path: the fast path, for messages.
+    """
+    kind = type(controller)
+    if kind is not SlidingMode or not isinstance(controller, SlidingMode):
+        return f"the controller {kind.__name__} is not one of the classes {path} computes"
+    surface, estimate = controller.surface, controller.estimate
+    if type(estimate) is not ModelEstimate:
+        return "a subclassed ModelEstimate"
+    parts = (controller, surface, estimate)  # (a Gain has slots: nothing to replace)
+    if (
+        type(surface) is not SlidingSurface
+        or type(controller.k) is not Gain
+        or type(surface.lam) is not Gain
+        or any(replaced_methods(part) for part in parts)
+    ):
+        return (
+            "a method of the controller, its sliding surface, its gains or its model was replaced"
+        )
+    switching, width = controller._built
+    if controller.switching != switching or controller.width is not width:
+        return "the controller's switching function was changed after it was built"
+    if tuple(controller.signal_names) != SLIDING_SIGNALS:
+        return "the controller logs other signals"
+    return None
+
+
+def _gain_values(gain: Gain) -> FloatArray:
+    """K as the kernel takes it: its diagonal ``(nv,)`` when it is one, else its matrix."""
+    return _read_only(gain.diagonal if gain.diagonal is not None else gain.matrix)
+
+
+def _read_only(values: FloatArray) -> FloatArray:
+    """A read-only copy of ``values``."""
+    copy = np.array(values, dtype=np.float64)
+    copy.setflags(write=False)
+    return copy
 
 
 def _width(switching: str, width: ArrayLike | None, nv: int) -> FloatArray | None:

@@ -28,11 +28,16 @@ The kernel implements
   signals ``q_measured``, ``v_measured`` and ``joint_torque_measured``;
 * the logs ``q``, ``v``, ``tau``, ``tau_cmd`` and the signals ``integral_error`` and ``a_cmd``,
   divergence with the run so far, a controller's non-finite command refused (before the torque
-  limit) and named, Ctrl-C with the samples so far.
+  limit) and named, Ctrl-C with the samples so far;
+* the sliding-mode family (:class:`~ctkit.controllers.SlidingMode`, every switching function
+  and boundary layer, any term-scaled :class:`~ctkit.ModelEstimate`, as its exact class): its
+  law :class:`~ctkit.controllers.sliding_mode.SlidingLaw`, its signal ``s``.
 
-Everything else runs in Python: a controller of the user's own, an observer, a term-scaled model
-estimate, a disturbance function, contact (and so the force sensor's noise), an actuator model,
-joint stops, gravity compensation (the file's ``gravcomp``), a velocity estimator of the user's
+Everything else runs in Python: a controller of the user's own (or a subclass, or one whose
+methods were replaced: :func:`unsupported_reason` names it), Slotine–Li adaptive control, an
+observer, a term-scaled model estimate under a CT-like law, a disturbance function, contact (and
+so the force sensor's noise), an actuator model, joint stops, gravity compensation (the file's
+``gravcomp``), a velocity estimator of the user's
 own class, the adaptive integrator, a per-sample callback. A batch uses the kernel when all
 its scenarios can.
 
@@ -60,6 +65,7 @@ import pinocchio as pin
 
 from ctkit._validation import FloatArray
 from ctkit.controllers import computed_torque as ct
+from ctkit.controllers.sliding_mode import SlidingLaw, SlidingMode, sliding_law_reason
 from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
 from ctkit.sensing.estimators import AlphaBetaTracker, BackwardDifference, LowPassDifference
 from ctkit.sensing.plan import BenchPlan
@@ -77,6 +83,7 @@ __all__ = [
     "ENGINES",
     "KERNEL",
     "Engine",
+    "KernelLaw",
     "KernelLogs",
     "KernelRun",
     "KernelStatus",
@@ -85,6 +92,7 @@ __all__ = [
     "engine",
     "fill_scenario",
     "kernel_status",
+    "law_reason",
     "plan",
     "scenario_fields",
     "select",
@@ -97,7 +105,7 @@ ENGINES: tuple[Engine, ...] = ("auto", "python", "compiled")
 KERNEL = ct.LawPath("the compiled kernel", ct.FAMILY, scaled_estimate=False, torque_limit=True)
 """What the kernel computes of the CT-like law (the gate
 :func:`~ctkit.controllers.computed_torque.plain_law_reason` holds controllers against it)."""
-_INTERFACE = 3
+_INTERFACE = 4
 """The kernel INTERFACE (its Scenario fields) this module fills; another build is not used."""
 
 
@@ -230,13 +238,24 @@ def kernel_status() -> KernelStatus:
     return _load()[0]
 
 
+KernelLaw = ct.CTLaw | SlidingLaw
+"""A law the kernel computes: the CT-like family's or sliding mode's."""
+
+
+def law_reason(controller: object) -> str | None:
+    """Why the kernel does not compute ``controller``'s law (``None``: it does), by its family."""
+    if isinstance(controller, SlidingMode):
+        return sliding_law_reason(controller, KERNEL.name)
+    return ct.plain_law_reason(controller, KERNEL)
+
+
 def unsupported_reason(spec: RunSpec) -> str | None:
     """Why the kernel cannot run ``spec`` (``None``: it can), for one scenario."""
     controller = spec.controller
-    reason = ct.plain_law_reason(controller, KERNEL)
+    reason = law_reason(controller)
     if reason is not None:
         return reason
-    if not isinstance(controller, ct.CTLike):  # (unreachable: KERNEL admits CTLike classes only)
+    if not isinstance(controller, ct.CTLike | SlidingMode):  # (unreachable: the gates admit these)
         return f"a {type(controller).__name__} controller"
     if spec.plant.nq != spec.plant.nv and controller.law().euclidean:
         return "a model-free controller (e = q_d − q) on joints with nq != nv"
@@ -289,7 +308,16 @@ class KernelLogs:
         constant = spec.constant_disturbance
         if constant is not None and np.any(constant):
             self.disturbance[:] = constant
-        self.signals: dict[str, FloatArray] = {name: np.empty((steps, nv)) for name in ct.SIGNALS}
+        # the kernel's two signal logs: ε and q̈_calc of a CT-like law, s of sliding mode (which
+        # leaves the first, its zero integrator, to a log of its own)
+        sliding = isinstance(spec.controller, SlidingMode)
+        names = ("s",) if sliding else ct.SIGNALS
+        self.signals: dict[str, FloatArray] = {name: np.empty((steps, nv)) for name in names}
+        self.slots: tuple[FloatArray, FloatArray] = (
+            (np.empty((steps, nv)), self.signals["s"])
+            if sliding
+            else (self.signals["integral_error"], self.signals["a_cmd"])
+        )
         self.measured: tuple[FloatArray, FloatArray] | None = None
         if measured or spec.bench is not None:  # what the controller read, q~ and v~
             self.measured = np.empty((steps, nq)), np.empty((steps, nv))
@@ -305,8 +333,7 @@ class KernelLogs:
             self.error,
             self.tau_cmd,
             None if self.tau is self.tau_cmd else self.tau,
-            self.signals["integral_error"],
-            self.signals["a_cmd"],
+            *self.slots,
         )
         if self.measured is not None:
             scenario.set_measured_logs(*self.measured, self.torque)
@@ -385,10 +412,13 @@ class KernelRun:
         count = int(self.scenarios[index].count)
         if count == 0:
             return
-        controller = spec.controller
-        if not isinstance(controller, ct.CTLike):  # (unreachable: the kernel runs CTLike only)
+        controller, k, logs = spec.controller, count - 1, self.logs[index]
+        if isinstance(controller, SlidingMode):  # s at the last sample
+            controller.load_state(logs.signals["s"][k].copy())
             return
-        difference, k, logs = controller.outer.kernel.difference, count - 1, self.logs[index]
+        if not isinstance(controller, ct.CTLike):  # (unreachable: the kernel runs these only)
+            return
+        difference = controller.outer.kernel.difference
         q, v = (logs.q, logs.v) if logs.measured is None else logs.measured  # (what it read)
         q, v, q_ref = q[k], v[k], spec.q_ref[k]
         controller.load_state(
@@ -511,7 +541,7 @@ _INERTIA = {0: 1, 1: 1, 2: 2}  # M̂'s ndim -> the kernel's Inertia (INERTIA_DIA
 _NONLINEAR = {None: 0, "model": 1, "gravity": 2, "table": 3}  # -> the kernel's Nonlinear
 
 
-def scenario_fields(spec: RunSpec, law: ct.CTLaw, measured: bool = False) -> _core.ScenarioFields:
+def scenario_fields(spec: RunSpec, law: KernelLaw, measured: bool = False) -> _core.ScenarioFields:
     """The kernel's plain scenario fields of a supported spec and its controller's law.
 
     One entry per field of kernel/src/kernel.hpp's ``CTKIT_SCENARIO_FIELDS`` (mypy checks the
@@ -522,7 +552,6 @@ def scenario_fields(spec: RunSpec, law: ct.CTLaw, measured: bool = False) -> _co
     plant, friction = spec.plant, spec.friction
     coulomb = None if friction is None else friction.coulomb
     scale = None if friction is None or coulomb is None else friction.velocity_scale
-    inertia = law.inertia
     return {
         "nq": plant.nq,
         "nv": plant.nv,
@@ -542,6 +571,50 @@ def scenario_fields(spec: RunSpec, law: ct.CTLaw, measured: bool = False) -> _co
         "has_constant": spec.constant_disturbance is not None,
         "constant": _array(spec.constant_disturbance),
         # the controller: its law
+        **_ct_fields(law),
+        **_bench_fields(spec, measured),
+        "q0": _array(spec.q0),
+        "v0": _array(spec.v0),
+        **_sliding_fields(law),
+    }
+
+
+class _CTFields(TypedDict):
+    """The CT-like law's fields of :class:`_core.ScenarioFields` (checked by mypy)."""
+
+    control_euclidean: bool
+    one_rnea: bool
+    inertia: int
+    inertia_diag: FloatArray
+    inertia_matrix: FloatArray
+    nonlinear: int
+    feedforward: bool
+    integrating: bool
+    anti_windup: bool
+    tracking: FloatArray
+    has_control_limit: bool
+    control_limit: FloatArray
+
+
+def _ct_fields(law: KernelLaw) -> _CTFields:
+    """The CT-like law's fields (for sliding mode: its e, nothing else, which it does not read)."""
+    if isinstance(law, SlidingLaw):
+        return {
+            "control_euclidean": law.euclidean,
+            "one_rnea": False,
+            "inertia": 0,
+            "inertia_diag": _EMPTY,
+            "inertia_matrix": _EMPTY_MATRIX,
+            "nonlinear": 0,
+            "feedforward": True,
+            "integrating": False,
+            "anti_windup": False,
+            "tracking": _EMPTY,
+            "has_control_limit": False,
+            "control_limit": _EMPTY,
+        }
+    inertia = law.inertia
+    return {
         "control_euclidean": law.euclidean,
         "one_rnea": law.one_rnea,
         "inertia": 0 if inertia is None else _INERTIA[inertia.ndim],
@@ -556,9 +629,42 @@ def scenario_fields(spec: RunSpec, law: ct.CTLaw, measured: bool = False) -> _co
         "tracking": _array(law.tracking),
         "has_control_limit": law.torque_limit is not None,
         "control_limit": _array(law.torque_limit),
-        **_bench_fields(spec, measured),
-        "q0": _array(spec.q0),
-        "v0": _array(spec.v0),
+    }
+
+
+class _SlidingFields(TypedDict):
+    """Sliding mode's fields of :class:`_core.ScenarioFields` (checked by mypy)."""
+
+    law: int
+    switching: int
+    width: FloatArray
+    inertia_scale: float
+    coriolis_scale: float
+    gravity_scale: float
+
+
+_SWITCHING = {"sign": 0, "sat": 1, "tanh": 2}  # -> the kernel's Switching
+
+
+def _sliding_fields(law: KernelLaw) -> _SlidingFields:
+    """Sliding mode's fields: its law (the kernel's Law), φ, ε and the estimate's factors α."""
+    if not isinstance(law, SlidingLaw):
+        return {
+            "law": 0,
+            "switching": 0,
+            "width": _EMPTY,
+            "inertia_scale": 1.0,
+            "coriolis_scale": 1.0,
+            "gravity_scale": 1.0,
+        }
+    estimate = law.estimate
+    return {
+        "law": 1,
+        "switching": _SWITCHING[law.switching],
+        "width": _array(law.width),
+        "inertia_scale": float(estimate.inertia),
+        "coriolis_scale": float(estimate.coriolis),
+        "gravity_scale": float(estimate.gravity_scale),
     }
 
 
@@ -685,7 +791,7 @@ def _torque_source_reason(spec: RunSpec) -> str | None:
 
 
 def fill_scenario(
-    scenario: _core.Scenario, spec: RunSpec, law: ct.CTLaw, measured: bool = False
+    scenario: _core.Scenario, spec: RunSpec, law: KernelLaw, measured: bool = False
 ) -> None:
     """Fill a kernel ``scenario`` from ``spec`` and its controller's whole ``law``.
 
@@ -703,9 +809,12 @@ def fill_scenario(
         setattr(scenario, name, value)
     estimate = law.estimate
     scenario.set_models(spec.plant.model, None if estimate is None else estimate.model.model)
-    if law.table is not None:
-        scenario.set_nonlinear_table(_array(law.table))
-    scenario.set_gains(_array(law.kp), _array(law.kd), _array(law.ki), list(law.clamp))
+    if isinstance(law, SlidingLaw):
+        scenario.set_sliding(_array(law.lam), _array(law.k))
+    else:
+        if law.table is not None:
+            scenario.set_nonlinear_table(_array(law.table))
+        scenario.set_gains(_array(law.kp), _array(law.kd), _array(law.ki), list(law.clamp))
     scenario.set_reference(_array(spec.q_ref), _array(spec.v_ref), _array(spec.a_ref))
     bench = spec.bench
     if bench is not None:
@@ -726,6 +835,10 @@ def _scenario(spec: RunSpec, measured: bool) -> _core.Scenario | None:
     from ctkit_kernel import _core  # (the module ``select`` returned, typed by its stub)
 
     controller = spec.controller
+    if isinstance(controller, SlidingMode):  # (whole from the start: nothing to prepare)
+        s = _core.Scenario()
+        fill_scenario(s, spec, controller.law(), measured)
+        return s
     if not isinstance(controller, ct.CTLike):  # (unreachable: unsupported_reason refuses it)
         return None
     law = controller.law()

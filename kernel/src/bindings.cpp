@@ -123,7 +123,7 @@ void validate(const PyScenario &s) {
     fail("nq, nv, steps, n_sub and dt must be positive");
   if (model_nq(*s.plant) != s.nq || model_nv(*s.plant) != s.nv)
     fail("the plant's model does not have nq and nv");
-  const bool needs_control = s.one_rnea || s.inertia == INERTIA_MODEL ||
+  const bool needs_control = s.law == LAW_SLIDING || s.one_rnea || s.inertia == INERTIA_MODEL ||
                              s.nonlinear == NONLINEAR_MODEL || s.nonlinear == NONLINEAR_GRAVITY ||
                              !s.control_euclidean;
   if (needs_control && s.control == nullptr) fail("the law needs the controller's model");
@@ -141,6 +141,20 @@ void validate(const PyScenario &s) {
   }
   if (s.has_constant) size("constant", s.constant.size(), s.nv);
   if (s.has_control_limit) size("control_limit", s.control_limit.size(), s.nv);
+  if (s.law == LAW_SLIDING) {  // τ = M̂ q̈_s + Ĉ q̇_s + ĝ + K φ(s): Λ, K, ε; nothing integrated
+    for (const Gain *g : {&s.lam, &s.switch_gain}) {
+      if (g->diagonal) size("a sliding gain (set_sliding)", g->diag.size(), s.nv);
+      else if (g->matrix.rows() != s.nv || g->matrix.cols() != s.nv)
+        fail("a sliding gain is not nv x nv");
+    }
+    if (s.switching == SWITCH_SAT || s.switching == SWITCH_TANH)
+      size("width", s.width.size(), s.nv);
+    else if (s.switching != SWITCH_SIGN)
+      fail("unknown switching kind");
+    if (s.integrating) fail("sliding mode integrates nothing (integrating must be false)");
+  } else if (s.law != LAW_CT) {
+    fail("unknown law kind");
+  } else {
   for (const Gain *g : {&s.kp, &s.kd, &s.ki}) {
     if (g->diagonal) size("a gain", g->diag.size(), s.nv);
     else if (g->matrix.rows() != s.nv || g->matrix.cols() != s.nv) fail("a gain is not nv x nv");
@@ -155,6 +169,7 @@ void validate(const PyScenario &s) {
   if (s.nonlinear < NONLINEAR_NONE || s.nonlinear > NONLINEAR_TABLE) fail("unknown nonlinear kind");
   if (s.nonlinear == NONLINEAR_TABLE && s.nonlinear_table == nullptr)
     fail("the nonlinear table is not set");
+  }
   if (s.command_delay < 0) fail("command_delay must be >= 0");
   if (s.command_delay > 0 && s.tau == nullptr)
     fail("a delayed command needs the log of the applied torque (set_logs' tau)");
@@ -227,7 +242,7 @@ NB_MODULE(_core, m) {
   m.attr("PINOCCHIO_VERSION") = CTKIT_PINOCCHIO_VERSION;
   // the Scenario fields ctkit.sim.compiled sets: raised when one is added (2: Coulomb friction,
   // 3: sensing and delay)
-  m.attr("INTERFACE") = 3;
+  m.attr("INTERFACE") = 4;
   m.attr("RUNNING") = static_cast<int>(RUNNING);
   m.attr("COMPLETED") = static_cast<int>(COMPLETED);
   m.attr("DIVERGED") = static_cast<int>(DIVERGED);
@@ -256,6 +271,14 @@ NB_MODULE(_core, m) {
             s.control = control.is_none() ? nullptr : model(s, "control", control);
           },
           nb::arg("plant"), nb::arg("control").none())
+      .def(
+          "set_sliding",
+          [](PyScenario &s, const Input &lam, const Input &k) {
+            s.lam = gain(lam, s.nv, "lam");
+            s.switch_gain = gain(k, s.nv, "k");
+          },
+          nb::arg("lam"), nb::arg("k"),
+          "Sliding mode's Λ [1/s] and K [N m], each (nv,) diagonal or (nv, nv).")
       .def(
           "set_gains",
           [](PyScenario &s, const Input &kp, const Input &kd, const Input &ki,

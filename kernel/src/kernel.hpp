@@ -52,6 +52,12 @@ enum Estimator : int {
   ESTIMATOR_ALPHA_BETA = 2  // p = x^ + T v^; r = q~ − p; x^ ← p + α r; v^ ← v^ + (β/T) r
 };
 
+/// The controller's law: the CT-like family (CTLaw), or sliding mode (SlidingLaw).
+enum Law : int { LAW_CT = 0, LAW_SLIDING = 1 };
+
+/// Sliding mode's switching function φ(s): sign(s), sat(s/ε) = clip(s/ε, −1, 1), tanh(s/ε).
+enum Switching : int { SWITCH_SIGN = 0, SWITCH_SAT = 1, SWITCH_TANH = 2 };
+
 enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFINITE = 4 };
 
 /// The plain fields of a Scenario, each once: X(C++ type, name, initial value, doc). The struct
@@ -110,7 +116,14 @@ enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFIN
   X(Vec, torque_bias, Vec(), "b_tau [N m]")                                                      \
   /* the initial state */                                                                        \
   X(Vec, q0, Vec(), "q at t0 [rad]")                                                             \
-  X(Vec, v0, Vec(), "v at t0 [rad/s]")
+  X(Vec, v0, Vec(), "v at t0 [rad/s]")                                                          \
+  /* sliding mode (ctkit.controllers.sliding_mode.SlidingLaw): tau = M q..s + C q.s + g + K phi */ \
+  X(int, law, LAW_CT, "the controller's law (Law)")                                              \
+  X(int, switching, SWITCH_SIGN, "phi(s) of sliding mode (Switching)")                          \
+  X(Vec, width, Vec(), "the boundary layer eps per joint [rad/s] (sat, tanh)")                  \
+  X(double, inertia_scale, 1.0, "alpha_M of the estimate: M = alpha_M M(q)")                    \
+  X(double, coriolis_scale, 1.0, "alpha_C: C = alpha_C C(q, v) (0: no Coriolis term)")          \
+  X(double, gravity_scale, 1.0, "alpha_g: g = alpha_g g(q) (0: none)")
 
 struct LoopState;  // the state a run carries between calls (loop.cpp)
 
@@ -134,6 +147,8 @@ struct Scenario {
   // the controller's gains and per-joint conditional integration (set_gains)
   Gain kp, kd, ki;
   Eigen::Array<bool, Eigen::Dynamic, 1> clamp;
+  // sliding mode's Λ and K (set_sliding)
+  Gain lam, switch_gain;
   // N̂ at the samples for NONLINEAR_TABLE (set_nonlinear_table), (steps, nv) [N·m]
   const double *nonlinear_table = nullptr;
 

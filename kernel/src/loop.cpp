@@ -4,6 +4,7 @@
 // The operations mirror the Python path one for one, in its order, so that they round alike:
 //   ctkit.controllers.pid.PIDKernel.acceleration   q̈_calc = [q̈_d] + Kd ė + Kp e + Ki ε
 //   ctkit.controllers.computed_torque.CTLike       τ = M̂ q̈_calc + N̂ (one RNEA when exact), clip
+//   ctkit.controllers.sliding_mode.SlidingMode     τ = M̂ q̈_s + Ĉ q̇_s + ĝ + K φ(s) (the law SlidingLaw)
 //   ctkit.sim.checks.saturate                      u = min(max(τ_cmd, −limit), limit)
 //   ctkit.controllers.pid.PIDKernel.advance        ε ← ε + dt ε̇ (clamp, back-calculation)
 //   ctkit.sim.plant.Plant                          q̈ = ABA(q, q̇, u − τ_D,const − τ_f)
@@ -66,6 +67,10 @@ struct Dynamics {
   const Vec &gravity(const Vec &q) {
     return pinocchio::computeGeneralizedGravity(*model, data, VecRef(q));
   }
+  /// C(q, q̇) with Ṁ − 2C skew-symmetric (pinocchio.computeCoriolisMatrix).
+  const Mat &coriolis(const Vec &q, const Vec &v) {
+    return pinocchio::computeCoriolisMatrix(*model, data, VecRef(q), VecRef(v));
+  }
 };
 
 /// min(max(x, −limit), limit) with NaN kept, as numpy's minimum and maximum keep it.
@@ -94,6 +99,8 @@ struct LoopState {
   Dynamics *control = nullptr;  // the controller's dynamics: its own, or the plant's when it
                                 // computes with the very plant model (one workspace, warm)
   Vec q, v, integral, error, velocity_error, a, term, tau, tau_cmd, u, excess, rate;
+  Vec sliding_v, sliding_a, phi, gravity;  // sliding mode: q̇_s, q̈_s, φ(s), ĝ
+  Mat scaled;                               // α M(q) or α C(q, q̇)
   Vec acc, q_next, step, v2, v3, v4, a1, a2, a3, a4, q_stage, tau_net, band;
   // what the controller reads: the state (q, v), or with sensing the measurement (qm, vm)
   Vec qm, vm;
@@ -118,7 +125,7 @@ struct LoopState {
     integral = Vec::Zero(s.nv);
     // Pinocchio's integrate and difference write into outputs of the right size only
     for (Vec *x : {&error, &velocity_error, &a, &term, &tau, &tau_cmd, &u, &excess, &rate, &acc,
-                   &step, &v2, &v3, &v4, &a1, &a2, &a3, &a4, &tau_net, &band})
+                   &step, &v2, &v3, &v4, &a1, &a2, &a3, &a4, &tau_net, &band, &sliding_v, &sliding_a, &phi, &gravity})
       x->setZero(s.nv);
     q_next.setZero(s.nq);
     q_stage.setZero(s.nq);
@@ -207,11 +214,8 @@ void period(const Scenario &s, LoopState &st, const Vec &tau) {
   }
 }
 
-/// q̈_calc at sample k (PIDKernel.acceleration); remembers e.
-void outer_loop(const Scenario &s, LoopState &st, int k) {
-  const RowMap q_ref(s.q_ref + static_cast<std::ptrdiff_t>(k) * s.nq, s.nq);
-  const RowMap v_ref(s.v_ref + static_cast<std::ptrdiff_t>(k) * s.nv, s.nv);
-  const RowMap a_ref(s.a_ref + static_cast<std::ptrdiff_t>(k) * s.nv, s.nv);
+/// e = q_d ⊖ q (on the controller's model) and ė = q̇_d − q̇ at what the controller reads.
+void tracking_error(const Scenario &s, LoopState &st, const RowMap &q_ref, const RowMap &v_ref) {
   const Vec &q = *st.cq, &v = *st.cv;
   if (s.control_euclidean) {
     st.error = q_ref - q;
@@ -220,6 +224,14 @@ void outer_loop(const Scenario &s, LoopState &st, int k) {
     pinocchio::difference(*st.control->model, q, target, st.error);
   }
   st.velocity_error = v_ref - v;
+}
+
+/// q̈_calc at sample k (PIDKernel.acceleration); remembers e.
+void outer_loop(const Scenario &s, LoopState &st, int k) {
+  const RowMap q_ref(s.q_ref + static_cast<std::ptrdiff_t>(k) * s.nq, s.nq);
+  const RowMap v_ref(s.v_ref + static_cast<std::ptrdiff_t>(k) * s.nv, s.nv);
+  const RowMap a_ref(s.a_ref + static_cast<std::ptrdiff_t>(k) * s.nv, s.nv);
+  tracking_error(s, st, q_ref, v_ref);
   if (s.kp.diagonal && s.kd.diagonal) {
     st.a = s.kd.diag.cwiseProduct(st.velocity_error) + s.kp.diag.cwiseProduct(st.error);
   } else {
@@ -264,6 +276,63 @@ void inner_loop(const Scenario &s, LoopState &st, int k) {
     default:
       break;
   }
+}
+
+/// φ(s) of sliding mode, per joint, as numpy computes it: np.sign (0 at 0, NaN kept),
+/// np.clip(s / ε, −1, 1) (NaN kept), np.tanh(s / ε).
+double switch_value(int switching, double x, double width) {
+  switch (switching) {
+    case SWITCH_SAT: {
+      const double y = x / width;
+      return std::isnan(y) ? y : std::min(std::max(y, -1.0), 1.0);
+    }
+    case SWITCH_TANH:
+      return std::tanh(x / width);
+    default:
+      return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : x);  // (±0 stays 0, NaN stays NaN)
+  }
+}
+
+/// Sliding mode at sample k (SlidingSurface, then SlidingMode.compute and
+/// ModelEstimate.reference_torque, in their order), τ into st.tau and s into st.a:
+///   s = ė + Λe,  q̇_s = q̇_d + Λe,  q̈_s = q̈_d + Λė,
+///   τ = (α_M M(q)) q̈_s [+ (α_C C(q, q̇)) q̇_s] + α_g g(q) + K φ(s).
+void sliding_law(const Scenario &s, LoopState &st, int k) {
+  const RowMap q_ref(s.q_ref + static_cast<std::ptrdiff_t>(k) * s.nq, s.nq);
+  const RowMap v_ref(s.v_ref + static_cast<std::ptrdiff_t>(k) * s.nv, s.nv);
+  const RowMap a_ref(s.a_ref + static_cast<std::ptrdiff_t>(k) * s.nv, s.nv);
+  tracking_error(s, st, q_ref, v_ref);
+  apply(s.lam, st.error, st.term);  // Λe
+  st.a = st.velocity_error + st.term;
+  st.sliding_v = v_ref + st.term;
+  apply(s.lam, st.velocity_error, st.term);  // Λė
+  st.sliding_a = a_ref + st.term;
+  const Vec &q = *st.cq, &v = *st.cv;
+  Dynamics &model = *st.control;
+  if (s.inertia_scale == 1.0) {
+    st.tau.noalias() = model.mass(q) * st.sliding_a;
+  } else {
+    st.scaled = s.inertia_scale * model.mass(q);
+    st.tau.noalias() = st.scaled * st.sliding_a;
+  }
+  if (s.gravity_scale == 0.0)
+    st.gravity.setZero();
+  else if (s.gravity_scale == 1.0)
+    st.gravity = model.gravity(q);
+  else
+    st.gravity = s.gravity_scale * model.gravity(q);
+  if (s.coriolis_scale == 0.0) {
+    st.tau = st.tau + st.gravity;
+  } else {
+    st.scaled = s.coriolis_scale * model.coriolis(q, v);
+    st.term.noalias() = st.scaled * st.sliding_v;
+    st.tau = st.tau + st.term + st.gravity;
+  }
+  const bool layer = s.switching != SWITCH_SIGN;
+  for (int i = 0; i < s.nv; ++i)
+    st.phi[i] = switch_value(s.switching, st.a[i], layer ? s.width[i] : 1.0);
+  apply(s.switch_gain, st.phi, st.term);
+  st.tau = st.tau + st.term;
 }
 
 /// ε ← ε + dt ε̇ under the applied input u (PIDKernel.advance_applied and advance).
@@ -421,8 +490,12 @@ void loop(Scenario &s, int until) {
       OutMap(s.q_measured + static_cast<std::ptrdiff_t>(k) * nq, nq) = st.qm;
       OutMap(s.v_measured + at, nv) = st.vm;
     }
-    outer_loop(s, st, k);
-    inner_loop(s, st, k);
+    if (s.law == LAW_SLIDING) {
+      sliding_law(s, st, k);
+    } else {
+      outer_loop(s, st, k);
+      inner_loop(s, st, k);
+    }
     // the command: the controller's own clip, then the plant's saturation
     if (s.has_control_limit)
       clip(st.tau, s.control_limit, st.tau_cmd);

@@ -66,6 +66,12 @@ class ScenarioFields(TypedDict):
     torque_bias: NDArray[np.float64]
     q0: NDArray[np.float64]
     v0: NDArray[np.float64]
+    law: int
+    switching: int
+    width: NDArray[np.float64]
+    inertia_scale: float
+    coriolis_scale: float
+    gravity_scale: float
 
 class Scenario:
     """One scenario; its plain fields (:class:`ScenarioFields`) are read-write attributes."""
@@ -89,6 +95,7 @@ class Scenario:
         ki: NDArray[np.float64],
         clamp: Sequence[bool],
     ) -> None: ...
+    def set_sliding(self, lam: NDArray[np.float64], k: NDArray[np.float64]) -> None: ...
     def set_reference(
         self, q_ref: NDArray[np.float64], v_ref: NDArray[np.float64], a_ref: NDArray[np.float64]
     ) -> None: ...
