@@ -1,4 +1,4 @@
-"""The compiled kernel's other families against the Python loop: sliding mode.
+"""The compiled kernel's other families against the Python loop: sliding mode, Slotine–Li.
 
 Each law describes itself once (:class:`~ctkit.controllers.sliding_mode.SlidingLaw`); the kernel
 computes it from that description in the Python path's operation order, so the two agree to the
@@ -20,9 +20,11 @@ import numpy as np
 import pytest
 
 import ctkit
-from ctkit.controllers import Controller, SlidingMode
+from ctkit.controllers import Controller, SlidingMode, SlotineLiAdaptive
+from ctkit.controllers.adaptive import AdaptiveLaw, adaptive_law_reason
 from ctkit.controllers.sliding_mode import SlidingLaw, Switching, sliding_law_reason
 from ctkit.exceptions import SimulationDivergedError, SimulationError
+from ctkit.identification import ParameterSet
 from ctkit.sim import compiled
 from ctkit.sim.spec import RunOptions, build_spec
 from ctkit.trajectory import SetPoint, Sinusoid
@@ -67,7 +69,9 @@ def both(
     return out[0], out[1]
 
 
-def assert_same(a: ctkit.SimulationResult, b: ctkit.SimulationResult) -> None:
+def assert_same(
+    a: ctkit.SimulationResult, b: ctkit.SimulationResult, signals: set[str] | None = None
+) -> None:
     """The same samples, status and message and signals; the state within RTOL relative."""
     assert (a.status, a.message, len(a.t)) == (b.status, b.message, len(b.t))
     assert (a.engine, b.engine) == ("python", "compiled")
@@ -77,7 +81,7 @@ def assert_same(a: ctkit.SimulationResult, b: ctkit.SimulationResult) -> None:
     for name in ("tau", "tau_cmd", "error"):
         x, y = getattr(a, name), getattr(b, name)
         assert np.allclose(x, y, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(x).max())), name
-    assert a.signals.keys() == b.signals.keys() >= {"s"}
+    assert a.signals.keys() == b.signals.keys() >= (signals or {"s"})
     for name in a.signals:
         x, y = a.signals[name], b.signals[name]
         assert np.allclose(x, y, rtol=1e-9, atol=1e-12), name
@@ -346,3 +350,237 @@ def test_the_extension_refuses_a_sliding_scenario_out_of_bounds(lab: ctkit.Robot
     s.set_models(lab.model, lab.model)
     core.run([s], 10, 1)
     assert s.count == 10  # (at rest on the reference: a whole run of zeros)
+
+
+# ---------------------------------------------------------------------- Slotine–Li
+
+
+def adaptive(plant: ctkit.RobotModel, **options: Any) -> SlotineLiAdaptive:
+    """Slotine–Li from a wrong initial guess (half of every link), adapting fast."""
+    options.setdefault("phi0", 0.5 * np.ones(plant.nv))
+    return SlotineLiAdaptive(
+        plant, 5.0, options.pop("kv", 3.0), options.pop("gamma", 2.0), **options
+    )
+
+
+def assert_same_adaptive(a: ctkit.SimulationResult, b: ctkit.SimulationResult) -> None:
+    """assert_same, with φ̂ ``(steps, p)`` and r among the signals."""
+    assert a.signals.keys() == b.signals.keys() == {"phi_hat", "r"}
+    assert a.signals["phi_hat"].shape == b.signals["phi_hat"].shape
+    assert_same(a, b, signals=set(a.signals))
+
+
+@needs_kernel
+@pytest.mark.parametrize("robot", ["lab", "panda"])
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_slotine_li_matches_the_python_loop(
+    request: pytest.FixtureRequest, robot: str, integrator: str
+) -> None:
+    plant: ctkit.RobotModel = request.getfixturevalue(robot)
+    a, b = both(plant, lambda: adaptive(plant), sine(plant), 0.4, integrator=integrator)
+    assert_same_adaptive(a, b)
+    assert not np.allclose(a.signals["phi_hat"][-1], a.signals["phi_hat"][0])  # (it adapted)
+
+
+@needs_kernel
+def test_slotine_li_with_the_projection_of_the_masses(lab: ctkit.RobotModel) -> None:
+    """Ten parameters per link from negative masses: the projection clips, on both paths alike."""
+    p = ParameterSet.inertial(lab)
+    phi0 = p.nominal.copy()
+    phi0[list(p.mass_indices)] = -0.5
+    for project in (False, True):
+        a, b = both(
+            lab,
+            lambda project=project: SlotineLiAdaptive(
+                lab, 5.0, 3.0, 5.0, "inertial", phi0, nonnegative_masses=project
+            ),
+            sine(lab),
+            0.5,
+        )
+        assert_same_adaptive(a, b)
+        masses = b.signals["phi_hat"][1:, list(p.mass_indices)]  # (after the first step)
+        assert bool(masses.min() >= 0.0) is project  # (the projection acted, or masses stay < 0)
+
+
+@needs_kernel
+def test_slotine_li_with_a_payload_coupled_gains_and_the_inertia_rate(
+    lab: ctkit.RobotModel, panda: ctkit.RobotModel
+) -> None:
+    """π_known (a payload on a known arm), a matrix Γ and Λ, and k > 0 (Y at q̈_r + k r)."""
+    a, b = both(
+        panda,
+        lambda: SlotineLiAdaptive(panda, 5.0, 0.0, 1.0, "payload", inertia_rate=10.0),
+        sine(panda),
+        0.3,
+        torque_limit=50.0,
+    )
+    assert_same_adaptive(a, b)
+    lam, gamma = np.array([[5.0, 1.0], [0.5, 4.0]]), np.array([[2.0, 0.5], [0.5, 1.0]])
+    a, b = both(
+        lab, lambda: SlotineLiAdaptive(lab, lam, 3.0, gamma, phi0=[0.5, 0.5]), sine(lab), 0.3
+    )
+    assert_same_adaptive(a, b)
+
+
+@needs_kernel
+def test_slotine_li_on_continuous_joints_and_diverging(
+    lab: ctkit.RobotModel, kinova: ctkit.RobotModel
+) -> None:
+    def make() -> Controller:  # (a light wrist: K_v small, the stiffness through k M̂)
+        return adaptive(kinova, kv=0.01, gamma=0.5, phi0=np.full(6, 0.9), inertia_rate=20.0)
+
+    a, b = both(kinova, make, sine(kinova, 0.2), 0.2)
+    assert_same_adaptive(a, b)
+    a, b = both(
+        lab,
+        lambda: SlotineLiAdaptive(lab, 50.0, 200.0, 0.0, phi0=[10.0, 10.0]),
+        SetPoint([0.5, 0.5]),
+        3.0,
+        dt=0.05,
+        q0=[0.6, 0.4],
+        max_state=1e3,
+    )
+    assert isinstance(a, SimulationDivergedError)
+    assert isinstance(b, SimulationDivergedError)
+    assert (str(a), a.time) == (str(b), b.time)
+    assert_same_adaptive(a.result, b.result)
+
+
+@needs_kernel
+def test_slotine_li_is_left_as_the_python_loop_leaves_it(lab: ctkit.RobotModel) -> None:
+    left = []
+    for mode in ("python", "compiled"):
+        controller = adaptive(lab)
+        with compiled.engine(mode):  # type: ignore[arg-type]
+            ctkit.simulate(lab, controller, sine(lab), 0.3)
+        left.append((controller.phi_hat, controller.signals()["r"]))
+    assert np.allclose(left[0][0], left[1][0], rtol=0.0, atol=1e-12)
+    assert np.allclose(left[0][1], left[1][1], rtol=0.0, atol=1e-12)
+
+
+@needs_kernel
+@pytest.mark.parametrize("threads", [1, 2])
+def test_a_batch_of_slotine_li_matches_serial_runs(panda: ctkit.RobotModel, threads: int) -> None:
+    plants = [panda, panda.with_payload(0.5), panda.with_payload(1.0)]
+    runs = []
+    for mode in ("python", "compiled"):
+        with compiled.engine(mode):  # type: ignore[arg-type]
+            controllers: list[Controller] = [adaptive(panda, gamma=g) for g in (0.5, 1.0, 2.0)]
+            runs.append(
+                ctkit.simulate_batch(plants, controllers, sine(panda), 0.2, threads=threads)
+            )
+    for x, y in zip(*runs, strict=True):
+        assert_same_adaptive(x, y)
+
+
+def test_what_of_slotine_li_stays_in_python_is_named(lab: ctkit.RobotModel) -> None:
+    class Mine(SlotineLiAdaptive):
+        pass
+
+    assert adaptive_law_reason(adaptive(lab)) is None
+    assert "Mine is not one of the classes" in str(adaptive_law_reason(Mine(lab, 5.0, 3.0, 1.0)))
+    held = adaptive(lab, hold_correction=True)
+    spec = build_spec(lab, held, sine(lab), 0.05, RunOptions())
+    assert "hold correction" in str(compiled.unsupported_reason(spec))
+    replaced = adaptive(lab)
+    replaced.advance = lambda dt, tau: None  # type: ignore[method-assign]
+    assert "was replaced" in str(adaptive_law_reason(replaced))
+    with compiled.engine("auto"):
+        assert ctkit.simulate(lab, adaptive(lab, hold_correction=True), sine(lab), 0.05).engine == (
+            "python"
+        )
+
+
+ADAPTIVE_NOT_READ_BY_THE_KERNEL = {
+    "nv": "the plant's nv (build_spec requires the controller's to equal it)",
+    "signals": "the gate: 'the controller logs other signals'",
+    "hold_correction": "the gate: 'Slotine–Li's zero-order hold correction'",
+}
+# every parameter of SlotineLiAdaptive, and the field(s) of AdaptiveLaw that carry it
+ADAPTIVE_PARAMETERS = {
+    "model": ("model",),
+    "lam": ("lam",),
+    "kv": ("kv",),
+    "gamma": ("gamma",),
+    "parameters": ("basis", "known"),
+    "phi0": ("phi0",),
+    "nonnegative_masses": ("masses",),
+    "inertia_rate": ("inertia_rate",),
+    "hold_correction": ("hold_correction",),
+}
+
+
+def test_every_option_of_slotine_li_is_classified() -> None:
+    parameters = set(inspect.signature(SlotineLiAdaptive.__init__).parameters) - {"self"}
+    assert parameters == set(ADAPTIVE_PARAMETERS)
+    carried = {name for names in ADAPTIVE_PARAMETERS.values() for name in names}
+    fields = {f.name for f in dataclasses.fields(AdaptiveLaw)}
+    assert fields == carried | {"euclidean"} | set(ADAPTIVE_NOT_READ_BY_THE_KERNEL)
+
+
+def test_every_field_of_the_adaptive_law_reaches_the_kernel_or_is_stopped(
+    lab: ctkit.RobotModel, kinova: ctkit.RobotModel
+) -> None:
+    base = SlotineLiAdaptive(lab, 5.0, 3.0, 1.0, "link-scales", [0.5, 0.5])
+    spec = build_spec(lab, base, sine(lab), 0.05, RunOptions())
+    law = base.law()
+    reference = recorded(spec, law)
+    payload = ParameterSet.payload(lab)
+    other = {
+        "model": lab.with_payload(0.5),
+        "euclidean": False,
+        "lam": np.array([5.0, 6.0]),
+        "kv": np.array([[3.0, 0.1], [0.1, 3.0]]),
+        "gamma": np.array([1.0, 2.0]),
+        "inertia_rate": 2.0,
+        "basis": 2.0 * law.basis,
+        "known": payload.known,
+        "phi0": np.array([0.5, 0.7]),
+        "masses": (0,),
+    }
+    for field in dataclasses.fields(AdaptiveLaw):
+        if field.name in ADAPTIVE_NOT_READ_BY_THE_KERNEL:
+            continue
+        changed = recorded(spec, dataclasses.replace(law, **{field.name: other[field.name]}))
+        assert changed != reference, f"AdaptiveLaw.{field.name} does not reach the kernel"
+
+
+@needs_kernel
+def test_the_extension_refuses_an_adaptive_scenario_out_of_bounds(lab: ctkit.RobotModel) -> None:
+    core = pytest.importorskip("ctkit_kernel._core")
+    s = core.Scenario()
+    s.nq, s.nv, s.steps, s.law = 2, 2, 10, 2
+    s.set_models(lab.model, lab.model)
+    s.set_reference(np.zeros((10, 2)), np.zeros((10, 2)), np.zeros((10, 2)))
+    s.set_logs(*[np.zeros((10, 2)) for _ in range(7)])
+    s.q0, s.v0 = np.zeros(2), np.zeros(2)
+    with pytest.raises(ValueError, match="parameters must be >= 1"):
+        core.run([s], 10, 1)
+    s.parameters = 2
+    with pytest.raises(ValueError, match=r"a gain of set_adaptive has 0 entries"):
+        core.run([s], 10, 1)
+    with pytest.raises(ValueError, match="gamma: expected"):
+        s.set_adaptive(np.ones(2), np.ones(2), np.ones(3))
+    s.set_adaptive(np.ones(2), np.ones(2), np.ones(2))
+    with pytest.raises(ValueError, match=r"basis is not \(10 \(njoints - 1\), parameters\)"):
+        core.run([s], 10, 1)
+    s.basis = np.zeros((20, 2))
+    with pytest.raises(ValueError, match="phi0 has 0 entries, expected 2"):
+        core.run([s], 10, 1)
+    s.phi0, s.has_known, s.known = np.ones(2), True, np.zeros(19)
+    with pytest.raises(ValueError, match="known has 19 entries, expected 20"):
+        core.run([s], 10, 1)
+    s.known, s.project_masses = np.zeros(20), True
+    with pytest.raises(ValueError, match="mass_mask has 0 entries, expected 2"):
+        core.run([s], 10, 1)
+    s.mass_mask = np.ones(2)
+    with pytest.raises(ValueError, match=r"phi_hat: expected .* \(10, 2\)"):
+        s.set_adaptive_log(np.zeros((10, 3)))
+    s.set_adaptive_log(np.zeros((10, 2)))
+    s.parameters = 3
+    with pytest.raises(ValueError, match="phi_hat was bound as"):
+        core.run([s], 10, 1)
+    s.parameters = 2
+    core.run([s], 10, 1)
+    assert s.count == 10
+    assert np.array_equal(s.adaptive_state, np.ones(2))  # (at rest on the reference: r = 0)

@@ -96,8 +96,8 @@ def test_the_extension_has_every_field_of_the_list() -> None:
     s = core.Scenario()
     for name, kind in kernel_fields():
         value: Any = {"int": 3, "float": 0.25, "bool": True}.get(kind, np.arange(2.0))
-        if name == "inertia_matrix":
-            value = np.eye(2)
+        if re.search(rf"\bX\(Mat,\s*{name},", (KERNEL_SRC / "kernel.hpp").read_text()):
+            value = np.eye(2)  # (a matrix field)
         setattr(s, name, value)
         assert np.array_equal(getattr(s, name), value), name
 

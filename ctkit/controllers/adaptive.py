@@ -46,12 +46,15 @@ from physical) r_hold restarts at 0. For a fast r-loop r_hold → ½ K⁻¹ (τ_
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, require_positive
 from ctkit.controllers.base import Controller
-from ctkit.controllers.sliding_surface import SlidingSurface
+from ctkit.controllers.computed_torque import replaced_methods
+from ctkit.controllers.sliding_surface import SlidingSurface, gain_values, read_only
 from ctkit.exceptions import InvalidParameterError
 from ctkit.gains import Gain
 from ctkit.identification.estimate import DynamicsModel, ModelEstimate
@@ -64,9 +67,52 @@ from ctkit.identification.regressor import (
 from ctkit.model import RobotModel
 from ctkit.trajectory import JointSample
 
-__all__ = ["SlotineLiAdaptive"]
+__all__ = ["ADAPTIVE_SIGNALS", "AdaptiveLaw", "SlotineLiAdaptive", "adaptive_law_reason"]
 
 _NAMED_SETS = ("link-scales", "inertial", "payload")
+ADAPTIVE_SIGNALS: tuple[str, ...] = ("phi_hat", "r")
+"""The signals Slotine–Li logs: the estimate φ̂ ``(p,)`` and the filtered error r [rad/s]."""
+
+
+@dataclass(frozen=True, slots=True)
+class AdaptiveLaw:
+    """A Slotine–Li controller's whole law, as data: what the compiled kernel computes it from.
+
+    τ = (Y P) φ̂ + K_v r + Y π_known,  φ̂_{k+1} = φ̂_k + dt Γ (Y P)ᵀ r_k (masses max(·, 0) when
+    projecting),  Y = Y(q, q̇, q̇_r, q̈_r + k r) (:func:`~ctkit.identification.regressor.
+    slotine_li_regressor`), r = ė + Λe. Produced by :meth:`SlotineLiAdaptive.law`; read by the
+    compiled kernel's scenario builder (:mod:`ctkit.sim.compiled`); :func:`adaptive_law_reason`
+    is its gate. Its arrays are read-only copies.
+
+    Attributes:
+        nv: the number of joints.
+        model: the nominal model (its regressor).
+        euclidean: e = q_d − q (``False``: q_d ⊖ q on the model's configuration manifold).
+        lam: Λ [1/s], ``(nv,)`` diagonal or ``(nv, nv)``.
+        kv: K_v [N·m·s/rad], same forms.
+        gamma: Γ, ``(p,)`` diagonal or ``(p, p)``.
+        inertia_rate: k [1/s] of the feedback k M̂(q) r.
+        basis: P ``(10 n, p)``: π = π_known + P φ.
+        known: π_known ``(10 n,)``, or ``None`` when it is zero.
+        phi0: φ̂(0) ``(p,)``.
+        masses: the indices of φ's masses projected onto m >= 0, or ``None`` (no projection).
+        hold_correction: the adaptation removes the zero-order hold's part of r.
+        signals: the signals the controller logs.
+    """
+
+    nv: int
+    model: RobotModel
+    euclidean: bool
+    lam: FloatArray
+    kv: FloatArray
+    gamma: FloatArray
+    inertia_rate: float
+    basis: FloatArray
+    known: FloatArray | None
+    phi0: FloatArray
+    masses: tuple[int, ...] | None
+    hold_correction: bool
+    signals: tuple[str, ...]
 
 
 class SlotineLiAdaptive(Controller):
@@ -224,6 +270,61 @@ class SlotineLiAdaptive(Controller):
     def signals(self) -> dict[str, FloatArray]:
         """φ̂ and r at the current sample."""
         return {"phi_hat": self.phi_hat, "r": self._r}
+
+    def law(self) -> AdaptiveLaw:
+        """The whole law as data (:class:`AdaptiveLaw`)."""
+        return AdaptiveLaw(
+            nv=self.nv,
+            model=self.model,
+            euclidean=self.model.is_euclidean,
+            lam=gain_values(self.surface.lam),
+            kv=gain_values(self.kv),
+            gamma=gain_values(self.gamma),
+            inertia_rate=float(self.inertia_rate),
+            basis=read_only(self._basis),
+            known=None if self._known is None else read_only(self._known),
+            phi0=read_only(self.phi0),
+            masses=tuple(int(i) for i in self._masses) if self.nonnegative_masses else None,
+            hold_correction=self.hold_correction,
+            signals=tuple(self.signal_names),
+        )
+
+    def load_state(self, phi_hat: FloatArray, r: FloatArray) -> None:
+        """Stand where another loop left the law: φ̂ where it stands, r at its last sample."""
+        self.phi_hat = np.array(phi_hat, dtype=np.float64)
+        self._r = np.array(r, dtype=np.float64)
+        self._r_adapt = self._r
+
+
+def adaptive_law_reason(controller: object, path: str = "the compiled kernel") -> str | None:
+    """Why ``controller`` is not a Slotine–Li law that ``path`` computes (``None``: it is).
+
+    The exact class :class:`SlotineLiAdaptive` with its exact :class:`SlidingSurface`, gains and
+    :class:`~ctkit.RobotModel`, no method replaced on any of them, no zero-order hold correction
+    (``hold_correction=True`` runs in Python), the signals :data:`ADAPTIVE_SIGNALS`.
+
+    Args:
+        controller: any controller.
+        path: the fast path, for messages.
+    """
+    kind = type(controller)
+    if kind is not SlotineLiAdaptive or not isinstance(controller, SlotineLiAdaptive):
+        return f"the controller {kind.__name__} is not one of the classes {path} computes"
+    surface, model = controller.surface, controller.model
+    if (
+        type(surface) is not SlidingSurface
+        or type(model) is not RobotModel
+        or any(type(g) is not Gain for g in (controller.kv, controller.gamma, surface.lam))
+        or any(replaced_methods(part) for part in (controller, surface, model))
+    ):
+        return (
+            "a method of the controller, its sliding surface, its gains or its model was replaced"
+        )
+    if controller.hold_correction:
+        return "Slotine–Li's zero-order hold correction (hold_correction=True)"
+    if tuple(controller.signal_names) != ADAPTIVE_SIGNALS:
+        return "the controller logs other signals"
+    return None
 
 
 def _nominal_model(model: DynamicsModel) -> RobotModel:

@@ -36,7 +36,7 @@ from numpy.typing import ArrayLike
 from ctkit._validation import FloatArray, as_vector
 from ctkit.controllers.base import Controller
 from ctkit.controllers.computed_torque import replaced_methods
-from ctkit.controllers.sliding_surface import SlidingSurface
+from ctkit.controllers.sliding_surface import SlidingSurface, gain_values, read_only
 from ctkit.exceptions import InvalidParameterError
 from ctkit.gains import Gain
 from ctkit.identification.estimate import DynamicsModel, ModelEstimate, as_estimate
@@ -159,10 +159,10 @@ class SlidingMode(Controller):
             nv=self.nv,
             estimate=self.estimate,
             euclidean=self.model.is_euclidean,
-            lam=_gain_values(self.surface.lam),
-            k=_gain_values(self.k),
+            lam=gain_values(self.surface.lam),
+            k=gain_values(self.k),
             switching=self.switching,
-            width=None if self.width is None else _read_only(self.width),
+            width=None if self.width is None else read_only(self.width),
             signals=tuple(self.signal_names),
         )
 
@@ -206,18 +206,6 @@ def sliding_law_reason(controller: object, path: str = "the compiled kernel") ->
     if tuple(controller.signal_names) != SLIDING_SIGNALS:
         return "the controller logs other signals"
     return None
-
-
-def _gain_values(gain: Gain) -> FloatArray:
-    """K as the kernel takes it: its diagonal ``(nv,)`` when it is one, else its matrix."""
-    return _read_only(gain.diagonal if gain.diagonal is not None else gain.matrix)
-
-
-def _read_only(values: FloatArray) -> FloatArray:
-    """A read-only copy of ``values``."""
-    copy = np.array(values, dtype=np.float64)
-    copy.setflags(write=False)
-    return copy
 
 
 def _width(switching: str, width: ArrayLike | None, nv: int) -> FloatArray | None:

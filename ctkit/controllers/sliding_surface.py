@@ -24,6 +24,8 @@ from ctkit.gains import Gain
 from ctkit.identification.estimate import DynamicsModel, as_estimate
 from ctkit.trajectory import JointSample
 
+__all__ = ["SlidingSample", "SlidingSurface", "gain_values", "read_only"]
+
 
 class SlidingSample(NamedTuple):
     """The sliding variable and the reference motion at one sample (each ``(nv,)``).
@@ -73,3 +75,15 @@ class SlidingSurface:
         return SlidingSample(
             velocity_error + lam_e, ref.v + lam_e, ref.a + self.lam(velocity_error)
         )
+
+
+def read_only(values: FloatArray) -> FloatArray:
+    """A read-only float64 copy of ``values``: the arrays of the laws handed to the kernel."""
+    copy = np.array(values, dtype=np.float64)
+    copy.setflags(write=False)
+    return copy
+
+
+def gain_values(gain: Gain) -> FloatArray:
+    """K as a law hands it to the kernel: its diagonal ``(n,)`` when it is one, else ``(n, n)``."""
+    return read_only(gain.diagonal if gain.diagonal is not None else gain.matrix)

@@ -31,13 +31,17 @@ The kernel implements
   limit) and named, Ctrl-C with the samples so far;
 * the sliding-mode family (:class:`~ctkit.controllers.SlidingMode`, every switching function
   and boundary layer, any term-scaled :class:`~ctkit.ModelEstimate`, as its exact class): its
-  law :class:`~ctkit.controllers.sliding_mode.SlidingLaw`, its signal ``s``.
+  law :class:`~ctkit.controllers.sliding_mode.SlidingLaw`, its signal ``s``;
+* Slotine–Li adaptive control (:class:`~ctkit.controllers.SlotineLiAdaptive` on any parameter
+  set, with or without the projection of the masses, as its exact class; not its zero-order hold
+  correction): its law :class:`~ctkit.controllers.adaptive.AdaptiveLaw` (the regressor by
+  Pinocchio's ``computeJointTorqueRegressor``), its signals ``phi_hat`` and ``r``.
 
 Everything else runs in Python: a controller of the user's own (or a subclass, or one whose
-methods were replaced: :func:`unsupported_reason` names it), Slotine–Li adaptive control, an
-observer, a term-scaled model estimate under a CT-like law, a disturbance function, contact (and
-so the force sensor's noise), an actuator model, joint stops, gravity compensation (the file's
-``gravcomp``), a velocity estimator of the user's
+methods were replaced: :func:`unsupported_reason` names it), Slotine–Li's zero-order hold
+correction, an observer, a term-scaled model estimate under a CT-like law, a disturbance
+function, contact (and so the force sensor's noise), an actuator model, joint stops, gravity
+compensation (the file's ``gravcomp``), a velocity estimator of the user's
 own class, the adaptive integrator, a per-sample callback. A batch uses the kernel when all
 its scenarios can.
 
@@ -65,6 +69,7 @@ import pinocchio as pin
 
 from ctkit._validation import FloatArray
 from ctkit.controllers import computed_torque as ct
+from ctkit.controllers.adaptive import AdaptiveLaw, SlotineLiAdaptive, adaptive_law_reason
 from ctkit.controllers.sliding_mode import SlidingLaw, SlidingMode, sliding_law_reason
 from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
 from ctkit.sensing.estimators import AlphaBetaTracker, BackwardDifference, LowPassDifference
@@ -238,14 +243,16 @@ def kernel_status() -> KernelStatus:
     return _load()[0]
 
 
-KernelLaw = ct.CTLaw | SlidingLaw
-"""A law the kernel computes: the CT-like family's or sliding mode's."""
+KernelLaw = ct.CTLaw | SlidingLaw | AdaptiveLaw
+"""A law the kernel computes: the CT-like family's, sliding mode's or Slotine–Li's."""
 
 
 def law_reason(controller: object) -> str | None:
     """Why the kernel does not compute ``controller``'s law (``None``: it does), by its family."""
     if isinstance(controller, SlidingMode):
         return sliding_law_reason(controller, KERNEL.name)
+    if isinstance(controller, SlotineLiAdaptive):
+        return adaptive_law_reason(controller, KERNEL.name)
     return ct.plain_law_reason(controller, KERNEL)
 
 
@@ -255,7 +262,9 @@ def unsupported_reason(spec: RunSpec) -> str | None:
     reason = law_reason(controller)
     if reason is not None:
         return reason
-    if not isinstance(controller, ct.CTLike | SlidingMode):  # (unreachable: the gates admit these)
+    if not isinstance(
+        controller, ct.CTLike | SlidingMode | SlotineLiAdaptive
+    ):  # (unreachable: the gates admit these)
         return f"a {type(controller).__name__} controller"
     if spec.plant.nq != spec.plant.nv and controller.law().euclidean:
         return "a model-free controller (e = q_d − q) on joints with nq != nv"
@@ -308,16 +317,21 @@ class KernelLogs:
         constant = spec.constant_disturbance
         if constant is not None and np.any(constant):
             self.disturbance[:] = constant
-        # the kernel's two signal logs: ε and q̈_calc of a CT-like law, s of sliding mode (which
-        # leaves the first, its zero integrator, to a log of its own)
-        sliding = isinstance(spec.controller, SlidingMode)
-        names = ("s",) if sliding else ct.SIGNALS
-        self.signals: dict[str, FloatArray] = {name: np.empty((steps, nv)) for name in names}
-        self.slots: tuple[FloatArray, FloatArray] = (
-            (np.empty((steps, nv)), self.signals["s"])
-            if sliding
-            else (self.signals["integral_error"], self.signals["a_cmd"])
-        )
+        # the kernel's two signal logs: ε and q̈_calc of a CT-like law, s of sliding mode and r
+        # of Slotine–Li (which leave the first, their zero integrator, to a log of their own),
+        # and Slotine–Li's φ̂ (steps, p)
+        controller = spec.controller
+        self.signals: dict[str, FloatArray] = {}
+        self.phi_hat: FloatArray | None = None
+        if isinstance(controller, SlidingMode | SlotineLiAdaptive):
+            name = "s" if isinstance(controller, SlidingMode) else "r"
+            if isinstance(controller, SlotineLiAdaptive):
+                self.phi_hat = self.signals["phi_hat"] = np.empty((steps, controller.phi0.size))
+            self.signals[name] = np.empty((steps, nv))
+            self.slots: tuple[FloatArray, FloatArray] = (np.empty((steps, nv)), self.signals[name])
+        else:
+            self.signals = {name: np.empty((steps, nv)) for name in ct.SIGNALS}
+            self.slots = (self.signals["integral_error"], self.signals["a_cmd"])
         self.measured: tuple[FloatArray, FloatArray] | None = None
         if measured or spec.bench is not None:  # what the controller read, q~ and v~
             self.measured = np.empty((steps, nq)), np.empty((steps, nv))
@@ -337,6 +351,8 @@ class KernelLogs:
         )
         if self.measured is not None:
             scenario.set_measured_logs(*self.measured, self.torque)
+        if self.phi_hat is not None:
+            scenario.set_adaptive_log(self.phi_hat)
 
     def measured_signals(self, count: int) -> dict[str, FloatArray]:
         """``q_measured`` and ``v_measured``, the first ``count`` samples (none without sensing)."""
@@ -415,6 +431,10 @@ class KernelRun:
         controller, k, logs = spec.controller, count - 1, self.logs[index]
         if isinstance(controller, SlidingMode):  # s at the last sample
             controller.load_state(logs.signals["s"][k].copy())
+            return
+        if isinstance(controller, SlotineLiAdaptive):  # φ̂ where the loop stands, r at the last
+            phi_hat = np.array(self.scenarios[index].adaptive_state)
+            controller.load_state(phi_hat, logs.signals["r"][k].copy())
             return
         if not isinstance(controller, ct.CTLike):  # (unreachable: the kernel runs these only)
             return
@@ -576,6 +596,7 @@ def scenario_fields(spec: RunSpec, law: KernelLaw, measured: bool = False) -> _c
         "q0": _array(spec.q0),
         "v0": _array(spec.v0),
         **_sliding_fields(law),
+        **_adaptive_fields(law),
     }
 
 
@@ -597,8 +618,8 @@ class _CTFields(TypedDict):
 
 
 def _ct_fields(law: KernelLaw) -> _CTFields:
-    """The CT-like law's fields (for sliding mode: its e, nothing else, which it does not read)."""
-    if isinstance(law, SlidingLaw):
+    """The CT-like law's fields (for the other laws: their e, nothing else, which they ignore)."""
+    if isinstance(law, SlidingLaw | AdaptiveLaw):
         return {
             "control_euclidean": law.euclidean,
             "one_rnea": False,
@@ -650,7 +671,7 @@ def _sliding_fields(law: KernelLaw) -> _SlidingFields:
     """Sliding mode's fields: its law (the kernel's Law), φ, ε and the estimate's factors α."""
     if not isinstance(law, SlidingLaw):
         return {
-            "law": 0,
+            "law": 2 if isinstance(law, AdaptiveLaw) else 0,
             "switching": 0,
             "width": _EMPTY,
             "inertia_scale": 1.0,
@@ -665,6 +686,47 @@ def _sliding_fields(law: KernelLaw) -> _SlidingFields:
         "inertia_scale": float(estimate.inertia),
         "coriolis_scale": float(estimate.coriolis),
         "gravity_scale": float(estimate.gravity_scale),
+    }
+
+
+class _AdaptiveFields(TypedDict):
+    """Slotine–Li's fields of :class:`_core.ScenarioFields` (checked by mypy)."""
+
+    parameters: int
+    basis: FloatArray
+    has_known: bool
+    known: FloatArray
+    phi0: FloatArray
+    inertia_rate: float
+    project_masses: bool
+    mass_mask: FloatArray
+
+
+def _adaptive_fields(law: KernelLaw) -> _AdaptiveFields:
+    """Slotine–Li's fields: P, π_known, φ̂(0), k and the masses it projects."""
+    if not isinstance(law, AdaptiveLaw):
+        return {
+            "parameters": 0,
+            "basis": _EMPTY_MATRIX,
+            "has_known": False,
+            "known": _EMPTY,
+            "phi0": _EMPTY,
+            "inertia_rate": 0.0,
+            "project_masses": False,
+            "mass_mask": _EMPTY,
+        }
+    mask = np.zeros(law.phi0.size)
+    if law.masses is not None:
+        mask[list(law.masses)] = 1.0
+    return {
+        "parameters": int(law.phi0.size),
+        "basis": _array(law.basis),
+        "has_known": law.known is not None,
+        "known": _array(law.known),
+        "phi0": _array(law.phi0),
+        "inertia_rate": law.inertia_rate,
+        "project_masses": law.masses is not None,
+        "mass_mask": mask if law.masses is not None else _EMPTY,
     }
 
 
@@ -800,22 +862,31 @@ def fill_scenario(
 
     The plain fields by name (:func:`scenario_fields`), then the models, the gains, the table of
     N̂ and the reference, which the scenario keeps alive. Everything the kernel reads of the
-    controller comes from ``law`` (tests/test_law_contract.py checks that every field of
-    :class:`~ctkit.controllers.computed_torque.CTLaw` is read here or stopped by the gate).
+    controller comes from ``law`` (tests/test_law_contract.py and tests/test_compiled_families.py
+    check that every field of each law is read here or stopped by its gate).
     """
     for name, value in scenario_fields(spec, law, measured).items():
         if type(value) is np.ndarray and value.size == 0:
             continue  # the struct's own initial value (an empty vector or matrix): no conversion
         setattr(scenario, name, value)
-    estimate = law.estimate
-    scenario.set_models(spec.plant.model, None if estimate is None else estimate.model.model)
-    if isinstance(law, SlidingLaw):
-        scenario.set_sliding(_array(law.lam), _array(law.k))
+    if isinstance(law, AdaptiveLaw):
+        scenario.set_models(spec.plant.model, law.model.model)
+        scenario.set_adaptive(_array(law.lam), _array(law.kv), _array(law.gamma))
     else:
-        if law.table is not None:
-            scenario.set_nonlinear_table(_array(law.table))
-        scenario.set_gains(_array(law.kp), _array(law.kd), _array(law.ki), list(law.clamp))
+        estimate = law.estimate
+        scenario.set_models(spec.plant.model, None if estimate is None else estimate.model.model)
+        if isinstance(law, SlidingLaw):
+            scenario.set_sliding(_array(law.lam), _array(law.k))
+        else:
+            if law.table is not None:
+                scenario.set_nonlinear_table(_array(law.table))
+            scenario.set_gains(_array(law.kp), _array(law.kd), _array(law.ki), list(law.clamp))
     scenario.set_reference(_array(spec.q_ref), _array(spec.v_ref), _array(spec.a_ref))
+    _set_noise(scenario, spec)
+
+
+def _set_noise(scenario: _core.Scenario, spec: RunSpec) -> None:
+    """The run's pre-drawn measurement noise, when it senses."""
     bench = spec.bench
     if bench is not None:
         position, velocity = bench.channel("position"), bench.channel("velocity")
@@ -835,7 +906,7 @@ def _scenario(spec: RunSpec, measured: bool) -> _core.Scenario | None:
     from ctkit_kernel import _core  # (the module ``select`` returned, typed by its stub)
 
     controller = spec.controller
-    if isinstance(controller, SlidingMode):  # (whole from the start: nothing to prepare)
+    if isinstance(controller, SlidingMode | SlotineLiAdaptive):  # (whole from the start)
         s = _core.Scenario()
         fill_scenario(s, spec, controller.law(), measured)
         return s

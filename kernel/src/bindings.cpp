@@ -123,7 +123,7 @@ void validate(const PyScenario &s) {
     fail("nq, nv, steps, n_sub and dt must be positive");
   if (model_nq(*s.plant) != s.nq || model_nv(*s.plant) != s.nv)
     fail("the plant's model does not have nq and nv");
-  const bool needs_control = s.law == LAW_SLIDING || s.one_rnea || s.inertia == INERTIA_MODEL ||
+  const bool needs_control = s.law == LAW_SLIDING || s.law == LAW_ADAPTIVE || s.one_rnea || s.inertia == INERTIA_MODEL ||
                              s.nonlinear == NONLINEAR_MODEL || s.nonlinear == NONLINEAR_GRAVITY ||
                              !s.control_euclidean;
   if (needs_control && s.control == nullptr) fail("the law needs the controller's model");
@@ -152,6 +152,24 @@ void validate(const PyScenario &s) {
     else if (s.switching != SWITCH_SIGN)
       fail("unknown switching kind");
     if (s.integrating) fail("sliding mode integrates nothing (integrating must be false)");
+  } else if (s.law == LAW_ADAPTIVE) {  // τ = Y P φ̂ + Y π_known + K_v r: Λ, K_v, Γ, P, π, φ̂(0)
+    const int p = s.parameters;
+    if (p < 1) fail("parameters must be >= 1");
+    for (const Gain *g : {&s.lam, &s.kv}) {
+      if (g->diagonal) size("a gain of set_adaptive", g->diag.size(), s.nv);
+      else if (g->matrix.rows() != s.nv || g->matrix.cols() != s.nv)
+        fail("a gain of set_adaptive is not nv x nv");
+    }
+    if (s.gamma.diagonal) size("gamma", s.gamma.diag.size(), p);
+    else if (s.gamma.matrix.rows() != p || s.gamma.matrix.cols() != p)
+      fail("gamma is not parameters x parameters");
+    const Eigen::Index pi = 10 * (model_njoints(*s.control) - 1);
+    if (s.basis.rows() != pi || s.basis.cols() != p)
+      fail("basis is not (10 (njoints - 1), parameters) of the controller's model");
+    if (s.has_known) size("known", s.known.size(), pi);
+    size("phi0", s.phi0.size(), p);
+    if (s.project_masses) size("mass_mask", s.mass_mask.size(), p);
+    if (s.integrating) fail("Slotine-Li integrates nothing but phi (integrating must be false)");
   } else if (s.law != LAW_CT) {
     fail("unknown law kind");
   } else {
@@ -264,6 +282,10 @@ NB_MODULE(_core, m) {
           "integral_state",
           [](const PyScenario &s) { return integral_state(s); },
           "The integrator ε where the loop stands (after the last advance) [rad·s].")
+      .def_prop_ro(
+          "adaptive_state",
+          [](const PyScenario &s) { return adaptive_state(s); },
+          "Slotine-Li's φ̂ where the loop stands (after the last advance).")
       .def(
           "set_models",
           [](PyScenario &s, nb::handle plant, nb::handle control) {
@@ -279,6 +301,23 @@ NB_MODULE(_core, m) {
           },
           nb::arg("lam"), nb::arg("k"),
           "Sliding mode's Λ [1/s] and K [N m], each (nv,) diagonal or (nv, nv).")
+      .def(
+          "set_adaptive",
+          [](PyScenario &s, const Input &lam, const Input &kv, const Input &gamma) {
+            s.lam = gain(lam, s.nv, "lam");
+            s.kv = gain(kv, s.nv, "kv");
+            s.gamma = gain(gamma, s.parameters, "gamma");
+          },
+          nb::arg("lam"), nb::arg("kv"), nb::arg("gamma"),
+          "Slotine-Li's Λ [1/s] and K_v [N m s/rad] ((nv,) or (nv, nv)) and Γ ((p,) or (p, p); "
+          "set parameters first).")
+      .def(
+          "set_adaptive_log",
+          [](PyScenario &s, nb::handle phi) {
+            s.phi_log =
+                output(s, "phi_hat", exact<Output>("phi_hat", phi), phi, s.parameters);
+          },
+          nb::arg("phi_hat"), "Where to log φ̂ at the samples, (steps, parameters).")
       .def(
           "set_gains",
           [](PyScenario &s, const Input &kp, const Input &kd, const Input &ki,

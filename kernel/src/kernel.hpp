@@ -52,8 +52,9 @@ enum Estimator : int {
   ESTIMATOR_ALPHA_BETA = 2  // p = x^ + T v^; r = q~ − p; x^ ← p + α r; v^ ← v^ + (β/T) r
 };
 
-/// The controller's law: the CT-like family (CTLaw), or sliding mode (SlidingLaw).
-enum Law : int { LAW_CT = 0, LAW_SLIDING = 1 };
+/// The controller's law: the CT-like family (CTLaw), sliding mode (SlidingLaw), or Slotine–Li
+/// adaptive control (AdaptiveLaw).
+enum Law : int { LAW_CT = 0, LAW_SLIDING = 1, LAW_ADAPTIVE = 2 };
 
 /// Sliding mode's switching function φ(s): sign(s), sat(s/ε) = clip(s/ε, −1, 1), tanh(s/ε).
 enum Switching : int { SWITCH_SIGN = 0, SWITCH_SAT = 1, SWITCH_TANH = 2 };
@@ -123,7 +124,16 @@ enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFIN
   X(Vec, width, Vec(), "the boundary layer eps per joint [rad/s] (sat, tanh)")                  \
   X(double, inertia_scale, 1.0, "alpha_M of the estimate: M = alpha_M M(q)")                    \
   X(double, coriolis_scale, 1.0, "alpha_C: C = alpha_C C(q, v) (0: no Coriolis term)")          \
-  X(double, gravity_scale, 1.0, "alpha_g: g = alpha_g g(q) (0: none)")
+  X(double, gravity_scale, 1.0, "alpha_g: g = alpha_g g(q) (0: none)")                         \
+  /* Slotine-Li (ctkit.controllers.adaptive.AdaptiveLaw): tau = Y P phi + Y pi_known + Kv r */  \
+  X(int, parameters, 0, "p: the unknowns phi")                                                   \
+  X(Mat, basis, Mat(), "P (10 n, p): pi = pi_known + P phi")                                     \
+  X(bool, has_known, false, "pi_known is not zero")                                              \
+  X(Vec, known, Vec(), "pi_known (10 n)")                                                        \
+  X(Vec, phi0, Vec(), "phi at t0 (p)")                                                           \
+  X(double, inertia_rate, 0.0, "k [1/s]: Y at q..r + k r")                                       \
+  X(bool, project_masses, false, "phi_i <- max(phi_i, 0) where mass_mask_i after each step")    \
+  X(Vec, mass_mask, Vec(), "1 where phi_i is a mass, else 0 (p)")
 
 struct LoopState;  // the state a run carries between calls (loop.cpp)
 
@@ -147,8 +157,10 @@ struct Scenario {
   // the controller's gains and per-joint conditional integration (set_gains)
   Gain kp, kd, ki;
   Eigen::Array<bool, Eigen::Dynamic, 1> clamp;
-  // sliding mode's Λ and K (set_sliding)
-  Gain lam, switch_gain;
+  // sliding mode's Λ and K (set_sliding); Slotine–Li's Λ, K_v and Γ (set_adaptive)
+  Gain lam, switch_gain, kv, gamma;
+  // Slotine–Li's estimate φ̂ at the samples, (steps, parameters), or null (set_adaptive_log)
+  double *phi_log = nullptr;
   // N̂ at the samples for NONLINEAR_TABLE (set_nonlinear_table), (steps, nv) [N·m]
   const double *nonlinear_table = nullptr;
 
@@ -193,6 +205,9 @@ int next_sample(const Scenario &scenario);
 /// The integrator ε where ``scenario``'s loop stands (after its last advance), or its start.
 Vec integral_state(const Scenario &scenario);
 
+/// Slotine–Li's φ̂ where ``scenario``'s loop stands (after its last advance), or φ̂(0).
+Vec adaptive_state(const Scenario &scenario);
+
 /// The minimal C++ computed-torque loop the benchmark measures against: τ = RNEA(q, q̇, q̈_calc),
 /// q̈_calc = q̈_d + Kd ė + Kp e; the plant one ABA per step (Euler) or four (RK4); q, q̇, τ
 /// logged into ``q_log`` (steps, nq), ``v_log`` (steps, nv), ``tau_log`` (steps, nv).
@@ -210,5 +225,7 @@ const Model *model_from_python(void *object);
 /// The configuration and velocity sizes of ``model``.
 int model_nq(const Model &model);
 int model_nv(const Model &model);
+/// The joints of ``model``, the universe included (π has 10 (njoints − 1) entries).
+int model_njoints(const Model &model);
 
 }  // namespace ctkit_kernel

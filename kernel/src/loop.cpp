@@ -5,6 +5,7 @@
 //   ctkit.controllers.pid.PIDKernel.acceleration   q̈_calc = [q̈_d] + Kd ė + Kp e + Ki ε
 //   ctkit.controllers.computed_torque.CTLike       τ = M̂ q̈_calc + N̂ (one RNEA when exact), clip
 //   ctkit.controllers.sliding_mode.SlidingMode     τ = M̂ q̈_s + Ĉ q̇_s + ĝ + K φ(s) (the law SlidingLaw)
+//   ctkit.controllers.adaptive.SlotineLiAdaptive   τ = Y P φ̂ + Y π_known + K_v r, φ̂ += dt Γ (Y P)ᵀ r
 //   ctkit.sim.checks.saturate                      u = min(max(τ_cmd, −limit), limit)
 //   ctkit.controllers.pid.PIDKernel.advance        ε ← ε + dt ε̇ (clamp, back-calculation)
 //   ctkit.sim.plant.Plant                          q̈ = ABA(q, q̇, u − τ_D,const − τ_f)
@@ -17,6 +18,7 @@
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
+#include <pinocchio/algorithm/regressor.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody/data.hpp>
 #include <pinocchio/multibody/model.hpp>
@@ -67,6 +69,10 @@ struct Dynamics {
   const Vec &gravity(const Vec &q) {
     return pinocchio::computeGeneralizedGravity(*model, data, VecRef(q));
   }
+  /// Y_τ(q, q̇, q̈) with Y_τ π = RNEA (pinocchio.computeJointTorqueRegressor).
+  const Mat &regressor(const Vec &q, const Vec &v, const Vec &a) {
+    return pinocchio::computeJointTorqueRegressor(*model, data, VecRef(q), VecRef(v), VecRef(a));
+  }
   /// C(q, q̇) with Ṁ − 2C skew-symmetric (pinocchio.computeCoriolisMatrix).
   const Mat &coriolis(const Vec &q, const Vec &v) {
     return pinocchio::computeCoriolisMatrix(*model, data, VecRef(q), VecRef(v));
@@ -101,6 +107,9 @@ struct LoopState {
   Vec q, v, integral, error, velocity_error, a, term, tau, tau_cmd, u, excess, rate;
   Vec sliding_v, sliding_a, phi, gravity;  // sliding mode: q̇_s, q̈_s, φ(s), ĝ
   Mat scaled;                               // α M(q) or α C(q, q̇)
+  // Slotine–Li: φ̂, the regressor Y(q, q̇, q̇_r, q̈_r) (nv, 10 n), Y P (nv, p), and scratch
+  Vec phi_hat, phi_rate, phi_step, arg_v, arg_a, zero;
+  Mat full, reduced;
   Vec acc, q_next, step, v2, v3, v4, a1, a2, a3, a4, q_stage, tau_net, band;
   // what the controller reads: the state (q, v), or with sensing the measurement (qm, vm)
   Vec qm, vm;
@@ -129,6 +138,8 @@ struct LoopState {
       x->setZero(s.nv);
     q_next.setZero(s.nq);
     q_stage.setZero(s.nq);
+    phi_hat = s.phi0;
+    for (Vec *x : {&arg_v, &arg_a, &zero}) x->setZero(s.nv);
     if (s.sensing) {
       qm.setZero(s.nq);
       vm.setZero(s.nv);
@@ -335,6 +346,52 @@ void sliding_law(const Scenario &s, LoopState &st, int k) {
   st.tau = st.tau + st.term;
 }
 
+/// Slotine–Li at sample k (SlotineLiAdaptive.compute and slotine_li_regressor, in their order),
+/// τ into st.tau and r into st.a:
+///   r = ė + Λe,  q̇_r = q̇_d + Λe,  q̈_r = q̈_d + Λė (+ k r),
+///   Y = 1.25 Y_τ(q, (q̇ + q̇_r)/√5, 0.8 q̈_r) − 0.25 Y_τ(q, q̇ − q̇_r, 0),
+///   τ = (Y P) φ̂ + K_v r [+ Y π_known].
+void adaptive_law(const Scenario &s, LoopState &st, int k) {
+  const RowMap q_ref(s.q_ref + static_cast<std::ptrdiff_t>(k) * s.nq, s.nq);
+  const RowMap v_ref(s.v_ref + static_cast<std::ptrdiff_t>(k) * s.nv, s.nv);
+  const RowMap a_ref(s.a_ref + static_cast<std::ptrdiff_t>(k) * s.nv, s.nv);
+  tracking_error(s, st, q_ref, v_ref);
+  apply(s.lam, st.error, st.term);  // Λe
+  st.a = st.velocity_error + st.term;
+  st.sliding_v = v_ref + st.term;
+  apply(s.lam, st.velocity_error, st.term);  // Λė
+  st.sliding_a = a_ref + st.term;
+  if (s.inertia_rate != 0.0) st.sliding_a = st.sliding_a + s.inertia_rate * st.a;
+  const Vec &q = *st.cq, &v = *st.cv;
+  Dynamics &model = *st.control;
+  const double root5 = std::sqrt(5.0);
+  st.arg_v = (v + st.sliding_v) / root5;
+  st.arg_a = 0.8 * st.sliding_a;
+  st.full = 1.25 * model.regressor(q, st.arg_v, st.arg_a);
+  st.arg_v = v - st.sliding_v;
+  st.full = st.full - 0.25 * model.regressor(q, st.arg_v, st.zero);
+  st.reduced.noalias() = st.full * s.basis;
+  st.tau.noalias() = st.reduced * st.phi_hat;
+  apply(s.kv, st.a, st.term);
+  st.tau = st.tau + st.term;
+  if (s.has_known) {
+    st.term.noalias() = st.full * s.known;
+    st.tau = st.tau + st.term;
+  }
+}
+
+/// φ̂ ← φ̂ + dt Γ (Y P)ᵀ r, then the masses max(φ̂_i, 0) (NaN kept) when projecting
+/// (SlotineLiAdaptive.advance).
+void adapt(const Scenario &s, LoopState &st) {
+  st.phi_rate.noalias() = st.reduced.transpose() * st.a;
+  apply(s.gamma, st.phi_rate, st.phi_step);
+  st.phi_hat = st.phi_hat + s.dt * st.phi_step;
+  if (!s.project_masses) return;
+  for (Eigen::Index i = 0; i < st.phi_hat.size(); ++i)
+    if (s.mass_mask[i] != 0.0 && !std::isnan(st.phi_hat[i]))
+      st.phi_hat[i] = std::max(st.phi_hat[i], 0.0);
+}
+
 /// ε ← ε + dt ε̇ under the applied input u (PIDKernel.advance_applied and advance).
 void advance(const Scenario &s, LoopState &st) {
   if (!s.integrating) return;
@@ -492,6 +549,11 @@ void loop(Scenario &s, int until) {
     }
     if (s.law == LAW_SLIDING) {
       sliding_law(s, st, k);
+    } else if (s.law == LAW_ADAPTIVE) {
+      if (s.phi_log != nullptr)  // φ̂ at the sample (before its advance)
+        OutMap(s.phi_log + static_cast<std::ptrdiff_t>(k) * s.parameters, s.parameters) =
+            st.phi_hat;
+      adaptive_law(s, st, k);
     } else {
       outer_loop(s, st, k);
       inner_loop(s, st, k);
@@ -524,7 +586,10 @@ void loop(Scenario &s, int until) {
       ++k;
       return;
     }
-    advance(s, st);
+    if (s.law == LAW_ADAPTIVE)
+      adapt(s, st);
+    else
+      advance(s, st);
     const Vec &u = delayed(s, st, true);
     if (s.has_torque_reading) st.input = u;
     if (s.has_constant) {  // (into its own vector: acceleration() writes st.tau_net)
@@ -595,5 +660,7 @@ void run_scenarios(const std::vector<Scenario *> &scenarios, int until, int thre
 int next_sample(const Scenario &s) { return s.loop ? s.loop->k : 0; }
 
 Vec integral_state(const Scenario &s) { return s.loop ? s.loop->integral : Vec::Zero(s.nv); }
+
+Vec adaptive_state(const Scenario &s) { return s.loop ? s.loop->phi_hat : s.phi0; }
 
 }  // namespace ctkit_kernel

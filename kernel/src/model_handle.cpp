@@ -31,5 +31,6 @@ const Model *model_from_python(void *object) {
 
 int model_nq(const Model &model) { return model.nq; }
 int model_nv(const Model &model) { return model.nv; }
+int model_njoints(const Model &model) { return model.njoints; }
 
 }  // namespace ctkit_kernel

@@ -72,6 +72,14 @@ class ScenarioFields(TypedDict):
     inertia_scale: float
     coriolis_scale: float
     gravity_scale: float
+    parameters: int
+    basis: NDArray[np.float64]
+    has_known: bool
+    known: NDArray[np.float64]
+    phi0: NDArray[np.float64]
+    inertia_rate: float
+    project_masses: bool
+    mass_mask: NDArray[np.float64]
 
 class Scenario:
     """One scenario; its plain fields (:class:`ScenarioFields`) are read-write attributes."""
@@ -86,6 +94,8 @@ class Scenario:
     def error(self) -> str: ...
     @property
     def integral_state(self) -> NDArray[np.float64]: ...
+    @property
+    def adaptive_state(self) -> NDArray[np.float64]: ...
     def __init__(self) -> None: ...
     def set_models(self, plant: object, control: object | None) -> None: ...
     def set_gains(
@@ -96,6 +106,10 @@ class Scenario:
         clamp: Sequence[bool],
     ) -> None: ...
     def set_sliding(self, lam: NDArray[np.float64], k: NDArray[np.float64]) -> None: ...
+    def set_adaptive(
+        self, lam: NDArray[np.float64], kv: NDArray[np.float64], gamma: NDArray[np.float64]
+    ) -> None: ...
+    def set_adaptive_log(self, phi_hat: NDArray[np.float64]) -> None: ...
     def set_reference(
         self, q_ref: NDArray[np.float64], v_ref: NDArray[np.float64], a_ref: NDArray[np.float64]
     ) -> None: ...
