@@ -20,12 +20,17 @@ import numpy as np
 import pytest
 
 import ctkit
+from ctkit.benchmark import families
+from ctkit.benchmark.closed_loop import DT, OMEGA, amplitudes
+from ctkit.benchmark.families import FAMILIES, Family
+from ctkit.benchmark.timing import QUICK
 from ctkit.controllers import Controller, SlidingMode, SlotineLiAdaptive
 from ctkit.controllers.adaptive import AdaptiveLaw, adaptive_law_reason
 from ctkit.controllers.sliding_mode import SlidingLaw, Switching, sliding_law_reason
 from ctkit.exceptions import SimulationDivergedError, SimulationError
 from ctkit.identification import ParameterSet
 from ctkit.sim import compiled
+from ctkit.sim.serial import Integrator
 from ctkit.sim.spec import RunOptions, build_spec
 from ctkit.trajectory import SetPoint, Sinusoid
 
@@ -584,3 +589,64 @@ def test_the_extension_refuses_an_adaptive_scenario_out_of_bounds(lab: ctkit.Rob
     core.run([s], 10, 1)
     assert s.count == 10
     assert np.array_equal(s.adaptive_state, np.ones(2))  # (at rest on the reference: r = 0)
+
+
+# ---------------------------------------------------------------------- the benchmark's C++ loops
+
+
+@needs_kernel
+@pytest.mark.parametrize("family", FAMILIES)
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_the_benchmarks_cpp_loops_compute_the_law(
+    panda: ctkit.RobotModel, family: Family, integrator: Integrator
+) -> None:
+    """Each family's minimal C++ loop gives the Python loop's run (so the bench times one law)."""
+    amplitude = amplitudes(panda)
+    reference = Sinusoid(amplitude, OMEGA, offset=panda.home())
+    with compiled.engine("python"):
+        result = ctkit.simulate(
+            panda,
+            families._controller(panda, family),
+            reference,
+            0.1,
+            dt=DT,
+            integrator=integrator,
+            plant_dt=DT,
+            friction=None,
+        )
+    q, v, tau = families.cpp_loop(panda, family, integrator, 0.1, amplitude)
+    assert np.abs(result.q - q).max() <= 1e-12
+    assert np.abs(result.v - v).max() <= 1e-10
+    assert np.allclose(result.tau, tau, rtol=1e-10, atol=1e-10)
+    assert np.abs(tau).max() > 1.0  # (a torque was computed)
+
+
+@needs_kernel
+def test_the_family_rows_and_their_table(panda: ctkit.RobotModel) -> None:
+    row = families.bench_family(panda, "Slotine–Li", "euler", QUICK)
+    assert row.engine == "compiled"
+    assert row.max_abs_difference["q"] <= 1e-12
+    assert set(row.as_dict()) >= {"python_loop_us", "simulate_us", "cpp_loop_us"}
+    assert "Slotine–Li" in families.family_table([row])
+
+
+@needs_kernel
+def test_the_cpp_loops_refuse_wrong_inputs(
+    panda: ctkit.RobotModel, kinova: ctkit.RobotModel
+) -> None:
+    core = pytest.importorskip("ctkit_kernel._core")
+    z = np.zeros((5, 7))
+    with pytest.raises(ValueError, match="width: expected > 0"):
+        core.sliding_reference_loop(panda.model, True, DT, z, z, z, np.zeros(7), 1.0, 1.0, 0.0,
+                                    z.copy(), z.copy(), z.copy())  # fmt: skip
+    with pytest.raises(ValueError, match="basis: expected"):
+        core.adaptive_reference_loop(panda.model, True, DT, z, z, z, np.zeros(7), 1.0, 1.0, 1.0,
+                                     np.zeros((70, 3)), np.zeros(2), z.copy(), z.copy(),
+                                     z.copy())  # fmt: skip
+    with pytest.raises(ValueError, match="q_log: expected"):
+        core.sliding_reference_loop(panda.model, True, DT, z, z, z, np.zeros(7), 1.0, 1.0, 1.0,
+                                    np.zeros((4, 7)), z.copy(), z.copy())  # fmt: skip
+    k = np.zeros((5, 6))
+    with pytest.raises(ValueError, match="q_ref: expected"):
+        core.sliding_reference_loop(kinova.model, True, DT, k, k, k, np.zeros(9), 1.0, 1.0, 1.0,
+                                    np.zeros((5, 9)), k.copy(), k.copy())  # fmt: skip

@@ -6,7 +6,7 @@ import importlib.util
 import json
 import os
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +21,7 @@ from ctkit.benchmark.closed_loop import (
     bench_loop,
     bench_memory,
 )
+from ctkit.benchmark.families import FamilyRow, bench_families, family_table
 from ctkit.benchmark.per_call import CallRow, bench_calls
 from ctkit.benchmark.report import (
     Target,
@@ -68,6 +69,8 @@ class BenchmarkReport:
         kernel: the compiled kernel's status (:func:`ctkit.benchmark.report.kernel_info`).
         engine: the engine mode (``auto``, ``python`` or ``compiled``) and the paths the
             closed-loop runs took.
+        families: the other families' closed-loop rows on the Panda against their C++ loops
+            (:mod:`ctkit.benchmark.families`; none without the kernel or the Panda).
     """
 
     machine: dict[str, Any]
@@ -80,6 +83,7 @@ class BenchmarkReport:
     targets: list[Target]
     kernel: dict[str, Any]
     engine: dict[str, Any]
+    families: list[FamilyRow] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
         """The report as a JSON-ready document."""
@@ -94,6 +98,7 @@ class BenchmarkReport:
             "closed_loop_scaling": [row.as_dict() for row in self.closed_loop_scaling],
             "memory": None if self.memory is None else self.memory.as_dict(),
             "targets": [target.as_dict() for target in self.targets],
+            "families": [row.as_dict() for row in self.families],
         }
 
     def save_json(self, path: str | os.PathLike[str]) -> Path:
@@ -183,6 +188,9 @@ def run_benchmark(
         from ctkit.benchmark.mujoco_plant import bench_mujoco_plant, mujoco_table
 
         show(mujoco_table(bench_mujoco_plant(panda, settings)))
+    families = [] if panda is None else bench_families(panda, settings)
+    if families:
+        show(family_table(families))
     found = targets(calls, loops, memory_row)
     status = compiled.kernel_status()
     missing = (
@@ -222,6 +230,7 @@ def run_benchmark(
             "mode": compiled.current_engine(),
             "closed_loop": sorted({row.engine for row in [*loops, *loop_scaling]}),
         },
+        families=families,
     )
 
 

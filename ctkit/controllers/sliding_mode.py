@@ -136,7 +136,15 @@ class SlidingMode(Controller):
         self._s = np.zeros(self.nv)
 
     def __repr__(self) -> str:
-        layer = "" if self.width is None else f", width={self.width}"
+        # (every result names its controller: a width equal on every joint is one number, not
+        # numpy's array printing, which costs a third of a short compiled run)
+        width = self.width
+        if width is None:
+            layer = ""
+        elif np.all(width == width[0]):
+            layer = f", width={width[0]:g}"
+        else:
+            layer = f", width={width}"
         return (
             f"SlidingMode({self.estimate.name!r}, lam={self.surface.lam!r}, k={self.k!r}, "
             f"switching={self.switching!r}{layer})"

@@ -222,6 +222,23 @@ void validate(const PyScenario &s) {
   }
 }
 
+/// The steps of a reference loop's arrays on ``m`` (each (steps, nq or nv)), or a ValueError.
+size_t loop_arrays(const Model &m, const Input &q_ref, const Input &v_ref, const Input &a_ref,
+                   const Vec &q0, const Output &q_log, const Output &v_log,
+                   const Output &tau_log) {
+  const size_t steps = q_ref.shape(0);
+  const size_t nq = static_cast<size_t>(model_nq(m)), nv = static_cast<size_t>(model_nv(m));
+  check_shape("q_ref", q_ref.ndim(), q_ref.shape_ptr(), steps, nq);
+  check_shape("v_ref", v_ref.ndim(), v_ref.shape_ptr(), steps, nv);
+  check_shape("a_ref", a_ref.ndim(), a_ref.shape_ptr(), steps, nv);
+  check_shape("q_log", q_log.ndim(), q_log.shape_ptr(), steps, nq);
+  check_shape("v_log", v_log.ndim(), v_log.shape_ptr(), steps, nv);
+  check_shape("tau_log", tau_log.ndim(), tau_log.shape_ptr(), steps, nv);
+  if (q0.size() != model_nq(m)) throw nb::value_error("q0: expected (nq,)");
+  if (nq != nv) throw nb::value_error("a reference loop needs Euclidean joints (nq == nv)");
+  return steps;
+}
+
 void run(const std::vector<PyScenario *> &scenarios, int until, int threads,
          nb::object progress, int poll_every) {
   for (PyScenario *s : scenarios) validate(*s);
@@ -415,15 +432,7 @@ NB_MODULE(_core, m) {
          Output tau_log) {
         PyScenario holder;
         const Model *m = model(holder, "model", model_object);
-        const size_t steps = q_ref.shape(0);
-        const size_t nq = static_cast<size_t>(model_nq(*m)), nv = static_cast<size_t>(model_nv(*m));
-        check_shape("q_ref", q_ref.ndim(), q_ref.shape_ptr(), steps, nq);
-        check_shape("v_ref", v_ref.ndim(), v_ref.shape_ptr(), steps, nv);
-        check_shape("a_ref", a_ref.ndim(), a_ref.shape_ptr(), steps, nv);
-        check_shape("q_log", q_log.ndim(), q_log.shape_ptr(), steps, nq);
-        check_shape("v_log", v_log.ndim(), v_log.shape_ptr(), steps, nv);
-        check_shape("tau_log", tau_log.ndim(), tau_log.shape_ptr(), steps, nv);
-        if (q0.size() != model_nq(*m)) throw nb::value_error("q0: expected (nq,)");
+        const size_t steps = loop_arrays(*m, q_ref, v_ref, a_ref, q0, q_log, v_log, tau_log);
         nb::gil_scoped_release release;
         reference_loop(*m, rk4, static_cast<int>(steps), dt, q_ref.data(), v_ref.data(),
                        a_ref.data(), q0, kp, kd, q_log.data(), v_log.data(), tau_log.data());
@@ -433,6 +442,47 @@ NB_MODULE(_core, m) {
       nb::arg("kd"), nb::arg("q_log").noconvert(), nb::arg("v_log").noconvert(),
       nb::arg("tau_log").noconvert(),
       "The minimal C++ computed-torque loop (Euclidean joints), logging q, v and tau.");
+
+  m.def(
+      "sliding_reference_loop",
+      [](nb::handle model_object, bool rk4, double dt, const Input &q_ref, const Input &v_ref,
+         const Input &a_ref, const Vec &q0, double lam, double k, double width, Output q_log,
+         Output v_log, Output tau_log) {
+        PyScenario holder;
+        const Model *m = model(holder, "model", model_object);
+        const size_t steps = loop_arrays(*m, q_ref, v_ref, a_ref, q0, q_log, v_log, tau_log);
+        if (!(width > 0.0)) throw nb::value_error("width: expected > 0");
+        nb::gil_scoped_release release;
+        sliding_reference_loop(*m, rk4, static_cast<int>(steps), dt, q_ref.data(), v_ref.data(),
+                               a_ref.data(), q0, lam, k, width, q_log.data(), v_log.data(),
+                               tau_log.data());
+      },
+      nb::arg("model"), nb::arg("rk4"), nb::arg("dt"), nb::arg("q_ref").noconvert(),
+      nb::arg("v_ref").noconvert(), nb::arg("a_ref").noconvert(), nb::arg("q0"), nb::arg("lam"),
+      nb::arg("k"), nb::arg("width"), nb::arg("q_log").noconvert(),
+      nb::arg("v_log").noconvert(), nb::arg("tau_log").noconvert(),
+      "The minimal C++ sliding-mode loop (exact model, tanh(s / width)), logging q, v and tau.");
+
+  m.def(
+      "adaptive_reference_loop",
+      [](nb::handle model_object, bool rk4, double dt, const Input &q_ref, const Input &v_ref,
+         const Input &a_ref, const Vec &q0, double lam, double kv, double gamma, const Mat &basis,
+         const Vec &phi0, Output q_log, Output v_log, Output tau_log) {
+        PyScenario holder;
+        const Model *m = model(holder, "model", model_object);
+        const size_t steps = loop_arrays(*m, q_ref, v_ref, a_ref, q0, q_log, v_log, tau_log);
+        if (basis.rows() != 10 * (model_njoints(*m) - 1) || basis.cols() != phi0.size())
+          throw nb::value_error("basis: expected (10 (njoints - 1), phi0.size)");
+        nb::gil_scoped_release release;
+        adaptive_reference_loop(*m, rk4, static_cast<int>(steps), dt, q_ref.data(), v_ref.data(),
+                                a_ref.data(), q0, lam, kv, gamma, basis, phi0, q_log.data(),
+                                v_log.data(), tau_log.data());
+      },
+      nb::arg("model"), nb::arg("rk4"), nb::arg("dt"), nb::arg("q_ref").noconvert(),
+      nb::arg("v_ref").noconvert(), nb::arg("a_ref").noconvert(), nb::arg("q0"), nb::arg("lam"),
+      nb::arg("kv"), nb::arg("gamma"), nb::arg("basis"), nb::arg("phi0"),
+      nb::arg("q_log").noconvert(), nb::arg("v_log").noconvert(), nb::arg("tau_log").noconvert(),
+      "The minimal C++ Slotine-Li loop (pi = basis phi), logging q, v and tau.");
 
   m.def(
       "model_sizes",

@@ -215,6 +215,21 @@ void reference_loop(const Model &model, bool rk4, int steps, double dt, const do
                     const double *v_ref, const double *a_ref, const Vec &q0, double kp, double kd,
                     double *q_log, double *v_log, double *tau_log);
 
+/// The minimal C++ sliding-mode loop (exact model, scalar Λ, K, ε, tanh):
+/// τ = M(q) q̈_s + C(q, q̇) q̇_s + g(q) + K tanh(s/ε); the plant and logs as reference_loop's.
+void sliding_reference_loop(const Model &model, bool rk4, int steps, double dt,
+                            const double *q_ref, const double *v_ref, const double *a_ref,
+                            const Vec &q0, double lam, double gain, double width, double *q_log,
+                            double *v_log, double *tau_log);
+
+/// The minimal C++ Slotine–Li loop (scalar Λ, K_v, Γ; π = P φ): τ = Y P φ̂ + K_v r,
+/// φ̂ ← φ̂ + dt Γ (Y P)ᵀ r, Y by two joint-torque regressors; the plant and logs as
+/// reference_loop's.
+void adaptive_reference_loop(const Model &model, bool rk4, int steps, double dt,
+                             const double *q_ref, const double *v_ref, const double *a_ref,
+                             const Vec &q0, double lam, double kv, double gamma, const Mat &basis,
+                             const Vec &phi0, double *q_log, double *v_log, double *tau_log);
+
 /// The seconds one ABA plus one RNEA take on ``model`` at ``q`` (q̇ = 0.1, q̈ = 0.2), the median
 /// of ``repeats`` rounds of ``calls`` pairs: the dynamics floor of one scenario-step.
 double dynamics_floor(const Model &model, const Vec &q, int calls, int repeats);

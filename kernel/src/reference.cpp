@@ -1,15 +1,19 @@
-// The benchmark's references: the minimal C++ computed-torque loop, and the dynamics floor.
+// The benchmark's references: the minimal C++ loops of computed torque, sliding mode and
+// Slotine–Li, and the dynamics floor.
 //
 // Neither is ctkit's loop: the first is the least a C++ program must do for the benchmark's
 // closed loop (one RNEA, one or four ABA, the logs), the second the cost of the two dynamics
 // calls alone. ctkit.benchmark reports its loops against both.
 #include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/regressor.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody/data.hpp>
 #include <pinocchio/multibody/model.hpp>
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <vector>
 
 #include "kernel.hpp"
@@ -21,38 +25,113 @@ using VecRef = Eigen::Ref<const Vec>;
 using RowMap = Eigen::Map<const Vec>;
 using OutMap = Eigen::Map<Vec>;
 
+namespace {
+
+/// One control period of the plant under τ: one ABA (semi-implicit Euler) or four (RK4).
+void plant_step(const Model &model, Data &data, bool rk4, double dt, Vec &q, Vec &v,
+                const Vec &tau) {
+  if (!rk4) {
+    v += dt * pinocchio::aba(model, data, VecRef(q), VecRef(v), VecRef(tau));
+    q += dt * v;
+    return;
+  }
+  const double half = 0.5 * dt;
+  const Vec a1 = pinocchio::aba(model, data, VecRef(q), VecRef(v), VecRef(tau));
+  const Vec v2 = v + half * a1;
+  const Vec a2 = pinocchio::aba(model, data, VecRef(q + half * v), VecRef(v2), VecRef(tau));
+  const Vec v3 = v + half * a2;
+  const Vec a3 = pinocchio::aba(model, data, VecRef(q + half * v2), VecRef(v3), VecRef(tau));
+  const Vec v4 = v + dt * a3;
+  const Vec a4 = pinocchio::aba(model, data, VecRef(q + dt * v3), VecRef(v4), VecRef(tau));
+  q += dt / 6.0 * (v + 2.0 * (v2 + v3) + v4);
+  v += dt / 6.0 * (a1 + 2.0 * (a2 + a3) + a4);
+}
+
+/// The loop every reference shares: q, v, τ logged at each sample, τ = law(k, q, v) held over
+/// the period.
+template <typename Law>
+void closed_loop(const Model &model, Data &data, bool rk4, int steps, double dt, const Vec &q0,
+                 double *q_log, double *v_log, double *tau_log, Law law) {
+  const int nq = model.nq, nv = model.nv;
+  Vec q = q0, v = Vec::Zero(nv), tau(nv);
+  for (int k = 0; k < steps; ++k) {
+    const std::ptrdiff_t iv = static_cast<std::ptrdiff_t>(k) * nv;
+    OutMap(q_log + static_cast<std::ptrdiff_t>(k) * nq, nq) = q;
+    OutMap(v_log + iv, nv) = v;
+    law(k, q, v, tau);
+    OutMap(tau_log + iv, nv) = tau;
+    if (k == steps - 1) break;
+    plant_step(model, data, rk4, dt, q, v, tau);
+  }
+}
+
+}  // namespace
+
 void reference_loop(const Model &model, bool rk4, int steps, double dt, const double *q_ref,
                     const double *v_ref, const double *a_ref, const Vec &q0, double kp, double kd,
                     double *q_log, double *v_log, double *tau_log) {
   Data data(model);
   const int nq = model.nq, nv = model.nv;
-  Vec q = q0, v = Vec::Zero(nv), a(nv), tau(nv), a1(nv), a2(nv), a3(nv), a4(nv);
-  for (int k = 0; k < steps; ++k) {
-    const std::ptrdiff_t iq = static_cast<std::ptrdiff_t>(k) * nq;
-    const std::ptrdiff_t iv = static_cast<std::ptrdiff_t>(k) * nv;
-    OutMap(q_log + iq, nq) = q;
-    OutMap(v_log + iv, nv) = v;
-    a = RowMap(a_ref + iv, nv) + kd * (RowMap(v_ref + iv, nv) - v) +
-        kp * (RowMap(q_ref + iq, nq) - q);
-    tau = pinocchio::rnea(model, data, VecRef(q), VecRef(v), VecRef(a));
-    OutMap(tau_log + iv, nv) = tau;
-    if (k == steps - 1) break;
-    if (!rk4) {
-      v += dt * pinocchio::aba(model, data, VecRef(q), VecRef(v), VecRef(tau));
-      q += dt * v;
-      continue;
-    }
-    const double half = 0.5 * dt;
-    a1 = pinocchio::aba(model, data, VecRef(q), VecRef(v), VecRef(tau));
-    const Vec v2 = v + half * a1;
-    a2 = pinocchio::aba(model, data, VecRef(q + half * v), VecRef(v2), VecRef(tau));
-    const Vec v3 = v + half * a2;
-    a3 = pinocchio::aba(model, data, VecRef(q + half * v2), VecRef(v3), VecRef(tau));
-    const Vec v4 = v + dt * a3;
-    a4 = pinocchio::aba(model, data, VecRef(q + dt * v3), VecRef(v4), VecRef(tau));
-    q += dt / 6.0 * (v + 2.0 * (v2 + v3) + v4);
-    v += dt / 6.0 * (a1 + 2.0 * (a2 + a3) + a4);
-  }
+  Vec a(nv);
+  closed_loop(model, data, rk4, steps, dt, q0, q_log, v_log, tau_log,
+              [&](int k, const Vec &q, const Vec &v, Vec &tau) {
+                const std::ptrdiff_t iq = static_cast<std::ptrdiff_t>(k) * nq, iv = k * nv;
+                a = RowMap(a_ref + iv, nv) + kd * (RowMap(v_ref + iv, nv) - v) +
+                    kp * (RowMap(q_ref + iq, nq) - q);
+                tau = pinocchio::rnea(model, data, VecRef(q), VecRef(v), VecRef(a));
+              });
+}
+
+void sliding_reference_loop(const Model &model, bool rk4, int steps, double dt,
+                            const double *q_ref, const double *v_ref, const double *a_ref,
+                            const Vec &q0, double lam, double gain, double width, double *q_log,
+                            double *v_log, double *tau_log) {
+  Data data(model);
+  const int nq = model.nq, nv = model.nv;
+  Vec e(nv), de(nv), s(nv), vs(nv), as(nv);
+  closed_loop(model, data, rk4, steps, dt, q0, q_log, v_log, tau_log,
+              [&](int k, const Vec &q, const Vec &v, Vec &tau) {
+                const std::ptrdiff_t iq = static_cast<std::ptrdiff_t>(k) * nq, iv = k * nv;
+                e = RowMap(q_ref + iq, nq) - q;
+                de = RowMap(v_ref + iv, nv) - v;
+                s = de + lam * e;
+                vs = RowMap(v_ref + iv, nv) + lam * e;
+                as = RowMap(a_ref + iv, nv) + lam * de;
+                pinocchio::crba(model, data, VecRef(q), pinocchio::Convention::LOCAL);
+                tau.noalias() = data.M.selfadjointView<Eigen::Upper>() * as;
+                tau.noalias() +=
+                    pinocchio::computeCoriolisMatrix(model, data, VecRef(q), VecRef(v)) * vs;
+                tau += pinocchio::computeGeneralizedGravity(model, data, VecRef(q));
+                tau += gain * (s / width).array().tanh().matrix();
+              });
+}
+
+void adaptive_reference_loop(const Model &model, bool rk4, int steps, double dt,
+                             const double *q_ref, const double *v_ref, const double *a_ref,
+                             const Vec &q0, double lam, double kv, double gamma, const Mat &basis,
+                             const Vec &phi0, double *q_log, double *v_log, double *tau_log) {
+  Data data(model);
+  const int nq = model.nq, nv = model.nv;
+  const double root5 = std::sqrt(5.0);
+  Vec e(nv), de(nv), r(nv), vs(nv), as(nv), zero = Vec::Zero(nv), phi = phi0;
+  Mat y(nv, basis.rows()), yp(nv, basis.cols());
+  closed_loop(model, data, rk4, steps, dt, q0, q_log, v_log, tau_log,
+              [&](int k, const Vec &q, const Vec &v, Vec &tau) {
+                const std::ptrdiff_t iq = static_cast<std::ptrdiff_t>(k) * nq, iv = k * nv;
+                e = RowMap(q_ref + iq, nq) - q;
+                de = RowMap(v_ref + iv, nv) - v;
+                r = de + lam * e;
+                vs = RowMap(v_ref + iv, nv) + lam * e;
+                as = RowMap(a_ref + iv, nv) + lam * de;
+                y = 1.25 * pinocchio::computeJointTorqueRegressor(
+                               model, data, VecRef(q), VecRef((v + vs) / root5), VecRef(0.8 * as));
+                y -= 0.25 * pinocchio::computeJointTorqueRegressor(model, data, VecRef(q),
+                                                                   VecRef(v - vs), VecRef(zero));
+                yp.noalias() = y * basis;
+                tau.noalias() = yp * phi;
+                tau += kv * r;
+                phi.noalias() += (dt * gamma) * (yp.transpose() * r);  // φ̂ for the next sample
+              });
 }
 
 double dynamics_floor(const Model &model, const Vec &q, int calls, int repeats) {

@@ -158,5 +158,37 @@ def reference_loop(
     v_log: NDArray[np.float64],
     tau_log: NDArray[np.float64],
 ) -> None: ...
+def sliding_reference_loop(
+    model: object,
+    rk4: bool,
+    dt: float,
+    q_ref: NDArray[np.float64],
+    v_ref: NDArray[np.float64],
+    a_ref: NDArray[np.float64],
+    q0: NDArray[np.float64],
+    lam: float,
+    k: float,
+    width: float,
+    q_log: NDArray[np.float64],
+    v_log: NDArray[np.float64],
+    tau_log: NDArray[np.float64],
+) -> None: ...
+def adaptive_reference_loop(
+    model: object,
+    rk4: bool,
+    dt: float,
+    q_ref: NDArray[np.float64],
+    v_ref: NDArray[np.float64],
+    a_ref: NDArray[np.float64],
+    q0: NDArray[np.float64],
+    lam: float,
+    kv: float,
+    gamma: float,
+    basis: NDArray[np.float64],
+    phi0: NDArray[np.float64],
+    q_log: NDArray[np.float64],
+    v_log: NDArray[np.float64],
+    tau_log: NDArray[np.float64],
+) -> None: ...
 def model_sizes(model: object) -> tuple[int, int]: ...
 def dynamics_floor(model: object, q: NDArray[np.float64], calls: int = 2000, repeats: int = 7) -> float: ...
