@@ -650,3 +650,23 @@ def test_the_cpp_loops_refuse_wrong_inputs(
     with pytest.raises(ValueError, match="q_ref: expected"):
         core.sliding_reference_loop(kinova.model, True, DT, k, k, k, np.zeros(9), 1.0, 1.0, 1.0,
                                     np.zeros((5, 9)), k.copy(), k.copy())  # fmt: skip
+
+
+@needs_kernel
+def test_a_batch_of_every_family_matches_serial_runs(lab: ctkit.RobotModel) -> None:
+    """CT, sliding mode and Slotine–Li in one batch: each scenario logs its own law's signals."""
+    runs = []
+    for mode in ("python", "compiled"):
+        controllers: list[Controller] = [
+            ctkit.controllers.ComputedTorque(lab, 100.0, 20.0),
+            SlidingMode(lab, 5.0, 3.0, "sat", 1.0),
+            adaptive(lab),
+        ]
+        with compiled.engine(mode):  # type: ignore[arg-type]
+            runs.append(ctkit.simulate_batch(lab, controllers, sine(lab), 0.2, threads=2))
+    for x, y in zip(*runs, strict=True):
+        assert (x.engine, y.engine) == ("python", "compiled")
+        assert x.signals.keys() == y.signals.keys()
+        assert np.abs(x.q - y.q).max() <= 1e-12
+        for name in x.signals:
+            assert np.allclose(x.signals[name], y.signals[name], rtol=1e-9, atol=1e-12), name

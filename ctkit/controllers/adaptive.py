@@ -79,9 +79,10 @@ class AdaptiveLaw:
     """A Slotine–Li controller's whole law, as data: what the compiled kernel computes it from.
 
     τ = (Y P) φ̂ + K_v r + Y π_known,  φ̂_{k+1} = φ̂_k + dt Γ (Y P)ᵀ r_k (masses max(·, 0) when
-    projecting),  Y = Y(q, q̇, q̇_r, q̈_r + k r) (:func:`~ctkit.identification.regressor.
-    slotine_li_regressor`), r = ė + Λe. Produced by :meth:`SlotineLiAdaptive.law`; read by the
-    compiled kernel's scenario builder (:mod:`ctkit.sim.compiled`); :func:`adaptive_law_reason`
+    projecting),  Y = Y(q, q̇, q̇_r, q̈_r + k r)
+    (``ctkit.identification.regressor.slotine_li_regressor``), r = ė + Λe. Produced by
+    :meth:`SlotineLiAdaptive.law`; read by the compiled kernel's scenario builder
+    (:mod:`ctkit.sim.compiled`); :func:`adaptive_law_reason`
     is its gate. Its arrays are read-only copies.
 
     Attributes:

@@ -1,7 +1,8 @@
 // ctkit's compiled closed loop: one scenario's inputs and logs, and the functions over them.
 //
 // The loop is ctkit.sim.serial.run specialised to the computed-torque family
-// (ctkit.controllers.computed_torque.CTLike) and the plant without state-dependent effects
+// (ctkit.controllers.computed_torque.CTLike), sliding mode (ctkit.controllers.sliding_mode) and
+// Slotine–Li (ctkit.controllers.adaptive), and the plant without state-dependent effects
 // (ctkit.sim.plant.Plant: ABA, joint friction, a constant disturbance), integrated by
 // semi-implicit Euler or RK4 with substeps under a zero-order hold. Every operation is written in
 // the order the Python path performs it, so that both round alike (see loop.cpp).
