@@ -28,11 +28,20 @@ The kernel implements
   signals ``q_measured``, ``v_measured`` and ``joint_torque_measured``;
 * the logs ``q``, ``v``, ``tau``, ``tau_cmd`` and the signals ``integral_error`` and ``a_cmd``,
   divergence with the run so far, a controller's non-finite command refused (before the torque
-  limit) and named, Ctrl-C with the samples so far.
+  limit) and named, Ctrl-C with the samples so far;
+* the sliding-mode family (:class:`~ctkit.controllers.SlidingMode`, every switching function
+  and boundary layer, any term-scaled :class:`~ctkit.ModelEstimate`, as its exact class): its
+  law :class:`~ctkit.controllers.sliding_mode.SlidingLaw`, its signal ``s``;
+* Slotine–Li adaptive control (:class:`~ctkit.controllers.SlotineLiAdaptive` on any parameter
+  set, with or without the projection of the masses, as its exact class; not its zero-order hold
+  correction): its law :class:`~ctkit.controllers.adaptive.AdaptiveLaw` (the regressor by
+  Pinocchio's ``computeJointTorqueRegressor``), its signals ``phi_hat`` and ``r``.
 
-Everything else runs in Python: a controller of the user's own, an observer, a term-scaled model
-estimate, a disturbance function, contact (and so the force sensor's noise), an actuator model,
-joint stops, gravity compensation (the file's ``gravcomp``), a velocity estimator of the user's
+Everything else runs in Python: a controller of the user's own (or a subclass, or one whose
+methods were replaced: :func:`unsupported_reason` names it), Slotine–Li's zero-order hold
+correction, an observer, a term-scaled model estimate under a CT-like law, a disturbance
+function, contact (and so the force sensor's noise), an actuator model, joint stops, gravity
+compensation (the file's ``gravcomp``), a velocity estimator of the user's
 own class, the adaptive integrator, a per-sample callback. A batch uses the kernel when all
 its scenarios can.
 
@@ -60,6 +69,8 @@ import pinocchio as pin
 
 from ctkit._validation import FloatArray
 from ctkit.controllers import computed_torque as ct
+from ctkit.controllers.adaptive import AdaptiveLaw, SlotineLiAdaptive, adaptive_law_reason
+from ctkit.controllers.sliding_mode import SlidingLaw, SlidingMode, sliding_law_reason
 from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
 from ctkit.sensing.estimators import AlphaBetaTracker, BackwardDifference, LowPassDifference
 from ctkit.sensing.plan import BenchPlan
@@ -77,6 +88,7 @@ __all__ = [
     "ENGINES",
     "KERNEL",
     "Engine",
+    "KernelLaw",
     "KernelLogs",
     "KernelRun",
     "KernelStatus",
@@ -85,6 +97,7 @@ __all__ = [
     "engine",
     "fill_scenario",
     "kernel_status",
+    "law_reason",
     "plan",
     "scenario_fields",
     "select",
@@ -97,7 +110,7 @@ ENGINES: tuple[Engine, ...] = ("auto", "python", "compiled")
 KERNEL = ct.LawPath("the compiled kernel", ct.FAMILY, scaled_estimate=False, torque_limit=True)
 """What the kernel computes of the CT-like law (the gate
 :func:`~ctkit.controllers.computed_torque.plain_law_reason` holds controllers against it)."""
-_INTERFACE = 3
+_INTERFACE = 4
 """The kernel INTERFACE (its Scenario fields) this module fills; another build is not used."""
 
 
@@ -230,13 +243,28 @@ def kernel_status() -> KernelStatus:
     return _load()[0]
 
 
+KernelLaw = ct.CTLaw | SlidingLaw | AdaptiveLaw
+"""A law the kernel computes: the CT-like family's, sliding mode's or Slotine–Li's."""
+
+
+def law_reason(controller: object) -> str | None:
+    """Why the kernel does not compute ``controller``'s law (``None``: it does), by its family."""
+    if isinstance(controller, SlidingMode):
+        return sliding_law_reason(controller, KERNEL.name)
+    if isinstance(controller, SlotineLiAdaptive):
+        return adaptive_law_reason(controller, KERNEL.name)
+    return ct.plain_law_reason(controller, KERNEL)
+
+
 def unsupported_reason(spec: RunSpec) -> str | None:
     """Why the kernel cannot run ``spec`` (``None``: it can), for one scenario."""
     controller = spec.controller
-    reason = ct.plain_law_reason(controller, KERNEL)
+    reason = law_reason(controller)
     if reason is not None:
         return reason
-    if not isinstance(controller, ct.CTLike):  # (unreachable: KERNEL admits CTLike classes only)
+    if not isinstance(
+        controller, ct.CTLike | SlidingMode | SlotineLiAdaptive
+    ):  # (unreachable: the gates admit these)
         return f"a {type(controller).__name__} controller"
     if spec.plant.nq != spec.plant.nv and controller.law().euclidean:
         return "a model-free controller (e = q_d − q) on joints with nq != nv"
@@ -289,7 +317,21 @@ class KernelLogs:
         constant = spec.constant_disturbance
         if constant is not None and np.any(constant):
             self.disturbance[:] = constant
-        self.signals: dict[str, FloatArray] = {name: np.empty((steps, nv)) for name in ct.SIGNALS}
+        # the kernel's two signal logs: ε and q̈_calc of a CT-like law, s of sliding mode and r
+        # of Slotine–Li (which leave the first, their zero integrator, to a log of their own),
+        # and Slotine–Li's φ̂ (steps, p)
+        controller = spec.controller
+        self.signals: dict[str, FloatArray] = {}
+        self.phi_hat: FloatArray | None = None
+        if isinstance(controller, SlidingMode | SlotineLiAdaptive):
+            name = "s" if isinstance(controller, SlidingMode) else "r"
+            if isinstance(controller, SlotineLiAdaptive):
+                self.phi_hat = self.signals["phi_hat"] = np.empty((steps, controller.phi0.size))
+            self.signals[name] = np.empty((steps, nv))
+            self.slots: tuple[FloatArray, FloatArray] = (np.empty((steps, nv)), self.signals[name])
+        else:
+            self.signals = {name: np.empty((steps, nv)) for name in ct.SIGNALS}
+            self.slots = (self.signals["integral_error"], self.signals["a_cmd"])
         self.measured: tuple[FloatArray, FloatArray] | None = None
         if measured or spec.bench is not None:  # what the controller read, q~ and v~
             self.measured = np.empty((steps, nq)), np.empty((steps, nv))
@@ -305,11 +347,12 @@ class KernelLogs:
             self.error,
             self.tau_cmd,
             None if self.tau is self.tau_cmd else self.tau,
-            self.signals["integral_error"],
-            self.signals["a_cmd"],
+            *self.slots,
         )
         if self.measured is not None:
             scenario.set_measured_logs(*self.measured, self.torque)
+        if self.phi_hat is not None:
+            scenario.set_adaptive_log(self.phi_hat)
 
     def measured_signals(self, count: int) -> dict[str, FloatArray]:
         """``q_measured`` and ``v_measured``, the first ``count`` samples (none without sensing)."""
@@ -385,10 +428,17 @@ class KernelRun:
         count = int(self.scenarios[index].count)
         if count == 0:
             return
-        controller = spec.controller
-        if not isinstance(controller, ct.CTLike):  # (unreachable: the kernel runs CTLike only)
+        controller, k, logs = spec.controller, count - 1, self.logs[index]
+        if isinstance(controller, SlidingMode):  # s at the last sample
+            controller.load_state(logs.signals["s"][k].copy())
             return
-        difference, k, logs = controller.outer.kernel.difference, count - 1, self.logs[index]
+        if isinstance(controller, SlotineLiAdaptive):  # φ̂ where the loop stands, r at the last
+            phi_hat = np.array(self.scenarios[index].adaptive_state)
+            controller.load_state(phi_hat, logs.signals["r"][k].copy())
+            return
+        if not isinstance(controller, ct.CTLike):  # (unreachable: the kernel runs these only)
+            return
+        difference = controller.outer.kernel.difference
         q, v = (logs.q, logs.v) if logs.measured is None else logs.measured  # (what it read)
         q, v, q_ref = q[k], v[k], spec.q_ref[k]
         controller.load_state(
@@ -511,7 +561,7 @@ _INERTIA = {0: 1, 1: 1, 2: 2}  # M̂'s ndim -> the kernel's Inertia (INERTIA_DIA
 _NONLINEAR = {None: 0, "model": 1, "gravity": 2, "table": 3}  # -> the kernel's Nonlinear
 
 
-def scenario_fields(spec: RunSpec, law: ct.CTLaw, measured: bool = False) -> _core.ScenarioFields:
+def scenario_fields(spec: RunSpec, law: KernelLaw, measured: bool = False) -> _core.ScenarioFields:
     """The kernel's plain scenario fields of a supported spec and its controller's law.
 
     One entry per field of kernel/src/kernel.hpp's ``CTKIT_SCENARIO_FIELDS`` (mypy checks the
@@ -522,7 +572,6 @@ def scenario_fields(spec: RunSpec, law: ct.CTLaw, measured: bool = False) -> _co
     plant, friction = spec.plant, spec.friction
     coulomb = None if friction is None else friction.coulomb
     scale = None if friction is None or coulomb is None else friction.velocity_scale
-    inertia = law.inertia
     return {
         "nq": plant.nq,
         "nv": plant.nv,
@@ -542,6 +591,51 @@ def scenario_fields(spec: RunSpec, law: ct.CTLaw, measured: bool = False) -> _co
         "has_constant": spec.constant_disturbance is not None,
         "constant": _array(spec.constant_disturbance),
         # the controller: its law
+        **_ct_fields(law),
+        **_bench_fields(spec, measured),
+        "q0": _array(spec.q0),
+        "v0": _array(spec.v0),
+        **_sliding_fields(law),
+        **_adaptive_fields(law),
+    }
+
+
+class _CTFields(TypedDict):
+    """The CT-like law's fields of :class:`_core.ScenarioFields` (checked by mypy)."""
+
+    control_euclidean: bool
+    one_rnea: bool
+    inertia: int
+    inertia_diag: FloatArray
+    inertia_matrix: FloatArray
+    nonlinear: int
+    feedforward: bool
+    integrating: bool
+    anti_windup: bool
+    tracking: FloatArray
+    has_control_limit: bool
+    control_limit: FloatArray
+
+
+def _ct_fields(law: KernelLaw) -> _CTFields:
+    """The CT-like law's fields (for the other laws: their e, nothing else, which they ignore)."""
+    if isinstance(law, SlidingLaw | AdaptiveLaw):
+        return {
+            "control_euclidean": law.euclidean,
+            "one_rnea": False,
+            "inertia": 0,
+            "inertia_diag": _EMPTY,
+            "inertia_matrix": _EMPTY_MATRIX,
+            "nonlinear": 0,
+            "feedforward": True,
+            "integrating": False,
+            "anti_windup": False,
+            "tracking": _EMPTY,
+            "has_control_limit": False,
+            "control_limit": _EMPTY,
+        }
+    inertia = law.inertia
+    return {
         "control_euclidean": law.euclidean,
         "one_rnea": law.one_rnea,
         "inertia": 0 if inertia is None else _INERTIA[inertia.ndim],
@@ -556,9 +650,83 @@ def scenario_fields(spec: RunSpec, law: ct.CTLaw, measured: bool = False) -> _co
         "tracking": _array(law.tracking),
         "has_control_limit": law.torque_limit is not None,
         "control_limit": _array(law.torque_limit),
-        **_bench_fields(spec, measured),
-        "q0": _array(spec.q0),
-        "v0": _array(spec.v0),
+    }
+
+
+class _SlidingFields(TypedDict):
+    """Sliding mode's fields of :class:`_core.ScenarioFields` (checked by mypy)."""
+
+    law: int
+    switching: int
+    width: FloatArray
+    inertia_scale: float
+    coriolis_scale: float
+    gravity_scale: float
+
+
+_SWITCHING = {"sign": 0, "sat": 1, "tanh": 2}  # -> the kernel's Switching
+
+
+def _sliding_fields(law: KernelLaw) -> _SlidingFields:
+    """Sliding mode's fields: its law (the kernel's Law), φ, ε and the estimate's factors α."""
+    if not isinstance(law, SlidingLaw):
+        return {
+            "law": 2 if isinstance(law, AdaptiveLaw) else 0,
+            "switching": 0,
+            "width": _EMPTY,
+            "inertia_scale": 1.0,
+            "coriolis_scale": 1.0,
+            "gravity_scale": 1.0,
+        }
+    estimate = law.estimate
+    return {
+        "law": 1,
+        "switching": _SWITCHING[law.switching],
+        "width": _array(law.width),
+        "inertia_scale": float(estimate.inertia),
+        "coriolis_scale": float(estimate.coriolis),
+        "gravity_scale": float(estimate.gravity_scale),
+    }
+
+
+class _AdaptiveFields(TypedDict):
+    """Slotine–Li's fields of :class:`_core.ScenarioFields` (checked by mypy)."""
+
+    parameters: int
+    basis: FloatArray
+    has_known: bool
+    known: FloatArray
+    phi0: FloatArray
+    inertia_rate: float
+    project_masses: bool
+    mass_mask: FloatArray
+
+
+def _adaptive_fields(law: KernelLaw) -> _AdaptiveFields:
+    """Slotine–Li's fields: P, π_known, φ̂(0), k and the masses it projects."""
+    if not isinstance(law, AdaptiveLaw):
+        return {
+            "parameters": 0,
+            "basis": _EMPTY_MATRIX,
+            "has_known": False,
+            "known": _EMPTY,
+            "phi0": _EMPTY,
+            "inertia_rate": 0.0,
+            "project_masses": False,
+            "mass_mask": _EMPTY,
+        }
+    mask = np.zeros(law.phi0.size)
+    if law.masses is not None:
+        mask[list(law.masses)] = 1.0
+    return {
+        "parameters": int(law.phi0.size),
+        "basis": _array(law.basis),
+        "has_known": law.known is not None,
+        "known": _array(law.known),
+        "phi0": _array(law.phi0),
+        "inertia_rate": law.inertia_rate,
+        "project_masses": law.masses is not None,
+        "mass_mask": mask if law.masses is not None else _EMPTY,
     }
 
 
@@ -685,7 +853,7 @@ def _torque_source_reason(spec: RunSpec) -> str | None:
 
 
 def fill_scenario(
-    scenario: _core.Scenario, spec: RunSpec, law: ct.CTLaw, measured: bool = False
+    scenario: _core.Scenario, spec: RunSpec, law: KernelLaw, measured: bool = False
 ) -> None:
     """Fill a kernel ``scenario`` from ``spec`` and its controller's whole ``law``.
 
@@ -694,19 +862,31 @@ def fill_scenario(
 
     The plain fields by name (:func:`scenario_fields`), then the models, the gains, the table of
     N̂ and the reference, which the scenario keeps alive. Everything the kernel reads of the
-    controller comes from ``law`` (tests/test_law_contract.py checks that every field of
-    :class:`~ctkit.controllers.computed_torque.CTLaw` is read here or stopped by the gate).
+    controller comes from ``law`` (tests/test_law_contract.py and tests/test_compiled_families.py
+    check that every field of each law is read here or stopped by its gate).
     """
     for name, value in scenario_fields(spec, law, measured).items():
         if type(value) is np.ndarray and value.size == 0:
             continue  # the struct's own initial value (an empty vector or matrix): no conversion
         setattr(scenario, name, value)
-    estimate = law.estimate
-    scenario.set_models(spec.plant.model, None if estimate is None else estimate.model.model)
-    if law.table is not None:
-        scenario.set_nonlinear_table(_array(law.table))
-    scenario.set_gains(_array(law.kp), _array(law.kd), _array(law.ki), list(law.clamp))
+    if isinstance(law, AdaptiveLaw):
+        scenario.set_models(spec.plant.model, law.model.model)
+        scenario.set_adaptive(_array(law.lam), _array(law.kv), _array(law.gamma))
+    else:
+        estimate = law.estimate
+        scenario.set_models(spec.plant.model, None if estimate is None else estimate.model.model)
+        if isinstance(law, SlidingLaw):
+            scenario.set_sliding(_array(law.lam), _array(law.k))
+        else:
+            if law.table is not None:
+                scenario.set_nonlinear_table(_array(law.table))
+            scenario.set_gains(_array(law.kp), _array(law.kd), _array(law.ki), list(law.clamp))
     scenario.set_reference(_array(spec.q_ref), _array(spec.v_ref), _array(spec.a_ref))
+    _set_noise(scenario, spec)
+
+
+def _set_noise(scenario: _core.Scenario, spec: RunSpec) -> None:
+    """The run's pre-drawn measurement noise, when it senses."""
     bench = spec.bench
     if bench is not None:
         position, velocity = bench.channel("position"), bench.channel("velocity")
@@ -726,6 +906,10 @@ def _scenario(spec: RunSpec, measured: bool) -> _core.Scenario | None:
     from ctkit_kernel import _core  # (the module ``select`` returned, typed by its stub)
 
     controller = spec.controller
+    if isinstance(controller, SlidingMode | SlotineLiAdaptive):  # (whole from the start)
+        s = _core.Scenario()
+        fill_scenario(s, spec, controller.law(), measured)
+        return s
     if not isinstance(controller, ct.CTLike):  # (unreachable: unsupported_reason refuses it)
         return None
     law = controller.law()

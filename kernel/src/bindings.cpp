@@ -123,7 +123,7 @@ void validate(const PyScenario &s) {
     fail("nq, nv, steps, n_sub and dt must be positive");
   if (model_nq(*s.plant) != s.nq || model_nv(*s.plant) != s.nv)
     fail("the plant's model does not have nq and nv");
-  const bool needs_control = s.one_rnea || s.inertia == INERTIA_MODEL ||
+  const bool needs_control = s.law == LAW_SLIDING || s.law == LAW_ADAPTIVE || s.one_rnea || s.inertia == INERTIA_MODEL ||
                              s.nonlinear == NONLINEAR_MODEL || s.nonlinear == NONLINEAR_GRAVITY ||
                              !s.control_euclidean;
   if (needs_control && s.control == nullptr) fail("the law needs the controller's model");
@@ -141,6 +141,38 @@ void validate(const PyScenario &s) {
   }
   if (s.has_constant) size("constant", s.constant.size(), s.nv);
   if (s.has_control_limit) size("control_limit", s.control_limit.size(), s.nv);
+  if (s.law == LAW_SLIDING) {  // τ = M̂ q̈_s + Ĉ q̇_s + ĝ + K φ(s): Λ, K, ε; nothing integrated
+    for (const Gain *g : {&s.lam, &s.switch_gain}) {
+      if (g->diagonal) size("a sliding gain (set_sliding)", g->diag.size(), s.nv);
+      else if (g->matrix.rows() != s.nv || g->matrix.cols() != s.nv)
+        fail("a sliding gain is not nv x nv");
+    }
+    if (s.switching == SWITCH_SAT || s.switching == SWITCH_TANH)
+      size("width", s.width.size(), s.nv);
+    else if (s.switching != SWITCH_SIGN)
+      fail("unknown switching kind");
+    if (s.integrating) fail("sliding mode integrates nothing (integrating must be false)");
+  } else if (s.law == LAW_ADAPTIVE) {  // τ = Y P φ̂ + Y π_known + K_v r: Λ, K_v, Γ, P, π, φ̂(0)
+    const int p = s.parameters;
+    if (p < 1) fail("parameters must be >= 1");
+    for (const Gain *g : {&s.lam, &s.kv}) {
+      if (g->diagonal) size("a gain of set_adaptive", g->diag.size(), s.nv);
+      else if (g->matrix.rows() != s.nv || g->matrix.cols() != s.nv)
+        fail("a gain of set_adaptive is not nv x nv");
+    }
+    if (s.gamma.diagonal) size("gamma", s.gamma.diag.size(), p);
+    else if (s.gamma.matrix.rows() != p || s.gamma.matrix.cols() != p)
+      fail("gamma is not parameters x parameters");
+    const Eigen::Index pi = 10 * (model_njoints(*s.control) - 1);
+    if (s.basis.rows() != pi || s.basis.cols() != p)
+      fail("basis is not (10 (njoints - 1), parameters) of the controller's model");
+    if (s.has_known) size("known", s.known.size(), pi);
+    size("phi0", s.phi0.size(), p);
+    if (s.project_masses) size("mass_mask", s.mass_mask.size(), p);
+    if (s.integrating) fail("Slotine-Li integrates nothing but phi (integrating must be false)");
+  } else if (s.law != LAW_CT) {
+    fail("unknown law kind");
+  } else {
   for (const Gain *g : {&s.kp, &s.kd, &s.ki}) {
     if (g->diagonal) size("a gain", g->diag.size(), s.nv);
     else if (g->matrix.rows() != s.nv || g->matrix.cols() != s.nv) fail("a gain is not nv x nv");
@@ -155,6 +187,7 @@ void validate(const PyScenario &s) {
   if (s.nonlinear < NONLINEAR_NONE || s.nonlinear > NONLINEAR_TABLE) fail("unknown nonlinear kind");
   if (s.nonlinear == NONLINEAR_TABLE && s.nonlinear_table == nullptr)
     fail("the nonlinear table is not set");
+  }
   if (s.command_delay < 0) fail("command_delay must be >= 0");
   if (s.command_delay > 0 && s.tau == nullptr)
     fail("a delayed command needs the log of the applied torque (set_logs' tau)");
@@ -187,6 +220,23 @@ void validate(const PyScenario &s) {
   } else if (s.velocity != VELOCITY_MEASURED) {
     fail("unknown velocity kind");
   }
+}
+
+/// The steps of a reference loop's arrays on ``m`` (each (steps, nq or nv)), or a ValueError.
+size_t loop_arrays(const Model &m, const Input &q_ref, const Input &v_ref, const Input &a_ref,
+                   const Vec &q0, const Output &q_log, const Output &v_log,
+                   const Output &tau_log) {
+  const size_t steps = q_ref.shape(0);
+  const size_t nq = static_cast<size_t>(model_nq(m)), nv = static_cast<size_t>(model_nv(m));
+  check_shape("q_ref", q_ref.ndim(), q_ref.shape_ptr(), steps, nq);
+  check_shape("v_ref", v_ref.ndim(), v_ref.shape_ptr(), steps, nv);
+  check_shape("a_ref", a_ref.ndim(), a_ref.shape_ptr(), steps, nv);
+  check_shape("q_log", q_log.ndim(), q_log.shape_ptr(), steps, nq);
+  check_shape("v_log", v_log.ndim(), v_log.shape_ptr(), steps, nv);
+  check_shape("tau_log", tau_log.ndim(), tau_log.shape_ptr(), steps, nv);
+  if (q0.size() != model_nq(m)) throw nb::value_error("q0: expected (nq,)");
+  if (nq != nv) throw nb::value_error("a reference loop needs Euclidean joints (nq == nv)");
+  return steps;
 }
 
 void run(const std::vector<PyScenario *> &scenarios, int until, int threads,
@@ -227,7 +277,7 @@ NB_MODULE(_core, m) {
   m.attr("PINOCCHIO_VERSION") = CTKIT_PINOCCHIO_VERSION;
   // the Scenario fields ctkit.sim.compiled sets: raised when one is added (2: Coulomb friction,
   // 3: sensing and delay)
-  m.attr("INTERFACE") = 3;
+  m.attr("INTERFACE") = 4;
   m.attr("RUNNING") = static_cast<int>(RUNNING);
   m.attr("COMPLETED") = static_cast<int>(COMPLETED);
   m.attr("DIVERGED") = static_cast<int>(DIVERGED);
@@ -249,6 +299,10 @@ NB_MODULE(_core, m) {
           "integral_state",
           [](const PyScenario &s) { return integral_state(s); },
           "The integrator ε where the loop stands (after the last advance) [rad·s].")
+      .def_prop_ro(
+          "adaptive_state",
+          [](const PyScenario &s) { return adaptive_state(s); },
+          "Slotine-Li's φ̂ where the loop stands (after the last advance).")
       .def(
           "set_models",
           [](PyScenario &s, nb::handle plant, nb::handle control) {
@@ -256,6 +310,31 @@ NB_MODULE(_core, m) {
             s.control = control.is_none() ? nullptr : model(s, "control", control);
           },
           nb::arg("plant"), nb::arg("control").none())
+      .def(
+          "set_sliding",
+          [](PyScenario &s, const Input &lam, const Input &k) {
+            s.lam = gain(lam, s.nv, "lam");
+            s.switch_gain = gain(k, s.nv, "k");
+          },
+          nb::arg("lam"), nb::arg("k"),
+          "Sliding mode's Λ [1/s] and K [N m], each (nv,) diagonal or (nv, nv).")
+      .def(
+          "set_adaptive",
+          [](PyScenario &s, const Input &lam, const Input &kv, const Input &gamma) {
+            s.lam = gain(lam, s.nv, "lam");
+            s.kv = gain(kv, s.nv, "kv");
+            s.gamma = gain(gamma, s.parameters, "gamma");
+          },
+          nb::arg("lam"), nb::arg("kv"), nb::arg("gamma"),
+          "Slotine-Li's Λ [1/s] and K_v [N m s/rad] ((nv,) or (nv, nv)) and Γ ((p,) or (p, p); "
+          "set parameters first).")
+      .def(
+          "set_adaptive_log",
+          [](PyScenario &s, nb::handle phi) {
+            s.phi_log =
+                output(s, "phi_hat", exact<Output>("phi_hat", phi), phi, s.parameters);
+          },
+          nb::arg("phi_hat"), "Where to log φ̂ at the samples, (steps, parameters).")
       .def(
           "set_gains",
           [](PyScenario &s, const Input &kp, const Input &kd, const Input &ki,
@@ -353,15 +432,7 @@ NB_MODULE(_core, m) {
          Output tau_log) {
         PyScenario holder;
         const Model *m = model(holder, "model", model_object);
-        const size_t steps = q_ref.shape(0);
-        const size_t nq = static_cast<size_t>(model_nq(*m)), nv = static_cast<size_t>(model_nv(*m));
-        check_shape("q_ref", q_ref.ndim(), q_ref.shape_ptr(), steps, nq);
-        check_shape("v_ref", v_ref.ndim(), v_ref.shape_ptr(), steps, nv);
-        check_shape("a_ref", a_ref.ndim(), a_ref.shape_ptr(), steps, nv);
-        check_shape("q_log", q_log.ndim(), q_log.shape_ptr(), steps, nq);
-        check_shape("v_log", v_log.ndim(), v_log.shape_ptr(), steps, nv);
-        check_shape("tau_log", tau_log.ndim(), tau_log.shape_ptr(), steps, nv);
-        if (q0.size() != model_nq(*m)) throw nb::value_error("q0: expected (nq,)");
+        const size_t steps = loop_arrays(*m, q_ref, v_ref, a_ref, q0, q_log, v_log, tau_log);
         nb::gil_scoped_release release;
         reference_loop(*m, rk4, static_cast<int>(steps), dt, q_ref.data(), v_ref.data(),
                        a_ref.data(), q0, kp, kd, q_log.data(), v_log.data(), tau_log.data());
@@ -371,6 +442,47 @@ NB_MODULE(_core, m) {
       nb::arg("kd"), nb::arg("q_log").noconvert(), nb::arg("v_log").noconvert(),
       nb::arg("tau_log").noconvert(),
       "The minimal C++ computed-torque loop (Euclidean joints), logging q, v and tau.");
+
+  m.def(
+      "sliding_reference_loop",
+      [](nb::handle model_object, bool rk4, double dt, const Input &q_ref, const Input &v_ref,
+         const Input &a_ref, const Vec &q0, double lam, double k, double width, Output q_log,
+         Output v_log, Output tau_log) {
+        PyScenario holder;
+        const Model *m = model(holder, "model", model_object);
+        const size_t steps = loop_arrays(*m, q_ref, v_ref, a_ref, q0, q_log, v_log, tau_log);
+        if (!(width > 0.0)) throw nb::value_error("width: expected > 0");
+        nb::gil_scoped_release release;
+        sliding_reference_loop(*m, rk4, static_cast<int>(steps), dt, q_ref.data(), v_ref.data(),
+                               a_ref.data(), q0, lam, k, width, q_log.data(), v_log.data(),
+                               tau_log.data());
+      },
+      nb::arg("model"), nb::arg("rk4"), nb::arg("dt"), nb::arg("q_ref").noconvert(),
+      nb::arg("v_ref").noconvert(), nb::arg("a_ref").noconvert(), nb::arg("q0"), nb::arg("lam"),
+      nb::arg("k"), nb::arg("width"), nb::arg("q_log").noconvert(),
+      nb::arg("v_log").noconvert(), nb::arg("tau_log").noconvert(),
+      "The minimal C++ sliding-mode loop (exact model, tanh(s / width)), logging q, v and tau.");
+
+  m.def(
+      "adaptive_reference_loop",
+      [](nb::handle model_object, bool rk4, double dt, const Input &q_ref, const Input &v_ref,
+         const Input &a_ref, const Vec &q0, double lam, double kv, double gamma, const Mat &basis,
+         const Vec &phi0, Output q_log, Output v_log, Output tau_log) {
+        PyScenario holder;
+        const Model *m = model(holder, "model", model_object);
+        const size_t steps = loop_arrays(*m, q_ref, v_ref, a_ref, q0, q_log, v_log, tau_log);
+        if (basis.rows() != 10 * (model_njoints(*m) - 1) || basis.cols() != phi0.size())
+          throw nb::value_error("basis: expected (10 (njoints - 1), phi0.size)");
+        nb::gil_scoped_release release;
+        adaptive_reference_loop(*m, rk4, static_cast<int>(steps), dt, q_ref.data(), v_ref.data(),
+                                a_ref.data(), q0, lam, kv, gamma, basis, phi0, q_log.data(),
+                                v_log.data(), tau_log.data());
+      },
+      nb::arg("model"), nb::arg("rk4"), nb::arg("dt"), nb::arg("q_ref").noconvert(),
+      nb::arg("v_ref").noconvert(), nb::arg("a_ref").noconvert(), nb::arg("q0"), nb::arg("lam"),
+      nb::arg("kv"), nb::arg("gamma"), nb::arg("basis"), nb::arg("phi0"),
+      nb::arg("q_log").noconvert(), nb::arg("v_log").noconvert(), nb::arg("tau_log").noconvert(),
+      "The minimal C++ Slotine-Li loop (pi = basis phi), logging q, v and tau.");
 
   m.def(
       "model_sizes",

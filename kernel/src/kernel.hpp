@@ -1,7 +1,8 @@
 // ctkit's compiled closed loop: one scenario's inputs and logs, and the functions over them.
 //
 // The loop is ctkit.sim.serial.run specialised to the computed-torque family
-// (ctkit.controllers.computed_torque.CTLike) and the plant without state-dependent effects
+// (ctkit.controllers.computed_torque.CTLike), sliding mode (ctkit.controllers.sliding_mode) and
+// Slotine–Li (ctkit.controllers.adaptive), and the plant without state-dependent effects
 // (ctkit.sim.plant.Plant: ABA, joint friction, a constant disturbance), integrated by
 // semi-implicit Euler or RK4 with substeps under a zero-order hold. Every operation is written in
 // the order the Python path performs it, so that both round alike (see loop.cpp).
@@ -51,6 +52,13 @@ enum Estimator : int {
   ESTIMATOR_LOW_PASS = 1,   // v^_k = a v^_{k−1} + (1 − a) (q~_k − q~_{k−1}) / T
   ESTIMATOR_ALPHA_BETA = 2  // p = x^ + T v^; r = q~ − p; x^ ← p + α r; v^ ← v^ + (β/T) r
 };
+
+/// The controller's law: the CT-like family (CTLaw), sliding mode (SlidingLaw), or Slotine–Li
+/// adaptive control (AdaptiveLaw).
+enum Law : int { LAW_CT = 0, LAW_SLIDING = 1, LAW_ADAPTIVE = 2 };
+
+/// Sliding mode's switching function φ(s): sign(s), sat(s/ε) = clip(s/ε, −1, 1), tanh(s/ε).
+enum Switching : int { SWITCH_SIGN = 0, SWITCH_SAT = 1, SWITCH_TANH = 2 };
 
 enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFINITE = 4 };
 
@@ -110,7 +118,23 @@ enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFIN
   X(Vec, torque_bias, Vec(), "b_tau [N m]")                                                      \
   /* the initial state */                                                                        \
   X(Vec, q0, Vec(), "q at t0 [rad]")                                                             \
-  X(Vec, v0, Vec(), "v at t0 [rad/s]")
+  X(Vec, v0, Vec(), "v at t0 [rad/s]")                                                          \
+  /* sliding mode (ctkit.controllers.sliding_mode.SlidingLaw): tau = M q..s + C q.s + g + K phi */ \
+  X(int, law, LAW_CT, "the controller's law (Law)")                                              \
+  X(int, switching, SWITCH_SIGN, "phi(s) of sliding mode (Switching)")                          \
+  X(Vec, width, Vec(), "the boundary layer eps per joint [rad/s] (sat, tanh)")                  \
+  X(double, inertia_scale, 1.0, "alpha_M of the estimate: M = alpha_M M(q)")                    \
+  X(double, coriolis_scale, 1.0, "alpha_C: C = alpha_C C(q, v) (0: no Coriolis term)")          \
+  X(double, gravity_scale, 1.0, "alpha_g: g = alpha_g g(q) (0: none)")                         \
+  /* Slotine-Li (ctkit.controllers.adaptive.AdaptiveLaw): tau = Y P phi + Y pi_known + Kv r */  \
+  X(int, parameters, 0, "p: the unknowns phi")                                                   \
+  X(Mat, basis, Mat(), "P (10 n, p): pi = pi_known + P phi")                                     \
+  X(bool, has_known, false, "pi_known is not zero")                                              \
+  X(Vec, known, Vec(), "pi_known (10 n)")                                                        \
+  X(Vec, phi0, Vec(), "phi at t0 (p)")                                                           \
+  X(double, inertia_rate, 0.0, "k [1/s]: Y at q..r + k r")                                       \
+  X(bool, project_masses, false, "phi_i <- max(phi_i, 0) where mass_mask_i after each step")    \
+  X(Vec, mass_mask, Vec(), "1 where phi_i is a mass, else 0 (p)")
 
 struct LoopState;  // the state a run carries between calls (loop.cpp)
 
@@ -134,6 +158,10 @@ struct Scenario {
   // the controller's gains and per-joint conditional integration (set_gains)
   Gain kp, kd, ki;
   Eigen::Array<bool, Eigen::Dynamic, 1> clamp;
+  // sliding mode's Λ and K (set_sliding); Slotine–Li's Λ, K_v and Γ (set_adaptive)
+  Gain lam, switch_gain, kv, gamma;
+  // Slotine–Li's estimate φ̂ at the samples, (steps, parameters), or null (set_adaptive_log)
+  double *phi_log = nullptr;
   // N̂ at the samples for NONLINEAR_TABLE (set_nonlinear_table), (steps, nv) [N·m]
   const double *nonlinear_table = nullptr;
 
@@ -178,12 +206,30 @@ int next_sample(const Scenario &scenario);
 /// The integrator ε where ``scenario``'s loop stands (after its last advance), or its start.
 Vec integral_state(const Scenario &scenario);
 
+/// Slotine–Li's φ̂ where ``scenario``'s loop stands (after its last advance), or φ̂(0).
+Vec adaptive_state(const Scenario &scenario);
+
 /// The minimal C++ computed-torque loop the benchmark measures against: τ = RNEA(q, q̇, q̈_calc),
 /// q̈_calc = q̈_d + Kd ė + Kp e; the plant one ABA per step (Euler) or four (RK4); q, q̇, τ
 /// logged into ``q_log`` (steps, nq), ``v_log`` (steps, nv), ``tau_log`` (steps, nv).
 void reference_loop(const Model &model, bool rk4, int steps, double dt, const double *q_ref,
                     const double *v_ref, const double *a_ref, const Vec &q0, double kp, double kd,
                     double *q_log, double *v_log, double *tau_log);
+
+/// The minimal C++ sliding-mode loop (exact model, scalar Λ, K, ε, tanh):
+/// τ = M(q) q̈_s + C(q, q̇) q̇_s + g(q) + K tanh(s/ε); the plant and logs as reference_loop's.
+void sliding_reference_loop(const Model &model, bool rk4, int steps, double dt,
+                            const double *q_ref, const double *v_ref, const double *a_ref,
+                            const Vec &q0, double lam, double gain, double width, double *q_log,
+                            double *v_log, double *tau_log);
+
+/// The minimal C++ Slotine–Li loop (scalar Λ, K_v, Γ; π = P φ): τ = Y P φ̂ + K_v r,
+/// φ̂ ← φ̂ + dt Γ (Y P)ᵀ r, Y by two joint-torque regressors; the plant and logs as
+/// reference_loop's.
+void adaptive_reference_loop(const Model &model, bool rk4, int steps, double dt,
+                             const double *q_ref, const double *v_ref, const double *a_ref,
+                             const Vec &q0, double lam, double kv, double gamma, const Mat &basis,
+                             const Vec &phi0, double *q_log, double *v_log, double *tau_log);
 
 /// The seconds one ABA plus one RNEA take on ``model`` at ``q`` (q̇ = 0.1, q̈ = 0.2), the median
 /// of ``repeats`` rounds of ``calls`` pairs: the dynamics floor of one scenario-step.
@@ -195,5 +241,7 @@ const Model *model_from_python(void *object);
 /// The configuration and velocity sizes of ``model``.
 int model_nq(const Model &model);
 int model_nv(const Model &model);
+/// The joints of ``model``, the universe included (π has 10 (njoints − 1) entries).
+int model_njoints(const Model &model);
 
 }  // namespace ctkit_kernel

@@ -66,6 +66,20 @@ class ScenarioFields(TypedDict):
     torque_bias: NDArray[np.float64]
     q0: NDArray[np.float64]
     v0: NDArray[np.float64]
+    law: int
+    switching: int
+    width: NDArray[np.float64]
+    inertia_scale: float
+    coriolis_scale: float
+    gravity_scale: float
+    parameters: int
+    basis: NDArray[np.float64]
+    has_known: bool
+    known: NDArray[np.float64]
+    phi0: NDArray[np.float64]
+    inertia_rate: float
+    project_masses: bool
+    mass_mask: NDArray[np.float64]
 
 class Scenario:
     """One scenario; its plain fields (:class:`ScenarioFields`) are read-write attributes."""
@@ -80,6 +94,8 @@ class Scenario:
     def error(self) -> str: ...
     @property
     def integral_state(self) -> NDArray[np.float64]: ...
+    @property
+    def adaptive_state(self) -> NDArray[np.float64]: ...
     def __init__(self) -> None: ...
     def set_models(self, plant: object, control: object | None) -> None: ...
     def set_gains(
@@ -89,6 +105,11 @@ class Scenario:
         ki: NDArray[np.float64],
         clamp: Sequence[bool],
     ) -> None: ...
+    def set_sliding(self, lam: NDArray[np.float64], k: NDArray[np.float64]) -> None: ...
+    def set_adaptive(
+        self, lam: NDArray[np.float64], kv: NDArray[np.float64], gamma: NDArray[np.float64]
+    ) -> None: ...
+    def set_adaptive_log(self, phi_hat: NDArray[np.float64]) -> None: ...
     def set_reference(
         self, q_ref: NDArray[np.float64], v_ref: NDArray[np.float64], a_ref: NDArray[np.float64]
     ) -> None: ...
@@ -133,6 +154,38 @@ def reference_loop(
     q0: NDArray[np.float64],
     kp: float,
     kd: float,
+    q_log: NDArray[np.float64],
+    v_log: NDArray[np.float64],
+    tau_log: NDArray[np.float64],
+) -> None: ...
+def sliding_reference_loop(
+    model: object,
+    rk4: bool,
+    dt: float,
+    q_ref: NDArray[np.float64],
+    v_ref: NDArray[np.float64],
+    a_ref: NDArray[np.float64],
+    q0: NDArray[np.float64],
+    lam: float,
+    k: float,
+    width: float,
+    q_log: NDArray[np.float64],
+    v_log: NDArray[np.float64],
+    tau_log: NDArray[np.float64],
+) -> None: ...
+def adaptive_reference_loop(
+    model: object,
+    rk4: bool,
+    dt: float,
+    q_ref: NDArray[np.float64],
+    v_ref: NDArray[np.float64],
+    a_ref: NDArray[np.float64],
+    q0: NDArray[np.float64],
+    lam: float,
+    kv: float,
+    gamma: float,
+    basis: NDArray[np.float64],
+    phi0: NDArray[np.float64],
     q_log: NDArray[np.float64],
     v_log: NDArray[np.float64],
     tau_log: NDArray[np.float64],
