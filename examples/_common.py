@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -26,18 +26,26 @@ class ExampleOptions:
 
     quick: bool
     out: Path
+    reported: list[str] = field(default_factory=list)
 
     def duration(self, full: float, quick: float = 2.0) -> float:
         """The simulated time [s]: ``full``, or ``quick`` in quick mode."""
         return quick if self.quick else full
 
     def report(self, label: str, result: SimulationResult) -> None:
-        """Print a run's metrics and write its figure as ``<label>.png``."""
+        """Print a run's metrics and write its figure as ``<label>.png``.
+
+        In quick mode only the first run's figure is written (the same plot of every run: the
+        figures are most of a quick run's time); the metrics are printed for every run.
+        """
         figure = self.out / f"{label}.png"
-        result.plot(figure, title=f"{label}: {short_description(result.controller)}")
+        drawn = not (self.quick and self.reported)
+        if drawn:
+            result.plot(figure, title=f"{label}: {short_description(result.controller)}")
+        self.reported.append(label)
         print(f"\n== {label} ({result.status}, {result.duration:g} s)")
         print(result.metrics().table())
-        print(f"figure: {figure}")
+        print(f"figure: {figure}" if drawn else "figure: not drawn in --quick (only the first)")
 
     def replay(self, label: str, result: SimulationResult, scene: object = None) -> None:
         """Write the run's HTML replay as ``<label>.html``, with a MuJoCo ``scene`` drawn."""
