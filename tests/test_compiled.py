@@ -26,6 +26,7 @@ import numpy as np
 import pytest
 
 import ctkit
+from ctkit.actuators import SeriesElasticActuator
 from ctkit.controllers import (
     ComputedTorque,
     Controller,
@@ -421,7 +422,11 @@ def _replaced_inertial(m: ctkit.RobotModel) -> Controller:
         ),
         (lambda m: DecoupledCT(m, 100, 20, estimator_gain=5.0), {}, "observer"),
         (lambda m: ComputedTorque(m, 100, 20), {"integrator": "adaptive"}, "adaptive"),
-        (lambda m: ComputedTorque(m, 100, 20), {"joint_limits": "urdf"}, "joint stops"),
+        (
+            lambda m: ComputedTorque(m, 100, 20),
+            {"actuator": SeriesElasticActuator(1000.0, motor_inertia=0.01)},
+            "series elastic actuator",
+        ),
         (
             lambda m: ComputedTorque(m, 100, 20),
             {"disturbance": lambda t, q, v: np.zeros(2)},

@@ -390,7 +390,7 @@ def test_gravcomp_agrees_with_mujoco(tmp_path: Path) -> None:
     reference = Sinusoid(0.2, np.pi, offset=Q_HOME, dof=3)
     ours = ctkit.simulate(robot, ct(base), reference, 0.5, dt=DT)
     theirs = mujoco_run(xml, base, ct(base), reference, 0.5)
-    assert ours.engine == "python"  # (the kernel does not compensate gravity)
+    assert ours.engine == "compiled"  # (the kernel compensates gravity: MuJoCo's oracle holds it)
     assert np.abs(ours.q - theirs).max() < 1e-10
     # the loader reads the file's gravcomp itself: the loaded robot runs as MuJoCo's too
     assert base.gravcomp_model is not None
@@ -415,8 +415,12 @@ def test_full_gravcomp_is_weightlessness(lab: ctkit.RobotModel, integrator: str)
     )
     assert np.abs(batch[0].q - q0).max() < 1e-12
     assert np.abs(batch[1].q - q0).max() > 0.05  # (the other scenario falls)
-    with compiled.engine("compiled"), pytest.raises(InvalidParameterError, match="gravcomp"):
-        ctkit.simulate(robot, ComputedTorque(lab, 100, 20), SetPoint(q0), 0.1)
+    runs = []
+    for mode in ("python", "compiled"):  # (the kernel compensates gravity too: the same run)
+        with compiled.engine(mode):
+            runs.append(ctkit.simulate(robot, ComputedTorque(lab, 100, 20), SetPoint(q0), 0.1))
+    assert [run.engine for run in runs] == ["python", "compiled"]
+    assert np.array_equal(runs[0].q, runs[1].q)
 
 
 class Hold2(Hold):

@@ -14,7 +14,11 @@ The kernel implements
   PID with its own saturation, feedforward + PD, the independent-joint feedforward, decoupled
   CT without an estimator — as their exact classes (a subclass may change the law: Python);
 * the plant: ABA, the joint friction (viscous and regularised Coulomb,
-  :class:`~ctkit.sim.friction.JointFriction`, the robot file's by default), a constant
+  :class:`~ctkit.sim.friction.JointFriction`, the robot file's by default), the joint stops
+  (:class:`~ctkit.sim.plant.JointStops`, ``joint_limits="urdf"``, with their signal
+  ``limit_violation``), the gravity compensation of the file's ``gravcomp`` bodies
+  (:class:`~ctkit.sim.plant.GravityCompensation`), each term's force added in the order of
+  :attr:`~ctkit.sim.spec.RunSpec.terms` as its ``apply`` computes it, a constant
   disturbance (per scenario in a batch), the torque limit, continuous and other non-Euclidean
   joints (q ⊕ δ by Pinocchio's ``integrate``);
 * integrators: semi-implicit Euler and RK4, with substeps; the zero-order hold;
@@ -32,7 +36,7 @@ The kernel implements
 
 Everything else runs in Python: a controller of the user's own, an observer, a term-scaled model
 estimate, a disturbance function, contact (and so the force sensor's noise), an actuator model,
-joint stops, gravity compensation (the file's ``gravcomp``), a velocity estimator of the user's
+a plant term of the user's own (or a subclass of ctkit's), a velocity estimator of the user's
 own class, the adaptive integrator, a per-sample callback. A batch uses the kernel when all
 its scenarios can.
 
@@ -66,8 +70,10 @@ from ctkit.sensing.plan import BenchPlan
 from ctkit.sensing.readings import Channel, MeasuredJointTorqueSensor, plant_sensor
 from ctkit.sim.joint_torque import JointTorqueSensor
 from ctkit.sim.logs import Trace
+from ctkit.sim.plant import GravityCompensation, JointStops
 from ctkit.sim.progress import ProgressBar
 from ctkit.sim.spec import RunSpec
+from ctkit.sim.terms import Batch, stack_terms
 
 if TYPE_CHECKING:  # the extension's stub (kernel/src/ctkit_kernel/_core.pyi): mypy checks the
     # scenario's fields and the module's functions against it
@@ -97,7 +103,7 @@ ENGINES: tuple[Engine, ...] = ("auto", "python", "compiled")
 KERNEL = ct.LawPath("the compiled kernel", ct.FAMILY, scaled_estimate=False, torque_limit=True)
 """What the kernel computes of the CT-like law (the gate
 :func:`~ctkit.controllers.computed_torque.plain_law_reason` holds controllers against it)."""
-_INTERFACE = 3
+_INTERFACE = 4
 """The kernel INTERFACE (its Scenario fields) this module fills; another build is not used."""
 
 
@@ -437,7 +443,9 @@ def select(
     apply but is not available.
 
     Raises:
-        InvalidParameterError: the engine is ``"compiled"`` and a scenario cannot use it.
+        InvalidParameterError: the engine is ``"compiled"`` and a scenario cannot use it; or a
+            batch's terms do not stack (:func:`~ctkit.sim.terms.stack_terms`: the scenarios limit
+            different joints, say), as the lockstep loop refuses them.
     """
     mode = current_engine()
     if mode == "python":
@@ -460,6 +468,10 @@ def select(
                 "engine", mode, f"this run cannot use the compiled kernel: {reason}"
             )
         return None
+    if len(specs) > 1:  # a batch's terms stack as the lockstep loop stacks them, or it is refused
+        names = [spec.plant.name for spec in specs]
+        batch = Batch(len(specs), specs[0].plant.nv, names, np.ones(len(specs), dtype=bool))
+        stack_terms([spec.terms for spec in specs], batch)
     return core
 
 
@@ -559,7 +571,49 @@ def scenario_fields(spec: RunSpec, law: ct.CTLaw, measured: bool = False) -> _co
         **_bench_fields(spec, measured),
         "q0": _array(spec.q0),
         "v0": _array(spec.v0),
+        **_term_fields(spec),
     }
+
+
+class _TermFields(TypedDict):
+    """The plant terms' fields of :class:`_core.ScenarioFields` (checked by mypy)."""
+
+    has_stops: bool
+    stop_lower: FloatArray
+    stop_upper: FloatArray
+    stop_stiffness: FloatArray
+    stop_damping: FloatArray
+    has_gravcomp: bool
+
+
+def _term_fields(spec: RunSpec) -> _TermFields:
+    """The kernel's fields of the plant's terms (:attr:`RunSpec.terms`) it implements.
+
+    The joint stops' limits, k and d per velocity coordinate (−∞ and +∞ where a coordinate has
+    no stop: the kernel gives it none); whether the gravity compensation is on (its model is
+    set by :func:`fill_scenario`).
+    """
+    stops = next((term for term in spec.terms if isinstance(term, JointStops)), None)
+    nv = spec.plant.nv
+    lower, upper = np.full(nv, -np.inf), np.full(nv, np.inf)
+    stiffness, damping = np.zeros(nv), np.zeros(nv)
+    if stops is not None:
+        lower[stops.v_index], upper[stops.v_index] = stops.lower, stops.upper
+        stiffness[stops.v_index], damping[stops.v_index] = stops.stiffness, stops.damping
+    return {
+        "has_stops": stops is not None,
+        "stop_lower": lower if stops is not None else _EMPTY,
+        "stop_upper": upper if stops is not None else _EMPTY,
+        "stop_stiffness": stiffness if stops is not None else _EMPTY,
+        "stop_damping": damping if stops is not None else _EMPTY,
+        "has_gravcomp": _gravcomp_model(spec) is not None,
+    }
+
+
+def _gravcomp_model(spec: RunSpec) -> pin.Model | None:
+    """The gravity-compensation model of ``spec``'s plant (its term's), or ``None``."""
+    term = next((t for t in spec.terms if isinstance(t, GravityCompensation)), None)
+    return None if term is None else term.models[0]
 
 
 _VELOCITY_MEASURED, _VELOCITY_ESTIMATED = 0, 1  # the kernel's Velocity
@@ -703,6 +757,7 @@ def fill_scenario(
         setattr(scenario, name, value)
     estimate = law.estimate
     scenario.set_models(spec.plant.model, None if estimate is None else estimate.model.model)
+    scenario.set_gravcomp_model(_gravcomp_model(spec))
     if law.table is not None:
         scenario.set_nonlinear_table(_array(law.table))
     scenario.set_gains(_array(law.kp), _array(law.kd), _array(law.ki), list(law.clamp))

@@ -380,8 +380,10 @@ class JointStops(Term):
         return {"limit_violation": self.violation(samples.q)}
 
     def kernel_support(self) -> str | None:
-        """The kernel has no joint stops."""
-        return "joint stops (joint_limits='urdf')"
+        """The kernel implements these stops, not a subclass's."""
+        if type(self) is JointStops:
+            return None
+        return f"joint stops of their own ({type(self).__name__})"
 
     @classmethod
     def stack(cls, terms: Sequence[Term | None], batch: Batch) -> Term | None:
@@ -475,8 +477,10 @@ class GravityCompensation(Term):
         return tau + self.torque(q)
 
     def kernel_support(self) -> str | None:
-        """The kernel has no gravity compensation."""
-        return "gravity compensation of the plant's bodies (the file's gravcomp)"
+        """The kernel implements this compensation (one model), not a subclass's."""
+        if type(self) is GravityCompensation and len(self.models) == 1:
+            return None
+        return f"gravity compensation of its own ({type(self).__name__})"
 
     @classmethod
     def stack(cls, terms: Sequence[Term | None], batch: Batch) -> Term | None:

@@ -9,6 +9,7 @@
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/vector.h>
 
+#include <cmath>
 #include <cstdint>
 #include <map>
 #include <string>
@@ -155,6 +156,21 @@ void validate(const PyScenario &s) {
   if (s.nonlinear < NONLINEAR_NONE || s.nonlinear > NONLINEAR_TABLE) fail("unknown nonlinear kind");
   if (s.nonlinear == NONLINEAR_TABLE && s.nonlinear_table == nullptr)
     fail("the nonlinear table is not set");
+  if (s.has_stops) {
+    for (const Vec *x : {&s.stop_lower, &s.stop_upper, &s.stop_stiffness, &s.stop_damping})
+      size("a joint stop's parameter", x->size(), s.nv);
+    std::vector<bool> single(static_cast<size_t>(s.nv), false);  // (the coordinates it reads)
+    for (const auto &[iq, iv] : single_coordinates(*s.plant)) single[static_cast<size_t>(iv)] = true;
+    for (int i = 0; i < s.nv; ++i)
+      if (std::isfinite(s.stop_lower[i]) && !single[static_cast<size_t>(i)])
+        fail("a joint stop at v coordinate " + std::to_string(i) +
+             ", which is not a single-coordinate joint's");
+  }
+  if (s.has_gravcomp) {
+    if (s.gravcomp == nullptr) fail("has_gravcomp needs its model (set_gravcomp_model)");
+    if (model_nq(*s.gravcomp) != s.nq || model_nv(*s.gravcomp) != s.nv)
+      fail("the gravity-compensation model does not have nq and nv");
+  }
   if (s.command_delay < 0) fail("command_delay must be >= 0");
   if (s.command_delay > 0 && s.tau == nullptr)
     fail("a delayed command needs the log of the applied torque (set_logs' tau)");
@@ -227,7 +243,7 @@ NB_MODULE(_core, m) {
   m.attr("PINOCCHIO_VERSION") = CTKIT_PINOCCHIO_VERSION;
   // the Scenario fields ctkit.sim.compiled sets: raised when one is added (2: Coulomb friction,
   // 3: sensing and delay)
-  m.attr("INTERFACE") = 3;
+  m.attr("INTERFACE") = 4;
   m.attr("RUNNING") = static_cast<int>(RUNNING);
   m.attr("COMPLETED") = static_cast<int>(COMPLETED);
   m.attr("DIVERGED") = static_cast<int>(DIVERGED);
@@ -256,6 +272,13 @@ NB_MODULE(_core, m) {
             s.control = control.is_none() ? nullptr : model(s, "control", control);
           },
           nb::arg("plant"), nb::arg("control").none())
+      .def(
+          "set_gravcomp_model",
+          [](PyScenario &s, nb::handle gravcomp) {
+            s.gravcomp = gravcomp.is_none() ? nullptr : model(s, "gravcomp", gravcomp);
+          },
+          nb::arg("gravcomp").none(),
+          "The gravity-compensation model (GravityCompensation's), or None.")
       .def(
           "set_gains",
           [](PyScenario &s, const Input &kp, const Input &kd, const Input &ki,

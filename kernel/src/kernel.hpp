@@ -13,6 +13,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace ctkit_kernel {
@@ -110,7 +111,14 @@ enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFIN
   X(Vec, torque_bias, Vec(), "b_tau [N m]")                                                      \
   /* the initial state */                                                                        \
   X(Vec, q0, Vec(), "q at t0 [rad]")                                                             \
-  X(Vec, v0, Vec(), "v at t0 [rad/s]")
+  X(Vec, v0, Vec(), "v at t0 [rad/s]")                                                          \
+  /* the plant's terms (ctkit.sim.plant): joint stops, gravity compensation */                  \
+  X(bool, has_stops, false, "the joint stops (JointStops) push back beyond the limits")          \
+  X(Vec, stop_lower, Vec(), "the stops' lower limits per v coordinate (-inf: no stop) [rad]")    \
+  X(Vec, stop_upper, Vec(), "the stops' upper limits per v coordinate (+inf: no stop) [rad]")    \
+  X(Vec, stop_stiffness, Vec(), "k per v coordinate [N m/rad]")                                  \
+  X(Vec, stop_damping, Vec(), "d per v coordinate [N m s/rad]")                                  \
+  X(bool, has_gravcomp, false, "tau_gc = g_gc(q) on the gravity-compensation model is added")
 
 struct LoopState;  // the state a run carries between calls (loop.cpp)
 
@@ -131,6 +139,9 @@ struct Scenario {
   // the models: the plant (the truth), the controller's or null (model-free)
   const Model *plant = nullptr;
   const Model *control = nullptr;
+  // the gravity-compensation model (its bodies the compensated fractions), or null
+  // (set_gravcomp_model)
+  const Model *gravcomp = nullptr;
   // the controller's gains and per-joint conditional integration (set_gains)
   Gain kp, kd, ki;
   Eigen::Array<bool, Eigen::Dynamic, 1> clamp;
@@ -195,5 +206,9 @@ const Model *model_from_python(void *object);
 /// The configuration and velocity sizes of ``model``.
 int model_nq(const Model &model);
 int model_nv(const Model &model);
+
+/// The (q index, v index) of each single-coordinate joint of ``model`` (nq = nv = 1: revolute,
+/// prismatic), in the model's order: the coordinates that can have a joint stop.
+std::vector<std::pair<int, int>> single_coordinates(const Model &model);
 
 }  // namespace ctkit_kernel

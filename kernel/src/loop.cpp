@@ -8,6 +8,8 @@
 //   ctkit.controllers.pid.PIDKernel.advance        ε ← ε + dt ε̇ (clamp, back-calculation)
 //   ctkit.sim.plant.Plant                          q̈ = ABA(q, q̇, u − τ_D,const − τ_f)
 //   ctkit.sim.friction.JointFriction.resisting     τ_f = B q̇ [+ F_c min(max(q̇/v_s, −1), 1)]
+//   ctkit.sim.plant.JointStops.torque              τ_stop = −k δ − d q̇, pushing back only
+//   ctkit.sim.plant.GravityCompensation.torque     τ_gc = g_gc(q) (computeGeneralizedGravity)
 //   ctkit.sim.steppers.euler_period / rk4_period   n_sub steps of h = dt / n_sub
 //   ctkit.sensing                                  q~ = r nearbyint(q / r) + b_q + w_q, v~, the
 //                                                  estimators, the command's delay line
@@ -28,6 +30,8 @@
 #include <functional>
 #include <system_error>
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include "kernel.hpp"
 
@@ -105,8 +109,19 @@ struct LoopState {
   int head = 0;
   Vec applied, held;
   Vec input;  // the input applied over the last period, u_{k−1−d} (0 before the run)
+  // the plant's terms: the gravity-compensation model's workspace, the limited coordinates
+  // (q index, v index) of the joint stops and their torque τ_stop (zero elsewhere)
+  std::unique_ptr<Dynamics> gravcomp;
+  std::vector<std::pair<int, int>> stops;
+  Vec stop;
   int k = 0;
   explicit LoopState(const Scenario &s) : plant(*s.plant) {
+    if (s.has_gravcomp) gravcomp = std::make_unique<Dynamics>(*s.gravcomp);
+    if (s.has_stops) {  // the single-coordinate joints with a stop (finite limits)
+      for (const auto &[iq, iv] : single_coordinates(*s.plant))
+        if (std::isfinite(s.stop_lower[iv])) stops.emplace_back(iq, iv);
+      stop.setZero(s.nv);
+    }
     if (s.control == s.plant) {
       control = &plant;
     } else if (s.control != nullptr) {
@@ -152,23 +167,52 @@ void plus(const Scenario &s, Dynamics &plant, const Vec &q, const Vec &d, Vec &o
     pinocchio::integrate(*plant.model, q, d, out);
 }
 
-/// The plant's acceleration ABA(q, q̇, τ − τ_f) under the held net torque τ, with the friction
-/// τ_f = B q̇ + F_c sat(q̇/v_s), sat(x) = min(max(x, −1), 1), in JointFriction.resisting's order
-/// (elementwise products, a quotient and min/max: the same roundings as numpy's).
+/// The joint stops' τ_stop(q, q̇) into st.stop (JointStops.torque, each limited coordinate one
+/// scalar expression in numpy's order; exactly zero elsewhere):
+///   δ = q − q_upper if > 0, else q − q_lower if < 0, else 0;  p = −k δ − d q̇;
+///   τ_stop = min(p, 0) if δ > 0, max(p, 0) if δ < 0, else 0 (push back only).
+void stop_torque(const Scenario &s, LoopState &st, const Vec &q, const Vec &v) {
+  for (const auto &[iq, iv] : st.stops) {
+    const double x = q[iq], above = x - s.stop_upper[iv], below = x - s.stop_lower[iv];
+    const double delta = above > 0.0 ? above : (below < 0.0 ? below : 0.0);
+    const double push = -s.stop_stiffness[iv] * delta - s.stop_damping[iv] * v[iv];
+    // numpy's minimum and maximum: NaN propagates (std::min(NaN, 0) returns its first argument)
+    st.stop[iv] = delta > 0.0 ? std::min(push, 0.0) : (delta < 0.0 ? std::max(push, 0.0) : 0.0);
+  }
+}
+
+/// The plant's acceleration ABA(q, q̇, τ − τ_f + τ_stop + τ_gc) under the held net torque τ, the
+/// terms added in the order of RunSpec.terms (ctkit.sim.plant._chain), each as its ``apply``:
+///   friction  τ_f = B q̇ + F_c sat(q̇/v_s), sat(x) = min(max(x, −1), 1) (JointFriction.resisting:
+///             elementwise products, a quotient and min/max: the same roundings as numpy's);
+///   stops     τ + τ_stop(q, q̇) (JointStops.apply);
+///   gravcomp  τ + g_gc(q) on the compensation model (GravityCompensation.apply).
 const Vec &acceleration(const Scenario &s, LoopState &st, const Vec &q, const Vec &v,
                         const Vec &tau) {
-  if (!s.has_friction) return st.plant.aba(q, v, tau);
-  if (!s.has_coulomb) {
-    st.tau_net = tau - s.friction.cwiseProduct(v);
-    return st.plant.aba(q, v, st.tau_net);
+  const Vec *net = &tau;
+  if (s.has_friction) {
+    if (!s.has_coulomb) {
+      st.tau_net = *net - s.friction.cwiseProduct(v);
+    } else {
+      for (Eigen::Index i = 0; i < v.size(); ++i) {
+        const double x = v[i] / s.velocity_scale[i];
+        // numpy's maximum and minimum: NaN propagates (std::max(NaN, -1) returns its first)
+        st.band[i] = std::isnan(x) ? x : std::min(std::max(x, -1.0), 1.0);
+      }
+      st.tau_net = *net - (s.friction.cwiseProduct(v) + s.coulomb.cwiseProduct(st.band));
+    }
+    net = &st.tau_net;
   }
-  for (Eigen::Index i = 0; i < v.size(); ++i) {
-    const double x = v[i] / s.velocity_scale[i];
-    // numpy's maximum and minimum: NaN propagates (std::max(NaN, -1) returns its first argument)
-    st.band[i] = std::isnan(x) ? x : std::min(std::max(x, -1.0), 1.0);
+  if (s.has_stops) {
+    stop_torque(s, st, q, v);
+    st.tau_net = *net + st.stop;
+    net = &st.tau_net;
   }
-  st.tau_net = tau - (s.friction.cwiseProduct(v) + s.coulomb.cwiseProduct(st.band));
-  return st.plant.aba(q, v, st.tau_net);
+  if (s.has_gravcomp) {
+    st.tau_net = *net + st.gravcomp->gravity(q);
+    net = &st.tau_net;
+  }
+  return st.plant.aba(q, v, *net);
 }
 
 /// (q, v) one control period on under the held net torque ``tau``.

@@ -32,4 +32,12 @@ const Model *model_from_python(void *object) {
 int model_nq(const Model &model) { return model.nq; }
 int model_nv(const Model &model) { return model.nv; }
 
+std::vector<std::pair<int, int>> single_coordinates(const Model &model) {
+  std::vector<std::pair<int, int>> out;
+  for (size_t j = 1; j < model.joints.size(); ++j)
+    if (model.joints[j].nq() == 1 && model.joints[j].nv() == 1)
+      out.emplace_back(model.joints[j].idx_q(), model.joints[j].idx_v());
+  return out;
+}
+
 }  // namespace ctkit_kernel

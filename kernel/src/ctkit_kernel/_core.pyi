@@ -66,6 +66,12 @@ class ScenarioFields(TypedDict):
     torque_bias: NDArray[np.float64]
     q0: NDArray[np.float64]
     v0: NDArray[np.float64]
+    has_stops: bool
+    stop_lower: NDArray[np.float64]
+    stop_upper: NDArray[np.float64]
+    stop_stiffness: NDArray[np.float64]
+    stop_damping: NDArray[np.float64]
+    has_gravcomp: bool
 
 class Scenario:
     """One scenario; its plain fields (:class:`ScenarioFields`) are read-write attributes."""
@@ -82,6 +88,7 @@ class Scenario:
     def integral_state(self) -> NDArray[np.float64]: ...
     def __init__(self) -> None: ...
     def set_models(self, plant: object, control: object | None) -> None: ...
+    def set_gravcomp_model(self, gravcomp: object | None) -> None: ...
     def set_gains(
         self,
         kp: NDArray[np.float64],

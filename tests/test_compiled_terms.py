@@ -1,0 +1,363 @@
+"""The compiled kernel's plant terms against the Python loops: the joint stops, the gravity
+compensation, the geared drives and the DC motors.
+
+The kernel adds each term's force in the order of :attr:`ctkit.sim.spec.RunSpec.terms`, each as
+its ``apply`` computes it (elementwise arithmetic in numpy's order, Pinocchio's algorithms), so a
+run with the terms is the Python loop's bit for bit wherever the law itself is
+(tests/test_compiled.py says where a matrix product rounds apart). The lockstep batch loop
+computes ABA in another convention and agrees to its documented 1e-9. Without the kernel these
+tests skip, unless ``CTKIT_REQUIRE_KERNEL=1`` (CI), where they fail.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import ctkit
+from ctkit.controllers import ComputedTorque, Controller, CTLike
+from ctkit.exceptions import JointLimitWarning, SimulationDivergedError, SimulationError
+from ctkit.sim import compiled
+from ctkit.sim.spec import RunOptions, build_spec
+from ctkit.trajectory import SetPoint, Sinusoid
+
+STATUS = compiled.kernel_status()
+pytestmark = pytest.mark.skipif(
+    not STATUS.available and os.environ.get("CTKIT_REQUIRE_KERNEL") != "1",
+    reason=f"the compiled kernel is not available: {STATUS.reason}",
+)
+
+LOGS = ("q", "v", "tau", "tau_cmd", "error")
+
+
+def both(
+    plant: ctkit.RobotModel,
+    make: Callable[[], Controller],
+    reference: Any,
+    duration: float,
+    **options: Any,
+) -> tuple[Any, Any]:
+    """The run (or its SimulationError) on the Python path, then on the compiled one."""
+    out: list[Any] = []
+    for mode in ("python", "compiled"):
+        with compiled.engine(mode), warnings.catch_warnings():
+            warnings.simplefilter("ignore", JointLimitWarning)
+            try:
+                out.append(ctkit.simulate(plant, make(), reference, duration, **options))
+            except SimulationError as exc:
+                out.append(exc)
+    return out[0], out[1]
+
+
+def assert_identical(a: ctkit.SimulationResult, b: ctkit.SimulationResult) -> None:
+    """The same run bit for bit: samples, status, message, logs and every signal."""
+    assert (a.status, a.message, len(a.t)) == (b.status, b.message, len(b.t))
+    for name in LOGS:
+        assert np.array_equal(getattr(a, name), getattr(b, name), equal_nan=True), name
+    assert a.signals.keys() == b.signals.keys()
+    for name in a.signals:
+        assert np.array_equal(a.signals[name], b.signals[name], equal_nan=True), name
+
+
+def assert_close(a: ctkit.SimulationResult, b: ctkit.SimulationResult, rtol: float) -> None:
+    """The same run to ``rtol`` relative (the lockstep loop's ABA rounds apart)."""
+    assert (a.status, a.message, len(a.t)) == (b.status, b.message, len(b.t))
+    assert a.signals.keys() == b.signals.keys()
+    for name in (*LOGS, *a.signals):
+        x = getattr(a, name) if name in LOGS else a.signals[name]
+        y = getattr(b, name) if name in LOGS else b.signals[name]
+        scale = max(1.0, float(np.abs(x).max(initial=0.0)))
+        assert np.abs(x - y).max(initial=0.0) <= rtol * scale, name
+
+
+def beyond_the_limit(plant: ctkit.RobotModel, by: float = 0.3) -> SetPoint:
+    """A set point ``by`` [rad] beyond the first joint's upper limit (the others at home)."""
+    target = plant.home().copy()
+    target[0] = plant.model.upperPositionLimit[0] + by
+    return SetPoint(target)
+
+
+def near_the_limit(plant: ctkit.RobotModel, by: float = 0.05) -> Any:
+    """The home pose with the first joint ``by`` [rad] inside its upper limit."""
+    q0 = plant.home().copy()
+    q0[0] = plant.model.upperPositionLimit[0] - by
+    return q0
+
+
+def compensated(plant: ctkit.RobotModel, fraction: float = 0.5) -> ctkit.RobotModel:
+    """``plant`` with every body's gravity compensated by ``fraction`` (MJCF gravcomp)."""
+    model = plant.model.copy()
+    for joint in range(1, model.njoints):
+        body = model.inertias[joint]
+        model.inertias[joint] = pin.Inertia(
+            body.mass * fraction, body.lever, body.inertia * fraction
+        )
+    return ctkit.RobotModel(plant.model, name=f"{plant.name} gc", gravcomp_model=model)
+
+
+# ---------------------------------------------------------------------- joint stops
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+@pytest.mark.parametrize("arm", ["lab", "panda"])
+def test_joint_stops_run_as_the_python_loop(
+    arm: str, integrator: str, request: pytest.FixtureRequest
+) -> None:
+    """A set point beyond a limit: the stop holds the joint, on both paths bit for bit."""
+    plant: ctkit.RobotModel = request.getfixturevalue(arm)
+    a, b = both(
+        plant,
+        lambda: ComputedTorque(plant, 100, 20),
+        beyond_the_limit(plant),
+        0.3,
+        q0=near_the_limit(plant),
+        joint_limits="urdf",
+        integrator=integrator,
+        friction=None if arm == "lab" else "file",
+    )
+    assert (a.engine, b.engine) == ("python", "compiled")
+    assert_identical(a, b)
+    violation = b.signals["limit_violation"]
+    assert 0.0 < violation[:, 0].max() < 0.01  # (the stop engaged, and held: 0.3 rad asked)
+    # the signal is the signed excess over the limit (zero inside)
+    excess = np.maximum(b.q[:, 0] - plant.model.upperPositionLimit[0], 0.0)
+    assert np.array_equal(violation[:, 0], excess)
+
+
+def test_joint_stops_with_substeps_and_a_saturated_pid(lab: ctkit.RobotModel) -> None:
+    """The stop's force at every substep and RK4 stage, under a saturating integrating law."""
+    a, b = both(
+        lab,
+        lambda: ComputedTorque(lab, 400, 40, 500),
+        beyond_the_limit(lab),
+        0.3,
+        q0=near_the_limit(lab),
+        joint_limits="urdf",
+        dt=4e-3,
+        plant_dt=1e-3,
+        torque_limit=80.0,
+        disturbance=0.3,
+    )
+    assert b.engine == "compiled"
+    assert_identical(a, b)
+    assert b.signals["limit_violation"].max() > 0.0
+    assert np.abs(b.tau).max() == 80.0  # (saturated)
+
+
+def test_joint_stops_on_continuous_joints() -> None:
+    """The Kinova (nq = 9, nv = 6): the stops read q at each joint's own index."""
+    kinova = ctkit.load_robot("kinova")
+    limited = [j for j in range(1, kinova.model.njoints) if kinova.model.joints[j].nq == 1]
+    joint = kinova.model.joints[limited[0]]
+    target = kinova.home().copy()
+    target[joint.idx_q] = kinova.model.upperPositionLimit[joint.idx_q] + 0.2
+    start = kinova.home().copy()
+    start[joint.idx_q] = kinova.model.upperPositionLimit[joint.idx_q] - 0.05
+    a, b = both(
+        kinova,
+        lambda: ComputedTorque(kinova, 100, 20),
+        SetPoint(kinova.difference(kinova.neutral(), target)),
+        0.2,
+        q0=start,
+        joint_limits="urdf",
+    )
+    assert b.engine == "compiled"
+    assert_identical(a, b)
+    assert b.signals["limit_violation"][:, joint.idx_v].max() > 0.0
+
+
+def test_a_run_inside_the_limits_is_unchanged_by_the_stops(lab: ctkit.RobotModel) -> None:
+    """Inside every limit the stop adds exactly zero: the run without stops bit for bit."""
+    reference = Sinusoid(0.2, np.pi, offset=lab.home(), dof=2)
+    with compiled.engine("compiled"):
+        stopped = ctkit.simulate(
+            lab, ComputedTorque(lab, 100, 20), reference, 0.3, joint_limits="urdf"
+        )
+        free = ctkit.simulate(lab, ComputedTorque(lab, 100, 20), reference, 0.3)
+    assert np.array_equal(stopped.q, free.q)
+    assert not np.any(stopped.signals["limit_violation"])
+
+
+# ---------------------------------------------------------------------- gravity compensation
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+@pytest.mark.parametrize("arm", ["lab", "panda"])
+def test_gravity_compensation_runs_as_the_python_loop(
+    arm: str, integrator: str, request: pytest.FixtureRequest
+) -> None:
+    plant: ctkit.RobotModel = request.getfixturevalue(arm)
+    robot = compensated(plant)
+    a, b = both(
+        robot,
+        lambda: ComputedTorque(plant, 100, 20),  # (the controller does not know of it)
+        Sinusoid(0.2, np.pi, offset=plant.home(), dof=plant.nv),
+        0.3,
+        integrator=integrator,
+    )
+    assert (a.engine, b.engine) == ("python", "compiled")
+    assert_identical(a, b)
+    # the compensation changed the run (the controller's model has the full gravity)
+    with compiled.engine("compiled"):
+        rigid = ctkit.simulate(
+            plant,
+            ComputedTorque(plant, 100, 20),
+            Sinusoid(0.2, np.pi, offset=plant.home(), dof=plant.nv),
+            0.3,
+            integrator=integrator,
+        )
+    assert np.abs(rigid.q - b.q).max() > 1e-4
+
+
+@pytest.mark.filterwarnings("ignore::ctkit.exceptions.MarginalStabilityWarning")  # (Kp = Kd = 0)
+def test_full_compensation_floats_in_the_kernel(lab: ctkit.RobotModel) -> None:
+    """Every body compensated whole and no torque: the arm released at rest stays put."""
+    robot = compensated(lab, 1.0)
+    q0 = [0.7, -0.3]
+    with compiled.engine("compiled"):
+        result = ctkit.simulate(
+            robot, CTLike(lab, 0.0, 0.0, nonlinear=None), SetPoint(q0), 0.2, q0=q0, friction=None
+        )
+    assert result.engine == "compiled"
+    assert np.abs(result.q - q0).max() < 1e-12
+
+
+# ---------------------------------------------------------------------- batch and divergence
+
+
+def stops_and_gravcomp(plant: ctkit.RobotModel) -> tuple[ctkit.RobotModel, SetPoint]:
+    """The compensated plant and a set point beyond its first joint's limit."""
+    return compensated(plant, 0.3), beyond_the_limit(plant, 0.2)
+
+
+@pytest.mark.parametrize("arm", ["lab", "panda"])
+def test_a_batch_is_the_serial_runs_on_one_and_two_threads(
+    arm: str, request: pytest.FixtureRequest
+) -> None:
+    """The kernel's batch on 1 and 2 threads = its serial runs = the Python serial loop, bit for
+    bit; the lockstep loop to its documented round-off."""
+    plant: ctkit.RobotModel = request.getfixturevalue(arm)
+    robot, reference = stops_and_gravcomp(plant)
+    q0s = [near_the_limit(plant, by) for by in (0.02, 0.05, 0.08)]
+    duration = 0.2 if arm == "lab" else 0.1
+    options: dict[str, Any] = {"joint_limits": "urdf", "q0s": q0s}
+
+    def batch(mode: compiled.Engine, threads: int) -> list[ctkit.SimulationResult]:
+        controllers = [ComputedTorque(plant, 100 + 50 * b, 20) for b in range(3)]
+        with compiled.engine(mode), warnings.catch_warnings():
+            warnings.simplefilter("ignore", JointLimitWarning)
+            return ctkit.simulate_batch(
+                [robot] * 3, controllers, reference, duration, threads=threads, **options
+            )
+
+    one, two, lockstep = batch("compiled", 1), batch("compiled", 2), batch("python", 1)
+    for b in range(3):
+        alone, _ = both(
+            robot,
+            lambda b=b: ComputedTorque(plant, 100 + 50 * b, 20),
+            reference,
+            duration,
+            q0=q0s[b],
+            joint_limits="urdf",
+        )
+        assert (one[b].engine, two[b].engine, lockstep[b].engine) == (
+            "compiled",
+            "compiled",
+            "python",
+        )
+        assert_identical(alone, one[b])
+        assert_identical(one[b], two[b])
+        assert_close(lockstep[b], one[b], 1e-9)
+        assert one[b].signals["limit_violation"].max() > 0.0
+
+
+def test_divergence_with_the_terms_gives_the_same_error_and_partial_result(
+    lab: ctkit.RobotModel,
+) -> None:
+    """A loop sampled far too slowly diverges at the same sample on both paths, with its
+    partial result (the stops and the compensation acting)."""
+    robot, reference = stops_and_gravcomp(lab)
+    a, b = both(
+        robot,
+        lambda: ComputedTorque(lab, 900, 60),  # |z| = 2.5 at dt = 50 ms
+        reference,
+        5.0,
+        dt=0.05,
+        q0=lab.home(),
+        max_state=1e3,
+        joint_limits="urdf",
+    )
+    assert isinstance(a, SimulationDivergedError)
+    assert isinstance(b, SimulationDivergedError)
+    assert (str(a), a.time) == (str(b), b.time)
+    assert 1 < len(b.result.t) < 100
+    assert b.result.engine == "compiled"
+    assert_identical(a.result, b.result)
+
+
+# ---------------------------------------------------------------------- the extension's checks
+
+
+def filled(plant: ctkit.RobotModel, reference: Any = None, **options: Any) -> Any:
+    """A kernel scenario filled and bound for a short run of ``plant`` (it would run)."""
+    core = pytest.importorskip("ctkit_kernel._core")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", JointLimitWarning)
+        spec = build_spec(
+            plant,
+            ComputedTorque(plant, 100, 20),
+            beyond_the_limit(plant) if reference is None else reference,
+            0.01,
+            RunOptions(**options),
+            plant.home(),
+        )
+    context = spec.context
+    spec.controller.prepare(context.t, context.reference, context)
+    run = compiled.plan(core, [spec])
+    assert run is not None
+    return core, run.scenarios[0]
+
+
+def test_the_extension_checks_the_stops_and_the_compensation(lab: ctkit.RobotModel) -> None:
+    core, s = filled(compensated(lab), joint_limits="urdf")
+    assert s.has_stops
+    assert s.has_gravcomp
+    core.run([s], 2, 1)  # (filled as ctkit fills it: it runs)
+    for name in ("stop_lower", "stop_upper", "stop_stiffness", "stop_damping"):
+        core, s = filled(lab, joint_limits="urdf")
+        setattr(s, name, np.zeros(3))
+        with pytest.raises(ValueError, match="a joint stop's parameter has 3 entries, expected 2"):
+            core.run([s], 2, 1)
+    core, s = filled(lab)
+    s.has_gravcomp = True
+    with pytest.raises(ValueError, match="has_gravcomp needs its model"):
+        core.run([s], 2, 1)
+    s.set_gravcomp_model(pin.buildSampleModelManipulator())
+    with pytest.raises(ValueError, match="gravity-compensation model does not have nq and nv"):
+        core.run([s], 2, 1)
+    with pytest.raises(TypeError, match=r"gravcomp: expected a pinocchio\.Model"):
+        s.set_gravcomp_model(lab)
+
+
+def test_the_extension_refuses_a_stop_on_a_multi_coordinate_joint() -> None:
+    """A stop on a continuous joint's velocity would read a q of another meaning: refused."""
+    kinova = ctkit.load_robot("kinova")
+    core, s = filled(kinova, SetPoint(np.zeros(6)))
+    continuous = next(
+        j
+        for j in kinova.model.joints[1:]
+        if j.nq == 2  # (cos, sin): one velocity
+    )
+    s.has_stops = True
+    lower, upper = np.full(6, -np.inf), np.full(6, np.inf)
+    lower[continuous.idx_v], upper[continuous.idx_v] = -1.0, 1.0
+    s.stop_lower, s.stop_upper = lower, upper
+    s.stop_stiffness, s.stop_damping = np.ones(6), np.ones(6)
+    with pytest.raises(ValueError, match=f"v coordinate {continuous.idx_v}.*single-coordinate"):
+        core.run([s], 2, 1)
