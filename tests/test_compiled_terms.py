@@ -21,7 +21,8 @@ import pinocchio as pin
 import pytest
 
 import ctkit
-from ctkit.controllers import ComputedTorque, Controller, CTLike
+from ctkit.actuators import DCMotor, GearedDrive
+from ctkit.controllers import ComputedTorque, Controller, CTLike, JointPID
 from ctkit.exceptions import JointLimitWarning, SimulationDivergedError, SimulationError
 from ctkit.sim import compiled
 from ctkit.sim.spec import RunOptions, build_spec
@@ -301,6 +302,145 @@ def test_divergence_with_the_terms_gives_the_same_error_and_partial_result(
     assert_identical(a.result, b.result)
 
 
+# ---------------------------------------------------------------------- geared drives and DC motors
+
+
+def drive() -> GearedDrive:
+    """A geared drive per joint: N² J_m on M's diagonal, N² B_m into the friction."""
+    return GearedDrive(motor_inertia=2e-4, motor_damping=1e-4, gear_ratio=50.0)
+
+
+def motor(order: str = "full", inductance: float = 1e-3, limit: float | None = None) -> DCMotor:
+    """A geared DC motor per joint (N = 50, 5 N·m per ampere at the joint, L/R = 1 ms)."""
+    return DCMotor(
+        1.0,
+        inductance if order == "full" else 0.0,
+        0.1,
+        0.1,
+        motor_inertia=1e-4,
+        motor_damping=1e-4,
+        gear_ratio=50.0,
+        voltage_limit=limit,
+        order=order,  # type: ignore[arg-type]
+    )
+
+
+def voltage_pd(plant: ctkit.RobotModel) -> Controller:
+    """A PID on the voltage [V] (the CT-like family's independent-joint law)."""
+    return JointPID(40.0, 4.0, 20.0, dof=plant.nv)
+
+
+ACTUATED: dict[str, tuple[Callable[[], Any], Callable[[ctkit.RobotModel], Controller]]] = {
+    "geared drive": (drive, lambda m: ComputedTorque(m, 100, 20)),
+    "reduced DC motor": (lambda: motor("reduced"), voltage_pd),
+    "full DC motor": (motor, voltage_pd),
+    "full DC motor, L/R = 0.2 ms (RK4 substeps)": (lambda: motor(inductance=2e-4), voltage_pd),
+    "full DC motor, saturated, stops": (lambda: motor(limit=3.0), voltage_pd),
+}
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+@pytest.mark.parametrize("arm", ["lab", "panda"])
+@pytest.mark.parametrize("case", list(ACTUATED))
+def test_actuators_run_as_the_python_loop(
+    case: str, arm: str, integrator: str, request: pytest.FixtureRequest
+) -> None:
+    """The drive's armature and damping, the motor's input map and currents: bit for bit, the
+    motor's signals (``motor_current``, ``motor_torque``, ``motor_voltage``…) included."""
+    plant: ctkit.RobotModel = request.getfixturevalue(arm)
+    actuator, make = ACTUATED[case]
+    options: dict[str, Any] = {"actuator": actuator(), "integrator": integrator}
+    reference: Any = Sinusoid(0.2, np.pi, offset=plant.home(), dof=plant.nv)
+    if "stops" in case:
+        options.update(joint_limits="urdf", q0=near_the_limit(plant))
+        reference = beyond_the_limit(plant)
+    if "DC" in case:
+        options["disturbance"] = 0.2
+    a, b = both(plant, lambda: make(plant), reference, 0.2, **options)
+    assert (a.engine, b.engine) == ("python", "compiled")
+    assert_identical(a, b)
+    if "DC" in case:
+        assert set(ctkit.sim.plant.Actuation.SIGNALS) <= b.signals.keys()
+        assert np.abs(b.signals["motor_current"]).max() > 1e-3  # (the motors worked)
+    if "saturated" in case:
+        assert np.abs(b.signals["motor_voltage"]).max() == 3.0
+    if "full" in case:  # the current's log is the state at the samples: i(0) = 0
+        assert not np.any(b.signals["motor_current"][0])
+
+
+def test_rk4_takes_the_motors_substeps_in_the_kernel(lab: ctkit.RobotModel) -> None:
+    """L/R = 0.2 ms at dt = 1 ms: RK4 needs 5 substeps (h <= L/R), the kernel takes them too;
+    one step of 1 ms would leave RK4's stability region and diverge."""
+    spec = build_spec(
+        lab,
+        voltage_pd(lab),
+        SetPoint(lab.home()),
+        0.01,
+        RunOptions(actuator=motor(inductance=2e-4)),
+    )
+    assert compiled.scenario_fields(spec, spec.controller.law())["n_sub"] == 5  # type: ignore[attr-defined]
+    assert spec.n_sub == 1
+
+
+@pytest.mark.parametrize("arm", ["lab", "panda"])
+def test_a_batch_of_motors_is_the_serial_runs_on_one_and_two_threads(
+    arm: str, request: pytest.FixtureRequest
+) -> None:
+    """Full DC motors, saturated, each scenario its own gains and load: the kernel's batch on 1
+    and 2 threads = its serial runs = the Python serial loop; the lockstep loop to 1e-9."""
+    plant: ctkit.RobotModel = request.getfixturevalue(arm)
+    reference = Sinusoid(0.2, np.pi, offset=plant.home(), dof=plant.nv)
+    options: dict[str, Any] = {"actuator": motor(limit=4.0), "disturbances": [0.0, 0.2, -0.3]}
+    duration = 0.2 if arm == "lab" else 0.1
+
+    def make(b: int) -> Controller:
+        return JointPID(30.0 + 10 * b, 4.0, 10.0, dof=plant.nv)
+
+    def batch(mode: compiled.Engine, threads: int) -> list[ctkit.SimulationResult]:
+        with compiled.engine(mode):
+            return ctkit.simulate_batch(
+                plant, [make(b) for b in range(3)], reference, duration, threads=threads, **options
+            )
+
+    one, two, lockstep = batch("compiled", 1), batch("compiled", 2), batch("python", 1)
+    for b in range(3):
+        alone, _ = both(
+            plant,
+            lambda b=b: make(b),
+            reference,
+            duration,
+            actuator=motor(limit=4.0),
+            disturbance=options["disturbances"][b],
+        )
+        assert [r.engine for r in (one[b], two[b], lockstep[b])] == ["compiled"] * 2 + ["python"]
+        assert_identical(alone, one[b])
+        assert_identical(one[b], two[b])
+        assert_close(lockstep[b], one[b], 1e-9)
+
+
+def test_a_diverging_motor_run_gives_the_same_error_and_partial_result(
+    lab: ctkit.RobotModel,
+) -> None:
+    """A voltage loop sampled far too slowly diverges at the same sample on both paths."""
+    a, b = both(
+        lab,
+        lambda: JointPID(4000.0, 10.0, dof=2),
+        SetPoint([0.5, 0.5]),
+        5.0,
+        dt=0.05,
+        q0=[0.6, 0.4],
+        max_state=1e3,
+        actuator=motor(),
+        integrator="euler",
+    )
+    assert isinstance(a, SimulationDivergedError)
+    assert isinstance(b, SimulationDivergedError)
+    assert (str(a), a.time) == (str(b), b.time)
+    assert 1 < len(b.result.t) < 100
+    assert b.result.engine == "compiled"
+    assert_identical(a.result, b.result)
+
+
 # ---------------------------------------------------------------------- the extension's checks
 
 
@@ -360,4 +500,33 @@ def test_the_extension_refuses_a_stop_on_a_multi_coordinate_joint() -> None:
     s.stop_lower, s.stop_upper = lower, upper
     s.stop_stiffness, s.stop_damping = np.ones(6), np.ones(6)
     with pytest.raises(ValueError, match=f"v coordinate {continuous.idx_v}.*single-coordinate"):
+        core.run([s], 2, 1)
+
+
+def test_the_extension_checks_the_actuators_inputs(lab: ctkit.RobotModel) -> None:
+    core, s = filled(lab, actuator=motor())
+    assert s.has_motor
+    assert s.has_input_gain
+    core.run([s], 2, 1)  # (filled as ctkit fills it: it runs)
+    for name in ("motor_torque_constant", "motor_back_emf", "motor_resistance", "motor_inductance"):
+        core, s = filled(lab, actuator=motor())
+        setattr(s, name, np.ones(1))
+        with pytest.raises(ValueError, match="a motor's parameter has 1 entries, expected 2"):
+            core.run([s], 2, 1)
+    core, s = filled(lab, actuator=motor())
+    s.input_gain = np.ones(3)
+    with pytest.raises(ValueError, match="input_gain has 3 entries, expected 2"):
+        core.run([s], 2, 1)
+    s.input_gain = np.zeros(2)
+    s.set_motor_log(None)
+    with pytest.raises(ValueError, match="has_motor needs the currents' log"):
+        core.run([s], 2, 1)
+    steps = s.steps
+    with pytest.raises(ValueError, match=rf"motor current: expected .* \({steps}, 2\)"):
+        s.set_motor_log(np.zeros((steps + 1, 2)))
+    with pytest.raises(TypeError, match="float64"):
+        s.set_motor_log(np.zeros((steps, 2), np.float32))
+    s.set_motor_log(np.zeros((steps, 2)))
+    s.has_motor = False
+    with pytest.raises(ValueError, match="the currents' log is set but has_motor is false"):
         core.run([s], 2, 1)

@@ -17,8 +17,13 @@ The kernel implements
   :class:`~ctkit.sim.friction.JointFriction`, the robot file's by default), the joint stops
   (:class:`~ctkit.sim.plant.JointStops`, ``joint_limits="urdf"``, with their signal
   ``limit_violation``), the gravity compensation of the file's ``gravcomp`` bodies
-  (:class:`~ctkit.sim.plant.GravityCompensation`), each term's force added in the order of
-  :attr:`~ctkit.sim.spec.RunSpec.terms` as its ``apply`` computes it, a constant
+  (:class:`~ctkit.sim.plant.GravityCompensation`), the actuators
+  :class:`~ctkit.actuators.GearedDrive` (N² J_m on M's diagonal, N² B_m in the friction) and
+  :class:`~ctkit.actuators.DCMotor` (the reduced model's input gain N K_m / R; the full model's
+  armature currents as state, :class:`~ctkit.sim.plant.Motor`, with their signals
+  ``motor_current``, ``motor_torque``, ``motor_voltage`` and ``motor_voltage_cmd``, RK4 substeps
+  no longer than L/R and Euler's implicit update of the currents), each term's force added in
+  the order of :attr:`~ctkit.sim.spec.RunSpec.terms` as its ``apply`` computes it, a constant
   disturbance (per scenario in a batch), the torque limit, continuous and other non-Euclidean
   joints (q ⊕ δ by Pinocchio's ``integrate``);
 * integrators: semi-implicit Euler and RK4, with substeps; the zero-order hold;
@@ -35,9 +40,9 @@ The kernel implements
   limit) and named, Ctrl-C with the samples so far.
 
 Everything else runs in Python: a controller of the user's own, an observer, a term-scaled model
-estimate, a disturbance function, contact (and so the force sensor's noise), an actuator model,
-a plant term of the user's own (or a subclass of ctkit's), a velocity estimator of the user's
-own class, the adaptive integrator, a per-sample callback. A batch uses the kernel when all
+estimate, a disturbance function, contact (and so the force sensor's noise), a series elastic
+actuator, a plant term of the user's own (or a subclass of ctkit's), a velocity estimator of the
+user's own class, the adaptive integrator, a per-sample callback. A batch uses the kernel when all
 its scenarios can.
 
 :func:`engine` forces a path (for tests and benchmarks); the environment variable
@@ -70,7 +75,7 @@ from ctkit.sensing.plan import BenchPlan
 from ctkit.sensing.readings import Channel, MeasuredJointTorqueSensor, plant_sensor
 from ctkit.sim.joint_torque import JointTorqueSensor
 from ctkit.sim.logs import Trace
-from ctkit.sim.plant import GravityCompensation, JointStops
+from ctkit.sim.plant import GravityCompensation, JointStops, Motor
 from ctkit.sim.progress import ProgressBar
 from ctkit.sim.spec import RunSpec
 from ctkit.sim.terms import Batch, stack_terms
@@ -91,6 +96,7 @@ __all__ = [
     "engine",
     "fill_scenario",
     "kernel_status",
+    "motor_of",
     "plan",
     "scenario_fields",
     "select",
@@ -272,6 +278,7 @@ class KernelLogs:
         tau: the applied torque (the same array as ``tau_cmd`` without saturation).
         disturbance: τ_D at the samples ``(steps, nv)`` [N·m] (its constant part).
         signals: ``integral_error`` ε [rad·s] and ``a_cmd`` q̈_calc ``(steps, nv)`` each.
+        states: the plant terms' states by name (a full DC motor's ``motor_current`` [A]).
     """
 
     def __init__(self, spec: RunSpec, measured: bool = False, torque: bool = False) -> None:
@@ -302,6 +309,9 @@ class KernelLogs:
         self.torque: FloatArray | None = None
         if torque or torque_reading(spec) is not None:
             self.torque = np.zeros((steps, nv))
+        self.states: dict[str, FloatArray] = {}  # the terms' states (a full DC motor's currents)
+        if motor_of(spec) is not None:
+            self.states[Motor.state_name()] = np.empty((steps, nv))
 
     def bind(self, scenario: _core.Scenario) -> None:
         """Point the kernel's ``scenario`` at these arrays."""
@@ -316,6 +326,7 @@ class KernelLogs:
         )
         if self.measured is not None:
             scenario.set_measured_logs(*self.measured, self.torque)
+        scenario.set_motor_log(self.states.get(Motor.state_name()))
 
     def measured_signals(self, count: int) -> dict[str, FloatArray]:
         """``q_measured`` and ``v_measured``, the first ``count`` samples (none without sensing)."""
@@ -338,6 +349,7 @@ class KernelLogs:
             count,
             signals={name: log[:count] for name, log in self.signals.items()}
             | self.measured_signals(count),
+            states={name: log[:count] for name, log in self.states.items()},
             error=self.error[:count],
         )
         trace.engine = "compiled"
@@ -539,7 +551,7 @@ def scenario_fields(spec: RunSpec, law: ct.CTLaw, measured: bool = False) -> _co
         "nq": plant.nq,
         "nv": plant.nv,
         "steps": spec.steps,
-        "n_sub": spec.n_sub,
+        "n_sub": _substeps(spec),
         "dt": spec.dt,
         "rk4": spec.integrator == "rk4",
         "max_state_sq": spec.max_state_sq,
@@ -584,6 +596,13 @@ class _TermFields(TypedDict):
     stop_stiffness: FloatArray
     stop_damping: FloatArray
     has_gravcomp: bool
+    has_input_gain: bool
+    input_gain: FloatArray
+    has_motor: bool
+    motor_torque_constant: FloatArray
+    motor_back_emf: FloatArray
+    motor_resistance: FloatArray
+    motor_inductance: FloatArray
 
 
 def _term_fields(spec: RunSpec) -> _TermFields:
@@ -591,7 +610,10 @@ def _term_fields(spec: RunSpec) -> _TermFields:
 
     The joint stops' limits, k and d per velocity coordinate (−∞ and +∞ where a coordinate has
     no stop: the kernel gives it none); whether the gravity compensation is on (its model is
-    set by :func:`fill_scenario`).
+    set by :func:`fill_scenario`); the actuator's input map (:meth:`Actuation.input_gain`:
+    a reduced DC motor's N K_m / R, 0 for a full one) and the full DC motors' constants
+    (:class:`~ctkit.sim.plant.Motor`; a geared drive is its model's armature and its friction's
+    damping, which the kernel's plant already has).
     """
     stops = next((term for term in spec.terms if isinstance(term, JointStops)), None)
     nv = spec.plant.nv
@@ -600,6 +622,8 @@ def _term_fields(spec: RunSpec) -> _TermFields:
     if stops is not None:
         lower[stops.v_index], upper[stops.v_index] = stops.lower, stops.upper
         stiffness[stops.v_index], damping[stops.v_index] = stops.stiffness, stops.damping
+    actuation, motor = spec.actuation, motor_of(spec)
+    gain = None if actuation is None else actuation.input_gain()
     return {
         "has_stops": stops is not None,
         "stop_lower": lower if stops is not None else _EMPTY,
@@ -607,7 +631,35 @@ def _term_fields(spec: RunSpec) -> _TermFields:
         "stop_stiffness": stiffness if stops is not None else _EMPTY,
         "stop_damping": damping if stops is not None else _EMPTY,
         "has_gravcomp": _gravcomp_model(spec) is not None,
+        "has_input_gain": gain is not None,
+        "input_gain": _EMPTY if gain is None else _per_joint(gain, nv),
+        "has_motor": motor is not None,
+        "motor_torque_constant": _EMPTY if motor is None else _per_joint(motor.kt, nv),
+        "motor_back_emf": _EMPTY if motor is None else _per_joint(motor.ke, nv),
+        "motor_resistance": _EMPTY if motor is None else _per_joint(motor.res, nv),
+        "motor_inductance": _EMPTY if motor is None else _per_joint(motor.ind, nv),
     }
+
+
+def _per_joint(values: FloatArray, nv: int) -> FloatArray:
+    """``values`` as ``(nv,)`` float64 (a scalar broadcast: numpy's arithmetic is the same)."""
+    return np.ascontiguousarray(np.broadcast_to(values, (nv,)), dtype=np.float64)
+
+
+def motor_of(spec: RunSpec) -> Motor | None:
+    """The full DC motors' term of ``spec`` (their currents are state), or ``None``."""
+    return next((term for term in spec.terms if isinstance(term, Motor)), None)
+
+
+def _substeps(spec: RunSpec) -> int:
+    """The plant steps per period, as the Python stepper takes them.
+
+    RK4 takes at least what the terms' states need (a DC motor's h <= min(L/R),
+    :meth:`~ctkit.sim.plant.Plant.rk4_substeps`).
+    """
+    if spec.integrator != "rk4":
+        return spec.n_sub
+    return max([spec.n_sub, *(term.rk4_substeps(spec.dt) for term in spec.terms if term.has_state)])
 
 
 def _gravcomp_model(spec: RunSpec) -> pin.Model | None:

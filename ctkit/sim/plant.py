@@ -240,10 +240,15 @@ class Actuation(Term):
         }
 
     def kernel_support(self) -> str | None:
-        """The kernel has no actuator model (nor a series elastic actuator)."""
+        """The kernel takes a geared drive and a DC motor (reduced or full).
+
+        Not a series elastic actuator, nor a subclass's binding.
+        """
         if self.is_sea:
             return "a series elastic actuator (the compiled kernel has no elastic joints)"
-        return "an actuator model"
+        if type(self) is not Actuation:
+            return f"an actuator binding of its own ({type(self).__name__})"
+        return None
 
     @classmethod
     def stack(cls, terms: Sequence[Term | None], batch: Batch) -> Term | None:
@@ -292,8 +297,10 @@ class Motor(Term):
         return np.asarray((self.ind * x + h * (u - self.ke * v)) / (self.ind + h * self.res))
 
     def kernel_support(self) -> str | None:
-        """The kernel has no actuator model."""
-        return "an actuator model"
+        """The kernel implements these motors' currents, not a subclass's."""
+        if type(self) is Motor:
+            return None
+        return f"motor currents of their own ({type(self).__name__})"
 
     @classmethod
     def stack(cls, terms: Sequence[Term | None], batch: Batch) -> Term | None:

@@ -171,6 +171,15 @@ void validate(const PyScenario &s) {
     if (model_nq(*s.gravcomp) != s.nq || model_nv(*s.gravcomp) != s.nv)
       fail("the gravity-compensation model does not have nq and nv");
   }
+  if (s.has_input_gain) size("input_gain", s.input_gain.size(), s.nv);
+  if (s.has_motor) {
+    for (const Vec *x : {&s.motor_torque_constant, &s.motor_back_emf, &s.motor_resistance,
+                         &s.motor_inductance})
+      size("a motor's parameter", x->size(), s.nv);
+    if (s.motor_current == nullptr) fail("has_motor needs the currents' log (set_motor_log)");
+  } else if (s.motor_current != nullptr) {
+    fail("the currents' log is set but has_motor is false");
+  }
   if (s.command_delay < 0) fail("command_delay must be >= 0");
   if (s.command_delay > 0 && s.tau == nullptr)
     fail("a delayed command needs the log of the applied torque (set_logs' tau)");
@@ -279,6 +288,18 @@ NB_MODULE(_core, m) {
           },
           nb::arg("gravcomp").none(),
           "The gravity-compensation model (GravityCompensation's), or None.")
+      .def(
+          "set_motor_log",
+          [](PyScenario &s, nb::handle current) {
+            s.bound.erase("motor current");
+            s.motor_current =
+                current.is_none()
+                    ? nullptr
+                    : output(s, "motor current", exact<Output>("motor current", current), current,
+                             s.nv);
+          },
+          nb::arg("current").none(),
+          "Where to log the full DC motors' currents (steps, nv) [A], or None.")
       .def(
           "set_gains",
           [](PyScenario &s, const Input &kp, const Input &kd, const Input &ki,

@@ -118,7 +118,15 @@ enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFIN
   X(Vec, stop_upper, Vec(), "the stops' upper limits per v coordinate (+inf: no stop) [rad]")    \
   X(Vec, stop_stiffness, Vec(), "k per v coordinate [N m/rad]")                                  \
   X(Vec, stop_damping, Vec(), "d per v coordinate [N m s/rad]")                                  \
-  X(bool, has_gravcomp, false, "tau_gc = g_gc(q) on the gravity-compensation model is added")
+  X(bool, has_gravcomp, false, "tau_gc = g_gc(q) on the gravity-compensation model is added")    \
+  /* the actuators (ctkit.sim.plant.Actuation, Motor): the input map and the motors' currents */ \
+  X(bool, has_input_gain, false, "the held net torque is gain u (- tau_D,const), not u")          \
+  X(Vec, input_gain, Vec(), "joint torque per unit input [N m/V] (0: a full DC motor's joint)")   \
+  X(bool, has_motor, false, "full DC motors: the armature currents i are state, tau += N K_m i") \
+  X(Vec, motor_torque_constant, Vec(), "N K_m [N m/A]")                                           \
+  X(Vec, motor_back_emf, Vec(), "N K_b [V s/rad]")                                                \
+  X(Vec, motor_resistance, Vec(), "R [Ohm]")                                                      \
+  X(Vec, motor_inductance, Vec(), "L [H]")
 
 struct LoopState;  // the state a run carries between calls (loop.cpp)
 
@@ -147,6 +155,9 @@ struct Scenario {
   Eigen::Array<bool, Eigen::Dynamic, 1> clamp;
   // N̂ at the samples for NONLINEAR_TABLE (set_nonlinear_table), (steps, nv) [N·m]
   const double *nonlinear_table = nullptr;
+
+  // the full DC motors' currents at the samples (steps, nv) [A], or null (set_motor_log)
+  double *motor_current = nullptr;
 
   // the measurement noise w_q (steps, nq), w_v and w_tau (steps, nv), drawn up front, or null
   // (set_noise)

@@ -10,6 +10,7 @@
 //   ctkit.sim.friction.JointFriction.resisting     τ_f = B q̇ [+ F_c min(max(q̇/v_s, −1), 1)]
 //   ctkit.sim.plant.JointStops.torque              τ_stop = −k δ − d q̇, pushing back only
 //   ctkit.sim.plant.GravityCompensation.torque     τ_gc = g_gc(q) (computeGeneralizedGravity)
+//   ctkit.sim.plant.Plant.input_torque, Motor      gain u − τ_D,const; τ + N K_m i, L di/dt
 //   ctkit.sim.steppers.euler_period / rk4_period   n_sub steps of h = dt / n_sub
 //   ctkit.sensing                                  q~ = r nearbyint(q / r) + b_q + w_q, v~, the
 //                                                  estimators, the command's delay line
@@ -114,6 +115,8 @@ struct LoopState {
   std::unique_ptr<Dynamics> gravcomp;
   std::vector<std::pair<int, int>> stops;
   Vec stop;
+  // the full DC motors' currents i (the plant's term state), RK4's stages of it and its rates
+  Vec current, x2, x3, x4, d1, d2, d3, d4;
   int k = 0;
   explicit LoopState(const Scenario &s) : plant(*s.plant) {
     if (s.has_gravcomp) gravcomp = std::make_unique<Dynamics>(*s.gravcomp);
@@ -122,6 +125,8 @@ struct LoopState {
         if (std::isfinite(s.stop_lower[iv])) stops.emplace_back(iq, iv);
       stop.setZero(s.nv);
     }
+    if (s.has_motor)  // i(0) = 0 (Motor.initial_state)
+      for (Vec *x : {&current, &x2, &x3, &x4, &d1, &d2, &d3, &d4}) x->setZero(s.nv);
     if (s.control == s.plant) {
       control = &plant;
     } else if (s.control != nullptr) {
@@ -181,15 +186,21 @@ void stop_torque(const Scenario &s, LoopState &st, const Vec &q, const Vec &v) {
   }
 }
 
-/// The plant's acceleration ABA(q, q̇, τ − τ_f + τ_stop + τ_gc) under the held net torque τ, the
-/// terms added in the order of RunSpec.terms (ctkit.sim.plant._chain), each as its ``apply``:
+/// The plant's acceleration ABA(q, q̇, τ + N K_m i − τ_f + τ_stop + τ_gc) under the held net
+/// torque τ and the motors' currents ``i`` (null: no motor), the terms added in the order of
+/// RunSpec.terms (ctkit.sim.plant._chain), each as its ``apply``:
+///   motor     τ + N K_m i (Motor.apply);
 ///   friction  τ_f = B q̇ + F_c sat(q̇/v_s), sat(x) = min(max(x, −1), 1) (JointFriction.resisting:
 ///             elementwise products, a quotient and min/max: the same roundings as numpy's);
 ///   stops     τ + τ_stop(q, q̇) (JointStops.apply);
 ///   gravcomp  τ + g_gc(q) on the compensation model (GravityCompensation.apply).
 const Vec &acceleration(const Scenario &s, LoopState &st, const Vec &q, const Vec &v,
-                        const Vec &tau) {
+                        const Vec &tau, const Vec *current = nullptr) {
   const Vec *net = &tau;
+  if (current != nullptr) {
+    st.tau_net = *net + s.motor_torque_constant.cwiseProduct(*current);
+    net = &st.tau_net;
+  }
   if (s.has_friction) {
     if (!s.has_coulomb) {
       st.tau_net = *net - s.friction.cwiseProduct(v);
@@ -215,39 +226,67 @@ const Vec &acceleration(const Scenario &s, LoopState &st, const Vec &q, const Ve
   return st.plant.aba(q, v, *net);
 }
 
-/// (q, v) one control period on under the held net torque ``tau``.
-void period(const Scenario &s, LoopState &st, const Vec &tau) {
+/// di/dt = (u − R i − N K_b q̇) / L under the held voltage u (Motor.rate), into ``out``.
+void current_rate(const Scenario &s, const Vec &v, const Vec &i, const Vec &u, Vec &out) {
+  out = ((u - s.motor_resistance.cwiseProduct(i)) - s.motor_back_emf.cwiseProduct(v))
+            .cwiseQuotient(s.motor_inductance);
+}
+
+/// (q, v) one control period on under the held net torque ``tau`` and the held input ``u`` (a
+/// DC motor's voltage): ctkit.sim.steppers.euler_period and rk4_period, with the motors'
+/// currents as the state x when the plant has them (Euler: x after (q, v) by backward Euler,
+/// i ← (L i + h (u − N K_b q̇)) / (L + h R), Motor.euler_state; RK4: x with the four stages).
+void period(const Scenario &s, LoopState &st, const Vec &tau, const Vec &u) {
   const int n = s.n_sub;
   const double h = s.dt / n;
   Vec &q = st.q, &v = st.v;
+  const Vec *x = s.has_motor ? &st.current : nullptr;
   if (!s.rk4) {
     for (int i = 0; i < n; ++i) {
-      v = v + h * acceleration(s, st, q, v, tau);
+      v = v + h * acceleration(s, st, q, v, tau, x);
       st.step = h * v;
       plus(s, st.plant, q, st.step, st.q_next);
       q.swap(st.q_next);
+      if (s.has_motor)
+        st.current = (s.motor_inductance.cwiseProduct(st.current) +
+                      h * (u - s.motor_back_emf.cwiseProduct(v)))
+                         .cwiseQuotient(s.motor_inductance + h * s.motor_resistance);
     }
     return;
   }
   const double half = 0.5 * h, sixth = h / 6.0;
   for (int i = 0; i < n; ++i) {
-    st.a1 = acceleration(s, st, q, v, tau);
+    st.a1 = acceleration(s, st, q, v, tau, x);
+    if (x != nullptr) {
+      current_rate(s, v, st.current, u, st.d1);
+      st.x2 = st.current + half * st.d1;
+    }
     st.v2 = v + half * st.a1;
     st.step = half * v;
     plus(s, st.plant, q, st.step, st.q_stage);
-    st.a2 = acceleration(s, st, st.q_stage, st.v2, tau);
+    st.a2 = acceleration(s, st, st.q_stage, st.v2, tau, x ? &st.x2 : nullptr);
+    if (x != nullptr) {
+      current_rate(s, st.v2, st.x2, u, st.d2);
+      st.x3 = st.current + half * st.d2;
+    }
     st.v3 = v + half * st.a2;
     st.step = half * st.v2;
     plus(s, st.plant, q, st.step, st.q_stage);
-    st.a3 = acceleration(s, st, st.q_stage, st.v3, tau);
+    st.a3 = acceleration(s, st, st.q_stage, st.v3, tau, x ? &st.x3 : nullptr);
+    if (x != nullptr) {
+      current_rate(s, st.v3, st.x3, u, st.d3);
+      st.x4 = st.current + h * st.d3;
+    }
     st.v4 = v + h * st.a3;
     st.step = h * st.v3;
     plus(s, st.plant, q, st.step, st.q_stage);
-    st.a4 = acceleration(s, st, st.q_stage, st.v4, tau);
+    st.a4 = acceleration(s, st, st.q_stage, st.v4, tau, x ? &st.x4 : nullptr);
+    if (x != nullptr) current_rate(s, st.v4, st.x4, u, st.d4);
     st.step = sixth * (v + 2.0 * (st.v2 + st.v3) + st.v4);
     plus(s, st.plant, q, st.step, st.q_next);
     q.swap(st.q_next);
     v = v + sixth * (st.a1 + 2.0 * (st.a2 + st.a3) + st.a4);
+    if (x != nullptr) st.current = st.current + sixth * (st.d1 + 2.0 * (st.d2 + st.d3) + st.d4);
   }
 }
 
@@ -452,6 +491,7 @@ void loop(Scenario &s, int until) {
     const std::ptrdiff_t at = static_cast<std::ptrdiff_t>(k) * nv;
     OutMap(s.q_log + static_cast<std::ptrdiff_t>(k) * nq, nq) = st.q;
     OutMap(s.v_log + at, nv) = st.v;
+    if (s.has_motor) OutMap(s.motor_current + at, nv) = st.current;
     if (k > 0) {  // the state the last period reached, checked before anything uses it
       const double size = st.q.squaredNorm() + st.v.squaredNorm();
       if (!(size < s.max_state_sq)) {
@@ -498,11 +538,17 @@ void loop(Scenario &s, int until) {
     advance(s, st);
     const Vec &u = delayed(s, st, true);
     if (s.has_torque_reading) st.input = u;
-    if (s.has_constant) {  // (into its own vector: acceleration() writes st.tau_net)
+    // the held net torque (Plant.input_torque): gain u − τ_D,const, into its own vector
+    // (acceleration() writes st.tau_net)
+    if (s.has_input_gain) {
+      st.held = s.input_gain.cwiseProduct(u);
+      if (s.has_constant) st.held = st.held - s.constant;
+      period(s, st, st.held, u);
+    } else if (s.has_constant) {
       st.held = u - s.constant;
-      period(s, st, st.held);
+      period(s, st, st.held, u);
     } else {
-      period(s, st, u);
+      period(s, st, u, u);
     }
   }
 }

@@ -72,6 +72,13 @@ class ScenarioFields(TypedDict):
     stop_stiffness: NDArray[np.float64]
     stop_damping: NDArray[np.float64]
     has_gravcomp: bool
+    has_input_gain: bool
+    input_gain: NDArray[np.float64]
+    has_motor: bool
+    motor_torque_constant: NDArray[np.float64]
+    motor_back_emf: NDArray[np.float64]
+    motor_resistance: NDArray[np.float64]
+    motor_inductance: NDArray[np.float64]
 
 class Scenario:
     """One scenario; its plain fields (:class:`ScenarioFields`) are read-write attributes."""
@@ -89,6 +96,7 @@ class Scenario:
     def __init__(self) -> None: ...
     def set_models(self, plant: object, control: object | None) -> None: ...
     def set_gravcomp_model(self, gravcomp: object | None) -> None: ...
+    def set_motor_log(self, current: NDArray[np.float64] | None) -> None: ...
     def set_gains(
         self,
         kp: NDArray[np.float64],
