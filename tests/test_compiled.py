@@ -424,8 +424,8 @@ def _replaced_inertial(m: ctkit.RobotModel) -> Controller:
         (lambda m: ComputedTorque(m, 100, 20), {"integrator": "adaptive"}, "adaptive"),
         (
             lambda m: ComputedTorque(m, 100, 20),
-            {"actuator": SeriesElasticActuator(1000.0, motor_inertia=0.01)},
-            "series elastic actuator",
+            {"actuator": SeriesElasticActuator([1000.0, np.inf], motor_inertia=0.01)},
+            "series elastic actuator with rotor inertia on its rigid joints",
         ),
         (
             lambda m: ComputedTorque(m, 100, 20),

@@ -1,12 +1,13 @@
 """The compiled kernel's plant terms against the Python loops: the joint stops, the gravity
-compensation, the geared drives and the DC motors.
+compensation, the geared drives, the DC motors and the series elastic actuators.
 
 The kernel adds each term's force in the order of :attr:`ctkit.sim.spec.RunSpec.terms`, each as
 its ``apply`` computes it (elementwise arithmetic in numpy's order, Pinocchio's algorithms), so a
 run with the terms is the Python loop's bit for bit wherever the law itself is
-(tests/test_compiled.py says where a matrix product rounds apart). The lockstep batch loop
-computes ABA in another convention and agrees to its documented 1e-9. Without the kernel these
-tests skip, unless ``CTKIT_REQUIRE_KERNEL=1`` (CI), where they fail.
+(tests/test_compiled.py says where a matrix product rounds apart); the elastic joints' force and
+rate are one matrix product in Python, a scalar sum in the kernel: those agree to 1e-12. The
+lockstep batch loop computes ABA in another convention and agrees to its documented 1e-9.
+Without the kernel these tests skip, unless ``CTKIT_REQUIRE_KERNEL=1`` (CI), where they fail.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import pinocchio as pin
 import pytest
 
 import ctkit
-from ctkit.actuators import DCMotor, GearedDrive
+from ctkit.actuators import DCMotor, GearedDrive, SeriesElasticActuator
 from ctkit.controllers import ComputedTorque, Controller, CTLike, JointPID
 from ctkit.exceptions import JointLimitWarning, SimulationDivergedError, SimulationError
 from ctkit.sim import compiled
@@ -441,6 +442,97 @@ def test_a_diverging_motor_run_gives_the_same_error_and_partial_result(
     assert_identical(a.result, b.result)
 
 
+# ---------------------------------------------------------------------- series elastic actuators
+
+SEA_RTOL = 1e-12
+"""The springs' force and rate: ElasticJoints forms them as one matrix product (BLAS sums in its
+own order), the kernel as the scalar sum K (θ − q) + D (θ̇ − q̇): round-off apart."""
+
+
+def sea(plant: ctkit.RobotModel, rigid: bool = False, start: str = "relaxed") -> Any:
+    """Elastic joints (the last one rigid, without rotor inertia, when ``rigid``)."""
+    nv = plant.nv
+    stiffness = np.full(nv, 2000.0)
+    inertia = np.full(nv, 0.05)
+    if rigid:
+        stiffness[-1], inertia[-1] = np.inf, 0.0
+    return SeriesElasticActuator(
+        stiffness,
+        2.0,
+        motor_inertia=inertia,
+        motor_damping=0.1,
+        start=start,  # type: ignore[arg-type]
+    )
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+@pytest.mark.parametrize("arm", ["lab", "panda"])
+@pytest.mark.parametrize("case", ["every joint elastic", "one rigid, static start"])
+def test_series_elastic_actuators_run_as_the_python_loop(
+    case: str, arm: str, integrator: str, request: pytest.FixtureRequest
+) -> None:
+    """The motors' (θ, θ̇), the springs' force, the joint torque sensor's signals, to round-off
+    (measured: 2e-13 rad on q over 1 s on the Panda, 6e-12 N·m on the joint torque)."""
+    plant: ctkit.RobotModel = request.getfixturevalue(arm)
+    actuator = sea(plant, rigid="rigid" in case, start="static" if "static" in case else "relaxed")
+    a, b = both(
+        plant,
+        lambda: ComputedTorque(plant, 100, 20),
+        Sinusoid(0.2, np.pi, offset=plant.home(), dof=plant.nv),
+        0.2,
+        actuator=actuator,
+        integrator=integrator,
+        disturbance=0.1,
+    )
+    assert (a.engine, b.engine) == ("python", "compiled")
+    assert_close(a, b, SEA_RTOL)
+    assert set(ctkit.sim.plant.Actuation.SEA_SIGNALS) <= b.signals.keys()
+    # the springs deflect: the joint torque differs from the command
+    assert np.abs(b.signals["joint_torque"] - b.tau).max() > 1e-3
+    assert np.abs(b.signals["motor_position"] - b.q).max() > 1e-6
+
+
+def test_a_batch_of_series_elastic_actuators_is_the_serial_runs(lab: ctkit.RobotModel) -> None:
+    reference = Sinusoid(0.2, np.pi, offset=lab.home(), dof=2)
+    q0s = [lab.home(), lab.home() + 0.1]
+
+    def batch(mode: compiled.Engine, threads: int) -> list[ctkit.SimulationResult]:
+        with compiled.engine(mode):
+            return ctkit.simulate_batch(
+                lab,
+                [ComputedTorque(lab, 100 + 50 * b, 20) for b in range(2)],
+                reference,
+                0.2,
+                q0s=q0s,
+                threads=threads,
+                actuator=sea(lab),
+            )
+
+    one, two, lockstep = batch("compiled", 1), batch("compiled", 2), batch("python", 1)
+    for b in range(2):
+        alone, _ = both(
+            lab,
+            lambda b=b: ComputedTorque(lab, 100 + 50 * b, 20),
+            reference,
+            0.2,
+            q0=q0s[b],
+            actuator=sea(lab),
+        )
+        assert [r.engine for r in (one[b], two[b], lockstep[b])] == ["compiled"] * 2 + ["python"]
+        assert_close(alone, one[b], SEA_RTOL)
+        assert_identical(one[b], two[b])
+        assert_close(lockstep[b], one[b], 1e-9)
+
+
+def test_a_sea_with_rotor_inertia_on_a_rigid_joint_stays_in_python(lab: ctkit.RobotModel) -> None:
+    actuator = SeriesElasticActuator([800.0, np.inf], motor_inertia=0.03)
+    with compiled.engine("auto"):
+        result = ctkit.simulate(
+            lab, ComputedTorque(lab, 100, 20), SetPoint(lab.home()), 0.05, actuator=actuator
+        )
+    assert result.engine == "python"
+
+
 # ---------------------------------------------------------------------- the extension's checks
 
 
@@ -529,4 +621,48 @@ def test_the_extension_checks_the_actuators_inputs(lab: ctkit.RobotModel) -> Non
     s.set_motor_log(np.zeros((steps, 2)))
     s.has_motor = False
     with pytest.raises(ValueError, match="the currents' log is set but has_motor is false"):
+        core.run([s], 2, 1)
+
+
+def test_the_extension_checks_the_elastic_joints_inputs(lab: ctkit.RobotModel) -> None:
+    core, s = filled(lab, actuator=sea(lab))
+    assert s.has_elastic
+    core.run([s], 2, 1)  # (filled as ctkit fills it: it runs)
+    names = ("inertia", "motor_damping", "stiffness", "damping", "theta0", "omega0")
+    for name in names:
+        core, s = filled(lab, actuator=sea(lab))
+        setattr(s, f"elastic_{name}", np.ones(3))
+        with pytest.raises(ValueError, match="an elastic joint's parameter has 3 entries"):
+            core.run([s], 2, 1)
+    core, s = filled(lab, actuator=sea(lab))
+    s.set_elastic_logs(None, None)
+    with pytest.raises(ValueError, match="has_elastic needs the motors' logs"):
+        core.run([s], 2, 1)
+    steps = s.steps
+    with pytest.raises(ValueError, match=rf"motor velocity: expected .* \({steps}, 2\)"):
+        s.set_elastic_logs(np.zeros((steps, 2)), np.zeros((steps, 3)))
+    s.set_elastic_logs(np.zeros((steps, 2)), np.zeros((steps, 2)))
+    s.has_elastic = False
+    with pytest.raises(ValueError, match="the motors' logs are set but has_elastic is false"):
+        core.run([s], 2, 1)
+    s.has_elastic, s.has_motor = True, True
+    for name in ("motor_torque_constant", "motor_back_emf", "motor_resistance", "motor_inductance"):
+        setattr(s, name, np.ones(2))
+    s.set_motor_log(np.zeros((steps, 2)))
+    with pytest.raises(ValueError, match="one actuator per plant"):
+        core.run([s], 2, 1)
+
+
+def test_the_extension_refuses_an_elastic_multi_coordinate_joint() -> None:
+    kinova = ctkit.load_robot("kinova")
+    core, s = filled(kinova, SetPoint(np.zeros(6)))
+    continuous = next(j for j in kinova.model.joints[1:] if j.nq == 2)
+    s.has_elastic = True
+    inertia = np.zeros(6)
+    inertia[continuous.idx_v] = 0.1
+    s.elastic_inertia = inertia
+    for name in ("motor_damping", "stiffness", "damping", "theta0", "omega0"):
+        setattr(s, f"elastic_{name}", np.zeros(6))
+    s.set_elastic_logs(np.zeros((s.steps, 6)), np.zeros((s.steps, 6)))
+    with pytest.raises(ValueError, match=f"elastic joint at v coordinate {continuous.idx_v}"):
         core.run([s], 2, 1)

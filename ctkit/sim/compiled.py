@@ -22,8 +22,13 @@ The kernel implements
   :class:`~ctkit.actuators.DCMotor` (the reduced model's input gain N K_m / R; the full model's
   armature currents as state, :class:`~ctkit.sim.plant.Motor`, with their signals
   ``motor_current``, ``motor_torque``, ``motor_voltage`` and ``motor_voltage_cmd``, RK4 substeps
-  no longer than L/R and Euler's implicit update of the currents), each term's force added in
-  the order of :attr:`~ctkit.sim.spec.RunSpec.terms` as its ``apply`` computes it, a constant
+  no longer than L/R and Euler's implicit update of the currents) and
+  :class:`~ctkit.actuators.SeriesElasticActuator` (the motors' state (θ, θ̇),
+  :class:`~ctkit.sim.elastic.ElasticJoints`, Euler's symplectic update, the signals
+  ``joint_torque``, ``motor_position`` and ``motor_velocity``; to round-off, as the Python term
+  forms the springs' force as a matrix product; not one whose rigid joints have rotor inertia),
+  each term's force added in the order of :attr:`~ctkit.sim.spec.RunSpec.terms` as its
+  ``apply`` computes it, a constant
   disturbance (per scenario in a batch), the torque limit, continuous and other non-Euclidean
   joints (q ⊕ δ by Pinocchio's ``integrate``);
 * integrators: semi-implicit Euler and RK4, with substeps; the zero-order hold;
@@ -41,9 +46,9 @@ The kernel implements
 
 Everything else runs in Python: a controller of the user's own, an observer, a term-scaled model
 estimate, a disturbance function, contact (and so the force sensor's noise), a series elastic
-actuator, a plant term of the user's own (or a subclass of ctkit's), a velocity estimator of the
-user's own class, the adaptive integrator, a per-sample callback. A batch uses the kernel when all
-its scenarios can.
+actuator with rotor inertia on a rigid joint, a plant term of the user's own (or a subclass of
+ctkit's), a velocity estimator of the user's own class, the adaptive integrator, a per-sample
+callback. A batch uses the kernel when all its scenarios can.
 
 :func:`engine` forces a path (for tests and benchmarks); the environment variable
 ``CTKIT_ENGINE`` (``auto``, ``python`` or ``compiled``) sets the default. :func:`kernel_status`
@@ -73,6 +78,7 @@ from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
 from ctkit.sensing.estimators import AlphaBetaTracker, BackwardDifference, LowPassDifference
 from ctkit.sensing.plan import BenchPlan
 from ctkit.sensing.readings import Channel, MeasuredJointTorqueSensor, plant_sensor
+from ctkit.sim.elastic import ElasticJoints
 from ctkit.sim.joint_torque import JointTorqueSensor
 from ctkit.sim.logs import Trace
 from ctkit.sim.plant import GravityCompensation, JointStops, Motor
@@ -93,6 +99,7 @@ __all__ = [
     "KernelStatus",
     "bench_reason",
     "current_engine",
+    "elastic_of",
     "engine",
     "fill_scenario",
     "kernel_status",
@@ -312,6 +319,10 @@ class KernelLogs:
         self.states: dict[str, FloatArray] = {}  # the terms' states (a full DC motor's currents)
         if motor_of(spec) is not None:
             self.states[Motor.state_name()] = np.empty((steps, nv))
+        self.elastic = elastic_of(spec)  # its motors' θ and θ̇, logged per coordinate
+        self.motors: tuple[FloatArray, FloatArray] | None = None
+        if self.elastic is not None:
+            self.motors = np.zeros((steps, nv)), np.zeros((steps, nv))
 
     def bind(self, scenario: _core.Scenario) -> None:
         """Point the kernel's ``scenario`` at these arrays."""
@@ -327,6 +338,8 @@ class KernelLogs:
         if self.measured is not None:
             scenario.set_measured_logs(*self.measured, self.torque)
         scenario.set_motor_log(self.states.get(Motor.state_name()))
+        if self.motors is not None:
+            scenario.set_elastic_logs(*self.motors)
 
     def measured_signals(self, count: int) -> dict[str, FloatArray]:
         """``q_measured`` and ``v_measured``, the first ``count`` samples (none without sensing)."""
@@ -337,6 +350,14 @@ class KernelLogs:
         if self.torque is not None:
             out["joint_torque_measured"] = self.torque[:count]
         return out
+
+    def _elastic_states(self, count: int) -> dict[str, FloatArray]:
+        """The elastic joints' state (θ_E, θ̇_E) ``(count, 2 n_E)``, as the Python loop logs it."""
+        if self.elastic is None or self.motors is None:
+            return {}
+        index = self.elastic.v_index
+        theta, omega = (log[:count, index] for log in self.motors)
+        return {ElasticJoints.state_name(): np.concatenate((theta, omega), axis=-1)}
 
     def trace(self, count: int) -> Trace:
         """The first ``count`` samples (views), with the signals and the error."""
@@ -349,7 +370,8 @@ class KernelLogs:
             count,
             signals={name: log[:count] for name, log in self.signals.items()}
             | self.measured_signals(count),
-            states={name: log[:count] for name, log in self.states.items()},
+            states={name: log[:count] for name, log in self.states.items()}
+            | self._elastic_states(count),
             error=self.error[:count],
         )
         trace.engine = "compiled"
@@ -603,6 +625,41 @@ class _TermFields(TypedDict):
     motor_back_emf: FloatArray
     motor_resistance: FloatArray
     motor_inductance: FloatArray
+    has_elastic: bool
+    elastic_inertia: FloatArray
+    elastic_motor_damping: FloatArray
+    elastic_stiffness: FloatArray
+    elastic_damping: FloatArray
+    elastic_theta0: FloatArray
+    elastic_omega0: FloatArray
+
+
+def elastic_of(spec: RunSpec) -> ElasticJoints | None:
+    """The series elastic actuator's elastic joints of ``spec`` (a term with state), or ``None``."""
+    return next((term for term in spec.terms if isinstance(term, ElasticJoints)), None)
+
+
+def _elastic_fields(spec: RunSpec) -> dict[str, FloatArray]:
+    """B, B_m, K, D, θ(0) and θ̇(0) per velocity coordinate (B = 0: a rigid joint)."""
+    elastic, nv = elastic_of(spec), spec.plant.nv
+    names = ("inertia", "motor_damping", "stiffness", "damping", "theta0", "omega0")
+    if elastic is None:
+        return {name: _EMPTY for name in names}
+    n = elastic.size
+    values = (
+        elastic.inertia,
+        elastic.motor_damping,
+        elastic.stiffness,
+        elastic.damping,
+        elastic.x0[:n],
+        elastic.x0[n:],
+    )
+    out = {}
+    for name, value in zip(names, values, strict=True):
+        column = np.zeros(nv)
+        column[elastic.v_index] = value
+        out[name] = column
+    return out
 
 
 def _term_fields(spec: RunSpec) -> _TermFields:
@@ -624,6 +681,7 @@ def _term_fields(spec: RunSpec) -> _TermFields:
         stiffness[stops.v_index], damping[stops.v_index] = stops.stiffness, stops.damping
     actuation, motor = spec.actuation, motor_of(spec)
     gain = None if actuation is None else actuation.input_gain()
+    springs = _elastic_fields(spec)
     return {
         "has_stops": stops is not None,
         "stop_lower": lower if stops is not None else _EMPTY,
@@ -638,6 +696,13 @@ def _term_fields(spec: RunSpec) -> _TermFields:
         "motor_back_emf": _EMPTY if motor is None else _per_joint(motor.ke, nv),
         "motor_resistance": _EMPTY if motor is None else _per_joint(motor.res, nv),
         "motor_inductance": _EMPTY if motor is None else _per_joint(motor.ind, nv),
+        "has_elastic": elastic_of(spec) is not None,
+        "elastic_inertia": springs["inertia"],
+        "elastic_motor_damping": springs["motor_damping"],
+        "elastic_stiffness": springs["stiffness"],
+        "elastic_damping": springs["damping"],
+        "elastic_theta0": springs["theta0"],
+        "elastic_omega0": springs["omega0"],
     }
 
 

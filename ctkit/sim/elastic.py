@@ -305,8 +305,10 @@ class ElasticJoints(Term):
 
     # ------------------------------------------------------------------ batch, kernel
     def kernel_support(self) -> str | None:
-        """The kernel has no series elastic actuator."""
-        return "a series elastic actuator (the compiled kernel has no elastic joints)"
+        """The kernel implements these elastic joints, not a subclass's."""
+        if type(self) is ElasticJoints:
+            return None
+        return f"elastic joints of their own ({type(self).__name__})"
 
     @classmethod
     def stack(cls, terms: Sequence[Term | None], batch: Batch) -> Term | None:

@@ -240,14 +240,20 @@ class Actuation(Term):
         }
 
     def kernel_support(self) -> str | None:
-        """The kernel takes a geared drive and a DC motor (reduced or full).
+        """Whether the kernel takes this actuator: a geared drive, a DC motor, most SEAs.
 
-        Not a series elastic actuator, nor a subclass's binding.
+        A series elastic actuator whose rigid joints have rotor inertia runs in Python (their
+        joint torque sensors' τ_J needs q̈ at every sample, which the kernel does not log), as
+        does a subclass's binding.
         """
-        if self.is_sea:
-            return "a series elastic actuator (the compiled kernel has no elastic joints)"
         if type(self) is not Actuation:
             return f"an actuator binding of its own ({type(self).__name__})"
+        sensor = self.sensor
+        if self.is_sea and sensor is not None and np.any(sensor.inertia > 0.0):
+            return (
+                "a series elastic actuator with rotor inertia on its rigid joints (their joint "
+                "torque signal needs q̈ at every sample)"
+            )
         return None
 
     @classmethod

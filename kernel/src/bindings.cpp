@@ -180,6 +180,22 @@ void validate(const PyScenario &s) {
   } else if (s.motor_current != nullptr) {
     fail("the currents' log is set but has_motor is false");
   }
+  if (s.has_elastic) {
+    if (s.has_motor) fail("has_elastic and has_motor: one actuator per plant");
+    for (const Vec *x : {&s.elastic_inertia, &s.elastic_motor_damping, &s.elastic_stiffness,
+                         &s.elastic_damping, &s.elastic_theta0, &s.elastic_omega0})
+      size("an elastic joint's parameter", x->size(), s.nv);
+    std::vector<bool> single(static_cast<size_t>(s.nv), false);
+    for (const auto &[iq, iv] : single_coordinates(*s.plant)) single[static_cast<size_t>(iv)] = true;
+    for (int i = 0; i < s.nv; ++i)
+      if (s.elastic_inertia[i] > 0.0 && !single[static_cast<size_t>(i)])
+        fail("an elastic joint at v coordinate " + std::to_string(i) +
+             ", which is not a single-coordinate joint's");
+    if (s.motor_position == nullptr || s.motor_velocity == nullptr)
+      fail("has_elastic needs the motors' logs (set_elastic_logs)");
+  } else if (s.motor_position != nullptr || s.motor_velocity != nullptr) {
+    fail("the motors' logs are set but has_elastic is false");
+  }
   if (s.command_delay < 0) fail("command_delay must be >= 0");
   if (s.command_delay > 0 && s.tau == nullptr)
     fail("a delayed command needs the log of the applied torque (set_logs' tau)");
@@ -300,6 +316,25 @@ NB_MODULE(_core, m) {
           },
           nb::arg("current").none(),
           "Where to log the full DC motors' currents (steps, nv) [A], or None.")
+      .def(
+          "set_elastic_logs",
+          [](PyScenario &s, nb::handle position, nb::handle velocity) {
+            s.bound.erase("motor position");
+            s.bound.erase("motor velocity");
+            s.motor_position =
+                position.is_none()
+                    ? nullptr
+                    : output(s, "motor position", exact<Output>("motor position", position),
+                             position, s.nv);
+            s.motor_velocity =
+                velocity.is_none()
+                    ? nullptr
+                    : output(s, "motor velocity", exact<Output>("motor velocity", velocity),
+                             velocity, s.nv);
+          },
+          nb::arg("position").none(), nb::arg("velocity").none(),
+          "Where to log the elastic joints' motor angles and velocities (steps, nv) each, or "
+          "None.")
       .def(
           "set_gains",
           [](PyScenario &s, const Input &kp, const Input &kd, const Input &ki,

@@ -126,7 +126,15 @@ enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFIN
   X(Vec, motor_torque_constant, Vec(), "N K_m [N m/A]")                                           \
   X(Vec, motor_back_emf, Vec(), "N K_b [V s/rad]")                                                \
   X(Vec, motor_resistance, Vec(), "R [Ohm]")                                                      \
-  X(Vec, motor_inductance, Vec(), "L [H]")
+  X(Vec, motor_inductance, Vec(), "L [H]")                                                       \
+  /* series elastic actuators (ctkit.sim.elastic.ElasticJoints): the motors' state (theta, w) */ \
+  X(bool, has_elastic, false, "elastic joints: the motors' (theta, theta') are state")           \
+  X(Vec, elastic_inertia, Vec(), "B per v coordinate (> 0: that joint is elastic) [kg m^2]")     \
+  X(Vec, elastic_motor_damping, Vec(), "B_m per v coordinate [N m s/rad]")                       \
+  X(Vec, elastic_stiffness, Vec(), "K per v coordinate [N m/rad]")                               \
+  X(Vec, elastic_damping, Vec(), "D per v coordinate [N m s/rad]")                               \
+  X(Vec, elastic_theta0, Vec(), "theta(0) per v coordinate [rad]")                               \
+  X(Vec, elastic_omega0, Vec(), "theta'(0) per v coordinate [rad/s]")
 
 struct LoopState;  // the state a run carries between calls (loop.cpp)
 
@@ -158,6 +166,9 @@ struct Scenario {
 
   // the full DC motors' currents at the samples (steps, nv) [A], or null (set_motor_log)
   double *motor_current = nullptr;
+  // the elastic joints' motor angles and velocities at the samples (steps, nv) each (their
+  // coordinates; the rigid ones' entries are left as they were), or null (set_elastic_logs)
+  double *motor_position = nullptr, *motor_velocity = nullptr;
 
   // the measurement noise w_q (steps, nq), w_v and w_tau (steps, nv), drawn up front, or null
   // (set_noise)

@@ -115,8 +115,10 @@ struct LoopState {
   std::unique_ptr<Dynamics> gravcomp;
   std::vector<std::pair<int, int>> stops;
   Vec stop;
-  // the full DC motors' currents i (the plant's term state), RK4's stages of it and its rates
+  // the plant's term state x (the full DC motors' currents i, or the elastic joints' motors
+  // (θ_E, θ̇_E), as ctkit.sim.plant.Plant stacks it), RK4's stages of it and its rates
   Vec current, x2, x3, x4, d1, d2, d3, d4;
+  std::vector<std::pair<int, int>> elastic;  // the elastic joints' (q index, v index)
   int k = 0;
   explicit LoopState(const Scenario &s) : plant(*s.plant) {
     if (s.has_gravcomp) gravcomp = std::make_unique<Dynamics>(*s.gravcomp);
@@ -127,6 +129,16 @@ struct LoopState {
     }
     if (s.has_motor)  // i(0) = 0 (Motor.initial_state)
       for (Vec *x : {&current, &x2, &x3, &x4, &d1, &d2, &d3, &d4}) x->setZero(s.nv);
+    if (s.has_elastic) {  // x(0) = (θ(0), θ̇(0)) on the elastic joints (ElasticJoints.x0)
+      for (const auto &[iq, iv] : single_coordinates(*s.plant))
+        if (s.elastic_inertia[iv] > 0.0) elastic.emplace_back(iq, iv);
+      const Eigen::Index n = static_cast<Eigen::Index>(elastic.size());
+      for (Vec *x : {&current, &x2, &x3, &x4, &d1, &d2, &d3, &d4}) x->setZero(2 * n);
+      for (Eigen::Index e = 0; e < n; ++e) {
+        current[e] = s.elastic_theta0[elastic[e].second];
+        current[n + e] = s.elastic_omega0[elastic[e].second];
+      }
+    }
     if (s.control == s.plant) {
       control = &plant;
     } else if (s.control != nullptr) {
@@ -186,10 +198,17 @@ void stop_torque(const Scenario &s, LoopState &st, const Vec &q, const Vec &v) {
   }
 }
 
-/// The plant's acceleration ABA(q, q̇, τ + N K_m i − τ_f + τ_stop + τ_gc) under the held net
-/// torque τ and the motors' currents ``i`` (null: no motor), the terms added in the order of
-/// RunSpec.terms (ctkit.sim.plant._chain), each as its ``apply``:
-///   motor     τ + N K_m i (Motor.apply);
+/// τ_s = K (θ − q) + D (θ̇ − q̇) of the elastic joint at v coordinate ``iv``
+/// (ElasticJoints.spring_torque; its ``apply`` forms the same sum as a matrix product, which
+/// rounds in another order: the two agree to round-off).
+double spring(const Scenario &s, int iv, double theta, double omega, double q, double v) {
+  return s.elastic_stiffness[iv] * (theta - q) + s.elastic_damping[iv] * (omega - v);
+}
+
+/// The plant's acceleration ABA(q, q̇, τ + f_x − τ_f + τ_stop + τ_gc) under the held net torque
+/// τ and the actuator's state ``x`` (null: none), the terms added in the order of RunSpec.terms
+/// (ctkit.sim.plant._chain), each as its ``apply``:
+///   motor     τ + N K_m i (Motor.apply), or the springs τ + τ_s (ElasticJoints.apply);
 ///   friction  τ_f = B q̇ + F_c sat(q̇/v_s), sat(x) = min(max(x, −1), 1) (JointFriction.resisting:
 ///             elementwise products, a quotient and min/max: the same roundings as numpy's);
 ///   stops     τ + τ_stop(q, q̇) (JointStops.apply);
@@ -197,8 +216,17 @@ void stop_torque(const Scenario &s, LoopState &st, const Vec &q, const Vec &v) {
 const Vec &acceleration(const Scenario &s, LoopState &st, const Vec &q, const Vec &v,
                         const Vec &tau, const Vec *current = nullptr) {
   const Vec *net = &tau;
-  if (current != nullptr) {
+  if (current != nullptr && s.has_motor) {
     st.tau_net = *net + s.motor_torque_constant.cwiseProduct(*current);
+    net = &st.tau_net;
+  } else if (current != nullptr) {  // the springs: τ + τ_s on the elastic joints
+    const Vec &x = *current;
+    const Eigen::Index n = static_cast<Eigen::Index>(st.elastic.size());
+    st.tau_net = *net;
+    for (Eigen::Index e = 0; e < n; ++e) {
+      const auto [iq, iv] = st.elastic[e];
+      st.tau_net[iv] = st.tau_net[iv] + spring(s, iv, x[e], x[n + e], q[iq], v[iv]);
+    }
     net = &st.tau_net;
   }
   if (s.has_friction) {
@@ -226,10 +254,50 @@ const Vec &acceleration(const Scenario &s, LoopState &st, const Vec &q, const Ve
   return st.plant.aba(q, v, *net);
 }
 
-/// di/dt = (u − R i − N K_b q̇) / L under the held voltage u (Motor.rate), into ``out``.
-void current_rate(const Scenario &s, const Vec &v, const Vec &i, const Vec &u, Vec &out) {
-  out = ((u - s.motor_resistance.cwiseProduct(i)) - s.motor_back_emf.cwiseProduct(v))
-            .cwiseQuotient(s.motor_inductance);
+/// ẋ under the held input u, into ``out``: the motors' di/dt = (u − R i − N K_b q̇) / L
+/// (Motor.rate), or the elastic joints' (θ̇, (τ_m − B_m θ̇ − τ_s) / B) (ElasticJoints.rate, whose
+/// matrix product rounds in another order).
+void state_rate(const Scenario &s, const LoopState &st, const Vec &q, const Vec &v, const Vec &x,
+                const Vec &u, Vec &out) {
+  if (s.has_motor) {
+    out = ((u - s.motor_resistance.cwiseProduct(x)) - s.motor_back_emf.cwiseProduct(v))
+              .cwiseQuotient(s.motor_inductance);
+    return;
+  }
+  const Eigen::Index n = static_cast<Eigen::Index>(st.elastic.size());
+  for (Eigen::Index e = 0; e < n; ++e) {
+    const auto [iq, iv] = st.elastic[e];
+    const double omega = x[n + e];
+    out[e] = omega;
+    out[n + e] = (u[iv] - s.elastic_motor_damping[iv] * omega -
+                  spring(s, iv, x[e], omega, q[iq], v[iv])) /
+                 s.elastic_inertia[iv];
+  }
+}
+
+/// x after one semi-implicit Euler step of h under the held input u, with the step's new q, q̇:
+/// the motors' backward Euler i ← (L i + h (u − N K_b q̇)) / (L + h R) (Motor.euler_state), or
+/// the elastic joints' symplectic kick at q_n = q − h q̇ and drift (ElasticJoints.euler_state):
+///   θ̇ ← (B θ̇ + h (τ_m − K (θ − q_n) + D q̇)) / (B + h (B_m + D)),  θ ← θ + h θ̇.
+void euler_state(const Scenario &s, LoopState &st, const Vec &q, const Vec &v, const Vec &u,
+                 double h) {
+  Vec &x = st.current;
+  if (s.has_motor) {
+    x = (s.motor_inductance.cwiseProduct(x) + h * (u - s.motor_back_emf.cwiseProduct(v)))
+            .cwiseQuotient(s.motor_inductance + h * s.motor_resistance);
+    return;
+  }
+  const Eigen::Index n = static_cast<Eigen::Index>(st.elastic.size());
+  for (Eigen::Index e = 0; e < n; ++e) {
+    const auto [iq, iv] = st.elastic[e];
+    const double B = s.elastic_inertia[iv], K = s.elastic_stiffness[iv];
+    const double D = s.elastic_damping[iv], ve = v[iv];
+    const double before = q[iq] - h * ve;
+    const double omega = (B * x[n + e] + h * (u[iv] - K * (x[e] - before) + D * ve)) /
+                         (B + h * (s.elastic_motor_damping[iv] + D));
+    x[e] = x[e] + h * omega;
+    x[n + e] = omega;
+  }
 }
 
 /// (q, v) one control period on under the held net torque ``tau`` and the held input ``u`` (a
@@ -240,17 +308,14 @@ void period(const Scenario &s, LoopState &st, const Vec &tau, const Vec &u) {
   const int n = s.n_sub;
   const double h = s.dt / n;
   Vec &q = st.q, &v = st.v;
-  const Vec *x = s.has_motor ? &st.current : nullptr;
+  const Vec *x = s.has_motor || s.has_elastic ? &st.current : nullptr;
   if (!s.rk4) {
     for (int i = 0; i < n; ++i) {
       v = v + h * acceleration(s, st, q, v, tau, x);
       st.step = h * v;
       plus(s, st.plant, q, st.step, st.q_next);
       q.swap(st.q_next);
-      if (s.has_motor)
-        st.current = (s.motor_inductance.cwiseProduct(st.current) +
-                      h * (u - s.motor_back_emf.cwiseProduct(v)))
-                         .cwiseQuotient(s.motor_inductance + h * s.motor_resistance);
+      if (x != nullptr) euler_state(s, st, q, v, u, h);
     }
     return;
   }
@@ -258,7 +323,7 @@ void period(const Scenario &s, LoopState &st, const Vec &tau, const Vec &u) {
   for (int i = 0; i < n; ++i) {
     st.a1 = acceleration(s, st, q, v, tau, x);
     if (x != nullptr) {
-      current_rate(s, v, st.current, u, st.d1);
+      state_rate(s, st, q, v, st.current, u, st.d1);
       st.x2 = st.current + half * st.d1;
     }
     st.v2 = v + half * st.a1;
@@ -266,7 +331,7 @@ void period(const Scenario &s, LoopState &st, const Vec &tau, const Vec &u) {
     plus(s, st.plant, q, st.step, st.q_stage);
     st.a2 = acceleration(s, st, st.q_stage, st.v2, tau, x ? &st.x2 : nullptr);
     if (x != nullptr) {
-      current_rate(s, st.v2, st.x2, u, st.d2);
+      state_rate(s, st, st.q_stage, st.v2, st.x2, u, st.d2);
       st.x3 = st.current + half * st.d2;
     }
     st.v3 = v + half * st.a2;
@@ -274,14 +339,14 @@ void period(const Scenario &s, LoopState &st, const Vec &tau, const Vec &u) {
     plus(s, st.plant, q, st.step, st.q_stage);
     st.a3 = acceleration(s, st, st.q_stage, st.v3, tau, x ? &st.x3 : nullptr);
     if (x != nullptr) {
-      current_rate(s, st.v3, st.x3, u, st.d3);
+      state_rate(s, st, st.q_stage, st.v3, st.x3, u, st.d3);
       st.x4 = st.current + h * st.d3;
     }
     st.v4 = v + h * st.a3;
     st.step = h * st.v3;
     plus(s, st.plant, q, st.step, st.q_stage);
     st.a4 = acceleration(s, st, st.q_stage, st.v4, tau, x ? &st.x4 : nullptr);
-    if (x != nullptr) current_rate(s, st.v4, st.x4, u, st.d4);
+    if (x != nullptr) state_rate(s, st, st.q_stage, st.v4, st.x4, u, st.d4);
     st.step = sixth * (v + 2.0 * (st.v2 + st.v3) + st.v4);
     plus(s, st.plant, q, st.step, st.q_next);
     q.swap(st.q_next);
@@ -492,6 +557,14 @@ void loop(Scenario &s, int until) {
     OutMap(s.q_log + static_cast<std::ptrdiff_t>(k) * nq, nq) = st.q;
     OutMap(s.v_log + at, nv) = st.v;
     if (s.has_motor) OutMap(s.motor_current + at, nv) = st.current;
+    if (s.has_elastic) {
+      const size_t n = st.elastic.size();
+      for (size_t e = 0; e < n; ++e) {
+        s.motor_position[at + st.elastic[e].second] = st.current[static_cast<Eigen::Index>(e)];
+        s.motor_velocity[at + st.elastic[e].second] =
+            st.current[static_cast<Eigen::Index>(n + e)];
+      }
+    }
     if (k > 0) {  // the state the last period reached, checked before anything uses it
       const double size = st.q.squaredNorm() + st.v.squaredNorm();
       if (!(size < s.max_state_sq)) {

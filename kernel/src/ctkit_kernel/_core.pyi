@@ -79,6 +79,13 @@ class ScenarioFields(TypedDict):
     motor_back_emf: NDArray[np.float64]
     motor_resistance: NDArray[np.float64]
     motor_inductance: NDArray[np.float64]
+    has_elastic: bool
+    elastic_inertia: NDArray[np.float64]
+    elastic_motor_damping: NDArray[np.float64]
+    elastic_stiffness: NDArray[np.float64]
+    elastic_damping: NDArray[np.float64]
+    elastic_theta0: NDArray[np.float64]
+    elastic_omega0: NDArray[np.float64]
 
 class Scenario:
     """One scenario; its plain fields (:class:`ScenarioFields`) are read-write attributes."""
@@ -97,6 +104,9 @@ class Scenario:
     def set_models(self, plant: object, control: object | None) -> None: ...
     def set_gravcomp_model(self, gravcomp: object | None) -> None: ...
     def set_motor_log(self, current: NDArray[np.float64] | None) -> None: ...
+    def set_elastic_logs(
+        self, position: NDArray[np.float64] | None, velocity: NDArray[np.float64] | None
+    ) -> None: ...
     def set_gains(
         self,
         kp: NDArray[np.float64],
