@@ -1,8 +1,10 @@
 // ctkit's compiled closed loop: one scenario's inputs and logs, and the functions over them.
 //
 // The loop is ctkit.sim.serial.run specialised to the computed-torque family
-// (ctkit.controllers.computed_torque.CTLike) and the plant without state-dependent effects
-// (ctkit.sim.plant.Plant: ABA, joint friction, a constant disturbance), integrated by
+// (ctkit.controllers.computed_torque.CTLike) and the plant of ctkit's own terms
+// (ctkit.sim.plant.Plant: ABA, joint friction, joint stops, gravity compensation, a geared drive,
+// DC motors with their currents, series elastic actuators with their motors, a constant
+// disturbance; no user function), integrated by
 // semi-implicit Euler or RK4 with substeps under a zero-order hold. Every operation is written in
 // the order the Python path performs it, so that both round alike (see loop.cpp).
 #pragma once

@@ -11,6 +11,7 @@
 //   ctkit.sim.plant.JointStops.torque              τ_stop = −k δ − d q̇, pushing back only
 //   ctkit.sim.plant.GravityCompensation.torque     τ_gc = g_gc(q) (computeGeneralizedGravity)
 //   ctkit.sim.plant.Plant.input_torque, Motor      gain u − τ_D,const; τ + N K_m i, L di/dt
+//   ctkit.sim.elastic.ElasticJoints                τ + K (θ − q) + D (θ̇ − q̇); B θ̈ + B_m θ̇ + τ_s = u
 //   ctkit.sim.steppers.euler_period / rk4_period   n_sub steps of h = dt / n_sub
 //   ctkit.sensing                                  q~ = r nearbyint(q / r) + b_q + w_q, v~, the
 //                                                  estimators, the command's delay line
