@@ -14,7 +14,21 @@ The kernel implements
   PID with its own saturation, feedforward + PD, the independent-joint feedforward, decoupled
   CT without an estimator — as their exact classes (a subclass may change the law: Python);
 * the plant: ABA, the joint friction (viscous and regularised Coulomb,
-  :class:`~ctkit.sim.friction.JointFriction`, the robot file's by default), a constant
+  :class:`~ctkit.sim.friction.JointFriction`, the robot file's by default), the joint stops
+  (:class:`~ctkit.sim.plant.JointStops`, ``joint_limits="urdf"``, with their signal
+  ``limit_violation``), the gravity compensation of the file's ``gravcomp`` bodies
+  (:class:`~ctkit.sim.plant.GravityCompensation`), the actuators
+  :class:`~ctkit.actuators.GearedDrive` (N² J_m on M's diagonal, N² B_m in the friction) and
+  :class:`~ctkit.actuators.DCMotor` (the reduced model's input gain N K_m / R; the full model's
+  armature currents as state, :class:`~ctkit.sim.plant.Motor`, with their signals
+  ``motor_current``, ``motor_torque``, ``motor_voltage`` and ``motor_voltage_cmd``, RK4 substeps
+  no longer than L/R and Euler's implicit update of the currents) and
+  :class:`~ctkit.actuators.SeriesElasticActuator` (the motors' state (θ, θ̇),
+  :class:`~ctkit.sim.elastic.ElasticJoints`, Euler's symplectic update, the signals
+  ``joint_torque``, ``motor_position`` and ``motor_velocity``; to round-off, as the Python term
+  forms the springs' force as a matrix product; not one whose rigid joints have rotor inertia),
+  each term's force added in the order of :attr:`~ctkit.sim.spec.RunSpec.terms` as its
+  ``apply`` computes it, a constant
   disturbance (per scenario in a batch), the torque limit, continuous and other non-Euclidean
   joints (q ⊕ δ by Pinocchio's ``integrate``);
 * integrators: semi-implicit Euler and RK4, with substeps; the zero-order hold;
@@ -40,10 +54,10 @@ The kernel implements
 Everything else runs in Python: a controller of the user's own (or a subclass, or one whose
 methods were replaced: :func:`unsupported_reason` names it), Slotine–Li's zero-order hold
 correction, an observer, a term-scaled model estimate under a CT-like law, a disturbance
-function, contact (and so the force sensor's noise), an actuator model, joint stops, gravity
-compensation (the file's ``gravcomp``), a velocity estimator of the user's
-own class, the adaptive integrator, a per-sample callback. A batch uses the kernel when all
-its scenarios can.
+function, contact (and so the force sensor's noise), a series elastic actuator with rotor inertia
+on a rigid joint, a plant term of the user's own (or a subclass of ctkit's), a velocity estimator
+of the user's own class, the adaptive integrator, a per-sample callback. A batch uses the kernel
+when all its scenarios can.
 
 :func:`engine` forces a path (for tests and benchmarks); the environment variable
 ``CTKIT_ENGINE`` (``auto``, ``python`` or ``compiled``) sets the default. :func:`kernel_status`
@@ -75,10 +89,13 @@ from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
 from ctkit.sensing.estimators import AlphaBetaTracker, BackwardDifference, LowPassDifference
 from ctkit.sensing.plan import BenchPlan
 from ctkit.sensing.readings import Channel, MeasuredJointTorqueSensor, plant_sensor
+from ctkit.sim.elastic import ElasticJoints
 from ctkit.sim.joint_torque import JointTorqueSensor
 from ctkit.sim.logs import Trace
+from ctkit.sim.plant import GravityCompensation, JointStops, Motor
 from ctkit.sim.progress import ProgressBar
 from ctkit.sim.spec import RunSpec
+from ctkit.sim.terms import Batch, stack_terms
 
 if TYPE_CHECKING:  # the extension's stub (kernel/src/ctkit_kernel/_core.pyi): mypy checks the
     # scenario's fields and the module's functions against it
@@ -94,10 +111,12 @@ __all__ = [
     "KernelStatus",
     "bench_reason",
     "current_engine",
+    "elastic_of",
     "engine",
     "fill_scenario",
     "kernel_status",
     "law_reason",
+    "motor_of",
     "plan",
     "scenario_fields",
     "select",
@@ -294,6 +313,7 @@ class KernelLogs:
         tau: the applied torque (the same array as ``tau_cmd`` without saturation).
         disturbance: τ_D at the samples ``(steps, nv)`` [N·m] (its constant part).
         signals: ``integral_error`` ε [rad·s] and ``a_cmd`` q̈_calc ``(steps, nv)`` each.
+        states: the plant terms' states by name (a full DC motor's ``motor_current`` [A]).
     """
 
     def __init__(self, spec: RunSpec, measured: bool = False, torque: bool = False) -> None:
@@ -338,6 +358,13 @@ class KernelLogs:
         self.torque: FloatArray | None = None
         if torque or torque_reading(spec) is not None:
             self.torque = np.zeros((steps, nv))
+        self.states: dict[str, FloatArray] = {}  # the terms' states (a full DC motor's currents)
+        if motor_of(spec) is not None:
+            self.states[Motor.state_name()] = np.empty((steps, nv))
+        self.elastic = elastic_of(spec)  # its motors' θ and θ̇, logged per coordinate
+        self.motors: tuple[FloatArray, FloatArray] | None = None
+        if self.elastic is not None:
+            self.motors = np.zeros((steps, nv)), np.zeros((steps, nv))
 
     def bind(self, scenario: _core.Scenario) -> None:
         """Point the kernel's ``scenario`` at these arrays."""
@@ -353,6 +380,9 @@ class KernelLogs:
             scenario.set_measured_logs(*self.measured, self.torque)
         if self.phi_hat is not None:
             scenario.set_adaptive_log(self.phi_hat)
+        scenario.set_motor_log(self.states.get(Motor.state_name()))
+        if self.motors is not None:
+            scenario.set_elastic_logs(*self.motors)
 
     def measured_signals(self, count: int) -> dict[str, FloatArray]:
         """``q_measured`` and ``v_measured``, the first ``count`` samples (none without sensing)."""
@@ -363,6 +393,14 @@ class KernelLogs:
         if self.torque is not None:
             out["joint_torque_measured"] = self.torque[:count]
         return out
+
+    def _elastic_states(self, count: int) -> dict[str, FloatArray]:
+        """The elastic joints' state (θ_E, θ̇_E) ``(count, 2 n_E)``, as the Python loop logs it."""
+        if self.elastic is None or self.motors is None:
+            return {}
+        index = self.elastic.v_index
+        theta, omega = (log[:count, index] for log in self.motors)
+        return {ElasticJoints.state_name(): np.concatenate((theta, omega), axis=-1)}
 
     def trace(self, count: int) -> Trace:
         """The first ``count`` samples (views), with the signals and the error."""
@@ -375,6 +413,8 @@ class KernelLogs:
             count,
             signals={name: log[:count] for name, log in self.signals.items()}
             | self.measured_signals(count),
+            states={name: log[:count] for name, log in self.states.items()}
+            | self._elastic_states(count),
             error=self.error[:count],
         )
         trace.engine = "compiled"
@@ -487,7 +527,9 @@ def select(
     apply but is not available.
 
     Raises:
-        InvalidParameterError: the engine is ``"compiled"`` and a scenario cannot use it.
+        InvalidParameterError: the engine is ``"compiled"`` and a scenario cannot use it; or a
+            batch's terms do not stack (:func:`~ctkit.sim.terms.stack_terms`: the scenarios limit
+            different joints, say), as the lockstep loop refuses them.
     """
     mode = current_engine()
     if mode == "python":
@@ -510,6 +552,10 @@ def select(
                 "engine", mode, f"this run cannot use the compiled kernel: {reason}"
             )
         return None
+    if len(specs) > 1:  # a batch's terms stack as the lockstep loop stacks them, or it is refused
+        names = [spec.plant.name for spec in specs]
+        batch = Batch(len(specs), specs[0].plant.nv, names, np.ones(len(specs), dtype=bool))
+        stack_terms([spec.terms for spec in specs], batch)
     return core
 
 
@@ -576,7 +622,7 @@ def scenario_fields(spec: RunSpec, law: KernelLaw, measured: bool = False) -> _c
         "nq": plant.nq,
         "nv": plant.nv,
         "steps": spec.steps,
-        "n_sub": spec.n_sub,
+        "n_sub": _substeps(spec),
         "dt": spec.dt,
         "rk4": spec.integrator == "rk4",
         "max_state_sq": spec.max_state_sq,
@@ -597,6 +643,7 @@ def scenario_fields(spec: RunSpec, law: KernelLaw, measured: bool = False) -> _c
         "v0": _array(spec.v0),
         **_sliding_fields(law),
         **_adaptive_fields(law),
+        **_term_fields(spec),
     }
 
 
@@ -728,6 +775,130 @@ def _adaptive_fields(law: KernelLaw) -> _AdaptiveFields:
         "project_masses": law.masses is not None,
         "mass_mask": mask if law.masses is not None else _EMPTY,
     }
+
+
+class _TermFields(TypedDict):
+    """The plant terms' fields of :class:`_core.ScenarioFields` (checked by mypy)."""
+
+    has_stops: bool
+    stop_lower: FloatArray
+    stop_upper: FloatArray
+    stop_stiffness: FloatArray
+    stop_damping: FloatArray
+    has_gravcomp: bool
+    has_input_gain: bool
+    input_gain: FloatArray
+    has_motor: bool
+    motor_torque_constant: FloatArray
+    motor_back_emf: FloatArray
+    motor_resistance: FloatArray
+    motor_inductance: FloatArray
+    has_elastic: bool
+    elastic_inertia: FloatArray
+    elastic_motor_damping: FloatArray
+    elastic_stiffness: FloatArray
+    elastic_damping: FloatArray
+    elastic_theta0: FloatArray
+    elastic_omega0: FloatArray
+
+
+def elastic_of(spec: RunSpec) -> ElasticJoints | None:
+    """The series elastic actuator's elastic joints of ``spec`` (a term with state), or ``None``."""
+    return next((term for term in spec.terms if isinstance(term, ElasticJoints)), None)
+
+
+def _elastic_fields(spec: RunSpec) -> dict[str, FloatArray]:
+    """B, B_m, K, D, θ(0) and θ̇(0) per velocity coordinate (B = 0: a rigid joint)."""
+    elastic, nv = elastic_of(spec), spec.plant.nv
+    names = ("inertia", "motor_damping", "stiffness", "damping", "theta0", "omega0")
+    if elastic is None:
+        return {name: _EMPTY for name in names}
+    n = elastic.size
+    values = (
+        elastic.inertia,
+        elastic.motor_damping,
+        elastic.stiffness,
+        elastic.damping,
+        elastic.x0[:n],
+        elastic.x0[n:],
+    )
+    out = {}
+    for name, value in zip(names, values, strict=True):
+        column = np.zeros(nv)
+        column[elastic.v_index] = value
+        out[name] = column
+    return out
+
+
+def _term_fields(spec: RunSpec) -> _TermFields:
+    """The kernel's fields of the plant's terms (:attr:`RunSpec.terms`) it implements.
+
+    The joint stops' limits, k and d per velocity coordinate (−∞ and +∞ where a coordinate has
+    no stop: the kernel gives it none); whether the gravity compensation is on (its model is
+    set by :func:`fill_scenario`); the actuator's input map (:meth:`Actuation.input_gain`:
+    a reduced DC motor's N K_m / R, 0 for a full one) and the full DC motors' constants
+    (:class:`~ctkit.sim.plant.Motor`; a geared drive is its model's armature and its friction's
+    damping, which the kernel's plant already has).
+    """
+    stops = next((term for term in spec.terms if isinstance(term, JointStops)), None)
+    nv = spec.plant.nv
+    lower, upper = np.full(nv, -np.inf), np.full(nv, np.inf)
+    stiffness, damping = np.zeros(nv), np.zeros(nv)
+    if stops is not None:
+        lower[stops.v_index], upper[stops.v_index] = stops.lower, stops.upper
+        stiffness[stops.v_index], damping[stops.v_index] = stops.stiffness, stops.damping
+    actuation, motor = spec.actuation, motor_of(spec)
+    gain = None if actuation is None else actuation.input_gain()
+    springs = _elastic_fields(spec)
+    return {
+        "has_stops": stops is not None,
+        "stop_lower": lower if stops is not None else _EMPTY,
+        "stop_upper": upper if stops is not None else _EMPTY,
+        "stop_stiffness": stiffness if stops is not None else _EMPTY,
+        "stop_damping": damping if stops is not None else _EMPTY,
+        "has_gravcomp": _gravcomp_model(spec) is not None,
+        "has_input_gain": gain is not None,
+        "input_gain": _EMPTY if gain is None else _per_joint(gain, nv),
+        "has_motor": motor is not None,
+        "motor_torque_constant": _EMPTY if motor is None else _per_joint(motor.kt, nv),
+        "motor_back_emf": _EMPTY if motor is None else _per_joint(motor.ke, nv),
+        "motor_resistance": _EMPTY if motor is None else _per_joint(motor.res, nv),
+        "motor_inductance": _EMPTY if motor is None else _per_joint(motor.ind, nv),
+        "has_elastic": elastic_of(spec) is not None,
+        "elastic_inertia": springs["inertia"],
+        "elastic_motor_damping": springs["motor_damping"],
+        "elastic_stiffness": springs["stiffness"],
+        "elastic_damping": springs["damping"],
+        "elastic_theta0": springs["theta0"],
+        "elastic_omega0": springs["omega0"],
+    }
+
+
+def _per_joint(values: FloatArray, nv: int) -> FloatArray:
+    """``values`` as ``(nv,)`` float64 (a scalar broadcast: numpy's arithmetic is the same)."""
+    return np.ascontiguousarray(np.broadcast_to(values, (nv,)), dtype=np.float64)
+
+
+def motor_of(spec: RunSpec) -> Motor | None:
+    """The full DC motors' term of ``spec`` (their currents are state), or ``None``."""
+    return next((term for term in spec.terms if isinstance(term, Motor)), None)
+
+
+def _substeps(spec: RunSpec) -> int:
+    """The plant steps per period, as the Python stepper takes them.
+
+    RK4 takes at least what the terms' states need (a DC motor's h <= min(L/R),
+    :meth:`~ctkit.sim.plant.Plant.rk4_substeps`).
+    """
+    if spec.integrator != "rk4":
+        return spec.n_sub
+    return max([spec.n_sub, *(term.rk4_substeps(spec.dt) for term in spec.terms if term.has_state)])
+
+
+def _gravcomp_model(spec: RunSpec) -> pin.Model | None:
+    """The gravity-compensation model of ``spec``'s plant (its term's), or ``None``."""
+    term = next((t for t in spec.terms if isinstance(t, GravityCompensation)), None)
+    return None if term is None else term.models[0]
 
 
 _VELOCITY_MEASURED, _VELOCITY_ESTIMATED = 0, 1  # the kernel's Velocity
@@ -881,6 +1052,7 @@ def fill_scenario(
             if law.table is not None:
                 scenario.set_nonlinear_table(_array(law.table))
             scenario.set_gains(_array(law.kp), _array(law.kd), _array(law.ki), list(law.clamp))
+    scenario.set_gravcomp_model(_gravcomp_model(spec))
     scenario.set_reference(_array(spec.q_ref), _array(spec.v_ref), _array(spec.a_ref))
     _set_noise(scenario, spec)
 

@@ -240,10 +240,21 @@ class Actuation(Term):
         }
 
     def kernel_support(self) -> str | None:
-        """The kernel has no actuator model (nor a series elastic actuator)."""
-        if self.is_sea:
-            return "a series elastic actuator (the compiled kernel has no elastic joints)"
-        return "an actuator model"
+        """Whether the kernel takes this actuator: a geared drive, a DC motor, most SEAs.
+
+        A series elastic actuator whose rigid joints have rotor inertia runs in Python (their
+        joint torque sensors' τ_J needs q̈ at every sample, which the kernel does not log), as
+        does a subclass's binding.
+        """
+        if type(self) is not Actuation:
+            return f"an actuator binding of its own ({type(self).__name__})"
+        sensor = self.sensor
+        if self.is_sea and sensor is not None and np.any(sensor.inertia > 0.0):
+            return (
+                "a series elastic actuator with rotor inertia on its rigid joints (their joint "
+                "torque signal needs q̈ at every sample)"
+            )
+        return None
 
     @classmethod
     def stack(cls, terms: Sequence[Term | None], batch: Batch) -> Term | None:
@@ -292,8 +303,10 @@ class Motor(Term):
         return np.asarray((self.ind * x + h * (u - self.ke * v)) / (self.ind + h * self.res))
 
     def kernel_support(self) -> str | None:
-        """The kernel has no actuator model."""
-        return "an actuator model"
+        """The kernel implements these motors' currents, not a subclass's."""
+        if type(self) is Motor:
+            return None
+        return f"motor currents of their own ({type(self).__name__})"
 
     @classmethod
     def stack(cls, terms: Sequence[Term | None], batch: Batch) -> Term | None:
@@ -380,8 +393,10 @@ class JointStops(Term):
         return {"limit_violation": self.violation(samples.q)}
 
     def kernel_support(self) -> str | None:
-        """The kernel has no joint stops."""
-        return "joint stops (joint_limits='urdf')"
+        """The kernel implements these stops, not a subclass's."""
+        if type(self) is JointStops:
+            return None
+        return f"joint stops of their own ({type(self).__name__})"
 
     @classmethod
     def stack(cls, terms: Sequence[Term | None], batch: Batch) -> Term | None:
@@ -475,8 +490,10 @@ class GravityCompensation(Term):
         return tau + self.torque(q)
 
     def kernel_support(self) -> str | None:
-        """The kernel has no gravity compensation."""
-        return "gravity compensation of the plant's bodies (the file's gravcomp)"
+        """The kernel implements this compensation (one model), not a subclass's."""
+        if type(self) is GravityCompensation and len(self.models) == 1:
+            return None
+        return f"gravity compensation of its own ({type(self).__name__})"
 
     @classmethod
     def stack(cls, terms: Sequence[Term | None], batch: Batch) -> Term | None:

@@ -9,6 +9,7 @@
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/vector.h>
 
+#include <cmath>
 #include <cstdint>
 #include <map>
 #include <string>
@@ -188,6 +189,46 @@ void validate(const PyScenario &s) {
   if (s.nonlinear == NONLINEAR_TABLE && s.nonlinear_table == nullptr)
     fail("the nonlinear table is not set");
   }
+  if (s.has_stops) {
+    for (const Vec *x : {&s.stop_lower, &s.stop_upper, &s.stop_stiffness, &s.stop_damping})
+      size("a joint stop's parameter", x->size(), s.nv);
+    std::vector<bool> single(static_cast<size_t>(s.nv), false);  // (the coordinates it reads)
+    for (const auto &[iq, iv] : single_coordinates(*s.plant)) single[static_cast<size_t>(iv)] = true;
+    for (int i = 0; i < s.nv; ++i)
+      if (std::isfinite(s.stop_lower[i]) && !single[static_cast<size_t>(i)])
+        fail("a joint stop at v coordinate " + std::to_string(i) +
+             ", which is not a single-coordinate joint's");
+  }
+  if (s.has_gravcomp) {
+    if (s.gravcomp == nullptr) fail("has_gravcomp needs its model (set_gravcomp_model)");
+    if (model_nq(*s.gravcomp) != s.nq || model_nv(*s.gravcomp) != s.nv)
+      fail("the gravity-compensation model does not have nq and nv");
+  }
+  if (s.has_input_gain) size("input_gain", s.input_gain.size(), s.nv);
+  if (s.has_motor) {
+    for (const Vec *x : {&s.motor_torque_constant, &s.motor_back_emf, &s.motor_resistance,
+                         &s.motor_inductance})
+      size("a motor's parameter", x->size(), s.nv);
+    if (s.motor_current == nullptr) fail("has_motor needs the currents' log (set_motor_log)");
+  } else if (s.motor_current != nullptr) {
+    fail("the currents' log is set but has_motor is false");
+  }
+  if (s.has_elastic) {
+    if (s.has_motor) fail("has_elastic and has_motor: one actuator per plant");
+    for (const Vec *x : {&s.elastic_inertia, &s.elastic_motor_damping, &s.elastic_stiffness,
+                         &s.elastic_damping, &s.elastic_theta0, &s.elastic_omega0})
+      size("an elastic joint's parameter", x->size(), s.nv);
+    std::vector<bool> single(static_cast<size_t>(s.nv), false);
+    for (const auto &[iq, iv] : single_coordinates(*s.plant)) single[static_cast<size_t>(iv)] = true;
+    for (int i = 0; i < s.nv; ++i)
+      if (s.elastic_inertia[i] > 0.0 && !single[static_cast<size_t>(i)])
+        fail("an elastic joint at v coordinate " + std::to_string(i) +
+             ", which is not a single-coordinate joint's");
+    if (s.motor_position == nullptr || s.motor_velocity == nullptr)
+      fail("has_elastic needs the motors' logs (set_elastic_logs)");
+  } else if (s.motor_position != nullptr || s.motor_velocity != nullptr) {
+    fail("the motors' logs are set but has_elastic is false");
+  }
   if (s.command_delay < 0) fail("command_delay must be >= 0");
   if (s.command_delay > 0 && s.tau == nullptr)
     fail("a delayed command needs the log of the applied torque (set_logs' tau)");
@@ -335,6 +376,44 @@ NB_MODULE(_core, m) {
                 output(s, "phi_hat", exact<Output>("phi_hat", phi), phi, s.parameters);
           },
           nb::arg("phi_hat"), "Where to log φ̂ at the samples, (steps, parameters).")
+      .def(
+          "set_gravcomp_model",
+          [](PyScenario &s, nb::handle gravcomp) {
+            s.gravcomp = gravcomp.is_none() ? nullptr : model(s, "gravcomp", gravcomp);
+          },
+          nb::arg("gravcomp").none(),
+          "The gravity-compensation model (GravityCompensation's), or None.")
+      .def(
+          "set_motor_log",
+          [](PyScenario &s, nb::handle current) {
+            s.bound.erase("motor current");
+            s.motor_current =
+                current.is_none()
+                    ? nullptr
+                    : output(s, "motor current", exact<Output>("motor current", current), current,
+                             s.nv);
+          },
+          nb::arg("current").none(),
+          "Where to log the full DC motors' currents (steps, nv) [A], or None.")
+      .def(
+          "set_elastic_logs",
+          [](PyScenario &s, nb::handle position, nb::handle velocity) {
+            s.bound.erase("motor position");
+            s.bound.erase("motor velocity");
+            s.motor_position =
+                position.is_none()
+                    ? nullptr
+                    : output(s, "motor position", exact<Output>("motor position", position),
+                             position, s.nv);
+            s.motor_velocity =
+                velocity.is_none()
+                    ? nullptr
+                    : output(s, "motor velocity", exact<Output>("motor velocity", velocity),
+                             velocity, s.nv);
+          },
+          nb::arg("position").none(), nb::arg("velocity").none(),
+          "Where to log the elastic joints' motor angles and velocities (steps, nv) each, or "
+          "None.")
       .def(
           "set_gains",
           [](PyScenario &s, const Input &kp, const Input &kd, const Input &ki,

@@ -2,8 +2,10 @@
 //
 // The loop is ctkit.sim.serial.run specialised to the computed-torque family
 // (ctkit.controllers.computed_torque.CTLike), sliding mode (ctkit.controllers.sliding_mode) and
-// Slotine–Li (ctkit.controllers.adaptive), and the plant without state-dependent effects
-// (ctkit.sim.plant.Plant: ABA, joint friction, a constant disturbance), integrated by
+// Slotine–Li (ctkit.controllers.adaptive), and the plant of ctkit's own terms
+// (ctkit.sim.plant.Plant: ABA, joint friction, joint stops, gravity compensation, a geared drive,
+// DC motors with their currents, series elastic actuators with their motors, a constant
+// disturbance; no user function), integrated by
 // semi-implicit Euler or RK4 with substeps under a zero-order hold. Every operation is written in
 // the order the Python path performs it, so that both round alike (see loop.cpp).
 #pragma once
@@ -14,6 +16,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace ctkit_kernel {
@@ -134,7 +137,30 @@ enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFIN
   X(Vec, phi0, Vec(), "phi at t0 (p)")                                                           \
   X(double, inertia_rate, 0.0, "k [1/s]: Y at q..r + k r")                                       \
   X(bool, project_masses, false, "phi_i <- max(phi_i, 0) where mass_mask_i after each step")    \
-  X(Vec, mass_mask, Vec(), "1 where phi_i is a mass, else 0 (p)")
+  X(Vec, mass_mask, Vec(), "1 where phi_i is a mass, else 0 (p)") \
+  /* the plant's terms (ctkit.sim.plant): joint stops, gravity compensation */                  \
+  X(bool, has_stops, false, "the joint stops (JointStops) push back beyond the limits")          \
+  X(Vec, stop_lower, Vec(), "the stops' lower limits per v coordinate (-inf: no stop) [rad]")    \
+  X(Vec, stop_upper, Vec(), "the stops' upper limits per v coordinate (+inf: no stop) [rad]")    \
+  X(Vec, stop_stiffness, Vec(), "k per v coordinate [N m/rad]")                                  \
+  X(Vec, stop_damping, Vec(), "d per v coordinate [N m s/rad]")                                  \
+  X(bool, has_gravcomp, false, "tau_gc = g_gc(q) on the gravity-compensation model is added")    \
+  /* the actuators (ctkit.sim.plant.Actuation, Motor): the input map and the motors' currents */ \
+  X(bool, has_input_gain, false, "the held net torque is gain u (- tau_D,const), not u")          \
+  X(Vec, input_gain, Vec(), "joint torque per unit input [N m/V] (0: a full DC motor's joint)")   \
+  X(bool, has_motor, false, "full DC motors: the armature currents i are state, tau += N K_m i") \
+  X(Vec, motor_torque_constant, Vec(), "N K_m [N m/A]")                                           \
+  X(Vec, motor_back_emf, Vec(), "N K_b [V s/rad]")                                                \
+  X(Vec, motor_resistance, Vec(), "R [Ohm]")                                                      \
+  X(Vec, motor_inductance, Vec(), "L [H]")                                                       \
+  /* series elastic actuators (ctkit.sim.elastic.ElasticJoints): the motors' state (theta, w) */ \
+  X(bool, has_elastic, false, "elastic joints: the motors' (theta, theta') are state")           \
+  X(Vec, elastic_inertia, Vec(), "B per v coordinate (> 0: that joint is elastic) [kg m^2]")     \
+  X(Vec, elastic_motor_damping, Vec(), "B_m per v coordinate [N m s/rad]")                       \
+  X(Vec, elastic_stiffness, Vec(), "K per v coordinate [N m/rad]")                               \
+  X(Vec, elastic_damping, Vec(), "D per v coordinate [N m s/rad]")                               \
+  X(Vec, elastic_theta0, Vec(), "theta(0) per v coordinate [rad]")                               \
+  X(Vec, elastic_omega0, Vec(), "theta'(0) per v coordinate [rad/s]")
 
 struct LoopState;  // the state a run carries between calls (loop.cpp)
 
@@ -155,6 +181,9 @@ struct Scenario {
   // the models: the plant (the truth), the controller's or null (model-free)
   const Model *plant = nullptr;
   const Model *control = nullptr;
+  // the gravity-compensation model (its bodies the compensated fractions), or null
+  // (set_gravcomp_model)
+  const Model *gravcomp = nullptr;
   // the controller's gains and per-joint conditional integration (set_gains)
   Gain kp, kd, ki;
   Eigen::Array<bool, Eigen::Dynamic, 1> clamp;
@@ -164,6 +193,12 @@ struct Scenario {
   double *phi_log = nullptr;
   // N̂ at the samples for NONLINEAR_TABLE (set_nonlinear_table), (steps, nv) [N·m]
   const double *nonlinear_table = nullptr;
+
+  // the full DC motors' currents at the samples (steps, nv) [A], or null (set_motor_log)
+  double *motor_current = nullptr;
+  // the elastic joints' motor angles and velocities at the samples (steps, nv) each (their
+  // coordinates; the rigid ones' entries are left as they were), or null (set_elastic_logs)
+  double *motor_position = nullptr, *motor_velocity = nullptr;
 
   // the measurement noise w_q (steps, nq), w_v and w_tau (steps, nv), drawn up front, or null
   // (set_noise)
@@ -243,5 +278,9 @@ int model_nq(const Model &model);
 int model_nv(const Model &model);
 /// The joints of ``model``, the universe included (π has 10 (njoints − 1) entries).
 int model_njoints(const Model &model);
+
+/// The (q index, v index) of each single-coordinate joint of ``model`` (nq = nv = 1: revolute,
+/// prismatic), in the model's order: the coordinates that can have a joint stop.
+std::vector<std::pair<int, int>> single_coordinates(const Model &model);
 
 }  // namespace ctkit_kernel

@@ -10,6 +10,10 @@
 //   ctkit.controllers.pid.PIDKernel.advance        ε ← ε + dt ε̇ (clamp, back-calculation)
 //   ctkit.sim.plant.Plant                          q̈ = ABA(q, q̇, u − τ_D,const − τ_f)
 //   ctkit.sim.friction.JointFriction.resisting     τ_f = B q̇ [+ F_c min(max(q̇/v_s, −1), 1)]
+//   ctkit.sim.plant.JointStops.torque              τ_stop = −k δ − d q̇, pushing back only
+//   ctkit.sim.plant.GravityCompensation.torque     τ_gc = g_gc(q) (computeGeneralizedGravity)
+//   ctkit.sim.plant.Plant.input_torque, Motor      gain u − τ_D,const; τ + N K_m i, L di/dt
+//   ctkit.sim.elastic.ElasticJoints                τ + K (θ − q) + D (θ̇ − q̇); B θ̈ + B_m θ̇ + τ_s = u
 //   ctkit.sim.steppers.euler_period / rk4_period   n_sub steps of h = dt / n_sub
 //   ctkit.sensing                                  q~ = r nearbyint(q / r) + b_q + w_q, v~, the
 //                                                  estimators, the command's delay line
@@ -31,6 +35,8 @@
 #include <functional>
 #include <system_error>
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include "kernel.hpp"
 
@@ -121,8 +127,35 @@ struct LoopState {
   int head = 0;
   Vec applied, held;
   Vec input;  // the input applied over the last period, u_{k−1−d} (0 before the run)
+  // the plant's terms: the gravity-compensation model's workspace, the limited coordinates
+  // (q index, v index) of the joint stops and their torque τ_stop (zero elsewhere)
+  std::unique_ptr<Dynamics> gravcomp;
+  std::vector<std::pair<int, int>> stops;
+  Vec stop;
+  // the plant's term state x (the full DC motors' currents i, or the elastic joints' motors
+  // (θ_E, θ̇_E), as ctkit.sim.plant.Plant stacks it), RK4's stages of it and its rates
+  Vec current, x2, x3, x4, d1, d2, d3, d4;
+  std::vector<std::pair<int, int>> elastic;  // the elastic joints' (q index, v index)
   int k = 0;
   explicit LoopState(const Scenario &s) : plant(*s.plant) {
+    if (s.has_gravcomp) gravcomp = std::make_unique<Dynamics>(*s.gravcomp);
+    if (s.has_stops) {  // the single-coordinate joints with a stop (finite limits)
+      for (const auto &[iq, iv] : single_coordinates(*s.plant))
+        if (std::isfinite(s.stop_lower[iv])) stops.emplace_back(iq, iv);
+      stop.setZero(s.nv);
+    }
+    if (s.has_motor)  // i(0) = 0 (Motor.initial_state)
+      for (Vec *x : {&current, &x2, &x3, &x4, &d1, &d2, &d3, &d4}) x->setZero(s.nv);
+    if (s.has_elastic) {  // x(0) = (θ(0), θ̇(0)) on the elastic joints (ElasticJoints.x0)
+      for (const auto &[iq, iv] : single_coordinates(*s.plant))
+        if (s.elastic_inertia[iv] > 0.0) elastic.emplace_back(iq, iv);
+      const Eigen::Index n = static_cast<Eigen::Index>(elastic.size());
+      for (Vec *x : {&current, &x2, &x3, &x4, &d1, &d2, &d3, &d4}) x->setZero(2 * n);
+      for (Eigen::Index e = 0; e < n; ++e) {
+        current[e] = s.elastic_theta0[elastic[e].second];
+        current[n + e] = s.elastic_omega0[elastic[e].second];
+      }
+    }
     if (s.control == s.plant) {
       control = &plant;
     } else if (s.control != nullptr) {
@@ -170,58 +203,174 @@ void plus(const Scenario &s, Dynamics &plant, const Vec &q, const Vec &d, Vec &o
     pinocchio::integrate(*plant.model, q, d, out);
 }
 
-/// The plant's acceleration ABA(q, q̇, τ − τ_f) under the held net torque τ, with the friction
-/// τ_f = B q̇ + F_c sat(q̇/v_s), sat(x) = min(max(x, −1), 1), in JointFriction.resisting's order
-/// (elementwise products, a quotient and min/max: the same roundings as numpy's).
-const Vec &acceleration(const Scenario &s, LoopState &st, const Vec &q, const Vec &v,
-                        const Vec &tau) {
-  if (!s.has_friction) return st.plant.aba(q, v, tau);
-  if (!s.has_coulomb) {
-    st.tau_net = tau - s.friction.cwiseProduct(v);
-    return st.plant.aba(q, v, st.tau_net);
+/// The joint stops' τ_stop(q, q̇) into st.stop (JointStops.torque, each limited coordinate one
+/// scalar expression in numpy's order; exactly zero elsewhere):
+///   δ = q − q_upper if > 0, else q − q_lower if < 0, else 0;  p = −k δ − d q̇;
+///   τ_stop = min(p, 0) if δ > 0, max(p, 0) if δ < 0, else 0 (push back only).
+void stop_torque(const Scenario &s, LoopState &st, const Vec &q, const Vec &v) {
+  for (const auto &[iq, iv] : st.stops) {
+    const double x = q[iq], above = x - s.stop_upper[iv], below = x - s.stop_lower[iv];
+    const double delta = above > 0.0 ? above : (below < 0.0 ? below : 0.0);
+    const double push = -s.stop_stiffness[iv] * delta - s.stop_damping[iv] * v[iv];
+    // numpy's minimum and maximum: NaN propagates (std::min(NaN, 0) returns its first argument)
+    st.stop[iv] = delta > 0.0 ? std::min(push, 0.0) : (delta < 0.0 ? std::max(push, 0.0) : 0.0);
   }
-  for (Eigen::Index i = 0; i < v.size(); ++i) {
-    const double x = v[i] / s.velocity_scale[i];
-    // numpy's maximum and minimum: NaN propagates (std::max(NaN, -1) returns its first argument)
-    st.band[i] = std::isnan(x) ? x : std::min(std::max(x, -1.0), 1.0);
-  }
-  st.tau_net = tau - (s.friction.cwiseProduct(v) + s.coulomb.cwiseProduct(st.band));
-  return st.plant.aba(q, v, st.tau_net);
 }
 
-/// (q, v) one control period on under the held net torque ``tau``.
-void period(const Scenario &s, LoopState &st, const Vec &tau) {
+/// τ_s = K (θ − q) + D (θ̇ − q̇) of the elastic joint at v coordinate ``iv``
+/// (ElasticJoints.spring_torque; its ``apply`` forms the same sum as a matrix product, which
+/// rounds in another order: the two agree to round-off).
+double spring(const Scenario &s, int iv, double theta, double omega, double q, double v) {
+  return s.elastic_stiffness[iv] * (theta - q) + s.elastic_damping[iv] * (omega - v);
+}
+
+/// The plant's acceleration ABA(q, q̇, τ + f_x − τ_f + τ_stop + τ_gc) under the held net torque
+/// τ and the actuator's state ``x`` (null: none), the terms added in the order of RunSpec.terms
+/// (ctkit.sim.plant._chain), each as its ``apply``:
+///   motor     τ + N K_m i (Motor.apply), or the springs τ + τ_s (ElasticJoints.apply);
+///   friction  τ_f = B q̇ + F_c sat(q̇/v_s), sat(x) = min(max(x, −1), 1) (JointFriction.resisting:
+///             elementwise products, a quotient and min/max: the same roundings as numpy's);
+///   stops     τ + τ_stop(q, q̇) (JointStops.apply);
+///   gravcomp  τ + g_gc(q) on the compensation model (GravityCompensation.apply).
+const Vec &acceleration(const Scenario &s, LoopState &st, const Vec &q, const Vec &v,
+                        const Vec &tau, const Vec *current = nullptr) {
+  const Vec *net = &tau;
+  if (current != nullptr && s.has_motor) {
+    st.tau_net = *net + s.motor_torque_constant.cwiseProduct(*current);
+    net = &st.tau_net;
+  } else if (current != nullptr) {  // the springs: τ + τ_s on the elastic joints
+    const Vec &x = *current;
+    const Eigen::Index n = static_cast<Eigen::Index>(st.elastic.size());
+    st.tau_net = *net;
+    for (Eigen::Index e = 0; e < n; ++e) {
+      const auto [iq, iv] = st.elastic[e];
+      st.tau_net[iv] = st.tau_net[iv] + spring(s, iv, x[e], x[n + e], q[iq], v[iv]);
+    }
+    net = &st.tau_net;
+  }
+  if (s.has_friction) {
+    if (!s.has_coulomb) {
+      st.tau_net = *net - s.friction.cwiseProduct(v);
+    } else {
+      for (Eigen::Index i = 0; i < v.size(); ++i) {
+        const double x = v[i] / s.velocity_scale[i];
+        // numpy's maximum and minimum: NaN propagates (std::max(NaN, -1) returns its first)
+        st.band[i] = std::isnan(x) ? x : std::min(std::max(x, -1.0), 1.0);
+      }
+      st.tau_net = *net - (s.friction.cwiseProduct(v) + s.coulomb.cwiseProduct(st.band));
+    }
+    net = &st.tau_net;
+  }
+  if (s.has_stops) {
+    stop_torque(s, st, q, v);
+    st.tau_net = *net + st.stop;
+    net = &st.tau_net;
+  }
+  if (s.has_gravcomp) {
+    st.tau_net = *net + st.gravcomp->gravity(q);
+    net = &st.tau_net;
+  }
+  return st.plant.aba(q, v, *net);
+}
+
+/// ẋ under the held input u, into ``out``: the motors' di/dt = (u − R i − N K_b q̇) / L
+/// (Motor.rate), or the elastic joints' (θ̇, (τ_m − B_m θ̇ − τ_s) / B) (ElasticJoints.rate, whose
+/// matrix product rounds in another order).
+void state_rate(const Scenario &s, const LoopState &st, const Vec &q, const Vec &v, const Vec &x,
+                const Vec &u, Vec &out) {
+  if (s.has_motor) {
+    out = ((u - s.motor_resistance.cwiseProduct(x)) - s.motor_back_emf.cwiseProduct(v))
+              .cwiseQuotient(s.motor_inductance);
+    return;
+  }
+  const Eigen::Index n = static_cast<Eigen::Index>(st.elastic.size());
+  for (Eigen::Index e = 0; e < n; ++e) {
+    const auto [iq, iv] = st.elastic[e];
+    const double omega = x[n + e];
+    out[e] = omega;
+    out[n + e] = (u[iv] - s.elastic_motor_damping[iv] * omega -
+                  spring(s, iv, x[e], omega, q[iq], v[iv])) /
+                 s.elastic_inertia[iv];
+  }
+}
+
+/// x after one semi-implicit Euler step of h under the held input u, with the step's new q, q̇:
+/// the motors' backward Euler i ← (L i + h (u − N K_b q̇)) / (L + h R) (Motor.euler_state), or
+/// the elastic joints' symplectic kick at q_n = q − h q̇ and drift (ElasticJoints.euler_state):
+///   θ̇ ← (B θ̇ + h (τ_m − K (θ − q_n) + D q̇)) / (B + h (B_m + D)),  θ ← θ + h θ̇.
+void euler_state(const Scenario &s, LoopState &st, const Vec &q, const Vec &v, const Vec &u,
+                 double h) {
+  Vec &x = st.current;
+  if (s.has_motor) {
+    x = (s.motor_inductance.cwiseProduct(x) + h * (u - s.motor_back_emf.cwiseProduct(v)))
+            .cwiseQuotient(s.motor_inductance + h * s.motor_resistance);
+    return;
+  }
+  const Eigen::Index n = static_cast<Eigen::Index>(st.elastic.size());
+  for (Eigen::Index e = 0; e < n; ++e) {
+    const auto [iq, iv] = st.elastic[e];
+    const double B = s.elastic_inertia[iv], K = s.elastic_stiffness[iv];
+    const double D = s.elastic_damping[iv], ve = v[iv];
+    const double before = q[iq] - h * ve;
+    const double omega = (B * x[n + e] + h * (u[iv] - K * (x[e] - before) + D * ve)) /
+                         (B + h * (s.elastic_motor_damping[iv] + D));
+    x[e] = x[e] + h * omega;
+    x[n + e] = omega;
+  }
+}
+
+/// (q, v) one control period on under the held net torque ``tau`` and the held input ``u`` (a
+/// DC motor's voltage): ctkit.sim.steppers.euler_period and rk4_period, with the motors'
+/// currents as the state x when the plant has them (Euler: x after (q, v) by backward Euler,
+/// i ← (L i + h (u − N K_b q̇)) / (L + h R), Motor.euler_state; RK4: x with the four stages).
+void period(const Scenario &s, LoopState &st, const Vec &tau, const Vec &u) {
   const int n = s.n_sub;
   const double h = s.dt / n;
   Vec &q = st.q, &v = st.v;
+  const Vec *x = s.has_motor || s.has_elastic ? &st.current : nullptr;
   if (!s.rk4) {
     for (int i = 0; i < n; ++i) {
-      v = v + h * acceleration(s, st, q, v, tau);
+      v = v + h * acceleration(s, st, q, v, tau, x);
       st.step = h * v;
       plus(s, st.plant, q, st.step, st.q_next);
       q.swap(st.q_next);
+      if (x != nullptr) euler_state(s, st, q, v, u, h);
     }
     return;
   }
   const double half = 0.5 * h, sixth = h / 6.0;
   for (int i = 0; i < n; ++i) {
-    st.a1 = acceleration(s, st, q, v, tau);
+    st.a1 = acceleration(s, st, q, v, tau, x);
+    if (x != nullptr) {
+      state_rate(s, st, q, v, st.current, u, st.d1);
+      st.x2 = st.current + half * st.d1;
+    }
     st.v2 = v + half * st.a1;
     st.step = half * v;
     plus(s, st.plant, q, st.step, st.q_stage);
-    st.a2 = acceleration(s, st, st.q_stage, st.v2, tau);
+    st.a2 = acceleration(s, st, st.q_stage, st.v2, tau, x ? &st.x2 : nullptr);
+    if (x != nullptr) {
+      state_rate(s, st, st.q_stage, st.v2, st.x2, u, st.d2);
+      st.x3 = st.current + half * st.d2;
+    }
     st.v3 = v + half * st.a2;
     st.step = half * st.v2;
     plus(s, st.plant, q, st.step, st.q_stage);
-    st.a3 = acceleration(s, st, st.q_stage, st.v3, tau);
+    st.a3 = acceleration(s, st, st.q_stage, st.v3, tau, x ? &st.x3 : nullptr);
+    if (x != nullptr) {
+      state_rate(s, st, st.q_stage, st.v3, st.x3, u, st.d3);
+      st.x4 = st.current + h * st.d3;
+    }
     st.v4 = v + h * st.a3;
     st.step = h * st.v3;
     plus(s, st.plant, q, st.step, st.q_stage);
-    st.a4 = acceleration(s, st, st.q_stage, st.v4, tau);
+    st.a4 = acceleration(s, st, st.q_stage, st.v4, tau, x ? &st.x4 : nullptr);
+    if (x != nullptr) state_rate(s, st, st.q_stage, st.v4, st.x4, u, st.d4);
     st.step = sixth * (v + 2.0 * (st.v2 + st.v3) + st.v4);
     plus(s, st.plant, q, st.step, st.q_next);
     q.swap(st.q_next);
     v = v + sixth * (st.a1 + 2.0 * (st.a2 + st.a3) + st.a4);
+    if (x != nullptr) st.current = st.current + sixth * (st.d1 + 2.0 * (st.d2 + st.d3) + st.d4);
   }
 }
 
@@ -534,6 +683,15 @@ void loop(Scenario &s, int until) {
     const std::ptrdiff_t at = static_cast<std::ptrdiff_t>(k) * nv;
     OutMap(s.q_log + static_cast<std::ptrdiff_t>(k) * nq, nq) = st.q;
     OutMap(s.v_log + at, nv) = st.v;
+    if (s.has_motor) OutMap(s.motor_current + at, nv) = st.current;
+    if (s.has_elastic) {
+      const size_t n = st.elastic.size();
+      for (size_t e = 0; e < n; ++e) {
+        s.motor_position[at + st.elastic[e].second] = st.current[static_cast<Eigen::Index>(e)];
+        s.motor_velocity[at + st.elastic[e].second] =
+            st.current[static_cast<Eigen::Index>(n + e)];
+      }
+    }
     if (k > 0) {  // the state the last period reached, checked before anything uses it
       const double size = st.q.squaredNorm() + st.v.squaredNorm();
       if (!(size < s.max_state_sq)) {
@@ -592,11 +750,17 @@ void loop(Scenario &s, int until) {
       advance(s, st);
     const Vec &u = delayed(s, st, true);
     if (s.has_torque_reading) st.input = u;
-    if (s.has_constant) {  // (into its own vector: acceleration() writes st.tau_net)
+    // the held net torque (Plant.input_torque): gain u − τ_D,const, into its own vector
+    // (acceleration() writes st.tau_net)
+    if (s.has_input_gain) {
+      st.held = s.input_gain.cwiseProduct(u);
+      if (s.has_constant) st.held = st.held - s.constant;
+      period(s, st, st.held, u);
+    } else if (s.has_constant) {
       st.held = u - s.constant;
-      period(s, st, st.held);
+      period(s, st, st.held, u);
     } else {
-      period(s, st, u);
+      period(s, st, u, u);
     }
   }
 }

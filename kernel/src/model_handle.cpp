@@ -33,4 +33,12 @@ int model_nq(const Model &model) { return model.nq; }
 int model_nv(const Model &model) { return model.nv; }
 int model_njoints(const Model &model) { return model.njoints; }
 
+std::vector<std::pair<int, int>> single_coordinates(const Model &model) {
+  std::vector<std::pair<int, int>> out;
+  for (size_t j = 1; j < model.joints.size(); ++j)
+    if (model.joints[j].nq() == 1 && model.joints[j].nv() == 1)
+      out.emplace_back(model.joints[j].idx_q(), model.joints[j].idx_v());
+  return out;
+}
+
 }  // namespace ctkit_kernel

@@ -80,6 +80,26 @@ class ScenarioFields(TypedDict):
     inertia_rate: float
     project_masses: bool
     mass_mask: NDArray[np.float64]
+    has_stops: bool
+    stop_lower: NDArray[np.float64]
+    stop_upper: NDArray[np.float64]
+    stop_stiffness: NDArray[np.float64]
+    stop_damping: NDArray[np.float64]
+    has_gravcomp: bool
+    has_input_gain: bool
+    input_gain: NDArray[np.float64]
+    has_motor: bool
+    motor_torque_constant: NDArray[np.float64]
+    motor_back_emf: NDArray[np.float64]
+    motor_resistance: NDArray[np.float64]
+    motor_inductance: NDArray[np.float64]
+    has_elastic: bool
+    elastic_inertia: NDArray[np.float64]
+    elastic_motor_damping: NDArray[np.float64]
+    elastic_stiffness: NDArray[np.float64]
+    elastic_damping: NDArray[np.float64]
+    elastic_theta0: NDArray[np.float64]
+    elastic_omega0: NDArray[np.float64]
 
 class Scenario:
     """One scenario; its plain fields (:class:`ScenarioFields`) are read-write attributes."""
@@ -98,6 +118,11 @@ class Scenario:
     def adaptive_state(self) -> NDArray[np.float64]: ...
     def __init__(self) -> None: ...
     def set_models(self, plant: object, control: object | None) -> None: ...
+    def set_gravcomp_model(self, gravcomp: object | None) -> None: ...
+    def set_motor_log(self, current: NDArray[np.float64] | None) -> None: ...
+    def set_elastic_logs(
+        self, position: NDArray[np.float64] | None, velocity: NDArray[np.float64] | None
+    ) -> None: ...
     def set_gains(
         self,
         kp: NDArray[np.float64],
