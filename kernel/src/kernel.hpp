@@ -160,7 +160,18 @@ enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFIN
   X(Vec, elastic_stiffness, Vec(), "K per v coordinate [N m/rad]")                               \
   X(Vec, elastic_damping, Vec(), "D per v coordinate [N m s/rad]")                               \
   X(Vec, elastic_theta0, Vec(), "theta(0) per v coordinate [rad]")                               \
-  X(Vec, elastic_omega0, Vec(), "theta'(0) per v coordinate [rad/s]")
+  X(Vec, elastic_omega0, Vec(), "theta'(0) per v coordinate [rad/s]")                              \
+  /* observers, tabulated disturbances (ctkit.controllers.observers; branch kernel-observers) */ \
+  /* ---- */                                                                                       \
+  /* the task-space family (ctkit.controllers.cartesian etc., branch kernel-task) */               \
+  /* ---- */                                                                                       \
+  /* the contact plane and force sensing (ctkit.taskspace.contact, branch kernel-contact) */       \
+  /* ---- */                                                                                       \
+  /* the joint torque loop (ctkit.controllers.torque_loop, branch kernel-torque-loop) */           \
+  /* ---- */                                                                                       \
+  /* the benchmark (branch kernel-bench) */                                                        \
+  /* ---- */                                                                                       \
+  /* the end of the fields */
 
 struct LoopState;  // the state a run carries between calls (loop.cpp)
 

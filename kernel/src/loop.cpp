@@ -136,6 +136,14 @@ struct LoopState {
   // (θ_E, θ̇_E), as ctkit.sim.plant.Plant stacks it), RK4's stages of it and its rates
   Vec current, x2, x3, x4, d1, d2, d3, d4;
   std::vector<std::pair<int, int>> elastic;  // the elastic joints' (q index, v index)
+  // kernel-observers: its state (declared here, set up at the end of the constructor)
+  // ----
+  // kernel-task: its state (declared here, set up at the end of the constructor)
+  // ----
+  // kernel-contact: its state (declared here, set up at the end of the constructor)
+  // ----
+  // kernel-torque-loop: its state (declared here, set up at the end of the constructor)
+  // ----
   int k = 0;
   explicit LoopState(const Scenario &s) : plant(*s.plant) {
     if (s.has_gravcomp) gravcomp = std::make_unique<Dynamics>(*s.gravcomp);
@@ -187,6 +195,14 @@ struct LoopState {
     applied.setZero(s.nv);
     held.setZero(s.nv);
     input.setZero(s.nv);
+    // kernel-observers: its set-up
+    // ----
+    // kernel-task: its set-up
+    // ----
+    // kernel-contact: its set-up
+    // ----
+    // kernel-torque-loop: its set-up
+    // ----
   }
 };
 

@@ -100,6 +100,16 @@ class ScenarioFields(TypedDict):
     elastic_damping: NDArray[np.float64]
     elastic_theta0: NDArray[np.float64]
     elastic_omega0: NDArray[np.float64]
+    # observers (branch kernel-observers)
+    # ----
+    # task space (branch kernel-task)
+    # ----
+    # contact (branch kernel-contact)
+    # ----
+    # torque loop (branch kernel-torque-loop)
+    # ----
+    # benchmark (branch kernel-bench)
+    # ----
 
 class Scenario:
     """One scenario; its plain fields (:class:`ScenarioFields`) are read-write attributes."""
