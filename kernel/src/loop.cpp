@@ -136,6 +136,10 @@ struct LoopState {
   // (θ_E, θ̇_E), as ctkit.sim.plant.Plant stacks it), RK4's stages of it and its rates
   Vec current, x2, x3, x4, d1, d2, d3, d4;
   std::vector<std::pair<int, int>> elastic;  // the elastic joints' (q index, v index)
+  // the force sensor's reading F [N] (world axes) at the current sample, as the controller reads
+  // it (zero without a contact): written by the contact plane's code (branch kernel-contact)
+  // before the law is computed, read by the force-sensing laws (kernel-task, kernel-contact)
+  Eigen::Vector3d force_reading = Eigen::Vector3d::Zero();
   // kernel-observers: its state (declared here, set up at the end of the constructor)
   // ----
   // kernel-task: its state (declared here, set up at the end of the constructor)
