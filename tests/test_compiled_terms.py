@@ -24,7 +24,12 @@ import pytest
 import ctkit
 from ctkit.actuators import DCMotor, GearedDrive, SeriesElasticActuator
 from ctkit.controllers import ComputedTorque, Controller, CTLike, JointPID
-from ctkit.exceptions import JointLimitWarning, SimulationDivergedError, SimulationError
+from ctkit.exceptions import (
+    InvalidParameterError,
+    JointLimitWarning,
+    SimulationDivergedError,
+    SimulationError,
+)
 from ctkit.sim import compiled
 from ctkit.sim.spec import RunOptions, build_spec
 from ctkit.trajectory import SetPoint, Sinusoid
@@ -666,3 +671,18 @@ def test_the_extension_refuses_an_elastic_multi_coordinate_joint() -> None:
     s.set_elastic_logs(np.zeros((s.steps, 6)), np.zeros((s.steps, 6)))
     with pytest.raises(ValueError, match=f"elastic joint at v coordinate {continuous.idx_v}"):
         core.run([s], 2, 1)
+
+
+def test_a_motor_asking_for_too_many_rk4_substeps_is_refused_on_both_paths(
+    lab: ctkit.RobotModel,
+) -> None:
+    """L/R = 1e-12 s at dt = 1 ms asks for 1e9 RK4 substeps a period: both paths refuse the run,
+    serial and batch (the kernel's batch would otherwise run for hours), naming the fix."""
+    reference, actuator = SetPoint(lab.home()), motor(inductance=1e-12)
+    for mode in ("python", "compiled"):
+        with compiled.engine(mode):  # type: ignore[arg-type]
+            with pytest.raises(InvalidParameterError, match="reduced"):
+                ctkit.simulate(lab, voltage_pd(lab), reference, 0.01, actuator=actuator)
+            controllers = [voltage_pd(lab) for _ in range(2)]
+            with pytest.raises(InvalidParameterError, match="reduced"):
+                ctkit.simulate_batch(lab, controllers, reference, 0.01, actuator=actuator)

@@ -94,7 +94,7 @@ from ctkit.sim.joint_torque import JointTorqueSensor
 from ctkit.sim.logs import Trace
 from ctkit.sim.plant import GravityCompensation, JointStops, Motor
 from ctkit.sim.progress import ProgressBar
-from ctkit.sim.spec import RunSpec
+from ctkit.sim.spec import RunSpec, check_substeps
 from ctkit.sim.terms import Batch, stack_terms
 
 if TYPE_CHECKING:  # the extension's stub (kernel/src/ctkit_kernel/_core.pyi): mypy checks the
@@ -892,7 +892,11 @@ def _substeps(spec: RunSpec) -> int:
     """
     if spec.integrator != "rk4":
         return spec.n_sub
-    return max([spec.n_sub, *(term.rk4_substeps(spec.dt) for term in spec.terms if term.has_state)])
+    n = max([spec.n_sub, *(term.rk4_substeps(spec.dt) for term in spec.terms if term.has_state)])
+    if n > spec.n_sub:  # a term's state (a DC motor's L/R) sets the step: refused as the
+        # Python stepper refuses it (make_stepper), not left to run forever
+        check_substeps(n, "actuator", "a DCMotor with L/R this small (try .reduced())", spec.dt)
+    return n
 
 
 def _gravcomp_model(spec: RunSpec) -> pin.Model | None:
