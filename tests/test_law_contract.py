@@ -29,9 +29,11 @@ from ctkit.controllers import (
     FeedforwardPD,
     IndependentJointFeedforward,
     JointPID,
+    MomentumObserver,
     PDGravity,
 )
 from ctkit.controllers.computed_torque import SIGNALS, CTLaw, CTState, plain_law_reason
+from ctkit.controllers.observers import ObserverLaw
 from ctkit.exceptions import ShapeError
 from ctkit.sim import compiled
 from ctkit.sim.batched_computed_torque import BATCH, batchable
@@ -123,6 +125,8 @@ def same(a: object, b: object) -> bool:
         return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b, strict=True))
     if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
         return np.shape(a) == np.shape(b) and np.array_equal(a, b)  # type: ignore[arg-type]
+    if isinstance(a, ObserverLaw) and isinstance(b, ObserverLaw):  # (field by field)
+        return all(same(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a))
     if isinstance(a, ctkit.ModelEstimate) and isinstance(b, ctkit.ModelEstimate):
         factors = ("inertia", "coriolis", "gravity_scale")
         return a.model is b.model and all(getattr(a, f) == getattr(b, f) for f in factors)
@@ -139,8 +143,7 @@ def recorded(spec: Any, law: CTLaw) -> dict[str, Any]:
 # field of CTLaw must change what fill_scenario gives the kernel.
 NOT_READ_BY_THE_KERNEL = {
     "nv": "the plant's nv (build_spec requires the controller's to equal it)",
-    "observer": "the gate: 'the controller has an observer'",
-    "compensate": "an observer's (the gate refuses observers)",
+    "observer": "the gate: observer_law_reason (its class, methods, model); read as observation",
     "signals": "the gate: 'the controller logs other signals'",
     "pending": "_scenario: a law still pending is left to Python",
     "times": "_scenario: a table at other instants than the run's is left to Python",
@@ -176,6 +179,7 @@ def test_every_field_of_the_law_reaches_the_kernel_or_is_stopped(lab: ctkit.Robo
         "torque_limit": None,
         "observer": DisturbanceEstimator(5.0, 2),
         "compensate": not law.compensate,
+        "observation": ObserverLaw("estimator", np.full(2, 5.0), None),
         "signals": (*SIGNALS, "tau_hat"),
         "pending": ("inertia",),
     }
@@ -194,7 +198,7 @@ def test_every_field_of_the_law_reaches_the_kernel_or_is_stopped(lab: ctkit.Robo
 @pytest.mark.parametrize(
     ("make", "why"),
     [
-        (lambda m: DecoupledCT(m, 100, 20, estimator_gain=5.0), "observer"),
+        (lambda m: CTLike(m, 100, 20, observer=MyEstimator(5.0, 2)), "observer"),
         (lambda m: CTLike(m, 100, 20, nonlinear=lambda ref: np.zeros(2)), "nonlinear term"),
     ],
 )
@@ -205,6 +209,62 @@ def test_the_gate_stops_what_the_kernel_does_not_read(
         reason = plain_law_reason(make(lab), path)
         assert reason is not None
         assert why in reason or "not one of the classes" in reason
+
+
+class MyEstimator(DisturbanceEstimator):
+    """A user's subclass of an observer: the kernel does not compute it, nor the batch."""
+
+
+# Every parameter of the observers' constructors: (the base's arguments, another value of this one)
+OBSERVER_OPTIONS: dict[type, dict[str, tuple[dict[str, Any], dict[str, Any]]]] = {
+    DisturbanceEstimator: {
+        "gain": ({"gain": 5.0, "nv": 2}, {"gain": [5.0, 6.0]}),
+        "nv": ({"gain": 5.0, "nv": 2}, {"nv": 3}),
+    },
+    MomentumObserver: {
+        "model": ({"model": "lab", "gain": 5.0}, {"model": "scaled"}),
+        "gain": ({"model": "lab", "gain": 5.0}, {"gain": 6.0}),
+    },
+}
+
+
+def _observer(lab: ctkit.RobotModel, kind: type, keywords: dict[str, Any]) -> Any:
+    models = {"lab": lab, "scaled": ctkit.ModelEstimate(lab, 0.5, 0.5, 2.0)}
+    if "model" in keywords:
+        keywords = {**keywords, "model": models[keywords["model"]]}
+    return kind(**keywords)
+
+
+def test_every_option_of_the_observers_shows_in_their_law(lab: ctkit.RobotModel) -> None:
+    """A new option of an observer must be part of ObserverLaw (its law the kernel reads)."""
+    for kind, options in OBSERVER_OPTIONS.items():
+        assert set(inspect.signature(kind.__init__).parameters) - {"self"} == set(options), (
+            f"a new {kind.__name__} option: make it part of its law() and give it a case here"
+        )
+        for name, (base, change) in options.items():
+            a = _observer(lab, kind, base).law()
+            b = _observer(lab, kind, {**base, **change}).law()
+            assert not all(
+                same(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a)
+            ), f"{kind.__name__}'s {name} does not show in its law"
+
+
+def test_every_field_of_the_observer_law_reaches_the_kernel(lab: ctkit.RobotModel) -> None:
+    controller = CTLike(lab, 100, 20, observer=MomentumObserver(lab, 5.0))
+    spec = spec_of(lab, controller)
+    law = controller.law()
+    assert law.observation is not None
+    base = recorded(spec, law)
+    other = {
+        "kind": "estimator",
+        "gain": np.full(2, 6.0),
+        "model": ctkit.ModelEstimate(lab, 0.5, 0.25, 2.0),
+    }
+    assert set(other) == {f.name for f in dataclasses.fields(ObserverLaw)}
+    for name, value in other.items():
+        observation = dataclasses.replace(law.observation, **{name: value})
+        changed = recorded(spec, dataclasses.replace(law, observation=observation))
+        assert not all(same(changed.get(k), base[k]) for k in base), name
 
 
 def test_a_prepared_law_at_other_instants_is_left_to_python(lab: ctkit.RobotModel) -> None:
@@ -391,6 +451,7 @@ BATCH_HANDLING = {
     "torque_limit": "gate: 'own torque limit'",
     "observer": "gate: 'observer'",
     "compensate": "gate: an observer's",
+    "observation": "gate: 'observer' (BATCH computes no observer)",
     "signals": "gate: 'other signals'",
     "pending": "gate: neither of BATCH's classes prepares anything",
 }

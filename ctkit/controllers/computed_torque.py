@@ -58,7 +58,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from ctkit._validation import FloatArray, as_float_array, as_vector
 from ctkit.controllers.base import Controller, RunContext
-from ctkit.controllers.observers import DisturbanceEstimator, Observer
+from ctkit.controllers.observers import (
+    DisturbanceEstimator,
+    MomentumObserver,
+    Observer,
+    ObserverLaw,
+)
 from ctkit.controllers.outer_loop import AntiWindup, PIDOuterLoop
 from ctkit.controllers.pid import PIDKernel
 from ctkit.exceptions import InvalidParameterError, ShapeError
@@ -122,6 +127,8 @@ class CTLaw:
         torque_limit: the controller's own output limit ``(nv,)`` [N·m], or ``None``.
         observer: the disturbance observer (τ̂), or ``None``.
         compensate: τ̂ is added (``False``: only logged).
+        observation: the observer's law (:meth:`Observer.law`: its kind, gains and model), or
+            ``None`` (no observer, or one of the user's own class, which the gate names).
         signals: the signals the controller logs.
         pending: what ``prepare`` has yet to compute (``"inertia"``, ``"table"``); empty once
             the law is whole.
@@ -145,6 +152,7 @@ class CTLaw:
     torque_limit: FloatArray | None
     observer: Observer | None
     compensate: bool
+    observation: ObserverLaw | None
     signals: tuple[str, ...]
     pending: tuple[str, ...]
 
@@ -205,12 +213,14 @@ class LawPath:
         scaled_estimate: it computes on a :class:`~ctkit.ModelEstimate` whose terms the law
             uses are scaled by one common factor (``False``: only on an exact one).
         torque_limit: it applies the controller's own torque limit.
+        observers: it computes the observers :data:`OBSERVERS` (their :class:`ObserverLaw`).
     """
 
     name: str
     classes: tuple[type[CTLike], ...]
     scaled_estimate: bool
     torque_limit: bool
+    observers: bool = False
 
 
 class CTLike(Controller):
@@ -498,6 +508,7 @@ class CTLike(Controller):
             torque_limit=None if self.torque_limit is None else _frozen(self.torque_limit),
             observer=self.observer,
             compensate=self.compensate,
+            observation=None if self.observer is None else self.observer.law(),
             signals=tuple(self.signal_names),
             pending=pending,
         )
@@ -918,8 +929,9 @@ def plain_law_reason(controller: object, path: LawPath) -> str | None:
     The one gate of the fast paths (the compiled kernel, the batched family), read before
     ``prepare``: an exact class of ``path``'s, no method replaced (on the controller, its outer
     loop, its PID kernel or its model), a plain :class:`~ctkit.ModelEstimate` (exact, or scaled
-    as ``path`` allows), no observer, the signals :data:`SIGNALS`, no untabulated nonlinear
-    function, and a torque limit only where ``path`` applies one.
+    as ``path`` allows), an observer only where ``path`` computes one
+    (:func:`observer_law_reason`), the signals :data:`SIGNALS` (and the observer's), no
+    untabulated nonlinear function, and a torque limit only where ``path`` applies one.
 
     Args:
         controller: any controller.
@@ -946,13 +958,48 @@ def plain_law_reason(controller: object, path: LawPath) -> str | None:
     if estimate is not None and not path.scaled_estimate and not estimate.is_exact:
         return "a term-scaled (or subclassed) ModelEstimate"
     if law.observer is not None:
-        return "the controller has an observer"
-    if law.signals != SIGNALS:
+        if not path.observers:
+            return "the controller has an observer"
+        reason = observer_law_reason(law.observer, path.name)
+        if reason is not None:
+            return reason
+    observed = () if law.observer is None else type(law.observer).signal_names
+    if law.signals != SIGNALS + observed:
         return "the controller logs other signals"
     if law.nonlinear == "function":
         return "the controller's nonlinear term is a function of the reference it does not tabulate"
     if law.torque_limit is not None and not path.torque_limit:
         return f"the controller's own torque limit (which {path.name} does not apply)"
+    return None
+
+
+OBSERVERS: tuple[type[Observer], ...] = (DisturbanceEstimator, MomentumObserver)
+"""The observers whose exact instances compute :meth:`Observer.law` as such."""
+
+
+def observer_law_reason(observer: Observer, path_name: str) -> str | None:
+    """Why ``path_name`` does not compute ``observer``'s law (``None``: it does).
+
+    An exact class of :data:`OBSERVERS` (a subclass, or an observer of the user's own class, is
+    the user's Python code), no method replaced, and a momentum observer's model a plain
+    :class:`~ctkit.ModelEstimate` (any factors) or a RobotModel.
+
+    Args:
+        observer: the controller's observer.
+        path_name: the path, for the message (``"the compiled kernel"``).
+    """
+    kind = type(observer)
+    if kind not in OBSERVERS:
+        return (
+            f"the observer {kind.__name__} (a class of the user's own, which {path_name} does "
+            f"not compute; DisturbanceEstimator and MomentumObserver are computed as such)"
+        )
+    if replaced_methods(observer):
+        return f"a method of the observer {kind.__name__} was replaced"
+    law = observer.law()
+    model = None if law is None else law.model
+    if model is not None and (type(model) is not ModelEstimate or replaced_methods(model)):
+        return f"the observer's model {type(model).__name__} (a subclass, or a method replaced)"
     return None
 
 

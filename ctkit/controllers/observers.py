@@ -18,13 +18,50 @@ Two observers are provided:
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, as_vector
 from ctkit.exceptions import InvalidParameterError
-from ctkit.identification.estimate import DynamicsModel, as_estimate
+from ctkit.identification.estimate import DynamicsModel, ModelEstimate, as_estimate
+
+ObserverKind = Literal["estimator", "momentum"]
+"""The observers the fast paths compute (see :class:`ObserverLaw`)."""
+
+
+@dataclass(frozen=True, slots=True)
+class ObserverLaw:
+    """An observer's whole law, as data: what the compiled kernel computes it from.
+
+    * ``"estimator"`` (:class:`DisturbanceEstimator`): ŵ = l (q̇_calc − q̇), q̇_calc(0) = q̇(0),
+      q̇_calc ← q̇_calc + dt·q̈_calc after each sample;
+    * ``"momentum"`` (:class:`MomentumObserver`): τ̂_D = −r, r = K_O (M̂(q) q̇ − p(0) − ∫),
+      p(0) = M̂(q0) q̇0, ∫ ← ∫ + dt (τ + Ĉᵀ(q, q̇) q̇ − ĝ(q) + r) under the applied τ, on
+      :attr:`model` (M̂ = α_M M, Ĉ = α_C C, ĝ = α_g g).
+
+    Produced by :meth:`Observer.law`; carried by the CT-like law
+    (:attr:`ctkit.controllers.computed_torque.CTLaw.observation`), whose gate
+    (:func:`~ctkit.controllers.computed_torque.observer_law_reason`) admits the exact classes.
+
+    Attributes:
+        kind: which observer.
+        gain: l [N·m·s/rad] (estimator) or K_O [1/s] (momentum), ``(nv,)`` (read-only).
+        model: the momentum observer's own model (``None`` for the estimator).
+    """
+
+    kind: ObserverKind
+    gain: FloatArray
+    model: ModelEstimate | None
+
+
+def _frozen(array: FloatArray) -> FloatArray:
+    """A read-only view of ``array`` (no copy)."""
+    view = array.view()
+    view.setflags(write=False)
+    return view
 
 
 class Observer(ABC):
@@ -59,6 +96,13 @@ class Observer(ABC):
     @abstractmethod
     def signals(self) -> dict[str, FloatArray]:
         """The estimate at the current sample, by name."""
+
+    def law(self) -> ObserverLaw | None:
+        """The observer's law as data, or ``None`` for an observer the fast paths do not know.
+
+        An observer of the user's own class runs in the Python loop (the gate names it).
+        """
+        return None
 
 
 class DisturbanceEstimator(Observer):
@@ -99,6 +143,10 @@ class DisturbanceEstimator(Observer):
 
     def __repr__(self) -> str:
         return f"DisturbanceEstimator(l={np.array2string(self.gain, precision=4)})"
+
+    def law(self) -> ObserverLaw:
+        """ŵ = l (q̇_calc − q̇) as data (:class:`ObserverLaw`, kind ``"estimator"``)."""
+        return ObserverLaw("estimator", _frozen(self.gain), None)
 
     def bandwidth(self, inertia: ArrayLike) -> FloatArray:
         """ω_estim = l / M̄ [rad/s] for the joint inertias M̄ ``(nv,)`` [kg·m²]."""
@@ -161,6 +209,10 @@ class MomentumObserver(Observer):
 
     def __repr__(self) -> str:
         return f"MomentumObserver({self.model.name!r}, K_O={np.array2string(self.gain)})"
+
+    def law(self) -> ObserverLaw:
+        """The residual r = K_O (M̂ q̇ − p(0) − ∫) as data (:class:`ObserverLaw`, ``"momentum"``)."""
+        return ObserverLaw("momentum", _frozen(self.gain), self.model)
 
     def reset(self, q0: FloatArray, v0: FloatArray) -> None:
         """p(0) ← M(q0) q̇0, the integral and the residual ← 0."""

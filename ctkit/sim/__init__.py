@@ -3,4 +3,6 @@
 See docs/architecture.md for the map of the parts.
 """
 
-__all__: list[str] = []
+from ctkit.sim.disturbance import TabulatedDisturbance
+
+__all__: list[str] = ["TabulatedDisturbance"]

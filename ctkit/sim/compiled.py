@@ -12,7 +12,11 @@ The kernel implements
   :class:`~ctkit.RobotModel`, exact :class:`~ctkit.ModelEstimate` included), :class:`CTLike`'s
   inertia and nonlinear choices, PD/PID with either anti-windup, PD + gravity, independent-joint
   PID with its own saturation, feedforward + PD, the independent-joint feedforward, decoupled
-  CT without an estimator — as their exact classes (a subclass may change the law: Python);
+  CT with or without its estimator — as their exact classes (a subclass may change the law:
+  Python), with the observers :class:`~ctkit.controllers.DisturbanceEstimator` and
+  :class:`~ctkit.controllers.MomentumObserver` (on its own model, any factors of a
+  :class:`~ctkit.ModelEstimate`; compensating or only logged; their signals ``w_hat`` and
+  ``tau_d_hat``: :mod:`ctkit.sim.compiled_observers`);
 * the plant: ABA, the joint friction (viscous and regularised Coulomb,
   :class:`~ctkit.sim.friction.JointFriction`, the robot file's by default), the joint stops
   (:class:`~ctkit.sim.plant.JointStops`, ``joint_limits="urdf"``, with their signal
@@ -29,7 +33,9 @@ The kernel implements
   forms the springs' force as a matrix product; not one whose rigid joints have rotor inertia),
   each term's force added in the order of :attr:`~ctkit.sim.spec.RunSpec.terms` as its
   ``apply`` computes it, a constant
-  disturbance (per scenario in a batch), the torque limit, continuous and other non-Euclidean
+  disturbance (per scenario in a batch), a tabulated one
+  (:class:`~ctkit.sim.disturbance.TabulatedDisturbance`, at every stage's time), the torque
+  limit, continuous and other non-Euclidean
   joints (q ⊕ δ by Pinocchio's ``integrate``);
 * integrators: semi-implicit Euler and RK4, with substeps; the zero-order hold;
 * the sensing and delay of :mod:`ctkit.sensing` (``sensors=``, ``delay=``): the encoders'
@@ -53,11 +59,12 @@ The kernel implements
 
 Everything else runs in Python: a controller of the user's own (or a subclass, or one whose
 methods were replaced: :func:`unsupported_reason` names it), Slotine–Li's zero-order hold
-correction, an observer, a term-scaled model estimate under a CT-like law, a disturbance
-function, contact (and so the force sensor's noise), a series elastic actuator with rotor inertia
-on a rigid joint, a plant term of the user's own (or a subclass of ctkit's), a velocity estimator
-of the user's own class, the adaptive integrator, a per-sample callback. A batch uses the kernel
-when all its scenarios can.
+correction, an observer of the user's own class, a term-scaled model estimate under a CT-like
+law, a disturbance function (named by :func:`unsupported_reason`, with the table that takes its
+place when it depends on time only), contact (and so the force sensor's noise), a series
+elastic actuator with rotor inertia on a rigid joint, a plant term of the user's own (or a
+subclass of ctkit's), a velocity estimator of the user's own class, the adaptive integrator, a
+per-sample callback. A batch uses the kernel when all its scenarios can.
 
 :func:`engine` forces a path (for tests and benchmarks); the environment variable
 ``CTKIT_ENGINE`` (``auto``, ``python`` or ``compiled``) sets the default. :func:`kernel_status`
@@ -89,6 +96,7 @@ from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
 from ctkit.sensing.estimators import AlphaBetaTracker, BackwardDifference, LowPassDifference
 from ctkit.sensing.plan import BenchPlan
 from ctkit.sensing.readings import Channel, MeasuredJointTorqueSensor, plant_sensor
+from ctkit.sim import compiled_observers
 from ctkit.sim.elastic import ElasticJoints
 from ctkit.sim.joint_torque import JointTorqueSensor
 from ctkit.sim.logs import Trace
@@ -126,10 +134,12 @@ __all__ = [
 
 Engine = Literal["auto", "python", "compiled"]
 ENGINES: tuple[Engine, ...] = ("auto", "python", "compiled")
-KERNEL = ct.LawPath("the compiled kernel", ct.FAMILY, scaled_estimate=False, torque_limit=True)
+KERNEL = ct.LawPath(
+    "the compiled kernel", ct.FAMILY, scaled_estimate=False, torque_limit=True, observers=True
+)
 """What the kernel computes of the CT-like law (the gate
 :func:`~ctkit.controllers.computed_torque.plain_law_reason` holds controllers against it)."""
-_INTERFACE = 4
+_INTERFACE = 5
 """The kernel INTERFACE (its Scenario fields) this module fills; another build is not used."""
 
 
@@ -287,6 +297,9 @@ def unsupported_reason(spec: RunSpec) -> str | None:
         return f"a {type(controller).__name__} controller"
     if spec.plant.nq != spec.plant.nv and controller.law().euclidean:
         return "a model-free controller (e = q_d − q) on joints with nq != nv"
+    reason = compiled_observers.disturbance_reason(spec)  # (a user's function: named)
+    if reason is not None:
+        return reason
     for term in spec.terms:  # (every plant term says whether the kernel implements it)
         reason = term.kernel_support()
         if reason is not None:
@@ -337,6 +350,9 @@ class KernelLogs:
         constant = spec.constant_disturbance
         if constant is not None and np.any(constant):
             self.disturbance[:] = constant
+        table = compiled_observers.tabulated(spec)  # (τ_D(t_k), as the Python loop logs it)
+        if table is not None:
+            self.disturbance[:] = table.at(spec.t)
         # the kernel's two signal logs: ε and q̈_calc of a CT-like law, s of sliding mode and r
         # of Slotine–Li (which leave the first, their zero integrator, to a log of their own),
         # and Slotine–Li's φ̂ (steps, p)
@@ -352,6 +368,8 @@ class KernelLogs:
         else:
             self.signals = {name: np.empty((steps, nv)) for name in ct.SIGNALS}
             self.slots = (self.signals["integral_error"], self.signals["a_cmd"])
+        self.observer = compiled_observers.observer_logs(spec)  # (the observer's estimate)
+        self.signals |= self.observer
         self.measured: tuple[FloatArray, FloatArray] | None = None
         if measured or spec.bench is not None:  # what the controller read, q~ and v~
             self.measured = np.empty((steps, nq)), np.empty((steps, nv))
@@ -380,6 +398,7 @@ class KernelLogs:
             scenario.set_measured_logs(*self.measured, self.torque)
         if self.phi_hat is not None:
             scenario.set_adaptive_log(self.phi_hat)
+        scenario.set_observer_log(next(iter(self.observer.values()), None))
         scenario.set_motor_log(self.states.get(Motor.state_name()))
         if self.motors is not None:
             scenario.set_elastic_logs(*self.motors)
@@ -644,6 +663,7 @@ def scenario_fields(spec: RunSpec, law: KernelLaw, measured: bool = False) -> _c
         **_sliding_fields(law),
         **_adaptive_fields(law),
         **_term_fields(spec),
+        **compiled_observers.observer_fields(law, spec),
     }
 
 
@@ -1053,6 +1073,7 @@ def fill_scenario(
                 scenario.set_nonlinear_table(_array(law.table))
             scenario.set_gains(_array(law.kp), _array(law.kd), _array(law.ki), list(law.clamp))
     scenario.set_gravcomp_model(_gravcomp_model(spec))
+    compiled_observers.set_observer_model(scenario, law)
     scenario.set_reference(_array(spec.q_ref), _array(spec.v_ref), _array(spec.a_ref))
     _set_noise(scenario, spec)
 

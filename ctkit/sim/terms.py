@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ctkit._validation import FloatArray
 from ctkit.exceptions import InvalidParameterError
+from ctkit.sim.disturbance import TabulatedDisturbance
 
 __all__ = ["Batch", "Load", "Samples", "Term", "stack_terms"]
 
@@ -206,7 +207,9 @@ class Load(Term):
         return tau - self.function(t, q, v)
 
     def kernel_support(self) -> str | None:
-        """The kernel has no state-dependent load."""
+        """The kernel has no state-dependent load; it interpolates a tabulated one."""
+        if isinstance(self.raw, TabulatedDisturbance):
+            return None
         return "a state-dependent disturbance (a function, or contact)"
 
     @classmethod
@@ -218,10 +221,10 @@ class Load(Term):
             if isinstance(term, Load) and term.raw is not None
         ]
         call, active, shape = batch.call, batch.active, (batch.size, batch.nv)
-        if call is None:
-            raise InvalidParameterError("batch", batch, "a batched load needs the batch's call")
 
         def load(t: float, q: FloatArray, v: FloatArray) -> FloatArray:
+            if call is None:  # (a batch stacked only to check it, as the kernel's select does)
+                raise InvalidParameterError("batch", batch, "a batched load needs the batch's call")
             out = np.zeros(shape)
             for b, fn in functions:
                 if active[b]:  # a stopped scenario's state is no longer the function's

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "kernel.hpp"
+#include "observers.hpp"
 
 namespace nb = nanobind;
 using namespace ctkit_kernel;
@@ -229,6 +230,7 @@ void validate(const PyScenario &s) {
   } else if (s.motor_position != nullptr || s.motor_velocity != nullptr) {
     fail("the motors' logs are set but has_elastic is false");
   }
+  if (const std::string problem = observer_problem(s); !problem.empty()) fail(problem);
   if (s.command_delay < 0) fail("command_delay must be >= 0");
   if (s.command_delay > 0 && s.tau == nullptr)
     fail("a delayed command needs the log of the applied torque (set_logs' tau)");
@@ -318,7 +320,7 @@ NB_MODULE(_core, m) {
   m.attr("PINOCCHIO_VERSION") = CTKIT_PINOCCHIO_VERSION;
   // the Scenario fields ctkit.sim.compiled sets: raised when one is added (2: Coulomb friction,
   // 3: sensing and delay)
-  m.attr("INTERFACE") = 4;
+  m.attr("INTERFACE") = 5;
   m.attr("RUNNING") = static_cast<int>(RUNNING);
   m.attr("COMPLETED") = static_cast<int>(COMPLETED);
   m.attr("DIVERGED") = static_cast<int>(DIVERGED);
@@ -414,6 +416,21 @@ NB_MODULE(_core, m) {
           nb::arg("position").none(), nb::arg("velocity").none(),
           "Where to log the elastic joints' motor angles and velocities (steps, nv) each, or "
           "None.")
+      .def(
+          "set_observer_model",
+          [](PyScenario &s, nb::handle observer) {
+            s.observer_model = observer.is_none() ? nullptr : model(s, "observer", observer);
+          },
+          nb::arg("observer").none(), "The momentum observer's model (a pinocchio.Model), or None.")
+      .def(
+          "set_observer_log",
+          [](PyScenario &s, nb::handle log) {
+            s.bound.erase("observer");
+            s.observer_log = log.is_none()
+                                 ? nullptr
+                                 : output(s, "observer", exact<Output>("observer", log), log, s.nv);
+          },
+          nb::arg("log").none(), "Where to log the observer's estimate (steps, nv) [N m], or None.")
       .def(
           "set_gains",
           [](PyScenario &s, const Input &kp, const Input &kd, const Input &ki,

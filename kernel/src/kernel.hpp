@@ -162,6 +162,15 @@ enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFIN
   X(Vec, elastic_theta0, Vec(), "theta(0) per v coordinate [rad]")                               \
   X(Vec, elastic_omega0, Vec(), "theta'(0) per v coordinate [rad/s]")                              \
   /* observers, tabulated disturbances (ctkit.controllers.observers; branch kernel-observers) */ \
+  X(int, observer, 0, "the CT law's observer: 0 none, 1 DisturbanceEstimator, 2 MomentumObserver") \
+  X(bool, observer_compensate, true, "tau += the observer's estimate (else it is only logged)")   \
+  X(Vec, observer_gain, Vec(), "l [N m s/rad] (estimator) or K_O [1/s] (momentum) per joint")  \
+  X(double, observer_inertia_scale, 1.0, "alpha_M of the momentum observer's model")            \
+  X(double, observer_coriolis_scale, 1.0, "alpha_C of the momentum observer's model")           \
+  X(double, observer_gravity_scale, 1.0, "alpha_g of the momentum observer's model (0: none)")  \
+  X(bool, has_table_disturbance, false, "tau_D(t) interpolated in a table (TabulatedDisturbance)") \
+  X(Vec, disturbance_times, Vec(), "the table's times, strictly increasing (rows) [s]")         \
+  X(Mat, disturbance_values, Mat(), "tau_D at those times (rows, nv) [N m]")                    \
   /* ---- */                                                                                       \
   /* the task-space family (ctkit.controllers.cartesian etc., branch kernel-task) */               \
   /* ---- */                                                                                       \
@@ -195,6 +204,10 @@ struct Scenario {
   // the gravity-compensation model (its bodies the compensated fractions), or null
   // (set_gravcomp_model)
   const Model *gravcomp = nullptr;
+  // kernel-observers: the momentum observer's model or null (set_observer_model), and the
+  // observer's estimate at the samples (steps, nv) [N·m] or null (set_observer_log)
+  const Model *observer_model = nullptr;
+  double *observer_log = nullptr;
   // the controller's gains and per-joint conditional integration (set_gains)
   Gain kp, kd, ki;
   Eigen::Array<bool, Eigen::Dynamic, 1> clamp;

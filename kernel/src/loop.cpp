@@ -39,6 +39,7 @@
 #include <vector>
 
 #include "kernel.hpp"
+#include "observers.hpp"
 
 namespace ctkit_kernel {
 
@@ -141,6 +142,9 @@ struct LoopState {
   // before the law is computed, read by the force-sensing laws (kernel-task, kernel-contact)
   Eigen::Vector3d force_reading = Eigen::Vector3d::Zero();
   // kernel-observers: its state (declared here, set up at the end of the constructor)
+  std::unique_ptr<ObserverState> observer;  // the CT-like law's observer, or null
+  double time = 0.0;                        // t of the plant's next evaluation (period) [s]
+  Vec table;                                // τ_D(t) of the tabulated disturbance [N·m]
   // ----
   // kernel-task: its state (declared here, set up at the end of the constructor)
   // ----
@@ -200,6 +204,8 @@ struct LoopState {
     held.setZero(s.nv);
     input.setZero(s.nv);
     // kernel-observers: its set-up
+    if (s.observer != OBSERVER_NONE) observer = std::make_unique<ObserverState>(s);
+    if (s.has_table_disturbance) table.setZero(s.nv);
     // ----
     // kernel-task: its set-up
     // ----
@@ -290,6 +296,11 @@ const Vec &acceleration(const Scenario &s, LoopState &st, const Vec &q, const Ve
     st.tau_net = *net + st.gravcomp->gravity(q);
     net = &st.tau_net;
   }
+  if (s.has_table_disturbance) {  // the load τ − τ_D(t) (Load.apply, after the other terms)
+    table_disturbance(s, st.time, st.table);
+    st.tau_net = *net - st.table;
+    net = &st.tau_net;
+  }
   return st.plant.aba(q, v, *net);
 }
 
@@ -348,8 +359,10 @@ void period(const Scenario &s, LoopState &st, const Vec &tau, const Vec &u) {
   const double h = s.dt / n;
   Vec &q = st.q, &v = st.v;
   const Vec *x = s.has_motor || s.has_elastic ? &st.current : nullptr;
+  const double t = static_cast<double>(st.k) * s.dt;  // the period's start t_k = k dt
   if (!s.rk4) {
     for (int i = 0; i < n; ++i) {
+      st.time = t + static_cast<double>(i) * h;
       v = v + h * acceleration(s, st, q, v, tau, x);
       st.step = h * v;
       plus(s, st.plant, q, st.step, st.q_next);
@@ -360,6 +373,8 @@ void period(const Scenario &s, LoopState &st, const Vec &tau, const Vec &u) {
   }
   const double half = 0.5 * h, sixth = h / 6.0;
   for (int i = 0; i < n; ++i) {
+    const double ts = t + static_cast<double>(i) * h;  // the stages at ts, ts + h/2 twice, ts + h
+    st.time = ts;
     st.a1 = acceleration(s, st, q, v, tau, x);
     if (x != nullptr) {
       state_rate(s, st, q, v, st.current, u, st.d1);
@@ -368,6 +383,7 @@ void period(const Scenario &s, LoopState &st, const Vec &tau, const Vec &u) {
     st.v2 = v + half * st.a1;
     st.step = half * v;
     plus(s, st.plant, q, st.step, st.q_stage);
+    st.time = ts + half;
     st.a2 = acceleration(s, st, st.q_stage, st.v2, tau, x ? &st.x2 : nullptr);
     if (x != nullptr) {
       state_rate(s, st, st.q_stage, st.v2, st.x2, u, st.d2);
@@ -384,6 +400,7 @@ void period(const Scenario &s, LoopState &st, const Vec &tau, const Vec &u) {
     st.v4 = v + h * st.a3;
     st.step = h * st.v3;
     plus(s, st.plant, q, st.step, st.q_stage);
+    st.time = ts + h;
     st.a4 = acceleration(s, st, st.q_stage, st.v4, tau, x ? &st.x4 : nullptr);
     if (x != nullptr) state_rate(s, st, st.q_stage, st.v4, st.x4, u, st.d4);
     st.step = sixth * (v + 2.0 * (st.v2 + st.v3) + st.v4);
@@ -735,6 +752,7 @@ void loop(Scenario &s, int until) {
     } else {
       outer_loop(s, st, k);
       inner_loop(s, st, k);
+      if (st.observer) observe(s, *st.observer, k, *st.cq, *st.cv, st.a, st.tau);
     }
     // the command: the controller's own clip, then the plant's saturation
     if (s.has_control_limit)
@@ -764,10 +782,12 @@ void loop(Scenario &s, int until) {
       ++k;
       return;
     }
-    if (s.law == LAW_ADAPTIVE)
+    if (s.law == LAW_ADAPTIVE) {
       adapt(s, st);
-    else
+    } else {
       advance(s, st);
+      if (st.observer) observer_advance(s, *st.observer, st.u);  // (the issued command u_k)
+    }
     const Vec &u = delayed(s, st, true);
     if (s.has_torque_reading) st.input = u;
     // the held net torque (Plant.input_torque): gain u − τ_D,const, into its own vector

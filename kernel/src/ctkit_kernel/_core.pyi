@@ -101,6 +101,15 @@ class ScenarioFields(TypedDict):
     elastic_theta0: NDArray[np.float64]
     elastic_omega0: NDArray[np.float64]
     # observers (branch kernel-observers)
+    observer: int
+    observer_compensate: bool
+    observer_gain: NDArray[np.float64]
+    observer_inertia_scale: float
+    observer_coriolis_scale: float
+    observer_gravity_scale: float
+    has_table_disturbance: bool
+    disturbance_times: NDArray[np.float64]
+    disturbance_values: NDArray[np.float64]
     # ----
     # task space (branch kernel-task)
     # ----
@@ -129,6 +138,8 @@ class Scenario:
     def __init__(self) -> None: ...
     def set_models(self, plant: object, control: object | None) -> None: ...
     def set_gravcomp_model(self, gravcomp: object | None) -> None: ...
+    def set_observer_model(self, observer: object | None) -> None: ...
+    def set_observer_log(self, log: NDArray[np.float64] | None) -> None: ...
     def set_motor_log(self, current: NDArray[np.float64] | None) -> None: ...
     def set_elastic_logs(
         self, position: NDArray[np.float64] | None, velocity: NDArray[np.float64] | None
