@@ -32,6 +32,7 @@ from ctkit.controllers import (
     Controller,
     CTLike,
     DecoupledCT,
+    DisturbanceEstimator,
     FeedforwardPD,
     IndependentJointFeedforward,
     JointPID,
@@ -376,8 +377,8 @@ def test_auto_takes_the_kernel_when_it_can(lab: ctkit.RobotModel) -> None:
         adaptive = ctkit.simulate(
             lab, ComputedTorque(lab, 100, 20), sine(lab), 0.2, integrator="adaptive"
         )
-    assert fast.engine == "compiled"
-    assert python.engine == estimator.engine == adaptive.engine == "python"
+    assert fast.engine == estimator.engine == "compiled"  # (the observers: kernel-observers)
+    assert python.engine == adaptive.engine == "python"
 
 
 class _MyCT(ComputedTorque):
@@ -396,6 +397,10 @@ class _MyEstimate(ctkit.ModelEstimate):
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         return np.asarray(0.5 * super().gravity(q))
+
+
+class _MyEstimator(DisturbanceEstimator):
+    """A user's observer: a subclass may change the estimate, so it runs in Python."""
 
 
 def _replaced_acceleration(m: ctkit.RobotModel) -> Controller:
@@ -420,7 +425,7 @@ def _replaced_inertial(m: ctkit.RobotModel) -> Controller:
             {"friction": _MyFriction(0.1, 1.0)},
             "friction law of its own",
         ),
-        (lambda m: DecoupledCT(m, 100, 20, estimator_gain=5.0), {}, "observer"),
+        (lambda m: ComputedTorque(m, 100, 20, observer=_MyEstimator(5.0, 2)), {}, "observer"),
         (lambda m: ComputedTorque(m, 100, 20), {"integrator": "adaptive"}, "adaptive"),
         (
             lambda m: ComputedTorque(m, 100, 20),
@@ -620,14 +625,20 @@ def test_threads_do_not_change_a_batch(lab: ctkit.RobotModel) -> None:
 
 
 def test_a_batch_with_an_unsupported_scenario_runs_in_python(lab: ctkit.RobotModel) -> None:
-    controllers = [ComputedTorque(lab, 100, 20), DecoupledCT(lab, 100, 20, estimator_gain=5.0)]
+    controllers = [
+        ComputedTorque(lab, 100, 20),
+        ComputedTorque(lab, 100, 20, observer=_MyEstimator(5.0, 2)),
+    ]
     with compiled.engine("auto"):
         results = ctkit.simulate_batch(lab, controllers, sine(lab), 0.2)
     assert [r.engine for r in results] == ["python", "python"]
     with compiled.engine("compiled"), pytest.raises(InvalidParameterError, match="observer"):
         ctkit.simulate_batch(
             lab,
-            [ComputedTorque(lab, 100, 20), DecoupledCT(lab, 100, 20, estimator_gain=5.0)],
+            [
+                ComputedTorque(lab, 100, 20),
+                ComputedTorque(lab, 100, 20, observer=_MyEstimator(5.0, 2)),
+            ],
             sine(lab),
             0.2,
         )

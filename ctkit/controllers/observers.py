@@ -59,7 +59,7 @@ class ObserverLaw:
 
 def _frozen(array: FloatArray) -> FloatArray:
     """A read-only view of ``array`` (no copy)."""
-    view = array.view()
+    view: FloatArray = array.view()
     view.setflags(write=False)
     return view
 

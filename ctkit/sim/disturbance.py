@@ -133,8 +133,8 @@ def disturbance_function_reason(function: object) -> str:
     if not isinstance(name, str):
         name = f"of class {type(function).__name__}"
     return (
-        f"the disturbance function {name} (a Python function, which the compiled kernel cannot "
-        "call); a load of time only runs compiled as a table: "
+        f"the disturbance function {name} (a Python function: a state-dependent disturbance, "
+        "which the compiled kernel cannot call); a load of time only runs compiled as a table: "
         "disturbance=ctkit.sim.TabulatedDisturbance(times, values), or "
         "ctkit.sim.TabulatedDisturbance.sample(f, times) to tabulate f(t)"
     )
