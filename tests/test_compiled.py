@@ -443,11 +443,6 @@ def _replaced_inertial(m: ctkit.RobotModel) -> Controller:
             "callback",
         ),
         (
-            lambda m: ComputedTorque(ctkit.ModelEstimate(m, inertia=0.9), 100, 20),
-            {},
-            "term-scaled",
-        ),
-        (
             lambda m: CTLike(m, 100, 20, nonlinear=lambda ref: np.zeros(2)),
             {},
             "nonlinear term",

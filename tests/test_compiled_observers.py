@@ -21,6 +21,7 @@ import ctkit
 from ctkit.controllers import (
     ComputedTorque,
     Controller,
+    CTLike,
     DecoupledCT,
     DisturbanceEstimator,
     JointPID,
@@ -404,3 +405,73 @@ def test_the_extension_checks_the_observers_model_and_log(
     fresh.set_observer_log(np.zeros((steps, 2)))  # (a log without an observer)
     with pytest.raises(ValueError, match="log is set but observer is 0"):
         _core.run([fresh], 2, 1)
+
+
+# ---------------------------------------------------------------------- term-scaled estimates
+
+
+def scaled(m: ctkit.RobotModel, factors: tuple[float, float, float]) -> ctkit.ModelEstimate:
+    return ctkit.ModelEstimate(m, *factors)
+
+
+# (α_M, α_C, α_g): every branch of ModelEstimate's terms (one factor, α_M = α_C, all different,
+# no Ĉ, no ĝ)
+FACTORS = [(0.9, 0.9, 0.9), (0.8, 0.8, 1.3), (0.8, 0.5, 1.2), (1.5, 0.0, 0.0), (1.0, 0.6, 0.6)]
+SCALED: dict[str, Callable[[ctkit.RobotModel, tuple[float, float, float]], Controller]] = {
+    "CT (one RNEA)": lambda m, f: ComputedTorque(scaled(m, f), 100, 20),
+    "CT, limited, anti-windup, observed": lambda m, f: ComputedTorque(
+        scaled(m, f),
+        100,
+        20,
+        40,
+        torque_limit=8.0,
+        anti_windup="back-calculation",
+        observer=DisturbanceEstimator(2.0, m.nv),
+    ),
+    "M̂(q) + ĝ, limited, anti-windup": lambda m, f: _terms(m, f),
+    "constant M̂ + N̂(q, q̇)": lambda m, f: _nonlinear(m, f),
+    "PD + ĝ": lambda m, f: PDGravity(scaled(m, f), 60, 8),
+}
+
+
+def _terms(m: ctkit.RobotModel, f: tuple[float, float, float]) -> Controller:
+    """M̂(q) q̈_calc + ĝ, with the anti-windup's M̂⁻¹ (u − τ_cmd) on the scaled M̂."""
+    controller = CTLike(
+        scaled(m, f), 100, 20, 30, nonlinear="gravity", anti_windup="clamp", torque_limit=9.0
+    )
+    assert not controller.law().one_rnea
+    return controller
+
+
+def _nonlinear(m: ctkit.RobotModel, f: tuple[float, float, float]) -> Controller:
+    """A constant M̂ and N̂(q, q̇) of the estimate, term by term."""
+    controller = CTLike(scaled(m, f), 100, 20, inertia="workspace", nonlinear="model")
+    assert not controller.law().one_rnea
+    return controller
+
+
+@needs_kernel
+@pytest.mark.parametrize("factors", FACTORS)
+@pytest.mark.parametrize("name", list(SCALED))
+@pytest.mark.parametrize("robot", ["lab", "panda"])
+def test_a_term_scaled_estimate_under_a_ct_like_law(
+    request: pytest.FixtureRequest, robot: str, name: str, factors: tuple[float, float, float]
+) -> None:
+    plant: ctkit.RobotModel = request.getfixturevalue(robot)
+    make = SCALED[name]
+    assert compiled.law_reason(make(plant, factors)) is None
+    integrator = "euler" if factors[0] == 0.8 else "rk4"
+    a, b = both(plant, lambda m: make(m, factors), 0.15, integrator=integrator, disturbance=0.3)
+    assert_same(a, b, "a_cmd")
+
+
+@needs_kernel
+def test_a_term_scaled_estimate_on_continuous_joints(kinova: ctkit.RobotModel) -> None:
+    q0 = kinova.integrate(kinova.home(), np.full(kinova.nv, 0.05))
+    a, b = both(
+        kinova,
+        lambda m: ComputedTorque(scaled(m, (0.8, 0.5, 1.2)), 100, 20, observer=momentum(m)),
+        0.1,
+        q0=q0,
+    )
+    assert_same(a, b, "tau_d_hat")

@@ -400,14 +400,16 @@ def test_one_gate_decides_for_both_paths(lab: ctkit.RobotModel) -> None:
     limited = ComputedTorque(lab, 100, 20, torque_limit=5.0)
     assert plain_law_reason(limited, compiled.KERNEL) is None
     assert "own torque limit" in str(plain_law_reason(limited, BATCH))
-    # PD + gravity on a term-scaled estimate: the batch scales ĝ by α_g; the kernel does not scale
+    # PD + gravity on a term-scaled estimate: the batch scales ĝ by α_g; the kernel scales each
+    # term by its own factor (kernel-observers), so it takes uneven factors too
     scaled = PDGravity(ctkit.ModelEstimate(lab, inertia=0.9, gravity=0.5), 50, 10)
     assert scaled.law().scale == 0.5
     assert batchable(scaled)
-    assert "term-scaled" in str(plain_law_reason(scaled, compiled.KERNEL))
+    assert plain_law_reason(scaled, compiled.KERNEL) is None
     uneven = ComputedTorque(ctkit.ModelEstimate(lab, inertia=0.9), 100, 20)
     assert uneven.law().scale is None
     assert "term-scaled" in str(plain_law_reason(uneven, BATCH))
+    assert plain_law_reason(uneven, compiled.KERNEL) is None
     even = ComputedTorque(ctkit.ModelEstimate(lab, inertia=0.9, coriolis=0.9, gravity=0.9), 100, 20)
     assert even.law().scale == 0.9
     assert batchable(even)

@@ -214,6 +214,8 @@ class LawPath:
             uses are scaled by one common factor (``False``: only on an exact one).
         torque_limit: it applies the controller's own torque limit.
         observers: it computes the observers :data:`OBSERVERS` (their :class:`ObserverLaw`).
+        term_scaled: (with ``scaled_estimate``) it scales each term of the estimate by its own
+            factor, as :class:`~ctkit.ModelEstimate` does (``False``: one factor for all).
     """
 
     name: str
@@ -221,6 +223,7 @@ class LawPath:
     scaled_estimate: bool
     torque_limit: bool
     observers: bool = False
+    term_scaled: bool = False
 
 
 class CTLike(Controller):
@@ -929,9 +932,10 @@ def plain_law_reason(controller: object, path: LawPath) -> str | None:
     The one gate of the fast paths (the compiled kernel, the batched family), read before
     ``prepare``: an exact class of ``path``'s, no method replaced (on the controller, its outer
     loop, its PID kernel or its model), a plain :class:`~ctkit.ModelEstimate` (exact, or scaled
-    as ``path`` allows), an observer only where ``path`` computes one
-    (:func:`observer_law_reason`), the signals :data:`SIGNALS` (and the observer's), no
-    untabulated nonlinear function, and a torque limit only where ``path`` applies one.
+    as ``path`` allows: by one factor, or term by term), an observer only where ``path``
+    computes one (:func:`observer_law_reason`), the signals :data:`SIGNALS` (and the
+    observer's), no untabulated nonlinear function, and a torque limit only where ``path``
+    applies one.
 
     Args:
         controller: any controller.
@@ -953,7 +957,7 @@ def plain_law_reason(controller: object, path: LawPath) -> str | None:
         or (estimate is not None and replaced_methods(estimate))
     ):
         return "a method of the controller, its outer loop or its model was replaced"
-    if estimate is not None and law.scale is None:
+    if estimate is not None and law.scale is None and not path.term_scaled:
         return "a term-scaled ModelEstimate (its factors differ on the terms the law uses)"
     if estimate is not None and not path.scaled_estimate and not estimate.is_exact:
         return "a term-scaled (or subclassed) ModelEstimate"

@@ -9,7 +9,8 @@ The kernel implements
 
 * controllers: the CT-like family of :mod:`ctkit.controllers.computed_torque` —
   :class:`~ctkit.controllers.ComputedTorque` (on the nominal model or an estimated
-  :class:`~ctkit.RobotModel`, exact :class:`~ctkit.ModelEstimate` included), :class:`CTLike`'s
+  :class:`~ctkit.RobotModel`, or a :class:`~ctkit.ModelEstimate` with any factors α_M, α_C,
+  α_g, each term scaled as the estimate scales it), :class:`CTLike`'s
   inertia and nonlinear choices, PD/PID with either anti-windup, PD + gravity, independent-joint
   PID with its own saturation, feedforward + PD, the independent-joint feedforward, decoupled
   CT with or without its estimator — as their exact classes (a subclass may change the law:
@@ -59,12 +60,12 @@ The kernel implements
 
 Everything else runs in Python: a controller of the user's own (or a subclass, or one whose
 methods were replaced: :func:`unsupported_reason` names it), Slotine–Li's zero-order hold
-correction, an observer of the user's own class, a term-scaled model estimate under a CT-like
-law, a disturbance function (named by :func:`unsupported_reason`, with the table that takes its
-place when it depends on time only), contact (and so the force sensor's noise), a series
-elastic actuator with rotor inertia on a rigid joint, a plant term of the user's own (or a
-subclass of ctkit's), a velocity estimator of the user's own class, the adaptive integrator, a
-per-sample callback. A batch uses the kernel when all its scenarios can.
+correction, an observer of the user's own class, a disturbance function (named by
+:func:`unsupported_reason`, with the table that takes its place when it depends on time only),
+contact (and so the force sensor's noise), a series elastic actuator with rotor inertia on a rigid
+joint, a plant term of the user's own (or a subclass of ctkit's), a velocity estimator of the
+user's own class, the adaptive integrator, a per-sample callback. A batch uses the kernel when
+all its scenarios can.
 
 :func:`engine` forces a path (for tests and benchmarks); the environment variable
 ``CTKIT_ENGINE`` (``auto``, ``python`` or ``compiled``) sets the default. :func:`kernel_status`
@@ -135,7 +136,12 @@ __all__ = [
 Engine = Literal["auto", "python", "compiled"]
 ENGINES: tuple[Engine, ...] = ("auto", "python", "compiled")
 KERNEL = ct.LawPath(
-    "the compiled kernel", ct.FAMILY, scaled_estimate=False, torque_limit=True, observers=True
+    "the compiled kernel",
+    ct.FAMILY,
+    scaled_estimate=True,
+    torque_limit=True,
+    observers=True,
+    term_scaled=True,
 )
 """What the kernel computes of the CT-like law (the gate
 :func:`~ctkit.controllers.computed_torque.plain_law_reason` holds controllers against it)."""
@@ -735,15 +741,19 @@ _SWITCHING = {"sign": 0, "sat": 1, "tanh": 2}  # -> the kernel's Switching
 
 
 def _sliding_fields(law: KernelLaw) -> _SlidingFields:
-    """Sliding mode's fields: its law (the kernel's Law), φ, ε and the estimate's factors α."""
+    """Sliding mode's fields: its law (the kernel's Law), φ, ε and the estimate's factors α.
+
+    A CT-like law's estimate gives its factors too (the kernel scales its terms alike).
+    """
     if not isinstance(law, SlidingLaw):
+        scaled = law.estimate if isinstance(law, ct.CTLaw) else None
         return {
             "law": 2 if isinstance(law, AdaptiveLaw) else 0,
             "switching": 0,
             "width": _EMPTY,
-            "inertia_scale": 1.0,
-            "coriolis_scale": 1.0,
-            "gravity_scale": 1.0,
+            "inertia_scale": 1.0 if scaled is None else float(scaled.inertia),
+            "coriolis_scale": 1.0 if scaled is None else float(scaled.coriolis),
+            "gravity_scale": 1.0 if scaled is None else float(scaled.gravity_scale),
         }
     estimate = law.estimate
     return {

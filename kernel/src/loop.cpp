@@ -443,16 +443,37 @@ void outer_loop(const Scenario &s, LoopState &st, int k) {
   }
 }
 
-/// τ = M̂ q̈_calc + N̂ at sample k (CTLike.compute before its clip), into st.tau.
+/// τ = M̂ q̈_calc + N̂ at sample k (CTLike.compute before its clip), into st.tau; on a
+/// term-scaled estimate (M̂ = α_M M, Ĉ = α_C C, ĝ = α_g g) each term as ModelEstimate forms it:
+///   one RNEA   α RNEA(q, q̇, a) when α_M = α_C = α_g = α; α (RNEA(q, q̇, a) − g) + α_g g when
+///              α_M = α_C = α; else α_M (RNEA(q, 0, a) − g) + α_C (N(q, q̇) − g) + α_g g;
+///   N̂ = α N (α_C = α_g = α), else α_C (N − g) + α_g g;  ĝ = α_g g (zeros when α_g = 0).
 void inner_loop(const Scenario &s, LoopState &st, int k) {
   const Vec &q = *st.cq, &v = *st.cv;
+  const double am = s.inertia_scale, ac = s.coriolis_scale, ag = s.gravity_scale;
+  Dynamics &model = *(st.control != nullptr ? st.control : &st.plant);  // (none: not called)
   if (s.one_rnea) {
-    st.tau = st.control->rnea(q, v, st.a);
+    if (am == ac && am == ag) {
+      st.tau = model.rnea(q, v, st.a);
+      if (am != 1.0) st.tau = am * st.tau;
+    } else if (am == ac) {
+      st.gravity = model.gravity(q);
+      st.tau = am * (model.rnea(q, v, st.a) - st.gravity) + ag * st.gravity;
+    } else {
+      st.gravity = model.gravity(q);
+      st.term = model.rnea(q, st.zero, st.a) - st.gravity;  // M a
+      st.tau = am * st.term + ac * (model.nonlinear(q, v) - st.gravity) + ag * st.gravity;
+    }
     return;
   }
   switch (s.inertia) {
     case INERTIA_MODEL:
-      st.tau.noalias() = st.control->mass(q) * st.a;
+      if (am == 1.0) {
+        st.tau.noalias() = model.mass(q) * st.a;
+      } else {
+        st.scaled = am * model.mass(q);
+        st.tau.noalias() = st.scaled * st.a;
+      }
       break;
     case INERTIA_MATRIX:
       st.tau.noalias() = s.inertia_matrix * st.a;
@@ -462,10 +483,24 @@ void inner_loop(const Scenario &s, LoopState &st, int k) {
   }
   switch (s.nonlinear) {
     case NONLINEAR_MODEL:
-      st.tau = st.tau + st.control->nonlinear(q, v);
+      if (ac == ag) {
+        if (ac == 1.0)
+          st.tau = st.tau + model.nonlinear(q, v);
+        else
+          st.tau = st.tau + ac * model.nonlinear(q, v);
+      } else {
+        st.gravity = model.gravity(q);
+        st.term = ac * (model.nonlinear(q, v) - st.gravity) + ag * st.gravity;
+        st.tau = st.tau + st.term;
+      }
       break;
     case NONLINEAR_GRAVITY:
-      st.tau = st.tau + st.control->gravity(q);
+      if (ag == 0.0)
+        st.tau.array() += 0.0;  // (+ zeros, as numpy adds them: −0 becomes +0)
+      else if (ag == 1.0)
+        st.tau = st.tau + model.gravity(q);
+      else
+        st.tau = st.tau + ag * model.gravity(q);
       break;
     case NONLINEAR_TABLE:
       st.tau = st.tau + RowMap(s.nonlinear_table + static_cast<std::ptrdiff_t>(k) * s.nv, s.nv);
@@ -591,8 +626,13 @@ void advance(const Scenario &s, LoopState &st) {
   if (excess && s.anti_windup) {
     // Δ in the outer loop's units: M̂⁻¹ (u − τ_cmd)
     switch (s.inertia) {
-      case INERTIA_MODEL:
-        st.excess = st.control->mass(*st.cq).partialPivLu().solve(st.excess);
+      case INERTIA_MODEL:  // (M̂ = α_M M(q) of a term-scaled estimate)
+        if (s.inertia_scale == 1.0) {
+          st.excess = st.control->mass(*st.cq).partialPivLu().solve(st.excess);
+        } else {
+          st.scaled = s.inertia_scale * st.control->mass(*st.cq);
+          st.excess = st.scaled.partialPivLu().solve(st.excess);
+        }
         break;
       case INERTIA_MATRIX:
         st.excess = s.inertia_matrix.partialPivLu().solve(st.excess);
