@@ -475,3 +475,33 @@ def test_a_term_scaled_estimate_on_continuous_joints(kinova: ctkit.RobotModel) -
         q0=q0,
     )
     assert_same(a, b, "tau_d_hat")
+
+
+@needs_kernel
+@pytest.mark.parametrize("kind", ["estimator", "momentum"])
+@pytest.mark.parametrize("diverging", [False, True])
+def test_the_observer_is_left_where_the_python_loop_leaves_it(
+    lab: ctkit.RobotModel, kind: str, diverging: bool
+) -> None:
+    """After the run, the observer's next advance and estimate are the same on both paths."""
+    observers = []
+    for mode in ("python", "compiled"):
+        if kind == "estimator":
+            observer: Observer = DisturbanceEstimator(3.0 if not diverging else 3000.0, 2)
+        else:
+            observer = MomentumObserver(lab, 40.0 if not diverging else 3000.0)
+        controller = ComputedTorque(lab, 100, 20, observer=observer)
+        with compiled.engine(mode):  # type: ignore[arg-type]
+            try:
+                ctkit.simulate(lab, controller, sine(lab), 0.2, disturbance=0.5, max_state=1e3)
+            except SimulationError:
+                assert diverging
+        observers.append(observer)
+    a, b = observers
+    assert np.allclose(a.signals()[a.signal_names[0]], b.signals()[b.signal_names[0]], rtol=1e-9)
+    q, v, tau = lab.home(), np.array([0.1, -0.2]), np.array([1.0, 2.0])
+    for o in observers:
+        o.advance(1e-3, tau)
+    x, y = (o.estimate(q, v, np.ones(2)) for o in observers)
+    assert np.allclose(x, y, rtol=1e-9, atol=1e-9)
+    assert np.any(x != 0.0)

@@ -163,6 +163,18 @@ class DisturbanceEstimator(Observer):
         self._w_hat = self.gain * (self._v_calc - v)
         return self._w_hat
 
+    def load_state(self, v_calc: FloatArray, a_cmd: FloatArray, w_hat: FloatArray) -> None:
+        """Stand where another loop left the estimator (the compiled kernel after its run).
+
+        Args:
+            v_calc: q̇_calc ``(nv,)`` [rad/s].
+            a_cmd: q̈_calc of the last sample ``(nv,)`` [rad/s²].
+            w_hat: ŵ of the last sample ``(nv,)`` [N·m].
+        """
+        self._v_calc = as_vector(v_calc, self.nv, "v_calc", broadcast=False)
+        self._a_cmd = as_vector(a_cmd, self.nv, "a_cmd", broadcast=False)
+        self._w_hat = as_vector(w_hat, self.nv, "w_hat", broadcast=False)
+
     def advance(self, dt: float, tau: FloatArray) -> None:
         """q̇_calc ← q̇_calc + dt·q̈_calc."""
         self._v_calc = self._v_calc + dt * self._a_cmd
@@ -226,6 +238,22 @@ class MomentumObserver(Observer):
         momentum = self.model.mass_matrix(q) @ v
         self._residual = self.gain * (momentum - self._p0 - self._integral)
         return -self._residual
+
+    def load_state(
+        self, integral: FloatArray, residual: FloatArray, q: FloatArray, v: FloatArray
+    ) -> None:
+        """Stand where another loop left the observer (the compiled kernel after its run).
+
+        Args:
+            integral: ∫ ``(nv,)`` [N·m·s].
+            residual: r of the last sample ``(nv,)`` [N·m].
+            q: the configuration the last sample read ``(nq,)``.
+            v: the velocity it read ``(nv,)`` [rad/s].
+        """
+        self._integral = as_vector(integral, self.nv, "integral", broadcast=False)
+        self._residual = as_vector(residual, self.nv, "residual", broadcast=False)
+        self._q = as_vector(q, self.model.nq, "q", broadcast=False)
+        self._v = as_vector(v, self.nv, "v", broadcast=False)
 
     def advance(self, dt: float, tau: FloatArray) -> None:
         """∫ ← ∫ + dt (τ + Cᵀ(q, q̇) q̇ − g(q) + r) at the sample's state."""

@@ -514,6 +514,7 @@ class KernelRun:
                 a_cmd=logs.signals["a_cmd"][k].copy(),
             )
         )
+        compiled_observers.finish_observer(self.scenarios[index], controller)
 
     def outcome(self, index: int) -> tuple[int, str, float]:
         """Scenario ``index``'s samples logged, its end and when it stopped [s].

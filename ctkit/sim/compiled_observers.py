@@ -21,6 +21,7 @@ import numpy as np
 
 from ctkit._validation import FloatArray
 from ctkit.controllers.computed_torque import CTLaw, CTLike
+from ctkit.controllers.observers import DisturbanceEstimator, MomentumObserver
 from ctkit.sim.disturbance import TabulatedDisturbance, disturbance_function_reason
 from ctkit.sim.spec import RunSpec
 
@@ -30,6 +31,7 @@ if TYPE_CHECKING:
 __all__ = [
     "ObserverFields",
     "disturbance_reason",
+    "finish_observer",
     "observer_fields",
     "observer_logs",
     "set_observer_model",
@@ -97,6 +99,19 @@ def observer_logs(spec: RunSpec) -> dict[str, FloatArray]:
     if observer is None:
         return {}
     return {name: np.empty((spec.steps, spec.plant.nv)) for name in observer.signal_names}
+
+
+def finish_observer(scenario: _core.Scenario, controller: object) -> None:
+    """Leave ``controller``'s observer where the kernel's loop left it (as the Python loop does)."""
+    observer = controller.observer if isinstance(controller, CTLike) else None
+    state = scenario.observer_state
+    if observer is None or state is None:
+        return
+    v_calc, a_cmd, integral, residual, q, v, estimate = (np.array(x) for x in state)
+    if type(observer) is DisturbanceEstimator:
+        observer.load_state(v_calc, a_cmd, estimate)
+    elif type(observer) is MomentumObserver:
+        observer.load_state(integral, residual, q, v)
 
 
 def disturbance_reason(spec: RunSpec) -> str | None:

@@ -416,6 +416,15 @@ NB_MODULE(_core, m) {
           nb::arg("position").none(), nb::arg("velocity").none(),
           "Where to log the elastic joints' motor angles and velocities (steps, nv) each, or "
           "None.")
+      .def_prop_ro(
+          "observer_state",
+          [](const PyScenario &s) -> nb::object {
+            const ObserverState *o = observer_state(s);
+            if (o == nullptr) return nb::none();
+            return nb::make_tuple(o->v_calc, o->a_cmd, o->integral, o->residual, o->q, o->v,
+                                  o->estimate);
+          },
+          "The observer's (q̇_calc, q̈_calc, ∫, r, q~, q̇~, τ̂) where the loop stands, or None.")
       .def(
           "set_observer_model",
           [](PyScenario &s, nb::handle observer) {

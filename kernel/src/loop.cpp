@@ -907,4 +907,8 @@ Vec integral_state(const Scenario &s) { return s.loop ? s.loop->integral : Vec::
 
 Vec adaptive_state(const Scenario &s) { return s.loop ? s.loop->phi_hat : s.phi0; }
 
+const ObserverState *observer_state(const Scenario &s) {  // (kernel-observers)
+  return s.loop ? s.loop->observer.get() : nullptr;
+}
+
 }  // namespace ctkit_kernel

@@ -41,6 +41,10 @@ void observer_advance(const Scenario &s, ObserverState &o, const Vec &u);
 /// τ_D(t) of the table into ``out`` (np.interp per joint, constant beyond the ends).
 void table_disturbance(const Scenario &s, double t, Vec &out);
 
+/// The observer's state where ``s``'s loop stands, or null (no observer, or not started): for
+/// ctkit.sim.compiled to leave the Python observer where the Python loop leaves it (loop.cpp).
+const ObserverState *observer_state(const Scenario &s);
+
 /// What makes the observer's or the table's fields unsafe to run (empty: nothing).
 std::string observer_problem(const Scenario &s);
 
