@@ -39,6 +39,7 @@
 #include <vector>
 
 #include "kernel.hpp"
+#include "observers.hpp"
 
 namespace ctkit_kernel {
 
@@ -141,6 +142,9 @@ struct LoopState {
   // before the law is computed, read by the force-sensing laws (kernel-task, kernel-contact)
   Eigen::Vector3d force_reading = Eigen::Vector3d::Zero();
   // kernel-observers: its state (declared here, set up at the end of the constructor)
+  std::unique_ptr<ObserverState> observer;  // the CT-like law's observer, or null
+  double time = 0.0;                        // t of the plant's next evaluation (period) [s]
+  Vec table;                                // τ_D(t) of the tabulated disturbance [N·m]
   // ----
   // kernel-task: its state (declared here, set up at the end of the constructor)
   // ----
@@ -200,6 +204,8 @@ struct LoopState {
     held.setZero(s.nv);
     input.setZero(s.nv);
     // kernel-observers: its set-up
+    if (s.observer != OBSERVER_NONE) observer = std::make_unique<ObserverState>(s);
+    if (s.has_table_disturbance) table.setZero(s.nv);
     // ----
     // kernel-task: its set-up
     // ----
@@ -290,6 +296,11 @@ const Vec &acceleration(const Scenario &s, LoopState &st, const Vec &q, const Ve
     st.tau_net = *net + st.gravcomp->gravity(q);
     net = &st.tau_net;
   }
+  if (s.has_table_disturbance) {  // the load τ − τ_D(t) (Load.apply, after the other terms)
+    table_disturbance(s, st.time, st.table);
+    st.tau_net = *net - st.table;
+    net = &st.tau_net;
+  }
   return st.plant.aba(q, v, *net);
 }
 
@@ -348,8 +359,10 @@ void period(const Scenario &s, LoopState &st, const Vec &tau, const Vec &u) {
   const double h = s.dt / n;
   Vec &q = st.q, &v = st.v;
   const Vec *x = s.has_motor || s.has_elastic ? &st.current : nullptr;
+  const double t = static_cast<double>(st.k) * s.dt;  // the period's start t_k = k dt
   if (!s.rk4) {
     for (int i = 0; i < n; ++i) {
+      st.time = t + static_cast<double>(i) * h;
       v = v + h * acceleration(s, st, q, v, tau, x);
       st.step = h * v;
       plus(s, st.plant, q, st.step, st.q_next);
@@ -360,6 +373,8 @@ void period(const Scenario &s, LoopState &st, const Vec &tau, const Vec &u) {
   }
   const double half = 0.5 * h, sixth = h / 6.0;
   for (int i = 0; i < n; ++i) {
+    const double ts = t + static_cast<double>(i) * h;  // the stages at ts, ts + h/2 twice, ts + h
+    st.time = ts;
     st.a1 = acceleration(s, st, q, v, tau, x);
     if (x != nullptr) {
       state_rate(s, st, q, v, st.current, u, st.d1);
@@ -368,6 +383,7 @@ void period(const Scenario &s, LoopState &st, const Vec &tau, const Vec &u) {
     st.v2 = v + half * st.a1;
     st.step = half * v;
     plus(s, st.plant, q, st.step, st.q_stage);
+    st.time = ts + half;
     st.a2 = acceleration(s, st, st.q_stage, st.v2, tau, x ? &st.x2 : nullptr);
     if (x != nullptr) {
       state_rate(s, st, st.q_stage, st.v2, st.x2, u, st.d2);
@@ -384,6 +400,7 @@ void period(const Scenario &s, LoopState &st, const Vec &tau, const Vec &u) {
     st.v4 = v + h * st.a3;
     st.step = h * st.v3;
     plus(s, st.plant, q, st.step, st.q_stage);
+    st.time = ts + h;
     st.a4 = acceleration(s, st, st.q_stage, st.v4, tau, x ? &st.x4 : nullptr);
     if (x != nullptr) state_rate(s, st, st.q_stage, st.v4, st.x4, u, st.d4);
     st.step = sixth * (v + 2.0 * (st.v2 + st.v3) + st.v4);
@@ -426,16 +443,37 @@ void outer_loop(const Scenario &s, LoopState &st, int k) {
   }
 }
 
-/// τ = M̂ q̈_calc + N̂ at sample k (CTLike.compute before its clip), into st.tau.
+/// τ = M̂ q̈_calc + N̂ at sample k (CTLike.compute before its clip), into st.tau; on a
+/// term-scaled estimate (M̂ = α_M M, Ĉ = α_C C, ĝ = α_g g) each term as ModelEstimate forms it:
+///   one RNEA   α RNEA(q, q̇, a) when α_M = α_C = α_g = α; α (RNEA(q, q̇, a) − g) + α_g g when
+///              α_M = α_C = α; else α_M (RNEA(q, 0, a) − g) + α_C (N(q, q̇) − g) + α_g g;
+///   N̂ = α N (α_C = α_g = α), else α_C (N − g) + α_g g;  ĝ = α_g g (zeros when α_g = 0).
 void inner_loop(const Scenario &s, LoopState &st, int k) {
   const Vec &q = *st.cq, &v = *st.cv;
+  const double am = s.inertia_scale, ac = s.coriolis_scale, ag = s.gravity_scale;
+  Dynamics &model = *(st.control != nullptr ? st.control : &st.plant);  // (none: not called)
   if (s.one_rnea) {
-    st.tau = st.control->rnea(q, v, st.a);
+    if (am == ac && am == ag) {
+      st.tau = model.rnea(q, v, st.a);
+      if (am != 1.0) st.tau = am * st.tau;
+    } else if (am == ac) {
+      st.gravity = model.gravity(q);
+      st.tau = am * (model.rnea(q, v, st.a) - st.gravity) + ag * st.gravity;
+    } else {
+      st.gravity = model.gravity(q);
+      st.term = model.rnea(q, st.zero, st.a) - st.gravity;  // M a
+      st.tau = am * st.term + ac * (model.nonlinear(q, v) - st.gravity) + ag * st.gravity;
+    }
     return;
   }
   switch (s.inertia) {
     case INERTIA_MODEL:
-      st.tau.noalias() = st.control->mass(q) * st.a;
+      if (am == 1.0) {
+        st.tau.noalias() = model.mass(q) * st.a;
+      } else {
+        st.scaled = am * model.mass(q);
+        st.tau.noalias() = st.scaled * st.a;
+      }
       break;
     case INERTIA_MATRIX:
       st.tau.noalias() = s.inertia_matrix * st.a;
@@ -445,10 +483,24 @@ void inner_loop(const Scenario &s, LoopState &st, int k) {
   }
   switch (s.nonlinear) {
     case NONLINEAR_MODEL:
-      st.tau = st.tau + st.control->nonlinear(q, v);
+      if (ac == ag) {
+        if (ac == 1.0)
+          st.tau = st.tau + model.nonlinear(q, v);
+        else
+          st.tau = st.tau + ac * model.nonlinear(q, v);
+      } else {
+        st.gravity = model.gravity(q);
+        st.term = ac * (model.nonlinear(q, v) - st.gravity) + ag * st.gravity;
+        st.tau = st.tau + st.term;
+      }
       break;
     case NONLINEAR_GRAVITY:
-      st.tau = st.tau + st.control->gravity(q);
+      if (ag == 0.0)
+        st.tau.array() += 0.0;  // (+ zeros, as numpy adds them: −0 becomes +0)
+      else if (ag == 1.0)
+        st.tau = st.tau + model.gravity(q);
+      else
+        st.tau = st.tau + ag * model.gravity(q);
       break;
     case NONLINEAR_TABLE:
       st.tau = st.tau + RowMap(s.nonlinear_table + static_cast<std::ptrdiff_t>(k) * s.nv, s.nv);
@@ -574,8 +626,13 @@ void advance(const Scenario &s, LoopState &st) {
   if (excess && s.anti_windup) {
     // Δ in the outer loop's units: M̂⁻¹ (u − τ_cmd)
     switch (s.inertia) {
-      case INERTIA_MODEL:
-        st.excess = st.control->mass(*st.cq).partialPivLu().solve(st.excess);
+      case INERTIA_MODEL:  // (M̂ = α_M M(q) of a term-scaled estimate)
+        if (s.inertia_scale == 1.0) {
+          st.excess = st.control->mass(*st.cq).partialPivLu().solve(st.excess);
+        } else {
+          st.scaled = s.inertia_scale * st.control->mass(*st.cq);
+          st.excess = st.scaled.partialPivLu().solve(st.excess);
+        }
         break;
       case INERTIA_MATRIX:
         st.excess = s.inertia_matrix.partialPivLu().solve(st.excess);
@@ -735,6 +792,7 @@ void loop(Scenario &s, int until) {
     } else {
       outer_loop(s, st, k);
       inner_loop(s, st, k);
+      if (st.observer) observe(s, *st.observer, k, *st.cq, *st.cv, st.a, st.tau);
     }
     // the command: the controller's own clip, then the plant's saturation
     if (s.has_control_limit)
@@ -764,10 +822,12 @@ void loop(Scenario &s, int until) {
       ++k;
       return;
     }
-    if (s.law == LAW_ADAPTIVE)
+    if (s.law == LAW_ADAPTIVE) {
       adapt(s, st);
-    else
+    } else {
       advance(s, st);
+      if (st.observer) observer_advance(s, *st.observer, st.u);  // (the issued command u_k)
+    }
     const Vec &u = delayed(s, st, true);
     if (s.has_torque_reading) st.input = u;
     // the held net torque (Plant.input_torque): gain u − τ_D,const, into its own vector
@@ -846,5 +906,9 @@ int next_sample(const Scenario &s) { return s.loop ? s.loop->k : 0; }
 Vec integral_state(const Scenario &s) { return s.loop ? s.loop->integral : Vec::Zero(s.nv); }
 
 Vec adaptive_state(const Scenario &s) { return s.loop ? s.loop->phi_hat : s.phi0; }
+
+const ObserverState *observer_state(const Scenario &s) {  // (kernel-observers)
+  return s.loop ? s.loop->observer.get() : nullptr;
+}
 
 }  // namespace ctkit_kernel
