@@ -42,6 +42,8 @@ finite differences (their error is O(Δt² τ_d⁽⁴⁾)); the time-scale separ
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -49,7 +51,8 @@ from ctkit._validation import FloatArray, as_vector
 from ctkit.actuators import SeriesElasticActuator
 from ctkit.controllers.base import RunContext
 from ctkit.controllers.computed_torque import ComputedTorque
-from ctkit.controllers.torque_loop import JointTorqueLoop, elastic_parameters
+from ctkit.controllers.sliding_surface import read_only
+from ctkit.controllers.torque_loop import JointTorqueLoop, TorqueLoopLaw, elastic_parameters
 from ctkit.exceptions import InvalidParameterError
 from ctkit.identification.estimate import DynamicsModel, as_estimate
 from ctkit.model import RobotModel
@@ -211,6 +214,42 @@ class ElasticJointCT(JointTorqueLoop):
         self._feedforward = (
             inertia * table.acceleration + friction * table.velocity + self.derivative * table.rate
         )
+
+    def law(self) -> TorqueLoopLaw:
+        """The torque loop's law around the rigid CT's, with the feedforward table (prepared).
+
+        Before ``prepare`` the tables are pending (``pending == ("feedforward",)``).
+        """
+        law = super().law()
+        table, feedforward = self.reference, self._feedforward
+        if table is None or feedforward is None:
+            return dataclasses.replace(law, pending=("feedforward",))
+        return dataclasses.replace(
+            law,
+            feedforward=read_only(feedforward),
+            motor_reference=read_only(table.position),
+            times=read_only(table.t),
+        )
+
+    def load_state(
+        self,
+        desired: FloatArray,
+        measured: FloatArray,
+        rate: FloatArray,
+        command: FloatArray,
+        *,
+        sample: int | None = None,
+    ) -> None:
+        """Stand where another loop left the controller at its last sample (see the base).
+
+        ``sample`` is the row of the prepared table at that sample; the total τ_m is ``command``
+        plus its feedforward.
+        """
+        super().load_state(desired, measured, rate, command)
+        if sample is not None:
+            self._k = sample
+        if self._feedforward is not None:
+            self._total = command + self._feedforward[self._k]
 
     def compute(self, t: float, q: FloatArray, v: FloatArray, ref: JointSample) -> FloatArray:
         """τ_m [N·m] at the control instant ``t`` (one of the prepared ones).

@@ -56,13 +56,17 @@ On rigid joints (K = inf) the loop passes τ_d through (no torque feedback).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ctkit._validation import FloatArray, as_float_array, as_vector
 from ctkit.actuators import SeriesElasticActuator
 from ctkit.controllers.base import Controller, JointTorqueSensing, RunContext
-from ctkit.controllers.computed_torque import ComputedTorque
+from ctkit.controllers.computed_torque import ComputedTorque, replaced_methods
+from ctkit.controllers.sliding_surface import read_only
 from ctkit.exceptions import InvalidParameterError
 from ctkit.gains import (
     TORQUE_LOOP_SEPARATION,
@@ -73,7 +77,93 @@ from ctkit.gains import (
 )
 from ctkit.trajectory import JointSample
 
-__all__ = ["JointTorqueLoop", "elastic_parameters", "require_torque_sensor"]
+__all__ = [
+    "TORQUE_LOOP_SIGNALS",
+    "JointTorqueLoop",
+    "TorqueLoopLaw",
+    "elastic_parameters",
+    "require_torque_sensor",
+    "torque_loop_reason",
+]
+
+TORQUE_LOOP_SIGNALS = ("desired_torque", "torque_error")
+"""The signals the torque loop adds to its wrapped controller's."""
+
+
+@dataclass(frozen=True, slots=True)
+class TorqueLoopLaw:
+    """A joint torque loop's whole law, as data: a stage after any law's τ_d.
+
+    τ_m = τ_d + K_τ (τ_d − τ_s) − D_τ K (θ̇ − q̇) [+ τ_ff,k],
+
+    with τ_d the wrapped controller's command (its own law, :attr:`inner`), τ_s and θ̇ the joint
+    torque sensor's reading at the sample, q̇ the measured link velocity, and τ_ff the
+    feedforward table of :class:`~ctkit.controllers.ElasticJointCT` (B θ̈_d + B_m θ̇_d + D_τ τ̇_d;
+    ``None`` for the plain loop). The wrapped controller is advanced with the τ_d that the
+    applied τ_m stands for, (τ_m [− τ_ff,k] + K_τ τ_s + D_τ K (θ̇ − q̇)) / (1 + K_τ) (τ_d itself
+    when τ_m is the command). Produced by :meth:`JointTorqueLoop.law`; read by the compiled
+    kernel's scenario builder (:mod:`ctkit.sim.compiled_torque_loop`);
+    :func:`torque_loop_reason` is its gate. Its arrays are read-only copies.
+
+    Attributes:
+        nv: the number of joints.
+        inner: the wrapped controller's law (its ``law()``: a CT-like, sliding-mode or
+            Slotine–Li law, or any law the path computes).
+        gain: K_τ per joint ``(nv,)`` [-] (0 on rigid joints).
+        derivative: D_τ per joint ``(nv,)`` [s] (0 on rigid joints).
+        spring: K per joint ``(nv,)`` [N·m/rad] (0 on rigid joints: no inf · 0).
+        feedforward: τ_ff at the control instants ``(steps, nv)`` [N·m], or ``None``.
+        motor_reference: θ_d at the control instants ``(steps, nv)`` [rad] (the signal
+            ``motor_reference``), or ``None``.
+        times: the instants of the tables ``(steps,)`` [s], or ``None``.
+        pending: what is computed in ``prepare`` and not yet there (``("feedforward",)``).
+        signals: the signals the controller logs.
+    """
+
+    nv: int
+    inner: object
+    gain: FloatArray
+    derivative: FloatArray
+    spring: FloatArray
+    feedforward: FloatArray | None
+    motor_reference: FloatArray | None
+    times: FloatArray | None
+    pending: tuple[str, ...]
+    signals: tuple[str, ...]
+
+
+def torque_loop_reason(
+    controller: object, path: str, inner_reason: Callable[[object], str | None]
+) -> str | None:
+    """Why ``controller`` is not a torque loop that ``path`` computes (``None``: it is).
+
+    The gate of the fast paths for :class:`TorqueLoopLaw`: the exact classes
+    :class:`JointTorqueLoop` and :class:`~ctkit.controllers.ElasticJointCT`, no method replaced,
+    the signals of the wrapped controller and :data:`TORQUE_LOOP_SIGNALS` (and
+    ``motor_reference``), not a torque loop inside another, and the wrapped controller's own gate
+    ``inner_reason`` (the path's gate of every law, which names what it refuses).
+
+    Args:
+        controller: any controller.
+        path: the fast path, for messages.
+        inner_reason: the path's gate of the wrapped controller's law.
+    """
+    from ctkit.controllers.elastic import ElasticJointCT  # (it subclasses this module's loop)
+
+    kind = type(controller)
+    if kind not in (JointTorqueLoop, ElasticJointCT) or not isinstance(controller, JointTorqueLoop):
+        return f"the controller {kind.__name__} is not one of the classes {path} computes"
+    if replaced_methods(controller):
+        return "a method of the torque loop was replaced"
+    inner = controller.controller
+    if isinstance(inner, JointTorqueLoop):
+        return "a torque loop inside a torque loop"
+    extra = ("motor_reference",) if kind is ElasticJointCT else ()
+    if tuple(controller.signal_names) != (*inner.signal_names, *TORQUE_LOOP_SIGNALS, *extra):
+        return "the torque loop logs other signals"
+    if not callable(getattr(inner, "law", None)):
+        return f"the wrapped controller {type(inner).__name__} has no law the path computes"
+    return inner_reason(inner)
 
 
 def elastic_parameters(
@@ -317,6 +407,54 @@ class JointTorqueLoop(Controller):
         """
         scale = 1.0 / (1.0 + self.gain)
         return self._motor_inertia * scale, self._motor_damping * scale
+
+    def law(self) -> TorqueLoopLaw:
+        """The whole law as data (:class:`TorqueLoopLaw`), the wrapped controller's inside.
+
+        Raises:
+            InvalidParameterError: the wrapped controller has no ``law()`` (a controller of the
+                user's own: the loop runs in Python).
+        """
+        make = getattr(self.controller, "law", None)
+        if not callable(make):
+            raise InvalidParameterError(
+                "controller",
+                type(self.controller).__name__,
+                "has no law() to hand to a fast path (the torque loop around it runs in Python)",
+            )
+        return TorqueLoopLaw(
+            nv=self.nv,
+            inner=make(),
+            gain=read_only(self.gain),
+            derivative=read_only(self.derivative),
+            spring=read_only(self._spring),
+            feedforward=None,
+            motor_reference=None,
+            times=None,
+            pending=(),
+            signals=tuple(self.signal_names),
+        )
+
+    def load_state(
+        self,
+        desired: FloatArray,
+        measured: FloatArray,
+        rate: FloatArray,
+        command: FloatArray,
+        *,
+        sample: int | None = None,
+    ) -> None:
+        """Stand where another loop left the torque loop at its last sample (each ``(nv,)``).
+
+        Args:
+            desired: τ_d [N·m].
+            measured: τ_s as read [N·m].
+            rate: K (θ̇ − q̇) [N·m/s].
+            command: τ_m without a feedforward [N·m].
+            sample: the sample's index (the feedforward's row of a subclass; unused here).
+        """
+        self._desired, self._measured = np.array(desired), np.array(measured)
+        self._rate, self._command = np.array(rate), np.array(command)
 
     # ------------------------------------------------------------------ Controller
     def prepare(

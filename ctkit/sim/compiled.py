@@ -85,12 +85,13 @@ from ctkit._validation import FloatArray
 from ctkit.controllers import computed_torque as ct
 from ctkit.controllers.adaptive import AdaptiveLaw, SlotineLiAdaptive, adaptive_law_reason
 from ctkit.controllers.sliding_mode import SlidingLaw, SlidingMode, sliding_law_reason
+from ctkit.controllers.torque_loop import JointTorqueLoop, TorqueLoopLaw, torque_loop_reason
 from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
 from ctkit.sensing.estimators import AlphaBetaTracker, BackwardDifference, LowPassDifference
 from ctkit.sensing.plan import BenchPlan
-from ctkit.sensing.readings import Channel, MeasuredJointTorqueSensor, plant_sensor
+from ctkit.sensing.readings import Channel, MeasuredJointTorqueSensor
+from ctkit.sim import compiled_torque_loop as torque_loop
 from ctkit.sim.elastic import ElasticJoints
-from ctkit.sim.joint_torque import JointTorqueSensor
 from ctkit.sim.logs import Trace
 from ctkit.sim.plant import GravityCompensation, JointStops, Motor
 from ctkit.sim.progress import ProgressBar
@@ -129,7 +130,7 @@ ENGINES: tuple[Engine, ...] = ("auto", "python", "compiled")
 KERNEL = ct.LawPath("the compiled kernel", ct.FAMILY, scaled_estimate=False, torque_limit=True)
 """What the kernel computes of the CT-like law (the gate
 :func:`~ctkit.controllers.computed_torque.plain_law_reason` holds controllers against it)."""
-_INTERFACE = 4
+_INTERFACE = 5
 """The kernel INTERFACE (its Scenario fields) this module fills; another build is not used."""
 
 
@@ -262,12 +263,24 @@ def kernel_status() -> KernelStatus:
     return _load()[0]
 
 
-KernelLaw = ct.CTLaw | SlidingLaw | AdaptiveLaw
-"""A law the kernel computes: the CT-like family's, sliding mode's or Slotine–Li's."""
+InnerLaw = ct.CTLaw | SlidingLaw | AdaptiveLaw
+"""A law the kernel computes τ_d of: the CT-like family's, sliding mode's or Slotine–Li's."""
+KernelLaw = InnerLaw | TorqueLoopLaw
+"""A law the kernel computes: an inner law, or a joint torque loop around one."""
+
+
+def inner_law(law: KernelLaw) -> InnerLaw:
+    """The law whose τ_d the kernel computes (a torque loop's wrapped law, else ``law``)."""
+    inner = law.inner if isinstance(law, TorqueLoopLaw) else law
+    if not isinstance(inner, ct.CTLaw | SlidingLaw | AdaptiveLaw):  # (the gate refuses others)
+        raise InvalidParameterError("law", type(inner).__name__, "not a law the kernel computes")
+    return inner
 
 
 def law_reason(controller: object) -> str | None:
     """Why the kernel does not compute ``controller``'s law (``None``: it does), by its family."""
+    if isinstance(controller, JointTorqueLoop):  # (a stage after the wrapped law's τ_d)
+        return torque_loop_reason(controller, KERNEL.name, law_reason)
     if isinstance(controller, SlidingMode):
         return sliding_law_reason(controller, KERNEL.name)
     if isinstance(controller, SlotineLiAdaptive):
@@ -277,10 +290,10 @@ def law_reason(controller: object) -> str | None:
 
 def unsupported_reason(spec: RunSpec) -> str | None:
     """Why the kernel cannot run ``spec`` (``None``: it can), for one scenario."""
-    controller = spec.controller
-    reason = law_reason(controller)
+    reason = law_reason(spec.controller)
     if reason is not None:
         return reason
+    controller = torque_loop.inner_controller(spec.controller)
     if not isinstance(
         controller, ct.CTLike | SlidingMode | SlotineLiAdaptive
     ):  # (unreachable: the gates admit these)
@@ -297,9 +310,9 @@ def unsupported_reason(spec: RunSpec) -> str | None:
         return "a task-space run"
     if spec.steps < 2:
         return "a run of one sample"
-    if spec.bench is not None:
-        return bench_reason(spec.bench) or _torque_source_reason(spec)
-    return None
+    if spec.bench is not None and (reason := bench_reason(spec.bench)) is not None:
+        return reason
+    return torque_loop.torque_sensor_reason(spec)
 
 
 class KernelLogs:
@@ -340,7 +353,7 @@ class KernelLogs:
         # the kernel's two signal logs: ε and q̈_calc of a CT-like law, s of sliding mode and r
         # of Slotine–Li (which leave the first, their zero integrator, to a log of their own),
         # and Slotine–Li's φ̂ (steps, p)
-        controller = spec.controller
+        controller = torque_loop.inner_controller(spec.controller)
         self.signals: dict[str, FloatArray] = {}
         self.phi_hat: FloatArray | None = None
         if isinstance(controller, SlidingMode | SlotineLiAdaptive):
@@ -365,6 +378,7 @@ class KernelLogs:
         self.motors: tuple[FloatArray, FloatArray] | None = None
         if self.elastic is not None:
             self.motors = np.zeros((steps, nv)), np.zeros((steps, nv))
+        self.torque_loop = torque_loop.TorqueLoopLogs.of(spec)  # τ_d, τ_s, K (θ̇ − ṽ)
 
     def bind(self, scenario: _core.Scenario) -> None:
         """Point the kernel's ``scenario`` at these arrays."""
@@ -383,6 +397,8 @@ class KernelLogs:
         scenario.set_motor_log(self.states.get(Motor.state_name()))
         if self.motors is not None:
             scenario.set_elastic_logs(*self.motors)
+        if self.torque_loop is not None:
+            self.torque_loop.bind(scenario)
 
     def measured_signals(self, count: int) -> dict[str, FloatArray]:
         """``q_measured`` and ``v_measured``, the first ``count`` samples (none without sensing)."""
@@ -412,7 +428,8 @@ class KernelLogs:
             self.disturbance[:count],
             count,
             signals={name: log[:count] for name, log in self.signals.items()}
-            | self.measured_signals(count),
+            | self.measured_signals(count)
+            | ({} if self.torque_loop is None else self.torque_loop.signals(count)),
             states={name: log[:count] for name, log in self.states.items()}
             | self._elastic_states(count),
             error=self.error[:count],
@@ -469,6 +486,9 @@ class KernelRun:
         if count == 0:
             return
         controller, k, logs = spec.controller, count - 1, self.logs[index]
+        if logs.torque_loop is not None:  # the torque loop's terms, then the law inside it
+            logs.torque_loop.finish(controller, count)
+            controller = torque_loop.inner_controller(controller)
         if isinstance(controller, SlidingMode):  # s at the last sample
             controller.load_state(logs.signals["s"][k].copy())
             return
@@ -615,7 +635,7 @@ def scenario_fields(spec: RunSpec, law: KernelLaw, measured: bool = False) -> _c
     and delay from ``spec``, the controller from ``law`` alone (``measured``: see
     :func:`fill_scenario`).
     """
-    plant, friction = spec.plant, spec.friction
+    plant, friction, law, loop = spec.plant, spec.friction, inner_law(law), law
     coulomb = None if friction is None else friction.coulomb
     scale = None if friction is None or coulomb is None else friction.velocity_scale
     return {
@@ -644,6 +664,7 @@ def scenario_fields(spec: RunSpec, law: KernelLaw, measured: bool = False) -> _c
         **_sliding_fields(law),
         **_adaptive_fields(law),
         **_term_fields(spec),
+        **torque_loop.torque_loop_fields(spec, loop, torque_reading(spec) is not None),
     }
 
 
@@ -1011,18 +1032,6 @@ def bench_reason(bench: BenchPlan) -> str | None:
     return None
 
 
-def _torque_source_reason(spec: RunSpec) -> str | None:
-    """Why the kernel cannot log the joint torque reading of ``spec`` (``None``: it can)."""
-    if torque_reading(spec) is None:
-        return None
-    sensor = plant_sensor(spec.context.joint_torque_sensor)
-    if not isinstance(sensor, JointTorqueSensor) or sensor.elastic is not None:
-        return "the joint torque sensors' reading of an elastic or another plant's joints"
-    if np.any(sensor.inertia) or np.any(sensor.damping):
-        return "the joint torque sensors' reading behind an actuator's rotor (B q̈, B_m q̇)"
-    return None
-
-
 def fill_scenario(
     scenario: _core.Scenario, spec: RunSpec, law: KernelLaw, measured: bool = False
 ) -> None:
@@ -1040,6 +1049,9 @@ def fill_scenario(
         if type(value) is np.ndarray and value.size == 0:
             continue  # the struct's own initial value (an empty vector or matrix): no conversion
         setattr(scenario, name, value)
+    if isinstance(law, TorqueLoopLaw):  # its table, then the law inside it
+        torque_loop.set_torque_loop(scenario, law)
+    law = inner_law(law)
     if isinstance(law, AdaptiveLaw):
         scenario.set_models(spec.plant.model, law.model.model)
         scenario.set_adaptive(_array(law.lam), _array(law.kv), _array(law.gamma))
@@ -1078,6 +1090,16 @@ def _scenario(spec: RunSpec, measured: bool) -> _core.Scenario | None:
     from ctkit_kernel import _core  # (the module ``select`` returned, typed by its stub)
 
     controller = spec.controller
+    if isinstance(controller, JointTorqueLoop):  # (whole when its law and the inner one are)
+        loop = controller.law()
+        inner = inner_law(loop)
+        if loop.pending or (loop.times is not None and not np.array_equal(loop.times, spec.t)):
+            return None
+        if isinstance(inner, ct.CTLaw) and not _whole(inner, spec):
+            return None
+        s = _core.Scenario()
+        fill_scenario(s, spec, loop, measured)
+        return s
     if isinstance(controller, SlidingMode | SlotineLiAdaptive):  # (whole from the start)
         s = _core.Scenario()
         fill_scenario(s, spec, controller.law(), measured)
@@ -1085,8 +1107,13 @@ def _scenario(spec: RunSpec, measured: bool) -> _core.Scenario | None:
     if not isinstance(controller, ct.CTLike):  # (unreachable: unsupported_reason refuses it)
         return None
     law = controller.law()
-    if law.pending or (law.times is not None and not np.array_equal(law.times, spec.t)):
+    if not _whole(law, spec):
         return None
     s = _core.Scenario()
     fill_scenario(s, spec, law, measured)
     return s
+
+
+def _whole(law: ct.CTLaw, spec: RunSpec) -> bool:
+    """Whether a CT-like law is whole after ``prepare``: nothing pending, its table at the run's."""
+    return not law.pending and (law.times is None or np.array_equal(law.times, spec.t))

@@ -229,6 +229,18 @@ void validate(const PyScenario &s) {
   } else if (s.motor_position != nullptr || s.motor_velocity != nullptr) {
     fail("the motors' logs are set but has_elastic is false");
   }
+  // kernel-torque-loop: the loop's gains, its feedforward table and logs, the sensor's B_m
+  if (s.has_torque_loop || s.has_torque_reading)
+    size("torque_sensor_damping", s.torque_sensor_damping.size(), s.nv);
+  if (s.has_torque_loop) {
+    for (const Vec *x : {&s.torque_gain, &s.torque_derivative, &s.torque_spring})
+      size("a torque loop's gain", x->size(), s.nv);
+    if (s.has_torque_feedforward != (s.torque_feedforward != nullptr))
+      fail("has_torque_feedforward needs its table (set_torque_feedforward), and only then");
+  } else if (s.has_torque_feedforward || s.torque_feedforward != nullptr ||
+             s.torque_desired != nullptr) {
+    fail("a torque loop's table or logs are set but has_torque_loop is false");
+  }
   if (s.command_delay < 0) fail("command_delay must be >= 0");
   if (s.command_delay > 0 && s.tau == nullptr)
     fail("a delayed command needs the log of the applied torque (set_logs' tau)");
@@ -318,7 +330,7 @@ NB_MODULE(_core, m) {
   m.attr("PINOCCHIO_VERSION") = CTKIT_PINOCCHIO_VERSION;
   // the Scenario fields ctkit.sim.compiled sets: raised when one is added (2: Coulomb friction,
   // 3: sensing and delay)
-  m.attr("INTERFACE") = 4;
+  m.attr("INTERFACE") = 5;
   m.attr("RUNNING") = static_cast<int>(RUNNING);
   m.attr("COMPLETED") = static_cast<int>(COMPLETED);
   m.attr("DIVERGED") = static_cast<int>(DIVERGED);
@@ -427,6 +439,39 @@ NB_MODULE(_core, m) {
             for (int i = 0; i < s.nv; ++i) s.clamp[i] = clamp[i];
           },
           nb::arg("kp"), nb::arg("kd"), nb::arg("ki"), nb::arg("clamp"))
+      .def(
+          "set_torque_feedforward",
+          [](PyScenario &s, nb::handle table) {
+            s.bound.erase("torque feedforward");
+            s.torque_feedforward =
+                table.is_none()
+                    ? nullptr
+                    : input(s, "torque feedforward", exact<Input>("torque feedforward", table),
+                            table, s.nv);
+          },
+          nb::arg("table").none(),
+          "The torque loop's feedforward at the samples (steps, nv) [N m], or None.")
+      .def(
+          "set_torque_loop_logs",
+          [](PyScenario &s, nb::handle desired, nb::handle measured, nb::handle rate) {
+            for (const char *name : {"desired torque", "torque read", "torque rate"})
+              s.bound.erase(name);
+            if (desired.is_none() || measured.is_none() || rate.is_none()) {
+              if (!(desired.is_none() && measured.is_none() && rate.is_none()))
+                throw nb::value_error("set_torque_loop_logs: give all three logs or none");
+              s.torque_desired = s.torque_read = s.torque_rate = nullptr;
+              return;
+            }
+            s.torque_desired = output(s, "desired torque",
+                                      exact<Output>("desired torque", desired), desired, s.nv);
+            s.torque_read =
+                output(s, "torque read", exact<Output>("torque read", measured), measured, s.nv);
+            s.torque_rate =
+                output(s, "torque rate", exact<Output>("torque rate", rate), rate, s.nv);
+          },
+          nb::arg("desired").none(), nb::arg("measured").none(), nb::arg("rate").none(),
+          "Where to log the torque loop's tau_d, tau_s as read and K (w - v~), (steps, nv) "
+          "each, or None.")
       .def(
           "set_reference",
           [](PyScenario &s, nb::handle q, nb::handle v, nb::handle a) {

@@ -168,6 +168,12 @@ enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFIN
   /* the contact plane and force sensing (ctkit.taskspace.contact, branch kernel-contact) */       \
   /* ---- */                                                                                       \
   /* the joint torque loop (ctkit.controllers.torque_loop, branch kernel-torque-loop) */           \
+  X(bool, has_torque_loop, false, "tau_m = tau_d + K_t (tau_d - tau_s) - D_t K (w - v~) [+ ff]")  \
+  X(Vec, torque_gain, Vec(), "K_tau per v coordinate (0 on rigid joints) [-]")                    \
+  X(Vec, torque_derivative, Vec(), "D_tau per v coordinate (0 on rigid joints) [s]")              \
+  X(Vec, torque_spring, Vec(), "the loop's K per v coordinate (0 on rigid joints) [N m/rad]")     \
+  X(bool, has_torque_feedforward, false, "tau_m gains the table's row (set_torque_feedforward)")  \
+  X(Vec, torque_sensor_damping, Vec(), "B_m of the sensor's rigid joints: tau_J = u - B_m v")     \
   /* ---- */                                                                                       \
   /* the benchmark (branch kernel-bench) */                                                        \
   /* ---- */                                                                                       \
@@ -214,6 +220,11 @@ struct Scenario {
   // the measurement noise w_q (steps, nq), w_v and w_tau (steps, nv), drawn up front, or null
   // (set_noise)
   const double *position_noise = nullptr, *velocity_noise = nullptr, *torque_noise = nullptr;
+
+  // kernel-torque-loop: the feedforward τ_ff (steps, nv) or null (set_torque_feedforward), and
+  // the loop's logs τ_d, τ_s as read and K (θ̇ − q̇), (steps, nv) each (set_torque_loop_logs)
+  const double *torque_feedforward = nullptr;
+  double *torque_desired = nullptr, *torque_read = nullptr, *torque_rate = nullptr;
 
   // the reference, (steps, nq) and (steps, nv) twice (set_reference)
   const double *q_ref = nullptr, *v_ref = nullptr, *a_ref = nullptr;

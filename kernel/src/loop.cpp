@@ -39,6 +39,7 @@
 #include <vector>
 
 #include "kernel.hpp"
+#include "torque_loop.hpp"
 
 namespace ctkit_kernel {
 
@@ -147,6 +148,7 @@ struct LoopState {
   // kernel-contact: its state (declared here, set up at the end of the constructor)
   // ----
   // kernel-torque-loop: its state (declared here, set up at the end of the constructor)
+  TorqueLoopState torque_loop;  // the joint torque sensors' reading and the loop's terms
   // ----
   int k = 0;
   explicit LoopState(const Scenario &s) : plant(*s.plant) {
@@ -206,6 +208,7 @@ struct LoopState {
     // kernel-contact: its set-up
     // ----
     // kernel-torque-loop: its set-up
+    if (s.has_torque_loop || s.has_torque_reading) torque_loop_setup(s, torque_loop);
     // ----
   }
 };
@@ -630,18 +633,9 @@ void measure(const Scenario &s, LoopState &st, int k) {
     if (wq != nullptr) x = x + wq[i];
     st.qm[i] = x;
   }
-  if (s.has_torque_reading) {  // ctkit.sim.joint_torque at the true state, ctkit.sensing's Channel
-    const double *w =
-        s.torque_noise ? s.torque_noise + static_cast<std::ptrdiff_t>(k) * nv : nullptr;
-    double *out = s.torque_measured + static_cast<std::ptrdiff_t>(k) * nv;
-    for (int i = 0; i < nv; ++i) {
-      // τ_J = u − B_m q̇ with B_m = 0 (a torque source: transmitted_torque's very expression)
-      double x = st.input[i] - 0.0 * st.v[i];
-      x = x + s.torque_bias[i];
-      if (w != nullptr) x = x + w[i];
-      out[i] = x;
-    }
-  }
+  if (s.has_torque_reading)  // ctkit.sim.joint_torque at the true state with ctkit.sensing's
+    // Channel, read before (read_joint_torque, torque_loop.cpp)
+    OutMap(s.torque_measured + static_cast<std::ptrdiff_t>(k) * nv, nv) = st.torque_loop.reading;
   if (s.velocity == VELOCITY_MEASURED) {
     for (int i = 0; i < nv; ++i) {
       double x = v[i];
@@ -720,6 +714,8 @@ void loop(Scenario &s, int until) {
         return;
       }
     }
+    if (s.has_torque_loop || s.has_torque_reading)  // the sensor at the true state (torque_loop.cpp)
+      read_joint_torque(s, st.torque_loop, k, st.q, st.v, st.current, st.elastic, st.input);
     if (s.sensing) {
       measure(s, st, k);
       OutMap(s.q_measured + static_cast<std::ptrdiff_t>(k) * nq, nq) = st.qm;
@@ -741,6 +737,7 @@ void loop(Scenario &s, int until) {
       clip(st.tau, s.control_limit, st.tau_cmd);
     else
       st.tau_cmd = st.tau;
+    if (s.has_torque_loop) torque_loop_command(s, st.torque_loop, k, *st.cv, st.tau_cmd);
     if (s.has_limit)
       clip(st.tau_cmd, s.limit, st.u);
     else
@@ -764,12 +761,14 @@ void loop(Scenario &s, int until) {
       ++k;
       return;
     }
+    if (s.has_torque_loop) torque_loop_enter(s, st.torque_loop, k, st.u);  // u: the τ_d it is
     if (s.law == LAW_ADAPTIVE)
       adapt(s, st);
     else
       advance(s, st);
+    if (s.has_torque_loop) torque_loop_leave(st.torque_loop, st.u);
     const Vec &u = delayed(s, st, true);
-    if (s.has_torque_reading) st.input = u;
+    if (s.has_torque_reading || s.has_torque_loop) st.input = u;
     // the held net torque (Plant.input_torque): gain u − τ_D,const, into its own vector
     // (acceleration() writes st.tau_net)
     if (s.has_input_gain) {

@@ -107,6 +107,12 @@ class ScenarioFields(TypedDict):
     # contact (branch kernel-contact)
     # ----
     # torque loop (branch kernel-torque-loop)
+    has_torque_loop: bool
+    torque_gain: NDArray[np.float64]
+    torque_derivative: NDArray[np.float64]
+    torque_spring: NDArray[np.float64]
+    has_torque_feedforward: bool
+    torque_sensor_damping: NDArray[np.float64]
     # ----
     # benchmark (branch kernel-bench)
     # ----
@@ -145,6 +151,13 @@ class Scenario:
         self, lam: NDArray[np.float64], kv: NDArray[np.float64], gamma: NDArray[np.float64]
     ) -> None: ...
     def set_adaptive_log(self, phi_hat: NDArray[np.float64]) -> None: ...
+    def set_torque_feedforward(self, table: NDArray[np.float64] | None) -> None: ...
+    def set_torque_loop_logs(
+        self,
+        desired: NDArray[np.float64] | None,
+        measured: NDArray[np.float64] | None,
+        rate: NDArray[np.float64] | None,
+    ) -> None: ...
     def set_reference(
         self, q_ref: NDArray[np.float64], v_ref: NDArray[np.float64], a_ref: NDArray[np.float64]
     ) -> None: ...
