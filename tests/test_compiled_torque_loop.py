@@ -152,7 +152,9 @@ def test_the_torque_loop_runs_as_the_python_loop(
     "inner",
     ["PD + gravity", "CT, own limit and clamping", "sliding mode", "Slotine-Li"],
 )
-def test_any_law_the_kernel_computes_runs_inside_the_loop(lab: ctkit.RobotModel, inner: str) -> None:
+def test_any_law_the_kernel_computes_runs_inside_the_loop(
+    lab: ctkit.RobotModel, inner: str
+) -> None:
     """The stage after τ_d: the same code for every family (saturated: the advance's τ_d)."""
     actuator = sea(2)
     makers: dict[str, Callable[[], Controller]] = {
@@ -179,7 +181,9 @@ def test_any_law_the_kernel_computes_runs_inside_the_loop(lab: ctkit.RobotModel,
     "case",
     ["torque noise and bias", "estimated velocity, delays, saturation", "rigid last joint"],
 )
-def test_sensing_delay_and_rigid_joints(panda: ctkit.RobotModel, lab: ctkit.RobotModel, case: str) -> None:
+def test_sensing_delay_and_rigid_joints(
+    panda: ctkit.RobotModel, lab: ctkit.RobotModel, case: str
+) -> None:
     """The loop reads τ_s + b_τ + w_τ and the measured (or estimated) velocity; on a rigid joint
     the sensor reads the transmitted τ_J = u − B_m q̇ of the input held over the last period."""
     plant = lab if case == "rigid last joint" else panda
@@ -187,7 +191,9 @@ def test_sensing_delay_and_rigid_joints(panda: ctkit.RobotModel, lab: ctkit.Robo
     options: dict[str, Any] = {"actuator": actuator, "integrator": "rk4"}
     if case == "torque noise and bias":
         bias = np.linspace(-0.2, 0.2, plant.nv)
-        options["sensors"] = Sensors(position_noise=1e-5, torque_noise=0.05, torque_bias=bias, seed=4)
+        options["sensors"] = Sensors(
+            position_noise=1e-5, torque_noise=0.05, torque_bias=bias, seed=4
+        )
     elif case == "estimated velocity, delays, saturation":
         options["sensors"] = Sensors(
             bits=16, velocity=LowPassDifference(300.0), torque_bias=0.1, measurement_delay=1
@@ -195,9 +201,7 @@ def test_sensing_delay_and_rigid_joints(panda: ctkit.RobotModel, lab: ctkit.Robo
         options.update(delay=1, torque_limit=40.0)
     else:
         options["sensors"] = Sensors(torque_noise=0.05, seed=1)
-    a, b = both(
-        plant, lambda: elastic_ct(plant, actuator), sine(plant, 0.1), 0.15, **options
-    )
+    a, b = both(plant, lambda: elastic_ct(plant, actuator), sine(plant, 0.1), 0.15, **options)
     assert b.engine == "compiled"
     assert_close(a, b)
     assert "joint_torque_measured" in b.signals
@@ -342,7 +346,8 @@ def filled(plant: ctkit.RobotModel) -> tuple[Any, Any, int]:
 
 def test_the_extension_checks_the_torque_loops_inputs(lab: ctkit.RobotModel) -> None:
     core, s, steps = filled(lab)
-    assert s.has_torque_loop and s.has_torque_feedforward
+    assert s.has_torque_loop
+    assert s.has_torque_feedforward
     for name in ("torque_gain", "torque_derivative", "torque_spring"):
         kept = getattr(s, name)
         setattr(s, name, np.ones(3))

@@ -407,3 +407,155 @@ def test_every_field_of_the_law_is_handled_by_the_batch(lab: ctkit.RobotModel) -
     assert "observer" in str(plain_law_reason(observed, BATCH))
     limited = PDGravity(lab, 50, 10, torque_limit=4.0)
     assert "own torque limit" in str(plain_law_reason(limited, BATCH))
+
+
+# ---------------------------------------------------------------------- the joint torque loop
+# TorqueLoopLaw (JointTorqueLoop.law, ElasticJointCT.law): a stage after the wrapped law's τ_d.
+# Every field reaches the kernel (ctkit.sim.compiled_torque_loop through fill_scenario) or is
+# one the gate (torque_loop_reason) or the scenario builder stops; every option of the two
+# classes shows in the law.
+TORQUE_LOOP_NOT_READ_BY_THE_KERNEL = {
+    "nv": "the plant's nv (build_spec requires the controller's to equal it)",
+    "motor_reference": "a signal: the kernel's logs give it from the law's table, in Python",
+    "times": "_scenario: tables at other instants than the run's are left to Python",
+    "pending": "_scenario: a law still pending is left to Python",
+    "signals": "the gate: 'the torque loop logs other signals'",
+}
+
+
+def _sea() -> Any:
+    from ctkit.actuators import SeriesElasticActuator
+
+    return SeriesElasticActuator(1000.0, 0.5, 0.25, 0.1, dof=2)
+
+
+def _elastic_spec(lab: ctkit.RobotModel, controller: Any) -> Any:
+    reference = Sinusoid(0.3, np.pi, offset=lab.home(), dof=2)
+    spec = build_spec(lab, controller, reference, 0.05, RunOptions(actuator=_sea()))
+    context = spec.context
+    controller.prepare(context.t, context.reference, context)
+    return spec
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")
+def test_every_field_of_the_torque_loop_law_reaches_the_kernel_or_is_stopped(
+    lab: ctkit.RobotModel,
+) -> None:
+    from ctkit.controllers import ElasticJointCT
+    from ctkit.controllers.torque_loop import TorqueLoopLaw
+
+    controller = ElasticJointCT(lab, _sea(), 100, 20, 10.0, 0.002)
+    spec = _elastic_spec(lab, controller)
+    law = controller.law()
+    assert law.pending == ()
+    assert law.feedforward is not None
+    base = recorded(spec, law)  # type: ignore[arg-type]
+    other = {
+        "nv": 3,
+        "inner": ComputedTorque(lab, 50, 10).law(),
+        "gain": law.gain + 1.0,
+        "derivative": law.derivative + 1.0,
+        "spring": law.spring + 1.0,
+        "feedforward": None,
+        "motor_reference": None,
+        "times": None,
+        "pending": ("feedforward",),
+        "signals": (),
+    }
+    assert set(other) == {f.name for f in dataclasses.fields(TorqueLoopLaw)}, (
+        "a new field of TorqueLoopLaw: give it another value here; the kernel's filler must "
+        "read it, or the gate must stop it (then list it in TORQUE_LOOP_NOT_READ_BY_THE_KERNEL)"
+    )
+    unread = set()
+    for name, value in other.items():
+        changed = recorded(spec, dataclasses.replace(law, **{name: value}))  # type: ignore[arg-type]
+        if changed.keys() == base.keys() and all(same(changed[k], base[k]) for k in base):
+            unread.add(name)
+    assert unread == set(TORQUE_LOOP_NOT_READ_BY_THE_KERNEL)
+
+
+# Every parameter of JointTorqueLoop.__init__, .shaping and ElasticJointCT.__init__: the
+# keywords of another value (the others the base's).
+TORQUE_LOOP_OPTIONS: dict[str, dict[str, Any]] = {
+    "controller": {"controller": "slow CT"},
+    "actuator": {"actuator": "stiffer"},
+    "gain": {"gain": 20.0},
+    "derivative": {"derivative": 0.004},
+}
+ELASTIC_CT_OPTIONS: dict[str, dict[str, Any]] = {
+    "model": {"model": "payload"},
+    "actuator": {"actuator": "stiffer"},
+    "kp": {"kp": 50.0},
+    "kd": {"kd": 10.0},
+    "gain": {"gain": 20.0},
+    "derivative": {"derivative": 0.004},
+}
+TORQUE_LOOP_VALIDATION_ONLY = {"omega_n", "separation"}  # (the bandwidth check: no part of it)
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")
+def test_every_option_of_the_torque_loop_shows_in_its_law(lab: ctkit.RobotModel) -> None:
+    from ctkit.actuators import SeriesElasticActuator
+    from ctkit.controllers import ElasticJointCT, JointTorqueLoop
+    from ctkit.controllers.torque_loop import TorqueLoopLaw
+
+    def value(name: str, given: Any) -> Any:
+        if given == "slow CT":
+            return ComputedTorque(lab, 50, 10)
+        if given == "stiffer":
+            return SeriesElasticActuator(2000.0, 0.5, 0.25, 0.1, dof=2)
+        if given == "payload":
+            return lab.with_payload(0.5)
+        return given
+
+    def loop(**change: Any) -> TorqueLoopLaw:
+        keywords = {
+            "controller": ComputedTorque(lab, 100, 20),
+            "actuator": _sea(),
+            "gain": 10.0,
+            "derivative": 0.002,
+            **{k: value(k, v) for k, v in change.items()},
+        }
+        return JointTorqueLoop(**keywords).law()
+
+    def elastic(**change: Any) -> TorqueLoopLaw:
+        keywords = {
+            "model": lab,
+            "actuator": _sea(),
+            "kp": 100.0,
+            "kd": 20.0,
+            "gain": 10.0,
+            "derivative": 0.002,
+            **{k: value(k, v) for k, v in change.items()},
+        }
+        controller = ElasticJointCT(**keywords)
+        spec = _elastic_spec(lab, controller)
+        assert spec.steps > 2
+        return controller.law()
+
+    def differs(a: TorqueLoopLaw, b: TorqueLoopLaw) -> list[str]:
+        fields = dataclasses.fields(TorqueLoopLaw)
+        return [f.name for f in fields if not same(getattr(a, f.name), getattr(b, f.name))]
+
+    for make, options, cls in (
+        (loop, TORQUE_LOOP_OPTIONS, JointTorqueLoop),
+        (elastic, ELASTIC_CT_OPTIONS, ElasticJointCT),
+    ):
+        parameters = set(inspect.signature(cls.__init__).parameters) - {"self"}
+        assert parameters == set(options) | (TORQUE_LOOP_VALIDATION_ONLY & parameters), (
+            f"a new {cls.__name__} option: make it part of its law() and give it a case here"
+        )
+        for name, change in options.items():
+            a, b = make(), make(**change)
+            changed = differs(a, b)
+            if name in ("controller", "model", "kp", "kd"):  # (the wrapped law: compare inside)
+                inner_a, inner_b = a.inner, b.inner
+                changed += [
+                    f.name
+                    for f in dataclasses.fields(inner_a)  # type: ignore[arg-type]
+                    if not same(getattr(inner_a, f.name), getattr(inner_b, f.name))
+                ]
+            assert changed, f"{cls.__name__}'s {name} does not show in the law"
+    # the shaping constructor's B_θ is K_τ = B/B_θ − 1
+    shaped = JointTorqueLoop.shaping(ComputedTorque(lab, 100, 20), _sea(), 0.05, 0.002).law()
+    assert np.allclose(shaped.gain, 0.25 / 0.05 - 1.0)

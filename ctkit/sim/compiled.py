@@ -38,8 +38,9 @@ The kernel implements
   :class:`~ctkit.sensing.BackwardDifference`, :class:`~ctkit.sensing.LowPassDifference` and
   :class:`~ctkit.sensing.AlphaBetaTracker` (their exact classes), the measurement delay and the
   command delay, each computed as :class:`~ctkit.sensing.bench.BenchLoop` computes it, bit for
-  bit, and the joint torque sensors' reading with its bias and noise (on a torque source); the
-  signals ``q_measured``, ``v_measured`` and ``joint_torque_measured``;
+  bit, and the joint torque sensors' reading with its bias and noise (the springs' τ_s, the
+  rigid joints' τ_J = u − B_m q̇); the signals ``q_measured``, ``v_measured`` and
+  ``joint_torque_measured``;
 * the logs ``q``, ``v``, ``tau``, ``tau_cmd`` and the signals ``integral_error`` and ``a_cmd``,
   divergence with the run so far, a controller's non-finite command refused (before the torque
   limit) and named, Ctrl-C with the samples so far;
@@ -50,12 +51,20 @@ The kernel implements
   set, with or without the projection of the masses, as its exact class; not its zero-order hold
   correction): its law :class:`~ctkit.controllers.adaptive.AdaptiveLaw` (the regressor by
   Pinocchio's ``computeJointTorqueRegressor``), its signals ``phi_hat`` and ``r``.
+* the joint torque loop (:class:`~ctkit.controllers.JointTorqueLoop`, as its exact class) around
+  any law above, and :class:`~ctkit.controllers.ElasticJointCT` (the loop around the rigid CT with
+  the motors' dynamics fed forward from its table): their law
+  :class:`~ctkit.controllers.torque_loop.TorqueLoopLaw`, a stage after the wrapped law's τ_d
+  (:mod:`ctkit.sim.compiled_torque_loop`), the joint torque sensors' reading τ_s and θ̇ of the
+  elastic joints at each sample (with their bias and noise), the signals ``desired_torque``,
+  ``torque_error`` and ``motor_reference``.
 
 Everything else runs in Python: a controller of the user's own (or a subclass, or one whose
 methods were replaced: :func:`unsupported_reason` names it), Slotine–Li's zero-order hold
 correction, an observer, a term-scaled model estimate under a CT-like law, a disturbance
 function, contact (and so the force sensor's noise), a series elastic actuator with rotor inertia
-on a rigid joint, a plant term of the user's own (or a subclass of ctkit's), a velocity estimator
+on a rigid joint, a torque loop around a controller the kernel does not compute (or inside another
+torque loop), a plant term of the user's own (or a subclass of ctkit's), a velocity estimator
 of the user's own class, the adaptive integrator, a per-sample callback. A batch uses the kernel
 when all its scenarios can.
 
@@ -106,6 +115,7 @@ __all__ = [
     "ENGINES",
     "KERNEL",
     "Engine",
+    "InnerLaw",
     "KernelLaw",
     "KernelLogs",
     "KernelRun",
@@ -115,6 +125,7 @@ __all__ = [
     "elastic_of",
     "engine",
     "fill_scenario",
+    "inner_law",
     "kernel_status",
     "law_reason",
     "motor_of",
@@ -635,7 +646,7 @@ def scenario_fields(spec: RunSpec, law: KernelLaw, measured: bool = False) -> _c
     and delay from ``spec``, the controller from ``law`` alone (``measured``: see
     :func:`fill_scenario`).
     """
-    plant, friction, law, loop = spec.plant, spec.friction, inner_law(law), law
+    plant, friction, inner = spec.plant, spec.friction, inner_law(law)
     coulomb = None if friction is None else friction.coulomb
     scale = None if friction is None or coulomb is None else friction.velocity_scale
     return {
@@ -657,14 +668,14 @@ def scenario_fields(spec: RunSpec, law: KernelLaw, measured: bool = False) -> _c
         "has_constant": spec.constant_disturbance is not None,
         "constant": _array(spec.constant_disturbance),
         # the controller: its law
-        **_ct_fields(law),
+        **_ct_fields(inner),
         **_bench_fields(spec, measured),
         "q0": _array(spec.q0),
         "v0": _array(spec.v0),
-        **_sliding_fields(law),
-        **_adaptive_fields(law),
+        **_sliding_fields(inner),
+        **_adaptive_fields(inner),
         **_term_fields(spec),
-        **torque_loop.torque_loop_fields(spec, loop, torque_reading(spec) is not None),
+        **torque_loop.torque_loop_fields(spec, law, torque_reading(spec) is not None),
     }
 
 
@@ -685,7 +696,7 @@ class _CTFields(TypedDict):
     control_limit: FloatArray
 
 
-def _ct_fields(law: KernelLaw) -> _CTFields:
+def _ct_fields(law: InnerLaw) -> _CTFields:
     """The CT-like law's fields (for the other laws: their e, nothing else, which they ignore)."""
     if isinstance(law, SlidingLaw | AdaptiveLaw):
         return {
@@ -735,7 +746,7 @@ class _SlidingFields(TypedDict):
 _SWITCHING = {"sign": 0, "sat": 1, "tanh": 2}  # -> the kernel's Switching
 
 
-def _sliding_fields(law: KernelLaw) -> _SlidingFields:
+def _sliding_fields(law: InnerLaw) -> _SlidingFields:
     """Sliding mode's fields: its law (the kernel's Law), φ, ε and the estimate's factors α."""
     if not isinstance(law, SlidingLaw):
         return {
@@ -770,7 +781,7 @@ class _AdaptiveFields(TypedDict):
     mass_mask: FloatArray
 
 
-def _adaptive_fields(law: KernelLaw) -> _AdaptiveFields:
+def _adaptive_fields(law: InnerLaw) -> _AdaptiveFields:
     """Slotine–Li's fields: P, π_known, φ̂(0), k and the masses it projects."""
     if not isinstance(law, AdaptiveLaw):
         return {
@@ -1021,10 +1032,11 @@ def bench_reason(bench: BenchPlan) -> str | None:
     The kernel implements the encoders, the angle and velocity bias and noise (the pre-drawn
     stream's columns), the measured velocity, the estimators of :mod:`ctkit.sensing` (their
     exact classes), the measurement delay, the command delay and the joint torque sensors'
-    reading with its bias and noise on its plant (ideal torque sources: τ_J = u, the input
-    held). The wrist force sensor's noise and bias need a contact, which the kernel's plant does
-    not have (such a run is refused before: its plant term), as are an actuator's rotor and
-    springs.
+    reading with its bias and noise on its plant (the springs' τ_s; on rigid joints τ_J =
+    u − B_m q̇ with u the input held; not behind a rotor's inertia:
+    :func:`~ctkit.sim.compiled_torque_loop.torque_sensor_reason`). The wrist force sensor's
+    noise and bias need a contact, which the kernel's plant does not have (such a run is
+    refused before: its plant term).
     """
     estimator = bench.estimator
     if estimator is not None and type(estimator) not in _ESTIMATORS:

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, TypedDict
 import numpy as np
 
 from ctkit._validation import FloatArray
+from ctkit.controllers.base import Controller
 from ctkit.controllers.torque_loop import TORQUE_LOOP_SIGNALS, JointTorqueLoop, TorqueLoopLaw
 from ctkit.sensing.readings import plant_sensor
 from ctkit.sim.elastic import ElasticJoints
@@ -39,7 +40,7 @@ __all__ = [
 _EMPTY: FloatArray = np.zeros(0)
 
 
-def inner_controller(controller: object) -> object:
+def inner_controller(controller: Controller) -> Controller:
     """The controller whose law the kernel computes inside a torque loop (else ``controller``)."""
     return controller.controller if isinstance(controller, JointTorqueLoop) else controller
 
@@ -55,13 +56,13 @@ def torque_sensor_reason(spec: RunSpec) -> str | None:
     reads = isinstance(spec.controller, JointTorqueLoop) or sensor is not plant_sensor(sensor)
     if not reads:
         return None
-    sensor = plant_sensor(sensor)
-    if type(sensor) is not JointTorqueSensor:
+    own = plant_sensor(sensor)
+    if type(own) is not JointTorqueSensor or not isinstance(own, JointTorqueSensor):
         return "the joint torque sensors of another plant (or of a class of their own)"
     springs = next((t for t in spec.terms if isinstance(t, ElasticJoints)), None)
-    if sensor.elastic is not springs:
+    if own.elastic is not springs:
         return "the joint torque sensors of another plant's elastic joints"
-    if np.any(sensor.inertia):
+    if np.any(own.inertia):
         return "the joint torque sensors' reading behind an actuator's rotor (B q̈)"
     return None
 
@@ -161,6 +162,4 @@ class TorqueLoopLogs:
         k, law = count - 1, self._law
         desired, measured, rate = self.desired[k], self.measured[k], self.rate[k]
         command = desired + law.gain * (desired - measured) - law.derivative * rate
-        controller.load_state(
-            desired.copy(), measured.copy(), rate.copy(), command, sample=k
-        )
+        controller.load_state(desired.copy(), measured.copy(), rate.copy(), command, sample=k)

@@ -230,9 +230,8 @@ void validate(const PyScenario &s) {
     fail("the motors' logs are set but has_elastic is false");
   }
   // kernel-torque-loop: the loop's gains, its feedforward table and logs, the sensor's B_m
-  if (s.has_torque_loop || s.has_torque_reading)
-    size("torque_sensor_damping", s.torque_sensor_damping.size(), s.nv);
   if (s.has_torque_loop) {
+    size("torque_sensor_damping", s.torque_sensor_damping.size(), s.nv);
     for (const Vec *x : {&s.torque_gain, &s.torque_derivative, &s.torque_spring})
       size("a torque loop's gain", x->size(), s.nv);
     if (s.has_torque_feedforward != (s.torque_feedforward != nullptr))
@@ -254,6 +253,7 @@ void validate(const PyScenario &s) {
   if (s.has_torque_reading) {
     if (s.torque_measured == nullptr) fail("the torque reading needs its log (set_measured_logs)");
     size("torque_bias", s.torque_bias.size(), s.nv);
+    size("torque_sensor_damping", s.torque_sensor_damping.size(), s.nv);  // (kernel-torque-loop)
   } else if (s.torque_noise != nullptr) {
     fail("torque noise is set but has_torque_reading is false");
   }
