@@ -6,8 +6,9 @@ the joint torque sensor's reading comes from the kernel's elastic state at each 
 
 The two paths agree to round-off, not bit for bit: the Python plant forms the springs' force and
 rate as a matrix product (tests/test_compiled_terms.py's SEA_RTOL), and the torque loop's gain
-K_τ (1 + K_τ ≈ 40 here) amplifies that difference into τ_m once a period (measured: 1e-15
-relative on the lab arm, a few 1e-14 on the Panda over 0.3 s).
+K_τ (1 + K_τ ≈ 40 here) amplifies that difference into τ_m once a period (measured over 0.2 s,
+the largest relative difference of any log or signal: 3e-15 on the lab arm, 3e-13 on the
+Panda; hence RTOL = 1e-11 rather than test_compiled_terms.py's 1e-12).
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ needs_kernel = pytest.mark.skipif(
 pytestmark = needs_kernel
 
 RTOL = 1e-11
-"""Round-off (the module's docstring), with a margin of 10 over the largest measured."""
+"""Round-off (the module's docstring), with a margin of 30 over the largest measured."""
 LOGS = ("q", "v", "tau", "tau_cmd", "error")
 
 

@@ -263,6 +263,9 @@ class JointTorqueLoop(Controller):
     Signals: the wrapped controller's, plus ``desired_torque`` τ_d and ``torque_error``
     τ_d − τ_s [N·m].
 
+    :meth:`law` gives the loop as data (:class:`TorqueLoopLaw`, the wrapped controller's law
+    inside): the compiled kernel runs it around any law it computes (:func:`torque_loop_reason`).
+
     Attributes:
         controller: the wrapped controller (desired joint torque).
         actuator: the series elastic actuators (the loop's model of them).
