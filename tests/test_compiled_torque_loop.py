@@ -214,6 +214,36 @@ def test_sensing_delay_and_rigid_joints(
         assert np.allclose(b.signals["joint_torque"][:, -1], expected, rtol=0, atol=1e-12)
 
 
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_continuous_joints_rigid_inside_the_loop(integrator: str) -> None:
+    """The Kinova (nq = 9, nv = 6): springs on its revolute joints, its three continuous joints
+    rigid (the loop passes τ_d through there; their sensors read τ_J = u − B_m q̇)."""
+    kinova = ctkit.load_robot("kinova")
+    model = kinova.model
+    single = np.array([model.joints[j].nq == 1 for j in range(1, model.njoints)])
+    assert (kinova.nq, kinova.nv, int(single.sum())) == (9, 6, 3)
+    actuator = SeriesElasticActuator(
+        np.where(single, 1000.0, np.inf), 0.5, np.where(single, 0.25, 0.0), 0.1
+    )
+    offset = kinova.difference(kinova.neutral(), kinova.home())
+    reference = Sinusoid(0.1, np.pi, offset=offset, dof=kinova.nv)
+    q0 = kinova.integrate(kinova.home(), np.full(kinova.nv, 0.05))
+    a, b = both(
+        kinova,
+        lambda: loop(ComputedTorque(kinova, 100, 20), actuator),
+        reference,
+        0.2,
+        actuator=actuator,
+        integrator=integrator,
+        q0=q0,
+    )
+    assert b.engine == "compiled"
+    assert_close(a, b)
+    assert_loop_signals(b)
+    rigid = ~single
+    assert np.array_equal(b.tau_cmd[:, rigid], b.signals["desired_torque"][:, rigid])
+
+
 def test_serial_batch_and_kernel_agree(lab: ctkit.RobotModel) -> None:
     """Three scenarios (payloads, gains) on one and two threads, and the lockstep loop (whose
     scenarios must log the same signals: one design per batch)."""
