@@ -45,8 +45,9 @@ The kernel implements
   :class:`~ctkit.sensing.BackwardDifference`, :class:`~ctkit.sensing.LowPassDifference` and
   :class:`~ctkit.sensing.AlphaBetaTracker` (their exact classes), the measurement delay and the
   command delay, each computed as :class:`~ctkit.sensing.bench.BenchLoop` computes it, bit for
-  bit, and the joint torque sensors' reading with its bias and noise (on a torque source); the
-  signals ``q_measured``, ``v_measured`` and ``joint_torque_measured``;
+  bit, and the joint torque sensors' reading with its bias and noise (the springs' τ_s, the
+  rigid joints' τ_J = u − B_m q̇); the signals ``q_measured``, ``v_measured`` and
+  ``joint_torque_measured``;
 * the logs ``q``, ``v``, ``tau``, ``tau_cmd`` and the signals ``integral_error`` and ``a_cmd``,
   divergence with the run so far, a controller's non-finite command refused (before the torque
   limit) and named, Ctrl-C with the samples so far;
@@ -57,13 +58,21 @@ The kernel implements
   set, with or without the projection of the masses, as its exact class; not its zero-order hold
   correction): its law :class:`~ctkit.controllers.adaptive.AdaptiveLaw` (the regressor by
   Pinocchio's ``computeJointTorqueRegressor``), its signals ``phi_hat`` and ``r``.
+* the joint torque loop (:class:`~ctkit.controllers.JointTorqueLoop`, as its exact class) around
+  any law above, and :class:`~ctkit.controllers.ElasticJointCT` (the loop around the rigid CT with
+  the motors' dynamics fed forward from its table): their law
+  :class:`~ctkit.controllers.torque_loop.TorqueLoopLaw`, a stage after the wrapped law's τ_d
+  (:mod:`ctkit.sim.compiled_torque_loop`), the joint torque sensors' reading τ_s and θ̇ of the
+  elastic joints at each sample (with their bias and noise), the signals ``desired_torque``,
+  ``torque_error`` and ``motor_reference``.
 
 Everything else runs in Python: a controller of the user's own (or a subclass, or one whose
 methods were replaced: :func:`unsupported_reason` names it), Slotine–Li's zero-order hold
 correction, an observer of the user's own class, a disturbance function (named by
 :func:`unsupported_reason`, with the table that takes its place when it depends on time only),
 contact (and so the force sensor's noise), a series elastic actuator with rotor inertia on a rigid
-joint, a plant term of the user's own (or a subclass of ctkit's), a velocity estimator of the
+joint, a torque loop around a controller the kernel does not compute (or inside another torque
+loop), a plant term of the user's own (or a subclass of ctkit's), a velocity estimator of the
 user's own class, the adaptive integrator, a per-sample callback. A batch uses the kernel when
 all its scenarios can.
 
@@ -93,13 +102,14 @@ from ctkit._validation import FloatArray
 from ctkit.controllers import computed_torque as ct
 from ctkit.controllers.adaptive import AdaptiveLaw, SlotineLiAdaptive, adaptive_law_reason
 from ctkit.controllers.sliding_mode import SlidingLaw, SlidingMode, sliding_law_reason
+from ctkit.controllers.torque_loop import JointTorqueLoop, TorqueLoopLaw, torque_loop_reason
 from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
 from ctkit.sensing.estimators import AlphaBetaTracker, BackwardDifference, LowPassDifference
 from ctkit.sensing.plan import BenchPlan
-from ctkit.sensing.readings import Channel, MeasuredJointTorqueSensor, plant_sensor
+from ctkit.sensing.readings import Channel, MeasuredJointTorqueSensor
 from ctkit.sim import compiled_observers
+from ctkit.sim import compiled_torque_loop as torque_loop
 from ctkit.sim.elastic import ElasticJoints
-from ctkit.sim.joint_torque import JointTorqueSensor
 from ctkit.sim.logs import Trace
 from ctkit.sim.plant import GravityCompensation, JointStops, Motor
 from ctkit.sim.progress import ProgressBar
@@ -114,6 +124,7 @@ __all__ = [
     "ENGINES",
     "KERNEL",
     "Engine",
+    "InnerLaw",
     "KernelLaw",
     "KernelLogs",
     "KernelRun",
@@ -123,6 +134,7 @@ __all__ = [
     "elastic_of",
     "engine",
     "fill_scenario",
+    "inner_law",
     "kernel_status",
     "law_reason",
     "motor_of",
@@ -278,12 +290,24 @@ def kernel_status() -> KernelStatus:
     return _load()[0]
 
 
-KernelLaw = ct.CTLaw | SlidingLaw | AdaptiveLaw
-"""A law the kernel computes: the CT-like family's, sliding mode's or Slotine–Li's."""
+InnerLaw = ct.CTLaw | SlidingLaw | AdaptiveLaw
+"""A law the kernel computes τ_d of: the CT-like family's, sliding mode's or Slotine–Li's."""
+KernelLaw = InnerLaw | TorqueLoopLaw
+"""A law the kernel computes: an inner law, or a joint torque loop around one."""
+
+
+def inner_law(law: KernelLaw) -> InnerLaw:
+    """The law whose τ_d the kernel computes (a torque loop's wrapped law, else ``law``)."""
+    inner = law.inner if isinstance(law, TorqueLoopLaw) else law
+    if not isinstance(inner, ct.CTLaw | SlidingLaw | AdaptiveLaw):  # (the gate refuses others)
+        raise InvalidParameterError("law", type(inner).__name__, "not a law the kernel computes")
+    return inner
 
 
 def law_reason(controller: object) -> str | None:
     """Why the kernel does not compute ``controller``'s law (``None``: it does), by its family."""
+    if isinstance(controller, JointTorqueLoop):  # (a stage after the wrapped law's τ_d)
+        return torque_loop_reason(controller, KERNEL.name, law_reason)
     if isinstance(controller, SlidingMode):
         return sliding_law_reason(controller, KERNEL.name)
     if isinstance(controller, SlotineLiAdaptive):
@@ -293,10 +317,10 @@ def law_reason(controller: object) -> str | None:
 
 def unsupported_reason(spec: RunSpec) -> str | None:
     """Why the kernel cannot run ``spec`` (``None``: it can), for one scenario."""
-    controller = spec.controller
-    reason = law_reason(controller)
+    reason = law_reason(spec.controller)
     if reason is not None:
         return reason
+    controller = torque_loop.inner_controller(spec.controller)
     if not isinstance(
         controller, ct.CTLike | SlidingMode | SlotineLiAdaptive
     ):  # (unreachable: the gates admit these)
@@ -316,9 +340,9 @@ def unsupported_reason(spec: RunSpec) -> str | None:
         return "a task-space run"
     if spec.steps < 2:
         return "a run of one sample"
-    if spec.bench is not None:
-        return bench_reason(spec.bench) or _torque_source_reason(spec)
-    return None
+    if spec.bench is not None and (reason := bench_reason(spec.bench)) is not None:
+        return reason
+    return torque_loop.torque_sensor_reason(spec)
 
 
 class KernelLogs:
@@ -362,7 +386,7 @@ class KernelLogs:
         # the kernel's two signal logs: ε and q̈_calc of a CT-like law, s of sliding mode and r
         # of Slotine–Li (which leave the first, their zero integrator, to a log of their own),
         # and Slotine–Li's φ̂ (steps, p)
-        controller = spec.controller
+        controller = torque_loop.inner_controller(spec.controller)
         self.signals: dict[str, FloatArray] = {}
         self.phi_hat: FloatArray | None = None
         if isinstance(controller, SlidingMode | SlotineLiAdaptive):
@@ -374,7 +398,7 @@ class KernelLogs:
         else:
             self.signals = {name: np.empty((steps, nv)) for name in ct.SIGNALS}
             self.slots = (self.signals["integral_error"], self.signals["a_cmd"])
-        self.observer = compiled_observers.observer_logs(spec)  # (the observer's estimate)
+        self.observer = compiled_observers.observer_logs(controller, spec)  # (its estimate)
         self.signals |= self.observer
         self.measured: tuple[FloatArray, FloatArray] | None = None
         if measured or spec.bench is not None:  # what the controller read, q~ and v~
@@ -389,6 +413,7 @@ class KernelLogs:
         self.motors: tuple[FloatArray, FloatArray] | None = None
         if self.elastic is not None:
             self.motors = np.zeros((steps, nv)), np.zeros((steps, nv))
+        self.torque_loop = torque_loop.TorqueLoopLogs.of(spec)  # τ_d, τ_s, K (θ̇ − ṽ)
 
     def bind(self, scenario: _core.Scenario) -> None:
         """Point the kernel's ``scenario`` at these arrays."""
@@ -408,6 +433,8 @@ class KernelLogs:
         scenario.set_motor_log(self.states.get(Motor.state_name()))
         if self.motors is not None:
             scenario.set_elastic_logs(*self.motors)
+        if self.torque_loop is not None:
+            self.torque_loop.bind(scenario)
 
     def measured_signals(self, count: int) -> dict[str, FloatArray]:
         """``q_measured`` and ``v_measured``, the first ``count`` samples (none without sensing)."""
@@ -437,7 +464,8 @@ class KernelLogs:
             self.disturbance[:count],
             count,
             signals={name: log[:count] for name, log in self.signals.items()}
-            | self.measured_signals(count),
+            | self.measured_signals(count)
+            | ({} if self.torque_loop is None else self.torque_loop.signals(count)),
             states={name: log[:count] for name, log in self.states.items()}
             | self._elastic_states(count),
             error=self.error[:count],
@@ -494,6 +522,9 @@ class KernelRun:
         if count == 0:
             return
         controller, k, logs = spec.controller, count - 1, self.logs[index]
+        if logs.torque_loop is not None:  # the torque loop's terms, then the law inside it
+            logs.torque_loop.finish(controller, count)
+            controller = torque_loop.inner_controller(controller)
         if isinstance(controller, SlidingMode):  # s at the last sample
             controller.load_state(logs.signals["s"][k].copy())
             return
@@ -641,7 +672,7 @@ def scenario_fields(spec: RunSpec, law: KernelLaw, measured: bool = False) -> _c
     and delay from ``spec``, the controller from ``law`` alone (``measured``: see
     :func:`fill_scenario`).
     """
-    plant, friction = spec.plant, spec.friction
+    plant, friction, inner = spec.plant, spec.friction, inner_law(law)
     coulomb = None if friction is None else friction.coulomb
     scale = None if friction is None or coulomb is None else friction.velocity_scale
     return {
@@ -663,14 +694,15 @@ def scenario_fields(spec: RunSpec, law: KernelLaw, measured: bool = False) -> _c
         "has_constant": spec.constant_disturbance is not None,
         "constant": _array(spec.constant_disturbance),
         # the controller: its law
-        **_ct_fields(law),
+        **_ct_fields(inner),
         **_bench_fields(spec, measured),
         "q0": _array(spec.q0),
         "v0": _array(spec.v0),
-        **_sliding_fields(law),
-        **_adaptive_fields(law),
+        **_sliding_fields(inner),
+        **_adaptive_fields(inner),
         **_term_fields(spec),
-        **compiled_observers.observer_fields(law, spec),
+        **compiled_observers.observer_fields(inner, spec),
+        **torque_loop.torque_loop_fields(spec, law, torque_reading(spec) is not None),
     }
 
 
@@ -691,7 +723,7 @@ class _CTFields(TypedDict):
     control_limit: FloatArray
 
 
-def _ct_fields(law: KernelLaw) -> _CTFields:
+def _ct_fields(law: InnerLaw) -> _CTFields:
     """The CT-like law's fields (for the other laws: their e, nothing else, which they ignore)."""
     if isinstance(law, SlidingLaw | AdaptiveLaw):
         return {
@@ -741,7 +773,7 @@ class _SlidingFields(TypedDict):
 _SWITCHING = {"sign": 0, "sat": 1, "tanh": 2}  # -> the kernel's Switching
 
 
-def _sliding_fields(law: KernelLaw) -> _SlidingFields:
+def _sliding_fields(law: InnerLaw) -> _SlidingFields:
     """Sliding mode's fields: its law (the kernel's Law), φ, ε and the estimate's factors α.
 
     A CT-like law's estimate gives its factors too (the kernel scales its terms alike).
@@ -780,7 +812,7 @@ class _AdaptiveFields(TypedDict):
     mass_mask: FloatArray
 
 
-def _adaptive_fields(law: KernelLaw) -> _AdaptiveFields:
+def _adaptive_fields(law: InnerLaw) -> _AdaptiveFields:
     """Slotine–Li's fields: P, π_known, φ̂(0), k and the masses it projects."""
     if not isinstance(law, AdaptiveLaw):
         return {
@@ -1035,26 +1067,15 @@ def bench_reason(bench: BenchPlan) -> str | None:
     The kernel implements the encoders, the angle and velocity bias and noise (the pre-drawn
     stream's columns), the measured velocity, the estimators of :mod:`ctkit.sensing` (their
     exact classes), the measurement delay, the command delay and the joint torque sensors'
-    reading with its bias and noise on its plant (ideal torque sources: τ_J = u, the input
-    held). The wrist force sensor's noise and bias need a contact, which the kernel's plant does
-    not have (such a run is refused before: its plant term), as are an actuator's rotor and
-    springs.
+    reading with its bias and noise on its plant (the springs' τ_s; on rigid joints τ_J =
+    u − B_m q̇ with u the input held; not behind a rotor's inertia:
+    :func:`~ctkit.sim.compiled_torque_loop.torque_sensor_reason`). The wrist force sensor's
+    noise and bias need a contact, which the kernel's plant does not have (such a run is
+    refused before: its plant term).
     """
     estimator = bench.estimator
     if estimator is not None and type(estimator) not in _ESTIMATORS:
         return f"the velocity estimator {type(estimator).__name__} (a class of its own)"
-    return None
-
-
-def _torque_source_reason(spec: RunSpec) -> str | None:
-    """Why the kernel cannot log the joint torque reading of ``spec`` (``None``: it can)."""
-    if torque_reading(spec) is None:
-        return None
-    sensor = plant_sensor(spec.context.joint_torque_sensor)
-    if not isinstance(sensor, JointTorqueSensor) or sensor.elastic is not None:
-        return "the joint torque sensors' reading of an elastic or another plant's joints"
-    if np.any(sensor.inertia) or np.any(sensor.damping):
-        return "the joint torque sensors' reading behind an actuator's rotor (B q̈, B_m q̇)"
     return None
 
 
@@ -1075,6 +1096,9 @@ def fill_scenario(
         if type(value) is np.ndarray and value.size == 0:
             continue  # the struct's own initial value (an empty vector or matrix): no conversion
         setattr(scenario, name, value)
+    if isinstance(law, TorqueLoopLaw):  # its table, then the law inside it
+        torque_loop.set_torque_loop(scenario, law)
+    law = inner_law(law)
     if isinstance(law, AdaptiveLaw):
         scenario.set_models(spec.plant.model, law.model.model)
         scenario.set_adaptive(_array(law.lam), _array(law.kv), _array(law.gamma))
@@ -1114,6 +1138,16 @@ def _scenario(spec: RunSpec, measured: bool) -> _core.Scenario | None:
     from ctkit_kernel import _core  # (the module ``select`` returned, typed by its stub)
 
     controller = spec.controller
+    if isinstance(controller, JointTorqueLoop):  # (whole when its law and the inner one are)
+        loop = controller.law()
+        inner = inner_law(loop)
+        if loop.pending or (loop.times is not None and not np.array_equal(loop.times, spec.t)):
+            return None
+        if isinstance(inner, ct.CTLaw) and not _whole(inner, spec):
+            return None
+        s = _core.Scenario()
+        fill_scenario(s, spec, loop, measured)
+        return s
     if isinstance(controller, SlidingMode | SlotineLiAdaptive):  # (whole from the start)
         s = _core.Scenario()
         fill_scenario(s, spec, controller.law(), measured)
@@ -1121,8 +1155,13 @@ def _scenario(spec: RunSpec, measured: bool) -> _core.Scenario | None:
     if not isinstance(controller, ct.CTLike):  # (unreachable: unsupported_reason refuses it)
         return None
     law = controller.law()
-    if law.pending or (law.times is not None and not np.array_equal(law.times, spec.t)):
+    if not _whole(law, spec):
         return None
     s = _core.Scenario()
     fill_scenario(s, spec, law, measured)
     return s
+
+
+def _whole(law: ct.CTLaw, spec: RunSpec) -> bool:
+    """Whether a CT-like law is whole after ``prepare``: nothing pending, its table at the run's."""
+    return not law.pending and (law.times is None or np.array_equal(law.times, spec.t))

@@ -92,9 +92,11 @@ def set_observer_model(scenario: _core.Scenario, law: object) -> None:
     scenario.set_observer_model(None if model is None else model.model.model)
 
 
-def observer_logs(spec: RunSpec) -> dict[str, FloatArray]:
-    """The log of the observer's estimate ``(steps, nv)`` by its signal name (empty: none)."""
-    controller = spec.controller
+def observer_logs(controller: object, spec: RunSpec) -> dict[str, FloatArray]:
+    """The log of ``controller``'s observer's estimate ``(steps, nv)`` by its signal name.
+
+    ``controller`` is ``spec``'s or the law inside its torque loop (empty: no observer).
+    """
     observer = controller.observer if isinstance(controller, CTLike) else None
     if observer is None:
         return {}
