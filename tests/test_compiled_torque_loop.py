@@ -28,6 +28,7 @@ from ctkit.controllers import (
     DecoupledCT,
     ElasticJointCT,
     JointTorqueLoop,
+    MomentumObserver,
     PDGravity,
     SlidingMode,
     SlotineLiAdaptive,
@@ -151,7 +152,14 @@ def test_the_torque_loop_runs_as_the_python_loop(
 
 @pytest.mark.parametrize(
     "inner",
-    ["PD + gravity", "CT, own limit and clamping", "sliding mode", "Slotine-Li"],
+    [
+        "PD + gravity",
+        "CT, own limit and clamping",
+        "sliding mode",
+        "Slotine-Li",
+        "decoupled CT with the lab's estimator",
+        "CT with a momentum observer",
+    ],
 )
 def test_any_law_the_kernel_computes_runs_inside_the_loop(
     lab: ctkit.RobotModel, inner: str
@@ -165,6 +173,12 @@ def test_any_law_the_kernel_computes_runs_inside_the_loop(
         ),
         "sliding mode": lambda: SlidingMode(lab, 5.0, 3.0, "tanh", 0.5),
         "Slotine-Li": lambda: SlotineLiAdaptive(lab, 5.0, 10.0, 0.5),
+        "decoupled CT with the lab's estimator": lambda: DecoupledCT(
+            lab, 100, 20, estimator_gain=5.0
+        ),
+        "CT with a momentum observer": lambda: ComputedTorque(
+            lab, 100, 20, observer=MomentumObserver(lab, 20.0)
+        ),
     }
     make = makers[inner]
     options: dict[str, Any] = {"actuator": actuator}
@@ -322,10 +336,6 @@ def _replaced(m: ctkit.RobotModel) -> Controller:
     [
         (lambda m: _MyLoop(ComputedTorque(m, 100, 20), sea(2), 1.0), "_MyLoop is not one of"),
         (_replaced, "a method of the torque loop was replaced"),
-        (
-            lambda m: loop(DecoupledCT(m, 100, 20, estimator_gain=5.0), sea(2)),
-            "observer",
-        ),
         (lambda m: loop(loop(ComputedTorque(m, 100, 20), sea(2)), sea(2)), "inside a torque loop"),
     ],
 )
