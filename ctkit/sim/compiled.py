@@ -49,12 +49,17 @@ The kernel implements
 * Slotine–Li adaptive control (:class:`~ctkit.controllers.SlotineLiAdaptive` on any parameter
   set, with or without the projection of the masses, as its exact class; not its zero-order hold
   correction): its law :class:`~ctkit.controllers.adaptive.AdaptiveLaw` (the regressor by
-  Pinocchio's ``computeJointTorqueRegressor``), its signals ``phi_hat`` and ``r``.
+  Pinocchio's ``computeJointTorqueRegressor``), its signals ``phi_hat`` and ``r``;
+* the contact plane (:class:`~ctkit.taskspace.contact.ContactPlane`, the plant term
+  :class:`~ctkit.sim.terms.ContactForce`: normal force, regularised Coulomb friction, the point's
+  offset), J_pᵀ F at every plant stage, its logs ``contact_force`` and ``penetration`` and the
+  logged τ_D, and the force sensor's reading with its bias and seeded noise
+  (``force_measured``), to round-off (:mod:`ctkit.sim.compiled_contact`).
 
 Everything else runs in Python: a controller of the user's own (or a subclass, or one whose
 methods were replaced: :func:`unsupported_reason` names it), Slotine–Li's zero-order hold
 correction, an observer, a term-scaled model estimate under a CT-like law, a disturbance
-function, contact (and so the force sensor's noise), a series elastic actuator with rotor inertia
+function (with or without a contact), a series elastic actuator with rotor inertia
 on a rigid joint, a plant term of the user's own (or a subclass of ctkit's), a velocity estimator
 of the user's own class, the adaptive integrator, a per-sample callback. A batch uses the kernel
 when all its scenarios can.
@@ -89,6 +94,7 @@ from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
 from ctkit.sensing.estimators import AlphaBetaTracker, BackwardDifference, LowPassDifference
 from ctkit.sensing.plan import BenchPlan
 from ctkit.sensing.readings import Channel, MeasuredJointTorqueSensor, plant_sensor
+from ctkit.sim import compiled_contact
 from ctkit.sim.elastic import ElasticJoints
 from ctkit.sim.joint_torque import JointTorqueSensor
 from ctkit.sim.logs import Trace
@@ -129,7 +135,7 @@ ENGINES: tuple[Engine, ...] = ("auto", "python", "compiled")
 KERNEL = ct.LawPath("the compiled kernel", ct.FAMILY, scaled_estimate=False, torque_limit=True)
 """What the kernel computes of the CT-like law (the gate
 :func:`~ctkit.controllers.computed_torque.plain_law_reason` holds controllers against it)."""
-_INTERFACE = 4
+_INTERFACE = 5
 """The kernel INTERFACE (its Scenario fields) this module fills; another build is not used."""
 
 
@@ -316,13 +322,17 @@ class KernelLogs:
         states: the plant terms' states by name (a full DC motor's ``motor_current`` [A]).
     """
 
-    def __init__(self, spec: RunSpec, measured: bool = False, torque: bool = False) -> None:
+    def __init__(
+        self, spec: RunSpec, measured: bool = False, torque: bool = False, force: bool = False
+    ) -> None:
         """Allocate the logs of ``spec``'s run.
 
         ``q_measured`` and ``v_measured`` too with sensing, or when ``measured`` (a batch of
         which some scenario senses logs them for every scenario); ``joint_torque_measured``
         with a noisy joint torque reading, or when ``torque`` (zeros for a scenario of a batch
-        without one, as the lockstep loop logs it).
+        without one, as the lockstep loop logs it); a contact's logs
+        (:class:`~ctkit.sim.compiled_contact.ContactLogs`, ``force_measured`` with a noisy force
+        reading or when ``force``).
         """
         steps, nq, nv = spec.steps, spec.plant.nq, spec.plant.nv
         self.q: FloatArray = np.empty((steps, nq))
@@ -365,6 +375,8 @@ class KernelLogs:
         self.motors: tuple[FloatArray, FloatArray] | None = None
         if self.elastic is not None:
             self.motors = np.zeros((steps, nv)), np.zeros((steps, nv))
+        self.constant = constant  # the contact's logs: F, δ, J_pᵀ F (and τ_D from them)
+        self.contact = compiled_contact.ContactLogs.of(spec, force)
 
     def bind(self, scenario: _core.Scenario) -> None:
         """Point the kernel's ``scenario`` at these arrays."""
@@ -383,6 +395,8 @@ class KernelLogs:
         scenario.set_motor_log(self.states.get(Motor.state_name()))
         if self.motors is not None:
             scenario.set_elastic_logs(*self.motors)
+        if self.contact is not None:
+            self.contact.bind(scenario)
 
     def measured_signals(self, count: int) -> dict[str, FloatArray]:
         """``q_measured`` and ``v_measured``, the first ``count`` samples (none without sensing)."""
@@ -404,6 +418,10 @@ class KernelLogs:
 
     def trace(self, count: int) -> Trace:
         """The first ``count`` samples (views), with the signals and the error."""
+        contact: dict[str, FloatArray] = {}
+        if self.contact is not None:
+            self.contact.disturbance(self.disturbance, count, self.constant)
+            contact = self.contact.signals(count)
         trace = Trace(
             self.q[:count],
             self.v[:count],
@@ -412,7 +430,8 @@ class KernelLogs:
             self.disturbance[:count],
             count,
             signals={name: log[:count] for name, log in self.signals.items()}
-            | self.measured_signals(count),
+            | self.measured_signals(count)
+            | contact,
             states={name: log[:count] for name, log in self.states.items()}
             | self._elastic_states(count),
             error=self.error[:count],
@@ -576,6 +595,7 @@ def plan(core: types.ModuleType, specs: list[RunSpec]) -> KernelRun | None:
     # lockstep loop does
     measured = any(spec.bench is not None for spec in specs)
     torque = any(torque_reading(spec) is not None for spec in specs)
+    force = any(compiled_contact.noisy_force(spec) for spec in specs)
     for spec in specs:
         scenario = _scenario(spec, measured)
         if scenario is None:
@@ -587,7 +607,7 @@ def plan(core: types.ModuleType, specs: list[RunSpec]) -> KernelRun | None:
                     "whole after prepare (its table of N̂ is not at the run's control instants)",
                 )
             return None
-        log = KernelLogs(spec, measured, torque)
+        log = KernelLogs(spec, measured, torque, force)
         log.bind(scenario)
         scenarios.append(scenario)
         logs.append(log)
@@ -644,6 +664,7 @@ def scenario_fields(spec: RunSpec, law: KernelLaw, measured: bool = False) -> _c
         **_sliding_fields(law),
         **_adaptive_fields(law),
         **_term_fields(spec),
+        **compiled_contact.contact_fields(spec),
     }
 
 
@@ -1001,9 +1022,8 @@ def bench_reason(bench: BenchPlan) -> str | None:
     stream's columns), the measured velocity, the estimators of :mod:`ctkit.sensing` (their
     exact classes), the measurement delay, the command delay and the joint torque sensors'
     reading with its bias and noise on its plant (ideal torque sources: τ_J = u, the input
-    held). The wrist force sensor's noise and bias need a contact, which the kernel's plant does
-    not have (such a run is refused before: its plant term), as are an actuator's rotor and
-    springs.
+    held), and the wrist force sensor's bias and noise on the contact plane's force
+    (:mod:`ctkit.sim.compiled_contact`).
     """
     estimator = bench.estimator
     if estimator is not None and type(estimator) not in _ESTIMATORS:
@@ -1055,6 +1075,7 @@ def fill_scenario(
     scenario.set_gravcomp_model(_gravcomp_model(spec))
     scenario.set_reference(_array(spec.q_ref), _array(spec.v_ref), _array(spec.a_ref))
     _set_noise(scenario, spec)
+    compiled_contact.set_force_noise(scenario, spec)
 
 
 def _set_noise(scenario: _core.Scenario, spec: RunSpec) -> None:

@@ -166,7 +166,7 @@ def build_result(spec: RunSpec, trace: Trace, status: str, message: str) -> Simu
         ).reshape(n, plant.nv)
     tau, tau_cmd, limit = trace.tau, trace.tau_cmd, spec.limit
     signals = {name: log[:n] for name, log in trace.signals.items()}
-    signals.update(spec.task.signals(spec.t[:n], q, v))
+    signals.update(spec.task.signals(spec.t[:n], q, v, signals))
     samples = Samples(spec.t[:n], q, v, tau, tau_cmd, trace.states)
     for term in spec.terms:
         signals.update(term.signals(samples))

@@ -45,8 +45,8 @@ from ctkit.sim.plant import Actuation, GravityCompensation, JointStops
 from ctkit.sim.progress import SampleCallback
 from ctkit.sim.steppers import INTEGRATORS
 from ctkit.sim.task_run import TaskRun, prepare_task_run
-from ctkit.sim.terms import Load, Term
-from ctkit.taskspace.contact import ContactPlane
+from ctkit.sim.terms import ContactForce, Load, Term
+from ctkit.taskspace.contact import AttachedContact, ContactPlane
 from ctkit.trajectory import CartesianReference, JointReference, JointSample
 
 __all__ = [
@@ -154,8 +154,10 @@ class RunSpec:
         v0: the initial velocity ``(nv,)`` [rad/s].
         limit: the saturation of the plant's input ``(nv,)`` [N·m, or V for a DC motor], or None.
         constant_disturbance: the constant part of τ_D ``(nv,)`` [N·m], or ``None``.
-        disturbance_fn: the state-dependent τ_D(t, q, q̇) (a user function and/or the contact's
-            load), or ``None``.
+        disturbance_fn: the state-dependent τ_D(t, q, q̇) the loops log (a user function, and
+            with a contact its −J_pᵀ F, the constant part included), or ``None``; the plant
+            takes the user's function as a :class:`~ctkit.sim.terms.Load` and the contact as
+            a :class:`~ctkit.sim.terms.ContactForce` of :attr:`terms`.
         integrator: ``"rk4"``, ``"euler"`` or ``"adaptive"`` (an engine's plant: its own, such
             as ``"mujoco:RK4"``).
         n_sub: fixed plant substeps per control period (an engine's plant: its steps).
@@ -166,9 +168,10 @@ class RunSpec:
         task: the task-space logging and contact of the run.
         terms: the plant's terms (:mod:`ctkit.sim.terms`), in the order their forces add: the
             actuator's, the friction, the stops, the gravity compensation, the state-dependent
-            load, then the run's own (``terms=``). The loops build the plant from these alone;
-            the compiled kernel's scenario reads :attr:`friction` (the friction term) and
-            ``constant_disturbance`` above, the loops log ``disturbance_fn`` as τ_D.
+            load, the contact's force, then the run's own (``terms=``). The loops build the
+            plant from these alone; the compiled kernel's scenario reads :attr:`friction` (the
+            friction term) and ``constant_disturbance`` above, the loops log ``disturbance_fn``
+            as τ_D.
         bench: the sensing and delay between plant and controller
             (:class:`~ctkit.sensing.plan.BenchPlan`: the encoders' resolutions, the biases, the
             pre-drawn noise, the delays, the velocity estimator), or ``None`` when the
@@ -317,7 +320,7 @@ def build_spec(
         check_substeps(n_sub, "friction", options.friction, dt)
     # tuned on the plant as simulated: a drive's reflected inertia N² J_m is part of the mass
     stops = _stops(simulated, options.joint_limits, dt / n_sub, t, q_ref)
-    terms = _terms(actuation, friction, stops, simulated, function, options.terms)
+    terms = _terms(actuation, friction, stops, simulated, function, options.terms, task.contact)
     integrator = options.integrator
     if engine is not None:  # the engine's physics replaces ctkit's plant terms
         terms, n_sub, integrator = (engine,), engine_steps, engine.integrator
@@ -351,7 +354,7 @@ def build_spec(
         v0=start_v,
         limit=limit,
         constant_disturbance=constant,
-        disturbance_fn=function,
+        disturbance_fn=_logged_disturbance(task.contact, constant, function),
         integrator=integrator,
         n_sub=n_sub,
         rtol=rtol,
@@ -371,6 +374,7 @@ def _terms(
     plant: RobotModel,
     function: DisturbanceFunction | None,
     extra: Sequence[Term],
+    contact: AttachedContact | None = None,
 ) -> tuple[Term, ...]:
     """The plant's terms, in the order their forces add (see :attr:`RunSpec.terms`).
 
@@ -389,6 +393,8 @@ def _terms(
         terms.append(
             Load(functools.partial(evaluate_disturbance, function, joints=joints), function)
         )
+    if contact is not None:
+        terms.append(ContactForce([contact]))
     if isinstance(extra, Term) or not isinstance(extra, Sequence):
         raise InvalidParameterError("terms", extra, "expected a sequence of ctkit.sim.terms.Term")
     for term in extra:
@@ -398,6 +404,17 @@ def _terms(
             )
         terms.append(term)
     return tuple(terms)
+
+
+def _logged_disturbance(
+    contact: AttachedContact | None,
+    constant: FloatArray | None,
+    function: DisturbanceFunction | None,
+) -> DisturbanceFunction | None:
+    """The τ_D(t, q, q̇) the loops log (``result.disturbance``): the user's, minus J_pᵀ F."""
+    if contact is None:
+        return function
+    return contact.load(function if function is not None else constant)
 
 
 _INSIDE: weakref.WeakValueDictionary[tuple[int, bytes, bytes], FloatArray] = (

@@ -13,19 +13,20 @@ Before the run, :func:`prepare_task_run` resolves the reference and the contact:
   that still knows its Cartesian path, so any joint controller can follow it and the run still
   records the task-space signals;
 * a contact (:class:`~ctkit.contact.ContactPlane`) is attached to the plant; its joint torque
-  J_pᵀ F joins the disturbance load (τ_D = τ_D,user − J_pᵀ F, which ``result.disturbance`` shows),
-  and force-sensing controllers find its force sensor in the run context.
+  J_pᵀ F is a plant term of its own (:class:`~ctkit.sim.terms.ContactForce`; the logged
+  disturbance is τ_D = τ_D,user − J_pᵀ F, which ``result.disturbance`` shows), and force-sensing
+  controllers find its force sensor in the run context.
 
 After the run, :meth:`TaskRun.signals` adds to ``result.signals``: ``x`` and ``x_ref``, the task's
 position coordinates of the frame and of its reference ``(steps, 2 or 3)`` [m] (plus
 ``orientation_error`` log(R_d Rᵀ) ``(steps, 3)`` [rad] for pose tasks), and with a contact
 ``contact_force`` F ``(steps, 3)`` [N] as the sensor measures it at the samples and
-``penetration`` δ ``(steps,)`` [m].
+``penetration`` δ ``(steps,)`` [m] (unless the loop logged them: the compiled kernel does).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,7 +54,8 @@ class TaskRun:
 
     Attributes:
         reference: the joint reference the simulator samples.
-        disturbance: the disturbance load, the contact's included.
+        disturbance: the user's disturbance (a contact's force is the plant term of
+            :attr:`contact`).
         task: the task whose coordinates are logged, or ``None``.
         cartesian: the Cartesian path, or ``None``.
         contact: the attached contact, or ``None``.
@@ -65,8 +67,17 @@ class TaskRun:
     cartesian: CartesianReference | None = None
     contact: AttachedContact | None = None
 
-    def signals(self, t: FloatArray, q: FloatArray, v: FloatArray) -> dict[str, FloatArray]:
-        """The task and contact signals of the logged samples ``t (n,)``, ``q``, ``v``."""
+    def signals(
+        self,
+        t: FloatArray,
+        q: FloatArray,
+        v: FloatArray,
+        logged: Mapping[str, FloatArray] | None = None,
+    ) -> dict[str, FloatArray]:
+        """The task and contact signals of the logged samples ``t (n,)``, ``q``, ``v``.
+
+        The contact's are left out when ``logged`` (the loop's signals) holds them already.
+        """
         out: dict[str, FloatArray] = {}
         n = t.size
         if self.task is not None and self.cartesian is not None and n > 0:
@@ -78,7 +89,7 @@ class TaskRun:
             if self.task.kind == "pose":
                 rotation = np.array([pose.rotation for pose in poses]).reshape(n, 3, 3)
                 out["orientation_error"] = orientation_error(rotation, ref.rotation)
-        if self.contact is not None:
+        if self.contact is not None and (logged is None or "contact_force" not in logged):
             readings = [self.contact.read(qk, vk)[0] for qk, vk in zip(q, v, strict=True)]
             out["contact_force"] = np.array([r.force for r in readings]).reshape(n, 3)
             out["penetration"] = np.array([r.penetration for r in readings])
@@ -151,8 +162,4 @@ def prepare_task_run(
         if not isinstance(contact, ContactPlane):
             raise InvalidParameterError("contact", contact, "expected a ctkit.contact.ContactPlane")
         run.contact = contact.attach(plant)
-        base = disturbance
-        if base is not None and not callable(base):
-            base = as_vector(base, plant.nv, "disturbance")
-        run.disturbance = run.contact.load(base)
     return run

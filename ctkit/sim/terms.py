@@ -19,9 +19,9 @@ loop can skip a term. A term says
 
 The terms of ctkit: the joint friction (:class:`~ctkit.sim.friction.JointFriction`), the joint
 stops (:class:`~ctkit.sim.plant.JointStops`), the gravity compensation
-(:class:`~ctkit.sim.plant.GravityCompensation`), the state-dependent disturbance (:class:`Load`,
-which carries a contact's −J_pᵀ F too: the contact is a state-dependent load, and
-``result.disturbance`` shows it), the actuator (:class:`~ctkit.sim.plant.Actuation`, the input
+(:class:`~ctkit.sim.plant.GravityCompensation`), the state-dependent disturbance (:class:`Load`),
+the contact plane's force J_pᵀ F (:class:`ContactForce`; ``result.disturbance`` shows its −J_pᵀ F
+with the user's τ_D), the actuator (:class:`~ctkit.sim.plant.Actuation`, the input
 side, no force of its own) and the full DC motor's currents (:class:`~ctkit.sim.plant.Motor`, the
 first term with state). A run's own terms come in through ``simulate(..., terms=[...])``.
 """
@@ -30,7 +30,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -38,7 +38,10 @@ from numpy.typing import ArrayLike, NDArray
 from ctkit._validation import FloatArray
 from ctkit.exceptions import InvalidParameterError
 
-__all__ = ["Batch", "Load", "Samples", "Term", "stack_terms"]
+if TYPE_CHECKING:  # (ctkit.taskspace imports the simulator: the term only calls the contact)
+    from ctkit.taskspace.contact import AttachedContact
+
+__all__ = ["Batch", "ContactForce", "Load", "Samples", "Term", "stack_terms"]
 
 
 @dataclass
@@ -181,8 +184,7 @@ class Term:
 class Load(Term):
     """The state-dependent disturbance load τ_D(t, q, q̇) [N·m]: the term's force is f = −τ_D.
 
-    τ_D is the user's function, with a contact's J_pᵀ F folded into it by
-    :meth:`ctkit.taskspace.contact.AttachedContact.load` (a contact is a state-dependent load).
+    τ_D is the user's function (a contact's force is a term of its own, :class:`ContactForce`).
 
     Attributes:
         function: τ_D(t, q, q̇) of one scenario, checked (shape, finiteness), or of a batch.
@@ -207,7 +209,7 @@ class Load(Term):
 
     def kernel_support(self) -> str | None:
         """The kernel has no state-dependent load."""
-        return "a state-dependent disturbance (a function, or contact)"
+        return "a state-dependent disturbance (a Python function)"
 
     @classmethod
     def stack(cls, terms: Sequence[Term | None], batch: Batch) -> Term | None:
@@ -231,6 +233,68 @@ class Load(Term):
         stacked = cls(load)
         stacked.functions = [term.raw if isinstance(term, Load) else None for term in terms]
         return stacked
+
+
+class ContactForce(Term):
+    """The contact plane's force on the robot: f = J_pᵀ F(q, q̇) [N·m] (ctkit.taskspace.contact).
+
+    F is :class:`~ctkit.taskspace.contact.ContactPlane`'s compliant normal force and regularised
+    Coulomb friction at the contact point, J_p that point's linear Jacobian (the lever arm of
+    the plane's ``offset`` included): :meth:`AttachedContact.joint_torque`. The compiled kernel
+    implements it (:mod:`ctkit.sim.compiled_contact`). Its signals (``contact_force``,
+    ``penetration``) are the run's task signals (:class:`ctkit.sim.task_run.TaskRun`).
+
+    Attributes:
+        contacts: each scenario's attached contact (one for a single run; ``None`` for a
+            scenario of a batch without one).
+        active: for a batch, which scenarios still run (a stopped one's row gets no force).
+    """
+
+    def __init__(
+        self,
+        contacts: Sequence[AttachedContact | None],
+        active: NDArray[np.bool_] | None = None,
+    ) -> None:
+        """The force of ``contacts`` (a batch's rows, or one run's only contact)."""
+        self.contacts = list(contacts)
+        self.active = active
+
+    @property
+    def contact(self) -> AttachedContact:
+        """The contact of a single run.
+
+        Raises:
+            InvalidParameterError: this is a batch's term.
+        """
+        first = self.contacts[0]
+        if len(self.contacts) != 1 or first is None:
+            raise InvalidParameterError("contacts", self.contacts, "a batch holds one per row")
+        return first
+
+    def apply(
+        self, t: float, q: FloatArray, v: FloatArray, x: FloatArray | None, tau: FloatArray
+    ) -> FloatArray:
+        """τ + J_pᵀ F(q, q̇), each running row its own contact's on a batch's ``(B, nv)``."""
+        if q.ndim == 1:
+            return np.asarray(tau + self.contact.joint_torque(q, v))
+        extra = np.zeros(np.shape(tau))
+        for b, contact in enumerate(self.contacts):
+            if contact is not None and (self.active is None or self.active[b]):
+                extra[b] = contact.joint_torque(q[b], v[b])
+        return np.asarray(tau + extra)
+
+    def kernel_support(self) -> str | None:
+        """The kernel implements the contact plane (the force sensor with it)."""
+        return None
+
+    @classmethod
+    def stack(cls, terms: Sequence[Term | None], batch: Batch) -> Term | None:
+        """One term on ``(B, nv)``: each scenario's contact on its row (zero where it has none)."""
+        contacts = [
+            term.contacts[0] if isinstance(term, ContactForce) and term.contacts else None
+            for term in terms
+        ]
+        return cls(contacts, batch.active)
 
 
 def stack_terms(per_scenario: Sequence[Sequence[Term]], batch: Batch) -> list[Term]:

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "contact.hpp"
 #include "kernel.hpp"
 
 namespace nb = nanobind;
@@ -229,6 +230,7 @@ void validate(const PyScenario &s) {
   } else if (s.motor_position != nullptr || s.motor_velocity != nullptr) {
     fail("the motors' logs are set but has_elastic is false");
   }
+  if (const std::string problem = contact_problem(s); !problem.empty()) fail(problem);
   if (s.command_delay < 0) fail("command_delay must be >= 0");
   if (s.command_delay > 0 && s.tau == nullptr)
     fail("a delayed command needs the log of the applied torque (set_logs' tau)");
@@ -318,7 +320,7 @@ NB_MODULE(_core, m) {
   m.attr("PINOCCHIO_VERSION") = CTKIT_PINOCCHIO_VERSION;
   // the Scenario fields ctkit.sim.compiled sets: raised when one is added (2: Coulomb friction,
   // 3: sensing and delay)
-  m.attr("INTERFACE") = 4;
+  m.attr("INTERFACE") = 5;
   m.attr("RUNNING") = static_cast<int>(RUNNING);
   m.attr("COMPLETED") = static_cast<int>(COMPLETED);
   m.attr("DIVERGED") = static_cast<int>(DIVERGED);
@@ -441,6 +443,42 @@ NB_MODULE(_core, m) {
             s.nonlinear_table = input(s, "nonlinear table", exact<Input>("nonlinear table", table), table, s.nv);
           },
           nb::arg("table"))
+      .def(
+          "set_contact_logs",
+          [](PyScenario &s, nb::handle force, nb::handle penetration, nb::handle torque,
+             nb::handle measured) {
+            static const int three = 3, one = 1;
+            for (const char *name :
+                 {"contact force", "penetration", "contact torque", "force measured"})
+              s.bound.erase(name);
+            s.contact_force = s.contact_penetration = s.contact_torque_log = s.force_measured =
+                nullptr;
+            if (force.is_none()) return;
+            s.contact_force =
+                output(s, "contact force", exact<Output>("contact force", force), force, three);
+            s.contact_penetration = output(
+                s, "penetration", exact<Output>("penetration", penetration), penetration, one);
+            s.contact_torque_log = output(
+                s, "contact torque", exact<Output>("contact torque", torque), torque, s.nv);
+            if (!measured.is_none())
+              s.force_measured = output(
+                  s, "force measured", exact<Output>("force measured", measured), measured, three);
+          },
+          nb::arg("force").none(), nb::arg("penetration").none(), nb::arg("torque").none(),
+          nb::arg("measured").none() = nb::none(),
+          "Where to log the contact's F (steps, 3) [N], δ (steps, 1) [m] and J_pᵀ F (steps, nv) "
+          "[N m], and the force sensor's reading (steps, 3) [N] or None; None for no contact.")
+      .def(
+          "set_force_noise",
+          [](PyScenario &s, nb::handle noise) {
+            static const int three = 3;
+            s.bound.erase("force noise");
+            s.force_noise = noise.is_none()
+                                ? nullptr
+                                : input(s, "force noise", exact<Input>("force noise", noise),
+                                        noise, three);
+          },
+          nb::arg("noise").none(), "The force sensor's noise w_F drawn up front (steps, 3) [N], or None.")
       .def(
           "set_noise",
           [](PyScenario &s, nb::handle position, nb::handle velocity, nb::handle torque) {

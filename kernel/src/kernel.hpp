@@ -166,6 +166,17 @@ enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFIN
   /* the task-space family (ctkit.controllers.cartesian etc., branch kernel-task) */               \
   /* ---- */                                                                                       \
   /* the contact plane and force sensing (ctkit.taskspace.contact, branch kernel-contact) */       \
+  X(bool, has_contact, false, "a contact plane pushes on a point of a frame (ContactForce)")     \
+  X(int, contact_frame, 0, "the touching frame's index in the plant's model")                    \
+  X(Vec, contact_point, Vec(), "a point of the plane (3) [m], world")                            \
+  X(Vec, contact_normal, Vec(), "the plane's unit normal (3), towards free space")               \
+  X(double, contact_stiffness, 0.0, "k [N/m]")                                                   \
+  X(double, contact_damping, 0.0, "d [N s/m]")                                                   \
+  X(double, contact_friction, 0.0, "Coulomb's mu (0: frictionless)")                             \
+  X(double, contact_slip_velocity, 1e-3, "v_s [m/s], friction's regularisation")                 \
+  X(Vec, contact_offset, Vec(), "the contact point in the frame (3) [m]")                        \
+  X(bool, has_force_channel, false, "the force sensor reads F + b_F (+ w_F,k), not F")           \
+  X(Vec, force_bias, Vec(), "b_F (3) [N]")                                                       \
   /* ---- */                                                                                       \
   /* the joint torque loop (ctkit.controllers.torque_loop, branch kernel-torque-loop) */           \
   /* ---- */                                                                                       \
@@ -225,6 +236,13 @@ struct Scenario {
   // with sensing: what the controller saw, q~ (nq) and v~ (nv), and the joint torque sensors'
   // reading (nv) or null (set_measured_logs)
   double *q_measured = nullptr, *v_measured = nullptr, *torque_measured = nullptr;
+
+  // kernel-contact: the contact's logs F (steps, 3) [N], δ (steps, 1) [m] and J_pᵀ F (steps, nv)
+  // [N m] (set_contact_logs), the force sensor's reading (steps, 3) or null, its noise w_F
+  // (steps, 3) or null (set_force_noise)
+  double *contact_force = nullptr, *contact_penetration = nullptr, *contact_torque_log = nullptr,
+         *force_measured = nullptr;
+  const double *force_noise = nullptr;
 
   // progress
   int count = 0;          // samples logged

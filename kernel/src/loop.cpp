@@ -38,6 +38,7 @@
 #include <utility>
 #include <vector>
 
+#include "contact.hpp"
 #include "kernel.hpp"
 
 namespace ctkit_kernel {
@@ -145,6 +146,7 @@ struct LoopState {
   // kernel-task: its state (declared here, set up at the end of the constructor)
   // ----
   // kernel-contact: its state (declared here, set up at the end of the constructor)
+  std::unique_ptr<ContactState> contact;  // the contact plane's workspace (contact.cpp), or null
   // ----
   // kernel-torque-loop: its state (declared here, set up at the end of the constructor)
   // ----
@@ -204,6 +206,7 @@ struct LoopState {
     // kernel-task: its set-up
     // ----
     // kernel-contact: its set-up
+    if (s.has_contact) contact = std::make_unique<ContactState>(s);
     // ----
     // kernel-torque-loop: its set-up
     // ----
@@ -288,6 +291,10 @@ const Vec &acceleration(const Scenario &s, LoopState &st, const Vec &q, const Ve
   }
   if (s.has_gravcomp) {
     st.tau_net = *net + st.gravcomp->gravity(q);
+    net = &st.tau_net;
+  }
+  if (s.has_contact) {  // τ + J_pᵀ F (ContactForce.apply, contact.cpp)
+    st.tau_net = *net + contact_torque(s, *st.contact, q, v);
     net = &st.tau_net;
   }
   return st.plant.aba(q, v, *net);
@@ -720,6 +727,8 @@ void loop(Scenario &s, int until) {
         return;
       }
     }
+    // the contact at the true state: its logs and the force sensor's reading (contact.cpp)
+    if (s.has_contact) contact_sample(s, *st.contact, st.q, st.v, k, st.force_reading);
     if (s.sensing) {
       measure(s, st, k);
       OutMap(s.q_measured + static_cast<std::ptrdiff_t>(k) * nq, nq) = st.qm;

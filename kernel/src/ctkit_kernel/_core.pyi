@@ -105,6 +105,17 @@ class ScenarioFields(TypedDict):
     # task space (branch kernel-task)
     # ----
     # contact (branch kernel-contact)
+    has_contact: bool
+    contact_frame: int
+    contact_point: NDArray[np.float64]
+    contact_normal: NDArray[np.float64]
+    contact_stiffness: float
+    contact_damping: float
+    contact_friction: float
+    contact_slip_velocity: float
+    contact_offset: NDArray[np.float64]
+    has_force_channel: bool
+    force_bias: NDArray[np.float64]
     # ----
     # torque loop (branch kernel-torque-loop)
     # ----
@@ -149,6 +160,14 @@ class Scenario:
         self, q_ref: NDArray[np.float64], v_ref: NDArray[np.float64], a_ref: NDArray[np.float64]
     ) -> None: ...
     def set_nonlinear_table(self, table: NDArray[np.float64]) -> None: ...
+    def set_contact_logs(
+        self,
+        force: NDArray[np.float64] | None,
+        penetration: NDArray[np.float64] | None,
+        torque: NDArray[np.float64] | None,
+        measured: NDArray[np.float64] | None = None,
+    ) -> None: ...
+    def set_force_noise(self, noise: NDArray[np.float64] | None) -> None: ...
     def set_noise(
         self,
         position: NDArray[np.float64] | None,
