@@ -16,7 +16,9 @@ import numpy as np
 import pytest
 
 import ctkit
-from ctkit.controllers import ComputedTorque
+from ctkit.controllers import ComputedTorque, DirectForceControl, JointImpedance
+from ctkit.controllers.direct_force import direct_force_law_reason
+from ctkit.controllers.impedance import joint_impedance_law_reason
 from ctkit.exceptions import SimulationDivergedError, SimulationError
 from ctkit.sensing import Sensors
 from ctkit.sim import compiled
@@ -31,6 +33,10 @@ needs_kernel = pytest.mark.skipif(
     reason=f"the compiled kernel is not available: {STATUS.reason}",
 )
 RTOL = 1e-12
+FORCE_RTOL = 1e-10
+"""The forces and the laws' signals: F = k δ turns the state's round-off (1e-16 m) into k × that
+(2e-12 N on a plane of 2e4 N/m), and a force limit or the contact's switch on and off carries it
+on: 1e-10 relative to the largest value."""
 
 
 @pytest.fixture(scope="module")
@@ -74,7 +80,7 @@ def assert_same(a: ctkit.SimulationResult, b: ctkit.SimulationResult) -> None:
         close(getattr(a, name), getattr(b, name), name)
     assert a.signals.keys() == b.signals.keys() >= {"contact_force", "penetration"}
     for name in a.signals:
-        close(a.signals[name], b.signals[name], name)
+        close(a.signals[name], b.signals[name], name, FORCE_RTOL)
 
 
 def lab_floor(lab: ctkit.RobotModel, friction: float = 0.0, offset: Any = (0, 0, 0)) -> Any:
@@ -328,3 +334,212 @@ def test_the_extension_checks_the_contact_inputs(lab: ctkit.RobotModel) -> None:
     fresh.has_force_channel = True
     with pytest.raises(ValueError, match="has_contact is false"):
         _core.run([fresh], steps, 1, None)
+
+
+# ---------------------------------------------------------------- the force-sensing laws
+
+
+def panda_table(panda: ctkit.RobotModel, friction: float = 0.0) -> tuple[Any, ContactPlane]:
+    """The Panda's hand at home on a table through its TCP (k = 2e4 N/m, d = 50 N·s/m)."""
+    home = panda.home()
+    z = panda.frame_pose(home).translation[2]
+    return home, ContactPlane([0.0, 0.0, z], [0.0, 0.0, 1.0], 2e4, 50.0, friction=friction)
+
+
+# (friction on the first three: its regularisation at the slip speed, a slope μ f_n / v_s of
+# some 1e4 N·s/m, amplifies round-off by orders when the hand slides, held or slumping without
+# gravity compensation: those run frictionless)
+DIRECT = {
+    "proportional": {},
+    "integral": {"force_ki": 20.0, "force_kp": [1.0, 1.0, 2.0]},
+    "limited": {"force_ki": 20.0, "force_limit": 12.0},
+    "held": {
+        "directions": (0, 0, 1),
+        "hold_stiffness": 300.0,
+        "hold_damping": [[30.0, 5.0, 0.0], [5.0, 30.0, 0.0], [0.0, 0.0, 30.0]],
+        "force_ki": 10.0,
+    },
+    "no gravity": {"gravity": False, "damping": np.linspace(1.0, 0.2, 7)},
+}
+
+
+@needs_kernel
+@pytest.mark.parametrize("options", list(DIRECT), ids=list(DIRECT))
+def test_direct_force_control_on_the_panda_runs_alike(
+    panda: ctkit.RobotModel, options: str
+) -> None:
+    home, table = panda_table(panda, friction=0.2 if options in list(DIRECT)[:3] else 0.0)
+    gains: dict[str, Any] = {"damping": 1.0, **DIRECT[options]}
+    for integrator in ("rk4", "euler"):
+        a, b = both(
+            panda,
+            lambda: DirectForceControl(panda, [0.0, 0.0, -10.0], **gains),
+            SetPoint(home),
+            0.2,
+            q0=home,
+            contact=table,
+            integrator=integrator,
+        )
+        assert_same(a, b)
+        assert b.signals.keys() >= set(DirectForceControl.signal_names)
+        assert b.signals["applied_force"][-1, 2] < -1.0  # (it presses down)
+    if options != "proportional":
+        assert np.any(b.signals["force_integral"][-1])
+
+
+@needs_kernel
+def test_direct_force_control_saturated_and_with_force_noise(panda: ctkit.RobotModel) -> None:
+    home, table = panda_table(panda)
+    sensors = Sensors(force_noise=0.5, force_bias=[0.0, 0.0, 0.3], seed=3)
+    a, b = both(
+        panda,
+        lambda: DirectForceControl(panda, [0.0, 0.0, -10.0], force_ki=20.0, damping=1.0),
+        SetPoint(home),
+        0.2,
+        q0=home,
+        contact=table,
+        sensors=sensors,
+        torque_limit=3.0,
+    )
+    assert_same(a, b)
+    assert np.any(b.tau != b.tau_cmd)  # (the limit acts: the integral freezes meanwhile)
+
+
+@needs_kernel
+def test_the_direct_force_controller_is_left_as_the_python_loop_leaves_it(
+    panda: ctkit.RobotModel,
+) -> None:
+    home, table = panda_table(panda)
+    left = []
+    for mode in ("python", "compiled"):
+        controller = DirectForceControl(panda, [0.0, 0.0, -10.0], force_ki=20.0, damping=1.0)
+        with compiled.engine(mode):  # type: ignore[arg-type]
+            ctkit.simulate(panda, controller, SetPoint(home), 0.05, q0=home, contact=table)
+        left.append(controller)
+    python, kernel = left
+    close(python.integral, kernel.integral, "ξ")
+    for name, value in python.signals().items():
+        close(value, kernel.signals()[name], name)
+
+
+@needs_kernel
+@pytest.mark.parametrize("inertia", [None, 0.5, [[0.6, 0.1], [0.1, 0.4]]])
+def test_joint_impedance_pressing_a_floor_runs_alike(lab: ctkit.RobotModel, inertia: Any) -> None:
+    floor = ContactPlane([0.0, 0.0, -0.2], [0.0, 0.0, 1.0], 1e4, 20.0, friction=0.1)
+    q_d = np.array([-0.6, 0.9])  # (the tip's set-point lies below the floor)
+    for integrator in ("rk4", "euler"):
+        a, b = both(
+            lab,
+            lambda: JointImpedance(lab, [150.0, 100.0], 30.0, inertia=inertia),
+            SetPoint(q_d),
+            0.3,
+            contact=floor,
+            integrator=integrator,
+        )
+        assert_same(a, b)
+    external = b.signals["external_torque"]
+    assert np.any(external) == (inertia is not None)
+
+
+@needs_kernel
+def test_joint_impedance_on_continuous_joints(kinova: ctkit.RobotModel) -> None:
+    q0 = kinova.integrate(kinova.home(), np.full(kinova.nv, 0.05))
+    z = kinova.frame_pose(q0).translation[2]
+    plane = ContactPlane([0, 0, z + 0.005], [0, 0, 1], 5e3, 20.0)
+    a, b = both(
+        kinova,
+        lambda: JointImpedance(kinova, 50.0, 10.0, inertia=2.0),
+        SetPoint(kinova.difference(kinova.neutral(), q0)),
+        0.1,
+        q0=q0,
+        contact=plane,
+    )
+    assert_same(a, b)
+
+
+@needs_kernel
+def test_a_batch_of_force_laws_matches_serial_runs(panda: ctkit.RobotModel) -> None:
+    home, table = panda_table(panda)
+
+    def controllers() -> list[Any]:
+        return [
+            DirectForceControl(panda, [0.0, 0.0, -10.0], damping=1.0),
+            DirectForceControl(panda, [0.0, 0.0, -5.0], force_ki=20.0, damping=1.0),
+            JointImpedance(panda, 100.0, 10.0, inertia=1.0),
+        ]
+
+    with compiled.engine("python"):
+        serial = [
+            ctkit.simulate(panda, c, SetPoint(home), 0.1, q0=home, contact=table)
+            for c in controllers()
+        ]
+    for mode in ("python", "compiled"):
+        with compiled.engine(mode):  # type: ignore[arg-type]
+            batch = ctkit.simulate_batch(
+                [panda] * 3,
+                controllers(),
+                SetPoint(home),
+                0.1,
+                q0s=[home] * 3,
+                contact=table,
+                threads=2,
+            )
+        for one, row in zip(serial, batch, strict=True):
+            assert row.engine == mode
+            for name in ("q", "v", "tau", "disturbance"):
+                close(getattr(one, name), getattr(row, name), f"{mode} {name}")
+            for name in one.signals:
+                close(one.signals[name], row.signals[name], f"{mode} {name}")
+
+
+def test_what_of_the_force_laws_stays_in_python_is_named(panda: ctkit.RobotModel) -> None:
+    class Mine(DirectForceControl):
+        pass
+
+    plain = DirectForceControl(panda, [0.0, 0.0, -10.0])
+    assert direct_force_law_reason(plain) is None
+    assert "Mine is not one of the classes" in str(direct_force_law_reason(Mine(panda, [0, 0, -1])))
+    replaced = DirectForceControl(panda, [0.0, 0.0, -10.0])
+    replaced.compute = lambda t, q, v, ref: np.zeros(7)  # type: ignore[method-assign]
+    assert "was replaced" in str(direct_force_law_reason(replaced))
+    impedance = JointImpedance(panda, 100.0, 10.0)
+    assert joint_impedance_law_reason(impedance) is None
+    impedance.inertia = impedance.damping
+    assert "changed after it was built" in str(joint_impedance_law_reason(impedance))
+
+
+@needs_kernel
+def test_the_extension_checks_the_force_laws_inputs(panda: ctkit.RobotModel) -> None:
+    from ctkit_kernel import _core
+
+    home, table = panda_table(panda)
+    controller = DirectForceControl(panda, [0.0, 0.0, -10.0], damping=1.0)
+    spec = build_spec(panda, controller, SetPoint(home), 0.01, RunOptions(contact=table), q0=home)
+    controller.prepare(spec.t, spec.context.reference, spec.context)
+    controller.reset(0.0, spec.q0, spec.v0)
+    law = controller.law()
+    s = _core.Scenario()
+    compiled.fill_scenario(s, spec, law)
+    compiled.KernelLogs(spec).bind(s)
+    three, seven = np.ones(3), np.ones(7)
+    with pytest.raises(ValueError, match="force_kp"):
+        s.set_direct_force(np.ones(2), three, three, three, seven)
+    with pytest.raises(ValueError, match="damping"):
+        s.set_direct_force(three, three, three, three, np.ones((7, 6)))
+    with pytest.raises(ValueError, match="applied force"):
+        s.set_force_law_logs(np.zeros((spec.steps, 2)))
+    with pytest.raises(ValueError, match="external torque"):
+        s.set_force_law_logs(None, external=np.zeros((spec.steps, 3)))
+    s.set_force_law_logs(None)
+    with pytest.raises(ValueError, match="set_force_law_logs"):
+        _core.run([s], spec.steps, 1, None)
+    s.force_projector = np.eye(2)
+    with pytest.raises(ValueError, match="3 x 3"):
+        _core.run([s], spec.steps, 1, None)
+    s.force_frame = -1
+    with pytest.raises(ValueError, match="force_frame"):
+        _core.run([s], spec.steps, 1, None)
+    s.law = 21  # JointImpedance without its gains
+    s.force_frame = 0
+    with pytest.raises(ValueError, match="set_impedance"):
+        _core.run([s], spec.steps, 1, None)

@@ -407,3 +407,153 @@ def test_every_field_of_the_law_is_handled_by_the_batch(lab: ctkit.RobotModel) -
     assert "observer" in str(plain_law_reason(observed, BATCH))
     limited = PDGravity(lab, 50, 10, torque_limit=4.0)
     assert "own torque limit" in str(plain_law_reason(limited, BATCH))
+
+
+# ------------------------------------------- the contact and the force laws (kernel-contact)
+
+# every parameter of DirectForceControl, and the field of DirectForceLaw that carries it
+DIRECT_FORCE_PARAMETERS = {
+    "model": "model",
+    "force": "force",
+    "force_kp": "force_kp",
+    "force_ki": "force_ki",
+    "damping": "damping",
+    "directions": "projector",  # (and free = I − P)
+    "hold_stiffness": "hold_stiffness",
+    "hold_damping": "hold_damping",
+    "force_limit": "force_limit",
+    "frame": "frame",
+    "gravity": "gravity",
+}
+JOINT_IMPEDANCE_PARAMETERS = {
+    "model": "model",
+    "stiffness": "stiffness",
+    "damping": "damping",
+    "inertia": "inertia_inverse",
+    "sensor_frame": "sensor_frame",
+}
+# every parameter of ContactPlane, and the kernel field it fills (compiled_contact)
+CONTACT_PARAMETERS = {
+    "point": "contact_point",
+    "normal": "contact_normal",
+    "stiffness": "contact_stiffness",
+    "damping": "contact_damping",
+    "friction": "contact_friction",
+    "slip_velocity": "contact_slip_velocity",
+    "frame": "contact_frame",
+    "offset": "contact_offset",
+}
+# the fields of the force laws the kernel does not read, and what keeps another value from it
+FORCE_NOT_READ = {
+    "nv": "the plant's nv (build_spec requires the controller's to equal it)",
+    "signals": "the gate: 'the controller logs other signals'",
+}
+
+
+class _Recorder:
+    """Stands in for a kernel Scenario: records every field set and every set_* call."""
+
+    def __init__(self) -> None:
+        object.__setattr__(self, "calls", {})
+
+    def __setattr__(self, name: str, value: object) -> None:
+        self.calls[name] = value
+
+    def __getattr__(self, name: str) -> Any:
+        if not name.startswith("set_"):
+            raise AttributeError(name)
+        return lambda *args, **kw: self.calls.__setitem__(name, (*args, *kw.values()))
+
+
+def _value(x: object) -> object:
+    """A comparable form of what a scenario is given (a model by identity)."""
+    if hasattr(x, "shape"):
+        return np.asarray(x).tolist()
+    if x is None or isinstance(x, int | float | bool | str):
+        return x
+    return f"{type(x).__name__}@{id(x)}"
+
+
+def _recorded(spec: Any, law: Any) -> dict[str, object]:
+    recorder = _Recorder()
+    compiled.fill_scenario(recorder, spec, law)  # type: ignore[arg-type]
+    return {
+        name: [_value(x) for x in v] if isinstance(v, tuple) else _value(v)
+        for name, v in recorder.calls.items()
+    }
+
+
+def test_every_option_of_the_force_laws_and_the_contact_is_classified() -> None:
+    """A new parameter or law field fails here until it is classified (read, or gated)."""
+    from ctkit.controllers import DirectForceControl, JointImpedance
+    from ctkit.controllers.direct_force import DirectForceLaw
+    from ctkit.controllers.impedance import JointImpedanceLaw
+    from ctkit.taskspace import ContactPlane
+
+    for cls, parameters, law, extra in (
+        (
+            DirectForceControl,
+            DIRECT_FORCE_PARAMETERS,
+            DirectForceLaw,
+            {"free", "hold", "hold_position", "euclidean"},
+        ),
+        (JointImpedance, JOINT_IMPEDANCE_PARAMETERS, JointImpedanceLaw, {"euclidean"}),
+    ):
+        assert set(inspect.signature(cls.__init__).parameters) - {"self"} == set(parameters)
+        fields = {f.name for f in dataclasses.fields(law)}
+        assert fields == set(parameters.values()) | extra | set(FORCE_NOT_READ)
+    assert set(inspect.signature(ContactPlane.__init__).parameters) - {"self"} == set(
+        CONTACT_PARAMETERS
+    )
+    assert set(CONTACT_PARAMETERS.values()) <= {name for name, _ in kernel_fields()}
+
+
+def test_every_field_of_the_force_laws_reaches_the_kernel(lab: ctkit.RobotModel) -> None:
+    from ctkit.controllers import DirectForceControl, JointImpedance
+    from ctkit.taskspace import ContactPlane
+
+    floor = ContactPlane([0.0, 0.0, -0.2], [0.0, 0.0, 1.0], 1e4, 20.0)
+    direct = DirectForceControl(lab, [1.0, 0.0, -2.0], damping=1.0, force_limit=5.0)
+    start = Sinusoid(0.1, 1.0, offset=[-0.6, 0.9], dof=2)
+    spec = build_spec(lab, direct, start, 0.02, RunOptions(contact=floor))
+    direct.reset(0.0, spec.q0, spec.v0)
+    law = direct.law()
+    other: dict[str, Any] = {
+        "euclidean": True,
+        "model": lab.with_payload(0.5),
+        "frame": "link2" if "link2" in lab.frame_names else lab.frame_names[1],
+        "force": np.array([0.0, 0.0, -3.0]),
+        "projector": np.diag([1.0, 0.0, 1.0]),
+        "free": np.diag([0.0, 1.0, 0.0]),
+        "force_kp": np.array([2.0, 1.0, 1.0]),
+        "force_ki": np.eye(3),
+        "damping": np.array([1.0, 2.0]),
+        "hold": True,
+        "hold_stiffness": np.ones(3),
+        "hold_damping": np.ones(3),
+        "hold_position": np.ones(3),
+        "force_limit": None,
+        "gravity": False,
+    }
+    reference = _recorded(spec, law)
+    for field in dataclasses.fields(law):
+        if field.name in FORCE_NOT_READ:
+            continue
+        changed = _recorded(spec, dataclasses.replace(law, **{field.name: other[field.name]}))
+        assert changed != reference, f"DirectForceLaw.{field.name} does not reach the kernel"
+    impedance = JointImpedance(lab, 100.0, 10.0, inertia=0.5)
+    law2 = impedance.law()
+    other2: dict[str, Any] = {
+        "euclidean": False,
+        "model": lab.with_payload(0.5),
+        "stiffness": np.array([1.0, 2.0]),
+        "damping": np.eye(2),
+        "inertia_inverse": None,
+        "sensor_frame": other["frame"],
+    }
+    reference = _recorded(spec, law2)
+    for field in dataclasses.fields(law2):
+        if field.name in FORCE_NOT_READ:
+            continue
+        changed = _recorded(spec, dataclasses.replace(law2, **{field.name: other2[field.name]}))
+        assert changed != reference, f"JointImpedanceLaw.{field.name} does not reach the kernel"

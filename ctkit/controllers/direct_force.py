@@ -61,11 +61,15 @@ sources (the output here is the desired joint torque τ).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, as_float_array, as_vector, require_positive
 from ctkit.controllers.base import Controller, RunContext
+from ctkit.controllers.computed_torque import replaced_methods
+from ctkit.controllers.sliding_surface import gain_values, read_only
 from ctkit.controllers.task_base import ForceSensing
 from ctkit.controllers.task_feedback import positive_definite_gain
 from ctkit.exceptions import InvalidParameterError, ShapeError
@@ -73,7 +77,68 @@ from ctkit.gains import Gain
 from ctkit.model import RobotModel
 from ctkit.trajectory import JointSample
 
-__all__ = ["DirectForceControl", "force_projector"]
+__all__ = [
+    "DIRECT_FORCE_SIGNALS",
+    "DirectForceControl",
+    "DirectForceLaw",
+    "direct_force_law_reason",
+    "force_projector",
+]
+
+DIRECT_FORCE_SIGNALS = ("applied_force", "force_error", "force_integral", "force_command")
+"""The signals of :class:`DirectForceControl` (the compiled kernel logs these)."""
+
+
+@dataclass(frozen=True)
+class DirectForceLaw:
+    """A direct force controller's whole law, as data: what the compiled kernel computes it from.
+
+    e = P (F_d − F),  F_c = P (F_d + K_F e + K_I ξ) [+ (I − P) (K_h (x_h − x) − D_h J_p q̇)],
+    F_c ← F_c F_max / ‖F_c‖ when longer,  τ = J_pᵀ F_c − K_v q̇ [+ ĝ(q)],
+    ξ ← ξ + dt e after the sample while in contact (P F ≠ 0), not cut and not saturated,
+
+    with F = −F̃ the force the robot exerts (F̃ the force sensor's reading), J_p the linear rows
+    of ``frame``'s world-aligned Jacobian and ĝ the gravity of ``model``. Produced by
+    :meth:`DirectForceControl.law` after ``reset`` (x_h is the frame's position at the start);
+    :func:`direct_force_law_reason` is its gate. Its arrays are read-only copies; the gains are
+    ``(n,)`` diagonals or ``(n, n)`` matrices.
+
+    Attributes:
+        nv: the number of joints.
+        euclidean: always ``False``: the law forms no joint error q_d − q (its reference is
+            not used).
+        model: the controller's model (J_p, x and ĝ).
+        frame: the sensed frame (``None``: the model's end effector).
+        force: F_d ``(3,)`` [N].
+        projector: P ``(3, 3)``.
+        free: I − P ``(3, 3)``.
+        force_kp: K_F; force_ki: K_I [1/s] (3 by 3).
+        damping: K_v [N·m·s/rad] (nv by nv).
+        hold: whether the hold of the free directions acts (K_h or D_h not zero).
+        hold_stiffness: K_h [N/m]; hold_damping: D_h [N·s/m] (3 by 3).
+        hold_position: x_h ``(3,)`` [m].
+        force_limit: F_max [N], or ``None``.
+        gravity: whether ĝ(q) is added.
+        signals: the signals the controller logs.
+    """
+
+    nv: int
+    euclidean: bool
+    model: RobotModel
+    frame: str | None
+    force: FloatArray
+    projector: FloatArray
+    free: FloatArray
+    force_kp: FloatArray
+    force_ki: FloatArray
+    damping: FloatArray
+    hold: bool
+    hold_stiffness: FloatArray
+    hold_damping: FloatArray
+    hold_position: FloatArray
+    force_limit: float | None
+    gravity: bool
+    signals: tuple[str, ...]
 
 
 def force_projector(directions: ArrayLike | None) -> FloatArray:
@@ -146,7 +211,7 @@ class DirectForceControl(ForceSensing, Controller):
         integral: ξ ``(3,)`` [N·s].
     """
 
-    signal_names = ("applied_force", "force_error", "force_integral", "force_command")
+    signal_names = DIRECT_FORCE_SIGNALS
 
     def __init__(
         self,
@@ -344,6 +409,54 @@ class DirectForceControl(ForceSensing, Controller):
         if self._integrate and np.array_equal(tau, self._tau_cmd):
             self.integral = self.integral + dt * self._error
 
+    def law(self) -> DirectForceLaw:
+        """The whole law as data (:class:`DirectForceLaw`; x_h as the last :meth:`reset` took it).
+
+        The loops take the law after ``reset``, the gate before (it reads no x_h).
+        """
+        return DirectForceLaw(
+            nv=self.nv,
+            euclidean=False,
+            model=self.model,
+            frame=self.frame,
+            force=read_only(self.force),
+            projector=read_only(self.projector),
+            free=read_only(self._free),
+            force_kp=gain_values(self.force_kp),
+            force_ki=gain_values(self.force_ki),
+            damping=gain_values(self.damping),
+            hold=not self.hold_stiffness.is_zero or not self.hold_damping.is_zero,
+            hold_stiffness=gain_values(self.hold_stiffness),
+            hold_damping=gain_values(self.hold_damping),
+            hold_position=read_only(self._hold),
+            force_limit=self.force_limit,
+            gravity=self.gravity,
+            signals=tuple(self.signal_names),
+        )
+
+    def load_state(
+        self,
+        integral: FloatArray,
+        applied: FloatArray,
+        error: FloatArray,
+        command: FloatArray,
+        tau_cmd: FloatArray,
+    ) -> None:
+        """Stand where another loop left the law (ξ where it stands, the rest at its last sample).
+
+        Args:
+            integral: ξ ``(3,)`` [N·s].
+            applied: F ``(3,)`` [N].
+            error: e ``(3,)`` [N].
+            command: F_c ``(3,)`` [N].
+            tau_cmd: τ ``(nv,)`` [N·m].
+        """
+        self.integral = np.array(integral, dtype=np.float64)
+        self._applied = np.array(applied, dtype=np.float64)
+        self._error = np.array(error, dtype=np.float64)
+        self._command = np.array(command, dtype=np.float64)
+        self._tau_cmd = np.array(tau_cmd, dtype=np.float64)
+
     def signals(self) -> dict[str, FloatArray]:
         """F, e, ξ and F_c [N, N·s] (world axes)."""
         return {
@@ -352,3 +465,36 @@ class DirectForceControl(ForceSensing, Controller):
             "force_integral": self.integral,
             "force_command": self._command,
         }
+
+
+def direct_force_law_reason(controller: object, path: str = "the compiled kernel") -> str | None:
+    """Why ``controller`` is not a direct force law that ``path`` computes (``None``: it is).
+
+    The gate of the fast path: the exact class :class:`DirectForceControl` and its exact gains
+    and model, no method replaced, and the signals
+    :data:`DIRECT_FORCE_SIGNALS`.
+
+    Args:
+        controller: any controller.
+        path: the fast path, for messages.
+    """
+    kind = type(controller)
+    if kind is not DirectForceControl or not isinstance(controller, DirectForceControl):
+        return f"the controller {kind.__name__} is not one of the classes {path} computes"
+    gains = (
+        controller.force_kp,
+        controller.force_ki,
+        controller.damping,
+        controller.hold_stiffness,
+        controller.hold_damping,
+    )
+    if (
+        any(type(gain) is not Gain for gain in gains)
+        or type(controller.model) is not RobotModel
+        or replaced_methods(controller)
+        or replaced_methods(controller.model)
+    ):
+        return "a method of the controller, its gains or its model was replaced"
+    if tuple(controller.signal_names) != DIRECT_FORCE_SIGNALS:
+        return "the controller logs other signals"
+    return None

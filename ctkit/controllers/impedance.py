@@ -21,11 +21,15 @@ the arm M(q) q̈ + N(q, q̇) = τ + τ_ext:
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, require_positive
 from ctkit.controllers.base import Controller
+from ctkit.controllers.computed_torque import replaced_methods
+from ctkit.controllers.sliding_surface import gain_values, read_only
 from ctkit.controllers.task_base import ForceSensing
 from ctkit.controllers.task_feedback import (
     PostureInput,
@@ -38,7 +42,17 @@ from ctkit.model import RobotModel
 from ctkit.taskspace.pinv import Damping
 from ctkit.trajectory import CartesianSample, JointSample
 
-__all__ = ["CartesianImpedance", "JointImpedance", "one_dof_impedance_torque"]
+__all__ = [
+    "JOINT_IMPEDANCE_SIGNALS",
+    "CartesianImpedance",
+    "JointImpedance",
+    "JointImpedanceLaw",
+    "joint_impedance_law_reason",
+    "one_dof_impedance_torque",
+]
+
+JOINT_IMPEDANCE_SIGNALS = ("external_torque",)
+"""The signals of :class:`JointImpedance` (the compiled kernel logs these)."""
 
 _DEFAULT_DAMPING = Damping()
 
@@ -82,6 +96,37 @@ def one_dof_impedance_torque(
     return m * a_d + d * v + ratio * (k_d * (q_d - q) + d_d * (v_d - v)) - (1.0 - ratio) * external
 
 
+@dataclass(frozen=True)
+class JointImpedanceLaw:
+    """A joint impedance controller's whole law, as data: what the compiled kernel computes.
+
+    e = q_d ⊖ q,  r = K_d e + D_d (q̇_d − q̇);  τ = RNEA(q, q̇, q̈_d) + r without M_d, else
+    τ_ext = J_sᵀ F̃,  τ = RNEA(q, q̇, q̈_d + M_d⁻¹ (r + τ_ext)) − τ_ext,
+
+    F̃ the force sensor's reading (zero without a sensor), J_s the linear rows of
+    ``sensor_frame``'s world-aligned Jacobian. Produced by :meth:`JointImpedance.law`;
+    :func:`joint_impedance_law_reason` is its gate.
+
+    Attributes:
+        nv: the number of joints.
+        model: the controller's model (RNEA, J_s).
+        euclidean: e = q_d − q (``False``: q_d ⊖ q on the model's configuration manifold).
+        stiffness: K_d [N·m/rad]; damping: D_d [N·m·s/rad] (``(nv,)`` or ``(nv, nv)``).
+        inertia_inverse: M_d⁻¹ ``(nv, nv)``, or ``None`` (no desired inertia, no sensor read).
+        sensor_frame: the sensed frame (``None``: the end effector).
+        signals: the signals the controller logs.
+    """
+
+    nv: int
+    model: RobotModel
+    euclidean: bool
+    stiffness: FloatArray
+    damping: FloatArray
+    inertia_inverse: FloatArray | None
+    sensor_frame: str | None
+    signals: tuple[str, ...]
+
+
 class JointImpedance(ForceSensing, Controller):
     """Joint-space impedance τ = M q̈_d + N + K_d e + D_d ė (or with a desired inertia M_d).
 
@@ -91,7 +136,7 @@ class JointImpedance(ForceSensing, Controller):
         sensor_frame: the frame whose force sensor gives τ_ext = J_sᵀ F (M_d only).
     """
 
-    signal_names = ("external_torque",)
+    signal_names = JOINT_IMPEDANCE_SIGNALS
 
     def __init__(
         self,
@@ -143,6 +188,56 @@ class JointImpedance(ForceSensing, Controller):
     def signals(self) -> dict[str, FloatArray]:
         """``external_torque`` τ_ext = J_sᵀ F [N·m] (zero without M_d)."""
         return {"external_torque": self._tau_ext}
+
+    def law(self) -> JointImpedanceLaw:
+        """The whole law as data (:class:`JointImpedanceLaw`)."""
+        inverse = self._inertia_inv
+        return JointImpedanceLaw(
+            nv=self.nv,
+            model=self.model,
+            euclidean=self.model.is_euclidean,
+            stiffness=gain_values(self.stiffness),
+            damping=gain_values(self.damping),
+            inertia_inverse=None
+            if inverse is None
+            else read_only(np.asarray(inverse, dtype=np.float64)),
+            sensor_frame=self.sensor_frame,
+            signals=tuple(self.signal_names),
+        )
+
+    def load_state(self, external_torque: FloatArray) -> None:
+        """Stand where another loop left the law: τ_ext ``(nv,)`` [N·m] at its last sample."""
+        self._tau_ext = np.array(external_torque, dtype=np.float64)
+
+
+def joint_impedance_law_reason(controller: object, path: str = "the compiled kernel") -> str | None:
+    """Why ``controller`` is not a joint impedance law that ``path`` computes (``None``: it is).
+
+    The gate of the fast path: the exact class :class:`JointImpedance`, its exact gains and
+    model, no method replaced, M_d⁻¹ the inverse of its M_d, and the signals
+    :data:`JOINT_IMPEDANCE_SIGNALS`.
+
+    Args:
+        controller: any controller.
+        path: the fast path, for messages.
+    """
+    kind = type(controller)
+    if kind is not JointImpedance or not isinstance(controller, JointImpedance):
+        return f"the controller {kind.__name__} is not one of the classes {path} computes"
+    if (
+        type(controller.stiffness) is not Gain
+        or type(controller.damping) is not Gain
+        or (controller.inertia is not None and type(controller.inertia) is not Gain)
+        or type(controller.model) is not RobotModel
+        or replaced_methods(controller)
+        or replaced_methods(controller.model)
+    ):
+        return "a method of the controller, its gains or its model was replaced"
+    if (controller.inertia is None) != (controller._inertia_inv is None):
+        return "the controller's desired inertia was changed after it was built"
+    if tuple(controller.signal_names) != JOINT_IMPEDANCE_SIGNALS:
+        return "the controller logs other signals"
+    return None
 
 
 class CartesianImpedance(ForceSensing, PostureTaskController):

@@ -89,6 +89,8 @@ import pinocchio as pin
 from ctkit._validation import FloatArray
 from ctkit.controllers import computed_torque as ct
 from ctkit.controllers.adaptive import AdaptiveLaw, SlotineLiAdaptive, adaptive_law_reason
+from ctkit.controllers.direct_force import DirectForceControl
+from ctkit.controllers.impedance import JointImpedance
 from ctkit.controllers.sliding_mode import SlidingLaw, SlidingMode, sliding_law_reason
 from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
 from ctkit.sensing.estimators import AlphaBetaTracker, BackwardDifference, LowPassDifference
@@ -138,6 +140,8 @@ KERNEL = ct.LawPath("the compiled kernel", ct.FAMILY, scaled_estimate=False, tor
 _INTERFACE = 5
 """The kernel INTERFACE (its Scenario fields) this module fills; another build is not used."""
 
+
+_FORCE_CONTROLLERS = DirectForceControl | JointImpedance  # (their laws: compiled_contact)
 
 _ENGINE: contextvars.ContextVar[Engine | None] = contextvars.ContextVar(
     "ctkit_engine", default=None
@@ -268,8 +272,9 @@ def kernel_status() -> KernelStatus:
     return _load()[0]
 
 
-KernelLaw = ct.CTLaw | SlidingLaw | AdaptiveLaw
-"""A law the kernel computes: the CT-like family's, sliding mode's or Slotine–Li's."""
+KernelLaw = ct.CTLaw | SlidingLaw | AdaptiveLaw | compiled_contact.ForceLaw
+"""A law the kernel computes: the CT-like family's, sliding mode's, Slotine–Li's or a force
+law's (:mod:`ctkit.sim.compiled_contact`)."""
 
 
 def law_reason(controller: object) -> str | None:
@@ -278,6 +283,8 @@ def law_reason(controller: object) -> str | None:
         return sliding_law_reason(controller, KERNEL.name)
     if isinstance(controller, SlotineLiAdaptive):
         return adaptive_law_reason(controller, KERNEL.name)
+    if isinstance(controller, _FORCE_CONTROLLERS):
+        return compiled_contact.force_law_reason(controller, KERNEL.name)
     return ct.plain_law_reason(controller, KERNEL)
 
 
@@ -288,7 +295,7 @@ def unsupported_reason(spec: RunSpec) -> str | None:
     if reason is not None:
         return reason
     if not isinstance(
-        controller, ct.CTLike | SlidingMode | SlotineLiAdaptive
+        controller, ct.CTLike | SlidingMode | SlotineLiAdaptive | _FORCE_CONTROLLERS
     ):  # (unreachable: the gates admit these)
         return f"a {type(controller).__name__} controller"
     if spec.plant.nq != spec.plant.nv and controller.law().euclidean:
@@ -353,12 +360,18 @@ class KernelLogs:
         controller = spec.controller
         self.signals: dict[str, FloatArray] = {}
         self.phi_hat: FloatArray | None = None
-        if isinstance(controller, SlidingMode | SlotineLiAdaptive):
+        self.slots: tuple[FloatArray, FloatArray]
+        forces = compiled_contact.force_law_logs(controller, steps, nv)
+        self.force_logs = forces  # (a force law's signals)
+        if forces is not None:
+            self.signals = forces
+            self.slots = (np.empty((steps, nv)), np.empty((steps, nv)))
+        elif isinstance(controller, SlidingMode | SlotineLiAdaptive):
             name = "s" if isinstance(controller, SlidingMode) else "r"
             if isinstance(controller, SlotineLiAdaptive):
                 self.phi_hat = self.signals["phi_hat"] = np.empty((steps, controller.phi0.size))
             self.signals[name] = np.empty((steps, nv))
-            self.slots: tuple[FloatArray, FloatArray] = (np.empty((steps, nv)), self.signals[name])
+            self.slots = (np.empty((steps, nv)), self.signals[name])
         else:
             self.signals = {name: np.empty((steps, nv)) for name in ct.SIGNALS}
             self.slots = (self.signals["integral_error"], self.signals["a_cmd"])
@@ -397,6 +410,8 @@ class KernelLogs:
             scenario.set_elastic_logs(*self.motors)
         if self.contact is not None:
             self.contact.bind(scenario)
+        if self.force_logs is not None:
+            compiled_contact.bind_force_law_logs(scenario, self.force_logs)
 
     def measured_signals(self, count: int) -> dict[str, FloatArray]:
         """``q_measured`` and ``v_measured``, the first ``count`` samples (none without sensing)."""
@@ -488,6 +503,11 @@ class KernelRun:
         if count == 0:
             return
         controller, k, logs = spec.controller, count - 1, self.logs[index]
+        if logs.force_logs is not None:  # a force law: ξ where the loop stands, the rest at k
+            compiled_contact.finish_force_law(
+                controller, self.scenarios[index], logs.force_logs, logs.tau_cmd[:count]
+            )
+            return
         if isinstance(controller, SlidingMode):  # s at the last sample
             controller.load_state(logs.signals["s"][k].copy())
             return
@@ -665,6 +685,7 @@ def scenario_fields(spec: RunSpec, law: KernelLaw, measured: bool = False) -> _c
         **_adaptive_fields(law),
         **_term_fields(spec),
         **compiled_contact.contact_fields(spec),
+        **compiled_contact.force_law_fields(law),
     }
 
 
@@ -687,7 +708,7 @@ class _CTFields(TypedDict):
 
 def _ct_fields(law: KernelLaw) -> _CTFields:
     """The CT-like law's fields (for the other laws: their e, nothing else, which they ignore)."""
-    if isinstance(law, SlidingLaw | AdaptiveLaw):
+    if isinstance(law, SlidingLaw | AdaptiveLaw | compiled_contact.ForceLaw):
         return {
             "control_euclidean": law.euclidean,
             "one_rnea": False,
@@ -739,7 +760,7 @@ def _sliding_fields(law: KernelLaw) -> _SlidingFields:
     """Sliding mode's fields: its law (the kernel's Law), φ, ε and the estimate's factors α."""
     if not isinstance(law, SlidingLaw):
         return {
-            "law": 2 if isinstance(law, AdaptiveLaw) else 0,
+            "law": 2 if isinstance(law, AdaptiveLaw) else compiled_contact.law_id(law),
             "switching": 0,
             "width": _EMPTY,
             "inertia_scale": 1.0,
@@ -1060,7 +1081,9 @@ def fill_scenario(
         if type(value) is np.ndarray and value.size == 0:
             continue  # the struct's own initial value (an empty vector or matrix): no conversion
         setattr(scenario, name, value)
-    if isinstance(law, AdaptiveLaw):
+    if isinstance(law, compiled_contact.ForceLaw):
+        compiled_contact.fill_force_law(scenario, spec, law)
+    elif isinstance(law, AdaptiveLaw):
         scenario.set_models(spec.plant.model, law.model.model)
         scenario.set_adaptive(_array(law.lam), _array(law.kv), _array(law.gamma))
     else:
@@ -1099,7 +1122,9 @@ def _scenario(spec: RunSpec, measured: bool) -> _core.Scenario | None:
     from ctkit_kernel import _core  # (the module ``select`` returned, typed by its stub)
 
     controller = spec.controller
-    if isinstance(controller, SlidingMode | SlotineLiAdaptive):  # (whole from the start)
+    if isinstance(
+        controller, SlidingMode | SlotineLiAdaptive | _FORCE_CONTROLLERS
+    ):  # (whole from the start)
         s = _core.Scenario()
         fill_scenario(s, spec, controller.law(), measured)
         return s

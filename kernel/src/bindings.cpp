@@ -172,6 +172,8 @@ void validate(const PyScenario &s) {
     size("phi0", s.phi0.size(), p);
     if (s.project_masses) size("mass_mask", s.mass_mask.size(), p);
     if (s.integrating) fail("Slotine-Li integrates nothing but phi (integrating must be false)");
+  } else if (is_force_law(s.law)) {  // DirectForceControl, JointImpedance (force_law.cpp)
+    if (const std::string problem = force_law_problem(s); !problem.empty()) fail(problem);
   } else if (s.law != LAW_CT) {
     fail("unknown law kind");
   } else {
@@ -468,6 +470,62 @@ NB_MODULE(_core, m) {
           nb::arg("measured").none() = nb::none(),
           "Where to log the contact's F (steps, 3) [N], δ (steps, 1) [m] and J_pᵀ F (steps, nv) "
           "[N m], and the force sensor's reading (steps, 3) [N] or None; None for no contact.")
+      .def(
+          "set_direct_force",
+          [](PyScenario &s, const Input &kf, const Input &ki, const Input &kh, const Input &dh,
+             const Input &kv) {
+            s.force_kp = gain(kf, 3, "force_kp");
+            s.force_ki = gain(ki, 3, "force_ki");
+            s.hold_stiffness = gain(kh, 3, "hold_stiffness");
+            s.hold_damping = gain(dh, 3, "hold_damping");
+            s.joint_damping = gain(kv, s.nv, "damping");
+          },
+          nb::arg("force_kp"), nb::arg("force_ki"), nb::arg("hold_stiffness"),
+          nb::arg("hold_damping"), nb::arg("damping"),
+          "DirectForceControl's K_F, K_I, K_h, D_h ((3,) or (3, 3)) and K_v ((nv,) or (nv, nv)).")
+      .def(
+          "set_impedance",
+          [](PyScenario &s, const Input &k, const Input &d) {
+            s.impedance_stiffness = gain(k, s.nv, "stiffness");
+            s.impedance_damping = gain(d, s.nv, "damping");
+          },
+          nb::arg("stiffness"), nb::arg("damping"),
+          "JointImpedance's K_d and D_d ((nv,) or (nv, nv)).")
+      .def(
+          "set_force_law_logs",
+          [](PyScenario &s, nb::handle applied, nb::handle error, nb::handle integral,
+             nb::handle command, nb::handle external) {
+            static const int three = 3;
+            const char *names[] = {"applied force", "force error", "force integral",
+                                   "force command"};
+            nb::handle arrays[] = {applied, error, integral, command};
+            double **slots[] = {&s.applied_force, &s.force_error, &s.force_integral,
+                                &s.force_command};
+            for (int i = 0; i < 4; ++i) {
+              s.bound.erase(names[i]);
+              *slots[i] = arrays[i].is_none()
+                              ? nullptr
+                              : output(s, names[i], exact<Output>(names[i], arrays[i]),
+                                       arrays[i], three);
+            }
+            s.bound.erase("external torque");
+            s.external_torque =
+                external.is_none()
+                    ? nullptr
+                    : output(s, "external torque", exact<Output>("external torque", external),
+                             external, s.nv);
+          },
+          nb::arg("applied").none(), nb::arg("error").none() = nb::none(),
+          nb::arg("integral").none() = nb::none(), nb::arg("command").none() = nb::none(),
+          nb::arg("external").none() = nb::none(),
+          "Where to log DirectForceControl's F, e, ξ and F_c (steps, 3) each, or "
+          "JointImpedance's τ_ext (steps, nv); None each for none.")
+      .def_prop_ro(
+          "force_state",
+          [](const PyScenario &s) {
+            return force_integral_state(s);
+          },
+          "DirectForceControl's ξ where the loop stands (after its last advance), (3,).")
       .def(
           "set_force_noise",
           [](PyScenario &s, nb::handle noise) {

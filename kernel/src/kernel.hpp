@@ -177,6 +177,18 @@ enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFIN
   X(Vec, contact_offset, Vec(), "the contact point in the frame (3) [m]")                        \
   X(bool, has_force_channel, false, "the force sensor reads F + b_F (+ w_F,k), not F")           \
   X(Vec, force_bias, Vec(), "b_F (3) [N]")                                                       \
+  /* DirectForceControl and JointImpedance (ctkit.controllers.direct_force, .impedance) */       \
+  X(int, force_frame, 0, "the force law's frame index in the controller's model")                \
+  X(Vec, force_target, Vec(), "F_d (3) [N]")                                                     \
+  X(Mat, force_projector, Mat(), "P (3, 3): the force-controlled directions")                    \
+  X(Mat, force_free, Mat(), "I - P (3, 3)")                                                      \
+  X(bool, force_hold, false, "the hold K_h (x_h - x) - D_h x' of the free directions acts")      \
+  X(Vec, force_hold_position, Vec(), "x_h (3) [m]")                                              \
+  X(bool, has_force_limit, false, "|F_c| is cut at force_limit")                                 \
+  X(double, force_limit, 0.0, "F_max [N]")                                                       \
+  X(bool, force_gravity, true, "g^(q) of the controller's model is added")                       \
+  X(bool, impedance_inertia, false, "JointImpedance's M_d: tau_ext = J_s^T F is read")           \
+  X(Mat, impedance_inertia_inverse, Mat(), "M_d^-1 (nv, nv)")                                    \
   /* ---- */                                                                                       \
   /* the joint torque loop (ctkit.controllers.torque_loop, branch kernel-torque-loop) */           \
   /* ---- */                                                                                       \
@@ -243,6 +255,13 @@ struct Scenario {
   double *contact_force = nullptr, *contact_penetration = nullptr, *contact_torque_log = nullptr,
          *force_measured = nullptr;
   const double *force_noise = nullptr;
+  // kernel-contact: the force laws' gains (set_direct_force: K_F, K_I, K_h, D_h (3), K_v (nv);
+  // set_impedance: K_d, D_d (nv)) and signals' logs (set_force_law_logs: F, e, ξ, F_c (steps, 3)
+  // each, or τ_ext (steps, nv))
+  Gain force_kp, force_ki, hold_stiffness, hold_damping, joint_damping, impedance_stiffness,
+      impedance_damping;
+  double *applied_force = nullptr, *force_error = nullptr, *force_integral = nullptr,
+         *force_command = nullptr, *external_torque = nullptr;
 
   // progress
   int count = 0;          // samples logged

@@ -147,6 +147,7 @@ struct LoopState {
   // ----
   // kernel-contact: its state (declared here, set up at the end of the constructor)
   std::unique_ptr<ContactState> contact;  // the contact plane's workspace (contact.cpp), or null
+  std::unique_ptr<ForceLawState> force_law;  // a force law's workspace (force_law.cpp), or null
   // ----
   // kernel-torque-loop: its state (declared here, set up at the end of the constructor)
   // ----
@@ -207,6 +208,7 @@ struct LoopState {
     // ----
     // kernel-contact: its set-up
     if (s.has_contact) contact = std::make_unique<ContactState>(s);
+    if (is_force_law(s.law)) force_law = std::make_unique<ForceLawState>(s);
     // ----
     // kernel-torque-loop: its set-up
     // ----
@@ -741,6 +743,8 @@ void loop(Scenario &s, int until) {
         OutMap(s.phi_log + static_cast<std::ptrdiff_t>(k) * s.parameters, s.parameters) =
             st.phi_hat;
       adaptive_law(s, st, k);
+    } else if (is_force_law(s.law)) {  // (force_law.cpp)
+      force_law(s, *st.force_law, k, *st.cq, *st.cv, st.force_reading, st.error, st.tau);
     } else {
       outer_loop(s, st, k);
       inner_loop(s, st, k);
@@ -760,6 +764,7 @@ void loop(Scenario &s, int until) {
     if (s.tau != nullptr) OutMap(s.tau + at, nv) = delayed(s, st, false);
     OutMap(s.integral + at, nv) = st.integral;
     OutMap(s.a_cmd + at, nv) = st.a;
+    if (is_force_law(s.law)) force_law_log(s, *st.force_law, k);
     s.count = k + 1;
     // a command that is not finite is logged whole, then refused before anything applies it
     // (the plant's clip would turn an infinity into the limit): ctkit.sim.checks.finite_command
@@ -775,6 +780,8 @@ void loop(Scenario &s, int until) {
     }
     if (s.law == LAW_ADAPTIVE)
       adapt(s, st);
+    else if (is_force_law(s.law))
+      force_law_advance(s, *st.force_law, st.u, st.tau_cmd);
     else
       advance(s, st);
     const Vec &u = delayed(s, st, true);
@@ -855,5 +862,10 @@ int next_sample(const Scenario &s) { return s.loop ? s.loop->k : 0; }
 Vec integral_state(const Scenario &s) { return s.loop ? s.loop->integral : Vec::Zero(s.nv); }
 
 Vec adaptive_state(const Scenario &s) { return s.loop ? s.loop->phi_hat : s.phi0; }
+
+Vec force_integral_state(const Scenario &s) {  // (kernel-contact)
+  if (s.loop && s.loop->force_law) return s.loop->force_law->integral;
+  return Vec::Zero(3);
+}
 
 }  // namespace ctkit_kernel

@@ -116,6 +116,17 @@ class ScenarioFields(TypedDict):
     contact_offset: NDArray[np.float64]
     has_force_channel: bool
     force_bias: NDArray[np.float64]
+    force_frame: int
+    force_target: NDArray[np.float64]
+    force_projector: NDArray[np.float64]
+    force_free: NDArray[np.float64]
+    force_hold: bool
+    force_hold_position: NDArray[np.float64]
+    has_force_limit: bool
+    force_limit: float
+    force_gravity: bool
+    impedance_inertia: bool
+    impedance_inertia_inverse: NDArray[np.float64]
     # ----
     # torque loop (branch kernel-torque-loop)
     # ----
@@ -168,6 +179,27 @@ class Scenario:
         measured: NDArray[np.float64] | None = None,
     ) -> None: ...
     def set_force_noise(self, noise: NDArray[np.float64] | None) -> None: ...
+    def set_direct_force(
+        self,
+        force_kp: NDArray[np.float64],
+        force_ki: NDArray[np.float64],
+        hold_stiffness: NDArray[np.float64],
+        hold_damping: NDArray[np.float64],
+        damping: NDArray[np.float64],
+    ) -> None: ...
+    def set_impedance(
+        self, stiffness: NDArray[np.float64], damping: NDArray[np.float64]
+    ) -> None: ...
+    def set_force_law_logs(
+        self,
+        applied: NDArray[np.float64] | None,
+        error: NDArray[np.float64] | None = None,
+        integral: NDArray[np.float64] | None = None,
+        command: NDArray[np.float64] | None = None,
+        external: NDArray[np.float64] | None = None,
+    ) -> None: ...
+    @property
+    def force_state(self) -> NDArray[np.float64]: ...
     def set_noise(
         self,
         position: NDArray[np.float64] | None,
