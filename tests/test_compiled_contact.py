@@ -543,3 +543,29 @@ def test_the_extension_checks_the_force_laws_inputs(panda: ctkit.RobotModel) -> 
     s.force_frame = 0
     with pytest.raises(ValueError, match="set_impedance"):
         _core.run([s], spec.steps, 1, None)
+
+
+@needs_kernel
+def test_substeps_and_sensing_under_the_force_laws(lab: ctkit.RobotModel) -> None:
+    """The contact at every substep (plant_dt < dt); the laws read q~, v~ and the noisy F~."""
+    floor = ContactPlane([0.0, 0.0, -0.2], [0.0, 0.0, 1.0], 1e4, 20.0, friction=0.1)
+    q_d = np.array([-0.6, 0.9])
+    sensors = Sensors(resolution=1e-4, velocity_noise=0.01, force_noise=0.3, seed=11)
+    for make in (
+        lambda: JointImpedance(lab, 150.0, 30.0, inertia=0.5),
+        lambda: DirectForceControl(lab, [0.0, 0.0, -5.0], force_ki=10.0, damping=0.5),
+    ):
+        for integrator in ("rk4", "euler"):
+            a, b = both(
+                lab,
+                make,
+                SetPoint(q_d),
+                0.15,
+                q0=q_d,
+                contact=floor,
+                integrator=integrator,
+                plant_dt=2.5e-4,
+                sensors=sensors,
+            )
+            assert_same(a, b)
+            assert "force_measured" in b.signals
