@@ -1,6 +1,6 @@
 // The contact plane (ctkit.taskspace.contact.ContactPlane and AttachedContact) in the kernel's
 // plant, each operation in the order numpy evaluates the Python expression:
-//   pose, J      forwardKinematics + updateFramePlacement; computeFrameJacobian (world-aligned)
+//   pose, J      computeFrameJacobian (world-aligned), which leaves oMf as updateFramePlacement
 //   r = R o,  p = p_o + r,  J_p = J[:3] − [r]ₓ J[3:],  ṗ = J_p q̇
 //   δ = (p_plane − p)·n;  F = 0 if δ <= 0, else f_n = max(0, k δ − d ṗ·n), F = f_n n
 //   friction     F ← F − μ f_n v_t / √(v_t·v_t + v_s²),  v_t = ṗ − (ṗ·n) n   (μ > 0, f_n > 0)
@@ -10,7 +10,6 @@
 #include "contact.hpp"
 
 #include <pinocchio/algorithm/frames.hpp>
-#include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/multibody/model.hpp>
 
 #include <algorithm>
@@ -39,11 +38,13 @@ ContactState::ContactState(const Scenario &s) : data(*s.plant) {
 const Vec &contact_torque(const Scenario &s, ContactState &c, const Vec &q, const Vec &v) {
   const Model &model = *s.plant;
   const auto frame = static_cast<pinocchio::FrameIndex>(s.contact_frame);
-  pinocchio::forwardKinematics(model, c.data, q);
-  const pinocchio::SE3 pose = pinocchio::updateFramePlacement(model, c.data, frame);
   c.jacobian.setZero();
   pinocchio::computeFrameJacobian(model, c.data, q, frame, pinocchio::LOCAL_WORLD_ALIGNED,
                                   c.jacobian);
+  // the frame's pose as computeFrameJacobian leaves it: the forward kinematics of the frame's
+  // support and oMf = oMi · placement, the very steps of forwardKinematics and
+  // updateFramePlacement that frame_pose calls (the same numbers, one pass fewer)
+  const pinocchio::SE3 &pose = c.data.oMf[frame];
   const Eigen::Vector3d offset(s.contact_offset[0], s.contact_offset[1], s.contact_offset[2]);
   const Eigen::Matrix3d &R = pose.rotation();
   for (int i = 0; i < 3; ++i)

@@ -10,7 +10,6 @@
 // numpy forms the 3 × 3 and 3 × nv products by BLAS, these by loops or Eigen: to round-off.
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
-#include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody/model.hpp>
 
@@ -59,9 +58,8 @@ void direct_force(const Scenario &s, ForceLawState &f, const Vec &q, const Vec &
   inner = inner + term;
   f.command = P * inner;
   if (s.force_hold) {
-    pinocchio::forwardKinematics(*s.control, f.data, q);
-    const pinocchio::SE3 pose = pinocchio::updateFramePlacement(
-        *s.control, f.data, static_cast<pinocchio::FrameIndex>(s.force_frame));
+    // x as frame_pose gives it: computeFrameJacobian above left oMf as updateFramePlacement
+    const pinocchio::SE3 &pose = f.data.oMf[static_cast<size_t>(s.force_frame)];
     const Eigen::Vector3d offset = row3(s.force_hold_position) - pose.translation();
     Eigen::Vector3d speed, held, damped;
     speed = f.jacobian.topRows<3>() * v;
