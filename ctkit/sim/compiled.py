@@ -57,24 +57,31 @@ The kernel implements
 * Slotine–Li adaptive control (:class:`~ctkit.controllers.SlotineLiAdaptive` on any parameter
   set, with or without the projection of the masses, as its exact class; not its zero-order hold
   correction): its law :class:`~ctkit.controllers.adaptive.AdaptiveLaw` (the regressor by
-  Pinocchio's ``computeJointTorqueRegressor``), its signals ``phi_hat`` and ``r``.
+  Pinocchio's ``computeJointTorqueRegressor``), its signals ``phi_hat`` and ``r``;
 * the joint torque loop (:class:`~ctkit.controllers.JointTorqueLoop`, as its exact class) around
-  any law above, and :class:`~ctkit.controllers.ElasticJointCT` (the loop around the rigid CT with
-  the motors' dynamics fed forward from its table): their law
+  any law above or below, and :class:`~ctkit.controllers.ElasticJointCT` (the loop around the
+  rigid CT with the motors' dynamics fed forward from its table): their law
   :class:`~ctkit.controllers.torque_loop.TorqueLoopLaw`, a stage after the wrapped law's τ_d
   (:mod:`ctkit.sim.compiled_torque_loop`), the joint torque sensors' reading τ_s and θ̇ of the
   elastic joints at each sample (with their bias and noise), the signals ``desired_torque``,
-  ``torque_error`` and ``motor_reference``.
+  ``torque_error`` and ``motor_reference``;
+* the contact plane (:class:`~ctkit.taskspace.contact.ContactPlane`, the plant term
+  :class:`~ctkit.sim.terms.ContactForce`: normal force, regularised Coulomb friction, the point's
+  offset), J_pᵀ F at every plant stage, its logs ``contact_force`` and ``penetration`` and the
+  logged τ_D, and the force sensor's reading with its bias and seeded noise
+  (``force_measured``), to round-off (:mod:`ctkit.sim.compiled_contact`); the force-sensing
+  joint-space laws :class:`~ctkit.controllers.DirectForceControl` and
+  :class:`~ctkit.controllers.JointImpedance` (:data:`~ctkit.sim.compiled_contact.ForceLaw`).
 
 Everything else runs in Python: a controller of the user's own (or a subclass, or one whose
 methods were replaced: :func:`unsupported_reason` names it), Slotine–Li's zero-order hold
 correction, an observer of the user's own class, a disturbance function (named by
-:func:`unsupported_reason`, with the table that takes its place when it depends on time only),
-contact (and so the force sensor's noise), a series elastic actuator with rotor inertia on a rigid
-joint, a torque loop around a controller the kernel does not compute (or inside another torque
-loop), a plant term of the user's own (or a subclass of ctkit's), a velocity estimator of the
-user's own class, the adaptive integrator, a per-sample callback. A batch uses the kernel when
-all its scenarios can.
+:func:`unsupported_reason`, with the table that takes its place when it depends on time only;
+with or without a contact), a series elastic actuator with rotor inertia on a rigid joint, a
+torque loop around a controller the kernel does not compute (or inside another torque loop), a
+plant term of the user's own (or a subclass of ctkit's), a velocity estimator of the user's own
+class, the adaptive integrator, a per-sample callback. A batch uses the kernel when all its
+scenarios can.
 
 :func:`engine` forces a path (for tests and benchmarks); the environment variable
 ``CTKIT_ENGINE`` (``auto``, ``python`` or ``compiled``) sets the default. :func:`kernel_status`
@@ -101,13 +108,15 @@ import pinocchio as pin
 from ctkit._validation import FloatArray
 from ctkit.controllers import computed_torque as ct
 from ctkit.controllers.adaptive import AdaptiveLaw, SlotineLiAdaptive, adaptive_law_reason
+from ctkit.controllers.direct_force import DirectForceControl
+from ctkit.controllers.impedance import JointImpedance
 from ctkit.controllers.sliding_mode import SlidingLaw, SlidingMode, sliding_law_reason
 from ctkit.controllers.torque_loop import JointTorqueLoop, TorqueLoopLaw, torque_loop_reason
 from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
 from ctkit.sensing.estimators import AlphaBetaTracker, BackwardDifference, LowPassDifference
 from ctkit.sensing.plan import BenchPlan
 from ctkit.sensing.readings import Channel, MeasuredJointTorqueSensor
-from ctkit.sim import compiled_observers
+from ctkit.sim import compiled_contact, compiled_observers
 from ctkit.sim import compiled_torque_loop as torque_loop
 from ctkit.sim.elastic import ElasticJoints
 from ctkit.sim.logs import Trace
@@ -160,6 +169,8 @@ KERNEL = ct.LawPath(
 _INTERFACE = 5
 """The kernel INTERFACE (its Scenario fields) this module fills; another build is not used."""
 
+
+_FORCE_CONTROLLERS = DirectForceControl | JointImpedance  # (their laws: compiled_contact)
 
 _ENGINE: contextvars.ContextVar[Engine | None] = contextvars.ContextVar(
     "ctkit_engine", default=None
@@ -290,8 +301,9 @@ def kernel_status() -> KernelStatus:
     return _load()[0]
 
 
-InnerLaw = ct.CTLaw | SlidingLaw | AdaptiveLaw
-"""A law the kernel computes τ_d of: the CT-like family's, sliding mode's or Slotine–Li's."""
+InnerLaw = ct.CTLaw | SlidingLaw | AdaptiveLaw | compiled_contact.ForceLaw
+"""A law the kernel computes τ_d of: the CT-like family's, sliding mode's, Slotine–Li's or a force
+law's (:mod:`ctkit.sim.compiled_contact`)."""
 KernelLaw = InnerLaw | TorqueLoopLaw
 """A law the kernel computes: an inner law, or a joint torque loop around one."""
 
@@ -299,7 +311,7 @@ KernelLaw = InnerLaw | TorqueLoopLaw
 def inner_law(law: KernelLaw) -> InnerLaw:
     """The law whose τ_d the kernel computes (a torque loop's wrapped law, else ``law``)."""
     inner = law.inner if isinstance(law, TorqueLoopLaw) else law
-    if not isinstance(inner, ct.CTLaw | SlidingLaw | AdaptiveLaw):  # (the gate refuses others)
+    if not isinstance(inner, ct.CTLaw | SlidingLaw | AdaptiveLaw | compiled_contact.ForceLaw):
         raise InvalidParameterError("law", type(inner).__name__, "not a law the kernel computes")
     return inner
 
@@ -312,6 +324,8 @@ def law_reason(controller: object) -> str | None:
         return sliding_law_reason(controller, KERNEL.name)
     if isinstance(controller, SlotineLiAdaptive):
         return adaptive_law_reason(controller, KERNEL.name)
+    if isinstance(controller, _FORCE_CONTROLLERS):
+        return compiled_contact.force_law_reason(controller, KERNEL.name)
     return ct.plain_law_reason(controller, KERNEL)
 
 
@@ -322,7 +336,7 @@ def unsupported_reason(spec: RunSpec) -> str | None:
         return reason
     controller = torque_loop.inner_controller(spec.controller)
     if not isinstance(
-        controller, ct.CTLike | SlidingMode | SlotineLiAdaptive
+        controller, ct.CTLike | SlidingMode | SlotineLiAdaptive | _FORCE_CONTROLLERS
     ):  # (unreachable: the gates admit these)
         return f"a {type(controller).__name__} controller"
     if spec.plant.nq != spec.plant.nv and controller.law().euclidean:
@@ -359,13 +373,17 @@ class KernelLogs:
         states: the plant terms' states by name (a full DC motor's ``motor_current`` [A]).
     """
 
-    def __init__(self, spec: RunSpec, measured: bool = False, torque: bool = False) -> None:
+    def __init__(
+        self, spec: RunSpec, measured: bool = False, torque: bool = False, force: bool = False
+    ) -> None:
         """Allocate the logs of ``spec``'s run.
 
         ``q_measured`` and ``v_measured`` too with sensing, or when ``measured`` (a batch of
         which some scenario senses logs them for every scenario); ``joint_torque_measured``
         with a noisy joint torque reading, or when ``torque`` (zeros for a scenario of a batch
-        without one, as the lockstep loop logs it).
+        without one, as the lockstep loop logs it); a contact's logs
+        (:class:`~ctkit.sim.compiled_contact.ContactLogs`, ``force_measured`` with a noisy force
+        reading or when ``force``).
         """
         steps, nq, nv = spec.steps, spec.plant.nq, spec.plant.nv
         self.q: FloatArray = np.empty((steps, nq))
@@ -389,12 +407,18 @@ class KernelLogs:
         controller = torque_loop.inner_controller(spec.controller)
         self.signals: dict[str, FloatArray] = {}
         self.phi_hat: FloatArray | None = None
-        if isinstance(controller, SlidingMode | SlotineLiAdaptive):
+        self.slots: tuple[FloatArray, FloatArray]
+        forces = compiled_contact.force_law_logs(controller, steps, nv)
+        self.force_logs = forces  # (a force law's signals)
+        if forces is not None:
+            self.signals = forces
+            self.slots = (np.empty((steps, nv)), np.empty((steps, nv)))
+        elif isinstance(controller, SlidingMode | SlotineLiAdaptive):
             name = "s" if isinstance(controller, SlidingMode) else "r"
             if isinstance(controller, SlotineLiAdaptive):
                 self.phi_hat = self.signals["phi_hat"] = np.empty((steps, controller.phi0.size))
             self.signals[name] = np.empty((steps, nv))
-            self.slots: tuple[FloatArray, FloatArray] = (np.empty((steps, nv)), self.signals[name])
+            self.slots = (np.empty((steps, nv)), self.signals[name])
         else:
             self.signals = {name: np.empty((steps, nv)) for name in ct.SIGNALS}
             self.slots = (self.signals["integral_error"], self.signals["a_cmd"])
@@ -414,6 +438,8 @@ class KernelLogs:
         if self.elastic is not None:
             self.motors = np.zeros((steps, nv)), np.zeros((steps, nv))
         self.torque_loop = torque_loop.TorqueLoopLogs.of(spec)  # τ_d, τ_s, K (θ̇ − ṽ)
+        self.constant = constant  # the contact's logs: F, δ, J_pᵀ F (and τ_D from them)
+        self.contact = compiled_contact.ContactLogs.of(spec, force)
 
     def bind(self, scenario: _core.Scenario) -> None:
         """Point the kernel's ``scenario`` at these arrays."""
@@ -435,6 +461,10 @@ class KernelLogs:
             scenario.set_elastic_logs(*self.motors)
         if self.torque_loop is not None:
             self.torque_loop.bind(scenario)
+        if self.contact is not None:
+            self.contact.bind(scenario)
+        if self.force_logs is not None:
+            compiled_contact.bind_force_law_logs(scenario, self.force_logs)
 
     def measured_signals(self, count: int) -> dict[str, FloatArray]:
         """``q_measured`` and ``v_measured``, the first ``count`` samples (none without sensing)."""
@@ -456,6 +486,10 @@ class KernelLogs:
 
     def trace(self, count: int) -> Trace:
         """The first ``count`` samples (views), with the signals and the error."""
+        contact: dict[str, FloatArray] = {}
+        if self.contact is not None:
+            self.contact.disturbance(self.disturbance, count, self.constant)
+            contact = self.contact.signals(count)
         trace = Trace(
             self.q[:count],
             self.v[:count],
@@ -465,7 +499,8 @@ class KernelLogs:
             count,
             signals={name: log[:count] for name, log in self.signals.items()}
             | self.measured_signals(count)
-            | ({} if self.torque_loop is None else self.torque_loop.signals(count)),
+            | ({} if self.torque_loop is None else self.torque_loop.signals(count))
+            | contact,
             states={name: log[:count] for name, log in self.states.items()}
             | self._elastic_states(count),
             error=self.error[:count],
@@ -525,6 +560,11 @@ class KernelRun:
         if logs.torque_loop is not None:  # the torque loop's terms, then the law inside it
             logs.torque_loop.finish(controller, count)
             controller = torque_loop.inner_controller(controller)
+        if logs.force_logs is not None:  # a force law: ξ where the loop stands, the rest at k
+            compiled_contact.finish_force_law(
+                controller, self.scenarios[index], logs.force_logs, logs.tau_cmd[:count]
+            )
+            return
         if isinstance(controller, SlidingMode):  # s at the last sample
             controller.load_state(logs.signals["s"][k].copy())
             return
@@ -633,6 +673,7 @@ def plan(core: types.ModuleType, specs: list[RunSpec]) -> KernelRun | None:
     # lockstep loop does
     measured = any(spec.bench is not None for spec in specs)
     torque = any(torque_reading(spec) is not None for spec in specs)
+    force = any(compiled_contact.noisy_force(spec) for spec in specs)
     for spec in specs:
         scenario = _scenario(spec, measured)
         if scenario is None:
@@ -644,7 +685,7 @@ def plan(core: types.ModuleType, specs: list[RunSpec]) -> KernelRun | None:
                     "whole after prepare (its table of N̂ is not at the run's control instants)",
                 )
             return None
-        log = KernelLogs(spec, measured, torque)
+        log = KernelLogs(spec, measured, torque, force)
         log.bind(scenario)
         scenarios.append(scenario)
         logs.append(log)
@@ -703,6 +744,8 @@ def scenario_fields(spec: RunSpec, law: KernelLaw, measured: bool = False) -> _c
         **_term_fields(spec),
         **compiled_observers.observer_fields(inner, spec),
         **torque_loop.torque_loop_fields(spec, law, torque_reading(spec) is not None),
+        **compiled_contact.contact_fields(spec),
+        **compiled_contact.force_law_fields(inner),
     }
 
 
@@ -725,7 +768,7 @@ class _CTFields(TypedDict):
 
 def _ct_fields(law: InnerLaw) -> _CTFields:
     """The CT-like law's fields (for the other laws: their e, nothing else, which they ignore)."""
-    if isinstance(law, SlidingLaw | AdaptiveLaw):
+    if isinstance(law, SlidingLaw | AdaptiveLaw | compiled_contact.ForceLaw):
         return {
             "control_euclidean": law.euclidean,
             "one_rnea": False,
@@ -781,7 +824,7 @@ def _sliding_fields(law: InnerLaw) -> _SlidingFields:
     if not isinstance(law, SlidingLaw):
         scaled = law.estimate if isinstance(law, ct.CTLaw) else None
         return {
-            "law": 2 if isinstance(law, AdaptiveLaw) else 0,
+            "law": 2 if isinstance(law, AdaptiveLaw) else compiled_contact.law_id(law),
             "switching": 0,
             "width": _EMPTY,
             "inertia_scale": 1.0 if scaled is None else float(scaled.inertia),
@@ -1069,9 +1112,8 @@ def bench_reason(bench: BenchPlan) -> str | None:
     exact classes), the measurement delay, the command delay and the joint torque sensors'
     reading with its bias and noise on its plant (the springs' τ_s; on rigid joints τ_J =
     u − B_m q̇ with u the input held; not behind a rotor's inertia:
-    :func:`~ctkit.sim.compiled_torque_loop.torque_sensor_reason`). The wrist force sensor's
-    noise and bias need a contact, which the kernel's plant does not have (such a run is
-    refused before: its plant term).
+    :func:`~ctkit.sim.compiled_torque_loop.torque_sensor_reason`), and the wrist force sensor's
+    bias and noise on the contact plane's force (:mod:`ctkit.sim.compiled_contact`).
     """
     estimator = bench.estimator
     if estimator is not None and type(estimator) not in _ESTIMATORS:
@@ -1099,7 +1141,9 @@ def fill_scenario(
     if isinstance(law, TorqueLoopLaw):  # its table, then the law inside it
         torque_loop.set_torque_loop(scenario, law)
     law = inner_law(law)
-    if isinstance(law, AdaptiveLaw):
+    if isinstance(law, compiled_contact.ForceLaw):
+        compiled_contact.fill_force_law(scenario, spec, law)
+    elif isinstance(law, AdaptiveLaw):
         scenario.set_models(spec.plant.model, law.model.model)
         scenario.set_adaptive(_array(law.lam), _array(law.kv), _array(law.gamma))
     else:
@@ -1115,6 +1159,7 @@ def fill_scenario(
     compiled_observers.set_observer_model(scenario, law)
     scenario.set_reference(_array(spec.q_ref), _array(spec.v_ref), _array(spec.a_ref))
     _set_noise(scenario, spec)
+    compiled_contact.set_force_noise(scenario, spec)
 
 
 def _set_noise(scenario: _core.Scenario, spec: RunSpec) -> None:
@@ -1148,7 +1193,9 @@ def _scenario(spec: RunSpec, measured: bool) -> _core.Scenario | None:
         s = _core.Scenario()
         fill_scenario(s, spec, loop, measured)
         return s
-    if isinstance(controller, SlidingMode | SlotineLiAdaptive):  # (whole from the start)
+    if isinstance(
+        controller, SlidingMode | SlotineLiAdaptive | _FORCE_CONTROLLERS
+    ):  # (whole from the start)
         s = _core.Scenario()
         fill_scenario(s, spec, controller.law(), measured)
         return s

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "contact.hpp"
 #include "kernel.hpp"
 #include "observers.hpp"
 
@@ -172,6 +173,8 @@ void validate(const PyScenario &s) {
     size("phi0", s.phi0.size(), p);
     if (s.project_masses) size("mass_mask", s.mass_mask.size(), p);
     if (s.integrating) fail("Slotine-Li integrates nothing but phi (integrating must be false)");
+  } else if (is_force_law(s.law)) {  // DirectForceControl, JointImpedance (force_law.cpp)
+    if (const std::string problem = force_law_problem(s); !problem.empty()) fail(problem);
   } else if (s.law != LAW_CT) {
     fail("unknown law kind");
   } else {
@@ -242,6 +245,7 @@ void validate(const PyScenario &s) {
              s.torque_desired != nullptr) {
     fail("a torque loop's table or logs are set but has_torque_loop is false");
   }
+  if (const std::string problem = contact_problem(s); !problem.empty()) fail(problem);
   if (s.command_delay < 0) fail("command_delay must be >= 0");
   if (s.command_delay > 0 && s.tau == nullptr)
     fail("a delayed command needs the log of the applied torque (set_logs' tau)");
@@ -512,6 +516,98 @@ NB_MODULE(_core, m) {
             s.nonlinear_table = input(s, "nonlinear table", exact<Input>("nonlinear table", table), table, s.nv);
           },
           nb::arg("table"))
+      .def(
+          "set_contact_logs",
+          [](PyScenario &s, nb::handle force, nb::handle penetration, nb::handle torque,
+             nb::handle measured) {
+            static const int three = 3, one = 1;
+            for (const char *name :
+                 {"contact force", "penetration", "contact torque", "force measured"})
+              s.bound.erase(name);
+            s.contact_force = s.contact_penetration = s.contact_torque_log = s.force_measured =
+                nullptr;
+            if (force.is_none()) return;
+            s.contact_force =
+                output(s, "contact force", exact<Output>("contact force", force), force, three);
+            s.contact_penetration = output(
+                s, "penetration", exact<Output>("penetration", penetration), penetration, one);
+            s.contact_torque_log = output(
+                s, "contact torque", exact<Output>("contact torque", torque), torque, s.nv);
+            if (!measured.is_none())
+              s.force_measured = output(
+                  s, "force measured", exact<Output>("force measured", measured), measured, three);
+          },
+          nb::arg("force").none(), nb::arg("penetration").none(), nb::arg("torque").none(),
+          nb::arg("measured").none() = nb::none(),
+          "Where to log the contact's F (steps, 3) [N], δ (steps, 1) [m] and J_pᵀ F (steps, nv) "
+          "[N m], and the force sensor's reading (steps, 3) [N] or None; None for no contact.")
+      .def(
+          "set_direct_force",
+          [](PyScenario &s, const Input &kf, const Input &ki, const Input &kh, const Input &dh,
+             const Input &kv) {
+            s.force_kp = gain(kf, 3, "force_kp");
+            s.force_ki = gain(ki, 3, "force_ki");
+            s.hold_stiffness = gain(kh, 3, "hold_stiffness");
+            s.hold_damping = gain(dh, 3, "hold_damping");
+            s.joint_damping = gain(kv, s.nv, "damping");
+          },
+          nb::arg("force_kp"), nb::arg("force_ki"), nb::arg("hold_stiffness"),
+          nb::arg("hold_damping"), nb::arg("damping"),
+          "DirectForceControl's K_F, K_I, K_h, D_h ((3,) or (3, 3)) and K_v ((nv,) or (nv, nv)).")
+      .def(
+          "set_impedance",
+          [](PyScenario &s, const Input &k, const Input &d) {
+            s.impedance_stiffness = gain(k, s.nv, "stiffness");
+            s.impedance_damping = gain(d, s.nv, "damping");
+          },
+          nb::arg("stiffness"), nb::arg("damping"),
+          "JointImpedance's K_d and D_d ((nv,) or (nv, nv)).")
+      .def(
+          "set_force_law_logs",
+          [](PyScenario &s, nb::handle applied, nb::handle error, nb::handle integral,
+             nb::handle command, nb::handle external) {
+            static const int three = 3;
+            const char *names[] = {"applied force", "force error", "force integral",
+                                   "force command"};
+            nb::handle arrays[] = {applied, error, integral, command};
+            double **slots[] = {&s.applied_force, &s.force_error, &s.force_integral,
+                                &s.force_command};
+            for (int i = 0; i < 4; ++i) {
+              s.bound.erase(names[i]);
+              *slots[i] = arrays[i].is_none()
+                              ? nullptr
+                              : output(s, names[i], exact<Output>(names[i], arrays[i]),
+                                       arrays[i], three);
+            }
+            s.bound.erase("external torque");
+            s.external_torque =
+                external.is_none()
+                    ? nullptr
+                    : output(s, "external torque", exact<Output>("external torque", external),
+                             external, s.nv);
+          },
+          nb::arg("applied").none(), nb::arg("error").none() = nb::none(),
+          nb::arg("integral").none() = nb::none(), nb::arg("command").none() = nb::none(),
+          nb::arg("external").none() = nb::none(),
+          "Where to log DirectForceControl's F, e, ξ and F_c (steps, 3) each, or "
+          "JointImpedance's τ_ext (steps, nv); None each for none.")
+      .def_prop_ro(
+          "force_state",
+          [](const PyScenario &s) {
+            return force_integral_state(s);
+          },
+          "DirectForceControl's ξ where the loop stands (after its last advance), (3,).")
+      .def(
+          "set_force_noise",
+          [](PyScenario &s, nb::handle noise) {
+            static const int three = 3;
+            s.bound.erase("force noise");
+            s.force_noise = noise.is_none()
+                                ? nullptr
+                                : input(s, "force noise", exact<Input>("force noise", noise),
+                                        noise, three);
+          },
+          nb::arg("noise").none(), "The force sensor's noise w_F drawn up front (steps, 3) [N], or None.")
       .def(
           "set_noise",
           [](PyScenario &s, nb::handle position, nb::handle velocity, nb::handle torque) {

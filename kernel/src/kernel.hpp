@@ -175,6 +175,29 @@ enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFIN
   /* the task-space family (ctkit.controllers.cartesian etc., branch kernel-task) */               \
   /* ---- */                                                                                       \
   /* the contact plane and force sensing (ctkit.taskspace.contact, branch kernel-contact) */       \
+  X(bool, has_contact, false, "a contact plane pushes on a point of a frame (ContactForce)")     \
+  X(int, contact_frame, 0, "the touching frame's index in the plant's model")                    \
+  X(Vec, contact_point, Vec(), "a point of the plane (3) [m], world")                            \
+  X(Vec, contact_normal, Vec(), "the plane's unit normal (3), towards free space")               \
+  X(double, contact_stiffness, 0.0, "k [N/m]")                                                   \
+  X(double, contact_damping, 0.0, "d [N s/m]")                                                   \
+  X(double, contact_friction, 0.0, "Coulomb's mu (0: frictionless)")                             \
+  X(double, contact_slip_velocity, 1e-3, "v_s [m/s], friction's regularisation")                 \
+  X(Vec, contact_offset, Vec(), "the contact point in the frame (3) [m]")                        \
+  X(bool, has_force_channel, false, "the force sensor reads F + b_F (+ w_F,k), not F")           \
+  X(Vec, force_bias, Vec(), "b_F (3) [N]")                                                       \
+  /* DirectForceControl and JointImpedance (ctkit.controllers.direct_force, .impedance) */       \
+  X(int, force_frame, 0, "the force law's frame index in the controller's model")                \
+  X(Vec, force_target, Vec(), "F_d (3) [N]")                                                     \
+  X(Mat, force_projector, Mat(), "P (3, 3): the force-controlled directions")                    \
+  X(Mat, force_free, Mat(), "I - P (3, 3)")                                                      \
+  X(bool, force_hold, false, "the hold K_h (x_h - x) - D_h x' of the free directions acts")      \
+  X(Vec, force_hold_position, Vec(), "x_h (3) [m]")                                              \
+  X(bool, has_force_limit, false, "|F_c| is cut at force_limit")                                 \
+  X(double, force_limit, 0.0, "F_max [N]")                                                       \
+  X(bool, force_gravity, true, "g^(q) of the controller's model is added")                       \
+  X(bool, impedance_inertia, false, "JointImpedance's M_d: tau_ext = J_s^T F is read")           \
+  X(Mat, impedance_inertia_inverse, Mat(), "M_d^-1 (nv, nv)")                                    \
   /* ---- */                                                                                       \
   /* the joint torque loop (ctkit.controllers.torque_loop, branch kernel-torque-loop) */           \
   X(bool, has_torque_loop, false, "tau_m = tau_d + K_t (tau_d - tau_s) - D_t K (w - v~) [+ ff]")  \
@@ -249,6 +272,20 @@ struct Scenario {
   // with sensing: what the controller saw, q~ (nq) and v~ (nv), and the joint torque sensors'
   // reading (nv) or null (set_measured_logs)
   double *q_measured = nullptr, *v_measured = nullptr, *torque_measured = nullptr;
+
+  // kernel-contact: the contact's logs F (steps, 3) [N], δ (steps, 1) [m] and J_pᵀ F (steps, nv)
+  // [N m] (set_contact_logs), the force sensor's reading (steps, 3) or null, its noise w_F
+  // (steps, 3) or null (set_force_noise)
+  double *contact_force = nullptr, *contact_penetration = nullptr, *contact_torque_log = nullptr,
+         *force_measured = nullptr;
+  const double *force_noise = nullptr;
+  // kernel-contact: the force laws' gains (set_direct_force: K_F, K_I, K_h, D_h (3), K_v (nv);
+  // set_impedance: K_d, D_d (nv)) and signals' logs (set_force_law_logs: F, e, ξ, F_c (steps, 3)
+  // each, or τ_ext (steps, nv))
+  Gain force_kp, force_ki, hold_stiffness, hold_damping, joint_damping, impedance_stiffness,
+      impedance_damping;
+  double *applied_force = nullptr, *force_error = nullptr, *force_integral = nullptr,
+         *force_command = nullptr, *external_torque = nullptr;
 
   // progress
   int count = 0;          // samples logged

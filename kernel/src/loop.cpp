@@ -38,6 +38,7 @@
 #include <utility>
 #include <vector>
 
+#include "contact.hpp"
 #include "kernel.hpp"
 #include "observers.hpp"
 #include "torque_loop.hpp"
@@ -150,6 +151,8 @@ struct LoopState {
   // kernel-task: its state (declared here, set up at the end of the constructor)
   // ----
   // kernel-contact: its state (declared here, set up at the end of the constructor)
+  std::unique_ptr<ContactState> contact;  // the contact plane's workspace (contact.cpp), or null
+  std::unique_ptr<ForceLawState> force_law;  // a force law's workspace (force_law.cpp), or null
   // ----
   // kernel-torque-loop: its state (declared here, set up at the end of the constructor)
   TorqueLoopState torque_loop;  // the joint torque sensors' reading and the loop's terms
@@ -212,6 +215,8 @@ struct LoopState {
     // kernel-task: its set-up
     // ----
     // kernel-contact: its set-up
+    if (s.has_contact) contact = std::make_unique<ContactState>(s);
+    if (is_force_law(s.law)) force_law = std::make_unique<ForceLawState>(s);
     // ----
     // kernel-torque-loop: its set-up
     if (s.has_torque_loop || s.has_torque_reading) torque_loop_setup(s, torque_loop);
@@ -302,6 +307,10 @@ const Vec &acceleration(const Scenario &s, LoopState &st, const Vec &q, const Ve
   if (s.has_table_disturbance) {  // the load τ − τ_D(t) (Load.apply, after the other terms)
     table_disturbance(s, st.time, st.table);
     st.tau_net = *net - st.table;
+    net = &st.tau_net;
+  }
+  if (s.has_contact) {  // τ + J_pᵀ F (ContactForce.apply, after the user's load: contact.cpp)
+    st.tau_net = *net + contact_torque(s, *st.contact, q, v);
     net = &st.tau_net;
   }
   return st.plant.aba(q, v, *net);
@@ -773,6 +782,8 @@ void loop(Scenario &s, int until) {
     }
     if (s.has_torque_loop || s.has_torque_reading)  // the sensor at the true state (torque_loop.cpp)
       read_joint_torque(s, st.torque_loop, k, st.q, st.v, st.current, st.elastic, st.input);
+    // the contact at the true state: its logs and the force sensor's reading (contact.cpp)
+    if (s.has_contact) contact_sample(s, *st.contact, st.q, st.v, k, st.force_reading);
     if (s.sensing) {
       measure(s, st, k);
       OutMap(s.q_measured + static_cast<std::ptrdiff_t>(k) * nq, nq) = st.qm;
@@ -785,6 +796,8 @@ void loop(Scenario &s, int until) {
         OutMap(s.phi_log + static_cast<std::ptrdiff_t>(k) * s.parameters, s.parameters) =
             st.phi_hat;
       adaptive_law(s, st, k);
+    } else if (is_force_law(s.law)) {  // (force_law.cpp)
+      force_law(s, *st.force_law, k, *st.cq, *st.cv, st.force_reading, st.error, st.tau);
     } else {
       outer_loop(s, st, k);
       inner_loop(s, st, k);
@@ -806,6 +819,7 @@ void loop(Scenario &s, int until) {
     if (s.tau != nullptr) OutMap(s.tau + at, nv) = delayed(s, st, false);
     OutMap(s.integral + at, nv) = st.integral;
     OutMap(s.a_cmd + at, nv) = st.a;
+    if (is_force_law(s.law)) force_law_log(s, *st.force_law, k);
     s.count = k + 1;
     // a command that is not finite is logged whole, then refused before anything applies it
     // (the plant's clip would turn an infinity into the limit): ctkit.sim.checks.finite_command
@@ -822,6 +836,9 @@ void loop(Scenario &s, int until) {
     if (s.has_torque_loop) torque_loop_enter(s, st.torque_loop, k, st.u);  // u: the τ_d it is
     if (s.law == LAW_ADAPTIVE) {
       adapt(s, st);
+    } else if (is_force_law(s.law)) {
+      force_law_advance(s, *st.force_law, st.u, st.tau);  // (its own command: a torque loop
+      // issues another, and hands back the τ_d its input stands for)
     } else {
       advance(s, st);
       if (st.observer) observer_advance(s, *st.observer, st.u);  // (the issued command u_k)
@@ -908,6 +925,11 @@ Vec adaptive_state(const Scenario &s) { return s.loop ? s.loop->phi_hat : s.phi0
 
 const ObserverState *observer_state(const Scenario &s) {  // (kernel-observers)
   return s.loop ? s.loop->observer.get() : nullptr;
+}
+
+Vec force_integral_state(const Scenario &s) {  // (kernel-contact)
+  if (s.loop && s.loop->force_law) return s.loop->force_law->integral;
+  return Vec::Zero(3);
 }
 
 }  // namespace ctkit_kernel
