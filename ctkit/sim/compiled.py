@@ -743,9 +743,9 @@ def scenario_fields(spec: RunSpec, law: KernelLaw, measured: bool = False) -> _c
         **_adaptive_fields(inner),
         **_term_fields(spec),
         **compiled_observers.observer_fields(inner, spec),
-        **torque_loop.torque_loop_fields(spec, law, torque_reading(spec) is not None),
         **compiled_contact.contact_fields(spec),
         **compiled_contact.force_law_fields(inner),
+        **torque_loop.torque_loop_fields(spec, law, torque_reading(spec) is not None),
     }
 
 
