@@ -72,15 +72,20 @@ def close(x: np.ndarray, y: np.ndarray, name: str, rtol: float = RTOL) -> None:
     assert np.abs(x - y).max(initial=0.0) <= rtol * scale, name
 
 
-def assert_same(a: ctkit.SimulationResult, b: ctkit.SimulationResult) -> None:
+def assert_same(
+    a: ctkit.SimulationResult,
+    b: ctkit.SimulationResult,
+    rtol: float = RTOL,
+    force_rtol: float = FORCE_RTOL,
+) -> None:
     """The same samples, status and signals; the state and the contact's logs to round-off."""
     assert (a.status, a.message, len(a.t)) == (b.status, b.message, len(b.t))
     assert (a.engine, b.engine) == ("python", "compiled")
     for name in ("q", "v", "tau", "tau_cmd", "error", "disturbance"):
-        close(getattr(a, name), getattr(b, name), name)
+        close(getattr(a, name), getattr(b, name), name, rtol)
     assert a.signals.keys() == b.signals.keys() >= {"contact_force", "penetration"}
     for name in a.signals:
-        close(a.signals[name], b.signals[name], name, FORCE_RTOL)
+        close(a.signals[name], b.signals[name], name, force_rtol)
 
 
 def lab_floor(lab: ctkit.RobotModel, friction: float = 0.0, offset: Any = (0, 0, 0)) -> Any:
@@ -569,3 +574,38 @@ def test_substeps_and_sensing_under_the_force_laws(lab: ctkit.RobotModel) -> Non
             )
             assert_same(a, b)
             assert "force_measured" in b.signals
+
+
+@needs_kernel
+@pytest.mark.parametrize("limit", [None, 12.0])
+def test_direct_force_control_inside_a_joint_torque_loop_on_elastic_joints(
+    panda: ctkit.RobotModel, limit: float | None
+) -> None:
+    """The notes' force control on SEA arms (examples/panda_direct_force.py's design): the torque
+    loop realises the force law's τ_d, and the integral advances only when the loop realised the
+    law's own command (the τ_d it hands back), as in the Python loop."""
+    from ctkit.actuators import SeriesElasticActuator
+    from ctkit.controllers import JointTorqueLoop
+    from ctkit.gains import torque_loop_gains
+
+    home, table = panda_table(panda)
+    spring, motor = np.full(7, 1e4), np.array([0.5, 0.5, 0.3, 0.3, 0.2, 0.2, 0.2])
+    actuator = SeriesElasticActuator(spring, 0.0, motor, 0.0, start="static")
+    loop_gains = torque_loop_gains(spring, motor, np.sqrt(5.0 * spring / motor), 0.7)
+
+    def make() -> Any:
+        inner = DirectForceControl(
+            panda, [0.0, 0.0, -10.0], force_ki=20.0, damping=10.0, force_limit=limit
+        )
+        return JointTorqueLoop(inner, actuator, loop_gains.gain, loop_gains.derivative)
+
+    for integrator in ("rk4", "euler"):
+        a, b = both(
+            panda, make, SetPoint(home), 0.3, q0=home, contact=table, actuator=actuator,
+            integrator=integrator,
+        )  # fmt: skip
+        # the torque loop's gain and the springs amplify the round-off of the springs' matrix
+        # product (tests/test_compiled_torque_loop.py): 2e-12 of τ measured
+        assert_same(a, b, rtol=1e-10, force_rtol=1e-9)
+        assert b.signals["applied_force"][-1, 2] < -1.0  # (it presses down)
+        assert np.any(b.signals["force_integral"][-1])
