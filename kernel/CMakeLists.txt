@@ -37,7 +37,7 @@ find_library(BOOST_PYTHON_LIBRARY
   PATHS "${CMEEL_PREFIX}/lib" NO_DEFAULT_PATH REQUIRED)
 
 nanobind_add_module(_core NB_STATIC NOMINSIZE
-  src/bindings.cpp src/loop.cpp src/reference.cpp src/model_handle.cpp)
+  src/bindings.cpp src/loop.cpp src/reference.cpp src/model_handle.cpp src/task.cpp)
 target_link_libraries(_core PRIVATE pinocchio::pinocchio_default "${BOOST_PYTHON_LIBRARY}")
 # Eigen's alignment as the wheel's (16 bytes, its SSE2/NEON build): fixed-size members of
 # pinocchio::Model and Data must lie where libpinocchio_default expects them, even if CXXFLAGS

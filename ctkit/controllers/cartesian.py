@@ -23,13 +23,19 @@ damped (:mod:`ctkit.taskspace.pinv`) instead of blowing up; the signals ``manipu
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray
-from ctkit.controllers.task_feedback import PostureInput, PostureTaskController, null_space_torque
+from ctkit.controllers.task_feedback import (
+    PostureInput,
+    PostureTaskController,
+    TaskFamily,
+    TaskLaw,
+    null_space_torque,
+)
 from ctkit.exceptions import InvalidParameterError
 from ctkit.model import RobotModel
 from ctkit.taskspace.pinv import Damping
@@ -56,6 +62,7 @@ class CartesianComputedTorque(PostureTaskController):
     """
 
     signal_names = ("task_error", "manipulability", "sigma_min", "damping")
+    task_family: ClassVar[TaskFamily | None] = "cartesian"
 
     def __init__(
         self,
@@ -128,6 +135,14 @@ class CartesianComputedTorque(PostureTaskController):
                 )
         a_cmd = inverse.matrix @ a_task + a_null - inverse.matrix @ (jacobian @ a_null)
         return self._unchecked.inverse_dynamics(q, v, a_cmd)
+
+    def law(self) -> TaskLaw:
+        """The law as data (:class:`~ctkit.controllers.task_feedback.TaskLaw`): the task, Kp, Kd,
+        the damping, the inverse and formulation, the posture task."""
+        dynamic = self.inverse == "dynamic" or self.formulation == "operational_space"
+        return self.task_law(
+            "cartesian", dynamic=dynamic, operational=self.formulation == "operational_space"
+        )
 
     def signals(self) -> dict[str, FloatArray]:
         """e, w, σ_min and λ at the current sample."""

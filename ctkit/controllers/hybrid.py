@@ -18,12 +18,20 @@ stiffness. The integrator runs only while in contact (f > 0), so an approach thr
 
 from __future__ import annotations
 
+import dataclasses
+from typing import ClassVar
+
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, as_vector, require_positive
 from ctkit.controllers.task_base import ForceSensing
-from ctkit.controllers.task_feedback import PostureInput, PostureTaskController
+from ctkit.controllers.task_feedback import (
+    PostureInput,
+    PostureTaskController,
+    TaskFamily,
+    TaskLaw,
+)
 from ctkit.exceptions import InvalidParameterError
 from ctkit.model import RobotModel
 from ctkit.taskspace.pinv import Damping
@@ -57,6 +65,7 @@ class HybridForceMotion(ForceSensing, PostureTaskController):
         "force_error",
         "force_command",
     )
+    task_family: ClassVar[TaskFamily | None] = "hybrid"
 
     def __init__(
         self,
@@ -148,6 +157,30 @@ class HybridForceMotion(ForceSensing, PostureTaskController):
         """∫ (f_d − f) dt ← ∫ + dt·(f_d − f), only while in contact (f > 0): no wind-up."""
         if self._f > 0.0:
             self.integral += dt * self._f_error
+
+    def law(self) -> TaskLaw:
+        """The law as data (:class:`~ctkit.controllers.task_feedback.TaskLaw`): the task, the
+        motion gains, the damping, the posture task, n, n_t, S and the force loop's gains."""
+        arrays = [a.copy() for a in (self.normal, self._n_task, self.selection)]
+        for a in arrays:
+            a.setflags(write=False)
+        return dataclasses.replace(
+            self.task_law("hybrid", dynamic=False),
+            normal=arrays[0],
+            normal_task=arrays[1],
+            selection=arrays[2],
+            force=self.force,
+            force_kp=self.force_kp,
+            force_ki=self.force_ki,
+            normal_damping=self.normal_damping,
+            integral=self.integral,
+        )
+
+    def load_force_state(self, integral: float, f: float, f_error: float, f_cmd: float) -> None:
+        """Set the force loop where a run left it: ∫ (f_d − f) dt [N·s], f, f_d − f, f_cmd [N]
+        (the compiled kernel hands its state back through this)."""
+        self.integral = float(integral)
+        self._f, self._f_error, self._f_cmd = float(f), float(f_error), float(f_cmd)
 
     def signals(self) -> dict[str, FloatArray]:
         """Task signals and the force loop's f, f_d − f and f_cmd [N]."""

@@ -21,6 +21,9 @@ the arm M(q) q̈ + N(q, q̇) = τ + τ_ext:
 
 from __future__ import annotations
 
+import dataclasses
+from typing import ClassVar
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -30,6 +33,8 @@ from ctkit.controllers.task_base import ForceSensing
 from ctkit.controllers.task_feedback import (
     PostureInput,
     PostureTaskController,
+    TaskFamily,
+    TaskLaw,
     null_space_torque,
     positive_definite_gain,
 )
@@ -159,6 +164,7 @@ class CartesianImpedance(ForceSensing, PostureTaskController):
     """
 
     signal_names = ("task_error", "manipulability", "sigma_min", "damping", "measured_force")
+    task_family: ClassVar[TaskFamily | None] = "impedance"
 
     def __init__(
         self,
@@ -223,6 +229,15 @@ class CartesianImpedance(ForceSensing, PostureTaskController):
         a_cmd = inverse.matrix @ (a_task - state.jacobian_dot_v)
         a_cmd = a_cmd + a_null - inverse.matrix @ (jacobian @ a_null)
         return np.asarray(mass @ a_cmd + nonlinear - jacobian.T @ self._force_task)
+
+    def law(self) -> TaskLaw:
+        """The law as data (:class:`~ctkit.controllers.task_feedback.TaskLaw`): the task, K_d,
+        D_d, the damping, the posture task and M_d⁻¹ (the inverse is J̄)."""
+        inverse = None
+        if self._inertia_inv is not None:
+            inverse = self._inertia_inv.copy()
+            inverse.setflags(write=False)
+        return dataclasses.replace(self.task_law("impedance", dynamic=True), inertia_inv=inverse)
 
     def signals(self) -> dict[str, FloatArray]:
         """The task signals and the measured force in task coordinates."""

@@ -5,16 +5,23 @@
 conditioning for the logged signals. :class:`NullSpacePosture` is the posture task
 q̈₀ = Kp₀ (q_p ⊖ q) − Kd₀ q̇ of redundant arms, and :func:`null_space_torque` its torque-level
 projection (I − Jᵀ J̄ᵀ) τ₀. :class:`PostureTaskController` builds these for its subclasses.
+
+:class:`TaskLaw` is a task controller's law as data (:meth:`PostureTaskController.task_law`,
+each subclass's ``law()``): everything the compiled kernel computes it from, one description
+shared by the Python path and the kernel. :func:`task_law_reason` is its gate: the exact classes,
+nothing of theirs replaced.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from dataclasses import dataclass
+from typing import ClassVar, Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ctkit._validation import FloatArray, require_positive
+from ctkit.controllers.computed_torque import replaced_methods
 from ctkit.controllers.task_base import TaskController
 from ctkit.exceptions import InvalidParameterError
 from ctkit.gains import Gain
@@ -25,7 +32,7 @@ from ctkit.taskspace.pinv import (
     damped_inverse,
     dynamically_consistent_inverse,
 )
-from ctkit.taskspace.task import FrameTask, TaskErrors, TaskState
+from ctkit.taskspace.task import FrameTask, IndexArray, TaskErrors, TaskKind, TaskState
 from ctkit.trajectory import CartesianSample
 
 __all__ = [
@@ -33,10 +40,19 @@ __all__ = [
     "Posture",
     "PostureInput",
     "PostureTaskController",
+    "TASK_SIGNALS",
+    "TaskFamily",
     "TaskFeedback",
+    "TaskLaw",
     "null_space_torque",
     "positive_definite_gain",
+    "task_law_reason",
 ]
+
+TaskFamily = Literal["cartesian", "impedance", "hybrid"]
+"""The task-space laws: Cartesian computed torque, Cartesian impedance, hybrid force/motion."""
+TASK_SIGNALS: tuple[str, ...] = ("task_error", "manipulability", "sigma_min", "damping")
+"""The signals every task law logs (:meth:`TaskFeedback.signals`), before its own."""
 
 
 def positive_definite_gain(value: ArrayLike, n: int, name: str) -> Gain:
@@ -147,6 +163,118 @@ class TaskFeedback:
         }
 
 
+@dataclass(frozen=True)
+class TaskLaw:
+    """A task-space controller's law as data: what the compiled kernel computes it from.
+
+    Attributes:
+        family: the law (``"cartesian"``, ``"impedance"`` or ``"hybrid"``).
+        model: the controller's model (its frame's J, J̇ q̇, M, N by Pinocchio).
+        kind: the task (``"planar"``, ``"position"`` or ``"pose"``).
+        frame_id: the task frame's index in ``model``.
+        rows: the rows of the twist ``[v; ω]`` the task keeps ``(m,)`` (read-only).
+        kp: Kp [1/s²] (the impedance's stiffness K_d).
+        kd: Kd [1/s] (the impedance's damping D_d).
+        damping: the singularity damping schedule (ε, λ_max).
+        dynamic: the dynamically consistent inverse J̄ (else damped least squares J#).
+        operational: the operational-space formulation τ = Jᵀ Λ a + N + (I − Jᵀ J̄ᵀ) M q̈₀.
+        posture: the null-space posture task's (Kp₀, Kd₀), or ``None`` (no posture task).
+        posture_target: its q_p ``(nq,)`` [rad] (read-only), or ``None`` (not set yet).
+        inertia_inv: the impedance's M_d⁻¹ ``(m, m)`` (read-only), or ``None`` (the arm's Λ).
+        normal: hybrid's contact normal n ``(3,)`` (read-only), or ``None``.
+        normal_task: n in task coordinates ``(m,)`` (read-only), or ``None``.
+        selection: hybrid's S = I − n_t n_tᵀ ``(m, m)`` (read-only), or ``None``.
+        force: hybrid's f_d [N]; force_kp: k_f; force_ki: k_i [1/s]; normal_damping: k_v [1/s].
+        integral: hybrid's ∫ (f_d − f) dt where the law starts [N·s].
+        signals: the signals the controller logs.
+    """
+
+    family: TaskFamily
+    model: RobotModel
+    kind: TaskKind
+    frame_id: int
+    rows: IndexArray
+    kp: Gain
+    kd: Gain
+    damping: Damping
+    dynamic: bool
+    operational: bool
+    posture: tuple[float, float] | None
+    posture_target: FloatArray | None
+    inertia_inv: FloatArray | None = None
+    normal: FloatArray | None = None
+    normal_task: FloatArray | None = None
+    selection: FloatArray | None = None
+    force: float = 0.0
+    force_kp: float = 0.0
+    force_ki: float = 0.0
+    normal_damping: float = 0.0
+    integral: float = 0.0
+    signals: tuple[str, ...] = TASK_SIGNALS
+
+    @property
+    def euclidean(self) -> bool:
+        """``False``: a task law forms no joint error q_d − q (the result's is q_ref ⊖ q)."""
+        return False
+
+    @property
+    def dim(self) -> int:
+        """m, the task's rows."""
+        return int(self.rows.size)
+
+
+def _read_only(array: FloatArray | IndexArray | None) -> FloatArray | None:
+    """A read-only copy of ``array`` (``None`` stays)."""
+    if array is None:
+        return None
+    out: FloatArray = np.array(array, dtype=np.float64)
+    out.setflags(write=False)
+    return out
+
+
+def task_law_reason(controller: object, path: str = "the compiled kernel") -> str | None:
+    """Why ``controller`` is not a task-space law that ``path`` computes (``None``: it is).
+
+    The gate of the fast path for :class:`TaskLaw`: one of the exact classes that declare a
+    ``task_family`` (:class:`~ctkit.controllers.CartesianComputedTorque`,
+    :class:`~ctkit.controllers.CartesianImpedance`,
+    :class:`~ctkit.controllers.HybridForceMotion`: a subclass may change the law), on a
+    :class:`~ctkit.RobotModel` of that class, with its own :class:`FrameTask`,
+    :class:`TaskFeedback`, :class:`NullSpacePosture` and gains, no method replaced on any of
+    them (a user's Python code), the signals its class logs, and hybrid's force integral at zero.
+
+    Args:
+        controller: any controller.
+        path: the fast path, for messages.
+    """
+    kind = type(controller)
+    if "task_family" not in vars(kind) or not isinstance(controller, PostureTaskController):
+        return f"the controller {kind.__name__} is not one of the classes {path} computes"
+    task, feedback, posture = controller.task, controller.feedback, controller.posture
+    if type(controller.model) is not RobotModel or task.model is not controller.model:
+        return "the controller's model is not a ctkit.RobotModel of its own task"
+    parts: list[object] = [controller, task, feedback]
+    if posture is not None:
+        parts.append(posture)
+    if (
+        type(task) is not FrameTask
+        or type(feedback) is not TaskFeedback
+        or (posture is not None and type(posture) is not NullSpacePosture)
+        or type(feedback.kp) is not Gain
+        or type(feedback.kd) is not Gain
+        or type(feedback.damping) is not Damping
+        or any(replaced_methods(part) for part in parts)
+    ):
+        return "a method of the controller, its task, its feedback or its posture was replaced"
+    if tuple(controller.signal_names) != tuple(kind.signal_names):
+        return "the controller logs other signals"
+    if posture is not None and posture.target is None:
+        return "the posture target is not set (the controller was not reset)"
+    if float(getattr(controller, "integral", 0.0)) != 0.0:
+        return "the force integral does not start at zero"
+    return None
+
+
 class PostureTaskController(TaskController):
     """A task controller with task feedback and, on redundant arms, a null-space posture.
 
@@ -189,3 +317,47 @@ class PostureTaskController(TaskController):
     def null_acceleration(self, q: FloatArray, v: FloatArray) -> FloatArray:
         """q̈₀ of the posture task [rad/s²] (zero on non-redundant arms)."""
         return np.zeros(self.nv) if self.posture is None else self.posture.acceleration(q, v)
+
+    task_family: ClassVar[TaskFamily | None] = None
+    """The law the class computes (set on the classes the kernel computes: :class:`TaskLaw`)."""
+
+    def law(self) -> TaskLaw:
+        """The law as data (the classes the kernel computes give theirs).
+
+        Raises:
+            InvalidParameterError: this class has no :class:`TaskLaw` (no ``task_family``).
+        """
+        raise InvalidParameterError(
+            "controller",
+            type(self).__name__,
+            "has no TaskLaw (only the classes with a task_family)",
+        )
+
+    def task_law(self, family: TaskFamily, *, dynamic: bool, operational: bool = False) -> TaskLaw:
+        """The law's fields this family shares: the task, its gains and inverse, the posture task.
+
+        The subclasses' ``law()`` add their own fields (``dataclasses.replace``).
+
+        Args:
+            family: the law.
+            dynamic: whether J⁺ is the dynamically consistent inverse.
+            operational: the operational-space formulation.
+        """
+        task, feedback, posture = self.task, self.feedback, self.posture
+        rows = task.rows.copy()
+        rows.setflags(write=False)
+        return TaskLaw(
+            family=family,
+            model=self.model,
+            kind=task.kind,
+            frame_id=self.model.frame_id(task.frame),
+            rows=rows,
+            kp=feedback.kp,
+            kd=feedback.kd,
+            damping=feedback.damping,
+            dynamic=dynamic,
+            operational=operational,
+            posture=None if posture is None else (posture.kp, posture.kd),
+            posture_target=None if posture is None else _read_only(posture.target),
+            signals=tuple(self.signal_names),
+        )

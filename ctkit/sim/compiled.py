@@ -85,10 +85,12 @@ from ctkit._validation import FloatArray
 from ctkit.controllers import computed_torque as ct
 from ctkit.controllers.adaptive import AdaptiveLaw, SlotineLiAdaptive, adaptive_law_reason
 from ctkit.controllers.sliding_mode import SlidingLaw, SlidingMode, sliding_law_reason
+from ctkit.controllers.task_feedback import PostureTaskController, TaskLaw, task_law_reason
 from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
 from ctkit.sensing.estimators import AlphaBetaTracker, BackwardDifference, LowPassDifference
 from ctkit.sensing.plan import BenchPlan
 from ctkit.sensing.readings import Channel, MeasuredJointTorqueSensor, plant_sensor
+from ctkit.sim import compiled_task
 from ctkit.sim.elastic import ElasticJoints
 from ctkit.sim.joint_torque import JointTorqueSensor
 from ctkit.sim.logs import Trace
@@ -129,7 +131,7 @@ ENGINES: tuple[Engine, ...] = ("auto", "python", "compiled")
 KERNEL = ct.LawPath("the compiled kernel", ct.FAMILY, scaled_estimate=False, torque_limit=True)
 """What the kernel computes of the CT-like law (the gate
 :func:`~ctkit.controllers.computed_torque.plain_law_reason` holds controllers against it)."""
-_INTERFACE = 4
+_INTERFACE = 5
 """The kernel INTERFACE (its Scenario fields) this module fills; another build is not used."""
 
 
@@ -262,8 +264,9 @@ def kernel_status() -> KernelStatus:
     return _load()[0]
 
 
-KernelLaw = ct.CTLaw | SlidingLaw | AdaptiveLaw
-"""A law the kernel computes: the CT-like family's, sliding mode's or Slotine–Li's."""
+KernelLaw = ct.CTLaw | SlidingLaw | AdaptiveLaw | TaskLaw
+"""A law the kernel computes: the CT-like family's, sliding mode's, Slotine–Li's or a task
+law's (:mod:`ctkit.sim.compiled_task`)."""
 
 
 def law_reason(controller: object) -> str | None:
@@ -272,6 +275,8 @@ def law_reason(controller: object) -> str | None:
         return sliding_law_reason(controller, KERNEL.name)
     if isinstance(controller, SlotineLiAdaptive):
         return adaptive_law_reason(controller, KERNEL.name)
+    if isinstance(controller, PostureTaskController):
+        return task_law_reason(controller, KERNEL.name)
     return ct.plain_law_reason(controller, KERNEL)
 
 
@@ -282,10 +287,11 @@ def unsupported_reason(spec: RunSpec) -> str | None:
     if reason is not None:
         return reason
     if not isinstance(
-        controller, ct.CTLike | SlidingMode | SlotineLiAdaptive
+        controller, ct.CTLike | SlidingMode | SlotineLiAdaptive | PostureTaskController
     ):  # (unreachable: the gates admit these)
         return f"a {type(controller).__name__} controller"
-    if spec.plant.nq != spec.plant.nv and controller.law().euclidean:
+    euclidean = not isinstance(controller, PostureTaskController) and controller.law().euclidean
+    if spec.plant.nq != spec.plant.nv and euclidean:
         return "a model-free controller (e = q_d − q) on joints with nq != nv"
     for term in spec.terms:  # (every plant term says whether the kernel implements it)
         reason = term.kernel_support()
@@ -293,8 +299,9 @@ def unsupported_reason(spec: RunSpec) -> str | None:
             return reason
     if spec.integrator not in ("euler", "rk4"):
         return f"the {spec.integrator} integrator"
-    if spec.task.task is not None or spec.task.cartesian is not None:
-        return "a task-space run"
+    reason = compiled_task.task_run_reason(spec)  # (a joint law on an IK reference: as any)
+    if reason is not None:
+        return reason
     if spec.steps < 2:
         return "a run of one sample"
     if spec.bench is not None:
@@ -325,6 +332,7 @@ class KernelLogs:
         without one, as the lockstep loop logs it).
         """
         steps, nq, nv = spec.steps, spec.plant.nq, spec.plant.nv
+        self.spec = spec
         self.q: FloatArray = np.empty((steps, nq))
         self.v: FloatArray = np.empty((steps, nv))
         self.error: FloatArray = np.empty((steps, nv))
@@ -343,7 +351,10 @@ class KernelLogs:
         controller = spec.controller
         self.signals: dict[str, FloatArray] = {}
         self.phi_hat: FloatArray | None = None
-        if isinstance(controller, SlidingMode | SlotineLiAdaptive):
+        self.task_log = compiled_task.task_log(spec)  # (a task law's signals, its own log)
+        if self.task_log is not None:
+            self.slots = (np.empty((steps, nv)), np.empty((steps, nv)))
+        elif isinstance(controller, SlidingMode | SlotineLiAdaptive):
             name = "s" if isinstance(controller, SlidingMode) else "r"
             if isinstance(controller, SlotineLiAdaptive):
                 self.phi_hat = self.signals["phi_hat"] = np.empty((steps, controller.phi0.size))
@@ -380,6 +391,8 @@ class KernelLogs:
             scenario.set_measured_logs(*self.measured, self.torque)
         if self.phi_hat is not None:
             scenario.set_adaptive_log(self.phi_hat)
+        if self.task_log is not None:
+            scenario.set_task_log(self.task_log)
         scenario.set_motor_log(self.states.get(Motor.state_name()))
         if self.motors is not None:
             scenario.set_elastic_logs(*self.motors)
@@ -393,6 +406,12 @@ class KernelLogs:
         if self.torque is not None:
             out["joint_torque_measured"] = self.torque[:count]
         return out
+
+    def _task_signals(self, count: int) -> dict[str, FloatArray]:
+        """A task law's signals, the first ``count`` samples (none for another law)."""
+        if self.task_log is None:
+            return {}
+        return compiled_task.task_signals(self.spec, self.task_log, count)
 
     def _elastic_states(self, count: int) -> dict[str, FloatArray]:
         """The elastic joints' state (θ_E, θ̇_E) ``(count, 2 n_E)``, as the Python loop logs it."""
@@ -412,6 +431,7 @@ class KernelLogs:
             self.disturbance[:count],
             count,
             signals={name: log[:count] for name, log in self.signals.items()}
+            | self._task_signals(count)
             | self.measured_signals(count),
             states={name: log[:count] for name, log in self.states.items()}
             | self._elastic_states(count),
@@ -469,6 +489,9 @@ class KernelRun:
         if count == 0:
             return
         controller, k, logs = spec.controller, count - 1, self.logs[index]
+        if logs.task_log is not None:  # hybrid's force loop
+            compiled_task.finish_task(controller, self.scenarios[index], logs.task_log, count)
+            return
         if isinstance(controller, SlidingMode):  # s at the last sample
             controller.load_state(logs.signals["s"][k].copy())
             return
@@ -644,6 +667,7 @@ def scenario_fields(spec: RunSpec, law: KernelLaw, measured: bool = False) -> _c
         **_sliding_fields(law),
         **_adaptive_fields(law),
         **_term_fields(spec),
+        **compiled_task.task_fields(spec, law),
     }
 
 
@@ -666,7 +690,7 @@ class _CTFields(TypedDict):
 
 def _ct_fields(law: KernelLaw) -> _CTFields:
     """The CT-like law's fields (for the other laws: their e, nothing else, which they ignore)."""
-    if isinstance(law, SlidingLaw | AdaptiveLaw):
+    if isinstance(law, SlidingLaw | AdaptiveLaw | TaskLaw):
         return {
             "control_euclidean": law.euclidean,
             "one_rnea": False,
@@ -1043,6 +1067,8 @@ def fill_scenario(
     if isinstance(law, AdaptiveLaw):
         scenario.set_models(spec.plant.model, law.model.model)
         scenario.set_adaptive(_array(law.lam), _array(law.kv), _array(law.gamma))
+    elif isinstance(law, TaskLaw):
+        compiled_task.set_task(scenario, spec, law)
     else:
         estimate = law.estimate
         scenario.set_models(spec.plant.model, None if estimate is None else estimate.model.model)
@@ -1078,7 +1104,8 @@ def _scenario(spec: RunSpec, measured: bool) -> _core.Scenario | None:
     from ctkit_kernel import _core  # (the module ``select`` returned, typed by its stub)
 
     controller = spec.controller
-    if isinstance(controller, SlidingMode | SlotineLiAdaptive):  # (whole from the start)
+    if isinstance(controller, SlidingMode | SlotineLiAdaptive | PostureTaskController):
+        # (whole from the start)
         s = _core.Scenario()
         fill_scenario(s, spec, controller.law(), measured)
         return s

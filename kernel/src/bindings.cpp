@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "kernel.hpp"
+#include "task.hpp"
 
 namespace nb = nanobind;
 using namespace ctkit_kernel;
@@ -142,7 +143,10 @@ void validate(const PyScenario &s) {
   }
   if (s.has_constant) size("constant", s.constant.size(), s.nv);
   if (s.has_control_limit) size("control_limit", s.control_limit.size(), s.nv);
-  if (s.law == LAW_SLIDING) {  // τ = M̂ q̈_s + Ĉ q̇_s + ĝ + K φ(s): Λ, K, ε; nothing integrated
+  if (s.task_law != TASK_NONE) {  // the task-space family: its own checks (task.cpp)
+    const std::string problem = task_problem(s);
+    if (!problem.empty()) fail(problem);
+  } else if (s.law == LAW_SLIDING) {  // τ = M̂ q̈_s + Ĉ q̇_s + ĝ + K φ(s): Λ, K, ε; nothing integrated
     for (const Gain *g : {&s.lam, &s.switch_gain}) {
       if (g->diagonal) size("a sliding gain (set_sliding)", g->diag.size(), s.nv);
       else if (g->matrix.rows() != s.nv || g->matrix.cols() != s.nv)
@@ -318,7 +322,7 @@ NB_MODULE(_core, m) {
   m.attr("PINOCCHIO_VERSION") = CTKIT_PINOCCHIO_VERSION;
   // the Scenario fields ctkit.sim.compiled sets: raised when one is added (2: Coulomb friction,
   // 3: sensing and delay)
-  m.attr("INTERFACE") = 4;
+  m.attr("INTERFACE") = 5;
   m.attr("RUNNING") = static_cast<int>(RUNNING);
   m.attr("COMPLETED") = static_cast<int>(COMPLETED);
   m.attr("DIVERGED") = static_cast<int>(DIVERGED);
@@ -344,6 +348,21 @@ NB_MODULE(_core, m) {
           "adaptive_state",
           [](const PyScenario &s) { return adaptive_state(s); },
           "Slotine-Li's φ̂ where the loop stands (after the last advance).")
+      .def_prop_ro(
+          "task_integral",
+          [](const PyScenario &s) { return task_integral(s); },
+          "Hybrid force/motion's ∫ (f_d − f) dt where the loop stands [N s] (0: another law).")
+      .def(
+          "set_task_log",
+          [](PyScenario &s, nb::handle log) {
+            s.bound.erase("task log");
+            s.task_log = log.is_none() ? nullptr
+                                       : output(s, "task log", exact<Output>("task log", log),
+                                                log, s.task_log_width);
+          },
+          nb::arg("log").none(),
+          "Where to log the task signals (steps, task_log_width): e, w, sigma_min, lambda and "
+          "the law's own, or None.")
       .def(
           "set_models",
           [](PyScenario &s, nb::handle plant, nb::handle control) {
@@ -562,6 +581,49 @@ NB_MODULE(_core, m) {
       nb::arg("kv"), nb::arg("gamma"), nb::arg("basis"), nb::arg("phi0"),
       nb::arg("q_log").noconvert(), nb::arg("v_log").noconvert(), nb::arg("tau_log").noconvert(),
       "The minimal C++ Slotine-Li loop (pi = basis phi), logging q, v and tau.");
+
+  m.def(
+      "cartesian_reference_loop",
+      [](nb::handle model_object, bool rk4, double dt, int frame, bool pose,
+         const Input &position, const Input &rotation, const Input &velocity,
+         const Input &acceleration, const Vec &q0, double kp, double kd, double posture_kp,
+         double posture_kd, const Vec &posture, double threshold, double max_damping,
+         Output q_log, Output v_log, Output tau_log) {
+        PyScenario holder;
+        const Model *m = model(holder, "model", model_object);
+        const size_t steps = position.ndim() == 2 ? position.shape(0) : 0;
+        const size_t nq = static_cast<size_t>(model_nq(*m)), nv = static_cast<size_t>(model_nv(*m));
+        check_shape("position", position.ndim(), position.shape_ptr(), steps, 3);
+        check_shape("rotation", rotation.ndim(), rotation.shape_ptr(), steps, 9);
+        check_shape("velocity", velocity.ndim(), velocity.shape_ptr(), steps, 6);
+        check_shape("acceleration", acceleration.ndim(), acceleration.shape_ptr(), steps, 6);
+        check_shape("q_log", q_log.ndim(), q_log.shape_ptr(), steps, nq);
+        check_shape("v_log", v_log.ndim(), v_log.shape_ptr(), steps, nv);
+        check_shape("tau_log", tau_log.ndim(), tau_log.shape_ptr(), steps, nv);
+        if (steps < 1) throw nb::value_error("position: expected at least one sample");
+        if (nq != nv) throw nb::value_error("a reference loop needs Euclidean joints (nq == nv)");
+        if (q0.size() != model_nq(*m)) throw nb::value_error("q0: expected (nq,)");
+        if (posture.size() != model_nq(*m)) throw nb::value_error("posture: expected (nq,)");
+        if (frame < 0 || frame >= static_cast<int>(m->frames.size()))
+          throw nb::value_error("frame: not a frame index of the model");
+        if (!(threshold > 0.0)) throw nb::value_error("threshold: expected > 0");
+        if (static_cast<int>(nv) < (pose ? 6 : 3))
+          throw nb::value_error("the task has more rows than the model has joints");
+        nb::gil_scoped_release release;
+        cartesian_reference_loop(*m, rk4, static_cast<int>(steps), dt, frame, pose,
+                                 position.data(), rotation.data(), velocity.data(),
+                                 acceleration.data(), q0, kp, kd, posture_kp, posture_kd, posture,
+                                 threshold, max_damping, q_log.data(), v_log.data(),
+                                 tau_log.data());
+      },
+      nb::arg("model"), nb::arg("rk4"), nb::arg("dt"), nb::arg("frame"), nb::arg("pose"),
+      nb::arg("position").noconvert(), nb::arg("rotation").noconvert(),
+      nb::arg("velocity").noconvert(), nb::arg("acceleration").noconvert(), nb::arg("q0"),
+      nb::arg("kp"), nb::arg("kd"), nb::arg("posture_kp"), nb::arg("posture_kd"),
+      nb::arg("posture"), nb::arg("threshold"), nb::arg("max_damping"),
+      nb::arg("q_log").noconvert(), nb::arg("v_log").noconvert(), nb::arg("tau_log").noconvert(),
+      "The minimal C++ Cartesian computed-torque loop (exact model, damped least squares, "
+      "null-space posture), logging q, v and tau.");
 
   m.def(
       "model_sizes",

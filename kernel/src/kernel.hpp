@@ -164,6 +164,37 @@ enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFIN
   /* observers, tabulated disturbances (ctkit.controllers.observers; branch kernel-observers) */ \
   /* ---- */                                                                                       \
   /* the task-space family (ctkit.controllers.cartesian etc., branch kernel-task) */               \
+  X(int, task_law, 0, "the task-space law (TaskLaw in task.hpp: 0 none, 1 Cartesian CT, 2 impedance, 3 hybrid)") \
+  X(int, task_frame, 0, "the task frame's index in the controller's model") \
+  X(int, task_dim, 0, "m: the task's rows") \
+  X(Vec, task_rows, Vec(), "the rows of the twist [v; w] the task keeps (m whole numbers)") \
+  X(bool, task_pose, false, "e = (p_d - p, log(R_d R^T)), else (p_d - p)[rows]") \
+  X(Mat, task_kp, Mat(), "Kp (m, m) [1/s^2] (the impedance's K_d)") \
+  X(bool, task_kp_diagonal, true, "Kp is applied as its diagonal") \
+  X(Mat, task_kd, Mat(), "Kd (m, m) [1/s] (the impedance's D_d)") \
+  X(bool, task_kd_diagonal, true, "Kd is applied as its diagonal") \
+  X(bool, task_dynamic, false, "the dynamically consistent inverse (else damped least squares)") \
+  X(bool, task_operational, false, "the operational-space formulation (Cartesian CT)") \
+  X(double, task_threshold, 0.05, "eps: damping starts below sigma_min = eps") \
+  X(double, task_max_damping, 0.05, "lambda_max") \
+  X(bool, task_posture, false, "a null-space posture task (nv > m)") \
+  X(double, posture_kp, 0.0, "Kp0 [1/s^2]") \
+  X(double, posture_kd, 0.0, "Kd0 [1/s]") \
+  X(Vec, posture_target, Vec(), "q_p (nq) [rad]") \
+  X(bool, task_has_inertia, false, "the impedance's desired inertia M_d") \
+  X(Mat, task_inertia_inv, Mat(), "M_d^-1 (m, m)") \
+  X(Vec, task_normal, Vec(), "hybrid: the contact normal n (3, world)") \
+  X(Vec, task_normal_task, Vec(), "hybrid: n_t, n in task coordinates (m)") \
+  X(Mat, task_selection, Mat(), "hybrid: S = I - n_t n_t^T (m, m)") \
+  X(double, task_force, 0.0, "hybrid: f_d [N]") \
+  X(double, task_force_kp, 0.0, "hybrid: k_f") \
+  X(double, task_force_ki, 0.0, "hybrid: k_i [1/s]") \
+  X(double, task_normal_damping, 0.0, "hybrid: k_v [1/s]") \
+  X(Mat, task_position, Mat(), "the Cartesian reference's p_d per sample (steps, 3) [m]") \
+  X(Mat, task_rotation, Mat(), "R_d per sample, row-major (steps, 9)") \
+  X(Mat, task_velocity, Mat(), "[p_d'; w_d] per sample (steps, 6) [m/s, rad/s]") \
+  X(Mat, task_acceleration, Mat(), "[p_d''; w_d'] per sample (steps, 6) [m/s^2, rad/s^2]") \
+  X(int, task_log_width, 0, "the task signals' log's columns (set_task_log)") \
   /* ---- */                                                                                       \
   /* the contact plane and force sensing (ctkit.taskspace.contact, branch kernel-contact) */       \
   /* ---- */                                                                                       \
@@ -225,6 +256,9 @@ struct Scenario {
   // with sensing: what the controller saw, q~ (nq) and v~ (nv), and the joint torque sensors'
   // reading (nv) or null (set_measured_logs)
   double *q_measured = nullptr, *v_measured = nullptr, *torque_measured = nullptr;
+  // kernel-task: the task signals e, w, sigma_min, lambda and the law's own (steps,
+  // task_log_width), or null (set_task_log)
+  double *task_log = nullptr;
 
   // progress
   int count = 0;          // samples logged

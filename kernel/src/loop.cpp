@@ -39,6 +39,7 @@
 #include <vector>
 
 #include "kernel.hpp"
+#include "task.hpp"
 
 namespace ctkit_kernel {
 
@@ -143,6 +144,7 @@ struct LoopState {
   // kernel-observers: its state (declared here, set up at the end of the constructor)
   // ----
   // kernel-task: its state (declared here, set up at the end of the constructor)
+  std::unique_ptr<TaskState> task;  // the task-space law's state (task.hpp), or null
   // ----
   // kernel-contact: its state (declared here, set up at the end of the constructor)
   // ----
@@ -202,6 +204,7 @@ struct LoopState {
     // kernel-observers: its set-up
     // ----
     // kernel-task: its set-up
+    if (s.task_law != TASK_NONE) task = std::make_unique<TaskState>(s);
     // ----
     // kernel-contact: its set-up
     // ----
@@ -725,7 +728,10 @@ void loop(Scenario &s, int until) {
       OutMap(s.q_measured + static_cast<std::ptrdiff_t>(k) * nq, nq) = st.qm;
       OutMap(s.v_measured + at, nv) = st.vm;
     }
-    if (s.law == LAW_SLIDING) {
+    if (st.task) {  // the task-space family (task.cpp)
+      task_law(s, *st.task, *st.control->model, st.control->data, *st.cq, *st.cv,
+               st.force_reading, k, st.tau, st.a);
+    } else if (s.law == LAW_SLIDING) {
       sliding_law(s, st, k);
     } else if (s.law == LAW_ADAPTIVE) {
       if (s.phi_log != nullptr)  // φ̂ at the sample (before its advance)
@@ -768,6 +774,7 @@ void loop(Scenario &s, int until) {
       adapt(s, st);
     else
       advance(s, st);
+    if (st.task) task_advance(s, *st.task);
     const Vec &u = delayed(s, st, true);
     if (s.has_torque_reading) st.input = u;
     // the held net torque (Plant.input_torque): gain u − τ_D,const, into its own vector
@@ -846,5 +853,9 @@ int next_sample(const Scenario &s) { return s.loop ? s.loop->k : 0; }
 Vec integral_state(const Scenario &s) { return s.loop ? s.loop->integral : Vec::Zero(s.nv); }
 
 Vec adaptive_state(const Scenario &s) { return s.loop ? s.loop->phi_hat : s.phi0; }
+
+double task_integral(const Scenario &s) {
+  return s.loop && s.loop->task ? s.loop->task->integral : 0.0;
+}
 
 }  // namespace ctkit_kernel

@@ -6,17 +6,23 @@
 // calls alone. ctkit.benchmark reports its loops against both.
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/algorithm/regressor.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody/data.hpp>
 #include <pinocchio/multibody/model.hpp>
 
+#include <Eigen/Geometry>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <vector>
 
 #include "kernel.hpp"
+#include "task.hpp"
 
 namespace ctkit_kernel {
 
@@ -131,6 +137,54 @@ void adaptive_reference_loop(const Model &model, bool rk4, int steps, double dt,
                 tau.noalias() = yp * phi;
                 tau += kv * r;
                 phi.noalias() += (dt * gamma) * (yp.transpose() * r);  // φ̂ for the next sample
+              });
+}
+
+void cartesian_reference_loop(const Model &model, bool rk4, int steps, double dt, int frame,
+                              bool pose, const double *position, const double *rotation,
+                              const double *velocity, const double *acceleration, const Vec &q0,
+                              double kp, double kd, double posture_kp, double posture_kd,
+                              const Vec &posture, double threshold, double max_damping,
+                              double *q_log, double *v_log, double *tau_log) {
+  Data data(model);
+  const int nv = model.nv, m = pose ? 6 : 3;
+  const auto id = static_cast<pinocchio::FrameIndex>(frame);
+  const bool redundant = nv > m;
+  Mat j6 = Mat::Zero(6, nv), dj6 = Mat::Zero(6, nv), pinv(nv, m);
+  Vec e(m), de(m), a(m), a_null = Vec::Zero(nv), a_cmd(nv), w(m);
+  closed_loop(model, data, rk4, steps, dt, q0, q_log, v_log, tau_log,
+              [&](int k, const Vec &q, const Vec &v, Vec &tau) {
+                pinocchio::forwardKinematics(model, data, VecRef(q));
+                const auto &oMf = pinocchio::updateFramePlacement(model, data, id);
+                pinocchio::computeFrameJacobian(model, data, VecRef(q), id,
+                                                pinocchio::LOCAL_WORLD_ALIGNED, j6);
+                pinocchio::computeJointJacobiansTimeVariation(model, data, VecRef(q), VecRef(v));
+                pinocchio::getFrameJacobianTimeVariation(model, data, id,
+                                                         pinocchio::LOCAL_WORLD_ALIGNED, dj6);
+                const auto J = j6.topRows(m);
+                const std::ptrdiff_t k3 = static_cast<std::ptrdiff_t>(k) * 3, k6 = 2 * k3;
+                e.head<3>() = Eigen::Map<const Eigen::Vector3d>(position + k3) - oMf.translation();
+                if (pose) {  // log(R_d Rᵀ)
+                  const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> rd(
+                      rotation + 3 * k3);
+                  const Eigen::Matrix3d d = rd * oMf.rotation().transpose();
+                  e.tail<3>() = Eigen::AngleAxisd(d).angle() * Eigen::AngleAxisd(d).axis();
+                }
+                de = Eigen::Map<const Vec>(velocity + k6, m) - J * v;
+                a = Eigen::Map<const Vec>(acceleration + k6, m) + kd * de + kp * e -
+                    dj6.topRows(m) * v;
+                Eigen::JacobiSVD<Mat> svd(J, Eigen::ComputeThinU | Eigen::ComputeThinV);
+                const Vec &sigma = svd.singularValues();
+                const double smin = sigma[m - 1], r = smin / threshold;
+                const double lam2 = smin >= threshold ? 0.0 : max_damping * max_damping * (1.0 - r * r);
+                w = sigma.array() / (sigma.array().square() + lam2);
+                pinv.noalias() = svd.matrixV() * w.asDiagonal() * svd.matrixU().transpose();
+                a_cmd.noalias() = pinv * a;
+                if (redundant) {
+                  a_null = posture_kp * (posture - q) - posture_kd * v;
+                  a_cmd += a_null - pinv * (J * a_null);
+                }
+                tau = pinocchio::rnea(model, data, VecRef(q), VecRef(v), VecRef(a_cmd));
               });
 }
 

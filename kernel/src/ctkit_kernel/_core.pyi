@@ -103,6 +103,37 @@ class ScenarioFields(TypedDict):
     # observers (branch kernel-observers)
     # ----
     # task space (branch kernel-task)
+    task_law: int
+    task_frame: int
+    task_dim: int
+    task_rows: NDArray[np.float64]
+    task_pose: bool
+    task_kp: NDArray[np.float64]
+    task_kp_diagonal: bool
+    task_kd: NDArray[np.float64]
+    task_kd_diagonal: bool
+    task_dynamic: bool
+    task_operational: bool
+    task_threshold: float
+    task_max_damping: float
+    task_posture: bool
+    posture_kp: float
+    posture_kd: float
+    posture_target: NDArray[np.float64]
+    task_has_inertia: bool
+    task_inertia_inv: NDArray[np.float64]
+    task_normal: NDArray[np.float64]
+    task_normal_task: NDArray[np.float64]
+    task_selection: NDArray[np.float64]
+    task_force: float
+    task_force_kp: float
+    task_force_ki: float
+    task_normal_damping: float
+    task_position: NDArray[np.float64]
+    task_rotation: NDArray[np.float64]
+    task_velocity: NDArray[np.float64]
+    task_acceleration: NDArray[np.float64]
+    task_log_width: int
     # ----
     # contact (branch kernel-contact)
     # ----
@@ -126,6 +157,9 @@ class Scenario:
     def integral_state(self) -> NDArray[np.float64]: ...
     @property
     def adaptive_state(self) -> NDArray[np.float64]: ...
+    @property
+    def task_integral(self) -> float: ...
+    def set_task_log(self, log: NDArray[np.float64] | None) -> None: ...
     def __init__(self) -> None: ...
     def set_models(self, plant: object, control: object | None) -> None: ...
     def set_gravcomp_model(self, gravcomp: object | None) -> None: ...
@@ -189,6 +223,28 @@ def reference_loop(
     q0: NDArray[np.float64],
     kp: float,
     kd: float,
+    q_log: NDArray[np.float64],
+    v_log: NDArray[np.float64],
+    tau_log: NDArray[np.float64],
+) -> None: ...
+def cartesian_reference_loop(
+    model: object,
+    rk4: bool,
+    dt: float,
+    frame: int,
+    pose: bool,
+    position: NDArray[np.float64],
+    rotation: NDArray[np.float64],
+    velocity: NDArray[np.float64],
+    acceleration: NDArray[np.float64],
+    q0: NDArray[np.float64],
+    kp: float,
+    kd: float,
+    posture_kp: float,
+    posture_kd: float,
+    posture: NDArray[np.float64],
+    threshold: float,
+    max_damping: float,
     q_log: NDArray[np.float64],
     v_log: NDArray[np.float64],
     tau_log: NDArray[np.float64],
