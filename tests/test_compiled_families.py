@@ -21,7 +21,7 @@ import pytest
 
 import ctkit
 from ctkit.benchmark import families
-from ctkit.benchmark.closed_loop import DT, OMEGA, amplitudes
+from ctkit.benchmark.closed_loop import DT, amplitudes
 from ctkit.benchmark.families import FAMILIES, Family
 from ctkit.benchmark.timing import QUICK
 from ctkit.controllers import Controller, SlidingMode, SlotineLiAdaptive
@@ -602,7 +602,7 @@ def test_the_benchmarks_cpp_loops_compute_the_law(
 ) -> None:
     """Each family's minimal C++ loop gives the Python loop's run (so the bench times one law)."""
     amplitude = amplitudes(panda)
-    reference = Sinusoid(amplitude, OMEGA, offset=panda.home())
+    reference = families.simulate_reference(panda, family, 0.1)
     with compiled.engine("python"):
         result = ctkit.simulate(
             panda,
@@ -613,6 +613,7 @@ def test_the_benchmarks_cpp_loops_compute_the_law(
             integrator=integrator,
             plant_dt=DT,
             friction=None,
+            q0=panda.home(),
         )
     q, v, tau = families.cpp_loop(panda, family, integrator, 0.1, amplitude)
     assert np.abs(result.q - q).max() <= 1e-12

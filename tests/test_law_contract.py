@@ -407,3 +407,167 @@ def test_every_field_of_the_law_is_handled_by_the_batch(lab: ctkit.RobotModel) -
     assert "observer" in str(plain_law_reason(observed, BATCH))
     limited = PDGravity(lab, 50, 10, torque_limit=4.0)
     assert "own torque limit" in str(plain_law_reason(limited, BATCH))
+
+
+# ---------------------------------------------------------------------- the task-space family
+# (branch kernel-task: CartesianComputedTorque, CartesianImpedance, HybridForceMotion -> TaskLaw)
+
+TASK_NOT_READ_BY_THE_KERNEL = {
+    "integral": "the gate: 'the force integral does not start at zero'",
+    "signals": "the gate: 'the controller logs other signals'",
+}
+
+
+def task_same(a: object, b: object) -> bool:
+    """Equal law values, gains by their matrix (a Gain has no ==)."""
+    from ctkit.gains import Gain
+
+    if isinstance(a, Gain) and isinstance(b, Gain):
+        return np.array_equal(a.matrix, b.matrix) and (a.diagonal is None) == (b.diagonal is None)
+    return same(a, b)
+
+
+def task_spec(panda: ctkit.RobotModel, controller: Any) -> Any:
+    """A prepared, reset 0.02 s spec of a task controller on a circle of the Panda's hand."""
+    from ctkit.trajectory import CartesianCircle
+
+    hand = panda.frame_pose(panda.home())
+    circle = CartesianCircle(
+        hand.translation + np.array([0.0, 0.02, 0.0]), 0.02, 1.0, start_angle=-1.57
+    )
+    spec = build_spec(panda, controller, circle, 0.02, RunOptions(), q0=panda.home())
+    controller.prepare(spec.context.t, spec.context.reference, spec.context)
+    controller.reset(0.0, spec.q0, spec.v0)
+    return spec
+
+
+def test_every_field_of_the_task_law_reaches_the_kernel_or_is_stopped(
+    panda: ctkit.RobotModel,
+) -> None:
+    from ctkit.controllers import HybridForceMotion
+    from ctkit.controllers.task_feedback import TaskLaw
+    from ctkit.gains import Gain
+    from ctkit.taskspace.pinv import Damping
+
+    controller = HybridForceMotion(panda, 400.0, 40.0, 5.0)
+    spec = task_spec(panda, controller)
+    law = controller.law()
+    base = recorded(spec, law)  # type: ignore[arg-type]
+    other = {
+        "family": "impedance",
+        "model": panda.with_payload(0.5),
+        "kind": "pose",
+        "frame_id": law.frame_id - 1,
+        "rows": np.array([0, 2, 1]),
+        "kp": Gain([1.0, 2.0, 3.0], 3, "kp"),
+        "kd": Gain(np.eye(3) + 0.1, 3, "kd"),
+        "damping": Damping(0.1, 0.2),
+        "dynamic": not law.dynamic,
+        "operational": not law.operational,
+        "posture": None,
+        "posture_target": np.zeros(7),
+        "inertia_inv": np.eye(3),
+        "normal": np.array([1.0, 0.0, 0.0]),
+        "normal_task": np.array([1.0, 0.0, 0.0]),
+        "selection": np.eye(3),
+        "force": 1.0,
+        "force_kp": 0.25,
+        "force_ki": 1.5,
+        "normal_damping": 3.0,
+        "integral": 2.0,
+        "signals": ("task_error",),
+    }
+    assert set(other) == {f.name for f in dataclasses.fields(TaskLaw)}, (
+        "a new field of TaskLaw: give it another value here; ctkit.sim.compiled_task must send "
+        "it to the kernel, or task_law_reason must stop it (then list it above)"
+    )
+    unread = set()
+    for name, value in other.items():
+        changed = recorded(spec, dataclasses.replace(law, **{name: value}))  # type: ignore[arg-type]
+        if changed.keys() == base.keys() and all(same(changed[k], base[k]) for k in base):
+            unread.add(name)
+    assert unread == set(TASK_NOT_READ_BY_THE_KERNEL)
+
+
+# Every parameter of each task class's __init__: (the base's keywords, another value of this one).
+TASK_OPTIONS: dict[str, dict[str, tuple[dict[str, Any], dict[str, Any]]]] = {
+    "CartesianComputedTorque": {
+        "model": ({}, {"model": "payload"}),
+        "kp": ({}, {"kp": 50.0}),
+        "kd": ({}, {"kd": 10.0}),
+        "frame": ({}, {"frame": "panda_link7"}),
+        "task": ({}, {"task": "pose"}),
+        "inverse": ({}, {"inverse": "dynamic"}),
+        "formulation": ({}, {"formulation": "operational_space"}),
+        "posture": ({}, {"posture": np.zeros(7)}),
+        "singularity": ({}, {"singularity": "other"}),
+    },
+    "CartesianImpedance": {
+        "model": ({}, {"model": "payload"}),
+        "stiffness": ({}, {"stiffness": 50.0}),
+        "damping": ({}, {"damping": 10.0}),
+        "inertia": ({}, {"inertia": 2.0}),
+        "frame": ({}, {"frame": "panda_link7"}),
+        "task": ({}, {"task": "pose"}),
+        "posture": ({}, {"posture": np.zeros(7)}),
+        "singularity": ({}, {"singularity": "other"}),
+    },
+    "HybridForceMotion": {
+        "model": ({}, {"model": "payload"}),
+        "kp": ({}, {"kp": 50.0}),
+        "kd": ({}, {"kd": 10.0}),
+        "force": ({}, {"force": 9.0}),
+        "normal": ({}, {"normal": (1.0, 0.0, 0.0)}),
+        "force_kp": ({}, {"force_kp": 0.1}),
+        "force_ki": ({}, {"force_ki": 1.0}),
+        "normal_damping": ({}, {"normal_damping": 5.0}),
+        "frame": ({}, {"frame": "panda_link7"}),
+        "task": ({}, {"task": "pose"}),
+        "posture": ({}, {"posture": np.zeros(7)}),
+        "singularity": ({}, {"singularity": "other"}),
+    },
+}
+
+
+def test_every_option_of_the_task_classes_shows_in_their_law(panda: ctkit.RobotModel) -> None:
+    """A new option of a task class must be part of its law (TaskLaw)."""
+    from ctkit import controllers
+    from ctkit.controllers.task_feedback import TaskLaw
+    from ctkit.taskspace.pinv import Damping
+
+    positional = {"CartesianComputedTorque": 2, "CartesianImpedance": 2, "HybridForceMotion": 3}
+    for class_name, options in TASK_OPTIONS.items():
+        kind = getattr(controllers, class_name)
+        parameters = set(inspect.signature(kind.__init__).parameters) - {"self"}
+        assert parameters == set(options), f"a new {class_name} option: give it a case here"
+
+        def make(keywords: dict[str, Any], kind: Any = kind, name: str = class_name) -> Any:
+            keywords = dict(keywords)
+            if keywords.get("model") == "payload":
+                keywords["model"] = panda.with_payload(0.5)
+            if keywords.get("singularity") == "other":
+                keywords["singularity"] = Damping(0.1, 0.2)
+            model = keywords.pop("model", panda)
+            first = [100.0, 20.0, 5.0][: positional[name]]
+            names = list(inspect.signature(kind.__init__).parameters)[2 : 2 + len(first)]
+            args = [keywords.pop(n, value) for n, value in zip(names, first, strict=True)]
+            controller = kind(model, *args, **keywords)
+            controller.reset(0.0, panda.home(), np.zeros(7))
+            return controller
+
+        for name, (base, change) in options.items():
+            a, b = make(base).law(), make({**base, **change}).law()
+            differs = [
+                f.name
+                for f in dataclasses.fields(TaskLaw)
+                if not task_same(getattr(a, f.name), getattr(b, f.name))
+            ]
+            assert differs, f"{class_name}({name}=...) does not show in the law"
+            assert (
+                not [  # (the comparison can fail: a law equals itself)
+                    f.name
+                    for f in dataclasses.fields(TaskLaw)
+                    if not task_same(getattr(a, f.name), getattr(make(base).law(), f.name))
+                    and f.name != "model"
+                ]
+            ), name

@@ -14,8 +14,14 @@ and RK4), three sides interleaved round after round:
 
 Sliding mode: τ = M(q) q̈_s + C(q, q̇) q̇_s + g(q) + K tanh(s/ε) (CRBA, the Coriolis matrix and
 the gravity per step); Slotine–Li: τ = Y P φ̂ + K_v r, φ̂ ← φ̂ + dt Γ (Y P)ᵀ r (two joint-torque
-regressors per step). The trajectories are compared so that the loops are known to compute the
-same thing.
+regressors per step); Cartesian CT: the pose task of the end effector on a 5 cm circle at a fixed
+orientation (:func:`cartesian_reference`), τ = RNEA(q, q̇, J# (ÿ_d + Kd ė + Kp e − J̇ q̇) + (I −
+J# J) q̈₀) with the damped least-squares J# (an SVD per step) and the null-space posture
+q̈₀ = Kp₀ (q_home − q) − Kd₀ q̇ (the kernel's ``cartesian_reference_loop``). ``simulate`` is given
+the circle's inverse-kinematics reference (:func:`ctkit.ik.solve_ik`, solved once, as the C++
+loop's reference tables are set up once): the law follows the circle, the joint path is what the
+result's joint error is measured against. The trajectories are compared so that the loops are
+known to compute the same thing.
 """
 
 from __future__ import annotations
@@ -30,13 +36,20 @@ import numpy as np
 from ctkit._validation import FloatArray
 from ctkit.benchmark.closed_loop import DT, INTEGRATORS, OMEGA, Logs, amplitudes, reference_arrays
 from ctkit.benchmark.timing import Comparison, Settings, interleave
-from ctkit.controllers import Controller, SlidingMode, SlotineLiAdaptive
+from ctkit.controllers import (
+    CartesianComputedTorque,
+    Controller,
+    Posture,
+    SlidingMode,
+    SlotineLiAdaptive,
+)
 from ctkit.identification.parameters import ParameterSet
 from ctkit.model import RobotModel
 from ctkit.result import SimulationResult
 from ctkit.sim import compiled
 from ctkit.sim.serial import Integrator, simulate
-from ctkit.trajectory import Sinusoid
+from ctkit.taskspace.ik import IKReference, solve_ik
+from ctkit.trajectory import CartesianCircle, JointReference, Sinusoid
 
 __all__ = [
     "FAMILIES",
@@ -44,18 +57,41 @@ __all__ = [
     "FamilyRow",
     "bench_families",
     "bench_family",
+    "cartesian_reference",
     "cpp_loop",
     "family_table",
+    "simulate_reference",
 ]
 
-Family = Literal["sliding mode", "Slotine–Li"]
-FAMILIES: tuple[Family, ...] = ("sliding mode", "Slotine–Li")
+Family = Literal["sliding mode", "Slotine–Li", "Cartesian CT"]
+FAMILIES: tuple[Family, ...] = ("sliding mode", "Slotine–Li", "Cartesian CT")
 """The families the section measures, each against its own C++ loop."""
 LAM, SWITCH_GAIN, WIDTH = 5.0, 3.0, 0.5  # sliding mode: Λ [1/s], K [N·m], ε [rad/s]
 KV, GAMMA, PHI0 = 3.0, 2.0, 0.8  # Slotine–Li: K_v [N·m·s/rad], Γ, φ̂(0) = 0.8 per link scale
+TASK_KP, TASK_KD = 400.0, 40.0  # Cartesian CT: Kp [1/s²], Kd [1/s] on every task row
+POSTURE_KP, POSTURE_KD = 25.0, 10.0  # its null-space posture: Kp₀ [1/s²], Kd₀ [1/s]
+RADIUS, PERIOD = 0.05, 2.0  # its circle: radius [m], period [s]
+
+
+def cartesian_reference(robot: RobotModel) -> CartesianCircle:
+    """Cartesian CT's reference: a circle of ``RADIUS`` through the hand at home.
+
+    Its orientation is held; it starts where the hand is.
+    """
+    hand = robot.frame_pose(robot.home())
+    return CartesianCircle(
+        hand.translation + np.array([0.0, RADIUS, 0.0]),
+        RADIUS,
+        PERIOD,
+        rotation=hand.rotation,
+        start_angle=-np.pi / 2,
+    )
 
 
 def _controller(robot: RobotModel, family: Family) -> Controller:
+    if family == "Cartesian CT":
+        posture = Posture(robot.home(), POSTURE_KP, POSTURE_KD)
+        return CartesianComputedTorque(robot, TASK_KP, TASK_KD, task="pose", posture=posture)
     if family == "sliding mode":
         return SlidingMode(robot, LAM, SWITCH_GAIN, "tanh", WIDTH)
     return SlotineLiAdaptive(robot, LAM, KV, GAMMA, "link-scales", np.full(robot.nv, PHI0))
@@ -64,7 +100,7 @@ def _controller(robot: RobotModel, family: Family) -> Controller:
 def _simulate(
     robot: RobotModel,
     controller: Controller,
-    reference: Sinusoid,
+    reference: JointReference,
     integrator: Integrator,
     duration: float,
     mode: compiled.Engine,
@@ -84,6 +120,7 @@ def _simulate(
             integrator=integrator,
             plant_dt=DT,
             friction=None,  # the C++ loop's plant: rigid, frictionless
+            q0=robot.home(),
         )
 
 
@@ -110,6 +147,8 @@ def cpp_loop(
     """
     import ctkit_kernel._core as core
 
+    if family == "Cartesian CT":
+        return _cartesian_loop(core, robot, integrator, duration)
     q_ref, v_ref, a_ref = reference_arrays(robot.home(), duration, amplitude)
     q_log, v_log, tau_log = np.empty_like(q_ref), np.empty_like(q_ref), np.empty_like(q_ref)
     rk4, q0 = integrator == "rk4", q_ref[0].copy()
@@ -126,6 +165,38 @@ def cpp_loop(
             np.full(robot.nv, PHI0), q_log, v_log, tau_log,
         )  # fmt: skip
     return q_log, v_log, tau_log
+
+
+def _cartesian_loop(core: Any, robot: RobotModel, integrator: Integrator, duration: float) -> Logs:
+    """Cartesian CT's C++ loop: the circle's tables, sampled every ``DT``, and its logs."""
+    steps = round(duration / DT) + 1
+    sample = cartesian_reference(robot).sample(np.arange(steps) * DT)
+    tables = (
+        np.ascontiguousarray(np.broadcast_to(sample.position, (steps, 3))),
+        np.ascontiguousarray(np.broadcast_to(sample.rotation, (steps, 3, 3)).reshape(steps, 9)),
+        np.ascontiguousarray(np.broadcast_to(sample.velocity, (steps, 6))),
+        np.ascontiguousarray(np.broadcast_to(sample.acceleration, (steps, 6))),
+    )
+    q_log, v_log = np.empty((steps, robot.nq)), np.empty((steps, robot.nv))
+    tau_log = np.empty((steps, robot.nv))
+    home = robot.home()
+    core.cartesian_reference_loop(
+        robot.model, integrator == "rk4", DT, robot.frame_id(None), True, *tables, home,
+        TASK_KP, TASK_KD, POSTURE_KP, POSTURE_KD, home, 0.05, 0.05, q_log, v_log, tau_log,
+    )  # fmt: skip
+    return q_log, v_log, tau_log
+
+
+def simulate_reference(robot: RobotModel, family: Family, duration: float) -> JointReference:
+    """The reference ``simulate`` is given: the sinusoid, or the circle's IK reference."""
+    if family != "Cartesian CT":
+        return Sinusoid(amplitudes(robot), OMEGA, offset=robot.home())
+    steps = round(duration / DT) + 1
+    solution = solve_ik(
+        robot, cartesian_reference(robot), np.arange(steps) * DT, robot.home(), task="pose"
+    )
+    reference: IKReference = solution.reference
+    return reference
 
 
 @dataclass(frozen=True)
@@ -178,7 +249,7 @@ def bench_family(
         ImportError: the compiled kernel is not installed (the C++ loop is one of its functions).
     """
     duration, amplitude = settings.duration, amplitudes(robot)
-    reference = Sinusoid(amplitude, OMEGA, offset=robot.home())
+    reference = simulate_reference(robot, family, duration)
     controller = _controller(robot, family)
     basis = np.ascontiguousarray(ParameterSet.link_scales(robot).basis)
     run = functools.partial(_simulate, robot, controller, reference, integrator, duration)

@@ -137,8 +137,10 @@ class CartesianComputedTorque(PostureTaskController):
         return self._unchecked.inverse_dynamics(q, v, a_cmd)
 
     def law(self) -> TaskLaw:
-        """The law as data (:class:`~ctkit.controllers.task_feedback.TaskLaw`): the task, Kp, Kd,
-        the damping, the inverse and formulation, the posture task."""
+        """The law as data (:class:`~ctkit.controllers.task_feedback.TaskLaw`).
+
+        The task, Kp, Kd, the damping, the inverse and formulation, the posture task.
+        """
         dynamic = self.inverse == "dynamic" or self.formulation == "operational_space"
         return self.task_law(
             "cartesian", dynamic=dynamic, operational=self.formulation == "operational_space"

@@ -159,8 +159,11 @@ class HybridForceMotion(ForceSensing, PostureTaskController):
             self.integral += dt * self._f_error
 
     def law(self) -> TaskLaw:
-        """The law as data (:class:`~ctkit.controllers.task_feedback.TaskLaw`): the task, the
-        motion gains, the damping, the posture task, n, n_t, S and the force loop's gains."""
+        """The law as data (:class:`~ctkit.controllers.task_feedback.TaskLaw`).
+
+        The task, the motion gains, the damping, the posture task, n, n_t, S and the force
+        loop's gains and integral.
+        """
         arrays = [a.copy() for a in (self.normal, self._n_task, self.selection)]
         for a in arrays:
             a.setflags(write=False)
@@ -177,8 +180,10 @@ class HybridForceMotion(ForceSensing, PostureTaskController):
         )
 
     def load_force_state(self, integral: float, f: float, f_error: float, f_cmd: float) -> None:
-        """Set the force loop where a run left it: ∫ (f_d − f) dt [N·s], f, f_d − f, f_cmd [N]
-        (the compiled kernel hands its state back through this)."""
+        """Set the force loop where a run left it: ∫ (f_d − f) dt [N·s], f, f_d − f, f_cmd [N].
+
+        The compiled kernel hands its state back through this.
+        """
         self.integral = float(integral)
         self._f, self._f_error, self._f_cmd = float(f), float(f_error), float(f_cmd)
 

@@ -231,8 +231,10 @@ class CartesianImpedance(ForceSensing, PostureTaskController):
         return np.asarray(mass @ a_cmd + nonlinear - jacobian.T @ self._force_task)
 
     def law(self) -> TaskLaw:
-        """The law as data (:class:`~ctkit.controllers.task_feedback.TaskLaw`): the task, K_d,
-        D_d, the damping, the posture task and M_d⁻¹ (the inverse is J̄)."""
+        """The law as data (:class:`~ctkit.controllers.task_feedback.TaskLaw`).
+
+        The task, K_d, D_d, the damping, the posture task and M_d⁻¹ (the inverse is J̄).
+        """
         inverse = None
         if self._inertia_inv is not None:
             inverse = self._inertia_inv.copy()

@@ -36,11 +36,11 @@ from ctkit.taskspace.task import FrameTask, IndexArray, TaskErrors, TaskKind, Ta
 from ctkit.trajectory import CartesianSample
 
 __all__ = [
+    "TASK_SIGNALS",
     "NullSpacePosture",
     "Posture",
     "PostureInput",
     "PostureTaskController",
-    "TASK_SIGNALS",
     "TaskFamily",
     "TaskFeedback",
     "TaskLaw",
@@ -266,7 +266,7 @@ def task_law_reason(controller: object, path: str = "the compiled kernel") -> st
         or any(replaced_methods(part) for part in parts)
     ):
         return "a method of the controller, its task, its feedback or its posture was replaced"
-    if tuple(controller.signal_names) != tuple(kind.signal_names):
+    if tuple(controller.signal_names) != tuple(type(controller).signal_names):
         return "the controller logs other signals"
     if posture is not None and posture.target is None:
         return "the posture target is not set (the controller was not reset)"

@@ -352,6 +352,7 @@ class KernelLogs:
         self.signals: dict[str, FloatArray] = {}
         self.phi_hat: FloatArray | None = None
         self.task_log = compiled_task.task_log(spec)  # (a task law's signals, its own log)
+        self.slots: tuple[FloatArray, FloatArray]
         if self.task_log is not None:
             self.slots = (np.empty((steps, nv)), np.empty((steps, nv)))
         elif isinstance(controller, SlidingMode | SlotineLiAdaptive):
@@ -359,7 +360,7 @@ class KernelLogs:
             if isinstance(controller, SlotineLiAdaptive):
                 self.phi_hat = self.signals["phi_hat"] = np.empty((steps, controller.phi0.size))
             self.signals[name] = np.empty((steps, nv))
-            self.slots: tuple[FloatArray, FloatArray] = (np.empty((steps, nv)), self.signals[name])
+            self.slots = (np.empty((steps, nv)), self.signals[name])
         else:
             self.signals = {name: np.empty((steps, nv)) for name in ct.SIGNALS}
             self.slots = (self.signals["integral_error"], self.signals["a_cmd"])

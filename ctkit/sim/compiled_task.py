@@ -71,9 +71,20 @@ def task_run_reason(spec: RunSpec) -> str | None:
     return None
 
 
-def _width(law: TaskLaw) -> int:
-    """The columns of a task law's log: e (m), w, σ_min, λ, then the law's own."""
-    return law.dim + len(TASK_SIGNALS) - 1 + _own_signals(law)
+def logs_frame(spec: RunSpec, law: TaskLaw) -> bool:
+    """Whether the kernel logs the task frame's placement for the result's ``x``.
+
+    (And ``orientation_error``.) It does when the controller computes it at the plant's true
+    state on the very model the result measures it on (no sensing): the numbers are the same.
+    """
+    logged = spec.task.task
+    return spec.bench is None and logged is not None and law.model.model is logged.model.model
+
+
+def _width(spec: RunSpec, law: TaskLaw) -> int:
+    """The columns of a task law's log: e (m), w, σ_min, λ, the law's own, [p (3), R (9)]."""
+    frame = 12 if logs_frame(spec, law) else 0
+    return law.dim + len(TASK_SIGNALS) - 1 + _own_signals(law) + frame
 
 
 def _own_signals(law: TaskLaw) -> int:
@@ -115,6 +126,7 @@ class TaskFields(TypedDict):
     task_velocity: FloatArray
     task_acceleration: FloatArray
     task_log_width: int
+    task_log_frame: bool
 
 
 def _matrix(values: FloatArray | None) -> FloatArray:
@@ -164,6 +176,7 @@ def task_fields(spec: RunSpec, law: object) -> TaskFields:
             "task_velocity": _EMPTY_MATRIX,
             "task_acceleration": _EMPTY_MATRIX,
             "task_log_width": 0,
+            "task_log_frame": False,
         }
     reference = spec.context.cartesian
     if reference is None:  # (unreachable: task_run_reason refuses it)
@@ -202,7 +215,8 @@ def task_fields(spec: RunSpec, law: object) -> TaskFields:
         "task_rotation": _matrix(np.broadcast_to(sample.rotation, (steps, 3, 3)).reshape(steps, 9)),
         "task_velocity": _matrix(np.broadcast_to(sample.velocity, (steps, 6))),
         "task_acceleration": _matrix(np.broadcast_to(sample.acceleration, (steps, 6))),
-        "task_log_width": _width(law),
+        "task_log_width": _width(spec, law),
+        "task_log_frame": logs_frame(spec, law),
     }
 
 
@@ -217,13 +231,21 @@ def task_log(spec: RunSpec) -> FloatArray | None:
     if not isinstance(controller, PostureTaskController) or controller.task_family is None:
         return None
     law = controller.law()
-    return np.zeros((spec.steps, _width(law)))
+    return np.zeros((spec.steps, _width(spec, law)))
 
 
 def task_signals(spec: RunSpec, log: FloatArray, count: int) -> dict[str, FloatArray]:
-    """The signals of the first ``count`` samples of a task ``log``, by name, as the Python loop
-    logs them (``task_error`` ``(count, m)``, the scalars ``(count,)``, then the law's own)."""
+    """The signals of the first ``count`` samples of a task ``log``, as the Python loop logs them.
+
+    ``task_error`` ``(count, m)``, the scalars ``(count,)``, then the law's own.
+
+    The frame's placement, when the kernel logged it (:func:`logs_frame`), goes to the run's
+    :class:`~ctkit.sim.task_run.TaskRun` (its ``frames``), which forms ``x`` from it.
+    """
     controller = spec.controller
+    if isinstance(controller, PostureTaskController) and logs_frame(spec, controller.law()):
+        frame = log[:count, -12:]
+        spec.task.frames = (frame[:, :3].copy(), frame[:, 3:].reshape(count, 3, 3).copy())
     m = controller.task.dim if isinstance(controller, PostureTaskController) else 0
     rows = log[:count]
     out = {"task_error": rows[:, :m].copy()}
@@ -238,8 +260,10 @@ def task_signals(spec: RunSpec, log: FloatArray, count: int) -> dict[str, FloatA
 
 
 def finish_task(controller: object, scenario: _core.Scenario, log: FloatArray, count: int) -> None:
-    """Leave hybrid's force loop where the kernel's run left it (its integral, f, f_d − f, f_cmd
-    at the last sample logged)."""
+    """Leave hybrid's force loop where the kernel's run left it.
+
+    Its integral where the loop stands, and f, f_d − f, f_cmd at the last sample logged.
+    """
     load = getattr(controller, "load_force_state", None)
     if load is None or count == 0:
         return

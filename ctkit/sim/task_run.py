@@ -57,6 +57,9 @@ class TaskRun:
         task: the task whose coordinates are logged, or ``None``.
         cartesian: the Cartesian path, or ``None``.
         contact: the attached contact, or ``None``.
+        frames: the task frame's positions ``(n, 3)`` [m] and rotations ``(n, 3, 3)`` at the
+            samples, as the compiled kernel logged them (the same numbers as ``frame_pose``'s),
+            or ``None`` (computed from the states after the run).
     """
 
     reference: JointReference
@@ -64,19 +67,27 @@ class TaskRun:
     task: FrameTask | None = None
     cartesian: CartesianReference | None = None
     contact: AttachedContact | None = None
+    frames: tuple[FloatArray, FloatArray] | None = None
 
     def signals(self, t: FloatArray, q: FloatArray, v: FloatArray) -> dict[str, FloatArray]:
         """The task and contact signals of the logged samples ``t (n,)``, ``q``, ``v``."""
         out: dict[str, FloatArray] = {}
         n = t.size
         if self.task is not None and self.cartesian is not None and n > 0:
-            poses = [self.task.model.frame_pose(qk, self.task.frame) for qk in q]
-            position = np.array([pose.translation for pose in poses]).reshape(n, 3)
+            if self.frames is not None and len(self.frames[0]) == n:
+                position, rotation = self.frames
+            else:
+                poses = [self.task.model.frame_pose(qk, self.task.frame) for qk in q]
+                position = np.array([pose.translation for pose in poses]).reshape(n, 3)
+                rotation = (
+                    np.array([pose.rotation for pose in poses]).reshape(n, 3, 3)
+                    if self.task.kind == "pose"
+                    else position  # (not used)
+                )
             ref = self.cartesian.sample(t)
             out["x"] = self.task.coordinates(position)
             out["x_ref"] = self.task.coordinates(ref.position)
             if self.task.kind == "pose":
-                rotation = np.array([pose.rotation for pose in poses]).reshape(n, 3, 3)
                 out["orientation_error"] = orientation_error(rotation, ref.rotation)
         if self.contact is not None:
             readings = [self.contact.read(qk, vk)[0] for qk, vk in zip(q, v, strict=True)]

@@ -195,6 +195,7 @@ enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFIN
   X(Mat, task_velocity, Mat(), "[p_d'; w_d] per sample (steps, 6) [m/s, rad/s]") \
   X(Mat, task_acceleration, Mat(), "[p_d''; w_d'] per sample (steps, 6) [m/s^2, rad/s^2]") \
   X(int, task_log_width, 0, "the task signals' log's columns (set_task_log)") \
+  X(bool, task_log_frame, false, "the log ends with the frame's p (3) and R (9, row-major)") \
   /* ---- */                                                                                       \
   /* the contact plane and force sensing (ctkit.taskspace.contact, branch kernel-contact) */       \
   /* ---- */                                                                                       \

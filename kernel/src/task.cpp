@@ -130,8 +130,10 @@ void measure(const Scenario &s, TaskState &ts, const Model &model, TaskData &dat
   const auto frame = static_cast<pinocchio::FrameIndex>(s.task_frame);
   pinocchio::forwardKinematics(model, data, VecRef(q));
   const auto &pose = pinocchio::updateFramePlacement(model, data, frame);
-  const Eigen::Vector3d position = pose.translation();
-  const Eigen::Matrix3d rotation = pose.rotation();
+  ts.position = pose.translation();
+  ts.rotation = pose.rotation();
+  const Eigen::Vector3d &position = ts.position;
+  const Eigen::Matrix3d &rotation = ts.rotation;
   ts.full.setZero();
   pinocchio::computeFrameJacobian(model, data, VecRef(q), frame,
                                   pinocchio::LOCAL_WORLD_ALIGNED, ts.full);
@@ -213,6 +215,12 @@ void log_signals(Scenario &s, const TaskState &ts, int k) {
     row[m + 3] = ts.f;
     row[m + 4] = ts.f_error;
     row[m + 5] = ts.f_cmd;
+  }
+  if (s.task_log_frame) {  // the frame's placement, for the result's x (ctkit.sim.task_run)
+    double *frame = row + s.task_log_width - 12;
+    for (int i = 0; i < 3; ++i) frame[i] = ts.position[i];
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) frame[3 + 3 * i + j] = ts.rotation(i, j);
   }
 }
 
@@ -384,7 +392,9 @@ std::string task_problem(const Scenario &s) {
     problem = shape("task_selection", s.task_selection, m, m);
     if (!problem.empty()) return problem;
   }
-  const int width = m + 3 + (s.task_law == TASK_IMPEDANCE ? m : (s.task_law == TASK_HYBRID ? 3 : 0));
+  const int width = m + 3 +
+                    (s.task_law == TASK_IMPEDANCE ? m : (s.task_law == TASK_HYBRID ? 3 : 0)) +
+                    (s.task_log_frame ? 12 : 0);
   if (s.task_log != nullptr && s.task_log_width != width)
     return "the task log has " + std::to_string(s.task_log_width) + " columns, expected " +
            std::to_string(width);

@@ -30,6 +30,8 @@ struct TaskState {
   Vec jdv, velocity, error, velocity_error, acceleration_ref, a_task, a_null, a_cmd, work, work2,
       torque, nonlinear, force_task, sigma;
   Vec difference;                  // q_p ⊖ q (nv)
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  // the frame's p and R at the sample
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
   double damping = 0.0, sigma_min = 0.0, manipulability = 0.0;  // λ, σ_min, w of the inverse
   double integral = 0.0, f = 0.0, f_error = 0.0, f_cmd = 0.0;   // hybrid's force loop
 };

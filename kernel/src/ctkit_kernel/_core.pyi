@@ -134,6 +134,7 @@ class ScenarioFields(TypedDict):
     task_velocity: NDArray[np.float64]
     task_acceleration: NDArray[np.float64]
     task_log_width: int
+    task_log_frame: bool
     # ----
     # contact (branch kernel-contact)
     # ----
