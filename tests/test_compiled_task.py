@@ -30,9 +30,10 @@ from ctkit.controllers import (
 )
 from ctkit.controllers.task_feedback import TaskLaw, task_law_reason
 from ctkit.exceptions import SimulationError
-from ctkit.ik import solve_ik
+from ctkit.taskspace.ik import IKReference, solve_ik
+from ctkit.taskspace.task import FrameTask
 from ctkit.sensing import Sensors
-from ctkit.sim import compiled
+from ctkit.sim import compiled, compiled_task
 from ctkit.sim.spec import RunOptions, build_spec
 from ctkit.taskspace.contact import ContactPlane
 from ctkit.trajectory import CartesianCircle, CartesianLine, PoseToPose
@@ -87,7 +88,11 @@ def both(
     return out[0], out[1]
 
 
-def assert_same(a: ctkit.SimulationResult, b: ctkit.SimulationResult) -> None:
+def assert_same(
+    a: ctkit.SimulationResult,
+    b: ctkit.SimulationResult,
+    signals: frozenset[str] = frozenset({"task_error", "sigma_min", "x"}),
+) -> None:
     """The same samples, status, message and signals; the state within RTOL relative."""
     assert (a.status, a.message, len(a.t)) == (b.status, b.message, len(b.t))
     assert (a.engine, b.engine) == ("python", "compiled")
@@ -97,7 +102,7 @@ def assert_same(a: ctkit.SimulationResult, b: ctkit.SimulationResult) -> None:
     for name in ("tau", "tau_cmd", "error"):
         x, y = getattr(a, name), getattr(b, name)
         assert np.allclose(x, y, rtol=1e-8, atol=1e-8 * max(1.0, np.abs(x).max())), name
-    assert a.signals.keys() == b.signals.keys() >= {"task_error", "sigma_min", "x"}
+    assert a.signals.keys() == b.signals.keys() >= signals
     for name in a.signals:
         x, y = a.signals[name], b.signals[name]
         assert x.shape == y.shape, name
@@ -134,17 +139,22 @@ def test_the_panda_runs_alike(panda: ctkit.RobotModel, law: str, integrator: str
     assert np.abs(a.signals["task_error"]).max() > 1e-6  # (a task error was tracked)
 
 
+LAB_LAWS: dict[str, Callable[[ctkit.RobotModel], Controller]] = {
+    "Cartesian CT": lambda m: CartesianComputedTorque(m, 100.0, 20.0, task="planar"),
+    "impedance": lambda m: CartesianImpedance(m, 300.0, 30.0, task="planar"),
+    "hybrid": lambda m: HybridForceMotion(m, 100.0, 20.0, 2.0, task="planar"),
+}
+
+
 @needs_kernel
+@pytest.mark.parametrize("law", sorted(LAB_LAWS))
 @pytest.mark.parametrize("integrator", ["euler", "rk4"])
-def test_the_lab_arms_planar_tasks_run_alike(lab: ctkit.RobotModel, integrator: str) -> None:
-    makes = [
-        lambda: CartesianComputedTorque(lab, 100.0, 20.0, task="planar"),
-        lambda: CartesianImpedance(lab, 300.0, 30.0, task="planar"),
-        lambda: HybridForceMotion(lab, 100.0, 20.0, 2.0, task="planar"),
-    ]
-    for make in makes:
-        a, b = both(lab, make, planar_line(lab), integrator=integrator, q0=lab.home())
-        assert_same(a, b)
+def test_the_lab_arms_planar_tasks_run_alike(
+    lab: ctkit.RobotModel, law: str, integrator: str
+) -> None:
+    make = LAB_LAWS[law]
+    a, b = both(lab, lambda: make(lab), planar_line(lab), 0.1, integrator=integrator, q0=lab.home())
+    assert_same(a, b)
 
 
 @needs_kernel
@@ -156,8 +166,13 @@ def test_continuous_joints_run_alike(kinova: ctkit.RobotModel) -> None:
         lambda: CartesianComputedTorque(kinova, 200.0, 30.0, posture=Posture(q0, 20.0, 8.0)),
         lambda: CartesianImpedance(kinova, 300.0, 40.0),
     ]
+    # (solve_ik does not take nq != nv: the circle rides on a joint reference that holds q0)
+    t = np.arange(151) * 1e-3
+    held = np.tile(kinova.difference(kinova.neutral(), q0), (t.size, 1))
+    zero = np.zeros_like(held)
+    reference = IKReference(t, held, zero, zero, circle(kinova, 0.02), FrameTask(kinova, "pose"))
     for make in makes:
-        a, b = both(kinova, make, circle(kinova, 0.02), 0.15, q0=q0, integrator="rk4")
+        a, b = both(kinova, make, reference, 0.15, q0=q0, integrator="rk4")
         assert_same(a, b)
 
 
@@ -181,8 +196,7 @@ def test_a_joint_law_on_an_ik_reference_takes_the_kernel(panda: ctkit.RobotModel
     steps = 101
     solution = solve_ik(panda, circle(panda), np.arange(steps) * 1e-3, panda.home(), task="pose")
     a, b = both(panda, lambda: ComputedTorque(panda, 100, 20), solution.reference, 0.1)
-    assert_same(a, b)
-    assert "orientation_error" in b.signals
+    assert_same(a, b, frozenset({"x", "orientation_error", "a_cmd"}))
 
 
 @needs_kernel
@@ -311,14 +325,15 @@ def test_the_gate_names_what_stays_in_python(panda: ctkit.RobotModel) -> None:
     louder.signal_names = ("task_error",)
     assert "other signals" in str(task_law_reason(louder))
     unset = HybridForceMotion(panda, 400.0, 40.0, 5.0)
-    assert "posture target" in str(task_law_reason(unset))
-    wound = HybridForceMotion(panda, 400.0, 40.0, 5.0)
-    wound.reset(0.0, panda.home(), np.zeros(7))
-    wound.integral = 1.0
-    assert "integral" in str(task_law_reason(wound))
-    estimate = CartesianComputedTorque(ctkit.ModelEstimate(panda, inertia=0.9), 400.0, 40.0)  # type: ignore[arg-type]
-    estimate.reset(0.0, panda.home(), np.zeros(7))
-    assert "RobotModel" in str(task_law_reason(estimate))
+    assert task_law_reason(unset) is None
+    assert not compiled_task.whole(unset.law())  # (its posture target is set by reset)
+    unset.reset(0.0, panda.home(), np.zeros(7))
+    assert compiled_task.whole(unset.law())
+    unset.integral = 1.0
+    assert not compiled_task.whole(unset.law())
+    swapped = CartesianComputedTorque(panda, 400.0, 40.0)
+    swapped.model = panda.with_payload(0.1)  # (its task still measures on the first model)
+    assert "RobotModel of its own task" in str(task_law_reason(swapped))
 
 
 def test_the_law_carries_every_option(panda: ctkit.RobotModel) -> None:

@@ -413,7 +413,7 @@ def test_every_field_of_the_law_is_handled_by_the_batch(lab: ctkit.RobotModel) -
 # (branch kernel-task: CartesianComputedTorque, CartesianImpedance, HybridForceMotion -> TaskLaw)
 
 TASK_NOT_READ_BY_THE_KERNEL = {
-    "integral": "the gate: 'the force integral does not start at zero'",
+    "integral": "_scenario: a law whose integral does not start at zero is left to Python",
     "signals": "the gate: 'the controller logs other signals'",
 }
 

@@ -241,7 +241,9 @@ def task_law_reason(controller: object, path: str = "the compiled kernel") -> st
     :class:`~ctkit.controllers.HybridForceMotion`: a subclass may change the law), on a
     :class:`~ctkit.RobotModel` of that class, with its own :class:`FrameTask`,
     :class:`TaskFeedback`, :class:`NullSpacePosture` and gains, no method replaced on any of
-    them (a user's Python code), the signals its class logs, and hybrid's force integral at zero.
+    them (a user's Python code) and the signals its class logs. (Its law is whole after ``reset``:
+    the posture target set, hybrid's force integral at zero; :func:`ctkit.sim.compiled_task.whole`
+    checks that.)
 
     Args:
         controller: any controller.
@@ -268,10 +270,6 @@ def task_law_reason(controller: object, path: str = "the compiled kernel") -> st
         return "a method of the controller, its task, its feedback or its posture was replaced"
     if tuple(controller.signal_names) != tuple(type(controller).signal_names):
         return "the controller logs other signals"
-    if posture is not None and posture.target is None:
-        return "the posture target is not set (the controller was not reset)"
-    if float(getattr(controller, "integral", 0.0)) != 0.0:
-        return "the force integral does not start at zero"
     return None
 
 

@@ -50,9 +50,16 @@ The kernel implements
   set, with or without the projection of the masses, as its exact class; not its zero-order hold
   correction): its law :class:`~ctkit.controllers.adaptive.AdaptiveLaw` (the regressor by
   Pinocchio's ``computeJointTorqueRegressor``), its signals ``phi_hat`` and ``r``.
+* the task-space family (:mod:`ctkit.sim.compiled_task`):
+  :class:`~ctkit.controllers.CartesianComputedTorque` (every task, inverse and formulation, the
+  null-space posture), :class:`~ctkit.controllers.CartesianImpedance` (with or without M_d) and
+  :class:`~ctkit.controllers.HybridForceMotion`, as their exact classes on a
+  :class:`~ctkit.RobotModel`: their law :class:`~ctkit.controllers.task_feedback.TaskLaw` (the
+  Cartesian reference sampled into tables at the control instants), their signals, to the
+  round-off of the SVD and the matrix products; a joint law on an inverse-kinematics reference;
 
 Everything else runs in Python: a controller of the user's own (or a subclass, or one whose
-methods were replaced: :func:`unsupported_reason` names it), Slotine–Li's zero-order hold
+methods were replaced: :func:`unsupported_reason` names it), a task law on a model estimate, Slotine–Li's zero-order hold
 correction, an observer, a term-scaled model estimate under a CT-like law, a disturbance
 function, contact (and so the force sensor's noise), a series elastic actuator with rotor inertia
 on a rigid joint, a plant term of the user's own (or a subclass of ctkit's), a velocity estimator
@@ -1105,8 +1112,14 @@ def _scenario(spec: RunSpec, measured: bool) -> _core.Scenario | None:
     from ctkit_kernel import _core  # (the module ``select`` returned, typed by its stub)
 
     controller = spec.controller
-    if isinstance(controller, SlidingMode | SlotineLiAdaptive | PostureTaskController):
-        # (whole from the start)
+    if isinstance(controller, PostureTaskController):  # (whole after reset)
+        task = controller.law()
+        if not compiled_task.whole(task):
+            return None
+        s = _core.Scenario()
+        fill_scenario(s, spec, task, measured)
+        return s
+    if isinstance(controller, SlidingMode | SlotineLiAdaptive):  # (whole from the start)
         s = _core.Scenario()
         fill_scenario(s, spec, controller.law(), measured)
         return s

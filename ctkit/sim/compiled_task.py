@@ -46,6 +46,7 @@ __all__ = [
     "task_log",
     "task_run_reason",
     "task_signals",
+    "whole",
 ]
 
 TASK_LAWS = {"cartesian": 1, "impedance": 2, "hybrid": 3}
@@ -69,6 +70,15 @@ def task_run_reason(spec: RunSpec) -> str | None:
         if spec.context.cartesian is None:
             return "a task law without its Cartesian reference"
     return None
+
+
+def whole(law: TaskLaw) -> bool:
+    """Whether the kernel can start ``law`` as the Python loop does after ``reset``.
+
+    The posture target is set (``reset`` holds q0 when none was given) and hybrid's force
+    integral starts at zero (``reset`` zeroes it; the kernel starts it there).
+    """
+    return (law.posture is None or law.posture_target is not None) and law.integral == 0.0
 
 
 def logs_frame(spec: RunSpec, law: TaskLaw) -> bool:
@@ -267,6 +277,6 @@ def finish_task(controller: object, scenario: _core.Scenario, log: FloatArray, c
     load = getattr(controller, "load_force_state", None)
     if load is None or count == 0:
         return
-    m = log.shape[1] - (len(TASK_SIGNALS) - 1) - 3
+    m = controller.task.dim if isinstance(controller, PostureTaskController) else 0
     f, f_error, f_cmd = log[count - 1, m + 3 : m + 6]
     load(float(scenario.task_integral), float(f), float(f_error), float(f_cmd))
