@@ -41,6 +41,7 @@ __all__ = [
     "TASK_LAWS",
     "TaskFields",
     "finish_task",
+    "logs_frame",
     "set_task",
     "task_fields",
     "task_log",
