@@ -30,12 +30,12 @@ from ctkit.controllers import (
 )
 from ctkit.controllers.task_feedback import TaskLaw, task_law_reason
 from ctkit.exceptions import SimulationError
-from ctkit.taskspace.ik import IKReference, solve_ik
-from ctkit.taskspace.task import FrameTask
 from ctkit.sensing import Sensors
 from ctkit.sim import compiled, compiled_task
 from ctkit.sim.spec import RunOptions, build_spec
 from ctkit.taskspace.contact import ContactPlane
+from ctkit.taskspace.ik import IKReference, solve_ik
+from ctkit.taskspace.task import FrameTask
 from ctkit.trajectory import CartesianCircle, CartesianLine, PoseToPose
 
 STATUS = compiled.kernel_status()

@@ -59,7 +59,7 @@ The kernel implements
   round-off of the SVD and the matrix products; a joint law on an inverse-kinematics reference;
 
 Everything else runs in Python: a controller of the user's own (or a subclass, or one whose
-methods were replaced: :func:`unsupported_reason` names it), a task law on a model estimate, Slotine–Li's zero-order hold
+methods were replaced: :func:`unsupported_reason` names it), Slotine–Li's zero-order hold
 correction, an observer, a term-scaled model estimate under a CT-like law, a disturbance
 function, contact (and so the force sensor's noise), a series elastic actuator with rotor inertia
 on a rigid joint, a plant term of the user's own (or a subclass of ctkit's), a velocity estimator
