@@ -59,8 +59,8 @@ The kernel implements
   correction): its law :class:`~ctkit.controllers.adaptive.AdaptiveLaw` (the regressor by
   Pinocchio's ``computeJointTorqueRegressor``), its signals ``phi_hat`` and ``r``;
 * the joint torque loop (:class:`~ctkit.controllers.JointTorqueLoop`, as its exact class) around
-  any law above or below, and :class:`~ctkit.controllers.ElasticJointCT` (the loop around the
-  rigid CT with the motors' dynamics fed forward from its table): their law
+  any joint-space law above or below, and :class:`~ctkit.controllers.ElasticJointCT` (the loop
+  around the rigid CT with the motors' dynamics fed forward from its table): their law
   :class:`~ctkit.controllers.torque_loop.TorqueLoopLaw`, a stage after the wrapped law's τ_d
   (:mod:`ctkit.sim.compiled_torque_loop`), the joint torque sensors' reading τ_s and θ̇ of the
   elastic joints at each sample (with their bias and noise), the signals ``desired_torque``,
@@ -71,7 +71,14 @@ The kernel implements
   logged τ_D, and the force sensor's reading with its bias and seeded noise
   (``force_measured``), to round-off (:mod:`ctkit.sim.compiled_contact`); the force-sensing
   joint-space laws :class:`~ctkit.controllers.DirectForceControl` and
-  :class:`~ctkit.controllers.JointImpedance` (:data:`~ctkit.sim.compiled_contact.ForceLaw`).
+  :class:`~ctkit.controllers.JointImpedance` (:data:`~ctkit.sim.compiled_contact.ForceLaw`);
+* the task-space family (:mod:`ctkit.sim.compiled_task`):
+  :class:`~ctkit.controllers.CartesianComputedTorque` (every task, inverse and formulation, the
+  null-space posture), :class:`~ctkit.controllers.CartesianImpedance` (with or without M_d) and
+  :class:`~ctkit.controllers.HybridForceMotion`, as their exact classes on a
+  :class:`~ctkit.RobotModel`: their law :class:`~ctkit.controllers.task_feedback.TaskLaw` (the
+  Cartesian reference sampled into tables at the control instants), their signals, to the
+  round-off of the SVD and the matrix products; a joint law on an inverse-kinematics reference;
 
 Everything else runs in Python: a controller of the user's own (or a subclass, or one whose
 methods were replaced: :func:`unsupported_reason` names it), Slotine–Li's zero-order hold
@@ -111,12 +118,13 @@ from ctkit.controllers.adaptive import AdaptiveLaw, SlotineLiAdaptive, adaptive_
 from ctkit.controllers.direct_force import DirectForceControl
 from ctkit.controllers.impedance import JointImpedance
 from ctkit.controllers.sliding_mode import SlidingLaw, SlidingMode, sliding_law_reason
+from ctkit.controllers.task_feedback import PostureTaskController, TaskLaw, task_law_reason
 from ctkit.controllers.torque_loop import JointTorqueLoop, TorqueLoopLaw, torque_loop_reason
 from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
 from ctkit.sensing.estimators import AlphaBetaTracker, BackwardDifference, LowPassDifference
 from ctkit.sensing.plan import BenchPlan
 from ctkit.sensing.readings import Channel, MeasuredJointTorqueSensor
-from ctkit.sim import compiled_contact, compiled_observers
+from ctkit.sim import compiled_contact, compiled_observers, compiled_task
 from ctkit.sim import compiled_torque_loop as torque_loop
 from ctkit.sim.elastic import ElasticJoints
 from ctkit.sim.logs import Trace
@@ -301,17 +309,20 @@ def kernel_status() -> KernelStatus:
     return _load()[0]
 
 
-InnerLaw = ct.CTLaw | SlidingLaw | AdaptiveLaw | compiled_contact.ForceLaw
-"""A law the kernel computes τ_d of: the CT-like family's, sliding mode's, Slotine–Li's or a force
-law's (:mod:`ctkit.sim.compiled_contact`)."""
+InnerLaw = ct.CTLaw | SlidingLaw | AdaptiveLaw | compiled_contact.ForceLaw | TaskLaw
+"""A law the kernel computes τ_d of: the CT-like family's, sliding mode's, Slotine–Li's, a force
+law's (:mod:`ctkit.sim.compiled_contact`) or a task law's (:mod:`ctkit.sim.compiled_task`)."""
 KernelLaw = InnerLaw | TorqueLoopLaw
-"""A law the kernel computes: an inner law, or a joint torque loop around one."""
+"""A law the kernel computes: an inner law, or a joint torque loop around one (not a task law's:
+:func:`law_reason`)."""
 
 
 def inner_law(law: KernelLaw) -> InnerLaw:
     """The law whose τ_d the kernel computes (a torque loop's wrapped law, else ``law``)."""
     inner = law.inner if isinstance(law, TorqueLoopLaw) else law
-    if not isinstance(inner, ct.CTLaw | SlidingLaw | AdaptiveLaw | compiled_contact.ForceLaw):
+    if not isinstance(
+        inner, ct.CTLaw | SlidingLaw | AdaptiveLaw | compiled_contact.ForceLaw | TaskLaw
+    ):  # (the gates refuse others)
         raise InvalidParameterError("law", type(inner).__name__, "not a law the kernel computes")
     return inner
 
@@ -326,6 +337,8 @@ def law_reason(controller: object) -> str | None:
         return adaptive_law_reason(controller, KERNEL.name)
     if isinstance(controller, _FORCE_CONTROLLERS):
         return compiled_contact.force_law_reason(controller, KERNEL.name)
+    if isinstance(controller, PostureTaskController):
+        return task_law_reason(controller, KERNEL.name)
     return ct.plain_law_reason(controller, KERNEL)
 
 
@@ -336,10 +349,12 @@ def unsupported_reason(spec: RunSpec) -> str | None:
         return reason
     controller = torque_loop.inner_controller(spec.controller)
     if not isinstance(
-        controller, ct.CTLike | SlidingMode | SlotineLiAdaptive | _FORCE_CONTROLLERS
+        controller,
+        ct.CTLike | SlidingMode | SlotineLiAdaptive | _FORCE_CONTROLLERS | PostureTaskController,
     ):  # (unreachable: the gates admit these)
         return f"a {type(controller).__name__} controller"
-    if spec.plant.nq != spec.plant.nv and controller.law().euclidean:
+    euclidean = not isinstance(controller, PostureTaskController) and controller.law().euclidean
+    if spec.plant.nq != spec.plant.nv and euclidean:
         return "a model-free controller (e = q_d − q) on joints with nq != nv"
     reason = compiled_observers.disturbance_reason(spec)  # (a user's function: named)
     if reason is not None:
@@ -350,8 +365,9 @@ def unsupported_reason(spec: RunSpec) -> str | None:
             return reason
     if spec.integrator not in ("euler", "rk4"):
         return f"the {spec.integrator} integrator"
-    if spec.task.task is not None or spec.task.cartesian is not None:
-        return "a task-space run"
+    reason = compiled_task.task_run_reason(spec)  # (a joint law on an IK reference: as any)
+    if reason is not None:
+        return reason
     if spec.steps < 2:
         return "a run of one sample"
     if spec.bench is not None and (reason := bench_reason(spec.bench)) is not None:
@@ -386,6 +402,7 @@ class KernelLogs:
         reading or when ``force``).
         """
         steps, nq, nv = spec.steps, spec.plant.nq, spec.plant.nv
+        self.spec = spec
         self.q: FloatArray = np.empty((steps, nq))
         self.v: FloatArray = np.empty((steps, nv))
         self.error: FloatArray = np.empty((steps, nv))
@@ -407,11 +424,13 @@ class KernelLogs:
         controller = torque_loop.inner_controller(spec.controller)
         self.signals: dict[str, FloatArray] = {}
         self.phi_hat: FloatArray | None = None
+        self.task_log = compiled_task.task_log(spec)  # (a task law's signals, its own log)
         self.slots: tuple[FloatArray, FloatArray]
         forces = compiled_contact.force_law_logs(controller, steps, nv)
         self.force_logs = forces  # (a force law's signals)
         if forces is not None:
             self.signals = forces
+        if self.task_log is not None or forces is not None:
             self.slots = (np.empty((steps, nv)), np.empty((steps, nv)))
         elif isinstance(controller, SlidingMode | SlotineLiAdaptive):
             name = "s" if isinstance(controller, SlidingMode) else "r"
@@ -456,6 +475,8 @@ class KernelLogs:
         if self.phi_hat is not None:
             scenario.set_adaptive_log(self.phi_hat)
         scenario.set_observer_log(next(iter(self.observer.values()), None))
+        if self.task_log is not None:
+            scenario.set_task_log(self.task_log)
         scenario.set_motor_log(self.states.get(Motor.state_name()))
         if self.motors is not None:
             scenario.set_elastic_logs(*self.motors)
@@ -475,6 +496,12 @@ class KernelLogs:
         if self.torque is not None:
             out["joint_torque_measured"] = self.torque[:count]
         return out
+
+    def _task_signals(self, count: int) -> dict[str, FloatArray]:
+        """A task law's signals, the first ``count`` samples (none for another law)."""
+        if self.task_log is None:
+            return {}
+        return compiled_task.task_signals(self.spec, self.task_log, count)
 
     def _elastic_states(self, count: int) -> dict[str, FloatArray]:
         """The elastic joints' state (θ_E, θ̇_E) ``(count, 2 n_E)``, as the Python loop logs it."""
@@ -498,6 +525,7 @@ class KernelLogs:
             self.disturbance[:count],
             count,
             signals={name: log[:count] for name, log in self.signals.items()}
+            | self._task_signals(count)
             | self.measured_signals(count)
             | ({} if self.torque_loop is None else self.torque_loop.signals(count))
             | contact,
@@ -564,6 +592,9 @@ class KernelRun:
             compiled_contact.finish_force_law(
                 controller, self.scenarios[index], logs.force_logs, logs.tau_cmd[:count]
             )
+            return
+        if logs.task_log is not None:  # hybrid's force loop
+            compiled_task.finish_task(controller, self.scenarios[index], logs.task_log, count)
             return
         if isinstance(controller, SlidingMode):  # s at the last sample
             controller.load_state(logs.signals["s"][k].copy())
@@ -743,6 +774,7 @@ def scenario_fields(spec: RunSpec, law: KernelLaw, measured: bool = False) -> _c
         **_adaptive_fields(inner),
         **_term_fields(spec),
         **compiled_observers.observer_fields(inner, spec),
+        **compiled_task.task_fields(spec, inner),
         **compiled_contact.contact_fields(spec),
         **compiled_contact.force_law_fields(inner),
         **torque_loop.torque_loop_fields(spec, law, torque_reading(spec) is not None),
@@ -768,7 +800,7 @@ class _CTFields(TypedDict):
 
 def _ct_fields(law: InnerLaw) -> _CTFields:
     """The CT-like law's fields (for the other laws: their e, nothing else, which they ignore)."""
-    if isinstance(law, SlidingLaw | AdaptiveLaw | compiled_contact.ForceLaw):
+    if isinstance(law, SlidingLaw | AdaptiveLaw | compiled_contact.ForceLaw | TaskLaw):
         return {
             "control_euclidean": law.euclidean,
             "one_rnea": False,
@@ -1146,6 +1178,8 @@ def fill_scenario(
     elif isinstance(law, AdaptiveLaw):
         scenario.set_models(spec.plant.model, law.model.model)
         scenario.set_adaptive(_array(law.lam), _array(law.kv), _array(law.gamma))
+    elif isinstance(law, TaskLaw):
+        compiled_task.set_task(scenario, spec, law)
     else:
         estimate = law.estimate
         scenario.set_models(spec.plant.model, None if estimate is None else estimate.model.model)
@@ -1192,6 +1226,13 @@ def _scenario(spec: RunSpec, measured: bool) -> _core.Scenario | None:
             return None
         s = _core.Scenario()
         fill_scenario(s, spec, loop, measured)
+        return s
+    if isinstance(controller, PostureTaskController):  # (whole after reset)
+        task = controller.law()
+        if not compiled_task.whole(task):
+            return None
+        s = _core.Scenario()
+        fill_scenario(s, spec, task, measured)
         return s
     if isinstance(
         controller, SlidingMode | SlotineLiAdaptive | _FORCE_CONTROLLERS

@@ -42,6 +42,7 @@
 #include "kernel.hpp"
 #include "observers.hpp"
 #include "torque_loop.hpp"
+#include "task.hpp"
 
 namespace ctkit_kernel {
 
@@ -149,6 +150,7 @@ struct LoopState {
   Vec table;                                // τ_D(t) of the tabulated disturbance [N·m]
   // ----
   // kernel-task: its state (declared here, set up at the end of the constructor)
+  std::unique_ptr<TaskState> task;  // the task-space law's state (task.hpp), or null
   // ----
   // kernel-contact: its state (declared here, set up at the end of the constructor)
   std::unique_ptr<ContactState> contact;  // the contact plane's workspace (contact.cpp), or null
@@ -213,6 +215,7 @@ struct LoopState {
     if (s.has_table_disturbance) table.setZero(s.nv);
     // ----
     // kernel-task: its set-up
+    if (s.task_law != TASK_NONE) task = std::make_unique<TaskState>(s);
     // ----
     // kernel-contact: its set-up
     if (s.has_contact) contact = std::make_unique<ContactState>(s);
@@ -789,7 +792,10 @@ void loop(Scenario &s, int until) {
       OutMap(s.q_measured + static_cast<std::ptrdiff_t>(k) * nq, nq) = st.qm;
       OutMap(s.v_measured + at, nv) = st.vm;
     }
-    if (s.law == LAW_SLIDING) {
+    if (st.task) {  // the task-space family (task.cpp)
+      task_law(s, *st.task, *st.control->model, st.control->data, *st.cq, *st.cv,
+               st.force_reading, k, st.tau, st.a);
+    } else if (s.law == LAW_SLIDING) {
       sliding_law(s, st, k);
     } else if (s.law == LAW_ADAPTIVE) {
       if (s.phi_log != nullptr)  // φ̂ at the sample (before its advance)
@@ -843,6 +849,7 @@ void loop(Scenario &s, int until) {
       advance(s, st);
       if (st.observer) observer_advance(s, *st.observer, st.u);  // (the issued command u_k)
     }
+    if (st.task) task_advance(s, *st.task);
     if (s.has_torque_loop) torque_loop_leave(st.torque_loop, st.u);
     const Vec &u = delayed(s, st, true);
     if (s.has_torque_reading || s.has_torque_loop) st.input = u;
@@ -930,6 +937,10 @@ const ObserverState *observer_state(const Scenario &s) {  // (kernel-observers)
 Vec force_integral_state(const Scenario &s) {  // (kernel-contact)
   if (s.loop && s.loop->force_law) return s.loop->force_law->integral;
   return Vec::Zero(3);
+}
+
+double task_integral(const Scenario &s) {  // (kernel-task)
+  return s.loop && s.loop->task ? s.loop->task->integral : 0.0;
 }
 
 }  // namespace ctkit_kernel
