@@ -92,6 +92,7 @@ def assert_same(
     a: ctkit.SimulationResult,
     b: ctkit.SimulationResult,
     signals: frozenset[str] = frozenset({"task_error", "sigma_min", "x"}),
+    atol: float = 1e-12,
 ) -> None:
     """The same samples, status, message and signals; the state within RTOL relative."""
     assert (a.status, a.message, len(a.t)) == (b.status, b.message, len(b.t))
@@ -106,7 +107,7 @@ def assert_same(
     for name in a.signals:
         x, y = a.signals[name], b.signals[name]
         assert x.shape == y.shape, name
-        assert np.allclose(x, y, rtol=1e-8, atol=1e-12), name
+        assert np.allclose(x, y, rtol=1e-8, atol=atol), name
 
 
 # ---------------------------------------------------------------------- kernel = Python
@@ -291,13 +292,39 @@ def test_the_force_sensing_laws_in_contact_run_alike(panda: ctkit.RobotModel, ma
 
 
 @needs_kernel
-def test_a_contact_run_is_refused_until_the_kernel_has_the_plane(panda: ctkit.RobotModel) -> None:
-    reason = contact_reason(panda, CartesianImpedance(panda, 500.0, 60.0))
-    if reason is None:
-        pytest.skip("the kernel takes contact runs (branch kernel-contact)")
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda m: CartesianImpedance(m, 500.0, 60.0),
+        lambda m: HybridForceMotion(m, 400.0, 40.0, 5.0, normal=(-1.0, 0.0, 0.0)),
+    ],
+    ids=["impedance", "hybrid"],
+)
+def test_a_task_law_inside_a_joint_torque_loop_on_elastic_joints(
+    panda: ctkit.RobotModel, make: Any
+) -> None:
+    """The notes' force control on SEA arms: the torque loop realises the task law's τ, with the
+    task's signals and the loop's (examples/lab_force_control.py's design, on the Panda)."""
+    from ctkit.actuators import SeriesElasticActuator
+    from ctkit.controllers import JointTorqueLoop
+    from ctkit.gains import torque_loop_gains
+
+    spring, motor = np.full(7, 1e4), np.array([0.5, 0.5, 0.3, 0.3, 0.2, 0.2, 0.2])
+    actuator = SeriesElasticActuator(spring, 0.0, motor, 0.0, start="static")
+    gains = torque_loop_gains(spring, motor, np.sqrt(5.0 * spring / motor), 0.7)
     line, wall = wall_run(panda)
-    with compiled.engine("compiled"), pytest.raises(ctkit.exceptions.InvalidParameterError):
-        ctkit.simulate(panda, CartesianImpedance(panda, 500.0, 60.0), line, 0.05, contact=wall)
+    a, b = both(
+        panda,
+        lambda: JointTorqueLoop(make(panda), actuator, gains.gain, gains.derivative),
+        line, 0.2, q0=panda.home(), contact=wall, actuator=actuator,
+    )  # fmt: skip
+    # (τ_d − τ_s: a difference of torques of some 30 N·m, the springs' matrix product's round-off
+    # amplified by the loop's gain, tests/test_compiled_torque_loop.py)
+    names = frozenset({"task_error", "desired_torque", "torque_error", "contact_force"})
+    assert_same(a, b, names, atol=1e-9)
+    force = b.signals.get("measured_force", b.signals.get("normal_force"))
+    assert force is not None
+    assert np.abs(force).max() > 1.0  # (it pressed)
 
 
 # ---------------------------------------------------------------------- the gate

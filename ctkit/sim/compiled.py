@@ -1224,6 +1224,8 @@ def _scenario(spec: RunSpec, measured: bool) -> _core.Scenario | None:
             return None
         if isinstance(inner, ct.CTLaw) and not _whole(inner, spec):
             return None
+        if isinstance(inner, TaskLaw) and not compiled_task.whole(inner):
+            return None
         s = _core.Scenario()
         fill_scenario(s, spec, loop, measured)
         return s

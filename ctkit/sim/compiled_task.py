@@ -32,6 +32,7 @@ from ctkit.controllers.task_feedback import (
     TaskLaw,
     task_law_reason,
 )
+from ctkit.sim.compiled_torque_loop import inner_controller
 from ctkit.sim.spec import RunSpec
 
 if TYPE_CHECKING:
@@ -63,7 +64,7 @@ def task_run_reason(spec: RunSpec) -> str | None:
     reference (:class:`~ctkit.ik.IKReference`) runs as any joint law (the task's signals are
     formed from the logged states after the run, on either path).
     """
-    controller = spec.controller
+    controller = inner_controller(spec.controller)  # (a torque loop's law inside)
     if isinstance(controller, PostureTaskController):
         reason = task_law_reason(controller)
         if reason is not None:
@@ -238,7 +239,7 @@ def set_task(scenario: _core.Scenario, spec: RunSpec, law: TaskLaw) -> None:
 
 def task_log(spec: RunSpec) -> FloatArray | None:
     """The kernel's log of ``spec``'s task signals ``(steps, width)``, or ``None`` (no task law)."""
-    controller = spec.controller
+    controller = inner_controller(spec.controller)  # (a torque loop's law inside)
     if not isinstance(controller, PostureTaskController) or controller.task_family is None:
         return None
     law = controller.law()
@@ -253,7 +254,7 @@ def task_signals(spec: RunSpec, log: FloatArray, count: int) -> dict[str, FloatA
     The frame's placement, when the kernel logged it (:func:`logs_frame`), goes to the run's
     :class:`~ctkit.sim.task_run.TaskRun` (its ``frames``), which forms ``x`` from it.
     """
-    controller = spec.controller
+    controller = inner_controller(spec.controller)  # (a torque loop's law inside)
     if isinstance(controller, PostureTaskController) and logs_frame(spec, controller.law()):
         frame = log[:count, -12:]
         spec.task.frames = (frame[:, :3].copy(), frame[:, 3:].reshape(count, 3, 3).copy())
