@@ -181,7 +181,14 @@ def _parser() -> argparse.ArgumentParser:
         "--batch",
         action="store_true",
         help="also time lockstep batch simulation (µs per scenario-step against B; "
-        "bench_batch.json and bench_batch.png)",
+        "bench_batch.json and bench_batch.png) and the batch of every family at B = 256 against "
+        "its law's floor (bench_family_batch.json)",
+    )
+    bench.add_argument(
+        "--gallery",
+        action="store_true",
+        help="also run the gallery's examples (quick) and report which of their runs take the "
+        "compiled kernel (bench_gallery.json)",
     )
     bench.add_argument(
         "--out",
@@ -536,10 +543,20 @@ def _bench(args: argparse.Namespace) -> int:
     )
     for path in write_outputs(report, args.out):
         print(f"wrote {path}")
+    out, quick = Path(args.out), ["--quick"] if args.quick else []
+    status = 0
     if args.batch:
-        from ctkit.benchmark import lockstep
+        from ctkit.benchmark import family_batch, lockstep
 
-        out = Path(args.out)
         options = ["--json", str(out / "bench_batch.json"), "--plot", str(out / "bench_batch.png")]
-        return lockstep.main(["--quick", *options] if args.quick else options)
-    return 0
+        status = lockstep.main([*quick, *options])
+        print()
+        status = status or family_batch.main(
+            [*quick, "--json", str(out / "bench_family_batch.json")]
+        )
+    if args.gallery:
+        from ctkit.benchmark import gallery
+
+        print()
+        status = status or gallery.main(["--json", str(out / "bench_gallery.json")])
+    return status

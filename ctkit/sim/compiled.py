@@ -89,6 +89,7 @@ from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
 from ctkit.sensing.estimators import AlphaBetaTracker, BackwardDifference, LowPassDifference
 from ctkit.sensing.plan import BenchPlan
 from ctkit.sensing.readings import Channel, MeasuredJointTorqueSensor, plant_sensor
+from ctkit.sim import engine_log
 from ctkit.sim.elastic import ElasticJoints
 from ctkit.sim.joint_torque import JointTorqueSensor
 from ctkit.sim.logs import Trace
@@ -129,7 +130,7 @@ ENGINES: tuple[Engine, ...] = ("auto", "python", "compiled")
 KERNEL = ct.LawPath("the compiled kernel", ct.FAMILY, scaled_estimate=False, torque_limit=True)
 """What the kernel computes of the CT-like law (the gate
 :func:`~ctkit.controllers.computed_torque.plain_law_reason` holds controllers against it)."""
-_INTERFACE = 4
+_INTERFACE = 5
 """The kernel INTERFACE (its Scenario fields) this module fills; another build is not used."""
 
 
@@ -533,6 +534,7 @@ def select(
     """
     mode = current_engine()
     if mode == "python":
+        engine_log.note(specs, engine_log.PYTHON_FORCED)
         return None
     reason = "a per-sample callback" if callback is not None else None
     if reason is None:
@@ -551,11 +553,13 @@ def select(
             raise InvalidParameterError(
                 "engine", mode, f"this run cannot use the compiled kernel: {reason}"
             )
+        engine_log.note(specs, reason)
         return None
     if len(specs) > 1:  # a batch's terms stack as the lockstep loop stacks them, or it is refused
         names = [spec.plant.name for spec in specs]
         batch = Batch(len(specs), specs[0].plant.nv, names, np.ones(len(specs), dtype=bool))
         stack_terms([spec.terms for spec in specs], batch)
+    engine_log.note(specs, None)
     return core
 
 
@@ -586,6 +590,7 @@ def plan(core: types.ModuleType, specs: list[RunSpec]) -> KernelRun | None:
                     "this run cannot use the compiled kernel: the controller's law is not "
                     "whole after prepare (its table of N̂ is not at the run's control instants)",
                 )
+            engine_log.fell_back(specs, "the controller's law is not whole after prepare")
             return None
         log = KernelLogs(spec, measured, torque)
         log.bind(scenario)

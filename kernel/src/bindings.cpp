@@ -20,6 +20,17 @@
 namespace nb = nanobind;
 using namespace ctkit_kernel;
 
+namespace ctkit_kernel {
+/// The seconds one step of a law's Pinocchio ``calls`` take on ``model`` at ``q`` (q̇ = 0.1,
+/// q̈ = 0.2, τ = RNEA(q, q̇, q̈)), each call as the loop makes it, the median of ``repeats``
+/// rounds of ``count`` steps; ``frame`` is the frame of the kinematic calls. The names: aba,
+/// rnea, crba, nle, gravity, coriolis, regressor, kinematics, jacobian, jacobian_dot (an
+/// unknown one, an empty list, count or repeats < 1, a frame out of range: invalid_argument).
+/// (kernel-bench: declared here, the one caller, not in kernel.hpp; defined in reference.cpp.)
+double law_floor(const Model &model, const Vec &q, const std::vector<std::string> &calls,
+                 int frame, int count, int repeats);
+}  // namespace ctkit_kernel
+
 namespace {
 
 using Input = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
@@ -318,7 +329,7 @@ NB_MODULE(_core, m) {
   m.attr("PINOCCHIO_VERSION") = CTKIT_PINOCCHIO_VERSION;
   // the Scenario fields ctkit.sim.compiled sets: raised when one is added (2: Coulomb friction,
   // 3: sensing and delay)
-  m.attr("INTERFACE") = 4;
+  m.attr("INTERFACE") = 5;
   m.attr("RUNNING") = static_cast<int>(RUNNING);
   m.attr("COMPLETED") = static_cast<int>(COMPLETED);
   m.attr("DIVERGED") = static_cast<int>(DIVERGED);
@@ -583,4 +594,19 @@ NB_MODULE(_core, m) {
       },
       nb::arg("model"), nb::arg("q"), nb::arg("calls") = 2000, nb::arg("repeats") = 7,
       "Seconds per ABA + RNEA pair on the model (median of the rounds).");
+
+  // kernel-bench: the dynamics floor of one law's step (reference.cpp's law_floor)
+  m.def(
+      "law_floor",
+      [](nb::handle model_object, const Vec &q, const std::vector<std::string> &calls, int frame,
+         int count, int repeats) {
+        PyScenario holder;
+        const Model *m = model(holder, "model", model_object);
+        if (q.size() != model_nq(*m)) throw nb::value_error("q: expected (nq,)");
+        nb::gil_scoped_release release;
+        return law_floor(*m, q, calls, frame, count, repeats);
+      },
+      nb::arg("model"), nb::arg("q"), nb::arg("calls"), nb::arg("frame"),
+      nb::arg("count") = 2000, nb::arg("repeats") = 7,
+      "Seconds per sequence of the named Pinocchio calls on the model (median of the rounds).");
 }

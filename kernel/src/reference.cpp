@@ -6,6 +6,9 @@
 // calls alone. ctkit.benchmark reports its loops against both.
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/algorithm/regressor.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody/data.hpp>
@@ -13,6 +16,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <stdexcept>
+#include <string>
 #include <cmath>
 #include <vector>
 
@@ -148,6 +153,101 @@ double dynamics_floor(const Model &model, const Vec &q, int calls, int repeats) 
     }
     const std::chrono::duration<double> took = std::chrono::steady_clock::now() - start;
     rounds.push_back(took.count() / std::max(1, calls));
+  }
+  std::sort(rounds.begin(), rounds.end());
+  volatile double keep = sink;  // (the calls are not optimised away)
+  (void)keep;
+  return rounds[rounds.size() / 2];
+}
+
+// ---- kernel-bench: the dynamics floor of one law's step (ctkit.benchmark.family_batch) ----
+
+namespace {
+
+/// The Pinocchio calls law_floor times, by the names ctkit.benchmark.family_batch's table uses.
+enum class Call { ABA, RNEA, CRBA, NLE, GRAVITY, CORIOLIS, REGRESSOR, KINEMATICS, JACOBIAN,
+                  JACOBIAN_DOT };
+
+Call call_named(const std::string &name) {
+  static const std::pair<const char *, Call> names[] = {
+      {"aba", Call::ABA},           {"rnea", Call::RNEA},
+      {"crba", Call::CRBA},         {"nle", Call::NLE},
+      {"gravity", Call::GRAVITY},   {"coriolis", Call::CORIOLIS},
+      {"regressor", Call::REGRESSOR}, {"kinematics", Call::KINEMATICS},
+      {"jacobian", Call::JACOBIAN}, {"jacobian_dot", Call::JACOBIAN_DOT}};
+  for (const auto &entry : names)
+    if (name == entry.first) return entry.second;
+  throw std::invalid_argument("calls: unknown call '" + name +
+                              "' (expected aba, rnea, crba, nle, gravity, coriolis, regressor, "
+                              "kinematics, jacobian or jacobian_dot)");
+}
+
+}  // namespace
+
+double law_floor(const Model &model, const Vec &q, const std::vector<std::string> &names,
+                 int frame, int count, int repeats) {
+  if (q.size() != model.nq) throw std::invalid_argument("q: expected (nq,)");
+  if (frame < 0 || frame >= static_cast<int>(model.nframes))
+    throw std::invalid_argument("frame: expected 0 <= frame < nframes");
+  if (names.empty()) throw std::invalid_argument("calls: expected at least one call");
+  if (count < 1 || repeats < 1) throw std::invalid_argument("count, repeats: expected >= 1");
+  std::vector<Call> steps;
+  for (const std::string &name : names) steps.push_back(call_named(name));
+  Data data(model);
+  const auto id = static_cast<pinocchio::FrameIndex>(frame);
+  const Vec v = Vec::Constant(model.nv, 0.1), a = Vec::Constant(model.nv, 0.2);
+  const Vec tau = pinocchio::rnea(model, data, VecRef(q), VecRef(v), VecRef(a));
+  Mat jacobian = Mat::Zero(6, model.nv), jacobian_dot = Mat::Zero(6, model.nv);
+  std::vector<double> rounds;
+  double sink = 0.0;
+  for (int r = 0; r < repeats; ++r) {
+    const auto start = std::chrono::steady_clock::now();
+    for (int i = 0; i < count; ++i) {
+      for (const Call call : steps) {
+        switch (call) {  // each as the kernel's loop calls it (loop.cpp's Dynamics)
+          case Call::ABA:
+            sink += pinocchio::aba(model, data, VecRef(q), VecRef(v), VecRef(tau),
+                                   pinocchio::Convention::LOCAL)[0];
+            break;
+          case Call::RNEA:
+            sink += pinocchio::rnea(model, data, VecRef(q), VecRef(v), VecRef(a))[0];
+            break;
+          case Call::CRBA:
+            sink += pinocchio::crba(model, data, VecRef(q), pinocchio::Convention::LOCAL)(0, 0);
+            break;
+          case Call::NLE:
+            sink += pinocchio::nonLinearEffects(model, data, VecRef(q), VecRef(v))[0];
+            break;
+          case Call::GRAVITY:
+            sink += pinocchio::computeGeneralizedGravity(model, data, VecRef(q))[0];
+            break;
+          case Call::CORIOLIS:
+            sink += pinocchio::computeCoriolisMatrix(model, data, VecRef(q), VecRef(v))(0, 0);
+            break;
+          case Call::REGRESSOR:
+            sink += pinocchio::computeJointTorqueRegressor(model, data, VecRef(q), VecRef(v),
+                                                           VecRef(a))(0, 0);
+            break;
+          case Call::KINEMATICS:  // the frame's pose and velocity at (q, q̇)
+            pinocchio::forwardKinematics(model, data, VecRef(q), VecRef(v));
+            sink += pinocchio::updateFramePlacement(model, data, id).translation()[0];
+            break;
+          case Call::JACOBIAN:  // J of the frame, LOCAL_WORLD_ALIGNED
+            pinocchio::computeFrameJacobian(model, data, VecRef(q), id,
+                                            pinocchio::LOCAL_WORLD_ALIGNED, jacobian);
+            sink += jacobian(0, 0);
+            break;
+          case Call::JACOBIAN_DOT:  // J̇ of the frame, LOCAL_WORLD_ALIGNED
+            pinocchio::computeJointJacobiansTimeVariation(model, data, VecRef(q), VecRef(v));
+            pinocchio::getFrameJacobianTimeVariation(model, data, id,
+                                                     pinocchio::LOCAL_WORLD_ALIGNED, jacobian_dot);
+            sink += jacobian_dot(0, 0);
+            break;
+        }
+      }
+    }
+    const std::chrono::duration<double> took = std::chrono::steady_clock::now() - start;
+    rounds.push_back(took.count() / count);
   }
   std::sort(rounds.begin(), rounds.end());
   volatile double keep = sink;  // (the calls are not optimised away)

@@ -1,0 +1,611 @@
+"""Lockstep batch per controller family: µs per scenario-step at B = 256 against that law's floor.
+
+Usage::
+
+    ctkit bench --batch            # after the CT curve: DIR/bench_family_batch.json
+    python -m ctkit.benchmark.family_batch [--quick] [--batch B] [--threads T] [--json PATH]
+
+For every family of :data:`ctkit.benchmark.families.FAMILIES`, computed torque (the CT row of
+:mod:`ctkit.benchmark.lockstep`) and every other row of :data:`BATCH_FAMILIES`, on the Panda,
+semi-implicit Euler, dt = plant_dt = 1 ms, rigid and frictionless (the C++ loops' plant), five
+sides are timed round after round, interleaved, so that other load hits them alike:
+
+* ``simulate`` of one scenario on the Python loop (``engine("python")``): before the kernel;
+* ``simulate`` as it runs by default (the kernel where it applies: the row names the engine);
+* the law's minimal C++ loop where the kernel has one (``reference_loop``,
+  ``sliding_reference_loop``, ``adaptive_reference_loop``): the serial table's ×C++;
+* ``ctkit.simulate_batch`` of B scenarios on ``threads`` threads, one shared plant;
+* the same with a plant per scenario (every one but the first perturbed by 10 %, seeded).
+
+The floor, as :mod:`ctkit.benchmark.lockstep` defines it for computed torque: the kernel's
+``law_floor`` times, in C++ on one core, the Pinocchio calls one Euler scenario-step of that law
+cannot do without (:attr:`BatchFamily.calls`: the law's and the plant's ABA), once per round;
+its median divided by the threads is the floor [µs per scenario-step], the cost if the threads
+shared the dynamics perfectly and nothing else ran. The target: at B = 256 on two threads, each
+family within :data:`FLOOR_LIMIT` (1.2×) of its floor, shared and per-scenario plants.
+
+The calls per family (names of ``law_floor``; a family added later names its own):
+
+========================  ==================================================================
+computed torque           RNEA (M q̈_calc + N) + ABA
+sliding mode              CRBA (M) + Coriolis matrix (C) + gravity (g) + ABA
+Slotine–Li                two joint-torque regressors (Y) + ABA
+Cartesian CT              kinematics (pose, twist) + frame Jacobian + its time variation
+                          (J̇ q̇) + RNEA + ABA
+========================  ==================================================================
+
+The batch's first scenario is compared with the serial default run (its largest |Δq|: the
+batch equals serial to round-off, or exactly), as the CT curve compares it. A batch on the
+Python path (a family the kernel does not take yet) runs :attr:`Settings.python_duration`
+instead of :attr:`Settings.duration` (its µs per scenario-step is then ~10³ times the floor's).
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import gc
+import json
+import os
+import statistics
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+
+from ctkit.benchmark import families
+from ctkit.benchmark.closed_loop import DT, KD, KP, OMEGA, amplitudes, compiled_loop
+from ctkit.benchmark.report import QUICK_NOTE, kernel_info, kernel_line, machine_info
+from ctkit.controllers import (
+    CartesianComputedTorque,
+    ComputedTorque,
+    Controller,
+    SlidingMode,
+    SlotineLiAdaptive,
+)
+from ctkit.model import RobotModel
+from ctkit.result import SimulationResult
+from ctkit.robots import load_robot
+from ctkit.sim import compiled
+from ctkit.sim.lockstep import simulate_batch
+from ctkit.sim.serial import simulate
+from ctkit.trajectory import CartesianCircle, CartesianReference, JointReference, Sinusoid
+
+__all__ = [
+    "BATCH_FAMILIES",
+    "CT",
+    "FLOOR_LIMIT",
+    "FULL",
+    "QUICK",
+    "BatchFamily",
+    "FamilyBatch",
+    "FamilyBatchRow",
+    "Settings",
+    "batch_family_names",
+    "before_after_table",
+    "bench_family_batch",
+    "bench_family_batches",
+    "family_batch_table",
+    "law_floor_us",
+    "main",
+]
+
+FLOOR_LIMIT = 1.2
+"""The target at B = 256: µs per scenario-step / (that law's floor / threads)."""
+TARGET_BATCH, TARGET_THREADS = 256, 2
+CT = "CT"
+"""Computed torque's name in :data:`BATCH_FAMILIES` (the CT-like row of the lockstep curve)."""
+CIRCLE_RADIUS, CIRCLE_PERIOD = 0.05, 2.0  # Cartesian CT: the hand's circle [m], its lap [s]
+
+Reference = JointReference | CartesianReference
+_T = TypeVar("_T")
+
+
+@dataclass(frozen=True)
+class BatchFamily:
+    """How one family runs in the batch benchmark.
+
+    Attributes:
+        controller: builds one scenario's controller on the robot (a fresh object each call).
+        reference: the reference the scenarios share.
+        calls: the Pinocchio calls of one Euler scenario-step of the law and the plant, as the
+            kernel's ``law_floor`` names them (``aba``, ``rnea``, ``crba``, ``nle``,
+            ``gravity``, ``coriolis``, ``regressor``, ``kinematics``, ``jacobian``,
+            ``jacobian_dot``); the kinematic ones on the robot's end-effector frame.
+        cpp_loop: the law's minimal C++ loop (Euler) for ``duration`` [s], or ``None``.
+    """
+
+    controller: Callable[[RobotModel], Controller]
+    reference: Callable[[RobotModel], Reference]
+    calls: tuple[str, ...]
+    cpp_loop: Callable[[RobotModel, float], object] | None = None
+
+
+def _joint_reference(robot: RobotModel) -> Reference:
+    """The benchmark's sinusoid about the home pose (:mod:`ctkit.benchmark.families`')."""
+    return Sinusoid(amplitudes(robot), OMEGA, offset=robot.home())
+
+
+def _hand_circle(robot: RobotModel) -> Reference:
+    """A circle of the end effector starting where it is at home, its orientation kept."""
+    hand = robot.frame_pose(robot.home())
+    return CartesianCircle(
+        hand.translation + np.array([0.0, CIRCLE_RADIUS, 0.0]),
+        CIRCLE_RADIUS,
+        CIRCLE_PERIOD,
+        rotation=hand.rotation,
+        start_angle=-np.pi / 2,
+        ramp=1.0,
+    )
+
+
+def _ct_loop(robot: RobotModel, duration: float) -> object:
+    return compiled_loop(robot.model, robot.home(), duration, "euler", amplitudes(robot))
+
+
+def _family_loop(family: families.Family) -> Callable[[RobotModel, float], object]:
+    def loop(robot: RobotModel, duration: float) -> object:
+        return families.cpp_loop(robot, family, "euler", duration, amplitudes(robot))
+
+    return loop
+
+
+BATCH_FAMILIES: dict[str, BatchFamily] = {
+    CT: BatchFamily(
+        lambda robot: ComputedTorque(robot, KP, KD), _joint_reference, ("rnea", "aba"), _ct_loop
+    ),
+    "sliding mode": BatchFamily(
+        lambda robot: SlidingMode(
+            robot, families.LAM, families.SWITCH_GAIN, "tanh", families.WIDTH
+        ),
+        _joint_reference,
+        ("crba", "coriolis", "gravity", "aba"),
+        _family_loop("sliding mode"),
+    ),
+    "Slotine–Li": BatchFamily(
+        lambda robot: SlotineLiAdaptive(
+            robot,
+            families.LAM,
+            families.KV,
+            families.GAMMA,
+            "link-scales",
+            np.full(robot.nv, families.PHI0),
+        ),
+        _joint_reference,
+        ("regressor", "regressor", "aba"),
+        _family_loop("Slotine–Li"),
+    ),
+    "Cartesian CT": BatchFamily(
+        lambda robot: CartesianComputedTorque(robot, KP, KD, robot.ee_frame, "position"),
+        _hand_circle,
+        ("kinematics", "jacobian", "jacobian_dot", "rnea", "aba"),
+    ),
+}
+"""Every family the batch section runs, by name: computed torque, the families of
+:data:`ctkit.benchmark.families.FAMILIES` and the ones the kernel is being extended to. A family
+added to ``FAMILIES`` gets its row here (``tests/test_family_batch.py`` checks it)."""
+
+
+def batch_family_names() -> list[str]:
+    """CT, then ``FAMILIES`` in order, then the other rows of :data:`BATCH_FAMILIES`.
+
+    Raises:
+        KeyError: a family of ``FAMILIES`` has no row in :data:`BATCH_FAMILIES` (add it).
+    """
+    missing = [name for name in families.FAMILIES if name not in BATCH_FAMILIES]
+    if missing:
+        raise KeyError(
+            f"ctkit.benchmark.family_batch.BATCH_FAMILIES has no row for {missing}: add its "
+            "controller, reference and Pinocchio calls"
+        )
+    names = [CT, *families.FAMILIES]
+    return names + [name for name in BATCH_FAMILIES if name not in names]
+
+
+@dataclass(frozen=True)
+class Settings:
+    """How long to measure.
+
+    Attributes:
+        duration: the simulated time of one run [s].
+        python_duration: the same for a batch that takes the Python path [s].
+        repeats: the rounds (every side once per round).
+        floor_count: ``law_floor``'s steps per round.
+    """
+
+    duration: float
+    python_duration: float
+    repeats: int
+    floor_count: int
+
+
+FULL = Settings(duration=0.5, python_duration=0.02, repeats=5, floor_count=2000)
+"""The full run: 0.5 s per run (0.02 s for a batch on the Python path), 5 rounds."""
+QUICK = Settings(duration=0.01, python_duration=0.005, repeats=2, floor_count=20)
+"""The smoke run the tests use: 10 ms per run, 2 rounds; its numbers mean nothing."""
+
+
+def law_floor_us(robot: RobotModel, family: str, count: int = 2000) -> float | None:
+    """One Euler scenario-step's Pinocchio calls of ``family`` on ``robot`` in C++ [µs].
+
+    The kernel's ``law_floor`` (the median of 7 rounds of ``count`` steps) at the home pose;
+    ``None`` without the compiled kernel.
+
+    Raises:
+        KeyError: ``family`` is not in :data:`BATCH_FAMILIES`.
+    """
+    calls = BATCH_FAMILIES[family].calls
+    if not compiled.kernel_status().available:
+        return None
+    import ctkit_kernel._core as core
+
+    return core.law_floor(robot.model, robot.home(), calls, robot.frame_id(), count) * 1e6
+
+
+@dataclass(frozen=True)
+class FamilyBatchRow:
+    """One family's batch at one plant setting (median over the rounds).
+
+    Attributes:
+        family: the family's name.
+        batch: B, the scenarios in lockstep.
+        threads: the most threads of the run.
+        distinct_plants: a plant per scenario (else one shared plant).
+        steps: the samples of each scenario.
+        engine: the path ``simulate_batch`` took.
+        median_us: µs per scenario-step, the median over the rounds.
+        iqr_us: their interquartile range [µs].
+        best_us: the fastest round [µs].
+        floor_us: that law's floor divided by ``threads`` [µs per scenario-step] (``None``
+            without the kernel).
+        floor_ratio: ``median_us / floor_us``.
+        max_abs_difference_q: the largest |Δq| of the first scenario against serial
+            ``simulate`` on the default path [rad].
+    """
+
+    family: str
+    batch: int
+    threads: int
+    distinct_plants: bool
+    steps: int
+    engine: str
+    median_us: float
+    iqr_us: float
+    best_us: float
+    floor_us: float | None
+    floor_ratio: float | None
+    max_abs_difference_q: float
+
+    @property
+    def met(self) -> bool:
+        """Whether the row is within :data:`FLOOR_LIMIT` of its floor."""
+        return self.floor_ratio is not None and self.floor_ratio <= FLOOR_LIMIT
+
+
+@dataclass(frozen=True)
+class FamilyBatch:
+    """One family: its serial sides and its two batch rows.
+
+    Attributes:
+        family: the family's name.
+        calls: the Pinocchio calls of its floor.
+        floor_us: the floor's median on one core [µs per scenario-step] (``None``: no kernel).
+        python_us: serial ``simulate`` on the Python loop [µs per step].
+        simulate_us: serial ``simulate`` on the default path [µs per step].
+        engine: the path that took.
+        cpp_us: the law's C++ loop [µs per step] (``None``: none, or no kernel).
+        rows: the batch with one shared plant, then with a plant per scenario.
+    """
+
+    family: str
+    calls: tuple[str, ...]
+    floor_us: float | None
+    python_us: float
+    simulate_us: float
+    engine: str
+    cpp_us: float | None
+    rows: tuple[FamilyBatchRow, ...]
+
+    def as_dict(self) -> dict[str, Any]:
+        """The family as JSON-ready values."""
+        return {
+            "family": self.family,
+            "calls": list(self.calls),
+            "floor_us": self.floor_us,
+            "python_us": self.python_us,
+            "simulate_us": self.simulate_us,
+            "engine": self.engine,
+            "cpp_us": self.cpp_us,
+            "python_over_cpp": None if self.cpp_us is None else self.python_us / self.cpp_us,
+            "simulate_over_cpp": None if self.cpp_us is None else self.simulate_us / self.cpp_us,
+            "rows": [{**asdict(row), "met": row.met} for row in self.rows],
+        }
+
+
+def _median_iqr(samples: Sequence[float]) -> tuple[float, float]:
+    if len(samples) < 2:
+        return samples[0], 0.0
+    quartiles = statistics.quantiles(samples, n=4, method="inclusive")
+    return statistics.median(samples), quartiles[2] - quartiles[0]
+
+
+def _timed(run: Callable[[], _T]) -> tuple[float, _T]:
+    """Wall time of ``run()`` [s] with the garbage collector off, and what it returned."""
+    gc.collect()
+    gc.disable()
+    try:
+        start = time.perf_counter()
+        out = run()
+        return time.perf_counter() - start, out
+    finally:
+        gc.enable()
+
+
+def _serial(
+    robot: RobotModel, family: BatchFamily, duration: float, mode: compiled.Engine
+) -> SimulationResult:
+    with compiled.engine(mode):
+        return simulate(
+            robot,
+            family.controller(robot),
+            family.reference(robot),
+            duration,
+            dt=DT,
+            integrator="euler",
+            plant_dt=DT,
+            friction=None,  # the C++ loops' plant: rigid, frictionless
+        )
+
+
+def _batch(
+    robot: RobotModel,
+    family: BatchFamily,
+    duration: float,
+    size: int,
+    threads: int,
+    distinct: bool,
+) -> tuple[float, list[SimulationResult]]:
+    """``simulate_batch`` of ``size`` scenarios [s] (controllers and plants built untimed)."""
+    controllers = [family.controller(robot) for _ in range(size)]
+    plants = [robot] + [robot.perturbed(0.1, seed=i) for i in range(1, size)] if distinct else robot
+    reference = family.reference(robot)
+    elapsed, results = _timed(
+        functools.partial(
+            simulate_batch,
+            plants,
+            controllers,
+            reference,
+            duration,
+            dt=DT,
+            integrator="euler",
+            plant_dt=DT,
+            friction=None,
+            threads=threads,
+        )
+    )
+    return elapsed, results
+
+
+def bench_family_batch(
+    robot: RobotModel, name: str, settings: Settings, batch: int, threads: int
+) -> FamilyBatch:
+    """Time one family's five sides round after round (see the module's docstring).
+
+    Raises:
+        KeyError: ``name`` is not in :data:`BATCH_FAMILIES`.
+    """
+    family = BATCH_FAMILIES[name]
+    kernel = compiled.kernel_status().available
+    probe = _batch(robot, family, 2 * DT, 2, 1, False)[1][0]  # (warm-up: which path, imports)
+    batch_duration = settings.duration if probe.engine == "compiled" else settings.python_duration
+    reference_run = _serial(robot, family, batch_duration, "auto")
+    serial_steps = len(_serial(robot, family, settings.duration, "auto").t)
+    sides: dict[str, list[float]] = {
+        key: [] for key in ("python", "simulate", "cpp", "floor", "shared", "distinct")
+    }
+    engines: dict[str, str] = {"simulate": reference_run.engine}
+    difference: dict[str, float] = {}
+    steps = len(reference_run.t)
+    for _ in range(settings.repeats):
+        sides["python"].append(
+            _timed(lambda: _serial(robot, family, settings.duration, "python"))[0] / serial_steps
+        )
+        sides["simulate"].append(
+            _timed(lambda: _serial(robot, family, settings.duration, "auto"))[0] / serial_steps
+        )
+        if family.cpp_loop is not None and kernel:
+            run = functools.partial(family.cpp_loop, robot, settings.duration)
+            sides["cpp"].append(_timed(run)[0] / serial_steps)
+        floor = law_floor_us(robot, name, settings.floor_count)
+        if floor is not None:
+            sides["floor"].append(floor)
+        for key, distinct in (("shared", False), ("distinct", True)):
+            elapsed, results = _batch(robot, family, batch_duration, batch, threads, distinct)
+            sides[key].append(elapsed / (batch * len(results[0].t)))
+            engines[key] = results[0].engine
+            difference[key] = float(np.abs(results[0].q - reference_run.q).max())
+    floor_us = statistics.median(sides["floor"]) if sides["floor"] else None
+    rows = []
+    for key, distinct in (("shared", False), ("distinct", True)):
+        median, iqr = _median_iqr([s * 1e6 for s in sides[key]])
+        per_thread = None if floor_us is None else floor_us / threads
+        rows.append(
+            FamilyBatchRow(
+                family=name,
+                batch=batch,
+                threads=threads,
+                distinct_plants=distinct,
+                steps=steps,
+                engine=engines[key],
+                median_us=median,
+                iqr_us=iqr,
+                best_us=min(sides[key]) * 1e6,
+                floor_us=per_thread,
+                floor_ratio=None if per_thread is None else median / per_thread,
+                max_abs_difference_q=difference[key],
+            )
+        )
+    return FamilyBatch(
+        family=name,
+        calls=family.calls,
+        floor_us=floor_us,
+        python_us=statistics.median(sides["python"]) * 1e6,
+        simulate_us=statistics.median(sides["simulate"]) * 1e6,
+        engine=engines["simulate"],
+        cpp_us=statistics.median(sides["cpp"]) * 1e6 if sides["cpp"] else None,
+        rows=tuple(rows),
+    )
+
+
+def bench_family_batches(
+    robot: RobotModel,
+    settings: Settings,
+    batch: int = TARGET_BATCH,
+    threads: int = TARGET_THREADS,
+    names: Sequence[str] | None = None,
+    echo: Callable[[str], None] | None = None,
+) -> list[FamilyBatch]:
+    """Every family of :func:`batch_family_names` (or ``names``) on ``robot``, one after another.
+
+    ``echo`` is called with each family's line of the table as soon as it is measured.
+    """
+    measured = []
+    for name in batch_family_names() if names is None else names:
+        result = bench_family_batch(robot, name, settings, batch, threads)
+        measured.append(result)
+        if echo is not None:
+            echo("\n".join(_batch_lines(result)))
+    return measured
+
+
+def _optional(value: float | None, spec: str) -> str:
+    return "n/a" if value is None else format(value, spec)
+
+
+def _batch_lines(result: FamilyBatch) -> list[str]:
+    return [
+        f"{row.family:<13} {'distinct' if row.distinct_plants else 'shared':>9} "
+        f"{row.engine:>8} {row.batch:>5} {row.threads:>3} {row.steps:>6} {row.median_us:>9.3f} "
+        f"{row.iqr_us:>7.3f} {_optional(row.floor_us, '.3f'):>8} "
+        f"{_optional(row.floor_ratio, '.2f'):>7} {row.max_abs_difference_q:>9.1e}"
+        for row in result.rows
+    ]
+
+
+BATCH_HEADER = (
+    f"{'family':<13} {'plants':>9} {'engine':>8} {'B':>5} {'thr':>3} {'steps':>6} "
+    f"{'µs/sc-step':>9} {'IQR':>7} {'floor µs':>8} {'x floor':>7} {'max|Δq|':>9}"
+)
+
+
+def family_batch_table(measured: Sequence[FamilyBatch], *, quick: bool = False) -> str:
+    """The batch rows per family, their floors' calls, and the targets' verdicts."""
+    lines = [
+        kernel_line(),
+        "Lockstep batch per family, Panda, semi-implicit Euler, dt = 1 ms (floor = that law's "
+        "Pinocchio calls in C++ on one core / threads)",
+        BATCH_HEADER,
+    ]
+    for result in measured:
+        lines += _batch_lines(result)
+    lines.append("floors (one core, µs per scenario-step): " + "; ".join(
+        f"{r.family} {_optional(r.floor_us, '.2f')} ({' + '.join(r.calls)})" for r in measured
+    ))  # fmt: skip
+    judged = [
+        row
+        for r in measured
+        for row in r.rows
+        if row.batch == TARGET_BATCH and row.floor_ratio is not None
+    ]
+    if judged:
+        verdicts = ", ".join(
+            f"{row.family} {'distinct' if row.distinct_plants else 'shared'} "
+            f"{row.floor_ratio:.2f}x ({'not judged' if quick else 'met' if row.met else 'not met'})"
+            for row in judged
+        )
+        lines.append(f"target at B = {TARGET_BATCH}: <= {FLOOR_LIMIT}x the floor; {verdicts}")
+    if quick:
+        lines.append(QUICK_NOTE)
+    return "\n".join(lines)
+
+
+def before_after_table(measured: Sequence[FamilyBatch]) -> str:
+    """The issue's before/after table, one line per family.
+
+    Serial µs per step on the Python path and on the default path, each × the C++ loop, and the
+    batch's × floor (one shared plant, a plant per scenario).
+    """
+    lines = [
+        "Before/after per family (Panda, Euler, dt = 1 ms): serial µs per step and the batch's "
+        "x floor",
+        f"{'family':<13} {'Python':>9} {'×C++':>6} {'simulate':>9} {'engine':>8} {'×C++':>6} "
+        f"{'C++ loop':>9} {'batch engine':>12} {'x floor sh.':>11} {'x floor dis.':>12}",
+    ]
+    for r in measured:
+        shared, distinct = r.rows[0], r.rows[1]
+        before = None if r.cpp_us is None else r.python_us / r.cpp_us
+        after = None if r.cpp_us is None else r.simulate_us / r.cpp_us
+        lines.append(
+            f"{r.family:<13} {r.python_us:>9.2f} {_optional(before, '.2f'):>6} "
+            f"{r.simulate_us:>9.2f} {r.engine:>8} {_optional(after, '.2f'):>6} "
+            f"{_optional(r.cpp_us, '.2f'):>9} {shared.engine:>12} "
+            f"{_optional(shared.floor_ratio, '.2f'):>11} "
+            f"{_optional(distinct.floor_ratio, '.2f'):>12}"
+        )
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the section, print both tables, optionally write JSON; return the exit status."""
+    parser = argparse.ArgumentParser(
+        prog="python -m ctkit.benchmark.family_batch", description=__doc__.splitlines()[0]
+    )
+    parser.add_argument("--quick", action="store_true", help="short runs: a smoke test")
+    parser.add_argument("--batch", type=int, default=TARGET_BATCH, metavar="B")
+    parser.add_argument("--threads", type=int, default=TARGET_THREADS, metavar="T")
+    parser.add_argument("--family", dest="names", nargs="+", metavar="NAME", default=None)
+    parser.add_argument("--json", type=Path, metavar="PATH", help="also write the results here")
+    args = parser.parse_args(argv)
+    if args.batch < 1 or args.threads < 1:
+        parser.error("the batch size and the threads must be >= 1")
+    unknown = [name for name in args.names or [] if name not in BATCH_FAMILIES]
+    if unknown:
+        parser.error(f"unknown families {unknown}; expected some of {list(BATCH_FAMILIES)}")
+    settings = QUICK if args.quick else FULL
+    start_load = list(os.getloadavg())
+    print(
+        "load average (1, 5, 15 min) at the start: " + ", ".join(f"{x:.2f}" for x in start_load),
+        flush=True,
+    )
+    print(BATCH_HEADER, flush=True)
+    robot = load_robot("panda")
+    measured = bench_family_batches(
+        robot, settings, args.batch, args.threads, args.names, echo=print
+    )
+    print("\n" + family_batch_table(measured, quick=args.quick))
+    print("\n" + before_after_table(measured), flush=True)
+    if args.json is not None:
+        report = {
+            "machine": {**machine_info(), "load_average_start": start_load},
+            "kernel": kernel_info(),
+            "settings": {
+                "quick": args.quick,
+                **asdict(settings),
+                "batch": args.batch,
+                "threads": args.threads,
+                "dt_s": DT,
+            },
+            "floor_limit": FLOOR_LIMIT,
+            "families": [result.as_dict() for result in measured],
+        }
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+        print(f"\nwrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
