@@ -8,6 +8,7 @@ import io
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -150,10 +151,74 @@ def test_quick_run_reports_every_family(tmp_path: Path) -> None:
         assert found["python_us"] > 0
     text = out.getvalue()
     assert "Before/after per family" in text
-    assert "not judged" in text or not KERNEL.available
+    assert "quick mode" in text  # (no verdict)
+    assert "target at B = 256" not in text  # (B = 2: no target)
     assert "rnea + aba" in text
 
 
 def test_unknown_family_is_a_usage_error() -> None:
     with contextlib.redirect_stderr(io.StringIO()), pytest.raises(SystemExit):
         family_batch.main(["--quick", "--family", "no such family"])
+
+
+def _measured(ratio: float, batch: int = 256) -> family_batch.FamilyBatch:
+    rows = tuple(
+        family_batch.FamilyBatchRow(
+            family="CT",
+            batch=batch,
+            threads=2,
+            distinct_plants=distinct,
+            steps=501,
+            engine="compiled",
+            median_us=ratio * 1.5,
+            iqr_us=0.1,
+            best_us=ratio * 1.4,
+            cpu_median_us=ratio * 3.0,
+            floor_us=1.5,
+            floor_ratio=ratio,
+            cpu_floor_ratio=ratio,
+            max_abs_difference_q=0.0,
+        )
+        for distinct in (False, True)
+    )
+    return family_batch.FamilyBatch("CT", ("rnea", "aba"), 3.0, 50.0, 5.0, "compiled", 4.0, rows)
+
+
+def test_the_tables_judge_the_target_at_b_256() -> None:
+    met, missed = _measured(1.1), _measured(1.3)
+    assert met.rows[0].met
+    assert not missed.rows[0].met
+    assert "CT shared 1.10x (met)" in family_batch.family_batch_table([met])
+    assert "CT distinct 1.30x (not met)" in family_batch.family_batch_table([missed])
+    assert "1.30x (not judged)" in family_batch.family_batch_table([missed], quick=True)
+    assert "target" not in family_batch.family_batch_table([_measured(1.1, batch=64)])
+    line = family_batch.before_after_table([met]).splitlines()[-1].split()
+    # Python 50 (12.50x the C++ loop's 4), simulate 5 (1.25x), the batch 1.10x its floor
+    expected = "CT 50.00 12.50 5.00 compiled 1.25 4.00 compiled 1.10 1.10"
+    assert line == expected.split()
+    assert met.as_dict()["python_over_cpp"] == 12.5
+
+
+def test_ctkit_bench_runs_the_family_batch_and_the_gallery(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """``ctkit bench --batch --gallery``: the CT curve, then every family, then the gallery."""
+    import ctkit.benchmark
+    from ctkit import cli
+    from ctkit.benchmark import gallery, lockstep
+
+    calls: list[tuple[str, list[str]]] = []
+
+    def section(name: str) -> Any:
+        return lambda argv: calls.append((name, argv)) or 0
+
+    monkeypatch.setattr(ctkit.benchmark, "run_benchmark", lambda *a, **k: None)
+    monkeypatch.setattr(ctkit.benchmark, "write_outputs", lambda report, out: [])
+    monkeypatch.setattr(lockstep, "main", section("lockstep"))
+    monkeypatch.setattr(family_batch, "main", section("family_batch"))
+    monkeypatch.setattr(gallery, "main", section("gallery"))
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert cli.main(["bench", "--quick", "--batch", "--gallery", "--out", str(tmp_path)]) == 0
+    assert [name for name, _ in calls] == ["lockstep", "family_batch", "gallery"]
+    assert calls[1][1] == ["--quick", "--json", str(tmp_path / "bench_family_batch.json")]
+    assert calls[2][1] == ["--json", str(tmp_path / "bench_gallery.json")]

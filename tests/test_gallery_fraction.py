@@ -4,7 +4,8 @@
 from __future__ import annotations
 
 import importlib.util
-import textwrap
+import json
+import sys
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
@@ -98,48 +99,65 @@ def test_the_gallery_is_make_gallery_s_list() -> None:
     assert gallery.EXAMPLES == ROOT / "examples"
 
 
+EXAMPLE = """
+import sys
+
+import numpy as np
+from _shared import DURATION
+
+import ctkit
+from ctkit.controllers import ComputedTorque
+from ctkit.trajectory import Sinusoid
+
+if "--quick" not in sys.argv or "--out" not in sys.argv:
+    raise SystemExit("expected --quick --out DIR")
+arm = ctkit.load_robot("planar2dof")
+reference = Sinusoid(0.1, np.pi, offset=arm.home())
+ctkit.simulate(arm, ComputedTorque(arm, 100.0, 20.0), reference, DURATION)
+ctkit.simulate(
+    arm, ComputedTorque(arm, 100.0, 20.0), reference, DURATION, callback=lambda t, q, v: None
+)
+"""
+
+
+def _examples(folder: Path, last: str = "") -> None:
+    (folder / "_shared.py").write_text("DURATION = 0.01\n")  # (not an example: imported)
+    (folder / "two_runs.py").write_text(EXAMPLE + last)
+
+
+def test_record_example_keeps_the_runs_before_a_failure(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """In this interpreter: the records so far, the exit status, argv and sys.path restored."""
+    _examples(tmp_path, last="raise SystemExit('no such robot')\n")
+    argv, search = list(sys.argv), list(sys.path)
+    out = tmp_path / "records.json"
+    assert gallery.record_example(tmp_path / "two_runs.py", out, quick=True) == 1
+    assert (sys.argv, sys.path) == (argv, search)
+    assert "no such robot" in capsys.readouterr().err
+    records = json.loads(out.read_text(encoding="utf-8"))
+    assert len(records) == 2
+    assert records[1]["reason"] == "a per-sample callback"
+    assert records[0]["engine"] == ("compiled" if KERNEL.available else "python")
+
+
 def test_bench_gallery_counts_an_example_s_runs(tmp_path: Path) -> None:
-    """An example of two runs (one with a callback) and one that fails: counts, reasons, error."""
-    (tmp_path / "_shared.py").write_text("DURATION = 0.01\n")  # (not an example: imported)
-    (tmp_path / "two_runs.py").write_text(
-        textwrap.dedent(
-            """
-            import sys
-
-            import numpy as np
-            from _shared import DURATION
-
-            import ctkit
-            from ctkit.controllers import ComputedTorque
-            from ctkit.trajectory import Sinusoid
-
-            assert "--quick" in sys.argv and "--out" in sys.argv
-            arm = ctkit.load_robot("planar2dof")
-            reference = Sinusoid(0.1, np.pi, offset=arm.home())
-            ctkit.simulate(arm, ComputedTorque(arm, 100.0, 20.0), reference, DURATION)
-            ctkit.simulate(
-                arm, ComputedTorque(arm, 100.0, 20.0), reference, DURATION,
-                callback=lambda t, q, v: None,
-            )
-            """
-        )
-    )
-    (tmp_path / "fails.py").write_text("raise SystemExit('no such robot')\n")
-    assert [p.name for p in gallery.gallery_examples(tmp_path)] == ["fails.py", "two_runs.py"]
+    """The example in its own interpreter, quick: two runs, one with a callback."""
+    _examples(tmp_path)
+    assert [p.name for p in gallery.gallery_examples(tmp_path)] == ["two_runs.py"]
     lines: list[str] = []
     rows = gallery.bench_gallery(folder=tmp_path, echo=lines.append)
-    assert [row.example for row in rows] == ["fails", "two_runs"]
-    failed, two = rows
-    assert failed.records == []
-    assert "no such robot" in failed.error
-    assert len(two.records) == 2
+    assert [row.example for row in rows] == ["two_runs"]
+    two = rows[0]
     assert two.error == ""
+    assert len(two.records) == 2
     assert two.reasons()["a per-sample callback"] == 1
     assert two.on_kernel == (1 if KERNEL.available else 0)
     assert gallery.kernel_fraction(rows) == two.on_kernel / 2
+    assert gallery.kernel_fraction([]) is None
     table = gallery.gallery_table(rows)
     assert f"kernel fraction: {two.on_kernel} of 2 runs" in table
     assert "1x a per-sample callback" in table
-    assert len(lines) == 2
+    assert len(lines) == 1
     with pytest.raises(ValueError, match="not an example of the gallery"):
         gallery.bench_gallery(["nope"], folder=tmp_path)

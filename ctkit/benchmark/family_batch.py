@@ -22,7 +22,10 @@ The floor, as :mod:`ctkit.benchmark.lockstep` defines it for computed torque: th
 cannot do without (:attr:`BatchFamily.calls`: the law's and the plant's ABA), once per round;
 its median divided by the threads is the floor [µs per scenario-step], the cost if the threads
 shared the dynamics perfectly and nothing else ran. The target: at B = 256 on two threads, each
-family within :data:`FLOOR_LIMIT` (1.2×) of its floor, shared and per-scenario plants.
+family within :data:`FLOOR_LIMIT` (1.2×) of its floor, shared and per-scenario plants. Beside it,
+each row's CPU time of all threads per scenario-step over the one-core floor (``CPU x 1``): the
+batch's whole work over its dynamics', which waiting for a core (a machine loaded by other work)
+does not inflate, where the wall-time ratio then tends to the floor's ×(threads / cores free).
 
 The calls per family (names of ``law_floor``; a family added later names its own):
 
@@ -102,6 +105,7 @@ CIRCLE_RADIUS, CIRCLE_PERIOD = 0.05, 2.0  # Cartesian CT: the hand's circle [m],
 
 Reference = JointReference | CartesianReference
 _T = TypeVar("_T")
+_BATCH_SIDES = ("shared", "distinct", "shared cpu", "distinct cpu")
 
 
 @dataclass(frozen=True)
@@ -259,9 +263,13 @@ class FamilyBatchRow:
         median_us: µs per scenario-step, the median over the rounds.
         iqr_us: their interquartile range [µs].
         best_us: the fastest round [µs].
+        cpu_median_us: the median CPU time of all threads per scenario-step [µs]
+            (``time.process_time``: waiting for a core does not inflate it).
         floor_us: that law's floor divided by ``threads`` [µs per scenario-step] (``None``
             without the kernel).
         floor_ratio: ``median_us / floor_us``.
+        cpu_floor_ratio: ``cpu_median_us`` over the floor on one core (``floor_us × threads``):
+            the batch's work over the dynamics', which other load on the machine hardly moves.
         max_abs_difference_q: the largest |Δq| of the first scenario against serial
             ``simulate`` on the default path [rad].
     """
@@ -275,8 +283,10 @@ class FamilyBatchRow:
     median_us: float
     iqr_us: float
     best_us: float
+    cpu_median_us: float
     floor_us: float | None
     floor_ratio: float | None
+    cpu_floor_ratio: float | None
     max_abs_difference_q: float
 
     @property
@@ -332,14 +342,17 @@ def _median_iqr(samples: Sequence[float]) -> tuple[float, float]:
     return statistics.median(samples), quartiles[2] - quartiles[0]
 
 
-def _timed(run: Callable[[], _T]) -> tuple[float, _T]:
-    """Wall time of ``run()`` [s] with the garbage collector off, and what it returned."""
+def _timed(run: Callable[[], _T]) -> tuple[float, _T, float]:
+    """``run()`` with the garbage collector off: wall time [s], its return, CPU time [s].
+
+    The CPU time is the process's (all threads), ``time.process_time``.
+    """
     gc.collect()
     gc.disable()
     try:
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         out = run()
-        return time.perf_counter() - start, out
+        return time.perf_counter() - start, out, time.process_time() - cpu
     finally:
         gc.enable()
 
@@ -367,12 +380,15 @@ def _batch(
     size: int,
     threads: int,
     distinct: bool,
-) -> tuple[float, list[SimulationResult]]:
-    """``simulate_batch`` of ``size`` scenarios [s] (controllers and plants built untimed)."""
+) -> tuple[float, list[SimulationResult], float]:
+    """``simulate_batch`` of ``size`` scenarios: wall time [s], results, CPU time [s].
+
+    The controllers and plants are built untimed.
+    """
     controllers = [family.controller(robot) for _ in range(size)]
     plants = [robot] + [robot.perturbed(0.1, seed=i) for i in range(1, size)] if distinct else robot
     reference = family.reference(robot)
-    elapsed, results = _timed(
+    elapsed, results, cpu = _timed(
         functools.partial(
             simulate_batch,
             plants,
@@ -386,7 +402,7 @@ def _batch(
             threads=threads,
         )
     )
-    return elapsed, results
+    return elapsed, results, cpu
 
 
 def bench_family_batch(
@@ -404,7 +420,7 @@ def bench_family_batch(
     reference_run = _serial(robot, family, batch_duration, "auto")
     serial_steps = len(_serial(robot, family, settings.duration, "auto").t)
     sides: dict[str, list[float]] = {
-        key: [] for key in ("python", "simulate", "cpp", "floor", "shared", "distinct")
+        key: [] for key in ("python", "simulate", "cpp", "floor", *_BATCH_SIDES)
     }
     engines: dict[str, str] = {"simulate": reference_run.engine}
     difference: dict[str, float] = {}
@@ -423,8 +439,9 @@ def bench_family_batch(
         if floor is not None:
             sides["floor"].append(floor)
         for key, distinct in (("shared", False), ("distinct", True)):
-            elapsed, results = _batch(robot, family, batch_duration, batch, threads, distinct)
+            elapsed, results, cpu = _batch(robot, family, batch_duration, batch, threads, distinct)
             sides[key].append(elapsed / (batch * len(results[0].t)))
+            sides[f"{key} cpu"].append(cpu / (batch * len(results[0].t)))
             engines[key] = results[0].engine
             difference[key] = float(np.abs(results[0].q - reference_run.q).max())
     floor_us = statistics.median(sides["floor"]) if sides["floor"] else None
@@ -432,6 +449,7 @@ def bench_family_batch(
     for key, distinct in (("shared", False), ("distinct", True)):
         median, iqr = _median_iqr([s * 1e6 for s in sides[key]])
         per_thread = None if floor_us is None else floor_us / threads
+        cpu_us = statistics.median(sides[f"{key} cpu"]) * 1e6
         rows.append(
             FamilyBatchRow(
                 family=name,
@@ -443,8 +461,10 @@ def bench_family_batch(
                 median_us=median,
                 iqr_us=iqr,
                 best_us=min(sides[key]) * 1e6,
+                cpu_median_us=cpu_us,
                 floor_us=per_thread,
                 floor_ratio=None if per_thread is None else median / per_thread,
+                cpu_floor_ratio=None if floor_us is None else cpu_us / floor_us,
                 max_abs_difference_q=difference[key],
             )
         )
@@ -490,14 +510,16 @@ def _batch_lines(result: FamilyBatch) -> list[str]:
         f"{row.family:<13} {'distinct' if row.distinct_plants else 'shared':>9} "
         f"{row.engine:>8} {row.batch:>5} {row.threads:>3} {row.steps:>6} {row.median_us:>9.3f} "
         f"{row.iqr_us:>7.3f} {_optional(row.floor_us, '.3f'):>8} "
-        f"{_optional(row.floor_ratio, '.2f'):>7} {row.max_abs_difference_q:>9.1e}"
+        f"{_optional(row.floor_ratio, '.2f'):>7} {row.cpu_median_us:>7.3f} "
+        f"{_optional(row.cpu_floor_ratio, '.2f'):>7} {row.max_abs_difference_q:>9.1e}"
         for row in result.rows
     ]
 
 
 BATCH_HEADER = (
     f"{'family':<13} {'plants':>9} {'engine':>8} {'B':>5} {'thr':>3} {'steps':>6} "
-    f"{'µs/sc-step':>9} {'IQR':>7} {'floor µs':>8} {'x floor':>7} {'max|Δq|':>9}"
+    f"{'µs/sc-step':>9} {'IQR':>7} {'floor µs':>8} {'x floor':>7} {'CPU µs':>7} {'CPU x 1':>7} "
+    f"{'max|Δq|':>9}"
 )
 
 
@@ -506,7 +528,8 @@ def family_batch_table(measured: Sequence[FamilyBatch], *, quick: bool = False) 
     lines = [
         kernel_line(),
         "Lockstep batch per family, Panda, semi-implicit Euler, dt = 1 ms (floor = that law's "
-        "Pinocchio calls in C++ on one core / threads)",
+        "Pinocchio calls in C++ on one core / threads; CPU x 1: CPU time of all threads over the "
+        "one-core floor)",
         BATCH_HEADER,
     ]
     for result in measured:

@@ -104,6 +104,7 @@ def record_example(path: str | os.PathLike[str], out: str | os.PathLike[str], qu
     """
     script = Path(path).resolve()
     status = 0
+    argv, search = sys.argv, list(sys.path)
     with tempfile.TemporaryDirectory() as scratch, recording() as log:
         sys.argv = [str(script), "--out", scratch, *(["--quick"] if quick else [])]
         sys.path.insert(0, str(script.parent))
@@ -115,6 +116,7 @@ def record_example(path: str | os.PathLike[str], out: str | os.PathLike[str], qu
                 print(code, file=sys.stderr)  # (as the interpreter prints it)
             status = code if isinstance(code, int) else (0 if code is None else 1)
         finally:
+            sys.argv, sys.path[:] = argv, search
             Path(out).write_text(
                 json.dumps([record.as_dict() for record in log.records]), encoding="utf-8"
             )

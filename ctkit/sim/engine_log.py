@@ -61,7 +61,7 @@ class EngineRecord:
         }
 
 
-@dataclass
+@dataclass(eq=False)  # (each recording is its own log: compared by identity)
 class EngineLog:
     """The runs recorded by one :func:`recording`, in the order they started.
 
