@@ -101,9 +101,10 @@ def test_law_floor_times_every_call(panda: ctkit.RobotModel) -> None:
         assert math.isfinite(seconds)
         assert seconds > 0, call
     for name in family_batch.BATCH_FAMILIES:
-        floor = family_batch.law_floor_us(panda, name, count=3)
-        assert floor is not None
-        assert floor > 0
+        for cpu in (False, True):
+            floor = family_batch.law_floor_us(panda, name, count=3, cpu=cpu)
+            assert floor is not None
+            assert floor > 0
 
 
 @needs_kernel
@@ -148,6 +149,8 @@ def test_quick_run_reports_every_family(tmp_path: Path) -> None:
             else:  # the floor per thread, and the ratio to it
                 assert row["floor_us"] == pytest.approx(found["floor_us"] / 2)
                 assert row["floor_ratio"] == pytest.approx(row["median_us"] / row["floor_us"])
+                cpu_ratio = row["cpu_median_us"] / found["cpu_floor_us"]
+                assert row["cpu_floor_ratio"] == pytest.approx(cpu_ratio)
         assert found["python_us"] > 0
     text = out.getvalue()
     assert "Before/after per family" in text
@@ -181,7 +184,9 @@ def _measured(ratio: float, batch: int = 256) -> family_batch.FamilyBatch:
         )
         for distinct in (False, True)
     )
-    return family_batch.FamilyBatch("CT", ("rnea", "aba"), 3.0, 50.0, 5.0, "compiled", 4.0, rows)
+    return family_batch.FamilyBatch(
+        "CT", ("rnea", "aba"), 3.0, 3.0, 50.0, 5.0, "compiled", 4.0, rows
+    )
 
 
 def test_the_tables_judge_the_target_at_b_256() -> None:

@@ -23,9 +23,10 @@ cannot do without (:attr:`BatchFamily.calls`: the law's and the plant's ABA), on
 its median divided by the threads is the floor [µs per scenario-step], the cost if the threads
 shared the dynamics perfectly and nothing else ran. The target: at B = 256 on two threads, each
 family within :data:`FLOOR_LIMIT` (1.2×) of its floor, shared and per-scenario plants. Beside it,
-each row's CPU time of all threads per scenario-step over the one-core floor (``CPU x 1``): the
-batch's whole work over its dynamics', which waiting for a core (a machine loaded by other work)
-does not inflate, where the wall-time ratio then tends to the floor's ×(threads / cores free).
+each row's CPU time of all threads per scenario-step over the same calls' CPU time on one core
+(``law_floor(cpu=True)``, ``CPU x 1``): the batch's whole work over its dynamics', which waiting
+for a core (a machine loaded by other work) inflates in neither, where the wall-time ratio then
+grows towards threads / (cores free).
 
 The calls per family (names of ``law_floor``; a family added later names its own):
 
@@ -232,11 +233,14 @@ QUICK = Settings(duration=0.01, python_duration=0.005, repeats=2, floor_count=20
 """The smoke run the tests use: 10 ms per run, 2 rounds; its numbers mean nothing."""
 
 
-def law_floor_us(robot: RobotModel, family: str, count: int = 2000) -> float | None:
+def law_floor_us(
+    robot: RobotModel, family: str, count: int = 2000, *, cpu: bool = False
+) -> float | None:
     """One Euler scenario-step's Pinocchio calls of ``family`` on ``robot`` in C++ [µs].
 
-    The kernel's ``law_floor`` (the median of 7 rounds of ``count`` steps) at the home pose;
-    ``None`` without the compiled kernel.
+    The kernel's ``law_floor`` (the median of 7 rounds of ``count`` steps) at the home pose, on
+    the wall clock, or in the thread's CPU time with ``cpu``; ``None`` without the compiled
+    kernel.
 
     Raises:
         KeyError: ``family`` is not in :data:`BATCH_FAMILIES`.
@@ -246,7 +250,8 @@ def law_floor_us(robot: RobotModel, family: str, count: int = 2000) -> float | N
         return None
     import ctkit_kernel._core as core
 
-    return core.law_floor(robot.model, robot.home(), calls, robot.frame_id(), count) * 1e6
+    frame = robot.frame_id()
+    return core.law_floor(robot.model, robot.home(), calls, frame, count, cpu=cpu) * 1e6
 
 
 @dataclass(frozen=True)
@@ -268,8 +273,9 @@ class FamilyBatchRow:
         floor_us: that law's floor divided by ``threads`` [µs per scenario-step] (``None``
             without the kernel).
         floor_ratio: ``median_us / floor_us``.
-        cpu_floor_ratio: ``cpu_median_us`` over the floor on one core (``floor_us × threads``):
-            the batch's work over the dynamics', which other load on the machine hardly moves.
+        cpu_floor_ratio: ``cpu_median_us`` over the floor in CPU time on one core
+            (:attr:`FamilyBatch.cpu_floor_us`): the batch's work over the dynamics', which other
+            load on the machine hardly moves.
         max_abs_difference_q: the largest |Δq| of the first scenario against serial
             ``simulate`` on the default path [rad].
     """
@@ -303,6 +309,7 @@ class FamilyBatch:
         family: the family's name.
         calls: the Pinocchio calls of its floor.
         floor_us: the floor's median on one core [µs per scenario-step] (``None``: no kernel).
+        cpu_floor_us: the same in the thread's CPU time [µs per scenario-step].
         python_us: serial ``simulate`` on the Python loop [µs per step].
         simulate_us: serial ``simulate`` on the default path [µs per step].
         engine: the path that took.
@@ -313,6 +320,7 @@ class FamilyBatch:
     family: str
     calls: tuple[str, ...]
     floor_us: float | None
+    cpu_floor_us: float | None
     python_us: float
     simulate_us: float
     engine: str
@@ -325,6 +333,7 @@ class FamilyBatch:
             "family": self.family,
             "calls": list(self.calls),
             "floor_us": self.floor_us,
+            "cpu_floor_us": self.cpu_floor_us,
             "python_us": self.python_us,
             "simulate_us": self.simulate_us,
             "engine": self.engine,
@@ -420,7 +429,7 @@ def bench_family_batch(
     reference_run = _serial(robot, family, batch_duration, "auto")
     serial_steps = len(_serial(robot, family, settings.duration, "auto").t)
     sides: dict[str, list[float]] = {
-        key: [] for key in ("python", "simulate", "cpp", "floor", *_BATCH_SIDES)
+        key: [] for key in ("python", "simulate", "cpp", "floor", "cpu floor", *_BATCH_SIDES)
     }
     engines: dict[str, str] = {"simulate": reference_run.engine}
     difference: dict[str, float] = {}
@@ -435,9 +444,10 @@ def bench_family_batch(
         if family.cpp_loop is not None and kernel:
             run = functools.partial(family.cpp_loop, robot, settings.duration)
             sides["cpp"].append(_timed(run)[0] / serial_steps)
-        floor = law_floor_us(robot, name, settings.floor_count)
-        if floor is not None:
-            sides["floor"].append(floor)
+        for key, cpu in (("floor", False), ("cpu floor", True)):
+            floor = law_floor_us(robot, name, settings.floor_count, cpu=cpu)
+            if floor is not None:
+                sides[key].append(floor)
         for key, distinct in (("shared", False), ("distinct", True)):
             elapsed, results, cpu = _batch(robot, family, batch_duration, batch, threads, distinct)
             sides[key].append(elapsed / (batch * len(results[0].t)))
@@ -445,6 +455,7 @@ def bench_family_batch(
             engines[key] = results[0].engine
             difference[key] = float(np.abs(results[0].q - reference_run.q).max())
     floor_us = statistics.median(sides["floor"]) if sides["floor"] else None
+    cpu_floor = statistics.median(sides["cpu floor"]) if sides["cpu floor"] else None
     rows = []
     for key, distinct in (("shared", False), ("distinct", True)):
         median, iqr = _median_iqr([s * 1e6 for s in sides[key]])
@@ -464,7 +475,7 @@ def bench_family_batch(
                 cpu_median_us=cpu_us,
                 floor_us=per_thread,
                 floor_ratio=None if per_thread is None else median / per_thread,
-                cpu_floor_ratio=None if floor_us is None else cpu_us / floor_us,
+                cpu_floor_ratio=None if cpu_floor is None else cpu_us / cpu_floor,
                 max_abs_difference_q=difference[key],
             )
         )
@@ -472,6 +483,7 @@ def bench_family_batch(
         family=name,
         calls=family.calls,
         floor_us=floor_us,
+        cpu_floor_us=cpu_floor,
         python_us=statistics.median(sides["python"]) * 1e6,
         simulate_us=statistics.median(sides["simulate"]) * 1e6,
         engine=engines["simulate"],
@@ -529,13 +541,15 @@ def family_batch_table(measured: Sequence[FamilyBatch], *, quick: bool = False) 
         kernel_line(),
         "Lockstep batch per family, Panda, semi-implicit Euler, dt = 1 ms (floor = that law's "
         "Pinocchio calls in C++ on one core / threads; CPU x 1: CPU time of all threads over the "
-        "one-core floor)",
+        "floor's CPU time)",
         BATCH_HEADER,
     ]
     for result in measured:
         lines += _batch_lines(result)
-    lines.append("floors (one core, µs per scenario-step): " + "; ".join(
-        f"{r.family} {_optional(r.floor_us, '.2f')} ({' + '.join(r.calls)})" for r in measured
+    lines.append("floors (one core, µs per scenario-step, wall/CPU): " + "; ".join(
+        f"{r.family} {_optional(r.floor_us, '.2f')}/{_optional(r.cpu_floor_us, '.2f')} "
+        f"({' + '.join(r.calls)})"
+        for r in measured
     ))  # fmt: skip
     judged = [
         row

@@ -23,12 +23,13 @@ using namespace ctkit_kernel;
 namespace ctkit_kernel {
 /// The seconds one step of a law's Pinocchio ``calls`` take on ``model`` at ``q`` (q̇ = 0.1,
 /// q̈ = 0.2, τ = RNEA(q, q̇, q̈)), each call as the loop makes it, the median of ``repeats``
-/// rounds of ``count`` steps; ``frame`` is the frame of the kinematic calls. The names: aba,
+/// rounds of ``count`` steps, on the wall clock or (``cpu``) in the thread's CPU time; ``frame``
+/// is the frame of the kinematic calls. The names: aba,
 /// rnea, crba, nle, gravity, coriolis, regressor, kinematics, jacobian, jacobian_dot (an
 /// unknown one, an empty list, count or repeats < 1, a frame out of range: invalid_argument).
 /// (kernel-bench: declared here, the one caller, not in kernel.hpp; defined in reference.cpp.)
 double law_floor(const Model &model, const Vec &q, const std::vector<std::string> &calls,
-                 int frame, int count, int repeats);
+                 int frame, int count, int repeats, bool cpu);
 }  // namespace ctkit_kernel
 
 namespace {
@@ -599,14 +600,15 @@ NB_MODULE(_core, m) {
   m.def(
       "law_floor",
       [](nb::handle model_object, const Vec &q, const std::vector<std::string> &calls, int frame,
-         int count, int repeats) {
+         int count, int repeats, bool cpu) {
         PyScenario holder;
         const Model *m = model(holder, "model", model_object);
         if (q.size() != model_nq(*m)) throw nb::value_error("q: expected (nq,)");
         nb::gil_scoped_release release;
-        return law_floor(*m, q, calls, frame, count, repeats);
+        return law_floor(*m, q, calls, frame, count, repeats, cpu);
       },
       nb::arg("model"), nb::arg("q"), nb::arg("calls"), nb::arg("frame"),
-      nb::arg("count") = 2000, nb::arg("repeats") = 7,
-      "Seconds per sequence of the named Pinocchio calls on the model (median of the rounds).");
+      nb::arg("count") = 2000, nb::arg("repeats") = 7, nb::arg("cpu") = false,
+      "Seconds per sequence of the named Pinocchio calls on the model (median of the rounds; "
+      "the thread's CPU time with cpu=True).");
 }

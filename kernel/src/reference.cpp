@@ -16,6 +16,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <stdexcept>
 #include <string>
 #include <cmath>
@@ -182,10 +183,25 @@ Call call_named(const std::string &name) {
                               "kinematics, jacobian or jacobian_dot)");
 }
 
+/// Seconds on the wall clock, or of this thread's CPU time (``cpu``: where the system has it).
+double seconds_now(bool cpu) {
+#ifdef CLOCK_THREAD_CPUTIME_ID
+  if (cpu) {
+    timespec now{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &now);
+    return static_cast<double>(now.tv_sec) + 1e-9 * static_cast<double>(now.tv_nsec);
+  }
+#else
+  (void)cpu;
+#endif
+  const std::chrono::duration<double> since = std::chrono::steady_clock::now().time_since_epoch();
+  return since.count();
+}
+
 }  // namespace
 
 double law_floor(const Model &model, const Vec &q, const std::vector<std::string> &names,
-                 int frame, int count, int repeats) {
+                 int frame, int count, int repeats, bool cpu) {
   if (q.size() != model.nq) throw std::invalid_argument("q: expected (nq,)");
   if (frame < 0 || frame >= static_cast<int>(model.nframes))
     throw std::invalid_argument("frame: expected 0 <= frame < nframes");
@@ -201,7 +217,7 @@ double law_floor(const Model &model, const Vec &q, const std::vector<std::string
   std::vector<double> rounds;
   double sink = 0.0;
   for (int r = 0; r < repeats; ++r) {
-    const auto start = std::chrono::steady_clock::now();
+    const double start = seconds_now(cpu);
     for (int i = 0; i < count; ++i) {
       for (const Call call : steps) {
         switch (call) {  // each as the kernel's loop calls it (loop.cpp's Dynamics)
@@ -246,8 +262,7 @@ double law_floor(const Model &model, const Vec &q, const std::vector<std::string
         }
       }
     }
-    const std::chrono::duration<double> took = std::chrono::steady_clock::now() - start;
-    rounds.push_back(took.count() / count);
+    rounds.push_back((seconds_now(cpu) - start) / count);
   }
   std::sort(rounds.begin(), rounds.end());
   volatile double keep = sink;  // (the calls are not optimised away)

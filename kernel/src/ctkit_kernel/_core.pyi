@@ -234,4 +234,5 @@ def law_floor(
     frame: int,
     count: int = 2000,
     repeats: int = 7,
+    cpu: bool = False,
 ) -> float: ...
