@@ -444,14 +444,16 @@ def bench_family_batch(
         if family.cpp_loop is not None and kernel:
             run = functools.partial(family.cpp_loop, robot, settings.duration)
             sides["cpp"].append(_timed(run)[0] / serial_steps)
-        for key, cpu in (("floor", False), ("cpu floor", True)):
-            floor = law_floor_us(robot, name, settings.floor_count, cpu=cpu)
+        for key, in_cpu in (("floor", False), ("cpu floor", True)):
+            floor = law_floor_us(robot, name, settings.floor_count, cpu=in_cpu)
             if floor is not None:
                 sides[key].append(floor)
         for key, distinct in (("shared", False), ("distinct", True)):
-            elapsed, results, cpu = _batch(robot, family, batch_duration, batch, threads, distinct)
+            elapsed, results, cpu_s = _batch(
+                robot, family, batch_duration, batch, threads, distinct
+            )
             sides[key].append(elapsed / (batch * len(results[0].t)))
-            sides[f"{key} cpu"].append(cpu / (batch * len(results[0].t)))
+            sides[f"{key} cpu"].append(cpu_s / (batch * len(results[0].t)))
             engines[key] = results[0].engine
             difference[key] = float(np.abs(results[0].q - reference_run.q).max())
     floor_us = statistics.median(sides["floor"]) if sides["floor"] else None
