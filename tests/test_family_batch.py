@@ -227,3 +227,27 @@ def test_ctkit_bench_runs_the_family_batch_and_the_gallery(
     assert [name for name, _ in calls] == ["lockstep", "family_batch", "gallery"]
     assert calls[1][1] == ["--quick", "--json", str(tmp_path / "bench_family_batch.json")]
     assert calls[2][1] == ["--json", str(tmp_path / "bench_gallery.json")]
+
+
+@needs_kernel
+@pytest.mark.parametrize(
+    "name", [n for n, f in family_batch.BATCH_FAMILIES.items() if f.cpp_loop is not None]
+)
+def test_the_cpp_loop_computes_the_family_s_run(panda: ctkit.RobotModel, name: str) -> None:
+    """The ×C++ of the before/after table compares the same closed loop."""
+    family = family_batch.BATCH_FAMILIES[name]
+    assert family.cpp_loop is not None
+    q, v, tau = family.cpp_loop(panda, 0.01)()  # type: ignore[misc]  # (the logs)
+    serial = ctkit.simulate(
+        panda,
+        family.controller(panda),
+        family.reference(panda),
+        0.01,
+        dt=DT,
+        integrator="euler",
+        plant_dt=DT,
+        friction=None,
+    )
+    np.testing.assert_allclose(q, serial.q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(v, serial.v, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(tau, serial.tau, rtol=1e-9, atol=1e-9)

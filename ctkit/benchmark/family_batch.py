@@ -70,6 +70,7 @@ from ctkit.controllers import (
     SlidingMode,
     SlotineLiAdaptive,
 )
+from ctkit.identification.parameters import ParameterSet
 from ctkit.model import RobotModel
 from ctkit.result import SimulationResult
 from ctkit.robots import load_robot
@@ -120,13 +121,16 @@ class BatchFamily:
             kernel's ``law_floor`` names them (``aba``, ``rnea``, ``crba``, ``nle``,
             ``gravity``, ``coriolis``, ``regressor``, ``kinematics``, ``jacobian``,
             ``jacobian_dot``); the kinematic ones on the robot's end-effector frame.
-        cpp_loop: the law's minimal C++ loop (Euler) for ``duration`` [s], or ``None``.
+        cpp_loop: the law's minimal C++ loop (Euler) on the robot for ``duration`` [s], or
+            ``None``: called untimed, it returns the timed run (the reference arrays and logs
+            set up in it, as :mod:`ctkit.benchmark.families` times them; Slotine–Li's basis P
+            before).
     """
 
     controller: Callable[[RobotModel], Controller]
     reference: Callable[[RobotModel], Reference]
     calls: tuple[str, ...]
-    cpp_loop: Callable[[RobotModel, float], object] | None = None
+    cpp_loop: Callable[[RobotModel, float], Callable[[], object]] | None = None
 
 
 def _joint_reference(robot: RobotModel) -> Reference:
@@ -147,15 +151,22 @@ def _hand_circle(robot: RobotModel) -> Reference:
     )
 
 
-def _ct_loop(robot: RobotModel, duration: float) -> object:
-    return compiled_loop(robot.model, robot.home(), duration, "euler", amplitudes(robot))
+def _ct_loop(robot: RobotModel, duration: float) -> Callable[[], object]:
+    amplitude = amplitudes(robot)
+    return functools.partial(compiled_loop, robot.model, robot.home(), duration, "euler", amplitude)
 
 
-def _family_loop(family: families.Family) -> Callable[[RobotModel, float], object]:
-    def loop(robot: RobotModel, duration: float) -> object:
-        return families.cpp_loop(robot, family, "euler", duration, amplitudes(robot))
+def _family_loop(
+    family: families.Family,
+) -> Callable[[RobotModel, float], Callable[[], object]]:
+    def prepare(robot: RobotModel, duration: float) -> Callable[[], object]:
+        basis = np.ascontiguousarray(ParameterSet.link_scales(robot).basis)
+        amplitude = amplitudes(robot)
+        return functools.partial(
+            families.cpp_loop, robot, family, "euler", duration, amplitude, basis
+        )
 
-    return loop
+    return prepare
 
 
 BATCH_FAMILIES: dict[str, BatchFamily] = {
@@ -442,7 +453,7 @@ def bench_family_batch(
             _timed(lambda: _serial(robot, family, settings.duration, "auto"))[0] / serial_steps
         )
         if family.cpp_loop is not None and kernel:
-            run = functools.partial(family.cpp_loop, robot, settings.duration)
+            run = family.cpp_loop(robot, settings.duration)
             sides["cpp"].append(_timed(run)[0] / serial_steps)
         for key, in_cpu in (("floor", False), ("cpu floor", True)):
             floor = law_floor_us(robot, name, settings.floor_count, cpu=in_cpu)
