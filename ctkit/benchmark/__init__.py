@@ -14,7 +14,12 @@ whether the compiled kernel is available and which engine mode runs take. Sectio
   reference: the distance to the limit), naming the path each run took
   (:mod:`ctkit.benchmark.closed_loop`); and the same on the generated chains against the number
   of joints, drawn as a PNG;
-* **memory** of a 60 s run of the Panda at 1 kHz, and the targets on the Panda.
+* **memory** of a 60 s run of the Panda at 1 kHz, and the targets on the Panda;
+* with ``--batch``, the lockstep batch against B (:mod:`ctkit.benchmark.lockstep`) and every
+  controller family's batch at B = 256 against that law's dynamics floor, with the before/after
+  table per family (:mod:`ctkit.benchmark.family_batch`);
+* with ``--gallery``, the gallery's examples under the engine recorder: the fraction of their runs
+  that take the compiled kernel, and why the others do not (:mod:`ctkit.benchmark.gallery`).
 
 The timing method (interleaved batches, medians, ratios within one run) is in
 :mod:`ctkit.benchmark.timing`. Compare ratios across machines, not times.
