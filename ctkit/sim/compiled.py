@@ -124,7 +124,7 @@ from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
 from ctkit.sensing.estimators import AlphaBetaTracker, BackwardDifference, LowPassDifference
 from ctkit.sensing.plan import BenchPlan
 from ctkit.sensing.readings import Channel, MeasuredJointTorqueSensor
-from ctkit.sim import compiled_contact, compiled_observers, compiled_task
+from ctkit.sim import compiled_contact, compiled_observers, compiled_task, engine_log
 from ctkit.sim import compiled_torque_loop as torque_loop
 from ctkit.sim.elastic import ElasticJoints
 from ctkit.sim.logs import Trace
@@ -661,6 +661,7 @@ def select(
     """
     mode = current_engine()
     if mode == "python":
+        engine_log.note(specs, engine_log.PYTHON_FORCED)
         return None
     reason = "a per-sample callback" if callback is not None else None
     if reason is None:
@@ -679,11 +680,13 @@ def select(
             raise InvalidParameterError(
                 "engine", mode, f"this run cannot use the compiled kernel: {reason}"
             )
+        engine_log.note(specs, reason)
         return None
     if len(specs) > 1:  # a batch's terms stack as the lockstep loop stacks them, or it is refused
         names = [spec.plant.name for spec in specs]
         batch = Batch(len(specs), specs[0].plant.nv, names, np.ones(len(specs), dtype=bool))
         stack_terms([spec.terms for spec in specs], batch)
+    engine_log.note(specs, None)
     return core
 
 
@@ -715,6 +718,7 @@ def plan(core: types.ModuleType, specs: list[RunSpec]) -> KernelRun | None:
                     "this run cannot use the compiled kernel: the controller's law is not "
                     "whole after prepare (its table of N̂ is not at the run's control instants)",
                 )
+            engine_log.fell_back(specs, "the controller's law is not whole after prepare")
             return None
         log = KernelLogs(spec, measured, torque, force)
         log.bind(scenario)
