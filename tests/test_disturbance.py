@@ -195,3 +195,21 @@ def test_a_table_of_other_joints_is_refused(lab: ctkit.RobotModel) -> None:
     assert "of 3 joints on a plant of 2" in str(compiled.unsupported_reason(spec))
     with compiled.engine("python"), pytest.raises(ShapeError, match="disturbance"):
         ctkit.simulate(lab, ComputedTorque(lab, 100, 20), sine(lab), 0.05, disturbance=load)
+
+
+@needs_kernel
+def test_the_table_adds_after_the_other_terms(lab: ctkit.RobotModel) -> None:
+    """Friction (viscous and Coulomb) and the joint stops, then the load: the terms' order."""
+    from ctkit.sim.friction import JointFriction
+
+    load = table(rows=30, end=0.2)
+    a, b = both(
+        lab,
+        load,
+        friction=JointFriction([0.2, 0.1], [0.3, 0.2]),
+        joint_limits="urdf",
+        integrator="rk4",
+    )
+    assert (a.engine, b.engine) == ("python", "compiled")
+    assert np.array_equal(a.disturbance, b.disturbance)
+    assert np.abs(a.q - b.q).max() <= RTOL * max(1.0, np.abs(a.q).max())
