@@ -126,7 +126,7 @@ enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFIN
   X(int, law, LAW_CT, "the controller's law (Law)")                                              \
   X(int, switching, SWITCH_SIGN, "phi(s) of sliding mode (Switching)")                          \
   X(Vec, width, Vec(), "the boundary layer eps per joint [rad/s] (sat, tanh)")                  \
-  X(double, inertia_scale, 1.0, "alpha_M of the estimate: M = alpha_M M(q) (CT-like laws too)")  \
+  X(double, inertia_scale, 1.0, "alpha_M of the estimate: M = alpha_M M(q)")                    \
   X(double, coriolis_scale, 1.0, "alpha_C: C = alpha_C C(q, v) (0: no Coriolis term)")          \
   X(double, gravity_scale, 1.0, "alpha_g: g = alpha_g g(q) (0: none)")                         \
   /* Slotine-Li (ctkit.controllers.adaptive.AdaptiveLaw): tau = Y P phi + Y pi_known + Kv r */  \
