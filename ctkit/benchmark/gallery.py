@@ -43,8 +43,15 @@ __all__ = [
     "record_example",
 ]
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
-"""The examples of the source tree (ctkit installed editable, or run from a clone)."""
+def _examples_folder() -> Path:
+    """The source tree's examples (ctkit installed editable), else those of the working directory
+    (an installed ctkit run from a clone: ``make test``, CI)."""
+    source = Path(__file__).resolve().parents[2] / "examples"
+    return source if (source / "_common.py").is_file() else Path.cwd() / "examples"
+
+
+EXAMPLES = _examples_folder()
+"""The gallery's examples: the source tree's, else ``./examples`` (``--examples`` sets another)."""
 TIMEOUT_S = 900.0
 """The longest one example may run [s]."""
 
