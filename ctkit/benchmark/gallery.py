@@ -43,9 +43,13 @@ __all__ = [
     "record_example",
 ]
 
+
 def _examples_folder() -> Path:
-    """The source tree's examples (ctkit installed editable), else those of the working directory
-    (an installed ctkit run from a clone: ``make test``, CI)."""
+    """The source tree's examples, else those of the working directory.
+
+    The source tree's when ctkit is installed editable; ``./examples`` when an installed ctkit
+    runs from a clone (``make test``, CI).
+    """
     source = Path(__file__).resolve().parents[2] / "examples"
     return source if (source / "_common.py").is_file() else Path.cwd() / "examples"
 
