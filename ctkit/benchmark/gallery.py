@@ -151,7 +151,7 @@ def _run_example(path: Path, quick: bool) -> ExampleRuns:
         try:
             done = subprocess.run(
                 command,
-                cwd=path.parent.parent,
+                cwd=scratch,  # (not the clone's root: its ctkit/ would shadow the installed one)
                 env=env,
                 stdout=subprocess.DEVNULL,
                 stderr=subprocess.PIPE,
