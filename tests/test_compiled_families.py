@@ -606,7 +606,7 @@ def test_the_benchmarks_cpp_loops_compute_the_law(
     with compiled.engine("python"):
         result = ctkit.simulate(
             panda,
-            families._controller(panda, family),
+            families.controller(panda, family),
             reference,
             0.1,
             dt=DT,

@@ -479,7 +479,7 @@ def test_the_cartesian_cpp_loop_computes_the_law(panda: ctkit.RobotModel, integr
     reference = families.simulate_reference(panda, "Cartesian CT", 0.1)
     with compiled.engine("python"):
         result = families._simulate(
-            panda, families._controller(panda, "Cartesian CT"), reference, integrator, 0.1, "python"
+            panda, families.controller(panda, "Cartesian CT"), reference, integrator, 0.1, "python"
         )
     q, v, tau = families.cpp_loop(panda, "Cartesian CT", integrator, 0.1, np.zeros(7))
     assert np.abs(result.q - q).max() <= 1e-12

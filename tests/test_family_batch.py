@@ -198,8 +198,9 @@ def test_the_tables_judge_the_target_at_b_256() -> None:
     assert "1.30x (not judged)" in family_batch.family_batch_table([missed], quick=True)
     assert "target" not in family_batch.family_batch_table([_measured(1.1, batch=64)])
     line = family_batch.before_after_table([met]).splitlines()[-1].split()
-    # Python 50 (12.50x the C++ loop's 4), simulate 5 (1.25x), the batch 1.10x its floor
-    expected = "CT 50.00 12.50 5.00 compiled 1.25 4.00 compiled 1.10 1.10"
+    # Python 50 (12.50x the C++ loop's 4), simulate 5 (1.25x), the batch 1.10x its floor and
+    # 1.65 µs per scenario-step over the C++ loop's 4 / 2 threads: 0.83x
+    expected = "CT 50.00 12.50 5.00 compiled 1.25 4.00 compiled 1.10 1.10 0.83 0.83"
     assert line == expected.split()
     assert met.as_dict()["python_over_cpp"] == 12.5
 

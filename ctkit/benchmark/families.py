@@ -58,6 +58,7 @@ __all__ = [
     "bench_families",
     "bench_family",
     "cartesian_reference",
+    "controller",
     "cpp_loop",
     "family_table",
     "simulate_reference",
@@ -88,7 +89,8 @@ def cartesian_reference(robot: RobotModel) -> CartesianCircle:
     )
 
 
-def _controller(robot: RobotModel, family: Family) -> Controller:
+def controller(robot: RobotModel, family: Family) -> Controller:
+    """The family's controller as this section times it (and its C++ loop computes it)."""
     if family == "Cartesian CT":
         posture = Posture(robot.home(), POSTURE_KP, POSTURE_KD)
         return CartesianComputedTorque(robot, TASK_KP, TASK_KD, task="pose", posture=posture)
@@ -250,9 +252,9 @@ def bench_family(
     """
     duration, amplitude = settings.duration, amplitudes(robot)
     reference = simulate_reference(robot, family, duration)
-    controller = _controller(robot, family)
+    law = controller(robot, family)
     basis = np.ascontiguousarray(ParameterSet.link_scales(robot).basis)
-    run = functools.partial(_simulate, robot, controller, reference, integrator, duration)
+    run = functools.partial(_simulate, robot, law, reference, integrator, duration)
     sides: list[Callable[[], object]] = [
         functools.partial(run, "python"),
         functools.partial(run, "auto"),

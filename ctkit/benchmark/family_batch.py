@@ -64,7 +64,6 @@ from ctkit.benchmark import families
 from ctkit.benchmark.closed_loop import DT, KD, KP, OMEGA, amplitudes, compiled_loop
 from ctkit.benchmark.report import QUICK_NOTE, kernel_info, kernel_line, machine_info
 from ctkit.controllers import (
-    CartesianComputedTorque,
     ComputedTorque,
     Controller,
     SlidingMode,
@@ -77,7 +76,8 @@ from ctkit.robots import load_robot
 from ctkit.sim import compiled
 from ctkit.sim.lockstep import simulate_batch
 from ctkit.sim.serial import simulate
-from ctkit.trajectory import CartesianCircle, CartesianReference, JointReference, Sinusoid
+from ctkit.taskspace import solve_ik
+from ctkit.trajectory import CartesianReference, JointReference, Sinusoid
 
 __all__ = [
     "BATCH_FAMILIES",
@@ -103,7 +103,6 @@ FLOOR_LIMIT = 1.2
 TARGET_BATCH, TARGET_THREADS = 256, 2
 CT = "CT"
 """Computed torque's name in :data:`BATCH_FAMILIES` (the CT-like row of the lockstep curve)."""
-CIRCLE_RADIUS, CIRCLE_PERIOD = 0.05, 2.0  # Cartesian CT: the hand's circle [m], its lap [s]
 
 Reference = JointReference | CartesianReference
 _T = TypeVar("_T")
@@ -138,17 +137,24 @@ def _joint_reference(robot: RobotModel) -> Reference:
     return Sinusoid(amplitudes(robot), OMEGA, offset=robot.home())
 
 
-def _hand_circle(robot: RobotModel) -> Reference:
-    """A circle of the end effector starting where it is at home, its orientation kept."""
-    hand = robot.frame_pose(robot.home())
-    return CartesianCircle(
-        hand.translation + np.array([0.0, CIRCLE_RADIUS, 0.0]),
-        CIRCLE_RADIUS,
-        CIRCLE_PERIOD,
-        rotation=hand.rotation,
-        start_angle=-np.pi / 2,
-        ramp=1.0,
-    )
+IK_HORIZON, IK_STEP = 1.0, 0.01  # the circle's IK reference: its span and grid [s]
+_IK_CACHE: dict[int, Reference] = {}
+
+
+def _hand_ik(robot: RobotModel) -> Reference:
+    """The circle as ``simulate`` is given it, solved once per robot: its IK reference.
+
+    The IK reference is the joint path that carries the Cartesian one. The task law follows the
+    Cartesian path itself; the joint path only starts the run and logs the hand's reference, so a
+    grid of 10 ms (not the 1 ms of control) keeps the untimed set-up to a tenth of a second.
+    """
+    cached = _IK_CACHE.get(id(robot))
+    if cached is None:
+        times = np.linspace(0.0, IK_HORIZON, round(IK_HORIZON / IK_STEP) + 1)
+        circle = families.cartesian_reference(robot)
+        cached = solve_ik(robot, circle, times, robot.home(), task="pose").reference
+        _IK_CACHE[id(robot)] = cached
+    return cached
 
 
 def _ct_loop(robot: RobotModel, duration: float) -> Callable[[], object]:
@@ -195,9 +201,10 @@ BATCH_FAMILIES: dict[str, BatchFamily] = {
         _family_loop("Slotine–Li"),
     ),
     "Cartesian CT": BatchFamily(
-        lambda robot: CartesianComputedTorque(robot, KP, KD, robot.ee_frame, "position"),
-        _hand_circle,
+        lambda robot: families.controller(robot, "Cartesian CT"),
+        _hand_ik,
         ("kinematics", "jacobian", "jacobian_dot", "rnea", "aba"),
+        _family_loop("Cartesian CT"),
     ),
 }
 """Every family the batch section runs, by name: computed torque, the families of
@@ -582,17 +589,24 @@ def family_batch_table(measured: Sequence[FamilyBatch], *, quick: bool = False) 
     return "\n".join(lines)
 
 
+def _over_loop(row: FamilyBatchRow, cpp_us: float | None) -> float | None:
+    """A batch row's µs per scenario-step over the C++ loop's per step and thread."""
+    return None if cpp_us is None else row.median_us / (cpp_us / row.threads)
+
+
 def before_after_table(measured: Sequence[FamilyBatch]) -> str:
     """The issue's before/after table, one line per family.
 
     Serial µs per step on the Python path and on the default path, each × the C++ loop, and the
-    batch's × floor (one shared plant, a plant per scenario).
+    batch's × floor (one shared plant, a plant per scenario) and × the C++ loop's step over the
+    threads (the law's whole arithmetic, not only its Pinocchio calls: Cartesian CT's SVD).
     """
     lines = [
         "Before/after per family (Panda, Euler, dt = 1 ms): serial µs per step and the batch's "
         "x floor",
         f"{'family':<13} {'Python':>9} {'×C++':>6} {'simulate':>9} {'engine':>8} {'×C++':>6} "
-        f"{'C++ loop':>9} {'batch engine':>12} {'x floor sh.':>11} {'x floor dis.':>12}",
+        f"{'C++ loop':>9} {'batch engine':>12} {'x floor sh.':>11} {'x floor dis.':>12} "
+        f"{'x C++/T sh.':>11} {'x C++/T dis.':>12}",
     ]
     for r in measured:
         shared, distinct = r.rows[0], r.rows[1]
@@ -603,7 +617,9 @@ def before_after_table(measured: Sequence[FamilyBatch]) -> str:
             f"{r.simulate_us:>9.2f} {r.engine:>8} {_optional(after, '.2f'):>6} "
             f"{_optional(r.cpp_us, '.2f'):>9} {shared.engine:>12} "
             f"{_optional(shared.floor_ratio, '.2f'):>11} "
-            f"{_optional(distinct.floor_ratio, '.2f'):>12}"
+            f"{_optional(distinct.floor_ratio, '.2f'):>12} "
+            f"{_optional(_over_loop(shared, r.cpp_us), '.2f'):>11} "
+            f"{_optional(_over_loop(distinct, r.cpp_us), '.2f'):>12}"
         )
     return "\n".join(lines)
 

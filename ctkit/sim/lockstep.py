@@ -83,6 +83,7 @@ from ctkit.sim.spec import (
 )
 from ctkit.sim.steppers import StateBoundError, Stepper, make_stepper
 from ctkit.sim.terms import Batch, stack_terms
+from ctkit.taskspace.ik import IKReference
 from ctkit.trajectory import CartesianReference, JointReference, JointSample
 
 if TYPE_CHECKING:
@@ -399,7 +400,9 @@ def _shared_samples(
         counts[id(reference)] = counts.get(id(reference), 0) + 1
     wrapped: dict[int, JointReference] = {}
     for reference in references:
+        # (an IK reference stays itself: it carries the Cartesian path a task law follows)
         shared = counts[id(reference)] > 1 and isinstance(reference, JointReference)
+        shared = shared and not isinstance(reference, IKReference)
         if shared and id(reference) not in wrapped and isinstance(reference, JointReference):
             wrapped[id(reference)] = _SampledOnce(reference)
     return [wrapped.get(id(reference), reference) for reference in references]
