@@ -222,6 +222,27 @@ def test_serial_equals_batch_equals_kernel(panda: ctkit.RobotModel) -> None:
 
 
 @needs_kernel
+@pytest.mark.parametrize("mode", ["python", "compiled"])
+def test_a_batch_shares_one_ik_reference(panda: ctkit.RobotModel, mode: str) -> None:
+    """Scenarios sharing one IK reference (solved once, as a study does) keep it an IK reference:
+    the task laws follow the Cartesian path it carries, on both batch paths, as simulate does."""
+    times = np.linspace(0.0, 0.1, 11)  # (a coarse grid, interpolated)
+    reference = solve_ik(panda, circle(panda), times, panda.home(), task="pose").reference
+    makes = [
+        lambda: CartesianComputedTorque(panda, 400.0, 40.0, task="pose"),
+        lambda: CartesianComputedTorque(panda, 300.0, 35.0, task="pose"),
+    ]
+    with compiled.engine(mode):  # type: ignore[arg-type]
+        batch = ctkit.simulate_batch(panda, [make() for make in makes], reference, 0.1, threads=2)
+        for make, result in zip(makes, batch, strict=True):
+            assert result.engine == mode
+            serial = ctkit.simulate(panda, make(), reference, 0.1)
+            assert np.abs(serial.q - result.q).max() <= RTOL
+            error = serial.signals["task_error"]
+            assert np.allclose(error, result.signals["task_error"], rtol=0.0, atol=1e-12)
+
+
+@needs_kernel
 def test_divergence_gives_the_same_error_and_partial_result(lab: ctkit.RobotModel) -> None:
     """A law that cannot hold the arm: both paths stop at the same sample, with the same run."""
     a, b = both(
