@@ -624,6 +624,91 @@ def test_every_option_of_the_torque_loop_shows_in_its_law(lab: ctkit.RobotModel)
     assert np.allclose(shaped.gain, 0.25 / 0.05 - 1.0)
 
 
+# ------------------------------------------------------- the voltage drive (kernel-drive)
+# DriveLaw (VoltageDrive.law): a stage after the inner law's torque request. Every field reaches
+# the kernel (ctkit.sim.compiled_drive through fill_scenario) or is stopped by the gate
+# (voltage_drive_reason); every option of VoltageDrive shows in the law.
+DRIVE_NOT_READ_BY_THE_KERNEL = {
+    "nv": "the plant's nv (build_spec requires the controller's to equal it)",
+    "signals": "the gate: 'the voltage drive logs other signals'",
+}
+DRIVE_OPTIONS: dict[str, dict[str, Any]] = {
+    "controller": {"controller": "slow CT"},
+    "motor": {"motor": "other motor"},
+}
+
+
+def _dc_motor(resistance: float = 1.0) -> Any:
+    from ctkit.actuators import DCMotor
+
+    return DCMotor(resistance, 0.0, 0.1, 0.1, motor_inertia=1e-4, gear_ratio=50.0, order="reduced")
+
+
+def test_every_field_of_the_drive_law_reaches_the_kernel_or_is_stopped(
+    lab: ctkit.RobotModel,
+) -> None:
+    from ctkit.controllers import VoltageDrive
+    from ctkit.controllers.voltage_drive import DriveLaw
+
+    controller = VoltageDrive(ComputedTorque(lab, 100, 20), _dc_motor())
+    spec = spec_of(lab, controller, actuator=_dc_motor())  # type: ignore[arg-type]
+    law = controller.law()
+    base = recorded(spec, law)  # type: ignore[arg-type]
+    other = {
+        "nv": 3,
+        "inner": ComputedTorque(lab, 50, 10).law(),
+        "volt_per_torque": law.volt_per_torque + 1.0,
+        "back_emf": law.back_emf + 1.0,
+        "signals": (),
+    }
+    assert set(other) == {f.name for f in dataclasses.fields(DriveLaw)}, (
+        "a new field of DriveLaw: give it another value here; the kernel's filler must read it, "
+        "or the gate must stop it (then list it in DRIVE_NOT_READ_BY_THE_KERNEL)"
+    )
+    unread = set()
+    for name, value in other.items():
+        changed = recorded(spec, dataclasses.replace(law, **{name: value}))  # type: ignore[arg-type]
+        if changed.keys() == base.keys() and all(same(changed[k], base[k]) for k in base):
+            unread.add(name)
+    assert unread == set(DRIVE_NOT_READ_BY_THE_KERNEL)
+    controller.signal_names = ("other",)
+    assert "logs other signals" in str(compiled.law_reason(controller))
+
+
+def test_every_option_of_the_voltage_drive_shows_in_its_law(lab: ctkit.RobotModel) -> None:
+    from ctkit.controllers import VoltageDrive
+    from ctkit.controllers.voltage_drive import DriveLaw
+
+    def value(given: str) -> Any:
+        return ComputedTorque(lab, 50, 10) if given == "slow CT" else _dc_motor(2.0)
+
+    def drive(**change: Any) -> DriveLaw:
+        keywords = {
+            "controller": ComputedTorque(lab, 100, 20),
+            "motor": _dc_motor(),
+            **{k: value(v) for k, v in change.items()},
+        }
+        return VoltageDrive(**keywords).law()
+
+    parameters = set(inspect.signature(VoltageDrive.__init__).parameters) - {"self"}
+    assert parameters == set(DRIVE_OPTIONS), (
+        "a new VoltageDrive option: make it part of its law() and give it a case here"
+    )
+    for name, change in DRIVE_OPTIONS.items():
+        a, b = drive(), drive(**change)
+        changed = [
+            f.name
+            for f in dataclasses.fields(DriveLaw)
+            if f.name != "inner" and not same(getattr(a, f.name), getattr(b, f.name))
+        ]
+        changed += [
+            f.name
+            for f in dataclasses.fields(a.inner)  # type: ignore[arg-type]
+            if not same(getattr(a.inner, f.name), getattr(b.inner, f.name))
+        ]
+        assert changed, f"VoltageDrive's {name} does not show in the law"
+
+
 # ------------------------------------------- the contact and the force laws (kernel-contact)
 
 # every parameter of DirectForceControl, and the field of DirectForceLaw that carries it

@@ -65,6 +65,11 @@ The kernel implements
   (:mod:`ctkit.sim.compiled_torque_loop`), the joint torque sensors' reading τ_s and θ̇ of the
   elastic joints at each sample (with their bias and noise), the signals ``desired_torque``,
   ``torque_error`` and ``motor_reference``;
+* the voltage drive (:class:`~ctkit.controllers.VoltageDrive`, as its exact class) around any
+  joint-space law above: its law :class:`~ctkit.controllers.voltage_drive.DriveLaw`, a stage
+  after the inner law's clipped torque request, V = R τ_cmd/(N K_m) + K_b N ṽ, the inner law
+  advanced on the torque the applied voltage stands for (:mod:`ctkit.sim.compiled_drive`), the
+  signal ``torque_request``;
 * the contact plane (:class:`~ctkit.taskspace.contact.ContactPlane`, the plant term
   :class:`~ctkit.sim.terms.ContactForce`: normal force, regularised Coulomb friction, the point's
   offset), J_pᵀ F at every plant stage, its logs ``contact_force`` and ``penetration`` and the
@@ -86,6 +91,7 @@ correction, an observer of the user's own class, a disturbance function (named b
 :func:`unsupported_reason`, with the table that takes its place when it depends on time only;
 with or without a contact), a series elastic actuator with rotor inertia on a rigid joint, a
 torque loop around a controller the kernel does not compute (or inside another torque loop), a
+voltage drive around a torque loop, another drive or a task-space law (or inside a torque loop), a
 plant term of the user's own (or a subclass of ctkit's), a velocity estimator of the user's own
 class, the adaptive integrator, a per-sample callback. A batch uses the kernel when all its
 scenarios can.
@@ -120,11 +126,18 @@ from ctkit.controllers.impedance import JointImpedance
 from ctkit.controllers.sliding_mode import SlidingLaw, SlidingMode, sliding_law_reason
 from ctkit.controllers.task_feedback import PostureTaskController, TaskLaw, task_law_reason
 from ctkit.controllers.torque_loop import JointTorqueLoop, TorqueLoopLaw, torque_loop_reason
+from ctkit.controllers.voltage_drive import DriveLaw, VoltageDrive, voltage_drive_reason
 from ctkit.exceptions import InvalidParameterError, KernelUnavailableWarning
 from ctkit.sensing.estimators import AlphaBetaTracker, BackwardDifference, LowPassDifference
 from ctkit.sensing.plan import BenchPlan
 from ctkit.sensing.readings import Channel, MeasuredJointTorqueSensor
-from ctkit.sim import compiled_contact, compiled_observers, compiled_task, engine_log
+from ctkit.sim import (
+    compiled_contact,
+    compiled_drive,
+    compiled_observers,
+    compiled_task,
+    engine_log,
+)
 from ctkit.sim import compiled_torque_loop as torque_loop
 from ctkit.sim.elastic import ElasticJoints
 from ctkit.sim.logs import Trace
@@ -174,7 +187,7 @@ KERNEL = ct.LawPath(
 )
 """What the kernel computes of the CT-like law (the gate
 :func:`~ctkit.controllers.computed_torque.plain_law_reason` holds controllers against it)."""
-_INTERFACE = 5
+_INTERFACE = 6
 """The kernel INTERFACE (its Scenario fields) this module fills; another build is not used."""
 
 
@@ -312,14 +325,14 @@ def kernel_status() -> KernelStatus:
 InnerLaw = ct.CTLaw | SlidingLaw | AdaptiveLaw | compiled_contact.ForceLaw | TaskLaw
 """A law the kernel computes τ_d of: the CT-like family's, sliding mode's, Slotine–Li's, a force
 law's (:mod:`ctkit.sim.compiled_contact`) or a task law's (:mod:`ctkit.sim.compiled_task`)."""
-KernelLaw = InnerLaw | TorqueLoopLaw
-"""A law the kernel computes: an inner law, or a joint torque loop around one (not a task law's:
-:func:`law_reason`)."""
+KernelLaw = InnerLaw | TorqueLoopLaw | DriveLaw
+"""A law the kernel computes: an inner law, or a joint torque loop or a voltage drive around one
+(not a task law's: :func:`law_reason`)."""
 
 
 def inner_law(law: KernelLaw) -> InnerLaw:
-    """The law whose τ_d the kernel computes (a torque loop's wrapped law, else ``law``)."""
-    inner = law.inner if isinstance(law, TorqueLoopLaw) else law
+    """The law whose τ_d the kernel computes (a stage's wrapped law, else ``law``)."""
+    inner = law.inner if isinstance(law, TorqueLoopLaw | DriveLaw) else law
     if not isinstance(
         inner, ct.CTLaw | SlidingLaw | AdaptiveLaw | compiled_contact.ForceLaw | TaskLaw
     ):  # (the gates refuse others)
@@ -330,7 +343,9 @@ def inner_law(law: KernelLaw) -> InnerLaw:
 def law_reason(controller: object) -> str | None:
     """Why the kernel does not compute ``controller``'s law (``None``: it does), by its family."""
     if isinstance(controller, JointTorqueLoop):  # (a stage after the wrapped law's τ_d)
-        return torque_loop_reason(controller, KERNEL.name, law_reason)
+        return torque_loop_reason(controller, KERNEL.name, _loop_inner_reason)
+    if isinstance(controller, VoltageDrive):  # (a stage after the inner law's τ_cmd)
+        return voltage_drive_reason(controller, KERNEL.name, _drive_inner_reason)
     if isinstance(controller, SlidingMode):
         return sliding_law_reason(controller, KERNEL.name)
     if isinstance(controller, SlotineLiAdaptive):
@@ -342,12 +357,26 @@ def law_reason(controller: object) -> str | None:
     return ct.plain_law_reason(controller, KERNEL)
 
 
+def _loop_inner_reason(controller: object) -> str | None:
+    """:func:`law_reason` of a torque loop's wrapped controller: not a voltage drive."""
+    if isinstance(controller, VoltageDrive):
+        return "a voltage drive inside a joint torque loop (nested stages run in Python)"
+    return law_reason(controller)
+
+
+def _drive_inner_reason(controller: object) -> str | None:
+    """:func:`law_reason` of a voltage drive's inner controller: a joint-space law."""
+    if isinstance(controller, PostureTaskController):
+        return "a task-space law inside a voltage drive (it runs in Python)"
+    return law_reason(controller)
+
+
 def unsupported_reason(spec: RunSpec) -> str | None:
     """Why the kernel cannot run ``spec`` (``None``: it can), for one scenario."""
     reason = law_reason(spec.controller)
     if reason is not None:
         return reason
-    controller = torque_loop.inner_controller(spec.controller)
+    controller = compiled_drive.inner_controller(spec.controller)
     if not isinstance(
         controller,
         ct.CTLike | SlidingMode | SlotineLiAdaptive | _FORCE_CONTROLLERS | PostureTaskController,
@@ -421,7 +450,7 @@ class KernelLogs:
         # the kernel's two signal logs: ε and q̈_calc of a CT-like law, s of sliding mode and r
         # of Slotine–Li (which leave the first, their zero integrator, to a log of their own),
         # and Slotine–Li's φ̂ (steps, p)
-        controller = torque_loop.inner_controller(spec.controller)
+        controller = compiled_drive.inner_controller(spec.controller)
         self.signals: dict[str, FloatArray] = {}
         self.phi_hat: FloatArray | None = None
         self.task_log = compiled_task.task_log(spec)  # (a task law's signals, its own log)
@@ -457,6 +486,7 @@ class KernelLogs:
         if self.elastic is not None:
             self.motors = np.zeros((steps, nv)), np.zeros((steps, nv))
         self.torque_loop = torque_loop.TorqueLoopLogs.of(spec)  # τ_d, τ_s, K (θ̇ − ṽ)
+        self.drive = compiled_drive.DriveLogs.of(spec)  # τ_cmd under a voltage drive
         self.constant = constant  # the contact's logs: F, δ, J_pᵀ F (and τ_D from them)
         self.contact = compiled_contact.ContactLogs.of(spec, force)
 
@@ -482,6 +512,8 @@ class KernelLogs:
             scenario.set_elastic_logs(*self.motors)
         if self.torque_loop is not None:
             self.torque_loop.bind(scenario)
+        if self.drive is not None:
+            self.drive.bind(scenario)
         if self.contact is not None:
             self.contact.bind(scenario)
         if self.force_logs is not None:
@@ -528,6 +560,7 @@ class KernelLogs:
             | self._task_signals(count)
             | self.measured_signals(count)
             | ({} if self.torque_loop is None else self.torque_loop.signals(count))
+            | ({} if self.drive is None else self.drive.signals(count))
             | contact,
             states={name: log[:count] for name, log in self.states.items()}
             | self._elastic_states(count),
@@ -588,6 +621,11 @@ class KernelRun:
         if logs.torque_loop is not None:  # the torque loop's terms, then the law inside it
             logs.torque_loop.finish(controller, count)
             controller = torque_loop.inner_controller(controller)
+        if logs.drive is not None:  # the drive's request and emf, then the law inside it
+            logs.drive.finish(
+                controller, count, logs.v if logs.measured is None else logs.measured[1]
+            )
+            controller = compiled_drive.inner_controller(controller)
         if logs.force_logs is not None:  # a force law: ξ where the loop stands, the rest at k
             compiled_contact.finish_force_law(
                 controller, self.scenarios[index], logs.force_logs, logs.tau_cmd[:count]
@@ -782,6 +820,7 @@ def scenario_fields(spec: RunSpec, law: KernelLaw, measured: bool = False) -> _c
         **compiled_contact.contact_fields(spec),
         **compiled_contact.force_law_fields(inner),
         **torque_loop.torque_loop_fields(spec, law, torque_reading(spec) is not None),
+        **compiled_drive.drive_fields(law),
     }
 
 
@@ -1221,10 +1260,12 @@ def _scenario(spec: RunSpec, measured: bool) -> _core.Scenario | None:
     from ctkit_kernel import _core  # (the module ``select`` returned, typed by its stub)
 
     controller = spec.controller
-    if isinstance(controller, JointTorqueLoop):  # (whole when its law and the inner one are)
+    if isinstance(controller, JointTorqueLoop | VoltageDrive):  # (whole when it and the inner are)
         loop = controller.law()
         inner = inner_law(loop)
-        if loop.pending or (loop.times is not None and not np.array_equal(loop.times, spec.t)):
+        if isinstance(loop, TorqueLoopLaw) and (
+            loop.pending or (loop.times is not None and not np.array_equal(loop.times, spec.t))
+        ):
             return None
         if isinstance(inner, ct.CTLaw) and not _whole(inner, spec):
             return None

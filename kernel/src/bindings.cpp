@@ -250,6 +250,15 @@ void validate(const PyScenario &s) {
     fail("the motors' logs are set but has_elastic is false");
   }
   if (const std::string problem = observer_problem(s); !problem.empty()) fail(problem);
+  // kernel-drive: the drive's parameters and its log; no other stage around the law
+  if (s.has_drive) {
+    for (const Vec *x : {&s.drive_volt_per_torque, &s.drive_back_emf})
+      size("a voltage drive's parameter", x->size(), s.nv);
+    if (s.drive_request == nullptr) fail("has_drive needs the torque request's log (set_drive_log)");
+    if (s.has_torque_loop) fail("has_drive and has_torque_loop: one stage after the law");
+  } else if (s.drive_request != nullptr) {
+    fail("the torque request's log is set but has_drive is false");
+  }
   // kernel-torque-loop: the loop's gains, its feedforward table and logs, the sensor's B_m
   if (s.has_torque_loop) {
     size("torque_sensor_damping", s.torque_sensor_damping.size(), s.nv);
@@ -352,7 +361,7 @@ NB_MODULE(_core, m) {
   m.attr("PINOCCHIO_VERSION") = CTKIT_PINOCCHIO_VERSION;
   // the Scenario fields ctkit.sim.compiled sets: raised when one is added (2: Coulomb friction,
   // 3: sensing and delay)
-  m.attr("INTERFACE") = 5;
+  m.attr("INTERFACE") = 6;
   m.attr("RUNNING") = static_cast<int>(RUNNING);
   m.attr("COMPLETED") = static_cast<int>(COMPLETED);
   m.attr("DIVERGED") = static_cast<int>(DIVERGED);
@@ -533,6 +542,18 @@ NB_MODULE(_core, m) {
           nb::arg("desired").none(), nb::arg("measured").none(), nb::arg("rate").none(),
           "Where to log the torque loop's tau_d, tau_s as read and K (w - v~), (steps, nv) "
           "each, or None.")
+      .def(
+          "set_drive_log",
+          [](PyScenario &s, nb::handle request) {
+            s.bound.erase("torque request");
+            s.drive_request =
+                request.is_none()
+                    ? nullptr
+                    : output(s, "torque request", exact<Output>("torque request", request),
+                             request, s.nv);
+          },
+          nb::arg("request").none(),
+          "Where to log the voltage drive's torque request tau_cmd (steps, nv) [N m], or None.")
       .def(
           "set_reference",
           [](PyScenario &s, nb::handle q, nb::handle v, nb::handle a) {

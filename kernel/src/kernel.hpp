@@ -241,6 +241,11 @@ enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFIN
   /* ---- */                                                                                       \
   /* the benchmark (branch kernel-bench) */                                                        \
   /* ---- */                                                                                       \
+  /* the voltage drive (branch kernel-drive) */                                                    \
+  X(bool, has_drive, false, "V = a tau_cmd + b v~ after the controller's clip (VoltageDrive)")    \
+  X(Vec, drive_volt_per_torque, Vec(), "a = R/(N K_m) per v coordinate [V/(N m)]")                \
+  X(Vec, drive_back_emf, Vec(), "b = K_b N per v coordinate [V s/rad]")                           \
+  /* ---- */                                                                                       \
   /* the end of the fields */
 
 struct LoopState;  // the state a run carries between calls (loop.cpp)
@@ -293,6 +298,9 @@ struct Scenario {
   // the loop's logs τ_d, τ_s as read and K (θ̇ − q̇), (steps, nv) each (set_torque_loop_logs)
   const double *torque_feedforward = nullptr;
   double *torque_desired = nullptr, *torque_read = nullptr, *torque_rate = nullptr;
+
+  // kernel-drive: the voltage drive's log of the torque request τ_cmd (steps, nv) (set_drive_log)
+  double *drive_request = nullptr;
 
   // the reference, (steps, nq) and (steps, nv) twice (set_reference)
   const double *q_ref = nullptr, *v_ref = nullptr, *a_ref = nullptr;

@@ -42,6 +42,7 @@
 #include "kernel.hpp"
 #include "observers.hpp"
 #include "torque_loop.hpp"
+#include "drive.hpp"
 #include "task.hpp"
 
 namespace ctkit_kernel {
@@ -159,6 +160,9 @@ struct LoopState {
   // kernel-torque-loop: its state (declared here, set up at the end of the constructor)
   TorqueLoopState torque_loop;  // the joint torque sensors' reading and the loop's terms
   // ----
+  // kernel-drive: its state (declared here, set up at the end of the constructor)
+  DriveState drive;  // the voltage drive's back-EMF and issued voltage (drive.cpp)
+  // ----
   int k = 0;
   explicit LoopState(const Scenario &s) : plant(*s.plant) {
     if (s.has_gravcomp) gravcomp = std::make_unique<Dynamics>(*s.gravcomp);
@@ -223,6 +227,9 @@ struct LoopState {
     // ----
     // kernel-torque-loop: its set-up
     if (s.has_torque_loop || s.has_torque_reading) torque_loop_setup(s, torque_loop);
+    // ----
+    // kernel-drive: its set-up
+    if (s.has_drive) drive_setup(s, drive);
     // ----
   }
 };
@@ -815,6 +822,7 @@ void loop(Scenario &s, int until) {
     else
       st.tau_cmd = st.tau;
     if (s.has_torque_loop) torque_loop_command(s, st.torque_loop, k, *st.cv, st.tau_cmd);
+    if (s.has_drive) drive_command(s, st.drive, k, *st.cv, st.tau_cmd);  // V (drive.cpp)
     if (s.has_limit)
       clip(st.tau_cmd, s.limit, st.u);
     else
@@ -840,6 +848,7 @@ void loop(Scenario &s, int until) {
       return;
     }
     if (s.has_torque_loop) torque_loop_enter(s, st.torque_loop, k, st.u);  // u: the τ_d it is
+    if (s.has_drive) drive_enter(s, st.drive, st.u);  // u: the torque the voltage stands for
     if (s.law == LAW_ADAPTIVE) {
       adapt(s, st);
     } else if (is_force_law(s.law)) {
@@ -850,6 +859,7 @@ void loop(Scenario &s, int until) {
       if (st.observer) observer_advance(s, *st.observer, st.u);  // (the issued command u_k)
     }
     if (st.task) task_advance(s, *st.task);
+    if (s.has_drive) drive_leave(st.drive, st.u);
     if (s.has_torque_loop) torque_loop_leave(st.torque_loop, st.u);
     const Vec &u = delayed(s, st, true);
     if (s.has_torque_reading || s.has_torque_loop) st.input = u;

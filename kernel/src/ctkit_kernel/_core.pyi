@@ -179,6 +179,11 @@ class ScenarioFields(TypedDict):
     # ----
     # benchmark (branch kernel-bench)
     # ----
+    # voltage drive (branch kernel-drive)
+    has_drive: bool
+    drive_volt_per_torque: NDArray[np.float64]
+    drive_back_emf: NDArray[np.float64]
+    # ----
 
 class Scenario:
     """One scenario; its plain fields (:class:`ScenarioFields`) are read-write attributes."""
@@ -228,6 +233,7 @@ class Scenario:
         measured: NDArray[np.float64] | None,
         rate: NDArray[np.float64] | None,
     ) -> None: ...
+    def set_drive_log(self, request: NDArray[np.float64] | None) -> None: ...
     def set_reference(
         self, q_ref: NDArray[np.float64], v_ref: NDArray[np.float64], a_ref: NDArray[np.float64]
     ) -> None: ...
