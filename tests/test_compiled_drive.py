@@ -100,14 +100,17 @@ def assert_close(a: ctkit.SimulationResult, b: ctkit.SimulationResult, rtol: flo
 
 
 def assert_drive(result: ctkit.SimulationResult, drive: DCMotor, v_read: Any = None) -> None:
-    """The logged voltage is V = R τ_cmd/(N K_m) + K_b N ṽ of the logged torque request."""
+    """The commanded voltage is V = R τ_cmd/(N K_m) + K_b N ṽ of the logged torque request.
+
+    (A voltage-driven run's ``tau_cmd`` is the joint torque; its command is ``motor_voltage_cmd``.)
+    """
     params = drive.joint_actuation(result.v.shape[1])
     v = result.v if v_read is None else v_read
     expected = (
         params.resistance / params.torque_per_amp * result.signals["torque_request"]
         + params.back_emf * v
     )
-    assert np.array_equal(result.tau_cmd, expected)
+    assert np.array_equal(result.signals["motor_voltage_cmd"], expected)
 
 
 # ---------------------------------------------------------------------- the Python loop's runs
@@ -169,8 +172,9 @@ def test_any_joint_law_runs_inside_the_drive_and_sees_the_saturation(
     assert b.engine == "compiled"
     assert_close(a, b)
     assert_drive(b, drive)
-    assert np.any(np.abs(b.tau_cmd) > 3.0)  # (it saturated)
-    assert np.any(np.abs(b.tau) < np.abs(b.tau_cmd))
+    asked, applied = b.signals["motor_voltage_cmd"], b.signals["motor_voltage"]
+    assert np.any(np.abs(asked) > 3.0)  # (it saturated)
+    assert np.abs(applied).max() <= 3.0
 
 
 def test_with_sensing_and_delay(panda: ctkit.RobotModel) -> None:
@@ -327,6 +331,8 @@ def test_the_gate_names_what_stays_in_python(
         warnings.simplefilter("ignore")
         controller = make(lab)
     assert why in str(compiled.law_reason(controller))
+    if "torque loop" in why:  # (a run needs an SEA for the loop and a DC motor for the drive)
+        return
     with compiled.engine("compiled"), pytest.raises(Exception, match=why):
         ctkit.simulate(lab, make(lab), sine(lab), 0.02, actuator=motor())
 

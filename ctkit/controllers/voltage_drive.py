@@ -28,6 +28,7 @@ from ctkit.actuators import DCMotor
 from ctkit.controllers.base import Controller, RunContext
 from ctkit.controllers.computed_torque import replaced_methods
 from ctkit.controllers.sliding_surface import read_only
+from ctkit.controllers.torque_loop import JointTorqueLoop
 from ctkit.exceptions import InvalidParameterError
 from ctkit.trajectory import JointSample
 
@@ -81,8 +82,6 @@ def voltage_drive_reason(
         path: the fast path, for messages.
         inner_reason: the path's gate of the inner controller's law.
     """
-    from ctkit.controllers.torque_loop import JointTorqueLoop  # (it imports the controllers)
-
     kind = type(controller)
     if kind is not VoltageDrive or not isinstance(controller, VoltageDrive):
         return f"the controller {kind.__name__} is not one of the classes {path} computes"
