@@ -2,9 +2,12 @@
 
 ``VoltageDrive`` is a stage after any joint-space law the kernel computes: V = a ⊙ τ_cmd + b ⊙ ṽ
 after the inner law's own clip, the inner law advanced on (V_applied − b ⊙ ṽ) / a. The stage is
-the same scalar arithmetic on both paths, and the plant (reduced DC motor: an input gain; full:
-the currents as state) is the kernel's as before, so the paths agree to the round-off of the
-plant's and the laws' matrix products (Eigen vs numpy/BLAS; RTOL as test_compiled_torque_loop's).
+the same scalar arithmetic on both paths and the plant (reduced DC motor: an input gain; full:
+the currents as state) is the kernel's as before, so the paths agree bit for bit where the inner
+law does (measured: the CT-like laws on the lab arm, the Panda and the Kinova, Euler and RK4,
+reduced and full motors, with sensing and delay) and to its round-off elsewhere (measured at
+most 4.4e-15 relative: the momentum observer; 2e-16 sliding mode and Slotine–Li; 6e-16 the
+batch), within the house bound RTOL = 1e-12.
 """
 
 from __future__ import annotations
@@ -40,8 +43,8 @@ needs_kernel = pytest.mark.skipif(
 )
 pytestmark = needs_kernel
 
-RTOL = 1e-11
-"""Round-off of the matrix products, amplified by the drive's gain R/(N K_m) (see the docstring)."""
+RTOL = 1e-12
+"""The house bound of the paths' round-off (the measured differences: the module's docstring)."""
 LOGS = ("q", "v", "tau", "tau_cmd", "error")
 
 
