@@ -38,7 +38,7 @@ find_library(BOOST_PYTHON_LIBRARY
 
 nanobind_add_module(_core NB_STATIC NOMINSIZE
   src/bindings.cpp src/loop.cpp src/reference.cpp src/model_handle.cpp src/observers.cpp
-  src/torque_loop.cpp src/contact.cpp src/force_law.cpp src/task.cpp)
+  src/torque_loop.cpp src/contact.cpp src/force_law.cpp src/task.cpp src/hold.cpp)
 target_link_libraries(_core PRIVATE pinocchio::pinocchio_default "${BOOST_PYTHON_LIBRARY}")
 # Eigen's alignment as the wheel's (16 bytes, its SSE2/NEON build): fixed-size members of
 # pinocchio::Model and Data must lie where libpinocchio_default expects them, even if CXXFLAGS

@@ -484,22 +484,17 @@ def test_what_of_slotine_li_stays_in_python_is_named(lab: ctkit.RobotModel) -> N
 
     assert adaptive_law_reason(adaptive(lab)) is None
     assert "Mine is not one of the classes" in str(adaptive_law_reason(Mine(lab, 5.0, 3.0, 1.0)))
-    held = adaptive(lab, hold_correction=True)
+    held = adaptive(lab, hold_correction=True)  # (the kernel computes it: branch kernel-hold)
     spec = build_spec(lab, held, sine(lab), 0.05, RunOptions())
-    assert "hold correction" in str(compiled.unsupported_reason(spec))
+    assert compiled.unsupported_reason(spec) is None
     replaced = adaptive(lab)
     replaced.advance = lambda dt, tau: None  # type: ignore[method-assign]
     assert "was replaced" in str(adaptive_law_reason(replaced))
-    with compiled.engine("auto"):
-        assert ctkit.simulate(lab, adaptive(lab, hold_correction=True), sine(lab), 0.05).engine == (
-            "python"
-        )
 
 
 ADAPTIVE_NOT_READ_BY_THE_KERNEL = {
     "nv": "the plant's nv (build_spec requires the controller's to equal it)",
     "signals": "the gate: 'the controller logs other signals'",
-    "hold_correction": "the gate: 'Slotine–Li's zero-order hold correction'",
 }
 # every parameter of SlotineLiAdaptive, and the field(s) of AdaptiveLaw that carry it
 ADAPTIVE_PARAMETERS = {
@@ -542,6 +537,7 @@ def test_every_field_of_the_adaptive_law_reaches_the_kernel_or_is_stopped(
         "known": payload.known,
         "phi0": np.array([0.5, 0.7]),
         "masses": (0,),
+        "hold_correction": True,
     }
     for field in dataclasses.fields(AdaptiveLaw):
         if field.name in ADAPTIVE_NOT_READ_BY_THE_KERNEL:

@@ -79,7 +79,7 @@ class AdaptiveLaw:
     """A Slotine–Li controller's whole law, as data: what the compiled kernel computes it from.
 
     τ = (Y P) φ̂ + K_v r + Y π_known,  φ̂_{k+1} = φ̂_k + dt Γ (Y P)ᵀ r_k (masses max(·, 0) when
-    projecting),  Y = Y(q, q̇, q̇_r, q̈_r + k r)
+    projecting; r_k − r_hold,k with the hold correction),  Y = Y(q, q̇, q̇_r, q̈_r + k r)
     (``ctkit.identification.regressor.slotine_li_regressor``), r = ė + Λe. Produced by
     :meth:`SlotineLiAdaptive.law`; read by the compiled kernel's scenario builder
     (:mod:`ctkit.sim.compiled`); :func:`adaptive_law_reason`
@@ -97,7 +97,8 @@ class AdaptiveLaw:
         known: π_known ``(10 n,)``, or ``None`` when it is zero.
         phi0: φ̂(0) ``(p,)``.
         masses: the indices of φ's masses projected onto m >= 0, or ``None`` (no projection).
-        hold_correction: the adaptation removes the zero-order hold's part of r.
+        hold_correction: the adaptation removes the zero-order hold's part of r (r_hold from the
+            issued command and M̂ = M(q; π̂), the module's recursion).
         signals: the signals the controller logs.
     """
 
@@ -290,19 +291,41 @@ class SlotineLiAdaptive(Controller):
             signals=tuple(self.signal_names),
         )
 
-    def load_state(self, phi_hat: FloatArray, r: FloatArray) -> None:
-        """Stand where another loop left the law: φ̂ where it stands, r at its last sample."""
+    def load_state(
+        self,
+        phi_hat: FloatArray,
+        r: FloatArray,
+        r_hold: FloatArray | None = None,
+        tau_held: FloatArray | None = None,
+        dt: float = 0.0,
+    ) -> None:
+        """Stand where another loop left the law: φ̂ where it stands, r at its last sample.
+
+        Args:
+            phi_hat: φ̂ ``(p,)``.
+            r: r at the last sample [rad/s].
+            r_hold: the hold correction's r_hold at the last sample [rad/s] (``None``: as it
+                is), so that the law adapts on r − r_hold next.
+            tau_held: the torque the last advance was handed [N·m] (``None``: as it is).
+            dt: the control period of that advance [s] (with ``tau_held``).
+        """
         self.phi_hat = np.array(phi_hat, dtype=np.float64)
         self._r = np.array(r, dtype=np.float64)
         self._r_adapt = self._r
+        if r_hold is not None:
+            self._r_hold = np.array(r_hold, dtype=np.float64)
+            self._r_adapt = self._r - self._r_hold
+        if tau_held is not None:
+            self._tau_held = np.array(tau_held, dtype=np.float64)
+            self._dt = float(dt)
 
 
 def adaptive_law_reason(controller: object, path: str = "the compiled kernel") -> str | None:
     """Why ``controller`` is not a Slotine–Li law that ``path`` computes (``None``: it is).
 
     The exact class :class:`SlotineLiAdaptive` with its exact :class:`SlidingSurface`, gains and
-    :class:`~ctkit.RobotModel`, no method replaced on any of them, no zero-order hold correction
-    (``hold_correction=True`` runs in Python), the signals :data:`ADAPTIVE_SIGNALS`.
+    :class:`~ctkit.RobotModel`, no method replaced on any of them (the zero-order hold correction
+    included: ``hold_correction``), the signals :data:`ADAPTIVE_SIGNALS`.
 
     Args:
         controller: any controller.
@@ -321,8 +344,6 @@ def adaptive_law_reason(controller: object, path: str = "the compiled kernel") -
         return (
             "a method of the controller, its sliding surface, its gains or its model was replaced"
         )
-    if controller.hold_correction:
-        return "Slotine–Li's zero-order hold correction (hold_correction=True)"
     if tuple(controller.signal_names) != ADAPTIVE_SIGNALS:
         return "the controller logs other signals"
     return None

@@ -55,9 +55,10 @@ The kernel implements
   and boundary layer, any term-scaled :class:`~ctkit.ModelEstimate`, as its exact class): its
   law :class:`~ctkit.controllers.sliding_mode.SlidingLaw`, its signal ``s``;
 * Slotine–Li adaptive control (:class:`~ctkit.controllers.SlotineLiAdaptive` on any parameter
-  set, with or without the projection of the masses, as its exact class; not its zero-order hold
-  correction): its law :class:`~ctkit.controllers.adaptive.AdaptiveLaw` (the regressor by
-  Pinocchio's ``computeJointTorqueRegressor``), its signals ``phi_hat`` and ``r``;
+  set, with or without the projection of the masses and the zero-order hold correction, as its
+  exact class): its law :class:`~ctkit.controllers.adaptive.AdaptiveLaw` (the regressor by
+  Pinocchio's ``computeJointTorqueRegressor``; the correction's M̂ = M(q; π̂) from it, its
+  Cholesky factor and solves to round-off), its signals ``phi_hat`` and ``r``;
 * the joint torque loop (:class:`~ctkit.controllers.JointTorqueLoop`, as its exact class) around
   any joint-space law above or below, and :class:`~ctkit.controllers.ElasticJointCT` (the loop
   around the rigid CT with the motors' dynamics fed forward from its table): their law
@@ -80,15 +81,14 @@ The kernel implements
   Cartesian reference sampled into tables at the control instants), their signals, to the
   round-off of the SVD and the matrix products; a joint law on an inverse-kinematics reference;
 
-Everything else runs in Python: a controller of the user's own (or a subclass, or one whose
-methods were replaced: :func:`unsupported_reason` names it), Slotine–Li's zero-order hold
-correction, an observer of the user's own class, a disturbance function (named by
-:func:`unsupported_reason`, with the table that takes its place when it depends on time only;
-with or without a contact), a series elastic actuator with rotor inertia on a rigid joint, a
-torque loop around a controller the kernel does not compute (or inside another torque loop), a
-plant term of the user's own (or a subclass of ctkit's), a velocity estimator of the user's own
-class, the adaptive integrator, a per-sample callback. A batch uses the kernel when all its
-scenarios can.
+Everything else runs in Python: a controller of the user's own (or a subclass, or one whose methods
+were replaced: :func:`unsupported_reason` names it), an observer of the user's own class, a
+disturbance function (named by :func:`unsupported_reason`, with the table that takes its place when
+it depends on time only; with or without a contact), a series elastic actuator with rotor inertia
+on a rigid joint, a torque loop around a controller the kernel does not compute (or inside another
+torque loop), a plant term of the user's own (or a subclass of ctkit's), a velocity estimator of
+the user's own class, the adaptive integrator, a per-sample callback. A batch uses the kernel when
+all its scenarios can.
 
 :func:`engine` forces a path (for tests and benchmarks); the environment variable
 ``CTKIT_ENGINE`` (``auto``, ``python`` or ``compiled``) sets the default. :func:`kernel_status`
@@ -174,7 +174,7 @@ KERNEL = ct.LawPath(
 )
 """What the kernel computes of the CT-like law (the gate
 :func:`~ctkit.controllers.computed_torque.plain_law_reason` holds controllers against it)."""
-_INTERFACE = 5
+_INTERFACE = 6
 """The kernel INTERFACE (its Scenario fields) this module fills; another build is not used."""
 
 
@@ -601,7 +601,8 @@ class KernelRun:
             return
         if isinstance(controller, SlotineLiAdaptive):  # φ̂ where the loop stands, r at the last
             phi_hat = np.array(self.scenarios[index].adaptive_state)
-            controller.load_state(phi_hat, logs.signals["r"][k].copy())
+            r_hold, held = self.scenarios[index].hold_state or (None, None)  # (the correction's)
+            controller.load_state(phi_hat, logs.signals["r"][k].copy(), r_hold, held, spec.dt)
             return
         if not isinstance(controller, ct.CTLike):  # (unreachable: the kernel runs these only)
             return
@@ -782,6 +783,7 @@ def scenario_fields(spec: RunSpec, law: KernelLaw, measured: bool = False) -> _c
         **compiled_contact.contact_fields(spec),
         **compiled_contact.force_law_fields(inner),
         **torque_loop.torque_loop_fields(spec, law, torque_reading(spec) is not None),
+        **_hold_fields(inner),
     }
 
 
@@ -917,6 +919,17 @@ def _adaptive_fields(law: InnerLaw) -> _AdaptiveFields:
         "project_masses": law.masses is not None,
         "mass_mask": mask if law.masses is not None else _EMPTY,
     }
+
+
+class _HoldFields(TypedDict):
+    """Slotine–Li's hold correction's field of :class:`_core.ScenarioFields` (checked by mypy)."""
+
+    hold_correction: bool
+
+
+def _hold_fields(law: InnerLaw) -> _HoldFields:
+    """Whether Slotine–Li adapts on r − r_hold (the kernel's block of branch kernel-hold)."""
+    return {"hold_correction": isinstance(law, AdaptiveLaw) and law.hold_correction}
 
 
 class _TermFields(TypedDict):

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "contact.hpp"
+#include "hold.hpp"
 #include "kernel.hpp"
 #include "observers.hpp"
 #include "task.hpp"
@@ -262,6 +263,9 @@ void validate(const PyScenario &s) {
     fail("a torque loop's table or logs are set but has_torque_loop is false");
   }
   if (const std::string problem = contact_problem(s); !problem.empty()) fail(problem);
+  // kernel-hold: Slotine–Li's correction, on its law only
+  if (s.hold_correction && (s.law != LAW_ADAPTIVE || s.task_law != TASK_NONE))
+    fail("hold_correction is Slotine-Li's (law must be 2, with no task law)");
   if (s.command_delay < 0) fail("command_delay must be >= 0");
   if (s.command_delay > 0 && s.tau == nullptr)
     fail("a delayed command needs the log of the applied torque (set_logs' tau)");
@@ -352,7 +356,7 @@ NB_MODULE(_core, m) {
   m.attr("PINOCCHIO_VERSION") = CTKIT_PINOCCHIO_VERSION;
   // the Scenario fields ctkit.sim.compiled sets: raised when one is added (2: Coulomb friction,
   // 3: sensing and delay)
-  m.attr("INTERFACE") = 5;
+  m.attr("INTERFACE") = 6;
   m.attr("RUNNING") = static_cast<int>(RUNNING);
   m.attr("COMPLETED") = static_cast<int>(COMPLETED);
   m.attr("DIVERGED") = static_cast<int>(DIVERGED);
@@ -378,6 +382,17 @@ NB_MODULE(_core, m) {
           "adaptive_state",
           [](const PyScenario &s) { return adaptive_state(s); },
           "Slotine-Li's φ̂ where the loop stands (after the last advance).")
+      .def_prop_ro(
+          "hold_state",
+          [](const PyScenario &s) -> nb::object {  // (kernel-hold)
+            const HoldState *h = hold_state(s);
+            if (h == nullptr) return nb::none();
+            nb::object held = nb::none();
+            if (h->has_held) held = nb::cast(h->held, nb::rv_policy::copy);
+            return nb::make_tuple(h->r_hold, held);
+          },
+          "Slotine-Li's hold correction where the loop stands: (r_hold, the torque held or "
+          "None before the first advance), or None (no correction, or not started).")
       .def_prop_ro(
           "task_integral",
           [](const PyScenario &s) { return task_integral(s); },

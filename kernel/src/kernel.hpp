@@ -241,6 +241,9 @@ enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFIN
   /* ---- */                                                                                       \
   /* the benchmark (branch kernel-bench) */                                                        \
   /* ---- */                                                                                       \
+  /* Slotine-Li's hold correction (branch kernel-hold) */                                          \
+  X(bool, hold_correction, false, "Slotine-Li adapts on r - r_hold (the zero-order hold's part)") \
+  /* ---- */                                                                                       \
   /* the end of the fields */
 
 struct LoopState;  // the state a run carries between calls (loop.cpp)

@@ -6,6 +6,7 @@
 //   ctkit.controllers.computed_torque.CTLike       τ = M̂ q̈_calc + N̂ (one RNEA when exact), clip
 //   ctkit.controllers.sliding_mode.SlidingMode     τ = M̂ q̈_s + Ĉ q̇_s + ĝ + K φ(s) (the law SlidingLaw)
 //   ctkit.controllers.adaptive.SlotineLiAdaptive   τ = Y P φ̂ + Y π_known + K_v r, φ̂ += dt Γ (Y P)ᵀ r
+//                                                  (r − r_hold with the hold correction: hold.cpp)
 //   ctkit.sim.checks.saturate                      u = min(max(τ_cmd, −limit), limit)
 //   ctkit.controllers.pid.PIDKernel.advance        ε ← ε + dt ε̇ (clamp, back-calculation)
 //   ctkit.sim.plant.Plant                          q̈ = ABA(q, q̇, u − τ_D,const − τ_f)
@@ -39,6 +40,7 @@
 #include <vector>
 
 #include "contact.hpp"
+#include "hold.hpp"
 #include "kernel.hpp"
 #include "observers.hpp"
 #include "torque_loop.hpp"
@@ -159,6 +161,9 @@ struct LoopState {
   // kernel-torque-loop: its state (declared here, set up at the end of the constructor)
   TorqueLoopState torque_loop;  // the joint torque sensors' reading and the loop's terms
   // ----
+  // kernel-hold: its state (declared here, set up at the end of the constructor)
+  std::unique_ptr<HoldState> hold;  // Slotine–Li's zero-order hold correction (hold.cpp), or null
+  // ----
   int k = 0;
   explicit LoopState(const Scenario &s) : plant(*s.plant) {
     if (s.has_gravcomp) gravcomp = std::make_unique<Dynamics>(*s.gravcomp);
@@ -223,6 +228,9 @@ struct LoopState {
     // ----
     // kernel-torque-loop: its set-up
     if (s.has_torque_loop || s.has_torque_reading) torque_loop_setup(s, torque_loop);
+    // ----
+    // kernel-hold: its set-up
+    if (s.hold_correction) hold = std::make_unique<HoldState>(s);
     // ----
   }
 };
@@ -614,12 +622,15 @@ void adaptive_law(const Scenario &s, LoopState &st, int k) {
     st.term.noalias() = st.full * s.known;
     st.tau = st.tau + st.term;
   }
+  if (st.hold)  // r_hold and r − r_hold (hold.cpp)
+    hold_correct(s, *st.hold, *model.model, model.data, q, st.phi_hat, st.tau, st.a);
 }
 
-/// φ̂ ← φ̂ + dt Γ (Y P)ᵀ r, then the masses max(φ̂_i, 0) (NaN kept) when projecting
-/// (SlotineLiAdaptive.advance).
+/// φ̂ ← φ̂ + dt Γ (Y P)ᵀ r (r − r_hold under the hold correction), then the masses max(φ̂_i, 0)
+/// (NaN kept) when projecting (SlotineLiAdaptive.advance).
 void adapt(const Scenario &s, LoopState &st) {
-  st.phi_rate.noalias() = st.reduced.transpose() * st.a;
+  if (st.hold) hold_enter(*st.hold, st.u);  // (the issued command: held over the period)
+  st.phi_rate.noalias() = st.reduced.transpose() * (st.hold ? st.hold->r_adapt : st.a);
   apply(s.gamma, st.phi_rate, st.phi_step);
   st.phi_hat = st.phi_hat + s.dt * st.phi_step;
   if (!s.project_masses) return;
@@ -941,6 +952,10 @@ Vec force_integral_state(const Scenario &s) {  // (kernel-contact)
 
 double task_integral(const Scenario &s) {  // (kernel-task)
   return s.loop && s.loop->task ? s.loop->task->integral : 0.0;
+}
+
+const HoldState *hold_state(const Scenario &s) {  // (kernel-hold)
+  return s.loop ? s.loop->hold.get() : nullptr;
 }
 
 }  // namespace ctkit_kernel

@@ -179,6 +179,9 @@ class ScenarioFields(TypedDict):
     # ----
     # benchmark (branch kernel-bench)
     # ----
+    # Slotine-Li's hold correction (branch kernel-hold)
+    hold_correction: bool
+    # ----
 
 class Scenario:
     """One scenario; its plain fields (:class:`ScenarioFields`) are read-write attributes."""
@@ -197,6 +200,8 @@ class Scenario:
     def adaptive_state(self) -> NDArray[np.float64]: ...
     @property
     def observer_state(self) -> tuple[NDArray[np.float64], ...] | None: ...
+    @property
+    def hold_state(self) -> tuple[NDArray[np.float64], NDArray[np.float64] | None] | None: ...
     @property
     def task_integral(self) -> float: ...
     def set_task_log(self, log: NDArray[np.float64] | None) -> None: ...
