@@ -57,8 +57,9 @@ The kernel implements
 * Slotine–Li adaptive control (:class:`~ctkit.controllers.SlotineLiAdaptive` on any parameter
   set, with or without the projection of the masses and the zero-order hold correction, as its
   exact class): its law :class:`~ctkit.controllers.adaptive.AdaptiveLaw` (the regressor by
-  Pinocchio's ``computeJointTorqueRegressor``; the correction's M̂ = M(q; π̂) from it, its
-  Cholesky factor and solves to round-off), its signals ``phi_hat`` and ``r``;
+  Pinocchio's ``computeJointTorqueRegressor``; the correction's M̂ = M(q; π̂) as Σ J_iᵀ I_i(π̂) J_i
+  over the body Jacobians, its Cholesky factor and solves, to round-off), its signals ``phi_hat``
+  and ``r``;
 * the joint torque loop (:class:`~ctkit.controllers.JointTorqueLoop`, as its exact class) around
   any joint-space law above or below, and :class:`~ctkit.controllers.ElasticJointCT` (the loop
   around the rigid CT with the motors' dynamics fed forward from its table): their law

@@ -5,8 +5,9 @@
 //   r_hold,k+1 = r_hold,k + dt M̂⁻¹ [½ (τ_{k+1} − τ_k) − (K_v r_hold,k + k M̂ r_hold,k)]
 //   (0 where M̂ = M(q; π̂) is not positive definite), and φ̂ adapts on r − r_hold,
 //
-// with M̂ formed from the regressor as ctkit.identification.mass_matrix_of forms it and τ_k the
-// command the law was handed by its last advance (the issued one: saturated, before a delay).
+// with M̂ = M(q; π̂) (ctkit.identification.mass_matrix_of's value, from the body Jacobians) and
+// τ_k the command the law was handed by its last advance (the issued one: saturated, before a
+// delay).
 #pragma once
 
 #include <Eigen/Cholesky>
@@ -25,8 +26,10 @@ struct HoldState {
   Vec held;               // τ the last advance was handed (nv) [N m]
   bool has_held = false;  // (false before the first advance: nothing is held yet)
   Vec r_adapt;            // r − r_hold, what φ̂ adapts on (nv) [rad/s]
-  Vec pi_hat, gravity, unit, zero, change, stiffness, forcing, step, term;
-  Mat columns, inertia;  // M(q; π̂) column by column, then ½ (M + Mᵀ)
+  Vec pi_hat, change, stiffness, forcing, step, term;
+  Mat columns, inertia;  // M(q; π̂) as summed, then ½ (M + Mᵀ)
+  Mat jacobian, weighted;  // a body's J_i (6, nv), LOCAL, and I_i J_i
+  Eigen::Matrix<double, 6, 6> body;  // I_i(π̂_i)
   Eigen::LLT<Mat> llt;
 };
 
