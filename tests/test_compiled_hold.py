@@ -6,10 +6,11 @@
 
 M̂ = M(q; π̂) from the regressor (:func:`ctkit.identification.mass_matrix_of`), r_hold = 0 where M̂
 is not positive definite, τ_k the command issued (saturated, before a delay line). The kernel
-forms M̂ from the same regressor columns, but factors it with Eigen's LLT and solves the two
-triangles where numpy uses LAPACK's Cholesky and two general (LU) solves, and its products are
-Eigen's against BLAS's: the paths agree to round-off, the state within 1e-12 relative
-(tests/test_compiled_families.py's bound), not bit for bit.
+sums the same M̂ over the body Jacobians (Σ J_iᵀ I_i(π̂) J_i, one pass where the regressor columns
+take nv + 1), factors it with Eigen's LLT and solves the two triangles where numpy uses LAPACK's
+Cholesky and two general (LU) solves, and its products are Eigen's against BLAS's: the paths
+agree to round-off, the state within 1e-12 relative (tests/test_compiled_families.py's bound),
+not bit for bit.
 """
 
 from __future__ import annotations
