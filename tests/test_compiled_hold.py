@@ -140,7 +140,7 @@ def test_a_payload_on_the_panda_with_the_inertia_rate_and_saturation(
     """π_known (the arm), k M̂ r through M(q; π̂), and a limit that clips now and then: the
     correction is fed the issued (saturated) torque on both paths. (Under a limit that clips at
     every sample Δτ carries the clipped excess, the estimate runs away and M̂⁻¹ grows
-    ill-conditioned: the two solvers' round-off then grows past 1e-12, to 1e-8 in 0.3 s.)"""
+    ill-conditioned: the two solvers' round-off then grows past 1e-12, to 1e-9 in 0.3 s.)"""
 
     def make() -> Controller:
         return SlotineLiAdaptive(
