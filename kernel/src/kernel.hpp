@@ -245,6 +245,8 @@ enum Status : int { RUNNING = 0, COMPLETED = 1, DIVERGED = 2, FAILED = 3, NONFIN
   X(bool, has_drive, false, "V = a tau_cmd + b v~ after the controller's clip (VoltageDrive)")    \
   X(Vec, drive_volt_per_torque, Vec(), "a = R/(N K_m) per v coordinate [V/(N m)]")                \
   X(Vec, drive_back_emf, Vec(), "b = K_b N per v coordinate [V s/rad]")                           \
+  /* Slotine-Li's hold correction (branch kernel-hold) */                                          \
+  X(bool, hold_correction, false, "Slotine-Li adapts on r - r_hold (the zero-order hold's part)") \
   /* ---- */                                                                                       \
   /* the end of the fields */
 

@@ -183,6 +183,8 @@ class ScenarioFields(TypedDict):
     has_drive: bool
     drive_volt_per_torque: NDArray[np.float64]
     drive_back_emf: NDArray[np.float64]
+    # Slotine-Li's hold correction (branch kernel-hold)
+    hold_correction: bool
     # ----
 
 class Scenario:
@@ -202,6 +204,8 @@ class Scenario:
     def adaptive_state(self) -> NDArray[np.float64]: ...
     @property
     def observer_state(self) -> tuple[NDArray[np.float64], ...] | None: ...
+    @property
+    def hold_state(self) -> tuple[NDArray[np.float64], NDArray[np.float64] | None] | None: ...
     @property
     def task_integral(self) -> float: ...
     def set_task_log(self, log: NDArray[np.float64] | None) -> None: ...
