@@ -258,13 +258,19 @@ def test_continuous_joints_rigid_inside_the_loop(integrator: str) -> None:
     assert np.array_equal(b.tau_cmd[:, rigid], b.signals["desired_torque"][:, rigid])
 
 
-def test_serial_batch_and_kernel_agree(lab: ctkit.RobotModel) -> None:
+@pytest.mark.parametrize("design", ["JointTorqueLoop(CT)", "ElasticJointCT"])
+def test_serial_batch_and_kernel_agree(lab: ctkit.RobotModel, design: str) -> None:
     """Three scenarios (payloads, gains) on one and two threads, and the lockstep loop (whose
     scenarios must log the same signals: one design per batch)."""
     actuator = sea(2)
     plants = [lab, lab.with_payload(0.3), lab.with_payload(0.6)]
 
     def controllers() -> list[Controller]:
+        if design == "ElasticJointCT":  # (each scenario its own feedforward table)
+            return [
+                ElasticJointCT(lab.with_payload(0.3 * b + 0.1), actuator, 100, 20, *gains(actuator))
+                for b in range(3)
+            ]
         return [loop(ComputedTorque(lab, 100 + 50 * b, 20), actuator) for b in range(3)]
 
     def batch(mode: compiled.Engine, threads: int) -> list[ctkit.SimulationResult]:
